@@ -1,0 +1,37 @@
+"""The errors hdloc raises, in one shallow module (after ``gymnasium/error.py``)."""
+
+from __future__ import annotations
+
+__all__ = [
+    "HdlocError",
+    "NotFittedError",
+    "MissingDependencyError",
+    "ModelFormatError",
+    "IncompatibleFramesError",
+]
+
+
+class HdlocError(Exception):
+    """Base class of every error hdloc raises on purpose."""
+
+
+class NotFittedError(HdlocError, ValueError):
+    """An estimator was used before ``fit`` (or training) gave it its fitted attributes."""
+
+
+class MissingDependencyError(HdlocError, ImportError):
+    """An optional package is needed; the message carries the command that installs it."""
+
+    def __init__(self, package: str, purpose: str, extra: str | None = None) -> None:
+        cmd = f'pip install "hdloc[{extra}]"' if extra else f"pip install {package}"
+        super().__init__(f"{purpose} needs the optional package {package!r}; install it with: {cmd}")
+        self.package = package
+        self.install_command = cmd
+
+
+class ModelFormatError(HdlocError, ValueError):
+    """A saved model file is corrupt, truncated, or of another format version."""
+
+
+class IncompatibleFramesError(HdlocError, ValueError):
+    """Frames do not match what a model was trained on (size, bin layout)."""

@@ -1,0 +1,172 @@
+"""Sparse HSV patch features (SPEC §1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from . import _kernels
+from ._config import FeatureConfig
+from ._validation import check_frame, describe
+
+__all__ = ["PatchFeatures", "FeatureExtractor", "extract_features"]
+
+
+@dataclass(frozen=True, eq=False)
+class PatchFeatures:
+    """One frame's patch vectors, CSR over the patches in row-major grid order.
+
+    Attributes
+    ----------
+    indptr : ndarray of int64, shape (Q + 1,)
+    indices : ndarray of int32, shape (nnz,)
+        Bin of each non-zero; sorted within a patch.
+    values : ndarray of float32, shape (nnz,)
+        Each patch's values have unit L2 length.
+    grid_shape : (rows, cols)
+        Patch grid; ``rows * cols == Q``.
+    frame_shape : (height, width)
+    n_features : int
+        Vector length (10,000, or 10,001 with texture).
+    """
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    values: np.ndarray
+    grid_shape: tuple[int, int]
+    frame_shape: tuple[int, int]
+    n_features: int
+
+    def __post_init__(self) -> None:
+        for a in (self.indptr, self.indices, self.values):
+            a.flags.writeable = False
+
+    @property
+    def n_patches(self) -> int:
+        return int(self.indptr.shape[0] - 1)
+
+    @property
+    def nnz(self) -> int:
+        return int(self.indptr[-1])
+
+    def patch(self, q: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(indices, values)`` of patch ``q``."""
+        a, b = self.indptr[q], self.indptr[q + 1]
+        return self.indices[a:b], self.values[a:b]
+
+    def to_dense(self) -> np.ndarray:
+        """Dense ``(Q, n_features)`` float32 matrix (for tests and small inputs)."""
+        out = np.zeros((self.n_patches, self.n_features), np.float32)
+        rows = np.repeat(np.arange(self.n_patches), np.diff(self.indptr))
+        out[rows, self.indices] = self.values
+        return out
+
+    def subset(self, rows: np.ndarray) -> "PatchFeatures":
+        """The patches ``rows`` (in that order) as a flat ``(len(rows), 1)`` grid."""
+        rows = np.asarray(rows, dtype=np.int64)
+        lens = np.diff(self.indptr)[rows]
+        indptr = np.zeros(rows.size + 1, np.int64)
+        np.cumsum(lens, out=indptr[1:])
+        take = np.concatenate([np.arange(self.indptr[r], self.indptr[r + 1]) for r in rows]) if rows.size else np.zeros(0, np.int64)
+        return PatchFeatures(indptr, self.indices[take].copy(), self.values[take].copy(), (int(rows.size), 1), self.frame_shape, self.n_features)
+
+
+@lru_cache(maxsize=32)
+def _luts(config: FeatureConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    levels = np.arange(256, dtype=np.float64) / 255.0
+
+    def q(n: int) -> np.ndarray:
+        return np.minimum(np.floor(levels * n), n - 1).astype(np.int32)
+
+    lut_h = q(config.hue_bins) * (config.sat_bins * config.val_bins)
+    lut_s = q(config.sat_bins) * config.val_bins
+    lut_v = q(config.val_bins)
+    achro = 0
+    if config.achromatic_saturation is not None:
+        # raw saturation levels s with s/255 < threshold are folded
+        achro = int(np.ceil(config.achromatic_saturation * 255.0 - 1e-9))
+    for a in (lut_h, lut_s, lut_v):
+        a.flags.writeable = False
+    return lut_h, lut_s, lut_v, achro
+
+
+class FeatureExtractor:
+    """Turns RGB ``uint8`` frames into :class:`PatchFeatures` with a fixed configuration.
+
+    Parameters
+    ----------
+    config : FeatureConfig, optional
+        Defaults to the seed's 15×15 patches, hop 10, 100×10×10 HSV bins.
+    """
+
+    def __init__(self, config: FeatureConfig | None = None) -> None:
+        if config is None:
+            config = FeatureConfig()
+        if not isinstance(config, FeatureConfig):
+            raise TypeError(f"config must be a FeatureConfig or None; got {describe(config)}")
+        self.config = config
+
+    def bin_image(self, frame: np.ndarray) -> np.ndarray:
+        """Per-pixel colour-bin code ``(H, W)`` int32 (the quantised HSV image)."""
+        p = self.config.patch_size
+        check_frame(frame, "frame", (p, p))
+        hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)
+        lut_h, lut_s, lut_v, achro = _luts(self.config)
+        return _kernels.bin_codes(hsv, lut_h, lut_s, lut_v, achro)
+
+    def texture_values(self, frame: np.ndarray, grid_shape: tuple[int, int]) -> np.ndarray:
+        """Per-patch mean |Laplacian| of the grey level in [0, 1] (eq. 3.2), times the weight."""
+        cfg = self.config
+        grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0
+        lap = np.abs(cv2.Laplacian(grey, cv2.CV_32F, ksize=1))
+        integral = cv2.integral(lap, sdepth=cv2.CV_64F)
+        r0 = np.arange(grid_shape[0]) * cfg.hop
+        c0 = np.arange(grid_shape[1]) * cfg.hop
+        p = cfg.patch_size
+        s = (
+            integral[np.ix_(r0 + p, c0 + p)]
+            - integral[np.ix_(r0, c0 + p)]
+            - integral[np.ix_(r0 + p, c0)]
+            + integral[np.ix_(r0, c0)]
+        )
+        # mean |L| is at most 4 for a [0, 1] image with the 4-neighbour Laplacian
+        return (s.ravel() / (p * p) / 4.0 * cfg.texture_weight).astype(np.float64)
+
+    def __call__(self, frame: np.ndarray) -> PatchFeatures:
+        return self.extract(frame)
+
+    def extract(self, frame: np.ndarray) -> PatchFeatures:
+        """Extract the patch features of one frame."""
+        cfg = self.config
+        codes = self.bin_image(frame)
+        h, w = frame.shape[:2]
+        rows, cols = cfg.grid_shape(h, w)
+        n = rows * cols
+        area = cfg.patch_size * cfg.patch_size
+        cap = n * (area + (1 if cfg.texture else 0))
+        indptr = np.empty(n + 1, np.int64)
+        indices = np.empty(cap, np.int32)
+        values = np.empty(cap, np.float32)
+        tex = self.texture_values(frame, (rows, cols)) if cfg.texture else np.zeros(0, np.float64)
+        nnz = _kernels.patch_histograms(codes, cfg.patch_size, cfg.hop, rows, cols, cfg.n_bins, tex, indptr, indices, values)
+        return PatchFeatures(indptr, indices[:nnz].copy(), values[:nnz].copy(), (rows, cols), (h, w), cfg.n_features)
+
+
+def extract_features(frame: np.ndarray, config: FeatureConfig | None = None) -> PatchFeatures:
+    """Sparse, L2-normalised HSV histograms of the 15×15 patches of an RGB ``uint8`` frame.
+
+    Parameters
+    ----------
+    frame : ndarray of uint8, shape (H, W, 3)
+        RGB, C-contiguous, at least one patch in size.
+    config : FeatureConfig, optional
+
+    Returns
+    -------
+    PatchFeatures
+        720×480 frames give a 47×71 grid of 3337 patches.
+    """
+    return FeatureExtractor(config).extract(frame)

@@ -1,0 +1,51 @@
+"""Slow, obviously right numpy references of the numba kernels (after stumpy's tests/naive.py)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def bin_image(frame: np.ndarray, hue_bins=100, sat_bins=10, val_bins=10, achromatic_saturation=None) -> np.ndarray:
+    hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL).astype(np.float64) / 255.0
+    h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+
+    def q(x, n):
+        return np.minimum(np.floor(x * n), n - 1).astype(np.int64)
+
+    hb, sb, vb = q(h, hue_bins), q(s, sat_bins), q(v, val_bins)
+    if achromatic_saturation is not None:
+        hb = np.where(s < achromatic_saturation, 0, hb)
+    return hb * sat_bins * val_bins + sb * val_bins + vb
+
+
+def patch_features_dense(frame: np.ndarray, patch=15, hop=10, hue_bins=100, sat_bins=10, val_bins=10, achromatic_saturation=None) -> np.ndarray:
+    """Dense (Q, n_bins) matrix of L2-normalised patch pdfs, row-major over the grid."""
+    codes = bin_image(frame, hue_bins, sat_bins, val_bins, achromatic_saturation)
+    n_bins = hue_bins * sat_bins * val_bins
+    rows = (frame.shape[0] - patch) // hop + 1
+    cols = (frame.shape[1] - patch) // hop + 1
+    out = np.zeros((rows * cols, n_bins))
+    for r in range(rows):
+        for c in range(cols):
+            block = codes[r * hop : r * hop + patch, c * hop : c * hop + patch].ravel()
+            pdf = np.bincount(block, minlength=n_bins) / block.size
+            out[r * cols + c] = pdf / np.linalg.norm(pdf)
+    return out
+
+
+def nearest_mean(dense: np.ndarray, means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    dots = dense.astype(np.float64) @ means.astype(np.float64).T
+    labels = np.argmax(dots, axis=1)
+    best = dots[np.arange(dots.shape[0]), labels]
+    return labels, np.sqrt(np.maximum(2 - 2 * best, 0))
+
+
+def image_percept_means(dense: np.ndarray, labels: np.ndarray, k: int) -> np.ndarray:
+    out = np.zeros((k, dense.shape[1]))
+    for i in range(k):
+        sel = dense[labels == i]
+        if len(sel):
+            m = sel.mean(axis=0)
+            out[i] = m / np.linalg.norm(m)
+    return out
