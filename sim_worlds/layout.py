@@ -1,0 +1,205 @@
+"""The geometry of a floor plan: free space on a grid, wall pieces on its boundary, and
+which hallway / stretch / room a point belongs to."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plan import FloorPlan, Hallway, WallStyle
+
+CELL = 0.25  # metres per occupancy cell
+MAX_WALL = 2.0  # longest wall piece, metres (finer pieces give finer per-vertex light)
+
+
+@dataclass(frozen=True)
+class WallPiece:
+    """A wall face from ``p0`` to ``p1`` (on the boundary), facing ``normal`` (into free space)."""
+
+    p0: tuple[float, float]
+    p1: tuple[float, float]
+    normal: tuple[float, float]
+    owner: str  # hallway or room name
+    stretch: str
+    style: WallStyle
+
+
+class Layout:
+    """Rasterised free space of one floor with ownership labels.
+
+    ``owner[i, j]`` indexes ``self.names`` (−1 = solid) for the cell whose lower-left corner
+    is ``origin + (j, i) * CELL``.
+    """
+
+    def __init__(self, plan: FloorPlan, margin: float = 2.0) -> None:
+        self.plan = plan
+        rects = []
+        for h in plan.hallways:
+            rects.append(self._hall_rect(h))
+        for r in plan.rooms:
+            rects.append(r.rect)
+        xs = [v for r in rects for v in (r[0], r[2])]
+        ys = [v for r in rects for v in (r[1], r[3])]
+        self.origin = (min(xs) - margin, min(ys) - margin)
+        nx = int(np.ceil((max(xs) - self.origin[0] + margin) / CELL))
+        ny = int(np.ceil((max(ys) - self.origin[1] + margin) / CELL))
+        self.names: list[str] = [h.name for h in plan.hallways] + [r.name for r in plan.rooms]
+        owner = np.full((ny, nx), -1, np.int16)
+        cx = self.origin[0] + (np.arange(nx) + 0.5) * CELL
+        cy = self.origin[1] + (np.arange(ny) + 0.5) * CELL
+        X, Y = np.meshgrid(cx, cy)
+        # hallways: a cell in the band of a hallway (its segment's extent, within half its
+        # width) belongs to the first such hallway in plan order (loop hallways come before
+        # branches); the remaining free cells (corner and end caps) to the nearest segment.
+        free_h = np.zeros((ny, nx), bool)
+        for h in plan.hallways:
+            x0, y0, x1, y1 = self._hall_rect(h)
+            free_h |= (X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)
+        for k, h in enumerate(plan.hallways):
+            band = _band(X, Y, h) & (owner == -1)
+            owner[band] = k
+        best = np.full((ny, nx), np.inf)
+        rest = free_h & (owner == -1)
+        for k, h in enumerate(plan.hallways):
+            x0, y0, x1, y1 = self._hall_rect(h)
+            inside = rest & (X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)
+            d = _seg_dist(X, Y, h.a, h.b)
+            take = inside & (d < best)
+            owner[take] = k
+            best[take] = d[take]
+        for k, r in enumerate(plan.rooms, start=len(plan.hallways)):
+            x0, y0, x1, y1 = r.rect
+            owner[(X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)] = k
+            # the door: a gap through the wall line at r.door
+            dx, dy = r.door
+            hw = r.door_width / 2
+            if abs(dy - y0) < 1e-6 or abs(dy - y1) < 1e-6:
+                door = (np.abs(X - dx) <= hw) & (np.abs(Y - dy) <= 0.3)
+            else:
+                door = (np.abs(Y - dy) <= hw) & (np.abs(X - dx) <= 0.3)
+            owner[door & (owner == -1)] = k
+        self.owner = owner
+        self.free = owner >= 0
+
+    @staticmethod
+    def _hall_rect(h: Hallway) -> tuple[float, float, float, float]:
+        hw = h.width / 2
+        x0, x1 = sorted((h.a[0], h.b[0]))
+        y0, y1 = sorted((h.a[1], h.b[1]))
+        return (x0 - hw, y0 - hw, x1 + hw, y1 + hw)
+
+    # ------------------------------------------------------------------ queries
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        return int(np.floor((y - self.origin[1]) / CELL)), int(np.floor((x - self.origin[0]) / CELL))
+
+    def is_free(self, x: float, y: float, radius: float = 0.0) -> bool:
+        pts = [(x, y)] if radius <= 0 else [(x + dx, y + dy) for dx in (-radius, 0, radius) for dy in (-radius, 0, radius)]
+        for px, py in pts:
+            i, j = self.cell_of(px, py)
+            if not (0 <= i < self.owner.shape[0] and 0 <= j < self.owner.shape[1]) or not self.free[i, j]:
+                return False
+        return True
+
+    def place_at(self, x: float, y: float) -> tuple[str, str]:
+        """``(hallway or room, stretch label)`` of a point; ``("", "")`` if it is in a wall."""
+        i, j = self.cell_of(x, y)
+        if not (0 <= i < self.owner.shape[0] and 0 <= j < self.owner.shape[1]) or self.owner[i, j] < 0:
+            return "", ""
+        k = int(self.owner[i, j])
+        name = self.names[k]
+        if k >= len(self.plan.hallways):
+            return name, name
+        h = self.plan.hallways[k]
+        return name, h.stretch_at(along(h, x, y)).label
+
+    def line_of_sight(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
+        """True when the straight segment ``p → q`` stays in free space (ends excluded by 0.3 m)."""
+        d = np.hypot(q[0] - p[0], q[1] - p[1])
+        n = max(int(d / (CELL / 2)), 2)
+        for t in np.linspace(0.3 / max(d, 1e-6), 1 - 0.3 / max(d, 1e-6), n):
+            if not self.is_free(p[0] + (q[0] - p[0]) * t, p[1] + (q[1] - p[1]) * t):
+                return False
+        return True
+
+    # ------------------------------------------------------------------ walls
+    def wall_pieces(self) -> list[WallPiece]:
+        """Boundary of free space, merged into straight runs of one owner and stretch, cut at MAX_WALL."""
+        free = self.free
+        ny, nx = free.shape
+        pieces: list[WallPiece] = []
+        ox, oy = self.origin
+        # horizontal boundaries: between row i-1 and row i
+        for i in range(1, ny):
+            for side in (+1, -1):  # +1: free above (row i), wall below → normal +y
+                a = free[i] if side > 0 else free[i - 1]
+                b = free[i - 1] if side > 0 else free[i]
+                edge = a & ~b
+                src = i if side > 0 else i - 1
+                pieces += self._runs(edge, lambda j: (ox + j * CELL, oy + i * CELL), (1.0, 0.0), (0.0, float(side)), self.owner[src], axis_y=False)
+        for j in range(1, nx):
+            for side in (+1, -1):  # +1: free to the right (col j) → normal +x
+                a = free[:, j] if side > 0 else free[:, j - 1]
+                b = free[:, j - 1] if side > 0 else free[:, j]
+                edge = a & ~b
+                src = j if side > 0 else j - 1
+                pieces += self._runs(edge, lambda i: (ox + j * CELL, oy + i * CELL), (0.0, 1.0), (float(side), 0.0), self.owner[:, src], axis_y=True)
+        return pieces
+
+    def _runs(self, edge, pos, direction, normal, owners, axis_y) -> list[WallPiece]:
+        out = []
+        n = edge.shape[0]
+        k = 0
+        while k < n:
+            if not edge[k]:
+                k += 1
+                continue
+            start = k
+            key = self._key(pos(k), direction, normal, owners[k])
+            k += 1
+            while k < n and edge[k] and self._key(pos(k), direction, normal, owners[k]) == key and (k - start) * CELL < MAX_WALL:
+                k += 1
+            p0 = pos(start)
+            p1 = (p0[0] + direction[0] * (k - start) * CELL, p0[1] + direction[1] * (k - start) * CELL)
+            owner_name, stretch, style = key
+            out.append(WallPiece(p0, p1, normal, owner_name, stretch, style))
+        return out
+
+    def _key(self, p, direction, normal, owner_idx) -> tuple[str, str, WallStyle]:
+        # the stretch is read half a cell into free space, at the middle of the edge cell
+        x = p[0] + direction[0] * CELL / 2 + normal[0] * CELL / 2
+        y = p[1] + direction[1] * CELL / 2 + normal[1] * CELL / 2
+        k = int(owner_idx)
+        if k >= len(self.plan.hallways):
+            room = self.plan.rooms[k - len(self.plan.hallways)]
+            return room.name, room.name, room.wall
+        h = self.plan.hallways[k]
+        st = h.stretch_at(along(h, x, y))
+        return h.name, st.label, st.wall
+
+
+def along(h: Hallway, x: float, y: float) -> float:
+    """Distance of the projection of (x, y) along hallway ``h`` from its end ``a``, clipped."""
+    ax, ay = h.a
+    bx, by = h.b
+    L = max(h.length, 1e-9)
+    t = ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / (L * L)
+    return float(np.clip(t, 0.0, 1.0) * L)
+
+
+def _seg_dist(X, Y, a, b):
+    ax, ay = a
+    bx, by = b
+    vx, vy = bx - ax, by - ay
+    L2 = max(vx * vx + vy * vy, 1e-12)
+    t = np.clip(((X - ax) * vx + (Y - ay) * vy) / L2, 0, 1)
+    return np.hypot(X - (ax + t * vx), Y - (ay + t * vy))
+
+
+def _band(X, Y, h: Hallway):
+    hw = h.width / 2
+    x0, x1 = sorted((h.a[0], h.b[0]))
+    y0, y1 = sorted((h.a[1], h.b[1]))
+    if y0 == y1:  # east-west
+        return (X >= x0) & (X <= x1) & (np.abs(Y - y0) <= hw)
+    return (Y >= y0) & (Y <= y1) & (np.abs(X - x0) <= hw)

@@ -1,0 +1,114 @@
+"""Floor plans as data: hallways, stretches, rooms, lights, windows; floors make a building.
+
+Coordinates are metres, x east, y north, z up; the floor of every storey is at z = 0 of its
+own compiled model (one model per storey, so each has exactly one mirroring floor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["WallStyle", "TileStyle", "Stretch", "Hallway", "Room", "FloorPlan", "Building"]
+
+RGB = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class WallStyle:
+    """How a wall looks: a base colour and a pattern.
+
+    pattern : "paint" (noisy paint), "panels" (panels with seams), "stripe" (paint with a
+    horizontal band of ``accent``), "brick", "glass" (bright, bluish, for outdoor-like stretches).
+    """
+
+    name: str
+    base: RGB
+    pattern: str = "paint"
+    accent: RGB = (0.2, 0.2, 0.2)
+    panel_width: float = 1.2
+
+
+@dataclass(frozen=True)
+class TileStyle:
+    """The floor: square tiles with grout, and every ``stripe_every`` tiles a dark stripe."""
+
+    name: str
+    base: RGB = (0.86, 0.74, 0.36)
+    stripe: RGB = (0.08, 0.08, 0.08)
+    tile_size: float = 0.3
+    stripe_every: int = 8
+    reflectance: float = 0.25
+
+
+@dataclass(frozen=True)
+class Stretch:
+    """A piece ``[start, end)`` metres along a hallway with its own look and label."""
+
+    label: str
+    start: float
+    end: float
+    wall: WallStyle
+    skylight: bool = False
+    lamps: bool = True
+
+
+@dataclass(frozen=True)
+class Hallway:
+    """A straight corridor along the centre-line segment ``a → b`` (axis-aligned)."""
+
+    name: str
+    a: tuple[float, float]
+    b: tuple[float, float]
+    width: float
+    stretches: tuple[Stretch, ...]
+    window_at: str | None = None  # "a" or "b": a window in the end wall
+    lamp_spacing: float = 5.0
+
+    @property
+    def length(self) -> float:
+        return abs(self.b[0] - self.a[0]) + abs(self.b[1] - self.a[1])
+
+    def stretch_at(self, s: float) -> Stretch:
+        for st in self.stretches:
+            if st.start <= s < st.end:
+                return st
+        return self.stretches[-1] if s >= self.stretches[-1].start else self.stretches[0]
+
+
+@dataclass(frozen=True)
+class Room:
+    """A rectangular room ``(x0, y0, x1, y1)`` opening onto ``hallway`` through a door at ``door``."""
+
+    name: str
+    rect: tuple[float, float, float, float]
+    hallway: str
+    door: tuple[float, float]
+    door_width: float
+    wall: WallStyle
+
+
+@dataclass(frozen=True)
+class FloorPlan:
+    """One storey: its hallways, rooms, floor tiles, ceiling, and named routes (lists of points)."""
+
+    name: str
+    level: int
+    hallways: tuple[Hallway, ...]
+    tiles: TileStyle
+    rooms: tuple[Room, ...] = ()
+    ceiling_height: float = 3.0
+    ceiling_rgb: RGB = (0.85, 0.85, 0.82)
+    routes: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
+    outdoor: tuple[str, ...] = ()  # hallways with no ceiling (open, outdoor-like)
+
+    def hallway(self, name: str) -> Hallway:
+        for h in self.hallways:
+            if h.name == name:
+                return h
+        raise KeyError(f"floor {self.name!r} has no hallway {name!r}; it has {[h.name for h in self.hallways]}")
+
+
+@dataclass(frozen=True)
+class Building:
+    name: str
+    floors: tuple[FloorPlan, ...]

@@ -1,0 +1,164 @@
+"""Built-in buildings modelled on the seed's (SPEC §10), and a procedural generator."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
+
+__all__ = ["seed_building", "other_building", "procedural_building", "WORLDS", "list_worlds", "world_floor"]
+
+W = 2.5  # hallway width, metres
+
+BLUE = WallStyle("blue_paint", (0.22, 0.38, 0.72))
+WHITE = WallStyle("white_paint", (0.86, 0.86, 0.83))
+ORANGE = WallStyle("orange_panels", (0.90, 0.50, 0.16), "panels", (0.55, 0.30, 0.10))
+WHITE_BLUE_STRIPE = WallStyle("white_blue_stripe", (0.86, 0.86, 0.83), "stripe", (0.22, 0.38, 0.72))
+WHITE_ORANGE_STRIPE = WallStyle("white_orange_stripe", (0.86, 0.86, 0.83), "stripe", (0.90, 0.50, 0.16))
+BRICK_TAN = WallStyle("tan_brick", (0.68, 0.55, 0.40), "brick", (0.45, 0.40, 0.35))
+BLUE_PANELS = WallStyle("blue_panels", (0.22, 0.38, 0.72), "panels", (0.12, 0.22, 0.45))
+SAGE_WOOD = WallStyle("sage_wood", (0.52, 0.62, 0.46), "panels", (0.45, 0.30, 0.18))
+LAB = WallStyle("lab_green", (0.55, 0.75, 0.62))
+YELLOW_TILES = TileStyle("yellow_tiles_black_stripes")
+
+
+def _h(name, a, b, stretches, **kw) -> Hallway:
+    length = abs(b[0] - a[0]) + abs(b[1] - a[1])
+    out = []
+    for label, s0, s1, wall, *rest in stretches:
+        out.append(Stretch(label, float(s0), float(min(s1, length)), wall, *rest))
+    return Hallway(name, a, b, W, tuple(out), **kw)
+
+
+def _floor3() -> FloorPlan:
+    L = 1e9
+    halls = (
+        _h("H1", (0.0, 0.0), (30.0, 0.0), [("H1", 0, L, BLUE)]),
+        _h("H2", (30.0, 0.0), (60.0, 0.0), [("H2", 0, 9, WHITE), ("H2-skylight", 9, 21, WHITE, True, False), ("H2", 21, L, WHITE)]),
+        _h("H3", (60.0, 0.0), (60.0, 30.0), [("H3", 0, L, ORANGE)], window_at="b"),
+        _h("H4", (60.0, 30.0), (30.0, 30.0), [("H4", 0, 10, WHITE), ("H4-brick", 10, 20, BRICK_TAN), ("H4", 20, L, WHITE)]),
+        _h("H5", (30.0, 30.0), (0.0, 30.0), [("H5", 0, L, WHITE_BLUE_STRIPE)]),
+        _h("H6", (0.0, 30.0), (0.0, 0.0), [("H6", 0, L, WHITE_ORANGE_STRIPE)]),
+        # untrained extensions, off the default loop
+        _h("X1", (30.0, 0.0), (30.0, -20.0), [("X1", 0, L, SAGE_WOOD)], window_at="b"),
+        _h("X2", (60.0, 15.0), (85.0, 15.0), [("X2", 0, L, BLUE_PANELS)]),
+    )
+    loop = ((0.0, 0.0), (60.0, 0.0), (60.0, 30.0), (0.0, 30.0), (0.0, 0.0))
+    routes = {
+        "loop": loop,
+        "reverse": tuple(reversed(loop)),
+        "partial": ((0.0, 0.0), (60.0, 0.0), (60.0, 30.0)),
+        "skylight": ((26.0, 0.0), (55.0, 0.0)),
+        "window": ((60.0, 3.0), (60.0, 27.0)),
+        "window_both": ((60.0, 3.0), (60.0, 27.0), (60.0, 3.0)),
+        "extensions": ((0.0, 0.0), (30.0, 0.0), (30.0, -18.0), (30.0, 0.0), (60.0, 0.0), (60.0, 15.0), (83.0, 15.0), (60.0, 15.0), (60.0, 30.0), (0.0, 30.0), (0.0, 0.0)),
+        "room": ((0.0, 30.0), (16.0, 30.0), (16.0, 34.0), (16.0, 30.0), (30.0, 30.0)),
+    }
+    rooms = (Room("lab", (12.0, 31.25, 20.0, 37.0), "H5", (16.0, 31.25), 1.5, LAB),)
+    return FloorPlan("seed_floor3", 3, halls, YELLOW_TILES, rooms, routes=routes)
+
+
+def _floor2() -> FloorPlan:
+    L = 1e9
+    halls = (
+        _h("F2H1", (0.0, 0.0), (40.0, 0.0), [("F2H1", 0, L, BLUE)]),  # matches floor 3's H1
+        _h("F2H2", (40.0, 0.0), (40.0, 40.0), [("F2H2", 0, 15, WHITE), ("F2H2-bluepanel", 15, 25, BLUE_PANELS), ("F2H2", 25, L, WHITE)]),
+        _h("F2H3", (40.0, 40.0), (0.0, 40.0), [("F2H3", 0, L, ORANGE)]),
+        _h("F2H4", (0.0, 40.0), (0.0, 0.0), [("F2H4", 0, L, SAGE_WOOD)]),  # no counterpart on floor 3
+    )
+    loop = ((0.0, 0.0), (40.0, 0.0), (40.0, 40.0), (0.0, 40.0), (0.0, 0.0))
+    routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[:3]}
+    return FloorPlan("seed_floor2", 2, halls, YELLOW_TILES, routes=routes)
+
+
+def seed_building() -> Building:
+    """The seed's building: floors 2 and 3 share a palette on different layouts."""
+    return Building("seed_building", (_floor2(), _floor3()))
+
+
+def other_building() -> Building:
+    """A building whose palettes never appear in the seed building, with an open stretch."""
+    L = 1e9
+    red_brick = WallStyle("red_brick", (0.62, 0.20, 0.14), "brick", (0.75, 0.72, 0.68))
+    purple = WallStyle("purple_paint", (0.45, 0.25, 0.55))
+    wood = WallStyle("dark_wood", (0.35, 0.22, 0.12), "panels", (0.20, 0.12, 0.06))
+    hedge = WallStyle("hedge", (0.20, 0.45, 0.15), "brick", (0.12, 0.30, 0.10))
+    concrete = WallStyle("concrete", (0.55, 0.56, 0.58), "panels", (0.40, 0.40, 0.42))
+    carpet = TileStyle("grey_carpet", (0.35, 0.36, 0.40), (0.30, 0.31, 0.35), 0.5, 1000, 0.05)
+    halls = (
+        _h("B1", (0.0, 0.0), (40.0, 0.0), [("B1", 0, L, red_brick)]),
+        _h("B2", (40.0, 0.0), (40.0, 20.0), [("B2", 0, L, purple)]),
+        _h("B3", (40.0, 20.0), (0.0, 20.0), [("B3", 0, 20, wood), ("B3-outdoor", 20, L, hedge, False, False)]),
+        _h("B4", (0.0, 20.0), (0.0, 0.0), [("B4", 0, L, concrete)]),
+    )
+    loop = ((0.0, 0.0), (40.0, 0.0), (40.0, 20.0), (0.0, 20.0), (0.0, 0.0))
+    routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[:3]}
+    return Building("other_building", (FloorPlan("other_building", 1, halls, carpet, routes=routes, ceiling_rgb=(0.7, 0.7, 0.72), outdoor=("B3-outdoor",)),))
+
+
+def procedural_building(seed: int, n_floors: int = 2) -> Building:
+    """A valid building of ``n_floors`` rectangular loops, each of 4–6 hallways, from ``seed``."""
+    if n_floors < 1:
+        raise ValueError(f"procedural_building: n_floors must be >= 1; got {n_floors}")
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
+    patterns = ("paint", "panels", "stripe", "brick")
+    floors = []
+    for f in range(n_floors):
+        wx = float(rng.integers(8, 16) * 2.5)
+        wy = float(rng.integers(6, 12) * 2.5)
+        corners = [(0.0, 0.0), (wx, 0.0), (wx, wy), (0.0, wy)]
+        pts: list[tuple[float, float]] = []
+        for i in range(4):
+            a, b = corners[i], corners[(i + 1) % 4]
+            pts.append(a)
+            if rng.random() < 0.5:  # split a side into two hallways
+                t = float(rng.integers(2, 4)) / 5.0
+                pts.append((round((a[0] + (b[0] - a[0]) * t) / 2.5) * 2.5, round((a[1] + (b[1] - a[1]) * t) / 2.5) * 2.5))
+        halls = []
+        for i in range(len(pts)):
+            a, b = pts[i], pts[(i + 1) % len(pts)]
+            col = tuple(float(c) for c in rng.uniform(0.15, 0.9, 3))
+            acc = tuple(float(c) for c in rng.uniform(0.05, 0.6, 3))
+            style = WallStyle(f"proc{seed}_{f}_{i}", col, str(rng.choice(patterns)), acc)
+            name = f"P{f}H{i + 1}"
+            halls.append(_h(name, a, b, [(name, 0, 1e9, style)], window_at="b" if rng.random() < 0.2 else None))
+        loop = tuple(pts) + (pts[0],)
+        tiles = TileStyle(f"proc{seed}_{f}_tiles", tuple(float(c) for c in rng.uniform(0.3, 0.9, 3)))
+        routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[: max(2, len(loop) // 2)]}
+        floors.append(FloorPlan(f"procedural{seed}_floor{f + 1}", f + 1, tuple(halls), tiles, routes=routes))
+    return Building(f"procedural{seed}", tuple(floors))
+
+
+#: world name -> (building factory, floor name)
+WORLDS = {
+    "seed_floor3": (seed_building, "seed_floor3"),
+    "seed_floor2": (seed_building, "seed_floor2"),
+    "other_building": (other_building, "other_building"),
+}
+
+
+def list_worlds() -> list[str]:
+    """Names accepted by ``--world``: the presets, and ``procedural-SEED`` for any integer SEED."""
+    return sorted(WORLDS) + ["procedural-<seed>"]
+
+
+def world_floor(name: str) -> FloorPlan:
+    """The floor plan a world name stands for."""
+    if not isinstance(name, str):
+        raise TypeError(f"world must be a str; got {type(name).__name__}")
+    if name in WORLDS:
+        factory, floor = WORLDS[name]
+        for fp in factory().floors:
+            if fp.name == floor:
+                return fp
+    if name.startswith("procedural-"):
+        rest = name[len("procedural-"):]
+        seed_s, _, floor_s = rest.partition("-floor")
+        try:
+            seed, floor_i = int(seed_s), int(floor_s or 1)
+        except ValueError:
+            pass
+        else:
+            b = procedural_building(seed, max(floor_i, 1))
+            return b.floors[floor_i - 1]
+    raise ValueError(f"unknown world {name!r}; choose one of {list_worlds()}")
