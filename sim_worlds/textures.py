@@ -71,8 +71,9 @@ def tile_texture(style: TileStyle, rng: np.random.Generator) -> tuple[np.ndarray
     for i in range(n):
         for j in range(n):
             img[i * px : (i + 1) * px, j * px : (j + 1) * px] *= 1.0 + rng.normal(0, 0.03)
-    if style.stripe_every < 1000:
-        img[0:px] = np.array(style.stripe, np.float32)
+    if style.stripe_every < 1000:  # stripes both ways, so every hallway crosses them
+        img[0 : px // 2] = np.array(style.stripe, np.float32)
+        img[:, 0 : px // 2] = np.array(style.stripe, np.float32)
     grout = np.array(style.base, np.float32) * 0.75
     for k in range(n):
         img[k * px : k * px + 1] = grout

@@ -1,0 +1,27 @@
+"""sim_worlds: a MuJoCo-rendered multi-floor corridor world with exact ground truth.
+
+Knows nothing of recognition. Build a storey with :func:`build_world`, drive it with
+:class:`TourGenerator`, write tours with :func:`write_tour` and read them (or your own
+image folders and videos) with :func:`read_tour`.
+"""
+
+from __future__ import annotations
+
+from .days import DAYS, Day, get_day, list_days
+from .objects import OBJECT_KINDS, ObjectPlacement
+from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
+from .presets import list_worlds, other_building, procedural_building, seed_building, world_floor
+from .render import FrameRenderer, RenderBackendError, RenderSettings, ensure_backend
+from .route import FEET, DriveConfig, Poses, drive
+from .tour import FORMAT_VERSION, TRUTH_COLUMNS, Tour, TourGenerator, TourSpec, get_world, read_tour, write_tour
+from .world import CameraSpec, World, build_world
+
+__all__ = [
+    "Building", "FloorPlan", "Hallway", "Room", "Stretch", "TileStyle", "WallStyle",
+    "Day", "DAYS", "get_day", "list_days", "list_worlds", "world_floor",
+    "seed_building", "other_building", "procedural_building",
+    "ObjectPlacement", "OBJECT_KINDS", "World", "build_world", "CameraSpec", "get_world",
+    "DriveConfig", "Poses", "drive", "FEET",
+    "FrameRenderer", "RenderSettings", "RenderBackendError", "ensure_backend",
+    "TourSpec", "TourGenerator", "Tour", "write_tour", "read_tour", "FORMAT_VERSION", "TRUTH_COLUMNS",
+]

@@ -1,0 +1,83 @@
+"""``python -m sim_worlds tour|map|list``: write tours and draw floor plans."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _objects(specs: list[str]):
+    from .objects import ObjectPlacement
+
+    out = []
+    for s in specs or []:
+        try:
+            kind, x, y = s.split(":")
+            out.append(ObjectPlacement(kind, float(x), float(y)))
+        except ValueError as exc:
+            raise SystemExit(f"error: --object {s!r}: expected KIND:X:Y (e.g. cone:12:0.5): {exc}")
+    return tuple(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .days import list_days
+    from .presets import list_worlds
+
+    p = argparse.ArgumentParser(prog="python -m sim_worlds", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("tour", help="render a scripted tour with ground truth into a directory")
+    t.add_argument("--world", default="seed_floor3", help=f"one of {list_worlds()}")
+    t.add_argument("--day", default="sunny", help=f"one of {list_days()}")
+    t.add_argument("--seed", type=int, default=0, help="drive wobble and day jitter")
+    t.add_argument("--world-seed", type=int, default=0, help="the building's textures (keep fixed across tours)")
+    t.add_argument("--route", default="loop")
+    t.add_argument("--frames", type=int, default=None, help="stop after N frames (default: the whole route)")
+    t.add_argument("--width", type=int, default=720)
+    t.add_argument("--height", type=int, default=480)
+    t.add_argument("--quality", choices=("fast", "quality"), default="fast")
+    t.add_argument("--frames-per-metre", type=float, default=None, help="default 3.28 (1 frame per foot)")
+    t.add_argument("--object", action="append", metavar="KIND:X:Y", help="place a novel object (repeatable)")
+    t.add_argument("--out", required=True)
+    t.add_argument("--resume", action="store_true", help="continue an interrupted tour in --out")
+    t.add_argument("--no-progress", action="store_true")
+    m = sub.add_parser("map", help="draw the floor plan from above as a PNG")
+    m.add_argument("--world", default="seed_floor3")
+    m.add_argument("--route", default="loop")
+    m.add_argument("--out", default="map.png")
+    sub.add_parser("list", help="list worlds, days, routes and object kinds")
+    a = p.parse_args(argv)
+    try:
+        if a.cmd == "tour":
+            from .tour import TourSpec, write_tour
+
+            kw = {} if a.frames_per_metre is None else {"frames_per_metre": a.frames_per_metre}
+            spec = TourSpec(a.world, a.day, a.seed, a.route, a.width, a.height, a.frames, a.quality, a.world_seed, objects=_objects(a.object), **kw)
+            out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)
+            print(f"wrote {out}")
+        elif a.cmd == "map":
+            import cv2
+
+            from .mapview import draw_map
+            from .presets import world_floor
+
+            img = draw_map(world_floor(a.world), a.route)
+            if not cv2.imwrite(a.out, cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
+                raise ValueError(f"cannot write {a.out}")
+            print(f"wrote {a.out}")
+        else:
+            from .objects import OBJECT_KINDS
+            from .presets import world_floor
+
+            for w in list_worlds():
+                routes = sorted(world_floor(w).routes) if "<" not in w else ["loop", "reverse", "partial"]
+                print(f"world {w}: routes {', '.join(routes)}")
+            print("days:", ", ".join(list_days()))
+            print("objects:", ", ".join(sorted(OBJECT_KINDS)))
+    except (ValueError, FileExistsError, FileNotFoundError, TypeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

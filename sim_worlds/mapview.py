@@ -1,0 +1,61 @@
+"""The floor plan from above as a picture: hallways coloured by wall palette, labels, route."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .layout import CELL, Layout
+from .plan import FloorPlan
+from .route import route_points
+
+
+def draw_map(plan: FloorPlan, route: str | None = "loop", px_per_m: float = 10.0, colours: dict | None = None, path_xy: np.ndarray | None = None) -> np.ndarray:
+    """RGB picture of ``plan``; ``colours`` maps a hallway or stretch name to an RGB colour
+    (defaults to its wall colour); ``path_xy`` (N, 2) overrides the route line."""
+    lay = Layout(plan)
+    ny, nx = lay.owner.shape
+    scale = px_per_m * CELL
+    H, W = int(ny * scale), int(nx * scale)
+    img = np.full((H, W, 3), 40, np.uint8)
+    for i in range(ny):
+        for j in range(nx):
+            k = lay.owner[i, j]
+            if k < 0:
+                continue
+            name = lay.names[k]
+            x = lay.origin[0] + (j + 0.5) * CELL
+            y = lay.origin[1] + (i + 0.5) * CELL
+            label, stretch = lay.place_at(x, y)
+            if colours and (stretch in colours or label in colours):
+                col = colours.get(stretch, colours.get(label))
+            elif k < len(plan.hallways):
+                col = tuple(int(c * 255) for c in plan.hallways[k].stretch_at(0 if False else _along(plan, k, x, y)).wall.base)
+            else:
+                col = tuple(int(c * 255) for c in plan.rooms[k - len(plan.hallways)].wall.base)
+            r0, c0 = int((ny - 1 - i) * scale), int(j * scale)
+            img[r0 : r0 + int(np.ceil(scale)), c0 : c0 + int(np.ceil(scale))] = col
+
+    def to_px(x, y):
+        return int((x - lay.origin[0]) / CELL * scale), int(H - (y - lay.origin[1]) / CELL * scale)
+
+    pts = path_xy if path_xy is not None else (route_points(plan, route) if route else None)
+    if pts is not None:
+        poly = np.array([to_px(x, y) for x, y in pts], np.int32)
+        cv2.polylines(img, [poly], False, (255, 40, 40), 2, cv2.LINE_AA)
+        cv2.circle(img, tuple(int(v) for v in poly[0]), 5, (255, 255, 0), -1)
+    for h in plan.hallways:
+        mx, my = (h.a[0] + h.b[0]) / 2, (h.a[1] + h.b[1]) / 2
+        p = to_px(mx, my)
+        cv2.putText(img, h.name, (p[0] - 12, p[1] - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+    for r in plan.rooms:
+        p = to_px((r.rect[0] + r.rect[2]) / 2, (r.rect[1] + r.rect[3]) / 2)
+        cv2.putText(img, r.name, (p[0] - 10, p[1]), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.putText(img, plan.name, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1, cv2.LINE_AA)
+    return img
+
+
+def _along(plan, k, x, y):
+    from .layout import along
+
+    return along(plan.hallways[k], x, y)

@@ -1,0 +1,144 @@
+"""The one module that owns the render backend (after ``dm_control/_render``).
+
+``MUJOCO_GL`` picks the backend (``egl`` by default, ``osmesa`` as fallback). Library code
+never writes ``os.environ`` at import: :func:`ensure_backend` sets it only when a frame is
+first asked for and nothing was chosen, tries each backend in order, logs why each failed,
+and raises with the package to install when none works.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+ALLOWED = ("egl", "osmesa", "glfw")
+_INSTALL = {
+    "egl": "the EGL and Mesa libraries (Debian: apt-get install -y libegl1 libgl1-mesa-dri)",
+    "osmesa": "OSMesa (Debian: apt-get install -y libosmesa6)",
+    "glfw": "a display and GLFW (pip install glfw)",
+}
+_checked: str | None = None
+
+
+class RenderBackendError(RuntimeError):
+    """No OpenGL backend could create an offscreen context."""
+
+
+def _probe(backend: str):
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    elif backend == "osmesa":
+        from mujoco.osmesa import GLContext
+    else:
+        from mujoco.glfw import GLContext
+    ctx = GLContext(16, 16)
+    ctx.make_current()
+    ctx.free()
+    return GLContext
+
+
+def ensure_backend() -> str:
+    """Pick and check the backend once per process; return its name."""
+    global _checked
+    if _checked is not None:
+        return _checked
+    chosen = os.environ.get("MUJOCO_GL")
+    if chosen is not None and chosen.lower() not in ALLOWED:
+        raise RenderBackendError(f"MUJOCO_GL={chosen!r} is not one of {ALLOWED}; unset it or pick one of those")
+    order = [chosen.lower()] if chosen else ["egl", "osmesa"]
+    errors = []
+    for backend in order:
+        if not chosen:
+            # must be set before mujoco.Renderer's first import of its GL module
+            os.environ["MUJOCO_GL"] = backend
+            os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+        try:
+            cls = _probe(backend)
+        except Exception as exc:  # noqa: BLE001 - every failure is reported below
+            log.warning("render backend %s failed: %s", backend, exc)
+            errors.append(f"{backend}: {exc} (needs {_INSTALL[backend]})")
+            if not chosen:
+                os.environ.pop("MUJOCO_GL", None)
+            continue
+        # mujoco picks its GL class when it is first imported; point its Renderer at ours
+        from mujoco.rendering.classic import gl_context
+
+        gl_context.GLContext = cls
+        _checked = backend
+        log.info("render backend: %s", backend)
+        return backend
+    raise RenderBackendError("no MuJoCo render backend works here:\n  " + "\n  ".join(errors))
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Frame size and quality. ``fast``: no MSAA, no shadows (the default); ``quality``: MSAA 4."""
+
+    width: int = 720
+    height: int = 480
+    quality: str = "fast"
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 16 or v > 4096:
+                raise ValueError(f"RenderSettings.{name} must be an int in [16, 4096]; got {v!r}")
+        if self.quality not in ("fast", "quality"):
+            raise ValueError(f"RenderSettings.quality must be 'fast' or 'quality'; got {self.quality!r}")
+
+
+class FrameRenderer:
+    """RGB and segmentation frames of a :class:`~sim_worlds.world.World`'s robot camera.
+
+    The GL context is created on the first frame (not in ``__init__``), so objects holding a
+    renderer can be pickled or forked before rendering.
+    """
+
+    def __init__(self, world, width: int = 720, height: int = 480) -> None:
+        self.world = world
+        self.width, self.height = int(width), int(height)
+        self._r = None
+
+    def _renderer(self):
+        if self._r is None:
+            ensure_backend()
+            import mujoco
+
+            m = self.world.model
+            m.vis.global_.offwidth = max(m.vis.global_.offwidth, self.width)
+            m.vis.global_.offheight = max(m.vis.global_.offheight, self.height)
+            self._r = mujoco.Renderer(m, self.height, self.width)
+        return self._r
+
+    def rgb(self) -> np.ndarray:
+        r = self._renderer()
+        r.update_scene(self.world.data, camera=self.world.cam_id)
+        return r.render().copy()
+
+    def segmentation(self) -> np.ndarray:
+        """``(H, W)`` int32 geom id per pixel, −1 for background (reflections are not drawn)."""
+        r = self._renderer()
+        r.enable_segmentation_rendering()
+        try:
+            r.update_scene(self.world.data, camera=self.world.cam_id)
+            seg = r.render()
+        finally:
+            r.disable_segmentation_rendering()
+        ids = seg[..., 0].astype(np.int32)
+        ids[seg[..., 1] != 5] = -1  # mjOBJ_GEOM == 5
+        return ids
+
+    def close(self) -> None:
+        if self._r is not None:
+            self._r.close()
+            self._r = None
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_r"] = None
+        return d

@@ -1,0 +1,368 @@
+"""Tours: a scripted drive rendered frame by frame with ground truth, written to and read from
+disk in the interchange format of the project.
+
+A tour directory holds ``frames/NNNNNN.png`` (lossless RGB), ``truth.csv`` (one row per
+frame, a ``hallway`` column among others), ``masks.npz`` (patch-grid masks of every frame),
+``pixel_masks/NNNNNN.npz`` (pixel masks, for frames that show an object or a mirrored light)
+and ``meta.json`` (written last: its presence marks a complete tour). Writing is atomic per
+file and resumable: ``progress.jsonl`` records each finished frame.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import cv2
+import numpy as np
+
+from .days import get_day
+from .objects import ObjectPlacement
+from .presets import world_floor
+from .render import FrameRenderer
+from .route import DriveConfig, Poses, drive
+from .truth import GRID_HOP, GRID_PATCH, camera_intrinsics, grid_mask, object_grid, object_id_image, reflection_mask
+from .world import World, build_world
+
+__all__ = ["TourSpec", "TourGenerator", "write_tour", "read_tour", "Tour", "FORMAT_VERSION", "TRUTH_COLUMNS"]
+
+FORMAT_VERSION = 1
+TRUTH_COLUMNS = ("frame", "world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day", "objects", "reflection_cells")
+_WORLD_CACHE: dict = {}
+
+
+@dataclass(frozen=True)
+class TourSpec:
+    """Everything that determines a tour: the same spec gives byte-identical frames."""
+
+    world: str = "seed_floor3"
+    day: str = "sunny"
+    seed: int = 0
+    route: str = "loop"
+    width: int = 720
+    height: int = 480
+    frames: int | None = None  # None: the whole route
+    quality: str = "fast"
+    world_seed: int = 0  # textures of the building: keep it fixed across tours of one building
+    frames_per_metre: float = DriveConfig().frames_per_metre
+    objects: tuple[ObjectPlacement, ...] = ()
+
+    def __post_init__(self) -> None:
+        world_floor(self.world)  # validates the name
+        get_day(self.day)
+        if self.frames is not None and (not isinstance(self.frames, int) or self.frames < 1):
+            raise ValueError(f"TourSpec.frames must be a positive int or None; got {self.frames!r}")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not 16 <= v <= 4096:
+                raise ValueError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
+
+    def to_json(self) -> dict:
+        d = {k: getattr(self, k) for k in ("world", "day", "seed", "route", "width", "height", "frames", "quality", "world_seed", "frames_per_metre")}
+        d["objects"] = [{"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects]
+        return d
+
+
+def get_world(name: str, world_seed: int = 0, objects: tuple = (), quality: str = "fast") -> World:
+    """Build each storey once per (world, seed, objects, quality) in a process."""
+    key = (name, world_seed, tuple(objects), quality)
+    if key not in _WORLD_CACHE:
+        _WORLD_CACHE[key] = build_world(world_floor(name), world_seed, objects, quality)
+    return _WORLD_CACHE[key]
+
+
+class TourGenerator:
+    """Renders the frames of a :class:`TourSpec` with their ground truth, one at a time."""
+
+    def __init__(self, spec: TourSpec) -> None:
+        self.spec = spec
+        self.world = get_world(spec.world, spec.world_seed, spec.objects, spec.quality)
+        ss = np.random.SeedSequence([int(spec.seed), 0xD21E])
+        drive_ss, day_ss = ss.spawn(2)
+        self.day = get_day(spec.day).jittered(np.random.default_rng(day_ss))
+        poses = drive(self.world.plan, spec.route, np.random.default_rng(drive_ss), DriveConfig(frames_per_metre=spec.frames_per_metre))
+        self.poses: Poses = poses.take(spec.frames) if spec.frames else poses
+        self.renderer = FrameRenderer(self.world, spec.width, spec.height)
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+    def render(self, i: int, with_truth: bool = True) -> tuple[np.ndarray, dict, dict]:
+        """``(frame, truth row, masks)`` of frame ``i``."""
+        w, p = self.world, self.poses
+        x, y, yaw = float(p.x[i]), float(p.y[i]), float(p.yaw[i])
+        if w.day is not self.day:
+            w.set_day(self.day)
+        w.set_camera(x, y, yaw)
+        frame = self.renderer.rgb()
+        hallway, stretch = w.layout.place_at(x, y)
+        truth = {
+            "frame": i, "world": self.spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch,
+            "x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5), "distance": round(float(p.distance[i]), 4),
+            "turning": int(p.turning[i]), "day": self.spec.day, "objects": "", "reflection_cells": 0,
+        }
+        masks: dict = {}
+        if with_truth:
+            seg = self.renderer.segmentation()
+            ids = object_id_image(w, seg)
+            refl = reflection_mask(w, x, y, yaw, seg)
+            visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
+            og = object_grid(ids, visible)
+            rg = grid_mask(refl)
+            truth["objects"] = " ".join(str(o) for o in visible)
+            truth["reflection_cells"] = int(rg.sum())
+            masks = {"object_pixels": ids, "reflection_pixels": refl, "object_grid": og, "reflection_grid": rg}
+        return frame, truth, masks
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+# ---------------------------------------------------------------------------- writing
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _png(img: np.ndarray) -> bytes:
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:  # pragma: no cover
+        raise RuntimeError("PNG encoding failed")
+    return buf.tobytes()
+
+
+def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, progress: bool = True) -> Path:
+    """Render the tour ``spec`` into the directory ``out`` (which must not exist, unless resuming).
+
+    Returns the directory. An interrupted write is continued by calling again with ``resume=True``.
+    """
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        if (out / "meta.json").exists():
+            raise FileExistsError(f"{out} already holds a complete tour; choose another --out directory or delete it")
+        if not resume:
+            raise FileExistsError(f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose another directory")
+        prev = json.loads((out / "spec.json").read_text()) if (out / "spec.json").exists() else None
+        if prev != spec.to_json():
+            raise ValueError(f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec.to_json()}")
+    (out / "frames").mkdir(parents=True, exist_ok=True)
+    (out / "pixel_masks").mkdir(exist_ok=True)
+    _atomic_write_bytes(out / "spec.json", json.dumps(spec.to_json(), indent=1).encode())
+    rows: list[dict] = []
+    prog = out / "progress.jsonl"
+    if prog.exists():
+        for line in prog.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                break  # a line cut by the interrupt
+            if not (out / "frames" / f"{row['frame']:06d}.png").exists():
+                break
+            rows.append(row)
+        prog.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    gen = TourGenerator(spec)
+    n = len(gen)
+    og_all = np.zeros((n, *_grid(spec)), np.int16)
+    rg_all = np.zeros((n, *_grid(spec)), bool)
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=n, initial=len(rows), desc=f"tour {spec.world}/{spec.day}", unit="frame", disable=not progress)
+    try:
+        with open(prog, "a") as pf:
+            for i in range(len(rows), n):
+                frame, truth, masks = gen.render(i)
+                _atomic_write_bytes(out / "frames" / f"{i:06d}.png", _png(frame))
+                if truth["objects"] or truth["reflection_cells"] or masks["reflection_pixels"].any():
+                    buf = _npz_bytes(object_pixels=masks["object_pixels"], reflection_pixels=np.packbits(masks["reflection_pixels"]), shape=np.array(frame.shape[:2]))
+                    _atomic_write_bytes(out / "pixel_masks" / f"{i:06d}.npz", buf)
+                truth["_object_grid"] = _sparse_grid(masks["object_grid"])
+                truth["_reflection_grid"] = np.flatnonzero(masks["reflection_grid"]).tolist()
+                pf.write(json.dumps(truth) + "\n")
+                pf.flush()
+                rows.append(truth)
+                bar.update(1)
+    finally:
+        bar.close()
+        gen.close()
+    for r in rows:
+        cells, ids = r.pop("_object_grid")
+        og_all[r["frame"]].flat[:] = -1
+        og_all[r["frame"]].flat[cells] = ids
+        rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
+    with tempfile.NamedTemporaryFile("w", dir=out, delete=False, suffix=".csv", newline="") as f:
+        wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS)
+        wr.writeheader()
+        wr.writerows(rows)
+    os.replace(f.name, out / "truth.csv")
+    _atomic_write_bytes(out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all))
+    meta = {
+        "format": "hdloc-tour", "format_version": FORMAT_VERSION, **spec.to_json(), "n_frames": n,
+        "floor": gen.world.plan.level, "floor_name": gen.world.plan.name,
+        "resolution": [spec.width, spec.height], "camera": camera_intrinsics(gen.world, spec.width, spec.height),
+        "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(_grid(spec))},
+        "hallways": [h.name for h in gen.world.plan.hallways],
+    }
+    _atomic_write_bytes(out / "meta.json", json.dumps(meta, indent=1).encode())
+    prog.unlink(missing_ok=True)
+    return out
+
+
+def _grid(spec: TourSpec) -> tuple[int, int]:
+    return ((spec.height - GRID_PATCH) // GRID_HOP + 1, (spec.width - GRID_PATCH) // GRID_HOP + 1)
+
+
+def _sparse_grid(g: np.ndarray) -> tuple[list[int], list[int]]:
+    cells = np.flatnonzero(g >= 0)
+    return cells.tolist(), g.flat[cells].tolist()
+
+
+def _npz_bytes(**arrays) -> bytes:
+    import io
+
+    b = io.BytesIO()
+    np.savez_compressed(b, **arrays)
+    return b.getvalue()
+
+
+# ---------------------------------------------------------------------------- reading
+_IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+_VIDEO_EXT = (".mp4", ".avi", ".mov", ".mkv", ".dv", ".m4v", ".webm")
+
+
+class Tour:
+    """A tour on disk (or a folder of images, or a video): ``len``, ``meta``, iteration over
+    ``(frame, truth)`` with ``frame`` RGB uint8 and ``truth`` a dict (``{"frame": i}`` only when
+    there is no ground truth)."""
+
+    def __init__(self, path: Path, meta: dict, truth: list[dict] | None, files: list[Path] | None, video: Path | None) -> None:
+        self.path, self.meta, self.truth, self._files, self._video = path, meta, truth, files, video
+        self._masks = None
+        self._n = len(files) if files is not None else int(meta.get("n_frames", 0))
+
+    @property
+    def has_truth(self) -> bool:
+        return self.truth is not None
+
+    def __len__(self) -> int:
+        return self._n
+
+    def frame(self, i: int) -> np.ndarray:
+        if self._files is None:
+            raise IndexError("random access is not available for video files; iterate instead")
+        img = cv2.imread(str(self._files[i]), cv2.IMREAD_COLOR)
+        if img is None:
+            raise ValueError(f"cannot read image {self._files[i]}")
+        return np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+
+    def __getitem__(self, i: int) -> tuple[np.ndarray, dict]:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"frame {i} out of range for a tour of {len(self)} frames")
+        i %= len(self)
+        return self.frame(i), (self.truth[i] if self.truth else {"frame": i})
+
+    def __iter__(self) -> Iterator[tuple[np.ndarray, dict]]:
+        if self._video is not None:
+            cap = cv2.VideoCapture(str(self._video))
+            i = 0
+            try:
+                while True:
+                    ok, img = cap.read()
+                    if not ok:
+                        break
+                    yield np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB)), {"frame": i}
+                    i += 1
+            finally:
+                cap.release()
+            return
+        for i in range(len(self)):
+            yield self[i]
+
+    def frames(self) -> Iterator[np.ndarray]:
+        for f, _ in self:
+            yield f
+
+    def column(self, name: str) -> list:
+        if not self.truth:
+            raise ValueError(f"{self.path} has no ground truth")
+        return [r[name] for r in self.truth]
+
+    def masks(self) -> dict[str, np.ndarray]:
+        """Patch-grid masks of every frame: ``object_grid`` (N, R, C) int16, ``reflection_grid`` bool."""
+        if self._masks is None:
+            p = self.path / "masks.npz"
+            if not p.exists():
+                raise ValueError(f"{self.path} has no masks.npz")
+            with np.load(p, allow_pickle=False) as z:
+                self._masks = {k: z[k] for k in z.files}
+        return self._masks
+
+    def pixel_masks(self, i: int) -> dict[str, np.ndarray]:
+        """Pixel masks of frame ``i``: ``object_pixels`` (H, W) int16 ids, ``reflection_pixels`` bool."""
+        h, w = self.meta["height"], self.meta["width"]
+        p = self.path / "pixel_masks" / f"{i:06d}.npz"
+        if not p.exists():
+            return {"object_pixels": np.full((h, w), -1, np.int16), "reflection_pixels": np.zeros((h, w), bool)}
+        with np.load(p, allow_pickle=False) as z:
+            refl = np.unpackbits(z["reflection_pixels"])[: h * w].reshape(h, w).astype(bool)
+            return {"object_pixels": z["object_pixels"], "reflection_pixels": refl}
+
+
+def _convert(row: dict) -> dict:
+    out = dict(row)
+    for k in ("frame", "floor", "turning", "reflection_cells"):
+        out[k] = int(out[k])
+    for k in ("x", "y", "yaw", "distance"):
+        out[k] = float(out[k])
+    out["objects"] = [int(v) for v in out["objects"].split()] if out.get("objects") else []
+    return out
+
+
+def read_tour(directory: str | os.PathLike) -> Tour:
+    """Open a tour directory, a plain folder of images (sorted by name), or a video file."""
+    path = Path(directory)
+    if not path.exists():
+        raise FileNotFoundError(f"no tour at {path}")
+    if path.is_file():
+        if path.suffix.lower() not in _VIDEO_EXT:
+            raise ValueError(f"{path} is neither a tour directory, an image folder nor a video ({', '.join(_VIDEO_EXT)})")
+        cap = cv2.VideoCapture(str(path))
+        if not cap.isOpened():
+            raise ValueError(f"OpenCV cannot open the video {path}")
+        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        cap.release()
+        return Tour(path, {"source": "video", "n_frames": n}, None, None, path)
+    meta_p = path / "meta.json"
+    if meta_p.exists():
+        try:
+            meta = json.loads(meta_p.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{meta_p} is not valid JSON: {exc}") from exc
+        if meta.get("format") != "hdloc-tour":
+            raise ValueError(f"{meta_p} is not an hdloc tour (format {meta.get('format')!r})")
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path} is tour format version {meta.get('format_version')}; this sim_worlds reads version {FORMAT_VERSION}")
+        with open(path / "truth.csv", newline="") as f:
+            truth = [_convert(r) for r in csv.DictReader(f)]
+        files = [path / "frames" / f"{i:06d}.png" for i in range(meta["n_frames"])]
+        missing = [p for p in files if not p.exists()]
+        if missing or len(truth) != meta["n_frames"]:
+            raise ValueError(f"{path} is incomplete: {len(missing)} frame files missing, {len(truth)} truth rows for {meta['n_frames']} frames")
+        return Tour(path, meta, truth, files, None)
+    if (path / "progress.jsonl").exists() or (path / "spec.json").exists():
+        raise ValueError(f"{path} holds an interrupted tour (no meta.json); finish it with `python -m sim_worlds tour ... --resume --out {path}`")
+    files = sorted(p for p in path.iterdir() if p.suffix.lower() in _IMAGE_EXT)
+    if not files:
+        raise ValueError(f"{path} has no meta.json and no images ({', '.join(_IMAGE_EXT)})")
+    return Tour(path, {"source": "images", "n_frames": len(files)}, None, files, None)

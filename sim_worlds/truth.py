@@ -1,0 +1,93 @@
+"""Exact ground truth per frame: place, pose, visible novel objects with pixel and patch-grid
+masks, and where distant light sources (windows, skylights) are mirrored in the floor.
+
+Segmentation rendering does not draw reflections, so the mirror mask is derived
+geometrically: each window or skylight panel is mirrored in the floor plane, projected into
+the camera, kept where the floor itself is visible and the panel is in line of sight.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .world import GEOM_KINDS, World
+
+__all__ = ["camera_intrinsics", "reflection_mask", "object_id_image", "grid_mask", "GRID_PATCH", "GRID_HOP"]
+
+GRID_PATCH, GRID_HOP = 15, 10  # the recogniser's patch grid (hdloc's defaults)
+
+
+def camera_intrinsics(world: World, width: int, height: int) -> dict:
+    fy = (height / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
+    return {"fx": float(fy), "fy": float(fy), "cx": width / 2, "cy": height / 2, "fovy": world.camera.fovy, "height_m": world.camera.height, "pitch_deg": world.camera.pitch}
+
+
+def _camera_axes(world: World, yaw: float):
+    pitch = np.deg2rad(world.camera.pitch)
+    fwd = np.array([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), np.sin(pitch)])
+    right = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
+    up = np.cross(right, fwd)
+    return fwd, right, up
+
+
+def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarray) -> np.ndarray:
+    """Boolean ``(H, W)`` mask of floor pixels showing a mirrored window or skylight."""
+    h, w = seg.shape
+    f = (h / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
+    c = np.array([x, y, world.camera.height])
+    fwd, right, up = _camera_axes(world, yaw)
+    out = np.zeros((h, w), np.uint8)
+    for p in world.panels:
+        if p.kind not in ("window", "skylight"):
+            continue
+        mirrored = p.corners * np.array([1, 1, -1])
+        rel = mirrored - c
+        depth = rel @ fwd
+        if np.any(depth < 0.2):
+            continue
+        centre = p.corners.mean(axis=0)
+        if np.hypot(centre[0] - x, centre[1] - y) > 40 or not world.layout.line_of_sight((x, y), (centre[0], centre[1])):
+            continue
+        u = w / 2 + f * (rel @ right) / depth
+        v = h / 2 - f * (rel @ up) / depth
+        poly = np.round(np.stack([u, v], 1) * 4).astype(np.int32)
+        cv2.fillConvexPoly(out, poly, 1, lineType=cv2.LINE_8, shift=2)
+    floor = seg == world.floor_geom
+    return (out > 0) & floor
+
+
+def object_id_image(world: World, seg: np.ndarray) -> np.ndarray:
+    """``(H, W)`` int16 novel-object id per pixel, −1 elsewhere."""
+    ids = np.full(seg.shape, -1, np.int16)
+    valid = seg >= 0
+    ids[valid] = world.geom_object[seg[valid]]
+    return ids
+
+
+def grid_mask(mask: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP, min_fraction: float = 0.5) -> np.ndarray:
+    """Patch-grid mask: a cell is True when at least ``min_fraction`` of its patch is True."""
+    h, w = mask.shape
+    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
+    if rows < 1 or cols < 1:
+        return np.zeros((max(rows, 0), max(cols, 0)), bool)
+    integral = cv2.integral(mask.astype(np.uint8), sdepth=cv2.CV_32S)
+    r0 = np.arange(rows) * hop
+    c0 = np.arange(cols) * hop
+    s = integral[np.ix_(r0 + patch, c0 + patch)] - integral[np.ix_(r0, c0 + patch)] - integral[np.ix_(r0 + patch, c0)] + integral[np.ix_(r0, c0)]
+    return s >= min_fraction * patch * patch
+
+
+def object_grid(ids: np.ndarray, object_ids: list[int], patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
+    """Patch-grid object id (the object covering at least half the patch), −1 elsewhere."""
+    h, w = ids.shape
+    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
+    out = np.full((max(rows, 0), max(cols, 0)), -1, np.int16)
+    for oid in object_ids:
+        m = ids == oid
+        if m.any():
+            out[grid_mask(m, patch, hop)] = oid
+    return out
+
+
+FLOOR_KIND = GEOM_KINDS.index("floor")
