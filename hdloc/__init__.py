@@ -7,7 +7,7 @@ leading underscore are private.
 
 from __future__ import annotations
 
-from ._config import FeatureConfig
+from ._config import FeatureConfig, LocationConfig, PerceptConfig, RecognitionConfig, RegionConfig
 from ._errors import (
     HdlocError,
     IncompatibleFramesError,
@@ -16,12 +16,32 @@ from ._errors import (
     NotFittedError,
 )
 from ._features import FeatureExtractor, PatchFeatures, extract_features
+from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
+from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
+from ._regions import chamfer_distance, discover_regions, find_borders, perceptual_change
 from ._segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
 __version__ = "0.1.0"
 
 __all__ = [
     "FeatureConfig",
+    "PerceptConfig",
+    "RegionConfig",
+    "RecognitionConfig",
+    "LocationConfig",
+    "LocationModel",
+    "Recognition",
+    "StreamingRecognizer",
+    "train_location_model",
+    "load_model",
+    "thin_frame",
+    "kmeans_sparse",
+    "prune_and_merge",
+    "learn_percepts",
+    "chamfer_distance",
+    "perceptual_change",
+    "find_borders",
+    "discover_regions",
     "FeatureExtractor",
     "PatchFeatures",
     "extract_features",

@@ -5,9 +5,11 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from ._validation import check_fraction, check_positive_int, describe
 
-__all__ = ["FeatureConfig"]
+__all__ = ["FeatureConfig", "PerceptConfig", "RegionConfig", "RecognitionConfig", "LocationConfig"]
 
 
 def _from_dict(cls: type, data: dict[str, Any]) -> Any:
@@ -94,3 +96,145 @@ class FeatureConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "FeatureConfig":
         return _from_dict(cls, data)
+
+
+@dataclass(frozen=True)
+class PerceptConfig:
+    """Learning the global percepts (SPEC §2).
+
+    Parameters
+    ----------
+    thin : bool
+        Per-frame thinning before K-means (§III.C): keep vectors whose nearest other patch of the
+        same frame is within ``mean(nearest distances) / thin_divisor``.
+    thin_divisor : float
+        The seed's 20.
+    k : int
+        K-means clusters (the seed's 40).
+    max_iter : int
+        K-means stops when no assignment changes, or after this many iterations.
+    min_cluster_size : int or float
+        Clusters with fewer members are pruned (the seed's 1,000 for a 600k–900k database); a
+        float in (0, 1) is a fraction of the database, for small runs.
+    merge_distance : float
+        Unit means closer than this are merged (the seed's 1.0), by connected components,
+        count-weighted, re-normalised.
+    """
+
+    thin: bool = True
+    thin_divisor: float = 20.0
+    k: int = 40
+    max_iter: int = 100
+    min_cluster_size: int | float = 1000
+    merge_distance: float = 1.0
+
+    def __post_init__(self) -> None:
+        owner = "PerceptConfig"
+        check_positive_int(self.k, "k", owner)
+        check_positive_int(self.max_iter, "max_iter", owner)
+        if not self.thin_divisor > 0:
+            raise ValueError(f"{owner}.thin_divisor must be > 0; got {self.thin_divisor}")
+        m = self.min_cluster_size
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or m < 0 or (isinstance(m, float) and m >= 1):
+            raise ValueError(f"{owner}.min_cluster_size must be an int >= 0 or a fraction in (0, 1); got {m!r}")
+        if not 0 <= self.merge_distance <= 2:
+            raise ValueError(f"{owner}.merge_distance must be in [0, 2] (unit vectors); got {self.merge_distance}")
+
+    def min_members(self, n_vectors: int) -> int:
+        m = self.min_cluster_size
+        return int(np.ceil(m * n_vectors)) if isinstance(m, float) else int(m)
+
+
+@dataclass(frozen=True)
+class RegionConfig:
+    """Finding the local regions (SPEC §4).
+
+    Parameters
+    ----------
+    lags : tuple of int, frames
+        ``r_n`` averages ρ(n, n − lag) over these (eq. 4.4: 10, 15, 20, 25).
+    smooth : int, frames
+        Width of the moving-average filter on ``r_n``.
+    method : {"prominence", "seed"}
+        ``prominence`` (default, needs no user): peaks of the smoothed curve whose prominence is
+        at least ``prominence`` times the curve's robust range (95th − 5th percentile), greedily
+        by prominence, at least ``min_region_frames`` apart and from the ends. ``seed``: the
+        seed's rule, ``rise`` frames of consecutive rise before and ``fall`` of fall after.
+    border_shift : int, frames
+        Added to each peak: ``r_n`` is high from a change to ``min(lags)`` frames after it, so
+        the smoothed peak lags the change by about half of that.
+    frames_per_metre : float or None
+        When set, ``min_region_m`` (metres) overrides ``min_region_frames``.
+    """
+
+    lags: tuple[int, ...] = (10, 15, 20, 25)
+    smooth: int = 5
+    method: str = "prominence"
+    prominence: float = 0.25
+    min_region_frames: int = 20
+    min_region_m: float | None = None
+    frames_per_metre: float | None = None
+    rise: int = 10
+    fall: int = 10
+    border_shift: int = -5
+
+    def __post_init__(self) -> None:
+        owner = "RegionConfig"
+        if not self.lags or any((not isinstance(v, int)) or v < 1 for v in self.lags):
+            raise ValueError(f"{owner}.lags must be positive ints; got {self.lags!r}")
+        check_positive_int(self.smooth, "smooth", owner)
+        check_positive_int(self.min_region_frames, "min_region_frames", owner)
+        if self.method not in ("prominence", "seed"):
+            raise ValueError(f"{owner}.method must be 'prominence' or 'seed'; got {self.method!r}")
+        if not 0 < self.prominence:
+            raise ValueError(f"{owner}.prominence must be > 0; got {self.prominence}")
+
+    @property
+    def min_length(self) -> int:
+        if self.min_region_m is not None and self.frames_per_metre:
+            return max(1, int(round(self.min_region_m * self.frames_per_metre)))
+        return self.min_region_frames
+
+
+@dataclass(frozen=True)
+class RecognitionConfig:
+    """Recognising the region of a frame (SPEC §5).
+
+    normalize_by_present : divide ``A_j`` by the number of percepts present (off: the seed's sum).
+    smoothing : frames of majority vote over the recognised regions in the streaming recogniser
+        (0: off, the seed's frame-by-frame answer).
+    """
+
+    normalize_by_present: bool = False
+    smoothing: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.smoothing, int) or self.smoothing < 0:
+            raise ValueError(f"RecognitionConfig.smoothing must be an int >= 0; got {self.smoothing!r}")
+
+
+@dataclass(frozen=True)
+class LocationConfig:
+    """All of a location model's settings."""
+
+    features: FeatureConfig = FeatureConfig()
+    percepts: PerceptConfig = PerceptConfig()
+    regions: RegionConfig = RegionConfig()
+    recognition: RecognitionConfig = RecognitionConfig()
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["regions"]["lags"] = list(self.regions.lags)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "LocationConfig":
+        r = dict(data.get("regions", {}))
+        if "lags" in r:
+            r["lags"] = tuple(r["lags"])
+        return cls(
+            FeatureConfig.from_dict(data.get("features", {})),
+            _from_dict(PerceptConfig, data.get("percepts", {})),
+            _from_dict(RegionConfig, r),
+            _from_dict(RecognitionConfig, data.get("recognition", {})),
+        )

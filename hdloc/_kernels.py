@@ -133,3 +133,217 @@ def label_sums(indptr, indices, values, labels, n_labels, n_features):
         for j in range(indptr[q], indptr[q + 1]):
             sums[lab, indices[j]] += values[j]
     return sums, counts
+
+
+# --------------------------------------------------------------------------- inverted index
+@njit(**NJIT_FLAGS)
+def postings(indptr, indices, values, n_features):
+    """CSC (per-bin lists of ``(patch, value)``, patches ascending) of a CSR frame."""
+    n = indptr.shape[0] - 1
+    nnz = indptr[n]
+    colptr = np.zeros(n_features + 1, np.int64)
+    for j in range(nnz):
+        colptr[indices[j] + 1] += 1
+    for b in range(n_features):
+        colptr[b + 1] += colptr[b]
+    fill = colptr[:-1].copy()
+    rows = np.empty(nnz, np.int32)
+    vals = np.empty(nnz, np.float32)
+    for q in range(n):
+        for j in range(indptr[q], indptr[q + 1]):
+            b = indices[j]
+            k = fill[b]
+            rows[k] = q
+            vals[k] = values[j]
+            fill[b] = k + 1
+    return colptr, rows, vals
+
+
+@njit(**NJIT_FLAGS)
+def nearest_other_dot(indptr, indices, values, colptr, rows, vals):
+    """Per patch, the largest dot product with any *other* patch of the same frame (thinning,
+    SPEC §2.1). Each pair is visited once: ``p`` accumulates only over ``q > p``."""
+    n = indptr.shape[0] - 1
+    best = np.zeros(n, np.float64)
+    acc = np.zeros(n, np.float64)
+    touched = np.empty(n, np.int32)
+    ptr = colptr[:-1].copy()  # position of the current patch in each posting list
+    for p in range(n):
+        m = 0
+        for j in range(indptr[p], indptr[p + 1]):
+            b = indices[j]
+            v = np.float64(values[j])
+            start = ptr[b] + 1
+            ptr[b] = start
+            for k in range(start, colptr[b + 1]):
+                q = rows[k]
+                if acc[q] == 0.0:
+                    touched[m] = q
+                    m += 1
+                acc[q] += v * vals[k]
+        bp = best[p]
+        for t in range(m):
+            q = touched[t]
+            d = acc[q]
+            if d > bp:
+                bp = d
+            if d > best[q]:
+                best[q] = d
+            acc[q] = 0.0
+        best[p] = bp
+    return best
+
+
+@njit(**NJIT_FLAGS)
+def cross_max_dot(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
+    """For two frames A (CSR) and B (its postings), each patch's largest dot with the other
+    frame's patches: ``(best_a, best_b)`` — both directions of the chamfer distance (eq. 4.3)."""
+    n_a = a_indptr.shape[0] - 1
+    best_a = np.zeros(n_a, np.float64)
+    best_b = np.zeros(n_b, np.float64)
+    acc = np.zeros(n_b, np.float64)
+    touched = np.empty(n_b, np.int32)
+    for p in range(n_a):
+        m = 0
+        for j in range(a_indptr[p], a_indptr[p + 1]):
+            b = a_indices[j]
+            v = np.float64(a_values[j])
+            for k in range(colptr[b], colptr[b + 1]):
+                q = rows[k]
+                if acc[q] == 0.0:
+                    touched[m] = q
+                    m += 1
+                acc[q] += v * vals[k]
+        bp = 0.0
+        for t in range(m):
+            q = touched[t]
+            d = acc[q]
+            if d > bp:
+                bp = d
+            if d > best_b[q]:
+                best_b[q] = d
+            acc[q] = 0.0
+        best_a[p] = bp
+    return best_a, best_b
+
+
+@njit(**NJIT_FLAGS)
+def chamfer_from_best(best_a, best_b):
+    """``Σ_q sqrt(2 − 2 best_a) + Σ_q' sqrt(2 − 2 best_b)`` (eq. 4.3)."""
+    s = 0.0
+    for i in range(best_a.shape[0]):
+        s += np.sqrt(max(2.0 - 2.0 * best_a[i], 0.0))
+    for i in range(best_b.shape[0]):
+        s += np.sqrt(max(2.0 - 2.0 * best_b[i], 0.0))
+    return s
+
+
+# --------------------------------------------------------------------------- k-means
+@njit(**NJIT_FLAGS)
+def kmeans_assign(indptr, indices, values, means_t, sqnorms, labels, start, stop):
+    """Assign rows ``[start, stop)`` to the mean minimising ``‖m‖² − 2 x·m`` (Euclidean).
+    Returns the number of rows whose label changed."""
+    k = means_t.shape[1]
+    dots = np.empty(k, np.float64)
+    changed = 0
+    for q in range(start, stop):
+        for i in range(k):
+            dots[i] = 0.0
+        for j in range(indptr[q], indptr[q + 1]):
+            v = np.float64(values[j])
+            row = means_t[indices[j]]
+            for i in range(k):
+                dots[i] += v * row[i]
+        bi = 0
+        bv = sqnorms[0] - 2.0 * dots[0]
+        for i in range(1, k):
+            c = sqnorms[i] - 2.0 * dots[i]
+            if c < bv:
+                bv = c
+                bi = i
+        if labels[q] != bi:
+            changed += 1
+            labels[q] = bi
+    return changed
+
+
+@njit(**NJIT_FLAGS)
+def kmeans_sums(indptr, indices, values, labels, k, n_features, start, stop):
+    sums = np.zeros((k, n_features), np.float64)
+    counts = np.zeros(k, np.int64)
+    for q in range(start, stop):
+        lab = labels[q]
+        counts[lab] += 1
+        for j in range(indptr[q], indptr[q + 1]):
+            sums[lab, indices[j]] += values[j]
+    return sums, counts
+
+
+# --------------------------------------------------------------------------- recognition
+@njit(**NJIT_FLAGS)
+def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best, present, normalize):
+    """Eq. 4.5 for every region at once.
+
+    ``means_t`` is ``(n_features, n_regions * k)``: region j's local means in columns
+    ``[j*k, (j+1)*k)``. For each region the frame is segmented with its means (``labels[j]``,
+    ``best[j]``), the image percept mean of each label present is formed, and
+    ``A_j = Σ_i ‖x_ij − ŷ_ij‖`` with ``ŷ`` the unit-length image mean:
+    ``‖x − ŷ‖ = sqrt(2 − 2 (Σ_p x·y_p) / ‖Σ_p y_p‖)``.
+    """
+    n = indptr.shape[0] - 1
+    kk = n_regions * k
+    n_features = means_t.shape[0]
+    dots = np.empty(kk, np.float64)
+    for q in range(n):
+        for i in range(kk):
+            dots[i] = 0.0
+        for j in range(indptr[q], indptr[q + 1]):
+            v = np.float64(values[j])
+            row = means_t[indices[j]]
+            for i in range(kk):
+                dots[i] += v * row[i]
+        for r in range(n_regions):
+            off = r * k
+            bi = 0
+            bv = dots[off]
+            for i in range(1, k):
+                if dots[off + i] > bv:
+                    bv = dots[off + i]
+                    bi = i
+            labels[r, q] = bi
+            best[r, q] = bv
+    area = np.zeros(n_regions, np.float64)
+    buf = np.zeros((k, n_features), np.float64)
+    sq = np.zeros(k, np.float64)
+    dsum = np.zeros(k, np.float64)
+    cnt = np.zeros(k, np.int64)
+    for r in range(n_regions):
+        for i in range(k):
+            sq[i] = 0.0
+            dsum[i] = 0.0
+            cnt[i] = 0
+        for q in range(n):
+            lab = labels[r, q]
+            cnt[lab] += 1
+            dsum[lab] += best[r, q]
+            for j in range(indptr[q], indptr[q + 1]):
+                b = indices[j]
+                v = np.float64(values[j])
+                old = buf[lab, b]
+                sq[lab] += 2.0 * old * v + v * v
+                buf[lab, b] = old + v
+        for q in range(n):  # reset only what was touched
+            lab = labels[r, q]
+            for j in range(indptr[q], indptr[q + 1]):
+                buf[lab, indices[j]] = 0.0
+        a = 0.0
+        npres = 0
+        for i in range(k):
+            if cnt[i] > 0:
+                npres += 1
+                norm = np.sqrt(sq[i])
+                c = dsum[i] / norm if norm > 0 else 0.0
+                a += np.sqrt(max(2.0 - 2.0 * c, 0.0))
+        present[r] = npres
+        area[r] = a / npres if (normalize and npres > 0) else a
+    return area

@@ -39,19 +39,23 @@ class DriveConfig:
 
 @dataclass(frozen=True)
 class Poses:
-    """Per-frame poses: ``x, y, yaw`` (rad), ``distance`` travelled (m), ``turning`` flag."""
+    """Per-frame poses: ``x, y, yaw`` (rad), ``distance`` travelled (m), ``turning`` flag, and
+    the nominal position on the route's centre line (``route_x, route_y``: no wobble), which
+    decides the ground-truth hallway so labels change exactly where the route crosses."""
 
     x: np.ndarray
     y: np.ndarray
     yaw: np.ndarray
     distance: np.ndarray
     turning: np.ndarray
+    route_x: np.ndarray
+    route_y: np.ndarray
 
     def __len__(self) -> int:
         return int(self.x.shape[0])
 
     def take(self, n: int) -> "Poses":
-        return Poses(self.x[:n], self.y[:n], self.yaw[:n], self.distance[:n], self.turning[:n])
+        return Poses(*(getattr(self, k)[:n] for k in ("x", "y", "yaw", "distance", "turning", "route_x", "route_y")))
 
 
 def _ar1(rng: np.random.Generator, n: int, std: float, rho: float) -> np.ndarray:
@@ -114,7 +118,8 @@ def drive(plan: FloorPlan, route: str | tuple, rng: np.random.Generator, config:
     # wobble: sideways offset and heading noise, none while turning in place
     lat = np.clip(_ar1(rng, n, cfg.lateral_wobble, 0.97), -(half_width - 0.6), half_width - 0.6)
     lat[turning] = 0.0
+    rx, ry = x.copy(), y.copy()
     x = x - np.sin(yaw) * lat
     y = y + np.cos(yaw) * lat
     yaw = yaw + np.deg2rad(_ar1(rng, n, cfg.heading_wobble, 0.9)) * ~turning
-    return Poses(x, y, (yaw + np.pi) % (2 * np.pi) - np.pi, np.array(dists), turning)
+    return Poses(x, y, (yaw + np.pi) % (2 * np.pi) - np.pi, np.array(dists), turning, rx, ry)

@@ -100,7 +100,7 @@ class TourGenerator:
             w.set_day(self.day)
         w.set_camera(x, y, yaw)
         frame = self.renderer.rgb()
-        hallway, stretch = w.layout.place_at(x, y)
+        hallway, stretch = w.layout.place_at(float(p.route_x[i]), float(p.route_y[i]))
         truth = {
             "frame": i, "world": self.spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch,
             "x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5), "distance": round(float(p.distance[i]), 4),

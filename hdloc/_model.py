@@ -1,0 +1,359 @@
+"""The location model: global percepts, regions and their local percept means; recognition of
+the region a frame comes from (eq. 4.5), incremental update, streaming, and persistence."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from collections import Counter, deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from . import _kernels
+from ._config import LocationConfig
+from ._errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
+from ._features import FeatureExtractor, PatchFeatures
+from ._percepts import learn_percepts
+from ._regions import discover_regions
+from ._segment import NearestMeanClassifier
+from ._validation import check_frame, describe
+
+__all__ = ["LocationModel", "Recognition", "StreamingRecognizer", "train_location_model", "load_model", "FORMAT_VERSION"]
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """What ``recognize`` says of one frame.
+
+    region : the recognised region, ``argmin_j A_j``.
+    distances : ``A_j`` for every region (eq. 4.5).
+    labels : percept label grid of the frame segmented with the recognised region's local means.
+    patch_distances : ``D_p`` grid for the same segmentation (novelty works on it).
+    n_present : percepts present in that segmentation.
+    """
+
+    region: int
+    distances: np.ndarray
+    labels: np.ndarray
+    patch_distances: np.ndarray
+    n_present: int
+
+
+def _local_means(features: Sequence[PatchFeatures], frame_region: np.ndarray, n_regions: int, global_clf: NearestMeanClassifier) -> tuple[np.ndarray, np.ndarray]:
+    """Per region, the normalised mean of the patch vectors labelled i by the global means (SPEC §5).
+    A percept never seen in a region keeps the global mean and a count of 0."""
+    k, d = global_clf.means.shape
+    sums = np.zeros((n_regions, k, d), np.float64)
+    counts = np.zeros((n_regions, k), np.int64)
+    for f, r in zip(features, frame_region):
+        labels, _ = global_clf.dots(f)
+        s, c = _kernels.label_sums(f.indptr, f.indices, f.values, labels, k, d)
+        sums[r] += s
+        counts[r] += c
+    norms = np.linalg.norm(sums, axis=2, keepdims=True)
+    local = np.where(norms > 0, sums / np.where(norms > 0, norms, 1.0), global_clf.means[None].astype(np.float64))
+    return local.astype(np.float32), counts
+
+
+class LocationModel:
+    """A trained location model. Make one with :func:`train_location_model` or :func:`load_model`.
+
+    Attributes
+    ----------
+    percepts_ : (M, n_features) float32 — the global percept means.
+    percept_counts_ : (M,) — members of each percept in the training database.
+    local_means_ : (J, M, n_features) float32 — each region's local percept means.
+    local_counts_ : (J, M) — patches behind each local mean (summed over tours).
+    borders : (J − 1,) — frames of the first training tour where regions 1.. start.
+    curve_, smoothed_curve_ : the perceptual-change curve of the first training tour.
+    tours_ : (J,) — training tours that contributed to each region.
+    """
+
+    def __init__(self, config: LocationConfig | None = None) -> None:
+        self.config = config or LocationConfig()
+        self._extractor = FeatureExtractor(self.config.features)
+        self.percepts_: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ state
+    def _check_fitted(self) -> None:
+        if self.percepts_ is None:
+            raise NotFittedError("this LocationModel is not trained yet; use hdloc.train_location_model(frames) or hdloc.load_model(path)")
+
+    def _set(self, percepts, percept_counts, local_means, local_counts, borders, curve, smoothed, tours, frame_shape, info) -> None:
+        self.percepts_ = np.ascontiguousarray(percepts, np.float32)
+        self.percept_counts_ = np.asarray(percept_counts, np.int64)
+        self.local_means_ = np.ascontiguousarray(local_means, np.float32)
+        self.local_counts_ = np.asarray(local_counts, np.int64)
+        self.borders = np.asarray(borders, np.int64)
+        self.curve_ = np.asarray(curve, np.float64)
+        self.smoothed_curve_ = np.asarray(smoothed, np.float64)
+        self.tours_ = np.asarray(tours, np.int64)
+        self.frame_shape = tuple(int(v) for v in frame_shape)
+        self.info_ = dict(info)
+        self._refresh()
+
+    def _refresh(self) -> None:
+        j, k, d = self.local_means_.shape
+        self._global = NearestMeanClassifier(self.percepts_)
+        self._local_t = np.ascontiguousarray(self.local_means_.reshape(j * k, d).T)
+
+    @property
+    def n_regions(self) -> int:
+        self._check_fitted()
+        return int(self.local_means_.shape[0])
+
+    @property
+    def n_percepts(self) -> int:
+        self._check_fitted()
+        return int(self.percepts_.shape[0])
+
+    @property
+    def region_starts(self) -> np.ndarray:
+        """First frame of every region in the first training tour (0, then the borders)."""
+        return np.concatenate([[0], self.borders])
+
+    # ------------------------------------------------------------------ features
+    def features(self, frame: np.ndarray) -> PatchFeatures:
+        """Patch features of a frame, checked against the training frame size."""
+        self._check_fitted()
+        check_frame(frame, "frame", (self.config.features.patch_size,) * 2)
+        if frame.shape[:2] != self.frame_shape:
+            raise IncompatibleFramesError(
+                f"frame is {frame.shape[1]}x{frame.shape[0]} but the model was trained on {self.frame_shape[1]}x{self.frame_shape[0]} frames; resize it or train on frames of this size"
+            )
+        return self._extractor.extract(frame)
+
+    # ------------------------------------------------------------------ recognition
+    def recognize_features(self, features: PatchFeatures) -> Recognition:
+        self._check_fitted()
+        if features.n_features != self.percepts_.shape[1]:
+            raise IncompatibleFramesError(f"features have {features.n_features} dimensions; the model's percepts have {self.percepts_.shape[1]} (another bin layout)")
+        j, k, _ = self.local_means_.shape
+        n = features.n_patches
+        labels = np.empty((j, n), np.int32)
+        best = np.empty((j, n), np.float64)
+        present = np.zeros(j, np.int64)
+        area = _kernels.area_distances(features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present, self.config.recognition.normalize_by_present)
+        r = int(np.argmin(area))
+        grid = features.grid_shape
+        dist = np.sqrt(np.maximum(2.0 - 2.0 * best[r], 0.0)).astype(np.float32)
+        return Recognition(r, area, labels[r].reshape(grid), dist.reshape(grid), int(present[r]))
+
+    def recognize(self, frame: np.ndarray) -> Recognition:
+        """The region an RGB ``uint8`` frame comes from, with every ``A_j`` (eq. 4.5)."""
+        return self.recognize_features(self.features(frame))
+
+    def stream(self) -> "StreamingRecognizer":
+        """A streaming recogniser (one frame at a time, with temporal state)."""
+        self._check_fitted()
+        return StreamingRecognizer(self)
+
+    # ------------------------------------------------------------------ update
+    def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False) -> "LocationModel":
+        """Learn from another tour by averaging local means (SPEC §5, Table 4-3).
+
+        Frames are assigned to regions by ``labels`` when given, else by this model with
+        temporal consistency (a majority vote over 9 frames). Each region's new local means
+        are averaged with the current ones, every tour weighing the same. Returns ``self``.
+        """
+        self._check_fitted()
+        feats = [self.features(f) for f in _progress(frames, progress, "features")]
+        if not feats:
+            raise HdlocError("update() got an empty tour")
+        if labels is not None:
+            assign = np.asarray(labels, np.int64)
+            if assign.shape != (len(feats),):
+                raise ValueError(f"labels must have one region per frame ({len(feats)}); got shape {assign.shape}")
+            if assign.min() < 0 or assign.max() >= self.n_regions:
+                raise ValueError(f"labels must lie in [0, {self.n_regions}); got range [{assign.min()}, {assign.max()}]")
+        else:
+            raw = np.array([self.recognize_features(f).region for f in feats])
+            assign = majority_filter(raw, 9, self.n_regions)
+        new_means, new_counts = _local_means(feats, assign, self.n_regions, self._global)
+        seen = np.bincount(assign, minlength=self.n_regions) > 0
+        t = self.tours_[:, None, None].astype(np.float64)
+        cur = self.local_means_.astype(np.float64)
+        has = (new_counts > 0)[..., None] & seen[:, None, None]
+        avg = np.where(has, (cur * t + new_means) / (t + 1), cur)
+        avg /= np.linalg.norm(avg, axis=2, keepdims=True)
+        self.local_means_ = avg.astype(np.float32)
+        self.local_counts_ = self.local_counts_ + new_counts
+        self.tours_ = self.tours_ + seen
+        self.info_["n_tours"] = int(self.info_.get("n_tours", 1)) + 1
+        self._refresh()
+        return self
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as one ``.npz`` (no pickle) holding its arrays and a JSON header.
+        The file is written to a temporary name and renamed, so an interrupt loses nothing."""
+        self._check_fitted()
+        path = Path(path)
+        meta = {
+            "format": "hdloc-location-model", "format_version": FORMAT_VERSION,
+            "config": self.config.to_dict(), "frame_shape": list(self.frame_shape), "info": self.info_,
+            "n_regions": self.n_regions, "n_percepts": self.n_percepts,
+        }
+        arrays = dict(
+            percepts=self.percepts_, percept_counts=self.percept_counts_, local_means=self.local_means_,
+            local_counts=self.local_counts_, borders=self.borders, curve=self.curve_, smoothed_curve=self.smoothed_curve_,
+            tours=self.tours_, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
+        )
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    def __repr__(self) -> str:
+        if self.percepts_ is None:
+            return "LocationModel(untrained)"
+        return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {self.frame_shape[1]}x{self.frame_shape[0]})"
+
+
+_ARRAYS = ("percepts", "percept_counts", "local_means", "local_counts", "borders", "curve", "smoothed_curve", "tours", "meta_json")
+
+
+def load_model(path: str | os.PathLike) -> LocationModel:
+    """Load a model written by :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no model file at {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in _ARRAYS if k not in z.files]
+            if missing:
+                raise ModelFormatError(f"{path} is not an hdloc model: it lacks {missing}")
+            a = {k: z[k] for k in _ARRAYS}
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        if isinstance(exc, ModelFormatError):
+            raise
+        raise ModelFormatError(f"{path} is not a readable hdloc model file (truncated or corrupt?): {exc}") from exc
+    try:
+        meta = json.loads(a["meta_json"].tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelFormatError(f"{path} has a corrupt JSON header: {exc}") from exc
+    if meta.get("format") != "hdloc-location-model":
+        raise ModelFormatError(f"{path} is not an hdloc location model (format {meta.get('format')!r})")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise ModelFormatError(f"{path} is model format version {meta.get('format_version')}; this hdloc reads version {FORMAT_VERSION}. Retrain, or use the hdloc that wrote it.")
+    config = LocationConfig.from_dict(meta["config"])
+    j, m = meta["n_regions"], meta["n_percepts"]
+    d = config.features.n_features
+    shapes = {"percepts": (m, d), "local_means": (j, m, d), "local_counts": (j, m), "tours": (j,), "borders": (j - 1,)}
+    for k, shape in shapes.items():
+        if a[k].shape != shape:
+            raise ModelFormatError(f"{path}: array {k!r} has shape {a[k].shape}, the header says {shape}")
+    model = LocationModel(config)
+    model._set(a["percepts"], a["percept_counts"], a["local_means"], a["local_counts"], a["borders"], a["curve"], a["smoothed_curve"], a["tours"], meta["frame_shape"], meta.get("info", {}))
+    return model
+
+
+def majority_filter(seq: np.ndarray, width: int, n_classes: int) -> np.ndarray:
+    """Centred majority vote over ``width`` frames (ties: the frame's own value)."""
+    seq = np.asarray(seq, np.int64)
+    if width <= 1 or seq.size == 0:
+        return seq.copy()
+    half = width // 2
+    out = seq.copy()
+    for i in range(seq.size):
+        w = seq[max(0, i - half) : i + half + 1]
+        c = np.bincount(w, minlength=n_classes)
+        best = np.flatnonzero(c == c.max())
+        out[i] = seq[i] if seq[i] in best else best[0]
+    return out
+
+
+class StreamingRecognizer:
+    """Takes one frame at a time (a camera or an environment) and keeps temporal state.
+
+    ``step(frame)`` returns the frame's :class:`Recognition`, with ``region`` replaced by the
+    majority of the last ``RecognitionConfig.smoothing`` frames when smoothing is on.
+    ``reset()`` forgets the past.
+    """
+
+    def __init__(self, model: LocationModel) -> None:
+        self.model = model
+        self.window = model.config.recognition.smoothing
+        self._recent: deque[int] = deque(maxlen=max(self.window, 1))
+        self.n_frames = 0
+
+    def reset(self) -> None:
+        self._recent.clear()
+        self.n_frames = 0
+
+    def step(self, frame: np.ndarray) -> Recognition:
+        res = self.model.recognize(frame)
+        self.n_frames += 1
+        if self.window > 1:
+            self._recent.append(res.region)
+            counts = Counter(self._recent)
+            top = max(counts.values())
+            region = res.region if counts[res.region] == top else min(r for r, c in counts.items() if c == top)
+            if region != res.region:
+                res = Recognition(region, res.distances, res.labels, res.patch_distances, res.n_present)
+        return res
+
+
+def _progress(it, on: bool, desc: str):
+    if not on:
+        return it
+    from tqdm.auto import tqdm
+
+    return tqdm(it, desc=desc, unit="frame")
+
+
+def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | None = None, seed: int = 0, threads: int = 2, progress: bool = False) -> LocationModel:
+    """Learn percepts, regions and local models from the frames of one tour, in order.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray (H, W, 3) uint8
+        One tour, all frames the same size, at least ``max(lags) + 1`` of them.
+    config : LocationConfig, optional
+    seed : int
+        Seeds K-means; the same frames and seed give the same model.
+    threads : int
+        Worker threads for the numba kernels (they release the GIL); results do not depend on it.
+    """
+    config = config or LocationConfig()
+    if not isinstance(config, LocationConfig):
+        raise TypeError(f"config must be a LocationConfig or None; got {describe(config)}")
+    extractor = FeatureExtractor(config.features)
+    feats: list[PatchFeatures] = []
+    shape = None
+    for i, f in enumerate(_progress(frames, progress, "features")):
+        check_frame(f, f"frames[{i}]", (config.features.patch_size,) * 2)
+        if shape is None:
+            shape = f.shape
+        elif f.shape != shape:
+            raise IncompatibleFramesError(f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's frames must share one size")
+        feats.append(extractor.extract(f))
+    need = max(config.regions.lags) + 1
+    if not feats:
+        raise HdlocError("cannot train on an empty tour (no frames)")
+    if len(feats) < need:
+        raise HdlocError(f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got {len(feats)}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
+    percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
+    regions = discover_regions(feats, config.regions, threads, progress)
+    clf = NearestMeanClassifier(percepts.means)
+    local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf)
+    model = LocationModel(config)
+    info = {"seed": int(seed), "n_frames": len(feats), "n_vectors": percepts.n_vectors, "n_database": percepts.n_database, "kmeans_iterations": percepts.kmeans_iterations, "n_tours": 1}
+    model._set(percepts.means, percepts.counts, local, counts, regions.borders, regions.raw, regions.smoothed, np.ones(regions.n_regions, np.int64), shape[:2], info)
+    model.frame_region_ = regions.frame_region
+    return model

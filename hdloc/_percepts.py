@@ -1,0 +1,168 @@
+"""Learning the global percepts without supervision (SPEC §2): per-frame thinning, seeded
+K-means on the sparse vectors, pruning of small clusters, merging of close means."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import _kernels
+from ._config import PerceptConfig
+from ._errors import HdlocError
+from ._features import PatchFeatures
+
+__all__ = ["thin_frame", "stack_features", "kmeans_sparse", "prune_and_merge", "learn_percepts", "Percepts"]
+
+_CHUNKS = 4  # fixed work split: results do not depend on the number of threads
+
+
+def thin_frame(features: PatchFeatures, divisor: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+    """Thinning of one frame (§III.C).
+
+    Returns
+    -------
+    keep : ndarray of int64
+        Patches whose nearest *other* patch is within ``mean(nearest distances) / divisor``.
+    nearest : ndarray of float64, shape (Q,)
+        Each patch's distance to its nearest other patch.
+    """
+    colptr, rows, vals = _kernels.postings(features.indptr, features.indices, features.values, features.n_features)
+    best = _kernels.nearest_other_dot(features.indptr, features.indices, features.values, colptr, rows, vals)
+    nearest = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
+    if features.n_patches < 2:
+        return np.arange(features.n_patches), nearest
+    threshold = nearest.mean() / divisor
+    return np.flatnonzero(nearest <= threshold), nearest
+
+
+def stack_features(parts: Sequence[PatchFeatures], rows: Sequence[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Concatenate (selected rows of) several frames into one CSR database."""
+    ind_list, val_list, len_list = [], [], []
+    for k, f in enumerate(parts):
+        lens = np.diff(f.indptr)
+        if rows is None:
+            ind_list.append(f.indices)
+            val_list.append(f.values)
+            len_list.append(lens)
+            continue
+        r = rows[k]
+        mask = np.repeat(np.isin(np.arange(f.n_patches), r), lens)
+        ind_list.append(f.indices[mask])
+        val_list.append(f.values[mask])
+        len_list.append(lens[r])
+    lens = np.concatenate(len_list) if len_list else np.zeros(0, np.int64)
+    indptr = np.zeros(lens.size + 1, np.int64)
+    np.cumsum(lens, out=indptr[1:])
+    indices = np.concatenate(ind_list) if ind_list else np.zeros(0, np.int32)
+    values = np.concatenate(val_list) if val_list else np.zeros(0, np.float32)
+    return indptr, indices.astype(np.int32, copy=False), values.astype(np.float32, copy=False)
+
+
+def kmeans_sparse(indptr, indices, values, n_features: int, k: int, rng: np.random.Generator, max_iter: int = 100, threads: int = 2, progress=None):
+    """Lloyd's K-means on sparse rows with dense means, from ``k`` distinct random rows.
+
+    Returns ``(means (k, n_features) float64, counts (k,), labels (N,) int32, n_iter)``.
+    Empty clusters keep their previous mean (and a count of 0, so pruning removes them).
+    """
+    n = indptr.shape[0] - 1
+    if k > n:
+        raise ValueError(f"K-means needs at least k={k} vectors; the database has {n}. Lower PerceptConfig.k or train on more frames.")
+    pick = rng.choice(n, size=k, replace=False)
+    means = np.zeros((k, n_features), np.float64)
+    for i, q in enumerate(np.sort(pick)):
+        means[i, indices[indptr[q]:indptr[q + 1]]] = values[indptr[q]:indptr[q + 1]]
+    labels = np.full(n, -1, np.int32)
+    bounds = np.linspace(0, n, _CHUNKS + 1).astype(np.int64)
+    counts = np.zeros(k, np.int64)
+    it = 0
+    with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+        for it in range(1, max_iter + 1):
+            means_t = np.ascontiguousarray(means.T.astype(np.float32))
+            sqn = np.einsum("ij,ij->i", means, means)
+            changed = sum(pool.map(lambda c: _kernels.kmeans_assign(indptr, indices, values, means_t, sqn, labels, bounds[c], bounds[c + 1]), range(_CHUNKS)))
+            parts = list(pool.map(lambda c: _kernels.kmeans_sums(indptr, indices, values, labels, k, n_features, bounds[c], bounds[c + 1]), range(_CHUNKS)))
+            sums = parts[0][0]
+            counts = parts[0][1]
+            for s, c in parts[1:]:
+                sums += s
+                counts = counts + c
+            nz = counts > 0
+            means[nz] = sums[nz] / counts[nz, None]
+            if progress is not None:
+                progress(it, changed)
+            if changed == 0:
+                break
+    return means, counts, labels, it
+
+
+def prune_and_merge(means: np.ndarray, counts: np.ndarray, min_members: int, merge_distance: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Prune clusters with fewer than ``min_members`` (§III.F), normalise, and merge the connected
+    components of "distance < merge_distance" by count-weighted averaging, re-normalised."""
+    keep = counts >= max(min_members, 1)
+    if not keep.any():
+        raise HdlocError(
+            f"every cluster has fewer than {min_members} members (largest: {int(counts.max()) if counts.size else 0}); "
+            "lower PerceptConfig.min_cluster_size (a fraction such as 0.01 suits small runs)"
+        )
+    m = means[keep]
+    c = counts[keep].astype(np.float64)
+    m = m / np.linalg.norm(m, axis=1, keepdims=True)
+    d = np.sqrt(np.maximum(2.0 - 2.0 * (m @ m.T), 0.0))
+    adj = d < merge_distance
+    n = m.shape[0]
+    comp = -np.ones(n, np.int64)
+    nc = 0
+    for s in range(n):  # connected components by flood fill, in index order (deterministic)
+        if comp[s] >= 0:
+            continue
+        stack = [s]
+        comp[s] = nc
+        while stack:
+            u = stack.pop()
+            for v in np.flatnonzero(adj[u] & (comp < 0)):
+                comp[v] = nc
+                stack.append(v)
+        nc += 1
+    out = np.zeros((nc, m.shape[1]))
+    out_c = np.zeros(nc, np.int64)
+    for g in range(nc):
+        sel = comp == g
+        out[g] = (m[sel] * c[sel, None]).sum(0)
+        out_c[g] = int(c[sel].sum())
+    out /= np.linalg.norm(out, axis=1, keepdims=True)
+    order = np.argsort(-out_c, kind="stable")  # largest percept first
+    return out[order].astype(np.float32), out_c[order]
+
+
+@dataclass(frozen=True)
+class Percepts:
+    """The global percepts and how they were found."""
+
+    means: np.ndarray  # (M, n_features) float32, unit rows
+    counts: np.ndarray  # (M,) members
+    n_database: int  # vectors after thinning
+    n_vectors: int  # vectors before thinning
+    kmeans_iterations: int
+
+
+def learn_percepts(features: Sequence[PatchFeatures], config: PerceptConfig, rng: np.random.Generator, threads: int = 2, progress: bool = False) -> Percepts:
+    """Thinning → K-means → prune → merge over the frames of one tour."""
+    from tqdm.auto import tqdm
+
+    n_features = features[0].n_features
+    n_vectors = sum(f.n_patches for f in features)
+    if config.thin:
+        with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+            kept = list(tqdm(pool.map(lambda f: thin_frame(f, config.thin_divisor)[0], features), total=len(features), desc="thinning", unit="frame", disable=not progress))
+        indptr, indices, values = stack_features(features, kept)
+    else:
+        indptr, indices, values = stack_features(features)
+    n_db = indptr.shape[0] - 1
+    bar = tqdm(total=config.max_iter, desc="k-means", unit="iter", disable=not progress)
+    means, counts, _, n_iter = kmeans_sparse(indptr, indices, values, n_features, config.k, rng, config.max_iter, threads, lambda it, ch: (bar.update(1), bar.set_postfix(changed=ch)))
+    bar.close()
+    m, c = prune_and_merge(means, counts, config.min_members(n_db), config.merge_distance)
+    return Percepts(m, c, n_db, n_vectors, n_iter)
