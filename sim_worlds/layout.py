@@ -56,9 +56,12 @@ class Layout:
         for h in plan.hallways:
             x0, y0, x1, y1 = self._hall_rect(h)
             free_h |= (X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)
+        bestp = np.full((ny, nx), np.inf)
         for k, h in enumerate(plan.hallways):
-            band = _band(X, Y, h) & (owner == -1)
-            owner[band] = k
+            band, perp = _band(X, Y, h)
+            take = band & (perp < bestp)
+            owner[take] = k
+            bestp[take] = perp[take]
         best = np.full((ny, nx), np.inf)
         rest = free_h & (owner == -1)
         for k, h in enumerate(plan.hallways):
@@ -103,15 +106,33 @@ class Layout:
 
     def place_at(self, x: float, y: float) -> tuple[str, str]:
         """``(hallway or room, stretch label)`` of a point; ``("", "")`` if it is in a wall."""
-        i, j = self.cell_of(x, y)
-        if not (0 <= i < self.owner.shape[0] and 0 <= j < self.owner.shape[1]) or self.owner[i, j] < 0:
+        k = self.owner_at(x, y)
+        if k < 0:
             return "", ""
-        k = int(self.owner[i, j])
         name = self.names[k]
         if k >= len(self.plan.hallways):
             return name, name
         h = self.plan.hallways[k]
         return name, h.stretch_at(along(h, x, y)).label
+
+    def owner_at(self, x: float, y: float) -> int:
+        """Index into ``names`` of the hallway or room at the exact point (−1: solid).
+
+        The same rule as the grid, evaluated at the point: among the hallways whose band holds
+        it, the one nearest its centre line (ties: plan order); else the nearest segment of the
+        hallway caps; else a room."""
+        X, Y = np.array([[x]]), np.array([[y]])
+        best, k_best = np.inf, -1
+        for k, h in enumerate(self.plan.hallways):
+            band, perp = _band(X, Y, h)
+            if band[0, 0] and perp[0, 0] < best:
+                best, k_best = float(perp[0, 0]), k
+        if k_best >= 0:
+            return k_best
+        i, j = self.cell_of(x, y)
+        if not (0 <= i < self.owner.shape[0] and 0 <= j < self.owner.shape[1]):
+            return -1
+        return int(self.owner[i, j])
 
     def line_of_sight(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
         """True when the straight segment ``p → q`` stays in free space (ends excluded by 0.3 m)."""
@@ -197,9 +218,13 @@ def _seg_dist(X, Y, a, b):
 
 
 def _band(X, Y, h: Hallway):
+    """Whether points lie in the hallway's band (its segment's extent, within half its width),
+    and their perpendicular distance to its centre line."""
     hw = h.width / 2
     x0, x1 = sorted((h.a[0], h.b[0]))
     y0, y1 = sorted((h.a[1], h.b[1]))
     if y0 == y1:  # east-west
-        return (X >= x0) & (X <= x1) & (np.abs(Y - y0) <= hw)
-    return (Y >= y0) & (Y <= y1) & (np.abs(X - x0) <= hw)
+        perp = np.abs(Y - y0)
+        return (X >= x0) & (X <= x1) & (perp <= hw), perp
+    perp = np.abs(X - x0)
+    return (Y >= y0) & (Y <= y1) & (perp <= hw), perp

@@ -49,3 +49,36 @@ def image_percept_means(dense: np.ndarray, labels: np.ndarray, k: int) -> np.nda
             m = sel.mean(axis=0)
             out[i] = m / np.linalg.norm(m)
     return out
+
+
+def nearest_other_dot(dense: np.ndarray) -> np.ndarray:
+    g = dense.astype(np.float64) @ dense.astype(np.float64).T
+    np.fill_diagonal(g, -np.inf)
+    return np.maximum(g.max(axis=1), 0.0) if len(g) > 1 else np.zeros(len(g))
+
+
+def chamfer(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric chamfer distance between two sets of unit vectors, by brute force (eq. 4.3)."""
+    d = np.sqrt(np.maximum(((a[:, None, :].astype(np.float64) - b[None, :, :]) ** 2).sum(-1), 0))
+    return float(d.min(axis=1).sum() + d.min(axis=0).sum())
+
+
+def area_distance(dense: np.ndarray, local_means: np.ndarray) -> float:
+    """Eq. 4.5 for one region, by the book: segment, average per label, normalise, sum distances."""
+    labels, _ = nearest_mean(dense, local_means)
+    total = 0.0
+    for i in np.unique(labels):
+        y = dense[labels == i].mean(axis=0)
+        y = y / np.linalg.norm(y)
+        total += np.linalg.norm(local_means[i].astype(np.float64) - y)
+    return total
+
+
+def kmeans_step(dense: np.ndarray, means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    d = ((dense[:, None, :] - means[None]) ** 2).sum(-1)
+    labels = d.argmin(axis=1)
+    new = means.copy()
+    for i in range(len(means)):
+        if (labels == i).any():
+            new[i] = dense[labels == i].mean(axis=0)
+    return labels, new

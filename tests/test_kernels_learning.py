@@ -1,0 +1,100 @@
+"""The learning kernels (thinning, chamfer, K-means, eq. 4.5) against plain numpy references."""
+
+import numpy as np
+import pytest
+
+import hdloc
+from hdloc import _kernels
+from hdloc._percepts import kmeans_sparse, prune_and_merge, stack_features, thin_frame
+
+import naive
+from conftest import blocky_frame
+
+
+@pytest.fixture
+def feats(rng):
+    return hdloc.extract_features(blocky_frame(rng, 75, 105, n_colours=8))
+
+
+def test_nearest_other_matches_reference(feats):
+    keep, nearest = thin_frame(feats, 20.0)
+    ref = naive.nearest_other_dot(feats.to_dense())
+    np.testing.assert_allclose(nearest, np.sqrt(np.maximum(2 - 2 * ref, 0)), atol=1e-6)
+    thr = nearest.mean() / 20
+    np.testing.assert_array_equal(keep, np.flatnonzero(nearest <= thr))
+
+
+def test_thinning_keeps_duplicates_and_drops_outliers():
+    frame = np.zeros((15, 45, 3), np.uint8)
+    frame[:, :30] = (200, 30, 30)  # two identical patches
+    frame[:, 30:] = (10, 200, 10)  # one unique patch
+    f = hdloc.extract_features(frame, hdloc.FeatureConfig(hop=15))
+    keep, nearest = thin_frame(f)
+    assert keep.tolist() == [0, 1]
+    assert nearest[2] == pytest.approx(np.sqrt(2))
+
+
+def test_chamfer_matches_brute_force(rng):
+    a = hdloc.extract_features(blocky_frame(rng, 45, 65))
+    b = hdloc.extract_features(blocky_frame(rng, 45, 65))
+    assert hdloc.chamfer_distance(a, b) == pytest.approx(naive.chamfer(a.to_dense(), b.to_dense()), rel=1e-6)
+    assert hdloc.chamfer_distance(a, a) < 1e-3 * 2 * a.n_patches  # float32 rounding only
+    assert hdloc.chamfer_distance(a, b) == pytest.approx(hdloc.chamfer_distance(b, a), rel=1e-9)
+
+
+def test_kmeans_one_step_matches_reference(feats, rng):
+    indptr, indices, values = stack_features([feats])
+    dense = feats.to_dense().astype(np.float64)
+    means, counts, labels, it = kmeans_sparse(indptr, indices, values, feats.n_features, 5, np.random.default_rng(3), max_iter=1)
+    pick = np.sort(np.random.default_rng(3).choice(feats.n_patches, 5, replace=False))
+    ref_labels, ref_means = naive.kmeans_step(dense, dense[pick])
+    np.testing.assert_array_equal(labels, ref_labels)
+    np.testing.assert_allclose(means, ref_means, atol=1e-6)
+    assert counts.sum() == feats.n_patches
+
+
+def test_kmeans_converges_and_is_reproducible(feats):
+    indptr, indices, values = stack_features([feats])
+    a = kmeans_sparse(indptr, indices, values, feats.n_features, 6, np.random.default_rng(1), max_iter=200)
+    b = kmeans_sparse(indptr, indices, values, feats.n_features, 6, np.random.default_rng(1), max_iter=200, threads=1)
+    assert a[3] < 200  # converged: assignments stopped changing
+    np.testing.assert_array_equal(a[2], b[2])
+    np.testing.assert_array_equal(a[0], b[0])
+    with pytest.raises(ValueError, match="at least k=10000"):
+        kmeans_sparse(indptr, indices, values, feats.n_features, 10_000, np.random.default_rng(1))
+
+
+def test_prune_and_merge_hand_made():
+    d = 4
+    means = np.array([[1, 0, 0, 0], [0.9, 0.1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], float)
+    counts = np.array([10, 30, 5, 1])
+    m, c = prune_and_merge(means, counts, min_members=2, merge_distance=1.0)
+    # cluster 3 pruned; 0 and 1 merged (distance ~0.08 < 1), count-weighted; 2 alone
+    assert c.tolist() == [40, 5]
+    expect = 10 * means[0] + 30 * means[1] / np.linalg.norm(means[1])
+    np.testing.assert_allclose(m[0], expect / np.linalg.norm(expect), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(m, axis=1), 1, atol=1e-6)
+    assert m.shape == (2, d)
+    with pytest.raises(hdloc.HdlocError, match="min_cluster_size"):
+        prune_and_merge(means, counts, min_members=100)
+
+
+def test_area_distances_match_reference(feats, rng):
+    dense = feats.to_dense()
+    j, k = 3, 4
+    local = []
+    for _ in range(j):
+        pick = rng.choice(feats.n_patches, k, replace=False)
+        m = dense[pick] + 0.1 * rng.random(dense[pick].shape) * (dense[pick] > 0)
+        local.append(m / np.linalg.norm(m, axis=1, keepdims=True))
+    local = np.array(local, np.float32)
+    means_t = np.ascontiguousarray(local.reshape(j * k, -1).T)
+    labels = np.empty((j, feats.n_patches), np.int32)
+    best = np.empty((j, feats.n_patches))
+    present = np.zeros(j, np.int64)
+    area = _kernels.area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False)
+    for r in range(j):
+        assert area[r] == pytest.approx(naive.area_distance(dense, local[r]), rel=1e-5)
+        np.testing.assert_array_equal(labels[r], naive.nearest_mean(dense, local[r])[0])
+    area_n = _kernels.area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, True)
+    np.testing.assert_allclose(area_n, area / present)

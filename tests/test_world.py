@@ -1,0 +1,198 @@
+"""sim_worlds on real rendered frames (small sizes, short tours)."""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+import sim_worlds
+from sim_worlds import ObjectPlacement, TourGenerator, TourSpec, read_tour, write_tour
+from sim_worlds.__main__ import main as sim_main
+
+SMALL = dict(width=96, height=64)
+
+
+@pytest.mark.parametrize("world", ["seed_floor3", "seed_floor2", "other_building", "procedural-7"])
+def test_every_preset_compiles_and_drives_without_warnings(world):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        g = TourGenerator(TourSpec(world=world, frames=3, **SMALL))
+        for i in range(3):
+            f, t, m = g.render(i)
+            assert f.shape == (64, 96, 3) and f.dtype == np.uint8
+            assert f.std() > 5  # not a blank frame
+            assert t["hallway"]
+    w = g.world
+    assert w.model.nlight >= 4
+    assert int(w.model.light_active.sum()) <= 7  # + the headlight = 8
+    refl = np.flatnonzero(w.model.mat_reflectance[w.model.geom_matid] > 0)
+    assert refl.tolist() == [w.floor_geom]  # one mirroring floor, the first geom
+
+
+def test_procedural_any_seed_any_floors():
+    b = sim_worlds.procedural_building(123, n_floors=3)
+    assert len(b.floors) == 3
+    assert b.floors[0] != sim_worlds.procedural_building(124, 3).floors[0]
+    assert b == sim_worlds.procedural_building(123, 3)
+
+
+def test_same_seed_same_frames_different_seed_differs():
+    a = TourGenerator(TourSpec(seed=1, frames=5, **SMALL))
+    b = TourGenerator(TourSpec(seed=1, frames=5, **SMALL))
+    c = TourGenerator(TourSpec(seed=2, frames=5, **SMALL))
+    fa = [a.render(i, False)[0] for i in range(5)]
+    fb = [b.render(i, False)[0] for i in range(5)]
+    fc = [c.render(i, False)[0] for i in range(5)]
+    assert all(np.array_equal(x, y) for x, y in zip(fa, fb))
+    assert not all(np.array_equal(x, y) for x, y in zip(fa, fc))
+
+
+def test_mirror_visible_in_floor_where_truth_says():
+    g = TourGenerator(TourSpec(route="window", width=180, height=120))
+    f, t, m = g.render(70)
+    assert t["reflection_cells"] > 0
+    refl = m["reflection_pixels"]
+    floor = g.renderer.segmentation() == g.world.floor_geom
+    # the mirrored window is much brighter than the rest of the floor
+    assert f[refl].mean() > f[floor & ~refl].mean() + 40
+
+
+def test_skylight_brighter_on_sunny_than_cloudy_day():
+    sunny = TourGenerator(TourSpec(route="skylight", day="sunny", **SMALL))
+    cloudy = TourGenerator(TourSpec(route="skylight", day="cloudy", **SMALL))
+    i = 50  # inside the skylit stretch
+    assert sunny.render(i, False)[1]["stretch"] == "H2-skylight"
+    assert sunny.render(i, False)[0].mean() > cloudy.render(i, False)[0].mean() * 1.1
+
+
+def test_hallway_labels_change_where_the_route_crosses():
+    g = TourGenerator(TourSpec(**SMALL))
+    p = g.poses
+    labels = [g.world.layout.place_at(float(x), float(y))[0] for x, y in zip(p.route_x, p.route_y)]
+    changes = [(labels[i - 1], labels[i], p.route_x[i], p.route_y[i]) for i in range(1, len(labels)) if labels[i] != labels[i - 1]]
+    assert [c[:2] for c in changes] == [("H1", "H2"), ("H2", "H3"), ("H3", "H4"), ("H4", "H5"), ("H5", "H6")]
+    boundaries = [(30, 0), (60, 0), (60, 30), (30, 30), (0, 30)]
+    for (_, _, x, y), (bx, by) in zip(changes, boundaries):
+        assert abs(x - bx) + abs(y - by) <= 0.35  # within one frame (1 ft) of the boundary
+
+
+def test_object_masks_agree_with_segmentation():
+    g = TourGenerator(TourSpec(frames=2, objects=(ObjectPlacement("cone", 3.5, 0.3), ObjectPlacement("ball", 5, -0.5)), width=240, height=160))
+    f, t, m = g.render(1)
+    seg = g.renderer.segmentation()
+    ids = m["object_pixels"]
+    assert set(t["objects"].split()) == {"0", "1"}
+    for oid in (0, 1):
+        geoms = np.flatnonzero(g.world.geom_object == oid)
+        np.testing.assert_array_equal(ids == oid, np.isin(seg, geoms))
+    assert (m["object_grid"] >= 0).any()
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        (dict(world="atlantis"), ValueError, "unknown world"),
+        (dict(day="monsoon"), ValueError, "unknown day"),
+        (dict(route="nowhere"), ValueError, "unknown route"),
+        (dict(frames=0), ValueError, "frames"),
+    ],
+)
+def test_bad_arguments(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        TourGenerator(TourSpec(**{**SMALL, **kwargs}))
+
+
+def test_bad_objects():
+    with pytest.raises(ValueError, match="unknown object kind"):
+        ObjectPlacement("dragon", 1, 1)
+    with pytest.raises(ValueError, match="not inside the free space"):
+        TourGenerator(TourSpec(objects=(ObjectPlacement("cone", 10, 40),), frames=1, **SMALL))
+
+
+def test_tour_round_trip_and_existing_directory(tmp_path):
+    spec = TourSpec(frames=4, objects=(ObjectPlacement("cone", 3, 0.2),), **SMALL)
+    out = write_tour(spec, tmp_path / "t", progress=False)
+    tour = read_tour(out)
+    assert len(tour) == 4 and tour.has_truth
+    assert tour.meta["world"] == "seed_floor3" and tour.meta["format_version"] == 1
+    frames = list(tour)
+    g = TourGenerator(spec)
+    for i, (frame, truth) in enumerate(frames):
+        np.testing.assert_array_equal(frame, g.render(i, False)[0])  # lossless
+        assert {"floor", "hallway", "x", "y", "yaw"} <= set(truth)
+    assert tour.masks()["object_grid"].shape[0] == 4
+    header = (out / "truth.csv").read_text().splitlines()[0].split(",")
+    assert "hallway" in header
+    with pytest.raises(FileExistsError, match="complete tour"):
+        write_tour(spec, out, progress=False)
+
+
+def test_interrupted_tour_resumes(tmp_path):
+    spec = TourSpec(frames=6, **SMALL)
+    out = tmp_path / "t"
+    full = write_tour(spec, tmp_path / "ref", progress=False)
+    write_tour(spec, out, progress=False)
+    # simulate an interrupt after 3 frames: no meta.json yet, a progress log of 3 frames
+    # and a line cut in the middle
+    rows = [json.dumps(r) for r in _progress_rows(full)]
+    (out / "meta.json").unlink()
+    (out / "truth.csv").unlink()
+    for i in range(3, 6):
+        (out / "frames" / f"{i:06d}.png").unlink()
+    (out / "progress.jsonl").write_text("\n".join(rows[:3]) + "\n" + rows[3][:20])
+    with pytest.raises(FileExistsError, match="--resume"):
+        write_tour(spec, out, progress=False)
+    with pytest.raises(ValueError, match="interrupted tour"):
+        read_tour(out)
+    write_tour(spec, out, resume=True, progress=False)
+    a, b = read_tour(out), read_tour(full)
+    assert len(a) == 6
+    for (fa, ta), (fb, tb) in zip(a, b):
+        np.testing.assert_array_equal(fa, fb)
+        assert ta == tb
+
+
+def _progress_rows(tour_dir):
+    t = read_tour(tour_dir)
+    m = t.masks()
+    out = []
+    for r in t.truth:
+        row = dict(r, objects=" ".join(map(str, r["objects"])))
+        og = m["object_grid"][r["frame"]]
+        cells = np.flatnonzero(og >= 0)
+        row["_object_grid"] = [cells.tolist(), og.flat[cells].tolist()]
+        row["_reflection_grid"] = np.flatnonzero(m["reflection_grid"][r["frame"]]).tolist()
+        out.append(row)
+    return out
+
+
+def test_reads_plain_image_folder(tmp_path):
+    import cv2
+
+    for i in range(3):
+        cv2.imwrite(str(tmp_path / f"img{i}.png"), np.full((20, 30, 3), 40 * i, np.uint8))
+    tour = read_tour(tmp_path)
+    assert len(tour) == 3 and not tour.has_truth
+    frames = [f for f, _ in tour]
+    assert frames[2].shape == (20, 30, 3) and frames[2][0, 0, 0] == 80
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="no meta.json and no images"):
+        read_tour(tmp_path / "empty")
+    with pytest.raises(FileNotFoundError, match="no tour"):
+        read_tour(tmp_path / "missing")
+
+
+def test_cli_tour_and_map(tmp_path, capsys):
+    assert sim_main(["tour", "--frames", "2", "--width", "64", "--height", "48", "--out", str(tmp_path / "t"), "--no-progress"]) == 0
+    assert len(read_tour(tmp_path / "t")) == 2
+    assert sim_main(["tour", "--frames", "2", "--out", str(tmp_path / "t"), "--no-progress"]) == 2
+    assert "already holds" in capsys.readouterr().err
+    assert sim_main(["map", "--out", str(tmp_path / "map.png")]) == 0
+    import cv2
+
+    img = cv2.imread(str(tmp_path / "map.png"))
+    assert img is not None and img.shape[0] > 100
+    assert sim_main(["tour", "--world", "nowhere", "--out", str(tmp_path / "x")]) == 2
+    assert sorted(sim_worlds.list_days()) == ["cloudy", "evening", "overcast", "sunny"]
+    assert "seed_floor3" in sim_worlds.list_worlds()
