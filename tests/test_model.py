@@ -1,0 +1,163 @@
+"""The location model on a small rendered tour: training, recognition, update, persistence."""
+
+import numpy as np
+import pytest
+
+import hdloc
+from hdloc import LocationConfig, PerceptConfig, load_model, train_location_model
+from sim_worlds import TourGenerator, TourSpec
+
+CFG = LocationConfig(percepts=PerceptConfig(k=12, min_cluster_size=0.01))
+
+
+def _frames(day="sunny", seed=1, n=140, route="partial"):
+    g = TourGenerator(TourSpec(day=day, seed=seed, route=route, frames=n, width=128, height=96))
+    out, labels = [], []
+    for i in range(len(g)):
+        f, t, _ = g.render(i, with_truth=False)
+        out.append(f)
+        labels.append(t["hallway"])
+    return out, labels
+
+
+@pytest.fixture(scope="module")
+def tour():
+    return _frames()
+
+
+@pytest.fixture(scope="module")
+def model(tour):
+    return train_location_model(tour[0], CFG, seed=0)
+
+
+def test_training_finds_percepts_and_regions(model, tour):
+    frames, labels = tour
+    assert 2 <= model.n_percepts <= 12
+    np.testing.assert_allclose(np.linalg.norm(model.percepts_, axis=1), 1, atol=1e-5)
+    assert model.n_regions >= 2
+    assert model.borders.tolist() == sorted(model.borders.tolist())
+    assert model.curve_.shape == (len(frames),)
+    # the H1 -> H2 transition (blue walls to white) is found within 15 frames
+    true = labels.index("H2")
+    assert np.min(np.abs(model.borders - true)) <= 15
+
+
+def test_same_seed_same_model(tour, model):
+    again = train_location_model(tour[0], CFG, seed=0)
+    np.testing.assert_array_equal(again.percepts_, model.percepts_)
+    np.testing.assert_array_equal(again.borders, model.borders)
+
+
+def test_recognition_of_training_frames(model, tour):
+    frames, _ = tour
+    res = [model.recognize(f) for f in frames]
+    r = res[10]
+    assert r.distances.shape == (model.n_regions,)
+    assert r.region == int(np.argmin(r.distances))
+    assert r.labels.shape == (9, 12) and r.patch_distances.shape == (9, 12)
+    acc = np.mean([x.region == t for x, t in zip(res, model.frame_region_)])
+    assert acc > 0.7
+
+
+def test_another_day_is_recognised_better_than_chance(model):
+    frames, labels = _frames(day="cloudy", seed=5)
+    # map regions to hallways by majority over the training tour
+    train_labels = _frames()[1]
+    maj = {}
+    for j in range(model.n_regions):
+        hs = [h for h, r in zip(train_labels, model.frame_region_) if r == j]
+        maj[j] = max(set(hs), key=hs.count)
+    pred = [maj[model.recognize(f).region] for f in frames]
+    acc = np.mean([p == h for p, h in zip(pred, labels)])
+    assert acc > 0.6
+
+
+def test_update_averages_local_means(model, tour):
+    frames, _ = _frames(day="cloudy", seed=3)
+    before = model.local_means_.copy()
+    import copy
+
+    m2 = copy.deepcopy(model)
+    m2.update(frames)
+    assert m2.info_["n_tours"] == 2
+    assert not np.array_equal(m2.local_means_, before)
+    np.testing.assert_allclose(np.linalg.norm(m2.local_means_, axis=2), 1, atol=1e-5)
+    np.testing.assert_array_equal(model.local_means_, before)  # the original is untouched
+    with pytest.raises(ValueError, match="one region per frame"):
+        copy.deepcopy(model).update(frames, labels=[0, 1])
+
+
+def test_save_load_round_trip(model, tour, tmp_path):
+    p = model.save(tmp_path / "m.npz")
+    m2 = load_model(p)
+    f = tour[0][30]
+    a, b = model.recognize(f), m2.recognize(f)
+    np.testing.assert_array_equal(a.distances, b.distances)
+    assert m2.config == model.config and m2.n_regions == model.n_regions
+
+
+def test_bad_model_files(model, tmp_path):
+    p = model.save(tmp_path / "m.npz")
+    data = p.read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(hdloc.ModelFormatError, match="truncated or corrupt"):
+        load_model(tmp_path / "cut.npz")
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(hdloc.ModelFormatError, match="not an hdloc model"):
+        load_model(tmp_path / "other.npz")
+    import json
+
+    with np.load(p) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(arrays["meta_json"].tobytes())
+    meta["format_version"] = 99
+    arrays["meta_json"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    np.savez(tmp_path / "v99.npz", **arrays)
+    with pytest.raises(hdloc.ModelFormatError, match="version 99"):
+        load_model(tmp_path / "v99.npz")
+    with pytest.raises(FileNotFoundError):
+        load_model(tmp_path / "nothing.npz")
+
+
+def test_bad_training_input(tour):
+    frames = tour[0]
+    with pytest.raises(hdloc.HdlocError, match="empty tour"):
+        train_location_model([], CFG)
+    with pytest.raises(hdloc.HdlocError, match="at least 26 frames"):
+        train_location_model(frames[:10], CFG)
+    mixed = frames[:30] + [np.zeros((64, 64, 3), np.uint8)]
+    with pytest.raises(hdloc.IncompatibleFramesError, match="share one size"):
+        train_location_model(mixed, CFG)
+    with pytest.raises(ValueError, match="at least k=100000"):
+        train_location_model(frames[:30], LocationConfig(percepts=PerceptConfig(k=100_000, min_cluster_size=0.01)))
+
+
+def test_recognising_a_frame_of_another_size(model):
+    with pytest.raises(hdloc.IncompatibleFramesError, match="trained on 128x96"):
+        model.recognize(np.zeros((64, 64, 3), np.uint8))
+    with pytest.raises(hdloc.NotFittedError):
+        hdloc.LocationModel().recognize(np.zeros((96, 128, 3), np.uint8))
+
+
+def test_streaming_smoothing(model, tour):
+    frames, _ = tour
+    cfg = LocationConfig(CFG.features, CFG.percepts, CFG.regions, hdloc.RecognitionConfig(smoothing=5))
+    import copy
+
+    m = copy.deepcopy(model)
+    m.config = cfg
+    s = m.stream()
+    regions = [s.step(f).region for f in frames[:40]]
+    raw = [model.recognize(f).region for f in frames[:40]]
+    switches = lambda seq: sum(a != b for a, b in zip(seq, seq[1:]))  # noqa: E731
+    assert switches(regions) <= switches(raw)
+    s.reset()
+    assert s.n_frames == 0
+
+
+def test_seed_border_rule_option():
+    y = np.concatenate([np.arange(30), np.arange(29)[::-1], np.zeros(40)]).astype(float)
+    cfg = hdloc.RegionConfig(method="seed", border_shift=0)
+    assert hdloc.find_borders(y, cfg).tolist() == [29]
+    cfg2 = hdloc.RegionConfig(border_shift=0)
+    assert hdloc.find_borders(y, cfg2).tolist() == [29]
