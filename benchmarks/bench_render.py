@@ -1,0 +1,63 @@
+"""Rendering cost of the corridor world beside a plain MuJoCo render of a one-box scene, and
+tour-writing throughput. Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import numpy as np
+
+
+def median_ms(fn, reps):
+    fn()
+    ts = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts) * 1000)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--tour-frames", type=int, default=600)
+    a = p.parse_args()
+    import mujoco
+
+    from sim_worlds import TourGenerator, TourSpec, ensure_backend, write_tour
+
+    ensure_backend()
+    spec = mujoco.MjSpec()
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 720, 480
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[1, 1, 1], rgba=[1, 0, 0, 1])
+    spec.worldbody.add_camera(name="c", pos=[0, -5, 1], xyaxes=[1, 0, 0, 0, 0, 1])
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    rows = []
+    for w, h in ((720, 480), (64, 64)):
+        r = mujoco.Renderer(m, h, w)
+        base = median_ms(lambda: (r.update_scene(d, camera="c"), r.render()), 30)
+        r.close()
+        for quality in ("fast", "quality") if w == 720 else ("fast",):
+            g = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200))
+            i = iter(range(10, 200))
+            plain = median_ms(lambda: g.render(next(i), with_truth=False), 30)
+            j = iter(range(10, 200))
+            truth = median_ms(lambda: g.render(next(j), with_truth=True), 30)
+            rows.append((f"{w}x{h} {quality}", base, plain, truth))
+            g.close()
+    print(f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'+truth ms':>10} {'world/box':>10}")
+    for name, base, plain, truth in rows:
+        print(f"{name:<18} {base:>10.2f} {plain:>9.2f} {truth:>10.2f} {plain / base:>9.1f}x")
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        write_tour(TourSpec(frames=a.tour_frames), f"{tmp}/t", progress=False)
+        dt = time.perf_counter() - t
+    print(f"tour of {a.tour_frames} frames 720x480 with ground truth written in {dt:.1f} s ({a.tour_frames / dt:.1f} frames/s; target <= 60 s)")
+
+
+if __name__ == "__main__":
+    main()

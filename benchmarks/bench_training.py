@@ -1,0 +1,105 @@
+"""Training (thinning → K-means → merge), region discovery and recognition on a tour of the
+default world, beside straightforward numpy/scipy versions run on a subset in the same run.
+
+Run: ``python benchmarks/bench_training.py [--width 720 --height 480 --frames N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--width", type=int, default=720)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--frames", type=int, default=None)
+    a = p.parse_args()
+    import scipy.sparse as sp
+
+    import hdloc
+    from hdloc._percepts import kmeans_sparse, stack_features, thin_frame
+    from hdloc._regions import discover_regions
+    from sim_worlds import TourGenerator, TourSpec
+
+    t = time.perf_counter()
+    g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))
+    frames = [g.render(i, with_truth=False)[0] for i in range(len(g))]
+    print(f"rendered {len(frames)} frames {a.width}x{a.height} in {time.perf_counter() - t:.1f} s")
+    feats = [hdloc.extract_features(f) for f in frames]
+    cfg = hdloc.LocationConfig()
+    n_p = sum(f.n_patches for f in feats)
+    min_size = 1000 if n_p >= 1_500_000 else max(50, int(1000 * n_p / 2_002_200))
+    pc = hdloc.PerceptConfig(min_cluster_size=min_size)
+    thin_frame(feats[0])  # JIT warm-up
+    t = time.perf_counter()
+    perc = hdloc.learn_percepts(feats, pc, np.random.default_rng(0), threads=2)
+    t_train = time.perf_counter() - t
+    print(f"percepts: {perc.means.shape[0]} from {perc.n_database} of {perc.n_vectors} vectors, {perc.kmeans_iterations} k-means iterations: {t_train:.1f} s")
+    # baselines on a subset: thinning with scipy X @ X.T, one k-means iteration with scipy CSR
+    sub = feats[:: max(1, len(feats) // 10)][:10]
+    t = time.perf_counter()
+    for f in sub:
+        thin_frame(f)
+    t_thin = (time.perf_counter() - t) / len(sub)
+    t = time.perf_counter()
+    for f in sub:
+        X = sp.csr_matrix((f.values, f.indices, f.indptr), shape=(f.n_patches, f.n_features))
+        G = (X @ X.T).toarray()
+        np.fill_diagonal(G, -1)
+        G.max(1)
+    t_thin_sp = (time.perf_counter() - t) / len(sub)
+    print(f"thinning per frame: numba {t_thin * 1000:.1f} ms, scipy X@X.T {t_thin_sp * 1000:.1f} ms ({t_thin_sp / t_thin:.1f}x)")
+    ip, ix, vv = stack_features(feats)
+    km1 = lambda: kmeans_sparse(ip, ix, vv, feats[0].n_features, 40, np.random.default_rng(0), max_iter=1)  # noqa: E731
+    km1()
+    t = time.perf_counter(); km1(); t_km = time.perf_counter() - t
+    X = sp.csr_matrix((vv, ix, ip), shape=(ip.size - 1, feats[0].n_features))
+    M = np.random.default_rng(0).random((40, X.shape[1]))
+    t = time.perf_counter()
+    d = np.asarray(X @ M.T)
+    lab = ((M * M).sum(1)[None] - 2 * d).argmin(1)
+    for k in range(40):
+        sel = lab == k
+        if sel.any():
+            np.asarray(X[sel].mean(0))
+    t_km_sp = time.perf_counter() - t
+    print(f"one k-means iteration over {X.shape[0]} vectors: numba {t_km:.2f} s, scipy {t_km_sp:.2f} s ({t_km_sp / t_km:.1f}x)")
+    t = time.perf_counter()
+    reg = discover_regions(feats, cfg.regions, threads=2)
+    t_reg = time.perf_counter() - t
+    print(f"region discovery: {reg.n_regions} regions in {t_reg:.1f} s; borders {reg.borders.tolist()}")
+    from hdloc._model import LocationModel, _local_means
+    from hdloc._segment import NearestMeanClassifier
+
+    clf = NearestMeanClassifier(perc.means)
+    local, counts = _local_means(feats, reg.frame_region, reg.n_regions, clf)
+    model = LocationModel(cfg)
+    model._set(perc.means, perc.counts, local, counts, reg.borders, reg.raw, reg.smoothed, np.ones(reg.n_regions), frames[0].shape[:2], {})
+    model.recognize(frames[0])
+    t = time.perf_counter()
+    for f in frames[::5]:
+        model.recognize(f)
+    t_rec = (time.perf_counter() - t) / len(frames[::5]) * 1000
+    # baseline: the same eq. 4.5 with scipy CSR products per region
+    f0 = feats[0]
+    X0 = sp.csr_matrix((f0.values, f0.indices, f0.indptr), shape=(f0.n_patches, f0.n_features))
+    t = time.perf_counter()
+    for _ in range(5):
+        for j in range(reg.n_regions):
+            D = np.asarray(X0 @ local[j].T)
+            lab = D.argmax(1)
+            for i in np.unique(lab):
+                y = np.asarray(X0[lab == i].sum(0)).ravel()
+                np.linalg.norm(local[j, i] - y / np.linalg.norm(y))
+    t_rec_sp = (time.perf_counter() - t) / 5 * 1000
+    print(f"recognition (features + {reg.n_regions} regions): {t_rec:.2f} ms/frame; scipy version {t_rec_sp:.1f} ms ({t_rec_sp / t_rec:.1f}x)")
+    print(f"peak memory (max RSS): {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+
+
+if __name__ == "__main__":
+    main()
