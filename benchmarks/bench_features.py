@@ -13,17 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import median_ms
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-def median_ms(fn, reps: int) -> float:
-    fn()  # warm (JIT, caches)
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts) * 1000)
 
 
 def numpy_extract(frame: np.ndarray) -> tuple:

@@ -9,15 +9,9 @@ import time
 
 import numpy as np
 
+from _common import median_ms
 
-def median_ms(fn, reps):
-    fn()
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return float(np.median(ts) * 1000)
+
 
 
 def main() -> None:

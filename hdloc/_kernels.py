@@ -94,6 +94,18 @@ def patch_histograms(codes, patch, hop, n_rows, n_cols, n_bins, texture, out_ind
 
 
 # --------------------------------------------------------------------------- nearest mean
+
+@njit(**NJIT_FLAGS)
+def _gather_dots(indptr, indices, values, means_t, q, dots):
+    """``dots[i] = Σ_j values[j] · means_t[indices[j], i]`` over patch ``q``'s non-zeros (float64)."""
+    for i in range(dots.shape[0]):
+        dots[i] = 0.0
+    for j in range(indptr[q], indptr[q + 1]):
+        v = np.float64(values[j])
+        row = means_t[indices[j]]
+        for i in range(dots.shape[0]):
+            dots[i] += v * row[i]
+
 @njit(**NJIT_FLAGS)
 def nearest_mean(indptr, indices, values, means_t, labels, best):
     """Label of the largest dot product ``x_i · y_p`` (eq. 4.1/4.2) and that dot, per patch.
@@ -104,13 +116,7 @@ def nearest_mean(indptr, indices, values, means_t, labels, best):
     k = means_t.shape[1]
     dots = np.empty(k, np.float64)
     for q in range(n):
-        for i in range(k):
-            dots[i] = 0.0
-        for j in range(indptr[q], indptr[q + 1]):
-            v = np.float64(values[j])
-            row = means_t[indices[j]]
-            for i in range(k):
-                dots[i] += v * row[i]
+        _gather_dots(indptr, indices, values, means_t, q, dots)
         bi = 0
         bv = dots[0]
         for i in range(1, k):
@@ -247,13 +253,7 @@ def kmeans_assign(indptr, indices, values, means_t, sqnorms, labels, start, stop
     dots = np.empty(k, np.float64)
     changed = 0
     for q in range(start, stop):
-        for i in range(k):
-            dots[i] = 0.0
-        for j in range(indptr[q], indptr[q + 1]):
-            v = np.float64(values[j])
-            row = means_t[indices[j]]
-            for i in range(k):
-                dots[i] += v * row[i]
+        _gather_dots(indptr, indices, values, means_t, q, dots)
         bi = 0
         bv = sqnorms[0] - 2.0 * dots[0]
         for i in range(1, k):
@@ -295,13 +295,7 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
     n_features = means_t.shape[0]
     dots = np.empty(kk, np.float64)
     for q in range(n):
-        for i in range(kk):
-            dots[i] = 0.0
-        for j in range(indptr[q], indptr[q + 1]):
-            v = np.float64(values[j])
-            row = means_t[indices[j]]
-            for i in range(kk):
-                dots[i] += v * row[i]
+        _gather_dots(indptr, indices, values, means_t, q, dots)
         for r in range(n_regions):
             off = r * k
             bi = 0

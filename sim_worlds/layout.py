@@ -136,12 +136,26 @@ class Layout:
 
     def line_of_sight(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
         """True when the straight segment ``p → q`` stays in free space (ends excluded by 0.3 m)."""
-        d = np.hypot(q[0] - p[0], q[1] - p[1])
-        n = max(int(d / (CELL / 2)), 2)
-        for t in np.linspace(0.3 / max(d, 1e-6), 1 - 0.3 / max(d, 1e-6), n):
-            if not self.is_free(p[0] + (q[0] - p[0]) * t, p[1] + (q[1] - p[1]) * t):
-                return False
-        return True
+        return bool(self.lines_of_sight(p, np.asarray([q], float))[0])
+
+    def lines_of_sight(self, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`line_of_sight` from ``p`` to each row of ``qs`` (N, 2)."""
+        qs = np.asarray(qs, float).reshape(-1, 2)
+        if qs.shape[0] == 0:
+            return np.zeros(0, bool)
+        d = np.hypot(qs[:, 0] - p[0], qs[:, 1] - p[1])
+        n = max(int(np.ceil(d.max() / (CELL / 2))), 2)
+        margin = 0.3 / np.maximum(d, 1e-6)
+        u = np.linspace(0.0, 1.0, n)[None, :]
+        t = margin[:, None] + (1 - 2 * margin[:, None]) * u  # (N, n)
+        xs = p[0] + (qs[:, 0:1] - p[0]) * t
+        ys = p[1] + (qs[:, 1:2] - p[1]) * t
+        i = np.floor((ys - self.origin[1]) / CELL).astype(np.int64)
+        j = np.floor((xs - self.origin[0]) / CELL).astype(np.int64)
+        inside = (i >= 0) & (i < self.free.shape[0]) & (j >= 0) & (j < self.free.shape[1])
+        ok = np.zeros(i.shape, bool)
+        ok[inside] = self.free[i[inside], j[inside]]
+        return ok.all(axis=1) | (margin >= 0.5)
 
     # ------------------------------------------------------------------ walls
     def wall_pieces(self) -> list[WallPiece]:

@@ -367,7 +367,9 @@ class World:
         ahead = d @ np.array([np.cos(yaw), np.sin(yaw)])
         score = dist - 0.5 * np.clip(ahead, 0, None) + np.where(ahead < -2.0, 6.0, 0.0)
         score = np.where(self.light_kind == "window", score - 12.0, score)  # distant light stays on
-        vis = np.array([self.layout.line_of_sight((x, y), tuple(p[:2])) if dd < 25 else False for p, dd in zip(self.light_pos, dist)])
+        near = dist < 25
+        vis = np.zeros(len(self.lights), bool)
+        vis[near] = self.layout.lines_of_sight((x, y), self.light_pos[near, :2])
         score = np.where(vis, score, score + 100.0)
         order = np.argsort(score, kind="stable")[: MAX_ACTIVE_LIGHTS - 1]
         active = np.zeros(len(self.lights), bool)
