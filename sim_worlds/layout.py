@@ -10,7 +10,7 @@ import numpy as np
 from .plan import FloorPlan, Hallway, WallStyle
 
 CELL = 0.25  # metres per occupancy cell
-MAX_WALL = 2.0  # longest wall piece, metres (finer pieces give finer per-vertex light)
+MAX_WALL = 8.0  # longest wall piece, metres (wall planes are tessellated every 0.5 m regardless)
 
 
 @dataclass(frozen=True)

@@ -314,6 +314,16 @@ class World:
         self.light_base = np.array([li.base for li in self.lights], float).reshape(-1, 3)
         self.panels = [Panel(k, c, o, m.material(mat).id) for k, c, o, mat in builder.panels]
         self.floor_geom = 0
+        # bounding circles for frustum culling (planes have no finite rbound in MuJoCo)
+        size = m.geom_size
+        rad = np.linalg.norm(size, axis=1)
+        planes = m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+        rad[planes] = np.hypot(size[planes, 0], size[planes, 1])
+        self._geom_xy = m.geom_pos[:, :2].copy()
+        self._geom_r = rad + 0.05
+        self._always = np.zeros(m.ngeom, bool)
+        self._always[[0, 1]] = True  # floor and ceiling
+        self.culling = True
         self.cam_id = m.camera("robot_cam").id
         m.cam_fovy[self.cam_id] = camera.fovy
         self._mat = {k: m.material(v).id for k, v in builder.materials.items()}
@@ -355,8 +365,31 @@ class World:
         m.cam_pos[self.cam_id] = (x, y, cam.height)
         m.cam_quat[self.cam_id] = _quat_from_axes(right, up, -fwd)
         self.update_lights(x, y, yaw)
+        self.cull(x, y, yaw)
         mujoco.mj_kinematics(m, self.data)
         mujoco.mj_camlight(m, self.data)
+
+    def cull(self, x: float, y: float, yaw: float, aspect: float = 2.0) -> None:
+        """Hide geoms whose bounding circle lies wholly behind the camera or outside its
+        horizontal field of view (for every frame aspect up to ``aspect``). Exact: the mirror
+        image of a geom has the same (x, y), so reflections are unaffected. Hidden geoms go to
+        group 5, which MuJoCo's default scene options do not draw."""
+        if not self.culling:
+            self.model.geom_group[:] = 0
+            return
+        half = np.arctan(np.tan(np.deg2rad(self.camera.fovy) / 2) * aspect) + np.deg2rad(5)
+        d = self._geom_xy - (x, y)
+        f = np.array([np.cos(yaw), np.sin(yaw)])
+        rt = np.array([np.sin(yaw), -np.cos(yaw)])
+        along = d @ f
+        side = d @ rt
+        c, s_ = np.cos(half), np.sin(half)
+        # signed distances to the two side planes (positive: outside)
+        out_r = side * c - along * s_
+        out_l = -side * c - along * s_
+        hidden = (along < -self._geom_r - 0.3) | (out_r > self._geom_r + 0.3) | (out_l > self._geom_r + 0.3)
+        hidden &= ~self._always
+        self.model.geom_group[:] = np.where(hidden, 5, 0)
 
     def update_lights(self, x: float, y: float, yaw: float) -> None:
         """Switch on the (at most 7) lights nearest the camera, favouring those ahead of it."""
