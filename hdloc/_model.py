@@ -97,6 +97,8 @@ class LocationModel:
         self.tours_ = np.asarray(tours, np.int64)
         self.frame_shape = tuple(int(v) for v in frame_shape)
         self.info_ = dict(info)
+        self.novelty_threshold_ = info.get("novelty_threshold")
+        self.region_threshold_ = info.get("region_threshold")
         self._refresh()
 
     def _refresh(self) -> None:
@@ -154,6 +156,34 @@ class LocationModel:
         """A streaming recogniser (one frame at a time, with temporal state)."""
         self._check_fitted()
         return StreamingRecognizer(self)
+
+    # ------------------------------------------------------------------ novelty thresholds
+    def calibrate(self, features: Sequence[PatchFeatures], multiplier: float = 1.0) -> "LocationModel":
+        """Novelty thresholds from frames without novel objects (eq. 5.6).
+
+        Patch level: per frame the median of its patch distances ``D_p``; per frame the standard
+        deviation of ``D_p`` about the median of those medians; ``T = median(medians) +
+        multiplier · median(stds)``. Region level: ``min_j A_j`` over the frames,
+        ``median + 2 · std`` (the rule the seed later used). Stored in ``novelty_threshold_``
+        and ``region_threshold_``.
+        """
+        self._check_fitted()
+        if len(features) < 5:
+            raise HdlocError(f"calibration needs at least 5 frames; got {len(features)}")
+        dists, best = [], []
+        for f in features:
+            r = self.recognize_features(f)
+            dists.append(r.patch_distances.ravel())
+            best.append(float(r.distances.min()))
+        med = np.array([np.median(d) for d in dists])
+        mm = float(np.median(med))
+        stds = np.array([np.sqrt(np.mean((d - mm) ** 2)) for d in dists])
+        self.novelty_threshold_ = mm + multiplier * float(np.median(stds))
+        b = np.array(best)
+        self.region_threshold_ = float(np.median(b) + 2.0 * b.std())
+        self.info_["novelty_threshold"] = self.novelty_threshold_
+        self.info_["region_threshold"] = self.region_threshold_
+        return self
 
     # ------------------------------------------------------------------ update
     def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False) -> "LocationModel":
@@ -356,4 +386,5 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
     info = {"seed": int(seed), "n_frames": len(feats), "n_vectors": percepts.n_vectors, "n_database": percepts.n_database, "kmeans_iterations": percepts.kmeans_iterations, "n_tours": 1}
     model._set(percepts.means, percepts.counts, local, counts, regions.borders, regions.raw, regions.smoothed, np.ones(regions.n_regions, np.int64), shape[:2], info)
     model.frame_region_ = regions.frame_region
+    model.calibrate(feats)
     return model

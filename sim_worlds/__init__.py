@@ -13,7 +13,7 @@ from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallSt
 from .presets import list_worlds, other_building, procedural_building, seed_building, world_floor
 from .render import FrameRenderer, RenderBackendError, RenderSettings, ensure_backend
 from .route import FEET, DriveConfig, Poses, drive
-from .tour import FORMAT_VERSION, TRUTH_COLUMNS, Tour, TourGenerator, TourSpec, get_world, read_tour, write_tour
+from .tour import FORMAT_VERSION, TRUTH_COLUMNS, Tour, TourGenerator, TourSpec, TourWriter, get_world, read_tour, write_tour
 from .world import CameraSpec, World, build_world
 
 __all__ = [
@@ -23,5 +23,5 @@ __all__ = [
     "ObjectPlacement", "OBJECT_KINDS", "World", "build_world", "CameraSpec", "get_world",
     "DriveConfig", "Poses", "drive", "FEET",
     "FrameRenderer", "RenderSettings", "RenderBackendError", "ensure_backend",
-    "TourSpec", "TourGenerator", "Tour", "write_tour", "read_tour", "FORMAT_VERSION", "TRUTH_COLUMNS",
+    "TourSpec", "TourGenerator", "TourWriter", "Tour", "write_tour", "read_tour", "FORMAT_VERSION", "TRUTH_COLUMNS",
 ]

@@ -29,7 +29,7 @@ from .route import DriveConfig, Poses, drive
 from .truth import GRID_HOP, GRID_PATCH, camera_intrinsics, grid_mask, object_grid, object_id_image, reflection_mask
 from .world import World, build_world
 
-__all__ = ["TourSpec", "TourGenerator", "write_tour", "read_tour", "Tour", "FORMAT_VERSION", "TRUTH_COLUMNS"]
+__all__ = ["TourSpec", "TourGenerator", "TourWriter", "write_tour", "read_tour", "Tour", "FORMAT_VERSION", "TRUTH_COLUMNS"]
 
 FORMAT_VERSION = 1
 TRUTH_COLUMNS = ("frame", "world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day", "objects", "reflection_cells")
@@ -143,80 +143,117 @@ def _png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+class TourWriter:
+    """Writes frames with their ground truth into a tour directory, one at a time.
+
+    Every file is written to a temporary name and renamed; ``progress.jsonl`` records each
+    finished frame, so an interrupted writer can be continued (``resume=True``). ``close(meta)``
+    writes ``truth.csv``, ``masks.npz`` and, last, ``meta.json``. Used by :func:`write_tour`
+    and by the ``RecordTour`` wrapper of ``envs``.
+    """
+
+    def __init__(self, out: str | os.PathLike, spec_json: dict, grid_shape: tuple[int, int], resume: bool = False) -> None:
+        out = Path(out)
+        if out.exists() and any(out.iterdir()):
+            if (out / "meta.json").exists():
+                raise FileExistsError(f"{out} already holds a complete tour; choose another --out directory or delete it")
+            if not resume:
+                raise FileExistsError(f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose another directory")
+            prev = json.loads((out / "spec.json").read_text()) if (out / "spec.json").exists() else None
+            if prev != spec_json:
+                raise ValueError(f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec_json}")
+        (out / "frames").mkdir(parents=True, exist_ok=True)
+        (out / "pixel_masks").mkdir(exist_ok=True)
+        _atomic_write_bytes(out / "spec.json", json.dumps(spec_json, indent=1).encode())
+        self.out, self.grid_shape = out, tuple(grid_shape)
+        self.rows: list[dict] = []
+        prog = out / "progress.jsonl"
+        if prog.exists():
+            for line in prog.read_text().splitlines():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    break  # a line cut by the interrupt
+                if not (out / "frames" / f"{row['frame']:06d}.png").exists():
+                    break
+                self.rows.append(row)
+            prog.write_text("".join(json.dumps(r) + "\n" for r in self.rows))
+        self._prog = open(prog, "a")
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def add(self, frame: np.ndarray, truth: dict, masks: dict | None = None) -> None:
+        """Append frame ``len(self)`` with its truth row (and masks, when there are any)."""
+        i = len(self.rows)
+        truth = dict(truth, frame=i)
+        _atomic_write_bytes(self.out / "frames" / f"{i:06d}.png", _png(frame))
+        masks = masks or {}
+        ids = masks.get("object_pixels")
+        refl = masks.get("reflection_pixels")
+        if (ids is not None and (ids >= 0).any()) or (refl is not None and refl.any()):
+            h, w = frame.shape[:2]
+            ids = ids if ids is not None else np.full((h, w), -1, np.int16)
+            refl = refl if refl is not None else np.zeros((h, w), bool)
+            _atomic_write_bytes(self.out / "pixel_masks" / f"{i:06d}.npz", _npz_bytes(object_pixels=ids, reflection_pixels=np.packbits(refl), shape=np.array(frame.shape[:2])))
+        og = masks.get("object_grid")
+        rg = masks.get("reflection_grid")
+        truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
+        truth["_reflection_grid"] = np.flatnonzero(rg).tolist() if rg is not None else []
+        self._prog.write(json.dumps(truth) + "\n")
+        self._prog.flush()
+        self.rows.append(truth)
+
+    def close(self, meta: dict) -> Path:
+        """Finish the tour: ``truth.csv``, ``masks.npz``, then ``meta.json``."""
+        self._prog.close()
+        n = len(self.rows)
+        og_all = np.full((n, *self.grid_shape), -1, np.int16)
+        rg_all = np.zeros((n, *self.grid_shape), bool)
+        rows = []
+        for r in self.rows:
+            r = dict(r)
+            cells, ids = r.pop("_object_grid")
+            og_all[r["frame"]].flat[cells] = ids
+            rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
+            rows.append(r)
+        with tempfile.NamedTemporaryFile("w", dir=self.out, delete=False, suffix=".csv", newline="") as f:
+            wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS, extrasaction="ignore")
+            wr.writeheader()
+            wr.writerows(rows)
+        os.replace(f.name, self.out / "truth.csv")
+        _atomic_write_bytes(self.out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all))
+        meta = {"format": "hdloc-tour", "format_version": FORMAT_VERSION, **meta, "n_frames": n, "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(self.grid_shape)}}
+        _atomic_write_bytes(self.out / "meta.json", json.dumps(meta, indent=1).encode())
+        (self.out / "progress.jsonl").unlink(missing_ok=True)
+        return self.out
+
+
 def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, progress: bool = True) -> Path:
     """Render the tour ``spec`` into the directory ``out`` (which must not exist, unless resuming).
 
     Returns the directory. An interrupted write is continued by calling again with ``resume=True``.
     """
-    out = Path(out)
-    if out.exists() and any(out.iterdir()):
-        if (out / "meta.json").exists():
-            raise FileExistsError(f"{out} already holds a complete tour; choose another --out directory or delete it")
-        if not resume:
-            raise FileExistsError(f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose another directory")
-        prev = json.loads((out / "spec.json").read_text()) if (out / "spec.json").exists() else None
-        if prev != spec.to_json():
-            raise ValueError(f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec.to_json()}")
-    (out / "frames").mkdir(parents=True, exist_ok=True)
-    (out / "pixel_masks").mkdir(exist_ok=True)
-    _atomic_write_bytes(out / "spec.json", json.dumps(spec.to_json(), indent=1).encode())
-    rows: list[dict] = []
-    prog = out / "progress.jsonl"
-    if prog.exists():
-        for line in prog.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                break  # a line cut by the interrupt
-            if not (out / "frames" / f"{row['frame']:06d}.png").exists():
-                break
-            rows.append(row)
-        prog.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    writer = TourWriter(out, spec.to_json(), _grid(spec), resume)
     gen = TourGenerator(spec)
     n = len(gen)
-    og_all = np.zeros((n, *_grid(spec)), np.int16)
-    rg_all = np.zeros((n, *_grid(spec)), bool)
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=n, initial=len(rows), desc=f"tour {spec.world}/{spec.day}", unit="frame", disable=not progress)
+    bar = tqdm(total=n, initial=len(writer), desc=f"tour {spec.world}/{spec.day}", unit="frame", disable=not progress)
     try:
-        with open(prog, "a") as pf:
-            for i in range(len(rows), n):
-                frame, truth, masks = gen.render(i)
-                _atomic_write_bytes(out / "frames" / f"{i:06d}.png", _png(frame))
-                if truth["objects"] or truth["reflection_cells"] or masks["reflection_pixels"].any():
-                    buf = _npz_bytes(object_pixels=masks["object_pixels"], reflection_pixels=np.packbits(masks["reflection_pixels"]), shape=np.array(frame.shape[:2]))
-                    _atomic_write_bytes(out / "pixel_masks" / f"{i:06d}.npz", buf)
-                truth["_object_grid"] = _sparse_grid(masks["object_grid"])
-                truth["_reflection_grid"] = np.flatnonzero(masks["reflection_grid"]).tolist()
-                pf.write(json.dumps(truth) + "\n")
-                pf.flush()
-                rows.append(truth)
-                bar.update(1)
+        for i in range(len(writer), n):
+            frame, truth, masks = gen.render(i)
+            writer.add(frame, truth, masks)
+            bar.update(1)
     finally:
         bar.close()
         gen.close()
-    for r in rows:
-        cells, ids = r.pop("_object_grid")
-        og_all[r["frame"]].flat[:] = -1
-        og_all[r["frame"]].flat[cells] = ids
-        rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
-    with tempfile.NamedTemporaryFile("w", dir=out, delete=False, suffix=".csv", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS)
-        wr.writeheader()
-        wr.writerows(rows)
-    os.replace(f.name, out / "truth.csv")
-    _atomic_write_bytes(out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all))
     meta = {
-        "format": "hdloc-tour", "format_version": FORMAT_VERSION, **spec.to_json(), "n_frames": n,
-        "floor": gen.world.plan.level, "floor_name": gen.world.plan.name,
+        **spec.to_json(), "floor": gen.world.plan.level, "floor_name": gen.world.plan.name,
         "resolution": [spec.width, spec.height], "camera": camera_intrinsics(gen.world, spec.width, spec.height),
-        "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(_grid(spec))},
         "hallways": [h.name for h in gen.world.plan.hallways],
     }
-    _atomic_write_bytes(out / "meta.json", json.dumps(meta, indent=1).encode())
-    prog.unlink(missing_ok=True)
-    return out
+    return writer.close(meta)
 
 
 def _grid(spec: TourSpec) -> tuple[int, int]:

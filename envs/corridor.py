@@ -1,0 +1,329 @@
+"""Gymnasium environments over the corridor world.
+
+``CorridorTourEnv`` streams the frames of a scripted drive with exact ground truth in
+``info``; ``CorridorNavEnv`` lets an agent drive. Both build each storey once per process,
+create their rendering context lazily (on the first frame, never in ``__init__``), and use
+only ``self.np_random`` after ``super().reset(seed=seed)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sim_worlds import FrameRenderer, TourGenerator, TourSpec, get_world
+from sim_worlds.objects import ObjectPlacement
+from sim_worlds.route import FEET
+
+__all__ = ["CorridorTourEnv", "CorridorNavEnv"]
+
+
+def _objects(objects) -> tuple[ObjectPlacement, ...]:
+    out = []
+    for o in objects or ():
+        if isinstance(o, ObjectPlacement):
+            out.append(o)
+        elif isinstance(o, dict):
+            out.append(ObjectPlacement(**o))
+        else:
+            kind, x, y = o
+            out.append(ObjectPlacement(kind, float(x), float(y)))
+    return tuple(out)
+
+
+class _Base(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, world: str, day: str, width: int, height: int, quality: str, objects, masks: bool, truth_in_obs: bool, render_mode: str | None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
+        self.render_mode = render_mode
+        # validates world, day, size and objects now, without building anything
+        self._spec = TourSpec(world=world, day=day, width=width, height=height, quality=quality, objects=_objects(objects), frames=1)
+        self.masks = bool(masks)
+        self.truth_in_obs = bool(truth_in_obs)
+        from sim_worlds import world_floor
+
+        self._plan = world_floor(world)
+        self.hallways = [h.name for h in self._plan.hallways] + [r.name for r in self._plan.rooms]
+        frame_space = spaces.Box(0, 255, (height, width, 3), np.uint8)
+        from sim_worlds.layout import CELL, Layout
+
+        lay = Layout(self._plan)
+        lo = lay.origin
+        hi = (lo[0] + lay.owner.shape[1] * CELL, lo[1] + lay.owner.shape[0] * CELL)
+        if self.truth_in_obs:
+            self.observation_space = spaces.Dict({
+                "frame": frame_space,
+                "hallway": spaces.Discrete(len(self.hallways)),
+                "pose": spaces.Box(np.array([lo[0], lo[1], -np.pi], np.float32), np.array([hi[0], hi[1], np.pi], np.float32), (3,), np.float32),
+            })
+        else:
+            self.observation_space = frame_space
+        self._frame: np.ndarray | None = None
+        self._closed = False
+
+    def _obs(self, frame: np.ndarray, truth: dict) -> Any:
+        frame = frame.copy()  # never share memory between steps
+        if not self.truth_in_obs:
+            return frame
+        return {
+            "frame": frame,
+            "hallway": self.hallways.index(truth["hallway"]) if truth["hallway"] in self.hallways else 0,
+            "pose": np.array([truth["x"], truth["y"], truth["yaw"]], np.float32),
+        }
+
+    def render(self):
+        return None if self._frame is None else self._frame.copy()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._close_renderer()
+
+    def _close_renderer(self) -> None:  # pragma: no cover - overridden
+        pass
+
+
+class CorridorTourEnv(_Base):
+    """The scripted drive of one tour; an episode is the whole tour.
+
+    **The action does nothing here**: the robot follows its scripted route at a steady speed
+    with seeded wobble; the action space is ``Discrete(1)`` so any agent can step it. Each
+    step returns the next frame, reward 0, and ``terminated`` on the tour's last frame.
+    ``info`` holds the frame's ground truth (world, floor, hallway, stretch, pose, day,
+    visible objects; with ``masks=True`` also pixel and patch-grid masks).
+
+    Parameters
+    ----------
+    world, day, route : names (see ``sim_worlds.list_worlds()``, ``list_days()``)
+    width, height : frame size (default 720×480, the seed's)
+    quality : "fast" or "quality"
+    objects : novel objects, as ``ObjectPlacement`` or ``(kind, x, y)``
+    frames_per_metre : drive speed (default 1 frame per foot)
+    max_frames : cut tours to this many frames
+    masks : put masks in ``info`` (costs one segmentation render per step)
+    truth_in_obs : observation is a ``Dict`` with the hallway index and pose beside the frame
+    """
+
+    def __init__(self, world: str = "seed_floor3", day: str = "sunny", route: str = "loop", width: int = 720, height: int = 480, quality: str = "fast", objects=(), frames_per_metre: float = 1 / FEET, max_frames: int | None = None, masks: bool = False, truth_in_obs: bool = False, render_mode: str | None = None) -> None:
+        super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode)
+        if route not in self._plan.routes:
+            raise ValueError(f"unknown route {route!r} on {world!r}; choose one of {sorted(self._plan.routes)}")
+        self._kw = dict(world=world, day=day, route=route, width=width, height=height, quality=quality, objects=self._spec.objects, frames_per_metre=frames_per_metre)
+        self.max_frames = max_frames
+        self.action_space = spaces.Discrete(1)
+        self._gen: TourGenerator | None = None
+        self._i = 0
+        self._tour_seed: int | None = None
+
+    def _generator(self, tour_seed: int) -> TourGenerator:
+        spec = TourSpec(seed=tour_seed, frames=self.max_frames, **self._kw)
+        if self._gen is not None and self._gen.spec == spec:
+            return self._gen
+        old = self._gen
+        gen = TourGenerator(spec)
+        if old is not None:
+            gen.renderer = old.renderer  # same world, same size: keep the GL context
+        self._gen = gen
+        return gen
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._tour_seed = int(self.np_random.integers(0, 2**31 - 1))
+        gen = self._generator(self._tour_seed)
+        self._i = 0
+        frame, truth, masks = gen.render(0, with_truth=self.masks)
+        self._frame = frame
+        return self._obs(frame, truth), self._info(truth, masks, gen)
+
+    def _info(self, truth: dict, masks: dict, gen: TourGenerator) -> dict:
+        info = dict(truth)
+        info["objects"] = [int(v) for v in truth["objects"].split()] if truth["objects"] else []
+        info["n_frames"] = len(gen)
+        if self.masks:
+            info["masks"] = masks
+        return info
+
+    def step(self, action):
+        if self._gen is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be in {self.action_space}; got {action!r}")
+        n = len(self._gen)
+        if self._i >= n - 1:
+            raise RuntimeError("the tour is over (terminated); call reset()")
+        self._i += 1
+        frame, truth, masks = self._gen.render(self._i, with_truth=self.masks)
+        self._frame = frame
+        return self._obs(frame, truth), 0.0, self._i >= n - 1, False, self._info(truth, masks, self._gen)
+
+    def _close_renderer(self) -> None:
+        if self._gen is not None:
+            self._gen.close()
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_gen"] = None
+        d["_restore"] = (self._tour_seed, self._i)
+        return d
+
+    def __setstate__(self, d):
+        restore = d.pop("_restore")
+        self.__dict__.update(d)
+        if restore[0] is not None:
+            self._generator(restore[0])
+            self._i = restore[1]
+
+
+class CorridorNavEnv(_Base):
+    """The agent drives the robot; the goal is to reach a hallway.
+
+    Actions (``Discrete(3)``): 0 forward one step (``step_m``, default 1 ft), 1 turn left
+    (``turn_deg``, default 15°), 2 turn right. With ``continuous=True``: ``Box(-1, 1, (2,))``,
+    forward speed (negative: stay) times ``step_m`` and turn rate times ``turn_deg``
+    (positive: left). Walls stop the robot. The observation is a ``Dict`` with the frame and
+    the goal hallway's index. Reward: +1 on reaching the goal hallway (terminated), −0.01 per
+    step; truncated after ``max_steps``.
+    """
+
+    def __init__(self, world: str = "seed_floor3", day: str = "sunny", width: int = 720, height: int = 480, quality: str = "fast", objects=(), continuous: bool = False, step_m: float = FEET, turn_deg: float = 15.0, max_steps: int = 500, goal: str | None = None, masks: bool = False, truth_in_obs: bool = False, render_mode: str | None = None) -> None:
+        super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode)
+        loop = [h.name for h in self._plan.hallways if h.name in _route_hallways(self._plan)]
+        if goal is not None and goal not in self.hallways:
+            raise ValueError(f"unknown goal hallway {goal!r}; choose one of {self.hallways}")
+        self.goal_fixed = goal
+        self._goal_choices = loop or self.hallways
+        self.continuous = bool(continuous)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32) if self.continuous else spaces.Discrete(3)
+        base = self.observation_space
+        if isinstance(base, spaces.Dict):
+            self.observation_space = spaces.Dict({**base.spaces, "goal": spaces.Discrete(len(self.hallways))})
+        else:
+            self.observation_space = spaces.Dict({"frame": base, "goal": spaces.Discrete(len(self.hallways))})
+        self.step_m, self.turn = float(step_m), np.deg2rad(turn_deg)
+        self.max_steps = int(max_steps)
+        self._world = None
+        self._renderer: FrameRenderer | None = None
+        self._pose = None
+        self._goal = 0
+        self._steps = 0
+
+    def _ensure(self):
+        if self._world is None:
+            s = self._spec
+            self._world = get_world(s.world, s.world_seed, s.objects, s.quality)
+            self._renderer = FrameRenderer(self._world, s.width, s.height)
+            from sim_worlds import get_day
+
+            self._day = get_day(s.day)
+        return self._world
+
+    def _render(self):
+        w = self._ensure()
+        if w.day is not self._day:
+            w.set_day(self._day)
+        x, y, yaw = self._pose
+        w.set_camera(x, y, yaw)
+        frame = self._renderer.rgb()
+        hallway, stretch = w.layout.place_at(x, y)
+        truth = {"world": self._spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch, "x": x, "y": y, "yaw": yaw, "day": self._spec.day, "goal": self.hallways[self._goal]}
+        if self.masks:
+            from sim_worlds.truth import grid_mask, object_grid, object_id_image, reflection_mask
+
+            seg = self._renderer.segmentation()
+            ids = object_id_image(w, seg)
+            refl = reflection_mask(w, x, y, yaw, seg)
+            visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
+            truth["objects"] = visible
+            truth["masks"] = {"object_pixels": ids, "reflection_pixels": refl, "object_grid": object_grid(ids, visible), "reflection_grid": grid_mask(refl)}
+        self._frame = frame
+        return frame, truth
+
+    def _obs_nav(self, frame, truth):
+        obs = self._obs(frame, truth)
+        if not isinstance(obs, dict):
+            obs = {"frame": obs}
+        obs["goal"] = self._goal
+        return obs
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        w = self._ensure()
+        rng = self.np_random
+        goal = (options or {}).get("goal", self.goal_fixed)
+        # start on the loop's centre line, facing along it, in a hallway other than the goal
+        from sim_worlds.route import route_points
+
+        pts = route_points(w.plan, "loop")
+        for _ in range(100):
+            seg = int(rng.integers(0, len(pts) - 1))
+            a, b = pts[seg], pts[seg + 1]
+            t = float(rng.uniform(0.1, 0.9))
+            x, y = a + (b - a) * t
+            yaw = float(np.arctan2(*(b - a)[::-1]) + (np.pi if rng.random() < 0.5 else 0.0))
+            here = w.layout.place_at(float(x), float(y))[0]
+            g = goal if goal is not None else self._goal_choices[int(rng.integers(0, len(self._goal_choices)))]
+            if here != g:
+                break
+        if g not in self.hallways:
+            raise ValueError(f"unknown goal hallway {g!r}; choose one of {self.hallways}")
+        self._goal = self.hallways.index(g)
+        self._pose = (float(x), float(y), (yaw + np.pi) % (2 * np.pi) - np.pi)
+        self._steps = 0
+        frame, truth = self._render()
+        return self._obs_nav(frame, truth), truth
+
+    def step(self, action):
+        if self._pose is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(np.asarray(action, np.float32) if self.continuous else action):
+            raise ValueError(f"action must be in {self.action_space}; got {action!r}")
+        x, y, yaw = self._pose
+        if self.continuous:
+            fwd, turn = float(action[0]), float(action[1])
+            yaw += turn * self.turn
+            dist = max(fwd, 0.0) * self.step_m
+        else:
+            a = int(action)
+            dist = self.step_m if a == 0 else 0.0
+            yaw += self.turn if a == 1 else (-self.turn if a == 2 else 0.0)
+        nx, ny = x + np.cos(yaw) * dist, y + np.sin(yaw) * dist
+        if dist > 0 and self._ensure().layout.is_free(nx, ny, radius=0.3):
+            x, y = float(nx), float(ny)
+        self._pose = (x, y, float((yaw + np.pi) % (2 * np.pi) - np.pi))
+        self._steps += 1
+        frame, truth = self._render()
+        reached = truth["hallway"] == self.hallways[self._goal]
+        reward = (1.0 if reached else 0.0) - 0.01
+        truncated = (not reached) and self._steps >= self.max_steps
+        return self._obs_nav(frame, truth), reward, reached, truncated, truth
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_world"] = None
+        d["_renderer"] = None
+        return d
+
+
+def _route_hallways(plan) -> set[str]:
+    from sim_worlds.layout import Layout
+    from sim_worlds.route import route_points
+
+    lay = Layout(plan)
+    pts = route_points(plan, "loop") if "loop" in plan.routes else np.zeros((0, 2))
+    names = set()
+    for a, b in zip(pts[:-1], pts[1:]):
+        for t in np.linspace(0, 1, 20):
+            p = a + (b - a) * t
+            names.add(lay.place_at(float(p[0]), float(p[1]))[0])
+    names.discard("")
+    return names

@@ -1,0 +1,167 @@
+"""Wrappers: the hdloc recogniser as an observation for RL agents, and recording of episodes
+in the sim_worlds tour format."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["LocationObservation", "RecordTour"]
+
+
+def _frame_space(space: gym.Space) -> tuple[spaces.Box, str | None]:
+    """The RGB frame space inside ``space`` and its key (None when the space is the frame)."""
+    def is_rgb(s):
+        return isinstance(s, spaces.Box) and s.dtype == np.uint8 and len(s.shape) == 3 and s.shape[2] == 3
+
+    if is_rgb(space):
+        return space, None
+    if isinstance(space, spaces.Dict) and "frame" in space.spaces and is_rgb(space.spaces["frame"]):
+        return space.spaces["frame"], "frame"
+    raise ValueError(f"the wrapped environment's observations must be RGB frames (Box (H, W, 3) uint8, or a Dict with such a 'frame'); got {space}")
+
+
+class LocationObservation(gym.ObservationWrapper):
+    """Runs the hdloc recogniser on every frame and observes what it says.
+
+    The observation is a ``Dict``:
+
+    - ``distances`` — ``A_j`` for the J regions (float32, eq. 4.5);
+    - ``region`` — the recognised region in ``[0, J)``, or ``J`` for "novel region" (when the
+      best ``A_j`` stays above the model's novelty threshold for ``novel_frames`` frames);
+    - ``novel_fraction`` — fraction of patches farther than the model's novelty threshold
+      (eq. 5.6) from their percept: a cue for novel objects;
+    - ``labels`` — the percept label grid (int32);
+    - ``frame`` — the frame itself, when ``include_frame=True``;
+    - and the wrapped observation's other keys (a goal, say), unchanged.
+
+    Streaming state (the novel-region counter, temporal smoothing) is reset on ``reset``.
+    """
+
+    def __init__(self, env: gym.Env, model, include_frame: bool = False, novel_frames: int = 25) -> None:
+        super().__init__(env)
+        frame_space, self._key = _frame_space(env.observation_space)
+        h, w = frame_space.shape[:2]
+        if (h, w) != tuple(model.frame_shape):
+            raise ValueError(f"the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]} frames but the environment renders {w}x{h}")
+        self.model = model
+        self.include_frame = bool(include_frame)
+        self.novel_frames = int(novel_frames)
+        j = model.n_regions
+        grid = model.config.features.grid_shape(h, w)
+        sp = {
+            # each term of eq. 4.5 is at most sqrt(2)
+            "distances": spaces.Box(0.0, np.float32(np.sqrt(2.0) * (1 if model.config.recognition.normalize_by_present else model.n_percepts)), (j,), np.float32),
+            "region": spaces.Discrete(j + 1),
+            "novel_fraction": spaces.Box(0.0, 1.0, (1,), np.float32),
+            "labels": spaces.Box(0, model.n_percepts - 1, grid, np.int32),
+        }
+        if self.include_frame:
+            sp["frame"] = frame_space
+        if isinstance(env.observation_space, spaces.Dict):
+            for k, s in env.observation_space.spaces.items():
+                if k != "frame":
+                    sp[k] = s
+        self.observation_space = spaces.Dict(sp)
+        self._stream = model.stream()
+        self._over = 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._stream.reset()
+        self._over = 0
+        return super().reset(seed=seed, options=options)
+
+    def observation(self, observation: Any) -> dict:
+        frame = observation if self._key is None else observation[self._key]
+        res = self._stream.step(np.ascontiguousarray(frame))
+        thr = self.model.novelty_threshold_
+        j = self.model.n_regions
+        region = res.region
+        if thr is not None and np.isfinite(thr):
+            self._over = self._over + 1 if res.distances.min() > self.model.region_threshold_ else 0
+            novel = float(np.mean(res.patch_distances > thr))
+        else:
+            novel = 0.0
+        if self._over >= self.novel_frames:
+            region = j
+        out = {
+            "distances": res.distances.astype(np.float32),
+            "region": int(region),
+            "novel_fraction": np.array([novel], np.float32),
+            "labels": res.labels.astype(np.int32).copy(),
+        }
+        if self.include_frame:
+            out["frame"] = np.array(frame, copy=True)
+        if isinstance(observation, dict):
+            for k, v in observation.items():
+                if k != "frame":
+                    out[k] = v
+        return out
+
+
+class RecordTour(gym.Wrapper):
+    """Writes every episode in the sim_worlds tour format, ``directory/episode_NNNN/``, so that
+    any episode (an agent's too) can be evaluated later. Ground truth comes from ``info``
+    (the fields sim_worlds gives); an episode is finished when it ends or on ``close``."""
+
+    def __init__(self, env: gym.Env, directory: str | Path) -> None:
+        super().__init__(env)
+        _frame_space(env.observation_space)
+        self.directory = Path(directory)
+        if self.directory.exists() and any(self.directory.iterdir()):
+            raise FileExistsError(f"{self.directory} exists and is not empty; choose another directory")
+        self._writer = None
+        self._episode = -1
+        self._info0: dict = {}
+
+    def _frame(self, obs) -> np.ndarray:
+        return obs if isinstance(obs, np.ndarray) else obs["frame"]
+
+    def _add(self, obs, info) -> None:
+        masks = info.get("masks")
+        objects = info.get("objects", [])
+        truth = {k: info.get(k, "") for k in ("world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day")}
+        truth["objects"] = " ".join(str(o) for o in objects) if isinstance(objects, (list, tuple)) else str(objects)
+        truth["reflection_cells"] = int(masks["reflection_grid"].sum()) if masks else 0
+        for k in ("floor", "turning"):
+            truth[k] = int(truth[k]) if truth[k] != "" else 0
+        for k in ("x", "y", "yaw", "distance"):
+            truth[k] = float(truth[k]) if truth[k] != "" else 0.0
+        self._writer.add(self._frame(obs), truth, masks)
+
+    def _finish(self) -> None:
+        if self._writer is not None and len(self._writer):
+            h, w = self._frame_shape
+            self._writer.close({"world": self._info0.get("world", ""), "day": self._info0.get("day", ""), "width": w, "height": h, "source": "RecordTour", "episode": self._episode})
+        self._writer = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        from sim_worlds.tour import GRID_HOP, GRID_PATCH, TourWriter
+
+        self._finish()
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._episode += 1
+        frame = self._frame(obs)
+        self._frame_shape = frame.shape[:2]
+        h, w = self._frame_shape
+        grid = ((h - GRID_PATCH) // GRID_HOP + 1, (w - GRID_PATCH) // GRID_HOP + 1)
+        self._writer = TourWriter(self.directory / f"episode_{self._episode:04d}", {"episode": self._episode, "seed": seed}, grid)
+        self._info0 = info
+        self._add(obs, info)
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if self._writer is not None:
+            self._add(obs, info)
+            if terminated or truncated:
+                self._finish()
+        return obs, reward, terminated, truncated, info
+
+    def close(self) -> None:
+        self._finish()
+        super().close()

@@ -1,0 +1,206 @@
+"""The Gymnasium environments and wrappers."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs  # noqa: F401 - registers the ids
+from envs import CorridorNavEnv, CorridorTourEnv, LocationObservation, RecordTour
+from sim_worlds import read_tour
+
+SMALL = dict(width=64, height=48)
+
+
+def rollout(env, seed, n=6, action=0):
+    obs, info = env.reset(seed=seed)
+    frames = [obs if isinstance(obs, np.ndarray) else obs["frame"]]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(action)
+        frames.append(obs if isinstance(obs, np.ndarray) else obs["frame"])
+        if term or trunc:
+            break
+    return frames
+
+
+@pytest.mark.parametrize("env_id, kw", [
+    ("hdloc/CorridorTour-v0", dict(max_frames=30)),
+    ("hdloc/CorridorTour-v0", dict(max_frames=30, truth_in_obs=True, masks=True)),
+    ("hdloc/CorridorNav-v0", dict()),
+    ("hdloc/CorridorNav-v0", dict(continuous=True)),
+])
+def test_check_env(env_id, kw):
+    env = gym.make(env_id, **SMALL, **kw)
+    check_env(env.unwrapped, skip_render_check=False)
+    env.close()
+    env.close()  # idempotent
+
+
+def test_same_seed_same_frames_different_seeds_differ():
+    a = CorridorTourEnv(**SMALL, max_frames=20)
+    b = CorridorTourEnv(**SMALL, max_frames=20)
+    fa, fb, fc = rollout(a, 3), rollout(b, 3), rollout(a, 4)
+    assert all(np.array_equal(x, y) for x, y in zip(fa, fb))
+    assert not all(np.array_equal(x, y) for x, y in zip(fa, fc))
+    n = CorridorNavEnv(**SMALL)
+    assert all(np.array_equal(x, y) for x, y in zip(rollout(n, 1), rollout(n, 1)))
+
+
+def test_observations_do_not_share_memory():
+    env = CorridorTourEnv(**SMALL, max_frames=10)
+    o1, _ = env.reset(seed=0)
+    o2, *_ = env.step(0)
+    assert not np.shares_memory(o1, o2)
+    o1_copy = o1.copy()
+    env.step(0)
+    np.testing.assert_array_equal(o1, o1_copy)
+
+
+def test_tour_episode_is_one_tour_with_truth():
+    env = CorridorTourEnv(**SMALL, max_frames=8)
+    obs, info = env.reset(seed=0)
+    assert info["hallway"] == "H1" and {"floor", "x", "y", "yaw", "day", "objects"} <= set(info)
+    steps = 0
+    term = False
+    while not term:
+        obs, r, term, trunc, info = env.step(0)
+        steps += 1
+    assert steps == 7 and r == 0.0
+    with pytest.raises(RuntimeError, match="tour is over"):
+        env.step(0)
+
+
+def test_nav_walls_stop_and_goal_reward():
+    env = CorridorNavEnv(**SMALL, goal="H2")
+    obs, info = env.reset(seed=0)
+    assert obs["goal"] == env.hallways.index("H2")
+    env._pose = (10.0, 0.0, np.pi / 2)  # facing the north wall of H1, 1.25 m away
+    for _ in range(10):
+        obs, r, term, trunc, info = env.step(0)
+    assert info["y"] < 1.25  # the wall stopped the robot
+    env._pose = (29.9, 0.0, 0.0)
+    obs, r, term, trunc, info = env.step(0)
+    assert term and r == pytest.approx(0.99)
+    with pytest.raises(ValueError, match="action must be in"):
+        env.step(7)
+
+
+def test_pickle_round_trip():
+    env = CorridorTourEnv(**SMALL, max_frames=10)
+    env.reset(seed=5)
+    env.step(0)
+    env2 = pickle.loads(pickle.dumps(env))
+    a = env.step(0)[0]
+    b = env2.step(0)[0]
+    np.testing.assert_array_equal(a, b)
+    nav = CorridorNavEnv(**SMALL)
+    nav.reset(seed=1)
+    nav2 = pickle.loads(pickle.dumps(nav))
+    np.testing.assert_array_equal(nav.step(0)[0]["frame"], nav2.step(0)[0]["frame"])
+
+
+def test_async_vector_env_two_steps():
+    venv = gym.make_vec("hdloc/CorridorTour-v0", num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **SMALL, max_frames=10)
+    obs, info = venv.reset(seed=0)
+    assert obs.shape == (2, 48, 64, 3)
+    for _ in range(2):
+        obs, r, term, trunc, info = venv.step(np.zeros(2, np.int64))
+    assert obs.shape == (2, 48, 64, 3) and not np.array_equal(obs[0], obs[1])
+    venv.close()
+
+
+def test_bad_arguments():
+    with pytest.raises(TypeError):
+        gym.make("hdloc/CorridorTour-v0", colour="blue")
+    with pytest.raises(ValueError, match="unknown world"):
+        CorridorTourEnv(world="mars")
+    with pytest.raises(ValueError, match="unknown route"):
+        CorridorTourEnv(route="spiral")
+    with pytest.raises(ValueError, match="unknown goal"):
+        CorridorNavEnv(goal="H99")
+    env = CorridorTourEnv(**SMALL, max_frames=5)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be in"):
+        env.step(3)
+
+
+# ------------------------------------------------------------------ wrappers on a stub env
+class ReplayEnv(gym.Env):
+    """Replays canned frames (a stub for the wrappers)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, frames, obs_space=None):
+        self.frames = frames
+        self.observation_space = obs_space or gym.spaces.Box(0, 255, frames[0].shape, np.uint8)
+        self.action_space = gym.spaces.Discrete(1)
+        self.i = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.i = 0
+        return self.frames[0].copy(), {"hallway": "H1", "x": 0.0, "y": 0.0, "yaw": 0.0, "floor": 3, "world": "stub", "day": "sunny"}
+
+    def step(self, action):
+        self.i += 1
+        done = self.i >= len(self.frames) - 1
+        return self.frames[self.i].copy(), 0.0, done, False, {"hallway": "H1", "x": float(self.i), "y": 0.0, "yaw": 0.0, "floor": 3, "world": "stub", "day": "sunny"}
+
+
+@pytest.fixture(scope="module")
+def small_model():
+    import hdloc
+    from sim_worlds import TourGenerator, TourSpec
+
+    g = TourGenerator(TourSpec(route="partial", frames=60, **SMALL))
+    frames = [g.render(i, False)[0] for i in range(60)]
+    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=8, min_cluster_size=0.01), regions=hdloc.RegionConfig(min_region_frames=10))
+    return hdloc.train_location_model(frames, cfg), frames
+
+
+def test_location_observation_on_stub(small_model):
+    model, frames = small_model
+    env = LocationObservation(ReplayEnv(frames[:12]), model)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert obs["region"] == model.recognize(frames[0]).region
+    np.testing.assert_allclose(obs["distances"], model.recognize(frames[0]).distances, rtol=1e-6)
+    obs2, *_ = env.step(0)
+    assert env.observation_space.contains(obs2)
+    assert not np.shares_memory(obs["labels"], obs2["labels"])
+    check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model, include_frame=True), skip_render_check=True)
+
+
+def test_location_observation_rejects_non_frames(small_model):
+    model, frames = small_model
+    stub = ReplayEnv(frames[:3], obs_space=gym.spaces.Box(-1, 1, (4,), np.float32))
+    with pytest.raises(ValueError, match="must be RGB frames"):
+        LocationObservation(stub, model)
+    with pytest.raises(ValueError, match="trained on 64x48"):
+        LocationObservation(ReplayEnv([np.zeros((30, 30, 3), np.uint8)] * 3), model)
+
+
+def test_location_observation_on_nav_keeps_goal(small_model):
+    model, _ = small_model
+    env = LocationObservation(CorridorNavEnv(**SMALL), model)
+    obs, _ = env.reset(seed=0)
+    assert "goal" in obs and env.observation_space.contains(obs)
+
+
+def test_record_tour(tmp_path):
+    env = RecordTour(CorridorTourEnv(**SMALL, max_frames=5, masks=True), tmp_path / "rec")
+    env.reset(seed=0)
+    done = False
+    frames = []
+    while not done:
+        obs, r, done, trunc, info = env.step(0)
+        frames.append(obs)
+    env.close()
+    tour = read_tour(tmp_path / "rec" / "episode_0000")
+    assert len(tour) == 5 and tour.has_truth
+    np.testing.assert_array_equal(tour[4][0], frames[-1])
+    assert tour.truth[0]["hallway"] == "H1"
+    with pytest.raises(FileExistsError):
+        RecordTour(CorridorTourEnv(**SMALL), tmp_path / "rec")
