@@ -1,0 +1,63 @@
+"""Steps/s of the environments (single and async x2) and of the wrapped environment, beside
+the raw render cost of the same frames in the same run. Run: ``python benchmarks/bench_envs.py``."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def steps_per_s(env, n: int, action) -> float:
+    env.reset(seed=0)
+    t = time.perf_counter()
+    done = 0
+    for _ in range(n):
+        out = env.step(action)
+        done += 1
+        term, trunc = out[2], out[3]
+        if np.any(term) or np.any(trunc):
+            env.reset()
+    return done / (time.perf_counter() - t)
+
+
+def main() -> None:
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+    import hdloc
+    from sim_worlds import TourGenerator, TourSpec
+
+    rows = []
+    for w, h, n in ((64, 64, 300), (720, 480, 60)):
+        g = TourGenerator(TourSpec(width=w, height=h, frames=n + 1))
+        g.render(0, False)
+        t = time.perf_counter()
+        for i in range(1, n + 1):
+            g.renderer.rgb()
+        raw = n / (time.perf_counter() - t)
+        g.close()
+        for env_id, action in (("hdloc/CorridorTour-v0", 0), ("hdloc/CorridorNav-v0", 0)):
+            kw = dict(width=w, height=h)
+            if "Tour" in env_id:
+                kw["max_frames"] = 2000
+            env = gym.make(env_id, **kw)
+            single = steps_per_s(env, n, action)
+            env.close()
+            venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw)
+            vec = steps_per_s(venv, n // 2, np.zeros(2, np.int64)) * 2
+            venv.close()
+            rows.append((f"{env_id.split('/')[1]} {w}x{h}", raw, single, vec))
+        # wrapped: a model trained on 60 frames of this size
+        frames = [f for f, *_ in (TourGenerator(TourSpec(width=w, height=h, frames=60, route="partial")).render(i, False) for i in range(60))]
+        model = hdloc.train_location_model(frames, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(thin=w > 100, k=16, min_cluster_size=0.01)))
+        env = envs.LocationObservation(gym.make("hdloc/CorridorTour-v0", width=w, height=h, max_frames=2000), model)
+        rows.append((f"LocationObservation(Tour) {w}x{h}", raw, steps_per_s(env, n, 0), float("nan")))
+        env.close()
+    print(f"{'environment':<36} {'raw render/s':>12} {'steps/s':>9} {'async x2':>9} {'steps/raw':>10}")
+    for name, raw, s, v in rows:
+        print(f"{name:<36} {raw:>12.1f} {s:>9.1f} {v:>9.1f} {s / raw:>9.2f}x")
+
+
+if __name__ == "__main__":
+    main()
