@@ -186,13 +186,19 @@ class LocationModel:
         return self
 
     # ------------------------------------------------------------------ update
-    def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False) -> "LocationModel":
+    def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False, assign: str = "sequence") -> "LocationModel":
         """Learn from another tour by averaging local means (SPEC §5, Table 4-3).
 
         Frames are assigned to regions by ``labels`` when given, else by this model with
-        temporal consistency (a majority vote over 9 frames). Each region's new local means
-        are averaged with the current ones, every tour weighing the same. Returns ``self``.
+        temporal consistency: ``assign="sequence"`` (default) when the tour drives the same
+        route as the first training tour — the regions are visited in the same order, so the
+        cheapest left-to-right path through ``A_j`` (Viterbi, one region after another) cuts
+        the tour; ``assign="vote"`` for any route — each frame's recognised region, then a
+        majority vote over 9 frames. Each region's new local means are averaged with the
+        current ones, every tour weighing the same. Returns ``self``.
         """
+        if assign not in ("sequence", "vote"):
+            raise ValueError(f"assign must be 'sequence' or 'vote'; got {assign!r}")
         self._check_fitted()
         feats = [self.features(f) for f in _progress(frames, progress, "features")]
         if not feats:
@@ -204,8 +210,11 @@ class LocationModel:
             if assign.min() < 0 or assign.max() >= self.n_regions:
                 raise ValueError(f"labels must lie in [0, {self.n_regions}); got range [{assign.min()}, {assign.max()}]")
         else:
-            raw = np.array([self.recognize_features(f).region for f in feats])
-            assign = majority_filter(raw, 9, self.n_regions)
+            rec = [self.recognize_features(f) for f in feats]
+            if assign == "sequence":
+                assign = left_to_right_path(np.array([r.distances for r in rec]))
+            else:
+                assign = majority_filter(np.array([r.region for r in rec]), 9, self.n_regions)
         new_means, new_counts = _local_means(feats, assign, self.n_regions, self._global)
         seen = np.bincount(assign, minlength=self.n_regions) > 0
         t = self.tours_[:, None, None].astype(np.float64)
@@ -283,13 +292,37 @@ def load_model(path: str | os.PathLike) -> LocationModel:
     config = LocationConfig.from_dict(meta["config"])
     j, m = meta["n_regions"], meta["n_percepts"]
     d = config.features.n_features
-    shapes = {"percepts": (m, d), "local_means": (j, m, d), "local_counts": (j, m), "tours": (j,), "borders": (j - 1,)}
+    shapes = {"percepts": (m, d), "local_means": (j, m, d), "local_counts": (j, m), "tours": (j,)}
     for k, shape in shapes.items():
         if a[k].shape != shape:
             raise ModelFormatError(f"{path}: array {k!r} has shape {a[k].shape}, the header says {shape}")
     model = LocationModel(config)
     model._set(a["percepts"], a["percept_counts"], a["local_means"], a["local_counts"], a["borders"], a["curve"], a["smoothed_curve"], a["tours"], meta["frame_shape"], meta.get("info", {}))
     return model
+
+
+def left_to_right_path(cost: np.ndarray) -> np.ndarray:
+    """The cheapest assignment of N frames to regions 0..J-1 visited in order (each region at
+    least once when N >= J), by dynamic programming over ``cost`` (N, J); costs are taken
+    relative to each frame's best region."""
+    cost = np.asarray(cost, np.float64)
+    n, j = cost.shape
+    c = cost - cost.min(axis=1, keepdims=True)
+    acc = np.full((n, j), np.inf)
+    back = np.zeros((n, j), np.int8)
+    acc[0, 0] = c[0, 0]
+    for t in range(1, n):
+        stay = acc[t - 1]
+        move = np.concatenate([[np.inf], acc[t - 1, :-1]])
+        take = move < stay
+        acc[t] = np.where(take, move, stay) + c[t]
+        back[t] = take
+    path = np.empty(n, np.int64)
+    state = j - 1 if np.isfinite(acc[-1, -1]) else int(np.argmin(acc[-1]))
+    for t in range(n - 1, -1, -1):
+        path[t] = state
+        state -= int(back[t, state])
+    return path
 
 
 def majority_filter(seq: np.ndarray, width: int, n_classes: int) -> np.ndarray:
@@ -346,7 +379,16 @@ def _progress(it, on: bool, desc: str):
     return tqdm(it, desc=desc, unit="frame")
 
 
-def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | None = None, seed: int = 0, threads: int = 2, progress: bool = False) -> LocationModel:
+@dataclass(frozen=True)
+class _GivenRegions:
+    borders: np.ndarray
+    frame_region: np.ndarray
+    raw: np.ndarray
+    smoothed: np.ndarray
+    n_regions: int
+
+
+def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | None = None, seed: int = 0, threads: int = 2, progress: bool = False, regions: Sequence[int] | None = None) -> LocationModel:
     """Learn percepts, regions and local models from the frames of one tour, in order.
 
     Parameters
@@ -358,6 +400,9 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
         Seeds K-means; the same frames and seed give the same model.
     threads : int
         Worker threads for the numba kernels (they release the GIL); results do not depend on it.
+    regions : sequence of int, optional
+        The region of every frame (0..J-1), given instead of discovered — e.g. the true
+        hallways, to separate discovery errors from recognition errors ("oracle regions").
     """
     config = config or LocationConfig()
     if not isinstance(config, LocationConfig):
@@ -379,7 +424,17 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
         raise HdlocError(f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got {len(feats)}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
     percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
-    regions = discover_regions(feats, config.regions, threads, progress)
+    if regions is None:
+        regions = discover_regions(feats, config.regions, threads, progress)
+    else:
+        given = np.asarray(regions, np.int64)
+        if given.shape != (len(feats),):
+            raise ValueError(f"regions must give one region per frame ({len(feats)}); got shape {given.shape}")
+        if given.min() < 0 or set(np.unique(given).tolist()) != set(range(int(given.max()) + 1)):
+            raise ValueError("regions must use every label 0..J-1 at least once")
+        starts = np.flatnonzero(np.diff(given) != 0) + 1
+        nan = np.full(len(feats), np.nan)
+        regions = _GivenRegions(starts, given.astype(np.int32), nan, nan, int(given.max()) + 1)
     clf = NearestMeanClassifier(percepts.means)
     local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf)
     model = LocationModel(config)

@@ -10,9 +10,10 @@ from .plan import FloorPlan
 from .route import route_points
 
 
-def draw_map(plan: FloorPlan, route: str | None = "loop", px_per_m: float = 10.0, colours: dict | None = None, path_xy: np.ndarray | None = None) -> np.ndarray:
+def draw_map(plan: FloorPlan, route: str | None = "loop", px_per_m: float = 10.0, colours: dict | None = None, path_xy: np.ndarray | None = None, points: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """RGB picture of ``plan``; ``colours`` maps a hallway or stretch name to an RGB colour
-    (defaults to its wall colour); ``path_xy`` (N, 2) overrides the route line."""
+    (defaults to its wall colour); ``path_xy`` (N, 2) overrides the route line; ``points``
+    ``(xy (N, 2), rgb (N, 3))`` draws coloured dots (e.g. frames coloured by recognised region)."""
     lay = Layout(plan)
     ny, nx = lay.owner.shape
     scale = px_per_m * CELL
@@ -44,6 +45,9 @@ def draw_map(plan: FloorPlan, route: str | None = "loop", px_per_m: float = 10.0
         poly = np.array([to_px(x, y) for x, y in pts], np.int32)
         cv2.polylines(img, [poly], False, (255, 40, 40), 2, cv2.LINE_AA)
         cv2.circle(img, tuple(int(v) for v in poly[0]), 5, (255, 255, 0), -1)
+    if points is not None:
+        for (x, y), c in zip(np.asarray(points[0]), np.asarray(points[1])):
+            cv2.circle(img, to_px(x, y), max(2, int(px_per_m * 0.25)), tuple(int(v) for v in c), -1, cv2.LINE_AA)
     for h in plan.hallways:
         mx, my = (h.a[0] + h.b[0]) / 2, (h.a[1] + h.b[1]) / 2
         p = to_px(mx, my)

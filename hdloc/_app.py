@@ -1,0 +1,386 @@
+"""The application on top of the library: the ``hdloc`` commands. Only this module reaches
+``sim_worlds`` (to read and write tours, and draw maps), and only lazily."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import LocationConfig, PerceptConfig, evaluate as ev, load_model, train_location_model
+from ._errors import HdlocError
+
+METRICS_VERSION = 1
+
+
+def _sim():
+    try:
+        import sim_worlds
+    except ImportError as exc:  # pragma: no cover - ships with hdloc
+        raise HdlocError(f"this command needs the sim_worlds package (it ships with hdloc): {exc}") from exc
+    return sim_worlds
+
+
+def _fresh_dir(path: Path, force: bool) -> Path:
+    if path.exists() and any(path.iterdir()):
+        if not force:
+            raise FileExistsError(f"{path} exists and is not empty; pass --force to overwrite it, or choose another directory")
+        shutil.rmtree(path)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def open_tour(path: str | Path, need_truth: bool = False):
+    tour = _sim().read_tour(path)
+    if need_truth and not tour.has_truth:
+        raise HdlocError(f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc tour` or `python -m sim_worlds tour`")
+    if len(tour) == 0:
+        raise HdlocError(f"{path} holds no frames")
+    return tour
+
+
+def default_config(n_frames: int, width: int, height: int) -> LocationConfig:
+    """The seed's settings, with the 1,000-member pruning scaled for smaller databases."""
+    n_patches = ((height - 15) // 10 + 1) * ((width - 15) // 10 + 1) * n_frames
+    min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
+    return LocationConfig(percepts=PerceptConfig(min_cluster_size=min_size))
+
+
+# ---------------------------------------------------------------------------- train
+def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: int, by: str = "hallway") -> dict:
+    out_p = Path(out)
+    if out_p.exists() and not force:
+        raise FileExistsError(f"{out_p} exists; pass --force to overwrite it")
+    first = open_tour(tours[0], need_truth=oracle)
+    w, h = _size(first)
+    cfg = default_config(len(first), w, h)
+    regions, names = None, None
+    if oracle:
+        labels = first.column(by)
+        names = sorted(set(labels))
+        regions = [names.index(x) for x in labels]
+    model = train_location_model(first.frames(), cfg, seed=seed, progress=True, regions=regions)
+    for t in tours[1:]:
+        tour = open_tour(t, need_truth=oracle)
+        lab = [names.index(x) if x in names else -1 for x in tour.column(by)] if oracle else None
+        if lab is not None and min(lab) < 0:
+            raise HdlocError(f"{t} visits {by}s the first tour does not; oracle regions need the same {by}s")
+        model.update(tour.frames(), labels=lab, progress=True)
+    model.info_["trained_on"] = [str(t) for t in tours]
+    if names:
+        model.info_["region_names"] = names
+    model.save(out_p)
+    return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts}
+
+
+def _size(tour) -> tuple[int, int]:
+    if "width" in tour.meta:
+        return int(tour.meta["width"]), int(tour.meta["height"])
+    f = tour[0][0] if tour._files is not None else next(iter(tour))[0]
+    return f.shape[1], f.shape[0]
+
+
+# ---------------------------------------------------------------------------- recognise
+def recognize_tour(model, tour, progress: bool = True) -> tuple[list, float]:
+    from tqdm.auto import tqdm
+
+    stream = model.stream()
+    out = []
+    t_total = 0.0
+    for frame, truth in tqdm(tour, total=len(tour), desc="recognise", unit="frame", disable=not progress):
+        t = time.perf_counter()
+        r = stream.step(frame)
+        t_total += time.perf_counter() - t
+        novel = float(np.mean(r.patch_distances > model.novelty_threshold_)) if model.novelty_threshold_ is not None else float("nan")
+        out.append((truth, r, novel))
+    return out, t_total / max(len(out), 1) * 1000
+
+
+def cmd_recognize(model_path: str, source: str, out: str | None) -> Path | None:
+    model = load_model(model_path)
+    tour = open_tour(source)
+    results, ms = recognize_tour(model, tour)
+    rows = [{"frame": t["frame"], "region": r.region, "best_distance": float(r.distances.min()), "novel_fraction": n, "distances": " ".join(f"{d:.4f}" for d in r.distances)} for t, r, n in results]
+    if out is None:
+        for row in rows:
+            print(row["frame"], row["region"], f"{row['best_distance']:.4f}", f"{row['novel_fraction']:.3f}")
+        return None
+    p = Path(out)
+    tmp = p.with_name(p.name + ".tmp")
+    if p.suffix == ".json":
+        tmp.write_text(json.dumps({"model": model_path, "source": source, "ms_per_frame": ms, "frames": rows}, indent=1))
+    else:
+        with open(tmp, "w", newline="") as f:
+            wr = csv.DictWriter(f, fieldnames=list(rows[0]))
+            wr.writeheader()
+            wr.writerows(rows)
+    tmp.replace(p)
+    return p
+
+
+# ---------------------------------------------------------------------------- evaluate
+def score(model, tour, mapping: dict, by: str) -> dict:
+    results, ms = recognize_tour(model, tour)
+    truth = [t[by] for t, _, _ in results]
+    pred = [mapping.get(r.region, "?") for _, r, _ in results]
+    table = ev.accuracy_table(pred, truth)
+    cm, classes = ev.confusion_matrix(pred, truth)
+    return {"table": table, "confusion": cm.tolist(), "classes": classes, "ms_per_frame": ms, "predicted": pred, "truth": truth, "results": results}
+
+
+def region_mapping(model, train_tour, by: str) -> dict:
+    """Region → label by majority overlap on the first training tour."""
+    if "region_names" in model.info_:
+        return dict(enumerate(model.info_["region_names"]))
+    frame_region = getattr(model, "frame_region_", None)
+    if frame_region is None:
+        frame_region = np.searchsorted(model.borders, np.arange(len(train_tour)), side="right")
+    return ev.map_regions(list(frame_region), train_tour.column(by))
+
+
+def cmd_evaluate(model_path: str, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, by: str) -> dict:
+    model = load_model(model_path)
+    trained = train_tour or (model.info_.get("trained_on") or [None])[0]
+    if trained is None:
+        raise HdlocError("the model does not say which tour it was trained on; pass --train-tour to map its regions to hallways")
+    mapping = region_mapping(model, open_tour(trained, need_truth=True), by)
+    out = {}
+    for t in tours:
+        tour = open_tour(t, need_truth=True)
+        if _size(tour) != (model.frame_shape[1], model.frame_shape[0]):
+            raise HdlocError(f"{t} has {_size(tour)[0]}x{_size(tour)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+        s = score(model, tour, mapping, by)
+        out[str(t)] = {k: v for k, v in s.items() if k not in ("predicted", "truth", "results")}
+        _print_table(f"{t}", s["table"], by)
+    if report:
+        rep = _fresh_dir(Path(report), force)
+        _write_json(rep / "metrics.json", {"format": "hdloc-metrics", "format_version": METRICS_VERSION, "model": model_path, "by": by, "mapping": {str(k): v for k, v in mapping.items()}, "tours": out})
+    return out
+
+
+def _print_table(title: str, table: dict, by: str) -> None:
+    print(f"\n{title}")
+    print(f"{by:<16} {'frames':>7} {'% correct':>10}")
+    for name, e in table["per_label"].items():
+        print(f"{name:<16} {e['frames']:>7} {100 * e['accuracy']:>9.1f}%")
+    print(f"{'overall':<16} {sum(e['frames'] for e in table['per_label'].values()):>7} {100 * table['overall']:>9.1f}%")
+    print(f"{'macro average':<16} {'':>7} {100 * table['macro']:>9.1f}%")
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=_json_default))
+    tmp.replace(path)
+
+
+def _json_default(o):
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+# ---------------------------------------------------------------------------- experiment
+TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
+TEST_DAY = ("cloudy", 9)
+
+
+def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, height: int, frames: int | None, by: str, seed: int, baselines: bool = True) -> dict:
+    sim = _sim()
+    if quick:
+        width, height = 360, 240
+    root = _fresh_dir(Path(out), force)
+    t_start = time.perf_counter()
+    timings: dict = {}
+    tours = []
+    t = time.perf_counter()
+    for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
+        name = f"{'test' if k == len(TRAIN_DAYS) else f'train{k + 1}'}_{day}"
+        spec = sim.TourSpec(world=world, day=day, seed=s, width=width, height=height, frames=frames)
+        tours.append(sim.write_tour(spec, root / "tours" / name, progress=True))
+    timings["render_tours_s"] = time.perf_counter() - t
+    train_paths, test_path = tours[:-1], tours[-1]
+    train0 = open_tour(train_paths[0], need_truth=True)
+    test = open_tour(test_path, need_truth=True)
+    cfg = default_config(len(train0), width, height)
+    columns: dict = {}
+    t = time.perf_counter()
+    model = train_location_model(train0.frames(), cfg, seed=seed, progress=True)
+    timings["train_s"] = time.perf_counter() - t
+    mapping = region_mapping(model, train0, by)
+    model.save(root / "model_1tour.npz")
+    scores = {}
+    scores[1] = score(model, test, mapping, by)
+    t = time.perf_counter()
+    for p in train_paths[1:3]:
+        model.update(open_tour(p).frames(), progress=True)
+    timings["update_2_tours_s"] = time.perf_counter() - t
+    scores[3] = score(model, test, mapping, by)
+    model.update(open_tour(train_paths[3]).frames(), progress=True)
+    scores[4] = score(model, test, mapping, by)
+    model.save(root / "model_4tours.npz")
+    for n, s in scores.items():
+        columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"] = s
+    # the variant the seed lacks: A_j normalised by the number of percepts present
+    import dataclasses
+
+    from . import RecognitionConfig
+
+    model.config = dataclasses.replace(model.config, recognition=RecognitionConfig(normalize_by_present=True))
+    columns["hdloc normalised A_j, 4 tours"] = score(model, test, mapping, by)
+    model.config = dataclasses.replace(model.config, recognition=RecognitionConfig())
+    # oracle regions: the true hallways as regions, to separate discovery from recognition
+    labels0 = train0.column(by)
+    names = sorted(set(labels0))
+    oracle = train_location_model(train0.frames(), cfg, seed=seed, progress=True, regions=[names.index(x) for x in labels0])
+    for p in train_paths[1:]:
+        tp = open_tour(p)
+        oracle.update(tp.frames(), labels=[names.index(x) for x in tp.column(by)], progress=True)
+    columns["hdloc, oracle regions, 4 tours"] = score(oracle, test, dict(enumerate(names)), by)
+    # baselines on the same splits (their training frames carry true labels: more supervision than hdloc)
+    if baselines:
+        from .baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+
+        train_labels = [x for p in train_paths for x in open_tour(p).column(by)]
+        for b in (GlobalHistogram("mean"), GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()):
+            t = time.perf_counter()
+            b.fit((f for p in train_paths for f in open_tour(p).frames()), train_labels)
+            fit_s = time.perf_counter() - t
+            pred, truth = [], []
+            t = time.perf_counter()
+            for frame, tr in test:
+                pred.append(b.predict(frame))
+                truth.append(tr[by])
+            ms = (time.perf_counter() - t) / len(test) * 1000
+            cm, classes = ev.confusion_matrix(pred, truth)
+            columns[b.name] = {"table": ev.accuracy_table(pred, truth), "ms_per_frame": ms, "fit_s": fit_s, "confusion": cm.tolist(), "classes": classes, "predicted": pred, "truth": truth}
+    # borders and purity on the first training tour
+    true_h = ev.true_transitions(train0.column("hallway"))
+    true_s = ev.true_transitions(train0.column("stretch"))
+    tol = 10
+    borders = {"hallway": ev.border_scores(model.borders, _collapse(true_h, 5), tol), "stretch": ev.border_scores(model.borders, _collapse(true_s, 5), tol)}
+    purity = ev.region_purity(list(model.frame_region_) if hasattr(model, "frame_region_") else [], labels0) if hasattr(model, "frame_region_") else None
+    timings["total_s"] = time.perf_counter() - t_start
+    metrics = {
+        "format": "hdloc-metrics", "format_version": METRICS_VERSION, "world": world, "resolution": [width, height], "by": by,
+        "train_tours": [f"{d} (seed {s})" for d, s in TRAIN_DAYS], "test_tour": f"{TEST_DAY[0]} (seed {TEST_DAY[1]})",
+        "n_frames": {"train": [len(open_tour(p)) for p in train_paths], "test": len(test)},
+        "model": {"percepts": model.n_percepts, "regions": model.n_regions, "borders": model.borders.tolist(), "mapping": {str(k): v for k, v in mapping.items()}},
+        "columns": {k: {"overall": v["table"]["overall"], "macro": v["table"]["macro"], "per_label": v["table"]["per_label"], "ms_per_frame": v["ms_per_frame"], "confusion": v["confusion"], "classes": v["classes"]} for k, v in columns.items()},
+        "borders": borders, "border_tolerance_frames": tol, "purity": purity, "timings": timings,
+        "notes": "Regions map to labels by majority overlap on the first training tour. Tours are split by day, never by frame. Baselines label their training frames with the true labels.",
+    }
+    _write_json(root / "metrics.json", metrics)
+    _experiment_report(root, metrics, columns, model, train0, test, true_h, true_s, world, by)
+    _print_experiment(metrics)
+    print(f"\nreport: {root / 'report.md'}")
+    return metrics
+
+
+def _collapse(ts: list[int], gap: int) -> list[int]:
+    """Merge transitions closer than ``gap`` frames (a label flickering at a corner) into the first."""
+    out: list[int] = []
+    for t in ts:
+        if not out or t - out[-1] > gap:
+            out.append(t)
+    return out
+
+
+def _print_experiment(m: dict) -> None:
+    cols = list(m["columns"])
+    hdl = [c for c in cols if c.startswith("hdloc, ") and "oracle" not in c]
+    labels = list(m["columns"][hdl[0]]["per_label"])
+    print(f"\nTable 4-3 ({m['world']}, {m['resolution'][0]}x{m['resolution'][1]}; trained on {', '.join(m['train_tours'])}; tested on {m['test_tour']})")
+    head = f"{m['by']:<14}" + "".join(f"{c.replace('hdloc, ', ''):>12}" for c in hdl)
+    print(head)
+    for lab in labels:
+        print(f"{lab:<14}" + "".join(f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:>11.1f}%" for c in hdl))
+    print(f"{'overall':<14}" + "".join(f"{100 * m['columns'][c]['overall']:>11.1f}%" for c in hdl))
+    print(f"{'macro':<14}" + "".join(f"{100 * m['columns'][c]['macro']:>11.1f}%" for c in hdl))
+    print(f"\n{'method':<44} {'overall':>8} {'macro':>8} {'ms/frame':>9}")
+    for c in cols:
+        v = m["columns"][c]
+        print(f"{c:<44} {100 * v['overall']:>7.1f}% {100 * v['macro']:>7.1f}% {v['ms_per_frame']:>9.2f}")
+    b = m["borders"]["hallway"]
+    print(f"\nborders vs hallway changes (±{m['border_tolerance_frames']} frames): precision {b['precision']:.2f}, recall {b['recall']:.2f} ({b['matched']}/{b['true']}); detected {b['detected']}")
+
+
+def _experiment_report(root: Path, m: dict, columns: dict, model, train0, test, true_h, true_s, world: str, by: str) -> None:
+    from . import report as rp
+
+    pics = []
+    try:
+        rp.plot_change_curve(root / "change_curve.png", model.curve_, model.smoothed_curve_, model.borders, _collapse(true_h, 5), [t for t in _collapse(true_s, 5) if t not in true_h])
+        best = max((c for c in columns if c.startswith("hdloc")), key=lambda c: columns[c]["table"]["overall"])
+        cm = np.array(columns[best]["confusion"])
+        rp.plot_confusion(root / "confusion.png", cm, columns[best]["classes"], f"{best}: {100 * columns[best]['table']['overall']:.1f}% overall")
+        pics += ["change_curve.png", "confusion.png"]
+    except Exception as exc:  # noqa: BLE001 - pictures are optional; say why they are missing
+        print(f"note: plots skipped ({exc})")
+    # the floor plan coloured by the recognised region of every test frame (Fig. 5-8)
+    sim = _sim()
+    from sim_worlds.mapview import draw_map
+    from sim_worlds.presets import world_floor
+
+    import cv2
+
+    res = columns["hdloc, 4 tours"]
+    xy = np.array([[t["x"], t["y"]] for t, _, _ in res["results"]])
+    regs = np.array([r.region for _, r, _ in res["results"]])
+    palette = (np.array([colorsys_hsv(i / max(model.n_regions, 1)) for i in range(model.n_regions)]) * 255).astype(np.uint8)
+    img = draw_map(world_floor(world), route=None, points=(xy, palette[regs]))
+    ok = np.array([p == t for p, t in zip(res["predicted"], res["truth"])])
+    img2 = draw_map(world_floor(world), route=None, points=(xy, np.where(ok[:, None], [40, 200, 40], [220, 40, 40])))
+    cv2.imwrite(str(root / "map_regions.png"), cv2.cvtColor(np.vstack([img, img2]), cv2.COLOR_RGB2BGR))
+    pics.append("map_regions.png")
+    # sample frames beside their segmentations (Fig. 4-9)
+    idx = np.linspace(0, len(test) - 1, 4).astype(int)
+    cols = rp.percept_colours(model.percepts_)
+    frames = [test[i][0] for i in idx]
+    grids = [res["results"][i][1].labels for i in idx]
+    caps = [f"frame {i}: {res['truth'][i]} -> {res['predicted'][i]}" for i in idx]
+    rp.save_segmentation_samples(root / "segmentations.png", frames, grids, cols, caps)
+    pics.append("segmentations.png")
+    del sim
+    # the Markdown summary
+    hdl = [c for c in m["columns"] if c.startswith("hdloc, ") and "oracle" not in c]
+    labels = list(m["columns"][hdl[0]]["per_label"])
+    t1 = "| " + by + " | " + " | ".join(c.replace("hdloc, ", "") for c in hdl) + " |\n|---|" + "---:|" * len(hdl) + "\n"
+    for lab in labels:
+        t1 += f"| {lab} | " + " | ".join(f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:.1f}%" for c in hdl) + " |\n"
+    t1 += "| **overall** | " + " | ".join(f"{100 * m['columns'][c]['overall']:.1f}%" for c in hdl) + " |\n"
+    t1 += "| **macro average** | " + " | ".join(f"{100 * m['columns'][c]['macro']:.1f}%" for c in hdl) + " |\n"
+    t2 = "| method | overall | macro | ms/frame |\n|---|---:|---:|---:|\n" + "".join(f"| {c} | {100 * v['overall']:.1f}% | {100 * v['macro']:.1f}% | {v['ms_per_frame']:.2f} |\n" for c, v in m["columns"].items())
+    best_base = max((c for c in m["columns"] if not c.startswith("hdloc")), key=lambda c: m["columns"][c]["overall"], default=None)
+    hd = m["columns"]["hdloc, 4 tours"]["overall"]
+    verdict = ""
+    if best_base is not None:
+        bo = m["columns"][best_base]["overall"]
+        verdict = f"The best baseline, **{best_base}**, scores {100 * bo:.1f}% against hdloc's {100 * hd:.1f}% with 4 tours: " + ("**the baseline beats hdloc here.**" if bo > hd else "hdloc is ahead.")
+    b = m["borders"]
+    t3 = "| against | detected | true | matched | precision | recall |\n|---|---:|---:|---:|---:|---:|\n" + "".join(f"| {k} changes | {v['detected']} | {v['true']} | {v['matched']} | {v['precision']:.2f} | {v['recall']:.2f} |\n" for k, v in b.items())
+    sections = [
+        ("", f"# hdloc experiment: {world}\n\nTrained on {', '.join(m['train_tours'])}; tested on {m['test_tour']}; frames {m['resolution'][0]}x{m['resolution'][1]}. "
+             f"{m['model']['percepts']} percepts, {m['model']['regions']} regions (borders at frames {m['model']['borders']}). {m['notes']}"),
+        ("Recognition per " + by + " (the seed's Table 4-3)", t1),
+        ("Methods side by side", t2 + "\n" + verdict + "\n\nThe oracle column uses the true hallways as regions, separating discovery errors from recognition errors."),
+        (f"Region borders on the first training tour (±{m['border_tolerance_frames']} frames)", t3 + "\n![perceptual change](change_curve.png)"),
+        ("Pictures", "\n".join(f"![{p}]({p})" for p in pics)),
+        ("Timings", "\n".join(f"- {k}: {v:.1f}" for k, v in m["timings"].items())),
+    ]
+    rp.write_markdown(root / "report.md", sections)
+
+
+def colorsys_hsv(h: float) -> tuple[float, float, float]:
+    import colorsys
+
+    return colorsys.hsv_to_rgb(h, 0.8, 0.95)

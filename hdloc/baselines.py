@@ -1,0 +1,152 @@
+"""Baselines run on the same tours and splits as hdloc, each a frame → label classifier with
+``fit(frames, labels)`` and ``predict(frame)``:
+
+- ``GlobalHistogram`` — a global HSV histogram (16×4×4 bins) of the whole frame; ``mode="mean"``
+  answers the label whose mean histogram is nearest, ``mode="frame"`` the label of the nearest
+  training frame (Bhattacharyya distance, OpenCV's ``compareHist``).
+- ``OrbBagOfWords`` — ORB features, a binary vocabulary (k-means on the descriptors' bits),
+  tf-idf vectors, nearest training frame by cosine similarity → its label.
+- ``SeqSLAM`` — small patch-normalised grey frames, a difference matrix against the training
+  frames, and the best straight-line sequence of ``length`` frames ending at the query over a
+  range of velocities (Milford and Wyeth 2012); streams: ``predict`` keeps the recent queries.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import cv2
+import numpy as np
+
+__all__ = ["GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
+
+
+class GlobalHistogram:
+    name = "global HSV histogram"
+
+    def __init__(self, mode: str = "mean", bins=(16, 4, 4)) -> None:
+        if mode not in ("mean", "frame"):
+            raise ValueError(f"GlobalHistogram.mode must be 'mean' or 'frame'; got {mode!r}")
+        self.mode, self.bins = mode, bins
+        if mode == "frame":
+            self.name = "global HSV histogram, nearest frame"
+        else:
+            self.name = "global HSV histogram, nearest hallway mean"
+
+    def _hist(self, frame: np.ndarray) -> np.ndarray:
+        hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)
+        h = cv2.calcHist([hsv], [0, 1, 2], None, list(self.bins), [0, 256, 0, 256, 0, 256]).ravel()
+        return (h / max(h.sum(), 1)).astype(np.float32)
+
+    def fit(self, frames, labels) -> "GlobalHistogram":
+        H = np.array([self._hist(f) for f in frames])
+        labels = list(labels)
+        if self.mode == "mean":
+            self.classes_ = sorted(set(labels), key=str)
+            self.refs_ = np.array([H[[lab == c for lab in labels]].mean(0) for c in self.classes_], np.float32)
+        else:
+            self.classes_ = labels
+            self.refs_ = H
+        return self
+
+    def predict(self, frame: np.ndarray):
+        h = self._hist(frame)
+        # Bhattacharyya: sqrt(1 - Σ sqrt(h·r)) on normalised histograms
+        bc = np.sqrt(h[None] * self.refs_).sum(1)
+        return self.classes_[int(np.argmax(bc))]
+
+
+class OrbBagOfWords:
+    name = "ORB bag of words (tf-idf)"
+
+    def __init__(self, n_features: int = 500, vocabulary: int = 256, seed: int = 0) -> None:
+        self.orb = cv2.ORB_create(nfeatures=n_features)
+        self.k, self.seed = vocabulary, seed
+
+    def _desc(self, frame):
+        grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
+        _, d = self.orb.detectAndCompute(grey, None)
+        return np.zeros((0, 32), np.uint8) if d is None else d
+
+    def _words(self, d):
+        if len(d) == 0:
+            return np.zeros(0, np.int64)
+        bits = np.unpackbits(d, axis=1).astype(np.float32)
+        dist = (bits**2).sum(1)[:, None] - 2 * bits @ self.centres_.T + (self.centres_**2).sum(1)[None]
+        return dist.argmin(1)
+
+    def _tfidf(self, words):
+        v = np.bincount(words, minlength=self.k).astype(np.float64)
+        v = v / max(v.sum(), 1) * self.idf_
+        n = np.linalg.norm(v)
+        return v / n if n > 0 else v
+
+    def fit(self, frames, labels) -> "OrbBagOfWords":
+        descs = [self._desc(f) for f in frames]
+        allb = np.unpackbits(np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)]), axis=1).astype(np.float32)
+        rng = np.random.default_rng(self.seed)
+        sample = allb[rng.choice(len(allb), size=min(len(allb), 20000), replace=False)]
+        k = min(self.k, len(sample))
+        crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-3)
+        cv2.setRNGSeed(self.seed)
+        _, _, centres = cv2.kmeans(sample, k, None, crit, 1, cv2.KMEANS_PP_CENTERS)
+        self.centres_, self.k = centres, k
+        words = [self._words(d) for d in descs]
+        df = np.zeros(k)
+        for w in words:
+            df[np.unique(w)] += 1
+        self.idf_ = np.log((1 + len(words)) / (1 + df)) + 1
+        self.refs_ = np.array([self._tfidf(w) for w in words])
+        self.labels_ = list(labels)
+        return self
+
+    def predict(self, frame):
+        v = self._tfidf(self._words(self._desc(frame)))
+        return self.labels_[int(np.argmax(self.refs_ @ v))]
+
+
+class SeqSLAM:
+    name = "SeqSLAM-style sequences"
+
+    def __init__(self, size=(32, 24), patch: int = 8, length: int = 10, velocities=(0.8, 1.0, 1.25)) -> None:
+        self.size, self.patch, self.length, self.velocities = size, patch, length, velocities
+        self._recent: deque = deque(maxlen=length)
+
+    def _thumb(self, frame):
+        g = cv2.resize(cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY), self.size, interpolation=cv2.INTER_AREA).astype(np.float32)
+        p = self.patch
+        out = np.empty_like(g)
+        for y in range(0, g.shape[0], p):
+            for x in range(0, g.shape[1], p):
+                b = g[y : y + p, x : x + p]
+                out[y : y + p, x : x + p] = (b - b.mean()) / (b.std() + 1e-3)
+        return out.ravel()
+
+    def fit(self, frames, labels) -> "SeqSLAM":
+        self.refs_ = np.array([self._thumb(f) for f in frames])
+        self.labels_ = list(labels)
+        self._recent.clear()
+        return self
+
+    def reset(self) -> None:
+        self._recent.clear()
+
+    def predict(self, frame):
+        d = np.abs(self.refs_ - self._thumb(frame)[None]).mean(1)
+        # local contrast enhancement of the difference column (as SeqSLAM does)
+        self._recent.append((d - d.mean()) / (d.std() + 1e-6))
+        D = np.array(self._recent)  # (L, N): oldest first
+        L, N = D.shape
+        best, best_j = np.inf, int(np.argmin(D[-1]))
+        for v in self.velocities:
+            offs = np.round((np.arange(L) - (L - 1)) * v).astype(np.int64)  # <= 0
+            js = np.arange(N)[:, None] + offs[None]  # candidate end j, earlier frames j + off
+            ok = (js >= 0).all(1)
+            if not ok.any():
+                continue
+            score = D[np.arange(L)[None], np.clip(js, 0, N - 1)].sum(1)
+            score[~ok] = np.inf
+            j = int(np.argmin(score))
+            if score[j] < best:
+                best, best_j = score[j], j
+        return self.labels_[best_j]

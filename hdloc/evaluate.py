@@ -1,0 +1,86 @@
+"""Evaluation arithmetic: regions mapped to ground-truth labels, per-label accuracy, confusion
+matrices, border precision/recall, region purity. Pure functions on plain sequences, so they
+are tested on hand-made examples and work for any labelled frames."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Hashable, Sequence
+
+import numpy as np
+
+__all__ = ["map_regions", "accuracy_table", "confusion_matrix", "border_scores", "region_purity", "true_transitions"]
+
+
+def map_regions(frame_region: Sequence[int], labels: Sequence[Hashable]) -> dict[int, Hashable]:
+    """Each region's majority ground-truth label over the frames assigned to it (ties: first seen)."""
+    if len(frame_region) != len(labels):
+        raise ValueError(f"frame_region and labels must have the same length; got {len(frame_region)} and {len(labels)}")
+    by: dict[int, Counter] = {}
+    for r, lab in zip(frame_region, labels):
+        by.setdefault(int(r), Counter())[lab] += 1
+    return {r: c.most_common(1)[0][0] for r, c in sorted(by.items())}
+
+
+def accuracy_table(predicted: Sequence[Hashable], truth: Sequence[Hashable]) -> dict:
+    """Per-label ``{label: {"frames", "correct", "accuracy"}}`` plus ``overall`` and ``macro``."""
+    if len(predicted) != len(truth):
+        raise ValueError(f"predicted and truth must have the same length; got {len(predicted)} and {len(truth)}")
+    if not truth:
+        raise ValueError("cannot score an empty tour")
+    per: dict = {}
+    for p, t in zip(predicted, truth):
+        e = per.setdefault(t, {"frames": 0, "correct": 0})
+        e["frames"] += 1
+        e["correct"] += int(p == t)
+    for e in per.values():
+        e["accuracy"] = e["correct"] / e["frames"]
+    overall = sum(e["correct"] for e in per.values()) / len(truth)
+    macro = float(np.mean([e["accuracy"] for e in per.values()]))
+    return {"per_label": dict(sorted(per.items(), key=lambda kv: str(kv[0]))), "overall": overall, "macro": macro}
+
+
+def confusion_matrix(predicted: Sequence[Hashable], truth: Sequence[Hashable], classes: Sequence[Hashable] | None = None) -> tuple[np.ndarray, list]:
+    """``(counts[true, predicted], classes)``; classes default to the sorted union."""
+    if classes is None:
+        classes = sorted(set(truth) | set(predicted), key=str)
+    idx = {c: i for i, c in enumerate(classes)}
+    m = np.zeros((len(classes), len(classes)), np.int64)
+    for p, t in zip(predicted, truth):
+        if t in idx and p in idx:
+            m[idx[t], idx[p]] += 1
+    return m, list(classes)
+
+
+def true_transitions(labels: Sequence[Hashable]) -> list[int]:
+    """Frames where the label differs from the previous frame's."""
+    return [i for i in range(1, len(labels)) if labels[i] != labels[i - 1]]
+
+
+def border_scores(detected: Sequence[int], true: Sequence[int], tolerance: int) -> dict:
+    """Precision and recall of detected borders against true transitions within ``±tolerance``
+    frames, matching each true transition to at most one detection (greedy by distance)."""
+    det = sorted(int(d) for d in detected)
+    tru = sorted(int(t) for t in true)
+    pairs = sorted((abs(d - t), i, j) for i, d in enumerate(det) for j, t in enumerate(tru) if abs(d - t) <= tolerance)
+    used_d, used_t = set(), set()
+    for _, i, j in pairs:
+        if i not in used_d and j not in used_t:
+            used_d.add(i)
+            used_t.add(j)
+    tp = len(used_d)
+    return {
+        "tolerance_frames": tolerance, "detected": len(det), "true": len(tru), "matched": tp,
+        "precision": tp / len(det) if det else float("nan"), "recall": tp / len(tru) if tru else float("nan"),
+    }
+
+
+def region_purity(frame_region: Sequence[int], labels: Sequence[Hashable]) -> dict:
+    """Per region the fraction of its frames carrying its majority label, and the frame-weighted mean."""
+    mapping = map_regions(frame_region, labels)
+    per = {}
+    for r in mapping:
+        labs = [lab for fr, lab in zip(frame_region, labels) if fr == r]
+        per[int(r)] = {"label": mapping[r], "frames": len(labs), "purity": Counter(labs)[mapping[r]] / len(labs)}
+    total = sum(p["frames"] for p in per.values())
+    return {"per_region": per, "mean": sum(p["purity"] * p["frames"] for p in per.values()) / total}

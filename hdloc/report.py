@@ -1,0 +1,99 @@
+"""Pictures and the Markdown summary of an evaluation (matplotlib, from the ``report`` extra)."""
+
+from __future__ import annotations
+
+import colorsys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ._errors import MissingDependencyError
+
+__all__ = ["percept_colours", "plot_change_curve", "plot_confusion", "save_segmentation_samples", "write_markdown"]
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise MissingDependencyError("matplotlib", "the report's pictures", extra="report") from exc
+    return plt
+
+
+def percept_colours(means: np.ndarray, hue_bins: int = 100, sat_bins: int = 10, val_bins: int = 10) -> np.ndarray:
+    """An RGB colour (uint8) per percept: the weighted average of its bins' HSV centres."""
+    n = hue_bins * sat_bins * val_bins
+    out = np.zeros((means.shape[0], 3), np.uint8)
+    b = np.arange(n)
+    h = (b // (sat_bins * val_bins) + 0.5) / hue_bins
+    s = ((b // val_bins) % sat_bins + 0.5) / sat_bins
+    v = (b % val_bins + 0.5) / val_bins
+    rgb = np.array([colorsys.hsv_to_rgb(*x) for x in zip(h, s, v)])
+    for i, m in enumerate(means[:, :n]):
+        w = np.maximum(m, 0) ** 2
+        out[i] = np.clip(w @ rgb / max(w.sum(), 1e-12) * 255, 0, 255).astype(np.uint8)
+    return out
+
+
+def plot_change_curve(path: Path, raw: np.ndarray, smoothed: np.ndarray, borders: Sequence[int], true: Sequence[int], true_minor: Sequence[int] = ()) -> None:
+    """The perceptual-change curve with detected and true borders (the seed's Fig. 4-7)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 3.2), dpi=110)
+    ax.plot(raw, color="0.7", lw=0.8, label="r_n")
+    ax.plot(smoothed, color="C0", lw=1.5, label="smoothed")
+    for i, t in enumerate(true):
+        ax.axvline(t, color="C2", ls="--", lw=1.2, label="true hallway change" if i == 0 else None)
+    for i, t in enumerate(true_minor):
+        ax.axvline(t, color="C2", ls=":", lw=1.0, label="true stretch change" if i == 0 else None)
+    for i, b in enumerate(borders):
+        ax.axvline(b, color="C3", lw=1.5, label="detected border" if i == 0 else None)
+    ax.set_xlabel("frame")
+    ax.set_ylabel("chamfer distance")
+    ax.legend(loc="upper right", fontsize=7, ncol=5)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_confusion(path: Path, matrix: np.ndarray, classes: Sequence[str], title: str) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(1 + 0.6 * len(classes), 1 + 0.55 * len(classes)), dpi=110)
+    rows = matrix / np.maximum(matrix.sum(1, keepdims=True), 1)
+    ax.imshow(rows, cmap="Blues", vmin=0, vmax=1)
+    ax.set_xticks(range(len(classes)), classes, rotation=45, ha="right", fontsize=8)
+    ax.set_yticks(range(len(classes)), classes, fontsize=8)
+    for i in range(len(classes)):
+        for j in range(len(classes)):
+            if matrix[i, j]:
+                ax.text(j, i, str(matrix[i, j]), ha="center", va="center", fontsize=7, color="white" if rows[i, j] > 0.5 else "black")
+    ax.set_xlabel("recognised")
+    ax.set_ylabel("true")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def save_segmentation_samples(path: Path, frames: Sequence[np.ndarray], label_grids: Sequence[np.ndarray], colours: np.ndarray, captions: Sequence[str]) -> None:
+    """Frames beside their percept segmentations (the seed's Fig. 4-9)."""
+    import cv2
+
+    rows = []
+    for f, g, cap in zip(frames, label_grids, captions):
+        seg = colours[g]
+        seg = cv2.resize(seg, (f.shape[1], f.shape[0]), interpolation=cv2.INTER_NEAREST)
+        row = np.hstack([f, seg])
+        cv2.putText(row, cap, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+        rows.append(row)
+    cv2.imwrite(str(path), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))
+
+
+def write_markdown(path: Path, sections: list[tuple[str, str]]) -> None:
+    text = "\n\n".join(f"## {title}\n\n{body}" if title else body for title, body in sections)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
