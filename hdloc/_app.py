@@ -47,9 +47,13 @@ def open_tour(path: str | Path, need_truth: bool = False):
 
 def default_config(n_frames: int, width: int, height: int) -> LocationConfig:
     """The seed's settings, with the 1,000-member pruning scaled for smaller databases."""
-    n_patches = ((height - 15) // 10 + 1) * ((width - 15) // 10 + 1) * n_frames
+    per_frame = ((height - 15) // 10 + 1) * ((width - 15) // 10 + 1)
+    n_patches = per_frame * n_frames
     min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
-    return LocationConfig(percepts=PerceptConfig(min_cluster_size=min_size))
+    # thinning keeps patches with a near-twin in their frame: it needs frames of some size
+    thin = per_frame >= 300
+    k = 40 if thin or n_patches >= 4000 else max(2, n_patches // 100)
+    return LocationConfig(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size))
 
 
 # ---------------------------------------------------------------------------- train

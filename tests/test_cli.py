@@ -1,0 +1,74 @@
+"""The hdloc commands, in-process, on small tours."""
+
+import json
+
+import pytest
+
+from hdloc.__main__ import main
+
+
+@pytest.fixture(scope="module")
+def tours(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tours")
+    for name, day, seed in (("a", "sunny", 1), ("b", "cloudy", 2)):
+        assert main(["tour", "--frames", "110", "--width", "96", "--height", "64", "--day", day, "--seed", str(seed), "--route", "partial", "--out", str(root / name), "--no-progress"]) == 0
+    return root
+
+
+def test_train_evaluate_recognize(tours, tmp_path, capsys):
+    model = tmp_path / "m.npz"
+    assert main(["train", str(tours / "a"), "--out", str(model)]) == 0
+    assert "percepts" in capsys.readouterr().out
+    assert main(["train", str(tours / "a"), "--out", str(model)]) == 2  # exists, no --force
+    assert "--force" in capsys.readouterr().err
+    assert main(["evaluate", "--model", str(model), str(tours / "b"), "--report", str(tmp_path / "rep")]) == 0
+    out = capsys.readouterr().out
+    assert "overall" in out and "H1" in out
+    m = json.loads((tmp_path / "rep" / "metrics.json").read_text())
+    assert m["format"] == "hdloc-metrics" and 0 <= list(m["tours"].values())[0]["table"]["overall"] <= 1
+    assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.csv")]) == 0
+    rows = (tmp_path / "r.csv").read_text().splitlines()
+    assert rows[0].startswith("frame,region") and len(rows) == 111
+
+
+def test_oracle_training(tours, tmp_path):
+    model = tmp_path / "o.npz"
+    assert main(["train", str(tours / "a"), str(tours / "b"), "--out", str(model), "--oracle-regions"]) == 0
+    import hdloc
+
+    m = hdloc.load_model(model)
+    assert m.info_["region_names"] == ["H1", "H2"] and m.n_regions == 2
+
+
+def test_bad_inputs(tours, tmp_path, capsys):
+    import cv2
+    import numpy as np
+
+    folder = tmp_path / "imgs"
+    folder.mkdir()
+    for i in range(30):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), np.full((64, 96, 3), i * 5, np.uint8))
+    model = tmp_path / "m.npz"
+    assert main(["train", str(tours / "a"), "--out", str(model)]) == 0
+    assert main(["evaluate", "--model", str(model), str(folder)]) == 2
+    assert "no ground truth" in capsys.readouterr().err
+    assert main(["evaluate", "--model", str(model), str(tmp_path / "missing")]) == 2
+    assert "no tour" in capsys.readouterr().err
+    small = tmp_path / "small"
+    assert main(["tour", "--frames", "3", "--width", "64", "--height", "48", "--out", str(small), "--no-progress"]) == 0
+    assert main(["evaluate", "--model", str(model), str(small)]) == 2
+    assert "trained on 96x64" in capsys.readouterr().err
+    assert main(["recognize", "--model", str(model), str(folder)]) == 0  # no truth needed
+
+
+def test_experiment_small(tmp_path, capsys):
+    out = tmp_path / "exp"
+    assert main(["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "Table 4-3" in text and "SeqSLAM" in text
+    m = json.loads((out / "metrics.json").read_text())
+    assert {"hdloc, 1 tour", "hdloc, 3 tours", "hdloc, 4 tours", "hdloc, oracle regions, 4 tours"} <= set(m["columns"])
+    for name in ("report.md", "map_regions.png", "segmentations.png"):
+        assert (out / name).exists()
+    assert main(["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err

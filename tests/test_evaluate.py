@@ -1,0 +1,71 @@
+"""Evaluation arithmetic on hand-made examples, and the baselines on tiny synthetic frames."""
+
+import numpy as np
+import pytest
+
+from hdloc import evaluate as ev
+from hdloc.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+
+
+def test_map_regions_majority():
+    assert ev.map_regions([0, 0, 0, 1, 1, 2], ["a", "a", "b", "b", "b", "c"]) == {0: "a", 1: "b", 2: "c"}
+    with pytest.raises(ValueError, match="same length"):
+        ev.map_regions([0, 1], ["a"])
+
+
+def test_accuracy_table_hand_made():
+    t = ev.accuracy_table(["a", "a", "b", "b", "c"], ["a", "b", "b", "b", "c"])
+    assert t["per_label"]["a"] == {"frames": 1, "correct": 1, "accuracy": 1.0}
+    assert t["per_label"]["b"]["accuracy"] == pytest.approx(2 / 3)
+    assert t["overall"] == pytest.approx(4 / 5)
+    assert t["macro"] == pytest.approx((1 + 2 / 3 + 1) / 3)
+    with pytest.raises(ValueError, match="empty"):
+        ev.accuracy_table([], [])
+
+
+def test_confusion_matrix():
+    m, classes = ev.confusion_matrix(["a", "b", "b"], ["a", "a", "b"])
+    assert classes == ["a", "b"]
+    assert m.tolist() == [[1, 1], [0, 1]]
+
+
+def test_border_scores_greedy_one_to_one():
+    s = ev.border_scores([10, 12, 50, 90], [11, 48, 70], tolerance=3)
+    assert s["matched"] == 2  # 10 or 12 -> 11 (only one), 50 -> 48; 90 and 70 unmatched
+    assert s["precision"] == pytest.approx(2 / 4) and s["recall"] == pytest.approx(2 / 3)
+    assert np.isnan(ev.border_scores([], [5], 2)["precision"])
+
+
+def test_true_transitions_and_purity():
+    labels = ["a", "a", "b", "b", "b", "c"]
+    assert ev.true_transitions(labels) == [2, 5]
+    p = ev.region_purity([0, 0, 0, 1, 1, 1], labels)
+    assert p["per_region"][0]["purity"] == pytest.approx(2 / 3)
+    assert p["per_region"][1]["purity"] == pytest.approx(2 / 3)
+    assert p["mean"] == pytest.approx(2 / 3)
+
+
+def _scenes(rng, n_per=6):
+    """Three 'places' with distinct colours and textures; frames of a place differ by noise."""
+    frames, labels = [], []
+    from conftest import blocky_frame
+
+    bases = [blocky_frame(rng, 120, 160, n_colours=8, block=16).astype(int) for _ in range(3)]
+    for k, b in enumerate(bases):
+        for _ in range(n_per):
+            frames.append(np.clip(b + rng.integers(-10, 11, b.shape), 0, 255).astype(np.uint8))
+            labels.append(f"p{k}")
+    return frames, labels
+
+
+@pytest.mark.parametrize("make", [lambda: GlobalHistogram("mean"), lambda: GlobalHistogram("frame"), lambda: OrbBagOfWords(vocabulary=32), lambda: SeqSLAM(length=2)])
+def test_baselines_recognise_distinct_places(rng, make):
+    frames, labels = _scenes(rng)
+    b = make().fit(frames[::2], labels[::2])
+    pred = [b.predict(f) for f in frames[1::2]]
+    assert np.mean([p == t for p, t in zip(pred, labels[1::2])]) >= 0.8
+
+
+def test_bad_baseline_mode():
+    with pytest.raises(ValueError, match="mode"):
+        GlobalHistogram("median")
