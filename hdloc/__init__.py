@@ -17,6 +17,7 @@ from ._errors import (
 )
 from ._features import FeatureExtractor, PatchFeatures, extract_features
 from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
+from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
 from ._regions import chamfer_distance, discover_regions, find_borders, perceptual_change
 from ._segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
@@ -34,6 +35,12 @@ __all__ = [
     "StreamingRecognizer",
     "train_location_model",
     "load_model",
+    "NoveltyConfig",
+    "NovelObject",
+    "NovelObjectDetector",
+    "MovedObjectDetector",
+    "NovelRegionDetector",
+    "NovelRegionEvent",
     "thin_frame",
     "kmeans_sparse",
     "prune_and_merge",

@@ -182,8 +182,30 @@ class LocationModel:
         b = np.array(best)
         self.region_threshold_ = float(np.median(b) + 2.0 * b.std())
         self.info_["novelty_threshold"] = self.novelty_threshold_
+        self.info_["novelty_median"] = mm
+        self.info_["novelty_spread"] = float(np.median(stds))
         self.info_["region_threshold"] = self.region_threshold_
         return self
+
+    def add_percept(self, vector: np.ndarray, regions: Sequence[int] | None = None) -> int:
+        """Learn a new percept (a confirmed novel object's mean vector): it joins the global
+        percepts and the local model of every region (or of ``regions``; the others get the
+        vector too, with a count of 0, as an unseen percept keeps its global mean). Returns its label."""
+        self._check_fitted()
+        v = np.asarray(vector, np.float64).ravel()
+        if v.shape[0] != self.percepts_.shape[1] or not np.isfinite(v).all() or np.linalg.norm(v) == 0:
+            raise ValueError(f"vector must be a finite non-zero vector of length {self.percepts_.shape[1]}; got shape {np.shape(vector)}")
+        v = (v / np.linalg.norm(v)).astype(np.float32)
+        j = self.n_regions
+        self.percepts_ = np.vstack([self.percepts_, v[None]])
+        self.percept_counts_ = np.append(self.percept_counts_, 0)
+        self.local_means_ = np.concatenate([self.local_means_, np.repeat(v[None, None], j, axis=0)], axis=1)
+        counts = np.zeros((j, 1), np.int64)
+        if regions is not None:
+            counts[list(regions)] = 1
+        self.local_counts_ = np.hstack([self.local_counts_, counts])
+        self._refresh()
+        return int(self.percepts_.shape[0] - 1)
 
     # ------------------------------------------------------------------ update
     def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False, assign: str = "sequence") -> "LocationModel":

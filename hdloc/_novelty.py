@@ -1,0 +1,251 @@
+"""Novel objects, moved objects and novel regions (SPEC §6–§7; the seed's Ch. V §IV).
+
+Streaming detectors with an explicit ``reset``; they work on what the recogniser gives per
+frame (the patch distance grid ``D_p``, the label grid, the area distances ``A_j``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ._errors import HdlocError, NotFittedError
+
+__all__ = ["NoveltyConfig", "NovelObject", "NovelObjectDetector", "MovedObjectDetector", "NovelRegionDetector", "NovelRegionEvent"]
+
+
+@dataclass(frozen=True)
+class NoveltyConfig:
+    """Novel-object detection (SPEC §6).
+
+    multiplier : scales the eq. 5.6 spread term (``T = median + multiplier · median(std)``).
+    min_cells : smallest component, in cells of the seed's 47×71 grid (50); scaled by grid area
+        for other grids. ``mode="largest"`` keeps only the largest component (Wang's variant).
+    erode_iterations : 3×3 erosions of the bottom half of the grid (the floor) before components.
+    confirm_frames : a tracked blob is confirmed after this many consecutive frames.
+    max_jump : cells a tracked blob's centroid may move between frames.
+    """
+
+    multiplier: float = 1.0
+    min_cells: int = 50
+    mode: str = "all"
+    erode_iterations: int = 2
+    confirm_frames: int = 5
+    max_jump: float = 8.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("all", "largest"):
+            raise ValueError(f"NoveltyConfig.mode must be 'all' or 'largest'; got {self.mode!r}")
+        if self.min_cells < 1 or self.confirm_frames < 1:
+            raise ValueError("NoveltyConfig.min_cells and confirm_frames must be >= 1")
+
+
+@dataclass
+class NovelObject:
+    """A connected group of novel cells in one frame."""
+
+    cells: np.ndarray  # (n, 2) row, col
+    bbox: tuple[int, int, int, int]  # row0, col0, row1, col1 (inclusive)
+    centroid: tuple[float, float]
+    mean_vector: np.ndarray | None = None  # unit mean of the patch vectors (when features are given)
+    track_id: int = -1
+    confirmed: bool = False
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.cells.shape[0])
+
+
+def novel_cell_mask(distances: np.ndarray, threshold: float, erode_iterations: int = 2) -> np.ndarray:
+    """``D_p > T``, with the bottom half of the grid eroded (3×3, 8-connected) ``erode_iterations`` times."""
+    mask = (np.asarray(distances) > threshold).astype(np.uint8)
+    if erode_iterations > 0:
+        half = mask.shape[0] // 2
+        bottom = cv2.erode(mask[half:], np.ones((3, 3), np.uint8), iterations=erode_iterations, borderType=cv2.BORDER_REPLICATE)
+        mask[half:] = bottom
+    return mask.astype(bool)
+
+
+def components(mask: np.ndarray, min_cells: int) -> list[np.ndarray]:
+    """8-connected components of at least ``min_cells`` cells, largest first, as (n, 2) cell arrays."""
+    n, lab = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    out = []
+    for k in range(1, n):
+        cells = np.argwhere(lab == k)
+        if len(cells) >= min_cells:
+            out.append(cells)
+    out.sort(key=len, reverse=True)
+    return out
+
+
+class NovelObjectDetector:
+    """Finds novel objects frame by frame, tracks them, and confirms those that persist.
+
+    Parameters
+    ----------
+    model : LocationModel
+        Calibrated (``model.calibrate`` runs at training): gives the eq. 5.6 threshold.
+    config : NoveltyConfig
+    """
+
+    def __init__(self, model, config: NoveltyConfig | None = None) -> None:
+        if getattr(model, "novelty_threshold_", None) is None:
+            raise NotFittedError("the model has no novelty threshold; call model.calibrate(features) on frames without novel objects")
+        self.model = model
+        self.config = config or NoveltyConfig()
+        base = model.info_.get("novelty_median", None)
+        self.threshold = float(model.novelty_threshold_) if base is None else float(base + self.config.multiplier * model.info_["novelty_spread"])
+        rows, cols = model.config.features.grid_shape(*model.frame_shape)
+        self.min_cells = max(3, int(round(self.config.min_cells * rows * cols / 3337)))
+        self.reset()
+
+    def reset(self) -> None:
+        self._tracks: dict[int, dict] = {}
+        self._next_id = 0
+        self.confirmed: list[NovelObject] = []
+
+    def detect(self, distances: np.ndarray, features=None) -> list[NovelObject]:
+        """The novel objects of one frame's distance grid (no tracking)."""
+        mask = novel_cell_mask(distances, self.threshold, self.config.erode_iterations)
+        comps = components(mask, self.min_cells)
+        if self.config.mode == "largest":
+            comps = comps[:1]
+        out = []
+        for cells in comps:
+            r0, c0 = cells.min(0)
+            r1, c1 = cells.max(0)
+            mean = None
+            if features is not None:
+                idx = cells[:, 0] * distances.shape[1] + cells[:, 1]
+                d = features.subset(idx).to_dense().sum(0)
+                n = np.linalg.norm(d)
+                mean = (d / n).astype(np.float32) if n > 0 else None
+            out.append(NovelObject(cells, (int(r0), int(c0), int(r1), int(c1)), tuple(cells.mean(0).tolist()), mean))
+        return out
+
+    def step(self, distances: np.ndarray, features=None) -> list[NovelObject]:
+        """Detect and track: each object gets a ``track_id``; ``confirmed`` once it has been seen
+        in ``confirm_frames`` consecutive frames (newly confirmed ones are added to ``self.confirmed``)."""
+        objs = self.detect(distances, features)
+        new_tracks = {}
+        used = set()
+        for o in objs:
+            best, best_d = None, self.config.max_jump
+            for tid, t in self._tracks.items():
+                if tid in used:
+                    continue
+                d = float(np.hypot(o.centroid[0] - t["centroid"][0], o.centroid[1] - t["centroid"][1]))
+                if d <= best_d:
+                    best, best_d = tid, d
+            if best is None:
+                best = self._next_id
+                self._next_id += 1
+                age, done = 0, False
+            else:
+                age, done = self._tracks[best]["age"], self._tracks[best]["confirmed"]
+            used.add(best)
+            age += 1
+            o.track_id = best
+            o.confirmed = age >= self.config.confirm_frames
+            if o.confirmed and not done:
+                self.confirmed.append(o)
+            new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": o.confirmed}
+        self._tracks = new_tracks
+        return objs
+
+
+class MovedObjectDetector:
+    """Moved objects for a stationary camera (SPEC §6): a table of the labels seen at each cell
+    over the first ``n_reference`` frames; later, ≥ ``min_cells`` 8-connected cells whose label
+    the table never saw there are a moved object."""
+
+    def __init__(self, n_labels: int, n_reference: int = 10, min_cells: int = 7) -> None:
+        self.n_labels, self.n_reference, self.min_cells = int(n_labels), int(n_reference), int(min_cells)
+        self.reset()
+
+    def reset(self) -> None:
+        self.table: np.ndarray | None = None
+        self.seen = 0
+
+    @property
+    def ready(self) -> bool:
+        return self.seen >= self.n_reference
+
+    def step(self, labels: np.ndarray) -> list[np.ndarray]:
+        labels = np.asarray(labels)
+        if labels.min() < 0 or labels.max() >= self.n_labels:
+            raise ValueError(f"labels must lie in [0, {self.n_labels}); got [{labels.min()}, {labels.max()}]")
+        if self.table is None:
+            self.table = np.zeros((*labels.shape, self.n_labels), bool)
+        elif self.table.shape[:2] != labels.shape:
+            raise ValueError(f"label grid {labels.shape} differs from the reference {self.table.shape[:2]}")
+        rr, cc = np.indices(labels.shape)
+        if not self.ready:
+            self.table[rr, cc, labels] = True
+            self.seen += 1
+            return []
+        unseen = ~self.table[rr, cc, labels]
+        return components(unseen, self.min_cells)
+
+
+@dataclass
+class NovelRegionEvent:
+    start: int
+    end: int | None = None
+    frames: list[int] = field(default_factory=list)
+    regions: list[int] = field(default_factory=list)
+
+
+class NovelRegionDetector:
+    """A streaming novel-region detector (SPEC §7): a novel region is declared when (a) ``min_j A_j``
+    exceeds ``threshold`` (the model's eq. 5.6 calibration by default) for (b) at least
+    ``min_frames`` consecutive frames, and (c) among those frames the most frequent recognised
+    region accounts for less than ``max_dominance``. ``step`` returns ``"start"``, ``"end"`` or
+    ``None``; ``events`` lists the novel regions found."""
+
+    def __init__(self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7) -> None:
+        if not np.isfinite(threshold):
+            raise HdlocError("NovelRegionDetector needs a finite threshold")
+        self.threshold, self.min_frames, self.max_dominance = float(threshold), int(min_frames), float(max_dominance)
+        self.reset()
+
+    @classmethod
+    def for_model(cls, model, min_frames: int = 25, max_dominance: float = 0.7, frames_per_metre: float | None = None, min_metres: float | None = None) -> "NovelRegionDetector":
+        if getattr(model, "region_threshold_", None) is None:
+            raise NotFittedError("the model has no region threshold; call model.calibrate(features)")
+        if min_metres is not None and frames_per_metre:
+            min_frames = max(1, int(round(min_metres * frames_per_metre)))
+        return cls(model.region_threshold_, min_frames, max_dominance)
+
+    def reset(self) -> None:
+        self.n = 0
+        self._run: list[tuple[int, int]] = []
+        self.active: NovelRegionEvent | None = None
+        self.events: list[NovelRegionEvent] = []
+
+    def step(self, recognition) -> str | None:
+        i = self.n
+        self.n += 1
+        over = float(np.min(recognition.distances)) > self.threshold
+        if not over:
+            self._run = []
+            if self.active is not None:
+                self.active.end = i
+                self.active = None
+                return "end"
+            return None
+        self._run.append((i, int(recognition.region)))
+        if self.active is not None:
+            self.active.frames.append(i)
+            self.active.regions.append(int(recognition.region))
+            return None
+        if len(self._run) >= self.min_frames:
+            regs = [r for _, r in self._run]
+            dominance = max(np.bincount(regs)) / len(regs)
+            if dominance < self.max_dominance:
+                self.active = NovelRegionEvent(self._run[0][0], None, [f for f, _ in self._run], regs)
+                self.events.append(self.active)
+                return "start"
+        return None
