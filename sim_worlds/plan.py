@@ -99,7 +99,8 @@ class FloorPlan:
     ceiling_height: float = 3.0
     ceiling_rgb: RGB = (0.85, 0.85, 0.82)
     routes: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
-    outdoor: tuple[str, ...] = ()  # hallways with no ceiling (open, outdoor-like)
+    outdoor: tuple[str, ...] = ()  # stretches with no ceiling (open, outdoor-like)
+    fixtures: tuple[tuple[str, float, float], ...] = ()  # permanent furniture: (object kind, x, y)
 
     def hallway(self, name: str) -> Hallway:
         for h in self.hallways:

@@ -68,7 +68,8 @@ def _floor2() -> FloorPlan:
     )
     loop = ((0.0, 0.0), (40.0, 0.0), (40.0, 40.0), (0.0, 40.0), (0.0, 0.0))
     routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[:3]}
-    return FloorPlan("seed_floor2", 2, halls, YELLOW_TILES, routes=routes)
+    bins = (("bin", 41.0, 8.0), ("bin", 41.0, 8.8), ("bin", 41.0, 9.6))  # recycling bins along F2H2's east wall
+    return FloorPlan("seed_floor2", 2, halls, YELLOW_TILES, routes=routes, fixtures=bins)
 
 
 def seed_building() -> Building:

@@ -23,7 +23,7 @@ log = logging.getLogger(__name__)
 
 __all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec"]
 
-GEOM_KINDS = ("floor", "ceiling", "wall", "band", "lamp", "skylight", "window", "object")
+GEOM_KINDS = ("floor", "ceiling", "wall", "band", "lamp", "skylight", "window", "object", "fixture")
 WALL_THICK = 0.1
 MAX_ACTIVE_LIGHTS = 8  # fixed-function GL; the headlight takes one
 
@@ -235,6 +235,12 @@ class _Builder:
             px, py = (x0 + x1) / 2, (y0 + y1) / 2
             self.geom("lamp", r.name, mujoco.mjtGeom.mjGEOM_BOX, (0.6, 0.2, 0.02), (px, py, H - 0.02), material=lamp_mat)
             self.light("lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06))
+        for k, (kind, fx, fy) in enumerate(plan.fixtures):
+            if not layout.is_free(fx, fy):
+                raise ValueError(f"fixture {k} ({kind}) of {plan.name!r} at ({fx}, {fy}) is not in free space")
+            for gtype, size, off, rgba in OBJECT_KINDS[kind]:
+                t = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}[gtype]
+                self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
         self.add_objects(layout, objects)
         cam = self.spec.worldbody.add_camera(name="robot_cam", pos=[0, 0, 1.0])
         cam.fovy = CameraSpec().fovy

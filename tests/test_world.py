@@ -196,3 +196,76 @@ def test_cli_tour_and_map(tmp_path, capsys):
     assert sim_main(["tour", "--world", "nowhere", "--out", str(tmp_path / "x")]) == 2
     assert sorted(sim_worlds.list_days()) == ["cloudy", "evening", "overcast", "sunny"]
     assert "seed_floor3" in sim_worlds.list_worlds()
+
+
+@pytest.mark.parametrize("world", ["seed_floor3", "seed_floor2", "other_building"])
+def test_floor_mirrors_on_every_storey(world):
+    """The floor is a mirror on every storey: turning its reflectance off changes floor pixels."""
+    g = TourGenerator(TourSpec(world=world, frames=12, width=160, height=120))
+    f1 = g.render(10, False)[0]
+    m = g.world.model
+    mat = m.geom_matid[g.world.floor_geom]
+    old = float(m.mat_reflectance[mat])
+    m.mat_reflectance[mat] = 0.0
+    try:
+        f0 = g.renderer.rgb()
+    finally:
+        m.mat_reflectance[mat] = old
+    floor = g.renderer.segmentation() == g.world.floor_geom
+    diff = np.abs(f1.astype(int) - f0.astype(int)).sum(2)
+    assert diff[floor].mean() > 3 and diff[~floor].mean() < 0.5
+
+
+def test_no_mujoco_warnings_while_driving():
+    g = TourGenerator(TourSpec(world="seed_floor2", frames=40, **SMALL))
+    for i in range(0, 40, 5):
+        g.render(i)
+    assert int(g.world.data.warning.number.sum()) == 0
+    kinds = g.world.geom_kind
+    from sim_worlds.world import GEOM_KINDS
+
+    assert (kinds == GEOM_KINDS.index("fixture")).sum() >= 3  # the recycling bins of floor 2
+
+
+def test_reads_video_file(tmp_path):
+    import cv2
+
+    p = tmp_path / "v.avi"
+    vw = cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*"MJPG"), 10, (32, 24))
+    for i in range(5):
+        vw.write(np.full((24, 32, 3), 50 * i, np.uint8))
+    vw.release()
+    tour = read_tour(p)
+    frames = [f for f, _ in tour]
+    assert len(frames) == 5 and frames[0].shape == (24, 32, 3)
+    assert abs(int(frames[3].mean()) - 150) < 10
+    (tmp_path / "x.txt").write_text("x")
+    with pytest.raises(ValueError, match="neither a tour directory"):
+        read_tour(tmp_path / "x.txt")
+
+
+GOLDEN = __import__("pathlib").Path(__file__).parent / "golden"
+
+
+@pytest.mark.parametrize("world, frame", [("seed_floor3", 10), ("seed_floor3", 130), ("other_building", 20)])
+def test_golden_frames(world, frame, tmp_path):
+    """Rendered frames against stored ones (tolerance for GL rounding); on failure the expected,
+    actual and difference images are written next to the test's tmp dir."""
+    import cv2
+
+    g = TourGenerator(TourSpec(world=world, frames=frame + 1, width=96, height=64))
+    got = g.render(frame, False)[0]
+    path = GOLDEN / f"{world}_{frame}.png"
+    if not path.exists():  # pragma: no cover - regenerate with HDLOC_WRITE_GOLDEN=1
+        import os
+
+        if os.environ.get("HDLOC_WRITE_GOLDEN"):
+            GOLDEN.mkdir(exist_ok=True)
+            cv2.imwrite(str(path), cv2.cvtColor(got, cv2.COLOR_RGB2BGR))
+        pytest.fail(f"missing golden image {path}")
+    want = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+    diff = np.abs(got.astype(int) - want.astype(int))
+    if diff.mean() > 1.0 or (diff.max(axis=2) > 40).mean() > 0.01:
+        for name, img in (("expected", want), ("actual", got), ("diff", np.clip(diff * 4, 0, 255).astype(np.uint8))):
+            cv2.imwrite(str(tmp_path / f"{world}_{frame}_{name}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        pytest.fail(f"frame differs from {path}: mean abs diff {diff.mean():.2f}; images in {tmp_path}")
