@@ -131,11 +131,39 @@ def cmd_recognize(model_path: str, source: str, out: str | None) -> Path | None:
 # ---------------------------------------------------------------------------- evaluate
 def score(model, tour, mapping: dict, by: str) -> dict:
     results, ms = recognize_tour(model, tour)
-    truth = [t[by] for t, _, _ in results]
-    pred = [mapping.get(r.region, "?") for _, r, _ in results]
+    return _scored([t for t, _, _ in results], [r for _, r, _ in results], results, mapping, by, ms)
+
+
+def _scored(truths, recs, results, mapping, by, ms) -> dict:
+    truth = [t[by] for t in truths]
+    pred = [mapping.get(r.region, "?") for r in recs]
     table = ev.accuracy_table(pred, truth)
     cm, classes = ev.confusion_matrix(pred, truth)
     return {"table": table, "confusion": cm.tolist(), "classes": classes, "ms_per_frame": ms, "predicted": pred, "truth": truth, "results": results}
+
+
+def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: float, smoothing: int = 0) -> dict:
+    """Score a model on pre-extracted test features (ms/frame includes the extraction)."""
+    t = time.perf_counter()
+    recs = [model.recognize_features(f) for f in feats]
+    ms = (time.perf_counter() - t) / max(len(feats), 1) * 1000 + extract_ms
+    if smoothing > 1:
+        from ._model import Recognition
+
+        regions = _causal_majority([r.region for r in recs], smoothing)
+        recs = [Recognition(g, r.distances, r.labels, r.patch_distances, r.n_present) for g, r in zip(regions, recs)]
+    results = [(tr, r, float("nan")) for tr, r in zip(truths, recs)]
+    return _scored(truths, recs, results, mapping, by, ms)
+
+
+def _causal_majority(seq, window: int) -> list[int]:
+    out = []
+    for i in range(len(seq)):
+        w = seq[max(0, i - window + 1) : i + 1]
+        c = Counter(w)
+        top = max(c.values())
+        out.append(seq[i] if c[seq[i]] == top else min(k for k, v in c.items() if v == top))
+    return out
 
 
 def region_mapping(model, train_tour, by: str) -> dict:
@@ -209,64 +237,95 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     t = time.perf_counter()
     for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
         name = f"{'test' if k == len(TRAIN_DAYS) else f'train{k + 1}'}_{day}"
-        spec = sim.TourSpec(world=world, day=day, seed=s, width=width, height=height, frames=frames)
+        spec = sim.TourSpec(world=world, day=day, seed=s, width=width, height=height, frames=frames, masks=False)
         tours.append(sim.write_tour(spec, root / "tours" / name, progress=True))
     timings["render_tours_s"] = time.perf_counter() - t
     train_paths, test_path = tours[:-1], tours[-1]
     train0 = open_tour(train_paths[0], need_truth=True)
     test = open_tour(test_path, need_truth=True)
     cfg = default_config(len(train0), width, height)
+    from ._features import FeatureExtractor
+    from .baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+
+    base = [GlobalHistogram("mean"), GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()] if baselines else []
+    # one pass over the test tour: hdloc features and every baseline's descriptors
+    t = time.perf_counter()
+    ext = FeatureExtractor(cfg.features)
+    test_feats, test_truth, test_desc, t_ext = [], [], [[] for _ in base], 0.0
+    for frame, tr in test:
+        t0 = time.perf_counter()
+        test_feats.append(ext.extract(frame))
+        t_ext += time.perf_counter() - t0
+        test_truth.append(tr)
+        for k, b in enumerate(base):
+            test_desc[k].append(b.describe(frame))
+    extract_ms = t_ext / len(test) * 1000
+    timings["test_pass_s"] = time.perf_counter() - t
     columns: dict = {}
     t = time.perf_counter()
     model = train_location_model(train0.frames(), cfg, seed=seed, progress=True)
     timings["train_s"] = time.perf_counter() - t
     mapping = region_mapping(model, train0, by)
     model.save(root / "model_1tour.npz")
-    scores = {}
-    scores[1] = score(model, test, mapping, by)
+    scores = {1: score_features(model, test_feats, test_truth, mapping, by, extract_ms)}
     t = time.perf_counter()
     for p in train_paths[1:3]:
         model.update(open_tour(p).frames(), progress=True)
     timings["update_2_tours_s"] = time.perf_counter() - t
-    scores[3] = score(model, test, mapping, by)
+    scores[3] = score_features(model, test_feats, test_truth, mapping, by, extract_ms)
     model.update(open_tour(train_paths[3]).frames(), progress=True)
-    scores[4] = score(model, test, mapping, by)
+    scores[4] = score_features(model, test_feats, test_truth, mapping, by, extract_ms)
     model.save(root / "model_4tours.npz")
-    for n, s in scores.items():
-        columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"] = s
-    # the variant the seed lacks: A_j normalised by the number of percepts present
+    for n, sc in scores.items():
+        columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"] = sc
+    # the variants the seed lacks: A_j normalised by the percepts present; temporal smoothing
     import dataclasses
 
     from . import RecognitionConfig
 
     model.config = dataclasses.replace(model.config, recognition=RecognitionConfig(normalize_by_present=True))
-    columns["hdloc normalised A_j, 4 tours"] = score(model, test, mapping, by)
+    columns["hdloc normalised A_j, 4 tours"] = score_features(model, test_feats, test_truth, mapping, by, extract_ms)
     model.config = dataclasses.replace(model.config, recognition=RecognitionConfig())
+    columns["hdloc smoothed over 9 frames, 4 tours"] = score_features(model, test_feats, test_truth, mapping, by, extract_ms, smoothing=9)
     # oracle regions: the true hallways as regions, to separate discovery from recognition
+    t = time.perf_counter()
     labels0 = train0.column(by)
     names = sorted(set(labels0))
     oracle = train_location_model(train0.frames(), cfg, seed=seed, progress=True, regions=[names.index(x) for x in labels0])
     for p in train_paths[1:]:
         tp = open_tour(p)
-        oracle.update(tp.frames(), labels=[names.index(x) for x in tp.column(by)], progress=True)
-    columns["hdloc, oracle regions, 4 tours"] = score(oracle, test, dict(enumerate(names)), by)
+        oracle.update(tp.frames(), labels=[names.index(x) if x in names else 0 for x in tp.column(by)], progress=True)
+    columns["hdloc, oracle regions, 4 tours"] = score_features(oracle, test_feats, test_truth, dict(enumerate(names)), by, extract_ms)
+    timings["oracle_s"] = time.perf_counter() - t
     # baselines on the same splits (their training frames carry true labels: more supervision than hdloc)
-    if baselines:
-        from .baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
-
-        train_labels = [x for p in train_paths for x in open_tour(p).column(by)]
-        for b in (GlobalHistogram("mean"), GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()):
+    if base:
+        t = time.perf_counter()
+        train_labels, train_desc = [], [[] for _ in base]
+        for p in train_paths:
+            for frame, tr in open_tour(p):
+                train_labels.append(tr[by])
+                for k, b in enumerate(base):
+                    train_desc[k].append(b.describe(frame))
+        timings["baselines_describe_s"] = time.perf_counter() - t
+        for k, b in enumerate(base):
             t = time.perf_counter()
-            b.fit((f for p in train_paths for f in open_tour(p).frames()), train_labels)
+            b.fit_described(train_desc[k], train_labels)
             fit_s = time.perf_counter() - t
-            pred, truth = [], []
             t = time.perf_counter()
-            for frame, tr in test:
-                pred.append(b.predict(frame))
-                truth.append(tr[by])
+            pred = [b.predict_described(d) for d in test_desc[k]]
             ms = (time.perf_counter() - t) / len(test) * 1000
+            truth = [tr[by] for tr in test_truth]
             cm, classes = ev.confusion_matrix(pred, truth)
             columns[b.name] = {"table": ev.accuracy_table(pred, truth), "ms_per_frame": ms, "fit_s": fit_s, "confusion": cm.tolist(), "classes": classes, "predicted": pred, "truth": truth}
+        # describing a frame is part of each baseline's per-frame cost
+        t = time.perf_counter()
+        for frame, _ in (test[i] for i in range(0, len(test), 10)):
+            for k, b in enumerate(base):
+                t0 = time.perf_counter()
+                b.describe(frame)
+                columns[b.name].setdefault("_describe", []).append(time.perf_counter() - t0)
+        for b in base:
+            columns[b.name]["ms_per_frame"] += float(np.mean(columns[b.name].pop("_describe"))) * 1000
     # borders and purity on the first training tour
     true_h = ev.true_transitions(train0.column("hallway"))
     true_s = ev.true_transitions(train0.column("stretch"))

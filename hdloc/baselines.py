@@ -9,6 +9,9 @@
 - ``SeqSLAM`` — small patch-normalised grey frames, a difference matrix against the training
   frames, and the best straight-line sequence of ``length`` frames ending at the query over a
   range of velocities (Milford and Wyeth 2012); streams: ``predict`` keeps the recent queries.
+
+Each also splits into ``describe(frame)`` and ``fit_described`` / ``predict_described``, so one
+pass over the frames serves every baseline.
 """
 
 from __future__ import annotations
@@ -38,8 +41,14 @@ class GlobalHistogram:
         h = cv2.calcHist([hsv], [0, 1, 2], None, list(self.bins), [0, 256, 0, 256, 0, 256]).ravel()
         return (h / max(h.sum(), 1)).astype(np.float32)
 
+    def describe(self, frame: np.ndarray) -> np.ndarray:
+        return self._hist(frame)
+
     def fit(self, frames, labels) -> "GlobalHistogram":
-        H = np.array([self._hist(f) for f in frames])
+        return self.fit_described([self.describe(f) for f in frames], labels)
+
+    def fit_described(self, descriptors, labels) -> "GlobalHistogram":
+        H = np.array(descriptors)
         labels = list(labels)
         if self.mode == "mean":
             self.classes_ = sorted(set(labels), key=str)
@@ -50,7 +59,9 @@ class GlobalHistogram:
         return self
 
     def predict(self, frame: np.ndarray):
-        h = self._hist(frame)
+        return self.predict_described(self.describe(frame))
+
+    def predict_described(self, h: np.ndarray):
         # Bhattacharyya: sqrt(1 - Σ sqrt(h·r)) on normalised histograms
         bc = np.sqrt(h[None] * self.refs_).sum(1)
         return self.classes_[int(np.argmax(bc))]
@@ -81,8 +92,14 @@ class OrbBagOfWords:
         n = np.linalg.norm(v)
         return v / n if n > 0 else v
 
+    def describe(self, frame: np.ndarray) -> np.ndarray:
+        return self._desc(frame)
+
     def fit(self, frames, labels) -> "OrbBagOfWords":
-        descs = [self._desc(f) for f in frames]
+        return self.fit_described([self.describe(f) for f in frames], labels)
+
+    def fit_described(self, descs, labels) -> "OrbBagOfWords":
+        descs = list(descs)
         allb = np.unpackbits(np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)]), axis=1).astype(np.float32)
         rng = np.random.default_rng(self.seed)
         sample = allb[rng.choice(len(allb), size=min(len(allb), 20000), replace=False)]
@@ -101,7 +118,10 @@ class OrbBagOfWords:
         return self
 
     def predict(self, frame):
-        v = self._tfidf(self._words(self._desc(frame)))
+        return self.predict_described(self.describe(frame))
+
+    def predict_described(self, d):
+        v = self._tfidf(self._words(d))
         return self.labels_[int(np.argmax(self.refs_ @ v))]
 
 
@@ -122,8 +142,14 @@ class SeqSLAM:
                 out[y : y + p, x : x + p] = (b - b.mean()) / (b.std() + 1e-3)
         return out.ravel()
 
+    def describe(self, frame: np.ndarray) -> np.ndarray:
+        return self._thumb(frame)
+
     def fit(self, frames, labels) -> "SeqSLAM":
-        self.refs_ = np.array([self._thumb(f) for f in frames])
+        return self.fit_described([self.describe(f) for f in frames], labels)
+
+    def fit_described(self, thumbs, labels) -> "SeqSLAM":
+        self.refs_ = np.array(list(thumbs))
         self.labels_ = list(labels)
         self._recent.clear()
         return self
@@ -132,7 +158,10 @@ class SeqSLAM:
         self._recent.clear()
 
     def predict(self, frame):
-        d = np.abs(self.refs_ - self._thumb(frame)[None]).mean(1)
+        return self.predict_described(self.describe(frame))
+
+    def predict_described(self, thumb):
+        d = np.abs(self.refs_ - thumb[None]).mean(1)
         # local contrast enhancement of the difference column (as SeqSLAM does)
         self._recent.append((d - d.mean()) / (d.std() + 1e-6))
         D = np.array(self._recent)  # (L, N): oldest first

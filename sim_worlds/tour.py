@@ -51,6 +51,7 @@ class TourSpec:
     world_seed: int = 0  # textures of the building: keep it fixed across tours of one building
     frames_per_metre: float = DriveConfig().frames_per_metre
     objects: tuple[ObjectPlacement, ...] = ()
+    masks: bool = True  # object and mirror masks (one segmentation render per frame)
 
     def __post_init__(self) -> None:
         world_floor(self.world)  # validates the name
@@ -63,7 +64,7 @@ class TourSpec:
                 raise ValueError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
 
     def to_json(self) -> dict:
-        d = {k: getattr(self, k) for k in ("world", "day", "seed", "route", "width", "height", "frames", "quality", "world_seed", "frames_per_metre")}
+        d = {k: getattr(self, k) for k in ("world", "day", "seed", "route", "width", "height", "frames", "quality", "world_seed", "frames_per_metre", "masks")}
         d["objects"] = [{"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects]
         return d
 
@@ -242,7 +243,7 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
     bar = tqdm(total=n, initial=len(writer), desc=f"tour {spec.world}/{spec.day}", unit="frame", disable=not progress)
     try:
         for i in range(len(writer), n):
-            frame, truth, masks = gen.render(i)
+            frame, truth, masks = gen.render(i, with_truth=spec.masks)
             writer.add(frame, truth, masks)
             bar.update(1)
     finally:
