@@ -19,6 +19,7 @@ from ._features import FeatureExtractor, PatchFeatures, extract_features
 from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
 from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
+from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, PerceptClassifier, ReflectionDetector, Track, extract_blobs
 from ._regions import chamfer_distance, discover_regions, find_borders, perceptual_change
 from ._segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
@@ -41,6 +42,13 @@ __all__ = [
     "MovedObjectDetector",
     "NovelRegionDetector",
     "NovelRegionEvent",
+    "Blob",
+    "extract_blobs",
+    "BlobTracker",
+    "Track",
+    "ReflectionDetector",
+    "PerceptClassifier",
+    "PERCEPT_CLASSES",
     "thin_frame",
     "kmeans_sparse",
     "prune_and_merge",

@@ -1,0 +1,272 @@
+"""Percept blobs on the label grid, their tracking, reflections of distant lights, and the
+behaviour classes of percept blobs (SPEC §8; the seed's Ch. V §III, Tables 5-1 to 5-3).
+
+Every row/column figure of the seed is for the 47×71 grid of a 720×480 frame; it is scaled
+with the grid (``scale_rows`` / ``scale_cols``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+__all__ = ["Blob", "extract_blobs", "BlobTracker", "Track", "ReflectionDetector", "PerceptClassifier", "PERCEPT_CLASSES"]
+
+SEED_ROWS, SEED_COLS = 47, 71
+FEET = 0.3048
+
+PERCEPT_CLASSES = {
+    "1a": "normal percept", "1b": "long normal percept",
+    "2a": "late starting percept", "2b": "long late starting percept",
+    "3a": "very late starting percept", "3b": "very late, long lasting percept",
+    "3c": "far away starting and ending", "3d": "starts normal, vanishes suddenly",
+    "3e": "starts late, vanishes suddenly", "4": "aberration of light (moves as no static thing can)",
+}
+
+
+def _scale(v: float, n: int, seed_n: int) -> int:
+    return int(round(v * n / seed_n))
+
+
+@dataclass
+class Blob:
+    label: int
+    cells: np.ndarray  # (n, 2) row, col
+    centroid: tuple[float, float]
+    width: int
+    height: int
+
+    @property
+    def n_cells(self) -> int:
+        return int(len(self.cells))
+
+
+def extract_blobs(labels: np.ndarray, n_labels: int, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5, window: np.ndarray | None = None) -> list[Blob]:
+    """Hunter's percept blobs: per label a binary image, an ``n×n`` averaging filter; a label has
+    blobs only when some group fills at least ``p1`` of the filter; the filtered image is
+    thresholded at ``p2`` of its maximum and cut into 8-connected components.
+
+    ``window`` (bool, grid-shaped) limits the search (cells outside count as absent).
+    **Decision:** the seed gives no values for P1 and P2; P1 defaults to 0.2 (a 15×15 filter
+    needs a group of 45 cells), P2 to 0.5.
+    """
+    labels = np.asarray(labels)
+    out = []
+    for lab in range(int(n_labels)):
+        b = (labels == lab).astype(np.float32)
+        if window is not None:
+            b *= window
+        if not b.any():
+            continue
+        f = cv2.blur(b, (filter_size, filter_size), borderType=cv2.BORDER_CONSTANT)
+        m = float(f.max())
+        if m < p1:
+            continue
+        binary = ((f > p2 * m) & (b > 0)).astype(np.uint8)
+        n, comp, stats, cents = cv2.connectedComponentsWithStats(binary, connectivity=8)
+        for k in range(1, n):
+            cells = np.argwhere(comp == k)
+            out.append(Blob(lab, cells, (float(cells[:, 0].mean()), float(cells[:, 1].mean())), int(stats[k, cv2.CC_STAT_WIDTH]), int(stats[k, cv2.CC_STAT_HEIGHT])))
+    return out
+
+
+@dataclass
+class Track:
+    track_id: int
+    label: int
+    start_frame: int
+    centroids: list = field(default_factory=list)
+    last_frame: int = -1
+    events: list = field(default_factory=list)  # ("split" | "merge", frame)
+    ended: bool = False
+    cells: np.ndarray | None = None
+
+    @property
+    def length(self) -> int:
+        return len(self.centroids)
+
+    @property
+    def start(self) -> tuple[float, float]:
+        return self.centroids[0]
+
+    @property
+    def drift(self) -> tuple[float, float]:
+        """Largest |row| and |col| offset of the centroid from where it started."""
+        c = np.array(self.centroids)
+        d = np.abs(c - c[0])
+        return float(d[:, 0].max()), float(d[:, 1].max())
+
+
+class BlobTracker:
+    """Tracks blobs of each label from frame to frame: a blob continues a track when the centroid
+    moved at most ``max_jump`` cells, or when one contains the other's centroid, or when they share
+    at least ``overlap`` of the prior blob's cells; one prior matched twice is a split, two priors
+    matching one current blob a merge. Track ids are stable and increasing."""
+
+    def __init__(self, max_jump: float = 3.0, overlap: float = 0.2) -> None:
+        self.max_jump, self.overlap = float(max_jump), float(overlap)
+        self.reset()
+
+    def reset(self) -> None:
+        self.frame = -1
+        self.active: dict[int, Track] = {}
+        self.finished: list[Track] = []
+        self._next = 0
+
+    def _match(self, t: Track, b: Blob) -> bool:
+        if t.label != b.label:
+            return False
+        pc, bc = t.centroids[-1], b.centroid
+        if np.hypot(pc[0] - bc[0], pc[1] - bc[1]) <= self.max_jump:
+            return True
+        cset = {tuple(c) for c in b.cells}
+        if (int(round(pc[0])), int(round(pc[1]))) in cset:
+            return True
+        pset = {tuple(c) for c in t.cells}
+        if (int(round(bc[0])), int(round(bc[1]))) in pset:
+            return True
+        shared = len(pset & cset)
+        return shared >= self.overlap * len(pset)
+
+    def step(self, blobs: list[Blob]) -> dict[int, Blob]:
+        """Advance one frame; returns ``{track_id: blob}`` for this frame's blobs."""
+        self.frame += 1
+        prior = list(self.active.values())
+        matches: dict[int, list[int]] = {}  # blob index -> prior track ids
+        for i, b in enumerate(blobs):
+            matches[i] = [t.track_id for t in prior if self._match(t, b)]
+        used_by: dict[int, list[int]] = {}
+        for i, tids in matches.items():
+            for tid in tids:
+                used_by.setdefault(tid, []).append(i)
+        out: dict[int, Blob] = {}
+        new_active: dict[int, Track] = {}
+        for i, b in enumerate(blobs):
+            tids = matches[i]
+            # continue the nearest prior track this blob is the first claimant of
+            cand = [tid for tid in tids if used_by[tid][0] == i and tid not in new_active]
+            if cand:
+                tid = min(cand, key=lambda k: np.hypot(*(np.array(self.active[k].centroids[-1]) - b.centroid)))
+                t = self.active[tid]
+                if len(tids) > 1:
+                    t.events.append(("merge", self.frame))
+            else:
+                tid = self._next
+                self._next += 1
+                t = Track(tid, b.label, self.frame)
+                if tids:  # a piece split off a prior track
+                    t.events.append(("split", self.frame))
+            t.centroids.append(b.centroid)
+            t.cells = b.cells
+            t.last_frame = self.frame
+            new_active[tid] = t
+            out[tid] = b
+        for tid, t in self.active.items():
+            if tid not in new_active:
+                t.ended = True
+                self.finished.append(t)
+        self.active = new_active
+        return out
+
+    def close(self) -> list[Track]:
+        """End every active track; returns all tracks."""
+        for t in self.active.values():
+            self.finished.append(t)
+        self.active = {}
+        return sorted(self.finished, key=lambda t: t.track_id)
+
+
+class ReflectionDetector:
+    """Reflections of distant light sources (type 3): blobs found with a 15×15 filter in the
+    window below the top 15 rows and inside the 20 outer columns (on 47×71, scaled), whose
+    centroid stays within ±``max_drift`` cells of where it started for longer than
+    ``persistence_m`` metres of travel (the seed's 20 ft = 400 frames at 20 frames per foot)."""
+
+    def __init__(self, n_labels: int, grid_shape: tuple[int, int], frames_per_metre: float, persistence_m: float = 20 * FEET, max_drift: float = 10, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5) -> None:
+        rows, cols = grid_shape
+        self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
+        self.persistence = max(1, int(round(persistence_m * frames_per_metre)))
+        self.max_drift_r = max(1, _scale(max_drift, rows, SEED_ROWS))
+        self.max_drift_c = max(1, _scale(max_drift, cols, SEED_COLS))
+        self.filter_size = max(1, _scale(filter_size, rows, SEED_ROWS))
+        self.p1, self.p2 = p1, p2
+        w = np.zeros(grid_shape, np.float32)
+        w[_scale(15, rows, SEED_ROWS):, _scale(20, cols, SEED_COLS): cols - _scale(20, cols, SEED_COLS)] = 1
+        self.window = w
+        self.tracker = BlobTracker(max_jump=max(self.max_drift_r, self.max_drift_c))
+        self.reset()
+
+    def reset(self) -> None:
+        self.tracker.reset()
+        self.reflections: dict[int, Track] = {}
+
+    def _steady(self, t: Track) -> bool:
+        dr, dc = t.drift
+        return dr <= self.max_drift_r and dc <= self.max_drift_c
+
+    def step(self, labels: np.ndarray) -> dict[int, Blob]:
+        """Advance one frame; returns ``{track_id: blob}`` of the blobs currently judged reflections."""
+        if labels.shape != self.grid_shape:
+            raise ValueError(f"label grid {labels.shape} differs from the detector's {self.grid_shape}")
+        cur = self.tracker.step(extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window))
+        out = {}
+        for tid, b in cur.items():
+            t = self.tracker.active[tid]
+            if self._steady(t) and t.length > self.persistence:
+                self.reflections[tid] = t
+            if tid in self.reflections and self._steady(t):
+                out[tid] = b
+        return out
+
+
+class PerceptClassifier:
+    """The seed's ten behaviour classes of percept blobs (SPEC §8): 5×5 filter, the top 20 rows
+    ignored, centroids move at most 3 cells between frames, start-row thresholds 28 and 33 (all
+    scaled with the grid). ``long_frames``: a track longer than this is "long"; ``move`` cells of
+    net motion tell down (as a static thing below the horizon moves) from up."""
+
+    def __init__(self, n_labels: int, grid_shape: tuple[int, int], long_frames: int = 60, move: float = 2.0, filter_size: int = 5, p1: float = 0.2, p2: float = 0.5) -> None:
+        rows, cols = grid_shape
+        self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
+        self.top = _scale(20, rows, SEED_ROWS)
+        self.r28, self.r33 = _scale(28, rows, SEED_ROWS), _scale(33, rows, SEED_ROWS)
+        self.long_frames, self.move = int(long_frames), float(move)
+        self.filter_size = max(1, _scale(filter_size, rows, SEED_ROWS))
+        self.p1, self.p2 = p1, p2
+        w = np.zeros(grid_shape, np.float32)
+        w[self.top:] = 1
+        self.window = w
+        self.tracker = BlobTracker(max_jump=max(1.0, 3.0 * rows / SEED_ROWS))
+        self.bottom = rows - 1 - max(1, _scale(3, rows, SEED_ROWS))
+
+    def reset(self) -> None:
+        self.tracker.reset()
+
+    def step(self, labels: np.ndarray) -> dict[int, Blob]:
+        return self.tracker.step(extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window))
+
+    def classify(self, t: Track) -> str:
+        c = np.array(t.centroids)
+        start_r, end_r = float(c[0, 0]), float(c[-1, 0])
+        net = end_r - start_r
+        long = t.length > self.long_frames
+        reached_bottom = (t.cells is not None and t.cells[:, 0].max() >= self.bottom) or end_r >= self.bottom
+        if start_r > self.r28 and net < -self.move:
+            return "4"
+        if start_r <= self.r28 and end_r <= self.r28:
+            return "3c"
+        vanished = t.ended and not reached_bottom
+        if start_r <= self.r28:
+            if vanished:
+                return "3d"
+            return "1b" if long else "1a"
+        if start_r <= self.r33:
+            if vanished:
+                return "3e"
+            return "2b" if long else "2a"
+        return "3b" if long else "3a"
+
+    def classify_all(self) -> dict[int, str]:
+        return {t.track_id: self.classify(t) for t in self.tracker.close()}
