@@ -15,6 +15,7 @@ from ._errors import (
     ModelFormatError,
     NotFittedError,
 )
+from ._earlier import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
 from ._features import FeatureExtractor, PatchFeatures, extract_features
 from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
 from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
@@ -49,6 +50,12 @@ __all__ = [
     "ReflectionDetector",
     "PerceptClassifier",
     "PERCEPT_CLASSES",
+    "LabelledVectors",
+    "ExactNearestNeighbour",
+    "SearchTree",
+    "mst_clusters",
+    "auto_cuts",
+    "hunter_thinning",
     "thin_frame",
     "kmeans_sparse",
     "prune_and_merge",

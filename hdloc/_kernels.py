@@ -341,3 +341,149 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
         present[r] = npres
         area[r] = a / npres if (normalize and npres > 0) else a
     return area
+
+
+# --------------------------------------------------------------------------- earlier methods
+@njit(**NJIT_FLAGS)
+def nearest_neighbour(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
+    """Exact nearest neighbour in B (by postings) of every row of A: ``(index, dot)``.
+    Ties go to the lowest index; rows sharing no bin with any of B get index 0, dot 0."""
+    n_a = a_indptr.shape[0] - 1
+    best_i = np.zeros(n_a, np.int64)
+    best_d = np.zeros(n_a, np.float64)
+    acc = np.zeros(n_b, np.float64)
+    touched = np.empty(n_b, np.int32)
+    for p in range(n_a):
+        m = 0
+        for j in range(a_indptr[p], a_indptr[p + 1]):
+            b = a_indices[j]
+            v = np.float64(a_values[j])
+            for k in range(colptr[b], colptr[b + 1]):
+                q = rows[k]
+                if acc[q] == 0.0:
+                    touched[m] = q
+                    m += 1
+                acc[q] += v * vals[k]
+        bi = 0
+        bd = 0.0
+        for t in range(m):
+            q = touched[t]
+            d = acc[q]
+            if d > bd or (d == bd and q < bi):
+                bd = d
+                bi = q
+            acc[q] = 0.0
+        best_i[p] = bi
+        best_d[p] = bd
+    return best_i, best_d
+
+
+@njit(**NJIT_FLAGS)
+def sparse_dot(ai, av, bi, bv):
+    """Dot product of two sparse vectors with sorted indices (merge)."""
+    i = 0
+    j = 0
+    s = 0.0
+    while i < ai.shape[0] and j < bi.shape[0]:
+        if ai[i] == bi[j]:
+            s += np.float64(av[i]) * bv[j]
+            i += 1
+            j += 1
+        elif ai[i] < bi[j]:
+            i += 1
+        else:
+            j += 1
+    return s
+
+
+@njit(**NJIT_FLAGS)
+def rows_dot_row(indptr, indices, values, rows_sel, q):
+    """Dots of the rows ``rows_sel`` of a CSR matrix with its row ``q``."""
+    out = np.empty(rows_sel.shape[0], np.float64)
+    qi = indices[indptr[q]:indptr[q + 1]]
+    qv = values[indptr[q]:indptr[q + 1]]
+    for t in range(rows_sel.shape[0]):
+        r = rows_sel[t]
+        out[t] = sparse_dot(indices[indptr[r]:indptr[r + 1]], values[indptr[r]:indptr[r + 1]], qi, qv)
+    return out
+
+
+@njit(**NJIT_FLAGS)
+def tree_query(q_indptr, q_indices, q_values, t_indptr, t_indices, t_values, node_cent, node_child, node_leaf, node_label, node_major, leaf_ptr, leaf_items, labels, mle):
+    """Descend the 3-way tree for every query row; pure leaves answer their label, impure
+    leaves the label of the exact nearest member (or their majority label when ``mle``)."""
+    n = q_indptr.shape[0] - 1
+    out = np.empty(n, np.int64)
+    for p in range(n):
+        qi = q_indices[q_indptr[p]:q_indptr[p + 1]]
+        qv = q_values[q_indptr[p]:q_indptr[p + 1]]
+        node = 0
+        while node_leaf[node] == 0:
+            best = -1.0
+            nxt = -1
+            for c in range(3):
+                r = node_cent[node, c]
+                if r < 0:
+                    continue
+                d = sparse_dot(t_indices[t_indptr[r]:t_indptr[r + 1]], t_values[t_indptr[r]:t_indptr[r + 1]], qi, qv)
+                if d > best:
+                    best = d
+                    nxt = node_child[node, c]
+            node = nxt
+        if node_label[node] >= 0:
+            out[p] = node_label[node]
+            continue
+        if mle:
+            out[p] = node_major[node]
+            continue
+        best = -1.0
+        bl = labels[leaf_items[leaf_ptr[node]]]
+        for k in range(leaf_ptr[node], leaf_ptr[node + 1]):
+            r = leaf_items[k]
+            d = sparse_dot(t_indices[t_indptr[r]:t_indptr[r + 1]], t_values[t_indptr[r]:t_indptr[r + 1]], qi, qv)
+            if d > best:
+                best = d
+                bl = labels[r]
+        out[p] = bl
+    return out
+
+
+@njit(**NJIT_FLAGS)
+def gram_dense(indptr, indices, values, colptr, rows, vals):
+    """Dense ``X Xᵀ`` of a small CSR matrix (float32), through its postings."""
+    n = indptr.shape[0] - 1
+    g = np.zeros((n, n), np.float32)
+    for p in range(n):
+        for j in range(indptr[p], indptr[p + 1]):
+            b = indices[j]
+            v = values[j]
+            for k in range(colptr[b], colptr[b + 1]):
+                g[p, rows[k]] += v * vals[k]
+    return g
+
+
+@njit(**NJIT_FLAGS)
+def prim_mst(dist):
+    """Prim's minimum spanning tree of a dense distance matrix: ``(parent, weight)`` per vertex
+    (vertex 0 is the root with parent −1)."""
+    n = dist.shape[0]
+    in_tree = np.zeros(n, np.bool_)
+    best = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    best[0] = 0.0
+    for _ in range(n):
+        u = -1
+        bu = np.inf
+        for v in range(n):
+            if not in_tree[v] and best[v] < bu:
+                bu = best[v]
+                u = v
+        in_tree[u] = True
+        for v in range(n):
+            if not in_tree[v] and dist[u, v] < best[v]:
+                best[v] = dist[u, v]
+                parent[v] = u
+    w = np.zeros(n)
+    for v in range(1, n):
+        w[v] = dist[v, parent[v]]
+    return parent, w

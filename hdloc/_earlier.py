@@ -1,0 +1,280 @@
+"""The seed's earlier methods, kept for comparison (SPEC §9; Ch. III and VI, Tables 4-1, 4-2,
+6-1, 6-2): exact nearest neighbour, the 3-way K-means approximate-NN search tree, the MLE
+tree, minimum-spanning-tree clustering with the automatic number of cuts, Hunter's thinning.
+
+Every classifier has ``segment(features) -> (labels, distances)`` like
+:class:`~hdloc.NearestMeanClassifier`, so it can stand wherever nearest mean does.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Sequence
+
+import numpy as np
+
+from . import _kernels
+from ._features import PatchFeatures
+from ._percepts import stack_features
+
+__all__ = ["ExactNearestNeighbour", "SearchTree", "mst_clusters", "auto_cuts", "hunter_thinning", "LabelledVectors"]
+
+
+class LabelledVectors:
+    """A labelled training database: CSR rows of unit vectors and an int label per row."""
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, labels: np.ndarray, n_features: int) -> None:
+        self.indptr, self.indices, self.values = indptr, indices, values
+        self.labels = np.asarray(labels, np.int64)
+        self.n_features = int(n_features)
+        if self.labels.shape != (indptr.shape[0] - 1,):
+            raise ValueError(f"labels must give one label per vector ({indptr.shape[0] - 1}); got shape {self.labels.shape}")
+
+    @classmethod
+    def from_frames(cls, features: Sequence[PatchFeatures], labels: Sequence[np.ndarray]) -> "LabelledVectors":
+        """Stack the patches of several frames with a label grid per frame."""
+        ip, ix, vv = stack_features(features)
+        return cls(ip, ix, vv, np.concatenate([np.asarray(lab).ravel() for lab in labels]), features[0].n_features)
+
+    def __len__(self) -> int:
+        return int(self.indptr.shape[0] - 1)
+
+    def subset(self, rows: np.ndarray) -> "LabelledVectors":
+        rows = np.asarray(rows, np.int64)
+        f = PatchFeatures(self.indptr, self.indices, self.values, (len(self), 1), (0, 0), self.n_features).subset(rows)
+        return LabelledVectors(f.indptr, f.indices, f.values, self.labels[rows], self.n_features)
+
+
+class ExactNearestNeighbour:
+    """Label of the exact nearest training vector (the seed's first, supervised system: > 2 h/frame
+    on its hardware; an inverted index makes it tractable here)."""
+
+    def __init__(self, data: LabelledVectors) -> None:
+        self.data = data
+        self._post = _kernels.postings(data.indptr, data.indices, data.values, data.n_features)
+
+    def nearest(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
+        colptr, rows, vals = self._post
+        return _kernels.nearest_neighbour(features.indptr, features.indices, features.values, colptr, rows, vals, len(self.data))
+
+    def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
+        idx, dot = self.nearest(features)
+        labels = self.data.labels[idx].astype(np.int32)
+        dist = np.sqrt(np.maximum(2 - 2 * dot, 0)).astype(np.float32)
+        return labels.reshape(features.grid_shape), dist.reshape(features.grid_shape)
+
+
+class SearchTree:
+    """The 3-way K-means approximate-NN search tree (Tugcu; the seed's Ch. III).
+
+    Each node holds three training vectors drawn at random as centroids; its vectors go to the
+    child of the nearest centroid. A node stops as a pure leaf (one label), or an impure leaf
+    when it has fewer than ``min_leaf`` vectors or reaches ``max_depth``. A query descends to a
+    leaf: a pure leaf answers its label; an impure leaf its exact nearest member's label, or —
+    the MLE tree (``mle=True``) — its majority label. ``insert`` adds training vectors on the
+    fly (a leaf that grows past ``2 · min_leaf`` and is impure is split).
+    """
+
+    def __init__(self, data: LabelledVectors, min_leaf: int = 50, max_depth: int = 20, seed: int = 0, mle: bool = False) -> None:
+        self.data = data
+        self.min_leaf, self.max_depth, self.mle = int(min_leaf), int(max_depth), bool(mle)
+        self.rng = np.random.default_rng(seed)
+        self._cent: list[list[int]] = []
+        self._child: list[list[int]] = []
+        self._items: list[list[int] | None] = []
+        self._depth: list[int] = []
+        self._build_node(np.arange(len(data)), 0)
+        self._compiled = None
+
+    # ------------------------------------------------------------------ building
+    def _new(self, depth: int) -> int:
+        self._cent.append([-1, -1, -1])
+        self._child.append([-1, -1, -1])
+        self._items.append(None)
+        self._depth.append(depth)
+        return len(self._cent) - 1
+
+    def _build_node(self, items: np.ndarray, depth: int, node: int | None = None) -> int:
+        if node is None:
+            node = self._new(depth)
+        labels = self.data.labels[items]
+        if len(items) == 0 or np.all(labels == labels[0]) or len(items) < self.min_leaf or depth >= self.max_depth:
+            self._items[node] = list(map(int, items))
+            return node
+        k = min(3, len(items))
+        cents = self.rng.choice(items, size=k, replace=False)
+        d = self.data
+        dots = np.stack([_kernels.rows_dot_row(d.indptr, d.indices, d.values, items, int(c)) for c in cents], axis=1)
+        assign = dots.argmax(axis=1)
+        if np.all(assign == assign[0]):  # centroids do not separate (duplicates): a leaf
+            self._items[node] = list(map(int, items))
+            return node
+        self._cent[node][:k] = [int(c) for c in cents]
+        for c in range(k):
+            child = self._build_node(items[assign == c], depth + 1)
+            self._child[node][c] = child
+        return node
+
+    def insert(self, data: LabelledVectors) -> "SearchTree":
+        """Add training vectors: each goes down to its leaf; grown impure leaves are split."""
+        old = len(self.data)
+        d = self.data
+        ip = np.concatenate([d.indptr, data.indptr[1:] + d.indptr[-1]])
+        self.data = LabelledVectors(ip, np.concatenate([d.indices, data.indices]), np.concatenate([d.values, data.values]), np.concatenate([d.labels, data.labels]), d.n_features)
+        new_rows = np.arange(old, len(self.data))
+        leaves = self._descend(data)
+        for leaf in np.unique(leaves):
+            self._items[leaf] += [int(r) for r in new_rows[leaves == leaf]]
+            items = np.array(self._items[leaf])
+            labels = self.data.labels[items]
+            if len(items) > 2 * self.min_leaf and not np.all(labels == labels[0]) and self._depth[leaf] < self.max_depth:
+                self._items[leaf] = None
+                self._build_node(items, self._depth[leaf], node=leaf)
+        self._compiled = None
+        return self
+
+    # ------------------------------------------------------------------ querying
+    def _compile(self):
+        if self._compiled is None:
+            n = len(self._cent)
+            leaf = np.array([it is not None for it in self._items], np.int8)
+            ptr = np.zeros(n + 1, np.int64)
+            items = []
+            label = np.full(n, -1, np.int64)
+            major = np.full(n, -1, np.int64)
+            for i, it in enumerate(self._items):
+                it = it or []
+                items += it
+                ptr[i + 1] = ptr[i] + len(it)
+                if it:
+                    labs = self.data.labels[it]
+                    major[i] = Counter(labs.tolist()).most_common(1)[0][0]
+                    if np.all(labs == labs[0]):
+                        label[i] = labs[0]
+            self._compiled = (np.array(self._cent, np.int64), np.array(self._child, np.int64), leaf, label, major, ptr, np.array(items, np.int64))
+        return self._compiled
+
+    def _descend(self, q: LabelledVectors) -> np.ndarray:
+        out = np.empty(len(q), np.int64)
+        d = self.data
+        for p in range(len(q)):
+            qi, qv = q.indices[q.indptr[p]:q.indptr[p + 1]], q.values[q.indptr[p]:q.indptr[p + 1]]
+            node = 0
+            while self._items[node] is None:
+                dots = [(_kernels.sparse_dot(d.indices[d.indptr[r]:d.indptr[r + 1]], d.values[d.indptr[r]:d.indptr[r + 1]], qi, qv) if r >= 0 else -1.0) for r in self._cent[node]]
+                node = self._child[node][int(np.argmax(dots))]
+            out[p] = node
+        return out
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self._cent)
+
+    @property
+    def n_leaves(self) -> int:
+        return sum(it is not None for it in self._items)
+
+    def classify(self, features: PatchFeatures) -> np.ndarray:
+        cent, child, leaf, label, major, ptr, items = self._compile()
+        d = self.data
+        return _kernels.tree_query(features.indptr, features.indices, features.values, d.indptr, d.indices, d.values, cent, child, leaf, label, major, ptr, items, d.labels, self.mle)
+
+    def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
+        """Label grid and a distance grid of NaN (the tree gives labels, not distances)."""
+        lab = self.classify(features).astype(np.int32).reshape(features.grid_shape)
+        return lab, np.full(features.grid_shape, np.nan, np.float32)
+
+    @classmethod
+    def validated(cls, data: LabelledVectors, frame: PatchFeatures, agreement: float = 0.98, tries: int = 20, seed: int = 0, **kw) -> tuple["SearchTree", float, int]:
+        """Build trees with different seeds until one agrees with exact NN on ``frame`` for at
+        least ``agreement`` of its patches (else keep the best of ``tries``): ``(tree, agreement, tries used)``."""
+        exact = ExactNearestNeighbour(data).segment(frame)[0].ravel()
+        best, best_a = None, -1.0
+        for t in range(tries):
+            tree = cls(data, seed=seed + t, **kw)
+            a = float(np.mean(tree.classify(frame) == exact))
+            if a > best_a:
+                best, best_a = tree, a
+            if a >= agreement:
+                return tree, a, t + 1
+        return best, best_a, tries
+
+
+def auto_cuts(edge_lengths: np.ndarray, ratio: float = 2.0, smooth: int = 1) -> int:
+    """The automatic number of MST cuts (the seed's Ch. III, Fig. 3-9): sort the edge lengths in
+    decreasing order; the threshold slope is the slope of a line fitted to their last half; walk
+    from the longest edge while the local slope is at least ``ratio`` times the threshold slope;
+    the number of edges passed is the number of cuts (at least 1)."""
+    d = np.sort(np.asarray(edge_lengths, np.float64))[::-1]
+    n = d.size
+    if n < 4:
+        return 1
+    half = np.arange(n // 2, n)
+    thr = abs(np.polyfit(half, d[half], 1)[0])
+    local = -np.diff(d)
+    if smooth > 1:
+        local = np.convolve(local, np.ones(smooth) / smooth, mode="same")
+    k = 0
+    while k < local.size and (thr == 0 or local[k] / max(thr, 1e-300) >= ratio):
+        k += 1
+    return max(1, k)
+
+
+def mst_clusters(data: LabelledVectors | PatchFeatures, cuts: int | None = None) -> tuple[np.ndarray, int, np.ndarray]:
+    """Minimum-spanning-tree clustering (Euclidean): cut the ``cuts`` longest edges (the automatic
+    number when None). Returns ``(cluster per vector, cuts, sorted edge lengths)``."""
+    ip, ix, vv = data.indptr, data.indices, data.values
+    n = ip.shape[0] - 1
+    nf = data.n_features
+    colptr, rows, vals = _kernels.postings(ip, ix, vv, nf)
+    g = _kernels.gram_dense(ip, ix, vv, colptr, rows, vals)
+    dist = np.sqrt(np.maximum(2.0 - 2.0 * g.astype(np.float64), 0.0))
+    parent, w = _kernels.prim_mst(dist)
+    edges = np.argsort(-w[1:], kind="stable") + 1  # vertices whose parent edge is longest first
+    if cuts is None:
+        cuts = auto_cuts(w[1:])
+    cut = set(edges[:cuts].tolist())
+    # union-find over the kept edges
+    root = np.arange(n)
+
+    def find(a):
+        while root[a] != a:
+            root[a] = root[root[a]]
+            a = root[a]
+        return a
+
+    for v in range(1, n):
+        if v not in cut:
+            ra, rb = find(v), find(int(parent[v]))
+            if ra != rb:
+                root[max(ra, rb)] = min(ra, rb)
+    reps = np.array([find(v) for v in range(n)])
+    _, clusters = np.unique(reps, return_inverse=True)
+    return clusters.astype(np.int64), int(cuts), np.sort(w[1:])[::-1]
+
+
+def hunter_thinning(features: Sequence[PatchFeatures], dedupe: float = 1e-7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hunter's thinning: drop exact duplicates (within ``dedupe``), then drop vectors whose nearest
+    neighbour in the database is farther than the mean nearest-neighbour distance among the
+    vectors of the first two frames. Returns the CSR ``(indptr, indices, values)`` kept."""
+    ip, ix, vv = stack_features(features)
+    n = ip.shape[0] - 1
+    # duplicates: identical index/value rows (rounded to the tolerance)
+    keys = {}
+    keep = []
+    for q in range(n):
+        key = (ix[ip[q]:ip[q + 1]].tobytes(), np.round(vv[ip[q]:ip[q + 1]] / max(dedupe, 1e-12)).astype(np.int64).tobytes())
+        if key not in keys:
+            keys[key] = q
+            keep.append(q)
+    f = PatchFeatures(ip, ix, vv, (n, 1), (0, 0), features[0].n_features).subset(np.array(keep, np.int64))
+    colptr, rows, vals = _kernels.postings(f.indptr, f.indices, f.values, f.n_features)
+    nn = np.sqrt(np.maximum(2 - 2 * _kernels.nearest_other_dot(f.indptr, f.indices, f.values, colptr, rows, vals), 0))
+    first = min(len(features), 2)
+    first_rows = np.flatnonzero(np.array(keep) < sum(x.n_patches for x in features[:first]))
+    g = f.subset(first_rows)
+    c2, r2, v2 = _kernels.postings(g.indptr, g.indices, g.values, g.n_features)
+    nn2 = np.sqrt(np.maximum(2 - 2 * _kernels.nearest_other_dot(g.indptr, g.indices, g.values, c2, r2, v2), 0))
+    thr = float(nn2.mean())
+    out = f.subset(np.flatnonzero(nn <= thr))
+    return out.indptr, out.indices, out.values

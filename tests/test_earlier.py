@@ -1,0 +1,96 @@
+"""The seed's earlier methods on hand-checkable examples."""
+
+import numpy as np
+import pytest
+
+import hdloc
+from hdloc import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
+
+import naive
+from conftest import blocky_frame
+
+
+def _lv(vectors, labels):
+    """LabelledVectors from dense rows."""
+    rows, cols = np.nonzero(vectors)
+    indptr = np.zeros(len(vectors) + 1, np.int64)
+    np.add.at(indptr, rows + 1, 1)
+    indptr = np.cumsum(indptr)
+    return LabelledVectors(indptr, cols.astype(np.int32), vectors[rows, cols].astype(np.float32), np.asarray(labels), vectors.shape[1])
+
+
+def _unit(m):
+    return m / np.linalg.norm(m, axis=1, keepdims=True)
+
+
+@pytest.fixture
+def frame_and_data(rng):
+    f = hdloc.extract_features(blocky_frame(rng, 95, 125, n_colours=10))
+    g = hdloc.extract_features(blocky_frame(rng, 95, 125, n_colours=10))
+    # label training vectors by their dominant bin's hue band: a stand-in for hand labels
+    dense = g.to_dense()
+    labels = (dense.argmax(1) // 2000).astype(np.int64)
+    return f, g, LabelledVectors.from_frames([g], [labels]), dense, labels
+
+
+def test_exact_nn_matches_brute_force(frame_and_data):
+    f, g, data, dense, labels = frame_and_data
+    lab, dist = ExactNearestNeighbour(data).segment(f)
+    d = f.to_dense().astype(np.float64) @ dense.astype(np.float64).T
+    ref = labels[d.argmax(1)]
+    np.testing.assert_array_equal(lab.ravel(), ref)
+    np.testing.assert_allclose(dist.ravel(), np.sqrt(np.maximum(2 - 2 * d.max(1), 0)), atol=1e-5)
+
+
+def test_tiny_tree_by_hand():
+    # 4 vectors, 2 labels, each vector its own direction: the root splits them
+    v = np.eye(4, 6, dtype=np.float32)
+    data = _lv(v, [0, 0, 1, 1])
+    tree = SearchTree(data, min_leaf=1, seed=0)
+    assert tree.n_nodes >= 3 and tree.n_leaves >= 2
+    q = hdloc.PatchFeatures(data.indptr, data.indices, data.values, (4, 1), (0, 0), 6)
+    assert tree.classify(q).tolist() == [0, 0, 1, 1]
+    # an impure leaf (min_leaf large): exact NN inside it, or the majority for the MLE tree
+    big = SearchTree(data, min_leaf=100)
+    assert big.n_nodes == 1
+    assert big.classify(q).tolist() == [0, 0, 1, 1]
+    mle = SearchTree(_lv(v, [0, 0, 0, 1]), min_leaf=100, mle=True)
+    assert mle.classify(q).tolist() == [0, 0, 0, 0]
+
+
+def test_tree_insertion_and_validation(frame_and_data):
+    f, g, data, dense, labels = frame_and_data
+    # a training vector descends the way it was sent while building: the tree finds it exactly
+    tree, agreement, used = SearchTree.validated(data, g, agreement=0.98, tries=5, min_leaf=8)
+    assert agreement >= 0.98 and used == 1
+    n0 = len(tree.data)
+    tree.insert(LabelledVectors.from_frames([f], [np.zeros(f.n_patches, np.int64)]))
+    assert len(tree.data) == n0 + f.n_patches
+    # the inserted vectors are found again: each is its own nearest neighbour
+    assert np.mean(tree.classify(f) == 0) > 0.9
+
+
+def test_mst_known_cut():
+    # two tight groups far apart: one cut separates them
+    a = _unit(np.array([[1, 0.05, 0, 0], [1, 0, 0.05, 0], [1, 0.04, 0.04, 0]], float))
+    b = _unit(np.array([[0, 0, 0.05, 1], [0, 0.05, 0, 1]], float))
+    data = _lv(np.vstack([a, b]).astype(np.float32), [0] * 5)
+    clusters, cuts, edges = mst_clusters(data, cuts=1)
+    assert cuts == 1
+    assert len(set(clusters[:3])) == 1 and len(set(clusters[3:])) == 1 and clusters[0] != clusters[3]
+    assert edges[0] == pytest.approx(np.sqrt(2 - 2 * (a[0] @ b[0])), abs=0.2)
+
+
+def test_auto_cuts_finds_the_knee():
+    tail = np.linspace(1.0, 0.5, 60)
+    head = np.array([5.0, 4.0, 3.0])
+    assert auto_cuts(np.concatenate([head, tail])) == 3
+
+
+def test_hunter_thinning_removes_duplicates_and_outliers(rng):
+    f = hdloc.extract_features(blocky_frame(rng, 65, 85, n_colours=4))
+    ip, ix, vv = hunter_thinning([f, f])
+    n = ip.shape[0] - 1
+    assert 0 < n < f.n_patches  # the second frame's copies are gone, outliers dropped
+    rows = {(tuple(ix[ip[q]:ip[q + 1]]), tuple(np.round(vv[ip[q]:ip[q + 1]], 5))) for q in range(n)}
+    assert len(rows) == n
