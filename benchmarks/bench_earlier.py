@@ -1,0 +1,91 @@
+"""The seed's Tables 6-1 and 6-2 re-measured: training-phase times of the MST system and the
+K-means system, and ms/frame of exact NN, the a-NN tree, the MLE tree and nearest mean on the
+same model and frames, with their agreement with exact NN.
+
+Run: ``python benchmarks/bench_earlier.py [--width 720 --height 480 --frames 120]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--width", type=int, default=720)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--frames", type=int, default=120)
+    p.add_argument("--mst-vectors", type=int, default=4000)
+    a = p.parse_args()
+    import hdloc
+    from hdloc._percepts import stack_features
+    from sim_worlds import TourGenerator, TourSpec
+
+    g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))
+    frames = [g.render(i, False)[0] for i in range(len(g))]
+    feats = [hdloc.extract_features(f) for f in frames]
+    test = hdloc.extract_features(TourGenerator(TourSpec(width=a.width, height=a.height, frames=60, day="cloudy", seed=5)).render(50, False)[0])
+    # the K-means system: thinning -> K-means -> prune/merge
+    t = time.perf_counter()
+    perc = hdloc.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
+    t_km = time.perf_counter() - t
+    nm = hdloc.NearestMeanClassifier(perc.means)
+    # the labelled database: the thinned vectors, labelled by their nearest percept
+    kept = [hdloc.thin_frame(f)[0] for f in feats]
+    ip, ix, vv = stack_features(feats, kept)
+    db = hdloc.PatchFeatures(ip, ix, vv, (ip.size - 1, 1), (0, 0), feats[0].n_features)
+    labels = nm.dots(db)[0].astype(np.int64)
+    data = hdloc.LabelledVectors(ip, ix, vv, labels, db.n_features)
+    print(f"{len(frames)} frames {a.width}x{a.height}; database {len(data)} thinned vectors, {perc.means.shape[0]} percepts")
+    # the MST system: Hunter's thinning, MST on a subsample (extrapolated as O(N^2)), then the tree
+    sub = data.subset(np.random.default_rng(0).choice(len(data), size=min(a.mst_vectors, len(data)), replace=False))
+    t = time.perf_counter()
+    hdloc.hunter_thinning(feats[:10])
+    t_hunter = (time.perf_counter() - t) * len(feats) / 10
+    t = time.perf_counter()
+    clusters, cuts, _ = hdloc.mst_clusters(sub)
+    t_mst_sub = time.perf_counter() - t
+    t_mst = t_mst_sub * (len(data) / len(sub)) ** 2
+    t = time.perf_counter()
+    tree, agreement, tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=50)
+    t_tree = time.perf_counter() - t
+    print("\nTable 6-1 (ours): training phase")
+    print(f"  K-means system (thinning, K-means, merge): {t_km:.1f} s")
+    print(f"  MST system: Hunter's thinning {t_hunter:.1f} s (from 10 frames) + MST {t_mst:.0f} s (extrapolated from {len(sub)} vectors in {t_mst_sub:.1f} s; {cuts} automatic cuts, {clusters.max() + 1} clusters) + a-NN tree {t_tree:.1f} s ({tries} tries)")
+    print(f"  ratio MST system / K-means system: {(t_hunter + t_mst + t_tree) / t_km:.0f}x")
+    # Table 6-2: ms/frame and agreement with exact NN
+    exact = hdloc.ExactNearestNeighbour(data)
+    rows = np.random.default_rng(1).choice(test.n_patches, size=min(300, test.n_patches), replace=False)
+    part = test.subset(np.sort(rows))
+    t = time.perf_counter()
+    ex_idx, _ = exact.nearest(part)
+    t_ex = (time.perf_counter() - t) * test.n_patches / part.n_patches
+    ex_lab = data.labels[ex_idx]
+    mle = hdloc.SearchTree(data, min_leaf=50, seed=tries - 1, mle=True)  # the same tree, answering majorities
+
+    def timed(fn, reps=5):
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            out = fn()
+        return (time.perf_counter() - t0) / reps * 1000, out
+
+    t_tree_q, tree_lab = timed(lambda: tree.classify(part))
+    t_mle_q, mle_lab = timed(lambda: mle.classify(part))
+    t_nm, nm_lab = timed(lambda: nm.dots(test)[0], 50)
+    scale = test.n_patches / part.n_patches
+    nm_part = nm.dots(part)[0]
+    print("\nTable 6-2 (ours): ms per frame, and agreement with exact NN")
+    print(f"  {'method':<22} {'ms/frame':>12} {'agreement':>10} {'seed ms/frame':>15}")
+    print(f"  {'exact NN':<22} {t_ex * 1000:>12.1f} {1.0:>10.3f} {'> 7,200,000':>15}   (on {part.n_patches} patches, extrapolated)")
+    print(f"  {'a-NN tree':<22} {t_tree_q * scale:>12.1f} {np.mean(tree_lab == ex_lab):>10.3f} {'~12,000':>15}   (validated agreement on the whole frame {agreement:.3f})")
+    print(f"  {'MLE tree':<22} {t_mle_q * scale:>12.1f} {np.mean(mle_lab == ex_lab):>10.3f} {'~5,000':>15}")
+    print(f"  {'nearest mean':<22} {t_nm:>12.2f} {np.mean(nm_part == ex_lab):>10.3f} {'50-100':>15}")
+    print(f"  ratios to nearest mean: exact NN {t_ex * 1000 / t_nm:.0f}x, a-NN {t_tree_q * scale / t_nm:.0f}x, MLE {t_mle_q * scale / t_nm:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
