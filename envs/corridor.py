@@ -233,14 +233,9 @@ class CorridorNavEnv(_Base):
         hallway, stretch = w.layout.place_at(x, y)
         truth = {"world": self._spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch, "x": x, "y": y, "yaw": yaw, "day": self._spec.day, "goal": self.hallways[self._goal]}
         if self.masks:
-            from sim_worlds.truth import grid_mask, object_grid, object_id_image, reflection_mask
+            from sim_worlds.truth import frame_masks
 
-            seg = self._renderer.segmentation()
-            ids = object_id_image(w, seg)
-            refl = reflection_mask(w, x, y, yaw, seg)
-            visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
-            truth["objects"] = visible
-            truth["masks"] = {"object_pixels": ids, "reflection_pixels": refl, "object_grid": object_grid(ids, visible), "reflection_grid": grid_mask(refl)}
+            truth["objects"], truth["masks"] = frame_masks(w, self._renderer, x, y, yaw)
         self._frame = frame
         return frame, truth
 

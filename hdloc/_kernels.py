@@ -201,6 +201,23 @@ def nearest_other_dot(indptr, indices, values, colptr, rows, vals):
 
 
 @njit(**NJIT_FLAGS)
+def _accumulate(a_indptr, a_indices, a_values, p, colptr, rows, vals, acc, touched):
+    """``acc[q] += a_p · b_q`` for every row q of B sharing a bin with row p of A (through B's
+    postings); the rows touched are listed in ``touched``; returns how many."""
+    m = 0
+    for j in range(a_indptr[p], a_indptr[p + 1]):
+        b = a_indices[j]
+        v = np.float64(a_values[j])
+        for k in range(colptr[b], colptr[b + 1]):
+            q = rows[k]
+            if acc[q] == 0.0:
+                touched[m] = q
+                m += 1
+            acc[q] += v * vals[k]
+    return m
+
+
+@njit(**NJIT_FLAGS)
 def cross_max_dot(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     """For two frames A (CSR) and B (its postings), each patch's largest dot with the other
     frame's patches: ``(best_a, best_b)`` — both directions of the chamfer distance (eq. 4.3)."""
@@ -210,16 +227,7 @@ def cross_max_dot(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     acc = np.zeros(n_b, np.float64)
     touched = np.empty(n_b, np.int32)
     for p in range(n_a):
-        m = 0
-        for j in range(a_indptr[p], a_indptr[p + 1]):
-            b = a_indices[j]
-            v = np.float64(a_values[j])
-            for k in range(colptr[b], colptr[b + 1]):
-                q = rows[k]
-                if acc[q] == 0.0:
-                    touched[m] = q
-                    m += 1
-                acc[q] += v * vals[k]
+        m = _accumulate(a_indptr, a_indices, a_values, p, colptr, rows, vals, acc, touched)
         bp = 0.0
         for t in range(m):
             q = touched[t]
@@ -354,16 +362,7 @@ def nearest_neighbour(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     acc = np.zeros(n_b, np.float64)
     touched = np.empty(n_b, np.int32)
     for p in range(n_a):
-        m = 0
-        for j in range(a_indptr[p], a_indptr[p + 1]):
-            b = a_indices[j]
-            v = np.float64(a_values[j])
-            for k in range(colptr[b], colptr[b + 1]):
-                q = rows[k]
-                if acc[q] == 0.0:
-                    touched[m] = q
-                    m += 1
-                acc[q] += v * vals[k]
+        m = _accumulate(a_indptr, a_indices, a_values, p, colptr, rows, vals, acc, touched)
         bi = 0
         bd = 0.0
         for t in range(m):

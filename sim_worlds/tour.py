@@ -26,7 +26,7 @@ from .objects import ObjectPlacement
 from .presets import world_floor
 from .render import FrameRenderer
 from .route import DriveConfig, Poses, drive
-from .truth import GRID_HOP, GRID_PATCH, camera_intrinsics, grid_mask, object_grid, object_id_image, reflection_mask
+from .truth import GRID_HOP, GRID_PATCH, camera_intrinsics, frame_masks
 from .world import World, build_world
 
 __all__ = ["TourSpec", "TourGenerator", "TourWriter", "write_tour", "read_tour", "Tour", "FORMAT_VERSION", "TRUTH_COLUMNS"]
@@ -109,15 +109,9 @@ class TourGenerator:
         }
         masks: dict = {}
         if with_truth:
-            seg = self.renderer.segmentation()
-            ids = object_id_image(w, seg)
-            refl = reflection_mask(w, x, y, yaw, seg)
-            visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
-            og = object_grid(ids, visible)
-            rg = grid_mask(refl)
+            visible, masks = frame_masks(w, self.renderer, x, y, yaw)
             truth["objects"] = " ".join(str(o) for o in visible)
-            truth["reflection_cells"] = int(rg.sum())
-            masks = {"object_pixels": ids, "reflection_pixels": refl, "object_grid": og, "reflection_grid": rg}
+            truth["reflection_cells"] = int(masks["reflection_grid"].sum())
         return frame, truth, masks
 
     def close(self) -> None:

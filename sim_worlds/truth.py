@@ -13,7 +13,7 @@ import numpy as np
 
 from .world import GEOM_KINDS, World
 
-__all__ = ["camera_intrinsics", "reflection_mask", "object_id_image", "grid_mask", "GRID_PATCH", "GRID_HOP"]
+__all__ = ["camera_intrinsics", "reflection_mask", "object_id_image", "grid_mask", "object_grid", "frame_masks", "GRID_PATCH", "GRID_HOP"]
 
 GRID_PATCH, GRID_HOP = 15, 10  # the recogniser's patch grid (hdloc's defaults)
 
@@ -91,3 +91,13 @@ def object_grid(ids: np.ndarray, object_ids: list[int], patch: int = GRID_PATCH,
 
 
 FLOOR_KIND = GEOM_KINDS.index("floor")
+
+
+def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple[list[int], dict]:
+    """One segmentation render → the visible novel objects and every mask of the frame:
+    ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``."""
+    seg = renderer.segmentation()
+    ids = object_id_image(world, seg)
+    refl = reflection_mask(world, x, y, yaw, seg)
+    visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
+    return visible, {"object_pixels": ids, "reflection_pixels": refl, "object_grid": object_grid(ids, visible), "reflection_grid": grid_mask(refl)}
