@@ -51,7 +51,7 @@ def main() -> None:
         dt = time.perf_counter() - t
         true_tracks = [tid for tid, h in track_hits.items() if np.mean(h) >= 0.3]
         false_tracks = [tid for tid, h in track_hits.items() if np.mean(h) < 0.3]
-        classes = pc.classify_all()
+        classes = pc.classify_all(min_length=int(fpm * FEET))  # tracks seen over at least 1 ft
         counts = {c: list(classes.values()).count(c) for c in hdloc.PERCEPT_CLASSES}
         rows.append((route, len(gen), truth_frames, len(track_hits), len(true_tracks), len(false_tracks), dt / len(gen) * 1000, counts, {tid: (labels_of[tid], det.reflections[tid].length, det.reflections[tid].drift) for tid in track_hits}))
     print("\nTable 5-1 (ours): reflections detected")

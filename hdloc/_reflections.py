@@ -268,5 +268,6 @@ class PerceptClassifier:
             return "2b" if long else "2a"
         return "3b" if long else "3a"
 
-    def classify_all(self) -> dict[int, str]:
-        return {t.track_id: self.classify(t) for t in self.tracker.close()}
+    def classify_all(self, min_length: int = 1) -> dict[int, str]:
+        """Close every track and classify those seen in at least ``min_length`` frames."""
+        return {t.track_id: self.classify(t) for t in self.tracker.close() if t.length >= min_length}
