@@ -206,16 +206,19 @@ def auto_cuts(edge_lengths: np.ndarray, ratio: float = 2.0, smooth: int = 1) -> 
     from the longest edge while the local slope is at least ``ratio`` times the threshold slope;
     the number of edges passed is the number of cuts (at least 1)."""
     d = np.sort(np.asarray(edge_lengths, np.float64))[::-1]
+    d = d[d > 1e-9]  # zero-length edges join duplicates: they are never cut and carry no slope
     n = d.size
     if n < 4:
         return 1
     half = np.arange(n // 2, n)
     thr = abs(np.polyfit(half, d[half], 1)[0])
+    if thr == 0:
+        return 1
     local = -np.diff(d)
     if smooth > 1:
         local = np.convolve(local, np.ones(smooth) / smooth, mode="same")
     k = 0
-    while k < local.size and (thr == 0 or local[k] / max(thr, 1e-300) >= ratio):
+    while k < local.size and local[k] / thr >= ratio:
         k += 1
     return max(1, k)
 

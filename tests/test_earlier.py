@@ -94,3 +94,10 @@ def test_hunter_thinning_removes_duplicates_and_outliers(rng):
     assert 0 < n < f.n_patches  # the second frame's copies are gone, outliers dropped
     rows = {(tuple(ix[ip[q]:ip[q + 1]]), tuple(np.round(vv[ip[q]:ip[q + 1]], 5))) for q in range(n)}
     assert len(rows) == n
+
+
+def test_auto_cuts_ignores_duplicate_edges():
+    tail = np.linspace(1.0, 0.5, 60)
+    edges = np.concatenate([[5.0, 4.0, 3.0], tail, np.zeros(500)])
+    assert auto_cuts(edges) == 3
+    assert auto_cuts(np.zeros(10)) == 1
