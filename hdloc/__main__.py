@@ -35,6 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--by", choices=("hallway", "stretch"), default="hallway")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--no-baselines", action="store_true")
+    e.add_argument("--workers", type=int, default=2, help="processes rendering the tours")
     t = sub.add_parser("train", help="train on the first tour, update with the others")
     t.add_argument("tours", nargs="+")
     t.add_argument("--out", required=True)
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         if a.cmd == "experiment":
-            _app.cmd_experiment(a.out, a.quick, a.force, a.world, a.width, a.height, a.frames, a.by, a.seed, baselines=not a.no_baselines)
+            _app.cmd_experiment(a.out, a.quick, a.force, a.world, a.width, a.height, a.frames, a.by, a.seed, baselines=not a.no_baselines, workers=a.workers)
         elif a.cmd == "train":
             info = _app.cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by)
             print(f"wrote {info['model']}: {info['percepts']} percepts, {info['regions']} regions")

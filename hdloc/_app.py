@@ -226,7 +226,28 @@ TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)
 
 
-def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, height: int, frames: int | None, by: str, seed: int, baselines: bool = True) -> dict:
+def _write_one(job):
+    spec, out = job
+    import sim_worlds
+
+    return sim_worlds.write_tour(spec, out, progress=False)
+
+
+def render_tours(jobs: list, workers: int = 2) -> list[Path]:
+    """Write several tours, in ``workers`` processes (spawned: a forked process cannot render
+    after its parent has), with a progress bar over the tours."""
+    from tqdm.auto import tqdm
+
+    if workers <= 1:
+        return [_sim().write_tour(spec, out, progress=True) for spec, out in jobs]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        return list(tqdm(pool.map(_write_one, jobs), total=len(jobs), desc="render tours", unit="tour"))
+
+
+def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, height: int, frames: int | None, by: str, seed: int, baselines: bool = True, workers: int = 2) -> dict:
     sim = _sim()
     if quick:
         width, height = 360, 240
@@ -235,10 +256,11 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     timings: dict = {}
     tours = []
     t = time.perf_counter()
+    jobs = []
     for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
         name = f"{'test' if k == len(TRAIN_DAYS) else f'train{k + 1}'}_{day}"
-        spec = sim.TourSpec(world=world, day=day, seed=s, width=width, height=height, frames=frames, masks=False)
-        tours.append(sim.write_tour(spec, root / "tours" / name, progress=True))
+        jobs.append((sim.TourSpec(world=world, day=day, seed=s, width=width, height=height, frames=frames, masks=False), root / "tours" / name))
+    tours = render_tours(jobs, workers)
     timings["render_tours_s"] = time.perf_counter() - t
     train_paths, test_path = tours[:-1], tours[-1]
     train0 = open_tour(train_paths[0], need_truth=True)
