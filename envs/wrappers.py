@@ -37,12 +37,14 @@ class LocationObservation(gym.ObservationWrapper):
       (eq. 5.6) from their percept: a cue for novel objects;
     - ``labels`` — the percept label grid (int32);
     - ``frame`` — the frame itself, when ``include_frame=True``;
+    - ``reflections`` — fraction of cells judged reflections of distant lights, when
+      ``reflections=True`` (those cells are then left out of ``distances`` and the region);
     - and the wrapped observation's other keys (a goal, say), unchanged.
 
     Streaming state (the novel-region counter, temporal smoothing) is reset on ``reset``.
     """
 
-    def __init__(self, env: gym.Env, model, include_frame: bool = False, novel_frames: int = 25) -> None:
+    def __init__(self, env: gym.Env, model, include_frame: bool = False, novel_frames: int = 25, reflections: bool = False, frames_per_metre: float = 1 / 0.3048) -> None:
         super().__init__(env)
         frame_space, self._key = _frame_space(env.observation_space)
         h, w = frame_space.shape[:2]
@@ -62,12 +64,15 @@ class LocationObservation(gym.ObservationWrapper):
         }
         if self.include_frame:
             sp["frame"] = frame_space
+        self.reflections = bool(reflections)
+        if self.reflections:
+            sp["reflections"] = spaces.Box(0.0, 1.0, (1,), np.float32)
         if isinstance(env.observation_space, spaces.Dict):
             for k, s in env.observation_space.spaces.items():
                 if k != "frame":
                     sp[k] = s
         self.observation_space = spaces.Dict(sp)
-        self._stream = model.stream()
+        self._stream = model.stream(reflections=self.reflections, frames_per_metre=frames_per_metre)
         self._over = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -96,6 +101,8 @@ class LocationObservation(gym.ObservationWrapper):
         }
         if self.include_frame:
             out["frame"] = np.array(frame, copy=True)
+        if self.reflections:
+            out["reflections"] = np.array([float(res.reflection_cells.mean())], np.float32)
         if isinstance(observation, dict):
             for k, v in observation.items():
                 if k != "frame":

@@ -289,14 +289,15 @@ def kmeans_sums(indptr, indices, values, labels, k, n_features, start, stop):
 
 # --------------------------------------------------------------------------- recognition
 @njit(**NJIT_FLAGS)
-def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best, present, normalize):
+def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best, present, normalize, include):
     """Eq. 4.5 for every region at once.
 
     ``means_t`` is ``(n_features, n_regions * k)``: region j's local means in columns
     ``[j*k, (j+1)*k)``. For each region the frame is segmented with its means (``labels[j]``,
     ``best[j]``), the image percept mean of each label present is formed, and
     ``A_j = Σ_i ‖x_ij − ŷ_ij‖`` with ``ŷ`` the unit-length image mean:
-    ``‖x − ŷ‖ = sqrt(2 − 2 (Σ_p x·y_p) / ‖Σ_p y_p‖)``.
+    ``‖x − ŷ‖ = sqrt(2 − 2 (Σ_p x·y_p) / ‖Σ_p y_p‖)``. Patches with ``include[q] == 0`` are
+    labelled but left out of the image percept means (e.g. reflections).
     """
     n = indptr.shape[0] - 1
     kk = n_regions * k
@@ -325,6 +326,8 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
             dsum[i] = 0.0
             cnt[i] = 0
         for q in range(n):
+            if include[q] == 0:
+                continue
             lab = labels[r, q]
             cnt[lab] += 1
             dsum[lab] += best[r, q]
@@ -335,6 +338,8 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
                 sq[lab] += 2.0 * old * v + v * v
                 buf[lab, b] = old + v
         for q in range(n):  # reset only what was touched
+            if include[q] == 0:
+                continue
             lab = labels[r, q]
             for j in range(indptr[q], indptr[q + 1]):
                 buf[lab, indices[j]] = 0.0

@@ -37,6 +37,8 @@ class Recognition:
     labels : percept label grid of the frame segmented with the recognised region's local means.
     patch_distances : ``D_p`` grid for the same segmentation (novelty works on it).
     n_present : percepts present in that segmentation.
+    reflection_cells : grid of cells judged reflections of distant lights (streaming with
+        reflections on), left out of ``distances``; None otherwise.
     """
 
     region: int
@@ -44,6 +46,7 @@ class Recognition:
     labels: np.ndarray
     patch_distances: np.ndarray
     n_present: int
+    reflection_cells: np.ndarray | None = None
 
 
 def _local_means(features: Sequence[PatchFeatures], frame_region: np.ndarray, n_regions: int, global_clf: NearestMeanClassifier) -> tuple[np.ndarray, np.ndarray]:
@@ -133,7 +136,8 @@ class LocationModel:
         return self._extractor.extract(frame)
 
     # ------------------------------------------------------------------ recognition
-    def recognize_features(self, features: PatchFeatures) -> Recognition:
+    def recognize_features(self, features: PatchFeatures, exclude: np.ndarray | None = None) -> Recognition:
+        """Recognition from patch features; ``exclude`` (bool grid) leaves patches out of ``A_j``."""
         self._check_fitted()
         if features.n_features != self.percepts_.shape[1]:
             raise IncompatibleFramesError(f"features have {features.n_features} dimensions; the model's percepts have {self.percepts_.shape[1]} (another bin layout)")
@@ -142,7 +146,10 @@ class LocationModel:
         labels = np.empty((j, n), np.int32)
         best = np.empty((j, n), np.float64)
         present = np.zeros(j, np.int64)
-        area = _kernels.area_distances(features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present, self.config.recognition.normalize_by_present)
+        include = np.ones(n, np.uint8) if exclude is None else (~np.asarray(exclude, bool).ravel()).astype(np.uint8)
+        if include.shape != (n,):
+            raise ValueError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
+        area = _kernels.area_distances(features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present, self.config.recognition.normalize_by_present, include)
         r = int(np.argmin(area))
         grid = features.grid_shape
         dist = np.sqrt(np.maximum(2.0 - 2.0 * best[r], 0.0)).astype(np.float32)
@@ -152,10 +159,11 @@ class LocationModel:
         """The region an RGB ``uint8`` frame comes from, with every ``A_j`` (eq. 4.5)."""
         return self.recognize_features(self.features(frame))
 
-    def stream(self) -> "StreamingRecognizer":
-        """A streaming recogniser (one frame at a time, with temporal state)."""
+    def stream(self, reflections: bool = False, frames_per_metre: float = 1 / 0.3048) -> "StreamingRecognizer":
+        """A streaming recogniser (one frame at a time, with temporal state); with
+        ``reflections=True`` it tracks reflections of distant lights and leaves them out of ``A_j``."""
         self._check_fitted()
-        return StreamingRecognizer(self)
+        return StreamingRecognizer(self, reflections, frames_per_metre)
 
     # ------------------------------------------------------------------ novelty thresholds
     def calibrate(self, features: Sequence[PatchFeatures], multiplier: float = 1.0) -> "LocationModel":
@@ -370,18 +378,34 @@ class StreamingRecognizer:
     ``reset()`` forgets the past.
     """
 
-    def __init__(self, model: LocationModel) -> None:
+    def __init__(self, model: LocationModel, reflections: bool = False, frames_per_metre: float = 1 / 0.3048) -> None:
         self.model = model
         self.window = model.config.recognition.smoothing
         self._recent: deque[int] = deque(maxlen=max(self.window, 1))
         self.n_frames = 0
+        self.reflections = None
+        if reflections:
+            from ._reflections import ReflectionDetector
+
+            grid = model.config.features.grid_shape(*model.frame_shape)
+            self.reflections = ReflectionDetector(model.n_percepts, grid, frames_per_metre)
 
     def reset(self) -> None:
         self._recent.clear()
         self.n_frames = 0
+        if self.reflections is not None:
+            self.reflections.reset()
 
     def step(self, frame: np.ndarray) -> Recognition:
-        res = self.model.recognize(frame)
+        feats = self.model.features(frame)
+        res = self.model.recognize_features(feats)
+        if self.reflections is not None:
+            mask = np.zeros(res.labels.shape, bool)
+            for blob in self.reflections.step(res.labels).values():
+                mask[blob.cells[:, 0], blob.cells[:, 1]] = True
+            if mask.any():  # a reflection is no evidence of place: leave it out of A_j
+                res = self.model.recognize_features(feats, exclude=mask)
+            res = Recognition(res.region, res.distances, res.labels, res.patch_distances, res.n_present, mask)
         self.n_frames += 1
         if self.window > 1:
             self._recent.append(res.region)
@@ -389,7 +413,7 @@ class StreamingRecognizer:
             top = max(counts.values())
             region = res.region if counts[res.region] == top else min(r for r, c in counts.items() if c == top)
             if region != res.region:
-                res = Recognition(region, res.distances, res.labels, res.patch_distances, res.n_present)
+                res = Recognition(region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells)
         return res
 
 

@@ -204,3 +204,13 @@ def test_record_tour(tmp_path):
     assert tour.truth[0]["hallway"] == "H1"
     with pytest.raises(FileExistsError):
         RecordTour(CorridorTourEnv(**SMALL), tmp_path / "rec")
+
+
+def test_location_observation_with_reflections(small_model):
+    model, frames = small_model
+    env = LocationObservation(ReplayEnv(frames[:8]), model, reflections=True)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and "reflections" in obs
+    for _ in range(3):
+        obs, *_ = env.step(0)
+        assert env.observation_space.contains(obs)

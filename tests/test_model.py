@@ -161,3 +161,20 @@ def test_seed_border_rule_option():
     assert hdloc.find_borders(y, cfg).tolist() == [29]
     cfg2 = hdloc.RegionConfig(border_shift=0)
     assert hdloc.find_borders(y, cfg2).tolist() == [29]
+
+
+def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
+    frames, _ = tour
+    s = model.stream(reflections=True, frames_per_metre=1.0)  # 20 ft persistence = 6 frames here
+    any_reflection = False
+    for f in frames[:60]:
+        r = s.step(f)
+        plain = model.recognize(f)
+        assert r.reflection_cells.shape == plain.labels.shape and r.reflection_cells.dtype == bool
+        if r.reflection_cells.any():
+            any_reflection = True
+            ex = model.recognize_features(model.features(f), exclude=r.reflection_cells)
+            np.testing.assert_allclose(r.distances, ex.distances)
+        else:
+            np.testing.assert_allclose(r.distances, plain.distances)
+    assert any_reflection  # the floor ahead looks static at this speed and is tracked as one
