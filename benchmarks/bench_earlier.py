@@ -19,6 +19,7 @@ def main() -> None:
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--frames", type=int, default=120)
     p.add_argument("--mst-vectors", type=int, default=4000)
+    p.add_argument("--min-leaf", type=int, default=50)
     a = p.parse_args()
     import hdloc
     from hdloc._percepts import stack_features
@@ -50,7 +51,7 @@ def main() -> None:
     t_mst_sub = time.perf_counter() - t
     t_mst = t_mst_sub * (len(data) / len(sub)) ** 2
     t = time.perf_counter()
-    tree, agreement, tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=50)
+    tree, agreement, tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf)
     t_tree = time.perf_counter() - t
     print("\nTable 6-1 (ours): training phase")
     print(f"  K-means system (thinning, K-means, merge): {t_km:.1f} s")
@@ -64,7 +65,7 @@ def main() -> None:
     ex_idx, _ = exact.nearest(part)
     t_ex = (time.perf_counter() - t) * test.n_patches / part.n_patches
     ex_lab = data.labels[ex_idx]
-    mle = hdloc.SearchTree(data, min_leaf=50, seed=tries - 1, mle=True)  # the same tree, answering majorities
+    mle = hdloc.SearchTree(data, min_leaf=a.min_leaf, seed=tries - 1, mle=True)  # the same tree, answering majorities
 
     def timed(fn, reps=5):
         fn()

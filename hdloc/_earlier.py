@@ -102,11 +102,14 @@ class SearchTree:
             self._items[node] = list(map(int, items))
             return node
         k = min(3, len(items))
-        cents = self.rng.choice(items, size=k, replace=False)
         d = self.data
-        dots = np.stack([_kernels.rows_dot_row(d.indptr, d.indices, d.values, items, int(c)) for c in cents], axis=1)
-        assign = dots.argmax(axis=1)
-        if np.all(assign == assign[0]):  # centroids do not separate (duplicates): a leaf
+        for _ in range(10):  # random centroids that may be duplicates: draw again until they separate
+            cents = self.rng.choice(items, size=k, replace=False)
+            dots = np.stack([_kernels.rows_dot_row(d.indptr, d.indices, d.values, items, int(c)) for c in cents], axis=1)
+            assign = dots.argmax(axis=1)
+            if not np.all(assign == assign[0]):
+                break
+        else:  # nothing separates these vectors (duplicates): a leaf
             self._items[node] = list(map(int, items))
             return node
         self._cent[node][:k] = [int(c) for c in cents]
