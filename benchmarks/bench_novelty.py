@@ -20,6 +20,7 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
+    p.add_argument("--multiplier", type=float, default=1.0, help="eq. 5.6 spread multiplier")
     a = p.parse_args()
     import hdloc
     from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
@@ -31,7 +32,7 @@ def main() -> None:
     model = hdloc.train_location_model(train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
     print(f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold {model.region_threshold_:.3f}")
     objects = (ObjectPlacement("cone", 12, 0.4), ObjectPlacement("ball", 40, -0.5), ObjectPlacement("bin", 60.6, 12), ObjectPlacement("chair", 45, 29.5), ObjectPlacement("poster", 20, 31.2), ObjectPlacement("furniture", 0.3, 15))
-    det = hdloc.NovelObjectDetector(model)
+    det = hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier))
     min_cells = det.min_cells
     tp = fn = fp = 0
     gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=objects))
@@ -52,7 +53,7 @@ def main() -> None:
         fn += len(set(big) - hit)
     clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy"))
     false = sum(len(det.detect(model.recognize(clean.render(i, False)[0]).patch_distances)) for i in range(len(clean)))
-    print("\nnovel objects (object-level, per frame)")
+    print(f"\nnovel objects (object-level, per frame; threshold {det.threshold:.3f} = eq. 5.6 with multiplier {a.multiplier})")
     print(f"  precision {tp / max(tp + fp, 1):.2f}, recall {tp / max(tp + fn, 1):.2f} (tp {tp}, fp {fp}, fn {fn}); false objects per 100 unchanged frames: {100 * false / len(clean):.1f}")
     print("\nnovel regions")
     print(f"  {'tour':<30} {'untrained stretches':>20} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17}")

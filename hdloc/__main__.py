@@ -54,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("input")
     r.add_argument("--model", required=True)
     r.add_argument("--out", help="a .csv or .json file (default: print)")
+    r.add_argument("--force", action="store_true", help="overwrite --out")
     a = p.parse_args(argv)
     from . import _app
     from ._errors import HdlocError
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         elif a.cmd == "evaluate":
             _app.cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
         elif a.cmd == "recognize":
-            out = _app.cmd_recognize(a.model, a.input, a.out)
+            out = _app.cmd_recognize(a.model, a.input, a.out, a.force)
             if out:
                 print(f"wrote {out}")
     except (HdlocError, ValueError, FileExistsError, FileNotFoundError, TypeError) as exc:

@@ -106,7 +106,9 @@ def recognize_tour(model, tour, progress: bool = True) -> tuple[list, float]:
     return out, t_total / max(len(out), 1) * 1000
 
 
-def cmd_recognize(model_path: str, source: str, out: str | None) -> Path | None:
+def cmd_recognize(model_path: str, source: str, out: str | None, force: bool = False) -> Path | None:
+    if out is not None and Path(out).exists() and not force:
+        raise FileExistsError(f"{out} exists; pass --force to overwrite it")
     model = load_model(model_path)
     tour = open_tour(source)
     results, ms = recognize_tour(model, tour)

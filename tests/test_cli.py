@@ -29,6 +29,10 @@ def test_train_evaluate_recognize(tours, tmp_path, capsys):
     assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.csv")]) == 0
     rows = (tmp_path / "r.csv").read_text().splitlines()
     assert rows[0].startswith("frame,region") and len(rows) == 111
+    assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.csv")]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.json"), "--force"]) == 0
+    assert len(json.loads((tmp_path / "r.json").read_text())["frames"]) == 110
 
 
 def test_oracle_training(tours, tmp_path):
