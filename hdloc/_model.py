@@ -259,6 +259,52 @@ class LocationModel:
         self._refresh()
         return self
 
+    # ------------------------------------------------------------------ novel regions
+    def add_regions(self, frames: Iterable[np.ndarray], progress: bool = False) -> list[int]:
+        """Learn the frames of a novel region (SPEC §7, the seed's future work): cut them into
+        regions with the perceptual-change curve (a single region when there are too few frames
+        for its look-back), build their local models — with every percept learned so far, novel
+        objects included — and add them. Returns the new regions' indices."""
+        self._check_fitted()
+        feats = [self.features(f) for f in _progress(frames, progress, "features")]
+        if not feats:
+            raise HdlocError("add_regions() got no frames")
+        if len(feats) > max(self.config.regions.lags) + 2 * self.config.regions.min_length:
+            frame_region = discover_regions(feats, self.config.regions).frame_region
+        else:
+            frame_region = np.zeros(len(feats), np.int32)
+        n_new = int(frame_region.max()) + 1
+        local, counts = _local_means(feats, frame_region, n_new, self._global)
+        first = self.n_regions
+        self.local_means_ = np.concatenate([self.local_means_, local], axis=0)
+        self.local_counts_ = np.concatenate([self.local_counts_, counts], axis=0)
+        self.tours_ = np.concatenate([self.tours_, np.ones(n_new, np.int64)])
+        self._refresh()
+        return list(range(first, first + n_new))
+
+    def split_region(self, region: int, frames: Iterable[np.ndarray]) -> list[int]:
+        """Split ``region`` when its frames (in order) cut into several regions: the first piece
+        replaces it, the others are added. Returns the indices now covering it."""
+        self._check_fitted()
+        if not 0 <= region < self.n_regions:
+            raise ValueError(f"region must lie in [0, {self.n_regions}); got {region}")
+        before = self.n_regions
+        added = self.add_regions(frames)
+        if len(added) == 1:  # nothing to split: undo
+            self.local_means_ = self.local_means_[:before]
+            self.local_counts_ = self.local_counts_[:before]
+            self.tours_ = self.tours_[:before]
+            self._refresh()
+            return [region]
+        self.local_means_[region] = self.local_means_[added[0]]
+        self.local_counts_[region] = self.local_counts_[added[0]]
+        keep = [i for i in range(self.n_regions) if i != added[0]]
+        self.local_means_ = np.ascontiguousarray(self.local_means_[keep])
+        self.local_counts_ = self.local_counts_[keep]
+        self.tours_ = self.tours_[keep]
+        self._refresh()
+        return [region] + [a - 1 for a in added[1:]]
+
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as one ``.npz`` (no pickle) holding its arrays and a JSON header.

@@ -121,3 +121,34 @@ def test_novel_region_three_criteria():
     assert all(det.step(_R(2.0, k % 3)) is None for k in range(4))
     with pytest.raises(hdloc.HdlocError):
         NovelRegionDetector(float("nan"))
+
+
+def test_learning_a_novel_region():
+    """Train on H1 only; frames of H2 are then novel; after add_regions a further H2 tour is
+    recognised as the new region."""
+    g = TourGenerator(TourSpec(route="partial", frames=160, width=W, height=H, seed=1))
+    frames, halls = zip(*[(f, t["hallway"]) for f, t, _ in (g.render(i, False) for i in range(160))])
+    h1 = [f for f, h in zip(frames, halls) if h == "H1"]
+    h2 = [f for f, h in zip(frames, halls) if h == "H2"]
+    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005), regions=hdloc.RegionConfig(min_region_frames=200))
+    model = hdloc.train_location_model(h1, cfg)
+    assert model.n_regions == 1
+    new = model.add_regions(h2)
+    assert new == [1] and model.n_regions == 2
+    g2 = TourGenerator(TourSpec(route="partial", frames=160, width=W, height=H, seed=9, day="cloudy"))
+    test = [(f, t["hallway"]) for f, t, _ in (g2.render(i, False) for i in range(100, 160))]
+    pred = [model.recognize(f).region for f, h in test if h == "H2"]
+    assert np.mean(np.array(pred) == 1) >= 0.7  # measured 0.77 (cloudy day; the first H2 frames still look like H1)
+    with pytest.raises(hdloc.HdlocError, match="no frames"):
+        model.add_regions([])
+
+
+def test_split_region_keeps_count_when_nothing_to_split(world_model):
+    import copy
+
+    model, frames = world_model
+    m = copy.deepcopy(model)
+    n = m.n_regions
+    assert m.split_region(0, frames[:5]) == [0] and m.n_regions == n
+    with pytest.raises(ValueError, match="region must lie"):
+        m.split_region(99, frames[:5])
