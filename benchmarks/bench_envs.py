@@ -54,6 +54,16 @@ def main() -> None:
         env = envs.LocationObservation(gym.make("hdloc/CorridorTour-v0", width=w, height=h, max_frames=2000), model)
         rows.append((f"LocationObservation(Tour) {w}x{h}", raw, steps_per_s(env, n, 0), float("nan")))
         env.close()
+        if w == 64:  # the agents' quality: no mirror, 20 m draw distance, fewer lights
+            for env_id in ("hdloc/CorridorTour-v0", "hdloc/CorridorNav-v0"):
+                kw = dict(width=w, height=h, quality="rl", **({"max_frames": 2000} if "Tour" in env_id else {}))
+                env = gym.make(env_id, **kw)
+                single = steps_per_s(env, n, 0)
+                env.close()
+                venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw)
+                vec = steps_per_s(venv, n // 2, np.zeros(2, np.int64)) * 2
+                venv.close()
+                rows.append((f"{env_id.split('/')[1]} {w}x{h} quality=rl", raw, single, vec))
     print(f"{'environment':<36} {'raw render/s':>12} {'steps/s':>9} {'async x2':>9} {'steps/raw':>10}")
     for name, raw, s, v in rows:
         print(f"{name:<36} {raw:>12.1f} {s:>9.1f} {v:>9.1f} {s / raw:>9.2f}x")

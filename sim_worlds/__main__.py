@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--frames", type=int, default=None, help="stop after N frames (default: the whole route)")
     t.add_argument("--width", type=int, default=720)
     t.add_argument("--height", type=int, default=480)
-    t.add_argument("--quality", choices=("fast", "quality"), default="fast")
+    t.add_argument("--quality", choices=("fast", "quality", "rl"), default="fast", help="rl: no mirror, 20 m draw distance (for agents)")
     t.add_argument("--frames-per-metre", type=float, default=None, help="default 3.28 (1 frame per foot)")
     t.add_argument("--object", action="append", metavar="KIND:X:Y", help="place a novel object (repeatable)")
     t.add_argument("--out", required=True)

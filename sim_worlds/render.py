@@ -77,7 +77,7 @@ def ensure_backend() -> str:
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """Frame size and quality. ``fast``: no MSAA, no shadows (the default); ``quality``: MSAA 4."""
+    """Frame size and quality (see ``sim_worlds.world.QUALITIES``)."""
 
     width: int = 720
     height: int = 480
@@ -88,8 +88,8 @@ class RenderSettings:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 16 or v > 4096:
                 raise ValueError(f"RenderSettings.{name} must be an int in [16, 4096]; got {v!r}")
-        if self.quality not in ("fast", "quality"):
-            raise ValueError(f"RenderSettings.quality must be 'fast' or 'quality'; got {self.quality!r}")
+        if self.quality not in ("fast", "quality", "rl"):
+            raise ValueError(f"RenderSettings.quality must be 'fast', 'quality' or 'rl'; got {self.quality!r}")
 
 
 class FrameRenderer:

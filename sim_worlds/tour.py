@@ -56,6 +56,10 @@ class TourSpec:
     def __post_init__(self) -> None:
         world_floor(self.world)  # validates the name
         get_day(self.day)
+        from .world import QUALITIES
+
+        if self.quality not in QUALITIES:
+            raise ValueError(f"TourSpec.quality must be one of {QUALITIES}; got {self.quality!r}")
         if self.frames is not None and (not isinstance(self.frames, int) or self.frames < 1):
             raise ValueError(f"TourSpec.frames must be a positive int or None; got {self.frames!r}")
         for name in ("width", "height"):

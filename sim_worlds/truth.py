@@ -34,6 +34,8 @@ def _camera_axes(world: World, yaw: float):
 def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarray) -> np.ndarray:
     """Boolean ``(H, W)`` mask of floor pixels showing a mirrored window or skylight."""
     h, w = seg.shape
+    if not getattr(world, "mirror", True):
+        return np.zeros((h, w), bool)
     f = (h / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
     c = np.array([x, y, world.camera.height])
     fwd, right, up = _camera_axes(world, yaw)

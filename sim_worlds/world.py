@@ -23,6 +23,11 @@ log = logging.getLogger(__name__)
 
 __all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec"]
 
+#: ``fast``: exact picture, no MSAA, no shadows (the default); ``quality``: MSAA 4 and a
+#: 2048 shadow map; ``rl``: for agents at small sizes — no floor mirror, nothing drawn beyond
+#: 20 m, at most 4 scene lights (not the seed's picture; its mirror masks are empty).
+QUALITIES = ("fast", "quality", "rl")
+
 GEOM_KINDS = ("floor", "ceiling", "wall", "band", "lamp", "skylight", "window", "object", "fixture")
 WALL_THICK = 0.1
 MAX_ACTIVE_LIGHTS = 8  # fixed-function GL; the headlight takes one
@@ -70,6 +75,7 @@ class _Builder:
     def __init__(self, plan: FloorPlan, rng: np.random.Generator, quality: str) -> None:
         self.plan = plan
         self.rng = rng
+        self.quality = quality
         self.spec = mujoco.MjSpec()
         self.spec.modelname = plan.name
         self.spec.compiler.degree = True
@@ -330,6 +336,12 @@ class World:
         self._always = np.zeros(m.ngeom, bool)
         self._always[[0, 1]] = True  # floor and ceiling
         self.culling = True
+        self.quality = builder.quality
+        self.mirror = self.quality != "rl"
+        self.draw_distance = 20.0 if self.quality == "rl" else None
+        self.max_lights = 5 if self.quality == "rl" else MAX_ACTIVE_LIGHTS
+        if not self.mirror:
+            m.mat_reflectance[m.geom_matid[self.floor_geom]] = 0.0
         self.cam_id = m.camera("robot_cam").id
         m.cam_fovy[self.cam_id] = camera.fovy
         self._mat = {k: m.material(v).id for k, v in builder.materials.items()}
@@ -394,6 +406,8 @@ class World:
         out_r = side * c - along * s_
         out_l = -side * c - along * s_
         hidden = (along < -self._geom_r - 0.3) | (out_r > self._geom_r + 0.3) | (out_l > self._geom_r + 0.3)
+        if self.draw_distance is not None:
+            hidden |= np.hypot(d[:, 0], d[:, 1]) - self._geom_r > self.draw_distance
         hidden &= ~self._always
         self.model.geom_group[:] = np.where(hidden, 5, 0)
 
@@ -410,7 +424,7 @@ class World:
         vis = np.zeros(len(self.lights), bool)
         vis[near] = self.layout.lines_of_sight((x, y), self.light_pos[near, :2])
         score = np.where(vis, score, score + 100.0)
-        order = np.argsort(score, kind="stable")[: MAX_ACTIVE_LIGHTS - 1]
+        order = np.argsort(score, kind="stable")[: self.max_lights - 1]
         active = np.zeros(len(self.lights), bool)
         active[order] = True
         self.model.light_active[:] = active
@@ -418,8 +432,8 @@ class World:
 
 def build_world(plan: FloorPlan, seed: int = 0, objects: tuple[ObjectPlacement, ...] | list[ObjectPlacement] = (), quality: str = "fast", camera: CameraSpec | None = None) -> World:
     """Compile ``plan`` (with novel ``objects``) to a :class:`World`; textures come from ``seed``."""
-    if quality not in ("fast", "quality"):
-        raise ValueError(f"quality must be 'fast' or 'quality'; got {quality!r}")
+    if quality not in QUALITIES:
+        raise ValueError(f"quality must be one of {QUALITIES}; got {quality!r}")
     objects = tuple(objects)
     for ob in objects:
         if not isinstance(ob, ObjectPlacement):

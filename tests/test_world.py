@@ -269,3 +269,16 @@ def test_golden_frames(world, frame, tmp_path):
         for name, img in (("expected", want), ("actual", got), ("diff", np.clip(diff * 4, 0, 255).astype(np.uint8))):
             cv2.imwrite(str(tmp_path / f"{world}_{frame}_{name}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
         pytest.fail(f"frame differs from {path}: mean abs diff {diff.mean():.2f}; images in {tmp_path}")
+
+
+def test_rl_quality_has_no_mirror_and_says_so():
+    fast = TourGenerator(TourSpec(route="window", frames=80, width=96, height=64))
+    rl = TourGenerator(TourSpec(route="window", frames=80, width=96, height=64, quality="rl"))
+    f_fast, t_fast, _ = fast.render(70)
+    f_rl, t_rl, m_rl = rl.render(70)
+    assert t_fast["reflection_cells"] > 0 and t_rl["reflection_cells"] == 0 and not m_rl["reflection_pixels"].any()
+    assert float(rl.world.model.mat_reflectance[rl.world.model.geom_matid[0]]) == 0.0
+    assert not np.array_equal(f_fast, f_rl)
+    assert int(rl.world.model.light_active.sum()) <= 4
+    with pytest.raises(ValueError, match="quality"):
+        TourSpec(quality="ultra")
