@@ -13,7 +13,7 @@ import numpy as np
 
 from .world import GEOM_KINDS, World
 
-__all__ = ["camera_intrinsics", "reflection_mask", "object_id_image", "grid_mask", "object_grid", "frame_masks", "GRID_PATCH", "GRID_HOP"]
+__all__ = ["camera_intrinsics", "reflection_mask", "object_id_image", "grid_mask", "object_grid", "frame_masks", "material_grid", "GRID_PATCH", "GRID_HOP"]
 
 GRID_PATCH, GRID_HOP = 15, 10  # the recogniser's patch grid (hdloc's defaults)
 
@@ -103,3 +103,21 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
     refl = reflection_mask(world, x, y, yaw, seg)
     visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
     return visible, {"object_pixels": ids, "reflection_pixels": refl, "object_grid": object_grid(ids, visible), "reflection_grid": grid_mask(refl)}
+
+
+def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
+    """Patch-grid material id (the majority material of each patch's pixels; −1 background):
+    labels for supervised training, as the seed's first system was labelled by hand."""
+    mat = np.full(seg.shape, -1, np.int32)
+    valid = seg >= 0
+    mat[valid] = world.model.geom_matid[seg[valid]]
+    h, w = seg.shape
+    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
+    out = np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
+    for r in range(rows):
+        for c in range(cols):
+            block = mat[r * hop : r * hop + patch, c * hop : c * hop + patch].ravel()
+            block = block[block >= 0]
+            if block.size:
+                out[r, c] = np.bincount(block).argmax()
+    return out

@@ -101,3 +101,28 @@ def test_auto_cuts_ignores_duplicate_edges():
     edges = np.concatenate([[5.0, 4.0, 3.0], tail, np.zeros(500)])
     assert auto_cuts(edges) == 3
     assert auto_cuts(np.zeros(10)) == 1
+
+
+def test_supervised_training_from_material_labels():
+    """The seed's first system was trained on hand labels; here the world's materials label the
+    patches, a search tree learns them, and labels a frame of another tour."""
+    from sim_worlds import TourGenerator, TourSpec
+    from sim_worlds.truth import material_grid
+
+    def labelled(seed, idx):
+        g = TourGenerator(TourSpec(seed=seed, frames=max(idx) + 1, width=160, height=120))
+        feats, grids = [], []
+        for i in idx:
+            f = g.render(i, False)[0]
+            feats.append(hdloc.extract_features(f))
+            grids.append(material_grid(g.world, g.renderer.segmentation()))
+        return feats, grids
+
+    feats, grids = labelled(1, range(0, 40, 4))
+    data = LabelledVectors.from_frames(feats, [np.maximum(gr, 0) for gr in grids])
+    tree = SearchTree(data, min_leaf=20, seed=0)
+    test_f, test_g = labelled(2, [20])
+    pred = tree.segment(test_f[0])[0]
+    truth = np.maximum(test_g[0], 0)
+    assert pred.shape == truth.shape
+    assert np.mean(pred == truth) > 0.6  # most patches get their true material
