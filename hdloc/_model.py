@@ -49,14 +49,15 @@ class Recognition:
     reflection_cells: np.ndarray | None = None
 
 
-def _local_means(features: Sequence[PatchFeatures], frame_region: np.ndarray, n_regions: int, global_clf: NearestMeanClassifier) -> tuple[np.ndarray, np.ndarray]:
-    """Per region, the normalised mean of the patch vectors labelled i by the global means (SPEC §5).
+def _local_means(features: Sequence[PatchFeatures], frame_region: np.ndarray, n_regions: int, global_clf: NearestMeanClassifier, labeler=None) -> tuple[np.ndarray, np.ndarray]:
+    """Per region, the normalised mean of the patch vectors labelled i by the global means (SPEC §5),
+    or by ``labeler(features) -> labels`` (another segmentation method of SPEC §9).
     A percept never seen in a region keeps the global mean and a count of 0."""
     k, d = global_clf.means.shape
     sums = np.zeros((n_regions, k, d), np.float64)
     counts = np.zeros((n_regions, k), np.int64)
     for f, r in zip(features, frame_region):
-        labels, _ = global_clf.dots(f)
+        labels = global_clf.dots(f)[0] if labeler is None else labeler(f)
         s, c = _kernels.label_sums(f.indptr, f.indices, f.values, labels, k, d)
         sums[r] += s
         counts[r] += c
@@ -480,7 +481,28 @@ class _GivenRegions:
     n_regions: int
 
 
-def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | None = None, seed: int = 0, threads: int = 2, progress: bool = False, regions: Sequence[int] | None = None) -> LocationModel:
+def _segmenter_percepts(segmenter):
+    """Unit percept means and a labeler for a segmenter of SPEC §9 (labels mapped to 0..M-1)."""
+    data = getattr(segmenter, "data", None)
+    if data is None or not hasattr(data, "labels"):
+        raise TypeError("segmenter must be an hdloc earlier-method classifier (ExactNearestNeighbour, SearchTree) built on LabelledVectors")
+    classes = np.unique(data.labels)
+    lut = {int(c): i for i, c in enumerate(classes)}
+    dense_labels = np.array([lut[int(v)] for v in data.labels], np.int32)
+    k = classes.size
+    sums, counts = _kernels.label_sums(data.indptr, data.indices, data.values, dense_labels, k, data.n_features)
+    means = (sums / np.linalg.norm(sums, axis=1, keepdims=True)).astype(np.float32)
+    table = np.full(int(classes.max()) + 1, 0, np.int32)
+    table[classes] = np.arange(k)
+
+    def labeler(f):
+        raw = np.asarray(segmenter.segment(f)[0]).ravel()
+        return np.ascontiguousarray(table[raw], np.int32)
+
+    return means, counts, labeler
+
+
+def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | None = None, seed: int = 0, threads: int = 2, progress: bool = False, regions: Sequence[int] | None = None, segmenter=None) -> LocationModel:
     """Learn percepts, regions and local models from the frames of one tour, in order.
 
     Parameters
@@ -495,6 +517,10 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
     regions : sequence of int, optional
         The region of every frame (0..J-1), given instead of discovered — e.g. the true
         hallways, to separate discovery errors from recognition errors ("oracle regions").
+    segmenter : ExactNearestNeighbour or SearchTree, optional
+        One of the seed's earlier methods, trained on labelled vectors, replacing learned percepts:
+        its labels segment the training frames into the local models (the global percepts are the
+        means of its labelled vectors). Recognition then runs on those local models as usual.
     """
     config = config or LocationConfig()
     if not isinstance(config, LocationConfig):
@@ -515,7 +541,14 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
     if len(feats) < need:
         raise HdlocError(f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got {len(feats)}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
-    percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
+    labeler = None
+    if segmenter is None:
+        percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
+    else:
+        from ._percepts import Percepts
+
+        means, pcounts, labeler = _segmenter_percepts(segmenter)
+        percepts = Percepts(means, pcounts, len(segmenter.data), sum(f.n_patches for f in feats), 0)
     if regions is None:
         regions = discover_regions(feats, config.regions, threads, progress)
     else:
@@ -528,9 +561,9 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
         nan = np.full(len(feats), np.nan)
         regions = _GivenRegions(starts, given.astype(np.int32), nan, nan, int(given.max()) + 1)
     clf = NearestMeanClassifier(percepts.means)
-    local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf)
+    local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
     model = LocationModel(config)
-    info = {"seed": int(seed), "n_frames": len(feats), "n_vectors": percepts.n_vectors, "n_database": percepts.n_database, "kmeans_iterations": percepts.kmeans_iterations, "n_tours": 1}
+    info = {"seed": int(seed), "segmenter": type(segmenter).__name__ if segmenter is not None else "NearestMean", "n_frames": len(feats), "n_vectors": percepts.n_vectors, "n_database": percepts.n_database, "kmeans_iterations": percepts.kmeans_iterations, "n_tours": 1}
     model._set(percepts.means, percepts.counts, local, counts, regions.borders, regions.raw, regions.smoothed, np.ones(regions.n_regions, np.int64), shape[:2], info)
     model.frame_region_ = regions.frame_region
     model.calibrate(feats)

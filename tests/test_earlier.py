@@ -126,3 +126,27 @@ def test_supervised_training_from_material_labels():
     truth = np.maximum(test_g[0], 0)
     assert pred.shape == truth.shape
     assert np.mean(pred == truth) > 0.6  # most patches get their true material
+
+
+def test_location_model_on_an_earlier_segmenter():
+    from sim_worlds import TourGenerator, TourSpec
+    from sim_worlds.truth import material_grid
+
+    g = TourGenerator(TourSpec(route="partial", frames=60, width=128, height=96))
+    frames, grids = [], []
+    for i in range(60):
+        f = g.render(i, False)[0]
+        frames.append(f)
+        if i % 6 == 0:
+            grids.append(material_grid(g.world, g.renderer.segmentation()))
+    feats = [hdloc.extract_features(frames[i]) for i in range(0, 60, 6)]
+    data = LabelledVectors.from_frames(feats, [np.maximum(gr, 0) + 3 for gr in grids])  # ids need not be 0..M-1
+    tree = SearchTree(data, min_leaf=20)
+    cfg = hdloc.LocationConfig(regions=hdloc.RegionConfig(min_region_frames=10))
+    model = hdloc.train_location_model(frames, cfg, segmenter=tree)
+    assert model.n_percepts == np.unique(data.labels).size
+    assert model.info_["segmenter"] == "SearchTree"
+    r = model.recognize(frames[30])
+    assert r.distances.shape == (model.n_regions,) and 0 <= r.region < model.n_regions
+    with pytest.raises(TypeError, match="earlier-method"):
+        hdloc.train_location_model(frames, cfg, segmenter=object())
