@@ -355,7 +355,7 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     true_s = ev.true_transitions(train0.column("stretch"))
     tol = 10
     borders = {"hallway": ev.border_scores(model.borders, _collapse(true_h, 5), tol), "stretch": ev.border_scores(model.borders, _collapse(true_s, 5), tol)}
-    purity = ev.region_purity(list(model.frame_region_) if hasattr(model, "frame_region_") else [], labels0) if hasattr(model, "frame_region_") else None
+    purity = ev.region_purity(list(model.frame_region_), labels0)  # the model was trained here: it has frame_region_
     timings["total_s"] = time.perf_counter() - t_start
     metrics = {
         "format": "hdloc-metrics", "format_version": METRICS_VERSION, "world": world, "resolution": [width, height], "by": by,
@@ -414,7 +414,7 @@ def _experiment_report(root: Path, m: dict, columns: dict, model, train0, test, 
     except Exception as exc:  # noqa: BLE001 - pictures are optional; say why they are missing
         print(f"note: plots skipped ({exc})")
     # the floor plan coloured by the recognised region of every test frame (Fig. 5-8)
-    sim = _sim()
+    _sim()  # a clear error when sim_worlds is missing
     from sim_worlds.mapview import draw_map
     from sim_worlds.presets import world_floor
 
@@ -437,7 +437,6 @@ def _experiment_report(root: Path, m: dict, columns: dict, model, train0, test, 
     caps = [f"frame {i}: {res['truth'][i]} -> {res['predicted'][i]}" for i in idx]
     rp.save_segmentation_samples(root / "segmentations.png", frames, grids, cols, caps)
     pics.append("segmentations.png")
-    del sim
     # the Markdown summary
     hdl = [c for c in m["columns"] if c.startswith("hdloc, ") and "oracle" not in c]
     labels = list(m["columns"][hdl[0]]["per_label"])
