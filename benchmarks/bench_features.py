@@ -7,7 +7,6 @@ run (issue: foundation). Run: ``python benchmarks/bench_features.py``.
 from __future__ import annotations
 
 import sys
-import time
 import tracemalloc
 from pathlib import Path
 

@@ -7,7 +7,6 @@ import argparse
 import tempfile
 import time
 
-import numpy as np
 
 from _common import median_ms
 

@@ -24,14 +24,14 @@ def draw_map(plan: FloorPlan, route: str | None = "loop", px_per_m: float = 10.0
             k = lay.owner[i, j]
             if k < 0:
                 continue
-            name = lay.names[k]
+            lay.names[k]
             x = lay.origin[0] + (j + 0.5) * CELL
             y = lay.origin[1] + (i + 0.5) * CELL
             label, stretch = lay.place_at(x, y)
             if colours and (stretch in colours or label in colours):
                 col = colours.get(stretch, colours.get(label))
             elif k < len(plan.hallways):
-                col = tuple(int(c * 255) for c in plan.hallways[k].stretch_at(0 if False else _along(plan, k, x, y)).wall.base)
+                col = tuple(int(c * 255) for c in plan.hallways[k].stretch_at(_along(plan, k, x, y)).wall.base)
             else:
                 col = tuple(int(c * 255) for c in plan.rooms[k - len(plan.hallways)].wall.base)
             r0, c0 = int((ny - 1 - i) * scale), int(j * scale)

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from .days import Day, get_day
-from .layout import Layout
+from .layout import CELL, Layout
 from .objects import OBJECT_KINDS, ObjectPlacement
 from .plan import FloorPlan, WallStyle
 from .textures import ceiling_texture, poster_texture, tile_texture, wall_texture
@@ -29,7 +29,6 @@ __all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec"]
 QUALITIES = ("fast", "quality", "rl")
 
 GEOM_KINDS = ("floor", "ceiling", "wall", "band", "lamp", "skylight", "window", "object", "fixture")
-WALL_THICK = 0.1
 MAX_ACTIVE_LIGHTS = 8  # fixed-function GL; the headlight takes one
 
 
@@ -173,8 +172,8 @@ class _Builder:
         H = plan.ceiling_height
         ny, nx = layout.owner.shape
         ox, oy = layout.origin
-        cx, cy = ox + nx * layout_cell() / 2, oy + ny * layout_cell() / 2
-        sx, sy = nx * layout_cell() / 2, ny * layout_cell() / 2
+        cx, cy = ox + nx * CELL / 2, oy + ny * CELL / 2
+        sx, sy = nx * CELL / 2, ny * CELL / 2
         img, metres = tile_texture(plan.tiles, self.rng)
         floor_mat = self.texture_material(f"tiles_{plan.tiles.name}", img, metres, reflectance=plan.tiles.reflectance)
         # the one reflective geom of this model: first in the model
@@ -281,12 +280,6 @@ class _Builder:
                 gy = ob.y + sy * off[0] + cy * off[1]
                 t = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}[gtype]
                 self.geom("object", f"obj{oid}", t, size, (gx, gy, off[2]), q, rgba=rgba, obj=oid)
-
-
-def layout_cell() -> float:
-    from .layout import CELL
-
-    return CELL
 
 
 def _closest_on_segment(p, a, b):

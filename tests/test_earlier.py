@@ -6,7 +6,6 @@ import pytest
 import hdloc
 from hdloc import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
 
-import naive
 from conftest import blocky_frame
 
 

@@ -64,7 +64,7 @@ def test_tracking_confirms_persistent_blobs_only():
     flash[3:12, 40:50] = 1.0
     seq = [blob, blob, flash, blob, blob, blob]
     for d in seq:
-        objs = det.step(d)
+        det.step(d)
     assert len(det.confirmed) == 1 and det.confirmed[0].centroid[1] == pytest.approx(14.5)
     det.reset()
     assert det.confirmed == []

@@ -1,6 +1,5 @@
 """Longer tests, run by `pytest -m slow` (CI runs them as a second target)."""
 
-import numpy as np
 import pytest
 
 import hdloc
