@@ -291,25 +291,35 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     timings["train_s"] = time.perf_counter() - t
     mapping = region_mapping(model, train0, by)
     model.save(root / "model_1tour.npz")
+    import dataclasses
+
+    from . import RecognitionConfig
+
+    def normalised(m):
+        """The variant the seed lacks: A_j divided by the number of percepts present."""
+        m.config = dataclasses.replace(m.config, recognition=RecognitionConfig(normalize_by_present=True))
+        try:
+            return score_features(m, test_feats, test_truth, mapping, by, extract_ms)
+        finally:
+            m.config = dataclasses.replace(m.config, recognition=RecognitionConfig())
+
     scores = {1: score_features(model, test_feats, test_truth, mapping, by, extract_ms)}
+    norm_scores = {1: normalised(model)}
     t = time.perf_counter()
     for p in train_paths[1:3]:
         model.update(open_tour(p).frames(), progress=True)
     timings["update_2_tours_s"] = time.perf_counter() - t
     scores[3] = score_features(model, test_feats, test_truth, mapping, by, extract_ms)
+    norm_scores[3] = normalised(model)
     model.update(open_tour(train_paths[3]).frames(), progress=True)
     scores[4] = score_features(model, test_feats, test_truth, mapping, by, extract_ms)
+    norm_scores[4] = normalised(model)
     model.save(root / "model_4tours.npz")
     for n, sc in scores.items():
         columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"] = sc
-    # the variants the seed lacks: A_j normalised by the percepts present; temporal smoothing
-    import dataclasses
-
-    from . import RecognitionConfig
-
-    model.config = dataclasses.replace(model.config, recognition=RecognitionConfig(normalize_by_present=True))
-    columns["hdloc normalised A_j, 4 tours"] = score_features(model, test_feats, test_truth, mapping, by, extract_ms)
-    model.config = dataclasses.replace(model.config, recognition=RecognitionConfig())
+    for n, sc in norm_scores.items():
+        columns[f"hdloc normalised A_j, {n} tour{'s' if n > 1 else ''}"] = sc
+    # the other variant: temporal smoothing
     columns["hdloc smoothed over 9 frames, 4 tours"] = score_features(model, test_feats, test_truth, mapping, by, extract_ms, smoothing=9)
     # oracle regions: the true hallways as regions, to separate discovery from recognition
     t = time.perf_counter()
