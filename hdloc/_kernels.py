@@ -173,20 +173,12 @@ def nearest_other_dot(indptr, indices, values, colptr, rows, vals):
     best = np.zeros(n, np.float64)
     acc = np.zeros(n, np.float64)
     touched = np.empty(n, np.int32)
-    ptr = colptr[:-1].copy()  # position of the current patch in each posting list
+    lo = colptr[:-1].copy()  # entries before lo[b] belong to patches already done
+    hi = colptr[1:]
     for p in range(n):
-        m = 0
         for j in range(indptr[p], indptr[p + 1]):
-            b = indices[j]
-            v = np.float64(values[j])
-            start = ptr[b] + 1
-            ptr[b] = start
-            for k in range(start, colptr[b + 1]):
-                q = rows[k]
-                if acc[q] == 0.0:
-                    touched[m] = q
-                    m += 1
-                acc[q] += v * vals[k]
+            lo[indices[j]] += 1  # skip p itself: it is the first entry left in each of its lists
+        m = _accumulate(indptr, indices, values, p, lo, hi, rows, vals, acc, touched)
         bp = best[p]
         for t in range(m):
             q = touched[t]
@@ -201,14 +193,14 @@ def nearest_other_dot(indptr, indices, values, colptr, rows, vals):
 
 
 @njit(**NJIT_FLAGS)
-def _accumulate(a_indptr, a_indices, a_values, p, colptr, rows, vals, acc, touched):
-    """``acc[q] += a_p · b_q`` for every row q of B sharing a bin with row p of A (through B's
-    postings); the rows touched are listed in ``touched``; returns how many."""
+def _accumulate(a_indptr, a_indices, a_values, p, lo, hi, rows, vals, acc, touched):
+    """``acc[q] += a_p · b_q`` over B's posting lists, entries ``[lo[b], hi[b])`` of each bin b of
+    row p of A; the rows touched are listed in ``touched``; returns how many."""
     m = 0
     for j in range(a_indptr[p], a_indptr[p + 1]):
         b = a_indices[j]
         v = np.float64(a_values[j])
-        for k in range(colptr[b], colptr[b + 1]):
+        for k in range(lo[b], hi[b]):
             q = rows[k]
             if acc[q] == 0.0:
                 touched[m] = q
@@ -226,8 +218,9 @@ def cross_max_dot(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     best_b = np.zeros(n_b, np.float64)
     acc = np.zeros(n_b, np.float64)
     touched = np.empty(n_b, np.int32)
+    lo, hi = colptr[:-1], colptr[1:]
     for p in range(n_a):
-        m = _accumulate(a_indptr, a_indices, a_values, p, colptr, rows, vals, acc, touched)
+        m = _accumulate(a_indptr, a_indices, a_values, p, lo, hi, rows, vals, acc, touched)
         bp = 0.0
         for t in range(m):
             q = touched[t]
@@ -366,8 +359,9 @@ def nearest_neighbour(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     best_d = np.zeros(n_a, np.float64)
     acc = np.zeros(n_b, np.float64)
     touched = np.empty(n_b, np.int32)
+    lo, hi = colptr[:-1], colptr[1:]
     for p in range(n_a):
-        m = _accumulate(a_indptr, a_indices, a_values, p, colptr, rows, vals, acc, touched)
+        m = _accumulate(a_indptr, a_indices, a_values, p, lo, hi, rows, vals, acc, touched)
         bi = 0
         bd = 0.0
         for t in range(m):
