@@ -19,7 +19,7 @@ from ._config import LocationConfig
 from ._errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
 from ._features import FeatureExtractor, PatchFeatures
 from ._percepts import learn_percepts
-from ._regions import discover_regions
+from ._regions import Regions, discover_regions
 from ._segment import NearestMeanClassifier
 from ._validation import check_frame, describe
 
@@ -472,15 +472,6 @@ def _progress(it, on: bool, desc: str):
     return tqdm(it, desc=desc, unit="frame")
 
 
-@dataclass(frozen=True)
-class _GivenRegions:
-    borders: np.ndarray
-    frame_region: np.ndarray
-    raw: np.ndarray
-    smoothed: np.ndarray
-    n_regions: int
-
-
 def _segmenter_percepts(segmenter):
     """Unit percept means and a labeler for a segmenter of SPEC §9 (labels mapped to 0..M-1)."""
     data = getattr(segmenter, "data", None)
@@ -559,7 +550,7 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
             raise ValueError("regions must use every label 0..J-1 at least once")
         starts = np.flatnonzero(np.diff(given) != 0) + 1
         nan = np.full(len(feats), np.nan)
-        regions = _GivenRegions(starts, given.astype(np.int32), nan, nan, int(given.max()) + 1)
+        regions = Regions(starts, given.astype(np.int32), nan, nan)
     clf = NearestMeanClassifier(percepts.means)
     local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
     model = LocationModel(config)

@@ -116,7 +116,7 @@ class Regions:
 
     @property
     def n_regions(self) -> int:
-        return int(self.borders.size + 1)
+        return int(self.frame_region.max()) + 1 if self.frame_region.size else 1
 
 
 def discover_regions(features: Sequence[PatchFeatures], config: RegionConfig, threads: int = 2, progress: bool = False) -> Regions:

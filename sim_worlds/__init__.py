@@ -11,7 +11,7 @@ from .days import DAYS, Day, get_day, list_days
 from .objects import OBJECT_KINDS, ObjectPlacement
 from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
 from .presets import list_worlds, other_building, procedural_building, seed_building, world_floor
-from .render import FrameRenderer, RenderBackendError, RenderSettings, ensure_backend
+from .render import FrameRenderer, RenderBackendError, ensure_backend
 from .route import FEET, DriveConfig, Poses, drive
 from .tour import FORMAT_VERSION, TRUTH_COLUMNS, Tour, TourGenerator, TourSpec, TourWriter, get_world, read_tour, write_tour
 from .world import CameraSpec, World, build_world
@@ -22,6 +22,6 @@ __all__ = [
     "seed_building", "other_building", "procedural_building",
     "ObjectPlacement", "OBJECT_KINDS", "World", "build_world", "CameraSpec", "get_world",
     "DriveConfig", "Poses", "drive", "FEET",
-    "FrameRenderer", "RenderSettings", "RenderBackendError", "ensure_backend",
+    "FrameRenderer", "RenderBackendError", "ensure_backend",
     "TourSpec", "TourGenerator", "TourWriter", "Tour", "write_tour", "read_tour", "FORMAT_VERSION", "TRUTH_COLUMNS",
 ]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import os
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -73,23 +72,6 @@ def ensure_backend() -> str:
         log.info("render backend: %s", backend)
         return backend
     raise RenderBackendError("no MuJoCo render backend works here:\n  " + "\n  ".join(errors))
-
-
-@dataclass(frozen=True)
-class RenderSettings:
-    """Frame size and quality (see ``sim_worlds.world.QUALITIES``)."""
-
-    width: int = 720
-    height: int = 480
-    quality: str = "fast"
-
-    def __post_init__(self) -> None:
-        for name in ("width", "height"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < 16 or v > 4096:
-                raise ValueError(f"RenderSettings.{name} must be an int in [16, 4096]; got {v!r}")
-        if self.quality not in ("fast", "quality", "rl"):
-            raise ValueError(f"RenderSettings.quality must be 'fast', 'quality' or 'rl'; got {self.quality!r}")
 
 
 class FrameRenderer:
