@@ -144,7 +144,6 @@ class CorridorTourEnv(_Base):
 
     def _info(self, truth: dict, masks: dict, gen: TourGenerator) -> dict:
         info = dict(truth)
-        info["objects"] = [int(v) for v in truth["objects"].split()] if truth["objects"] else []
         info["n_frames"] = len(gen)
         if self.masks:
             info["masks"] = masks

@@ -130,9 +130,8 @@ class RecordTour(gym.Wrapper):
 
     def _add(self, obs, info) -> None:
         masks = info.get("masks")
-        objects = info.get("objects", [])
         truth = {k: info.get(k, "") for k in ("world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day")}
-        truth["objects"] = " ".join(str(o) for o in objects) if isinstance(objects, (list, tuple)) else str(objects)
+        truth["objects"] = [int(o) for o in info.get("objects", [])]
         truth["reflection_cells"] = int(masks["reflection_grid"].sum()) if masks else 0
         for k in ("floor", "turning"):
             truth[k] = int(truth[k]) if truth[k] != "" else 0

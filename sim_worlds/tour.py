@@ -109,12 +109,12 @@ class TourGenerator:
         truth = {
             "frame": i, "world": self.spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch,
             "x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5), "distance": round(float(p.distance[i]), 4),
-            "turning": int(p.turning[i]), "day": self.spec.day, "objects": "", "reflection_cells": 0,
+            "turning": int(p.turning[i]), "day": self.spec.day, "objects": [], "reflection_cells": 0,
         }
         masks: dict = {}
         if with_truth:
             visible, masks = frame_masks(w, self.renderer, x, y, yaw)
-            truth["objects"] = " ".join(str(o) for o in visible)
+            truth["objects"] = visible
             truth["reflection_cells"] = int(masks["reflection_grid"].sum())
         return frame, truth, masks
 
@@ -183,7 +183,7 @@ class TourWriter:
         return len(self.rows)
 
     def add(self, frame: np.ndarray, truth: dict, masks: dict | None = None) -> None:
-        """Append frame ``len(self)`` with its truth row (and masks, when there are any)."""
+        """Append frame ``len(self)`` with its truth row (``objects``: a list of ids) and masks, if any."""
         i = len(self.rows)
         truth = dict(truth, frame=i)
         _atomic_write_bytes(self.out / "frames" / f"{i:06d}.png", _png(frame))
@@ -211,7 +211,7 @@ class TourWriter:
         rg_all = np.zeros((n, *self.grid_shape), bool)
         rows = []
         for r in self.rows:
-            r = dict(r)
+            r = dict(r, objects=" ".join(str(o) for o in r.get("objects") or []))  # the CSV's form
             cells, ids = r.pop("_object_grid")
             og_all[r["frame"]].flat[cells] = ids
             rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True

@@ -82,7 +82,7 @@ def test_object_masks_agree_with_segmentation():
     f, t, m = g.render(1)
     seg = g.renderer.segmentation()
     ids = m["object_pixels"]
-    assert set(t["objects"].split()) == {"0", "1"}
+    assert set(t["objects"]) == {0, 1}
     for oid in (0, 1):
         geoms = np.flatnonzero(g.world.geom_object == oid)
         np.testing.assert_array_equal(ids == oid, np.isin(seg, geoms))
@@ -158,7 +158,7 @@ def _progress_rows(tour_dir):
     m = t.masks()
     out = []
     for r in t.truth:
-        row = dict(r, objects=" ".join(map(str, r["objects"])))
+        row = dict(r)
         og = m["object_grid"][r["frame"]]
         cells = np.flatnonzero(og >= 0)
         row["_object_grid"] = [cells.tolist(), og.flat[cells].tolist()]
