@@ -20,6 +20,7 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=120)
     p.add_argument("--mst-vectors", type=int, default=4000)
     p.add_argument("--min-leaf", type=int, default=50)
+    p.add_argument("--checks", type=int, default=200, help="training vectors compared by the best-bin-first tree")
     a = p.parse_args()
     import hdloc
     from hdloc._percepts import stack_features
@@ -51,8 +52,9 @@ def main() -> None:
     t_mst_sub = time.perf_counter() - t
     t_mst = t_mst_sub * (len(data) / len(sub)) ** 2
     t = time.perf_counter()
-    tree, agreement, tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf)
+    tree, agreement, tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf, checks=a.checks)
     t_tree = time.perf_counter() - t
+    seed_tree, seed_agreement, seed_tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf)
     print("\nTable 6-1 (ours): training phase")
     print(f"  K-means system (thinning, K-means, merge): {t_km:.1f} s")
     print(f"  MST system: Hunter's thinning {t_hunter:.1f} s (from 10 frames) + MST {t_mst:.0f} s (extrapolated from {len(sub)} vectors in {t_mst_sub:.1f} s; {cuts} automatic cuts, {clusters.max() + 1} clusters) + a-NN tree {t_tree:.1f} s ({tries} tries)")
@@ -65,7 +67,7 @@ def main() -> None:
     ex_idx, _ = exact.nearest(part)
     t_ex = (time.perf_counter() - t) * test.n_patches / part.n_patches
     ex_lab = data.labels[ex_idx]
-    mle = hdloc.SearchTree(data, min_leaf=a.min_leaf, seed=tries - 1, mle=True)  # the same tree, answering majorities
+    mle = hdloc.SearchTree(data, min_leaf=a.min_leaf, seed=seed_tries - 1, mle=True)  # the seed's tree, answering majorities
 
     def timed(fn, reps=5):
         fn()
@@ -75,6 +77,7 @@ def main() -> None:
         return (time.perf_counter() - t0) / reps * 1000, out
 
     t_tree_q, tree_lab = timed(lambda: tree.classify(part))
+    t_seed_q, seed_lab = timed(lambda: seed_tree.classify(part))
     t_mle_q, mle_lab = timed(lambda: mle.classify(part))
     t_nm, nm_lab = timed(lambda: nm.dots(test)[0], 50)
     scale = test.n_patches / part.n_patches
@@ -82,10 +85,11 @@ def main() -> None:
     print("\nTable 6-2 (ours): ms per frame, and agreement with exact NN")
     print(f"  {'method':<22} {'ms/frame':>12} {'agreement':>10} {'seed ms/frame':>15}")
     print(f"  {'exact NN':<22} {t_ex * 1000:>12.1f} {1.0:>10.3f} {'> 7,200,000':>15}   (on {part.n_patches} patches, extrapolated)")
-    print(f"  {'a-NN tree':<22} {t_tree_q * scale:>12.1f} {np.mean(tree_lab == ex_lab):>10.3f} {'~12,000':>15}   (validated agreement on the whole frame {agreement:.3f})")
+    print(f"  {'a-NN tree (seed)':<22} {t_seed_q * scale:>12.1f} {np.mean(seed_lab == ex_lab):>10.3f} {'~12,000':>15}   (best of {seed_tries}: agreement on the whole frame {seed_agreement:.3f})")
+    print(f"  {f'a-NN tree, {a.checks} checks':<22} {t_tree_q * scale:>12.1f} {np.mean(tree_lab == ex_lab):>10.3f} {'':>15}   (tree {tries} of 20: agreement on the whole frame {agreement:.3f})")
     print(f"  {'MLE tree':<22} {t_mle_q * scale:>12.1f} {np.mean(mle_lab == ex_lab):>10.3f} {'~5,000':>15}")
     print(f"  {'nearest mean':<22} {t_nm:>12.2f} {np.mean(nm_part == ex_lab):>10.3f} {'50-100':>15}")
-    print(f"  ratios to nearest mean: exact NN {t_ex * 1000 / t_nm:.0f}x, a-NN {t_tree_q * scale / t_nm:.0f}x, MLE {t_mle_q * scale / t_nm:.0f}x")
+    print(f"  ratios to nearest mean: exact NN {t_ex * 1000 / t_nm:.0f}x, a-NN (seed) {t_seed_q * scale / t_nm:.0f}x, a-NN {a.checks} checks {t_tree_q * scale / t_nm:.0f}x, MLE {t_mle_q * scale / t_nm:.0f}x")
 
 
 if __name__ == "__main__":

@@ -67,22 +67,39 @@ class ExactNearestNeighbour:
 class SearchTree:
     """The 3-way K-means approximate-NN search tree (Tugcu; the seed's Ch. III).
 
-    Each node holds three training vectors drawn at random as centroids; its vectors go to the
-    child of the nearest centroid. A node stops as a pure leaf (one label), or an impure leaf
-    when it has fewer than ``min_leaf`` vectors or reaches ``max_depth``. A query descends to a
-    leaf: a pure leaf answers its label; an impure leaf its exact nearest member's label, or —
-    the MLE tree (``mle=True``) — its majority label. ``insert`` adds training vectors on the
-    fly (a leaf that grows past ``2 · min_leaf`` and is impure is split).
+    Each node starts from three training vectors drawn at random as centroids and refines them
+    with ``kmeans_iters`` K-means iterations over its vectors (``kmeans_iters=0``: the random
+    vectors themselves); its vectors go to the child of the nearest centroid. A node stops as a
+    pure leaf (one label), or an impure leaf when it has fewer than ``min_leaf`` vectors or
+    reaches ``max_depth``. A query descends to a leaf: a pure leaf answers its label; an impure
+    leaf its exact nearest member's label, or — the MLE tree (``mle=True``) — its majority label.
+    ``insert`` adds training vectors on the fly (a leaf that grows past ``2 · min_leaf`` and is
+    impure is split).
+
+    ``checks > 0`` makes it FLANN's hierarchical K-means tree instead (beyond the seed): pure
+    nodes are split too, down to leaves below ``min_leaf``, and a query goes on best-bin-first
+    through the unexplored branches until it has compared ``checks`` training vectors; it
+    answers the label of the nearest. On the default world's 36,747-vector database this is
+    what reaches the seed's 98% validation agreement on a frame of another day (the seed's
+    tree: 91–93%); see ``benchmarks/bench_earlier.py``.
+
+    Why the K-means step matters: the patch vectors are sparse (about 10 of 10,000 bins), so a
+    query often shares no bin with any of three random vectors and its branch is then an
+    arbitrary tie; a centroid that is the mean of its cluster covers the cluster's bins.
     """
 
-    def __init__(self, data: LabelledVectors, min_leaf: int = 50, max_depth: int = 20, seed: int = 0, mle: bool = False) -> None:
+    def __init__(self, data: LabelledVectors, min_leaf: int = 50, max_depth: int = 20, seed: int = 0, mle: bool = False, kmeans_iters: int = 10, checks: int = 0) -> None:
         self.data = data
         self.min_leaf, self.max_depth, self.mle = int(min_leaf), int(max_depth), bool(mle)
+        self.kmeans_iters, self.checks = int(kmeans_iters), int(checks)
+        if self.min_leaf < 1 or self.max_depth < 0 or self.kmeans_iters < 0:
+            raise ValueError(f"min_leaf must be >= 1, max_depth and kmeans_iters >= 0; got {min_leaf}, {max_depth}, {kmeans_iters}")
         self.rng = np.random.default_rng(seed)
         self._cent: list[list[int]] = []
         self._child: list[list[int]] = []
         self._items: list[list[int] | None] = []
         self._depth: list[int] = []
+        self._cvec: list[tuple[np.ndarray, np.ndarray]] = []  # centroid vectors (bins, values)
         self._build_node(np.arange(len(data)), 0)
         self._compiled = None
 
@@ -94,32 +111,73 @@ class SearchTree:
         self._depth.append(depth)
         return len(self._cent) - 1
 
+    def _gather(self, items: np.ndarray):
+        """The non-zeros of rows ``items``: (row position per non-zero, bins, values)."""
+        d = self.data
+        lens = d.indptr[items + 1] - d.indptr[items]
+        starts = np.repeat(d.indptr[items] - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens)
+        pos = starts + np.arange(int(lens.sum()))
+        return np.repeat(np.arange(items.size), lens), d.indices[pos], d.values[pos].astype(np.float64)
+
+    def _split(self, items: np.ndarray) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray] | None:
+        """Three random centroids refined by K-means: (centroid vectors, child per item), or
+        None when no draw separates the vectors (duplicates)."""
+        seg, cols, vals = self._gather(items)
+        nb = self.data.n_features
+        for _ in range(10):  # random centroids that may coincide: draw again until they separate
+            k = min(3, items.size)
+            cents = np.zeros((k, nb))
+            for c, r in enumerate(self.rng.choice(items.size, size=k, replace=False)):
+                m = seg == r
+                cents[c, cols[m]] = vals[m]
+            assign = None
+            for _ in range(self.kmeans_iters + 1):
+                norm2 = (cents * cents).sum(axis=1)
+                score = np.stack([2 * np.bincount(seg, weights=vals * cents[c, cols], minlength=items.size) - norm2[c] for c in range(k)], axis=1)
+                new = score.argmax(axis=1)
+                if assign is not None and np.array_equal(new, assign):
+                    break
+                assign = new
+                if _ == self.kmeans_iters:
+                    break
+                present = np.unique(assign)
+                for c in present:  # the mean of each non-empty cluster (eq. 4.1's Euclidean means)
+                    m = assign[seg] == c
+                    cents[c] = np.bincount(cols[m], weights=vals[m], minlength=nb) / np.count_nonzero(assign == c)
+                cents, k = cents[present], present.size
+                assign = np.searchsorted(present, assign)
+            if np.unique(assign).size > 1:
+                vecs = []
+                for c in range(k):
+                    nz = np.flatnonzero(cents[c])
+                    vecs.append((nz.astype(np.int64), cents[c, nz]))
+                return vecs, assign
+        return None
+
     def _build_node(self, items: np.ndarray, depth: int, node: int | None = None) -> int:
         if node is None:
             node = self._new(depth)
         labels = self.data.labels[items]
-        if len(items) == 0 or np.all(labels == labels[0]) or len(items) < self.min_leaf or depth >= self.max_depth:
+        pure = len(items) == 0 or np.all(labels == labels[0])
+        if (pure and not self.checks) or len(items) < self.min_leaf or depth >= self.max_depth:
             self._items[node] = list(map(int, items))
             return node
-        k = min(3, len(items))
-        d = self.data
-        for _ in range(10):  # random centroids that may be duplicates: draw again until they separate
-            cents = self.rng.choice(items, size=k, replace=False)
-            dots = np.stack([_kernels.rows_dot_row(d.indptr, d.indices, d.values, items, int(c)) for c in cents], axis=1)
-            assign = dots.argmax(axis=1)
-            if not np.all(assign == assign[0]):
-                break
-        else:  # nothing separates these vectors (duplicates): a leaf
+        split = self._split(items)
+        if split is None:  # nothing separates these vectors: a leaf
             self._items[node] = list(map(int, items))
             return node
-        self._cent[node][:k] = [int(c) for c in cents]
-        for c in range(k):
-            child = self._build_node(items[assign == c], depth + 1)
-            self._child[node][c] = child
+        vecs, assign = split
+        for c, v in enumerate(vecs):
+            self._cvec.append(v)
+            self._cent[node][c] = len(self._cvec) - 1
+        for c in range(len(vecs)):
+            self._child[node][c] = self._build_node(items[assign == c], depth + 1)
         return node
 
     def insert(self, data: LabelledVectors) -> "SearchTree":
         """Add training vectors: each goes down to its leaf; grown impure leaves are split."""
+        if data.n_features != self.data.n_features:
+            raise ValueError(f"the new vectors have {data.n_features} bins, the tree's {self.data.n_features}")
         old = len(self.data)
         d = self.data
         ip = np.concatenate([d.indptr, data.indptr[1:] + d.indptr[-1]])
@@ -154,18 +212,21 @@ class SearchTree:
                     major[i] = Counter(labs.tolist()).most_common(1)[0][0]
                     if np.all(labs == labs[0]):
                         label[i] = labs[0]
-            self._compiled = (np.array(self._cent, np.int64), np.array(self._child, np.int64), leaf, label, major, ptr, np.array(items, np.int64))
+            cptr = np.concatenate([[0], np.cumsum([v[0].size for v in self._cvec], dtype=np.int64)]).astype(np.int64)
+            cidx = np.concatenate([v[0] for v in self._cvec] + [np.zeros(0, np.int64)]).astype(np.int32)
+            cval = np.concatenate([v[1] for v in self._cvec] + [np.zeros(0)]).astype(np.float64)
+            cn2 = np.array([float(v[1] @ v[1]) for v in self._cvec] + [0.0])
+            self._compiled = (np.array(self._cent, np.int64), np.array(self._child, np.int64), leaf, label, major, ptr, np.array(items, np.int64), cptr, cidx, cval, cn2)
         return self._compiled
 
     def _descend(self, q: LabelledVectors) -> np.ndarray:
         out = np.empty(len(q), np.int64)
-        d = self.data
         for p in range(len(q)):
             qi, qv = q.indices[q.indptr[p]:q.indptr[p + 1]], q.values[q.indptr[p]:q.indptr[p + 1]]
             node = 0
             while self._items[node] is None:
-                dots = [(_kernels.sparse_dot(d.indices[d.indptr[r]:d.indptr[r + 1]], d.values[d.indptr[r]:d.indptr[r + 1]], qi, qv) if r >= 0 else -1.0) for r in self._cent[node]]
-                node = self._child[node][int(np.argmax(dots))]
+                scores = [(2 * _kernels.sparse_dot_search(self._cvec[r][0], self._cvec[r][1], qi, qv) - float(self._cvec[r][1] @ self._cvec[r][1]) if r >= 0 else -np.inf) for r in self._cent[node]]
+                node = self._child[node][int(np.argmax(scores))]
             out[p] = node
         return out
 
@@ -178,9 +239,9 @@ class SearchTree:
         return sum(it is not None for it in self._items)
 
     def classify(self, features: PatchFeatures) -> np.ndarray:
-        cent, child, leaf, label, major, ptr, items = self._compile()
+        cent, child, leaf, label, major, ptr, items, cptr, cidx, cval, cn2 = self._compile()
         d = self.data
-        return _kernels.tree_query(features.indptr, features.indices, features.values, d.indptr, d.indices, d.values, cent, child, leaf, label, major, ptr, items, d.labels, self.mle)
+        return _kernels.tree_query(features.indptr, features.indices, features.values, d.indptr, d.indices, d.values, cptr, cidx, cval, cn2, cent, child, leaf, label, major, ptr, items, d.labels, self.mle, self.checks)
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         """Label grid and a distance grid of NaN (the tree gives labels, not distances)."""

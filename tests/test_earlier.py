@@ -149,3 +149,61 @@ def test_location_model_on_an_earlier_segmenter():
     assert r.distances.shape == (model.n_regions,) and 0 <= r.region < model.n_regions
     with pytest.raises(TypeError, match="earlier-method"):
         hdloc.train_location_model(frames, cfg, segmenter=object())
+
+
+def test_tree_centroids_are_kmeans_means(frame_and_data):
+    # with K-means refinement each root centroid is the mean of the vectors sent to its child
+    f, g, data, dense, labels = frame_and_data
+    tree = SearchTree(data, min_leaf=8, seed=3, kmeans_iters=10)
+    root = tree._cent[0]
+    for c, child in zip(root, tree._child[0]):
+        if c < 0:
+            continue
+        members, stack = [], [child]
+        while stack:
+            n = stack.pop()
+            if tree._items[n] is not None:
+                members += tree._items[n]
+            else:
+                stack += [k for k in tree._child[n] if k >= 0]
+        bins, vals = tree._cvec[c]
+        cent = np.zeros(data.n_features)
+        cent[bins] = vals
+        # converged K-means: the centroid is its cluster's mean (up to float32 storage of the data)
+        np.testing.assert_allclose(cent, dense[members].astype(np.float64).mean(0), atol=1e-5)
+
+
+def test_best_bin_first_with_all_checks_is_exact(frame_and_data):
+    # comparing every training vector (checks = N) is exact nearest neighbour: the answer is
+    # the label of one of the training vectors at the largest dot (ties are equally right)
+    f, g, data, dense, labels = frame_and_data
+    full = SearchTree(data, min_leaf=8, seed=0, checks=len(data)).classify(f)
+    d = f.to_dense().astype(np.float64) @ dense.astype(np.float64).T
+    at_max = d >= d.max(1, keepdims=True) - 1e-6
+    right = lambda lab: np.mean([lab[p] in set(labels[at_max[p]].tolist()) for p in range(f.n_patches)])
+    assert right(full) == 1.0
+    # a partial search is right at least as often as the seed's tree
+    seed_tree = SearchTree(data, min_leaf=8, seed=0).classify(f)
+    some = SearchTree(data, min_leaf=8, seed=0, checks=100).classify(f)
+    assert right(some) >= right(seed_tree) and right(some) > 0.8
+    with pytest.raises(ValueError):
+        SearchTree(data, min_leaf=0)
+
+
+def test_tree_reaches_the_validation_agreement_on_a_rendered_frame():
+    """The seed's criterion: a tree agreeing with exact NN on >= 98% of a rendered frame's
+    patches (here a frame of another day), on a database labelled by the learnt percepts."""
+    from hdloc._percepts import stack_features
+    from sim_worlds import TourGenerator, TourSpec
+
+    g = TourGenerator(TourSpec(frames=40, width=240, height=160))
+    feats = [hdloc.extract_features(g.render(i, False)[0]) for i in range(len(g))]
+    perc = hdloc.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
+    ip, ix, vv = stack_features(feats, [hdloc.thin_frame(f)[0] for f in feats])
+    db = hdloc.PatchFeatures(ip, ix, vv, (ip.size - 1, 1), (0, 0), feats[0].n_features)
+    data = LabelledVectors(ip, ix, vv, hdloc.NearestMeanClassifier(perc.means).dots(db)[0], db.n_features)
+    test = hdloc.extract_features(TourGenerator(TourSpec(frames=40, width=240, height=160, day="cloudy", seed=5)).render(17, False)[0])
+    tree, agreement, used = SearchTree.validated(data, test, agreement=0.98, tries=5, min_leaf=50, checks=200)
+    assert agreement >= 0.98
+    exact = ExactNearestNeighbour(data).segment(test)[0].ravel()
+    assert np.mean(tree.classify(test) == exact) == pytest.approx(agreement)
