@@ -2,7 +2,14 @@
 hallway H3 driven towards its window, and both ways, at 20 frames per foot. Detections are
 judged against the geometric ground truth of where the window is mirrored in the floor.
 
-Run: ``python benchmarks/bench_reflections.py [--width 360 --height 240]``.
+The world is ``seed_floor3_polished`` (waxed tiles: the window's mirror image is near-white, as
+in the seed's photographs) and the features fold low-saturation pixels onto one hue
+(``achromatic_saturation``), so white lights and their mirror images share a percept. Two
+detectors run on the same label grids: the seed's rule (every percept, frame-to-frame tracks)
+and ``ReflectionDetector.for_model`` (light-like percepts only, tracks kept over 1 ft gaps).
+A detection is true when on average at least 30% of its cells are mirror cells.
+
+Run: ``python benchmarks/bench_reflections.py [--width 720 --height 480]``.
 """
 
 from __future__ import annotations
@@ -13,56 +20,65 @@ import time
 import numpy as np
 
 
+def judge(det, grids, truth):
+    hits: dict[int, list[float]] = {}
+    t = time.perf_counter()
+    for lab, tg in zip(grids, truth):
+        for tid, b in det.step(lab).items():
+            hits.setdefault(tid, []).append(float(tg[b.cells[:, 0], b.cells[:, 1]].mean()))
+    ms = (time.perf_counter() - t) / len(grids) * 1000
+    true = [tid for tid, h in hits.items() if np.mean(h) >= 0.3]
+    return hits, true, [tid for tid in hits if tid not in true], ms
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
+    p.add_argument("--world", default="seed_floor3_polished")
+    p.add_argument("--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the seed's binning)")
     a = p.parse_args()
     import hdloc
     from sim_worlds import FEET, TourGenerator, TourSpec
 
     W, H = a.width, a.height
-    g = TourGenerator(TourSpec(width=W, height=H))
+    g = TourGenerator(TourSpec(world=a.world, width=W, height=H))
     train = [g.render(i, False)[0] for i in range(len(g))]
     n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
-    model = hdloc.train_location_model(train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
-    print(f"model: {model}")
+    feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
+    model = hdloc.train_location_model(train, hdloc.LocationConfig(features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
     fpm = 20 / FEET
+    print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")
     rows = []
     for route in ("window", "window_both"):
-        gen = TourGenerator(TourSpec(route=route, width=W, height=H, frames_per_metre=fpm))
+        gen = TourGenerator(TourSpec(world=a.world, route=route, width=W, height=H, frames_per_metre=fpm))
         grid = model.config.features.grid_shape(H, W)
-        det = hdloc.ReflectionDetector(model.n_percepts, grid, fpm)
-        pc = hdloc.PerceptClassifier(model.n_percepts, grid, long_frames=int(3 * fpm))
+        grids, truth = [], []
         t = time.perf_counter()
-        truth_frames = 0
-        track_hits: dict[int, list[float]] = {}
-        labels_of: dict[int, int] = {}
         for i in range(len(gen)):
-            frame, truth, masks = gen.render(i)
-            r = model.recognize(frame)
-            refl = det.step(r.labels)
-            pc.step(r.labels)
-            tg = masks["reflection_grid"]
-            truth_frames += int(tg.any())
-            for tid, b in refl.items():
-                track_hits.setdefault(tid, []).append(float(tg[b.cells[:, 0], b.cells[:, 1]].mean()))
-                labels_of[tid] = b.label
-        dt = time.perf_counter() - t
-        true_tracks = [tid for tid, h in track_hits.items() if np.mean(h) >= 0.3]
-        false_tracks = [tid for tid, h in track_hits.items() if np.mean(h) < 0.3]
+            frame, _, masks = gen.render(i)
+            grids.append(model.recognize(frame).labels)
+            truth.append(masks["reflection_grid"])
+        t_rec = (time.perf_counter() - t) / len(gen) * 1000
+        seed_det = hdloc.ReflectionDetector(model.n_percepts, grid, fpm)
+        ours = hdloc.ReflectionDetector.for_model(model, fpm)
+        seed_res, our_res = judge(seed_det, grids, truth), judge(ours, grids, truth)
+        pc = hdloc.PerceptClassifier(model.n_percepts, grid, long_frames=int(3 * fpm))
+        for lab in grids:
+            pc.step(lab)
         classes = pc.classify_all(min_length=int(fpm * FEET))  # tracks seen over at least 1 ft
         counts = {c: list(classes.values()).count(c) for c in hdloc.PERCEPT_CLASSES}
-        rows.append((route, len(gen), truth_frames, len(track_hits), len(true_tracks), len(false_tracks), dt / len(gen) * 1000, counts, {tid: (labels_of[tid], det.reflections[tid].length, det.reflections[tid].drift) for tid in track_hits}))
-    print("\nTable 5-1 (ours): reflections detected")
-    print(f"{'route':<12} {'frames':>7} {'with mirror':>12} {'detected':>9} {'true':>5} {'false':>6} {'ms/frame':>9}")
-    for route, n, tf, nd, nt, nf, ms, _, _ in rows:
-        print(f"{route:<12} {n:>7} {tf:>12} {nd:>9} {nt:>5} {nf:>6} {ms:>9.1f}")
-    print("\nTable 5-2 (ours): details of the reflections detected")
-    print(f"{'route':<12} {'percept':>7} {'frames tracked':>15} {'up/down drift':>14} {'left/right drift':>17}")
-    for route, *_, det_rows in rows:
-        for tid, (lab, length, (dr, dc)) in det_rows.items():
-            print(f"{route:<12} {lab:>7} {length:>15} {dr:>14.1f} {dc:>17.1f}")
+        details = {tid: (ours.reflections[tid].label, ours.reflections[tid].span, ours.reflections[tid].drift) for tid in our_res[0]}
+        rows.append((route, len(gen), sum(int(tg.any()) for tg in truth), seed_res, our_res, t_rec, counts, details))
+    print("\nTable 5-1 (ours): reflections detected (the seed's rule | for_model)")
+    print(f"{'route':<12} {'frames':>7} {'with mirror':>12} {'detected':>13} {'true':>9} {'false':>9} {'detector ms/frame':>19} {'recognition ms/frame':>21}")
+    for route, n, tf, sr, orr, t_rec, _, _ in rows:
+        print(f"{route:<12} {n:>7} {tf:>12} {len(sr[0]):>6} | {len(orr[0]):<4} {len(sr[1]):>3} | {len(orr[1]):<3} {len(sr[2]):>3} | {len(orr[2]):<3} {sr[3]:>8.2f} | {orr[3]:<8.2f} {t_rec:>21.1f}")
+    print("\nTable 5-2 (ours, for_model): details of the reflections detected")
+    print(f"{'route':<12} {'percept':>7} {'frames tracked':>15} {'up/down drift':>14} {'left/right drift':>17} {'mirror cells':>13}")
+    for route, *_, orr, _, _, det_rows in rows:
+        for tid, (lab, span, (dr, dc)) in det_rows.items():
+            print(f"{route:<12} {lab:>7} {span:>15} {dr:>14.1f} {dc:>17.1f} {np.mean(orr[0][tid]):>13.2f}")
     print("\nTable 5-3 (ours): percept classifications")
     print(f"{'route':<12} {'tracked':>8} {'percept (1)':>12} {'probably (2)':>13} {'prob. light (3)':>16} {'aberration (4)':>15}")
     for route, *_, counts, _ in rows:

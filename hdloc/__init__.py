@@ -20,7 +20,7 @@ from ._features import FeatureExtractor, PatchFeatures, extract_features
 from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
 from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
-from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, PerceptClassifier, ReflectionDetector, Track, extract_blobs
+from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
 from ._regions import chamfer_distance, discover_regions, find_borders, perceptual_change
 from ._segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
@@ -48,6 +48,7 @@ __all__ = [
     "BlobTracker",
     "Track",
     "ReflectionDetector",
+    "bright_percepts",
     "PerceptClassifier",
     "PERCEPT_CLASSES",
     "LabelledVectors",

@@ -160,9 +160,11 @@ class LocationModel:
         """The region an RGB ``uint8`` frame comes from, with every ``A_j`` (eq. 4.5)."""
         return self.recognize_features(self.features(frame))
 
-    def stream(self, reflections: bool = False, frames_per_metre: float = 1 / 0.3048) -> "StreamingRecognizer":
+    def stream(self, reflections=False, frames_per_metre: float = 1 / 0.3048) -> "StreamingRecognizer":
         """A streaming recogniser (one frame at a time, with temporal state); with
-        ``reflections=True`` it tracks reflections of distant lights and leaves them out of ``A_j``."""
+        ``reflections=True`` it tracks reflections of distant lights
+        (``ReflectionDetector.for_model``) and leaves them out of ``A_j``; a configured
+        :class:`~hdloc.ReflectionDetector` may be passed instead of ``True``."""
         self._check_fitted()
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
@@ -425,17 +427,21 @@ class StreamingRecognizer:
     ``reset()`` forgets the past.
     """
 
-    def __init__(self, model: LocationModel, reflections: bool = False, frames_per_metre: float = 1 / 0.3048) -> None:
+    def __init__(self, model: LocationModel, reflections=False, frames_per_metre: float = 1 / 0.3048) -> None:
         self.model = model
         self.window = model.config.recognition.smoothing
         self._recent: deque[int] = deque(maxlen=max(self.window, 1))
         self.n_frames = 0
         self.reflections = None
-        if reflections:
+        if reflections is not False and reflections is not None:
             from ._reflections import ReflectionDetector
 
-            grid = model.config.features.grid_shape(*model.frame_shape)
-            self.reflections = ReflectionDetector(model.n_percepts, grid, frames_per_metre)
+            if isinstance(reflections, ReflectionDetector):
+                self.reflections = reflections  # configured by the caller
+            elif reflections is True:
+                self.reflections = ReflectionDetector.for_model(model, frames_per_metre)
+            else:
+                raise TypeError(f"reflections must be a bool or a ReflectionDetector; got {type(reflections).__name__}")
 
     def reset(self) -> None:
         self._recent.clear()

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-__all__ = ["Blob", "extract_blobs", "BlobTracker", "Track", "ReflectionDetector", "PerceptClassifier", "PERCEPT_CLASSES"]
+__all__ = ["Blob", "bright_percepts", "extract_blobs", "BlobTracker", "Track", "ReflectionDetector", "PerceptClassifier", "PERCEPT_CLASSES"]
 
 SEED_ROWS, SEED_COLS = 47, 71
 FEET = 0.3048
@@ -85,7 +85,13 @@ class Track:
 
     @property
     def length(self) -> int:
+        """Frames the blob was seen in."""
         return len(self.centroids)
+
+    @property
+    def span(self) -> int:
+        """Frames from its first sighting to its last (gaps included)."""
+        return self.last_frame - self.start_frame + 1
 
     @property
     def start(self) -> tuple[float, float]:
@@ -103,10 +109,16 @@ class BlobTracker:
     """Tracks blobs of each label from frame to frame: a blob continues a track when the centroid
     moved at most ``max_jump`` cells, or when one contains the other's centroid, or when they share
     at least ``overlap`` of the prior blob's cells; one prior matched twice is a split, two priors
-    matching one current blob a merge. Track ids are stable and increasing."""
+    matching one current blob a merge. Track ids are stable and increasing.
 
-    def __init__(self, max_jump: float = 3.0, overlap: float = 0.2) -> None:
-        self.max_jump, self.overlap = float(max_jump), float(overlap)
+    ``max_gap`` (beyond the seed, 0 = its frame-to-frame tracking): a track whose blob is missing
+    for at most this many frames is kept and may be continued — a small blob near the threshold
+    of the P1/P2 rule flickers in and out, and would otherwise restart its track each time."""
+
+    def __init__(self, max_jump: float = 3.0, overlap: float = 0.2, max_gap: int = 0) -> None:
+        if max_gap < 0:
+            raise ValueError(f"max_gap must be >= 0; got {max_gap}")
+        self.max_jump, self.overlap, self.max_gap = float(max_jump), float(overlap), int(max_gap)
         self.reset()
 
     def reset(self) -> None:
@@ -131,32 +143,42 @@ class BlobTracker:
         return shared >= self.overlap * len(pset)
 
     def step(self, blobs: list[Blob]) -> dict[int, Blob]:
-        """Advance one frame; returns ``{track_id: blob}`` for this frame's blobs."""
+        """Advance one frame; returns ``{track_id: blob}`` for this frame's blobs.
+
+        Matching is global and greedy by centroid distance: the closest matching (track, blob)
+        pair is joined first, so a track is continued by its nearest blob, not by whichever
+        blob of its label was found first."""
         self.frame += 1
         prior = list(self.active.values())
-        matches: dict[int, list[int]] = {}  # blob index -> prior track ids
+        pairs = []  # (distance, blob index, track id) of every match
         for i, b in enumerate(blobs):
-            matches[i] = [t.track_id for t in prior if self._match(t, b)]
-        used_by: dict[int, list[int]] = {}
-        for i, tids in matches.items():
-            for tid in tids:
-                used_by.setdefault(tid, []).append(i)
+            for t in prior:
+                if self._match(t, b):
+                    pc = t.centroids[-1]
+                    pairs.append((float(np.hypot(pc[0] - b.centroid[0], pc[1] - b.centroid[1])), i, t.track_id))
+        n_matches_blob: dict[int, int] = {}
+        for _, i, _ in pairs:
+            n_matches_blob[i] = n_matches_blob.get(i, 0) + 1
+        pairs.sort()
+        blob_track: dict[int, int] = {}
+        taken: set[int] = set()
+        for _, i, tid in pairs:
+            if i not in blob_track and tid not in taken:
+                blob_track[i] = tid
+                taken.add(tid)
         out: dict[int, Blob] = {}
         new_active: dict[int, Track] = {}
         for i, b in enumerate(blobs):
-            tids = matches[i]
-            # continue the nearest prior track this blob is the first claimant of
-            cand = [tid for tid in tids if used_by[tid][0] == i and tid not in new_active]
-            if cand:
-                tid = min(cand, key=lambda k: np.hypot(*(np.array(self.active[k].centroids[-1]) - b.centroid)))
+            if i in blob_track:
+                tid = blob_track[i]
                 t = self.active[tid]
-                if len(tids) > 1:
+                if n_matches_blob[i] > 1:
                     t.events.append(("merge", self.frame))
             else:
                 tid = self._next
                 self._next += 1
                 t = Track(tid, b.label, self.frame)
-                if tids:  # a piece split off a prior track
+                if n_matches_blob.get(i):  # a piece split off a prior track
                     t.events.append(("split", self.frame))
             t.centroids.append(b.centroid)
             t.cells = b.cells
@@ -165,8 +187,11 @@ class BlobTracker:
             out[tid] = b
         for tid, t in self.active.items():
             if tid not in new_active:
-                t.ended = True
-                self.finished.append(t)
+                if self.frame - t.last_frame <= self.max_gap:
+                    new_active[tid] = t  # missing for a few frames: kept
+                else:
+                    t.ended = True
+                    self.finished.append(t)
         self.active = new_active
         return out
 
@@ -182,10 +207,21 @@ class ReflectionDetector:
     """Reflections of distant light sources (type 3): blobs found with a 15×15 filter in the
     window below the top 15 rows and inside the 20 outer columns (on 47×71, scaled), whose
     centroid stays within ±``max_drift`` cells of where it started for longer than
-    ``persistence_m`` metres of travel (the seed's 20 ft = 400 frames at 20 frames per foot)."""
+    ``persistence_m`` metres of travel (the seed's 20 ft = 400 frames at 20 frames per foot).
 
-    def __init__(self, n_labels: int, grid_shape: tuple[int, int], frames_per_metre: float, persistence_m: float = 20 * FEET, max_drift: float = 10, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5) -> None:
+    Beyond the seed (both off when left at their defaults of ``None`` / 0):
+    ``light_labels`` limits the search to these percepts — a reflection of a light is bright, and
+    the steady dark blobs near the vanishing point (the distant end of a long hallway) are the
+    false reflections of the plain rule; :meth:`for_model` picks the model's bright percepts.
+    ``max_gap`` lets a track survive a few frames without its blob (:class:`BlobTracker`); the
+    persistence is then counted over the track's span.
+    """
+
+    def __init__(self, n_labels: int, grid_shape: tuple[int, int], frames_per_metre: float, persistence_m: float = 20 * FEET, max_drift: float = 10, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5, light_labels=None, max_gap: int = 0) -> None:
+        if frames_per_metre <= 0:
+            raise ValueError(f"frames_per_metre must be positive; got {frames_per_metre}")
         rows, cols = grid_shape
+        self.light_labels = None if light_labels is None else np.unique(np.asarray(light_labels, np.int64))
         self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
         self.persistence = max(1, int(round(persistence_m * frames_per_metre)))
         self.max_drift_r = max(1, _scale(max_drift, rows, SEED_ROWS))
@@ -195,8 +231,19 @@ class ReflectionDetector:
         w = np.zeros(grid_shape, np.float32)
         w[_scale(15, rows, SEED_ROWS):, _scale(20, cols, SEED_COLS): cols - _scale(20, cols, SEED_COLS)] = 1
         self.window = w
-        self.tracker = BlobTracker(max_jump=max(self.max_drift_r, self.max_drift_c))
+        self.tracker = BlobTracker(max_jump=max(self.max_drift_r, self.max_drift_c), max_gap=max_gap)
         self.reset()
+
+    @classmethod
+    def for_model(cls, model, frames_per_metre: float, min_value: float = 0.8, max_gap: int | None = None, **kw) -> "ReflectionDetector":
+        """A detector on ``model``'s label grid, searching only its light-like percepts
+        (:func:`bright_percepts`) and keeping tracks over gaps of up to 1 m of travel
+        (``max_gap``; a small mirror image flickers across the P1/P2 rule, more so on small
+        grids: at 360×240 it needed 1 m, at 720×480 1 ft was enough)."""
+        grid = model.config.features.grid_shape(*model.frame_shape)
+        if max_gap is None:
+            max_gap = max(1, int(round(frames_per_metre)))
+        return cls(model.n_percepts, grid, frames_per_metre, light_labels=bright_percepts(model, min_value), max_gap=max_gap, **kw)
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -210,15 +257,30 @@ class ReflectionDetector:
         """Advance one frame; returns ``{track_id: blob}`` of the blobs currently judged reflections."""
         if labels.shape != self.grid_shape:
             raise ValueError(f"label grid {labels.shape} differs from the detector's {self.grid_shape}")
-        cur = self.tracker.step(extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window))
+        blobs = extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window)
+        if self.light_labels is not None:
+            blobs = [b for b in blobs if b.label in self.light_labels]
+        cur = self.tracker.step(blobs)
         out = {}
         for tid, b in cur.items():
             t = self.tracker.active[tid]
-            if self._steady(t) and t.length > self.persistence:
+            if self._steady(t) and t.span > self.persistence:
                 self.reflections[tid] = t
             if tid in self.reflections and self._steady(t):
                 out[tid] = b
         return out
+
+
+def bright_percepts(model, min_value: float = 0.8) -> np.ndarray:
+    """The percepts of ``model`` that look like lights: the mean value V of their histogram
+    (weighted by mass, bin centres) is at least ``min_value``. A reflection of a distant light
+    carries the light's colour, so these are the percepts a type-3 reflection can be made of;
+    the floor, the walls and the dark end of a long hallway are not."""
+    cfg = model.config.features
+    means = np.maximum(np.asarray(model.percepts_)[:, : cfg.n_bins].astype(np.float64), 0)
+    v = (np.arange(cfg.n_bins) % cfg.val_bins + 0.5) / cfg.val_bins
+    mean_v = (means @ v) / np.maximum(means.sum(1), 1e-12)
+    return np.flatnonzero(mean_v >= min_value)
 
 
 class PerceptClassifier:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
@@ -135,7 +137,13 @@ WORLDS = {
     "seed_floor3": (seed_building, "seed_floor3"),
     "seed_floor2": (seed_building, "seed_floor2"),
     "other_building": (other_building, "other_building"),
+    "seed_floor3_polished": (seed_building, "seed_floor3"),
 }
+
+POLISHED_REFLECTANCE = 0.5
+"""Floor reflectance of the ``*_polished`` worlds: freshly waxed tiles, in which a window's
+mirror image is near-white, as in the seed's photographs of its reflection experiments (the
+default 0.25 gives a pale cream image of a window, a colour the percepts do not have)."""
 
 
 def list_worlds() -> list[str]:
@@ -151,6 +159,8 @@ def world_floor(name: str) -> FloorPlan:
         factory, floor = WORLDS[name]
         for fp in factory().floors:
             if fp.name == floor:
+                if name.endswith("_polished"):
+                    fp = replace(fp, tiles=replace(fp.tiles, reflectance=POLISHED_REFLECTANCE))
                 return fp
     if name.startswith("procedural-"):
         rest = name[len("procedural-"):]

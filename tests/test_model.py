@@ -165,7 +165,10 @@ def test_seed_border_rule_option():
 
 def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
     frames, _ = tour
-    s = model.stream(reflections=True, frames_per_metre=1.0)  # 20 ft persistence = 6 frames here
+    # the seed's plain rule over every percept: the floor ahead looks static at this speed and
+    # is tracked as one (a light-only detector, the default, finds nothing on this tour)
+    grid = model.config.features.grid_shape(*model.frame_shape)
+    s = model.stream(reflections=hdloc.ReflectionDetector(model.n_percepts, grid, 1.0))  # 20 ft = 6 frames here
     any_reflection = False
     for f in frames[:60]:
         r = s.step(f)
@@ -177,4 +180,6 @@ def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
             np.testing.assert_allclose(r.distances, ex.distances)
         else:
             np.testing.assert_allclose(r.distances, plain.distances)
-    assert any_reflection  # the floor ahead looks static at this speed and is tracked as one
+    assert any_reflection
+    with pytest.raises(TypeError, match="ReflectionDetector"):
+        model.stream(reflections="yes")

@@ -87,3 +87,79 @@ def test_classes_from_known_motion():
     # far away, starting and ending above row 28: 3c
     frames = [grid_with([(1, 21, 25, 30, 40)]) for _ in range(6)] + [grid_with([])]
     assert list(_run(pc, frames).values()) == ["3c"]
+
+
+def test_tracker_continues_the_nearest_blob_not_the_first_found():
+    tr = BlobTracker(max_jump=10)
+    tr.step(extract_blobs(grid_with([(1, 30, 36, 30, 36)]), 2, 5))
+    # the same label appears elsewhere, listed first (higher in the grid); the track stays put
+    ids = tr.step(extract_blobs(grid_with([(1, 24, 30, 38, 44), (1, 31, 37, 30, 36)]), 2, 5))
+    assert ids[0].centroid == pytest.approx((33.5, 32.5))
+
+
+def test_tracker_gap_tolerance():
+    blob = extract_blobs(grid_with([(1, 30, 36, 30, 36)]), 2, 5)
+    for gap, same in ((3, True), (4, False)):
+        tr = BlobTracker(max_jump=3, max_gap=3)
+        first = list(tr.step(blob))
+        for _ in range(gap):
+            assert tr.step([]) == {}
+        again = list(tr.step(blob))
+        assert (again == first) is same
+        if same:
+            t = tr.active[first[0]]
+            assert t.length == 2 and t.span == gap + 2
+    with pytest.raises(ValueError):
+        BlobTracker(max_gap=-1)
+
+
+def test_light_labels_limit_the_search():
+    fpm = 20 / 0.3048
+    kw = dict(n_labels=3, grid_shape=(R, C), frames_per_metre=fpm, persistence_m=0.3048)
+    plain, lights = ReflectionDetector(**kw), ReflectionDetector(**kw, light_labels=[2])
+    seen = {0: set(), 1: set()}
+    for i in range(40):
+        g = grid_with([(1, 28, 40, 28, 44)])  # a static blob of a percept that is not a light
+        for k, det in enumerate((plain, lights)):
+            seen[k] |= {b.label for b in det.step(g).values()}
+    assert seen[0] == {1} and seen[1] == set()
+
+
+def test_bright_percepts_pick_light_like_means():
+    from types import SimpleNamespace
+
+    from hdloc import FeatureConfig, bright_percepts
+
+    cfg = FeatureConfig()
+    means = np.zeros((3, cfg.n_bins), np.float32)
+    means[0, 5 * 100 + 3 * 10 + 9] = 1.0  # V bin 9: a lamp
+    means[1, 5 * 100 + 3 * 10 + 4] = 1.0  # V bin 4: a wall
+    means[2, [9, 5]] = 0.7  # half at V 0.95, half at V 0.55: mean 0.75
+    model = SimpleNamespace(config=SimpleNamespace(features=cfg), percepts_=means)
+    assert bright_percepts(model).tolist() == [0]
+    assert bright_percepts(model, min_value=0.7).tolist() == [0, 2]
+
+
+def test_window_reflection_found_on_a_rendered_tour():
+    """The seed's experiment, shortened: a model of the polished floor (lights and their mirror
+    images share a percept with achromatic folding), then H3 driven towards its window at 4
+    frames per foot (the seed's 20 ft persistence is 80 frames). The reflection is found on the
+    mirror cells of the geometric ground truth, and at most one other steady light-like blob is."""
+    import hdloc
+    from sim_worlds import FEET, TourGenerator, TourSpec
+
+    world, W, H = "seed_floor3_polished", 360, 240
+    g = TourGenerator(TourSpec(world=world, width=W, height=H, frames_per_metre=1.5, masks=False))
+    cfg = hdloc.LocationConfig(features=hdloc.FeatureConfig(achromatic_saturation=0.15), percepts=hdloc.PerceptConfig(min_cluster_size=0.002), regions=hdloc.RegionConfig(min_region_frames=10))
+    model = hdloc.train_location_model([g.render(i, False)[0] for i in range(len(g))], cfg)
+    fpm = 4 / FEET
+    gen = TourGenerator(TourSpec(world=world, route="window", width=W, height=H, frames_per_metre=fpm))
+    det = hdloc.ReflectionDetector.for_model(model, fpm)
+    on_mirror: dict[int, list[float]] = {}
+    for i in range(len(gen)):
+        frame, _, masks = gen.render(i)
+        for tid, b in det.step(model.recognize(frame).labels).items():
+            on_mirror.setdefault(tid, []).append(float(masks["reflection_grid"][b.cells[:, 0], b.cells[:, 1]].mean()))
+    true = [t for t, v in on_mirror.items() if np.mean(v) >= 0.5]
+    assert len(true) >= 1
+    assert len(on_mirror) - len(true) <= 1
