@@ -561,3 +561,28 @@ def prim_mst(dist):
     for v in range(1, n):
         w[v] = dist[v, parent[v]]
     return parent, w
+
+
+@njit(**NJIT_FLAGS)
+def greedy_leaders(indptr, indices, values, cand, min_dot):
+    """Leader selection inside one frame: walk the candidate rows in order and keep a row
+    unless its dot with a row already kept is at least ``min_dot``; returns a bool per candidate."""
+    n = cand.shape[0]
+    keep = np.zeros(n, np.bool_)
+    kept = np.empty(n, np.int64)
+    m = 0
+    for t in range(n):
+        p = cand[t]
+        pi = indices[indptr[p]:indptr[p + 1]]
+        pv = values[indptr[p]:indptr[p + 1]]
+        ok = True
+        for s in range(m):
+            q = kept[s]
+            if sparse_dot(indices[indptr[q]:indptr[q + 1]], values[indptr[q]:indptr[q + 1]], pi, pv) >= min_dot:
+                ok = False
+                break
+        if ok:
+            keep[t] = True
+            kept[m] = p
+            m += 1
+    return keep

@@ -88,18 +88,36 @@ class NovelObjectDetector:
     model : LocationModel
         Calibrated (``model.calibrate`` runs at training): gives the eq. 5.6 threshold.
     config : NoveltyConfig
+    memory : PatchMemory, optional
+        Score patches by their distance to the nearest remembered training patch instead of the
+        seed's ``D_p`` (distance to the nearest percept mean); the threshold is then the
+        memory's eq. 5.6 calibration, with the same multiplier. Use :meth:`scores` to get the
+        grid to pass to :meth:`detect` / :meth:`step` either way.
     """
 
-    def __init__(self, model, config: NoveltyConfig | None = None) -> None:
-        if getattr(model, "novelty_threshold_", None) is None:
-            raise NotFittedError("the model has no novelty threshold; call model.calibrate(features) on frames without novel objects")
+    def __init__(self, model, config: NoveltyConfig | None = None, memory=None) -> None:
         self.model = model
         self.config = config or NoveltyConfig()
-        base = model.info_.get("novelty_median", None)
-        self.threshold = float(model.novelty_threshold_) if base is None else float(base + self.config.multiplier * model.info_["novelty_spread"])
+        self.memory = memory
+        if memory is not None:
+            self.threshold = memory.threshold(self.config.multiplier)
+        else:
+            if getattr(model, "novelty_threshold_", None) is None:
+                raise NotFittedError("the model has no novelty threshold; call model.calibrate(features) on frames without novel objects")
+            base = model.info_.get("novelty_median", None)
+            self.threshold = float(model.novelty_threshold_) if base is None else float(base + self.config.multiplier * model.info_["novelty_spread"])
         rows, cols = model.config.features.grid_shape(*model.frame_shape)
         self.min_cells = max(3, int(round(self.config.min_cells * rows * cols / 3337)))
         self.reset()
+
+    def scores(self, features, recognition=None) -> np.ndarray:
+        """The novelty grid of a frame's features: the memory's nearest-patch distances, or the
+        recogniser's ``D_p`` (from ``recognition`` when given, to save recomputing it)."""
+        if self.memory is not None:
+            return self.memory.distances(features)
+        if recognition is not None:
+            return recognition.patch_distances
+        return self.model.recognize_features(features).patch_distances
 
     def reset(self) -> None:
         self._tracks: dict[int, dict] = {}

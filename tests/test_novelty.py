@@ -152,3 +152,87 @@ def test_split_region_keeps_count_when_nothing_to_split(world_model):
     assert m.split_region(0, frames[:5]) == [0] and m.n_regions == n
     with pytest.raises(ValueError, match="region must lie"):
         m.split_region(99, frames[:5])
+
+
+# ---------------------------------------------------------------- the patch memory (beyond the seed)
+def _unit_rows(rng, n, d, nnz=4):
+    m = np.zeros((n, d), np.float32)
+    for r in range(n):
+        m[r, rng.choice(d, nnz, replace=False)] = rng.random(nnz) + 0.1
+    return m / np.linalg.norm(m, axis=1, keepdims=True)
+
+
+def _features(dense, grid):
+    rows, cols = np.nonzero(dense)
+    indptr = np.zeros(dense.shape[0] + 1, np.int64)
+    np.add.at(indptr, rows + 1, 1)
+    return hdloc.PatchFeatures(np.cumsum(indptr), cols.astype(np.int32), dense[rows, cols], grid, (0, 0), dense.shape[1])
+
+
+def test_greedy_leaders_matches_a_plain_loop(rng):
+    from hdloc import _kernels
+
+    dense = _unit_rows(rng, 60, 12, nnz=2)
+    f = _features(dense, (60, 1))
+    cand = np.arange(60, dtype=np.int64)[::-1].copy()
+    got = _kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, 0.8)
+    kept = []
+    for p in cand:
+        if all(dense[p] @ dense[q] < 0.8 for q in kept):
+            kept.append(p)
+    np.testing.assert_array_equal(cand[got], kept)
+
+
+def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
+    frames = [_features(np.vstack([_unit_rows(rng, 6, 40, 3) for _ in range(2)]), (3, 4)) for _ in range(12)]
+    mem = hdloc.PatchMemory.fit(frames, radius=0.6)
+    dense_all = np.vstack([f.to_dense() for f in frames]).astype(np.float64)
+    dense_mem = hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40).to_dense().astype(np.float64)
+    # every training patch lies within the radius of a kept one; kept ones are >= radius apart
+    d_all = np.sqrt(np.maximum(2 - 2 * dense_all @ dense_mem.T, 0))
+    assert d_all.min(1).max() < 0.6 + 1e-6
+    d_mem = np.sqrt(np.maximum(2 - 2 * dense_mem @ dense_mem.T, 0)) + 10 * np.eye(len(mem))
+    assert d_mem.min() >= 0.6 - 1e-6
+    # scores are the exact nearest-remembered distances
+    q = _features(_unit_rows(rng, 12, 40, 3), (3, 4))
+    ref = np.sqrt(np.maximum(2 - 2 * (q.to_dense().astype(np.float64) @ dense_mem.T).max(1), 0)).reshape(3, 4)
+    np.testing.assert_allclose(mem.distances(q), ref, atol=1e-5)
+    assert mem.threshold(2.0) == pytest.approx(mem.median + 2.0 * mem.spread)
+    # persistence: a round trip, and clear errors for bad files and inputs
+    path = mem.save(tmp_path / "mem.npz")
+    back = hdloc.PatchMemory.load(path)
+    np.testing.assert_allclose(back.distances(q), mem.distances(q))
+    assert back.threshold() == mem.threshold()
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(hdloc.ModelFormatError):
+        hdloc.PatchMemory.load(bad)
+    with pytest.raises(hdloc.HdlocError, match="at least 10 frames"):
+        hdloc.PatchMemory.fit(frames[:4])
+    with pytest.raises(hdloc.HdlocError, match="bins"):
+        mem.distances(_features(_unit_rows(rng, 12, 30, 3), (3, 4)))
+    with pytest.raises(hdloc.HdlocError, match="not calibrated"):
+        hdloc.PatchMemory.fit(frames[:4], calibrate=False).threshold()
+
+
+def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_frame(world_model):
+    from sim_worlds import ObjectPlacement
+
+    model, frames = world_model
+    mem = hdloc.PatchMemory.fit([model.features(f) for f in frames])
+    det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
+    spec = dict(route="partial", frames=40, width=W, height=H, seed=4)  # another drive of the same hallway
+    with_obj = TourGenerator(TourSpec(objects=(ObjectPlacement("chair", 12, 0.3),), **spec))
+    unchanged = TourGenerator(TourSpec(**spec))
+    seen = 0
+    for i in (30, 33, 36):
+        frame, _, masks = with_obj.render(i)
+        og = masks["object_grid"]
+        assert (og >= 0).sum() >= det.min_cells  # the chair is in view
+        f = model.features(frame)
+        objs = det.detect(det.scores(f), f)
+        assert objs, f"frame {i}: the chair was not found"
+        seen += 1
+        assert np.mean(og[objs[0].cells[:, 0], objs[0].cells[:, 1]] >= 0) >= 0.5  # on the chair's cells
+        assert det.detect(det.scores(model.features(unchanged.render(i, False)[0]))) == []
+    assert seen == 3

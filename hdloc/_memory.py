@@ -1,0 +1,173 @@
+"""A memory of the patches seen in training, for novelty by nearest neighbour (beyond the seed).
+
+The seed's novelty score ``D_p`` is a patch's distance to the nearest *percept mean* (SPEC §6).
+A mean of a broad cluster shares few bins with many of its own members, so on the default
+world about a quarter of an unchanged frame's patches lie as far from every mean as a novel
+object does (``D_p ≈ √2``), and eq. 5.6 cannot separate them. :class:`PatchMemory` keeps the
+training patches themselves, thinned so that no two kept vectors are closer than ``radius``
+(leader selection), and scores a patch by its distance to the nearest remembered one: what the
+robot has seen before scores near 0, a novel colour near √2 (per-cell AUC on the default
+world's cloudy tour with placed objects: 0.98 against 0.92 for ``D_p``;
+``benchmarks/bench_novelty.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import _kernels
+from ._errors import HdlocError, ModelFormatError
+from ._features import PatchFeatures
+from ._percepts import stack_features
+
+__all__ = ["PatchMemory"]
+
+_FORMAT = "hdloc-patch-memory"
+_VERSION = 1
+
+
+def _eq56(grids: Sequence[np.ndarray]) -> tuple[float, float]:
+    """Eq. 5.6's two terms over per-frame distance grids: (median of the medians, median of
+    the per-frame spreads about it)."""
+    d = [np.asarray(g, np.float64).ravel() for g in grids]
+    mm = float(np.median([np.median(x) for x in d]))
+    return mm, float(np.median([np.sqrt(np.mean((x - mm) ** 2)) for x in d]))
+
+
+class PatchMemory:
+    """The training patches, thinned to one per ``radius`` ball, with a nearest-neighbour score.
+
+    Build it with :meth:`fit`; ``distances(features)`` gives a frame's grid of distances to the
+    nearest remembered patch; ``threshold(multiplier)`` the eq. 5.6 threshold calibrated on
+    frames the memory had not seen (see :meth:`fit`).
+    """
+
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_features: int, radius: float, frame_of: np.ndarray, median: float | None = None, spread: float | None = None) -> None:
+        self.indptr = np.ascontiguousarray(indptr, np.int64)
+        self.indices = np.ascontiguousarray(indices, np.int32)
+        self.values = np.ascontiguousarray(values, np.float32)
+        self.n_features, self.radius = int(n_features), float(radius)
+        self.frame_of = np.asarray(frame_of, np.int64)
+        self.median, self.spread = median, spread
+        if self.frame_of.shape != (len(self),):
+            raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of.shape}")
+        self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
+
+    def __len__(self) -> int:
+        return int(self.indptr.shape[0] - 1)
+
+    def __repr__(self) -> str:
+        cal = f", threshold {self.threshold():.3f}" if self.median is not None else ""
+        return f"PatchMemory({len(self)} vectors, radius {self.radius}{cal})"
+
+    # ------------------------------------------------------------------ building
+    @staticmethod
+    def _select(features: Sequence[PatchFeatures], radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
+        earlier frame, or earlier in its own frame) lies within ``radius`` of it."""
+        min_dot = 1.0 - radius * radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
+        parts, rows, frame_of = [], [], []
+        db = None
+        for k, f in enumerate(features):
+            if db is None:
+                best = np.zeros(f.n_patches)
+            else:
+                post = _kernels.postings(*db, f.n_features)
+                best = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *post, db[0].size - 1)[1]
+            cand = np.flatnonzero(best < min_dot).astype(np.int64)
+            keep = cand[_kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
+            ip, ix, vv = stack_features([f], [keep])
+            db = (ip, ix, vv) if db is None else (np.concatenate([db[0], ip[1:] + db[0][-1]]), np.concatenate([db[1], ix]), np.concatenate([db[2], vv]))
+            frame_of.append(np.full(keep.size, k, np.int64))
+        return db[0], db[1], db[2], np.concatenate(frame_of)
+
+    @classmethod
+    def fit(cls, features: Sequence[PatchFeatures], radius: float = 0.5, calibrate: bool = True) -> "PatchMemory":
+        """Remember the patches of ``features`` (frames without novel objects, in tour order).
+
+        With ``calibrate`` (at least 10 frames), a memory of the even frames scores the odd ones
+        and eq. 5.6 over those grids gives the threshold terms — the frames a memory scores must
+        not be in it, or every patch is its own nearest neighbour at distance 0.
+        """
+        features = list(features)
+        if not features:
+            raise HdlocError("PatchMemory.fit needs at least one frame")
+        if not 0 < radius < 2:
+            raise ValueError(f"radius must be in (0, 2) (unit vectors); got {radius}")
+        nf = {f.n_features for f in features}
+        if len(nf) != 1:
+            raise HdlocError(f"frames of different feature layouts: {sorted(nf)} bins")
+        median = spread = None
+        if calibrate:
+            if len(features) < 10:
+                raise HdlocError(f"calibrating a PatchMemory needs at least 10 frames (half remembered, half scored); got {len(features)}")
+            ip, ix, vv, fo = cls._select(features[0::2], radius)
+            half = cls(ip, ix, vv, features[0].n_features, radius, fo)
+            median, spread = _eq56([half.distances(f) for f in features[1::2]])
+        ip, ix, vv, fo = cls._select(features, radius)
+        return cls(ip, ix, vv, features[0].n_features, radius, fo, median, spread)
+
+    # ------------------------------------------------------------------ scoring
+    def distances(self, features: PatchFeatures) -> np.ndarray:
+        """The grid of each patch's distance to its nearest remembered patch (float32)."""
+        if features.n_features != self.n_features:
+            raise HdlocError(f"the frame has {features.n_features} bins per patch, the memory {self.n_features}")
+        dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *self._post, len(self))[1]
+        return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
+
+    def threshold(self, multiplier: float = 3.0) -> float:
+        """Eq. 5.6 on the held-out grids: ``median + multiplier · spread``."""
+        if self.median is None or self.spread is None:
+            raise HdlocError("this PatchMemory is not calibrated: build it with PatchMemory.fit(..., calibrate=True)")
+        return float(self.median + multiplier * self.spread)
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """One ``.npz`` (no pickle), written to a temporary name and renamed."""
+        path = Path(path)
+        meta = {"format": _FORMAT, "format_version": _VERSION, "n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8))
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "PatchMemory":
+        """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"no patch memory at {path}")
+        keys = ("indptr", "indices", "values", "frame_of", "meta_json")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                missing = [k for k in keys if k not in z.files]
+                if missing:
+                    raise ModelFormatError(f"{path} is not an hdloc patch memory: it lacks {missing}")
+                a = {k: z[k] for k in keys}
+            meta = json.loads(a["meta_json"].tobytes().decode())
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError, UnicodeDecodeError) as exc:
+            if isinstance(exc, ModelFormatError):
+                raise
+            raise ModelFormatError(f"{path} is not a readable hdloc patch memory (truncated or corrupt?): {exc}") from exc
+        if meta.get("format") != _FORMAT or meta.get("format_version") != _VERSION:
+            raise ModelFormatError(f"{path} is {meta.get('format')!r} version {meta.get('format_version')}; this hdloc reads {_FORMAT!r} version {_VERSION}")
+        ip = a["indptr"]
+        if ip.ndim != 1 or ip.size < 1 or ip[-1] != a["indices"].size or a["indices"].size != a["values"].size:
+            raise ModelFormatError(f"{path}: the CSR arrays do not fit together")
+        if a["indices"].size and (a["indices"].min() < 0 or a["indices"].max() >= meta["n_features"]):
+            raise ModelFormatError(f"{path}: bin indices outside [0, {meta['n_features']})")
+        return cls(ip, a["indices"], a["values"], meta["n_features"], meta["radius"], a["frame_of"], meta["median"], meta["spread"])
