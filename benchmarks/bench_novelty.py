@@ -6,12 +6,19 @@ novelty). Train on a sunny loop; then
 - regions: the extensions route of the default floor (X1, X2 untrained), seed_floor2 and
   other_building — recall of untrained stretches, false declarations on trained ones, latency.
 
+Objects are scored two ways on the same frames: the seed's ``D_p`` (distance to the nearest
+percept mean, eq. 5.6 threshold from the model) and ``PatchMemory`` (distance to the nearest
+remembered training patch, eq. 5.6 on held-out training frames), each at its multiplier.
+
 Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -20,7 +27,9 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
-    p.add_argument("--multiplier", type=float, default=1.0, help="eq. 5.6 spread multiplier")
+    p.add_argument("--multiplier", type=float, default=1.0, help="eq. 5.6 spread multiplier for D_p")
+    p.add_argument("--memory-multiplier", type=float, default=3.0, help="eq. 5.6 spread multiplier for the patch memory")
+    p.add_argument("--radius", type=float, default=0.5, help="PatchMemory radius")
     a = p.parse_args()
     import hdloc
     from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
@@ -32,38 +41,59 @@ def main() -> None:
     model = hdloc.train_location_model(train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
     print(f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold {model.region_threshold_:.3f}")
     objects = (ObjectPlacement("cone", 12, 0.4), ObjectPlacement("ball", 40, -0.5), ObjectPlacement("bin", 60.6, 12), ObjectPlacement("chair", 45, 29.5), ObjectPlacement("poster", 20, 31.2), ObjectPlacement("furniture", 0.3, 15))
-    det = hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier))
-    min_cells = det.min_cells
-    tp = fn = fp = 0
+    t = time.perf_counter()
+    memory = hdloc.PatchMemory.fit([model.features(f) for f in train], radius=a.radius)
+    print(f"{memory} built in {time.perf_counter() - t:.1f} s")
+    detectors = {
+        "D_p (seed)": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier)),
+        "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
+    }
+    counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=objects))
     for i in range(len(gen)):
         frame, truth, masks = gen.render(i)
         og = masks["object_grid"]
-        big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= min_cells]
-        found = det.detect(model.recognize(frame).patch_distances)
-        hit = set()
-        for obj in found:
-            ids = og[obj.cells[:, 0], obj.cells[:, 1]]
-            ids = ids[ids >= 0]
-            if ids.size and np.bincount(ids).argmax() in big and (ids.size / obj.n_cells) >= 0.3:
-                hit.add(int(np.bincount(ids).argmax()))
-            else:
-                fp += 1
-        tp += len(hit)
-        fn += len(set(big) - hit)
-    clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy"))
-    false = sum(len(det.detect(model.recognize(clean.render(i, False)[0]).patch_distances)) for i in range(len(clean)))
-    print(f"\nnovel objects (object-level, per frame; threshold {det.threshold:.3f} = eq. 5.6 with multiplier {a.multiplier})")
-    print(f"  precision {tp / max(tp + fp, 1):.2f}, recall {tp / max(tp + fn, 1):.2f} (tp {tp}, fp {fp}, fn {fn}); false objects per 100 unchanged frames: {100 * false / len(clean):.1f}")
-    print("\nnovel regions")
-    print(f"  {'tour':<30} {'untrained stretches':>20} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17}")
+        feats = model.features(frame)
+        rec = model.recognize_features(feats)
+        for name, det in detectors.items():
+            big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= det.min_cells]
+            t = time.perf_counter()
+            found = det.detect(det.scores(feats, rec))
+            counts[name][3] += time.perf_counter() - t
+            hit = set()
+            for obj in found:
+                ids = og[obj.cells[:, 0], obj.cells[:, 1]]
+                ids = ids[ids >= 0]
+                if ids.size and np.bincount(ids).argmax() in big and (ids.size / obj.n_cells) >= 0.3:
+                    hit.add(int(np.bincount(ids).argmax()))
+                else:
+                    counts[name][1] += 1
+            counts[name][0] += len(hit)
+            counts[name][2] += len(set(big) - hit)
+    clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
+    false = {k: 0 for k in detectors}
+    for i in range(len(clean)):
+        feats = model.features(clean.render(i, False)[0])
+        rec = model.recognize_features(feats)
+        for name, det in detectors.items():
+            false[name] += len(det.detect(det.scores(feats, rec)))
+    print(f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; {len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)")
+    print(f"  {'score':<14} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} {'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}")
+    for name, det in detectors.items():
+        tp, fp, fn, sec = counts[name]
+        print(f"  {name:<14} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
+    print("\nnovel regions (detected in one tour; then learned with add_regions and recognised in a further tour, seed 5)")
+    print(f"  {'tour':<30} {'untrained stretches':>20} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17} {'learned: novel frames recognised as new':>40} {'trained frames taken for new':>29}")
     for name, spec in (("seed_floor3 extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
         gen = TourGenerator(spec)
         nr = hdloc.NovelRegionDetector.for_model(model)
-        novel_truth = []
+        novel_truth, over = [], {}
         for i in range(len(gen)):
             frame, truth, _ = gen.render(i, False)
-            nr.step(model.recognize(frame))
+            r = model.recognize(frame)
+            nr.step(r)
+            if float(np.min(r.distances)) > nr.threshold:
+                over[i] = frame  # a candidate frame of a novel region
             novel_truth.append(spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"})
         novel_truth = np.array(novel_truth)
         # untrained stretches: runs of novel frames at least 25 m long
@@ -82,7 +112,21 @@ def main() -> None:
                 declared += 1
                 lat.append(ev[0].frames[min(len(ev[0].frames), nr.min_frames) - 1] - s0)  # when it was declared
         false_decl = sum(1 for e in nr.events if not novel_truth[e.start])
-        print(f"  {name:<30} {len(runs):>20} {declared:>9} {false_decl:>17} {np.mean(lat) if lat else float('nan'):>17.1f}")
+        # learning (the seed's future work): each declared region's frames become new regions
+        learned = copy.deepcopy(model)
+        new = [k for e in nr.events for k in learned.add_regions([over[f] for f in e.frames if f in over])]
+        further = TourGenerator(replace(spec, seed=5))
+        hit = novel_n = stolen = trained_n = 0
+        for i in range(len(further)):
+            frame, truth, _ = further.render(i, False)
+            is_new = learned.recognize(frame).region in new
+            if spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"}:
+                novel_n += 1
+                hit += is_new
+            else:
+                trained_n += 1
+                stolen += is_new
+        print(f"  {name:<30} {len(runs):>20} {declared:>9} {false_decl:>17} {np.mean(lat) if lat else float('nan'):>17.1f} {hit / max(novel_n, 1):>40.2f} {stolen / max(trained_n, 1) if trained_n else float('nan'):>29.2f}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Sequence
@@ -25,6 +24,7 @@ import numpy as np
 from . import _kernels
 from ._errors import HdlocError, ModelFormatError
 from ._features import PatchFeatures
+from ._io import save_npz_atomic
 from ._percepts import stack_features
 
 __all__ = ["PatchMemory"]
@@ -69,13 +69,13 @@ class PatchMemory:
 
     # ------------------------------------------------------------------ building
     @staticmethod
-    def _select(features: Sequence[PatchFeatures], radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _select(features: Sequence[PatchFeatures], radius: float, db=None, first_frame: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
-        earlier frame, or earlier in its own frame) lies within ``radius`` of it."""
+        earlier frame, of the initial ``db``, or earlier in its own frame) lies within ``radius``
+        of it. Returns the new CSR (the initial rows first) and the frame of each new row."""
         min_dot = 1.0 - radius * radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
-        parts, rows, frame_of = [], [], []
-        db = None
-        for k, f in enumerate(features):
+        frame_of = [np.zeros(0, np.int64)]
+        for k, f in enumerate(features, start=first_frame):
             if db is None:
                 best = np.zeros(f.n_patches)
             else:
@@ -114,6 +114,23 @@ class PatchMemory:
         ip, ix, vv, fo = cls._select(features, radius)
         return cls(ip, ix, vv, features[0].n_features, radius, fo, median, spread)
 
+    def remember(self, features: PatchFeatures, cells: np.ndarray | None = None) -> int:
+        """Add a frame's patches (only ``cells``, an (n, 2) array of grid cells, when given —
+        e.g. a confirmed novel object's) that no remembered patch lies within ``radius`` of, so
+        they are no longer novel; the threshold is kept. Returns how many were added."""
+        if features.n_features != self.n_features:
+            raise HdlocError(f"the frame has {features.n_features} bins per patch, the memory {self.n_features}")
+        if cells is not None:
+            cells = np.asarray(cells, np.int64).reshape(-1, 2)
+            features = features.subset(cells[:, 0] * features.grid_shape[1] + cells[:, 1])
+        before = len(self)
+        first = int(self.frame_of.max()) + 1 if self.frame_of.size else 0
+        ip, ix, vv, fo = self._select([features], self.radius, (self.indptr, self.indices, self.values), first)
+        self.indptr, self.indices, self.values = ip, ix.astype(np.int32), vv.astype(np.float32)
+        self.frame_of = np.concatenate([self.frame_of, fo])
+        self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
+        return len(self) - before
+
     # ------------------------------------------------------------------ scoring
     def distances(self, features: PatchFeatures) -> np.ndarray:
         """The grid of each patch's distance to its nearest remembered patch (float32)."""
@@ -133,17 +150,7 @@ class PatchMemory:
         """One ``.npz`` (no pickle), written to a temporary name and renamed."""
         path = Path(path)
         meta = {"format": _FORMAT, "format_version": _VERSION, "n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8))
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return save_npz_atomic(path, dict(indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "PatchMemory":

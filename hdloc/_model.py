@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from collections import Counter, deque
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ from ._features import FeatureExtractor, PatchFeatures
 from ._percepts import learn_percepts
 from ._regions import Regions, discover_regions
 from ._segment import NearestMeanClassifier
+from ._io import save_npz_atomic
 from ._validation import check_frame, describe
 
 __all__ = ["LocationModel", "Recognition", "StreamingRecognizer", "train_location_model", "load_model", "FORMAT_VERSION"]
@@ -324,17 +324,7 @@ class LocationModel:
             local_counts=self.local_counts_, borders=self.borders, curve=self.curve_, smoothed_curve=self.smoothed_curve_,
             tours=self.tours_, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
         )
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return save_npz_atomic(path, arrays)
 
     def __repr__(self) -> str:
         if self.percepts_ is None:

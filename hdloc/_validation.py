@@ -77,3 +77,4 @@ def check_means(means: Any, n_features: int, name: str = "means", tol: float = 1
             f"({bad.size} rows off). Normalise with means / np.linalg.norm(means, axis=1, keepdims=True)."
         )
     return np.asarray(means, dtype=np.float32)
+

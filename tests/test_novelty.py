@@ -236,3 +236,8 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
         assert np.mean(og[objs[0].cells[:, 0], objs[0].cells[:, 1]] >= 0) >= 0.5  # on the chair's cells
         assert det.detect(det.scores(model.features(unchanged.render(i, False)[0]))) == []
     assert seen == 3
+    # learned (the seed's future work): remembering the confirmed object's patches ends its novelty
+    n = len(mem)
+    assert mem.remember(f, objs[0].cells) > 0 and len(mem) > n
+    assert mem.threshold(3.0) == det.threshold
+    assert not [o for o in det.detect(det.scores(f)) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
