@@ -49,6 +49,9 @@ def main() -> None:
         "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
     }
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
+    tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
+    confirmed = {k: set() for k in detectors}
+    eligible: set[int] = set()
     gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=objects))
     for i in range(len(gen)):
         frame, truth, masks = gen.render(i)
@@ -57,31 +60,47 @@ def main() -> None:
         rec = model.recognize_features(feats)
         for name, det in detectors.items():
             big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= det.min_cells]
+            eligible.update(int(o) for o in big)
             t = time.perf_counter()
-            found = det.detect(det.scores(feats, rec))
+            found = det.step(det.scores(feats, rec))  # detect, then track and confirm
             counts[name][3] += time.perf_counter() - t
             hit = set()
             for obj in found:
                 ids = og[obj.cells[:, 0], obj.cells[:, 1]]
                 ids = ids[ids >= 0]
+                if obj.confirmed:
+                    confirmed[name].add(obj.track_id)
                 if ids.size and np.bincount(ids).argmax() in big and (ids.size / obj.n_cells) >= 0.3:
                     hit.add(int(np.bincount(ids).argmax()))
+                    tracks[name].setdefault(obj.track_id, []).append(int(np.bincount(ids).argmax()))
                 else:
                     counts[name][1] += 1
+                    tracks[name].setdefault(obj.track_id, []).append(-1)
             counts[name][0] += len(hit)
             counts[name][2] += len(set(big) - hit)
     clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     false = {k: 0 for k in detectors}
+    false_tracks = {k: set() for k in detectors}
+    for det in detectors.values():
+        det.reset()
     for i in range(len(clean)):
         feats = model.features(clean.render(i, False)[0])
         rec = model.recognize_features(feats)
         for name, det in detectors.items():
-            false[name] += len(det.detect(det.scores(feats, rec)))
+            found = det.step(det.scores(feats, rec))
+            false[name] += len(found)
+            false_tracks[name].update(o.track_id for o in found if o.confirmed)
     print(f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; {len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)")
     print(f"  {'score':<14} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} {'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}")
     for name, det in detectors.items():
         tp, fp, fn, sec = counts[name]
         print(f"  {name:<14} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
+    print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
+    print(f"  {'score':<14} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}")
+    for name in detectors:
+        majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
+        true = {tid: o for tid, o in majority.items() if o >= 0}
+        print(f"  {name:<14} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}")
     print("\nnovel regions (detected in one tour; then learned with add_regions and recognised in a further tour, seed 5)")
     print(f"  {'tour':<30} {'untrained stretches':>20} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17} {'learned: novel frames recognised as new':>40} {'trained frames taken for new':>29}")
     for name, spec in (("seed_floor3 extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
