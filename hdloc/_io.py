@@ -1,14 +1,19 @@
-"""Writing files so that an interrupt loses nothing (temporary name, then rename)."""
+"""Our ``.npz`` files (arrays plus a JSON header, never pickle): writing them so that an
+interrupt loses nothing (temporary name, then rename), and reading them with clear errors."""
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["save_npz_atomic"]
+from ._errors import ModelFormatError
+
+__all__ = ["save_npz_atomic", "load_npz"]
 
 
 def save_npz_atomic(path, arrays: dict):
@@ -26,3 +31,31 @@ def save_npz_atomic(path, arrays: dict):
             os.unlink(tmp)
         raise
     return path
+
+
+def load_npz(path, keys: tuple[str, ...], what: str, fmt: str, version: int) -> tuple[dict, dict]:
+    """Read ``keys`` (one of them ``meta_json``) from an npz written by :func:`save_npz_atomic`
+    and check its header's ``format`` and ``format_version``: ``(arrays, header)``. A missing
+    file is a ``FileNotFoundError``; anything else wrong a :class:`ModelFormatError` saying what."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no {what} file at {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in keys if k not in z.files]
+            if missing:
+                raise ModelFormatError(f"{path} is not an hdloc {what}: it lacks {missing}")
+            arrays = {k: z[k] for k in keys}
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        if isinstance(exc, ModelFormatError):
+            raise
+        raise ModelFormatError(f"{path} is not a readable hdloc {what} file (truncated or corrupt?): {exc}") from exc
+    try:
+        meta = json.loads(arrays["meta_json"].tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelFormatError(f"{path} has a corrupt JSON header: {exc}") from exc
+    if meta.get("format") != fmt:
+        raise ModelFormatError(f"{path} is not an hdloc {what} (format {meta.get('format')!r})")
+    if meta.get("format_version") != version:
+        raise ModelFormatError(f"{path} is {what} format version {meta.get('format_version')}; this hdloc reads version {version}. Rebuild it, or use the hdloc that wrote it.")
+    return arrays, meta

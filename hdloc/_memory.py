@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from pathlib import Path
 from typing import Sequence
 
@@ -24,7 +23,7 @@ import numpy as np
 from . import _kernels
 from ._errors import HdlocError, ModelFormatError
 from ._features import PatchFeatures
-from ._io import save_npz_atomic
+from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
 
 __all__ = ["PatchMemory"]
@@ -155,23 +154,7 @@ class PatchMemory:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "PatchMemory":
         """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
-        path = Path(path)
-        if not path.exists():
-            raise FileNotFoundError(f"no patch memory at {path}")
-        keys = ("indptr", "indices", "values", "frame_of", "meta_json")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                missing = [k for k in keys if k not in z.files]
-                if missing:
-                    raise ModelFormatError(f"{path} is not an hdloc patch memory: it lacks {missing}")
-                a = {k: z[k] for k in keys}
-            meta = json.loads(a["meta_json"].tobytes().decode())
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError, UnicodeDecodeError) as exc:
-            if isinstance(exc, ModelFormatError):
-                raise
-            raise ModelFormatError(f"{path} is not a readable hdloc patch memory (truncated or corrupt?): {exc}") from exc
-        if meta.get("format") != _FORMAT or meta.get("format_version") != _VERSION:
-            raise ModelFormatError(f"{path} is {meta.get('format')!r} version {meta.get('format_version')}; this hdloc reads {_FORMAT!r} version {_VERSION}")
+        a, meta = load_npz(path, ("indptr", "indices", "values", "frame_of", "meta_json"), "patch memory", _FORMAT, _VERSION)
         ip = a["indptr"]
         if ip.ndim != 1 or ip.size < 1 or ip[-1] != a["indices"].size or a["indices"].size != a["values"].size:
             raise ModelFormatError(f"{path}: the CSR arrays do not fit together")

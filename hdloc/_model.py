@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from collections import Counter, deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +19,7 @@ from ._features import FeatureExtractor, PatchFeatures
 from ._percepts import learn_percepts
 from ._regions import Regions, discover_regions
 from ._segment import NearestMeanClassifier
-from ._io import save_npz_atomic
+from ._io import load_npz, save_npz_atomic
 from ._validation import check_frame, describe
 
 __all__ = ["LocationModel", "Recognition", "StreamingRecognizer", "train_location_model", "load_model", "FORMAT_VERSION"]
@@ -337,27 +336,7 @@ _ARRAYS = ("percepts", "percept_counts", "local_means", "local_counts", "borders
 
 def load_model(path: str | os.PathLike) -> LocationModel:
     """Load a model written by :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"no model file at {path}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in _ARRAYS if k not in z.files]
-            if missing:
-                raise ModelFormatError(f"{path} is not an hdloc model: it lacks {missing}")
-            a = {k: z[k] for k in _ARRAYS}
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
-        if isinstance(exc, ModelFormatError):
-            raise
-        raise ModelFormatError(f"{path} is not a readable hdloc model file (truncated or corrupt?): {exc}") from exc
-    try:
-        meta = json.loads(a["meta_json"].tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelFormatError(f"{path} has a corrupt JSON header: {exc}") from exc
-    if meta.get("format") != "hdloc-location-model":
-        raise ModelFormatError(f"{path} is not an hdloc location model (format {meta.get('format')!r})")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise ModelFormatError(f"{path} is model format version {meta.get('format_version')}; this hdloc reads version {FORMAT_VERSION}. Retrain, or use the hdloc that wrote it.")
+    a, meta = load_npz(path, _ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION)
     config = LocationConfig.from_dict(meta["config"])
     j, m = meta["n_regions"], meta["n_percepts"]
     d = config.features.n_features

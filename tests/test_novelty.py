@@ -205,8 +205,11 @@ def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     assert back.threshold() == mem.threshold()
     bad = tmp_path / "bad.npz"
     bad.write_bytes(path.read_bytes()[:100])
-    with pytest.raises(hdloc.ModelFormatError):
+    with pytest.raises(hdloc.ModelFormatError, match="truncated or corrupt"):
         hdloc.PatchMemory.load(bad)
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(hdloc.ModelFormatError, match="not an hdloc patch memory"):
+        hdloc.PatchMemory.load(tmp_path / "other.npz")
     with pytest.raises(hdloc.HdlocError, match="at least 10 frames"):
         hdloc.PatchMemory.fit(frames[:4])
     with pytest.raises(hdloc.HdlocError, match="bins"):
