@@ -101,17 +101,19 @@ def main() -> None:
         majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
         true = {tid: o for tid, o in majority.items() if o >= 0}
         print(f"  {name:<14} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}")
-    print("\nnovel regions (detected in one tour; then learned with add_regions and recognised in a further tour, seed 5)")
-    print(f"  {'tour':<30} {'untrained stretches':>20} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17} {'learned: novel frames recognised as new':>40} {'trained frames taken for new':>29}")
+    print("\nnovel regions (criterion b: 25 frames in a row, the strict reading, or 25 of the last 36; detected in one tour; then learned with add_regions and recognised in a further tour, seed 5)")
+    print(f"  {'tour':<36} {'untrained ≥25 m':>14} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17} {'learned: novel frames recognised as new':>40} {'trained frames taken for new':>29}")
     for name, spec in (("seed_floor3 extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
         gen = TourGenerator(spec)
-        nr = hdloc.NovelRegionDetector.for_model(model)
+        variants = {"25 in a row": hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0), "25 of 36": hdloc.NovelRegionDetector.for_model(model)}
+        thr = variants["25 of 36"].threshold
         novel_truth, over = [], {}
         for i in range(len(gen)):
             frame, truth, _ = gen.render(i, False)
             r = model.recognize(frame)
-            nr.step(r)
-            if float(np.min(r.distances)) > nr.threshold:
+            for nr in variants.values():
+                nr.step(r)
+            if float(np.min(r.distances)) > thr:
                 over[i] = frame  # a candidate frame of a novel region
             novel_truth.append(spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"})
         novel_truth = np.array(novel_truth)
@@ -124,29 +126,33 @@ def main() -> None:
                 if (i - start) / spec.frames_per_metre >= 25:
                     runs.append((start, i))
                 start = None
-        declared, lat = 0, []
-        for s0, s1 in runs:
-            ev = [e for e in nr.events if s0 <= e.start < s1]
-            if ev:
-                declared += 1
-                lat.append(ev[0].frames[min(len(ev[0].frames), nr.min_frames) - 1] - s0)  # when it was declared
-        false_decl = sum(1 for e in nr.events if not novel_truth[e.start])
-        # learning (the seed's future work): each declared region's frames become new regions
-        learned = copy.deepcopy(model)
-        new = [k for e in nr.events for k in learned.add_regions([over[f] for f in e.frames if f in over])]
         further = TourGenerator(replace(spec, seed=5))
-        hit = novel_n = stolen = trained_n = 0
-        for i in range(len(further)):
-            frame, truth, _ = further.render(i, False)
-            is_new = learned.recognize(frame).region in new
-            if spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"}:
-                novel_n += 1
-                hit += is_new
-            else:
-                trained_n += 1
-                stolen += is_new
-        print(f"  {name:<30} {len(runs):>20} {declared:>9} {false_decl:>17} {np.mean(lat) if lat else float('nan'):>17.1f} {hit / max(novel_n, 1):>40.2f} {stolen / max(trained_n, 1) if trained_n else float('nan'):>29.2f}")
-
+        further_frames = [further.render(i, False) for i in range(len(further))]
+        for vname, nr in variants.items():
+            # an event belongs to the untrained stretch most of its frames lie in; it is false when
+            # most of them are on trained stretches; latency runs from the stretch's start to the
+            # frame the three criteria first held
+            declared, lat = 0, []
+            for s0, s1 in runs:
+                ev = [e for e in nr.events if np.mean([s0 <= f < s1 for f in e.frames]) > 0.5]
+                if ev:
+                    declared += 1
+                    lat.append(max(ev[0].declared - s0, 0))
+            false_decl = sum(1 for e in nr.events if np.mean(novel_truth[e.frames]) <= 0.5)
+            # learning (the seed's future work): each declared region's frames become new regions
+            learned = copy.deepcopy(model)
+            new = [k for e in nr.events for k in learned.add_regions([over[f] for f in e.frames if f in over])]
+            hit = novel_n = stolen = trained_n = 0
+            for frame, truth, _ in further_frames:
+                is_new = learned.recognize(frame).region in new
+                if spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"}:
+                    novel_n += 1
+                    hit += is_new
+                else:
+                    trained_n += 1
+                    stolen += is_new
+            label = f"{name} ({vname})"
+            print(f"  {label:<36} {len(runs):>14} {declared:>9} {false_decl:>17} {np.mean(lat) if lat else float('nan'):>17.1f} {hit / max(novel_n, 1):>40.2f} {stolen / max(trained_n, 1) if trained_n else float('nan'):>29.2f}")
 
 if __name__ == "__main__":
     main()

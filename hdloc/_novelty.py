@@ -210,36 +210,50 @@ class MovedObjectDetector:
 
 @dataclass
 class NovelRegionEvent:
-    start: int
+    start: int  # the first over-threshold frame of the stretch that declared it
     end: int | None = None
-    frames: list[int] = field(default_factory=list)
-    regions: list[int] = field(default_factory=list)
+    frames: list[int] = field(default_factory=list)  # its over-threshold frames
+    regions: list[int] = field(default_factory=list)  # the region recognised at each of them
+    declared: int = -1  # the frame at which all three criteria first held
 
 
 class NovelRegionDetector:
     """A streaming novel-region detector (SPEC §7): a novel region is declared when (a) ``min_j A_j``
     exceeds ``threshold`` (the model's eq. 5.6 calibration by default) for (b) at least
-    ``min_frames`` consecutive frames, and (c) among those frames the most frequent recognised
-    region accounts for less than ``max_dominance``. ``step`` returns ``"start"``, ``"end"`` or
-    ``None``; ``events`` lists the novel regions found."""
+    ``min_frames`` frames, and (c) among those frames the most frequent recognised region accounts
+    for less than ``max_dominance``. ``step`` returns ``"start"``, ``"end"`` or ``None``;
+    ``events`` lists the novel regions found.
 
-    def __init__(self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7) -> None:
+    (b) counts the over-threshold frames among the last ``ceil(min_frames / min_fraction)``
+    frames: the seed says "at least 25 frames exceed it", not 25 in a row, and on a new hallway
+    made of known colours ``min A_j`` dips under the threshold every few frames, so a run of 25
+    in a row comes late or never (measured: `benchmarks/bench_novelty.py`). A declared region
+    ends when fewer than ``min_fraction / 2`` of that window's frames are over the threshold.
+    ``min_fraction=1`` is the strict reading: 25 consecutive frames, and the first frame under
+    the threshold ends it.
+    """
+
+    def __init__(self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7, min_fraction: float = 0.7) -> None:
         if not np.isfinite(threshold):
             raise HdlocError("NovelRegionDetector needs a finite threshold")
+        if not 0 < min_fraction <= 1 or min_frames < 1:
+            raise ValueError(f"min_fraction must be in (0, 1] and min_frames >= 1; got {min_fraction}, {min_frames}")
         self.threshold, self.min_frames, self.max_dominance = float(threshold), int(min_frames), float(max_dominance)
+        self.min_fraction = float(min_fraction)
+        self.window = int(np.ceil(self.min_frames / self.min_fraction - 1e-9))
         self.reset()
 
     @classmethod
-    def for_model(cls, model, min_frames: int = 25, max_dominance: float = 0.7, frames_per_metre: float | None = None, min_metres: float | None = None) -> "NovelRegionDetector":
+    def for_model(cls, model, min_frames: int = 25, max_dominance: float = 0.7, frames_per_metre: float | None = None, min_metres: float | None = None, min_fraction: float = 0.7) -> "NovelRegionDetector":
         if getattr(model, "region_threshold_", None) is None:
             raise NotFittedError("the model has no region threshold; call model.calibrate(features)")
         if min_metres is not None and frames_per_metre:
             min_frames = max(1, int(round(min_metres * frames_per_metre)))
-        return cls(model.region_threshold_, min_frames, max_dominance)
+        return cls(model.region_threshold_, min_frames, max_dominance, min_fraction)
 
     def reset(self) -> None:
         self.n = 0
-        self._run: list[tuple[int, int]] = []
+        self._recent: list[tuple[int, bool, int]] = []  # (frame, over, region) of the last `window` frames
         self.active: NovelRegionEvent | None = None
         self.events: list[NovelRegionEvent] = []
 
@@ -247,23 +261,29 @@ class NovelRegionDetector:
         i = self.n
         self.n += 1
         over = float(np.min(recognition.distances)) > self.threshold
-        if not over:
-            self._run = []
-            if self.active is not None:
+        region = int(recognition.region)
+        self._recent.append((i, over, region))
+        if len(self._recent) > self.window:
+            self._recent.pop(0)
+        n_over = sum(o for _, o, _ in self._recent)
+        if self.active is not None:
+            if over:
+                self.active.frames.append(i)
+                self.active.regions.append(region)
+            if (self.min_fraction >= 1 and not over) or (self.min_fraction < 1 and n_over < 0.5 * self.min_fraction * len(self._recent)):
                 self.active.end = i
                 self.active = None
+                self._recent = [] if self.min_fraction >= 1 else self._recent
                 return "end"
             return None
-        self._run.append((i, int(recognition.region)))
-        if self.active is not None:
-            self.active.frames.append(i)
-            self.active.regions.append(int(recognition.region))
+        if self.min_fraction >= 1 and not over:
+            self._recent = []  # the strict reading: the run restarts
             return None
-        if len(self._run) >= self.min_frames:
-            regs = [r for _, r in self._run]
-            dominance = max(np.bincount(regs)) / len(regs)
-            if dominance < self.max_dominance:
-                self.active = NovelRegionEvent(self._run[0][0], None, [f for f, _ in self._run], regs)
+        if n_over >= self.min_frames:
+            frames = [f for f, o, _ in self._recent if o]
+            regs = [r for _, o, r in self._recent if o]
+            if max(np.bincount(regs)) / len(regs) < self.max_dominance:
+                self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
                 self.events.append(self.active)
                 return "start"
         return None

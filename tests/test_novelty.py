@@ -109,7 +109,8 @@ class _R:
 
 
 def test_novel_region_three_criteria():
-    det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7)
+    # the strict reading: (b) is a run of min_frames consecutive frames, the first frame under ends it
+    det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
     # over the threshold but always the same region: a known region, not novel (criterion c)
     assert [det.step(_R(2.0, 0)) for _ in range(8)] == [None] * 8
     det.reset()
@@ -121,6 +122,23 @@ def test_novel_region_three_criteria():
     assert all(det.step(_R(2.0, k % 3)) is None for k in range(4))
     with pytest.raises(hdloc.HdlocError):
         NovelRegionDetector(float("nan"))
+    with pytest.raises(ValueError):
+        NovelRegionDetector(1.0, min_fraction=0)
+
+
+def test_novel_region_counts_frames_over_in_a_window():
+    # min_fraction 0.5: 5 over-threshold frames among the last 10; dips under do not restart it
+    det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=0.5)
+    assert det.window == 10
+    seq = [2.0, 0.5] * 6  # over every other frame
+    out = [det.step(_R(d, k % 3)) for k, d in enumerate(seq)]
+    assert out.index("start") == 8 and det.events[0].declared == 8  # the 5th over frame
+    assert det.events[0].start == 0 and det.events[0].frames[:5] == [0, 2, 4, 6, 8]
+    strict = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
+    assert all(strict.step(_R(d, k % 3)) is None for k, d in enumerate(seq))
+    # it ends when fewer than min_fraction / 2 of the window are over
+    ends = [det.step(_R(0.5, 0)) for _ in range(10)]
+    assert "end" in ends and det.active is None
 
 
 def test_learning_a_novel_region():
