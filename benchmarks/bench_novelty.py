@@ -30,6 +30,7 @@ def main() -> None:
     p.add_argument("--multiplier", type=float, default=1.0, help="eq. 5.6 spread multiplier for D_p")
     p.add_argument("--memory-multiplier", type=float, default=3.0, help="eq. 5.6 spread multiplier for the patch memory")
     p.add_argument("--radius", type=float, default=0.5, help="PatchMemory radius")
+    p.add_argument("--achromatic", type=float, default=0.0, help="FeatureConfig.achromatic_saturation of the model (0: the seed's binning)")
     a = p.parse_args()
     import hdloc
     from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
@@ -38,7 +39,8 @@ def main() -> None:
     g = TourGenerator(TourSpec(width=W, height=H, seed=1))
     train = [g.render(i, False)[0] for i in range(len(g))]
     n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
-    model = hdloc.train_location_model(train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
+    feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
+    model = hdloc.train_location_model(train, hdloc.LocationConfig(features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
     print(f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold {model.region_threshold_:.3f}")
     objects = (ObjectPlacement("cone", 12, 0.4), ObjectPlacement("ball", 40, -0.5), ObjectPlacement("bin", 60.6, 12), ObjectPlacement("chair", 45, 29.5), ObjectPlacement("poster", 20, 31.2), ObjectPlacement("furniture", 0.3, 15))
     t = time.perf_counter()
