@@ -46,9 +46,13 @@ def main() -> None:
     t = time.perf_counter()
     memory = hdloc.PatchMemory.fit([model.features(f) for f in train], radius=a.radius)
     print(f"{memory} built in {time.perf_counter() - t:.1f} s")
+    t = time.perf_counter()
+    folded = hdloc.PatchMemory.fit_frames(train, radius=a.radius)  # its own features: folded hues
+    print(f"{folded} (own features, achromatic_saturation 0.15) built in {time.perf_counter() - t:.1f} s")
     detectors = {
         "D_p (seed)": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier)),
         "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
+        "memory, folded": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded),
     }
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
@@ -64,7 +68,7 @@ def main() -> None:
             big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= det.min_cells]
             eligible.update(int(o) for o in big)
             t = time.perf_counter()
-            found = det.step(det.scores(feats, rec))  # detect, then track and confirm
+            found = det.step(det.score_frame(frame, rec) if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
             counts[name][3] += time.perf_counter() - t
             hit = set()
             for obj in found:
@@ -86,10 +90,11 @@ def main() -> None:
     for det in detectors.values():
         det.reset()
     for i in range(len(clean)):
-        feats = model.features(clean.render(i, False)[0])
+        frame = clean.render(i, False)[0]
+        feats = model.features(frame)
         rec = model.recognize_features(feats)
         for name, det in detectors.items():
-            found = det.step(det.scores(feats, rec))
+            found = det.step(det.score_frame(frame, rec) if det.memory is folded else det.scores(feats, rec))
             false[name] += len(found)
             false_tracks[name].update(o.track_id for o in found if o.confirmed)
     print(f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; {len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)")

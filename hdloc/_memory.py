@@ -21,8 +21,9 @@ from typing import Sequence
 import numpy as np
 
 from . import _kernels
+from ._config import FeatureConfig
 from ._errors import HdlocError, ModelFormatError
-from ._features import PatchFeatures
+from ._features import FeatureExtractor, PatchFeatures
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
 
@@ -48,13 +49,15 @@ class PatchMemory:
     frames the memory had not seen (see :meth:`fit`).
     """
 
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_features: int, radius: float, frame_of: np.ndarray, median: float | None = None, spread: float | None = None) -> None:
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_features: int, radius: float, frame_of: np.ndarray, median: float | None = None, spread: float | None = None, config: FeatureConfig | None = None) -> None:
         self.indptr = np.ascontiguousarray(indptr, np.int64)
         self.indices = np.ascontiguousarray(indices, np.int32)
         self.values = np.ascontiguousarray(values, np.float32)
         self.n_features, self.radius = int(n_features), float(radius)
         self.frame_of = np.asarray(frame_of, np.int64)
         self.median, self.spread = median, spread
+        self.config = config  # its own features (fit_frames), or None: the caller's
+        self._extractor = FeatureExtractor(config) if config is not None else None
         if self.frame_of.shape != (len(self),):
             raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of.shape}")
         self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
@@ -113,6 +116,29 @@ class PatchMemory:
         ip, ix, vv, fo = cls._select(features, radius)
         return cls(ip, ix, vv, features[0].n_features, radius, fo, median, spread)
 
+    @classmethod
+    def fit_frames(cls, frames, config: FeatureConfig | None = None, radius: float = 0.5, calibrate: bool = True) -> "PatchMemory":
+        """:meth:`fit` on RGB frames with the memory's own features (``config``; default: fold
+        low-saturation pixels onto one hue, ``achromatic_saturation=0.15``). Own features let the
+        memory fold while the location model keeps the seed's binning: folding halves the memory's
+        false alarms from lighting (grey walls whose hue jitters at low saturation) but costs the
+        model percepts (``benchmarks/bench_novelty.py --achromatic``). Score with :meth:`distances_frame`."""
+        config = config if config is not None else FeatureConfig(achromatic_saturation=0.15)
+        ex = FeatureExtractor(config)
+        mem = cls.fit([ex(f) for f in frames], radius, calibrate)
+        mem.config, mem._extractor = config, ex
+        return mem
+
+    def features(self, frame: np.ndarray) -> PatchFeatures:
+        """A frame's features as this memory reads them (its own config, see :meth:`fit_frames`)."""
+        if self._extractor is None:
+            raise HdlocError("this PatchMemory was built on given features (PatchMemory.fit); pass features to distances(), or build it with fit_frames")
+        return self._extractor(frame)
+
+    def distances_frame(self, frame: np.ndarray) -> np.ndarray:
+        """:meth:`distances` of an RGB frame, extracted with the memory's own features."""
+        return self.distances(self.features(frame))
+
     def remember(self, features: PatchFeatures, cells: np.ndarray | None = None) -> int:
         """Add a frame's patches (only ``cells``, an (n, 2) array of grid cells, when given —
         e.g. a confirmed novel object's) that no remembered patch lies within ``radius`` of, so
@@ -148,7 +174,7 @@ class PatchMemory:
     def save(self, path: str | os.PathLike) -> Path:
         """One ``.npz`` (no pickle), written to a temporary name and renamed."""
         path = Path(path)
-        meta = {"format": _FORMAT, "format_version": _VERSION, "n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread}
+        meta = {"format": _FORMAT, "format_version": _VERSION, "n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread, "config": self.config.to_dict() if self.config is not None else None}
         return save_npz_atomic(path, dict(indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
 
     @classmethod
@@ -160,4 +186,5 @@ class PatchMemory:
             raise ModelFormatError(f"{path}: the CSR arrays do not fit together")
         if a["indices"].size and (a["indices"].min() < 0 or a["indices"].max() >= meta["n_features"]):
             raise ModelFormatError(f"{path}: bin indices outside [0, {meta['n_features']})")
-        return cls(ip, a["indices"], a["values"], meta["n_features"], meta["radius"], a["frame_of"], meta["median"], meta["spread"])
+        config = FeatureConfig.from_dict(meta["config"]) if meta.get("config") else None
+        return cls(ip, a["indices"], a["values"], meta["n_features"], meta["radius"], a["frame_of"], meta["median"], meta["spread"], config)

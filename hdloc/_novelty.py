@@ -110,10 +110,23 @@ class NovelObjectDetector:
         self.min_cells = max(3, int(round(self.config.min_cells * rows * cols / 3337)))
         self.reset()
 
+    def score_frame(self, frame: np.ndarray, recognition=None) -> np.ndarray:
+        """The novelty grid of an RGB frame: through the memory's own features when it has them
+        (``PatchMemory.fit_frames``), else through the model's (see :meth:`scores`)."""
+        if self.memory is not None and getattr(self.memory, "config", None) is not None:
+            grid = self.memory.distances_frame(frame)
+            want = self.model.config.features.grid_shape(*self.model.frame_shape)
+            if grid.shape != want:
+                raise HdlocError(f"the memory's patch grid {grid.shape} differs from the model's {want}: build it with the model's patch and hop")
+            return grid
+        return self.scores(self.model.features(frame), recognition)
+
     def scores(self, features, recognition=None) -> np.ndarray:
         """The novelty grid of a frame's features: the memory's nearest-patch distances, or the
         recogniser's ``D_p`` (from ``recognition`` when given, to save recomputing it)."""
         if self.memory is not None:
+            if getattr(self.memory, "config", None) is not None:
+                raise HdlocError("this memory reads frames with its own features (PatchMemory.fit_frames): use score_frame(frame)")
             return self.memory.distances(features)
         if recognition is not None:
             return recognition.patch_distances

@@ -262,3 +262,24 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
     assert mem.remember(f, objs[0].cells) > 0 and len(mem) > n
     assert mem.threshold(3.0) == det.threshold
     assert not [o for o in det.detect(det.scores(f)) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
+
+
+def test_memory_with_its_own_features(world_model, tmp_path):
+    model, frames = world_model
+    mem = hdloc.PatchMemory.fit_frames(frames[:40])
+    assert mem.config.achromatic_saturation == 0.15
+    det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
+    grid = det.score_frame(frames[41])
+    ref = mem.distances(hdloc.FeatureExtractor(mem.config)(frames[41]))
+    np.testing.assert_array_equal(grid, ref)
+    assert not np.array_equal(grid, hdloc.PatchMemory.fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41])))
+    with pytest.raises(hdloc.HdlocError, match="score_frame"):
+        det.scores(model.features(frames[41]))
+    back = hdloc.PatchMemory.load(mem.save(tmp_path / "m.npz"))
+    assert back.config == mem.config
+    np.testing.assert_array_equal(back.distances_frame(frames[41]), grid)
+    with pytest.raises(hdloc.HdlocError, match="fit_frames"):
+        hdloc.PatchMemory.fit([model.features(f) for f in frames[:10]]).features(frames[0])
+    # the seed's path through score_frame: the model's D_p
+    plain = NovelObjectDetector(model)
+    np.testing.assert_array_equal(plain.score_frame(frames[41]), model.recognize(frames[41]).patch_distances)
