@@ -53,6 +53,8 @@ def main() -> None:
         "D_p (seed)": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier)),
         "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
         "memory, folded": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded),
+        # steady over 2 m of travel: distant lights and hallway ends are not reported
+        "folded, steady": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=max(2, round(2.0 * g.spec.frames_per_metre))), memory=folded),
     }
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame

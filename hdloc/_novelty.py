@@ -26,6 +26,12 @@ class NoveltyConfig:
     erode_iterations : 3×3 erosions of the bottom half of the grid (the floor) before components.
     confirm_frames : a tracked blob is confirmed after this many consecutive frames.
     max_jump : cells a tracked blob's centroid may move between frames.
+    steady_frames : beyond the seed, 0 = off. A track whose centroid stayed within ``steady_cells``
+        (cells of the 47×71 grid, scaled) and whose size varied less than 1.5× over its last
+        ``steady_frames`` frames is *steady* — a distant light or the far end of a hallway, which
+        the robot's motion does not move; a real object near enough to cover ``min_cells`` moves
+        and grows as the robot drives. Steady blobs are tracked but neither returned by ``step``
+        nor confirmed (measured: ``benchmarks/bench_novelty.py``).
     """
 
     multiplier: float = 1.0
@@ -34,12 +40,16 @@ class NoveltyConfig:
     erode_iterations: int = 2
     confirm_frames: int = 5
     max_jump: float = 8.0
+    steady_frames: int = 0
+    steady_cells: float = 3.0
 
     def __post_init__(self) -> None:
         if self.mode not in ("all", "largest"):
             raise ValueError(f"NoveltyConfig.mode must be 'all' or 'largest'; got {self.mode!r}")
         if self.min_cells < 1 or self.confirm_frames < 1:
             raise ValueError("NoveltyConfig.min_cells and confirm_frames must be >= 1")
+        if self.steady_frames < 0 or self.steady_frames == 1 or self.steady_cells < 0:
+            raise ValueError("NoveltyConfig.steady_frames must be 0 (off) or >= 2, steady_cells >= 0")
 
 
 @dataclass
@@ -158,12 +168,16 @@ class NovelObjectDetector:
 
     def step(self, distances: np.ndarray, features=None) -> list[NovelObject]:
         """Detect and track: each object gets a ``track_id``; ``confirmed`` once it has been seen
-        in ``confirm_frames`` consecutive frames (newly confirmed ones are added to ``self.confirmed``)."""
+        in ``confirm_frames`` consecutive frames (newly confirmed ones are added to ``self.confirmed``).
+        With ``steady_frames`` set, steady tracks (see :class:`NoveltyConfig`) are left out."""
         objs = self.detect(distances, features)
+        cfg = self.config
+        rows = distances.shape[0]
         new_tracks = {}
         used = set()
+        out = []
         for o in objs:
-            best, best_d = None, self.config.max_jump
+            best, best_d = None, cfg.max_jump
             for tid, t in self._tracks.items():
                 if tid in used:
                     continue
@@ -173,18 +187,28 @@ class NovelObjectDetector:
             if best is None:
                 best = self._next_id
                 self._next_id += 1
-                age, done = 0, False
+                age, done, hist = 0, False, []
             else:
-                age, done = self._tracks[best]["age"], self._tracks[best]["confirmed"]
+                t = self._tracks[best]
+                age, done, hist = t["age"], t["confirmed"], t["history"]
             used.add(best)
-            age += 1
+            hist = (hist + [(o.centroid, o.n_cells)])[-max(cfg.steady_frames, 1):]
+            steady = False
+            if cfg.steady_frames and len(hist) >= cfg.steady_frames:
+                c = np.array([h[0] for h in hist])
+                n = np.array([h[1] for h in hist])
+                steady = bool(np.abs(c - c[0]).max() <= cfg.steady_cells * rows / 47 and n.max() < 1.5 * n.min())
             o.track_id = best
-            o.confirmed = age >= self.config.confirm_frames
+            if not steady:
+                age += 1
+            o.confirmed = age >= cfg.confirm_frames and not steady and len(hist) >= cfg.steady_frames  # judged first
             if o.confirmed and not done:
                 self.confirmed.append(o)
-            new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": o.confirmed}
+            new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": done or o.confirmed, "history": hist}
+            if not steady:
+                out.append(o)
         self._tracks = new_tracks
-        return objs
+        return out
 
 
 class MovedObjectDetector:

@@ -283,3 +283,28 @@ def test_memory_with_its_own_features(world_model, tmp_path):
     # the seed's path through score_frame: the model's D_p
     plain = NovelObjectDetector(model)
     np.testing.assert_array_equal(plain.score_frame(frames[41]), model.recognize(frames[41]).patch_distances)
+
+
+def test_steady_blobs_are_tracked_but_not_reported():
+    class M:
+        novelty_threshold_ = 0.5
+        info_ = {}
+        frame_shape = (480, 720)
+        config = hdloc.LocationConfig()
+
+    det = NovelObjectDetector(M(), NoveltyConfig(confirm_frames=3, min_cells=50, steady_frames=4))
+    still = np.zeros((47, 71))
+    still[3:12, 10:20] = 1.0  # a distant light: the same cells every frame
+    reported = [len(det.step(still)) for _ in range(10)]
+    assert reported == [1, 1, 1] + [0] * 7 and det.confirmed == []
+    det.reset()
+    moving = []
+    for k in range(10):  # an approached object: moves 2 cells and grows every frame
+        d = np.zeros((47, 71))
+        d[3 + 2 * k: 12 + 3 * k, 30:40 + k] = 1.0
+        moving.append(len(det.step(d)))
+    assert moving == [1] * 10 and len(det.confirmed) == 1
+    plain = NovelObjectDetector(M(), NoveltyConfig(confirm_frames=3, min_cells=50))
+    assert [len(plain.step(still)) for _ in range(10)] == [1] * 10 and len(plain.confirmed) == 1
+    with pytest.raises(ValueError):
+        NoveltyConfig(steady_frames=1)
