@@ -43,18 +43,20 @@ class Blob:
         return int(len(self.cells))
 
 
-def extract_blobs(labels: np.ndarray, n_labels: int, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5, window: np.ndarray | None = None) -> list[Blob]:
+def extract_blobs(labels: np.ndarray, n_labels: int, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5, window: np.ndarray | None = None, only=None) -> list[Blob]:
     """Hunter's percept blobs: per label a binary image, an ``n×n`` averaging filter; a label has
     blobs only when some group fills at least ``p1`` of the filter; the filtered image is
     thresholded at ``p2`` of its maximum and cut into 8-connected components.
 
-    ``window`` (bool, grid-shaped) limits the search (cells outside count as absent).
+    ``window`` (bool, grid-shaped) limits the search (cells outside count as absent); ``only``
+    (label ids) limits it to those labels — each label is filtered on its own, so this gives
+    exactly those labels' blobs of a full search, without filtering the others.
     **Decision:** the seed gives no values for P1 and P2; P1 defaults to 0.2 (a 15×15 filter
     needs a group of 45 cells), P2 to 0.5.
     """
     labels = np.asarray(labels)
     out = []
-    for lab in range(int(n_labels)):
+    for lab in (range(int(n_labels)) if only is None else (int(v) for v in only)):
         b = (labels == lab).astype(np.float32)
         if window is not None:
             b *= window
@@ -257,9 +259,7 @@ class ReflectionDetector:
         """Advance one frame; returns ``{track_id: blob}`` of the blobs currently judged reflections."""
         if labels.shape != self.grid_shape:
             raise ValueError(f"label grid {labels.shape} differs from the detector's {self.grid_shape}")
-        blobs = extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window)
-        if self.light_labels is not None:
-            blobs = [b for b in blobs if b.label in self.light_labels]
+        blobs = extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window, self.light_labels)
         cur = self.tracker.step(blobs)
         out = {}
         for tid, b in cur.items():

@@ -50,14 +50,17 @@ def test_detector_thresholds_and_mean_vectors(world_model):
         NovelObjectDetector(hdloc.LocationModel())
 
 
-def test_tracking_confirms_persistent_blobs_only():
-    class M:
-        novelty_threshold_ = 0.5
-        info_ = {}
-        frame_shape = (480, 720)
-        config = hdloc.LocationConfig()
+class _FakeModel:
+    """Just what NovelObjectDetector reads of a model: a threshold and the 47×71 grid."""
 
-    det = NovelObjectDetector(M(), NoveltyConfig(confirm_frames=3, min_cells=50))
+    novelty_threshold_ = 0.5
+    info_: dict = {}
+    frame_shape = (480, 720)
+    config = hdloc.LocationConfig()
+
+
+def test_tracking_confirms_persistent_blobs_only():
+    det = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=3, min_cells=50))
     blob = np.zeros((47, 71))
     blob[3:12, 10:20] = 1.0  # 90 cells
     flash = np.zeros((47, 71))
@@ -286,13 +289,7 @@ def test_memory_with_its_own_features(world_model, tmp_path):
 
 
 def test_steady_blobs_are_tracked_but_not_reported():
-    class M:
-        novelty_threshold_ = 0.5
-        info_ = {}
-        frame_shape = (480, 720)
-        config = hdloc.LocationConfig()
-
-    det = NovelObjectDetector(M(), NoveltyConfig(confirm_frames=3, min_cells=50, steady_frames=4))
+    det = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=3, min_cells=50, steady_frames=4))
     still = np.zeros((47, 71))
     still[3:12, 10:20] = 1.0  # a distant light: the same cells every frame
     reported = [len(det.step(still)) for _ in range(10)]
@@ -304,7 +301,7 @@ def test_steady_blobs_are_tracked_but_not_reported():
         d[3 + 2 * k: 12 + 3 * k, 30:40 + k] = 1.0
         moving.append(len(det.step(d)))
     assert moving == [1] * 10 and len(det.confirmed) == 1
-    plain = NovelObjectDetector(M(), NoveltyConfig(confirm_frames=3, min_cells=50))
+    plain = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=3, min_cells=50))
     assert [len(plain.step(still)) for _ in range(10)] == [1] * 10 and len(plain.confirmed) == 1
     with pytest.raises(ValueError):
         NoveltyConfig(steady_frames=1)

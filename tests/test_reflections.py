@@ -22,6 +22,8 @@ def test_extract_blobs_fill_rule_and_components():
     assert len(ones) == 2
     assert ones[0].centroid == pytest.approx((24.5, 32.0)) and ones[0].width == 15 and ones[0].height == 10
     assert not any(b.label == 2 for b in blobs)  # a single cell fills 1/25 of the filter < P1
+    only = extract_blobs(g, 3, filter_size=5, p1=0.5, p2=0.5, only=[1])
+    assert [(b.label, b.centroid) for b in only] == [(b.label, b.centroid) for b in blobs if b.label == 1]
     window = np.zeros((R, C), np.float32)
     window[33:] = 1
     assert [b.label for b in extract_blobs(g, 3, 5, window=window)].count(1) == 1
