@@ -31,9 +31,10 @@ def main() -> None:
     p.add_argument("--memory-multiplier", type=float, default=3.0, help="eq. 5.6 spread multiplier for the patch memory")
     p.add_argument("--radius", type=float, default=0.5, help="PatchMemory radius")
     p.add_argument("--achromatic", type=float, default=0.0, help="FeatureConfig.achromatic_saturation of the model (0: the seed's binning)")
+    p.add_argument("--only", choices=("all", "objects", "regions"), default="all")
     a = p.parse_args()
     import hdloc
-    from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
+    from sim_worlds import TourGenerator, TourSpec
 
     W, H = a.width, a.height
     g = TourGenerator(TourSpec(width=W, height=H, seed=1))
@@ -42,6 +43,17 @@ def main() -> None:
     feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
     model = hdloc.train_location_model(train, hdloc.LocationConfig(features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
     print(f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold {model.region_threshold_:.3f}")
+    if a.only in ("all", "objects"):
+        objects(a, model, train, W, H)
+    if a.only in ("all", "regions"):
+        regions(model, train, W, H)
+
+
+def objects(a, model, train, W: int, H: int) -> None:
+    """Novel objects: a cloudy loop with placed objects, and the same loop without them."""
+    import hdloc
+    from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
+
     objects = (ObjectPlacement("cone", 12, 0.4), ObjectPlacement("ball", 40, -0.5), ObjectPlacement("bin", 60.6, 12), ObjectPlacement("chair", 45, 29.5), ObjectPlacement("poster", 20, 31.2), ObjectPlacement("furniture", 0.3, 15))
     t = time.perf_counter()
     memory = hdloc.PatchMemory.fit([model.features(f) for f in train], radius=a.radius)
@@ -54,7 +66,7 @@ def main() -> None:
         "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
         "memory, folded": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded),
         # steady over 2 m of travel: distant lights and hallway ends are not reported
-        "folded, steady": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=max(2, round(2.0 * g.spec.frames_per_metre))), memory=folded),
+        "folded, steady": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=max(2, round(2.0 * TourSpec().frames_per_metre))), memory=folded),
     }
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
@@ -110,58 +122,113 @@ def main() -> None:
         majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
         true = {tid: o for tid, o in majority.items() if o >= 0}
         print(f"  {name:<14} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}")
-    print("\nnovel regions (criterion b: 25 frames in a row, the strict reading, or 25 of the last 36; detected in one tour; then learned with add_regions and recognised in a further tour, seed 5)")
-    print(f"  {'tour':<36} {'untrained ≥25 m':>14} {'declared':>9} {'false on trained':>17} {'latency (frames)':>17} {'learned: novel frames recognised as new':>40} {'trained frames taken for new':>29}")
-    for name, spec in (("seed_floor3 extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
+
+
+def _palette(plan, hallway: str, trained: set[str]) -> str:
+    """How an untrained hallway's walls relate to the trained ones: 'same walls' (every wall
+    style appears on a trained hallway), 'known colours' (new styles of trained colours) or
+    'new colours'."""
+    def styles(names):
+        return [s.wall for h in plan.hallways if h.name in names for s in h.stretches]
+    seen = styles(trained)
+    if plan.name != "seed_floor3":
+        from sim_worlds import world_floor
+        seen = [s.wall for h in world_floor("seed_floor3").hallways if h.name in trained for s in h.stretches]
+    mine = styles({hallway})
+    if all(w.name in {v.name for v in seen} for w in mine):
+        return "same walls"
+    colours = {tuple(np.round(c, 2)) for v in seen for c in (v.rgb, v.rgb2) if c is not None}
+    return "known colours" if all(tuple(np.round(c, 2)) in colours for w in mine for c in (w.rgb, w.rgb2) if c is not None) else "new colours"
+
+
+def regions(model, train, W: int, H: int) -> None:
+    """Novel regions: three detectors on three tours, judged per untrained stretch; then each
+    detector's events are learned (``add_regions``, and ``FrameMemory.remember`` with the new
+    regions as labels) and a further tour (seed 5) is recognised."""
+    import hdloc
+    import hdloc.evaluate as ev
+    from sim_worlds import TourGenerator, TourSpec
+
+    TRAINED = {"H1", "H2", "H3", "H4", "H5", "H6"}
+    t = time.perf_counter()
+    patches = hdloc.PatchMemory.fit_frames(train)
+    fm = hdloc.FrameMemory.fit(patches, [patches.features(f) for f in train], model.frame_region_)
+    print(f"\n{fm} built in {time.perf_counter() - t:.1f} s (patch memory, folded hues, and held-out calibration)")
+    variants = {
+        "min A_j, 25 in a row": lambda: hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0),
+        "min A_j, 25 of 36": lambda: hdloc.NovelRegionDetector.for_model(model),
+        "nearest frame, 25 of 36": lambda: hdloc.NovelRegionDetector.for_frame_memory(fm),
+    }
+    print("novel regions: criteria (a)-(c) (SPEC §7); (a) on min A_j (the seed; (c) on) or on the nearest remembered frame (FrameMemory; (c) off);")
+    print("  per untrained stretch of at least 25 m: declared (events cover half of it), latency (frames from its start to the first covered frame);")
+    print("  learned: each detector's events (all their frames) added as regions; a further tour (seed 5) recognised by A_j and by nearest frame:")
+    print("  the fraction of the stretch's frames recognised as a new region learned from it")
+    head = f"  {'tour':<15} {'stretch':<8} {'m':>4} {'walls':<13}" + "".join(f" | {v:^36}" for v in variants)
+    print(head)
+    print(f"  {'':<15} {'':<8} {'':>4} {'':<13}" + "".join(f" | {'declared':>8} {'latency':>7} {'by A_j':>9} {'by frame':>9}" for _ in variants))
+    totals = {v: [0, 0, 0, [], [], []] for v in variants}  # stretches, declared, false events, latencies, learned by A_j, by frame
+    ms = {"recognize (A_j)": [0.0, 0], "FrameMemory.match": [0.0, 0]}
+    for tname, spec in (("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
         gen = TourGenerator(spec)
-        variants = {"25 in a row": hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0), "25 of 36": hdloc.NovelRegionDetector.for_model(model)}
-        thr = variants["25 of 36"].threshold
-        novel_truth, over = [], {}
+        trained = TRAINED if spec.world == "seed_floor3" else set()
+        frames, halls = [], []
         for i in range(len(gen)):
-            frame, truth, _ = gen.render(i, False)
-            r = model.recognize(frame)
-            for nr in variants.values():
-                nr.step(r)
-            if float(np.min(r.distances)) > thr:
-                over[i] = frame  # a candidate frame of a novel region
-            novel_truth.append(spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"})
-        novel_truth = np.array(novel_truth)
-        # untrained stretches: runs of novel frames at least 25 m long
-        runs, start = [], None
-        for i, v in enumerate(np.append(novel_truth, False)):
-            if v and start is None:
-                start = i
-            if not v and start is not None:
-                if (i - start) / spec.frames_per_metre >= 25:
-                    runs.append((start, i))
-                start = None
+            f, truth, _ = gen.render(i, False)
+            frames.append(f)
+            halls.append(truth["hallway"])
+        t = time.perf_counter()
+        recs = [model.recognize(f) for f in frames]
+        ms["recognize (A_j)"][0] += time.perf_counter() - t
+        t = time.perf_counter()
+        feats = [patches.features(f) for f in frames]
+        matches = [fm.match(f) for f in feats]
+        ms["FrameMemory.match"][0] += time.perf_counter() - t
+        for k in ms:
+            ms[k][1] += len(frames)
+        novel = np.array([h not in trained for h in halls])
+        stretches = ev.novel_stretches(halls, lambda h: h not in trained, int(round(25 * spec.frames_per_metre)))
         further = TourGenerator(replace(spec, seed=5))
-        further_frames = [further.render(i, False) for i in range(len(further))]
-        for vname, nr in variants.items():
-            # an event belongs to the untrained stretch most of its frames lie in; it is false when
-            # most of them are on trained stretches; latency runs from the stretch's start to the
-            # frame the three criteria first held
-            declared, lat = 0, []
-            for s0, s1 in runs:
-                ev = [e for e in nr.events if np.mean([s0 <= f < s1 for f in e.frames]) > 0.5]
-                if ev:
-                    declared += 1
-                    lat.append(max(ev[0].declared - s0, 0))
-            false_decl = sum(1 for e in nr.events if np.mean(novel_truth[e.frames]) <= 0.5)
-            # learning (the seed's future work): each declared region's frames become new regions
-            learned = copy.deepcopy(model)
-            new = [k for e in nr.events for k in learned.add_regions([over[f] for f in e.frames if f in over])]
-            hit = novel_n = stolen = trained_n = 0
-            for frame, truth, _ in further_frames:
-                is_new = learned.recognize(frame).region in new
-                if spec.world != "seed_floor3" or truth["hallway"] not in {"H1", "H2", "H3", "H4", "H5", "H6"}:
-                    novel_n += 1
-                    hit += is_new
-                else:
-                    trained_n += 1
-                    stolen += is_new
-            label = f"{name} ({vname})"
-            print(f"  {label:<36} {len(runs):>14} {declared:>9} {false_decl:>17} {np.mean(lat) if lat else float('nan'):>17.1f} {hit / max(novel_n, 1):>40.2f} {stolen / max(trained_n, 1) if trained_n else float('nan'):>29.2f}")
+        later = [further.render(i, False) for i in range(len(further))]
+        later_feats = [patches.features(f) for f, _, _ in later]
+        rows = {st: [] for st in stretches}
+        for vname, make in variants.items():
+            det = make()
+            for r, m in zip(recs, matches):
+                det.step(m if "frame" in vname else r)
+            sc = ev.novel_region_scores(det.events, stretches, novel, len(frames))
+            tot = totals[vname]
+            tot[0] += sc["n_stretches"]
+            tot[1] += sc["declared"]
+            tot[2] += sc["false_events"]
+            # learning: every frame of every event
+            learned, mem = copy.deepcopy(model), copy.deepcopy(fm)
+            source = {}  # new region -> the stretch label most of its frames came from
+            for e in det.events:
+                idx = list(range(e.start, len(frames) if e.end is None else e.end))
+                new, asg = learned.add_regions([frames[i] for i in idx], return_assignment=True)
+                mem.remember([feats[i] for i in idx], asg)
+                for r in new:
+                    labs = [halls[i] for i, q in zip(idx, asg) if q == r]
+                    source[r] = max(set(labs), key=labs.count)
+            by_a = [learned.recognize(f).region for f, _, _ in later]
+            by_f = [mem.match(x).label for x in later_feats]
+            for st, p in zip(stretches, sc["stretches"]):
+                lab = st[0]
+                own = [i for i, (_, tr, _) in enumerate(later) if tr["hallway"] == lab]
+                got_a = np.mean([source.get(by_a[i]) == lab for i in own]) if own and p["declared"] else float("nan")
+                got_f = np.mean([source.get(by_f[i]) == lab for i in own]) if own and p["declared"] else float("nan")
+                if p["declared"]:
+                    tot[3].append(p["latency"])
+                    tot[4].append(got_a)
+                    tot[5].append(got_f)
+                rows[st].append(f" | {'yes' if p['declared'] else 'no':>8} {p['latency'] if p['declared'] else '-':>7} {got_a:>9.2f} {got_f:>9.2f}")
+        plan = gen.world.plan
+        for st in stretches:
+            print(f"  {tname:<15} {st[0]:<8} {(st[2] - st[1]) / spec.frames_per_metre:>4.0f} {_palette(plan, st[0], TRAINED):<13}" + "".join(rows[st]))
+    print(f"  {'all':<42}" + "".join(f" | {f'{t[1]}/{t[0]}':>8} {np.mean(t[3]) if t[3] else float('nan'):>7.1f} {np.nanmean(t[4]) if t[4] else float('nan'):>9.2f} {np.nanmean(t[5]) if t[5] else float('nan'):>9.2f}" for t in totals.values()))
+    print("  false events (covering mostly trained frames): " + ", ".join(f"{v} {t[2]}" for v, t in totals.items()))
+    print("  ms/frame: " + ", ".join(f"{k} {1000 * v[0] / max(v[1], 1):.1f}" for k, v in ms.items()) + " (FrameMemory.match includes its feature extraction)")
+
 
 if __name__ == "__main__":
     main()

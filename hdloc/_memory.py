@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -27,7 +28,7 @@ from ._features import FeatureExtractor, PatchFeatures
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
 
-__all__ = ["PatchMemory"]
+__all__ = ["PatchMemory", "FrameMemory", "FrameMatch"]
 
 _FORMAT = "hdloc-patch-memory"
 _VERSION = 1
@@ -159,10 +160,16 @@ class PatchMemory:
     # ------------------------------------------------------------------ scoring
     def distances(self, features: PatchFeatures) -> np.ndarray:
         """The grid of each patch's distance to its nearest remembered patch (float32)."""
+        return self.nearest(features)[1]
+
+    def nearest(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
+        """Grids of each patch's nearest remembered patch (its row, int64) and the distance to it
+        (float32); a patch sharing no bin with any remembered one gets row 0 at distance √2."""
         if features.n_features != self.n_features:
             raise HdlocError(f"the frame has {features.n_features} bins per patch, the memory {self.n_features}")
-        dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *self._post, len(self))[1]
-        return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
+        idx, dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *self._post, len(self))
+        dist = np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32)
+        return idx.reshape(features.grid_shape), dist.reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 3.0) -> float:
         """Eq. 5.6 on the held-out grids: ``median + multiplier · spread``."""
@@ -188,3 +195,173 @@ class PatchMemory:
             raise ModelFormatError(f"{path}: bin indices outside [0, {meta['n_features']})")
         config = FeatureConfig.from_dict(meta["config"]) if meta.get("config") else None
         return cls(ip, a["indices"], a["values"], meta["n_features"], meta["radius"], a["frame_of"], meta["median"], meta["spread"], config)
+
+
+_FRAME_FORMAT = "hdloc-frame-memory"
+_FRAME_VERSION = 1
+
+
+@dataclass(frozen=True)
+class FrameMatch:
+    """The remembered frame nearest to a query frame."""
+
+    distance: float  # L1 between the two word histograms, in [0, 2]
+    frame: int  # its row in the memory
+    label: int  # its label (e.g. its region), -1 when it has none
+
+
+class FrameMemory:
+    """Every training frame as a bag of remembered patches, for novel places (beyond the seed).
+
+    A frame's descriptor is the histogram of its patches' nearest :class:`PatchMemory` rows (the
+    memory's leaders are the words), with one more bin for the patches farther than the patch
+    memory's novelty threshold from every word; it sums to 1. A query frame's score is the L1
+    distance to the nearest remembered frame: 0 for a view seen before, 2 for one sharing no
+    word. The seed's region novelty, ``min_j A_j`` (SPEC §7), compares a frame with a region's
+    *average* percepts, and a region's frames vary more among themselves than an untrained
+    hallway differs from them (``benchmarks/bench_novelty.py``); the nearest frame keeps every view.
+
+    Labels (one int per frame, e.g. its region) let :meth:`match` say which region the nearest
+    frame belongs to; :meth:`remember` adds frames (a learned novel region's) with theirs.
+
+    Build it with :meth:`fit`. Calibration (eq. 5.6 in the seed's later form, ``median + 2·std``)
+    scores the odd training frames against a memory of the even ones built on patches of the
+    even ones only, leaving out the frames within ``exclude`` of each — a later tour never passes
+    that close to a training pose, and a memory scoring its own patches would be too sure.
+    """
+
+    def __init__(self, patches: PatchMemory, descriptors: np.ndarray, labels: np.ndarray, novel_distance: float, median: float | None = None, spread: float | None = None) -> None:
+        self.patches = patches
+        d = np.ascontiguousarray(descriptors, np.float32)
+        if d.ndim != 2 or d.shape[1] > len(patches) + 1:
+            raise ValueError(f"descriptors must be (frames, <= {len(patches) + 1}); got {d.shape}")
+        self._d = d
+        self.labels = np.asarray(labels, np.int64).ravel()
+        if self.labels.shape != (d.shape[0],):
+            raise ValueError(f"labels must give one label per frame ({d.shape[0]}); got {self.labels.shape}")
+        self.novel_distance = float(novel_distance)
+        self.median, self.spread = median, spread
+
+    def __len__(self) -> int:
+        return int(self._d.shape[0])
+
+    def __repr__(self) -> str:
+        cal = f", threshold {self.threshold():.3f}" if self.median is not None else ""
+        return f"FrameMemory({len(self)} frames, {len(self.patches)} words{cal})"
+
+    # ------------------------------------------------------------------ building
+    @staticmethod
+    def _describe(patches: PatchMemory, features: PatchFeatures, novel_distance: float) -> np.ndarray:
+        idx, dist = patches.nearest(features)
+        novel = dist.ravel() > novel_distance
+        h = np.bincount(idx.ravel()[~novel] + 1, minlength=len(patches) + 1).astype(np.float32)
+        h[0] = novel.sum()  # column 0: the novel patches; words are columns 1.. (the memory may grow)
+        return h / max(float(h.sum()), 1.0)
+
+    @classmethod
+    def fit(cls, patches: PatchMemory, features: Sequence[PatchFeatures], labels: Sequence[int] | None = None, exclude: int = 10, calibrate: bool = True, patch_multiplier: float = 3.0) -> "FrameMemory":
+        """Remember ``features`` (the training frames, in tour order, as ``patches`` reads them —
+        the frames ``patches`` was built on). ``labels``: one int per frame (default -1).
+        Patches farther than ``patches.threshold(patch_multiplier)`` from every word count as novel."""
+        features = list(features)
+        if not features:
+            raise HdlocError("FrameMemory.fit needs at least one frame")
+        if labels is None:
+            labels = np.full(len(features), -1, np.int64)
+        labels = np.asarray(labels, np.int64).ravel()
+        if labels.shape != (len(features),):
+            raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
+        if exclude < 0:
+            raise ValueError(f"exclude must be >= 0; got {exclude}")
+        novel = patches.threshold(patch_multiplier)
+        median = spread = None
+        if calibrate:
+            evens = features[0::2]
+            if len(features) < 2 * exclude + 10:
+                raise HdlocError(f"calibrating a FrameMemory needs at least {2 * exclude + 10} frames (2 · exclude + 10); got {len(features)}")
+            half = PatchMemory.fit(evens, patches.radius, calibrate=False)
+            ref = np.array([cls._describe(half, f, novel) for f in evens])
+            scores = []
+            for k, f in enumerate(features[1::2]):
+                i = 2 * k + 1
+                d = _l1_to_rows(ref, cls._describe(half, f, novel))
+                far = np.abs(np.arange(0, len(features), 2) - i) > exclude
+                if far.any():
+                    scores.append(float(d[far].min()))
+            scores = np.array(scores)
+            median, spread = float(np.median(scores)), float(scores.std())
+        desc = np.array([cls._describe(patches, f, novel) for f in features])
+        return cls(patches, desc, labels, novel, median, spread)
+
+    # ------------------------------------------------------------------ queries
+    def describe(self, features: PatchFeatures) -> np.ndarray:
+        """A frame's word histogram (column 0: its novel patches)."""
+        return self._describe(self.patches, features, self.novel_distance)
+
+    def match(self, features: PatchFeatures) -> FrameMatch:
+        """The remembered frame nearest to a frame's features (as the patch memory reads them)."""
+        d = _l1_to_rows(self._d, self.describe(features))
+        i = int(np.argmin(d))
+        return FrameMatch(float(d[i]), i, int(self.labels[i]))
+
+    def match_frame(self, frame: np.ndarray) -> FrameMatch:
+        """:meth:`match` of an RGB frame, through the patch memory's own features."""
+        return self.match(self.patches.features(frame))
+
+    def threshold(self, multiplier: float = 2.0) -> float:
+        """``median + multiplier · std`` of the held-out calibration scores (see the class)."""
+        if self.median is None or self.spread is None:
+            raise HdlocError("this FrameMemory is not calibrated: build it with FrameMemory.fit(..., calibrate=True)")
+        return float(self.median + multiplier * self.spread)
+
+    def remember(self, features: Sequence[PatchFeatures], labels: Sequence[int] | int = -1, patches: bool = True) -> int:
+        """Add frames (e.g. a learned novel region's) with their labels; with ``patches`` their
+        novel patches join the patch memory first, so they become words. Returns the new size."""
+        features = list(features)
+        lab = np.broadcast_to(np.asarray(labels, np.int64), (len(features),)) if np.ndim(labels) == 0 else np.asarray(labels, np.int64).ravel()
+        if lab.shape != (len(features),):
+            raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {lab.shape}")
+        if patches:
+            for f in features:
+                self.patches.remember(f)
+        new = np.array([self.describe(f) for f in features], np.float32).reshape(len(features), -1)
+        width = max(self._d.shape[1], new.shape[1] if len(features) else 0)
+        pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1])))  # noqa: E731 — words added since
+        self._d = np.ascontiguousarray(np.vstack([pad(self._d), pad(new)]) if len(features) else self._d)
+        self.labels = np.concatenate([self.labels, lab])
+        return len(self)
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """One ``.npz`` (no pickle) with the patch memory inside, written to a temporary name and renamed."""
+        p = self.patches
+        meta = {"format": _FRAME_FORMAT, "format_version": _FRAME_VERSION, "novel_distance": self.novel_distance, "median": self.median, "spread": self.spread,
+                "patches": {"n_features": p.n_features, "radius": p.radius, "median": p.median, "spread": p.spread, "config": p.config.to_dict() if p.config is not None else None}}
+        rows, cols = np.nonzero(self._d)
+        return save_npz_atomic(Path(path), dict(d_rows=rows.astype(np.int64), d_cols=cols.astype(np.int64), d_vals=self._d[rows, cols], d_shape=np.array(self._d.shape, np.int64), labels=self.labels,
+                                               indptr=p.indptr, indices=p.indices, values=p.values, frame_of=p.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "FrameMemory":
+        """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
+        a, meta = load_npz(path, ("d_rows", "d_cols", "d_vals", "d_shape", "labels", "indptr", "indices", "values", "frame_of", "meta_json"), "frame memory", _FRAME_FORMAT, _FRAME_VERSION)
+        pm = meta["patches"]
+        ip = a["indptr"]
+        if ip.ndim != 1 or ip.size < 1 or ip[-1] != a["indices"].size or a["indices"].size != a["values"].size:
+            raise ModelFormatError(f"{path}: the patch CSR arrays do not fit together")
+        shape = tuple(int(v) for v in a["d_shape"])
+        if len(shape) != 2 or shape[1] > ip.size or a["labels"].shape != (shape[0],) or not (a["d_rows"].size == a["d_cols"].size == a["d_vals"].size):
+            raise ModelFormatError(f"{path}: the frame descriptors do not fit the patch memory or the labels")
+        if a["d_rows"].size and (a["d_rows"].max() >= shape[0] or a["d_cols"].max() >= shape[1] or min(a["d_rows"].min(), a["d_cols"].min()) < 0):
+            raise ModelFormatError(f"{path}: descriptor entries outside their shape {shape}")
+        config = FeatureConfig.from_dict(pm["config"]) if pm.get("config") else None
+        patches = PatchMemory(ip, a["indices"], a["values"], pm["n_features"], pm["radius"], a["frame_of"], pm["median"], pm["spread"], config)
+        d = np.zeros(shape, np.float32)
+        d[a["d_rows"], a["d_cols"]] = a["d_vals"]
+        return cls(patches, d, a["labels"], meta["novel_distance"], meta["median"], meta["spread"])
+
+
+def _l1_to_rows(rows: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """L1 distance from ``x`` to every row, both summing to 1: ``2 − 2 Σ min`` over ``x``'s bins."""
+    nz = np.flatnonzero(x[: rows.shape[1]])  # bins of words newer than every row share nothing
+    return np.maximum(2.0 - 2.0 * np.minimum(rows[:, nz], x[nz]).sum(1), 0.0)

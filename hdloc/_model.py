@@ -262,11 +262,13 @@ class LocationModel:
         return self
 
     # ------------------------------------------------------------------ novel regions
-    def add_regions(self, frames: Iterable[np.ndarray], progress: bool = False) -> list[int]:
+    def add_regions(self, frames: Iterable[np.ndarray], progress: bool = False, return_assignment: bool = False):
         """Learn the frames of a novel region (SPEC §7, the seed's future work): cut them into
         regions with the perceptual-change curve (a single region when there are too few frames
         for its look-back), build their local models — with every percept learned so far, novel
-        objects included — and add them. Returns the new regions' indices."""
+        objects included — and add them. Returns the new regions' indices; with
+        ``return_assignment`` also the new region of every frame (to label them in a
+        :class:`~hdloc.FrameMemory`)."""
         self._check_fitted()
         feats = [self.features(f) for f in _progress(frames, progress, "features")]
         if not feats:
@@ -282,7 +284,8 @@ class LocationModel:
         self.local_counts_ = np.concatenate([self.local_counts_, counts], axis=0)
         self.tours_ = np.concatenate([self.tours_, np.ones(n_new, np.int64)])
         self._refresh()
-        return list(range(first, first + n_new))
+        new = list(range(first, first + n_new))
+        return (new, frame_region.astype(np.int64) + first) if return_assignment else new
 
     def split_region(self, region: int, frames: Iterable[np.ndarray]) -> list[int]:
         """Split ``region`` when its frames (in order) cut into several regions: the first piece

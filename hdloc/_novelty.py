@@ -258,7 +258,7 @@ class NovelRegionDetector:
     """A streaming novel-region detector (SPEC §7): a novel region is declared when (a) ``min_j A_j``
     exceeds ``threshold`` (the model's eq. 5.6 calibration by default) for (b) at least
     ``min_frames`` frames, and (c) among those frames the most frequent recognised region accounts
-    for less than ``max_dominance``. ``step`` returns ``"start"``, ``"end"`` or ``None``;
+    for less than ``max_dominance`` (``max_dominance >= 1``: (c) is not applied). ``step`` returns ``"start"``, ``"end"`` or ``None``;
     ``events`` lists the novel regions found.
 
     (b) counts the over-threshold frames among the last ``ceil(min_frames / min_fraction)``
@@ -268,6 +268,11 @@ class NovelRegionDetector:
     ends when fewer than ``min_fraction / 2`` of that window's frames are over the threshold.
     ``min_fraction=1`` is the strict reading: 25 consecutive frames, and the first frame under
     the threshold ends it.
+
+    Beyond the seed, (a) may compare another per-frame score: :meth:`for_frame_memory` takes the
+    threshold of a :class:`~hdloc.FrameMemory`, and :meth:`step` then takes its
+    :class:`~hdloc.FrameMatch` (the distance for (a), the nearest frame's label for (c)), or a
+    :class:`~hdloc.Recognition` with ``score=`` the frame's distance.
     """
 
     def __init__(self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7, min_fraction: float = 0.7) -> None:
@@ -288,17 +293,40 @@ class NovelRegionDetector:
             min_frames = max(1, int(round(min_metres * frames_per_metre)))
         return cls(model.region_threshold_, min_frames, max_dominance, min_fraction)
 
+    @classmethod
+    def for_frame_memory(cls, memory, multiplier: float = 2.0, min_frames: int = 25, max_dominance: float = 1.0, frames_per_metre: float | None = None, min_metres: float | None = None, min_fraction: float = 0.7) -> "NovelRegionDetector":
+        """Criterion (a) on a :class:`~hdloc.FrameMemory`'s nearest-frame distance, over
+        ``memory.threshold(multiplier)``; pass its :class:`~hdloc.FrameMatch` to :meth:`step`.
+
+        Criterion (c) is off by default here (``max_dominance=1``): asked about a place it has
+        never seen, a recogniser answers one region consistently (the first 50–90 frames of the
+        other building go to one region, by ``A_j`` and by nearest frame alike), so (c) delays
+        exactly the novel places the frame distance is surest of, and that distance does not
+        climb on trained stretches the way ``min A_j`` does (``benchmarks/bench_novelty.py``)."""
+        if min_metres is not None and frames_per_metre:
+            min_frames = max(1, int(round(min_metres * frames_per_metre)))
+        return cls(memory.threshold(multiplier), min_frames, max_dominance, min_fraction)
+
     def reset(self) -> None:
         self.n = 0
         self._recent: list[tuple[int, bool, int]] = []  # (frame, over, region) of the last `window` frames
         self.active: NovelRegionEvent | None = None
         self.events: list[NovelRegionEvent] = []
 
-    def step(self, recognition) -> str | None:
+    def step(self, recognition, score: float | None = None) -> str | None:
+        """One frame: a :class:`~hdloc.Recognition` (``min A_j``, or ``score`` when given, for (a);
+        its region for (c)) or a :class:`~hdloc.FrameMatch` (its distance; its label)."""
         i = self.n
+        if hasattr(recognition, "distances"):
+            value, region = (float(np.min(recognition.distances)) if score is None else float(score)), int(recognition.region)
+        elif hasattr(recognition, "distance") and hasattr(recognition, "label"):
+            value, region = (float(recognition.distance) if score is None else float(score)), int(recognition.label)
+        else:
+            raise TypeError(f"step() takes a Recognition or a FrameMatch; got {type(recognition).__name__}")
+        if not np.isfinite(value):
+            raise ValueError(f"the frame's novelty score is not finite: {value}")
         self.n += 1
-        over = float(np.min(recognition.distances)) > self.threshold
-        region = int(recognition.region)
+        over = value > self.threshold
         self._recent.append((i, over, region))
         if len(self._recent) > self.window:
             self._recent.pop(0)
@@ -319,7 +347,7 @@ class NovelRegionDetector:
         if n_over >= self.min_frames:
             frames = [f for f, o, _ in self._recent if o]
             regs = [r for _, o, r in self._recent if o]
-            if max(np.bincount(regs)) / len(regs) < self.max_dominance:
+            if self.max_dominance >= 1 or max(np.bincount(np.asarray(regs) - min(regs))) / len(regs) < self.max_dominance:
                 self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
                 self.events.append(self.active)
                 return "start"

@@ -9,7 +9,7 @@ from typing import Hashable, Sequence
 
 import numpy as np
 
-__all__ = ["map_regions", "accuracy_table", "confusion_matrix", "border_scores", "region_purity", "true_transitions"]
+__all__ = ["map_regions", "accuracy_table", "confusion_matrix", "border_scores", "region_purity", "true_transitions", "novel_stretches", "novel_region_scores"]
 
 
 def map_regions(frame_region: Sequence[int], labels: Sequence[Hashable]) -> dict[int, Hashable]:
@@ -84,3 +84,46 @@ def region_purity(frame_region: Sequence[int], labels: Sequence[Hashable]) -> di
         per[int(r)] = {"label": mapping[r], "frames": len(labs), "purity": Counter(labs)[mapping[r]] / len(labs)}
     total = sum(p["frames"] for p in per.values())
     return {"per_region": per, "mean": sum(p["purity"] * p["frames"] for p in per.values()) / total}
+
+
+def novel_stretches(labels: Sequence[Hashable], novel, min_frames: int = 1) -> list[tuple[Hashable, int, int]]:
+    """Runs of consecutive frames whose label is novel (``novel``: a set of labels, or a
+    predicate), at least ``min_frames`` long: ``(label, start, stop)`` with ``stop`` exclusive."""
+    is_novel = novel if callable(novel) else (lambda lab: lab in novel)
+    out, start = [], None
+    for i in range(len(labels) + 1):
+        if i < len(labels) and is_novel(labels[i]) and (start is None or labels[i] == labels[start]):
+            if start is None:
+                start = i
+            continue
+        if start is not None and i - start >= min_frames:
+            out.append((labels[start], start, i))
+        start = i if i < len(labels) and is_novel(labels[i]) else None
+    return out
+
+
+def novel_region_scores(events, stretches: Sequence[tuple[Hashable, int, int]], novel_mask: Sequence[bool], n_frames: int) -> dict:
+    """Judge novel-region events (``NovelRegionEvent``: ``declared``, ``end``) against ground truth.
+
+    An event *covers* the frames from its declaration to its end (the tour's end when open). A
+    stretch is declared when events cover at least half of it; its latency is the frames from
+    its start to the first covered frame (0 when an event declared earlier is still open). An
+    event is false when most of the frames it covers are not novel (``novel_mask``)."""
+    novel_mask = np.asarray(novel_mask, bool)
+    if novel_mask.shape != (n_frames,):
+        raise ValueError(f"novel_mask must have one entry per frame ({n_frames}); got {novel_mask.shape}")
+    covered = np.zeros(n_frames, bool)
+    false = 0
+    for e in events:
+        if e.declared < 0:
+            continue
+        stop = n_frames if e.end is None else e.end
+        covered[e.declared:stop] = True
+        if stop > e.declared and novel_mask[e.declared:stop].mean() <= 0.5:
+            false += 1
+    per = []
+    for label, s0, s1 in stretches:
+        cov = covered[s0:s1]
+        first = int(np.argmax(cov)) if cov.any() else None
+        per.append({"label": label, "start": s0, "stop": s1, "declared": bool(cov.mean() >= 0.5), "latency": first, "covered": float(cov.mean())})
+    return {"stretches": per, "false_events": false, "declared": sum(p["declared"] for p in per), "n_stretches": len(per)}

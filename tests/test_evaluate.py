@@ -69,3 +69,31 @@ def test_baselines_recognise_distinct_places(rng, make):
 def test_bad_baseline_mode():
     with pytest.raises(ValueError, match="mode"):
         GlobalHistogram("median")
+
+
+def test_novel_stretches_are_runs_of_one_novel_label():
+    labels = list("aabbbXXXccXXd")
+    assert ev.novel_stretches(labels, {"X", "b"}, 2) == [("b", 2, 5), ("X", 5, 8), ("X", 10, 12)]
+    assert ev.novel_stretches(labels, {"X", "b"}, 3) == [("b", 2, 5), ("X", 5, 8)]
+    assert ev.novel_stretches(list("XXYY"), lambda h: h != "a") == [("X", 0, 2), ("Y", 2, 4)]
+    assert ev.novel_stretches([], {"X"}) == []
+
+
+def test_novel_region_scores_coverage_latency_and_false_events():
+    from hdloc import NovelRegionEvent
+
+    novel = np.zeros(100, bool)
+    novel[20:60] = True
+    stretches = [("X", 20, 40), ("Y", 40, 60)]
+    events = [NovelRegionEvent(15, 50, declared=25), NovelRegionEvent(70, 90, declared=75)]  # the second covers trained frames
+    sc = ev.novel_region_scores(events, stretches, novel, 100)
+    x, y = sc["stretches"]
+    assert x["declared"] and x["latency"] == 5 and x["covered"] == pytest.approx(0.75)
+    assert y["declared"] and y["latency"] == 0 and y["covered"] == pytest.approx(0.5)  # still open as Y starts
+    assert sc["false_events"] == 1 and sc["declared"] == 2 and sc["n_stretches"] == 2
+    late = ev.novel_region_scores([NovelRegionEvent(15, 48, declared=25)], stretches, novel, 100)["stretches"][1]
+    assert not late["declared"] and late["covered"] == pytest.approx(0.4)
+    open_event = [NovelRegionEvent(30, None, declared=35)]
+    assert ev.novel_region_scores(open_event, stretches, novel, 100)["stretches"][1]["covered"] == 1.0
+    with pytest.raises(ValueError, match="one entry per frame"):
+        ev.novel_region_scores(events, stretches, novel[:50], 100)

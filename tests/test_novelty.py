@@ -305,3 +305,107 @@ def test_steady_blobs_are_tracked_but_not_reported():
     assert [len(plain.step(still)) for _ in range(10)] == [1] * 10 and len(plain.confirmed) == 1
     with pytest.raises(ValueError):
         NoveltyConfig(steady_frames=1)
+
+
+# ---------------------------------------------------------------- the frame memory (beyond the seed)
+def _l1_reference(train_desc, q):
+    return np.abs(train_desc - q[None]).sum(1)
+
+
+def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
+    # 30 frames of 12 patches over 40 bins, each frame drawing its patches from one of 3 "places"
+    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(3)]  # bins 30.. unused
+    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(30)]
+    labels = np.repeat([0, 1, 2], 10)
+    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    fm = hdloc.FrameMemory.fit(mem, frames, labels, exclude=2)
+    assert len(fm) == 30 and fm.threshold(2.0) == pytest.approx(fm.median + 2.0 * fm.spread)
+    # descriptors: histograms of nearest remembered patches, column 0 the novel ones, summing to 1
+    idx, dist = mem.nearest(frames[4])
+    want = np.zeros(len(mem) + 1)
+    for i, d in zip(idx.ravel(), dist.ravel()):
+        want[0 if d > fm.novel_distance else i + 1] += 1 / 12
+    np.testing.assert_allclose(fm.describe(frames[4]), want, atol=1e-6)
+    # a query is matched to the nearest remembered frame by plain L1
+    train = np.array([fm.describe(f) for f in frames])
+    q = _features(places[1][rng.integers(0, 8, 12)], (3, 4))
+    m = fm.match(q)
+    ref = _l1_reference(train, fm.describe(q))
+    assert m.distance == pytest.approx(ref.min(), abs=1e-5) and ref[m.frame] == pytest.approx(ref.min(), abs=1e-5)
+    assert m.label == 1
+    # a frame of bins no training patch uses is wholly novel: distance 2, over the threshold
+    alien = np.zeros((12, 40), np.float32)
+    alien[:, 35] = 1.0
+    far = fm.match(_features(alien, (3, 4)))
+    assert far.distance == pytest.approx(2.0) and far.distance > fm.threshold()
+    # remembering it (label 7) makes it a known view of label 7
+    assert fm.remember([_features(alien, (3, 4))], 7) == 31
+    again = fm.match(_features(alien, (3, 4)))
+    assert again.distance == pytest.approx(0.0, abs=1e-6) and again.label == 7
+    # persistence
+    back = hdloc.FrameMemory.load(fm.save(tmp_path / "fm.npz"))
+    assert back.match(q) == fm.match(q) and back.threshold() == fm.threshold() and len(back) == 31
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes((tmp_path / "fm.npz").read_bytes()[:200])
+    with pytest.raises(hdloc.ModelFormatError):
+        hdloc.FrameMemory.load(bad)
+    with pytest.raises(hdloc.ModelFormatError, match="not an hdloc frame memory"):
+        hdloc.FrameMemory.load(mem.save(tmp_path / "patches.npz"))
+    # bad input
+    with pytest.raises(ValueError, match="one label per frame"):
+        hdloc.FrameMemory.fit(mem, frames, labels[:5])
+    with pytest.raises(hdloc.HdlocError, match="at least"):
+        hdloc.FrameMemory.fit(mem, frames[:8], exclude=2)
+    with pytest.raises(hdloc.HdlocError, match="at least one frame"):
+        hdloc.FrameMemory.fit(mem, [])
+
+
+def test_frame_memory_tells_a_new_hallway_from_the_trained_one(world_model):
+    """Rendered frames: trained on the first 120 frames of the partial route (H1, the start of
+    H2); on a further drive of the loop H1 stays under the threshold and H3 (orange walls, a
+    window) goes over it, and the streaming detector declares a novel region there."""
+    model, frames = world_model
+    mem = hdloc.PatchMemory.fit_frames(frames)
+    fm = hdloc.FrameMemory.fit(mem, [mem.features(f) for f in frames], model.frame_region_)
+    g = TourGenerator(TourSpec(route="loop", frames=300, width=W, height=H, seed=7))
+    det = NovelRegionDetector.for_frame_memory(fm, min_frames=5)
+    assert det.threshold == fm.threshold() and det.max_dominance == 1.0
+    scores, halls = [], []
+    for i in range(0, 300, 3):
+        f, t, _ = g.render(i, False)
+        m = fm.match_frame(f)
+        scores.append(m.distance)
+        halls.append(t["hallway"])
+        det.step(m)  # FrameMatch: its distance for (a), its label for (c)
+    scores, halls = np.array(scores), np.array(halls)
+    assert set(halls) >= {"H1", "H3"}
+    assert np.mean(scores[halls == "H1"] > det.threshold) <= 0.1
+    assert np.mean(scores[halls == "H3"][2:] > det.threshold) >= 0.8  # after the turn into it
+    # declared only past the trained frames (the rest of H2 is untrained too), and H3 is covered
+    assert det.events and {halls[e.declared] for e in det.events} <= {"H2", "H3"}
+    h3 = np.flatnonzero(halls == "H3")
+    assert any(e.declared <= h3[0] and (e.end is None or e.end > h3[-1]) for e in det.events)
+
+
+def test_novel_region_detector_reads_frame_matches_and_can_drop_criterion_c():
+    det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=1.0, min_fraction=1.0)
+    out = [det.step(hdloc.FrameMatch(1.5, 0, 3)) for _ in range(6)]  # one label throughout: (c) off
+    assert out[4] == "start"
+    seeded = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
+    assert all(seeded.step(hdloc.FrameMatch(1.5, 0, -1)) is None for _ in range(6))  # (c) on: one label
+    # score= replaces min A_j
+    det2 = NovelRegionDetector(threshold=1.0, min_frames=2, max_dominance=1.0, min_fraction=1.0)
+    assert [det2.step(_R(0.1, 0), score=5.0) for _ in range(2)][-1] == "start"
+    with pytest.raises(TypeError, match="Recognition or a FrameMatch"):
+        det.step(0.5)
+    with pytest.raises(ValueError, match="not finite"):
+        det.step(hdloc.FrameMatch(float("nan"), 0, 0))
+
+
+def test_add_regions_returns_the_frames_assignment(world_model):
+    import copy
+
+    model, frames = world_model
+    m = copy.deepcopy(model)
+    new, asg = m.add_regions(frames[:30], return_assignment=True)
+    assert asg.shape == (30,) and set(asg.tolist()) <= set(new) and new[0] == model.n_regions
