@@ -61,13 +61,29 @@ def objects(a, model, train, W: int, H: int) -> None:
     t = time.perf_counter()
     folded = hdloc.PatchMemory.fit_frames(train, radius=a.radius)  # its own features: folded hues
     print(f"{folded} (own features, achromatic_saturation 0.15) built in {time.perf_counter() - t:.1f} s")
+    t = time.perf_counter()
+    places = hdloc.FrameMemory.fit(folded, [folded.features(f) for f in train], calibrate=False)  # where the robot is, for the lighting test
+    lighting = hdloc.FrameMemory.fit_frames(train, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False)
+    print(f"{places} and a hue-saturation {lighting} built in {time.perf_counter() - t:.1f} s")
+    steady = max(2, round(2.0 * TourSpec().frames_per_metre))
     detectors = {
         "D_p (seed)": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier)),
         "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
         "memory, folded": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded),
         # steady over 2 m of travel: distant lights and hallway ends are not reported
-        "folded, steady": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=max(2, round(2.0 * TourSpec().frames_per_metre))), memory=folded),
+        "folded, steady": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=steady), memory=folded),
+        # the floor eroded once, not twice: small objects on the floor survive it
+        "folded, erode 1": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1), memory=folded),
+        # changes of light on known things (FrameTracker over `places` says where the robot is)
+        "erode 1, light": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1), memory=folded, lighting=lighting),
+        "erode 1, light 0.3": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1, lighting_fraction=0.3), memory=folded, lighting=lighting),
     }
+    tracker = hdloc.FrameTracker(places)
+
+    def step(det, frame, feats, rec, near):
+        if det.lighting is not None:
+            return det.step_frame(frame, rec, near=near)
+        return det.step(det.score_frame(frame, rec) if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
     confirmed = {k: set() for k in detectors}
@@ -78,11 +94,12 @@ def objects(a, model, train, W: int, H: int) -> None:
         og = masks["object_grid"]
         feats = model.features(frame)
         rec = model.recognize_features(feats)
+        near = tracker.step(folded.features(frame)).frame
         for name, det in detectors.items():
             big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= det.min_cells]
             eligible.update(int(o) for o in big)
             t = time.perf_counter()
-            found = det.step(det.score_frame(frame, rec) if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
+            found = step(det, frame, feats, rec, near)
             counts[name][3] += time.perf_counter() - t
             hit = set()
             for obj in found:
@@ -103,42 +120,37 @@ def objects(a, model, train, W: int, H: int) -> None:
     false_tracks = {k: set() for k in detectors}
     for det in detectors.values():
         det.reset()
+    tracker.reset()
     for i in range(len(clean)):
         frame = clean.render(i, False)[0]
         feats = model.features(frame)
         rec = model.recognize_features(feats)
+        near = tracker.step(folded.features(frame)).frame
         for name, det in detectors.items():
-            found = det.step(det.score_frame(frame, rec) if det.memory is folded else det.scores(feats, rec))
+            found = step(det, frame, feats, rec, near)
             false[name] += len(found)
             false_tracks[name].update(o.track_id for o in found if o.confirmed)
     print(f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; {len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)")
-    print(f"  {'score':<14} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} {'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}")
+    print(f"  {'score':<18} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} {'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}")
     for name, det in detectors.items():
         tp, fp, fn, sec = counts[name]
-        print(f"  {name:<14} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
+        print(f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
     print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
-    print(f"  {'score':<14} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}")
+    print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}")
     for name in detectors:
         majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
         true = {tid: o for tid, o in majority.items() if o >= 0}
-        print(f"  {name:<14} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}")
+        print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}")
 
 
 def _palette(plan, hallway: str, trained: set[str]) -> str:
-    """How an untrained hallway's walls relate to the trained ones: 'same walls' (every wall
-    style appears on a trained hallway), 'known colours' (new styles of trained colours) or
-    'new colours'."""
-    def styles(names):
-        return [s.wall for h in plan.hallways if h.name in names for s in h.stretches]
-    seen = styles(trained)
-    if plan.name != "seed_floor3":
-        from sim_worlds import world_floor
-        seen = [s.wall for h in world_floor("seed_floor3").hallways if h.name in trained for s in h.stretches]
-    mine = styles({hallway})
-    if all(w.name in {v.name for v in seen} for w in mine):
-        return "same walls"
-    colours = {tuple(np.round(c, 2)) for v in seen for c in (v.rgb, v.rgb2) if c is not None}
-    return "known colours" if all(tuple(np.round(c, 2)) in colours for w in mine for c in (w.rgb, w.rgb2) if c is not None) else "new colours"
+    """'trained walls' when every wall style of an untrained hallway also lines a trained one
+    (appearance cannot tell them apart), else 'new walls'."""
+    from sim_worlds import world_floor
+
+    seen = {s.wall.name for h in world_floor("seed_floor3").hallways if h.name in trained for s in h.stretches}
+    mine = {s.wall.name for h in plan.hallways if h.name == hallway for s in h.stretches}
+    return "trained walls" if mine <= seen else "new walls"
 
 
 def regions(model, train, W: int, H: int) -> None:

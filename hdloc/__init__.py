@@ -18,7 +18,7 @@ from ._errors import (
 from ._earlier import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
 from ._features import FeatureExtractor, PatchFeatures, extract_features
 from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
-from ._memory import FrameMatch, FrameMemory, PatchMemory
+from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
 from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
@@ -44,6 +44,8 @@ __all__ = [
     "PatchMemory",
     "FrameMemory",
     "FrameMatch",
+    "FrameTracker",
+    "bright_cells",
     "MovedObjectDetector",
     "NovelRegionDetector",
     "NovelRegionEvent",

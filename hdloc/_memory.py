@@ -28,7 +28,7 @@ from ._features import FeatureExtractor, PatchFeatures
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
 
-__all__ = ["PatchMemory", "FrameMemory", "FrameMatch"]
+__all__ = ["PatchMemory", "FrameMemory", "FrameMatch", "FrameTracker", "bright_cells"]
 
 _FORMAT = "hdloc-patch-memory"
 _VERSION = 1
@@ -230,8 +230,11 @@ class FrameMemory:
     that close to a training pose, and a memory scoring its own patches would be too sure.
     """
 
-    def __init__(self, patches: PatchMemory, descriptors: np.ndarray, labels: np.ndarray, novel_distance: float, median: float | None = None, spread: float | None = None) -> None:
+    def __init__(self, patches: PatchMemory, descriptors: np.ndarray, labels: np.ndarray, novel_distance: float, median: float | None = None, spread: float | None = None, bright: np.ndarray | None = None) -> None:
         self.patches = patches
+        self.bright = None if bright is None else np.asarray(bright, bool)  # (frames, rows, cols): where the lights were (fit_frames)
+        if self.bright is not None and (self.bright.ndim != 3 or self.bright.shape[0] != np.shape(descriptors)[0]):
+            raise ValueError(f"bright must be (frames, rows, cols) with one grid per frame ({np.shape(descriptors)[0]}); got {self.bright.shape}")
         d = np.ascontiguousarray(descriptors, np.float32)
         if d.ndim != 2 or d.shape[1] > len(patches) + 1:
             raise ValueError(f"descriptors must be (frames, <= {len(patches) + 1}); got {d.shape}")
@@ -293,20 +296,55 @@ class FrameMemory:
         desc = np.array([cls._describe(patches, f, novel) for f in features])
         return cls(patches, desc, labels, novel, median, spread)
 
+    @classmethod
+    def fit_frames(cls, frames, config: FeatureConfig | None = None, labels: Sequence[int] | None = None, radius: float = 0.5, exclude: int = 10, calibrate: bool = True) -> "FrameMemory":
+        """:meth:`PatchMemory.fit_frames` (its own features, ``config``) and :meth:`fit` on RGB
+        frames; it also keeps each frame's :func:`bright_cells` (``self.bright``)."""
+        frames = list(frames)
+        patches = PatchMemory.fit_frames(frames, config, radius)
+        fm = cls.fit(patches, [patches.features(f) for f in frames], labels, exclude, calibrate)
+        fm.bright = np.array([bright_cells(f, patches.config) for f in frames])  # for NovelObjectDetector(lighting=)
+        return fm
+
     # ------------------------------------------------------------------ queries
     def describe(self, features: PatchFeatures) -> np.ndarray:
         """A frame's word histogram (column 0: its novel patches)."""
         return self._describe(self.patches, features, self.novel_distance)
 
-    def match(self, features: PatchFeatures) -> FrameMatch:
-        """The remembered frame nearest to a frame's features (as the patch memory reads them)."""
-        d = _l1_to_rows(self._d, self.describe(features))
+    def match(self, features: PatchFeatures, around: int | None = None, window: int = 10) -> FrameMatch:
+        """The remembered frame nearest to a frame's features (as the patch memory reads them);
+        with ``around``, among the remembered frames within ``window`` of it only."""
+        return self._match(self.describe(features), around, window)
+
+    def _match(self, x: np.ndarray, around: int | None = None, window: int = 10) -> FrameMatch:
+        lo, hi = (0, len(self)) if around is None else (max(0, int(around) - window), min(len(self), int(around) + window + 1))
+        if lo >= hi:
+            raise ValueError(f"around={around} lies outside the memory's {len(self)} frames")
+        d = _l1_to_rows(self._d[lo:hi], x)
         i = int(np.argmin(d))
-        return FrameMatch(float(d[i]), i, int(self.labels[i]))
+        return FrameMatch(float(d[i]), lo + i, int(self.labels[lo + i]))
 
     def match_frame(self, frame: np.ndarray) -> FrameMatch:
         """:meth:`match` of an RGB frame, through the patch memory's own features."""
         return self.match(self.patches.features(frame))
+
+    def local_distances(self, features: PatchFeatures, frame: int, span: int = 20) -> np.ndarray:
+        """Each patch's distance to the nearest word used by the remembered frames within
+        ``span`` of ``frame`` (e.g. ``match(features).frame``): "seen *here* before", where
+        :meth:`PatchMemory.distances` says "seen anywhere". Patches sharing no bin: √2."""
+        if not 0 <= frame < len(self):
+            raise ValueError(f"frame must lie in [0, {len(self)}); got {frame}")
+        lo, hi = max(0, frame - span), min(len(self), frame + span + 1)
+        words = np.flatnonzero(self._d[lo:hi, 1:].sum(0) > 0)
+        p = self.patches
+        if words.size == 0:
+            return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
+        lens = p.indptr[words + 1] - p.indptr[words]
+        ip = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+        take = np.concatenate([np.arange(p.indptr[w], p.indptr[w + 1]) for w in words])
+        post = _kernels.postings(ip, p.indices[take], p.values[take], p.n_features)
+        dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *post, words.size)[1]
+        return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 2.0) -> float:
         """``median + multiplier · std`` of the held-out calibration scores (see the class)."""
@@ -329,6 +367,8 @@ class FrameMemory:
         pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1])))  # noqa: E731 — words added since
         self._d = np.ascontiguousarray(np.vstack([pad(self._d), pad(new)]) if len(features) else self._d)
         self.labels = np.concatenate([self.labels, lab])
+        if self.bright is not None:  # no RGB here: the new frames' lights are unknown
+            self.bright = np.concatenate([self.bright, np.zeros((len(features), *self.bright.shape[1:]), bool)])
         return len(self)
 
     # ------------------------------------------------------------------ persistence
@@ -338,7 +378,8 @@ class FrameMemory:
         meta = {"format": _FRAME_FORMAT, "format_version": _FRAME_VERSION, "novel_distance": self.novel_distance, "median": self.median, "spread": self.spread,
                 "patches": {"n_features": p.n_features, "radius": p.radius, "median": p.median, "spread": p.spread, "config": p.config.to_dict() if p.config is not None else None}}
         rows, cols = np.nonzero(self._d)
-        return save_npz_atomic(Path(path), dict(d_rows=rows.astype(np.int64), d_cols=cols.astype(np.int64), d_vals=self._d[rows, cols], d_shape=np.array(self._d.shape, np.int64), labels=self.labels,
+        extra = {} if self.bright is None else {"bright": self.bright}
+        return save_npz_atomic(Path(path), dict(**extra, d_rows=rows.astype(np.int64), d_cols=cols.astype(np.int64), d_vals=self._d[rows, cols], d_shape=np.array(self._d.shape, np.int64), labels=self.labels,
                                                indptr=p.indptr, indices=p.indices, values=p.values, frame_of=p.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
 
     @classmethod
@@ -358,7 +399,55 @@ class FrameMemory:
         patches = PatchMemory(ip, a["indices"], a["values"], pm["n_features"], pm["radius"], a["frame_of"], pm["median"], pm["spread"], config)
         d = np.zeros(shape, np.float32)
         d[a["d_rows"], a["d_cols"]] = a["d_vals"]
-        return cls(patches, d, a["labels"], meta["novel_distance"], meta["median"], meta["spread"])
+        with np.load(path, allow_pickle=False) as z:
+            bright = z["bright"] if "bright" in z.files else None
+        try:
+            return cls(patches, d, a["labels"], meta["novel_distance"], meta["median"], meta["spread"], bright)
+        except ValueError as exc:
+            raise ModelFormatError(f"{path}: {exc}") from exc
+
+
+class FrameTracker:
+    """Follows the robot through a :class:`FrameMemory` frame by frame: each frame is matched
+    among the remembered frames within ``window`` of the last match — the robot is near where
+    it was a moment ago — unless the whole memory holds a frame nearer by more than ``jump``
+    (a new start, a route that left the remembered one and rejoined it). The first frame after
+    :meth:`reset` is matched against the whole memory. A change of light that makes another
+    place look more alike (a cloudy skylight) does not throw it off; ``FrameMemory.match`` alone is."""
+
+    def __init__(self, memory: FrameMemory, window: int = 10, jump: float = 0.3) -> None:
+        if window < 0 or jump < 0:
+            raise ValueError(f"window and jump must be >= 0; got {window}, {jump}")
+        self.memory, self.window, self.jump = memory, int(window), float(jump)
+        self.reset()
+
+    def reset(self) -> None:
+        self.last: FrameMatch | None = None
+
+    def step(self, features: PatchFeatures) -> FrameMatch:
+        x = self.memory.describe(features)
+        best = self.memory._match(x)
+        if self.last is not None:
+            near = self.memory._match(x, self.last.frame, self.window)
+            if near.distance <= best.distance + self.jump:
+                best = near
+        self.last = best
+        return best
+
+
+def bright_cells(frame: np.ndarray, config: FeatureConfig, min_value: float = 0.95, min_fraction: float = 0.5) -> np.ndarray:
+    """The patch cells of an RGB frame at least ``min_fraction`` of whose pixels have HSV value
+    ``>= min_value`` — lamps, skylights and windows, where the light is (bool grid)."""
+    import cv2
+
+    v = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2HSV_FULL)[..., 2] >= min_value * 255
+    ii = np.pad(np.cumsum(np.cumsum(v, 0, dtype=np.int32), 1, dtype=np.int32), ((1, 0), (1, 0)))
+    rows, cols = config.grid_shape(*frame.shape[:2])
+    r0 = np.arange(rows)[:, None] * config.hop
+    c0 = np.arange(cols)[None, :] * config.hop
+    p = config.patch_size
+    n = ii[r0 + p, c0 + p] - ii[r0, c0 + p] - ii[r0 + p, c0] + ii[r0, c0]
+    return n >= min_fraction * p * p
 
 
 def _l1_to_rows(rows: np.ndarray, x: np.ndarray) -> np.ndarray:

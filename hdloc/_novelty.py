@@ -32,6 +32,12 @@ class NoveltyConfig:
         the robot's motion does not move; a real object near enough to cover ``min_cells`` moves
         and grows as the robot drives. Steady blobs are tracked but neither returned by ``step``
         nor confirmed (measured: ``benchmarks/bench_novelty.py``).
+    lighting_fraction, lighting_span : with a ``lighting`` memory (see
+        :class:`NovelObjectDetector`), a blob at least ``lighting_fraction`` of whose cells match,
+        in hue and saturation, a patch the robot saw within ``lighting_span`` remembered frames of
+        where it is, is a change of light on something known (the seed's sunlit blue wall); a
+        track that was one in at least half of its frames is neither reported nor confirmed, so
+        never learned.
     """
 
     multiplier: float = 1.0
@@ -42,6 +48,8 @@ class NoveltyConfig:
     max_jump: float = 8.0
     steady_frames: int = 0
     steady_cells: float = 3.0
+    lighting_fraction: float = 0.5
+    lighting_span: int = 20
 
     def __post_init__(self) -> None:
         if self.mode not in ("all", "largest"):
@@ -50,6 +58,8 @@ class NoveltyConfig:
             raise ValueError("NoveltyConfig.min_cells and confirm_frames must be >= 1")
         if self.steady_frames < 0 or self.steady_frames == 1 or self.steady_cells < 0:
             raise ValueError("NoveltyConfig.steady_frames must be 0 (off) or >= 2, steady_cells >= 0")
+        if not 0 < self.lighting_fraction <= 1 or self.lighting_span < 0:
+            raise ValueError("NoveltyConfig.lighting_fraction must be in (0, 1] and lighting_span >= 0")
 
 
 @dataclass
@@ -103,12 +113,21 @@ class NovelObjectDetector:
         seed's ``D_p`` (distance to the nearest percept mean); the threshold is then the
         memory's eq. 5.6 calibration, with the same multiplier. Use :meth:`scores` to get the
         grid to pass to :meth:`detect` / :meth:`step` either way.
+    lighting : FrameMemory, optional
+        Beyond the seed: the training frames in hue and saturation only, e.g.
+        ``FrameMemory.fit_frames(frames, FeatureConfig(val_bins=1, achromatic_saturation=0.15))``.
+        :meth:`known_cells` marks the cells whose colour, brightness aside, was seen near the
+        nearest remembered frame; :meth:`step` leaves out blobs made mostly of them (see
+        :class:`NoveltyConfig`). :meth:`step_frame` does all of it from an RGB frame.
     """
 
-    def __init__(self, model, config: NoveltyConfig | None = None, memory=None) -> None:
+    def __init__(self, model, config: NoveltyConfig | None = None, memory=None, lighting=None) -> None:
         self.model = model
         self.config = config or NoveltyConfig()
         self.memory = memory
+        if lighting is not None and getattr(lighting.patches, "config", None) is None:
+            raise HdlocError("the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames")
+        self.lighting = lighting
         if memory is not None:
             self.threshold = memory.threshold(self.config.multiplier)
         else:
@@ -142,10 +161,42 @@ class NovelObjectDetector:
             return recognition.patch_distances
         return self.model.recognize_features(features).patch_distances
 
+    def known_cells(self, frame: np.ndarray, near: int | None = None) -> np.ndarray:
+        """Cells whose hue and saturation the ``lighting`` memory saw near where the robot is
+        (the remembered frames within ``lighting_span`` of ``near``), or where a light was in
+        the frames next to it (``FrameMemory.bright``, a cell's margin; a window or a skylight
+        under another sky is the same window): bool grid. ``near`` is the
+        nearest training frame — best from a :class:`~hdloc.FrameMemory` of full colour built on
+        the same frames in the same order (``places.match(...).frame``): hue and saturation
+        alone place the robot poorly. By default the lighting memory's own nearest frame."""
+        if self.lighting is None:
+            raise HdlocError("this detector has no lighting memory (NovelObjectDetector(..., lighting=FrameMemory))")
+        f = self.lighting.patches.features(frame)
+        want = self.model.config.features.grid_shape(*self.model.frame_shape)
+        if f.grid_shape != want:
+            raise HdlocError(f"the lighting memory's patch grid {f.grid_shape} differs from the model's {want}: build it with the model's patch and hop")
+        if near is None:
+            near = self.lighting.match(f).frame
+        d = self.lighting.local_distances(f, int(near), self.config.lighting_span)
+        known = d <= self.lighting.novel_distance
+        if self.lighting.bright is not None:  # where a lamp, skylight or window was: another sky
+            lo, hi = max(0, int(near) - 2), min(len(self.lighting), int(near) + 3)
+            lit = self.lighting.bright[lo:hi].any(0).astype(np.uint8)
+            known |= cv2.dilate(lit, np.ones((3, 3), np.uint8)).astype(bool)
+        return known
+
+    def step_frame(self, frame: np.ndarray, recognition=None, features=None, near: int | None = None) -> list[NovelObject]:
+        """:meth:`step` on an RGB frame: :meth:`score_frame`, then :meth:`known_cells` (about
+        ``near``) when the detector has a lighting memory. ``features`` (the model's) give the
+        objects' mean vectors."""
+        known = self.known_cells(frame, near) if self.lighting is not None else None
+        return self.step(self.score_frame(frame, recognition), features, known)
+
     def reset(self) -> None:
         self._tracks: dict[int, dict] = {}
         self._next_id = 0
         self.confirmed: list[NovelObject] = []
+        self.lighting_changes: list[NovelObject] = []  # the last step's blobs judged changes of light
 
     def detect(self, distances: np.ndarray, features=None) -> list[NovelObject]:
         """The novel objects of one frame's distance grid (no tracking)."""
@@ -166,12 +217,16 @@ class NovelObjectDetector:
             out.append(NovelObject(cells, (int(r0), int(c0), int(r1), int(c1)), tuple(cells.mean(0).tolist()), mean))
         return out
 
-    def step(self, distances: np.ndarray, features=None) -> list[NovelObject]:
+    def step(self, distances: np.ndarray, features=None, known: np.ndarray | None = None) -> list[NovelObject]:
         """Detect and track: each object gets a ``track_id``; ``confirmed`` once it has been seen
         in ``confirm_frames`` consecutive frames (newly confirmed ones are added to ``self.confirmed``).
-        With ``steady_frames`` set, steady tracks (see :class:`NoveltyConfig`) are left out."""
+        With ``steady_frames`` set, steady tracks (see :class:`NoveltyConfig`) are left out; with
+        ``known`` (a bool grid, :meth:`known_cells`), so are changes of light (``self.lighting_changes``)."""
         objs = self.detect(distances, features)
         cfg = self.config
+        if known is not None and np.shape(known) != np.shape(distances):
+            raise ValueError(f"known must have the grid's shape {np.shape(distances)}; got {np.shape(known)}")
+        self.lighting_changes = []
         rows = distances.shape[0]
         new_tracks = {}
         used = set()
@@ -187,10 +242,10 @@ class NovelObjectDetector:
             if best is None:
                 best = self._next_id
                 self._next_id += 1
-                age, done, hist = 0, False, []
+                age, done, hist, lit, seen = 0, False, [], 0, 0
             else:
                 t = self._tracks[best]
-                age, done, hist = t["age"], t["confirmed"], t["history"]
+                age, done, hist, lit, seen = t["age"], t["confirmed"], t["history"], t["lit"], t["seen"]
             used.add(best)
             hist = (hist + [(o.centroid, o.n_cells)])[-max(cfg.steady_frames, 1):]
             steady = False
@@ -199,12 +254,18 @@ class NovelObjectDetector:
                 n = np.array([h[1] for h in hist])
                 steady = bool(np.abs(c - c[0]).max() <= cfg.steady_cells * rows / 47 and n.max() < 1.5 * n.min())
             o.track_id = best
+            seen += 1
+            if known is not None and float(np.mean(known[o.cells[:, 0], o.cells[:, 1]])) >= cfg.lighting_fraction:
+                lit += 1
+            if known is not None and not steady and 2 * lit >= seen:
+                steady = True  # a change of light in most of its frames: tracked like a steady blob, never reported
+                self.lighting_changes.append(o)
             if not steady:
                 age += 1
             o.confirmed = age >= cfg.confirm_frames and not steady and len(hist) >= cfg.steady_frames  # judged first
             if o.confirmed and not done:
                 self.confirmed.append(o)
-            new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": done or o.confirmed, "history": hist}
+            new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": done or o.confirmed, "history": hist, "lit": lit, "seen": seen}
             if not steady:
                 out.append(o)
         self._tracks = new_tracks

@@ -409,3 +409,111 @@ def test_add_regions_returns_the_frames_assignment(world_model):
     m = copy.deepcopy(model)
     new, asg = m.add_regions(frames[:30], return_assignment=True)
     assert asg.shape == (30,) and set(asg.tolist()) <= set(new) and new[0] == model.n_regions
+
+
+def test_frame_tracker_stays_near_unless_far_is_much_better(rng):
+    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(4)]
+    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(40)]
+    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
+    # restricted matching is the plain search over the window
+    q = frames[25]
+    full = np.array([np.abs(fm.describe(f) - fm.describe(q)).sum() for f in frames])
+    m = fm.match(q, around=5, window=3)
+    assert 2 <= m.frame <= 8 and m.distance == pytest.approx(full[2:9].min(), abs=1e-5)
+    with pytest.raises(ValueError, match="outside"):
+        fm.match(q, around=100, window=3)
+    # the tracker: the first frame globally, then near the last match unless far is better by > jump
+    tr = hdloc.FrameTracker(fm, window=3, jump=2.0)  # jump 2: never leaves the window
+    assert tr.step(frames[3]).frame == 3
+    assert 0 <= tr.step(frames[25]).frame <= 6
+    tr = hdloc.FrameTracker(fm, window=3, jump=0.0)  # jump 0: the window only wins ties
+    tr.step(frames[3])
+    assert tr.step(frames[25]).frame == 25
+    tr.reset()
+    assert tr.last is None and tr.step(frames[33]).frame == 33
+    with pytest.raises(ValueError):
+        hdloc.FrameTracker(fm, window=-1)
+
+
+def test_local_distances_use_only_the_words_of_nearby_frames(rng):
+    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(3)]
+    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(30)]
+    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
+    dense_mem = hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40).to_dense().astype(np.float64)
+    q = _features(np.vstack([places[0][:6], places[2][:6]]), (3, 4))  # half from place 0, half from place 2
+    span = 3
+    words = sorted({int(i) for k in range(20 - span, 20 + span + 1) for i in mem.nearest(frames[k])[0].ravel()})
+    ref = np.sqrt(np.maximum(2 - 2 * (q.to_dense().astype(np.float64) @ dense_mem[words].T).max(1), 0)).reshape(3, 4)
+    got = fm.local_distances(q, 20, span)
+    np.testing.assert_allclose(got, ref, atol=1e-5)
+    assert got.ravel()[6:].max() < 0.3 and got.ravel()[:6].min() > 0.3  # place 2's patches known there, place 0's not
+    with pytest.raises(ValueError, match="frame must lie"):
+        fm.local_distances(q, 30)
+
+
+def test_bright_cells_match_a_plain_loop(rng):
+    cfg = hdloc.FeatureConfig(patch_size=5, hop=3)
+    frame = (rng.random((20, 26, 3)) * 255).astype(np.uint8)
+    frame[2:12, 4:15] = 255
+    got = hdloc.bright_cells(frame, cfg)
+    import cv2
+
+    v = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)[..., 2] >= 0.95 * 255
+    rows, cols = cfg.grid_shape(20, 26)
+    ref = np.array([[v[r * 3:r * 3 + 5, c * 3:c * 3 + 5].mean() >= 0.5 for c in range(cols)] for r in range(rows)])
+    np.testing.assert_array_equal(got, ref)
+    assert got.any() and not got.all()
+
+
+def test_lighting_changes_are_tracked_not_reported():
+    det = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=2, min_cells=50))
+    d = np.zeros((47, 71))
+    d[3:12, 10:20] = 1.0
+    known = np.zeros((47, 71), bool)
+    known[3:12, 10:20] = True  # its colour, brightness aside, was seen there
+    assert det.step(d, known=known) == [] and len(det.lighting_changes) == 1
+    assert det.step(d, known=known) == [] and det.confirmed == []
+    # the same blob not known: reported, then confirmed
+    det.reset()
+    assert len(det.step(d, known=np.zeros_like(known))) == 1
+    assert det.step(d, known=np.zeros_like(known))[0].confirmed
+    # a track lit in most of its frames stays a change of light when one frame is not
+    det.reset()
+    det.step(d, known=known)
+    det.step(d, known=known)
+    assert det.step(d, known=np.zeros_like(known)) == []
+    with pytest.raises(ValueError, match="shape"):
+        det.step(d, known=known[:10])
+    with pytest.raises(hdloc.HdlocError, match="no lighting memory"):
+        det.known_cells(np.zeros((480, 720, 3), np.uint8))
+
+
+def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model):
+    """The hue-saturation memory knows the hallway's colours near where the robot is; a red
+    chair is not among them, so the lighting test leaves it a novel object."""
+    from sim_worlds import ObjectPlacement
+
+    model, frames = world_model
+    mem = hdloc.PatchMemory.fit_frames(frames)
+    places = hdloc.FrameMemory.fit(mem, [mem.features(f) for f in frames], calibrate=False)
+    lighting = hdloc.FrameMemory.fit_frames(frames, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False)
+    assert lighting.bright.shape == (len(frames), *model.recognize(frames[0]).patch_distances.shape)
+    det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0, confirm_frames=2), memory=mem, lighting=lighting)
+    spec = dict(route="partial", frames=40, width=W, height=H, seed=4)
+    with_obj = TourGenerator(TourSpec(objects=(ObjectPlacement("chair", 12, 0.3),), **spec))
+    tracker = hdloc.FrameTracker(places)
+    for i in range(26, 38):
+        frame, _, masks = with_obj.render(i)
+        near = tracker.step(mem.features(frame)).frame
+        assert abs(near - i) <= 12  # the same drive: the tracker follows it
+        found = det.step_frame(frame, near=near)
+    og = masks["object_grid"]
+    assert det.confirmed and any(np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5 for o in found)
+    # the unchanged frame's cells are mostly known here, brightness aside
+    unchanged = TourGenerator(TourSpec(**spec)).render(36, False)[0]
+    assert det.known_cells(unchanged, near).mean() >= 0.8
+    plain = [model.features(f) for f in frames[:20]]
+    with pytest.raises(hdloc.HdlocError, match="fit_frames"):  # a memory on the model's features cannot read frames
+        NovelObjectDetector(model, memory=mem, lighting=hdloc.FrameMemory.fit(hdloc.PatchMemory.fit(plain), plain, calibrate=False))
