@@ -1,16 +1,23 @@
 """Novel objects and novel regions judged against the simulated world's ground truth (issue:
 novelty). Train on a sunny loop; then
 - objects: a cloudy loop with placed objects — object-level precision and recall (objects that
-  cover at least ``min_cells`` grid cells), and false alarms per 100 frames on the same loop
-  without objects;
+  cover at least ``min_cells`` grid cells), per frame and per confirmed track, and false alarms
+  per 100 frames on the same loop without objects;
 - regions: the extensions route of the default floor (X1, X2 untrained), seed_floor2 and
-  other_building — recall of untrained stretches, false declarations on trained ones, latency.
+  other_building — per untrained stretch of at least 25 m: declared or not, latency; false
+  declarations on trained stretches; then each detector's events are learned and a further
+  tour is recognised.
 
-Objects are scored two ways on the same frames: the seed's ``D_p`` (distance to the nearest
-percept mean, eq. 5.6 threshold from the model) and ``PatchMemory`` (distance to the nearest
-remembered training patch, eq. 5.6 on held-out training frames), each at its multiplier.
+Objects are scored on the same frames by the seed's ``D_p`` (distance to the nearest percept
+mean, eq. 5.6 threshold from the model) and by ``PatchMemory`` (distance to the nearest
+remembered training patch, eq. 5.6 on held-out training frames), with variants: folded hues,
+steady blobs left out, the floor eroded once instead of twice, and the lighting test
+(``NovelObjectDetector(lighting=)``: a blob whose colour, brightness aside, was seen where the
+robot is — ``FrameTracker`` over a ``FrameMemory`` — or that lies where a light was, is a change
+of light). Regions: (a) on ``min A_j`` (the seed; 25 in a row or 25 of the last 36 frames) and on
+the nearest remembered frame (``FrameMemory``).
 
-Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240]``.
+Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions]``.
 """
 
 from __future__ import annotations

@@ -168,14 +168,15 @@ class NovelObjectDetector:
         under another sky is the same window): bool grid. ``near`` is the
         nearest training frame — best from a :class:`~hdloc.FrameMemory` of full colour built on
         the same frames in the same order (``places.match(...).frame``): hue and saturation
-        alone place the robot poorly. By default the lighting memory's own nearest frame."""
+        alone place the robot poorly. By default (and when ``near`` is not one of the lighting
+        memory's frames — one remembered later by the other memory) its own nearest frame."""
         if self.lighting is None:
             raise HdlocError("this detector has no lighting memory (NovelObjectDetector(..., lighting=FrameMemory))")
         f = self.lighting.patches.features(frame)
         want = self.model.config.features.grid_shape(*self.model.frame_shape)
         if f.grid_shape != want:
             raise HdlocError(f"the lighting memory's patch grid {f.grid_shape} differs from the model's {want}: build it with the model's patch and hop")
-        if near is None:
+        if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
             near = self.lighting.match(f).frame
         d = self.lighting.local_distances(f, int(near), self.config.lighting_span)
         known = d <= self.lighting.novel_distance

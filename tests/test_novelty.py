@@ -517,3 +517,12 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model):
     plain = [model.features(f) for f in frames[:20]]
     with pytest.raises(hdloc.HdlocError, match="fit_frames"):  # a memory on the model's features cannot read frames
         NovelObjectDetector(model, memory=mem, lighting=hdloc.FrameMemory.fit(hdloc.PatchMemory.fit(plain), plain, calibrate=False))
+
+
+def test_known_cells_falls_back_when_near_is_not_a_lighting_frame(world_model):
+    model, frames = world_model
+    lighting = hdloc.FrameMemory.fit_frames(frames[:40], hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False)
+    det = NovelObjectDetector(model, memory=hdloc.PatchMemory.fit_frames(frames[:40]), lighting=lighting)
+    own = det.known_cells(frames[20])
+    np.testing.assert_array_equal(det.known_cells(frames[20], near=500), own)  # 500: a frame only `places` has
+    assert own.mean() > 0.9  # a training frame: its colours are known where it is
