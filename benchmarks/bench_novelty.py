@@ -123,6 +123,8 @@ def objects(a, model, train, W: int, H: int) -> None:
             counts[name][0] += len(hit)
             counts[name][2] += len(set(big) - hit)
     clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
+    train_poses, poses = TourGenerator(TourSpec(width=W, height=H, seed=1)).poses, clean.poses
+    located = {"FrameMemory.match": [], "FrameTracker": []}  # metres from the pose of the matched training frame
     false = {k: 0 for k in detectors}
     false_tracks = {k: set() for k in detectors}
     for det in detectors.values():
@@ -132,7 +134,11 @@ def objects(a, model, train, W: int, H: int) -> None:
         frame = clean.render(i, False)[0]
         feats = model.features(frame)
         rec = model.recognize_features(feats)
-        near = tracker.step(folded.features(frame)).frame
+        mine = folded.features(frame)
+        near = tracker.step(mine).frame
+        for how, j in (("FrameMemory.match", places.match(mine).frame), ("FrameTracker", near)):
+            turned = abs(np.angle(np.exp(1j * (train_poses.yaw[j] - poses.yaw[i])))) > np.pi / 4
+            located[how].append(np.inf if turned else float(np.hypot(train_poses.x[j] - poses.x[i], train_poses.y[j] - poses.y[i])))
         for name, det in detectors.items():
             found = step(det, frame, feats, rec, near)
             false[name] += len(found)
@@ -142,6 +148,7 @@ def objects(a, model, train, W: int, H: int) -> None:
     for name, det in detectors.items():
         tp, fp, fn, sec = counts[name]
         print(f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
+    print("\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 m / 5 m of the pose, facing the same way: " + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items()))
     print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
     print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}")
     for name in detectors:
@@ -185,7 +192,7 @@ def regions(model, train, W: int, H: int) -> None:
     head = f"  {'tour':<15} {'stretch':<8} {'m':>4} {'walls':<13}" + "".join(f" | {v:^36}" for v in variants)
     print(head)
     print(f"  {'':<15} {'':<8} {'':>4} {'':<13}" + "".join(f" | {'declared':>8} {'latency':>7} {'by A_j':>9} {'by frame':>9}" for _ in variants))
-    totals = {v: [0, 0, 0, [], [], []] for v in variants}  # stretches, declared, false events, latencies, learned by A_j, by frame
+    totals = {v: [0, 0, 0, [], [], [], 0] for v in variants}  # stretches, declared, false events, latencies, learned by A_j, by frame, split candidates
     ms = {"recognize (A_j)": [0.0, 0], "FrameMemory.match": [0.0, 0]}
     for tname, spec in (("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
         gen = TourGenerator(spec)
@@ -219,6 +226,7 @@ def regions(model, train, W: int, H: int) -> None:
             tot[0] += sc["n_stretches"]
             tot[1] += sc["declared"]
             tot[2] += sc["false_events"]
+            tot[6] += len(det.splits)
             # learning: every frame of every event
             learned, mem = copy.deepcopy(model), copy.deepcopy(fm)
             source = {}  # new region -> the stretch label most of its frames came from
@@ -246,6 +254,7 @@ def regions(model, train, W: int, H: int) -> None:
             print(f"  {tname:<15} {st[0]:<8} {(st[2] - st[1]) / spec.frames_per_metre:>4.0f} {_palette(plan, st[0], TRAINED):<13}" + "".join(rows[st]))
     print(f"  {'all':<42}" + "".join(f" | {f'{t[1]}/{t[0]}':>8} {np.mean(t[3]) if t[3] else float('nan'):>7.1f} {np.nanmean(t[4]) if t[4] else float('nan'):>9.2f} {np.nanmean(t[5]) if t[5] else float('nan'):>9.2f}" for t in totals.values()))
     print("  false events (covering mostly trained frames): " + ", ".join(f"{v} {t[2]}" for v, t in totals.items()))
+    print("  split candidates ((a) and (b) held, one region dominated; none of these tours has a region that should be two): " + ", ".join(f"{v} {t[6]}" for v, t in totals.items()))
     print("  ms/frame: " + ", ".join(f"{k} {1000 * v[0] / max(v[1], 1):.1f}" for k, v in ms.items()) + " (FrameMemory.match includes its feature extraction)")
 
 

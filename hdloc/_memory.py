@@ -413,9 +413,11 @@ class FrameTracker:
     it was a moment ago — unless the whole memory holds a frame nearer by more than ``jump``
     (a new start, a route that left the remembered one and rejoined it). The first frame after
     :meth:`reset` is matched against the whole memory. A change of light that makes another
-    place look more alike (a cloudy skylight) does not throw it off; ``FrameMemory.match`` alone is."""
+    place look more alike (a cloudy skylight) throws it off less than ``FrameMemory.match``
+    alone — but frames along one hallway look alike, and with a larger ``jump`` it lags behind
+    the robot (``benchmarks/bench_novelty.py`` prints how often each lands within 2 m)."""
 
-    def __init__(self, memory: FrameMemory, window: int = 10, jump: float = 0.3) -> None:
+    def __init__(self, memory: FrameMemory, window: int = 10, jump: float = 0.1) -> None:
         if window < 0 or jump < 0:
             raise ValueError(f"window and jump must be >= 0; got {window}, {jump}")
         self.memory, self.window, self.jump = memory, int(window), float(jump)

@@ -314,6 +314,8 @@ class NovelRegionEvent:
     frames: list[int] = field(default_factory=list)  # its over-threshold frames
     regions: list[int] = field(default_factory=list)  # the region recognised at each of them
     declared: int = -1  # the frame at which all three criteria first held
+    kind: str = "novel"  # "novel", or "split": (a) and (b) held but one region dominated (c)
+    region: int = -1  # for a split: the dominant region, the one that should be two
 
 
 class NovelRegionDetector:
@@ -330,6 +332,13 @@ class NovelRegionDetector:
     ends when fewer than ``min_fraction / 2`` of that window's frames are over the threshold.
     ``min_fraction=1`` is the strict reading: 25 consecutive frames, and the first frame under
     the threshold ends it.
+
+    When (a) and (b) hold but one region dominates, the seed's first case: a trained region
+    that should be two (the frames are known but do not fit their region's model). ``step``
+    then returns ``"split"``; the event (``kind="split"``, ``region`` the dominant one) goes to
+    ``splits`` — pass its frames to ``LocationModel.split_region(event.region, frames)`` — and
+    ends like a novel region (``"end"``), or gives way to one (``"start"``) as soon as (c) holds
+    over the window.
 
     Beyond the seed, (a) may compare another per-frame score: :meth:`for_frame_memory` takes the
     threshold of a :class:`~hdloc.FrameMemory`, and :meth:`step` then takes its
@@ -374,6 +383,7 @@ class NovelRegionDetector:
         self._recent: list[tuple[int, bool, int]] = []  # (frame, over, region) of the last `window` frames
         self.active: NovelRegionEvent | None = None
         self.events: list[NovelRegionEvent] = []
+        self.splits: list[NovelRegionEvent] = []  # (a) and (b) held, (c) did not: see the class
 
     def step(self, recognition, score: float | None = None) -> str | None:
         """One frame: a :class:`~hdloc.Recognition` (``min A_j``, or ``score`` when given, for (a);
@@ -402,6 +412,14 @@ class NovelRegionDetector:
                 self.active = None
                 self._recent = [] if self.min_fraction >= 1 else self._recent
                 return "end"
+            if self.active.kind == "split" and n_over >= self.min_frames:
+                regs = np.asarray([r for _, o, r in self._recent if o])
+                if np.bincount(regs - regs.min()).max() / regs.size < self.max_dominance:  # (c) holds now: novel after all
+                    self.active.end = i
+                    frames = [f for f, o, _ in self._recent if o]
+                    self.active = NovelRegionEvent(frames[0], None, frames, regs.tolist(), declared=i)
+                    self.events.append(self.active)
+                    return "start"
             return None
         if self.min_fraction >= 1 and not over:
             self._recent = []  # the strict reading: the run restarts
@@ -409,8 +427,12 @@ class NovelRegionDetector:
         if n_over >= self.min_frames:
             frames = [f for f, o, _ in self._recent if o]
             regs = [r for _, o, r in self._recent if o]
-            if self.max_dominance >= 1 or max(np.bincount(np.asarray(regs) - min(regs))) / len(regs) < self.max_dominance:
+            counts = np.bincount(np.asarray(regs) - min(regs))
+            if self.max_dominance >= 1 or counts.max() / len(regs) < self.max_dominance:
                 self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
                 self.events.append(self.active)
                 return "start"
+            self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i, kind="split", region=int(counts.argmax() + min(regs)))
+            self.splits.append(self.active)
+            return "split"
         return None

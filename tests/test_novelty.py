@@ -114,8 +114,9 @@ class _R:
 def test_novel_region_three_criteria():
     # the strict reading: (b) is a run of min_frames consecutive frames, the first frame under ends it
     det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
-    # over the threshold but always the same region: a known region, not novel (criterion c)
-    assert [det.step(_R(2.0, 0)) for _ in range(8)] == [None] * 8
+    # over the threshold but always the same region: a known region, not novel (criterion c) —
+    # one that should be split
+    assert [det.step(_R(2.0, 0)) for _ in range(8)] == [None] * 4 + ["split"] + [None] * 3 and det.events == []
     det.reset()
     events = [det.step(_R(2.0, k % 3)) for k in range(8)] + [det.step(_R(0.5, 0))]
     assert events[4] == "start" and events[-1] == "end"
@@ -392,7 +393,7 @@ def test_novel_region_detector_reads_frame_matches_and_can_drop_criterion_c():
     out = [det.step(hdloc.FrameMatch(1.5, 0, 3)) for _ in range(6)]  # one label throughout: (c) off
     assert out[4] == "start"
     seeded = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
-    assert all(seeded.step(hdloc.FrameMatch(1.5, 0, -1)) is None for _ in range(6))  # (c) on: one label
+    assert [seeded.step(hdloc.FrameMatch(1.5, 0, -1)) for _ in range(6)][4] == "split" and seeded.events == []  # (c) on: one label
     # score= replaces min A_j
     det2 = NovelRegionDetector(threshold=1.0, min_frames=2, max_dominance=1.0, min_fraction=1.0)
     assert [det2.step(_R(0.1, 0), score=5.0) for _ in range(2)][-1] == "start"
@@ -526,3 +527,18 @@ def test_known_cells_falls_back_when_near_is_not_a_lighting_frame(world_model):
     own = det.known_cells(frames[20])
     np.testing.assert_array_equal(det.known_cells(frames[20], near=500), own)  # 500: a frame only `places` has
     assert own.mean() > 0.9  # a training frame: its colours are known where it is
+
+
+def test_a_dominated_stretch_over_the_threshold_is_a_split_candidate():
+    det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
+    out = [det.step(_R(2.0, 4)) for _ in range(7)] + [det.step(_R(0.5, 4))]
+    assert out[4] == "split" and out[-1] == "end" and det.events == []
+    (sp,) = det.splits
+    assert sp.kind == "split" and sp.region == 4 and sp.declared == 4 and sp.end == 7 and sp.frames == list(range(7))
+    # with (c) off there are no splits: the same frames are a novel region
+    # a split gives way to a novel region once the recognised regions spread (c)
+    det.reset()
+    out = [det.step(_R(2.0, 4)) for _ in range(5)] + [det.step(_R(2.0, k % 3)) for k in range(6)]
+    assert out[4] == "split" and "start" in out and det.events and det.splits[0].end == det.events[0].declared
+    off = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=1.0, min_fraction=1.0)
+    assert [off.step(_R(2.0, 4)) for _ in range(5)][-1] == "start" and off.splits == [] and off.events[0].kind == "novel"
