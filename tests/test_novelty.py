@@ -491,7 +491,7 @@ def test_lighting_changes_are_tracked_not_reported():
         det.known_cells(np.zeros((480, 720, 3), np.uint8))
 
 
-def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model):
+def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, tmp_path):
     """The hue-saturation memory knows the hallway's colours near where the robot is; a red
     chair is not among them, so the lighting test leaves it a novel object."""
     from sim_worlds import ObjectPlacement
@@ -501,6 +501,10 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model):
     places = hdloc.FrameMemory.fit(mem, [mem.features(f) for f in frames], calibrate=False)
     lighting = hdloc.FrameMemory.fit_frames(frames, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False)
     assert lighting.bright.shape == (len(frames), *model.recognize(frames[0]).patch_distances.shape)
+    assert lighting.bright.any()  # the lamps
+    back = hdloc.FrameMemory.load(lighting.save(tmp_path / "lighting.npz"))
+    np.testing.assert_array_equal(back.bright, lighting.bright)
+    assert back.patches.config == lighting.patches.config
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0, confirm_frames=2), memory=mem, lighting=lighting)
     spec = dict(route="partial", frames=40, width=W, height=H, seed=4)
     with_obj = TourGenerator(TourSpec(objects=(ObjectPlacement("chair", 12, 0.3),), **spec))
