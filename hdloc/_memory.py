@@ -408,33 +408,37 @@ class FrameMemory:
 
 
 class FrameTracker:
-    """Follows the robot through a :class:`FrameMemory` frame by frame: each frame is matched
-    among the remembered frames within ``window`` of the last match — the robot is near where
-    it was a moment ago — unless the whole memory holds a frame nearer by more than ``jump``
-    (a new start, a route that left the remembered one and rejoined it). The first frame after
-    :meth:`reset` is matched against the whole memory. A change of light that makes another
-    place look more alike (a cloudy skylight) throws it off less than ``FrameMemory.match``
-    alone — but frames along one hallway look alike, and with a larger ``jump`` it lags behind
-    the robot (``benchmarks/bench_novelty.py`` prints how often each lands within 2 m)."""
+    """Follows the robot through a :class:`FrameMemory` (SeqSLAM-like): each step matches the
+    last ``length`` frames as one stretch driven at the remembered tour's pace — the remembered
+    frame ``j`` minimising ``Σ_k d(t−k, j−k)`` over the L1 distances ``d`` of frame ``t−k`` to
+    remembered frame ``j−k`` — instead of the current frame alone. Frames along one hallway look
+    alike and a change of light can make another place look nearer; a stretch of frames is
+    less ambiguous (``benchmarks/bench_novelty.py`` prints how often each lands within 2 m of
+    the true pose). Assumes the tours share a frame rate; ``length=1`` is ``FrameMemory.match``.
+    The returned :class:`FrameMatch` carries the current frame's own distance to that frame."""
 
-    def __init__(self, memory: FrameMemory, window: int = 10, jump: float = 0.1) -> None:
-        if window < 0 or jump < 0:
-            raise ValueError(f"window and jump must be >= 0; got {window}, {jump}")
-        self.memory, self.window, self.jump = memory, int(window), float(jump)
+    def __init__(self, memory: FrameMemory, length: int = 10) -> None:
+        if length < 1:
+            raise ValueError(f"length must be >= 1; got {length}")
+        self.memory, self.length = memory, int(length)
         self.reset()
 
     def reset(self) -> None:
+        self._recent: list[np.ndarray] = []  # the last frames' distances to every remembered frame
         self.last: FrameMatch | None = None
 
     def step(self, features: PatchFeatures) -> FrameMatch:
-        x = self.memory.describe(features)
-        best = self.memory._match(x)
-        if self.last is not None:
-            near = self.memory._match(x, self.last.frame, self.window)
-            if near.distance <= best.distance + self.jump:
-                best = near
-        self.last = best
-        return best
+        n = len(self.memory)
+        d = _l1_to_rows(self.memory._d, self.memory.describe(features))
+        self._recent = [np.pad(r, (0, n - r.size), constant_values=np.inf) if r.size < n else r for r in self._recent]  # frames remembered since
+        self._recent = (self._recent + [d])[-self.length:]
+        total = np.zeros(n)
+        for k, r in enumerate(reversed(self._recent)):  # k frames ago: remembered frame j − k
+            total[k:] += r[: n - k] if k else r
+            total[:k] = np.inf
+        j = int(np.argmin(total))
+        self.last = FrameMatch(float(d[j]), j, int(self.memory.labels[j]))
+        return self.last
 
 
 def bright_cells(frame: np.ndarray, config: FeatureConfig, min_value: float = 0.95, min_fraction: float = 0.5) -> np.ndarray:

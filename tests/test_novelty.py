@@ -412,7 +412,7 @@ def test_add_regions_returns_the_frames_assignment(world_model):
     assert asg.shape == (30,) and set(asg.tolist()) <= set(new) and new[0] == model.n_regions
 
 
-def test_frame_tracker_stays_near_unless_far_is_much_better(rng):
+def test_frame_tracker_matches_a_stretch_of_frames(rng):
     places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(4)]
     frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(40)]
     mem = hdloc.PatchMemory.fit(frames, radius=0.3)
@@ -424,17 +424,26 @@ def test_frame_tracker_stays_near_unless_far_is_much_better(rng):
     assert 2 <= m.frame <= 8 and m.distance == pytest.approx(full[2:9].min(), abs=1e-5)
     with pytest.raises(ValueError, match="outside"):
         fm.match(q, around=100, window=3)
-    # the tracker: the first frame globally, then near the last match unless far is better by > jump
-    tr = hdloc.FrameTracker(fm, window=3, jump=2.0)  # jump 2: never leaves the window
-    assert tr.step(frames[3]).frame == 3
-    assert 0 <= tr.step(frames[25]).frame <= 6
-    tr = hdloc.FrameTracker(fm, window=3, jump=0.0)  # jump 0: the window only wins ties
-    tr.step(frames[3])
-    assert tr.step(frames[25]).frame == 25
+    # the tracker against a plain reference: argmin_j sum_k d(t-k, j-k)
+    tour = [frames[i] for i in range(12, 20)]
+    d = np.array([[np.abs(fm.describe(f) - fm.describe(g)).sum() for g in frames] for f in tour])
+    tr = hdloc.FrameTracker(fm, length=4)
+    for t, f in enumerate(tour):
+        got = tr.step(f)
+        ref = np.full(40, np.inf)
+        for j in range(40):
+            ks = range(min(4, t + 1))
+            if j - max(ks) >= 0:
+                ref[j] = sum(d[t - k, j - k] for k in ks)
+        assert got.frame == int(np.argmin(ref)) and got.distance == pytest.approx(d[t, got.frame], abs=1e-5)
+    assert tr.last.frame == 19  # driven in step with the memory: it lands on the same frame
+    # a frame remembered since the tracker started: the old distances are padded
+    fm.remember([frames[0]], 9)
+    assert tr.step(frames[20]).frame <= 40
     tr.reset()
     assert tr.last is None and tr.step(frames[33]).frame == 33
     with pytest.raises(ValueError):
-        hdloc.FrameTracker(fm, window=-1)
+        hdloc.FrameTracker(fm, length=0)
 
 
 def test_local_distances_use_only_the_words_of_nearby_frames(rng):
