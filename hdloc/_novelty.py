@@ -163,9 +163,9 @@ class NovelObjectDetector:
 
     def known_cells(self, frame: np.ndarray, near: int | None = None) -> np.ndarray:
         """Cells whose hue and saturation the ``lighting`` memory saw near where the robot is
-        (the remembered frames within ``lighting_span`` of ``near``), or where a light was in
-        the frames next to it (``FrameMemory.bright``, a cell's margin; a window or a skylight
-        under another sky is the same window): bool grid. ``near`` is the
+        (the remembered frames within ``lighting_span`` of ``near``), or, in the top half of the
+        grid, where a light was in the frames next to it (``FrameMemory.bright``, a cell's
+        margin; a window or a skylight under another sky is the same window): bool grid. ``near`` is the
         nearest training frame — best from a :class:`~hdloc.FrameMemory` of full colour built on
         the same frames in the same order (``places.match(...).frame``): hue and saturation
         alone place the robot poorly. By default (and when ``near`` is not one of the lighting
@@ -183,6 +183,7 @@ class NovelObjectDetector:
         if self.lighting.bright is not None:  # where a lamp, skylight or window was: another sky
             lo, hi = max(0, int(near) - 2), min(len(self.lighting), int(near) + 3)
             lit = self.lighting.bright[lo:hi].any(0).astype(np.uint8)
+            lit[lit.shape[0] // 2:] = 0  # above the horizon only: below it a bright patch is a light's mirror image on the floor (ReflectionDetector), and objects stand there
             known |= cv2.dilate(lit, np.ones((3, 3), np.uint8)).astype(bool)
         return known
 
