@@ -341,7 +341,7 @@ class FrameMemory:
             return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
         lens = p.indptr[words + 1] - p.indptr[words]
         ip = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
-        take = np.concatenate([np.arange(p.indptr[w], p.indptr[w + 1]) for w in words])
+        take = np.repeat(p.indptr[words] - ip[:-1], lens) + np.arange(ip[-1])  # the words' CSR entries, in order
         post = _kernels.postings(ip, p.indices[take], p.values[take], p.n_features)
         dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *post, words.size)[1]
         return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
