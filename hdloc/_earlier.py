@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from . import _kernels
-from ._features import PatchFeatures
+from ._features import PatchFeatures, csr_rows
 from ._percepts import stack_features
 
 __all__ = ["ExactNearestNeighbour", "SearchTree", "mst_clusters", "auto_cuts", "hunter_thinning", "LabelledVectors"]
@@ -114,10 +114,8 @@ class SearchTree:
     def _gather(self, items: np.ndarray):
         """The non-zeros of rows ``items``: (row position per non-zero, bins, values)."""
         d = self.data
-        lens = d.indptr[items + 1] - d.indptr[items]
-        starts = np.repeat(d.indptr[items] - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens)
-        pos = starts + np.arange(int(lens.sum()))
-        return np.repeat(np.arange(items.size), lens), d.indices[pos], d.values[pos].astype(np.float64)
+        ip, ix, vv = csr_rows(d.indptr, d.indices, d.values, items)
+        return np.repeat(np.arange(items.size), np.diff(ip)), ix, vv.astype(np.float64)
 
     def _split(self, items: np.ndarray) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray] | None:
         """Three random centroids refined by K-means: (centroid vectors, child per item), or

@@ -66,12 +66,27 @@ class PatchFeatures:
 
     def subset(self, rows: np.ndarray) -> "PatchFeatures":
         """The patches ``rows`` (in that order) as a flat ``(len(rows), 1)`` grid."""
-        rows = np.asarray(rows, dtype=np.int64)
-        lens = np.diff(self.indptr)[rows]
-        indptr = np.zeros(rows.size + 1, np.int64)
-        np.cumsum(lens, out=indptr[1:])
-        take = np.concatenate([np.arange(self.indptr[r], self.indptr[r + 1]) for r in rows]) if rows.size else np.zeros(0, np.int64)
-        return PatchFeatures(indptr, self.indices[take].copy(), self.values[take].copy(), (int(rows.size), 1), self.frame_shape, self.n_features)
+        indptr, indices, values = csr_rows(self.indptr, self.indices, self.values, rows)
+        return PatchFeatures(indptr, indices, values, (int(indptr.size - 1), 1), self.frame_shape, self.n_features)
+
+
+def csr_rows(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows ``rows`` (in that order) of a CSR matrix, as a new CSR ``(indptr, indices, values)``."""
+    rows = np.asarray(rows, dtype=np.int64)
+    lens = indptr[rows + 1] - indptr[rows]
+    out = np.zeros(rows.size + 1, np.int64)
+    np.cumsum(lens, out=out[1:])
+    take = np.repeat(indptr[rows] - out[:-1], lens) + np.arange(out[-1])
+    return out, indices[take], values[take]
+
+
+def patch_sums(image: np.ndarray, config: FeatureConfig, grid_shape: tuple[int, int]) -> np.ndarray:
+    """The sum of a single-channel image over every patch of the grid (an integral image)."""
+    integral = cv2.integral(np.ascontiguousarray(image), sdepth=cv2.CV_64F)
+    r0 = np.arange(grid_shape[0]) * config.hop
+    c0 = np.arange(grid_shape[1]) * config.hop
+    p = config.patch_size
+    return integral[np.ix_(r0 + p, c0 + p)] - integral[np.ix_(r0, c0 + p)] - integral[np.ix_(r0 + p, c0)] + integral[np.ix_(r0, c0)]
 
 
 @lru_cache(maxsize=32)
@@ -122,16 +137,8 @@ class FeatureExtractor:
         cfg = self.config
         grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0
         lap = np.abs(cv2.Laplacian(grey, cv2.CV_32F, ksize=1))
-        integral = cv2.integral(lap, sdepth=cv2.CV_64F)
-        r0 = np.arange(grid_shape[0]) * cfg.hop
-        c0 = np.arange(grid_shape[1]) * cfg.hop
+        s = patch_sums(lap, cfg, grid_shape)
         p = cfg.patch_size
-        s = (
-            integral[np.ix_(r0 + p, c0 + p)]
-            - integral[np.ix_(r0, c0 + p)]
-            - integral[np.ix_(r0 + p, c0)]
-            + integral[np.ix_(r0, c0)]
-        )
         # mean |L| is at most 4 for a [0, 1] image with the 4-neighbour Laplacian
         return (s.ravel() / (p * p) / 4.0 * cfg.texture_weight).astype(np.float64)
 

@@ -33,9 +33,10 @@ def save_npz_atomic(path, arrays: dict):
     return path
 
 
-def load_npz(path, keys: tuple[str, ...], what: str, fmt: str, version: int) -> tuple[dict, dict]:
-    """Read ``keys`` (one of them ``meta_json``) from an npz written by :func:`save_npz_atomic`
-    and check its header's ``format`` and ``format_version``: ``(arrays, header)``. A missing
+def load_npz(path, keys: tuple[str, ...], what: str, fmt: str, version: int, optional: tuple[str, ...] = ()) -> tuple[dict, dict]:
+    """Read ``keys`` (one of them ``meta_json``) and those of ``optional`` the file has from an
+    npz written by :func:`save_npz_atomic` and check its header's ``format`` and
+    ``format_version``: ``(arrays, header)``. A missing
     file is a ``FileNotFoundError``; anything else wrong a :class:`ModelFormatError` saying what."""
     path = Path(path)
     if not path.exists():
@@ -45,7 +46,7 @@ def load_npz(path, keys: tuple[str, ...], what: str, fmt: str, version: int) -> 
             missing = [k for k in keys if k not in z.files]
             if missing:
                 raise ModelFormatError(f"{path} is not an hdloc {what}: it lacks {missing}")
-            arrays = {k: z[k] for k in keys}
+            arrays = {k: z[k] for k in keys + tuple(o for o in optional if o in z.files)}
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
         if isinstance(exc, ModelFormatError):
             raise

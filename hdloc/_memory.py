@@ -24,7 +24,7 @@ import numpy as np
 from . import _kernels
 from ._config import FeatureConfig
 from ._errors import HdlocError, ModelFormatError
-from ._features import FeatureExtractor, PatchFeatures
+from ._features import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
 
@@ -180,21 +180,33 @@ class PatchMemory:
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
         """One ``.npz`` (no pickle), written to a temporary name and renamed."""
-        path = Path(path)
-        meta = {"format": _FORMAT, "format_version": _VERSION, "n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread, "config": self.config.to_dict() if self.config is not None else None}
-        return save_npz_atomic(path, dict(indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
+        arrays, meta = self._state()
+        meta.update(format=_FORMAT, format_version=_VERSION)
+        return save_npz_atomic(Path(path), dict(arrays, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
+
+    _ARRAYS = ("indptr", "indices", "values", "frame_of")
+
+    def _state(self) -> tuple[dict, dict]:
+        """Its arrays and header fields, as :meth:`save` writes them (and FrameMemory, inside its file)."""
+        arrays = dict(indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of)
+        return arrays, {"n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread, "config": self.config.to_dict() if self.config is not None else None}
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "PatchMemory":
-        """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
-        a, meta = load_npz(path, ("indptr", "indices", "values", "frame_of", "meta_json"), "patch memory", _FORMAT, _VERSION)
+    def _from_state(cls, a: dict, meta: dict, path) -> "PatchMemory":
+        """:meth:`_state` read back, checked: a bad file gets a :class:`ModelFormatError`."""
         ip = a["indptr"]
         if ip.ndim != 1 or ip.size < 1 or ip[-1] != a["indices"].size or a["indices"].size != a["values"].size:
-            raise ModelFormatError(f"{path}: the CSR arrays do not fit together")
+            raise ModelFormatError(f"{path}: the patch CSR arrays do not fit together")
         if a["indices"].size and (a["indices"].min() < 0 or a["indices"].max() >= meta["n_features"]):
             raise ModelFormatError(f"{path}: bin indices outside [0, {meta['n_features']})")
         config = FeatureConfig.from_dict(meta["config"]) if meta.get("config") else None
         return cls(ip, a["indices"], a["values"], meta["n_features"], meta["radius"], a["frame_of"], meta["median"], meta["spread"], config)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "PatchMemory":
+        """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
+        a, meta = load_npz(path, cls._ARRAYS + ("meta_json",), "patch memory", _FORMAT, _VERSION)
+        return cls._from_state(a, meta, path)
 
 
 _FRAME_FORMAT = "hdloc-frame-memory"
@@ -339,10 +351,7 @@ class FrameMemory:
         p = self.patches
         if words.size == 0:
             return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
-        lens = p.indptr[words + 1] - p.indptr[words]
-        ip = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
-        take = np.repeat(p.indptr[words] - ip[:-1], lens) + np.arange(ip[-1])  # the words' CSR entries, in order
-        post = _kernels.postings(ip, p.indices[take], p.values[take], p.n_features)
+        post = _kernels.postings(*csr_rows(p.indptr, p.indices, p.values, words), p.n_features)
         dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *post, words.size)[1]
         return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
 
@@ -374,35 +383,27 @@ class FrameMemory:
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
         """One ``.npz`` (no pickle) with the patch memory inside, written to a temporary name and renamed."""
-        p = self.patches
-        meta = {"format": _FRAME_FORMAT, "format_version": _FRAME_VERSION, "novel_distance": self.novel_distance, "median": self.median, "spread": self.spread,
-                "patches": {"n_features": p.n_features, "radius": p.radius, "median": p.median, "spread": p.spread, "config": p.config.to_dict() if p.config is not None else None}}
+        patch_arrays, patch_meta = self.patches._state()
+        meta = {"format": _FRAME_FORMAT, "format_version": _FRAME_VERSION, "novel_distance": self.novel_distance, "median": self.median, "spread": self.spread, "patches": patch_meta}
         rows, cols = np.nonzero(self._d)
         extra = {} if self.bright is None else {"bright": self.bright}
-        return save_npz_atomic(Path(path), dict(**extra, d_rows=rows.astype(np.int64), d_cols=cols.astype(np.int64), d_vals=self._d[rows, cols], d_shape=np.array(self._d.shape, np.int64), labels=self.labels,
-                                               indptr=p.indptr, indices=p.indices, values=p.values, frame_of=p.frame_of, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
+        return save_npz_atomic(Path(path), dict(**extra, **patch_arrays, d_rows=rows.astype(np.int64), d_cols=cols.astype(np.int64), d_vals=self._d[rows, cols], d_shape=np.array(self._d.shape, np.int64), labels=self.labels,
+                                               meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "FrameMemory":
         """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
-        a, meta = load_npz(path, ("d_rows", "d_cols", "d_vals", "d_shape", "labels", "indptr", "indices", "values", "frame_of", "meta_json"), "frame memory", _FRAME_FORMAT, _FRAME_VERSION)
-        pm = meta["patches"]
-        ip = a["indptr"]
-        if ip.ndim != 1 or ip.size < 1 or ip[-1] != a["indices"].size or a["indices"].size != a["values"].size:
-            raise ModelFormatError(f"{path}: the patch CSR arrays do not fit together")
+        a, meta = load_npz(path, ("d_rows", "d_cols", "d_vals", "d_shape", "labels", "meta_json") + PatchMemory._ARRAYS, "frame memory", _FRAME_FORMAT, _FRAME_VERSION, optional=("bright",))
+        patches = PatchMemory._from_state(a, meta["patches"], path)
         shape = tuple(int(v) for v in a["d_shape"])
-        if len(shape) != 2 or shape[1] > ip.size or a["labels"].shape != (shape[0],) or not (a["d_rows"].size == a["d_cols"].size == a["d_vals"].size):
+        if len(shape) != 2 or shape[1] > len(patches) + 1 or a["labels"].shape != (shape[0],) or not (a["d_rows"].size == a["d_cols"].size == a["d_vals"].size):
             raise ModelFormatError(f"{path}: the frame descriptors do not fit the patch memory or the labels")
         if a["d_rows"].size and (a["d_rows"].max() >= shape[0] or a["d_cols"].max() >= shape[1] or min(a["d_rows"].min(), a["d_cols"].min()) < 0):
             raise ModelFormatError(f"{path}: descriptor entries outside their shape {shape}")
-        config = FeatureConfig.from_dict(pm["config"]) if pm.get("config") else None
-        patches = PatchMemory(ip, a["indices"], a["values"], pm["n_features"], pm["radius"], a["frame_of"], pm["median"], pm["spread"], config)
         d = np.zeros(shape, np.float32)
         d[a["d_rows"], a["d_cols"]] = a["d_vals"]
-        with np.load(path, allow_pickle=False) as z:
-            bright = z["bright"] if "bright" in z.files else None
         try:
-            return cls(patches, d, a["labels"], meta["novel_distance"], meta["median"], meta["spread"], bright)
+            return cls(patches, d, a["labels"], meta["novel_distance"], meta["median"], meta["spread"], a.get("bright"))
         except ValueError as exc:
             raise ModelFormatError(f"{path}: {exc}") from exc
 
@@ -446,14 +447,8 @@ def bright_cells(frame: np.ndarray, config: FeatureConfig, min_value: float = 0.
     ``>= min_value`` — lamps, skylights and windows, where the light is (bool grid)."""
     import cv2
 
-    v = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2HSV_FULL)[..., 2] >= min_value * 255
-    ii = np.pad(np.cumsum(np.cumsum(v, 0, dtype=np.int32), 1, dtype=np.int32), ((1, 0), (1, 0)))
-    rows, cols = config.grid_shape(*frame.shape[:2])
-    r0 = np.arange(rows)[:, None] * config.hop
-    c0 = np.arange(cols)[None, :] * config.hop
-    p = config.patch_size
-    n = ii[r0 + p, c0 + p] - ii[r0, c0 + p] - ii[r0 + p, c0] + ii[r0, c0]
-    return n >= min_fraction * p * p
+    v = (cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2HSV_FULL)[..., 2] >= min_value * 255).astype(np.uint8)
+    return patch_sums(v, config, config.grid_shape(*frame.shape[:2])) >= min_fraction * config.patch_size**2
 
 
 def _l1_to_rows(rows: np.ndarray, x: np.ndarray) -> np.ndarray:
