@@ -87,10 +87,17 @@ def objects(a, model, train, W: int, H: int) -> None:
     }
     tracker = hdloc.FrameTracker(places)
 
-    def step(det, frame, feats, rec, near):
+    def shared(frame):
+        """The folded memory's nearest-patch search, once per frame: its distance grid is the
+        folded rows' score, and the tracker reads the same search. Returns (search, seconds)."""
+        t = time.perf_counter()
+        nn = folded.nearest(folded.features(frame))
+        return nn, time.perf_counter() - t
+
+    def step(det, frame, feats, rec, near, nn):
         if det.lighting is not None:
-            return det.step_frame(frame, rec, near=near)
-        return det.step(det.score_frame(frame, rec) if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
+            return det.step_frame(frame, rec, near=near, distances=nn[1])
+        return det.step(nn[1] if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
     confirmed = {k: set() for k in detectors}
@@ -101,13 +108,14 @@ def objects(a, model, train, W: int, H: int) -> None:
         og = masks["object_grid"]
         feats = model.features(frame)
         rec = model.recognize_features(feats)
-        near = tracker.step(folded.features(frame)).frame
+        nn, t_nn = shared(frame)
+        near = tracker.step(None, nn).frame
         for name, det in detectors.items():
             big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= det.min_cells]
             eligible.update(int(o) for o in big)
             t = time.perf_counter()
-            found = step(det, frame, feats, rec, near)
-            counts[name][3] += time.perf_counter() - t
+            found = step(det, frame, feats, rec, near, nn)
+            counts[name][3] += time.perf_counter() - t + (t_nn if det.memory is folded else 0.0)  # its share of the search
             hit = set()
             for obj in found:
                 ids = og[obj.cells[:, 0], obj.cells[:, 1]]
@@ -134,13 +142,13 @@ def objects(a, model, train, W: int, H: int) -> None:
         frame = clean.render(i, False)[0]
         feats = model.features(frame)
         rec = model.recognize_features(feats)
-        mine = folded.features(frame)
-        near = tracker.step(mine).frame
-        for how, j in (("FrameMemory.match", places.match(mine).frame), ("FrameTracker", near)):
+        nn = shared(frame)[0]
+        near = tracker.step(None, nn).frame
+        for how, j in (("FrameMemory.match", places.match(None, nearest=nn).frame), ("FrameTracker", near)):
             turned = abs(np.angle(np.exp(1j * (train_poses.yaw[j] - poses.yaw[i])))) > np.pi / 4
             located[how].append(np.inf if turned else float(np.hypot(train_poses.x[j] - poses.x[i], train_poses.y[j] - poses.y[i])))
         for name, det in detectors.items():
-            found = step(det, frame, feats, rec, near)
+            found = step(det, frame, feats, rec, near, nn)
             false[name] += len(found)
             false_tracks[name].update(o.track_id for o in found if o.confirmed)
     print(f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; {len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)")

@@ -266,8 +266,8 @@ class FrameMemory:
 
     # ------------------------------------------------------------------ building
     @staticmethod
-    def _describe(patches: PatchMemory, features: PatchFeatures, novel_distance: float) -> np.ndarray:
-        idx, dist = patches.nearest(features)
+    def _describe(patches: PatchMemory, features: PatchFeatures | None, novel_distance: float, nearest=None) -> np.ndarray:
+        idx, dist = patches.nearest(features) if nearest is None else nearest
         novel = dist.ravel() > novel_distance
         h = np.bincount(idx.ravel()[~novel] + 1, minlength=len(patches) + 1).astype(np.float32)
         h[0] = novel.sum()  # column 0: the novel patches; words are columns 1.. (the memory may grow)
@@ -319,14 +319,17 @@ class FrameMemory:
         return fm
 
     # ------------------------------------------------------------------ queries
-    def describe(self, features: PatchFeatures) -> np.ndarray:
-        """A frame's word histogram (column 0: its novel patches)."""
-        return self._describe(self.patches, features, self.novel_distance)
+    def describe(self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """A frame's word histogram (column 0: its novel patches). ``nearest``: the frame's
+        ``patches.nearest(features)`` when already computed (its distance grid is the patch
+        novelty score too), so the search — most of the cost — runs once per frame."""
+        return self._describe(self.patches, features, self.novel_distance, nearest)
 
-    def match(self, features: PatchFeatures, around: int | None = None, window: int = 10) -> FrameMatch:
+    def match(self, features: PatchFeatures | None, around: int | None = None, window: int = 10, nearest=None) -> FrameMatch:
         """The remembered frame nearest to a frame's features (as the patch memory reads them);
-        with ``around``, among the remembered frames within ``window`` of it only."""
-        return self._match(self.describe(features), around, window)
+        with ``around``, among the remembered frames within ``window`` of it only; ``nearest`` as
+        in :meth:`describe`."""
+        return self._match(self.describe(features, nearest), around, window)
 
     def _match(self, x: np.ndarray, around: int | None = None, window: int = 10) -> FrameMatch:
         lo, hi = (0, len(self)) if around is None else (max(0, int(around) - window), min(len(self), int(around) + window + 1))
@@ -428,9 +431,10 @@ class FrameTracker:
         self._recent: list[np.ndarray] = []  # the last frames' distances to every remembered frame
         self.last: FrameMatch | None = None
 
-    def step(self, features: PatchFeatures) -> FrameMatch:
+    def step(self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None) -> FrameMatch:
+        """The next frame (``nearest`` as in :meth:`FrameMemory.describe`)."""
         n = len(self.memory)
-        d = _l1_to_rows(self.memory._d, self.memory.describe(features))
+        d = _l1_to_rows(self.memory._d, self.memory.describe(features, nearest))
         self._recent = [np.pad(r, (0, n - r.size), constant_values=np.inf) if r.size < n else r for r in self._recent]  # frames remembered since
         self._recent = (self._recent + [d])[-self.length:]
         total = np.zeros(n)

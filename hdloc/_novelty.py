@@ -187,12 +187,13 @@ class NovelObjectDetector:
             known |= cv2.dilate(lit, np.ones((3, 3), np.uint8)).astype(bool)
         return known
 
-    def step_frame(self, frame: np.ndarray, recognition=None, features=None, near: int | None = None) -> list[NovelObject]:
-        """:meth:`step` on an RGB frame: :meth:`score_frame`, then :meth:`known_cells` (about
-        ``near``) when the detector has a lighting memory. ``features`` (the model's) give the
-        objects' mean vectors."""
+    def step_frame(self, frame: np.ndarray, recognition=None, features=None, near: int | None = None, distances: np.ndarray | None = None) -> list[NovelObject]:
+        """:meth:`step` on an RGB frame: :meth:`score_frame` (or ``distances``, the grid when
+        already computed — e.g. by the ``memory.nearest`` that also fed a FrameTracker), then
+        :meth:`known_cells` (about ``near``) when the detector has a lighting memory.
+        ``features`` (the model's) give the objects' mean vectors."""
         known = self.known_cells(frame, near) if self.lighting is not None else None
-        return self.step(self.score_frame(frame, recognition), features, known)
+        return self.step(self.score_frame(frame, recognition) if distances is None else distances, features, known)
 
     def reset(self) -> None:
         self._tracks: dict[int, dict] = {}
@@ -308,6 +309,13 @@ class MovedObjectDetector:
         return components(unseen, self.min_cells)
 
 
+def _dominant(regions: list[int]) -> tuple[int, float]:
+    """The most frequent region (labels may be -1) and the share of the frames it takes (criterion c)."""
+    r = np.asarray(regions)
+    counts = np.bincount(r - r.min())
+    return int(counts.argmax() + r.min()), float(counts.max() / r.size)
+
+
 @dataclass
 class NovelRegionEvent:
     start: int  # the first over-threshold frame of the stretch that declared it
@@ -414,11 +422,11 @@ class NovelRegionDetector:
                 self._recent = [] if self.min_fraction >= 1 else self._recent
                 return "end"
             if self.active.kind == "split" and n_over >= self.min_frames:
-                regs = np.asarray([r for _, o, r in self._recent if o])
-                if np.bincount(regs - regs.min()).max() / regs.size < self.max_dominance:  # (c) holds now: novel after all
+                regs = [r for _, o, r in self._recent if o]
+                if _dominant(regs)[1] < self.max_dominance:  # (c) holds now: novel after all
                     self.active.end = i
                     frames = [f for f, o, _ in self._recent if o]
-                    self.active = NovelRegionEvent(frames[0], None, frames, regs.tolist(), declared=i)
+                    self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
                     self.events.append(self.active)
                     return "start"
             return None
@@ -428,12 +436,12 @@ class NovelRegionDetector:
         if n_over >= self.min_frames:
             frames = [f for f, o, _ in self._recent if o]
             regs = [r for _, o, r in self._recent if o]
-            counts = np.bincount(np.asarray(regs) - min(regs))
-            if self.max_dominance >= 1 or counts.max() / len(regs) < self.max_dominance:
+            top, share = _dominant(regs)
+            if self.max_dominance >= 1 or share < self.max_dominance:
                 self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
                 self.events.append(self.active)
                 return "start"
-            self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i, kind="split", region=int(counts.argmax() + min(regs)))
+            self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i, kind="split", region=top)
             self.splits.append(self.active)
             return "split"
         return None

@@ -555,3 +555,16 @@ def test_a_dominated_stretch_over_the_threshold_is_a_split_candidate():
     assert out[4] == "split" and "start" in out and det.events and det.splits[0].end == det.events[0].declared
     off = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=1.0, min_fraction=1.0)
     assert [off.step(_R(2.0, 4)) for _ in range(5)][-1] == "start" and off.splits == [] and off.events[0].kind == "novel"
+
+
+def test_a_computed_nearest_search_stands_in_for_the_features(rng):
+    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(3)]
+    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(30)]
+    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
+    q = frames[17]
+    nn = mem.nearest(q)
+    np.testing.assert_array_equal(fm.describe(None, nn), fm.describe(q))
+    assert fm.match(None, nearest=nn) == fm.match(q)
+    a, b = hdloc.FrameTracker(fm), hdloc.FrameTracker(fm)
+    assert [a.step(f) for f in frames[10:15]] == [b.step(None, mem.nearest(f)) for f in frames[10:15]]
