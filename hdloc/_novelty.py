@@ -260,16 +260,17 @@ class NovelObjectDetector:
             seen += 1
             if known is not None and float(np.mean(known[o.cells[:, 0], o.cells[:, 1]])) >= cfg.lighting_fraction:
                 lit += 1
-            if known is not None and not steady and 2 * lit >= seen:
-                steady = True  # a change of light in most of its frames: tracked like a steady blob, never reported
+            lighting = known is not None and not steady and 2 * lit >= seen  # a change of light in most of its frames
+            if lighting:
                 self.lighting_changes.append(o)
-            if not steady:
+            hidden = steady or lighting  # tracked, never reported nor confirmed
+            if not hidden:
                 age += 1
-            o.confirmed = age >= cfg.confirm_frames and not steady and len(hist) >= cfg.steady_frames  # judged first
+            o.confirmed = age >= cfg.confirm_frames and not hidden and len(hist) >= cfg.steady_frames  # judged first
             if o.confirmed and not done:
                 self.confirmed.append(o)
             new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": done or o.confirmed, "history": hist, "lit": lit, "seen": seen}
-            if not steady:
+            if not hidden:
                 out.append(o)
         self._tracks = new_tracks
         return out
