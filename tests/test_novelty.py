@@ -313,12 +313,18 @@ def _l1_reference(train_desc, q):
     return np.abs(train_desc - q[None]).sum(1)
 
 
+def _place_tour(rng, n_places):
+    """10 frames of 12 patches from each of ``n_places`` "places" (8 patches each, over bins 0..29
+    of 40: bins 30.. unused), with a patch memory (radius 0.3) of them."""
+    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(n_places)]
+    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(10 * n_places)]
+    return places, frames, hdloc.PatchMemory.fit(frames, radius=0.3)
+
+
 def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
     # 30 frames of 12 patches over 40 bins, each frame drawing its patches from one of 3 "places"
-    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(3)]  # bins 30.. unused
-    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(30)]
+    places, frames, mem = _place_tour(rng, 3)
     labels = np.repeat([0, 1, 2], 10)
-    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
     fm = hdloc.FrameMemory.fit(mem, frames, labels, exclude=2)
     assert len(fm) == 30 and fm.threshold(2.0) == pytest.approx(fm.median + 2.0 * fm.spread)
     # descriptors: histograms of nearest remembered patches, column 0 the novel ones, summing to 1
@@ -413,9 +419,7 @@ def test_add_regions_returns_the_frames_assignment(world_model):
 
 
 def test_frame_tracker_matches_a_stretch_of_frames(rng):
-    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(4)]
-    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(40)]
-    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    _, frames, mem = _place_tour(rng, 4)
     fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
     # restricted matching is the plain search over the window
     q = frames[25]
@@ -447,9 +451,7 @@ def test_frame_tracker_matches_a_stretch_of_frames(rng):
 
 
 def test_local_distances_use_only_the_words_of_nearby_frames(rng):
-    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(3)]
-    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(30)]
-    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    places, frames, mem = _place_tour(rng, 3)
     fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
     dense_mem = hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40).to_dense().astype(np.float64)
     q = _features(np.vstack([places[0][:6], places[2][:6]]), (3, 4))  # half from place 0, half from place 2
@@ -558,9 +560,7 @@ def test_a_dominated_stretch_over_the_threshold_is_a_split_candidate():
 
 
 def test_a_computed_nearest_search_stands_in_for_the_features(rng):
-    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(3)]
-    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(30)]
-    mem = hdloc.PatchMemory.fit(frames, radius=0.3)
+    _, frames, mem = _place_tour(rng, 3)
     fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
     q = frames[17]
     nn = mem.nearest(q)
