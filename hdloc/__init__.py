@@ -19,6 +19,7 @@ from ._earlier import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_c
 from ._features import FeatureExtractor, PatchFeatures, extract_features
 from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
 from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
+from ._monitor import NoveltyMonitor, NoveltyStep
 from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
 from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
@@ -49,6 +50,8 @@ __all__ = [
     "MovedObjectDetector",
     "NovelRegionDetector",
     "NovelRegionEvent",
+    "NoveltyMonitor",
+    "NoveltyStep",
     "Blob",
     "extract_blobs",
     "BlobTracker",

@@ -28,3 +28,20 @@ def blocky_frame(rng, h=120, w=160, n_colours=6, block=20):
 @pytest.fixture
 def frame(rng):
     return blocky_frame(rng)
+
+
+#: frame size of the rendered-world novelty tests
+WORLD_W, WORLD_H = 240, 160
+
+
+@pytest.fixture(scope="session")
+def world_model():
+    """A model trained on the first 120 frames of the partial route (H1, the start of H2), and
+    those frames. Shared by the test modules: copy the model before teaching it anything."""
+    import hdloc
+    from sim_worlds import TourGenerator, TourSpec
+
+    g = TourGenerator(TourSpec(route="partial", frames=120, width=WORLD_W, height=WORLD_H))
+    frames = [g.render(i, False)[0] for i in range(120)]
+    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005))
+    return hdloc.train_location_model(frames, cfg), frames

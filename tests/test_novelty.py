@@ -6,9 +6,10 @@ import pytest
 import hdloc
 from hdloc import MovedObjectDetector, NovelObjectDetector, NoveltyConfig, NovelRegionDetector
 from hdloc._novelty import components, novel_cell_mask
+from conftest import WORLD_H, WORLD_W
 from sim_worlds import TourGenerator, TourSpec
 
-W, H = 240, 160
+W, H = WORLD_W, WORLD_H
 
 
 def test_mask_erodes_only_the_bottom_half():
@@ -26,14 +27,6 @@ def test_components_are_8_connected_and_sized():
     comps = components(m, min_cells=3)
     assert [len(c) for c in comps] == [9, 3]
     assert [len(c) for c in components(m, min_cells=4)] == [9]
-
-
-@pytest.fixture(scope="module")
-def world_model():
-    g = TourGenerator(TourSpec(route="partial", frames=120, width=W, height=H))
-    frames = [g.render(i, False)[0] for i in range(120)]
-    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005))
-    return hdloc.train_location_model(frames, cfg), frames
 
 
 def test_detector_thresholds_and_mean_vectors(world_model):

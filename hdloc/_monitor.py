@@ -1,0 +1,205 @@
+"""One object that notices, frame by frame, what is new to a trained robot — novel objects,
+novel regions — and learns it (the seed's Chapter V and its future work, wired together).
+
+The parts are public and usable alone (:class:`~hdloc.PatchMemory`, :class:`~hdloc.FrameMemory`,
+:class:`~hdloc.FrameTracker`, :class:`~hdloc.NovelObjectDetector`, :class:`~hdloc.NovelRegionDetector`);
+:class:`NoveltyMonitor` runs them in the order and with the sharing that
+``benchmarks/bench_novelty.py`` measured best: the nearest-remembered-patch search runs once a
+frame and feeds the object score, the tracker and the region score.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._config import FeatureConfig
+from ._errors import HdlocError, NotFittedError
+from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory
+from ._novelty import NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
+
+__all__ = ["NoveltyMonitor", "NoveltyStep"]
+
+#: the lighting memory's features: hue and saturation only, low saturation folded onto one hue
+LIGHTING_FEATURES = FeatureConfig(val_bins=1, achromatic_saturation=0.15)
+
+
+@dataclass
+class NoveltyStep:
+    """What :meth:`NoveltyMonitor.step` found in one frame."""
+
+    index: int  # the frame's number since the last reset
+    objects: list[NovelObject]  # novel objects reported in this frame (tracked; ``.confirmed`` once they persist)
+    place: FrameMatch  # where the robot is: the FrameTracker's remembered frame (``.label``: its region)
+    match: FrameMatch  # the frame's own nearest remembered frame (``.distance`` is the novel-region score)
+    region_event: str | None  # what the region detector said: "start", "split", "end" or None
+    in_novel_region: bool  # a novel region is open after this frame
+    learned_objects: list[NovelObject] = field(default_factory=list)  # confirmed here and learned
+    learned_regions: list[int] = field(default_factory=list)  # regions added to the model here
+
+    @property
+    def region(self) -> int:
+        """The recognised region: the region of the remembered frame the tracker is at."""
+        return int(self.place.label)
+
+
+class NoveltyMonitor:
+    """Novel objects and novel regions on a stream of RGB frames, learned as they are found.
+
+    Each :meth:`step`:
+
+    1. features of the frame as ``memory`` reads them, and one nearest-remembered-patch search;
+    2. where the robot is — :class:`~hdloc.FrameTracker` over ``places`` (SeqSLAM-like) — and the
+       frame's own nearest remembered frame;
+    3. novel objects — :class:`~hdloc.NovelObjectDetector` on the search's distance grid, with the
+       lighting test when a ``lighting`` memory is given (a blob whose colour, brightness aside,
+       was seen where the robot is, is a change of light);
+    4. novel regions — :class:`~hdloc.NovelRegionDetector` on the nearest-frame distance
+       (criteria (a), (b); (c) off, see :meth:`~hdloc.NovelRegionDetector.for_frame_memory`).
+
+    With ``learn`` (default), a newly confirmed object's patches join ``memory`` and its mean
+    vector becomes a percept of the model, in the local model of the region the robot is in;
+    a change of light is never confirmed, so never learned. When a novel region ends (or at
+    :meth:`finish`), its frames — from its first over-threshold frame to its end — are cut into
+    regions and added to the model (``LocationModel.add_regions``), and remembered in ``places``
+    (and ``lighting``) under those regions, so the next pass recognises them. A split candidate
+    (a trained region whose frames stopped fitting) is learned the same way, as new regions.
+    Learning keeps the RGB frames of an open region (and of the detector's window before it) in
+    memory until it ends.
+
+    Build it with :meth:`fit` from the model's training frames.
+    """
+
+    def __init__(self, model, memory: PatchMemory, places: FrameMemory, lighting: FrameMemory | None = None, config: NoveltyConfig | None = None,
+                 region_multiplier: float = 2.0, min_frames: int = 25, min_fraction: float = 0.7, learn: bool = True, track_length: int = 10) -> None:
+        if getattr(model, "frame_shape", None) is None or getattr(model, "percepts_", None) is None:
+            raise NotFittedError("NoveltyMonitor needs a trained LocationModel")
+        if getattr(memory, "config", None) is None:
+            raise HdlocError("the patch memory must read frames with its own features: build it with PatchMemory.fit_frames")
+        if places.patches is not memory:
+            raise HdlocError("places must be a FrameMemory over the same patch memory (FrameMemory.fit(memory, ...))")
+        want = model.config.features.grid_shape(*model.frame_shape)
+        if memory.config.grid_shape(*model.frame_shape) != want:
+            raise HdlocError(f"the memory's patch grid {memory.config.grid_shape(*model.frame_shape)} differs from the model's {want}: build it with the model's patch and hop")
+        if lighting is not None and len(lighting) != len(places):
+            raise HdlocError(f"lighting and places must remember the same frames in the same order; got {len(lighting)} and {len(places)} frames")
+        self.model, self.memory, self.places, self.lighting = model, memory, places, lighting
+        self.learn = bool(learn)
+        self.objects = NovelObjectDetector(model, config or NoveltyConfig(multiplier=3.0), memory=memory, lighting=lighting)
+        self.tracker = FrameTracker(places, track_length)
+        self.regions = NovelRegionDetector.for_frame_memory(places, region_multiplier, min_frames, min_fraction=min_fraction)
+        self.reset()
+
+    @classmethod
+    def fit(cls, model, frames, lighting: bool = True, config: NoveltyConfig | None = None, radius: float = 0.5, **kwargs) -> "NoveltyMonitor":
+        """From the frames the model was trained on, in tour order (without novel objects): a
+        :meth:`PatchMemory.fit_frames` memory (folded hues, eq. 5.6 on held-out frames), a
+        :class:`FrameMemory` of the frames labelled with the model's regions (calibrated the same
+        way), and with ``lighting`` a hue-saturation FrameMemory for the lighting test.
+        ``kwargs`` go to the constructor."""
+        frames = list(frames)
+        if not frames:
+            raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
+        if tuple(frames[0].shape[:2]) != tuple(model.frame_shape):
+            raise HdlocError(f"the frames are {frames[0].shape[1]}x{frames[0].shape[0]}; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+        labels = getattr(model, "frame_region_", None)
+        if labels is None or len(labels) != len(frames):  # e.g. a loaded model: its regions by its borders
+            labels = np.searchsorted(model.borders, np.arange(len(frames)), side="right")
+        memory = PatchMemory.fit_frames(frames, radius=radius)
+        places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels)
+        light = FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False) if lighting else None
+        return cls(model, memory, places, light, config, **kwargs)
+
+    def reset(self) -> None:
+        """Start a new tour: the detectors' and tracker's state is cleared; what was learned stays."""
+        self.n = 0
+        self.objects.reset()
+        self.tracker.reset()
+        self.regions.reset()
+        self._pre: deque = deque(maxlen=self.regions.window)  # (index, frame) of the last frames, no event open
+        self._open: list = []  # (index, frame) of the open event, from its start
+        self.learned_objects: list[NovelObject] = []
+        self.learned_regions: list[int] = []
+
+    @property
+    def events(self) -> list[NovelRegionEvent]:
+        """The novel regions found since the last reset (``splits``: the split candidates)."""
+        return self.regions.events
+
+    @property
+    def splits(self) -> list[NovelRegionEvent]:
+        return self.regions.splits
+
+    def step(self, frame: np.ndarray) -> NoveltyStep:
+        """One RGB frame of the tour, in order."""
+        frame = np.asarray(frame)
+        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+            raise ValueError(f"frame must be an (H, W, 3) uint8 RGB image; got {frame.dtype} {frame.shape}")
+        if tuple(frame.shape[:2]) != tuple(self.model.frame_shape):
+            raise HdlocError(f"the frame is {frame.shape[1]}x{frame.shape[0]}; the model was trained on {self.model.frame_shape[1]}x{self.model.frame_shape[0]}")
+        i = self.n
+        self.n += 1
+        feats = self.memory.features(frame)
+        nn = self.memory.nearest(feats)  # the one search: object score, tracker, region score
+        place = self.tracker.step(None, nn)
+        match = self.places.match(None, nearest=nn)
+        before = len(self.objects.confirmed)
+        objs = self.objects.step_frame(frame, near=place.frame, distances=nn[1])
+        event = self.regions.step(match)
+        out = NoveltyStep(i, objs, place, match, event, self.regions.active is not None)
+        if self.learn:
+            for o in self.objects.confirmed[before:]:
+                self._learn_object(o, frame, feats, place)
+                out.learned_objects.append(o)
+            active = self.regions.active
+            if event == "end":  # its frames run to the one before this
+                out.learned_regions = self._learn_region(self._open)
+                self._open = []
+            elif event == "start" and self._open:  # a split candidate gave way to a novel region
+                out.learned_regions = self._learn_region([(k, f) for k, f in self._open if k < active.start])
+                self._open = [(k, f) for k, f in self._open if k >= active.start]
+            elif event in ("start", "split"):  # it began at its first over-threshold frame, in the window
+                self._open = [(k, f) for k, f in self._pre if k >= active.start]
+                self._pre.clear()
+            (self._open if self.regions.active is not None else self._pre).append((i, frame))
+        return out
+
+    def finish(self) -> list[int]:
+        """The tour ended: learn a novel region still open (its frames so far). Returns the
+        regions added."""
+        if self.regions.active is not None:
+            self.regions.active.end = self.n
+            self.regions.active = None
+        new, self._open = (self._learn_region(self._open) if self.learn else []), []
+        return new
+
+    # ------------------------------------------------------------------ learning
+    def _learn_object(self, obj: NovelObject, frame: np.ndarray, feats, place: FrameMatch) -> None:
+        """A confirmed object: its patches join the memory (no longer novel) and its mean vector
+        (in the model's features) becomes a percept of the region the robot is in."""
+        self.memory.remember(feats, obj.cells)
+        mf = self.model.features(frame)
+        idx = obj.cells[:, 0] * mf.grid_shape[1] + obj.cells[:, 1]
+        d = mf.subset(idx).to_dense().sum(0)
+        if np.linalg.norm(d) > 0:
+            obj.mean_vector = (d / np.linalg.norm(d)).astype(np.float32)
+            region = int(place.label)
+            self.model.add_percept(obj.mean_vector, [region] if 0 <= region < self.model.n_regions else None)
+        self.learned_objects.append(obj)
+
+    def _learn_region(self, todo: list) -> list[int]:
+        """Add the frames of ``todo`` ((index, frame) pairs) as regions of the model and remember them."""
+        if not todo:
+            return []
+        frames = [f for _, f in todo]
+        new, assignment = self.model.add_regions(frames, return_assignment=True)
+        self.places.remember([self.memory.features(f) for f in frames], assignment)
+        if self.lighting is not None:
+            self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment)
+        self.learned_regions.extend(new)
+        return new
+
+    def __repr__(self) -> str:
+        return f"NoveltyMonitor({self.model!r}, {self.places!r}, lighting={'on' if self.lighting is not None else 'off'}, learn={self.learn})"

@@ -1,0 +1,101 @@
+"""NoveltyMonitor: novel objects and regions found, confirmed and learned on rendered tours."""
+
+import copy
+
+import numpy as np
+import pytest
+
+import hdloc
+from conftest import WORLD_H, WORLD_W
+from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
+
+
+@pytest.fixture
+def monitor(world_model):
+    model, frames = world_model
+    return hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames)  # it teaches its model
+
+
+def _drive(mon, seed):
+    """One pass of the partial route (H1, H2, H3; trained on H1 and the start of H2)."""
+    g = TourGenerator(TourSpec(route="partial", frames=300, width=WORLD_W, height=WORLD_H, seed=seed))
+    mon.reset()
+    halls, steps = [], []
+    for i in range(len(g)):
+        frame, truth, _ = g.render(i, False)
+        steps.append(mon.step(frame))
+        halls.append(truth["hallway"])
+    return np.array(halls), steps
+
+
+def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
+    trained = set(range(monitor.model.n_regions))
+    halls, steps = _drive(monitor, seed=7)
+    assert set(halls) == {"H1", "H2", "H3"}
+    h3 = np.flatnonzero(halls == "H3")
+    # declared over H3 (orange walls, never seen), not over H1
+    assert any(e.declared <= h3[len(h3) // 4] and (e.end is None or e.end > h3[-1] - 5) for e in monitor.events)
+    assert not any(halls[e.declared] == "H1" for e in monitor.events)
+    assert steps[h3[-1]].in_novel_region
+    learned = [r for s in steps for r in s.learned_regions] + monitor.finish()
+    assert learned and set(learned).isdisjoint(trained) and monitor.model.n_regions == len(trained) + len(learned)
+    assert len(monitor.places) > 120 and len(monitor.lighting) == len(monitor.places)
+    # the next pass: H3 is known now, and recognised as the regions learned from it
+    halls, steps = _drive(monitor, seed=8)
+    region = np.array([s.region for s in steps])
+    assert not [e for e in monitor.events if np.mean(halls[e.frames] == "H3") > 0.5]
+    assert np.mean(np.isin(region[halls == "H3"], learned)) >= 0.9  # measured 1.00
+    assert np.mean(np.isin(region[halls == "H1"], list(trained))) >= 0.9  # measured 1.00
+
+
+def test_a_placed_object_is_confirmed_where_the_truth_says_learned_and_not_found_unchanged(monitor):
+    spec = dict(route="partial", frames=40, width=WORLD_W, height=WORLD_H, seed=4)
+    g = TourGenerator(TourSpec(objects=(ObjectPlacement("chair", 12, 0.3),), **spec))
+    n_percepts, n_words = monitor.model.n_percepts, len(monitor.memory)
+    learned = []
+    for i in range(len(g)):
+        frame, _, masks = g.render(i)
+        step = monitor.step(frame)
+        for o in step.learned_objects:
+            learned.append((i, o, masks["object_grid"], frame))
+    assert len(learned) == 1  # the chair, once
+    i, obj, og, frame = learned[0]
+    assert obj.confirmed and np.mean(og[obj.cells[:, 0], obj.cells[:, 1]] >= 0) >= 0.8  # on the chair
+    assert monitor.model.n_percepts == n_percepts + 1 and len(monitor.memory) > n_words
+    np.testing.assert_allclose(monitor.model.percepts_[-1], obj.mean_vector, atol=1e-6)
+    # learned: the chair's cells are no longer novel in the frame it was confirmed in
+    grid = monitor.memory.distances_frame(frame)
+    assert not [o for o in monitor.objects.detect(grid) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
+
+
+def test_nothing_is_found_on_the_unchanged_drive(world_model):
+    model, frames = world_model
+    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames)
+    g = TourGenerator(TourSpec(route="partial", frames=40, width=WORLD_W, height=WORLD_H, seed=4))
+    steps = [mon.step(g.render(i, False)[0]) for i in range(len(g))]
+    assert not any(s.objects for s in steps) and not mon.events and mon.finish() == []
+    assert mon.model.n_percepts == model.n_percepts and mon.model.n_regions == model.n_regions
+
+
+def test_monitor_rejects_bad_input(world_model):
+    model, frames = world_model
+    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames[:40], lighting=False)
+    assert mon.lighting is None and mon.objects.lighting is None
+    with pytest.raises(ValueError, match="uint8"):
+        mon.step(frames[0].astype(np.float32))
+    with pytest.raises(hdloc.HdlocError, match="trained on"):
+        mon.step(np.zeros((WORLD_H // 2, WORLD_W // 2, 3), np.uint8))
+    with pytest.raises(hdloc.HdlocError, match="none"):
+        hdloc.NoveltyMonitor.fit(model, [])
+    with pytest.raises(hdloc.HdlocError, match="trained on"):
+        hdloc.NoveltyMonitor.fit(model, [f[::2, ::2] for f in frames[:40]])
+    other = hdloc.PatchMemory.fit_frames(frames[:40])
+    with pytest.raises(hdloc.HdlocError, match="same patch memory"):
+        hdloc.NoveltyMonitor(model, other, mon.places)
+    with pytest.raises(hdloc.HdlocError, match="own features"):
+        plain = [model.features(f) for f in frames[:20]]
+        pm = hdloc.PatchMemory.fit(plain)
+        hdloc.NoveltyMonitor(model, pm, hdloc.FrameMemory.fit(pm, plain, calibrate=False))
+    light = hdloc.FrameMemory.fit_frames(frames[:20], calibrate=False)
+    with pytest.raises(hdloc.HdlocError, match="same frames"):
+        hdloc.NoveltyMonitor(model, mon.memory, mon.places, light)
