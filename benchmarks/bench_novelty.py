@@ -86,6 +86,11 @@ def objects(a, model, train, W: int, H: int) -> None:
         "erode 1, light 0.3": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1, lighting_fraction=0.3), memory=folded, lighting=lighting),
     }
     tracker = hdloc.FrameTracker(places)
+    # everything at once, as a user gets it: NoveltyMonitor's defaults, learning confirmed objects
+    # (its own copies: it teaches its memory and model); its own search, charged to it
+    mon_memory, mon_places, mon_lighting = copy.deepcopy((folded, places, lighting))
+    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), mon_memory, mon_places, mon_lighting)
+    detectors["NoveltyMonitor"] = monitor.objects
 
     def shared(frame):
         """The folded memory's nearest-patch search, once per frame: its distance grid is the
@@ -95,6 +100,8 @@ def objects(a, model, train, W: int, H: int) -> None:
         return nn, time.perf_counter() - t
 
     def step(det, frame, feats, rec, near, nn):
+        if det is monitor.objects:
+            return monitor.step(frame).objects
         if det.lighting is not None:
             return det.step_frame(frame, rec, near=near, distances=nn[1])
         return det.step(nn[1] if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
@@ -115,7 +122,7 @@ def objects(a, model, train, W: int, H: int) -> None:
             eligible.update(int(o) for o in big)
             t = time.perf_counter()
             found = step(det, frame, feats, rec, near, nn)
-            counts[name][3] += time.perf_counter() - t + (t_nn if det.memory is folded else 0.0)  # its share of the search
+            counts[name][3] += time.perf_counter() - t + (t_nn if det.memory is folded else 0.0)  # its share of the search (the monitor runs its own)
             hit = set()
             for obj in found:
                 ids = og[obj.cells[:, 0], obj.cells[:, 1]]
@@ -138,6 +145,9 @@ def objects(a, model, train, W: int, H: int) -> None:
     for det in detectors.values():
         det.reset()
     tracker.reset()
+    monitor.finish()
+    learned = (len(monitor.learned_objects), len(monitor.deferred_objects), len(monitor.events), monitor.learned_regions)
+    monitor.reset()
     for i in range(len(clean)):
         frame = clean.render(i, False)[0]
         feats = model.features(frame)
@@ -156,6 +166,7 @@ def objects(a, model, train, W: int, H: int) -> None:
     for name, det in detectors.items():
         tp, fp, fn, sec = counts[name]
         print(f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
+    print(f"  NoveltyMonitor: NoveltyConfig(multiplier=3) defaults (floor eroded twice, lighting fraction 0.5); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the unchanged tour {len(monitor.events)} novel region(s)")
     print("\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 m / 5 m of the pose, facing the same way: " + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items()))
     print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
     print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}")
@@ -175,6 +186,32 @@ def _palette(plan, hallway: str, trained: set[str]) -> str:
     return "trained walls" if mine <= seen else "new walls"
 
 
+def _sources(assigned, halls) -> dict:
+    """New region -> the stretch label most of its frames came from (``assigned``: (frame, region) pairs)."""
+    out: dict = {}
+    for r in {q for _, q in assigned}:
+        labs = [halls[i] for i, q in assigned if q == r]
+        out[r] = max(set(labs), key=labs.count)
+    return out
+
+
+def _monitor_passes(model, patches, fm, frames, halls, later):
+    """A NoveltyMonitor (no lighting memory; its own copies) drives the tour, learning as it goes,
+    then the further tour: its events, splits, the learned regions' sources, and the further
+    tour's regions by A_j (the taught model) and by its tracker."""
+    import hdloc
+
+    mem, places = copy.deepcopy((patches, fm))
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), mem, places, None)
+    for f in frames:
+        mon.step(f)
+    mon.finish()
+    events, splits, source = list(mon.events), list(mon.splits), _sources(mon.learned_frames, halls)
+    mon.reset()
+    by_f = [mon.step(f).region for f in later]
+    return events, splits, source, [mon.model.recognize(f).region for f in later], by_f
+
+
 def regions(model, train, W: int, H: int) -> None:
     """Novel regions: three detectors on three tours, judged per untrained stretch; then each
     detector's events are learned (``add_regions``, and ``FrameMemory.remember`` with the new
@@ -192,10 +229,12 @@ def regions(model, train, W: int, H: int) -> None:
         "min A_j, 25 in a row": lambda: hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0),
         "min A_j, 25 of 36": lambda: hdloc.NovelRegionDetector.for_model(model),
         "nearest frame, 25 of 36": lambda: hdloc.NovelRegionDetector.for_frame_memory(fm),
+        "NoveltyMonitor": None,  # nearest frame, learning on the way; recognises by its FrameTracker
     }
     print("novel regions: criteria (a)-(c) (SPEC §7); (a) on min A_j (the seed; (c) on) or on the nearest remembered frame (FrameMemory; (c) off);")
     print("  per untrained stretch of at least 25 m: declared (events cover half of it), latency (frames from its start to the first covered frame);")
-    print("  learned: each detector's events (all their frames) added as regions; a further tour (seed 5) recognised by A_j and by nearest frame:")
+    print("  learned: each detector's events (all their frames) added as regions; a further tour (seed 5) recognised by A_j and by nearest frame")
+    print("  (NoveltyMonitor: by its FrameTracker, still learning on the further tour; it learns confirmed objects in known places too):")
     print("  the fraction of the stretch's frames recognised as a new region learned from it")
     head = f"  {'tour':<15} {'stretch':<8} {'m':>4} {'walls':<13}" + "".join(f" | {v:^36}" for v in variants)
     print(head)
@@ -226,27 +265,29 @@ def regions(model, train, W: int, H: int) -> None:
         later_feats = [patches.features(f) for f, _, _ in later]
         rows = {st: [] for st in stretches}
         for vname, make in variants.items():
-            det = make()
-            for r, m in zip(recs, matches):
-                det.step(m if "frame" in vname else r)
-            sc = ev.novel_region_scores(det.events, stretches, novel, len(frames))
+            if make is None:  # the monitor: detects, learns as it goes, and recognises the further tour itself
+                events, splits, source, by_a, by_f = _monitor_passes(model, patches, fm, frames, halls, [f for f, _, _ in later])
+            else:
+                det = make()
+                for r, m in zip(recs, matches):
+                    det.step(m if "frame" in vname else r)
+                events, splits = det.events, det.splits
+                # learning: every frame of every event
+                learned, mem = copy.deepcopy(model), copy.deepcopy(fm)
+                source = {}  # new region -> the stretch label most of its frames came from
+                for e in events:
+                    idx = list(range(e.start, len(frames) if e.end is None else e.end))
+                    new, asg = learned.add_regions([frames[i] for i in idx], return_assignment=True)
+                    mem.remember([feats[i] for i in idx], asg)
+                    source.update(_sources(list(zip(idx, asg)), halls))
+                by_a = [learned.recognize(f).region for f, _, _ in later]
+                by_f = [mem.match(x).label for x in later_feats]
+            sc = ev.novel_region_scores(events, stretches, novel, len(frames))
             tot = totals[vname]
             tot[0] += sc["n_stretches"]
             tot[1] += sc["declared"]
             tot[2] += sc["false_events"]
-            tot[6] += len(det.splits)
-            # learning: every frame of every event
-            learned, mem = copy.deepcopy(model), copy.deepcopy(fm)
-            source = {}  # new region -> the stretch label most of its frames came from
-            for e in det.events:
-                idx = list(range(e.start, len(frames) if e.end is None else e.end))
-                new, asg = learned.add_regions([frames[i] for i in idx], return_assignment=True)
-                mem.remember([feats[i] for i in idx], asg)
-                for r in new:
-                    labs = [halls[i] for i, q in zip(idx, asg) if q == r]
-                    source[r] = max(set(labs), key=labs.count)
-            by_a = [learned.recognize(f).region for f, _, _ in later]
-            by_f = [mem.match(x).label for x in later_feats]
+            tot[6] += len(splits)
             for st, p in zip(stretches, sc["stretches"]):
                 lab = st[0]
                 own = [i for i, (_, tr, _) in enumerate(later) if tr["hallway"] == lab]

@@ -60,8 +60,11 @@ class NoveltyMonitor:
        (criteria (a), (b); (c) off, see :meth:`~hdloc.NovelRegionDetector.for_frame_memory`).
 
     With ``learn`` (default), a newly confirmed object's patches join ``memory`` and its mean
-    vector becomes a percept of the model, in the local model of the region the robot is in;
-    a change of light is never confirmed, so never learned. When a novel region ends (or at
+    vector becomes a percept of the model, in the local model of the region the robot is in —
+    when the robot is in a known place (the frame under the novel-region threshold, no novel
+    region open: the seed's "a region it recognises that simply has a novel object present");
+    elsewhere the blob is most likely the new place's walls, left to the region's learning
+    (``deferred_objects``). A change of light is never confirmed, so never learned. When a novel region ends (or at
     :meth:`finish`), its frames — from its first over-threshold frame to its end — are cut into
     regions and added to the model (``LocationModel.add_regions``), and remembered in ``places``
     (and ``lighting``) under those regions, so the next pass recognises them. A split candidate
@@ -121,7 +124,9 @@ class NoveltyMonitor:
         self._pre: deque = deque(maxlen=self.regions.window)  # (index, frame) of the last frames, no event open
         self._open: list = []  # (index, frame) of the open event, from its start
         self.learned_objects: list[NovelObject] = []
+        self.deferred_objects: list[NovelObject] = []  # confirmed where the place itself looked new: not learned
         self.learned_regions: list[int] = []
+        self.learned_frames: list[tuple[int, int]] = []  # (frame index, the learned region it went to)
 
     @property
     def events(self) -> list[NovelRegionEvent]:
@@ -150,9 +155,13 @@ class NoveltyMonitor:
         event = self.regions.step(match)
         out = NoveltyStep(i, objs, place, match, event, self.regions.active is not None)
         if self.learn:
+            known_place = self.regions.active is None and match.distance <= self.regions.threshold
             for o in self.objects.confirmed[before:]:
-                self._learn_object(o, frame, feats, place)
-                out.learned_objects.append(o)
+                if known_place:
+                    self._learn_object(o, frame, feats, place)
+                    out.learned_objects.append(o)
+                else:  # in a place that may be new, its walls are "objects": the region learns them
+                    self.deferred_objects.append(o)
             active = self.regions.active
             if event == "end":  # its frames run to the one before this
                 out.learned_regions = self._learn_region(self._open)
@@ -199,6 +208,7 @@ class NoveltyMonitor:
         if self.lighting is not None:
             self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment)
         self.learned_regions.extend(new)
+        self.learned_frames.extend(zip((k for k, _ in todo), (int(a) for a in assignment)))
         return new
 
     def __repr__(self) -> str:

@@ -39,7 +39,10 @@ def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
     assert steps[h3[-1]].in_novel_region
     learned = [r for s in steps for r in s.learned_regions] + monitor.finish()
     assert learned and set(learned).isdisjoint(trained) and monitor.model.n_regions == len(trained) + len(learned)
-    assert len(monitor.places) > 120 and len(monitor.lighting) == len(monitor.places)
+    assert len(monitor.places) == 120 + len(monitor.learned_frames) and len(monitor.lighting) == len(monitor.places)
+    idx = [k for k, _ in monitor.learned_frames]
+    assert idx == sorted(set(idx)) and {r for _, r in monitor.learned_frames} == set(learned)
+    assert np.isin(h3, idx).mean() >= 0.9  # H3's frames were learned
     # the next pass: H3 is known now, and recognised as the regions learned from it
     halls, steps = _drive(monitor, seed=8)
     region = np.array([s.region for s in steps])
