@@ -7,6 +7,8 @@
 - ``hdloc train TOUR... --out MODEL`` — train on the first tour, update with the others.
 - ``hdloc evaluate --model MODEL TOUR...`` — per-hallway accuracy against ground truth.
 - ``hdloc recognize --model MODEL INPUT`` — per-frame region, distances and novelty.
+- ``hdloc novelty --model MODEL TOUR...`` — novel objects and novel regions, learned as found
+  (judged against ground truth when the tours carry it).
 """
 
 from __future__ import annotations
@@ -55,6 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--model", required=True)
     r.add_argument("--out", help="a .csv or .json file (default: print)")
     r.add_argument("--force", action="store_true", help="overwrite --out")
+    n = sub.add_parser("novelty", help="novel objects and novel regions on tours, learned as they are found")
+    n.add_argument("tours", nargs="+")
+    n.add_argument("--model", required=True)
+    n.add_argument("--train-tour", help="the tour the model was trained on (default: the model's first); its frames are remembered")
+    n.add_argument("--report", help="write novelty.json, per-frame JSON and pictures into this directory")
+    n.add_argument("--force", action="store_true", help="overwrite --report and --save-model")
+    n.add_argument("--no-learn", action="store_true", help="detect only: learn neither objects nor regions")
+    n.add_argument("--no-lighting", action="store_true", help="no lighting test (changes of light may be reported as objects)")
+    n.add_argument("--save-model", help="write the model, with what it learned, to this file")
     a = p.parse_args(argv)
     from . import _app
     from ._errors import HdlocError
@@ -67,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {info['model']}: {info['percepts']} percepts, {info['regions']} regions")
         elif a.cmd == "evaluate":
             _app.cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
+        elif a.cmd == "novelty":
+            _app.cmd_novelty(a.model, a.tours, a.train_tour, a.report, a.force, learn=not a.no_learn, lighting=not a.no_lighting, save_model=a.save_model)
         elif a.cmd == "recognize":
             out = _app.cmd_recognize(a.model, a.input, a.out, a.force)
             if out:

@@ -223,6 +223,158 @@ def _json_default(o):
     raise TypeError(type(o).__name__)
 
 
+# ---------------------------------------------------------------------------- novelty
+def cmd_novelty(model_path: str, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, learn: bool = True, lighting: bool = True, save_model: str | None = None) -> dict:
+    """Novel objects and novel regions on each tour in turn, learned as they are found
+    (:class:`~hdloc.NoveltyMonitor`); judged against ground truth when the tours carry it."""
+    from tqdm.auto import tqdm
+
+    from . import NoveltyMonitor
+
+    if save_model is not None and Path(save_model).exists() and not force:
+        raise FileExistsError(f"{save_model} exists; pass --force to overwrite it")
+    rep = _fresh_dir(Path(report), force) if report else None
+    model = load_model(model_path)
+    trained = train_tour or (model.info_.get("trained_on") or [None])[0]
+    if trained is None:
+        raise HdlocError("the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that tour's frames)")
+    train = open_tour(trained)
+    if _size(train) != (model.frame_shape[1], model.frame_shape[0]):
+        raise HdlocError(f"{trained} has {_size(train)[0]}x{_size(train)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+    t = time.perf_counter()
+    print(f"remembering {len(train)} frames of {trained} ...", flush=True)
+    monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn)
+    print(f"{monitor} in {time.perf_counter() - t:.0f} s")
+    out: dict = {}
+    for name in tours:
+        tour = open_tour(name)
+        if _size(tour) != (model.frame_shape[1], model.frame_shape[0]):
+            raise HdlocError(f"{name} has {_size(tour)[0]}x{_size(tour)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+        monitor.reset()
+        rows, dets, shots, seen, t = [], [], [], set(), time.perf_counter()
+        for frame, truth in tqdm(tour, total=len(tour), desc=f"novelty {Path(name).name}", unit="frame"):
+            s = monitor.step(frame)
+            rows.append({"frame": s.index, "region": s.region, "distance": s.match.distance, "over": s.match.distance > monitor.regions.threshold, "event": s.region_event,
+                         "objects": [{"track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells, "confirmed": o.confirmed} for o in s.objects], "hallway": truth.get("hallway")})
+            for o in s.objects:
+                dets.append((s.index, o.track_id, o.cells, o.confirmed))
+                if o.confirmed and o.track_id not in seen and len(shots) < 24:  # a picture of each newly confirmed object
+                    seen.add(o.track_id)
+                    shots.append((s.index, o, frame.copy()))
+        learned = monitor.finish()
+        ms = (time.perf_counter() - t) / max(len(tour), 1) * 1000
+        res = {
+            "frames": len(tour), "ms_per_frame": ms, "region_threshold": monitor.regions.threshold, "object_threshold": monitor.objects.threshold,
+            "events": [{"start": e.start, "declared": e.declared, "end": e.end, "kind": e.kind} for e in monitor.events + monitor.splits],
+            "confirmed_objects": [{"frame": i, "track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells} for i, o, _ in shots],
+            "learned_objects": len(monitor.learned_objects), "deferred_objects": len(monitor.deferred_objects),
+            "learned_regions": list(monitor.learned_regions), "finished_regions": learned,
+        }
+        if tour.has_truth and train.has_truth:
+            res["truth"] = _novelty_truth(tour, train, rows, dets, monitor)
+        out[str(name)] = res
+        _print_novelty(name, res)
+        if rep is not None:
+            _novelty_report(rep, Path(name).name, tour, rows, res, shots, monitor)
+            _write_json(rep / f"{Path(name).name}.frames.json", rows)
+    if save_model is not None:
+        monitor.model.save(save_model)
+        print(f"wrote the taught model to {save_model} ({monitor.model.n_regions} regions, {monitor.model.n_percepts} percepts)")
+    if rep is not None:
+        _write_json(rep / "novelty.json", {"format": "hdloc-novelty", "format_version": METRICS_VERSION, "model": model_path, "train_tour": str(trained), "learn": learn, "lighting": lighting, "tours": out})
+        print(f"\nreport: {rep / 'report.md'}")
+    return out
+
+
+def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0) -> dict:
+    """Against the tour's ground truth: untrained stretches of at least 25 m (frames farther than
+    ``untrained_m`` from every pose of the training tour, or in another world), one per hallway —
+    declared, latency, false events; placed objects (when the tour
+    has masks) — a confirmed track is true when most of its detections lie on one placed object
+    (at least 30% of a detection's cells on it), as in ``benchmarks/bench_novelty.py``."""
+    halls = [r["hallway"] for r in rows]
+    fpm = float(tour.meta.get("frames_per_metre", 1.0))
+    if tour.meta.get("world") != train.meta.get("world"):
+        novel = np.ones(len(rows), bool)
+    else:
+        seen = np.array([train.column("x"), train.column("y")], np.float64).T
+        here = np.array([tour.column("x"), tour.column("y")], np.float64).T
+        gap = np.min(np.linalg.norm(here[:, None, :] - seen[None, :, :], axis=2), axis=1)
+        novel = gap > untrained_m
+    labels = [h if n else None for h, n in zip(halls, novel)]
+    stretches = ev.novel_stretches(labels, lambda h: h is not None, int(round(25 * fpm)))
+    sc = ev.novel_region_scores(monitor.events, stretches, novel, len(halls))
+    out = {"novel_stretches": [{"hallway": st[0], "start": st[1], "stop": st[2], "declared": p["declared"], "latency": p["latency"]} for st, p in zip(stretches, sc["stretches"])],
+           "declared": sc["declared"], "n_stretches": sc["n_stretches"], "false_events": sc["false_events"]}
+    try:
+        og = tour.masks()["object_grid"]
+    except ValueError:  # a tour written without masks
+        return out
+    under: dict = {}  # track -> the object id (or -1) under each detection
+    where: dict = {}  # track -> whether each detection's frame is in an untrained place
+    confirmed = set()
+    for i, track, cells, conf in dets:
+        ids = og[i][cells[:, 0], cells[:, 1]]
+        ids = ids[ids >= 0]
+        under.setdefault(track, []).append(int(np.bincount(ids).argmax()) if ids.size >= 0.3 * len(cells) else -1)
+        where.setdefault(track, []).append(bool(novel[i]))
+        if conf:
+            confirmed.add(track)
+    eligible = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects.min_cells}
+    majority = {t: max(set(v), key=v.count) for t, v in under.items() if t in confirmed}
+    # in an untrained place a "novel object" is mostly the place itself: judged apart
+    known = {t: o for t, o in majority.items() if 2 * sum(where[t]) < len(where[t]) or o >= 0}
+    true = {t: o for t, o in known.items() if o >= 0}
+    out.update(objects_confirmed=len(majority), objects_in_untrained_places=len(majority) - len(known), objects_true=len(true),
+               object_precision=len(true) / max(len(known), 1), object_recall=len(set(true.values()) & eligible) / len(eligible) if eligible else None,
+               objects_eligible=len(eligible), false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1))
+    return out
+
+
+def _print_novelty(name: str, res: dict) -> None:
+    print(f"\n{name}: {res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame")
+    for e in res["events"]:
+        print(f"  novel region ({e['kind']}): frames {e['start']}–{'end' if e['end'] is None else e['end']}, declared at {e['declared']}")
+    print(f"  confirmed objects: {len(res['confirmed_objects'])} (learned {res['learned_objects']}, deferred {res['deferred_objects']}); regions learned: {res['learned_regions']}")
+    tr = res.get("truth")
+    if tr:
+        print(f"  untrained stretches >= 25 m declared: {tr['declared']}/{tr['n_stretches']}; false events: {tr['false_events']}")
+        for st in tr["novel_stretches"]:
+            print(f"    {st['hallway']:<10} frames {st['start']}–{st['stop']}: {'declared, latency ' + str(st['latency']) if st['declared'] else 'not declared'}")
+        if "object_precision" in tr:
+            rec = "n/a" if tr["object_recall"] is None else f"{tr['object_recall']:.2f}"
+            print(f"  objects: {tr['objects_confirmed']} confirmed ({tr['objects_in_untrained_places']} in untrained places, not judged); in trained places precision {tr['object_precision']:.2f}, "
+                  f"recall {rec} of {tr['objects_eligible']} placed, {tr['false_tracks_per_100_trained_frames']:.1f} false per 100 trained frames")
+
+
+def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: list, monitor) -> None:
+    from . import report as rp
+
+    pics = []
+    try:
+        truth = [(st["start"], st["stop"]) for st in res.get("truth", {}).get("novel_stretches", [])]
+        rp.plot_novelty_timeline(rep / f"{name}_timeline.png", [r["distance"] for r in rows], res["region_threshold"], [(e["start"], e["end"] if e["end"] is not None else len(rows)) for e in res["events"]], truth, [r["frame"] for r in rows if r["objects"]])
+        pics.append(f"{name}_timeline.png")
+    except Exception as exc:  # noqa: BLE001 - pictures are optional; say why they are missing
+        print(f"note: timeline skipped ({exc})")
+    if shots:
+        rp.save_object_sheet(rep / f"{name}_objects.png", [f for _, _, f in shots], [o.bbox for _, o, _ in shots], monitor.model.config.features, [f"frame {i}, track {o.track_id}" for i, o, _ in shots])
+        pics.append(f"{name}_objects.png")
+    lines = [f"{res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame. Novel regions: " + (", ".join(f"{e['start']}–{e['end']} ({e['kind']})" for e in res["events"]) or "none") + f". Confirmed objects: {len(res['confirmed_objects'])}."]
+    tr = res.get("truth")
+    if tr:
+        lines.append(f"Untrained stretches of at least 25 m declared: {tr['declared']} of {tr['n_stretches']}; false events: {tr['false_events']}.")
+        if "object_precision" in tr:
+            lines.append(f"Objects in trained places: precision {tr['object_precision']:.2f}, recall {tr['object_recall'] if tr['object_recall'] is None else round(tr['object_recall'], 2)} of {tr['objects_eligible']} placed objects "
+                         f"({tr['objects_in_untrained_places']} more confirmed in untrained places, not judged).")
+    lines += [f"![{p}]({p})" for p in pics]
+    md = rep / "report.md"
+    prev = md.read_text() if md.exists() else "# Novelty\n"
+    tmp = md.with_suffix(".tmp")
+    tmp.write_text(prev + f"\n## {name}\n\n" + "\n\n".join(lines) + "\n")
+    tmp.replace(md)
+
+
 # ---------------------------------------------------------------------------- experiment
 TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ._errors import MissingDependencyError
 
-__all__ = ["percept_colours", "plot_change_curve", "plot_confusion", "save_segmentation_samples", "write_markdown"]
+__all__ = ["percept_colours", "plot_change_curve", "plot_confusion", "plot_novelty_timeline", "save_object_sheet", "save_segmentation_samples", "write_markdown"]
 
 
 def _plt():
@@ -90,6 +90,45 @@ def save_segmentation_samples(path: Path, frames: Sequence[np.ndarray], label_gr
         cv2.putText(row, cap, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
         rows.append(row)
     cv2.imwrite(str(path), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))
+
+
+def plot_novelty_timeline(path: Path, distance: Sequence[float], threshold: float, events: Sequence[tuple[int, int]], truth: Sequence[tuple[int, int]] = (), object_frames: Sequence[int] = ()) -> None:
+    """The nearest-remembered-frame distance along a tour, its threshold, the novel regions
+    found (shaded) and, when known, the untrained stretches (bars) and frames with objects."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 3.2), dpi=110)
+    ax.plot(distance, color="C0", lw=1.0, label="distance to the nearest remembered frame")
+    ax.axhline(threshold, color="C3", ls="--", lw=1.0, label="threshold (a)")
+    for i, (a, b) in enumerate(events):
+        ax.axvspan(a, b, color="C1", alpha=0.25, label="novel region found" if i == 0 else None)
+    for i, (a, b) in enumerate(truth):
+        ax.plot([a, b], [-0.05, -0.05], color="C2", lw=5, solid_capstyle="butt", label="untrained stretch (truth)" if i == 0 else None)
+    if len(object_frames):
+        ax.plot(object_frames, np.full(len(object_frames), 2.02), "|", color="C4", ms=6, label="novel object seen")
+    ax.set_ylim(-0.12, 2.1)
+    ax.set_xlabel("frame")
+    ax.set_ylabel("L1 distance")
+    ax.legend(loc="upper right", fontsize=7, ncol=3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def save_object_sheet(path: Path, frames: Sequence[np.ndarray], bboxes: Sequence[tuple[int, int, int, int]], config, captions: Sequence[str], per_row: int = 4) -> None:
+    """Frames with a box around a confirmed novel object (``bbox`` in patch cells of ``config``'s grid)."""
+    import cv2
+
+    tiles = []
+    for f, (r0, c0, r1, c1), cap in zip(frames, bboxes, captions):
+        img = np.ascontiguousarray(f.copy())
+        hop, size = config.hop, config.patch_size
+        cv2.rectangle(img, (c0 * hop, r0 * hop), (c1 * hop + size, r1 * hop + size), (255, 0, 255), 2)
+        cv2.putText(img, cap, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+        tiles.append(img)
+    while len(tiles) % per_row:
+        tiles.append(np.zeros_like(tiles[0]))
+    sheet = np.vstack([np.hstack(tiles[i:i + per_row]) for i in range(0, len(tiles), per_row)])
+    cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
 
 
 def write_markdown(path: Path, sections: list[tuple[str, str]]) -> None:

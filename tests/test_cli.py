@@ -76,3 +76,50 @@ def test_experiment_small(tmp_path, capsys):
         assert (out / name).exists()
     assert main(["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]) == 2
     assert "--force" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def novelty_tours(tmp_path_factory):
+    """Trained on H1 and the start of H2; a further drive into H3 (never seen) past a chair in H1."""
+    root = tmp_path_factory.mktemp("novelty")
+    size = ["--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
+    assert main(["tour", "--frames", "120", "--seed", "0", "--out", str(root / "train"), *size]) == 0
+    assert main(["tour", "--frames", "300", "--seed", "7", "--object", "chair:12:0.3", "--out", str(root / "test"), *size]) == 0
+    assert main(["train", str(root / "train"), "--out", str(root / "m.npz")]) == 0
+    return root
+
+
+def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
+    import hdloc
+
+    root = novelty_tours
+    rep, taught = tmp_path / "rep", tmp_path / "taught.npz"
+    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep), "--save-model", str(taught)]) == 0
+    out = capsys.readouterr().out
+    assert "untrained stretches >= 25 m declared: 1/1" in out and "novel region" in out
+    doc = json.loads((rep / "novelty.json").read_text())
+    assert doc["format"] == "hdloc-novelty" and doc["learn"] and doc["lighting"]
+    res = doc["tours"][str(root / "test")]
+    truth = res["truth"]
+    assert [s["hallway"] for s in truth["novel_stretches"]] == ["H3"] and truth["declared"] == 1 and truth["false_events"] == 0
+    assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the chair
+    judged = truth["objects_confirmed"] - truth["objects_in_untrained_places"]  # the new hallway's walls are not judged
+    assert judged >= 1 and truth["object_precision"] == pytest.approx(truth["objects_true"] / judged)
+    assert res["learned_regions"] and res["learned_objects"] >= 1
+    frames = json.loads((rep / "test.frames.json").read_text())
+    assert len(frames) == 300 and {"region", "distance", "over", "objects"} <= set(frames[0])
+    for pic in ("test_timeline.png", "test_objects.png"):
+        assert (rep / pic).stat().st_size > 1000 and pic in (rep / "report.md").read_text()
+    before, after = hdloc.load_model(root / "m.npz"), hdloc.load_model(taught)
+    assert after.n_regions == before.n_regions + len(res["learned_regions"]) and after.n_percepts == before.n_percepts + res["learned_objects"]
+    # detect only: nothing learned; the report directory is not overwritten without --force
+    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--no-learn", "--report", str(rep), "--force"]) == 0
+    res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
+    assert res["learned_regions"] == [] and res["learned_objects"] == 0 and res["truth"]["declared"] == 1
+
+
+def test_novelty_rejects_a_tour_of_another_size(novelty_tours, tours, capsys):
+    assert main(["novelty", "--model", str(novelty_tours / "m.npz"), str(tours / "b")]) == 2
+    assert "trained on 240x160" in capsys.readouterr().err
