@@ -70,13 +70,14 @@ class NoveltyMonitor:
     (and ``lighting``) under those regions, so the next pass recognises them. A split candidate
     (a trained region whose frames stopped fitting) is learned the same way, as new regions.
     Learning keeps the RGB frames of an open region (and of the detector's window before it) in
-    memory until it ends.
+    memory until it ends, at most ``max_buffer`` of them (or the detector's window, when larger): a longer one is learned in pieces
+    (once learned, the rest of it may look known and the region end).
 
     Build it with :meth:`fit` from the model's training frames.
     """
 
     def __init__(self, model, memory: PatchMemory, places: FrameMemory, lighting: FrameMemory | None = None, config: NoveltyConfig | None = None,
-                 region_multiplier: float = 2.0, min_frames: int = 25, min_fraction: float = 0.7, learn: bool = True, track_length: int = 10) -> None:
+                 region_multiplier: float = 2.0, min_frames: int = 25, min_fraction: float = 0.7, learn: bool = True, track_length: int = 10, max_buffer: int = 500) -> None:
         if getattr(model, "frame_shape", None) is None or getattr(model, "percepts_", None) is None:
             raise NotFittedError("NoveltyMonitor needs a trained LocationModel")
         if getattr(memory, "config", None) is None:
@@ -90,6 +91,9 @@ class NoveltyMonitor:
             raise HdlocError(f"lighting and places must remember the same frames in the same order; got {len(lighting)} and {len(places)} frames")
         self.model, self.memory, self.places, self.lighting = model, memory, places, lighting
         self.learn = bool(learn)
+        if max_buffer < 1:
+            raise ValueError(f"max_buffer must be >= 1; got {max_buffer}")
+        self.max_buffer = int(max_buffer)
         self.objects = NovelObjectDetector(model, config or NoveltyConfig(multiplier=3.0), memory=memory, lighting=lighting)
         self.tracker = FrameTracker(places, track_length)
         self.regions = NovelRegionDetector.for_frame_memory(places, region_multiplier, min_frames, min_fraction=min_fraction)
@@ -173,6 +177,9 @@ class NoveltyMonitor:
                 self._open = [(k, f) for k, f in self._pre if k >= active.start]
                 self._pre.clear()
             (self._open if self.regions.active is not None else self._pre).append((i, frame))
+            if len(self._open) >= self.max_buffer:  # a long new place: learn it in pieces, memory bounded
+                out.learned_regions = out.learned_regions + self._learn_region(self._open)
+                self._open = []
         return out
 
     def finish(self) -> list[int]:

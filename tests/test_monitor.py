@@ -102,3 +102,19 @@ def test_monitor_rejects_bad_input(world_model):
     light = hdloc.FrameMemory.fit_frames(frames[:20], calibrate=False)
     with pytest.raises(hdloc.HdlocError, match="same frames"):
         hdloc.NoveltyMonitor(model, mon.memory, mon.places, light)
+
+
+def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(world_model):
+    model, frames = world_model
+    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames, lighting=False, max_buffer=20)
+    g = TourGenerator(TourSpec(route="partial", frames=300, width=WORLD_W, height=WORLD_H, seed=7))
+    sizes = []
+    for i in range(120, 300):  # from the end of the trained frames on
+        before = len(mon.learned_frames)
+        mon.step(g.render(i, False)[0])
+        sizes.append(len(mon.learned_frames) - before)
+        assert len(mon._open) < 20
+    # learned as it went, in bounded pieces (the first holds the detector's window before the start)
+    assert max(sizes) <= max(20, mon.regions.window + 1) and sum(s > 0 for s in sizes) >= 3
+    with pytest.raises(ValueError, match="max_buffer"):
+        hdloc.NoveltyMonitor(model, mon.memory, mon.places, max_buffer=0)
