@@ -15,7 +15,8 @@ steady blobs left out, the floor eroded once instead of twice, and the lighting 
 (``NovelObjectDetector(lighting=)``: a blob whose colour, brightness aside, was seen where the
 robot is — ``FrameTracker`` over a ``FrameMemory`` — or that lies where a light was, is a change
 of light). Regions: (a) on ``min A_j`` (the seed; 25 in a row or 25 of the last 36 frames) and on
-the nearest remembered frame (``FrameMemory``).
+the nearest remembered frame (``FrameMemory``). Both parts also run ``NoveltyMonitor`` — all of it
+at once with its defaults, learning as it goes — as a user of the library would.
 
 Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions]``.
 """
@@ -87,9 +88,10 @@ def objects(a, model, train, W: int, H: int) -> None:
     }
     tracker = hdloc.FrameTracker(places)
     # everything at once, as a user gets it: NoveltyMonitor's defaults, learning confirmed objects
-    # (its own copies: it teaches its memory and model); its own search, charged to it
-    mon_memory, mon_places, mon_lighting = copy.deepcopy((folded, places, lighting))
-    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), mon_memory, mon_places, mon_lighting)
+    # (its own memories, calibrated, and a copy of the model: it teaches them); its own search, charged to it
+    t = time.perf_counter()
+    monitor = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
+    print(f"{monitor} built in {time.perf_counter() - t:.1f} s")
     detectors["NoveltyMonitor"] = monitor.objects
 
     def shared(frame):
@@ -169,11 +171,11 @@ def objects(a, model, train, W: int, H: int) -> None:
     print(f"  NoveltyMonitor: NoveltyConfig(multiplier=3) defaults (floor eroded twice, lighting fraction 0.5); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the unchanged tour {len(monitor.events)} novel region(s)")
     print("\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 m / 5 m of the pose, facing the same way: " + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items()))
     print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
-    print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}")
+    print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}  missed")
     for name in detectors:
         majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
         true = {tid: o for tid, o in majority.items() if o >= 0}
-        print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}")
+        print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}  {', '.join(objects[o].kind for o in sorted(eligible - set(true.values()))) or '-'}")
 
 
 def _palette(plan, hallway: str, trained: set[str]) -> str:
