@@ -39,12 +39,17 @@ class LocationObservation(gym.ObservationWrapper):
     - ``frame`` — the frame itself, when ``include_frame=True``;
     - ``reflections`` — fraction of cells judged reflections of distant lights, when
       ``reflections=True`` (those cells are then left out of ``distances`` and the region);
+    - with ``novelty`` (an :class:`hdloc.NoveltyMonitor` for frames of this size): ``place_distance``
+      (L1 to the nearest remembered frame, 0–2), ``novel_region`` (1 while the monitor has a novel
+      region open) and ``novel_objects`` (the fraction of cells in novel objects it reports) — cues
+      for curiosity; the monitor learns across episodes when its ``learn`` is on (a novel region
+      open at the end of an episode is learned on ``reset``), so it needs its own copy of the model;
     - and the wrapped observation's other keys (a goal, say), unchanged.
 
     Streaming state (the novel-region counter, temporal smoothing) is reset on ``reset``.
     """
 
-    def __init__(self, env: gym.Env, model, include_frame: bool = False, novel_frames: int = 25, reflections: bool = False, frames_per_metre: float = 1 / 0.3048) -> None:
+    def __init__(self, env: gym.Env, model, include_frame: bool = False, novel_frames: int = 25, reflections: bool = False, frames_per_metre: float = 1 / 0.3048, novelty=None) -> None:
         super().__init__(env)
         frame_space, self._key = _frame_space(env.observation_space)
         h, w = frame_space.shape[:2]
@@ -67,6 +72,16 @@ class LocationObservation(gym.ObservationWrapper):
         self.reflections = bool(reflections)
         if self.reflections:
             sp["reflections"] = spaces.Box(0.0, 1.0, (1,), np.float32)
+        self.novelty = novelty
+        if novelty is not None:
+            if tuple(novelty.model.frame_shape) != (h, w):
+                raise ValueError(f"the novelty monitor's model was trained on {novelty.model.frame_shape[1]}x{novelty.model.frame_shape[0]} frames but the environment renders {w}x{h}")
+            if novelty.model is model and novelty.learn:
+                raise ValueError("the novelty monitor learns (it adds regions and percepts to its model): give it its own copy of the model (copy.deepcopy), or learn=False")
+            sp["place_distance"] = spaces.Box(0.0, 2.0, (1,), np.float32)
+            sp["novel_region"] = spaces.Box(0.0, 1.0, (1,), np.float32)
+            sp["novel_objects"] = spaces.Box(0.0, 1.0, (1,), np.float32)
+            self._cells = float(np.prod(grid))
         if isinstance(env.observation_space, spaces.Dict):
             for k, s in env.observation_space.spaces.items():
                 if k != "frame":
@@ -78,6 +93,9 @@ class LocationObservation(gym.ObservationWrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._stream.reset()
         self._over = 0
+        if self.novelty is not None:
+            self.novelty.finish()  # a novel region open when the last episode ended is learned
+            self.novelty.reset()
         return super().reset(seed=seed, options=options)
 
     def observation(self, observation: Any) -> dict:
@@ -103,6 +121,11 @@ class LocationObservation(gym.ObservationWrapper):
             out["frame"] = np.array(frame, copy=True)
         if self.reflections:
             out["reflections"] = np.array([float(res.reflection_cells.mean())], np.float32)
+        if self.novelty is not None:
+            s = self.novelty.step(np.ascontiguousarray(frame))
+            out["place_distance"] = np.array([min(max(s.match.distance, 0.0), 2.0)], np.float32)
+            out["novel_region"] = np.array([float(s.in_novel_region)], np.float32)
+            out["novel_objects"] = np.array([min(sum(o.n_cells for o in s.objects) / self._cells, 1.0)], np.float32)
         if isinstance(observation, dict):
             for k, v in observation.items():
                 if k != "frame":

@@ -214,3 +214,28 @@ def test_location_observation_with_reflections(small_model):
     for _ in range(3):
         obs, *_ = env.step(0)
         assert env.observation_space.contains(obs)
+
+
+def test_location_observation_with_a_novelty_monitor(small_model):
+    import copy
+
+    import hdloc
+
+    model, frames = small_model
+    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames)
+    env = LocationObservation(ReplayEnv(frames[:12]), model, novelty=mon)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert obs["place_distance"][0] < 1e-6 and obs["novel_region"][0] == 0.0  # a remembered frame
+    strange = ReplayEnv([np.full_like(frames[0], (200, 30, 160))] * 40)  # a colour never seen
+    env2 = LocationObservation(strange, model, novelty=mon)
+    obs, _ = env2.reset(seed=0)
+    over = [obs]
+    for _ in range(30):
+        over.append(env2.step(0)[0])
+    assert min(o["place_distance"][0] for o in over) > mon.regions.threshold
+    assert over[-1]["novel_region"][0] == 1.0 and over[0]["novel_region"][0] == 0.0  # declared after (b)'s frames
+    assert over[-1]["novel_objects"][0] > 0.0
+    check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model, novelty=mon), skip_render_check=True)
+    with pytest.raises(ValueError, match="own copy"):
+        LocationObservation(ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, mon.memory, mon.places))
