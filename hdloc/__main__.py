@@ -59,13 +59,15 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--force", action="store_true", help="overwrite --out")
     n = sub.add_parser("novelty", help="novel objects and novel regions on tours, learned as they are found")
     n.add_argument("tours", nargs="+")
-    n.add_argument("--model", required=True)
-    n.add_argument("--train-tour", help="the tour the model was trained on (default: the model's first); its frames are remembered")
+    n.add_argument("--model", help="a trained model: the monitor is built from its training tour")
+    n.add_argument("--monitor", help="a monitor saved with --save-monitor (instead of --model)")
+    n.add_argument("--train-tour", help="the tour the model was trained on (default: the model's first); its frames are remembered, its poses judge the tours")
     n.add_argument("--report", help="write novelty.json, per-frame JSON and pictures into this directory")
     n.add_argument("--force", action="store_true", help="overwrite --report and --save-model")
     n.add_argument("--no-learn", action="store_true", help="detect only: learn neither objects nor regions")
     n.add_argument("--no-lighting", action="store_true", help="no lighting test (changes of light may be reported as objects)")
     n.add_argument("--save-model", help="write the model, with what it learned, to this file")
+    n.add_argument("--save-monitor", help="write the monitor (model and memories, with what it learned) to this directory")
     a = p.parse_args(argv)
     from . import _app
     from ._errors import HdlocError
@@ -79,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         elif a.cmd == "evaluate":
             _app.cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
         elif a.cmd == "novelty":
-            _app.cmd_novelty(a.model, a.tours, a.train_tour, a.report, a.force, learn=not a.no_learn, lighting=not a.no_lighting, save_model=a.save_model)
+            _app.cmd_novelty(a.model, a.tours, a.train_tour, a.report, a.force, learn=not a.no_learn, lighting=not a.no_lighting, save_model=a.save_model, monitor_path=a.monitor, save_monitor=a.save_monitor)
         elif a.cmd == "recognize":
             out = _app.cmd_recognize(a.model, a.input, a.out, a.force)
             if out:

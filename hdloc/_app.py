@@ -224,27 +224,39 @@ def _json_default(o):
 
 
 # ---------------------------------------------------------------------------- novelty
-def cmd_novelty(model_path: str, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, learn: bool = True, lighting: bool = True, save_model: str | None = None) -> dict:
+def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, learn: bool = True, lighting: bool = True,
+                save_model: str | None = None, monitor_path: str | None = None, save_monitor: str | None = None) -> dict:
     """Novel objects and novel regions on each tour in turn, learned as they are found
-    (:class:`~hdloc.NoveltyMonitor`); judged against ground truth when the tours carry it."""
+    (:class:`~hdloc.NoveltyMonitor`, built from the model's training tour or loaded from
+    ``monitor_path``); judged against ground truth when the tours carry it."""
     from tqdm.auto import tqdm
 
     from . import NoveltyMonitor
 
-    if save_model is not None and Path(save_model).exists() and not force:
-        raise FileExistsError(f"{save_model} exists; pass --force to overwrite it")
+    for p in (save_model, save_monitor):
+        if p is not None and Path(p).exists() and not force:
+            raise FileExistsError(f"{p} exists; pass --force to overwrite it")
+    if (model_path is None) == (monitor_path is None):
+        raise HdlocError("give either --model (the monitor is built from its training tour) or --monitor (a saved one)")
     rep = _fresh_dir(Path(report), force) if report else None
-    model = load_model(model_path)
+    if monitor_path is not None:
+        monitor = NoveltyMonitor.load(monitor_path)
+        monitor.learn = learn
+        model = monitor.model
+        print(f"loaded {monitor}")
+    else:
+        model = load_model(model_path)
     trained = train_tour or (model.info_.get("trained_on") or [None])[0]
-    if trained is None:
+    if trained is None and monitor_path is None:
         raise HdlocError("the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that tour's frames)")
-    train = open_tour(trained)
-    if _size(train) != (model.frame_shape[1], model.frame_shape[0]):
+    train = open_tour(trained) if trained is not None else None
+    if train is not None and _size(train) != (model.frame_shape[1], model.frame_shape[0]):
         raise HdlocError(f"{trained} has {_size(train)[0]}x{_size(train)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
-    t = time.perf_counter()
-    print(f"remembering {len(train)} frames of {trained} ...", flush=True)
-    monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn)
-    print(f"{monitor} in {time.perf_counter() - t:.0f} s")
+    if monitor_path is None:
+        t = time.perf_counter()
+        print(f"remembering {len(train)} frames of {trained} ...", flush=True)
+        monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn)
+        print(f"{monitor} in {time.perf_counter() - t:.0f} s")
     out: dict = {}
     for name in tours:
         tour = open_tour(name)
@@ -270,7 +282,7 @@ def cmd_novelty(model_path: str, tours: Sequence[str], train_tour: str | None, r
             "learned_objects": len(monitor.learned_objects), "deferred_objects": len(monitor.deferred_objects),
             "learned_regions": list(monitor.learned_regions), "finished_regions": learned,
         }
-        if tour.has_truth and train.has_truth:
+        if tour.has_truth and train is not None and train.has_truth:
             res["truth"] = _novelty_truth(tour, train, rows, dets, monitor)
         out[str(name)] = res
         _print_novelty(name, res)
@@ -280,8 +292,11 @@ def cmd_novelty(model_path: str, tours: Sequence[str], train_tour: str | None, r
     if save_model is not None:
         monitor.model.save(save_model)
         print(f"wrote the taught model to {save_model} ({monitor.model.n_regions} regions, {monitor.model.n_percepts} percepts)")
+    if save_monitor is not None:
+        monitor.save(save_monitor)
+        print(f"wrote the monitor, with what it learned, to {save_monitor} (reuse it with --monitor)")
     if rep is not None:
-        _write_json(rep / "novelty.json", {"format": "hdloc-novelty", "format_version": METRICS_VERSION, "model": model_path, "train_tour": str(trained), "learn": learn, "lighting": lighting, "tours": out})
+        _write_json(rep / "novelty.json", {"format": "hdloc-novelty", "format_version": METRICS_VERSION, "model": model_path, "monitor": monitor_path, "train_tour": None if trained is None else str(trained), "learn": learn, "lighting": lighting, "tours": out})
         print(f"\nreport: {rep / 'report.md'}")
     return out
 

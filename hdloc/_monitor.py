@@ -10,13 +10,18 @@ frame and feeds the object score, the tracker and the region score.
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import tempfile
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from ._config import FeatureConfig
-from ._errors import HdlocError, NotFittedError
+from ._errors import HdlocError, ModelFormatError, NotFittedError
 from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory
 from ._novelty import NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 
@@ -24,6 +29,7 @@ __all__ = ["NoveltyMonitor", "NoveltyStep"]
 
 #: the lighting memory's features: hue and saturation only, low saturation folded onto one hue
 LIGHTING_FEATURES = FeatureConfig(val_bins=1, achromatic_saturation=0.15)
+_FORMAT, _VERSION = "hdloc-novelty-monitor", 1
 
 
 @dataclass
@@ -64,14 +70,16 @@ class NoveltyMonitor:
     when the robot is in a known place (the frame under the novel-region threshold, no novel
     region open: the seed's "a region it recognises that simply has a novel object present");
     elsewhere the blob is most likely the new place's walls, left to the region's learning
-    (``deferred_objects``). A change of light is never confirmed, so never learned. When a novel region ends (or at
-    :meth:`finish`), its frames — from its first over-threshold frame to its end — are cut into
-    regions and added to the model (``LocationModel.add_regions``), and remembered in ``places``
-    (and ``lighting``) under those regions, so the next pass recognises them. A split candidate
-    (a trained region whose frames stopped fitting) is learned the same way, as new regions.
-    Learning keeps the RGB frames of an open region (and of the detector's window before it) in
-    memory until it ends, at most ``max_buffer`` of them (or the detector's window, when larger): a longer one is learned in pieces
-    (once learned, the rest of it may look known and the region end).
+    (``deferred_objects``). A change of light is never confirmed, so never learned.
+
+    When a novel region ends (or at :meth:`finish`), its frames — from its first over-threshold
+    frame to its end — are cut into regions and added to the model (``LocationModel.add_regions``)
+    and remembered in ``places`` (and ``lighting``) under those regions, so the next pass
+    recognises them. A split candidate (a trained region whose frames stopped fitting) is learned
+    the same way, as new regions. The RGB frames of an open region (and of the detector's window
+    before it) are kept until it ends, at most ``max_buffer`` of them (or the window, when
+    larger): a longer one is learned in pieces (once learned, the rest may look known and the
+    region end).
 
     Build it with :meth:`fit` from the model's training frames.
     """
@@ -94,6 +102,7 @@ class NoveltyMonitor:
         if max_buffer < 1:
             raise ValueError(f"max_buffer must be >= 1; got {max_buffer}")
         self.max_buffer = int(max_buffer)
+        self._args = dict(region_multiplier=float(region_multiplier), min_frames=int(min_frames), min_fraction=float(min_fraction), learn=self.learn, track_length=int(track_length), max_buffer=self.max_buffer)
         self.objects = NovelObjectDetector(model, config or NoveltyConfig(multiplier=3.0), memory=memory, lighting=lighting)
         self.tracker = FrameTracker(places, track_length)
         self.regions = NovelRegionDetector.for_frame_memory(places, region_multiplier, min_frames, min_fraction=min_fraction)
@@ -217,6 +226,62 @@ class NoveltyMonitor:
         self.learned_regions.extend(new)
         self.learned_frames.extend(zip((k for k, _ in todo), (int(a) for a in assignment)))
         return new
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the monitor — its model, frame memories (the patch memory inside) and settings —
+        as a directory (``model.npz``, ``places.npz``, ``lighting.npz``, ``monitor.json``; no
+        pickle), what it learned included. Written beside ``path`` and renamed into place, so an
+        interrupted save leaves an earlier one intact. The per-tour state is not saved."""
+        path = Path(path)
+        if path.exists() and not (path / "monitor.json").exists():
+            raise FileExistsError(f"{path} exists and is not a saved NoveltyMonitor; choose another path")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=".tmp-monitor-"))
+        try:
+            self.model.save(tmp / "model.npz")
+            self.places.save(tmp / "places.npz")
+            if self.lighting is not None:
+                self.lighting.save(tmp / "lighting.npz")
+            meta = {"format": _FORMAT, "format_version": _VERSION, "config": asdict(self.objects.config), "lighting": self.lighting is not None, **self._args}
+            (tmp / "monitor.json").write_text(json.dumps(meta, indent=1))
+            old = None
+            if path.exists():
+                old = path.with_name(f".old-{path.name}-{os.getpid()}")
+                os.replace(path, old)
+            os.replace(tmp, path)
+            if old is not None:
+                shutil.rmtree(old)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "NoveltyMonitor":
+        """A monitor written by :meth:`save`."""
+        from ._model import load_model
+
+        path = Path(path)
+        if not (path / "monitor.json").exists():
+            raise FileNotFoundError(f"no saved NoveltyMonitor at {path} (no monitor.json)")
+        try:
+            meta = json.loads((path / "monitor.json").read_text())
+        except (OSError, ValueError) as exc:
+            raise ModelFormatError(f"{path / 'monitor.json'} is not readable JSON: {exc}") from exc
+        if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
+            raise ModelFormatError(f"{path} is not a saved NoveltyMonitor (format {meta.get('format') if isinstance(meta, dict) else None!r})")
+        if meta.get("format_version") != _VERSION:
+            raise ModelFormatError(f"{path} is a NoveltyMonitor of format version {meta.get('format_version')}; this hdloc reads version {_VERSION}")
+        try:
+            config = NoveltyConfig(**meta["config"])
+            args = {k: meta[k] for k in ("region_multiplier", "min_frames", "min_fraction", "learn", "track_length", "max_buffer")}
+        except (KeyError, TypeError) as exc:
+            raise ModelFormatError(f"{path / 'monitor.json'} lacks or mangles a setting: {exc}") from exc
+        model = load_model(path / "model.npz")
+        places = FrameMemory.load(path / "places.npz")
+        lighting = FrameMemory.load(path / "lighting.npz") if meta.get("lighting") else None
+        return cls(model, places.patches, places, lighting, config, **args)
 
     def __repr__(self) -> str:
         return f"NoveltyMonitor({self.model!r}, {self.places!r}, lighting={'on' if self.lighting is not None else 'off'}, learn={self.learn})"

@@ -93,8 +93,8 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
     import hdloc
 
     root = novelty_tours
-    rep, taught = tmp_path / "rep", tmp_path / "taught.npz"
-    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep), "--save-model", str(taught)]) == 0
+    rep, taught, saved = tmp_path / "rep", tmp_path / "taught.npz", tmp_path / "monitor"
+    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep), "--save-model", str(taught), "--save-monitor", str(saved)]) == 0
     out = capsys.readouterr().out
     assert "untrained stretches >= 25 m declared: 1/1" in out and "novel region" in out
     doc = json.loads((rep / "novelty.json").read_text())
@@ -118,6 +118,13 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
     assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--no-learn", "--report", str(rep), "--force"]) == 0
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
     assert res["learned_regions"] == [] and res["learned_objects"] == 0 and res["truth"]["declared"] == 1
+    # the saved monitor knows H3 now: the same tour again declares no novel region over it
+    assert main(["novelty", "--monitor", str(saved), str(root / "test"), "--train-tour", str(root / "train"), "--report", str(rep), "--force"]) == 0
+    res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
+    h3 = [s for s in res["truth"]["novel_stretches"] if s["hallway"] == "H3"]
+    assert h3 and not h3[0]["declared"]
+    assert main(["novelty", str(root / "test")]) == 2  # neither --model nor --monitor
+    assert "either --model" in capsys.readouterr().err
 
 
 def test_novelty_rejects_a_tour_of_another_size(novelty_tours, tours, capsys):

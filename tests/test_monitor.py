@@ -118,3 +118,35 @@ def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(worl
     assert max(sizes) <= max(20, mon.regions.window + 1) and sum(s > 0 for s in sizes) >= 3
     with pytest.raises(ValueError, match="max_buffer"):
         hdloc.NoveltyMonitor(model, mon.memory, mon.places, max_buffer=0)
+
+
+def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
+    model, frames = world_model
+    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames, config=hdloc.NoveltyConfig(multiplier=2.5, erode_iterations=1), max_buffer=40)
+    g = TourGenerator(TourSpec(route="partial", frames=240, width=WORLD_W, height=WORLD_H, seed=7))
+    tour = [g.render(i, False)[0] for i in range(120, 240)]
+    for f in tour[:80]:
+        mon.step(f)
+    mon.finish()
+    assert mon.learned_regions  # something to keep
+    path = mon.save(tmp_path / "mon")
+    back = hdloc.NoveltyMonitor.load(path)
+    assert back.model.n_regions == mon.model.n_regions and len(back.places) == len(mon.places) and len(back.memory) == len(mon.memory)
+    assert back.objects.config == mon.objects.config and back.max_buffer == 40 and back.objects.threshold == mon.objects.threshold
+    mon.reset()
+    for f in tour[80:]:
+        a, b = mon.step(f), back.step(f)
+        assert (a.region, a.match, a.region_event, [o.bbox for o in a.objects]) == (b.region, b.match, b.region_event, [o.bbox for o in b.objects])
+    assert mon.save(path) == path and hdloc.NoveltyMonitor.load(path).model.n_regions == mon.model.n_regions  # over an earlier save
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "x.txt").write_text("not a monitor")
+    with pytest.raises(FileExistsError, match="not a saved NoveltyMonitor"):
+        mon.save(tmp_path / "other")
+    with pytest.raises(FileNotFoundError, match="no saved NoveltyMonitor"):
+        hdloc.NoveltyMonitor.load(tmp_path / "other")
+    (path / "monitor.json").write_text('{"format": "something else"}')
+    with pytest.raises(hdloc.ModelFormatError, match="not a saved NoveltyMonitor"):
+        hdloc.NoveltyMonitor.load(path)
+    (path / "monitor.json").write_text("{not json")
+    with pytest.raises(hdloc.ModelFormatError, match="not readable JSON"):
+        hdloc.NoveltyMonitor.load(path)
