@@ -430,6 +430,7 @@ class FrameTracker:
     def reset(self) -> None:
         self._recent: list[np.ndarray] = []  # the last frames' distances to every remembered frame
         self.last: FrameMatch | None = None
+        self.distances: np.ndarray | None = None
 
     def step(self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None) -> FrameMatch:
         """The next frame (``nearest`` as in :meth:`FrameMemory.describe`)."""
@@ -442,8 +443,17 @@ class FrameTracker:
             total[k:] += r[: n - k] if k else r
             total[:k] = np.inf
         j = int(np.argmin(total))
+        self.distances = d  # this frame's L1 to every remembered frame (its own nearest: argmin)
         self.last = FrameMatch(float(d[j]), j, int(self.memory.labels[j]))
         return self.last
+
+    def nearest(self) -> FrameMatch:
+        """The last frame's own nearest remembered frame — :meth:`FrameMemory.match` of it,
+        from the distances the step computed."""
+        if self.last is None:
+            raise HdlocError("FrameTracker.nearest() before any step()")
+        j = int(np.argmin(self.distances))
+        return FrameMatch(float(self.distances[j]), j, int(self.memory.labels[j]))
 
 
 def bright_cells(frame: np.ndarray, config: FeatureConfig, min_value: float = 0.95, min_fraction: float = 0.5) -> np.ndarray:

@@ -162,7 +162,7 @@ class NoveltyMonitor:
         feats = self.memory.features(frame)
         nn = self.memory.nearest(feats)  # the one search: object score, tracker, region score
         place = self.tracker.step(None, nn)
-        match = self.places.match(None, nearest=nn)
+        match = self.tracker.nearest()  # places.match of this frame, from the step's distances
         before = len(self.objects.confirmed)
         objs = self.objects.step_frame(frame, near=place.frame, distances=nn[1])
         event = self.regions.step(match)

@@ -433,11 +433,15 @@ def test_frame_tracker_matches_a_stretch_of_frames(rng):
             if j - max(ks) >= 0:
                 ref[j] = sum(d[t - k, j - k] for k in ks)
         assert got.frame == int(np.argmin(ref)) and got.distance == pytest.approx(d[t, got.frame], abs=1e-5)
+        own = tr.nearest()  # the frame's own nearest, from the same distances: FrameMemory.match
+        assert own == fm.match(f) and own.distance == pytest.approx(d[t].min(), abs=1e-5)
     assert tr.last.frame == 19  # driven in step with the memory: it lands on the same frame
     # a frame remembered since the tracker started: the old distances are padded
     fm.remember([frames[0]], 9)
     assert tr.step(frames[20]).frame <= 40
     tr.reset()
+    with pytest.raises(hdloc.HdlocError, match="before any step"):
+        tr.nearest()
     assert tr.last is None and tr.step(frames[33]).frame == 33
     with pytest.raises(ValueError):
         hdloc.FrameTracker(fm, length=0)
