@@ -53,6 +53,7 @@ def main() -> None:
     print(f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold {model.region_threshold_:.3f}")
     if a.only in ("all", "objects"):
         objects(a, model, train, W, H)
+        second_object_tour(model, train, W, H)
     if a.only in ("all", "regions"):
         regions(model, train, W, H)
 
@@ -168,7 +169,7 @@ def objects(a, model, train, W: int, H: int) -> None:
     for name, det in detectors.items():
         tp, fp, fn, sec = counts[name]
         print(f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
-    print(f"  NoveltyMonitor: NoveltyConfig(multiplier=3) defaults (floor eroded twice, lighting fraction 0.5); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the unchanged tour {len(monitor.events)} novel region(s)")
+    print(f"  NoveltyMonitor: its defaults (NoveltyMonitor.DEFAULT_CONFIG: multiplier 3, floor eroded once, lighting fraction 0.3); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the unchanged tour {len(monitor.events)} novel region(s)")
     print("\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 m / 5 m of the pose, facing the same way: " + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items()))
     print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
     print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}  missed")
@@ -176,6 +177,44 @@ def objects(a, model, train, W: int, H: int) -> None:
         majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
         true = {tid: o for tid, o in majority.items() if o >= 0}
         print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}  {', '.join(objects[o].kind for o in sorted(eligible - set(true.values()))) or '-'}")
+
+
+def second_object_tour(model, train, W: int, H: int) -> None:
+    """The monitor's object settings were chosen on the tour above; here they are checked on
+    another — an overcast day, every object moved — against the seed's floor erosion (twice) and
+    the lighting test at half, both learning as they go; then the same loop without objects."""
+    import hdloc
+    from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
+
+    objects = (ObjectPlacement("cone", 48, -0.4), ObjectPlacement("ball", 60.5, 20), ObjectPlacement("bin", 25, 0.6), ObjectPlacement("chair", 10, 30.4), ObjectPlacement("poster", 40, 31.2), ObjectPlacement("furniture", 0.4, 8))
+    gen = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", objects=objects))
+    tour = [gen.render(i) for i in range(len(gen))]
+    clean = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", masks=False))
+    unchanged = [clean.render(i, False)[0] for i in range(len(clean))]
+    base = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
+    print("\nnovel objects on a second tour (overcast, seed 6, every object moved), per confirmed track as above; NoveltyMonitor learning as it goes")
+    print(f"  {'objects':<44} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}  missed")
+    for name, cfg in (("seed's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)), ("NoveltyMonitor.DEFAULT_CONFIG", hdloc.NoveltyMonitor.DEFAULT_CONFIG)):
+        mon = copy.deepcopy(base)
+        mon.objects.config = cfg
+        tracks: dict = {}
+        confirmed, eligible = set(), set()
+        for frame, _, masks in tour:
+            og = masks["object_grid"]
+            eligible.update(int(o) for o in np.unique(og) if o >= 0 and (og == o).sum() >= mon.objects.min_cells)
+            for o in mon.step(frame).objects:
+                ids = og[o.cells[:, 0], o.cells[:, 1]]
+                ids = ids[ids >= 0]
+                tracks.setdefault(o.track_id, []).append(int(np.bincount(ids).argmax()) if ids.size >= 0.3 * o.n_cells else -1)
+                if o.confirmed:
+                    confirmed.add(o.track_id)
+        majority = {t: max(set(v), key=v.count) for t, v in tracks.items() if t in confirmed}
+        true = {t: o for t, o in majority.items() if o >= 0}
+        mon.finish()
+        mon.reset()
+        false = {o.track_id for f in unchanged for o in mon.step(f).objects if o.confirmed}
+        missed = ", ".join(objects[o].kind for o in sorted(eligible - set(true.values()))) or "-"
+        print(f"  {name:<44} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false) / len(unchanged):>32.1f}  {missed}")
 
 
 def _palette(plan, hallway: str, trained: set[str]) -> str:

@@ -31,6 +31,14 @@ __all__ = ["NoveltyMonitor", "NoveltyStep"]
 LIGHTING_FEATURES = FeatureConfig(val_bins=1, achromatic_saturation=0.15)
 _FORMAT, _VERSION = "hdloc-novelty-monitor", 1
 
+#: the monitor's object settings: eq. 5.6 at 3 spreads of the patch memory's held-out distances;
+#: beyond the seed, the floor eroded once (not twice: small objects on the floor survive) and a
+#: blob judged a change of light when 30% of its cells are (not half). Chosen on
+#: ``benchmarks/bench_novelty.py``'s object tour and checked on a second (overcast day, every object
+#: moved): per confirmed track precision 0.67 → 0.83, recall 0.67 → 0.83, against the seed's
+#: erosion and half (both miss a white poster whose colour blocks cover 5 of its 20 cells).
+MONITOR_CONFIG = NoveltyConfig(multiplier=3.0, erode_iterations=1, lighting_fraction=0.3)
+
 
 @dataclass
 class NoveltyStep:
@@ -52,7 +60,8 @@ class NoveltyStep:
 
 
 class NoveltyMonitor:
-    """Novel objects and novel regions on a stream of RGB frames, learned as they are found.
+    """Novel objects and novel regions on a stream of RGB frames, learned as they are found
+    (objects by ``DEFAULT_CONFIG`` unless ``config`` is given; see :data:`MONITOR_CONFIG`).
 
     Each :meth:`step`:
 
@@ -84,6 +93,8 @@ class NoveltyMonitor:
     Build it with :meth:`fit` from the model's training frames.
     """
 
+    DEFAULT_CONFIG = MONITOR_CONFIG
+
     def __init__(self, model, memory: PatchMemory, places: FrameMemory, lighting: FrameMemory | None = None, config: NoveltyConfig | None = None,
                  region_multiplier: float = 2.0, min_frames: int = 25, min_fraction: float = 0.7, learn: bool = True, track_length: int = 10, max_buffer: int = 500) -> None:
         if getattr(model, "frame_shape", None) is None or getattr(model, "percepts_", None) is None:
@@ -103,7 +114,7 @@ class NoveltyMonitor:
             raise ValueError(f"max_buffer must be >= 1; got {max_buffer}")
         self.max_buffer = int(max_buffer)
         self._args = dict(region_multiplier=float(region_multiplier), min_frames=int(min_frames), min_fraction=float(min_fraction), learn=self.learn, track_length=int(track_length), max_buffer=self.max_buffer)
-        self.objects = NovelObjectDetector(model, config or NoveltyConfig(multiplier=3.0), memory=memory, lighting=lighting)
+        self.objects = NovelObjectDetector(model, config or MONITOR_CONFIG, memory=memory, lighting=lighting)
         self.tracker = FrameTracker(places, track_length)
         self.regions = NovelRegionDetector.for_frame_memory(places, region_multiplier, min_frames, min_fraction=min_fraction)
         self.reset()
