@@ -255,7 +255,7 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
     if monitor_path is None:
         t = time.perf_counter()
         print(f"remembering {len(train)} frames of {trained} ...", flush=True)
-        monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn)
+        monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn, progress=True)
         print(f"{monitor} in {time.perf_counter() - t:.0f} s")
     out: dict = {}
     for name in tours:

@@ -28,6 +28,15 @@ from ._features import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
 
+
+def _progress(it, on: bool, desc: str):
+    """``it``, with a progress bar when ``on`` (fitting a memory at 720×480 takes minutes)."""
+    if not on:
+        return it
+    from tqdm.auto import tqdm
+
+    return tqdm(it, desc=desc, unit="frame", leave=False)
+
 __all__ = ["PatchMemory", "FrameMemory", "FrameMatch", "FrameTracker", "bright_cells"]
 
 _FORMAT = "hdloc-patch-memory"
@@ -72,13 +81,13 @@ class PatchMemory:
 
     # ------------------------------------------------------------------ building
     @staticmethod
-    def _select(features: Sequence[PatchFeatures], radius: float, db=None, first_frame: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _select(features: Sequence[PatchFeatures], radius: float, db=None, first_frame: int = 0, progress: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
         earlier frame, of the initial ``db``, or earlier in its own frame) lies within ``radius``
         of it. Returns the new CSR (the initial rows first) and the frame of each new row."""
         min_dot = 1.0 - radius * radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
         frame_of = [np.zeros(0, np.int64)]
-        for k, f in enumerate(features, start=first_frame):
+        for k, f in enumerate(_progress(features, progress is not None, progress or ""), start=first_frame):
             if db is None:
                 best = np.zeros(f.n_patches)
             else:
@@ -92,7 +101,7 @@ class PatchMemory:
         return db[0], db[1], db[2], np.concatenate(frame_of)
 
     @classmethod
-    def fit(cls, features: Sequence[PatchFeatures], radius: float = 0.5, calibrate: bool = True) -> "PatchMemory":
+    def fit(cls, features: Sequence[PatchFeatures], radius: float = 0.5, calibrate: bool = True, progress: bool = False) -> "PatchMemory":
         """Remember the patches of ``features`` (frames without novel objects, in tour order).
 
         With ``calibrate`` (at least 10 frames), a memory of the even frames scores the odd ones
@@ -111,14 +120,14 @@ class PatchMemory:
         if calibrate:
             if len(features) < 10:
                 raise HdlocError(f"calibrating a PatchMemory needs at least 10 frames (half remembered, half scored); got {len(features)}")
-            ip, ix, vv, fo = cls._select(features[0::2], radius)
+            ip, ix, vv, fo = cls._select(features[0::2], radius, progress="patch memory, half" if progress else None)
             half = cls(ip, ix, vv, features[0].n_features, radius, fo)
-            median, spread = _eq56([half.distances(f) for f in features[1::2]])
-        ip, ix, vv, fo = cls._select(features, radius)
+            median, spread = _eq56([half.distances(f) for f in _progress(features[1::2], progress, "patch memory, calibration")])
+        ip, ix, vv, fo = cls._select(features, radius, progress="patch memory" if progress else None)
         return cls(ip, ix, vv, features[0].n_features, radius, fo, median, spread)
 
     @classmethod
-    def fit_frames(cls, frames, config: FeatureConfig | None = None, radius: float = 0.5, calibrate: bool = True) -> "PatchMemory":
+    def fit_frames(cls, frames, config: FeatureConfig | None = None, radius: float = 0.5, calibrate: bool = True, progress: bool = False) -> "PatchMemory":
         """:meth:`fit` on RGB frames with the memory's own features (``config``; default: fold
         low-saturation pixels onto one hue, ``achromatic_saturation=0.15``). Own features let the
         memory fold while the location model keeps the seed's binning: folding halves the memory's
@@ -126,7 +135,7 @@ class PatchMemory:
         model percepts (``benchmarks/bench_novelty.py --achromatic``). Score with :meth:`distances_frame`."""
         config = config if config is not None else FeatureConfig(achromatic_saturation=0.15)
         ex = FeatureExtractor(config)
-        mem = cls.fit([ex(f) for f in frames], radius, calibrate)
+        mem = cls.fit([ex(f) for f in _progress(frames, progress, "features")], radius, calibrate, progress)
         mem.config, mem._extractor = config, ex
         return mem
 
@@ -274,7 +283,7 @@ class FrameMemory:
         return h / max(float(h.sum()), 1.0)
 
     @classmethod
-    def fit(cls, patches: PatchMemory, features: Sequence[PatchFeatures], labels: Sequence[int] | None = None, exclude: int = 10, calibrate: bool = True, patch_multiplier: float = 3.0) -> "FrameMemory":
+    def fit(cls, patches: PatchMemory, features: Sequence[PatchFeatures], labels: Sequence[int] | None = None, exclude: int = 10, calibrate: bool = True, patch_multiplier: float = 3.0, progress: bool = False) -> "FrameMemory":
         """Remember ``features`` (the training frames, in tour order, as ``patches`` reads them —
         the frames ``patches`` was built on). ``labels``: one int per frame (default -1).
         Patches farther than ``patches.threshold(patch_multiplier)`` from every word count as novel."""
@@ -294,10 +303,10 @@ class FrameMemory:
             evens = features[0::2]
             if len(features) < 2 * exclude + 10:
                 raise HdlocError(f"calibrating a FrameMemory needs at least {2 * exclude + 10} frames (2 · exclude + 10); got {len(features)}")
-            half = PatchMemory.fit(evens, patches.radius, calibrate=False)
-            ref = np.array([cls._describe(half, f, novel) for f in evens])
+            half = PatchMemory.fit(evens, patches.radius, calibrate=False, progress=progress)
+            ref = np.array([cls._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
             scores = []
-            for k, f in enumerate(features[1::2]):
+            for k, f in enumerate(_progress(features[1::2], progress, "frame memory, calibration")):
                 i = 2 * k + 1
                 d = _l1_to_rows(ref, cls._describe(half, f, novel))
                 far = np.abs(np.arange(0, len(features), 2) - i) > exclude
@@ -305,16 +314,16 @@ class FrameMemory:
                     scores.append(float(d[far].min()))
             scores = np.array(scores)
             median, spread = float(np.median(scores)), float(scores.std())
-        desc = np.array([cls._describe(patches, f, novel) for f in features])
+        desc = np.array([cls._describe(patches, f, novel) for f in _progress(features, progress, "frame memory")])
         return cls(patches, desc, labels, novel, median, spread)
 
     @classmethod
-    def fit_frames(cls, frames, config: FeatureConfig | None = None, labels: Sequence[int] | None = None, radius: float = 0.5, exclude: int = 10, calibrate: bool = True) -> "FrameMemory":
+    def fit_frames(cls, frames, config: FeatureConfig | None = None, labels: Sequence[int] | None = None, radius: float = 0.5, exclude: int = 10, calibrate: bool = True, progress: bool = False) -> "FrameMemory":
         """:meth:`PatchMemory.fit_frames` (its own features, ``config``) and :meth:`fit` on RGB
         frames; it also keeps each frame's :func:`bright_cells` (``self.bright``)."""
         frames = list(frames)
-        patches = PatchMemory.fit_frames(frames, config, radius)
-        fm = cls.fit(patches, [patches.features(f) for f in frames], labels, exclude, calibrate)
+        patches = PatchMemory.fit_frames(frames, config, radius, progress=progress)
+        fm = cls.fit(patches, [patches.features(f) for f in frames], labels, exclude, calibrate, progress=progress)
         fm.bright = np.array([bright_cells(f, patches.config) for f in frames])  # for NovelObjectDetector(lighting=)
         return fm
 

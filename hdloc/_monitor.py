@@ -120,12 +120,12 @@ class NoveltyMonitor:
         self.reset()
 
     @classmethod
-    def fit(cls, model, frames, lighting: bool = True, config: NoveltyConfig | None = None, radius: float = 0.5, **kwargs) -> "NoveltyMonitor":
+    def fit(cls, model, frames, lighting: bool = True, config: NoveltyConfig | None = None, radius: float = 0.5, progress: bool = False, **kwargs) -> "NoveltyMonitor":
         """From the frames the model was trained on, in tour order (without novel objects): a
         :meth:`PatchMemory.fit_frames` memory (folded hues, eq. 5.6 on held-out frames), a
         :class:`FrameMemory` of the frames labelled with the model's regions (calibrated the same
-        way), and with ``lighting`` a hue-saturation FrameMemory for the lighting test.
-        ``kwargs`` go to the constructor."""
+        way), and with ``lighting`` a hue-saturation FrameMemory for the lighting test
+        (``progress``: bars over each step — minutes at 720×480). ``kwargs`` go to the constructor."""
         frames = list(frames)
         if not frames:
             raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
@@ -134,9 +134,9 @@ class NoveltyMonitor:
         labels = getattr(model, "frame_region_", None)
         if labels is None or len(labels) != len(frames):  # e.g. a loaded model: its regions by its borders
             labels = np.searchsorted(model.borders, np.arange(len(frames)), side="right")
-        memory = PatchMemory.fit_frames(frames, radius=radius)
-        places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels)
-        light = FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False) if lighting else None
+        memory = PatchMemory.fit_frames(frames, radius=radius, progress=progress)
+        places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels, progress=progress)
+        light = FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False, progress=progress) if lighting else None
         return cls(model, memory, places, light, config, **kwargs)
 
     def reset(self) -> None:
