@@ -111,6 +111,7 @@ def objects(a, model, train, W: int, H: int) -> None:
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
     confirmed = {k: set() for k in detectors}
+    at_confirmation = {k: {} for k in detectors}  # track id -> the object id (or -1) under the detection that confirmed it
     eligible: set[int] = set()
     gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=objects))
     for i in range(len(gen)):
@@ -138,6 +139,8 @@ def objects(a, model, train, W: int, H: int) -> None:
                 else:
                     counts[name][1] += 1
                     tracks[name].setdefault(obj.track_id, []).append(-1)
+                if obj.confirmed:
+                    at_confirmation[name].setdefault(obj.track_id, tracks[name][obj.track_id][-1])
             counts[name][0] += len(hit)
             counts[name][2] += len(set(big) - hit)
     clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
@@ -172,11 +175,15 @@ def objects(a, model, train, W: int, H: int) -> None:
     print(f"  NoveltyMonitor: its defaults (NoveltyMonitor.DEFAULT_CONFIG: multiplier 3, floor eroded once, lighting fraction 0.3); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the unchanged tour {len(monitor.events)} novel region(s)")
     print("\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 m / 5 m of the pose, facing the same way: " + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items()))
     print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
-    print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}  missed")
+    print("  (at confirmation: judged by the detection that confirmed the track alone — what a learner learns; the monitor's")
+    print("   tracks end once their object is learned, so its majority counts the blob's first, looser frames)")
+    print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} {'at confirmation: P':>19} {'R':>5}  missed")
     for name in detectors:
         majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
         true = {tid: o for tid, o in majority.items() if o >= 0}
-        print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f}  {', '.join(objects[o].kind for o in sorted(eligible - set(true.values()))) or '-'}")
+        first = at_confirmation[name]
+        p_at, r_at = sum(o >= 0 for o in first.values()) / max(len(first), 1), len({o for o in first.values() if o >= 0}) / max(len(eligible), 1)
+        print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {', '.join(objects[o].kind for o in sorted(eligible - set(true.values()))) or '-'}")
 
 
 def second_object_tour(model, train, W: int, H: int) -> None:
@@ -193,11 +200,12 @@ def second_object_tour(model, train, W: int, H: int) -> None:
     unchanged = [clean.render(i, False)[0] for i in range(len(clean))]
     base = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
     print("\nnovel objects on a second tour (overcast, seed 6, every object moved), per confirmed track as above; NoveltyMonitor learning as it goes")
-    print(f"  {'objects':<44} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32}  missed")
+    print(f"  {'objects':<44} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} {'at confirmation: P':>19} {'R':>5}  missed")
     for name, cfg in (("seed's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)), ("NoveltyMonitor.DEFAULT_CONFIG", hdloc.NoveltyMonitor.DEFAULT_CONFIG)):
         mon = copy.deepcopy(base)
         mon.objects.config = cfg
         tracks: dict = {}
+        first: dict = {}
         confirmed, eligible = set(), set()
         for frame, _, masks in tour:
             og = masks["object_grid"]
@@ -208,13 +216,15 @@ def second_object_tour(model, train, W: int, H: int) -> None:
                 tracks.setdefault(o.track_id, []).append(int(np.bincount(ids).argmax()) if ids.size >= 0.3 * o.n_cells else -1)
                 if o.confirmed:
                     confirmed.add(o.track_id)
+                    first.setdefault(o.track_id, tracks[o.track_id][-1])
         majority = {t: max(set(v), key=v.count) for t, v in tracks.items() if t in confirmed}
         true = {t: o for t, o in majority.items() if o >= 0}
         mon.finish()
         mon.reset()
         false = {o.track_id for f in unchanged for o in mon.step(f).objects if o.confirmed}
         missed = ", ".join(objects[o].kind for o in sorted(eligible - set(true.values()))) or "-"
-        print(f"  {name:<44} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false) / len(unchanged):>32.1f}  {missed}")
+        p_at, r_at = sum(o >= 0 for o in first.values()) / max(len(first), 1), len({o for o in first.values() if o >= 0}) / max(len(eligible), 1)
+        print(f"  {name:<44} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false) / len(unchanged):>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed}")
 
 
 def _palette(plan, hallway: str, trained: set[str]) -> str:

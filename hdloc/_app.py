@@ -304,9 +304,9 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
 def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0) -> dict:
     """Against the tour's ground truth: untrained stretches of at least 25 m (frames farther than
     ``untrained_m`` from every pose of the training tour, or in another world), one per hallway —
-    declared, latency, false events; placed objects (when the tour
-    has masks) — a confirmed track is true when most of its detections lie on one placed object
-    (at least 30% of a detection's cells on it), as in ``benchmarks/bench_novelty.py``."""
+    declared, latency, false events; placed objects (when the tour has masks) — a confirmed
+    track is true when the detection that confirmed it (what the monitor learns) lies on a placed
+    object (at least 30% of its cells): ``benchmarks/bench_novelty.py``'s "at confirmation"."""
     halls = [r["hallway"] for r in rows]
     fpm = float(tour.meta.get("frames_per_metre", 1.0))
     if tour.meta.get("world") != train.meta.get("world"):
@@ -325,20 +325,16 @@ def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: fl
         og = tour.masks()["object_grid"]
     except ValueError:  # a tour written without masks
         return out
-    under: dict = {}  # track -> the object id (or -1) under each detection
-    where: dict = {}  # track -> whether each detection's frame is in an untrained place
-    confirmed = set()
+    judged: dict = {}  # confirmed track -> (the object id, or -1, under the detection that confirmed it; in an untrained place)
     for i, track, cells, conf in dets:
-        ids = og[i][cells[:, 0], cells[:, 1]]
-        ids = ids[ids >= 0]
-        under.setdefault(track, []).append(int(np.bincount(ids).argmax()) if ids.size >= 0.3 * len(cells) else -1)
-        where.setdefault(track, []).append(bool(novel[i]))
-        if conf:
-            confirmed.add(track)
+        if conf and track not in judged:
+            ids = og[i][cells[:, 0], cells[:, 1]]
+            ids = ids[ids >= 0]
+            judged[track] = (int(np.bincount(ids).argmax()) if ids.size >= 0.3 * len(cells) else -1, bool(novel[i]))
     eligible = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects.min_cells}
-    majority = {t: max(set(v), key=v.count) for t, v in under.items() if t in confirmed}
+    majority = {t: o for t, (o, _) in judged.items()}
     # in an untrained place a "novel object" is mostly the place itself: judged apart
-    known = {t: o for t, o in majority.items() if 2 * sum(where[t]) < len(where[t]) or o >= 0}
+    known = {t: o for t, (o, untrained) in judged.items() if not untrained or o >= 0}
     true = {t: o for t, o in known.items() if o >= 0}
     out.update(objects_confirmed=len(majority), objects_in_untrained_places=len(majority) - len(known), objects_true=len(true),
                object_precision=len(true) / max(len(known), 1), object_recall=len(set(true.values()) & eligible) / len(eligible) if eligible else None,
