@@ -90,6 +90,8 @@ def test_monitor_rejects_bad_input(world_model):
         mon.step(np.zeros((WORLD_H // 2, WORLD_W // 2, 3), np.uint8))
     with pytest.raises(hdloc.HdlocError, match="none"):
         hdloc.NoveltyMonitor.fit(model, [])
+    with pytest.raises(hdloc.HdlocError, match="at least"):  # too few to calibrate on held-out frames
+        hdloc.NoveltyMonitor.fit(model, frames[:8])
     with pytest.raises(hdloc.HdlocError, match="trained on"):
         hdloc.NoveltyMonitor.fit(model, [f[::2, ::2] for f in frames[:40]])
     other = hdloc.PatchMemory.fit_frames(frames[:40])

@@ -1,0 +1,80 @@
+"""What the NoveltyMonitor costs, beside the recogniser it rides along with (same frames, same run).
+
+Trains a model on one loop, builds a ``NoveltyMonitor`` from it (timed: the patch, frame and
+hue-saturation memories), then streams a cloudy loop: ms/frame of ``monitor.step`` (with and
+without the lighting test) against ``model.recognize`` and ``FrameMemory.match`` on the same
+frames; frames/s; memory of the monitor (its arrays) and peak RSS.
+
+Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200]``
+(720x480: the seed's frames; fitting the memories then takes several minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import resource
+import time
+
+import numpy as np
+
+
+def _nbytes(obj, seen=None) -> int:
+    """Bytes of the numpy arrays reachable from ``obj``'s attributes (no double counting)."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen:
+        return 0
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    if isinstance(obj, (list, tuple)):
+        return sum(_nbytes(v, seen) for v in obj)
+    if isinstance(obj, dict):
+        return sum(_nbytes(v, seen) for v in obj.values())
+    if hasattr(obj, "__dict__"):
+        return sum(_nbytes(v, seen) for v in vars(obj).values())
+    return 0
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--width", type=int, default=360)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--frames", type=int, default=200, help="frames of the test loop to stream")
+    a = p.parse_args()
+    import hdloc
+    from sim_worlds import TourGenerator, TourSpec
+
+    W, H = a.width, a.height
+    g = TourGenerator(TourSpec(width=W, height=H, seed=1))
+    train = [g.render(i, False)[0] for i in range(len(g))]
+    n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
+    t = time.perf_counter()
+    model = hdloc.train_location_model(train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
+    t_train = time.perf_counter() - t
+    t = time.perf_counter()
+    monitor = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
+    t_fit = time.perf_counter() - t
+    plain = hdloc.NoveltyMonitor(copy.deepcopy(model), *copy.deepcopy((monitor.memory, monitor.places)), None)
+    print(f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")
+    test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
+    frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
+    rows = {"model.recognize (baseline)": lambda f: model.recognize(f), "FrameMemory.match": lambda f: monitor.places.match_frame(f),
+            "NoveltyMonitor.step": monitor.step, "  without the lighting test": plain.step}
+    ms = {}
+    for name, fn in rows.items():
+        fn(frames[0])  # warm-up (numba, caches)
+        t = time.perf_counter()
+        for f in frames:
+            fn(f)
+        ms[name] = (time.perf_counter() - t) / len(frames) * 1000
+    base = ms["model.recognize (baseline)"]
+    print(f"\n{len(frames)} frames of a cloudy loop, one after another")
+    print(f"  {'':<30} {'ms/frame':>9} {'frames/s':>9} {'x recognize':>12}")
+    for name, v in ms.items():
+        print(f"  {name:<30} {v:>9.1f} {1000 / v:>9.1f} {v / base:>12.1f}")
+    print(f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+
+
+if __name__ == "__main__":
+    main()
