@@ -263,22 +263,23 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
         if _size(tour) != (model.frame_shape[1], model.frame_shape[0]):
             raise HdlocError(f"{name} has {_size(tour)[0]}x{_size(tour)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
         monitor.reset()
-        rows, dets, shots, seen, t = [], [], [], set(), time.perf_counter()
+        rows, dets, shots, confirmed, t = [], [], [], {}, time.perf_counter()
         for frame, truth in tqdm(tour, total=len(tour), desc=f"novelty {Path(name).name}", unit="frame"):
             s = monitor.step(frame)
             rows.append({"frame": s.index, "region": s.region, "distance": s.match.distance, "over": s.match.distance > monitor.regions.threshold, "event": s.region_event,
                          "objects": [{"track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells, "confirmed": o.confirmed} for o in s.objects], "hallway": truth.get("hallway")})
             for o in s.objects:
                 dets.append((s.index, o.track_id, o.cells, o.confirmed))
-                if o.confirmed and o.track_id not in seen and len(shots) < 24:  # a picture of each newly confirmed object
-                    seen.add(o.track_id)
-                    shots.append((s.index, o, frame.copy()))
+                if o.confirmed and o.track_id not in confirmed:
+                    confirmed[o.track_id] = {"frame": s.index, "track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells}
+                    if len(shots) < 24:  # a picture of each newly confirmed object (the first 24)
+                        shots.append((s.index, o, frame.copy()))
         learned = monitor.finish()
         ms = (time.perf_counter() - t) / max(len(tour), 1) * 1000
         res = {
             "frames": len(tour), "ms_per_frame": ms, "region_threshold": monitor.regions.threshold, "object_threshold": monitor.objects.threshold,
             "events": [{"start": e.start, "declared": e.declared, "end": e.end, "kind": e.kind} for e in monitor.events + monitor.splits],
-            "confirmed_objects": [{"frame": i, "track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells} for i, o, _ in shots],
+            "confirmed_objects": list(confirmed.values()),
             "learned_objects": len(monitor.learned_objects), "deferred_objects": len(monitor.deferred_objects),
             "learned_regions": list(monitor.learned_regions), "finished_regions": learned,
         }
@@ -343,7 +344,7 @@ def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: fl
 
 
 def _print_novelty(name: str, res: dict) -> None:
-    print(f"\n{name}: {res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame")
+    print(f"\n{name}: {res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame (reading the frames included)")
     for e in res["events"]:
         print(f"  novel region ({e['kind']}): frames {e['start']}–{'end' if e['end'] is None else e['end']}, declared at {e['declared']}")
     print(f"  confirmed objects: {len(res['confirmed_objects'])} (learned {res['learned_objects']}, deferred {res['deferred_objects']}); regions learned: {res['learned_regions']}")
