@@ -373,13 +373,18 @@ class FrameMemory:
             raise HdlocError("this FrameMemory is not calibrated: build it with FrameMemory.fit(..., calibrate=True)")
         return float(self.median + multiplier * self.spread)
 
-    def remember(self, features: Sequence[PatchFeatures], labels: Sequence[int] | int = -1, patches: bool = True) -> int:
+    def remember(self, features: Sequence[PatchFeatures], labels: Sequence[int] | int = -1, patches: bool = True, bright: np.ndarray | None = None) -> int:
         """Add frames (e.g. a learned novel region's) with their labels; with ``patches`` their
-        novel patches join the patch memory first, so they become words. Returns the new size."""
+        novel patches join the patch memory first, so they become words. ``bright``: the frames'
+        :func:`bright_cells` grids, when this memory keeps them (else they count as unlit). Returns the new size."""
         features = list(features)
         lab = np.broadcast_to(np.asarray(labels, np.int64), (len(features),)) if np.ndim(labels) == 0 else np.asarray(labels, np.int64).ravel()
         if lab.shape != (len(features),):
             raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {lab.shape}")
+        if self.bright is not None:  # checked before anything changes
+            add = np.zeros((len(features), *self.bright.shape[1:]), bool) if bright is None else np.asarray(bright, bool)
+            if add.shape != (len(features), *self.bright.shape[1:]):
+                raise ValueError(f"bright must hold one {self.bright.shape[1:]} grid per frame; got shape {add.shape}")
         if patches:
             for f in features:
                 self.patches.remember(f)
@@ -388,8 +393,8 @@ class FrameMemory:
         pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1])))  # noqa: E731 — words added since
         self._d = np.ascontiguousarray(np.vstack([pad(self._d), pad(new)]) if len(features) else self._d)
         self.labels = np.concatenate([self.labels, lab])
-        if self.bright is not None:  # no RGB here: the new frames' lights are unknown
-            self.bright = np.concatenate([self.bright, np.zeros((len(features), *self.bright.shape[1:]), bool)])
+        if self.bright is not None:
+            self.bright = np.concatenate([self.bright, add])
         return len(self)
 
     # ------------------------------------------------------------------ persistence

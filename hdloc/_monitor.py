@@ -22,7 +22,7 @@ import numpy as np
 
 from ._config import FeatureConfig
 from ._errors import HdlocError, ModelFormatError, NotFittedError
-from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory
+from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from ._novelty import NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 
 __all__ = ["NoveltyMonitor", "NoveltyStep"]
@@ -233,7 +233,8 @@ class NoveltyMonitor:
         new, assignment = self.model.add_regions(frames, return_assignment=True)
         self.places.remember([self.memory.features(f) for f in frames], assignment)
         if self.lighting is not None:
-            self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment)
+            lit = np.array([bright_cells(f, self.lighting.patches.config) for f in frames])  # its lights, for the lighting test
+            self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment, bright=lit)
         self.learned_regions.extend(new)
         self.learned_frames.extend(zip((k for k, _ in todo), (int(a) for a in assignment)))
         return new

@@ -43,6 +43,11 @@ def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
     idx = [k for k, _ in monitor.learned_frames]
     assert idx == sorted(set(idx)) and {r for _, r in monitor.learned_frames} == set(learned)
     assert np.isin(h3, idx).mean() >= 0.9  # H3's frames were learned
+    assert monitor.lighting.bright[120:].any()  # with their lamps, for the lighting test there
+    blank, n = monitor.lighting.patches.features(np.zeros((WORLD_H, WORLD_W, 3), np.uint8)), len(monitor.lighting.patches)
+    with pytest.raises(ValueError, match="one .* grid per frame"):
+        monitor.lighting.remember([blank], 0, bright=np.zeros((2, 1, 1), bool))
+    assert len(monitor.lighting) == len(monitor.places) and len(monitor.lighting.patches) == n  # nothing changed
     # the next pass: H3 is known now, and recognised as the regions learned from it
     halls, steps = _drive(monitor, seed=8)
     region = np.array([s.region for s in steps])
