@@ -179,11 +179,18 @@ def objects(a, model, train, W: int, H: int) -> None:
     print("   tracks end once their object is learned, so its majority counts the blob's first, looser frames)")
     print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} {'at confirmation: P':>19} {'R':>5}  missed")
     for name in detectors:
-        majority = {tid: max(set(v), key=v.count) for tid, v in tracks[name].items() if tid in confirmed[name]}
-        true = {tid: o for tid, o in majority.items() if o >= 0}
-        first = at_confirmation[name]
-        p_at, r_at = sum(o >= 0 for o in first.values()) / max(len(first), 1), len({o for o in first.values() if o >= 0}) / max(len(eligible), 1)
-        print(f"  {name:<18} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false_tracks[name]) / len(clean):>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {', '.join(objects[o].kind for o in sorted(eligible - set(true.values()))) or '-'}")
+        print(f"  {name:<18} {_track_scores(tracks[name], confirmed[name], at_confirmation[name], eligible, len(false_tracks[name]), len(clean), objects)}")
+
+
+def _track_scores(tracks: dict, confirmed: set, first: dict, eligible: set, n_false: int, n_unchanged: int, objects) -> str:
+    """One row of the per-track table: a confirmed track is true when most of its detections (or,
+    at confirmation, the detection that confirmed it) lie on one placed object (its id; -1: none)."""
+    majority = {t: max(set(v), key=v.count) for t, v in tracks.items() if t in confirmed}
+    true = {t: o for t, o in majority.items() if o >= 0}
+    p_at, r_at = sum(o >= 0 for o in first.values()) / max(len(first), 1), len({o for o in first.values() if o >= 0}) / max(len(eligible), 1)
+    missed = ", ".join(objects[o].kind for o in sorted(eligible - set(true.values()))) or "-"
+    return (f"{len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} "
+            f"{100 * n_false / n_unchanged:>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed}")
 
 
 def second_object_tour(model, train, W: int, H: int) -> None:
@@ -217,14 +224,10 @@ def second_object_tour(model, train, W: int, H: int) -> None:
                 if o.confirmed:
                     confirmed.add(o.track_id)
                     first.setdefault(o.track_id, tracks[o.track_id][-1])
-        majority = {t: max(set(v), key=v.count) for t, v in tracks.items() if t in confirmed}
-        true = {t: o for t, o in majority.items() if o >= 0}
         mon.finish()
         mon.reset()
         false = {o.track_id for f in unchanged for o in mon.step(f).objects if o.confirmed}
-        missed = ", ".join(objects[o].kind for o in sorted(eligible - set(true.values()))) or "-"
-        p_at, r_at = sum(o >= 0 for o in first.values()) / max(len(first), 1), len({o for o in first.values() if o >= 0}) / max(len(eligible), 1)
-        print(f"  {name:<44} {len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} {100 * len(false) / len(unchanged):>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed}")
+        print(f"  {name:<44} {_track_scores(tracks, confirmed, first, eligible, len(false), len(unchanged), objects)}")
 
 
 def _palette(plan, hallway: str, trained: set[str]) -> str:

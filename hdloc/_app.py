@@ -83,6 +83,14 @@ def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: i
     return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts}
 
 
+def _check_size(tour, name, model):
+    """``tour``, when its frames are the size the model was trained on; else a clear error."""
+    w, h = _size(tour)
+    if (w, h) != (model.frame_shape[1], model.frame_shape[0]):
+        raise HdlocError(f"{name} has {w}x{h} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+    return tour
+
+
 def _size(tour) -> tuple[int, int]:
     if "width" in tour.meta:
         return int(tour.meta["width"]), int(tour.meta["height"])
@@ -186,9 +194,7 @@ def cmd_evaluate(model_path: str, tours: Sequence[str], train_tour: str | None, 
     mapping = region_mapping(model, open_tour(trained, need_truth=True), by)
     out = {}
     for t in tours:
-        tour = open_tour(t, need_truth=True)
-        if _size(tour) != (model.frame_shape[1], model.frame_shape[0]):
-            raise HdlocError(f"{t} has {_size(tour)[0]}x{_size(tour)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+        tour = _check_size(open_tour(t, need_truth=True), t, model)
         s = score(model, tour, mapping, by)
         out[str(t)] = {k: v for k, v in s.items() if k not in ("predicted", "truth", "results")}
         _print_table(f"{t}", s["table"], by)
@@ -249,9 +255,7 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
     trained = train_tour or (model.info_.get("trained_on") or [None])[0]
     if trained is None and monitor_path is None:
         raise HdlocError("the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that tour's frames)")
-    train = open_tour(trained) if trained is not None else None
-    if train is not None and _size(train) != (model.frame_shape[1], model.frame_shape[0]):
-        raise HdlocError(f"{trained} has {_size(train)[0]}x{_size(train)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+    train = _check_size(open_tour(trained), trained, model) if trained is not None else None
     if monitor_path is None:
         t = time.perf_counter()
         print(f"remembering {len(train)} frames of {trained} ...", flush=True)
@@ -259,9 +263,7 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
         print(f"{monitor} in {time.perf_counter() - t:.0f} s")
     out: dict = {}
     for name in tours:
-        tour = open_tour(name)
-        if _size(tour) != (model.frame_shape[1], model.frame_shape[0]):
-            raise HdlocError(f"{name} has {_size(tour)[0]}x{_size(tour)[1]} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+        tour = _check_size(open_tour(name), name, model)
         monitor.reset()
         rows, dets, shots, confirmed, t = [], [], [], {}, time.perf_counter()
         for frame, truth in tqdm(tour, total=len(tour), desc=f"novelty {Path(name).name}", unit="frame"):

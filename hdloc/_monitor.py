@@ -146,8 +146,8 @@ class NoveltyMonitor:
         self.objects.reset()
         self.tracker.reset()
         self.regions.reset()
-        self._pre: deque = deque(maxlen=self.regions.window)  # (index, frame) of the last frames, no event open
-        self._open: list = []  # (index, frame) of the open event, from its start
+        self._pre: deque = deque(maxlen=self.regions.window)  # (index, frame, memory features) of the last frames, no event open
+        self._open: list = []  # the same of the open event, from its start
         self.learned_objects: list[NovelObject] = []
         self.deferred_objects: list[NovelObject] = []  # confirmed where the place itself looked new: not learned
         self.learned_regions: list[int] = []
@@ -192,12 +192,12 @@ class NoveltyMonitor:
                 out.learned_regions = self._learn_region(self._open)
                 self._open = []
             elif event == "start" and self._open:  # a split candidate gave way to a novel region
-                out.learned_regions = self._learn_region([(k, f) for k, f in self._open if k < active.start])
-                self._open = [(k, f) for k, f in self._open if k >= active.start]
+                out.learned_regions = self._learn_region([b for b in self._open if b[0] < active.start])
+                self._open = [b for b in self._open if b[0] >= active.start]
             elif event in ("start", "split"):  # it began at its first over-threshold frame, in the window
-                self._open = [(k, f) for k, f in self._pre if k >= active.start]
+                self._open = [b for b in self._pre if b[0] >= active.start]
                 self._pre.clear()
-            (self._open if self.regions.active is not None else self._pre).append((i, frame))
+            (self._open if self.regions.active is not None else self._pre).append((i, frame, feats))
             if len(self._open) >= self.max_buffer:  # a long new place: learn it in pieces, memory bounded
                 out.learned_regions = out.learned_regions + self._learn_region(self._open)
                 self._open = []
@@ -227,17 +227,17 @@ class NoveltyMonitor:
         self.learned_objects.append(obj)
 
     def _learn_region(self, todo: list) -> list[int]:
-        """Add the frames of ``todo`` ((index, frame) pairs) as regions of the model and remember them."""
+        """Add the frames of ``todo`` ((index, frame, memory features)) as regions of the model and remember them."""
         if not todo:
             return []
-        frames = [f for _, f in todo]
+        frames = [f for _, f, _ in todo]
         new, assignment = self.model.add_regions(frames, return_assignment=True)
-        self.places.remember([self.memory.features(f) for f in frames], assignment)
+        self.places.remember([x for _, _, x in todo], assignment)  # the features the steps extracted
         if self.lighting is not None:
             lit = np.array([bright_cells(f, self.lighting.patches.config) for f in frames])  # its lights, for the lighting test
             self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment, bright=lit)
         self.learned_regions.extend(new)
-        self.learned_frames.extend(zip((k for k, _ in todo), (int(a) for a in assignment)))
+        self.learned_frames.extend(zip((k for k, _, _ in todo), (int(a) for a in assignment)))
         return new
 
     # ------------------------------------------------------------------ persistence
