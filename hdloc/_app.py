@@ -261,6 +261,9 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
         print(f"remembering {len(train)} frames of {trained} ...", flush=True)
         monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn, progress=True)
         print(f"{monitor} in {time.perf_counter() - t:.0f} s")
+    # the regions the model had, by the training tour's hallways; learned ones by the hallway most of their frames came from
+    names = region_mapping(model, train, "hallway") if train is not None and train.has_truth else {}
+    names.update({int(k): v for k, v in model.info_.get("learned_hallways", {}).items()})  # a saved monitor's
     out: dict = {}
     for name in tours:
         tour = _check_size(open_tour(name), name, model)
@@ -287,6 +290,12 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
         }
         if tour.has_truth and train is not None and train.has_truth:
             res["truth"] = _novelty_truth(tour, train, rows, dets, monitor)
+            learned_from = {}
+            for k, r in monitor.learned_frames:
+                learned_from.setdefault(r, []).append(rows[k]["hallway"])
+            names.update({r: max(set(v), key=v.count) for r, v in learned_from.items()})
+            model.info_["learned_hallways"] = model.info_.get("learned_hallways", {}) | {str(r): names[r] for r in learned_from}
+            res["recognition"] = ev.accuracy_table([names.get(r["region"], "?") for r in rows], [r["hallway"] for r in rows])
         out[str(name)] = res
         _print_novelty(name, res)
         if rep is not None:
@@ -346,6 +355,8 @@ def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: fl
 
 
 def _print_novelty(name: str, res: dict) -> None:
+    if "recognition" in res:
+        _print_table(f"{name}: recognised by the nearest remembered frames (a learned region counts as the hallway it was learned from)", res["recognition"], "hallway")
     print(f"\n{name}: {res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame (reading the frames included)")
     for e in res["events"]:
         print(f"  novel region ({e['kind']}): frames {e['start']}–{'end' if e['end'] is None else e['end']}, declared at {e['declared']}")

@@ -123,6 +123,8 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
     h3 = [s for s in res["truth"]["novel_stretches"] if s["hallway"] == "H3"]
     assert h3 and not h3[0]["declared"]
+    assert res["recognition"]["per_label"]["H3"]["accuracy"] >= 0.9  # as the regions learned from H3 (measured 1.00)
+    assert "recognised by the nearest remembered frames" in capsys.readouterr().out
     assert main(["novelty", str(root / "test")]) == 2  # neither --model nor --monitor
     assert "either --model" in capsys.readouterr().err
 
