@@ -99,8 +99,8 @@ class LocationObservation(gym.ObservationWrapper):
         return super().reset(seed=seed, options=options)
 
     def observation(self, observation: Any) -> dict:
-        frame = observation if self._key is None else observation[self._key]
-        res = self._stream.step(np.ascontiguousarray(frame))
+        frame = np.ascontiguousarray(observation if self._key is None else observation[self._key])
+        res = self._stream.step(frame)
         thr = self.model.novelty_threshold_
         j = self.model.n_regions
         region = res.region
@@ -122,7 +122,7 @@ class LocationObservation(gym.ObservationWrapper):
         if self.reflections:
             out["reflections"] = np.array([float(res.reflection_cells.mean())], np.float32)
         if self.novelty is not None:
-            s = self.novelty.step(np.ascontiguousarray(frame))
+            s = self.novelty.step(frame)
             out["place_distance"] = np.array([min(max(s.match.distance, 0.0), 2.0)], np.float32)
             out["novel_region"] = np.array([float(s.in_novel_region)], np.float32)
             out["novel_objects"] = np.array([min(sum(o.n_cells for o in s.objects) / self._cells, 1.0)], np.float32)

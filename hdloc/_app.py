@@ -180,10 +180,7 @@ def region_mapping(model, train_tour, by: str) -> dict:
     """Region → label by majority overlap on the first training tour."""
     if "region_names" in model.info_:
         return dict(enumerate(model.info_["region_names"]))
-    frame_region = getattr(model, "frame_region_", None)
-    if frame_region is None:
-        frame_region = np.searchsorted(model.borders, np.arange(len(train_tour)), side="right")
-    return ev.map_regions(list(frame_region), train_tour.column(by))
+    return ev.map_regions(list(model.training_regions(len(train_tour))), train_tour.column(by))
 
 
 def cmd_evaluate(model_path: str, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, by: str) -> dict:

@@ -197,6 +197,14 @@ class LocationModel:
         self.info_["region_threshold"] = self.region_threshold_
         return self
 
+    def training_regions(self, n_frames: int) -> np.ndarray:
+        """The region of each of the first training tour's ``n_frames`` frames: as discovered
+        (``frame_region_``, kept while the model lives) or, for a loaded model, by its borders."""
+        fr = getattr(self, "frame_region_", None)
+        if fr is not None and len(fr) == n_frames:
+            return np.asarray(fr)
+        return np.searchsorted(self.borders, np.arange(n_frames), side="right")
+
     def add_percept(self, vector: np.ndarray, regions: Sequence[int] | None = None) -> int:
         """Learn a new percept (a confirmed novel object's mean vector): it joins the global
         percepts and the local model of every region (or of ``regions``; the others get the

@@ -23,7 +23,7 @@ import numpy as np
 from ._config import FeatureConfig
 from ._errors import HdlocError, ModelFormatError, NotFittedError
 from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
-from ._novelty import NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
+from ._novelty import NovelObject, cells_mean, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 
 __all__ = ["NoveltyMonitor", "NoveltyStep"]
 
@@ -132,9 +132,7 @@ class NoveltyMonitor:
             raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
         if tuple(frames[0].shape[:2]) != tuple(model.frame_shape):
             raise HdlocError(f"the frames are {frames[0].shape[1]}x{frames[0].shape[0]}; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
-        labels = getattr(model, "frame_region_", None)
-        if labels is None or len(labels) != len(frames):  # e.g. a loaded model: its regions by its borders
-            labels = np.searchsorted(model.borders, np.arange(len(frames)), side="right")
+        labels = model.training_regions(len(frames))
         memory = PatchMemory.fit_frames(frames, radius=radius, progress=progress)
         places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels, progress=progress)
         light = FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False, progress=progress) if lighting else None
@@ -217,11 +215,8 @@ class NoveltyMonitor:
         """A confirmed object: its patches join the memory (no longer novel) and its mean vector
         (in the model's features) becomes a percept of the region the robot is in."""
         self.memory.remember(feats, obj.cells)
-        mf = self.model.features(frame)
-        idx = obj.cells[:, 0] * mf.grid_shape[1] + obj.cells[:, 1]
-        d = mf.subset(idx).to_dense().sum(0)
-        if np.linalg.norm(d) > 0:
-            obj.mean_vector = (d / np.linalg.norm(d)).astype(np.float32)
+        obj.mean_vector = cells_mean(self.model.features(frame), obj.cells)
+        if obj.mean_vector is not None:
             region = int(place.label)
             self.model.add_percept(obj.mean_vector, [region] if 0 <= region < self.model.n_regions else None)
         self.learned_objects.append(obj)

@@ -100,6 +100,15 @@ def components(mask: np.ndarray, min_cells: int) -> list[np.ndarray]:
     return out
 
 
+def cells_mean(features, cells: np.ndarray) -> np.ndarray | None:
+    """The unit mean of the patch vectors at ``cells`` ((n, 2) grid cells) — a novel object's
+    vector, to learn as a percept; None when they sum to zero."""
+    idx = cells[:, 0] * features.grid_shape[1] + cells[:, 1]
+    d = features.subset(idx).to_dense().sum(0)
+    n = np.linalg.norm(d)
+    return (d / n).astype(np.float32) if n > 0 else None
+
+
 class NovelObjectDetector:
     """Finds novel objects frame by frame, tracks them, and confirms those that persist.
 
@@ -211,12 +220,7 @@ class NovelObjectDetector:
         for cells in comps:
             r0, c0 = cells.min(0)
             r1, c1 = cells.max(0)
-            mean = None
-            if features is not None:
-                idx = cells[:, 0] * distances.shape[1] + cells[:, 1]
-                d = features.subset(idx).to_dense().sum(0)
-                n = np.linalg.norm(d)
-                mean = (d / n).astype(np.float32) if n > 0 else None
+            mean = cells_mean(features, cells) if features is not None else None
             out.append(NovelObject(cells, (int(r0), int(c0), int(r1), int(c1)), tuple(cells.mean(0).tolist()), mean))
         return out
 
