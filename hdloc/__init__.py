@@ -24,6 +24,7 @@ from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, Nov
 from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
 from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
 from ._regions import chamfer_distance, discover_regions, find_borders, perceptual_change
+from ._splits import SplitCandidate, find_split_candidates
 from ._segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
 __version__ = "0.1.0"
@@ -52,6 +53,8 @@ __all__ = [
     "NovelRegionEvent",
     "NoveltyMonitor",
     "NoveltyStep",
+    "SplitCandidate",
+    "find_split_candidates",
     "Blob",
     "extract_blobs",
     "BlobTracker",

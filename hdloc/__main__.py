@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     n.add_argument("--no-lighting", action="store_true", help="no lighting test (changes of light may be reported as objects)")
     n.add_argument("--save-model", help="write the model, with what it learned, to this file")
     n.add_argument("--save-monitor", help="write the monitor (model and memories, with what it learned) to this directory")
+    n.add_argument("--split", action="store_true", help="after each tour, split the trained regions it shows should be two (tours of the training route)")
     a = p.parse_args(argv)
     from . import _app
     from ._errors import HdlocError
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         elif a.cmd == "evaluate":
             _app.cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
         elif a.cmd == "novelty":
-            _app.cmd_novelty(a.model, a.tours, a.train_tour, a.report, a.force, learn=not a.no_learn, lighting=not a.no_lighting, save_model=a.save_model, monitor_path=a.monitor, save_monitor=a.save_monitor)
+            _app.cmd_novelty(a.model, a.tours, a.train_tour, a.report, a.force, learn=not a.no_learn, lighting=not a.no_lighting, save_model=a.save_model, monitor_path=a.monitor, save_monitor=a.save_monitor, split=a.split)
         elif a.cmd == "recognize":
             out = _app.cmd_recognize(a.model, a.input, a.out, a.force)
             if out:

@@ -228,10 +228,12 @@ def _json_default(o):
 
 # ---------------------------------------------------------------------------- novelty
 def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, learn: bool = True, lighting: bool = True,
-                save_model: str | None = None, monitor_path: str | None = None, save_monitor: str | None = None) -> dict:
+                save_model: str | None = None, monitor_path: str | None = None, save_monitor: str | None = None, split: bool = False) -> dict:
     """Novel objects and novel regions on each tour in turn, learned as they are found
     (:class:`~hdloc.NoveltyMonitor`, built from the model's training tour or loaded from
-    ``monitor_path``); judged against ground truth when the tours carry it."""
+    ``monitor_path``); judged against ground truth when the tours carry it. With ``split``,
+    after each tour the trained regions it shows should be two are split
+    (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route)."""
     from tqdm.auto import tqdm
 
     from . import NoveltyMonitor
@@ -293,6 +295,8 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
             names.update({r: max(set(v), key=v.count) for r, v in learned_from.items()})
             model.info_["learned_hallways"] = model.info_.get("learned_hallways", {}) | {str(r): names[r] for r in learned_from}
             res["recognition"] = ev.accuracy_table([names.get(r["region"], "?") for r in rows], [r["hallway"] for r in rows])
+        if split and learn:
+            res["splits"] = _split_regions(monitor, tour, train, names)
         out[str(name)] = res
         _print_novelty(name, res)
         if rep is not None:
@@ -351,6 +355,22 @@ def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: fl
     return out
 
 
+def _split_regions(monitor, tour, train, names: dict) -> list[dict]:
+    """Split the regions ``tour`` shows should be two; a piece is named by its training frames' hallway."""
+    cands = monitor.split_regions(tour.frames(), progress=True)
+    hall = train.column("hallway") if train is not None and train.has_truth else None
+    out = []
+    for c in cands:
+        edges = [c.training_start, *c.training_borders, c.training_end]
+        for k, r in enumerate(c.regions[1:], 1):
+            if hall is not None:
+                piece = list(hall[edges[k] : edges[k + 1]])
+                names[r] = max(set(piece), key=piece.count)
+                monitor.model.info_["learned_hallways"] = monitor.model.info_.get("learned_hallways", {}) | {str(r): names[r]}
+        out.append({"region": c.region, "regions": c.regions, "tour_borders": list(c.borders), "training_borders": list(c.training_borders), "training_frames": [c.training_start, c.training_end]})
+    return out
+
+
 def _print_novelty(name: str, res: dict) -> None:
     if "recognition" in res:
         _print_table(f"{name}: recognised by the nearest remembered frames (a learned region counts as the hallway it was learned from)", res["recognition"], "hallway")
@@ -358,6 +378,11 @@ def _print_novelty(name: str, res: dict) -> None:
     for e in res["events"]:
         print(f"  novel region ({e['kind']}): frames {e['start']}–{'end' if e['end'] is None else e['end']}, declared at {e['declared']}")
     print(f"  confirmed objects: {len(res['confirmed_objects'])} (learned {res['learned_objects']}, deferred {res['deferred_objects']}); regions learned: {res['learned_regions']}")
+    for sp in res.get("splits", []):
+        print(f"  split region {sp['region']} (training frames {sp['training_frames'][0]}–{sp['training_frames'][1]}) at training frame(s) {sp['training_borders']} "
+              f"(this tour's border(s) {sp['tour_borders']}): now regions {sp['regions']}")
+    if "splits" in res and not res["splits"]:
+        print("  no region to split")
     tr = res.get("truth")
     if tr:
         print(f"  untrained stretches >= 25 m declared: {tr['declared']}/{tr['n_stretches']}; false events: {tr['false_events']}")

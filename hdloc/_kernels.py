@@ -586,3 +586,45 @@ def greedy_leaders(indptr, indices, values, cand, min_dot):
             kept[m] = p
             m += 1
     return keep
+
+
+# --------------------------------------------------------------------------- tour alignment
+@njit(**NJIT_FLAGS)
+def dtw_alignment(dist):
+    """Dynamic time warping of a tour (rows) onto a remembered tour (columns) over ``dist``
+    (T × N): the monotone path from (0, 0) to (T−1, N−1), steps (1, 1), (1, 0), (0, 1),
+    minimising the summed distance. Returns, for every row, the column of least distance among
+    those the path visits on it (int64, T; the first of equals); path ties prefer the diagonal,
+    then (1, 0)."""
+    t, n = dist.shape
+    cost = np.empty((t, n), np.float64)
+    cost[0, 0] = dist[0, 0]
+    for j in range(1, n):
+        cost[0, j] = cost[0, j - 1] + dist[0, j]
+    for i in range(1, t):
+        cost[i, 0] = cost[i - 1, 0] + dist[i, 0]
+        for j in range(1, n):
+            a, b, c = cost[i - 1, j - 1], cost[i - 1, j], cost[i, j - 1]
+            m = a if (a <= b and a <= c) else (b if b <= c else c)
+            cost[i, j] = dist[i, j] + m
+    out = np.empty(t, np.int64)
+    i, j = t - 1, n - 1
+    out[i] = j
+    while i > 0 or j > 0:
+        row = i
+        if i == 0:
+            j -= 1
+        elif j == 0:
+            i -= 1
+        else:
+            a, b, c = cost[i - 1, j - 1], cost[i - 1, j], cost[i, j - 1]
+            if a <= b and a <= c:
+                i -= 1
+                j -= 1
+            elif b <= c:
+                i -= 1
+            else:
+                j -= 1
+        if i != row or dist[i, j] <= dist[i, out[i]]:  # walking back: a row's columns come last to first
+            out[i] = j
+    return out

@@ -348,6 +348,25 @@ class FrameMemory:
         i = int(np.argmin(d))
         return FrameMatch(float(d[i]), lo + i, int(self.labels[lo + i]))
 
+    def align(self, features: Sequence[PatchFeatures], frames: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Line up a tour that drives the route of the remembered frames ``[0, frames)`` (default
+        all) from its start to its end: dynamic time warping over the L1 distances of every tour
+        frame (``features``, as the patch memory reads them) to every remembered frame. Returns,
+        per tour frame, the remembered frame it lines up with and its distance to it. Where the
+        tour leaves the route the path stalls on one remembered frame and the distances climb;
+        a lighting change shifts all distances alike and leaves the path where it was (across
+        days of the bench's world: within 1 frame on average)."""
+        features = list(features)
+        n = len(self) if frames is None else int(frames)
+        if not features:
+            raise HdlocError("align() got an empty tour")
+        if not 1 <= n <= len(self):
+            raise ValueError(f"frames must lie in [1, {len(self)}]; got {frames}")
+        rows = self._d[:n]
+        dist = np.array([_l1_to_rows(rows, self.describe(f)) for f in features], np.float64)
+        path = _kernels.dtw_alignment(dist)
+        return path, dist[np.arange(len(features)), path]
+
     def match_frame(self, frame: np.ndarray) -> FrameMatch:
         """:meth:`match` of an RGB frame, through the patch memory's own features."""
         return self.match(self.patches.features(frame))

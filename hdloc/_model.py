@@ -203,7 +203,23 @@ class LocationModel:
         fr = getattr(self, "frame_region_", None)
         if fr is not None and len(fr) == n_frames:
             return np.asarray(fr)
-        return np.searchsorted(self.borders, np.arange(n_frames), side="right")
+        out = np.searchsorted(self.borders, np.arange(n_frames), side="right")
+        for start, end, region in self.info_.get("training_splits", []):  # see record_training_split
+            out[start:end] = region
+        return out
+
+    def record_training_split(self, start: int, end: int, region: int) -> None:
+        """The first training tour's frames ``[start, end)`` now belong to ``region`` (a piece
+        of a split region): :meth:`training_regions` says so from now on, saved models included."""
+        self._check_fitted()
+        if not 0 <= start < end or not 0 <= region < self.n_regions:
+            raise ValueError(f"need 0 <= start < end and a region in [0, {self.n_regions}); got {start}, {end}, {region}")
+        self.info_.setdefault("training_splits", []).append([int(start), int(end), int(region)])
+        fr = getattr(self, "frame_region_", None)
+        if fr is not None:
+            fr = np.array(fr)
+            fr[start:end] = region
+            self.frame_region_ = fr
 
     def add_percept(self, vector: np.ndarray, regions: Sequence[int] | None = None) -> int:
         """Learn a new percept (a confirmed novel object's mean vector): it joins the global
@@ -285,6 +301,11 @@ class LocationModel:
             frame_region = discover_regions(feats, self.config.regions).frame_region
         else:
             frame_region = np.zeros(len(feats), np.int32)
+        new = self._add_pieces(feats, frame_region)
+        return (new, frame_region.astype(np.int64) + new[0]) if return_assignment else new
+
+    def _add_pieces(self, feats: Sequence[PatchFeatures], frame_region: np.ndarray) -> list[int]:
+        """Append one region per piece (``frame_region``: 0.. per frame) with its local model."""
         n_new = int(frame_region.max()) + 1
         local, counts = _local_means(feats, frame_region, n_new, self._global)
         first = self.n_regions
@@ -292,23 +313,39 @@ class LocationModel:
         self.local_counts_ = np.concatenate([self.local_counts_, counts], axis=0)
         self.tours_ = np.concatenate([self.tours_, np.ones(n_new, np.int64)])
         self._refresh()
-        new = list(range(first, first + n_new))
-        return (new, frame_region.astype(np.int64) + first) if return_assignment else new
+        return list(range(first, first + n_new))
 
-    def split_region(self, region: int, frames: Iterable[np.ndarray]) -> list[int]:
-        """Split ``region`` when its frames (in order) cut into several regions: the first piece
-        replaces it, the others are added. Returns the indices now covering it."""
+    def split_region(self, region: int, frames: Iterable[np.ndarray], cuts: Sequence[int] | None = None) -> list[int]:
+        """Split ``region`` when its frames (in order) cut into several regions — at ``cuts``
+        (indices into ``frames`` where a new piece starts, e.g. a :class:`~hdloc.SplitCandidate`'s
+        borders), else where their own perceptual-change curve finds borders: the first piece
+        replaces it, the others are added. Returns the indices now covering it, in frame order."""
         self._check_fitted()
         if not 0 <= region < self.n_regions:
             raise ValueError(f"region must lie in [0, {self.n_regions}); got {region}")
-        before = self.n_regions
-        added = self.add_regions(frames)
-        if len(added) == 1:  # nothing to split: undo
-            self.local_means_ = self.local_means_[:before]
-            self.local_counts_ = self.local_counts_[:before]
-            self.tours_ = self.tours_[:before]
-            self._refresh()
-            return [region]
+        if cuts is None:
+            before = self.n_regions
+            added = self.add_regions(frames)
+            if len(added) == 1:  # nothing to split: undo
+                self._drop_regions(before)
+                return [region]
+        else:
+            return self._split_features(region, [self.features(f) for f in frames], cuts)
+        return self._replace_by_first(region, added)
+
+    def _split_features(self, region: int, feats: Sequence[PatchFeatures], cuts: Sequence[int]) -> list[int]:
+        """:meth:`split_region` at ``cuts`` of frames given as this model's features."""
+        self._check_fitted()
+        if not 0 <= region < self.n_regions:
+            raise ValueError(f"region must lie in [0, {self.n_regions}); got {region}")
+        c = np.asarray(cuts, np.int64).ravel()
+        if c.size == 0 or np.any(c <= 0) or np.any(c >= len(feats)) or np.any(np.diff(c) <= 0):
+            raise ValueError(f"cuts must be increasing frame indices inside (0, {len(feats)}); got {list(c)}")
+        added = self._add_pieces(feats, np.searchsorted(c, np.arange(len(feats)), side="right"))
+        return self._replace_by_first(region, added)
+
+    def _replace_by_first(self, region: int, added: list[int]) -> list[int]:
+        """The first added piece takes ``region``'s place; the others keep theirs (one lower)."""
         self.local_means_[region] = self.local_means_[added[0]]
         self.local_counts_[region] = self.local_counts_[added[0]]
         keep = [i for i in range(self.n_regions) if i != added[0]]
@@ -317,6 +354,12 @@ class LocationModel:
         self.tours_ = self.tours_[keep]
         self._refresh()
         return [region] + [a - 1 for a in added[1:]]
+
+    def _drop_regions(self, n: int) -> None:
+        self.local_means_ = self.local_means_[:n]
+        self.local_counts_ = self.local_counts_[:n]
+        self.tours_ = self.tours_[:n]
+        self._refresh()
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:

@@ -24,6 +24,7 @@ from ._config import FeatureConfig
 from ._errors import HdlocError, ModelFormatError, NotFittedError
 from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from ._novelty import NovelObject, cells_mean, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
+from ._splits import SplitCandidate, find_split_candidates
 
 __all__ = ["NoveltyMonitor", "NoveltyStep"]
 
@@ -209,6 +210,57 @@ class NoveltyMonitor:
             self.regions.active = None
         new, self._open = (self._learn_region(self._open) if self.learn else []), []
         return new
+
+    # ------------------------------------------------------------------ regions that should be two
+    def find_splits(self, frames, margin: int | None = None, progress: bool = False) -> list[SplitCandidate]:
+        """The trained regions that a further tour of the training route — driven from its start
+        to its end, on any day — says should be two (SPEC §7's first case; the seed's cloudy first
+        tour hid two borders): the tour is lined up with the training tour by its nearest
+        remembered frames (:meth:`FrameMemory.align`), cut into regions by its own
+        perceptual-change curve, and each of its borders landing at least ``margin`` frames
+        (default the model's ``min_length``) inside one trained region, on the route, is a cut
+        that region lacks. Nothing is changed; :meth:`split_regions` applies them."""
+        from ._model import _progress
+
+        mf, pf = [], []
+        for k, f in enumerate(_progress(frames, progress, "split check")):
+            f = np.asarray(f)
+            if f.ndim != 3 or f.shape[2] != 3 or f.dtype != np.uint8 or tuple(f.shape[:2]) != tuple(self.model.frame_shape):
+                raise HdlocError(f"frames[{k}] must be a {self.model.frame_shape[1]}x{self.model.frame_shape[0]} uint8 RGB frame; got {f.dtype} {f.shape}")
+            mf.append(self.model.features(f))
+            pf.append(self.memory.features(f))
+        if not mf:
+            raise HdlocError("find_splits() got an empty tour")
+        return find_split_candidates(self.model, self.places, mf, pf, margin)
+
+    def split_regions(self, frames, margin: int | None = None, progress: bool = False) -> list[SplitCandidate]:
+        """:meth:`find_splits`, then :meth:`apply_split` of each. Returns the candidates, each
+        with ``regions`` filled in."""
+        out = self.find_splits(frames, margin, progress)
+        for c in out:
+            self.apply_split(c)
+        return out
+
+    def apply_split(self, candidate: SplitCandidate) -> list[int]:
+        """Split ``candidate.region`` at the tour's borders: each piece's local model from the
+        tour's frames (``LocationModel.split_region``), the first piece in the region's place;
+        the training frames of the later pieces relabelled in the frame memories and in the
+        model's record of its training tour (``training_regions``). Returns the pieces' regions."""
+        c = candidate
+        if c.regions:
+            raise HdlocError(f"this split of region {c.region} was applied already (regions {c.regions})")
+        if not c.features:
+            raise HdlocError("the candidate carries no frames to build its pieces from: get it from find_splits()")
+        c.regions = self.model._split_features(c.region, c.features, [b - c.start for b in c.borders])
+        edges = [c.training_start, *c.training_borders, c.training_end]
+        for k in range(1, len(c.regions)):
+            t0, t1, r = edges[k], edges[k + 1], c.regions[k]
+            self.places.labels[t0:t1] = r
+            if self.lighting is not None:
+                self.lighting.labels[t0:t1] = r
+            self.model.record_training_split(t0, t1, r)
+        c.features = []  # applied: the frames' features are no longer needed
+        return c.regions
 
     # ------------------------------------------------------------------ learning
     def _learn_object(self, obj: NovelObject, frame: np.ndarray, feats, place: FrameMatch) -> None:

@@ -82,3 +82,37 @@ def kmeans_step(dense: np.ndarray, means: np.ndarray) -> tuple[np.ndarray, np.nd
         if (labels == i).any():
             new[i] = dense[labels == i].mean(axis=0)
     return labels, new
+
+
+def dtw_paths(dist: np.ndarray) -> tuple[float, list[list[tuple[int, int]]]]:
+    """Every minimum-cost monotone path (steps (1,1), (1,0), (0,1)) from (0,0) to the far corner,
+    by exhaustive recursion — for tiny matrices only. Returns the cost and the paths."""
+    t, n = dist.shape
+    best: list = [np.inf, []]
+
+    def walk(i, j, cost, path):
+        cost += dist[i, j]
+        path = path + [(i, j)]
+        if cost > best[0] + 1e-12:
+            return
+        if (i, j) == (t - 1, n - 1):
+            if cost < best[0] - 1e-12:
+                best[0], best[1] = cost, [path]
+            else:
+                best[1].append(path)
+            return
+        for di, dj in ((1, 1), (1, 0), (0, 1)):
+            if i + di < t and j + dj < n:
+                walk(i + di, j + dj, cost, path)
+
+    walk(0, 0, 0.0, [])
+    return best[0], best[1]
+
+
+def best_column_per_row(path: list[tuple[int, int]], dist: np.ndarray) -> np.ndarray:
+    """Per row, the path's column of least distance on it (the first of equals)."""
+    out = np.full(dist.shape[0], -1)
+    for i, j in path:
+        if out[i] < 0 or dist[i, j] < dist[i, out[i]]:
+            out[i] = j
+    return out

@@ -132,3 +132,29 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
 def test_novelty_rejects_a_tour_of_another_size(novelty_tours, tours, capsys):
     assert main(["novelty", "--model", str(novelty_tours / "m.npz"), str(tours / "b")]) == 2
     assert "trained on 240x160" in capsys.readouterr().err
+
+
+def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
+    """Trained on a cloudy drive of H1 and the first half of H2, whose curve hides the border the
+    sunlit stretch gives a sunny drive: ``--split`` cuts that region, names the piece by its hallway
+    and the saved model keeps it."""
+    import hdloc
+
+    size = ["--frames", "200", "--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
+    assert main(["tour", *size, "--day", "cloudy", "--seed", "0", "--out", str(tmp_path / "cloudy")]) == 0
+    assert main(["tour", *size, "--day", "sunny", "--seed", "1", "--out", str(tmp_path / "sunny")]) == 0
+    assert main(["train", str(tmp_path / "cloudy"), "--out", str(tmp_path / "m.npz")]) == 0
+    before = hdloc.load_model(tmp_path / "m.npz")
+    rep, taught = tmp_path / "rep", tmp_path / "taught.npz"
+    assert main(["novelty", "--model", str(tmp_path / "m.npz"), str(tmp_path / "sunny"), "--split", "--report", str(rep), "--save-model", str(taught)]) == 0
+    out = capsys.readouterr().out
+    assert "split region" in out
+    res = json.loads((rep / "novelty.json").read_text())["tours"][str(tmp_path / "sunny")]
+    (sp,) = res["splits"]
+    lo, hi = sp["training_frames"]
+    assert lo in before.region_starts.tolist() and all(lo < t < hi for t in sp["training_borders"])
+    after = hdloc.load_model(taught)
+    assert after.n_regions == before.n_regions + len(res["learned_regions"]) + len(sp["regions"]) - 1
+    tr = after.training_regions(200)
+    assert tr[sp["training_borders"][0]] == sp["regions"][1] and tr[lo] == sp["region"]
+    assert after.info_["learned_hallways"][str(sp["regions"][1])] == "H2"
