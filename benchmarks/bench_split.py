@@ -10,7 +10,8 @@ sunny loop's curve has a border (the sunlit stretch).
 2. The seed's case — trained on the cloudy loop, split with a sunny one — judged on two held-out
    loops (another sunny day, another cloudy day): the region recognised for each frame against the
    truth (the region of the nearest training pose, by the model's regions before or after the
-   split), by ``A_j`` (eq. 4.5) and by the monitor's tracker; beside the model left unsplit.
+   split), by ``A_j`` (eq. 4.5) and by the monitor's tracker; beside the model left unsplit, over
+   the whole loop and on the stretch of the split region.
 3. Cost: ``find_splits`` on a loop beside ``model.update`` on the same loop (the other way a
    further tour teaches the model).
 
@@ -53,14 +54,13 @@ def _nearest_pose(train_poses, poses) -> np.ndarray:
     return np.argmin(d + 100.0 * (turn > np.pi / 4), axis=1)
 
 
-def _accuracy(monitor, frames, truth) -> tuple[float, float, float]:
-    """(A_j, tracker) share of frames recognised as their true region, and the tracker's share on the split stretch."""
+def _recognised(monitor, frames) -> tuple[np.ndarray, np.ndarray]:
+    """The region of every frame by ``A_j`` (eq. 4.5) and by the monitor's tracker (nearest frames)."""
     import hdloc
 
     aj = np.array([monitor.model.recognize(f).region for f in frames])
     t = hdloc.FrameTracker(monitor.places)
-    tr = np.array([t.step(monitor.memory.features(f)).label for f in frames])
-    return float(np.mean(aj == truth)), float(np.mean(tr == truth)), tr
+    return aj, np.array([t.step(monitor.memory.features(f)).label for f in frames])
 
 
 def main() -> None:
@@ -102,18 +102,19 @@ def main() -> None:
     print(f"  split: {[(c.region, c.regions) for c in cands]}; {base.model.n_regions} → {split.model.n_regions} regions")
     train_poses = tours["cloudy3"][1]
     n0 = len(train_poses)
-    print(f"  {'held-out loop':<14} {'model':<10} {'regions':>7} {'A_j':>6} {'tracker':>8} {'tracker on the split stretch':>30}")
+    print(f"  {'held-out loop':<14} {'model':<10} {'regions':>7} {'A_j':>6} {'tracker':>8}   on the split stretch: {'A_j':>5} {'tracker':>8}")
     for held in ("sunny2", "cloudy7"):
         frames, poses = tours[held]
         near = _nearest_pose(train_poses, poses)
+        stretch = np.zeros(len(frames), bool)
+        for c in cands:
+            stretch |= (near >= c.training_start) & (near < c.training_end)
         for name, mon in (("unsplit", base), ("split", split)):
             truth = mon.model.training_regions(n0)[near]
-            aj, tr_acc, tr = _accuracy(mon, frames, truth)
-            stretch = np.zeros(len(frames), bool)
-            for c in cands:
-                stretch |= (near >= c.training_start) & (near < c.training_end)
-            on = float(np.mean(tr[stretch] == truth[stretch])) if stretch.any() else float("nan")
-            print(f"  {held:<14} {name:<10} {mon.model.n_regions:>7} {aj:>6.2f} {tr_acc:>8.2f} {on:>30.2f}")
+            aj, tr = _recognised(mon, frames)
+            ok_a, ok_t = aj == truth, tr == truth
+            on = f"{ok_a[stretch].mean():>5.2f} {ok_t[stretch].mean():>8.2f}" if stretch.any() else "    -        -"
+            print(f"  {held:<14} {name:<10} {mon.model.n_regions:>7} {ok_a.mean():>6.2f} {ok_t.mean():>8.2f}   {'':>21}{on}")
 
     print("\n3. cost on the sunny1 loop (trained on cloudy3)")
     frames = tours["sunny1"][0]

@@ -92,6 +92,10 @@ class NoveltyMonitor:
     larger): a longer one is learned in pieces (once learned, the rest may look known and the
     region end).
 
+    A trained region that should be two (the seed's cloudy first tour hid two borders) shows on a
+    further tour of the training route, not frame by frame: :meth:`find_splits` /
+    :meth:`split_regions` after the tour.
+
     Build it with :meth:`fit` from the model's training frames.
     """
 
