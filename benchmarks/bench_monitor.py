@@ -3,7 +3,9 @@
 Trains a model on one loop, builds a ``NoveltyMonitor`` from it (timed: the patch, frame and
 hue-saturation memories), then streams a cloudy loop: ms/frame of ``monitor.step`` (with and
 without the lighting test) against ``model.recognize`` and ``FrameMemory.match`` on the same
-frames; frames/s; memory of the monitor (its arrays) and peak RSS.
+frames; frames/s; what learning a novel region's frames into the frame memory costs
+(``FrameMemory.remember``, beside remembering them frame by frame); memory of the monitor (its
+arrays) and peak RSS.
 
 Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200]``
 (720x480: the seed's frames; fitting the memories then takes several minutes).
@@ -41,6 +43,7 @@ def main() -> None:
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--frames", type=int, default=200, help="frames of the test loop to stream")
+    p.add_argument("--learn-frames", type=int, default=150, help="frames of a new building to learn (timed)")
     a = p.parse_args()
     import hdloc
     from sim_worlds import TourGenerator, TourSpec
@@ -73,6 +76,22 @@ def main() -> None:
     print(f"  {'':<30} {'ms/frame':>9} {'frames/s':>9} {'x recognize':>12}")
     for name, v in ms.items():
         print(f"  {name:<30} {v:>9.1f} {1000 / v:>9.1f} {v / base:>12.1f}")
+    # learning a novel region: its frames join the frame memory (and their new patches the patch memory)
+    other = TourGenerator(TourSpec(world="other_building", width=W, height=H, seed=4, masks=False))
+    novel = [monitor.places.patches.features(other.render(i, False)[0]) for i in range(min(a.learn_frames, len(other)))]
+    one, batch = copy.deepcopy(monitor.places), copy.deepcopy(monitor.places)
+    t = time.perf_counter()
+    for f in novel:  # the former way: patch memory frame by frame (its postings rebuilt twice a frame), then describe
+        one.patches.remember(f)
+    one.remember(novel, 0, patches=False)
+    t_one = time.perf_counter() - t
+    t = time.perf_counter()
+    batch.remember(novel, 0)
+    t_batch = time.perf_counter() - t
+    same = np.array_equal(one._d, batch._d) and np.array_equal(one.patches.indices, batch.patches.indices)
+    print(f"\nlearning {len(novel)} frames of a new building into the frame memory ({len(batch.patches) - len(monitor.places.patches)} new words; identical results: {same})")
+    print(f"  {'frame by frame (baseline)':<30} {1000 * t_one / len(novel):>9.1f} ms/frame")
+    print(f"  {'FrameMemory.remember':<30} {1000 * t_batch / len(novel):>9.1f} ms/frame  ({t_one / t_batch:.1f}x faster)")
     print(f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
 
 

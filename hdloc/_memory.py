@@ -166,6 +166,53 @@ class PatchMemory:
         self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
         return len(self) - before
 
+    def remember_frames(self, features: Sequence[PatchFeatures]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`remember` of whole frames, in order — the same rows as frame-by-frame calls —
+        returning each frame's :meth:`nearest` grids against the grown memory (what describing
+        them afterwards needs). One search of the memory a frame instead of two, and its postings
+        rebuilt once instead of twice a frame: the frames are searched against the memory as it
+        was, and against the few rows the batch adds (``benchmarks/bench_monitor.py``)."""
+        features = list(features)
+        for f in features:
+            if f.n_features != self.n_features:
+                raise HdlocError(f"the frame has {f.n_features} bins per patch, the memory {self.n_features}")
+        if not features:
+            return []
+        min_dot = 1.0 - self.radius * self.radius / 2.0
+        n_old, old_post = len(self), self._post
+        first = int(self.frame_of.max()) + 1 if self.frame_of.size else 0
+        new = (np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32))
+        olds, frame_of = [], []
+        for k, f in enumerate(features):
+            oi, od = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *old_post, n_old)
+            best = od
+            if new[0].size > 1:  # the rows earlier frames of the batch added
+                nd = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *_kernels.postings(*new, self.n_features), new[0].size - 1)[1]
+                best = np.maximum(od, nd)
+            cand = np.flatnonzero(best < min_dot).astype(np.int64)
+            keep = cand[_kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
+            ip, ix, vv = stack_features([f], [keep])
+            new = (np.concatenate([new[0], ip[1:] + new[0][-1]]), np.concatenate([new[1], ix]).astype(np.int32), np.concatenate([new[2], vv]).astype(np.float32))
+            frame_of.append(np.full(keep.size, first + k, np.int64))
+            olds.append((oi, od))
+        n_new = new[0].size - 1
+        if n_new:
+            self.indptr = np.concatenate([self.indptr, new[0][1:] + self.indptr[-1]])
+            self.indices = np.concatenate([self.indices, new[1]])
+            self.values = np.concatenate([self.values, new[2]])
+            self.frame_of = np.concatenate([self.frame_of, *frame_of])
+            self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
+            new_post = _kernels.postings(*new, self.n_features)
+        out = []
+        for f, (oi, od) in zip(features, olds):
+            if n_new:  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest index)
+                ni, nd = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *new_post, n_new)
+                nearer = nd > od
+                oi, od = np.where(nearer, ni + n_old, oi), np.where(nearer, nd, od)
+            dist = np.sqrt(np.maximum(2.0 - 2.0 * od, 0.0)).astype(np.float32)
+            out.append((oi.astype(np.int64).reshape(f.grid_shape), dist.reshape(f.grid_shape)))
+        return out
+
     # ------------------------------------------------------------------ scoring
     def distances(self, features: PatchFeatures) -> np.ndarray:
         """The grid of each patch's distance to its nearest remembered patch (float32)."""
@@ -404,10 +451,8 @@ class FrameMemory:
             add = np.zeros((len(features), *self.bright.shape[1:]), bool) if bright is None else np.asarray(bright, bool)
             if add.shape != (len(features), *self.bright.shape[1:]):
                 raise ValueError(f"bright must hold one {self.bright.shape[1:]} grid per frame; got shape {add.shape}")
-        if patches:
-            for f in features:
-                self.patches.remember(f)
-        new = np.array([self.describe(f) for f in features], np.float32).reshape(len(features), -1)
+        nearest = self.patches.remember_frames(features) if patches else [None] * len(features)
+        new = np.array([self.describe(f, nn) for f, nn in zip(features, nearest)], np.float32).reshape(len(features), -1)
         width = max(self._d.shape[1], new.shape[1] if len(features) else 0)
         pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1])))  # noqa: E731 — words added since
         self._d = np.ascontiguousarray(np.vstack([pad(self._d), pad(new)]) if len(features) else self._d)

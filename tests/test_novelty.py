@@ -565,3 +565,45 @@ def test_a_computed_nearest_search_stands_in_for_the_features(rng):
     assert fm.match(None, nearest=nn) == fm.match(q)
     a, b = hdloc.FrameTracker(fm), hdloc.FrameTracker(fm)
     assert [a.step(f) for f in frames[10:15]] == [b.step(None, mem.nearest(f)) for f in frames[10:15]]
+
+
+def _remember_one_by_one(fm, features, labels):
+    """The reference: each frame's patches remembered in turn, then every frame described against
+    the grown memory (what ``FrameMemory.remember`` did before ``remember_frames``)."""
+    added = [fm.patches.remember(f) for f in features]
+    return fm.remember(features, labels, patches=False), added
+
+
+def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
+    import copy
+
+    _, frames, _ = _place_tour(rng, 3)
+    extra = _place_tour(rng, 2)[1]  # other "places": most of their patches are new rows
+    model, world = world_model
+    wm = hdloc.PatchMemory.fit_frames(world[:40:2])
+    cases = [(hdloc.FrameMemory.fit(_place_tour(rng, 3)[2], frames, calibrate=False), extra),
+             (hdloc.FrameMemory.fit(wm, [wm.features(f) for f in world[:40:2]], calibrate=False), [wm.features(f) for f in world[41:120:3]])]
+    zero = False  # some frame added no row (the numbering of the rows' frames must not slip)
+    for fm, new in cases:
+        a, b = copy.deepcopy(fm), copy.deepcopy(fm)
+        n_rows, first = len(fm.patches), int(fm.patches.frame_of.max()) + 1
+        size, added = _remember_one_by_one(a, new, 5)
+        assert size == b.remember(new, 5) == len(fm) + len(new)
+        assert len(b.patches) > n_rows  # rows were added
+        zero = zero or 0 in added
+        for attr in ("indptr", "indices", "values"):
+            np.testing.assert_array_equal(getattr(a.patches, attr), getattr(b.patches, attr))
+        # each row is credited to the frame of the batch that added it
+        np.testing.assert_array_equal(b.patches.frame_of[n_rows:], np.repeat(first + np.arange(len(new)), added))
+        np.testing.assert_array_equal(a._d, b._d)
+        np.testing.assert_array_equal(a.labels, b.labels)
+        # the nearest grids it returns are those of the grown memory
+        c = copy.deepcopy(fm)
+        for f, (idx, dist) in zip(new, c.patches.remember_frames(new)):
+            ref_i, ref_d = c.patches.nearest(f)
+            np.testing.assert_array_equal(idx, ref_i)
+            np.testing.assert_array_equal(dist, ref_d)
+    assert zero
+    assert fm.patches.remember_frames([]) == []
+    with pytest.raises(hdloc.HdlocError, match="bins per patch"):
+        cases[0][0].patches.remember_frames([wm.features(world[0])])
