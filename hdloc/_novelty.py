@@ -286,8 +286,29 @@ class MovedObjectDetector:
     the table never saw there are a moved object."""
 
     def __init__(self, n_labels: int, n_reference: int = 10, min_cells: int = 7) -> None:
+        if n_labels < 1 or n_reference < 1 or min_cells < 1:
+            raise ValueError(f"n_labels, n_reference and min_cells must be >= 1; got {n_labels}, {n_reference}, {min_cells}")
         self.n_labels, self.n_reference, self.min_cells = int(n_labels), int(n_reference), int(min_cells)
+        self.model = None
         self.reset()
+
+    @classmethod
+    def for_model(cls, model, n_reference: int = 10, min_cells: int = 7) -> "MovedObjectDetector":
+        """Labels by the model's global percepts (eq. 4.1/4.2), so :meth:`step_frame` takes RGB
+        frames: the same percept everywhere in the frame, unlike a recognised region's local
+        means, which change with the region recognised."""
+        if getattr(model, "percepts_", None) is None:
+            raise NotFittedError("MovedObjectDetector.for_model needs a trained LocationModel")
+        det = cls(model.n_percepts, n_reference, min_cells)
+        det.model = model
+        return det
+
+    def step_frame(self, frame: np.ndarray) -> list[np.ndarray]:
+        """:meth:`step` on an RGB frame's global-percept labels (a detector from :meth:`for_model`)."""
+        if self.model is None:
+            raise HdlocError("step_frame needs a detector built with MovedObjectDetector.for_model(model)")
+        f = self.model.features(frame)
+        return self.step(self.model._global.dots(f)[0].reshape(f.grid_shape))
 
     def reset(self) -> None:
         self.table: np.ndarray | None = None

@@ -99,6 +99,55 @@ def test_moved_objects_lookup_table():
     assert not det.ready
 
 
+def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(world_model):
+    """SPEC §6 on rendered frames: the camera stands in H1 (its pose jittered by millimetres, as
+    a robot standing still); the table of labels comes from 10 frames of the unchanged scene."""
+    from sim_worlds import ObjectPlacement
+    from sim_worlds.truth import frame_masks
+
+    model, _ = world_model
+    base = TourGenerator(TourSpec(route="partial", frames=40, width=WORLD_W, height=WORLD_H, masks=False))
+    x, y, yaw = (float(v[30]) for v in (base.poses.x, base.poses.y, base.poses.yaw))
+    ahead = lambda d, side: (x + d * np.cos(yaw) - side * np.sin(yaw), y + d * np.sin(yaw) + side * np.cos(yaw))  # noqa: E731
+    at = {k: TourGenerator(TourSpec(route="partial", frames=40, width=WORLD_W, height=WORLD_H, masks=False, objects=(ObjectPlacement("bin", *ahead(*p)),)))
+          for k, p in (("left", (2.5, 0.6)), ("right", (3.0, -0.6)))}
+
+    def shots(g, n, seed):
+        r = np.random.default_rng(seed)
+        out = []
+        for _ in range(n):
+            px, py, pyaw = x + r.normal(0, 0.005), y + r.normal(0, 0.005), yaw + r.normal(0, 0.002)
+            g.world.set_camera(px, py, pyaw)
+            out.append((g.renderer.rgb().copy(), frame_masks(g.world, g.renderer, px, py, pyaw)[1]["object_grid"] >= 0))
+        return out
+
+    det = MovedObjectDetector.for_model(model)
+    for f, _ in shots(base, 10, 1):
+        assert det.step_frame(f) == []  # learning the table
+    assert det.ready
+    assert all(det.step_frame(f) == [] for f, _ in shots(base, 3, 2))  # unchanged: nothing
+    for f, obj in shots(at["left"], 3, 3):  # a bin put down: found where the truth says
+        (comp,) = det.step_frame(f)
+        assert obj[comp[:, 0], comp[:, 1]].mean() > 0.8  # on the bin (not all of it: the table saw blue walls there)
+        rows, cols = np.nonzero(obj)
+        assert rows.min() <= comp[:, 0].mean() <= rows.max() and cols.min() <= comp[:, 1].mean() <= cols.max()
+    # the bin moved from the left to the right: the floor and wall it uncovered are found every time,
+    # and nothing but the old and the new place (the bin's new place only where its blue differs from
+    # what the table saw there: 8 cells in one of these frames, under the 7-cell minimum in the others)
+    det = MovedObjectDetector.for_model(model)
+    for f, was in shots(at["left"], 10, 4):
+        det.step_frame(f)
+    for f, now in shots(at["right"], 3, 5):
+        comps = det.step_frame(f)
+        assert any(was[c[:, 0], c[:, 1]].mean() > 0.8 for c in comps)
+        cells = np.concatenate(comps)
+        assert (now | was)[cells[:, 0], cells[:, 1]].mean() > 0.8
+    with pytest.raises(hdloc.HdlocError, match="for_model"):
+        MovedObjectDetector(3).step_frame(f)
+    with pytest.raises(ValueError, match=">= 1"):
+        MovedObjectDetector(0)
+
+
 class _R:
     def __init__(self, d, region):
         self.distances, self.region = np.array([d]), region
