@@ -62,8 +62,19 @@ def main() -> None:
     print(f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
+    from hdloc import _memory
+
+    single = copy.deepcopy(monitor)
+
+    def one_thread(f):  # the nearest-patch search in the calling thread only
+        keep, _memory.SEARCH_THREADS = _memory.SEARCH_THREADS, 1
+        try:
+            single.step(f)
+        finally:
+            _memory.SEARCH_THREADS = keep
+
     rows = {"model.recognize (baseline)": lambda f: model.recognize(f), "FrameMemory.match": lambda f: monitor.places.match_frame(f),
-            "NoveltyMonitor.step": monitor.step, "  without the lighting test": plain.step}
+            "NoveltyMonitor.step": monitor.step, "  without the lighting test": plain.step, f"  search in 1 thread, not {_memory.SEARCH_THREADS}": one_thread}
     ms = {}
     for name, fn in rows.items():
         fn(frames[0])  # warm-up (numba, caches)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -27,6 +28,35 @@ from ._errors import HdlocError, ModelFormatError
 from ._features import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
+
+
+#: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
+#: searched independently, so the result does not depend on it). 1: search in the calling thread.
+SEARCH_THREADS = min(2, os.cpu_count() or 1)
+_MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
+_pool: tuple[int, ThreadPoolExecutor] | None = None  # (workers, pool)
+
+
+def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
+    """``_kernels.nearest_neighbour`` of every patch of ``f`` against postings ``post`` of
+    ``n_b`` rows, the patches split over :data:`SEARCH_THREADS` threads by alternate grid rows
+    (the floor's patches, in the popular bins, cost four times the ceiling's: halves by
+    position would leave one thread waiting)."""
+    global _pool
+    q, t = f.n_patches, SEARCH_THREADS
+    if t <= 1 or q < 2 * _MIN_ROWS:
+        return _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
+    if _pool is None or _pool[0] != t - 1:  # first use, or SEARCH_THREADS changed
+        _pool = (t - 1, ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="hdloc-search"))
+    rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
+    grid = np.arange(q).reshape(rows, cols)
+    sels = [grid[k::t].ravel() for k in range(t)]
+    part = lambda sel: _kernels.nearest_neighbour(*csr_rows(f.indptr, f.indices, f.values, sel), *post, n_b)  # noqa: E731
+    others = [_pool[1].submit(part, sel) for sel in sels[1:]]
+    idx, dot = np.empty(q, np.int64), np.empty(q, np.float64)
+    for sel, (i, d) in zip(sels, [part(sels[0])] + [x.result() for x in others]):
+        idx[sel], dot[sel] = i, d
+    return idx, dot
 
 
 def _progress(it, on: bool, desc: str):
@@ -92,7 +122,7 @@ class PatchMemory:
                 best = np.zeros(f.n_patches)
             else:
                 post = _kernels.postings(*db, f.n_features)
-                best = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *post, db[0].size - 1)[1]
+                best = _nearest(f, post, db[0].size - 1)[1]
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
             keep = cand[_kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
@@ -184,10 +214,10 @@ class PatchMemory:
         new = (np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32))
         olds, frame_of = [], []
         for k, f in enumerate(features):
-            oi, od = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *old_post, n_old)
+            oi, od = _nearest(f, old_post, n_old)
             best = od
             if new[0].size > 1:  # the rows earlier frames of the batch added
-                nd = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *_kernels.postings(*new, self.n_features), new[0].size - 1)[1]
+                nd = _nearest(f, _kernels.postings(*new, self.n_features), new[0].size - 1)[1]
                 best = np.maximum(od, nd)
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
             keep = cand[_kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
@@ -206,7 +236,7 @@ class PatchMemory:
         out = []
         for f, (oi, od) in zip(features, olds):
             if n_new:  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest index)
-                ni, nd = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *new_post, n_new)
+                ni, nd = _nearest(f, new_post, n_new)
                 nearer = nd > od
                 oi, od = np.where(nearer, ni + n_old, oi), np.where(nearer, nd, od)
             dist = np.sqrt(np.maximum(2.0 - 2.0 * od, 0.0)).astype(np.float32)
@@ -223,7 +253,7 @@ class PatchMemory:
         (float32); a patch sharing no bin with any remembered one gets row 0 at distance √2."""
         if features.n_features != self.n_features:
             raise HdlocError(f"the frame has {features.n_features} bins per patch, the memory {self.n_features}")
-        idx, dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *self._post, len(self))
+        idx, dot = _nearest(features, self._post, len(self))
         dist = np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32)
         return idx.reshape(features.grid_shape), dist.reshape(features.grid_shape)
 
@@ -430,7 +460,7 @@ class FrameMemory:
         if words.size == 0:
             return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
         post = _kernels.postings(*csr_rows(p.indptr, p.indices, p.values, words), p.n_features)
-        dot = _kernels.nearest_neighbour(features.indptr, features.indices, features.values, *post, words.size)[1]
+        dot = _nearest(features, post, words.size)[1]
         return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 2.0) -> float:

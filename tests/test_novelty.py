@@ -656,3 +656,20 @@ def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
     assert fm.patches.remember_frames([]) == []
     with pytest.raises(hdloc.HdlocError, match="bins per patch"):
         cases[0][0].patches.remember_frames([wm.features(world[0])])
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
+    from hdloc import _kernels, _memory
+
+    _, frames = world_model
+    mem = hdloc.PatchMemory.fit_frames(frames[:60:3])
+    f = mem.features(frames[100])
+    assert f.n_patches >= 2 * _memory._MIN_ROWS  # it is split
+    want = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *mem._post, len(mem))
+    monkeypatch.setattr(_memory, "SEARCH_THREADS", threads)
+    idx, dist = mem.nearest(f)
+    np.testing.assert_array_equal(idx.ravel(), want[0])
+    np.testing.assert_array_equal(dist.ravel(), np.sqrt(np.maximum(2.0 - 2.0 * want[1], 0.0)).astype(np.float32))
+    monkeypatch.setattr(_memory, "SEARCH_THREADS", 1)
+    np.testing.assert_array_equal(mem.nearest(f)[0], idx)
