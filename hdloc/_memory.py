@@ -34,7 +34,7 @@ from ._percepts import stack_features
 #: searched independently, so the result does not depend on it). 1: search in the calling thread.
 SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
-_pool: tuple[int, ThreadPoolExecutor] | None = None  # (workers, pool)
+_pool: tuple[int, int, ThreadPoolExecutor] | None = None  # (workers, process id, pool)
 
 
 def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
@@ -46,13 +46,13 @@ def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     q, t = f.n_patches, SEARCH_THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
         return _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
-    if _pool is None or _pool[0] != t - 1:  # first use, or SEARCH_THREADS changed
-        _pool = (t - 1, ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="hdloc-search"))
+    if _pool is None or _pool[:2] != (t - 1, os.getpid()):  # first use, SEARCH_THREADS changed, or a forked child (its threads are gone)
+        _pool = (t - 1, os.getpid(), ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="hdloc-search"))
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
     sels = [grid[k::t].ravel() for k in range(t)]
     part = lambda sel: _kernels.nearest_neighbour(*csr_rows(f.indptr, f.indices, f.values, sel), *post, n_b)  # noqa: E731
-    others = [_pool[1].submit(part, sel) for sel in sels[1:]]
+    others = [_pool[2].submit(part, sel) for sel in sels[1:]]
     idx, dot = np.empty(q, np.int64), np.empty(q, np.float64)
     for sel, (i, d) in zip(sels, [part(sels[0])] + [x.result() for x in others]):
         idx[sel], dot[sel] = i, d

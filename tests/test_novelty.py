@@ -673,3 +673,22 @@ def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, 
     np.testing.assert_array_equal(dist.ravel(), np.sqrt(np.maximum(2.0 - 2.0 * want[1], 0.0)).astype(np.float32))
     monkeypatch.setattr(_memory, "SEARCH_THREADS", 1)
     np.testing.assert_array_equal(mem.nearest(f)[0], idx)
+
+
+def test_the_threaded_search_survives_a_fork(world_model):
+    """A vector env forks workers after the parent searched: the child must not wait on the
+    parent's (absent) search threads."""
+    import multiprocessing as mp
+
+    _, frames = world_model
+    mem = hdloc.PatchMemory.fit_frames(frames[:40:4])
+    f = mem.features(frames[50])
+    want = mem.nearest(f)[0]  # the parent's pool exists now
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(_nearest_rows, (mem, f)).get(timeout=60)
+    np.testing.assert_array_equal(got, want)
+
+
+def _nearest_rows(mem, f):
+    return mem.nearest(f)[0]
