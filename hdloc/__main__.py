@@ -45,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--oracle-regions", action="store_true", help="use the true hallways as regions")
     t.add_argument("--by", choices=("hallway", "stretch"), default="hallway")
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--split", action="store_true", help="each further tour (of the same route) first splits the regions it shows should be two")
     v = sub.add_parser("evaluate", help="per-hallway accuracy of a model on tours with ground truth")
     v.add_argument("tours", nargs="+")
     v.add_argument("--model", required=True)
@@ -77,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
         if a.cmd == "experiment":
             _app.cmd_experiment(a.out, a.quick, a.force, a.world, a.width, a.height, a.frames, a.by, a.seed, baselines=not a.no_baselines, workers=a.workers)
         elif a.cmd == "train":
-            info = _app.cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by)
+            info = _app.cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split)
+            for sp in info["splits"]:
+                print(f"{sp['tour']} split region {sp['region']} at training frame(s) {sp['training_borders']}: now regions {sp['regions']}")
+            if a.split and not info["splits"]:
+                print("no region to split")
             print(f"wrote {info['model']}: {info['percepts']} percepts, {info['regions']} regions")
         elif a.cmd == "evaluate":
             _app.cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
