@@ -257,6 +257,8 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
             raise FileExistsError(f"{p} exists; pass --force to overwrite it")
     if (model_path is None) == (monitor_path is None):
         raise HdlocError("give either --model (the monitor is built from its training tour) or --monitor (a saved one)")
+    if split and not learn:
+        raise HdlocError("--split changes the model; --no-learn promises not to: drop one of them")
     rep = _fresh_dir(Path(report), force) if report else None
     if monitor_path is not None:
         monitor = NoveltyMonitor.load(monitor_path)
@@ -309,7 +311,7 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
             names.update({r: max(set(v), key=v.count) for r, v in learned_from.items()})
             model.info_["learned_hallways"] = model.info_.get("learned_hallways", {}) | {str(r): names[r] for r in learned_from}
             res["recognition"] = ev.accuracy_table([names.get(r["region"], "?") for r in rows], [r["hallway"] for r in rows])
-        if split and learn:
+        if split:
             res["splits"] = _split_regions(monitor, tour, train, names)
         out[str(name)] = res
         _print_novelty(name, res)

@@ -165,3 +165,5 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     assert both.n_regions == before.n_regions + 1 and both.info_["n_tours"] == 2
     assert both.training_regions(200)[sp["training_borders"][0]] == before.n_regions
     assert main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--oracle-regions", "--out", str(tmp_path / "m3.npz")]) == 2
+    assert main(["novelty", "--model", str(tmp_path / "m.npz"), str(tmp_path / "sunny"), "--split", "--no-learn"]) == 2
+    assert "--no-learn" in capsys.readouterr().err
