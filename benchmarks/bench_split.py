@@ -70,7 +70,6 @@ def main() -> None:
     p.add_argument("--cache", type=Path, default=None, help="keep/reuse the rendered loops here")
     a = p.parse_args()
     import hdloc
-    from hdloc._app import default_config
 
     W, H = a.width, a.height
     t0 = time.perf_counter()
@@ -79,7 +78,7 @@ def main() -> None:
     monitors = {}
     for k in ("cloudy3", "sunny1"):
         frames = tours[k][0]
-        model = hdloc.train_location_model(frames, default_config(len(frames), W, H))
+        model = hdloc.train_location_model(frames, hdloc.LocationConfig.for_tour(len(frames), W, H))
         monitors[k] = hdloc.NoveltyMonitor.fit(model, frames, lighting=False)
         print(f"  trained on {k}: {model.n_regions} regions starting at frames {model.region_starts.tolist()}")
 

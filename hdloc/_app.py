@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import LocationConfig, PerceptConfig, evaluate as ev, load_model, train_location_model
+from . import LocationConfig, evaluate as ev, load_model, train_location_model
 from ._errors import HdlocError
 
 METRICS_VERSION = 1
@@ -45,17 +45,6 @@ def open_tour(path: str | Path, need_truth: bool = False):
     return tour
 
 
-def default_config(n_frames: int, width: int, height: int) -> LocationConfig:
-    """The seed's settings, with the 1,000-member pruning scaled for smaller databases."""
-    per_frame = ((height - 15) // 10 + 1) * ((width - 15) // 10 + 1)
-    n_patches = per_frame * n_frames
-    min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
-    # thinning keeps patches with a near-twin in their frame: it needs frames of some size
-    thin = per_frame >= 300
-    k = 40 if thin or n_patches >= 4000 else max(2, n_patches // 100)
-    return LocationConfig(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size))
-
-
 # ---------------------------------------------------------------------------- train
 def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: int, by: str = "hallway", split: bool = False) -> dict:
     """Train on the first tour, update with the others; with ``split``, each further tour first
@@ -67,7 +56,7 @@ def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: i
         raise HdlocError("--split cuts discovered regions; the oracle's regions are the true ones: drop one of --split, --oracle-regions")
     first = open_tour(tours[0], need_truth=oracle)
     w, h = _size(first)
-    cfg = default_config(len(first), w, h)
+    cfg = LocationConfig.for_tour(len(first), w, h)
     regions, names = None, None
     if oracle:
         labels = first.column(by)
@@ -482,7 +471,7 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     train_paths, test_path = tours[:-1], tours[-1]
     train0 = open_tour(train_paths[0], need_truth=True)
     test = open_tour(test_path, need_truth=True)
-    cfg = default_config(len(train0), width, height)
+    cfg = LocationConfig.for_tour(len(train0), width, height)
     from ._features import FeatureExtractor
     from .baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
 

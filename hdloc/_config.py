@@ -222,6 +222,23 @@ class LocationConfig:
     regions: RegionConfig = RegionConfig()
     recognition: RecognitionConfig = RecognitionConfig()
 
+    @classmethod
+    def for_tour(cls, n_frames: int, width: int, height: int) -> "LocationConfig":
+        """The seed's settings for a training tour of ``n_frames`` frames of ``width`` × ``height``
+        (what ``hdloc train`` uses): the 1,000-member pruning of §2 scaled down for a database
+        smaller than the seed's (~1.5 M patches), thinning only on frames of at least 300 patches
+        (it keeps patches with a near-twin in their frame), and fewer clusters for a tiny one."""
+        if min(n_frames, width, height) < 1:
+            raise ValueError(f"n_frames, width and height must be >= 1; got {n_frames}, {width}, {height}")
+        f = FeatureConfig()
+        rows, cols = f.grid_shape(height, width)
+        per_frame = max(rows, 0) * max(cols, 0)
+        n_patches = per_frame * n_frames
+        min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
+        thin = per_frame >= 300
+        k = 40 if thin or n_patches >= 4000 else max(2, n_patches // 100)
+        return cls(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size))
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["regions"]["lags"] = list(self.regions.lags)

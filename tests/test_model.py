@@ -183,3 +183,15 @@ def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
     assert any_reflection
     with pytest.raises(TypeError, match="ReflectionDetector"):
         model.stream(reflections="yes")
+
+
+def test_config_for_a_tour_scales_the_seeds_pruning():
+    seed = LocationConfig.for_tour(615, 720, 480)  # the seed's tour: ~2 M patches, its own settings
+    assert seed.percepts.min_cluster_size == 1000 and seed.percepts.thin and seed.percepts.k == 40
+    small = LocationConfig.for_tour(615, 360, 240)  # a quarter of the patches: a quarter of the members
+    assert small.percepts.min_cluster_size == int(1000 * 615 * 23 * 35 / 2_002_200) and small.percepts.thin
+    tiny = LocationConfig.for_tour(30, 96, 64)  # 5 x 9 patches a frame: no thinning, few clusters
+    assert not tiny.percepts.thin and tiny.percepts.k == 30 * 45 // 100 and tiny.percepts.min_cluster_size == 20
+    assert tiny.regions == LocationConfig().regions and tiny.features == LocationConfig().features
+    with pytest.raises(ValueError, match=">= 1"):
+        LocationConfig.for_tour(0, 360, 240)
