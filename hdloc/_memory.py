@@ -28,6 +28,7 @@ from ._errors import HdlocError, ModelFormatError
 from ._features import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
 from ._io import load_npz, save_npz_atomic
 from ._percepts import stack_features
+from ._progress import progress
 
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
@@ -60,12 +61,8 @@ def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _progress(it, on: bool, desc: str):
-    """``it``, with a progress bar when ``on`` (fitting a memory at 720×480 takes minutes)."""
-    if not on:
-        return it
-    from tqdm.auto import tqdm
+    return progress(it, on, desc, leave=False)  # the memories are steps of a longer build
 
-    return tqdm(it, desc=desc, unit="frame", leave=False)
 
 __all__ = ["PatchMemory", "FrameMemory", "FrameMatch", "FrameTracker", "bright_cells"]
 

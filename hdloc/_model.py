@@ -17,6 +17,7 @@ from ._config import LocationConfig
 from ._errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
 from ._features import FeatureExtractor, PatchFeatures
 from ._percepts import learn_percepts
+from ._progress import progress as _progress
 from ._regions import Regions, discover_regions
 from ._segment import NearestMeanClassifier
 from ._io import load_npz, save_npz_atomic
@@ -491,14 +492,6 @@ class StreamingRecognizer:
             if region != res.region:
                 res = Recognition(region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells)
         return res
-
-
-def _progress(it, on: bool, desc: str):
-    if not on:
-        return it
-    from tqdm.auto import tqdm
-
-    return tqdm(it, desc=desc, unit="frame")
 
 
 def _segmenter_percepts(segmenter):

@@ -23,6 +23,7 @@ import numpy as np
 from ._config import FeatureConfig
 from ._errors import HdlocError, ModelFormatError, NotFittedError
 from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
+from ._progress import progress as show_progress
 from ._novelty import NovelObject, cells_mean, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from ._splits import SplitCandidate, find_split_candidates
 
@@ -224,10 +225,8 @@ class NoveltyMonitor:
         perceptual-change curve, and each of its borders landing at least ``margin`` frames
         (default the model's ``min_length``) inside one trained region, on the route, is a cut
         that region lacks. Nothing is changed; :meth:`split_regions` applies them."""
-        from ._model import _progress
-
         mf, pf = [], []
-        for k, f in enumerate(_progress(frames, progress, "split check")):
+        for k, f in enumerate(show_progress(frames, progress, "split check")):
             f = np.asarray(f)
             if f.ndim != 3 or f.shape[2] != 3 or f.dtype != np.uint8 or tuple(f.shape[:2]) != tuple(self.model.frame_shape):
                 raise HdlocError(f"frames[{k}] must be a {self.model.frame_shape[1]}x{self.model.frame_shape[0]} uint8 RGB frame; got {f.dtype} {f.shape}")
