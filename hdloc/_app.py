@@ -297,8 +297,7 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
             learned_from = {}
             for k, r in monitor.learned_frames:
                 learned_from.setdefault(r, []).append(rows[k]["hallway"])
-            names.update({r: max(set(v), key=v.count) for r, v in learned_from.items()})
-            model.info_["learned_hallways"] = model.info_.get("learned_hallways", {}) | {str(r): names[r] for r in learned_from}
+            _name_regions(model, names, learned_from)
             res["recognition"] = ev.accuracy_table([names.get(r["region"], "?") for r in rows], [r["hallway"] for r in rows])
         if split:
             res["splits"] = _split_regions(monitor, tour, train, names)
@@ -360,6 +359,14 @@ def _novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: fl
     return out
 
 
+def _name_regions(model, names: dict, hallways: dict) -> None:
+    """Name each new region by the hallway most of its frames (``hallways[region]``) lie in, and
+    keep the names in the model's info (so a saved monitor keeps them)."""
+    new = {r: max(set(v), key=v.count) for r, v in hallways.items()}
+    names.update(new)
+    model.info_["learned_hallways"] = model.info_.get("learned_hallways", {}) | {str(r): n for r, n in new.items()}
+
+
 def _split_regions(monitor, tour, train, names: dict) -> list[dict]:
     """Split the regions ``tour`` shows should be two; a piece is named by its training frames' hallway."""
     cands = monitor.split_regions(tour.frames(), progress=True)
@@ -367,11 +374,8 @@ def _split_regions(monitor, tour, train, names: dict) -> list[dict]:
     out = []
     for c in cands:
         edges = [c.training_start, *c.training_borders, c.training_end]
-        for k, r in enumerate(c.regions[1:], 1):
-            if hall is not None:
-                piece = list(hall[edges[k] : edges[k + 1]])
-                names[r] = max(set(piece), key=piece.count)
-                monitor.model.info_["learned_hallways"] = monitor.model.info_.get("learned_hallways", {}) | {str(r): names[r]}
+        if hall is not None:
+            _name_regions(monitor.model, names, {r: list(hall[edges[k] : edges[k + 1]]) for k, r in enumerate(c.regions[1:], 1)})
         out.append({"region": c.region, "regions": c.regions, "tour_borders": list(c.borders), "training_borders": list(c.training_borders), "training_frames": [c.training_start, c.training_end]})
     return out
 
