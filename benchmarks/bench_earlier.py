@@ -23,7 +23,7 @@ def main() -> None:
     p.add_argument("--checks", type=int, default=200, help="training vectors compared by the best-bin-first tree")
     a = p.parse_args()
     import hdloc
-    from hdloc._percepts import stack_features
+    from hdloc.percepts.learning import stack_features
     from sim_worlds import TourGenerator, TourSpec
 
     g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))

@@ -62,7 +62,7 @@ def main() -> None:
     print(f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
-    from hdloc import _memory
+    from hdloc.memory import memory as _memory
 
     single = copy.deepcopy(monitor)
 

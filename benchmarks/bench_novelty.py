@@ -271,7 +271,7 @@ def regions(model, train, W: int, H: int) -> None:
     detector's events are learned (``add_regions``, and ``FrameMemory.remember`` with the new
     regions as labels) and a further tour (seed 5) is recognised."""
     import hdloc
-    import hdloc.evaluate as ev
+    import hdloc.evaluation.metrics as ev
     from sim_worlds import TourGenerator, TourSpec
 
     TRAINED = {"H1", "H2", "H3", "H4", "H5", "H6"}

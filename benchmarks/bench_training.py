@@ -22,8 +22,8 @@ def main() -> None:
     import scipy.sparse as sp
 
     import hdloc
-    from hdloc._percepts import kmeans_sparse, stack_features, thin_frame
-    from hdloc._regions import discover_regions
+    from hdloc.percepts.learning import kmeans_sparse, stack_features, thin_frame
+    from hdloc.regions.change import discover_regions
     from sim_worlds import TourGenerator, TourSpec
 
     t = time.perf_counter()
@@ -73,8 +73,8 @@ def main() -> None:
     reg = discover_regions(feats, cfg.regions, threads=2)
     t_reg = time.perf_counter() - t
     print(f"region discovery: {reg.n_regions} regions in {t_reg:.1f} s; borders {reg.borders.tolist()}")
-    from hdloc._model import LocationModel, _local_means
-    from hdloc._segment import NearestMeanClassifier
+    from hdloc.recognition.model import LocationModel, _local_means
+    from hdloc.percepts.segment import NearestMeanClassifier
 
     clf = NearestMeanClassifier(perc.means)
     local, counts = _local_means(feats, reg.frame_region, reg.n_regions, clf)

@@ -7,25 +7,25 @@ leading underscore are private.
 
 from __future__ import annotations
 
-from ._config import FeatureConfig, LocationConfig, PerceptConfig, RecognitionConfig, RegionConfig
-from ._errors import (
+from .config import FeatureConfig, LocationConfig, PerceptConfig, RecognitionConfig, RegionConfig
+from ._core.errors import (
     HdlocError,
     IncompatibleFramesError,
     MissingDependencyError,
     ModelFormatError,
     NotFittedError,
 )
-from ._earlier import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
-from ._features import FeatureExtractor, PatchFeatures, extract_features
-from ._model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
-from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
-from ._monitor import NoveltyMonitor, NoveltyStep
-from ._novelty import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
-from ._percepts import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
-from ._reflections import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
-from ._regions import chamfer_distance, discover_regions, find_borders, perceptual_change
-from ._splits import SplitCandidate, find_split_candidates
-from ._segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
+from .comparison.earlier import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
+from .features.extract import FeatureExtractor, PatchFeatures, extract_features
+from .recognition.model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
+from .memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
+from .novelty.monitor import NoveltyMonitor, NoveltyStep
+from .novelty.detectors import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
+from .percepts.learning import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
+from .reflections.blobs import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
+from .regions.change import chamfer_distance, discover_regions, find_borders, perceptual_change
+from .regions.splits import SplitCandidate, find_split_candidates
+from .percepts.segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
 __version__ = "0.1.0"
 

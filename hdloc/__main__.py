@@ -71,8 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     n.add_argument("--save-monitor", help="write the monitor (model and memories, with what it learned) to this directory")
     n.add_argument("--split", action="store_true", help="after each tour, split the trained regions it shows should be two (tours of the training route)")
     a = p.parse_args(argv)
-    from . import _app
-    from ._errors import HdlocError
+    from .cli import app as _app
+    from ._core.errors import HdlocError
 
     try:
         if a.cmd == "experiment":

@@ -193,7 +193,7 @@ def test_best_bin_first_with_all_checks_is_exact(frame_and_data):
 def test_tree_reaches_the_validation_agreement_on_a_rendered_frame():
     """The seed's criterion: a tree agreeing with exact NN on >= 98% of a rendered frame's
     patches (here a frame of another day), on a database labelled by the learnt percepts."""
-    from hdloc._percepts import stack_features
+    from hdloc.percepts.learning import stack_features
     from sim_worlds import TourGenerator, TourSpec
 
     g = TourGenerator(TourSpec(frames=40, width=240, height=160))

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hdloc import evaluate as ev
-from hdloc.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+from hdloc.evaluation import metrics as ev
+from hdloc.comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
 
 
 def test_map_regions_majority():

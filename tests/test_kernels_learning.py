@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import hdloc
-from hdloc import _kernels
-from hdloc._percepts import kmeans_sparse, prune_and_merge, stack_features, thin_frame
+from hdloc.recognition._kernels import area_distances
+from hdloc.percepts.learning import kmeans_sparse, prune_and_merge, stack_features, thin_frame
 
 import naive
 from conftest import blocky_frame
@@ -93,15 +93,15 @@ def test_area_distances_match_reference(feats, rng):
     best = np.empty((j, feats.n_patches))
     present = np.zeros(j, np.int64)
     ones = np.ones(feats.n_patches, np.uint8)
-    area = _kernels.area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, ones)
+    area = area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, ones)
     for r in range(j):
         assert area[r] == pytest.approx(naive.area_distance(dense, local[r]), rel=1e-5)
         np.testing.assert_array_equal(labels[r], naive.nearest_mean(dense, local[r])[0])
-    area_n = _kernels.area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, True, ones)
+    area_n = area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, True, ones)
     np.testing.assert_allclose(area_n, area / present)
     # excluded patches are left out of the image means: the same as removing them
     keep = np.ones(feats.n_patches, np.uint8)
     keep[: feats.n_patches // 3] = 0
-    area_x = _kernels.area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, keep)
+    area_x = area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, keep)
     for r in range(j):
         assert area_x[r] == pytest.approx(naive.area_distance(dense[keep == 1], local[r]), rel=1e-5)

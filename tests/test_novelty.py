@@ -5,7 +5,7 @@ import pytest
 
 import hdloc
 from hdloc import MovedObjectDetector, NovelObjectDetector, NoveltyConfig, NovelRegionDetector
-from hdloc._novelty import components, novel_cell_mask
+from hdloc.novelty.detectors import components, novel_cell_mask
 from conftest import WORLD_H, WORLD_W
 from sim_worlds import TourGenerator, TourSpec
 
@@ -234,12 +234,12 @@ def _features(dense, grid):
 
 
 def test_greedy_leaders_matches_a_plain_loop(rng):
-    from hdloc import _kernels
+    from hdloc.memory._kernels import greedy_leaders
 
     dense = _unit_rows(rng, 60, 12, nnz=2)
     f = _features(dense, (60, 1))
     cand = np.arange(60, dtype=np.int64)[::-1].copy()
-    got = _kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, 0.8)
+    got = greedy_leaders(f.indptr, f.indices, f.values, cand, 0.8)
     kept = []
     for p in cand:
         if all(dense[p] @ dense[q] < 0.8 for q in kept):
@@ -660,13 +660,14 @@ def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
 
 @pytest.mark.parametrize("threads", [2, 3])
 def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
-    from hdloc import _kernels, _memory
+    from hdloc._core.sparse import nearest_neighbour
+    from hdloc.memory import memory as _memory
 
     _, frames = world_model
     mem = hdloc.PatchMemory.fit_frames(frames[:60:3])
     f = mem.features(frames[100])
     assert f.n_patches >= 2 * _memory._MIN_ROWS  # it is split
-    want = _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *mem._post, len(mem))
+    want = nearest_neighbour(f.indptr, f.indices, f.values, *mem._post, len(mem))
     monkeypatch.setattr(_memory, "SEARCH_THREADS", threads)
     idx, dist = mem.nearest(f)
     np.testing.assert_array_equal(idx.ravel(), want[0])

@@ -3,7 +3,7 @@
 import pytest
 
 import hdloc
-from hdloc import evaluate as ev
+from hdloc.evaluation import metrics as ev
 from sim_worlds import TourGenerator, TourSpec
 
 pytestmark = pytest.mark.slow

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 import hdloc
-from hdloc import _kernels
-
+from hdloc.memory._kernels import dtw_alignment
 import naive
 from conftest import WORLD_H, WORLD_W
 
@@ -16,7 +15,7 @@ from conftest import WORLD_H, WORLD_W
 def test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search(rng, shape):
     for _ in range(5):
         dist = rng.random(shape)
-        out = _kernels.dtw_alignment(dist)
+        out = dtw_alignment(dist)
         cost, paths = naive.dtw_paths(dist)
         firsts = [naive.best_column_per_row(p, dist) for p in paths]
         assert any(np.array_equal(out, f) for f in firsts), (out, firsts)
@@ -29,7 +28,7 @@ def test_dtw_alignment_follows_a_tour_with_frames_dropped_and_repeated(rng):
     idx = np.concatenate([np.sort(np.r_[np.arange(30), np.arange(0, 30, 5)]), [k for k in range(30, 60) if k % 4 != 2]])
     tour = route[idx] + rng.normal(0, 0.01, (idx.size, 8))
     dist = np.abs(tour[:, None] - route[None]).sum(-1)
-    assert np.array_equal(_kernels.dtw_alignment(dist), idx)
+    assert np.array_equal(dtw_alignment(dist), idx)
 
 
 @pytest.fixture(scope="module")

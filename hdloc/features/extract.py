@@ -8,9 +8,9 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from . import _kernels
-from ._config import FeatureConfig
-from ._validation import check_frame, describe
+from ._kernels import bin_codes, patch_histograms
+from ..config import FeatureConfig
+from .._core.validation import check_frame, describe
 
 __all__ = ["PatchFeatures", "FeatureExtractor", "extract_features"]
 
@@ -130,7 +130,7 @@ class FeatureExtractor:
         check_frame(frame, "frame", (p, p))
         hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)
         lut_h, lut_s, lut_v, achro = _luts(self.config)
-        return _kernels.bin_codes(hsv, lut_h, lut_s, lut_v, achro)
+        return bin_codes(hsv, lut_h, lut_s, lut_v, achro)
 
     def texture_values(self, frame: np.ndarray, grid_shape: tuple[int, int]) -> np.ndarray:
         """Per-patch mean |Laplacian| of the grey level in [0, 1] (eq. 3.2), times the weight."""
@@ -158,7 +158,7 @@ class FeatureExtractor:
         indices = np.empty(cap, np.int32)
         values = np.empty(cap, np.float32)
         tex = self.texture_values(frame, (rows, cols)) if cfg.texture else np.zeros(0, np.float64)
-        nnz = _kernels.patch_histograms(codes, cfg.patch_size, cfg.hop, rows, cols, cfg.n_bins, tex, indptr, indices, values)
+        nnz = patch_histograms(codes, cfg.patch_size, cfg.hop, rows, cols, cfg.n_bins, tex, indptr, indices, values)
         return PatchFeatures(indptr, indices[:nnz].copy(), values[:nnz].copy(), (rows, cols), (h, w), cfg.n_features)
 
 

@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ._config import FeatureConfig
-from ._errors import HdlocError, ModelFormatError, NotFittedError
-from ._memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
-from ._progress import progress as show_progress
-from ._novelty import NovelObject, cells_mean, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
-from ._splits import SplitCandidate, find_split_candidates
+from ..config import FeatureConfig
+from .._core.errors import HdlocError, ModelFormatError, NotFittedError
+from ..memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
+from .._core.progress import progress as show_progress
+from .detectors import NovelObject, cells_mean, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
+from ..regions.splits import SplitCandidate, find_split_candidates
 
 __all__ = ["NoveltyMonitor", "NoveltyStep"]
 
@@ -323,7 +323,7 @@ class NoveltyMonitor:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "NoveltyMonitor":
         """A monitor written by :meth:`save`."""
-        from ._model import load_model
+        from ..recognition.model import load_model
 
         path = Path(path)
         if not (path / "monitor.json").exists():

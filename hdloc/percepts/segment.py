@@ -6,9 +6,9 @@ from typing import Union
 
 import numpy as np
 
-from . import _kernels
-from ._features import PatchFeatures
-from ._validation import check_means, describe
+from ._kernels import label_sums, nearest_mean
+from ..features.extract import PatchFeatures
+from .._core.validation import check_means, describe
 
 __all__ = ["NearestMeanClassifier", "segment_nearest_mean", "image_percept_means"]
 
@@ -58,7 +58,7 @@ class NearestMeanClassifier:
         n = features.n_patches
         labels = np.empty(n, np.int32)
         best = np.empty(n, np.float64)
-        _kernels.nearest_mean(features.indptr, features.indices, features.values, self.means_t, labels, best)
+        nearest_mean(features.indptr, features.indices, features.values, self.means_t, labels, best)
         return labels, best
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +120,7 @@ def image_percept_means(
     flat = np.ascontiguousarray(labels.ravel(), dtype=np.int32)
     if flat.size and (flat.min() < 0 or flat.max() >= n_labels):
         raise ValueError(f"labels must lie in [0, {n_labels}); got range [{flat.min()}, {flat.max()}]")
-    sums, counts = _kernels.label_sums(features.indptr, features.indices, features.values, flat, int(n_labels), features.n_features)
+    sums, counts = label_sums(features.indptr, features.indices, features.values, flat, int(n_labels), features.n_features)
     if normalize:
         norms = np.linalg.norm(sums, axis=1, keepdims=True)
         sums = np.divide(sums, norms, out=np.zeros_like(sums), where=norms > 0)

@@ -8,7 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._errors import MissingDependencyError
+from .._core.errors import MissingDependencyError
 
 __all__ = ["percept_colours", "plot_change_curve", "plot_confusion", "plot_novelty_timeline", "save_object_sheet", "save_segmentation_samples", "write_markdown"]
 

@@ -19,9 +19,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ._errors import HdlocError
-from ._features import PatchFeatures
-from ._regions import discover_regions
+from .._core.errors import HdlocError
+from ..features.extract import PatchFeatures
+from .change import discover_regions
 
 __all__ = ["SplitCandidate", "find_split_candidates"]
 

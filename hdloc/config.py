@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import check_fraction, check_positive_int, describe
+from ._core.validation import check_fraction, check_positive_int, describe
 
 __all__ = ["FeatureConfig", "PerceptConfig", "RegionConfig", "RecognitionConfig", "LocationConfig"]
 

@@ -13,8 +13,10 @@ from typing import Sequence
 
 import numpy as np
 
-from . import LocationConfig, evaluate as ev, load_model, train_location_model
-from ._errors import HdlocError
+from ..config import LocationConfig
+from ..evaluation import metrics as ev
+from ..recognition.model import load_model, train_location_model
+from .._core.errors import HdlocError
 
 METRICS_VERSION = 1
 
@@ -65,7 +67,7 @@ def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: i
     model = train_location_model(first.frames(), cfg, seed=seed, progress=True, regions=regions)
     monitor, splits = None, []
     if split and len(tours) > 1:
-        from . import NoveltyMonitor
+        from ..novelty.monitor import NoveltyMonitor
 
         print(f"remembering the {len(first)} frames of {tours[0]} to line the further tours up with them ...", flush=True)
         monitor = NoveltyMonitor.fit(model, first.frames(), lighting=False, progress=True)  # shares (and splits) the model
@@ -161,7 +163,7 @@ def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: flo
     recs = [model.recognize_features(f) for f in feats]
     ms = (time.perf_counter() - t) / max(len(feats), 1) * 1000 + extract_ms
     if smoothing > 1:
-        from ._model import Recognition
+        from ..recognition.model import Recognition
 
         regions = _causal_majority([r.region for r in recs], smoothing)
         recs = [Recognition(g, r.distances, r.labels, r.patch_distances, r.n_present) for g, r in zip(regions, recs)]
@@ -239,7 +241,7 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
     (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route)."""
     from tqdm.auto import tqdm
 
-    from . import NoveltyMonitor
+    from ..novelty.monitor import NoveltyMonitor
 
     for p in (save_model, save_monitor):
         if p is not None and Path(p).exists() and not force:
@@ -404,7 +406,7 @@ def _print_novelty(name: str, res: dict) -> None:
 
 
 def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: list, monitor) -> None:
-    from . import report as rp
+    from ..evaluation import report as rp
 
     pics = []
     try:
@@ -476,8 +478,8 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     train0 = open_tour(train_paths[0], need_truth=True)
     test = open_tour(test_path, need_truth=True)
     cfg = LocationConfig.for_tour(len(train0), width, height)
-    from ._features import FeatureExtractor
-    from .baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+    from ..features.extract import FeatureExtractor
+    from ..comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
 
     base = [GlobalHistogram("mean"), GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()] if baselines else []
     # one pass over the test tour: hdloc features and every baseline's descriptors
@@ -501,7 +503,7 @@ def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, h
     model.save(root / "model_1tour.npz")
     import dataclasses
 
-    from . import RecognitionConfig
+    from ..config import RecognitionConfig
 
     def normalised(m):
         """The variant the seed lacks: A_j divided by the number of percepts present."""
@@ -620,7 +622,7 @@ def _print_experiment(m: dict) -> None:
 
 
 def _experiment_report(root: Path, m: dict, columns: dict, model, train0, test, true_h, true_s, world: str, by: str) -> None:
-    from . import report as rp
+    from ..evaluation import report as rp
 
     pics = []
     try:

@@ -13,9 +13,13 @@ from typing import Sequence
 
 import numpy as np
 
-from . import _kernels
-from ._features import PatchFeatures, csr_rows
-from ._percepts import stack_features
+from ._kernels import gram_dense, prim_mst, sparse_dot_search, tree_query
+
+from .._core.sparse import nearest_neighbour, postings
+
+from ..percepts._kernels import nearest_other_dot
+from ..features.extract import PatchFeatures, csr_rows
+from ..percepts.learning import stack_features
 
 __all__ = ["ExactNearestNeighbour", "SearchTree", "mst_clusters", "auto_cuts", "hunter_thinning", "LabelledVectors"]
 
@@ -51,11 +55,11 @@ class ExactNearestNeighbour:
 
     def __init__(self, data: LabelledVectors) -> None:
         self.data = data
-        self._post = _kernels.postings(data.indptr, data.indices, data.values, data.n_features)
+        self._post = postings(data.indptr, data.indices, data.values, data.n_features)
 
     def nearest(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         colptr, rows, vals = self._post
-        return _kernels.nearest_neighbour(features.indptr, features.indices, features.values, colptr, rows, vals, len(self.data))
+        return nearest_neighbour(features.indptr, features.indices, features.values, colptr, rows, vals, len(self.data))
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         idx, dot = self.nearest(features)
@@ -223,7 +227,7 @@ class SearchTree:
             qi, qv = q.indices[q.indptr[p]:q.indptr[p + 1]], q.values[q.indptr[p]:q.indptr[p + 1]]
             node = 0
             while self._items[node] is None:
-                scores = [(2 * _kernels.sparse_dot_search(self._cvec[r][0], self._cvec[r][1], qi, qv) - float(self._cvec[r][1] @ self._cvec[r][1]) if r >= 0 else -np.inf) for r in self._cent[node]]
+                scores = [(2 * sparse_dot_search(self._cvec[r][0], self._cvec[r][1], qi, qv) - float(self._cvec[r][1] @ self._cvec[r][1]) if r >= 0 else -np.inf) for r in self._cent[node]]
                 node = self._child[node][int(np.argmax(scores))]
             out[p] = node
         return out
@@ -239,7 +243,7 @@ class SearchTree:
     def classify(self, features: PatchFeatures) -> np.ndarray:
         cent, child, leaf, label, major, ptr, items, cptr, cidx, cval, cn2 = self._compile()
         d = self.data
-        return _kernels.tree_query(features.indptr, features.indices, features.values, d.indptr, d.indices, d.values, cptr, cidx, cval, cn2, cent, child, leaf, label, major, ptr, items, d.labels, self.mle, self.checks)
+        return tree_query(features.indptr, features.indices, features.values, d.indptr, d.indices, d.values, cptr, cidx, cval, cn2, cent, child, leaf, label, major, ptr, items, d.labels, self.mle, self.checks)
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         """Label grid and a distance grid of NaN (the tree gives labels, not distances)."""
@@ -291,10 +295,10 @@ def mst_clusters(data: LabelledVectors | PatchFeatures, cuts: int | None = None)
     ip, ix, vv = data.indptr, data.indices, data.values
     n = ip.shape[0] - 1
     nf = data.n_features
-    colptr, rows, vals = _kernels.postings(ip, ix, vv, nf)
-    g = _kernels.gram_dense(ip, ix, vv, colptr, rows, vals)
+    colptr, rows, vals = postings(ip, ix, vv, nf)
+    g = gram_dense(ip, ix, vv, colptr, rows, vals)
     dist = np.sqrt(np.maximum(2.0 - 2.0 * g.astype(np.float64), 0.0))
-    parent, w = _kernels.prim_mst(dist)
+    parent, w = prim_mst(dist)
     edges = np.argsort(-w[1:], kind="stable") + 1  # vertices whose parent edge is longest first
     if cuts is None:
         cuts = auto_cuts(w[1:])
@@ -333,13 +337,13 @@ def hunter_thinning(features: Sequence[PatchFeatures], dedupe: float = 1e-7) -> 
             keys[key] = q
             keep.append(q)
     f = PatchFeatures(ip, ix, vv, (n, 1), (0, 0), features[0].n_features).subset(np.array(keep, np.int64))
-    colptr, rows, vals = _kernels.postings(f.indptr, f.indices, f.values, f.n_features)
-    nn = np.sqrt(np.maximum(2 - 2 * _kernels.nearest_other_dot(f.indptr, f.indices, f.values, colptr, rows, vals), 0))
+    colptr, rows, vals = postings(f.indptr, f.indices, f.values, f.n_features)
+    nn = np.sqrt(np.maximum(2 - 2 * nearest_other_dot(f.indptr, f.indices, f.values, colptr, rows, vals), 0))
     first = min(len(features), 2)
     first_rows = np.flatnonzero(np.array(keep) < sum(x.n_patches for x in features[:first]))
     g = f.subset(first_rows)
-    c2, r2, v2 = _kernels.postings(g.indptr, g.indices, g.values, g.n_features)
-    nn2 = np.sqrt(np.maximum(2 - 2 * _kernels.nearest_other_dot(g.indptr, g.indices, g.values, c2, r2, v2), 0))
+    c2, r2, v2 = postings(g.indptr, g.indices, g.values, g.n_features)
+    nn2 = np.sqrt(np.maximum(2 - 2 * nearest_other_dot(g.indptr, g.indices, g.values, c2, r2, v2), 0))
     thr = float(nn2.mean())
     out = f.subset(np.flatnonzero(nn <= thr))
     return out.indptr, out.indices, out.values

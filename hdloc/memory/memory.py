@@ -22,13 +22,15 @@ from typing import Sequence
 
 import numpy as np
 
-from . import _kernels
-from ._config import FeatureConfig
-from ._errors import HdlocError, ModelFormatError
-from ._features import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
-from ._io import load_npz, save_npz_atomic
-from ._percepts import stack_features
-from ._progress import progress
+from ._kernels import dtw_alignment, greedy_leaders
+
+from .._core.sparse import nearest_neighbour, postings
+from ..config import FeatureConfig
+from .._core.errors import HdlocError, ModelFormatError
+from ..features.extract import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
+from .._core.npz import load_npz, save_npz_atomic
+from ..percepts.learning import stack_features
+from .._core.progress import progress
 
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
@@ -39,20 +41,20 @@ _pool: tuple[int, int, ThreadPoolExecutor] | None = None  # (workers, process id
 
 
 def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
-    """``_kernels.nearest_neighbour`` of every patch of ``f`` against postings ``post`` of
+    """``nearest_neighbour`` of every patch of ``f`` against postings ``post`` of
     ``n_b`` rows, the patches split over :data:`SEARCH_THREADS` threads by alternate grid rows
     (the floor's patches, in the popular bins, cost four times the ceiling's: halves by
     position would leave one thread waiting)."""
     global _pool
     q, t = f.n_patches, SEARCH_THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
-        return _kernels.nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
+        return nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
     if _pool is None or _pool[:2] != (t - 1, os.getpid()):  # first use, SEARCH_THREADS changed, or a forked child (its threads are gone)
         _pool = (t - 1, os.getpid(), ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="hdloc-search"))
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
     sels = [grid[k::t].ravel() for k in range(t)]
-    part = lambda sel: _kernels.nearest_neighbour(*csr_rows(f.indptr, f.indices, f.values, sel), *post, n_b)  # noqa: E731
+    part = lambda sel: nearest_neighbour(*csr_rows(f.indptr, f.indices, f.values, sel), *post, n_b)  # noqa: E731
     others = [_pool[2].submit(part, sel) for sel in sels[1:]]
     idx, dot = np.empty(q, np.int64), np.empty(q, np.float64)
     for sel, (i, d) in zip(sels, [part(sels[0])] + [x.result() for x in others]):
@@ -97,7 +99,7 @@ class PatchMemory:
         self._extractor = FeatureExtractor(config) if config is not None else None
         if self.frame_of.shape != (len(self),):
             raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of.shape}")
-        self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
+        self._post = postings(self.indptr, self.indices, self.values, self.n_features)
 
     def __len__(self) -> int:
         return int(self.indptr.shape[0] - 1)
@@ -118,10 +120,10 @@ class PatchMemory:
             if db is None:
                 best = np.zeros(f.n_patches)
             else:
-                post = _kernels.postings(*db, f.n_features)
+                post = postings(*db, f.n_features)
                 best = _nearest(f, post, db[0].size - 1)[1]
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
-            keep = cand[_kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
+            keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
             db = (ip, ix, vv) if db is None else (np.concatenate([db[0], ip[1:] + db[0][-1]]), np.concatenate([db[1], ix]), np.concatenate([db[2], vv]))
             frame_of.append(np.full(keep.size, k, np.int64))
@@ -190,7 +192,7 @@ class PatchMemory:
         ip, ix, vv, fo = self._select([features], self.radius, (self.indptr, self.indices, self.values), first)
         self.indptr, self.indices, self.values = ip, ix.astype(np.int32), vv.astype(np.float32)
         self.frame_of = np.concatenate([self.frame_of, fo])
-        self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
+        self._post = postings(self.indptr, self.indices, self.values, self.n_features)
         return len(self) - before
 
     def remember_frames(self, features: Sequence[PatchFeatures]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -214,10 +216,10 @@ class PatchMemory:
             oi, od = _nearest(f, old_post, n_old)
             best = od
             if new[0].size > 1:  # the rows earlier frames of the batch added
-                nd = _nearest(f, _kernels.postings(*new, self.n_features), new[0].size - 1)[1]
+                nd = _nearest(f, postings(*new, self.n_features), new[0].size - 1)[1]
                 best = np.maximum(od, nd)
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
-            keep = cand[_kernels.greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
+            keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
             new = (np.concatenate([new[0], ip[1:] + new[0][-1]]), np.concatenate([new[1], ix]).astype(np.int32), np.concatenate([new[2], vv]).astype(np.float32))
             frame_of.append(np.full(keep.size, first + k, np.int64))
@@ -228,8 +230,8 @@ class PatchMemory:
             self.indices = np.concatenate([self.indices, new[1]])
             self.values = np.concatenate([self.values, new[2]])
             self.frame_of = np.concatenate([self.frame_of, *frame_of])
-            self._post = _kernels.postings(self.indptr, self.indices, self.values, self.n_features)
-            new_post = _kernels.postings(*new, self.n_features)
+            self._post = postings(self.indptr, self.indices, self.values, self.n_features)
+            new_post = postings(*new, self.n_features)
         out = []
         for f, (oi, od) in zip(features, olds):
             if n_new:  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest index)
@@ -438,7 +440,7 @@ class FrameMemory:
             raise ValueError(f"frames must lie in [1, {len(self)}]; got {frames}")
         rows = self._d[:n]
         dist = np.array([_l1_to_rows(rows, self.describe(f)) for f in features], np.float64)
-        path = _kernels.dtw_alignment(dist)
+        path = dtw_alignment(dist)
         return path, dist[np.arange(len(features)), path]
 
     def match_frame(self, frame: np.ndarray) -> FrameMatch:
@@ -456,7 +458,7 @@ class FrameMemory:
         p = self.patches
         if words.size == 0:
             return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
-        post = _kernels.postings(*csr_rows(p.indptr, p.indices, p.values, words), p.n_features)
+        post = postings(*csr_rows(p.indptr, p.indices, p.values, words), p.n_features)
         dot = _nearest(features, post, words.size)[1]
         return np.sqrt(np.maximum(2.0 - 2.0 * dot, 0.0)).astype(np.float32).reshape(features.grid_shape)
 

@@ -12,16 +12,18 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from . import _kernels
-from ._config import LocationConfig
-from ._errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
-from ._features import FeatureExtractor, PatchFeatures
-from ._percepts import learn_percepts
-from ._progress import progress as _progress
-from ._regions import Regions, discover_regions
-from ._segment import NearestMeanClassifier
-from ._io import load_npz, save_npz_atomic
-from ._validation import check_frame, describe
+from ._kernels import area_distances
+
+from ..percepts._kernels import label_sums
+from ..config import LocationConfig
+from .._core.errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
+from ..features.extract import FeatureExtractor, PatchFeatures
+from ..percepts.learning import learn_percepts
+from .._core.progress import progress as _progress
+from ..regions.change import Regions, discover_regions
+from ..percepts.segment import NearestMeanClassifier
+from .._core.npz import load_npz, save_npz_atomic
+from .._core.validation import check_frame, describe
 
 __all__ = ["LocationModel", "Recognition", "StreamingRecognizer", "train_location_model", "load_model", "FORMAT_VERSION"]
 
@@ -58,7 +60,7 @@ def _local_means(features: Sequence[PatchFeatures], frame_region: np.ndarray, n_
     counts = np.zeros((n_regions, k), np.int64)
     for f, r in zip(features, frame_region):
         labels = global_clf.dots(f)[0] if labeler is None else labeler(f)
-        s, c = _kernels.label_sums(f.indptr, f.indices, f.values, labels, k, d)
+        s, c = label_sums(f.indptr, f.indices, f.values, labels, k, d)
         sums[r] += s
         counts[r] += c
     norms = np.linalg.norm(sums, axis=2, keepdims=True)
@@ -150,7 +152,7 @@ class LocationModel:
         include = np.ones(n, np.uint8) if exclude is None else (~np.asarray(exclude, bool).ravel()).astype(np.uint8)
         if include.shape != (n,):
             raise ValueError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
-        area = _kernels.area_distances(features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present, self.config.recognition.normalize_by_present, include)
+        area = area_distances(features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present, self.config.recognition.normalize_by_present, include)
         r = int(np.argmin(area))
         grid = features.grid_shape
         dist = np.sqrt(np.maximum(2.0 - 2.0 * best[r], 0.0)).astype(np.float32)
@@ -458,7 +460,7 @@ class StreamingRecognizer:
         self.n_frames = 0
         self.reflections = None
         if reflections is not False and reflections is not None:
-            from ._reflections import ReflectionDetector
+            from ..reflections.blobs import ReflectionDetector
 
             if isinstance(reflections, ReflectionDetector):
                 self.reflections = reflections  # configured by the caller
@@ -503,7 +505,7 @@ def _segmenter_percepts(segmenter):
     lut = {int(c): i for i, c in enumerate(classes)}
     dense_labels = np.array([lut[int(v)] for v in data.labels], np.int32)
     k = classes.size
-    sums, counts = _kernels.label_sums(data.indptr, data.indices, data.values, dense_labels, k, data.n_features)
+    sums, counts = label_sums(data.indptr, data.indices, data.values, dense_labels, k, data.n_features)
     means = (sums / np.linalg.norm(sums, axis=1, keepdims=True)).astype(np.float32)
     table = np.full(int(classes.max()) + 1, 0, np.int32)
     table[classes] = np.arange(k)
@@ -558,7 +560,7 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
     if segmenter is None:
         percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
     else:
-        from ._percepts import Percepts
+        from ..percepts.learning import Percepts
 
         means, pcounts, labeler = _segmenter_percepts(segmenter)
         percepts = Percepts(means, pcounts, len(segmenter.data), sum(f.n_patches for f in feats), 0)

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from ._errors import HdlocError, NotFittedError
+from .._core.errors import HdlocError, NotFittedError
 
 __all__ = ["NoveltyConfig", "NovelObject", "NovelObjectDetector", "MovedObjectDetector", "NovelRegionDetector", "NovelRegionEvent"]
 

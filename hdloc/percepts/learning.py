@@ -9,10 +9,12 @@ from typing import Sequence
 
 import numpy as np
 
-from . import _kernels
-from ._config import PerceptConfig
-from ._errors import HdlocError
-from ._features import PatchFeatures
+from ._kernels import kmeans_assign, kmeans_sums, nearest_other_dot
+
+from .._core.sparse import postings
+from ..config import PerceptConfig
+from .._core.errors import HdlocError
+from ..features.extract import PatchFeatures
 
 __all__ = ["thin_frame", "stack_features", "kmeans_sparse", "prune_and_merge", "learn_percepts", "Percepts"]
 
@@ -29,8 +31,8 @@ def thin_frame(features: PatchFeatures, divisor: float = 20.0) -> tuple[np.ndarr
     nearest : ndarray of float64, shape (Q,)
         Each patch's distance to its nearest other patch.
     """
-    colptr, rows, vals = _kernels.postings(features.indptr, features.indices, features.values, features.n_features)
-    best = _kernels.nearest_other_dot(features.indptr, features.indices, features.values, colptr, rows, vals)
+    colptr, rows, vals = postings(features.indptr, features.indices, features.values, features.n_features)
+    best = nearest_other_dot(features.indptr, features.indices, features.values, colptr, rows, vals)
     nearest = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
     if features.n_patches < 2:
         return np.arange(features.n_patches), nearest
@@ -82,8 +84,8 @@ def kmeans_sparse(indptr, indices, values, n_features: int, k: int, rng: np.rand
         for it in range(1, max_iter + 1):
             means_t = np.ascontiguousarray(means.T.astype(np.float32))
             sqn = np.einsum("ij,ij->i", means, means)
-            changed = sum(pool.map(lambda c: _kernels.kmeans_assign(indptr, indices, values, means_t, sqn, labels, bounds[c], bounds[c + 1]), range(_CHUNKS)))
-            parts = list(pool.map(lambda c: _kernels.kmeans_sums(indptr, indices, values, labels, k, n_features, bounds[c], bounds[c + 1]), range(_CHUNKS)))
+            changed = sum(pool.map(lambda c: kmeans_assign(indptr, indices, values, means_t, sqn, labels, bounds[c], bounds[c + 1]), range(_CHUNKS)))
+            parts = list(pool.map(lambda c: kmeans_sums(indptr, indices, values, labels, k, n_features, bounds[c], bounds[c + 1]), range(_CHUNKS)))
             sums = parts[0][0]
             counts = parts[0][1]
             for s, c in parts[1:]:

@@ -9,18 +9,20 @@ from typing import Sequence
 
 import numpy as np
 
-from . import _kernels
-from ._config import RegionConfig
-from ._features import PatchFeatures
+from ._kernels import chamfer_from_best, cross_max_dot
+
+from .._core.sparse import postings
+from ..config import RegionConfig
+from ..features.extract import PatchFeatures
 
 __all__ = ["chamfer_distance", "perceptual_change", "find_borders", "discover_regions", "Regions"]
 
 
 def chamfer_distance(a: PatchFeatures, b: PatchFeatures) -> float:
     """ρ(a, b): Σ over a's patches of the distance to the nearest patch of b, plus the reverse (eq. 4.3)."""
-    colptr, rows, vals = _kernels.postings(b.indptr, b.indices, b.values, b.n_features)
-    ba, bb = _kernels.cross_max_dot(a.indptr, a.indices, a.values, colptr, rows, vals, b.n_patches)
-    return float(_kernels.chamfer_from_best(ba, bb))
+    colptr, rows, vals = postings(b.indptr, b.indices, b.values, b.n_features)
+    ba, bb = cross_max_dot(a.indptr, a.indices, a.values, colptr, rows, vals, b.n_patches)
+    return float(chamfer_from_best(ba, bb))
 
 
 def perceptual_change(features: Sequence[PatchFeatures], lags=(10, 15, 20, 25), threads: int = 2, progress: bool = False) -> np.ndarray:
@@ -33,7 +35,7 @@ def perceptual_change(features: Sequence[PatchFeatures], lags=(10, 15, 20, 25), 
 
     def index(i):
         f = features[i]
-        post[i] = _kernels.postings(f.indptr, f.indices, f.values, f.n_features)
+        post[i] = postings(f.indptr, f.indices, f.values, f.n_features)
 
     def r_of(i):
         vals = []
@@ -43,8 +45,8 @@ def perceptual_change(features: Sequence[PatchFeatures], lags=(10, 15, 20, 25), 
             if j < 0:
                 continue
             colptr, rows, v = post[j]
-            ba, bb = _kernels.cross_max_dot(a.indptr, a.indices, a.values, colptr, rows, v, features[j].n_patches)
-            vals.append(_kernels.chamfer_from_best(ba, bb))
+            ba, bb = cross_max_dot(a.indptr, a.indices, a.values, colptr, rows, v, features[j].n_patches)
+            vals.append(chamfer_from_best(ba, bb))
         return float(np.mean(vals)) if vals else np.nan
 
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:

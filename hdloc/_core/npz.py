@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._errors import ModelFormatError
+from .errors import ModelFormatError
 
 __all__ = ["save_npz_atomic", "load_npz"]
 
