@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from hdloc.__main__ import main
+from hdloc.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -167,3 +167,37 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     assert main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--oracle-regions", "--out", str(tmp_path / "m3.npz")]) == 2
     assert main(["novelty", "--model", str(tmp_path / "m.npz"), str(tmp_path / "sunny"), "--split", "--no-learn"]) == 2
     assert "--no-learn" in capsys.readouterr().err
+
+
+def _snapshot(root):
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_force_never_deletes_what_hdloc_did_not_write(tours, tmp_path, capsys):
+    """The reliability issue's data loss: ``--force`` on a directory holding the inputs."""
+    import shutil
+
+    sb = tmp_path / "sb"
+    shutil.copytree(tours / "a", sb / "tour")
+    assert main(["train", str(sb / "tour"), "--out", str(sb / "model.npz")]) == 0
+    before = _snapshot(sb)
+    capsys.readouterr()
+    # novelty failing on its inputs, evaluate and experiment with --force on sb: each refused, nothing lost
+    assert main(["novelty", "--model", str(sb / "nope.npz"), str(sb / "tour"), "--report", str(sb), "--force"]) == 2
+    assert main(["evaluate", "--model", str(sb / "model.npz"), str(sb / "tour"), "--report", str(sb), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "did not write" in err and err.count("\n") == 2
+    assert main(["experiment", "--out", str(sb), "--force", "--world", "nope"]) == 2
+    assert main(["experiment", "--out", str(sb / "model.npz"), "--force", "--no-baselines", "--frames", "40"]) == 2
+    assert "is a file" in capsys.readouterr().err
+    assert _snapshot(sb) == before
+    # a report directory hdloc wrote is rewritten with --force, and only its own files go
+    rep = tmp_path / "rep"
+    args = ["evaluate", "--model", str(sb / "model.npz"), str(sb / "tour"), "--report", str(rep)]
+    assert main(args) == 0
+    assert main(args) == 2  # exists, no --force
+    assert main(args + ["--force"]) == 0
+    assert (rep / "metrics.json").exists()
+    (rep / "mine.txt").write_text("keep me")
+    assert main(args + ["--force"]) == 2
+    assert (rep / "mine.txt").read_text() == "keep me" and (rep / "metrics.json").exists()

@@ -3,6 +3,7 @@ the region a frame comes from (eq. 4.5), incremental update, streaming, and pers
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from collections import Counter, deque
@@ -126,6 +127,16 @@ class LocationModel:
     def region_starts(self) -> np.ndarray:
         """First frame of every region in the first training tour (0, then the borders)."""
         return np.concatenate([[0], self.borders])
+
+    def with_config(self, config: LocationConfig) -> "LocationModel":
+        """This fitted model under another recognition setting, e.g. ``normalize_by_present``: a
+        copy sharing the fitted arrays (this model is unchanged). The features must be the same."""
+        self._check_fitted()
+        if config.features != self.config.features:
+            raise ValueError("LocationModel.with_config: the features of a fitted model cannot change (its percepts live in their space); train a new model")
+        new = copy.copy(self)
+        new.config = config
+        return new
 
     # ------------------------------------------------------------------ features
     def features(self, frame: np.ndarray) -> PatchFeatures:

@@ -1,0 +1,150 @@
+"""What the commands share: opening tours (the only place the CLI reaches ``sim_worlds``, lazily),
+size checks, region names, tables, JSON files and output directories that ``--force`` may
+clear without losing anything hdloc did not write."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .._core.errors import HdlocError
+from ..evaluation import metrics as ev
+
+METRICS_VERSION = 1
+MANIFEST = ".hdloc-outputs.json"
+
+
+class OutputDir:
+    """A directory a command writes into. ``--force`` clears only what an earlier hdloc command
+    wrote there (listed in its manifest, ``.hdloc-outputs.json``); a directory holding anything
+    else is refused, naming what is in the way. Call :meth:`prepare` after the inputs are
+    checked and :meth:`close` (also on failure) to record what was written."""
+
+    def __init__(self, path: str | os.PathLike, force: bool):
+        self.path = Path(path)
+        self.force = force
+
+    def check(self) -> None:
+        """Refuse now, before any work, what :meth:`prepare` would refuse."""
+        self._to_remove()
+
+    def _to_remove(self) -> list[Path]:
+        p = self.path
+        if p.exists() and not p.is_dir():
+            raise HdlocError(f"{p} is a file, not a directory; choose a directory for the output")
+        if not p.exists() or not any(p.iterdir()):
+            return []
+        if not self.force:
+            raise HdlocError(f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another directory")
+        written = set(_read_manifest(p))
+        present = {q.relative_to(p).as_posix() for q in p.rglob("*") if q.is_file() or q.is_symlink()} - {MANIFEST}
+        foreign = sorted(present - written)
+        if foreign:
+            more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
+            raise HdlocError(f"{p} holds files hdloc did not write ({foreign[0]}{more}); --force clears only hdloc's own outputs: choose another directory")
+        return [p / q for q in sorted(present)]
+
+    def prepare(self) -> Path:
+        for q in self._to_remove():
+            q.unlink()
+        for d in sorted((d for d in self.path.rglob("*") if d.is_dir()), key=lambda d: -len(d.parts)) if self.path.exists() else []:
+            if not any(d.iterdir()):
+                d.rmdir()
+        (self.path / MANIFEST).unlink(missing_ok=True)
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.close()
+        return self.path
+
+    def close(self) -> None:
+        """Record every file now in the directory as hdloc's (it was empty, or held only hdloc's, at :meth:`prepare`)."""
+        files = sorted(q.relative_to(self.path).as_posix() for q in self.path.rglob("*") if q.is_file() and q.name != MANIFEST)
+        _write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": files})
+
+
+def _read_manifest(p: Path) -> list[str]:
+    m = p / MANIFEST
+    if not m.exists():
+        return []
+    try:
+        data = json.loads(m.read_text())
+        files = data["files"]
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        raise HdlocError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
+    return [f for f in files if isinstance(f, str)]
+
+
+def check_new_file(path: str | os.PathLike | None, force: bool) -> None:
+    """A file a command will write: refused if it exists (without ``force``) or is a directory."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise HdlocError(f"{p} is a directory; name a file")
+    if p.exists() and not force:
+        raise HdlocError(f"{p} exists; pass --force to overwrite it")
+
+def _sim():
+    try:
+        import sim_worlds
+    except ImportError as exc:  # pragma: no cover - ships with hdloc
+        raise HdlocError(f"this command needs the sim_worlds package (it ships with hdloc): {exc}") from exc
+    return sim_worlds
+
+
+def open_tour(path: str | Path, need_truth: bool = False):
+    tour = _sim().read_tour(path)
+    if need_truth and not tour.has_truth:
+        raise HdlocError(f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc tour` or `python -m sim_worlds tour`")
+    if len(tour) == 0:
+        raise HdlocError(f"{path} holds no frames")
+    return tour
+
+
+def _check_size(tour, name, model):
+    """``tour``, when its frames are the size the model was trained on; else a clear error."""
+    w, h = _size(tour)
+    if (w, h) != (model.frame_shape[1], model.frame_shape[0]):
+        raise HdlocError(f"{name} has {w}x{h} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+    return tour
+
+
+def _size(tour) -> tuple[int, int]:
+    if "width" in tour.meta:
+        return int(tour.meta["width"]), int(tour.meta["height"])
+    f = tour[0][0] if tour._files is not None else next(iter(tour))[0]
+    return f.shape[1], f.shape[0]
+
+
+def region_mapping(model, train_tour, by: str) -> dict:
+    """Region → label by majority overlap on the first training tour."""
+    if "region_names" in model.info_:
+        return dict(enumerate(model.info_["region_names"]))
+    return ev.map_regions(list(model.training_regions(len(train_tour))), train_tour.column(by))
+
+
+def _print_table(title: str, table: dict, by: str) -> None:
+    print(f"\n{title}")
+    print(f"{by:<16} {'frames':>7} {'% correct':>10}")
+    for name, e in table["per_label"].items():
+        print(f"{name:<16} {e['frames']:>7} {100 * e['accuracy']:>9.1f}%")
+    print(f"{'overall':<16} {sum(e['frames'] for e in table['per_label'].values()):>7} {100 * table['overall']:>9.1f}%")
+    print(f"{'macro average':<16} {'':>7} {100 * table['macro']:>9.1f}%")
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=_json_default))
+    tmp.replace(path)
+
+
+def _json_default(o):
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)

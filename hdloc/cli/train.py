@@ -1,0 +1,49 @@
+"""``hdloc train``: train on the first tour, update with the others."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from .._core.errors import HdlocError
+from ..config import LocationConfig
+from ..recognition.model import train_location_model
+from ._common import _check_size, _size, check_new_file, open_tour
+
+def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: int, by: str = "hallway", split: bool = False) -> dict:
+    """Train on the first tour, update with the others; with ``split``, each further tour first
+    cuts the regions it shows should be two (:meth:`~hdloc.NoveltyMonitor.split_regions`)."""
+    out_p = Path(out)
+    check_new_file(out_p, force)
+    if split and oracle:
+        raise HdlocError("--split cuts discovered regions; the oracle's regions are the true ones: drop one of --split, --oracle-regions")
+    first = open_tour(tours[0], need_truth=oracle)
+    w, h = _size(first)
+    cfg = LocationConfig.for_tour(len(first), w, h)
+    regions, names = None, None
+    if oracle:
+        labels = first.column(by)
+        names = sorted(set(labels))
+        regions = [names.index(x) for x in labels]
+    model = train_location_model(first.frames(), cfg, seed=seed, progress=True, regions=regions)
+    monitor, splits = None, []
+    if split and len(tours) > 1:
+        from ..novelty.monitor import NoveltyMonitor
+
+        print(f"remembering the {len(first)} frames of {tours[0]} to line the further tours up with them ...", flush=True)
+        monitor = NoveltyMonitor.fit(model, first.frames(), lighting=False, progress=True)  # shares (and splits) the model
+    for t in tours[1:]:
+        tour = open_tour(t, need_truth=oracle)
+        lab = [names.index(x) if x in names else -1 for x in tour.column(by)] if oracle else None
+        if lab is not None and min(lab) < 0:
+            raise HdlocError(f"{t} visits {by}s the first tour does not; oracle regions need the same {by}s")
+        if monitor is not None:
+            _check_size(tour, t, model)
+            for c in monitor.split_regions(tour.frames(), progress=True):
+                splits.append({"tour": str(t), "region": c.region, "regions": c.regions, "training_borders": list(c.training_borders)})
+        model.update(tour.frames(), labels=lab, progress=True)
+    model.info_["trained_on"] = [str(t) for t in tours]
+    if names:
+        model.info_["region_names"] = names
+    model.save(out_p)
+    return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts, "splits": splits}

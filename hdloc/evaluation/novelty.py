@@ -1,0 +1,48 @@
+"""Novelty judged against a tour's ground truth: untrained stretches declared, latency, false
+events, placed objects confirmed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import metrics as ev
+
+def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0) -> dict:
+    """Against the tour's ground truth: untrained stretches of at least 25 m (frames farther than
+    ``untrained_m`` from every pose of the training tour, or in another world), one per hallway —
+    declared, latency, false events; placed objects (when the tour has masks) — a confirmed
+    track is true when the detection that confirmed it (what the monitor learns) lies on a placed
+    object (at least 30% of its cells): ``benchmarks/bench_novelty.py``'s "at confirmation"."""
+    halls = [r["hallway"] for r in rows]
+    fpm = float(tour.meta.get("frames_per_metre", 1.0))
+    if tour.meta.get("world") != train.meta.get("world"):
+        novel = np.ones(len(rows), bool)
+    else:
+        seen = np.array([train.column("x"), train.column("y")], np.float64).T
+        here = np.array([tour.column("x"), tour.column("y")], np.float64).T
+        gap = np.min(np.linalg.norm(here[:, None, :] - seen[None, :, :], axis=2), axis=1)
+        novel = gap > untrained_m
+    labels = [h if n else None for h, n in zip(halls, novel)]
+    stretches = ev.novel_stretches(labels, lambda h: h is not None, int(round(25 * fpm)))
+    sc = ev.novel_region_scores(monitor.events, stretches, novel, len(halls))
+    out = {"novel_stretches": [{"hallway": st[0], "start": st[1], "stop": st[2], "declared": p["declared"], "latency": p["latency"]} for st, p in zip(stretches, sc["stretches"])],
+           "declared": sc["declared"], "n_stretches": sc["n_stretches"], "false_events": sc["false_events"]}
+    try:
+        og = tour.masks()["object_grid"]
+    except ValueError:  # a tour written without masks
+        return out
+    judged: dict = {}  # confirmed track -> (the object id, or -1, under the detection that confirmed it; in an untrained place)
+    for i, track, cells, conf in dets:
+        if conf and track not in judged:
+            ids = og[i][cells[:, 0], cells[:, 1]]
+            ids = ids[ids >= 0]
+            judged[track] = (int(np.bincount(ids).argmax()) if ids.size >= 0.3 * len(cells) else -1, bool(novel[i]))
+    eligible = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects.min_cells}
+    majority = {t: o for t, (o, _) in judged.items()}
+    # in an untrained place a "novel object" is mostly the place itself: judged apart
+    known = {t: o for t, (o, untrained) in judged.items() if not untrained or o >= 0}
+    true = {t: o for t, o in known.items() if o >= 0}
+    out.update(objects_confirmed=len(majority), objects_in_untrained_places=len(majority) - len(known), objects_true=len(true),
+               object_precision=len(true) / max(len(known), 1), object_recall=len(set(true.values()) & eligible) / len(eligible) if eligible else None,
+               objects_eligible=len(eligible), false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1))
+    return out
