@@ -29,7 +29,9 @@ def main() -> None:
     g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))
     frames = [g.render(i, False)[0] for i in range(len(g))]
     feats = [hdloc.extract_features(f) for f in frames]
-    test = hdloc.extract_features(TourGenerator(TourSpec(width=a.width, height=a.height, frames=60, day="cloudy", seed=5)).render(50, False)[0])
+    test = hdloc.extract_features(
+        TourGenerator(TourSpec(width=a.width, height=a.height, frames=60, day="cloudy", seed=5)).render(50, False)[0]
+    )
     # the K-means system: thinning -> K-means -> prune/merge
     t = time.perf_counter()
     perc = hdloc.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
@@ -41,7 +43,10 @@ def main() -> None:
     db = hdloc.PatchFeatures(ip, ix, vv, (ip.size - 1, 1), (0, 0), feats[0].n_features)
     labels = nm.dots(db)[0].astype(np.int64)
     data = hdloc.LabelledVectors(ip, ix, vv, labels, db.n_features)
-    print(f"{len(frames)} frames {a.width}x{a.height}; database {len(data)} thinned vectors, {perc.means.shape[0]} percepts")
+    print(
+        f"{len(frames)} frames {a.width}x{a.height}; database {len(data)} thinned vectors, {perc.means.shape[0]} "
+        "percepts"
+    )
     # the MST system: Hunter's thinning, MST on a subsample (extrapolated as O(N^2)), then the tree
     sub = data.subset(np.random.default_rng(0).choice(len(data), size=min(a.mst_vectors, len(data)), replace=False))
     t = time.perf_counter()
@@ -52,12 +57,20 @@ def main() -> None:
     t_mst_sub = time.perf_counter() - t
     t_mst = t_mst_sub * (len(data) / len(sub)) ** 2
     t = time.perf_counter()
-    tree, agreement, tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf, checks=a.checks)
+    tree, agreement, tries = hdloc.SearchTree.validated(
+        data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf, checks=a.checks
+    )
     t_tree = time.perf_counter() - t
-    seed_tree, seed_agreement, seed_tries = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf)
+    seed_tree, seed_agreement, seed_tries = hdloc.SearchTree.validated(
+        data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf
+    )
     print("\nTable 6-1 (ours): training phase")
     print(f"  K-means system (thinning, K-means, merge): {t_km:.1f} s")
-    print(f"  MST system: Hunter's thinning {t_hunter:.1f} s (from 10 frames) + MST {t_mst:.0f} s (extrapolated from {len(sub)} vectors in {t_mst_sub:.1f} s; {cuts} automatic cuts, {clusters.max() + 1} clusters) + a-NN tree {t_tree:.1f} s ({tries} tries)")
+    print(
+        f"  MST system: Hunter's thinning {t_hunter:.1f} s (from 10 frames) + MST {t_mst:.0f} s (extrapolated from "
+        f"{len(sub)} vectors in {t_mst_sub:.1f} s; {cuts} automatic cuts, {clusters.max() + 1} clusters) + a-NN tree "
+        f"{t_tree:.1f} s ({tries} tries)"
+    )
     print(f"  ratio MST system / K-means system: {(t_hunter + t_mst + t_tree) / t_km:.0f}x")
     # Table 6-2: ms/frame and agreement with exact NN
     exact = hdloc.ExactNearestNeighbour(data)
@@ -67,7 +80,9 @@ def main() -> None:
     ex_idx, _ = exact.nearest(part)
     t_ex = (time.perf_counter() - t) * test.n_patches / part.n_patches
     ex_lab = data.labels[ex_idx]
-    mle = hdloc.SearchTree(data, min_leaf=a.min_leaf, seed=seed_tries - 1, mle=True)  # the seed's tree, answering majorities
+    mle = hdloc.SearchTree(
+        data, min_leaf=a.min_leaf, seed=seed_tries - 1, mle=True
+    )  # the seed's tree, answering majorities
 
     def timed(fn, reps=5):
         fn()
@@ -84,12 +99,24 @@ def main() -> None:
     nm_part = nm.dots(part)[0]
     print("\nTable 6-2 (ours): ms per frame, and agreement with exact NN")
     print(f"  {'method':<22} {'ms/frame':>12} {'agreement':>10} {'seed ms/frame':>15}")
-    print(f"  {'exact NN':<22} {t_ex * 1000:>12.1f} {1.0:>10.3f} {'> 7,200,000':>15}   (on {part.n_patches} patches, extrapolated)")
-    print(f"  {'a-NN tree (seed)':<22} {t_seed_q * scale:>12.1f} {np.mean(seed_lab == ex_lab):>10.3f} {'~12,000':>15}   (best of {seed_tries}: agreement on the whole frame {seed_agreement:.3f})")
-    print(f"  {f'a-NN tree, {a.checks} checks':<22} {t_tree_q * scale:>12.1f} {np.mean(tree_lab == ex_lab):>10.3f} {'':>15}   (tree {tries} of 20: agreement on the whole frame {agreement:.3f})")
+    print(
+        f"  {'exact NN':<22} {t_ex * 1000:>12.1f} {1.0:>10.3f} {'> 7,200,000':>15}   (on {part.n_patches} patches, "
+        "extrapolated)"
+    )
+    print(
+        f"  {'a-NN tree (seed)':<22} {t_seed_q * scale:>12.1f} {np.mean(seed_lab == ex_lab):>10.3f} {'~12,000':>15}  "
+        f" (best of {seed_tries}: agreement on the whole frame {seed_agreement:.3f})"
+    )
+    print(
+        f"  {f'a-NN tree, {a.checks} checks':<22} {t_tree_q * scale:>12.1f} {np.mean(tree_lab == ex_lab):>10.3f} "
+        f"{'':>15}   (tree {tries} of 20: agreement on the whole frame {agreement:.3f})"
+    )
     print(f"  {'MLE tree':<22} {t_mle_q * scale:>12.1f} {np.mean(mle_lab == ex_lab):>10.3f} {'~5,000':>15}")
     print(f"  {'nearest mean':<22} {t_nm:>12.2f} {np.mean(nm_part == ex_lab):>10.3f} {'50-100':>15}")
-    print(f"  ratios to nearest mean: exact NN {t_ex * 1000 / t_nm:.0f}x, a-NN (seed) {t_seed_q * scale / t_nm:.0f}x, a-NN {a.checks} checks {t_tree_q * scale / t_nm:.0f}x, MLE {t_mle_q * scale / t_nm:.0f}x")
+    print(
+        f"  ratios to nearest mean: exact NN {t_ex * 1000 / t_nm:.0f}x, a-NN (seed) {t_seed_q * scale / t_nm:.0f}x, "
+        f"a-NN {a.checks} checks {t_tree_q * scale / t_nm:.0f}x, MLE {t_mle_q * scale / t_nm:.0f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ def main() -> None:
         g = TourGenerator(TourSpec(width=w, height=h, frames=n + 1))
         g.render(0, False)
         t = time.perf_counter()
-        for i in range(1, n + 1):
+        for _i in range(1, n + 1):
             g.renderer.rgb()
         raw = n / (time.perf_counter() - t)
         g.close()
@@ -44,13 +44,23 @@ def main() -> None:
             env = gym.make(env_id, **kw)
             single = steps_per_s(env, n, action)
             env.close()
-            venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw)
+            venv = gym.make_vec(
+                env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw
+            )
             vec = steps_per_s(venv, n // 2, np.zeros(2, np.int64)) * 2
             venv.close()
             rows.append((f"{env_id.split('/')[1]} {w}x{h}", raw, single, vec))
         # wrapped: a model trained on 60 frames of this size
-        frames = [f for f, *_ in (TourGenerator(TourSpec(width=w, height=h, frames=60, route="partial")).render(i, False) for i in range(60))]
-        model = hdloc.train_location_model(frames, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(thin=w > 100, k=16, min_cluster_size=0.01)))
+        frames = [
+            f
+            for f, *_ in (
+                TourGenerator(TourSpec(width=w, height=h, frames=60, route="partial")).render(i, False)
+                for i in range(60)
+            )
+        ]
+        model = hdloc.train_location_model(
+            frames, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(thin=w > 100, k=16, min_cluster_size=0.01))
+        )
         env = envs.LocationObservation(gym.make("hdloc/CorridorTour-v0", width=w, height=h, max_frames=2000), model)
         rows.append((f"LocationObservation(Tour) {w}x{h}", raw, steps_per_s(env, n, 0), float("nan")))
         env.close()
@@ -60,7 +70,9 @@ def main() -> None:
                 env = gym.make(env_id, **kw)
                 single = steps_per_s(env, n, 0)
                 env.close()
-                venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw)
+                venv = gym.make_vec(
+                    env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw
+                )
                 vec = steps_per_s(venv, n // 2, np.zeros(2, np.int64)) * 2
                 venv.close()
                 rows.append((f"{env_id.split('/')[1]} {w}x{h} quality=rl", raw, single, vec))

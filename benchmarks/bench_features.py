@@ -11,12 +11,9 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
-
 from _common import median_ms
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-
 
 
 def numpy_extract(frame: np.ndarray) -> tuple:

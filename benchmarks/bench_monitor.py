@@ -53,13 +53,18 @@ def main() -> None:
     train = [g.render(i, False)[0] for i in range(len(g))]
     n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
     t = time.perf_counter()
-    model = hdloc.train_location_model(train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
+    model = hdloc.train_location_model(
+        train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200))))
+    )
     t_train = time.perf_counter() - t
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
     t_fit = time.perf_counter() - t
     plain = hdloc.NoveltyMonitor(copy.deepcopy(model), *copy.deepcopy((monitor.memory, monitor.places)), None)
-    print(f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")
+    print(
+        f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s "
+        f"({t_fit / t_train:.1f}x the training)"
+    )
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
     from hdloc.memory import memory as _memory
@@ -73,8 +78,13 @@ def main() -> None:
         finally:
             _memory.SEARCH_THREADS = keep
 
-    rows = {"model.recognize (baseline)": lambda f: model.recognize(f), "FrameMemory.match": lambda f: monitor.places.match_frame(f),
-            "NoveltyMonitor.step": monitor.step, "  without the lighting test": plain.step, f"  search in 1 thread, not {_memory.SEARCH_THREADS}": one_thread}
+    rows = {
+        "model.recognize (baseline)": lambda f: model.recognize(f),
+        "FrameMemory.match": lambda f: monitor.places.match_frame(f),
+        "NoveltyMonitor.step": monitor.step,
+        "  without the lighting test": plain.step,
+        f"  search in 1 thread, not {_memory.SEARCH_THREADS}": one_thread,
+    }
     ms = {}
     for name, fn in rows.items():
         fn(frames[0])  # warm-up (numba, caches)
@@ -100,10 +110,18 @@ def main() -> None:
     batch.remember(novel, 0)
     t_batch = time.perf_counter() - t
     same = np.array_equal(one._d, batch._d) and np.array_equal(one.patches.indices, batch.patches.indices)
-    print(f"\nlearning {len(novel)} frames of a new building into the frame memory ({len(batch.patches) - len(monitor.places.patches)} new words; identical results: {same})")
+    print(
+        f"\nlearning {len(novel)} frames of a new building into the frame memory "
+        f"({len(batch.patches) - len(monitor.places.patches)} new words; identical results: {same})"
+    )
     print(f"  {'frame by frame (baseline)':<30} {1000 * t_one / len(novel):>9.1f} ms/frame")
-    print(f"  {'FrameMemory.remember':<30} {1000 * t_batch / len(novel):>9.1f} ms/frame  ({t_one / t_batch:.1f}x faster)")
-    print(f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+    print(
+        f"  {'FrameMemory.remember':<30} {1000 * t_batch / len(novel):>9.1f} ms/frame  ({t_one / t_batch:.1f}x faster)"
+    )
+    print(
+        f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); "
+        f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB"
+    )
 
 
 if __name__ == "__main__":

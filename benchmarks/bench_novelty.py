@@ -36,9 +36,16 @@ def main() -> None:
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--multiplier", type=float, default=1.0, help="eq. 5.6 spread multiplier for D_p")
-    p.add_argument("--memory-multiplier", type=float, default=3.0, help="eq. 5.6 spread multiplier for the patch memory")
+    p.add_argument(
+        "--memory-multiplier", type=float, default=3.0, help="eq. 5.6 spread multiplier for the patch memory"
+    )
     p.add_argument("--radius", type=float, default=0.5, help="PatchMemory radius")
-    p.add_argument("--achromatic", type=float, default=0.0, help="FeatureConfig.achromatic_saturation of the model (0: the seed's binning)")
+    p.add_argument(
+        "--achromatic",
+        type=float,
+        default=0.0,
+        help="FeatureConfig.achromatic_saturation of the model (0: the seed's binning)",
+    )
     p.add_argument("--only", choices=("all", "objects", "regions"), default="all")
     a = p.parse_args()
     import hdloc
@@ -49,8 +56,16 @@ def main() -> None:
     train = [g.render(i, False)[0] for i in range(len(g))]
     n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
     feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    model = hdloc.train_location_model(train, hdloc.LocationConfig(features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
-    print(f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold {model.region_threshold_:.3f}")
+    model = hdloc.train_location_model(
+        train,
+        hdloc.LocationConfig(
+            features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))
+        ),
+    )
+    print(
+        f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold "
+        f"{model.region_threshold_:.3f}"
+    )
     if a.only in ("all", "objects"):
         objects(a, model, train, W, H)
         second_object_tour(model, train, W, H)
@@ -63,7 +78,14 @@ def objects(a, model, train, W: int, H: int) -> None:
     import hdloc
     from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
 
-    objects = (ObjectPlacement("cone", 12, 0.4), ObjectPlacement("ball", 40, -0.5), ObjectPlacement("bin", 60.6, 12), ObjectPlacement("chair", 45, 29.5), ObjectPlacement("poster", 20, 31.2), ObjectPlacement("furniture", 0.3, 15))
+    objects = (
+        ObjectPlacement("cone", 12, 0.4),
+        ObjectPlacement("ball", 40, -0.5),
+        ObjectPlacement("bin", 60.6, 12),
+        ObjectPlacement("chair", 45, 29.5),
+        ObjectPlacement("poster", 20, 31.2),
+        ObjectPlacement("furniture", 0.3, 15),
+    )
     t = time.perf_counter()
     memory = hdloc.PatchMemory.fit([model.features(f) for f in train], radius=a.radius)
     print(f"{memory} built in {time.perf_counter() - t:.1f} s")
@@ -71,21 +93,43 @@ def objects(a, model, train, W: int, H: int) -> None:
     folded = hdloc.PatchMemory.fit_frames(train, radius=a.radius)  # its own features: folded hues
     print(f"{folded} (own features, achromatic_saturation 0.15) built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    places = hdloc.FrameMemory.fit(folded, [folded.features(f) for f in train], calibrate=False)  # where the robot is, for the lighting test
-    lighting = hdloc.FrameMemory.fit_frames(train, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False)
+    places = hdloc.FrameMemory.fit(
+        folded, [folded.features(f) for f in train], calibrate=False
+    )  # where the robot is, for the lighting test
+    lighting = hdloc.FrameMemory.fit_frames(
+        train, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False
+    )
     print(f"{places} and a hue-saturation {lighting} built in {time.perf_counter() - t:.1f} s")
     steady = max(2, round(2.0 * TourSpec().frames_per_metre))
     detectors = {
         "D_p (seed)": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier)),
-        "patch memory": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory),
-        "memory, folded": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded),
+        "patch memory": hdloc.NovelObjectDetector(
+            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory
+        ),
+        "memory, folded": hdloc.NovelObjectDetector(
+            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded
+        ),
         # steady over 2 m of travel: distant lights and hallway ends are not reported
-        "folded, steady": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=steady), memory=folded),
+        "folded, steady": hdloc.NovelObjectDetector(
+            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=steady), memory=folded
+        ),
         # the floor eroded once, not twice: small objects on the floor survive it
-        "folded, erode 1": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1), memory=folded),
+        "folded, erode 1": hdloc.NovelObjectDetector(
+            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1), memory=folded
+        ),
         # changes of light on known things (FrameTracker over `places` says where the robot is)
-        "erode 1, light": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1), memory=folded, lighting=lighting),
-        "erode 1, light 0.3": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1, lighting_fraction=0.3), memory=folded, lighting=lighting),
+        "erode 1, light": hdloc.NovelObjectDetector(
+            model,
+            hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1),
+            memory=folded,
+            lighting=lighting,
+        ),
+        "erode 1, light 0.3": hdloc.NovelObjectDetector(
+            model,
+            hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1, lighting_fraction=0.3),
+            memory=folded,
+            lighting=lighting,
+        ),
     }
     tracker = hdloc.FrameTracker(places)
     # everything at once, as a user gets it: NoveltyMonitor's defaults, learning confirmed objects
@@ -108,10 +152,13 @@ def objects(a, model, train, W: int, H: int) -> None:
         if det.lighting is not None:
             return det.step_frame(frame, rec, near=near, distances=nn[1])
         return det.step(nn[1] if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
+
     counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
     tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
     confirmed = {k: set() for k in detectors}
-    at_confirmation = {k: {} for k in detectors}  # track id -> the object id (or -1) under the detection that confirmed it
+    at_confirmation = {
+        k: {} for k in detectors
+    }  # track id -> the object id (or -1) under the detection that confirmed it
     eligible: set[int] = set()
     gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=objects))
     for i in range(len(gen)):
@@ -126,7 +173,9 @@ def objects(a, model, train, W: int, H: int) -> None:
             eligible.update(int(o) for o in big)
             t = time.perf_counter()
             found = step(det, frame, feats, rec, near, nn)
-            counts[name][3] += time.perf_counter() - t + (t_nn if det.memory is folded else 0.0)  # its share of the search (the monitor runs its own)
+            counts[name][3] += (
+                time.perf_counter() - t + (t_nn if det.memory is folded else 0.0)
+            )  # its share of the search (the monitor runs its own)
             hit = set()
             for obj in found:
                 ids = og[obj.cells[:, 0], obj.cells[:, 1]]
@@ -146,13 +195,18 @@ def objects(a, model, train, W: int, H: int) -> None:
     clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     train_poses, poses = TourGenerator(TourSpec(width=W, height=H, seed=1)).poses, clean.poses
     located = {"FrameMemory.match": [], "FrameTracker": []}  # metres from the pose of the matched training frame
-    false = {k: 0 for k in detectors}
+    false = dict.fromkeys(detectors, 0)
     false_tracks = {k: set() for k in detectors}
     for det in detectors.values():
         det.reset()
     tracker.reset()
     monitor.finish()
-    learned = (len(monitor.learned_objects), len(monitor.deferred_objects), len(monitor.events), monitor.learned_regions)
+    learned = (
+        len(monitor.learned_objects),
+        len(monitor.deferred_objects),
+        len(monitor.events),
+        monitor.learned_regions,
+    )
     monitor.reset()
     for i in range(len(clean)):
         frame = clean.render(i, False)[0]
@@ -162,35 +216,84 @@ def objects(a, model, train, W: int, H: int) -> None:
         near = tracker.step(None, nn).frame
         for how, j in (("FrameMemory.match", places.match(None, nearest=nn).frame), ("FrameTracker", near)):
             turned = abs(np.angle(np.exp(1j * (train_poses.yaw[j] - poses.yaw[i])))) > np.pi / 4
-            located[how].append(np.inf if turned else float(np.hypot(train_poses.x[j] - poses.x[i], train_poses.y[j] - poses.y[i])))
+            located[how].append(
+                np.inf if turned else float(np.hypot(train_poses.x[j] - poses.x[i], train_poses.y[j] - poses.y[i]))
+            )
         for name, det in detectors.items():
             found = step(det, frame, feats, rec, near, nn)
             false[name] += len(found)
             false_tracks[name].update(o.track_id for o in found if o.confirmed)
-    print(f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; {len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)")
-    print(f"  {'score':<18} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} {'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}")
+    print(
+        f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; "
+        f"{len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)"
+    )
+    print(
+        f"  {'score':<18} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} "
+        f"{'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}"
+    )
     for name, det in detectors.items():
         tp, fp, fn, sec = counts[name]
-        print(f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} {fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}")
-    print(f"  NoveltyMonitor: its defaults (NoveltyMonitor.DEFAULT_CONFIG: multiplier 3, floor eroded once, lighting fraction 0.3); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the unchanged tour {len(monitor.events)} novel region(s)")
-    print("\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 m / 5 m of the pose, facing the same way: " + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items()))
-    print(f"\nnovel objects (object-level, per confirmed track: seen in {detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its detections lie on one placed object; {len(eligible)} placed objects reach the size)")
-    print("  (at confirmation: judged by the detection that confirmed the track alone — what a learner learns; the monitor's")
+        print(
+            f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} "
+            f"{fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}"
+        )
+    print(
+        "  NoveltyMonitor: its defaults (NoveltyMonitor.DEFAULT_CONFIG: multiplier 3, floor eroded once, lighting "
+        f"fraction 0.3); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the "
+        f"place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the "
+        f"unchanged tour {len(monitor.events)} novel region(s)"
+    )
+    print(
+        "\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 "
+        "m / 5 m of the pose, facing the same way: "
+        + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items())
+    )
+    print(
+        "\nnovel objects (object-level, per confirmed track: seen in "
+        f"{detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its "
+        f"detections lie on one placed object; {len(eligible)} placed objects reach the size)"
+    )
+    print(
+        "  (at confirmation: judged by the detection that confirmed the track alone — what a learner learns; the "
+        "monitor's"
+    )
     print("   tracks end once their object is learned, so its majority counts the blob's first, looser frames)")
-    print(f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} {'at confirmation: P':>19} {'R':>5}  missed")
+    print(
+        f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} "
+        f"{'at confirmation: P':>19} {'R':>5}  missed"
+    )
     for name in detectors:
-        print(f"  {name:<18} {_track_scores(tracks[name], confirmed[name], at_confirmation[name], eligible, len(false_tracks[name]), len(clean), objects)}")
+        print(
+            f"  {name:<18} "
+            + _track_scores(
+                tracks[name],
+                confirmed[name],
+                at_confirmation[name],
+                eligible,
+                len(false_tracks[name]),
+                len(clean),
+                objects,
+            )
+        )
 
 
-def _track_scores(tracks: dict, confirmed: set, first: dict, eligible: set, n_false: int, n_unchanged: int, objects) -> str:
+def _track_scores(
+    tracks: dict, confirmed: set, first: dict, eligible: set, n_false: int, n_unchanged: int, objects
+) -> str:
     """One row of the per-track table: a confirmed track is true when most of its detections (or,
     at confirmation, the detection that confirmed it) lie on one placed object (its id; -1: none)."""
     majority = {t: max(set(v), key=v.count) for t, v in tracks.items() if t in confirmed}
     true = {t: o for t, o in majority.items() if o >= 0}
-    p_at, r_at = sum(o >= 0 for o in first.values()) / max(len(first), 1), len({o for o in first.values() if o >= 0}) / max(len(eligible), 1)
+    p_at, r_at = (
+        sum(o >= 0 for o in first.values()) / max(len(first), 1),
+        len({o for o in first.values() if o >= 0}) / max(len(eligible), 1),
+    )
     missed = ", ".join(objects[o].kind for o in sorted(eligible - set(true.values()))) or "-"
-    return (f"{len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} {len(set(true.values())) / max(len(eligible), 1):>7.2f} "
-            f"{100 * n_false / n_unchanged:>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed}")
+    return (
+        f"{len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} "
+        f"{len(set(true.values())) / max(len(eligible), 1):>7.2f} "
+        f"{100 * n_false / n_unchanged:>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed}"
+    )
 
 
 def second_object_tour(model, train, W: int, H: int) -> None:
@@ -200,15 +303,31 @@ def second_object_tour(model, train, W: int, H: int) -> None:
     import hdloc
     from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
 
-    objects = (ObjectPlacement("cone", 48, -0.4), ObjectPlacement("ball", 60.5, 20), ObjectPlacement("bin", 25, 0.6), ObjectPlacement("chair", 10, 30.4), ObjectPlacement("poster", 40, 31.2), ObjectPlacement("furniture", 0.4, 8))
+    objects = (
+        ObjectPlacement("cone", 48, -0.4),
+        ObjectPlacement("ball", 60.5, 20),
+        ObjectPlacement("bin", 25, 0.6),
+        ObjectPlacement("chair", 10, 30.4),
+        ObjectPlacement("poster", 40, 31.2),
+        ObjectPlacement("furniture", 0.4, 8),
+    )
     gen = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", objects=objects))
     tour = [gen.render(i) for i in range(len(gen))]
     clean = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", masks=False))
     unchanged = [clean.render(i, False)[0] for i in range(len(clean))]
     base = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
-    print("\nnovel objects on a second tour (overcast, seed 6, every object moved), per confirmed track as above; NoveltyMonitor learning as it goes")
-    print(f"  {'objects':<44} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} {'at confirmation: P':>19} {'R':>5}  missed")
-    for name, cfg in (("seed's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)), ("NoveltyMonitor.DEFAULT_CONFIG", hdloc.NoveltyMonitor.DEFAULT_CONFIG)):
+    print(
+        "\nnovel objects on a second tour (overcast, seed 6, every object moved), per confirmed track as above; "
+        "NoveltyMonitor learning as it goes"
+    )
+    print(
+        f"  {'objects':<44} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} "
+        f"{'at confirmation: P':>19} {'R':>5}  missed"
+    )
+    for name, cfg in (
+        ("seed's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)),
+        ("NoveltyMonitor.DEFAULT_CONFIG", hdloc.NoveltyMonitor.DEFAULT_CONFIG),
+    ):
         mon = copy.deepcopy(base)
         mon.objects.config = cfg
         tracks: dict = {}
@@ -220,7 +339,9 @@ def second_object_tour(model, train, W: int, H: int) -> None:
             for o in mon.step(frame).objects:
                 ids = og[o.cells[:, 0], o.cells[:, 1]]
                 ids = ids[ids >= 0]
-                tracks.setdefault(o.track_id, []).append(int(np.bincount(ids).argmax()) if ids.size >= 0.3 * o.n_cells else -1)
+                tracks.setdefault(o.track_id, []).append(
+                    int(np.bincount(ids).argmax()) if ids.size >= 0.3 * o.n_cells else -1
+                )
                 if o.confirmed:
                     confirmed.add(o.track_id)
                     first.setdefault(o.track_id, tracks[o.track_id][-1])
@@ -285,17 +406,38 @@ def regions(model, train, W: int, H: int) -> None:
         "nearest frame, 25 of 36": lambda: hdloc.NovelRegionDetector.for_frame_memory(fm),
         "NoveltyMonitor": None,  # nearest frame, learning on the way; recognises by its FrameTracker
     }
-    print("novel regions: criteria (a)-(c) (SPEC §7); (a) on min A_j (the seed; (c) on) or on the nearest remembered frame (FrameMemory; (c) off);")
-    print("  per untrained stretch of at least 25 m: declared (events cover half of it), latency (frames from its start to the first covered frame);")
-    print("  learned: each detector's events (all their frames) added as regions; a further tour (seed 5) recognised by A_j and by nearest frame")
-    print("  (NoveltyMonitor: by its FrameTracker, still learning on the further tour; it learns confirmed objects in known places too):")
+    print(
+        "novel regions: criteria (a)-(c) (SPEC §7); (a) on min A_j (the seed; (c) on) or on the nearest remembered "
+        "frame (FrameMemory; (c) off);"
+    )
+    print(
+        "  per untrained stretch of at least 25 m: declared (events cover half of it), latency (frames from its "
+        "start to the first covered frame);"
+    )
+    print(
+        "  learned: each detector's events (all their frames) added as regions; a further tour (seed 5) recognised "
+        "by A_j and by nearest frame"
+    )
+    print(
+        "  (NoveltyMonitor: by its FrameTracker, still learning on the further tour; it learns confirmed objects in "
+        "known places too):"
+    )
     print("  the fraction of the stretch's frames recognised as a new region learned from it")
     head = f"  {'tour':<15} {'stretch':<8} {'m':>4} {'walls':<13}" + "".join(f" | {v:^36}" for v in variants)
     print(head)
-    print(f"  {'':<15} {'':<8} {'':>4} {'':<13}" + "".join(f" | {'declared':>8} {'latency':>7} {'by A_j':>9} {'by frame':>9}" for _ in variants))
-    totals = {v: [0, 0, 0, [], [], [], 0] for v in variants}  # stretches, declared, false events, latencies, learned by A_j, by frame, split candidates
+    print(
+        f"  {'':<15} {'':<8} {'':>4} {'':<13}"
+        + "".join(f" | {'declared':>8} {'latency':>7} {'by A_j':>9} {'by frame':>9}" for _ in variants)
+    )
+    totals = {
+        v: [0, 0, 0, [], [], [], 0] for v in variants
+    }  # stretches, declared, false events, latencies, learned by A_j, by frame, split candidates
     ms = {"recognize (A_j)": [0.0, 0], "FrameMemory.match": [0.0, 0]}
-    for tname, spec in (("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)), ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)), ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4))):
+    for tname, spec in (
+        ("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)),
+        ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)),
+        ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4)),
+    ):
         gen = TourGenerator(spec)
         trained = TRAINED if spec.world == "seed_floor3" else set()
         frames, halls = [], []
@@ -320,7 +462,9 @@ def regions(model, train, W: int, H: int) -> None:
         rows = {st: [] for st in stretches}
         for vname, make in variants.items():
             if make is None:  # the monitor: detects, learns as it goes, and recognises the further tour itself
-                events, splits, source, by_a, by_f = _monitor_passes(model, patches, fm, frames, halls, [f for f, _, _ in later])
+                events, splits, source, by_a, by_f = _monitor_passes(
+                    model, patches, fm, frames, halls, [f for f, _, _ in later]
+                )
             else:
                 det = make()
                 for r, m in zip(recs, matches):
@@ -351,14 +495,34 @@ def regions(model, train, W: int, H: int) -> None:
                     tot[3].append(p["latency"])
                     tot[4].append(got_a)
                     tot[5].append(got_f)
-                rows[st].append(f" | {'yes' if p['declared'] else 'no':>8} {p['latency'] if p['declared'] else '-':>7} {got_a:>9.2f} {got_f:>9.2f}")
+                rows[st].append(
+                    f" | {'yes' if p['declared'] else 'no':>8} {p['latency'] if p['declared'] else '-':>7} "
+                    f"{got_a:>9.2f} {got_f:>9.2f}"
+                )
         plan = gen.world.plan
         for st in stretches:
-            print(f"  {tname:<15} {st[0]:<8} {(st[2] - st[1]) / spec.frames_per_metre:>4.0f} {_palette(plan, st[0], TRAINED):<13}" + "".join(rows[st]))
-    print(f"  {'all':<42}" + "".join(f" | {f'{t[1]}/{t[0]}':>8} {np.mean(t[3]) if t[3] else float('nan'):>7.1f} {np.nanmean(t[4]) if t[4] else float('nan'):>9.2f} {np.nanmean(t[5]) if t[5] else float('nan'):>9.2f}" for t in totals.values()))
+            print(
+                f"  {tname:<15} {st[0]:<8} {(st[2] - st[1]) / spec.frames_per_metre:>4.0f} "
+                f"{_palette(plan, st[0], TRAINED):<13}" + "".join(rows[st])
+            )
+    print(
+        f"  {'all':<42}"
+        + "".join(
+            f" | {f'{t[1]}/{t[0]}':>8} {np.mean(t[3]) if t[3] else float('nan'):>7.1f} "
+            f"{np.nanmean(t[4]) if t[4] else float('nan'):>9.2f} {np.nanmean(t[5]) if t[5] else float('nan'):>9.2f}"
+            for t in totals.values()
+        )
+    )
     print("  false events (covering mostly trained frames): " + ", ".join(f"{v} {t[2]}" for v, t in totals.items()))
-    print("  split candidates ((a) and (b) held, one region dominated; none of these tours has a region that should be two): " + ", ".join(f"{v} {t[6]}" for v, t in totals.items()))
-    print("  ms/frame: " + ", ".join(f"{k} {1000 * v[0] / max(v[1], 1):.1f}" for k, v in ms.items()) + " (FrameMemory.match includes its feature extraction)")
+    print(
+        "  split candidates ((a) and (b) held, one region dominated; none of these tours has a region that should be "
+        "two): " + ", ".join(f"{v} {t[6]}" for v, t in totals.items())
+    )
+    print(
+        "  ms/frame: "
+        + ", ".join(f"{k} {1000 * v[0] / max(v[1], 1):.1f}" for k, v in ms.items())
+        + " (FrameMemory.match includes its feature extraction)"
+    )
 
 
 if __name__ == "__main__":

@@ -36,7 +36,9 @@ def main() -> None:
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--world", default="seed_floor3_polished")
-    p.add_argument("--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the seed's binning)")
+    p.add_argument(
+        "--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the seed's binning)"
+    )
     a = p.parse_args()
     import hdloc
     from sim_worlds import FEET, TourGenerator, TourSpec
@@ -46,7 +48,12 @@ def main() -> None:
     train = [g.render(i, False)[0] for i in range(len(g))]
     n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
     feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    model = hdloc.train_location_model(train, hdloc.LocationConfig(features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))))
+    model = hdloc.train_location_model(
+        train,
+        hdloc.LocationConfig(
+            features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))
+        ),
+    )
     fpm = 20 / FEET
     print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")
     rows = []
@@ -68,19 +75,34 @@ def main() -> None:
             pc.step(lab)
         classes = pc.classify_all(min_length=int(fpm * FEET))  # tracks seen over at least 1 ft
         counts = {c: list(classes.values()).count(c) for c in hdloc.PERCEPT_CLASSES}
-        details = {tid: (ours.reflections[tid].label, ours.reflections[tid].span, ours.reflections[tid].drift) for tid in our_res[0]}
+        details = {
+            tid: (ours.reflections[tid].label, ours.reflections[tid].span, ours.reflections[tid].drift)
+            for tid in our_res[0]
+        }
         rows.append((route, len(gen), sum(int(tg.any()) for tg in truth), seed_res, our_res, t_rec, counts, details))
     print("\nTable 5-1 (ours): reflections detected (the seed's rule | for_model)")
-    print(f"{'route':<12} {'frames':>7} {'with mirror':>12} {'detected':>13} {'true':>9} {'false':>9} {'detector ms/frame':>19} {'recognition ms/frame':>21}")
+    print(
+        f"{'route':<12} {'frames':>7} {'with mirror':>12} {'detected':>13} {'true':>9} {'false':>9} "
+        f"{'detector ms/frame':>19} {'recognition ms/frame':>21}"
+    )
     for route, n, tf, sr, orr, t_rec, _, _ in rows:
-        print(f"{route:<12} {n:>7} {tf:>12} {len(sr[0]):>6} | {len(orr[0]):<4} {len(sr[1]):>3} | {len(orr[1]):<3} {len(sr[2]):>3} | {len(orr[2]):<3} {sr[3]:>8.2f} | {orr[3]:<8.2f} {t_rec:>21.1f}")
+        print(
+            f"{route:<12} {n:>7} {tf:>12} {len(sr[0]):>6} | {len(orr[0]):<4} {len(sr[1]):>3} | {len(orr[1]):<3} "
+            f"{len(sr[2]):>3} | {len(orr[2]):<3} {sr[3]:>8.2f} | {orr[3]:<8.2f} {t_rec:>21.1f}"
+        )
     print("\nTable 5-2 (ours, for_model): details of the reflections detected")
-    print(f"{'route':<12} {'percept':>7} {'frames tracked':>15} {'up/down drift':>14} {'left/right drift':>17} {'mirror cells':>13}")
+    print(
+        f"{'route':<12} {'percept':>7} {'frames tracked':>15} {'up/down drift':>14} {'left/right drift':>17} "
+        f"{'mirror cells':>13}"
+    )
     for route, *_, orr, _, _, det_rows in rows:
         for tid, (lab, span, (dr, dc)) in det_rows.items():
             print(f"{route:<12} {lab:>7} {span:>15} {dr:>14.1f} {dc:>17.1f} {np.mean(orr[0][tid]):>13.2f}")
     print("\nTable 5-3 (ours): percept classifications")
-    print(f"{'route':<12} {'tracked':>8} {'percept (1)':>12} {'probably (2)':>13} {'prob. light (3)':>16} {'aberration (4)':>15}")
+    print(
+        f"{'route':<12} {'tracked':>8} {'percept (1)':>12} {'probably (2)':>13} {'prob. light (3)':>16} "
+        f"{'aberration (4)':>15}"
+    )
     for route, *_, counts, _ in rows:
         tot = sum(counts.values())
         g1 = counts["1a"] + counts["1b"]

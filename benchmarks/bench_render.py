@@ -7,10 +7,7 @@ import argparse
 import tempfile
 import time
 
-
 from _common import median_ms
-
-
 
 
 def main() -> None:
@@ -49,7 +46,10 @@ def main() -> None:
         t = time.perf_counter()
         write_tour(TourSpec(frames=a.tour_frames), f"{tmp}/t", progress=False)
         dt = time.perf_counter() - t
-    print(f"tour of {a.tour_frames} frames 720x480 with ground truth written in {dt:.1f} s ({a.tour_frames / dt:.1f} frames/s; target <= 60 s)")
+    print(
+        f"tour of {a.tour_frames} frames 720x480 with ground truth written in {dt:.1f} s ({a.tour_frames / dt:.1f} "
+        "frames/s; target <= 60 s)"
+    )
 
 
 if __name__ == "__main__":

@@ -74,7 +74,10 @@ def main() -> None:
     W, H = a.width, a.height
     t0 = time.perf_counter()
     tours = {k: _tour(k, W, H, a.cache) for k in TOURS}
-    print(f"{W}x{H}: {len(tours)} loops ({', '.join(f'{k} {len(v[0])}' for k, v in tours.items())} frames), ready in {time.perf_counter() - t0:.0f} s")
+    print(
+        f"{W}x{H}: {len(tours)} loops ({', '.join(f'{k} {len(v[0])}' for k, v in tours.items())} frames), ready in "
+        f"{time.perf_counter() - t0:.0f} s"
+    )
     monitors = {}
     for k in ("cloudy3", "sunny1"):
         frames = tours[k][0]
@@ -82,7 +85,10 @@ def main() -> None:
         monitors[k] = hdloc.NoveltyMonitor.fit(model, frames, lighting=False)
         print(f"  trained on {k}: {model.n_regions} regions starting at frames {model.region_starts.tolist()}")
 
-    print("\n1. split candidates (region: the further loop's border → the training frame it lines up with; the region's training frames)")
+    print(
+        "\n1. split candidates (region: the further loop's border → the training frame it lines up with; the "
+        "region's training frames)"
+    )
     found = {}
     for k, mon in monitors.items():
         for other in TOURS:
@@ -91,17 +97,31 @@ def main() -> None:
             t = time.perf_counter()
             c = mon.find_splits(tours[other][0])
             found[k, other] = (c, time.perf_counter() - t)
-            desc = "; ".join(f"region {x.region}: {x.borders} → {x.training_borders} of [{x.training_start}, {x.training_end})" for x in c) or "none"
+            desc = (
+                "; ".join(
+                    f"region {x.region}: {x.borders} → {x.training_borders} of [{x.training_start}, {x.training_end})"
+                    for x in c
+                )
+                or "none"
+            )
             print(f"  trained on {k:<8} further loop {other:<8} {desc}")
 
-    print("\n2. trained on cloudy3, split with sunny1; recognised region = truth (the nearest training pose's region), held-out loops")
+    print(
+        "\n2. trained on cloudy3, split with sunny1; recognised region = truth (the nearest training pose's region), "
+        "held-out loops"
+    )
     base = monitors["cloudy3"]
     split = copy.deepcopy(base)
     cands = split.split_regions(tours["sunny1"][0])
-    print(f"  split: {[(c.region, c.regions) for c in cands]}; {base.model.n_regions} → {split.model.n_regions} regions")
+    print(
+        f"  split: {[(c.region, c.regions) for c in cands]}; {base.model.n_regions} → {split.model.n_regions} regions"
+    )
     train_poses = tours["cloudy3"][1]
     n0 = len(train_poses)
-    print(f"  {'held-out loop':<14} {'model':<10} {'regions':>7} {'A_j':>6} {'tracker':>8}   on the split stretch: {'A_j':>5} {'tracker':>8}")
+    print(
+        f"  {'held-out loop':<14} {'model':<10} {'regions':>7} {'A_j':>6} {'tracker':>8}   on the split stretch: "
+        f"{'A_j':>5} {'tracker':>8}"
+    )
     for held in ("sunny2", "cloudy7"):
         frames, poses = tours[held]
         near = _nearest_pose(train_poses, poses)
@@ -113,7 +133,10 @@ def main() -> None:
             aj, tr = _recognised(mon, frames)
             ok_a, ok_t = aj == truth, tr == truth
             on = f"{ok_a[stretch].mean():>5.2f} {ok_t[stretch].mean():>8.2f}" if stretch.any() else "    -        -"
-            print(f"  {held:<14} {name:<10} {mon.model.n_regions:>7} {ok_a.mean():>6.2f} {ok_t.mean():>8.2f}   {'':>21}{on}")
+            print(
+                f"  {held:<14} {name:<10} {mon.model.n_regions:>7} {ok_a.mean():>6.2f} {ok_t.mean():>8.2f}   "
+                f"{'':>21}{on}"
+            )
 
     print("\n3. cost on the sunny1 loop (trained on cloudy3)")
     frames = tours["sunny1"][0]

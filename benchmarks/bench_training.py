@@ -39,7 +39,10 @@ def main() -> None:
     t = time.perf_counter()
     perc = hdloc.learn_percepts(feats, pc, np.random.default_rng(0), threads=2)
     t_train = time.perf_counter() - t
-    print(f"percepts: {perc.means.shape[0]} from {perc.n_database} of {perc.n_vectors} vectors, {perc.kmeans_iterations} k-means iterations: {t_train:.1f} s")
+    print(
+        f"percepts: {perc.means.shape[0]} from {perc.n_database} of {perc.n_vectors} vectors, "
+        f"{perc.kmeans_iterations} k-means iterations: {t_train:.1f} s"
+    )
     # baselines on a subset: thinning with scipy X @ X.T, one k-means iteration with scipy CSR
     sub = feats[:: max(1, len(feats) // 10)][:10]
     t = time.perf_counter()
@@ -53,11 +56,16 @@ def main() -> None:
         np.fill_diagonal(G, -1)
         G.max(1)
     t_thin_sp = (time.perf_counter() - t) / len(sub)
-    print(f"thinning per frame: numba {t_thin * 1000:.1f} ms, scipy X@X.T {t_thin_sp * 1000:.1f} ms ({t_thin_sp / t_thin:.1f}x)")
+    print(
+        f"thinning per frame: numba {t_thin * 1000:.1f} ms, scipy X@X.T {t_thin_sp * 1000:.1f} ms "
+        f"({t_thin_sp / t_thin:.1f}x)"
+    )
     ip, ix, vv = stack_features(feats)
     km1 = lambda: kmeans_sparse(ip, ix, vv, feats[0].n_features, 40, np.random.default_rng(0), max_iter=1)  # noqa: E731
     km1()
-    t = time.perf_counter(); km1(); t_km = time.perf_counter() - t
+    t = time.perf_counter()
+    km1()
+    t_km = time.perf_counter() - t
     X = sp.csr_matrix((vv, ix, ip), shape=(ip.size - 1, feats[0].n_features))
     M = np.random.default_rng(0).random((40, X.shape[1]))
     t = time.perf_counter()
@@ -68,18 +76,32 @@ def main() -> None:
         if sel.any():
             np.asarray(X[sel].mean(0))
     t_km_sp = time.perf_counter() - t
-    print(f"one k-means iteration over {X.shape[0]} vectors: numba {t_km:.2f} s, scipy {t_km_sp:.2f} s ({t_km_sp / t_km:.1f}x)")
+    print(
+        f"one k-means iteration over {X.shape[0]} vectors: numba {t_km:.2f} s, scipy {t_km_sp:.2f} s "
+        f"({t_km_sp / t_km:.1f}x)"
+    )
     t = time.perf_counter()
     reg = discover_regions(feats, cfg.regions, threads=2)
     t_reg = time.perf_counter() - t
     print(f"region discovery: {reg.n_regions} regions in {t_reg:.1f} s; borders {reg.borders.tolist()}")
-    from hdloc.recognition.model import LocationModel, _local_means
     from hdloc.percepts.segment import NearestMeanClassifier
+    from hdloc.recognition.model import LocationModel, _local_means
 
     clf = NearestMeanClassifier(perc.means)
     local, counts = _local_means(feats, reg.frame_region, reg.n_regions, clf)
     model = LocationModel(cfg)
-    model._set(perc.means, perc.counts, local, counts, reg.borders, reg.raw, reg.smoothed, np.ones(reg.n_regions), frames[0].shape[:2], {})
+    model._set(
+        perc.means,
+        perc.counts,
+        local,
+        counts,
+        reg.borders,
+        reg.raw,
+        reg.smoothed,
+        np.ones(reg.n_regions),
+        frames[0].shape[:2],
+        {},
+    )
     model.recognize(frames[0])
     t = time.perf_counter()
     for f in frames[::5]:
@@ -97,7 +119,10 @@ def main() -> None:
                 y = np.asarray(X0[lab == i].sum(0)).ravel()
                 np.linalg.norm(local[j, i] - y / np.linalg.norm(y))
     t_rec_sp = (time.perf_counter() - t) / 5 * 1000
-    print(f"recognition (features + {reg.n_regions} regions): {t_rec:.2f} ms/frame; scipy version {t_rec_sp:.1f} ms ({t_rec_sp / t_rec:.1f}x)")
+    print(
+        f"recognition (features + {reg.n_regions} regions): {t_rec:.2f} ms/frame; scipy version {t_rec_sp:.1f} ms "
+        f"({t_rec_sp / t_rec:.1f}x)"
+    )
     print(f"peak memory (max RSS): {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
 
 

@@ -18,6 +18,9 @@ from .wrappers import LocationObservation, RecordTour
 
 __all__ = ["CorridorTourEnv", "CorridorNavEnv", "LocationObservation", "RecordTour"]
 
-for _id, _entry in (("hdloc/CorridorTour-v0", "envs.corridor:CorridorTourEnv"), ("hdloc/CorridorNav-v0", "envs.corridor:CorridorNavEnv")):
+for _id, _entry in (
+    ("hdloc/CorridorTour-v0", "envs.corridor:CorridorTourEnv"),
+    ("hdloc/CorridorNav-v0", "envs.corridor:CorridorNavEnv"),
+):
     if _id not in registry:
         register(id=_id, entry_point=_entry)

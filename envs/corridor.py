@@ -37,12 +37,25 @@ def _objects(objects) -> tuple[ObjectPlacement, ...]:
 class _Base(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, world: str, day: str, width: int, height: int, quality: str, objects, masks: bool, truth_in_obs: bool, render_mode: str | None) -> None:
+    def __init__(
+        self,
+        world: str,
+        day: str,
+        width: int,
+        height: int,
+        quality: str,
+        objects,
+        masks: bool,
+        truth_in_obs: bool,
+        render_mode: str | None,
+    ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
         self.render_mode = render_mode
         # validates world, day, size and objects now, without building anything
-        self._spec = TourSpec(world=world, day=day, width=width, height=height, quality=quality, objects=_objects(objects), frames=1)
+        self._spec = TourSpec(
+            world=world, day=day, width=width, height=height, quality=quality, objects=_objects(objects), frames=1
+        )
         self.masks = bool(masks)
         self.truth_in_obs = bool(truth_in_obs)
         from sim_worlds import world_floor
@@ -56,11 +69,18 @@ class _Base(gym.Env):
         lo = lay.origin
         hi = (lo[0] + lay.owner.shape[1] * CELL, lo[1] + lay.owner.shape[0] * CELL)
         if self.truth_in_obs:
-            self.observation_space = spaces.Dict({
-                "frame": frame_space,
-                "hallway": spaces.Discrete(len(self.hallways)),
-                "pose": spaces.Box(np.array([lo[0], lo[1], -np.pi], np.float32), np.array([hi[0], hi[1], np.pi], np.float32), (3,), np.float32),
-            })
+            self.observation_space = spaces.Dict(
+                {
+                    "frame": frame_space,
+                    "hallway": spaces.Discrete(len(self.hallways)),
+                    "pose": spaces.Box(
+                        np.array([lo[0], lo[1], -np.pi], np.float32),
+                        np.array([hi[0], hi[1], np.pi], np.float32),
+                        (3,),
+                        np.float32,
+                    ),
+                }
+            )
         else:
             self.observation_space = frame_space
         self._frame: np.ndarray | None = None
@@ -111,11 +131,34 @@ class CorridorTourEnv(_Base):
     truth_in_obs : observation is a ``Dict`` with the hallway index and pose beside the frame
     """
 
-    def __init__(self, world: str = "seed_floor3", day: str = "sunny", route: str = "loop", width: int = 720, height: int = 480, quality: str = "fast", objects=(), frames_per_metre: float = 1 / FEET, max_frames: int | None = None, masks: bool = False, truth_in_obs: bool = False, render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        world: str = "seed_floor3",
+        day: str = "sunny",
+        route: str = "loop",
+        width: int = 720,
+        height: int = 480,
+        quality: str = "fast",
+        objects=(),
+        frames_per_metre: float = 1 / FEET,
+        max_frames: int | None = None,
+        masks: bool = False,
+        truth_in_obs: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode)
         if route not in self._plan.routes:
             raise ValueError(f"unknown route {route!r} on {world!r}; choose one of {sorted(self._plan.routes)}")
-        self._kw = dict(world=world, day=day, route=route, width=width, height=height, quality=quality, objects=self._spec.objects, frames_per_metre=frames_per_metre)
+        self._kw = dict(
+            world=world,
+            day=day,
+            route=route,
+            width=width,
+            height=height,
+            quality=quality,
+            objects=self._spec.objects,
+            frames_per_metre=frames_per_metre,
+        )
         self.max_frames = max_frames
         self.action_space = spaces.Discrete(1)
         self._gen: TourGenerator | None = None
@@ -191,7 +234,23 @@ class CorridorNavEnv(_Base):
     step; truncated after ``max_steps``.
     """
 
-    def __init__(self, world: str = "seed_floor3", day: str = "sunny", width: int = 720, height: int = 480, quality: str = "fast", objects=(), continuous: bool = False, step_m: float = FEET, turn_deg: float = 15.0, max_steps: int = 500, goal: str | None = None, masks: bool = False, truth_in_obs: bool = False, render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        world: str = "seed_floor3",
+        day: str = "sunny",
+        width: int = 720,
+        height: int = 480,
+        quality: str = "fast",
+        objects=(),
+        continuous: bool = False,
+        step_m: float = FEET,
+        turn_deg: float = 15.0,
+        max_steps: int = 500,
+        goal: str | None = None,
+        masks: bool = False,
+        truth_in_obs: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode)
         loop = [h.name for h in self._plan.hallways if h.name in _route_hallways(self._plan)]
         if goal is not None and goal not in self.hallways:
@@ -231,7 +290,17 @@ class CorridorNavEnv(_Base):
         w.set_camera(x, y, yaw)
         frame = self._renderer.rgb()
         hallway, stretch = w.layout.place_at(x, y)
-        truth = {"world": self._spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch, "x": x, "y": y, "yaw": yaw, "day": self._spec.day, "goal": self.hallways[self._goal]}
+        truth = {
+            "world": self._spec.world,
+            "floor": w.plan.level,
+            "hallway": hallway,
+            "stretch": stretch,
+            "x": x,
+            "y": y,
+            "yaw": yaw,
+            "day": self._spec.day,
+            "goal": self.hallways[self._goal],
+        }
         if self.masks:
             from sim_worlds.truth import frame_masks
 

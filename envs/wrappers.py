@@ -15,6 +15,7 @@ __all__ = ["LocationObservation", "RecordTour"]
 
 def _frame_space(space: gym.Space) -> tuple[spaces.Box, str | None]:
     """The RGB frame space inside ``space`` and its key (None when the space is the frame)."""
+
     def is_rgb(s):
         return isinstance(s, spaces.Box) and s.dtype == np.uint8 and len(s.shape) == 3 and s.shape[2] == 3
 
@@ -22,7 +23,10 @@ def _frame_space(space: gym.Space) -> tuple[spaces.Box, str | None]:
         return space, None
     if isinstance(space, spaces.Dict) and "frame" in space.spaces and is_rgb(space.spaces["frame"]):
         return space.spaces["frame"], "frame"
-    raise ValueError(f"the wrapped environment's observations must be RGB frames (Box (H, W, 3) uint8, or a Dict with such a 'frame'); got {space}")
+    raise ValueError(
+        "the wrapped environment's observations must be RGB frames (Box (H, W, 3) uint8, or a Dict with such a "
+        f"'frame'); got {space}"
+    )
 
 
 class LocationObservation(gym.ObservationWrapper):
@@ -49,12 +53,24 @@ class LocationObservation(gym.ObservationWrapper):
     Streaming state (the novel-region counter, temporal smoothing) is reset on ``reset``.
     """
 
-    def __init__(self, env: gym.Env, model, include_frame: bool = False, novel_frames: int = 25, reflections: bool = False, frames_per_metre: float = 1 / 0.3048, novelty=None) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        model,
+        include_frame: bool = False,
+        novel_frames: int = 25,
+        reflections: bool = False,
+        frames_per_metre: float = 1 / 0.3048,
+        novelty=None,
+    ) -> None:
         super().__init__(env)
         frame_space, self._key = _frame_space(env.observation_space)
         h, w = frame_space.shape[:2]
         if (h, w) != tuple(model.frame_shape):
-            raise ValueError(f"the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]} frames but the environment renders {w}x{h}")
+            raise ValueError(
+                f"the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]} frames but the environment "
+                f"renders {w}x{h}"
+            )
         self.model = model
         self.include_frame = bool(include_frame)
         self.novel_frames = int(novel_frames)
@@ -62,7 +78,12 @@ class LocationObservation(gym.ObservationWrapper):
         grid = model.config.features.grid_shape(h, w)
         sp = {
             # each term of eq. 4.5 is at most sqrt(2)
-            "distances": spaces.Box(0.0, np.float32(np.sqrt(2.0) * (1 if model.config.recognition.normalize_by_present else model.n_percepts)), (j,), np.float32),
+            "distances": spaces.Box(
+                0.0,
+                np.float32(np.sqrt(2.0) * (1 if model.config.recognition.normalize_by_present else model.n_percepts)),
+                (j,),
+                np.float32,
+            ),
             "region": spaces.Discrete(j + 1),
             "novel_fraction": spaces.Box(0.0, 1.0, (1,), np.float32),
             "labels": spaces.Box(0, model.n_percepts - 1, grid, np.int32),
@@ -75,9 +96,16 @@ class LocationObservation(gym.ObservationWrapper):
         self.novelty = novelty
         if novelty is not None:
             if tuple(novelty.model.frame_shape) != (h, w):
-                raise ValueError(f"the novelty monitor's model was trained on {novelty.model.frame_shape[1]}x{novelty.model.frame_shape[0]} frames but the environment renders {w}x{h}")
+                raise ValueError(
+                    "the novelty monitor's model was trained on "
+                    f"{novelty.model.frame_shape[1]}x{novelty.model.frame_shape[0]} frames but the environment "
+                    f"renders {w}x{h}"
+                )
             if novelty.model is model and novelty.learn:
-                raise ValueError("the novelty monitor learns (it adds regions and percepts to its model): give it its own copy of the model (copy.deepcopy), or learn=False")
+                raise ValueError(
+                    "the novelty monitor learns (it adds regions and percepts to its model): give it its own copy of "
+                    "the model (copy.deepcopy), or learn=False"
+                )
             sp["place_distance"] = spaces.Box(0.0, 2.0, (1,), np.float32)
             sp["novel_region"] = spaces.Box(0.0, 1.0, (1,), np.float32)
             sp["novel_objects"] = spaces.Box(0.0, 1.0, (1,), np.float32)
@@ -153,7 +181,10 @@ class RecordTour(gym.Wrapper):
 
     def _add(self, obs, info) -> None:
         masks = info.get("masks")
-        truth = {k: info.get(k, "") for k in ("world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day")}
+        truth = {
+            k: info.get(k, "")
+            for k in ("world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day")
+        }
         truth["objects"] = [int(o) for o in info.get("objects", [])]
         truth["reflection_cells"] = int(masks["reflection_grid"].sum()) if masks else 0
         for k in ("floor", "turning"):
@@ -165,7 +196,16 @@ class RecordTour(gym.Wrapper):
     def _finish(self) -> None:
         if self._writer is not None and len(self._writer):
             h, w = self._frame_shape
-            self._writer.close({"world": self._info0.get("world", ""), "day": self._info0.get("day", ""), "width": w, "height": h, "source": "RecordTour", "episode": self._episode})
+            self._writer.close(
+                {
+                    "world": self._info0.get("world", ""),
+                    "day": self._info0.get("day", ""),
+                    "width": w,
+                    "height": h,
+                    "source": "RecordTour",
+                    "episode": self._episode,
+                }
+            )
         self._writer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -178,7 +218,9 @@ class RecordTour(gym.Wrapper):
         self._frame_shape = frame.shape[:2]
         h, w = self._frame_shape
         grid = ((h - GRID_PATCH) // GRID_HOP + 1, (w - GRID_PATCH) // GRID_HOP + 1)
-        self._writer = TourWriter(self.directory / f"episode_{self._episode:04d}", {"episode": self._episode, "seed": seed}, grid)
+        self._writer = TourWriter(
+            self.directory / f"episode_{self._episode:04d}", {"episode": self._episode, "seed": seed}, grid
+        )
         self._info0 = info
         self._add(obs, info)
         return obs, info

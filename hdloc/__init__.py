@@ -7,7 +7,6 @@ leading underscore are private.
 
 from __future__ import annotations
 
-from .config import FeatureConfig, LocationConfig, PerceptConfig, RecognitionConfig, RegionConfig
 from ._core.errors import (
     HdlocError,
     IncompatibleFramesError,
@@ -15,17 +14,41 @@ from ._core.errors import (
     ModelFormatError,
     NotFittedError,
 )
-from .comparison.earlier import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
+from .comparison.earlier import (
+    ExactNearestNeighbour,
+    LabelledVectors,
+    SearchTree,
+    auto_cuts,
+    hunter_thinning,
+    mst_clusters,
+)
+from .config import FeatureConfig, LocationConfig, PerceptConfig, RecognitionConfig, RegionConfig
 from .features.extract import FeatureExtractor, PatchFeatures, extract_features
-from .recognition.model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
 from .memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
+from .novelty.detectors import (
+    MovedObjectDetector,
+    NovelObject,
+    NovelObjectDetector,
+    NovelRegionDetector,
+    NovelRegionEvent,
+    NoveltyConfig,
+)
 from .novelty.monitor import NoveltyMonitor, NoveltyStep
-from .novelty.detectors import MovedObjectDetector, NovelObject, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
 from .percepts.learning import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
-from .reflections.blobs import PERCEPT_CLASSES, Blob, BlobTracker, bright_percepts, PerceptClassifier, ReflectionDetector, Track, extract_blobs
+from .percepts.segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
+from .recognition.model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
+from .reflections.blobs import (
+    PERCEPT_CLASSES,
+    Blob,
+    BlobTracker,
+    PerceptClassifier,
+    ReflectionDetector,
+    Track,
+    bright_percepts,
+    extract_blobs,
+)
 from .regions.change import chamfer_distance, discover_regions, find_borders, perceptual_change
 from .regions.splits import SplitCandidate, find_split_candidates
-from .percepts.segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
 __version__ = "0.1.0"
 

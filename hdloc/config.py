@@ -94,7 +94,7 @@ class FeatureConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "FeatureConfig":
+    def from_dict(cls, data: dict[str, Any]) -> FeatureConfig:
         return _from_dict(cls, data)
 
 
@@ -186,7 +186,7 @@ class RegionConfig:
         check_positive_int(self.min_region_frames, "min_region_frames", owner)
         if self.method not in ("prominence", "seed"):
             raise ValueError(f"{owner}.method must be 'prominence' or 'seed'; got {self.method!r}")
-        if not 0 < self.prominence:
+        if not self.prominence > 0:
             raise ValueError(f"{owner}.prominence must be > 0; got {self.prominence}")
 
     @property
@@ -223,7 +223,7 @@ class LocationConfig:
     recognition: RecognitionConfig = RecognitionConfig()
 
     @classmethod
-    def for_tour(cls, n_frames: int, width: int, height: int) -> "LocationConfig":
+    def for_tour(cls, n_frames: int, width: int, height: int) -> LocationConfig:
         """The seed's settings for a training tour of ``n_frames`` frames of ``width`` × ``height``
         (what ``hdloc train`` uses): the 1,000-member pruning of §2 scaled down for a database
         smaller than the seed's (~1.5 M patches), thinning only on frames of at least 300 patches
@@ -245,7 +245,7 @@ class LocationConfig:
         return d
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "LocationConfig":
+    def from_dict(cls, data: dict[str, Any]) -> LocationConfig:
         r = dict(data.get("regions", {}))
         if "lags" in r:
             r["lags"] = tuple(r["lags"])

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -23,6 +23,7 @@ from .recognition.model import train_location_model
 
 TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)
+
 
 def _write_one(job):
     spec, out = job
@@ -77,7 +78,9 @@ class ExperimentResult:
     root: Path
 
 
-def run_experiment(config: ExperimentConfig, render: Callable[[list, int], list[Path]] | None = None) -> ExperimentResult:
+def run_experiment(
+    config: ExperimentConfig, render: Callable[[list, int], list[Path]] | None = None
+) -> ExperimentResult:
     """Table 4-3 on ``config.world``: render the tours (``render(jobs, workers)``, default
     :func:`render_tours`), train, update, score every column, write the report."""
     sim = _sim()
@@ -85,7 +88,14 @@ def run_experiment(config: ExperimentConfig, render: Callable[[list, int], list[
     jobs = []
     for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
         name = f"{'test' if k == len(TRAIN_DAYS) else f'train{k + 1}'}_{day}"
-        jobs.append((sim.TourSpec(world=config.world, day=day, seed=s, width=width, height=height, frames=config.frames, masks=False), Path(config.out) / "tours" / name))
+        jobs.append(
+            (
+                sim.TourSpec(
+                    world=config.world, day=day, seed=s, width=width, height=height, frames=config.frames, masks=False
+                ),
+                Path(config.out) / "tours" / name,
+            )
+        )
     out_dir = OutputDir(config.out, config.force)
     root = out_dir.prepare()  # after the specs are checked: a bad world loses nothing
     try:
@@ -110,24 +120,55 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     t = time.perf_counter()
     test_feats, test_truth, test_desc, extract_ms = _test_pass(test, cfg, base)
     timings["test_pass_s"] = time.perf_counter() - t
-    columns, model, mapping = _hdloc_columns(train0, train_paths, test_feats, test_truth, cfg, config, extract_ms, timings, root)
+    columns, model, mapping = _hdloc_columns(
+        train0, train_paths, test_feats, test_truth, cfg, config, extract_ms, timings, root
+    )
     if base:
         columns.update(_baseline_columns(base, train_paths, test, test_desc, test_truth, by, timings))
     # borders and purity on the first training tour
     true_h = ev.true_transitions(train0.column("hallway"))
     true_s = ev.true_transitions(train0.column("stretch"))
     tol = 10
-    borders = {"hallway": ev.border_scores(model.borders, _collapse(true_h, 5), tol), "stretch": ev.border_scores(model.borders, _collapse(true_s, 5), tol)}
-    purity = ev.region_purity(list(model.frame_region_), train0.column(by))  # the model was trained here: it has frame_region_
+    borders = {
+        "hallway": ev.border_scores(model.borders, _collapse(true_h, 5), tol),
+        "stretch": ev.border_scores(model.borders, _collapse(true_s, 5), tol),
+    }
+    purity = ev.region_purity(
+        list(model.frame_region_), train0.column(by)
+    )  # the model was trained here: it has frame_region_
     timings["total_s"] = time.perf_counter() - t_start
     metrics = {
-        "format": "hdloc-metrics", "format_version": METRICS_VERSION, "world": config.world, "resolution": [width, height], "by": by,
-        "train_tours": [f"{d} (seed {s})" for d, s in TRAIN_DAYS], "test_tour": f"{TEST_DAY[0]} (seed {TEST_DAY[1]})",
+        "format": "hdloc-metrics",
+        "format_version": METRICS_VERSION,
+        "world": config.world,
+        "resolution": [width, height],
+        "by": by,
+        "train_tours": [f"{d} (seed {s})" for d, s in TRAIN_DAYS],
+        "test_tour": f"{TEST_DAY[0]} (seed {TEST_DAY[1]})",
         "n_frames": {"train": [len(open_tour(p)) for p in train_paths], "test": len(test)},
-        "model": {"percepts": model.n_percepts, "regions": model.n_regions, "borders": model.borders.tolist(), "mapping": {str(k): v for k, v in mapping.items()}},
-        "columns": {k: {"overall": v["table"]["overall"], "macro": v["table"]["macro"], "per_label": v["table"]["per_label"], "ms_per_frame": v["ms_per_frame"], "confusion": v["confusion"], "classes": v["classes"]} for k, v in columns.items()},
-        "borders": borders, "border_tolerance_frames": tol, "purity": purity, "timings": timings,
-        "notes": "Regions map to labels by majority overlap on the first training tour. Tours are split by day, never by frame. Baselines label their training frames with the true labels.",
+        "model": {
+            "percepts": model.n_percepts,
+            "regions": model.n_regions,
+            "borders": model.borders.tolist(),
+            "mapping": {str(k): v for k, v in mapping.items()},
+        },
+        "columns": {
+            k: {
+                "overall": v["table"]["overall"],
+                "macro": v["table"]["macro"],
+                "per_label": v["table"]["per_label"],
+                "ms_per_frame": v["ms_per_frame"],
+                "confusion": v["confusion"],
+                "classes": v["classes"],
+            }
+            for k, v in columns.items()
+        },
+        "borders": borders,
+        "border_tolerance_frames": tol,
+        "purity": purity,
+        "timings": timings,
+        "notes": "Regions map to labels by majority overlap on the first training tour. Tours are split by day, "
+        "never by frame. Baselines label their training frames with the true labels.",
     }
     _write_json(root / "metrics.json", metrics)
     _experiment_report(root, metrics, columns, model, train0, test, true_h, true_s, config.world, by)
@@ -190,16 +231,22 @@ def _hdloc_columns(train0, train_paths, test_feats, test_truth, cfg, config, ext
         columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"] = sc
     for n, sc in norm_scores.items():
         columns[f"hdloc normalised A_j, {n} tour{'s' if n > 1 else ''}"] = sc
-    columns["hdloc smoothed over 9 frames, 4 tours"] = score_features(model, test_feats, test_truth, mapping, by, extract_ms, smoothing=9)
+    columns["hdloc smoothed over 9 frames, 4 tours"] = score_features(
+        model, test_feats, test_truth, mapping, by, extract_ms, smoothing=9
+    )
     # oracle regions: the true hallways as regions, to separate discovery from recognition
     t = time.perf_counter()
     labels0 = train0.column(by)
     names = sorted(set(labels0))
-    oracle = train_location_model(train0.frames(), cfg, seed=seed, progress=True, regions=[names.index(x) for x in labels0])
+    oracle = train_location_model(
+        train0.frames(), cfg, seed=seed, progress=True, regions=[names.index(x) for x in labels0]
+    )
     for p in train_paths[1:]:
         tp = open_tour(p)
         oracle.update(tp.frames(), labels=[names.index(x) if x in names else 0 for x in tp.column(by)], progress=True)
-    columns["hdloc, oracle regions, 4 tours"] = score_features(oracle, test_feats, test_truth, dict(enumerate(names)), by, extract_ms)
+    columns["hdloc, oracle regions, 4 tours"] = score_features(
+        oracle, test_feats, test_truth, dict(enumerate(names)), by, extract_ms
+    )
     timings["oracle_s"] = time.perf_counter() - t
     return columns, model, mapping
 
@@ -224,7 +271,15 @@ def _baseline_columns(base, train_paths, test, test_desc, test_truth, by, timing
         pred = [b.predict_described(d) for d in test_desc[k]]
         ms = (time.perf_counter() - t) / len(test) * 1000
         cm, classes = ev.confusion_matrix(pred, truth)
-        columns[b.name] = {"table": ev.accuracy_table(pred, truth), "ms_per_frame": ms, "fit_s": fit_s, "confusion": cm.tolist(), "classes": classes, "predicted": pred, "truth": truth}
+        columns[b.name] = {
+            "table": ev.accuracy_table(pred, truth),
+            "ms_per_frame": ms,
+            "fit_s": fit_s,
+            "confusion": cm.tolist(),
+            "classes": classes,
+            "predicted": pred,
+            "truth": truth,
+        }
     # describing a frame is part of each baseline's per-frame cost
     for frame, _ in (test[i] for i in range(0, len(test), 10)):
         for b in base:
@@ -249,11 +304,19 @@ def _print_experiment(m: dict) -> None:
     cols = list(m["columns"])
     hdl = [c for c in cols if c.startswith("hdloc, ") and "oracle" not in c]
     labels = list(m["columns"][hdl[0]]["per_label"])
-    print(f"\nTable 4-3 ({m['world']}, {m['resolution'][0]}x{m['resolution'][1]}; trained on {', '.join(m['train_tours'])}; tested on {m['test_tour']})")
+    print(
+        f"\nTable 4-3 ({m['world']}, {m['resolution'][0]}x{m['resolution'][1]}; trained on "
+        f"{', '.join(m['train_tours'])}; tested on {m['test_tour']})"
+    )
     head = f"{m['by']:<14}" + "".join(f"{c.replace('hdloc, ', ''):>12}" for c in hdl)
     print(head)
     for lab in labels:
-        print(f"{lab:<14}" + "".join(f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:>11.1f}%" for c in hdl))
+        print(
+            f"{lab:<14}"
+            + "".join(
+                f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:>11.1f}%" for c in hdl
+            )
+        )
     print(f"{'overall':<14}" + "".join(f"{100 * m['columns'][c]['overall']:>11.1f}%" for c in hdl))
     print(f"{'macro':<14}" + "".join(f"{100 * m['columns'][c]['macro']:>11.1f}%" for c in hdl))
     print(f"\n{'method':<44} {'overall':>8} {'macro':>8} {'ms/frame':>9}")
@@ -261,32 +324,51 @@ def _print_experiment(m: dict) -> None:
         v = m["columns"][c]
         print(f"{c:<44} {100 * v['overall']:>7.1f}% {100 * v['macro']:>7.1f}% {v['ms_per_frame']:>9.2f}")
     b = m["borders"]["hallway"]
-    print(f"\nborders vs hallway changes (±{m['border_tolerance_frames']} frames): precision {b['precision']:.2f}, recall {b['recall']:.2f} ({b['matched']}/{b['true']}); detected {b['detected']}")
+    print(
+        f"\nborders vs hallway changes (±{m['border_tolerance_frames']} frames): precision {b['precision']:.2f}, "
+        f"recall {b['recall']:.2f} ({b['matched']}/{b['true']}); detected {b['detected']}"
+    )
 
 
-def _experiment_report(root: Path, m: dict, columns: dict, model, train0, test, true_h, true_s, world: str, by: str) -> None:
+def _experiment_report(
+    root: Path, m: dict, columns: dict, model, train0, test, true_h, true_s, world: str, by: str
+) -> None:
     from .evaluation import report as rp
 
     pics = []
     try:
-        rp.plot_change_curve(root / "change_curve.png", model.curve_, model.smoothed_curve_, model.borders, _collapse(true_h, 5), [t for t in _collapse(true_s, 5) if t not in true_h])
+        rp.plot_change_curve(
+            root / "change_curve.png",
+            model.curve_,
+            model.smoothed_curve_,
+            model.borders,
+            _collapse(true_h, 5),
+            [t for t in _collapse(true_s, 5) if t not in true_h],
+        )
         best = max((c for c in columns if c.startswith("hdloc")), key=lambda c: columns[c]["table"]["overall"])
         cm = np.array(columns[best]["confusion"])
-        rp.plot_confusion(root / "confusion.png", cm, columns[best]["classes"], f"{best}: {100 * columns[best]['table']['overall']:.1f}% overall")
+        rp.plot_confusion(
+            root / "confusion.png",
+            cm,
+            columns[best]["classes"],
+            f"{best}: {100 * columns[best]['table']['overall']:.1f}% overall",
+        )
         pics += ["change_curve.png", "confusion.png"]
     except Exception as exc:  # noqa: BLE001 - pictures are optional; say why they are missing
         print(f"note: plots skipped ({exc})")
     # the floor plan coloured by the recognised region of every test frame (Fig. 5-8)
     _sim()  # a clear error when sim_worlds is missing
+    import cv2
+
     from sim_worlds.mapview import draw_map
     from sim_worlds.presets import world_floor
-
-    import cv2
 
     res = columns["hdloc, 4 tours"]
     xy = np.array([[t["x"], t["y"]] for t, _, _ in res["results"]])
     regs = np.array([r.region for _, r, _ in res["results"]])
-    palette = (np.array([colorsys_hsv(i / max(model.n_regions, 1)) for i in range(model.n_regions)]) * 255).astype(np.uint8)
+    palette = (np.array([colorsys_hsv(i / max(model.n_regions, 1)) for i in range(model.n_regions)]) * 255).astype(
+        np.uint8
+    )
     img = draw_map(world_floor(world), route=None, points=(xy, palette[regs]))
     ok = np.array([p == t for p, t in zip(res["predicted"], res["truth"])])
     img2 = draw_map(world_floor(world), route=None, points=(xy, np.where(ok[:, None], [40, 200, 40], [220, 40, 40])))
@@ -305,24 +387,56 @@ def _experiment_report(root: Path, m: dict, columns: dict, model, train0, test, 
     labels = list(m["columns"][hdl[0]]["per_label"])
     t1 = "| " + by + " | " + " | ".join(c.replace("hdloc, ", "") for c in hdl) + " |\n|---|" + "---:|" * len(hdl) + "\n"
     for lab in labels:
-        t1 += f"| {lab} | " + " | ".join(f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:.1f}%" for c in hdl) + " |\n"
+        t1 += (
+            f"| {lab} | "
+            + " | ".join(
+                f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:.1f}%" for c in hdl
+            )
+            + " |\n"
+        )
     t1 += "| **overall** | " + " | ".join(f"{100 * m['columns'][c]['overall']:.1f}%" for c in hdl) + " |\n"
     t1 += "| **macro average** | " + " | ".join(f"{100 * m['columns'][c]['macro']:.1f}%" for c in hdl) + " |\n"
-    t2 = "| method | overall | macro | ms/frame |\n|---|---:|---:|---:|\n" + "".join(f"| {c} | {100 * v['overall']:.1f}% | {100 * v['macro']:.1f}% | {v['ms_per_frame']:.2f} |\n" for c, v in m["columns"].items())
-    best_base = max((c for c in m["columns"] if not c.startswith("hdloc")), key=lambda c: m["columns"][c]["overall"], default=None)
+    t2 = "| method | overall | macro | ms/frame |\n|---|---:|---:|---:|\n" + "".join(
+        f"| {c} | {100 * v['overall']:.1f}% | {100 * v['macro']:.1f}% | {v['ms_per_frame']:.2f} |\n"
+        for c, v in m["columns"].items()
+    )
+    best_base = max(
+        (c for c in m["columns"] if not c.startswith("hdloc")), key=lambda c: m["columns"][c]["overall"], default=None
+    )
     hd = m["columns"]["hdloc, 4 tours"]["overall"]
     verdict = ""
     if best_base is not None:
         bo = m["columns"][best_base]["overall"]
-        verdict = f"The best baseline, **{best_base}**, scores {100 * bo:.1f}% against hdloc's {100 * hd:.1f}% with 4 tours: " + ("**the baseline beats hdloc here.**" if bo > hd else "hdloc is ahead.")
+        verdict = (
+            f"The best baseline, **{best_base}**, scores {100 * bo:.1f}% against hdloc's {100 * hd:.1f}% with 4 tours: "
+            + ("**the baseline beats hdloc here.**" if bo > hd else "hdloc is ahead.")
+        )
     b = m["borders"]
-    t3 = "| against | detected | true | matched | precision | recall |\n|---|---:|---:|---:|---:|---:|\n" + "".join(f"| {k} changes | {v['detected']} | {v['true']} | {v['matched']} | {v['precision']:.2f} | {v['recall']:.2f} |\n" for k, v in b.items())
+    t3 = "| against | detected | true | matched | precision | recall |\n|---|---:|---:|---:|---:|---:|\n" + "".join(
+        f"| {k} changes | {v['detected']} | {v['true']} | {v['matched']} | {v['precision']:.2f} | {v['recall']:.2f} |\n"
+        for k, v in b.items()
+    )
     sections = [
-        ("", f"# hdloc experiment: {world}\n\nTrained on {', '.join(m['train_tours'])}; tested on {m['test_tour']}; frames {m['resolution'][0]}x{m['resolution'][1]}. "
-             f"{m['model']['percepts']} percepts, {m['model']['regions']} regions (borders at frames {m['model']['borders']}). {m['notes']}"),
+        (
+            "",
+            f"# hdloc experiment: {world}\n\nTrained on {', '.join(m['train_tours'])}; tested on {m['test_tour']}; "
+            f"frames {m['resolution'][0]}x{m['resolution'][1]}. "
+            f"{m['model']['percepts']} percepts, {m['model']['regions']} regions (borders at frames "
+            f"{m['model']['borders']}). {m['notes']}",
+        ),
         ("Recognition per " + by + " (the seed's Table 4-3)", t1),
-        ("Methods side by side", t2 + "\n" + verdict + "\n\nThe oracle column uses the true hallways as regions, separating discovery errors from recognition errors."),
-        (f"Region borders on the first training tour (±{m['border_tolerance_frames']} frames)", t3 + "\n![perceptual change](change_curve.png)"),
+        (
+            "Methods side by side",
+            t2
+            + "\n"
+            + verdict
+            + "\n\nThe oracle column uses the true hallways as regions, separating discovery errors from recognition "
+            "errors.",
+        ),
+        (
+            f"Region borders on the first training tour (±{m['border_tolerance_frames']} frames)",
+            t3 + "\n![perceptual change](change_curve.png)",
+        ),
         ("Pictures", "\n".join(f"![{p}]({p})" for p in pics)),
         ("Timings", "\n".join(f"- {k}: {v:.1f}" for k, v in m["timings"].items())),
     ]

@@ -15,7 +15,7 @@ def _objects(specs: list[str]):
             kind, x, y = s.split(":")
             out.append(ObjectPlacement(kind, float(x), float(y)))
         except ValueError as exc:
-            raise SystemExit(f"error: --object {s!r}: expected KIND:X:Y (e.g. cone:12:0.5): {exc}")
+            raise SystemExit(f"error: --object {s!r}: expected KIND:X:Y (e.g. cone:12:0.5): {exc}") from None
     return tuple(out)
 
 
@@ -34,7 +34,12 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--frames", type=int, default=None, help="stop after N frames (default: the whole route)")
     t.add_argument("--width", type=int, default=720)
     t.add_argument("--height", type=int, default=480)
-    t.add_argument("--quality", choices=("fast", "quality", "rl"), default="fast", help="rl: no mirror, 20 m draw distance (for agents)")
+    t.add_argument(
+        "--quality",
+        choices=("fast", "quality", "rl"),
+        default="fast",
+        help="rl: no mirror, 20 m draw distance (for agents)",
+    )
     t.add_argument("--frames-per-metre", type=float, default=None, help="default 3.28 (1 frame per foot)")
     t.add_argument("--object", action="append", metavar="KIND:X:Y", help="place a novel object (repeatable)")
     t.add_argument("--out", required=True)
@@ -51,7 +56,19 @@ def main(argv: list[str] | None = None) -> int:
             from .tour import TourSpec, write_tour
 
             kw = {} if a.frames_per_metre is None else {"frames_per_metre": a.frames_per_metre}
-            spec = TourSpec(a.world, a.day, a.seed, a.route, a.width, a.height, a.frames, a.quality, a.world_seed, objects=_objects(a.object), **kw)
+            spec = TourSpec(
+                a.world,
+                a.day,
+                a.seed,
+                a.route,
+                a.width,
+                a.height,
+                a.frames,
+                a.quality,
+                a.world_seed,
+                objects=_objects(a.object),
+                **kw,
+            )
             out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)
             print(f"wrote {out}")
         elif a.cmd == "map":

@@ -22,18 +22,28 @@ class Day:
     sky_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
     lamp_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
-    def jittered(self, rng: np.random.Generator, amount: float = 0.05) -> "Day":
+    def jittered(self, rng: np.random.Generator, amount: float = 0.05) -> Day:
         """The same day with small seeded variation of every strength and tint."""
         j = lambda v: float(v * (1.0 + rng.uniform(-amount, amount)))  # noqa: E731
         t = lambda c: tuple(float(x * (1.0 + rng.uniform(-amount / 2, amount / 2))) for x in c)  # noqa: E731
-        return replace(self, sky=j(self.sky), window=j(self.window), lamp=j(self.lamp), ambient=j(self.ambient), sky_tint=t(self.sky_tint), lamp_tint=t(self.lamp_tint))
+        return replace(
+            self,
+            sky=j(self.sky),
+            window=j(self.window),
+            lamp=j(self.lamp),
+            ambient=j(self.ambient),
+            sky_tint=t(self.sky_tint),
+            lamp_tint=t(self.lamp_tint),
+        )
 
 
 DAYS: dict[str, Day] = {
     "sunny": Day("sunny", sky=1.0, window=1.0, lamp=1.0, ambient=1.0, sky_tint=(1.0, 0.97, 0.88)),
     "cloudy": Day("cloudy", sky=0.35, window=0.45, lamp=1.0, ambient=0.95, sky_tint=(0.92, 0.95, 1.0)),
     "overcast": Day("overcast", sky=0.2, window=0.3, lamp=0.95, ambient=0.9, sky_tint=(0.88, 0.9, 0.95)),
-    "evening": Day("evening", sky=0.08, window=0.15, lamp=0.9, ambient=0.8, sky_tint=(1.0, 0.75, 0.55), lamp_tint=(1.0, 0.95, 0.85)),
+    "evening": Day(
+        "evening", sky=0.08, window=0.15, lamp=0.9, ambient=0.8, sky_tint=(1.0, 0.75, 0.55), lamp_tint=(1.0, 0.95, 0.85)
+    ),
 }
 
 

@@ -55,7 +55,7 @@ class Layout:
         free_h = np.zeros((ny, nx), bool)
         for h in plan.hallways:
             x0, y0, x1, y1 = self._hall_rect(h)
-            free_h |= (X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)
+            free_h |= (x0 <= X) & (x1 >= X) & (y0 <= Y) & (y1 >= Y)
         bestp = np.full((ny, nx), np.inf)
         for k, h in enumerate(plan.hallways):
             band, perp = _band(X, Y, h)
@@ -66,14 +66,14 @@ class Layout:
         rest = free_h & (owner == -1)
         for k, h in enumerate(plan.hallways):
             x0, y0, x1, y1 = self._hall_rect(h)
-            inside = rest & (X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)
+            inside = rest & (x0 <= X) & (x1 >= X) & (y0 <= Y) & (y1 >= Y)
             d = _seg_dist(X, Y, h.a, h.b)
             take = inside & (d < best)
             owner[take] = k
             best[take] = d[take]
         for k, r in enumerate(plan.rooms, start=len(plan.hallways)):
             x0, y0, x1, y1 = r.rect
-            owner[(X >= x0) & (X <= x1) & (Y >= y0) & (Y <= y1)] = k
+            owner[(x0 <= X) & (x1 >= X) & (y0 <= Y) & (y1 >= Y)] = k
             # the door: a gap through the wall line at r.door
             dx, dy = r.door
             hw = r.door_width / 2
@@ -97,7 +97,11 @@ class Layout:
         return int(np.floor((y - self.origin[1]) / CELL)), int(np.floor((x - self.origin[0]) / CELL))
 
     def is_free(self, x: float, y: float, radius: float = 0.0) -> bool:
-        pts = [(x, y)] if radius <= 0 else [(x + dx, y + dy) for dx in (-radius, 0, radius) for dy in (-radius, 0, radius)]
+        pts = (
+            [(x, y)]
+            if radius <= 0
+            else [(x + dx, y + dy) for dx in (-radius, 0, radius) for dy in (-radius, 0, radius)]
+        )
         for px, py in pts:
             i, j = self.cell_of(px, py)
             if not (0 <= i < self.owner.shape[0] and 0 <= j < self.owner.shape[1]) or not self.free[i, j]:
@@ -171,14 +175,28 @@ class Layout:
                 b = free[i - 1] if side > 0 else free[i]
                 edge = a & ~b
                 src = i if side > 0 else i - 1
-                pieces += self._runs(edge, lambda j: (ox + j * CELL, oy + i * CELL), (1.0, 0.0), (0.0, float(side)), self.owner[src], axis_y=False)
+                pieces += self._runs(
+                    edge,
+                    lambda j: (ox + j * CELL, oy + i * CELL),
+                    (1.0, 0.0),
+                    (0.0, float(side)),
+                    self.owner[src],
+                    axis_y=False,
+                )
         for j in range(1, nx):
             for side in (+1, -1):  # +1: free to the right (col j) → normal +x
                 a = free[:, j] if side > 0 else free[:, j - 1]
                 b = free[:, j - 1] if side > 0 else free[:, j]
                 edge = a & ~b
                 src = j if side > 0 else j - 1
-                pieces += self._runs(edge, lambda i: (ox + j * CELL, oy + i * CELL), (0.0, 1.0), (float(side), 0.0), self.owner[:, src], axis_y=True)
+                pieces += self._runs(
+                    edge,
+                    lambda i: (ox + j * CELL, oy + i * CELL),
+                    (0.0, 1.0),
+                    (float(side), 0.0),
+                    self.owner[:, src],
+                    axis_y=True,
+                )
         return pieces
 
     def _runs(self, edge, pos, direction, normal, owners, axis_y) -> list[WallPiece]:
@@ -192,7 +210,12 @@ class Layout:
             start = k
             key = self._key(pos(k), direction, normal, owners[k])
             k += 1
-            while k < n and edge[k] and self._key(pos(k), direction, normal, owners[k]) == key and (k - start) * CELL < MAX_WALL:
+            while (
+                k < n
+                and edge[k]
+                and self._key(pos(k), direction, normal, owners[k]) == key
+                and (k - start) * CELL < MAX_WALL
+            ):
                 k += 1
             p0 = pos(start)
             p1 = (p0[0] + direction[0] * (k - start) * CELL, p0[1] + direction[1] * (k - start) * CELL)
@@ -239,6 +262,6 @@ def _band(X, Y, h: Hallway):
     y0, y1 = sorted((h.a[1], h.b[1]))
     if y0 == y1:  # east-west
         perp = np.abs(Y - y0)
-        return (X >= x0) & (X <= x1) & (perp <= hw), perp
+        return (x0 <= X) & (x1 >= X) & (perp <= hw), perp
     perp = np.abs(X - x0)
-    return (Y >= y0) & (Y <= y1) & (perp <= hw), perp
+    return (y0 <= Y) & (y1 >= Y) & (perp <= hw), perp

@@ -10,7 +10,14 @@ from .plan import FloorPlan
 from .route import route_points
 
 
-def draw_map(plan: FloorPlan, route: str | None = "loop", px_per_m: float = 10.0, colours: dict | None = None, path_xy: np.ndarray | None = None, points: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def draw_map(
+    plan: FloorPlan,
+    route: str | None = "loop",
+    px_per_m: float = 10.0,
+    colours: dict | None = None,
+    path_xy: np.ndarray | None = None,
+    points: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """RGB picture of ``plan``; ``colours`` maps a hallway or stretch name to an RGB colour
     (defaults to its wall colour); ``path_xy`` (N, 2) overrides the route line; ``points``
     ``(xy (N, 2), rgb (N, 3))`` draws coloured dots (e.g. frames coloured by recognised region)."""

@@ -7,7 +7,9 @@ from dataclasses import dataclass
 __all__ = ["ObjectPlacement", "OBJECT_KINDS"]
 
 #: kind -> list of (geom type, size, offset (x, y, z), rgba); sizes are MuJoCo half-sizes
-OBJECT_KINDS: dict[str, list[tuple[str, tuple[float, ...], tuple[float, float, float], tuple[float, float, float, float]]]] = {
+OBJECT_KINDS: dict[
+    str, list[tuple[str, tuple[float, ...], tuple[float, float, float], tuple[float, float, float, float]]]
+] = {
     "cone": [
         ("box", (0.22, 0.22, 0.02), (0, 0, 0.02), (0.95, 0.40, 0.05, 1)),
         ("cylinder", (0.12, 0.30, 0), (0, 0, 0.32), (1.0, 0.42, 0.02, 1)),

@@ -36,9 +36,19 @@ def _floor3() -> FloorPlan:
     L = 1e9
     halls = (
         _h("H1", (0.0, 0.0), (30.0, 0.0), [("H1", 0, L, BLUE)]),
-        _h("H2", (30.0, 0.0), (60.0, 0.0), [("H2", 0, 9, WHITE), ("H2-skylight", 9, 21, WHITE, True, False), ("H2", 21, L, WHITE)]),
+        _h(
+            "H2",
+            (30.0, 0.0),
+            (60.0, 0.0),
+            [("H2", 0, 9, WHITE), ("H2-skylight", 9, 21, WHITE, True, False), ("H2", 21, L, WHITE)],
+        ),
         _h("H3", (60.0, 0.0), (60.0, 30.0), [("H3", 0, L, ORANGE)], window_at="b"),
-        _h("H4", (60.0, 30.0), (30.0, 30.0), [("H4", 0, 10, WHITE), ("H4-brick", 10, 20, BRICK_TAN), ("H4", 20, L, WHITE)]),
+        _h(
+            "H4",
+            (60.0, 30.0),
+            (30.0, 30.0),
+            [("H4", 0, 10, WHITE), ("H4-brick", 10, 20, BRICK_TAN), ("H4", 20, L, WHITE)],
+        ),
         _h("H5", (30.0, 30.0), (0.0, 30.0), [("H5", 0, L, WHITE_BLUE_STRIPE)]),
         _h("H6", (0.0, 30.0), (0.0, 0.0), [("H6", 0, L, WHITE_ORANGE_STRIPE)]),
         # untrained extensions, off the default loop
@@ -53,7 +63,19 @@ def _floor3() -> FloorPlan:
         "skylight": ((26.0, 0.0), (55.0, 0.0)),
         "window": ((60.0, 3.0), (60.0, 27.0)),
         "window_both": ((60.0, 3.0), (60.0, 27.0), (60.0, 3.0)),
-        "extensions": ((0.0, 0.0), (30.0, 0.0), (30.0, -18.0), (30.0, 0.0), (60.0, 0.0), (60.0, 15.0), (83.0, 15.0), (60.0, 15.0), (60.0, 30.0), (0.0, 30.0), (0.0, 0.0)),
+        "extensions": (
+            (0.0, 0.0),
+            (30.0, 0.0),
+            (30.0, -18.0),
+            (30.0, 0.0),
+            (60.0, 0.0),
+            (60.0, 15.0),
+            (83.0, 15.0),
+            (60.0, 15.0),
+            (60.0, 30.0),
+            (0.0, 30.0),
+            (0.0, 0.0),
+        ),
         "room": ((0.0, 30.0), (16.0, 30.0), (16.0, 34.0), (16.0, 30.0), (30.0, 30.0)),
     }
     rooms = (Room("lab", (12.0, 31.25, 20.0, 37.0), "H5", (16.0, 31.25), 1.5, LAB),)
@@ -64,7 +86,12 @@ def _floor2() -> FloorPlan:
     L = 1e9
     halls = (
         _h("F2H1", (0.0, 0.0), (40.0, 0.0), [("F2H1", 0, L, BLUE)]),  # matches floor 3's H1
-        _h("F2H2", (40.0, 0.0), (40.0, 40.0), [("F2H2", 0, 15, WHITE), ("F2H2-bluepanel", 15, 25, BLUE_PANELS), ("F2H2", 25, L, WHITE)]),
+        _h(
+            "F2H2",
+            (40.0, 0.0),
+            (40.0, 40.0),
+            [("F2H2", 0, 15, WHITE), ("F2H2-bluepanel", 15, 25, BLUE_PANELS), ("F2H2", 25, L, WHITE)],
+        ),
         _h("F2H3", (40.0, 40.0), (0.0, 40.0), [("F2H3", 0, L, ORANGE)]),
         _h("F2H4", (0.0, 40.0), (0.0, 0.0), [("F2H4", 0, L, SAGE_WOOD)]),  # no counterpart on floor 3
     )
@@ -96,7 +123,14 @@ def other_building() -> Building:
     )
     loop = ((0.0, 0.0), (40.0, 0.0), (40.0, 20.0), (0.0, 20.0), (0.0, 0.0))
     routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[:3]}
-    return Building("other_building", (FloorPlan("other_building", 1, halls, carpet, routes=routes, ceiling_rgb=(0.7, 0.7, 0.72), outdoor=("B3-outdoor",)),))
+    return Building(
+        "other_building",
+        (
+            FloorPlan(
+                "other_building", 1, halls, carpet, routes=routes, ceiling_rgb=(0.7, 0.7, 0.72), outdoor=("B3-outdoor",)
+            ),
+        ),
+    )
 
 
 def procedural_building(seed: int, n_floors: int = 2) -> Building:
@@ -116,7 +150,9 @@ def procedural_building(seed: int, n_floors: int = 2) -> Building:
             pts.append(a)
             if rng.random() < 0.5:  # split a side into two hallways
                 t = float(rng.integers(2, 4)) / 5.0
-                pts.append((round((a[0] + (b[0] - a[0]) * t) / 2.5) * 2.5, round((a[1] + (b[1] - a[1]) * t) / 2.5) * 2.5))
+                pts.append(
+                    (round((a[0] + (b[0] - a[0]) * t) / 2.5) * 2.5, round((a[1] + (b[1] - a[1]) * t) / 2.5) * 2.5)
+                )
         halls = []
         for i in range(len(pts)):
             a, b = pts[i], pts[(i + 1) % len(pts)]
@@ -163,7 +199,7 @@ def world_floor(name: str) -> FloorPlan:
                     fp = replace(fp, tiles=replace(fp.tiles, reflectance=POLISHED_REFLECTANCE))
                 return fp
     if name.startswith("procedural-"):
-        rest = name[len("procedural-"):]
+        rest = name[len("procedural-") :]
         seed_s, _, floor_s = rest.partition("-floor")
         try:
             seed, floor_i = int(seed_s), int(floor_s or 1)

@@ -54,7 +54,7 @@ class Poses:
     def __len__(self) -> int:
         return int(self.x.shape[0])
 
-    def take(self, n: int) -> "Poses":
+    def take(self, n: int) -> Poses:
         return Poses(*(getattr(self, k)[:n] for k in ("x", "y", "yaw", "distance", "turning", "route_x", "route_y")))
 
 
@@ -83,7 +83,13 @@ def route_points(plan: FloorPlan, route: str | tuple) -> np.ndarray:
     return arr
 
 
-def drive(plan: FloorPlan, route: str | tuple, rng: np.random.Generator, config: DriveConfig | None = None, half_width: float = 1.25) -> Poses:
+def drive(
+    plan: FloorPlan,
+    route: str | tuple,
+    rng: np.random.Generator,
+    config: DriveConfig | None = None,
+    half_width: float = 1.25,
+) -> Poses:
     """Poses along ``route`` at a steady speed, turning in place at each corner."""
     cfg = config or DriveConfig()
     pts = route_points(plan, route)
@@ -103,13 +109,19 @@ def drive(plan: FloorPlan, route: str | tuple, rng: np.random.Generator, config:
             delta = (new - heading + np.pi) % (2 * np.pi) - np.pi
             n_turn = int(np.ceil(abs(delta) / rate))
             for k in range(1, n_turn + 1):
-                xs.append(a[0]); ys.append(a[1]); yaws.append(heading + delta * k / n_turn)
-                dists.append(dist); turns.append(True)
+                xs.append(a[0])
+                ys.append(a[1])
+                yaws.append(heading + delta * k / n_turn)
+                dists.append(dist)
+                turns.append(True)
         heading = new
         s = 0.0 if i == 0 else step
         while s <= length + 1e-9:
-            xs.append(a[0] + seg[0] / length * s); ys.append(a[1] + seg[1] / length * s)
-            yaws.append(new); dists.append(dist + s); turns.append(False)
+            xs.append(a[0] + seg[0] / length * s)
+            ys.append(a[1] + seg[1] / length * s)
+            yaws.append(new)
+            dists.append(dist + s)
+            turns.append(False)
             s += step * (1.0 + rng.uniform(-cfg.speed_jitter, cfg.speed_jitter))
         dist += length
     n = len(xs)

@@ -14,9 +14,9 @@ import csv
 import json
 import os
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import cv2
 import numpy as np
@@ -29,10 +29,33 @@ from .route import DriveConfig, Poses, drive
 from .truth import GRID_HOP, GRID_PATCH, camera_intrinsics, frame_masks
 from .world import World, build_world
 
-__all__ = ["TourSpec", "TourGenerator", "TourWriter", "write_tour", "read_tour", "Tour", "FORMAT_VERSION", "TRUTH_COLUMNS"]
+__all__ = [
+    "TourSpec",
+    "TourGenerator",
+    "TourWriter",
+    "write_tour",
+    "read_tour",
+    "Tour",
+    "FORMAT_VERSION",
+    "TRUTH_COLUMNS",
+]
 
 FORMAT_VERSION = 1
-TRUTH_COLUMNS = ("frame", "world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day", "objects", "reflection_cells")
+TRUTH_COLUMNS = (
+    "frame",
+    "world",
+    "floor",
+    "hallway",
+    "stretch",
+    "x",
+    "y",
+    "yaw",
+    "distance",
+    "turning",
+    "day",
+    "objects",
+    "reflection_cells",
+)
 _WORLD_CACHE: dict = {}
 
 
@@ -68,8 +91,25 @@ class TourSpec:
                 raise ValueError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
 
     def to_json(self) -> dict:
-        d = {k: getattr(self, k) for k in ("world", "day", "seed", "route", "width", "height", "frames", "quality", "world_seed", "frames_per_metre", "masks")}
-        d["objects"] = [{"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects]
+        d = {
+            k: getattr(self, k)
+            for k in (
+                "world",
+                "day",
+                "seed",
+                "route",
+                "width",
+                "height",
+                "frames",
+                "quality",
+                "world_seed",
+                "frames_per_metre",
+                "masks",
+            )
+        }
+        d["objects"] = [
+            {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
+        ]
         return d
 
 
@@ -90,7 +130,12 @@ class TourGenerator:
         ss = np.random.SeedSequence([int(spec.seed), 0xD21E])
         drive_ss, day_ss = ss.spawn(2)
         self.day = get_day(spec.day).jittered(np.random.default_rng(day_ss))
-        poses = drive(self.world.plan, spec.route, np.random.default_rng(drive_ss), DriveConfig(frames_per_metre=spec.frames_per_metre))
+        poses = drive(
+            self.world.plan,
+            spec.route,
+            np.random.default_rng(drive_ss),
+            DriveConfig(frames_per_metre=spec.frames_per_metre),
+        )
         self.poses: Poses = poses.take(spec.frames) if spec.frames else poses
         self.renderer = FrameRenderer(self.world, spec.width, spec.height)
 
@@ -107,9 +152,19 @@ class TourGenerator:
         frame = self.renderer.rgb()
         hallway, stretch = w.layout.place_at(float(p.route_x[i]), float(p.route_y[i]))
         truth = {
-            "frame": i, "world": self.spec.world, "floor": w.plan.level, "hallway": hallway, "stretch": stretch,
-            "x": round(x, 4), "y": round(y, 4), "yaw": round(yaw, 5), "distance": round(float(p.distance[i]), 4),
-            "turning": int(p.turning[i]), "day": self.spec.day, "objects": [], "reflection_cells": 0,
+            "frame": i,
+            "world": self.spec.world,
+            "floor": w.plan.level,
+            "hallway": hallway,
+            "stretch": stretch,
+            "x": round(x, 4),
+            "y": round(y, 4),
+            "yaw": round(yaw, 5),
+            "distance": round(float(p.distance[i]), 4),
+            "turning": int(p.turning[i]),
+            "day": self.spec.day,
+            "objects": [],
+            "reflection_cells": 0,
         }
         masks: dict = {}
         if with_truth:
@@ -136,7 +191,9 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
 
 
 def _png(img: np.ndarray) -> bytes:
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    ok, buf = cv2.imencode(
+        ".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img, [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    )
     if not ok:  # pragma: no cover
         raise RuntimeError("PNG encoding failed")
     return buf.tobytes()
@@ -151,16 +208,25 @@ class TourWriter:
     and by the ``RecordTour`` wrapper of ``envs``.
     """
 
-    def __init__(self, out: str | os.PathLike, spec_json: dict, grid_shape: tuple[int, int], resume: bool = False) -> None:
+    def __init__(
+        self, out: str | os.PathLike, spec_json: dict, grid_shape: tuple[int, int], resume: bool = False
+    ) -> None:
         out = Path(out)
         if out.exists() and any(out.iterdir()):
             if (out / "meta.json").exists():
-                raise FileExistsError(f"{out} already holds a complete tour; choose another --out directory or delete it")
+                raise FileExistsError(
+                    f"{out} already holds a complete tour; choose another --out directory or delete it"
+                )
             if not resume:
-                raise FileExistsError(f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose another directory")
+                raise FileExistsError(
+                    f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose "
+                    "another directory"
+                )
             prev = json.loads((out / "spec.json").read_text()) if (out / "spec.json").exists() else None
             if prev != spec_json:
-                raise ValueError(f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec_json}")
+                raise ValueError(
+                    f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec_json}"
+                )
         (out / "frames").mkdir(parents=True, exist_ok=True)
         (out / "pixel_masks").mkdir(exist_ok=True)
         _atomic_write_bytes(out / "spec.json", json.dumps(spec_json, indent=1).encode())
@@ -177,7 +243,7 @@ class TourWriter:
                     break
                 self.rows.append(row)
             prog.write_text("".join(json.dumps(r) + "\n" for r in self.rows))
-        self._prog = open(prog, "a")
+        self._prog = open(prog, "a")  # noqa: SIM115 - open while the tour is written; closed in close()
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -194,7 +260,10 @@ class TourWriter:
             h, w = frame.shape[:2]
             ids = ids if ids is not None else np.full((h, w), -1, np.int16)
             refl = refl if refl is not None else np.zeros((h, w), bool)
-            _atomic_write_bytes(self.out / "pixel_masks" / f"{i:06d}.npz", _npz_bytes(object_pixels=ids, reflection_pixels=np.packbits(refl), shape=np.array(frame.shape[:2])))
+            _atomic_write_bytes(
+                self.out / "pixel_masks" / f"{i:06d}.npz",
+                _npz_bytes(object_pixels=ids, reflection_pixels=np.packbits(refl), shape=np.array(frame.shape[:2])),
+            )
         og = masks.get("object_grid")
         rg = masks.get("reflection_grid")
         truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
@@ -222,7 +291,13 @@ class TourWriter:
             wr.writerows(rows)
         os.replace(f.name, self.out / "truth.csv")
         _atomic_write_bytes(self.out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all))
-        meta = {"format": "hdloc-tour", "format_version": FORMAT_VERSION, **meta, "n_frames": n, "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(self.grid_shape)}}
+        meta = {
+            "format": "hdloc-tour",
+            "format_version": FORMAT_VERSION,
+            **meta,
+            "n_frames": n,
+            "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(self.grid_shape)},
+        }
         _atomic_write_bytes(self.out / "meta.json", json.dumps(meta, indent=1).encode())
         (self.out / "progress.jsonl").unlink(missing_ok=True)
         return self.out
@@ -248,8 +323,11 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         bar.close()
         gen.close()
     meta = {
-        **spec.to_json(), "floor": gen.world.plan.level, "floor_name": gen.world.plan.name,
-        "resolution": [spec.width, spec.height], "camera": camera_intrinsics(gen.world, spec.width, spec.height),
+        **spec.to_json(),
+        "floor": gen.world.plan.level,
+        "floor_name": gen.world.plan.name,
+        "resolution": [spec.width, spec.height],
+        "camera": camera_intrinsics(gen.world, spec.width, spec.height),
         "hallways": [h.name for h in gen.world.plan.hallways],
     }
     return writer.close(meta)
@@ -282,7 +360,9 @@ class Tour:
     ``(frame, truth)`` with ``frame`` RGB uint8 and ``truth`` a dict (``{"frame": i}`` only when
     there is no ground truth)."""
 
-    def __init__(self, path: Path, meta: dict, truth: list[dict] | None, files: list[Path] | None, video: Path | None) -> None:
+    def __init__(
+        self, path: Path, meta: dict, truth: list[dict] | None, files: list[Path] | None, video: Path | None
+    ) -> None:
         self.path, self.meta, self.truth, self._files, self._video = path, meta, truth, files, video
         self._masks = None
         self._n = len(files) if files is not None else int(meta.get("n_frames", 0))
@@ -372,7 +452,9 @@ def read_tour(directory: str | os.PathLike) -> Tour:
         raise FileNotFoundError(f"no tour at {path}")
     if path.is_file():
         if path.suffix.lower() not in _VIDEO_EXT:
-            raise ValueError(f"{path} is neither a tour directory, an image folder nor a video ({', '.join(_VIDEO_EXT)})")
+            raise ValueError(
+                f"{path} is neither a tour directory, an image folder nor a video ({', '.join(_VIDEO_EXT)})"
+            )
         cap = cv2.VideoCapture(str(path))
         if not cap.isOpened():
             raise ValueError(f"OpenCV cannot open the video {path}")
@@ -388,16 +470,25 @@ def read_tour(directory: str | os.PathLike) -> Tour:
         if meta.get("format") != "hdloc-tour":
             raise ValueError(f"{meta_p} is not an hdloc tour (format {meta.get('format')!r})")
         if meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path} is tour format version {meta.get('format_version')}; this sim_worlds reads version {FORMAT_VERSION}")
+            raise ValueError(
+                f"{path} is tour format version {meta.get('format_version')}; this sim_worlds reads version "
+                f"{FORMAT_VERSION}"
+            )
         with open(path / "truth.csv", newline="") as f:
             truth = [_convert(r) for r in csv.DictReader(f)]
         files = [path / "frames" / f"{i:06d}.png" for i in range(meta["n_frames"])]
         missing = [p for p in files if not p.exists()]
         if missing or len(truth) != meta["n_frames"]:
-            raise ValueError(f"{path} is incomplete: {len(missing)} frame files missing, {len(truth)} truth rows for {meta['n_frames']} frames")
+            raise ValueError(
+                f"{path} is incomplete: {len(missing)} frame files missing, {len(truth)} truth rows for "
+                f"{meta['n_frames']} frames"
+            )
         return Tour(path, meta, truth, files, None)
     if (path / "progress.jsonl").exists() or (path / "spec.json").exists():
-        raise ValueError(f"{path} holds an interrupted tour (no meta.json); finish it with `python -m sim_worlds tour ... --resume --out {path}`")
+        raise ValueError(
+            f"{path} holds an interrupted tour (no meta.json); finish it with `python -m sim_worlds tour ... "
+            f"--resume --out {path}`"
+        )
     files = sorted(p for p in path.iterdir() if p.suffix.lower() in _IMAGE_EXT)
     if not files:
         raise ValueError(f"{path} has no meta.json and no images ({', '.join(_IMAGE_EXT)})")

@@ -13,14 +13,32 @@ import numpy as np
 
 from .world import GEOM_KINDS, World
 
-__all__ = ["camera_intrinsics", "reflection_mask", "object_id_image", "grid_mask", "object_grid", "frame_masks", "material_grid", "GRID_PATCH", "GRID_HOP"]
+__all__ = [
+    "camera_intrinsics",
+    "reflection_mask",
+    "object_id_image",
+    "grid_mask",
+    "object_grid",
+    "frame_masks",
+    "material_grid",
+    "GRID_PATCH",
+    "GRID_HOP",
+]
 
 GRID_PATCH, GRID_HOP = 15, 10  # the recogniser's patch grid (hdloc's defaults)
 
 
 def camera_intrinsics(world: World, width: int, height: int) -> dict:
     fy = (height / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
-    return {"fx": float(fy), "fy": float(fy), "cx": width / 2, "cy": height / 2, "fovy": world.camera.fovy, "height_m": world.camera.height, "pitch_deg": world.camera.pitch}
+    return {
+        "fx": float(fy),
+        "fy": float(fy),
+        "cx": width / 2,
+        "cy": height / 2,
+        "fovy": world.camera.fovy,
+        "height_m": world.camera.height,
+        "pitch_deg": world.camera.pitch,
+    }
 
 
 def _camera_axes(world: World, yaw: float):
@@ -49,7 +67,9 @@ def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarra
         if np.any(depth < 0.2):
             continue
         centre = p.corners.mean(axis=0)
-        if np.hypot(centre[0] - x, centre[1] - y) > 40 or not world.layout.line_of_sight((x, y), (centre[0], centre[1])):
+        if np.hypot(centre[0] - x, centre[1] - y) > 40 or not world.layout.line_of_sight(
+            (x, y), (centre[0], centre[1])
+        ):
             continue
         u = w / 2 + f * (rel @ right) / depth
         v = h / 2 - f * (rel @ up) / depth
@@ -76,7 +96,12 @@ def grid_mask(mask: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP, mi
     integral = cv2.integral(mask.astype(np.uint8), sdepth=cv2.CV_32S)
     r0 = np.arange(rows) * hop
     c0 = np.arange(cols) * hop
-    s = integral[np.ix_(r0 + patch, c0 + patch)] - integral[np.ix_(r0, c0 + patch)] - integral[np.ix_(r0 + patch, c0)] + integral[np.ix_(r0, c0)]
+    s = (
+        integral[np.ix_(r0 + patch, c0 + patch)]
+        - integral[np.ix_(r0, c0 + patch)]
+        - integral[np.ix_(r0 + patch, c0)]
+        + integral[np.ix_(r0, c0)]
+    )
     return s >= min_fraction * patch * patch
 
 
@@ -102,7 +127,12 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
     ids = object_id_image(world, seg)
     refl = reflection_mask(world, x, y, yaw, seg)
     visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
-    return visible, {"object_pixels": ids, "reflection_pixels": refl, "object_grid": object_grid(ids, visible), "reflection_grid": grid_mask(refl)}
+    return visible, {
+        "object_pixels": ids,
+        "reflection_pixels": refl,
+        "object_grid": object_grid(ids, visible),
+        "reflection_grid": grid_mask(refl),
+    }
 
 
 def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:

@@ -98,10 +98,14 @@ class _Builder:
         vis.headlight.specular = [0.0, 0.0, 0.0]
 
     # -------------------------------------------------------------- materials
-    def texture_material(self, key: str, img: np.ndarray, metres: float, reflectance: float = 0.0, emission: float = 0.0) -> str:
+    def texture_material(
+        self, key: str, img: np.ndarray, metres: float, reflectance: float = 0.0, emission: float = 0.0
+    ) -> str:
         if key in self.materials:
             return self.materials[key]
-        tex = self.spec.add_texture(name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3)
+        tex = self.spec.add_texture(
+            name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
+        )
         tex.data = np.ascontiguousarray(img).tobytes()
         mat = self.spec.add_material(name=f"mat_{key}")
         textures = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
@@ -130,9 +134,13 @@ class _Builder:
         return self.texture_material(f"wall_{style.name}", img, metres)
 
     # -------------------------------------------------------------- geoms
-    def geom(self, kind: str, owner: str, gtype, size, pos, quat=None, material=None, rgba=None, obj: int = -1, tag: str = "") -> None:
+    def geom(
+        self, kind: str, owner: str, gtype, size, pos, quat=None, material=None, rgba=None, obj: int = -1, tag: str = ""
+    ) -> None:
         name = f"{self.plan.name}_{owner}_{kind}{self.n}{tag}"
-        g = self.spec.worldbody.add_geom(name=name, type=gtype, size=list(size) + [0.0] * (3 - len(size)), pos=list(pos))
+        g = self.spec.worldbody.add_geom(
+            name=name, type=gtype, size=list(size) + [0.0] * (3 - len(size)), pos=list(pos)
+        )
         if quat is not None:
             g.quat = list(quat)
         if material is not None:
@@ -147,15 +155,27 @@ class _Builder:
         self.geom_names.append(name)
         self.n += 1
 
-    def wall_face(self, kind: str, piece, length: float, z0: float, z1: float, material: str, lift: float = 0.0) -> None:
+    def wall_face(
+        self, kind: str, piece, length: float, z0: float, z1: float, material: str, lift: float = 0.0
+    ) -> None:
         """A wall as a one-sided plane facing into free space, tessellated every 0.5 m for per-vertex light."""
         (x0, y0), (x1, y1) = piece.p0, piece.p1
         nx, ny = piece.normal
         mx, my = (x0 + x1) / 2 + nx * lift, (y0 + y1) / 2 + ny * lift
-        self.geom(kind, piece.owner, mujoco.mjtGeom.mjGEOM_PLANE, (length / 2, (z1 - z0) / 2, 0.5), (mx, my, (z0 + z1) / 2), _wall_quat(piece.normal), material)
+        self.geom(
+            kind,
+            piece.owner,
+            mujoco.mjtGeom.mjGEOM_PLANE,
+            (length / 2, (z1 - z0) / 2, 0.5),
+            (mx, my, (z0 + z1) / 2),
+            _wall_quat(piece.normal),
+            material,
+        )
 
     def light(self, kind: str, pos, direction, diffuse, cutoff: float, exponent: float, attenuation) -> None:
-        li = self.spec.worldbody.add_light(name=f"{self.plan.name}_{kind}{len(self.lights)}", pos=list(pos), dir=list(direction))
+        li = self.spec.worldbody.add_light(
+            name=f"{self.plan.name}_{kind}{len(self.lights)}", pos=list(pos), dir=list(direction)
+        )
         li.type = mujoco.mjtLightType.mjLIGHT_SPOT
         li.diffuse = list(diffuse)
         li.specular = [0.05, 0.05, 0.05]
@@ -180,7 +200,15 @@ class _Builder:
         self.geom("floor", "building", mujoco.mjtGeom.mjGEOM_PLANE, (sx, sy, 0.5), (cx, cy, 0.0), material=floor_mat)
         cimg, cm = ceiling_texture(plan.ceiling_rgb, self.rng)
         ceil_mat = self.texture_material("ceiling", cimg, cm)
-        self.geom("ceiling", "building", mujoco.mjtGeom.mjGEOM_PLANE, (sx, sy, 0.5), (cx, cy, H), quat=(0, 1, 0, 0), material=ceil_mat)
+        self.geom(
+            "ceiling",
+            "building",
+            mujoco.mjtGeom.mjGEOM_PLANE,
+            (sx, sy, 0.5),
+            (cx, cy, H),
+            quat=(0, 1, 0, 0),
+            material=ceil_mat,
+        )
 
         base_mat = self.flat_material("baseboard", (0.18, 0.16, 0.14, 1))
         for piece in layout.wall_pieces():
@@ -210,17 +238,42 @@ class _Builder:
                         half = (1.4, 0.9) if horiz else (0.9, 1.4)
                         if outdoor:
                             half = (1.5, h.width / 2) if horiz else (h.width / 2, 1.5)
-                        self.geom("skylight", h.name, mujoco.mjtGeom.mjGEOM_BOX, (half[0], half[1], 0.02), (px, py, H - 0.02), material=sky_mat)
-                        cs = np.array([[px - half[0], py - half[1], H - 0.04], [px + half[0], py - half[1], H - 0.04], [px + half[0], py + half[1], H - 0.04], [px - half[0], py + half[1], H - 0.04]])
+                        self.geom(
+                            "skylight",
+                            h.name,
+                            mujoco.mjtGeom.mjGEOM_BOX,
+                            (half[0], half[1], 0.02),
+                            (px, py, H - 0.02),
+                            material=sky_mat,
+                        )
+                        cs = np.array(
+                            [
+                                [px - half[0], py - half[1], H - 0.04],
+                                [px + half[0], py - half[1], H - 0.04],
+                                [px + half[0], py + half[1], H - 0.04],
+                                [px - half[0], py + half[1], H - 0.04],
+                            ]
+                        )
                         self.panels.append(("skylight", cs, h.name, sky_mat))
-                        self.light("skylight", (px, py, H - 0.1), (0, 0, -1), (1.0, 1.0, 0.95), 75.0, 1.0, (1.0, 0.0, 0.03))
+                        self.light(
+                            "skylight", (px, py, H - 0.1), (0, 0, -1), (1.0, 1.0, 0.95), 75.0, 1.0, (1.0, 0.0, 0.03)
+                        )
                 elif st.lamps:
                     start = st.start + (h.lamp_spacing / 2 if st.start == 0 else h.lamp_spacing / 2)
                     for s in np.arange(start, st.end, h.lamp_spacing):
                         px, py = h.a[0] + d[0] * s, h.a[1] + d[1] * s
                         half = (0.6, 0.2) if horiz else (0.2, 0.6)
-                        self.geom("lamp", h.name, mujoco.mjtGeom.mjGEOM_BOX, (half[0], half[1], 0.02), (px, py, H - 0.02), material=lamp_mat)
-                        self.light("lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06))
+                        self.geom(
+                            "lamp",
+                            h.name,
+                            mujoco.mjtGeom.mjGEOM_BOX,
+                            (half[0], half[1], 0.02),
+                            (px, py, H - 0.02),
+                            material=lamp_mat,
+                        )
+                        self.light(
+                            "lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06)
+                        )
             if h.window_at:
                 end = np.array(h.b if h.window_at == "b" else h.a, float)
                 out = d if h.window_at == "b" else -d
@@ -228,23 +281,46 @@ class _Builder:
                 face = wall - out * 0.015
                 n_in = -out
                 q = _quat_from_axes((-n_in[1], n_in[0], 0.0), (0, 0, 1), (n_in[0], n_in[1], 0.0))
-                self.geom("window", h.name, mujoco.mjtGeom.mjGEOM_BOX, (0.8, 0.65, 0.01), (face[0], face[1], 1.55), q, win_mat)
+                self.geom(
+                    "window", h.name, mujoco.mjtGeom.mjGEOM_BOX, (0.8, 0.65, 0.01), (face[0], face[1], 1.55), q, win_mat
+                )
                 t = np.array([-n_in[1], n_in[0], 0.0])
                 c = np.array([face[0], face[1], 1.55])
-                cs = np.array([c - 0.8 * t - [0, 0, 0.65], c + 0.8 * t - [0, 0, 0.65], c + 0.8 * t + [0, 0, 0.65], c - 0.8 * t + [0, 0, 0.65]])
+                cs = np.array(
+                    [
+                        c - 0.8 * t - [0, 0, 0.65],
+                        c + 0.8 * t - [0, 0, 0.65],
+                        c + 0.8 * t + [0, 0, 0.65],
+                        c - 0.8 * t + [0, 0, 0.65],
+                    ]
+                )
                 self.panels.append(("window", cs, h.name, win_mat))
                 lp = wall - out * 0.4
-                self.light("window", (lp[0], lp[1], 1.6), (n_in[0], n_in[1], -0.35), (1.0, 1.0, 0.95), 60.0, 2.0, (1.0, 0.0, 0.01))
+                self.light(
+                    "window",
+                    (lp[0], lp[1], 1.6),
+                    (n_in[0], n_in[1], -0.35),
+                    (1.0, 1.0, 0.95),
+                    60.0,
+                    2.0,
+                    (1.0, 0.0, 0.01),
+                )
         for r in plan.rooms:
             x0, y0, x1, y1 = r.rect
             px, py = (x0 + x1) / 2, (y0 + y1) / 2
-            self.geom("lamp", r.name, mujoco.mjtGeom.mjGEOM_BOX, (0.6, 0.2, 0.02), (px, py, H - 0.02), material=lamp_mat)
+            self.geom(
+                "lamp", r.name, mujoco.mjtGeom.mjGEOM_BOX, (0.6, 0.2, 0.02), (px, py, H - 0.02), material=lamp_mat
+            )
             self.light("lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06))
         for k, (kind, fx, fy) in enumerate(plan.fixtures):
             if not layout.is_free(fx, fy):
                 raise ValueError(f"fixture {k} ({kind}) of {plan.name!r} at ({fx}, {fy}) is not in free space")
             for gtype, size, off, rgba in OBJECT_KINDS[kind]:
-                t = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}[gtype]
+                t = {
+                    "box": mujoco.mjtGeom.mjGEOM_BOX,
+                    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+                }[gtype]
                 self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
         self.add_objects(layout, objects)
         cam = self.spec.worldbody.add_camera(name="robot_cam", pos=[0, 0, 1.0])
@@ -255,7 +331,10 @@ class _Builder:
         for k, ob in enumerate(objects):
             oid = ob.object_id if ob.object_id is not None else k
             if not layout.is_free(ob.x, ob.y):
-                raise ValueError(f"object {k} ({ob.kind}) at ({ob.x:.2f}, {ob.y:.2f}) is not inside the free space of {self.plan.name!r}")
+                raise ValueError(
+                    f"object {k} ({ob.kind}) at ({ob.x:.2f}, {ob.y:.2f}) is not inside the free space of "
+                    f"{self.plan.name!r}"
+                )
             if ob.kind == "poster":
                 if walls is None:
                     walls = layout.wall_pieces()
@@ -271,14 +350,27 @@ class _Builder:
                 mat = self.texture_material(f"poster{oid}", poster_texture(self.rng), 1.0)
                 n = np.array(w.normal)
                 c = p + n * 0.012
-                self.geom("object", f"obj{oid}", mujoco.mjtGeom.mjGEOM_BOX, (0.40, 0.50, 0.01), (c[0], c[1], 1.5), _wall_quat(w.normal), mat, obj=oid)
+                self.geom(
+                    "object",
+                    f"obj{oid}",
+                    mujoco.mjtGeom.mjGEOM_BOX,
+                    (0.40, 0.50, 0.01),
+                    (c[0], c[1], 1.5),
+                    _wall_quat(w.normal),
+                    mat,
+                    obj=oid,
+                )
                 continue
             cy, sy = np.cos(ob.yaw), np.sin(ob.yaw)
             q = np.array([np.cos(ob.yaw / 2), 0, 0, np.sin(ob.yaw / 2)])
             for gtype, size, off, rgba in OBJECT_KINDS[ob.kind]:
                 gx = ob.x + cy * off[0] - sy * off[1]
                 gy = ob.y + sy * off[0] + cy * off[1]
-                t = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}[gtype]
+                t = {
+                    "box": mujoco.mjtGeom.mjGEOM_BOX,
+                    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+                }[gtype]
                 self.geom("object", f"obj{oid}", t, size, (gx, gy, off[2]), q, rgba=rgba, obj=oid)
 
 
@@ -295,7 +387,15 @@ class World:
     recompiling; ``update_lights`` switches on the lights nearest the camera.
     """
 
-    def __init__(self, plan: FloorPlan, layout: Layout, builder: _Builder, seed: int, objects: tuple[ObjectPlacement, ...], camera: CameraSpec) -> None:
+    def __init__(
+        self,
+        plan: FloorPlan,
+        layout: Layout,
+        builder: _Builder,
+        seed: int,
+        objects: tuple[ObjectPlacement, ...],
+        camera: CameraSpec,
+    ) -> None:
         self.plan = plan
         self.layout = layout
         self.seed = seed
@@ -343,7 +443,7 @@ class World:
 
     @property
     def object_ids(self) -> list[int]:
-        return sorted(set(int(i) for i in self.geom_object if i >= 0))
+        return sorted({int(i) for i in self.geom_object if i >= 0})
 
     def set_day(self, day: str | Day) -> None:
         """Apply a lighting condition: light strengths, panel brightness, colour casts."""
@@ -357,7 +457,11 @@ class World:
                 m.light_diffuse[i] = base * day.sky * np.array(day.sky_tint)
             else:
                 m.light_diffuse[i] = base * day.window * np.array(day.sky_tint)
-        for key, scale, tint in (("skylight", day.sky, day.sky_tint), ("window", day.window, day.sky_tint), ("lamp", day.lamp, day.lamp_tint)):
+        for key, scale, tint in (
+            ("skylight", day.sky, day.sky_tint),
+            ("window", day.window, day.sky_tint),
+            ("lamp", day.lamp, day.lamp_tint),
+        ):
             mid = self._mat[key]
             m.mat_emission[mid] = float(np.clip(0.35 + 0.65 * scale, 0.0, 1.0))
             base = np.array((0.85, 0.92, 1.0) if key != "lamp" else (1.0, 1.0, 0.97))
@@ -423,7 +527,13 @@ class World:
         self.model.light_active[:] = active
 
 
-def build_world(plan: FloorPlan, seed: int = 0, objects: tuple[ObjectPlacement, ...] | list[ObjectPlacement] = (), quality: str = "fast", camera: CameraSpec | None = None) -> World:
+def build_world(
+    plan: FloorPlan,
+    seed: int = 0,
+    objects: tuple[ObjectPlacement, ...] | list[ObjectPlacement] = (),
+    quality: str = "fast",
+    camera: CameraSpec | None = None,
+) -> World:
     """Compile ``plan`` (with novel ``objects``) to a :class:`World`; textures come from ``seed``."""
     if quality not in QUALITIES:
         raise ValueError(f"quality must be one of {QUALITIES}; got {quality!r}")

@@ -19,7 +19,9 @@ def bin_image(frame: np.ndarray, hue_bins=100, sat_bins=10, val_bins=10, achroma
     return hb * sat_bins * val_bins + sb * val_bins + vb
 
 
-def patch_features_dense(frame: np.ndarray, patch=15, hop=10, hue_bins=100, sat_bins=10, val_bins=10, achromatic_saturation=None) -> np.ndarray:
+def patch_features_dense(
+    frame: np.ndarray, patch=15, hop=10, hue_bins=100, sat_bins=10, val_bins=10, achromatic_saturation=None
+) -> np.ndarray:
     """Dense (Q, n_bins) matrix of L2-normalised patch pdfs, row-major over the grid."""
     codes = bin_image(frame, hue_bins, sat_bins, val_bins, achromatic_saturation)
     n_bins = hue_bins * sat_bins * val_bins

@@ -11,7 +11,29 @@ from hdloc.cli import main
 def tours(tmp_path_factory):
     root = tmp_path_factory.mktemp("tours")
     for name, day, seed in (("a", "sunny", 1), ("b", "cloudy", 2)):
-        assert main(["tour", "--frames", "110", "--width", "96", "--height", "64", "--day", day, "--seed", str(seed), "--route", "partial", "--out", str(root / name), "--no-progress"]) == 0
+        assert (
+            main(
+                [
+                    "tour",
+                    "--frames",
+                    "110",
+                    "--width",
+                    "96",
+                    "--height",
+                    "64",
+                    "--day",
+                    day,
+                    "--seed",
+                    str(seed),
+                    "--route",
+                    "partial",
+                    "--out",
+                    str(root / name),
+                    "--no-progress",
+                ]
+            )
+            == 0
+        )
     return root
 
 
@@ -31,7 +53,9 @@ def test_train_evaluate_recognize(tours, tmp_path, capsys):
     assert rows[0].startswith("frame,region") and len(rows) == 111
     assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.csv")]) == 2
     assert "--force" in capsys.readouterr().err
-    assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.json"), "--force"]) == 0
+    assert (
+        main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.json"), "--force"]) == 0
+    )
     assert len(json.loads((tmp_path / "r.json").read_text())["frames"]) == 110
 
 
@@ -84,7 +108,10 @@ def novelty_tours(tmp_path_factory):
     root = tmp_path_factory.mktemp("novelty")
     size = ["--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
     assert main(["tour", "--frames", "120", "--seed", "0", "--out", str(root / "train"), *size]) == 0
-    assert main(["tour", "--frames", "300", "--seed", "7", "--object", "chair:12:0.3", "--out", str(root / "test"), *size]) == 0
+    assert (
+        main(["tour", "--frames", "300", "--seed", "7", "--object", "chair:12:0.3", "--out", str(root / "test"), *size])
+        == 0
+    )
     assert main(["train", str(root / "train"), "--out", str(root / "m.npz")]) == 0
     return root
 
@@ -94,14 +121,34 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
 
     root = novelty_tours
     rep, taught, saved = tmp_path / "rep", tmp_path / "taught.npz", tmp_path / "monitor"
-    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep), "--save-model", str(taught), "--save-monitor", str(saved)]) == 0
+    assert (
+        main(
+            [
+                "novelty",
+                "--model",
+                str(root / "m.npz"),
+                str(root / "test"),
+                "--report",
+                str(rep),
+                "--save-model",
+                str(taught),
+                "--save-monitor",
+                str(saved),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "untrained stretches >= 25 m declared: 1/1" in out and "novel region" in out
     doc = json.loads((rep / "novelty.json").read_text())
     assert doc["format"] == "hdloc-novelty" and doc["learn"] and doc["lighting"]
     res = doc["tours"][str(root / "test")]
     truth = res["truth"]
-    assert [s["hallway"] for s in truth["novel_stretches"]] == ["H3"] and truth["declared"] == 1 and truth["false_events"] == 0
+    assert (
+        [s["hallway"] for s in truth["novel_stretches"]] == ["H3"]
+        and truth["declared"] == 1
+        and truth["false_events"] == 0
+    )
     assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the chair
     judged = truth["objects_confirmed"] - truth["objects_in_untrained_places"]  # the new hallway's walls are not judged
     assert judged >= 1 and truth["object_precision"] == pytest.approx(truth["objects_true"] / judged)
@@ -111,15 +158,47 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
     for pic in ("test_timeline.png", "test_objects.png"):
         assert (rep / pic).stat().st_size > 1000 and pic in (rep / "report.md").read_text()
     before, after = hdloc.load_model(root / "m.npz"), hdloc.load_model(taught)
-    assert after.n_regions == before.n_regions + len(res["learned_regions"]) and after.n_percepts == before.n_percepts + res["learned_objects"]
+    assert (
+        after.n_regions == before.n_regions + len(res["learned_regions"])
+        and after.n_percepts == before.n_percepts + res["learned_objects"]
+    )
     # detect only: nothing learned; the report directory is not overwritten without --force
     assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep)]) == 2
     assert "--force" in capsys.readouterr().err
-    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--no-learn", "--report", str(rep), "--force"]) == 0
+    assert (
+        main(
+            [
+                "novelty",
+                "--model",
+                str(root / "m.npz"),
+                str(root / "test"),
+                "--no-learn",
+                "--report",
+                str(rep),
+                "--force",
+            ]
+        )
+        == 0
+    )
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
     assert res["learned_regions"] == [] and res["learned_objects"] == 0 and res["truth"]["declared"] == 1
     # the saved monitor knows H3 now: the same tour again declares no novel region over it
-    assert main(["novelty", "--monitor", str(saved), str(root / "test"), "--train-tour", str(root / "train"), "--report", str(rep), "--force"]) == 0
+    assert (
+        main(
+            [
+                "novelty",
+                "--monitor",
+                str(saved),
+                str(root / "test"),
+                "--train-tour",
+                str(root / "train"),
+                "--report",
+                str(rep),
+                "--force",
+            ]
+        )
+        == 0
+    )
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
     h3 = [s for s in res["truth"]["novel_stretches"] if s["hallway"] == "H3"]
     assert h3 and not h3[0]["declared"]
@@ -146,7 +225,22 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     assert main(["train", str(tmp_path / "cloudy"), "--out", str(tmp_path / "m.npz")]) == 0
     before = hdloc.load_model(tmp_path / "m.npz")
     rep, taught = tmp_path / "rep", tmp_path / "taught.npz"
-    assert main(["novelty", "--model", str(tmp_path / "m.npz"), str(tmp_path / "sunny"), "--split", "--report", str(rep), "--save-model", str(taught)]) == 0
+    assert (
+        main(
+            [
+                "novelty",
+                "--model",
+                str(tmp_path / "m.npz"),
+                str(tmp_path / "sunny"),
+                "--split",
+                "--report",
+                str(rep),
+                "--save-model",
+                str(taught),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "split region" in out
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(tmp_path / "sunny")]
@@ -159,12 +253,28 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     assert tr[sp["training_borders"][0]] == sp["regions"][1] and tr[lo] == sp["region"]
     assert after.info_["learned_hallways"][str(sp["regions"][1])] == "H2"
     # the same cut while training on both tours
-    assert main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--out", str(tmp_path / "m2.npz")]) == 0
+    assert (
+        main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--out", str(tmp_path / "m2.npz")])
+        == 0
+    )
     assert "split region" in capsys.readouterr().out
     both = hdloc.load_model(tmp_path / "m2.npz")
     assert both.n_regions == before.n_regions + 1 and both.info_["n_tours"] == 2
     assert both.training_regions(200)[sp["training_borders"][0]] == before.n_regions
-    assert main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--oracle-regions", "--out", str(tmp_path / "m3.npz")]) == 2
+    assert (
+        main(
+            [
+                "train",
+                str(tmp_path / "cloudy"),
+                str(tmp_path / "sunny"),
+                "--split",
+                "--oracle-regions",
+                "--out",
+                str(tmp_path / "m3.npz"),
+            ]
+        )
+        == 2
+    )
     assert main(["novelty", "--model", str(tmp_path / "m.npz"), str(tmp_path / "sunny"), "--split", "--no-learn"]) == 2
     assert "--no-learn" in capsys.readouterr().err
 

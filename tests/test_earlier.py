@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import blocky_frame
 
 import hdloc
 from hdloc import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
-
-from conftest import blocky_frame
 
 
 def _lv(vectors, labels):
@@ -15,7 +14,9 @@ def _lv(vectors, labels):
     indptr = np.zeros(len(vectors) + 1, np.int64)
     np.add.at(indptr, rows + 1, 1)
     indptr = np.cumsum(indptr)
-    return LabelledVectors(indptr, cols.astype(np.int32), vectors[rows, cols].astype(np.float32), np.asarray(labels), vectors.shape[1])
+    return LabelledVectors(
+        indptr, cols.astype(np.int32), vectors[rows, cols].astype(np.float32), np.asarray(labels), vectors.shape[1]
+    )
 
 
 def _unit(m):
@@ -91,7 +92,7 @@ def test_hunter_thinning_removes_duplicates_and_outliers(rng):
     ip, ix, vv = hunter_thinning([f, f])
     n = ip.shape[0] - 1
     assert 0 < n < f.n_patches  # the second frame's copies are gone, outliers dropped
-    rows = {(tuple(ix[ip[q]:ip[q + 1]]), tuple(np.round(vv[ip[q]:ip[q + 1]], 5))) for q in range(n)}
+    rows = {(tuple(ix[ip[q] : ip[q + 1]]), tuple(np.round(vv[ip[q] : ip[q + 1]], 5))) for q in range(n)}
     assert len(rows) == n
 
 
@@ -202,7 +203,9 @@ def test_tree_reaches_the_validation_agreement_on_a_rendered_frame():
     ip, ix, vv = stack_features(feats, [hdloc.thin_frame(f)[0] for f in feats])
     db = hdloc.PatchFeatures(ip, ix, vv, (ip.size - 1, 1), (0, 0), feats[0].n_features)
     data = LabelledVectors(ip, ix, vv, hdloc.NearestMeanClassifier(perc.means).dots(db)[0], db.n_features)
-    test = hdloc.extract_features(TourGenerator(TourSpec(frames=40, width=240, height=160, day="cloudy", seed=5)).render(17, False)[0])
+    test = hdloc.extract_features(
+        TourGenerator(TourSpec(frames=40, width=240, height=160, day="cloudy", seed=5)).render(17, False)[0]
+    )
     tree, agreement, used = SearchTree.validated(data, test, agreement=0.98, tries=5, min_leaf=50, checks=200)
     assert agreement >= 0.98
     exact = ExactNearestNeighbour(data).segment(test)[0].ravel()

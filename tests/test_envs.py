@@ -25,12 +25,15 @@ def rollout(env, seed, n=6, action=0):
     return frames
 
 
-@pytest.mark.parametrize("env_id, kw", [
-    ("hdloc/CorridorTour-v0", dict(max_frames=30)),
-    ("hdloc/CorridorTour-v0", dict(max_frames=30, truth_in_obs=True, masks=True)),
-    ("hdloc/CorridorNav-v0", dict()),
-    ("hdloc/CorridorNav-v0", dict(continuous=True)),
-])
+@pytest.mark.parametrize(
+    "env_id, kw",
+    [
+        ("hdloc/CorridorTour-v0", dict(max_frames=30)),
+        ("hdloc/CorridorTour-v0", dict(max_frames=30, truth_in_obs=True, masks=True)),
+        ("hdloc/CorridorNav-v0", dict()),
+        ("hdloc/CorridorNav-v0", dict(continuous=True)),
+    ],
+)
 def test_check_env(env_id, kw):
     env = gym.make(env_id, **SMALL, **kw)
     check_env(env.unwrapped, skip_render_check=False)
@@ -102,7 +105,14 @@ def test_pickle_round_trip():
 
 
 def test_async_vector_env_two_steps():
-    venv = gym.make_vec("hdloc/CorridorTour-v0", num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **SMALL, max_frames=10)
+    venv = gym.make_vec(
+        "hdloc/CorridorTour-v0",
+        num_envs=2,
+        vectorization_mode="async",
+        vector_kwargs={"context": "spawn"},
+        **SMALL,
+        max_frames=10,
+    )
     obs, info = venv.reset(seed=0)
     assert obs.shape == (2, 48, 64, 3)
     for _ in range(2):
@@ -141,12 +151,26 @@ class ReplayEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         self.i = 0
-        return self.frames[0].copy(), {"hallway": "H1", "x": 0.0, "y": 0.0, "yaw": 0.0, "floor": 3, "world": "stub", "day": "sunny"}
+        return self.frames[0].copy(), {
+            "hallway": "H1",
+            "x": 0.0,
+            "y": 0.0,
+            "yaw": 0.0,
+            "floor": 3,
+            "world": "stub",
+            "day": "sunny",
+        }
 
     def step(self, action):
         self.i += 1
         done = self.i >= len(self.frames) - 1
-        return self.frames[self.i].copy(), 0.0, done, False, {"hallway": "H1", "x": float(self.i), "y": 0.0, "yaw": 0.0, "floor": 3, "world": "stub", "day": "sunny"}
+        return (
+            self.frames[self.i].copy(),
+            0.0,
+            done,
+            False,
+            {"hallway": "H1", "x": float(self.i), "y": 0.0, "yaw": 0.0, "floor": 3, "world": "stub", "day": "sunny"},
+        )
 
 
 @pytest.fixture(scope="module")
@@ -156,7 +180,9 @@ def small_model():
 
     g = TourGenerator(TourSpec(route="partial", frames=60, **SMALL))
     frames = [g.render(i, False)[0] for i in range(60)]
-    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=8, min_cluster_size=0.01), regions=hdloc.RegionConfig(min_region_frames=10))
+    cfg = hdloc.LocationConfig(
+        percepts=hdloc.PerceptConfig(k=8, min_cluster_size=0.01), regions=hdloc.RegionConfig(min_region_frames=10)
+    )
     return hdloc.train_location_model(frames, cfg), frames
 
 
@@ -170,7 +196,9 @@ def test_location_observation_on_stub(small_model):
     obs2, *_ = env.step(0)
     assert env.observation_space.contains(obs2)
     assert not np.shares_memory(obs["labels"], obs2["labels"])
-    check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model, include_frame=True), skip_render_check=True)
+    check_env(
+        LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model, include_frame=True), skip_render_check=True
+    )
 
 
 def test_location_observation_rejects_non_frames(small_model):

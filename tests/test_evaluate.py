@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hdloc.evaluation import metrics as ev
 from hdloc.comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+from hdloc.evaluation import metrics as ev
 
 
 def test_map_regions_majority():
@@ -58,7 +58,15 @@ def _scenes(rng, n_per=6):
     return frames, labels
 
 
-@pytest.mark.parametrize("make", [lambda: GlobalHistogram("mean"), lambda: GlobalHistogram("frame"), lambda: OrbBagOfWords(vocabulary=32), lambda: SeqSLAM(length=2)])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: GlobalHistogram("mean"),
+        lambda: GlobalHistogram("frame"),
+        lambda: OrbBagOfWords(vocabulary=32),
+        lambda: SeqSLAM(length=2),
+    ],
+)
 def test_baselines_recognise_distinct_places(rng, make):
     frames, labels = _scenes(rng)
     b = make().fit(frames[::2], labels[::2])
@@ -85,7 +93,10 @@ def test_novel_region_scores_coverage_latency_and_false_events():
     novel = np.zeros(100, bool)
     novel[20:60] = True
     stretches = [("X", 20, 40), ("Y", 40, 60)]
-    events = [NovelRegionEvent(15, 50, declared=25), NovelRegionEvent(70, 90, declared=75)]  # the second covers trained frames
+    events = [
+        NovelRegionEvent(15, 50, declared=25),
+        NovelRegionEvent(70, 90, declared=75),
+    ]  # the second covers trained frames
     sc = ev.novel_region_scores(events, stretches, novel, 100)
     x, y = sc["stretches"]
     assert x["declared"] and x["latency"] == 5 and x["covered"] == pytest.approx(0.75)

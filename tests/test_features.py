@@ -1,11 +1,10 @@
+import naive
 import numpy as np
 import pytest
+from conftest import blocky_frame
 
 import hdloc
 from hdloc import FeatureConfig, extract_features
-
-import naive
-from conftest import blocky_frame
 
 
 def test_seed_resolution_gives_47_by_71_grid():

@@ -1,14 +1,13 @@
 """The learning kernels (thinning, chamfer, K-means, eq. 4.5) against plain numpy references."""
 
+import naive
 import numpy as np
 import pytest
+from conftest import blocky_frame
 
 import hdloc
-from hdloc.recognition._kernels import area_distances
 from hdloc.percepts.learning import kmeans_sparse, prune_and_merge, stack_features, thin_frame
-
-import naive
-from conftest import blocky_frame
+from hdloc.recognition._kernels import area_distances
 
 
 @pytest.fixture
@@ -45,7 +44,9 @@ def test_chamfer_matches_brute_force(rng):
 def test_kmeans_one_step_matches_reference(feats, rng):
     indptr, indices, values = stack_features([feats])
     dense = feats.to_dense().astype(np.float64)
-    means, counts, labels, it = kmeans_sparse(indptr, indices, values, feats.n_features, 5, np.random.default_rng(3), max_iter=1)
+    means, counts, labels, it = kmeans_sparse(
+        indptr, indices, values, feats.n_features, 5, np.random.default_rng(3), max_iter=1
+    )
     pick = np.sort(np.random.default_rng(3).choice(feats.n_patches, 5, replace=False))
     ref_labels, ref_means = naive.kmeans_step(dense, dense[pick])
     np.testing.assert_array_equal(labels, ref_labels)
@@ -102,6 +103,8 @@ def test_area_distances_match_reference(feats, rng):
     # excluded patches are left out of the image means: the same as removing them
     keep = np.ones(feats.n_patches, np.uint8)
     keep[: feats.n_patches // 3] = 0
-    area_x = area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, keep)
+    area_x = area_distances(
+        feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, keep
+    )
     for r in range(j):
         assert area_x[r] == pytest.approx(naive.area_distance(dense[keep == 1], local[r]), rel=1e-5)

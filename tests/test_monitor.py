@@ -4,9 +4,9 @@ import copy
 
 import numpy as np
 import pytest
+from conftest import WORLD_H, WORLD_W
 
 import hdloc
-from conftest import WORLD_H, WORLD_W
 from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
 
 
@@ -44,7 +44,10 @@ def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
     assert idx == sorted(set(idx)) and {r for _, r in monitor.learned_frames} == set(learned)
     assert np.isin(h3, idx).mean() >= 0.9  # H3's frames were learned
     assert monitor.lighting.bright[120:].any()  # with their lamps, for the lighting test there
-    blank, n = monitor.lighting.patches.features(np.zeros((WORLD_H, WORLD_W, 3), np.uint8)), len(monitor.lighting.patches)
+    blank, n = (
+        monitor.lighting.patches.features(np.zeros((WORLD_H, WORLD_W, 3), np.uint8)),
+        len(monitor.lighting.patches),
+    )
     with pytest.raises(ValueError, match="one .* grid per frame"):
         monitor.lighting.remember([blank], 0, bright=np.zeros((2, 1, 1), bool))
     assert len(monitor.lighting) == len(monitor.places) and len(monitor.lighting.patches) == n  # nothing changed
@@ -129,7 +132,9 @@ def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(worl
 
 def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
     model, frames = world_model
-    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames, config=hdloc.NoveltyConfig(multiplier=2.5, erode_iterations=1), max_buffer=40)
+    mon = hdloc.NoveltyMonitor.fit(
+        copy.deepcopy(model), frames, config=hdloc.NoveltyConfig(multiplier=2.5, erode_iterations=1), max_buffer=40
+    )
     g = TourGenerator(TourSpec(route="partial", frames=240, width=WORLD_W, height=WORLD_H, seed=7))
     tour = [g.render(i, False)[0] for i in range(120, 240)]
     for f in tour[:80]:
@@ -138,13 +143,28 @@ def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
     assert mon.learned_regions  # something to keep
     path = mon.save(tmp_path / "mon")
     back = hdloc.NoveltyMonitor.load(path)
-    assert back.model.n_regions == mon.model.n_regions and len(back.places) == len(mon.places) and len(back.memory) == len(mon.memory)
-    assert back.objects.config == mon.objects.config and back.max_buffer == 40 and back.objects.threshold == mon.objects.threshold
+    assert (
+        back.model.n_regions == mon.model.n_regions
+        and len(back.places) == len(mon.places)
+        and len(back.memory) == len(mon.memory)
+    )
+    assert (
+        back.objects.config == mon.objects.config
+        and back.max_buffer == 40
+        and back.objects.threshold == mon.objects.threshold
+    )
     mon.reset()
     for f in tour[80:]:
         a, b = mon.step(f), back.step(f)
-        assert (a.region, a.match, a.region_event, [o.bbox for o in a.objects]) == (b.region, b.match, b.region_event, [o.bbox for o in b.objects])
-    assert mon.save(path) == path and hdloc.NoveltyMonitor.load(path).model.n_regions == mon.model.n_regions  # over an earlier save
+        assert (a.region, a.match, a.region_event, [o.bbox for o in a.objects]) == (
+            b.region,
+            b.match,
+            b.region_event,
+            [o.bbox for o in b.objects],
+        )
+    assert (
+        mon.save(path) == path and hdloc.NoveltyMonitor.load(path).model.n_regions == mon.model.n_regions
+    )  # over an earlier save
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "x.txt").write_text("not a monitor")
     with pytest.raises(FileExistsError, match="not a saved NoveltyMonitor"):

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from conftest import WORLD_H, WORLD_W
 
 import hdloc
-from hdloc import MovedObjectDetector, NovelObjectDetector, NoveltyConfig, NovelRegionDetector
+from hdloc import MovedObjectDetector, NovelObjectDetector, NovelRegionDetector, NoveltyConfig
 from hdloc.novelty.detectors import components, novel_cell_mask
-from conftest import WORLD_H, WORLD_W
 from sim_worlds import TourGenerator, TourSpec
 
 W, H = WORLD_W, WORLD_H
@@ -109,8 +109,19 @@ def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(world_model):
     base = TourGenerator(TourSpec(route="partial", frames=40, width=WORLD_W, height=WORLD_H, masks=False))
     x, y, yaw = (float(v[30]) for v in (base.poses.x, base.poses.y, base.poses.yaw))
     ahead = lambda d, side: (x + d * np.cos(yaw) - side * np.sin(yaw), y + d * np.sin(yaw) + side * np.cos(yaw))  # noqa: E731
-    at = {k: TourGenerator(TourSpec(route="partial", frames=40, width=WORLD_W, height=WORLD_H, masks=False, objects=(ObjectPlacement("bin", *ahead(*p)),)))
-          for k, p in (("left", (2.5, 0.6)), ("right", (3.0, -0.6)))}
+    at = {
+        k: TourGenerator(
+            TourSpec(
+                route="partial",
+                frames=40,
+                width=WORLD_W,
+                height=WORLD_H,
+                masks=False,
+                objects=(ObjectPlacement("bin", *ahead(*p)),),
+            )
+        )
+        for k, p in (("left", (2.5, 0.6)), ("right", (3.0, -0.6)))
+    }
 
     def shots(g, n, seed):
         r = np.random.default_rng(seed)
@@ -135,7 +146,7 @@ def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(world_model):
     # and nothing but the old and the new place (the bin's new place only where its blue differs from
     # what the table saw there: 8 cells in one of these frames, under the 7-cell minimum in the others)
     det = MovedObjectDetector.for_model(model)
-    for f, was in shots(at["left"], 10, 4):
+    for f, was in shots(at["left"], 10, 4):  # noqa: B007 - the last frame's mask is used below
         det.step_frame(f)
     for f, now in shots(at["right"], 3, 5):
         comps = det.step_frame(f)
@@ -194,7 +205,9 @@ def test_learning_a_novel_region():
     frames, halls = zip(*[(f, t["hallway"]) for f, t, _ in (g.render(i, False) for i in range(160))])
     h1 = [f for f, h in zip(frames, halls) if h == "H1"]
     h2 = [f for f, h in zip(frames, halls) if h == "H2"]
-    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005), regions=hdloc.RegionConfig(min_region_frames=200))
+    cfg = hdloc.LocationConfig(
+        percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005), regions=hdloc.RegionConfig(min_region_frames=200)
+    )
     model = hdloc.train_location_model(h1, cfg)
     assert model.n_regions == 1
     new = model.add_regions(h2)
@@ -230,7 +243,9 @@ def _features(dense, grid):
     rows, cols = np.nonzero(dense)
     indptr = np.zeros(dense.shape[0] + 1, np.int64)
     np.add.at(indptr, rows + 1, 1)
-    return hdloc.PatchFeatures(np.cumsum(indptr), cols.astype(np.int32), dense[rows, cols], grid, (0, 0), dense.shape[1])
+    return hdloc.PatchFeatures(
+        np.cumsum(indptr), cols.astype(np.int32), dense[rows, cols], grid, (0, 0), dense.shape[1]
+    )
 
 
 def test_greedy_leaders_matches_a_plain_loop(rng):
@@ -251,7 +266,11 @@ def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     frames = [_features(np.vstack([_unit_rows(rng, 6, 40, 3) for _ in range(2)]), (3, 4)) for _ in range(12)]
     mem = hdloc.PatchMemory.fit(frames, radius=0.6)
     dense_all = np.vstack([f.to_dense() for f in frames]).astype(np.float64)
-    dense_mem = hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40).to_dense().astype(np.float64)
+    dense_mem = (
+        hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40)
+        .to_dense()
+        .astype(np.float64)
+    )
     # every training patch lies within the radius of a kept one; kept ones are >= radius apart
     d_all = np.sqrt(np.maximum(2 - 2 * dense_all @ dense_mem.T, 0))
     assert d_all.min(1).max() < 0.6 + 1e-6
@@ -318,7 +337,9 @@ def test_memory_with_its_own_features(world_model, tmp_path):
     grid = det.score_frame(frames[41])
     ref = mem.distances(hdloc.FeatureExtractor(mem.config)(frames[41]))
     np.testing.assert_array_equal(grid, ref)
-    assert not np.array_equal(grid, hdloc.PatchMemory.fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41])))
+    assert not np.array_equal(
+        grid, hdloc.PatchMemory.fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41]))
+    )
     with pytest.raises(hdloc.HdlocError, match="score_frame"):
         det.scores(model.features(frames[41]))
     back = hdloc.PatchMemory.load(mem.save(tmp_path / "m.npz"))
@@ -341,7 +362,7 @@ def test_steady_blobs_are_tracked_but_not_reported():
     moving = []
     for k in range(10):  # an approached object: moves 2 cells and grows every frame
         d = np.zeros((47, 71))
-        d[3 + 2 * k: 12 + 3 * k, 30:40 + k] = 1.0
+        d[3 + 2 * k : 12 + 3 * k, 30 : 40 + k] = 1.0
         moving.append(len(det.step(d)))
     assert moving == [1] * 10 and len(det.confirmed) == 1
     plain = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=3, min_cells=50))
@@ -441,7 +462,9 @@ def test_novel_region_detector_reads_frame_matches_and_can_drop_criterion_c():
     out = [det.step(hdloc.FrameMatch(1.5, 0, 3)) for _ in range(6)]  # one label throughout: (c) off
     assert out[4] == "start"
     seeded = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
-    assert [seeded.step(hdloc.FrameMatch(1.5, 0, -1)) for _ in range(6)][4] == "split" and seeded.events == []  # (c) on: one label
+    assert [seeded.step(hdloc.FrameMatch(1.5, 0, -1)) for _ in range(6)][
+        4
+    ] == "split" and seeded.events == []  # (c) on: one label
     # score= replaces min A_j
     det2 = NovelRegionDetector(threshold=1.0, min_frames=2, max_dominance=1.0, min_fraction=1.0)
     assert [det2.step(_R(0.1, 0), score=5.0) for _ in range(2)][-1] == "start"
@@ -499,7 +522,11 @@ def test_frame_tracker_matches_a_stretch_of_frames(rng):
 def test_local_distances_use_only_the_words_of_nearby_frames(rng):
     places, frames, mem = _place_tour(rng, 3)
     fm = hdloc.FrameMemory.fit(mem, frames, exclude=2, calibrate=False)
-    dense_mem = hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40).to_dense().astype(np.float64)
+    dense_mem = (
+        hdloc.PatchFeatures(mem.indptr, mem.indices, mem.values, (len(mem), 1), (0, 0), 40)
+        .to_dense()
+        .astype(np.float64)
+    )
     q = _features(np.vstack([places[0][:6], places[2][:6]]), (3, 4))  # half from place 0, half from place 2
     span = 3
     words = sorted({int(i) for k in range(20 - span, 20 + span + 1) for i in mem.nearest(frames[k])[0].ravel()})
@@ -520,7 +547,7 @@ def test_bright_cells_match_a_plain_loop(rng):
 
     v = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)[..., 2] >= 0.95 * 255
     rows, cols = cfg.grid_shape(20, 26)
-    ref = np.array([[v[r * 3:r * 3 + 5, c * 3:c * 3 + 5].mean() >= 0.5 for c in range(cols)] for r in range(rows)])
+    ref = np.array([[v[r * 3 : r * 3 + 5, c * 3 : c * 3 + 5].mean() >= 0.5 for c in range(cols)] for r in range(rows)])
     np.testing.assert_array_equal(got, ref)
     assert got.any() and not got.all()
 
@@ -556,7 +583,9 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     model, frames = world_model
     mem = hdloc.PatchMemory.fit_frames(frames)
     places = hdloc.FrameMemory.fit(mem, [mem.features(f) for f in frames], calibrate=False)
-    lighting = hdloc.FrameMemory.fit_frames(frames, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False)
+    lighting = hdloc.FrameMemory.fit_frames(
+        frames, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False
+    )
     assert lighting.bright.shape == (len(frames), *model.recognize(frames[0]).patch_distances.shape)
     assert lighting.bright.any()  # the lamps
     back = hdloc.FrameMemory.load(lighting.save(tmp_path / "lighting.npz"))
@@ -578,12 +607,16 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     assert det.known_cells(unchanged, near).mean() >= 0.8
     plain = [model.features(f) for f in frames[:20]]
     with pytest.raises(hdloc.HdlocError, match="fit_frames"):  # a memory on the model's features cannot read frames
-        NovelObjectDetector(model, memory=mem, lighting=hdloc.FrameMemory.fit(hdloc.PatchMemory.fit(plain), plain, calibrate=False))
+        NovelObjectDetector(
+            model, memory=mem, lighting=hdloc.FrameMemory.fit(hdloc.PatchMemory.fit(plain), plain, calibrate=False)
+        )
 
 
 def test_known_cells_falls_back_when_near_is_not_a_lighting_frame(world_model):
     model, frames = world_model
-    lighting = hdloc.FrameMemory.fit_frames(frames[:40], hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False)
+    lighting = hdloc.FrameMemory.fit_frames(
+        frames[:40], hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False
+    )
     det = NovelObjectDetector(model, memory=hdloc.PatchMemory.fit_frames(frames[:40]), lighting=lighting)
     own = det.known_cells(frames[20])
     np.testing.assert_array_equal(det.known_cells(frames[20], near=500), own)  # 500: a frame only `places` has
@@ -602,7 +635,9 @@ def test_a_dominated_stretch_over_the_threshold_is_a_split_candidate():
     out = [det.step(_R(2.0, 4)) for _ in range(5)] + [det.step(_R(2.0, k % 3)) for k in range(6)]
     assert out[4] == "split" and "start" in out and det.events and det.splits[0].end == det.events[0].declared
     off = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=1.0, min_fraction=1.0)
-    assert [off.step(_R(2.0, 4)) for _ in range(5)][-1] == "start" and off.splits == [] and off.events[0].kind == "novel"
+    assert (
+        [off.step(_R(2.0, 4)) for _ in range(5)][-1] == "start" and off.splits == [] and off.events[0].kind == "novel"
+    )
 
 
 def test_a_computed_nearest_search_stands_in_for_the_features(rng):
@@ -630,8 +665,13 @@ def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
     extra = _place_tour(rng, 2)[1]  # other "places": most of their patches are new rows
     model, world = world_model
     wm = hdloc.PatchMemory.fit_frames(world[:40:2])
-    cases = [(hdloc.FrameMemory.fit(_place_tour(rng, 3)[2], frames, calibrate=False), extra),
-             (hdloc.FrameMemory.fit(wm, [wm.features(f) for f in world[:40:2]], calibrate=False), [wm.features(f) for f in world[41:120:3]])]
+    cases = [
+        (hdloc.FrameMemory.fit(_place_tour(rng, 3)[2], frames, calibrate=False), extra),
+        (
+            hdloc.FrameMemory.fit(wm, [wm.features(f) for f in world[:40:2]], calibrate=False),
+            [wm.features(f) for f in world[41:120:3]],
+        ),
+    ]
     zero = False  # some frame added no row (the numbering of the rows' frames must not slip)
     for fm, new in cases:
         a, b = copy.deepcopy(fm), copy.deepcopy(fm)

@@ -120,7 +120,7 @@ def test_light_labels_limit_the_search():
     kw = dict(n_labels=3, grid_shape=(R, C), frames_per_metre=fpm, persistence_m=0.3048)
     plain, lights = ReflectionDetector(**kw), ReflectionDetector(**kw, light_labels=[2])
     seen = {0: set(), 1: set()}
-    for i in range(40):
+    for _i in range(40):
         g = grid_with([(1, 28, 40, 28, 44)])  # a static blob of a percept that is not a light
         for k, det in enumerate((plain, lights)):
             seen[k] |= {b.label for b in det.step(g).values()}
@@ -152,7 +152,11 @@ def test_window_reflection_found_on_a_rendered_tour():
 
     world, W, H = "seed_floor3_polished", 360, 240
     g = TourGenerator(TourSpec(world=world, width=W, height=H, frames_per_metre=1.5, masks=False))
-    cfg = hdloc.LocationConfig(features=hdloc.FeatureConfig(achromatic_saturation=0.15), percepts=hdloc.PerceptConfig(min_cluster_size=0.002), regions=hdloc.RegionConfig(min_region_frames=10))
+    cfg = hdloc.LocationConfig(
+        features=hdloc.FeatureConfig(achromatic_saturation=0.15),
+        percepts=hdloc.PerceptConfig(min_cluster_size=0.002),
+        regions=hdloc.RegionConfig(min_region_frames=10),
+    )
     model = hdloc.train_location_model([g.render(i, False)[0] for i in range(len(g))], cfg)
     fpm = 4 / FEET
     gen = TourGenerator(TourSpec(world=world, route="window", width=W, height=H, frames_per_metre=fpm))

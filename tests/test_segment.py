@@ -1,10 +1,9 @@
+import naive
 import numpy as np
 import pytest
+from conftest import blocky_frame
 
 from hdloc import NearestMeanClassifier, extract_features, image_percept_means, segment_nearest_mean
-
-import naive
-from conftest import blocky_frame
 
 
 def random_means(rng, k, d=10_000, support=None):
@@ -27,7 +26,9 @@ def means_from_frame(rng, feats, k):
 def test_matches_reference(rng, k):
     frame = blocky_frame(rng, 120, 160, n_colours=12)
     f = extract_features(frame)
-    means = means_from_frame(rng, f, min(k, f.n_patches)) if k <= 18 else random_means(rng, k, support=np.unique(f.indices))
+    means = (
+        means_from_frame(rng, f, min(k, f.n_patches)) if k <= 18 else random_means(rng, k, support=np.unique(f.indices))
+    )
     labels, dist = segment_nearest_mean(f, means)
     ref_labels, ref_dist = naive.nearest_mean(f.to_dense(), means)
     assert labels.shape == dist.shape == f.grid_shape

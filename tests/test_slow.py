@@ -39,12 +39,16 @@ def test_full_resolution_default_world():
 
 def test_sb3_agent_on_wrapped_nav():
     sb3 = pytest.importorskip("stable_baselines3", reason="the rl extra is not installed")
-    import envs
     from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    import envs
 
     g = TourGenerator(TourSpec(route="partial", frames=80, width=64, height=48))
     frames = [g.render(i, False)[0] for i in range(80)]
-    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(thin=False, k=12, min_cluster_size=0.01), regions=hdloc.RegionConfig(min_region_frames=10))
+    cfg = hdloc.LocationConfig(
+        percepts=hdloc.PerceptConfig(thin=False, k=12, min_cluster_size=0.01),
+        regions=hdloc.RegionConfig(min_region_frames=10),
+    )
     model = hdloc.train_location_model(frames, cfg)
     env = envs.LocationObservation(envs.CorridorNavEnv(width=64, height=48, max_steps=200), model)
     sb3_check(env)

@@ -2,13 +2,13 @@
 
 import copy
 
+import naive
 import numpy as np
 import pytest
+from conftest import WORLD_H, WORLD_W
 
 import hdloc
 from hdloc.memory._kernels import dtw_alignment
-import naive
-from conftest import WORLD_H, WORLD_W
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (1, 5), (5, 1), (4, 6), (7, 5), (6, 6)])
@@ -40,7 +40,9 @@ def cloudy_and_sunny():
 
     out = {}
     for day, seed in (("cloudy", 0), ("sunny", 1)):
-        g = TourGenerator(TourSpec(route="partial", frames=200, width=WORLD_W, height=WORLD_H, day=day, seed=seed, masks=False))
+        g = TourGenerator(
+            TourSpec(route="partial", frames=200, width=WORLD_W, height=WORLD_H, day=day, seed=seed, masks=False)
+        )
         out[day] = [g.render(i, False)[0] for i in range(len(g))]
     cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005))
     model = hdloc.train_location_model(out["cloudy"], cfg)
@@ -81,7 +83,7 @@ def test_a_region_the_cloudy_tour_merged_is_split_where_the_sunny_tour_has_a_bor
     assert tr[t - 1] == c.region and np.all(tr[t:hi] == regions[1])
     assert np.array_equal(mon.places.labels[:200], tr)
     # the sunny tour's frames of each piece are recognised as that piece by the split model's A_j
-    rec = np.array([mon.model.recognize(f).region for f in tours["sunny"][c.start:c.end]])
+    rec = np.array([mon.model.recognize(f).region for f in tours["sunny"][c.start : c.end]])
     b = c.borders[0] - c.start
     assert np.mean(rec[:b] == regions[0]) > 0.5 and np.mean(rec[b:] == regions[1]) > 0.5
     with pytest.raises(hdloc.HdlocError, match="applied already"):

@@ -70,7 +70,11 @@ def test_hallway_labels_change_where_the_route_crosses():
     g = TourGenerator(TourSpec(**SMALL))
     p = g.poses
     labels = [g.world.layout.place_at(float(x), float(y))[0] for x, y in zip(p.route_x, p.route_y)]
-    changes = [(labels[i - 1], labels[i], p.route_x[i], p.route_y[i]) for i in range(1, len(labels)) if labels[i] != labels[i - 1]]
+    changes = [
+        (labels[i - 1], labels[i], p.route_x[i], p.route_y[i])
+        for i in range(1, len(labels))
+        if labels[i] != labels[i - 1]
+    ]
     assert [c[:2] for c in changes] == [("H1", "H2"), ("H2", "H3"), ("H3", "H4"), ("H4", "H5"), ("H5", "H6")]
     boundaries = [(30, 0), (60, 0), (60, 30), (30, 30), (0, 30)]
     for (_, _, x, y), (bx, by) in zip(changes, boundaries):
@@ -78,7 +82,14 @@ def test_hallway_labels_change_where_the_route_crosses():
 
 
 def test_object_masks_agree_with_segmentation():
-    g = TourGenerator(TourSpec(frames=2, objects=(ObjectPlacement("cone", 3.5, 0.3), ObjectPlacement("ball", 5, -0.5)), width=240, height=160))
+    g = TourGenerator(
+        TourSpec(
+            frames=2,
+            objects=(ObjectPlacement("cone", 3.5, 0.3), ObjectPlacement("ball", 5, -0.5)),
+            width=240,
+            height=160,
+        )
+    )
     f, t, m = g.render(1)
     seg = g.renderer.segmentation()
     ids = m["object_pixels"]
@@ -184,7 +195,12 @@ def test_reads_plain_image_folder(tmp_path):
 
 
 def test_cli_tour_and_map(tmp_path, capsys):
-    assert sim_main(["tour", "--frames", "2", "--width", "64", "--height", "48", "--out", str(tmp_path / "t"), "--no-progress"]) == 0
+    assert (
+        sim_main(
+            ["tour", "--frames", "2", "--width", "64", "--height", "48", "--out", str(tmp_path / "t"), "--no-progress"]
+        )
+        == 0
+    )
     assert len(read_tour(tmp_path / "t")) == 2
     assert sim_main(["tour", "--frames", "2", "--out", str(tmp_path / "t"), "--no-progress"]) == 2
     assert "already holds" in capsys.readouterr().err

@@ -33,7 +33,9 @@ def save_npz_atomic(path, arrays: dict):
     return path
 
 
-def load_npz(path, keys: tuple[str, ...], what: str, fmt: str, version: int, optional: tuple[str, ...] = ()) -> tuple[dict, dict]:
+def load_npz(
+    path, keys: tuple[str, ...], what: str, fmt: str, version: int, optional: tuple[str, ...] = ()
+) -> tuple[dict, dict]:
     """Read ``keys`` (one of them ``meta_json``) and those of ``optional`` the file has from an
     npz written by :func:`save_npz_atomic` and check its header's ``format`` and
     ``format_version``: ``(arrays, header)``. A missing
@@ -58,5 +60,8 @@ def load_npz(path, keys: tuple[str, ...], what: str, fmt: str, version: int, opt
     if meta.get("format") != fmt:
         raise ModelFormatError(f"{path} is not an hdloc {what} (format {meta.get('format')!r})")
     if meta.get("format_version") != version:
-        raise ModelFormatError(f"{path} is {what} format version {meta.get('format_version')}; this hdloc reads version {version}. Rebuild it, or use the hdloc that wrote it.")
+        raise ModelFormatError(
+            f"{path} is {what} format version {meta.get('format_version')}; this hdloc reads version {version}. "
+            "Rebuild it, or use the hdloc that wrote it."
+        )
     return arrays, meta

@@ -31,11 +31,13 @@ def check_frame(frame: Any, name: str = "frame", min_size: tuple[int, int] = (1,
         raise ValueError(f"{name} must have shape (H, W, 3) with 3 RGB channels; got shape {frame.shape}")
     if frame.shape[0] < min_size[0] or frame.shape[1] < min_size[1]:
         raise ValueError(
-            f"{name} must be at least {min_size[0]}x{min_size[1]} pixels (one patch); got {frame.shape[0]}x{frame.shape[1]}"
+            f"{name} must be at least {min_size[0]}x{min_size[1]} pixels (one patch); got "
+            f"{frame.shape[0]}x{frame.shape[1]}"
         )
     if not frame.flags.c_contiguous:
         raise ValueError(
-            f"{name} must be C-contiguous; got a strided view of shape {frame.shape}. Pass np.ascontiguousarray({name})."
+            f"{name} must be C-contiguous; got a strided view of shape {frame.shape}. Pass "
+            f"np.ascontiguousarray({name})."
         )
     return frame
 
@@ -77,4 +79,3 @@ def check_means(means: Any, n_features: int, name: str = "means", tol: float = 1
             f"({bad.size} rows off). Normalise with means / np.linalg.norm(means, axis=1, keepdims=True)."
         )
     return np.asarray(means, dtype=np.float32)
-

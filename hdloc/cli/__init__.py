@@ -23,7 +23,9 @@ def main(argv: list[str] | None = None) -> int:
         from sim_worlds.__main__ import main as sim_main
 
         return sim_main(argv)
-    p = argparse.ArgumentParser(prog="hdloc", description="Appearance-based indoor location recognition (Costello, 2011).")
+    p = argparse.ArgumentParser(
+        prog="hdloc", description="Appearance-based indoor location recognition (Costello, 2011)."
+    )
     sub = p.add_subparsers(dest="cmd", required=True)
     sub.add_parser("tour", help="write a tour with ground truth (see `hdloc tour --help`)")
     e = sub.add_parser("experiment", help="the main job: Table 4-3 on the default world, with baselines and a report")
@@ -45,7 +47,11 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--oracle-regions", action="store_true", help="use the true hallways as regions")
     t.add_argument("--by", choices=("hallway", "stretch"), default="hallway")
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--split", action="store_true", help="each further tour (of the same route) first splits the regions it shows should be two")
+    t.add_argument(
+        "--split",
+        action="store_true",
+        help="each further tour (of the same route) first splits the regions it shows should be two",
+    )
     v = sub.add_parser("evaluate", help="per-hallway accuracy of a model on tours with ground truth")
     v.add_argument("tours", nargs="+")
     v.add_argument("--model", required=True)
@@ -62,14 +68,26 @@ def main(argv: list[str] | None = None) -> int:
     n.add_argument("tours", nargs="+")
     n.add_argument("--model", help="a trained model: the monitor is built from its training tour")
     n.add_argument("--monitor", help="a monitor saved with --save-monitor (instead of --model)")
-    n.add_argument("--train-tour", help="the tour the model was trained on (default: the model's first); its frames are remembered, its poses judge the tours")
+    n.add_argument(
+        "--train-tour",
+        help="the tour the model was trained on (default: the model's first); its frames are remembered, its poses "
+        "judge the tours",
+    )
     n.add_argument("--report", help="write novelty.json, per-frame JSON and pictures into this directory")
     n.add_argument("--force", action="store_true", help="overwrite --report and --save-model")
     n.add_argument("--no-learn", action="store_true", help="detect only: learn neither objects nor regions")
-    n.add_argument("--no-lighting", action="store_true", help="no lighting test (changes of light may be reported as objects)")
+    n.add_argument(
+        "--no-lighting", action="store_true", help="no lighting test (changes of light may be reported as objects)"
+    )
     n.add_argument("--save-model", help="write the model, with what it learned, to this file")
-    n.add_argument("--save-monitor", help="write the monitor (model and memories, with what it learned) to this directory")
-    n.add_argument("--split", action="store_true", help="after each tour, split the trained regions it shows should be two (tours of the training route)")
+    n.add_argument(
+        "--save-monitor", help="write the monitor (model and memories, with what it learned) to this directory"
+    )
+    n.add_argument(
+        "--split",
+        action="store_true",
+        help="after each tour, split the trained regions it shows should be two (tours of the training route)",
+    )
     a = p.parse_args(argv)
     from .._core.errors import HdlocError
 
@@ -77,13 +95,28 @@ def main(argv: list[str] | None = None) -> int:
         if a.cmd == "experiment":
             from .experiment import cmd_experiment
 
-            cmd_experiment(a.out, a.quick, a.force, a.world, a.width, a.height, a.frames, a.by, a.seed, baselines=not a.no_baselines, workers=a.workers)
+            cmd_experiment(
+                a.out,
+                a.quick,
+                a.force,
+                a.world,
+                a.width,
+                a.height,
+                a.frames,
+                a.by,
+                a.seed,
+                baselines=not a.no_baselines,
+                workers=a.workers,
+            )
         elif a.cmd == "train":
             from .train import cmd_train
 
             info = cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split)
             for sp in info["splits"]:
-                print(f"{sp['tour']} split region {sp['region']} at training frame(s) {sp['training_borders']}: now regions {sp['regions']}")
+                print(
+                    f"{sp['tour']} split region {sp['region']} at training frame(s) {sp['training_borders']}: now "
+                    f"regions {sp['regions']}"
+                )
             if a.split and not info["splits"]:
                 print("no region to split")
             print(f"wrote {info['model']}: {info['percepts']} percepts, {info['regions']} regions")
@@ -94,7 +127,19 @@ def main(argv: list[str] | None = None) -> int:
         elif a.cmd == "novelty":
             from .novelty import cmd_novelty
 
-            cmd_novelty(a.model, a.tours, a.train_tour, a.report, a.force, learn=not a.no_learn, lighting=not a.no_lighting, save_model=a.save_model, monitor_path=a.monitor, save_monitor=a.save_monitor, split=a.split)
+            cmd_novelty(
+                a.model,
+                a.tours,
+                a.train_tour,
+                a.report,
+                a.force,
+                learn=not a.no_learn,
+                lighting=not a.no_lighting,
+                save_model=a.save_model,
+                monitor_path=a.monitor,
+                save_monitor=a.save_monitor,
+                split=a.split,
+            )
         elif a.cmd == "recognize":
             from .recognize import cmd_recognize
 
@@ -105,4 +150,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0
-

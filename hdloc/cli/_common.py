@@ -38,19 +38,29 @@ class OutputDir:
         if not p.exists() or not any(p.iterdir()):
             return []
         if not self.force:
-            raise HdlocError(f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another directory")
+            raise HdlocError(
+                f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another "
+                "directory"
+            )
         written = set(_read_manifest(p))
         present = {q.relative_to(p).as_posix() for q in p.rglob("*") if q.is_file() or q.is_symlink()} - {MANIFEST}
         foreign = sorted(present - written)
         if foreign:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-            raise HdlocError(f"{p} holds files hdloc did not write ({foreign[0]}{more}); --force clears only hdloc's own outputs: choose another directory")
+            raise HdlocError(
+                f"{p} holds files hdloc did not write ({foreign[0]}{more}); --force clears only hdloc's own outputs: "
+                "choose another directory"
+            )
         return [p / q for q in sorted(present)]
 
     def prepare(self) -> Path:
         for q in self._to_remove():
             q.unlink()
-        for d in sorted((d for d in self.path.rglob("*") if d.is_dir()), key=lambda d: -len(d.parts)) if self.path.exists() else []:
+        for d in (
+            sorted((d for d in self.path.rglob("*") if d.is_dir()), key=lambda d: -len(d.parts))
+            if self.path.exists()
+            else []
+        ):
             if not any(d.iterdir()):
                 d.rmdir()
         (self.path / MANIFEST).unlink(missing_ok=True)
@@ -59,8 +69,11 @@ class OutputDir:
         return self.path
 
     def close(self) -> None:
-        """Record every file now in the directory as hdloc's (it was empty, or held only hdloc's, at :meth:`prepare`)."""
-        files = sorted(q.relative_to(self.path).as_posix() for q in self.path.rglob("*") if q.is_file() and q.name != MANIFEST)
+        """Record every file now in the directory as hdloc's (at :meth:`prepare` it was empty, or
+        held only hdloc's)."""
+        files = sorted(
+            q.relative_to(self.path).as_posix() for q in self.path.rglob("*") if q.is_file() and q.name != MANIFEST
+        )
         _write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": files})
 
 
@@ -86,6 +99,7 @@ def check_new_file(path: str | os.PathLike | None, force: bool) -> None:
     if p.exists() and not force:
         raise HdlocError(f"{p} exists; pass --force to overwrite it")
 
+
 def _sim():
     try:
         import sim_worlds
@@ -97,7 +111,10 @@ def _sim():
 def open_tour(path: str | Path, need_truth: bool = False):
     tour = _sim().read_tour(path)
     if need_truth and not tour.has_truth:
-        raise HdlocError(f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc tour` or `python -m sim_worlds tour`")
+        raise HdlocError(
+            f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc "
+            "tour` or `python -m sim_worlds tour`"
+        )
     if len(tour) == 0:
         raise HdlocError(f"{path} holds no frames")
     return tour
@@ -107,7 +124,9 @@ def _check_size(tour, name, model):
     """``tour``, when its frames are the size the model was trained on; else a clear error."""
     w, h = _size(tour)
     if (w, h) != (model.frame_shape[1], model.frame_shape[0]):
-        raise HdlocError(f"{name} has {w}x{h} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+        raise HdlocError(
+            f"{name} has {w}x{h} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}"
+        )
     return tour
 
 

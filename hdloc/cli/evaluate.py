@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from typing import Sequence
+from collections.abc import Sequence
 
 from .._core.errors import HdlocError
 from ..evaluation import metrics as ev
 from ..recognition.model import load_model
 from ._common import METRICS_VERSION, OutputDir, _check_size, _print_table, _write_json, open_tour, region_mapping
 from .recognize import recognize_tour
+
 
 def score(model, tour, mapping: dict, by: str) -> dict:
     results, ms = recognize_tour(model, tour)
@@ -22,7 +23,15 @@ def _scored(truths, recs, results, mapping, by, ms) -> dict:
     pred = [mapping.get(r.region, "?") for r in recs]
     table = ev.accuracy_table(pred, truth)
     cm, classes = ev.confusion_matrix(pred, truth)
-    return {"table": table, "confusion": cm.tolist(), "classes": classes, "ms_per_frame": ms, "predicted": pred, "truth": truth, "results": results}
+    return {
+        "table": table,
+        "confusion": cm.tolist(),
+        "classes": classes,
+        "ms_per_frame": ms,
+        "predicted": pred,
+        "truth": truth,
+        "results": results,
+    }
 
 
 def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: float, smoothing: int = 0) -> dict:
@@ -49,13 +58,17 @@ def _causal_majority(seq, window: int) -> list[int]:
     return out
 
 
-def cmd_evaluate(model_path: str, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, by: str) -> dict:
+def cmd_evaluate(
+    model_path: str, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, by: str
+) -> dict:
     if report:
         OutputDir(report, force).check()  # refused before any work, not after it
     model = load_model(model_path)
     trained = train_tour or (model.info_.get("trained_on") or [None])[0]
     if trained is None:
-        raise HdlocError("the model does not say which tour it was trained on; pass --train-tour to map its regions to hallways")
+        raise HdlocError(
+            "the model does not say which tour it was trained on; pass --train-tour to map its regions to hallways"
+        )
     mapping = region_mapping(model, open_tour(trained, need_truth=True), by)
     out = {}
     for t in tours:
@@ -66,7 +79,17 @@ def cmd_evaluate(model_path: str, tours: Sequence[str], train_tour: str | None, 
     if report:
         rep = OutputDir(report, force)
         try:
-            _write_json(rep.prepare() / "metrics.json", {"format": "hdloc-metrics", "format_version": METRICS_VERSION, "model": model_path, "by": by, "mapping": {str(k): v for k, v in mapping.items()}, "tours": out})
+            _write_json(
+                rep.prepare() / "metrics.json",
+                {
+                    "format": "hdloc-metrics",
+                    "format_version": METRICS_VERSION,
+                    "model": model_path,
+                    "by": by,
+                    "mapping": {str(k): v for k, v in mapping.items()},
+                    "tours": out,
+                },
+            )
         finally:
             rep.close()
     return out

@@ -5,6 +5,30 @@ from __future__ import annotations
 from ..experiment import ExperimentConfig, run_experiment
 
 
-def cmd_experiment(out: str, quick: bool, force: bool, world: str, width: int, height: int, frames: int | None, by: str, seed: int, baselines: bool = True, workers: int = 2) -> dict:
-    cfg = ExperimentConfig(out=out, world=world, width=width, height=height, quick=quick, frames=frames, by=by, seed=seed, baselines=baselines, workers=workers, force=force)
+def cmd_experiment(
+    out: str,
+    quick: bool,
+    force: bool,
+    world: str,
+    width: int,
+    height: int,
+    frames: int | None,
+    by: str,
+    seed: int,
+    baselines: bool = True,
+    workers: int = 2,
+) -> dict:
+    cfg = ExperimentConfig(
+        out=out,
+        world=world,
+        width=width,
+        height=height,
+        quick=quick,
+        frames=frames,
+        by=by,
+        seed=seed,
+        baselines=baselines,
+        workers=workers,
+        force=force,
+    )
     return run_experiment(cfg).metrics

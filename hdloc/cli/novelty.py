@@ -3,17 +3,38 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .._core.errors import HdlocError
 from ..evaluation import metrics as ev
 from ..evaluation.novelty import novelty_truth
 from ..recognition.model import load_model
-from ._common import METRICS_VERSION, OutputDir, _check_size, _print_table, _write_json, check_new_file, open_tour, region_mapping
+from ._common import (
+    METRICS_VERSION,
+    OutputDir,
+    _check_size,
+    _print_table,
+    _write_json,
+    check_new_file,
+    open_tour,
+    region_mapping,
+)
 
-def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | None, report: str | None, force: bool, learn: bool = True, lighting: bool = True,
-                save_model: str | None = None, monitor_path: str | None = None, save_monitor: str | None = None, split: bool = False) -> dict:
+
+def cmd_novelty(
+    model_path: str | None,
+    tours: Sequence[str],
+    train_tour: str | None,
+    report: str | None,
+    force: bool,
+    learn: bool = True,
+    lighting: bool = True,
+    save_model: str | None = None,
+    monitor_path: str | None = None,
+    save_monitor: str | None = None,
+    split: bool = False,
+) -> dict:
     """Novel objects and novel regions on each tour in turn, learned as they are found
     (:class:`~hdloc.NoveltyMonitor`, built from the model's training tour or loaded from
     ``monitor_path``); judged against ground truth when the tours carry it. With ``split``,
@@ -30,8 +51,11 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
     if split and not learn:
         raise HdlocError("--split changes the model; --no-learn promises not to: drop one of them")
     monitor, model, trained, train = _open_monitor(model_path, monitor_path, train_tour, learn, lighting)
-    opened = [(name, _check_size(open_tour(name), name, model)) for name in tours]  # every input checked before anything is written
-    # the regions the model had, by the training tour's hallways; learned ones by the hallway most of their frames came from
+    opened = [
+        (name, _check_size(open_tour(name), name, model)) for name in tours
+    ]  # every input checked before anything is written
+    # the regions the model had, by the training tour's hallways;
+    # learned ones by the hallway most of their frames came from
     names = region_mapping(model, train, "hallway") if train is not None and train.has_truth else {}
     names.update({int(k): v for k, v in model.info_.get("learned_hallways", {}).items()})  # a saved monitor's
     out: dict = {}
@@ -46,12 +70,27 @@ def cmd_novelty(model_path: str | None, tours: Sequence[str], train_tour: str | 
                 _write_json(root / f"{Path(name).name}.frames.json", rows)
         if save_model is not None:
             monitor.model.save(save_model)
-            print(f"wrote the taught model to {save_model} ({monitor.model.n_regions} regions, {monitor.model.n_percepts} percepts)")
+            print(
+                f"wrote the taught model to {save_model} ({monitor.model.n_regions} regions, "
+                f"{monitor.model.n_percepts} percepts)"
+            )
         if save_monitor is not None:
             monitor.save(save_monitor)
             print(f"wrote the monitor, with what it learned, to {save_monitor} (reuse it with --monitor)")
         if root is not None:
-            _write_json(root / "novelty.json", {"format": "hdloc-novelty", "format_version": METRICS_VERSION, "model": model_path, "monitor": monitor_path, "train_tour": None if trained is None else str(trained), "learn": learn, "lighting": lighting, "tours": out})
+            _write_json(
+                root / "novelty.json",
+                {
+                    "format": "hdloc-novelty",
+                    "format_version": METRICS_VERSION,
+                    "model": model_path,
+                    "monitor": monitor_path,
+                    "train_tour": None if trained is None else str(trained),
+                    "learn": learn,
+                    "lighting": lighting,
+                    "tours": out,
+                },
+            )
             print(f"\nreport: {root / 'report.md'}")
     finally:
         if rep is not None:
@@ -73,7 +112,10 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
         model = load_model(model_path)
     trained = train_tour or (model.info_.get("trained_on") or [None])[0]
     if trained is None and monitor_path is None:
-        raise HdlocError("the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that tour's frames)")
+        raise HdlocError(
+            "the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that "
+            "tour's frames)"
+        )
     train = _check_size(open_tour(trained), trained, model) if trained is not None else None
     if monitor is None:
         t = time.perf_counter()
@@ -91,12 +133,29 @@ def _stream_tour(monitor, name, tour):
     rows, dets, shots, confirmed = [], [], [], {}
     for frame, truth in tqdm(tour, total=len(tour), desc=f"novelty {Path(name).name}", unit="frame"):
         s = monitor.step(frame)
-        rows.append({"frame": s.index, "region": s.region, "distance": s.match.distance, "over": s.match.distance > monitor.regions.threshold, "event": s.region_event,
-                     "objects": [{"track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells, "confirmed": o.confirmed} for o in s.objects], "hallway": truth.get("hallway")})
+        rows.append(
+            {
+                "frame": s.index,
+                "region": s.region,
+                "distance": s.match.distance,
+                "over": s.match.distance > monitor.regions.threshold,
+                "event": s.region_event,
+                "objects": [
+                    {"track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells, "confirmed": o.confirmed}
+                    for o in s.objects
+                ],
+                "hallway": truth.get("hallway"),
+            }
+        )
         for o in s.objects:
             dets.append((s.index, o.track_id, o.cells, o.confirmed))
             if o.confirmed and o.track_id not in confirmed:
-                confirmed[o.track_id] = {"frame": s.index, "track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells}
+                confirmed[o.track_id] = {
+                    "frame": s.index,
+                    "track": o.track_id,
+                    "bbox": list(o.bbox),
+                    "cells": o.n_cells,
+                }
                 if len(shots) < 24:  # a picture of each newly confirmed object (the first 24)
                     shots.append((s.index, o, frame.copy()))
     return rows, dets, shots, confirmed
@@ -108,11 +167,19 @@ def _novelty_tour(monitor, model, name, tour, train, names: dict, split: bool):
     learned = monitor.finish()
     ms = (time.perf_counter() - t) / max(len(tour), 1) * 1000
     res = {
-        "frames": len(tour), "ms_per_frame": ms, "region_threshold": monitor.regions.threshold, "object_threshold": monitor.objects.threshold,
-        "events": [{"start": e.start, "declared": e.declared, "end": e.end, "kind": e.kind} for e in monitor.events + monitor.splits],
+        "frames": len(tour),
+        "ms_per_frame": ms,
+        "region_threshold": monitor.regions.threshold,
+        "object_threshold": monitor.objects.threshold,
+        "events": [
+            {"start": e.start, "declared": e.declared, "end": e.end, "kind": e.kind}
+            for e in monitor.events + monitor.splits
+        ],
         "confirmed_objects": list(confirmed.values()),
-        "learned_objects": len(monitor.learned_objects), "deferred_objects": len(monitor.deferred_objects),
-        "learned_regions": list(monitor.learned_regions), "finished_regions": learned,
+        "learned_objects": len(monitor.learned_objects),
+        "deferred_objects": len(monitor.deferred_objects),
+        "learned_regions": list(monitor.learned_regions),
+        "finished_regions": learned,
     }
     if tour.has_truth and train is not None and train.has_truth:
         res["truth"] = novelty_truth(tour, train, rows, dets, monitor)
@@ -120,7 +187,9 @@ def _novelty_tour(monitor, model, name, tour, train, names: dict, split: bool):
         for k, r in monitor.learned_frames:
             learned_from.setdefault(r, []).append(rows[k]["hallway"])
         _name_regions(model, names, learned_from)
-        res["recognition"] = ev.accuracy_table([names.get(r["region"], "?") for r in rows], [r["hallway"] for r in rows])
+        res["recognition"] = ev.accuracy_table(
+            [names.get(r["region"], "?") for r in rows], [r["hallway"] for r in rows]
+        )
     if split:
         res["splits"] = _split_regions(monitor, tour, train, names)
     return res, rows, shots
@@ -142,32 +211,66 @@ def _split_regions(monitor, tour, train, names: dict) -> list[dict]:
     for c in cands:
         edges = [c.training_start, *c.training_borders, c.training_end]
         if hall is not None:
-            _name_regions(monitor.model, names, {r: list(hall[edges[k] : edges[k + 1]]) for k, r in enumerate(c.regions[1:], 1)})
-        out.append({"region": c.region, "regions": c.regions, "tour_borders": list(c.borders), "training_borders": list(c.training_borders), "training_frames": [c.training_start, c.training_end]})
+            _name_regions(
+                monitor.model, names, {r: list(hall[edges[k] : edges[k + 1]]) for k, r in enumerate(c.regions[1:], 1)}
+            )
+        out.append(
+            {
+                "region": c.region,
+                "regions": c.regions,
+                "tour_borders": list(c.borders),
+                "training_borders": list(c.training_borders),
+                "training_frames": [c.training_start, c.training_end],
+            }
+        )
     return out
 
 
 def _print_novelty(name: str, res: dict) -> None:
     if "recognition" in res:
-        _print_table(f"{name}: recognised by the nearest remembered frames (a learned region counts as the hallway it was learned from)", res["recognition"], "hallway")
+        _print_table(
+            f"{name}: recognised by the nearest remembered frames (a learned region counts as the hallway it was "
+            "learned from)",
+            res["recognition"],
+            "hallway",
+        )
     print(f"\n{name}: {res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame (reading the frames included)")
     for e in res["events"]:
-        print(f"  novel region ({e['kind']}): frames {e['start']}–{'end' if e['end'] is None else e['end']}, declared at {e['declared']}")
-    print(f"  confirmed objects: {len(res['confirmed_objects'])} (learned {res['learned_objects']}, deferred {res['deferred_objects']}); regions learned: {res['learned_regions']}")
+        print(
+            f"  novel region ({e['kind']}): frames {e['start']}–{'end' if e['end'] is None else e['end']}, declared "
+            f"at {e['declared']}"
+        )
+    print(
+        f"  confirmed objects: {len(res['confirmed_objects'])} (learned {res['learned_objects']}, deferred "
+        f"{res['deferred_objects']}); regions learned: {res['learned_regions']}"
+    )
     for sp in res.get("splits", []):
-        print(f"  split region {sp['region']} (training frames {sp['training_frames'][0]}–{sp['training_frames'][1]}) at training frame(s) {sp['training_borders']} "
-              f"(this tour's border(s) {sp['tour_borders']}): now regions {sp['regions']}")
+        print(
+            f"  split region {sp['region']} (training frames {sp['training_frames'][0]}–{sp['training_frames'][1]}) "
+            f"at training frame(s) {sp['training_borders']} "
+            f"(this tour's border(s) {sp['tour_borders']}): now regions {sp['regions']}"
+        )
     if "splits" in res and not res["splits"]:
         print("  no region to split")
     tr = res.get("truth")
     if tr:
-        print(f"  untrained stretches >= 25 m declared: {tr['declared']}/{tr['n_stretches']}; false events: {tr['false_events']}")
+        print(
+            f"  untrained stretches >= 25 m declared: {tr['declared']}/{tr['n_stretches']}; false events: "
+            f"{tr['false_events']}"
+        )
         for st in tr["novel_stretches"]:
-            print(f"    {st['hallway']:<10} frames {st['start']}–{st['stop']}: {'declared, latency ' + str(st['latency']) if st['declared'] else 'not declared'}")
+            print(
+                f"    {st['hallway']:<10} frames {st['start']}–{st['stop']}: "
+                f"{'declared, latency ' + str(st['latency']) if st['declared'] else 'not declared'}"
+            )
         if "object_precision" in tr:
             rec = "n/a" if tr["object_recall"] is None else f"{tr['object_recall']:.2f}"
-            print(f"  objects: {tr['objects_confirmed']} confirmed ({tr['objects_in_untrained_places']} in untrained places, not judged); in trained places precision {tr['object_precision']:.2f}, "
-                  f"recall {rec} of {tr['objects_eligible']} placed, {tr['false_tracks_per_100_trained_frames']:.1f} false per 100 trained frames")
+            print(
+                f"  objects: {tr['objects_confirmed']} confirmed ({tr['objects_in_untrained_places']} in untrained "
+                f"places, not judged); in trained places precision {tr['object_precision']:.2f}, "
+                f"recall {rec} of {tr['objects_eligible']} placed, {tr['false_tracks_per_100_trained_frames']:.1f} "
+                "false per 100 trained frames"
+            )
 
 
 def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: list, monitor) -> None:
@@ -176,20 +279,44 @@ def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: li
     pics = []
     try:
         truth = [(st["start"], st["stop"]) for st in res.get("truth", {}).get("novel_stretches", [])]
-        rp.plot_novelty_timeline(rep / f"{name}_timeline.png", [r["distance"] for r in rows], res["region_threshold"], [(e["start"], e["end"] if e["end"] is not None else len(rows)) for e in res["events"]], truth, [r["frame"] for r in rows if r["objects"]])
+        rp.plot_novelty_timeline(
+            rep / f"{name}_timeline.png",
+            [r["distance"] for r in rows],
+            res["region_threshold"],
+            [(e["start"], e["end"] if e["end"] is not None else len(rows)) for e in res["events"]],
+            truth,
+            [r["frame"] for r in rows if r["objects"]],
+        )
         pics.append(f"{name}_timeline.png")
     except Exception as exc:  # noqa: BLE001 - pictures are optional; say why they are missing
         print(f"note: timeline skipped ({exc})")
     if shots:
-        rp.save_object_sheet(rep / f"{name}_objects.png", [f for _, _, f in shots], [o.bbox for _, o, _ in shots], monitor.model.config.features, [f"frame {i}, track {o.track_id}" for i, o, _ in shots])
+        rp.save_object_sheet(
+            rep / f"{name}_objects.png",
+            [f for _, _, f in shots],
+            [o.bbox for _, o, _ in shots],
+            monitor.model.config.features,
+            [f"frame {i}, track {o.track_id}" for i, o, _ in shots],
+        )
         pics.append(f"{name}_objects.png")
-    lines = [f"{res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame. Novel regions: " + (", ".join(f"{e['start']}–{e['end']} ({e['kind']})" for e in res["events"]) or "none") + f". Confirmed objects: {len(res['confirmed_objects'])}."]
+    lines = [
+        f"{res['frames']} frames, {res['ms_per_frame']:.1f} ms/frame. Novel regions: "
+        + (", ".join(f"{e['start']}–{e['end']} ({e['kind']})" for e in res["events"]) or "none")
+        + f". Confirmed objects: {len(res['confirmed_objects'])}."
+    ]
     tr = res.get("truth")
     if tr:
-        lines.append(f"Untrained stretches of at least 25 m declared: {tr['declared']} of {tr['n_stretches']}; false events: {tr['false_events']}.")
+        lines.append(
+            f"Untrained stretches of at least 25 m declared: {tr['declared']} of {tr['n_stretches']}; false events: "
+            f"{tr['false_events']}."
+        )
         if "object_precision" in tr:
-            lines.append(f"Objects in trained places: precision {tr['object_precision']:.2f}, recall {tr['object_recall'] if tr['object_recall'] is None else round(tr['object_recall'], 2)} of {tr['objects_eligible']} placed objects "
-                         f"({tr['objects_in_untrained_places']} more confirmed in untrained places, not judged).")
+            lines.append(
+                f"Objects in trained places: precision {tr['object_precision']:.2f}, recall "
+                f"{tr['object_recall'] if tr['object_recall'] is None else round(tr['object_recall'], 2)} of "
+                f"{tr['objects_eligible']} placed objects "
+                f"({tr['objects_in_untrained_places']} more confirmed in untrained places, not judged)."
+            )
     lines += [f"![{p}]({p})" for p in pics]
     md = rep / "report.md"
     prev = md.read_text() if md.exists() else "# Novelty\n"

@@ -12,6 +12,7 @@ import numpy as np
 from ..recognition.model import load_model
 from ._common import check_new_file, open_tour
 
+
 def recognize_tour(model, tour, progress: bool = True) -> tuple[list, float]:
     from tqdm.auto import tqdm
 
@@ -22,7 +23,11 @@ def recognize_tour(model, tour, progress: bool = True) -> tuple[list, float]:
         t = time.perf_counter()
         r = stream.step(frame)
         t_total += time.perf_counter() - t
-        novel = float(np.mean(r.patch_distances > model.novelty_threshold_)) if model.novelty_threshold_ is not None else float("nan")
+        novel = (
+            float(np.mean(r.patch_distances > model.novelty_threshold_))
+            if model.novelty_threshold_ is not None
+            else float("nan")
+        )
         out.append((truth, r, novel))
     return out, t_total / max(len(out), 1) * 1000
 
@@ -32,7 +37,16 @@ def cmd_recognize(model_path: str, source: str, out: str | None, force: bool = F
     model = load_model(model_path)
     tour = open_tour(source)
     results, ms = recognize_tour(model, tour)
-    rows = [{"frame": t["frame"], "region": r.region, "best_distance": float(r.distances.min()), "novel_fraction": n, "distances": " ".join(f"{d:.4f}" for d in r.distances)} for t, r, n in results]
+    rows = [
+        {
+            "frame": t["frame"],
+            "region": r.region,
+            "best_distance": float(r.distances.min()),
+            "novel_fraction": n,
+            "distances": " ".join(f"{d:.4f}" for d in r.distances),
+        }
+        for t, r, n in results
+    ]
     if out is None:
         for row in rows:
             print(row["frame"], row["region"], f"{row['best_distance']:.4f}", f"{row['novel_fraction']:.3f}")
@@ -40,7 +54,9 @@ def cmd_recognize(model_path: str, source: str, out: str | None, force: bool = F
     p = Path(out)
     tmp = p.with_name(p.name + ".tmp")
     if p.suffix == ".json":
-        tmp.write_text(json.dumps({"model": model_path, "source": source, "ms_per_frame": ms, "frames": rows}, indent=1))
+        tmp.write_text(
+            json.dumps({"model": model_path, "source": source, "ms_per_frame": ms, "frames": rows}, indent=1)
+        )
     else:
         with open(tmp, "w", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=list(rows[0]))

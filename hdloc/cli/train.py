@@ -2,21 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .._core.errors import HdlocError
 from ..config import LocationConfig
 from ..recognition.model import train_location_model
 from ._common import _check_size, _size, check_new_file, open_tour
 
-def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: int, by: str = "hallway", split: bool = False) -> dict:
+
+def cmd_train(
+    tours: Sequence[str], out: str, force: bool, oracle: bool, seed: int, by: str = "hallway", split: bool = False
+) -> dict:
     """Train on the first tour, update with the others; with ``split``, each further tour first
     cuts the regions it shows should be two (:meth:`~hdloc.NoveltyMonitor.split_regions`)."""
     out_p = Path(out)
     check_new_file(out_p, force)
     if split and oracle:
-        raise HdlocError("--split cuts discovered regions; the oracle's regions are the true ones: drop one of --split, --oracle-regions")
+        raise HdlocError(
+            "--split cuts discovered regions; the oracle's regions are the true ones: drop one of --split, "
+            "--oracle-regions"
+        )
     first = open_tour(tours[0], need_truth=oracle)
     w, h = _size(first)
     cfg = LocationConfig.for_tour(len(first), w, h)
@@ -30,8 +36,12 @@ def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: i
     if split and len(tours) > 1:
         from ..novelty.monitor import NoveltyMonitor
 
-        print(f"remembering the {len(first)} frames of {tours[0]} to line the further tours up with them ...", flush=True)
-        monitor = NoveltyMonitor.fit(model, first.frames(), lighting=False, progress=True)  # shares (and splits) the model
+        print(
+            f"remembering the {len(first)} frames of {tours[0]} to line the further tours up with them ...", flush=True
+        )
+        monitor = NoveltyMonitor.fit(
+            model, first.frames(), lighting=False, progress=True
+        )  # shares (and splits) the model
     for t in tours[1:]:
         tour = open_tour(t, need_truth=oracle)
         lab = [names.index(x) if x in names else -1 for x in tour.column(by)] if oracle else None
@@ -40,7 +50,14 @@ def cmd_train(tours: Sequence[str], out: str, force: bool, oracle: bool, seed: i
         if monitor is not None:
             _check_size(tour, t, model)
             for c in monitor.split_regions(tour.frames(), progress=True):
-                splits.append({"tour": str(t), "region": c.region, "regions": c.regions, "training_borders": list(c.training_borders)})
+                splits.append(
+                    {
+                        "tour": str(t),
+                        "region": c.region,
+                        "regions": c.regions,
+                        "training_borders": list(c.training_borders),
+                    }
+                )
         model.update(tour.frames(), labels=lab, progress=True)
     model.info_["trained_on"] = [str(t) for t in tours]
     if names:

@@ -70,7 +70,28 @@ def _heap_pop(hs, hn, size):
 
 
 @njit(**NJIT_FLAGS)
-def tree_query(q_indptr, q_indices, q_values, t_indptr, t_indices, t_values, c_indptr, c_indices, c_values, c_norm2, node_cent, node_child, node_leaf, node_label, node_major, leaf_ptr, leaf_items, labels, mle, checks):
+def tree_query(
+    q_indptr,
+    q_indices,
+    q_values,
+    t_indptr,
+    t_indices,
+    t_values,
+    c_indptr,
+    c_indices,
+    c_values,
+    c_norm2,
+    node_cent,
+    node_child,
+    node_leaf,
+    node_label,
+    node_major,
+    leaf_ptr,
+    leaf_items,
+    labels,
+    mle,
+    checks,
+):
     """Descend the 3-way tree for every query row to the child of the nearest centroid
     (largest ``2 q·c − |c|²``; centroids are CSR rows ``c_*``). With ``checks == 0`` (the
     seed's tree) a pure leaf answers its label and an impure leaf the label of its exact
@@ -84,8 +105,8 @@ def tree_query(q_indptr, q_indices, q_values, t_indptr, t_indices, t_values, c_i
     hs = np.empty(3 * n_nodes + 1, np.float64)
     hn = np.empty(3 * n_nodes + 1, np.int64)
     for p in range(n):
-        qi = q_indices[q_indptr[p]:q_indptr[p + 1]]
-        qv = q_values[q_indptr[p]:q_indptr[p + 1]]
+        qi = q_indices[q_indptr[p] : q_indptr[p + 1]]
+        qv = q_values[q_indptr[p] : q_indptr[p + 1]]
         size = 0
         node = 0
         first = True
@@ -100,7 +121,13 @@ def tree_query(q_indptr, q_indices, q_values, t_indptr, t_indices, t_values, c_i
                     r = node_cent[node, c]
                     if r < 0:
                         continue
-                    d = 2.0 * sparse_dot_search(c_indices[c_indptr[r]:c_indptr[r + 1]], c_values[c_indptr[r]:c_indptr[r + 1]], qi, qv) - c_norm2[r]
+                    d = (
+                        2.0
+                        * sparse_dot_search(
+                            c_indices[c_indptr[r] : c_indptr[r + 1]], c_values[c_indptr[r] : c_indptr[r + 1]], qi, qv
+                        )
+                        - c_norm2[r]
+                    )
                     if d > top:
                         if nxt >= 0 and checks != 0:
                             size = _heap_push(hs, hn, size, top, nxt)
@@ -119,7 +146,9 @@ def tree_query(q_indptr, q_indices, q_values, t_indptr, t_indices, t_values, c_i
                     break
             for k in range(leaf_ptr[node], leaf_ptr[node + 1]):
                 r = leaf_items[k]
-                d = sparse_dot(t_indices[t_indptr[r]:t_indptr[r + 1]], t_values[t_indptr[r]:t_indptr[r + 1]], qi, qv)
+                d = sparse_dot(
+                    t_indices[t_indptr[r] : t_indptr[r + 1]], t_values[t_indptr[r] : t_indptr[r + 1]], qi, qv
+                )
                 if d > best:
                     best = d
                     bl = labels[r]

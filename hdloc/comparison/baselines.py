@@ -44,10 +44,10 @@ class GlobalHistogram:
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._hist(frame)
 
-    def fit(self, frames, labels) -> "GlobalHistogram":
+    def fit(self, frames, labels) -> GlobalHistogram:
         return self.fit_described([self.describe(f) for f in frames], labels)
 
-    def fit_described(self, descriptors, labels) -> "GlobalHistogram":
+    def fit_described(self, descriptors, labels) -> GlobalHistogram:
         H = np.array(descriptors)
         labels = list(labels)
         if self.mode == "mean":
@@ -95,12 +95,14 @@ class OrbBagOfWords:
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._desc(frame)
 
-    def fit(self, frames, labels) -> "OrbBagOfWords":
+    def fit(self, frames, labels) -> OrbBagOfWords:
         return self.fit_described([self.describe(f) for f in frames], labels)
 
-    def fit_described(self, descs, labels) -> "OrbBagOfWords":
+    def fit_described(self, descs, labels) -> OrbBagOfWords:
         descs = list(descs)
-        allb = np.unpackbits(np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)]), axis=1).astype(np.float32)
+        allb = np.unpackbits(
+            np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)]), axis=1
+        ).astype(np.float32)
         rng = np.random.default_rng(self.seed)
         sample = allb[rng.choice(len(allb), size=min(len(allb), 20000), replace=False)]
         k = min(self.k, len(sample))
@@ -133,7 +135,9 @@ class SeqSLAM:
         self._recent: deque = deque(maxlen=length)
 
     def _thumb(self, frame):
-        g = cv2.resize(cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY), self.size, interpolation=cv2.INTER_AREA).astype(np.float32)
+        g = cv2.resize(cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY), self.size, interpolation=cv2.INTER_AREA).astype(
+            np.float32
+        )
         p = self.patch
         out = np.empty_like(g)
         for y in range(0, g.shape[0], p):
@@ -145,10 +149,10 @@ class SeqSLAM:
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._thumb(frame)
 
-    def fit(self, frames, labels) -> "SeqSLAM":
+    def fit(self, frames, labels) -> SeqSLAM:
         return self.fit_described([self.describe(f) for f in frames], labels)
 
-    def fit_described(self, thumbs, labels) -> "SeqSLAM":
+    def fit_described(self, thumbs, labels) -> SeqSLAM:
         self.refs_ = np.array(list(thumbs))
         self.labels_ = list(labels)
         self._recent.clear()

@@ -9,17 +9,15 @@ Every classifier has ``segment(features) -> (labels, distances)`` like
 from __future__ import annotations
 
 from collections import Counter
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from ._kernels import gram_dense, prim_mst, sparse_dot_search, tree_query
-
 from .._core.sparse import nearest_neighbour, postings
-
-from ..percepts._kernels import nearest_other_dot
 from ..features.extract import PatchFeatures, csr_rows
+from ..percepts._kernels import nearest_other_dot
 from ..percepts.learning import stack_features
+from ._kernels import gram_dense, prim_mst, sparse_dot_search, tree_query
 
 __all__ = ["ExactNearestNeighbour", "SearchTree", "mst_clusters", "auto_cuts", "hunter_thinning", "LabelledVectors"]
 
@@ -27,15 +25,19 @@ __all__ = ["ExactNearestNeighbour", "SearchTree", "mst_clusters", "auto_cuts", "
 class LabelledVectors:
     """A labelled training database: CSR rows of unit vectors and an int label per row."""
 
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, labels: np.ndarray, n_features: int) -> None:
+    def __init__(
+        self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, labels: np.ndarray, n_features: int
+    ) -> None:
         self.indptr, self.indices, self.values = indptr, indices, values
         self.labels = np.asarray(labels, np.int64)
         self.n_features = int(n_features)
         if self.labels.shape != (indptr.shape[0] - 1,):
-            raise ValueError(f"labels must give one label per vector ({indptr.shape[0] - 1}); got shape {self.labels.shape}")
+            raise ValueError(
+                f"labels must give one label per vector ({indptr.shape[0] - 1}); got shape {self.labels.shape}"
+            )
 
     @classmethod
-    def from_frames(cls, features: Sequence[PatchFeatures], labels: Sequence[np.ndarray]) -> "LabelledVectors":
+    def from_frames(cls, features: Sequence[PatchFeatures], labels: Sequence[np.ndarray]) -> LabelledVectors:
         """Stack the patches of several frames with a label grid per frame."""
         ip, ix, vv = stack_features(features)
         return cls(ip, ix, vv, np.concatenate([np.asarray(lab).ravel() for lab in labels]), features[0].n_features)
@@ -43,7 +45,7 @@ class LabelledVectors:
     def __len__(self) -> int:
         return int(self.indptr.shape[0] - 1)
 
-    def subset(self, rows: np.ndarray) -> "LabelledVectors":
+    def subset(self, rows: np.ndarray) -> LabelledVectors:
         rows = np.asarray(rows, np.int64)
         f = PatchFeatures(self.indptr, self.indices, self.values, (len(self), 1), (0, 0), self.n_features).subset(rows)
         return LabelledVectors(f.indptr, f.indices, f.values, self.labels[rows], self.n_features)
@@ -92,12 +94,23 @@ class SearchTree:
     arbitrary tie; a centroid that is the mean of its cluster covers the cluster's bins.
     """
 
-    def __init__(self, data: LabelledVectors, min_leaf: int = 50, max_depth: int = 20, seed: int = 0, mle: bool = False, kmeans_iters: int = 10, checks: int = 0) -> None:
+    def __init__(
+        self,
+        data: LabelledVectors,
+        min_leaf: int = 50,
+        max_depth: int = 20,
+        seed: int = 0,
+        mle: bool = False,
+        kmeans_iters: int = 10,
+        checks: int = 0,
+    ) -> None:
         self.data = data
         self.min_leaf, self.max_depth, self.mle = int(min_leaf), int(max_depth), bool(mle)
         self.kmeans_iters, self.checks = int(kmeans_iters), int(checks)
         if self.min_leaf < 1 or self.max_depth < 0 or self.kmeans_iters < 0:
-            raise ValueError(f"min_leaf must be >= 1, max_depth and kmeans_iters >= 0; got {min_leaf}, {max_depth}, {kmeans_iters}")
+            raise ValueError(
+                f"min_leaf must be >= 1, max_depth and kmeans_iters >= 0; got {min_leaf}, {max_depth}, {kmeans_iters}"
+            )
         self.rng = np.random.default_rng(seed)
         self._cent: list[list[int]] = []
         self._child: list[list[int]] = []
@@ -135,7 +148,13 @@ class SearchTree:
             assign = None
             for _ in range(self.kmeans_iters + 1):
                 norm2 = (cents * cents).sum(axis=1)
-                score = np.stack([2 * np.bincount(seg, weights=vals * cents[c, cols], minlength=items.size) - norm2[c] for c in range(k)], axis=1)
+                score = np.stack(
+                    [
+                        2 * np.bincount(seg, weights=vals * cents[c, cols], minlength=items.size) - norm2[c]
+                        for c in range(k)
+                    ],
+                    axis=1,
+                )
                 new = score.argmax(axis=1)
                 if assign is not None and np.array_equal(new, assign):
                     break
@@ -176,21 +195,31 @@ class SearchTree:
             self._child[node][c] = self._build_node(items[assign == c], depth + 1)
         return node
 
-    def insert(self, data: LabelledVectors) -> "SearchTree":
+    def insert(self, data: LabelledVectors) -> SearchTree:
         """Add training vectors: each goes down to its leaf; grown impure leaves are split."""
         if data.n_features != self.data.n_features:
             raise ValueError(f"the new vectors have {data.n_features} bins, the tree's {self.data.n_features}")
         old = len(self.data)
         d = self.data
         ip = np.concatenate([d.indptr, data.indptr[1:] + d.indptr[-1]])
-        self.data = LabelledVectors(ip, np.concatenate([d.indices, data.indices]), np.concatenate([d.values, data.values]), np.concatenate([d.labels, data.labels]), d.n_features)
+        self.data = LabelledVectors(
+            ip,
+            np.concatenate([d.indices, data.indices]),
+            np.concatenate([d.values, data.values]),
+            np.concatenate([d.labels, data.labels]),
+            d.n_features,
+        )
         new_rows = np.arange(old, len(self.data))
         leaves = self._descend(data)
         for leaf in np.unique(leaves):
             self._items[leaf] += [int(r) for r in new_rows[leaves == leaf]]
             items = np.array(self._items[leaf])
             labels = self.data.labels[items]
-            if len(items) > 2 * self.min_leaf and not np.all(labels == labels[0]) and self._depth[leaf] < self.max_depth:
+            if (
+                len(items) > 2 * self.min_leaf
+                and not np.all(labels == labels[0])
+                and self._depth[leaf] < self.max_depth
+            ):
                 self._items[leaf] = None
                 self._build_node(items, self._depth[leaf], node=leaf)
         self._compiled = None
@@ -218,16 +247,36 @@ class SearchTree:
             cidx = np.concatenate([v[0] for v in self._cvec] + [np.zeros(0, np.int64)]).astype(np.int32)
             cval = np.concatenate([v[1] for v in self._cvec] + [np.zeros(0)]).astype(np.float64)
             cn2 = np.array([float(v[1] @ v[1]) for v in self._cvec] + [0.0])
-            self._compiled = (np.array(self._cent, np.int64), np.array(self._child, np.int64), leaf, label, major, ptr, np.array(items, np.int64), cptr, cidx, cval, cn2)
+            self._compiled = (
+                np.array(self._cent, np.int64),
+                np.array(self._child, np.int64),
+                leaf,
+                label,
+                major,
+                ptr,
+                np.array(items, np.int64),
+                cptr,
+                cidx,
+                cval,
+                cn2,
+            )
         return self._compiled
 
     def _descend(self, q: LabelledVectors) -> np.ndarray:
         out = np.empty(len(q), np.int64)
         for p in range(len(q)):
-            qi, qv = q.indices[q.indptr[p]:q.indptr[p + 1]], q.values[q.indptr[p]:q.indptr[p + 1]]
+            qi, qv = q.indices[q.indptr[p] : q.indptr[p + 1]], q.values[q.indptr[p] : q.indptr[p + 1]]
             node = 0
             while self._items[node] is None:
-                scores = [(2 * sparse_dot_search(self._cvec[r][0], self._cvec[r][1], qi, qv) - float(self._cvec[r][1] @ self._cvec[r][1]) if r >= 0 else -np.inf) for r in self._cent[node]]
+                scores = [
+                    (
+                        2 * sparse_dot_search(self._cvec[r][0], self._cvec[r][1], qi, qv)
+                        - float(self._cvec[r][1] @ self._cvec[r][1])
+                        if r >= 0
+                        else -np.inf
+                    )
+                    for r in self._cent[node]
+                ]
                 node = self._child[node][int(np.argmax(scores))]
             out[p] = node
         return out
@@ -243,7 +292,28 @@ class SearchTree:
     def classify(self, features: PatchFeatures) -> np.ndarray:
         cent, child, leaf, label, major, ptr, items, cptr, cidx, cval, cn2 = self._compile()
         d = self.data
-        return tree_query(features.indptr, features.indices, features.values, d.indptr, d.indices, d.values, cptr, cidx, cval, cn2, cent, child, leaf, label, major, ptr, items, d.labels, self.mle, self.checks)
+        return tree_query(
+            features.indptr,
+            features.indices,
+            features.values,
+            d.indptr,
+            d.indices,
+            d.values,
+            cptr,
+            cidx,
+            cval,
+            cn2,
+            cent,
+            child,
+            leaf,
+            label,
+            major,
+            ptr,
+            items,
+            d.labels,
+            self.mle,
+            self.checks,
+        )
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         """Label grid and a distance grid of NaN (the tree gives labels, not distances)."""
@@ -251,7 +321,9 @@ class SearchTree:
         return lab, np.full(features.grid_shape, np.nan, np.float32)
 
     @classmethod
-    def validated(cls, data: LabelledVectors, frame: PatchFeatures, agreement: float = 0.98, tries: int = 20, seed: int = 0, **kw) -> tuple["SearchTree", float, int]:
+    def validated(
+        cls, data: LabelledVectors, frame: PatchFeatures, agreement: float = 0.98, tries: int = 20, seed: int = 0, **kw
+    ) -> tuple[SearchTree, float, int]:
         """Build trees with different seeds until one agrees with exact NN on ``frame`` for at
         least ``agreement`` of its patches (else keep the best of ``tries``): ``(tree, agreement, tries used)``."""
         exact = ExactNearestNeighbour(data).segment(frame)[0].ravel()
@@ -322,7 +394,9 @@ def mst_clusters(data: LabelledVectors | PatchFeatures, cuts: int | None = None)
     return clusters.astype(np.int64), int(cuts), np.sort(w[1:])[::-1]
 
 
-def hunter_thinning(features: Sequence[PatchFeatures], dedupe: float = 1e-7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def hunter_thinning(
+    features: Sequence[PatchFeatures], dedupe: float = 1e-7
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Hunter's thinning: drop exact duplicates (within ``dedupe``), then drop vectors whose nearest
     neighbour in the database is farther than the mean nearest-neighbour distance among the
     vectors of the first two frames. Returns the CSR ``(indptr, indices, values)`` kept."""
@@ -332,7 +406,10 @@ def hunter_thinning(features: Sequence[PatchFeatures], dedupe: float = 1e-7) -> 
     keys = {}
     keep = []
     for q in range(n):
-        key = (ix[ip[q]:ip[q + 1]].tobytes(), np.round(vv[ip[q]:ip[q + 1]] / max(dedupe, 1e-12)).astype(np.int64).tobytes())
+        key = (
+            ix[ip[q] : ip[q + 1]].tobytes(),
+            np.round(vv[ip[q] : ip[q + 1]] / max(dedupe, 1e-12)).astype(np.int64).tobytes(),
+        )
         if key not in keys:
             keys[key] = q
             keep.append(q)

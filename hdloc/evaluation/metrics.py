@@ -5,17 +5,28 @@ are tested on hand-made examples and work for any labelled frames."""
 from __future__ import annotations
 
 from collections import Counter
-from typing import Hashable, Sequence
+from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-__all__ = ["map_regions", "accuracy_table", "confusion_matrix", "border_scores", "region_purity", "true_transitions", "novel_stretches", "novel_region_scores"]
+__all__ = [
+    "map_regions",
+    "accuracy_table",
+    "confusion_matrix",
+    "border_scores",
+    "region_purity",
+    "true_transitions",
+    "novel_stretches",
+    "novel_region_scores",
+]
 
 
 def map_regions(frame_region: Sequence[int], labels: Sequence[Hashable]) -> dict[int, Hashable]:
     """Each region's majority ground-truth label over the frames assigned to it (ties: first seen)."""
     if len(frame_region) != len(labels):
-        raise ValueError(f"frame_region and labels must have the same length; got {len(frame_region)} and {len(labels)}")
+        raise ValueError(
+            f"frame_region and labels must have the same length; got {len(frame_region)} and {len(labels)}"
+        )
     by: dict[int, Counter] = {}
     for r, lab in zip(frame_region, labels):
         by.setdefault(int(r), Counter())[lab] += 1
@@ -40,7 +51,9 @@ def accuracy_table(predicted: Sequence[Hashable], truth: Sequence[Hashable]) -> 
     return {"per_label": dict(sorted(per.items(), key=lambda kv: str(kv[0]))), "overall": overall, "macro": macro}
 
 
-def confusion_matrix(predicted: Sequence[Hashable], truth: Sequence[Hashable], classes: Sequence[Hashable] | None = None) -> tuple[np.ndarray, list]:
+def confusion_matrix(
+    predicted: Sequence[Hashable], truth: Sequence[Hashable], classes: Sequence[Hashable] | None = None
+) -> tuple[np.ndarray, list]:
     """``(counts[true, predicted], classes)``; classes default to the sorted union."""
     if classes is None:
         classes = sorted(set(truth) | set(predicted), key=str)
@@ -70,8 +83,12 @@ def border_scores(detected: Sequence[int], true: Sequence[int], tolerance: int) 
             used_t.add(j)
     tp = len(used_d)
     return {
-        "tolerance_frames": tolerance, "detected": len(det), "true": len(tru), "matched": tp,
-        "precision": tp / len(det) if det else float("nan"), "recall": tp / len(tru) if tru else float("nan"),
+        "tolerance_frames": tolerance,
+        "detected": len(det),
+        "true": len(tru),
+        "matched": tp,
+        "precision": tp / len(det) if det else float("nan"),
+        "recall": tp / len(tru) if tru else float("nan"),
     }
 
 
@@ -102,7 +119,9 @@ def novel_stretches(labels: Sequence[Hashable], novel, min_frames: int = 1) -> l
     return out
 
 
-def novel_region_scores(events, stretches: Sequence[tuple[Hashable, int, int]], novel_mask: Sequence[bool], n_frames: int) -> dict:
+def novel_region_scores(
+    events, stretches: Sequence[tuple[Hashable, int, int]], novel_mask: Sequence[bool], n_frames: int
+) -> dict:
     """Judge novel-region events (``NovelRegionEvent``: ``declared``, ``end``) against ground truth.
 
     An event *covers* the frames from its declaration to its end (the tour's end when open). A
@@ -118,12 +137,26 @@ def novel_region_scores(events, stretches: Sequence[tuple[Hashable, int, int]], 
         if e.declared < 0:
             continue
         stop = n_frames if e.end is None else e.end
-        covered[e.declared:stop] = True
-        if stop > e.declared and novel_mask[e.declared:stop].mean() <= 0.5:
+        covered[e.declared : stop] = True
+        if stop > e.declared and novel_mask[e.declared : stop].mean() <= 0.5:
             false += 1
     per = []
     for label, s0, s1 in stretches:
         cov = covered[s0:s1]
         first = int(np.argmax(cov)) if cov.any() else None
-        per.append({"label": label, "start": s0, "stop": s1, "declared": bool(cov.mean() >= 0.5), "latency": first, "covered": float(cov.mean())})
-    return {"stretches": per, "false_events": false, "declared": sum(p["declared"] for p in per), "n_stretches": len(per)}
+        per.append(
+            {
+                "label": label,
+                "start": s0,
+                "stop": s1,
+                "declared": bool(cov.mean() >= 0.5),
+                "latency": first,
+                "covered": float(cov.mean()),
+            }
+        )
+    return {
+        "stretches": per,
+        "false_events": false,
+        "declared": sum(p["declared"] for p in per),
+        "n_stretches": len(per),
+    }

@@ -7,6 +7,7 @@ import numpy as np
 
 from . import metrics as ev
 
+
 def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0) -> dict:
     """Against the tour's ground truth: untrained stretches of at least 25 m (frames farther than
     ``untrained_m`` from every pose of the training tour, or in another world), one per hallway —
@@ -25,13 +26,21 @@ def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: flo
     labels = [h if n else None for h, n in zip(halls, novel)]
     stretches = ev.novel_stretches(labels, lambda h: h is not None, int(round(25 * fpm)))
     sc = ev.novel_region_scores(monitor.events, stretches, novel, len(halls))
-    out = {"novel_stretches": [{"hallway": st[0], "start": st[1], "stop": st[2], "declared": p["declared"], "latency": p["latency"]} for st, p in zip(stretches, sc["stretches"])],
-           "declared": sc["declared"], "n_stretches": sc["n_stretches"], "false_events": sc["false_events"]}
+    out = {
+        "novel_stretches": [
+            {"hallway": st[0], "start": st[1], "stop": st[2], "declared": p["declared"], "latency": p["latency"]}
+            for st, p in zip(stretches, sc["stretches"])
+        ],
+        "declared": sc["declared"],
+        "n_stretches": sc["n_stretches"],
+        "false_events": sc["false_events"],
+    }
     try:
         og = tour.masks()["object_grid"]
     except ValueError:  # a tour written without masks
         return out
-    judged: dict = {}  # confirmed track -> (the object id, or -1, under the detection that confirmed it; in an untrained place)
+    # confirmed track -> (the object id, or -1, under the detection that confirmed it; in an untrained place)
+    judged: dict = {}
     for i, track, cells, conf in dets:
         if conf and track not in judged:
             ids = og[i][cells[:, 0], cells[:, 1]]
@@ -42,7 +51,13 @@ def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: flo
     # in an untrained place a "novel object" is mostly the place itself: judged apart
     known = {t: o for t, (o, untrained) in judged.items() if not untrained or o >= 0}
     true = {t: o for t, o in known.items() if o >= 0}
-    out.update(objects_confirmed=len(majority), objects_in_untrained_places=len(majority) - len(known), objects_true=len(true),
-               object_precision=len(true) / max(len(known), 1), object_recall=len(set(true.values()) & eligible) / len(eligible) if eligible else None,
-               objects_eligible=len(eligible), false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1))
+    out.update(
+        objects_confirmed=len(majority),
+        objects_in_untrained_places=len(majority) - len(known),
+        objects_true=len(true),
+        object_precision=len(true) / max(len(known), 1),
+        object_recall=len(set(true.values()) & eligible) / len(eligible) if eligible else None,
+        objects_eligible=len(eligible),
+        false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1),
+    )
     return out

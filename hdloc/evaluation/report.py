@@ -3,14 +3,22 @@
 from __future__ import annotations
 
 import colorsys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from .._core.errors import MissingDependencyError
 
-__all__ = ["percept_colours", "plot_change_curve", "plot_confusion", "plot_novelty_timeline", "save_object_sheet", "save_segmentation_samples", "write_markdown"]
+__all__ = [
+    "percept_colours",
+    "plot_change_curve",
+    "plot_confusion",
+    "plot_novelty_timeline",
+    "save_object_sheet",
+    "save_segmentation_samples",
+    "write_markdown",
+]
 
 
 def _plt():
@@ -39,7 +47,14 @@ def percept_colours(means: np.ndarray, hue_bins: int = 100, sat_bins: int = 10, 
     return out
 
 
-def plot_change_curve(path: Path, raw: np.ndarray, smoothed: np.ndarray, borders: Sequence[int], true: Sequence[int], true_minor: Sequence[int] = ()) -> None:
+def plot_change_curve(
+    path: Path,
+    raw: np.ndarray,
+    smoothed: np.ndarray,
+    borders: Sequence[int],
+    true: Sequence[int],
+    true_minor: Sequence[int] = (),
+) -> None:
     """The perceptual-change curve with detected and true borders (the seed's Fig. 4-7)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 3.2), dpi=110)
@@ -69,7 +84,15 @@ def plot_confusion(path: Path, matrix: np.ndarray, classes: Sequence[str], title
     for i in range(len(classes)):
         for j in range(len(classes)):
             if matrix[i, j]:
-                ax.text(j, i, str(matrix[i, j]), ha="center", va="center", fontsize=7, color="white" if rows[i, j] > 0.5 else "black")
+                ax.text(
+                    j,
+                    i,
+                    str(matrix[i, j]),
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color="white" if rows[i, j] > 0.5 else "black",
+                )
     ax.set_xlabel("recognised")
     ax.set_ylabel("true")
     ax.set_title(title, fontsize=9)
@@ -78,7 +101,13 @@ def plot_confusion(path: Path, matrix: np.ndarray, classes: Sequence[str], title
     plt.close(fig)
 
 
-def save_segmentation_samples(path: Path, frames: Sequence[np.ndarray], label_grids: Sequence[np.ndarray], colours: np.ndarray, captions: Sequence[str]) -> None:
+def save_segmentation_samples(
+    path: Path,
+    frames: Sequence[np.ndarray],
+    label_grids: Sequence[np.ndarray],
+    colours: np.ndarray,
+    captions: Sequence[str],
+) -> None:
     """Frames beside their percept segmentations (the seed's Fig. 4-9)."""
     import cv2
 
@@ -92,7 +121,14 @@ def save_segmentation_samples(path: Path, frames: Sequence[np.ndarray], label_gr
     cv2.imwrite(str(path), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))
 
 
-def plot_novelty_timeline(path: Path, distance: Sequence[float], threshold: float, events: Sequence[tuple[int, int]], truth: Sequence[tuple[int, int]] = (), object_frames: Sequence[int] = ()) -> None:
+def plot_novelty_timeline(
+    path: Path,
+    distance: Sequence[float],
+    threshold: float,
+    events: Sequence[tuple[int, int]],
+    truth: Sequence[tuple[int, int]] = (),
+    object_frames: Sequence[int] = (),
+) -> None:
     """The nearest-remembered-frame distance along a tour, its threshold, the novel regions
     found (shaded) and, when known, the untrained stretches (bars) and frames with objects."""
     plt = _plt()
@@ -102,7 +138,14 @@ def plot_novelty_timeline(path: Path, distance: Sequence[float], threshold: floa
     for i, (a, b) in enumerate(events):
         ax.axvspan(a, b, color="C1", alpha=0.25, label="novel region found" if i == 0 else None)
     for i, (a, b) in enumerate(truth):
-        ax.plot([a, b], [-0.05, -0.05], color="C2", lw=5, solid_capstyle="butt", label="untrained stretch (truth)" if i == 0 else None)
+        ax.plot(
+            [a, b],
+            [-0.05, -0.05],
+            color="C2",
+            lw=5,
+            solid_capstyle="butt",
+            label="untrained stretch (truth)" if i == 0 else None,
+        )
     if len(object_frames):
         ax.plot(object_frames, np.full(len(object_frames), 2.02), "|", color="C4", ms=6, label="novel object seen")
     ax.set_ylim(-0.12, 2.1)
@@ -114,7 +157,14 @@ def plot_novelty_timeline(path: Path, distance: Sequence[float], threshold: floa
     plt.close(fig)
 
 
-def save_object_sheet(path: Path, frames: Sequence[np.ndarray], bboxes: Sequence[tuple[int, int, int, int]], config, captions: Sequence[str], per_row: int = 4) -> None:
+def save_object_sheet(
+    path: Path,
+    frames: Sequence[np.ndarray],
+    bboxes: Sequence[tuple[int, int, int, int]],
+    config,
+    captions: Sequence[str],
+    per_row: int = 4,
+) -> None:
     """Frames with a box around a confirmed novel object (``bbox`` in patch cells of ``config``'s grid)."""
     import cv2
 
@@ -127,7 +177,7 @@ def save_object_sheet(path: Path, frames: Sequence[np.ndarray], bboxes: Sequence
         tiles.append(img)
     while len(tiles) % per_row:
         tiles.append(np.zeros_like(tiles[0]))
-    sheet = np.vstack([np.hstack(tiles[i:i + per_row]) for i in range(0, len(tiles), per_row)])
+    sheet = np.vstack([np.hstack(tiles[i : i + per_row]) for i in range(0, len(tiles), per_row)])
     cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
 
 

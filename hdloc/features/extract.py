@@ -8,9 +8,9 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from ._kernels import bin_codes, patch_histograms
-from ..config import FeatureConfig
 from .._core.validation import check_frame, describe
+from ..config import FeatureConfig
+from ._kernels import bin_codes, patch_histograms
 
 __all__ = ["PatchFeatures", "FeatureExtractor", "extract_features"]
 
@@ -64,13 +64,15 @@ class PatchFeatures:
         out[rows, self.indices] = self.values
         return out
 
-    def subset(self, rows: np.ndarray) -> "PatchFeatures":
+    def subset(self, rows: np.ndarray) -> PatchFeatures:
         """The patches ``rows`` (in that order) as a flat ``(len(rows), 1)`` grid."""
         indptr, indices, values = csr_rows(self.indptr, self.indices, self.values, rows)
         return PatchFeatures(indptr, indices, values, (int(indptr.size - 1), 1), self.frame_shape, self.n_features)
 
 
-def csr_rows(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, rows) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def csr_rows(
+    indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, rows
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows ``rows`` (in that order) of a CSR matrix, as a new CSR ``(indptr, indices, values)``."""
     rows = np.asarray(rows, dtype=np.int64)
     lens = indptr[rows + 1] - indptr[rows]
@@ -86,7 +88,12 @@ def patch_sums(image: np.ndarray, config: FeatureConfig, grid_shape: tuple[int, 
     r0 = np.arange(grid_shape[0]) * config.hop
     c0 = np.arange(grid_shape[1]) * config.hop
     p = config.patch_size
-    return integral[np.ix_(r0 + p, c0 + p)] - integral[np.ix_(r0, c0 + p)] - integral[np.ix_(r0 + p, c0)] + integral[np.ix_(r0, c0)]
+    return (
+        integral[np.ix_(r0 + p, c0 + p)]
+        - integral[np.ix_(r0, c0 + p)]
+        - integral[np.ix_(r0 + p, c0)]
+        + integral[np.ix_(r0, c0)]
+    )
 
 
 @lru_cache(maxsize=32)

@@ -24,12 +24,12 @@ def greedy_leaders(indptr, indices, values, cand, min_dot):
     m = 0
     for t in range(n):
         p = cand[t]
-        pi = indices[indptr[p]:indptr[p + 1]]
-        pv = values[indptr[p]:indptr[p + 1]]
+        pi = indices[indptr[p] : indptr[p + 1]]
+        pv = values[indptr[p] : indptr[p + 1]]
         ok = True
         for s in range(m):
             q = kept[s]
-            if sparse_dot(indices[indptr[q]:indptr[q + 1]], values[indptr[q]:indptr[q + 1]], pi, pv) >= min_dot:
+            if sparse_dot(indices[indptr[q] : indptr[q + 1]], values[indptr[q] : indptr[q + 1]], pi, pv) >= min_dot:
                 ok = False
                 break
         if ok:

@@ -15,23 +15,21 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
-from ._kernels import dtw_alignment, greedy_leaders
-
+from .._core.errors import HdlocError, ModelFormatError
+from .._core.npz import load_npz, save_npz_atomic
+from .._core.progress import progress
 from .._core.sparse import nearest_neighbour, postings
 from ..config import FeatureConfig
-from .._core.errors import HdlocError, ModelFormatError
 from ..features.extract import FeatureExtractor, PatchFeatures, csr_rows, patch_sums
-from .._core.npz import load_npz, save_npz_atomic
 from ..percepts.learning import stack_features
-from .._core.progress import progress
-
+from ._kernels import dtw_alignment, greedy_leaders
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
 #: searched independently, so the result does not depend on it). 1: search in the calling thread.
@@ -49,7 +47,10 @@ def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     q, t = f.n_patches, SEARCH_THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
         return nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
-    if _pool is None or _pool[:2] != (t - 1, os.getpid()):  # first use, SEARCH_THREADS changed, or a forked child (its threads are gone)
+    if _pool is None or _pool[:2] != (
+        t - 1,
+        os.getpid(),
+    ):  # first use, SEARCH_THREADS changed, or a forked child (its threads are gone)
         _pool = (t - 1, os.getpid(), ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="hdloc-search"))
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
@@ -88,7 +89,18 @@ class PatchMemory:
     frames the memory had not seen (see :meth:`fit`).
     """
 
-    def __init__(self, indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_features: int, radius: float, frame_of: np.ndarray, median: float | None = None, spread: float | None = None, config: FeatureConfig | None = None) -> None:
+    def __init__(
+        self,
+        indptr: np.ndarray,
+        indices: np.ndarray,
+        values: np.ndarray,
+        n_features: int,
+        radius: float,
+        frame_of: np.ndarray,
+        median: float | None = None,
+        spread: float | None = None,
+        config: FeatureConfig | None = None,
+    ) -> None:
         self.indptr = np.ascontiguousarray(indptr, np.int64)
         self.indices = np.ascontiguousarray(indices, np.int32)
         self.values = np.ascontiguousarray(values, np.float32)
@@ -110,7 +122,9 @@ class PatchMemory:
 
     # ------------------------------------------------------------------ building
     @staticmethod
-    def _select(features: Sequence[PatchFeatures], radius: float, db=None, first_frame: int = 0, progress: str | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _select(
+        features: Sequence[PatchFeatures], radius: float, db=None, first_frame: int = 0, progress: str | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
         earlier frame, of the initial ``db``, or earlier in its own frame) lies within ``radius``
         of it. Returns the new CSR (the initial rows first) and the frame of each new row."""
@@ -125,12 +139,22 @@ class PatchMemory:
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
-            db = (ip, ix, vv) if db is None else (np.concatenate([db[0], ip[1:] + db[0][-1]]), np.concatenate([db[1], ix]), np.concatenate([db[2], vv]))
+            db = (
+                (ip, ix, vv)
+                if db is None
+                else (
+                    np.concatenate([db[0], ip[1:] + db[0][-1]]),
+                    np.concatenate([db[1], ix]),
+                    np.concatenate([db[2], vv]),
+                )
+            )
             frame_of.append(np.full(keep.size, k, np.int64))
         return db[0], db[1], db[2], np.concatenate(frame_of)
 
     @classmethod
-    def fit(cls, features: Sequence[PatchFeatures], radius: float = 0.5, calibrate: bool = True, progress: bool = False) -> "PatchMemory":
+    def fit(
+        cls, features: Sequence[PatchFeatures], radius: float = 0.5, calibrate: bool = True, progress: bool = False
+    ) -> PatchMemory:
         """Remember the patches of ``features`` (frames without novel objects, in tour order).
 
         With ``calibrate`` (at least 10 frames), a memory of the even frames scores the odd ones
@@ -148,15 +172,27 @@ class PatchMemory:
         median = spread = None
         if calibrate:
             if len(features) < 10:
-                raise HdlocError(f"calibrating a PatchMemory needs at least 10 frames (half remembered, half scored); got {len(features)}")
+                raise HdlocError(
+                    "calibrating a PatchMemory needs at least 10 frames (half remembered, half scored); got "
+                    f"{len(features)}"
+                )
             ip, ix, vv, fo = cls._select(features[0::2], radius, progress="patch memory, half" if progress else None)
             half = cls(ip, ix, vv, features[0].n_features, radius, fo)
-            median, spread = _eq56([half.distances(f) for f in _progress(features[1::2], progress, "patch memory, calibration")])
+            median, spread = _eq56(
+                [half.distances(f) for f in _progress(features[1::2], progress, "patch memory, calibration")]
+            )
         ip, ix, vv, fo = cls._select(features, radius, progress="patch memory" if progress else None)
         return cls(ip, ix, vv, features[0].n_features, radius, fo, median, spread)
 
     @classmethod
-    def fit_frames(cls, frames, config: FeatureConfig | None = None, radius: float = 0.5, calibrate: bool = True, progress: bool = False) -> "PatchMemory":
+    def fit_frames(
+        cls,
+        frames,
+        config: FeatureConfig | None = None,
+        radius: float = 0.5,
+        calibrate: bool = True,
+        progress: bool = False,
+    ) -> PatchMemory:
         """:meth:`fit` on RGB frames with the memory's own features (``config``; default: fold
         low-saturation pixels onto one hue, ``achromatic_saturation=0.15``). Own features let the
         memory fold while the location model keeps the seed's binning: folding halves the memory's
@@ -171,7 +207,10 @@ class PatchMemory:
     def features(self, frame: np.ndarray) -> PatchFeatures:
         """A frame's features as this memory reads them (its own config, see :meth:`fit_frames`)."""
         if self._extractor is None:
-            raise HdlocError("this PatchMemory was built on given features (PatchMemory.fit); pass features to distances(), or build it with fit_frames")
+            raise HdlocError(
+                "this PatchMemory was built on given features (PatchMemory.fit); pass features to distances(), or "
+                "build it with fit_frames"
+            )
         return self._extractor(frame)
 
     def distances_frame(self, frame: np.ndarray) -> np.ndarray:
@@ -221,7 +260,11 @@ class PatchMemory:
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
-            new = (np.concatenate([new[0], ip[1:] + new[0][-1]]), np.concatenate([new[1], ix]).astype(np.int32), np.concatenate([new[2], vv]).astype(np.float32))
+            new = (
+                np.concatenate([new[0], ip[1:] + new[0][-1]]),
+                np.concatenate([new[1], ix]).astype(np.int32),
+                np.concatenate([new[2], vv]).astype(np.float32),
+            )
             frame_of.append(np.full(keep.size, first + k, np.int64))
             olds.append((oi, od))
         n_new = new[0].size - 1
@@ -234,7 +277,9 @@ class PatchMemory:
             new_post = postings(*new, self.n_features)
         out = []
         for f, (oi, od) in zip(features, olds):
-            if n_new:  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest index)
+            if (
+                n_new
+            ):  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest index)
                 ni, nd = _nearest(f, new_post, n_new)
                 nearer = nd > od
                 oi, od = np.where(nearer, ni + n_old, oi), np.where(nearer, nd, od)
@@ -274,10 +319,16 @@ class PatchMemory:
     def _state(self) -> tuple[dict, dict]:
         """Its arrays and header fields, as :meth:`save` writes them (and FrameMemory, inside its file)."""
         arrays = dict(indptr=self.indptr, indices=self.indices, values=self.values, frame_of=self.frame_of)
-        return arrays, {"n_features": self.n_features, "radius": self.radius, "median": self.median, "spread": self.spread, "config": self.config.to_dict() if self.config is not None else None}
+        return arrays, {
+            "n_features": self.n_features,
+            "radius": self.radius,
+            "median": self.median,
+            "spread": self.spread,
+            "config": self.config.to_dict() if self.config is not None else None,
+        }
 
     @classmethod
-    def _from_state(cls, a: dict, meta: dict, path) -> "PatchMemory":
+    def _from_state(cls, a: dict, meta: dict, path) -> PatchMemory:
         """:meth:`_state` read back, checked: a bad file gets a :class:`ModelFormatError`."""
         ip = a["indptr"]
         if ip.ndim != 1 or ip.size < 1 or ip[-1] != a["indices"].size or a["indices"].size != a["values"].size:
@@ -285,10 +336,20 @@ class PatchMemory:
         if a["indices"].size and (a["indices"].min() < 0 or a["indices"].max() >= meta["n_features"]):
             raise ModelFormatError(f"{path}: bin indices outside [0, {meta['n_features']})")
         config = FeatureConfig.from_dict(meta["config"]) if meta.get("config") else None
-        return cls(ip, a["indices"], a["values"], meta["n_features"], meta["radius"], a["frame_of"], meta["median"], meta["spread"], config)
+        return cls(
+            ip,
+            a["indices"],
+            a["values"],
+            meta["n_features"],
+            meta["radius"],
+            a["frame_of"],
+            meta["median"],
+            meta["spread"],
+            config,
+        )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "PatchMemory":
+    def load(cls, path: str | os.PathLike) -> PatchMemory:
         """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
         a, meta = load_npz(path, cls._ARRAYS + ("meta_json",), "patch memory", _FORMAT, _VERSION)
         return cls._from_state(a, meta, path)
@@ -327,11 +388,25 @@ class FrameMemory:
     that close to a training pose, and a memory scoring its own patches would be too sure.
     """
 
-    def __init__(self, patches: PatchMemory, descriptors: np.ndarray, labels: np.ndarray, novel_distance: float, median: float | None = None, spread: float | None = None, bright: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        patches: PatchMemory,
+        descriptors: np.ndarray,
+        labels: np.ndarray,
+        novel_distance: float,
+        median: float | None = None,
+        spread: float | None = None,
+        bright: np.ndarray | None = None,
+    ) -> None:
         self.patches = patches
-        self.bright = None if bright is None else np.asarray(bright, bool)  # (frames, rows, cols): where the lights were (fit_frames)
+        self.bright = (
+            None if bright is None else np.asarray(bright, bool)
+        )  # (frames, rows, cols): where the lights were (fit_frames)
         if self.bright is not None and (self.bright.ndim != 3 or self.bright.shape[0] != np.shape(descriptors)[0]):
-            raise ValueError(f"bright must be (frames, rows, cols) with one grid per frame ({np.shape(descriptors)[0]}); got {self.bright.shape}")
+            raise ValueError(
+                f"bright must be (frames, rows, cols) with one grid per frame ({np.shape(descriptors)[0]}); got "
+                f"{self.bright.shape}"
+            )
         d = np.ascontiguousarray(descriptors, np.float32)
         if d.ndim != 2 or d.shape[1] > len(patches) + 1:
             raise ValueError(f"descriptors must be (frames, <= {len(patches) + 1}); got {d.shape}")
@@ -351,7 +426,9 @@ class FrameMemory:
 
     # ------------------------------------------------------------------ building
     @staticmethod
-    def _describe(patches: PatchMemory, features: PatchFeatures | None, novel_distance: float, nearest=None) -> np.ndarray:
+    def _describe(
+        patches: PatchMemory, features: PatchFeatures | None, novel_distance: float, nearest=None
+    ) -> np.ndarray:
         idx, dist = patches.nearest(features) if nearest is None else nearest
         novel = dist.ravel() > novel_distance
         h = np.bincount(idx.ravel()[~novel] + 1, minlength=len(patches) + 1).astype(np.float32)
@@ -359,7 +436,16 @@ class FrameMemory:
         return h / max(float(h.sum()), 1.0)
 
     @classmethod
-    def fit(cls, patches: PatchMemory, features: Sequence[PatchFeatures], labels: Sequence[int] | None = None, exclude: int = 10, calibrate: bool = True, patch_multiplier: float = 3.0, progress: bool = False) -> "FrameMemory":
+    def fit(
+        cls,
+        patches: PatchMemory,
+        features: Sequence[PatchFeatures],
+        labels: Sequence[int] | None = None,
+        exclude: int = 10,
+        calibrate: bool = True,
+        patch_multiplier: float = 3.0,
+        progress: bool = False,
+    ) -> FrameMemory:
         """Remember ``features`` (the training frames, in tour order, as ``patches`` reads them —
         the frames ``patches`` was built on). ``labels``: one int per frame (default -1).
         Patches farther than ``patches.threshold(patch_multiplier)`` from every word count as novel."""
@@ -378,7 +464,10 @@ class FrameMemory:
         if calibrate:
             evens = features[0::2]
             if len(features) < 2 * exclude + 10:
-                raise HdlocError(f"calibrating a FrameMemory needs at least {2 * exclude + 10} frames (2 · exclude + 10); got {len(features)}")
+                raise HdlocError(
+                    f"calibrating a FrameMemory needs at least {2 * exclude + 10} frames (2 · exclude + 10); got "
+                    f"{len(features)}"
+                )
             half = PatchMemory.fit(evens, patches.radius, calibrate=False, progress=progress)
             ref = np.array([cls._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
             scores = []
@@ -394,7 +483,16 @@ class FrameMemory:
         return cls(patches, desc, labels, novel, median, spread)
 
     @classmethod
-    def fit_frames(cls, frames, config: FeatureConfig | None = None, labels: Sequence[int] | None = None, radius: float = 0.5, exclude: int = 10, calibrate: bool = True, progress: bool = False) -> "FrameMemory":
+    def fit_frames(
+        cls,
+        frames,
+        config: FeatureConfig | None = None,
+        labels: Sequence[int] | None = None,
+        radius: float = 0.5,
+        exclude: int = 10,
+        calibrate: bool = True,
+        progress: bool = False,
+    ) -> FrameMemory:
         """:meth:`PatchMemory.fit_frames` (its own features, ``config``) and :meth:`fit` on RGB
         frames; it also keeps each frame's :func:`bright_cells` (``self.bright``)."""
         frames = list(frames)
@@ -404,20 +502,28 @@ class FrameMemory:
         return fm
 
     # ------------------------------------------------------------------ queries
-    def describe(self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    def describe(
+        self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> np.ndarray:
         """A frame's word histogram (column 0: its novel patches). ``nearest``: the frame's
         ``patches.nearest(features)`` when already computed (its distance grid is the patch
         novelty score too), so the search — most of the cost — runs once per frame."""
         return self._describe(self.patches, features, self.novel_distance, nearest)
 
-    def match(self, features: PatchFeatures | None, around: int | None = None, window: int = 10, nearest=None) -> FrameMatch:
+    def match(
+        self, features: PatchFeatures | None, around: int | None = None, window: int = 10, nearest=None
+    ) -> FrameMatch:
         """The remembered frame nearest to a frame's features (as the patch memory reads them);
         with ``around``, among the remembered frames within ``window`` of it only; ``nearest`` as
         in :meth:`describe`."""
         return self._match(self.describe(features, nearest), around, window)
 
     def _match(self, x: np.ndarray, around: int | None = None, window: int = 10) -> FrameMatch:
-        lo, hi = (0, len(self)) if around is None else (max(0, int(around) - window), min(len(self), int(around) + window + 1))
+        lo, hi = (
+            (0, len(self))
+            if around is None
+            else (max(0, int(around) - window), min(len(self), int(around) + window + 1))
+        )
         if lo >= hi:
             raise ValueError(f"around={around} lies outside the memory's {len(self)} frames")
         d = _l1_to_rows(self._d[lo:hi], x)
@@ -468,20 +574,34 @@ class FrameMemory:
             raise HdlocError("this FrameMemory is not calibrated: build it with FrameMemory.fit(..., calibrate=True)")
         return float(self.median + multiplier * self.spread)
 
-    def remember(self, features: Sequence[PatchFeatures], labels: Sequence[int] | int = -1, patches: bool = True, bright: np.ndarray | None = None) -> int:
+    def remember(
+        self,
+        features: Sequence[PatchFeatures],
+        labels: Sequence[int] | int = -1,
+        patches: bool = True,
+        bright: np.ndarray | None = None,
+    ) -> int:
         """Add frames (e.g. a learned novel region's) with their labels; with ``patches`` their
         novel patches join the patch memory first, so they become words. ``bright``: the frames'
         :func:`bright_cells` grids, when this memory keeps them (else they count as unlit). Returns the new size."""
         features = list(features)
-        lab = np.broadcast_to(np.asarray(labels, np.int64), (len(features),)) if np.ndim(labels) == 0 else np.asarray(labels, np.int64).ravel()
+        lab = (
+            np.broadcast_to(np.asarray(labels, np.int64), (len(features),))
+            if np.ndim(labels) == 0
+            else np.asarray(labels, np.int64).ravel()
+        )
         if lab.shape != (len(features),):
             raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {lab.shape}")
         if self.bright is not None:  # checked before anything changes
-            add = np.zeros((len(features), *self.bright.shape[1:]), bool) if bright is None else np.asarray(bright, bool)
+            add = (
+                np.zeros((len(features), *self.bright.shape[1:]), bool) if bright is None else np.asarray(bright, bool)
+            )
             if add.shape != (len(features), *self.bright.shape[1:]):
                 raise ValueError(f"bright must hold one {self.bright.shape[1:]} grid per frame; got shape {add.shape}")
         nearest = self.patches.remember_frames(features) if patches else [None] * len(features)
-        new = np.array([self.describe(f, nn) for f, nn in zip(features, nearest)], np.float32).reshape(len(features), -1)
+        new = np.array([self.describe(f, nn) for f, nn in zip(features, nearest)], np.float32).reshape(
+            len(features), -1
+        )
         width = max(self._d.shape[1], new.shape[1] if len(features) else 0)
         pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1])))  # noqa: E731 — words added since
         self._d = np.ascontiguousarray(np.vstack([pad(self._d), pad(new)]) if len(features) else self._d)
@@ -494,21 +614,55 @@ class FrameMemory:
     def save(self, path: str | os.PathLike) -> Path:
         """One ``.npz`` (no pickle) with the patch memory inside, written to a temporary name and renamed."""
         patch_arrays, patch_meta = self.patches._state()
-        meta = {"format": _FRAME_FORMAT, "format_version": _FRAME_VERSION, "novel_distance": self.novel_distance, "median": self.median, "spread": self.spread, "patches": patch_meta}
+        meta = {
+            "format": _FRAME_FORMAT,
+            "format_version": _FRAME_VERSION,
+            "novel_distance": self.novel_distance,
+            "median": self.median,
+            "spread": self.spread,
+            "patches": patch_meta,
+        }
         rows, cols = np.nonzero(self._d)
         extra = {} if self.bright is None else {"bright": self.bright}
-        return save_npz_atomic(Path(path), dict(**extra, **patch_arrays, d_rows=rows.astype(np.int64), d_cols=cols.astype(np.int64), d_vals=self._d[rows, cols], d_shape=np.array(self._d.shape, np.int64), labels=self.labels,
-                                               meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8)))
+        return save_npz_atomic(
+            Path(path),
+            dict(
+                **extra,
+                **patch_arrays,
+                d_rows=rows.astype(np.int64),
+                d_cols=cols.astype(np.int64),
+                d_vals=self._d[rows, cols],
+                d_shape=np.array(self._d.shape, np.int64),
+                labels=self.labels,
+                meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
+            ),
+        )
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "FrameMemory":
+    def load(cls, path: str | os.PathLike) -> FrameMemory:
         """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
-        a, meta = load_npz(path, ("d_rows", "d_cols", "d_vals", "d_shape", "labels", "meta_json") + PatchMemory._ARRAYS, "frame memory", _FRAME_FORMAT, _FRAME_VERSION, optional=("bright",))
+        a, meta = load_npz(
+            path,
+            ("d_rows", "d_cols", "d_vals", "d_shape", "labels", "meta_json") + PatchMemory._ARRAYS,
+            "frame memory",
+            _FRAME_FORMAT,
+            _FRAME_VERSION,
+            optional=("bright",),
+        )
         patches = PatchMemory._from_state(a, meta["patches"], path)
         shape = tuple(int(v) for v in a["d_shape"])
-        if len(shape) != 2 or shape[1] > len(patches) + 1 or a["labels"].shape != (shape[0],) or not (a["d_rows"].size == a["d_cols"].size == a["d_vals"].size):
+        if (
+            len(shape) != 2
+            or shape[1] > len(patches) + 1
+            or a["labels"].shape != (shape[0],)
+            or not (a["d_rows"].size == a["d_cols"].size == a["d_vals"].size)
+        ):
             raise ModelFormatError(f"{path}: the frame descriptors do not fit the patch memory or the labels")
-        if a["d_rows"].size and (a["d_rows"].max() >= shape[0] or a["d_cols"].max() >= shape[1] or min(a["d_rows"].min(), a["d_cols"].min()) < 0):
+        if a["d_rows"].size and (
+            a["d_rows"].max() >= shape[0]
+            or a["d_cols"].max() >= shape[1]
+            or min(a["d_rows"].min(), a["d_cols"].min()) < 0
+        ):
             raise ModelFormatError(f"{path}: descriptor entries outside their shape {shape}")
         d = np.zeros(shape, np.float32)
         d[a["d_rows"], a["d_cols"]] = a["d_vals"]
@@ -543,8 +697,10 @@ class FrameTracker:
         """The next frame (``nearest`` as in :meth:`FrameMemory.describe`)."""
         n = len(self.memory)
         d = _l1_to_rows(self.memory._d, self.memory.describe(features, nearest))
-        self._recent = [np.pad(r, (0, n - r.size), constant_values=np.inf) if r.size < n else r for r in self._recent]  # frames remembered since
-        self._recent = (self._recent + [d])[-self.length:]
+        self._recent = [
+            np.pad(r, (0, n - r.size), constant_values=np.inf) if r.size < n else r for r in self._recent
+        ]  # frames remembered since
+        self._recent = (self._recent + [d])[-self.length :]
         total = np.zeros(n)
         for k, r in enumerate(reversed(self._recent)):  # k frames ago: remembered frame j − k
             total[k:] += r[: n - k] if k else r
@@ -563,7 +719,9 @@ class FrameTracker:
         return FrameMatch(float(self.distances[j]), j, int(self.memory.labels[j]))
 
 
-def bright_cells(frame: np.ndarray, config: FeatureConfig, min_value: float = 0.95, min_fraction: float = 0.5) -> np.ndarray:
+def bright_cells(
+    frame: np.ndarray, config: FeatureConfig, min_value: float = 0.95, min_fraction: float = 0.5
+) -> np.ndarray:
     """The patch cells of an RGB frame at least ``min_fraction`` of whose pixels have HSV value
     ``>= min_value`` — lamps, skylights and windows, where the light is (bool grid)."""
     import cv2

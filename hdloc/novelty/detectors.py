@@ -13,7 +13,14 @@ import numpy as np
 
 from .._core.errors import HdlocError, NotFittedError
 
-__all__ = ["NoveltyConfig", "NovelObject", "NovelObjectDetector", "MovedObjectDetector", "NovelRegionDetector", "NovelRegionEvent"]
+__all__ = [
+    "NoveltyConfig",
+    "NovelObject",
+    "NovelObjectDetector",
+    "MovedObjectDetector",
+    "NovelRegionDetector",
+    "NovelRegionEvent",
+]
 
 
 @dataclass(frozen=True)
@@ -83,7 +90,9 @@ def novel_cell_mask(distances: np.ndarray, threshold: float, erode_iterations: i
     mask = (np.asarray(distances) > threshold).astype(np.uint8)
     if erode_iterations > 0:
         half = mask.shape[0] // 2
-        bottom = cv2.erode(mask[half:], np.ones((3, 3), np.uint8), iterations=erode_iterations, borderType=cv2.BORDER_REPLICATE)
+        bottom = cv2.erode(
+            mask[half:], np.ones((3, 3), np.uint8), iterations=erode_iterations, borderType=cv2.BORDER_REPLICATE
+        )
         mask[half:] = bottom
     return mask.astype(bool)
 
@@ -135,15 +144,23 @@ class NovelObjectDetector:
         self.config = config or NoveltyConfig()
         self.memory = memory
         if lighting is not None and getattr(lighting.patches, "config", None) is None:
-            raise HdlocError("the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames")
+            raise HdlocError(
+                "the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames"
+            )
         self.lighting = lighting
         if memory is not None:
             self.threshold = memory.threshold(self.config.multiplier)
         else:
             if getattr(model, "novelty_threshold_", None) is None:
-                raise NotFittedError("the model has no novelty threshold; call model.calibrate(features) on frames without novel objects")
+                raise NotFittedError(
+                    "the model has no novelty threshold; call model.calibrate(features) on frames without novel objects"
+                )
             base = model.info_.get("novelty_median", None)
-            self.threshold = float(model.novelty_threshold_) if base is None else float(base + self.config.multiplier * model.info_["novelty_spread"])
+            self.threshold = (
+                float(model.novelty_threshold_)
+                if base is None
+                else float(base + self.config.multiplier * model.info_["novelty_spread"])
+            )
         rows, cols = model.config.features.grid_shape(*model.frame_shape)
         self.min_cells = max(3, int(round(self.config.min_cells * rows * cols / 3337)))
         self.reset()
@@ -155,7 +172,10 @@ class NovelObjectDetector:
             grid = self.memory.distances_frame(frame)
             want = self.model.config.features.grid_shape(*self.model.frame_shape)
             if grid.shape != want:
-                raise HdlocError(f"the memory's patch grid {grid.shape} differs from the model's {want}: build it with the model's patch and hop")
+                raise HdlocError(
+                    f"the memory's patch grid {grid.shape} differs from the model's {want}: build it with the "
+                    "model's patch and hop"
+                )
             return grid
         return self.scores(self.model.features(frame), recognition)
 
@@ -164,7 +184,9 @@ class NovelObjectDetector:
         recogniser's ``D_p`` (from ``recognition`` when given, to save recomputing it)."""
         if self.memory is not None:
             if getattr(self.memory, "config", None) is not None:
-                raise HdlocError("this memory reads frames with its own features (PatchMemory.fit_frames): use score_frame(frame)")
+                raise HdlocError(
+                    "this memory reads frames with its own features (PatchMemory.fit_frames): use score_frame(frame)"
+                )
             return self.memory.distances(features)
         if recognition is not None:
             return recognition.patch_distances
@@ -184,7 +206,10 @@ class NovelObjectDetector:
         f = self.lighting.patches.features(frame)
         want = self.model.config.features.grid_shape(*self.model.frame_shape)
         if f.grid_shape != want:
-            raise HdlocError(f"the lighting memory's patch grid {f.grid_shape} differs from the model's {want}: build it with the model's patch and hop")
+            raise HdlocError(
+                f"the lighting memory's patch grid {f.grid_shape} differs from the model's {want}: build it with the "
+                "model's patch and hop"
+            )
         if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
             near = self.lighting.match(f).frame
         d = self.lighting.local_distances(f, int(near), self.config.lighting_span)
@@ -192,11 +217,20 @@ class NovelObjectDetector:
         if self.lighting.bright is not None:  # where a lamp, skylight or window was: another sky
             lo, hi = max(0, int(near) - 2), min(len(self.lighting), int(near) + 3)
             lit = self.lighting.bright[lo:hi].any(0).astype(np.uint8)
-            lit[lit.shape[0] // 2:] = 0  # above the horizon only: below it a bright patch is a light's mirror image on the floor (ReflectionDetector), and objects stand there
+            # above the horizon only: below it a bright patch is a light's mirror image on the floor
+            # (ReflectionDetector), and objects stand there
+            lit[lit.shape[0] // 2 :] = 0
             known |= cv2.dilate(lit, np.ones((3, 3), np.uint8)).astype(bool)
         return known
 
-    def step_frame(self, frame: np.ndarray, recognition=None, features=None, near: int | None = None, distances: np.ndarray | None = None) -> list[NovelObject]:
+    def step_frame(
+        self,
+        frame: np.ndarray,
+        recognition=None,
+        features=None,
+        near: int | None = None,
+        distances: np.ndarray | None = None,
+    ) -> list[NovelObject]:
         """:meth:`step` on an RGB frame: :meth:`score_frame` (or ``distances``, the grid when
         already computed — e.g. by the ``memory.nearest`` that also fed a FrameTracker), then
         :meth:`known_cells` (about ``near``) when the detector has a lighting memory.
@@ -254,7 +288,7 @@ class NovelObjectDetector:
                 t = self._tracks[best]
                 age, done, hist, lit, seen = t["age"], t["confirmed"], t["history"], t["lit"], t["seen"]
             used.add(best)
-            hist = (hist + [(o.centroid, o.n_cells)])[-max(cfg.steady_frames, 1):]
+            hist = (hist + [(o.centroid, o.n_cells)])[-max(cfg.steady_frames, 1) :]
             steady = False
             if cfg.steady_frames and len(hist) >= cfg.steady_frames:
                 c = np.array([h[0] for h in hist])
@@ -273,7 +307,14 @@ class NovelObjectDetector:
             o.confirmed = age >= cfg.confirm_frames and not hidden and len(hist) >= cfg.steady_frames  # judged first
             if o.confirmed and not done:
                 self.confirmed.append(o)
-            new_tracks[best] = {"centroid": o.centroid, "age": age, "confirmed": done or o.confirmed, "history": hist, "lit": lit, "seen": seen}
+            new_tracks[best] = {
+                "centroid": o.centroid,
+                "age": age,
+                "confirmed": done or o.confirmed,
+                "history": hist,
+                "lit": lit,
+                "seen": seen,
+            }
             if not hidden:
                 out.append(o)
         self._tracks = new_tracks
@@ -287,13 +328,15 @@ class MovedObjectDetector:
 
     def __init__(self, n_labels: int, n_reference: int = 10, min_cells: int = 7) -> None:
         if n_labels < 1 or n_reference < 1 or min_cells < 1:
-            raise ValueError(f"n_labels, n_reference and min_cells must be >= 1; got {n_labels}, {n_reference}, {min_cells}")
+            raise ValueError(
+                f"n_labels, n_reference and min_cells must be >= 1; got {n_labels}, {n_reference}, {min_cells}"
+            )
         self.n_labels, self.n_reference, self.min_cells = int(n_labels), int(n_reference), int(min_cells)
         self.model = None
         self.reset()
 
     @classmethod
-    def for_model(cls, model, n_reference: int = 10, min_cells: int = 7) -> "MovedObjectDetector":
+    def for_model(cls, model, n_reference: int = 10, min_cells: int = 7) -> MovedObjectDetector:
         """Labels by the model's global percepts (eq. 4.1/4.2), so :meth:`step_frame` takes RGB
         frames: the same percept everywhere in the frame, unlike a recognised region's local
         means, which change with the region recognised."""
@@ -357,8 +400,8 @@ class NovelRegionDetector:
     """A streaming novel-region detector (SPEC §7): a novel region is declared when (a) ``min_j A_j``
     exceeds ``threshold`` (the model's eq. 5.6 calibration by default) for (b) at least
     ``min_frames`` frames, and (c) among those frames the most frequent recognised region accounts
-    for less than ``max_dominance`` (``max_dominance >= 1``: (c) is not applied). ``step`` returns ``"start"``, ``"end"`` or ``None``;
-    ``events`` lists the novel regions found.
+    for less than ``max_dominance`` (``max_dominance >= 1``: (c) is not applied). ``step`` returns
+    ``"start"``, ``"end"`` or ``None``; ``events`` lists the novel regions found.
 
     (b) counts the over-threshold frames among the last ``ceil(min_frames / min_fraction)``
     frames: the seed says "at least 25 frames exceed it", not 25 in a row, and on a new hallway
@@ -381,7 +424,9 @@ class NovelRegionDetector:
     :class:`~hdloc.Recognition` with ``score=`` the frame's distance.
     """
 
-    def __init__(self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7, min_fraction: float = 0.7) -> None:
+    def __init__(
+        self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7, min_fraction: float = 0.7
+    ) -> None:
         if not np.isfinite(threshold):
             raise HdlocError("NovelRegionDetector needs a finite threshold")
         if not 0 < min_fraction <= 1 or min_frames < 1:
@@ -392,7 +437,15 @@ class NovelRegionDetector:
         self.reset()
 
     @classmethod
-    def for_model(cls, model, min_frames: int = 25, max_dominance: float = 0.7, frames_per_metre: float | None = None, min_metres: float | None = None, min_fraction: float = 0.7) -> "NovelRegionDetector":
+    def for_model(
+        cls,
+        model,
+        min_frames: int = 25,
+        max_dominance: float = 0.7,
+        frames_per_metre: float | None = None,
+        min_metres: float | None = None,
+        min_fraction: float = 0.7,
+    ) -> NovelRegionDetector:
         if getattr(model, "region_threshold_", None) is None:
             raise NotFittedError("the model has no region threshold; call model.calibrate(features)")
         if min_metres is not None and frames_per_metre:
@@ -400,7 +453,16 @@ class NovelRegionDetector:
         return cls(model.region_threshold_, min_frames, max_dominance, min_fraction)
 
     @classmethod
-    def for_frame_memory(cls, memory, multiplier: float = 2.0, min_frames: int = 25, max_dominance: float = 1.0, frames_per_metre: float | None = None, min_metres: float | None = None, min_fraction: float = 0.7) -> "NovelRegionDetector":
+    def for_frame_memory(
+        cls,
+        memory,
+        multiplier: float = 2.0,
+        min_frames: int = 25,
+        max_dominance: float = 1.0,
+        frames_per_metre: float | None = None,
+        min_metres: float | None = None,
+        min_fraction: float = 0.7,
+    ) -> NovelRegionDetector:
         """Criterion (a) on a :class:`~hdloc.FrameMemory`'s nearest-frame distance, over
         ``memory.threshold(multiplier)``; pass its :class:`~hdloc.FrameMatch` to :meth:`step`.
 
@@ -425,7 +487,10 @@ class NovelRegionDetector:
         its region for (c)) or a :class:`~hdloc.FrameMatch` (its distance; its label)."""
         i = self.n
         if hasattr(recognition, "distances"):
-            value, region = (float(np.min(recognition.distances)) if score is None else float(score)), int(recognition.region)
+            value, region = (
+                (float(np.min(recognition.distances)) if score is None else float(score)),
+                int(recognition.region),
+            )
         elif hasattr(recognition, "distance") and hasattr(recognition, "label"):
             value, region = (float(recognition.distance) if score is None else float(score)), int(recognition.label)
         else:
@@ -442,7 +507,9 @@ class NovelRegionDetector:
             if over:
                 self.active.frames.append(i)
                 self.active.regions.append(region)
-            if (self.min_fraction >= 1 and not over) or (self.min_fraction < 1 and n_over < 0.5 * self.min_fraction * len(self._recent)):
+            if (self.min_fraction >= 1 and not over) or (
+                self.min_fraction < 1 and n_over < 0.5 * self.min_fraction * len(self._recent)
+            ):
                 self.active.end = i
                 self.active = None
                 self._recent = [] if self.min_fraction >= 1 else self._recent

@@ -20,12 +20,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import FeatureConfig
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
-from ..memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from .._core.progress import progress as show_progress
-from .detectors import NovelObject, cells_mean, NovelObjectDetector, NoveltyConfig, NovelRegionDetector, NovelRegionEvent
+from ..config import FeatureConfig
+from ..memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from ..regions.splits import SplitCandidate, find_split_candidates
+from .detectors import (
+    NovelObject,
+    NovelObjectDetector,
+    NovelRegionDetector,
+    NovelRegionEvent,
+    NoveltyConfig,
+    cells_mean,
+)
 
 __all__ = ["NoveltyMonitor", "NoveltyStep"]
 
@@ -102,32 +109,70 @@ class NoveltyMonitor:
 
     DEFAULT_CONFIG = MONITOR_CONFIG
 
-    def __init__(self, model, memory: PatchMemory, places: FrameMemory, lighting: FrameMemory | None = None, config: NoveltyConfig | None = None,
-                 region_multiplier: float = 2.0, min_frames: int = 25, min_fraction: float = 0.7, learn: bool = True, track_length: int = 10, max_buffer: int = 500) -> None:
+    def __init__(
+        self,
+        model,
+        memory: PatchMemory,
+        places: FrameMemory,
+        lighting: FrameMemory | None = None,
+        config: NoveltyConfig | None = None,
+        region_multiplier: float = 2.0,
+        min_frames: int = 25,
+        min_fraction: float = 0.7,
+        learn: bool = True,
+        track_length: int = 10,
+        max_buffer: int = 500,
+    ) -> None:
         if getattr(model, "frame_shape", None) is None or getattr(model, "percepts_", None) is None:
             raise NotFittedError("NoveltyMonitor needs a trained LocationModel")
         if getattr(memory, "config", None) is None:
-            raise HdlocError("the patch memory must read frames with its own features: build it with PatchMemory.fit_frames")
+            raise HdlocError(
+                "the patch memory must read frames with its own features: build it with PatchMemory.fit_frames"
+            )
         if places.patches is not memory:
             raise HdlocError("places must be a FrameMemory over the same patch memory (FrameMemory.fit(memory, ...))")
         want = model.config.features.grid_shape(*model.frame_shape)
         if memory.config.grid_shape(*model.frame_shape) != want:
-            raise HdlocError(f"the memory's patch grid {memory.config.grid_shape(*model.frame_shape)} differs from the model's {want}: build it with the model's patch and hop")
+            raise HdlocError(
+                f"the memory's patch grid {memory.config.grid_shape(*model.frame_shape)} differs from the model's "
+                f"{want}: build it with the model's patch and hop"
+            )
         if lighting is not None and len(lighting) != len(places):
-            raise HdlocError(f"lighting and places must remember the same frames in the same order; got {len(lighting)} and {len(places)} frames")
+            raise HdlocError(
+                f"lighting and places must remember the same frames in the same order; got {len(lighting)} and "
+                f"{len(places)} frames"
+            )
         self.model, self.memory, self.places, self.lighting = model, memory, places, lighting
         self.learn = bool(learn)
         if max_buffer < 1:
             raise ValueError(f"max_buffer must be >= 1; got {max_buffer}")
         self.max_buffer = int(max_buffer)
-        self._args = dict(region_multiplier=float(region_multiplier), min_frames=int(min_frames), min_fraction=float(min_fraction), learn=self.learn, track_length=int(track_length), max_buffer=self.max_buffer)
+        self._args = dict(
+            region_multiplier=float(region_multiplier),
+            min_frames=int(min_frames),
+            min_fraction=float(min_fraction),
+            learn=self.learn,
+            track_length=int(track_length),
+            max_buffer=self.max_buffer,
+        )
         self.objects = NovelObjectDetector(model, config or MONITOR_CONFIG, memory=memory, lighting=lighting)
         self.tracker = FrameTracker(places, track_length)
-        self.regions = NovelRegionDetector.for_frame_memory(places, region_multiplier, min_frames, min_fraction=min_fraction)
+        self.regions = NovelRegionDetector.for_frame_memory(
+            places, region_multiplier, min_frames, min_fraction=min_fraction
+        )
         self.reset()
 
     @classmethod
-    def fit(cls, model, frames, lighting: bool = True, config: NoveltyConfig | None = None, radius: float = 0.5, progress: bool = False, **kwargs) -> "NoveltyMonitor":
+    def fit(
+        cls,
+        model,
+        frames,
+        lighting: bool = True,
+        config: NoveltyConfig | None = None,
+        radius: float = 0.5,
+        progress: bool = False,
+        **kwargs,
+    ) -> NoveltyMonitor:
         """From the frames the model was trained on, in tour order (without novel objects): a
         :meth:`PatchMemory.fit_frames` memory (folded hues, eq. 5.6 on held-out frames), a
         :class:`FrameMemory` of the frames labelled with the model's regions (calibrated the same
@@ -137,11 +182,18 @@ class NoveltyMonitor:
         if not frames:
             raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
         if tuple(frames[0].shape[:2]) != tuple(model.frame_shape):
-            raise HdlocError(f"the frames are {frames[0].shape[1]}x{frames[0].shape[0]}; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}")
+            raise HdlocError(
+                f"the frames are {frames[0].shape[1]}x{frames[0].shape[0]}; the model was trained on "
+                f"{model.frame_shape[1]}x{model.frame_shape[0]}"
+            )
         labels = model.training_regions(len(frames))
         memory = PatchMemory.fit_frames(frames, radius=radius, progress=progress)
         places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels, progress=progress)
-        light = FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False, progress=progress) if lighting else None
+        light = (
+            FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False, progress=progress)
+            if lighting
+            else None
+        )
         return cls(model, memory, places, light, config, **kwargs)
 
     def reset(self) -> None:
@@ -150,7 +202,9 @@ class NoveltyMonitor:
         self.objects.reset()
         self.tracker.reset()
         self.regions.reset()
-        self._pre: deque = deque(maxlen=self.regions.window)  # (index, frame, memory features) of the last frames, no event open
+        self._pre: deque = deque(
+            maxlen=self.regions.window
+        )  # (index, frame, memory features) of the last frames, no event open
         self._open: list = []  # the same of the open event, from its start
         self.learned_objects: list[NovelObject] = []
         self.deferred_objects: list[NovelObject] = []  # confirmed where the place itself looked new: not learned
@@ -172,7 +226,10 @@ class NoveltyMonitor:
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise ValueError(f"frame must be an (H, W, 3) uint8 RGB image; got {frame.dtype} {frame.shape}")
         if tuple(frame.shape[:2]) != tuple(self.model.frame_shape):
-            raise HdlocError(f"the frame is {frame.shape[1]}x{frame.shape[0]}; the model was trained on {self.model.frame_shape[1]}x{self.model.frame_shape[0]}")
+            raise HdlocError(
+                f"the frame is {frame.shape[1]}x{frame.shape[0]}; the model was trained on "
+                f"{self.model.frame_shape[1]}x{self.model.frame_shape[0]}"
+            )
         i = self.n
         self.n += 1
         feats = self.memory.features(frame)
@@ -228,8 +285,16 @@ class NoveltyMonitor:
         mf, pf = [], []
         for k, f in enumerate(show_progress(frames, progress, "split check")):
             f = np.asarray(f)
-            if f.ndim != 3 or f.shape[2] != 3 or f.dtype != np.uint8 or tuple(f.shape[:2]) != tuple(self.model.frame_shape):
-                raise HdlocError(f"frames[{k}] must be a {self.model.frame_shape[1]}x{self.model.frame_shape[0]} uint8 RGB frame; got {f.dtype} {f.shape}")
+            if (
+                f.ndim != 3
+                or f.shape[2] != 3
+                or f.dtype != np.uint8
+                or tuple(f.shape[:2]) != tuple(self.model.frame_shape)
+            ):
+                raise HdlocError(
+                    f"frames[{k}] must be a {self.model.frame_shape[1]}x{self.model.frame_shape[0]} uint8 RGB frame; "
+                    f"got {f.dtype} {f.shape}"
+                )
             mf.append(self.model.features(f))
             pf.append(self.memory.features(f))
         if not mf:
@@ -284,7 +349,9 @@ class NoveltyMonitor:
         new, assignment = self.model.add_regions(frames, return_assignment=True)
         self.places.remember([x for _, _, x in todo], assignment)  # the features the steps extracted
         if self.lighting is not None:
-            lit = np.array([bright_cells(f, self.lighting.patches.config) for f in frames])  # its lights, for the lighting test
+            lit = np.array(
+                [bright_cells(f, self.lighting.patches.config) for f in frames]
+            )  # its lights, for the lighting test
             self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment, bright=lit)
         self.learned_regions.extend(new)
         self.learned_frames.extend(zip((k for k, _, _ in todo), (int(a) for a in assignment)))
@@ -306,7 +373,13 @@ class NoveltyMonitor:
             self.places.save(tmp / "places.npz")
             if self.lighting is not None:
                 self.lighting.save(tmp / "lighting.npz")
-            meta = {"format": _FORMAT, "format_version": _VERSION, "config": asdict(self.objects.config), "lighting": self.lighting is not None, **self._args}
+            meta = {
+                "format": _FORMAT,
+                "format_version": _VERSION,
+                "config": asdict(self.objects.config),
+                "lighting": self.lighting is not None,
+                **self._args,
+            }
             (tmp / "monitor.json").write_text(json.dumps(meta, indent=1))
             old = None
             if path.exists():
@@ -321,7 +394,7 @@ class NoveltyMonitor:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "NoveltyMonitor":
+    def load(cls, path: str | os.PathLike) -> NoveltyMonitor:
         """A monitor written by :meth:`save`."""
         from ..recognition.model import load_model
 
@@ -333,12 +406,21 @@ class NoveltyMonitor:
         except (OSError, ValueError) as exc:
             raise ModelFormatError(f"{path / 'monitor.json'} is not readable JSON: {exc}") from exc
         if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
-            raise ModelFormatError(f"{path} is not a saved NoveltyMonitor (format {meta.get('format') if isinstance(meta, dict) else None!r})")
+            raise ModelFormatError(
+                f"{path} is not a saved NoveltyMonitor (format "
+                f"{meta.get('format') if isinstance(meta, dict) else None!r})"
+            )
         if meta.get("format_version") != _VERSION:
-            raise ModelFormatError(f"{path} is a NoveltyMonitor of format version {meta.get('format_version')}; this hdloc reads version {_VERSION}")
+            raise ModelFormatError(
+                f"{path} is a NoveltyMonitor of format version {meta.get('format_version')}; this hdloc reads "
+                f"version {_VERSION}"
+            )
         try:
             config = NoveltyConfig(**meta["config"])
-            args = {k: meta[k] for k in ("region_multiplier", "min_frames", "min_fraction", "learn", "track_length", "max_buffer")}
+            args = {
+                k: meta[k]
+                for k in ("region_multiplier", "min_frames", "min_fraction", "learn", "track_length", "max_buffer")
+            }
         except (KeyError, TypeError) as exc:
             raise ModelFormatError(f"{path / 'monitor.json'} lacks or mangles a setting: {exc}") from exc
         model = load_model(path / "model.npz")
@@ -347,4 +429,5 @@ class NoveltyMonitor:
         return cls(model, places.patches, places, lighting, config, **args)
 
     def __repr__(self) -> str:
-        return f"NoveltyMonitor({self.model!r}, {self.places!r}, lighting={'on' if self.lighting is not None else 'off'}, learn={self.learn})"
+        lighting = "on" if self.lighting is not None else "off"
+        return f"NoveltyMonitor({self.model!r}, {self.places!r}, lighting={lighting}, learn={self.learn})"

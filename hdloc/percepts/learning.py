@@ -3,18 +3,17 @@ K-means on the sparse vectors, pruning of small clusters, merging of close means
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
-from ._kernels import kmeans_assign, kmeans_sums, nearest_other_dot
-
+from .._core.errors import HdlocError
 from .._core.sparse import postings
 from ..config import PerceptConfig
-from .._core.errors import HdlocError
 from ..features.extract import PatchFeatures
+from ._kernels import kmeans_assign, kmeans_sums, nearest_other_dot
 
 __all__ = ["thin_frame", "stack_features", "kmeans_sparse", "prune_and_merge", "learn_percepts", "Percepts"]
 
@@ -40,7 +39,9 @@ def thin_frame(features: PatchFeatures, divisor: float = 20.0) -> tuple[np.ndarr
     return np.flatnonzero(nearest <= threshold), nearest
 
 
-def stack_features(parts: Sequence[PatchFeatures], rows: Sequence[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def stack_features(
+    parts: Sequence[PatchFeatures], rows: Sequence[np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Concatenate (selected rows of) several frames into one CSR database."""
     ind_list, val_list, len_list = [], [], []
     for k, f in enumerate(parts):
@@ -63,7 +64,17 @@ def stack_features(parts: Sequence[PatchFeatures], rows: Sequence[np.ndarray] | 
     return indptr, indices.astype(np.int32, copy=False), values.astype(np.float32, copy=False)
 
 
-def kmeans_sparse(indptr, indices, values, n_features: int, k: int, rng: np.random.Generator, max_iter: int = 100, threads: int = 2, progress=None):
+def kmeans_sparse(
+    indptr,
+    indices,
+    values,
+    n_features: int,
+    k: int,
+    rng: np.random.Generator,
+    max_iter: int = 100,
+    threads: int = 2,
+    progress=None,
+):
     """Lloyd's K-means on sparse rows with dense means, from ``k`` distinct random rows.
 
     Returns ``(means (k, n_features) float64, counts (k,), labels (N,) int32, n_iter)``.
@@ -71,11 +82,14 @@ def kmeans_sparse(indptr, indices, values, n_features: int, k: int, rng: np.rand
     """
     n = indptr.shape[0] - 1
     if k > n:
-        raise ValueError(f"K-means needs at least k={k} vectors; the database has {n}. Lower PerceptConfig.k or train on more frames.")
+        raise ValueError(
+            f"K-means needs at least k={k} vectors; the database has {n}. Lower PerceptConfig.k or train on more "
+            "frames."
+        )
     pick = rng.choice(n, size=k, replace=False)
     means = np.zeros((k, n_features), np.float64)
     for i, q in enumerate(np.sort(pick)):
-        means[i, indices[indptr[q]:indptr[q + 1]]] = values[indptr[q]:indptr[q + 1]]
+        means[i, indices[indptr[q] : indptr[q + 1]]] = values[indptr[q] : indptr[q + 1]]
     labels = np.full(n, -1, np.int32)
     bounds = np.linspace(0, n, _CHUNKS + 1).astype(np.int64)
     counts = np.zeros(k, np.int64)
@@ -84,8 +98,18 @@ def kmeans_sparse(indptr, indices, values, n_features: int, k: int, rng: np.rand
         for it in range(1, max_iter + 1):
             means_t = np.ascontiguousarray(means.T.astype(np.float32))
             sqn = np.einsum("ij,ij->i", means, means)
-            changed = sum(pool.map(lambda c: kmeans_assign(indptr, indices, values, means_t, sqn, labels, bounds[c], bounds[c + 1]), range(_CHUNKS)))
-            parts = list(pool.map(lambda c: kmeans_sums(indptr, indices, values, labels, k, n_features, bounds[c], bounds[c + 1]), range(_CHUNKS)))
+            changed = sum(
+                pool.map(
+                    lambda c: kmeans_assign(indptr, indices, values, means_t, sqn, labels, bounds[c], bounds[c + 1]),
+                    range(_CHUNKS),
+                )
+            )
+            parts = list(
+                pool.map(
+                    lambda c: kmeans_sums(indptr, indices, values, labels, k, n_features, bounds[c], bounds[c + 1]),
+                    range(_CHUNKS),
+                )
+            )
             sums = parts[0][0]
             counts = parts[0][1]
             for s, c in parts[1:]:
@@ -100,7 +124,9 @@ def kmeans_sparse(indptr, indices, values, n_features: int, k: int, rng: np.rand
     return means, counts, labels, it
 
 
-def prune_and_merge(means: np.ndarray, counts: np.ndarray, min_members: int, merge_distance: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def prune_and_merge(
+    means: np.ndarray, counts: np.ndarray, min_members: int, merge_distance: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Prune clusters with fewer than ``min_members`` (§III.F), normalise, and merge the connected
     components of "distance < merge_distance" by count-weighted averaging, re-normalised."""
     keep = counts >= max(min_members, 1)
@@ -150,7 +176,13 @@ class Percepts:
     kmeans_iterations: int
 
 
-def learn_percepts(features: Sequence[PatchFeatures], config: PerceptConfig, rng: np.random.Generator, threads: int = 2, progress: bool = False) -> Percepts:
+def learn_percepts(
+    features: Sequence[PatchFeatures],
+    config: PerceptConfig,
+    rng: np.random.Generator,
+    threads: int = 2,
+    progress: bool = False,
+) -> Percepts:
     """Thinning → K-means → prune → merge over the frames of one tour."""
     from tqdm.auto import tqdm
 
@@ -158,13 +190,31 @@ def learn_percepts(features: Sequence[PatchFeatures], config: PerceptConfig, rng
     n_vectors = sum(f.n_patches for f in features)
     if config.thin:
         with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-            kept = list(tqdm(pool.map(lambda f: thin_frame(f, config.thin_divisor)[0], features), total=len(features), desc="thinning", unit="frame", disable=not progress))
+            kept = list(
+                tqdm(
+                    pool.map(lambda f: thin_frame(f, config.thin_divisor)[0], features),
+                    total=len(features),
+                    desc="thinning",
+                    unit="frame",
+                    disable=not progress,
+                )
+            )
         indptr, indices, values = stack_features(features, kept)
     else:
         indptr, indices, values = stack_features(features)
     n_db = indptr.shape[0] - 1
     bar = tqdm(total=config.max_iter, desc="k-means", unit="iter", disable=not progress)
-    means, counts, _, n_iter = kmeans_sparse(indptr, indices, values, n_features, config.k, rng, config.max_iter, threads, lambda it, ch: (bar.update(1), bar.set_postfix(changed=ch)))
+    means, counts, _, n_iter = kmeans_sparse(
+        indptr,
+        indices,
+        values,
+        n_features,
+        config.k,
+        rng,
+        config.max_iter,
+        threads,
+        lambda it, ch: (bar.update(1), bar.set_postfix(changed=ch)),
+    )
     bar.close()
     m, c = prune_and_merge(means, counts, config.min_members(n_db), config.merge_distance)
     return Percepts(m, c, n_db, n_vectors, n_iter)

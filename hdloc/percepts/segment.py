@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Union
-
 import numpy as np
 
-from ._kernels import label_sums, nearest_mean
-from ..features.extract import PatchFeatures
 from .._core.validation import check_means, describe
+from ..features.extract import PatchFeatures
+from ._kernels import label_sums, nearest_mean
 
 __all__ = ["NearestMeanClassifier", "segment_nearest_mean", "image_percept_means"]
 
@@ -69,7 +67,7 @@ class NearestMeanClassifier:
 
 
 def segment_nearest_mean(
-    features: PatchFeatures, means: Union[np.ndarray, NearestMeanClassifier]
+    features: PatchFeatures, means: np.ndarray | NearestMeanClassifier
 ) -> tuple[np.ndarray, np.ndarray]:
     """Nearest-mean segmentation of one frame (eq. 4.1/4.2).
 
@@ -120,7 +118,9 @@ def image_percept_means(
     flat = np.ascontiguousarray(labels.ravel(), dtype=np.int32)
     if flat.size and (flat.min() < 0 or flat.max() >= n_labels):
         raise ValueError(f"labels must lie in [0, {n_labels}); got range [{flat.min()}, {flat.max()}]")
-    sums, counts = label_sums(features.indptr, features.indices, features.values, flat, int(n_labels), features.n_features)
+    sums, counts = label_sums(
+        features.indptr, features.indices, features.values, flat, int(n_labels), features.n_features
+    )
     if normalize:
         norms = np.linalg.norm(sums, axis=1, keepdims=True)
         sums = np.divide(sums, norms, out=np.zeros_like(sums), where=norms > 0)

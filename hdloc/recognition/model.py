@@ -7,26 +7,32 @@ import copy
 import json
 import os
 from collections import Counter, deque
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
+from .._core.errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
+from .._core.npz import load_npz, save_npz_atomic
+from .._core.progress import progress as _progress
+from .._core.validation import check_frame, describe
+from ..config import LocationConfig
+from ..features.extract import FeatureExtractor, PatchFeatures
+from ..percepts._kernels import label_sums
+from ..percepts.learning import learn_percepts
+from ..percepts.segment import NearestMeanClassifier
+from ..regions.change import Regions, discover_regions
 from ._kernels import area_distances
 
-from ..percepts._kernels import label_sums
-from ..config import LocationConfig
-from .._core.errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
-from ..features.extract import FeatureExtractor, PatchFeatures
-from ..percepts.learning import learn_percepts
-from .._core.progress import progress as _progress
-from ..regions.change import Regions, discover_regions
-from ..percepts.segment import NearestMeanClassifier
-from .._core.npz import load_npz, save_npz_atomic
-from .._core.validation import check_frame, describe
-
-__all__ = ["LocationModel", "Recognition", "StreamingRecognizer", "train_location_model", "load_model", "FORMAT_VERSION"]
+__all__ = [
+    "LocationModel",
+    "Recognition",
+    "StreamingRecognizer",
+    "train_location_model",
+    "load_model",
+    "FORMAT_VERSION",
+]
 
 FORMAT_VERSION = 1
 
@@ -52,7 +58,13 @@ class Recognition:
     reflection_cells: np.ndarray | None = None
 
 
-def _local_means(features: Sequence[PatchFeatures], frame_region: np.ndarray, n_regions: int, global_clf: NearestMeanClassifier, labeler=None) -> tuple[np.ndarray, np.ndarray]:
+def _local_means(
+    features: Sequence[PatchFeatures],
+    frame_region: np.ndarray,
+    n_regions: int,
+    global_clf: NearestMeanClassifier,
+    labeler=None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Per region, the normalised mean of the patch vectors labelled i by the global means (SPEC §5),
     or by ``labeler(features) -> labels`` (another segmentation method of SPEC §9).
     A percept never seen in a region keeps the global mean and a count of 0."""
@@ -91,9 +103,14 @@ class LocationModel:
     # ------------------------------------------------------------------ state
     def _check_fitted(self) -> None:
         if self.percepts_ is None:
-            raise NotFittedError("this LocationModel is not trained yet; use hdloc.train_location_model(frames) or hdloc.load_model(path)")
+            raise NotFittedError(
+                "this LocationModel is not trained yet; use hdloc.train_location_model(frames) or "
+                "hdloc.load_model(path)"
+            )
 
-    def _set(self, percepts, percept_counts, local_means, local_counts, borders, curve, smoothed, tours, frame_shape, info) -> None:
+    def _set(
+        self, percepts, percept_counts, local_means, local_counts, borders, curve, smoothed, tours, frame_shape, info
+    ) -> None:
         self.percepts_ = np.ascontiguousarray(percepts, np.float32)
         self.percept_counts_ = np.asarray(percept_counts, np.int64)
         self.local_means_ = np.ascontiguousarray(local_means, np.float32)
@@ -128,12 +145,15 @@ class LocationModel:
         """First frame of every region in the first training tour (0, then the borders)."""
         return np.concatenate([[0], self.borders])
 
-    def with_config(self, config: LocationConfig) -> "LocationModel":
+    def with_config(self, config: LocationConfig) -> LocationModel:
         """This fitted model under another recognition setting, e.g. ``normalize_by_present``: a
         copy sharing the fitted arrays (this model is unchanged). The features must be the same."""
         self._check_fitted()
         if config.features != self.config.features:
-            raise ValueError("LocationModel.with_config: the features of a fitted model cannot change (its percepts live in their space); train a new model")
+            raise ValueError(
+                "LocationModel.with_config: the features of a fitted model cannot change (its percepts live in their "
+                "space); train a new model"
+            )
         new = copy.copy(self)
         new.config = config
         return new
@@ -145,7 +165,8 @@ class LocationModel:
         check_frame(frame, "frame", (self.config.features.patch_size,) * 2)
         if frame.shape[:2] != self.frame_shape:
             raise IncompatibleFramesError(
-                f"frame is {frame.shape[1]}x{frame.shape[0]} but the model was trained on {self.frame_shape[1]}x{self.frame_shape[0]} frames; resize it or train on frames of this size"
+                f"frame is {frame.shape[1]}x{frame.shape[0]} but the model was trained on "
+                f"{self.frame_shape[1]}x{self.frame_shape[0]} frames; resize it or train on frames of this size"
             )
         return self._extractor.extract(frame)
 
@@ -154,7 +175,10 @@ class LocationModel:
         """Recognition from patch features; ``exclude`` (bool grid) leaves patches out of ``A_j``."""
         self._check_fitted()
         if features.n_features != self.percepts_.shape[1]:
-            raise IncompatibleFramesError(f"features have {features.n_features} dimensions; the model's percepts have {self.percepts_.shape[1]} (another bin layout)")
+            raise IncompatibleFramesError(
+                f"features have {features.n_features} dimensions; the model's percepts have "
+                f"{self.percepts_.shape[1]} (another bin layout)"
+            )
         j, k, _ = self.local_means_.shape
         n = features.n_patches
         labels = np.empty((j, n), np.int32)
@@ -163,7 +187,19 @@ class LocationModel:
         include = np.ones(n, np.uint8) if exclude is None else (~np.asarray(exclude, bool).ravel()).astype(np.uint8)
         if include.shape != (n,):
             raise ValueError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
-        area = area_distances(features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present, self.config.recognition.normalize_by_present, include)
+        area = area_distances(
+            features.indptr,
+            features.indices,
+            features.values,
+            self._local_t,
+            j,
+            k,
+            labels,
+            best,
+            present,
+            self.config.recognition.normalize_by_present,
+            include,
+        )
         r = int(np.argmin(area))
         grid = features.grid_shape
         dist = np.sqrt(np.maximum(2.0 - 2.0 * best[r], 0.0)).astype(np.float32)
@@ -173,7 +209,7 @@ class LocationModel:
         """The region an RGB ``uint8`` frame comes from, with every ``A_j`` (eq. 4.5)."""
         return self.recognize_features(self.features(frame))
 
-    def stream(self, reflections=False, frames_per_metre: float = 1 / 0.3048) -> "StreamingRecognizer":
+    def stream(self, reflections=False, frames_per_metre: float = 1 / 0.3048) -> StreamingRecognizer:
         """A streaming recogniser (one frame at a time, with temporal state); with
         ``reflections=True`` it tracks reflections of distant lights
         (``ReflectionDetector.for_model``) and leaves them out of ``A_j``; a configured
@@ -182,7 +218,7 @@ class LocationModel:
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
     # ------------------------------------------------------------------ novelty thresholds
-    def calibrate(self, features: Sequence[PatchFeatures], multiplier: float = 1.0) -> "LocationModel":
+    def calibrate(self, features: Sequence[PatchFeatures], multiplier: float = 1.0) -> LocationModel:
         """Novelty thresholds from frames without novel objects (eq. 5.6).
 
         Patch level: per frame the median of its patch distances ``D_p``; per frame the standard
@@ -227,7 +263,9 @@ class LocationModel:
         of a split region): :meth:`training_regions` says so from now on, saved models included."""
         self._check_fitted()
         if not 0 <= start < end or not 0 <= region < self.n_regions:
-            raise ValueError(f"need 0 <= start < end and a region in [0, {self.n_regions}); got {start}, {end}, {region}")
+            raise ValueError(
+                f"need 0 <= start < end and a region in [0, {self.n_regions}); got {start}, {end}, {region}"
+            )
         self.info_.setdefault("training_splits", []).append([int(start), int(end), int(region)])
         fr = getattr(self, "frame_region_", None)
         if fr is not None:
@@ -242,7 +280,10 @@ class LocationModel:
         self._check_fitted()
         v = np.asarray(vector, np.float64).ravel()
         if v.shape[0] != self.percepts_.shape[1] or not np.isfinite(v).all() or np.linalg.norm(v) == 0:
-            raise ValueError(f"vector must be a finite non-zero vector of length {self.percepts_.shape[1]}; got shape {np.shape(vector)}")
+            raise ValueError(
+                f"vector must be a finite non-zero vector of length {self.percepts_.shape[1]}; got shape "
+                f"{np.shape(vector)}"
+            )
         v = (v / np.linalg.norm(v)).astype(np.float32)
         j = self.n_regions
         self.percepts_ = np.vstack([self.percepts_, v[None]])
@@ -256,7 +297,13 @@ class LocationModel:
         return int(self.percepts_.shape[0] - 1)
 
     # ------------------------------------------------------------------ update
-    def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False, assign: str = "sequence") -> "LocationModel":
+    def update(
+        self,
+        frames: Iterable[np.ndarray],
+        labels: Sequence[int] | None = None,
+        progress: bool = False,
+        assign: str = "sequence",
+    ) -> LocationModel:
         """Learn from another tour by averaging local means (SPEC §5, Table 4-3).
 
         Frames are assigned to regions by ``labels`` when given, else by this model with
@@ -278,7 +325,9 @@ class LocationModel:
             if assign.shape != (len(feats),):
                 raise ValueError(f"labels must have one region per frame ({len(feats)}); got shape {assign.shape}")
             if assign.min() < 0 or assign.max() >= self.n_regions:
-                raise ValueError(f"labels must lie in [0, {self.n_regions}); got range [{assign.min()}, {assign.max()}]")
+                raise ValueError(
+                    f"labels must lie in [0, {self.n_regions}); got range [{assign.min()}, {assign.max()}]"
+                )
         else:
             rec = [self.recognize_features(f) for f in feats]
             if assign == "sequence":
@@ -382,24 +431,45 @@ class LocationModel:
         self._check_fitted()
         path = Path(path)
         meta = {
-            "format": "hdloc-location-model", "format_version": FORMAT_VERSION,
-            "config": self.config.to_dict(), "frame_shape": list(self.frame_shape), "info": self.info_,
-            "n_regions": self.n_regions, "n_percepts": self.n_percepts,
+            "format": "hdloc-location-model",
+            "format_version": FORMAT_VERSION,
+            "config": self.config.to_dict(),
+            "frame_shape": list(self.frame_shape),
+            "info": self.info_,
+            "n_regions": self.n_regions,
+            "n_percepts": self.n_percepts,
         }
         arrays = dict(
-            percepts=self.percepts_, percept_counts=self.percept_counts_, local_means=self.local_means_,
-            local_counts=self.local_counts_, borders=self.borders, curve=self.curve_, smoothed_curve=self.smoothed_curve_,
-            tours=self.tours_, meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
+            percepts=self.percepts_,
+            percept_counts=self.percept_counts_,
+            local_means=self.local_means_,
+            local_counts=self.local_counts_,
+            borders=self.borders,
+            curve=self.curve_,
+            smoothed_curve=self.smoothed_curve_,
+            tours=self.tours_,
+            meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
         )
         return save_npz_atomic(path, arrays)
 
     def __repr__(self) -> str:
         if self.percepts_ is None:
             return "LocationModel(untrained)"
-        return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {self.frame_shape[1]}x{self.frame_shape[0]})"
+        h, w = self.frame_shape
+        return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {w}x{h})"
 
 
-_ARRAYS = ("percepts", "percept_counts", "local_means", "local_counts", "borders", "curve", "smoothed_curve", "tours", "meta_json")
+_ARRAYS = (
+    "percepts",
+    "percept_counts",
+    "local_means",
+    "local_counts",
+    "borders",
+    "curve",
+    "smoothed_curve",
+    "tours",
+    "meta_json",
+)
 
 
 def load_model(path: str | os.PathLike) -> LocationModel:
@@ -413,7 +483,18 @@ def load_model(path: str | os.PathLike) -> LocationModel:
         if a[k].shape != shape:
             raise ModelFormatError(f"{path}: array {k!r} has shape {a[k].shape}, the header says {shape}")
     model = LocationModel(config)
-    model._set(a["percepts"], a["percept_counts"], a["local_means"], a["local_counts"], a["borders"], a["curve"], a["smoothed_curve"], a["tours"], meta["frame_shape"], meta.get("info", {}))
+    model._set(
+        a["percepts"],
+        a["percept_counts"],
+        a["local_means"],
+        a["local_counts"],
+        a["borders"],
+        a["curve"],
+        a["smoothed_curve"],
+        a["tours"],
+        meta["frame_shape"],
+        meta.get("info", {}),
+    )
     return model
 
 
@@ -503,7 +584,9 @@ class StreamingRecognizer:
             top = max(counts.values())
             region = res.region if counts[res.region] == top else min(r for r, c in counts.items() if c == top)
             if region != res.region:
-                res = Recognition(region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells)
+                res = Recognition(
+                    region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells
+                )
         return res
 
 
@@ -511,7 +594,10 @@ def _segmenter_percepts(segmenter):
     """Unit percept means and a labeler for a segmenter of SPEC §9 (labels mapped to 0..M-1)."""
     data = getattr(segmenter, "data", None)
     if data is None or not hasattr(data, "labels"):
-        raise TypeError("segmenter must be an hdloc earlier-method classifier (ExactNearestNeighbour, SearchTree) built on LabelledVectors")
+        raise TypeError(
+            "segmenter must be an hdloc earlier-method classifier (ExactNearestNeighbour, SearchTree) built on "
+            "LabelledVectors"
+        )
     classes = np.unique(data.labels)
     lut = {int(c): i for i, c in enumerate(classes)}
     dense_labels = np.array([lut[int(v)] for v in data.labels], np.int32)
@@ -528,7 +614,15 @@ def _segmenter_percepts(segmenter):
     return means, counts, labeler
 
 
-def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | None = None, seed: int = 0, threads: int = 2, progress: bool = False, regions: Sequence[int] | None = None, segmenter=None) -> LocationModel:
+def train_location_model(
+    frames: Iterable[np.ndarray],
+    config: LocationConfig | None = None,
+    seed: int = 0,
+    threads: int = 2,
+    progress: bool = False,
+    regions: Sequence[int] | None = None,
+    segmenter=None,
+) -> LocationModel:
     """Learn percepts, regions and local models from the frames of one tour, in order.
 
     Parameters
@@ -559,13 +653,19 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
         if shape is None:
             shape = f.shape
         elif f.shape != shape:
-            raise IncompatibleFramesError(f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's frames must share one size")
+            raise IncompatibleFramesError(
+                f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's frames "
+                "must share one size"
+            )
         feats.append(extractor.extract(f))
     need = max(config.regions.lags) + 1
     if not feats:
         raise HdlocError("cannot train on an empty tour (no frames)")
     if len(feats) < need:
-        raise HdlocError(f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got {len(feats)}")
+        raise HdlocError(
+            f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got "
+            f"{len(feats)}"
+        )
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
     labeler = None
     if segmenter is None:
@@ -589,8 +689,27 @@ def train_location_model(frames: Iterable[np.ndarray], config: LocationConfig | 
     clf = NearestMeanClassifier(percepts.means)
     local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
     model = LocationModel(config)
-    info = {"seed": int(seed), "segmenter": type(segmenter).__name__ if segmenter is not None else "NearestMean", "n_frames": len(feats), "n_vectors": percepts.n_vectors, "n_database": percepts.n_database, "kmeans_iterations": percepts.kmeans_iterations, "n_tours": 1}
-    model._set(percepts.means, percepts.counts, local, counts, regions.borders, regions.raw, regions.smoothed, np.ones(regions.n_regions, np.int64), shape[:2], info)
+    info = {
+        "seed": int(seed),
+        "segmenter": type(segmenter).__name__ if segmenter is not None else "NearestMean",
+        "n_frames": len(feats),
+        "n_vectors": percepts.n_vectors,
+        "n_database": percepts.n_database,
+        "kmeans_iterations": percepts.kmeans_iterations,
+        "n_tours": 1,
+    }
+    model._set(
+        percepts.means,
+        percepts.counts,
+        local,
+        counts,
+        regions.borders,
+        regions.raw,
+        regions.smoothed,
+        np.ones(regions.n_regions, np.int64),
+        shape[:2],
+        info,
+    )
     model.frame_region_ = regions.frame_region
     model.calibrate(feats)
     return model

@@ -12,17 +12,31 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-__all__ = ["Blob", "bright_percepts", "extract_blobs", "BlobTracker", "Track", "ReflectionDetector", "PerceptClassifier", "PERCEPT_CLASSES"]
+__all__ = [
+    "Blob",
+    "bright_percepts",
+    "extract_blobs",
+    "BlobTracker",
+    "Track",
+    "ReflectionDetector",
+    "PerceptClassifier",
+    "PERCEPT_CLASSES",
+]
 
 SEED_ROWS, SEED_COLS = 47, 71
 FEET = 0.3048
 
 PERCEPT_CLASSES = {
-    "1a": "normal percept", "1b": "long normal percept",
-    "2a": "late starting percept", "2b": "long late starting percept",
-    "3a": "very late starting percept", "3b": "very late, long lasting percept",
-    "3c": "far away starting and ending", "3d": "starts normal, vanishes suddenly",
-    "3e": "starts late, vanishes suddenly", "4": "aberration of light (moves as no static thing can)",
+    "1a": "normal percept",
+    "1b": "long normal percept",
+    "2a": "late starting percept",
+    "2b": "long late starting percept",
+    "3a": "very late starting percept",
+    "3b": "very late, long lasting percept",
+    "3c": "far away starting and ending",
+    "3d": "starts normal, vanishes suddenly",
+    "3e": "starts late, vanishes suddenly",
+    "4": "aberration of light (moves as no static thing can)",
 }
 
 
@@ -43,7 +57,15 @@ class Blob:
         return int(len(self.cells))
 
 
-def extract_blobs(labels: np.ndarray, n_labels: int, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5, window: np.ndarray | None = None, only=None) -> list[Blob]:
+def extract_blobs(
+    labels: np.ndarray,
+    n_labels: int,
+    filter_size: int = 15,
+    p1: float = 0.2,
+    p2: float = 0.5,
+    window: np.ndarray | None = None,
+    only=None,
+) -> list[Blob]:
     """Hunter's percept blobs: per label a binary image, an ``n×n`` averaging filter; a label has
     blobs only when some group fills at least ``p1`` of the filter; the filtered image is
     thresholded at ``p2`` of its maximum and cut into 8-connected components.
@@ -56,7 +78,7 @@ def extract_blobs(labels: np.ndarray, n_labels: int, filter_size: int = 15, p1: 
     """
     labels = np.asarray(labels)
     out = []
-    for lab in (range(int(n_labels)) if only is None else (int(v) for v in only)):
+    for lab in range(int(n_labels)) if only is None else (int(v) for v in only):
         b = (labels == lab).astype(np.float32)
         if window is not None:
             b *= window
@@ -70,7 +92,15 @@ def extract_blobs(labels: np.ndarray, n_labels: int, filter_size: int = 15, p1: 
         n, comp, stats, cents = cv2.connectedComponentsWithStats(binary, connectivity=8)
         for k in range(1, n):
             cells = np.argwhere(comp == k)
-            out.append(Blob(lab, cells, (float(cells[:, 0].mean()), float(cells[:, 1].mean())), int(stats[k, cv2.CC_STAT_WIDTH]), int(stats[k, cv2.CC_STAT_HEIGHT])))
+            out.append(
+                Blob(
+                    lab,
+                    cells,
+                    (float(cells[:, 0].mean()), float(cells[:, 1].mean())),
+                    int(stats[k, cv2.CC_STAT_WIDTH]),
+                    int(stats[k, cv2.CC_STAT_HEIGHT]),
+                )
+            )
     return out
 
 
@@ -219,7 +249,19 @@ class ReflectionDetector:
     persistence is then counted over the track's span.
     """
 
-    def __init__(self, n_labels: int, grid_shape: tuple[int, int], frames_per_metre: float, persistence_m: float = 20 * FEET, max_drift: float = 10, filter_size: int = 15, p1: float = 0.2, p2: float = 0.5, light_labels=None, max_gap: int = 0) -> None:
+    def __init__(
+        self,
+        n_labels: int,
+        grid_shape: tuple[int, int],
+        frames_per_metre: float,
+        persistence_m: float = 20 * FEET,
+        max_drift: float = 10,
+        filter_size: int = 15,
+        p1: float = 0.2,
+        p2: float = 0.5,
+        light_labels=None,
+        max_gap: int = 0,
+    ) -> None:
         if frames_per_metre <= 0:
             raise ValueError(f"frames_per_metre must be positive; got {frames_per_metre}")
         rows, cols = grid_shape
@@ -231,13 +273,15 @@ class ReflectionDetector:
         self.filter_size = max(1, _scale(filter_size, rows, SEED_ROWS))
         self.p1, self.p2 = p1, p2
         w = np.zeros(grid_shape, np.float32)
-        w[_scale(15, rows, SEED_ROWS):, _scale(20, cols, SEED_COLS): cols - _scale(20, cols, SEED_COLS)] = 1
+        w[_scale(15, rows, SEED_ROWS) :, _scale(20, cols, SEED_COLS) : cols - _scale(20, cols, SEED_COLS)] = 1
         self.window = w
         self.tracker = BlobTracker(max_jump=max(self.max_drift_r, self.max_drift_c), max_gap=max_gap)
         self.reset()
 
     @classmethod
-    def for_model(cls, model, frames_per_metre: float, min_value: float = 0.8, max_gap: int | None = None, **kw) -> "ReflectionDetector":
+    def for_model(
+        cls, model, frames_per_metre: float, min_value: float = 0.8, max_gap: int | None = None, **kw
+    ) -> ReflectionDetector:
         """A detector on ``model``'s label grid, searching only its light-like percepts
         (:func:`bright_percepts`) and keeping tracks over gaps of up to 1 m of travel
         (``max_gap``; a small mirror image flickers across the P1/P2 rule, more so on small
@@ -245,7 +289,14 @@ class ReflectionDetector:
         grid = model.config.features.grid_shape(*model.frame_shape)
         if max_gap is None:
             max_gap = max(1, int(round(frames_per_metre)))
-        return cls(model.n_percepts, grid, frames_per_metre, light_labels=bright_percepts(model, min_value), max_gap=max_gap, **kw)
+        return cls(
+            model.n_percepts,
+            grid,
+            frames_per_metre,
+            light_labels=bright_percepts(model, min_value),
+            max_gap=max_gap,
+            **kw,
+        )
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -289,7 +340,16 @@ class PerceptClassifier:
     scaled with the grid). ``long_frames``: a track longer than this is "long"; ``move`` cells of
     net motion tell down (as a static thing below the horizon moves) from up."""
 
-    def __init__(self, n_labels: int, grid_shape: tuple[int, int], long_frames: int = 60, move: float = 2.0, filter_size: int = 5, p1: float = 0.2, p2: float = 0.5) -> None:
+    def __init__(
+        self,
+        n_labels: int,
+        grid_shape: tuple[int, int],
+        long_frames: int = 60,
+        move: float = 2.0,
+        filter_size: int = 5,
+        p1: float = 0.2,
+        p2: float = 0.5,
+    ) -> None:
         rows, cols = grid_shape
         self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
         self.top = _scale(20, rows, SEED_ROWS)
@@ -298,7 +358,7 @@ class PerceptClassifier:
         self.filter_size = max(1, _scale(filter_size, rows, SEED_ROWS))
         self.p1, self.p2 = p1, p2
         w = np.zeros(grid_shape, np.float32)
-        w[self.top:] = 1
+        w[self.top :] = 1
         self.window = w
         self.tracker = BlobTracker(max_jump=max(1.0, 3.0 * rows / SEED_ROWS))
         self.bottom = rows - 1 - max(1, _scale(3, rows, SEED_ROWS))

@@ -3,17 +3,16 @@ chamfer distances (eq. 4.3/4.4), smoothing, and border detection."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
-
-from ._kernels import chamfer_from_best, cross_max_dot
 
 from .._core.sparse import postings
 from ..config import RegionConfig
 from ..features.extract import PatchFeatures
+from ._kernels import chamfer_from_best, cross_max_dot
 
 __all__ = ["chamfer_distance", "perceptual_change", "find_borders", "discover_regions", "Regions"]
 
@@ -25,7 +24,9 @@ def chamfer_distance(a: PatchFeatures, b: PatchFeatures) -> float:
     return float(chamfer_from_best(ba, bb))
 
 
-def perceptual_change(features: Sequence[PatchFeatures], lags=(10, 15, 20, 25), threads: int = 2, progress: bool = False) -> np.ndarray:
+def perceptual_change(
+    features: Sequence[PatchFeatures], lags=(10, 15, 20, 25), threads: int = 2, progress: bool = False
+) -> np.ndarray:
     """``r_n = mean over lags of ρ(n, n − lag)`` (eq. 4.4); frames with fewer lags behind them use
     those they have; frames before the smallest lag are NaN."""
     from tqdm.auto import tqdm
@@ -121,7 +122,9 @@ class Regions:
         return int(self.frame_region.max()) + 1 if self.frame_region.size else 1
 
 
-def discover_regions(features: Sequence[PatchFeatures], config: RegionConfig, threads: int = 2, progress: bool = False) -> Regions:
+def discover_regions(
+    features: Sequence[PatchFeatures], config: RegionConfig, threads: int = 2, progress: bool = False
+) -> Regions:
     raw = perceptual_change(features, config.lags, threads, progress)
     sm = smooth_curve(raw, config.smooth)
     borders = find_borders(sm, config)

@@ -14,8 +14,8 @@ holds, since a change of light moves all of a frame's distances alike.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -52,7 +52,13 @@ def _run(labels: np.ndarray, t: int) -> tuple[int, int]:
     return lo, hi
 
 
-def find_split_candidates(model, places, model_features: Sequence[PatchFeatures], memory_features: Sequence[PatchFeatures], margin: int | None = None) -> list[SplitCandidate]:
+def find_split_candidates(
+    model,
+    places,
+    model_features: Sequence[PatchFeatures],
+    memory_features: Sequence[PatchFeatures],
+    margin: int | None = None,
+) -> list[SplitCandidate]:
     """The trained regions a further tour of the training route says should be split.
 
     ``places``: a :class:`~hdloc.FrameMemory` whose first ``model.info_["n_frames"]`` frames are
@@ -63,9 +69,14 @@ def find_split_candidates(model, places, model_features: Sequence[PatchFeatures]
     the tour's pace around the border) its borders are a novel place's, not cuts."""
     n_train = int(model.info_.get("n_frames", 0))
     if not 0 < n_train <= len(places):
-        raise HdlocError(f"the place memory holds {len(places)} frames; the model was trained on {n_train}: build it from the training tour")
+        raise HdlocError(
+            f"the place memory holds {len(places)} frames; the model was trained on {n_train}: build it from the "
+            "training tour"
+        )
     if len(model_features) != len(memory_features):
-        raise ValueError(f"one model and one memory reading per frame; got {len(model_features)} and {len(memory_features)}")
+        raise ValueError(
+            f"one model and one memory reading per frame; got {len(model_features)} and {len(memory_features)}"
+        )
     cfg = model.config.regions
     need = max(cfg.lags) + 2 * cfg.min_length
     if len(model_features) <= need:
