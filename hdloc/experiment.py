@@ -17,9 +17,10 @@ import numpy as np
 
 from .cli._common import METRICS_VERSION, OutputDir, _sim, _write_json, open_tour, region_mapping
 from .cli.evaluate import score_features
-from .config import LocationConfig, RecognitionConfig
+from .config import LocationConfig, PlaceConfig, RecognitionConfig
 from .evaluation import metrics as ev
 from .recognition.model import train_location_model
+from .recognition.places import PlaceRecognizer
 
 TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)
@@ -168,13 +169,62 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
         "purity": purity,
         "timings": timings,
         "notes": "Regions map to labels by majority overlap on the first training tour. Tours are split by day, "
-        "never by frame. Baselines label their training frames with the true labels.",
+        "never by frame. Baselines label their training frames (all four tours) with the true labels; "
+        "'hdloc places' is labelled by the first tour only (the further tours take the labels they are recognised "
+        "as), 'hdloc places, discovered regions' by no labels at all.",
     }
+    metrics["best"] = best_columns(metrics)
     _write_json(root / "metrics.json", metrics)
     _experiment_report(root, metrics, columns, model, train0, test, true_h, true_s, config.world, by)
     _print_experiment(metrics)
     print(f"\nreport: {root / 'report.md'}")
     return ExperimentResult(metrics, columns, root)
+
+
+def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -> dict:
+    """hdloc's place recogniser (remembered frames, cell histograms, HMM filter) after 1, 3 and 4
+    tours: labelled by the first tour's hallways (the further tours unlabelled: each frame takes
+    the label it is recognised as), and by the model's discovered regions (no labels at all);
+    the single-frame variant as an ablation."""
+    names = sorted(set(train0.column(by)))
+    truth = [tr[by] for tr in test_truth]
+    labelled = PlaceRecognizer(PlaceConfig()).fit(train0.frames(), [names.index(x) for x in train0.column(by)])
+    t = time.perf_counter()
+    test_descs = [labelled.describe(f) for f, _ in test]  # the same descriptors for every variant
+    describe_ms = (time.perf_counter() - t) / len(test) * 1000
+    regions = PlaceRecognizer(PlaceConfig()).fit(train0.frames(), list(model.frame_region_))
+    single = PlaceRecognizer(PlaceConfig(sequence="none")).fit(
+        train0.frames(), [names.index(x) for x in train0.column(by)]
+    )
+
+    def scored(r, label_of) -> dict:
+        t0 = time.perf_counter()
+        matches = r.match_descriptors(test_descs)
+        ms = (time.perf_counter() - t0) / len(test) * 1000 + describe_ms
+        pred = [label_of(m.label) for m in matches]
+        cm, classes = ev.confusion_matrix(pred, truth)
+        return {
+            "table": ev.accuracy_table(pred, truth),
+            "confusion": cm.tolist(),
+            "classes": classes,
+            "ms_per_frame": ms,
+            "predicted": pred,
+            "truth": truth,
+        }
+
+    by_name = names.__getitem__
+    by_region = lambda g: mapping.get(g, "?")  # noqa: E731
+    cols = {"hdloc places, 1 tour": scored(labelled, by_name)}
+    cols["hdloc places, single frames, 1 tour"] = scored(single, by_name)
+    region_cols = {"hdloc places, discovered regions, 1 tour": scored(regions, by_region)}
+    for k, p in enumerate(train_paths[1:], 2):
+        frames = list(open_tour(p).frames())
+        labelled.update(frames)
+        regions.update(frames)
+        if k in (3, 4):
+            cols[f"hdloc places, {k} tours"] = scored(labelled, by_name)
+            region_cols[f"hdloc places, discovered regions, {k} tours"] = scored(regions, by_region)
+    return cols | region_cols
 
 
 def _baselines() -> list:
@@ -300,34 +350,75 @@ def _collapse(ts: list[int], gap: int) -> list[int]:
     return out
 
 
+THESIS = ("hdloc, 1 tour", "hdloc, 3 tours", "hdloc, 4 tours")  # the thesis's exact method
+
+
+def best_columns(m: dict) -> dict:
+    """The best hdloc recogniser (by its 1-tour overall accuracy, then 4 tours; families of
+    columns named "<family>, N tour(s)") and the best baseline, by overall accuracy."""
+    cols = m["columns"]
+    families: dict = {}
+    for c in cols:
+        if c.startswith("hdloc") and "oracle" not in c and c.rsplit(", ", 1)[-1] in ("1 tour", "3 tours", "4 tours"):
+            families.setdefault(c.rsplit(", ", 1)[0], []).append(c)
+    full = {f: v for f, v in families.items() if len(v) == 3}
+    best = max(full, key=lambda f: (cols[f"{f}, 1 tour"]["overall"], cols[f"{f}, 4 tours"]["overall"]))
+    base = max((c for c in cols if not c.startswith("hdloc")), key=lambda c: cols[c]["overall"], default=None)
+    return {"hdloc": best, "hdloc_columns": full[best], "baseline": base}
+
+
+def table_4_3(m: dict) -> tuple[list[str], list[tuple[str, list[float]]]]:
+    """Table 4-3: per label, the best hdloc recogniser after 1 / 3 / 4 tours, the thesis's exact
+    method after 1 / 3 / 4 tours, and the best baseline. Returns (column names, rows of
+    (label, accuracies in %)), the last two rows overall and macro average."""
+    b = best_columns(m)
+    names = list(b["hdloc_columns"]) + ([c for c in THESIS if c not in b["hdloc_columns"]])
+    names += [b["baseline"]] if b["baseline"] else []
+    cols = m["columns"]
+    labels = list(cols[names[0]]["per_label"])
+    rows = [(lab, [100 * cols[c]["per_label"].get(lab, {"accuracy": 0})["accuracy"] for c in names]) for lab in labels]
+    rows.append(("overall", [100 * cols[c]["overall"] for c in names]))
+    rows.append(("macro", [100 * cols[c]["macro"] for c in names]))
+    return names, rows
+
+
+def verdict(m: dict) -> str:
+    """Which wins, in one sentence."""
+    b = best_columns(m)
+    cols = m["columns"]
+    hd = cols[f"{b['hdloc']}, 1 tour"]["overall"]
+    hd4 = cols[f"{b['hdloc']}, 4 tours"]["overall"]
+    th = cols["hdloc, 1 tour"]["overall"]
+    text = f"The best hdloc recogniser, **{b['hdloc']}**, scores {100 * hd:.1f}% after one tour and {100 * hd4:.1f}% after four (the thesis's method: {100 * th:.1f}%)"
+    if b["baseline"] is None:
+        return text + "."
+    bo = cols[b["baseline"]]["overall"]
+    who = "**the baseline beats hdloc here.**" if bo > max(hd, hd4) else "**hdloc beats the best baseline.**"
+    return (
+        text + f"; the best baseline, **{b['baseline']}** (trained on all four labelled tours), {100 * bo:.1f}%: {who}"
+    )
+
+
 def _print_experiment(m: dict) -> None:
-    cols = list(m["columns"])
-    hdl = [c for c in cols if c.startswith("hdloc, ") and "oracle" not in c]
-    labels = list(m["columns"][hdl[0]]["per_label"])
+    names, rows = table_4_3(m)
     print(
         f"\nTable 4-3 ({m['world']}, {m['resolution'][0]}x{m['resolution'][1]}; trained on "
         f"{', '.join(m['train_tours'])}; tested on {m['test_tour']})"
     )
-    head = f"{m['by']:<14}" + "".join(f"{c.replace('hdloc, ', ''):>12}" for c in hdl)
-    print(head)
-    for lab in labels:
-        print(
-            f"{lab:<14}"
-            + "".join(
-                f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:>11.1f}%" for c in hdl
-            )
-        )
-    print(f"{'overall':<14}" + "".join(f"{100 * m['columns'][c]['overall']:>11.1f}%" for c in hdl))
-    print(f"{'macro':<14}" + "".join(f"{100 * m['columns'][c]['macro']:>11.1f}%" for c in hdl))
-    print(f"\n{'method':<44} {'overall':>8} {'macro':>8} {'ms/frame':>9}")
-    for c in cols:
-        v = m["columns"][c]
-        print(f"{c:<44} {100 * v['overall']:>7.1f}% {100 * v['macro']:>7.1f}% {v['ms_per_frame']:>9.2f}")
+    for k, c in enumerate(names):
+        print(f"  [{k + 1}] {c}")
+    print(f"{m['by']:<14}" + "".join(f"{f'[{k + 1}]':>9}" for k in range(len(names))))
+    for lab, vals in rows:
+        print(f"{lab:<14}" + "".join(f"{v:>8.1f}%" for v in vals))
+    print(f"\n{'method':<48} {'overall':>8} {'macro':>8} {'ms/frame':>9}")
+    for c, v in m["columns"].items():
+        print(f"{c:<48} {100 * v['overall']:>7.1f}% {100 * v['macro']:>7.1f}% {v['ms_per_frame']:>9.2f}")
     b = m["borders"]["hallway"]
     print(
         f"\nborders vs hallway changes (±{m['border_tolerance_frames']} frames): precision {b['precision']:.2f}, "
         f"recall {b['recall']:.2f} ({b['matched']}/{b['true']}); detected {b['detected']}"
     )
+    print(verdict(m).replace("**", ""))
 
 
 def _experiment_report(
@@ -383,34 +474,13 @@ def _experiment_report(
     rp.save_segmentation_samples(root / "segmentations.png", frames, grids, cols, caps)
     pics.append("segmentations.png")
     # the Markdown summary
-    hdl = [c for c in m["columns"] if c.startswith("hdloc, ") and "oracle" not in c]
-    labels = list(m["columns"][hdl[0]]["per_label"])
-    t1 = "| " + by + " | " + " | ".join(c.replace("hdloc, ", "") for c in hdl) + " |\n|---|" + "---:|" * len(hdl) + "\n"
-    for lab in labels:
-        t1 += (
-            f"| {lab} | "
-            + " | ".join(
-                f"{100 * m['columns'][c]['per_label'].get(lab, {'accuracy': 0})['accuracy']:.1f}%" for c in hdl
-            )
-            + " |\n"
-        )
-    t1 += "| **overall** | " + " | ".join(f"{100 * m['columns'][c]['overall']:.1f}%" for c in hdl) + " |\n"
-    t1 += "| **macro average** | " + " | ".join(f"{100 * m['columns'][c]['macro']:.1f}%" for c in hdl) + " |\n"
+    names, rows = table_4_3(m)
+    t1 = "| " + by + " | " + " | ".join(names) + " |\n|---|" + "---:|" * len(names) + "\n"
+    t1 += "".join(f"| {lab} | " + " | ".join(f"{v:.1f}%" for v in vals) + " |\n" for lab, vals in rows)
     t2 = "| method | overall | macro | ms/frame |\n|---|---:|---:|---:|\n" + "".join(
         f"| {c} | {100 * v['overall']:.1f}% | {100 * v['macro']:.1f}% | {v['ms_per_frame']:.2f} |\n"
         for c, v in m["columns"].items()
     )
-    best_base = max(
-        (c for c in m["columns"] if not c.startswith("hdloc")), key=lambda c: m["columns"][c]["overall"], default=None
-    )
-    hd = m["columns"]["hdloc, 4 tours"]["overall"]
-    verdict = ""
-    if best_base is not None:
-        bo = m["columns"][best_base]["overall"]
-        verdict = (
-            f"The best baseline, **{best_base}**, scores {100 * bo:.1f}% against hdloc's {100 * hd:.1f}% with 4 tours: "
-            + ("**the baseline beats hdloc here.**" if bo > hd else "hdloc is ahead.")
-        )
     b = m["borders"]
     t3 = "| against | detected | true | matched | precision | recall |\n|---|---:|---:|---:|---:|---:|\n" + "".join(
         f"| {k} changes | {v['detected']} | {v['true']} | {v['matched']} | {v['precision']:.2f} | {v['recall']:.2f} |\n"
@@ -424,12 +494,16 @@ def _experiment_report(
             f"{m['model']['percepts']} percepts, {m['model']['regions']} regions (borders at frames "
             f"{m['model']['borders']}). {m['notes']}",
         ),
-        ("Recognition per " + by + " (the seed's Table 4-3)", t1),
+        (
+            "Recognition per " + by + " (the thesis's Table 4-3)",
+            verdict(m) + "\n\n" + t1 + "\nColumns named `hdloc, N tours` are the thesis's exact method; `hdloc places` "
+            "recognises by remembered frames (docs/recognition.md).",
+        ),
         (
             "Methods side by side",
             t2
             + "\n"
-            + verdict
+            + verdict(m)
             + "\n\nThe oracle column uses the true hallways as regions, separating discovery errors from recognition "
             "errors.",
         ),

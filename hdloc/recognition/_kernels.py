@@ -80,3 +80,96 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
         present[r] = npres
         area[r] = a / npres if (normalize and npres > 0) else a
     return area
+
+
+@njit(**NJIT_FLAGS)
+def cell_histograms(hsv, cell, n_cells, lut_h, w_h, lut_s, w_s, lut_v, w_v, sat_bins, val_bins, hue_bins):
+    """Per-cell colour and value histograms of a uint8 HSV image (H, W, 3). ``cell`` (H, W) int32
+    is the cell of each pixel; ``lut_c[level, k]`` / ``w_c[level, k]`` (256, 2) the two bins of a
+    channel level and their weights (the second weight 0 for hard binning). A pixel adds
+    ``w_h * w_s * w_v`` to bin ``(h * sat_bins + s) * val_bins + v`` of its cell's colour
+    histogram and ``w_v`` to bin ``v`` of its value histogram. Returns
+    ((n_cells, hue_bins * sat_bins * val_bins), (n_cells, val_bins)) float32."""
+    nb = hue_bins * sat_bins * val_bins
+    colour = np.zeros((n_cells, nb), np.float32)
+    grey = np.zeros((n_cells, val_bins), np.float32)
+    H, W = cell.shape
+    soft = (w_h[:, 1] > 0).any() or (w_s[:, 1] > 0).any() or (w_v[:, 1] > 0).any()
+    for y in range(H):
+        for x in range(W):
+            c = cell[y, x]
+            h = hsv[y, x, 0]
+            s = hsv[y, x, 1]
+            v = hsv[y, x, 2]
+            if not soft:  # one bin per channel, weight 1
+                bv = lut_v[v, 0]
+                grey[c, bv] += 1.0
+                colour[c, (lut_h[h, 0] * sat_bins + lut_s[s, 0]) * val_bins + bv] += 1.0
+                continue
+            for d in range(2):
+                wv = w_v[v, d]
+                if wv == 0.0:
+                    continue
+                bv = lut_v[v, d]
+                grey[c, bv] += wv
+                for a in range(2):
+                    wh = w_h[h, a]
+                    if wh == 0.0:
+                        continue
+                    for b in range(2):
+                        ws = w_s[s, b]
+                        if ws == 0.0:
+                            continue
+                        colour[c, (lut_h[h, a] * sat_bins + lut_s[s, b]) * val_bins + bv] += wh * ws * wv
+    return colour, grey
+
+
+@njit(**NJIT_FLAGS)
+def row_dots(q_indices, q_values, colptr, rows, vals, n_rows):
+    """Dot products of one sparse row (indices, values) with every row of a matrix given by its
+    postings (``colptr``, ``rows``, ``vals``: the inverted index of ``hdloc._core.sparse.postings``)."""
+    out = np.zeros(n_rows, np.float64)
+    for k in range(q_indices.size):
+        f = q_indices[k]
+        v = q_values[k]
+        for p in range(colptr[f], colptr[f + 1]):
+            out[rows[p]] += v * vals[p]
+    return out
+
+
+@njit(**NJIT_FLAGS)
+def sparse_cells(hist, power):
+    """A (n_cells, n_bins) histogram as one sparse unit vector: each cell's bins raised to
+    ``power`` and scaled to unit length, the whole scaled by 1/sqrt(non-empty cells), so the dot
+    product of two descriptors is the mean cosine over cells. Returns (indices int32, values float32)."""
+    n_cells, nb = hist.shape
+    nnz = 0
+    for c in range(n_cells):
+        for b in range(nb):
+            if hist[c, b] > 0:
+                nnz += 1
+    idx = np.empty(nnz, np.int32)
+    val = np.empty(nnz, np.float32)
+    k = 0
+    filled = 0
+    for c in range(n_cells):
+        start = k
+        ss = 0.0
+        for b in range(nb):
+            x = hist[c, b]
+            if x > 0:
+                y = x**power
+                idx[k] = c * nb + b
+                val[k] = y
+                ss += y * y
+                k += 1
+        if k > start:
+            filled += 1
+            inv = 1.0 / np.sqrt(ss)
+            for j in range(start, k):
+                val[j] *= inv
+    if filled > 0:
+        scale = 1.0 / np.sqrt(filled)
+        for j in range(nnz):
+            val[j] *= scale
+    return idx, val

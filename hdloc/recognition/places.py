@@ -1,0 +1,460 @@
+"""Places by remembered frames: per-cell histograms in the thesis's colour space, a causal filter
+along the remembered tours (beyond the thesis; ``docs/recognition.md``).
+
+The thesis collapses every patch to one of ~9 percepts before it recognises a region; on our
+world and on real footage that loses what tells places apart. Here a frame keeps its colours:
+one 10,000-bin histogram per image cell (3 x 4 by default), white-balanced and
+exposure-equalised, compared with every remembered frame by cosine similarity; an HMM forward
+pass over the remembered frames, whose transitions follow the order in which each tour was
+driven, turns the similarities into a posterior over places. A frame's answer is the remembered
+frame with the highest posterior, and its label (a region, a hallway, anything given at
+:meth:`PlaceRecognizer.fit`) the label with the highest posterior mass.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .._core.errors import HdlocError, IncompatibleFramesError, NotFittedError
+from .._core.npz import load_npz, save_npz_atomic
+from .._core.progress import progress as _progress
+from .._core.sparse import postings
+from .._core.validation import check_frame
+from ..config import PlaceConfig
+from ._kernels import cell_histograms, row_dots, sparse_cells
+
+FORMAT_VERSION = 1
+
+
+class GreyFootageWarning(UserWarning):
+    """Frames without colour (hue and saturation carry nothing): matching falls back to value only."""
+
+
+# ---------------------------------------------------------------------------- descriptors
+def prepare_hsv(frame: np.ndarray, config: PlaceConfig) -> np.ndarray:
+    """The frame as uint8 HSV (OpenCV's ``RGB2HSV_FULL``: every channel 0..255) after resizing to
+    ``config.width``, white balance and value equalisation."""
+    img = frame
+    if config.width is not None and img.shape[1] > config.width:
+        h = max(1, round(img.shape[0] * config.width / img.shape[1]))
+        img = cv2.resize(img, (config.width, h), interpolation=cv2.INTER_AREA)
+    if config.white_balance is not None:
+        if config.white_balance == "grey_world":
+            norm = np.array(cv2.mean(img)[:3])
+        else:  # shades of grey: the channels' 6-norms
+            norm = (img.reshape(-1, 3).astype(np.float32) ** 6).mean(0) ** (1 / 6)
+        gain = norm.mean() / np.maximum(norm, 1.0)
+        lut = np.clip(np.round(np.arange(256)[:, None] * gain[None, :]), 0, 255).astype(np.uint8)
+        img = cv2.LUT(np.ascontiguousarray(img), lut.reshape(256, 1, 3))
+    hsv = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2HSV_FULL)
+    if config.equalize_value:
+        hsv[..., 2] = cv2.equalizeHist(np.ascontiguousarray(hsv[..., 2]))
+    return hsv
+
+
+def cell_map(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
+    """(H, W) int32: the cell of every pixel, cells of equal size row by row."""
+    h, w = shape
+    r = np.arange(h)[:, None] * cells[0] // h
+    c = np.arange(w)[None, :] * cells[1] // w
+    return np.ascontiguousarray(r * cells[1] + c, np.int32)
+
+
+def bin_lut(n: int, soft: bool, circular: bool) -> tuple[np.ndarray, np.ndarray]:
+    """For each uint8 level (read as ``level / 255`` in [0, 1]): its two bins and their weights.
+    Hard: ``min(floor(x * n), n - 1)`` with weight 1 (the patch features' rule). Soft: linear
+    between the two nearest bin centres (hue wraps round; beyond the first or last centre all
+    weight goes to that bin)."""
+    x = np.arange(256) / 255.0
+    idx = np.zeros((256, 2), np.int64)
+    w = np.zeros((256, 2), np.float32)
+    if not soft:
+        idx[:, 0] = np.minimum((x * n).astype(np.int64), n - 1)
+        w[:, 0] = 1.0
+        return idx, w
+    u = x * n - 0.5
+    i0 = np.floor(u).astype(np.int64)
+    w1 = u - i0
+    i1 = i0 + 1
+    if circular:
+        i0, i1 = i0 % n, i1 % n
+    else:
+        edge = (i0 < 0) | (i1 > n - 1)
+        i0 = np.where(i0 < 0, 0, np.minimum(i0, n - 1))
+        i1 = np.where(edge, i0, i1)
+        w1 = np.where(edge, 0.0, w1)
+    idx[:, 0], idx[:, 1] = i0, i1
+    w[:, 0], w[:, 1] = 1.0 - w1, w1
+    return idx, w
+
+
+def normalise_cells(hist: np.ndarray, power: float) -> np.ndarray:
+    """Each cell's histogram raised to ``power`` and scaled to unit length; the whole descriptor to
+    unit length (so the dot product of two descriptors is the mean cosine over cells)."""
+    hist = np.power(hist, power, dtype=np.float32) if power != 1 else hist.astype(np.float32)
+    norms = np.linalg.norm(hist, axis=1, keepdims=True)
+    hist = hist / np.maximum(norms, 1e-12)
+    return hist * np.float32(1.0 / np.sqrt(max(int((norms > 0).sum()), 1)))
+
+
+@dataclass(frozen=True)
+class PlaceDescriptor:
+    """One frame: the sparse colour descriptor (``indices``, ``values``), the value-only
+    descriptor for grey footage (``grey``, dense: cells x value bins) and the frame's mean
+    saturation (how much colour it has)."""
+
+    indices: np.ndarray
+    values: np.ndarray
+    grey: np.ndarray
+    saturation: float
+
+
+def describe_place(frame: np.ndarray, config: PlaceConfig | None = None, _cache: dict | None = None) -> PlaceDescriptor:
+    """The :class:`PlaceDescriptor` of an RGB uint8 frame."""
+    config = config or PlaceConfig()
+    frame = check_frame(frame)
+    hsv = prepare_hsv(frame, config)
+    cache = {} if _cache is None else _cache
+    key = hsv.shape[:2]
+    if key not in cache:
+        luts = (bin_lut(config.hue_bins, config.soft, True), bin_lut(config.sat_bins, config.soft, False))
+        cache[key] = (cell_map(key, config.cells), luts, bin_lut(config.val_bins, config.soft, False))
+    cells, ((lh, wh), (ls, ws)), (lv, wv) = cache[key]
+    n_cells = config.cells[0] * config.cells[1]
+    colour, grey = cell_histograms(
+        hsv, cells, n_cells, lh, wh, ls, ws, lv, wv, config.sat_bins, config.val_bins, config.hue_bins
+    )
+    idx, val = sparse_cells(colour, float(config.power))
+    saturation = float(cv2.mean(hsv[..., 1])[0]) / 255.0
+    return PlaceDescriptor(idx, val, normalise_cells(grey, config.power).ravel(), saturation)
+
+
+# ---------------------------------------------------------------------------- the filter
+def transition_step(a: np.ndarray, chain_start: np.ndarray, config: PlaceConfig) -> np.ndarray:
+    """The HMM's prediction: from posterior ``a`` over remembered frames, stay with probability
+    ``stay``, advance 1..``max_step`` frames along the same tour, or jump anywhere (``jump``).
+    ``chain_start[j]`` is the first frame of ``j``'s tour (no step crosses into another tour)."""
+    n = a.size
+    pred = config.stay * a
+    p = (1.0 - config.stay) / config.max_step
+    idx = np.arange(n)
+    for s in range(1, config.max_step + 1):
+        ok = idx - s >= chain_start
+        pred[s:] += np.where(ok[s:], p * a[:-s], 0.0)
+    # mass that would run off the end of a tour (or into the next) is spread like a jump
+    lost = 1.0 - pred.sum()
+    return (1.0 - config.jump) * pred + (config.jump + max(lost, 0.0)) / n
+
+
+def emission(sim: np.ndarray, sharpness: float) -> np.ndarray:
+    """exp(sharpness * z), z the similarities in standard deviations above their mean."""
+    sd = sim.std()
+    z = (sim - sim.mean()) / (sd if sd > 0 else 1.0)
+    return np.exp(sharpness * (z - z.max()))
+
+
+def viterbi_path(log_emissions: Sequence[np.ndarray], chain_start: np.ndarray, config: PlaceConfig) -> np.ndarray:
+    """The most probable sequence of remembered frames (offline: every frame sees the whole
+    sequence) under the transitions of :func:`transition_step`: stay, advance 1..``max_step``
+    along a tour, or jump anywhere. ``log_emissions[t]`` (N,). Returns (T,) frame indices."""
+    n = chain_start.size
+    idx = np.arange(n)
+    log_p = np.log(np.r_[config.stay, np.full(config.max_step, (1.0 - config.stay) / config.max_step)] + 1e-300)
+    log_jump = np.log(config.jump / n + 1e-300)
+    delta = np.log(np.full(n, 1.0 / n)) + log_emissions[0]
+    back = []
+    for e in log_emissions[1:]:
+        best = delta + log_p[0]
+        arg = idx.copy()
+        for s in range(1, config.max_step + 1):
+            cand = np.full(n, -np.inf)
+            ok = idx - s >= chain_start
+            cand[ok] = delta[idx[ok] - s] + log_p[s]
+            better = cand > best
+            best = np.where(better, cand, best)
+            arg = np.where(better, idx - s, arg)
+        j = int(np.argmax(delta))
+        jump = delta[j] + log_jump
+        better = jump > best
+        best = np.where(better, jump, best)
+        arg = np.where(better, j, arg)
+        back.append(arg)
+        delta = best + e
+    path = np.empty(len(log_emissions), np.int64)
+    path[-1] = int(np.argmax(delta))
+    for t in range(len(back) - 1, -1, -1):
+        path[t] = back[t][path[t + 1]]
+    return path
+
+
+@dataclass(frozen=True)
+class PlaceMatch:
+    """A frame's answer: ``frame`` the remembered frame (index over all remembered tours),
+    ``tour`` and ``tour_frame`` where that is, ``label`` the most probable label, ``confidence``
+    its posterior mass (the similarity's z-score without a filter), ``similarity`` to ``frame``,
+    ``top`` the five most probable remembered frames, best first."""
+
+    frame: int
+    tour: int
+    tour_frame: int
+    label: int
+    confidence: float
+    similarity: float
+    top: tuple[int, ...]
+
+
+class PlaceRecognizer:
+    """Recognise places by remembered frames (see the module's docstring).
+
+    ``fit(frames, labels)`` remembers a tour (labels: any int per frame, e.g. the regions of a
+    :class:`~hdloc.LocationModel`, or hallway numbers; default 0); ``update(frames, labels=None)``
+    adds another — unlabelled, each frame takes the label of the place it is recognised as, so a
+    further tour only adds what it saw and never averages anything away. ``step(frame)`` answers
+    one frame of a stream (the filter remembers the stream; ``reset()`` starts a new one);
+    ``match(frames)`` a whole sequence.
+
+    Fitted attributes: ``labels_`` (N,), ``tour_`` (N,) (which tour each remembered frame came
+    from), ``tour_frame_`` (N,), ``n_tours_``, ``frame_shape_``.
+    """
+
+    def __init__(self, config: PlaceConfig | None = None) -> None:
+        self.config = config or PlaceConfig()
+        self._cells: dict = {}
+        self.labels_: np.ndarray | None = None
+        self._warned = False
+
+    # ------------------------------------------------------------------ fitting
+    def _check_fitted(self) -> None:
+        if self.labels_ is None:
+            raise NotFittedError("this PlaceRecognizer has no remembered frames yet; call fit(frames) first")
+
+    def describe(self, frame: np.ndarray) -> PlaceDescriptor:
+        """The frame's descriptor, checked against the remembered frames' size."""
+        frame = check_frame(frame)
+        shape = getattr(self, "frame_shape_", None)
+        if shape is not None and tuple(frame.shape[:2]) != shape:
+            raise IncompatibleFramesError(
+                f"PlaceRecognizer: frame is {frame.shape[1]}x{frame.shape[0]}; "
+                f"the remembered frames are {shape[1]}x{shape[0]}"
+            )
+        return describe_place(frame, self.config, self._cells)
+
+    def fit(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
+        """Remember one tour (forgetting any earlier). Returns ``self``."""
+        self.labels_ = None
+        self.frame_shape_ = None
+        self._descs: list[PlaceDescriptor] = []
+        self._add(frames, labels, progress, first=True)
+        return self
+
+    def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
+        """Remember a further tour. Without ``labels`` each frame takes the label it is recognised
+        as (by the filter over the tour). Returns ``self``."""
+        self._check_fitted()
+        self._add(frames, labels, progress, first=False)
+        return self
+
+    def _add(self, frames, labels, progress: bool, first: bool) -> None:
+        descs = []
+        for f in _progress(frames, progress, "remember places"):
+            if self.frame_shape_ is None:
+                self.frame_shape_ = tuple(check_frame(f).shape[:2])
+            descs.append(self.describe(f))
+        if not descs:
+            raise HdlocError("PlaceRecognizer: the tour has no frames")
+        if labels is None:
+            lab = np.zeros(len(descs), np.int64) if first else self.labels_[self.decode_descriptors(descs)]
+        else:
+            lab = np.asarray(labels, np.int64)
+            if lab.shape != (len(descs),):
+                raise ValueError(f"labels must have one int per frame ({len(descs)}); got shape {lab.shape}")
+        n_prev = 0 if first else len(self.labels_)
+        tour = 0 if first else int(self.n_tours_)
+        self._descs.extend(descs)
+        self.labels_ = lab if first else np.concatenate([self.labels_, lab])
+        new_tour = np.full(len(descs), tour, np.int64)
+        self.tour_ = new_tour if first else np.concatenate([self.tour_, new_tour])
+        tf = np.arange(len(descs), dtype=np.int64)
+        self.tour_frame_ = tf if first else np.concatenate([self.tour_frame_, tf])
+        self.n_tours_ = tour + 1
+        self._index(n_prev)
+        self.reset()
+
+    def _index(self, n_prev: int) -> None:
+        """(Re)build the inverted index of the remembered descriptors."""
+        d = self._descs
+        indptr = np.zeros(len(d) + 1, np.int64)
+        indptr[1:] = np.cumsum([x.indices.size for x in d])
+        indices = np.concatenate([x.indices for x in d]).astype(np.int32)
+        values = np.concatenate([x.values for x in d]).astype(np.float32)
+        self._post = postings(indptr, indices, values, self.config.n_features)
+        self._grey = np.array([x.grey for x in d], np.float32)
+        self._sat = np.array([x.saturation for x in d])
+        self._chain_start = np.zeros(len(d), np.int64)
+        starts = np.flatnonzero(np.r_[True, self.tour_[1:] != self.tour_[:-1]])
+        for a, b in zip(starts, np.r_[starts[1:], len(d)]):
+            self._chain_start[a:b] = a
+
+    # ------------------------------------------------------------------ matching
+    def _grey_mode(self, desc: PlaceDescriptor) -> bool:
+        a = self.config.achromatic
+        if a != "auto":
+            return bool(a)
+        grey = (
+            desc.saturation < self.config.grey_saturation or float(np.median(self._sat)) < self.config.grey_saturation
+        )
+        if grey and not self._warned:
+            warnings.warn(
+                "grey footage (no hue or saturation): places are matched on value only, which tells "
+                "far fewer places apart; expect much lower accuracy",
+                GreyFootageWarning,
+                stacklevel=3,
+            )
+            self._warned = True
+        return grey
+
+    def similarities(self, desc: PlaceDescriptor) -> np.ndarray:
+        """Cosine similarity (mean over cells) of a descriptor to every remembered frame."""
+        self._check_fitted()
+        if self._grey_mode(desc):
+            return self._grey @ desc.grey
+        return row_dots(desc.indices, desc.values, *self._post, len(self.labels_))
+
+    def reset(self) -> None:
+        """Start a new stream: the filter forgets where the robot was."""
+        self._alpha = None
+
+    def step(self, frame: np.ndarray) -> PlaceMatch:
+        """The answer for the next frame of a stream."""
+        self._check_fitted()
+        return self._step_desc(self.describe(frame))
+
+    def _step_desc(self, desc: PlaceDescriptor) -> PlaceMatch:
+        sim = self.similarities(desc)
+        cfg = self.config
+        if cfg.sequence == "none":
+            sd = sim.std()
+            post = sim
+            conf_of = lambda j: float((sim[j] - sim.mean()) / (sd if sd > 0 else 1.0))  # noqa: E731
+            label = int(self.labels_[int(np.argmax(sim))])
+        else:
+            n = sim.size
+            prior = np.full(n, 1.0 / n) if self._alpha is None else transition_step(self._alpha, self._chain_start, cfg)
+            a = prior * emission(sim, cfg.sharpness)
+            a /= a.sum()
+            self._alpha = a
+            post = a
+            mass = np.bincount(self.labels_ - self.labels_.min(), weights=a)
+            label = int(np.argmax(mass) + self.labels_.min())
+            conf_of = lambda j: float(mass[label - self.labels_.min()])  # noqa: E731
+        top = np.argsort(-post)[:5]
+        j = int(top[0])
+        return PlaceMatch(
+            j,
+            int(self.tour_[j]),
+            int(self.tour_frame_[j]),
+            label,
+            conf_of(j),
+            float(sim[j]),
+            tuple(int(t) for t in top),
+        )
+
+    def match_descriptors(self, descs) -> list[PlaceMatch]:
+        keep = self._alpha
+        self.reset()
+        try:
+            return [self._step_desc(d) for d in descs]
+        finally:
+            self._alpha = keep
+
+    def decode_descriptors(self, descs: Sequence[PlaceDescriptor]) -> np.ndarray:
+        """The remembered frame of every descriptor of a sequence by :func:`viterbi_path` (offline)."""
+        logs = []
+        for d in descs:
+            sim = self.similarities(d)
+            sd = sim.std()
+            z = (sim - sim.mean()) / (sd if sd > 0 else 1.0)
+            logs.append(self.config.sharpness * (z - z.max()))
+        return viterbi_path(logs, self._chain_start, self.config)
+
+    def decode(self, frames: Iterable[np.ndarray], progress: bool = False) -> np.ndarray:
+        """Offline answers for a whole sequence (each frame sees the sequence before and after it):
+        the remembered frame of every frame; their labels are ``labels_[decode(frames)]``."""
+        self._check_fitted()
+        return self.decode_descriptors([self.describe(f) for f in _progress(frames, progress, "decode places")])
+
+    def match(self, frames: Iterable[np.ndarray], progress: bool = False) -> list[PlaceMatch]:
+        """Answers for a whole sequence (causal: each frame sees only the frames before it), as a
+        fresh stream; the recogniser's own stream is left where it was."""
+        self._check_fitted()
+        return self.match_descriptors([self.describe(f) for f in _progress(frames, progress, "match places")])
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the remembered frames as one ``.npz`` (no pickle) with a JSON header."""
+        self._check_fitted()
+        d = self._descs
+        meta = {
+            "format": "hdloc-places",
+            "format_version": FORMAT_VERSION,
+            "config": self.config.to_dict(),
+            "frame_shape": list(self.frame_shape_),
+            "n_tours": int(self.n_tours_),
+        }
+        arrays = dict(
+            indptr=np.r_[0, np.cumsum([x.indices.size for x in d])].astype(np.int64),
+            indices=np.concatenate([x.indices for x in d]).astype(np.int32),
+            values=np.concatenate([x.values for x in d]).astype(np.float32),
+            grey=np.array([x.grey for x in d], np.float32),
+            saturation=np.array([x.saturation for x in d], np.float64),
+            labels=self.labels_,
+            tour=self.tour_,
+            tour_frame=self.tour_frame_,
+            meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
+        )
+        return save_npz_atomic(path, arrays)
+
+    def __repr__(self) -> str:
+        if self.labels_ is None:
+            return "PlaceRecognizer(not fitted)"
+        return f"PlaceRecognizer({len(self.labels_)} frames of {self.n_tours_} tour(s), {self.config.sequence})"
+
+
+def load_places(path: str | os.PathLike) -> PlaceRecognizer:
+    """Read a :class:`PlaceRecognizer` written by :meth:`PlaceRecognizer.save`."""
+    from .._core.errors import ModelFormatError
+
+    keys = ("indptr", "indices", "values", "grey", "saturation", "labels", "tour", "tour_frame", "meta_json")
+    arrays, meta = load_npz(path, keys, "place memory", "hdloc-places", FORMAT_VERSION)
+    try:
+        rec = PlaceRecognizer(PlaceConfig.from_dict(meta["config"]))
+        ip, ix, vv = arrays["indptr"], arrays["indices"], arrays["values"]
+        n = len(arrays["labels"])
+        if ip.shape != (n + 1,) or ip[-1] != ix.size or ix.size != vv.size or arrays["grey"].shape[0] != n:
+            raise ValueError("the arrays disagree on the number of frames")
+        if ix.size and (ix.min() < 0 or ix.max() >= rec.config.n_features):
+            raise ValueError("descriptor indices out of range")
+        rec._descs = [
+            PlaceDescriptor(
+                ix[ip[k] : ip[k + 1]], vv[ip[k] : ip[k + 1]], arrays["grey"][k], float(arrays["saturation"][k])
+            )
+            for k in range(n)
+        ]
+        rec.labels_ = arrays["labels"].astype(np.int64)
+        rec.tour_ = arrays["tour"].astype(np.int64)
+        rec.tour_frame_ = arrays["tour_frame"].astype(np.int64)
+        rec.n_tours_ = int(meta["n_tours"])
+        rec.frame_shape_ = tuple(int(v) for v in meta["frame_shape"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFormatError(f"{path} is not a valid place memory: {exc}") from exc
+    rec._index(0)
+    rec.reset()
+    return rec
