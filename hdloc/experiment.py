@@ -389,7 +389,10 @@ def verdict(m: dict) -> str:
     hd = cols[f"{b['hdloc']}, 1 tour"]["overall"]
     hd4 = cols[f"{b['hdloc']}, 4 tours"]["overall"]
     th = cols["hdloc, 1 tour"]["overall"]
-    text = f"The best hdloc recogniser, **{b['hdloc']}**, scores {100 * hd:.1f}% after one tour and {100 * hd4:.1f}% after four (the thesis's method: {100 * th:.1f}%)"
+    text = (
+        f"The best hdloc recogniser, **{b['hdloc']}**, scores {100 * hd:.1f}% after one tour and "
+        f"{100 * hd4:.1f}% after four (the thesis's method: {100 * th:.1f}%)"
+    )
     if b["baseline"] is None:
         return text + "."
     bo = cols[b["baseline"]]["overall"]
