@@ -118,3 +118,86 @@ def best_column_per_row(path: list[tuple[int, int]], dist: np.ndarray) -> np.nda
         if out[i] < 0 or dist[i, j] < dist[i, out[i]]:
             out[i] = j
     return out
+
+
+def soft_bins(x: np.ndarray, n: int, circular: bool) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per value in [0, 1]: the bins and weights of linear interpolation between bin centres
+    ``(b + 0.5) / n``; hue wraps round, saturation and value clamp to the end bins."""
+    u = x * n - 0.5
+    lo = np.floor(u)
+    w_hi = u - lo
+    lo, hi = lo.astype(np.int64), lo.astype(np.int64) + 1
+    if circular:
+        return [(lo % n, 1 - w_hi), (hi % n, w_hi)]
+    lo_c, hi_c = np.clip(lo, 0, n - 1), np.clip(hi, 0, n - 1)
+    return [(lo_c, np.where(hi_c == lo_c, 0.5, 1 - w_hi)), (hi_c, np.where(hi_c == lo_c, 0.5, w_hi))]
+
+
+def cell_histograms(hsv: np.ndarray, cells: tuple[int, int], bins=(100, 10, 10), soft=False):
+    """Per-cell colour and value histograms of a uint8 HSV image, by plain loops over cells."""
+    hb, sb, vb = bins
+    H, W = hsv.shape[:2]
+    x = hsv.astype(np.float64) / 255.0
+    colour = np.zeros((cells[0] * cells[1], hb * sb * vb))
+    grey = np.zeros((cells[0] * cells[1], vb))
+    for y in range(H):
+        for xx in range(W):
+            c = (y * cells[0] // H) * cells[1] + xx * cells[1] // W
+            h, s, v = x[y, xx]
+            if soft:
+                hs = soft_bins(np.array([h]), hb, True)
+                ss = soft_bins(np.array([s]), sb, False)
+                vs = soft_bins(np.array([v]), vb, False)
+            else:
+
+                def hard(t, n):
+                    return [(np.array([min(int(np.floor(t * n)), n - 1)]), np.array([1.0]))]
+
+                hs, ss, vs = hard(h, hb), hard(s, sb), hard(v, vb)
+            for bh, wh in hs:
+                for bs, ws in ss:
+                    for bv, wv in vs:
+                        colour[c, (bh[0] * sb + bs[0]) * vb + bv[0]] += wh[0] * ws[0] * wv[0]
+            for bv, wv in vs:
+                grey[c, bv[0]] += wv[0]
+    return colour, grey
+
+
+def sparse_cells(hist: np.ndarray, power: float) -> np.ndarray:
+    """Dense version: cells to the power, each to unit length, the whole to unit length."""
+    out = hist.astype(np.float64) ** power
+    norms = np.linalg.norm(out, axis=1, keepdims=True)
+    out = np.divide(out, norms, out=np.zeros_like(out), where=norms > 0)
+    return out.ravel() / np.linalg.norm(out.ravel())
+
+
+def greyworld(frame: np.ndarray) -> np.ndarray:
+    """Grey world: scale R, G, B so their means equal the mean of the three, rounded, clipped."""
+    f = frame.astype(np.float64)
+    m = f.reshape(-1, 3).mean(0)
+    gain = m.mean() / np.maximum(m, 1.0)
+    return np.clip(np.round(f * gain), 0, 255).astype(np.uint8)
+
+
+def hmm_forward(sims: np.ndarray, chain_start: np.ndarray, stay: float, max_step: int, jump: float, sharp: float):
+    """The forward filter by explicit transition matrix: T[i, j] = P(j | i)."""
+    n = sims.shape[1]
+    T = np.zeros((n, n))
+    for i in range(n):
+        T[i, i] += stay
+        for s in range(1, max_step + 1):
+            j = i + s
+            if j < n and chain_start[j] == chain_start[i]:
+                T[i, j] += (1 - stay) / max_step
+    lost = 1 - T.sum(1, keepdims=True)
+    T = (1 - jump) * T + (jump + lost) / n
+    a = np.full(n, 1.0 / n)
+    out = []
+    for t, s in enumerate(sims):
+        z = (s - s.mean()) / s.std()
+        e = np.exp(sharp * (z - z.max()))
+        pred = a if t == 0 else a @ T
+        a = pred * e
+        a /= a.sum()
+        out.append(a)
+    return np.array(out)

@@ -59,6 +59,13 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("--report", help="write metrics.json into this directory")
     v.add_argument("--force", action="store_true")
     v.add_argument("--by", choices=("hallway", "stretch"), default="hallway")
+    v.add_argument(
+        "--reference",
+        help="a reference traversal (tour, image folder or video): match every frame of the TOURs to its frames",
+    )
+    v.add_argument(
+        "--tolerance", type=int, default=3, help="with --reference: query frame i is right on reference frames i±K"
+    )
     r = sub.add_parser("recognize", help="per-frame region of a video, an image folder or a tour")
     r.add_argument("input")
     r.add_argument("--model", required=True)
@@ -121,9 +128,12 @@ def main(argv: list[str] | None = None) -> int:
                 print("no region to split")
             print(f"wrote {info['model']}: {info['percepts']} percepts, {info['regions']} regions")
         elif a.cmd == "evaluate":
-            from .evaluate import cmd_evaluate
+            from .evaluate import cmd_correspondence, cmd_evaluate
 
-            cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
+            if a.reference is not None:
+                cmd_correspondence(a.model, a.tours, a.reference, a.tolerance, a.report, a.force)
+            else:
+                cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)
         elif a.cmd == "novelty":
             from .novelty import cmd_novelty
 

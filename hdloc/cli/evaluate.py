@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Sequence
+from pathlib import Path
 
 from .._core.errors import HdlocError
 from ..evaluation import metrics as ev
@@ -93,3 +94,97 @@ def cmd_evaluate(
         finally:
             rep.close()
     return out
+
+
+def _labels_csv(tour) -> list | None:
+    """``labels.csv`` (``frame,label``) beside a folder's frames: the label of every frame, the
+    frame named by its index or its file name; ``None`` when there is none."""
+    import csv
+
+    p = Path(tour.path) / "labels.csv" if Path(tour.path).is_dir() else None
+    if p is None or not p.exists():
+        return None
+    names = [f.name for f in tour._files] if tour._files is not None else []
+    out: list = [None] * len(tour)
+    with open(p, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or not {"frame", "label"} <= set(rows[0]):
+        raise HdlocError(f"{p} must have the columns frame,label")
+    for k, r in enumerate(rows, 2):
+        key = r["frame"].strip()
+        i = int(key) if key.isdigit() else (names.index(key) if key in names else None)
+        if i is None or not 0 <= i < len(out):
+            raise HdlocError(f"{p} line {k}: no frame {key!r} in {tour.path}")
+        out[i] = r["label"]
+    missing = [i for i, v in enumerate(out) if v is None]
+    if missing:
+        raise HdlocError(f"{p} gives no label for {len(missing)} frame(s), the first {missing[0]}")
+    return out
+
+
+def cmd_correspondence(
+    model_path: str | None, queries: Sequence[str], reference: str, tolerance: int, report: str | None, force: bool
+) -> dict:
+    """``hdloc evaluate --reference REF QUERY...``: every method matches each query traversal's
+    frames to the reference's (:mod:`hdloc.evaluation.correspondence`)."""
+    from ..evaluation.correspondence import Correspondence, best_method, run_methods
+
+    if tolerance < 0:
+        raise HdlocError(f"--tolerance must be >= 0; got {tolerance}")
+    rep = OutputDir(report, force) if report else None
+    if rep is not None:
+        rep.check()
+    model = load_model(model_path) if model_path else None
+    ref = open_tour(reference)
+    if model is not None:
+        _check_size(ref, reference, model)
+    ref_frames = list(ref.frames())
+    ref_labels = _labels_csv(ref)
+    out: dict = {}
+    for q in queries:
+        tour = open_tour(q)
+        if model is not None:
+            _check_size(tour, q, model)
+        q_labels = _labels_csv(tour)
+        if (ref_labels is None) != (q_labels is None):
+            raise HdlocError(f"labels.csv is beside only one of {reference} and {q}: give it for both or neither")
+        truth = Correspondence(len(ref_frames), tolerance, ref_labels, q_labels)
+        res = run_methods(ref_frames, list(tour.frames()), truth, model)
+        best = best_method(res)
+        out[str(q)] = {"methods": res, "best": best}
+        _print_correspondence(q, reference, res, best, tolerance if ref_labels is None else None)
+    if rep is not None:
+        root = rep.prepare()
+        try:
+            _write_json(
+                root / "metrics.json",
+                {
+                    "format": "hdloc-correspondence",
+                    "format_version": METRICS_VERSION,
+                    "model": model_path,
+                    "reference": str(reference),
+                    "tolerance": tolerance,
+                    "labels": ref_labels is not None,
+                    "queries": out,
+                    "best": out[str(queries[0])]["best"],
+                },
+            )
+        finally:
+            rep.close()
+    return out
+
+
+def _print_correspondence(q, reference, res: dict, best: str, tolerance) -> None:
+    how = f"±{tolerance} frames" if tolerance is not None else "by labels.csv"
+    print(f"\n{q} against {reference} ({how})")
+    print(f"{'method':<34} {'recall@1':>9} {'recall@5':>9} {'PR AUC':>7} {'region acc':>11} {'ms/frame':>9}")
+
+    def f(x):
+        return f"{x:.3f}" if x is not None else "-"
+
+    for name, r in res.items():
+        mark = "  <- best" if name == best else ""
+        print(
+            f"{name:<34} {f(r['recall_at_1']):>9} {f(r['recall_at_5']):>9} {f(r['pr_auc']):>7} "
+            f"{f(r['region_accuracy']):>11} {r['ms_per_frame']:>9.2f}{mark}"
+        )

@@ -61,10 +61,12 @@ class GlobalHistogram:
     def predict(self, frame: np.ndarray):
         return self.predict_described(self.describe(frame))
 
+    def scores_described(self, h: np.ndarray) -> np.ndarray:
+        """Similarity to every reference (a class mean, or a frame): the Bhattacharyya coefficient."""
+        return np.sqrt(h[None] * self.refs_).sum(1)
+
     def predict_described(self, h: np.ndarray):
-        # Bhattacharyya: sqrt(1 - Σ sqrt(h·r)) on normalised histograms
-        bc = np.sqrt(h[None] * self.refs_).sum(1)
-        return self.classes_[int(np.argmax(bc))]
+        return self.classes_[int(np.argmax(self.scores_described(h)))]
 
 
 class OrbBagOfWords:
@@ -122,9 +124,12 @@ class OrbBagOfWords:
     def predict(self, frame):
         return self.predict_described(self.describe(frame))
 
+    def scores_described(self, d) -> np.ndarray:
+        """Cosine similarity of the tf-idf word vectors to every reference frame."""
+        return self.refs_ @ self._tfidf(self._words(d))
+
     def predict_described(self, d):
-        v = self._tfidf(self._words(d))
-        return self.labels_[int(np.argmax(self.refs_ @ v))]
+        return self.labels_[int(np.argmax(self.scores_described(d)))]
 
 
 class SeqSLAM:
@@ -164,22 +169,25 @@ class SeqSLAM:
     def predict(self, frame):
         return self.predict_described(self.describe(frame))
 
-    def predict_described(self, thumb):
+    def scores_described(self, thumb) -> np.ndarray:
+        """Minus the best sequence difference ending at every reference frame (higher is better);
+        the frame joins the sequence of recent frames (call in stream order)."""
         d = np.abs(self.refs_ - thumb[None]).mean(1)
         # local contrast enhancement of the difference column (as SeqSLAM does)
         self._recent.append((d - d.mean()) / (d.std() + 1e-6))
         D = np.array(self._recent)  # (L, N): oldest first
         L, N = D.shape
-        best, best_j = np.inf, int(np.argmin(D[-1]))
+        best = np.full(N, np.inf)
         for v in self.velocities:
             offs = np.round((np.arange(L) - (L - 1)) * v).astype(np.int64)  # <= 0
             js = np.arange(N)[:, None] + offs[None]  # candidate end j, earlier frames j + off
             ok = (js >= 0).all(1)
-            if not ok.any():
-                continue
             score = D[np.arange(L)[None], np.clip(js, 0, N - 1)].sum(1)
             score[~ok] = np.inf
-            j = int(np.argmin(score))
-            if score[j] < best:
-                best, best_j = score[j], j
-        return self.labels_[best_j]
+            best = np.minimum(best, score)
+        if not np.isfinite(best).any():  # too few reference frames for any sequence: the last frame alone
+            best = D[-1]
+        return -best
+
+    def predict_described(self, thumb):
+        return self.labels_[int(np.argmax(self.scores_described(thumb)))]

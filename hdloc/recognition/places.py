@@ -199,7 +199,8 @@ def viterbi_path(log_emissions: Sequence[np.ndarray], chain_start: np.ndarray, c
 class PlaceMatch:
     """A frame's answer: ``frame`` the remembered frame (index over all remembered tours),
     ``tour`` and ``tour_frame`` where that is, ``label`` the most probable label, ``confidence``
-    its posterior mass (the similarity's z-score without a filter), ``similarity`` to ``frame``,
+    its posterior mass, ``frame_confidence`` the posterior mass within ``max_step`` frames of
+    ``frame`` (both the similarity's z-score without a filter), ``similarity`` to ``frame``,
     ``top`` the five most probable remembered frames, best first."""
 
     frame: int
@@ -207,6 +208,7 @@ class PlaceMatch:
     tour_frame: int
     label: int
     confidence: float
+    frame_confidence: float
     similarity: float
     top: tuple[int, ...]
 
@@ -357,12 +359,18 @@ class PlaceRecognizer:
             conf_of = lambda j: float(mass[label - self.labels_.min()])  # noqa: E731
         top = np.argsort(-post)[:5]
         j = int(top[0])
+        if cfg.sequence == "none":
+            frame_conf = conf_of(j)
+        else:
+            w = slice(max(int(self._chain_start[j]), j - cfg.max_step), j + cfg.max_step + 1)
+            frame_conf = float(post[w][self.tour_[w] == self.tour_[j]].sum())
         return PlaceMatch(
             j,
             int(self.tour_[j]),
             int(self.tour_frame_[j]),
             label,
             conf_of(j),
+            frame_conf,
             float(sim[j]),
             tuple(int(t) for t in top),
         )

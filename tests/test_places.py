@@ -1,0 +1,189 @@
+"""hdloc places: descriptors against numpy references, the filter on hand-made sequences, persistence."""
+
+import dataclasses
+import warnings
+
+import cv2
+import naive
+import numpy as np
+import pytest
+
+import hdloc
+from hdloc.config import PlaceConfig
+from hdloc.recognition import places as P
+from hdloc.recognition._kernels import cell_histograms, row_dots, sparse_cells
+
+
+def _hsv(rng, h=23, w=31):
+    return rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+
+
+@pytest.mark.parametrize("soft", [False, True])
+def test_cell_histograms_match_plain_loops(rng, soft):
+    hsv = _hsv(rng)
+    hsv[0, :5] = [0, 0, 0]  # the channel ends: bins clamp (saturation, value) or wrap (hue)
+    hsv[1, :5] = [255, 255, 255]
+    cfg = PlaceConfig(hue_bins=7, sat_bins=3, val_bins=4, cells=(2, 3), soft=soft)
+    cells = P.cell_map(hsv.shape[:2], cfg.cells)
+    (lh, wh), (ls, ws), (lv, wv) = (P.bin_lut(n, soft, c) for n, c in ((7, True), (3, False), (4, False)))
+    colour, grey = cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7)
+    want_c, want_g = naive.cell_histograms(hsv, (2, 3), (7, 3, 4), soft)
+    np.testing.assert_allclose(colour, want_c, atol=1e-5)
+    np.testing.assert_allclose(grey, want_g, atol=1e-5)
+    # every pixel counted once, whatever the binning
+    np.testing.assert_allclose(colour.sum(), hsv.shape[0] * hsv.shape[1], rtol=1e-6)
+
+
+def test_soft_binning_spreads_a_colour_over_its_neighbours():
+    idx, w = P.bin_lut(10, True, circular=False)
+    level = 255 * 0.5  # halfway between the centres of bins 4 (0.45) and 5 (0.55)
+    k = int(round(level))
+    assert set(idx[k]) == {4, 5} and np.allclose(sorted(w[k]), [0.5, 0.5], atol=0.03)
+    hidx, hw = P.bin_lut(10, True, circular=True)
+    assert set(hidx[0]) == {9, 0}  # hue 0 is as close to the last bin as to the first
+
+
+def test_sparse_cells_and_row_dots_match_numpy(rng):
+    hist = rng.random((4, 50)).astype(np.float32)
+    hist[hist < 0.6] = 0
+    hist[2] = 0  # an empty cell
+    idx, val = sparse_cells(hist, 0.5)
+    dense = np.zeros(hist.size)
+    dense[idx] = val
+    np.testing.assert_allclose(dense, naive.sparse_cells(hist, 0.5), atol=1e-6)
+    rows = [sparse_cells(rng.random((4, 50)).astype(np.float32) * (rng.random((4, 50)) > 0.5), 0.5) for _ in range(6)]
+    ip = np.r_[0, np.cumsum([r[0].size for r in rows])].astype(np.int64)
+    post = hdloc._core.sparse.postings(ip, np.concatenate([r[0] for r in rows]), np.concatenate([r[1] for r in rows]), 200)
+    dots = row_dots(idx, val, *post, 6)
+    mats = np.zeros((6, 200))
+    for k, (i, v) in enumerate(rows):
+        mats[k, i] = v
+    np.testing.assert_allclose(dots, mats @ dense, atol=1e-6)
+
+
+def test_grey_world_white_balance_matches_numpy(rng):
+    frame = rng.integers(0, 256, (40, 60, 3), dtype=np.uint8)
+    frame[..., 2] //= 3  # a yellow cast
+    cfg = PlaceConfig(equalize_value=False, width=None)
+    got = P.prepare_hsv(frame, cfg)
+    want = cv2.cvtColor(naive.greyworld(frame), cv2.COLOR_RGB2HSV_FULL)
+    assert np.mean(np.abs(got.astype(int) - want.astype(int)) > 1) < 0.01
+    balanced = naive.greyworld(frame).reshape(-1, 3).mean(0)
+    assert np.ptp(balanced) < 2  # the channels' means are equal after it
+
+
+def test_a_colour_cast_and_exposure_change_little(rng):
+    """White balance and value equalisation: the same scene under a warm cast and a darker
+    exposure stays closer to itself than to another scene."""
+    a = rng.integers(0, 256, (8, 12, 3), dtype=np.uint8).repeat(20, 0).repeat(20, 1)
+    b = rng.integers(0, 256, (8, 12, 3), dtype=np.uint8).repeat(20, 0).repeat(20, 1)
+    warm = np.clip(a * np.array([1.0, 0.85, 0.6]) * 0.7, 0, 255).astype(np.uint8)
+    rec = P.PlaceRecognizer(PlaceConfig(sequence="none")).fit([a, b])
+    sims = rec.similarities(rec.describe(warm))
+    assert sims[0] > sims[1] + 0.1
+    plain = P.PlaceRecognizer(PlaceConfig(sequence="none", white_balance=None, equalize_value=False)).fit([a, b])
+    assert plain.similarities(plain.describe(warm))[0] < sims[0]
+
+
+def test_filter_matches_the_transition_matrix_reference(rng):
+    cfg = PlaceConfig(stay=0.3, max_step=2, jump=1e-3, sharpness=0.7)
+    chain_start = np.array([0, 0, 0, 0, 4, 4, 4])  # two remembered tours
+    sims = rng.random((9, 7))
+    want = naive.hmm_forward(sims, chain_start, cfg.stay, cfg.max_step, cfg.jump, cfg.sharpness)
+    a = None
+    for t, s in enumerate(sims):
+        prior = np.full(7, 1 / 7) if a is None else P.transition_step(a, chain_start, cfg)
+        a = prior * P.emission(s, cfg.sharpness)
+        a /= a.sum()
+        np.testing.assert_allclose(a, want[t], rtol=1e-9, atol=1e-12)
+
+
+def _blocks(rng, n):
+    """n distinct synthetic 'places' (random colour blocks) and a drive through them."""
+    return [rng.integers(0, 256, (6, 8, 3), dtype=np.uint8).repeat(16, 0).repeat(16, 1) for _ in range(n)]
+
+
+def _noisy(rng, frames, sigma=40.0):
+    return [np.clip(f + rng.normal(0, sigma, f.shape), 0, 255).astype(np.uint8) for f in frames]
+
+
+def test_the_filter_follows_a_route_single_frames_cannot(rng):
+    """A remembered route of 40 places; the query drives it again with heavy noise, and every
+    5th frame replaced by a view of a random place (a glare, a passer-by): single frames are
+    fooled by those, the filter is not."""
+    route = _blocks(rng, 40)
+    labels = np.arange(40) // 10
+    query = _noisy(rng, route)
+    for k in range(4, 40, 5):
+        query[k] = route[(k * 7 + 13) % 40]
+    single = P.PlaceRecognizer(PlaceConfig(sequence="none")).fit(route, labels)
+    hmm = P.PlaceRecognizer().fit(route, labels)
+    frames_single = [m.frame for m in single.match(query)]
+    frames_hmm = [m.frame for m in hmm.match(query)]
+    assert np.mean(np.array(frames_single) == np.arange(40)) <= 0.85
+    assert np.mean(np.abs(np.array(frames_hmm[3:]) - np.arange(3, 40)) <= 1) >= 0.95
+    assert [m.label for m in hmm.match(query)][5:] == list(labels[5:])
+    # offline decoding sees the whole sequence
+    assert np.mean(np.abs(hmm.decode(query) - np.arange(40)) <= 1) >= 0.95
+
+
+def test_the_filter_refinds_the_route_after_a_jump(rng):
+    """Kidnapped: the query drives places 0-19, then is carried to place 30 and drives on."""
+    route = _blocks(rng, 50)
+    hmm = P.PlaceRecognizer().fit(route)
+    query = _noisy(rng, route[:20] + route[30:50], 20.0)
+    got = np.array([m.frame for m in hmm.match(query)])
+    want = np.r_[np.arange(20), np.arange(30, 50)]
+    late = np.flatnonzero(np.abs(got - want) > 1)
+    assert late.size == 0 or late.max() < 20 + 15  # found again within 15 frames of the jump
+
+
+def test_update_adds_a_tour_and_labels_it_by_recognition(rng):
+    route = _blocks(rng, 30)
+    labels = np.arange(30) // 10
+    rec = P.PlaceRecognizer().fit(route, labels)
+    second = _noisy(rng, route, 15.0)
+    rec.update(second)
+    assert rec.n_tours_ == 2 and len(rec.labels_) == 60
+    assert np.mean(rec.labels_[30:] == labels) >= 0.9
+    assert list(rec.tour_[[0, 29, 30, 59]]) == [0, 0, 1, 1]
+
+
+def test_save_load_round_trip(tmp_path, rng):
+    route = _blocks(rng, 12)
+    rec = P.PlaceRecognizer(PlaceConfig(soft=True)).fit(route, np.arange(12) % 3)
+    rec.update(_noisy(rng, route, 10.0))
+    path = rec.save(tmp_path / "places.npz")
+    back = P.load_places(path)
+    assert back.config == rec.config and back.n_tours_ == 2
+    q = _noisy(rng, route, 20.0)
+    assert [m.frame for m in back.match(q)] == [m.frame for m in rec.match(q)]
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(hdloc.ModelFormatError):
+        P.load_places(tmp_path / "bad.npz")
+
+
+def test_grey_footage_warns_and_still_matches(rng):
+    route = [cv2.cvtColor(cv2.cvtColor(f, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB) for f in _blocks(rng, 20)]
+    rec = P.PlaceRecognizer().fit(route)
+    with pytest.warns(P.GreyFootageWarning):
+        got = [m.frame for m in rec.match(_noisy(rng, route, 5.0))]
+    assert np.mean(np.abs(np.array(got[2:]) - np.arange(2, 20)) <= 1) >= 0.8
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        P.PlaceRecognizer().fit(_blocks(rng, 3)).match(_blocks(rng, 2))  # colour: no warning
+
+
+def test_bad_settings_and_frames_are_refused(rng):
+    with pytest.raises(ValueError, match="PlaceConfig.sequence"):
+        PlaceConfig(sequence="kalman")
+    with pytest.raises(ValueError, match="PlaceConfig.white_balance"):
+        PlaceConfig(white_balance="auto")
+    with pytest.raises(hdloc.NotFittedError):
+        P.PlaceRecognizer().step(_blocks(rng, 1)[0])
+    rec = P.PlaceRecognizer().fit(_blocks(rng, 3))
+    with pytest.raises(hdloc.IncompatibleFramesError, match="remembered frames are 128x96"):
+        rec.step(np.zeros((50, 60, 3), np.uint8))
+    with pytest.raises(ValueError, match="one int per frame"):
+        P.PlaceRecognizer().fit(_blocks(rng, 3), [0, 1])
+    assert dataclasses.replace(PlaceConfig(), cells=[2, 2]).cells == (2, 2)
