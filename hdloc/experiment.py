@@ -124,6 +124,9 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     columns, model, mapping = _hdloc_columns(
         train0, train_paths, test_feats, test_truth, cfg, config, extract_ms, timings, root
     )
+    t = time.perf_counter()
+    columns = _places_columns(train0, train_paths, test, test_truth, model, mapping, by) | columns
+    timings["places_s"] = time.perf_counter() - t
     if base:
         columns.update(_baseline_columns(base, train_paths, test, test_desc, test_truth, by, timings))
     # borders and purity on the first training tour

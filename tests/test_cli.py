@@ -96,6 +96,14 @@ def test_experiment_small(tmp_path, capsys):
     assert "Table 4-3" in text and "SeqSLAM" in text
     m = json.loads((out / "metrics.json").read_text())
     assert {"hdloc, 1 tour", "hdloc, 3 tours", "hdloc, 4 tours", "hdloc, oracle regions, 4 tours"} <= set(m["columns"])
+    places = {f"hdloc places, {n}" for n in ("1 tour", "3 tours", "4 tours")}
+    assert places | {"hdloc places, discovered regions, 4 tours"} <= set(m["columns"])
+    best = m["best"]["hdloc"]
+    assert all(
+        m["columns"][f"{best}, 1 tour"]["overall"] >= m["columns"][f"{f}, 1 tour"]["overall"]
+        for f in ("hdloc", "hdloc places")
+    )
+    assert "The best hdloc recogniser" in text and "thesis's method" in (out / "report.md").read_text()
     for name in ("report.md", "map_regions.png", "segmentations.png"):
         assert (out / name).exists()
     assert main(["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]) == 2

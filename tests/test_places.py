@@ -53,7 +53,9 @@ def test_sparse_cells_and_row_dots_match_numpy(rng):
     np.testing.assert_allclose(dense, naive.sparse_cells(hist, 0.5), atol=1e-6)
     rows = [sparse_cells(rng.random((4, 50)).astype(np.float32) * (rng.random((4, 50)) > 0.5), 0.5) for _ in range(6)]
     ip = np.r_[0, np.cumsum([r[0].size for r in rows])].astype(np.int64)
-    post = hdloc._core.sparse.postings(ip, np.concatenate([r[0] for r in rows]), np.concatenate([r[1] for r in rows]), 200)
+    post = hdloc._core.sparse.postings(
+        ip, np.concatenate([r[0] for r in rows]), np.concatenate([r[1] for r in rows]), 200
+    )
     dots = row_dots(idx, val, *post, 6)
     mats = np.zeros((6, 200))
     for k, (i, v) in enumerate(rows):
