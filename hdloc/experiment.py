@@ -50,7 +50,9 @@ def render_tours(jobs: list, workers: int = 2) -> list[Path]:
 @dataclass(frozen=True)
 class ExperimentConfig:
     """The main job's settings. ``quick`` means 360x240 frames; ``frames`` per tour (``None``: the
-    whole loop); ``by`` the label recognition is scored against; ``workers`` render the tours."""
+    whole loop); ``by`` the label recognition is scored against; ``workers`` render the tours;
+    ``camera`` the camera model of every tour (``"robot"``: auto white balance and exposure,
+    noise, JPEG; ``"ideal"``: the rendered picture)."""
 
     out: str = "runs/experiment"
     world: str = "seed_floor3"
@@ -63,6 +65,7 @@ class ExperimentConfig:
     baselines: bool = True
     workers: int = 2
     force: bool = False
+    camera: str = "robot"
 
     @property
     def size(self) -> tuple[int, int]:
@@ -92,7 +95,14 @@ def run_experiment(
         jobs.append(
             (
                 sim.TourSpec(
-                    world=config.world, day=day, seed=s, width=width, height=height, frames=config.frames, masks=False
+                    world=config.world,
+                    day=day,
+                    seed=s,
+                    width=width,
+                    height=height,
+                    frames=config.frames,
+                    masks=False,
+                    camera=config.camera,
                 ),
                 Path(config.out) / "tours" / name,
             )
@@ -147,6 +157,7 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
         "world": config.world,
         "resolution": [width, height],
         "by": by,
+        "camera": config.camera,
         "train_tours": [f"{d} (seed {s})" for d, s in TRAIN_DAYS],
         "test_tour": f"{TEST_DAY[0]} (seed {TEST_DAY[1]})",
         "n_frames": {"train": [len(open_tour(p)) for p in train_paths], "test": len(test)},
@@ -496,7 +507,7 @@ def _experiment_report(
         (
             "",
             f"# hdloc experiment: {world}\n\nTrained on {', '.join(m['train_tours'])}; tested on {m['test_tour']}; "
-            f"frames {m['resolution'][0]}x{m['resolution'][1]}. "
+            f"frames {m['resolution'][0]}x{m['resolution'][1]}, camera `{m.get('camera', 'ideal')}`. "
             f"{m['model']['percepts']} percepts, {m['model']['regions']} regions (borders at frames "
             f"{m['model']['borders']}). {m['notes']}",
         ),

@@ -42,6 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     t.add_argument("--frames-per-metre", type=float, default=None, help="default 3.28 (1 frame per foot)")
     t.add_argument("--object", action="append", metavar="KIND:X:Y", help="place a novel object (repeatable)")
+    t.add_argument(
+        "--camera", default="ideal", help="camera model: ideal (the rendered picture) or robot (AWB, AE, noise, JPEG)"
+    )
     t.add_argument("--out", required=True)
     t.add_argument("--resume", action="store_true", help="continue an interrupted tour in --out")
     t.add_argument("--no-progress", action="store_true")
@@ -67,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
                 a.quality,
                 a.world_seed,
                 objects=_objects(a.object),
+                camera=a.camera,
                 **kw,
             )
             out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)

@@ -21,6 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .camera import Camera, get_camera
 from .days import get_day
 from .objects import ObjectPlacement
 from .presets import world_floor
@@ -75,9 +76,11 @@ class TourSpec:
     frames_per_metre: float = DriveConfig().frames_per_metre
     objects: tuple[ObjectPlacement, ...] = ()
     masks: bool = True  # object and mirror masks (one segmentation render per frame)
+    camera: str = "ideal"  # the camera model (sim_worlds.camera.CAMERAS): "ideal" or "robot"
 
     def __post_init__(self) -> None:
         world_floor(self.world)  # validates the name
+        get_camera(self.camera)
         get_day(self.day)
         from .world import QUALITIES
 
@@ -107,6 +110,8 @@ class TourSpec:
                 "masks",
             )
         }
+        if self.camera != "ideal":  # tours written before cameras existed keep their spec
+            d["camera"] = self.camera
         d["objects"] = [
             {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
         ]
@@ -138,6 +143,7 @@ class TourGenerator:
         )
         self.poses: Poses = poses.take(spec.frames) if spec.frames else poses
         self.renderer = FrameRenderer(self.world, spec.width, spec.height)
+        self.camera = Camera(get_camera(spec.camera), spec.seed)
 
     def __len__(self) -> int:
         return len(self.poses)
@@ -149,7 +155,7 @@ class TourGenerator:
         if w.day is not self.day:
             w.set_day(self.day)
         w.set_camera(x, y, yaw)
-        frame = self.renderer.rgb()
+        frame = self.camera.apply(self.renderer.rgb(), i)
         hallway, stretch = w.layout.place_at(float(p.route_x[i]), float(p.route_y[i]))
         truth = {
             "frame": i,

@@ -298,3 +298,39 @@ def test_rl_quality_has_no_mirror_and_says_so():
     assert int(rl.world.model.light_active.sum()) <= 4
     with pytest.raises(ValueError, match="quality"):
         TourSpec(quality="ultra")
+
+
+def test_the_robot_camera_changes_frames_reproducibly_and_per_frame():
+    """The camera model: a function of the tour's seed and the frame index only (a resumed tour
+    gives the same bytes), visibly different from the rendered picture, and its auto exposure
+    pulls a dark frame towards the target level."""
+    from sim_worlds.camera import CAMERAS, Camera, CameraModel, get_camera
+
+    rng = np.random.default_rng(0)
+    frame = (rng.random((48, 64, 3)) * 120).astype(np.uint8)  # a dark frame
+    robot = Camera(get_camera("robot"), seed=5)
+    a = robot.apply(frame, 17)
+    assert np.array_equal(a, Camera(get_camera("robot"), seed=5).apply(frame, 17))
+    assert not np.array_equal(a, robot.apply(frame, 18))  # new noise every frame
+    assert not np.array_equal(a, Camera(get_camera("robot"), seed=6).apply(frame, 17))
+    assert abs(a.mean() / 255 - 0.45) < abs(frame.mean() / 255 - 0.45)
+    assert Camera(CAMERAS["ideal"], 5).apply(frame, 3) is frame
+    g = robot.gains(0)
+    assert np.isclose(np.log(g).mean(), 0) and np.all(np.abs(np.log(g)) < 0.3)
+    with pytest.raises(ValueError, match="unknown camera"):
+        get_camera("phone")
+    with pytest.raises(ValueError, match="jpeg"):
+        CameraModel(jpeg=101)
+
+
+def test_a_tour_with_the_robot_camera(tmp_path):
+    spec = TourSpec(width=64, height=48, frames=3, masks=False, camera="robot", seed=2)
+    out = write_tour(spec, tmp_path / "t", progress=False)
+    t = read_tour(out)
+    ideal = read_tour(
+        write_tour(TourSpec(width=64, height=48, frames=3, masks=False, seed=2), tmp_path / "i", progress=False)
+    )
+    assert json.loads((out / "spec.json").read_text())["camera"] == "robot"
+    assert all(not np.array_equal(a, b) for a, b in zip(t.frames(), ideal.frames()))
+    with pytest.raises(ValueError, match="unknown camera"):
+        TourSpec(camera="phone")

@@ -40,6 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--no-baselines", action="store_true")
     e.add_argument("--workers", type=int, default=2, help="processes rendering the tours")
+    e.add_argument(
+        "--camera",
+        choices=("robot", "ideal"),
+        default="robot",
+        help="camera model of the tours: robot (auto white balance and exposure, noise, JPEG) or ideal",
+    )
     t = sub.add_parser("train", help="train on the first tour, update with the others")
     t.add_argument("tours", nargs="+")
     t.add_argument("--out", required=True)
@@ -114,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                 a.seed,
                 baselines=not a.no_baselines,
                 workers=a.workers,
+                camera=a.camera,
             )
         elif a.cmd == "train":
             from .train import cmd_train

@@ -17,6 +17,7 @@ def cmd_experiment(
     seed: int,
     baselines: bool = True,
     workers: int = 2,
+    camera: str = "robot",
 ) -> dict:
     cfg = ExperimentConfig(
         out=out,
@@ -30,5 +31,6 @@ def cmd_experiment(
         baselines=baselines,
         workers=workers,
         force=force,
+        camera=camera,
     )
     return run_experiment(cfg).metrics
