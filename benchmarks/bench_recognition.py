@@ -155,9 +155,8 @@ def jpeg(train, size) -> None:
             a = [m.label for m in rec.match(frames)]
             b = [m.label for m in rec.match(enc)]
             sims = [rec.similarities(rec.describe(e)).max() for e in enc[::10]]
-            print(
-                f"  {name:<22} {100 * np.mean(np.array(a) != np.array(b)):>6.1f}%   (min similarity to the tour {min(sims):.3f})"
-            )
+            changed = 100 * np.mean(np.array(a) != np.array(b))
+            print(f"  {name:<22} {changed:>6.1f}%   (min similarity to the tour {min(sims):.3f})")
 
 
 def main() -> None:

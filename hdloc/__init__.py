@@ -22,7 +22,7 @@ from .comparison.earlier import (
     hunter_thinning,
     mst_clusters,
 )
-from .config import FeatureConfig, LocationConfig, PerceptConfig, RecognitionConfig, RegionConfig
+from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
 from .features.extract import FeatureExtractor, PatchFeatures, extract_features
 from .memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from .novelty.detectors import (
@@ -37,6 +37,7 @@ from .novelty.monitor import NoveltyMonitor, NoveltyStep
 from .percepts.learning import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
 from .percepts.segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 from .recognition.model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
+from .recognition.places import GreyFootageWarning, PlaceMatch, PlaceRecognizer, load_places
 from .reflections.blobs import (
     PERCEPT_CLASSES,
     Blob,
@@ -53,6 +54,11 @@ from .regions.splits import SplitCandidate, find_split_candidates
 __version__ = "0.1.0"
 
 __all__ = [
+    "PlaceConfig",
+    "PlaceRecognizer",
+    "PlaceMatch",
+    "load_places",
+    "GreyFootageWarning",
     "FeatureConfig",
     "PerceptConfig",
     "RegionConfig",

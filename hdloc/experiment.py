@@ -410,7 +410,11 @@ def verdict(m: dict) -> str:
     if b["baseline"] is None:
         return text + "."
     bo = cols[b["baseline"]]["overall"]
-    who = "**the baseline beats hdloc here.**" if bo > max(hd, hd4) else "**hdloc beats the best baseline.**"
+    best_hd = max(hd, hd4)
+    if round(100 * bo, 1) == round(100 * best_hd, 1):
+        who = "**hdloc is level with the best baseline.**"
+    else:
+        who = "**the baseline beats hdloc here.**" if bo > best_hd else "**hdloc beats the best baseline.**"
     return (
         text + f"; the best baseline, **{b['baseline']}** (trained on all four labelled tours), {100 * bo:.1f}%: {who}"
     )

@@ -319,3 +319,41 @@ def test_force_never_deletes_what_hdloc_did_not_write(tours, tmp_path, capsys):
     (rep / "mine.txt").write_text("keep me")
     assert main(args + ["--force"]) == 2
     assert (rep / "mine.txt").read_text() == "keep me" and (rep / "metrics.json").exists()
+
+
+def test_correspondence_evaluation_on_a_real_pair(tmp_path, capsys):
+    """``hdloc train REF`` on a folder of images, then ``hdloc evaluate --reference``: every method
+    on the same frames, figures in metrics.json, the best named; then with labels.csv."""
+    import pathlib
+    import shutil
+
+    gp = pathlib.Path(__file__).parent / "data" / "gardens_point"
+    ref, query = tmp_path / "ref", tmp_path / "query"
+    shutil.copytree(gp / "day_left", ref)
+    shutil.copytree(gp / "day_right", query)
+    model = tmp_path / "m.npz"
+    assert main(["train", str(ref), "--out", str(model)]) == 0
+    rep = tmp_path / "rep"
+    args = ["evaluate", "--model", str(model), str(query), "--reference", str(ref), "--tolerance", "3"]
+    assert main(args + ["--report", str(rep)]) == 0
+    m = json.loads((rep / "metrics.json").read_text())
+    res = m["queries"][str(query)]["methods"]
+    assert {"hdloc places", "hdloc places, single frames", "the thesis's A_j", "SeqSLAM-style sequences"} <= set(res)
+    for name, r in res.items():
+        assert r["region_accuracy"] is not None and 0 <= r["region_accuracy"] <= 1, name
+        if name != "the thesis's A_j":
+            assert 0 <= r["recall_at_1"] <= r["recall_at_5"] <= 1 and 0 <= r["pr_auc"] <= 1, name
+    assert res["hdloc places"]["recall_at_1"] >= 0.9
+    assert m["best"] == max(res, key=lambda k: res[k]["recall_at_1"] or -1)
+    assert "<- best" in capsys.readouterr().out
+    # labels.csv: the two halves of the stretch as two places
+    for d in (ref, query):
+        names = sorted(p.name for p in d.glob("*.jpg"))
+        (d / "labels.csv").write_text(
+            "frame,label\n" + "".join(f"{n},{'a' if k < 20 else 'b'}\n" for k, n in enumerate(names))
+        )
+    assert main(args) == 0
+    assert "by labels.csv" in capsys.readouterr().out
+    (query / "labels.csv").unlink()
+    assert main(args) == 2
+    assert "only one of" in capsys.readouterr().err

@@ -189,3 +189,32 @@ def test_bad_settings_and_frames_are_refused(rng):
     with pytest.raises(ValueError, match="one int per frame"):
         P.PlaceRecognizer().fit(_blocks(rng, 3), [0, 1])
     assert dataclasses.replace(PlaceConfig(), cells=[2, 2]).cells == (2, 2)
+
+
+GP = __import__("pathlib").Path(__file__).parent / "data" / "gardens_point"
+
+
+def test_real_footage_pair_is_matched_frame_for_frame():
+    """40 frames of Gardens Point, day_left -> day_right (another side of the path): the filter
+    finds the corresponding frame within ±3 for nearly every query (single frames do worse)."""
+    from sim_worlds import read_tour
+
+    ref = list(read_tour(GP / "day_left").frames())
+    query = list(read_tour(GP / "day_right").frames())
+    hmm = [m.frame for m in P.PlaceRecognizer().fit(ref).match(query)]
+    assert np.mean(np.abs(np.array(hmm) - np.arange(len(query))) <= 3) >= 0.9
+
+
+def test_the_model_keeps_its_place_memory(world_model, tmp_path):
+    model, frames = world_model
+    m = hdloc.load_model(model.save(tmp_path / "m.npz"))
+    m.fit_places(frames)
+    assert len(m.places_.labels_) == len(frames)
+    assert list(m.places_.labels_) == list(m.training_regions(len(frames)))
+    back = hdloc.load_model(m.save(tmp_path / "m2.npz"))
+    stream = back.stream()
+    rs = [stream.step(f) for f in frames[:30]]
+    assert all(r.place is not None for r in rs)
+    assert np.mean([r.place.label == g for r, g in zip(rs, back.training_regions(len(frames)))]) >= 0.9
+    back.update(frames[::-1])  # a tour the other way round joins the memory, labelled by its own decoding
+    assert back.places_.n_tours_ == 2 and len(back.places_.labels_) == 2 * len(frames)

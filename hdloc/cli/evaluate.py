@@ -76,7 +76,12 @@ def cmd_evaluate(
         tour = _check_size(open_tour(t, need_truth=True), t, model)
         s = score(model, tour, mapping, by)
         out[str(t)] = {k: v for k, v in s.items() if k not in ("predicted", "truth", "results")}
-        _print_table(f"{t}", s["table"], by)
+        _print_table(f"{t}: the thesis's A_j", s["table"], by)
+        recs = [r for _, r, _ in s["results"]]
+        if recs and recs[0].place is not None:  # the model remembers its training frames (hdloc train)
+            table = ev.accuracy_table([mapping.get(r.place.label, "?") for r in recs], s["truth"])
+            out[str(t)]["places"] = {"table": table}
+            _print_table(f"{t}: hdloc places (remembered frames, the same regions)", table, by)
     if report:
         rep = OutputDir(report, force)
         try:

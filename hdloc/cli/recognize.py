@@ -45,6 +45,11 @@ def cmd_recognize(model_path: str, source: str, out: str | None, force: bool = F
             "novel_fraction": n,
             "distances": " ".join(f"{d:.4f}" for d in r.distances),
         }
+        | (
+            {"place_region": r.place.label, "place_frame": r.place.frame, "place_confidence": r.place.frame_confidence}
+            if r.place is not None
+            else {}
+        )
         for t, r, n in results
     ]
     if out is None:

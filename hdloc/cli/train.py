@@ -32,6 +32,8 @@ def cmd_train(
         names = sorted(set(labels))
         regions = [names.index(x) for x in labels]
     model = train_location_model(first.frames(), cfg, seed=seed, progress=True, regions=regions)
+    if not split:  # recognition by remembered frames, saved with the model (further tours join it in update)
+        model.fit_places(first.frames(), progress=True)
     monitor, splits = None, []
     if split and len(tours) > 1:
         from ..novelty.monitor import NoveltyMonitor
@@ -62,5 +64,7 @@ def cmd_train(
     model.info_["trained_on"] = [str(t) for t in tours]
     if names:
         model.info_["region_names"] = names
+    if split:  # the splits renumber regions: the place memory is labelled by the final ones
+        model.fit_places(first.frames(), progress=True)
     model.save(out_p)
     return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts, "splits": splits}

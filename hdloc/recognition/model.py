@@ -4,6 +4,7 @@ the region a frame comes from (eq. 4.5), incremental update, streaming, and pers
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import os
 from collections import Counter, deque
@@ -48,6 +49,8 @@ class Recognition:
     n_present : percepts present in that segmentation.
     reflection_cells : grid of cells judged reflections of distant lights (streaming with
         reflections on), left out of ``distances``; None otherwise.
+    place : the place recogniser's answer (:class:`~hdloc.PlaceMatch`; its ``label`` is a region)
+        when the model has one (``fit_places``) and the frame came through :meth:`stream`.
     """
 
     region: int
@@ -56,6 +59,7 @@ class Recognition:
     patch_distances: np.ndarray
     n_present: int
     reflection_cells: np.ndarray | None = None
+    place: object | None = None
 
 
 def _local_means(
@@ -99,6 +103,7 @@ class LocationModel:
         self.config = config or LocationConfig()
         self._extractor = FeatureExtractor(self.config.features)
         self.percepts_: np.ndarray | None = None
+        self.places_ = None  # a PlaceRecognizer over the training frames: fit_places
 
     # ------------------------------------------------------------------ state
     def _check_fitted(self) -> None:
@@ -144,6 +149,18 @@ class LocationModel:
     def region_starts(self) -> np.ndarray:
         """First frame of every region in the first training tour (0, then the borders)."""
         return np.concatenate([[0], self.borders])
+
+    def fit_places(self, frames: Iterable[np.ndarray], config=None, progress: bool = False) -> LocationModel:
+        """Remember the first training tour's frames (``frames``, the same tour) in a
+        :class:`~hdloc.PlaceRecognizer` labelled by this model's regions: ``places_``. It is saved
+        with the model, updated by :meth:`update`, and streamed by :meth:`stream` beside ``A_j``
+        (``Recognition.place``). Returns ``self``."""
+        from .places import PlaceRecognizer
+
+        self._check_fitted()
+        frames = list(frames) if not isinstance(frames, list) else frames
+        self.places_ = PlaceRecognizer(config).fit(frames, list(self.training_regions(len(frames))), progress)
+        return self
 
     def with_config(self, config: LocationConfig) -> LocationModel:
         """This fitted model under another recognition setting, e.g. ``normalize_by_present``: a
@@ -317,9 +334,16 @@ class LocationModel:
         if assign not in ("sequence", "vote"):
             raise ValueError(f"assign must be 'sequence' or 'vote'; got {assign!r}")
         self._check_fitted()
-        feats = [self.features(f) for f in _progress(frames, progress, "features")]
+        places = getattr(self, "places_", None)
+        feats, descs = [], []
+        for f in _progress(frames, progress, "features"):
+            feats.append(self.features(f))
+            if places is not None:
+                descs.append(places.describe(f))
         if not feats:
             raise HdlocError("update() got an empty tour")
+        if places is not None:  # the place memory adds the tour (its own decoding labels it, unless labels are given)
+            places.update_descriptors(descs, labels)
         if labels is not None:
             assign = np.asarray(labels, np.int64)
             if assign.shape != (len(feats),):
@@ -450,6 +474,8 @@ class LocationModel:
             tours=self.tours_,
             meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
         )
+        if getattr(self, "places_", None) is not None:
+            arrays.update(self.places_.to_arrays("places_"))
         return save_npz_atomic(path, arrays)
 
     def __repr__(self) -> str:
@@ -474,7 +500,11 @@ _ARRAYS = (
 
 def load_model(path: str | os.PathLike) -> LocationModel:
     """Load a model written by :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
-    a, meta = load_npz(path, _ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION)
+    from .places import ARRAYS as PLACE_ARRAYS
+    from .places import from_arrays
+
+    optional = tuple("places_" + k for k in PLACE_ARRAYS)
+    a, meta = load_npz(path, _ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional)
     config = LocationConfig.from_dict(meta["config"])
     j, m = meta["n_regions"], meta["n_percepts"]
     d = config.features.n_features
@@ -495,6 +525,14 @@ def load_model(path: str | os.PathLike) -> LocationModel:
         meta["frame_shape"],
         meta.get("info", {}),
     )
+    if all(k in a for k in optional):
+        import json as _json
+
+        try:
+            pmeta = _json.loads(a["places_meta_json"].tobytes().decode())
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise ModelFormatError(f"{path}: the place memory's header is corrupt: {exc}") from exc
+        model.places_ = from_arrays(a, pmeta, path, "places_")
     return model
 
 
@@ -566,6 +604,8 @@ class StreamingRecognizer:
         self.n_frames = 0
         if self.reflections is not None:
             self.reflections.reset()
+        if self.model.places_ is not None:
+            self.model.places_.reset()
 
     def step(self, frame: np.ndarray) -> Recognition:
         feats = self.model.features(frame)
@@ -587,6 +627,8 @@ class StreamingRecognizer:
                 res = Recognition(
                     region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells
                 )
+        if self.model.places_ is not None:
+            res = dataclasses.replace(res, place=self.model.places_.step(frame))
         return res
 
 

@@ -264,12 +264,21 @@ class PlaceRecognizer:
         self._add(frames, labels, progress, first=False)
         return self
 
+    def update_descriptors(self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None):
+        """:meth:`update` with the tour's descriptors (from :meth:`describe`). Returns ``self``."""
+        self._check_fitted()
+        self._add_descs(list(descs), labels, first=False)
+        return self
+
     def _add(self, frames, labels, progress: bool, first: bool) -> None:
         descs = []
         for f in _progress(frames, progress, "remember places"):
             if self.frame_shape_ is None:
                 self.frame_shape_ = tuple(check_frame(f).shape[:2])
             descs.append(self.describe(f))
+        self._add_descs(descs, labels, first)
+
+    def _add_descs(self, descs: list, labels, first: bool) -> None:
         if not descs:
             raise HdlocError("PlaceRecognizer: the tour has no frames")
         if labels is None:
@@ -406,8 +415,8 @@ class PlaceRecognizer:
         return self.match_descriptors([self.describe(f) for f in _progress(frames, progress, "match places")])
 
     # ------------------------------------------------------------------ persistence
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the remembered frames as one ``.npz`` (no pickle) with a JSON header."""
+    def to_arrays(self, prefix: str = "") -> dict:
+        """The remembered frames as plain arrays (and a JSON header, ``meta_json``), keys prefixed."""
         self._check_fitted()
         d = self._descs
         meta = {
@@ -428,7 +437,11 @@ class PlaceRecognizer:
             tour_frame=self.tour_frame_,
             meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
         )
-        return save_npz_atomic(path, arrays)
+        return {prefix + k: v for k, v in arrays.items()}
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the remembered frames as one ``.npz`` (no pickle) with a JSON header."""
+        return save_npz_atomic(path, self.to_arrays())
 
     def __repr__(self) -> str:
         if self.labels_ is None:
@@ -436,29 +449,38 @@ class PlaceRecognizer:
         return f"PlaceRecognizer({len(self.labels_)} frames of {self.n_tours_} tour(s), {self.config.sequence})"
 
 
+ARRAYS = ("indptr", "indices", "values", "grey", "saturation", "labels", "tour", "tour_frame", "meta_json")
+
+
 def load_places(path: str | os.PathLike) -> PlaceRecognizer:
     """Read a :class:`PlaceRecognizer` written by :meth:`PlaceRecognizer.save`."""
+    arrays, meta = load_npz(path, ARRAYS, "place memory", "hdloc-places", FORMAT_VERSION)
+    return from_arrays(arrays, meta, path)
+
+
+def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecognizer:
+    """A :class:`PlaceRecognizer` from :meth:`PlaceRecognizer.to_arrays` (checked; ``path`` names
+    the file in errors)."""
     from .._core.errors import ModelFormatError
 
-    keys = ("indptr", "indices", "values", "grey", "saturation", "labels", "tour", "tour_frame", "meta_json")
-    arrays, meta = load_npz(path, keys, "place memory", "hdloc-places", FORMAT_VERSION)
+    a = {k: arrays[prefix + k] for k in ARRAYS}
     try:
+        if meta.get("format") != "hdloc-places" or meta.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"place memory format {meta.get('format')!r} version {meta.get('format_version')!r}")
         rec = PlaceRecognizer(PlaceConfig.from_dict(meta["config"]))
-        ip, ix, vv = arrays["indptr"], arrays["indices"], arrays["values"]
-        n = len(arrays["labels"])
-        if ip.shape != (n + 1,) or ip[-1] != ix.size or ix.size != vv.size or arrays["grey"].shape[0] != n:
+        ip, ix, vv = a["indptr"], a["indices"], a["values"]
+        n = len(a["labels"])
+        if ip.shape != (n + 1,) or ip[-1] != ix.size or ix.size != vv.size or a["grey"].shape[0] != n:
             raise ValueError("the arrays disagree on the number of frames")
         if ix.size and (ix.min() < 0 or ix.max() >= rec.config.n_features):
             raise ValueError("descriptor indices out of range")
         rec._descs = [
-            PlaceDescriptor(
-                ix[ip[k] : ip[k + 1]], vv[ip[k] : ip[k + 1]], arrays["grey"][k], float(arrays["saturation"][k])
-            )
+            PlaceDescriptor(ix[ip[k] : ip[k + 1]], vv[ip[k] : ip[k + 1]], a["grey"][k], float(a["saturation"][k]))
             for k in range(n)
         ]
-        rec.labels_ = arrays["labels"].astype(np.int64)
-        rec.tour_ = arrays["tour"].astype(np.int64)
-        rec.tour_frame_ = arrays["tour_frame"].astype(np.int64)
+        rec.labels_ = a["labels"].astype(np.int64)
+        rec.tour_ = a["tour"].astype(np.int64)
+        rec.tour_frame_ = a["tour_frame"].astype(np.int64)
         rec.n_tours_ = int(meta["n_tours"])
         rec.frame_shape_ = tuple(int(v) for v in meta["frame_shape"])
     except (KeyError, TypeError, ValueError) as exc:
