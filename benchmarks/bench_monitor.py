@@ -68,15 +68,16 @@ def main() -> None:
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
     from hdloc.memory import memory as _memory
+    from hdloc.memory import set_search_threads
 
     single = copy.deepcopy(monitor)
 
     def one_thread(f):  # the nearest-patch search in the calling thread only
-        keep, _memory.SEARCH_THREADS = _memory.SEARCH_THREADS, 1
+        keep = set_search_threads(1)
         try:
             single.step(f)
         finally:
-            _memory.SEARCH_THREADS = keep
+            set_search_threads(keep)
 
     rows = {
         "model.recognize (baseline)": lambda f: model.recognize(f),

@@ -159,12 +159,52 @@ def jpeg(train, size) -> None:
             print(f"  {name:<22} {changed:>6.1f}%   (min similarity to the tour {min(sims):.3f})")
 
 
+def speed(root: Path) -> None:
+    """Speed at the thesis's 720x480: remembering a tour, streaming (features included), beside
+    the thesis's training and recognition on the same frames, with peak memory."""
+    import tracemalloc
+
+    train = render("seed_floor3", "sunny", 1, (720, 480), root)[0]
+    test = render("seed_floor3", "cloudy", 9, (720, 480), root)[0][:200]
+    print(f"\n(e) speed at 720x480 ({len(train)} training frames, {len(test)} streamed)")
+    tracemalloc.start()
+    t = time.perf_counter()
+    rec = PlaceRecognizer().fit(train)
+    fit_s = time.perf_counter() - t
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    rec.step(test[0])
+    ts = []
+    for f in test:
+        t = time.perf_counter()
+        rec.step(f)
+        ts.append(time.perf_counter() - t)
+    step_ms = 1000 * float(np.median(ts))
+    t = time.perf_counter()
+    model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), 720, 480), seed=0)
+    train_s = time.perf_counter() - t
+    stream = model.stream()
+    ts = []
+    for f in test:
+        t = time.perf_counter()
+        stream.step(f)
+        ts.append(time.perf_counter() - t)
+    thesis_ms = 1000 * float(np.median(ts))
+    print(f"  {'':<34} {'ms/frame':>9} {'frames/s':>9}")
+    print(f"  {'PlaceRecognizer.step':<34} {step_ms:>9.2f} {1000 / step_ms:>9.1f}")
+    print(f"  {'thesis model.stream().step':<34} {thesis_ms:>9.2f} {1000 / thesis_ms:>9.1f}   (baseline)")
+    print(
+        f"  remembering {len(train)} frames: {fit_s:.1f} s (peak {peak:.0f} MiB traced); thesis training: {train_s:.1f} s"
+    )
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--tours", default="runs/bench_tours")
     p.add_argument("--size", default="360x240")
     p.add_argument("--buildings", type=int, nargs="*", default=[11, 23])
     p.add_argument("--no-thesis", action="store_true", help="skip the thesis's method (its training is the slow part)")
+    p.add_argument("--only", choices=("world", "buildings", "gardens", "jpeg", "speed"), nargs="*", default=None)
     a = p.parse_args()
     size = tuple(int(v) for v in a.size.split("x"))
     root = Path(a.tours)

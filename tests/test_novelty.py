@@ -733,3 +733,16 @@ def test_the_threaded_search_survives_a_fork(world_model):
 
 def _nearest_rows(mem, f):
     return mem.nearest(f)[0]
+
+
+def test_set_search_threads_is_checked_and_returns_the_previous_number():
+    from hdloc.memory import memory as _memory
+    from hdloc.memory import set_search_threads
+
+    prev = set_search_threads(3)
+    try:
+        assert _memory.SEARCH_THREADS == 3 and set_search_threads(1) == 3
+        with pytest.raises(ValueError, match="int >= 1"):
+            set_search_threads(0)
+    finally:
+        set_search_threads(prev)
