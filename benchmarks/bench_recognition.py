@@ -193,9 +193,8 @@ def speed(root: Path) -> None:
     print(f"  {'':<34} {'ms/frame':>9} {'frames/s':>9}")
     print(f"  {'PlaceRecognizer.step':<34} {step_ms:>9.2f} {1000 / step_ms:>9.1f}")
     print(f"  {'thesis model.stream().step':<34} {thesis_ms:>9.2f} {1000 / thesis_ms:>9.1f}   (baseline)")
-    print(
-        f"  remembering {len(train)} frames: {fit_s:.1f} s (peak {peak:.0f} MiB traced); thesis training: {train_s:.1f} s"
-    )
+    print(f"  remembering {len(train)} frames: {fit_s:.1f} s (peak {peak:.0f} MiB traced)")
+    print(f"  the thesis's training on them: {train_s:.1f} s (baseline)")
 
 
 def main() -> None:
