@@ -110,6 +110,10 @@ class LocationObservation(gym.ObservationWrapper):
             sp["novel_region"] = spaces.Box(0.0, 1.0, (1,), np.float32)
             sp["novel_objects"] = spaces.Box(0.0, 1.0, (1,), np.float32)
             self._cells = float(np.prod(grid))
+        self.places = getattr(model, "places_", None)
+        if self.places is not None:  # recognition by remembered frames (LocationModel.fit_places)
+            sp["place_region"] = spaces.Discrete(int(self.places.labels_.max()) + 1)
+            sp["place_confidence"] = spaces.Box(0.0, 1.0, (1,), np.float32)
         if isinstance(env.observation_space, spaces.Dict):
             for k, s in env.observation_space.spaces.items():
                 if k != "frame":
@@ -149,6 +153,9 @@ class LocationObservation(gym.ObservationWrapper):
             out["frame"] = np.array(frame, copy=True)
         if self.reflections:
             out["reflections"] = np.array([float(res.reflection_cells.mean())], np.float32)
+        if self.places is not None:
+            out["place_region"] = int(res.place.label)
+            out["place_confidence"] = np.array([min(max(res.place.confidence, 0.0), 1.0)], np.float32)
         if self.novelty is not None:
             s = self.novelty.step(frame)
             out["place_distance"] = np.array([min(max(s.match.distance, 0.0), 2.0)], np.float32)

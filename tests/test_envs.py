@@ -201,6 +201,20 @@ def test_location_observation_on_stub(small_model):
     )
 
 
+def test_location_observation_with_the_place_memory(small_model):
+    import copy
+
+    model, frames = small_model
+    model = copy.deepcopy(model).fit_places(frames)
+    env = LocationObservation(ReplayEnv(frames[:12]), model)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and "place_region" in obs
+    regions = model.training_regions(len(frames))
+    got = [obs["place_region"]] + [env.step(0)[0]["place_region"] for _ in range(10)]
+    assert np.mean(np.array(got) == regions[:11]) >= 0.8  # the frames it remembers, replayed
+    check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model), skip_render_check=True)
+
+
 def test_location_observation_rejects_non_frames(small_model):
     model, frames = small_model
     stub = ReplayEnv(frames[:3], obs_space=gym.spaces.Box(-1, 1, (4,), np.float32))

@@ -7,8 +7,8 @@ one 10,000-bin histogram per image cell (3 x 4 by default), white-balanced and
 exposure-equalised, compared with every remembered frame by cosine similarity; an HMM forward
 pass over the remembered frames, whose transitions follow the order in which each tour was
 driven, turns the similarities into a posterior over places. A frame's answer is the remembered
-frame with the highest posterior, and its label (a region, a hallway, anything given at
-:meth:`PlaceRecognizer.fit`) the label with the highest posterior mass.
+frame with the highest posterior and its label (a region, a hallway, anything given at
+:meth:`PlaceRecognizer.fit`).
 """
 
 from __future__ import annotations
@@ -198,8 +198,8 @@ def viterbi_path(log_emissions: Sequence[np.ndarray], chain_start: np.ndarray, c
 @dataclass(frozen=True)
 class PlaceMatch:
     """A frame's answer: ``frame`` the remembered frame (index over all remembered tours),
-    ``tour`` and ``tour_frame`` where that is, ``label`` the most probable label, ``confidence``
-    its posterior mass, ``frame_confidence`` the posterior mass within ``max_step`` frames of
+    ``tour`` and ``tour_frame`` where that is, ``label`` its label, ``confidence`` the posterior
+    mass of that label, ``frame_confidence`` the posterior mass within ``max_step`` frames of
     ``frame`` (both the similarity's z-score without a filter), ``similarity`` to ``frame``,
     ``top`` the five most probable remembered frames, best first."""
 
@@ -363,9 +363,10 @@ class PlaceRecognizer:
             a /= a.sum()
             self._alpha = a
             post = a
-            mass = np.bincount(self.labels_ - self.labels_.min(), weights=a)
-            label = int(np.argmax(mass) + self.labels_.min())
-            conf_of = lambda j: float(mass[label - self.labels_.min()])  # noqa: E731
+            # the label of the most probable frame (a label's summed mass favours large regions while
+            # the posterior is still spread); its confidence is the posterior mass of that label
+            label = int(self.labels_[int(np.argmax(a))])
+            conf_of = lambda j: float(a[self.labels_ == label].sum())  # noqa: E731
         top = np.argsort(-post)[:5]
         j = int(top[0])
         if cfg.sequence == "none":
