@@ -1,4 +1,4 @@
-"""The seed's Tables 6-1 and 6-2 re-measured: training-phase times of the MST system and the
+"""The thesis's Tables 6-1 and 6-2 re-measured: training-phase times of the MST system and the
 K-means system, and ms/frame of exact NN, the a-NN tree, the MLE tree and nearest mean on the
 same model and frames, with their agreement with exact NN.
 
@@ -82,7 +82,7 @@ def main() -> None:
     ex_lab = data.labels[ex_idx]
     mle = hdloc.SearchTree(
         data, min_leaf=a.min_leaf, seed=seed_tries - 1, mle=True
-    )  # the seed's tree, answering majorities
+    )  # the thesis's tree, answering majorities
 
     def timed(fn, reps=5):
         fn()

@@ -8,7 +8,7 @@ frames; frames/s; what learning a novel region's frames into the frame memory co
 arrays) and peak RSS.
 
 Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200]``
-(720x480: the seed's frames; fitting the memories then takes several minutes).
+(720x480: the thesis's frames; fitting the memories then takes several minutes).
 """
 
 from __future__ import annotations

@@ -8,13 +8,13 @@ novelty). Train on a sunny loop; then
   declarations on trained stretches; then each detector's events are learned and a further
   tour is recognised.
 
-Objects are scored on the same frames by the seed's ``D_p`` (distance to the nearest percept
+Objects are scored on the same frames by the thesis's ``D_p`` (distance to the nearest percept
 mean, eq. 5.6 threshold from the model) and by ``PatchMemory`` (distance to the nearest
 remembered training patch, eq. 5.6 on held-out training frames), with variants: folded hues,
 steady blobs left out, the floor eroded once instead of twice, and the lighting test
 (``NovelObjectDetector(lighting=)``: a blob whose colour, brightness aside, was seen where the
 robot is — ``FrameTracker`` over a ``FrameMemory`` — or that lies where a light was, is a change
-of light). Regions: (a) on ``min A_j`` (the seed; 25 in a row or 25 of the last 36 frames) and on
+of light). Regions: (a) on ``min A_j`` (the thesis; 25 in a row or 25 of the last 36 frames) and on
 the nearest remembered frame (``FrameMemory``). Both parts also run ``NoveltyMonitor`` — all of it
 at once with its defaults, learning as it goes — as a user of the library would.
 
@@ -44,7 +44,7 @@ def main() -> None:
         "--achromatic",
         type=float,
         default=0.0,
-        help="FeatureConfig.achromatic_saturation of the model (0: the seed's binning)",
+        help="FeatureConfig.achromatic_saturation of the model (0: the thesis's binning)",
     )
     p.add_argument("--only", choices=("all", "objects", "regions"), default="all")
     a = p.parse_args()
@@ -298,7 +298,7 @@ def _track_scores(
 
 def second_object_tour(model, train, W: int, H: int) -> None:
     """The monitor's object settings were chosen on the tour above; here they are checked on
-    another — an overcast day, every object moved — against the seed's floor erosion (twice) and
+    another — an overcast day, every object moved — against the thesis's floor erosion (twice) and
     the lighting test at half, both learning as they go; then the same loop without objects."""
     import hdloc
     from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
@@ -325,7 +325,7 @@ def second_object_tour(model, train, W: int, H: int) -> None:
         f"{'at confirmation: P':>19} {'R':>5}  missed"
     )
     for name, cfg in (
-        ("seed's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)),
+        ("thesis's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)),
         ("NoveltyMonitor.DEFAULT_CONFIG", hdloc.NoveltyMonitor.DEFAULT_CONFIG),
     ):
         mon = copy.deepcopy(base)
@@ -407,7 +407,8 @@ def regions(model, train, W: int, H: int) -> None:
         "NoveltyMonitor": None,  # nearest frame, learning on the way; recognises by its FrameTracker
     }
     print(
-        "novel regions: criteria (a)-(c) (SPEC §7); (a) on min A_j (the seed; (c) on) or on the nearest remembered "
+        "novel regions: criteria (a)-(c) (Costello (2011), Ch. V §IV.B); (a) on min A_j (the thesis; (c) on) or on "
+        "the nearest remembered "
         "frame (FrameMemory; (c) off);"
     )
     print(

@@ -1,11 +1,11 @@
-"""Reflections of distant lights on tours that mirror the seed's experiment (Tables 5-1 to 5-3):
+"""Reflections of distant lights on tours that mirror the thesis's experiment (Tables 5-1 to 5-3):
 hallway H3 driven towards its window, and both ways, at 20 frames per foot. Detections are
 judged against the geometric ground truth of where the window is mirrored in the floor.
 
 The world is ``seed_floor3_polished`` (waxed tiles: the window's mirror image is near-white, as
-in the seed's photographs) and the features fold low-saturation pixels onto one hue
+in the thesis's photographs) and the features fold low-saturation pixels onto one hue
 (``achromatic_saturation``), so white lights and their mirror images share a percept. Two
-detectors run on the same label grids: the seed's rule (every percept, frame-to-frame tracks)
+detectors run on the same label grids: the thesis's rule (every percept, frame-to-frame tracks)
 and ``ReflectionDetector.for_model`` (light-like percepts only, tracks kept over 1 ft gaps).
 A detection is true when on average at least 30% of its cells are mirror cells.
 
@@ -37,7 +37,7 @@ def main() -> None:
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--world", default="seed_floor3_polished")
     p.add_argument(
-        "--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the seed's binning)"
+        "--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the thesis's binning)"
     )
     a = p.parse_args()
     import hdloc
@@ -80,7 +80,7 @@ def main() -> None:
             for tid in our_res[0]
         }
         rows.append((route, len(gen), sum(int(tg.any()) for tg in truth), seed_res, our_res, t_rec, counts, details))
-    print("\nTable 5-1 (ours): reflections detected (the seed's rule | for_model)")
+    print("\nTable 5-1 (ours): reflections detected (the thesis's rule | for_model)")
     print(
         f"{'route':<12} {'frames':>7} {'with mirror':>12} {'detected':>13} {'true':>9} {'false':>9} "
         f"{'detector ms/frame':>19} {'recognition ms/frame':>21}"

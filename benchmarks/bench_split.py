@@ -1,13 +1,13 @@
-"""A trained region that should be two (SPEC §7's first case): found, split, and then recognised.
+"""A trained region that should be two (Costello (2011), Ch. V §IV.B's first case): found, split, and then recognised.
 
-The seed's first training tour was cloudy, which flattened two peaks of the perceptual-change
+The thesis's first training tour was cloudy, which flattened two peaks of the perceptual-change
 curve; the later, sunnier tours showed the borders. The bench world does the same: trained on a
 cloudy loop, the model has one region over the end of H1 and the first half of H2, where a
 sunny loop's curve has a border (the sunlit stretch).
 
 1. Split candidates (``NoveltyMonitor.find_splits``) for models trained on a cloudy and on a sunny
    loop, against every other loop: which regions, where, and none where the days agree.
-2. The seed's case — trained on the cloudy loop, split with a sunny one — judged on two held-out
+2. The thesis's case — trained on the cloudy loop, split with a sunny one — judged on two held-out
    loops (another sunny day, another cloudy day): the region recognised for each frame against the
    truth (the region of the nearest training pose, by the model's regions before or after the
    split), by ``A_j`` (eq. 4.5) and by the monitor's tracker; beside the model left unsplit, over

@@ -121,8 +121,8 @@ class CorridorTourEnv(_Base):
     Parameters
     ----------
     world, day, route : names (see ``sim_worlds.list_worlds()``, ``list_days()``)
-    width, height : frame size (default 720×480, the seed's)
-    quality : "fast" (the seed's picture), "quality" (MSAA) or "rl" (no floor mirror, 20 m draw
+    width, height : frame size (default 720×480, the thesis's)
+    quality : "fast" (the thesis's picture), "quality" (MSAA) or "rl" (no floor mirror, 20 m draw
         distance, fewer lights: about 3x the steps/s at 64x64)
     objects : novel objects, as ``ObjectPlacement`` or ``(kind, x, y)``
     frames_per_metre : drive speed (default 1 frame per foot)

@@ -22,16 +22,16 @@ def _from_dict(cls: type, data: dict[str, Any]) -> Any:
 
 @dataclass(frozen=True)
 class FeatureConfig:
-    """How a frame becomes sparse HSV patch histograms (SPEC §1).
+    """How a frame becomes sparse HSV patch histograms (Costello (2011), Ch. III and VI §B).
 
     Parameters
     ----------
     patch_size : int, pixels
-        Side of the square patch (seed: 15).
+        Side of the square patch (thesis: 15).
     hop : int, pixels
-        Step between patch origins, both directions; the first patch is at pixel (0, 0) (seed: 10).
+        Step between patch origins, both directions; the first patch is at pixel (0, 0) (thesis: 10).
     hue_bins, sat_bins, val_bins : int
-        Quantisation of H, S and V, each in [0, 1] (seed: 100, 10, 10 → 10,000 bins).
+        Quantisation of H, S and V, each in [0, 1] (thesis: 100, 10, 10 → 10,000 bins).
         ``bin = h_bin * sat_bins * val_bins + s_bin * val_bins + v_bin`` and
         ``x_bin = min(floor(x * n), n - 1)``.
     texture : bool
@@ -41,8 +41,8 @@ class FeatureConfig:
         Scale of the texture dimension, in units of one patch pdf (before L2 normalisation).
     achromatic_saturation : float or None
         When set, pixels whose saturation is below this value share the hue bin 0 whatever their
-        hue, so white and grey surfaces stop scattering over 100 hue bins (the seed's proposed
-        fix for false novelty on white walls). ``None`` (default) keeps the seed's binning.
+        hue, so white and grey surfaces stop scattering over 100 hue bins (the thesis's proposed
+        fix for false novelty on white walls). ``None`` (default) keeps the thesis's binning.
 
     Notes
     -----
@@ -100,7 +100,7 @@ class FeatureConfig:
 
 @dataclass(frozen=True)
 class PerceptConfig:
-    """Learning the global percepts (SPEC §2).
+    """Learning the global percepts (Costello (2011), Ch. IV §III.C–F).
 
     Parameters
     ----------
@@ -108,16 +108,16 @@ class PerceptConfig:
         Per-frame thinning before K-means (§III.C): keep vectors whose nearest other patch of the
         same frame is within ``mean(nearest distances) / thin_divisor``.
     thin_divisor : float
-        The seed's 20.
+        The thesis's 20.
     k : int
-        K-means clusters (the seed's 40).
+        K-means clusters (the thesis's 40).
     max_iter : int
         K-means stops when no assignment changes, or after this many iterations.
     min_cluster_size : int or float
-        Clusters with fewer members are pruned (the seed's 1,000 for a 600k–900k database); a
+        Clusters with fewer members are pruned (the thesis's 1,000 for a 600k–900k database); a
         float in (0, 1) is a fraction of the database, for small runs.
     merge_distance : float
-        Unit means closer than this are merged (the seed's 1.0), by connected components,
+        Unit means closer than this are merged (the thesis's 1.0), by connected components,
         count-weighted, re-normalised.
     """
 
@@ -147,7 +147,7 @@ class PerceptConfig:
 
 @dataclass(frozen=True)
 class RegionConfig:
-    """Finding the local regions (SPEC §4).
+    """Finding the local regions (Costello (2011), Ch. IV §III.H).
 
     Parameters
     ----------
@@ -159,7 +159,7 @@ class RegionConfig:
         ``prominence`` (default, needs no user): peaks of the smoothed curve whose prominence is
         at least ``prominence`` times the curve's robust range (95th − 5th percentile), greedily
         by prominence, at least ``min_region_frames`` apart and from the ends. ``seed``: the
-        seed's rule, ``rise`` frames of consecutive rise before and ``fall`` of fall after.
+        thesis's rule, ``rise`` frames of consecutive rise before and ``fall`` of fall after.
     border_shift : int, frames
         Added to each peak: ``r_n`` is high from a change to ``min(lags)`` frames after it, so
         the smoothed peak lags the change by about half of that.
@@ -198,11 +198,11 @@ class RegionConfig:
 
 @dataclass(frozen=True)
 class RecognitionConfig:
-    """Recognising the region of a frame (SPEC §5).
+    """Recognising the region of a frame (Costello (2011), Ch. IV §III.I–J).
 
-    normalize_by_present : divide ``A_j`` by the number of percepts present (off: the seed's sum).
+    normalize_by_present : divide ``A_j`` by the number of percepts present (off: the thesis's sum).
     smoothing : frames of majority vote over the recognised regions in the streaming recogniser
-        (0: off, the seed's frame-by-frame answer).
+        (0: off, the thesis's frame-by-frame answer).
     """
 
     normalize_by_present: bool = False
@@ -224,9 +224,9 @@ class LocationConfig:
 
     @classmethod
     def for_tour(cls, n_frames: int, width: int, height: int) -> LocationConfig:
-        """The seed's settings for a training tour of ``n_frames`` frames of ``width`` × ``height``
+        """The thesis's settings for a training tour of ``n_frames`` frames of ``width`` × ``height``
         (what ``hdloc train`` uses): the 1,000-member pruning of §2 scaled down for a database
-        smaller than the seed's (~1.5 M patches), thinning only on frames of at least 300 patches
+        smaller than the thesis's (~1.5 M patches), thinning only on frames of at least 300 patches
         (it keeps patches with a near-twin in their frame), and fewer clusters for a tiny one."""
         if min(n_frames, width, height) < 1:
             raise ValueError(f"n_frames, width and height must be >= 1; got {n_frames}, {width}, {height}")

@@ -1,4 +1,4 @@
-"""Built-in buildings modelled on the seed's (SPEC §10), and a procedural generator."""
+"""Built-in buildings modelled on the thesis's (Costello, 2011, Ch. IV and V), and a procedural generator."""
 
 from __future__ import annotations
 
@@ -102,12 +102,12 @@ def _floor2() -> FloorPlan:
 
 
 def seed_building() -> Building:
-    """The seed's building: floors 2 and 3 share a palette on different layouts."""
+    """The thesis's building: floors 2 and 3 share a palette on different layouts."""
     return Building("seed_building", (_floor2(), _floor3()))
 
 
 def other_building() -> Building:
-    """A building whose palettes never appear in the seed building, with an open stretch."""
+    """A building whose palettes never appear in the thesis building, with an open stretch."""
     L = 1e9
     red_brick = WallStyle("red_brick", (0.62, 0.20, 0.14), "brick", (0.75, 0.72, 0.68))
     purple = WallStyle("purple_paint", (0.45, 0.25, 0.55))
@@ -178,7 +178,7 @@ WORLDS = {
 
 POLISHED_REFLECTANCE = 0.5
 """Floor reflectance of the ``*_polished`` worlds: freshly waxed tiles, in which a window's
-mirror image is near-white, as in the seed's photographs of its reflection experiments (the
+mirror image is near-white, as in the thesis's photographs of its reflection experiments (the
 default 0.25 gives a pale cream image of a window, a colour the percepts do not have)."""
 
 

@@ -18,7 +18,7 @@ FEET = 0.3048
 class DriveConfig:
     """How the robot drives.
 
-    frames_per_metre : the seed's tours ran at ~1 frame per foot (3.28 /m); its reflection
+    frames_per_metre : the thesis's tours ran at ~1 frame per foot (3.28 /m); its reflection
         videos at ~20 frames per foot (65.6 /m).
     turn_rate : degrees of in-place turn per frame at corners (scaled with frames_per_metre).
     heading_wobble, lateral_wobble, speed_jitter : standard deviations (degrees, metres, fraction).

@@ -137,7 +137,7 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
 
 def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
     """Patch-grid material id (the majority material of each patch's pixels; −1 background):
-    labels for supervised training, as the seed's first system was labelled by hand."""
+    labels for supervised training, as the thesis's first system was labelled by hand."""
     mat = np.full(seg.shape, -1, np.int32)
     valid = seg >= 0
     mat[valid] = world.model.geom_matid[seg[valid]]

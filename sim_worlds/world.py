@@ -25,7 +25,7 @@ __all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec"]
 
 #: ``fast``: exact picture, no MSAA, no shadows (the default); ``quality``: MSAA 4 and a
 #: 2048 shadow map; ``rl``: for agents at small sizes — no floor mirror, nothing drawn beyond
-#: 20 m, at most 4 scene lights (not the seed's picture; its mirror masks are empty).
+#: 20 m, at most 4 scene lights (not the thesis's picture; its mirror masks are empty).
 QUALITIES = ("fast", "quality", "rl")
 
 GEOM_KINDS = ("floor", "ceiling", "wall", "band", "lamp", "skylight", "window", "object", "fixture")
@@ -259,7 +259,7 @@ class _Builder:
                             "skylight", (px, py, H - 0.1), (0, 0, -1), (1.0, 1.0, 0.95), 75.0, 1.0, (1.0, 0.0, 0.03)
                         )
                 elif st.lamps:
-                    start = st.start + (h.lamp_spacing / 2 if st.start == 0 else h.lamp_spacing / 2)
+                    start = st.start + h.lamp_spacing / 2
                     for s in np.arange(start, st.end, h.lamp_spacing):
                         px, py = h.a[0] + d[0] * s, h.a[1] + d[1] * s
                         half = (0.6, 0.2) if horiz else (0.2, 0.6)

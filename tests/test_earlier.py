@@ -1,4 +1,4 @@
-"""The seed's earlier methods on hand-checkable examples."""
+"""The thesis's earlier methods on hand-checkable examples."""
 
 import numpy as np
 import pytest
@@ -104,7 +104,7 @@ def test_auto_cuts_ignores_duplicate_edges():
 
 
 def test_supervised_training_from_material_labels():
-    """The seed's first system was trained on hand labels; here the world's materials label the
+    """The thesis's first system was trained on hand labels; here the world's materials label the
     patches, a search tree learns them, and labels a frame of another tour."""
     from sim_worlds import TourGenerator, TourSpec
     from sim_worlds.truth import material_grid
@@ -183,7 +183,7 @@ def test_best_bin_first_with_all_checks_is_exact(frame_and_data):
     at_max = d >= d.max(1, keepdims=True) - 1e-6
     right = lambda lab: np.mean([lab[p] in set(labels[at_max[p]].tolist()) for p in range(f.n_patches)])
     assert right(full) == 1.0
-    # a partial search is right at least as often as the seed's tree
+    # a partial search is right at least as often as the thesis's tree
     seed_tree = SearchTree(data, min_leaf=8, seed=0).classify(f)
     some = SearchTree(data, min_leaf=8, seed=0, checks=100).classify(f)
     assert right(some) >= right(seed_tree) and right(some) > 0.8
@@ -192,7 +192,7 @@ def test_best_bin_first_with_all_checks_is_exact(frame_and_data):
 
 
 def test_tree_reaches_the_validation_agreement_on_a_rendered_frame():
-    """The seed's criterion: a tree agreeing with exact NN on >= 98% of a rendered frame's
+    """The thesis's criterion: a tree agreeing with exact NN on >= 98% of a rendered frame's
     patches (here a frame of another day), on a database labelled by the learnt percepts."""
     from hdloc.percepts.learning import stack_features
     from sim_worlds import TourGenerator, TourSpec

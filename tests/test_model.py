@@ -165,7 +165,7 @@ def test_seed_border_rule_option():
 
 def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
     frames, _ = tour
-    # the seed's plain rule over every percept: the floor ahead looks static at this speed and
+    # the thesis's plain rule over every percept: the floor ahead looks static at this speed and
     # is tracked as one (a light-only detector, the default, finds nothing on this tour)
     grid = model.config.features.grid_shape(*model.frame_shape)
     s = model.stream(reflections=hdloc.ReflectionDetector(model.n_percepts, grid, 1.0))  # 20 ft = 6 frames here
@@ -186,7 +186,7 @@ def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
 
 
 def test_config_for_a_tour_scales_the_seeds_pruning():
-    seed = LocationConfig.for_tour(615, 720, 480)  # the seed's tour: ~2 M patches, its own settings
+    seed = LocationConfig.for_tour(615, 720, 480)  # the thesis's tour: ~2 M patches, its own settings
     assert seed.percepts.min_cluster_size == 1000 and seed.percepts.thin and seed.percepts.k == 40
     small = LocationConfig.for_tour(615, 360, 240)  # a quarter of the patches: a quarter of the members
     assert small.percepts.min_cluster_size == int(1000 * 615 * 23 * 35 / 2_002_200) and small.percepts.thin

@@ -100,7 +100,8 @@ def test_moved_objects_lookup_table():
 
 
 def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(world_model):
-    """SPEC §6 on rendered frames: the camera stands in H1 (its pose jittered by millimetres, as
+    """Costello (2011), Ch. V §II.D and §IV.A on rendered frames: the camera stands in H1 (its pose jittered
+    by millimetres, as
     a robot standing still); the table of labels comes from 10 frames of the unchanged scene."""
     from sim_worlds import ObjectPlacement
     from sim_worlds.truth import frame_masks
@@ -231,7 +232,7 @@ def test_split_region_keeps_count_when_nothing_to_split(world_model):
         m.split_region(99, frames[:5])
 
 
-# ---------------------------------------------------------------- the patch memory (beyond the seed)
+# ---------------------------------------------------------------- the patch memory (beyond the thesis)
 def _unit_rows(rng, n, d, nnz=4):
     m = np.zeros((n, d), np.float32)
     for r in range(n):
@@ -322,7 +323,7 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
         assert np.mean(og[objs[0].cells[:, 0], objs[0].cells[:, 1]] >= 0) >= 0.5  # on the chair's cells
         assert det.detect(det.scores(model.features(unchanged.render(i, False)[0]))) == []
     assert seen == 3
-    # learned (the seed's future work): remembering the confirmed object's patches ends its novelty
+    # learned (the thesis's future work): remembering the confirmed object's patches ends its novelty
     n = len(mem)
     assert mem.remember(f, objs[0].cells) > 0 and len(mem) > n
     assert mem.threshold(3.0) == det.threshold
@@ -347,7 +348,7 @@ def test_memory_with_its_own_features(world_model, tmp_path):
     np.testing.assert_array_equal(back.distances_frame(frames[41]), grid)
     with pytest.raises(hdloc.HdlocError, match="fit_frames"):
         hdloc.PatchMemory.fit([model.features(f) for f in frames[:10]]).features(frames[0])
-    # the seed's path through score_frame: the model's D_p
+    # the thesis's path through score_frame: the model's D_p
     plain = NovelObjectDetector(model)
     np.testing.assert_array_equal(plain.score_frame(frames[41]), model.recognize(frames[41]).patch_distances)
 
@@ -371,7 +372,7 @@ def test_steady_blobs_are_tracked_but_not_reported():
         NoveltyConfig(steady_frames=1)
 
 
-# ---------------------------------------------------------------- the frame memory (beyond the seed)
+# ---------------------------------------------------------------- the frame memory (beyond the thesis)
 def _l1_reference(train_desc, q):
     return np.abs(train_desc - q[None]).sum(1)
 

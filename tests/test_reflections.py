@@ -143,9 +143,9 @@ def test_bright_percepts_pick_light_like_means():
 
 
 def test_window_reflection_found_on_a_rendered_tour():
-    """The seed's experiment, shortened: a model of the polished floor (lights and their mirror
+    """The thesis's experiment, shortened: a model of the polished floor (lights and their mirror
     images share a percept with achromatic folding), then H3 driven towards its window at 4
-    frames per foot (the seed's 20 ft persistence is 80 frames). The reflection is found on the
+    frames per foot (the thesis's 20 ft persistence is 80 frames). The reflection is found on the
     mirror cells of the geometric ground truth, and at most one other steady light-like blob is."""
     import hdloc
     from sim_worlds import FEET, TourGenerator, TourSpec

@@ -20,7 +20,7 @@ def _tour(day, seed, w=720, h=480):
 
 
 def test_full_resolution_default_world():
-    """At the seed's 720x480 on the whole default loop: the seed's settings find a sensible
+    """At the thesis's 720x480 on the whole default loop: the thesis's settings find a sensible
     number of percepts and regions that line up with the true hallway changes, and another
     day's tour is recognised frame by frame better than chance."""
     frames, truth = _tour("sunny", 1)

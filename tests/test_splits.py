@@ -1,4 +1,4 @@
-"""Tour alignment (DTW) and a trained region that should be two (SPEC §7's first case)."""
+"""Tour alignment (DTW) and a trained region that should be two (Costello (2011), Ch. V §IV.B's first case)."""
 
 import copy
 
@@ -35,7 +35,7 @@ def test_dtw_alignment_follows_a_tour_with_frames_dropped_and_repeated(rng):
 def cloudy_and_sunny():
     """200 frames of the partial route (H1, the first half of H2) on a cloudy and on a sunny day:
     the sunlit stretch of H2 gives the sunny tour a border the cloudy tour's curve hides (the
-    seed's cloudy first tour, Ch. IV §IV)."""
+    thesis's cloudy first tour, Ch. IV §IV)."""
     from sim_worlds import TourGenerator, TourSpec
 
     out = {}

@@ -2,7 +2,7 @@
 
 - ``hdloc experiment`` — the main job: on the default world, four training tours on different
   days and a held-out test tour on another; train on one, update with the others, print the
-  seed's Table 4-3 (per hallway, 1, 3 and 4 tours) beside baselines, and write a report.
+  thesis's Table 4-3 (per hallway, 1, 3 and 4 tours) beside baselines, and write a report.
 - ``hdloc tour ...`` — write a tour (the options of ``python -m sim_worlds tour``).
 - ``hdloc train TOUR... --out MODEL`` — train on the first tour, update with the others.
 - ``hdloc evaluate --model MODEL TOUR...`` — per-hallway accuracy against ground truth.

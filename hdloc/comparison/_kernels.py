@@ -94,7 +94,7 @@ def tree_query(
 ):
     """Descend the 3-way tree for every query row to the child of the nearest centroid
     (largest ``2 q·c − |c|²``; centroids are CSR rows ``c_*``). With ``checks == 0`` (the
-    seed's tree) a pure leaf answers its label and an impure leaf the label of its exact
+    thesis's tree) a pure leaf answers its label and an impure leaf the label of its exact
     nearest member, or its majority label when ``mle``. With ``checks > 0`` the search goes on
     best-bin-first (the unexplored branches in order of their centroid score, as FLANN's
     k-means tree) until ``checks`` training vectors have been compared, and answers the label

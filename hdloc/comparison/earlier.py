@@ -1,4 +1,4 @@
-"""The seed's earlier methods, kept for comparison (SPEC §9; Ch. III and VI, Tables 4-1, 4-2,
+"""The thesis's earlier methods, kept for comparison (Costello (2011), Ch. III and VI; Ch. III and VI, Tables 4-1, 4-2,
 6-1, 6-2): exact nearest neighbour, the 3-way K-means approximate-NN search tree, the MLE
 tree, minimum-spanning-tree clustering with the automatic number of cuts, Hunter's thinning.
 
@@ -52,7 +52,7 @@ class LabelledVectors:
 
 
 class ExactNearestNeighbour:
-    """Label of the exact nearest training vector (the seed's first, supervised system: > 2 h/frame
+    """Label of the exact nearest training vector (the thesis's first, supervised system: > 2 h/frame
     on its hardware; an inverted index makes it tractable here)."""
 
     def __init__(self, data: LabelledVectors) -> None:
@@ -71,7 +71,7 @@ class ExactNearestNeighbour:
 
 
 class SearchTree:
-    """The 3-way K-means approximate-NN search tree (Tugcu; the seed's Ch. III).
+    """The 3-way K-means approximate-NN search tree (Tugcu; the thesis's Ch. III).
 
     Each node starts from three training vectors drawn at random as centroids and refines them
     with ``kmeans_iters`` K-means iterations over its vectors (``kmeans_iters=0``: the random
@@ -82,11 +82,11 @@ class SearchTree:
     ``insert`` adds training vectors on the fly (a leaf that grows past ``2 · min_leaf`` and is
     impure is split).
 
-    ``checks > 0`` makes it FLANN's hierarchical K-means tree instead (beyond the seed): pure
+    ``checks > 0`` makes it FLANN's hierarchical K-means tree instead (beyond the thesis): pure
     nodes are split too, down to leaves below ``min_leaf``, and a query goes on best-bin-first
     through the unexplored branches until it has compared ``checks`` training vectors; it
     answers the label of the nearest. On the default world's 36,747-vector database this is
-    what reaches the seed's 98% validation agreement on a frame of another day (the seed's
+    what reaches the thesis's 98% validation agreement on a frame of another day (the thesis's
     tree: 91–93%); see ``benchmarks/bench_earlier.py``.
 
     Why the K-means step matters: the patch vectors are sparse (about 10 of 10,000 bins), so a
@@ -339,7 +339,7 @@ class SearchTree:
 
 
 def auto_cuts(edge_lengths: np.ndarray, ratio: float = 2.0, smooth: int = 1) -> int:
-    """The automatic number of MST cuts (the seed's Ch. III, Fig. 3-9): sort the edge lengths in
+    """The automatic number of MST cuts (the thesis's Ch. III, Fig. 3-9): sort the edge lengths in
     decreasing order; the threshold slope is the slope of a line fitted to their last half; walk
     from the longest edge while the local slope is at least ``ratio`` times the threshold slope;
     the number of edges passed is the number of cuts (at least 1)."""

@@ -55,7 +55,7 @@ def plot_change_curve(
     true: Sequence[int],
     true_minor: Sequence[int] = (),
 ) -> None:
-    """The perceptual-change curve with detected and true borders (the seed's Fig. 4-7)."""
+    """The perceptual-change curve with detected and true borders (the thesis's Fig. 4-7)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 3.2), dpi=110)
     ax.plot(raw, color="0.7", lw=0.8, label="r_n")
@@ -108,7 +108,7 @@ def save_segmentation_samples(
     colours: np.ndarray,
     captions: Sequence[str],
 ) -> None:
-    """Frames beside their percept segmentations (the seed's Fig. 4-9)."""
+    """Frames beside their percept segmentations (the thesis's Fig. 4-9)."""
     import cv2
 
     rows = []

@@ -1,4 +1,4 @@
-"""Sparse HSV patch features (SPEC §1)."""
+"""Sparse HSV patch features (Costello (2011), Ch. III and VI §B)."""
 
 from __future__ import annotations
 
@@ -121,7 +121,7 @@ class FeatureExtractor:
     Parameters
     ----------
     config : FeatureConfig, optional
-        Defaults to the seed's 15×15 patches, hop 10, 100×10×10 HSV bins.
+        Defaults to the thesis's 15×15 patches, hop 10, 100×10×10 HSV bins.
     """
 
     def __init__(self, config: FeatureConfig | None = None) -> None:

@@ -1,6 +1,7 @@
-"""A memory of the patches seen in training, for novelty by nearest neighbour (beyond the seed).
+"""A memory of the patches seen in training, for novelty by nearest neighbour (beyond the thesis).
 
-The seed's novelty score ``D_p`` is a patch's distance to the nearest *percept mean* (SPEC §6).
+The thesis's novelty score ``D_p`` is a patch's distance to the nearest *percept mean* (Costello (2011), Ch.
+V §II.D and §IV.A).
 A mean of a broad cluster shares few bins with many of its own members, so on the default
 world about a quarter of an unchanged frame's patches lie as far from every mean as a novel
 object does (``D_p ≈ √2``), and eq. 5.6 cannot separate them. :class:`PatchMemory` keeps the
@@ -195,7 +196,7 @@ class PatchMemory:
     ) -> PatchMemory:
         """:meth:`fit` on RGB frames with the memory's own features (``config``; default: fold
         low-saturation pixels onto one hue, ``achromatic_saturation=0.15``). Own features let the
-        memory fold while the location model keeps the seed's binning: folding halves the memory's
+        memory fold while the location model keeps the thesis's binning: folding halves the memory's
         false alarms from lighting (grey walls whose hue jitters at low saturation) but costs the
         model percepts (``benchmarks/bench_novelty.py --achromatic``). Score with :meth:`distances_frame`."""
         config = config if config is not None else FeatureConfig(achromatic_saturation=0.15)
@@ -369,20 +370,20 @@ class FrameMatch:
 
 
 class FrameMemory:
-    """Every training frame as a bag of remembered patches, for novel places (beyond the seed).
+    """Every training frame as a bag of remembered patches, for novel places (beyond the thesis).
 
     A frame's descriptor is the histogram of its patches' nearest :class:`PatchMemory` rows (the
     memory's leaders are the words), with one more bin for the patches farther than the patch
     memory's novelty threshold from every word; it sums to 1. A query frame's score is the L1
     distance to the nearest remembered frame: 0 for a view seen before, 2 for one sharing no
-    word. The seed's region novelty, ``min_j A_j`` (SPEC §7), compares a frame with a region's
+    word. The thesis's region novelty, ``min_j A_j`` (Costello (2011), Ch. V §IV.B), compares a frame with a region's
     *average* percepts, and a region's frames vary more among themselves than an untrained
     hallway differs from them (``benchmarks/bench_novelty.py``); the nearest frame keeps every view.
 
     Labels (one int per frame, e.g. its region) let :meth:`match` say which region the nearest
     frame belongs to; :meth:`remember` adds frames (a learned novel region's) with theirs.
 
-    Build it with :meth:`fit`. Calibration (eq. 5.6 in the seed's later form, ``median + 2·std``)
+    Build it with :meth:`fit`. Calibration (eq. 5.6 in the thesis's later form, ``median + 2·std``)
     scores the odd training frames against a memory of the even ones built on patches of the
     even ones only, leaving out the frames within ``exclude`` of each — a later tour never passes
     that close to a training pose, and a memory scoring its own patches would be too sure.

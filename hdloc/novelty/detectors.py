@@ -1,4 +1,4 @@
-"""Novel objects, moved objects and novel regions (SPEC §6–§7; the seed's Ch. V §IV).
+"""Novel objects, moved objects and novel regions (Costello (2011), Ch. V §II.D and §IV.A–§7; the thesis's Ch. V §IV).
 
 Streaming detectors with an explicit ``reset``; they work on what the recogniser gives per
 frame (the patch distance grid ``D_p``, the label grid, the area distances ``A_j``).
@@ -25,15 +25,15 @@ __all__ = [
 
 @dataclass(frozen=True)
 class NoveltyConfig:
-    """Novel-object detection (SPEC §6).
+    """Novel-object detection (Costello (2011), Ch. V §II.D and §IV.A).
 
     multiplier : scales the eq. 5.6 spread term (``T = median + multiplier · median(std)``).
-    min_cells : smallest component, in cells of the seed's 47×71 grid (50); scaled by grid area
+    min_cells : smallest component, in cells of the thesis's 47×71 grid (50); scaled by grid area
         for other grids. ``mode="largest"`` keeps only the largest component (Wang's variant).
     erode_iterations : 3×3 erosions of the bottom half of the grid (the floor) before components.
     confirm_frames : a tracked blob is confirmed after this many consecutive frames.
     max_jump : cells a tracked blob's centroid may move between frames.
-    steady_frames : beyond the seed, 0 = off. A track whose centroid stayed within ``steady_cells``
+    steady_frames : beyond the thesis, 0 = off. A track whose centroid stayed within ``steady_cells``
         (cells of the 47×71 grid, scaled) and whose size varied less than 1.5× over its last
         ``steady_frames`` frames is *steady* — a distant light or the far end of a hallway, which
         the robot's motion does not move; a real object near enough to cover ``min_cells`` moves
@@ -42,7 +42,7 @@ class NoveltyConfig:
     lighting_fraction, lighting_span : with a ``lighting`` memory (see
         :class:`NovelObjectDetector`), a blob at least ``lighting_fraction`` of whose cells match,
         in hue and saturation, a patch the robot saw within ``lighting_span`` remembered frames of
-        where it is, is a change of light on something known (the seed's sunlit blue wall); a
+        where it is, is a change of light on something known (the thesis's sunlit blue wall); a
         track that was one in at least half of its frames is neither reported nor confirmed, so
         never learned.
     """
@@ -128,11 +128,11 @@ class NovelObjectDetector:
     config : NoveltyConfig
     memory : PatchMemory, optional
         Score patches by their distance to the nearest remembered training patch instead of the
-        seed's ``D_p`` (distance to the nearest percept mean); the threshold is then the
+        thesis's ``D_p`` (distance to the nearest percept mean); the threshold is then the
         memory's eq. 5.6 calibration, with the same multiplier. Use :meth:`scores` to get the
         grid to pass to :meth:`detect` / :meth:`step` either way.
     lighting : FrameMemory, optional
-        Beyond the seed: the training frames in hue and saturation only, e.g.
+        Beyond the thesis: the training frames in hue and saturation only, e.g.
         ``FrameMemory.fit_frames(frames, FeatureConfig(val_bins=1, achromatic_saturation=0.15))``.
         :meth:`known_cells` marks the cells whose colour, brightness aside, was seen near the
         nearest remembered frame; :meth:`step` leaves out blobs made mostly of them (see
@@ -322,7 +322,8 @@ class NovelObjectDetector:
 
 
 class MovedObjectDetector:
-    """Moved objects for a stationary camera (SPEC §6): a table of the labels seen at each cell
+    """Moved objects for a stationary camera (Costello (2011), Ch. V §II.D and §IV.A): a table of the labels
+    seen at each cell
     over the first ``n_reference`` frames; later, ≥ ``min_cells`` 8-connected cells whose label
     the table never saw there are a moved object."""
 
@@ -397,28 +398,29 @@ class NovelRegionEvent:
 
 
 class NovelRegionDetector:
-    """A streaming novel-region detector (SPEC §7): a novel region is declared when (a) ``min_j A_j``
+    """A streaming novel-region detector (Costello (2011), Ch. V §IV.B): a novel region is declared
+    when (a) ``min_j A_j``
     exceeds ``threshold`` (the model's eq. 5.6 calibration by default) for (b) at least
     ``min_frames`` frames, and (c) among those frames the most frequent recognised region accounts
     for less than ``max_dominance`` (``max_dominance >= 1``: (c) is not applied). ``step`` returns
     ``"start"``, ``"end"`` or ``None``; ``events`` lists the novel regions found.
 
     (b) counts the over-threshold frames among the last ``ceil(min_frames / min_fraction)``
-    frames: the seed says "at least 25 frames exceed it", not 25 in a row, and on a new hallway
+    frames: the thesis says "at least 25 frames exceed it", not 25 in a row, and on a new hallway
     made of known colours ``min A_j`` dips under the threshold every few frames, so a run of 25
     in a row comes late or never (measured: `benchmarks/bench_novelty.py`). A declared region
     ends when fewer than ``min_fraction / 2`` of that window's frames are over the threshold.
     ``min_fraction=1`` is the strict reading: 25 consecutive frames, and the first frame under
     the threshold ends it.
 
-    When (a) and (b) hold but one region dominates, the seed's first case: a trained region
+    When (a) and (b) hold but one region dominates, the thesis's first case: a trained region
     that should be two (the frames are known but do not fit their region's model). ``step``
     then returns ``"split"``; the event (``kind="split"``, ``region`` the dominant one) goes to
     ``splits`` — pass its frames to ``LocationModel.split_region(event.region, frames)`` — and
     ends like a novel region (``"end"``), or gives way to one (``"start"``) as soon as (c) holds
     over the window.
 
-    Beyond the seed, (a) may compare another per-frame score: :meth:`for_frame_memory` takes the
+    Beyond the thesis, (a) may compare another per-frame score: :meth:`for_frame_memory` takes the
     threshold of a :class:`~hdloc.FrameMemory`, and :meth:`step` then takes its
     :class:`~hdloc.FrameMatch` (the distance for (a), the nearest frame's label for (c)), or a
     :class:`~hdloc.Recognition` with ``score=`` the frame's distance.

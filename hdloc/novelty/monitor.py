@@ -1,5 +1,5 @@
 """One object that notices, frame by frame, what is new to a trained robot — novel objects,
-novel regions — and learns it (the seed's Chapter V and its future work, wired together).
+novel regions — and learns it (the thesis's Chapter V and its future work, wired together).
 
 The parts are public and usable alone (:class:`~hdloc.PatchMemory`, :class:`~hdloc.FrameMemory`,
 :class:`~hdloc.FrameTracker`, :class:`~hdloc.NovelObjectDetector`, :class:`~hdloc.NovelRegionDetector`);
@@ -41,11 +41,11 @@ LIGHTING_FEATURES = FeatureConfig(val_bins=1, achromatic_saturation=0.15)
 _FORMAT, _VERSION = "hdloc-novelty-monitor", 1
 
 #: the monitor's object settings: eq. 5.6 at 3 spreads of the patch memory's held-out distances;
-#: beyond the seed, the floor eroded once (not twice: small objects on the floor survive) and a
+#: beyond the thesis, the floor eroded once (not twice: small objects on the floor survive) and a
 #: blob judged a change of light when 30% of its cells are (not half). Chosen on
 #: ``benchmarks/bench_novelty.py``'s object tour and checked on a second (overcast day, every object
 #: moved), learning as it goes: per confirmed track precision 0.62 → 0.86, recall 0.67 → 0.83
-#: against the seed's erosion and half (both miss a white poster whose colour blocks cover 5 of its
+#: against the thesis's erosion and half (both miss a white poster whose colour blocks cover 5 of its
 #: 20 cells).
 MONITOR_CONFIG = NoveltyConfig(multiplier=3.0, erode_iterations=1, lighting_fraction=0.3)
 
@@ -87,7 +87,7 @@ class NoveltyMonitor:
     With ``learn`` (default), a newly confirmed object's patches join ``memory`` and its mean
     vector becomes a percept of the model, in the local model of the region the robot is in —
     when the robot is in a known place (the frame under the novel-region threshold, no novel
-    region open: the seed's "a region it recognises that simply has a novel object present");
+    region open: the thesis's "a region it recognises that simply has a novel object present");
     elsewhere the blob is most likely the new place's walls, left to the region's learning
     (``deferred_objects``). A change of light is never confirmed, so never learned.
 
@@ -100,7 +100,7 @@ class NoveltyMonitor:
     larger): a longer one is learned in pieces (once learned, the rest may look known and the
     region end).
 
-    A trained region that should be two (the seed's cloudy first tour hid two borders) shows on a
+    A trained region that should be two (the thesis's cloudy first tour hid two borders) shows on a
     further tour of the training route, not frame by frame: :meth:`find_splits` /
     :meth:`split_regions` after the tour.
 
@@ -276,7 +276,8 @@ class NoveltyMonitor:
     # ------------------------------------------------------------------ regions that should be two
     def find_splits(self, frames, margin: int | None = None, progress: bool = False) -> list[SplitCandidate]:
         """The trained regions that a further tour of the training route — driven from its start
-        to its end, on any day — says should be two (SPEC §7's first case; the seed's cloudy first
+        to its end, on any day — says should be two (Costello (2011), Ch. V §IV.B's first case; the thesis's
+        cloudy first
         tour hid two borders): the tour is lined up with the training tour by its nearest
         remembered frames (:meth:`FrameMemory.align`), cut into regions by its own
         perceptual-change curve, and each of its borders landing at least ``margin`` frames

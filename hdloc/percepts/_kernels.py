@@ -53,7 +53,7 @@ def label_sums(indptr, indices, values, labels, n_labels, n_features):
 @njit(**NJIT_FLAGS)
 def nearest_other_dot(indptr, indices, values, colptr, rows, vals):
     """Per patch, the largest dot product with any *other* patch of the same frame (thinning,
-    SPEC §2.1). Each pair is visited once: ``p`` accumulates only over ``q > p``."""
+    Costello (2011), Ch. IV §III.C–F.1). Each pair is visited once: ``p`` accumulates only over ``q > p``."""
     n = indptr.shape[0] - 1
     best = np.zeros(n, np.float64)
     acc = np.zeros(n, np.float64)

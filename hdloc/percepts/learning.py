@@ -1,4 +1,4 @@
-"""Learning the global percepts without supervision (SPEC §2): per-frame thinning, seeded
+"""Learning the global percepts without supervision (Costello (2011), Ch. IV §III.C–F): per-frame thinning, seeded
 K-means on the sparse vectors, pruning of small clusters, merging of close means."""
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Nearest-mean segmentation (SPEC §3, eq. 4.1/4.2) and image percept means (SPEC §5)."""
+"""Nearest-mean segmentation (Costello (2011), Ch. IV §III.G, eq. 4.1/4.2) and image percept means (Costello
+(2011), Ch. IV §III.I–J)."""
 
 from __future__ import annotations
 
@@ -36,10 +37,6 @@ class NearestMeanClassifier:
         self.means.flags.writeable = False
         self.means_t = np.ascontiguousarray(self.means.T)
         self.means_t.flags.writeable = False
-
-    @property
-    def n_means(self) -> int:
-        return int(self.means.shape[0])
 
     @property
     def n_features(self) -> int:
@@ -92,7 +89,7 @@ def segment_nearest_mean(
 def image_percept_means(
     features: PatchFeatures, labels: np.ndarray, n_labels: int, normalize: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-label mean of a frame's patch vectors (the image percept means ``y_i`` of SPEC §5).
+    """Per-label mean of a frame's patch vectors (the image percept means ``y_i`` of Costello (2011), Ch. IV §III.I–J).
 
     Parameters
     ----------

@@ -69,8 +69,9 @@ def _local_means(
     global_clf: NearestMeanClassifier,
     labeler=None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per region, the normalised mean of the patch vectors labelled i by the global means (SPEC §5),
-    or by ``labeler(features) -> labels`` (another segmentation method of SPEC §9).
+    """Per region, the normalised mean of the patch vectors labelled i by the global means (Costello (2011),
+    Ch. IV §III.I–J),
+    or by ``labeler(features) -> labels`` (another segmentation method of Costello (2011), Ch. III and VI).
     A percept never seen in a region keeps the global mean and a count of 0."""
     k, d = global_clf.means.shape
     sums = np.zeros((n_regions, k, d), np.float64)
@@ -241,7 +242,7 @@ class LocationModel:
         Patch level: per frame the median of its patch distances ``D_p``; per frame the standard
         deviation of ``D_p`` about the median of those medians; ``T = median(medians) +
         multiplier · median(stds)``. Region level: ``min_j A_j`` over the frames,
-        ``median + 2 · std`` (the rule the seed later used). Stored in ``novelty_threshold_``
+        ``median + 2 · std`` (the rule the thesis later used). Stored in ``novelty_threshold_``
         and ``region_threshold_``.
         """
         self._check_fitted()
@@ -321,7 +322,7 @@ class LocationModel:
         progress: bool = False,
         assign: str = "sequence",
     ) -> LocationModel:
-        """Learn from another tour by averaging local means (SPEC §5, Table 4-3).
+        """Learn from another tour by averaging local means (Costello (2011), Ch. IV §III.I–J, Table 4-3).
 
         Frames are assigned to regions by ``labels`` when given, else by this model with
         temporal consistency: ``assign="sequence"`` (default) when the tour drives the same
@@ -374,7 +375,7 @@ class LocationModel:
 
     # ------------------------------------------------------------------ novel regions
     def add_regions(self, frames: Iterable[np.ndarray], progress: bool = False, return_assignment: bool = False):
-        """Learn the frames of a novel region (SPEC §7, the seed's future work): cut them into
+        """Learn the frames of a novel region (Costello (2011), Ch. V §IV.B, the thesis's future work): cut them into
         regions with the perceptual-change curve (a single region when there are too few frames
         for its look-back), build their local models — with every percept learned so far, novel
         objects included — and add them. Returns the new regions' indices; with
@@ -633,7 +634,7 @@ class StreamingRecognizer:
 
 
 def _segmenter_percepts(segmenter):
-    """Unit percept means and a labeler for a segmenter of SPEC §9 (labels mapped to 0..M-1)."""
+    """Unit percept means and a labeler for a segmenter of Costello (2011), Ch. III and VI (labels mapped to 0..M-1)."""
     data = getattr(segmenter, "data", None)
     if data is None or not hasattr(data, "labels"):
         raise TypeError(
@@ -680,7 +681,7 @@ def train_location_model(
         The region of every frame (0..J-1), given instead of discovered — e.g. the true
         hallways, to separate discovery errors from recognition errors ("oracle regions").
     segmenter : ExactNearestNeighbour or SearchTree, optional
-        One of the seed's earlier methods, trained on labelled vectors, replacing learned percepts:
+        One of the thesis's earlier methods, trained on labelled vectors, replacing learned percepts:
         its labels segment the training frames into the local models (the global percepts are the
         means of its labelled vectors). Recognition then runs on those local models as usual.
     """

@@ -1,7 +1,7 @@
 """Percept blobs on the label grid, their tracking, reflections of distant lights, and the
-behaviour classes of percept blobs (SPEC §8; the seed's Ch. V §III, Tables 5-1 to 5-3).
+behaviour classes of percept blobs (Costello (2011), Ch. V §III; the thesis's Ch. V §III, Tables 5-1 to 5-3).
 
-Every row/column figure of the seed is for the 47×71 grid of a 720×480 frame; it is scaled
+Every row/column figure of the thesis is for the 47×71 grid of a 720×480 frame; it is scaled
 with the grid (``scale_rows`` / ``scale_cols``).
 """
 
@@ -73,7 +73,7 @@ def extract_blobs(
     ``window`` (bool, grid-shaped) limits the search (cells outside count as absent); ``only``
     (label ids) limits it to those labels — each label is filtered on its own, so this gives
     exactly those labels' blobs of a full search, without filtering the others.
-    **Decision:** the seed gives no values for P1 and P2; P1 defaults to 0.2 (a 15×15 filter
+    **Decision:** the thesis gives no values for P1 and P2; P1 defaults to 0.2 (a 15×15 filter
     needs a group of 45 cells), P2 to 0.5.
     """
     labels = np.asarray(labels)
@@ -143,7 +143,7 @@ class BlobTracker:
     at least ``overlap`` of the prior blob's cells; one prior matched twice is a split, two priors
     matching one current blob a merge. Track ids are stable and increasing.
 
-    ``max_gap`` (beyond the seed, 0 = its frame-to-frame tracking): a track whose blob is missing
+    ``max_gap`` (beyond the thesis, 0 = its frame-to-frame tracking): a track whose blob is missing
     for at most this many frames is kept and may be continued — a small blob near the threshold
     of the P1/P2 rule flickers in and out, and would otherwise restart its track each time."""
 
@@ -239,9 +239,9 @@ class ReflectionDetector:
     """Reflections of distant light sources (type 3): blobs found with a 15×15 filter in the
     window below the top 15 rows and inside the 20 outer columns (on 47×71, scaled), whose
     centroid stays within ±``max_drift`` cells of where it started for longer than
-    ``persistence_m`` metres of travel (the seed's 20 ft = 400 frames at 20 frames per foot).
+    ``persistence_m`` metres of travel (the thesis's 20 ft = 400 frames at 20 frames per foot).
 
-    Beyond the seed (both off when left at their defaults of ``None`` / 0):
+    Beyond the thesis (both off when left at their defaults of ``None`` / 0):
     ``light_labels`` limits the search to these percepts — a reflection of a light is bright, and
     the steady dark blobs near the vanishing point (the distant end of a long hallway) are the
     false reflections of the plain rule; :meth:`for_model` picks the model's bright percepts.
@@ -335,7 +335,7 @@ def bright_percepts(model, min_value: float = 0.8) -> np.ndarray:
 
 
 class PerceptClassifier:
-    """The seed's ten behaviour classes of percept blobs (SPEC §8): 5×5 filter, the top 20 rows
+    """The thesis's ten behaviour classes of percept blobs (Costello (2011), Ch. V §III): 5×5 filter, the top 20 rows
     ignored, centroids move at most 3 cells between frames, start-row thresholds 28 and 33 (all
     scaled with the grid). ``long_frames``: a track longer than this is "long"; ``move`` cells of
     net motion tell down (as a static thing below the horizon moves) from up."""

@@ -1,4 +1,4 @@
-"""Finding the local regions (SPEC §4): the perceptual-change curve ``r_n`` from symmetric
+"""Finding the local regions (Costello (2011), Ch. IV §III.H): the perceptual-change curve ``r_n`` from symmetric
 chamfer distances (eq. 4.3/4.4), smoothing, and border detection."""
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""A trained region that should be two (SPEC §7's first case; the seed's Ch. IV §IV and V §IV.B).
+"""A trained region that should be two (Costello (2011), Ch. V §IV.B's first case; the thesis's Ch. IV §IV and V §IV.B).
 
-The seed's first training tour was taken on a cloudy day, which flattened two peaks of the
+The thesis's first training tour was taken on a cloudy day, which flattened two peaks of the
 perceptual-change curve: "when the other training videos were taken there were prominent
 peaks at those locations indicating that areas 5 and 6 should have been split". This finds
 exactly that: a further tour of the training route is lined up with the training tour
-(:meth:`FrameMemory.align`), its own curve is cut into regions (SPEC §4), and a border of the
+(:meth:`FrameMemory.align`), its own curve is cut into regions (Costello (2011), Ch. IV §III.H), and a border of the
 further tour that lands well inside one trained region — at least ``margin`` frames from the
 region's own ends, on the route — says that region should be two. The frames after such a
 border may look new (on the bench's world the sunlit stretch the cloudy tour cut into region 1
