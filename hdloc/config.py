@@ -302,9 +302,11 @@ class PlaceConfig:
         Emission ``exp(sharpness * z)`` with ``z`` the frame's similarity to a remembered frame
         in standard deviations above its mean over all remembered frames (0.35: gentle, so the
         sequence decides over many frames rather than one frame over the sequence).
-    stay, max_step : float, int
-        Per frame the robot stays on the remembered frame with probability ``stay`` or advances
-        1..``max_step`` remembered frames (0.3, 2: a query up to twice as fast as the tour).
+    steps : tuple of float
+        Per frame, the probabilities that the robot advances 0, 1, 2, ... remembered frames along
+        a tour (summing to 1; ``stay`` is the first, ``max_step`` the last index). The default,
+        (0.15, 0.7, 0.15), expects the robot at about the remembered tour's speed (one frame per
+        frame on average, 0 to 2 at a time); set it for a robot that drives faster or slower.
     jump : float
         Probability per frame of a jump to any remembered frame (relocalisation; 1e-8: a lost
         filter re-finds the route within some tens of frames of a clear match).
@@ -323,8 +325,7 @@ class PlaceConfig:
     grey_saturation: float = 0.02
     sequence: str = "hmm"
     sharpness: float = 0.35
-    stay: float = 0.3
-    max_step: int = 2
+    steps: tuple[float, ...] = (0.15, 0.7, 0.15)
     jump: float = 1e-8
 
     def __post_init__(self) -> None:
@@ -350,14 +351,28 @@ class PlaceConfig:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
                 raise ValueError(f"{owner}.{name} must be a number > 0; got {describe(v)}")
-        check_fraction(self.stay, "stay", owner)
+        steps = tuple(float(x) for x in self.steps) if isinstance(self.steps, (tuple, list)) else ()
+        if len(steps) < 2 or min(steps) < 0 or not np.isfinite(steps).all() or abs(sum(steps) - 1) > 1e-6:
+            raise ValueError(
+                f"{owner}.steps must be >= 2 probabilities (advance 0, 1, ... frames) summing to 1; got {self.steps!r}"
+            )
+        object.__setattr__(self, "steps", steps)
         check_fraction(self.jump, "jump", owner)
         check_fraction(self.grey_saturation, "grey_saturation", owner)
-        check_positive_int(self.max_step, "max_step", owner)
 
     @property
     def n_bins(self) -> int:
         return self.hue_bins * self.sat_bins * self.val_bins
+
+    @property
+    def stay(self) -> float:
+        """Probability of staying on the same remembered frame."""
+        return self.steps[0]
+
+    @property
+    def max_step(self) -> int:
+        """The most remembered frames the robot may advance in one frame."""
+        return len(self.steps) - 1
 
     @property
     def n_features(self) -> int:
@@ -367,11 +382,13 @@ class PlaceConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["cells"] = list(self.cells)
+        d["steps"] = list(self.steps)
         return d
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlaceConfig:
         data = dict(data)
-        if "cells" in data:
-            data["cells"] = tuple(data["cells"])
+        for k in ("cells", "steps"):
+            if k in data:
+                data[k] = tuple(data[k])
         return _from_dict(cls, data)

@@ -179,16 +179,16 @@ def greyworld(frame: np.ndarray) -> np.ndarray:
     return np.clip(np.round(f * gain), 0, 255).astype(np.uint8)
 
 
-def hmm_forward(sims: np.ndarray, chain_start: np.ndarray, stay: float, max_step: int, jump: float, sharp: float):
+def hmm_forward(sims: np.ndarray, chain_start: np.ndarray, steps, jump: float, sharp: float):
     """The forward filter by explicit transition matrix: T[i, j] = P(j | i)."""
     n = sims.shape[1]
     T = np.zeros((n, n))
     for i in range(n):
-        T[i, i] += stay
-        for s in range(1, max_step + 1):
+        T[i, i] += steps[0]
+        for s in range(1, len(steps)):
             j = i + s
             if j < n and chain_start[j] == chain_start[i]:
-                T[i, j] += (1 - stay) / max_step
+                T[i, j] += steps[s]
     lost = 1 - T.sum(1, keepdims=True)
     T = (1 - jump) * T + (jump + lost) / n
     a = np.full(n, 1.0 / n)

@@ -88,10 +88,10 @@ def test_a_colour_cast_and_exposure_change_little(rng):
 
 
 def test_filter_matches_the_transition_matrix_reference(rng):
-    cfg = PlaceConfig(stay=0.3, max_step=2, jump=1e-3, sharpness=0.7)
+    cfg = PlaceConfig(steps=(0.2, 0.5, 0.2, 0.1), jump=1e-3, sharpness=0.7)
     chain_start = np.array([0, 0, 0, 0, 4, 4, 4])  # two remembered tours
     sims = rng.random((9, 7))
-    want = naive.hmm_forward(sims, chain_start, cfg.stay, cfg.max_step, cfg.jump, cfg.sharpness)
+    want = naive.hmm_forward(sims, chain_start, cfg.steps, cfg.jump, cfg.sharpness)
     a = None
     for t, s in enumerate(sims):
         prior = np.full(7, 1 / 7) if a is None else P.transition_step(a, chain_start, cfg)
@@ -179,6 +179,8 @@ def test_grey_footage_warns_and_still_matches(rng):
 def test_bad_settings_and_frames_are_refused(rng):
     with pytest.raises(ValueError, match="PlaceConfig.sequence"):
         PlaceConfig(sequence="kalman")
+    with pytest.raises(ValueError, match="PlaceConfig.steps"):
+        PlaceConfig(steps=(0.5, 0.6))
     with pytest.raises(ValueError, match="PlaceConfig.white_balance"):
         PlaceConfig(white_balance="auto")
     with pytest.raises(hdloc.NotFittedError):

@@ -139,16 +139,15 @@ def describe_place(frame: np.ndarray, config: PlaceConfig | None = None, _cache:
 
 # ---------------------------------------------------------------------------- the filter
 def transition_step(a: np.ndarray, chain_start: np.ndarray, config: PlaceConfig) -> np.ndarray:
-    """The HMM's prediction: from posterior ``a`` over remembered frames, stay with probability
-    ``stay``, advance 1..``max_step`` frames along the same tour, or jump anywhere (``jump``).
+    """The HMM's prediction: from posterior ``a`` over remembered frames, advance ``s`` frames
+    along the same tour with probability ``steps[s]`` (0 = stay), or jump anywhere (``jump``).
     ``chain_start[j]`` is the first frame of ``j``'s tour (no step crosses into another tour)."""
     n = a.size
-    pred = config.stay * a
-    p = (1.0 - config.stay) / config.max_step
+    pred = config.steps[0] * a
     idx = np.arange(n)
     for s in range(1, config.max_step + 1):
         ok = idx - s >= chain_start
-        pred[s:] += np.where(ok[s:], p * a[:-s], 0.0)
+        pred[s:] += np.where(ok[s:], config.steps[s] * a[:-s], 0.0)
     # mass that would run off the end of a tour (or into the next) is spread like a jump
     lost = 1.0 - pred.sum()
     return (1.0 - config.jump) * pred + (config.jump + max(lost, 0.0)) / n
@@ -163,11 +162,11 @@ def emission(sim: np.ndarray, sharpness: float) -> np.ndarray:
 
 def viterbi_path(log_emissions: Sequence[np.ndarray], chain_start: np.ndarray, config: PlaceConfig) -> np.ndarray:
     """The most probable sequence of remembered frames (offline: every frame sees the whole
-    sequence) under the transitions of :func:`transition_step`: stay, advance 1..``max_step``
+    sequence) under the transitions of :func:`transition_step`: advance 0..``max_step`` frames
     along a tour, or jump anywhere. ``log_emissions[t]`` (N,). Returns (T,) frame indices."""
     n = chain_start.size
     idx = np.arange(n)
-    log_p = np.log(np.r_[config.stay, np.full(config.max_step, (1.0 - config.stay) / config.max_step)] + 1e-300)
+    log_p = np.log(np.asarray(config.steps) + 1e-300)
     log_jump = np.log(config.jump / n + 1e-300)
     delta = np.log(np.full(n, 1.0 / n)) + log_emissions[0]
     back = []
