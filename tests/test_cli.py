@@ -45,12 +45,13 @@ def test_train_evaluate_recognize(tours, tmp_path, capsys):
     assert "--force" in capsys.readouterr().err
     assert main(["evaluate", "--model", str(model), str(tours / "b"), "--report", str(tmp_path / "rep")]) == 0
     out = capsys.readouterr().out
-    assert "overall" in out and "H1" in out
+    assert "overall" in out and "H1" in out and "hdloc places" in out
     m = json.loads((tmp_path / "rep" / "metrics.json").read_text())
     assert m["format"] == "hdloc-metrics" and 0 <= list(m["tours"].values())[0]["table"]["overall"] <= 1
+    assert 0 <= list(m["tours"].values())[0]["places"]["table"]["overall"] <= 1
     assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.csv")]) == 0
     rows = (tmp_path / "r.csv").read_text().splitlines()
-    assert rows[0].startswith("frame,region") and len(rows) == 111
+    assert rows[0].startswith("frame,region") and "place_region" in rows[0] and len(rows) == 111
     assert main(["recognize", "--model", str(model), str(tours / "b"), "--out", str(tmp_path / "r.csv")]) == 2
     assert "--force" in capsys.readouterr().err
     assert (
