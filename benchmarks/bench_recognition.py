@@ -159,6 +159,16 @@ def jpeg(train, size) -> None:
             print(f"  {name:<22} {changed:>6.1f}%   (min similarity to the tour {min(sims):.3f})")
 
 
+def stream_ms(step, frames) -> float:
+    """Median ms of ``step(frame)`` over a stream of frames, in order (the filters keep state)."""
+    ts = []
+    for f in frames:
+        t = time.perf_counter()
+        step(f)
+        ts.append(time.perf_counter() - t)
+    return 1000 * float(np.median(ts[1:]))
+
+
 def speed(root: Path) -> None:
     """Speed at the thesis's 720x480: remembering a tour, streaming (features included), beside
     the thesis's training and recognition on the same frames, with peak memory."""
@@ -173,23 +183,11 @@ def speed(root: Path) -> None:
     fit_s = time.perf_counter() - t
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
-    rec.step(test[0])
-    ts = []
-    for f in test:
-        t = time.perf_counter()
-        rec.step(f)
-        ts.append(time.perf_counter() - t)
-    step_ms = 1000 * float(np.median(ts))
+    step_ms = stream_ms(rec.step, test)
     t = time.perf_counter()
     model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), 720, 480), seed=0)
     train_s = time.perf_counter() - t
-    stream = model.stream()
-    ts = []
-    for f in test:
-        t = time.perf_counter()
-        stream.step(f)
-        ts.append(time.perf_counter() - t)
-    thesis_ms = 1000 * float(np.median(ts))
+    thesis_ms = stream_ms(model.stream().step, test)
     print(f"  {'':<34} {'ms/frame':>9} {'frames/s':>9}")
     print(f"  {'PlaceRecognizer.step':<34} {step_ms:>9.2f} {1000 / step_ms:>9.1f}")
     print(f"  {'thesis model.stream().step':<34} {thesis_ms:>9.2f} {1000 / thesis_ms:>9.1f}   (baseline)")
