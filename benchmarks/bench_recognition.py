@@ -208,16 +208,21 @@ def main() -> None:
     root.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("MUJOCO_GL", "egl")
     t0 = time.perf_counter()
-    print(f"(a) the default world, {size[0]}x{size[1]}, every ordered pair of days")
-    tours = {f"{d}{s}": render("seed_floor3", d, s, size, root) for d, s in DAYS}
-    world_pairs(tours, size, not a.no_thesis)
-    for b in a.buildings:
+    parts = set(a.only or ("world", "buildings", "gardens", "jpeg", "speed"))
+    if "world" in parts:
+        print(f"(a) the default world, {size[0]}x{size[1]}, every ordered pair of days")
+        tours = {f"{d}{s}": render("seed_floor3", d, s, size, root) for d, s in DAYS}
+        world_pairs(tours, size, not a.no_thesis)
+    for b in a.buildings if "buildings" in parts else ():
         print(f"\n(b) procedural building {b}: sunny <-> cloudy")
-        world_pairs(
-            {f"{d}{s}": render(f"procedural-{b}", d, s, size, root) for d, s in DAYS[::3]}, size, not a.no_thesis
-        )
-    gardens_point()
-    jpeg(tours["sunny1"], size)
+        pair = {f"{d}{s}": render(f"procedural-{b}", d, s, size, root) for d, s in DAYS[::3]}
+        world_pairs(pair, size, not a.no_thesis)
+    if "gardens" in parts:
+        gardens_point()
+    if "jpeg" in parts:
+        jpeg(render("seed_floor3", "sunny", 1, size, root), size)
+    if "speed" in parts:
+        speed(root)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
 
 
