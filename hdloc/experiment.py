@@ -210,14 +210,15 @@ def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -
     the single-frame variant as an ablation."""
     names = sorted(set(train0.column(by)))
     truth = [tr[by] for tr in test_truth]
-    labelled = PlaceRecognizer(PlaceConfig()).fit(train0.frames(), [names.index(x) for x in train0.column(by)])
+    hallways = [names.index(x) for x in train0.column(by)]
+    labelled = PlaceRecognizer(PlaceConfig()).fit(train0.frames(), hallways)
     t = time.perf_counter()
     test_descs = [labelled.describe(f) for f, _ in test]  # the same descriptors for every variant
     describe_ms = (time.perf_counter() - t) / len(test) * 1000
-    regions = PlaceRecognizer(PlaceConfig()).fit(train0.frames(), list(model.frame_region_))
-    single = PlaceRecognizer(PlaceConfig(sequence="none")).fit(
-        train0.frames(), [names.index(x) for x in train0.column(by)]
-    )
+    train_descs = labelled.descriptors_  # the variants differ after describing: describe each tour once
+    shape = labelled.frame_shape_
+    regions = PlaceRecognizer(PlaceConfig()).fit_descriptors(train_descs, shape, list(model.frame_region_))
+    single = PlaceRecognizer(PlaceConfig(sequence="none")).fit_descriptors(train_descs, shape, hallways)
 
     def scored(r, label_of) -> dict:
         t0 = time.perf_counter()
@@ -240,9 +241,9 @@ def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -
     cols["hdloc places, single frames, 1 tour"] = scored(single, by_name)
     region_cols = {"hdloc places, discovered regions, 1 tour": scored(regions, by_region)}
     for k, p in enumerate(train_paths[1:], 2):
-        frames = list(open_tour(p).frames())
-        labelled.update(frames)
-        regions.update(frames)
+        descs = [labelled.describe(f) for f in open_tour(p).frames()]
+        labelled.update_descriptors(descs)
+        regions.update_descriptors(descs)
         if k in (3, 4):
             cols[f"hdloc places, {k} tours"] = scored(labelled, by_name)
             region_cols[f"hdloc places, discovered regions, {k} tours"] = scored(regions, by_region)

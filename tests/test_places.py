@@ -220,3 +220,15 @@ def test_the_model_keeps_its_place_memory(world_model, tmp_path):
     assert np.mean([r.place.label == g for r, g in zip(rs, back.training_regions(len(frames)))]) >= 0.9
     back.update(frames[::-1])  # a tour the other way round joins the memory, labelled by its own decoding
     assert back.places_.n_tours_ == 2 and len(back.places_.labels_) == 2 * len(frames)
+
+
+def test_fitting_from_descriptors_equals_fitting_from_frames(rng):
+    route = _blocks(rng, 15)
+    a = P.PlaceRecognizer().fit(route, np.arange(15) // 5)
+    b = P.PlaceRecognizer().fit_descriptors(a.descriptors_, a.frame_shape_, np.arange(15) // 5)
+    q = _noisy(rng, route, 20.0)
+    assert [m.frame for m in a.match(q)] == [m.frame for m in b.match(q)]
+    second = _noisy(rng, route, 10.0)
+    a.update(second)
+    b.update_descriptors([b.describe(f) for f in second])
+    assert list(a.labels_) == list(b.labels_)

@@ -263,6 +263,23 @@ class PlaceRecognizer:
         self._add(frames, labels, progress, first=False)
         return self
 
+    @property
+    def descriptors_(self) -> tuple[PlaceDescriptor, ...]:
+        """The remembered frames' descriptors, tour after tour."""
+        self._check_fitted()
+        return tuple(self._descs)
+
+    def fit_descriptors(
+        self, descs: Sequence[PlaceDescriptor], frame_shape: tuple[int, int], labels: Sequence[int] | None = None
+    ):
+        """:meth:`fit` with a tour's descriptors (from :meth:`describe` of a recogniser with the same
+        config) and its frames' (height, width). Returns ``self``."""
+        self.labels_ = None
+        self._descs = []
+        self.frame_shape_ = tuple(int(v) for v in frame_shape)
+        self._add_descs(list(descs), labels, first=True)
+        return self
+
     def update_descriptors(self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None):
         """:meth:`update` with the tour's descriptors (from :meth:`describe`). Returns ``self``."""
         self._check_fitted()
