@@ -1,0 +1,111 @@
+"""A frame as a place descriptor: per-cell histograms in the thesis's 10,000-bin HSV space, after
+resizing, white balance and value equalisation (``docs/recognition.md``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .._core.validation import check_frame
+from ..config import PlaceConfig
+from ._kernels import cell_histograms, sparse_cells
+
+
+def prepare_hsv(frame: np.ndarray, config: PlaceConfig) -> np.ndarray:
+    """The frame as uint8 HSV (OpenCV's ``RGB2HSV_FULL``: every channel 0..255) after resizing to
+    ``config.width``, white balance and value equalisation."""
+    img = frame
+    if config.width is not None and img.shape[1] > config.width:
+        h = max(1, round(img.shape[0] * config.width / img.shape[1]))
+        img = cv2.resize(img, (config.width, h), interpolation=cv2.INTER_AREA)
+    if config.white_balance is not None:
+        if config.white_balance == "grey_world":
+            norm = np.array(cv2.mean(img)[:3])
+        else:  # shades of grey: the channels' 6-norms
+            norm = (img.reshape(-1, 3).astype(np.float32) ** 6).mean(0) ** (1 / 6)
+        gain = norm.mean() / np.maximum(norm, 1.0)
+        lut = np.clip(np.round(np.arange(256)[:, None] * gain[None, :]), 0, 255).astype(np.uint8)
+        img = cv2.LUT(np.ascontiguousarray(img), lut.reshape(256, 1, 3))
+    hsv = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2HSV_FULL)
+    if config.equalize_value:
+        hsv[..., 2] = cv2.equalizeHist(np.ascontiguousarray(hsv[..., 2]))
+    return hsv
+
+
+def cell_map(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
+    """(H, W) int32: the cell of every pixel, cells of equal size row by row."""
+    h, w = shape
+    r = np.arange(h)[:, None] * cells[0] // h
+    c = np.arange(w)[None, :] * cells[1] // w
+    return np.ascontiguousarray(r * cells[1] + c, np.int32)
+
+
+def bin_lut(n: int, soft: bool, circular: bool) -> tuple[np.ndarray, np.ndarray]:
+    """For each uint8 level (read as ``level / 255`` in [0, 1]): its two bins and their weights.
+    Hard: ``min(floor(x * n), n - 1)`` with weight 1 (the patch features' rule). Soft: linear
+    between the two nearest bin centres (hue wraps round; beyond the first or last centre all
+    weight goes to that bin)."""
+    x = np.arange(256) / 255.0
+    idx = np.zeros((256, 2), np.int64)
+    w = np.zeros((256, 2), np.float32)
+    if not soft:
+        idx[:, 0] = np.minimum((x * n).astype(np.int64), n - 1)
+        w[:, 0] = 1.0
+        return idx, w
+    u = x * n - 0.5
+    i0 = np.floor(u).astype(np.int64)
+    w1 = u - i0
+    i1 = i0 + 1
+    if circular:
+        i0, i1 = i0 % n, i1 % n
+    else:
+        edge = (i0 < 0) | (i1 > n - 1)
+        i0 = np.where(i0 < 0, 0, np.minimum(i0, n - 1))
+        i1 = np.where(edge, i0, i1)
+        w1 = np.where(edge, 0.0, w1)
+    idx[:, 0], idx[:, 1] = i0, i1
+    w[:, 0], w[:, 1] = 1.0 - w1, w1
+    return idx, w
+
+
+def normalise_cells(hist: np.ndarray, power: float) -> np.ndarray:
+    """Each cell's histogram raised to ``power`` and scaled to unit length; the whole descriptor to
+    unit length (so the dot product of two descriptors is the mean cosine over cells)."""
+    hist = np.power(hist, power, dtype=np.float32) if power != 1 else hist.astype(np.float32)
+    norms = np.linalg.norm(hist, axis=1, keepdims=True)
+    hist = hist / np.maximum(norms, 1e-12)
+    return hist * np.float32(1.0 / np.sqrt(max(int((norms > 0).sum()), 1)))
+
+
+@dataclass(frozen=True)
+class PlaceDescriptor:
+    """One frame: the sparse colour descriptor (``indices``, ``values``), the value-only
+    descriptor for grey footage (``grey``, dense: cells x value bins) and the frame's mean
+    saturation (how much colour it has)."""
+
+    indices: np.ndarray
+    values: np.ndarray
+    grey: np.ndarray
+    saturation: float
+
+
+def describe_place(frame: np.ndarray, config: PlaceConfig | None = None, _cache: dict | None = None) -> PlaceDescriptor:
+    """The :class:`PlaceDescriptor` of an RGB uint8 frame."""
+    config = config or PlaceConfig()
+    frame = check_frame(frame)
+    hsv = prepare_hsv(frame, config)
+    cache = {} if _cache is None else _cache
+    key = hsv.shape[:2]
+    if key not in cache:
+        luts = (bin_lut(config.hue_bins, config.soft, True), bin_lut(config.sat_bins, config.soft, False))
+        cache[key] = (cell_map(key, config.cells), luts, bin_lut(config.val_bins, config.soft, False))
+    cells, ((lh, wh), (ls, ws)), (lv, wv) = cache[key]
+    n_cells = config.cells[0] * config.cells[1]
+    colour, grey = cell_histograms(
+        hsv, cells, n_cells, lh, wh, ls, ws, lv, wv, config.sat_bins, config.val_bins, config.hue_bins
+    )
+    idx, val = sparse_cells(colour, float(config.power))
+    saturation = float(cv2.mean(hsv[..., 1])[0]) / 255.0
+    return PlaceDescriptor(idx, val, normalise_cells(grey, config.power).ravel(), saturation)
