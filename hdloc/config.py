@@ -109,6 +109,10 @@ class PerceptConfig:
         same frame is within ``mean(nearest distances) / thin_divisor``.
     thin_divisor : float
         The thesis's 20.
+    thin_keep : float or None
+        Beyond the thesis: keep this share of each frame's vectors, those with the nearest twins,
+        instead of the divisor's rule (the thesis's frames kept about a third; the divisor keeps far
+        fewer on smaller frames, whose patches have fewer near twins). None: the divisor.
     k : int
         K-means clusters (the thesis's 40).
     max_iter : int
@@ -123,6 +127,7 @@ class PerceptConfig:
 
     thin: bool = True
     thin_divisor: float = 20.0
+    thin_keep: float | None = None
     k: int = 40
     max_iter: int = 100
     min_cluster_size: int | float = 1000
@@ -134,6 +139,8 @@ class PerceptConfig:
         check_positive_int(self.max_iter, "max_iter", owner)
         if not self.thin_divisor > 0:
             raise ValueError(f"{owner}.thin_divisor must be > 0; got {self.thin_divisor}")
+        if self.thin_keep is not None and not (isinstance(self.thin_keep, (int, float)) and 0 < self.thin_keep <= 1):
+            raise ValueError(f"{owner}.thin_keep must be None or a share in (0, 1]; got {self.thin_keep!r}")
         m = self.min_cluster_size
         if isinstance(m, bool) or not isinstance(m, (int, float)) or m < 0 or (isinstance(m, float) and m >= 1):
             raise ValueError(f"{owner}.min_cluster_size must be an int >= 0 or a fraction in (0, 1); got {m!r}")
@@ -196,6 +203,10 @@ class RegionConfig:
         return self.min_region_frames
 
 
+REGION_SCORES = ("area", "likelihood")
+PERCEPT_SETTINGS = ("thesis", "scaled")
+
+
 @dataclass(frozen=True)
 class RecognitionConfig:
     """Recognising the region of a frame (Costello (2011), Ch. IV §III.I–J).
@@ -203,14 +214,27 @@ class RecognitionConfig:
     normalize_by_present : divide ``A_j`` by the number of percepts present (off: the thesis's sum).
     smoothing : frames of majority vote over the recognised regions in the streaming recogniser
         (0: off, the thesis's frame-by-frame answer).
+    score : how the region is chosen. ``"area"`` (the thesis): the least ``A_j`` (eq. 4.5), which
+        favours regions with broad models (more local means fit any frame better). ``"likelihood"``
+        (beyond the thesis): the least mixture cost, each patch's distance to its nearest local mean
+        of region j minus the log frequency of that percept in region j's training frames, so a
+        percept a region rarely showed costs more there (``Recognition.areas`` stays ``A_j``).
+    temperature : the likelihood's distance scale in units of the frame's own mean distance to its
+        nearest local mean (larger: frequencies weigh more).
     """
 
     normalize_by_present: bool = False
     smoothing: int = 0
+    score: str = "area"
+    temperature: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.smoothing, int) or self.smoothing < 0:
             raise ValueError(f"RecognitionConfig.smoothing must be an int >= 0; got {self.smoothing!r}")
+        if self.score not in REGION_SCORES:
+            raise ValueError(f"RecognitionConfig.score must be one of {REGION_SCORES}; got {self.score!r}")
+        if not (isinstance(self.temperature, (int, float)) and self.temperature > 0 and np.isfinite(self.temperature)):
+            raise ValueError(f"RecognitionConfig.temperature must be a finite number > 0; got {self.temperature!r}")
 
 
 @dataclass(frozen=True)
@@ -223,13 +247,22 @@ class LocationConfig:
     recognition: RecognitionConfig = RecognitionConfig()
 
     @classmethod
-    def for_tour(cls, n_frames: int, width: int, height: int) -> LocationConfig:
-        """The thesis's settings for a training tour of ``n_frames`` frames of ``width`` × ``height``
-        (what ``hdloc train`` uses): the 1,000-member pruning of §2 scaled down for a database
-        smaller than the thesis's (~1.5 M patches), thinning only on frames of at least 300 patches
-        (it keeps patches with a near-twin in their frame), and fewer clusters for a tiny one."""
+    def for_tour(cls, n_frames: int, width: int, height: int, percepts: str = "thesis") -> LocationConfig:
+        """Settings for a training tour of ``n_frames`` frames of ``width`` × ``height`` (what
+        ``hdloc train`` uses).
+
+        ``percepts="thesis"``: the thesis's thinning, and its 1,000-member pruning scaled down for a
+        database smaller than the thesis's (~1.5 M patches before thinning); thinning only on frames
+        of at least 300 patches (it keeps patches with a near-twin in their frame), and fewer
+        clusters for a tiny database. ``percepts="scaled"`` (beyond the thesis): thinning keeps the
+        third of each frame that the thesis's frames kept (``thin_keep``), and pruning removes
+        clusters smaller than the thesis's share of the *thinned* database (1,000 of ~750,000), so a
+        smaller or shorter tour keeps the percepts of the building's materials (measured by
+        ``benchmarks/bench_percepts.py``)."""
         if min(n_frames, width, height) < 1:
             raise ValueError(f"n_frames, width and height must be >= 1; got {n_frames}, {width}, {height}")
+        if percepts not in PERCEPT_SETTINGS:
+            raise ValueError(f"percepts must be one of {PERCEPT_SETTINGS}; got {percepts!r}")
         f = FeatureConfig()
         rows, cols = f.grid_shape(height, width)
         per_frame = max(rows, 0) * max(cols, 0)
@@ -237,6 +270,8 @@ class LocationConfig:
         min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
         thin = per_frame >= 300
         k = 40 if thin or n_patches >= 4000 else max(2, n_patches // 100)
+        if percepts == "scaled":
+            return cls(percepts=PerceptConfig(thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=1 / 750))
         return cls(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size))
 
     def to_dict(self) -> dict[str, Any]:

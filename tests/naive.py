@@ -76,6 +76,17 @@ def area_distance(dense: np.ndarray, local_means: np.ndarray) -> float:
     return total
 
 
+def mixture_cost(dense: np.ndarray, local: np.ndarray, counts: np.ndarray, temperature: float) -> np.ndarray:
+    """Per region j (``local`` (J, K, D), ``counts`` (J, K)): mean over patches of
+    min_k [(1 - x·m_jk) / tau - log((c_jk + 1) / sum_k (c_jk + 1))], tau = temperature times the
+    mean over patches of (1 - the best dot product over every local mean of every region)."""
+    dots = np.einsum("qd,jkd->qjk", dense.astype(np.float64), local.astype(np.float64))
+    tau = temperature * max(np.mean(1.0 - dots.reshape(len(dense), -1).max(axis=1)), 1e-6)
+    c = counts + 1.0
+    logf = np.log(c / c.sum(axis=1, keepdims=True))
+    return ((1.0 - dots) / tau - logf[None]).min(axis=2).mean(axis=0)
+
+
 def kmeans_step(dense: np.ndarray, means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d = ((dense[:, None, :] - means[None]) ** 2).sum(-1)
     labels = d.argmin(axis=1)

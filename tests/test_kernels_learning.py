@@ -7,7 +7,7 @@ from conftest import blocky_frame
 
 import hdloc
 from hdloc.percepts.learning import kmeans_sparse, prune_and_merge, stack_features, thin_frame
-from hdloc.recognition._kernels import area_distances
+from hdloc.recognition._kernels import area_distances, mixture_costs
 
 
 @pytest.fixture
@@ -21,6 +21,28 @@ def test_nearest_other_matches_reference(feats):
     np.testing.assert_allclose(nearest, np.sqrt(np.maximum(2 - 2 * ref, 0)), atol=1e-6)
     thr = nearest.mean() / 20
     np.testing.assert_array_equal(keep, np.flatnonzero(nearest <= thr))
+
+
+def test_thinning_by_share_keeps_the_nearest_twins(feats):
+    ref = np.sqrt(np.maximum(2 - 2 * naive.nearest_other_dot(feats.to_dense()), 0))
+    for share in (0.1, 1 / 3, 1.0):
+        keep, _ = thin_frame(feats, keep=share)
+        n_keep = int(np.ceil(share * feats.n_patches))
+        assert keep.size == n_keep and np.all(np.diff(keep) > 0)
+        dropped = np.setdiff1d(np.arange(feats.n_patches), keep)
+        if dropped.size:
+            assert ref[keep].max() <= ref[dropped].min() + 1e-6
+
+
+def test_scaled_percept_settings_prune_by_the_thinned_database():
+    thesis = hdloc.LocationConfig.for_tour(600, 360, 240).percepts
+    scaled = hdloc.LocationConfig.for_tour(600, 360, 240, percepts="scaled").percepts
+    assert thesis.thin_keep is None and scaled.thin_keep == pytest.approx(1 / 3)
+    assert scaled.min_members(150_000) == 200  # the thesis's 1,000 of 750,000
+    with pytest.raises(ValueError, match="percepts must be one of"):
+        hdloc.LocationConfig.for_tour(600, 360, 240, percepts="broad")
+    with pytest.raises(ValueError, match="thin_keep"):
+        hdloc.PerceptConfig(thin_keep=1.5)
 
 
 def test_thinning_keeps_duplicates_and_drops_outliers():
@@ -94,17 +116,57 @@ def test_area_distances_match_reference(feats, rng):
     best = np.empty((j, feats.n_patches))
     present = np.zeros(j, np.int64)
     ones = np.ones(feats.n_patches, np.uint8)
-    area = area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, ones)
+    none = np.empty((0, 0))
+    area = area_distances(
+        feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, ones, none
+    )
     for r in range(j):
         assert area[r] == pytest.approx(naive.area_distance(dense, local[r]), rel=1e-5)
         np.testing.assert_array_equal(labels[r], naive.nearest_mean(dense, local[r])[0])
-    area_n = area_distances(feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, True, ones)
+    area_n = area_distances(
+        feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, True, ones, none
+    )
     np.testing.assert_allclose(area_n, area / present)
     # excluded patches are left out of the image means: the same as removing them
     keep = np.ones(feats.n_patches, np.uint8)
     keep[: feats.n_patches // 3] = 0
     area_x = area_distances(
-        feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, keep
+        feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, keep, none
     )
     for r in range(j):
         assert area_x[r] == pytest.approx(naive.area_distance(dense[keep == 1], local[r]), rel=1e-5)
+
+
+def test_mixture_costs_match_reference(feats, rng):
+    dense = feats.to_dense()
+    j, k = 3, 4
+    local = []
+    for _ in range(j):
+        pick = rng.choice(feats.n_patches, k, replace=False)
+        m = dense[pick] + 0.1 * rng.random(dense[pick].shape) * (dense[pick] > 0)
+        local.append(m / np.linalg.norm(m, axis=1, keepdims=True))
+    local = np.array(local, np.float32)
+    counts = rng.integers(0, 50, (j, k))
+    counts[0, 1] = 0
+    means_t = np.ascontiguousarray(local.reshape(j * k, -1).T)
+    labels = np.empty((j, feats.n_patches), np.int32)
+    best = np.empty((j, feats.n_patches))
+    present = np.zeros(j, np.int64)
+    n = feats.n_patches
+    ones = np.ones(n, np.uint8)
+    dots = np.empty((n, j * k))
+    area = area_distances(
+        feats.indptr, feats.indices, feats.values, means_t, j, k, labels, best, present, False, ones, dots
+    )
+    np.testing.assert_allclose(dots, dense @ local.reshape(j * k, -1).T.astype(np.float64), atol=1e-5)
+    c = counts + 1.0
+    logf = np.log(c / c.sum(axis=1, keepdims=True)).ravel()
+    for temperature in (0.5, 2.0):
+        cost = mixture_costs(dots, j, k, logf, ones, temperature)
+        np.testing.assert_allclose(cost, naive.mixture_cost(dense, local, counts, temperature), rtol=1e-5)
+    # excluded patches are left out, the same as removing them
+    keep = np.ones(n, np.uint8)
+    keep[: n // 3] = 0
+    cost_x = mixture_costs(dots, j, k, logf, keep, 1.0)
+    np.testing.assert_allclose(cost_x, naive.mixture_cost(dense[keep == 1], local, counts, 1.0), rtol=1e-5)
+    assert area.shape == cost_x.shape == (j,)

@@ -195,3 +195,25 @@ def test_config_for_a_tour_scales_the_seeds_pruning():
     assert tiny.regions == LocationConfig().regions and tiny.features == LocationConfig().features
     with pytest.raises(ValueError, match=">= 1"):
         LocationConfig.for_tour(0, 360, 240)
+
+
+def test_likelihood_score_is_the_least_mixture_cost(model, tour):
+    import dataclasses
+
+    import naive
+
+    lik = model.with_config(
+        dataclasses.replace(model.config, recognition=hdloc.RecognitionConfig(score="likelihood", temperature=0.5))
+    )
+    frames, _ = tour
+    for i in (5, 70, 130):
+        feats = model.features(frames[i])
+        want = naive.mixture_cost(feats.to_dense(), model.local_means_, model.local_counts_, 0.5)
+        r = lik.recognize_features(feats)
+        assert r.region == int(np.argmin(want))
+        # A_j is still reported, unchanged by the score
+        np.testing.assert_allclose(r.distances, model.recognize_features(feats).distances)
+    with pytest.raises(ValueError, match="score must be one of"):
+        hdloc.RecognitionConfig(score="broad")
+    with pytest.raises(ValueError, match="temperature"):
+        hdloc.RecognitionConfig(score="likelihood", temperature=0)

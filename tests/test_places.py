@@ -11,7 +11,7 @@ import pytest
 import hdloc
 from hdloc.config import PlaceConfig
 from hdloc.recognition import places as P
-from hdloc.recognition._kernels import cell_histograms, row_dots, sparse_cells
+from hdloc.recognition._kernels import cell_histograms, row_dots, sparse_cell_histograms, sparse_cells
 
 
 def _hsv(rng, h=23, w=31):
@@ -41,6 +41,23 @@ def test_soft_binning_spreads_a_colour_over_its_neighbours():
     assert set(idx[k]) == {4, 5} and np.allclose(sorted(w[k]), [0.5, 0.5], atol=0.03)
     hidx, hw = P.bin_lut(10, True, circular=True)
     assert set(hidx[0]) == {9, 0}  # hue 0 is as close to the last bin as to the first
+
+
+@pytest.mark.parametrize("soft", [False, True])
+def test_sparse_cell_histograms_equal_the_dense_path(rng, soft):
+    hsv = rng.integers(0, 256, (12, 18, 3), dtype=np.uint8)
+    hsv[:4, :6] = 7  # a flat corner: bins with many pixels
+    cells = P.cell_map((12, 18), (2, 3))
+    (lh, wh), (ls, ws), (lv, wv) = P.bin_lut(7, soft, True), P.bin_lut(3, soft, False), P.bin_lut(4, soft, False)
+    colour, grey = cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7)
+    want_idx, want_val = sparse_cells(colour, 0.5)
+    work, touched = np.zeros(6 * 84, np.float32), np.empty(6 * 84, np.int64)
+    for _ in range(2):  # the buffer is left zeroed: a second frame gives the same answer
+        idx, val, g = sparse_cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7, 0.5, work, touched)
+        np.testing.assert_array_equal(idx, want_idx)
+        np.testing.assert_allclose(val, want_val, rtol=1e-6)
+        np.testing.assert_array_equal(g, grey)
+        assert not work.any()
 
 
 def test_sparse_cells_and_row_dots_match_numpy(rng):

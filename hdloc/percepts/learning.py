@@ -20,13 +20,17 @@ __all__ = ["thin_frame", "stack_features", "kmeans_sparse", "prune_and_merge", "
 _CHUNKS = 4  # fixed work split: results do not depend on the number of threads
 
 
-def thin_frame(features: PatchFeatures, divisor: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+def thin_frame(
+    features: PatchFeatures, divisor: float = 20.0, keep: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Thinning of one frame (§III.C).
 
     Returns
     -------
     keep : ndarray of int64
-        Patches whose nearest *other* patch is within ``mean(nearest distances) / divisor``.
+        Patches whose nearest *other* patch is within ``mean(nearest distances) / divisor``; with
+        ``keep`` (a share, beyond the thesis), the ``ceil(keep · Q)`` patches with the nearest
+        twins (ties by patch order), in patch order.
     nearest : ndarray of float64, shape (Q,)
         Each patch's distance to its nearest other patch.
     """
@@ -35,6 +39,9 @@ def thin_frame(features: PatchFeatures, divisor: float = 20.0) -> tuple[np.ndarr
     nearest = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
     if features.n_patches < 2:
         return np.arange(features.n_patches), nearest
+    if keep is not None:
+        n_keep = int(np.ceil(keep * features.n_patches))
+        return np.sort(np.argsort(nearest, kind="stable")[:n_keep]), nearest
     threshold = nearest.mean() / divisor
     return np.flatnonzero(nearest <= threshold), nearest
 
@@ -192,7 +199,7 @@ def learn_percepts(
         with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
             kept = list(
                 tqdm(
-                    pool.map(lambda f: thin_frame(f, config.thin_divisor)[0], features),
+                    pool.map(lambda f: thin_frame(f, config.thin_divisor, config.thin_keep)[0], features),
                     total=len(features),
                     desc="thinning",
                     unit="frame",

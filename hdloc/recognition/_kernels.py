@@ -1,4 +1,5 @@
-"""Numba kernel of recognition: the area distances A_j of a frame against every region (eq. 4.5).
+"""Numba kernels of recognition: the area distances A_j of a frame against every region (eq. 4.5), the
+frequency-weighted mixture cost beyond the thesis, the place recogniser's cell histograms.
 
 Each kernel takes only arrays and scalars; its validating wrapper is beside it in the stage. Sparse
 frames are CSR: ``indptr`` (int64, Q+1), ``indices`` (int32, sorted within a row), ``values``
@@ -15,7 +16,7 @@ from .._core.sparse import gather_dots
 
 
 @njit(**NJIT_FLAGS)
-def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best, present, normalize, include):
+def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best, present, normalize, include, dots_out):
     """Eq. 4.5 for every region at once.
 
     ``means_t`` is ``(n_features, n_regions * k)``: region j's local means in columns
@@ -23,7 +24,9 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
     ``best[j]``), the image percept mean of each label present is formed, and
     ``A_j = Σ_i ‖x_ij − ŷ_ij‖`` with ``ŷ`` the unit-length image mean:
     ``‖x − ŷ‖ = sqrt(2 − 2 (Σ_p x·y_p) / ‖Σ_p y_p‖)``. Patches with ``include[q] == 0`` are
-    labelled but left out of the image percept means (e.g. reflections).
+    labelled but left out of the image percept means (e.g. reflections). When ``dots_out`` has a
+    row per patch, it receives every patch's dot products with every local mean (``(Q, n_regions * k)``,
+    for :func:`mixture_costs`); pass a ``(0, 0)`` array otherwise.
     """
     n = indptr.shape[0] - 1
     kk = n_regions * k
@@ -31,6 +34,9 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
     dots = np.empty(kk, np.float64)
     for q in range(n):
         gather_dots(indptr, indices, values, means_t, q, dots)
+        if dots_out.shape[0] == n:
+            for i in range(kk):
+                dots_out[q, i] = dots[i]
         for r in range(n_regions):
             off = r * k
             bi = 0
@@ -83,6 +89,45 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
 
 
 @njit(**NJIT_FLAGS)
+def mixture_costs(dots, n_regions, k, log_freq, include, temperature):
+    """Per region, the mean over included patches of ``min_i [(1 − dots[q, j*k+i]) / τ − log_freq[j*k+i]]``:
+    the negative log-likelihood of the frame under region j's mixture of its local means, weighted by
+    how often each percept occurred there (``log_freq``). ``τ = temperature · mean_q (1 − max dots[q])``,
+    the frame's own typical distance to its nearest local mean, so the balance of distance and
+    frequency does not depend on the light or the resolution. Returns ``(n_regions,)`` float64."""
+    n, kk = dots.shape
+    spread = 0.0
+    m = 0
+    for q in range(n):
+        if include[q] == 0:
+            continue
+        bv = dots[q, 0]
+        for i in range(1, kk):
+            if dots[q, i] > bv:
+                bv = dots[q, i]
+        spread += 1.0 - bv
+        m += 1
+    cost = np.zeros(n_regions, np.float64)
+    if m == 0:
+        return cost
+    tau = temperature * max(spread / m, 1e-6)
+    for q in range(n):
+        if include[q] == 0:
+            continue
+        for r in range(n_regions):
+            off = r * k
+            bc = np.inf
+            for i in range(k):
+                c = (1.0 - dots[q, off + i]) / tau - log_freq[off + i]
+                if c < bc:
+                    bc = c
+            cost[r] += bc
+    for r in range(n_regions):
+        cost[r] /= m
+    return cost
+
+
+@njit(**NJIT_FLAGS)
 def cell_histograms(hsv, cell, n_cells, lut_h, w_h, lut_s, w_s, lut_v, w_v, sat_bins, val_bins, hue_bins):
     """Per-cell colour and value histograms of a uint8 HSV image (H, W, 3). ``cell`` (H, W) int32
     is the cell of each pixel; ``lut_c[level, k]`` / ``w_c[level, k]`` (256, 2) the two bins of a
@@ -122,6 +167,82 @@ def cell_histograms(hsv, cell, n_cells, lut_h, w_h, lut_s, w_s, lut_v, w_v, sat_
                             continue
                         colour[c, (lut_h[h, a] * sat_bins + lut_s[s, b]) * val_bins + bv] += wh * ws * wv
     return colour, grey
+
+
+@njit(**NJIT_FLAGS)
+def sparse_cell_histograms(
+    hsv, cell, n_cells, lut_h, w_h, lut_s, w_s, lut_v, w_v, sat_bins, val_bins, hue_bins, power, work, touched
+):
+    """``sparse_cells(cell_histograms(...)[0], power)`` and the value histograms, without forming or
+    scanning the dense colour histograms: ``work`` is a zeroed float32 ``(n_cells * n_bins,)``
+    buffer (left zeroed again), ``touched`` an int64 buffer with room for every bin a frame can
+    fill. Returns (indices int32 sorted, values float32, grey (n_cells, val_bins) float32)."""
+    nb = hue_bins * sat_bins * val_bins
+    grey = np.zeros((n_cells, val_bins), np.float32)
+    H, W = cell.shape
+    soft = (w_h[:, 1] > 0).any() or (w_s[:, 1] > 0).any() or (w_v[:, 1] > 0).any()
+    m = 0
+    for y in range(H):
+        for x in range(W):
+            c = cell[y, x]
+            h = hsv[y, x, 0]
+            s = hsv[y, x, 1]
+            v = hsv[y, x, 2]
+            if not soft:
+                bv = lut_v[v, 0]
+                grey[c, bv] += 1.0
+                f = c * nb + (lut_h[h, 0] * sat_bins + lut_s[s, 0]) * val_bins + bv
+                if work[f] == 0.0:
+                    touched[m] = f
+                    m += 1
+                work[f] += 1.0
+                continue
+            for d in range(2):
+                wv = w_v[v, d]
+                if wv == 0.0:
+                    continue
+                bv = lut_v[v, d]
+                grey[c, bv] += wv
+                for a in range(2):
+                    wh = w_h[h, a]
+                    if wh == 0.0:
+                        continue
+                    for b in range(2):
+                        ws = w_s[s, b]
+                        if ws == 0.0:
+                            continue
+                        f = c * nb + (lut_h[h, a] * sat_bins + lut_s[s, b]) * val_bins + bv
+                        if work[f] == 0.0:
+                            touched[m] = f
+                            m += 1
+                        work[f] += wh * ws * wv
+    order = np.sort(touched[:m])
+    idx = np.empty(m, np.int32)
+    val = np.empty(m, np.float32)
+    filled = 0
+    start = 0
+    while start < m:
+        c = order[start] // nb
+        end = start
+        ss = 0.0
+        while end < m and order[end] // nb == c:
+            f = order[end]
+            y = work[f] ** power
+            work[f] = 0.0
+            idx[end] = f
+            val[end] = y
+            ss += np.float64(y) * y
+            end += 1
+        filled += 1
+        inv = 1.0 / np.sqrt(ss)
+        for j in range(start, end):
+            val[j] *= inv
+        start = end
+    if filled > 0:
+        scale = 1.0 / np.sqrt(filled)
+        for j in range(m):
+            val[j] *= scale
+    return idx, val, grey
 
 
 @njit(**NJIT_FLAGS)

@@ -3,6 +3,7 @@ resizing, white balance and value equalisation (``docs/recognition.md``)."""
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import cv2
@@ -10,7 +11,7 @@ import numpy as np
 
 from .._core.validation import check_frame
 from ..config import PlaceConfig
-from ._kernels import cell_histograms, sparse_cells
+from ._kernels import sparse_cell_histograms
 
 
 def prepare_hsv(frame: np.ndarray, config: PlaceConfig) -> np.ndarray:
@@ -97,15 +98,19 @@ def describe_place(frame: np.ndarray, config: PlaceConfig | None = None, _cache:
     frame = check_frame(frame)
     hsv = prepare_hsv(frame, config)
     cache = {} if _cache is None else _cache
-    key = hsv.shape[:2]
+    key = (hsv.shape[:2], threading.get_ident())  # the buffers are per thread
+    n_cells = config.cells[0] * config.cells[1]
     if key not in cache:
         luts = (bin_lut(config.hue_bins, config.soft, True), bin_lut(config.sat_bins, config.soft, False))
-        cache[key] = (cell_map(key, config.cells), luts, bin_lut(config.val_bins, config.soft, False))
-    cells, ((lh, wh), (ls, ws)), (lv, wv) = cache[key]
-    n_cells = config.cells[0] * config.cells[1]
-    colour, grey = cell_histograms(
-        hsv, cells, n_cells, lh, wh, ls, ws, lv, wv, config.sat_bins, config.val_bins, config.hue_bins
-    )
-    idx, val = sparse_cells(colour, float(config.power))
+        n_bins = n_cells * config.hue_bins * config.sat_bins * config.val_bins
+        room = min(n_bins, hsv.shape[0] * hsv.shape[1] * (8 if config.soft else 1))
+        buffers = (np.zeros(n_bins, np.float32), np.empty(room, np.int64))
+        value_lut = bin_lut(config.val_bins, config.soft, False)
+        cache[key] = (cell_map(hsv.shape[:2], config.cells), luts, value_lut, buffers)
+    cells, ((lh, wh), (ls, ws)), (lv, wv), (work, touched) = cache[key]
+    idx, val, grey = sparse_cell_histograms(
+        hsv, cells, n_cells, lh, wh, ls, ws, lv, wv, config.sat_bins, config.val_bins, config.hue_bins,
+        float(config.power), work, touched,
+    )  # fmt: skip
     saturation = float(cv2.mean(hsv[..., 1])[0]) / 255.0
     return PlaceDescriptor(idx, val, normalise_cells(grey, config.power).ravel(), saturation)

@@ -24,7 +24,7 @@ from ..percepts._kernels import label_sums
 from ..percepts.learning import learn_percepts
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import Regions, discover_regions
-from ._kernels import area_distances
+from ._kernels import area_distances, mixture_costs
 
 __all__ = [
     "LocationModel",
@@ -135,6 +135,10 @@ class LocationModel:
         j, k, d = self.local_means_.shape
         self._global = NearestMeanClassifier(self.percepts_)
         self._local_t = np.ascontiguousarray(self.local_means_.reshape(j * k, d).T)
+        # log frequency of each percept among region j's training patches (add-one smoothed), for
+        # RecognitionConfig.score == "likelihood"
+        c = self.local_counts_.astype(np.float64) + 1.0
+        self._log_freq = np.log(c / c.sum(axis=1, keepdims=True)).ravel()
 
     @property
     def n_regions(self) -> int:
@@ -202,6 +206,8 @@ class LocationModel:
         labels = np.empty((j, n), np.int32)
         best = np.empty((j, n), np.float64)
         present = np.zeros(j, np.int64)
+        likelihood = self.config.recognition.score == "likelihood"
+        dots = np.empty((n, j * k) if likelihood else (0, 0), np.float64)
         include = np.ones(n, np.uint8) if exclude is None else (~np.asarray(exclude, bool).ravel()).astype(np.uint8)
         if include.shape != (n,):
             raise ValueError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
@@ -217,8 +223,13 @@ class LocationModel:
             present,
             self.config.recognition.normalize_by_present,
             include,
+            dots,
         )
-        r = int(np.argmin(area))
+        if likelihood:
+            cost = mixture_costs(dots, j, k, self._log_freq, include, float(self.config.recognition.temperature))
+            r = int(np.argmin(cost))
+        else:
+            r = int(np.argmin(area))
         grid = features.grid_shape
         dist = np.sqrt(np.maximum(2.0 - 2.0 * best[r], 0.0)).astype(np.float32)
         return Recognition(r, area, labels[r].reshape(grid), dist.reshape(grid), int(present[r]))

@@ -1,0 +1,89 @@
+"""Do the percepts carry the building? Percept ↔ material purity under the thesis's thinning and
+pruning and under settings scaled to the tour, on rendered tours with their material ground truth.
+
+    python benchmarks/bench_percepts.py [--size 360x240] [--every 3] [--worlds seed_floor3 procedural-11]
+
+Every ``--every``-th frame of a tour is rendered with its segmentation; each patch gets the
+majority material of its pixels (``sim_worlds.truth.material_grid``) and its nearest percept.
+Printed per setting: percepts kept, the share of vectors thinning kept, *purity* (the share of
+patches whose percept's majority material is their own), *coverage* (of the materials behind at
+least 1 % of the patches, the share that is the majority material of some percept) and the
+learning time. Settings (``hdloc.LocationConfig.for_tour(..., percepts=...)``): ``"thesis"``
+(today's default: the thesis's 1,000-member pruning scaled by the database before thinning) and
+``"scaled"`` (thinning keeps the third of each frame the thesis's frames kept, pruning at the
+thesis's share of the thinned database).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import hdloc
+from hdloc.percepts.learning import thin_frame
+
+SETTINGS = ("thesis", "scaled")
+
+
+def render(world: str, size, every: int):
+    from sim_worlds import TourGenerator, TourSpec
+    from sim_worlds.truth import material_grid
+
+    g = TourGenerator(TourSpec(world=world, width=size[0], height=size[1], masks=False))
+    frames, grids = [], []
+    for i in range(0, len(g), every):
+        frames.append(g.render(i, with_truth=False)[0])
+        grids.append(material_grid(g.world, g.renderer.segmentation()))
+    return frames, grids, len(g)
+
+
+def purity(percepts: np.ndarray, feats, grids) -> tuple[float, float]:
+    clf = hdloc.NearestMeanClassifier(percepts)
+    labs = np.concatenate([clf.dots(f)[0] for f in feats])
+    mats = np.concatenate([g.ravel() for g in grids])
+    ok = mats >= 0
+    labs, mats = labs[ok], mats[ok]
+    table = np.zeros((percepts.shape[0], mats.max() + 1), np.int64)
+    np.add.at(table, (labs, mats), 1)
+    pure = table.max(axis=1).sum() / max(labs.size, 1)
+    share = table.sum(axis=0) / max(labs.size, 1)
+    common = np.flatnonzero(share >= 0.01)
+    owned = set(table.argmax(axis=1)[table.sum(axis=1) > 0])
+    coverage = np.mean([m in owned for m in common]) if common.size else 0.0
+    return float(pure), float(coverage)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--size", default="360x240")
+    p.add_argument("--every", type=int, default=3)
+    p.add_argument("--worlds", nargs="+", default=["seed_floor3", "procedural-11"])
+    a = p.parse_args()
+    size = tuple(int(v) for v in a.size.split("x"))
+    for world in a.worlds:
+        t = time.perf_counter()
+        frames, grids, n_tour = render(world, size, a.every)
+        feats = [hdloc.extract_features(f) for f in frames]
+        n_mat = len(np.unique(np.concatenate([g.ravel() for g in grids])))
+        print(
+            f"\n{world} {size[0]}x{size[1]}: {len(frames)} of {n_tour} frames, {n_mat} materials seen, "
+            f"rendered in {time.perf_counter() - t:.0f} s"
+        )
+        print(f"  {'percepts':<10} {'kept':>8} {'thinned':>8} {'purity':>8} {'coverage':>9} {'learn s':>8}")
+        thin_frame(feats[0])  # JIT warm-up
+        for setting in SETTINGS:
+            cfg = hdloc.LocationConfig.for_tour(len(frames), *size, percepts=setting)
+            t = time.perf_counter()
+            perc = hdloc.learn_percepts(feats, cfg.percepts, np.random.default_rng(0))
+            dt = time.perf_counter() - t
+            pure, cover = purity(perc.means, feats, grids)
+            print(
+                f"  {setting:<10} {perc.means.shape[0]:>8} {perc.n_database / perc.n_vectors:>8.1%} "
+                f"{pure:>8.1%} {cover:>9.1%} {dt:>8.1f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
