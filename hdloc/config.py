@@ -220,13 +220,14 @@ class RecognitionConfig:
         of region j minus the log frequency of that percept in region j's training frames, so a
         percept a region rarely showed costs more there (``Recognition.areas`` stays ``A_j``).
     temperature : the likelihood's distance scale in units of the frame's own mean distance to its
-        nearest local mean (larger: frequencies weigh more).
+        nearest local mean (larger: frequencies weigh more); 0.5 was best of 0.1–4 on the default
+        world's twelve ordered pairs of days (``docs/recognition.md``).
     """
 
     normalize_by_present: bool = False
     smoothing: int = 0
     score: str = "area"
-    temperature: float = 1.0
+    temperature: float = 0.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.smoothing, int) or self.smoothing < 0:

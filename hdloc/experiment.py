@@ -273,37 +273,41 @@ def _test_pass(test, cfg: LocationConfig, base: list):
 
 
 def _hdloc_columns(train0, train_paths, test_feats, test_truth, cfg, config, extract_ms, timings, root):
-    """The thesis's method after 1, 3 and 4 tours, its normalised and smoothed variants, and oracle regions."""
+    """The thesis's method after 1, 3 and 4 tours, its normalised, likelihood and smoothed variants, and oracle
+    regions."""
     by, seed = config.by, config.seed
     t = time.perf_counter()
     model = train_location_model(train0.frames(), cfg, seed=seed, progress=True)
     timings["train_s"] = time.perf_counter() - t
     mapping = region_mapping(model, train0, by)
     model.save(root / "model_1tour.npz")
-    # the variant the thesis lacks: A_j divided by the number of percepts present (a copy of the model, configured so)
-    norm_cfg = dataclasses.replace(cfg, recognition=RecognitionConfig(normalize_by_present=True))
+    # the variants the thesis lacks (copies of the model, configured so): A_j divided by the number of
+    # percepts present, and the frequency-weighted likelihood score
+    variants = {
+        "hdloc normalised A_j": dataclasses.replace(cfg, recognition=RecognitionConfig(normalize_by_present=True)),
+        "hdloc likelihood score": dataclasses.replace(cfg, recognition=RecognitionConfig(score="likelihood")),
+    }
 
     def score(m):
         return score_features(m, test_feats, test_truth, mapping, by, extract_ms)
 
-    def normalised(m):
-        return score_features(m.with_config(norm_cfg), test_feats, test_truth, mapping, by, extract_ms)
+    def score_all(m, n):
+        tours = f"{n} tour{'s' if n > 1 else ''}"
+        out = {f"hdloc, {tours}": score(m)}
+        for name, c in variants.items():
+            out[f"{name}, {tours}"] = score(m.with_config(c))
+        return out
 
-    scores = {1: score(model)}
-    norm_scores = {1: normalised(model)}
+    columns: dict = score_all(model, 1)
     t = time.perf_counter()
     for p in train_paths[1:3]:
         model.update(open_tour(p).frames(), progress=True)
     timings["update_2_tours_s"] = time.perf_counter() - t
-    scores[3], norm_scores[3] = score(model), normalised(model)
+    columns |= score_all(model, 3)
     model.update(open_tour(train_paths[3]).frames(), progress=True)
-    scores[4], norm_scores[4] = score(model), normalised(model)
+    columns |= score_all(model, 4)
     model.save(root / "model_4tours.npz")
-    columns: dict = {}
-    for n, sc in scores.items():
-        columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"] = sc
-    for n, sc in norm_scores.items():
-        columns[f"hdloc normalised A_j, {n} tour{'s' if n > 1 else ''}"] = sc
+    columns = {k: columns[k] for k in sorted(columns, key=lambda c: (c.rsplit(", ", 1)[0] != "hdloc", c))}
     columns["hdloc smoothed over 9 frames, 4 tours"] = score_features(
         model, test_feats, test_truth, mapping, by, extract_ms, smoothing=9
     )
@@ -320,6 +324,10 @@ def _hdloc_columns(train0, train_paths, test_feats, test_truth, cfg, config, ext
     columns["hdloc, oracle regions, 4 tours"] = score_features(
         oracle, test_feats, test_truth, dict(enumerate(names)), by, extract_ms
     )
+    columns["hdloc likelihood score, oracle regions, 4 tours"] = score_features(
+        oracle.with_config(variants["hdloc likelihood score"]), test_feats, test_truth, dict(enumerate(names)), by,
+        extract_ms,
+    )  # fmt: skip
     timings["oracle_s"] = time.perf_counter() - t
     return columns, model, mapping
 
