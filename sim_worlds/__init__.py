@@ -8,6 +8,7 @@ image folders and videos) with :func:`read_tour`.
 from __future__ import annotations
 
 from .days import DAYS, Day, get_day, list_days
+from .errors import SimWorldsError, SpecError, TourFormatError
 from .objects import OBJECT_KINDS, ObjectPlacement
 from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
 from .presets import list_worlds, other_building, procedural_building, seed_building, world_floor
@@ -20,13 +21,26 @@ from .tour import (
     TourGenerator,
     TourSpec,
     TourWriter,
+    TruncatedVideoWarning,
     get_world,
     read_tour,
     write_tour,
 )
-from .world import CameraSpec, World, build_world
+
+_LAZY = {"CameraSpec", "World", "build_world"}  # sim_worlds.world imports mujoco: only when a world is built
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        from . import world
+
+        return getattr(world, name)
+    raise AttributeError(f"module 'sim_worlds' has no attribute {name!r}")
+
 
 __all__ = [
+    "SimWorldsError",
+    "SpecError",
     "Building",
     "FloorPlan",
     "Hallway",
@@ -59,6 +73,8 @@ __all__ = [
     "TourSpec",
     "TourGenerator",
     "TourWriter",
+    "TourFormatError",
+    "TruncatedVideoWarning",
     "Tour",
     "write_tour",
     "read_tour",

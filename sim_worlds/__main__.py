@@ -7,16 +7,32 @@ import sys
 
 
 def _objects(specs: list[str]):
+    from .errors import SpecError
     from .objects import ObjectPlacement
 
     out = []
     for s in specs or []:
+        parts = s.split(":")
         try:
-            kind, x, y = s.split(":")
-            out.append(ObjectPlacement(kind, float(x), float(y)))
+            if len(parts) != 3:
+                raise ValueError(f"{len(parts)} fields")
+            out.append(ObjectPlacement(parts[0], float(parts[1]), float(parts[2])))
         except ValueError as exc:
-            raise SystemExit(f"error: --object {s!r}: expected KIND:X:Y (e.g. cone:12:0.5): {exc}") from None
+            raise SpecError(f"--object {s!r}: expected KIND:X:Y (e.g. cone:12:0.5): {exc}") from None
     return tuple(out)
+
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions a command line reports as one line with exit code 2: bad input, not bugs."""
+    from .errors import SimWorldsError
+    from .render import RenderBackendError
+
+    errors = [SimWorldsError, RenderBackendError, FileExistsError, FileNotFoundError, NotADirectoryError]
+    errors += [IsADirectoryError, PermissionError]
+    mj = sys.modules.get("mujoco")
+    if mj is not None and hasattr(mj, "FatalError"):
+        errors.append(mj.FatalError)
+    return tuple(errors)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,7 +99,9 @@ def main(argv: list[str] | None = None) -> int:
 
             img = draw_map(world_floor(a.world), a.route)
             if not cv2.imwrite(a.out, cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
-                raise ValueError(f"cannot write {a.out}")
+                from .errors import SpecError
+
+                raise SpecError(f"cannot write {a.out} (a .png path in an existing directory?)")
             print(f"wrote {a.out}")
         else:
             from .objects import OBJECT_KINDS
@@ -94,8 +112,14 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"world {w}: routes {', '.join(routes)}")
             print("days:", ", ".join(list_days()))
             print("objects:", ", ".join(sorted(OBJECT_KINDS)))
-    except (ValueError, FileExistsError, FileNotFoundError, TypeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        if a.cmd == "tour":
+            print(f"interrupted; continue the tour with the same options and --resume --out {a.out}", file=sys.stderr)
+        else:
+            print("interrupted", file=sys.stderr)
+        return 130
+    except user_errors() as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     return 0
 

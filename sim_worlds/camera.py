@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .errors import SpecError
+
 
 @dataclass(frozen=True)
 class CameraModel:
@@ -42,9 +44,9 @@ class CameraModel:
         for name in ("white_balance", "noise"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not 0 <= v < 1e3:
-                raise ValueError(f"CameraModel.{name} must be a number >= 0; got {v!r}")
+                raise SpecError(f"CameraModel.{name} must be a number >= 0; got {v!r}")
         if self.jpeg is not None and (not isinstance(self.jpeg, int) or not 1 <= self.jpeg <= 100):
-            raise ValueError(f"CameraModel.jpeg must be None or an int in [1, 100]; got {self.jpeg!r}")
+            raise SpecError(f"CameraModel.jpeg must be None or an int in [1, 100]; got {self.jpeg!r}")
 
     @property
     def ideal(self) -> bool:
@@ -59,7 +61,7 @@ CAMERAS = {
 
 def get_camera(name: str) -> CameraModel:
     if name not in CAMERAS:
-        raise ValueError(f"unknown camera {name!r}; choose one of {sorted(CAMERAS)}")
+        raise SpecError(f"unknown camera {name!r}; choose one of {sorted(CAMERAS)}")
     return CAMERAS[name]
 
 

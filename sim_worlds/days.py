@@ -7,6 +7,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .errors import SpecError
+
 __all__ = ["Day", "DAYS", "list_days", "get_day"]
 
 
@@ -56,5 +58,5 @@ def get_day(name: str | Day) -> Day:
     if isinstance(name, Day):
         return name
     if name not in DAYS:
-        raise ValueError(f"unknown day {name!r}; choose one of {list_days()}")
+        raise SpecError(f"unknown day {name!r}; choose one of {list_days()}")
     return DAYS[name]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .errors import SpecError
+
 __all__ = ["ObjectPlacement", "OBJECT_KINDS"]
 
 #: kind -> list of (geom type, size, offset (x, y, z), rgba); sizes are MuJoCo half-sizes
@@ -56,4 +58,4 @@ class ObjectPlacement:
 
     def __post_init__(self) -> None:
         if self.kind not in OBJECT_KINDS:
-            raise ValueError(f"unknown object kind {self.kind!r}; choose one of {sorted(OBJECT_KINDS)}")
+            raise SpecError(f"unknown object kind {self.kind!r}; choose one of {sorted(OBJECT_KINDS)}")

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .errors import SpecError
 from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
 
 __all__ = ["seed_building", "other_building", "procedural_building", "WORLDS", "list_worlds", "world_floor"]
@@ -190,7 +191,7 @@ def list_worlds() -> list[str]:
 def world_floor(name: str) -> FloorPlan:
     """The floor plan a world name stands for."""
     if not isinstance(name, str):
-        raise TypeError(f"world must be a str; got {type(name).__name__}")
+        raise SpecError(f"world must be a str; got {type(name).__name__}")
     if name in WORLDS:
         factory, floor = WORLDS[name]
         for fp in factory().floors:
@@ -208,4 +209,4 @@ def world_floor(name: str) -> FloorPlan:
         else:
             b = procedural_building(seed, max(floor_i, 1))
             return b.floors[floor_i - 1]
-    raise ValueError(f"unknown world {name!r}; choose one of {list_worlds()}")
+    raise SpecError(f"unknown world {name!r}; choose one of {list_worlds()}")

@@ -28,6 +28,14 @@ class RenderBackendError(RuntimeError):
     """No OpenGL backend could create an offscreen context."""
 
 
+def check_gl_variable() -> None:
+    """Raise :class:`RenderBackendError` now if ``MUJOCO_GL`` names no backend (importing mujoco
+    would otherwise fail with a bare ``RuntimeError``)."""
+    chosen = os.environ.get("MUJOCO_GL")
+    if chosen is not None and chosen.lower() not in ALLOWED:
+        raise RenderBackendError(f"MUJOCO_GL={chosen!r} is not one of {ALLOWED}; unset it or pick one of those")
+
+
 def _probe(backend: str):
     if backend == "egl":
         from mujoco.egl import GLContext
@@ -46,9 +54,8 @@ def ensure_backend() -> str:
     global _checked
     if _checked is not None:
         return _checked
+    check_gl_variable()
     chosen = os.environ.get("MUJOCO_GL")
-    if chosen is not None and chosen.lower() not in ALLOWED:
-        raise RenderBackendError(f"MUJOCO_GL={chosen!r} is not one of {ALLOWED}; unset it or pick one of those")
     order = [chosen.lower()] if chosen else ["egl", "osmesa"]
     errors = []
     for backend in order:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import SpecError
 from .plan import FloorPlan
 
 __all__ = ["DriveConfig", "Poses", "drive", "FEET"]
@@ -32,9 +33,9 @@ class DriveConfig:
 
     def __post_init__(self) -> None:
         if not self.frames_per_metre > 0:
-            raise ValueError(f"DriveConfig.frames_per_metre must be > 0; got {self.frames_per_metre}")
+            raise SpecError(f"DriveConfig.frames_per_metre must be > 0; got {self.frames_per_metre}")
         if not self.turn_rate > 0:
-            raise ValueError(f"DriveConfig.turn_rate must be > 0; got {self.turn_rate}")
+            raise SpecError(f"DriveConfig.turn_rate must be > 0; got {self.turn_rate}")
 
 
 @dataclass(frozen=True)
@@ -73,13 +74,13 @@ def _ar1(rng: np.random.Generator, n: int, std: float, rho: float) -> np.ndarray
 def route_points(plan: FloorPlan, route: str | tuple) -> np.ndarray:
     if isinstance(route, str):
         if route not in plan.routes:
-            raise ValueError(f"unknown route {route!r} on {plan.name!r}; choose one of {sorted(plan.routes)}")
+            raise SpecError(f"unknown route {route!r} on {plan.name!r}; choose one of {sorted(plan.routes)}")
         pts = plan.routes[route]
     else:
         pts = route
     arr = np.asarray(pts, float)
     if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 2:
-        raise ValueError(f"a route needs at least two (x, y) points; got shape {arr.shape}")
+        raise SpecError(f"a route needs at least two (x, y) points; got shape {arr.shape}")
     return arr
 
 

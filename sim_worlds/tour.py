@@ -13,22 +13,28 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import tempfile
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
+from ._grid import GRID_HOP, GRID_PATCH
 from .camera import Camera, get_camera
 from .days import get_day
+from .errors import SpecError, TourFormatError
 from .objects import ObjectPlacement
 from .presets import world_floor
 from .render import FrameRenderer
 from .route import DriveConfig, Poses, drive
-from .truth import GRID_HOP, GRID_PATCH, camera_intrinsics, frame_masks
-from .world import World, build_world
+
+if TYPE_CHECKING:  # mujoco is imported only when a world is built: reading tours does not need it
+    from .world import World
 
 __all__ = [
     "TourSpec",
@@ -39,6 +45,8 @@ __all__ = [
     "Tour",
     "FORMAT_VERSION",
     "TRUTH_COLUMNS",
+    "TourFormatError",
+    "TruncatedVideoWarning",
 ]
 
 FORMAT_VERSION = 1
@@ -79,19 +87,35 @@ class TourSpec:
     camera: str = "ideal"  # the camera model (sim_worlds.camera.CAMERAS): "ideal" or "robot"
 
     def __post_init__(self) -> None:
-        world_floor(self.world)  # validates the name
+        plan = world_floor(self.world)  # validates the name
+        if isinstance(self.route, str) and self.route not in plan.routes:
+            raise SpecError(
+                f"TourSpec.route: unknown route {self.route!r} on {self.world!r}; choose one of {sorted(plan.routes)}"
+            )
+        for name in ("seed", "world_seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+                raise SpecError(f"TourSpec.{name} must be an int >= 0 (a random seed); got {v!r}")
+        fpm = self.frames_per_metre
+        if isinstance(fpm, bool) or not isinstance(fpm, (int, float)) or not np.isfinite(fpm) or not 0 < fpm <= 100:
+            raise SpecError(f"TourSpec.frames_per_metre must be a number in (0, 100]; got {fpm!r}")
+        for o in self.objects:
+            if not isinstance(o, ObjectPlacement):
+                raise SpecError(f"TourSpec.objects must hold ObjectPlacement values; got {o!r}")
+            if not all(np.isfinite(v) for v in (o.x, o.y, o.yaw)):
+                raise SpecError(f"TourSpec.objects: {o.kind} at ({o.x}, {o.y}) must have finite coordinates")
         get_camera(self.camera)
         get_day(self.day)
         from .world import QUALITIES
 
         if self.quality not in QUALITIES:
-            raise ValueError(f"TourSpec.quality must be one of {QUALITIES}; got {self.quality!r}")
+            raise SpecError(f"TourSpec.quality must be one of {QUALITIES}; got {self.quality!r}")
         if self.frames is not None and (not isinstance(self.frames, int) or self.frames < 1):
-            raise ValueError(f"TourSpec.frames must be a positive int or None; got {self.frames!r}")
+            raise SpecError(f"TourSpec.frames must be a positive int or None; got {self.frames!r}")
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or not 16 <= v <= 4096:
-                raise ValueError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
+                raise SpecError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
 
     def to_json(self) -> dict:
         d = {
@@ -122,6 +146,8 @@ def get_world(name: str, world_seed: int = 0, objects: tuple = (), quality: str 
     """Build each storey once per (world, seed, objects, quality) in a process."""
     key = (name, world_seed, tuple(objects), quality)
     if key not in _WORLD_CACHE:
+        from .world import build_world
+
         _WORLD_CACHE[key] = build_world(world_floor(name), world_seed, objects, quality)
     return _WORLD_CACHE[key]
 
@@ -174,6 +200,8 @@ class TourGenerator:
         }
         masks: dict = {}
         if with_truth:
+            from .truth import frame_masks
+
             visible, masks = frame_masks(w, self.renderer, x, y, yaw)
             truth["objects"] = visible
             truth["reflection_cells"] = int(masks["reflection_grid"].sum())
@@ -218,19 +246,27 @@ class TourWriter:
         self, out: str | os.PathLike, spec_json: dict, grid_shape: tuple[int, int], resume: bool = False
     ) -> None:
         out = Path(out)
+        if out.exists() and not out.is_dir():
+            raise FileExistsError(f"{out} is a file, not a directory; choose a directory for the tour")
         if out.exists() and any(out.iterdir()):
             if (out / "meta.json").exists():
                 raise FileExistsError(
                     f"{out} already holds a complete tour; choose another --out directory or delete it"
                 )
+            if not (out / "spec.json").exists():
+                raise FileExistsError(f"{out} exists and holds files that are not a tour; choose another directory")
             if not resume:
                 raise FileExistsError(
                     f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose "
                     "another directory"
                 )
-            prev = json.loads((out / "spec.json").read_text()) if (out / "spec.json").exists() else None
+            try:
+                prev = json.loads((out / "spec.json").read_text())
+            except (ValueError, UnicodeDecodeError) as exc:
+                msg = f"{out / 'spec.json'} is not valid JSON ({exc}); the tour cannot be resumed"
+                raise TourFormatError(msg) from None
             if prev != spec_json:
-                raise ValueError(
+                raise SpecError(
                     f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec_json}"
                 )
         (out / "frames").mkdir(parents=True, exist_ok=True)
@@ -314,9 +350,22 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
 
     Returns the directory. An interrupted write is continued by calling again with ``resume=True``.
     """
-    writer = TourWriter(out, spec.to_json(), _grid(spec), resume)
-    gen = TourGenerator(spec)
+    gen = TourGenerator(spec)  # the world and the drive, before anything is written
     n = len(gen)
+    if spec.frames is not None and spec.frames > n:
+        gen.close()
+        raise SpecError(
+            f"TourSpec.frames is {spec.frames} but the {spec.route!r} route of {spec.world!r} has {n} frames at "
+            f"{spec.frames_per_metre:.3g} frames per metre; ask for at most {n}, or omit it for the whole route"
+        )
+    try:
+        from .render import ensure_backend
+
+        ensure_backend()  # no directory for a tour that cannot be rendered here
+        writer = TourWriter(out, spec.to_json(), _grid(spec), resume)
+    except BaseException:
+        gen.close()
+        raise
     from tqdm.auto import tqdm
 
     bar = tqdm(total=n, initial=len(writer), desc=f"tour {spec.world}/{spec.day}", unit="frame", disable=not progress)
@@ -333,10 +382,16 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "floor": gen.world.plan.level,
         "floor_name": gen.world.plan.name,
         "resolution": [spec.width, spec.height],
-        "camera": camera_intrinsics(gen.world, spec.width, spec.height),
+        "camera": _intrinsics(gen.world, spec.width, spec.height),
         "hallways": [h.name for h in gen.world.plan.hallways],
     }
     return writer.close(meta)
+
+
+def _intrinsics(world, width: int, height: int) -> dict:
+    from .truth import camera_intrinsics
+
+    return camera_intrinsics(world, width, height)
 
 
 def _grid(spec: TourSpec) -> tuple[int, int]:
@@ -385,7 +440,7 @@ class Tour:
             raise IndexError("random access is not available for video files; iterate instead")
         img = cv2.imread(str(self._files[i]), cv2.IMREAD_COLOR)
         if img is None:
-            raise ValueError(f"cannot read image {self._files[i]}")
+            raise TourFormatError(f"cannot read image {self._files[i]} (not an image, or damaged)")
         return np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
 
     def __getitem__(self, i: int) -> tuple[np.ndarray, dict]:
@@ -407,6 +462,12 @@ class Tour:
                     i += 1
             finally:
                 cap.release()
+            if i != self._n:
+                warnings.warn(
+                    f"{self._video}: decoded {i} frames where its header announces {self._n} (truncated or damaged?)",
+                    TruncatedVideoWarning,
+                    stacklevel=2,
+                )
             return
         for i in range(len(self)):
             yield self[i]
@@ -417,7 +478,7 @@ class Tour:
 
     def column(self, name: str) -> list:
         if not self.truth:
-            raise ValueError(f"{self.path} has no ground truth")
+            raise TourFormatError(f"{self.path} has no ground truth")
         return [r[name] for r in self.truth]
 
     def masks(self) -> dict[str, np.ndarray]:
@@ -425,7 +486,7 @@ class Tour:
         if self._masks is None:
             p = self.path / "masks.npz"
             if not p.exists():
-                raise ValueError(f"{self.path} has no masks.npz")
+                raise TourFormatError(f"{self.path} has no masks.npz")
             with np.load(p, allow_pickle=False) as z:
                 self._masks = {k: z[k] for k in z.files}
         return self._masks
@@ -441,61 +502,119 @@ class Tour:
             return {"object_pixels": z["object_pixels"], "reflection_pixels": refl}
 
 
-def _convert(row: dict) -> dict:
+class TruncatedVideoWarning(UserWarning):
+    """A video decoded to fewer (or more) frames than its header announces."""
+
+
+def _convert(row: dict, where: str) -> dict:
     out = dict(row)
-    for k in ("frame", "floor", "turning", "reflection_cells"):
-        out[k] = int(out[k])
-    for k in ("x", "y", "yaw", "distance"):
-        out[k] = float(out[k])
-    out["objects"] = [int(v) for v in out["objects"].split()] if out.get("objects") else []
+    if None in out or any(v is None for v in out.values()):
+        raise TourFormatError(f"{where}: the row has {'more' if None in out else 'fewer'} fields than the header")
+    try:
+        for k in ("frame", "floor", "turning", "reflection_cells"):
+            out[k] = int(out[k])
+        for k in ("x", "y", "yaw", "distance"):
+            out[k] = float(out[k])
+        out["objects"] = [int(v) for v in out["objects"].split()] if out.get("objects") else []
+    except (TypeError, ValueError):
+        raise TourFormatError(f"{where}: field {k!r} is {out.get(k)!r}, not a number (cut short?)") from None
     return out
 
 
+def _read_meta(meta_p: Path) -> dict:
+    try:
+        meta = json.loads(meta_p.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise TourFormatError(f"{meta_p} is not UTF-8 text: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise TourFormatError(f"{meta_p} is not valid JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise TourFormatError(f"{meta_p} must hold a JSON object; got a {type(meta).__name__}")
+    if meta.get("format") != "hdloc-tour":
+        raise TourFormatError(f"{meta_p} is not an hdloc tour (format {meta.get('format')!r})")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise TourFormatError(
+            f"{meta_p} is tour format version {meta.get('format_version')!r}; this sim_worlds reads version "
+            f"{FORMAT_VERSION!r}"
+        )
+    for key in ("n_frames", "width", "height"):
+        v = meta.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "n_frames" else 1):
+            raise TourFormatError(f"{meta_p}: field {key!r} must be a non-negative int; got {v!r}")
+    return meta
+
+
+def _read_truth(path: Path, n: int) -> list[dict]:
+    p = path / "truth.csv"
+    if not p.exists():
+        raise TourFormatError(f"{p} is missing (the tour's ground truth)")
+    try:
+        with open(p, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            missing = [c for c in TRUTH_COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise TourFormatError(f"{p} lacks the column(s) {missing} (header: {reader.fieldnames})")
+            truth = [_convert(r, f"{p} line {k + 2}") for k, r in enumerate(reader)]
+    except UnicodeDecodeError as exc:
+        raise TourFormatError(f"{p} is not UTF-8 text: {exc}") from None
+    except csv.Error as exc:
+        raise TourFormatError(f"{p} is not valid CSV: {exc}") from None
+    for k, r in enumerate(truth):
+        if r["frame"] != k:
+            raise TourFormatError(f"{p} line {k + 2}: frame {r['frame']} where frame {k} belongs (rows out of order?)")
+    return truth
+
+
+def _natural_key(p: Path) -> list:
+    """Sort key reading runs of digits as numbers: 1.png, 2.png, 10.png in that order."""
+    return [(0, int(t), t) if t.isdigit() else (1, 0, t.lower()) for t in re.split(r"(\d+)", p.name)]
+
+
 def read_tour(directory: str | os.PathLike) -> Tour:
-    """Open a tour directory, a plain folder of images (sorted by name), or a video file."""
+    """Open a tour directory, a plain folder of images (sorted by name, numbers as numbers: 1, 2, 10), or a
+    video file. A corrupt tour raises :class:`TourFormatError` naming the file and the field."""
     path = Path(directory)
     if not path.exists():
         raise FileNotFoundError(f"no tour at {path}")
     if path.is_file():
         if path.suffix.lower() not in _VIDEO_EXT:
-            raise ValueError(
+            raise TourFormatError(
                 f"{path} is neither a tour directory, an image folder nor a video ({', '.join(_VIDEO_EXT)})"
             )
         cap = cv2.VideoCapture(str(path))
         if not cap.isOpened():
-            raise ValueError(f"OpenCV cannot open the video {path}")
+            raise TourFormatError(f"OpenCV cannot open the video {path}")
         n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
         cap.release()
         return Tour(path, {"source": "video", "n_frames": n}, None, None, path)
     meta_p = path / "meta.json"
     if meta_p.exists():
-        try:
-            meta = json.loads(meta_p.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{meta_p} is not valid JSON: {exc}") from exc
-        if meta.get("format") != "hdloc-tour":
-            raise ValueError(f"{meta_p} is not an hdloc tour (format {meta.get('format')!r})")
-        if meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(
-                f"{path} is tour format version {meta.get('format_version')}; this sim_worlds reads version "
-                f"{FORMAT_VERSION}"
-            )
-        with open(path / "truth.csv", newline="") as f:
-            truth = [_convert(r) for r in csv.DictReader(f)]
-        files = [path / "frames" / f"{i:06d}.png" for i in range(meta["n_frames"])]
+        meta = _read_meta(meta_p)
+        n = meta["n_frames"]
+        truth = _read_truth(path, n)
+        files = [path / "frames" / f"{i:06d}.png" for i in range(n)]
         missing = [p for p in files if not p.exists()]
-        if missing or len(truth) != meta["n_frames"]:
-            raise ValueError(
-                f"{path} is incomplete: {len(missing)} frame files missing, {len(truth)} truth rows for "
-                f"{meta['n_frames']} frames"
+        if missing or len(truth) != n:
+            raise TourFormatError(
+                f"{path} is incomplete: {len(missing)} frame files missing, {len(truth)} truth rows for {n} frames "
+                "(meta.json: n_frames)"
             )
         return Tour(path, meta, truth, files, None)
     if (path / "progress.jsonl").exists() or (path / "spec.json").exists():
-        raise ValueError(
-            f"{path} holds an interrupted tour (no meta.json); finish it with `python -m sim_worlds tour ... "
-            f"--resume --out {path}`"
+        try:
+            spec = json.loads((path / "spec.json").read_text())
+        except (OSError, ValueError, UnicodeDecodeError):
+            spec = None
+        if isinstance(spec, dict) and "route" in spec and "world" in spec:
+            raise TourFormatError(
+                f"{path} holds an interrupted tour (no meta.json); finish it with "
+                f"`hdloc tour ... --resume --out {path}` and the options that started it"
+            )
+        raise TourFormatError(
+            f"{path} holds an interrupted recording (no meta.json), e.g. an episode of envs.RecordTour that did not "
+            "end; it cannot be resumed: record it again"
         )
-    files = sorted(p for p in path.iterdir() if p.suffix.lower() in _IMAGE_EXT)
+    files = sorted((p for p in path.iterdir() if p.suffix.lower() in _IMAGE_EXT), key=_natural_key)
     if not files:
-        raise ValueError(f"{path} has no meta.json and no images ({', '.join(_IMAGE_EXT)})")
+        raise TourFormatError(f"{path} has no meta.json and no images ({', '.join(_IMAGE_EXT)})")
     return Tour(path, {"source": "images", "n_frames": len(files)}, None, files, None)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ._grid import GRID_HOP, GRID_PATCH
 from .world import GEOM_KINDS, World
 
 __all__ = [
@@ -24,8 +25,6 @@ __all__ = [
     "GRID_PATCH",
     "GRID_HOP",
 ]
-
-GRID_PATCH, GRID_HOP = 15, 10  # the recogniser's patch grid (hdloc's defaults)
 
 
 def camera_intrinsics(world: World, width: int, height: int) -> dict:

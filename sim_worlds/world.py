@@ -10,14 +10,18 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from .days import Day, get_day
+from .errors import SpecError
 from .layout import CELL, Layout
 from .objects import OBJECT_KINDS, ObjectPlacement
 from .plan import FloorPlan, WallStyle
+from .render import check_gl_variable
 from .textures import ceiling_texture, poster_texture, tile_texture, wall_texture
+
+check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
+import mujoco  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -314,7 +318,7 @@ class _Builder:
             self.light("lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06))
         for k, (kind, fx, fy) in enumerate(plan.fixtures):
             if not layout.is_free(fx, fy):
-                raise ValueError(f"fixture {k} ({kind}) of {plan.name!r} at ({fx}, {fy}) is not in free space")
+                raise SpecError(f"fixture {k} ({kind}) of {plan.name!r} at ({fx}, {fy}) is not in free space")
             for gtype, size, off, rgba in OBJECT_KINDS[kind]:
                 t = {
                     "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -331,7 +335,7 @@ class _Builder:
         for k, ob in enumerate(objects):
             oid = ob.object_id if ob.object_id is not None else k
             if not layout.is_free(ob.x, ob.y):
-                raise ValueError(
+                raise SpecError(
                     f"object {k} ({ob.kind}) at ({ob.x:.2f}, {ob.y:.2f}) is not inside the free space of "
                     f"{self.plan.name!r}"
                 )
@@ -345,7 +349,7 @@ class _Builder:
                     if best is None or dist < best[0]:
                         best = (dist, p, w)
                 if best is None or best[0] > 1.5:
-                    raise ValueError(f"poster {k} at ({ob.x:.2f}, {ob.y:.2f}) is more than 1.5 m from any wall")
+                    raise SpecError(f"poster {k} at ({ob.x:.2f}, {ob.y:.2f}) is more than 1.5 m from any wall")
                 _, p, w = best
                 mat = self.texture_material(f"poster{oid}", poster_texture(self.rng), 1.0)
                 n = np.array(w.normal)
@@ -536,11 +540,11 @@ def build_world(
 ) -> World:
     """Compile ``plan`` (with novel ``objects``) to a :class:`World`; textures come from ``seed``."""
     if quality not in QUALITIES:
-        raise ValueError(f"quality must be one of {QUALITIES}; got {quality!r}")
+        raise SpecError(f"quality must be one of {QUALITIES}; got {quality!r}")
     objects = tuple(objects)
     for ob in objects:
         if not isinstance(ob, ObjectPlacement):
-            raise TypeError(f"objects must be ObjectPlacement; got {type(ob).__name__}")
+            raise SpecError(f"objects must be ObjectPlacement; got {type(ob).__name__}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x7E47]))
     layout = Layout(plan)
     b = _Builder(plan, rng, quality)

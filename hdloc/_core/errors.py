@@ -8,6 +8,8 @@ __all__ = [
     "MissingDependencyError",
     "ModelFormatError",
     "IncompatibleFramesError",
+    "InputError",
+    "InputTypeError",
 ]
 
 
@@ -35,3 +37,12 @@ class ModelFormatError(HdlocError, ValueError):
 
 class IncompatibleFramesError(HdlocError, ValueError):
     """Frames do not match what a model was trained on (size, bin layout)."""
+
+
+class InputError(HdlocError, ValueError):
+    """An argument or an input (a frame, an array, a setting) that hdloc cannot use; the message
+    names it and says what it must be."""
+
+
+class InputTypeError(InputError, TypeError):
+    """An argument or an input of the wrong type."""

@@ -43,6 +43,12 @@ def load_npz(
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no {what} file at {path}")
+    if path.is_dir():
+        raise ModelFormatError(f"{path} is a directory, not an hdloc {what} file")
+    if not zipfile.is_zipfile(path):
+        raise ModelFormatError(
+            f"{path} is not a readable hdloc {what} file (truncated or corrupt?): not an .npz archive"
+        )
     try:
         with np.load(path, allow_pickle=False) as z:
             missing = [k for k in keys if k not in z.files]
@@ -57,11 +63,13 @@ def load_npz(
         meta = json.loads(arrays["meta_json"].tobytes().decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelFormatError(f"{path} has a corrupt JSON header: {exc}") from exc
+    if not isinstance(meta, dict):
+        raise ModelFormatError(f"{path}: the JSON header must be an object; got a {type(meta).__name__}")
     if meta.get("format") != fmt:
         raise ModelFormatError(f"{path} is not an hdloc {what} (format {meta.get('format')!r})")
     if meta.get("format_version") != version:
         raise ModelFormatError(
-            f"{path} is {what} format version {meta.get('format_version')}; this hdloc reads version {version}. "
+            f"{path} is {what} format version {meta.get('format_version')!r}; this hdloc reads version {version!r}. "
             "Rebuild it, or use the hdloc that wrote it."
         )
     return arrays, meta

@@ -1,8 +1,8 @@
 """Input checks shared by the public functions: one message shape for bad input.
 
 Every message names the argument, what was expected and what was received
-(after scikit-learn's ``_param_validation``): ``TypeError`` for types,
-``ValueError`` for values, never ``assert``.
+(after scikit-learn's ``_param_validation``): :class:`InputTypeError` (a ``TypeError``) for
+types, :class:`InputError` (a ``ValueError``) for values, never ``assert``.
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
+from .errors import InputError, InputTypeError
 
 
 def describe(x: Any) -> str:
@@ -21,21 +23,21 @@ def describe(x: Any) -> str:
 def check_frame(frame: Any, name: str = "frame", min_size: tuple[int, int] = (1, 1)) -> np.ndarray:
     """Check an RGB ``uint8`` frame ``H×W×3``, C-contiguous; return it unchanged."""
     if not isinstance(frame, np.ndarray):
-        raise TypeError(f"{name} must be a numpy array (H, W, 3) of dtype uint8; got {describe(frame)}")
+        raise InputTypeError(f"{name} must be a numpy array (H, W, 3) of dtype uint8; got {describe(frame)}")
     if frame.dtype != np.uint8:
-        raise TypeError(
+        raise InputTypeError(
             f"{name} must have dtype uint8 (an RGB image); got dtype {frame.dtype}. "
             "Convert with (np.clip(x, 0, 1) * 255).astype(np.uint8) for float images in [0, 1]."
         )
     if frame.ndim != 3 or frame.shape[2] != 3:
-        raise ValueError(f"{name} must have shape (H, W, 3) with 3 RGB channels; got shape {frame.shape}")
+        raise InputError(f"{name} must have shape (H, W, 3) with 3 RGB channels; got shape {frame.shape}")
     if frame.shape[0] < min_size[0] or frame.shape[1] < min_size[1]:
-        raise ValueError(
+        raise InputError(
             f"{name} must be at least {min_size[0]}x{min_size[1]} pixels (one patch); got "
             f"{frame.shape[0]}x{frame.shape[1]}"
         )
     if not frame.flags.c_contiguous:
-        raise ValueError(
+        raise InputError(
             f"{name} must be C-contiguous; got a strided view of shape {frame.shape}. Pass "
             f"np.ascontiguousarray({name})."
         )
@@ -44,37 +46,37 @@ def check_frame(frame: Any, name: str = "frame", min_size: tuple[int, int] = (1,
 
 def check_positive_int(value: Any, name: str, owner: str, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{owner}.{name} must be an int >= {minimum}; got {describe(value)}")
+        raise InputTypeError(f"{owner}.{name} must be an int >= {minimum}; got {describe(value)}")
     if value < minimum:
-        raise ValueError(f"{owner}.{name} must be an int >= {minimum}; got {value}")
+        raise InputError(f"{owner}.{name} must be an int >= {minimum}; got {value}")
     return int(value)
 
 
 def check_fraction(value: Any, name: str, owner: str, *, open_low: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{owner}.{name} must be a number in [0, 1]; got {describe(value)}")
+        raise InputTypeError(f"{owner}.{name} must be a number in [0, 1]; got {describe(value)}")
     v = float(value)
     if not (0.0 <= v <= 1.0) or (open_low and v == 0.0) or np.isnan(v):
-        raise ValueError(f"{owner}.{name} must be a number in {'(0' if open_low else '[0'}, 1]; got {value}")
+        raise InputError(f"{owner}.{name} must be a number in {'(0' if open_low else '[0'}, 1]; got {value}")
     return v
 
 
 def check_means(means: Any, n_features: int, name: str = "means", tol: float = 1e-3) -> np.ndarray:
     """Check ``(K, n_features)`` unit-row means; return a C-contiguous float32 copy-free view when possible."""
     if not isinstance(means, np.ndarray):
-        raise TypeError(f"{name} must be a numpy array (K, {n_features}) of float32; got {describe(means)}")
+        raise InputTypeError(f"{name} must be a numpy array (K, {n_features}) of float32; got {describe(means)}")
     if means.dtype not in (np.float32, np.float64):
-        raise TypeError(f"{name} must have a float dtype (float32); got dtype {means.dtype}")
+        raise InputTypeError(f"{name} must have a float dtype (float32); got dtype {means.dtype}")
     if means.ndim != 2 or means.shape[1] != n_features or means.shape[0] < 1:
-        raise ValueError(f"{name} must have shape (K >= 1, {n_features}); got shape {means.shape}")
+        raise InputError(f"{name} must have shape (K >= 1, {n_features}); got shape {means.shape}")
     if not means.flags.c_contiguous:
-        raise ValueError(f"{name} must be C-contiguous; got a strided view. Pass np.ascontiguousarray({name}).")
+        raise InputError(f"{name} must be C-contiguous; got a strided view. Pass np.ascontiguousarray({name}).")
     if not np.isfinite(means).all():
-        raise ValueError(f"{name} must be finite; got {int((~np.isfinite(means)).sum())} NaN or infinite entries")
+        raise InputError(f"{name} must be finite; got {int((~np.isfinite(means)).sum())} NaN or infinite entries")
     norms = np.sqrt(np.einsum("ij,ij->i", means, means, dtype=np.float64))
     bad = np.flatnonzero(np.abs(norms - 1.0) > tol)
     if bad.size:
-        raise ValueError(
+        raise InputError(
             f"{name} must have unit-length rows (|norm - 1| <= {tol}); row {int(bad[0])} has norm {norms[bad[0]]:.6g} "
             f"({bad.size} rows off). Normalise with means / np.linalg.norm(means, axis=1, keepdims=True)."
         )

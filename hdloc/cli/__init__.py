@@ -17,8 +17,20 @@ import argparse
 import sys
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings on the command line as one ``warning: ...`` line each (not file:line and source)."""
+    print(f"warning: {' '.join(str(message).split())}", file=sys.stderr if file is None else file)
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _run(list(sys.argv[1:] if argv is None else argv))
+
+
+def _run(argv: list[str]) -> int:
     if argv[:1] == ["tour"]:
         from sim_worlds.__main__ import main as sim_main
 
@@ -31,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     e = sub.add_parser("experiment", help="the main job: Table 4-3 on the default world, with baselines and a report")
     e.add_argument("--out", default="runs/experiment")
     e.add_argument("--force", action="store_true", help="overwrite --out")
-    e.add_argument("--quick", action="store_true", help="360x240 frames (about 2 minutes)")
+    e.add_argument("--quick", action="store_true", help="360x240 frames (about 8 minutes on two cores)")
     e.add_argument("--world", default="seed_floor3")
     e.add_argument("--width", type=int, default=720)
     e.add_argument("--height", type=int, default=480)
@@ -102,9 +114,8 @@ def main(argv: list[str] | None = None) -> int:
         help="after each tour, split the trained regions it shows should be two (tours of the training route)",
     )
     a = p.parse_args(argv)
-    from .._core.errors import HdlocError
-
     try:
+        _check_values(a)
         if a.cmd == "experiment":
             from .experiment import cmd_experiment
 
@@ -163,7 +174,40 @@ def main(argv: list[str] | None = None) -> int:
             out = cmd_recognize(a.model, a.input, a.out, a.force)
             if out:
                 print(f"wrote {out}")
-    except (HdlocError, ValueError, FileExistsError, FileNotFoundError, TypeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("interrupted: nothing half-written was kept; run the command again", file=sys.stderr)
+        return 130
+    except _user_errors() as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     return 0
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    """Bad input (reported as one line, exit code 2), as opposed to bugs (a traceback): hdloc's own
+    errors, sim_worlds' input errors when it is loaded, and files that are missing or in the way."""
+    from .._core.errors import HdlocError
+
+    errors: tuple = (HdlocError, FileExistsError, FileNotFoundError, NotADirectoryError, IsADirectoryError)
+    errors += (PermissionError,)
+    if "sim_worlds" in sys.modules:
+        from sim_worlds.__main__ import user_errors
+
+        errors += user_errors()
+    return errors
+
+
+def _check_values(a) -> None:
+    """Values argparse accepts but no command can use, refused before any work."""
+    from .._core.errors import HdlocError
+
+    if getattr(a, "workers", 1) < 1:
+        raise HdlocError(f"--workers must be >= 1; got {a.workers}")
+    if getattr(a, "tolerance", 0) < 0:
+        raise HdlocError(f"--tolerance must be >= 0; got {a.tolerance}")
+    if getattr(a, "seed", 0) < 0:
+        raise HdlocError(f"--seed must be >= 0 (a random seed); got {a.seed}")
+    for name in ("frames", "width", "height"):
+        v = getattr(a, name, None)
+        if v is not None and v < 1:
+            raise HdlocError(f"--{name} must be >= 1; got {v}")

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import HdlocError, IncompatibleFramesError, ModelFormatError, NotFittedError
-from .._core.npz import load_npz, save_npz_atomic
+from .._core.errors import HdlocError, IncompatibleFramesError, NotFittedError
+from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.validation import check_frame, describe
 from ..config import LocationConfig
@@ -25,6 +25,7 @@ from ..percepts.learning import learn_percepts
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import Regions, discover_regions
 from ._kernels import area_distances, mixture_costs
+from .model_io import load_model
 
 __all__ = [
     "LocationModel",
@@ -495,57 +496,6 @@ class LocationModel:
             return "LocationModel(untrained)"
         h, w = self.frame_shape
         return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {w}x{h})"
-
-
-_ARRAYS = (
-    "percepts",
-    "percept_counts",
-    "local_means",
-    "local_counts",
-    "borders",
-    "curve",
-    "smoothed_curve",
-    "tours",
-    "meta_json",
-)
-
-
-def load_model(path: str | os.PathLike) -> LocationModel:
-    """Load a model written by :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
-    from .places import ARRAYS as PLACE_ARRAYS
-    from .places import from_arrays
-
-    optional = tuple("places_" + k for k in PLACE_ARRAYS)
-    a, meta = load_npz(path, _ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional)
-    config = LocationConfig.from_dict(meta["config"])
-    j, m = meta["n_regions"], meta["n_percepts"]
-    d = config.features.n_features
-    shapes = {"percepts": (m, d), "local_means": (j, m, d), "local_counts": (j, m), "tours": (j,)}
-    for k, shape in shapes.items():
-        if a[k].shape != shape:
-            raise ModelFormatError(f"{path}: array {k!r} has shape {a[k].shape}, the header says {shape}")
-    model = LocationModel(config)
-    model._set(
-        a["percepts"],
-        a["percept_counts"],
-        a["local_means"],
-        a["local_counts"],
-        a["borders"],
-        a["curve"],
-        a["smoothed_curve"],
-        a["tours"],
-        meta["frame_shape"],
-        meta.get("info", {}),
-    )
-    if all(k in a for k in optional):
-        import json as _json
-
-        try:
-            pmeta = _json.loads(a["places_meta_json"].tobytes().decode())
-        except (UnicodeDecodeError, ValueError) as exc:
-            raise ModelFormatError(f"{path}: the place memory's header is corrupt: {exc}") from exc
-        model.places_ = from_arrays(a, pmeta, path, "places_")
-    return model
 
 
 def left_to_right_path(cost: np.ndarray) -> np.ndarray:

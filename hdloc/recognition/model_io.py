@@ -1,0 +1,135 @@
+"""Reading a saved :class:`~hdloc.LocationModel`: every member and header field is checked (shape,
+dtype, range, required keys) and a bad file raises :class:`~hdloc.ModelFormatError` naming the
+file and the field. Writing is :meth:`LocationModel.save` (no pickle; temporary file, then rename)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from .._core.errors import ModelFormatError
+from .._core.npz import load_npz
+from ..config import LocationConfig
+
+__all__ = ["load_model"]
+
+ARRAYS = (
+    "percepts",
+    "percept_counts",
+    "local_means",
+    "local_counts",
+    "borders",
+    "curve",
+    "smoothed_curve",
+    "tours",
+    "meta_json",
+)
+
+
+def _int_field(path, meta: dict, key: str, minimum: int) -> int:
+    v = meta.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise ModelFormatError(f"{path}: header field {key!r} must be an int >= {minimum}; got {v!r}")
+    return v
+
+
+def _header(path, meta: dict) -> tuple[LocationConfig, tuple[int, int], int, int]:
+    if not isinstance(meta.get("config"), dict):
+        raise ModelFormatError(f"{path}: header field 'config' must be a JSON object; got {meta.get('config')!r}")
+    try:
+        config = LocationConfig.from_dict(meta["config"])
+    except (TypeError, ValueError, KeyError, AttributeError) as exc:
+        raise ModelFormatError(f"{path}: header field 'config' is not a valid configuration: {exc}") from None
+    shape = meta.get("frame_shape")
+    patch = config.features.patch_size
+    if (
+        not isinstance(shape, list)
+        or len(shape) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) and v >= patch for v in shape)
+    ):
+        raise ModelFormatError(
+            f"{path}: header field 'frame_shape' must be [height, width], each >= the {patch}-pixel patch; "
+            f"got {shape!r}"
+        )
+    j = _int_field(path, meta, "n_regions", 1)
+    m = _int_field(path, meta, "n_percepts", 1)
+    if "info" in meta and not isinstance(meta["info"], dict):
+        raise ModelFormatError(f"{path}: header field 'info' must be a JSON object; got {type(meta['info']).__name__}")
+    return config, (shape[0], shape[1]), j, m
+
+
+def _check_arrays(path, a: dict, j: int, m: int, d: int) -> None:
+    shapes = {
+        "percepts": (m, d),
+        "percept_counts": (m,),
+        "local_means": (j, m, d),
+        "local_counts": (j, m),
+        "tours": (j,),
+    }
+    for k, shape in shapes.items():
+        if a[k].shape != shape:
+            raise ModelFormatError(f"{path}: array {k!r} has shape {a[k].shape}, the header says {shape}")
+    kinds = {"percepts": "f", "local_means": "f", "curve": "f", "smoothed_curve": "f"}
+    for k in ("percept_counts", "local_counts", "borders", "tours"):
+        kinds[k] = "iu"
+    for k, kind in kinds.items():
+        if a[k].dtype.kind not in kind:
+            want = "floats" if kind == "f" else "integers"
+            raise ModelFormatError(f"{path}: array {k!r} must hold {want}; got dtype {a[k].dtype}")
+    for k in ("percepts", "local_means"):  # the change curves are NaN where no lag reaches back
+        if not np.isfinite(a[k]).all():
+            raise ModelFormatError(f"{path}: array {k!r} holds NaN or infinite values")
+    for k in ("percept_counts", "local_counts", "tours"):
+        if a[k].size and a[k].min() < 0:
+            raise ModelFormatError(f"{path}: array {k!r} holds negative counts")
+    curve, borders = a["curve"], a["borders"]
+    if curve.ndim != 1 or a["smoothed_curve"].shape != curve.shape:
+        raise ModelFormatError(f"{path}: arrays 'curve' and 'smoothed_curve' must be 1-D of equal length")
+    n = curve.size
+    if borders.ndim != 1 or borders.size > j - 1:
+        raise ModelFormatError(f"{path}: array 'borders' must be 1-D with at most n_regions - 1 = {j - 1} entries")
+    if borders.size and (borders.min() < 1 or (n and borders.max() >= n) or np.any(np.diff(borders) <= 0)):
+        raise ModelFormatError(
+            f"{path}: array 'borders' must rise strictly within the training tour's frames 1..{max(n - 1, 1)}; "
+            f"got {borders.tolist()[:8]}"
+        )
+
+
+def load_model(path: str | os.PathLike):
+    """Load a model written by :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
+    from .model import FORMAT_VERSION, LocationModel
+    from .places import ARRAYS as PLACE_ARRAYS
+    from .places import from_arrays
+
+    optional = tuple("places_" + k for k in PLACE_ARRAYS)
+    a, meta = load_npz(path, ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional)
+    config, frame_shape, j, m = _header(path, meta)
+    _check_arrays(path, a, j, m, config.features.n_features)
+    model = LocationModel(config)
+    model._set(
+        a["percepts"],
+        a["percept_counts"],
+        a["local_means"],
+        a["local_counts"],
+        a["borders"],
+        a["curve"],
+        a["smoothed_curve"],
+        a["tours"],
+        frame_shape,
+        meta.get("info", {}),
+    )
+    present = [k for k in optional if k in a]
+    if present and len(present) != len(optional):
+        missing = sorted(set(optional) - set(present))
+        raise ModelFormatError(f"{path}: the place memory is incomplete: it lacks {missing}")
+    if present:
+        try:
+            pmeta = json.loads(a["places_meta_json"].tobytes().decode())
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise ModelFormatError(f"{path}: the place memory's header is corrupt: {exc}") from exc
+        if not isinstance(pmeta, dict):
+            raise ModelFormatError(f"{path}: the place memory's header must be a JSON object")
+        model.places_ = from_arrays(a, pmeta, path, "places_")
+    return model

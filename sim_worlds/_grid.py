@@ -1,0 +1,3 @@
+"""The patch grid every mask and truth grid uses: hdloc's defaults (15-pixel patches every 10 pixels)."""
+
+GRID_PATCH, GRID_HOP = 15, 10
