@@ -159,6 +159,14 @@ class CorridorTourEnv(_Base):
             objects=self._spec.objects,
             frames_per_metre=frames_per_metre,
         )
+        if max_frames is not None and (
+            isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer)) or max_frames < 1
+        ):
+            raise ValueError(f"CorridorTourEnv: max_frames must be None or an int >= 1; got {max_frames!r}")
+        if isinstance(frames_per_metre, bool) or not isinstance(frames_per_metre, (int, float)):
+            raise ValueError(f"CorridorTourEnv: frames_per_metre must be a number; got {frames_per_metre!r}")
+        if not (np.isfinite(frames_per_metre) and 0 < frames_per_metre <= 100):
+            raise ValueError(f"CorridorTourEnv: frames_per_metre must be in (0, 100]; got {frames_per_metre!r}")
         self.max_frames = max_frames
         self.action_space = spaces.Discrete(1)
         self._gen: TourGenerator | None = None
@@ -264,6 +272,11 @@ class CorridorNavEnv(_Base):
             self.observation_space = spaces.Dict({**base.spaces, "goal": spaces.Discrete(len(self.hallways))})
         else:
             self.observation_space = spaces.Dict({"frame": base, "goal": spaces.Discrete(len(self.hallways))})
+        for name, v in (("step_m", step_m), ("turn_deg", turn_deg)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise ValueError(f"CorridorNavEnv: {name} must be a finite number > 0; got {v!r}")
+        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+            raise ValueError(f"CorridorNavEnv: max_steps must be an int >= 1; got {max_steps!r}")
         self.step_m, self.turn = float(step_m), np.deg2rad(turn_deg)
         self.max_steps = int(max_steps)
         self._world = None

@@ -130,6 +130,18 @@ def test_bad_arguments():
         CorridorTourEnv(route="spiral")
     with pytest.raises(ValueError, match="unknown goal"):
         CorridorNavEnv(goal="H99")
+    # values that would drive backwards, never truncate or fail later inside the layout
+    for kw, field in (
+        ({"max_steps": 0}, "max_steps"),
+        ({"max_steps": -4}, "max_steps"),
+        ({"step_m": -0.3}, "step_m"),
+        ({"turn_deg": float("nan")}, "turn_deg"),
+    ):
+        with pytest.raises(ValueError, match=field):
+            CorridorNavEnv(**kw)
+    for kw, field in (({"max_frames": 0}, "max_frames"), ({"frames_per_metre": -1.0}, "frames_per_metre")):
+        with pytest.raises(ValueError, match=field):
+            CorridorTourEnv(**kw)
     env = CorridorTourEnv(**SMALL, max_frames=5)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action must be in"):

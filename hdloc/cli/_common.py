@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -42,8 +43,10 @@ class OutputDir:
                 f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another "
                 "directory"
             )
-        written = set(_read_manifest(p))
+        written, started = _read_manifest(p)
         present = {q.relative_to(p).as_posix() for q in p.rglob("*") if q.is_file() or q.is_symlink()} - {MANIFEST}
+        if started is not None:  # a run that was killed before it could list its files: what it wrote is newer
+            written |= {q for q in present if (p / q).lstat().st_mtime >= started}
         foreign = sorted(present - written)
         if foreign:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
@@ -65,7 +68,9 @@ class OutputDir:
                 d.rmdir()
         (self.path / MANIFEST).unlink(missing_ok=True)
         self.path.mkdir(parents=True, exist_ok=True)
-        self.close()
+        # "running": a run killed before close() is recognised, and what it wrote after this moment
+        # counts as hdloc's (a file older than it does not)
+        _write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": [], "running_since": time.time() - 1})
         return self.path
 
     def close(self) -> None:
@@ -77,16 +82,20 @@ class OutputDir:
         _write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": files})
 
 
-def _read_manifest(p: Path) -> list[str]:
+def _read_manifest(p: Path) -> tuple[set[str], float | None]:
+    """The files an earlier hdloc command listed, and when a run that never finished began (or None)."""
     m = p / MANIFEST
     if not m.exists():
-        return []
+        return set(), None
     try:
         data = json.loads(m.read_text())
         files = data["files"]
-    except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        started = data.get("running_since")
+        if started is not None and not isinstance(started, (int, float)):
+            raise TypeError
+    except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
         raise HdlocError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
-    return [f for f in files if isinstance(f, str)]
+    return {f for f in files if isinstance(f, str)}, started
 
 
 def check_new_file(path: str | os.PathLike | None, force: bool) -> None:

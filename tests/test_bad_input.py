@@ -1,0 +1,472 @@
+"""The bad-input table: one row per careless or hostile input of the reliability issue. Each row
+runs a command in-process and asserts its exit code, one line on stderr holding the expected
+words, no traceback, and that nothing outside what the command writes changed."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from hdloc.cli import main
+
+TOUR = ["--frames", "60", "--width", "96", "--height", "64", "--route", "partial", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory) -> Path:
+    """A tour and a model trained on it, copied into every row's sandbox."""
+    root = tmp_path_factory.mktemp("base")
+    args = ["--frames", "110", "--width", "128", "--height", "96", "--route", "partial", "--no-progress"]
+    assert main(["tour", *args, "--out", str(root / "tour")]) == 0
+    assert main(["train", str(root / "tour"), "--out", str(root / "model.npz")]) == 0
+    return root
+
+
+def _snapshot(root: Path) -> dict:
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+# ------------------------------------------------------------------ rewriting inputs
+def _model(sb: Path, meta=None, arrays=None, name="bad.npz") -> str:
+    """A copy of the sandbox's model with its JSON header and/or arrays changed."""
+    with np.load(sb / "model.npz") as z:
+        a = {k: z[k] for k in z.files}
+    header = json.loads(a["meta_json"].tobytes())
+    if meta is not None:
+        header = meta(header)
+    a["meta_json"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    if arrays is not None:
+        arrays(a)
+    np.savez(sb / name, **a)
+    return str(sb / name)
+
+
+def _without(key):
+    def f(h):
+        h.pop(key)
+        return h
+
+    return f
+
+
+def _set(key, value):
+    def f(h):
+        h[key] = value
+        return h
+
+    return f
+
+
+def _garbage_member(sb: Path) -> str:
+    import zipfile
+
+    src, dst = sb / "model.npz", sb / "bad.npz"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            zout.writestr(item, b"\x93NUMPY garbage" if item.filename == "percepts.npy" else data)
+    return str(dst)
+
+
+def _meta(sb: Path, change) -> str:
+    p = sb / "tour" / "meta.json"
+    meta = json.loads(p.read_text())
+    out = change(meta)
+    p.write_bytes(out if isinstance(out, bytes) else json.dumps(out).encode())
+    return str(sb / "tour")
+
+
+def _truth(sb: Path, change) -> str:
+    p = sb / "tour" / "truth.csv"
+    p.write_text(change(p.read_text()))
+    return str(sb / "tour")
+
+
+def _swap_rows(text: str) -> str:
+    lines = text.splitlines(keepends=True)
+    lines[2], lines[3] = lines[3], lines[2]
+    return "".join(lines)
+
+
+def _interrupted(sb: Path, spec: dict) -> str:
+    d = sb / "stub"
+    (d / "frames").mkdir(parents=True)
+    (d / "spec.json").write_text(json.dumps(spec))
+    return str(d)
+
+
+def _images(sb: Path, bad: bool = False) -> str:
+    d = sb / "imgs"
+    d.mkdir()
+    for i in range(25):
+        cv2.imwrite(str(d / f"{i}.png"), np.full((96, 128, 3), 8 * i, np.uint8))
+    if bad:
+        (d / "7.png").write_bytes(b"not a png")
+    return str(d)
+
+
+def _model_dir(sb):
+    (sb / "adir.npz").mkdir()
+    return str(sb / "adir.npz")
+
+
+def _foreign_report(sb):
+    (sb / "rep").mkdir()
+    (sb / "rep" / "notes.txt").write_text("mine")
+    return str(sb / "rep")
+
+
+M = "model.npz"
+# id: (argv builder given the sandbox, expected exit code, words on the one stderr line)
+CASES = {
+    # the tour spec, checked before any directory is made
+    "tour unknown route": (lambda sb: ["tour", *TOUR, "--route", "nope", "--out", f"{sb}/t"], 2, "unknown route"),
+    "tour unknown world": (lambda sb: ["tour", *TOUR, "--world", "mars", "--out", f"{sb}/t"], 2, "unknown world"),
+    "tour unknown day": (lambda sb: ["tour", *TOUR, "--day", "polar", "--out", f"{sb}/t"], 2, "unknown day"),
+    "tour object syntax": (lambda sb: ["tour", *TOUR, "--object", "cone:1", "--out", f"{sb}/t"], 2, "KIND:X:Y"),
+    "tour object kind": (
+        lambda sb: ["tour", *TOUR, "--object", "spaceship:1:0", "--out", f"{sb}/t"],
+        2,
+        "unknown object kind",
+    ),
+    "tour object not a number": (
+        lambda sb: ["tour", *TOUR, "--object", "cone:x:0", "--out", f"{sb}/t"],
+        2,
+        "KIND:X:Y",
+    ),
+    "tour negative frames per metre": (
+        lambda sb: ["tour", *TOUR, "--frames-per-metre", "-1", "--out", f"{sb}/t"],
+        2,
+        "frames_per_metre",
+    ),
+    "tour nan frames per metre": (
+        lambda sb: ["tour", *TOUR, "--frames-per-metre", "nan", "--out", f"{sb}/t"],
+        2,
+        "frames_per_metre",
+    ),
+    "tour negative seed": (lambda sb: ["tour", *TOUR, "--seed", "-1", "--out", f"{sb}/t"], 2, "seed"),
+    "tour more frames than the route": (
+        lambda sb: ["tour", *TOUR, "--frames", "100000", "--out", f"{sb}/t"],
+        2,
+        "ask for at most",
+    ),
+    "tour --out is a file": (lambda sb: ["tour", *TOUR, "--out", f"{sb}/{M}"], 2, "is a file"),
+    "tour --out holds a tour": (lambda sb: ["tour", *TOUR, "--out", f"{sb}/tour"], 2, "complete tour"),
+    "tour --out holds other files": (lambda sb: ["tour", *TOUR, "--out", str(sb)], 2, "not a tour"),
+    # train
+    "train missing tour": (lambda sb: ["train", f"{sb}/nope", "--out", f"{sb}/m2.npz"], 2, "no tour"),
+    "train --out is a directory": (lambda sb: ["train", f"{sb}/tour", "--out", str(sb)], 2, "is a directory"),
+    "train --out exists": (lambda sb: ["train", f"{sb}/tour", "--out", f"{sb}/{M}"], 2, "exists"),
+    "train negative seed": (
+        lambda sb: ["train", f"{sb}/tour", "--out", f"{sb}/m2.npz", "--seed", "-1"],
+        2,
+        "--seed",
+    ),
+    "train unreadable image": (
+        lambda sb: ["train", _images(sb, bad=True), "--out", f"{sb}/m2.npz"],
+        2,
+        "cannot read image",
+    ),
+    # model files, well-formed zip or not
+    "model missing": (lambda sb: ["recognize", "--model", f"{sb}/none.npz", f"{sb}/tour"], 2, "no model file"),
+    "model is a directory": (lambda sb: ["recognize", "--model", _model_dir(sb), f"{sb}/tour"], 2, "directory"),
+    "model random bytes": (
+        lambda sb: [
+            "recognize",
+            "--model",
+            str((sb / "r.npz").write_bytes(np.random.default_rng(0).bytes(4000)) and sb / "r.npz"),
+            f"{sb}/tour",
+        ],
+        2,
+        "not an .npz archive",
+    ),
+    "model header a list": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=lambda h: [h]), f"{sb}/tour"],
+        2,
+        "must be an object",
+    ),
+    "model header without config": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_without("config")), f"{sb}/tour"],
+        2,
+        "'config'",
+    ),
+    "model header config not a config": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_set("config", {"percepts": {"k": "many"}})), f"{sb}/tour"],
+        2,
+        "'config'",
+    ),
+    "model header without frame_shape": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_without("frame_shape")), f"{sb}/tour"],
+        2,
+        "'frame_shape'",
+    ),
+    "model header frame_shape too small": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_set("frame_shape", [10, 10])), f"{sb}/tour"],
+        2,
+        "'frame_shape'",
+    ),
+    "model header without n_regions": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_without("n_regions")), f"{sb}/tour"],
+        2,
+        "'n_regions'",
+    ),
+    "model format_version a string": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_set("format_version", "1")), f"{sb}/tour"],
+        2,
+        "version '1'",
+    ),
+    "model garbage member": (lambda sb: ["recognize", "--model", _garbage_member(sb), f"{sb}/tour"], 2, "readable"),
+    "model borders out of range": (
+        lambda sb: [
+            "recognize",
+            "--model",
+            _model(sb, arrays=lambda a: a.update(borders=np.array([10_000]))),
+            f"{sb}/tour",
+        ],
+        2,
+        "'borders'",
+    ),
+    "model percept_counts of the wrong shape": (
+        lambda sb: [
+            "recognize",
+            "--model",
+            _model(sb, arrays=lambda a: a.update(percept_counts=np.zeros(a["percepts"].shape[0] + 3, np.int64))),
+            f"{sb}/tour",
+        ],
+        2,
+        "'percept_counts'",
+    ),
+    "model negative tours": (
+        lambda sb: ["recognize", "--model", _model(sb, arrays=lambda a: a.update(tours=-a["tours"] - 1)), f"{sb}/tour"],
+        2,
+        "'tours'",
+    ),
+    "model NaN percepts": (
+        lambda sb: [
+            "recognize",
+            "--model",
+            _model(sb, arrays=lambda a: a.update(percepts=a["percepts"] * np.nan)),
+            f"{sb}/tour",
+        ],
+        2,
+        "NaN",
+    ),
+    # tour metadata and ground truth
+    "meta.json a list": (lambda sb: ["evaluate", "--model", f"{sb}/{M}", _meta(sb, lambda m: [m])], 2, "JSON object"),
+    "meta.json without n_frames": (
+        lambda sb: [
+            "evaluate",
+            "--model",
+            f"{sb}/{M}",
+            _meta(sb, lambda m: {k: v for k, v in m.items() if k != "n_frames"}),
+        ],
+        2,
+        "'n_frames'",
+    ),
+    "meta.json n_frames a string": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _meta(sb, lambda m: m | {"n_frames": "60"})],
+        2,
+        "'n_frames'",
+    ),
+    "meta.json not UTF-8": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _meta(sb, lambda m: b'{"format": "\xff\xfe"}')],
+        2,
+        "UTF-8",
+    ),
+    "meta.json not JSON": (lambda sb: ["evaluate", "--model", f"{sb}/{M}", _meta(sb, lambda m: b"{")], 2, "JSON"),
+    "truth.csv cut mid-row": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _truth(sb, lambda t: t[: t.index("\n", 400) - 30])],
+        2,
+        "truth.csv line",
+    ),
+    "truth.csv hallway column renamed": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _truth(sb, lambda t: t.replace("hallway", "corridor", 1))],
+        2,
+        "'hallway'",
+    ),
+    "truth.csv rows out of order": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _truth(sb, _swap_rows)],
+        2,
+        "out of order",
+    ),
+    "interrupted tour": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _interrupted(sb, {"world": "seed_floor3", "route": "loop"})],
+        2,
+        "--resume",
+    ),
+    "interrupted recording": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _interrupted(sb, {"episode": 1, "seed": 0})],
+        2,
+        "cannot be resumed",
+    ),
+    "evaluate images without truth": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _images(sb)],
+        2,
+        "no ground truth",
+    ),
+    # values and outputs
+    "experiment --workers 0": (lambda sb: ["experiment", "--out", f"{sb}/e", "--workers", "0"], 2, "--workers"),
+    "experiment --workers -3": (lambda sb: ["experiment", "--out", f"{sb}/e", "--workers", "-3"], 2, "--workers"),
+    "experiment --frames 0": (lambda sb: ["experiment", "--out", f"{sb}/e", "--frames", "0"], 2, "--frames"),
+    "experiment unknown world": (lambda sb: ["experiment", "--out", f"{sb}/e", "--world", "mars"], 2, "unknown world"),
+    "evaluate negative tolerance": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", f"{sb}/tour", "--reference", f"{sb}/tour", "--tolerance", "-1"],
+        2,
+        "--tolerance",
+    ),
+    "evaluate --report holds other files": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", f"{sb}/tour", "--report", _foreign_report(sb)],
+        2,
+        "exists and is not empty",
+    ),
+    "evaluate --report is a file": (
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", f"{sb}/tour", "--report", f"{sb}/{M}"],
+        2,
+        "is a file",
+    ),
+    "recognize --out is a directory": (
+        lambda sb: ["recognize", "--model", f"{sb}/{M}", f"{sb}/tour", "--out", str(sb)],
+        2,
+        "is a directory",
+    ),
+    "recognize --out exists": (
+        lambda sb: ["recognize", "--model", f"{sb}/{M}", f"{sb}/tour", "--out", f"{sb}/{M}"],
+        2,
+        "exists",
+    ),
+    "novelty --report is a file": (
+        lambda sb: ["novelty", "--model", f"{sb}/{M}", f"{sb}/tour", "--report", f"{sb}/{M}"],
+        2,
+        "is a file",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
+def test_bad_input(case, base, tmp_path, capsys):
+    sb = tmp_path / "sb"
+    shutil.copytree(base, sb)
+    build, rc, words = CASES[case]
+    argv = build(sb)
+    before = _snapshot(tmp_path)
+    capsys.readouterr()
+    got = main(argv)
+    err = capsys.readouterr().err
+    # progress bars (tqdm's "[00:00, ...]") may come before the error: the rest is one line
+    lines = [line for line in err.splitlines() if line.strip() and not re.search(r"\[\d\d:\d\d", line)]
+    assert got == rc, err
+    assert "Traceback" not in err
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert words in lines[0], lines[0]
+    assert _snapshot(tmp_path) == before, "the command changed files it did not write"
+
+
+def test_a_failed_tour_does_not_block_its_fix(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert main(["tour", *TOUR, "--route", "nope", "--out", str(out)]) == 2
+    assert not out.exists()
+    assert main(["tour", *TOUR[:-1], "--frames", "3", "--out", str(out), "--no-progress"]) == 0
+    assert (out / "meta.json").exists()
+
+
+def test_a_truncated_video_is_read_with_a_warning(base, tmp_path, capsys):
+    video = tmp_path / "v.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (128, 96))
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        w.write(rng.integers(0, 255, (96, 128, 3), dtype=np.uint8))
+    w.release()
+    data = video.read_bytes()
+    video.write_bytes(data[: len(data) // 5])
+    capsys.readouterr()
+    assert main(["recognize", "--model", str(base / M), str(video), "--out", str(tmp_path / "r.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: " in err and "header announces 20" in err and "Traceback" not in err
+    rows = (tmp_path / "r.csv").read_text().strip().splitlines()
+    assert 1 < len(rows) < 21  # the frames decoded, header included
+
+
+def test_image_folders_are_read_in_numeric_order(tmp_path):
+    from sim_worlds import read_tour
+
+    for i in (10, 2, 1, 33, 3):
+        cv2.imwrite(str(tmp_path / f"{i}.png"), np.full((20, 20, 3), i, np.uint8))
+    t = read_tour(tmp_path)
+    assert [int(f[0, 0, 0]) for f in t.frames()] == [1, 2, 3, 10, 33]
+
+
+def test_ctrl_c_is_one_line_with_the_resume_hint(tmp_path, capsys, monkeypatch):
+    import sim_worlds.tour
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sim_worlds.tour, "write_tour", interrupted)
+    assert main(["tour", *TOUR, "--out", str(tmp_path / "t")]) == 130
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and f"--resume --out {tmp_path / 't'}" in err and err.count("\n") == 1
+
+
+def test_an_internal_bug_keeps_its_traceback(base, monkeypatch):
+    """Only input errors become one line: a bug inside hdloc still raises."""
+    import hdloc.cli.recognize
+
+    def bug(*a, **k):
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(hdloc.cli.recognize, "cmd_recognize", bug)
+    with pytest.raises(TypeError, match="a bug"):
+        main(["recognize", "--model", str(base / M), str(base / "tour")])
+
+
+def _run(args, env):
+    import os
+
+    return subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, env={**os.environ, **env}, timeout=300
+    )
+
+
+def test_a_bad_mujoco_gl_breaks_only_rendering(base, tmp_path):
+    imgs = tmp_path / "imgs"
+    imgs.mkdir()
+    for i in range(3):
+        cv2.imwrite(str(imgs / f"{i}.jpg"), np.full((96, 128, 3), 40 * i, np.uint8))
+    bogus = {"MUJOCO_GL": "bogus"}
+    r = _run(["-m", "hdloc", "recognize", "--model", str(base / M), str(imgs)], bogus)
+    assert r.returncode == 0, r.stderr
+    r = _run(["-m", "sim_worlds", "list"], bogus)
+    assert r.returncode == 0 and "seed_floor3" in r.stdout, r.stderr
+    r = _run(["-m", "hdloc", "tour", *TOUR, "--out", str(tmp_path / "t")], bogus)
+    assert r.returncode == 2 and "MUJOCO_GL='bogus'" in r.stderr and "Traceback" not in r.stderr
+    assert r.stderr.strip().count("\n") == 0 and not (tmp_path / "t").exists()
+
+
+def test_force_after_a_killed_run_clears_only_what_that_run_wrote(tmp_path):
+    import os
+
+    from hdloc._core.errors import HdlocError
+    from hdloc.cli._common import OutputDir
+
+    out = tmp_path / "rep"
+    root = OutputDir(out, force=False).prepare()
+    (root / "metrics.json").write_text("{}")  # written, then the run is killed: close() never runs
+    with pytest.raises(HdlocError, match="exists and is not empty"):
+        OutputDir(out, force=False).check()
+    assert OutputDir(out, force=True).prepare() == out  # the killed run's file is hdloc's
+    assert not (out / "metrics.json").exists()
+    # a file older than the killed run is not hdloc's: refused, and kept
+    (out / "metrics.json").write_text("{}")
+    (out / "yours.txt").write_text("keep")
+    os.utime(out / "yours.txt", (1e9, 1e9))
+    with pytest.raises(HdlocError, match="did not write"):
+        OutputDir(out, force=True).prepare()
+    assert (out / "yours.txt").read_text() == "keep"
