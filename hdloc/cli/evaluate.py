@@ -193,3 +193,11 @@ def _print_correspondence(q, reference, res: dict, best: str, tolerance) -> None
             f"{name:<34} {f(r['recall_at_1']):>9} {f(r['recall_at_5']):>9} {f(r['pr_auc']):>7} "
             f"{f(r['region_accuracy']):>11} {r['ms_per_frame']:>9.2f}{mark}"
         )
+
+
+def run(a) -> None:
+    """``hdloc evaluate`` with parsed arguments: against ground truth, or against a reference traversal."""
+    if a.reference is not None:
+        cmd_correspondence(a.model, a.tours, a.reference, a.tolerance, a.report, a.force)
+    else:
+        cmd_evaluate(a.model, a.tours, a.train_tour, a.report, a.force, a.by)

@@ -34,3 +34,21 @@ def cmd_experiment(
         camera=camera,
     )
     return run_experiment(cfg).metrics
+
+
+def run(a) -> None:
+    """``hdloc experiment`` with parsed arguments."""
+    cmd_experiment(
+        a.out,
+        a.quick,
+        a.force,
+        a.world,
+        a.width,
+        a.height,
+        a.frames,
+        a.by,
+        a.seed,
+        baselines=not a.no_baselines,
+        workers=a.workers,
+        camera=a.camera,
+    )

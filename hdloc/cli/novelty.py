@@ -323,3 +323,20 @@ def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: li
     tmp = md.with_suffix(".tmp")
     tmp.write_text(prev + f"\n## {name}\n\n" + "\n\n".join(lines) + "\n")
     tmp.replace(md)
+
+
+def run(a) -> None:
+    """``hdloc novelty`` with parsed arguments."""
+    cmd_novelty(
+        a.model,
+        a.tours,
+        a.train_tour,
+        a.report,
+        a.force,
+        learn=not a.no_learn,
+        lighting=not a.no_lighting,
+        save_model=a.save_model,
+        monitor_path=a.monitor,
+        save_monitor=a.save_monitor,
+        split=a.split,
+    )

@@ -69,3 +69,10 @@ def cmd_recognize(model_path: str, source: str, out: str | None, force: bool = F
             wr.writerows(rows)
     tmp.replace(p)
     return p
+
+
+def run(a) -> None:
+    """``hdloc recognize`` with parsed arguments."""
+    out = cmd_recognize(a.model, a.input, a.out, a.force)
+    if out:
+        print(f"wrote {out}")

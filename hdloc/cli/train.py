@@ -68,3 +68,16 @@ def cmd_train(
         model.fit_places(first.frames(), progress=True)
     model.save(out_p)
     return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts, "splits": splits}
+
+
+def run(a) -> None:
+    """``hdloc train`` with parsed arguments."""
+    info = cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split)
+    for sp in info["splits"]:
+        print(
+            f"{sp['tour']} split region {sp['region']} at training frame(s) {sp['training_borders']}: now "
+            f"regions {sp['regions']}"
+        )
+    if a.split and not info["splits"]:
+        print("no region to split")
+    print(f"wrote {info['model']}: {info['percepts']} percepts, {info['regions']} regions")
