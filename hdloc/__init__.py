@@ -36,8 +36,10 @@ from .novelty.detectors import (
 from .novelty.monitor import NoveltyMonitor, NoveltyStep
 from .percepts.learning import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
 from .percepts.segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
-from .recognition.model import LocationModel, Recognition, StreamingRecognizer, load_model, train_location_model
+from .recognition.model import LocationModel, Recognition, load_model
 from .recognition.places import GreyFootageWarning, PlaceMatch, PlaceRecognizer, load_places
+from .recognition.streaming import StreamingRecognizer
+from .recognition.training import train_location_model
 from .reflections.blobs import (
     PERCEPT_CLASSES,
     Blob,

@@ -20,8 +20,8 @@ from .cli.evaluate import score_features
 from .config import LocationConfig, PlaceConfig, RecognitionConfig
 from .evaluation import metrics as ev
 from .evaluation.experiment_report import _collapse, best_columns, experiment_report, print_experiment
-from .recognition.model import train_location_model
 from .recognition.places import PlaceRecognizer
+from .recognition.training import train_location_model
 
 TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .._core.errors import HdlocError
 from ..config import LocationConfig
-from ..recognition.model import train_location_model
+from ..recognition.training import train_location_model
 from ._common import _check_size, _size, check_new_file, open_tour
 
 

@@ -1,40 +1,36 @@
 """The location model: global percepts, regions and their local percept means; recognition of
-the region a frame comes from (eq. 4.5), incremental update, streaming, and persistence."""
+the region a frame comes from (eq. 4.5), incremental update, and saving. Training is in
+``training.py``, streaming in ``streaming.py``, reading a saved model in ``model_io.py``."""
 
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 import os
-from collections import Counter, deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .._core.errors import HdlocError, IncompatibleFramesError, NotFittedError
 from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
-from .._core.validation import check_frame, describe
+from .._core.validation import check_frame
 from ..config import LocationConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts._kernels import label_sums
-from ..percepts.learning import learn_percepts
 from ..percepts.segment import NearestMeanClassifier
-from ..regions.change import Regions, discover_regions
+from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
 from .model_io import load_model
+from .sequences import left_to_right_path, majority_filter
 
-__all__ = [
-    "LocationModel",
-    "Recognition",
-    "StreamingRecognizer",
-    "train_location_model",
-    "load_model",
-    "FORMAT_VERSION",
-]
+if TYPE_CHECKING:
+    from .streaming import StreamingRecognizer
+
+__all__ = ["LocationModel", "Recognition", "load_model", "FORMAT_VERSION"]
 
 FORMAT_VERSION = 1
 
@@ -244,6 +240,8 @@ class LocationModel:
         ``reflections=True`` it tracks reflections of distant lights
         (``ReflectionDetector.for_model``) and leaves them out of ``A_j``; a configured
         :class:`~hdloc.ReflectionDetector` may be passed instead of ``True``."""
+        from .streaming import StreamingRecognizer
+
         self._check_fitted()
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
@@ -496,224 +494,3 @@ class LocationModel:
             return "LocationModel(untrained)"
         h, w = self.frame_shape
         return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {w}x{h})"
-
-
-def left_to_right_path(cost: np.ndarray) -> np.ndarray:
-    """The cheapest assignment of N frames to regions 0..J-1 visited in order (each region at
-    least once when N >= J), by dynamic programming over ``cost`` (N, J); costs are taken
-    relative to each frame's best region."""
-    cost = np.asarray(cost, np.float64)
-    n, j = cost.shape
-    c = cost - cost.min(axis=1, keepdims=True)
-    acc = np.full((n, j), np.inf)
-    back = np.zeros((n, j), np.int8)
-    acc[0, 0] = c[0, 0]
-    for t in range(1, n):
-        stay = acc[t - 1]
-        move = np.concatenate([[np.inf], acc[t - 1, :-1]])
-        take = move < stay
-        acc[t] = np.where(take, move, stay) + c[t]
-        back[t] = take
-    path = np.empty(n, np.int64)
-    state = j - 1 if np.isfinite(acc[-1, -1]) else int(np.argmin(acc[-1]))
-    for t in range(n - 1, -1, -1):
-        path[t] = state
-        state -= int(back[t, state])
-    return path
-
-
-def majority_filter(seq: np.ndarray, width: int, n_classes: int) -> np.ndarray:
-    """Centred majority vote over ``width`` frames (ties: the frame's own value)."""
-    seq = np.asarray(seq, np.int64)
-    if width <= 1 or seq.size == 0:
-        return seq.copy()
-    half = width // 2
-    out = seq.copy()
-    for i in range(seq.size):
-        w = seq[max(0, i - half) : i + half + 1]
-        c = np.bincount(w, minlength=n_classes)
-        best = np.flatnonzero(c == c.max())
-        out[i] = seq[i] if seq[i] in best else best[0]
-    return out
-
-
-class StreamingRecognizer:
-    """Takes one frame at a time (a camera or an environment) and keeps temporal state.
-
-    ``step(frame)`` returns the frame's :class:`Recognition`, with ``region`` replaced by the
-    majority of the last ``RecognitionConfig.smoothing`` frames when smoothing is on.
-    ``reset()`` forgets the past.
-    """
-
-    def __init__(self, model: LocationModel, reflections=False, frames_per_metre: float = 1 / 0.3048) -> None:
-        self.model = model
-        self.window = model.config.recognition.smoothing
-        self._recent: deque[int] = deque(maxlen=max(self.window, 1))
-        self.n_frames = 0
-        self.reflections = None
-        if reflections is not False and reflections is not None:
-            from ..reflections.blobs import ReflectionDetector
-
-            if isinstance(reflections, ReflectionDetector):
-                self.reflections = reflections  # configured by the caller
-            elif reflections is True:
-                self.reflections = ReflectionDetector.for_model(model, frames_per_metre)
-            else:
-                raise TypeError(f"reflections must be a bool or a ReflectionDetector; got {type(reflections).__name__}")
-
-    def reset(self) -> None:
-        self._recent.clear()
-        self.n_frames = 0
-        if self.reflections is not None:
-            self.reflections.reset()
-        if self.model.places_ is not None:
-            self.model.places_.reset()
-
-    def step(self, frame: np.ndarray) -> Recognition:
-        feats = self.model.features(frame)
-        res = self.model.recognize_features(feats)
-        if self.reflections is not None:
-            mask = np.zeros(res.labels.shape, bool)
-            for blob in self.reflections.step(res.labels).values():
-                mask[blob.cells[:, 0], blob.cells[:, 1]] = True
-            if mask.any():  # a reflection is no evidence of place: leave it out of A_j
-                res = self.model.recognize_features(feats, exclude=mask)
-            res = Recognition(res.region, res.distances, res.labels, res.patch_distances, res.n_present, mask)
-        self.n_frames += 1
-        if self.window > 1:
-            self._recent.append(res.region)
-            counts = Counter(self._recent)
-            top = max(counts.values())
-            region = res.region if counts[res.region] == top else min(r for r, c in counts.items() if c == top)
-            if region != res.region:
-                res = Recognition(
-                    region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells
-                )
-        if self.model.places_ is not None:
-            res = dataclasses.replace(res, place=self.model.places_.step(frame))
-        return res
-
-
-def _segmenter_percepts(segmenter):
-    """Unit percept means and a labeler for a segmenter of Costello (2011), Ch. III and VI (labels mapped to 0..M-1)."""
-    data = getattr(segmenter, "data", None)
-    if data is None or not hasattr(data, "labels"):
-        raise TypeError(
-            "segmenter must be an hdloc earlier-method classifier (ExactNearestNeighbour, SearchTree) built on "
-            "LabelledVectors"
-        )
-    classes = np.unique(data.labels)
-    lut = {int(c): i for i, c in enumerate(classes)}
-    dense_labels = np.array([lut[int(v)] for v in data.labels], np.int32)
-    k = classes.size
-    sums, counts = label_sums(data.indptr, data.indices, data.values, dense_labels, k, data.n_features)
-    means = (sums / np.linalg.norm(sums, axis=1, keepdims=True)).astype(np.float32)
-    table = np.full(int(classes.max()) + 1, 0, np.int32)
-    table[classes] = np.arange(k)
-
-    def labeler(f):
-        raw = np.asarray(segmenter.segment(f)[0]).ravel()
-        return np.ascontiguousarray(table[raw], np.int32)
-
-    return means, counts, labeler
-
-
-def train_location_model(
-    frames: Iterable[np.ndarray],
-    config: LocationConfig | None = None,
-    seed: int = 0,
-    threads: int = 2,
-    progress: bool = False,
-    regions: Sequence[int] | None = None,
-    segmenter=None,
-) -> LocationModel:
-    """Learn percepts, regions and local models from the frames of one tour, in order.
-
-    Parameters
-    ----------
-    frames : iterable of ndarray (H, W, 3) uint8
-        One tour, all frames the same size, at least ``max(lags) + 1`` of them.
-    config : LocationConfig, optional
-    seed : int
-        Seeds K-means; the same frames and seed give the same model.
-    threads : int
-        Worker threads for the numba kernels (they release the GIL); results do not depend on it.
-    regions : sequence of int, optional
-        The region of every frame (0..J-1), given instead of discovered — e.g. the true
-        hallways, to separate discovery errors from recognition errors ("oracle regions").
-    segmenter : ExactNearestNeighbour or SearchTree, optional
-        One of the thesis's earlier methods, trained on labelled vectors, replacing learned percepts:
-        its labels segment the training frames into the local models (the global percepts are the
-        means of its labelled vectors). Recognition then runs on those local models as usual.
-    """
-    config = config or LocationConfig()
-    if not isinstance(config, LocationConfig):
-        raise TypeError(f"config must be a LocationConfig or None; got {describe(config)}")
-    extractor = FeatureExtractor(config.features)
-    feats: list[PatchFeatures] = []
-    shape = None
-    for i, f in enumerate(_progress(frames, progress, "features")):
-        check_frame(f, f"frames[{i}]", (config.features.patch_size,) * 2)
-        if shape is None:
-            shape = f.shape
-        elif f.shape != shape:
-            raise IncompatibleFramesError(
-                f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's frames "
-                "must share one size"
-            )
-        feats.append(extractor.extract(f))
-    need = max(config.regions.lags) + 1
-    if not feats:
-        raise HdlocError("cannot train on an empty tour (no frames)")
-    if len(feats) < need:
-        raise HdlocError(
-            f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got "
-            f"{len(feats)}"
-        )
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
-    labeler = None
-    if segmenter is None:
-        percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
-    else:
-        from ..percepts.learning import Percepts
-
-        means, pcounts, labeler = _segmenter_percepts(segmenter)
-        percepts = Percepts(means, pcounts, len(segmenter.data), sum(f.n_patches for f in feats), 0)
-    if regions is None:
-        regions = discover_regions(feats, config.regions, threads, progress)
-    else:
-        given = np.asarray(regions, np.int64)
-        if given.shape != (len(feats),):
-            raise ValueError(f"regions must give one region per frame ({len(feats)}); got shape {given.shape}")
-        if given.min() < 0 or set(np.unique(given).tolist()) != set(range(int(given.max()) + 1)):
-            raise ValueError("regions must use every label 0..J-1 at least once")
-        starts = np.flatnonzero(np.diff(given) != 0) + 1
-        nan = np.full(len(feats), np.nan)
-        regions = Regions(starts, given.astype(np.int32), nan, nan)
-    clf = NearestMeanClassifier(percepts.means)
-    local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
-    model = LocationModel(config)
-    info = {
-        "seed": int(seed),
-        "segmenter": type(segmenter).__name__ if segmenter is not None else "NearestMean",
-        "n_frames": len(feats),
-        "n_vectors": percepts.n_vectors,
-        "n_database": percepts.n_database,
-        "kmeans_iterations": percepts.kmeans_iterations,
-        "n_tours": 1,
-    }
-    model._set(
-        percepts.means,
-        percepts.counts,
-        local,
-        counts,
-        regions.borders,
-        regions.raw,
-        regions.smoothed,
-        np.ones(regions.n_regions, np.int64),
-        shape[:2],
-        info,
-    )
-    model.frame_region_ = regions.frame_region
-    model.calibrate(feats)
-    return model

@@ -1,0 +1,146 @@
+"""Training a location model on one tour (Costello (2011), Ch. IV §III): features, percepts,
+regions, local models; or with given regions, or another segmentation method's percepts."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from .._core.errors import HdlocError, IncompatibleFramesError
+from .._core.progress import progress as _progress
+from .._core.validation import check_frame, describe
+from ..config import LocationConfig
+from ..features.extract import FeatureExtractor, PatchFeatures
+from ..percepts._kernels import label_sums
+from ..percepts.learning import learn_percepts
+from ..percepts.segment import NearestMeanClassifier
+from ..regions.change import Regions, discover_regions
+from .model import LocationModel, _local_means
+
+__all__ = ["train_location_model"]
+
+
+def _segmenter_percepts(segmenter):
+    """Unit percept means and a labeler for a segmenter of Costello (2011), Ch. III and VI (labels mapped to 0..M-1)."""
+    data = getattr(segmenter, "data", None)
+    if data is None or not hasattr(data, "labels"):
+        raise TypeError(
+            "segmenter must be an hdloc earlier-method classifier (ExactNearestNeighbour, SearchTree) built on "
+            "LabelledVectors"
+        )
+    classes = np.unique(data.labels)
+    lut = {int(c): i for i, c in enumerate(classes)}
+    dense_labels = np.array([lut[int(v)] for v in data.labels], np.int32)
+    k = classes.size
+    sums, counts = label_sums(data.indptr, data.indices, data.values, dense_labels, k, data.n_features)
+    means = (sums / np.linalg.norm(sums, axis=1, keepdims=True)).astype(np.float32)
+    table = np.full(int(classes.max()) + 1, 0, np.int32)
+    table[classes] = np.arange(k)
+
+    def labeler(f):
+        raw = np.asarray(segmenter.segment(f)[0]).ravel()
+        return np.ascontiguousarray(table[raw], np.int32)
+
+    return means, counts, labeler
+
+
+def train_location_model(
+    frames: Iterable[np.ndarray],
+    config: LocationConfig | None = None,
+    seed: int = 0,
+    threads: int = 2,
+    progress: bool = False,
+    regions: Sequence[int] | None = None,
+    segmenter=None,
+) -> LocationModel:
+    """Learn percepts, regions and local models from the frames of one tour, in order.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray (H, W, 3) uint8
+        One tour, all frames the same size, at least ``max(lags) + 1`` of them.
+    config : LocationConfig, optional
+    seed : int
+        Seeds K-means; the same frames and seed give the same model.
+    threads : int
+        Worker threads for the numba kernels (they release the GIL); results do not depend on it.
+    regions : sequence of int, optional
+        The region of every frame (0..J-1), given instead of discovered — e.g. the true
+        hallways, to separate discovery errors from recognition errors ("oracle regions").
+    segmenter : ExactNearestNeighbour or SearchTree, optional
+        One of the thesis's earlier methods, trained on labelled vectors, replacing learned percepts:
+        its labels segment the training frames into the local models (the global percepts are the
+        means of its labelled vectors). Recognition then runs on those local models as usual.
+    """
+    config = config or LocationConfig()
+    if not isinstance(config, LocationConfig):
+        raise TypeError(f"config must be a LocationConfig or None; got {describe(config)}")
+    extractor = FeatureExtractor(config.features)
+    feats: list[PatchFeatures] = []
+    shape = None
+    for i, f in enumerate(_progress(frames, progress, "features")):
+        check_frame(f, f"frames[{i}]", (config.features.patch_size,) * 2)
+        if shape is None:
+            shape = f.shape
+        elif f.shape != shape:
+            raise IncompatibleFramesError(
+                f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's frames "
+                "must share one size"
+            )
+        feats.append(extractor.extract(f))
+    need = max(config.regions.lags) + 1
+    if not feats:
+        raise HdlocError("cannot train on an empty tour (no frames)")
+    if len(feats) < need:
+        raise HdlocError(
+            f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got "
+            f"{len(feats)}"
+        )
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
+    labeler = None
+    if segmenter is None:
+        percepts = learn_percepts(feats, config.percepts, rng, threads, progress)
+    else:
+        from ..percepts.learning import Percepts
+
+        means, pcounts, labeler = _segmenter_percepts(segmenter)
+        percepts = Percepts(means, pcounts, len(segmenter.data), sum(f.n_patches for f in feats), 0)
+    if regions is None:
+        regions = discover_regions(feats, config.regions, threads, progress)
+    else:
+        given = np.asarray(regions, np.int64)
+        if given.shape != (len(feats),):
+            raise ValueError(f"regions must give one region per frame ({len(feats)}); got shape {given.shape}")
+        if given.min() < 0 or set(np.unique(given).tolist()) != set(range(int(given.max()) + 1)):
+            raise ValueError("regions must use every label 0..J-1 at least once")
+        starts = np.flatnonzero(np.diff(given) != 0) + 1
+        nan = np.full(len(feats), np.nan)
+        regions = Regions(starts, given.astype(np.int32), nan, nan)
+    clf = NearestMeanClassifier(percepts.means)
+    local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
+    model = LocationModel(config)
+    info = {
+        "seed": int(seed),
+        "segmenter": type(segmenter).__name__ if segmenter is not None else "NearestMean",
+        "n_frames": len(feats),
+        "n_vectors": percepts.n_vectors,
+        "n_database": percepts.n_database,
+        "kmeans_iterations": percepts.kmeans_iterations,
+        "n_tours": 1,
+    }
+    model._set(
+        percepts.means,
+        percepts.counts,
+        local,
+        counts,
+        regions.borders,
+        regions.raw,
+        regions.smoothed,
+        np.ones(regions.n_regions, np.int64),
+        shape[:2],
+        info,
+    )
+    model.frame_region_ = regions.frame_region
+    model.calibrate(feats)
+    return model
