@@ -1,0 +1,240 @@
+"""Every numba kernel of hdloc against a plain numpy reference.
+
+``REFERENCES`` names, for each kernel, the test that compares it with numpy (here or in another
+test module); a kernel that only serves another kernel names the one whose test runs it.
+``test_every_kernel_has_a_reference`` fails when a kernel is added without either.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pkgutil
+
+import naive
+import numpy as np
+import pytest
+from conftest import blocky_frame
+
+import hdloc
+
+# kernel -> "module::test" comparing it with numpy, or "via <kernel>" for a helper of another kernel
+REFERENCES = {
+    "hdloc._core.sparse.gather_dots": "test_kernels::test_gather_dots",
+    "hdloc._core.sparse.accumulate": "via hdloc._core.sparse.nearest_neighbour",
+    "hdloc._core.sparse.postings": "test_kernels::test_postings",
+    "hdloc._core.sparse.nearest_neighbour": "test_kernels::test_nearest_neighbour",
+    "hdloc._core.sparse.sparse_dot": "test_kernels::test_sparse_dots",
+    "hdloc.comparison._kernels.sparse_dot_search": "test_kernels::test_sparse_dots",
+    "hdloc.comparison._kernels._heap_push": "via hdloc.comparison._kernels.tree_query",
+    "hdloc.comparison._kernels._heap_pop": "via hdloc.comparison._kernels.tree_query",
+    "hdloc.comparison._kernels.tree_query": "test_kernels::test_tree_query_with_every_check_is_exact",
+    "hdloc.comparison._kernels.gram_dense": "test_kernels::test_gram_and_minimum_spanning_tree",
+    "hdloc.comparison._kernels.prim_mst": "test_kernels::test_gram_and_minimum_spanning_tree",
+    "hdloc.features._kernels.bin_codes": "test_kernels::test_patch_features",
+    "hdloc.features._kernels.patch_histograms": "test_kernels::test_patch_features",
+    "hdloc.memory._kernels.greedy_leaders": "test_novelty::test_greedy_leaders_matches_a_plain_loop",
+    "hdloc.memory._kernels.dtw_alignment": "test_splits::test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search",  # noqa: E501
+    "hdloc.percepts._kernels.nearest_mean": "test_segment::test_matches_reference",
+    "hdloc.percepts._kernels.label_sums": "test_kernels::test_label_sums",
+    "hdloc.percepts._kernels.nearest_other_dot": "test_kernels_learning::test_nearest_other_matches_reference",
+    "hdloc.percepts._kernels.kmeans_assign": "test_kernels::test_kmeans_step",
+    "hdloc.percepts._kernels.kmeans_sums": "test_kernels::test_kmeans_step",
+    "hdloc.recognition._kernels.area_distances": "test_kernels_learning::test_area_distances_match_reference",
+    "hdloc.recognition._kernels.mixture_costs": "test_kernels_learning::test_mixture_costs_match_reference",
+    "hdloc.recognition._kernels.cell_histograms": "test_places::test_cell_histograms_match_plain_loops",
+    "hdloc.recognition._kernels.sparse_cell_histograms": "test_places::test_sparse_cell_histograms_equal_the_dense_path",  # noqa: E501
+    "hdloc.recognition._kernels.row_dots": "test_places::test_sparse_cells_and_row_dots_match_numpy",
+    "hdloc.recognition._kernels.sparse_cells": "test_places::test_sparse_cells_and_row_dots_match_numpy",
+    "hdloc.regions._kernels.cross_max_dot": "test_kernels::test_chamfer_kernels",
+    "hdloc.regions._kernels.chamfer_from_best": "test_kernels::test_chamfer_kernels",
+}
+
+
+def _kernels() -> dict:
+    from numba.core.registry import CPUDispatcher
+
+    found = {}
+    for m in pkgutil.walk_packages(hdloc.__path__, "hdloc."):
+        if m.name.rsplit(".", 1)[-1] not in ("_kernels", "sparse"):
+            continue
+        mod = importlib.import_module(m.name)
+        for name, v in vars(mod).items():
+            if isinstance(v, CPUDispatcher) and v.py_func.__module__ == m.name:
+                found[f"{m.name}.{name}"] = v
+    return found
+
+
+def test_every_kernel_has_a_reference():
+    kernels = _kernels()
+    assert len(kernels) >= 25
+    missing = sorted(set(kernels) - set(REFERENCES))
+    assert not missing, f"kernels without a numpy reference test: {missing}"
+    assert not sorted(set(REFERENCES) - set(kernels)), "REFERENCES names kernels that no longer exist"
+    for kernel, ref in REFERENCES.items():
+        if ref.startswith("via "):
+            user = ref[4:]
+            assert REFERENCES[user].startswith("test_"), f"{kernel}: {user} must itself have a test"
+            helper = kernel.rsplit(".", 1)[1]
+            assert helper in inspect.getsource(kernels[user].py_func), f"{user} does not call {helper}"
+            continue
+        module, test = ref.split("::")
+        fn = getattr(importlib.import_module(module), test, None)
+        assert fn is not None, f"{kernel}: no test {ref}"
+        assert kernel.rsplit(".", 1)[1] in inspect.getsource(fn), f"{ref} does not run {kernel}"
+
+
+# ------------------------------------------------------------------ the references missing elsewhere
+@pytest.fixture
+def feats(rng):
+    return hdloc.extract_features(blocky_frame(rng, 75, 105, n_colours=8))
+
+
+def _unit_rows(rng, n, d, density=0.05):
+    x = rng.random((n, d)) * (rng.random((n, d)) < density)
+    x[np.arange(n), rng.integers(0, d, n)] += 0.5
+    return (x / np.linalg.norm(x, axis=1, keepdims=True)).astype(np.float32)
+
+
+def _csr(dense):
+    import scipy.sparse as sp
+
+    m = sp.csr_matrix(dense.astype(np.float32))
+    m.sort_indices()
+    return m.indptr.astype(np.int64), m.indices.astype(np.int32), m.data.astype(np.float32)
+
+
+def test_gather_dots(rng):
+    from hdloc._core.sparse import gather_dots
+
+    x = _unit_rows(rng, 6, 40)
+    means_t = np.ascontiguousarray(_unit_rows(rng, 5, 40).T)
+    ip, ix, vv = _csr(x)
+    dots = np.empty(5)
+    for q in range(6):
+        gather_dots(ip, ix, vv, means_t, q, dots)
+        np.testing.assert_allclose(dots, x[q].astype(np.float64) @ means_t, rtol=1e-5, atol=1e-7)
+
+
+def test_postings(rng):
+    from hdloc._core.sparse import postings
+
+    x = _unit_rows(rng, 9, 30)
+    colptr, rows, vals = postings(*_csr(x), 30)
+    for b in range(30):
+        want = np.flatnonzero(x[:, b])
+        np.testing.assert_array_equal(rows[colptr[b] : colptr[b + 1]], want)
+        np.testing.assert_allclose(vals[colptr[b] : colptr[b + 1]], x[want, b])
+
+
+def test_nearest_neighbour(rng):
+    from hdloc._core.sparse import nearest_neighbour, postings
+
+    a, b = _unit_rows(rng, 20, 50), _unit_rows(rng, 30, 50)
+    b[7] = a[3]  # an exact twin
+    idx, dot = nearest_neighbour(*_csr(a), *postings(*_csr(b), 50), 30)
+    g = a.astype(np.float64) @ b.T.astype(np.float64)
+    np.testing.assert_allclose(dot, g.max(axis=1), rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(g[np.arange(20), idx], g.max(axis=1))
+    assert idx[3] == 7
+
+
+def test_sparse_dots(rng):
+    from hdloc._core.sparse import sparse_dot
+    from hdloc.comparison._kernels import sparse_dot_search
+
+    a, q = _unit_rows(rng, 1, 300, 0.3)[0], _unit_rows(rng, 1, 300, 0.02)[0]
+    ai, qi = np.flatnonzero(a).astype(np.int32), np.flatnonzero(q).astype(np.int32)
+    want = float(a.astype(np.float64) @ q.astype(np.float64))
+    assert sparse_dot(ai, a[ai], qi, q[qi]) == pytest.approx(want, rel=1e-6)
+    assert sparse_dot_search(ai, a[ai], qi, q[qi]) == pytest.approx(want, rel=1e-6)
+
+
+def test_tree_query_with_every_check_is_exact(rng):
+    """The tree with as many checks as training vectors answers like exact nearest neighbour
+    (tree_query, through SearchTree.classify)."""
+    from hdloc.comparison.earlier import LabelledVectors, SearchTree
+    from hdloc.features.extract import PatchFeatures
+
+    x = _unit_rows(rng, 300, 60, 0.08)
+    labels = rng.integers(0, 5, 300).astype(np.int32)
+    q = _unit_rows(rng, 40, 60, 0.08)
+    tree = SearchTree(LabelledVectors(*_csr(x), labels, 60), min_leaf=10, seed=0, checks=10_000)
+    got = tree.classify(PatchFeatures(*_csr(q), (40, 1), (15, 15), 60))
+    want = labels[np.argmax(q.astype(np.float64) @ x.T.astype(np.float64), axis=1)]
+    np.testing.assert_array_equal(np.asarray(got).ravel(), want)
+
+
+def test_gram_and_minimum_spanning_tree(rng):
+    from scipy.sparse.csgraph import minimum_spanning_tree
+
+    from hdloc._core.sparse import postings
+    from hdloc.comparison._kernels import gram_dense, prim_mst
+
+    x = _unit_rows(rng, 12, 40, 0.2)
+    ip, ix, vv = _csr(x)
+    g = gram_dense(ip, ix, vv, *postings(ip, ix, vv, 40))
+    np.testing.assert_allclose(g, x @ x.T, rtol=1e-5, atol=1e-6)
+    dist = np.sqrt(np.maximum(2 - 2 * (x.astype(np.float64) @ x.T), 0)) + 1e-3
+    np.fill_diagonal(dist, 0)
+    parent, w = prim_mst(dist)
+    assert parent[0] == -1 and np.all(parent[1:] >= 0)
+    np.testing.assert_allclose(w[1:], dist[np.arange(1, 12), parent[1:]])
+    assert w[1:].sum() == pytest.approx(minimum_spanning_tree(dist).sum(), rel=1e-9)
+
+
+def test_patch_features(rng):
+    from hdloc.features._kernels import bin_codes, patch_histograms
+
+    frame = blocky_frame(rng, 45, 65, n_colours=6)
+    f = hdloc.extract_features(frame)  # bin_codes, then patch_histograms
+    want = naive.patch_features_dense(frame)
+    np.testing.assert_allclose(f.to_dense(), want, atol=1e-6)
+    assert bin_codes.signatures and patch_histograms.signatures  # both compiled by the call above
+
+
+def test_label_sums(feats, rng):
+    from hdloc.percepts._kernels import label_sums
+
+    labels = rng.integers(0, 4, feats.n_patches).astype(np.int32)
+    sums, counts = label_sums(feats.indptr, feats.indices, feats.values, labels, 4, feats.n_features)
+    dense = feats.to_dense().astype(np.float64)
+    for k in range(4):
+        np.testing.assert_allclose(sums[k], dense[labels == k].sum(axis=0), atol=1e-6)
+    np.testing.assert_array_equal(counts, np.bincount(labels, minlength=4))
+
+
+def test_kmeans_step(feats, rng):
+    from hdloc.percepts._kernels import kmeans_assign, kmeans_sums
+
+    dense = feats.to_dense()
+    # every mean touches every bin the frame uses: no two means tie on a patch
+    support = dense.sum(axis=0) > 0
+    means = dense[rng.choice(feats.n_patches, 5, replace=False)] + 0.05 * rng.random((5, dense.shape[1])) * support
+    means_t = np.ascontiguousarray(means.T.astype(np.float32))
+    sqn = (means.astype(np.float64) ** 2).sum(axis=1)
+    labels = np.full(feats.n_patches, -1, np.int32)
+    changed = kmeans_assign(feats.indptr, feats.indices, feats.values, means_t, sqn, labels, 0, feats.n_patches)
+    want_labels, want_means = naive.kmeans_step(dense, means)
+    np.testing.assert_array_equal(labels, want_labels)
+    assert changed == feats.n_patches
+    sums, counts = kmeans_sums(
+        feats.indptr, feats.indices, feats.values, labels, 5, feats.n_features, 0, feats.n_patches
+    )
+    ok = counts > 0
+    np.testing.assert_allclose((sums[ok] / counts[ok, None]), want_means[ok], atol=1e-6)
+
+
+def test_chamfer_kernels(rng):
+    from hdloc._core.sparse import postings
+    from hdloc.regions._kernels import chamfer_from_best, cross_max_dot
+
+    a = hdloc.extract_features(blocky_frame(rng, 45, 65))
+    b = hdloc.extract_features(blocky_frame(rng, 45, 65))
+    ba, bb = cross_max_dot(
+        a.indptr, a.indices, a.values, *postings(b.indptr, b.indices, b.values, b.n_features), b.n_patches
+    )
+    g = a.to_dense().astype(np.float64) @ b.to_dense().T.astype(np.float64)
+    np.testing.assert_allclose(ba, g.max(axis=1), atol=1e-6)
+    np.testing.assert_allclose(bb, g.max(axis=0), atol=1e-6)
+    assert chamfer_from_best(ba, bb) == pytest.approx(naive.chamfer(a.to_dense(), b.to_dense()), rel=1e-5)
