@@ -51,11 +51,8 @@ def main() -> None:
     W, H = a.width, a.height
     g = TourGenerator(TourSpec(width=W, height=H, seed=1))
     train = [g.render(i, False)[0] for i in range(len(g))]
-    n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
     t = time.perf_counter()
-    model = hdloc.train_location_model(
-        train, hdloc.LocationConfig(percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200))))
-    )
+    model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), W, H))  # as `hdloc train`
     t_train = time.perf_counter() - t
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)

@@ -54,14 +54,9 @@ def main() -> None:
     W, H = a.width, a.height
     g = TourGenerator(TourSpec(width=W, height=H, seed=1))
     train = [g.render(i, False)[0] for i in range(len(g))]
-    n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
     feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    model = hdloc.train_location_model(
-        train,
-        hdloc.LocationConfig(
-            features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))
-        ),
-    )
+    cfg = replace(hdloc.LocationConfig.for_tour(len(train), W, H), features=feat)  # as `hdloc train`
+    model = hdloc.train_location_model(train, cfg)
     print(
         f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold "
         f"{model.region_threshold_:.3f}"

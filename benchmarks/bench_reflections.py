@@ -15,6 +15,7 @@ Run: ``python benchmarks/bench_reflections.py [--width 720 --height 480]``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -46,14 +47,9 @@ def main() -> None:
     W, H = a.width, a.height
     g = TourGenerator(TourSpec(world=a.world, width=W, height=H))
     train = [g.render(i, False)[0] for i in range(len(g))]
-    n_p = len(train) * ((H - 15) // 10 + 1) * ((W - 15) // 10 + 1)
     feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    model = hdloc.train_location_model(
-        train,
-        hdloc.LocationConfig(
-            features=feat, percepts=hdloc.PerceptConfig(min_cluster_size=max(20, int(1000 * n_p / 2_002_200)))
-        ),
-    )
+    cfg = dataclasses.replace(hdloc.LocationConfig.for_tour(len(train), W, H), features=feat)  # as `hdloc train`
+    model = hdloc.train_location_model(train, cfg)
     fpm = 20 / FEET
     print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")
     rows = []

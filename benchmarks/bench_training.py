@@ -31,13 +31,10 @@ def main() -> None:
     frames = [g.render(i, with_truth=False)[0] for i in range(len(g))]
     print(f"rendered {len(frames)} frames {a.width}x{a.height} in {time.perf_counter() - t:.1f} s")
     feats = [hdloc.extract_features(f) for f in frames]
-    cfg = hdloc.LocationConfig()
-    n_p = sum(f.n_patches for f in feats)
-    min_size = 1000 if n_p >= 1_500_000 else max(50, int(1000 * n_p / 2_002_200))
-    pc = hdloc.PerceptConfig(min_cluster_size=min_size)
+    cfg = hdloc.LocationConfig.for_tour(len(frames), a.width, a.height)  # what `hdloc train` uses
     thin_frame(feats[0])  # JIT warm-up
     t = time.perf_counter()
-    perc = hdloc.learn_percepts(feats, pc, np.random.default_rng(0), threads=2)
+    perc = hdloc.learn_percepts(feats, cfg.percepts, np.random.default_rng(0), threads=2)
     t_train = time.perf_counter() - t
     print(
         f"percepts: {perc.means.shape[0]} from {perc.n_database} of {perc.n_vectors} vectors, "
@@ -84,24 +81,10 @@ def main() -> None:
     reg = discover_regions(feats, cfg.regions, threads=2)
     t_reg = time.perf_counter() - t
     print(f"region discovery: {reg.n_regions} regions in {t_reg:.1f} s; borders {reg.borders.tolist()}")
-    from hdloc.percepts.segment import NearestMeanClassifier
-    from hdloc.recognition.model import LocationModel, _local_means
-
-    clf = NearestMeanClassifier(perc.means)
-    local, counts = _local_means(feats, reg.frame_region, reg.n_regions, clf)
-    model = LocationModel(cfg)
-    model._set(
-        perc.means,
-        perc.counts,
-        local,
-        counts,
-        reg.borders,
-        reg.raw,
-        reg.smoothed,
-        np.ones(reg.n_regions),
-        frames[0].shape[:2],
-        {},
-    )
+    t = time.perf_counter()
+    model = hdloc.train_location_model(frames, cfg, seed=0)  # the whole of `hdloc train` on these frames
+    print(f"training, all stages: {model} in {time.perf_counter() - t:.1f} s")
+    local = model.local_means_
     model.recognize(frames[0])
     t = time.perf_counter()
     for f in frames[::5]:
@@ -112,7 +95,7 @@ def main() -> None:
     X0 = sp.csr_matrix((f0.values, f0.indices, f0.indptr), shape=(f0.n_patches, f0.n_features))
     t = time.perf_counter()
     for _ in range(5):
-        for j in range(reg.n_regions):
+        for j in range(model.n_regions):
             D = np.asarray(X0 @ local[j].T)
             lab = D.argmax(1)
             for i in np.unique(lab):
@@ -120,7 +103,7 @@ def main() -> None:
                 np.linalg.norm(local[j, i] - y / np.linalg.norm(y))
     t_rec_sp = (time.perf_counter() - t) / 5 * 1000
     print(
-        f"recognition (features + {reg.n_regions} regions): {t_rec:.2f} ms/frame; scipy version {t_rec_sp:.1f} ms "
+        f"recognition (features + {model.n_regions} regions): {t_rec:.2f} ms/frame; scipy version {t_rec_sp:.1f} ms "
         f"({t_rec_sp / t_rec:.1f}x)"
     )
     print(f"peak memory (max RSS): {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
