@@ -66,11 +66,9 @@ class LocationObservation(gym.ObservationWrapper):
         super().__init__(env)
         frame_space, self._key = _frame_space(env.observation_space)
         h, w = frame_space.shape[:2]
-        if (h, w) != tuple(model.frame_shape):
-            raise ValueError(
-                f"the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]} frames but the environment "
-                f"renders {w}x{h}"
-            )
+        from hdloc._core.validation import check_frame_size
+
+        check_frame_size((h, w), model.frame_shape, "the environment's frame")
         self.model = model
         self.include_frame = bool(include_frame)
         self.novel_frames = int(novel_frames)

@@ -203,7 +203,7 @@ def test_bad_settings_and_frames_are_refused(rng):
     with pytest.raises(hdloc.NotFittedError):
         P.PlaceRecognizer().step(_blocks(rng, 1)[0])
     rec = P.PlaceRecognizer().fit(_blocks(rng, 3))
-    with pytest.raises(hdloc.IncompatibleFramesError, match="remembered frames are 128x96"):
+    with pytest.raises(hdloc.IncompatibleFramesError, match="remembers 128x96"):
         rec.step(np.zeros((50, 60, 3), np.uint8))
     with pytest.raises(ValueError, match="one int per frame"):
         P.PlaceRecognizer().fit(_blocks(rng, 3), [0, 1])

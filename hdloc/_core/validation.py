@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, InputTypeError
+from .errors import IncompatibleFramesError, InputError, InputTypeError
 
 
 def describe(x: Any) -> str:
@@ -81,3 +81,14 @@ def check_means(means: Any, n_features: int, name: str = "means", tol: float = 1
             f"({bad.size} rows off). Normalise with means / np.linalg.norm(means, axis=1, keepdims=True)."
         )
     return np.asarray(means, dtype=np.float32)
+
+
+def check_frame_size(shape, expected, what: str = "frame", against: str = "the model was trained on") -> None:
+    """The one frame-size check: ``shape`` (H, W, ...) must start with ``expected`` (H, W), else an
+    :class:`IncompatibleFramesError` saying both sizes as width x height."""
+    h, w = int(shape[0]), int(shape[1])
+    eh, ew = int(expected[0]), int(expected[1])
+    if (h, w) != (eh, ew):
+        raise IncompatibleFramesError(
+            f"{what}: {w}x{h}, but {against} {ew}x{eh} frames; resize the frames or train on frames of this size"
+        )

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .._core.errors import HdlocError
+from .._core.validation import check_frame_size
 from ..evaluation import metrics as ev
 
 METRICS_VERSION = 1
@@ -132,10 +133,7 @@ def open_tour(path: str | Path, need_truth: bool = False):
 def _check_size(tour, name, model):
     """``tour``, when its frames are the size the model was trained on; else a clear error."""
     w, h = _size(tour)
-    if (w, h) != (model.frame_shape[1], model.frame_shape[0]):
-        raise HdlocError(
-            f"{name} has {w}x{h} frames; the model was trained on {model.frame_shape[1]}x{model.frame_shape[0]}"
-        )
+    check_frame_size((h, w), model.frame_shape, f"the frames of {name}")
     return tour
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.progress import progress as show_progress
+from .._core.validation import check_frame_size
 from ..config import FeatureConfig
 from ..memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
 from ..regions.splits import SplitCandidate, find_split_candidates
@@ -181,11 +182,7 @@ class NoveltyMonitor:
         frames = list(frames)
         if not frames:
             raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
-        if tuple(frames[0].shape[:2]) != tuple(model.frame_shape):
-            raise HdlocError(
-                f"the frames are {frames[0].shape[1]}x{frames[0].shape[0]}; the model was trained on "
-                f"{model.frame_shape[1]}x{model.frame_shape[0]}"
-            )
+        check_frame_size(frames[0].shape, model.frame_shape, "frames[0]")
         labels = model.training_regions(len(frames))
         memory = PatchMemory.fit_frames(frames, radius=radius, progress=progress)
         places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels, progress=progress)
@@ -225,11 +222,7 @@ class NoveltyMonitor:
         frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise ValueError(f"frame must be an (H, W, 3) uint8 RGB image; got {frame.dtype} {frame.shape}")
-        if tuple(frame.shape[:2]) != tuple(self.model.frame_shape):
-            raise HdlocError(
-                f"the frame is {frame.shape[1]}x{frame.shape[0]}; the model was trained on "
-                f"{self.model.frame_shape[1]}x{self.model.frame_shape[0]}"
-            )
+        check_frame_size(frame.shape, self.model.frame_shape)
         i = self.n
         self.n += 1
         feats = self.memory.features(frame)

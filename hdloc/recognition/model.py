@@ -17,7 +17,7 @@ import numpy as np
 from .._core.errors import HdlocError, IncompatibleFramesError, NotFittedError
 from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
-from .._core.validation import check_frame
+from .._core.validation import check_frame, check_frame_size
 from ..config import LocationConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts._kernels import label_sums
@@ -182,11 +182,7 @@ class LocationModel:
         """Patch features of a frame, checked against the training frame size."""
         self._check_fitted()
         check_frame(frame, "frame", (self.config.features.patch_size,) * 2)
-        if frame.shape[:2] != self.frame_shape:
-            raise IncompatibleFramesError(
-                f"frame is {frame.shape[1]}x{frame.shape[0]} but the model was trained on "
-                f"{self.frame_shape[1]}x{self.frame_shape[0]} frames; resize it or train on frames of this size"
-            )
+        check_frame_size(frame.shape, self.frame_shape)
         return self._extractor.extract(frame)
 
     # ------------------------------------------------------------------ recognition

@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import HdlocError, IncompatibleFramesError, NotFittedError
+from .._core.errors import HdlocError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.sparse import postings
-from .._core.validation import check_frame
+from .._core.validation import check_frame, check_frame_size
 from ..config import PlaceConfig
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
@@ -157,11 +157,8 @@ class PlaceRecognizer:
         """The frame's descriptor, checked against the remembered frames' size."""
         frame = check_frame(frame)
         shape = getattr(self, "frame_shape_", None)
-        if shape is not None and tuple(frame.shape[:2]) != shape:
-            raise IncompatibleFramesError(
-                f"PlaceRecognizer: frame is {frame.shape[1]}x{frame.shape[0]}; "
-                f"the remembered frames are {shape[1]}x{shape[0]}"
-            )
+        if shape is not None:
+            check_frame_size(frame.shape, shape, against="the PlaceRecognizer remembers")
         return describe_place(frame, self.config, self._cells)
 
     def fit(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
