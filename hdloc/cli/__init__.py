@@ -142,7 +142,7 @@ def _run(argv: list[str]) -> int:
 
         importlib.import_module(f".{a.cmd}", __name__).run(a)
     except KeyboardInterrupt:
-        print("interrupted: nothing half-written was kept; run the command again", file=sys.stderr)
+        print("interrupted; run the command again (with --force to replace what it had written)", file=sys.stderr)
         return 130
     except _user_errors() as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
