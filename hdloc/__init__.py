@@ -1,122 +1,124 @@
 """hdloc: appearance-based indoor location recognition in a 10,000-bin HSV patch space.
-
 A Python implementation of C. Costello, *Location Recognition Using a Very High Dimensional
-Feature Space* (Vanderbilt, 2011). The public API is re-exported here; the modules with a
-leading underscore are private.
+Feature Space* (Vanderbilt, 2011).
+
+This module names the workflow: train or load a model (:func:`train_location_model`,
+:func:`load_model`), recognise places (:class:`PlaceRecognizer`, ``LocationModel.stream``),
+notice what is new (:class:`NoveltyMonitor`), the settings and the errors. Each stage's own API
+is public in its subpackage, in the order data flows: ``hdloc.features``, ``percepts``,
+``regions``, ``recognition``, ``memory``, ``novelty``, ``reflections``, ``comparison``,
+``evaluation``. Modules with a leading underscore are private.
 """
 
 from __future__ import annotations
 
+import importlib
+
 from ._core.errors import (
     HdlocError,
     IncompatibleFramesError,
+    InputError,
     MissingDependencyError,
     ModelFormatError,
     NotFittedError,
 )
-from .comparison.earlier import (
-    ExactNearestNeighbour,
-    LabelledVectors,
-    SearchTree,
-    auto_cuts,
-    hunter_thinning,
-    mst_clusters,
-)
 from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
-from .features.extract import FeatureExtractor, PatchFeatures, extract_features
-from .memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
-from .novelty.detectors import (
-    MovedObjectDetector,
-    NovelObject,
-    NovelObjectDetector,
-    NovelRegionDetector,
-    NovelRegionEvent,
-    NoveltyConfig,
+from .features import PatchFeatures, extract_features
+from .novelty import NoveltyConfig, NoveltyMonitor, NoveltyStep
+from .recognition import (
+    GreyFootageWarning,
+    LocationModel,
+    PlaceMatch,
+    PlaceRecognizer,
+    Recognition,
+    StreamingRecognizer,
+    load_model,
+    load_places,
+    train_location_model,
 )
-from .novelty.monitor import NoveltyMonitor, NoveltyStep
-from .percepts.learning import kmeans_sparse, learn_percepts, prune_and_merge, thin_frame
-from .percepts.segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
-from .recognition.model import LocationModel, Recognition, load_model
-from .recognition.places import GreyFootageWarning, PlaceMatch, PlaceRecognizer, load_places
-from .recognition.streaming import StreamingRecognizer
-from .recognition.training import train_location_model
-from .reflections.blobs import (
-    PERCEPT_CLASSES,
-    Blob,
-    BlobTracker,
-    PerceptClassifier,
-    ReflectionDetector,
-    Track,
-    bright_percepts,
-    extract_blobs,
-)
-from .regions.change import chamfer_distance, discover_regions, find_borders, perceptual_change
-from .regions.splits import SplitCandidate, find_split_candidates
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "PlaceConfig",
+    "train_location_model",
+    "load_model",
+    "LocationModel",
+    "Recognition",
+    "StreamingRecognizer",
     "PlaceRecognizer",
     "PlaceMatch",
     "load_places",
     "GreyFootageWarning",
+    "NoveltyMonitor",
+    "NoveltyStep",
+    "extract_features",
+    "PatchFeatures",
     "FeatureConfig",
     "PerceptConfig",
     "RegionConfig",
     "RecognitionConfig",
     "LocationConfig",
-    "LocationModel",
-    "Recognition",
-    "StreamingRecognizer",
-    "train_location_model",
-    "load_model",
+    "PlaceConfig",
     "NoveltyConfig",
-    "NovelObject",
-    "NovelObjectDetector",
-    "PatchMemory",
-    "FrameMemory",
-    "FrameMatch",
-    "FrameTracker",
-    "bright_cells",
-    "MovedObjectDetector",
-    "NovelRegionDetector",
-    "NovelRegionEvent",
-    "NoveltyMonitor",
-    "NoveltyStep",
-    "SplitCandidate",
-    "find_split_candidates",
-    "Blob",
-    "extract_blobs",
-    "BlobTracker",
-    "Track",
-    "ReflectionDetector",
-    "bright_percepts",
-    "PerceptClassifier",
-    "PERCEPT_CLASSES",
-    "LabelledVectors",
-    "ExactNearestNeighbour",
-    "SearchTree",
-    "mst_clusters",
-    "auto_cuts",
-    "hunter_thinning",
-    "thin_frame",
-    "kmeans_sparse",
-    "prune_and_merge",
-    "learn_percepts",
-    "chamfer_distance",
-    "perceptual_change",
-    "find_borders",
-    "discover_regions",
-    "FeatureExtractor",
-    "PatchFeatures",
-    "extract_features",
-    "NearestMeanClassifier",
-    "segment_nearest_mean",
-    "image_percept_means",
     "HdlocError",
-    "NotFittedError",
-    "MissingDependencyError",
     "ModelFormatError",
     "IncompatibleFramesError",
+    "NotFittedError",
+    "MissingDependencyError",
+    "InputError",
 ]
+
+# Names whose home is a subpackage, still reachable here for existing code (``hdloc.FrameMemory``
+# is ``hdloc.memory.FrameMemory``); new code imports them from the subpackage.
+_ELSEWHERE = {
+    "Blob": "reflections",
+    "BlobTracker": "reflections",
+    "ExactNearestNeighbour": "comparison",
+    "FeatureExtractor": "features",
+    "FrameMatch": "memory",
+    "FrameMemory": "memory",
+    "FrameTracker": "memory",
+    "LabelledVectors": "comparison",
+    "MovedObjectDetector": "novelty",
+    "NearestMeanClassifier": "percepts",
+    "NovelObject": "novelty",
+    "NovelObjectDetector": "novelty",
+    "NovelRegionDetector": "novelty",
+    "NovelRegionEvent": "novelty",
+    "PERCEPT_CLASSES": "reflections",
+    "PatchMemory": "memory",
+    "PerceptClassifier": "reflections",
+    "ReflectionDetector": "reflections",
+    "SearchTree": "comparison",
+    "SplitCandidate": "regions",
+    "Track": "reflections",
+    "auto_cuts": "comparison",
+    "bright_cells": "memory",
+    "bright_percepts": "reflections",
+    "chamfer_distance": "regions",
+    "discover_regions": "regions",
+    "extract_blobs": "reflections",
+    "find_borders": "regions",
+    "find_split_candidates": "regions",
+    "hunter_thinning": "comparison",
+    "image_percept_means": "percepts",
+    "kmeans_sparse": "percepts",
+    "learn_percepts": "percepts",
+    "mst_clusters": "comparison",
+    "perceptual_change": "regions",
+    "prune_and_merge": "percepts",
+    "segment_nearest_mean": "percepts",
+    "thin_frame": "percepts",
+}
+
+
+_SUBPACKAGES = ("features", "percepts", "regions", "recognition", "memory", "novelty", "reflections", "comparison")
+
+
+def __getattr__(name: str):
+    if name in _SUBPACKAGES or name == "evaluation":
+        return importlib.import_module(f".{name}", __name__)
+    home = _ELSEWHERE.get(name)
+    if home is None:
+        raise AttributeError(f"module 'hdloc' has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{home}", __name__), name)

@@ -1,0 +1,17 @@
+"""The global percepts: thinning, sparse K-means, pruning and merging (Costello (2011), Ch. IV §III.C–F),
+and nearest-mean segmentation (eq. 4.1/4.2)."""
+
+from .learning import Percepts, kmeans_sparse, learn_percepts, prune_and_merge, stack_features, thin_frame
+from .segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
+
+__all__ = [
+    "Percepts",
+    "kmeans_sparse",
+    "learn_percepts",
+    "prune_and_merge",
+    "stack_features",
+    "thin_frame",
+    "NearestMeanClassifier",
+    "image_percept_means",
+    "segment_nearest_mean",
+]

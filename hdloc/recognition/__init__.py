@@ -1,0 +1,21 @@
+"""Recognising where a frame comes from: the thesis's location model (Costello (2011), Ch. IV §III.I–J,
+eq. 4.5) and the place recogniser by remembered frames."""
+
+from .model import LocationModel, Recognition, load_model
+from .places import GreyFootageWarning, PlaceDescriptor, PlaceMatch, PlaceRecognizer, describe_place, load_places
+from .streaming import StreamingRecognizer
+from .training import train_location_model
+
+__all__ = [
+    "LocationModel",
+    "Recognition",
+    "load_model",
+    "train_location_model",
+    "StreamingRecognizer",
+    "PlaceRecognizer",
+    "PlaceMatch",
+    "PlaceDescriptor",
+    "describe_place",
+    "load_places",
+    "GreyFootageWarning",
+]
