@@ -218,6 +218,21 @@ CASES = {
         2,
         "'n_regions'",
     ),
+    "model info of the wrong type": (
+        lambda sb: ["recognize", "--model", _model(sb, meta=_set("info", {"n_tours": "two"})), f"{sb}/tour"],
+        2,
+        "'info'",
+    ),
+    "model frame_region out of range": (
+        lambda sb: [
+            "recognize",
+            "--model",
+            _model(sb, arrays=lambda a: a.update(frame_region=np.full(110, 99))),
+            f"{sb}/tour",
+        ],
+        2,
+        "'frame_region'",
+    ),
     "model format_version a string": (
         lambda sb: ["recognize", "--model", _model(sb, meta=_set("format_version", "1")), f"{sb}/tour"],
         2,

@@ -66,7 +66,7 @@ def test_oracle_training(tours, tmp_path):
     import hdloc
 
     m = hdloc.load_model(model)
-    assert m.info_["region_names"] == ["H1", "H2"] and m.n_regions == 2
+    assert m.info_.region_names == ["H1", "H2"] and m.n_regions == 2
 
 
 def test_bad_inputs(tours, tmp_path, capsys):
@@ -260,7 +260,7 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     assert after.n_regions == before.n_regions + len(res["learned_regions"]) + len(sp["regions"]) - 1
     tr = after.training_regions(200)
     assert tr[sp["training_borders"][0]] == sp["regions"][1] and tr[lo] == sp["region"]
-    assert after.info_["learned_hallways"][str(sp["regions"][1])] == "H2"
+    assert after.info_.learned_hallways[str(sp["regions"][1])] == "H2"
     # the same cut while training on both tours
     assert (
         main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--out", str(tmp_path / "m2.npz")])
@@ -268,7 +268,7 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     )
     assert "split region" in capsys.readouterr().out
     both = hdloc.load_model(tmp_path / "m2.npz")
-    assert both.n_regions == before.n_regions + 1 and both.info_["n_tours"] == 2
+    assert both.n_regions == before.n_regions + 1 and both.info_.n_tours == 2
     assert both.training_regions(200)[sp["training_borders"][0]] == before.n_regions
     assert (
         main(

@@ -145,7 +145,7 @@ def test_location_model_on_an_earlier_segmenter():
     cfg = hdloc.LocationConfig(regions=hdloc.RegionConfig(min_region_frames=10))
     model = hdloc.train_location_model(frames, cfg, segmenter=tree)
     assert model.n_percepts == np.unique(data.labels).size
-    assert model.info_["segmenter"] == "SearchTree"
+    assert model.info_.segmenter == "SearchTree"
     r = model.recognize(frames[30])
     assert r.distances.shape == (model.n_regions,) and 0 <= r.region < model.n_regions
     with pytest.raises(TypeError, match="earlier-method"):

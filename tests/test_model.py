@@ -79,7 +79,7 @@ def test_update_averages_local_means(model, tour):
 
     m2 = copy.deepcopy(model)
     m2.update(frames)
-    assert m2.info_["n_tours"] == 2
+    assert m2.info_.n_tours == 2
     assert not np.array_equal(m2.local_means_, before)
     np.testing.assert_allclose(np.linalg.norm(m2.local_means_, axis=2), 1, atol=1e-5)
     np.testing.assert_array_equal(model.local_means_, before)  # the original is untouched
@@ -94,6 +94,10 @@ def test_save_load_round_trip(model, tour, tmp_path):
     a, b = model.recognize(f), m2.recognize(f)
     np.testing.assert_array_equal(a.distances, b.distances)
     assert m2.config == model.config and m2.n_regions == model.n_regions
+    # the fitted attributes and the typed record survive
+    np.testing.assert_array_equal(m2.frame_region_, model.frame_region_)
+    assert m2.info_ == model.info_ and m2.info_.n_frames == len(tour[0])
+    assert m2.novelty_threshold_ == model.novelty_threshold_
 
 
 def test_bad_model_files(model, tmp_path):

@@ -33,7 +33,7 @@ def test_detector_thresholds_and_mean_vectors(world_model):
     model, frames = world_model
     assert model.novelty_threshold_ > 0 and model.region_threshold_ > 0
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=2.0))
-    assert det.threshold == pytest.approx(model.info_["novelty_median"] + 2.0 * model.info_["novelty_spread"])
+    assert det.threshold == pytest.approx(model.info_.novelty_median + 2.0 * model.info_.novelty_spread)
     d = np.zeros(model.recognize(frames[0]).patch_distances.shape)
     d[2:6, 3:9] = 2.0  # a 24-cell blob in the top half (no erosion there)
     objs = det.detect(d, model.features(frames[0]))
@@ -47,7 +47,7 @@ class _FakeModel:
     """Just what NovelObjectDetector reads of a model: a threshold and the 47×71 grid."""
 
     novelty_threshold_ = 0.5
-    info_: dict = {}
+    info_ = hdloc.recognition.ModelInfo()  # not calibrated: the threshold above is used
     frame_shape = (480, 720)
     config = hdloc.LocationConfig()
 

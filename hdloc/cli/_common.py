@@ -146,8 +146,8 @@ def _size(tour) -> tuple[int, int]:
 
 def region_mapping(model, train_tour, by: str) -> dict:
     """Region → label by majority overlap on the first training tour."""
-    if "region_names" in model.info_:
-        return dict(enumerate(model.info_["region_names"]))
+    if model.info_.region_names is not None:
+        return dict(enumerate(model.info_.region_names))
     return ev.map_regions(list(model.training_regions(len(train_tour))), train_tour.column(by))
 
 

@@ -65,7 +65,7 @@ def cmd_evaluate(
     if report:
         OutputDir(report, force).check()  # refused before any work, not after it
     model = load_model(model_path)
-    trained = train_tour or (model.info_.get("trained_on") or [None])[0]
+    trained = train_tour or (model.info_.trained_on or [None])[0]
     if trained is None:
         raise HdlocError(
             "the model does not say which tour it was trained on; pass --train-tour to map its regions to hallways"

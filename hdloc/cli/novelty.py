@@ -57,7 +57,7 @@ def cmd_novelty(
     # the regions the model had, by the training tour's hallways;
     # learned ones by the hallway most of their frames came from
     names = region_mapping(model, train, "hallway") if train is not None and train.has_truth else {}
-    names.update({int(k): v for k, v in model.info_.get("learned_hallways", {}).items()})  # a saved monitor's
+    names.update({int(k): v for k, v in model.info_.learned_hallways.items()})  # a saved monitor's
     out: dict = {}
     root = rep.prepare() if rep is not None else None
     try:
@@ -110,7 +110,7 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
         print(f"loaded {monitor}")
     else:
         model = load_model(model_path)
-    trained = train_tour or (model.info_.get("trained_on") or [None])[0]
+    trained = train_tour or (model.info_.trained_on or [None])[0]
     if trained is None and monitor_path is None:
         raise HdlocError(
             "the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that "
@@ -200,7 +200,7 @@ def _name_regions(model, names: dict, hallways: dict) -> None:
     keep the names in the model's info (so a saved monitor keeps them)."""
     new = {r: max(set(v), key=v.count) for r, v in hallways.items()}
     names.update(new)
-    model.info_["learned_hallways"] = model.info_.get("learned_hallways", {}) | {str(r): n for r, n in new.items()}
+    model.info_.learned_hallways |= {str(r): n for r, n in new.items()}
 
 
 def _split_regions(monitor, tour, train, names: dict) -> list[dict]:

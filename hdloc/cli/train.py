@@ -61,9 +61,9 @@ def cmd_train(
                     }
                 )
         model.update(tour.frames(), labels=lab, progress=True)
-    model.info_["trained_on"] = [str(t) for t in tours]
+    model.info_.trained_on = [str(t) for t in tours]
     if names:
-        model.info_["region_names"] = names
+        model.info_.region_names = list(names)
     if split:  # the splits renumber regions: the place memory is labelled by the final ones
         model.fit_places(first.frames(), progress=True)
     model.save(out_p)

@@ -155,11 +155,11 @@ class NovelObjectDetector:
                 raise NotFittedError(
                     "the model has no novelty threshold; call model.calibrate(features) on frames without novel objects"
                 )
-            base = model.info_.get("novelty_median", None)
+            base, spread = model.info_.novelty_median, model.info_.novelty_spread
             self.threshold = (
                 float(model.novelty_threshold_)
-                if base is None
-                else float(base + self.config.multiplier * model.info_["novelty_spread"])
+                if base is None or spread is None
+                else float(base + self.config.multiplier * spread)
             )
         rows, cols = model.config.features.grid_shape(*model.frame_shape)
         self.min_cells = max(3, int(round(self.config.min_cells * rows * cols / 3337)))

@@ -1,6 +1,7 @@
 """Recognising where a frame comes from: the thesis's location model (Costello (2011), Ch. IV §III.I–J,
 eq. 4.5) and the place recogniser by remembered frames."""
 
+from .info import ModelInfo
 from .model import LocationModel, Recognition, load_model
 from .places import GreyFootageWarning, PlaceDescriptor, PlaceMatch, PlaceRecognizer, describe_place, load_places
 from .streaming import StreamingRecognizer
@@ -8,6 +9,7 @@ from .training import train_location_model
 
 __all__ = [
     "LocationModel",
+    "ModelInfo",
     "Recognition",
     "load_model",
     "train_location_model",

@@ -24,6 +24,7 @@ from ..percepts._kernels import label_sums
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
+from .info import ModelInfo
 from .model_io import load_model
 from .sequences import left_to_right_path, majority_filter
 
@@ -123,9 +124,9 @@ class LocationModel:
         self.smoothed_curve_ = np.asarray(smoothed, np.float64)
         self.tours_ = np.asarray(tours, np.int64)
         self.frame_shape = tuple(int(v) for v in frame_shape)
-        self.info_ = dict(info)
-        self.novelty_threshold_ = info.get("novelty_threshold")
-        self.region_threshold_ = info.get("region_threshold")
+        self.info_ = info if isinstance(info, ModelInfo) else ModelInfo.from_dict(dict(info))
+        self.novelty_threshold_ = self.info_.novelty_threshold
+        self.region_threshold_ = self.info_.region_threshold
         self._refresh()
 
     def _refresh(self) -> None:
@@ -265,20 +266,20 @@ class LocationModel:
         self.novelty_threshold_ = mm + multiplier * float(np.median(stds))
         b = np.array(best)
         self.region_threshold_ = float(np.median(b) + 2.0 * b.std())
-        self.info_["novelty_threshold"] = self.novelty_threshold_
-        self.info_["novelty_median"] = mm
-        self.info_["novelty_spread"] = float(np.median(stds))
-        self.info_["region_threshold"] = self.region_threshold_
+        self.info_.novelty_threshold = self.novelty_threshold_
+        self.info_.novelty_median = mm
+        self.info_.novelty_spread = float(np.median(stds))
+        self.info_.region_threshold = self.region_threshold_
         return self
 
     def training_regions(self, n_frames: int) -> np.ndarray:
         """The region of each of the first training tour's ``n_frames`` frames: as discovered
-        (``frame_region_``, kept while the model lives) or, for a loaded model, by its borders."""
+        (``frame_region_``, saved with the model) or, for a model saved without it, by its borders."""
         fr = getattr(self, "frame_region_", None)
         if fr is not None and len(fr) == n_frames:
             return np.asarray(fr)
         out = np.searchsorted(self.borders, np.arange(n_frames), side="right")
-        for start, end, region in self.info_.get("training_splits", []):  # see record_training_split
+        for start, end, region in self.info_.training_splits:  # see record_training_split
             out[start:end] = region
         return out
 
@@ -290,7 +291,7 @@ class LocationModel:
             raise ValueError(
                 f"need 0 <= start < end and a region in [0, {self.n_regions}); got {start}, {end}, {region}"
             )
-        self.info_.setdefault("training_splits", []).append([int(start), int(end), int(region)])
+        self.info_.training_splits.append([int(start), int(end), int(region)])
         fr = getattr(self, "frame_region_", None)
         if fr is not None:
             fr = np.array(fr)
@@ -375,7 +376,7 @@ class LocationModel:
         self.local_means_ = avg.astype(np.float32)
         self.local_counts_ = self.local_counts_ + new_counts
         self.tours_ = self.tours_ + seen
-        self.info_["n_tours"] = int(self.info_.get("n_tours", 1)) + 1
+        self.info_.n_tours += 1
         self._refresh()
         return self
 
@@ -466,7 +467,7 @@ class LocationModel:
             "format_version": FORMAT_VERSION,
             "config": self.config.to_dict(),
             "frame_shape": list(self.frame_shape),
-            "info": self.info_,
+            "info": self.info_.to_dict(),
             "n_regions": self.n_regions,
             "n_percepts": self.n_percepts,
         }
@@ -481,6 +482,8 @@ class LocationModel:
             tours=self.tours_,
             meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
         )
+        if getattr(self, "frame_region_", None) is not None:
+            arrays["frame_region"] = np.asarray(self.frame_region_, np.int64)
         if getattr(self, "places_", None) is not None:
             arrays.update(self.places_.to_arrays("places_"))
         return save_npz_atomic(path, arrays)

@@ -12,6 +12,7 @@ import numpy as np
 from .._core.errors import ModelFormatError
 from .._core.npz import load_npz
 from ..config import LocationConfig
+from .info import ModelInfo
 
 __all__ = ["load_model"]
 
@@ -104,9 +105,15 @@ def load_model(path: str | os.PathLike):
     from .places import from_arrays
 
     optional = tuple("places_" + k for k in PLACE_ARRAYS)
-    a, meta = load_npz(path, ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional)
+    a, meta = load_npz(
+        path, ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional + ("frame_region",)
+    )
     config, frame_shape, j, m = _header(path, meta)
     _check_arrays(path, a, j, m, config.features.n_features)
+    try:
+        info = ModelInfo.from_dict(meta.get("info", {}))
+    except (TypeError, ValueError) as exc:
+        raise ModelFormatError(f"{path}: header field 'info': {exc}") from None
     model = LocationModel(config)
     model._set(
         a["percepts"],
@@ -118,8 +125,13 @@ def load_model(path: str | os.PathLike):
         a["smoothed_curve"],
         a["tours"],
         frame_shape,
-        meta.get("info", {}),
+        info,
     )
+    if "frame_region" in a:
+        fr = a["frame_region"]
+        if fr.ndim != 1 or fr.dtype.kind not in "iu" or (fr.size and (fr.min() < 0 or fr.max() >= j)):
+            raise ModelFormatError(f"{path}: array 'frame_region' must hold a region in 0..{j - 1} per training frame")
+        model.frame_region_ = fr.astype(np.int64)
     present = [k for k in optional if k in a]
     if present and len(present) != len(optional):
         missing = sorted(set(optional) - set(present))

@@ -16,6 +16,7 @@ from ..percepts._kernels import label_sums
 from ..percepts.learning import learn_percepts
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import Regions, discover_regions
+from .info import ModelInfo
 from .model import LocationModel, _local_means
 
 __all__ = ["train_location_model"]
@@ -120,15 +121,14 @@ def train_location_model(
     clf = NearestMeanClassifier(percepts.means)
     local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
     model = LocationModel(config)
-    info = {
-        "seed": int(seed),
-        "segmenter": type(segmenter).__name__ if segmenter is not None else "NearestMean",
-        "n_frames": len(feats),
-        "n_vectors": percepts.n_vectors,
-        "n_database": percepts.n_database,
-        "kmeans_iterations": percepts.kmeans_iterations,
-        "n_tours": 1,
-    }
+    info = ModelInfo(
+        seed=int(seed),
+        segmenter=type(segmenter).__name__ if segmenter is not None else "NearestMean",
+        n_frames=len(feats),
+        n_vectors=int(percepts.n_vectors),
+        n_database=int(percepts.n_database),
+        kmeans_iterations=int(percepts.kmeans_iterations),
+    )
     model._set(
         percepts.means,
         percepts.counts,

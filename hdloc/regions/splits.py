@@ -61,13 +61,13 @@ def find_split_candidates(
 ) -> list[SplitCandidate]:
     """The trained regions a further tour of the training route says should be split.
 
-    ``places``: a :class:`~hdloc.FrameMemory` whose first ``model.info_["n_frames"]`` frames are
+    ``places``: a :class:`~hdloc.FrameMemory` whose first ``model.info_.n_frames`` frames are
     the model's training tour, in order; ``model_features`` / ``memory_features``: the tour's
     frames as the model and as ``places.patches`` read them; ``margin`` (default the model's
     ``min_length``): how far inside the region, in training frames, a border must land. Where
     the tour leaves the route (the lined-up path advances at less than half, or more than twice,
     the tour's pace around the border) its borders are a novel place's, not cuts."""
-    n_train = int(model.info_.get("n_frames", 0))
+    n_train = int(model.info_.n_frames)
     if not 0 < n_train <= len(places):
         raise HdlocError(
             f"the place memory holds {len(places)} frames; the model was trained on {n_train}: build it from the "
