@@ -27,6 +27,15 @@ from hdloc.percepts.learning import thin_frame
 SETTINGS = ("thesis", "scaled")
 
 
+def material_names(world: str) -> list[str]:
+    import mujoco
+
+    from sim_worlds import get_world
+
+    m = get_world(world).model
+    return [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_MATERIAL, i) or f"material {i}" for i in range(m.nmat)]
+
+
 def render(world: str, size, every: int):
     from sim_worlds import TourGenerator, TourSpec
     from sim_worlds.truth import material_grid
@@ -39,7 +48,7 @@ def render(world: str, size, every: int):
     return frames, grids, len(g)
 
 
-def purity(percepts: np.ndarray, feats, grids) -> tuple[float, float]:
+def purity(percepts: np.ndarray, feats, grids, names=None) -> tuple[float, float]:
     clf = hdloc.NearestMeanClassifier(percepts)
     labs = np.concatenate([clf.dots(f)[0] for f in feats])
     mats = np.concatenate([g.ravel() for g in grids])
@@ -52,6 +61,15 @@ def purity(percepts: np.ndarray, feats, grids) -> tuple[float, float]:
     common = np.flatnonzero(share >= 0.01)
     owned = set(table.argmax(axis=1)[table.sum(axis=1) > 0])
     coverage = np.mean([m in owned for m in common]) if common.size else 0.0
+    if names is not None:
+        for m in common:
+            if m not in owned:  # which percept its patches go to, and whose that percept is
+                k = int(table[:, m].argmax())
+                part = table[k, m] / table[:, m].sum()
+                print(
+                    f"      not covered: {names[m]} ({100 * share[m]:.1f}% of patches): {part:.0%} of it in "
+                    f"percept {k}, whose majority is {names[int(table[k].argmax())]}"
+                )
     return float(pure), float(coverage)
 
 
@@ -60,6 +78,7 @@ def main() -> None:
     p.add_argument("--size", default="360x240")
     p.add_argument("--every", type=int, default=3)
     p.add_argument("--worlds", nargs="+", default=["seed_floor3", "procedural-11"])
+    p.add_argument("--explain", action="store_true", help="name the materials no percept covers")
     a = p.parse_args()
     size = tuple(int(v) for v in a.size.split("x"))
     for world in a.worlds:
@@ -73,12 +92,13 @@ def main() -> None:
         )
         print(f"  {'percepts':<10} {'kept':>8} {'thinned':>8} {'purity':>8} {'coverage':>9} {'learn s':>8}")
         thin_frame(feats[0])  # JIT warm-up
+        names = material_names(world)
         for setting in SETTINGS:
             cfg = hdloc.LocationConfig.for_tour(len(frames), *size, percepts=setting)
             t = time.perf_counter()
             perc = hdloc.learn_percepts(feats, cfg.percepts, np.random.default_rng(0))
             dt = time.perf_counter() - t
-            pure, cover = purity(perc.means, feats, grids)
+            pure, cover = purity(perc.means, feats, grids, names if a.explain else None)
             print(
                 f"  {setting:<10} {perc.means.shape[0]:>8} {perc.n_database / perc.n_vectors:>8.1%} "
                 f"{pure:>8.1%} {cover:>9.1%} {dt:>8.1f}"
