@@ -3,7 +3,7 @@ novelty). Train on a sunny loop; then
 - objects: a cloudy loop with placed objects — object-level precision and recall (objects that
   cover at least ``min_cells`` grid cells), per frame and per confirmed track, and false alarms
   per 100 frames on the same loop without objects;
-- regions: the extensions route of the default floor (X1, X2 untrained), seed_floor2 and
+- regions: the extensions route of the default floor (X1, X2 untrained), thesis_floor2 and
   other_building — per untrained stretch of at least 25 m: declared or not, latency; false
   declarations on trained stretches; then each detector's events are learned and a further
   tour is recognised.
@@ -351,7 +351,7 @@ def _palette(plan, hallway: str, trained: set[str]) -> str:
     (appearance cannot tell them apart), else 'new walls'."""
     from sim_worlds import world_floor
 
-    seen = {s.wall.name for h in world_floor("seed_floor3").hallways if h.name in trained for s in h.stretches}
+    seen = {s.wall.name for h in world_floor("thesis_floor3").hallways if h.name in trained for s in h.stretches}
     mine = {s.wall.name for h in plan.hallways if h.name == hallway for s in h.stretches}
     return "trained walls" if mine <= seen else "new walls"
 
@@ -431,11 +431,11 @@ def regions(model, train, W: int, H: int) -> None:
     ms = {"recognize (A_j)": [0.0, 0], "FrameMemory.match": [0.0, 0]}
     for tname, spec in (
         ("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)),
-        ("seed_floor2", TourSpec(world="seed_floor2", width=W, height=H, seed=4)),
+        ("thesis_floor2", TourSpec(world="thesis_floor2", width=W, height=H, seed=4)),
         ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4)),
     ):
         gen = TourGenerator(spec)
-        trained = TRAINED if spec.world == "seed_floor3" else set()
+        trained = TRAINED if spec.world == "thesis_floor3" else set()
         frames, halls = [], []
         for i in range(len(gen)):
             f, truth, _ = gen.render(i, False)

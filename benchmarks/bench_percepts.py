@@ -1,7 +1,7 @@
 """Do the percepts carry the building? Percept ↔ material purity under the thesis's thinning and
 pruning and under settings scaled to the tour, on rendered tours with their material ground truth.
 
-    python benchmarks/bench_percepts.py [--size 360x240] [--every 3] [--worlds seed_floor3 procedural-11]
+    python benchmarks/bench_percepts.py [--size 360x240] [--every 3] [--worlds thesis_floor3 procedural-11]
 
 Every ``--every``-th frame of a tour is rendered with its segmentation; each patch gets the
 majority material of its pixels (``sim_worlds.truth.material_grid``) and its nearest percept.
@@ -77,7 +77,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--size", default="360x240")
     p.add_argument("--every", type=int, default=3)
-    p.add_argument("--worlds", nargs="+", default=["seed_floor3", "procedural-11"])
+    p.add_argument("--worlds", nargs="+", default=["thesis_floor3", "procedural-11"])
     p.add_argument("--explain", action="store_true", help="name the materials no percept covers")
     a = p.parse_args()
     size = tuple(int(v) for v in a.size.split("x"))

@@ -174,8 +174,8 @@ def speed(root: Path) -> None:
     the thesis's training and recognition on the same frames, with peak memory."""
     import tracemalloc
 
-    train = render("seed_floor3", "sunny", 1, (720, 480), root)[0]
-    test = render("seed_floor3", "cloudy", 9, (720, 480), root)[0][:200]
+    train = render("thesis_floor3", "sunny", 1, (720, 480), root)[0]
+    test = render("thesis_floor3", "cloudy", 9, (720, 480), root)[0][:200]
     print(f"\n(e) speed at 720x480 ({len(train)} training frames, {len(test)} streamed)")
     tracemalloc.start()
     t = time.perf_counter()
@@ -211,7 +211,7 @@ def main() -> None:
     parts = set(a.only or ("world", "buildings", "gardens", "jpeg", "speed"))
     if "world" in parts:
         print(f"(a) the default world, {size[0]}x{size[1]}, every ordered pair of days")
-        tours = {f"{d}{s}": render("seed_floor3", d, s, size, root) for d, s in DAYS}
+        tours = {f"{d}{s}": render("thesis_floor3", d, s, size, root) for d, s in DAYS}
         world_pairs(tours, size, not a.no_thesis)
     for b in a.buildings if "buildings" in parts else ():
         print(f"\n(b) procedural building {b}: sunny <-> cloudy")
@@ -220,7 +220,7 @@ def main() -> None:
     if "gardens" in parts:
         gardens_point()
     if "jpeg" in parts:
-        jpeg(render("seed_floor3", "sunny", 1, size, root), size)
+        jpeg(render("thesis_floor3", "sunny", 1, size, root), size)
     if "speed" in parts:
         speed(root)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")

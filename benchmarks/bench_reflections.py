@@ -2,7 +2,7 @@
 hallway H3 driven towards its window, and both ways, at 20 frames per foot. Detections are
 judged against the geometric ground truth of where the window is mirrored in the floor.
 
-The world is ``seed_floor3_polished`` (waxed tiles: the window's mirror image is near-white, as
+The world is ``thesis_floor3_polished`` (waxed tiles: the window's mirror image is near-white, as
 in the thesis's photographs) and the features fold low-saturation pixels onto one hue
 (``achromatic_saturation``), so white lights and their mirror images share a percept. Two
 detectors run on the same label grids: the thesis's rule (every percept, frame-to-frame tracks)
@@ -36,7 +36,7 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
-    p.add_argument("--world", default="seed_floor3_polished")
+    p.add_argument("--world", default="thesis_floor3_polished")
     p.add_argument(
         "--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the thesis's binning)"
     )

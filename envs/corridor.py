@@ -133,7 +133,7 @@ class CorridorTourEnv(_Base):
 
     def __init__(
         self,
-        world: str = "seed_floor3",
+        world: str = "thesis_floor3",
         day: str = "sunny",
         route: str = "loop",
         width: int = 720,
@@ -244,7 +244,7 @@ class CorridorNavEnv(_Base):
 
     def __init__(
         self,
-        world: str = "seed_floor3",
+        world: str = "thesis_floor3",
         day: str = "sunny",
         width: int = 720,
         height: int = 480,

@@ -56,7 +56,7 @@ class ExperimentConfig:
     noise, JPEG; ``"ideal"``: the rendered picture)."""
 
     out: str = "runs/experiment"
-    world: str = "seed_floor3"
+    world: str = "thesis_floor3"
     width: int = 720
     height: int = 480
     quick: bool = False

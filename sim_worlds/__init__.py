@@ -11,7 +11,7 @@ from .days import DAYS, Day, get_day, list_days
 from .errors import SimWorldsError, SpecError, TourFormatError
 from .objects import OBJECT_KINDS, ObjectPlacement
 from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
-from .presets import list_worlds, other_building, procedural_building, seed_building, world_floor
+from .presets import list_worlds, other_building, procedural_building, thesis_building, world_floor
 from .render import FrameRenderer, RenderBackendError, ensure_backend
 from .route import FEET, DriveConfig, Poses, drive
 from .tour import (
@@ -54,7 +54,7 @@ __all__ = [
     "list_days",
     "list_worlds",
     "world_floor",
-    "seed_building",
+    "thesis_building",
     "other_building",
     "procedural_building",
     "ObjectPlacement",

@@ -9,7 +9,7 @@ import numpy as np
 from .errors import SpecError
 from .plan import Building, FloorPlan, Hallway, Room, Stretch, TileStyle, WallStyle
 
-__all__ = ["seed_building", "other_building", "procedural_building", "WORLDS", "list_worlds", "world_floor"]
+__all__ = ["thesis_building", "other_building", "procedural_building", "WORLDS", "list_worlds", "world_floor"]
 
 W = 2.5  # hallway width, metres
 
@@ -80,7 +80,7 @@ def _floor3() -> FloorPlan:
         "room": ((0.0, 30.0), (16.0, 30.0), (16.0, 34.0), (16.0, 30.0), (30.0, 30.0)),
     }
     rooms = (Room("lab", (12.0, 31.25, 20.0, 37.0), "H5", (16.0, 31.25), 1.5, LAB),)
-    return FloorPlan("seed_floor3", 3, halls, YELLOW_TILES, rooms, routes=routes)
+    return FloorPlan("thesis_floor3", 3, halls, YELLOW_TILES, rooms, routes=routes)
 
 
 def _floor2() -> FloorPlan:
@@ -99,12 +99,12 @@ def _floor2() -> FloorPlan:
     loop = ((0.0, 0.0), (40.0, 0.0), (40.0, 40.0), (0.0, 40.0), (0.0, 0.0))
     routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[:3]}
     bins = (("bin", 41.0, 8.0), ("bin", 41.0, 8.8), ("bin", 41.0, 9.6))  # recycling bins along F2H2's east wall
-    return FloorPlan("seed_floor2", 2, halls, YELLOW_TILES, routes=routes, fixtures=bins)
+    return FloorPlan("thesis_floor2", 2, halls, YELLOW_TILES, routes=routes, fixtures=bins)
 
 
-def seed_building() -> Building:
+def thesis_building() -> Building:
     """The thesis's building: floors 2 and 3 share a palette on different layouts."""
-    return Building("seed_building", (_floor2(), _floor3()))
+    return Building("thesis_building", (_floor2(), _floor3()))
 
 
 def other_building() -> Building:
@@ -171,10 +171,17 @@ def procedural_building(seed: int, n_floors: int = 2) -> Building:
 
 #: world name -> (building factory, floor name)
 WORLDS = {
-    "seed_floor3": (seed_building, "seed_floor3"),
-    "seed_floor2": (seed_building, "seed_floor2"),
+    "thesis_floor3": (thesis_building, "thesis_floor3"),
+    "thesis_floor2": (thesis_building, "thesis_floor2"),
     "other_building": (other_building, "other_building"),
-    "seed_floor3_polished": (seed_building, "seed_floor3"),
+    "thesis_floor3_polished": (thesis_building, "thesis_floor3"),
+}
+
+#: the names these worlds had before (tours on disk carry them): still accepted, read as the new ones
+WORLD_ALIASES = {
+    "seed_floor3": "thesis_floor3",
+    "seed_floor2": "thesis_floor2",
+    "seed_floor3_polished": "thesis_floor3_polished",
 }
 
 POLISHED_REFLECTANCE = 0.5
@@ -192,6 +199,7 @@ def world_floor(name: str) -> FloorPlan:
     """The floor plan a world name stands for."""
     if not isinstance(name, str):
         raise SpecError(f"world must be a str; got {type(name).__name__}")
+    name = WORLD_ALIASES.get(name, name)
     if name in WORLDS:
         factory, floor = WORLDS[name]
         for fp in factory().floors:

@@ -72,7 +72,7 @@ _WORLD_CACHE: dict = {}
 class TourSpec:
     """Everything that determines a tour: the same spec gives byte-identical frames."""
 
-    world: str = "seed_floor3"
+    world: str = "thesis_floor3"
     day: str = "sunny"
     seed: int = 0
     route: str = "loop"

@@ -313,7 +313,7 @@ CASES = {
         "out of order",
     ),
     "interrupted tour": (
-        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _interrupted(sb, {"world": "seed_floor3", "route": "loop"})],
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", _interrupted(sb, {"world": "thesis_floor3", "route": "loop"})],
         2,
         "--resume",
     ),
@@ -459,7 +459,7 @@ def test_a_bad_mujoco_gl_breaks_only_rendering(base, tmp_path):
     r = _run(["-m", "hdloc", "recognize", "--model", str(base / M), str(imgs)], bogus)
     assert r.returncode == 0, r.stderr
     r = _run(["-m", "sim_worlds", "list"], bogus)
-    assert r.returncode == 0 and "seed_floor3" in r.stdout, r.stderr
+    assert r.returncode == 0 and "thesis_floor3" in r.stdout, r.stderr
     r = _run(["-m", "hdloc", "tour", *TOUR, "--out", str(tmp_path / "t")], bogus)
     assert r.returncode == 2 and "MUJOCO_GL='bogus'" in r.stderr and "Traceback" not in r.stderr
     assert r.stderr.strip().count("\n") == 0 and not (tmp_path / "t").exists()

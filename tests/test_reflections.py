@@ -150,7 +150,7 @@ def test_window_reflection_found_on_a_rendered_tour():
     import hdloc
     from sim_worlds import FEET, TourGenerator, TourSpec
 
-    world, W, H = "seed_floor3_polished", 360, 240
+    world, W, H = "thesis_floor3_polished", 360, 240
     g = TourGenerator(TourSpec(world=world, width=W, height=H, frames_per_metre=1.5, masks=False))
     cfg = hdloc.LocationConfig(
         features=hdloc.FeatureConfig(achromatic_saturation=0.15),

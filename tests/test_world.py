@@ -13,7 +13,7 @@ from sim_worlds.__main__ import main as sim_main
 SMALL = dict(width=96, height=64)
 
 
-@pytest.mark.parametrize("world", ["seed_floor3", "seed_floor2", "other_building", "procedural-7"])
+@pytest.mark.parametrize("world", ["thesis_floor3", "thesis_floor2", "other_building", "procedural-7"])
 def test_every_preset_compiles_and_drives_without_warnings(world):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -126,7 +126,7 @@ def test_tour_round_trip_and_existing_directory(tmp_path):
     out = write_tour(spec, tmp_path / "t", progress=False)
     tour = read_tour(out)
     assert len(tour) == 4 and tour.has_truth
-    assert tour.meta["world"] == "seed_floor3" and tour.meta["format_version"] == 1
+    assert tour.meta["world"] == "thesis_floor3" and tour.meta["format_version"] == 1
     frames = list(tour)
     g = TourGenerator(spec)
     for i, (frame, truth) in enumerate(frames):
@@ -211,10 +211,13 @@ def test_cli_tour_and_map(tmp_path, capsys):
     assert img is not None and img.shape[0] > 100
     assert sim_main(["tour", "--world", "nowhere", "--out", str(tmp_path / "x")]) == 2
     assert sorted(sim_worlds.list_days()) == ["cloudy", "evening", "overcast", "sunny"]
-    assert "seed_floor3" in sim_worlds.list_worlds()
+    assert "thesis_floor3" in sim_worlds.list_worlds()
+    # the names tours written before the rename carry are read as the new ones
+    assert sim_worlds.world_floor("seed_floor3") == sim_worlds.world_floor("thesis_floor3")
+    assert sim_worlds.world_floor("seed_floor3_polished") == sim_worlds.world_floor("thesis_floor3_polished")
 
 
-@pytest.mark.parametrize("world", ["seed_floor3", "seed_floor2", "other_building"])
+@pytest.mark.parametrize("world", ["thesis_floor3", "thesis_floor2", "other_building"])
 def test_floor_mirrors_on_every_storey(world):
     """The floor is a mirror on every storey: turning its reflectance off changes floor pixels."""
     g = TourGenerator(TourSpec(world=world, frames=12, width=160, height=120))
@@ -233,7 +236,7 @@ def test_floor_mirrors_on_every_storey(world):
 
 
 def test_no_mujoco_warnings_while_driving():
-    g = TourGenerator(TourSpec(world="seed_floor2", frames=40, **SMALL))
+    g = TourGenerator(TourSpec(world="thesis_floor2", frames=40, **SMALL))
     for i in range(0, 40, 5):
         g.render(i)
     assert int(g.world.data.warning.number.sum()) == 0
@@ -263,7 +266,7 @@ def test_reads_video_file(tmp_path):
 GOLDEN = __import__("pathlib").Path(__file__).parent / "golden"
 
 
-@pytest.mark.parametrize("world, frame", [("seed_floor3", 10), ("seed_floor3", 130), ("other_building", 20)])
+@pytest.mark.parametrize("world, frame", [("thesis_floor3", 10), ("thesis_floor3", 130), ("other_building", 20)])
 def test_golden_frames(world, frame, tmp_path):
     """Rendered frames against stored ones (tolerance for GL rounding); on failure the expected,
     actual and difference images are written next to the test's tmp dir."""

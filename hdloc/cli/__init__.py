@@ -47,7 +47,7 @@ def _add_experiment(sub) -> None:
     c.add_argument("--out", default="runs/experiment")
     c.add_argument("--force", action="store_true", help="overwrite --out")
     c.add_argument("--quick", action="store_true", help="360x240 frames (about 8 minutes on two cores)")
-    c.add_argument("--world", default="seed_floor3")
+    c.add_argument("--world", default="thesis_floor3")
     c.add_argument("--width", type=int, default=720)
     c.add_argument("--height", type=int, default=480)
     c.add_argument("--frames", type=int, default=None, help="frames per tour (default: the whole loop, ~615)")
