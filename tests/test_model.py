@@ -221,3 +221,12 @@ def test_likelihood_score_is_the_least_mixture_cost(model, tour):
         hdloc.RecognitionConfig(score="broad")
     with pytest.raises(ValueError, match="temperature"):
         hdloc.RecognitionConfig(score="likelihood", temperature=0)
+
+
+def test_fit_is_the_estimator_form_of_training(tour, model):
+    again = hdloc.LocationModel(CFG).fit(tour[0], seed=0)
+    assert isinstance(again, hdloc.LocationModel)
+    np.testing.assert_array_equal(again.percepts_, model.percepts_)
+    np.testing.assert_array_equal(again.borders, model.borders)
+    with pytest.raises(TypeError, match="LocationConfig"):
+        hdloc.LocationModel("thesis")

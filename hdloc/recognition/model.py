@@ -14,17 +14,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._core.errors import HdlocError, IncompatibleFramesError, NotFittedError
+from .._core.errors import HdlocError, IncompatibleFramesError, InputTypeError, NotFittedError
 from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
-from .._core.validation import check_frame, check_frame_size
+from .._core.validation import check_frame, check_frame_size, describe
 from ..config import LocationConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
-from ..percepts._kernels import label_sums
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
 from .info import ModelInfo
+from .local_models import local_means
 from .model_io import load_model
 from .sequences import left_to_right_path, majority_filter
 
@@ -60,30 +60,6 @@ class Recognition:
     place: object | None = None
 
 
-def _local_means(
-    features: Sequence[PatchFeatures],
-    frame_region: np.ndarray,
-    n_regions: int,
-    global_clf: NearestMeanClassifier,
-    labeler=None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per region, the normalised mean of the patch vectors labelled i by the global means (Costello (2011),
-    Ch. IV §III.I–J),
-    or by ``labeler(features) -> labels`` (another segmentation method of Costello (2011), Ch. III and VI).
-    A percept never seen in a region keeps the global mean and a count of 0."""
-    k, d = global_clf.means.shape
-    sums = np.zeros((n_regions, k, d), np.float64)
-    counts = np.zeros((n_regions, k), np.int64)
-    for f, r in zip(features, frame_region):
-        labels = global_clf.dots(f)[0] if labeler is None else labeler(f)
-        s, c = label_sums(f.indptr, f.indices, f.values, labels, k, d)
-        sums[r] += s
-        counts[r] += c
-    norms = np.linalg.norm(sums, axis=2, keepdims=True)
-    local = np.where(norms > 0, sums / np.where(norms > 0, norms, 1.0), global_clf.means[None].astype(np.float64))
-    return local.astype(np.float32), counts
-
-
 class LocationModel:
     """A trained location model. Make one with :func:`train_location_model` or :func:`load_model`.
 
@@ -99,10 +75,28 @@ class LocationModel:
     """
 
     def __init__(self, config: LocationConfig | None = None) -> None:
+        if config is not None and not isinstance(config, LocationConfig):
+            raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
         self.config = config or LocationConfig()
         self._extractor = FeatureExtractor(self.config.features)
         self.percepts_: np.ndarray | None = None
         self.places_ = None  # a PlaceRecognizer over the training frames: fit_places
+
+    def fit(
+        self,
+        frames: Iterable[np.ndarray],
+        seed: int = 0,
+        threads: int = 2,
+        progress: bool = False,
+        regions: Sequence[int] | None = None,
+        segmenter=None,
+    ) -> LocationModel:
+        """Learn percepts, regions and local models from the frames of one tour, in order, and
+        calibrate the novelty thresholds; :meth:`update` adds further tours. Returns ``self``. The
+        arguments are those of :func:`~hdloc.train_location_model`."""
+        from .training import fit_location_model
+
+        return fit_location_model(self, frames, seed, threads, progress, regions, segmenter)
 
     # ------------------------------------------------------------------ state
     def _check_fitted(self) -> None:
@@ -366,7 +360,7 @@ class LocationModel:
                 assign = left_to_right_path(np.array([r.distances for r in rec]))
             else:
                 assign = majority_filter(np.array([r.region for r in rec]), 9, self.n_regions)
-        new_means, new_counts = _local_means(feats, assign, self.n_regions, self._global)
+        new_means, new_counts = local_means(feats, assign, self.n_regions, self._global)
         seen = np.bincount(assign, minlength=self.n_regions) > 0
         t = self.tours_[:, None, None].astype(np.float64)
         cur = self.local_means_.astype(np.float64)
@@ -402,7 +396,7 @@ class LocationModel:
     def _add_pieces(self, feats: Sequence[PatchFeatures], frame_region: np.ndarray) -> list[int]:
         """Append one region per piece (``frame_region``: 0.. per frame) with its local model."""
         n_new = int(frame_region.max()) + 1
-        local, counts = _local_means(feats, frame_region, n_new, self._global)
+        local, counts = local_means(feats, frame_region, n_new, self._global)
         first = self.n_regions
         self.local_means_ = np.concatenate([self.local_means_, local], axis=0)
         self.local_counts_ = np.concatenate([self.local_counts_, counts], axis=0)

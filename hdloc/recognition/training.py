@@ -17,9 +17,10 @@ from ..percepts.learning import learn_percepts
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import Regions, discover_regions
 from .info import ModelInfo
-from .model import LocationModel, _local_means
+from .local_models import local_means
+from .model import LocationModel
 
-__all__ = ["train_location_model"]
+__all__ = ["train_location_model", "fit_location_model"]
 
 
 def _segmenter_percepts(segmenter):
@@ -74,9 +75,13 @@ def train_location_model(
         its labels segment the training frames into the local models (the global percepts are the
         means of its labelled vectors). Recognition then runs on those local models as usual.
     """
-    config = config or LocationConfig()
-    if not isinstance(config, LocationConfig):
+    if config is not None and not isinstance(config, LocationConfig):
         raise TypeError(f"config must be a LocationConfig or None; got {describe(config)}")
+    return LocationModel(config).fit(frames, seed, threads, progress, regions, segmenter)
+
+
+def _tour_features(frames, config: LocationConfig, progress: bool) -> tuple[list[PatchFeatures], tuple]:
+    """The patch features of one tour's frames, checked: one size, enough frames for eq. 4.4."""
     extractor = FeatureExtractor(config.features)
     feats: list[PatchFeatures] = []
     shape = None
@@ -98,6 +103,26 @@ def train_location_model(
             f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got "
             f"{len(feats)}"
         )
+    return feats, shape
+
+
+def _given_regions(regions, n: int) -> Regions:
+    given = np.asarray(regions, np.int64)
+    if given.shape != (n,):
+        raise ValueError(f"regions must give one region per frame ({n}); got shape {given.shape}")
+    if given.min() < 0 or set(np.unique(given).tolist()) != set(range(int(given.max()) + 1)):
+        raise ValueError("regions must use every label 0..J-1 at least once")
+    starts = np.flatnonzero(np.diff(given) != 0) + 1
+    nan = np.full(n, np.nan)
+    return Regions(starts, given.astype(np.int32), nan, nan)
+
+
+def fit_location_model(
+    model: LocationModel, frames, seed: int, threads: int, progress: bool, regions, segmenter
+) -> LocationModel:
+    """:meth:`LocationModel.fit`: percepts, regions, local models and novelty thresholds from one tour."""
+    config = model.config
+    feats, shape = _tour_features(frames, config, progress)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
     labeler = None
     if segmenter is None:
@@ -107,20 +132,10 @@ def train_location_model(
 
         means, pcounts, labeler = _segmenter_percepts(segmenter)
         percepts = Percepts(means, pcounts, len(segmenter.data), sum(f.n_patches for f in feats), 0)
-    if regions is None:
-        regions = discover_regions(feats, config.regions, threads, progress)
-    else:
-        given = np.asarray(regions, np.int64)
-        if given.shape != (len(feats),):
-            raise ValueError(f"regions must give one region per frame ({len(feats)}); got shape {given.shape}")
-        if given.min() < 0 or set(np.unique(given).tolist()) != set(range(int(given.max()) + 1)):
-            raise ValueError("regions must use every label 0..J-1 at least once")
-        starts = np.flatnonzero(np.diff(given) != 0) + 1
-        nan = np.full(len(feats), np.nan)
-        regions = Regions(starts, given.astype(np.int32), nan, nan)
+    found = discover_regions(feats, config.regions, threads, progress) if regions is None else None
+    regions = found if found is not None else _given_regions(regions, len(feats))
     clf = NearestMeanClassifier(percepts.means)
-    local, counts = _local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
-    model = LocationModel(config)
+    local, counts = local_means(feats, regions.frame_region, regions.n_regions, clf, labeler)
     info = ModelInfo(
         seed=int(seed),
         segmenter=type(segmenter).__name__ if segmenter is not None else "NearestMean",
@@ -142,5 +157,6 @@ def train_location_model(
         info,
     )
     model.frame_region_ = regions.frame_region
+    model.places_ = None  # a place memory of an earlier fit would be of other frames
     model.calibrate(feats)
     return model
