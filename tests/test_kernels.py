@@ -42,8 +42,7 @@ REFERENCES = {
     "hdloc.percepts._kernels.kmeans_sums": "test_kernels::test_kmeans_step",
     "hdloc.recognition._kernels.area_distances": "test_kernels_learning::test_area_distances_match_reference",
     "hdloc.recognition._kernels.mixture_costs": "test_kernels_learning::test_mixture_costs_match_reference",
-    "hdloc.recognition._kernels.cell_histograms": "test_places::test_cell_histograms_match_plain_loops",
-    "hdloc.recognition._kernels.sparse_cell_histograms": "test_places::test_sparse_cell_histograms_equal_the_dense_path",  # noqa: E501
+    "hdloc.recognition._kernels.sparse_cell_histograms": "test_places::test_sparse_cell_histograms_match_plain_loops",
     "hdloc.recognition._kernels.row_dots": "test_places::test_sparse_cells_and_row_dots_match_numpy",
     "hdloc.recognition._kernels.sparse_cells": "test_places::test_sparse_cells_and_row_dots_match_numpy",
     "hdloc.regions._kernels.cross_max_dot": "test_kernels::test_chamfer_kernels",

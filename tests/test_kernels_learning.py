@@ -102,15 +102,20 @@ def test_prune_and_merge_hand_made():
         prune_and_merge(means, counts, min_members=100)
 
 
-def test_area_distances_match_reference(feats, rng):
+def _local_models(feats, rng, j, k):
+    """``j`` regions of ``k`` unit local means, each near one of the frame's patches."""
     dense = feats.to_dense()
-    j, k = 3, 4
     local = []
     for _ in range(j):
         pick = rng.choice(feats.n_patches, k, replace=False)
         m = dense[pick] + 0.1 * rng.random(dense[pick].shape) * (dense[pick] > 0)
         local.append(m / np.linalg.norm(m, axis=1, keepdims=True))
-    local = np.array(local, np.float32)
+    return dense, np.array(local, np.float32)
+
+
+def test_area_distances_match_reference(feats, rng):
+    j, k = 3, 4
+    dense, local = _local_models(feats, rng, j, k)
     means_t = np.ascontiguousarray(local.reshape(j * k, -1).T)
     labels = np.empty((j, feats.n_patches), np.int32)
     best = np.empty((j, feats.n_patches))
@@ -138,14 +143,8 @@ def test_area_distances_match_reference(feats, rng):
 
 
 def test_mixture_costs_match_reference(feats, rng):
-    dense = feats.to_dense()
     j, k = 3, 4
-    local = []
-    for _ in range(j):
-        pick = rng.choice(feats.n_patches, k, replace=False)
-        m = dense[pick] + 0.1 * rng.random(dense[pick].shape) * (dense[pick] > 0)
-        local.append(m / np.linalg.norm(m, axis=1, keepdims=True))
-    local = np.array(local, np.float32)
+    dense, local = _local_models(feats, rng, j, k)
     counts = rng.integers(0, 50, (j, k))
     counts[0, 1] = 0
     means_t = np.ascontiguousarray(local.reshape(j * k, -1).T)

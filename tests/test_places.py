@@ -11,7 +11,7 @@ import pytest
 import hdloc
 from hdloc.config import PlaceConfig
 from hdloc.recognition import places as P
-from hdloc.recognition._kernels import cell_histograms, row_dots, sparse_cell_histograms, sparse_cells
+from hdloc.recognition._kernels import row_dots, sparse_cell_histograms, sparse_cells
 
 
 def _hsv(rng, h=23, w=31):
@@ -19,45 +19,27 @@ def _hsv(rng, h=23, w=31):
 
 
 @pytest.mark.parametrize("soft", [False, True])
-def test_cell_histograms_match_plain_loops(rng, soft):
+def test_sparse_cell_histograms_match_plain_loops(rng, soft):
     hsv = _hsv(rng)
     hsv[0, :5] = [0, 0, 0]  # the channel ends: bins clamp (saturation, value) or wrap (hue)
     hsv[1, :5] = [255, 255, 255]
+    hsv[2:5, :6] = 7  # a flat patch: bins with many pixels
+    h, w = hsv.shape[:2]
     cfg = PlaceConfig(hue_bins=7, sat_bins=3, val_bins=4, cells=(2, 3), soft=soft)
-    cells = P.cell_map(hsv.shape[:2], cfg.cells)
+    cells = P.cell_map((h, w), cfg.cells)
     (lh, wh), (ls, ws), (lv, wv) = (P.bin_lut(n, soft, c) for n, c in ((7, True), (3, False), (4, False)))
-    colour, grey = cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7)
     want_c, want_g = naive.cell_histograms(hsv, (2, 3), (7, 3, 4), soft)
-    np.testing.assert_allclose(colour, want_c, atol=1e-5)
-    np.testing.assert_allclose(grey, want_g, atol=1e-5)
-    # every pixel counted once, whatever the binning
-    np.testing.assert_allclose(colour.sum(), hsv.shape[0] * hsv.shape[1], rtol=1e-6)
-
-
-def test_soft_binning_spreads_a_colour_over_its_neighbours():
-    idx, w = P.bin_lut(10, True, circular=False)
-    level = 255 * 0.5  # halfway between the centres of bins 4 (0.45) and 5 (0.55)
-    k = int(round(level))
-    assert set(idx[k]) == {4, 5} and np.allclose(sorted(w[k]), [0.5, 0.5], atol=0.03)
-    hidx, hw = P.bin_lut(10, True, circular=True)
-    assert set(hidx[0]) == {9, 0}  # hue 0 is as close to the last bin as to the first
-
-
-@pytest.mark.parametrize("soft", [False, True])
-def test_sparse_cell_histograms_equal_the_dense_path(rng, soft):
-    hsv = rng.integers(0, 256, (12, 18, 3), dtype=np.uint8)
-    hsv[:4, :6] = 7  # a flat corner: bins with many pixels
-    cells = P.cell_map((12, 18), (2, 3))
-    (lh, wh), (ls, ws), (lv, wv) = P.bin_lut(7, soft, True), P.bin_lut(3, soft, False), P.bin_lut(4, soft, False)
-    colour, grey = cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7)
-    want_idx, want_val = sparse_cells(colour, 0.5)
     work, touched = np.zeros(6 * 84, np.float32), np.empty(6 * 84, np.int64)
-    for _ in range(2):  # the buffer is left zeroed: a second frame gives the same answer
-        idx, val, g = sparse_cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7, 0.5, work, touched)
-        np.testing.assert_array_equal(idx, want_idx)
-        np.testing.assert_allclose(val, want_val, rtol=1e-6)
-        np.testing.assert_array_equal(g, grey)
-        assert not work.any()
+    for power in (1.0, 0.5, 0.5):  # the buffer is left zeroed: the next frame gives the right answer too
+        idx, val, grey = sparse_cell_histograms(hsv, cells, 6, lh, wh, ls, ws, lv, wv, 3, 4, 7, power, work, touched)
+        dense = np.zeros(6 * 84)
+        dense[idx] = val
+        assert np.all(np.diff(idx) > 0) and not work.any()
+        np.testing.assert_allclose(dense, naive.sparse_cells(want_c, power), atol=1e-6)
+        np.testing.assert_allclose(grey, want_g, atol=1e-5)
+    # every pixel counted once, whatever the binning
+    np.testing.assert_allclose(grey.sum(), h * w, rtol=1e-6)
+    np.testing.assert_allclose(want_c.sum(), h * w, rtol=1e-6)
 
 
 def test_sparse_cells_and_row_dots_match_numpy(rng):

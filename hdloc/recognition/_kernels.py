@@ -1,5 +1,5 @@
 """Numba kernels of recognition: the area distances A_j of a frame against every region (eq. 4.5), the
-frequency-weighted mixture cost beyond the thesis, the place recogniser's cell histograms.
+frequency-weighted mixture cost beyond the thesis, the place recogniser's sparse cell histograms.
 
 Each kernel takes only arrays and scalars; its validating wrapper is beside it in the stage. Sparse
 frames are CSR: ``indptr`` (int64, Q+1), ``indices`` (int32, sorted within a row), ``values``
@@ -128,53 +128,15 @@ def mixture_costs(dots, n_regions, k, log_freq, include, temperature):
 
 
 @njit(**NJIT_FLAGS)
-def cell_histograms(hsv, cell, n_cells, lut_h, w_h, lut_s, w_s, lut_v, w_v, sat_bins, val_bins, hue_bins):
-    """Per-cell colour and value histograms of a uint8 HSV image (H, W, 3). ``cell`` (H, W) int32
-    is the cell of each pixel; ``lut_c[level, k]`` / ``w_c[level, k]`` (256, 2) the two bins of a
-    channel level and their weights (the second weight 0 for hard binning). A pixel adds
-    ``w_h * w_s * w_v`` to bin ``(h * sat_bins + s) * val_bins + v`` of its cell's colour
-    histogram and ``w_v`` to bin ``v`` of its value histogram. Returns
-    ((n_cells, hue_bins * sat_bins * val_bins), (n_cells, val_bins)) float32."""
-    nb = hue_bins * sat_bins * val_bins
-    colour = np.zeros((n_cells, nb), np.float32)
-    grey = np.zeros((n_cells, val_bins), np.float32)
-    H, W = cell.shape
-    soft = (w_h[:, 1] > 0).any() or (w_s[:, 1] > 0).any() or (w_v[:, 1] > 0).any()
-    for y in range(H):
-        for x in range(W):
-            c = cell[y, x]
-            h = hsv[y, x, 0]
-            s = hsv[y, x, 1]
-            v = hsv[y, x, 2]
-            if not soft:  # one bin per channel, weight 1
-                bv = lut_v[v, 0]
-                grey[c, bv] += 1.0
-                colour[c, (lut_h[h, 0] * sat_bins + lut_s[s, 0]) * val_bins + bv] += 1.0
-                continue
-            for d in range(2):
-                wv = w_v[v, d]
-                if wv == 0.0:
-                    continue
-                bv = lut_v[v, d]
-                grey[c, bv] += wv
-                for a in range(2):
-                    wh = w_h[h, a]
-                    if wh == 0.0:
-                        continue
-                    for b in range(2):
-                        ws = w_s[s, b]
-                        if ws == 0.0:
-                            continue
-                        colour[c, (lut_h[h, a] * sat_bins + lut_s[s, b]) * val_bins + bv] += wh * ws * wv
-    return colour, grey
-
-
-@njit(**NJIT_FLAGS)
 def sparse_cell_histograms(
     hsv, cell, n_cells, lut_h, w_h, lut_s, w_s, lut_v, w_v, sat_bins, val_bins, hue_bins, power, work, touched
 ):
-    """``sparse_cells(cell_histograms(...)[0], power)`` and the value histograms, without forming or
-    scanning the dense colour histograms: ``work`` is a zeroed float32 ``(n_cells * n_bins,)``
+    """Per-cell colour and value histograms of a uint8 HSV image (H, W, 3), the colour ones as one
+    sparse unit vector (:func:`sparse_cells`), without forming or scanning the dense histograms.
+    ``cell`` (H, W) int32 is the cell of each pixel; ``lut_c[level, k]`` / ``w_c[level, k]`` (256, 2)
+    the two bins of a channel level and their weights (the second weight 0 for hard binning). A pixel
+    adds ``w_h * w_s * w_v`` to bin ``(h * sat_bins + s) * val_bins + v`` of its cell's colour
+    histogram and ``w_v`` to bin ``v`` of its value histogram. ``work`` is a zeroed float32 ``(n_cells * n_bins,)``
     buffer (left zeroed again), ``touched`` an int64 buffer with room for every bin a frame can
     fill. Returns (indices int32 sorted, values float32, grey (n_cells, val_bins) float32)."""
     nb = hue_bins * sat_bins * val_bins
