@@ -15,11 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli._common import METRICS_VERSION, OutputDir, _sim, _write_json, open_tour, region_mapping
-from .cli.evaluate import score_features
+from ._core.outputs import METRICS_VERSION, OutputDir
+from ._core.outputs import write_json as _write_json
+from ._core.tours import open_tour
+from ._core.tours import sim_worlds as _sim
 from .config import LocationConfig, PlaceConfig, RecognitionConfig
 from .evaluation import metrics as ev
 from .evaluation.experiment_report import _collapse, best_columns, experiment_report, print_experiment
+from .evaluation.metrics import region_mapping
+from .evaluation.scoring import score_features
 from .recognition.places import PlaceRecognizer
 from .recognition.training import train_location_model
 

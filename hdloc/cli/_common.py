@@ -1,154 +1,29 @@
-"""What the commands share: opening tours (the only place the CLI reaches ``sim_worlds``, lazily),
-size checks, region names, tables, JSON files and output directories that ``--force`` may
-clear without losing anything hdloc did not write."""
+"""What the commands share, re-exported from where it lives (``hdloc._core.outputs``,
+``hdloc._core.tours``, ``hdloc.evaluation.metrics``), and the per-hallway table they print."""
 
 from __future__ import annotations
 
-import json
-import os
-import time
-from pathlib import Path
+from .._core.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_new_file
+from .._core.outputs import write_json as _write_json
+from .._core.tours import check_size as _check_size
+from .._core.tours import frame_size as _size
+from .._core.tours import open_tour
+from .._core.tours import sim_worlds as _sim
+from ..evaluation.metrics import region_mapping
 
-import numpy as np
-
-from .._core.errors import HdlocError
-from .._core.validation import check_frame_size
-from ..evaluation import metrics as ev
-
-METRICS_VERSION = 1
-MANIFEST = ".hdloc-outputs.json"
-
-
-class OutputDir:
-    """A directory a command writes into. ``--force`` clears only what an earlier hdloc command
-    wrote there (listed in its manifest, ``.hdloc-outputs.json``); a directory holding anything
-    else is refused, naming what is in the way. Call :meth:`prepare` after the inputs are
-    checked and :meth:`close` (also on failure) to record what was written."""
-
-    def __init__(self, path: str | os.PathLike, force: bool):
-        self.path = Path(path)
-        self.force = force
-
-    def check(self) -> None:
-        """Refuse now, before any work, what :meth:`prepare` would refuse."""
-        self._to_remove()
-
-    def _to_remove(self) -> list[Path]:
-        p = self.path
-        if p.exists() and not p.is_dir():
-            raise HdlocError(f"{p} is a file, not a directory; choose a directory for the output")
-        if not p.exists() or not any(p.iterdir()):
-            return []
-        if not self.force:
-            raise HdlocError(
-                f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another "
-                "directory"
-            )
-        written, started = _read_manifest(p)
-        present = {q.relative_to(p).as_posix() for q in p.rglob("*") if q.is_file() or q.is_symlink()} - {MANIFEST}
-        if started is not None:  # a run that was killed before it could list its files: what it wrote is newer
-            written |= {q for q in present if (p / q).lstat().st_mtime >= started}
-        foreign = sorted(present - written)
-        if foreign:
-            more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-            raise HdlocError(
-                f"{p} holds files hdloc did not write ({foreign[0]}{more}); --force clears only hdloc's own outputs: "
-                "choose another directory"
-            )
-        return [p / q for q in sorted(present)]
-
-    def prepare(self) -> Path:
-        for q in self._to_remove():
-            q.unlink()
-        for d in (
-            sorted((d for d in self.path.rglob("*") if d.is_dir()), key=lambda d: -len(d.parts))
-            if self.path.exists()
-            else []
-        ):
-            if not any(d.iterdir()):
-                d.rmdir()
-        (self.path / MANIFEST).unlink(missing_ok=True)
-        self.path.mkdir(parents=True, exist_ok=True)
-        # "running": a run killed before close() is recognised, and what it wrote after this moment
-        # counts as hdloc's (a file older than it does not)
-        _write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": [], "running_since": time.time() - 1})
-        return self.path
-
-    def close(self) -> None:
-        """Record every file now in the directory as hdloc's (at :meth:`prepare` it was empty, or
-        held only hdloc's)."""
-        files = sorted(
-            q.relative_to(self.path).as_posix() for q in self.path.rglob("*") if q.is_file() and q.name != MANIFEST
-        )
-        _write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": files})
-
-
-def _read_manifest(p: Path) -> tuple[set[str], float | None]:
-    """The files an earlier hdloc command listed, and when a run that never finished began (or None)."""
-    m = p / MANIFEST
-    if not m.exists():
-        return set(), None
-    try:
-        data = json.loads(m.read_text())
-        files = data["files"]
-        started = data.get("running_since")
-        if started is not None and not isinstance(started, (int, float)):
-            raise TypeError
-    except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
-        raise HdlocError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
-    return {f for f in files if isinstance(f, str)}, started
-
-
-def check_new_file(path: str | os.PathLike | None, force: bool) -> None:
-    """A file a command will write: refused if it exists (without ``force``) or is a directory."""
-    if path is None:
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise HdlocError(f"{p} is a directory; name a file")
-    if p.exists() and not force:
-        raise HdlocError(f"{p} exists; pass --force to overwrite it")
-
-
-def _sim():
-    try:
-        import sim_worlds
-    except ImportError as exc:  # pragma: no cover - ships with hdloc
-        raise HdlocError(f"this command needs the sim_worlds package (it ships with hdloc): {exc}") from exc
-    return sim_worlds
-
-
-def open_tour(path: str | Path, need_truth: bool = False):
-    tour = _sim().read_tour(path)
-    if need_truth and not tour.has_truth:
-        raise HdlocError(
-            f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc "
-            "tour` or `python -m sim_worlds tour`"
-        )
-    if len(tour) == 0:
-        raise HdlocError(f"{path} holds no frames")
-    return tour
-
-
-def _check_size(tour, name, model):
-    """``tour``, when its frames are the size the model was trained on; else a clear error."""
-    w, h = _size(tour)
-    check_frame_size((h, w), model.frame_shape, f"the frames of {name}")
-    return tour
-
-
-def _size(tour) -> tuple[int, int]:
-    if "width" in tour.meta:
-        return int(tour.meta["width"]), int(tour.meta["height"])
-    f = tour[0][0] if tour._files is not None else next(iter(tour))[0]
-    return f.shape[1], f.shape[0]
-
-
-def region_mapping(model, train_tour, by: str) -> dict:
-    """Region → label by majority overlap on the first training tour."""
-    if model.info_.region_names is not None:
-        return dict(enumerate(model.info_.region_names))
-    return ev.map_regions(list(model.training_regions(len(train_tour))), train_tour.column(by))
+__all__ = [
+    "METRICS_VERSION",
+    "MANIFEST",
+    "OutputDir",
+    "check_new_file",
+    "open_tour",
+    "region_mapping",
+    "_write_json",
+    "_check_size",
+    "_size",
+    "_sim",
+    "_print_table",
+]
 
 
 def _print_table(title: str, table: dict, by: str) -> None:
@@ -158,19 +33,3 @@ def _print_table(title: str, table: dict, by: str) -> None:
         print(f"{name:<16} {e['frames']:>7} {100 * e['accuracy']:>9.1f}%")
     print(f"{'overall':<16} {sum(e['frames'] for e in table['per_label'].values()):>7} {100 * table['overall']:>9.1f}%")
     print(f"{'macro average':<16} {'':>7} {100 * table['macro']:>9.1f}%")
-
-
-def _write_json(path: Path, data) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=_json_default))
-    tmp.replace(path)
-
-
-def _json_default(o):
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import time
-from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
 from .._core.errors import HdlocError
 from ..evaluation import metrics as ev
+from ..evaluation.scoring import _scored
 from ..recognition.model import load_model
 from ._common import METRICS_VERSION, OutputDir, _check_size, _print_table, _write_json, open_tour, region_mapping
 from .recognize import recognize_tour
@@ -17,46 +16,6 @@ from .recognize import recognize_tour
 def score(model, tour, mapping: dict, by: str) -> dict:
     results, ms = recognize_tour(model, tour)
     return _scored([t for t, _, _ in results], [r for _, r, _ in results], results, mapping, by, ms)
-
-
-def _scored(truths, recs, results, mapping, by, ms) -> dict:
-    truth = [t[by] for t in truths]
-    pred = [mapping.get(r.region, "?") for r in recs]
-    table = ev.accuracy_table(pred, truth)
-    cm, classes = ev.confusion_matrix(pred, truth)
-    return {
-        "table": table,
-        "confusion": cm.tolist(),
-        "classes": classes,
-        "ms_per_frame": ms,
-        "predicted": pred,
-        "truth": truth,
-        "results": results,
-    }
-
-
-def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: float, smoothing: int = 0) -> dict:
-    """Score a model on pre-extracted test features (ms/frame includes the extraction)."""
-    t = time.perf_counter()
-    recs = [model.recognize_features(f) for f in feats]
-    ms = (time.perf_counter() - t) / max(len(feats), 1) * 1000 + extract_ms
-    if smoothing > 1:
-        from ..recognition.model import Recognition
-
-        regions = _causal_majority([r.region for r in recs], smoothing)
-        recs = [Recognition(g, r.distances, r.labels, r.patch_distances, r.n_present) for g, r in zip(regions, recs)]
-    results = [(tr, r, float("nan")) for tr, r in zip(truths, recs)]
-    return _scored(truths, recs, results, mapping, by, ms)
-
-
-def _causal_majority(seq, window: int) -> list[int]:
-    out = []
-    for i in range(len(seq)):
-        w = seq[max(0, i - window + 1) : i + 1]
-        c = Counter(w)
-        top = max(c.values())
-        out.append(seq[i] if c[seq[i]] == top else min(k for k, v in c.items() if v == top))
-    return out
 
 
 def cmd_evaluate(

@@ -128,7 +128,7 @@ def experiment_report(
 def _map_and_samples(root: Path, columns: dict, model, test, world: str) -> list[str]:
     """The floor plan coloured by the recognised region of every test frame (Fig. 5-8), and sample
     frames beside their segmentations (Fig. 4-9)."""
-    from ..cli._common import _sim
+    from .._core.tours import sim_worlds as _sim
     from . import report as rp
 
     _sim()  # a clear error when sim_worlds is missing

@@ -11,6 +11,7 @@ import numpy as np
 
 __all__ = [
     "map_regions",
+    "region_mapping",
     "accuracy_table",
     "confusion_matrix",
     "border_scores",
@@ -160,3 +161,10 @@ def novel_region_scores(
         "declared": sum(p["declared"] for p in per),
         "n_stretches": len(per),
     }
+
+
+def region_mapping(model, train_tour, by: str) -> dict:
+    """Region → label by majority overlap on the first training tour."""
+    if model.info_.region_names is not None:
+        return dict(enumerate(model.info_.region_names))
+    return map_regions(list(model.training_regions(len(train_tour))), train_tour.column(by))

@@ -1,0 +1,45 @@
+"""Opening tours, image folders and videos for the commands and the main job: the one place hdloc
+reaches ``sim_worlds``, lazily (hdloc never imports it at module level)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import HdlocError
+from .validation import check_frame_size
+
+__all__ = ["sim_worlds", "open_tour", "check_size", "frame_size"]
+
+
+def sim_worlds():
+    try:
+        import sim_worlds as module
+    except ImportError as exc:  # pragma: no cover - ships with hdloc
+        raise HdlocError(f"this command needs the sim_worlds package (it ships with hdloc): {exc}") from exc
+    return module
+
+
+def open_tour(path: str | Path, need_truth: bool = False):
+    tour = sim_worlds().read_tour(path)
+    if need_truth and not tour.has_truth:
+        raise HdlocError(
+            f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc "
+            "tour` or `python -m sim_worlds tour`"
+        )
+    if len(tour) == 0:
+        raise HdlocError(f"{path} holds no frames")
+    return tour
+
+
+def check_size(tour, name, model):
+    """``tour``, when its frames are the size the model was trained on; else a clear error."""
+    w, h = frame_size(tour)
+    check_frame_size((h, w), model.frame_shape, f"the frames of {name}")
+    return tour
+
+
+def frame_size(tour) -> tuple[int, int]:
+    if "width" in tour.meta:
+        return int(tour.meta["width"]), int(tour.meta["height"])
+    f = tour[0][0] if tour._files is not None else next(iter(tour))[0]
+    return f.shape[1], f.shape[0]

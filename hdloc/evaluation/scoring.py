@@ -1,0 +1,51 @@
+"""Scoring a location model's answers against ground truth per label (hallway or stretch): the
+table, the confusion matrix and ms/frame, for ``hdloc evaluate`` and the main job."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+
+from . import metrics as ev
+
+__all__ = ["score_features"]
+
+
+def _scored(truths, recs, results, mapping, by, ms) -> dict:
+    truth = [t[by] for t in truths]
+    pred = [mapping.get(r.region, "?") for r in recs]
+    table = ev.accuracy_table(pred, truth)
+    cm, classes = ev.confusion_matrix(pred, truth)
+    return {
+        "table": table,
+        "confusion": cm.tolist(),
+        "classes": classes,
+        "ms_per_frame": ms,
+        "predicted": pred,
+        "truth": truth,
+        "results": results,
+    }
+
+
+def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: float, smoothing: int = 0) -> dict:
+    """Score a model on pre-extracted test features (ms/frame includes the extraction)."""
+    t = time.perf_counter()
+    recs = [model.recognize_features(f) for f in feats]
+    ms = (time.perf_counter() - t) / max(len(feats), 1) * 1000 + extract_ms
+    if smoothing > 1:
+        from ..recognition.model import Recognition
+
+        regions = _causal_majority([r.region for r in recs], smoothing)
+        recs = [Recognition(g, r.distances, r.labels, r.patch_distances, r.n_present) for g, r in zip(regions, recs)]
+    results = [(tr, r, float("nan")) for tr, r in zip(truths, recs)]
+    return _scored(truths, recs, results, mapping, by, ms)
+
+
+def _causal_majority(seq, window: int) -> list[int]:
+    out = []
+    for i in range(len(seq)):
+        w = seq[max(0, i - window + 1) : i + 1]
+        c = Counter(w)
+        top = max(c.values())
+        out.append(seq[i] if c[seq[i]] == top else min(k for k, v in c.items() if v == top))
+    return out
