@@ -38,6 +38,69 @@ def _nbytes(obj, seen=None) -> int:
     return 0
 
 
+def _stream(model, monitor, plain, frames) -> None:
+    """Each stage's ms/frame on one loop, beside ``model.recognize``."""
+    from hdloc.memory import set_search_threads
+
+    single = copy.deepcopy(monitor)
+
+    def one_thread(f):  # the nearest-patch search in the calling thread only
+        keep = set_search_threads(1)
+        try:
+            single.step(f)
+        finally:
+            set_search_threads(keep)
+
+    rows = {
+        "model.recognize (baseline)": lambda f: model.recognize(f),
+        "FrameMemory.match": lambda f: monitor.places.match_frame(f),
+        "NoveltyMonitor.step": monitor.step,
+        "  without the lighting test": plain.step,
+        "  search in 1 thread, not the default": one_thread,
+    }
+    ms = {}
+    for name, fn in rows.items():
+        fn(frames[0])  # warm-up (numba, caches)
+        t = time.perf_counter()
+        for f in frames:
+            fn(f)
+        ms[name] = (time.perf_counter() - t) / len(frames) * 1000
+    base = ms["model.recognize (baseline)"]
+    print(f"\n{len(frames)} frames of a cloudy loop, one after another")
+    print(f"  {'':<30} {'ms/frame':>9} {'frames/s':>9} {'x recognize':>12}")
+    for name, v in ms.items():
+        print(f"  {name:<30} {v:>9.1f} {1000 / v:>9.1f} {v / base:>12.1f}")
+
+
+def _learning(monitor, W: int, H: int, n_frames: int) -> None:
+    """Remembering a new building's frames at once, beside frame by frame."""
+    from sim_worlds import TourGenerator, TourSpec
+
+    # learning a novel region: its frames join the frame memory (and their new patches the patch memory)
+    other = TourGenerator(TourSpec(world="other_building", width=W, height=H, seed=4, masks=False))
+    novel = [monitor.places.patches.features(other.render(i, False)[0]) for i in range(min(n_frames, len(other)))]
+    one, batch = copy.deepcopy(monitor.places), copy.deepcopy(monitor.places)
+    t = time.perf_counter()
+    for f in novel:  # the former way: patch memory frame by frame (its postings rebuilt twice a frame), then describe
+        one.patches.remember(f)
+    one.remember(novel, 0, patches=False)
+    t_one = time.perf_counter() - t
+    t = time.perf_counter()
+    batch.remember(novel, 0)
+    t_batch = time.perf_counter() - t
+    same = np.array_equal(one.descriptors_, batch.descriptors_) and np.array_equal(
+        one.patches.indices_, batch.patches.indices_
+    )
+    print(
+        f"\nlearning {len(novel)} frames of a new building into the frame memory "
+        f"({len(batch.patches) - len(monitor.places.patches)} new words; identical results: {same})"
+    )
+    print(f"  {'frame by frame (baseline)':<30} {1000 * t_one / len(novel):>9.1f} ms/frame")
+    print(
+        f"  {'FrameMemory.remember':<30} {1000 * t_batch / len(novel):>9.1f} ms/frame  ({t_one / t_batch:.1f}x faster)"
+    )
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
@@ -55,67 +118,18 @@ def main() -> None:
     model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), W, H))  # as `hdloc train`
     t_train = time.perf_counter() - t
     t = time.perf_counter()
-    monitor = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
+    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
     t_fit = time.perf_counter() - t
-    plain = hdloc.NoveltyMonitor(copy.deepcopy(model), *copy.deepcopy((monitor.memory, monitor.places)), None)
+    mem, pl = copy.deepcopy((monitor.memory, monitor.places))
+    plain = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False), memory=mem, places=pl)
     print(
         f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s "
         f"({t_fit / t_train:.1f}x the training)"
     )
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
-    from hdloc.memory import memory as _memory
-    from hdloc.memory import set_search_threads
-
-    single = copy.deepcopy(monitor)
-
-    def one_thread(f):  # the nearest-patch search in the calling thread only
-        keep = set_search_threads(1)
-        try:
-            single.step(f)
-        finally:
-            set_search_threads(keep)
-
-    rows = {
-        "model.recognize (baseline)": lambda f: model.recognize(f),
-        "FrameMemory.match": lambda f: monitor.places.match_frame(f),
-        "NoveltyMonitor.step": monitor.step,
-        "  without the lighting test": plain.step,
-        f"  search in 1 thread, not {_memory.SEARCH_THREADS}": one_thread,
-    }
-    ms = {}
-    for name, fn in rows.items():
-        fn(frames[0])  # warm-up (numba, caches)
-        t = time.perf_counter()
-        for f in frames:
-            fn(f)
-        ms[name] = (time.perf_counter() - t) / len(frames) * 1000
-    base = ms["model.recognize (baseline)"]
-    print(f"\n{len(frames)} frames of a cloudy loop, one after another")
-    print(f"  {'':<30} {'ms/frame':>9} {'frames/s':>9} {'x recognize':>12}")
-    for name, v in ms.items():
-        print(f"  {name:<30} {v:>9.1f} {1000 / v:>9.1f} {v / base:>12.1f}")
-    # learning a novel region: its frames join the frame memory (and their new patches the patch memory)
-    other = TourGenerator(TourSpec(world="other_building", width=W, height=H, seed=4, masks=False))
-    novel = [monitor.places.patches.features(other.render(i, False)[0]) for i in range(min(a.learn_frames, len(other)))]
-    one, batch = copy.deepcopy(monitor.places), copy.deepcopy(monitor.places)
-    t = time.perf_counter()
-    for f in novel:  # the former way: patch memory frame by frame (its postings rebuilt twice a frame), then describe
-        one.patches.remember(f)
-    one.remember(novel, 0, patches=False)
-    t_one = time.perf_counter() - t
-    t = time.perf_counter()
-    batch.remember(novel, 0)
-    t_batch = time.perf_counter() - t
-    same = np.array_equal(one._d, batch._d) and np.array_equal(one.patches.indices, batch.patches.indices)
-    print(
-        f"\nlearning {len(novel)} frames of a new building into the frame memory "
-        f"({len(batch.patches) - len(monitor.places.patches)} new words; identical results: {same})"
-    )
-    print(f"  {'frame by frame (baseline)':<30} {1000 * t_one / len(novel):>9.1f} ms/frame")
-    print(
-        f"  {'FrameMemory.remember':<30} {1000 * t_batch / len(novel):>9.1f} ms/frame  ({t_one / t_batch:.1f}x faster)"
-    )
+    _stream(model, monitor, plain, frames)
+    _learning(monitor, W, H, a.learn_frames)
     print(
         f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); "
         f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB"

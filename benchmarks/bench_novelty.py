@@ -29,6 +29,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from _novelty_regions import regions
 
 
 def main() -> None:
@@ -68,185 +69,207 @@ def main() -> None:
         regions(model, train, W, H)
 
 
-def objects(a, model, train, W: int, H: int) -> None:
-    """Novel objects: a cloudy loop with placed objects, and the same loop without them."""
-    import hdloc
-    from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
+_PLACED = (
+    ("cone", 12, 0.4),
+    ("ball", 40, -0.5),
+    ("bin", 60.6, 12),
+    ("chair", 45, 29.5),
+    ("poster", 20, 31.2),
+    ("furniture", 0.3, 15),
+)  # kind, x, y on the default world
 
-    objects = (
-        ObjectPlacement("cone", 12, 0.4),
-        ObjectPlacement("ball", 40, -0.5),
-        ObjectPlacement("bin", 60.6, 12),
-        ObjectPlacement("chair", 45, 29.5),
-        ObjectPlacement("poster", 20, 31.2),
-        ObjectPlacement("furniture", 0.3, 15),
-    )
+
+def _object_detectors(a, model, train):
+    """Every object detector the table compares, and the memories they share (each build timed)."""
+    import hdloc
+    from sim_worlds import TourSpec
+
     t = time.perf_counter()
-    memory = hdloc.PatchMemory.fit([model.features(f) for f in train], radius=a.radius)
+    memory = hdloc.PatchMemory(a.radius).fit([model.features(f) for f in train])
     print(f"{memory} built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    folded = hdloc.PatchMemory.fit_frames(train, radius=a.radius)  # its own features: folded hues
+    folded = hdloc.PatchMemory(a.radius).fit_frames(train)  # its own features: folded hues
     print(f"{folded} (own features, achromatic_saturation 0.15) built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    places = hdloc.FrameMemory.fit(
-        folded, [folded.features(f) for f in train], calibrate=False
-    )  # where the robot is, for the lighting test
-    lighting = hdloc.FrameMemory.fit_frames(
-        train, hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False
-    )
+    places = hdloc.FrameMemory(folded, calibrate=False).fit([folded.features(f) for f in train])  # where the robot is
+    lighting = hdloc.FrameMemory(
+        config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False
+    ).fit_frames(train)
     print(f"{places} and a hue-saturation {lighting} built in {time.perf_counter() - t:.1f} s")
     steady = max(2, round(2.0 * TourSpec().frames_per_metre))
+    m = a.memory_multiplier
+    cfg = hdloc.NoveltyConfig
     detectors = {
-        "D_p (seed)": hdloc.NovelObjectDetector(model, hdloc.NoveltyConfig(multiplier=a.multiplier)),
-        "patch memory": hdloc.NovelObjectDetector(
-            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=memory
-        ),
-        "memory, folded": hdloc.NovelObjectDetector(
-            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier), memory=folded
-        ),
+        "D_p (thesis)": hdloc.NovelObjectDetector(model, cfg(multiplier=a.multiplier)),
+        "patch memory": hdloc.NovelObjectDetector(model, cfg(multiplier=m), memory=memory),
+        "memory, folded": hdloc.NovelObjectDetector(model, cfg(multiplier=m), memory=folded),
         # steady over 2 m of travel: distant lights and hallway ends are not reported
-        "folded, steady": hdloc.NovelObjectDetector(
-            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, steady_frames=steady), memory=folded
-        ),
+        "folded, steady": hdloc.NovelObjectDetector(model, cfg(multiplier=m, steady_frames=steady), memory=folded),
         # the floor eroded once, not twice: small objects on the floor survive it
-        "folded, erode 1": hdloc.NovelObjectDetector(
-            model, hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1), memory=folded
-        ),
+        "folded, erode 1": hdloc.NovelObjectDetector(model, cfg(multiplier=m, erode_iterations=1), memory=folded),
         # changes of light on known things (FrameTracker over `places` says where the robot is)
         "erode 1, light": hdloc.NovelObjectDetector(
-            model,
-            hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1),
-            memory=folded,
-            lighting=lighting,
+            model, cfg(multiplier=m, erode_iterations=1), memory=folded, lighting=lighting
         ),
         "erode 1, light 0.3": hdloc.NovelObjectDetector(
-            model,
-            hdloc.NoveltyConfig(multiplier=a.memory_multiplier, erode_iterations=1, lighting_fraction=0.3),
-            memory=folded,
-            lighting=lighting,
+            model, cfg(multiplier=m, erode_iterations=1, lighting_fraction=0.3), memory=folded, lighting=lighting
         ),
     }
-    tracker = hdloc.FrameTracker(places)
     # everything at once, as a user gets it: NoveltyMonitor's defaults, learning confirmed objects
     # (its own memories, calibrated, and a copy of the model: it teaches them); its own search, charged to it
     t = time.perf_counter()
-    monitor = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
+    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
     print(f"{monitor} built in {time.perf_counter() - t:.1f} s")
     detectors["NoveltyMonitor"] = monitor.objects
+    return detectors, folded, places, monitor
 
-    def shared(frame):
-        """The folded memory's nearest-patch search, once per frame: its distance grid is the
-        folded rows' score, and the tracker reads the same search. Returns (search, seconds)."""
+
+class _ObjectRun:
+    """The detectors on one frame after another: the folded memory's nearest-patch search runs once a frame
+    (its distance grid is the folded rows' score; the tracker reads the same search)."""
+
+    def __init__(self, model, detectors, folded, places, monitor) -> None:
+        import hdloc
+
+        self.model, self.detectors, self.folded, self.monitor = model, detectors, folded, monitor
+        self.places, self.tracker = places, hdloc.FrameTracker(places)
+
+    def frame(self, frame):
+        """(per detector: its objects and seconds, the search, the tracker's frame)."""
+        feats = self.model.features(frame)
+        rec = self.model.recognize_features(feats)
         t = time.perf_counter()
-        nn = folded.nearest(folded.features(frame))
-        return nn, time.perf_counter() - t
+        nn = self.folded.nearest(self.folded.features(frame))
+        t_nn = time.perf_counter() - t
+        near = self.tracker.step(None, nn).frame
+        out = {}
+        for name, det in self.detectors.items():
+            t = time.perf_counter()
+            if det is self.monitor.objects:
+                found = self.monitor.step(frame).objects
+            elif det.lighting is not None:
+                found = det.step_frame(frame, rec, near=near, distances=nn[1])
+            else:  # detect, track, confirm
+                found = det.step(nn[1] if det.memory is self.folded else det.scores(feats, rec))
+            out[name] = (found, time.perf_counter() - t + (t_nn if det.memory is self.folded else 0.0))
+        return out, nn, near
 
-    def step(det, frame, feats, rec, near, nn):
-        if det is monitor.objects:
-            return monitor.step(frame).objects
-        if det.lighting is not None:
-            return det.step_frame(frame, rec, near=near, distances=nn[1])
-        return det.step(nn[1] if det.memory is folded else det.scores(feats, rec))  # detect, track, confirm
+    def reset(self) -> None:
+        for det in self.detectors.values():
+            det.reset()
+        self.tracker.reset()
 
-    counts = {k: [0, 0, 0, 0.0] for k in detectors}  # tp, fp, fn, seconds
-    tracks = {k: {} for k in detectors}  # track id -> the object id (or -1) under it, per frame
-    confirmed = {k: set() for k in detectors}
-    at_confirmation = {
-        k: {} for k in detectors
-    }  # track id -> the object id (or -1) under the detection that confirmed it
-    eligible: set[int] = set()
-    gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=objects))
+
+def _score_object_tour(run: _ObjectRun, gen) -> dict:
+    """The tour with placed objects: per-frame hits and misses, and each track's objects."""
+    names = list(run.detectors)
+    sc = {
+        "counts": {k: [0, 0, 0, 0.0] for k in names},  # tp, fp, fn, seconds
+        "tracks": {k: {} for k in names},  # track id -> the object id (or -1) under it, per frame
+        "confirmed": {k: set() for k in names},
+        "at_confirmation": {k: {} for k in names},  # track id -> the object id (or -1) under its confirming blob
+        "eligible": set(),
+    }
     for i in range(len(gen)):
         frame, truth, masks = gen.render(i)
         og = masks["object_grid"]
-        feats = model.features(frame)
-        rec = model.recognize_features(feats)
-        nn, t_nn = shared(frame)
-        near = tracker.step(None, nn).frame
-        for name, det in detectors.items():
-            big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= det.min_cells]
-            eligible.update(int(o) for o in big)
-            t = time.perf_counter()
-            found = step(det, frame, feats, rec, near, nn)
-            counts[name][3] += (
-                time.perf_counter() - t + (t_nn if det.memory is folded else 0.0)
-            )  # its share of the search (the monitor runs its own)
+        found_by, _, _ = run.frame(frame)
+        for name, (found, sec) in found_by.items():
+            big = [o for o in np.unique(og) if o >= 0 and (og == o).sum() >= run.detectors[name].min_cells]
+            sc["eligible"].update(int(o) for o in big)
+            counts, tracks = sc["counts"][name], sc["tracks"][name]
+            counts[3] += sec  # with its share of the search (the monitor runs its own)
             hit = set()
             for obj in found:
                 ids = og[obj.cells[:, 0], obj.cells[:, 1]]
                 ids = ids[ids >= 0]
                 if obj.confirmed:
-                    confirmed[name].add(obj.track_id)
+                    sc["confirmed"][name].add(obj.track_id)
                 if ids.size and np.bincount(ids).argmax() in big and (ids.size / obj.n_cells) >= 0.3:
                     hit.add(int(np.bincount(ids).argmax()))
-                    tracks[name].setdefault(obj.track_id, []).append(int(np.bincount(ids).argmax()))
+                    tracks.setdefault(obj.track_id, []).append(int(np.bincount(ids).argmax()))
                 else:
-                    counts[name][1] += 1
-                    tracks[name].setdefault(obj.track_id, []).append(-1)
+                    counts[1] += 1
+                    tracks.setdefault(obj.track_id, []).append(-1)
                 if obj.confirmed:
-                    at_confirmation[name].setdefault(obj.track_id, tracks[name][obj.track_id][-1])
-            counts[name][0] += len(hit)
-            counts[name][2] += len(set(big) - hit)
-    clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
-    train_poses, poses = TourGenerator(TourSpec(width=W, height=H, seed=1)).poses, clean.poses
-    located = {"FrameMemory.match": [], "FrameTracker": []}  # metres from the pose of the matched training frame
-    false = dict.fromkeys(detectors, 0)
-    false_tracks = {k: set() for k in detectors}
-    for det in detectors.values():
-        det.reset()
-    tracker.reset()
-    monitor.finish()
-    learned = (
-        len(monitor.learned_objects),
-        len(monitor.deferred_objects),
-        len(monitor.events),
-        monitor.learned_regions,
-    )
-    monitor.reset()
+                    sc["at_confirmation"][name].setdefault(obj.track_id, tracks[obj.track_id][-1])
+            counts[0] += len(hit)
+            counts[2] += len(set(big) - hit)
+    return sc
+
+
+def _score_unchanged_tour(run: _ObjectRun, clean, train_poses) -> dict:
+    """The same loop without objects: every report is false; and how well the robot is placed."""
+    names = list(run.detectors)
+    sc = {"false": dict.fromkeys(names, 0), "false_tracks": {k: set() for k in names}}
+    sc["located"] = {"FrameMemory.match": [], "FrameTracker": []}  # metres from the matched training frame's pose
+    poses = clean.poses
     for i in range(len(clean)):
         frame = clean.render(i, False)[0]
-        feats = model.features(frame)
-        rec = model.recognize_features(feats)
-        nn = shared(frame)[0]
-        near = tracker.step(None, nn).frame
-        for how, j in (("FrameMemory.match", places.match(None, nearest=nn).frame), ("FrameTracker", near)):
+        found_by, nn, near = run.frame(frame)
+        for how, j in (("FrameMemory.match", run.places.match(None, nearest=nn).frame), ("FrameTracker", near)):
             turned = abs(np.angle(np.exp(1j * (train_poses.yaw[j] - poses.yaw[i])))) > np.pi / 4
-            located[how].append(
+            sc["located"][how].append(
                 np.inf if turned else float(np.hypot(train_poses.x[j] - poses.x[i], train_poses.y[j] - poses.y[i]))
             )
-        for name, det in detectors.items():
-            found = step(det, frame, feats, rec, near, nn)
-            false[name] += len(found)
-            false_tracks[name].update(o.track_id for o in found if o.confirmed)
+        for name, (found, _) in found_by.items():
+            sc["false"][name] += len(found)
+            sc["false_tracks"][name].update(o.track_id for o in found if o.confirmed)
+    return sc
+
+
+def objects(a, model, train, W: int, H: int) -> None:
+    """Novel objects: a cloudy loop with placed objects, and the same loop without them."""
+    from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
+
+    placed = tuple(ObjectPlacement(*p) for p in _PLACED)
+    detectors, folded, places, monitor = _object_detectors(a, model, train)
+    run = _ObjectRun(model, detectors, folded, places, monitor)
+    gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=placed))
+    on = _score_object_tour(run, gen)
+    run.reset()
+    monitor.finish()
+    learned = (len(monitor.learned_objects), len(monitor.deferred_objects), len(monitor.events))
+    learned += (monitor.learned_regions,)
+    monitor.reset()
+    clean = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
+    off = _score_unchanged_tour(run, clean, TourGenerator(TourSpec(width=W, height=H, seed=1)).poses)
+    _print_objects(detectors, on, off, learned, len(gen), len(clean), len(monitor.events), placed)
+
+
+def _print_objects(detectors, on, off, learned, n_gen, n_clean, n_events, placed) -> None:
+    first = detectors["D_p (thesis)"]
     print(
-        f"\nnovel objects (object-level, per frame; objects of at least {detectors['D_p (seed)'].min_cells} cells; "
-        f"{len(gen)} frames with objects, {len(clean)} unchanged frames; cloudy day, trained on a sunny one)"
+        f"\nnovel objects (object-level, per frame; objects of at least {first.min_cells} cells; "
+        f"{n_gen} frames with objects, {n_clean} unchanged frames; cloudy day, trained on a sunny one)"
     )
     print(
         f"  {'score':<18} {'threshold':>9} {'precision':>9} {'recall':>7} {'tp':>4} {'fp':>5} {'fn':>4} "
         f"{'false per 100 unchanged':>24} {'ms/frame (score + detect)':>26}"
     )
     for name, det in detectors.items():
-        tp, fp, fn, sec = counts[name]
+        tp, fp, fn, sec = on["counts"][name]
         print(
             f"  {name:<18} {det.threshold:>9.3f} {tp / max(tp + fp, 1):>9.2f} {tp / max(tp + fn, 1):>7.2f} {tp:>4} "
-            f"{fp:>5} {fn:>4} {100 * false[name] / len(clean):>24.1f} {sec / len(gen) * 1000:>26.1f}"
+            f"{fp:>5} {fn:>4} {100 * off['false'][name] / n_clean:>24.1f} {sec / n_gen * 1000:>26.1f}"
         )
     print(
         "  NoveltyMonitor: its defaults (NoveltyMonitor.DEFAULT_CONFIG: multiplier 3, floor eroded once, lighting "
         f"fraction 0.3); on the object tour it learned {learned[0]} confirmed object(s) ({learned[1]} deferred: the "
         f"place itself looked new) and declared {learned[2]} novel region(s) (learned: {learned[3]}); on the "
-        f"unchanged tour {len(monitor.events)} novel region(s)"
+        f"unchanged tour {n_events} novel region(s)"
     )
     print(
         "\nwhere the robot is (for the lighting test), on the unchanged cloudy loop: matched training frame within 2 "
         "m / 5 m of the pose, facing the same way: "
-        + ", ".join(f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in located.items())
+        + ", ".join(
+            f"{k} {np.mean(np.array(v) < 2):.2f} / {np.mean(np.array(v) < 5):.2f}" for k, v in off["located"].items()
+        )
     )
     print(
         "\nnovel objects (object-level, per confirmed track: seen in "
-        f"{detectors['D_p (seed)'].config.confirm_frames} consecutive frames; a track is true when most of its "
-        f"detections lie on one placed object; {len(eligible)} placed objects reach the size)"
+        f"{first.config.confirm_frames} consecutive frames; a track is true when most of its "
+        f"detections lie on one placed object; {len(on['eligible'])} placed objects reach the size)"
     )
     print(
         "  (at confirmation: judged by the detection that confirmed the track alone — what a learner learns; the "
@@ -258,18 +281,16 @@ def objects(a, model, train, W: int, H: int) -> None:
         f"{'at confirmation: P':>19} {'R':>5}  missed"
     )
     for name in detectors:
-        print(
-            f"  {name:<18} "
-            + _track_scores(
-                tracks[name],
-                confirmed[name],
-                at_confirmation[name],
-                eligible,
-                len(false_tracks[name]),
-                len(clean),
-                objects,
-            )
+        scores = _track_scores(
+            on["tracks"][name],
+            on["confirmed"][name],
+            on["at_confirmation"][name],
+            on["eligible"],
+            len(off["false_tracks"][name]),
+            n_clean,
+            placed,
         )
+        print(f"  {name:<18} " + scores)
 
 
 def _track_scores(
@@ -310,7 +331,7 @@ def second_object_tour(model, train, W: int, H: int) -> None:
     tour = [gen.render(i) for i in range(len(gen))]
     clean = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", masks=False))
     unchanged = [clean.render(i, False)[0] for i in range(len(clean))]
-    base = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), train)
+    base = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
     print(
         "\nnovel objects on a second tour (overcast, seed 6, every object moved), per confirmed track as above; "
         "NoveltyMonitor learning as it goes"
@@ -323,8 +344,14 @@ def second_object_tour(model, train, W: int, H: int) -> None:
         ("thesis's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)),
         ("NoveltyMonitor.DEFAULT_CONFIG", hdloc.NoveltyMonitor.DEFAULT_CONFIG),
     ):
-        mon = copy.deepcopy(base)
-        mon.objects.config = cfg
+        b = copy.deepcopy(base)
+        mon = hdloc.NoveltyMonitor(
+            b.model,
+            replace(b.config, objects=cfg),
+            memory=b.memory,
+            places=b.places,
+            lighting=b.lighting,
+        )
         tracks: dict = {}
         first: dict = {}
         confirmed, eligible = set(), set()
@@ -344,181 +371,6 @@ def second_object_tour(model, train, W: int, H: int) -> None:
         mon.reset()
         false = {o.track_id for f in unchanged for o in mon.step(f).objects if o.confirmed}
         print(f"  {name:<44} {_track_scores(tracks, confirmed, first, eligible, len(false), len(unchanged), objects)}")
-
-
-def _palette(plan, hallway: str, trained: set[str]) -> str:
-    """'trained walls' when every wall style of an untrained hallway also lines a trained one
-    (appearance cannot tell them apart), else 'new walls'."""
-    from sim_worlds import world_floor
-
-    seen = {s.wall.name for h in world_floor("thesis_floor3").hallways if h.name in trained for s in h.stretches}
-    mine = {s.wall.name for h in plan.hallways if h.name == hallway for s in h.stretches}
-    return "trained walls" if mine <= seen else "new walls"
-
-
-def _sources(assigned, halls) -> dict:
-    """New region -> the stretch label most of its frames came from (``assigned``: (frame, region) pairs)."""
-    out: dict = {}
-    for r in {q for _, q in assigned}:
-        labs = [halls[i] for i, q in assigned if q == r]
-        out[r] = max(set(labs), key=labs.count)
-    return out
-
-
-def _monitor_passes(model, patches, fm, frames, halls, later):
-    """A NoveltyMonitor (no lighting memory; its own copies) drives the tour, learning as it goes,
-    then the further tour: its events, splits, the learned regions' sources, and the further
-    tour's regions by A_j (the taught model) and by its tracker."""
-    import hdloc
-
-    mem, places = copy.deepcopy((patches, fm))
-    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), mem, places, None)
-    for f in frames:
-        mon.step(f)
-    mon.finish()
-    events, splits, source = list(mon.events), list(mon.splits), _sources(mon.learned_frames, halls)
-    mon.reset()
-    by_f = [mon.step(f).region for f in later]
-    return events, splits, source, [mon.model.recognize(f).region for f in later], by_f
-
-
-def regions(model, train, W: int, H: int) -> None:
-    """Novel regions: three detectors on three tours, judged per untrained stretch; then each
-    detector's events are learned (``add_regions``, and ``FrameMemory.remember`` with the new
-    regions as labels) and a further tour (seed 5) is recognised."""
-    import hdloc
-    import hdloc.evaluation.metrics as ev
-    from sim_worlds import TourGenerator, TourSpec
-
-    TRAINED = {"H1", "H2", "H3", "H4", "H5", "H6"}
-    t = time.perf_counter()
-    patches = hdloc.PatchMemory.fit_frames(train)
-    fm = hdloc.FrameMemory.fit(patches, [patches.features(f) for f in train], model.frame_region_)
-    print(f"\n{fm} built in {time.perf_counter() - t:.1f} s (patch memory, folded hues, and held-out calibration)")
-    variants = {
-        "min A_j, 25 in a row": lambda: hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0),
-        "min A_j, 25 of 36": lambda: hdloc.NovelRegionDetector.for_model(model),
-        "nearest frame, 25 of 36": lambda: hdloc.NovelRegionDetector.for_frame_memory(fm),
-        "NoveltyMonitor": None,  # nearest frame, learning on the way; recognises by its FrameTracker
-    }
-    print(
-        "novel regions: criteria (a)-(c) (Costello (2011), Ch. V §IV.B); (a) on min A_j (the thesis; (c) on) or on "
-        "the nearest remembered "
-        "frame (FrameMemory; (c) off);"
-    )
-    print(
-        "  per untrained stretch of at least 25 m: declared (events cover half of it), latency (frames from its "
-        "start to the first covered frame);"
-    )
-    print(
-        "  learned: each detector's events (all their frames) added as regions; a further tour (seed 5) recognised "
-        "by A_j and by nearest frame"
-    )
-    print(
-        "  (NoveltyMonitor: by its FrameTracker, still learning on the further tour; it learns confirmed objects in "
-        "known places too):"
-    )
-    print("  the fraction of the stretch's frames recognised as a new region learned from it")
-    head = f"  {'tour':<15} {'stretch':<8} {'m':>4} {'walls':<13}" + "".join(f" | {v:^36}" for v in variants)
-    print(head)
-    print(
-        f"  {'':<15} {'':<8} {'':>4} {'':<13}"
-        + "".join(f" | {'declared':>8} {'latency':>7} {'by A_j':>9} {'by frame':>9}" for _ in variants)
-    )
-    totals = {
-        v: [0, 0, 0, [], [], [], 0] for v in variants
-    }  # stretches, declared, false events, latencies, learned by A_j, by frame, split candidates
-    ms = {"recognize (A_j)": [0.0, 0], "FrameMemory.match": [0.0, 0]}
-    for tname, spec in (
-        ("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)),
-        ("thesis_floor2", TourSpec(world="thesis_floor2", width=W, height=H, seed=4)),
-        ("other_building", TourSpec(world="other_building", width=W, height=H, seed=4)),
-    ):
-        gen = TourGenerator(spec)
-        trained = TRAINED if spec.world == "thesis_floor3" else set()
-        frames, halls = [], []
-        for i in range(len(gen)):
-            f, truth, _ = gen.render(i, False)
-            frames.append(f)
-            halls.append(truth["hallway"])
-        t = time.perf_counter()
-        recs = [model.recognize(f) for f in frames]
-        ms["recognize (A_j)"][0] += time.perf_counter() - t
-        t = time.perf_counter()
-        feats = [patches.features(f) for f in frames]
-        matches = [fm.match(f) for f in feats]
-        ms["FrameMemory.match"][0] += time.perf_counter() - t
-        for k in ms:
-            ms[k][1] += len(frames)
-        novel = np.array([h not in trained for h in halls])
-        stretches = ev.novel_stretches(halls, lambda h: h not in trained, int(round(25 * spec.frames_per_metre)))
-        further = TourGenerator(replace(spec, seed=5))
-        later = [further.render(i, False) for i in range(len(further))]
-        later_feats = [patches.features(f) for f, _, _ in later]
-        rows = {st: [] for st in stretches}
-        for vname, make in variants.items():
-            if make is None:  # the monitor: detects, learns as it goes, and recognises the further tour itself
-                events, splits, source, by_a, by_f = _monitor_passes(
-                    model, patches, fm, frames, halls, [f for f, _, _ in later]
-                )
-            else:
-                det = make()
-                for r, m in zip(recs, matches):
-                    det.step(m if "frame" in vname else r)
-                events, splits = det.events, det.splits
-                # learning: every frame of every event
-                learned, mem = copy.deepcopy(model), copy.deepcopy(fm)
-                source = {}  # new region -> the stretch label most of its frames came from
-                for e in events:
-                    idx = list(range(e.start, len(frames) if e.end is None else e.end))
-                    new, asg = learned.add_regions([frames[i] for i in idx], return_assignment=True)
-                    mem.remember([feats[i] for i in idx], asg)
-                    source.update(_sources(list(zip(idx, asg)), halls))
-                by_a = [learned.recognize(f).region for f, _, _ in later]
-                by_f = [mem.match(x).label for x in later_feats]
-            sc = ev.novel_region_scores(events, stretches, novel, len(frames))
-            tot = totals[vname]
-            tot[0] += sc["n_stretches"]
-            tot[1] += sc["declared"]
-            tot[2] += sc["false_events"]
-            tot[6] += len(splits)
-            for st, p in zip(stretches, sc["stretches"]):
-                lab = st[0]
-                own = [i for i, (_, tr, _) in enumerate(later) if tr["hallway"] == lab]
-                got_a = np.mean([source.get(by_a[i]) == lab for i in own]) if own and p["declared"] else float("nan")
-                got_f = np.mean([source.get(by_f[i]) == lab for i in own]) if own and p["declared"] else float("nan")
-                if p["declared"]:
-                    tot[3].append(p["latency"])
-                    tot[4].append(got_a)
-                    tot[5].append(got_f)
-                rows[st].append(
-                    f" | {'yes' if p['declared'] else 'no':>8} {p['latency'] if p['declared'] else '-':>7} "
-                    f"{got_a:>9.2f} {got_f:>9.2f}"
-                )
-        plan = gen.world.plan
-        for st in stretches:
-            print(
-                f"  {tname:<15} {st[0]:<8} {(st[2] - st[1]) / spec.frames_per_metre:>4.0f} "
-                f"{_palette(plan, st[0], TRAINED):<13}" + "".join(rows[st])
-            )
-    print(
-        f"  {'all':<42}"
-        + "".join(
-            f" | {f'{t[1]}/{t[0]}':>8} {np.mean(t[3]) if t[3] else float('nan'):>7.1f} "
-            f"{np.nanmean(t[4]) if t[4] else float('nan'):>9.2f} {np.nanmean(t[5]) if t[5] else float('nan'):>9.2f}"
-            for t in totals.values()
-        )
-    )
-    print("  false events (covering mostly trained frames): " + ", ".join(f"{v} {t[2]}" for v, t in totals.items()))
-    print(
-        "  split candidates ((a) and (b) held, one region dominated; none of these tours has a region that should be "
-        "two): " + ", ".join(f"{v} {t[6]}" for v, t in totals.items())
-    )
-    print(
-        "  ms/frame: "
-        + ", ".join(f"{k} {1000 * v[0] / max(v[1], 1):.1f}" for k, v in ms.items())
-        + " (FrameMemory.match includes its feature extraction)"
-    )
 
 
 if __name__ == "__main__":

@@ -32,50 +32,36 @@ def judge(det, grids, truth):
     return hits, true, [tid for tid in hits if tid not in true], ms
 
 
-def main() -> None:
-    p = argparse.ArgumentParser()
-    p.add_argument("--width", type=int, default=360)
-    p.add_argument("--height", type=int, default=240)
-    p.add_argument("--world", default="thesis_floor3_polished")
-    p.add_argument(
-        "--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the thesis's binning)"
-    )
-    a = p.parse_args()
+def _route_row(model, world: str, route: str, W: int, H: int, fpm: float):
+    """One route's figures: the thesis's rule and ``for_model`` judged on the truth, and the percept classes."""
     import hdloc
     from sim_worlds import FEET, TourGenerator, TourSpec
 
-    W, H = a.width, a.height
-    g = TourGenerator(TourSpec(world=a.world, width=W, height=H))
-    train = [g.render(i, False)[0] for i in range(len(g))]
-    feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    cfg = dataclasses.replace(hdloc.LocationConfig.for_tour(len(train), W, H), features=feat)  # as `hdloc train`
-    model = hdloc.train_location_model(train, cfg)
-    fpm = 20 / FEET
-    print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")
-    rows = []
-    for route in ("window", "window_both"):
-        gen = TourGenerator(TourSpec(world=a.world, route=route, width=W, height=H, frames_per_metre=fpm))
-        grid = model.config.features.grid_shape(H, W)
-        grids, truth = [], []
-        t = time.perf_counter()
-        for i in range(len(gen)):
-            frame, _, masks = gen.render(i)
-            grids.append(model.recognize(frame).labels)
-            truth.append(masks["reflection_grid"])
-        t_rec = (time.perf_counter() - t) / len(gen) * 1000
-        seed_det = hdloc.ReflectionDetector(model.n_percepts, grid, fpm)
-        ours = hdloc.ReflectionDetector.for_model(model, fpm)
-        seed_res, our_res = judge(seed_det, grids, truth), judge(ours, grids, truth)
-        pc = hdloc.PerceptClassifier(model.n_percepts, grid, long_frames=int(3 * fpm))
-        for lab in grids:
-            pc.step(lab)
-        classes = pc.classify_all(min_length=int(fpm * FEET))  # tracks seen over at least 1 ft
-        counts = {c: list(classes.values()).count(c) for c in hdloc.PERCEPT_CLASSES}
-        details = {
-            tid: (ours.reflections[tid].label, ours.reflections[tid].span, ours.reflections[tid].drift)
-            for tid in our_res[0]
-        }
-        rows.append((route, len(gen), sum(int(tg.any()) for tg in truth), seed_res, our_res, t_rec, counts, details))
+    gen = TourGenerator(TourSpec(world=world, route=route, width=W, height=H, frames_per_metre=fpm))
+    grid = model.config.features.grid_shape(H, W)
+    grids, truth = [], []
+    t = time.perf_counter()
+    for i in range(len(gen)):
+        frame, _, masks = gen.render(i)
+        grids.append(model.recognize(frame).labels)
+        truth.append(masks["reflection_grid"])
+    t_rec = (time.perf_counter() - t) / len(gen) * 1000
+    thesis_det = hdloc.ReflectionDetector(model.n_percepts, grid, fpm)
+    ours = hdloc.ReflectionDetector.for_model(model, fpm)
+    thesis_res, our_res = judge(thesis_det, grids, truth), judge(ours, grids, truth)
+    pc = hdloc.PerceptClassifier(model.n_percepts, grid, long_frames=int(3 * fpm))
+    for lab in grids:
+        pc.step(lab)
+    classes = pc.classify_all(min_length=int(fpm * FEET))  # tracks seen over at least 1 ft
+    counts = {c: list(classes.values()).count(c) for c in hdloc.PERCEPT_CLASSES}
+    details = {
+        tid: (ours.reflections[tid].label, ours.reflections[tid].span, ours.reflections[tid].drift)
+        for tid in our_res[0]
+    }
+    return route, len(gen), sum(int(tg.any()) for tg in truth), thesis_res, our_res, t_rec, counts, details
+
+
+def _print_tables(rows) -> None:
     print("\nTable 5-1 (ours): reflections detected (the thesis's rule | for_model)")
     print(
         f"{'route':<12} {'frames':>7} {'with mirror':>12} {'detected':>13} {'true':>9} {'false':>9} "
@@ -105,6 +91,29 @@ def main() -> None:
         g2 = counts["2a"] + counts["2b"]
         g3 = sum(counts[k] for k in ("3a", "3b", "3c", "3d", "3e"))
         print(f"{route:<12} {tot:>8} {g1:>12} {g2:>13} {g3:>16} {counts['4']:>15}")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--width", type=int, default=360)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--world", default="thesis_floor3_polished")
+    p.add_argument(
+        "--achromatic", type=float, default=0.15, help="FeatureConfig.achromatic_saturation (0: the thesis's binning)"
+    )
+    a = p.parse_args()
+    import hdloc
+    from sim_worlds import FEET, TourGenerator, TourSpec
+
+    W, H = a.width, a.height
+    g = TourGenerator(TourSpec(world=a.world, width=W, height=H))
+    train = [g.render(i, False)[0] for i in range(len(g))]
+    feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
+    cfg = dataclasses.replace(hdloc.LocationConfig.for_tour(len(train), W, H), features=feat)  # as `hdloc train`
+    model = hdloc.train_location_model(train, cfg)
+    fpm = 20 / FEET
+    print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")
+    _print_tables([_route_row(model, a.world, route, W, H, fpm) for route in ("window", "window_both")])
 
 
 if __name__ == "__main__":

@@ -63,28 +63,8 @@ def _recognised(monitor, frames) -> tuple[np.ndarray, np.ndarray]:
     return aj, np.array([t.step(monitor.memory.features(f)).label for f in frames])
 
 
-def main() -> None:
-    p = argparse.ArgumentParser()
-    p.add_argument("--width", type=int, default=360)
-    p.add_argument("--height", type=int, default=240)
-    p.add_argument("--cache", type=Path, default=None, help="keep/reuse the rendered loops here")
-    a = p.parse_args()
-    import hdloc
-
-    W, H = a.width, a.height
-    t0 = time.perf_counter()
-    tours = {k: _tour(k, W, H, a.cache) for k in TOURS}
-    print(
-        f"{W}x{H}: {len(tours)} loops ({', '.join(f'{k} {len(v[0])}' for k, v in tours.items())} frames), ready in "
-        f"{time.perf_counter() - t0:.0f} s"
-    )
-    monitors = {}
-    for k in ("cloudy3", "sunny1"):
-        frames = tours[k][0]
-        model = hdloc.train_location_model(frames, hdloc.LocationConfig.for_tour(len(frames), W, H))
-        monitors[k] = hdloc.NoveltyMonitor.fit(model, frames, lighting=False)
-        print(f"  trained on {k}: {model.n_regions} regions starting at frames {model.region_starts.tolist()}")
-
+def _candidates(monitors, tours) -> dict:
+    """Part 1: the split candidates each trained monitor finds on every other loop (timed)."""
     print(
         "\n1. split candidates (region: the further loop's border → the training frame it lines up with; the "
         "region's training frames)"
@@ -105,12 +85,15 @@ def main() -> None:
                 or "none"
             )
             print(f"  trained on {k:<8} further loop {other:<8} {desc}")
+    return found
 
+
+def _split_and_recognise(base, tours) -> None:
+    """Part 2: the cloudy model split with the sunny loop, both recognising held-out loops."""
     print(
         "\n2. trained on cloudy3, split with sunny1; recognised region = truth (the nearest training pose's region), "
         "held-out loops"
     )
-    base = monitors["cloudy3"]
     split = copy.deepcopy(base)
     cands = split.split_regions(tours["sunny1"][0])
     print(
@@ -138,6 +121,31 @@ def main() -> None:
                 f"{'':>21}{on}"
             )
 
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--width", type=int, default=360)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--cache", type=Path, default=None, help="keep/reuse the rendered loops here")
+    a = p.parse_args()
+    import hdloc
+
+    W, H = a.width, a.height
+    t0 = time.perf_counter()
+    tours = {k: _tour(k, W, H, a.cache) for k in TOURS}
+    print(
+        f"{W}x{H}: {len(tours)} loops ({', '.join(f'{k} {len(v[0])}' for k, v in tours.items())} frames), ready in "
+        f"{time.perf_counter() - t0:.0f} s"
+    )
+    monitors = {}
+    for k in ("cloudy3", "sunny1"):
+        frames = tours[k][0]
+        model = hdloc.train_location_model(frames, hdloc.LocationConfig.for_tour(len(frames), W, H))
+        monitors[k] = hdloc.NoveltyMonitor(model, hdloc.MonitorConfig(lighting=False)).fit(frames)
+        print(f"  trained on {k}: {model.n_regions} regions starting at frames {model.region_starts.tolist()}")
+    found = _candidates(monitors, tours)
+    base = monitors["cloudy3"]
+    _split_and_recognise(base, tours)
     print("\n3. cost on the sunny1 loop (trained on cloudy3)")
     frames = tours["sunny1"][0]
     c, t_find = found["cloudy3", "sunny1"]

@@ -13,25 +13,13 @@ import time
 import numpy as np
 
 
-def main() -> None:
-    p = argparse.ArgumentParser()
-    p.add_argument("--width", type=int, default=720)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--frames", type=int, default=None)
-    a = p.parse_args()
+def _percepts_and_baselines(frames, feats, cfg) -> None:
+    """Percept learning, then thinning and one k-means iteration beside scipy's CSR products."""
     import scipy.sparse as sp
 
     import hdloc
     from hdloc.percepts.learning import kmeans_sparse, stack_features, thin_frame
-    from hdloc.regions.change import discover_regions
-    from sim_worlds import TourGenerator, TourSpec
 
-    t = time.perf_counter()
-    g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))
-    frames = [g.render(i, with_truth=False)[0] for i in range(len(g))]
-    print(f"rendered {len(frames)} frames {a.width}x{a.height} in {time.perf_counter() - t:.1f} s")
-    feats = [hdloc.extract_features(f) for f in frames]
-    cfg = hdloc.LocationConfig.for_tour(len(frames), a.width, a.height)  # what `hdloc train` uses
     thin_frame(feats[0])  # JIT warm-up
     t = time.perf_counter()
     perc = hdloc.learn_percepts(feats, cfg.percepts, np.random.default_rng(0), threads=2)
@@ -77,20 +65,18 @@ def main() -> None:
         f"one k-means iteration over {X.shape[0]} vectors: numba {t_km:.2f} s, scipy {t_km_sp:.2f} s "
         f"({t_km_sp / t_km:.1f}x)"
     )
-    t = time.perf_counter()
-    reg = discover_regions(feats, cfg.regions, threads=2)
-    t_reg = time.perf_counter() - t
-    print(f"region discovery: {reg.n_regions} regions in {t_reg:.1f} s; borders {reg.borders.tolist()}")
-    t = time.perf_counter()
-    model = hdloc.train_location_model(frames, cfg, seed=0)  # the whole of `hdloc train` on these frames
-    print(f"training, all stages: {model} in {time.perf_counter() - t:.1f} s")
+
+
+def _recognition_baseline(model, frames, feats) -> None:
+    """``model.recognize`` beside the same eq. 4.5 written with scipy CSR products per region."""
+    import scipy.sparse as sp
+
     local = model.local_means_
     model.recognize(frames[0])
     t = time.perf_counter()
     for f in frames[::5]:
         model.recognize(f)
     t_rec = (time.perf_counter() - t) / len(frames[::5]) * 1000
-    # baseline: the same eq. 4.5 with scipy CSR products per region
     f0 = feats[0]
     X0 = sp.csr_matrix((f0.values, f0.indices, f0.indptr), shape=(f0.n_patches, f0.n_features))
     t = time.perf_counter()
@@ -106,6 +92,33 @@ def main() -> None:
         f"recognition (features + {model.n_regions} regions): {t_rec:.2f} ms/frame; scipy version {t_rec_sp:.1f} ms "
         f"({t_rec_sp / t_rec:.1f}x)"
     )
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--width", type=int, default=720)
+    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--frames", type=int, default=None)
+    a = p.parse_args()
+    import hdloc
+    from hdloc.regions.change import discover_regions
+    from sim_worlds import TourGenerator, TourSpec
+
+    t = time.perf_counter()
+    g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))
+    frames = [g.render(i, with_truth=False)[0] for i in range(len(g))]
+    print(f"rendered {len(frames)} frames {a.width}x{a.height} in {time.perf_counter() - t:.1f} s")
+    feats = [hdloc.extract_features(f) for f in frames]
+    cfg = hdloc.LocationConfig.for_tour(len(frames), a.width, a.height)  # what `hdloc train` uses
+    _percepts_and_baselines(frames, feats, cfg)
+    t = time.perf_counter()
+    reg = discover_regions(feats, cfg.regions, threads=2)
+    t_reg = time.perf_counter() - t
+    print(f"region discovery: {reg.n_regions} regions in {t_reg:.1f} s; borders {reg.borders.tolist()}")
+    t = time.perf_counter()
+    model = hdloc.train_location_model(frames, cfg, seed=0)  # the whole of `hdloc train` on these frames
+    print(f"training, all stages: {model} in {time.perf_counter() - t:.1f} s")
+    _recognition_baseline(model, frames, feats)
     print(f"peak memory (max RSS): {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
 
 

@@ -17,6 +17,7 @@ from gymnasium import spaces
 from sim_worlds import FrameRenderer, TourGenerator, TourSpec, get_world
 from sim_worlds.objects import ObjectPlacement
 from sim_worlds.route import FEET
+from sim_worlds.truth import truth_row
 
 __all__ = ["CorridorTourEnv", "CorridorNavEnv"]
 
@@ -303,21 +304,26 @@ class CorridorNavEnv(_Base):
         w.set_camera(x, y, yaw)
         frame = self._renderer.rgb()
         hallway, stretch = w.layout.place_at(x, y)
-        truth = {
-            "world": self._spec.world,
-            "floor": w.plan.level,
-            "hallway": hallway,
-            "stretch": stretch,
-            "x": x,
-            "y": y,
-            "yaw": yaw,
-            "day": self._spec.day,
-            "goal": self.hallways[self._goal],
-        }
+        visible, masks = [], None
         if self.masks:
             from sim_worlds.truth import frame_masks
 
-            truth["objects"], truth["masks"] = frame_masks(w, self._renderer, x, y, yaw)
+            visible, masks = frame_masks(w, self._renderer, x, y, yaw)
+        truth = truth_row(
+            world=self._spec.world,
+            floor=w.plan.level,
+            hallway=hallway,
+            stretch=stretch,
+            x=x,
+            y=y,
+            yaw=yaw,
+            day=self._spec.day,
+            objects=visible,
+            masks=masks,
+        )
+        truth["goal"] = self.hallways[self._goal]
+        if masks is not None:
+            truth["masks"] = masks
         self._frame = frame
         return frame, truth
 

@@ -10,6 +10,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sim_worlds.route import FEET
+from sim_worlds.truth import truth_row
+
 __all__ = ["LocationObservation", "RecordTour"]
 
 
@@ -27,6 +30,21 @@ def _frame_space(space: gym.Space) -> tuple[spaces.Box, str | None]:
         "the wrapped environment's observations must be RGB frames (Box (H, W, 3) uint8, or a Dict with such a "
         f"'frame'); got {space}"
     )
+
+
+def _check_monitor(novelty, model, h: int, w: int) -> None:
+    """A NoveltyMonitor fit for this environment: frames of its size, and its own model when it learns."""
+    if tuple(novelty.model.frame_shape_) != (h, w):
+        raise ValueError(
+            "the novelty monitor's model was trained on "
+            f"{novelty.model.frame_shape_[1]}x{novelty.model.frame_shape_[0]} frames but the environment "
+            f"renders {w}x{h}"
+        )
+    if novelty.model is model and novelty.learn:
+        raise ValueError(
+            "the novelty monitor learns (it adds regions and percepts to its model): give it its own copy of "
+            "the model (copy.deepcopy), or learn=False"
+        )
 
 
 class LocationObservation(gym.ObservationWrapper):
@@ -60,69 +78,66 @@ class LocationObservation(gym.ObservationWrapper):
         include_frame: bool = False,
         novel_frames: int = 25,
         reflections: bool = False,
-        frames_per_metre: float = 1 / 0.3048,
+        frames_per_metre: float = 1 / FEET,
         novelty=None,
     ) -> None:
         super().__init__(env)
         frame_space, self._key = _frame_space(env.observation_space)
         h, w = frame_space.shape[:2]
         from hdloc._core.validation import check_frame_size
+        from hdloc.novelty import NovelRegionDetector
 
-        check_frame_size((h, w), model.frame_shape, "the environment's frame")
+        check_frame_size((h, w), model.frame_shape_, "the environment's frame")
         self.model = model
         self.include_frame = bool(include_frame)
         self.novel_frames = int(novel_frames)
+        self.reflections = bool(reflections)
+        self.novelty = novelty
+        if novelty is not None:
+            _check_monitor(novelty, model, h, w)
+        self._cells = float(np.prod(model.config.features.grid_shape(h, w)))
+        self.places = getattr(model, "places_", None)  # recognition by remembered frames (LocationModel.fit_places)
+        self.observation_space = self._spaces(env, frame_space)
+        self._stream = model.stream(reflections=self.reflections, frames_per_metre=frames_per_metre)
+        # "novel region": the best A_j over the model's region threshold for novel_frames frames in a row
+        # (Costello (2011), Ch. V §IV.B, criteria (a) and (b) read strictly; (c) off)
+        thr = model.region_threshold_
+        self._regions = (
+            NovelRegionDetector(thr, self.novel_frames, max_dominance=1.0, min_fraction=1.0)
+            if thr is not None and np.isfinite(thr) and np.isfinite(model.novelty_threshold_ or np.nan)
+            else None
+        )
+
+    def _spaces(self, env: gym.Env, frame_space: spaces.Box) -> spaces.Dict:
+        model = self.model
         j = model.n_regions
-        grid = model.config.features.grid_shape(h, w)
+        grid = model.config.features.grid_shape(*frame_space.shape[:2])
+        per_term = 1 if model.config.recognition.normalize_by_present else model.n_percepts
         sp = {
-            # each term of eq. 4.5 is at most sqrt(2)
-            "distances": spaces.Box(
-                0.0,
-                np.float32(np.sqrt(2.0) * (1 if model.config.recognition.normalize_by_present else model.n_percepts)),
-                (j,),
-                np.float32,
-            ),
+            "distances": spaces.Box(0.0, np.float32(np.sqrt(2.0) * per_term), (j,), np.float32),  # eq. 4.5's terms ≤ √2
             "region": spaces.Discrete(j + 1),
             "novel_fraction": spaces.Box(0.0, 1.0, (1,), np.float32),
             "labels": spaces.Box(0, model.n_percepts - 1, grid, np.int32),
         }
         if self.include_frame:
             sp["frame"] = frame_space
-        self.reflections = bool(reflections)
         if self.reflections:
             sp["reflections"] = spaces.Box(0.0, 1.0, (1,), np.float32)
-        self.novelty = novelty
-        if novelty is not None:
-            if tuple(novelty.model.frame_shape) != (h, w):
-                raise ValueError(
-                    "the novelty monitor's model was trained on "
-                    f"{novelty.model.frame_shape[1]}x{novelty.model.frame_shape[0]} frames but the environment "
-                    f"renders {w}x{h}"
-                )
-            if novelty.model is model and novelty.learn:
-                raise ValueError(
-                    "the novelty monitor learns (it adds regions and percepts to its model): give it its own copy of "
-                    "the model (copy.deepcopy), or learn=False"
-                )
+        if self.novelty is not None:
             sp["place_distance"] = spaces.Box(0.0, 2.0, (1,), np.float32)
             sp["novel_region"] = spaces.Box(0.0, 1.0, (1,), np.float32)
             sp["novel_objects"] = spaces.Box(0.0, 1.0, (1,), np.float32)
-            self._cells = float(np.prod(grid))
-        self.places = getattr(model, "places_", None)
-        if self.places is not None:  # recognition by remembered frames (LocationModel.fit_places)
+        if self.places is not None:
             sp["place_region"] = spaces.Discrete(int(self.places.labels_.max()) + 1)
             sp["place_confidence"] = spaces.Box(0.0, 1.0, (1,), np.float32)
         if isinstance(env.observation_space, spaces.Dict):
-            for k, s in env.observation_space.spaces.items():
-                if k != "frame":
-                    sp[k] = s
-        self.observation_space = spaces.Dict(sp)
-        self._stream = model.stream(reflections=self.reflections, frames_per_metre=frames_per_metre)
-        self._over = 0
+            sp.update({k: s for k, s in env.observation_space.spaces.items() if k != "frame"})
+        return spaces.Dict(sp)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._stream.reset()
-        self._over = 0
+        if self._regions is not None:
+            self._regions.reset()
         if self.novelty is not None:
             self.novelty.finish()  # a novel region open when the last episode ended is learned
             self.novelty.reset()
@@ -131,16 +146,12 @@ class LocationObservation(gym.ObservationWrapper):
     def observation(self, observation: Any) -> dict:
         frame = np.ascontiguousarray(observation if self._key is None else observation[self._key])
         res = self._stream.step(frame)
-        thr = self.model.novelty_threshold_
-        j = self.model.n_regions
-        region = res.region
-        if thr is not None and np.isfinite(thr):
-            self._over = self._over + 1 if res.distances.min() > self.model.region_threshold_ else 0
-            novel = float(np.mean(res.patch_distances > thr))
-        else:
-            novel = 0.0
-        if self._over >= self.novel_frames:
-            region = j
+        region, novel = res.region, 0.0
+        if self._regions is not None:
+            novel = float(np.mean(res.patch_distances > self.model.novelty_threshold_))
+            self._regions.step(res)
+            if self._regions.active is not None:
+                region = self.model.n_regions
         out = {
             "distances": res.distances.astype(np.float32),
             "region": int(region),
@@ -186,16 +197,13 @@ class RecordTour(gym.Wrapper):
 
     def _add(self, obs, info) -> None:
         masks = info.get("masks")
-        truth = {
-            k: info.get(k, "")
-            for k in ("world", "floor", "hallway", "stretch", "x", "y", "yaw", "distance", "turning", "day")
-        }
-        truth["objects"] = [int(o) for o in info.get("objects", [])]
-        truth["reflection_cells"] = int(masks["reflection_grid"].sum()) if masks else 0
-        for k in ("floor", "turning"):
-            truth[k] = int(truth[k]) if truth[k] != "" else 0
-        for k in ("x", "y", "yaw", "distance"):
-            truth[k] = float(truth[k]) if truth[k] != "" else 0.0
+        numbers = {k: info.get(k) or 0 for k in ("floor", "x", "y", "yaw", "distance", "turning")}
+        truth = truth_row(
+            **numbers,
+            **{k: info.get(k, "") for k in ("world", "hallway", "stretch", "day")},
+            objects=info.get("objects", ()),
+            masks=masks,
+        )
         self._writer.add(self._frame(obs), truth, masks)
 
     def _finish(self) -> None:

@@ -24,7 +24,7 @@ from ._core.errors import (
 )
 from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
 from .features import PatchFeatures, extract_features
-from .novelty import NoveltyConfig, NoveltyMonitor, NoveltyStep
+from .novelty import MonitorConfig, NoveltyConfig, NoveltyMonitor, NoveltyStep
 from .recognition import (
     GreyFootageWarning,
     LocationModel,
@@ -60,6 +60,7 @@ __all__ = [
     "LocationConfig",
     "PlaceConfig",
     "NoveltyConfig",
+    "MonitorConfig",
     "HdlocError",
     "ModelFormatError",
     "IncompatibleFramesError",

@@ -162,8 +162,8 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
     by = config.by
     tol = 10
     borders = {
-        "hallway": ev.border_scores(model.borders, _collapse(true_h, 5), tol),
-        "stretch": ev.border_scores(model.borders, _collapse(true_s, 5), tol),
+        "hallway": ev.border_scores(model.borders_, _collapse(true_h, 5), tol),
+        "stretch": ev.border_scores(model.borders_, _collapse(true_s, 5), tol),
     }
     purity = ev.region_purity(
         list(model.frame_region_), train0.column(by)
@@ -181,7 +181,7 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
         "model": {
             "percepts": model.n_percepts,
             "regions": model.n_regions,
-            "borders": model.borders.tolist(),
+            "borders": model.borders_.tolist(),
             "mapping": {str(k): v for k, v in mapping.items()},
         },
         "columns": {

@@ -35,7 +35,7 @@ def user_errors() -> tuple[type[BaseException], ...]:
     return tuple(errors)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     from .days import list_days
     from .presets import list_worlds
 
@@ -69,49 +69,61 @@ def main(argv: list[str] | None = None) -> int:
     m.add_argument("--route", default="loop")
     m.add_argument("--out", default="map.png")
     sub.add_parser("list", help="list worlds, days, routes and object kinds")
-    a = p.parse_args(argv)
+    return p
+
+
+def _tour(a: argparse.Namespace) -> None:
+    from .tour import TourSpec, write_tour
+
+    kw = {} if a.frames_per_metre is None else {"frames_per_metre": a.frames_per_metre}
+    spec = TourSpec(
+        a.world,
+        a.day,
+        a.seed,
+        a.route,
+        a.width,
+        a.height,
+        a.frames,
+        a.quality,
+        a.world_seed,
+        objects=_objects(a.object),
+        camera=a.camera,
+        **kw,
+    )
+    out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)
+    print(f"wrote {out}")
+
+
+def _map(a: argparse.Namespace) -> None:
+    import cv2
+
+    from .mapview import draw_map
+    from .presets import world_floor
+
+    img = draw_map(world_floor(a.world), a.route)
+    if not cv2.imwrite(a.out, cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
+        from .errors import SpecError
+
+        raise SpecError(f"cannot write {a.out} (a .png path in an existing directory?)")
+    print(f"wrote {a.out}")
+
+
+def _list(a: argparse.Namespace) -> None:
+    from .days import list_days
+    from .objects import OBJECT_KINDS
+    from .presets import list_worlds, world_floor
+
+    for w in list_worlds():
+        routes = sorted(world_floor(w).routes) if "<" not in w else ["loop", "reverse", "partial"]
+        print(f"world {w}: routes {', '.join(routes)}")
+    print("days:", ", ".join(list_days()))
+    print("objects:", ", ".join(sorted(OBJECT_KINDS)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = build_parser().parse_args(argv)
     try:
-        if a.cmd == "tour":
-            from .tour import TourSpec, write_tour
-
-            kw = {} if a.frames_per_metre is None else {"frames_per_metre": a.frames_per_metre}
-            spec = TourSpec(
-                a.world,
-                a.day,
-                a.seed,
-                a.route,
-                a.width,
-                a.height,
-                a.frames,
-                a.quality,
-                a.world_seed,
-                objects=_objects(a.object),
-                camera=a.camera,
-                **kw,
-            )
-            out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)
-            print(f"wrote {out}")
-        elif a.cmd == "map":
-            import cv2
-
-            from .mapview import draw_map
-            from .presets import world_floor
-
-            img = draw_map(world_floor(a.world), a.route)
-            if not cv2.imwrite(a.out, cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
-                from .errors import SpecError
-
-                raise SpecError(f"cannot write {a.out} (a .png path in an existing directory?)")
-            print(f"wrote {a.out}")
-        else:
-            from .objects import OBJECT_KINDS
-            from .presets import world_floor
-
-            for w in list_worlds():
-                routes = sorted(world_floor(w).routes) if "<" not in w else ["loop", "reverse", "partial"]
-                print(f"world {w}: routes {', '.join(routes)}")
-            print("days:", ", ".join(list_days()))
-            print("objects:", ", ".join(sorted(OBJECT_KINDS)))
+        {"tour": _tour, "map": _map, "list": _list}[a.cmd](a)
     except KeyboardInterrupt:
         if a.cmd == "tour":
             print(f"interrupted; continue the tour with the same options and --resume --out {a.out}", file=sys.stderr)

@@ -10,18 +10,11 @@ file and resumable: ``progress.jsonl`` records each finished frame.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
-import re
-import tempfile
-import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 
 from ._grid import GRID_HOP, GRID_PATCH
@@ -32,9 +25,12 @@ from .objects import ObjectPlacement
 from .presets import world_floor
 from .render import FrameRenderer
 from .route import DriveConfig, Poses, drive
+from .tourfiles import FORMAT_VERSION, Tour, TourWriter, TruncatedVideoWarning, read_tour
+from .truth import TRUTH_COLUMNS, truth_row
 
 if TYPE_CHECKING:  # mujoco is imported only when a world is built: reading tours does not need it
     from .world import World
+
 
 __all__ = [
     "TourSpec",
@@ -49,22 +45,7 @@ __all__ = [
     "TruncatedVideoWarning",
 ]
 
-FORMAT_VERSION = 1
-TRUTH_COLUMNS = (
-    "frame",
-    "world",
-    "floor",
-    "hallway",
-    "stretch",
-    "x",
-    "y",
-    "yaw",
-    "distance",
-    "turning",
-    "day",
-    "objects",
-    "reflection_cells",
-)
+
 _WORLD_CACHE: dict = {}
 
 
@@ -183,166 +164,30 @@ class TourGenerator:
         w.set_camera(x, y, yaw)
         frame = self.camera.apply(self.renderer.rgb(), i)
         hallway, stretch = w.layout.place_at(float(p.route_x[i]), float(p.route_y[i]))
-        truth = {
-            "frame": i,
-            "world": self.spec.world,
-            "floor": w.plan.level,
-            "hallway": hallway,
-            "stretch": stretch,
-            "x": round(x, 4),
-            "y": round(y, 4),
-            "yaw": round(yaw, 5),
-            "distance": round(float(p.distance[i]), 4),
-            "turning": int(p.turning[i]),
-            "day": self.spec.day,
-            "objects": [],
-            "reflection_cells": 0,
-        }
-        masks: dict = {}
+        visible, masks = [], {}
         if with_truth:
             from .truth import frame_masks
 
             visible, masks = frame_masks(w, self.renderer, x, y, yaw)
-            truth["objects"] = visible
-            truth["reflection_cells"] = int(masks["reflection_grid"].sum())
+        truth = truth_row(
+            frame=i,
+            world=self.spec.world,
+            floor=w.plan.level,
+            hallway=hallway,
+            stretch=stretch,
+            x=round(x, 4),
+            y=round(y, 4),
+            yaw=round(yaw, 5),
+            distance=round(float(p.distance[i]), 4),
+            turning=int(p.turning[i]),
+            day=self.spec.day,
+            objects=visible,
+            masks=masks,
+        )
         return frame, truth, masks
 
     def close(self) -> None:
         self.renderer.close()
-
-
-# ---------------------------------------------------------------------------- writing
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _png(img: np.ndarray) -> bytes:
-    ok, buf = cv2.imencode(
-        ".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img, [cv2.IMWRITE_PNG_COMPRESSION, 1]
-    )
-    if not ok:  # pragma: no cover
-        raise RuntimeError("PNG encoding failed")
-    return buf.tobytes()
-
-
-class TourWriter:
-    """Writes frames with their ground truth into a tour directory, one at a time.
-
-    Every file is written to a temporary name and renamed; ``progress.jsonl`` records each
-    finished frame, so an interrupted writer can be continued (``resume=True``). ``close(meta)``
-    writes ``truth.csv``, ``masks.npz`` and, last, ``meta.json``. Used by :func:`write_tour`
-    and by the ``RecordTour`` wrapper of ``envs``.
-    """
-
-    def __init__(
-        self, out: str | os.PathLike, spec_json: dict, grid_shape: tuple[int, int], resume: bool = False
-    ) -> None:
-        out = Path(out)
-        if out.exists() and not out.is_dir():
-            raise FileExistsError(f"{out} is a file, not a directory; choose a directory for the tour")
-        if out.exists() and any(out.iterdir()):
-            if (out / "meta.json").exists():
-                raise FileExistsError(
-                    f"{out} already holds a complete tour; choose another --out directory or delete it"
-                )
-            if not (out / "spec.json").exists():
-                raise FileExistsError(f"{out} exists and holds files that are not a tour; choose another directory")
-            if not resume:
-                raise FileExistsError(
-                    f"{out} exists and is not empty; pass --resume to continue an interrupted tour there, or choose "
-                    "another directory"
-                )
-            try:
-                prev = json.loads((out / "spec.json").read_text())
-            except (ValueError, UnicodeDecodeError) as exc:
-                msg = f"{out / 'spec.json'} is not valid JSON ({exc}); the tour cannot be resumed"
-                raise TourFormatError(msg) from None
-            if prev != spec_json:
-                raise SpecError(
-                    f"{out} holds an interrupted tour of another spec ({prev}); it cannot be resumed with {spec_json}"
-                )
-        (out / "frames").mkdir(parents=True, exist_ok=True)
-        (out / "pixel_masks").mkdir(exist_ok=True)
-        _atomic_write_bytes(out / "spec.json", json.dumps(spec_json, indent=1).encode())
-        self.out, self.grid_shape = out, tuple(grid_shape)
-        self.rows: list[dict] = []
-        prog = out / "progress.jsonl"
-        if prog.exists():
-            for line in prog.read_text().splitlines():
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:
-                    break  # a line cut by the interrupt
-                if not (out / "frames" / f"{row['frame']:06d}.png").exists():
-                    break
-                self.rows.append(row)
-            prog.write_text("".join(json.dumps(r) + "\n" for r in self.rows))
-        self._prog = open(prog, "a")  # noqa: SIM115 - open while the tour is written; closed in close()
-
-    def __len__(self) -> int:
-        return len(self.rows)
-
-    def add(self, frame: np.ndarray, truth: dict, masks: dict | None = None) -> None:
-        """Append frame ``len(self)`` with its truth row (``objects``: a list of ids) and masks, if any."""
-        i = len(self.rows)
-        truth = dict(truth, frame=i)
-        _atomic_write_bytes(self.out / "frames" / f"{i:06d}.png", _png(frame))
-        masks = masks or {}
-        ids = masks.get("object_pixels")
-        refl = masks.get("reflection_pixels")
-        if (ids is not None and (ids >= 0).any()) or (refl is not None and refl.any()):
-            h, w = frame.shape[:2]
-            ids = ids if ids is not None else np.full((h, w), -1, np.int16)
-            refl = refl if refl is not None else np.zeros((h, w), bool)
-            _atomic_write_bytes(
-                self.out / "pixel_masks" / f"{i:06d}.npz",
-                _npz_bytes(object_pixels=ids, reflection_pixels=np.packbits(refl), shape=np.array(frame.shape[:2])),
-            )
-        og = masks.get("object_grid")
-        rg = masks.get("reflection_grid")
-        truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
-        truth["_reflection_grid"] = np.flatnonzero(rg).tolist() if rg is not None else []
-        self._prog.write(json.dumps(truth) + "\n")
-        self._prog.flush()
-        self.rows.append(truth)
-
-    def close(self, meta: dict) -> Path:
-        """Finish the tour: ``truth.csv``, ``masks.npz``, then ``meta.json``."""
-        self._prog.close()
-        n = len(self.rows)
-        og_all = np.full((n, *self.grid_shape), -1, np.int16)
-        rg_all = np.zeros((n, *self.grid_shape), bool)
-        rows = []
-        for r in self.rows:
-            r = dict(r, objects=" ".join(str(o) for o in r.get("objects") or []))  # the CSV's form
-            cells, ids = r.pop("_object_grid")
-            og_all[r["frame"]].flat[cells] = ids
-            rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
-            rows.append(r)
-        with tempfile.NamedTemporaryFile("w", dir=self.out, delete=False, suffix=".csv", newline="") as f:
-            wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS, extrasaction="ignore")
-            wr.writeheader()
-            wr.writerows(rows)
-        os.replace(f.name, self.out / "truth.csv")
-        _atomic_write_bytes(self.out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all))
-        meta = {
-            "format": "hdloc-tour",
-            "format_version": FORMAT_VERSION,
-            **meta,
-            "n_frames": n,
-            "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(self.grid_shape)},
-        }
-        _atomic_write_bytes(self.out / "meta.json", json.dumps(meta, indent=1).encode())
-        (self.out / "progress.jsonl").unlink(missing_ok=True)
-        return self.out
 
 
 def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, progress: bool = True) -> Path:
@@ -398,223 +243,4 @@ def _grid(spec: TourSpec) -> tuple[int, int]:
     return ((spec.height - GRID_PATCH) // GRID_HOP + 1, (spec.width - GRID_PATCH) // GRID_HOP + 1)
 
 
-def _sparse_grid(g: np.ndarray) -> tuple[list[int], list[int]]:
-    cells = np.flatnonzero(g >= 0)
-    return cells.tolist(), g.flat[cells].tolist()
-
-
-def _npz_bytes(**arrays) -> bytes:
-    import io
-
-    b = io.BytesIO()
-    np.savez_compressed(b, **arrays)
-    return b.getvalue()
-
-
 # ---------------------------------------------------------------------------- reading
-_IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
-_VIDEO_EXT = (".mp4", ".avi", ".mov", ".mkv", ".dv", ".m4v", ".webm")
-
-
-class Tour:
-    """A tour on disk (or a folder of images, or a video): ``len``, ``meta``, iteration over
-    ``(frame, truth)`` with ``frame`` RGB uint8 and ``truth`` a dict (``{"frame": i}`` only when
-    there is no ground truth)."""
-
-    def __init__(
-        self, path: Path, meta: dict, truth: list[dict] | None, files: list[Path] | None, video: Path | None
-    ) -> None:
-        self.path, self.meta, self.truth, self._files, self._video = path, meta, truth, files, video
-        self._masks = None
-        self._n = len(files) if files is not None else int(meta.get("n_frames", 0))
-
-    @property
-    def has_truth(self) -> bool:
-        return self.truth is not None
-
-    def __len__(self) -> int:
-        return self._n
-
-    def frame(self, i: int) -> np.ndarray:
-        if self._files is None:
-            raise IndexError("random access is not available for video files; iterate instead")
-        img = cv2.imread(str(self._files[i]), cv2.IMREAD_COLOR)
-        if img is None:
-            raise TourFormatError(f"cannot read image {self._files[i]} (not an image, or damaged)")
-        return np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
-
-    def __getitem__(self, i: int) -> tuple[np.ndarray, dict]:
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"frame {i} out of range for a tour of {len(self)} frames")
-        i %= len(self)
-        return self.frame(i), (self.truth[i] if self.truth else {"frame": i})
-
-    def __iter__(self) -> Iterator[tuple[np.ndarray, dict]]:
-        if self._video is not None:
-            cap = cv2.VideoCapture(str(self._video))
-            i = 0
-            try:
-                while True:
-                    ok, img = cap.read()
-                    if not ok:
-                        break
-                    yield np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB)), {"frame": i}
-                    i += 1
-            finally:
-                cap.release()
-            if i != self._n:
-                warnings.warn(
-                    f"{self._video}: decoded {i} frames where its header announces {self._n} (truncated or damaged?)",
-                    TruncatedVideoWarning,
-                    stacklevel=2,
-                )
-            return
-        for i in range(len(self)):
-            yield self[i]
-
-    def frames(self) -> Iterator[np.ndarray]:
-        for f, _ in self:
-            yield f
-
-    def column(self, name: str) -> list:
-        if not self.truth:
-            raise TourFormatError(f"{self.path} has no ground truth")
-        return [r[name] for r in self.truth]
-
-    def masks(self) -> dict[str, np.ndarray]:
-        """Patch-grid masks of every frame: ``object_grid`` (N, R, C) int16, ``reflection_grid`` bool."""
-        if self._masks is None:
-            p = self.path / "masks.npz"
-            if not p.exists():
-                raise TourFormatError(f"{self.path} has no masks.npz")
-            with np.load(p, allow_pickle=False) as z:
-                self._masks = {k: z[k] for k in z.files}
-        return self._masks
-
-    def pixel_masks(self, i: int) -> dict[str, np.ndarray]:
-        """Pixel masks of frame ``i``: ``object_pixels`` (H, W) int16 ids, ``reflection_pixels`` bool."""
-        h, w = self.meta["height"], self.meta["width"]
-        p = self.path / "pixel_masks" / f"{i:06d}.npz"
-        if not p.exists():
-            return {"object_pixels": np.full((h, w), -1, np.int16), "reflection_pixels": np.zeros((h, w), bool)}
-        with np.load(p, allow_pickle=False) as z:
-            refl = np.unpackbits(z["reflection_pixels"])[: h * w].reshape(h, w).astype(bool)
-            return {"object_pixels": z["object_pixels"], "reflection_pixels": refl}
-
-
-class TruncatedVideoWarning(UserWarning):
-    """A video decoded to fewer (or more) frames than its header announces."""
-
-
-def _convert(row: dict, where: str) -> dict:
-    out = dict(row)
-    if None in out or any(v is None for v in out.values()):
-        raise TourFormatError(f"{where}: the row has {'more' if None in out else 'fewer'} fields than the header")
-    try:
-        for k in ("frame", "floor", "turning", "reflection_cells"):
-            out[k] = int(out[k])
-        for k in ("x", "y", "yaw", "distance"):
-            out[k] = float(out[k])
-        out["objects"] = [int(v) for v in out["objects"].split()] if out.get("objects") else []
-    except (TypeError, ValueError):
-        raise TourFormatError(f"{where}: field {k!r} is {out.get(k)!r}, not a number (cut short?)") from None
-    return out
-
-
-def _read_meta(meta_p: Path) -> dict:
-    try:
-        meta = json.loads(meta_p.read_bytes().decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise TourFormatError(f"{meta_p} is not UTF-8 text: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise TourFormatError(f"{meta_p} is not valid JSON: {exc}") from None
-    if not isinstance(meta, dict):
-        raise TourFormatError(f"{meta_p} must hold a JSON object; got a {type(meta).__name__}")
-    if meta.get("format") != "hdloc-tour":
-        raise TourFormatError(f"{meta_p} is not an hdloc tour (format {meta.get('format')!r})")
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise TourFormatError(
-            f"{meta_p} is tour format version {meta.get('format_version')!r}; this sim_worlds reads version "
-            f"{FORMAT_VERSION!r}"
-        )
-    for key in ("n_frames", "width", "height"):
-        v = meta.get(key)
-        if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "n_frames" else 1):
-            raise TourFormatError(f"{meta_p}: field {key!r} must be a non-negative int; got {v!r}")
-    return meta
-
-
-def _read_truth(path: Path, n: int) -> list[dict]:
-    p = path / "truth.csv"
-    if not p.exists():
-        raise TourFormatError(f"{p} is missing (the tour's ground truth)")
-    try:
-        with open(p, newline="", encoding="utf-8") as f:
-            reader = csv.DictReader(f)
-            missing = [c for c in TRUTH_COLUMNS if c not in (reader.fieldnames or [])]
-            if missing:
-                raise TourFormatError(f"{p} lacks the column(s) {missing} (header: {reader.fieldnames})")
-            truth = [_convert(r, f"{p} line {k + 2}") for k, r in enumerate(reader)]
-    except UnicodeDecodeError as exc:
-        raise TourFormatError(f"{p} is not UTF-8 text: {exc}") from None
-    except csv.Error as exc:
-        raise TourFormatError(f"{p} is not valid CSV: {exc}") from None
-    for k, r in enumerate(truth):
-        if r["frame"] != k:
-            raise TourFormatError(f"{p} line {k + 2}: frame {r['frame']} where frame {k} belongs (rows out of order?)")
-    return truth
-
-
-def _natural_key(p: Path) -> list:
-    """Sort key reading runs of digits as numbers: 1.png, 2.png, 10.png in that order."""
-    return [(0, int(t), t) if t.isdigit() else (1, 0, t.lower()) for t in re.split(r"(\d+)", p.name)]
-
-
-def read_tour(directory: str | os.PathLike) -> Tour:
-    """Open a tour directory, a plain folder of images (sorted by name, numbers as numbers: 1, 2, 10), or a
-    video file. A corrupt tour raises :class:`TourFormatError` naming the file and the field."""
-    path = Path(directory)
-    if not path.exists():
-        raise FileNotFoundError(f"no tour at {path}")
-    if path.is_file():
-        if path.suffix.lower() not in _VIDEO_EXT:
-            raise TourFormatError(
-                f"{path} is neither a tour directory, an image folder nor a video ({', '.join(_VIDEO_EXT)})"
-            )
-        cap = cv2.VideoCapture(str(path))
-        if not cap.isOpened():
-            raise TourFormatError(f"OpenCV cannot open the video {path}")
-        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
-        cap.release()
-        return Tour(path, {"source": "video", "n_frames": n}, None, None, path)
-    meta_p = path / "meta.json"
-    if meta_p.exists():
-        meta = _read_meta(meta_p)
-        n = meta["n_frames"]
-        truth = _read_truth(path, n)
-        files = [path / "frames" / f"{i:06d}.png" for i in range(n)]
-        missing = [p for p in files if not p.exists()]
-        if missing or len(truth) != n:
-            raise TourFormatError(
-                f"{path} is incomplete: {len(missing)} frame files missing, {len(truth)} truth rows for {n} frames "
-                "(meta.json: n_frames)"
-            )
-        return Tour(path, meta, truth, files, None)
-    if (path / "progress.jsonl").exists() or (path / "spec.json").exists():
-        try:
-            spec = json.loads((path / "spec.json").read_text())
-        except (OSError, ValueError, UnicodeDecodeError):
-            spec = None
-        if isinstance(spec, dict) and "route" in spec and "world" in spec:
-            raise TourFormatError(
-                f"{path} holds an interrupted tour (no meta.json); finish it with "
-                f"`hdloc tour ... --resume --out {path}` and the options that started it"
-            )
-        raise TourFormatError(
-            f"{path} holds an interrupted recording (no meta.json), e.g. an episode of envs.RecordTour that did not "
-            "end; it cannot be resumed: record it again"
-        )
-    files = sorted((p for p in path.iterdir() if p.suffix.lower() in _IMAGE_EXT), key=_natural_key)
-    if not files:
-        raise TourFormatError(f"{path} has no meta.json and no images ({', '.join(_IMAGE_EXT)})")
-    return Tour(path, {"source": "images", "n_frames": len(files)}, None, files, None)

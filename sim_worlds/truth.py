@@ -8,13 +8,19 @@ the camera, kept where the floor itself is visible and the panel is in line of s
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import cv2
 import numpy as np
 
-from ._grid import GRID_HOP, GRID_PATCH
-from .world import GEOM_KINDS, World
+from ._grid import GEOM_KINDS, GRID_HOP, GRID_PATCH
+
+if TYPE_CHECKING:  # reading and writing truth rows does not need mujoco
+    from .world import World
 
 __all__ = [
+    "TRUTH_COLUMNS",
+    "truth_row",
     "camera_intrinsics",
     "reflection_mask",
     "object_id_image",
@@ -25,6 +31,63 @@ __all__ = [
     "GRID_PATCH",
     "GRID_HOP",
 ]
+
+
+#: the columns of ``truth.csv``, one row per frame (:func:`truth_row`)
+TRUTH_COLUMNS = (
+    "frame",
+    "world",
+    "floor",
+    "hallway",
+    "stretch",
+    "x",
+    "y",
+    "yaw",
+    "distance",
+    "turning",
+    "day",
+    "objects",
+    "reflection_cells",
+)
+
+
+def truth_row(
+    *,
+    world: str,
+    floor: int,
+    hallway: str,
+    stretch: str,
+    x: float,
+    y: float,
+    yaw: float,
+    day: str,
+    frame: int | None = None,
+    distance: float | None = None,
+    turning: int | None = None,
+    objects=(),
+    masks: dict | None = None,
+) -> dict:
+    """The ground truth of one frame, as every producer writes it (the tour generator, the
+    environments' ``info``, ``RecordTour``): the :data:`TRUTH_COLUMNS` with their types, where
+    ``frame``, ``distance`` (metres driven) and ``turning`` are left out when None (an agent's
+    step has no frame number nor a scripted drive), and, from ``masks`` (:func:`frame_masks`), how
+    many patch cells show a mirrored distant light."""
+    row = {
+        "frame": None if frame is None else int(frame),
+        "world": str(world),
+        "floor": int(floor),
+        "hallway": str(hallway),
+        "stretch": str(stretch),
+        "x": float(x),
+        "y": float(y),
+        "yaw": float(yaw),
+        "distance": None if distance is None else float(distance),
+        "turning": None if turning is None else int(turning),
+        "day": str(day),
+        "objects": [int(o) for o in objects],
+        "reflection_cells": int(masks["reflection_grid"].sum()) if masks else 0,
+    }
+    return {k: v for k, v in row.items() if v is not None}
 
 
 def camera_intrinsics(world: World, width: int, height: int) -> dict:

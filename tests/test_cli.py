@@ -1,5 +1,7 @@
 """The hdloc commands, in-process, on small tours."""
 
+import contextlib
+import io
 import json
 
 import pytest
@@ -125,39 +127,35 @@ def novelty_tours(tmp_path_factory):
     return root
 
 
-def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
+def _cli(*args) -> int:
+    """``hdloc`` with its arguments as paths or strings."""
+    return main([str(x) for x in args])
+
+
+@pytest.fixture(scope="module")
+def novelty_run(novelty_tours, tmp_path_factory):
+    """``hdloc novelty`` over the test tour, learning, with its report, taught model and monitor saved."""
+    root, out = novelty_tours, tmp_path_factory.mktemp("novelty_run")
+    rep, taught, saved = out / "rep", out / "taught.npz", out / "monitor"
+    with contextlib.redirect_stdout(io.StringIO()) as printed:
+        rc = _cli("novelty", "--model", root / "m.npz", root / "test", "--report", rep, "--save-model", taught,
+                  "--save-monitor", saved)  # fmt: skip
+    assert rc == 0
+    return dict(root=root, rep=rep, taught=taught, saved=saved, printed=printed.getvalue())
+
+
+def test_novelty_finds_learns_and_reports(novelty_run):
     import hdloc
 
-    root = novelty_tours
-    rep, taught, saved = tmp_path / "rep", tmp_path / "taught.npz", tmp_path / "monitor"
-    assert (
-        main(
-            [
-                "novelty",
-                "--model",
-                str(root / "m.npz"),
-                str(root / "test"),
-                "--report",
-                str(rep),
-                "--save-model",
-                str(taught),
-                "--save-monitor",
-                str(saved),
-            ]
-        )
-        == 0
-    )
-    out = capsys.readouterr().out
+    root, rep = novelty_run["root"], novelty_run["rep"]
+    out = novelty_run["printed"]
     assert "untrained stretches >= 25 m declared: 1/1" in out and "novel region" in out
     doc = json.loads((rep / "novelty.json").read_text())
     assert doc["format"] == "hdloc-novelty" and doc["learn"] and doc["lighting"]
     res = doc["tours"][str(root / "test")]
     truth = res["truth"]
-    assert (
-        [s["hallway"] for s in truth["novel_stretches"]] == ["H3"]
-        and truth["declared"] == 1
-        and truth["false_events"] == 0
-    )
+    assert [s["hallway"] for s in truth["novel_stretches"]] == ["H3"]
+    assert truth["declared"] == 1 and truth["false_events"] == 0
     assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the chair
     judged = truth["objects_confirmed"] - truth["objects_in_untrained_places"]  # the new hallway's walls are not judged
     assert judged >= 1 and truth["object_precision"] == pytest.approx(truth["objects_true"] / judged)
@@ -166,55 +164,33 @@ def test_novelty_finds_learns_and_reports(novelty_tours, tmp_path, capsys):
     assert len(frames) == 300 and {"region", "distance", "over", "objects"} <= set(frames[0])
     for pic in ("test_timeline.png", "test_objects.png"):
         assert (rep / pic).stat().st_size > 1000 and pic in (rep / "report.md").read_text()
-    before, after = hdloc.load_model(root / "m.npz"), hdloc.load_model(taught)
-    assert (
-        after.n_regions == before.n_regions + len(res["learned_regions"])
-        and after.n_percepts == before.n_percepts + res["learned_objects"]
-    )
-    # detect only: nothing learned; the report directory is not overwritten without --force
-    assert main(["novelty", "--model", str(root / "m.npz"), str(root / "test"), "--report", str(rep)]) == 2
-    assert "--force" in capsys.readouterr().err
-    assert (
-        main(
-            [
-                "novelty",
-                "--model",
-                str(root / "m.npz"),
-                str(root / "test"),
-                "--no-learn",
-                "--report",
-                str(rep),
-                "--force",
-            ]
-        )
-        == 0
-    )
+    before, after = hdloc.load_model(root / "m.npz"), hdloc.load_model(novelty_run["taught"])
+    assert after.n_regions == before.n_regions + len(res["learned_regions"])
+    assert after.n_percepts == before.n_percepts + res["learned_objects"]
+
+
+def test_novelty_without_learning_learns_nothing(novelty_run, tmp_path, capsys):
+    root = novelty_run["root"]
+    rep = tmp_path / "rep"
+    assert _cli("novelty", "--model", root / "m.npz", root / "test", "--report", novelty_run["rep"]) == 2
+    assert "--force" in capsys.readouterr().err  # the report directory is not overwritten without --force
+    assert _cli("novelty", "--model", root / "m.npz", root / "test", "--no-learn", "--report", rep) == 0
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
     assert res["learned_regions"] == [] and res["learned_objects"] == 0 and res["truth"]["declared"] == 1
-    # the saved monitor knows H3 now: the same tour again declares no novel region over it
-    assert (
-        main(
-            [
-                "novelty",
-                "--monitor",
-                str(saved),
-                str(root / "test"),
-                "--train-tour",
-                str(root / "train"),
-                "--report",
-                str(rep),
-                "--force",
-            ]
-        )
-        == 0
-    )
+    assert main(["novelty", str(root / "test")]) == 2  # neither --model nor --monitor
+    assert "either --model" in capsys.readouterr().err
+
+
+def test_a_saved_monitor_knows_what_it_learned(novelty_run, tmp_path, capsys):
+    """The saved monitor knows H3 now: the same tour again declares no novel region over it."""
+    root, rep = novelty_run["root"], tmp_path / "rep"
+    assert _cli("novelty", "--monitor", novelty_run["saved"], root / "test", "--train-tour", root / "train",
+                "--report", rep) == 0  # fmt: skip
     res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
     h3 = [s for s in res["truth"]["novel_stretches"] if s["hallway"] == "H3"]
     assert h3 and not h3[0]["declared"]
     assert res["recognition"]["per_label"]["H3"]["accuracy"] >= 0.9  # as the regions learned from H3 (measured 1.00)
     assert "recognised by the nearest remembered frames" in capsys.readouterr().out
-    assert main(["novelty", str(root / "test")]) == 2  # neither --model nor --monitor
-    assert "either --model" in capsys.readouterr().err
 
 
 def test_novelty_rejects_a_tour_of_another_size(novelty_tours, tours, capsys):
@@ -225,34 +201,19 @@ def test_novelty_rejects_a_tour_of_another_size(novelty_tours, tours, capsys):
 def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     """Trained on a cloudy drive of H1 and the first half of H2, whose curve hides the border the
     sunlit stretch gives a sunny drive: ``--split`` cuts that region, names the piece by its hallway
-    and the saved model keeps it."""
+    and the saved model keeps it; training on both tours with ``--split`` makes the same cut."""
     import hdloc
 
     size = ["--frames", "200", "--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
-    assert main(["tour", *size, "--day", "cloudy", "--seed", "0", "--out", str(tmp_path / "cloudy")]) == 0
-    assert main(["tour", *size, "--day", "sunny", "--seed", "1", "--out", str(tmp_path / "sunny")]) == 0
-    assert main(["train", str(tmp_path / "cloudy"), "--out", str(tmp_path / "m.npz")]) == 0
-    before = hdloc.load_model(tmp_path / "m.npz")
+    cloudy, sunny, m = tmp_path / "cloudy", tmp_path / "sunny", tmp_path / "m.npz"
+    assert _cli("tour", *size, "--day", "cloudy", "--seed", "0", "--out", cloudy) == 0
+    assert _cli("tour", *size, "--day", "sunny", "--seed", "1", "--out", sunny) == 0
+    assert _cli("train", cloudy, "--out", m) == 0
+    before = hdloc.load_model(m)
     rep, taught = tmp_path / "rep", tmp_path / "taught.npz"
-    assert (
-        main(
-            [
-                "novelty",
-                "--model",
-                str(tmp_path / "m.npz"),
-                str(tmp_path / "sunny"),
-                "--split",
-                "--report",
-                str(rep),
-                "--save-model",
-                str(taught),
-            ]
-        )
-        == 0
-    )
-    out = capsys.readouterr().out
-    assert "split region" in out
-    res = json.loads((rep / "novelty.json").read_text())["tours"][str(tmp_path / "sunny")]
+    assert _cli("novelty", "--model", m, sunny, "--split", "--report", rep, "--save-model", taught) == 0
+    assert "split region" in capsys.readouterr().out
+    res = json.loads((rep / "novelty.json").read_text())["tours"][str(sunny)]
     (sp,) = res["splits"]
     lo, hi = sp["training_frames"]
     assert lo in before.region_starts.tolist() and all(lo < t < hi for t in sp["training_borders"])
@@ -261,30 +222,13 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     tr = after.training_regions(200)
     assert tr[sp["training_borders"][0]] == sp["regions"][1] and tr[lo] == sp["region"]
     assert after.info_.learned_hallways[str(sp["regions"][1])] == "H2"
-    # the same cut while training on both tours
-    assert (
-        main(["train", str(tmp_path / "cloudy"), str(tmp_path / "sunny"), "--split", "--out", str(tmp_path / "m2.npz")])
-        == 0
-    )
+    assert _cli("train", cloudy, sunny, "--split", "--out", tmp_path / "m2.npz") == 0
     assert "split region" in capsys.readouterr().out
     both = hdloc.load_model(tmp_path / "m2.npz")
     assert both.n_regions == before.n_regions + 1 and both.info_.n_tours == 2
     assert both.training_regions(200)[sp["training_borders"][0]] == before.n_regions
-    assert (
-        main(
-            [
-                "train",
-                str(tmp_path / "cloudy"),
-                str(tmp_path / "sunny"),
-                "--split",
-                "--oracle-regions",
-                "--out",
-                str(tmp_path / "m3.npz"),
-            ]
-        )
-        == 2
-    )
-    assert main(["novelty", "--model", str(tmp_path / "m.npz"), str(tmp_path / "sunny"), "--split", "--no-learn"]) == 2
+    assert _cli("train", cloudy, sunny, "--split", "--oracle-regions", "--out", tmp_path / "m3.npz") == 2
+    assert _cli("novelty", "--model", m, sunny, "--split", "--no-learn") == 2
     assert "--no-learn" in capsys.readouterr().err
 
 

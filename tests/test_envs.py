@@ -276,7 +276,7 @@ def test_location_observation_with_a_novelty_monitor(small_model):
     import hdloc
 
     model, frames = small_model
-    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames)
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(frames)
     env = LocationObservation(ReplayEnv(frames[:12]), model, novelty=mon)
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
@@ -292,4 +292,6 @@ def test_location_observation_with_a_novelty_monitor(small_model):
     assert over[-1]["novel_objects"][0] > 0.0
     check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model, novelty=mon), skip_render_check=True)
     with pytest.raises(ValueError, match="own copy"):
-        LocationObservation(ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, mon.memory, mon.places))
+        LocationObservation(
+            ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, memory=mon.memory, places=mon.places)
+        )

@@ -26,14 +26,16 @@ REFERENCES = {
     "hdloc._core.sparse.nearest_neighbour": "test_kernels::test_nearest_neighbour",
     "hdloc._core.sparse.sparse_dot": "test_kernels::test_sparse_dots",
     "hdloc.comparison._kernels.sparse_dot_search": "test_kernels::test_sparse_dots",
-    "hdloc.comparison._kernels._heap_push": "via hdloc.comparison._kernels.tree_query",
+    "hdloc.comparison._kernels._heap_push": "via hdloc.comparison._kernels._descend",
+    "hdloc.comparison._kernels._descend": "via hdloc.comparison._kernels.tree_query",
+    "hdloc.comparison._kernels._scan_leaf": "via hdloc.comparison._kernels.tree_query",
     "hdloc.comparison._kernels._heap_pop": "via hdloc.comparison._kernels.tree_query",
     "hdloc.comparison._kernels.tree_query": "test_kernels::test_tree_query_with_every_check_is_exact",
     "hdloc.comparison._kernels.gram_dense": "test_kernels::test_gram_and_minimum_spanning_tree",
     "hdloc.comparison._kernels.prim_mst": "test_kernels::test_gram_and_minimum_spanning_tree",
     "hdloc.features._kernels.bin_codes": "test_kernels::test_patch_features",
     "hdloc.features._kernels.patch_histograms": "test_kernels::test_patch_features",
-    "hdloc.memory._kernels.greedy_leaders": "test_novelty::test_greedy_leaders_matches_a_plain_loop",
+    "hdloc.memory._kernels.greedy_leaders": "test_memory::test_greedy_leaders_matches_a_plain_loop",
     "hdloc.memory._kernels.dtw_alignment": "test_splits::test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search",  # noqa: E501
     "hdloc.percepts._kernels.nearest_mean": "test_segment::test_matches_reference",
     "hdloc.percepts._kernels.label_sums": "test_kernels::test_label_sums",
@@ -41,8 +43,11 @@ REFERENCES = {
     "hdloc.percepts._kernels.kmeans_assign": "test_kernels::test_kmeans_step",
     "hdloc.percepts._kernels.kmeans_sums": "test_kernels::test_kmeans_step",
     "hdloc.recognition._kernels.area_distances": "test_kernels_learning::test_area_distances_match_reference",
+    "hdloc.recognition._kernels._label_per_region": "via hdloc.recognition._kernels.area_distances",
+    "hdloc.recognition._kernels._region_area": "via hdloc.recognition._kernels.area_distances",
     "hdloc.recognition._kernels.mixture_costs": "test_kernels_learning::test_mixture_costs_match_reference",
     "hdloc.recognition._kernels.sparse_cell_histograms": "test_places::test_sparse_cell_histograms_match_plain_loops",
+    "hdloc.recognition._kernels._unit_cells": "via hdloc.recognition._kernels.sparse_cell_histograms",
     "hdloc.recognition._kernels.row_dots": "test_places::test_sparse_cells_and_row_dots_match_numpy",
     "hdloc.recognition._kernels.sparse_cells": "test_places::test_sparse_cells_and_row_dots_match_numpy",
     "hdloc.regions._kernels.cross_max_dot": "test_kernels::test_chamfer_kernels",
@@ -72,8 +77,13 @@ def test_every_kernel_has_a_reference():
     assert not sorted(set(REFERENCES) - set(kernels)), "REFERENCES names kernels that no longer exist"
     for kernel, ref in REFERENCES.items():
         if ref.startswith("via "):
-            user = ref[4:]
-            assert REFERENCES[user].startswith("test_"), f"{kernel}: {user} must itself have a test"
+            user, seen = ref[4:], {kernel}
+            top = user
+            while REFERENCES[top].startswith("via "):  # a helper of a helper: the chain ends in a test
+                assert top not in seen, f"{kernel}: a loop of helpers"
+                seen.add(top)
+                top = REFERENCES[top][4:]
+            assert REFERENCES[top].startswith("test_"), f"{kernel}: {top} must itself have a test"
             helper = kernel.rsplit(".", 1)[1]
             assert helper in inspect.getsource(kernels[user].py_func), f"{user} does not call {helper}"
             continue

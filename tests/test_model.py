@@ -35,17 +35,17 @@ def test_training_finds_percepts_and_regions(model, tour):
     assert 2 <= model.n_percepts <= 12
     np.testing.assert_allclose(np.linalg.norm(model.percepts_, axis=1), 1, atol=1e-5)
     assert model.n_regions >= 2
-    assert model.borders.tolist() == sorted(model.borders.tolist())
+    assert model.borders_.tolist() == sorted(model.borders_.tolist())
     assert model.curve_.shape == (len(frames),)
     # the H1 -> H2 transition (blue walls to white) is found within 15 frames
     true = labels.index("H2")
-    assert np.min(np.abs(model.borders - true)) <= 15
+    assert np.min(np.abs(model.borders_ - true)) <= 15
 
 
 def test_same_seed_same_model(tour, model):
     again = train_location_model(tour[0], CFG, seed=0)
     np.testing.assert_array_equal(again.percepts_, model.percepts_)
-    np.testing.assert_array_equal(again.borders, model.borders)
+    np.testing.assert_array_equal(again.borders_, model.borders_)
 
 
 def test_recognition_of_training_frames(model, tour):
@@ -171,7 +171,7 @@ def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
     frames, _ = tour
     # the thesis's plain rule over every percept: the floor ahead looks static at this speed and
     # is tracked as one (a light-only detector, the default, finds nothing on this tour)
-    grid = model.config.features.grid_shape(*model.frame_shape)
+    grid = model.config.features.grid_shape(*model.frame_shape_)
     s = model.stream(reflections=hdloc.ReflectionDetector(model.n_percepts, grid, 1.0))  # 20 ft = 6 frames here
     any_reflection = False
     for f in frames[:60]:
@@ -227,6 +227,6 @@ def test_fit_is_the_estimator_form_of_training(tour, model):
     again = hdloc.LocationModel(CFG).fit(tour[0], seed=0)
     assert isinstance(again, hdloc.LocationModel)
     np.testing.assert_array_equal(again.percepts_, model.percepts_)
-    np.testing.assert_array_equal(again.borders, model.borders)
+    np.testing.assert_array_equal(again.borders_, model.borders_)
     with pytest.raises(TypeError, match="LocationConfig"):
         hdloc.LocationModel("thesis")

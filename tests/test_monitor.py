@@ -1,6 +1,7 @@
 """NoveltyMonitor: novel objects and regions found, confirmed and learned on rendered tours."""
 
 import copy
+import json
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from sim_worlds import ObjectPlacement, TourGenerator, TourSpec
 @pytest.fixture
 def monitor(world_model):
     model, frames = world_model
-    return hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames)  # it teaches its model
+    return hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(frames)  # it teaches its model
 
 
 def _drive(mon, seed):
@@ -43,7 +44,7 @@ def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
     idx = [k for k, _ in monitor.learned_frames]
     assert idx == sorted(set(idx)) and {r for _, r in monitor.learned_frames} == set(learned)
     assert np.isin(h3, idx).mean() >= 0.9  # H3's frames were learned
-    assert monitor.lighting.bright[120:].any()  # with their lamps, for the lighting test there
+    assert monitor.lighting.bright_[120:].any()  # with their lamps, for the lighting test there
     blank, n = (
         monitor.lighting.patches.features(np.zeros((WORLD_H, WORLD_W, 3), np.uint8)),
         len(monitor.lighting.patches),
@@ -81,7 +82,7 @@ def test_a_placed_object_is_confirmed_where_the_truth_says_learned_and_not_found
 
 def test_nothing_is_found_on_the_unchanged_drive(world_model):
     model, frames = world_model
-    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames)
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(frames)
     g = TourGenerator(TourSpec(route="partial", frames=40, width=WORLD_W, height=WORLD_H, seed=4))
     steps = [mon.step(g.render(i, False)[0]) for i in range(len(g))]
     assert not any(s.objects for s in steps) and not mon.events and mon.finish() == []
@@ -90,33 +91,33 @@ def test_nothing_is_found_on_the_unchanged_drive(world_model):
 
 def test_monitor_rejects_bad_input(world_model):
     model, frames = world_model
-    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames[:40], lighting=False)
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False)).fit(frames[:40])
     assert mon.lighting is None and mon.objects.lighting is None
     with pytest.raises(ValueError, match="uint8"):
         mon.step(frames[0].astype(np.float32))
     with pytest.raises(hdloc.HdlocError, match="trained on"):
         mon.step(np.zeros((WORLD_H // 2, WORLD_W // 2, 3), np.uint8))
     with pytest.raises(hdloc.HdlocError, match="none"):
-        hdloc.NoveltyMonitor.fit(model, [])
+        hdloc.NoveltyMonitor(model).fit([])
     with pytest.raises(hdloc.HdlocError, match="at least"):  # too few to calibrate on held-out frames
-        hdloc.NoveltyMonitor.fit(model, frames[:8])
+        hdloc.NoveltyMonitor(model).fit(frames[:8])
     with pytest.raises(hdloc.HdlocError, match="trained on"):
-        hdloc.NoveltyMonitor.fit(model, [f[::2, ::2] for f in frames[:40]])
-    other = hdloc.PatchMemory.fit_frames(frames[:40])
+        hdloc.NoveltyMonitor(model).fit([f[::2, ::2] for f in frames[:40]])
+    other = hdloc.PatchMemory().fit_frames(frames[:40])
     with pytest.raises(hdloc.HdlocError, match="same patch memory"):
-        hdloc.NoveltyMonitor(model, other, mon.places)
+        hdloc.NoveltyMonitor(model, memory=other, places=mon.places)
     with pytest.raises(hdloc.HdlocError, match="own features"):
         plain = [model.features(f) for f in frames[:20]]
-        pm = hdloc.PatchMemory.fit(plain)
-        hdloc.NoveltyMonitor(model, pm, hdloc.FrameMemory.fit(pm, plain, calibrate=False))
-    light = hdloc.FrameMemory.fit_frames(frames[:20], calibrate=False)
+        pm = hdloc.PatchMemory().fit(plain)
+        hdloc.NoveltyMonitor(model, memory=pm, places=hdloc.FrameMemory(pm, calibrate=False).fit(plain))
+    light = hdloc.FrameMemory(calibrate=False).fit_frames(frames[:20])
     with pytest.raises(hdloc.HdlocError, match="same frames"):
-        hdloc.NoveltyMonitor(model, mon.memory, mon.places, light)
+        hdloc.NoveltyMonitor(model, memory=mon.memory, places=mon.places, lighting=light)
 
 
 def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(world_model):
     model, frames = world_model
-    mon = hdloc.NoveltyMonitor.fit(copy.deepcopy(model), frames, lighting=False, max_buffer=20)
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False, max_buffer=20)).fit(frames)
     g = TourGenerator(TourSpec(route="partial", frames=300, width=WORLD_W, height=WORLD_H, seed=7))
     sizes = []
     for i in range(120, 300):  # from the end of the trained frames on
@@ -127,14 +128,13 @@ def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(worl
     # learned as it went, in bounded pieces (the first holds the detector's window before the start)
     assert max(sizes) <= max(20, mon.regions.window + 1) and sum(s > 0 for s in sizes) >= 3
     with pytest.raises(ValueError, match="max_buffer"):
-        hdloc.NoveltyMonitor(model, mon.memory, mon.places, max_buffer=0)
+        hdloc.MonitorConfig(max_buffer=0)
 
 
 def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
     model, frames = world_model
-    mon = hdloc.NoveltyMonitor.fit(
-        copy.deepcopy(model), frames, config=hdloc.NoveltyConfig(multiplier=2.5, erode_iterations=1), max_buffer=40
-    )
+    cfg = hdloc.MonitorConfig(objects=hdloc.NoveltyConfig(multiplier=2.5, erode_iterations=1), max_buffer=40)
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), cfg).fit(frames)
     g = TourGenerator(TourSpec(route="partial", frames=240, width=WORLD_W, height=WORLD_H, seed=7))
     tour = [g.render(i, False)[0] for i in range(120, 240)]
     for f in tour[:80]:
@@ -149,7 +149,8 @@ def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
         and len(back.memory) == len(mon.memory)
     )
     assert (
-        back.objects.config == mon.objects.config
+        back.config == mon.config == cfg
+        and back.objects.config == cfg.objects
         and back.max_buffer == 40
         and back.objects.threshold == mon.objects.threshold
     )
@@ -177,3 +178,45 @@ def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
     (path / "monitor.json").write_text("{not json")
     with pytest.raises(hdloc.ModelFormatError, match="not readable JSON"):
         hdloc.NoveltyMonitor.load(path)
+
+
+def test_monitor_config_checks_and_round_trips():
+    cfg = hdloc.MonitorConfig(objects=hdloc.NoveltyConfig(multiplier=2.5), max_buffer=40, lighting=False)
+    assert hdloc.MonitorConfig.from_dict(cfg.to_dict()) == cfg
+    assert json.loads(json.dumps(cfg.to_dict()))["objects"]["multiplier"] == 2.5  # plain JSON
+    for bad in (dict(max_buffer=0), dict(track_length=0), dict(min_fraction=0.0), dict(radius=2.5)):
+        with pytest.raises(ValueError):
+            hdloc.MonitorConfig(**bad)
+    with pytest.raises(TypeError, match="NoveltyConfig"):
+        hdloc.MonitorConfig(objects={"multiplier": 3})
+
+
+def test_an_unfitted_monitor_and_memories_say_what_to_call(world_model, tmp_path):
+    model, frames = world_model
+    mon = hdloc.NoveltyMonitor(model)
+    assert "not fitted" in repr(mon)
+    with pytest.raises(hdloc.NotFittedError, match="fit"):
+        mon.step(frames[0])
+    with pytest.raises(TypeError, match="MonitorConfig"):
+        hdloc.NoveltyMonitor(model, hdloc.NoveltyConfig())
+    mem = hdloc.PatchMemory()
+    assert len(mem) == 0 and "not fitted" in repr(mem)
+    with pytest.raises(hdloc.NotFittedError, match="fit"):
+        mem.distances(model.features(frames[0]))
+    with pytest.raises(hdloc.NotFittedError, match="fitted PatchMemory"):
+        hdloc.FrameMemory(mem).fit([model.features(frames[0])])
+    with pytest.raises(hdloc.NotFittedError, match="fit"):
+        hdloc.FrameMemory().match(None)
+    with pytest.raises(ValueError, match="radius"):
+        hdloc.PatchMemory(radius=3.0)
+    fitted = hdloc.PatchMemory(0.5).fit_frames(frames[:20], calibrate=False)
+    assert fitted.config == hdloc.memory.FOLDED_FEATURES and fitted.radius == 0.5 and len(fitted) > 0
+
+
+def test_a_loaded_monitor_can_be_told_not_to_learn(world_model, tmp_path):
+    model, frames = world_model
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False)).fit(frames[:40])
+    path = mon.save(tmp_path / "mon")
+    assert hdloc.NoveltyMonitor.load(path).learn
+    quiet = hdloc.NoveltyMonitor.load(path, learn=False)
+    assert not quiet.learn and quiet.config.lighting is False and quiet.lighting is None

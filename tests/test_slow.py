@@ -28,7 +28,7 @@ def test_full_resolution_default_world():
     assert 8 <= model.n_percepts <= 25
     assert 5 <= model.n_regions <= 14
     hall = [t["hallway"] for t in truth]
-    b = ev.border_scores(model.borders, ev.true_transitions(hall), tolerance=10)
+    b = ev.border_scores(model.borders_, ev.true_transitions(hall), tolerance=10)
     assert b["recall"] >= 0.6
     mapping = ev.map_regions(list(model.frame_region_), hall)
     test, test_truth = _tour("cloudy", 2)

@@ -46,7 +46,7 @@ def cloudy_and_sunny():
         out[day] = [g.render(i, False)[0] for i in range(len(g))]
     cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005))
     model = hdloc.train_location_model(out["cloudy"], cfg)
-    return hdloc.NoveltyMonitor.fit(model, out["cloudy"], lighting=False), out
+    return hdloc.NoveltyMonitor(model, hdloc.MonitorConfig(lighting=False)).fit(out["cloudy"]), out
 
 
 def test_frame_memory_aligns_another_day_of_the_route(cloudy_and_sunny):
@@ -81,7 +81,7 @@ def test_a_region_the_cloudy_tour_merged_is_split_where_the_sunny_tour_has_a_bor
     t = c.training_borders[0]
     tr = mon.model.training_regions(200)
     assert tr[t - 1] == c.region and np.all(tr[t:hi] == regions[1])
-    assert np.array_equal(mon.places.labels[:200], tr)
+    assert np.array_equal(mon.places.labels_[:200], tr)
     # the sunny tour's frames of each piece are recognised as that piece by the split model's A_j
     rec = np.array([mon.model.recognize(f).region for f in tours["sunny"][c.start : c.end]])
     b = c.borders[0] - c.start
@@ -91,7 +91,7 @@ def test_a_region_the_cloudy_tour_merged_is_split_where_the_sunny_tour_has_a_bor
     # a saved monitor keeps the split (the model's record of its training tour, the labels)
     loaded = hdloc.NoveltyMonitor.load(mon.save(tmp_path / "mon"))
     assert np.array_equal(loaded.model.training_regions(200), tr)
-    assert np.array_equal(loaded.places.labels, mon.places.labels)
+    assert np.array_equal(loaded.places.labels_, mon.places.labels_)
     assert loaded.find_splits(tours["sunny"]) == []  # the cut is there now
 
 

@@ -34,7 +34,7 @@ def open_tour(path: str | Path, need_truth: bool = False):
 def check_size(tour, name, model):
     """``tour``, when its frames are the size the model was trained on; else a clear error."""
     w, h = frame_size(tour)
-    check_frame_size((h, w), model.frame_shape, f"the frames of {name}")
+    check_frame_size((h, w), model.frame_shape_, f"the frames of {name}")
     return tour
 
 

@@ -68,44 +68,54 @@ def cmd_novelty(
             if root is not None:
                 _novelty_report(root, Path(name).name, tour, rows, res, shots, monitor)
                 _write_json(root / f"{Path(name).name}.frames.json", rows)
-        if save_model is not None:
-            monitor.model.save(save_model)
-            print(
-                f"wrote the taught model to {save_model} ({monitor.model.n_regions} regions, "
-                f"{monitor.model.n_percepts} percepts)"
-            )
-        if save_monitor is not None:
-            monitor.save(save_monitor)
-            print(f"wrote the monitor, with what it learned, to {save_monitor} (reuse it with --monitor)")
+        _save_learned(monitor, save_model, save_monitor)
         if root is not None:
-            _write_json(
-                root / "novelty.json",
-                {
-                    "format": "hdloc-novelty",
-                    "format_version": METRICS_VERSION,
-                    "model": model_path,
-                    "monitor": monitor_path,
-                    "train_tour": None if trained is None else str(trained),
-                    "learn": learn,
-                    "lighting": lighting,
-                    "tours": out,
-                },
-            )
-            print(f"\nreport: {root / 'report.md'}")
+            summary = {"model": model_path, "monitor": monitor_path, "learn": learn, "lighting": lighting}
+            _write_summary(root, summary, trained, out)
     finally:
         if rep is not None:
             rep.close()
     return out
 
 
+def _save_learned(monitor, save_model: str | None, save_monitor: str | None) -> None:
+    """Write the taught model and/or the monitor, when asked."""
+    if save_model is not None:
+        monitor.model.save(save_model)
+        print(
+            f"wrote the taught model to {save_model} ({monitor.model.n_regions} regions, "
+            f"{monitor.model.n_percepts} percepts)"
+        )
+    if save_monitor is not None:
+        monitor.save(save_monitor)
+        print(f"wrote the monitor, with what it learned, to {save_monitor} (reuse it with --monitor)")
+
+
+def _write_summary(root: Path, summary: dict, trained, out: dict) -> None:
+    """``novelty.json``: the run's settings and every tour's figures."""
+    _write_json(
+        root / "novelty.json",
+        {
+            "format": "hdloc-novelty",
+            "format_version": METRICS_VERSION,
+            "model": summary["model"],
+            "monitor": summary["monitor"],
+            "train_tour": None if trained is None else str(trained),
+            "learn": summary["learn"],
+            "lighting": summary["lighting"],
+            "tours": out,
+        },
+    )
+    print(f"\nreport: {root / 'report.md'}")
+
+
 def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: bool):
     """The monitor (loaded, or built from the model's training tour), its model, and that tour."""
-    from ..novelty.monitor import NoveltyMonitor
+    from ..novelty.monitor import MonitorConfig, NoveltyMonitor
 
     monitor = None
     if monitor_path is not None:
-        monitor = NoveltyMonitor.load(monitor_path)
-        monitor.learn = learn
+        monitor = NoveltyMonitor.load(monitor_path, learn=learn)
         model = monitor.model
         print(f"loaded {monitor}")
     else:
@@ -120,7 +130,9 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
     if monitor is None:
         t = time.perf_counter()
         print(f"remembering {len(train)} frames of {trained} ...", flush=True)
-        monitor = NoveltyMonitor.fit(model, train.frames(), lighting=lighting, learn=learn, progress=True)
+        monitor = NoveltyMonitor(model, MonitorConfig(learn=learn, lighting=lighting)).fit(
+            train.frames(), progress=True
+        )
         print(f"{monitor} in {time.perf_counter() - t:.0f} s")
     return monitor, model, trained, train
 

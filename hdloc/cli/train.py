@@ -36,14 +36,14 @@ def cmd_train(
         model.fit_places(first.frames(), progress=True)
     monitor, splits = None, []
     if split and len(tours) > 1:
-        from ..novelty.monitor import NoveltyMonitor
+        from ..novelty.monitor import MonitorConfig, NoveltyMonitor
 
         print(
             f"remembering the {len(first)} frames of {tours[0]} to line the further tours up with them ...", flush=True
         )
-        monitor = NoveltyMonitor.fit(
-            model, first.frames(), lighting=False, progress=True
-        )  # shares (and splits) the model
+        monitor = NoveltyMonitor(model, MonitorConfig(lighting=False)).fit(
+            first.frames(), progress=True
+        )  # shares the model
     for t in tours[1:]:
         tour = open_tour(t, need_truth=oracle)
         lab = [names.index(x) if x in names else -1 for x in tour.column(by)] if oracle else None

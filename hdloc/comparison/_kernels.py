@@ -70,6 +70,44 @@ def _heap_pop(hs, hn, size):
 
 
 @njit(**NJIT_FLAGS)
+def _descend(
+    node, qi, qv, c_indptr, c_indices, c_values, c_norm2, node_cent, node_child, node_leaf, hs, hn, size, checks
+):
+    """From ``node`` down to a leaf, each step to the child of the largest ``2 q·c − |c|²``; with
+    ``checks`` the other children go on the heap ``hs``/``hn`` (best-bin-first). Returns the leaf and the heap size."""
+    while node_leaf[node] == 0:
+        top = -np.inf
+        nxt = -1
+        for c in range(3):
+            r = node_cent[node, c]
+            if r < 0:
+                continue
+            lo, hi = c_indptr[r], c_indptr[r + 1]
+            d = 2.0 * sparse_dot_search(c_indices[lo:hi], c_values[lo:hi], qi, qv) - c_norm2[r]
+            if d > top:
+                if nxt >= 0 and checks != 0:
+                    size = _heap_push(hs, hn, size, top, nxt)
+                top = d
+                nxt = node_child[node, c]
+            elif checks != 0:
+                size = _heap_push(hs, hn, size, d, node_child[node, c])
+        node = nxt
+    return node, size
+
+
+@njit(**NJIT_FLAGS)
+def _scan_leaf(node, qi, qv, t_indptr, t_indices, t_values, leaf_ptr, leaf_items, labels, best, bl):
+    """The nearest (largest dot) of a leaf's training rows, if nearer than ``best``: (best, its label)."""
+    for k in range(leaf_ptr[node], leaf_ptr[node + 1]):
+        r = leaf_items[k]
+        d = sparse_dot(t_indices[t_indptr[r] : t_indptr[r + 1]], t_values[t_indptr[r] : t_indptr[r + 1]], qi, qv)
+        if d > best:
+            best = d
+            bl = labels[r]
+    return best, bl
+
+
+@njit(**NJIT_FLAGS)
 def tree_query(
     q_indptr,
     q_indices,
@@ -114,28 +152,22 @@ def tree_query(
         best = -np.inf
         bl = -1
         while True:
-            while node_leaf[node] == 0:
-                top = -np.inf
-                nxt = -1
-                for c in range(3):
-                    r = node_cent[node, c]
-                    if r < 0:
-                        continue
-                    d = (
-                        2.0
-                        * sparse_dot_search(
-                            c_indices[c_indptr[r] : c_indptr[r + 1]], c_values[c_indptr[r] : c_indptr[r + 1]], qi, qv
-                        )
-                        - c_norm2[r]
-                    )
-                    if d > top:
-                        if nxt >= 0 and checks != 0:
-                            size = _heap_push(hs, hn, size, top, nxt)
-                        top = d
-                        nxt = node_child[node, c]
-                    elif checks != 0:
-                        size = _heap_push(hs, hn, size, d, node_child[node, c])
-                node = nxt
+            node, size = _descend(
+                node,
+                qi,
+                qv,
+                c_indptr,
+                c_indices,
+                c_values,
+                c_norm2,
+                node_cent,
+                node_child,
+                node_leaf,
+                hs,
+                hn,
+                size,
+                checks,
+            )
             if first:
                 first = False
                 if node_label[node] >= 0 and checks == 0:
@@ -144,14 +176,7 @@ def tree_query(
                 if mle:
                     bl = node_major[node]
                     break
-            for k in range(leaf_ptr[node], leaf_ptr[node + 1]):
-                r = leaf_items[k]
-                d = sparse_dot(
-                    t_indices[t_indptr[r] : t_indptr[r + 1]], t_values[t_indptr[r] : t_indptr[r + 1]], qi, qv
-                )
-                if d > best:
-                    best = d
-                    bl = labels[r]
+            best, bl = _scan_leaf(node, qi, qv, t_indptr, t_indices, t_values, leaf_ptr, leaf_items, labels, best, bl)
             seen += leaf_ptr[node + 1] - leaf_ptr[node]
             if seen >= checks or size == 0:
                 break

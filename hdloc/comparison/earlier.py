@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._core.sparse import nearest_neighbour, postings
+from .._core.units import chord_distance
 from ..features.extract import PatchFeatures, csr_rows
 from ..percepts._kernels import nearest_other_dot
 from ..percepts.learning import stack_features
@@ -66,7 +67,7 @@ class ExactNearestNeighbour:
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         idx, dot = self.nearest(features)
         labels = self.data.labels[idx].astype(np.int32)
-        dist = np.sqrt(np.maximum(2 - 2 * dot, 0)).astype(np.float32)
+        dist = chord_distance(dot, np.float32)
         return labels.reshape(features.grid_shape), dist.reshape(features.grid_shape)
 
 
@@ -369,7 +370,7 @@ def mst_clusters(data: LabelledVectors | PatchFeatures, cuts: int | None = None)
     nf = data.n_features
     colptr, rows, vals = postings(ip, ix, vv, nf)
     g = gram_dense(ip, ix, vv, colptr, rows, vals)
-    dist = np.sqrt(np.maximum(2.0 - 2.0 * g.astype(np.float64), 0.0))
+    dist = chord_distance(g.astype(np.float64))
     parent, w = prim_mst(dist)
     edges = np.argsort(-w[1:], kind="stable") + 1  # vertices whose parent edge is longest first
     if cuts is None:
@@ -415,12 +416,12 @@ def hunter_thinning(
             keep.append(q)
     f = PatchFeatures(ip, ix, vv, (n, 1), (0, 0), features[0].n_features).subset(np.array(keep, np.int64))
     colptr, rows, vals = postings(f.indptr, f.indices, f.values, f.n_features)
-    nn = np.sqrt(np.maximum(2 - 2 * nearest_other_dot(f.indptr, f.indices, f.values, colptr, rows, vals), 0))
+    nn = chord_distance(nearest_other_dot(f.indptr, f.indices, f.values, colptr, rows, vals))
     first = min(len(features), 2)
     first_rows = np.flatnonzero(np.array(keep) < sum(x.n_patches for x in features[:first]))
     g = f.subset(first_rows)
     c2, r2, v2 = postings(g.indptr, g.indices, g.values, g.n_features)
-    nn2 = np.sqrt(np.maximum(2 - 2 * nearest_other_dot(g.indptr, g.indices, g.values, c2, r2, v2), 0))
+    nn2 = chord_distance(nearest_other_dot(g.indptr, g.indices, g.values, c2, r2, v2))
     thr = float(nn2.mean())
     out = f.subset(np.flatnonzero(nn <= thr))
     return out.indptr, out.indices, out.values

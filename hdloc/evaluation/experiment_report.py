@@ -106,7 +106,7 @@ def experiment_report(
             root / "change_curve.png",
             model.curve_,
             model.smoothed_curve_,
-            model.borders,
+            model.borders_,
             _collapse(true_h, 5),
             [t for t in _collapse(true_s, 5) if t not in true_h],
         )

@@ -1,4 +1,4 @@
-"""Novel objects, moved objects and novel regions (Costello (2011), Ch. V §II.D and §IV.A–§7; the thesis's Ch. V §IV).
+"""Novel and moved objects (Costello (2011), Ch. V §II.D and §IV.A); novel regions are in :mod:`.regions`.
 
 Streaming detectors with an explicit ``reset``; they work on what the recogniser gives per
 frame (the patch distance grid ``D_p``, the label grid, the area distances ``A_j``).
@@ -6,20 +6,19 @@ frame (the patch distance grid ``D_p``, the label grid, the area distances ``A_j
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from .._core.errors import HdlocError, NotFittedError
+from .._core.units import THESIS_GRID, THESIS_PATCHES, scale_to_grid
 
 __all__ = [
     "NoveltyConfig",
     "NovelObject",
     "NovelObjectDetector",
     "MovedObjectDetector",
-    "NovelRegionDetector",
-    "NovelRegionEvent",
 ]
 
 
@@ -161,8 +160,8 @@ class NovelObjectDetector:
                 if base is None or spread is None
                 else float(base + self.config.multiplier * spread)
             )
-        rows, cols = model.config.features.grid_shape(*model.frame_shape)
-        self.min_cells = max(3, int(round(self.config.min_cells * rows * cols / 3337)))
+        rows, cols = model.config.features.grid_shape(*model.frame_shape_)
+        self.min_cells = max(3, scale_to_grid(self.config.min_cells, rows * cols, THESIS_PATCHES))
         self.reset()
 
     def score_frame(self, frame: np.ndarray, recognition=None) -> np.ndarray:
@@ -170,7 +169,7 @@ class NovelObjectDetector:
         (``PatchMemory.fit_frames``), else through the model's (see :meth:`scores`)."""
         if self.memory is not None and getattr(self.memory, "config", None) is not None:
             grid = self.memory.distances_frame(frame)
-            want = self.model.config.features.grid_shape(*self.model.frame_shape)
+            want = self.model.config.features.grid_shape(*self.model.frame_shape_)
             if grid.shape != want:
                 raise HdlocError(
                     f"the memory's patch grid {grid.shape} differs from the model's {want}: build it with the "
@@ -195,7 +194,7 @@ class NovelObjectDetector:
     def known_cells(self, frame: np.ndarray, near: int | None = None) -> np.ndarray:
         """Cells whose hue and saturation the ``lighting`` memory saw near where the robot is
         (the remembered frames within ``lighting_span`` of ``near``), or, in the top half of the
-        grid, where a light was in the frames next to it (``FrameMemory.bright``, a cell's
+        grid, where a light was in the frames next to it (``FrameMemory.bright_``, a cell's
         margin; a window or a skylight under another sky is the same window): bool grid. ``near`` is the
         nearest training frame — best from a :class:`~hdloc.FrameMemory` of full colour built on
         the same frames in the same order (``places.match(...).frame``): hue and saturation
@@ -204,7 +203,7 @@ class NovelObjectDetector:
         if self.lighting is None:
             raise HdlocError("this detector has no lighting memory (NovelObjectDetector(..., lighting=FrameMemory))")
         f = self.lighting.patches.features(frame)
-        want = self.model.config.features.grid_shape(*self.model.frame_shape)
+        want = self.model.config.features.grid_shape(*self.model.frame_shape_)
         if f.grid_shape != want:
             raise HdlocError(
                 f"the lighting memory's patch grid {f.grid_shape} differs from the model's {want}: build it with the "
@@ -213,10 +212,10 @@ class NovelObjectDetector:
         if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
             near = self.lighting.match(f).frame
         d = self.lighting.local_distances(f, int(near), self.config.lighting_span)
-        known = d <= self.lighting.novel_distance
-        if self.lighting.bright is not None:  # where a lamp, skylight or window was: another sky
+        known = d <= self.lighting.novel_distance_
+        if self.lighting.bright_ is not None:  # where a lamp, skylight or window was: another sky
             lo, hi = max(0, int(near) - 2), min(len(self.lighting), int(near) + 3)
-            lit = self.lighting.bright[lo:hi].any(0).astype(np.uint8)
+            lit = self.lighting.bright_[lo:hi].any(0).astype(np.uint8)
             # above the horizon only: below it a bright patch is a light's mirror image on the floor
             # (ReflectionDetector), and objects stand there
             lit[lit.shape[0] // 2 :] = 0
@@ -273,13 +272,7 @@ class NovelObjectDetector:
         used = set()
         out = []
         for o in objs:
-            best, best_d = None, cfg.max_jump
-            for tid, t in self._tracks.items():
-                if tid in used:
-                    continue
-                d = float(np.hypot(o.centroid[0] - t["centroid"][0], o.centroid[1] - t["centroid"][1]))
-                if d <= best_d:
-                    best, best_d = tid, d
+            best = self._nearest_track(o, used)
             if best is None:
                 best = self._next_id
                 self._next_id += 1
@@ -289,11 +282,7 @@ class NovelObjectDetector:
                 age, done, hist, lit, seen = t["age"], t["confirmed"], t["history"], t["lit"], t["seen"]
             used.add(best)
             hist = (hist + [(o.centroid, o.n_cells)])[-max(cfg.steady_frames, 1) :]
-            steady = False
-            if cfg.steady_frames and len(hist) >= cfg.steady_frames:
-                c = np.array([h[0] for h in hist])
-                n = np.array([h[1] for h in hist])
-                steady = bool(np.abs(c - c[0]).max() <= cfg.steady_cells * rows / 47 and n.max() < 1.5 * n.min())
+            steady = self._steady(hist, rows)
             o.track_id = best
             seen += 1
             if known is not None and float(np.mean(known[o.cells[:, 0], o.cells[:, 1]])) >= cfg.lighting_fraction:
@@ -319,6 +308,27 @@ class NovelObjectDetector:
                 out.append(o)
         self._tracks = new_tracks
         return out
+
+    def _nearest_track(self, o: NovelObject, used: set) -> int | None:
+        """The track, not yet taken this frame, whose last centroid lies nearest ``o``'s, within ``max_jump`` cells."""
+        best, best_d = None, self.config.max_jump
+        for tid, t in self._tracks.items():
+            if tid in used:
+                continue
+            d = float(np.hypot(o.centroid[0] - t["centroid"][0], o.centroid[1] - t["centroid"][1]))
+            if d <= best_d:
+                best, best_d = tid, d
+        return best
+
+    def _steady(self, hist: list, rows: int) -> bool:
+        """A track that neither moved (``steady_cells`` on the thesis's 47 rows) nor changed size by half
+        over its last ``steady_frames`` frames: a stain on the lens, not an object the robot drives past."""
+        cfg = self.config
+        if not cfg.steady_frames or len(hist) < cfg.steady_frames:
+            return False
+        c = np.array([h[0] for h in hist])
+        n = np.array([h[1] for h in hist])
+        return bool(np.abs(c - c[0]).max() <= cfg.steady_cells * rows / THESIS_GRID[0] and n.max() < 1.5 * n.min())
 
 
 class MovedObjectDetector:
@@ -377,166 +387,3 @@ class MovedObjectDetector:
             return []
         unseen = ~self.table[rr, cc, labels]
         return components(unseen, self.min_cells)
-
-
-def _dominant(regions: list[int]) -> tuple[int, float]:
-    """The most frequent region (labels may be -1) and the share of the frames it takes (criterion c)."""
-    r = np.asarray(regions)
-    counts = np.bincount(r - r.min())
-    return int(counts.argmax() + r.min()), float(counts.max() / r.size)
-
-
-@dataclass
-class NovelRegionEvent:
-    start: int  # the first over-threshold frame of the stretch that declared it
-    end: int | None = None
-    frames: list[int] = field(default_factory=list)  # its over-threshold frames
-    regions: list[int] = field(default_factory=list)  # the region recognised at each of them
-    declared: int = -1  # the frame at which all three criteria first held
-    kind: str = "novel"  # "novel", or "split": (a) and (b) held but one region dominated (c)
-    region: int = -1  # for a split: the dominant region, the one that should be two
-
-
-class NovelRegionDetector:
-    """A streaming novel-region detector (Costello (2011), Ch. V §IV.B): a novel region is declared
-    when (a) ``min_j A_j``
-    exceeds ``threshold`` (the model's eq. 5.6 calibration by default) for (b) at least
-    ``min_frames`` frames, and (c) among those frames the most frequent recognised region accounts
-    for less than ``max_dominance`` (``max_dominance >= 1``: (c) is not applied). ``step`` returns
-    ``"start"``, ``"end"`` or ``None``; ``events`` lists the novel regions found.
-
-    (b) counts the over-threshold frames among the last ``ceil(min_frames / min_fraction)``
-    frames: the thesis says "at least 25 frames exceed it", not 25 in a row, and on a new hallway
-    made of known colours ``min A_j`` dips under the threshold every few frames, so a run of 25
-    in a row comes late or never (measured: `benchmarks/bench_novelty.py`). A declared region
-    ends when fewer than ``min_fraction / 2`` of that window's frames are over the threshold.
-    ``min_fraction=1`` is the strict reading: 25 consecutive frames, and the first frame under
-    the threshold ends it.
-
-    When (a) and (b) hold but one region dominates, the thesis's first case: a trained region
-    that should be two (the frames are known but do not fit their region's model). ``step``
-    then returns ``"split"``; the event (``kind="split"``, ``region`` the dominant one) goes to
-    ``splits`` — pass its frames to ``LocationModel.split_region(event.region, frames)`` — and
-    ends like a novel region (``"end"``), or gives way to one (``"start"``) as soon as (c) holds
-    over the window.
-
-    Beyond the thesis, (a) may compare another per-frame score: :meth:`for_frame_memory` takes the
-    threshold of a :class:`~hdloc.FrameMemory`, and :meth:`step` then takes its
-    :class:`~hdloc.FrameMatch` (the distance for (a), the nearest frame's label for (c)), or a
-    :class:`~hdloc.Recognition` with ``score=`` the frame's distance.
-    """
-
-    def __init__(
-        self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7, min_fraction: float = 0.7
-    ) -> None:
-        if not np.isfinite(threshold):
-            raise HdlocError("NovelRegionDetector needs a finite threshold")
-        if not 0 < min_fraction <= 1 or min_frames < 1:
-            raise ValueError(f"min_fraction must be in (0, 1] and min_frames >= 1; got {min_fraction}, {min_frames}")
-        self.threshold, self.min_frames, self.max_dominance = float(threshold), int(min_frames), float(max_dominance)
-        self.min_fraction = float(min_fraction)
-        self.window = int(np.ceil(self.min_frames / self.min_fraction - 1e-9))
-        self.reset()
-
-    @classmethod
-    def for_model(
-        cls,
-        model,
-        min_frames: int = 25,
-        max_dominance: float = 0.7,
-        frames_per_metre: float | None = None,
-        min_metres: float | None = None,
-        min_fraction: float = 0.7,
-    ) -> NovelRegionDetector:
-        if getattr(model, "region_threshold_", None) is None:
-            raise NotFittedError("the model has no region threshold; call model.calibrate(features)")
-        if min_metres is not None and frames_per_metre:
-            min_frames = max(1, int(round(min_metres * frames_per_metre)))
-        return cls(model.region_threshold_, min_frames, max_dominance, min_fraction)
-
-    @classmethod
-    def for_frame_memory(
-        cls,
-        memory,
-        multiplier: float = 2.0,
-        min_frames: int = 25,
-        max_dominance: float = 1.0,
-        frames_per_metre: float | None = None,
-        min_metres: float | None = None,
-        min_fraction: float = 0.7,
-    ) -> NovelRegionDetector:
-        """Criterion (a) on a :class:`~hdloc.FrameMemory`'s nearest-frame distance, over
-        ``memory.threshold(multiplier)``; pass its :class:`~hdloc.FrameMatch` to :meth:`step`.
-
-        Criterion (c) is off by default here (``max_dominance=1``): asked about a place it has
-        never seen, a recogniser answers one region consistently (the first 50–90 frames of the
-        other building go to one region, by ``A_j`` and by nearest frame alike), so (c) delays
-        exactly the novel places the frame distance is surest of, and that distance does not
-        climb on trained stretches the way ``min A_j`` does (``benchmarks/bench_novelty.py``)."""
-        if min_metres is not None and frames_per_metre:
-            min_frames = max(1, int(round(min_metres * frames_per_metre)))
-        return cls(memory.threshold(multiplier), min_frames, max_dominance, min_fraction)
-
-    def reset(self) -> None:
-        self.n = 0
-        self._recent: list[tuple[int, bool, int]] = []  # (frame, over, region) of the last `window` frames
-        self.active: NovelRegionEvent | None = None
-        self.events: list[NovelRegionEvent] = []
-        self.splits: list[NovelRegionEvent] = []  # (a) and (b) held, (c) did not: see the class
-
-    def step(self, recognition, score: float | None = None) -> str | None:
-        """One frame: a :class:`~hdloc.Recognition` (``min A_j``, or ``score`` when given, for (a);
-        its region for (c)) or a :class:`~hdloc.FrameMatch` (its distance; its label)."""
-        i = self.n
-        if hasattr(recognition, "distances"):
-            value, region = (
-                (float(np.min(recognition.distances)) if score is None else float(score)),
-                int(recognition.region),
-            )
-        elif hasattr(recognition, "distance") and hasattr(recognition, "label"):
-            value, region = (float(recognition.distance) if score is None else float(score)), int(recognition.label)
-        else:
-            raise TypeError(f"step() takes a Recognition or a FrameMatch; got {type(recognition).__name__}")
-        if not np.isfinite(value):
-            raise ValueError(f"the frame's novelty score is not finite: {value}")
-        self.n += 1
-        over = value > self.threshold
-        self._recent.append((i, over, region))
-        if len(self._recent) > self.window:
-            self._recent.pop(0)
-        n_over = sum(o for _, o, _ in self._recent)
-        if self.active is not None:
-            if over:
-                self.active.frames.append(i)
-                self.active.regions.append(region)
-            if (self.min_fraction >= 1 and not over) or (
-                self.min_fraction < 1 and n_over < 0.5 * self.min_fraction * len(self._recent)
-            ):
-                self.active.end = i
-                self.active = None
-                self._recent = [] if self.min_fraction >= 1 else self._recent
-                return "end"
-            if self.active.kind == "split" and n_over >= self.min_frames:
-                regs = [r for _, o, r in self._recent if o]
-                if _dominant(regs)[1] < self.max_dominance:  # (c) holds now: novel after all
-                    self.active.end = i
-                    frames = [f for f, o, _ in self._recent if o]
-                    self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
-                    self.events.append(self.active)
-                    return "start"
-            return None
-        if self.min_fraction >= 1 and not over:
-            self._recent = []  # the strict reading: the run restarts
-            return None
-        if n_over >= self.min_frames:
-            frames = [f for f, o, _ in self._recent if o]
-            regs = [r for _, o, r in self._recent if o]
-            top, share = _dominant(regs)
-            if self.max_dominance >= 1 or share < self.max_dominance:
-                self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i)
-                self.events.append(self.active)
-                return "start"
-            self.active = NovelRegionEvent(frames[0], None, frames, regs, declared=i, kind="split", region=top)
-            self.splits.append(self.active)
-            return "split"
-        return None

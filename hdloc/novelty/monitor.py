@@ -15,7 +15,7 @@ import os
 import shutil
 import tempfile
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,22 +24,17 @@ from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.progress import progress as show_progress
 from .._core.validation import check_frame_size
 from ..config import FeatureConfig
-from ..memory.memory import FrameMatch, FrameMemory, FrameTracker, PatchMemory, bright_cells
+from ..memory.frames import FrameMatch, FrameMemory, FrameTracker, bright_cells
+from ..memory.patches import PatchMemory
 from ..regions.splits import SplitCandidate, find_split_candidates
-from .detectors import (
-    NovelObject,
-    NovelObjectDetector,
-    NovelRegionDetector,
-    NovelRegionEvent,
-    NoveltyConfig,
-    cells_mean,
-)
+from .detectors import NovelObject, NovelObjectDetector, NoveltyConfig, cells_mean
+from .regions import NovelRegionDetector, NovelRegionEvent
 
-__all__ = ["NoveltyMonitor", "NoveltyStep"]
+__all__ = ["MONITOR_CONFIG", "MonitorConfig", "NoveltyMonitor", "NoveltyStep"]
 
 #: the lighting memory's features: hue and saturation only, low saturation folded onto one hue
 LIGHTING_FEATURES = FeatureConfig(val_bins=1, achromatic_saturation=0.15)
-_FORMAT, _VERSION = "hdloc-novelty-monitor", 1
+_FORMAT, _VERSION = "hdloc-novelty-monitor", 2  # 2: the settings as one MonitorConfig
 
 #: the monitor's object settings: eq. 5.6 at 3 spreads of the patch memory's held-out distances;
 #: beyond the thesis, the floor eroded once (not twice: small objects on the floor survive) and a
@@ -49,6 +44,51 @@ _FORMAT, _VERSION = "hdloc-novelty-monitor", 1
 #: against the thesis's erosion and half (both miss a white poster whose colour blocks cover 5 of its
 #: 20 cells).
 MONITOR_CONFIG = NoveltyConfig(multiplier=3.0, erode_iterations=1, lighting_fraction=0.3)
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """The settings of a :class:`NoveltyMonitor`.
+
+    objects : the novel-object settings (:class:`~hdloc.NoveltyConfig`; default :data:`MONITOR_CONFIG`).
+    region_multiplier, min_frames, min_fraction : the novel-region detector on the nearest-frame
+        distance (:meth:`~hdloc.NovelRegionDetector.for_frame_memory`): threshold
+        ``median + region_multiplier · std`` of the frame memory's held-out scores, the thesis's 25
+        frames, of which ``min_fraction`` of a window must be over it.
+    learn : learn what is found (objects into the memory and the model, regions into the model).
+    track_length : frames the :class:`~hdloc.FrameTracker` matches as one stretch.
+    max_buffer : RGB frames of an open novel region kept before it is learned in pieces.
+    lighting : build the hue-saturation memory of the lighting test in :meth:`NoveltyMonitor.fit`.
+    radius : the patch memories' leader radius.
+    """
+
+    objects: NoveltyConfig = MONITOR_CONFIG
+    region_multiplier: float = 2.0
+    min_frames: int = 25
+    min_fraction: float = 0.7
+    learn: bool = True
+    track_length: int = 10
+    max_buffer: int = 500
+    lighting: bool = True
+    radius: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.objects, NoveltyConfig):
+            raise TypeError(f"MonitorConfig.objects must be a NoveltyConfig; got {type(self.objects).__name__}")
+        if self.max_buffer < 1:
+            raise ValueError(f"MonitorConfig.max_buffer must be >= 1; got {self.max_buffer}")
+        if self.track_length < 1 or self.min_frames < 1:
+            raise ValueError("MonitorConfig.track_length and min_frames must be >= 1")
+        if not 0 < self.min_fraction <= 1 or not 0 < self.radius < 2:
+            raise ValueError("MonitorConfig.min_fraction must lie in (0, 1] and radius in (0, 2)")
+
+    def to_dict(self) -> dict:
+        return {f.name: asdict(self.objects) if f.name == "objects" else getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> MonitorConfig:
+        d = dict(d)
+        return cls(objects=NoveltyConfig(**d.pop("objects")), **d)
 
 
 @dataclass
@@ -113,29 +153,44 @@ class NoveltyMonitor:
     def __init__(
         self,
         model,
-        memory: PatchMemory,
-        places: FrameMemory,
+        config: MonitorConfig | None = None,
+        *,
+        memory: PatchMemory | None = None,
+        places: FrameMemory | None = None,
         lighting: FrameMemory | None = None,
-        config: NoveltyConfig | None = None,
-        region_multiplier: float = 2.0,
-        min_frames: int = 25,
-        min_fraction: float = 0.7,
-        learn: bool = True,
-        track_length: int = 10,
-        max_buffer: int = 500,
     ) -> None:
-        if getattr(model, "frame_shape", None) is None or getattr(model, "percepts_", None) is None:
+        if getattr(model, "frame_shape_", None) is None or getattr(model, "percepts_", None) is None:
             raise NotFittedError("NoveltyMonitor needs a trained LocationModel")
+        if config is not None and not isinstance(config, MonitorConfig):
+            raise TypeError(f"config must be a MonitorConfig; got {type(config).__name__}")
+        self.model, self.config = model, config or MonitorConfig()
+        self.memory = self.places = self.lighting = None
+        if (memory is None) != (places is None):
+            raise HdlocError("give both memory and places (or neither, and call fit)")
+        if memory is not None:
+            self._assemble(memory, places, lighting)
+
+    @property
+    def learn(self) -> bool:
+        return self.config.learn
+
+    @property
+    def max_buffer(self) -> int:
+        return self.config.max_buffer
+
+    def _assemble(self, memory: PatchMemory, places: FrameMemory, lighting: FrameMemory | None) -> None:
+        """Check the memories against the model and each other, and wire the detectors to them."""
+        model, cfg = self.model, self.config
         if getattr(memory, "config", None) is None:
             raise HdlocError(
                 "the patch memory must read frames with its own features: build it with PatchMemory.fit_frames"
             )
         if places.patches is not memory:
-            raise HdlocError("places must be a FrameMemory over the same patch memory (FrameMemory.fit(memory, ...))")
-        want = model.config.features.grid_shape(*model.frame_shape)
-        if memory.config.grid_shape(*model.frame_shape) != want:
+            raise HdlocError("places must be a FrameMemory over the same patch memory (FrameMemory(memory).fit(...))")
+        want = model.config.features.grid_shape(*model.frame_shape_)
+        if memory.config.grid_shape(*model.frame_shape_) != want:
             raise HdlocError(
-                f"the memory's patch grid {memory.config.grid_shape(*model.frame_shape)} differs from the model's "
+                f"the memory's patch grid {memory.config.grid_shape(*model.frame_shape_)} differs from the model's "
                 f"{want}: build it with the model's patch and hop"
             )
         if lighting is not None and len(lighting) != len(places):
@@ -143,55 +198,39 @@ class NoveltyMonitor:
                 f"lighting and places must remember the same frames in the same order; got {len(lighting)} and "
                 f"{len(places)} frames"
             )
-        self.model, self.memory, self.places, self.lighting = model, memory, places, lighting
-        self.learn = bool(learn)
-        if max_buffer < 1:
-            raise ValueError(f"max_buffer must be >= 1; got {max_buffer}")
-        self.max_buffer = int(max_buffer)
-        self._args = dict(
-            region_multiplier=float(region_multiplier),
-            min_frames=int(min_frames),
-            min_fraction=float(min_fraction),
-            learn=self.learn,
-            track_length=int(track_length),
-            max_buffer=self.max_buffer,
-        )
-        self.objects = NovelObjectDetector(model, config or MONITOR_CONFIG, memory=memory, lighting=lighting)
-        self.tracker = FrameTracker(places, track_length)
+        self.memory, self.places, self.lighting = memory, places, lighting
+        self.objects = NovelObjectDetector(model, cfg.objects, memory=memory, lighting=lighting)
+        self.tracker = FrameTracker(places, cfg.track_length)
         self.regions = NovelRegionDetector.for_frame_memory(
-            places, region_multiplier, min_frames, min_fraction=min_fraction
+            places, cfg.region_multiplier, cfg.min_frames, min_fraction=cfg.min_fraction
         )
         self.reset()
 
-    @classmethod
-    def fit(
-        cls,
-        model,
-        frames,
-        lighting: bool = True,
-        config: NoveltyConfig | None = None,
-        radius: float = 0.5,
-        progress: bool = False,
-        **kwargs,
-    ) -> NoveltyMonitor:
-        """From the frames the model was trained on, in tour order (without novel objects): a
-        :meth:`PatchMemory.fit_frames` memory (folded hues, eq. 5.6 on held-out frames), a
-        :class:`FrameMemory` of the frames labelled with the model's regions (calibrated the same
-        way), and with ``lighting`` a hue-saturation FrameMemory for the lighting test
-        (``progress``: bars over each step — minutes at 720×480). ``kwargs`` go to the constructor."""
+    def fit(self, frames, progress: bool = False) -> NoveltyMonitor:
+        """Build the memories from the frames the model was trained on, in tour order (without novel
+        objects), and return self: a :meth:`PatchMemory.fit_frames` memory (folded hues, eq. 5.6 on
+        held-out frames), a :class:`FrameMemory` of the frames labelled with the model's regions
+        (calibrated the same way), and with ``config.lighting`` a hue-saturation FrameMemory for the
+        lighting test (``progress``: bars over each step — minutes at 720×480)."""
         frames = list(frames)
         if not frames:
             raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
-        check_frame_size(frames[0].shape, model.frame_shape, "frames[0]")
-        labels = model.training_regions(len(frames))
-        memory = PatchMemory.fit_frames(frames, radius=radius, progress=progress)
-        places = FrameMemory.fit(memory, [memory.features(f) for f in frames], labels, progress=progress)
+        check_frame_size(frames[0].shape, self.model.frame_shape_, "frames[0]")
+        labels = self.model.training_regions(len(frames))
+        radius = self.config.radius
+        memory = PatchMemory(radius).fit_frames(frames, progress=progress)
+        places = FrameMemory(memory).fit([memory.features(f) for f in frames], labels, progress=progress)
         light = (
-            FrameMemory.fit_frames(frames, LIGHTING_FEATURES, labels, radius=radius, calibrate=False, progress=progress)
-            if lighting
+            FrameMemory(config=LIGHTING_FEATURES, radius=radius, calibrate=False).fit_frames(frames, labels, progress)
+            if self.config.lighting
             else None
         )
-        return cls(model, memory, places, light, config, **kwargs)
+        self._assemble(memory, places, light)
+        return self
+
+    def _check_fitted(self) -> None:
+        if self.memory is None:
+            raise NotFittedError("this NoveltyMonitor has no memories: call fit(training frames) first")
 
     def reset(self) -> None:
         """Start a new tour: the detectors' and tracker's state is cleared; what was learned stays."""
@@ -219,10 +258,11 @@ class NoveltyMonitor:
 
     def step(self, frame: np.ndarray) -> NoveltyStep:
         """One RGB frame of the tour, in order."""
+        self._check_fitted()
         frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             raise ValueError(f"frame must be an (H, W, 3) uint8 RGB image; got {frame.dtype} {frame.shape}")
-        check_frame_size(frame.shape, self.model.frame_shape)
+        check_frame_size(frame.shape, self.model.frame_shape_)
         i = self.n
         self.n += 1
         feats = self.memory.features(frame)
@@ -283,10 +323,10 @@ class NoveltyMonitor:
                 f.ndim != 3
                 or f.shape[2] != 3
                 or f.dtype != np.uint8
-                or tuple(f.shape[:2]) != tuple(self.model.frame_shape)
+                or tuple(f.shape[:2]) != tuple(self.model.frame_shape_)
             ):
                 raise HdlocError(
-                    f"frames[{k}] must be a {self.model.frame_shape[1]}x{self.model.frame_shape[0]} uint8 RGB frame; "
+                    f"frames[{k}] must be a {self.model.frame_shape_[1]}x{self.model.frame_shape_[0]} uint8 RGB frame; "
                     f"got {f.dtype} {f.shape}"
                 )
             mf.append(self.model.features(f))
@@ -317,9 +357,9 @@ class NoveltyMonitor:
         edges = [c.training_start, *c.training_borders, c.training_end]
         for k in range(1, len(c.regions)):
             t0, t1, r = edges[k], edges[k + 1], c.regions[k]
-            self.places.labels[t0:t1] = r
+            self.places.labels_[t0:t1] = r
             if self.lighting is not None:
-                self.lighting.labels[t0:t1] = r
+                self.lighting.labels_[t0:t1] = r
             self.model.record_training_split(t0, t1, r)
         c.features = []  # applied: the frames' features are no longer needed
         return c.regions
@@ -370,9 +410,8 @@ class NoveltyMonitor:
             meta = {
                 "format": _FORMAT,
                 "format_version": _VERSION,
-                "config": asdict(self.objects.config),
-                "lighting": self.lighting is not None,
-                **self._args,
+                "config": self.config.to_dict(),
+                "has_lighting": self.lighting is not None,
             }
             (tmp / "monitor.json").write_text(json.dumps(meta, indent=1))
             old = None
@@ -388,8 +427,8 @@ class NoveltyMonitor:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> NoveltyMonitor:
-        """A monitor written by :meth:`save`."""
+    def load(cls, path: str | os.PathLike, learn: bool | None = None) -> NoveltyMonitor:
+        """A monitor written by :meth:`save`; ``learn`` (when given) replaces its saved setting."""
         from ..recognition.model import load_model
 
         path = Path(path)
@@ -410,18 +449,18 @@ class NoveltyMonitor:
                 f"version {_VERSION}"
             )
         try:
-            config = NoveltyConfig(**meta["config"])
-            args = {
-                k: meta[k]
-                for k in ("region_multiplier", "min_frames", "min_fraction", "learn", "track_length", "max_buffer")
-            }
-        except (KeyError, TypeError) as exc:
+            config = MonitorConfig.from_dict(meta["config"])
+        except (KeyError, TypeError, ValueError) as exc:
             raise ModelFormatError(f"{path / 'monitor.json'} lacks or mangles a setting: {exc}") from exc
+        if learn is not None:
+            config = replace(config, learn=bool(learn))
         model = load_model(path / "model.npz")
         places = FrameMemory.load(path / "places.npz")
-        lighting = FrameMemory.load(path / "lighting.npz") if meta.get("lighting") else None
-        return cls(model, places.patches, places, lighting, config, **args)
+        lighting = FrameMemory.load(path / "lighting.npz") if meta.get("has_lighting") else None
+        return cls(model, config, memory=places.patches, places=places, lighting=lighting)
 
     def __repr__(self) -> str:
+        if self.memory is None:
+            return f"NoveltyMonitor({self.model!r}, not fitted)"
         lighting = "on" if self.lighting is not None else "off"
         return f"NoveltyMonitor({self.model!r}, {self.places!r}, lighting={lighting}, learn={self.learn})"

@@ -11,6 +11,7 @@ import numpy as np
 
 from .._core.errors import HdlocError
 from .._core.sparse import postings
+from .._core.units import chord_distance
 from ..config import PerceptConfig
 from ..features.extract import PatchFeatures
 from ._kernels import kmeans_assign, kmeans_sums, nearest_other_dot
@@ -36,7 +37,7 @@ def thin_frame(
     """
     colptr, rows, vals = postings(features.indptr, features.indices, features.values, features.n_features)
     best = nearest_other_dot(features.indptr, features.indices, features.values, colptr, rows, vals)
-    nearest = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0))
+    nearest = chord_distance(best)
     if features.n_patches < 2:
         return np.arange(features.n_patches), nearest
     if keep is not None:
@@ -145,7 +146,7 @@ def prune_and_merge(
     m = means[keep]
     c = counts[keep].astype(np.float64)
     m = m / np.linalg.norm(m, axis=1, keepdims=True)
-    d = np.sqrt(np.maximum(2.0 - 2.0 * (m @ m.T), 0.0))
+    d = chord_distance(m @ m.T)
     adj = d < merge_distance
     n = m.shape[0]
     comp = -np.ones(n, np.int64)

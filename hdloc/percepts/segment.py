@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._core.units import chord_distance
 from .._core.validation import check_means, describe
 from ..features.extract import PatchFeatures
 from ._kernels import label_sums, nearest_mean
@@ -59,7 +60,7 @@ class NearestMeanClassifier:
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         """Label grid (int32) and distance grid ``sqrt(2 - 2 max dot)`` (float32), both ``grid_shape``."""
         labels, best = self.dots(features)
-        dist = np.sqrt(np.maximum(2.0 - 2.0 * best, 0.0)).astype(np.float32)
+        dist = chord_distance(best, np.float32)
         return labels.reshape(features.grid_shape), dist.reshape(features.grid_shape)
 
 

@@ -29,8 +29,25 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
     for :func:`mixture_costs`); pass a ``(0, 0)`` array otherwise.
     """
     n = indptr.shape[0] - 1
+    _label_per_region(indptr, indices, values, means_t, n_regions, k, labels, best, dots_out)
+    area = np.zeros(n_regions, np.float64)
+    buf = np.zeros((k, means_t.shape[0]), np.float64)
+    sq = np.zeros(k, np.float64)
+    dsum = np.zeros(k, np.float64)
+    cnt = np.zeros(k, np.int64)
+    for r in range(n_regions):
+        a, npres = _region_area(indptr, indices, values, labels[r], best[r], include, n, buf, sq, dsum, cnt)
+        present[r] = npres
+        area[r] = a / npres if (normalize and npres > 0) else a
+    return area
+
+
+@njit(**NJIT_FLAGS)
+def _label_per_region(indptr, indices, values, means_t, n_regions, k, labels, best, dots_out):
+    """Each patch's nearest local mean of every region (``labels[r, q]``, its dot ``best[r, q]``);
+    every dot into ``dots_out`` when it has a row per patch."""
+    n = indptr.shape[0] - 1
     kk = n_regions * k
-    n_features = means_t.shape[0]
     dots = np.empty(kk, np.float64)
     for q in range(n):
         gather_dots(indptr, indices, values, means_t, q, dots)
@@ -47,45 +64,45 @@ def area_distances(indptr, indices, values, means_t, n_regions, k, labels, best,
                     bi = i
             labels[r, q] = bi
             best[r, q] = bv
-    area = np.zeros(n_regions, np.float64)
-    buf = np.zeros((k, n_features), np.float64)
-    sq = np.zeros(k, np.float64)
-    dsum = np.zeros(k, np.float64)
-    cnt = np.zeros(k, np.int64)
-    for r in range(n_regions):
-        for i in range(k):
-            sq[i] = 0.0
-            dsum[i] = 0.0
-            cnt[i] = 0
-        for q in range(n):
-            if include[q] == 0:
-                continue
-            lab = labels[r, q]
-            cnt[lab] += 1
-            dsum[lab] += best[r, q]
-            for j in range(indptr[q], indptr[q + 1]):
-                b = indices[j]
-                v = np.float64(values[j])
-                old = buf[lab, b]
-                sq[lab] += 2.0 * old * v + v * v
-                buf[lab, b] = old + v
-        for q in range(n):  # reset only what was touched
-            if include[q] == 0:
-                continue
-            lab = labels[r, q]
-            for j in range(indptr[q], indptr[q + 1]):
-                buf[lab, indices[j]] = 0.0
-        a = 0.0
-        npres = 0
-        for i in range(k):
-            if cnt[i] > 0:
-                npres += 1
-                norm = np.sqrt(sq[i])
-                c = dsum[i] / norm if norm > 0 else 0.0
-                a += np.sqrt(max(2.0 - 2.0 * c, 0.0))
-        present[r] = npres
-        area[r] = a / npres if (normalize and npres > 0) else a
-    return area
+
+
+@njit(**NJIT_FLAGS)
+def _region_area(indptr, indices, values, labels, best, include, n, buf, sq, dsum, cnt):
+    """Eq. 4.5 for one region from its labelling: ``Σ_i sqrt(2 − 2 (Σ_p x_i·y_p) / ‖Σ_p y_p‖)`` over the
+    labels present among the included patches. ``buf`` (k, n_features) is zero on entry and left zero;
+    ``sq``, ``dsum``, ``cnt`` are scratch. Returns (A, labels present)."""
+    k = sq.shape[0]
+    for i in range(k):
+        sq[i] = 0.0
+        dsum[i] = 0.0
+        cnt[i] = 0
+    for q in range(n):
+        if include[q] == 0:
+            continue
+        lab = labels[q]
+        cnt[lab] += 1
+        dsum[lab] += best[q]
+        for j in range(indptr[q], indptr[q + 1]):
+            b = indices[j]
+            v = np.float64(values[j])
+            old = buf[lab, b]
+            sq[lab] += 2.0 * old * v + v * v
+            buf[lab, b] = old + v
+    for q in range(n):  # reset only what was touched
+        if include[q] == 0:
+            continue
+        lab = labels[q]
+        for j in range(indptr[q], indptr[q + 1]):
+            buf[lab, indices[j]] = 0.0
+    a = 0.0
+    npres = 0
+    for i in range(k):
+        if cnt[i] > 0:
+            npres += 1
+            norm = np.sqrt(sq[i])
+            c = dsum[i] / norm if norm > 0 else 0.0
+            a += np.sqrt(max(2.0 - 2.0 * c, 0.0))
+    return a, npres
 
 
 @njit(**NJIT_FLAGS)
@@ -178,7 +195,17 @@ def sparse_cell_histograms(
                             touched[m] = f
                             m += 1
                         work[f] += wh * ws * wv
-    order = np.sort(touched[:m])
+    idx, val = _unit_cells(touched[:m], work, nb, power)
+    return idx, val, grey
+
+
+@njit(**NJIT_FLAGS)
+def _unit_cells(touched, work, nb, power):
+    """The filled bins ``touched`` of the cells' histograms in ``work`` (zeroed again) as one
+    sparse vector: each cell's bins raised to ``power`` and scaled to unit length, then the whole
+    by ``1/sqrt(cells filled)``. Returns (indices int32 sorted, values float32)."""
+    order = np.sort(touched)
+    m = order.shape[0]
     idx = np.empty(m, np.int32)
     val = np.empty(m, np.float32)
     filled = 0
@@ -204,7 +231,7 @@ def sparse_cell_histograms(
         scale = 1.0 / np.sqrt(filled)
         for j in range(m):
             val[j] *= scale
-    return idx, val, grey
+    return idx, val
 
 
 @njit(**NJIT_FLAGS)

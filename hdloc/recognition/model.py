@@ -17,6 +17,7 @@ import numpy as np
 from .._core.errors import HdlocError, IncompatibleFramesError, InputTypeError, NotFittedError
 from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
+from .._core.units import chord_distance, eq56_terms
 from .._core.validation import check_frame, check_frame_size, describe
 from ..config import LocationConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
@@ -69,9 +70,11 @@ class LocationModel:
     percept_counts_ : (M,) — members of each percept in the training database.
     local_means_ : (J, M, n_features) float32 — each region's local percept means.
     local_counts_ : (J, M) — patches behind each local mean (summed over tours).
-    borders : (J − 1,) — frames of the first training tour where regions 1.. start.
+    borders_ : (J − 1,) — frames of the first training tour where regions 1.. start.
     curve_, smoothed_curve_ : the perceptual-change curve of the first training tour.
     tours_ : (J,) — training tours that contributed to each region.
+    frame_shape_ : (height, width) of the frames it reads.
+    frame_region_ : the region of each frame of the first training tour.
     """
 
     def __init__(self, config: LocationConfig | None = None) -> None:
@@ -113,11 +116,11 @@ class LocationModel:
         self.percept_counts_ = np.asarray(percept_counts, np.int64)
         self.local_means_ = np.ascontiguousarray(local_means, np.float32)
         self.local_counts_ = np.asarray(local_counts, np.int64)
-        self.borders = np.asarray(borders, np.int64)
+        self.borders_ = np.asarray(borders, np.int64)
         self.curve_ = np.asarray(curve, np.float64)
         self.smoothed_curve_ = np.asarray(smoothed, np.float64)
         self.tours_ = np.asarray(tours, np.int64)
-        self.frame_shape = tuple(int(v) for v in frame_shape)
+        self.frame_shape_ = tuple(int(v) for v in frame_shape)
         self.info_ = info if isinstance(info, ModelInfo) else ModelInfo.from_dict(dict(info))
         self.novelty_threshold_ = self.info_.novelty_threshold
         self.region_threshold_ = self.info_.region_threshold
@@ -145,7 +148,7 @@ class LocationModel:
     @property
     def region_starts(self) -> np.ndarray:
         """First frame of every region in the first training tour (0, then the borders)."""
-        return np.concatenate([[0], self.borders])
+        return np.concatenate([[0], self.borders_])
 
     def fit_places(self, frames: Iterable[np.ndarray], config=None, progress: bool = False) -> LocationModel:
         """Remember the first training tour's frames (``frames``, the same tour) in a
@@ -177,7 +180,7 @@ class LocationModel:
         """Patch features of a frame, checked against the training frame size."""
         self._check_fitted()
         check_frame(frame, "frame", (self.config.features.patch_size,) * 2)
-        check_frame_size(frame.shape, self.frame_shape)
+        check_frame_size(frame.shape, self.frame_shape_)
         return self._extractor.extract(frame)
 
     # ------------------------------------------------------------------ recognition
@@ -219,7 +222,7 @@ class LocationModel:
         else:
             r = int(np.argmin(area))
         grid = features.grid_shape
-        dist = np.sqrt(np.maximum(2.0 - 2.0 * best[r], 0.0)).astype(np.float32)
+        dist = chord_distance(best[r], np.float32)
         return Recognition(r, area, labels[r].reshape(grid), dist.reshape(grid), int(present[r]))
 
     def recognize(self, frame: np.ndarray) -> Recognition:
@@ -254,15 +257,13 @@ class LocationModel:
             r = self.recognize_features(f)
             dists.append(r.patch_distances.ravel())
             best.append(float(r.distances.min()))
-        med = np.array([np.median(d) for d in dists])
-        mm = float(np.median(med))
-        stds = np.array([np.sqrt(np.mean((d - mm) ** 2)) for d in dists])
-        self.novelty_threshold_ = mm + multiplier * float(np.median(stds))
+        mm, spread = eq56_terms(dists)
+        self.novelty_threshold_ = mm + multiplier * spread
         b = np.array(best)
         self.region_threshold_ = float(np.median(b) + 2.0 * b.std())
         self.info_.novelty_threshold = self.novelty_threshold_
         self.info_.novelty_median = mm
-        self.info_.novelty_spread = float(np.median(stds))
+        self.info_.novelty_spread = spread
         self.info_.region_threshold = self.region_threshold_
         return self
 
@@ -272,7 +273,7 @@ class LocationModel:
         fr = getattr(self, "frame_region_", None)
         if fr is not None and len(fr) == n_frames:
             return np.asarray(fr)
-        out = np.searchsorted(self.borders, np.arange(n_frames), side="right")
+        out = np.searchsorted(self.borders_, np.arange(n_frames), side="right")
         for start, end, region in self.info_.training_splits:  # see record_training_split
             out[start:end] = region
         return out
@@ -460,7 +461,7 @@ class LocationModel:
             "format": "hdloc-location-model",
             "format_version": FORMAT_VERSION,
             "config": self.config.to_dict(),
-            "frame_shape": list(self.frame_shape),
+            "frame_shape": list(self.frame_shape_),
             "info": self.info_.to_dict(),
             "n_regions": self.n_regions,
             "n_percepts": self.n_percepts,
@@ -470,7 +471,7 @@ class LocationModel:
             percept_counts=self.percept_counts_,
             local_means=self.local_means_,
             local_counts=self.local_counts_,
-            borders=self.borders,
+            borders=self.borders_,
             curve=self.curve_,
             smoothed_curve=self.smoothed_curve_,
             tours=self.tours_,
@@ -485,5 +486,5 @@ class LocationModel:
     def __repr__(self) -> str:
         if self.percepts_ is None:
             return "LocationModel(untrained)"
-        h, w = self.frame_shape
+        h, w = self.frame_shape_
         return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {w}x{h})"

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from .._core.units import FEET, THESIS_GRID, scale_to_grid
+
 __all__ = [
     "Blob",
     "bright_percepts",
@@ -23,8 +25,7 @@ __all__ = [
     "PERCEPT_CLASSES",
 ]
 
-SEED_ROWS, SEED_COLS = 47, 71
-FEET = 0.3048
+THESIS_ROWS, THESIS_COLS = THESIS_GRID  # the thesis's 47×71 grid, which its pixel-cell parameters are given on
 
 PERCEPT_CLASSES = {
     "1a": "normal percept",
@@ -40,8 +41,7 @@ PERCEPT_CLASSES = {
 }
 
 
-def _scale(v: float, n: int, seed_n: int) -> int:
-    return int(round(v * n / seed_n))
+_scale = scale_to_grid  # a length in cells of the thesis's grid, on this one
 
 
 @dataclass
@@ -268,12 +268,12 @@ class ReflectionDetector:
         self.light_labels = None if light_labels is None else np.unique(np.asarray(light_labels, np.int64))
         self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
         self.persistence = max(1, int(round(persistence_m * frames_per_metre)))
-        self.max_drift_r = max(1, _scale(max_drift, rows, SEED_ROWS))
-        self.max_drift_c = max(1, _scale(max_drift, cols, SEED_COLS))
-        self.filter_size = max(1, _scale(filter_size, rows, SEED_ROWS))
+        self.max_drift_r = max(1, _scale(max_drift, rows, THESIS_ROWS))
+        self.max_drift_c = max(1, _scale(max_drift, cols, THESIS_COLS))
+        self.filter_size = max(1, _scale(filter_size, rows, THESIS_ROWS))
         self.p1, self.p2 = p1, p2
         w = np.zeros(grid_shape, np.float32)
-        w[_scale(15, rows, SEED_ROWS) :, _scale(20, cols, SEED_COLS) : cols - _scale(20, cols, SEED_COLS)] = 1
+        w[_scale(15, rows, THESIS_ROWS) :, _scale(20, cols, THESIS_COLS) : cols - _scale(20, cols, THESIS_COLS)] = 1
         self.window = w
         self.tracker = BlobTracker(max_jump=max(self.max_drift_r, self.max_drift_c), max_gap=max_gap)
         self.reset()
@@ -286,7 +286,7 @@ class ReflectionDetector:
         (:func:`bright_percepts`) and keeping tracks over gaps of up to 1 m of travel
         (``max_gap``; a small mirror image flickers across the P1/P2 rule, more so on small
         grids: at 360×240 it needed 1 m, at 720×480 1 ft was enough)."""
-        grid = model.config.features.grid_shape(*model.frame_shape)
+        grid = model.config.features.grid_shape(*model.frame_shape_)
         if max_gap is None:
             max_gap = max(1, int(round(frames_per_metre)))
         return cls(
@@ -352,16 +352,16 @@ class PerceptClassifier:
     ) -> None:
         rows, cols = grid_shape
         self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
-        self.top = _scale(20, rows, SEED_ROWS)
-        self.r28, self.r33 = _scale(28, rows, SEED_ROWS), _scale(33, rows, SEED_ROWS)
+        self.top = _scale(20, rows, THESIS_ROWS)
+        self.r28, self.r33 = _scale(28, rows, THESIS_ROWS), _scale(33, rows, THESIS_ROWS)
         self.long_frames, self.move = int(long_frames), float(move)
-        self.filter_size = max(1, _scale(filter_size, rows, SEED_ROWS))
+        self.filter_size = max(1, _scale(filter_size, rows, THESIS_ROWS))
         self.p1, self.p2 = p1, p2
         w = np.zeros(grid_shape, np.float32)
         w[self.top :] = 1
         self.window = w
-        self.tracker = BlobTracker(max_jump=max(1.0, 3.0 * rows / SEED_ROWS))
-        self.bottom = rows - 1 - max(1, _scale(3, rows, SEED_ROWS))
+        self.tracker = BlobTracker(max_jump=max(1.0, 3.0 * rows / THESIS_ROWS))
+        self.bottom = rows - 1 - max(1, _scale(3, rows, THESIS_ROWS))
 
     def reset(self) -> None:
         self.tracker.reset()

@@ -1,0 +1,377 @@
+"""The compiler of a floor plan into a ``mujoco.MjSpec``: materials, walls, floor and ceiling, lamps,
+skylights, windows, fixtures and placed objects, and the lights beside them. :mod:`.world` owns the result."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SpecError
+from .layout import CELL, Layout
+from .objects import OBJECT_KINDS, ObjectPlacement
+from .plan import FloorPlan, WallStyle
+from .render import check_gl_variable
+from .textures import ceiling_texture, poster_texture, tile_texture, wall_texture
+
+check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
+import mujoco  # noqa: E402
+
+_GEOM_TYPES = {
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+}  # the geom kinds OBJECT_KINDS uses
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A camera on a Pioneer-class robot: height (m), pitch (deg, negative looks down), vertical fov (deg)."""
+
+    height: float = 0.75
+    pitch: float = -6.0
+    fovy: float = 42.0
+
+
+@dataclass(frozen=True)
+class LightSource:
+    kind: str  # lamp, skylight, window
+    pos: tuple[float, float, float]
+    base: tuple[float, float, float]
+
+
+def _quat_from_axes(x, y, z) -> np.ndarray:
+    mat = np.column_stack([x, y, z]).astype(np.float64).ravel()
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat)
+    return q
+
+
+def _wall_quat(normal) -> np.ndarray:
+    nx, ny = normal
+    return _quat_from_axes((-ny, nx, 0.0), (0.0, 0.0, 1.0), (nx, ny, 0.0))
+
+
+class _Builder:
+    def __init__(self, plan: FloorPlan, rng: np.random.Generator, quality: str) -> None:
+        self.plan = plan
+        self.rng = rng
+        self.quality = quality
+        self.spec = mujoco.MjSpec()
+        self.spec.modelname = plan.name
+        self.spec.compiler.degree = True
+        self.materials: dict[str, str] = {}
+        self.geom_kind: list[str] = []
+        self.geom_owner: list[str] = []
+        self.geom_object: list[int] = []
+        self.geom_names: list[str] = []
+        self.lights: list[LightSource] = []
+        self.panels: list[tuple[str, np.ndarray, str, str]] = []  # kind, corners, owner, material
+        self.n = 0
+        vis = self.spec.visual
+        vis.global_.offwidth = 720
+        vis.global_.offheight = 480
+        vis.quality.offsamples = 4 if quality == "quality" else 0
+        vis.quality.shadowsize = 2048 if quality == "quality" else 0
+        vis.quality.numquads = 8
+        vis.headlight.active = 1
+        vis.headlight.ambient = [0.22, 0.22, 0.22]
+        vis.headlight.diffuse = [0.12, 0.12, 0.12]
+        vis.headlight.specular = [0.0, 0.0, 0.0]
+
+    # -------------------------------------------------------------- materials
+    def texture_material(
+        self, key: str, img: np.ndarray, metres: float, reflectance: float = 0.0, emission: float = 0.0
+    ) -> str:
+        if key in self.materials:
+            return self.materials[key]
+        tex = self.spec.add_texture(
+            name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
+        )
+        tex.data = np.ascontiguousarray(img).tobytes()
+        mat = self.spec.add_material(name=f"mat_{key}")
+        textures = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
+        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = f"tex_{key}"
+        mat.textures = textures
+        mat.texuniform = True
+        mat.texrepeat = [2.0 / metres, 2.0 / metres]
+        mat.reflectance = reflectance
+        mat.emission = emission
+        mat.specular = 0.1
+        mat.shininess = 0.2
+        self.materials[key] = f"mat_{key}"
+        return self.materials[key]
+
+    def flat_material(self, key: str, rgba, emission: float = 0.0) -> str:
+        if key not in self.materials:
+            mat = self.spec.add_material(name=f"mat_{key}")
+            mat.rgba = list(rgba)
+            mat.emission = emission
+            mat.specular = 0.1
+            self.materials[key] = f"mat_{key}"
+        return self.materials[key]
+
+    def wall_material(self, style: WallStyle) -> str:
+        img, metres = wall_texture(style, self.rng)
+        return self.texture_material(f"wall_{style.name}", img, metres)
+
+    # -------------------------------------------------------------- geoms
+    def geom(
+        self, kind: str, owner: str, gtype, size, pos, quat=None, material=None, rgba=None, obj: int = -1, tag: str = ""
+    ) -> None:
+        name = f"{self.plan.name}_{owner}_{kind}{self.n}{tag}"
+        g = self.spec.worldbody.add_geom(
+            name=name, type=gtype, size=list(size) + [0.0] * (3 - len(size)), pos=list(pos)
+        )
+        if quat is not None:
+            g.quat = list(quat)
+        if material is not None:
+            g.material = material
+        if rgba is not None:
+            g.rgba = list(rgba)
+        g.contype = 0
+        g.conaffinity = 0
+        self.geom_kind.append(kind)
+        self.geom_owner.append(owner)
+        self.geom_object.append(obj)
+        self.geom_names.append(name)
+        self.n += 1
+
+    def wall_face(
+        self, kind: str, piece, length: float, z0: float, z1: float, material: str, lift: float = 0.0
+    ) -> None:
+        """A wall as a one-sided plane facing into free space, tessellated every 0.5 m for per-vertex light."""
+        (x0, y0), (x1, y1) = piece.p0, piece.p1
+        nx, ny = piece.normal
+        mx, my = (x0 + x1) / 2 + nx * lift, (y0 + y1) / 2 + ny * lift
+        self.geom(
+            kind,
+            piece.owner,
+            mujoco.mjtGeom.mjGEOM_PLANE,
+            (length / 2, (z1 - z0) / 2, 0.5),
+            (mx, my, (z0 + z1) / 2),
+            _wall_quat(piece.normal),
+            material,
+        )
+
+    def light(self, kind: str, pos, direction, diffuse, cutoff: float, exponent: float, attenuation) -> None:
+        li = self.spec.worldbody.add_light(
+            name=f"{self.plan.name}_{kind}{len(self.lights)}", pos=list(pos), dir=list(direction)
+        )
+        li.type = mujoco.mjtLightType.mjLIGHT_SPOT
+        li.diffuse = list(diffuse)
+        li.specular = [0.05, 0.05, 0.05]
+        li.ambient = [0.0, 0.0, 0.0]
+        li.cutoff = cutoff
+        li.exponent = exponent
+        li.attenuation = list(attenuation)
+        li.castshadow = False
+        self.lights.append(LightSource(kind, tuple(pos), tuple(diffuse)))
+
+    # -------------------------------------------------------------- the floor plan
+    def build(self, layout: Layout, objects: list[ObjectPlacement]) -> None:
+        """The whole floor, in a fixed order (the random textures and the geom ids depend on it)."""
+        self.floor_and_ceiling(layout)
+        self.walls(layout)
+        lamp_mat = self.flat_material("lamp", (1.0, 1.0, 0.97, 1), emission=1.0)
+        sky_mat = self.flat_material("skylight", (0.85, 0.92, 1.0, 1), emission=1.0)
+        win_mat = self.flat_material("window", (0.85, 0.92, 1.0, 1), emission=1.0)
+        for h in self.plan.hallways:
+            self.hallway_lights(h, {"lamp": lamp_mat, "skylight": sky_mat})
+            if h.window_at:
+                self.window(h, win_mat)
+        self.rooms(lamp_mat)
+        self.fixtures(layout)
+        self.add_objects(layout, objects)
+        cam = self.spec.worldbody.add_camera(name="robot_cam", pos=[0, 0, 1.0])
+        cam.fovy = CameraSpec().fovy
+
+    def floor_and_ceiling(self, layout: Layout) -> None:
+        """The tiled floor (the model's one mirror: its first geom) and the ceiling, over the layout."""
+        plan = self.plan
+        H = plan.ceiling_height
+        ny, nx = layout.owner.shape
+        ox, oy = layout.origin
+        cx, cy = ox + nx * CELL / 2, oy + ny * CELL / 2
+        sx, sy = nx * CELL / 2, ny * CELL / 2
+        img, metres = tile_texture(plan.tiles, self.rng)
+        floor_mat = self.texture_material(f"tiles_{plan.tiles.name}", img, metres, reflectance=plan.tiles.reflectance)
+        # the one reflective geom of this model: first in the model
+        self.geom("floor", "building", mujoco.mjtGeom.mjGEOM_PLANE, (sx, sy, 0.5), (cx, cy, 0.0), material=floor_mat)
+        cimg, cm = ceiling_texture(plan.ceiling_rgb, self.rng)
+        ceil_mat = self.texture_material("ceiling", cimg, cm)
+        self.geom(
+            "ceiling",
+            "building",
+            mujoco.mjtGeom.mjGEOM_PLANE,
+            (sx, sy, 0.5),
+            (cx, cy, H),
+            quat=(0, 1, 0, 0),
+            material=ceil_mat,
+        )
+
+    def walls(self, layout: Layout) -> None:
+        """Every wall piece: a baseboard band, then the paint (with its stripe band when it has one)."""
+        H = self.plan.ceiling_height
+        base_mat = self.flat_material("baseboard", (0.18, 0.16, 0.14, 1))
+        for piece in layout.wall_pieces():
+            length = float(np.hypot(piece.p1[0] - piece.p0[0], piece.p1[1] - piece.p0[1]))
+            mat = self.wall_material(piece.style)
+            self.wall_face("band", piece, length, 0.0, 0.12, base_mat, 0.004)
+            if piece.style.pattern == "stripe":
+                acc = self.flat_material(f"stripe_{piece.style.name}", (*piece.style.accent, 1))
+                self.wall_face("wall", piece, length, 0.12, 0.9, mat)
+                self.wall_face("band", piece, length, 0.9, 1.2, acc)
+                self.wall_face("wall", piece, length, 1.2, H, mat)
+            else:
+                self.wall_face("wall", piece, length, 0.12, H, mat)
+
+    def hallway_lights(self, h, mats: dict) -> None:
+        """Skylights (and outdoor stretches' open roof) and lamps along one hallway's stretches."""
+        plan, H = self.plan, self.plan.ceiling_height
+        sky_mat, lamp_mat = mats["skylight"], mats["lamp"]
+        d = np.array([h.b[0] - h.a[0], h.b[1] - h.a[1]], float) / max(h.length, 1e-9)
+        horiz = abs(d[0]) > 0.5
+        for st in h.stretches:
+            outdoor = st.label in plan.outdoor
+            if st.skylight or outdoor:
+                step = 3.0
+                for s in np.arange(st.start + step / 2, st.end, step):
+                    px, py = h.a[0] + d[0] * s, h.a[1] + d[1] * s
+                    half = (1.4, 0.9) if horiz else (0.9, 1.4)
+                    if outdoor:
+                        half = (1.5, h.width / 2) if horiz else (h.width / 2, 1.5)
+                    self.geom(
+                        "skylight",
+                        h.name,
+                        mujoco.mjtGeom.mjGEOM_BOX,
+                        (half[0], half[1], 0.02),
+                        (px, py, H - 0.02),
+                        material=sky_mat,
+                    )
+                    cs = np.array(
+                        [
+                            [px - half[0], py - half[1], H - 0.04],
+                            [px + half[0], py - half[1], H - 0.04],
+                            [px + half[0], py + half[1], H - 0.04],
+                            [px - half[0], py + half[1], H - 0.04],
+                        ]
+                    )
+                    self.panels.append(("skylight", cs, h.name, sky_mat))
+                    self.light("skylight", (px, py, H - 0.1), (0, 0, -1), (1.0, 1.0, 0.95), 75.0, 1.0, (1.0, 0.0, 0.03))
+            elif st.lamps:
+                start = st.start + h.lamp_spacing / 2
+                for s in np.arange(start, st.end, h.lamp_spacing):
+                    px, py = h.a[0] + d[0] * s, h.a[1] + d[1] * s
+                    half = (0.6, 0.2) if horiz else (0.2, 0.6)
+                    self.geom(
+                        "lamp",
+                        h.name,
+                        mujoco.mjtGeom.mjGEOM_BOX,
+                        (half[0], half[1], 0.02),
+                        (px, py, H - 0.02),
+                        material=lamp_mat,
+                    )
+                    self.light("lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06))
+
+    def window(self, h, win_mat: str) -> None:
+        """The window at one end of a hallway (``window_at``), its panel and the light through it."""
+        d = np.array([h.b[0] - h.a[0], h.b[1] - h.a[1]], float) / max(h.length, 1e-9)
+        end = np.array(h.b if h.window_at == "b" else h.a, float)
+        out = d if h.window_at == "b" else -d
+        wall = end + out * (h.width / 2)
+        face = wall - out * 0.015
+        n_in = -out
+        q = _quat_from_axes((-n_in[1], n_in[0], 0.0), (0, 0, 1), (n_in[0], n_in[1], 0.0))
+        self.geom("window", h.name, mujoco.mjtGeom.mjGEOM_BOX, (0.8, 0.65, 0.01), (face[0], face[1], 1.55), q, win_mat)
+        t = np.array([-n_in[1], n_in[0], 0.0])
+        c = np.array([face[0], face[1], 1.55])
+        cs = np.array(
+            [
+                c - 0.8 * t - [0, 0, 0.65],
+                c + 0.8 * t - [0, 0, 0.65],
+                c + 0.8 * t + [0, 0, 0.65],
+                c - 0.8 * t + [0, 0, 0.65],
+            ]
+        )
+        self.panels.append(("window", cs, h.name, win_mat))
+        lp = wall - out * 0.4
+        self.light(
+            "window",
+            (lp[0], lp[1], 1.6),
+            (n_in[0], n_in[1], -0.35),
+            (1.0, 1.0, 0.95),
+            60.0,
+            2.0,
+            (1.0, 0.0, 0.01),
+        )
+
+    def rooms(self, lamp_mat: str) -> None:
+        """A lamp in the middle of each room."""
+        plan, H = self.plan, self.plan.ceiling_height
+        for r in plan.rooms:
+            x0, y0, x1, y1 = r.rect
+            px, py = (x0 + x1) / 2, (y0 + y1) / 2
+            self.geom(
+                "lamp", r.name, mujoco.mjtGeom.mjGEOM_BOX, (0.6, 0.2, 0.02), (px, py, H - 0.02), material=lamp_mat
+            )
+            self.light("lamp", (px, py, H - 0.1), (0, 0, -1), (0.55, 0.55, 0.53), 80.0, 1.5, (1.0, 0.0, 0.06))
+
+    def fixtures(self, layout: Layout) -> None:
+        """The plan's fixed furniture (its geoms from ``OBJECT_KINDS``)."""
+        plan = self.plan
+        for k, (kind, fx, fy) in enumerate(plan.fixtures):
+            if not layout.is_free(fx, fy):
+                raise SpecError(f"fixture {k} ({kind}) of {plan.name!r} at ({fx}, {fy}) is not in free space")
+            for gtype, size, off, rgba in OBJECT_KINDS[kind]:
+                t = _GEOM_TYPES[gtype]
+                self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
+
+    def add_objects(self, layout: Layout, objects: list[ObjectPlacement]) -> None:
+        walls = None
+        for k, ob in enumerate(objects):
+            oid = ob.object_id if ob.object_id is not None else k
+            if not layout.is_free(ob.x, ob.y):
+                raise SpecError(
+                    f"object {k} ({ob.kind}) at ({ob.x:.2f}, {ob.y:.2f}) is not inside the free space of "
+                    f"{self.plan.name!r}"
+                )
+            if ob.kind == "poster":
+                if walls is None:
+                    walls = layout.wall_pieces()
+                best = None
+                for w in walls:
+                    p = _closest_on_segment(np.array([ob.x, ob.y]), np.array(w.p0), np.array(w.p1))
+                    dist = float(np.hypot(*(p - [ob.x, ob.y])))
+                    if best is None or dist < best[0]:
+                        best = (dist, p, w)
+                if best is None or best[0] > 1.5:
+                    raise SpecError(f"poster {k} at ({ob.x:.2f}, {ob.y:.2f}) is more than 1.5 m from any wall")
+                _, p, w = best
+                mat = self.texture_material(f"poster{oid}", poster_texture(self.rng), 1.0)
+                n = np.array(w.normal)
+                c = p + n * 0.012
+                self.geom(
+                    "object",
+                    f"obj{oid}",
+                    mujoco.mjtGeom.mjGEOM_BOX,
+                    (0.40, 0.50, 0.01),
+                    (c[0], c[1], 1.5),
+                    _wall_quat(w.normal),
+                    mat,
+                    obj=oid,
+                )
+                continue
+            cy, sy = np.cos(ob.yaw), np.sin(ob.yaw)
+            q = np.array([np.cos(ob.yaw / 2), 0, 0, np.sin(ob.yaw / 2)])
+            for gtype, size, off, rgba in OBJECT_KINDS[ob.kind]:
+                gx = ob.x + cy * off[0] - sy * off[1]
+                gy = ob.y + sy * off[0] + cy * off[1]
+                t = _GEOM_TYPES[gtype]
+                self.geom("object", f"obj{oid}", t, size, (gx, gy, off[2]), q, rgba=rgba, obj=oid)
+
+
+def _closest_on_segment(p, a, b):
+    v = b - a
+    t = np.clip(np.dot(p - a, v) / max(np.dot(v, v), 1e-12), 0, 1)
+    return a + t * v

@@ -1,0 +1,339 @@
+"""The memories of remembered patches and frames (hdloc.memory): PatchMemory, FrameMemory, FrameTracker."""
+
+import numpy as np
+import pytest
+from conftest import WORLD_H, WORLD_W
+
+import hdloc
+from hdloc import NovelObjectDetector, NoveltyConfig
+
+W, H = WORLD_W, WORLD_H
+
+
+# ---------------------------------------------------------------- the patch memory (beyond the thesis)
+def _unit_rows(rng, n, d, nnz=4):
+    m = np.zeros((n, d), np.float32)
+    for r in range(n):
+        m[r, rng.choice(d, nnz, replace=False)] = rng.random(nnz) + 0.1
+    return m / np.linalg.norm(m, axis=1, keepdims=True)
+
+
+def _features(dense, grid):
+    rows, cols = np.nonzero(dense)
+    indptr = np.zeros(dense.shape[0] + 1, np.int64)
+    np.add.at(indptr, rows + 1, 1)
+    return hdloc.PatchFeatures(
+        np.cumsum(indptr), cols.astype(np.int32), dense[rows, cols], grid, (0, 0), dense.shape[1]
+    )
+
+
+def test_greedy_leaders_matches_a_plain_loop(rng):
+    from hdloc.memory._kernels import greedy_leaders
+
+    dense = _unit_rows(rng, 60, 12, nnz=2)
+    f = _features(dense, (60, 1))
+    cand = np.arange(60, dtype=np.int64)[::-1].copy()
+    got = greedy_leaders(f.indptr, f.indices, f.values, cand, 0.8)
+    kept = []
+    for p in cand:
+        if all(dense[p] @ dense[q] < 0.8 for q in kept):
+            kept.append(p)
+    np.testing.assert_array_equal(cand[got], kept)
+
+
+def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
+    frames = [_features(np.vstack([_unit_rows(rng, 6, 40, 3) for _ in range(2)]), (3, 4)) for _ in range(12)]
+    mem = hdloc.PatchMemory(0.6).fit(frames)
+    dense_all = np.vstack([f.to_dense() for f in frames]).astype(np.float64)
+    dense_mem = (
+        hdloc.PatchFeatures(mem.indptr_, mem.indices_, mem.values_, (len(mem), 1), (0, 0), 40)
+        .to_dense()
+        .astype(np.float64)
+    )
+    # every training patch lies within the radius of a kept one; kept ones are >= radius apart
+    d_all = np.sqrt(np.maximum(2 - 2 * dense_all @ dense_mem.T, 0))
+    assert d_all.min(1).max() < 0.6 + 1e-6
+    d_mem = np.sqrt(np.maximum(2 - 2 * dense_mem @ dense_mem.T, 0)) + 10 * np.eye(len(mem))
+    assert d_mem.min() >= 0.6 - 1e-6
+    # scores are the exact nearest-remembered distances
+    q = _features(_unit_rows(rng, 12, 40, 3), (3, 4))
+    ref = np.sqrt(np.maximum(2 - 2 * (q.to_dense().astype(np.float64) @ dense_mem.T).max(1), 0)).reshape(3, 4)
+    np.testing.assert_allclose(mem.distances(q), ref, atol=1e-5)
+    assert mem.threshold(2.0) == pytest.approx(mem.median_ + 2.0 * mem.spread_)
+    # persistence: a round trip, and clear errors for bad files and inputs
+    path = mem.save(tmp_path / "mem.npz")
+    back = hdloc.PatchMemory.load(path)
+    np.testing.assert_allclose(back.distances(q), mem.distances(q))
+    assert back.threshold() == mem.threshold()
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(hdloc.ModelFormatError, match="truncated or corrupt"):
+        hdloc.PatchMemory.load(bad)
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(hdloc.ModelFormatError, match="not an hdloc patch memory"):
+        hdloc.PatchMemory.load(tmp_path / "other.npz")
+    with pytest.raises(hdloc.HdlocError, match="at least 10 frames"):
+        hdloc.PatchMemory().fit(frames[:4])
+    with pytest.raises(hdloc.HdlocError, match="bins"):
+        mem.distances(_features(_unit_rows(rng, 12, 30, 3), (3, 4)))
+    with pytest.raises(hdloc.HdlocError, match="not calibrated"):
+        hdloc.PatchMemory().fit(frames[:4], calibrate=False).threshold()
+
+
+def test_memory_with_its_own_features(world_model, tmp_path):
+    model, frames = world_model
+    mem = hdloc.PatchMemory().fit_frames(frames[:40])
+    assert mem.config.achromatic_saturation == 0.15
+    det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
+    grid = det.score_frame(frames[41])
+    ref = mem.distances(hdloc.FeatureExtractor(mem.config)(frames[41]))
+    np.testing.assert_array_equal(grid, ref)
+    assert not np.array_equal(
+        grid, hdloc.PatchMemory().fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41]))
+    )
+    with pytest.raises(hdloc.HdlocError, match="score_frame"):
+        det.scores(model.features(frames[41]))
+    back = hdloc.PatchMemory.load(mem.save(tmp_path / "m.npz"))
+    assert back.config == mem.config
+    np.testing.assert_array_equal(back.distances_frame(frames[41]), grid)
+    with pytest.raises(hdloc.HdlocError, match="fit_frames"):
+        hdloc.PatchMemory().fit([model.features(f) for f in frames[:10]]).features(frames[0])
+    # the thesis's path through score_frame: the model's D_p
+    plain = NovelObjectDetector(model)
+    np.testing.assert_array_equal(plain.score_frame(frames[41]), model.recognize(frames[41]).patch_distances)
+
+
+# ---------------------------------------------------------------- the frame memory (beyond the thesis)
+def _l1_reference(train_desc, q):
+    return np.abs(train_desc - q[None]).sum(1)
+
+
+def _place_tour(rng, n_places):
+    """10 frames of 12 patches from each of ``n_places`` "places" (8 patches each, over bins 0..29
+    of 40: bins 30.. unused), with a patch memory (radius 0.3) of them."""
+    places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(n_places)]
+    frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(10 * n_places)]
+    return places, frames, hdloc.PatchMemory(0.3).fit(frames)
+
+
+def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
+    # 30 frames of 12 patches over 40 bins, each frame drawing its patches from one of 3 "places"
+    places, frames, mem = _place_tour(rng, 3)
+    labels = np.repeat([0, 1, 2], 10)
+    fm = hdloc.FrameMemory(mem, exclude=2).fit(frames, labels)
+    assert len(fm) == 30 and fm.threshold(2.0) == pytest.approx(fm.median_ + 2.0 * fm.spread_)
+    # descriptors: histograms of nearest remembered patches, column 0 the novel ones, summing to 1
+    idx, dist = mem.nearest(frames[4])
+    want = np.zeros(len(mem) + 1)
+    for i, d in zip(idx.ravel(), dist.ravel()):
+        want[0 if d > fm.novel_distance_ else i + 1] += 1 / 12
+    np.testing.assert_allclose(fm.describe(frames[4]), want, atol=1e-6)
+    # a query is matched to the nearest remembered frame by plain L1
+    train = np.array([fm.describe(f) for f in frames])
+    q = _features(places[1][rng.integers(0, 8, 12)], (3, 4))
+    m = fm.match(q)
+    ref = _l1_reference(train, fm.describe(q))
+    assert m.distance == pytest.approx(ref.min(), abs=1e-5) and ref[m.frame] == pytest.approx(ref.min(), abs=1e-5)
+    assert m.label == 1
+    # a frame of bins no training patch uses is wholly novel: distance 2, over the threshold
+    alien = np.zeros((12, 40), np.float32)
+    alien[:, 35] = 1.0
+    far = fm.match(_features(alien, (3, 4)))
+    assert far.distance == pytest.approx(2.0) and far.distance > fm.threshold()
+    # remembering it (label 7) makes it a known view of label 7
+    assert fm.remember([_features(alien, (3, 4))], 7) == 31
+    again = fm.match(_features(alien, (3, 4)))
+    assert again.distance == pytest.approx(0.0, abs=1e-6) and again.label == 7
+    # persistence
+    back = hdloc.FrameMemory.load(fm.save(tmp_path / "fm.npz"))
+    assert back.match(q) == fm.match(q) and back.threshold() == fm.threshold() and len(back) == 31
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes((tmp_path / "fm.npz").read_bytes()[:200])
+    with pytest.raises(hdloc.ModelFormatError):
+        hdloc.FrameMemory.load(bad)
+    with pytest.raises(hdloc.ModelFormatError, match="not an hdloc frame memory"):
+        hdloc.FrameMemory.load(mem.save(tmp_path / "patches.npz"))
+    # bad input
+    with pytest.raises(ValueError, match="one label per frame"):
+        hdloc.FrameMemory(mem).fit(frames, labels[:5])
+    with pytest.raises(hdloc.HdlocError, match="at least"):
+        hdloc.FrameMemory(mem, exclude=2).fit(frames[:8])
+    with pytest.raises(hdloc.HdlocError, match="at least one frame"):
+        hdloc.FrameMemory(mem).fit([])
+
+
+def test_frame_tracker_matches_a_stretch_of_frames(rng):
+    _, frames, mem = _place_tour(rng, 4)
+    fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    # restricted matching is the plain search over the window
+    q = frames[25]
+    full = np.array([np.abs(fm.describe(f) - fm.describe(q)).sum() for f in frames])
+    m = fm.match(q, around=5, window=3)
+    assert 2 <= m.frame <= 8 and m.distance == pytest.approx(full[2:9].min(), abs=1e-5)
+    with pytest.raises(ValueError, match="outside"):
+        fm.match(q, around=100, window=3)
+    # the tracker against a plain reference: argmin_j sum_k d(t-k, j-k)
+    tour = [frames[i] for i in range(12, 20)]
+    d = np.array([[np.abs(fm.describe(f) - fm.describe(g)).sum() for g in frames] for f in tour])
+    tr = hdloc.FrameTracker(fm, length=4)
+    for t, f in enumerate(tour):
+        got = tr.step(f)
+        ref = np.full(40, np.inf)
+        for j in range(40):
+            ks = range(min(4, t + 1))
+            if j - max(ks) >= 0:
+                ref[j] = sum(d[t - k, j - k] for k in ks)
+        assert got.frame == int(np.argmin(ref)) and got.distance == pytest.approx(d[t, got.frame], abs=1e-5)
+        own = tr.nearest()  # the frame's own nearest, from the same distances: FrameMemory.match
+        assert own == fm.match(f) and own.distance == pytest.approx(d[t].min(), abs=1e-5)
+    assert tr.last.frame == 19  # driven in step with the memory: it lands on the same frame
+    # a frame remembered since the tracker started: the old distances are padded
+    fm.remember([frames[0]], 9)
+    assert tr.step(frames[20]).frame <= 40
+    tr.reset()
+    with pytest.raises(hdloc.HdlocError, match="before any step"):
+        tr.nearest()
+    assert tr.last is None and tr.step(frames[33]).frame == 33
+    with pytest.raises(ValueError):
+        hdloc.FrameTracker(fm, length=0)
+
+
+def test_local_distances_use_only_the_words_of_nearby_frames(rng):
+    places, frames, mem = _place_tour(rng, 3)
+    fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    dense_mem = (
+        hdloc.PatchFeatures(mem.indptr_, mem.indices_, mem.values_, (len(mem), 1), (0, 0), 40)
+        .to_dense()
+        .astype(np.float64)
+    )
+    q = _features(np.vstack([places[0][:6], places[2][:6]]), (3, 4))  # half from place 0, half from place 2
+    span = 3
+    words = sorted({int(i) for k in range(20 - span, 20 + span + 1) for i in mem.nearest(frames[k])[0].ravel()})
+    ref = np.sqrt(np.maximum(2 - 2 * (q.to_dense().astype(np.float64) @ dense_mem[words].T).max(1), 0)).reshape(3, 4)
+    got = fm.local_distances(q, 20, span)
+    np.testing.assert_allclose(got, ref, atol=1e-5)
+    assert got.ravel()[6:].max() < 0.3 and got.ravel()[:6].min() > 0.3  # place 2's patches known there, place 0's not
+    with pytest.raises(ValueError, match="frame must lie"):
+        fm.local_distances(q, 30)
+
+
+def test_bright_cells_match_a_plain_loop(rng):
+    cfg = hdloc.FeatureConfig(patch_size=5, hop=3)
+    frame = (rng.random((20, 26, 3)) * 255).astype(np.uint8)
+    frame[2:12, 4:15] = 255
+    got = hdloc.bright_cells(frame, cfg)
+    import cv2
+
+    v = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)[..., 2] >= 0.95 * 255
+    rows, cols = cfg.grid_shape(20, 26)
+    ref = np.array([[v[r * 3 : r * 3 + 5, c * 3 : c * 3 + 5].mean() >= 0.5 for c in range(cols)] for r in range(rows)])
+    np.testing.assert_array_equal(got, ref)
+    assert got.any() and not got.all()
+
+
+def test_a_computed_nearest_search_stands_in_for_the_features(rng):
+    _, frames, mem = _place_tour(rng, 3)
+    fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    q = frames[17]
+    nn = mem.nearest(q)
+    np.testing.assert_array_equal(fm.describe(None, nn), fm.describe(q))
+    assert fm.match(None, nearest=nn) == fm.match(q)
+    a, b = hdloc.FrameTracker(fm), hdloc.FrameTracker(fm)
+    assert [a.step(f) for f in frames[10:15]] == [b.step(None, mem.nearest(f)) for f in frames[10:15]]
+
+
+def _remember_one_by_one(fm, features, labels):
+    """The reference: each frame's patches remembered in turn, then every frame described against
+    the grown memory (what ``FrameMemory.remember`` did before ``remember_frames``)."""
+    added = [fm.patches.remember(f) for f in features]
+    return fm.remember(features, labels, patches=False), added
+
+
+def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
+    import copy
+
+    _, frames, _ = _place_tour(rng, 3)
+    extra = _place_tour(rng, 2)[1]  # other "places": most of their patches are new rows
+    model, world = world_model
+    wm = hdloc.PatchMemory().fit_frames(world[:40:2])
+    cases = [
+        (hdloc.FrameMemory(_place_tour(rng, 3)[2], calibrate=False).fit(frames), extra),
+        (
+            hdloc.FrameMemory(wm, calibrate=False).fit([wm.features(f) for f in world[:40:2]]),
+            [wm.features(f) for f in world[41:120:3]],
+        ),
+    ]
+    zero = False  # some frame added no row (the numbering of the rows' frames must not slip)
+    for fm, new in cases:
+        a, b = copy.deepcopy(fm), copy.deepcopy(fm)
+        n_rows, first = len(fm.patches), int(fm.patches.frame_of_.max()) + 1
+        size, added = _remember_one_by_one(a, new, 5)
+        assert size == b.remember(new, 5) == len(fm) + len(new)
+        assert len(b.patches) > n_rows  # rows were added
+        zero = zero or 0 in added
+        for attr in ("indptr_", "indices_", "values_"):
+            np.testing.assert_array_equal(getattr(a.patches, attr), getattr(b.patches, attr))
+        # each row is credited to the frame of the batch that added it
+        np.testing.assert_array_equal(b.patches.frame_of_[n_rows:], np.repeat(first + np.arange(len(new)), added))
+        np.testing.assert_array_equal(a.descriptors_, b.descriptors_)
+        np.testing.assert_array_equal(a.labels_, b.labels_)
+        # the nearest grids it returns are those of the grown memory
+        c = copy.deepcopy(fm)
+        for f, (idx, dist) in zip(new, c.patches.remember_frames(new)):
+            ref_i, ref_d = c.patches.nearest(f)
+            np.testing.assert_array_equal(idx, ref_i)
+            np.testing.assert_array_equal(dist, ref_d)
+    assert zero
+    assert fm.patches.remember_frames([]) == []
+    with pytest.raises(hdloc.HdlocError, match="bins per patch"):
+        cases[0][0].patches.remember_frames([wm.features(world[0])])
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
+    from hdloc._core.sparse import nearest_neighbour
+    from hdloc.memory import patches as _memory
+
+    _, frames = world_model
+    mem = hdloc.PatchMemory().fit_frames(frames[:60:3])
+    f = mem.features(frames[100])
+    assert f.n_patches >= 2 * _memory._MIN_ROWS  # it is split
+    want = nearest_neighbour(f.indptr, f.indices, f.values, *mem._post, len(mem))
+    monkeypatch.setattr(_memory, "SEARCH_THREADS", threads)
+    idx, dist = mem.nearest(f)
+    np.testing.assert_array_equal(idx.ravel(), want[0])
+    np.testing.assert_array_equal(dist.ravel(), np.sqrt(np.maximum(2.0 - 2.0 * want[1], 0.0)).astype(np.float32))
+    monkeypatch.setattr(_memory, "SEARCH_THREADS", 1)
+    np.testing.assert_array_equal(mem.nearest(f)[0], idx)
+
+
+def test_the_threaded_search_survives_a_fork(world_model):
+    """A vector env forks workers after the parent searched: the child must not wait on the
+    parent's (absent) search threads."""
+    import multiprocessing as mp
+
+    _, frames = world_model
+    mem = hdloc.PatchMemory().fit_frames(frames[:40:4])
+    f = mem.features(frames[50])
+    want = mem.nearest(f)[0]  # the parent's pool exists now
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(_nearest_rows, (mem, f)).get(timeout=60)
+    np.testing.assert_array_equal(got, want)
+
+
+def _nearest_rows(mem, f):
+    return mem.nearest(f)[0]
+
+
+def test_set_search_threads_is_checked_and_returns_the_previous_number():
+    from hdloc.memory import patches as _memory
+    from hdloc.memory import set_search_threads
+
+    prev = set_search_threads(3)
+    try:
+        assert _memory.SEARCH_THREADS == 3 and set_search_threads(1) == 3
+        with pytest.raises(ValueError, match="int >= 1"):
+            set_search_threads(0)
+    finally:
+        set_search_threads(prev)
