@@ -53,6 +53,9 @@ def main() -> None:
         means = (means / np.linalg.norm(means, axis=1, keepdims=True)).astype(np.float32)
         clf = hdloc.NearestMeanClassifier(means)
         t_nm = median_ms(lambda: clf.segment(feats), 200)
+        keep = hdloc.percepts.set_label_threads(1)
+        t_nm1 = median_ms(lambda: clf.segment(feats), 200)
+        hdloc.percepts.set_label_threads(keep)
         import scipy.sparse as sp
 
         csr = sp.csr_matrix((feats.values, feats.indices, feats.indptr), shape=(feats.n_patches, feats.n_features))
@@ -61,6 +64,7 @@ def main() -> None:
         t_dense = median_ms(lambda: (dense @ means.T).argmax(1), 3)
         rows.append((f"nearest mean K={k}", t_nm, "scipy CSR @ means.T", t_sp, target))
         rows.append((f"nearest mean K={k}", t_nm, "dense numpy (BLAS)", t_dense, target))
+        rows.append((f"  in 1 thread, K={k}", t_nm1, "scipy CSR @ means.T", t_sp, target))
     print(f"{'kernel':<22} {'ms/frame':>9} {'target':>7}   {'baseline':<24} {'ms/frame':>9} {'speed-up':>9}")
     for name, t, bname, bt, target in rows:
         print(f"{name:<22} {t:>9.3f} {target:>7.1f}   {bname:<24} {bt:>9.3f} {bt / t:>8.1f}x")

@@ -7,7 +7,10 @@ frames; frames/s; what learning a novel region's frames into the frame memory co
 (``FrameMemory.remember``, beside remembering them frame by frame); memory of the monitor (its
 arrays) and peak RSS.
 
-Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200]``
+Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of real footage (exact
+and with an index): its build time and ms per matched frame.
+
+Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200] [--real DIR]``
 (720x480: the thesis's frames; fitting the memories then takes several minutes).
 """
 
@@ -38,7 +41,29 @@ def _nbytes(obj, seen=None) -> int:
     return 0
 
 
-def _stream(model, monitor, plain, frames) -> None:
+def _recall(exact, fast, frames) -> str:
+    """How often the indexed monitor's nearest-patch search finds what the exact search of the same
+    rows finds, and how far off it is when it does not."""
+    import hdloc
+
+    mem = fast.memory
+    same_rows = hdloc.PatchMemory(mem.radius, mem.config)._set(
+        mem.indptr_, mem.indices_, mem.values_, mem.n_features_, mem.frame_of_
+    )
+    got = [mem.nearest(mem.features(f)) for f in frames]
+    ref = [same_rows.nearest(mem.features(f)) for f in frames]
+    same = np.mean(np.concatenate([(g[0] == r[0]).ravel() for g, r in zip(got, ref)]))
+    excess = np.concatenate([(g[1] - r[1]).ravel() for g, r in zip(got, ref)])
+    thr = mem.threshold(fast.config.objects.multiplier)
+    flips = np.mean(np.concatenate([((g[1] > thr) != (r[1] > thr)).ravel() for g, r in zip(got, ref)]))
+    return (
+        f"index: {len(mem)} rows ({len(exact.memory)} exact), the exact nearest row for {same:.3f} of the patches; "
+        f"distance excess mean {excess.mean():.4f}, 99th percentile {np.quantile(excess, 0.99):.3f}; "
+        f"{flips:.4f} of the cells on the other side of the novelty threshold"
+    )
+
+
+def _stream(model, monitor, plain, frames, indexed=None) -> None:
     """Each stage's ms/frame on one loop, beside ``model.recognize``."""
     from hdloc.memory import set_search_threads
 
@@ -58,6 +83,8 @@ def _stream(model, monitor, plain, frames) -> None:
         "  without the lighting test": plain.step,
         "  search in 1 thread, not the default": one_thread,
     }
+    if indexed is not None:
+        rows["  with an index (IndexConfig())"] = indexed.step
     ms = {}
     for name, fn in rows.items():
         fn(frames[0])  # warm-up (numba, caches)
@@ -101,12 +128,43 @@ def _learning(monitor, W: int, H: int, n_frames: int) -> None:
     )
 
 
+def _real(path: str, n: int, query: str | None) -> None:
+    """A FrameMemory of the first ``n`` frames of real footage, exact and with an index: the time to
+    build it and to match the frames of ``query`` (another traversal; default the same footage)."""
+    import hdloc
+    from sim_worlds import read_tour
+
+    tour = read_tour(path)
+    frames = [tour.frame(i) for i in range(min(n, len(tour)))]
+    other = read_tour(query) if query else tour
+    held = [other.frame(i) for i in range(0, len(other), 2)]
+    h, w = frames[0].shape[:2]
+    print(f"\nreal footage {path}: {len(frames)} frames {w}x{h}; matched: {len(held)} frames of {query or path}")
+    print(f"  {'FrameMemory':<34} {'built s':>8} {'match ms/frame':>15} {'words':>7}  same nearest frame")
+    ref = None
+    for name, index in (("exact (baseline)", None), ("index, IndexConfig()", hdloc.memory.IndexConfig())):
+        t = time.perf_counter()
+        fm = hdloc.FrameMemory(index=index).fit_frames(frames)
+        t_build = time.perf_counter() - t
+        queries = [fm.patches.features(f) for f in held]
+        fm.match(queries[0])
+        t = time.perf_counter()
+        got = [fm.match(q).frame for q in queries]
+        t_match = (time.perf_counter() - t) / len(queries) * 1000
+        ref = got if ref is None else ref
+        same = np.mean(np.array(got) == np.array(ref))
+        print(f"  {name:<34} {t_build:>8.1f} {t_match:>15.1f} {len(fm.patches):>7}  {same:.3f}")
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
     p.add_argument("--height", type=int, default=240)
     p.add_argument("--frames", type=int, default=200, help="frames of the test loop to stream")
     p.add_argument("--learn-frames", type=int, default=150, help="frames of a new building to learn (timed)")
+    p.add_argument("--real", default=None, help="a tour or image folder of real footage: FrameMemory on its frames")
+    p.add_argument("--real-frames", type=int, default=200)
+    p.add_argument("--real-query", default=None, help="another traversal of the same place to match (default: --real)")
     a = p.parse_args()
     import hdloc
     from sim_worlds import TourGenerator, TourSpec
@@ -128,8 +186,16 @@ def main() -> None:
     )
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
-    _stream(model, monitor, plain, frames)
+    t = time.perf_counter()
+    indexed = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(index=hdloc.memory.IndexConfig())).fit(
+        train
+    )
+    print(f"with an index (IndexConfig()): {indexed} built in {time.perf_counter() - t:.1f} s ({t_fit:.1f} s exact)")
+    print("  " + _recall(monitor, indexed, frames[::10]))
+    _stream(model, monitor, plain, frames, indexed)
     _learning(monitor, W, H, a.learn_frames)
+    if a.real is not None:
+        _real(a.real, a.real_frames, a.real_query)
     print(
         f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); "
         f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB"

@@ -36,6 +36,12 @@ REFERENCES = {
     "hdloc.features._kernels.bin_codes": "test_kernels::test_patch_features",
     "hdloc.features._kernels.patch_histograms": "test_kernels::test_patch_features",
     "hdloc.memory._kernels.greedy_leaders": "test_memory::test_greedy_leaders_matches_a_plain_loop",
+    "hdloc.memory._kernels.probe_nearest": (
+        "test_memory::test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists"
+    ),
+    "hdloc.memory._kernels.list_postings": (
+        "test_memory::test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists"
+    ),
     "hdloc.memory._kernels.dtw_alignment": "test_splits::test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search",  # noqa: E501
     "hdloc.percepts._kernels.nearest_mean": "test_segment::test_matches_reference",
     "hdloc.percepts._kernels.label_sums": "test_kernels::test_label_sums",

@@ -337,3 +337,67 @@ def test_set_search_threads_is_checked_and_returns_the_previous_number():
             set_search_threads(0)
     finally:
         set_search_threads(prev)
+
+
+def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng):
+    """probe_nearest against numpy: the nearest row among the rows of the lists whose centroids
+    have the largest dots with the patch (ties: lower list, lower row)."""
+    from hdloc.memory._kernels import list_postings, probe_nearest
+
+    db = _unit_rows(rng, 300, 40, 4)
+    cent = _unit_rows(rng, 12, 40, 10)
+    lists = np.argmax(db @ cent.T, axis=1).astype(np.int32)
+    q = np.vstack([_unit_rows(rng, 60, 40, 3), db[:5]])  # some patches equal to remembered rows
+    f, m = _features(q, (q.shape[0], 1)), _features(db, (db.shape[0], 1))
+    layout = list_postings(m.indptr, m.indices, m.values, lists, cent.shape[0], 40)
+    cent_t = np.ascontiguousarray(cent.T)
+    for probe in (1, 3, 12):
+        idx, dot = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, *layout, len(db), 0, len(q))
+        for p in range(len(q)):
+            c = q[p] @ cent.T
+            chosen = np.argsort(-c, kind="stable")[:probe]
+            rows = np.flatnonzero(np.isin(lists, chosen))
+            d = db[rows] @ q[p]
+            want = rows[np.argmax(d)] if d.size and d.max() > 0 else 0
+            assert idx[p] == want and dot[p] == pytest.approx(max(d.max(initial=0.0), 0.0), abs=1e-6)
+    # probing every list is the exact search
+    from hdloc._core.sparse import nearest_neighbour, postings
+
+    exact = nearest_neighbour(f.indptr, f.indices, f.values, *postings(m.indptr, m.indices, m.values, 40), len(db))
+    np.testing.assert_array_equal(idx, exact[0])
+    np.testing.assert_array_equal(dot, exact[1])
+
+
+def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_model, tmp_path):
+    model, frames = world_model
+    exact = hdloc.PatchMemory().fit_frames(frames[:60])
+    index = hdloc.memory.IndexConfig(probe=4)
+    fast = hdloc.PatchMemory(index=index).fit_frames(frames[:60])
+    assert fast.centroids_ is not None and fast.lists_.shape == (len(fast),)
+    # every row is in the list of its nearest centroid
+    f = fast._as_features()
+    np.testing.assert_array_equal(fast.lists_, hdloc.NearestMeanClassifier(fast.centroids_).dots(f)[0])
+    test = [fast.features(x) for x in frames[60:80]]
+    # leader selection by the index keeps a few more patches (a patch whose near leader it misses)
+    assert len(exact) <= len(fast) <= 1.25 * len(exact)
+    # against the exact search of the same rows: never nearer, and the same row for most patches
+    same_rows = hdloc.PatchMemory(fast.radius, fast.config)._set(
+        fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_
+    )
+    got = [fast.nearest(t) for t in test]
+    ref = [same_rows.nearest(t) for t in test]
+    assert all(np.all(g[1] >= r[1] - 1e-6) for g, r in zip(got, ref))
+    assert np.mean(np.concatenate([(g[0] == r[0]).ravel() for g, r in zip(got, ref)])) >= 0.9
+    full = hdloc.PatchMemory(index=hdloc.memory.IndexConfig(probe=10_000)).fit_frames(frames[:60])
+    np.testing.assert_array_equal(  # probing every list: the exact memory and search
+        np.concatenate([full.distances(t).ravel() for t in test]),
+        np.concatenate([exact.distances(t).ravel() for t in test]),
+    )
+    back = hdloc.PatchMemory.load(fast.save(tmp_path / "ix.npz"))
+    assert back.index == index
+    np.testing.assert_array_equal(back.lists_, fast.lists_)
+    np.testing.assert_array_equal(back.distances(test[0]), fast.distances(test[0]))
+    added = fast.remember(test[0])  # rows appended get their lists
+    assert fast.lists_.shape == (len(fast),) and added >= 0
+    with pytest.raises(ValueError, match="probe"):
+        hdloc.memory.IndexConfig(probe=0)

@@ -183,6 +183,10 @@ def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
 def test_monitor_config_checks_and_round_trips():
     cfg = hdloc.MonitorConfig(objects=hdloc.NoveltyConfig(multiplier=2.5), max_buffer=40, lighting=False)
     assert hdloc.MonitorConfig.from_dict(cfg.to_dict()) == cfg
+    indexed = hdloc.MonitorConfig(index=hdloc.memory.IndexConfig(probe=3))
+    assert hdloc.MonitorConfig.from_dict(json.loads(json.dumps(indexed.to_dict()))) == indexed
+    with pytest.raises(TypeError, match="IndexConfig"):
+        hdloc.MonitorConfig(index={"probe": 3})
     assert json.loads(json.dumps(cfg.to_dict()))["objects"]["multiplier"] == 2.5  # plain JSON
     for bad in (dict(max_buffer=0), dict(track_length=0), dict(min_fraction=0.0), dict(radius=2.5)):
         with pytest.raises(ValueError):

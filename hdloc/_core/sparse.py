@@ -19,11 +19,12 @@ def gather_dots(indptr, indices, values, means_t, q, dots):
     """``dots[i] = Σ_j values[j] · means_t[indices[j], i]`` over patch ``q``'s non-zeros (float64)."""
     for i in range(dots.shape[0]):
         dots[i] = 0.0
+    k = dots.shape[0]
     for j in range(indptr[q], indptr[q + 1]):
         v = np.float64(values[j])
-        row = means_t[indices[j]]
-        for i in range(dots.shape[0]):
-            dots[i] += v * row[i]
+        b = indices[j]
+        for i in range(k):  # indexed in place: a row view per non-zero costs a third of the time
+            dots[i] += v * means_t[b, i]
 
 
 @njit(**NJIT_FLAGS)

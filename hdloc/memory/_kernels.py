@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import sparse_dot
+from .._core.sparse import gather_dots, sparse_dot
 
 
 @njit(**NJIT_FLAGS)
@@ -78,3 +78,118 @@ def dtw_alignment(dist):
         if i != row or dist[i, j] <= dist[i, out[i]]:  # walking back: a row's columns come last to first
             out[i] = j
     return out
+
+
+@njit(**NJIT_FLAGS)
+def list_postings(indptr, indices, values, lists, n_lists, n_features):
+    """The postings of a CSR memory grouped by list, for :func:`probe_nearest`: each bin's entries
+    ordered by (list, row), and per bin a directory of the lists present in it.
+
+    Returns ``bptr`` (n_features + 1: bin b's directory entries ``[bptr[b], bptr[b+1])``),
+    ``dir_list``, ``dir_lo``, ``dir_hi`` (each entry: a list and its range of entries) and the
+    entries ``ent_rows`` (int32), ``ent_vals`` (float32)."""
+    n = indptr.shape[0] - 1
+    nnz = indptr[n]
+    order = np.argsort(lists, kind="mergesort")  # rows by list, rows ascending within a list
+    colptr = np.zeros(n_features + 1, np.int64)
+    for j in range(nnz):
+        colptr[indices[j] + 1] += 1
+    for b in range(n_features):
+        colptr[b + 1] += colptr[b]
+    fill = colptr[:-1].copy()
+    ent_rows = np.empty(nnz, np.int32)
+    ent_vals = np.empty(nnz, np.float32)
+    ent_list = np.empty(nnz, np.int32)
+    for t in range(n):
+        q = order[t]
+        for j in range(indptr[q], indptr[q + 1]):
+            k = fill[indices[j]]
+            ent_rows[k] = q
+            ent_vals[k] = values[j]
+            ent_list[k] = lists[q]
+            fill[indices[j]] = k + 1
+    bptr = np.zeros(n_features + 1, np.int64)
+    dir_list = np.empty(nnz, np.int32)
+    dir_lo = np.empty(nnz, np.int64)
+    dir_hi = np.empty(nnz, np.int64)
+    m = 0
+    for b in range(n_features):
+        k = colptr[b]
+        while k < colptr[b + 1]:
+            lst = ent_list[k]
+            dir_list[m] = lst
+            dir_lo[m] = k
+            while k < colptr[b + 1] and ent_list[k] == lst:
+                k += 1
+            dir_hi[m] = k
+            m += 1
+        bptr[b + 1] = m
+    return bptr, dir_list[:m].copy(), dir_lo[:m].copy(), dir_hi[:m].copy(), ent_rows, ent_vals
+
+
+@njit(**NJIT_FLAGS)
+def probe_nearest(
+    a_indptr, a_indices, a_values, cent_t, n_probe, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, n_b, lo, hi
+):
+    """Nearest memory row (largest dot) of patches ``[lo, hi)`` of A among the rows of the
+    ``n_probe`` lists whose centroids (columns of ``cent_t``, ``(n_features, n_lists)``) lie nearest
+    each patch — an inverted-file search: exact within the lists it probes. Ties go to the lowest
+    row; a patch sharing no bin with any probed row gets row 0, dot 0. Returns (rows int64, dots)."""
+    n_lists = cent_t.shape[1]
+    best_i = np.zeros(hi - lo, np.int64)
+    best_d = np.zeros(hi - lo, np.float64)
+    acc = np.zeros(n_b, np.float64)
+    touched = np.empty(n_b, np.int32)
+    cdots = np.empty(n_lists, np.float64)
+    probe = np.empty(n_probe, np.int32)
+    pdot = np.empty(n_probe, np.float64)
+    for p in range(lo, hi):
+        gather_dots(a_indptr, a_indices, a_values, cent_t, p, cdots)
+        m_probe = 0  # the n_probe largest, kept sorted (ties: the lower list first)
+        for c in range(n_lists):
+            d = cdots[c]
+            if m_probe == n_probe and d <= pdot[m_probe - 1]:
+                continue
+            pos = m_probe if m_probe < n_probe else n_probe - 1
+            while pos > 0 and pdot[pos - 1] < d:
+                if pos < n_probe:
+                    pdot[pos] = pdot[pos - 1]
+                    probe[pos] = probe[pos - 1]
+                pos -= 1
+            pdot[pos] = d
+            probe[pos] = c
+            if m_probe < n_probe:
+                m_probe += 1
+        m = 0
+        for j in range(a_indptr[p], a_indptr[p + 1]):
+            b = a_indices[j]
+            v = np.float64(a_values[j])
+            d0, d1 = bptr[b], bptr[b + 1]
+            for t in range(m_probe):
+                lst = probe[t]
+                x, y = d0, d1  # binary search of the list in bin b's directory
+                while x < y:
+                    mid = (x + y) // 2
+                    if dir_list[mid] < lst:
+                        x = mid + 1
+                    else:
+                        y = mid
+                if x < d1 and dir_list[x] == lst:
+                    for k in range(dir_lo[x], dir_hi[x]):
+                        r = ent_rows[k]
+                        if acc[r] == 0.0:
+                            touched[m] = r
+                            m += 1
+                        acc[r] += v * ent_vals[k]
+        bi = 0
+        bd = 0.0
+        for t in range(m):
+            r = touched[t]
+            d = acc[r]
+            if d > bd or (d == bd and r < bi):
+                bd = d
+                bi = r
+            acc[r] = 0.0
+        best_i[p - lo] = bi
+        best_d[p - lo] = bd
+    return best_i, best_d

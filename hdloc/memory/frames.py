@@ -18,7 +18,7 @@ from .._core.units import chord_distance
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
 from ._kernels import dtw_alignment
-from .patches import PatchMemory, _nearest, _progress
+from .patches import IndexConfig, PatchMemory, _nearest, _progress
 
 __all__ = ["FrameMatch", "FrameMemory", "FrameTracker", "bright_cells"]
 
@@ -67,13 +67,14 @@ class FrameMemory:
         exclude: int = 10,
         calibrate: bool = True,
         patch_multiplier: float = 3.0,
+        index: IndexConfig | None = None,
     ) -> None:
         if patches is not None and not isinstance(patches, PatchMemory):
             raise TypeError(f"patches must be a PatchMemory or None; got {type(patches).__name__}")
         if exclude < 0:
             raise ValueError(f"exclude must be >= 0; got {exclude}")
         self.patches = patches
-        self.config, self.radius = config, float(radius)
+        self.config, self.radius, self.index = config, float(radius), index  # for fit_frames' patch memory
         self.exclude, self.calibrate, self.patch_multiplier = int(exclude), bool(calibrate), float(patch_multiplier)
         self.descriptors_: np.ndarray | None = None
         self.bright_: np.ndarray | None = None  # (frames, rows, cols): where the lights were (fit_frames)
@@ -145,7 +146,7 @@ class FrameMemory:
                 f"{len(features)}"
             )
         evens = features[0::2]
-        half = PatchMemory(self.patches.radius).fit(evens, calibrate=False, progress=progress)
+        half = PatchMemory(self.patches.radius, index=self.patches.index).fit(evens, calibrate=False, progress=progress)
         ref = np.array([self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
         scores = []
         for k, f in enumerate(_progress(features[1::2], progress, "frame memory, calibration")):
@@ -162,7 +163,7 @@ class FrameMemory:
         each frame's :func:`bright_cells` (``bright_``, for the lighting test). Returns self."""
         frames = list(frames)
         if self.patches is None:
-            self.patches = PatchMemory(self.radius, self.config)
+            self.patches = PatchMemory(self.radius, self.config, self.index)
         if len(self.patches) == 0:
             self.patches.fit_frames(frames, progress=progress)
         self.fit([self.patches.features(f) for f in frames], labels, progress=progress)

@@ -17,11 +17,12 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .._core import threads
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress
@@ -30,14 +31,14 @@ from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
 from ..config import FeatureConfig
 from ..features.extract import FeatureExtractor, PatchFeatures, csr_rows
+from ..percepts._kernels import nearest_mean
 from ..percepts.learning import stack_features
-from ._kernels import greedy_leaders
+from ._kernels import greedy_leaders, list_postings, probe_nearest
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
 #: searched independently, so the result does not depend on it). 1: search in the calling thread.
 SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
-_pool: tuple[int, int, ThreadPoolExecutor] | None = None  # (workers, process id, pool)
 
 
 def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
@@ -45,31 +46,64 @@ def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     ``n_b`` rows, the patches split over :data:`SEARCH_THREADS` threads by alternate grid rows
     (the floor's patches, in the popular bins, cost four times the ceiling's: halves by
     position would leave one thread waiting)."""
-    global _pool
     q, t = f.n_patches, SEARCH_THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
         return nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
-    if _pool is None or _pool[:2] != (
-        t - 1,
-        os.getpid(),
-    ):  # first use, SEARCH_THREADS changed, or a forked child (its threads are gone)
-        _pool = (t - 1, os.getpid(), ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="hdloc-search"))
+    pool = threads.pool(t - 1)  # made anew when SEARCH_THREADS changed, or in a forked child
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
     sels = [grid[k::t].ravel() for k in range(t)]
     part = lambda sel: nearest_neighbour(*csr_rows(f.indptr, f.indices, f.values, sel), *post, n_b)  # noqa: E731
-    others = [_pool[2].submit(part, sel) for sel in sels[1:]]
+    others = [pool.submit(part, sel) for sel in sels[1:]]
     idx, dot = np.empty(q, np.int64), np.empty(q, np.float64)
     for sel, (i, d) in zip(sels, [part(sels[0])] + [x.result() for x in others]):
         idx[sel], dot[sel] = i, d
     return idx, dot
 
 
+def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`probe_nearest` of every patch of ``f``, its rows split over :data:`SEARCH_THREADS` threads."""
+    args = (f.indptr, f.indices, f.values, *ivf, n_b)
+    parts = threads.split_by_work(f.indptr, SEARCH_THREADS if f.n_patches >= 2 * _MIN_ROWS else 1)
+    if len(parts) <= 1:
+        return probe_nearest(*args, 0, f.n_patches)
+    others = [threads.pool(len(parts) - 1).submit(probe_nearest, *args, a, b) for a, b in parts[1:]]
+    out = [probe_nearest(*args, *parts[0])] + [x.result() for x in others]
+    return np.concatenate([i for i, _ in out]), np.concatenate([d for _, d in out])
+
+
+def _assign(indptr, indices, values, cent_t, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest centroid (column of ``cent_t``) of rows ``[lo, hi)``."""
+    labels = np.zeros(indptr.shape[0] - 1, np.int32)
+    best = np.zeros(indptr.shape[0] - 1, np.float64)
+    if hi > lo:
+        nearest_mean(indptr, indices, values, cent_t, labels, best, lo, hi)
+    return labels[lo:hi], best[lo:hi]
+
+
+def _learn_centroids(features: Sequence[PatchFeatures], index, remembered: bool = False) -> np.ndarray:
+    """Spherical k-means centroids (unit rows, float32) of up to ``index.sample`` patches drawn
+    from ``features`` (seeded: the same frames give the same index)."""
+    from ..percepts.learning import kmeans_sparse
+
+    rng = np.random.default_rng(0)
+    sizes = np.array([f.n_patches for f in features])
+    total = int(sizes.sum())
+    pick = np.sort(rng.choice(total, size=min(total, index.sample), replace=False))
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    keep = [pick[(pick >= a) & (pick < b)] - a for a, b in zip(starts[:-1], starts[1:])]
+    ip, ix, vv = stack_features(list(features), keep)
+    k = min(index.n_lists(total, remembered), pick.size)
+    means = kmeans_sparse(ip, ix, vv, features[0].n_features, k, rng, max_iter=index.iterations, threads=2)[0]
+    norm = np.linalg.norm(means, axis=1, keepdims=True)
+    return (means / np.where(norm > 0, norm, 1.0)).astype(np.float32)
+
+
 def _progress(it, on: bool, desc: str):
     return progress(it, on, desc, leave=False)  # the memories are steps of a longer build
 
 
-__all__ = ["FOLDED_FEATURES", "PatchMemory", "set_search_threads"]
+__all__ = ["FOLDED_FEATURES", "IndexConfig", "PatchMemory", "set_search_threads"]
 
 _FORMAT = "hdloc-patch-memory"
 _VERSION = 1
@@ -83,6 +117,35 @@ def set_search_threads(n: int) -> int:
         raise ValueError(f"set_search_threads: n must be an int >= 1; got {n!r}")
     prev, SEARCH_THREADS = SEARCH_THREADS, n
     return prev
+
+
+@dataclass(frozen=True)
+class IndexConfig:
+    """An inverted-file index for the nearest-patch search (beyond the thesis): the remembered
+    patches are grouped around ``lists`` centroids (spherical k-means on up to ``sample`` of them,
+    ``iterations`` rounds), and a query patch is compared only with the patches of the ``probe``
+    lists whose centroids lie nearest it — exact within those lists, approximate overall (the
+    nearest remembered patch can sit in a list not probed; ``benchmarks/bench_monitor.py`` states
+    how often). ``lists=0``: ``sqrt(patches)/2`` of the frames fitted (``2·sqrt(rows)`` for a memory
+    indexed after the fact), between 16 and 1024. Leader selection uses the index too."""
+
+    lists: int = 0
+    probe: int = 4
+    sample: int = 20_000
+    iterations: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("lists", "probe", "sample", "iterations"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if name == "lists" else 1):
+                raise ValueError(f"IndexConfig.{name} must be an int >= {0 if name == 'lists' else 1}; got {v!r}")
+
+    def n_lists(self, patches: int, remembered: bool = False) -> int:
+        """Lists for centroids learned from ``patches`` frame patches (``remembered``: memory rows,
+        which are leaders: fewer and more spread)."""
+        if self.lists:
+            return int(self.lists)
+        return int(np.clip(round(2 * np.sqrt(patches) if remembered else np.sqrt(patches) / 2), 16, 1024))
 
 
 #: the features a memory built by :meth:`PatchMemory.fit_frames` reads frames with, unless given:
@@ -100,7 +163,14 @@ class PatchMemory:
     the memory had not seen (see :meth:`fit`). Fitted attributes end in ``_``.
     """
 
-    def __init__(self, radius: float = 0.5, config: FeatureConfig | None = None) -> None:
+    def __init__(
+        self, radius: float = 0.5, config: FeatureConfig | None = None, index: IndexConfig | None = None
+    ) -> None:
+        if index is not None and not isinstance(index, IndexConfig):
+            raise TypeError(f"index must be an IndexConfig or None; got {type(index).__name__}")
+        self.index = index  # None: the exact search
+        self.centroids_: np.ndarray | None = None  # the index's (lists, n_features), when it has one
+        self.lists_: np.ndarray | None = None
         if not 0 < radius < 2:
             raise ValueError(f"radius must be in (0, 2) (unit vectors); got {radius}")
         if config is not None and not isinstance(config, FeatureConfig):
@@ -110,7 +180,9 @@ class PatchMemory:
         self._extractor = FeatureExtractor(config) if config is not None else None
         self.indptr_: np.ndarray | None = None
 
-    def _set(self, indptr, indices, values, n_features: int, frame_of, median=None, spread=None) -> PatchMemory:
+    def _set(
+        self, indptr, indices, values, n_features: int, frame_of, median=None, spread=None, lists=None
+    ) -> PatchMemory:
         """The fitted state (CSR rows of the kept patches, the frame of each, eq. 5.6's terms)."""
         self.indptr_ = np.ascontiguousarray(indptr, np.int64)
         self.indices_ = np.ascontiguousarray(indices, np.int32)
@@ -121,7 +193,37 @@ class PatchMemory:
         if self.frame_of_.shape != (len(self),):
             raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of_.shape}")
         self._post = postings(self.indptr_, self.indices_, self.values_, self.n_features_)
+        self._ivf = None
+        if self.index is not None and len(self):
+            if lists is not None:
+                self.lists_ = np.asarray(lists, np.int32)
+            self._index_rows()
         return self
+
+    def _index_rows(self) -> None:
+        """The list of every row without one (rows appended since) and the grouped postings; the
+        centroids are learned once, from the first rows, when ``fit`` did not learn them."""
+        n = len(self)
+        if self.centroids_ is None:
+            self.centroids_ = _learn_centroids([self._as_features()], self.index, remembered=True)
+        cent_t = self._centroids_t()
+        old = self.lists_.shape[0] if self.lists_ is not None and self.lists_.shape[0] <= n else 0
+        lab, _ = _assign(self.indptr_, self.indices_, self.values_, cent_t, old, n)
+        self.lists_ = np.concatenate([self.lists_[:old] if old else np.zeros(0, np.int32), lab]).astype(np.int32)
+        layout = list_postings(
+            self.indptr_, self.indices_, self.values_, self.lists_, cent_t.shape[1], self.n_features_
+        )
+        self._ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]), *layout)
+
+    def _centroids_t(self) -> np.ndarray:
+        """The centroids transposed, ``(n_features, lists)``, made once per set of centroids."""
+        cached = getattr(self, "_cent_t", None)
+        if cached is None or cached[0] is not self.centroids_:
+            self._cent_t = cached = (self.centroids_, np.ascontiguousarray(self.centroids_.T))
+        return cached[1]
+
+    def _as_features(self) -> PatchFeatures:
+        return PatchFeatures(self.indptr_, self.indices_, self.values_, (len(self), 1), (0, 0), self.n_features_)
 
     def _check_fitted(self) -> None:
         if self.indptr_ is None:
@@ -137,24 +239,36 @@ class PatchMemory:
         return f"PatchMemory({len(self)} vectors, radius {self.radius}{cal})"
 
     # ------------------------------------------------------------------ building
-    @staticmethod
-    def _select(
-        features: Sequence[PatchFeatures], radius: float, db=None, first_frame: int = 0, progress: str | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _searcher(self, ip, ix, vv, n_features: int, lists=None):
+        """The nearest-row search over CSR rows ``(ip, ix, vv)``: exact postings, or with this memory's
+        index the rows grouped by ``lists`` (their nearest centroids)."""
+        n = ip.shape[0] - 1
+        if self.index is None:
+            post = postings(ip, ix, vv, n_features)
+            return lambda f: _nearest(f, post, n)
+        cent_t = self._centroids_t()
+        ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]))
+        ivf += list_postings(ip, ix, vv, lists, cent_t.shape[1], n_features)
+        return lambda f: _probe(f, ivf, n)
+
+    def _select(self, features: Sequence[PatchFeatures], db=None, first_frame: int = 0, progress: str | None = None):
         """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
         earlier frame, of the initial ``db``, or earlier in its own frame) lies within ``radius``
-        of it. Returns the new CSR (the initial rows first) and the frame of each new row."""
-        min_dot = 1.0 - radius * radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
+        of it (found by the index, when the memory has one). Returns the new CSR (the initial rows
+        first), the frame of each new row and, with an index, the list of every row."""
+        min_dot = 1.0 - self.radius * self.radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
         frame_of = [np.zeros(0, np.int64)]
+        lists = [self.lists_] if self.index is not None and db is not None else [np.zeros(0, np.int32)]
         for k, f in enumerate(_progress(features, progress is not None, progress or ""), start=first_frame):
             if db is None:
                 best = np.zeros(f.n_patches)
             else:
-                post = postings(*db, f.n_features)
-                best = _nearest(f, post, db[0].size - 1)[1]
+                best = self._searcher(*db, f.n_features, np.concatenate(lists))(f)[1]
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
+            if self.index is not None:
+                lists.append(_assign(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
             db = (
                 (ip, ix, vv)
                 if db is None
@@ -165,7 +279,7 @@ class PatchMemory:
                 )
             )
             frame_of.append(np.full(keep.size, k, np.int64))
-        return db[0], db[1], db[2], np.concatenate(frame_of)
+        return db[0], db[1], db[2], np.concatenate(frame_of), np.concatenate(lists)
 
     def fit(self, features: Sequence[PatchFeatures], calibrate: bool = True, progress: bool = False) -> PatchMemory:
         """Remember the patches of ``features`` (frames without novel objects, in tour order); returns self.
@@ -180,6 +294,8 @@ class PatchMemory:
         nf = {f.n_features for f in features}
         if len(nf) != 1:
             raise HdlocError(f"frames of different feature layouts: {sorted(nf)} bins")
+        if self.index is not None and self.centroids_ is None:  # the index's centroids, from the frames to remember
+            self.centroids_ = _learn_centroids(features, self.index)
         median = spread = None
         if calibrate:
             if len(features) < 10:
@@ -187,13 +303,15 @@ class PatchMemory:
                     "calibrating a PatchMemory needs at least 10 frames (half remembered, half scored); got "
                     f"{len(features)}"
                 )
-            sel = self._select(features[0::2], self.radius, progress="patch memory, half" if progress else None)
-            half = PatchMemory(self.radius)._set(*sel[:3], features[0].n_features, sel[3])
+            half = PatchMemory(self.radius, index=self.index)
+            half.centroids_ = self.centroids_
+            sel = half._select(features[0::2], progress="patch memory, half" if progress else None)
+            half._set(*sel[:3], features[0].n_features, sel[3], lists=sel[4])
             median, spread = _eq56(
                 [half.distances(f) for f in _progress(features[1::2], progress, "patch memory, calibration")]
             )
-        ip, ix, vv, fo = self._select(features, self.radius, progress="patch memory" if progress else None)
-        return self._set(ip, ix, vv, features[0].n_features, fo, median, spread)
+        ip, ix, vv, fo, lists = self._select(features, progress="patch memory" if progress else None)
+        return self._set(ip, ix, vv, features[0].n_features, fo, median, spread, lists=lists)
 
     def fit_frames(self, frames, calibrate: bool = True, progress: bool = False) -> PatchMemory:
         """:meth:`fit` on RGB frames with the memory's own features (``config``; default
@@ -233,8 +351,8 @@ class PatchMemory:
             features = features.subset(cells[:, 0] * features.grid_shape[1] + cells[:, 1])
         before = len(self)
         first = int(self.frame_of_.max()) + 1 if self.frame_of_.size else 0
-        ip, ix, vv, fo = self._select([features], self.radius, (self.indptr_, self.indices_, self.values_), first)
-        self._set(ip, ix, vv, self.n_features_, np.concatenate([self.frame_of_, fo]), self.median_, self.spread_)
+        ip, ix, vv, fo, lists = self._select([features], (self.indptr_, self.indices_, self.values_), first)
+        self._set(ip, ix, vv, self.n_features_, np.concatenate([self.frame_of_, fo]), self.median_, self.spread_, lists)
         return len(self) - before
 
     def remember_frames(self, features: Sequence[PatchFeatures]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -248,9 +366,10 @@ class PatchMemory:
             self._check_layout(f)
         if not features:
             return []
-        n_old, old_post = len(self), self._post
+        n_old, post, ivf = len(self), self._post, self._ivf
+        search = (lambda f: _nearest(f, post, n_old)) if ivf is None else (lambda f: _probe(f, ivf, n_old))
         first = int(self.frame_of_.max()) + 1 if self.frame_of_.size else 0
-        new, frame_of, olds = self._leaders_against(features, old_post, first)
+        new, frame_of, olds = self._leaders_against(features, search, first)
         n_new = new[0].size - 1
         if n_new:
             self._set(
@@ -272,14 +391,14 @@ class PatchMemory:
             out.append((oi.astype(np.int64).reshape(f.grid_shape), chord(od, np.float32).reshape(f.grid_shape)))
         return out
 
-    def _leaders_against(self, features: list[PatchFeatures], old_post, first: int):
-        """Leader selection of ``features`` against the memory as it was (``old_post``) and the rows
+    def _leaders_against(self, features: list[PatchFeatures], search, first: int):
+        """Leader selection of ``features`` against the memory as it was (``search``) and the rows
         the batch adds as it goes: the batch's new CSR rows, their frames, and each frame's search of the old memory."""
         min_dot = 1.0 - self.radius * self.radius / 2.0
         new = (np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32))
         olds, frame_of = [], []
         for k, f in enumerate(features):
-            oi, od = _nearest(f, old_post, len(self))
+            oi, od = search(f)
             best = od
             if new[0].size > 1:  # the rows earlier frames of the batch added
                 best = np.maximum(od, _nearest(f, postings(*new, self.n_features_), new[0].size - 1)[1])
@@ -304,7 +423,9 @@ class PatchMemory:
         """Grids of each patch's nearest remembered patch (its row, int64) and the distance to it
         (float32); a patch sharing no bin with any remembered one gets row 0 at distance √2."""
         self._check_layout(features)
-        idx, dot = _nearest(features, self._post, len(self))
+        idx, dot = (
+            _nearest(features, self._post, len(self)) if self._ivf is None else _probe(features, self._ivf, len(self))
+        )
         return idx.reshape(features.grid_shape), chord(dot, np.float32).reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 3.0) -> float:
@@ -327,12 +448,15 @@ class PatchMemory:
         """Its arrays and header fields, as :meth:`save` writes them (and FrameMemory, inside its file)."""
         self._check_fitted()
         arrays = dict(indptr=self.indptr_, indices=self.indices_, values=self.values_, frame_of=self.frame_of_)
+        if self.centroids_ is not None:
+            arrays.update(centroids=self.centroids_, lists=self.lists_)
         return arrays, {
             "n_features": self.n_features_,
             "radius": self.radius,
             "median": self.median_,
             "spread": self.spread_,
             "config": self.config.to_dict() if self.config is not None else None,
+            "index": None if self.index is None else asdict(self.index),
         }
 
     @classmethod
@@ -345,7 +469,12 @@ class PatchMemory:
             raise ModelFormatError(f"{path}: bin indices outside [0, {meta['n_features']})")
         config = FeatureConfig.from_dict(meta["config"]) if meta.get("config") else None
         try:
-            mem = cls(meta["radius"], config)
+            mem = cls(meta["radius"], config, IndexConfig(**meta["index"]) if meta.get("index") else None)
+            if mem.index is not None and a.get("centroids") is not None:
+                if a["centroids"].ndim != 2 or a["centroids"].shape[1] != meta["n_features"]:
+                    raise ValueError(f"centroids of shape {a['centroids'].shape} do not fit {meta['n_features']} bins")
+                mem.centroids_ = np.ascontiguousarray(a["centroids"], np.float32)
+                mem.lists_ = np.asarray(a["lists"], np.int32)
             return mem._set(
                 ip, a["indices"], a["values"], meta["n_features"], a["frame_of"], meta["median"], meta["spread"]
             )
@@ -355,5 +484,7 @@ class PatchMemory:
     @classmethod
     def load(cls, path: str | os.PathLike) -> PatchMemory:
         """Read a memory written by :meth:`save`; a bad file gets a :class:`ModelFormatError`."""
-        a, meta = load_npz(path, cls._ARRAYS + ("meta_json",), "patch memory", _FORMAT, _VERSION)
+        a, meta = load_npz(
+            path, cls._ARRAYS + ("meta_json",), "patch memory", _FORMAT, _VERSION, optional=("centroids", "lists")
+        )
         return cls._from_state(a, meta, path)

@@ -25,7 +25,7 @@ from .._core.progress import progress as show_progress
 from .._core.validation import check_frame_size
 from ..config import FeatureConfig
 from ..memory.frames import FrameMatch, FrameMemory, FrameTracker, bright_cells
-from ..memory.patches import PatchMemory
+from ..memory.patches import IndexConfig, PatchMemory
 from ..regions.splits import SplitCandidate, find_split_candidates
 from .detectors import NovelObject, NovelObjectDetector, NoveltyConfig, cells_mean
 from .regions import NovelRegionDetector, NovelRegionEvent
@@ -60,6 +60,9 @@ class MonitorConfig:
     max_buffer : RGB frames of an open novel region kept before it is learned in pieces.
     lighting : build the hue-saturation memory of the lighting test in :meth:`NoveltyMonitor.fit`.
     radius : the patch memories' leader radius.
+    index : the nearest-patch search of the memories: None, exact (the default), or an
+        :class:`~hdloc.memory.IndexConfig` inverted file — several times faster, approximate
+        (``benchmarks/bench_monitor.py`` gives both, and how often the index finds the exact nearest patch).
     """
 
     objects: NoveltyConfig = MONITOR_CONFIG
@@ -71,6 +74,7 @@ class MonitorConfig:
     max_buffer: int = 500
     lighting: bool = True
     radius: float = 0.5
+    index: IndexConfig | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.objects, NoveltyConfig):
@@ -79,16 +83,23 @@ class MonitorConfig:
             raise ValueError(f"MonitorConfig.max_buffer must be >= 1; got {self.max_buffer}")
         if self.track_length < 1 or self.min_frames < 1:
             raise ValueError("MonitorConfig.track_length and min_frames must be >= 1")
+        if self.index is not None and not isinstance(self.index, IndexConfig):
+            raise TypeError(f"MonitorConfig.index must be an IndexConfig or None; got {type(self.index).__name__}")
         if not 0 < self.min_fraction <= 1 or not 0 < self.radius < 2:
             raise ValueError("MonitorConfig.min_fraction must lie in (0, 1] and radius in (0, 2)")
 
     def to_dict(self) -> dict:
-        return {f.name: asdict(self.objects) if f.name == "objects" else getattr(self, f.name) for f in fields(self)}
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["objects"] = asdict(self.objects)
+        out["index"] = None if self.index is None else asdict(self.index)
+        return out
 
     @classmethod
     def from_dict(cls, d: dict) -> MonitorConfig:
         d = dict(d)
-        return cls(objects=NoveltyConfig(**d.pop("objects")), **d)
+        index = d.pop("index", None)
+        index = None if index is None else IndexConfig(**index)
+        return cls(objects=NoveltyConfig(**d.pop("objects")), index=index, **d)
 
 
 @dataclass
@@ -217,11 +228,13 @@ class NoveltyMonitor:
             raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
         check_frame_size(frames[0].shape, self.model.frame_shape_, "frames[0]")
         labels = self.model.training_regions(len(frames))
-        radius = self.config.radius
-        memory = PatchMemory(radius).fit_frames(frames, progress=progress)
+        radius, index = self.config.radius, self.config.index
+        memory = PatchMemory(radius, index=index).fit_frames(frames, progress=progress)
         places = FrameMemory(memory).fit([memory.features(f) for f in frames], labels, progress=progress)
         light = (
-            FrameMemory(config=LIGHTING_FEATURES, radius=radius, calibrate=False).fit_frames(frames, labels, progress)
+            FrameMemory(config=LIGHTING_FEATURES, radius=radius, calibrate=False, index=index).fit_frames(
+                frames, labels, progress
+            )
             if self.config.lighting
             else None
         )

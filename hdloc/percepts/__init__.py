@@ -2,7 +2,7 @@
 and nearest-mean segmentation (eq. 4.1/4.2)."""
 
 from .learning import Percepts, kmeans_sparse, learn_percepts, prune_and_merge, stack_features, thin_frame
-from .segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
+from .segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean, set_label_threads
 
 __all__ = [
     "Percepts",
@@ -14,4 +14,5 @@ __all__ = [
     "NearestMeanClassifier",
     "image_percept_means",
     "segment_nearest_mean",
+    "set_label_threads",
 ]

@@ -16,15 +16,16 @@ from .._core.sparse import accumulate, gather_dots
 
 
 @njit(**NJIT_FLAGS)
-def nearest_mean(indptr, indices, values, means_t, labels, best):
-    """Label of the largest dot product ``x_i · y_p`` (eq. 4.1/4.2) and that dot, per patch.
+def nearest_mean(indptr, indices, values, means_t, labels, best, lo=0, hi=-1):
+    """Label of the largest dot product ``x_i · y_p`` (eq. 4.1/4.2) and that dot, per patch
+    (patches ``[lo, hi)``; ``hi = -1``: to the last).
 
     ``means_t`` is ``(n_features, K)`` C-contiguous float32. Ties go to the lowest label.
     """
-    n = indptr.shape[0] - 1
+    n = indptr.shape[0] - 1 if hi < 0 else hi
     k = means_t.shape[1]
     dots = np.empty(k, np.float64)
-    for q in range(n):
+    for q in range(lo, n):
         gather_dots(indptr, indices, values, means_t, q, dots)
         bi = 0
         bv = dots[0]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._core import threads
 from .._core.units import chord_distance
 from .._core.validation import check_means, describe
 from ..features.extract import PatchFeatures
@@ -17,6 +18,15 @@ def _check_features(features: object, name: str = "features") -> PatchFeatures:
     if not isinstance(features, PatchFeatures):
         raise TypeError(f"{name} must be a PatchFeatures (from hdloc.extract_features); got {describe(features)}")
     return features
+
+
+_MIN_WORK = 200_000  # non-zeros × means below which a second thread costs more than it saves
+
+
+def set_label_threads(n: int) -> int:
+    """Threads of the nearest-mean labelling (:class:`NearestMeanClassifier`; default 2, or 1 on a
+    one-core machine); returns the previous number. The labels do not depend on it."""
+    return threads.set_threads(n)
 
 
 class NearestMeanClassifier:
@@ -54,7 +64,16 @@ class NearestMeanClassifier:
         n = features.n_patches
         labels = np.empty(n, np.int32)
         best = np.empty(n, np.float64)
-        nearest_mean(features.indptr, features.indices, features.values, self.means_t, labels, best)
+        args = (features.indptr, features.indices, features.values, self.means_t, labels, best)
+        t = threads.THREADS if features.nnz * self.means_t.shape[1] >= _MIN_WORK else 1
+        parts = threads.split_by_work(features.indptr, t)
+        if len(parts) <= 1:
+            nearest_mean(*args)
+            return labels, best
+        others = [threads.pool(t - 1).submit(nearest_mean, *args, a, b) for a, b in parts[1:]]  # disjoint rows
+        nearest_mean(*args, *parts[0])
+        for f in others:
+            f.result()
         return labels, best
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
