@@ -79,18 +79,24 @@ def nearest_neighbour(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     lo, hi = colptr[:-1], colptr[1:]
     for p in range(n_a):
         m = accumulate(a_indptr, a_indices, a_values, p, lo, hi, rows, vals, acc, touched)
-        bi = 0
-        bd = 0.0
-        for t in range(m):
-            q = touched[t]
-            d = acc[q]
-            if d > bd or (d == bd and q < bi):
-                bd = d
-                bi = q
-            acc[q] = 0.0
-        best_i[p] = bi
-        best_d[p] = bd
+        best_i[p], best_d[p] = best_touched(acc, touched, m)
     return best_i, best_d
+
+
+@njit(**NJIT_FLAGS)
+def best_touched(acc, touched, m):
+    """The largest of the ``m`` accumulated dots ``acc[touched[:m]]`` (ties: the lowest row; none: row 0,
+    dot 0), resetting them to 0 for the next query."""
+    bi = 0
+    bd = 0.0
+    for t in range(m):
+        q = touched[t]
+        d = acc[q]
+        if d > bd or (d == bd and q < bi):
+            bd = d
+            bi = q
+        acc[q] = 0.0
+    return bi, bd
 
 
 @njit(**NJIT_FLAGS)

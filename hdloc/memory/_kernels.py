@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import gather_dots, sparse_dot
+from .._core.sparse import best_touched, gather_dots, sparse_dot
 
 
 @njit(**NJIT_FLAGS)
@@ -181,15 +181,5 @@ def probe_nearest(
                             touched[m] = r
                             m += 1
                         acc[r] += v * ent_vals[k]
-        bi = 0
-        bd = 0.0
-        for t in range(m):
-            r = touched[t]
-            d = acc[r]
-            if d > bd or (d == bd and r < bi):
-                bd = d
-                bi = r
-            acc[r] = 0.0
-        best_i[p - lo] = bi
-        best_d[p - lo] = bd
+        best_i[p - lo], best_d[p - lo] = best_touched(acc, touched, m)
     return best_i, best_d
