@@ -23,6 +23,7 @@ REFERENCES = {
     "hdloc._core.sparse.gather_dots": "test_kernels::test_gather_dots",
     "hdloc._core.sparse.accumulate": "via hdloc._core.sparse.nearest_neighbour",
     "hdloc._core.sparse.best_touched": "via hdloc._core.sparse.nearest_neighbour",
+    "hdloc._core.sparse.ordered_postings": "via hdloc._core.sparse.postings",
     "hdloc._core.sparse.postings": "test_kernels::test_postings",
     "hdloc._core.sparse.nearest_neighbour": "test_kernels::test_nearest_neighbour",
     "hdloc._core.sparse.sparse_dot": "test_kernels::test_sparse_dots",

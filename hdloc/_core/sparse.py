@@ -47,8 +47,13 @@ def accumulate(a_indptr, a_indices, a_values, p, lo, hi, rows, vals, acc, touche
 @njit(**NJIT_FLAGS)
 def postings(indptr, indices, values, n_features):
     """CSC (per-bin lists of ``(patch, value)``, patches ascending) of a CSR frame."""
-    n = indptr.shape[0] - 1
-    nnz = indptr[n]
+    return ordered_postings(indptr, indices, values, n_features, np.arange(indptr.shape[0] - 1))
+
+
+@njit(**NJIT_FLAGS)
+def ordered_postings(indptr, indices, values, n_features, order):
+    """CSC of a CSR matrix with each bin's entries in the row order ``order`` (a permutation)."""
+    nnz = indptr[indptr.shape[0] - 1]
     colptr = np.zeros(n_features + 1, np.int64)
     for j in range(nnz):
         colptr[indices[j] + 1] += 1
@@ -57,7 +62,8 @@ def postings(indptr, indices, values, n_features):
     fill = colptr[:-1].copy()
     rows = np.empty(nnz, np.int32)
     vals = np.empty(nnz, np.float32)
-    for q in range(n):
+    for t in range(order.shape[0]):
+        q = order[t]
         for j in range(indptr[q], indptr[q + 1]):
             b = indices[j]
             k = fill[b]

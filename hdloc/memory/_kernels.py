@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import best_touched, gather_dots, sparse_dot
+from .._core.sparse import best_touched, gather_dots, ordered_postings, sparse_dot
 
 
 @njit(**NJIT_FLAGS)
@@ -88,26 +88,12 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features):
     Returns ``bptr`` (n_features + 1: bin b's directory entries ``[bptr[b], bptr[b+1])``),
     ``dir_list``, ``dir_lo``, ``dir_hi`` (each entry: a list and its range of entries) and the
     entries ``ent_rows`` (int32), ``ent_vals`` (float32)."""
-    n = indptr.shape[0] - 1
-    nnz = indptr[n]
     order = np.argsort(lists, kind="mergesort")  # rows by list, rows ascending within a list
-    colptr = np.zeros(n_features + 1, np.int64)
-    for j in range(nnz):
-        colptr[indices[j] + 1] += 1
-    for b in range(n_features):
-        colptr[b + 1] += colptr[b]
-    fill = colptr[:-1].copy()
-    ent_rows = np.empty(nnz, np.int32)
-    ent_vals = np.empty(nnz, np.float32)
+    colptr, ent_rows, ent_vals = ordered_postings(indptr, indices, values, n_features, order)
+    nnz = ent_rows.shape[0]
     ent_list = np.empty(nnz, np.int32)
-    for t in range(n):
-        q = order[t]
-        for j in range(indptr[q], indptr[q + 1]):
-            k = fill[indices[j]]
-            ent_rows[k] = q
-            ent_vals[k] = values[j]
-            ent_list[k] = lists[q]
-            fill[indices[j]] = k + 1
+    for k in range(nnz):
+        ent_list[k] = lists[ent_rows[k]]
     bptr = np.zeros(n_features + 1, np.int64)
     dir_list = np.empty(nnz, np.int32)
     dir_lo = np.empty(nnz, np.int64)
