@@ -46,3 +46,20 @@ def test_the_readme_touches_no_private_name():
     assert code
     assert not re.findall(r"\bhdloc(?:\.\w+)*\._\w+", code)
     assert "SEARCH_THREADS" not in code
+
+
+def test_the_package_list_ships_every_subpackage():
+    """A wheel (``pip install .``, not only ``-e``) must carry hdloc.memory, hdloc._core, ...: the
+    setuptools package list of pyproject.toml finds every folder with an ``__init__.py``."""
+    import fnmatch
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    include = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
+    folders = {
+        ".".join(p.parent.relative_to(root).parts)
+        for top in ("hdloc", "sim_worlds", "envs")
+        for p in (root / top).rglob("__init__.py")
+    }
+    missing = sorted(f for f in folders if not any(fnmatch.fnmatchcase(f, pat) for pat in include))
+    assert "hdloc.memory" in folders and not missing, f"not shipped: {missing}"
