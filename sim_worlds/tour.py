@@ -98,6 +98,11 @@ class TourSpec:
             if not isinstance(v, int) or not 16 <= v <= 4096:
                 raise SpecError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
 
+    def route_frames(self) -> int:
+        """Frames of the whole route at this spec's speed, computed from the plan (no world is
+        built): the most ``frames`` may ask for."""
+        return len(_drive(self, world_floor(self.world), _streams(self)[0]))
+
     def to_json(self) -> dict:
         d = {
             k: getattr(self, k)
@@ -123,6 +128,15 @@ class TourSpec:
         return d
 
 
+def _streams(spec: TourSpec) -> list[np.random.SeedSequence]:
+    """The tour's two random streams: the drive's wobble, the day's jitter."""
+    return np.random.SeedSequence([int(spec.seed), 0xD21E]).spawn(2)
+
+
+def _drive(spec: TourSpec, plan, drive_ss: np.random.SeedSequence) -> Poses:
+    return drive(plan, spec.route, np.random.default_rng(drive_ss), DriveConfig(frames_per_metre=spec.frames_per_metre))
+
+
 def get_world(name: str, world_seed: int = 0, objects: tuple = (), quality: str = "fast") -> World:
     """Build each storey once per (world, seed, objects, quality) in a process."""
     key = (name, world_seed, tuple(objects), quality)
@@ -139,15 +153,9 @@ class TourGenerator:
     def __init__(self, spec: TourSpec) -> None:
         self.spec = spec
         self.world = get_world(spec.world, spec.world_seed, spec.objects, spec.quality)
-        ss = np.random.SeedSequence([int(spec.seed), 0xD21E])
-        drive_ss, day_ss = ss.spawn(2)
+        drive_ss, day_ss = _streams(spec)
         self.day = get_day(spec.day).jittered(np.random.default_rng(day_ss))
-        poses = drive(
-            self.world.plan,
-            spec.route,
-            np.random.default_rng(drive_ss),
-            DriveConfig(frames_per_metre=spec.frames_per_metre),
-        )
+        poses = _drive(spec, self.world.plan, drive_ss)
         self.poses: Poses = poses.take(spec.frames) if spec.frames else poses
         self.renderer = FrameRenderer(self.world, spec.width, spec.height)
         self.camera = Camera(get_camera(spec.camera), spec.seed)

@@ -9,6 +9,8 @@
 - ``hdloc recognize --model MODEL INPUT`` — per-frame region, distances and novelty.
 - ``hdloc novelty --model MODEL TOUR...`` — novel objects and novel regions, learned as found
   (judged against ground truth when the tours carry it).
+- ``hdloc sweep --worlds ... --train-days ... --test-days ...`` — every (world, training day, test
+  day, seed) cell as a Ray task, resumable; ``results.csv``, ``summary.json`` and a report.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="cmd", required=True)
     sub.add_parser("tour", help="write a tour with ground truth (see `hdloc tour --help`)")
-    for add in (_add_experiment, _add_train, _add_evaluate, _add_recognize, _add_novelty):
+    for add in (_add_experiment, _add_train, _add_evaluate, _add_recognize, _add_novelty, _add_sweep):
         add(sub)
     return p
 
@@ -128,6 +130,35 @@ def _add_novelty(sub) -> None:
         action="store_true",
         help="after each tour, split the trained regions it shows should be two (tours of the training route)",
     )
+
+
+def _add_sweep(sub) -> None:
+    c = sub.add_parser(
+        "sweep",
+        help="many experiments (worlds x training days x test days x seeds) as Ray tasks; needs the scale extra",
+        description="Every (world, training day, test day, seed) cell: render its two tours (cached by their spec), "
+        "train each method on one, score it on the other. Interrupted and started again with the same --out, it runs "
+        "only the cells not finished (failed cells run again). Tours and --out must be on a file system every node "
+        "sees when --address joins a cluster (a node that does not see a tour renders it again).",
+    )
+    c.add_argument("--worlds", default="thesis_floor3", help="comma-separated; ranges like procedural-1..20")
+    c.add_argument("--train-days", default="sunny", help="comma-separated day names, or 'all'")
+    c.add_argument("--test-days", default="cloudy", help="comma-separated day names, or 'all'")
+    c.add_argument("--seeds", type=int, default=1, help="random seeds per cell: 0 .. N-1 (tour wobble, model)")
+    c.add_argument("--frames", type=int, default=200, help="frames per tour (default 200)")
+    c.add_argument("--width", type=int, default=360)
+    c.add_argument("--height", type=int, default=240)
+    c.add_argument(
+        "--methods", default="places,thesis,seqslam", help="comma-separated: places, thesis, seqslam, orb, histogram"
+    )
+    c.add_argument("--by", choices=("hallway", "stretch"), default="hallway")
+    c.add_argument("--camera", choices=("robot", "ideal"), default="robot")
+    c.add_argument("--out", default="runs/sweep")
+    c.add_argument("--tours", help="the tour cache (default: OUT/tours); share it between sweeps")
+    c.add_argument("--address", help="a Ray cluster to join (default: start Ray on this machine)")
+    c.add_argument("--cpus", type=int, help="with a local Ray: CPUs it may use (default: all)")
+    c.add_argument("--cell-memory-gb", type=float, help="memory each cell declares (default: estimated)")
+    c.add_argument("--force", action="store_true", help="start again: clear what an earlier sweep wrote in --out")
 
 
 def _run(argv: list[str]) -> int:
