@@ -10,14 +10,12 @@ from dataclasses import replace
 import numpy as np
 
 
-def _palette(plan, hallway: str, trained: set[str]) -> str:
-    """'trained walls' when every wall style of an untrained hallway also lines a trained one
-    (appearance cannot tell them apart), else 'new walls'."""
-    from sim_worlds import world_floor
+def _kinds(spec, stretches_of_frames, trained_labels) -> list:
+    """Per frame: the trained stretch its stretch copies by the plan's materials (a look-alike), or
+    None (distinguishable) — ``sim_worlds.truth.lookalike_of``, as ``hdloc novelty`` judges."""
+    from sim_worlds.truth import lookalike_of
 
-    seen = {s.wall.name for h in world_floor("thesis_floor3").hallways if h.name in trained for s in h.stretches}
-    mine = {s.wall.name for h in plan.hallways if h.name == hallway for s in h.stretches}
-    return "trained walls" if mine <= seen else "new walls"
+    return lookalike_of(spec.world, stretches_of_frames, "thesis_floor3", trained_labels)
 
 
 def _sources(assigned, halls) -> dict:
@@ -64,7 +62,7 @@ def _regions_header(variants) -> None:
         "known places too):"
     )
     print("  the fraction of the stretch's frames recognised as a new region learned from it")
-    print(f"  {'tour':<15} {'stretch':<8} {'m':>4} {'walls':<13}" + "".join(f" | {v:^36}" for v in variants))
+    print(f"  {'tour':<15} {'stretch':<8} {'m':>4} {'looks':<13}" + "".join(f" | {v:^36}" for v in variants))
     print(
         f"  {'':<15} {'':<8} {'':>4} {'':<13}"
         + "".join(f" | {'declared':>8} {'latency':>7} {'by A_j':>9} {'by frame':>9}" for _ in variants)
@@ -98,11 +96,12 @@ def _render_region_tour(spec, model, fm, ms: dict) -> dict:
     from sim_worlds import TourGenerator
 
     gen = TourGenerator(spec)
-    frames, halls = [], []
+    frames, halls, stretches = [], [], []
     for i in range(len(gen)):
         f, truth, _ = gen.render(i, False)
         frames.append(f)
         halls.append(truth["hallway"])
+        stretches.append(truth["stretch"])
     t = time.perf_counter()
     recs = [model.recognize(f) for f in frames]
     ms["recognize (A_j)"][0] += time.perf_counter() - t
@@ -118,6 +117,7 @@ def _render_region_tour(spec, model, fm, ms: dict) -> dict:
         plan=gen.world.plan,
         frames=frames,
         halls=halls,
+        stretches=stretches,
         recs=recs,
         feats=feats,
         matches=matches,
@@ -126,15 +126,21 @@ def _render_region_tour(spec, model, fm, ms: dict) -> dict:
     )
 
 
-def _region_rows(sc, stretches, result, later, tot) -> list[str]:
-    """One detector's cells of the table, per stretch, with its totals accumulated into ``tot``."""
+def _region_rows(sc, stretches, kinds, result, later, tot) -> list[str]:
+    """One detector's cells of the table, per stretch, with its totals accumulated into ``tot``
+    (``kinds``: per stretch, "distinguishable" or "look-alike")."""
     events, splits, source, by_a, by_f = result
     tot[0] += sc["n_stretches"]
     tot[1] += sc["declared"]
     tot[2] += sc["false_events"]
     tot[6] += len(splits)
     cells = []
-    for st, p in zip(stretches, sc["stretches"]):
+    for st, p, kind in zip(stretches, sc["stretches"], kinds):
+        k = tot[7].setdefault(kind, [0, 0, []])
+        k[0] += 1
+        k[1] += p["declared"]
+        if p["declared"]:
+            k[2].append(p["latency"])
         lab = st[0]
         own = [i for i, (_, tr, _) in enumerate(later) if tr["hallway"] == lab]
         got_a = np.mean([source.get(by_a[i]) == lab for i in own]) if own and p["declared"] else float("nan")
@@ -160,6 +166,15 @@ def _regions_totals(totals: dict, ms: dict) -> None:
         )
     )
     print("  false events (covering mostly trained frames): " + ", ".join(f"{v} {t[2]}" for v, t in totals.items()))
+    for kind, what in (
+        ("distinguishable", "the target: all declared, 0 false events, mean latency <= 30 frames"),
+        ("look-alike", "the same wall, floor and ceiling colours as a trained stretch: perceptual aliasing, no target"),
+    ):
+        cells = []
+        for v, t in totals.items():
+            n, d, lat = t[7].get(kind, [0, 0, []])
+            cells.append(f"{v} {d}/{n}" + (f" (latency {np.mean(lat):.1f})" if lat else ""))
+        print(f"  {kind} stretches declared ({what}): " + ", ".join(cells))
     print(
         "  split candidates ((a) and (b) held, one region dominated; none of these tours has a region that should be "
         "two): " + ", ".join(f"{v} {t[6]}" for v, t in totals.items())
@@ -180,6 +195,12 @@ def regions(model, train, W: int, H: int) -> None:
     from sim_worlds import TourSpec
 
     TRAINED = {"H1", "H2", "H3", "H4", "H5", "H6"}
+    from sim_worlds import world_floor
+
+    # the stretches of the trained hallways (the training loop drives them all)
+    TRAINED_STRETCHES = {
+        st.label for h in world_floor("thesis_floor3").hallways if h.name in TRAINED for st in h.stretches
+    }
     t = time.perf_counter()
     patches = hdloc.PatchMemory().fit_frames(train)
     fm = hdloc.FrameMemory(patches).fit([patches.features(f) for f in train], model.frame_region_)
@@ -192,7 +213,8 @@ def regions(model, train, W: int, H: int) -> None:
     }
     _regions_header(variants)
     # per variant: stretches, declared, false events, latencies, learned by A_j, by frame, split candidates
-    totals = {v: [0, 0, 0, [], [], [], 0] for v in variants}
+    # ... and per kind of stretch (distinguishable, look-alike): [stretches, declared, latencies]
+    totals = {v: [0, 0, 0, [], [], [], 0, {}] for v in variants}
     ms = {"recognize (A_j)": [0.0, 0], "FrameMemory.match": [0.0, 0]}
     for tname, spec in (
         ("extensions", TourSpec(width=W, height=H, route="extensions", seed=4)),
@@ -204,15 +226,21 @@ def regions(model, train, W: int, H: int) -> None:
         halls = tour["halls"]
         novel = np.array([h not in trained for h in halls])
         stretches = ev.novel_stretches(halls, lambda h: h not in trained, int(round(25 * spec.frames_per_metre)))
+        like = _kinds(spec, tour["stretches"], TRAINED_STRETCHES)
+        copies = []
+        for st in stretches:
+            c = [x for x in like[st[1] : st[2]] if x is not None]
+            copies.append(max(set(c), key=c.count) if len(c) > (st[2] - st[1]) / 2 else None)
+        kinds = ["look-alike" if c else "distinguishable" for c in copies]
         rows = {st: [] for st in stretches}
         for vname, make in variants.items():
             result = _detect_and_learn(vname, make, model, fm, tour)
             sc = ev.novel_region_scores(result[0], stretches, novel, len(tour["frames"]))
-            for st, cell in zip(stretches, _region_rows(sc, stretches, result, tour["later"], totals[vname])):
+            for st, cell in zip(stretches, _region_rows(sc, stretches, kinds, result, tour["later"], totals[vname])):
                 rows[st].append(cell)
-        for st in stretches:
+        for st, c in zip(stretches, copies):
             print(
                 f"  {tname:<15} {st[0]:<8} {(st[2] - st[1]) / spec.frames_per_metre:>4.0f} "
-                f"{_palette(tour['plan'], st[0], TRAINED):<13}" + "".join(rows[st])
+                f"{'like ' + c if c else 'distinct':<13}" + "".join(rows[st])
             )
     _regions_totals(totals, ms)

@@ -133,13 +133,13 @@ class SweepConfig:
         return Path(self.tours) if self.tours else Path(self.out) / "tours"
 
     def memory_bytes(self) -> int:
-        """Memory a cell declares to Ray (``cell_memory_gb``, or an estimate): twice the growth of
-        the measured peaks (0.39 GB at 360x240 and 0.56 GB at 720x480, 200 frames a tour, every
-        method), which rise by ~3.4 bytes per pixel of a tour."""
+        """Memory a cell declares to Ray (``cell_memory_gb``, or an estimate): a Ray worker's own
+        ~0.4 GB and twice the growth of the peaks measured in a plain process (0.39 GB at 360x240,
+        0.56 GB at 720x480, 200 frames a tour, every method: ~3.4 bytes more per pixel of a tour)."""
         if self.cell_memory_gb is not None:
             return int(self.cell_memory_gb * 2**30)
         frames = self.frames or 700
-        return int(2**29 + 8 * self.width * self.height * frames)
+        return int(2**30 + 8 * self.width * self.height * frames)
 
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
@@ -458,7 +458,12 @@ def _cell_task(config_dict: dict, cell_dict: dict, *tours: dict) -> dict:
     with open(Path(config.out) / "attempts.log", "a") as log:  # one short line: an atomic append
         log.write(f"{cell.name}__{config.settings_key} {run_id} {os.getpid()} {time.time():.3f}\n")
     row = run_cell(config, cell, render_s=sum(t["render_s"] for t in tours))
-    return row | {"run_id": run_id, "node": ray.get_runtime_context().get_node_id()[:12], "pid": os.getpid()}
+    _sim().clear_world_cache()  # when the cell had to render a tour itself
+    import resource
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB: this worker's peak so far (workers are reused)
+    node = ray.get_runtime_context().get_node_id()[:12]
+    return row | {"run_id": run_id, "node": node, "pid": os.getpid(), "worker_peak_kb": peak}
 
 
 def _tour_task(config_dict: dict, cell_dict: dict, k: int) -> dict:
@@ -466,6 +471,7 @@ def _tour_task(config_dict: dict, cell_dict: dict, k: int) -> dict:
     os.environ.setdefault("MUJOCO_GL", "egl")
     config = SweepConfig(**config_dict)
     path, seconds = _timed_tour(tour_specs(config, Cell(**cell_dict))[k], config.tours_dir)
+    _sim().clear_world_cache()  # the worker renders other buildings next
     return {"path": str(path), "render_s": seconds}
 
 

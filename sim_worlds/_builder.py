@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import SpecError
 from .layout import CELL, Layout
-from .objects import OBJECT_KINDS, ObjectPlacement
+from .objects import OBJECT_KINDS, POSTERS, ObjectPlacement
 from .plan import FloorPlan, WallStyle
 from .render import check_gl_variable
 from .textures import ceiling_texture, poster_texture, tile_texture, wall_texture
@@ -336,7 +336,7 @@ class _Builder:
                     f"object {k} ({ob.kind}) at ({ob.x:.2f}, {ob.y:.2f}) is not inside the free space of "
                     f"{self.plan.name!r}"
                 )
-            if ob.kind == "poster":
+            if ob.kind in POSTERS:
                 if walls is None:
                     walls = layout.wall_pieces()
                 best = None
@@ -348,7 +348,7 @@ class _Builder:
                 if best is None or best[0] > 1.5:
                     raise SpecError(f"poster {k} at ({ob.x:.2f}, {ob.y:.2f}) is more than 1.5 m from any wall")
                 _, p, w = best
-                mat = self.texture_material(f"poster{oid}", poster_texture(self.rng), 1.0)
+                mat = self.texture_material(f"poster{oid}", poster_texture(self.rng, bold=ob.kind == "poster"), 1.0)
                 n = np.array(w.normal)
                 c = p + n * 0.012
                 self.geom(

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from .errors import SpecError
 
-__all__ = ["ObjectPlacement", "OBJECT_KINDS"]
+__all__ = ["ObjectPlacement", "OBJECT_KINDS", "POSTERS"]
 
 #: kind -> list of (geom type, size, offset (x, y, z), rgba); sizes are MuJoCo half-sizes
 OBJECT_KINDS: dict[
@@ -37,9 +37,15 @@ OBJECT_KINDS: dict[
         ("box", (0.03, 0.03, 0.36), (0.55, -0.30, 0.36), (0.3, 0.3, 0.3, 1)),
         ("box", (0.03, 0.03, 0.36), (-0.55, -0.30, 0.36), (0.3, 0.3, 0.3, 1)),
     ],
-    # a poster is flat against the nearest wall: its box is 0.8 x 1.0 m, 1.5 m above the floor
+    # a poster is flat against the nearest wall: its box is 0.8 x 1.0 m, 1.5 m above the floor; "poster"
+    # is bold, saturated blocks covering most of it, "pale_poster" a few small blocks on white (a
+    # known hard case for colour features: most of its cells are the white of a white wall)
     "poster": [("box", (0.40, 0.50, 0.01), (0, 0, 1.5), (1, 1, 1, 1))],
+    "pale_poster": [("box", (0.40, 0.50, 0.01), (0, 0, 1.5), (1, 1, 1, 1))],
 }
+
+#: the kinds drawn flat on the nearest wall
+POSTERS = ("poster", "pale_poster")
 
 
 @dataclass(frozen=True)
@@ -47,7 +53,7 @@ class ObjectPlacement:
     """A novel object: ``kind`` (see :data:`OBJECT_KINDS`) at ``(x, y)`` metres, turned by ``yaw`` radians.
 
     Ids are assigned in placement order (0, 1, ...) unless ``object_id`` is given.
-    Posters snap to the nearest wall within 1.5 m.
+    Posters (:data:`POSTERS`) snap to the nearest wall within 1.5 m.
     """
 
     kind: str

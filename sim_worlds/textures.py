@@ -91,11 +91,28 @@ def ceiling_texture(rgb, rng: np.random.Generator) -> tuple[np.ndarray, float]:
     return _finish(img, rng, fine=0.01), 1.2
 
 
-def poster_texture(rng: np.random.Generator) -> np.ndarray:
-    """A colourful poster: bold blocks on white."""
+def poster_texture(rng: np.random.Generator, bold: bool = True) -> np.ndarray:
+    """A poster. ``bold``: saturated colour blocks covering most of it (a grid of 2-3 × 2-4 blocks of
+    evenly spread hues, on a thin white margin) — what a colour feature sees at once; otherwise the
+    pale kind: six small random blocks on white, mostly white (the ``pale_poster`` object)."""
     img = np.ones((SIZE, SIZE, 3), np.float32) * 0.95
-    for _ in range(6):
-        y0, x0 = rng.integers(0, SIZE - 40, 2)
-        h, w = rng.integers(20, 120, 2)
-        img[y0 : y0 + h, x0 : x0 + w] = rng.uniform(0, 1, 3)
+    if not bold:
+        for _ in range(6):
+            y0, x0 = rng.integers(0, SIZE - 40, 2)
+            h, w = rng.integers(20, 120, 2)
+            img[y0 : y0 + h, x0 : x0 + w] = rng.uniform(0, 1, 3)
+        return _finish(img, rng, fine=0.01)
+    import colorsys
+
+    rows, cols = int(rng.integers(2, 4)), int(rng.integers(2, 5))
+    margin, gap = SIZE // 24, SIZE // 128
+    hue0 = float(rng.uniform(0, 1))
+    ys = np.linspace(margin, SIZE - margin, rows + 1).astype(int)
+    xs = np.linspace(margin, SIZE - margin, cols + 1).astype(int)
+    order = rng.permutation(rows * cols)
+    for k in range(rows * cols):
+        r, c = divmod(k, cols)
+        hue = (hue0 + order[k] / (rows * cols)) % 1.0
+        rgb = colorsys.hsv_to_rgb(hue, float(rng.uniform(0.8, 1.0)), float(rng.uniform(0.75, 1.0)))
+        img[ys[r] + gap : ys[r + 1] - gap, xs[c] + gap : xs[c + 1] - gap] = rgb
     return _finish(img, rng, fine=0.01)

@@ -147,6 +147,14 @@ def get_world(name: str, world_seed: int = 0, objects: tuple = (), quality: str 
     return _WORLD_CACHE[key]
 
 
+def clear_world_cache() -> int:
+    """Forget the storeys :func:`get_world` built (a long-lived process rendering many buildings,
+    such as a sweep's worker, would otherwise keep every one); returns how many there were."""
+    n = len(_WORLD_CACHE)
+    _WORLD_CACHE.clear()
+    return n
+
+
 class TourGenerator:
     """Renders the frames of a :class:`TourSpec` with their ground truth, one at a time."""
 

@@ -28,6 +28,9 @@ __all__ = [
     "object_grid",
     "frame_masks",
     "material_grid",
+    "LOOKALIKE_RGB",
+    "stretch_lookalikes",
+    "lookalike_of",
     "GRID_PATCH",
     "GRID_HOP",
 ]
@@ -213,3 +216,63 @@ def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: i
             if block.size:
                 out[r, c] = np.bincount(block).argmax()
     return out
+
+
+# ---------------------------------------------------------------------------------------- look-alikes
+
+LOOKALIKE_RGB = 0.05
+"""Two colours of a plan are the same paint when no channel differs by more than this."""
+
+
+def _same(a, b) -> bool:
+    return all(abs(float(x) - float(y)) <= LOOKALIKE_RGB for x, y in zip(a, b))
+
+
+def _looks(plan, label: str) -> tuple:
+    """What a colour feature sees of a stretch: its wall's base colour, the floor's tile and stripe
+    colours, the ceiling's colour (or none, for a stretch open to the sky)."""
+    for h in plan.hallways:
+        for st in h.stretches:
+            if st.label == label:
+                ceiling = None if label in plan.outdoor else plan.ceiling_rgb
+                return st.wall.base, plan.tiles.base, plan.tiles.stripe, ceiling
+    raise KeyError(f"{plan.name!r} has no stretch {label!r}")
+
+
+def stretch_lookalikes(plan, trained: dict) -> dict:
+    """Each stretch label of ``plan`` → the trained stretch it copies, or ``None``.
+
+    ``trained`` maps trained floor plans' names to ``(plan, labels)``: the stretches a training tour
+    drove. A stretch copies a trained one when its wall paint, the floor's tiles and the ceiling are
+    the same colours (``LOOKALIKE_RGB``): wall patterns and accents (panels, seams, stripes), lamps
+    and skylights are not compared, so X2's blue panels copy H1's blue paint. A trained stretch
+    copies itself. The rule reads the plans' materials, never a rendered picture or a score."""
+    out = {}
+    for h in plan.hallways:
+        for st in h.stretches:
+            if st.label in out:
+                continue
+            mine = _looks(plan, st.label)
+            match = None
+            for other, labels in trained.values():
+                if other.name == plan.name and st.label in labels:
+                    match = st.label
+                    break
+                for lab in sorted(labels):
+                    theirs = _looks(other, lab)
+                    if (mine[3] is None) == (theirs[3] is None) and all(
+                        _same(a, b) for a, b in zip(mine, theirs) if a is not None
+                    ):
+                        match = match or lab
+            out[st.label] = match
+    return out
+
+
+def lookalike_of(tour_world: str, tour_stretches, train_world: str, train_stretches) -> list:
+    """Per frame of a tour: the trained stretch (of the training tour, on ``train_world``) its
+    stretch copies (:func:`stretch_lookalikes`), or ``None`` when its stretch looks like none."""
+    from .presets import world_floor
+
+    train_plan = world_floor(train_world)
+    table = stretch_lookalikes(world_floor(tour_world), {train_plan.name: (train_plan, set(train_stretches))})
+    return [table.get(s) for s in tour_stretches]

@@ -17,7 +17,7 @@ from hdloc.cli import main
 from hdloc.evaluation.sweep_report import summarise, write_results
 from hdloc.sweep import Cell, SweepConfig, cell_file, parse_days, parse_worlds, run_cell, run_sweep, tour_specs
 
-TIMINGS = {"run_id", "node", "pid", "render_s", "cell_s"}
+TIMINGS = {"run_id", "node", "pid", "worker_peak_kb", "render_s", "cell_s"}
 
 
 def _results(row: dict) -> dict:

@@ -8,7 +8,7 @@ from pathlib import Path
 from .errors import HdlocError
 from .validation import check_frame_size
 
-__all__ = ["sim_worlds", "open_tour", "check_size", "frame_size"]
+__all__ = ["sim_worlds", "open_tour", "check_size", "frame_size", "lookalike_column"]
 
 
 def sim_worlds():
@@ -43,3 +43,19 @@ def frame_size(tour) -> tuple[int, int]:
         return int(tour.meta["width"]), int(tour.meta["height"])
     f = tour[0][0] if tour._files is not None else next(iter(tour))[0]
     return f.shape[1], f.shape[0]
+
+
+def lookalike_column(tour, train) -> list | None:
+    """Per frame of ``tour``: the stretch of the ``train`` tour it copies by the world's materials
+    (``sim_worlds.truth.lookalike_of``), or ``None``; ``None`` for the whole column when either tour
+    is not from a known world (a camera's footage)."""
+    worlds = tour.meta.get("world"), train.meta.get("world")
+    if not all(worlds) or not tour.has_truth or not train.has_truth:
+        return None
+    from sim_worlds.errors import SpecError
+    from sim_worlds.truth import lookalike_of
+
+    try:
+        return lookalike_of(worlds[0], tour.column("stretch"), worlds[1], train.column("stretch"))
+    except (SpecError, KeyError):  # a world or stretch this version of sim_worlds does not know
+        return None

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .._core.errors import HdlocError
+from .._core.tours import lookalike_column
 from ..evaluation import metrics as ev
 from ..evaluation.novelty import novelty_truth
 from ..recognition.model import load_model
@@ -194,7 +195,7 @@ def _novelty_tour(monitor, model, name, tour, train, names: dict, split: bool):
         "finished_regions": learned,
     }
     if tour.has_truth and train is not None and train.has_truth:
-        res["truth"] = novelty_truth(tour, train, rows, dets, monitor)
+        res["truth"] = novelty_truth(tour, train, rows, dets, monitor, lookalike=lookalike_column(tour, train))
         learned_from = {}
         for k, r in monitor.learned_frames:
             learned_from.setdefault(r, []).append(rows[k]["hallway"])
@@ -266,15 +267,8 @@ def _print_novelty(name: str, res: dict) -> None:
         print("  no region to split")
     tr = res.get("truth")
     if tr:
-        print(
-            f"  untrained stretches >= 25 m declared: {tr['declared']}/{tr['n_stretches']}; false events: "
-            f"{tr['false_events']}"
-        )
-        for st in tr["novel_stretches"]:
-            print(
-                f"    {st['hallway']:<10} frames {st['start']}–{st['stop']}: "
-                f"{'declared, latency ' + str(st['latency']) if st['declared'] else 'not declared'}"
-            )
+        for line in _stretch_lines(tr):
+            print("  " + line)
         if "object_precision" in tr:
             rec = "n/a" if tr["object_recall"] is None else f"{tr['object_recall']:.2f}"
             print(
@@ -283,6 +277,32 @@ def _print_novelty(name: str, res: dict) -> None:
                 f"recall {rec} of {tr['objects_eligible']} placed, {tr['false_tracks_per_100_trained_frames']:.1f} "
                 "false per 100 trained frames"
             )
+
+
+def _stretch_lines(tr: dict, markdown: bool = False) -> list[str]:
+    """The judge's two figures — distinguishable untrained stretches (the target) and look-alikes
+    (perceptual aliasing, no target) — then each stretch, and the ones too short to judge."""
+    d, k = tr["distinguishable"], tr["lookalike"]
+    lat = "" if d["mean_latency"] is None else f", mean latency {d['mean_latency']:.1f} frames"
+    m = tr["min_stretch_m"]
+    lines = [
+        f"distinguishable untrained stretches >= {m:.0f} m declared: {d['declared']}/{d['n_stretches']}{lat}; "
+        f"false events: {tr['false_events']}",
+        f"look-alike untrained stretches (the same wall, floor and ceiling colours as a trained stretch: perceptual "
+        f"aliasing, no target) declared: {k['declared']}/{k['n_stretches']}",
+    ]
+    item = "- " if markdown else "  "
+    for st in tr["novel_stretches"]:
+        kind = f"look-alike of {', '.join(st['copies'])}" if st["kind"] == "lookalike" else "distinguishable"
+        done = f"declared, latency {st['latency']}" if st["declared"] else "not declared"
+        lines.append(f"{item}{st['hallway']:<10} {kind:<22} frames {st['start']}–{st['stop']}: {done}")
+    for st in tr.get("short_stretches", []):
+        kind = f"look-alike of {', '.join(st['copies'])}" if st["kind"] == "lookalike" else "distinguishable"
+        lines.append(
+            f"{item}{st['hallway']:<10} {kind:<22} frames {st['start']}–{st['stop']}: shorter than {m:.0f} m, "
+            "not judged"
+        )
+    return lines
 
 
 def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: list, monitor) -> None:
@@ -318,10 +338,7 @@ def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: li
     ]
     tr = res.get("truth")
     if tr:
-        lines.append(
-            f"Untrained stretches of at least 25 m declared: {tr['declared']} of {tr['n_stretches']}; false events: "
-            f"{tr['false_events']}."
-        )
+        lines.append("\n".join(_stretch_lines(tr, markdown=True)))
         if "object_precision" in tr:
             lines.append(
                 f"Objects in trained places: precision {tr['object_precision']:.2f}, recall "

@@ -1,19 +1,31 @@
-"""Novelty judged against a tour's ground truth: untrained stretches declared, latency, false
-events, placed objects confirmed."""
+"""Novelty judged against a tour's ground truth: untrained stretches declared (those that look like
+no trained stretch apart from those that copy one), latency, false events, placed objects confirmed."""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
 from . import metrics as ev
 
+#: an untrained stretch shorter than this is not judged (too short for the thesis's region criteria)
+MIN_STRETCH_M = 25.0
 
-def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0) -> dict:
+
+def novelty_truth(
+    tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0, lookalike: Sequence | None = None
+) -> dict:
     """Against the tour's ground truth: untrained stretches of at least 25 m (frames farther than
-    ``untrained_m`` from every pose of the training tour, or in another world), one per hallway —
-    declared, latency, false events; placed objects (when the tour has masks) — a confirmed
+    ``untrained_m`` from every pose of the training tour, or in another world), one per hallway and
+    kind — declared, latency, false events; placed objects (when the tour has masks) — a confirmed
     track is true when the detection that confirmed it (what the monitor learns) lies on a placed
-    object (at least 30% of its cells): ``benchmarks/bench_novelty.py``'s "at confirmation"."""
+    object (at least 30% of its cells): ``benchmarks/bench_novelty.py``'s "at confirmation".
+
+    ``lookalike`` (per frame: the trained stretch the frame's stretch copies, or ``None``; from the
+    world's materials, ``sim_worlds.truth.lookalike_of``) splits the untrained stretches into
+    *distinguishable* ones (a target: every one declared) and *look-alikes* (perceptual aliasing:
+    reported, no target). Without it every untrained stretch counts as distinguishable."""
     halls = [r["hallway"] for r in rows]
     fpm = float(tour.meta.get("frames_per_metre", 1.0))
     if tour.meta.get("world") != train.meta.get("world"):
@@ -23,17 +35,46 @@ def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: flo
         here = np.array([tour.column("x"), tour.column("y")], np.float64).T
         gap = np.min(np.linalg.norm(here[:, None, :] - seen[None, :, :], axis=2), axis=1)
         novel = gap > untrained_m
-    labels = [h if n else None for h, n in zip(halls, novel)]
-    stretches = ev.novel_stretches(labels, lambda h: h is not None, int(round(25 * fpm)))
+    like = [None] * len(rows) if lookalike is None else list(lookalike)
+    if len(like) != len(rows):
+        raise ValueError(f"lookalike must have one entry per frame ({len(rows)}); got {len(like)}")
+    labels = [
+        (h, "lookalike" if c is not None else "distinguishable") if n else None for h, n, c in zip(halls, novel, like)
+    ]
+    min_frames = int(round(MIN_STRETCH_M * fpm))
+    stretches = ev.novel_stretches(labels, lambda h: h is not None, min_frames)
+    short = [st for st in ev.novel_stretches(labels, lambda h: h is not None, 1) if st[2] - st[1] < min_frames]
     sc = ev.novel_region_scores(monitor.events, stretches, novel, len(halls))
+    judged = [
+        {
+            "hallway": st[0][0],
+            "kind": st[0][1],
+            "copies": _copies(like[st[1] : st[2]]),
+            "start": st[1],
+            "stop": st[2],
+            "declared": p["declared"],
+            "latency": p["latency"],
+        }
+        for st, p in zip(stretches, sc["stretches"])
+    ]
     out = {
-        "novel_stretches": [
-            {"hallway": st[0], "start": st[1], "stop": st[2], "declared": p["declared"], "latency": p["latency"]}
-            for st, p in zip(stretches, sc["stretches"])
-        ],
+        "novel_stretches": judged,
         "declared": sc["declared"],
         "n_stretches": sc["n_stretches"],
         "false_events": sc["false_events"],
+        "distinguishable": _kind(judged, "distinguishable"),
+        "lookalike": _kind(judged, "lookalike"),
+        "short_stretches": [
+            {
+                "hallway": st[0][0],
+                "kind": st[0][1],
+                "copies": _copies(like[st[1] : st[2]]),
+                "start": st[1],
+                "stop": st[2],
+            }
+            for st in short
+        ],
+        "min_stretch_m": MIN_STRETCH_M,
     }
     try:
         og = tour.masks()["object_grid"]
@@ -61,3 +102,20 @@ def novelty_truth(tour, train, rows: list, dets: list, monitor, untrained_m: flo
         false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1),
     )
     return out
+
+
+def _copies(like: list) -> list:
+    """The trained stretches a run of frames copies, most frames first."""
+    found = [c for c in like if c is not None]
+    return sorted(set(found), key=lambda c: (-found.count(c), c))
+
+
+def _kind(judged: list, kind: str) -> dict:
+    """Declared, of how many, and the mean latency (frames) of the declared ones, for one kind of stretch."""
+    mine = [j for j in judged if j["kind"] == kind]
+    lat = [j["latency"] for j in mine if j["declared"]]
+    return {
+        "declared": sum(j["declared"] for j in mine),
+        "n_stretches": len(mine),
+        "mean_latency": float(np.mean(lat)) if lat else None,
+    }

@@ -16,7 +16,7 @@ from .._core.outputs import write_json
 __all__ = ["write_results", "summarise"]
 
 _FIRST = ("world", "train_day", "test_day", "seed", "status", "error", "train_frames", "test_frames", "labels")
-_LAST = ("render_s", "cell_s", "run_id", "node", "pid")
+_LAST = ("render_s", "cell_s", "run_id", "node", "pid", "worker_peak_kb")
 
 
 def write_results(out: Path, config, rows: list[dict], n_cells: int, run: dict) -> dict:
