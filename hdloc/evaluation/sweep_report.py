@@ -212,12 +212,15 @@ def _markdown(config, rows: list[dict], summary: dict, figures: list[str]) -> st
             "",
             "## The slowest cells",
             "",
-            "| cell | s | render s | of which per method (s) |",
-            "|---|---:|---:|---|",
+            "Training and scoring (s) is the cell's own time; its tours were rendered before it (a tour shared by",
+            "several cells counts in each; 0 when it came from the cache).",
+            "",
+            "| cell | training and scoring s | of which per method (s) | its tours' rendering s |",
+            "|---|---:|---|---:|",
         ]
         for r in slow:
             per = ", ".join(f"{m} {r[f'{m}_s']:.1f}" for m in config.methods)
-            lines.append(f"| {_cell_name(r)} | {r['cell_s']:.1f} | {r['render_s']:.1f} | {per} |")
+            lines.append(f"| {_cell_name(r)} | {r['cell_s']:.1f} | {per} | {r['render_s']:.1f} |")
     if c["failed"]:
         lines += ["", "## Failed cells", ""] + [f"- {f['cell']}: {f['error']}" for f in c["failed"]]
     return "\n".join(lines) + "\n"
