@@ -76,7 +76,12 @@ _PLACED = (
     ("chair", 45, 29.5),
     ("poster", 20, 31.2),
     ("furniture", 0.3, 15),
+    ("pale_poster", 52, 28.8),
 )  # kind, x, y on the default world
+
+#: object kinds reported on their own line, not judged: a pale poster on a white wall is mostly the
+#: wall's own white, a known hard case for colour features (expected to be missed)
+_HARD = ("pale_poster",)
 
 
 def _object_detectors(a, model, train):
@@ -160,8 +165,9 @@ class _ObjectRun:
         self.tracker.reset()
 
 
-def _score_object_tour(run: _ObjectRun, gen) -> dict:
-    """The tour with placed objects: per-frame hits and misses, and each track's objects."""
+def _score_object_tour(run: _ObjectRun, gen, hard: set) -> dict:
+    """The tour with placed objects: per-frame hits and misses (the objects ``hard`` are neither
+    counted missed nor, when found, false), and each track's objects."""
     names = list(run.detectors)
     sc = {
         "counts": {k: [0, 0, 0, 0.0] for k in names},  # tp, fp, fn, seconds
@@ -186,7 +192,8 @@ def _score_object_tour(run: _ObjectRun, gen) -> dict:
                 if obj.confirmed:
                     sc["confirmed"][name].add(obj.track_id)
                 if ids.size and np.bincount(ids).argmax() in big and (ids.size / obj.n_cells) >= 0.3:
-                    hit.add(int(np.bincount(ids).argmax()))
+                    if int(np.bincount(ids).argmax()) not in hard:
+                        hit.add(int(np.bincount(ids).argmax()))
                     tracks.setdefault(obj.track_id, []).append(int(np.bincount(ids).argmax()))
                 else:
                     counts[1] += 1
@@ -194,7 +201,7 @@ def _score_object_tour(run: _ObjectRun, gen) -> dict:
                 if obj.confirmed:
                     sc["at_confirmation"][name].setdefault(obj.track_id, tracks[obj.track_id][-1])
             counts[0] += len(hit)
-            counts[2] += len(set(big) - hit)
+            counts[2] += len(set(big) - hit - hard)
     return sc
 
 
@@ -226,7 +233,7 @@ def objects(a, model, train, W: int, H: int) -> None:
     detectors, folded, places, monitor = _object_detectors(a, model, train)
     run = _ObjectRun(model, detectors, folded, places, monitor)
     gen = TourGenerator(TourSpec(width=W, height=H, seed=2, day="cloudy", objects=placed))
-    on = _score_object_tour(run, gen)
+    on = _score_object_tour(run, gen, {k for k, o in enumerate(placed) if o.kind in _HARD})
     run.reset()
     monitor.finish()
     learned = (len(monitor.learned_objects), len(monitor.deferred_objects), len(monitor.events))
@@ -269,7 +276,8 @@ def _print_objects(detectors, on, off, learned, n_gen, n_clean, n_events, placed
     print(
         "\nnovel objects (object-level, per confirmed track: seen in "
         f"{first.config.confirm_frames} consecutive frames; a track is true when most of its "
-        f"detections lie on one placed object; {len(on['eligible'])} placed objects reach the size)"
+        f"detections lie on one placed object; {len(on['eligible'])} placed objects reach the size; recall over "
+        f"those a colour feature can see, not {', '.join(_HARD)})"
     )
     print(
         "  (at confirmation: judged by the detection that confirmed the track alone — what a learner learns; the "
@@ -278,7 +286,7 @@ def _print_objects(detectors, on, off, learned, n_gen, n_clean, n_events, placed
     print("   tracks end once their object is learned, so its majority counts the blob's first, looser frames)")
     print(
         f"  {'score':<18} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} "
-        f"{'at confirmation: P':>19} {'R':>5}  missed"
+        f"{'at confirmation: P':>19} {'R':>5}  {'missed':<12} hard case (not judged)"
     )
     for name in detectors:
         scores = _track_scores(
@@ -297,18 +305,26 @@ def _track_scores(
     tracks: dict, confirmed: set, first: dict, eligible: set, n_false: int, n_unchanged: int, objects
 ) -> str:
     """One row of the per-track table: a confirmed track is true when most of its detections (or,
-    at confirmation, the detection that confirmed it) lie on one placed object (its id; -1: none)."""
+    at confirmation, the detection that confirmed it) lie on one placed object (its id; -1: none).
+    Recall counts the objects a colour feature can see (not the kinds in ``_HARD``: their own
+    column says whether they were found; a track on one is a true track)."""
+    hard = {k for k, o in enumerate(objects) if o.kind in _HARD}
+    visible = eligible - hard
     majority = {t: max(set(v), key=v.count) for t, v in tracks.items() if t in confirmed}
     true = {t: o for t, o in majority.items() if o >= 0}
     p_at, r_at = (
         sum(o >= 0 for o in first.values()) / max(len(first), 1),
-        len({o for o in first.values() if o >= 0}) / max(len(eligible), 1),
+        len({o for o in first.values() if o >= 0} & visible) / max(len(visible), 1),
     )
-    missed = ", ".join(objects[o].kind for o in sorted(eligible - set(true.values()))) or "-"
+    missed = ", ".join(objects[o].kind for o in sorted(visible - set(true.values()))) or "-"
+    found_hard = ", ".join(
+        f"{objects[o].kind} {'found' if o in true.values() else 'missed' if o in eligible else 'too small'}"
+        for o in sorted(hard)
+    )
     return (
         f"{len(majority):>9} {len(true) / max(len(majority), 1):>9.2f} "
-        f"{len(set(true.values())) / max(len(eligible), 1):>7.2f} "
-        f"{100 * n_false / n_unchanged:>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed}"
+        f"{len(set(true.values()) & visible) / max(len(visible), 1):>7.2f} "
+        f"{100 * n_false / n_unchanged:>32.1f} {p_at:>19.2f} {r_at:>5.2f}  {missed:<12} {found_hard}"
     )
 
 
@@ -326,6 +342,7 @@ def second_object_tour(model, train, W: int, H: int) -> None:
         ObjectPlacement("chair", 10, 30.4),
         ObjectPlacement("poster", 40, 31.2),
         ObjectPlacement("furniture", 0.4, 8),
+        ObjectPlacement("pale_poster", 35, 31.2),
     )
     gen = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", objects=objects))
     tour = [gen.render(i) for i in range(len(gen))]
@@ -338,7 +355,7 @@ def second_object_tour(model, train, W: int, H: int) -> None:
     )
     print(
         f"  {'objects':<44} {'confirmed':>9} {'precision':>9} {'recall':>7} {'false tracks per 100 unchanged':>32} "
-        f"{'at confirmation: P':>19} {'R':>5}  missed"
+        f"{'at confirmation: P':>19} {'R':>5}  {'missed':<12} hard case (not judged)"
     )
     for name, cfg in (
         ("thesis's erosion (twice), lighting at half", hdloc.NoveltyConfig(multiplier=3.0)),

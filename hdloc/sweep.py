@@ -443,6 +443,13 @@ def _record(out: Path) -> None:
     write_json(out / MANIFEST, {"format": "hdloc-outputs", "files": files})
 
 
+def _worker_setup(cpus: int) -> None:
+    """A worker renders offscreen, with Mesa's rasteriser on the CPUs its task declared (it would
+    otherwise start one thread per core of the machine beside every other worker's)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("LP_NUM_THREADS", str(cpus))
+
+
 def _cell_task(config_dict: dict, cell_dict: dict, *tours: dict) -> dict:
     """A cell in a Ray worker: one thread per declared CPU, the attempt logged (``attempts.log``).
     ``tours`` are what its two tour tasks returned (Ray runs the cell after them): their render times."""
@@ -450,10 +457,10 @@ def _cell_task(config_dict: dict, cell_dict: dict, *tours: dict) -> dict:
 
     from ._core.threads import set_threads
 
-    os.environ.setdefault("MUJOCO_GL", "egl")
     config, cell = SweepConfig(**config_dict), Cell(**cell_dict)
-    cpus = ray.get_runtime_context().get_assigned_resources().get("CPU", 1)
-    set_threads(max(1, int(cpus)))
+    cpus = max(1, int(ray.get_runtime_context().get_assigned_resources().get("CPU", 1)))
+    _worker_setup(cpus)
+    set_threads(cpus)
     run_id = uuid.uuid4().hex[:12]
     with open(Path(config.out) / "attempts.log", "a") as log:  # one short line: an atomic append
         log.write(f"{cell.name}__{config.settings_key} {run_id} {os.getpid()} {time.time():.3f}\n")
@@ -468,8 +475,8 @@ def _cell_task(config_dict: dict, cell_dict: dict, *tours: dict) -> dict:
 
 def _tour_task(config_dict: dict, cell_dict: dict, k: int) -> dict:
     """Tour ``k`` (0: training, 1: test) of a cell, into the cache; its path and render time."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     config = SweepConfig(**config_dict)
+    _worker_setup(config.cell_cpus)
     path, seconds = _timed_tour(tour_specs(config, Cell(**cell_dict))[k], config.tours_dir)
     _sim().clear_world_cache()  # the worker renders other buildings next
     return {"path": str(path), "render_s": seconds}

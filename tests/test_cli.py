@@ -156,6 +156,9 @@ def test_novelty_finds_learns_and_reports(novelty_run):
     truth = res["truth"]
     assert [s["hallway"] for s in truth["novel_stretches"]] == ["H3"]
     assert truth["declared"] == 1 and truth["false_events"] == 0
+    # H3's orange lines no trained stretch: distinguishable (the judge's target), and reported as such
+    assert truth["novel_stretches"][0]["kind"] == "distinguishable" and truth["distinguishable"]["declared"] == 1
+    assert truth["lookalike"]["n_stretches"] == 0 and "look-alike untrained stretches" in out
     assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the chair
     judged = truth["objects_confirmed"] - truth["objects_in_untrained_places"]  # the new hallway's walls are not judged
     assert judged >= 1 and truth["object_precision"] == pytest.approx(truth["objects_true"] / judged)

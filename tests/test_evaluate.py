@@ -87,6 +87,46 @@ def test_novel_stretches_are_runs_of_one_novel_label():
     assert ev.novel_stretches([], {"X"}) == []
 
 
+class _Tour:
+    """What the novelty judge reads of a tour: its world, speed and poses."""
+
+    def __init__(self, world, n, fpm=1.0):
+        self.meta = {"world": world, "frames_per_metre": fpm}
+        self._cols = {"x": [float(i) for i in range(n)], "y": [0.0] * n}
+
+    def column(self, name):
+        return self._cols[name]
+
+    def masks(self):
+        raise ValueError("no masks")
+
+
+def test_novelty_judge_splits_distinguishable_from_lookalike_stretches():
+    from types import SimpleNamespace
+
+    from hdloc import NovelRegionEvent
+    from hdloc.evaluation.novelty import novelty_truth
+
+    # another world than the training tour's: every frame is untrained; 1 frame per metre, so >= 25 frames is judged
+    halls = ["Q1"] * 40 + ["Q2"] * 40 + ["Q3"] * 10 + ["Q4"] * 30
+    like = [None] * 40 + ["H1"] * 40 + [None] * 10 + [None] * 10 + ["H3"] * 20  # Q4 is mostly a copy of H3
+    monitor = SimpleNamespace(events=[NovelRegionEvent(0, 40, declared=6), NovelRegionEvent(82, 88, declared=82)])
+    rows = [{"hallway": h} for h in halls]
+    t = novelty_truth(_Tour("b", 120), _Tour("a", 50), rows, [], monitor, lookalike=like)
+    assert t["distinguishable"] == {"declared": 1, "n_stretches": 1, "mean_latency": 6.0}
+    assert t["lookalike"] == {"declared": 0, "n_stretches": 1, "mean_latency": None}
+    kinds = [(s["hallway"], s["kind"], s["copies"], s["declared"]) for s in t["novel_stretches"]]
+    assert kinds == [("Q1", "distinguishable", [], True), ("Q2", "lookalike", ["H1"], False)]
+    # Q3 (10 m) and both halves of Q4 (10 m distinguishable, then 20 m copying H3) are too short to judge
+    short = [(s["hallway"], s["kind"], s["stop"] - s["start"]) for s in t["short_stretches"]]
+    assert short == [("Q3", "distinguishable", 10), ("Q4", "distinguishable", 10), ("Q4", "lookalike", 20)]
+    assert t["false_events"] == 0 and t["min_stretch_m"] == 25.0
+    plain = novelty_truth(_Tour("b", 120), _Tour("a", 50), rows, [], monitor)  # no look-alike column
+    assert plain["distinguishable"]["n_stretches"] == 3 and plain["lookalike"]["n_stretches"] == 0
+    with pytest.raises(ValueError, match="one entry per frame"):
+        novelty_truth(_Tour("b", 120), _Tour("a", 50), rows, [], monitor, lookalike=like[:5])
+
+
 def test_novel_region_scores_coverage_latency_and_false_events():
     from hdloc import NovelRegionEvent
 

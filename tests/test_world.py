@@ -337,3 +337,74 @@ def test_a_tour_with_the_robot_camera(tmp_path):
     assert all(not np.array_equal(a, b) for a, b in zip(t.frames(), ideal.frames()))
     with pytest.raises(ValueError, match="unknown camera"):
         TourSpec(camera="phone")
+
+
+def test_lookalikes_by_the_plans_materials_on_a_small_plan():
+    from dataclasses import replace
+
+    from sim_worlds import FloorPlan, Hallway, Stretch, TileStyle, WallStyle
+    from sim_worlds.truth import lookalike_of, stretch_lookalikes
+
+    blue = WallStyle("blue", (0.2, 0.4, 0.7))
+    panels = WallStyle("blue_panels", (0.2, 0.4, 0.7), "panels", (0.1, 0.2, 0.4))  # another pattern, same paint
+    near = WallStyle("nearly_blue", (0.23, 0.42, 0.68))  # within LOOKALIKE_RGB of blue
+    green = WallStyle("green", (0.3, 0.6, 0.3))
+    tiles = TileStyle("tiles")
+    a = FloorPlan("a", 1, (Hallway("A1", (0, 0), (10, 0), 2.5, (Stretch("A1", 0, 10, blue),)),), tiles)
+    b = FloorPlan(
+        "b",
+        2,
+        (
+            Hallway("B1", (0, 0), (10, 0), 2.5, (Stretch("B1", 0, 5, panels), Stretch("B1-green", 5, 10, green))),
+            Hallway("B2", (10, 0), (10, 10), 2.5, (Stretch("B2", 0, 10, near),)),
+        ),
+        tiles,
+    )
+    trained = {"a": (a, {"A1"})}
+    assert stretch_lookalikes(b, trained) == {"B1": "A1", "B1-green": None, "B2": "A1"}
+    carpet = replace(b, tiles=TileStyle("carpet", (0.3, 0.3, 0.35)))  # another floor: nothing is a copy
+    assert set(stretch_lookalikes(carpet, trained).values()) == {None}
+    assert stretch_lookalikes(replace(b, ceiling_rgb=(0.5, 0.4, 0.3)), trained)["B1"] is None
+    assert stretch_lookalikes(replace(b, outdoor=("B1",)), trained)["B1"] is None  # open to the sky
+    assert stretch_lookalikes(a, trained) == {"A1": "A1"}  # a trained stretch copies itself
+    assert stretch_lookalikes(b, {"a": (a, set())}) == {"B1": None, "B1-green": None, "B2": None}  # nothing trained
+    # the presets: floor 2 copies floor 3's palette except F2H4; X2's blue panels copy H1; other_building copies none
+    loop = ["H1", "H2", "H2-skylight", "H3", "H4", "H4-brick", "H5", "H6"]
+    assert lookalike_of("thesis_floor2", ["F2H1", "F2H2", "F2H2-bluepanel", "F2H3", "F2H4"], "thesis_floor3", loop) == [
+        "H1",
+        "H2",
+        "H1",
+        "H3",
+        None,
+    ]
+    assert lookalike_of("thesis_floor3", ["X1", "X2", "H5"], "thesis_floor3", loop) == [None, "H1", "H5"]
+    assert lookalike_of("other_building", ["B1", "B3-outdoor"], "thesis_floor3", loop) == [None, None]
+
+
+def test_posters_bold_and_pale():
+    import cv2
+
+    from sim_worlds.textures import poster_texture
+
+    for seed in range(3):
+        bold = cv2.cvtColor(poster_texture(np.random.default_rng(seed)), cv2.COLOR_RGB2HSV)
+        pale = cv2.cvtColor(poster_texture(np.random.default_rng(seed), bold=False), cv2.COLOR_RGB2HSV)
+        assert (bold[..., 1] > 150).mean() > 0.7  # saturated blocks cover most of it
+        assert (pale[..., 1] > 150).mean() < 0.45  # mostly white (its few blocks are random colours)
+    g = TourGenerator(
+        TourSpec(
+            frames=2, objects=(ObjectPlacement("poster", 5, 1.2), ObjectPlacement("pale_poster", 8, -1.2)), **SMALL
+        )
+    )
+    _, truth, masks = g.render(1)
+    assert set(truth["objects"]) == {0, 1}  # both on the walls, both in view
+
+
+def test_world_cache_can_be_cleared():
+    from sim_worlds import clear_world_cache, get_world
+
+    clear_world_cache()
+    w = get_world("procedural-3")
+    assert get_world("procedural-3") is w  # built once per process
+    assert clear_world_cache() == 1
+    assert get_world("procedural-3") is not w
