@@ -360,21 +360,26 @@ def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
     ray = _import_ray()
     cells = config.cells()
     _check_tours(config, cells)
-    out = _prepare(config)
-    (out / "cells").mkdir(exist_ok=True)
-    rows = {c: _finished(config, c) for c in cells}
+    resume = _check_out(config)  # nothing is written before Ray is up: a bad address leaves no trace
+    rows = {c: _finished(config, c) if resume else None for c in cells}
     todo = [c for c in cells if rows[c] is None]
+    started = _start_ray(ray, config) if todo else False
     t0 = time.perf_counter()
     try:
-        if todo:
-            _run_on_ray(ray, config, todo, rows, progress)
-    finally:
-        wall = time.perf_counter() - t0
-        done = [rows[c] for c in cells if rows[c] is not None]
-        from .evaluation.sweep_report import write_results
+        out = _prepare(config, resume)
+        try:
+            if todo:
+                _run_cells(ray, config, todo, rows, progress)
+        finally:
+            wall = time.perf_counter() - t0
+            done = [rows[c] for c in cells if rows[c] is not None]
+            from .evaluation.sweep_report import write_results
 
-        write_results(out, config, done, len(cells), {"wall_s": wall, "cells_run": len(todo)})
-        _record(out)
+            write_results(out, config, done, len(cells), {"wall_s": wall, "cells_run": len(todo)})
+            _record(out)
+    finally:
+        if started:
+            ray.shutdown()
     return [rows[c] for c in cells]
 
 
@@ -401,9 +406,9 @@ def _check_tours(config: SweepConfig, cells: list[Cell]) -> None:
                 )
 
 
-def _prepare(config: SweepConfig) -> Path:
-    """The output directory: a sweep's own (resumed), or new; anything else is refused (``force``
-    clears only what hdloc wrote there)."""
+def _check_out(config: SweepConfig) -> bool:
+    """Whether ``out`` holds a sweep to resume (True) or will be a new one (False); anything else
+    there is refused now (``force`` clears only what hdloc wrote). Writes nothing."""
     out = Path(config.out)
     marker = out / "sweep.json"
     if marker.is_file() and not config.force:
@@ -415,9 +420,20 @@ def _prepare(config: SweepConfig) -> Path:
             raise HdlocError(f"{marker} is not an hdloc sweep file; choose another --out")
         if data.get("format_version") != SWEEP_VERSION:
             raise HdlocError(f"{out} holds a sweep of format version {data.get('format_version')}; use another --out")
-        return out
-    OutputDir(out, config.force).prepare()
-    write_json(marker, {"format": SWEEP_FORMAT, "format_version": SWEEP_VERSION, "created": time.time()})
+        return True
+    OutputDir(out, config.force).check()
+    return False
+
+
+def _prepare(config: SweepConfig, resume: bool) -> Path:
+    """The output directory, made (or, with ``force``, cleared of hdloc's files) unless resumed."""
+    out = Path(config.out)
+    if not resume:
+        OutputDir(out, config.force).prepare()
+        write_json(
+            out / "sweep.json", {"format": SWEEP_FORMAT, "format_version": SWEEP_VERSION, "created": time.time()}
+        )
+    (out / "cells").mkdir(exist_ok=True)
     return out
 
 
@@ -482,21 +498,35 @@ def _tour_task(config_dict: dict, cell_dict: dict, k: int) -> dict:
     return {"path": str(path), "render_s": seconds}
 
 
-def _run_on_ray(ray, config: SweepConfig, todo: list[Cell], rows: dict, progress: bool) -> None:
-    from tqdm.auto import tqdm
+def _start_ray(ray, config: SweepConfig) -> bool:
+    """Ray on this machine (``cpus``) or the cluster at ``address``, checked to fit a cell; whether
+    this call started it (a Ray the caller started is used as it is, and left running)."""
+    if ray.is_initialized():
+        _check_resources(ray, config)
+        return False
+    import logging
 
-    started = not ray.is_initialized()
-    if started:
-        import logging
-
-        kw = {"address": config.address} if config.address else {"num_cpus": config.cpus or os.cpu_count()}
+    if config.address:
+        _check_reachable(config.address)
+    kw = {"address": config.address} if config.address else {"num_cpus": config.cpus or os.cpu_count()}
+    try:
         ray.init(**kw, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
+    except (ConnectionError, ValueError, RuntimeError) as exc:
+        where = f"join the Ray cluster at {config.address}" if config.address else "start Ray on this machine"
+        raise HdlocError(f"could not {where}: {_one_line(exc)}") from None
     try:
         _check_resources(ray, config)
     except BaseException:
-        if started:
-            ray.shutdown()
+        ray.shutdown()
         raise
+    return True
+
+
+def _run_cells(ray, config: SweepConfig, todo: list[Cell], rows: dict, progress: bool) -> None:
+    """The cells ``todo`` as Ray tasks after the tasks rendering their tours; each row written as it
+    arrives (into ``rows`` too); on an interrupt the cells still running are cancelled."""
+    from tqdm.auto import tqdm
+
     opts = {"num_cpus": config.cell_cpus, "memory": config.memory_bytes(), "max_retries": 1, "retry_exceptions": True}
     render = ray.remote(_tour_task).options(**opts)
     cell_fn = ray.remote(_cell_task).options(**opts)
@@ -527,8 +557,22 @@ def _run_on_ray(ray, config: SweepConfig, todo: list[Cell], rows: dict, progress
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)
-        if started:
-            ray.shutdown()
+
+
+def _check_reachable(address: str) -> None:
+    """A ``HOST:PORT`` (or ``ray://HOST:PORT``) that nothing answers at is refused at once (Ray
+    itself would keep trying for minutes)."""
+    import socket
+
+    m = re.fullmatch(r"(?:ray://)?\[?([^\]/]+?)\]?:(\d+)", address)
+    if m is None:
+        return  # "auto", "local", ...: Ray's own names
+    try:
+        socket.create_connection((m.group(1), int(m.group(2))), timeout=5).close()
+    except OSError as exc:
+        raise HdlocError(
+            f"nothing answers at {address} ({exc.strerror or exc}); is a Ray head running there (`ray start --head`)?"
+        ) from None
 
 
 def _check_resources(ray, config: SweepConfig) -> None:

@@ -2,6 +2,7 @@
 local Ray, a tiny sweep against the same cells run one by one, interrupted and resumed."""
 
 import csv
+import importlib.util
 import json
 import os
 import signal
@@ -125,6 +126,9 @@ def test_bad_input_loses_nothing(tmp_path, capsys, monkeypatch):
     assert "unknown world 'nowhere'" in capsys.readouterr().err
     assert main(_sweep_args(tmp_path / "o", "--methods", "places,magic")) == 2
     assert "unknown method 'magic'" in capsys.readouterr().err
+    if importlib.util.find_spec("ray") is not None:
+        assert main(_sweep_args(tmp_path / "o", "--address", "127.0.0.1:1")) == 2  # no cluster there
+        assert "nothing answers at 127.0.0.1:1" in capsys.readouterr().err and not (tmp_path / "o").exists()
     monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
     assert main(_sweep_args(tmp_path / "o")) == 2
     assert "hdloc[scale]" in capsys.readouterr().err and not (tmp_path / "o").exists()
