@@ -18,7 +18,7 @@ of light). Regions: (a) on ``min A_j`` (the thesis; 25 in a row or 25 of the las
 the nearest remembered frame (``FrameMemory``). Both parts also run ``NoveltyMonitor`` — all of it
 at once with its defaults, learning as it goes — as a user of the library would.
 
-Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions]``.
+Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions] [--lean]``.
 """
 
 from __future__ import annotations
@@ -48,6 +48,11 @@ def main() -> None:
         help="FeatureConfig.achromatic_saturation of the model (0: the thesis's binning)",
     )
     p.add_argument("--only", choices=("all", "objects", "regions"), default="all")
+    p.add_argument(
+        "--lean",
+        action="store_true",
+        help="objects: only the thesis's D_p and the NoveltyMonitor (the variants between them cost most at 720x480)",
+    )
     a = p.parse_args()
     import hdloc
     from sim_worlds import TourGenerator, TourSpec
@@ -90,7 +95,7 @@ def _object_detectors(a, model, train):
     from sim_worlds import TourSpec
 
     t = time.perf_counter()
-    memory = hdloc.PatchMemory(a.radius).fit([model.features(f) for f in train])
+    memory = None if a.lean else hdloc.PatchMemory(a.radius).fit([model.features(f) for f in train])
     print(f"{memory} built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
     folded = hdloc.PatchMemory(a.radius).fit_frames(train)  # its own features: folded hues
@@ -120,6 +125,8 @@ def _object_detectors(a, model, train):
             model, cfg(multiplier=m, erode_iterations=1, lighting_fraction=0.3), memory=folded, lighting=lighting
         ),
     }
+    if a.lean:
+        detectors = {k: detectors[k] for k in ("D_p (thesis)",)}
     # everything at once, as a user gets it: NoveltyMonitor's defaults, learning confirmed objects
     # (its own memories, calibrated, and a copy of the model: it teaches them); its own search, charged to it
     t = time.perf_counter()

@@ -43,7 +43,7 @@ class NoveltyConfig:
         in hue and saturation, a patch the robot saw within ``lighting_span`` remembered frames of
         where it is, is a change of light on something known (the thesis's sunlit blue wall); a
         track that was one in at least half of its frames is neither reported nor confirmed, so
-        never learned.
+        never learned, and no track is confirmed on a detection that is one.
     """
 
     multiplier: float = 1.0
@@ -285,15 +285,18 @@ class NovelObjectDetector:
             steady = self._steady(hist, rows)
             o.track_id = best
             seen += 1
-            if known is not None and float(np.mean(known[o.cells[:, 0], o.cells[:, 1]])) >= cfg.lighting_fraction:
-                lit += 1
+            lit_now = known is not None and float(np.mean(known[o.cells[:, 0], o.cells[:, 1]])) >= cfg.lighting_fraction
+            lit += lit_now
             lighting = known is not None and not steady and 2 * lit >= seen  # a change of light in most of its frames
             if lighting:
                 self.lighting_changes.append(o)
             hidden = steady or lighting  # tracked, never reported nor confirmed
             if not hidden:
                 age += 1
-            o.confirmed = age >= cfg.confirm_frames and not hidden and len(hist) >= cfg.steady_frames  # judged first
+            # judged first; and never confirmed on a detection that is itself a change of light (what confirms a
+            # track is what a learner learns: a window under another sky, seen while the robot was misplaced, is
+            # told as one only once the robot is placed again)
+            o.confirmed = age >= cfg.confirm_frames and not hidden and not lit_now and len(hist) >= cfg.steady_frames
             if o.confirmed and not done:
                 self.confirmed.append(o)
             new_tracks[best] = {
