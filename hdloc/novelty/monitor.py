@@ -40,9 +40,9 @@ _FORMAT, _VERSION = "hdloc-novelty-monitor", 2  # 2: the settings as one Monitor
 #: beyond the thesis, the floor eroded once (not twice: small objects on the floor survive) and a
 #: blob judged a change of light when 30% of its cells are (not half). Chosen on
 #: ``benchmarks/bench_novelty.py``'s object tour and checked on a second (overcast day, every object
-#: moved), learning as it goes: per confirmed track precision 0.62 → 0.86, recall 0.67 → 0.83
-#: against the thesis's erosion and half (both miss a white poster whose colour blocks cover 5 of its
-#: 20 cells).
+#: moved), learning as it goes: per confirmed track precision 0.75 → 1.00, recall 0.83 → 1.00 at
+#: 360x240 against the thesis's erosion and half (both miss the pale poster, a few colour blocks on
+#: white on a white wall: the known hard case for colour features).
 MONITOR_CONFIG = NoveltyConfig(multiplier=3.0, erode_iterations=1, lighting_fraction=0.3)
 
 
