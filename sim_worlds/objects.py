@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from .errors import SpecError
 
-__all__ = ["ObjectPlacement", "OBJECT_KINDS", "POSTERS"]
+__all__ = ["ObjectPlacement", "OBJECT_KINDS", "POSTERS", "HARD_FOR_COLOUR"]
 
 #: kind -> list of (geom type, size, offset (x, y, z), rgba); sizes are MuJoCo half-sizes
 OBJECT_KINDS: dict[
@@ -46,6 +46,9 @@ OBJECT_KINDS: dict[
 
 #: the kinds drawn flat on the nearest wall
 POSTERS = ("poster", "pale_poster")
+
+#: kinds a colour feature is not expected to see (judges report them apart, found or not)
+HARD_FOR_COLOUR = ("pale_poster",)
 
 
 @dataclass(frozen=True)

@@ -115,12 +115,27 @@ def test_experiment_small(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def novelty_tours(tmp_path_factory):
-    """Trained on H1 and the start of H2; a further drive into H3 (never seen) past a chair in H1."""
+    """Trained on H1 and the start of H2; a further drive into H3 (never seen) past a chair and a pale poster in H1."""
     root = tmp_path_factory.mktemp("novelty")
     size = ["--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
     assert main(["tour", "--frames", "120", "--seed", "0", "--out", str(root / "train"), *size]) == 0
     assert (
-        main(["tour", "--frames", "300", "--seed", "7", "--object", "chair:12:0.3", "--out", str(root / "test"), *size])
+        main(
+            [
+                "tour",
+                "--frames",
+                "300",
+                "--seed",
+                "7",
+                "--object",
+                "chair:12:0.3",
+                "--object",
+                "pale_poster:20:1.1",
+                "--out",
+                str(root / "test"),
+                *size,
+            ]
+        )  # fmt: skip
         == 0
     )
     assert main(["train", str(root / "train"), "--out", str(root / "m.npz")]) == 0
@@ -160,6 +175,9 @@ def test_novelty_finds_learns_and_reports(novelty_run):
     assert truth["novel_stretches"][0]["kind"] == "distinguishable" and truth["distinguishable"]["declared"] == 1
     assert truth["lookalike"]["n_stretches"] == 0 and "look-alike untrained stretches" in out
     assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the chair
+    # the pale poster is a known hard case for colour features: reported apart, whether found or not
+    assert [(h["object"], h["kind"]) for h in truth["hard_objects"]] == [(1, "pale_poster")]
+    assert "pale_poster (object 1; a known hard case for colour features, not judged)" in out
     judged = truth["objects_confirmed"] - truth["objects_in_untrained_places"]  # the new hallway's walls are not judged
     assert judged >= 1 and truth["object_precision"] == pytest.approx(truth["objects_true"] / judged)
     assert res["learned_regions"] and res["learned_objects"] >= 1

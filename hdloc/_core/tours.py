@@ -8,7 +8,7 @@ from pathlib import Path
 from .errors import HdlocError
 from .validation import check_frame_size
 
-__all__ = ["sim_worlds", "open_tour", "check_size", "frame_size", "lookalike_column"]
+__all__ = ["sim_worlds", "open_tour", "check_size", "frame_size", "lookalike_column", "hard_objects"]
 
 
 def sim_worlds():
@@ -59,3 +59,18 @@ def lookalike_column(tour, train) -> list | None:
         return lookalike_of(worlds[0], tour.column("stretch"), worlds[1], train.column("stretch"))
     except (SpecError, KeyError):  # a world or stretch this version of sim_worlds does not know
         return None
+
+
+def hard_objects(tour) -> dict:
+    """The objects placed in a simulated ``tour`` that a colour feature is not expected to see
+    (``sim_worlds.objects.HARD_FOR_COLOUR``), id → kind; none for a camera's footage."""
+    placed = tour.meta.get("objects") or []
+    if not placed:
+        return {}
+    from sim_worlds.objects import HARD_FOR_COLOUR
+
+    out = {}
+    for k, o in enumerate(placed):
+        if isinstance(o, dict) and o.get("kind") in HARD_FOR_COLOUR:
+            out[int(o["object_id"]) if o.get("object_id") is not None else k] = o["kind"]
+    return out

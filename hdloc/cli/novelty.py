@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .._core.errors import HdlocError
-from .._core.tours import lookalike_column
+from .._core.tours import hard_objects, lookalike_column
 from ..evaluation import metrics as ev
 from ..evaluation.novelty import novelty_truth
 from ..recognition.model import load_model
@@ -195,7 +195,9 @@ def _novelty_tour(monitor, model, name, tour, train, names: dict, split: bool):
         "finished_regions": learned,
     }
     if tour.has_truth and train is not None and train.has_truth:
-        res["truth"] = novelty_truth(tour, train, rows, dets, monitor, lookalike=lookalike_column(tour, train))
+        res["truth"] = novelty_truth(
+            tour, train, rows, dets, monitor, lookalike=lookalike_column(tour, train), hard_objects=hard_objects(tour)
+        )
         learned_from = {}
         for k, r in monitor.learned_frames:
             learned_from.setdefault(r, []).append(rows[k]["hallway"])
@@ -277,6 +279,11 @@ def _print_novelty(name: str, res: dict) -> None:
                 f"recall {rec} of {tr['objects_eligible']} placed, {tr['false_tracks_per_100_trained_frames']:.1f} "
                 "false per 100 trained frames"
             )
+            for h in tr.get("hard_objects", []):
+                state = "found" if h["found"] else "missed" if h["large_enough"] else "never large enough to judge"
+                print(
+                    f"  {h['kind']} (object {h['object']}; a known hard case for colour features, not judged): {state}"
+                )
 
 
 def _stretch_lines(tr: dict, markdown: bool = False) -> list[str]:

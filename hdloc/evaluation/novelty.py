@@ -14,7 +14,14 @@ MIN_STRETCH_M = 25.0
 
 
 def novelty_truth(
-    tour, train, rows: list, dets: list, monitor, untrained_m: float = 3.0, lookalike: Sequence | None = None
+    tour,
+    train,
+    rows: list,
+    dets: list,
+    monitor,
+    untrained_m: float = 3.0,
+    lookalike: Sequence | None = None,
+    hard_objects: dict | None = None,
 ) -> dict:
     """Against the tour's ground truth: untrained stretches of at least 25 m (frames farther than
     ``untrained_m`` from every pose of the training tour, or in another world), one per hallway and
@@ -25,7 +32,11 @@ def novelty_truth(
     ``lookalike`` (per frame: the trained stretch the frame's stretch copies, or ``None``; from the
     world's materials, ``sim_worlds.truth.lookalike_of``) splits the untrained stretches into
     *distinguishable* ones (a target: every one declared) and *look-alikes* (perceptual aliasing:
-    reported, no target). Without it every untrained stretch counts as distinguishable."""
+    reported, no target). Without it every untrained stretch counts as distinguishable.
+
+    ``hard_objects`` (object id → kind: objects a colour feature is not expected to see, such as a
+    pale poster on a white wall) are left out of the recall and reported on their own, found or
+    not; a track on one is a true track."""
     halls = [r["hallway"] for r in rows]
     fpm = float(tour.meta.get("frames_per_metre", 1.0))
     if tour.meta.get("world") != train.meta.get("world"):
@@ -87,7 +98,9 @@ def novelty_truth(
             ids = og[i][cells[:, 0], cells[:, 1]]
             ids = ids[ids >= 0]
             judged[track] = (int(np.bincount(ids).argmax()) if ids.size >= 0.3 * len(cells) else -1, bool(novel[i]))
-    eligible = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects.min_cells}
+    big = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects.min_cells}
+    hard = {int(k): str(v) for k, v in (hard_objects or {}).items()}
+    eligible = big - set(hard)
     majority = {t: o for t, (o, _) in judged.items()}
     # in an untrained place a "novel object" is mostly the place itself: judged apart
     known = {t: o for t, (o, untrained) in judged.items() if not untrained or o >= 0}
@@ -99,6 +112,10 @@ def novelty_truth(
         object_precision=len(true) / max(len(known), 1),
         object_recall=len(set(true.values()) & eligible) / len(eligible) if eligible else None,
         objects_eligible=len(eligible),
+        hard_objects=[
+            {"object": k, "kind": v, "found": k in true.values(), "large_enough": k in big}
+            for k, v in sorted(hard.items())
+        ],
         false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1),
     )
     return out
