@@ -152,6 +152,33 @@ def test_sweep_on_local_ray(tmp_path):
     assert json.loads((tmp_path / "s" / "summary.json").read_text())["this_run"]["cells_run"] == 0
 
 
+def test_a_failing_cell_is_retried_once_then_recorded(tmp_path):
+    """A cell whose cached test tour is broken fails, runs once more, is recorded with its error; the other runs."""
+    pytest.importorskip("ray")
+    from hdloc.sweep import tour_path
+
+    c = SweepConfig(
+        worlds=("procedural-2",),
+        test_days=("cloudy", "sunny"),
+        frames=30,
+        width=96,
+        height=64,
+        out=str(tmp_path / "s"),
+        tours=str(tmp_path / "cache"),  # a tour cache of its own, outside the results
+    )
+    broken = tour_path(tour_specs(c, c.cells()[1])[1], c.tours_dir)
+    broken.mkdir(parents=True)  # "in the cache", but not a tour
+    rows = run_sweep(c, progress=False)
+    assert [r["status"] for r in rows] == ["ok", "failed"]
+    assert "has no meta.json" in rows[1]["error"]
+    attempts = [line.split()[0] for line in (tmp_path / "s" / "attempts.log").read_text().splitlines()]
+    assert attempts.count(cell_file(c, c.cells()[1]).stem) == 2  # retried once
+    assert attempts.count(cell_file(c, c.cells()[0]).stem) == 1
+    summary = json.loads((tmp_path / "s" / "summary.json").read_text())
+    assert summary["finished"] == 1 and "has no meta.json" in summary["failed"][0]["error"]
+    assert "Failed cells" in (tmp_path / "s" / "report.md").read_text()
+
+
 @pytest.mark.slow
 def test_sweep_interrupted_and_resumed(tmp_path):
     """2 procedural buildings x 2 days: interrupted with Ctrl-C, started again; every cell ran
