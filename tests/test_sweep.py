@@ -152,6 +152,7 @@ def test_sweep_on_local_ray(tmp_path):
     assert json.loads((tmp_path / "s" / "summary.json").read_text())["this_run"]["cells_run"] == 0
 
 
+@pytest.mark.slow
 def test_a_failing_cell_is_retried_once_then_recorded(tmp_path):
     """A cell whose cached test tour is broken fails, runs once more, is recorded with its error; the other runs."""
     pytest.importorskip("ray")
