@@ -39,13 +39,7 @@ def novelty_truth(
     not; a track on one is a true track."""
     halls = [r["hallway"] for r in rows]
     fpm = float(tour.meta.get("frames_per_metre", 1.0))
-    if tour.meta.get("world") != train.meta.get("world"):
-        novel = np.ones(len(rows), bool)
-    else:
-        seen = np.array([train.column("x"), train.column("y")], np.float64).T
-        here = np.array([tour.column("x"), tour.column("y")], np.float64).T
-        gap = np.min(np.linalg.norm(here[:, None, :] - seen[None, :, :], axis=2), axis=1)
-        novel = gap > untrained_m
+    novel = _untrained(tour, train, len(rows), untrained_m)
     like = [None] * len(rows) if lookalike is None else list(lookalike)
     if len(like) != len(rows):
         raise ValueError(f"lookalike must have one entry per frame ({len(rows)}); got {len(like)}")
@@ -57,15 +51,7 @@ def novelty_truth(
     short = [st for st in ev.novel_stretches(labels, lambda h: h is not None, 1) if st[2] - st[1] < min_frames]
     sc = ev.novel_region_scores(monitor.events, stretches, novel, len(halls))
     judged = [
-        {
-            "hallway": st[0][0],
-            "kind": st[0][1],
-            "copies": _copies(like[st[1] : st[2]]),
-            "start": st[1],
-            "stop": st[2],
-            "declared": p["declared"],
-            "latency": p["latency"],
-        }
+        _run(st, like) | {"declared": p["declared"], "latency": p["latency"]}
         for st, p in zip(stretches, sc["stretches"])
     ]
     out = {
@@ -75,22 +61,19 @@ def novelty_truth(
         "false_events": sc["false_events"],
         "distinguishable": _kind(judged, "distinguishable"),
         "lookalike": _kind(judged, "lookalike"),
-        "short_stretches": [
-            {
-                "hallway": st[0][0],
-                "kind": st[0][1],
-                "copies": _copies(like[st[1] : st[2]]),
-                "start": st[1],
-                "stop": st[2],
-            }
-            for st in short
-        ],
+        "short_stretches": [_run(st, like) for st in short],
         "min_stretch_m": MIN_STRETCH_M,
     }
+    objects = _object_truth(tour, dets, monitor, novel, hard_objects)
+    return out if objects is None else out | objects
+
+
+def _object_truth(tour, dets: list, monitor, novel: np.ndarray, hard_objects: dict | None) -> dict | None:
+    """The placed objects' half of :func:`novelty_truth` (``None`` for a tour without masks)."""
     try:
         og = tour.masks()["object_grid"]
     except ValueError:  # a tour written without masks
-        return out
+        return None
     # confirmed track -> (the object id, or -1, under the detection that confirmed it; in an untrained place)
     judged: dict = {}
     for i, track, cells, conf in dets:
@@ -105,7 +88,7 @@ def novelty_truth(
     # in an untrained place a "novel object" is mostly the place itself: judged apart
     known = {t: o for t, (o, untrained) in judged.items() if not untrained or o >= 0}
     true = {t: o for t, o in known.items() if o >= 0}
-    out.update(
+    return dict(
         objects_confirmed=len(majority),
         objects_in_untrained_places=len(majority) - len(known),
         objects_true=len(true),
@@ -118,7 +101,21 @@ def novelty_truth(
         ],
         false_tracks_per_100_trained_frames=100 * (len(known) - len(true)) / max(int((~novel).sum()), 1),
     )
-    return out
+
+
+def _untrained(tour, train, n: int, untrained_m: float) -> np.ndarray:
+    """Per frame: farther than ``untrained_m`` from every pose of the training tour, or in another world."""
+    if tour.meta.get("world") != train.meta.get("world"):
+        return np.ones(n, bool)
+    seen = np.array([train.column("x"), train.column("y")], np.float64).T
+    here = np.array([tour.column("x"), tour.column("y")], np.float64).T
+    return np.min(np.linalg.norm(here[:, None, :] - seen[None, :, :], axis=2), axis=1) > untrained_m
+
+
+def _run(st: tuple, like: list) -> dict:
+    """A run of untrained frames ``((hallway, kind), start, stop)`` as the judge reports it."""
+    (hallway, kind), start, stop = st
+    return {"hallway": hallway, "kind": kind, "copies": _copies(like[start:stop]), "start": start, "stop": stop}
 
 
 def _copies(like: list) -> list:
