@@ -286,6 +286,10 @@ def _print_novelty(name: str, res: dict) -> None:
                 )
 
 
+def _kind_text(st: dict) -> str:
+    return f"look-alike of {', '.join(st['copies'])}" if st["kind"] == "lookalike" else "distinguishable"
+
+
 def _stretch_lines(tr: dict, markdown: bool = False) -> list[str]:
     """The judge's two figures — distinguishable untrained stretches (the target) and look-alikes
     (perceptual aliasing, no target) — then each stretch, and the ones too short to judge."""
@@ -300,11 +304,11 @@ def _stretch_lines(tr: dict, markdown: bool = False) -> list[str]:
     ]
     item = "- " if markdown else "  "
     for st in tr["novel_stretches"]:
-        kind = f"look-alike of {', '.join(st['copies'])}" if st["kind"] == "lookalike" else "distinguishable"
+        kind = _kind_text(st)
         done = f"declared, latency {st['latency']}" if st["declared"] else "not declared"
         lines.append(f"{item}{st['hallway']:<10} {kind:<22} frames {st['start']}–{st['stop']}: {done}")
     for st in tr.get("short_stretches", []):
-        kind = f"look-alike of {', '.join(st['copies'])}" if st["kind"] == "lookalike" else "distinguishable"
+        kind = _kind_text(st)
         lines.append(
             f"{item}{st['hallway']:<10} {kind:<22} frames {st['start']}–{st['stop']}: shorter than {m:.0f} m, "
             "not judged"
