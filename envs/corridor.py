@@ -289,7 +289,7 @@ class CorridorNavEnv(_Base):
     def _ensure(self):
         if self._world is None:
             s = self._spec
-            self._world = get_world(s.world, s.world_seed, s.objects, s.quality)
+            self._world = get_world(s.world, s.world_seed, s.objects, s.quality, s.details)
             self._renderer = FrameRenderer(self._world, s.width, s.height)
             from sim_worlds import get_day
 

@@ -57,7 +57,8 @@ class ExperimentConfig:
     """The main job's settings. ``quick`` means 360x240 frames; ``frames`` per tour (``None``: the
     whole loop); ``by`` the label recognition is scored against; ``workers`` render the tours;
     ``camera`` the camera model of every tour (``"robot"``: auto white balance and exposure,
-    noise, JPEG; ``"ideal"``: the rendered picture)."""
+    noise, JPEG; ``"ideal"``: the rendered picture); ``details`` renders the building with its
+    fittings (doors, boards, signs, finer textures: ``sim_worlds.details``)."""
 
     out: str = "runs/experiment"
     world: str = "thesis_floor3"
@@ -71,6 +72,7 @@ class ExperimentConfig:
     workers: int = 2
     force: bool = False
     camera: str = "robot"
+    details: bool = False
 
     @property
     def size(self) -> tuple[int, int]:
@@ -108,6 +110,7 @@ def run_experiment(
                     frames=config.frames,
                     masks=False,
                     camera=config.camera,
+                    details=config.details,
                 ),
                 Path(config.out) / "tours" / name,
             )
@@ -175,6 +178,7 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
         "resolution": [width, height],
         "by": by,
         "camera": config.camera,
+        "details": config.details,
         "train_tours": [f"{d} (seed {s})" for d, s in TRAIN_DAYS],
         "test_tour": f"{TEST_DAY[0]} (seed {TEST_DAY[1]})",
         "n_frames": {"train": [len(open_tour(p)) for p in train_paths], "test": len(test)},

@@ -61,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--camera", default="ideal", help="camera model: ideal (the rendered picture) or robot (AWB, AE, noise, JPEG)"
     )
+    t.add_argument("--details", action="store_true", help="with the fittings: doors, boards, signs, vents")
     t.add_argument("--out", required=True)
     t.add_argument("--resume", action="store_true", help="continue an interrupted tour in --out")
     t.add_argument("--no-progress", action="store_true")
@@ -88,6 +89,7 @@ def _tour(a: argparse.Namespace) -> None:
         a.world_seed,
         objects=_objects(a.object),
         camera=a.camera,
+        details=a.details,
         **kw,
     )
     out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)

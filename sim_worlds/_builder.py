@@ -7,12 +7,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .details import FIXTURE_CLASSES, Part, plan_details
 from .errors import SpecError
 from .layout import CELL, Layout
 from .objects import OBJECT_KINDS, POSTERS, ObjectPlacement
 from .plan import FloorPlan, WallStyle
 from .render import check_gl_variable
-from .textures import ceiling_texture, poster_texture, tile_texture, wall_texture
+from .textures import (
+    add_grain,
+    board_texture,
+    cabinet_texture,
+    ceiling_texture,
+    locker_texture,
+    plate_texture,
+    poster_texture,
+    sign_texture,
+    tile_texture,
+    vent_texture,
+    wall_texture,
+    wood_texture,
+)
 
 check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
 import mujoco  # noqa: E402
@@ -53,9 +67,18 @@ def _wall_quat(normal) -> np.ndarray:
 
 
 class _Builder:
-    def __init__(self, plan: FloorPlan, rng: np.random.Generator, quality: str) -> None:
+    def __init__(
+        self, plan: FloorPlan, rng: np.random.Generator, quality: str, details_ss: np.random.SeedSequence | None = None
+    ) -> None:
         self.plan = plan
         self.rng = rng
+        # the fittings' placement and the finer grain of the surfaces draw from streams of their
+        # own, so that without them (plan.details False) every other texture is as before
+        place_ss, grain_ss = (details_ss or np.random.SeedSequence(0)).spawn(2)
+        self.details_rng = np.random.default_rng(place_ss)
+        self.grain_rng = np.random.default_rng(grain_ss)
+        self.detail_parts: list[Part] = []
+        self.geom_fixture: list[int] = []
         self.quality = quality
         self.spec = mujoco.MjSpec()
         self.spec.modelname = plan.name
@@ -73,7 +96,7 @@ class _Builder:
         vis.global_.offheight = 480
         vis.quality.offsamples = 4 if quality == "quality" else 0
         vis.quality.shadowsize = 2048 if quality == "quality" else 0
-        vis.quality.numquads = 8
+        vis.quality.numquads = 1  # boxes are lit per vertex: small ones need no more, and each quad costs
         vis.headlight.active = 1
         vis.headlight.ambient = [0.22, 0.22, 0.22]
         vis.headlight.diffuse = [0.12, 0.12, 0.12]
@@ -81,10 +104,20 @@ class _Builder:
 
     # -------------------------------------------------------------- materials
     def texture_material(
-        self, key: str, img: np.ndarray, metres: float, reflectance: float = 0.0, emission: float = 0.0
+        self,
+        key: str,
+        img: np.ndarray,
+        metres: float,
+        reflectance: float = 0.0,
+        emission: float = 0.0,
+        grain: bool = False,
     ) -> str:
+        """A material tiling ``img`` every ``metres``; ``grain``: with the plan's details, add
+        paint roughness and flecks (:func:`.textures.add_grain`) first."""
         if key in self.materials:
             return self.materials[key]
+        if grain and self.plan.details:
+            img = add_grain(img, self.grain_rng)
         tex = self.spec.add_texture(
             name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
         )
@@ -102,22 +135,55 @@ class _Builder:
         self.materials[key] = f"mat_{key}"
         return self.materials[key]
 
-    def flat_material(self, key: str, rgba, emission: float = 0.0) -> str:
+    def fitted_material(self, key: str, img: np.ndarray, specular: float = 0.2, shininess: float = 0.3) -> str:
+        """A material showing ``img`` once on each face of a box (a door leaf, a sign)."""
+        if key in self.materials:
+            return self.materials[key]
+        tex = self.spec.add_texture(
+            name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
+        )
+        tex.data = np.ascontiguousarray(img).tobytes()
+        mat = self.spec.add_material(name=f"mat_{key}")
+        textures = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
+        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = f"tex_{key}"
+        mat.textures = textures
+        mat.texuniform = False
+        mat.texrepeat = [1.0, 1.0]
+        mat.specular = specular
+        mat.shininess = shininess
+        self.materials[key] = f"mat_{key}"
+        return self.materials[key]
+
+    def flat_material(
+        self, key: str, rgba, emission: float = 0.0, specular: float = 0.1, shininess: float = 0.5
+    ) -> str:
         if key not in self.materials:
             mat = self.spec.add_material(name=f"mat_{key}")
             mat.rgba = list(rgba)
             mat.emission = emission
-            mat.specular = 0.1
+            mat.specular = specular
+            mat.shininess = shininess
             self.materials[key] = f"mat_{key}"
         return self.materials[key]
 
     def wall_material(self, style: WallStyle) -> str:
         img, metres = wall_texture(style, self.rng)
-        return self.texture_material(f"wall_{style.name}", img, metres)
+        return self.texture_material(f"wall_{style.name}", img, metres, grain=True)
 
     # -------------------------------------------------------------- geoms
     def geom(
-        self, kind: str, owner: str, gtype, size, pos, quat=None, material=None, rgba=None, obj: int = -1, tag: str = ""
+        self,
+        kind: str,
+        owner: str,
+        gtype,
+        size,
+        pos,
+        quat=None,
+        material=None,
+        rgba=None,
+        obj: int = -1,
+        tag: str = "",
+        fixture: str = "none",
     ) -> None:
         name = f"{self.plan.name}_{owner}_{kind}{self.n}{tag}"
         g = self.spec.worldbody.add_geom(
@@ -134,11 +200,20 @@ class _Builder:
         self.geom_kind.append(kind)
         self.geom_owner.append(owner)
         self.geom_object.append(obj)
+        self.geom_fixture.append(FIXTURE_CLASSES.index(fixture))
         self.geom_names.append(name)
         self.n += 1
 
     def wall_face(
-        self, kind: str, piece, length: float, z0: float, z1: float, material: str, lift: float = 0.0
+        self,
+        kind: str,
+        piece,
+        length: float,
+        z0: float,
+        z1: float,
+        material: str,
+        lift: float = 0.0,
+        fixture: str = "none",
     ) -> None:
         """A wall as a one-sided plane facing into free space, tessellated every 0.5 m for per-vertex light."""
         (x0, y0), (x1, y1) = piece.p0, piece.p1
@@ -152,6 +227,7 @@ class _Builder:
             (mx, my, (z0 + z1) / 2),
             _wall_quat(piece.normal),
             material,
+            fixture=fixture,
         )
 
     def light(self, kind: str, pos, direction, diffuse, cutoff: float, exponent: float, attenuation) -> None:
@@ -182,6 +258,8 @@ class _Builder:
                 self.window(h, win_mat)
         self.rooms(lamp_mat)
         self.fixtures(layout)
+        if self.plan.details:
+            self.details(layout)
         self.add_objects(layout, objects)
         cam = self.spec.worldbody.add_camera(name="robot_cam", pos=[0, 0, 1.0])
         cam.fovy = CameraSpec().fovy
@@ -195,11 +273,13 @@ class _Builder:
         cx, cy = ox + nx * CELL / 2, oy + ny * CELL / 2
         sx, sy = nx * CELL / 2, ny * CELL / 2
         img, metres = tile_texture(plan.tiles, self.rng)
-        floor_mat = self.texture_material(f"tiles_{plan.tiles.name}", img, metres, reflectance=plan.tiles.reflectance)
+        floor_mat = self.texture_material(
+            f"tiles_{plan.tiles.name}", img, metres, reflectance=plan.tiles.reflectance, grain=True
+        )
         # the one reflective geom of this model: first in the model
         self.geom("floor", "building", mujoco.mjtGeom.mjGEOM_PLANE, (sx, sy, 0.5), (cx, cy, 0.0), material=floor_mat)
         cimg, cm = ceiling_texture(plan.ceiling_rgb, self.rng)
-        ceil_mat = self.texture_material("ceiling", cimg, cm)
+        ceil_mat = self.texture_material("ceiling", cimg, cm, grain=True)
         self.geom(
             "ceiling",
             "building",
@@ -217,7 +297,7 @@ class _Builder:
         for piece in layout.wall_pieces():
             length = float(np.hypot(piece.p1[0] - piece.p0[0], piece.p1[1] - piece.p0[1]))
             mat = self.wall_material(piece.style)
-            self.wall_face("band", piece, length, 0.0, 0.12, base_mat, 0.004)
+            self.wall_face("band", piece, length, 0.0, 0.12, base_mat, 0.004, fixture="baseboard")
             if piece.style.pattern == "stripe":
                 acc = self.flat_material(f"stripe_{piece.style.name}", (*piece.style.accent, 1))
                 self.wall_face("wall", piece, length, 0.12, 0.9, mat)
@@ -327,6 +407,62 @@ class _Builder:
                 t = _GEOM_TYPES[gtype]
                 self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
 
+    def details(self, layout: Layout) -> None:
+        """The plan's fittings (:func:`.details.plan_details`): one box geom per part."""
+        parts, info = plan_details(layout, self.details_rng)
+        rng = self.details_rng
+        flat = {
+            "door_frame": ((0.45, 0.46, 0.48, 1), 0.4),
+            "metal": ((0.78, 0.78, 0.74, 1), 0.6),
+            "switch": ((0.92, 0.91, 0.86, 1), 0.2),
+            "guard": ((0.80, 0.80, 0.78, 1), 0.4),
+            "board_frame": ((0.72, 0.72, 0.74, 1), 0.5),
+            "metal_dark": ((0.18, 0.18, 0.20, 1), 0.3),
+            "steel": ((0.70, 0.72, 0.74, 1), 0.7),
+        }
+        for key in info["finishes"]:
+            tone = int(key[4:])
+            self.fitted_material(f"door_{key}", wood_texture(rng, tone, panel=tone % 2 == 1))
+        for number in info["numbers"]:
+            self.fitted_material(f"plate{number}", plate_texture(number))
+        for k in range(info["boards"]):
+            self.fitted_material(f"board{k}", board_texture(rng), specular=0.05)
+        for c in info["locker_colours"]:
+            self.fitted_material(f"locker{c}", locker_texture(rng, c), specular=0.4)
+        self.fitted_material("cabinet", cabinet_texture(rng), specular=0.5, shininess=0.6)
+        self.fitted_material("exit_sign", sign_texture(), specular=0.1)
+        self.fitted_material("vent", vent_texture(), specular=0.1)
+        self.fitted_material("bench_wood", wood_texture(rng, 1, h=64, w=256), specular=0.3)
+        for key, (rgba, spec) in flat.items():
+            self.flat_material(key, rgba, specular=spec)
+        for k, p in enumerate(parts):
+            quat = _wall_quat(p.normal) if p.normal is not None else None
+            self.geom(
+                "detail",
+                f"detail{k}",
+                mujoco.mjtGeom.mjGEOM_BOX,
+                p.half,
+                p.pos,
+                quat,
+                self.materials[p.material],
+                fixture=p.fixture,
+            )
+        self.detail_parts = parts
+
+    def _proud(self, c: np.ndarray, normal) -> float:
+        """How far the fittings under a poster at ``c`` on the wall facing ``normal`` stand out."""
+        depth = 0.0
+        n = np.array(normal, float)
+        t = np.array([-n[1], n[0]])
+        for p in self.detail_parts:
+            if p.normal is None or abs(p.normal[0] - n[0]) + abs(p.normal[1] - n[1]) > 1e-6:
+                continue
+            rel = np.array(p.pos[:2]) - c
+            front = float(rel @ n) + p.half[2]
+            if abs(float(rel @ t)) < p.half[0] + 0.4 and abs(p.pos[2] - 1.5) < p.half[1] + 0.5 and -0.05 < front < 0.6:
+                depth = max(depth, front)
+        return depth
+
     def add_objects(self, layout: Layout, objects: list[ObjectPlacement]) -> None:
         walls = None
         for k, ob in enumerate(objects):
@@ -350,7 +486,7 @@ class _Builder:
                 _, p, w = best
                 mat = self.texture_material(f"poster{oid}", poster_texture(self.rng, bold=ob.kind == "poster"), 1.0)
                 n = np.array(w.normal)
-                c = p + n * 0.012
+                c = p + n * (0.012 + self._proud(p, w.normal))  # in front of a door or board it covers
                 self.geom(
                     "object",
                     f"obj{oid}",

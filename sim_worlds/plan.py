@@ -101,6 +101,7 @@ class FloorPlan:
     routes: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     outdoor: tuple[str, ...] = ()  # stretches with no ceiling (open, outdoor-like)
     fixtures: tuple[tuple[str, float, float], ...] = ()  # permanent furniture: (object kind, x, y)
+    details: bool = False  # doors, signs, boards, cabinets, vents and finer textures (sim_worlds.details)
 
     def hallway(self, name: str) -> Hallway:
         for h in self.hallways:

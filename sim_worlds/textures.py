@@ -24,7 +24,7 @@ def _smooth_noise(rng: np.random.Generator, size: int, scale: int, amp: float) -
 
 def _finish(img: np.ndarray, rng: np.random.Generator, fine: float = 0.02, scuffs: int = 0) -> np.ndarray:
     h, w = img.shape[:2]
-    img = img * (1.0 + _smooth_noise(rng, h, 24, 0.03))[..., None]
+    img = img * (1.0 + _smooth_noise(rng, max(h, w), 24, 0.03)[:h, :w])[..., None]
     img = img + rng.normal(0, fine, img.shape).astype(np.float32)
     for _ in range(scuffs):
         cy, cx = rng.integers(0, h), rng.integers(0, w)
@@ -116,3 +116,114 @@ def poster_texture(rng: np.random.Generator, bold: bool = True) -> np.ndarray:
         rgb = colorsys.hsv_to_rgb(hue, float(rng.uniform(0.8, 1.0)), float(rng.uniform(0.75, 1.0)))
         img[ys[r] + gap : ys[r + 1] - gap, xs[c] + gap : xs[c + 1] - gap] = rgb
     return _finish(img, rng, fine=0.01)
+
+
+# ------------------------------------------------------------------------------------ fittings
+# The textures of sim_worlds.details: what a door, a board or a sign looks like at the scale of a
+# 15-pixel patch. Each returns a (h, w, 3) uint8 image mapped once onto a box's face.
+
+WOODS = ((0.55, 0.36, 0.20), (0.70, 0.52, 0.32), (0.42, 0.28, 0.18), (0.78, 0.66, 0.48))
+
+
+def _grain(rng: np.random.Generator, h: int, w: int, along: int, amp: float) -> np.ndarray:
+    """Wood grain: noise stretched ``along`` times along the rows (vertical grain), with fine streaks."""
+    n = rng.standard_normal((h // along + 2, w)).astype(np.float32)
+    n = cv2.resize(n, (w, h), interpolation=cv2.INTER_CUBIC)
+    n = cv2.GaussianBlur(n, (0, 0), sigmaX=1.2, sigmaY=3)
+    return n / (n.std() + 1e-6) * amp
+
+
+def wood_texture(rng: np.random.Generator, tone: int, h: int = 512, w: int = 224, panel: bool = False) -> np.ndarray:
+    """A wooden door leaf (or a bench's slats): grain, a varnish sheen, and for a door a kick plate
+    at its foot and, with ``panel``, a narrow dark glass vision panel."""
+    base = np.array(WOODS[tone % len(WOODS)], np.float32)
+    img = np.ones((h, w, 3), np.float32) * base
+    img *= (1.0 + _grain(rng, h, w, 24, 0.09) + _smooth_noise(rng, max(h, w), 40, 0.04)[:h, :w])[..., None]
+    if panel:
+        y0, x0 = int(h * 0.14), int(w * 0.6)
+        img[y0 : y0 + int(h * 0.32), x0 : x0 + int(w * 0.16)] = (0.16, 0.19, 0.22)
+        img[y0 : y0 + int(h * 0.32), x0 : x0 + 2] = 0.55
+    img[int(h * 0.9) :] = 0.62  # the kick plate
+    img[int(h * 0.9) : int(h * 0.9) + 2] = 0.4
+    return _finish(img, rng, fine=0.02, scuffs=2)
+
+
+def plate_texture(number: int) -> np.ndarray:
+    """A room-number plate: white digits on a dark grey plate."""
+    img = np.full((48, 64, 3), 60, np.uint8)
+    cv2.putText(img, str(number), (4, 34), cv2.FONT_HERSHEY_SIMPLEX, 0.85, (235, 235, 235), 2, cv2.LINE_AA)
+    return img
+
+
+def sign_texture() -> np.ndarray:
+    """An exit sign: white letters on green."""
+    img = np.zeros((64, 160, 3), np.uint8)
+    img[:] = (20, 150, 70)
+    cv2.putText(img, "EXIT", (14, 48), cv2.FONT_HERSHEY_SIMPLEX, 1.5, (245, 250, 245), 4, cv2.LINE_AA)
+    return img
+
+
+def board_texture(rng: np.random.Generator) -> np.ndarray:
+    """A cork bulletin board with 4-9 papers pinned to it, each with lines of 'text'."""
+    h, w = 256, 352
+    img = np.ones((h, w, 3), np.float32) * np.array((0.62, 0.44, 0.27), np.float32)
+    img *= (1.0 + rng.normal(0, 0.08, (h, w)).astype(np.float32))[..., None]
+    papers = ((0.95, 0.95, 0.93), (0.98, 0.95, 0.62), (0.75, 0.88, 0.98), (0.98, 0.78, 0.82), (0.80, 0.95, 0.75))
+    for _ in range(int(rng.integers(4, 10))):
+        ph, pw = int(rng.integers(60, 130)), int(rng.integers(45, 100))
+        y0, x0 = int(rng.integers(4, h - ph - 4)), int(rng.integers(4, w - pw - 4))
+        paper = np.array(papers[int(rng.integers(len(papers)))], np.float32)
+        img[y0 : y0 + ph, x0 : x0 + pw] = paper
+        if rng.random() < 0.4:  # a coloured heading
+            img[y0 + 6 : y0 + 16, x0 + 5 : x0 + pw - 5] = rng.uniform(0.1, 0.8, 3)
+        for yy in range(y0 + 22, y0 + ph - 6, 7):
+            xe = x0 + 5 + int((pw - 10) * rng.uniform(0.5, 1.0))
+            img[yy : yy + 2, x0 + 5 : xe] = 0.25
+        pin = rng.uniform(0, 1, 3)
+        img[y0 + 2 : y0 + 6, x0 + pw // 2 - 2 : x0 + pw // 2 + 2] = pin
+    return _finish(img, rng, fine=0.015)
+
+
+def cabinet_texture(rng: np.random.Generator) -> np.ndarray:
+    """A fire-extinguisher cabinet's front: a white frame, dark glass, the red extinguisher behind it."""
+    h, w = 192, 112
+    img = np.ones((h, w, 3), np.float32) * 0.9
+    img[10 : h - 10, 10 : w - 10] = (0.22, 0.24, 0.26)
+    img[40 : h - 24, 36 : w - 36] = (0.80, 0.10, 0.08)
+    img[28:40, 46 : w - 46] = 0.1
+    img[14:22, 14 : w - 14] = (0.8, 0.1, 0.1)  # the red label band
+    return _finish(img, rng, fine=0.015)
+
+
+def locker_texture(rng: np.random.Generator, colour: int) -> np.ndarray:
+    """A locker door: painted steel with louvres at its top and foot and a handle."""
+    base = np.array(((0.30, 0.42, 0.62), (0.55, 0.57, 0.58), (0.62, 0.25, 0.18))[colour % 3], np.float32)
+    h, w = 384, 96
+    img = np.ones((h, w, 3), np.float32) * base
+    for y in list(range(24, 84, 10)) + list(range(h - 70, h - 20, 10)):
+        img[y : y + 4, 18 : w - 18] = base * 0.35
+    img[h // 2 - 16 : h // 2 + 16, w - 26 : w - 18] = 0.75
+    img[:, :2] = base * 0.5
+    img[:, -2:] = base * 0.5
+    return _finish(img, rng, fine=0.02, scuffs=1)
+
+
+def vent_texture() -> np.ndarray:
+    """A square ceiling diffuser: concentric slots."""
+    img = np.full((96, 96, 3), 205, np.uint8)
+    for k in range(8, 44, 9):
+        cv2.rectangle(img, (k, k), (95 - k, 95 - k), (95, 95, 95), 3)
+    return img
+
+
+def add_grain(img: np.ndarray, rng: np.random.Generator, amp: float = 0.05) -> np.ndarray:
+    """Paint roughness and speckle at the scale of a few pixels: multiplicative noise on 2-texel
+    grains, and a sprinkle of darker and lighter flecks (terrazzo, dirt, wear)."""
+    h, w = img.shape[:2]
+    x = img.astype(np.float32) / 255.0
+    n = rng.standard_normal((h // 2, w // 2)).astype(np.float32)
+    n = np.kron(n, np.ones((2, 2), np.float32))[:h, :w]
+    x = x * (1.0 + amp * n)[..., None]
+    flecks = rng.random((h, w)) < 0.02
+    x[flecks] *= rng.uniform(0.55, 1.35, (int(flecks.sum()), 1)).astype(np.float32)
+    return np.clip(x * 255.0, 0, 255).astype(np.uint8)

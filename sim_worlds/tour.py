@@ -66,6 +66,7 @@ class TourSpec:
     objects: tuple[ObjectPlacement, ...] = ()
     masks: bool = True  # object and mirror masks (one segmentation render per frame)
     camera: str = "ideal"  # the camera model (sim_worlds.camera.CAMERAS): "ideal" or "robot"
+    details: bool = False  # the building's fittings (sim_worlds.details): doors, boards, signs, finer textures
 
     def __post_init__(self) -> None:
         plan = world_floor(self.world)  # validates the name
@@ -86,6 +87,8 @@ class TourSpec:
             if not all(np.isfinite(v) for v in (o.x, o.y, o.yaw)):
                 raise SpecError(f"TourSpec.objects: {o.kind} at ({o.x}, {o.y}) must have finite coordinates")
         get_camera(self.camera)
+        if not isinstance(self.details, bool):
+            raise SpecError(f"TourSpec.details must be True or False; got {self.details!r}")
         get_day(self.day)
         from .world import QUALITIES
 
@@ -122,6 +125,8 @@ class TourSpec:
         }
         if self.camera != "ideal":  # tours written before cameras existed keep their spec
             d["camera"] = self.camera
+        if self.details:  # so do tours of the plain world
+            d["details"] = True
         d["objects"] = [
             {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
         ]
@@ -137,13 +142,21 @@ def _drive(spec: TourSpec, plan, drive_ss: np.random.SeedSequence) -> Poses:
     return drive(plan, spec.route, np.random.default_rng(drive_ss), DriveConfig(frames_per_metre=spec.frames_per_metre))
 
 
-def get_world(name: str, world_seed: int = 0, objects: tuple = (), quality: str = "fast") -> World:
-    """Build each storey once per (world, seed, objects, quality) in a process."""
-    key = (name, world_seed, tuple(objects), quality)
+def get_world(
+    name: str, world_seed: int = 0, objects: tuple = (), quality: str = "fast", details: bool = False
+) -> World:
+    """Build each storey once per (world, seed, objects, quality, details) in a process;
+    ``details``: with the building's fittings (:mod:`sim_worlds.details`)."""
+    key = (name, world_seed, tuple(objects), quality, bool(details))
     if key not in _WORLD_CACHE:
+        from dataclasses import replace
+
         from .world import build_world
 
-        _WORLD_CACHE[key] = build_world(world_floor(name), world_seed, objects, quality)
+        plan = world_floor(name)
+        if details != plan.details:
+            plan = replace(plan, details=bool(details))
+        _WORLD_CACHE[key] = build_world(plan, world_seed, objects, quality)
     return _WORLD_CACHE[key]
 
 
@@ -160,7 +173,7 @@ class TourGenerator:
 
     def __init__(self, spec: TourSpec) -> None:
         self.spec = spec
-        self.world = get_world(spec.world, spec.world_seed, spec.objects, spec.quality)
+        self.world = get_world(spec.world, spec.world_seed, spec.objects, spec.quality, spec.details)
         drive_ss, day_ss = _streams(spec)
         self.day = get_day(spec.day).jittered(np.random.default_rng(day_ss))
         poses = _drive(spec, self.world.plan, drive_ss)

@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from ._grid import GRID_HOP, GRID_PATCH
+from .details import FIXTURE_CLASSES
 from .errors import SpecError, TourFormatError
 from .truth import TRUTH_COLUMNS
 
@@ -131,6 +132,8 @@ class TourWriter:
         rg = masks.get("reflection_grid")
         truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
         truth["_reflection_grid"] = np.flatnonzero(rg).tolist() if rg is not None else []
+        fg = masks.get("fixture_grid")
+        truth["_fixture_grid"] = _sparse_grid(np.where(fg > 0, fg, -1)) if fg is not None else ([], [])
         self._prog.write(json.dumps(truth) + "\n")
         self._prog.flush()
         self.rows.append(truth)
@@ -141,25 +144,31 @@ class TourWriter:
         n = len(self.rows)
         og_all = np.full((n, *self.grid_shape), -1, np.int16)
         rg_all = np.zeros((n, *self.grid_shape), bool)
+        fg_all = np.zeros((n, *self.grid_shape), np.int8)
         rows = []
         for r in self.rows:
             r = dict(r, objects=" ".join(str(o) for o in r.get("objects") or []))  # the CSV's form
             cells, ids = r.pop("_object_grid")
             og_all[r["frame"]].flat[cells] = ids
             rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
+            cells, classes = r.pop("_fixture_grid", ([], []))  # absent from tours interrupted before it existed
+            fg_all[r["frame"]].flat[cells] = classes
             rows.append(r)
         with tempfile.NamedTemporaryFile("w", dir=self.out, delete=False, suffix=".csv", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS, extrasaction="ignore")
             wr.writeheader()
             wr.writerows(rows)
         os.replace(f.name, self.out / "truth.csv")
-        _atomic_write_bytes(self.out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all))
+        _atomic_write_bytes(
+            self.out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all, fixture_grid=fg_all)
+        )
         meta = {
             "format": "hdloc-tour",
             "format_version": FORMAT_VERSION,
             **meta,
             "n_frames": n,
             "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(self.grid_shape)},
+            "fixture_classes": list(FIXTURE_CLASSES),
         }
         _atomic_write_bytes(self.out / "meta.json", json.dumps(meta, indent=1).encode())
         (self.out / "progress.jsonl").unlink(missing_ok=True)
@@ -245,7 +254,9 @@ class Tour:
         return [r[name] for r in self.truth]
 
     def masks(self) -> dict[str, np.ndarray]:
-        """Patch-grid masks of every frame: ``object_grid`` (N, R, C) int16, ``reflection_grid`` bool."""
+        """Patch-grid masks of every frame: ``object_grid`` (N, R, C) int16, ``reflection_grid`` bool,
+        ``fixture_grid`` int8 (what fitting each patch shows: indexes ``meta["fixture_classes"]``;
+        absent from tours written before it existed)."""
         if self._masks is None:
             p = self.path / "masks.npz"
             if not p.exists():

@@ -27,7 +27,9 @@ __all__ = [
     "grid_mask",
     "object_grid",
     "frame_masks",
+    "label_grid",
     "material_grid",
+    "fixture_grid",
     "LOOKALIKE_RGB",
     "stretch_lookalikes",
     "lookalike_of",
@@ -187,7 +189,7 @@ FLOOR_KIND = GEOM_KINDS.index("floor")
 
 def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple[list[int], dict]:
     """One segmentation render → the visible novel objects and every mask of the frame:
-    ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``."""
+    ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``, ``fixture_grid``."""
     seg = renderer.segmentation()
     ids = object_id_image(world, seg)
     refl = reflection_mask(world, x, y, yaw, seg)
@@ -197,7 +199,34 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
         "reflection_pixels": refl,
         "object_grid": object_grid(ids, visible),
         "reflection_grid": grid_mask(refl),
+        "fixture_grid": fixture_grid(world, seg),
     }
+
+
+def label_grid(labels: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
+    """Patch-grid majority of a per-pixel label image (labels >= 0; −1 is background and never
+    wins): ``(rows, cols)`` int32, −1 where a patch holds only background. Ties go to the lower
+    label, as ``np.bincount(...).argmax()`` would."""
+    h, w = labels.shape
+    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
+    out = np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
+    if rows < 1 or cols < 1:
+        return out
+    present = np.flatnonzero(np.bincount(labels[labels >= 0].ravel())) if (labels >= 0).any() else []
+    best = np.zeros((rows, cols), np.int32)
+    r0, c0 = np.arange(rows) * hop, np.arange(cols) * hop
+    for lab in present:  # in increasing order: a later label must beat, not tie, the count so far
+        integral = cv2.integral((labels == lab).astype(np.uint8), sdepth=cv2.CV_32S)
+        cnt = (
+            integral[np.ix_(r0 + patch, c0 + patch)]
+            - integral[np.ix_(r0, c0 + patch)]
+            - integral[np.ix_(r0 + patch, c0)]
+            + integral[np.ix_(r0, c0)]
+        )
+        win = cnt > best
+        out[win] = lab
+        best[win] = cnt[win]
+    return out
 
 
 def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
@@ -206,16 +235,16 @@ def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: i
     mat = np.full(seg.shape, -1, np.int32)
     valid = seg >= 0
     mat[valid] = world.model.geom_matid[seg[valid]]
-    h, w = seg.shape
-    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
-    out = np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
-    for r in range(rows):
-        for c in range(cols):
-            block = mat[r * hop : r * hop + patch, c * hop : c * hop + patch].ravel()
-            block = block[block >= 0]
-            if block.size:
-                out[r, c] = np.bincount(block).argmax()
-    return out
+    return label_grid(mat, patch, hop)
+
+
+def fixture_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
+    """Patch-grid fixture class (indexes :data:`sim_worlds.details.FIXTURE_CLASSES`; the majority
+    class of each patch's pixels, 0 = none, also where nothing is drawn), int8."""
+    fix = np.zeros(seg.shape, np.int32)
+    valid = seg >= 0
+    fix[valid] = world.geom_fixture[seg[valid]]
+    return np.maximum(label_grid(fix, patch, hop), 0).astype(np.int8)
 
 
 # ---------------------------------------------------------------------------------------- look-alikes

@@ -76,6 +76,7 @@ class World:
         self.geom_kind = np.array([GEOM_KINDS.index(k) for k in builder.geom_kind], np.int8)
         self.geom_owner = list(builder.geom_owner)
         self.geom_object = np.array(builder.geom_object, np.int32)
+        self.geom_fixture = np.array(builder.geom_fixture, np.int8)  # indexes details.FIXTURE_CLASSES
         ids = [m.geom(n).id for n in builder.geom_names]
         if ids != list(range(m.ngeom)):
             raise RuntimeError("geom table out of order")  # pragma: no cover
@@ -209,6 +210,6 @@ def build_world(
             raise SpecError(f"objects must be ObjectPlacement; got {type(ob).__name__}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x7E47]))
     layout = Layout(plan)
-    b = _Builder(plan, rng, quality)
+    b = _Builder(plan, rng, quality, np.random.SeedSequence([int(seed), 0xDE7A11]))
     b.build(layout, list(objects))
     return World(plan, layout, b, int(seed), objects, camera or CameraSpec())

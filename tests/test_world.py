@@ -266,15 +266,21 @@ def test_reads_video_file(tmp_path):
 GOLDEN = __import__("pathlib").Path(__file__).parent / "golden"
 
 
+@pytest.mark.parametrize("details", [False, True])
 @pytest.mark.parametrize("world, frame", [("thesis_floor3", 10), ("thesis_floor3", 130), ("other_building", 20)])
-def test_golden_frames(world, frame, tmp_path):
-    """Rendered frames against stored ones (tolerance for GL rounding); on failure the expected,
-    actual and difference images are written next to the test's tmp dir."""
+def test_golden_frames(world, frame, details, tmp_path):
+    """Rendered frames against stored ones (tolerance for GL rounding), the plain world and the
+    one with its fittings; on failure the expected, actual and difference images are written next
+    to the test's tmp dir."""
     import cv2
 
-    g = TourGenerator(TourSpec(world=world, frames=frame + 1, width=96, height=64))
+    g = TourGenerator(TourSpec(world=world, frames=frame + 1, width=96, height=64, details=details))
+    if details:
+        assert (g.world.geom_kind == sim_worlds.world.GEOM_KINDS.index("detail")).sum() > 100
+    else:
+        assert not (g.world.geom_kind == sim_worlds.world.GEOM_KINDS.index("detail")).any()
     got = g.render(frame, False)[0]
-    path = GOLDEN / f"{world}_{frame}.png"
+    path = GOLDEN / f"{world}_{frame}{'_details' if details else ''}.png"
     if not path.exists():  # pragma: no cover - regenerate with HDLOC_WRITE_GOLDEN=1
         import os
 
@@ -288,6 +294,77 @@ def test_golden_frames(world, frame, tmp_path):
         for name, img in (("expected", want), ("actual", got), ("diff", np.clip(diff * 4, 0, 255).astype(np.uint8))):
             cv2.imwrite(str(tmp_path / f"{world}_{frame}_{name}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
         pytest.fail(f"frame differs from {path}: mean abs diff {diff.mean():.2f}; images in {tmp_path}")
+
+
+def _naive_majority(labels, patch=15, hop=10):
+    rows, cols = (labels.shape[0] - patch) // hop + 1, (labels.shape[1] - patch) // hop + 1
+    out = np.full((rows, cols), -1)
+    for r in range(rows):
+        for c in range(cols):
+            b = labels[r * hop : r * hop + patch, c * hop : c * hop + patch].ravel()
+            b = b[b >= 0]
+            if b.size:
+                out[r, c] = np.bincount(b).argmax()
+    return out
+
+
+def test_label_grid_is_the_patch_majority():
+    from sim_worlds.truth import label_grid
+
+    rng = np.random.default_rng(0)
+    for shape, k in (((64, 96), 3), ((75, 50), 9), ((15, 15), 2), ((14, 40), 2)):
+        lab = rng.integers(-1, k, shape)
+        lab[: shape[0] // 2] = rng.integers(-1, 1)  # whole patches of background, and ties
+        assert np.array_equal(label_grid(lab), _naive_majority(lab)), shape
+
+
+def test_fixture_truth_on_rendered_frames(tmp_path):
+    """Every patch's fixture class is the majority class of its pixels in the segmentation, doors
+    and frames are seen along a corridor, and a written tour carries the grid and the class names."""
+    from sim_worlds.details import FIXTURE_CLASSES
+    from sim_worlds.truth import fixture_grid
+
+    g = TourGenerator(TourSpec(world="thesis_floor3", frames=60, width=160, height=120, details=True))
+    seen = set()
+    for i in (5, 30, 55):
+        g.render(i, False)
+        seg = g.renderer.segmentation()
+        fix = np.where(seg >= 0, g.world.geom_fixture[np.maximum(seg, 0)], 0)
+        grid = fixture_grid(g.world, seg)
+        assert np.array_equal(grid, np.maximum(_naive_majority(fix), 0))
+        seen |= {FIXTURE_CLASSES[c] for c in np.unique(grid)}
+        assert (fix == FIXTURE_CLASSES.index("baseboard")).any()  # in pixels: too thin for a patch here
+    assert {"door", "frame", "none"} <= seen
+    spec = TourSpec(world="thesis_floor3", frames=6, width=96, height=64, details=True)
+    tour = read_tour(write_tour(spec, tmp_path / "t", progress=False))
+    assert tour.meta["details"] is True
+    fg = tour.masks()["fixture_grid"]
+    assert fg.shape == (6, *tour.meta["grid"]["shape"]) and fg.dtype == np.int8
+    assert tour.meta["fixture_classes"] == list(FIXTURE_CLASSES)
+    assert np.array_equal(fg[3], TourGenerator(spec).render(3)[2]["fixture_grid"])
+    assert "details" not in TourSpec().to_json()  # the plain world's specs (and tour hashes) are as before
+
+
+def test_fittings_are_seeded_and_stay_off_the_routes():
+    from dataclasses import replace
+
+    from sim_worlds import build_world, world_floor
+
+    plan = replace(world_floor("thesis_floor3"), details=True)
+    a, b, c = build_world(plan, 0), build_world(plan, 0), build_world(plan, 1)
+    kind = sim_worlds.world.GEOM_KINDS.index("detail")
+    assert np.array_equal(a.model.geom_pos, b.model.geom_pos)
+    pa, pc = (w.model.geom_pos[w.geom_kind == kind] for w in (a, c))
+    assert pa.shape != pc.shape or not np.allclose(pa, pc)  # another building seed, other fittings
+    # nothing stands more than 0.45 m out of a wall: a hallway's centre line stays clear
+    for w in (a, c):
+        det = w.geom_kind == kind
+        for h in w.plan.hallways:
+            for s in np.arange(0.5, h.length - 0.5, 0.5):
+                d = (np.array(h.b) - np.array(h.a)) / h.length
+                x, y = np.array(h.a) + d * s
+                near = np.abs(w.model.geom_pos[det][:, :2] - (x, y)).max(1) < h.width / 2 - 0.45
+                assert not near.any() or (w.model.geom_pos[det][near][:, 2] > 2.3).all()  # signs, vents overhead
 
 
 def test_rl_quality_has_no_mirror_and_says_so():

@@ -63,6 +63,9 @@ def _add_experiment(sub) -> None:
         default="robot",
         help="camera model of the tours: robot (auto white balance and exposure, noise, JPEG) or ideal",
     )
+    c.add_argument(
+        "--details", action="store_true", help="render the building with its fittings: doors, boards, signs, vents"
+    )
 
 
 def _add_train(sub) -> None:

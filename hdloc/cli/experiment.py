@@ -18,6 +18,7 @@ def cmd_experiment(
     baselines: bool = True,
     workers: int = 2,
     camera: str = "robot",
+    details: bool = False,
 ) -> dict:
     cfg = ExperimentConfig(
         out=out,
@@ -32,6 +33,7 @@ def cmd_experiment(
         workers=workers,
         force=force,
         camera=camera,
+        details=details,
     )
     return run_experiment(cfg).metrics
 
@@ -51,4 +53,5 @@ def run(a) -> None:
         baselines=not a.no_baselines,
         workers=a.workers,
         camera=a.camera,
+        details=a.details,
     )
