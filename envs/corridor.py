@@ -49,13 +49,21 @@ class _Base(gym.Env):
         masks: bool,
         truth_in_obs: bool,
         render_mode: str | None,
+        details: bool = False,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
         self.render_mode = render_mode
         # validates world, day, size and objects now, without building anything
         self._spec = TourSpec(
-            world=world, day=day, width=width, height=height, quality=quality, objects=_objects(objects), frames=1
+            world=world,
+            day=day,
+            width=width,
+            height=height,
+            quality=quality,
+            objects=_objects(objects),
+            frames=1,
+            details=details,
         )
         self.masks = bool(masks)
         self.truth_in_obs = bool(truth_in_obs)
@@ -130,6 +138,7 @@ class CorridorTourEnv(_Base):
     max_frames : cut tours to this many frames
     masks : put masks in ``info`` (costs one segmentation render per step)
     truth_in_obs : observation is a ``Dict`` with the hallway index and pose beside the frame
+    details : the building with its fittings (doors, boards, signs, vents: ``sim_worlds.details``)
     """
 
     def __init__(
@@ -146,8 +155,9 @@ class CorridorTourEnv(_Base):
         masks: bool = False,
         truth_in_obs: bool = False,
         render_mode: str | None = None,
+        details: bool = False,
     ) -> None:
-        super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode)
+        super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
         if route not in self._plan.routes:
             raise ValueError(f"unknown route {route!r} on {world!r}; choose one of {sorted(self._plan.routes)}")
         self._kw = dict(
@@ -159,6 +169,7 @@ class CorridorTourEnv(_Base):
             quality=quality,
             objects=self._spec.objects,
             frames_per_metre=frames_per_metre,
+            details=self._spec.details,
         )
         if max_frames is not None and (
             isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer)) or max_frames < 1
@@ -240,7 +251,7 @@ class CorridorNavEnv(_Base):
     forward speed (negative: stay) times ``step_m`` and turn rate times ``turn_deg``
     (positive: left). Walls stop the robot. The observation is a ``Dict`` with the frame and
     the goal hallway's index. Reward: +1 on reaching the goal hallway (terminated), −0.01 per
-    step; truncated after ``max_steps``.
+    step; truncated after ``max_steps``. ``details``: the building with its fittings.
     """
 
     def __init__(
@@ -259,8 +270,9 @@ class CorridorNavEnv(_Base):
         masks: bool = False,
         truth_in_obs: bool = False,
         render_mode: str | None = None,
+        details: bool = False,
     ) -> None:
-        super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode)
+        super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
         loop = [h.name for h in self._plan.hallways if h.name in _route_hallways(self._plan)]
         if goal is not None and goal not in self.hallways:
             raise ValueError(f"unknown goal hallway {goal!r}; choose one of {self.hallways}")

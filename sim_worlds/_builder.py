@@ -272,13 +272,13 @@ class _Builder:
         ox, oy = layout.origin
         cx, cy = ox + nx * CELL / 2, oy + ny * CELL / 2
         sx, sy = nx * CELL / 2, ny * CELL / 2
-        img, metres = tile_texture(plan.tiles, self.rng)
+        img, metres = tile_texture(plan.tiles, self.rng, variation=0.06 if plan.details else 0.03)
         floor_mat = self.texture_material(
             f"tiles_{plan.tiles.name}", img, metres, reflectance=plan.tiles.reflectance, grain=True
         )
         # the one reflective geom of this model: first in the model
         self.geom("floor", "building", mujoco.mjtGeom.mjGEOM_PLANE, (sx, sy, 0.5), (cx, cy, 0.0), material=floor_mat)
-        cimg, cm = ceiling_texture(plan.ceiling_rgb, self.rng)
+        cimg, cm = ceiling_texture(plan.ceiling_rgb, self.rng, fissured=plan.details)
         ceil_mat = self.texture_material("ceiling", cimg, cm, grain=True)
         self.geom(
             "ceiling",

@@ -62,15 +62,16 @@ def wall_texture(style: WallStyle, rng: np.random.Generator) -> tuple[np.ndarray
     return _finish(img, rng, scuffs=3 if style.pattern in ("paint", "stripe") else 0), metres
 
 
-def tile_texture(style: TileStyle, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-    """Floor tiles with grout and a dark stripe row every ``stripe_every`` tiles."""
+def tile_texture(style: TileStyle, rng: np.random.Generator, variation: float = 0.03) -> tuple[np.ndarray, float]:
+    """Floor tiles with grout and a dark stripe row every ``stripe_every`` tiles; each tile's
+    brightness varies by ``variation`` (a fraction)."""
     n = min(style.stripe_every, 16) if style.stripe_every < 1000 else 8
     metres = n * style.tile_size
     img = np.ones((SIZE, SIZE, 3), np.float32) * np.array(style.base, np.float32)
     px = SIZE // n
     for i in range(n):
         for j in range(n):
-            img[i * px : (i + 1) * px, j * px : (j + 1) * px] *= 1.0 + rng.normal(0, 0.03)
+            img[i * px : (i + 1) * px, j * px : (j + 1) * px] *= 1.0 + rng.normal(0, variation)
     if style.stripe_every < 1000:  # stripes both ways, so every hallway crosses them
         img[0 : px // 2] = np.array(style.stripe, np.float32)
         img[:, 0 : px // 2] = np.array(style.stripe, np.float32)
@@ -81,13 +82,26 @@ def tile_texture(style: TileStyle, rng: np.random.Generator) -> tuple[np.ndarray
     return _finish(img, rng, fine=0.015, scuffs=4), metres
 
 
-def ceiling_texture(rgb, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-    """Acoustic ceiling tiles (0.6 m) with a metal grid."""
+def ceiling_texture(rgb, rng: np.random.Generator, fissured: bool = False) -> tuple[np.ndarray, float]:
+    """Acoustic ceiling tiles (0.6 m) with a metal grid; ``fissured``: the tiles' pits and
+    fissures, and a T-bar grid 24 mm wide, as real suspended ceilings have."""
     img = np.ones((SIZE, SIZE, 3), np.float32) * np.array(rgb, np.float32)
     img += rng.normal(0, 0.03, (SIZE, SIZE, 1)).astype(np.float32)
+    bar = 2
+    if fissured:
+        pits = rng.random((SIZE, SIZE)) < 0.06
+        img[pits] *= 0.72
+        for _ in range(60):  # short dark fissures
+            y, x = rng.integers(0, SIZE, 2)
+            ang = rng.uniform(0, np.pi)
+            ln = int(rng.integers(3, 9))
+            ys = (y + np.arange(ln) * np.sin(ang)).astype(int) % SIZE
+            xs = (x + np.arange(ln) * np.cos(ang)).astype(int) % SIZE
+            img[ys, xs] *= 0.7
+        bar = 5  # 24 mm at 4.7 mm a texel
     for k in (0, SIZE // 2):
-        img[k : k + 2] = 0.6
-        img[:, k : k + 2] = 0.6
+        img[k : k + bar] = 0.6
+        img[:, k : k + bar] = 0.6
     return _finish(img, rng, fine=0.01), 1.2
 
 
@@ -216,14 +230,20 @@ def vent_texture() -> np.ndarray:
     return img
 
 
-def add_grain(img: np.ndarray, rng: np.random.Generator, amp: float = 0.05) -> np.ndarray:
-    """Paint roughness and speckle at the scale of a few pixels: multiplicative noise on 2-texel
-    grains, and a sprinkle of darker and lighter flecks (terrazzo, dirt, wear)."""
+def add_grain(
+    img: np.ndarray, rng: np.random.Generator, amp: float = 0.08, chroma: float = 0.03, flecks: float = 0.04
+) -> np.ndarray:
+    """Paint roughness, pigment and dirt at the scale of a few pixels: multiplicative noise on
+    2-texel grains in brightness (``amp``) and, smaller, in each channel (``chroma``), and a
+    sprinkle of darker and lighter flecks (terrazzo, dirt, wear) on a ``flecks`` share of texels."""
     h, w = img.shape[:2]
     x = img.astype(np.float32) / 255.0
-    n = rng.standard_normal((h // 2, w // 2)).astype(np.float32)
-    n = np.kron(n, np.ones((2, 2), np.float32))[:h, :w]
-    x = x * (1.0 + amp * n)[..., None]
-    flecks = rng.random((h, w)) < 0.02
-    x[flecks] *= rng.uniform(0.55, 1.35, (int(flecks.sum()), 1)).astype(np.float32)
+
+    def grains(*extra):
+        n = rng.standard_normal((h // 2 + 1, w // 2 + 1, *extra)).astype(np.float32)
+        return np.repeat(np.repeat(n, 2, 0), 2, 1)[:h, :w]
+
+    x = x * (1.0 + amp * grains())[..., None] * (1.0 + chroma * grains(3))
+    fl = rng.random((h, w)) < flecks
+    x[fl] *= rng.uniform(0.55, 1.35, (int(fl.sum()), 1)).astype(np.float32)
     return np.clip(x * 255.0, 0, 255).astype(np.uint8)

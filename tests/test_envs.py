@@ -32,11 +32,22 @@ def rollout(env, seed, n=6, action=0):
         ("hdloc/CorridorTour-v0", dict(max_frames=30, truth_in_obs=True, masks=True)),
         ("hdloc/CorridorNav-v0", dict()),
         ("hdloc/CorridorNav-v0", dict(continuous=True)),
+        ("hdloc/CorridorTour-v0", dict(max_frames=20, masks=True, details=True)),
+        ("hdloc/CorridorNav-v0", dict(details=True)),
     ],
 )
 def test_check_env(env_id, kw):
     env = gym.make(env_id, **SMALL, **kw)
     check_env(env.unwrapped, skip_render_check=False)
+    if kw.get("details"):  # the fittings are in the world it renders, and in the truth it gives
+        from sim_worlds.world import GEOM_KINDS
+
+        env.reset(seed=0)
+        u = env.unwrapped
+        world = u._gen.world if hasattr(u, "_gen") else u._ensure()
+        assert (world.geom_kind == GEOM_KINDS.index("detail")).sum() > 100
+        if kw.get("masks"):
+            assert "fixture_grid" in env.step(0)[4]["masks"]
     env.close()
     env.close()  # idempotent
 
