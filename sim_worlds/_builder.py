@@ -23,6 +23,7 @@ from .textures import (
     poster_texture,
     sign_texture,
     tile_texture,
+    troffer_texture,
     vent_texture,
     wall_texture,
     wood_texture,
@@ -249,7 +250,12 @@ class _Builder:
         """The whole floor, in a fixed order (the random textures and the geom ids depend on it)."""
         self.floor_and_ceiling(layout)
         self.walls(layout)
-        lamp_mat = self.flat_material("lamp", (1.0, 1.0, 0.97, 1), emission=1.0)
+        if self.plan.details:  # a troffer: a diffuser in a frame, crossed by louvres
+            lamp_mat = self.fitted_material("lamp", troffer_texture(), specular=0.0)
+            self.spec.material(lamp_mat).rgba = [1.0, 1.0, 0.97, 1]
+            self.spec.material(lamp_mat).emission = 1.0
+        else:
+            lamp_mat = self.flat_material("lamp", (1.0, 1.0, 0.97, 1), emission=1.0)
         sky_mat = self.flat_material("skylight", (0.85, 0.92, 1.0, 1), emission=1.0)
         win_mat = self.flat_material("window", (0.85, 0.92, 1.0, 1), emission=1.0)
         for h in self.plan.hallways:

@@ -230,6 +230,17 @@ def vent_texture() -> np.ndarray:
     return img
 
 
+def troffer_texture() -> np.ndarray:
+    """A fluorescent troffer seen from below: a bright diffuser in a grey frame, crossed by
+    louvres (the lamp's colour and brightness come from its material and the day)."""
+    img = np.full((64, 192, 3), 255, np.uint8)
+    img[:5], img[-5:], img[:, :5], img[:, -5:] = 150, 150, 150, 150
+    for x in (64, 128):
+        img[:, x - 2 : x + 2] = 175
+    img[30:34] = 190
+    return img
+
+
 def add_grain(
     img: np.ndarray, rng: np.random.Generator, amp: float = 0.08, chroma: float = 0.03, flecks: float = 0.04
 ) -> np.ndarray:

@@ -258,6 +258,7 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "resolution": [spec.width, spec.height],
         "camera": _intrinsics(gen.world, spec.width, spec.height),
         "hallways": [h.name for h in gen.world.plan.hallways],
+        "materials": [gen.world.model.material(i).name.removeprefix("mat_") for i in range(gen.world.model.nmat)],
     }
     return writer.close(meta)
 

@@ -134,6 +134,8 @@ class TourWriter:
         truth["_reflection_grid"] = np.flatnonzero(rg).tolist() if rg is not None else []
         fg = masks.get("fixture_grid")
         truth["_fixture_grid"] = _sparse_grid(np.where(fg > 0, fg, -1)) if fg is not None else ([], [])
+        mg = masks.get("material_grid")
+        truth["_material_grid"] = mg.ravel().tolist() if mg is not None else None
         self._prog.write(json.dumps(truth) + "\n")
         self._prog.flush()
         self.rows.append(truth)
@@ -145,6 +147,7 @@ class TourWriter:
         og_all = np.full((n, *self.grid_shape), -1, np.int16)
         rg_all = np.zeros((n, *self.grid_shape), bool)
         fg_all = np.zeros((n, *self.grid_shape), np.int8)
+        mg_all = np.full((n, *self.grid_shape), -1, np.int16)
         rows = []
         for r in self.rows:
             r = dict(r, objects=" ".join(str(o) for o in r.get("objects") or []))  # the CSV's form
@@ -153,6 +156,9 @@ class TourWriter:
             rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
             cells, classes = r.pop("_fixture_grid", ([], []))  # absent from tours interrupted before it existed
             fg_all[r["frame"]].flat[cells] = classes
+            mg = r.pop("_material_grid", None)
+            if mg is not None:
+                mg_all[r["frame"]].flat[:] = mg
             rows.append(r)
         with tempfile.NamedTemporaryFile("w", dir=self.out, delete=False, suffix=".csv", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS, extrasaction="ignore")
@@ -160,7 +166,8 @@ class TourWriter:
             wr.writerows(rows)
         os.replace(f.name, self.out / "truth.csv")
         _atomic_write_bytes(
-            self.out / "masks.npz", _npz_bytes(object_grid=og_all, reflection_grid=rg_all, fixture_grid=fg_all)
+            self.out / "masks.npz",
+            _npz_bytes(object_grid=og_all, reflection_grid=rg_all, fixture_grid=fg_all, material_grid=mg_all),
         )
         meta = {
             "format": "hdloc-tour",
@@ -255,8 +262,9 @@ class Tour:
 
     def masks(self) -> dict[str, np.ndarray]:
         """Patch-grid masks of every frame: ``object_grid`` (N, R, C) int16, ``reflection_grid`` bool,
-        ``fixture_grid`` int8 (what fitting each patch shows: indexes ``meta["fixture_classes"]``;
-        absent from tours written before it existed)."""
+        ``fixture_grid`` int8 (what fitting each patch shows: indexes ``meta["fixture_classes"]``),
+        ``material_grid`` int16 (the majority material: indexes ``meta["materials"]``, −1 where
+        nothing is drawn). The last two are absent from tours written before they existed."""
         if self._masks is None:
             p = self.path / "masks.npz"
             if not p.exists():

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import cv2
+import numba
 import numpy as np
 
 from ._grid import GEOM_KINDS, GRID_HOP, GRID_PATCH
@@ -189,7 +190,8 @@ FLOOR_KIND = GEOM_KINDS.index("floor")
 
 def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple[list[int], dict]:
     """One segmentation render → the visible novel objects and every mask of the frame:
-    ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``, ``fixture_grid``."""
+    ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``, ``fixture_grid``,
+    ``material_grid``."""
     seg = renderer.segmentation()
     ids = object_id_image(world, seg)
     refl = reflection_mask(world, x, y, yaw, seg)
@@ -200,33 +202,66 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
         "object_grid": object_grid(ids, visible),
         "reflection_grid": grid_mask(refl),
         "fixture_grid": fixture_grid(world, seg),
+        "material_grid": material_grid(world, seg),
     }
+
+
+@numba.njit(cache=True, nogil=True)
+def _patch_majority(labels, g, k, step, rows, cols, n_lab):  # pragma: no cover - compiled
+    """Counts per block of g×g pixels (of the labels present, numbered compactly), then per
+    patch of k×k blocks every ``step`` blocks."""
+    hb, wb = (rows - 1) * step + k, (cols - 1) * step + k
+    lut = np.full(n_lab, -1, np.int64)
+    for y in range(hb * g):
+        row = labels[y]
+        for x in range(wb * g):
+            if row[x] >= 0:
+                lut[row[x]] = 0
+    labs = np.flatnonzero(lut == 0)
+    for i in range(labs.size):
+        lut[labs[i]] = i
+    n = labs.size
+    counts = np.zeros((hb, wb, max(n, 1)), np.int32)
+    bx_of = np.empty(wb * g, np.int64)  # no division in the pixel loop
+    for x in range(wb * g):
+        bx_of[x] = x // g
+    for y in range(hb * g):
+        by = y // g
+        row = labels[y]
+        for x in range(wb * g):
+            lab = row[x]
+            if lab >= 0:
+                counts[by, bx_of[x], lut[lab]] += 1
+    out = np.full((rows, cols), -1, np.int32)
+    for r in range(rows):
+        for c in range(cols):
+            best = 0
+            for i in range(n):  # in increasing label order: a later label must beat, not tie
+                m = 0
+                for dy in range(k):
+                    for dx in range(k):
+                        m += counts[r * step + dy, c * step + dx, i]
+                if m > best:
+                    best = m
+                    out[r, c] = labs[i]
+    return out
 
 
 def label_grid(labels: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
     """Patch-grid majority of a per-pixel label image (labels >= 0; −1 is background and never
     wins): ``(rows, cols)`` int32, −1 where a patch holds only background. Ties go to the lower
-    label, as ``np.bincount(...).argmax()`` would."""
+    label, as ``np.bincount(...).argmax()`` would. Counts once per block of ``gcd(patch, hop)``
+    pixels, then adds each patch's blocks (numba)."""
     h, w = labels.shape
     rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
-    out = np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
     if rows < 1 or cols < 1:
-        return out
-    present = np.flatnonzero(np.bincount(labels[labels >= 0].ravel())) if (labels >= 0).any() else []
-    best = np.zeros((rows, cols), np.int32)
-    r0, c0 = np.arange(rows) * hop, np.arange(cols) * hop
-    for lab in present:  # in increasing order: a later label must beat, not tie, the count so far
-        integral = cv2.integral((labels == lab).astype(np.uint8), sdepth=cv2.CV_32S)
-        cnt = (
-            integral[np.ix_(r0 + patch, c0 + patch)]
-            - integral[np.ix_(r0, c0 + patch)]
-            - integral[np.ix_(r0 + patch, c0)]
-            + integral[np.ix_(r0, c0)]
-        )
-        win = cnt > best
-        out[win] = lab
-        best[win] = cnt[win]
-    return out
+        return np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
+    lab = np.ascontiguousarray(labels, dtype=np.int32)
+    n_lab = int(lab.max()) + 1 if lab.size else 0
+    if n_lab <= 0:
+        return np.full((rows, cols), -1, np.int32)
+    g = int(np.gcd(patch, hop))
+    return _patch_majority(lab, g, patch // g, hop // g, rows, cols, n_lab)
 
 
 def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:

@@ -316,13 +316,16 @@ def test_label_grid_is_the_patch_majority():
         lab = rng.integers(-1, k, shape)
         lab[: shape[0] // 2] = rng.integers(-1, 1)  # whole patches of background, and ties
         assert np.array_equal(label_grid(lab), _naive_majority(lab)), shape
+    assert (label_grid(np.full((40, 40), -1)) == -1).all()
+    big = rng.integers(0, 120, (480, 720))
+    assert np.array_equal(label_grid(big)[::7, ::9], _naive_majority(big)[::7, ::9])
 
 
 def test_fixture_truth_on_rendered_frames(tmp_path):
     """Every patch's fixture class is the majority class of its pixels in the segmentation, doors
     and frames are seen along a corridor, and a written tour carries the grid and the class names."""
     from sim_worlds.details import FIXTURE_CLASSES
-    from sim_worlds.truth import fixture_grid
+    from sim_worlds.truth import fixture_grid, material_grid
 
     g = TourGenerator(TourSpec(world="thesis_floor3", frames=60, width=160, height=120, details=True))
     seen = set()
@@ -333,6 +336,9 @@ def test_fixture_truth_on_rendered_frames(tmp_path):
         grid = fixture_grid(g.world, seg)
         assert np.array_equal(grid, np.maximum(_naive_majority(fix), 0))
         seen |= {FIXTURE_CLASSES[c] for c in np.unique(grid)}
+        mat = material_grid(g.world, seg)
+        names = [g.world.model.material(m).name for m in np.unique(mat[grid == FIXTURE_CLASSES.index("door")])]
+        assert all(n.startswith(("mat_door_", "mat_metal")) for n in names)  # a door is of a door's material
         assert (fix == FIXTURE_CLASSES.index("baseboard")).any()  # in pixels: too thin for a patch here
     assert {"door", "frame", "none"} <= seen
     spec = TourSpec(world="thesis_floor3", frames=6, width=96, height=64, details=True)
@@ -341,6 +347,10 @@ def test_fixture_truth_on_rendered_frames(tmp_path):
     fg = tour.masks()["fixture_grid"]
     assert fg.shape == (6, *tour.meta["grid"]["shape"]) and fg.dtype == np.int8
     assert tour.meta["fixture_classes"] == list(FIXTURE_CLASSES)
+    mg = tour.masks()["material_grid"]
+    names = tour.meta["materials"]
+    assert mg.shape == fg.shape and mg.min() >= 0 and mg.max() < len(names)
+    assert np.array_equal(mg[3], TourGenerator(spec).render(3)[2]["material_grid"])
     assert np.array_equal(fg[3], TourGenerator(spec).render(3)[2]["fixture_grid"])
     assert "details" not in TourSpec().to_json()  # the plain world's specs (and tour hashes) are as before
 
