@@ -104,6 +104,19 @@ class _Builder:
         vis.headlight.specular = [0.0, 0.0, 0.0]
 
     # -------------------------------------------------------------- materials
+    def _textured(self, key: str, img: np.ndarray):
+        """A new material ``mat_<key>`` coloured by the RGB texture ``tex_<key>`` of ``img``."""
+        tex = self.spec.add_texture(
+            name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
+        )
+        tex.data = np.ascontiguousarray(img).tobytes()
+        mat = self.spec.add_material(name=f"mat_{key}")
+        textures = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
+        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = f"tex_{key}"
+        mat.textures = textures
+        self.materials[key] = f"mat_{key}"
+        return mat
+
     def texture_material(
         self,
         key: str,
@@ -119,40 +132,24 @@ class _Builder:
             return self.materials[key]
         if grain and self.plan.details:
             img = add_grain(img, self.grain_rng)
-        tex = self.spec.add_texture(
-            name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
-        )
-        tex.data = np.ascontiguousarray(img).tobytes()
-        mat = self.spec.add_material(name=f"mat_{key}")
-        textures = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
-        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = f"tex_{key}"
-        mat.textures = textures
+        mat = self._textured(key, img)
         mat.texuniform = True
         mat.texrepeat = [2.0 / metres, 2.0 / metres]
         mat.reflectance = reflectance
         mat.emission = emission
         mat.specular = 0.1
         mat.shininess = 0.2
-        self.materials[key] = f"mat_{key}"
         return self.materials[key]
 
     def fitted_material(self, key: str, img: np.ndarray, specular: float = 0.2, shininess: float = 0.3) -> str:
         """A material showing ``img`` once on each face of a box (a door leaf, a sign)."""
         if key in self.materials:
             return self.materials[key]
-        tex = self.spec.add_texture(
-            name=f"tex_{key}", type=mujoco.mjtTexture.mjTEXTURE_2D, width=img.shape[1], height=img.shape[0], nchannel=3
-        )
-        tex.data = np.ascontiguousarray(img).tobytes()
-        mat = self.spec.add_material(name=f"mat_{key}")
-        textures = [""] * int(mujoco.mjtTextureRole.mjNTEXROLE)
-        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = f"tex_{key}"
-        mat.textures = textures
+        mat = self._textured(key, img)
         mat.texuniform = False
         mat.texrepeat = [1.0, 1.0]
         mat.specular = specular
         mat.shininess = shininess
-        self.materials[key] = f"mat_{key}"
         return self.materials[key]
 
     def flat_material(
