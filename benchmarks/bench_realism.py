@@ -103,7 +103,14 @@ def main() -> None:
             + (f"{ms:>6.1f} {ratio:>6.2f}x" if ms is not None else "")
         )
         out.append(
-            {"frames": name, "world": kind, **st.to_dict(), "emd_to_real": d, "render_ms": ms, "render_x_plain": ratio}
+            {
+                "source": name,
+                "variant": kind,
+                **st.to_dict(),
+                "emd_to_real": d,
+                "render_ms": ms,
+                "render_x_plain": ratio,
+            }
         )
     print(
         f"targets (0.7x the footage): nz/patch >= {0.7 * rs.nonzero_bins_per_patch:.1f}, bins/frame >= "
