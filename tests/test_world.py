@@ -495,3 +495,26 @@ def test_world_cache_can_be_cleared():
     assert get_world("procedural-3") is w  # built once per process
     assert clear_world_cache() == 1
     assert get_world("procedural-3") is not w
+
+
+def test_a_poster_on_a_door_hangs_in_front_of_it():
+    from dataclasses import replace
+
+    from sim_worlds import build_world, world_floor
+    from sim_worlds.details import FIXTURE_CLASSES
+
+    plan = replace(world_floor("thesis_floor3"), details=True)
+    w = build_world(plan)
+    door = np.flatnonzero(w.geom_fixture == FIXTURE_CLASSES.index("door"))[0]
+    m = w.model
+    import mujoco
+
+    mujoco.mj_kinematics(m, w.data)
+    normal = w.data.geom_xmat[door].reshape(3, 3)[:, 2][:2]  # the box's z axis: out of the wall
+    front = w.data.geom_xpos[door][:2] + normal * m.geom_size[door][2]
+    spot = w.data.geom_xpos[door][:2] + normal * 0.3
+    w2 = build_world(plan, objects=[ObjectPlacement("poster", float(spot[0]), float(spot[1]))])
+    mujoco.mj_kinematics(w2.model, w2.data)
+    poster = np.flatnonzero(w2.geom_object >= 0)[0]
+    back = w2.data.geom_xpos[poster][:2] - normal * w2.model.geom_size[poster][2]
+    assert float((back - front) @ normal) > 0  # its back is in front of the door's face
