@@ -35,6 +35,7 @@ def numpy_extract(frame: np.ndarray) -> tuple:
 
 def main() -> None:
     import hdloc
+    from hdloc._core.units import chord_distance
     from sim_worlds import TourGenerator, TourSpec
 
     g = TourGenerator(TourSpec(frames=40, width=720, height=480))
@@ -60,9 +61,19 @@ def main() -> None:
 
         csr = sp.csr_matrix((feats.values, feats.indices, feats.indptr), shape=(feats.n_patches, feats.n_features))
         mt = np.ascontiguousarray(means.T)
-        t_sp = median_ms(lambda: np.asarray(csr @ mt).argmax(1), 20)
+
+        def scipy_segment():  # the same outputs as clf.segment: the label grid and the distance grid
+            d = np.asarray(csr @ mt)
+            lab = d.argmax(1)
+            dist = chord_distance(d[np.arange(d.shape[0]), lab], np.float32)
+            return lab.reshape(feats.grid_shape), dist.reshape(feats.grid_shape)
+
+        t_sp = median_ms(scipy_segment, 200)
+        lab_sp, _ = scipy_segment()
+        same = float((lab_sp == clf.segment(feats)[0]).mean())
         t_dense = median_ms(lambda: (dense @ means.T).argmax(1), 3)
         rows.append((f"nearest mean K={k}", t_nm, "scipy CSR @ means.T", t_sp, target))
+        print(f"K={k}: scipy's float32 product gives the same label on {100 * same:.2f}% of patches")
         rows.append((f"nearest mean K={k}", t_nm, "dense numpy (BLAS)", t_dense, target))
         rows.append((f"  in 1 thread, K={k}", t_nm1, "scipy CSR @ means.T", t_sp, target))
     print(f"{'kernel':<22} {'ms/frame':>9} {'target':>7}   {'baseline':<24} {'ms/frame':>9} {'speed-up':>9}")

@@ -14,7 +14,7 @@ from numba import njit
 from .numba_config import NJIT_FLAGS
 
 
-@njit(**NJIT_FLAGS)
+@njit(inline="always", **NJIT_FLAGS)  # called once per patch: a call costs as much as K=1's work
 def gather_dots(indptr, indices, values, means_t, q, dots):
     """``dots[i] = Σ_j values[j] · means_t[indices[j], i]`` over patch ``q``'s non-zeros (float64)."""
     for i in range(dots.shape[0]):

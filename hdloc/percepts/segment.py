@@ -68,7 +68,7 @@ class NearestMeanClassifier:
         t = threads.THREADS if features.nnz * self.means_t.shape[1] >= _MIN_WORK else 1
         parts = threads.split_by_work(features.indptr, t)
         if len(parts) <= 1:
-            nearest_mean(*args)
+            nearest_mean(*args, 0, n)  # the bounds given: numba's dispatch of omitted arguments is slower
             return labels, best
         others = [threads.pool(t - 1).submit(nearest_mean, *args, a, b) for a, b in parts[1:]]  # disjoint rows
         nearest_mean(*args, *parts[0])
