@@ -207,19 +207,25 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
 
 
 @numba.njit(cache=True, nogil=True)
-def _patch_majority(labels, g, k, step, rows, cols, n_lab):  # pragma: no cover - compiled
-    """Counts per block of g×g pixels (of the labels present, numbered compactly), then per
+def _patch_majority(seg, lut, bg, g, k, step, rows, cols):  # pragma: no cover - compiled
+    """Majority of the labels ``lut[seg]`` (``bg`` where ``seg < 0``; labels < 0 never win) per
+    patch: counts per block of g×g pixels (of the labels present, numbered compactly), then per
     patch of k×k blocks every ``step`` blocks."""
     hb, wb = (rows - 1) * step + k, (cols - 1) * step + k
-    lut = np.full(n_lab, -1, np.int64)
+    n_lab = 0
+    for i in range(lut.shape[0]):
+        n_lab = max(n_lab, lut[i] + 1)
+    n_lab = max(n_lab, bg + 1)
+    slot = np.full(max(n_lab, 1), -1, np.int64)
     for y in range(hb * g):
-        row = labels[y]
+        row = seg[y]
         for x in range(wb * g):
-            if row[x] >= 0:
-                lut[row[x]] = 0
-    labs = np.flatnonzero(lut == 0)
+            lab = lut[row[x]] if row[x] >= 0 else bg
+            if lab >= 0:
+                slot[lab] = 0
+    labs = np.flatnonzero(slot == 0)
     for i in range(labs.size):
-        lut[labs[i]] = i
+        slot[labs[i]] = i
     n = labs.size
     counts = np.zeros((hb, wb, max(n, 1)), np.int32)
     bx_of = np.empty(wb * g, np.int64)  # no division in the pixel loop
@@ -227,11 +233,11 @@ def _patch_majority(labels, g, k, step, rows, cols, n_lab):  # pragma: no cover 
         bx_of[x] = x // g
     for y in range(hb * g):
         by = y // g
-        row = labels[y]
+        row = seg[y]
         for x in range(wb * g):
-            lab = row[x]
+            lab = lut[row[x]] if row[x] >= 0 else bg
             if lab >= 0:
-                counts[by, bx_of[x], lut[lab]] += 1
+                counts[by, bx_of[x], slot[lab]] += 1
     out = np.full((rows, cols), -1, np.int32)
     for r in range(rows):
         for c in range(cols):
@@ -247,39 +253,36 @@ def _patch_majority(labels, g, k, step, rows, cols, n_lab):  # pragma: no cover 
     return out
 
 
+def _grid_of(seg: np.ndarray, lut: np.ndarray, bg: int, patch: int, hop: int) -> np.ndarray:
+    h, w = seg.shape
+    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
+    if rows < 1 or cols < 1:
+        return np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
+    g = int(np.gcd(patch, hop))
+    seg = np.ascontiguousarray(seg, dtype=np.int32)
+    lut = np.ascontiguousarray(lut, dtype=np.int64)
+    return _patch_majority(seg, lut, int(bg), g, patch // g, hop // g, rows, cols)
+
+
 def label_grid(labels: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
     """Patch-grid majority of a per-pixel label image (labels >= 0; −1 is background and never
     wins): ``(rows, cols)`` int32, −1 where a patch holds only background. Ties go to the lower
     label, as ``np.bincount(...).argmax()`` would. Counts once per block of ``gcd(patch, hop)``
     pixels, then adds each patch's blocks (numba)."""
-    h, w = labels.shape
-    rows, cols = (h - patch) // hop + 1, (w - patch) // hop + 1
-    if rows < 1 or cols < 1:
-        return np.full((max(rows, 0), max(cols, 0)), -1, np.int32)
-    lab = np.ascontiguousarray(labels, dtype=np.int32)
-    n_lab = int(lab.max()) + 1 if lab.size else 0
-    if n_lab <= 0:
-        return np.full((rows, cols), -1, np.int32)
-    g = int(np.gcd(patch, hop))
-    return _patch_majority(lab, g, patch // g, hop // g, rows, cols, n_lab)
+    top = int(labels.max()) + 1 if labels.size else 0
+    return _grid_of(labels, np.arange(max(top, 1)), -1, patch, hop)
 
 
 def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
     """Patch-grid material id (the majority material of each patch's pixels; −1 background):
     labels for supervised training, as the thesis's first system was labelled by hand."""
-    mat = np.full(seg.shape, -1, np.int32)
-    valid = seg >= 0
-    mat[valid] = world.model.geom_matid[seg[valid]]
-    return label_grid(mat, patch, hop)
+    return _grid_of(seg, world.model.geom_matid, -1, patch, hop)
 
 
 def fixture_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
     """Patch-grid fixture class (indexes :data:`sim_worlds.details.FIXTURE_CLASSES`; the majority
     class of each patch's pixels, 0 = none, also where nothing is drawn), int8."""
-    fix = np.zeros(seg.shape, np.int32)
-    valid = seg >= 0
-    fix[valid] = world.geom_fixture[seg[valid]]
-    return np.maximum(label_grid(fix, patch, hop), 0).astype(np.int8)
+    return np.maximum(_grid_of(seg, world.geom_fixture, 0, patch, hop), 0).astype(np.int8)
 
 
 # ---------------------------------------------------------------------------------------- look-alikes
