@@ -323,3 +323,21 @@ def test_correspondence_evaluation_on_a_real_pair(tmp_path, capsys):
     (query / "labels.csv").unlink()
     assert main(args) == 2
     assert "only one of" in capsys.readouterr().err
+
+
+def test_experiment_details_reach_every_tour(tmp_path):
+    """``hdloc experiment --details`` renders every tour with the building's fittings."""
+    from hdloc.cli import build_parser
+    from hdloc.experiment import ExperimentConfig, run_experiment
+
+    a = build_parser().parse_args(["experiment", "--details", "--out", str(tmp_path / "e")])
+    assert a.details is True and build_parser().parse_args(["experiment"]).details is False
+    seen = []
+
+    def render(jobs, workers):
+        seen.extend(spec for spec, _ in jobs)
+        raise KeyboardInterrupt  # stop before any rendering
+
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment(ExperimentConfig(out=str(tmp_path / "e"), frames=10, details=True), render=render)
+    assert len(seen) == 5 and all(s.details for s in seen)

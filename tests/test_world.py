@@ -202,6 +202,13 @@ def test_cli_tour_and_map(tmp_path, capsys):
         == 0
     )
     assert len(read_tour(tmp_path / "t")) == 2
+    assert "details" not in read_tour(tmp_path / "t").meta
+    small = ["--frames", "2", "--width", "64", "--height", "48", "--no-progress"]
+    assert sim_main(["tour", *small, "--details", "--out", str(tmp_path / "d")]) == 0
+    detailed = read_tour(tmp_path / "d")
+    assert detailed.meta["details"] is True and not np.array_equal(
+        detailed.frame(1), read_tour(tmp_path / "t").frame(1)
+    )
     assert sim_main(["tour", "--frames", "2", "--out", str(tmp_path / "t"), "--no-progress"]) == 2
     assert "already holds" in capsys.readouterr().err
     assert sim_main(["map", "--out", str(tmp_path / "map.png")]) == 0
