@@ -134,11 +134,55 @@ def other_building() -> Building:
     )
 
 
-def procedural_building(seed: int, n_floors: int = 2) -> Building:
-    """A valid building of ``n_floors`` rectangular loops, each of 4–6 hallways, from ``seed``."""
+PALETTES = ("random", "neutral")
+"""How procedural buildings are painted: ``random`` draws every wall and floor colour uniformly
+from [0.15, 0.9]³ (saturated, as no real corridor is); ``neutral`` paints them as institutional
+buildings are: off-whites, light greys, beiges and pale tints, an accent wall now and then, grey or
+beige floors. Both give the same layout for a seed."""
+
+
+def _neutral_colours(rng: np.random.Generator) -> tuple[tuple, tuple]:
+    """A wall colour and its accent (stripe, seams) from the ``neutral`` palette."""
+    import colorsys
+
+    r = rng.random()
+    if r < 0.35:  # off-white, slightly warm or cool
+        v = rng.uniform(0.84, 0.92)
+        base = tuple(float(np.clip(v + t, 0, 1)) for t in rng.normal(0, 0.012, 3))
+    elif r < 0.55:  # light grey
+        v = rng.uniform(0.62, 0.8)
+        base = (v, v, v * rng.uniform(0.97, 1.03))
+    elif r < 0.75:  # beige, greige
+        base = colorsys.hsv_to_rgb(rng.uniform(0.07, 0.13), rng.uniform(0.1, 0.22), rng.uniform(0.7, 0.86))
+    elif r < 0.9:  # a pale tint
+        base = colorsys.hsv_to_rgb(rng.random(), rng.uniform(0.08, 0.2), rng.uniform(0.72, 0.88))
+    else:  # an accent wall
+        base = colorsys.hsv_to_rgb(rng.random(), rng.uniform(0.3, 0.5), rng.uniform(0.45, 0.72))
+    acc = tuple(float(c) * rng.uniform(0.45, 0.7) for c in base)
+    return tuple(float(c) for c in base), acc
+
+
+def _neutral_floor(rng: np.random.Generator) -> tuple:
+    import colorsys
+
+    r = rng.random()
+    if r < 0.45:  # grey vinyl or terrazzo
+        v = rng.uniform(0.45, 0.68)
+        return (v, v, v * rng.uniform(0.96, 1.04))
+    if r < 0.85:  # beige
+        return tuple(colorsys.hsv_to_rgb(rng.uniform(0.07, 0.12), rng.uniform(0.15, 0.3), rng.uniform(0.55, 0.75)))
+    return tuple(colorsys.hsv_to_rgb(rng.random(), rng.uniform(0.15, 0.3), rng.uniform(0.35, 0.5)))  # dark
+
+
+def procedural_building(seed: int, n_floors: int = 2, palette: str = "random") -> Building:
+    """A valid building of ``n_floors`` rectangular loops, each of 4–6 hallways, from ``seed``,
+    painted from ``palette`` (:data:`PALETTES`; the layout does not depend on it)."""
     if n_floors < 1:
         raise ValueError(f"procedural_building: n_floors must be >= 1; got {n_floors}")
+    if palette not in PALETTES:
+        raise SpecError(f"procedural_building: palette must be one of {PALETTES}; got {palette!r}")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
+    paint = np.random.default_rng(np.random.SeedSequence([seed, 0xC0105]))  # the neutral palette's own stream
     patterns = ("paint", "panels", "stripe", "brick")
     floors = []
     for f in range(n_floors):
@@ -159,14 +203,22 @@ def procedural_building(seed: int, n_floors: int = 2) -> Building:
             a, b = pts[i], pts[(i + 1) % len(pts)]
             col = tuple(float(c) for c in rng.uniform(0.15, 0.9, 3))
             acc = tuple(float(c) for c in rng.uniform(0.05, 0.6, 3))
-            style = WallStyle(f"proc{seed}_{f}_{i}", col, str(rng.choice(patterns)), acc)
+            if palette == "neutral":  # the random draws above still happen: the layout stays the same
+                col, acc = _neutral_colours(paint)
+            style = WallStyle(
+                f"proc{seed}{'n' if palette == 'neutral' else ''}_{f}_{i}", col, str(rng.choice(patterns)), acc
+            )
             name = f"P{f}H{i + 1}"
             halls.append(_h(name, a, b, [(name, 0, 1e9, style)], window_at="b" if rng.random() < 0.2 else None))
         loop = tuple(pts) + (pts[0],)
-        tiles = TileStyle(f"proc{seed}_{f}_tiles", tuple(float(c) for c in rng.uniform(0.3, 0.9, 3)))
+        tile_rgb = tuple(float(c) for c in rng.uniform(0.3, 0.9, 3))
+        if palette == "neutral":
+            tile_rgb = tuple(float(c) for c in _neutral_floor(paint))
+        tiles = TileStyle(f"proc{seed}{'n' if palette == 'neutral' else ''}_{f}_tiles", tile_rgb)
         routes = {"loop": loop, "reverse": tuple(reversed(loop)), "partial": loop[: max(2, len(loop) // 2)]}
-        floors.append(FloorPlan(f"procedural{seed}_floor{f + 1}", f + 1, tuple(halls), tiles, routes=routes))
-    return Building(f"procedural{seed}", tuple(floors))
+        tag = "" if palette == "random" else f"_{palette}"
+        floors.append(FloorPlan(f"procedural{seed}{tag}_floor{f + 1}", f + 1, tuple(halls), tiles, routes=routes))
+    return Building(f"procedural{seed}{'' if palette == 'random' else '_' + palette}", tuple(floors))
 
 
 #: world name -> (building factory, floor name)
@@ -191,8 +243,9 @@ default 0.25 gives a pale cream image of a window, a colour the percepts do not 
 
 
 def list_worlds() -> list[str]:
-    """Names accepted by ``--world``: the presets, and ``procedural-SEED`` for any integer SEED."""
-    return sorted(WORLDS) + ["procedural-<seed>"]
+    """Names accepted by ``--world``: the presets, and ``procedural-SEED[-floorN][-neutral]`` for any
+    integer SEED (``-neutral``: the building painted from the neutral palette, see :data:`PALETTES`)."""
+    return sorted(WORLDS) + ["procedural-<seed>", "procedural-<seed>-neutral"]
 
 
 def world_floor(name: str) -> FloorPlan:
@@ -209,12 +262,15 @@ def world_floor(name: str) -> FloorPlan:
                 return fp
     if name.startswith("procedural-"):
         rest = name[len("procedural-") :]
+        palette = "random"
+        if rest.endswith("-neutral"):
+            rest, palette = rest[: -len("-neutral")], "neutral"
         seed_s, _, floor_s = rest.partition("-floor")
         try:
             seed, floor_i = int(seed_s), int(floor_s or 1)
         except ValueError:
             pass
         else:
-            b = procedural_building(seed, max(floor_i, 1))
+            b = procedural_building(seed, max(floor_i, 1), palette)
             return b.floors[floor_i - 1]
     raise SpecError(f"unknown world {name!r}; choose one of {list_worlds()}")

@@ -30,6 +30,29 @@ def test_every_preset_compiles_and_drives_without_warnings(world):
     assert refl.tolist() == [w.floor_geom]  # one mirroring floor, the first geom
 
 
+def test_neutral_palette_repaints_the_same_layout():
+    import colorsys
+
+    for seed in (1, 7):
+        for floor in (1, 2):
+            name = f"procedural-{seed}" + (f"-floor{floor}" if floor > 1 else "")
+            plain, neutral = sim_worlds.world_floor(name), sim_worlds.world_floor(name + "-neutral")
+            assert [(h.a, h.b, h.window_at) for h in plain.hallways] == [
+                (h.a, h.b, h.window_at) for h in neutral.hallways
+            ]
+            assert [h.stretches[0].wall.pattern for h in plain.hallways] == [
+                h.stretches[0].wall.pattern for h in neutral.hallways
+            ]
+            assert plain.name != neutral.name  # another building: its own world cache entry and textures
+            sat = [colorsys.rgb_to_hsv(*h.stretches[0].wall.base)[1] for h in neutral.hallways]
+            assert max(sat) <= 0.5 and colorsys.rgb_to_hsv(*neutral.tiles.base)[1] <= 0.3
+    assert sim_worlds.procedural_building(3, 2, "neutral") == sim_worlds.procedural_building(3, 2, "neutral")
+    with pytest.raises(sim_worlds.SpecError, match="palette"):
+        sim_worlds.procedural_building(3, 2, "loud")
+    with pytest.raises(sim_worlds.SpecError, match="unknown world"):
+        sim_worlds.world_floor("procedural-3-neutral-floor2")  # the palette comes last
+
+
 def test_procedural_any_seed_any_floors():
     b = sim_worlds.procedural_building(123, n_floors=3)
     assert len(b.floors) == 3
