@@ -256,7 +256,8 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "floor": gen.world.plan.level,
         "floor_name": gen.world.plan.name,
         "resolution": [spec.width, spec.height],
-        "camera": _intrinsics(gen.world, spec.width, spec.height),
+        "camera": _intrinsics(gen.world, spec.width, spec.height),  # replaces the spec's camera model name:
+        "camera_model": spec.camera,  # so the name has a key of its own
         "hallways": [h.name for h in gen.world.plan.hallways],
         "materials": [gen.world.model.material(i).name.removeprefix("mat_") for i in range(gen.world.model.nmat)],
     }

@@ -451,6 +451,8 @@ def test_a_tour_with_the_robot_camera(tmp_path):
         write_tour(TourSpec(width=64, height=48, frames=3, masks=False, seed=2), tmp_path / "i", progress=False)
     )
     assert json.loads((out / "spec.json").read_text())["camera"] == "robot"
+    assert t.meta["camera_model"] == "robot" and ideal.meta["camera_model"] == "ideal"
+    assert t.meta["camera"]["fy"] > 0  # the intrinsics
     assert all(not np.array_equal(a, b) for a, b in zip(t.frames(), ideal.frames()))
     with pytest.raises(ValueError, match="unknown camera"):
         TourSpec(camera="phone")
