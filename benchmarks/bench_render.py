@@ -1,5 +1,6 @@
-"""Rendering cost of the corridor world beside a plain MuJoCo render of a one-box scene, and
-tour-writing throughput. Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
+"""Rendering cost of the corridor world beside a plain MuJoCo render of a one-box scene, with
+ground truth from every pixel and from the patch grid's resolution (``TourSpec(truth="grid")``),
+and tour-writing throughput. Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
 
 from __future__ import annotations
 
@@ -37,11 +38,21 @@ def main() -> None:
             plain = median_ms(lambda: g.render(next(i), with_truth=False), 30)
             j = iter(range(10, 200))
             truth = median_ms(lambda: g.render(next(j), with_truth=True), 30)
-            rows.append((f"{w}x{h} {quality}", base, plain, truth))
+            gg = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200, truth="grid"))
+            k = iter(range(10, 200))
+            grid = median_ms(lambda: gg.render(next(k), with_truth=True), 30) if gg.truth_renderer else float("nan")
+            rows.append((f"{w}x{h} {quality}", base, plain, truth, grid))
             g.close()
-    print(f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'+truth ms':>10} {'world/box':>10}")
-    for name, base, plain, truth in rows:
-        print(f"{name:<18} {base:>10.2f} {plain:>9.2f} {truth:>10.2f} {plain / base:>9.1f}x")
+            gg.close()
+    print(
+        f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'+truth ms':>10} {'+grid truth':>12} "
+        f"{'world/box':>10} {'truth share':>11} {'grid share':>10}"
+    )
+    for name, base, plain, truth, grid in rows:
+        print(
+            f"{name:<18} {base:>10.2f} {plain:>9.2f} {truth:>10.2f} {grid:>12.2f} {plain / base:>9.1f}x "
+            f"{(truth - plain) / truth:>10.0%} {(grid - plain) / grid:>10.0%}"
+        )
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
         write_tour(TourSpec(frames=a.tour_frames), f"{tmp}/t", progress=False)

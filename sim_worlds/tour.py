@@ -48,6 +48,12 @@ __all__ = [
 
 _WORLD_CACHE: dict = {}
 
+#: how a tour's masks are made: ``pixels`` from a segmentation of every pixel (and pixel masks for
+#: frames that show an object or a mirrored light); ``grid`` from one at the patch grid's
+#: resolution (``sim_worlds.truth.grid_frame_masks``: a fifth of the frame's size, about a fifth
+#: of the cost), when the frame's width and height are multiples of its pitch (otherwise pixels)
+TRUTH_RESOLUTIONS = ("pixels", "grid")
+
 
 @dataclass(frozen=True)
 class TourSpec:
@@ -67,6 +73,7 @@ class TourSpec:
     masks: bool = True  # object and mirror masks (one segmentation render per frame)
     camera: str = "ideal"  # the camera model (sim_worlds.camera.CAMERAS): "ideal" or "robot"
     details: bool = False  # the building's fittings (sim_worlds.details): doors, boards, signs, finer textures
+    truth: str = "pixels"  # "grid": masks from a segmentation at the patch grid's resolution (no pixel masks)
 
     def __post_init__(self) -> None:
         plan = world_floor(self.world)  # validates the name
@@ -87,6 +94,8 @@ class TourSpec:
             if not all(np.isfinite(v) for v in (o.x, o.y, o.yaw)):
                 raise SpecError(f"TourSpec.objects: {o.kind} at ({o.x}, {o.y}) must have finite coordinates")
         get_camera(self.camera)
+        if self.truth not in TRUTH_RESOLUTIONS:
+            raise SpecError(f"TourSpec.truth must be one of {TRUTH_RESOLUTIONS}; got {self.truth!r}")
         if not isinstance(self.details, bool):
             raise SpecError(f"TourSpec.details must be True or False; got {self.details!r}")
         get_day(self.day)
@@ -127,6 +136,8 @@ class TourSpec:
             d["camera"] = self.camera
         if self.details:  # so do tours of the plain world
             d["details"] = True
+        if self.truth != "pixels":
+            d["truth"] = self.truth
         d["objects"] = [
             {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
         ]
@@ -179,6 +190,11 @@ class TourGenerator:
         poses = _drive(spec, self.world.plan, drive_ss)
         self.poses: Poses = poses.take(spec.frames) if spec.frames else poses
         self.renderer = FrameRenderer(self.world, spec.width, spec.height)
+        from .truth import GRID_SAMPLE
+
+        g = GRID_SAMPLE
+        grid = spec.truth == "grid" and spec.width % g == 0 and spec.height % g == 0
+        self.truth_renderer = FrameRenderer(self.world, spec.width // g, spec.height // g) if grid else None
         self.camera = Camera(get_camera(spec.camera), spec.seed)
 
     def __len__(self) -> int:
@@ -195,9 +211,12 @@ class TourGenerator:
         hallway, stretch = w.layout.place_at(float(p.route_x[i]), float(p.route_y[i]))
         visible, masks = [], {}
         if with_truth:
-            from .truth import frame_masks
+            from .truth import frame_masks, grid_frame_masks
 
-            visible, masks = frame_masks(w, self.renderer, x, y, yaw)
+            if self.truth_renderer is not None:
+                visible, masks = grid_frame_masks(w, self.truth_renderer, x, y, yaw)
+            else:
+                visible, masks = frame_masks(w, self.renderer, x, y, yaw)
         truth = truth_row(
             frame=i,
             world=self.spec.world,
@@ -217,6 +236,8 @@ class TourGenerator:
 
     def close(self) -> None:
         self.renderer.close()
+        if self.truth_renderer is not None:
+            self.truth_renderer.close()
 
 
 def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, progress: bool = True) -> Path:

@@ -28,6 +28,8 @@ __all__ = [
     "grid_mask",
     "object_grid",
     "frame_masks",
+    "grid_frame_masks",
+    "GRID_SAMPLE",
     "label_grid",
     "material_grid",
     "fixture_grid",
@@ -117,11 +119,15 @@ def _camera_axes(world: World, yaw: float):
     return fwd, right, up
 
 
-def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarray) -> np.ndarray:
-    """Boolean ``(H, W)`` mask of floor pixels showing a mirrored window or skylight."""
-    h, w = seg.shape
+def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarray, sample: int = 1) -> np.ndarray:
+    """Boolean ``(H, W)`` mask of floor pixels showing a mirrored window or skylight. ``sample``:
+    ``seg`` is a segmentation ``sample`` times smaller than the frame, each of its pixels the
+    middle pixel of a ``sample``-wide block; the mirrored panels are drawn at the frame's size and
+    read at those pixels, as a full-size mask would be."""
+    hs, ws = seg.shape
     if not getattr(world, "mirror", True):
-        return np.zeros((h, w), bool)
+        return np.zeros((hs, ws), bool)
+    h, w = hs * sample, ws * sample
     f = (h / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
     c = np.array([x, y, world.camera.height])
     fwd, right, up = _camera_axes(world, yaw)
@@ -144,6 +150,8 @@ def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarra
         poly = np.round(np.stack([u, v], 1) * 4).astype(np.int32)
         cv2.fillConvexPoly(out, poly, 1, lineType=cv2.LINE_8, shift=2)
     floor = seg == world.floor_geom
+    if sample > 1:
+        out = out[sample // 2 :: sample, sample // 2 :: sample]
     return (out > 0) & floor
 
 
@@ -203,6 +211,31 @@ def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple
         "reflection_grid": grid_mask(refl),
         "fixture_grid": fixture_grid(world, seg),
         "material_grid": material_grid(world, seg),
+    }
+
+
+GRID_SAMPLE = int(np.gcd(GRID_PATCH, GRID_HOP))
+"""The pixel pitch of the grid's own resolution: patches of 15 pixels every 10 are made of 5×5-pixel
+blocks, so a segmentation rendered at a fifth of the frame's size samples each block at its centre
+(its middle pixel), and a patch is 3×3 such samples."""
+
+
+def grid_frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple[list[int], dict]:
+    """:func:`frame_masks` from a segmentation rendered at the grid's resolution: ``renderer``
+    draws frames :data:`GRID_SAMPLE` times smaller than the tour's, one sample per block of the
+    patch grid. The patch-grid masks come from each patch's 3×3 samples (an object or a mirrored
+    light on at least 5 of them; the majority fixture class and material); there are no pixel
+    masks, and a novel object is visible when a sample shows it."""
+    seg = renderer.segmentation()
+    k, step = GRID_PATCH // GRID_SAMPLE, GRID_HOP // GRID_SAMPLE
+    ids = object_id_image(world, seg)
+    refl = reflection_mask(world, x, y, yaw, seg, GRID_SAMPLE)
+    visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
+    return visible, {
+        "object_grid": object_grid(ids, visible, k, step),
+        "reflection_grid": grid_mask(refl, k, step),
+        "fixture_grid": fixture_grid(world, seg, k, step),
+        "material_grid": material_grid(world, seg, k, step),
     }
 
 

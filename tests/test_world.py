@@ -550,3 +550,34 @@ def test_a_poster_on_a_door_hangs_in_front_of_it():
     poster = np.flatnonzero(w2.geom_object >= 0)[0]
     back = w2.data.geom_xpos[poster][:2] - normal * w2.model.geom_size[poster][2]
     assert float((back - front) @ normal) > 0  # its back is in front of the door's face
+
+
+def test_grid_truth_is_the_pixel_truth_reduced(tmp_path):
+    """``truth="grid"``: the segmentation at a fifth of the size samples each 5×5 block at its middle
+    pixel, so it equals the full segmentation's every fifth pixel; the patch-grid masks made from
+    3×3 samples a patch agree with those made from every pixel on almost every cell."""
+    objs = (ObjectPlacement("chair", 12, 0.3), ObjectPlacement("bin", 20, -0.6))
+    kw = dict(route="window", frames=79, width=160, height=120, objects=objs, details=True)
+    full, grid = TourGenerator(TourSpec(**kw)), TourGenerator(TourSpec(**kw, truth="grid"))
+    agree = {k: [] for k in ("object_grid", "reflection_grid", "fixture_grid", "material_grid")}
+    samples, refl = [], 0
+    for i in range(0, 79, 6):
+        _, tf, mf = full.render(i)
+        _, tg, mg = grid.render(i)
+        samples.append(np.mean(full.renderer.segmentation()[2::5, 2::5] == grid.truth_renderer.segmentation()))
+        for k in agree:
+            assert mg[k].shape == mf[k].shape
+            agree[k].append(np.mean(mg[k] == mf[k]))
+        assert set(tg["objects"]) <= set(tf["objects"]) and "object_pixels" not in mg
+        refl += tf["reflection_cells"]
+    assert np.mean(samples) > 0.999 and refl > 0
+    assert np.mean(agree["object_grid"]) > 0.995 and np.mean(agree["reflection_grid"]) > 0.99
+    assert np.mean(agree["fixture_grid"]) > 0.93 and np.mean(agree["material_grid"]) > 0.92  # thin fittings
+    spec = TourSpec(frames=3, width=160, height=120, truth="grid")
+    assert spec.to_json()["truth"] == "grid" and "truth" not in TourSpec().to_json()
+    tour = read_tour(write_tour(spec, tmp_path / "g", progress=False))
+    assert tour.masks()["object_grid"].shape == (3, 11, 15) and not any((tmp_path / "g" / "pixel_masks").iterdir())
+    odd = TourGenerator(TourSpec(frames=2, width=96, height=64, truth="grid"))
+    assert odd.truth_renderer is None  # not a multiple of the grid's pitch: every pixel, as before
+    with pytest.raises(sim_worlds.SpecError, match="truth"):
+        TourSpec(truth="coarse")
