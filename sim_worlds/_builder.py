@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._fittings import add_materials, proud
 from .details import FIXTURE_CLASSES, Part, plan_details
 from .errors import SpecError
 from .layout import CELL, Layout
@@ -15,18 +16,11 @@ from .plan import FloorPlan, WallStyle
 from .render import check_gl_variable
 from .textures import (
     add_grain,
-    board_texture,
-    cabinet_texture,
     ceiling_texture,
-    locker_texture,
-    plate_texture,
     poster_texture,
-    sign_texture,
     tile_texture,
     troffer_texture,
-    vent_texture,
     wall_texture,
-    wood_texture,
 )
 
 check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
@@ -411,60 +405,14 @@ class _Builder:
                 self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
 
     def details(self, layout: Layout) -> None:
-        """The plan's fittings (:func:`.details.plan_details`): one box geom per part."""
+        """The plan's fittings (:func:`.details.plan_details`): their materials, one box geom per part."""
         parts, info = plan_details(layout, self.details_rng)
-        rng = self.details_rng
-        flat = {
-            "door_frame": ((0.45, 0.46, 0.48, 1), 0.4),
-            "metal": ((0.78, 0.78, 0.74, 1), 0.6),
-            "switch": ((0.92, 0.91, 0.86, 1), 0.2),
-            "guard": ((0.80, 0.80, 0.78, 1), 0.4),
-            "board_frame": ((0.72, 0.72, 0.74, 1), 0.5),
-            "metal_dark": ((0.18, 0.18, 0.20, 1), 0.3),
-            "steel": ((0.70, 0.72, 0.74, 1), 0.7),
-        }
-        for key in info["finishes"]:
-            tone = int(key[4:])
-            self.fitted_material(f"door_{key}", wood_texture(rng, tone, panel=tone % 2 == 1))
-        for number in info["numbers"]:
-            self.fitted_material(f"plate{number}", plate_texture(number))
-        for k in range(info["boards"]):
-            self.fitted_material(f"board{k}", board_texture(rng), specular=0.05)
-        for c in info["locker_colours"]:
-            self.fitted_material(f"locker{c}", locker_texture(rng, c), specular=0.4)
-        self.fitted_material("cabinet", cabinet_texture(rng), specular=0.5, shininess=0.6)
-        self.fitted_material("exit_sign", sign_texture(), specular=0.1)
-        self.fitted_material("vent", vent_texture(), specular=0.1)
-        self.fitted_material("bench_wood", wood_texture(rng, 1, h=64, w=256), specular=0.3)
-        for key, (rgba, spec) in flat.items():
-            self.flat_material(key, rgba, specular=spec)
+        add_materials(self, info)
         for k, p in enumerate(parts):
             quat = _wall_quat(p.normal) if p.normal is not None else None
-            self.geom(
-                "detail",
-                f"detail{k}",
-                mujoco.mjtGeom.mjGEOM_BOX,
-                p.half,
-                p.pos,
-                quat,
-                self.materials[p.material],
-                fixture=p.fixture,
-            )
+            box = mujoco.mjtGeom.mjGEOM_BOX
+            self.geom("detail", f"detail{k}", box, p.half, p.pos, quat, self.materials[p.material], fixture=p.fixture)
         self.detail_parts = parts
-
-    def _proud(self, c: np.ndarray, normal) -> float:
-        """How far the fittings under a poster at ``c`` on the wall facing ``normal`` stand out."""
-        depth = 0.0
-        n = np.array(normal, float)
-        t = np.array([-n[1], n[0]])
-        for p in self.detail_parts:
-            if p.normal is None or abs(p.normal[0] - n[0]) + abs(p.normal[1] - n[1]) > 1e-6:
-                continue
-            rel = np.array(p.pos[:2]) - c
-            front = float(rel @ n) + p.half[2]
-            if abs(float(rel @ t)) < p.half[0] + 0.4 and abs(p.pos[2] - 1.5) < p.half[1] + 0.5 and -0.05 < front < 0.6:
-                depth = max(depth, front)
-        return depth
 
     def add_objects(self, layout: Layout, objects: list[ObjectPlacement]) -> None:
         walls = None
@@ -489,7 +437,7 @@ class _Builder:
                 _, p, w = best
                 mat = self.texture_material(f"poster{oid}", poster_texture(self.rng, bold=ob.kind == "poster"), 1.0)
                 n = np.array(w.normal)
-                c = p + n * (0.012 + self._proud(p, w.normal))  # in front of a door or board it covers
+                c = p + n * (0.012 + proud(self.detail_parts, p, w.normal))  # in front of a door or board it covers
                 self.geom(
                     "object",
                     f"obj{oid}",

@@ -118,84 +118,105 @@ def _door(w: _Wall, t: float, finish: str, number: int, hinge: int) -> list[Part
     return parts
 
 
-def plan_details(layout: Layout, rng: np.random.Generator) -> tuple[list[Part], dict]:
-    """The fittings of ``layout``'s plan, and what the builder needs to know about them:
-    ``{"finishes": [...], "numbers": [...], "boards": n, "locker_colours": [...]}``."""
-    plan = layout.plan
-    H = plan.ceiling_height
-    parts: list[Part] = []
-    # the building's door finishes: two or three, of which each hallway uses one
-    finishes = [f"wood{k}" for k in rng.permutation(4)[: int(rng.integers(2, 4))]]
-    hall_finish = {h.name: finishes[int(rng.integers(len(finishes)))] for h in plan.hallways}
-    hall_lockers = {h.name: bool(rng.random() < 0.3) and h.width >= 2.4 for h in plan.hallways}
-    locker_colours: list[int] = []
-    numbers: list[int] = []
-    boards = 0
-    next_number = 100 * max(plan.level, 1) + 1
-    for piece, w in _walls(layout):
+# what a slot along a wall holds: (upper bound of the draw, kind, width in metres); "locker" only in a
+# hallway with lockers, a draw past the last bound is a gap
+_SLOTS = ((0.42, "door", 1.2), (0.55, "board", 1.2), (0.64, "cabinet", 0.5), (0.72, "locker", None),
+          (0.77, "bench", 1.3), (0.81, "fountain", 0.5))  # fmt: skip
+
+
+def _slot(rng: np.random.Generator, lockers: bool) -> tuple[str, float]:
+    r = float(rng.random())
+    for bound, kind, width in _SLOTS:
+        if r < bound and (kind != "locker" or lockers):
+            return kind, (0.4 * int(rng.integers(3, 7)) if kind == "locker" else width)
+    return "gap", float(rng.uniform(0.8, 2.5))
+
+
+class _Fitter:
+    """The fittings of one plan as they are placed, and the textures the builder must make for them."""
+
+    def __init__(self, plan, rng: np.random.Generator) -> None:
+        self.plan, self.rng = plan, rng
+        self.parts: list[Part] = []
+        # the building's door finishes: two or three, of which each hallway uses one
+        self.finishes = [f"wood{k}" for k in rng.permutation(4)[: int(rng.integers(2, 4))]]
+        self.hall_finish = {h.name: self.finishes[int(rng.integers(len(self.finishes)))] for h in plan.hallways}
+        self.hall_lockers = {h.name: bool(rng.random() < 0.3) and h.width >= 2.4 for h in plan.hallways}
+        self.locker_colours: list[int] = []
+        self.numbers: list[int] = []
+        self.boards = 0
+        self.next_number = 100 * max(plan.level, 1) + 1
+
+    def wall(self, piece, w: _Wall) -> None:
+        """Corner guards at both ends of a wall piece, then slots from one end to the other."""
+        rng = self.rng
         t = END_MARGIN + float(rng.uniform(0.0, 1.5))
-        # corner guards at both ends of the piece
         for te in (0.02, w.length - 0.02):
-            parts.append(w.box("guard", te, 0.04, 0.12, 1.5, 0.012, "guard"))
+            self.parts.append(w.box("guard", te, 0.04, 0.12, 1.5, 0.012, "guard"))
         while True:
-            r = float(rng.random())
-            if r < 0.42:
-                kind, width = "door", 1.2
-            elif r < 0.55:
-                kind, width = "board", 1.2
-            elif r < 0.64:
-                kind, width = "cabinet", 0.5
-            elif r < 0.72 and hall_lockers[piece.owner]:
-                kind, width = "locker", 0.4 * int(rng.integers(3, 7))
-            elif r < 0.77:
-                kind, width = "bench", 1.3
-            elif r < 0.81:
-                kind, width = "fountain", 0.5
-            else:
-                kind, width = "gap", float(rng.uniform(0.8, 2.5))
+            kind, width = _slot(rng, self.hall_lockers[piece.owner])
             if t + width > w.length - END_MARGIN:
-                break
-            c = t + width / 2
-            if kind == "door":
-                parts += _door(w, c, hall_finish[piece.owner], next_number, int(rng.choice((-1, 1))))
-                numbers.append(next_number)
-                next_number += 1 + int(rng.integers(0, 2))
-            elif kind == "board":
-                parts.append(w.box("frame", c, 1.2, 1.0, 1.9, 0.02, "board_frame"))
-                parts.append(w.box("board", c, 1.1, 1.05, 1.85, 0.01, f"board{boards}", d0=0.02))
-                boards += 1
-            elif kind == "cabinet":
-                parts.append(w.box("cabinet", c, 0.42, 0.85, 1.55, 0.12, "cabinet"))
-            elif kind == "locker":
-                colour = int(rng.integers(3))
-                locker_colours.append(colour)
-                n = int(round(width / 0.4))
-                for k in range(n):
-                    parts.append(w.box("locker", t + 0.2 + 0.4 * k, 0.39, 0.05, 1.85, 0.3, f"locker{colour}"))
-            elif kind == "bench":
-                parts.append(w.box("bench", c, 1.2, 0.40, 0.46, 0.38, "bench_wood"))
-                for dx in (-0.5, 0.5):
-                    parts.append(w.box("bench", c + dx, 0.05, 0.0, 0.40, 0.3, "metal_dark"))
-            elif kind == "fountain":
-                parts.append(w.box("fountain", c, 0.45, 0.75, 0.95, 0.35, "steel"))
-                parts.append(w.box("fountain", c, 0.3, 0.2, 0.75, 0.08, "steel"))
+                return
+            self.fit(kind, w, t, width, piece.owner)
             t += width + float(rng.uniform(0.3, 1.2))
-    # along each hallway: exit signs hanging over the centre line near both ends, vents between lamps
-    for h in plan.hallways:
+
+    def fit(self, kind: str, w: _Wall, t: float, width: float, hallway: str) -> None:
+        """The parts of one fitting in the slot ``[t, t + width)`` of wall ``w``."""
+        c, add = t + width / 2, self.parts.append
+        if kind == "door":
+            self.parts += _door(w, c, self.hall_finish[hallway], self.next_number, int(self.rng.choice((-1, 1))))
+            self.numbers.append(self.next_number)
+            self.next_number += 1 + int(self.rng.integers(0, 2))
+        elif kind == "board":
+            add(w.box("frame", c, 1.2, 1.0, 1.9, 0.02, "board_frame"))
+            add(w.box("board", c, 1.1, 1.05, 1.85, 0.01, f"board{self.boards}", d0=0.02))
+            self.boards += 1
+        elif kind == "cabinet":
+            add(w.box("cabinet", c, 0.42, 0.85, 1.55, 0.12, "cabinet"))
+        elif kind == "locker":
+            colour = int(self.rng.integers(3))
+            self.locker_colours.append(colour)
+            for k in range(int(round(width / 0.4))):
+                add(w.box("locker", t + 0.2 + 0.4 * k, 0.39, 0.05, 1.85, 0.3, f"locker{colour}"))
+        elif kind == "bench":
+            add(w.box("bench", c, 1.2, 0.40, 0.46, 0.38, "bench_wood"))
+            for dx in (-0.5, 0.5):
+                add(w.box("bench", c + dx, 0.05, 0.0, 0.40, 0.3, "metal_dark"))
+        elif kind == "fountain":
+            add(w.box("fountain", c, 0.45, 0.75, 0.95, 0.35, "steel"))
+            add(w.box("fountain", c, 0.3, 0.2, 0.75, 0.08, "steel"))
+
+    def overhead(self, h) -> None:
+        """Exit signs hanging over a hallway's centre line near both ends, and vents between its lamps."""
+        plan, H = self.plan, self.plan.ceiling_height
         d = np.array([h.b[0] - h.a[0], h.b[1] - h.a[1]], float) / max(h.length, 1e-9)
-        horiz = abs(d[0]) > 0.5
+        half = (0.02, 0.32, 0.13) if abs(d[0]) > 0.5 else (0.32, 0.02, 0.13)
         for s in (min(3.0, h.length / 3), max(h.length - 3.0, 2 * h.length / 3)):
             px, py = h.a[0] + d[0] * s, h.a[1] + d[1] * s
-            half = (0.02, 0.32, 0.13) if horiz else (0.32, 0.02, 0.13)
-            parts.append(Part("sign", (px, py, H - 0.4), half, None, "exit_sign"))
-            parts.append(Part("sign", (px, py, H - 0.14), (0.01, 0.01, 0.13), None, "metal_dark"))
-        side = 1.0 if rng.random() < 0.5 else -1.0
+            self.parts.append(Part("sign", (px, py, H - 0.4), half, None, "exit_sign"))
+            self.parts.append(Part("sign", (px, py, H - 0.14), (0.01, 0.01, 0.13), None, "metal_dark"))
+        side = 1.0 if self.rng.random() < 0.5 else -1.0
         off = np.array([-d[1], d[0]]) * side * h.width * 0.25
         for st in h.stretches:
             if st.skylight or st.label in plan.outdoor or not st.lamps:
                 continue
             for s in np.arange(st.start + h.lamp_spacing, st.end - 0.5, 2 * h.lamp_spacing):
                 px, py = h.a[0] + d[0] * s + off[0], h.a[1] + d[1] * s + off[1]
-                parts.append(Part("vent", (float(px), float(py), H - 0.012), (0.3, 0.3, 0.012), None, "vent"))
-    info = {"finishes": finishes, "numbers": numbers, "boards": boards, "locker_colours": sorted(set(locker_colours))}
-    return parts, info
+                self.parts.append(Part("vent", (float(px), float(py), H - 0.012), (0.3, 0.3, 0.012), None, "vent"))
+
+
+def plan_details(layout: Layout, rng: np.random.Generator) -> tuple[list[Part], dict]:
+    """The fittings of ``layout``'s plan, and what the builder needs to know about them:
+    ``{"finishes": [...], "numbers": [...], "boards": n, "locker_colours": [...]}``."""
+    f = _Fitter(layout.plan, rng)
+    for piece, w in _walls(layout):
+        f.wall(piece, w)
+    for h in layout.plan.hallways:
+        f.overhead(h)
+    info = {
+        "finishes": f.finishes,
+        "numbers": f.numbers,
+        "boards": f.boards,
+        "locker_colours": sorted(set(f.locker_colours)),
+    }
+    return f.parts, info
