@@ -581,3 +581,17 @@ def test_grid_truth_is_the_pixel_truth_reduced(tmp_path):
     assert odd.truth_renderer is None  # not a multiple of the grid's pitch: every pixel, as before
     with pytest.raises(sim_worlds.SpecError, match="truth"):
         TourSpec(truth="coarse")
+
+
+def test_reading_a_tour_needs_neither_mujoco_nor_numba(tmp_path):
+    """A tour is read by anyone with numpy and OpenCV: no MuJoCo, no numba (the truth's grid kernel)."""
+    import subprocess
+    import sys
+
+    out = write_tour(TourSpec(frames=2, width=64, height=48), tmp_path / "t", progress=False)
+    code = (
+        "import sys; from sim_worlds import read_tour; t = read_tour(sys.argv[1]); t.masks(); t.frame(1); "
+        "print(sorted(m for m in ('mujoco', 'numba') if m in sys.modules))"
+    )
+    got = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True, check=True)
+    assert got.stdout.strip() == "[]"
