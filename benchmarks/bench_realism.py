@@ -37,22 +37,15 @@ def real_frames(width: int, every: int) -> list[np.ndarray]:
 
 def world_frames(world: str, details: bool, camera: str, a) -> tuple[list[np.ndarray], float]:
     """Every ``a.every``-th frame of a cloudy loop, and the median ms of rendering one (no truth)."""
-    from sim_worlds import FrameRenderer, TourGenerator, TourSpec, build_world, world_floor
-    from sim_worlds.camera import Camera, get_camera
+    from sim_worlds import TourGenerator, TourSpec
 
-    g = TourGenerator(TourSpec(world=world, day="cloudy", frames=a.frames, width=a.width, height=a.height))
-    w = build_world(replace(world_floor(world), details=details))
-    w.set_day(g.day)
-    r = FrameRenderer(w, a.width, a.height)
-    cam = Camera(get_camera(camera), g.spec.seed)
+    spec = TourSpec(world=world, day="cloudy", frames=a.frames, width=a.width, height=a.height, masks=False)
+    g = TourGenerator(replace(spec, camera=camera, details=details))
     frames, ts = [], []
-    p = g.poses
-    for i in range(0, len(p), a.every):
+    for i in range(0, len(g), a.every):
         t = time.perf_counter()
-        w.set_camera(float(p.x[i]), float(p.y[i]), float(p.yaw[i]))
-        frames.append(cam.apply(r.rgb(), i))
+        frames.append(g.render(i, with_truth=False)[0])
         ts.append(time.perf_counter() - t)
-    r.close()
     g.close()
     return frames, float(np.median(ts[1:]) * 1000)
 

@@ -195,22 +195,28 @@ def object_grid(ids: np.ndarray, object_ids: list[int], patch: int = GRID_PATCH,
 FLOOR_KIND = GEOM_KINDS.index("floor")
 
 
+def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, sample: int):
+    """The patch-grid masks from a segmentation ``sample`` times smaller than the frame (1: every
+    pixel), with the object-id and mirror images they come from."""
+    k, step = GRID_PATCH // sample, GRID_HOP // sample
+    ids = object_id_image(world, seg)
+    refl = reflection_mask(world, x, y, yaw, seg, sample)
+    visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
+    grids = {
+        "object_grid": object_grid(ids, visible, k, step),
+        "reflection_grid": grid_mask(refl, k, step),
+        "fixture_grid": fixture_grid(world, seg, k, step),
+        "material_grid": material_grid(world, seg, k, step),
+    }
+    return visible, ids, refl, grids
+
+
 def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple[list[int], dict]:
     """One segmentation render → the visible novel objects and every mask of the frame:
     ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``, ``fixture_grid``,
     ``material_grid``."""
-    seg = renderer.segmentation()
-    ids = object_id_image(world, seg)
-    refl = reflection_mask(world, x, y, yaw, seg)
-    visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
-    return visible, {
-        "object_pixels": ids,
-        "reflection_pixels": refl,
-        "object_grid": object_grid(ids, visible),
-        "reflection_grid": grid_mask(refl),
-        "fixture_grid": fixture_grid(world, seg),
-        "material_grid": material_grid(world, seg),
-    }
+    visible, ids, refl, grids = _grid_masks(world, renderer.segmentation(), x, y, yaw, 1)
+    return visible, {"object_pixels": ids, "reflection_pixels": refl, **grids}
 
 
 GRID_SAMPLE = int(np.gcd(GRID_PATCH, GRID_HOP))
@@ -225,17 +231,8 @@ def grid_frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> 
     patch grid. The patch-grid masks come from each patch's 3×3 samples (an object or a mirrored
     light on at least 5 of them; the majority fixture class and material); there are no pixel
     masks, and a novel object is visible when a sample shows it."""
-    seg = renderer.segmentation()
-    k, step = GRID_PATCH // GRID_SAMPLE, GRID_HOP // GRID_SAMPLE
-    ids = object_id_image(world, seg)
-    refl = reflection_mask(world, x, y, yaw, seg, GRID_SAMPLE)
-    visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
-    return visible, {
-        "object_grid": object_grid(ids, visible, k, step),
-        "reflection_grid": grid_mask(refl, k, step),
-        "fixture_grid": fixture_grid(world, seg, k, step),
-        "material_grid": material_grid(world, seg, k, step),
-    }
+    visible, _, _, grids = _grid_masks(world, renderer.segmentation(), x, y, yaw, GRID_SAMPLE)
+    return visible, grids
 
 
 def _grid_of(seg: np.ndarray, lut: np.ndarray, bg: int, patch: int, hop: int) -> np.ndarray:
