@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._builder import CameraSpec, _Builder, _quat_from_axes
+from ._builder import CameraSpec, _Builder, _quat_from_axes, plane_step
 from ._grid import GEOM_KINDS
 from .days import Day, get_day
 from .errors import SpecError
-from .layout import Layout
+from .layout import CELL, Layout
 from .objects import ObjectPlacement
 from .plan import FloorPlan
 from .render import check_gl_variable
@@ -34,6 +34,7 @@ __all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec"]
 QUALITIES = ("fast", "quality", "rl")
 
 MAX_ACTIVE_LIGHTS = 8  # fixed-function GL; the headlight takes one
+SIGHT_STEP = np.deg2rad(0.25)  # radians between the rays that find what the camera can see
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,17 @@ class World:
         self.light_kind = np.array([li.kind for li in self.lights])
         self.light_base = np.array([li.base for li in self.lights], float).reshape(-1, 3)
         self.panels = [Panel(k, c, o, m.material(mat).id) for k, c, o, mat in builder.panels]
-        self.floor_geom = 0
+        self._planes = builder.planes
+        for p in self._planes.values():
+            p.views.sort(key=lambda v: v.hx * v.hy)  # smallest first
+        self._plane_geoms = np.array(
+            [g for p in self._planes.values() for g in [p.geom] + [v.geom for v in p.views]], np.int64
+        )
+        self._shafts = [r.rect for r in plan.rooms if r.kind == "stairs"]
+        self._shown_planes = np.array([p.geom for p in self._planes.values()], np.int64)
+        self._seen = np.zeros(layout.free.shape, bool)
+        self._in_sight = np.ones(m.ngeom, bool)
+        self._footprints = self._footprint_cells(builder)
         # bounding circles for frustum culling (planes have no finite rbound in MuJoCo)
         size = m.geom_size
         rad = np.linalg.norm(size, axis=1)
@@ -93,15 +104,13 @@ class World:
         rad[planes] = np.hypot(size[planes, 0], size[planes, 1])
         self._geom_xy = m.geom_pos[:, :2].copy()
         self._geom_r = rad + 0.05
-        self._always = np.zeros(m.ngeom, bool)
-        self._always[[0, 1]] = True  # floor and ceiling
         self.culling = True
         self.quality = builder.quality
         self.mirror = self.quality != "rl"
         self.draw_distance = 20.0 if self.quality == "rl" else None
         self.max_lights = 5 if self.quality == "rl" else MAX_ACTIVE_LIGHTS
         if not self.mirror:
-            m.mat_reflectance[m.geom_matid[self.floor_geom]] = 0.0
+            m.mat_reflectance[m.geom_matid[self._planes["floor"].geom]] = 0.0
         self.cam_id = m.camera("robot_cam").id
         m.cam_fovy[self.cam_id] = camera.fovy
         self._mat = {k: m.material(v).id for k, v in builder.materials.items()}
@@ -124,6 +133,18 @@ class World:
         ]
         self.lift_opening = 0.0
         self.stairs_opening = 0.0
+
+    @property
+    def floor_geom(self) -> int:
+        """The geom that draws the floor now: the whole plane, or the copy :meth:`cull` placed
+        under the camera's view (a segmentation shows this id on the floor)."""
+        return int(self._shown_planes[0])
+
+    @property
+    def floor_geoms(self) -> np.ndarray:
+        """Every geom that can draw the floor (the whole plane first, then its copies)."""
+        p = self._planes["floor"]
+        return np.array([p.geom] + [v.geom for v in p.views], np.int64)
 
     @property
     def object_ids(self) -> list[int]:
@@ -169,7 +190,9 @@ class World:
         for kind, rect, geoms, lights in self._enclosures:  # shut in a car or a stairwell: only it
             shut = (self.lift_opening if kind == "elevator" else self.stairs_opening) <= 0.0
             if shut and _inside(rect, (x, y)):
-                m.geom_group[:] = np.where(geoms | self._always, 0, 5)
+                m.geom_group[:] = 5
+                m.geom_group[geoms] = 0
+                m.geom_group[self._shown_planes] = 0
                 m.light_active[:] = 0
                 m.light_active[lights] = 1
                 break
@@ -199,14 +222,33 @@ class World:
         self.lift_opening = float(opening)
 
     def cull(self, x: float, y: float, yaw: float, aspect: float = 2.0) -> None:
-        """Hide geoms whose bounding circle lies wholly behind the camera or outside its
-        horizontal field of view (for every frame aspect up to ``aspect``). Exact: the mirror
-        image of a geom has the same (x, y), so reflections are unaffected. Hidden geoms go to
-        group 5, which MuJoCo's default scene options do not draw."""
-        if not self.culling:
-            self.model.geom_group[:] = 0
-            return
+        """Draw only what the camera at ``(x, y)`` looking along ``yaw`` can see, for every
+        frame aspect up to ``aspect``; hidden geoms go to group 5, which MuJoCo's default scene
+        options do not draw. With ``culling`` off, everything is drawn (the floor and the
+        ceiling whole).
+
+        - Out of view: a geom whose bounding circle lies wholly behind the camera or outside
+          its horizontal field of view.
+        - Behind walls: rays over the field of view, marched across the floor plan
+          (:func:`._view_kernels.sight`), mark every cell they reach; a geom none of whose
+          footprint's cells (one cell round) is marked is hidden. Walls reach floor to ceiling,
+          so nothing shows over them.
+        - The floor and the ceiling are drawn by the smallest of their copies that covers all
+          the rays reach (:meth:`_cover`), or whole when none does.
+
+        Both culls hold for the floor's mirror image too: a reflected ray keeps its direction
+        across the plan, so it meets the same walls."""
+        m = self.model
         half = np.arctan(np.tan(np.deg2rad(self.camera.fovy) / 2) * aspect) + np.deg2rad(5)
+        box = self._sight(x, y, yaw, half) if self.culling else None
+        self._shown_planes = np.array(
+            [p.geom if box is None else self._cover(p, box) for p in self._planes.values()], np.int64
+        )
+        if not self.culling:
+            m.geom_group[:] = 0
+            m.geom_group[self._plane_geoms] = 5
+            m.geom_group[self._shown_planes] = 0
+            return
         d = self._geom_xy - (x, y)
         f = np.array([np.cos(yaw), np.sin(yaw)])
         rt = np.array([np.sin(yaw), -np.cos(yaw)])
@@ -219,8 +261,69 @@ class World:
         hidden = (along < -self._geom_r - 0.3) | (out_r > self._geom_r + 0.3) | (out_l > self._geom_r + 0.3)
         if self.draw_distance is not None:
             hidden |= np.hypot(d[:, 0], d[:, 1]) - self._geom_r > self.draw_distance
-        hidden &= ~self._always
-        self.model.geom_group[:] = np.where(hidden, 5, 0)
+        if box is not None:
+            from ._view_kernels import any_seen
+
+            any_seen(self._seen, self._footprints, self._in_sight)
+            hidden |= ~self._in_sight
+        hidden[self._plane_geoms] = True
+        hidden[self._shown_planes] = False
+        m.geom_group[:] = np.where(hidden, 5, 0)
+
+    def _sight(self, x: float, y: float, yaw: float, half: float) -> np.ndarray | None:
+        """Mark in ``_seen`` the cells rays from the camera reach; return the bounding box of what
+        they reach, padded by 1 m and the rays' spread, or None when the camera is not in free
+        space (then nothing is hidden behind walls, and the planes are drawn whole)."""
+        from ._view_kernels import sight  # numba only once a frame is drawn
+
+        lay = self.layout
+        box = sight(lay.free, lay.origin[0], lay.origin[1], CELL, x, y, yaw, half, SIGHT_STEP, 120.0, self._seen)
+        if np.isnan(box[0]):
+            return None
+        reach = max(abs(box[0] - x), abs(box[2] - x), abs(box[1] - y), abs(box[3] - y))
+        pad = 1.0 + reach * SIGHT_STEP
+        return box + np.array([-pad, -pad, pad, pad])
+
+    def _footprint_cells(self, builder: _Builder) -> np.ndarray:
+        """Each geom's footprint on the layout grid, one cell round: ``(n, 4)`` inclusive rows
+        and columns. Boxes and planes by their oriented extent, other shapes by their bounding
+        sphere; a sliding door's covers it shut and open."""
+        m, d, lay = self.model, self.data, self.layout
+        mujoco.mj_kinematics(m, d)
+        R = np.abs(d.geom_xmat.reshape(-1, 3, 3))
+        size = m.geom_size.copy()
+        size[m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE, 2] = 0.0
+        ext = np.einsum("gij,gj->gi", R, size)[:, :2]
+        other = ~np.isin(m.geom_type, (mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_BOX))
+        ext[other] = m.geom_rbound[other, None]
+        lo, hi = d.geom_xpos[:, :2] - ext, d.geom_xpos[:, :2] + ext
+        for g, _closed, slide in builder.lift_doors + builder.stair_doors:
+            lo[g] = np.minimum(lo[g], lo[g] + slide[:2])
+            hi[g] = np.maximum(hi[g], hi[g] + slide[:2])
+        ny, nx = lay.free.shape
+        j0 = np.clip(np.floor((lo[:, 0] - lay.origin[0]) / CELL).astype(np.int64) - 1, 0, nx - 1)
+        j1 = np.clip(np.floor((hi[:, 0] - lay.origin[0]) / CELL).astype(np.int64) + 1, 0, nx - 1)
+        i0 = np.clip(np.floor((lo[:, 1] - lay.origin[1]) / CELL).astype(np.int64) - 1, 0, ny - 1)
+        i1 = np.clip(np.floor((hi[:, 1] - lay.origin[1]) / CELL).astype(np.int64) + 1, 0, ny - 1)
+        return np.ascontiguousarray(np.stack([i0, i1, j0, j1], 1))
+
+    def _cover(self, p, box: np.ndarray) -> int:
+        """The smallest copy of plane ``p`` that covers ``box``, placed; else the whole plane."""
+        cx, cy, _, _ = p.rect
+        step = plane_step(p.metres)
+        for v in p.views:
+            # the centre nearest -x (-y) whose far edge still reaches box's
+            ox, oy = cx + v.dx, cy + v.dy
+            px = ox + step * np.ceil((box[2] - v.hx - ox) / step - 1e-9)
+            py = oy + step * np.ceil((box[3] - v.hy - oy) / step - 1e-9)
+            if px - v.hx > box[0] or py - v.hy > box[1]:
+                continue
+            rect = (px - v.hx, py - v.hy, px + v.hx, py + v.hy)
+            if any(_overlap(rect, s) for s in self._shafts):
+                continue
+            self.model.geom_pos[v.geom, :2] = (px, py)
+            return v.geom
+        return p.geom
 
     def update_lights(self, x: float, y: float, yaw: float) -> None:
         """Switch on the (at most 7) lights nearest the camera, favouring those ahead of it."""
@@ -239,6 +342,10 @@ class World:
         active = np.zeros(len(self.lights), bool)
         active[order] = True
         self.model.light_active[:] = active
+
+
+def _overlap(a, b) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 def _inside(rect, p) -> bool:

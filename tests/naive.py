@@ -212,3 +212,29 @@ def hmm_forward(sims: np.ndarray, chain_start: np.ndarray, steps, jump: float, s
         a /= a.sum()
         out.append(a)
     return np.array(out)
+
+
+def sight(free, ox, oy, cell, x, y, yaw, half, step_angle, max_dist):
+    """``(box, seen)``: the bounding box of the camera and of each ray's last free sample (every
+    half cell), and every cell a ray enters (the first solid one included)."""
+    seen = np.zeros(free.shape, bool)
+    i, j = int(np.floor((y - oy) / cell)), int(np.floor((x - ox) / cell))
+    if not (0 <= i < free.shape[0] and 0 <= j < free.shape[1]) or not free[i, j]:
+        return np.full(4, np.nan), seen
+    seen[i, j] = True
+    n = int(np.ceil(2 * half / step_angle)) + 1
+    ends = [(x, y)]
+    for a in yaw - half + 2 * half * np.arange(n) / (n - 1):
+        px, py = x, y
+        for _ in range(int(np.ceil(max_dist / (cell / 2)))):
+            qx, qy = px + np.cos(a) * cell / 2, py + np.sin(a) * cell / 2
+            i, j = int(np.floor((qy - oy) / cell)), int(np.floor((qx - ox) / cell))
+            if not (0 <= i < free.shape[0] and 0 <= j < free.shape[1]):
+                break
+            seen[i, j] = True
+            if not free[i, j]:
+                break
+            px, py = qx, qy
+        ends.append((px, py))
+    e = np.array(ends)
+    return np.array([e[:, 0].min(), e[:, 1].min(), e[:, 0].max(), e[:, 1].max()]), seen

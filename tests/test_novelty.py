@@ -127,6 +127,7 @@ def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(world_model):
     def shots(g, n, seed):
         r = np.random.default_rng(seed)
         out = []
+        g.world.set_day(g.day)  # the world is shared (cached): another tour may have left its day
         for _ in range(n):
             px, py, pyaw = x + r.normal(0, 0.005), y + r.normal(0, 0.005), yaw + r.normal(0, 0.002)
             g.world.set_camera(px, py, pyaw)

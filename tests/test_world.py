@@ -27,7 +27,9 @@ def test_every_preset_compiles_and_drives_without_warnings(world):
     assert w.model.nlight >= 4
     assert int(w.model.light_active.sum()) <= 7  # + the headlight = 8
     refl = np.flatnonzero(w.model.mat_reflectance[w.model.geom_matid] > 0)
-    assert refl.tolist() == [w.floor_geom]  # one mirroring floor, the first geom
+    assert refl.tolist() == sorted(w.floor_geoms.tolist())  # only the floor mirrors: the whole plane and its copies
+    drawn = refl[w.model.geom_group[refl] == 0]
+    assert drawn.tolist() == [w.floor_geom]  # one of them is drawn: the model's one mirror
 
 
 def test_neutral_palette_repaints_the_same_layout():
@@ -618,3 +620,77 @@ def test_wear_darkens_marks_and_still_tiles():
         wraps += int((dark[:, 0] & dark[:, -1]).any())
     assert wraps > 0
     assert add_wear(img, np.random.default_rng(0), scuffs=0, stains=0).tolist() == img.tolist()
+
+
+def test_sight_kernels_match_numpy_references():
+    import naive
+
+    from sim_worlds._view_kernels import any_seen, sight
+
+    lay = sim_worlds.build_world(sim_worlds.world_floor("thesis_floor3")).layout
+    rng = np.random.default_rng(3)
+    free = np.argwhere(lay.free)
+    seen = np.zeros(lay.free.shape, bool)
+    for i, j in free[rng.choice(len(free), 12, replace=False)]:
+        x, y = lay.origin[0] + (j + 0.5) * 0.25, lay.origin[1] + (i + 0.5) * 0.25
+        yaw = rng.uniform(-np.pi, np.pi)
+        args = (lay.free, lay.origin[0], lay.origin[1], 0.25, x, y, yaw, 1.0, np.deg2rad(1.0), 60.0)
+        box = sight(*args, seen)
+        ref_box, ref_seen = naive.sight(*args)
+        np.testing.assert_allclose(box, ref_box, atol=1e-9)
+        assert np.array_equal(seen, ref_seen) and 0 < seen.sum() < seen.size
+        marked = np.argwhere(seen)
+        centre = np.where(np.arange(50)[:, None] % 2, marked[rng.integers(0, len(marked), 50)], free[:50])
+        reach = rng.integers(0, 4, (50, 2))
+        lo, hi = centre - reach, centre + reach
+        rects = np.stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]], 1)
+        rects = np.clip(rects, 0, np.repeat(np.array(seen.shape) - 1, 2))
+        out = np.zeros(50, bool)
+        any_seen(seen, rects, out)
+        want = [seen[r[0] : r[1] + 1, r[2] : r[3] + 1].any() for r in rects]
+        assert out.tolist() == want and 0 < out.sum() < 50
+    assert np.isnan(sight(lay.free, *lay.origin, 0.25, lay.origin[0], lay.origin[1], 0.0, 1.0, 0.1, 10.0, seen)).all()
+    assert not seen.any()
+
+
+def test_plane_step_keeps_cells_and_texture():
+    from sim_worlds._builder import plane_step
+
+    assert plane_step(2.4) == pytest.approx(12.0) and plane_step(1.2) == pytest.approx(6.0)
+    assert plane_step(4.0) == 4.0 and plane_step(0.5) == 1.0
+    assert plane_step(0.37) is None  # 37 m: longer than any view saves
+
+
+@pytest.mark.parametrize(
+    "world,route", [("thesis_floor3", "loop"), ("other_building", "loop"), ("thesis_building", "lift_up")]
+)
+def test_floor_and_ceiling_copies_keep_the_whole_planes_picture(world, route):
+    """cull hides what the camera cannot see and draws the floor and the ceiling with copies the
+    size of the view: the picture is everything's but for pixels at seams (a crack between two
+    walls shows what lies behind)."""
+    g = TourGenerator(TourSpec(world=world, route=route, width=96, height=64))
+    copies, drawn = 0, []
+    frames = range(0, len(g), max(1, len(g) // 15))
+
+    def cull(on):
+        for s in g.storeys.values():
+            s.culling = on
+
+    try:
+        for i in frames:
+            cull(True)
+            a = g.render(i, False)[0].astype(int)
+            w = g.storeys[None if g.poses.level is None else int(g.poses.level[i])]
+            copies += w.floor_geom != w.floor_geoms[0]
+            drawn.append((w.model.geom_group == 0).mean())
+            seg = g._renderers_of(None if g.poses.level is None else int(g.poses.level[i]))[0].segmentation()
+            assert np.isin(seg, w.floor_geoms).sum() == (seg == w.floor_geom).sum()  # one floor drawn
+            cull(False)
+            b = g.render(i, False)[0].astype(int)
+            assert w.floor_geom == w.floor_geoms[0]
+            d = np.abs(a - b)
+            assert d.mean() < 0.05 and (d.max(2) > 8).mean() < 0.005, i
+    finally:
+        cull(True)  # the worlds are cached: shared with later tests
+    assert copies >= len(frames) / 3  # a copy is drawn often (not over a stairwell's shaft)
+    assert np.mean(drawn) < 0.5  # of all geoms, most are hidden
