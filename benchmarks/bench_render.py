@@ -1,6 +1,8 @@
 """Rendering cost of the corridor world beside a plain MuJoCo render of a one-box scene, with
-ground truth from every pixel and from the patch grid's resolution (``TourSpec(truth="grid")``),
-and tour-writing throughput. Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
+everything drawn (``World.culling`` off: no culling of what the camera cannot see, the floor and
+ceiling whole) and with its picture difference, with ground truth from every pixel and from the
+patch grid's resolution (``TourSpec(truth="grid")``), and tour-writing throughput.
+Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
 
 from __future__ import annotations
 
@@ -8,7 +10,32 @@ import argparse
 import tempfile
 import time
 
+import numpy as np
 from _common import median_ms
+
+
+def culled_and_whole(g, frames, blocks: int = 3) -> tuple[float, float, float, float]:
+    """ms a frame with ``World.culling`` on and off, in interleaved blocks over the same frames,
+    and the pictures' mean absolute difference and share of pixels differing by more than 8."""
+    on, off, diffs = [], [], []
+    for _ in range(blocks):
+        for culling, out in ((True, on), (False, off)):
+            g.world.culling = culling
+            g.render(frames[0], with_truth=False)  # warm
+            for i in frames:
+                t = time.perf_counter()
+                g.render(i, with_truth=False)
+                out.append(time.perf_counter() - t)
+    for i in frames:
+        pics = []
+        for culling in (True, False):
+            g.world.culling = culling
+            pics.append(g.render(i, with_truth=False)[0].astype(int))
+        d = np.abs(pics[0] - pics[1])
+        diffs.append((d.mean(), (d.max(2) > 8).mean()))
+    g.world.culling = True
+    mean, share = np.mean(diffs, axis=0)
+    return 1000 * float(np.median(on)), 1000 * float(np.median(off)), float(mean), float(share)
 
 
 def main() -> None:
@@ -34,24 +61,24 @@ def main() -> None:
         r.close()
         for quality in ("fast", "quality") if w == 720 else ("fast",):
             g = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200))
-            i = iter(range(10, 200))
-            plain = median_ms(lambda: g.render(next(i), with_truth=False), 30)
+            plain, whole, diff, share = culled_and_whole(g, list(range(10, 200, 6)))
             j = iter(range(10, 200))
             truth = median_ms(lambda: g.render(next(j), with_truth=True), 30)
             gg = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200, truth="grid"))
             k = iter(range(10, 200))
             grid = median_ms(lambda: gg.render(next(k), with_truth=True), 30) if gg.truth_renderer else float("nan")
-            rows.append((f"{w}x{h} {quality}", base, plain, truth, grid))
+            rows.append((f"{w}x{h} {quality}", base, plain, whole, diff, share, truth, grid))
             g.close()
             gg.close()
     print(
-        f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'+truth ms':>10} {'+grid truth':>12} "
-        f"{'world/box':>10} {'truth share':>11} {'grid share':>10}"
+        f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'all drawn':>10} {'world/box':>10} {'all/box':>8} "
+        f"{'|diff|':>7} {'px > 8':>7} {'+truth ms':>10} {'+grid truth':>12} {'truth share':>11} {'grid share':>10}"
     )
-    for name, base, plain, truth, grid in rows:
+    for name, base, plain, whole, diff, share, truth, grid in rows:
         print(
-            f"{name:<18} {base:>10.2f} {plain:>9.2f} {truth:>10.2f} {grid:>12.2f} {plain / base:>9.1f}x "
-            f"{(truth - plain) / truth:>10.0%} {(grid - plain) / grid:>10.0%}"
+            f"{name:<18} {base:>10.2f} {plain:>9.2f} {whole:>10.2f} {plain / base:>9.1f}x {whole / base:>7.1f}x "
+            f"{diff:>7.3f} {share:>7.2%} {truth:>10.2f} {grid:>12.2f} {(truth - plain) / truth:>10.0%} "
+            f"{(grid - plain) / grid:>10.0%}"
         )
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()

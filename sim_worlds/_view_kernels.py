@@ -46,11 +46,12 @@ def sight(free, ox, oy, cell, x, y, yaw, half, step_angle, max_dist, seen):  # p
 
 
 @numba.njit(cache=True, nogil=True)
-def any_seen(seen, rects, out):  # pragma: no cover - compiled
-    """``out[g]``: whether any cell of ``seen`` in rows ``rects[g, 0]..rects[g, 1]`` and
-    columns ``rects[g, 2]..rects[g, 3]`` (inclusive; empty when the first exceeds the second)
-    is marked."""
-    for g in range(rects.shape[0]):
+def any_seen(seen, rects, which, out):  # pragma: no cover - compiled
+    """For each ``g`` in ``which``: ``out[g]``, whether any cell of ``seen`` in rows
+    ``rects[g, 0]..rects[g, 1]`` and columns ``rects[g, 2]..rects[g, 3]`` (inclusive; empty
+    when the first exceeds the second) is marked. Other entries of ``out`` are left alone."""
+    for k in range(which.shape[0]):
+        g = which[k]
         hit = False
         for i in range(rects[g, 0], rects[g, 1] + 1):
             for j in range(rects[g, 2], rects[g, 3] + 1):

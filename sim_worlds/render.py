@@ -110,17 +110,33 @@ class FrameRenderer:
         return r.render().copy()
 
     def segmentation(self) -> np.ndarray:
-        """``(H, W)`` int32 geom id per pixel, −1 for background (reflections are not drawn)."""
+        """``(H, W)`` int32 geom id per pixel, −1 for background (reflections are not drawn).
+
+        The scene is drawn in MuJoCo's id colours (``mjRND_SEGMENT`` and ``mjRND_IDCOLOR``: each
+        scene geom in the colour of its index + 1) through the ordinary RGB read, and the colours
+        are looked up in a table of the scene's geoms: the same ids as
+        ``enable_segmentation_rendering``, without its per-pixel pairs."""
+        import mujoco
+
         r = self._renderer()
-        r.enable_segmentation_rendering()
+        r.update_scene(self.world.data, camera=self.world.cam_id)
+        flags = r.scene.flags
+        old = flags[mujoco.mjtRndFlag.mjRND_SEGMENT], flags[mujoco.mjtRndFlag.mjRND_IDCOLOR]
+        flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
         try:
-            r.update_scene(self.world.data, camera=self.world.cam_id)
-            seg = r.render()
+            rgb = r.render()
         finally:
-            r.disable_segmentation_rendering()
-        ids = seg[..., 0].astype(np.int32)
-        ids[seg[..., 1] != 5] = -1  # mjOBJ_GEOM == 5
-        return ids
+            flags[mujoco.mjtRndFlag.mjRND_SEGMENT], flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = old
+        geom = int(mujoco.mjtObj.mjOBJ_GEOM)
+        lut = np.full(r.scene.ngeom + 2, -1, np.int32)  # colour 0: background
+        for g in r.scene.geoms[: r.scene.ngeom]:
+            if g.segid >= 0 and g.objtype == geom:
+                lut[g.segid + 1] = g.objid
+        code = rgb[..., 0].astype(np.int32)
+        code |= rgb[..., 1].astype(np.int32) << 8
+        if rgb[..., 2].any():  # only past 65,535 scene geoms
+            code |= rgb[..., 2].astype(np.int32) << 16
+        return lut[np.minimum(code, lut.size - 1)]
 
     def close(self) -> None:
         if self._r is not None:

@@ -167,10 +167,8 @@ def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarra
 
 def object_id_image(world: World, seg: np.ndarray) -> np.ndarray:
     """``(H, W)`` int16 novel-object id per pixel, −1 elsewhere."""
-    ids = np.full(seg.shape, -1, np.int16)
-    valid = seg >= 0
-    ids[valid] = world.geom_object[seg[valid]]
-    return ids
+    lut = np.append(world.geom_object, -1).astype(np.int16)  # seg -1 (background) reads the last
+    return lut[seg]
 
 
 def grid_mask(mask: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP, min_fraction: float = 0.5) -> np.ndarray:
@@ -212,7 +210,7 @@ def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, s
     k, step = GRID_PATCH // sample, GRID_HOP // sample
     ids = object_id_image(world, seg)
     refl = reflection_mask(world, x, y, yaw, seg, sample)
-    visible = sorted(int(o) for o in np.unique(ids) if o >= 0)
+    visible = np.flatnonzero(np.bincount(ids.ravel() + 1)[1:]).tolist()  # np.unique sorts: 10x slower
     grids = {
         "object_grid": object_grid(ids, visible, k, step),
         "reflection_grid": grid_mask(refl, k, step),

@@ -261,12 +261,13 @@ class World:
         hidden = (along < -self._geom_r - 0.3) | (out_r > self._geom_r + 0.3) | (out_l > self._geom_r + 0.3)
         if self.draw_distance is not None:
             hidden |= np.hypot(d[:, 0], d[:, 1]) - self._geom_r > self.draw_distance
+        hidden[self._plane_geoms] = True
         if box is not None:
             from ._view_kernels import any_seen
 
-            any_seen(self._seen, self._footprints, self._in_sight)
-            hidden |= ~self._in_sight
-        hidden[self._plane_geoms] = True
+            which = np.flatnonzero(~hidden)
+            any_seen(self._seen, self._footprints, which, self._in_sight)
+            hidden[which] = ~self._in_sight[which]
         hidden[self._shown_planes] = False
         m.geom_group[:] = np.where(hidden, 5, 0)
 

@@ -646,11 +646,31 @@ def test_sight_kernels_match_numpy_references():
         rects = np.stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]], 1)
         rects = np.clip(rects, 0, np.repeat(np.array(seen.shape) - 1, 2))
         out = np.zeros(50, bool)
-        any_seen(seen, rects, out)
+        any_seen(seen, rects, np.arange(50), out)
         want = [seen[r[0] : r[1] + 1, r[2] : r[3] + 1].any() for r in rects]
         assert out.tolist() == want and 0 < out.sum() < 50
+        some = np.zeros(50, bool)
+        any_seen(seen, rects, np.arange(0, 50, 2), some)
+        assert some.tolist() == [w and k % 2 == 0 for k, w in enumerate(want)]  # only those asked
     assert np.isnan(sight(lay.free, *lay.origin, 0.25, lay.origin[0], lay.origin[1], 0.0, 1.0, 0.1, 10.0, seen)).all()
     assert not seen.any()
+
+
+def test_segmentation_is_mujocos_segmentation_rendering():
+    g = TourGenerator(TourSpec(frames=60, objects=(ObjectPlacement("bin", 3.0, 0.0),), **SMALL))
+    r = g.renderer
+    for i in (0, 20, 40):
+        g.render(i, False)
+        mine = r.segmentation()
+        mj = r._renderer()
+        mj.enable_segmentation_rendering()
+        try:
+            mj.update_scene(g.world.data, camera=g.world.cam_id)
+            seg = mj.render()
+        finally:
+            mj.disable_segmentation_rendering()
+        want = np.where(seg[..., 1] == 5, seg[..., 0], -1)  # mjOBJ_GEOM
+        assert np.array_equal(mine, want) and len(np.unique(mine)) > 5
 
 
 def test_plane_step_keeps_cells_and_texture():
