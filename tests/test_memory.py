@@ -30,15 +30,18 @@ def _features(dense, grid):
 def test_greedy_leaders_matches_a_plain_loop(rng):
     from hdloc.memory._kernels import greedy_leaders
 
-    dense = _unit_rows(rng, 60, 12, nnz=2)
-    f = _features(dense, (60, 1))
-    cand = np.arange(60, dtype=np.int64)[::-1].copy()
-    got = greedy_leaders(f.indptr, f.indices, f.values, cand, 0.8)
-    kept = []
-    for p in cand:
-        if all(dense[p] @ dense[q] < 0.8 for q in kept):
-            kept.append(p)
-    np.testing.assert_array_equal(cand[got], kept)
+    for n, bins, nnz, min_dot in ((60, 12, 2, 0.8), (300, 40, 4, 0.5), (300, 40, 4, 0.2), (20, 12, 2, 0.0)):
+        dense = _unit_rows(rng, n, bins, nnz=nnz)
+        f = _features(dense, (n, 1))
+        cand = rng.permutation(n).astype(np.int64)[: n - 5]
+        got = greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)
+        kept = []
+        for p in cand:
+            if all(dense[p] @ dense[q] < min_dot for q in kept):
+                kept.append(p)
+        np.testing.assert_array_equal(cand[got], kept)
+        assert 1 <= len(kept) < len(cand) or min_dot == 0.0
+    assert not greedy_leaders(f.indptr, f.indices, f.values, cand[:0], 0.5).size
 
 
 def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
