@@ -3,12 +3,13 @@ skylights, windows, fixtures and placed objects, and the lights beside them. :mo
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ._fittings import add_materials, proud
 from ._lift import build_lift
+from ._planes import WholePlane, add_copies
 from ._stairs import build_stairs, shaft_base
 from .details import FIXTURE_CLASSES, Part, plan_details
 from .errors import SpecError
@@ -50,47 +51,6 @@ class LightSource:
     kind: str  # lamp, skylight, window
     pos: tuple[float, float, float]
     base: tuple[float, float, float]
-
-
-@dataclass
-class WholePlane:
-    """The floor or the ceiling of a storey: one plane over the whole floor plan, drawn in 1 m
-    cells (its size's third number is half a cell), and its smaller copies for the view."""
-
-    geom: int
-    rect: tuple[float, float, float, float]  # centre x, y and half sizes
-    z: float
-    quat: tuple | None
-    material: str
-    metres: float  # the texture repeats every so many metres
-    views: list[PlaneView] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class PlaneView:
-    """A smaller copy of a :class:`WholePlane`: its geom, half sizes, and the offsets from the
-    whole plane's centre at which its cells and texture line up (then every ``plane_step``)."""
-
-    geom: int
-    hx: float
-    hy: float
-    dx: float
-    dy: float
-
-
-#: half sizes (metres) of the floor's and the ceiling's copies, each way
-VIEW_HALF_SIZES = (6, 9, 15, 24, 36)
-PLANE_CELL = 1.0  # metres: MuJoCo draws a plane of size[2] = 0.5 in 1 m cells
-
-
-def plane_step(metres: float, cell: float = PLANE_CELL, longest: float = 24.0) -> float | None:
-    """The shortest move of a plane that keeps its texture (repeating every ``metres``) and its
-    cells where they were: the least common multiple of the two, or None if over ``longest``."""
-    for k in range(1, int(longest / metres) + 1):
-        d = k * metres / cell
-        if abs(d - round(d)) < 1e-6:
-            return k * metres
-    return None
 
 
 WEAR = {"wall": (24, 4), "floor": (40, 8), "ceiling": (0, 3)}
@@ -356,32 +316,9 @@ class _Builder:
         )
 
     def view_planes(self) -> None:
-        """Smaller copies of the floor and the ceiling, which :meth:`World.cull` moves under what
-        the camera can see and draws instead of the whole plane: MuJoCo draws a plane's every
-        1 m cell, lit per vertex, four times a frame with the mirror.
-
-        A copy is the whole plane shrunk by whole metres ``e`` on each side, so its 1 m cells lie
-        where the whole plane's do as long as it moves by whole metres. MuJoCo anchors a plane's
-        texture at its corner (``-x``, ``+y`` in the plane's frame), so the copy's texture lines
-        up when its move ``d`` along an axis satisfies ``d = -e`` (``x``) or ``d = ±e`` (``y``,
-        by the plane's orientation) modulo the texture's repeat; with whole metres that is every
-        :func:`plane_step` metres (:meth:`World._cover`)."""
+        """The floor's and the ceiling's smaller copies (:func:`._planes.add_copies`)."""
         for kind, p in self.planes.items():
-            cx, cy, sx, sy = p.rect
-            if plane_step(p.metres) is None:
-                continue
-            flip = -1.0 if p.quat is not None else 1.0  # the ceiling faces down: its +y is world -y
-            # shrink each way by whole metres to about each of VIEW_HALF_SIZES, or not at all
-            shrink_x = sorted({0} | {round(sx - t) for t in VIEW_HALF_SIZES if sx - t >= 1})
-            shrink_y = sorted({0} | {round(sy - t) for t in VIEW_HALF_SIZES if sy - t >= 1})
-            for ex in shrink_x:
-                for ey in shrink_y:
-                    if ex == ey == 0:
-                        continue  # the whole plane itself
-                    p.views.append(PlaneView(self.n, sx - ex, sy - ey, -float(ex), flip * ey))
-                    g = (cx, cy, p.z)
-                    size = (sx - ex, sy - ey, 0.5)
-                    self.geom(kind, "building", mujoco.mjtGeom.mjGEOM_PLANE, size, g, p.quat, p.material, tag="_view")
+            add_copies(self, kind, p)
 
     def walls(self, layout: Layout) -> None:
         """Every wall piece: a baseboard band, then the paint (with its stripe band when it has one)."""

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._builder import CameraSpec, _Builder, _quat_from_axes, plane_step
+from ._builder import CameraSpec, _Builder, _quat_from_axes
 from ._grid import GEOM_KINDS
+from ._planes import cover
 from .days import Day, get_day
 from .errors import SpecError
 from .layout import CELL, Layout
@@ -86,25 +87,7 @@ class World:
         self.light_kind = np.array([li.kind for li in self.lights])
         self.light_base = np.array([li.base for li in self.lights], float).reshape(-1, 3)
         self.panels = [Panel(k, c, o, m.material(mat).id) for k, c, o, mat in builder.panels]
-        self._planes = builder.planes
-        for p in self._planes.values():
-            p.views.sort(key=lambda v: v.hx * v.hy)  # smallest first
-        self._plane_geoms = np.array(
-            [g for p in self._planes.values() for g in [p.geom] + [v.geom for v in p.views]], np.int64
-        )
-        self._shafts = [r.rect for r in plan.rooms if r.kind == "stairs"]
-        self._shown_planes = np.array([p.geom for p in self._planes.values()], np.int64)
-        self._seen = np.zeros(layout.free.shape, bool)
-        self._in_sight = np.ones(m.ngeom, bool)
-        self._footprints = self._footprint_cells(builder)
-        # bounding circles for frustum culling (planes have no finite rbound in MuJoCo)
-        size = m.geom_size
-        rad = np.linalg.norm(size, axis=1)
-        planes = m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
-        rad[planes] = np.hypot(size[planes, 0], size[planes, 1])
-        self._geom_xy = m.geom_pos[:, :2].copy()
-        self._geom_r = rad + 0.05
-        self.culling = True
+        self._set_up_culling(builder)
         self.quality = builder.quality
         self.mirror = self.quality != "rl"
         self.draw_distance = 20.0 if self.quality == "rl" else None
@@ -117,6 +100,26 @@ class World:
         self._enclose(builder, plan)
         self.day: Day | None = None
         self.set_day("sunny")
+
+    def _set_up_culling(self, builder: _Builder) -> None:
+        """What :meth:`cull` needs: each geom's bounding circle (planes have no finite rbound in
+        MuJoCo) and footprint on the layout grid, the floor's and ceiling's copies, the shafts."""
+        m = self.model
+        self._planes = builder.planes
+        self._plane_geoms = np.array(
+            [g for p in self._planes.values() for g in [p.geom] + [v.geom for v in p.views]], np.int64
+        )
+        self._shafts = [r.rect for r in self.plan.rooms if r.kind == "stairs"]
+        self._shown_planes = np.array([p.geom for p in self._planes.values()], np.int64)
+        self._seen = np.zeros(self.layout.free.shape, bool)
+        self._in_sight = np.ones(m.ngeom, bool)
+        self._footprints = self._footprint_cells(builder)
+        rad = np.linalg.norm(m.geom_size, axis=1)
+        planes = m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+        rad[planes] = np.hypot(m.geom_size[planes, 0], m.geom_size[planes, 1])
+        self._geom_xy = m.geom_pos[:, :2].copy()
+        self._geom_r = rad + 0.05
+        self.culling = True
 
     def _enclose(self, builder: _Builder, plan: FloorPlan) -> None:
         """Lifts and stairwells: their doors slide (:meth:`set_lift`, :meth:`set_stairs`); in a
@@ -234,7 +237,7 @@ class World:
           footprint's cells (one cell round) is marked is hidden. Walls reach floor to ceiling,
           so nothing shows over them.
         - The floor and the ceiling are drawn by the smallest of their copies that covers all
-          the rays reach (:meth:`_cover`), or whole when none does.
+          the rays reach (:func:`._planes.cover`), or whole when none does.
 
         Both culls hold for the floor's mirror image too: a reflected ray keeps its direction
         across the plan, so it meets the same walls."""
@@ -242,7 +245,8 @@ class World:
         half = np.arctan(np.tan(np.deg2rad(self.camera.fovy) / 2) * aspect) + np.deg2rad(5)
         box = self._sight(x, y, yaw, half) if self.culling else None
         self._shown_planes = np.array(
-            [p.geom if box is None else self._cover(p, box) for p in self._planes.values()], np.int64
+            [p.geom if box is None else cover(p, box, self._shafts, m.geom_pos) for p in self._planes.values()],
+            np.int64,
         )
         if not self.culling:
             m.geom_group[:] = 0
@@ -308,24 +312,6 @@ class World:
         i1 = np.clip(np.floor((hi[:, 1] - lay.origin[1]) / CELL).astype(np.int64) + 1, 0, ny - 1)
         return np.ascontiguousarray(np.stack([i0, i1, j0, j1], 1))
 
-    def _cover(self, p, box: np.ndarray) -> int:
-        """The smallest copy of plane ``p`` that covers ``box``, placed; else the whole plane."""
-        cx, cy, _, _ = p.rect
-        step = plane_step(p.metres)
-        for v in p.views:
-            # the centre nearest -x (-y) whose far edge still reaches box's
-            ox, oy = cx + v.dx, cy + v.dy
-            px = ox + step * np.ceil((box[2] - v.hx - ox) / step - 1e-9)
-            py = oy + step * np.ceil((box[3] - v.hy - oy) / step - 1e-9)
-            if px - v.hx > box[0] or py - v.hy > box[1]:
-                continue
-            rect = (px - v.hx, py - v.hy, px + v.hx, py + v.hy)
-            if any(_overlap(rect, s) for s in self._shafts):
-                continue
-            self.model.geom_pos[v.geom, :2] = (px, py)
-            return v.geom
-        return p.geom
-
     def update_lights(self, x: float, y: float, yaw: float) -> None:
         """Switch on the (at most 7) lights nearest the camera, favouring those ahead of it."""
         if len(self.lights) == 0:
@@ -343,10 +329,6 @@ class World:
         active = np.zeros(len(self.lights), bool)
         active[order] = True
         self.model.light_active[:] = active
-
-
-def _overlap(a, b) -> bool:
-    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 def _inside(rect, p) -> bool:

@@ -674,7 +674,7 @@ def test_segmentation_is_mujocos_segmentation_rendering():
 
 
 def test_plane_step_keeps_cells_and_texture():
-    from sim_worlds._builder import plane_step
+    from sim_worlds._planes import plane_step
 
     assert plane_step(2.4) == pytest.approx(12.0) and plane_step(1.2) == pytest.approx(6.0)
     assert plane_step(4.0) == 4.0 and plane_step(0.5) == 1.0
