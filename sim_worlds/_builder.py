@@ -277,7 +277,8 @@ class _Builder:
         if self.plan.details:
             self.details(layout)
         self.add_objects(layout, objects)
-        self.view_planes()
+        for kind, p in self.planes.items():  # the floor's and the ceiling's smaller copies
+            add_copies(self, kind, p)
         cam = self.spec.worldbody.add_camera(name="robot_cam", pos=[0, 0, 1.0])
         cam.fovy = CameraSpec().fovy
 
@@ -306,19 +307,8 @@ class _Builder:
         ceil_mat = self.texture_material("ceiling", cimg, cm, grain=True, wear=WEAR["ceiling"])
         self.planes["ceiling"] = WholePlane(self.n, (cx, cy, sx, sy), H, (0, 1, 0, 0), ceil_mat, cm)
         self.geom(
-            "ceiling",
-            "building",
-            mujoco.mjtGeom.mjGEOM_PLANE,
-            (sx, sy, 0.5),
-            (cx, cy, H),
-            quat=(0, 1, 0, 0),
-            material=ceil_mat,
+            "ceiling", "building", mujoco.mjtGeom.mjGEOM_PLANE, (sx, sy, 0.5), (cx, cy, H), (0, 1, 0, 0), ceil_mat
         )
-
-    def view_planes(self) -> None:
-        """The floor's and the ceiling's smaller copies (:func:`._planes.add_copies`)."""
-        for kind, p in self.planes.items():
-            add_copies(self, kind, p)
 
     def walls(self, layout: Layout) -> None:
         """Every wall piece: a baseboard band, then the paint (with its stripe band when it has one)."""
