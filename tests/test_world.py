@@ -700,10 +700,11 @@ def test_floor_and_ceiling_copies_keep_the_whole_planes_picture(world, route):
         for i in frames:
             cull(True)
             a = g.render(i, False)[0].astype(int)
-            w = g.storeys[None if g.poses.level is None else int(g.poses.level[i])]
+            level = None if g.poses.level is None else int(g.poses.level[i])
+            w = g.storeys[level]
             copies += w.floor_geom != w.floor_geoms[0]
             drawn.append((w.model.geom_group == 0).mean())
-            seg = g._renderers_of(None if g.poses.level is None else int(g.poses.level[i]))[0].segmentation()
+            seg = g._renderers_of(level)[0].segmentation()
             assert np.isin(seg, w.floor_geoms).sum() == (seg == w.floor_geom).sum()  # one floor drawn
             cull(False)
             b = g.render(i, False)[0].astype(int)
