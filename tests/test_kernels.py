@@ -27,6 +27,10 @@ REFERENCES = {
     "hdloc._core.sparse.postings": "test_kernels::test_postings",
     "hdloc._core.sparse.nearest_neighbour": "test_kernels::test_nearest_neighbour",
     "hdloc._core.sparse.sparse_dot": "test_kernels::test_sparse_dots",
+    "hdloc._core.sparse.nearest_by_value": "test_kernels::test_nearest_by_value_is_the_nearest_neighbour",
+    "hdloc._core.sparse._bound": "via hdloc._core.sparse.nearest_by_value",
+    "hdloc._core.sparse.by_value": "test_kernels::test_nearest_by_value_is_the_nearest_neighbour",
+    "hdloc._core.sparse.row_norms2": "test_kernels::test_nearest_by_value_is_the_nearest_neighbour",
     "hdloc.comparison._kernels.sparse_dot_search": "test_kernels::test_sparse_dots",
     "hdloc.comparison._kernels._heap_push": "via hdloc.comparison._kernels._descend",
     "hdloc.comparison._kernels._descend": "via hdloc.comparison._kernels.tree_query",
@@ -154,6 +158,67 @@ def test_nearest_neighbour(rng):
     np.testing.assert_allclose(dot, g.max(axis=1), rtol=1e-5, atol=1e-6)
     np.testing.assert_array_equal(g[np.arange(20), idx], g.max(axis=1))
     assert idx[3] == 7
+
+
+def _clustered_rows(rng, n, d, centres):
+    """Unit rows near a few centres (a popular bin each, as real patches are): many near ties."""
+    c = _unit_rows(rng, centres, d, 0.1)
+    x = c[rng.integers(0, centres, n)] + 0.15 * _unit_rows(rng, n, d, 0.08)
+    x[: n // 10] = np.round(x[: n // 10], 1)  # some rows of few, repeated values: exact ties
+    return (x / np.linalg.norm(x, axis=1, keepdims=True)).astype(np.float32)
+
+
+@pytest.mark.parametrize("budget", [0.0, 1.0, 1e9])
+def test_nearest_by_value_is_the_nearest_neighbour(rng, budget):
+    """The bounded search gives nearest_neighbour's rows and dots bit for bit (any budget: 0 always
+    accumulates, 1e9 never does), its floor keeps every row reaching it exact, and ``enough`` says
+    only whether a row reaches the floor; both against numpy's dense products too."""
+    from hdloc._core.sparse import by_value, nearest_by_value, nearest_neighbour, postings, row_index, row_norms2
+
+    b = _clustered_rows(rng, 400, 60, 6)
+    a = np.vstack([_clustered_rows(rng, 150, 60, 6), b[[5, 77, 300]], _unit_rows(rng, 20, 60, 0.3)])
+    a[-1] = 0.0  # a patch with no bin
+    a[-1, 59] = 1.0
+    b[:, 59] = 0.0
+    b = (b / np.linalg.norm(b, axis=1, keepdims=True)).astype(np.float32)
+    bi, bx, bv = _csr(b)
+    index = row_index(bi, bx, bv, 60)
+    np.testing.assert_allclose(row_norms2(bi, bv), (b.astype(np.float64) ** 2).sum(1), rtol=1e-12)
+    assert index.max_norm2 == pytest.approx(1.0, abs=1e-6)
+    for k in range(60):  # each bin's entries: the same as the postings', by value, largest first
+        lo, hi = index.colptr[k], index.colptr[k + 1]
+        assert np.all(np.diff(index.v_vals[lo:hi]) <= 0)
+        assert sorted(zip(index.v_rows[lo:hi], index.v_vals[lo:hi])) == sorted(
+            zip(index.rows[lo:hi], index.vals[lo:hi])
+        )
+    v_rows, v_vals = by_value(*postings(bi, bx, bv, 60))
+    np.testing.assert_array_equal(v_rows, index.v_rows)
+    want_i, want_d = nearest_neighbour(*_csr(a), *postings(bi, bx, bv, 60), len(b))
+    run = lambda floor, enough: nearest_by_value(*_csr(a), *index, floor, enough, budget)  # noqa: E731
+    idx, dot = run(0.0, False)
+    np.testing.assert_array_equal(idx, want_i)
+    np.testing.assert_array_equal(dot, want_d)
+    g = a.astype(np.float64) @ b.T.astype(np.float64)
+    np.testing.assert_allclose(dot, g.max(axis=1), atol=1e-6)
+    assert idx[-1] == 0 and dot[-1] == 0.0  # no common bin
+    assert list(idx[150:153]) == [5, 77, 300]  # the twins (ties: the lowest row)
+    assert np.sum(np.isclose(g, g.max(axis=1, keepdims=True), rtol=0, atol=1e-12).sum(1) > 1) > 0  # ties were met
+    for floor in (0.5, 0.9, 0.99):
+        i2, d2 = run(floor, False)
+        hi = want_d >= floor
+        np.testing.assert_array_equal(i2[hi], want_i[hi])
+        np.testing.assert_array_equal(d2[hi], want_d[hi])
+        assert np.all(d2[~hi] < floor) and np.all(d2[~hi] <= want_d[~hi])
+        met = ~hi & (d2 > 0)  # a row's real dot, or none met: row 0, dot 0
+        np.testing.assert_allclose(d2[met], g[np.flatnonzero(met), i2[met]], atol=1e-6)
+        assert not i2[~hi & (d2 == 0)].any()
+        i3, d3 = run(floor, True)
+        np.testing.assert_array_equal(d3 >= floor, hi)
+        met = d3 > 0
+        np.testing.assert_allclose(d3[met], g[np.flatnonzero(met), i3[met]], atol=1e-6)
+    empty = row_index(np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32), 60)
+    i4, d4 = nearest_by_value(*_csr(a), *empty, 0.0, False, budget)
+    assert not i4.any() and not d4.any()
 
 
 def test_sparse_dots(rng):

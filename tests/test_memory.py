@@ -292,6 +292,27 @@ def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
         cases[0][0].patches.remember_frames([wm.features(world[0])])
 
 
+def test_a_search_within_a_distance_is_exact_up_to_it_and_keeps_the_word_histograms(world_model):
+    """nearest(within=t) gives the exact row and distance of every patch up to t and a distance
+    beyond t to the others; a frame memory describes frames with it (its novel-patch threshold),
+    and the histograms are those of the exact search."""
+    _, frames = world_model
+    fm = hdloc.FrameMemory(calibrate=False).fit_frames(frames[:60:2])
+    mem, t = fm.patches, fm.novel_distance_
+    far_seen = 0
+    for x in frames[61:120:15]:
+        f = mem.features(x)
+        ref_i, ref_d = mem.nearest(f)
+        got_i, got_d = mem.nearest(f, within=t)
+        near = ref_d <= t
+        np.testing.assert_array_equal(got_i[near], ref_i[near])
+        np.testing.assert_array_equal(got_d[near], ref_d[near])
+        assert np.all(got_d[~near] > t) and np.all(got_d[~near] >= ref_d[~near])
+        far_seen += int((~near).sum())
+        np.testing.assert_array_equal(fm.describe(f), fm.describe(f, (ref_i, ref_d)))
+    assert far_seen > 0  # the frames had patches beyond the threshold
+
+
 @pytest.mark.parametrize("threads", [2, 3])
 def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
     from hdloc._core.sparse import nearest_neighbour
@@ -301,7 +322,7 @@ def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, 
     mem = hdloc.PatchMemory().fit_frames(frames[:60:3])
     f = mem.features(frames[100])
     assert f.n_patches >= 2 * _memory._MIN_ROWS  # it is split
-    want = nearest_neighbour(f.indptr, f.indices, f.values, *mem._post, len(mem))
+    want = nearest_neighbour(f.indptr, f.indices, f.values, *mem._post[:3], len(mem))  # the plain search
     monkeypatch.setattr(_memory, "SEARCH_THREADS", threads)
     idx, dist = mem.nearest(f)
     np.testing.assert_array_equal(idx.ravel(), want[0])
@@ -381,8 +402,9 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
     f = fast._as_features()
     np.testing.assert_array_equal(fast.lists_, hdloc.NearestMeanClassifier(fast.centroids_).dots(f)[0])
     test = [fast.features(x) for x in frames[60:80]]
-    # leader selection by the index keeps a few more patches (a patch whose near leader it misses)
-    assert len(exact) <= len(fast) <= 1.25 * len(exact)
+    # leader selection is exact with an index too: the same rows
+    np.testing.assert_array_equal(fast.indptr_, exact.indptr_)
+    np.testing.assert_array_equal(fast.indices_, exact.indices_)
     # against the exact search of the same rows: never nearer, and the same row for most patches
     same_rows = hdloc.PatchMemory(fast.radius, fast.config)._set(
         fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_

@@ -8,6 +8,8 @@ frames are CSR: ``indptr`` (int64, Q+1), ``indices`` (int32, sorted within a row
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -121,3 +123,199 @@ def sparse_dot(ai, av, bi, bv):
         else:
             j += 1
     return s
+
+
+#: a query whose dots would cost more than this share of walking its whole lists is accumulated
+#: instead: little is lost on a patch like no remembered one (Gardens Point, day_right against
+#: day_left, one run: 0.1, 0.2, 0.4 and 1.0 gave 1.05, 1.08, 1.10 and 0.94x the plain search's speed;
+#: 1.51, 1.53, 1.47 and 1.18x on frames of the remembered traversal)
+_BUDGET = 0.2
+_SLACK = 1e-6  # bounds are widened by this much, so rounding never prunes a row that could win or tie
+
+
+@njit(**NJIT_FLAGS)
+def row_norms2(indptr, values):
+    """Each CSR row's squared L2 length (float64)."""
+    n = indptr.shape[0] - 1
+    out = np.zeros(n, np.float64)
+    for q in range(n):
+        s = 0.0
+        for j in range(indptr[q], indptr[q + 1]):
+            s += np.float64(values[j]) * values[j]
+        out[q] = s
+    return out
+
+
+@njit(**NJIT_FLAGS)
+def by_value(colptr, rows, vals):
+    """Postings with each bin's entries by value, largest first (ties: the lower row first)."""
+    v_rows, v_vals = rows.copy(), vals.copy()
+    for b in range(colptr.shape[0] - 1):
+        lo, hi = colptr[b], colptr[b + 1]
+        if hi - lo > 1:
+            o = np.argsort(-vals[lo:hi], kind="mergesort")  # stable: rows stay ascending among equal values
+            v_rows[lo:hi] = rows[lo:hi][o]
+            v_vals[lo:hi] = vals[lo:hi][o]
+    return v_rows, v_vals
+
+
+class RowIndex(NamedTuple):
+    """What :func:`nearest_rows` searches: a CSR matrix's rows, their postings in row order and in
+    value order, and the largest squared row length."""
+
+    colptr: np.ndarray
+    rows: np.ndarray
+    vals: np.ndarray
+    v_rows: np.ndarray
+    v_vals: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    values: np.ndarray
+    max_norm2: float
+    n_rows: int
+
+
+def row_index(indptr, indices, values, n_features: int) -> RowIndex:
+    """The :class:`RowIndex` of CSR rows (int64 ``indptr``, int32 ``indices``, float32 ``values``)."""
+    colptr, rows, vals = postings(indptr, indices, values, n_features)
+    n = indptr.shape[0] - 1
+    top = float(row_norms2(indptr, values).max()) if n else 1.0
+    return RowIndex(colptr, rows, vals, *by_value(colptr, rows, vals), indptr, indices, values, top, n)
+
+
+def nearest_rows(a_indptr, a_indices, a_values, index: RowIndex, floor: float = 0.0, enough: bool = False):
+    """The nearest row (largest dot; ties: the lowest) of ``index`` for every CSR row of A, exact where
+    it reaches ``floor`` (:func:`nearest_by_value`). Returns (rows int64, dots float64)."""
+    return nearest_by_value(a_indptr, a_indices, a_values, *index, float(floor), bool(enough), _BUDGET)
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _bound(a, c, y, b_max2):
+    """The largest dot with the query that a row of squared length at most ``b_max2`` can reach,
+    given its value ``y`` in a bin where the query has ``a``, when the rest of the query over the bins
+    the row may also hold has length ``c`` (Cauchy–Schwarz)."""
+    return a * y + c * np.sqrt(max(0.0, b_max2 - y * y))
+
+
+@njit(**NJIT_FLAGS)
+def nearest_by_value(
+    a_indptr,
+    a_indices,
+    a_values,
+    colptr,
+    rows,
+    vals,
+    v_rows,
+    v_vals,
+    b_indptr,
+    b_indices,
+    b_values,
+    b_max2,
+    n_b,
+    floor,
+    enough,
+    budget,
+):
+    """:func:`nearest_neighbour` of every row of A against B that computes few dots: the same
+    ``(index, dot)`` (ties to the lowest index) for every row whose nearest dot is at least
+    ``floor``; below it, the dot of some row of B, also below ``floor`` (row 0, dot 0 if none was
+    met). With ``enough``, a row stops at the first row of B reaching ``floor``.
+
+    B comes as postings in row order (``colptr``, ``rows``, ``vals``) and in value order, largest
+    first (``v_rows``, ``v_vals``: :func:`by_value`), its CSR rows and their largest squared length.
+    A query's bins are taken largest value first. A row of B whose first bin among those taken is
+    bin j (query value ``a``, row value ``y``) has a dot of at most ``a·y + c·sqrt(|b|² − y²)``, ``c``
+    the length of the query over the bins after j; rows in none of the bins taken, at most
+    ``c·|b|``. So each bin's list is walked outward from the value where that bound peaks, largest
+    bound first, and each row met gets its dot in full — a gather over its own bins in ascending
+    order, the same float64 sum as :func:`nearest_neighbour`'s (bins the query lacks add 0.0) — until
+    the bound falls below the best dot so far (or ``floor``); no further bin is taken once the rest
+    of the query cannot reach it. A query whose dots would cost more than ``budget`` times walking all
+    of its lists (a patch like no row of B) is accumulated over them instead, as in
+    :func:`nearest_neighbour`."""
+    n_a = a_indptr.shape[0] - 1
+    best_i = np.zeros(n_a, np.int64)
+    best_d = np.zeros(n_a, np.float64)
+    if n_b == 0:
+        return best_i, best_d
+    b_max = np.sqrt(b_max2)
+    done = np.full(n_b, -1, np.int64)
+    acc = np.zeros(n_b, np.float64)
+    touched = np.empty(n_b, np.int32)
+    width = 0
+    for p in range(n_a):
+        width = max(width, a_indptr[p + 1] - a_indptr[p])
+    order = np.empty(width, np.int64)
+    rest = np.empty(width + 1, np.float64)
+    dense = np.zeros(colptr.shape[0] - 1, np.float64)  # the query, scattered
+    for p in range(n_a):
+        lo, hi = a_indptr[p], a_indptr[p + 1]
+        nq = hi - lo
+        work = 0
+        for t in range(nq):  # insertion sort by value, largest first (ties: bin order)
+            j = lo + t
+            work += colptr[a_indices[j] + 1] - colptr[a_indices[j]]
+            dense[a_indices[j]] = np.float64(a_values[j])
+            s = t
+            while s > 0 and a_values[order[s - 1]] < a_values[j]:
+                order[s] = order[s - 1]
+                s -= 1
+            order[s] = j
+        rest[nq] = 0.0
+        for t in range(nq - 1, -1, -1):
+            v = np.float64(a_values[order[t]])
+            rest[t] = rest[t + 1] + v * v
+        bi = 0
+        bd = 0.0
+        cost = 0
+        over = False
+        for t in range(nq):
+            if np.sqrt(rest[t]) * b_max + _SLACK < max(bd, floor) or (enough and bd >= floor):
+                break
+            a = np.float64(a_values[order[t]])
+            c = np.sqrt(rest[t + 1])
+            s0, s1 = colptr[a_indices[order[t]]], colptr[a_indices[order[t]] + 1]
+            peak = a * b_max / max(np.sqrt(a * a + c * c), 1e-300)  # where the bound is largest
+            x, y = s0, s1  # the first entry below the peak (values descend)
+            while x < y:
+                mid = (x + y) // 2
+                if v_vals[mid] >= peak:
+                    x = mid + 1
+                else:
+                    y = mid
+            up, dn = x - 1, x
+            while up >= s0 or dn < s1:
+                gu = _bound(a, c, np.float64(v_vals[up]), b_max2) if up >= s0 else -1.0
+                gd = _bound(a, c, np.float64(v_vals[dn]), b_max2) if dn < s1 else -1.0
+                if gu >= gd:
+                    g, k = gu, up
+                    up -= 1
+                else:
+                    g, k = gd, dn
+                    dn += 1
+                if g + _SLACK < max(bd, floor):
+                    break
+                r = v_rows[k]
+                if done[r] == p:
+                    continue
+                done[r] = p
+                d = 0.0
+                for e in range(b_indptr[r], b_indptr[r + 1]):  # ascending bins
+                    d += dense[b_indices[e]] * b_values[e]
+                cost += b_indptr[r + 1] - b_indptr[r]
+                if d > bd or (d == bd and r < bi):
+                    bd = d
+                    bi = r
+                if (enough and bd >= floor) or cost > budget * work:
+                    over = cost > budget * work and not (enough and bd >= floor)
+                    break
+            if over or (enough and bd >= floor):
+                break
+        for j in range(lo, hi):
+            dense[a_indices[j]] = 0.0
+        if over:
+            m = accumulate(a_indptr, a_indices, a_values, p, colptr[:-1], colptr[1:], rows, vals, acc, touched)
+            bi, bd = best_touched(acc, touched, m)
+        best_i[p] = bi
+        best_d[p] = bd
+    return best_i, best_d

@@ -13,7 +13,7 @@ import numpy as np
 
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
-from .._core.sparse import postings
+from .._core.sparse import row_index
 from .._core.units import chord_distance
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
@@ -113,7 +113,7 @@ class FrameMemory:
     def _describe(
         patches: PatchMemory, features: PatchFeatures | None, novel_distance: float, nearest=None
     ) -> np.ndarray:
-        idx, dist = patches.nearest(features) if nearest is None else nearest
+        idx, dist = patches.nearest(features, within=novel_distance) if nearest is None else nearest
         novel = dist.ravel() > novel_distance
         h = np.bincount(idx.ravel()[~novel] + 1, minlength=len(patches) + 1).astype(np.float32)
         h[0] = novel.sum()  # column 0: the novel patches; words are columns 1.. (the memory may grow)
@@ -234,8 +234,7 @@ class FrameMemory:
         p = self.patches
         if words.size == 0:
             return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
-        post = postings(*csr_rows(p.indptr_, p.indices_, p.values_, words), p.n_features_)
-        dot = _nearest(features, post, words.size)[1]
+        dot = _nearest(features, row_index(*csr_rows(p.indptr_, p.indices_, p.values_, words), p.n_features_))[1]
         return chord_distance(dot, np.float32).reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 2.0) -> float:

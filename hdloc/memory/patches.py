@@ -26,7 +26,7 @@ from .._core import threads
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress
-from .._core.sparse import nearest_neighbour, postings
+from .._core.sparse import RowIndex, nearest_rows, row_index
 from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
 from ..config import FeatureConfig
@@ -41,24 +41,56 @@ SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
 
 
-def _nearest(f: PatchFeatures, post, n_b: int) -> tuple[np.ndarray, np.ndarray]:
-    """``nearest_neighbour`` of every patch of ``f`` against postings ``post`` of
-    ``n_b`` rows, the patches split over :data:`SEARCH_THREADS` threads by alternate grid rows
-    (the floor's patches, in the popular bins, cost four times the ceiling's: halves by
-    position would leave one thread waiting)."""
+def _nearest(
+    f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, the
+    patches split over :data:`SEARCH_THREADS` threads by alternate grid rows (the floor's patches,
+    in the popular bins, cost more than the ceiling's: halves by position would leave one thread
+    waiting)."""
     q, t = f.n_patches, SEARCH_THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
-        return nearest_neighbour(f.indptr, f.indices, f.values, *post, n_b)
+        return nearest_rows(f.indptr, f.indices, f.values, index, floor, enough)
     pool = threads.pool(t - 1)  # made anew when SEARCH_THREADS changed, or in a forked child
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
     sels = [grid[k::t].ravel() for k in range(t)]
-    part = lambda sel: nearest_neighbour(*csr_rows(f.indptr, f.indices, f.values, sel), *post, n_b)  # noqa: E731
+    part = lambda sel: nearest_rows(*csr_rows(f.indptr, f.indices, f.values, sel), index, floor, enough)  # noqa: E731
     others = [pool.submit(part, sel) for sel in sels[1:]]
     idx, dot = np.empty(q, np.int64), np.empty(q, np.float64)
     for sel, (i, d) in zip(sels, [part(sels[0])] + [x.result() for x in others]):
         idx[sel], dot[sel] = i, d
     return idx, dot
+
+
+class _Growing:
+    """Rows added a frame at a time and searchable all along, for leader selection: segments of
+    doubling size, each with its :class:`RowIndex` (two of a size are merged, as a binary counter
+    carries), so indexing costs ``O(n log n)`` over a build instead of a new index every frame."""
+
+    def __init__(self, n_features: int) -> None:
+        self.n_features = n_features
+        self.parts: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], RowIndex]] = []
+
+    def add(self, ip: np.ndarray, ix: np.ndarray, vv: np.ndarray) -> None:
+        if ip.shape[0] <= 1:
+            return
+        csr = (ip, ix, vv)
+        while self.parts and self.parts[-1][1].n_rows <= csr[0].shape[0] - 1:
+            (pi, px, pv), _ = self.parts.pop()
+            csr = (
+                np.concatenate([pi, csr[0][1:] + pi[-1]]),
+                np.concatenate([px, csr[1]]),
+                np.concatenate([pv, csr[2]]),
+            )
+        self.parts.append((csr, row_index(*csr, self.n_features)))
+
+    def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
+        """Per patch of ``f``: whether some row has a dot of at least ``min_dot`` with it."""
+        hit = np.zeros(f.n_patches, bool)
+        for _, index in self.parts:
+            hit |= _nearest(f, index, min_dot, enough=True)[1] >= min_dot
+        return hit
 
 
 def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +159,8 @@ class IndexConfig:
     lists whose centroids lie nearest it — exact within those lists, approximate overall (the
     nearest remembered patch can sit in a list not probed; ``benchmarks/bench_monitor.py`` states
     how often). ``lists=0``: ``sqrt(patches)/2`` of the frames fitted (``2·sqrt(rows)`` for a memory
-    indexed after the fact), between 16 and 1024. Leader selection uses the index too."""
+    indexed after the fact), between 16 and 1024. Leader selection stays exact: the index serves
+    the nearest-patch queries."""
 
     lists: int = 0
     probe: int = 4
@@ -192,7 +225,7 @@ class PatchMemory:
         self.median_, self.spread_ = median, spread
         if self.frame_of_.shape != (len(self),):
             raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of_.shape}")
-        self._post = postings(self.indptr_, self.indices_, self.values_, self.n_features_)
+        self._post = row_index(self.indptr_, self.indices_, self.values_, self.n_features_)
         self._ivf = None
         if self.index is not None and len(self):
             if lists is not None:
@@ -239,47 +272,45 @@ class PatchMemory:
         return f"PatchMemory({len(self)} vectors, radius {self.radius}{cal})"
 
     # ------------------------------------------------------------------ building
-    def _searcher(self, ip, ix, vv, n_features: int, lists=None):
-        """The nearest-row search over CSR rows ``(ip, ix, vv)``: exact postings, or with this memory's
-        index the rows grouped by ``lists`` (their nearest centroids)."""
-        n = ip.shape[0] - 1
-        if self.index is None:
-            post = postings(ip, ix, vv, n_features)
-            return lambda f: _nearest(f, post, n)
-        cent_t = self._centroids_t()
-        ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]))
-        ivf += list_postings(ip, ix, vv, lists, cent_t.shape[1], n_features)
-        return lambda f: _probe(f, ivf, n)
-
-    def _select(self, features: Sequence[PatchFeatures], db=None, first_frame: int = 0, progress: str | None = None):
+    def _select(
+        self,
+        features: Sequence[PatchFeatures],
+        db=None,
+        first_frame: int = 0,
+        progress: str | None = None,
+        db_index=None,
+    ):
         """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
         earlier frame, of the initial ``db``, or earlier in its own frame) lies within ``radius``
-        of it (found by the index, when the memory has one). Returns the new CSR (the initial rows
-        first), the frame of each new row and, with an index, the list of every row."""
+        of it — found exactly, with or without an index (the search stops at the first such patch).
+        Returns the new CSR (the initial rows first), the frame of each new row and, with an index,
+        the list of every row. ``db_index``: the initial rows' :class:`RowIndex`, when there is one."""
         min_dot = 1.0 - self.radius * self.radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
-        frame_of = [np.zeros(0, np.int64)]
-        lists = [self.lists_] if self.index is not None and db is not None else [np.zeros(0, np.int32)]
+        kept = _Growing(features[0].n_features if features else self.n_features_)
+        pieces = [] if db is None else [db]
+        if db_index is not None:
+            kept.parts.append((db, db_index))
+        elif db is not None:
+            kept.add(*db)
+        frame_of = []
         for k, f in enumerate(_progress(features, progress is not None, progress or ""), start=first_frame):
-            if db is None:
-                best = np.zeros(f.n_patches)
-            else:
-                best = self._searcher(*db, f.n_features, np.concatenate(lists))(f)[1]
-            cand = np.flatnonzero(best < min_dot).astype(np.int64)
+            cand = np.flatnonzero(~kept.reaches(f, min_dot)).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
-            if self.index is not None:
-                lists.append(_assign(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
-            db = (
-                (ip, ix, vv)
-                if db is None
-                else (
-                    np.concatenate([db[0], ip[1:] + db[0][-1]]),
-                    np.concatenate([db[1], ix]),
-                    np.concatenate([db[2], vv]),
-                )
-            )
+            kept.add(ip, ix, vv)
+            pieces.append((ip, ix, vv))
             frame_of.append(np.full(keep.size, k, np.int64))
-        return db[0], db[1], db[2], np.concatenate(frame_of), np.concatenate(lists)
+        starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
+        ip = np.concatenate([pieces[0][0][:1]] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
+        ix = np.concatenate([p[1] for p in pieces]).astype(np.int32)
+        vv = np.concatenate([p[2] for p in pieces]).astype(np.float32)
+        frame_of = np.concatenate(frame_of) if frame_of else np.zeros(0, np.int64)
+        lists = np.zeros(0, np.int32)
+        if self.index is not None:
+            old = 0 if db is None else db[0].shape[0] - 1
+            new = _assign(ip, ix, vv, self._centroids_t(), old, ip.shape[0] - 1)[0]
+            lists = np.concatenate([self.lists_[:old] if old else np.zeros(0, np.int32), new]).astype(np.int32)
+        return ip, ix, vv, frame_of, lists
 
     def fit(self, features: Sequence[PatchFeatures], calibrate: bool = True, progress: bool = False) -> PatchMemory:
         """Remember the patches of ``features`` (frames without novel objects, in tour order); returns self.
@@ -351,7 +382,9 @@ class PatchMemory:
             features = features.subset(cells[:, 0] * features.grid_shape[1] + cells[:, 1])
         before = len(self)
         first = int(self.frame_of_.max()) + 1 if self.frame_of_.size else 0
-        ip, ix, vv, fo, lists = self._select([features], (self.indptr_, self.indices_, self.values_), first)
+        ip, ix, vv, fo, lists = self._select(
+            [features], (self.indptr_, self.indices_, self.values_), first, db_index=self._post
+        )
         self._set(ip, ix, vv, self.n_features_, np.concatenate([self.frame_of_, fo]), self.median_, self.spread_, lists)
         return len(self) - before
 
@@ -367,7 +400,7 @@ class PatchMemory:
         if not features:
             return []
         n_old, post, ivf = len(self), self._post, self._ivf
-        search = (lambda f: _nearest(f, post, n_old)) if ivf is None else (lambda f: _probe(f, ivf, n_old))
+        search = (lambda f: _nearest(f, post)) if ivf is None else (lambda f: _probe(f, ivf, n_old))
         first = int(self.frame_of_.max()) + 1 if self.frame_of_.size else 0
         new, frame_of, olds = self._leaders_against(features, search, first)
         n_new = new[0].size - 1
@@ -381,11 +414,11 @@ class PatchMemory:
                 self.median_,
                 self.spread_,
             )
-            new_post = postings(*new, self.n_features_)
+            new_post = row_index(*new, self.n_features_)
         out = []
         for f, (oi, od) in zip(features, olds):
             if n_new:  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest)
-                ni, nd = _nearest(f, new_post, n_new)
+                ni, nd = _nearest(f, new_post)
                 nearer = nd > od
                 oi, od = np.where(nearer, ni + n_old, oi), np.where(nearer, nd, od)
             out.append((oi.astype(np.int64).reshape(f.grid_shape), chord(od, np.float32).reshape(f.grid_shape)))
@@ -399,9 +432,9 @@ class PatchMemory:
         olds, frame_of = [], []
         for k, f in enumerate(features):
             oi, od = search(f)
-            best = od
+            best = od if self._ivf is None else _nearest(f, self._post, min_dot, enough=True)[1]  # leaders: exact
             if new[0].size > 1:  # the rows earlier frames of the batch added
-                best = np.maximum(od, _nearest(f, postings(*new, self.n_features_), new[0].size - 1)[1])
+                best = np.maximum(od, _nearest(f, row_index(*new, self.n_features_), min_dot, enough=True)[1])
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
@@ -419,13 +452,19 @@ class PatchMemory:
         """The grid of each patch's distance to its nearest remembered patch (float32)."""
         return self.nearest(features)[1]
 
-    def nearest(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
+    def nearest(self, features: PatchFeatures, within: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Grids of each patch's nearest remembered patch (its row, int64) and the distance to it
-        (float32); a patch sharing no bin with any remembered one gets row 0 at distance √2."""
+        (float32); a patch sharing no bin with any remembered one gets row 0 at distance √2.
+
+        ``within`` (a distance): only what a threshold at that distance needs, faster — a patch at
+        most ``within`` from its nearest remembered patch gets that patch and distance, as without
+        it; a farther one, some remembered patch farther than ``within`` (with an index: ignored)."""
         self._check_layout(features)
-        idx, dot = (
-            _nearest(features, self._post, len(self)) if self._ivf is None else _probe(features, self._ivf, len(self))
-        )
+        if self._ivf is not None:
+            idx, dot = _probe(features, self._ivf, len(self))
+        else:  # dot >= floor <=> distance <= within, less a margin for the float32 distance's rounding
+            floor = 0.0 if within is None else max(0.0, 1.0 - float(within) ** 2 / 2.0 - 1e-6)
+            idx, dot = _nearest(features, self._post, floor)
         return idx.reshape(features.grid_shape), chord(dot, np.float32).reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 3.0) -> float:
