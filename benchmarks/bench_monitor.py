@@ -3,12 +3,12 @@
 Trains a model on one loop, builds a ``NoveltyMonitor`` from it (timed: the patch, frame and
 hue-saturation memories), then streams a cloudy loop: ms/frame of ``monitor.step`` (with and
 without the lighting test) against ``model.recognize`` and ``FrameMemory.match`` on the same
-frames; frames/s; what learning a novel region's frames into the frame memory costs
-(``FrameMemory.remember``, beside remembering them frame by frame); memory of the monitor (its
-arrays) and peak RSS.
+frames; frames/s; the exact nearest-patch search beside the plain accumulation it replaced (same
+rows); what learning a novel region's frames into the frame memory costs (``FrameMemory.remember``,
+beside remembering them frame by frame); memory of the monitor (its arrays) and peak RSS.
 
 Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of real footage (exact
-and with an index): its build time and ms per matched frame.
+and with an index): its build time and ms per matched frame, and the exact search beside the plain one.
 
 Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200] [--real DIR]``
 (720x480: the thesis's frames; fitting the memories then takes several minutes).
@@ -61,6 +61,31 @@ def _recall(exact, fast, frames) -> str:
         f"distance excess mean {excess.mean():.4f}, 99th percentile {np.quantile(excess, 0.99):.3f}; "
         f"{flips:.4f} of the cells on the other side of the novelty threshold"
     )
+
+
+def _search(mem, features, label: str) -> None:
+    """The exact nearest-patch search (``PatchMemory.nearest``, one thread) beside the plain
+    accumulation over every posting list it replaced (``nearest_neighbour``), same rows, same frames."""
+    from hdloc._core.sparse import nearest_neighbour
+    from hdloc.memory import set_search_threads
+
+    plain = lambda f: nearest_neighbour(f.indptr, f.indices, f.values, *mem._post[:3], len(mem))  # noqa: E731
+    keep = set_search_threads(1)
+    try:
+        ms, out = {}, {}
+        for name, fn in (("plain accumulation (baseline)", plain), ("PatchMemory.nearest", mem.nearest)):
+            fn(features[0])
+            t = time.perf_counter()
+            out[name] = [fn(f) for f in features]
+            ms[name] = (time.perf_counter() - t) / len(features) * 1000
+    finally:
+        set_search_threads(keep)
+    base, (b, n) = next(iter(ms)), out.values()
+    same = all(np.array_equal(x[0], y[0].ravel()) for x, y in zip(b, n))
+    print(f"\nthe exact nearest-patch search, {label}: {len(mem)} rows, {len(features)} frames, one thread")
+    for name, v in ms.items():
+        print(f"  {name:<30} {v:>9.1f} ms/frame {ms[base] / v:>6.2f}x")
+    print(f"  the same nearest rows: {same}")
 
 
 def _stream(model, monitor, plain, frames, indexed=None) -> None:
@@ -141,7 +166,7 @@ def _real(path: str, n: int, query: str | None) -> None:
     h, w = frames[0].shape[:2]
     print(f"\nreal footage {path}: {len(frames)} frames {w}x{h}; matched: {len(held)} frames of {query or path}")
     print(f"  {'FrameMemory':<34} {'built s':>8} {'match ms/frame':>15} {'words':>7}  same nearest frame")
-    ref = None
+    ref = exact = None
     for name, index in (("exact (baseline)", None), ("index, IndexConfig()", hdloc.memory.IndexConfig())):
         t = time.perf_counter()
         fm = hdloc.FrameMemory(index=index).fit_frames(frames)
@@ -154,6 +179,8 @@ def _real(path: str, n: int, query: str | None) -> None:
         ref = got if ref is None else ref
         same = np.mean(np.array(got) == np.array(ref))
         print(f"  {name:<34} {t_build:>8.1f} {t_match:>15.1f} {len(fm.patches):>7}  {same:.3f}")
+        exact = fm if index is None else exact
+    _search(exact.patches, [exact.patches.features(f) for f in held[::5]], f"the frames of {query or path}")
 
 
 def main() -> None:
@@ -192,6 +219,7 @@ def main() -> None:
     )
     print(f"with an index (IndexConfig()): {indexed} built in {time.perf_counter() - t:.1f} s ({t_fit:.1f} s exact)")
     print("  " + _recall(monitor, indexed, frames[::10]))
+    _search(monitor.memory, [monitor.memory.features(f) for f in frames[::5]], "the cloudy loop")
     _stream(model, monitor, plain, frames, indexed)
     _learning(monitor, W, H, a.learn_frames)
     if a.real is not None:
