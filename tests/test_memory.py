@@ -311,6 +311,8 @@ def test_a_search_within_a_distance_is_exact_up_to_it_and_keeps_the_word_histogr
         far_seen += int((~near).sum())
         np.testing.assert_array_equal(fm.describe(f), fm.describe(f, (ref_i, ref_d)))
     assert far_seen > 0  # the frames had patches beyond the threshold
+    with pytest.raises(ValueError, match="within"):
+        mem.nearest(f, within=-0.1)
 
 
 @pytest.mark.parametrize("threads", [2, 3])

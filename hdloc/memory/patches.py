@@ -460,6 +460,8 @@ class PatchMemory:
         most ``within`` from its nearest remembered patch gets that patch and distance, as without
         it; a farther one, some remembered patch farther than ``within`` (with an index: ignored)."""
         self._check_layout(features)
+        if within is not None and not within >= 0:
+            raise ValueError(f"within must be a distance >= 0 or None; got {within!r}")
         if self._ivf is not None:
             idx, dot = _probe(features, self._ivf, len(self))
         else:  # dot >= floor <=> distance <= within, less a margin for the float32 distance's rounding
