@@ -404,9 +404,8 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
     f = fast._as_features()
     np.testing.assert_array_equal(fast.lists_, hdloc.NearestMeanClassifier(fast.centroids_).dots(f)[0])
     test = [fast.features(x) for x in frames[60:80]]
-    # leader selection is exact with an index too: the same rows
-    np.testing.assert_array_equal(fast.indptr_, exact.indptr_)
-    np.testing.assert_array_equal(fast.indices_, exact.indices_)
+    # leader selection by the index keeps a few more patches (a patch whose near leader it misses)
+    assert len(exact) <= len(fast) <= 1.25 * len(exact)
     # against the exact search of the same rows: never nearer, and the same row for most patches
     same_rows = hdloc.PatchMemory(fast.radius, fast.config)._set(
         fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_

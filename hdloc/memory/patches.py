@@ -93,6 +93,17 @@ class _Growing:
         return hit
 
 
+def _stack(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR pieces ``(indptr, indices, values)`` one under another."""
+    starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
+    ip = np.concatenate([np.zeros(1, np.int64)] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
+    return (
+        ip,
+        np.concatenate([p[1] for p in pieces]).astype(np.int32),
+        np.concatenate([p[2] for p in pieces]).astype(np.float32),
+    )
+
+
 def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`probe_nearest` of every patch of ``f``, its rows split over :data:`SEARCH_THREADS` threads."""
     args = (f.indptr, f.indices, f.values, *ivf, n_b)
@@ -159,8 +170,7 @@ class IndexConfig:
     lists whose centroids lie nearest it — exact within those lists, approximate overall (the
     nearest remembered patch can sit in a list not probed; ``benchmarks/bench_monitor.py`` states
     how often). ``lists=0``: ``sqrt(patches)/2`` of the frames fitted (``2·sqrt(rows)`` for a memory
-    indexed after the fact), between 16 and 1024. Leader selection stays exact: the index serves
-    the nearest-patch queries."""
+    indexed after the fact), between 16 and 1024. Leader selection uses the index too."""
 
     lists: int = 0
     probe: int = 4
@@ -282,35 +292,44 @@ class PatchMemory:
     ):
         """Leader selection over the frames in order: a patch is kept unless a kept patch (of an
         earlier frame, of the initial ``db``, or earlier in its own frame) lies within ``radius``
-        of it — found exactly, with or without an index (the search stops at the first such patch).
-        Returns the new CSR (the initial rows first), the frame of each new row and, with an index,
-        the list of every row. ``db_index``: the initial rows' :class:`RowIndex`, when there is one."""
+        of it — found exactly (the search stops at the first such patch), or with an index by the
+        index, as its queries will be: a patch whose near leader sits in a list not probed is kept,
+        and so later queries near it find it. Returns the new CSR (the initial rows first), the
+        frame of each new row and, with an index, the list of every row. ``db_index``: the initial
+        rows' :class:`RowIndex`, when there is one."""
         min_dot = 1.0 - self.radius * self.radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
         kept = _Growing(features[0].n_features if features else self.n_features_)
-        pieces = [] if db is None else [db]
-        if db_index is not None:
+        if self.index is None and db_index is not None:
             kept.parts.append((db, db_index))
-        elif db is not None:
+        elif self.index is None and db is not None:
             kept.add(*db)
-        frame_of = []
+        pieces = [] if db is None else [db]
+        lists = [self.lists_] if self.index is not None and db is not None else [np.zeros(0, np.int32)]
+        frame_of = [np.zeros(0, np.int64)]
         for k, f in enumerate(_progress(features, progress is not None, progress or ""), start=first_frame):
-            cand = np.flatnonzero(~kept.reaches(f, min_dot)).astype(np.int64)
+            if self.index is None:
+                found = kept.reaches(f, min_dot)
+            elif not pieces:
+                found = np.zeros(f.n_patches, bool)
+            else:  # the rows kept so far, indexed anew each frame
+                found = self._probed(_stack(pieces), np.concatenate(lists), f.n_features)(f)[1] >= min_dot
+            cand = np.flatnonzero(~found).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
-            kept.add(ip, ix, vv)
+            if self.index is None:
+                kept.add(ip, ix, vv)
+            else:
+                lists.append(_assign(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
             pieces.append((ip, ix, vv))
             frame_of.append(np.full(keep.size, k, np.int64))
-        starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
-        ip = np.concatenate([pieces[0][0][:1]] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
-        ix = np.concatenate([p[1] for p in pieces]).astype(np.int32)
-        vv = np.concatenate([p[2] for p in pieces]).astype(np.float32)
-        frame_of = np.concatenate(frame_of) if frame_of else np.zeros(0, np.int64)
-        lists = np.zeros(0, np.int32)
-        if self.index is not None:
-            old = 0 if db is None else db[0].shape[0] - 1
-            new = _assign(ip, ix, vv, self._centroids_t(), old, ip.shape[0] - 1)[0]
-            lists = np.concatenate([self.lists_[:old] if old else np.zeros(0, np.int32), new]).astype(np.int32)
-        return ip, ix, vv, frame_of, lists
+        return (*_stack(pieces), np.concatenate(frame_of), np.concatenate(lists).astype(np.int32))
+
+    def _probed(self, db, lists, n_features: int):
+        """The index's search of CSR rows ``db`` filed under ``lists``."""
+        cent_t = self._centroids_t()
+        ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]))
+        ivf += list_postings(*db, lists, cent_t.shape[1], n_features)
+        return lambda f: _probe(f, ivf, db[0].shape[0] - 1)
 
     def fit(self, features: Sequence[PatchFeatures], calibrate: bool = True, progress: bool = False) -> PatchMemory:
         """Remember the patches of ``features`` (frames without novel objects, in tour order); returns self.
@@ -432,7 +451,7 @@ class PatchMemory:
         olds, frame_of = [], []
         for k, f in enumerate(features):
             oi, od = search(f)
-            best = od if self._ivf is None else _nearest(f, self._post, min_dot, enough=True)[1]  # leaders: exact
+            best = od
             if new[0].size > 1:  # the rows earlier frames of the batch added
                 best = np.maximum(od, _nearest(f, row_index(*new, self.n_features_), min_dot, enough=True)[1])
             cand = np.flatnonzero(best < min_dot).astype(np.int64)
