@@ -127,9 +127,10 @@ def sparse_dot(ai, av, bi, bv):
 
 #: a query whose dots would cost more than this share of walking its whole lists is accumulated
 #: instead: little is lost on a patch like no remembered one (Gardens Point, day_right against
-#: day_left, one run: 0.1, 0.2, 0.4 and 1.0 gave 1.05, 1.08, 1.10 and 0.94x the plain search's speed;
-#: 1.51, 1.53, 1.47 and 1.18x on frames of the remembered traversal)
+#: day_left, one run, before the look-ups: 0.1, 0.2, 0.4 and 1.0 gave 1.05, 1.08, 1.10 and 0.94x the
+#: plain search's speed; 1.51, 1.53, 1.47 and 1.18x on frames of the remembered traversal)
 _BUDGET = 0.2
+_LOOK = 2  # how many of the query's next bins a row's bound looks up before its dot is computed
 _SLACK = 1e-6  # bounds are widened by this much, so rounding never prunes a row that could win or tie
 
 
@@ -227,12 +228,13 @@ def nearest_by_value(
     bin j (query value ``a``, row value ``y``) has a dot of at most ``a·y + c·sqrt(|b|² − y²)``, ``c``
     the length of the query over the bins after j; rows in none of the bins taken, at most
     ``c·|b|``. So each bin's list is walked outward from the value where that bound peaks, largest
-    bound first, and each row met gets its dot in full — a gather over its own bins in ascending
-    order, the same float64 sum as :func:`nearest_neighbour`'s (bins the query lacks add 0.0) — until
-    the bound falls below the best dot so far (or ``floor``); no further bin is taken once the rest
-    of the query cannot reach it. A query whose dots would cost more than ``budget`` times walking all
-    of its lists (a patch like no row of B) is accumulated over them instead, as in
-    :func:`nearest_neighbour`."""
+    bound first, until the bound falls below the best dot so far (or ``floor``); no further bin is
+    taken once the rest of the query cannot reach it. A row met first has its values in the query's
+    next :data:`_LOOK` bins looked up (a binary search in its row), each tightening its bound the same
+    way; a row still in reach gets its dot in full — a gather over its own bins in ascending order,
+    the same float64 sum as :func:`nearest_neighbour`'s (bins the query lacks add 0.0). A query whose
+    dots would cost more than ``budget`` times walking all of its lists (a patch like no row of B)
+    is accumulated over them instead, as in :func:`nearest_neighbour`."""
     n_a = a_indptr.shape[0] - 1
     best_i = np.zeros(n_a, np.int64)
     best_d = np.zeros(n_a, np.float64)
@@ -299,6 +301,29 @@ def nearest_by_value(
                 if done[r] == p:
                     continue
                 done[r] = p
+                # the row's values in the query's next bins, looked up one by one, tighten the bound
+                part = a * np.float64(v_vals[k])
+                used = np.float64(v_vals[k]) * np.float64(v_vals[k])
+                pruned = False
+                for u in range(t + 1, min(nq, t + 1 + _LOOK)):
+                    bn = a_indices[order[u]]
+                    x2, y2 = b_indptr[r], b_indptr[r + 1]
+                    while x2 < y2:
+                        mid = (x2 + y2) // 2
+                        if b_indices[mid] < bn:
+                            x2 = mid + 1
+                        else:
+                            y2 = mid
+                    if x2 < b_indptr[r + 1] and b_indices[x2] == bn:
+                        w = np.float64(b_values[x2])
+                        part += np.float64(a_values[order[u]]) * w
+                        used += w * w
+                    cost += 2
+                    if part + np.sqrt(rest[u + 1]) * np.sqrt(max(0.0, b_max2 - used)) + _SLACK < max(bd, floor):
+                        pruned = True
+                        break
+                if pruned:
+                    continue
                 d = 0.0
                 for e in range(b_indptr[r], b_indptr[r + 1]):  # ascending bins
                     d += dense[b_indices[e]] * b_values[e]
