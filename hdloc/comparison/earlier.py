@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._core.sparse import nearest_neighbour, postings
+from .._core.sparse import nearest_rows, postings, row_index
 from .._core.units import chord_distance
 from ..features.extract import PatchFeatures, csr_rows
 from ..percepts._kernels import nearest_other_dot
@@ -58,11 +58,11 @@ class ExactNearestNeighbour:
 
     def __init__(self, data: LabelledVectors) -> None:
         self.data = data
-        self._post = postings(data.indptr, data.indices, data.values, data.n_features)
+        self._index = row_index(data.indptr, data.indices, data.values, data.n_features)
 
     def nearest(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
-        colptr, rows, vals = self._post
-        return nearest_neighbour(features.indptr, features.indices, features.values, colptr, rows, vals, len(self.data))
+        """The nearest training vector of every patch and its dot (exact; ties: the lowest)."""
+        return nearest_rows(features.indptr, features.indices, features.values, self._index)
 
     def segment(self, features: PatchFeatures) -> tuple[np.ndarray, np.ndarray]:
         idx, dot = self.nearest(features)
