@@ -186,7 +186,22 @@ def row_index(indptr, indices, values, n_features: int) -> RowIndex:
 
 def nearest_rows(a_indptr, a_indices, a_values, index: RowIndex, floor: float = 0.0, enough: bool = False):
     """The nearest row (largest dot; ties: the lowest) of ``index`` for every CSR row of A, exact where
-    it reaches ``floor`` (:func:`nearest_by_value`). Returns (rows int64, dots float64)."""
+    it reaches ``floor`` (:func:`nearest_by_value`; ``enough``: stop at the first row reaching it).
+    Returns (rows int64, dots float64).
+
+    The index holds B's postings in row order and in value order, largest first (:func:`by_value`),
+    its CSR rows and their largest squared length.
+    A query's bins are taken largest value first. A row of B whose first bin among those taken is
+    bin j (query value ``a``, row value ``y``) has a dot of at most ``a·y + c·sqrt(|b|² − y²)``, ``c``
+    the length of the query over the bins after j; rows in none of the bins taken, at most
+    ``c·|b|``. So each bin's list is walked outward from the value where that bound peaks, largest
+    bound first, until the bound falls below the best dot so far (or ``floor``); no further bin is
+    taken once the rest of the query cannot reach it. A row met first has its values in the query's
+    next :data:`_LOOK` bins looked up (a binary search in its row), each tightening its bound the same
+    way; a row still in reach gets its dot in full — a gather over its own bins in ascending order,
+    the same float64 sum as :func:`nearest_neighbour`'s (bins the query lacks add 0.0). A query whose
+    dots would cost more than :data:`_BUDGET` times walking all of its lists (a patch like no row of B)
+    is accumulated over them instead, as in :func:`nearest_neighbour`."""
     return nearest_by_value(a_indptr, a_indices, a_values, *index, float(floor), bool(enough), _BUDGET)
 
 
@@ -196,6 +211,129 @@ def _bound(a, c, y, b_max2):
     given its value ``y`` in a bin where the query has ``a``, when the rest of the query over the bins
     the row may also hold has length ``c`` (Cauchy–Schwarz)."""
     return a * y + c * np.sqrt(max(0.0, b_max2 - y * y))
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def lower_bound(keys, lo, hi, key):
+    """The first position in ``[lo, hi)`` of ascending ``keys`` whose key is not below ``key`` (``hi``: none)."""
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if keys[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _first_below(vals, lo, hi, v):
+    """The first position in ``[lo, hi)`` of descending ``vals`` whose value is below ``v``."""
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if vals[mid] >= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _take_query(a_indptr, a_indices, a_values, colptr, p, order, rest, dense):
+    """Row ``p`` of A: its entries largest value first into ``order`` (ties: bin order), the squared
+    length of the entries from each on into ``rest``, its values scattered into ``dense``; returns
+    the total length of its bins' posting lists."""
+    lo, nq = a_indptr[p], a_indptr[p + 1] - a_indptr[p]
+    work = 0
+    for t in range(nq):  # insertion sort
+        j = lo + t
+        work += colptr[a_indices[j] + 1] - colptr[a_indices[j]]
+        dense[a_indices[j]] = np.float64(a_values[j])
+        s = t
+        while s > 0 and a_values[order[s - 1]] < a_values[j]:
+            order[s] = order[s - 1]
+            s -= 1
+        order[s] = j
+    rest[nq] = 0.0
+    for t in range(nq - 1, -1, -1):
+        v = np.float64(a_values[order[t]])
+        rest[t] = rest[t + 1] + v * v
+    return work
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _out_of_reach(a_indices, a_values, order, rest, nq, t, part, used, b_indptr, b_indices, b_values, r, b_max2, need):
+    """Whether row ``r`` of B, first met in the query's ``t``-th bin (``part`` = its product there,
+    ``used`` = its value squared), cannot reach ``need`` once its values in the query's next
+    :data:`_LOOK` bins are known; returns that and the look-ups made."""
+    for u in range(t + 1, min(nq, t + 1 + _LOOK)):
+        bn = a_indices[order[u]]
+        x = lower_bound(b_indices, b_indptr[r], b_indptr[r + 1], bn)
+        if x < b_indptr[r + 1] and b_indices[x] == bn:
+            w = np.float64(b_values[x])
+            part += np.float64(a_values[order[u]]) * w
+            used += w * w
+        if part + np.sqrt(rest[u + 1]) * np.sqrt(max(0.0, b_max2 - used)) + _SLACK < need:
+            return True, u - t
+    return False, min(nq, t + 1 + _LOOK) - t - 1
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _walk_list(a_indices, a_values, order, rest, nq, t, colptr, v_rows, v_vals, b, dense, done, p, best, floor, enough):
+    """Walk the list of the query's ``t``-th bin outward from where the bound peaks (see
+    :func:`nearest_by_value`); ``b`` = ``(b_indptr, b_indices, b_values, b_max2, limit)``, ``best`` =
+    ``(row, dot, cost)`` so far. Returns the new best and whether the cost passed ``limit``."""
+    b_indptr, b_indices, b_values, b_max2, limit = b
+    bi, bd, cost = best
+    a = np.float64(a_values[order[t]])
+    c = np.sqrt(rest[t + 1])
+    s0, s1 = colptr[a_indices[order[t]]], colptr[a_indices[order[t]] + 1]
+    up = _first_below(v_vals, s0, s1, a * np.sqrt(b_max2) / max(np.sqrt(a * a + c * c), 1e-300)) - 1
+    dn = up + 1
+    while up >= s0 or dn < s1:
+        gu = _bound(a, c, np.float64(v_vals[up]), b_max2) if up >= s0 else -1.0
+        gd = _bound(a, c, np.float64(v_vals[dn]), b_max2) if dn < s1 else -1.0
+        k = up if gu >= gd else dn
+        if gu >= gd:
+            up -= 1
+        else:
+            dn += 1
+        if max(gu, gd) + _SLACK < max(bd, floor):
+            break
+        r = v_rows[k]
+        if done[r] == p:
+            continue
+        done[r] = p
+        y = np.float64(v_vals[k])
+        far, looks = _out_of_reach(
+            a_indices,
+            a_values,
+            order,
+            rest,
+            nq,
+            t,
+            a * y,
+            y * y,
+            b_indptr,
+            b_indices,
+            b_values,
+            r,
+            b_max2,
+            max(bd, floor),
+        )
+        cost += 2 * looks
+        if far:
+            continue
+        d = 0.0
+        for e in range(b_indptr[r], b_indptr[r + 1]):  # ascending bins; those the query lacks add 0.0
+            d += dense[b_indices[e]] * b_values[e]
+        cost += b_indptr[r + 1] - b_indptr[r]
+        if d > bd or (d == bd and r < bi):
+            bd, bi = d, r
+        if enough and bd >= floor:
+            return (bi, bd, cost), False
+        if cost > limit:
+            return (bi, bd, cost), True
+    return (bi, bd, cost), False
 
 
 @njit(**NJIT_FLAGS)
@@ -220,27 +358,13 @@ def nearest_by_value(
     """:func:`nearest_neighbour` of every row of A against B that computes few dots: the same
     ``(index, dot)`` (ties to the lowest index) for every row whose nearest dot is at least
     ``floor``; below it, the dot of some row of B, also below ``floor`` (row 0, dot 0 if none was
-    met). With ``enough``, a row stops at the first row of B reaching ``floor``.
-
-    B comes as postings in row order (``colptr``, ``rows``, ``vals``) and in value order, largest
-    first (``v_rows``, ``v_vals``: :func:`by_value`), its CSR rows and their largest squared length.
-    A query's bins are taken largest value first. A row of B whose first bin among those taken is
-    bin j (query value ``a``, row value ``y``) has a dot of at most ``a·y + c·sqrt(|b|² − y²)``, ``c``
-    the length of the query over the bins after j; rows in none of the bins taken, at most
-    ``c·|b|``. So each bin's list is walked outward from the value where that bound peaks, largest
-    bound first, until the bound falls below the best dot so far (or ``floor``); no further bin is
-    taken once the rest of the query cannot reach it. A row met first has its values in the query's
-    next :data:`_LOOK` bins looked up (a binary search in its row), each tightening its bound the same
-    way; a row still in reach gets its dot in full — a gather over its own bins in ascending order,
-    the same float64 sum as :func:`nearest_neighbour`'s (bins the query lacks add 0.0). A query whose
-    dots would cost more than ``budget`` times walking all of its lists (a patch like no row of B)
-    is accumulated over them instead, as in :func:`nearest_neighbour`."""
+    met). With ``enough``, a row stops at the first row of B reaching ``floor``. B comes as a
+    :class:`RowIndex`, unpacked; how it searches: :func:`nearest_rows`."""
     n_a = a_indptr.shape[0] - 1
     best_i = np.zeros(n_a, np.int64)
     best_d = np.zeros(n_a, np.float64)
     if n_b == 0:
         return best_i, best_d
-    b_max = np.sqrt(b_max2)
     done = np.full(n_b, -1, np.int64)
     acc = np.zeros(n_b, np.float64)
     touched = np.empty(n_b, np.int32)
@@ -251,96 +375,24 @@ def nearest_by_value(
     rest = np.empty(width + 1, np.float64)
     dense = np.zeros(colptr.shape[0] - 1, np.float64)  # the query, scattered
     for p in range(n_a):
-        lo, hi = a_indptr[p], a_indptr[p + 1]
-        nq = hi - lo
-        work = 0
-        for t in range(nq):  # insertion sort by value, largest first (ties: bin order)
-            j = lo + t
-            work += colptr[a_indices[j] + 1] - colptr[a_indices[j]]
-            dense[a_indices[j]] = np.float64(a_values[j])
-            s = t
-            while s > 0 and a_values[order[s - 1]] < a_values[j]:
-                order[s] = order[s - 1]
-                s -= 1
-            order[s] = j
-        rest[nq] = 0.0
-        for t in range(nq - 1, -1, -1):
-            v = np.float64(a_values[order[t]])
-            rest[t] = rest[t + 1] + v * v
-        bi = 0
-        bd = 0.0
-        cost = 0
+        work = _take_query(a_indptr, a_indices, a_values, colptr, p, order, rest, dense)
+        nq = a_indptr[p + 1] - a_indptr[p]
+        b = (b_indptr, b_indices, b_values, b_max2, budget * work)
+        best = (0, 0.0, 0)
         over = False
         for t in range(nq):
-            if np.sqrt(rest[t]) * b_max + _SLACK < max(bd, floor) or (enough and bd >= floor):
+            if np.sqrt(rest[t] * b_max2) + _SLACK < max(best[1], floor) or (enough and best[1] >= floor):
                 break
-            a = np.float64(a_values[order[t]])
-            c = np.sqrt(rest[t + 1])
-            s0, s1 = colptr[a_indices[order[t]]], colptr[a_indices[order[t]] + 1]
-            peak = a * b_max / max(np.sqrt(a * a + c * c), 1e-300)  # where the bound is largest
-            x, y = s0, s1  # the first entry below the peak (values descend)
-            while x < y:
-                mid = (x + y) // 2
-                if v_vals[mid] >= peak:
-                    x = mid + 1
-                else:
-                    y = mid
-            up, dn = x - 1, x
-            while up >= s0 or dn < s1:
-                gu = _bound(a, c, np.float64(v_vals[up]), b_max2) if up >= s0 else -1.0
-                gd = _bound(a, c, np.float64(v_vals[dn]), b_max2) if dn < s1 else -1.0
-                if gu >= gd:
-                    g, k = gu, up
-                    up -= 1
-                else:
-                    g, k = gd, dn
-                    dn += 1
-                if g + _SLACK < max(bd, floor):
-                    break
-                r = v_rows[k]
-                if done[r] == p:
-                    continue
-                done[r] = p
-                # the row's values in the query's next bins, looked up one by one, tighten the bound
-                part = a * np.float64(v_vals[k])
-                used = np.float64(v_vals[k]) * np.float64(v_vals[k])
-                pruned = False
-                for u in range(t + 1, min(nq, t + 1 + _LOOK)):
-                    bn = a_indices[order[u]]
-                    x2, y2 = b_indptr[r], b_indptr[r + 1]
-                    while x2 < y2:
-                        mid = (x2 + y2) // 2
-                        if b_indices[mid] < bn:
-                            x2 = mid + 1
-                        else:
-                            y2 = mid
-                    if x2 < b_indptr[r + 1] and b_indices[x2] == bn:
-                        w = np.float64(b_values[x2])
-                        part += np.float64(a_values[order[u]]) * w
-                        used += w * w
-                    cost += 2
-                    if part + np.sqrt(rest[u + 1]) * np.sqrt(max(0.0, b_max2 - used)) + _SLACK < max(bd, floor):
-                        pruned = True
-                        break
-                if pruned:
-                    continue
-                d = 0.0
-                for e in range(b_indptr[r], b_indptr[r + 1]):  # ascending bins
-                    d += dense[b_indices[e]] * b_values[e]
-                cost += b_indptr[r + 1] - b_indptr[r]
-                if d > bd or (d == bd and r < bi):
-                    bd = d
-                    bi = r
-                if (enough and bd >= floor) or cost > budget * work:
-                    over = cost > budget * work and not (enough and bd >= floor)
-                    break
-            if over or (enough and bd >= floor):
+            best, over = _walk_list(
+                a_indices, a_values, order, rest, nq, t, colptr, v_rows, v_vals, b, dense, done, p, best, floor, enough
+            )
+            if over:
                 break
-        for j in range(lo, hi):
+        for j in range(a_indptr[p], a_indptr[p + 1]):
             dense[a_indices[j]] = 0.0
         if over:
             m = accumulate(a_indptr, a_indices, a_values, p, colptr[:-1], colptr[1:], rows, vals, acc, touched)
-            bi, bd = best_touched(acc, touched, m)
-        best_i[p] = bi
-        best_d[p] = bd
+            best_i[p], best_d[p] = best_touched(acc, touched, m)
+        else:
+            best_i[p], best_d[p] = best[0], best[1]
     return best_i, best_d

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import best_touched, gather_dots, ordered_postings
+from .._core.sparse import best_touched, gather_dots, lower_bound, ordered_postings
 
 
 @njit(**NJIT_FLAGS)
@@ -190,13 +190,7 @@ def probe_nearest(
             d0, d1 = bptr[b], bptr[b + 1]
             for t in range(m_probe):
                 lst = probe[t]
-                x, y = d0, d1  # binary search of the list in bin b's directory
-                while x < y:
-                    mid = (x + y) // 2
-                    if dir_list[mid] < lst:
-                        x = mid + 1
-                    else:
-                        y = mid
+                x = lower_bound(dir_list, d0, d1, lst)  # the list in bin b's directory
                 if x < d1 and dir_list[x] == lst:
                     for k in range(dir_lo[x], dir_hi[x]):
                         r = ent_rows[k]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +31,8 @@ from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
 from ..config import FeatureConfig
 from ..features.extract import FeatureExtractor, PatchFeatures, csr_rows
-from ..percepts._kernels import nearest_mean
 from ..percepts.learning import stack_features
+from ._index import IndexConfig, _assign, _learn_centroids, _stack
 from ._kernels import greedy_leaders, list_postings, probe_nearest
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
@@ -93,17 +93,6 @@ class _Growing:
         return hit
 
 
-def _stack(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSR pieces ``(indptr, indices, values)`` one under another."""
-    starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
-    ip = np.concatenate([np.zeros(1, np.int64)] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
-    return (
-        ip,
-        np.concatenate([p[1] for p in pieces]).astype(np.int32),
-        np.concatenate([p[2] for p in pieces]).astype(np.float32),
-    )
-
-
 def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`probe_nearest` of every patch of ``f``, its rows split over :data:`SEARCH_THREADS` threads."""
     args = (f.indptr, f.indices, f.values, *ivf, n_b)
@@ -113,33 +102,6 @@ def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     others = [threads.pool(len(parts) - 1).submit(probe_nearest, *args, a, b) for a, b in parts[1:]]
     out = [probe_nearest(*args, *parts[0])] + [x.result() for x in others]
     return np.concatenate([i for i, _ in out]), np.concatenate([d for _, d in out])
-
-
-def _assign(indptr, indices, values, cent_t, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
-    """The nearest centroid (column of ``cent_t``) of rows ``[lo, hi)``."""
-    labels = np.zeros(indptr.shape[0] - 1, np.int32)
-    best = np.zeros(indptr.shape[0] - 1, np.float64)
-    if hi > lo:
-        nearest_mean(indptr, indices, values, cent_t, labels, best, lo, hi)
-    return labels[lo:hi], best[lo:hi]
-
-
-def _learn_centroids(features: Sequence[PatchFeatures], index, remembered: bool = False) -> np.ndarray:
-    """Spherical k-means centroids (unit rows, float32) of up to ``index.sample`` patches drawn
-    from ``features`` (seeded: the same frames give the same index)."""
-    from ..percepts.learning import kmeans_sparse
-
-    rng = np.random.default_rng(0)
-    sizes = np.array([f.n_patches for f in features])
-    total = int(sizes.sum())
-    pick = np.sort(rng.choice(total, size=min(total, index.sample), replace=False))
-    starts = np.concatenate([[0], np.cumsum(sizes)])
-    keep = [pick[(pick >= a) & (pick < b)] - a for a, b in zip(starts[:-1], starts[1:])]
-    ip, ix, vv = stack_features(list(features), keep)
-    k = min(index.n_lists(total, remembered), pick.size)
-    means = kmeans_sparse(ip, ix, vv, features[0].n_features, k, rng, max_iter=index.iterations, threads=2)[0]
-    norm = np.linalg.norm(means, axis=1, keepdims=True)
-    return (means / np.where(norm > 0, norm, 1.0)).astype(np.float32)
 
 
 def _progress(it, on: bool, desc: str):
@@ -160,35 +122,6 @@ def set_search_threads(n: int) -> int:
         raise ValueError(f"set_search_threads: n must be an int >= 1; got {n!r}")
     prev, SEARCH_THREADS = SEARCH_THREADS, n
     return prev
-
-
-@dataclass(frozen=True)
-class IndexConfig:
-    """An inverted-file index for the nearest-patch search (beyond the thesis): the remembered
-    patches are grouped around ``lists`` centroids (spherical k-means on up to ``sample`` of them,
-    ``iterations`` rounds), and a query patch is compared only with the patches of the ``probe``
-    lists whose centroids lie nearest it — exact within those lists, approximate overall (the
-    nearest remembered patch can sit in a list not probed; ``benchmarks/bench_monitor.py`` states
-    how often). ``lists=0``: ``sqrt(patches)/2`` of the frames fitted (``2·sqrt(rows)`` for a memory
-    indexed after the fact), between 16 and 1024. Leader selection uses the index too."""
-
-    lists: int = 0
-    probe: int = 4
-    sample: int = 20_000
-    iterations: int = 10
-
-    def __post_init__(self) -> None:
-        for name in ("lists", "probe", "sample", "iterations"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if name == "lists" else 1):
-                raise ValueError(f"IndexConfig.{name} must be an int >= {0 if name == 'lists' else 1}; got {v!r}")
-
-    def n_lists(self, patches: int, remembered: bool = False) -> int:
-        """Lists for centroids learned from ``patches`` frame patches (``remembered``: memory rows,
-        which are leaders: fewer and more spread)."""
-        if self.lists:
-            return int(self.lists)
-        return int(np.clip(round(2 * np.sqrt(patches) if remembered else np.sqrt(patches) / 2), 16, 1024))
 
 
 #: the features a memory built by :meth:`PatchMemory.fit_frames` reads frames with, unless given:

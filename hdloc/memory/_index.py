@@ -1,0 +1,82 @@
+"""The inverted-file index of the patch memories (beyond the thesis): its settings, its spherical
+k-means centroids, and each row's list."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..features.extract import PatchFeatures
+from ..percepts._kernels import nearest_mean
+from ..percepts.learning import stack_features
+
+__all__ = ["IndexConfig"]
+
+
+@dataclass(frozen=True)
+class IndexConfig:
+    """An inverted-file index for the nearest-patch search (beyond the thesis): the remembered
+    patches are grouped around ``lists`` centroids (spherical k-means on up to ``sample`` of them,
+    ``iterations`` rounds), and a query patch is compared only with the patches of the ``probe``
+    lists whose centroids lie nearest it — exact within those lists, approximate overall (the
+    nearest remembered patch can sit in a list not probed; ``benchmarks/bench_monitor.py`` states
+    how often). ``lists=0``: ``sqrt(patches)/2`` of the frames fitted (``2·sqrt(rows)`` for a memory
+    indexed after the fact), between 16 and 1024. Leader selection uses the index too."""
+
+    lists: int = 0
+    probe: int = 4
+    sample: int = 20_000
+    iterations: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("lists", "probe", "sample", "iterations"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if name == "lists" else 1):
+                raise ValueError(f"IndexConfig.{name} must be an int >= {0 if name == 'lists' else 1}; got {v!r}")
+
+    def n_lists(self, patches: int, remembered: bool = False) -> int:
+        """Lists for centroids learned from ``patches`` frame patches (``remembered``: memory rows,
+        which are leaders: fewer and more spread)."""
+        if self.lists:
+            return int(self.lists)
+        return int(np.clip(round(2 * np.sqrt(patches) if remembered else np.sqrt(patches) / 2), 16, 1024))
+
+
+def _assign(indptr, indices, values, cent_t, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest centroid (column of ``cent_t``) of rows ``[lo, hi)``."""
+    labels = np.zeros(indptr.shape[0] - 1, np.int32)
+    best = np.zeros(indptr.shape[0] - 1, np.float64)
+    if hi > lo:
+        nearest_mean(indptr, indices, values, cent_t, labels, best, lo, hi)
+    return labels[lo:hi], best[lo:hi]
+
+
+def _learn_centroids(features: Sequence[PatchFeatures], index, remembered: bool = False) -> np.ndarray:
+    """Spherical k-means centroids (unit rows, float32) of up to ``index.sample`` patches drawn
+    from ``features`` (seeded: the same frames give the same index)."""
+    from ..percepts.learning import kmeans_sparse
+
+    rng = np.random.default_rng(0)
+    sizes = np.array([f.n_patches for f in features])
+    total = int(sizes.sum())
+    pick = np.sort(rng.choice(total, size=min(total, index.sample), replace=False))
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    keep = [pick[(pick >= a) & (pick < b)] - a for a, b in zip(starts[:-1], starts[1:])]
+    ip, ix, vv = stack_features(list(features), keep)
+    k = min(index.n_lists(total, remembered), pick.size)
+    means = kmeans_sparse(ip, ix, vv, features[0].n_features, k, rng, max_iter=index.iterations, threads=2)[0]
+    norm = np.linalg.norm(means, axis=1, keepdims=True)
+    return (means / np.where(norm > 0, norm, 1.0)).astype(np.float32)
+
+
+def _stack(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR pieces ``(indptr, indices, values)`` one under another."""
+    starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
+    ip = np.concatenate([np.zeros(1, np.int64)] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
+    return (
+        ip,
+        np.concatenate([p[1] for p in pieces]).astype(np.int32),
+        np.concatenate([p[2] for p in pieces]).astype(np.float32),
+    )
