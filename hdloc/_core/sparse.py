@@ -396,3 +396,14 @@ def nearest_by_value(
         else:
             best_i[p], best_d[p] = best[0], best[1]
     return best_i, best_d
+
+
+def stack_csr(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR pieces ``(indptr, indices, values)`` one under another (at least one)."""
+    starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
+    ip = np.concatenate([np.zeros(1, np.int64)] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
+    return (
+        ip,
+        np.concatenate([p[1] for p in pieces]).astype(np.int32),
+        np.concatenate([p[2] for p in pieces]).astype(np.float32),
+    )

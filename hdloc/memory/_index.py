@@ -69,14 +69,3 @@ def _learn_centroids(features: Sequence[PatchFeatures], index, remembered: bool 
     means = kmeans_sparse(ip, ix, vv, features[0].n_features, k, rng, max_iter=index.iterations, threads=2)[0]
     norm = np.linalg.norm(means, axis=1, keepdims=True)
     return (means / np.where(norm > 0, norm, 1.0)).astype(np.float32)
-
-
-def _stack(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSR pieces ``(indptr, indices, values)`` one under another."""
-    starts = np.cumsum([0] + [int(p[0][-1]) for p in pieces[:-1]])
-    ip = np.concatenate([np.zeros(1, np.int64)] + [p[0][1:] + s0 for p, s0 in zip(pieces, starts)])
-    return (
-        ip,
-        np.concatenate([p[1] for p in pieces]).astype(np.int32),
-        np.concatenate([p[2] for p in pieces]).astype(np.float32),
-    )

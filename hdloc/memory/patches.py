@@ -26,13 +26,13 @@ from .._core import threads
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress
-from .._core.sparse import RowIndex, nearest_rows, row_index
+from .._core.sparse import RowIndex, nearest_rows, row_index, stack_csr
 from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
 from ..config import FeatureConfig
 from ..features.extract import FeatureExtractor, PatchFeatures, csr_rows
 from ..percepts.learning import stack_features
-from ._index import IndexConfig, _assign, _learn_centroids, _stack
+from ._index import IndexConfig, _assign, _learn_centroids
 from ._kernels import greedy_leaders, list_postings, probe_nearest
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
@@ -77,12 +77,7 @@ class _Growing:
             return
         csr = (ip, ix, vv)
         while self.parts and self.parts[-1][1].n_rows <= csr[0].shape[0] - 1:
-            (pi, px, pv), _ = self.parts.pop()
-            csr = (
-                np.concatenate([pi, csr[0][1:] + pi[-1]]),
-                np.concatenate([px, csr[1]]),
-                np.concatenate([pv, csr[2]]),
-            )
+            csr = stack_csr([self.parts.pop()[0], csr])
         self.parts.append((csr, row_index(*csr, self.n_features)))
 
     def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
@@ -245,7 +240,7 @@ class PatchMemory:
             elif not pieces:
                 found = np.zeros(f.n_patches, bool)
             else:  # the rows kept so far, indexed anew each frame
-                found = self._probed(_stack(pieces), np.concatenate(lists), f.n_features)(f)[1] >= min_dot
+                found = self._probed(stack_csr(pieces), np.concatenate(lists), f.n_features)(f)[1] >= min_dot
             cand = np.flatnonzero(~found).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
@@ -255,7 +250,7 @@ class PatchMemory:
                 lists.append(_assign(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
             pieces.append((ip, ix, vv))
             frame_of.append(np.full(keep.size, k, np.int64))
-        return (*_stack(pieces), np.concatenate(frame_of), np.concatenate(lists).astype(np.int32))
+        return (*stack_csr(pieces), np.concatenate(frame_of), np.concatenate(lists).astype(np.int32))
 
     def _probed(self, db, lists, n_features: int):
         """The index's search of CSR rows ``db`` filed under ``lists``."""
@@ -380,23 +375,18 @@ class PatchMemory:
         """Leader selection of ``features`` against the memory as it was (``search``) and the rows
         the batch adds as it goes: the batch's new CSR rows, their frames, and each frame's search of the old memory."""
         min_dot = 1.0 - self.radius * self.radius / 2.0
-        new = (np.zeros(1, np.int64), np.zeros(0, np.int32), np.zeros(0, np.float32))
-        olds, frame_of = [], []
+        batch = _Growing(self.n_features_)  # the rows earlier frames of the batch added
+        pieces, olds, frame_of = [], [], []
         for k, f in enumerate(features):
             oi, od = search(f)
-            best = od
-            if new[0].size > 1:  # the rows earlier frames of the batch added
-                best = np.maximum(od, _nearest(f, row_index(*new, self.n_features_), min_dot, enough=True)[1])
-            cand = np.flatnonzero(best < min_dot).astype(np.int64)
+            cand = np.flatnonzero((od < min_dot) & ~batch.reaches(f, min_dot)).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
-            new = (
-                np.concatenate([new[0], ip[1:] + new[0][-1]]),
-                np.concatenate([new[1], ix]).astype(np.int32),
-                np.concatenate([new[2], vv]).astype(np.float32),
-            )
+            batch.add(ip, ix, vv)
+            pieces.append((ip, ix, vv))
             frame_of.append(np.full(keep.size, first + k, np.int64))
             olds.append((oi, od))
+        new = stack_csr(pieces)
         return new, frame_of, olds
 
     # ------------------------------------------------------------------ scoring
