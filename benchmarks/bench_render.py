@@ -1,7 +1,8 @@
 """Rendering cost of the corridor world beside a plain MuJoCo render of a one-box scene, with
 everything drawn (``World.culling`` off: no culling of what the camera cannot see, the floor and
 ceiling whole) and with its picture difference, with ground truth from every pixel and from the
-patch grid's resolution (``TourSpec(truth="grid")``), and tour-writing throughput.
+patch grid's resolution (``TourSpec(truth="grid")``), the robot camera's cost beside the render's
+(``TourSpec(camera="robot")``: white balance, exposure, noise and JPEG), and tour-writing throughput.
 Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def main() -> None:
     m = spec.compile()
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    rows = []
+    rows, shots = [], []
     for w, h in ((720, 480), (64, 64)):
         r = mujoco.Renderer(m, h, w)
         base = median_ms(lambda: (r.update_scene(d, camera="c"), r.render()), 30)
@@ -68,6 +69,8 @@ def main() -> None:
             k = iter(range(10, 200))
             grid = median_ms(lambda: gg.render(next(k), with_truth=True), 30) if gg.truth_renderer else float("nan")
             rows.append((f"{w}x{h} {quality}", base, plain, whole, diff, share, truth, grid))
+            if w == 720 and quality == "fast":
+                shots = [g.render(i, with_truth=False)[0] for i in range(10, 200, 19)]
             g.close()
             gg.close()
     print(
@@ -80,6 +83,13 @@ def main() -> None:
             f"{diff:>7.3f} {share:>7.2%} {truth:>10.2f} {grid:>12.2f} {(truth - plain) / truth:>10.0%} "
             f"{(grid - plain) / grid:>10.0%}"
         )
+    from sim_worlds.camera import Camera, get_camera
+
+    cam = Camera(get_camera("robot"), seed=0)
+    k = iter(range(10**6))
+    robot = median_ms(lambda: cam.apply(shots[next(k) % len(shots)], next(k)), 30)
+    fast = rows[0][2]
+    print(f"robot camera on 720x480 frames: {robot:.2f} ms a frame, {robot / fast:.2f}x the render ({fast:.2f} ms)")
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
         write_tour(TourSpec(frames=a.tour_frames), f"{tmp}/t", progress=False)

@@ -87,19 +87,22 @@ class Camera:
         m = self.model
         if m.ideal:
             return frame
-        x = frame.astype(np.float32)
+        from ._camera_kernels import develop
+
+        frame = np.ascontiguousarray(frame, np.uint8)
+        gains = np.ones((2, 3), np.float32)  # white balance, then exposure
         if m.white_balance > 0:
-            x *= self.gains(i).astype(np.float32)
+            gains[0] = self.gains(i).astype(np.float32)
         if m.exposure:
-            mean = float(x.mean()) / 255.0
+            mean = float((frame.astype(np.float32) * gains[0]).mean()) / 255.0  # as numpy sums it
             if mean > 1e-3:
-                x *= np.float32((m.exposure_target / mean) ** m.exposure_strength)
+                gains[1] = np.float32((m.exposure_target / mean) ** m.exposure_strength)
+        noise = np.zeros(0, np.float32)
         if m.noise > 0:
             rng = np.random.default_rng([self.seed, 0x0015E, int(i)])
-            level = np.clip(x, 0, 255) / 127.5
-            sigma = m.noise * np.sqrt(level + 1 / 9)
-            x += rng.standard_normal(x.shape, dtype=np.float32) * sigma.astype(np.float32)
-        out = np.clip(np.round(x), 0, 255).astype(np.uint8)
+            noise = rng.standard_normal(frame.shape, dtype=np.float32).ravel()
+        out = np.empty(frame.shape, np.uint8)
+        develop(frame, gains, noise, np.float32(m.noise), out)
         if m.jpeg is not None:
             ok, buf = cv2.imencode(".jpg", cv2.cvtColor(out, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, m.jpeg])
             out = np.ascontiguousarray(cv2.cvtColor(cv2.imdecode(buf, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB))

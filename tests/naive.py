@@ -238,3 +238,16 @@ def sight(free, ox, oy, cell, x, y, yaw, half, step_angle, max_dist):
         ends.append((px, py))
     e = np.array(ends)
     return np.array([e[:, 0].min(), e[:, 1].min(), e[:, 0].max(), e[:, 1].max()]), seen
+
+
+def camera_develop(frame: np.ndarray, gains: np.ndarray, noise: np.ndarray | None, sigma: float) -> np.ndarray:
+    """The robot camera's gains, noise and rounding as numpy array expressions (float32):
+    ``sim_worlds._camera_kernels.develop``'s reference."""
+    x = frame.astype(np.float32)
+    x *= gains[0]
+    x *= gains[1]
+    if noise is not None:
+        level = np.clip(x, 0, 255) / 127.5
+        s = sigma * np.sqrt(level + 1 / 9)
+        x += noise.reshape(frame.shape) * s.astype(np.float32)
+    return np.clip(np.round(x), 0, 255).astype(np.uint8)

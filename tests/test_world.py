@@ -445,6 +445,25 @@ def test_the_robot_camera_changes_frames_reproducibly_and_per_frame():
         CameraModel(jpeg=101)
 
 
+def test_the_camera_kernel_matches_numpy_byte_for_byte():
+    """``develop`` (one pass of numba) gives the bytes of numpy's float32 array expressions: dark,
+    bright and clipped levels, gains above and below 1, with and without noise."""
+    from naive import camera_develop
+
+    from sim_worlds._camera_kernels import develop
+
+    rng = np.random.default_rng(3)
+    frame = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    frame[0, :, :] = 0
+    frame[1, :, :] = 255
+    for gains in (np.ones((2, 3)), [[1.06, 0.97, 0.98], [1.7, 1.7, 1.7]], [[0.9, 1.1, 1.0], [0.4, 0.4, 0.4]]):
+        gains = np.asarray(gains, np.float32)
+        for noise, sigma in ((None, 0.0), (rng.standard_normal(frame.size, dtype=np.float32), 3.0)):
+            out = np.empty_like(frame)
+            develop(frame, gains, np.zeros(0, np.float32) if noise is None else noise, np.float32(sigma), out)
+            assert np.array_equal(out, camera_develop(frame, gains, noise, sigma))
+
+
 def test_a_tour_with_the_robot_camera(tmp_path):
     spec = TourSpec(width=64, height=48, frames=3, masks=False, camera="robot", seed=2)
     out = write_tour(spec, tmp_path / "t", progress=False)
