@@ -315,6 +315,21 @@ def test_a_search_within_a_distance_is_exact_up_to_it_and_keeps_the_word_histogr
         mem.nearest(f, within=-0.1)
 
 
+def test_fit_frames_shares_the_patch_memorys_calibration_and_gives_the_same_memory(world_model):
+    """``FrameMemory.fit_frames`` calibrates on the patch memory's own memory of the even frames
+    and its odd frames' nearest patches, built once: the same words, threshold, calibration and
+    histograms as a frame memory fitted on an already fitted patch memory (which builds its own)."""
+    _, frames = world_model
+    shared = hdloc.FrameMemory().fit_frames(frames[:64])
+    patches = hdloc.PatchMemory().fit_frames(frames[:64])
+    own = hdloc.FrameMemory(patches).fit([patches.features(f) for f in frames[:64]])
+    np.testing.assert_array_equal(shared.patches.indices_, own.patches.indices_)
+    assert (shared.patches.median_, shared.patches.spread_) == (own.patches.median_, own.patches.spread_)
+    assert (shared.median_, shared.spread_, shared.novel_distance_) == (own.median_, own.spread_, own.novel_distance_)
+    np.testing.assert_array_equal(shared.descriptors_, own.descriptors_)
+    assert shared.threshold() > 0 and shared.spread_ > 0  # the calibration scored frames
+
+
 @pytest.mark.parametrize("threads", [2, 3])
 def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
     from hdloc._core.sparse import nearest_neighbour

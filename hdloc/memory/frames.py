@@ -124,6 +124,12 @@ class FrameMemory:
     ) -> FrameMemory:
         """Remember ``features`` (the training frames, in tour order, as ``patches`` reads them —
         the frames ``patches`` was fitted on); ``labels``: one int per frame (default -1). Returns self."""
+        return self._fit(features, labels, progress)
+
+    def _fit(self, features, labels, progress: bool, calibrated=None) -> FrameMemory:
+        """:meth:`fit`; ``calibrated``: the patch memory's own calibration on these frames
+        (:meth:`PatchMemory._fit`), whose memory of the even frames and odd frames' nearest patches
+        this calibration needs too (an exact memory only: an index learns its half's centroids anew)."""
         if self.patches is None or len(self.patches) == 0:
             raise NotFittedError("FrameMemory.fit needs a fitted PatchMemory (FrameMemory(patches)); or use fit_frames")
         features = list(features)
@@ -133,11 +139,11 @@ class FrameMemory:
         if labels.shape != (len(features),):
             raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
         novel = self.patches.threshold(self.patch_multiplier)
-        median, spread = self._calibration(features, novel, progress) if self.calibrate else (None, None)
+        median, spread = self._calibration(features, novel, progress, calibrated) if self.calibrate else (None, None)
         desc = [self._describe(self.patches, f, novel) for f in _progress(features, progress, "frame memory")]
         return self._set(np.array(desc), labels, novel, median, spread)
 
-    def _calibration(self, features: list[PatchFeatures], novel: float, progress: bool) -> tuple[float, float]:
+    def _calibration(self, features: list[PatchFeatures], novel: float, progress: bool, calibrated=None):
         """The held-out scores' median and spread (see the class)."""
         exclude = self.exclude
         if len(features) < 2 * exclude + 10:
@@ -146,11 +152,16 @@ class FrameMemory:
                 f"{len(features)}"
             )
         evens = features[0::2]
-        half = PatchMemory(self.patches.radius, index=self.patches.index).fit(evens, calibrate=False, progress=progress)
+        half, odd = (None, None) if calibrated is None or self.patches.index is not None else calibrated
+        if half is None:
+            half = PatchMemory(self.patches.radius, index=self.patches.index).fit(
+                evens, calibrate=False, progress=progress
+            )
+            odd = [None] * len(features[1::2])
         ref = np.array([self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
         scores = []
         for k, f in enumerate(_progress(features[1::2], progress, "frame memory, calibration")):
-            d = _l1_to_rows(ref, self._describe(half, f, novel))
+            d = _l1_to_rows(ref, self._describe(half, f, novel, odd[k]))
             far = np.abs(np.arange(0, len(features), 2) - (2 * k + 1)) > exclude
             if far.any():
                 scores.append(float(d[far].min()))
@@ -164,9 +175,13 @@ class FrameMemory:
         frames = list(frames)
         if self.patches is None:
             self.patches = PatchMemory(self.radius, self.config, self.index)
-        if len(self.patches) == 0:
-            self.patches.fit_frames(frames, progress=progress)
-        self.fit([self.patches.features(f) for f in frames], labels, progress=progress)
+        calibrated = None
+        if len(self.patches) == 0:  # as PatchMemory.fit_frames, keeping its calibration for this one's
+            feats = self.patches._frame_features(frames, progress)
+            calibrated = self.patches._fit(feats, True, progress)[1:]
+        else:
+            feats = [self.patches.features(f) for f in frames]
+        self._fit(feats, labels, progress, calibrated)
         self.bright_ = np.array([bright_cells(f, self.patches.config) for f in frames])
         return self
 

@@ -266,6 +266,12 @@ class PatchMemory:
         and eq. 5.6 over those grids gives the threshold terms — the frames a memory scores must
         not be in it, or every patch is its own nearest neighbour at distance 0.
         """
+        return self._fit(features, calibrate, progress)[0]
+
+    def _fit(self, features, calibrate: bool, progress: bool):
+        """:meth:`fit`, and its calibration's memory of the even frames with the odd frames'
+        :meth:`nearest` grids against it (``None, None`` without calibration), for a caller that
+        calibrates on the same split (:class:`~hdloc.memory.FrameMemory`)."""
         features = list(features)
         if not features:
             raise HdlocError("PatchMemory.fit needs at least one frame")
@@ -274,7 +280,7 @@ class PatchMemory:
             raise HdlocError(f"frames of different feature layouts: {sorted(nf)} bins")
         if self.index is not None and self.centroids_ is None:  # the index's centroids, from the frames to remember
             self.centroids_ = _learn_centroids(features, self.index)
-        median = spread = None
+        median = spread = half = odd = None
         if calibrate:
             if len(features) < 10:
                 raise HdlocError(
@@ -285,11 +291,10 @@ class PatchMemory:
             half.centroids_ = self.centroids_
             sel = half._select(features[0::2], progress="patch memory, half" if progress else None)
             half._set(*sel[:3], features[0].n_features, sel[3], lists=sel[4])
-            median, spread = _eq56(
-                [half.distances(f) for f in _progress(features[1::2], progress, "patch memory, calibration")]
-            )
+            odd = [half.nearest(f) for f in _progress(features[1::2], progress, "patch memory, calibration")]
+            median, spread = _eq56([d for _, d in odd])
         ip, ix, vv, fo, lists = self._select(features, progress="patch memory" if progress else None)
-        return self._set(ip, ix, vv, features[0].n_features, fo, median, spread, lists=lists)
+        return self._set(ip, ix, vv, features[0].n_features, fo, median, spread, lists=lists), half, odd
 
     def fit_frames(self, frames, calibrate: bool = True, progress: bool = False) -> PatchMemory:
         """:meth:`fit` on RGB frames with the memory's own features (``config``; default
@@ -297,9 +302,13 @@ class PatchMemory:
         memory fold while the location model keeps the thesis's binning: folding halves the memory's
         false alarms from lighting (grey walls whose hue jitters at low saturation) but costs the
         model percepts (``benchmarks/bench_novelty.py --achromatic``). Score with :meth:`distances_frame`."""
+        return self.fit(self._frame_features(frames, progress), calibrate, progress)
+
+    def _frame_features(self, frames, progress: bool) -> list[PatchFeatures]:
+        """RGB frames read with the memory's own features (``config``, default :data:`FOLDED_FEATURES`)."""
         if self.config is None:
             self.config, self._extractor = FOLDED_FEATURES, FeatureExtractor(FOLDED_FEATURES)
-        return self.fit([self._extractor(f) for f in _progress(frames, progress, "features")], calibrate, progress)
+        return [self._extractor(f) for f in _progress(frames, progress, "features")]
 
     def features(self, frame: np.ndarray) -> PatchFeatures:
         """A frame's features as this memory reads them (its own config, see :meth:`fit_frames`)."""
