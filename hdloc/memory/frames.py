@@ -168,9 +168,12 @@ class FrameMemory:
         scores = np.array(scores)
         return float(np.median(scores)), float(scores.std())
 
-    def fit_frames(self, frames, labels: Sequence[int] | None = None, progress: bool = False) -> FrameMemory:
+    def fit_frames(
+        self, frames, labels: Sequence[int] | None = None, progress: bool = False, bright: bool = True
+    ) -> FrameMemory:
         """:meth:`fit` on RGB frames: the patch memory (when not given, ``PatchMemory(radius, config)``)
-        is fitted on them with its own features (:meth:`PatchMemory.fit_frames`) first; also keeps
+        is fitted on them with its own features (:meth:`PatchMemory.fit_frames`) first, and its
+        calibration's memory of the even frames serves this one's too; with ``bright``, also keeps
         each frame's :func:`bright_cells` (``bright_``, for the lighting test). Returns self."""
         frames = list(frames)
         if self.patches is None:
@@ -182,7 +185,8 @@ class FrameMemory:
         else:
             feats = [self.patches.features(f) for f in frames]
         self._fit(feats, labels, progress, calibrated)
-        self.bright_ = np.array([bright_cells(f, self.patches.config) for f in frames])
+        if bright:
+            self.bright_ = np.array([bright_cells(f, self.patches.config) for f in frames])
         return self
 
     # ------------------------------------------------------------------ queries

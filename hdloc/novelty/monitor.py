@@ -229,8 +229,8 @@ class NoveltyMonitor:
         check_frame_size(frames[0].shape, self.model.frame_shape_, "frames[0]")
         labels = self.model.training_regions(len(frames))
         radius, index = self.config.radius, self.config.index
-        memory = PatchMemory(radius, index=index).fit_frames(frames, progress=progress)
-        places = FrameMemory(memory).fit([memory.features(f) for f in frames], labels, progress=progress)
+        places = FrameMemory(radius=radius, index=index).fit_frames(frames, labels, progress, bright=False)
+        memory = places.patches  # a PatchMemory(radius, index=index).fit_frames(frames) memory
         light = (
             FrameMemory(config=LIGHTING_FEATURES, radius=radius, calibrate=False, index=index).fit_frames(
                 frames, labels, progress
