@@ -55,6 +55,21 @@ def test_thinning_keeps_duplicates_and_drops_outliers():
     assert nearest[2] == pytest.approx(np.sqrt(2))
 
 
+def test_thinning_that_keeps_too_few_vectors_says_what_to_change(rng):
+    """Frames without near-twin patches (noise here; textured or small frames in practice) leave
+    the thesis's rule fewer vectors than clusters: a clear error naming the share alternative,
+    which then learns."""
+    from hdloc.percepts.learning import learn_percepts
+
+    frames = [hdloc.extract_features(rng.integers(0, 256, (64, 96, 3), dtype=np.uint8)) for _ in range(3)]
+    cfg = hdloc.PerceptConfig(k=8, min_cluster_size=0.01)
+    assert sum(thin_frame(f)[0].size for f in frames) < cfg.k
+    with pytest.raises(ValueError, match="thin_keep"):
+        learn_percepts(frames, cfg, np.random.default_rng(0))
+    p = learn_percepts(frames, hdloc.PerceptConfig(k=8, min_cluster_size=0.01, thin_keep=0.3), np.random.default_rng(0))
+    assert p.means.shape[0] >= 1 and p.n_database >= cfg.k
+
+
 def test_chamfer_matches_brute_force(rng):
     a = hdloc.extract_features(blocky_frame(rng, 45, 65))
     b = hdloc.extract_features(blocky_frame(rng, 45, 65))

@@ -211,6 +211,13 @@ def learn_percepts(
     else:
         indptr, indices, values = stack_features(features)
     n_db = indptr.shape[0] - 1
+    if config.thin and config.thin_keep is None and n_db < config.k <= n_vectors:
+        raise ValueError(
+            f"thinning kept {n_db} of {n_vectors} vectors, fewer than k={config.k}: the rule keeps only patches "
+            f"with a near twin in their frame (within the mean nearest distance / {config.thin_divisor:g}), which "
+            "textured or small frames rarely have; keep a share of each frame instead, e.g. "
+            "PerceptConfig(thin_keep=0.3), or thin=False"
+        )
     bar = tqdm(total=config.max_iter, desc="k-means", unit="iter", disable=not progress)
     means, counts, _, n_iter = kmeans_sparse(
         indptr,
