@@ -107,6 +107,32 @@ def _scan_leaf(node, qi, qv, t_indptr, t_indices, t_values, leaf_ptr, leaf_items
     return best, bl
 
 
+@njit(inline="always", **NJIT_FLAGS)
+def _answer(qi, qv, train, tree, mle, checks, hs, hn):
+    """:func:`tree_query`'s label for one query row (bins ``qi``, values ``qv``); ``train`` =
+    ``(t_indptr, t_indices, t_values, labels)``, ``tree`` = the centroid and node arrays in
+    :func:`tree_query`'s order; ``hs``, ``hn`` the best-bin-first heap's storage."""
+    t_indptr, t_indices, t_values, labels = train
+    c_indptr, c_indices, c_values, c_norm2, node_cent, node_child, node_leaf, node_label, node_major = tree[:9]
+    leaf_ptr, leaf_items = tree[9], tree[10]
+    size, node, first, seen, best, bl = 0, 0, True, 0, -np.inf, -1
+    while True:
+        node, size = _descend(
+            node, qi, qv, c_indptr, c_indices, c_values, c_norm2, node_cent, node_child, node_leaf, hs, hn, size, checks
+        )
+        if first:
+            first = False
+            if node_label[node] >= 0 and checks == 0:
+                return node_label[node]
+            if mle:
+                return node_major[node]
+        best, bl = _scan_leaf(node, qi, qv, t_indptr, t_indices, t_values, leaf_ptr, leaf_items, labels, best, bl)
+        seen += leaf_ptr[node + 1] - leaf_ptr[node]
+        if seen >= checks or size == 0:
+            return bl
+        node, size = _heap_pop(hs, hn, size)
+
+
 @njit(**NJIT_FLAGS)
 def tree_query(
     q_indptr,
@@ -142,46 +168,13 @@ def tree_query(
     n_nodes = node_leaf.shape[0]
     hs = np.empty(3 * n_nodes + 1, np.float64)
     hn = np.empty(3 * n_nodes + 1, np.int64)
+    train = (t_indptr, t_indices, t_values, labels)
+    tree = (c_indptr, c_indices, c_values, c_norm2, node_cent, node_child, node_leaf, node_label, node_major)
+    tree = tree + (leaf_ptr, leaf_items)
     for p in range(n):
         qi = q_indices[q_indptr[p] : q_indptr[p + 1]]
         qv = q_values[q_indptr[p] : q_indptr[p + 1]]
-        size = 0
-        node = 0
-        first = True
-        seen = 0
-        best = -np.inf
-        bl = -1
-        while True:
-            node, size = _descend(
-                node,
-                qi,
-                qv,
-                c_indptr,
-                c_indices,
-                c_values,
-                c_norm2,
-                node_cent,
-                node_child,
-                node_leaf,
-                hs,
-                hn,
-                size,
-                checks,
-            )
-            if first:
-                first = False
-                if node_label[node] >= 0 and checks == 0:
-                    bl = node_label[node]
-                    break
-                if mle:
-                    bl = node_major[node]
-                    break
-            best, bl = _scan_leaf(node, qi, qv, t_indptr, t_indices, t_values, leaf_ptr, leaf_items, labels, best, bl)
-            seen += leaf_ptr[node + 1] - leaf_ptr[node]
-            if seen >= checks or size == 0:
-                break
-            node, size = _heap_pop(hs, hn, size)
-        out[p] = bl
+        out[p] = _answer(qi, qv, train, tree, mle, checks, hs, hn)
     return out
 
 
