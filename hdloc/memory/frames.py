@@ -127,9 +127,9 @@ class FrameMemory:
         return self._fit(features, labels, progress)
 
     def _fit(self, features, labels, progress: bool, calibrated=None) -> FrameMemory:
-        """:meth:`fit`; ``calibrated``: the patch memory's own calibration on these frames
-        (:meth:`PatchMemory._fit`), whose memory of the even frames and odd frames' nearest patches
-        this calibration needs too (an exact memory only: an index learns its half's centroids anew)."""
+        """:meth:`fit`; ``calibrated``: ``(memory of the even frames, the odd frames' nearest
+        patches)`` from the patch memory's own calibration on these frames (:meth:`PatchMemory._fit`),
+        which this calibration needs too."""
         if self.patches is None or len(self.patches) == 0:
             raise NotFittedError("FrameMemory.fit needs a fitted PatchMemory (FrameMemory(patches)); or use fit_frames")
         features = list(features)
@@ -152,7 +152,7 @@ class FrameMemory:
                 f"{len(features)}"
             )
         evens = features[0::2]
-        half, odd = (None, None) if calibrated is None or self.patches.index is not None else calibrated
+        half, odd = calibrated or (None, None)
         if half is None:
             half = PatchMemory(self.patches.radius, index=self.patches.index).fit(
                 evens, calibrate=False, progress=progress
@@ -182,6 +182,8 @@ class FrameMemory:
         if len(self.patches) == 0:  # as PatchMemory.fit_frames, keeping its calibration for this one's
             feats = self.patches._frame_features(frames, progress)
             calibrated = self.patches._fit(feats, True, progress)[1:]
+            if self.patches.index is not None:  # an index's half here learns its own centroids: build it anew
+                calibrated = None
         else:
             feats = [self.patches.features(f) for f in frames]
         self._fit(feats, labels, progress, calibrated)
