@@ -1,5 +1,8 @@
 """Steps/s of the environments (single and async x2) and of the wrapped environment, beside
-the raw render cost of the same frames in the same run. Run: ``python benchmarks/bench_envs.py``."""
+the raw render cost of the same frames in the same run. CorridorNav is driven by a seeded random
+walk (forward three times in four, else a turn), so it sees corridors as an exploring agent does;
+always forward, it soon faces a wall, which draws in half the time.
+Run: ``python benchmarks/bench_envs.py``."""
 
 from __future__ import annotations
 
@@ -8,12 +11,20 @@ import time
 import numpy as np
 
 
+def walk(n: int, n_envs: int = 0) -> np.ndarray:
+    """A seeded random walk of CorridorNav's actions: 0 forward (p 3/4), 1 or 2 a turn."""
+    a = np.random.default_rng(0).choice(3, size=(n, max(n_envs, 1)), p=[0.75, 0.125, 0.125])
+    return a if n_envs else a[:, 0]
+
+
 def steps_per_s(env, n: int, action) -> float:
+    """Steps/s over ``n`` steps; ``action`` is one action, or one per step (a sequence)."""
+    actions = action if isinstance(action, np.ndarray) and len(action) == n else [action] * n
     env.reset(seed=0)
     t = time.perf_counter()
     done = 0
-    for _ in range(n):
-        out = env.step(action)
+    for i in range(n):
+        out = env.step(actions[i])
         done += 1
         term, trunc = out[2], out[3]
         if np.any(term) or np.any(trunc):
@@ -37,17 +48,18 @@ def main() -> None:
             g.renderer.rgb()
         raw = n / (time.perf_counter() - t)
         g.close()
-        for env_id, action in (("hdloc/CorridorTour-v0", 0), ("hdloc/CorridorNav-v0", 0)):
+        for env_id in ("hdloc/CorridorTour-v0", "hdloc/CorridorNav-v0"):
+            nav = "Nav" in env_id
             kw = dict(width=w, height=h)
-            if "Tour" in env_id:
+            if not nav:
                 kw["max_frames"] = 2000
             env = gym.make(env_id, **kw)
-            single = steps_per_s(env, n, action)
+            single = steps_per_s(env, n, walk(n) if nav else 0)
             env.close()
             venv = gym.make_vec(
                 env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw
             )
-            vec = steps_per_s(venv, n // 2, np.zeros(2, np.int64)) * 2
+            vec = steps_per_s(venv, n // 2, walk(n // 2, 2) if nav else np.zeros((n // 2, 2), np.int64)) * 2
             venv.close()
             rows.append((f"{env_id.split('/')[1]} {w}x{h}", raw, single, vec))
         # wrapped: a model trained on 60 frames of this size
@@ -67,13 +79,14 @@ def main() -> None:
         if w == 64:  # the agents' quality: no mirror, 20 m draw distance, fewer lights
             for env_id in ("hdloc/CorridorTour-v0", "hdloc/CorridorNav-v0"):
                 kw = dict(width=w, height=h, quality="rl", **({"max_frames": 2000} if "Tour" in env_id else {}))
+                nav = "Nav" in env_id
                 env = gym.make(env_id, **kw)
-                single = steps_per_s(env, n, 0)
+                single = steps_per_s(env, n, walk(n) if nav else 0)
                 env.close()
                 venv = gym.make_vec(
                     env_id, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kw
                 )
-                vec = steps_per_s(venv, n // 2, np.zeros(2, np.int64)) * 2
+                vec = steps_per_s(venv, n // 2, walk(n // 2, 2) if nav else np.zeros((n // 2, 2), np.int64)) * 2
                 venv.close()
                 rows.append((f"{env_id.split('/')[1]} {w}x{h} quality=rl", raw, single, vec))
     print(f"{'environment':<36} {'raw render/s':>12} {'steps/s':>9} {'async x2':>9} {'steps/raw':>10}")

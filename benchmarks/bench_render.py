@@ -90,14 +90,15 @@ def main() -> None:
     robot = median_ms(lambda: cam.apply(shots[next(k) % len(shots)], next(k)), 30)
     fast = rows[0][2]
     print(f"robot camera on 720x480 frames: {robot:.2f} ms a frame, {robot / fast:.2f}x the render ({fast:.2f} ms)")
-    with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        write_tour(TourSpec(frames=a.tour_frames), f"{tmp}/t", progress=False)
-        dt = time.perf_counter() - t
-    print(
-        f"tour of {a.tour_frames} frames 720x480 with ground truth written in {dt:.1f} s ({a.tour_frames / dt:.1f} "
-        "frames/s; target <= 60 s)"
-    )
+    for truth in ("pixels", "grid"):
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            write_tour(TourSpec(frames=a.tour_frames, truth=truth), f"{tmp}/t", progress=False)
+            dt = time.perf_counter() - t
+        print(
+            f"tour of {a.tour_frames} frames 720x480 with {truth} truth written in {dt:.1f} s "
+            f"({a.tour_frames / dt:.1f} frames/s; target >= 30 frames/s)"
+        )
 
 
 if __name__ == "__main__":

@@ -341,6 +341,9 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
             frame, truth, masks = gen.render(i, with_truth=spec.masks)
             writer.add(frame, truth, masks)
             bar.update(1)
+    except BaseException:
+        writer.drain()  # what was rendered is on disk for a resume; the first error is the one raised
+        raise
     finally:
         bar.close()
         gen.close()

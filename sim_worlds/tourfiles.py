@@ -14,8 +14,11 @@ import json
 import os
 import re
 import tempfile
+import threading
 import warnings
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -46,20 +49,48 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
+#: zlib level 1 with its run-length strategy and libpng's three fast row filters: lossless like
+#: every PNG, 1.4-1.5x faster to encode than level 1's defaults and 3-20 % smaller on rendered
+#: 720x480 frames, plain, through the robot camera and with the fittings (benchmarks/bench_render.py)
+PNG_OPTIONS = (
+    cv2.IMWRITE_PNG_COMPRESSION,
+    1,
+    cv2.IMWRITE_PNG_STRATEGY,
+    cv2.IMWRITE_PNG_STRATEGY_RLE,
+    cv2.IMWRITE_PNG_FILTER,
+    cv2.IMWRITE_PNG_FAST_FILTERS,
+)
+
+
 def _png(img: np.ndarray) -> bytes:
-    ok, buf = cv2.imencode(
-        ".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img, [cv2.IMWRITE_PNG_COMPRESSION, 1]
-    )
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img, PNG_OPTIONS)
     if not ok:  # pragma: no cover
         raise RuntimeError("PNG encoding failed")
     return buf.tobytes()
+
+
+_ENCODER: tuple[int, ThreadPoolExecutor] | None = None
+_ENCODER_LOCK = threading.Lock()
+
+
+def _encoder() -> ThreadPoolExecutor:
+    """This process's one thread that encodes and writes frames (made again after a fork, whose
+    child has the object but not the thread). One thread for every writer: each writer's frames
+    stay in order, and OpenCV's encoder releases the GIL, so it runs beside the next render."""
+    global _ENCODER
+    with _ENCODER_LOCK:
+        if _ENCODER is None or _ENCODER[0] != os.getpid():
+            _ENCODER = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="tour-writer"))
+        return _ENCODER[1]
 
 
 class TourWriter:
     """Writes frames with their ground truth into a tour directory, one at a time.
 
     Every file is written to a temporary name and renamed; ``progress.jsonl`` records each
-    finished frame, so an interrupted writer can be continued (``resume=True``). ``close(meta)``
+    finished frame, so an interrupted writer can be continued (``resume=True``). Frames are
+    encoded and written by a background thread, at most :attr:`PENDING` behind :meth:`add`; an
+    error there is raised by the next :meth:`add`, :meth:`wait` or :meth:`close`. ``close(meta)``
     writes ``truth.csv``, ``masks.npz`` and, last, ``meta.json``. Used by :func:`write_tour`
     and by the ``RecordTour`` wrapper of ``envs``.
     """
@@ -103,31 +134,40 @@ class TourWriter:
                     row = json.loads(line)
                 except json.JSONDecodeError:
                     break  # a line cut by the interrupt
-                if not (out / "frames" / f"{row['frame']:06d}.png").exists():
-                    break
+                if row.get("frame") != len(self.rows) or not (out / "frames" / f"{row['frame']:06d}.png").exists():
+                    break  # frames are recorded in order: none after a gap counts
                 self.rows.append(row)
             prog.write_text("".join(json.dumps(r) + "\n" for r in self.rows))
         self._prog = open(prog, "a")  # noqa: SIM115 - open while the tour is written; closed in close()
+        self._pending: deque[Future] = deque()
+        self._failed = False  # a background write failed: later frames are not written (no gaps)
+
+    #: frames handed to the background thread and not yet written, at most
+    PENDING = 2
 
     def __len__(self) -> int:
         return len(self.rows)
 
     def add(self, frame: np.ndarray, truth: dict, masks: dict | None = None) -> None:
-        """Append frame ``len(self)`` with its truth row (``objects``: a list of ids) and masks, if any."""
+        """Append frame ``len(self)`` with its truth row (``objects``: a list of ids) and masks, if any.
+
+        The frame (and its pixel masks) are copied, so the caller may reuse its arrays at once."""
+        while len(self._pending) >= self.PENDING:
+            self._pending.popleft().result()
+        if self._failed:
+            self.wait()  # an earlier frame's error, from a write already collected
+            raise RuntimeError(f"an earlier frame of {self.out} could not be written; the tour stops there")
         i = len(self.rows)
         truth = dict(truth, frame=i)
-        _atomic_write_bytes(self.out / "frames" / f"{i:06d}.png", _png(frame))
         masks = masks or {}
         ids = masks.get("object_pixels")
         refl = masks.get("reflection_pixels")
+        pixel_masks = None
         if (ids is not None and (ids >= 0).any()) or (refl is not None and refl.any()):
             h, w = frame.shape[:2]
-            ids = ids if ids is not None else np.full((h, w), -1, np.int16)
-            refl = refl if refl is not None else np.zeros((h, w), bool)
-            _atomic_write_bytes(
-                self.out / "pixel_masks" / f"{i:06d}.npz",
-                _npz_bytes(object_pixels=ids, reflection_pixels=np.packbits(refl), shape=np.array(frame.shape[:2])),
-            )
+            ids = ids.copy() if ids is not None else np.full((h, w), -1, np.int16)
+            refl = np.packbits(refl) if refl is not None else np.packbits(np.zeros((h, w), bool))
+            pixel_masks = {"object_pixels": ids, "reflection_pixels": refl, "shape": np.array(frame.shape[:2])}
         og = masks.get("object_grid")
         rg = masks.get("reflection_grid")
         truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
@@ -136,13 +176,45 @@ class TourWriter:
         truth["_fixture_grid"] = _sparse_grid(np.where(fg > 0, fg, -1)) if fg is not None else ([], [])
         mg = masks.get("material_grid")
         truth["_material_grid"] = mg.ravel().tolist() if mg is not None else None
-        self._prog.write(json.dumps(truth) + "\n")
-        self._prog.flush()
+        self._pending.append(_encoder().submit(self._write, i, np.array(frame), pixel_masks, json.dumps(truth)))
         self.rows.append(truth)
+
+    def _write(self, i: int, frame: np.ndarray, pixel_masks: dict | None, row: str) -> None:
+        """Frame ``i``'s files, then its line in ``progress.jsonl`` (the background thread's work)."""
+        if self._failed:
+            return
+        try:
+            _atomic_write_bytes(self.out / "frames" / f"{i:06d}.png", _png(frame))
+            if pixel_masks is not None:
+                _atomic_write_bytes(self.out / "pixel_masks" / f"{i:06d}.npz", _npz_bytes(**pixel_masks))
+            self._prog.write(row + "\n")
+            self._prog.flush()
+        except BaseException:
+            self._failed = True
+            raise
+
+    def drain(self) -> BaseException | None:
+        """Wait for every frame added so far; return the first error of their writes, if any."""
+        first = None
+        while self._pending:
+            try:
+                self._pending.popleft().result()
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                first = first or exc
+        return first
+
+    def wait(self) -> None:
+        """Block until every frame added so far is written, raising the first error of any."""
+        exc = self.drain()
+        if exc is not None:
+            raise exc
 
     def close(self, meta: dict) -> Path:
         """Finish the tour: ``truth.csv``, ``masks.npz``, then ``meta.json``."""
-        self._prog.close()
+        try:
+            self.wait()
+        finally:
+            self._prog.close()
         n = len(self.rows)
         og_all = np.full((n, *self.grid_shape), -1, np.int16)
         rg_all = np.zeros((n, *self.grid_shape), bool)

@@ -189,6 +189,54 @@ def test_interrupted_tour_resumes(tmp_path):
         assert ta == tb
 
 
+def test_a_failed_frame_write_stops_the_tour_where_it_can_resume(tmp_path, monkeypatch):
+    """Frames are encoded and written in a background thread: a write that fails there (a full
+    disk) raises from write_tour, leaves the frames before it recorded without a gap, and a resume
+    then gives the same tour as one written in one go."""
+    import sim_worlds.tourfiles as tf
+
+    spec = TourSpec(frames=6, **SMALL)
+    full = write_tour(spec, tmp_path / "ref", progress=False)
+    real, calls = tf._png, []
+
+    def full_disk(img):
+        calls.append(1)
+        if len(calls) == 4:
+            raise OSError(28, "No space left on device")
+        return real(img)
+
+    monkeypatch.setattr(tf, "_png", full_disk)
+    out = tmp_path / "t"
+    with pytest.raises(OSError, match="No space"):
+        write_tour(spec, out, progress=False)
+    rows = [json.loads(line) for line in (out / "progress.jsonl").read_text().splitlines()]
+    assert [r["frame"] for r in rows] == [0, 1, 2]  # nothing after the failed frame 3
+    assert not (out / "meta.json").exists()
+    monkeypatch.setattr(tf, "_png", real)
+    write_tour(spec, out, resume=True, progress=False)
+    for (fa, ta), (fb, tb) in zip(read_tour(out), read_tour(full)):
+        np.testing.assert_array_equal(fa, fb)
+        assert ta == tb
+
+
+def test_the_writer_copies_what_it_is_given(tmp_path):
+    """add() returns before the frame is written: the caller may overwrite its array at once."""
+    from sim_worlds import TourWriter
+    from sim_worlds.truth import truth_row
+
+    rng = np.random.default_rng(0)
+    shown = [rng.integers(0, 256, (40, 60, 3), dtype=np.uint8) for _ in range(3)]
+    buffer = np.empty_like(shown[0])
+    w = TourWriter(tmp_path / "t", {"test": 1}, (3, 5))
+    for i, f in enumerate(shown):
+        buffer[:] = f  # one buffer for every frame, as a camera driver might hand it over
+        row = dict(floor=3, x=float(i), y=0.0, yaw=0.0, distance=0.0, turning=0)
+        w.add(buffer, truth_row(**row, world="w", hallway="H1", stretch="H1", day="d", objects=(), masks=None))
+    w.close({"world": "w", "width": 60, "height": 40})
+    for (got, _), f in zip(read_tour(tmp_path / "t"), shown):
+        np.testing.assert_array_equal(got, f)
+
+
 def _progress_rows(tour_dir):
     t = read_tour(tour_dir)
     m = t.masks()
