@@ -109,8 +109,10 @@ class FrameRenderer:
         r.update_scene(self.world.data, camera=self.world.cam_id)
         return r.render().copy()
 
-    def segmentation(self) -> np.ndarray:
-        """``(H, W)`` int32 geom id per pixel, −1 for background (reflections are not drawn).
+    def segmentation(self, sample: int = 1) -> np.ndarray:
+        """``(H, W)`` int32 geom id per pixel, −1 for background (reflections are not drawn);
+        ``sample > 1``: ``(H // sample, W // sample)``, the picture a renderer that many times
+        smaller would draw, drawn into a corner of this one's buffer (no second GL context).
 
         The scene is drawn in MuJoCo's id colours (``mjRND_SEGMENT`` and ``mjRND_IDCOLOR``: each
         scene geom in the colour of its index + 1) through the ordinary RGB read, and the colours
@@ -124,7 +126,7 @@ class FrameRenderer:
         old = flags[mujoco.mjtRndFlag.mjRND_SEGMENT], flags[mujoco.mjtRndFlag.mjRND_IDCOLOR]
         flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
         try:
-            rgb = r.render()
+            rgb = r.render() if sample == 1 else _render_corner(r, self.width // sample, self.height // sample)
         finally:
             flags[mujoco.mjtRndFlag.mjRND_SEGMENT], flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = old
         geom = int(mujoco.mjtObj.mjOBJ_GEOM)
@@ -138,6 +140,10 @@ class FrameRenderer:
             code |= rgb[..., 2].astype(np.int32) << 16
         return lut[np.minimum(code, lut.size - 1)]
 
+    def sampled(self, sample: int) -> SampledRenderer:
+        """The segmentation of this renderer's camera at ``1 / sample`` of its size, as a renderer."""
+        return SampledRenderer(self, sample)
+
     def close(self) -> None:
         if self._r is not None:
             self._r.close()
@@ -147,3 +153,36 @@ class FrameRenderer:
         d = self.__dict__.copy()
         d["_r"] = None
         return d
+
+
+class SampledRenderer:
+    """A :class:`FrameRenderer`'s segmentation ``sample`` times smaller (``width`` and ``height``
+    are the small picture's), drawn with that renderer's GL context and scene. Closing it leaves
+    the frame renderer open: the frame renderer owns the context."""
+
+    def __init__(self, frames: FrameRenderer, sample: int) -> None:
+        if sample < 1 or frames.width % sample or frames.height % sample:
+            raise ValueError(f"sample must divide the frame size {frames.width}x{frames.height}; got {sample}")
+        self.frames, self.sample = frames, int(sample)
+        self.world = frames.world
+        self.width, self.height = frames.width // sample, frames.height // sample
+
+    def segmentation(self) -> np.ndarray:
+        return self.frames.segmentation(self.sample)
+
+    def close(self) -> None:
+        pass
+
+
+def _render_corner(r, width: int, height: int) -> np.ndarray:
+    """RGB of ``r``'s scene drawn into the ``width × height`` viewport at the corner of its buffer:
+    the same projection and pixels as a renderer of that size (the aspect is the buffer's)."""
+    import mujoco
+
+    rect = mujoco.MjrRect(0, 0, width, height)
+    if r._gl_context:
+        r._gl_context.make_current()
+    mujoco.mjr_render(rect, r.scene, r._mjr_context)
+    out = np.empty((height, width, 3), np.uint8)
+    mujoco.mjr_readPixels(out, None, rect, r._mjr_context)
+    return np.flipud(out) if r._gl_context else out

@@ -50,8 +50,9 @@ _WORLD_CACHE: dict = {}
 
 #: how a tour's masks are made: ``pixels`` from a segmentation of every pixel (and pixel masks for
 #: frames that show an object or a mirrored light); ``grid`` from one at the patch grid's
-#: resolution (``sim_worlds.truth.grid_frame_masks``: a fifth of the frame's size, about a fifth
-#: of the cost), when the frame's width and height are multiples of its pitch (otherwise pixels)
+#: resolution (``sim_worlds.truth.grid_frame_masks``: a fifth of the frame's size, drawn in a corner
+#: of the frame renderer's own buffer; about a quarter of the pixels' cost), when the frame's width
+#: and height are multiples of its pitch (otherwise pixels)
 TRUTH_RESOLUTIONS = ("pixels", "grid")
 
 
@@ -244,9 +245,9 @@ class TourGenerator:
         if level not in self._renderers:
             from .truth import GRID_SAMPLE
 
-            w, s, g = self.storeys[level], self.spec, GRID_SAMPLE
-            truth = FrameRenderer(w, s.width // g, s.height // g) if self._grid else None
-            self._renderers[level] = (FrameRenderer(w, s.width, s.height), truth)
+            w, s = self.storeys[level], self.spec
+            frames = FrameRenderer(w, s.width, s.height)
+            self._renderers[level] = (frames, frames.sampled(GRID_SAMPLE) if self._grid else None)
         return self._renderers[level]
 
     def __len__(self) -> int:

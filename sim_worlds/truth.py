@@ -141,7 +141,7 @@ def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarra
     f = (h / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
     c = np.array([x, y, world.camera.height])
     fwd, right, up = _camera_axes(world, yaw)
-    out = np.zeros((h, w), np.uint8)
+    out = None  # drawn at the frame's size only when a panel is mirrored in view
     for p in world.panels:
         if p.kind not in ("window", "skylight"):
             continue
@@ -158,7 +158,11 @@ def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarra
         u = w / 2 + f * (rel @ right) / depth
         v = h / 2 - f * (rel @ up) / depth
         poly = np.round(np.stack([u, v], 1) * 4).astype(np.int32)
+        if out is None:
+            out = np.zeros((h, w), np.uint8)
         cv2.fillConvexPoly(out, poly, 1, lineType=cv2.LINE_8, shift=2)
+    if out is None:
+        return np.zeros((hs, ws), bool)
     floor = seg == world.floor_geom
     if sample > 1:
         out = out[sample // 2 :: sample, sample // 2 :: sample]
