@@ -49,7 +49,7 @@ class _Base(gym.Env):
         masks: bool,
         truth_in_obs: bool,
         render_mode: str | None,
-        details: bool = False,
+        details: bool = True,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
@@ -140,7 +140,8 @@ class CorridorTourEnv(_Base):
     max_frames : cut tours to this many frames
     masks : put masks in ``info`` (costs one segmentation render per step)
     truth_in_obs : observation is a ``Dict`` with the hallway index and pose beside the frame
-    details : the building with its fittings (doors, boards, signs, vents: ``sim_worlds.details``)
+    details : the building with its fittings (doors, boards, signs, vents: ``sim_worlds.details``; the
+        default); False: the plain world of painted walls and tiles
     """
 
     def __init__(
@@ -157,7 +158,7 @@ class CorridorTourEnv(_Base):
         masks: bool = False,
         truth_in_obs: bool = False,
         render_mode: str | None = None,
-        details: bool = False,
+        details: bool = True,
     ) -> None:
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
         routes = self._building.routes if self._building is not None else self._plan.routes
@@ -254,7 +255,7 @@ class CorridorNavEnv(_Base):
     forward speed (negative: stay) times ``step_m`` and turn rate times ``turn_deg``
     (positive: left). Walls stop the robot. The observation is a ``Dict`` with the frame and
     the goal hallway's index. Reward: +1 on reaching the goal hallway (terminated), −0.01 per
-    step; truncated after ``max_steps``. ``details``: the building with its fittings.
+    step; truncated after ``max_steps``. ``details``: the building with its fittings (the default).
 
     On a building of several floors (``world="thesis_building"``, ``procedural-SEED-buildingN``)
     the lifts are part of the world: a fourth action (``Discrete(4)``; continuous: a third
@@ -281,7 +282,7 @@ class CorridorNavEnv(_Base):
         masks: bool = False,
         truth_in_obs: bool = False,
         render_mode: str | None = None,
-        details: bool = False,
+        details: bool = True,
     ) -> None:
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
         loop = [h.name for p in self._plans for h in p.hallways if h.name in _route_hallways(p)]

@@ -58,7 +58,8 @@ class ExperimentConfig:
     whole loop); ``by`` the label recognition is scored against; ``workers`` render the tours;
     ``camera`` the camera model of every tour (``"robot"``: auto white balance and exposure,
     noise, JPEG; ``"ideal"``: the rendered picture); ``details`` renders the building with its
-    fittings (doors, boards, signs, finer textures: ``sim_worlds.details``)."""
+    fittings (doors, boards, signs, finer textures: ``sim_worlds.details``; the default), False the
+    plain world."""
 
     out: str = "runs/experiment"
     world: str = "thesis_floor3"
@@ -72,7 +73,7 @@ class ExperimentConfig:
     workers: int = 2
     force: bool = False
     camera: str = "robot"
-    details: bool = False
+    details: bool = True
 
     @property
     def size(self) -> tuple[int, int]:

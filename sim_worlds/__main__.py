@@ -61,7 +61,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--camera", default="ideal", help="camera model: ideal (the rendered picture) or robot (AWB, AE, noise, JPEG)"
     )
-    t.add_argument("--details", action="store_true", help="with the fittings: doors, boards, signs, vents")
+    t.add_argument(
+        "--details",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="with the fittings: doors, boards, signs, vents (the default); --no-details: the plain world",
+    )
     t.add_argument("--out", required=True)
     t.add_argument("--resume", action="store_true", help="continue an interrupted tour in --out")
     t.add_argument("--no-progress", action="store_true")

@@ -73,7 +73,7 @@ class TourSpec:
     objects: tuple[ObjectPlacement, ...] = ()
     masks: bool = True  # object and mirror masks (one segmentation render per frame)
     camera: str = "ideal"  # the camera model (sim_worlds.camera.CAMERAS): "ideal" or "robot"
-    details: bool = False  # the building's fittings (sim_worlds.details): doors, boards, signs, finer textures
+    details: bool = True  # the building's fittings (sim_worlds.details): doors, boards, signs; False: the plain world
     truth: str = "pixels"  # "grid": masks from a segmentation at the patch grid's resolution (no pixel masks)
 
     def __post_init__(self) -> None:

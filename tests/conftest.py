@@ -34,14 +34,26 @@ def frame(rng):
 WORLD_W, WORLD_H = 240, 160
 
 
-@pytest.fixture(scope="session")
-def world_model():
-    """A model trained on the first 120 frames of the partial route (H1, the start of H2), and
-    those frames. Shared by the test modules: copy the model before teaching it anything."""
+def _world_model(details: bool):
     import hdloc
     from sim_worlds import TourGenerator, TourSpec
 
-    g = TourGenerator(TourSpec(route="partial", frames=120, width=WORLD_W, height=WORLD_H))
+    g = TourGenerator(TourSpec(route="partial", frames=120, width=WORLD_W, height=WORLD_H, details=details))
     frames = [g.render(i, False)[0] for i in range(120)]
     cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005))
     return hdloc.train_location_model(frames, cfg), frames
+
+
+@pytest.fixture(scope="session")
+def world_model():
+    """A model trained on the first 120 frames of the partial route (H1, the start of H2) of the
+    default world (with its fittings), and those frames. Shared by the test modules: copy the model
+    before teaching it anything."""
+    return _world_model(True)
+
+
+@pytest.fixture(scope="session")
+def plain_world_model():
+    """:func:`world_model` on the plain world (``details=False``: painted walls, tiles, lamps), the
+    building the thesis describes, for the thesis's detectors where their premise holds."""
+    return _world_model(False)

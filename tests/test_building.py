@@ -1,6 +1,7 @@
 """Buildings of several floors as one world: the lift, routes across floors, the truth of them."""
 
 import csv
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -75,7 +76,7 @@ def test_frames_on_one_floor_are_that_floor_alone(ride):
     floor 3 can be in it."""
     g, out = ride
     storey2 = world_building("thesis_building").storeys()[0]
-    alone = build_world(storey2, 0)
+    alone = build_world(replace(storey2, details=g.spec.details), 0)  # as the tour's spec builds it
     alone.set_day(g.day)  # the tour's day, jittered by its seed
     r = FrameRenderer(alone, 96, 64)
     checked = 0

@@ -115,7 +115,8 @@ def test_experiment_small(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def novelty_tours(tmp_path_factory):
-    """Trained on H1 and the start of H2; a further drive into H3 (never seen) past a chair and a pale poster in H1."""
+    """Trained on H1 and the start of H2; a further drive into H3 (never seen) past an orange cone and
+    a pale poster in H1 (a cone: a red chair is the colour of the fittings' doors, so not novel)."""
     root = tmp_path_factory.mktemp("novelty")
     size = ["--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
     assert main(["tour", "--frames", "120", "--seed", "0", "--out", str(root / "train"), *size]) == 0
@@ -128,7 +129,7 @@ def novelty_tours(tmp_path_factory):
                 "--seed",
                 "7",
                 "--object",
-                "chair:12:0.3",
+                "cone:12:0.3",
                 "--object",
                 "pale_poster:20:1.1",
                 "--out",
@@ -174,7 +175,7 @@ def test_novelty_finds_learns_and_reports(novelty_run):
     # H3's orange lines no trained stretch: distinguishable (the judge's target), and reported as such
     assert truth["novel_stretches"][0]["kind"] == "distinguishable" and truth["distinguishable"]["declared"] == 1
     assert truth["lookalike"]["n_stretches"] == 0 and "look-alike untrained stretches" in out
-    assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the chair
+    assert truth["objects_eligible"] == 1 and truth["objects_true"] >= 1 and truth["object_recall"] == 1.0  # the cone
     # the pale poster is a known hard case for colour features: reported apart, whether found or not
     assert [(h["object"], h["kind"]) for h in truth["hard_objects"]] == [(1, "pale_poster")]
     assert "pale_poster (object 1; a known hard case for colour features, not judged)" in out
@@ -327,18 +328,24 @@ def test_correspondence_evaluation_on_a_real_pair(tmp_path, capsys):
 
 
 def test_experiment_details_reach_every_tour(tmp_path):
-    """``hdloc experiment --details`` renders every tour with the building's fittings."""
+    """``hdloc experiment`` renders every tour with the building's fittings (``--details``, the
+    default), and every tour without them with ``--no-details``."""
     from hdloc.cli import build_parser
     from hdloc.experiment import ExperimentConfig, run_experiment
 
     a = build_parser().parse_args(["experiment", "--details", "--out", str(tmp_path / "e")])
-    assert a.details is True and build_parser().parse_args(["experiment"]).details is False
-    seen = []
+    assert a.details is True and build_parser().parse_args(["experiment"]).details is True
+    assert build_parser().parse_args(["experiment", "--no-details"]).details is False
+    for details in (True, False):
+        seen = []
 
-    def render(jobs, workers):
-        seen.extend(spec for spec, _ in jobs)
-        raise KeyboardInterrupt  # stop before any rendering
+        def render(jobs, workers, seen=seen):
+            seen.extend(spec for spec, _ in jobs)
+            raise KeyboardInterrupt  # stop before any rendering
 
-    with pytest.raises(KeyboardInterrupt):
-        run_experiment(ExperimentConfig(out=str(tmp_path / "e"), frames=10, details=True), render=render)
-    assert len(seen) == 5 and all(s.details for s in seen)
+        with pytest.raises(KeyboardInterrupt):
+            run_experiment(
+                ExperimentConfig(out=str(tmp_path / f"e{details}"), frames=10, details=details), render=render
+            )
+        assert len(seen) == 5 and all(s.details is details for s in seen)
+    assert ExperimentConfig().details is True

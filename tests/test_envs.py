@@ -203,8 +203,9 @@ def small_model():
 
     g = TourGenerator(TourSpec(route="partial", frames=60, **SMALL))
     frames = [g.render(i, False)[0] for i in range(60)]
-    cfg = hdloc.LocationConfig(
-        percepts=hdloc.PerceptConfig(k=8, min_cluster_size=0.01), regions=hdloc.RegionConfig(min_region_frames=10)
+    cfg = hdloc.LocationConfig(  # no thinning on 20-patch frames, as LocationConfig.for_tour decides
+        percepts=hdloc.PerceptConfig(k=8, min_cluster_size=0.01, thin=False),
+        regions=hdloc.RegionConfig(min_region_frames=10),
     )
     return hdloc.train_location_model(frames, cfg), frames
 

@@ -11,7 +11,10 @@ CFG = LocationConfig(percepts=PerceptConfig(k=12, min_cluster_size=0.01))
 
 
 def _frames(day="sunny", seed=1, n=140, route="partial"):
-    g = TourGenerator(TourSpec(day=day, seed=seed, route=route, frames=n, width=128, height=96))
+    # the plain world the thesis describes (painted walls, tiles): the thesis's model summarises a
+    # region by one mean per percept, and on the fittings' finer surfaces it recognises far less
+    # (the README's figures); these tests check the model's mechanics where its premise holds
+    g = TourGenerator(TourSpec(day=day, seed=seed, route=route, frames=n, width=128, height=96, details=False))
     out, labels = [], []
     for i in range(len(g)):
         f, t, _ = g.render(i, with_truth=False)

@@ -63,7 +63,8 @@ def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
 
 def test_a_placed_object_is_confirmed_where_the_truth_says_learned_and_not_found_unchanged(monitor):
     spec = dict(route="partial", frames=40, width=WORLD_W, height=WORLD_H, seed=4)
-    g = TourGenerator(TourSpec(objects=(ObjectPlacement("chair", 12, 0.3),), **spec))
+    # an orange cone, a colour the hallway lacks (a red chair is the colour of the fittings' doors)
+    g = TourGenerator(TourSpec(objects=(ObjectPlacement("cone", 12, 0.3),), **spec))
     n_percepts, n_words = monitor.model.n_percepts, len(monitor.memory)
     learned = []
     for i in range(len(g)):
@@ -71,12 +72,12 @@ def test_a_placed_object_is_confirmed_where_the_truth_says_learned_and_not_found
         step = monitor.step(frame)
         for o in step.learned_objects:
             learned.append((i, o, masks["object_grid"], frame))
-    assert len(learned) == 1  # the chair, once
+    assert len(learned) == 1  # the cone, once
     i, obj, og, frame = learned[0]
-    assert obj.confirmed and np.mean(og[obj.cells[:, 0], obj.cells[:, 1]] >= 0) >= 0.8  # on the chair
+    assert obj.confirmed and np.mean(og[obj.cells[:, 0], obj.cells[:, 1]] >= 0) >= 0.8  # on the cone
     assert monitor.model.n_percepts == n_percepts + 1 and len(monitor.memory) > n_words
     np.testing.assert_allclose(monitor.model.percepts_[-1], obj.mean_vector, atol=1e-6)
-    # learned: the chair's cells are no longer novel in the frame it was confirmed in
+    # learned: the cone's cells are no longer novel in the frame it was confirmed in
     grid = monitor.memory.distances_frame(frame)
     assert not [o for o in monitor.objects.detect(grid) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
 

@@ -35,13 +35,23 @@ def test_dtw_alignment_follows_a_tour_with_frames_dropped_and_repeated(rng):
 def cloudy_and_sunny():
     """200 frames of the partial route (H1, the first half of H2) on a cloudy and on a sunny day:
     the sunlit stretch of H2 gives the sunny tour a border the cloudy tour's curve hides (the
-    thesis's cloudy first tour, Ch. IV §IV)."""
+    thesis's cloudy first tour, Ch. IV §IV). The plain world the thesis describes: with the
+    fittings the sunny tour's border is found, but in another region than the merged one."""
     from sim_worlds import TourGenerator, TourSpec
 
     out = {}
     for day, seed in (("cloudy", 0), ("sunny", 1)):
         g = TourGenerator(
-            TourSpec(route="partial", frames=200, width=WORLD_W, height=WORLD_H, day=day, seed=seed, masks=False)
+            TourSpec(
+                route="partial",
+                frames=200,
+                width=WORLD_W,
+                height=WORLD_H,
+                day=day,
+                seed=seed,
+                masks=False,
+                details=False,
+            )
         )
         out[day] = [g.render(i, False)[0] for i in range(len(g))]
     cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(k=16, min_cluster_size=0.005))

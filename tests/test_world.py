@@ -275,13 +275,13 @@ def test_cli_tour_and_map(tmp_path, capsys):
         == 0
     )
     assert len(read_tour(tmp_path / "t")) == 2
-    assert "details" not in read_tour(tmp_path / "t").meta
+    assert read_tour(tmp_path / "t").meta["details"] is True  # the fittings by default
     small = ["--frames", "2", "--width", "64", "--height", "48", "--no-progress"]
     assert sim_main(["tour", *small, "--details", "--out", str(tmp_path / "d")]) == 0
-    detailed = read_tour(tmp_path / "d")
-    assert detailed.meta["details"] is True and not np.array_equal(
-        detailed.frame(1), read_tour(tmp_path / "t").frame(1)
-    )
+    assert sim_main(["tour", *small, "--no-details", "--out", str(tmp_path / "p")]) == 0
+    detailed, plain = read_tour(tmp_path / "d"), read_tour(tmp_path / "p")
+    assert np.array_equal(detailed.frame(1), read_tour(tmp_path / "t").frame(1))
+    assert "details" not in plain.meta and not np.array_equal(detailed.frame(1), plain.frame(1))
     assert sim_main(["tour", "--frames", "2", "--out", str(tmp_path / "t"), "--no-progress"]) == 2
     assert "already holds" in capsys.readouterr().err
     assert sim_main(["map", "--out", str(tmp_path / "map.png")]) == 0
@@ -432,7 +432,8 @@ def test_fixture_truth_on_rendered_frames(tmp_path):
     assert mg.shape == fg.shape and mg.min() >= 0 and mg.max() < len(names)
     assert np.array_equal(mg[3], TourGenerator(spec).render(3)[2]["material_grid"])
     assert np.array_equal(fg[3], TourGenerator(spec).render(3)[2]["fixture_grid"])
-    assert "details" not in TourSpec().to_json()  # the plain world's specs (and tour hashes) are as before
+    assert TourSpec().details and TourSpec().to_json()["details"] is True  # the fittings are the default
+    assert "details" not in TourSpec(details=False).to_json()  # the plain world's specs (and tour hashes) are as before
 
 
 def test_fittings_are_seeded_and_stay_off_the_routes():

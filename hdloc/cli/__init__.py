@@ -64,7 +64,10 @@ def _add_experiment(sub) -> None:
         help="camera model of the tours: robot (auto white balance and exposure, noise, JPEG) or ideal",
     )
     c.add_argument(
-        "--details", action="store_true", help="render the building with its fittings: doors, boards, signs, vents"
+        "--details",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="the building with its fittings: doors, boards, signs, vents (the default); --no-details: the plain world",
     )
 
 

@@ -18,7 +18,7 @@ def cmd_experiment(
     baselines: bool = True,
     workers: int = 2,
     camera: str = "robot",
-    details: bool = False,
+    details: bool = True,
 ) -> dict:
     cfg = ExperimentConfig(
         out=out,
