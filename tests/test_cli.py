@@ -224,10 +224,13 @@ def test_novelty_rejects_a_tour_of_another_size(novelty_tours, tours, capsys):
 def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     """Trained on a cloudy drive of H1 and the first half of H2, whose curve hides the border the
     sunlit stretch gives a sunny drive: ``--split`` cuts that region, names the piece by its hallway
-    and the saved model keeps it; training on both tours with ``--split`` makes the same cut."""
+    and the saved model keeps it; training on both tours with ``--split`` makes the same cut. On the
+    plain world (``--no-details``), as ``tests/test_splits.py``: with the fittings, training on both
+    tours cuts twice."""
     import hdloc
 
     size = ["--frames", "200", "--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
+    size += ["--no-details"]
     cloudy, sunny, m = tmp_path / "cloudy", tmp_path / "sunny", tmp_path / "m.npz"
     assert _cli("tour", *size, "--day", "cloudy", "--seed", "0", "--out", cloudy) == 0
     assert _cli("tour", *size, "--day", "sunny", "--seed", "1", "--out", sunny) == 0
