@@ -399,6 +399,9 @@ def test_label_grid_is_the_patch_majority():
     assert (label_grid(np.full((40, 40), -1)) == -1).all()
     big = rng.integers(0, 120, (480, 720))
     assert np.array_equal(label_grid(big)[::7, ::9], _naive_majority(big)[::7, ::9])
+    for k in (2, 40):  # the grid truth's 3×3 samples every 2, few labels and many
+        lab = rng.integers(-1, k, (96, 144))
+        assert np.array_equal(label_grid(lab, 3, 2), _naive_majority(lab, 3, 2)), k
 
 
 def test_fixture_truth_on_rendered_frames(tmp_path):
