@@ -28,10 +28,12 @@ REAL = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "gardens_po
 
 
 def real_frames(width: int, every: int) -> list[np.ndarray]:
+    from hdloc.evaluation.realism import resize_to_width
+
     out = []
     for f in sorted(glob.glob(str(REAL / "*.jpg")))[::every]:
         img = cv2.cvtColor(cv2.imread(f), cv2.COLOR_BGR2RGB)
-        out.append(cv2.resize(img, (width, round(img.shape[0] * width / img.shape[1])), interpolation=cv2.INTER_AREA))
+        out.append(resize_to_width(img, width))
     return out
 
 
@@ -114,21 +116,11 @@ def main() -> None:
     outdir.mkdir(parents=True, exist_ok=True)
     (outdir / "realism.json").write_text(json.dumps(out, indent=1))
     # the sheet: real frames on top, then each world plain and with its fittings (robot camera)
-    k = [0, len(real) // 3, 2 * len(real) // 3]
-    tw = a.width // 2
-    th = a.height // 2
+    from hdloc.evaluation.realism import frame_sheet
 
-    def fit(img):
-        img = cv2.resize(img, (tw, round(img.shape[0] * tw / img.shape[1])), interpolation=cv2.INTER_AREA)
-        pad = np.zeros((th, tw, 3), np.uint8)
-        pad[: min(th, img.shape[0])] = img[:th]
-        return pad
-
-    strips = [np.hstack([fit(real[i]) for i in k])]
-    for frames in sheet.values():
-        j = [0, len(frames) // 3, 2 * len(frames) // 3]
-        strips.append(np.hstack([fit(frames[i]) for i in j]))
-    cv2.imwrite(str(outdir / "sheet.png"), cv2.cvtColor(np.vstack(strips), cv2.COLOR_RGB2BGR))
+    rows = [[f[i] for i in (0, len(f) // 3, 2 * len(f) // 3)] for f in (real, *sheet.values())]
+    img = frame_sheet(rows, a.width // 2, a.height // 2)
+    cv2.imwrite(str(outdir / "sheet.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     print(
         f"wrote {outdir / 'realism.json'} and {outdir / 'sheet.png'} (rows: real footage, then "
         + ", ".join(f"{w} {'with fittings' if d else 'plain'}" for w, d in sheet)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._core.errors import HdlocError
 from ._core.outputs import METRICS_VERSION, OutputDir
 from ._core.outputs import write_json as _write_json
 from ._core.tours import open_tour
@@ -59,7 +60,9 @@ class ExperimentConfig:
     ``camera`` the camera model of every tour (``"robot"``: auto white balance and exposure,
     noise, JPEG; ``"ideal"``: the rendered picture); ``details`` renders the building with its
     fittings (doors, boards, signs, finer textures: ``sim_worlds.details``; the default), False the
-    plain world."""
+    plain world; ``real`` a folder of images or a video of real footage: the report compares the
+    held-out tour's frames with it (:func:`hdloc.evaluation.realism.compare_footage`) and shows them
+    side by side."""
 
     out: str = "runs/experiment"
     world: str = "thesis_floor3"
@@ -74,6 +77,7 @@ class ExperimentConfig:
     force: bool = False
     camera: str = "robot"
     details: bool = True
+    real: str | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -116,6 +120,8 @@ def run_experiment(
                 Path(config.out) / "tours" / name,
             )
         )
+    if config.real is not None and not Path(config.real).exists():
+        raise HdlocError(f"--real {config.real}: no such folder or video of real footage")
     out_dir = OutputDir(config.out, config.force)
     root = out_dir.prepare()  # after the specs are checked: a bad world loses nothing
     try:
@@ -153,11 +159,39 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     timings["total_s"] = time.perf_counter() - t_start
     metrics = _metrics(config, model, mapping, columns, train0, train_paths, test, true_h, true_s, timings)
     metrics["best"] = best_columns(metrics)
+    if config.real is not None:
+        metrics["realism"] = _realism(root, test, config.real, width)
     _write_json(root / "metrics.json", metrics)
     experiment_report(root, metrics, columns, model, train0, test, true_h, true_s, config.world, by)
     print_experiment(metrics)
     print(f"\nreport: {root / 'report.md'}")
     return ExperimentResult(metrics, columns, root)
+
+
+#: frames of each side the realism comparison reads, evenly spaced
+REALISM_FRAMES = 30
+
+
+def _realism(root: Path, test, real_path: str, width: int) -> dict:
+    """The held-out tour beside real footage: the statistics hdloc is built on and their
+    histogram distances (``metrics["realism"]``), and ``realism_sheet.png`` (footage on top)."""
+    import cv2
+
+    from .evaluation.realism import compare_footage, frame_sheet, resize_to_width
+
+    real = open_tour(real_path)
+
+    def pick(tour, n=REALISM_FRAMES):
+        return [int(i) for i in np.unique(np.linspace(0, len(tour) - 1, min(n, len(tour))).round())]
+
+    sim_frames = [test.frame(i) for i in pick(test)]
+    real_frames = [resize_to_width(real.frame(i), width) for i in pick(real)]
+    out = {"footage": str(real_path), "n_frames": [len(sim_frames), len(real_frames)], "width": width}
+    out |= compare_footage(sim_frames, real_frames)
+    rows = [[f[i] for i in (0, len(f) // 3, 2 * len(f) // 3)] for f in (real_frames, sim_frames)]
+    sheet = frame_sheet(rows, width // 2, sim_frames[0].shape[0] // 2)
+    cv2.imwrite(str(root / "realism_sheet.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    return out
 
 
 def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h, true_s, timings) -> dict:

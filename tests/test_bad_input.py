@@ -359,6 +359,11 @@ CASES = {
     "experiment --workers -3": (lambda sb: ["experiment", "--out", f"{sb}/e", "--workers", "-3"], 2, "--workers"),
     "experiment --frames 0": (lambda sb: ["experiment", "--out", f"{sb}/e", "--frames", "0"], 2, "--frames"),
     "experiment unknown world": (lambda sb: ["experiment", "--out", f"{sb}/e", "--world", "mars"], 2, "unknown world"),
+    "experiment --real missing": (
+        lambda sb: ["experiment", "--out", f"{sb}/e", "--real", f"{sb}/no_such_footage"],
+        2,
+        "no such folder",
+    ),
     "evaluate negative tolerance": (
         lambda sb: ["evaluate", "--model", f"{sb}/{M}", f"{sb}/tour", "--reference", f"{sb}/tour", "--tolerance", "-1"],
         2,

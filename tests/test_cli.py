@@ -4,6 +4,7 @@ import contextlib
 import io
 import json
 
+import numpy as np
 import pytest
 
 from hdloc.cli import main
@@ -93,8 +94,15 @@ def test_bad_inputs(tours, tmp_path, capsys):
 
 
 def test_experiment_small(tmp_path, capsys):
-    out = tmp_path / "exp"
-    assert main(["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]) == 0
+    import cv2
+
+    out, real = tmp_path / "exp", tmp_path / "footage"
+    real.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(5):  # "footage" of another size: scaled to the tour's width, its aspect kept
+        cv2.imwrite(str(real / f"{i}.png"), rng.integers(0, 256, (90, 160, 3), dtype=np.uint8))
+    args = ["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]
+    assert main([*args, "--real", str(real)]) == 0
     text = capsys.readouterr().out
     assert "Table 4-3" in text and "SeqSLAM" in text
     m = json.loads((out / "metrics.json").read_text())
@@ -109,7 +117,17 @@ def test_experiment_small(tmp_path, capsys):
     assert "The best hdloc recogniser" in text and "thesis's method" in (out / "report.md").read_text()
     for name in ("report.md", "map_regions.png", "segmentations.png"):
         assert (out / name).exists()
-    assert main(["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]) == 2
+    # beside the footage: noise has far more bins and edges than a rendered corridor
+    r = m["realism"]
+    assert r["n_frames"] == [30, 5] and r["width"] == 96 and r["footage"] == str(real)
+    assert 0 < r["ratio"]["distinct_bins_per_frame"] < 1 and 0 < r["ratio"]["edge_density"] < 1
+    k = "nonzero_bins_per_patch"
+    assert r["ratio"][k] == pytest.approx(r["frames"][k] / r["real"][k], abs=2e-3)
+    assert 0 <= r["emd"]["value"] <= 1 and r["emd"]["saturation"] > 0
+    sheet = cv2.imread(str(out / "realism_sheet.png"))
+    assert sheet.shape == (2 * 32, 3 * 48, 3)  # two rows of three tiles, half the frame's size
+    assert "Rendered frames beside real footage" in (out / "report.md").read_text()
+    assert main(args) == 2
     assert "--force" in capsys.readouterr().err
 
 

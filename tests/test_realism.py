@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import hdloc
-from hdloc.evaluation.realism import HSV_BINS, frame_statistics, histogram_distances
+from hdloc.evaluation.realism import HSV_BINS, compare_footage, frame_sheet, frame_statistics, histogram_distances
 
 
 def _frames(seed, n=3, shape=(64, 96)):
@@ -55,3 +55,19 @@ def test_histogram_distances():
     assert histogram_distances(red, magenta)["hue"] == pytest.approx(5 / HSV_BINS, abs=1e-4)
     with pytest.raises(ValueError, match="no frames"):
         frame_statistics([])
+
+
+def test_compare_footage_and_the_sheet():
+    rng = np.random.default_rng(1)
+    flat = [np.full((48, 64, 3), (40, 80, 160), np.uint8) for _ in range(3)]
+    noisy = [rng.integers(0, 256, (48, 64, 3), dtype=np.uint8) for _ in range(2)]
+    c = compare_footage(flat, noisy)
+    assert c["frames"]["frames"] == 3 and c["real"]["frames"] == 2
+    assert c["ratio"]["edge_density"] == 0 and 0 < c["ratio"]["distinct_bins_per_frame"] < 0.01
+    assert c["emd"] == histogram_distances(frame_statistics(flat), frame_statistics(noisy))
+    sheet = frame_sheet([noisy, flat], 32, 20)  # 64x48 scaled to 32x24, cut to 20 rows
+    assert sheet.shape == (40, 96, 3)
+    assert (sheet[:, 64:][:20] == 0).all()  # the short first row is padded on the right
+    np.testing.assert_array_equal(sheet[20:, :32], cv2.resize(flat[0], (32, 24), interpolation=cv2.INTER_AREA)[:20])
+    with pytest.raises(ValueError, match="no frames"):
+        frame_sheet([[]], 32, 20)

@@ -69,6 +69,11 @@ def _add_experiment(sub) -> None:
         default=True,
         help="the building with its fittings: doors, boards, signs, vents (the default); --no-details: the plain world",
     )
+    c.add_argument(
+        "--real",
+        metavar="DIR",
+        help="a folder of images or a video of real footage: the report sets the test tour's frames beside it",
+    )
 
 
 def _add_train(sub) -> None:

@@ -19,6 +19,7 @@ def cmd_experiment(
     workers: int = 2,
     camera: str = "robot",
     details: bool = True,
+    real: str | None = None,
 ) -> dict:
     cfg = ExperimentConfig(
         out=out,
@@ -34,6 +35,7 @@ def cmd_experiment(
         force=force,
         camera=camera,
         details=details,
+        real=real,
     )
     return run_experiment(cfg).metrics
 
@@ -54,4 +56,5 @@ def run(a) -> None:
         workers=a.workers,
         camera=a.camera,
         details=a.details,
+        real=a.real,
     )

@@ -125,6 +125,24 @@ def experiment_report(
     _markdown(root, m, by, world, pics)
 
 
+def _realism_section(r: dict) -> str:
+    """The report's comparison of the held-out tour with real footage (``metrics["realism"]``)."""
+    keys = (
+        ("nonzero_bins_per_patch", "non-zero bins per patch"),
+        ("distinct_bins_per_frame", "distinct bins per frame"),
+        ("edge_density", "edge density"),
+    )
+    rows = "".join(f"| {name} | {r['frames'][k]} | {r['real'][k]} | {r['ratio'][k]} |\n" for k, name in keys)
+    e = r["emd"]
+    return (
+        f"The held-out tour against `{r['footage']}` ({r['n_frames'][0]} and {r['n_frames'][1]} frames, evenly "
+        f"spaced; the footage scaled to {r['width']} pixels across).\n\n| | tour | footage | tour / footage |\n"
+        "|---|---:|---:|---:|\n" + rows + f"\nEarth mover's distances of the histograms: hue {e['hue']}, saturation "
+        f"{e['saturation']}, value {e['value']} (fractions of each channel's range).\n\n"
+        "![the footage (top) and the tour](realism_sheet.png)"
+    )
+
+
 def _map_and_samples(root: Path, columns: dict, model, test, world: str) -> list[str]:
     """The floor plan coloured by the recognised region of every test frame (Fig. 5-8), and sample
     frames beside their segmentations (Fig. 4-9)."""
@@ -200,6 +218,7 @@ def _markdown(root: Path, m: dict, by: str, world: str, pics: list[str]) -> None
             f"Region borders on the first training tour (±{m['border_tolerance_frames']} frames)",
             t3 + "\n![perceptual change](change_curve.png)",
         ),
+        *([("Rendered frames beside real footage", _realism_section(m["realism"]))] if "realism" in m else []),
         ("Pictures", "\n".join(f"![{p}]({p})" for p in pics)),
         ("Timings", "\n".join(f"- {k}: {v:.1f}" for k, v in m["timings"].items())),
     ]

@@ -15,7 +15,16 @@ import numpy as np
 from ..config import FeatureConfig
 from ..features import FeatureExtractor
 
-__all__ = ["FrameStatistics", "frame_statistics", "histogram_distances", "CANNY_THRESHOLDS", "HSV_BINS"]
+__all__ = [
+    "FrameStatistics",
+    "frame_statistics",
+    "histogram_distances",
+    "compare_footage",
+    "frame_sheet",
+    "resize_to_width",
+    "CANNY_THRESHOLDS",
+    "HSV_BINS",
+]
 
 CANNY_THRESHOLDS = (100, 200)
 """OpenCV Canny's two thresholds on the grey frame: the edge density is the fraction of pixels
@@ -85,3 +94,44 @@ def histogram_distances(a: FrameStatistics, b: FrameStatistics) -> dict[str, flo
         "saturation": round(_emd(a.saturation, b.saturation), 4),
         "value": round(_emd(a.value, b.value), 4),
     }
+
+
+def resize_to_width(frame: np.ndarray, width: int) -> np.ndarray:
+    """``frame`` scaled to ``width`` pixels across, its aspect kept (area interpolation)."""
+    h, w = frame.shape[:2]
+    if w == width:
+        return frame
+    return cv2.resize(frame, (width, max(1, round(h * width / w))), interpolation=cv2.INTER_AREA)
+
+
+def compare_footage(frames: Iterable[np.ndarray], real: Iterable[np.ndarray]) -> dict:
+    """How alike ``frames`` (e.g. a rendered tour) and ``real`` footage are: each one's
+    :func:`frame_statistics`, the ratios of the three counts (frames over footage), and the
+    :func:`histogram_distances`. Give both at the same width (:func:`resize_to_width`)."""
+    a, b = frame_statistics(frames), frame_statistics(real)
+    keys = ("nonzero_bins_per_patch", "distinct_bins_per_frame", "edge_density")
+    return {
+        "frames": a.to_dict(),
+        "real": b.to_dict(),
+        "ratio": {k: round(getattr(a, k) / getattr(b, k), 3) if getattr(b, k) else None for k in keys},
+        "emd": histogram_distances(a, b),
+    }
+
+
+def frame_sheet(rows: Iterable[Iterable[np.ndarray]], tile_width: int, tile_height: int) -> np.ndarray:
+    """One RGB picture of rows of frames, each frame scaled to ``tile_width`` across and cut or
+    padded (black) to ``tile_height``; rows of fewer frames are padded on the right."""
+    strips = []
+    for row in rows:
+        tiles = []
+        for f in row:
+            img = resize_to_width(np.asarray(f, np.uint8), tile_width)[:tile_height]
+            tile = np.zeros((tile_height, tile_width, 3), np.uint8)
+            tile[: img.shape[0]] = img
+            tiles.append(tile)
+        strips.append(tiles)
+    n = max((len(t) for t in strips), default=0)
+    if n == 0:
+        raise ValueError("frame_sheet: no frames")
+    blank = np.zeros((tile_height, tile_width, 3), np.uint8)
+    return np.vstack([np.hstack(t + [blank] * (n - len(t))) for t in strips])
