@@ -66,3 +66,36 @@ def _patch_majority(seg, lut, bg, g, k, step, rows, cols):  # pragma: no cover -
                 acc[lab] = 0
             out[r, c] = best_lab
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def decode_ids(rgb, lut):  # pragma: no cover - compiled
+    """``lut[min(r | g << 8 | b << 16, len(lut) - 1)]`` per pixel of an id-colour picture: the
+    scene geom each pixel shows (:meth:`sim_worlds.render.FrameRenderer.segmentation`)."""
+    h, w = rgb.shape[0], rgb.shape[1]
+    top = lut.shape[0] - 1
+    out = np.empty((h, w), np.int32)
+    for y in range(h):
+        for x in range(w):
+            code = np.int64(rgb[y, x, 0]) | (np.int64(rgb[y, x, 1]) << 8) | (np.int64(rgb[y, x, 2]) << 16)
+            out[y, x] = lut[min(code, top)]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def object_ids(seg, geom_object):  # pragma: no cover - compiled
+    """The novel-object id of each pixel (int16, −1 where none) and the ids seen, ascending."""
+    h, w = seg.shape
+    top = 0
+    for g in range(geom_object.shape[0]):
+        top = max(top, geom_object[g] + 1)
+    seen = np.zeros(top + 1, np.bool_)
+    out = np.empty((h, w), np.int16)
+    for y in range(h):
+        for x in range(w):
+            s = seg[y, x]
+            o = geom_object[s] if s >= 0 else -1
+            out[y, x] = o
+            if o >= 0:
+                seen[o] = True
+    return out, np.flatnonzero(seen)

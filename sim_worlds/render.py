@@ -134,11 +134,9 @@ class FrameRenderer:
         for g in r.scene.geoms[: r.scene.ngeom]:
             if g.segid >= 0 and g.objtype == geom:
                 lut[g.segid + 1] = g.objid
-        code = rgb[..., 0].astype(np.int32)
-        code |= rgb[..., 1].astype(np.int32) << 8
-        if rgb[..., 2].any():  # only past 65,535 scene geoms
-            code |= rgb[..., 2].astype(np.int32) << 16
-        return lut[np.minimum(code, lut.size - 1)]
+        from ._truth_kernels import decode_ids  # numba only where frames are drawn
+
+        return decode_ids(np.ascontiguousarray(rgb), lut)
 
     def sampled(self, sample: int) -> SampledRenderer:
         """The segmentation of this renderer's camera at ``1 / sample`` of its size, as a renderer."""

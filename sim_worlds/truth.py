@@ -171,8 +171,16 @@ def reflection_mask(world: World, x: float, y: float, yaw: float, seg: np.ndarra
 
 def object_id_image(world: World, seg: np.ndarray) -> np.ndarray:
     """``(H, W)`` int16 novel-object id per pixel, −1 elsewhere."""
-    lut = np.append(world.geom_object, -1).astype(np.int16)  # seg -1 (background) reads the last
-    return lut[seg]
+    return _object_ids(world, seg)[0]
+
+
+def _object_ids(world: World, seg: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """:func:`object_id_image` and the ids it shows, ascending, in one pass (numba)."""
+    from ._truth_kernels import object_ids
+
+    geom_object = np.ascontiguousarray(world.geom_object, dtype=np.int64)
+    ids, seen = object_ids(np.ascontiguousarray(seg, dtype=np.int32), geom_object)
+    return ids, seen.tolist()
 
 
 def grid_mask(mask: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP, min_fraction: float = 0.5) -> np.ndarray:
@@ -212,9 +220,8 @@ def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, s
     """The patch-grid masks from a segmentation ``sample`` times smaller than the frame (1: every
     pixel), with the object-id and mirror images they come from."""
     k, step = GRID_PATCH // sample, GRID_HOP // sample
-    ids = object_id_image(world, seg)
+    ids, visible = _object_ids(world, seg)
     refl = reflection_mask(world, x, y, yaw, seg, sample)
-    visible = np.flatnonzero(np.bincount(ids.ravel() + 1)[1:]).tolist()  # np.unique sorts: 10x slower
     grids = {
         "object_grid": object_grid(ids, visible, k, step),
         "reflection_grid": grid_mask(refl, k, step),

@@ -388,6 +388,25 @@ def _naive_majority(labels, patch=15, hop=10):
     return out
 
 
+def test_segmentation_kernels_match_numpy():
+    """The id-colour decode and the object-id image: the numpy expressions they replaced."""
+    from sim_worlds._truth_kernels import decode_ids, object_ids
+
+    rng = np.random.default_rng(0)
+    rgb = rng.integers(0, 256, (30, 40, 3), dtype=np.uint8)
+    rgb[:10, :, 2] = 0  # most pictures: fewer than 65,536 scene geoms
+    lut = rng.integers(-1, 500, 3000).astype(np.int32)
+    code = rgb[..., 0].astype(np.int64) | rgb[..., 1].astype(np.int64) << 8 | rgb[..., 2].astype(np.int64) << 16
+    np.testing.assert_array_equal(decode_ids(rgb, lut), lut[np.minimum(code, lut.size - 1)])
+    geom_object = np.where(rng.random(50) < 0.2, rng.integers(0, 7, 50), -1).astype(np.int64)
+    seg = rng.integers(-1, 50, (30, 40)).astype(np.int32)
+    ids, seen = object_ids(seg, geom_object)
+    want = np.append(geom_object, -1).astype(np.int16)[seg]
+    np.testing.assert_array_equal(ids, want)
+    assert ids.dtype == np.int16 and seen.tolist() == np.flatnonzero(np.bincount(want.ravel() + 1)[1:]).tolist()
+    assert object_ids(np.full((3, 3), -1, np.int32), geom_object)[1].size == 0
+
+
 def test_label_grid_is_the_patch_majority():
     from sim_worlds.truth import label_grid
 
