@@ -39,6 +39,24 @@ def culled_and_whole(g, frames, blocks: int = 3) -> tuple[float, float, float, f
     return 1000 * float(np.median(on)), 1000 * float(np.median(off)), float(mean), float(share)
 
 
+def truth_costs(g, gg, frames, blocks: int = 3) -> tuple[float, float, float]:
+    """Median ms of a frame without truth, with pixel truth (``g``) and with grid truth (``gg``,
+    nan when it falls back to pixels), in interleaved blocks over the same frames."""
+    out = {"none": [], "pixels": [], "grid": []}
+    for gen in (g, gg):
+        gen.render(frames[0], with_truth=True)  # warm
+    for _ in range(blocks):
+        for key, gen, truth in (("none", g, False), ("pixels", g, True), ("grid", gg, True)):
+            if key == "grid" and gen.truth_renderer is None:
+                continue
+            for i in frames:
+                t = time.perf_counter()
+                gen.render(i, with_truth=truth)
+                out[key].append(time.perf_counter() - t)
+    med = {k: 1000 * float(np.median(v)) if v else float("nan") for k, v in out.items()}
+    return med["none"], med["pixels"], med["grid"]
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--tour-frames", type=int, default=600)
@@ -63,26 +81,26 @@ def main() -> None:
         for quality in ("fast", "quality") if w == 720 else ("fast",):
             g = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200))
             plain, whole, diff, share = culled_and_whole(g, list(range(10, 200, 6)))
-            j = iter(range(10, 200))
-            truth = median_ms(lambda: g.render(next(j), with_truth=True), 30)
             gg = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200, truth="grid"))
-            k = iter(range(10, 200))
-            grid = median_ms(lambda: gg.render(next(k), with_truth=True), 30) if gg.truth_renderer else float("nan")
-            rows.append((f"{w}x{h} {quality}", base, plain, whole, diff, share, truth, grid))
+            # the truth's cost: each frame with and without it, interleaved, on the same frames
+            frames_only, pixels, grid = truth_costs(g, gg, list(range(10, 200, 6)))
+            rows.append((f"{w}x{h} {quality}", base, plain, whole, diff, share, frames_only, pixels, grid))
             if w == 720 and quality == "fast":
                 shots = [g.render(i, with_truth=False)[0] for i in range(10, 200, 19)]
             g.close()
             gg.close()
     print(
         f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'all drawn':>10} {'world/box':>10} {'all/box':>8} "
-        f"{'|diff|':>7} {'px > 8':>7} {'+truth ms':>10} {'+grid truth':>12} {'truth share':>11} {'grid share':>10}"
+        f"{'|diff|':>7} {'px > 8':>7} {'same, ms':>9} {'+truth ms':>10} {'+grid truth':>12} {'truth share':>11} "
+        f"{'grid share':>10}"
     )
-    for name, base, plain, whole, diff, share, truth, grid in rows:
+    for name, base, plain, whole, diff, share, same, truth, grid in rows:
         print(
             f"{name:<18} {base:>10.2f} {plain:>9.2f} {whole:>10.2f} {plain / base:>9.1f}x {whole / base:>7.1f}x "
-            f"{diff:>7.3f} {share:>7.2%} {truth:>10.2f} {grid:>12.2f} {(truth - plain) / truth:>10.0%} "
-            f"{(grid - plain) / grid:>10.0%}"
+            f"{diff:>7.3f} {share:>7.2%} {same:>9.2f} {truth:>10.2f} {grid:>12.2f} {(truth - same) / truth:>10.0%} "
+            f"{(grid - same) / grid:>10.0%}"
         )
+    print("(same, ms: the frames the truth was timed on, without it, interleaved with it; the shares are of those)")
     from sim_worlds.camera import Camera, get_camera
 
     cam = Camera(get_camera("robot"), seed=0)
