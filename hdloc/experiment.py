@@ -120,8 +120,10 @@ def run_experiment(
                 Path(config.out) / "tours" / name,
             )
         )
-    if config.real is not None and not Path(config.real).exists():
-        raise HdlocError(f"--real {config.real}: no such folder or video of real footage")
+    if config.real is not None:  # before hours of work: the footage must be there and readable
+        if not Path(config.real).exists():
+            raise HdlocError(f"--real {config.real}: no such folder or video of real footage")
+        open_tour(config.real)
     out_dir = OutputDir(config.out, config.force)
     root = out_dir.prepare()  # after the specs are checked: a bad world loses nothing
     try:

@@ -51,7 +51,7 @@ _WORLD_CACHE: dict = {}
 #: how a tour's masks are made: ``pixels`` from a segmentation of every pixel (and pixel masks for
 #: frames that show an object or a mirrored light); ``grid`` from one at the patch grid's
 #: resolution (``sim_worlds.truth.grid_frame_masks``: a fifth of the frame's size, drawn in a corner
-#: of the frame renderer's own buffer; about a quarter of the pixels' cost), when the frame's width
+#: of the frame renderer's own buffer; about a third of the pixels' cost), when the frame's width
 #: and height are multiples of its pitch (otherwise pixels)
 TRUTH_RESOLUTIONS = ("pixels", "grid")
 

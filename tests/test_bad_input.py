@@ -103,6 +103,12 @@ def _interrupted(sb: Path, spec: dict) -> str:
     return str(d)
 
 
+def _empty_dir(sb) -> str:
+    p = Path(sb) / "empty_footage"
+    p.mkdir(exist_ok=True)
+    return str(p)
+
+
 def _images(sb: Path, bad: bool = False) -> str:
     d = sb / "imgs"
     d.mkdir()
@@ -363,6 +369,11 @@ CASES = {
         lambda sb: ["experiment", "--out", f"{sb}/e", "--real", f"{sb}/no_such_footage"],
         2,
         "no such folder",
+    ),
+    "experiment --real without frames": (
+        lambda sb: ["experiment", "--out", f"{sb}/e", "--real", _empty_dir(sb)],
+        2,
+        "no images",
     ),
     "evaluate negative tolerance": (
         lambda sb: ["evaluate", "--model", f"{sb}/{M}", f"{sb}/tour", "--reference", f"{sb}/tour", "--tolerance", "-1"],
