@@ -69,19 +69,27 @@ def _png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
-_ENCODER: tuple[int, ThreadPoolExecutor] | None = None
+_ENCODER: ThreadPoolExecutor | None = None
 _ENCODER_LOCK = threading.Lock()
 
 
+def _forget_encoder() -> None:  # a forked child has the objects but not the thread, nor the lock's owner
+    global _ENCODER, _ENCODER_LOCK
+    _ENCODER, _ENCODER_LOCK = None, threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_encoder)
+
+
 def _encoder() -> ThreadPoolExecutor:
-    """This process's one thread that encodes and writes frames (made again after a fork, whose
-    child has the object but not the thread). One thread for every writer: each writer's frames
-    stay in order, and OpenCV's encoder releases the GIL, so it runs beside the next render."""
+    """This process's one thread that encodes and writes frames (made again in a forked child).
+    One thread for every writer: each writer's frames stay in order, and OpenCV's encoder releases
+    the GIL, so it runs beside the next render."""
     global _ENCODER
     with _ENCODER_LOCK:
-        if _ENCODER is None or _ENCODER[0] != os.getpid():
-            _ENCODER = (os.getpid(), ThreadPoolExecutor(1, thread_name_prefix="tour-writer"))
-        return _ENCODER[1]
+        if _ENCODER is None:
+            _ENCODER = ThreadPoolExecutor(1, thread_name_prefix="tour-writer")
+        return _ENCODER
 
 
 class TourWriter:

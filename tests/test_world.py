@@ -237,6 +237,34 @@ def test_the_writer_copies_what_it_is_given(tmp_path):
         np.testing.assert_array_equal(got, f)
 
 
+def _write_noise_tour(out, seed: int) -> None:
+    from sim_worlds import TourWriter
+    from sim_worlds.truth import truth_row
+
+    rng = np.random.default_rng(seed)
+    w = TourWriter(out, {"test": seed}, (3, 5))
+    for i in range(3):
+        row = dict(floor=3, x=float(i), y=0.0, yaw=0.0, distance=0.0, turning=0)
+        w.add(
+            rng.integers(0, 256, (40, 60, 3), dtype=np.uint8),
+            truth_row(**row, world="w", hallway="H1", stretch="H1", day="d", objects=(), masks=None),
+        )
+    w.close({"world": "w", "width": 60, "height": 40})
+
+
+def test_a_forked_child_writes_tours_too(tmp_path):
+    """The writer's background thread is the process's own: a child forked after the parent wrote
+    a tour makes its own (a forked child has the thread's object, not the thread)."""
+    import multiprocessing
+
+    _write_noise_tour(tmp_path / "parent", 0)
+    child = multiprocessing.get_context("fork").Process(target=_write_noise_tour, args=(tmp_path / "child", 1))
+    child.start()
+    child.join(60)
+    assert child.exitcode == 0
+    assert len(read_tour(tmp_path / "child")) == 3 and len(read_tour(tmp_path / "parent")) == 3
+
+
 def _progress_rows(tour_dir):
     t = read_tour(tour_dir)
     m = t.masks()
