@@ -3,6 +3,8 @@ everything drawn (``World.culling`` off: no culling of what the camera cannot se
 ceiling whole) and with its picture difference, with ground truth from every pixel and from the
 patch grid's resolution (``TourSpec(truth="grid")``), the robot camera's cost beside the render's
 (``TourSpec(camera="robot")``: white balance, exposure, noise and JPEG), and tour-writing throughput.
+The one-box scene is timed in the same interleaved blocks as the world's frames, so the ratio
+does not carry the machine's drift between two measurements.
 Run: ``python benchmarks/bench_render.py [--tour-frames 600]``."""
 
 from __future__ import annotations
@@ -15,11 +17,18 @@ import numpy as np
 from _common import median_ms
 
 
-def culled_and_whole(g, frames, blocks: int = 3) -> tuple[float, float, float, float]:
-    """ms a frame with ``World.culling`` on and off, in interleaved blocks over the same frames,
-    and the pictures' mean absolute difference and share of pixels differing by more than 8."""
-    on, off, diffs = [], [], []
+def culled_and_whole(g, frames, box=None, blocks: int = 3) -> tuple[float, float, float, float, float]:
+    """ms a frame with ``World.culling`` on and off and of the one-box scene (``box()``, one
+    render, as many times as there are frames), in interleaved blocks over the same frames, and the
+    pictures' mean absolute difference and share of pixels differing by more than 8."""
+    on, off, one_box, diffs = [], [], [], []
     for _ in range(blocks):
+        if box is not None:
+            box()  # warm
+            for _i in frames:
+                t = time.perf_counter()
+                box()
+                one_box.append(time.perf_counter() - t)
         for culling, out in ((True, on), (False, off)):
             g.world.culling = culling
             g.render(frames[0], with_truth=False)  # warm
@@ -36,7 +45,8 @@ def culled_and_whole(g, frames, blocks: int = 3) -> tuple[float, float, float, f
         diffs.append((d.mean(), (d.max(2) > 8).mean()))
     g.world.culling = True
     mean, share = np.mean(diffs, axis=0)
-    return 1000 * float(np.median(on)), 1000 * float(np.median(off)), float(mean), float(share)
+    base = 1000 * float(np.median(one_box)) if one_box else float("nan")
+    return base, 1000 * float(np.median(on)), 1000 * float(np.median(off)), float(mean), float(share)
 
 
 def truth_costs(g, gg, frames, blocks: int = 3) -> tuple[float, float, float]:
@@ -76,11 +86,12 @@ def main() -> None:
     rows, shots = [], []
     for w, h in ((720, 480), (64, 64)):
         r = mujoco.Renderer(m, h, w)
-        base = median_ms(lambda: (r.update_scene(d, camera="c"), r.render()), 30)
-        r.close()
         for quality in ("fast", "quality") if w == 720 else ("fast",):
             g = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200))
-            plain, whole, diff, share = culled_and_whole(g, list(range(10, 200, 6)))
+            # the one-box scene in the same interleaved blocks as the world's frames
+            base, plain, whole, diff, share = culled_and_whole(
+                g, list(range(10, 200, 6)), lambda: (r.update_scene(d, camera="c"), r.render())
+            )
             gg = TourGenerator(TourSpec(width=w, height=h, quality=quality, frames=200, truth="grid"))
             # the truth's cost: each frame with and without it, interleaved, on the same frames
             frames_only, pixels, grid = truth_costs(g, gg, list(range(10, 200, 6)))
@@ -89,6 +100,7 @@ def main() -> None:
                 shots = [g.render(i, with_truth=False)[0] for i in range(10, 200, 19)]
             g.close()
             gg.close()
+        r.close()
     print(
         f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'all drawn':>10} {'world/box':>10} {'all/box':>8} "
         f"{'|diff|':>7} {'px > 8':>7} {'same, ms':>9} {'+truth ms':>10} {'+grid truth':>12} {'truth share':>11} "
