@@ -162,7 +162,6 @@ class SampledRenderer:
         if sample < 1 or frames.width % sample or frames.height % sample:
             raise ValueError(f"sample must divide the frame size {frames.width}x{frames.height}; got {sample}")
         self.frames, self.sample = frames, int(sample)
-        self.world = frames.world
         self.width, self.height = frames.width // sample, frames.height // sample
 
     def segmentation(self) -> np.ndarray:

@@ -127,12 +127,11 @@ def experiment_report(
 
 def _realism_section(r: dict) -> str:
     """The report's comparison of the held-out tour with real footage (``metrics["realism"]``)."""
-    keys = (
-        ("nonzero_bins_per_patch", "non-zero bins per patch"),
-        ("distinct_bins_per_frame", "distinct bins per frame"),
-        ("edge_density", "edge density"),
+    from .realism import STATISTICS
+
+    rows = "".join(
+        f"| {name} | {r['frames'][k]} | {r['real'][k]} | {r['ratio'][k]} |\n" for k, name in STATISTICS.items()
     )
-    rows = "".join(f"| {name} | {r['frames'][k]} | {r['real'][k]} | {r['ratio'][k]} |\n" for k, name in keys)
     e = r["emd"]
     return (
         f"The held-out tour against `{r['footage']}` ({r['n_frames'][0]} and {r['n_frames'][1]} frames, evenly "

@@ -24,11 +24,19 @@ __all__ = [
     "resize_to_width",
     "CANNY_THRESHOLDS",
     "HSV_BINS",
+    "STATISTICS",
 ]
 
 CANNY_THRESHOLDS = (100, 200)
 """OpenCV Canny's two thresholds on the grey frame: the edge density is the fraction of pixels
 it marks."""
+
+STATISTICS = {
+    "nonzero_bins_per_patch": "non-zero bins per patch",
+    "distinct_bins_per_frame": "distinct bins per frame",
+    "edge_density": "edge density",
+}
+"""The three counts :class:`FrameStatistics` compares, with their names in reports."""
 
 HSV_BINS = 32
 """Bins of each of the hue, saturation and value histograms the distances compare."""
@@ -109,11 +117,10 @@ def compare_footage(frames: Iterable[np.ndarray], real: Iterable[np.ndarray]) ->
     :func:`frame_statistics`, the ratios of the three counts (frames over footage), and the
     :func:`histogram_distances`. Give both at the same width (:func:`resize_to_width`)."""
     a, b = frame_statistics(frames), frame_statistics(real)
-    keys = ("nonzero_bins_per_patch", "distinct_bins_per_frame", "edge_density")
     return {
         "frames": a.to_dict(),
         "real": b.to_dict(),
-        "ratio": {k: round(getattr(a, k) / getattr(b, k), 3) if getattr(b, k) else None for k in keys},
+        "ratio": {k: round(getattr(a, k) / getattr(b, k), 3) if getattr(b, k) else None for k in STATISTICS},
         "emd": histogram_distances(a, b),
     }
 
