@@ -54,6 +54,15 @@ REFERENCES = {
     "hdloc.memory._kernels.list_postings": (
         "test_memory::test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists"
     ),
+    "hdloc.memory._kernels.probe_lists": (
+        "test_memory::test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists"
+    ),
+    "hdloc.memory._kernels.probe_chosen": (
+        "test_memory::test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists"
+    ),
+    "hdloc.memory._kernels._choose_lists": "via hdloc.memory._kernels.probe_nearest",
+    "hdloc.memory._kernels._search_lists": "via hdloc.memory._kernels.probe_nearest",
+    "hdloc.memory._kernels.kept_postings": "test_memory::test_the_index_of_some_rows_is_the_index_made_anew",
     "hdloc.memory._kernels.dtw_alignment": "test_splits::test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search",  # noqa: E501
     "hdloc.percepts._kernels.nearest_mean": "test_segment::test_matches_reference",
     "hdloc.percepts._kernels.label_sums": "test_kernels::test_label_sums",

@@ -218,6 +218,40 @@ def test_local_distances_use_only_the_words_of_nearby_frames(rng):
     assert got.ravel()[6:].max() < 0.3 and got.ravel()[:6].min() > 0.3  # place 2's patches known there, place 0's not
     with pytest.raises(ValueError, match="frame must lie"):
         fm.local_distances(q, 30)
+    # local_known: the same cells as thresholding those distances, for thresholds either side of them
+    for within in (0.1, 0.3, float(np.median(ref)), 1.0, 1.5):
+        np.testing.assert_array_equal(fm.local_known(q, 20, span, within), ref <= within)
+    with pytest.raises(ValueError, match="within must be"):
+        fm.local_known(q, 20, span, -1.0)
+
+
+def test_the_index_of_some_rows_is_the_index_made_anew(rng):
+    """_rows_index filters an index's postings (row order and value order) to some rows instead of
+    sorting them again: the same RowIndex as row_index of those rows."""
+    from hdloc._core.sparse import row_index
+    from hdloc.features.extract import csr_rows
+    from hdloc.memory.frames import _rows_index
+
+    db = _unit_rows(rng, 200, 30, 4)
+    db[50] = db[7]  # equal values in a bin: the lower row comes first in the value order
+    m = _features(db, (200, 1))
+    full = row_index(m.indptr, m.indices, m.values, 30)
+    for rows in (np.arange(200), np.sort(rng.choice(200, 37, replace=False)), np.array([7, 50]), np.array([3])):
+        got = _rows_index(full, rows)
+        want = row_index(*csr_rows(m.indptr, m.indices, m.values, rows), 30)
+        for name, a, b in zip(got._fields, got, want):
+            np.testing.assert_array_equal(a, b, err_msg=name)
+    # the kernel against a plain filter: per bin, the kept rows' entries in their order, renumbered
+    from hdloc.memory._kernels import kept_postings
+
+    new_id = np.full(200, -1, np.int64)
+    new_id[rows := np.array([0, 7, 50, 120, 199])] = np.arange(rows.size)
+    ptr, r, v = kept_postings(full.colptr, full.v_rows, full.v_vals, new_id)
+    for b in range(30):
+        seg = slice(full.colptr[b], full.colptr[b + 1])
+        keep = new_id[full.v_rows[seg]] >= 0
+        np.testing.assert_array_equal(r[ptr[b] : ptr[b + 1]], new_id[full.v_rows[seg]][keep])
+        np.testing.assert_array_equal(v[ptr[b] : ptr[b + 1]], full.v_vals[seg][keep])
 
 
 def test_bright_cells_match_a_plain_loop(rng):
@@ -401,6 +435,16 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
             d = db[rows] @ q[p]
             want = rows[np.argmax(d)] if d.size and d.max() > 0 else 0
             assert idx[p] == want and dot[p] == pytest.approx(max(d.max(initial=0.0), 0.0), abs=1e-6)
+    # the lists chosen once (probe_lists) and searched (probe_chosen), over a range of patches: the same
+    from hdloc.memory._kernels import probe_chosen, probe_lists
+
+    for probe, (lo, hi) in ((1, (0, len(q))), (3, (7, 40)), (30, (0, len(q)))):
+        chosen, count = probe_lists(f.indptr, f.indices, f.values, cent_t, probe, lo, hi)
+        assert chosen.shape == (hi - lo, probe) and (count == min(probe, cent.shape[0])).all()
+        got = probe_chosen(f.indptr, f.indices, f.values, chosen, count, *layout, len(db), lo, hi)
+        want = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, *layout, len(db), lo, hi)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
     # probing every list is the exact search
     from hdloc._core.sparse import nearest_neighbour, postings
 
@@ -442,3 +486,30 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
     assert fast.lists_.shape == (len(fast),) and added >= 0
     with pytest.raises(ValueError, match="probe"):
         hdloc.memory.IndexConfig(probe=0)
+
+
+def test_growing_lists_reach_what_a_search_of_all_rows_reaches(rng):
+    """Leader selection's growing segments (_GrowingLists) against one inverted file of every row
+    added so far, built anew after each addition (the search the segments replace)."""
+    from hdloc.memory._kernels import list_postings, probe_nearest
+    from hdloc.memory.patches import _GrowingLists
+
+    cent = _unit_rows(rng, 9, 40, 10)
+    cent_t = np.ascontiguousarray(cent.T)
+    grow = _GrowingLists(40, cent_t, 3)
+    rows = np.zeros((0, 40), np.float32)
+    q = _features(_unit_rows(rng, 150, 40, 3), (150, 1))  # enough patches to split over threads
+    for n in (5, 1, 0, 9, 3, 17, 2, 40):
+        new = _unit_rows(rng, n, 40, 4) if n else np.zeros((0, 40), np.float32)
+        lists = np.argmax(new @ cent.T, axis=1).astype(np.int32)
+        nf = _features(new, (n, 1))
+        grow.add(nf.indptr, nf.indices, nf.values, lists)
+        rows = np.vstack([rows, new])
+        m = _features(rows, (len(rows), 1))
+        all_lists = np.argmax(rows @ cent.T, axis=1).astype(np.int32)
+        layout = list_postings(m.indptr, m.indices, m.values, all_lists, 9, 40)
+        dots = probe_nearest(q.indptr, q.indices, q.values, cent_t, 3, *layout, len(rows), 0, q.n_patches)[1]
+        for min_dot in (0.2, 0.5, 0.8):
+            np.testing.assert_array_equal(grow.reaches(q, min_dot), dots >= min_dot)
+    assert [p[3] for p in grow.parts] == sorted((p[3] for p in grow.parts), reverse=True)  # doubling segments
+    assert sum(p[3] for p in grow.parts) == len(rows)

@@ -150,6 +150,54 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features):
     return bptr, dir_list[:m].copy(), dir_lo[:m].copy(), dir_hi[:m].copy(), ent_rows, ent_vals
 
 
+@njit(inline="always", **NJIT_FLAGS)
+def _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, probe, pdot, n_probe):
+    """The ``n_probe`` lists whose centroids have the largest dots with patch ``p``, largest first
+    (ties: the lower list first), into ``probe``; returns how many (fewer when there are fewer lists)."""
+    n_lists = cent_t.shape[1]
+    gather_dots(a_indptr, a_indices, a_values, cent_t, p, cdots)
+    m_probe = 0  # the n_probe largest, kept sorted
+    for c in range(n_lists):
+        d = cdots[c]
+        if m_probe == n_probe and d <= pdot[m_probe - 1]:
+            continue
+        pos = m_probe if m_probe < n_probe else n_probe - 1
+        while pos > 0 and pdot[pos - 1] < d:
+            if pos < n_probe:
+                pdot[pos] = pdot[pos - 1]
+                probe[pos] = probe[pos - 1]
+            pos -= 1
+        pdot[pos] = d
+        probe[pos] = c
+        if m_probe < n_probe:
+            m_probe += 1
+    return m_probe
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _search_lists(
+    a_indptr, a_indices, a_values, p, probe, m_probe, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, acc, touched
+):
+    """The nearest row (largest dot; ties: the lowest row) of patch ``p`` among the rows of the lists
+    ``probe[:m_probe]``, accumulated over the patch's bins; row 0, dot 0 when none shares a bin."""
+    m = 0
+    for j in range(a_indptr[p], a_indptr[p + 1]):
+        b = a_indices[j]
+        v = np.float64(a_values[j])
+        d0, d1 = bptr[b], bptr[b + 1]
+        for t in range(m_probe):
+            lst = probe[t]
+            x = lower_bound(dir_list, d0, d1, lst)  # the list in bin b's directory
+            if x < d1 and dir_list[x] == lst:
+                for k in range(dir_lo[x], dir_hi[x]):
+                    r = ent_rows[k]
+                    if acc[r] == 0.0:
+                        touched[m] = r
+                        m += 1
+                    acc[r] += v * ent_vals[k]
+    return best_touched(acc, touched, m)
+
+
 @njit(**NJIT_FLAGS)
 def probe_nearest(
     a_indptr, a_indices, a_values, cent_t, n_probe, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, n_b, lo, hi
@@ -158,45 +206,97 @@ def probe_nearest(
     ``n_probe`` lists whose centroids (columns of ``cent_t``, ``(n_features, n_lists)``) lie nearest
     each patch — an inverted-file search: exact within the lists it probes. Ties go to the lowest
     row; a patch sharing no bin with any probed row gets row 0, dot 0. Returns (rows int64, dots)."""
-    n_lists = cent_t.shape[1]
     best_i = np.zeros(hi - lo, np.int64)
     best_d = np.zeros(hi - lo, np.float64)
     acc = np.zeros(n_b, np.float64)
     touched = np.empty(n_b, np.int32)
-    cdots = np.empty(n_lists, np.float64)
+    cdots = np.empty(cent_t.shape[1], np.float64)
     probe = np.empty(n_probe, np.int32)
     pdot = np.empty(n_probe, np.float64)
     for p in range(lo, hi):
-        gather_dots(a_indptr, a_indices, a_values, cent_t, p, cdots)
-        m_probe = 0  # the n_probe largest, kept sorted (ties: the lower list first)
-        for c in range(n_lists):
-            d = cdots[c]
-            if m_probe == n_probe and d <= pdot[m_probe - 1]:
-                continue
-            pos = m_probe if m_probe < n_probe else n_probe - 1
-            while pos > 0 and pdot[pos - 1] < d:
-                if pos < n_probe:
-                    pdot[pos] = pdot[pos - 1]
-                    probe[pos] = probe[pos - 1]
-                pos -= 1
-            pdot[pos] = d
-            probe[pos] = c
-            if m_probe < n_probe:
-                m_probe += 1
-        m = 0
-        for j in range(a_indptr[p], a_indptr[p + 1]):
-            b = a_indices[j]
-            v = np.float64(a_values[j])
-            d0, d1 = bptr[b], bptr[b + 1]
-            for t in range(m_probe):
-                lst = probe[t]
-                x = lower_bound(dir_list, d0, d1, lst)  # the list in bin b's directory
-                if x < d1 and dir_list[x] == lst:
-                    for k in range(dir_lo[x], dir_hi[x]):
-                        r = ent_rows[k]
-                        if acc[r] == 0.0:
-                            touched[m] = r
-                            m += 1
-                        acc[r] += v * ent_vals[k]
-        best_i[p - lo], best_d[p - lo] = best_touched(acc, touched, m)
+        m_probe = _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, probe, pdot, n_probe)
+        best_i[p - lo], best_d[p - lo] = _search_lists(
+            a_indptr,
+            a_indices,
+            a_values,
+            p,
+            probe,
+            m_probe,
+            bptr,
+            dir_list,
+            dir_lo,
+            dir_hi,
+            ent_rows,
+            ent_vals,
+            acc,
+            touched,
+        )
     return best_i, best_d
+
+
+@njit(**NJIT_FLAGS)
+def probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi):
+    """:func:`probe_nearest`'s choice of lists for patches ``[lo, hi)`` of A: ``(hi - lo, n_probe)``
+    int32, largest centroid dot first, and how many each patch has — so that several parts of a
+    memory filed under the same centroids are searched with one choice (:func:`probe_chosen`)."""
+    out = np.zeros((hi - lo, n_probe), np.int32)
+    count = np.zeros(hi - lo, np.int32)
+    cdots = np.empty(cent_t.shape[1], np.float64)
+    pdot = np.empty(n_probe, np.float64)
+    for p in range(lo, hi):
+        count[p - lo] = _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, out[p - lo], pdot, n_probe)
+    return out, count
+
+
+@njit(**NJIT_FLAGS)
+def probe_chosen(
+    a_indptr, a_indices, a_values, chosen, count, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, n_b, lo, hi
+):
+    """:func:`probe_nearest` of patches ``[lo, hi)`` with their lists already chosen (``chosen``,
+    ``count``: :func:`probe_lists` of the same ``[lo, hi)``)."""
+    best_i = np.zeros(hi - lo, np.int64)
+    best_d = np.zeros(hi - lo, np.float64)
+    acc = np.zeros(n_b, np.float64)
+    touched = np.empty(n_b, np.int32)
+    for p in range(lo, hi):
+        best_i[p - lo], best_d[p - lo] = _search_lists(
+            a_indptr,
+            a_indices,
+            a_values,
+            p,
+            chosen[p - lo],
+            count[p - lo],
+            bptr,
+            dir_list,
+            dir_lo,
+            dir_hi,
+            ent_rows,
+            ent_vals,
+            acc,
+            touched,
+        )
+    return best_i, best_d
+
+
+@njit(**NJIT_FLAGS)
+def kept_postings(colptr, rows, vals, new_id):
+    """Postings (per bin: entries ``[colptr[b], colptr[b+1])`` of ``rows``, ``vals``) of the rows with
+    ``new_id[r] >= 0`` only, renumbered to ``new_id`` (ascending in ``r``), each bin's entries in
+    their order: the postings of those rows (in row order, or by value) made anew, without a sort."""
+    n_bins = colptr.shape[0] - 1
+    out_ptr = np.zeros(n_bins + 1, np.int64)
+    n = 0
+    for k in range(rows.shape[0]):
+        n += new_id[rows[k]] >= 0
+    out_rows = np.empty(n, np.int32)
+    out_vals = np.empty(n, np.float32)
+    m = 0
+    for b in range(n_bins):
+        for k in range(colptr[b], colptr[b + 1]):
+            r = new_id[rows[k]]
+            if r >= 0:
+                out_rows[m] = r
+                out_vals[m] = vals[k]
+                m += 1
+        out_ptr[b + 1] = m
+    return out_ptr, out_rows, out_vals

@@ -13,11 +13,11 @@ import numpy as np
 
 from .._core.errors import HdlocError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
-from .._core.sparse import row_index
+from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
-from ._kernels import dtw_alignment
+from ._kernels import dtw_alignment, kept_postings
 from .patches import IndexConfig, PatchMemory, _nearest, _progress
 
 __all__ = ["FrameMatch", "FrameMemory", "FrameTracker", "bright_cells"]
@@ -154,9 +154,9 @@ class FrameMemory:
         evens = features[0::2]
         half, odd = calibrated or (None, None)
         if half is None:
-            half = PatchMemory(self.patches.radius, index=self.patches.index).fit(
-                evens, calibrate=False, progress=progress
-            )
+            half = PatchMemory(self.patches.radius, index=self.patches.index)
+            half.centroids_ = self.patches.centroids_  # with an index: filed as the whole memory is
+            half.fit(evens, calibrate=False, progress=progress)
             odd = [None] * len(features[1::2])
         ref = np.array([self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
         scores = []
@@ -181,9 +181,7 @@ class FrameMemory:
         calibrated = None
         if len(self.patches) == 0:  # as PatchMemory.fit_frames, keeping its calibration for this one's
             feats = self.patches._frame_features(frames, progress)
-            calibrated = self.patches._fit(feats, True, progress)[1:]
-            if self.patches.index is not None:  # an index's half here learns its own centroids: build it anew
-                calibrated = None
+            calibrated = self.patches._fit(feats, True, progress)[1:]  # with an index, filed by its centroids
         else:
             feats = [self.patches.features(f) for f in frames]
         self._fit(feats, labels, progress, calibrated)
@@ -248,15 +246,37 @@ class FrameMemory:
         """Each patch's distance to the nearest word used by the remembered frames within
         ``span`` of ``frame`` (e.g. ``match(features).frame``): "seen *here* before", where
         :meth:`PatchMemory.distances` says "seen anywhere". Patches sharing no bin: √2."""
+        words = self._local_words(frame, span)
+        if words.size == 0:
+            return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
+        dot = _nearest(features, _rows_index(self.patches._post, words))[1]
+        return chord_distance(dot, np.float32).reshape(features.grid_shape)
+
+    def local_known(
+        self, features: PatchFeatures, frame: int, span: int = 20, within: float | None = None
+    ) -> np.ndarray:
+        """Whether each patch lies within ``within`` (default: the novelty distance,
+        ``novel_distance_``) of some word used by the remembered frames within ``span`` of
+        ``frame`` — ``local_distances(...) <= within`` (but for a margin of 1e-6 on the dot, as
+        :meth:`PatchMemory.nearest`'s ``within``), found faster: the search of a patch stops at the
+        first such word (bool grid)."""
+        within = self.novel_distance_ if within is None else float(within)
+        if not within >= 0:
+            raise ValueError(f"within must be a distance >= 0 or None; got {within!r}")
+        words = self._local_words(frame, span)
+        if words.size == 0:
+            return np.zeros(features.grid_shape, bool)
+        floor = max(0.0, 1.0 - within**2 / 2.0 - 1e-6)
+        dot = _nearest(features, _rows_index(self.patches._post, words), floor, enough=True)[1]
+        return (dot >= floor).reshape(features.grid_shape)
+
+    def _local_words(self, frame: int, span: int) -> np.ndarray:
+        """The words (patch-memory rows, ascending) of the remembered frames within ``span`` of ``frame``."""
+        self._check_fitted()
         if not 0 <= frame < len(self):
             raise ValueError(f"frame must lie in [0, {len(self)}); got {frame}")
         lo, hi = max(0, frame - span), min(len(self), frame + span + 1)
-        words = np.flatnonzero(self.descriptors_[lo:hi, 1:].sum(0) > 0)
-        p = self.patches
-        if words.size == 0:
-            return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
-        dot = _nearest(features, row_index(*csr_rows(p.indptr_, p.indices_, p.values_, words), p.n_features_))[1]
-        return chord_distance(dot, np.float32).reshape(features.grid_shape)
+        return np.flatnonzero(self.descriptors_[lo:hi, 1:].sum(0) > 0)
 
     def threshold(self, multiplier: float = 2.0) -> float:
         """``median + multiplier · std`` of the held-out calibration scores (see the class)."""
@@ -423,6 +443,18 @@ def bright_cells(
 
     v = (cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2HSV_FULL)[..., 2] >= min_value * 255).astype(np.uint8)
     return patch_sums(v, config, config.grid_shape(*frame.shape[:2])) >= min_fraction * config.patch_size**2
+
+
+def _rows_index(index: RowIndex, rows: np.ndarray) -> RowIndex:
+    """The :class:`RowIndex` of some rows (ascending) of an indexed matrix, renumbered from 0 — the
+    same as ``row_index`` of those rows, its postings filtered from ``index``'s rather than sorted anew."""
+    new_id = np.full(index.n_rows, -1, np.int64)
+    new_id[rows] = np.arange(rows.size)
+    ip, ix, vv = csr_rows(index.indptr, index.indices, index.values, rows)
+    colptr, r, v = kept_postings(index.colptr, index.rows, index.vals, new_id)
+    _, vr, vvals = kept_postings(index.colptr, index.v_rows, index.v_vals, new_id)
+    top = float(row_norms2(ip, vv).max()) if rows.size else 1.0
+    return RowIndex(colptr, r, v, vr, vvals, ip, ix, vv, top, int(rows.size))
 
 
 def _l1_to_rows(rows: np.ndarray, x: np.ndarray) -> np.ndarray:

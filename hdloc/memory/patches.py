@@ -33,7 +33,7 @@ from ..config import FeatureConfig
 from ..features.extract import FeatureExtractor, PatchFeatures, csr_rows
 from ..percepts.learning import stack_features
 from ._index import IndexConfig, _assign, _learn_centroids
-from ._kernels import greedy_leaders, list_postings, probe_nearest
+from ._kernels import greedy_leaders, list_postings, probe_chosen, probe_lists, probe_nearest
 
 #: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
 #: searched independently, so the result does not depend on it). 1: search in the calling thread.
@@ -88,15 +88,58 @@ class _Growing:
         return hit
 
 
-def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`probe_nearest` of every patch of ``f``, its rows split over :data:`SEARCH_THREADS` threads."""
-    args = (f.indptr, f.indices, f.values, *ivf, n_b)
+class _GrowingLists:
+    """:class:`_Growing` for an indexed memory: segments of doubling size, each filed under the
+    same centroids with its own grouped postings (:func:`list_postings`), so leader selection
+    files the rows it keeps once per doubling instead of all of them again every frame. A patch
+    probes the same lists in every segment, so it reaches a row of the probed lists exactly when
+    one segment's search of them does."""
+
+    def __init__(self, n_features: int, cent_t: np.ndarray, n_probe: int) -> None:
+        self.n_features, self.cent_t, self.n_probe = n_features, cent_t, min(int(n_probe), cent_t.shape[1])
+        self.parts: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray, tuple, int]] = []
+
+    def add(self, ip: np.ndarray, ix: np.ndarray, vv: np.ndarray, lists: np.ndarray, layout=None) -> None:
+        """Rows (CSR) filed under ``lists``; ``layout``: their :func:`list_postings`, when already made."""
+        if ip.shape[0] <= 1:
+            return
+        csr, lists = (ip, ix, vv), np.asarray(lists, np.int32)
+        while layout is None and self.parts and self.parts[-1][3] <= csr[0].shape[0] - 1:
+            last = self.parts.pop()
+            csr, lists = stack_csr([last[0], csr]), np.concatenate([last[1], lists])
+        if layout is None:
+            layout = list_postings(*csr, lists, self.cent_t.shape[1], self.n_features)
+        self.parts.append((csr, lists, layout, csr[0].shape[0] - 1))
+
+    def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
+        """Per patch of ``f``: whether some row of the lists it probes has a dot of at least ``min_dot`` with it."""
+
+        def run(lo: int, hi: int) -> tuple[np.ndarray]:
+            chosen, count = probe_lists(f.indptr, f.indices, f.values, self.cent_t, self.n_probe, lo, hi)
+            hit = np.zeros(hi - lo, bool)
+            for _, _, layout, n in self.parts:
+                hit |= probe_chosen(f.indptr, f.indices, f.values, chosen, count, *layout, n, lo, hi)[1] >= min_dot
+            return (hit,)
+
+        if not self.parts:
+            return np.zeros(f.n_patches, bool)
+        return _by_rows(f, run)[0]
+
+
+def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
+    """``run(lo, hi)`` (arrays over patches ``[lo, hi)`` of ``f``) over all of ``f``'s patches, split
+    into ranges of about equal work over :data:`SEARCH_THREADS` threads, the parts joined."""
     parts = threads.split_by_work(f.indptr, SEARCH_THREADS if f.n_patches >= 2 * _MIN_ROWS else 1)
     if len(parts) <= 1:
-        return probe_nearest(*args, 0, f.n_patches)
-    others = [threads.pool(len(parts) - 1).submit(probe_nearest, *args, a, b) for a, b in parts[1:]]
-    out = [probe_nearest(*args, *parts[0])] + [x.result() for x in others]
-    return np.concatenate([i for i, _ in out]), np.concatenate([d for _, d in out])
+        return run(0, f.n_patches)
+    others = [threads.pool(len(parts) - 1).submit(run, a, b) for a, b in parts[1:]]
+    out = [run(*parts[0])] + [x.result() for x in others]
+    return tuple(np.concatenate(z) for z in zip(*out))
+
+
+def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`probe_nearest` of every patch of ``f``, its rows split over :data:`SEARCH_THREADS` threads."""
+    return _by_rows(f, lambda lo, hi: probe_nearest(f.indptr, f.indices, f.values, *ivf, n_b, lo, hi))
 
 
 def _progress(it, on: bool, desc: str):
@@ -224,23 +267,24 @@ class PatchMemory:
         index, as its queries will be: a patch whose near leader sits in a list not probed is kept,
         and so later queries near it find it. Returns the new CSR (the initial rows first), the
         frame of each new row and, with an index, the list of every row. ``db_index``: the initial
-        rows' :class:`RowIndex`, when there is one."""
+        rows' :class:`RowIndex` (with an index: their :func:`list_postings`), when there is one."""
         min_dot = 1.0 - self.radius * self.radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
-        kept = _Growing(features[0].n_features if features else self.n_features_)
-        if self.index is None and db_index is not None:
-            kept.parts.append((db, db_index))
-        elif self.index is None and db is not None:
-            kept.add(*db)
+        n_features = features[0].n_features if features else self.n_features_
+        if self.index is None:
+            kept = _Growing(n_features)
+            if db_index is not None:
+                kept.parts.append((db, db_index))
+            elif db is not None:
+                kept.add(*db)
+        else:
+            kept = _GrowingLists(n_features, self._centroids_t(), self.index.probe)
+            if db is not None:
+                kept.add(*db, self.lists_, db_index)
         pieces = [] if db is None else [db]
         lists = [self.lists_] if self.index is not None and db is not None else [np.zeros(0, np.int32)]
         frame_of = [np.zeros(0, np.int64)]
         for k, f in enumerate(_progress(features, progress is not None, progress or ""), start=first_frame):
-            if self.index is None:
-                found = kept.reaches(f, min_dot)
-            elif not pieces:
-                found = np.zeros(f.n_patches, bool)
-            else:  # the rows kept so far, indexed anew each frame
-                found = self._probed(stack_csr(pieces), np.concatenate(lists), f.n_features)(f)[1] >= min_dot
+            found = kept.reaches(f, min_dot)
             cand = np.flatnonzero(~found).astype(np.int64)
             keep = cand[greedy_leaders(f.indptr, f.indices, f.values, cand, min_dot)]
             ip, ix, vv = stack_features([f], [keep])
@@ -248,16 +292,10 @@ class PatchMemory:
                 kept.add(ip, ix, vv)
             else:
                 lists.append(_assign(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
+                kept.add(ip, ix, vv, lists[-1])
             pieces.append((ip, ix, vv))
             frame_of.append(np.full(keep.size, k, np.int64))
         return (*stack_csr(pieces), np.concatenate(frame_of), np.concatenate(lists).astype(np.int32))
-
-    def _probed(self, db, lists, n_features: int):
-        """The index's search of CSR rows ``db`` filed under ``lists``."""
-        cent_t = self._centroids_t()
-        ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]))
-        ivf += list_postings(*db, lists, cent_t.shape[1], n_features)
-        return lambda f: _probe(f, ivf, db[0].shape[0] - 1)
 
     def fit(self, features: Sequence[PatchFeatures], calibrate: bool = True, progress: bool = False) -> PatchMemory:
         """Remember the patches of ``features`` (frames without novel objects, in tour order); returns self.
@@ -339,7 +377,10 @@ class PatchMemory:
         before = len(self)
         first = int(self.frame_of_.max()) + 1 if self.frame_of_.size else 0
         ip, ix, vv, fo, lists = self._select(
-            [features], (self.indptr_, self.indices_, self.values_), first, db_index=self._post
+            [features],
+            (self.indptr_, self.indices_, self.values_),
+            first,
+            db_index=self._post if self._ivf is None else self._ivf[2:],
         )
         self._set(ip, ix, vv, self.n_features_, np.concatenate([self.frame_of_, fo]), self.median_, self.spread_, lists)
         return len(self) - before

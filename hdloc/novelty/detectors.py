@@ -211,8 +211,7 @@ class NovelObjectDetector:
             )
         if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
             near = self.lighting.match(f).frame
-        d = self.lighting.local_distances(f, int(near), self.config.lighting_span)
-        known = d <= self.lighting.novel_distance_
+        known = self.lighting.local_known(f, int(near), self.config.lighting_span)  # within novel_distance_
         if self.lighting.bright_ is not None:  # where a lamp, skylight or window was: another sky
             lo, hi = max(0, int(near) - 2), min(len(self.lighting), int(near) + 3)
             lit = self.lighting.bright_[lo:hi].any(0).astype(np.uint8)
