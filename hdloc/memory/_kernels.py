@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import best_touched, gather_dots, lower_bound, ordered_postings
+from .._core.sparse import gather_dots, lower_bound, ordered_postings
 
 
 @njit(**NJIT_FLAGS)
@@ -119,17 +119,30 @@ def dtw_alignment(dist):
 
 @njit(**NJIT_FLAGS)
 def list_postings(indptr, indices, values, lists, n_lists, n_features):
-    """The postings of a CSR memory grouped by list, for :func:`probe_nearest`: each bin's entries
-    ordered by (list, row), and per bin a directory of the lists present in it.
+    """The postings of a CSR memory grouped by list, for :func:`probe_nearest`: the rows numbered
+    list by list (rows ascending within a list: their *position*), each bin's entries ordered by
+    position, and per bin a directory of the lists present in it.
 
     Returns ``bptr`` (n_features + 1: bin b's directory entries ``[bptr[b], bptr[b+1])``),
-    ``dir_list``, ``dir_lo``, ``dir_hi`` (each entry: a list and its range of entries) and the
-    entries ``ent_rows`` (int32), ``ent_vals`` (float32)."""
+    ``dir_list``, ``dir_lo``, ``dir_hi`` (each entry: a list and its range of entries), the entries
+    ``ent_pos`` (int32 positions) and ``ent_vals`` (float32), the row at each position ``row_at``
+    (int64) and the positions of each list ``[list_start[l], list_start[l+1])``."""
     order = np.argsort(lists, kind="mergesort")  # rows by list, rows ascending within a list
     colptr, ent_rows, ent_vals = ordered_postings(indptr, indices, values, n_features, order)
+    n_rows = order.shape[0]
+    pos = np.empty(n_rows, np.int32)
+    for t in range(n_rows):
+        pos[order[t]] = t
+    list_start = np.zeros(n_lists + 1, np.int64)
+    for r in range(n_rows):
+        list_start[lists[r] + 1] += 1
+    for c in range(n_lists):
+        list_start[c + 1] += list_start[c]
     nnz = ent_rows.shape[0]
+    ent_pos = np.empty(nnz, np.int32)
     ent_list = np.empty(nnz, np.int32)
     for k in range(nnz):
+        ent_pos[k] = pos[ent_rows[k]]
         ent_list[k] = lists[ent_rows[k]]
     bptr = np.zeros(n_features + 1, np.int64)
     dir_list = np.empty(nnz, np.int32)
@@ -147,7 +160,8 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features):
             dir_hi[m] = k
             m += 1
         bptr[b + 1] = m
-    return bptr, dir_list[:m].copy(), dir_lo[:m].copy(), dir_hi[:m].copy(), ent_rows, ent_vals
+    row_at = order.astype(np.int64)
+    return bptr, dir_list[:m].copy(), dir_lo[:m].copy(), dir_hi[:m].copy(), ent_pos, ent_vals, row_at, list_start
 
 
 @njit(inline="always", **NJIT_FLAGS)
@@ -176,11 +190,26 @@ def _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, probe, pdot, 
 
 @njit(inline="always", **NJIT_FLAGS)
 def _search_lists(
-    a_indptr, a_indices, a_values, p, probe, m_probe, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, acc, touched
+    a_indptr,
+    a_indices,
+    a_values,
+    p,
+    probe,
+    m_probe,
+    bptr,
+    dir_list,
+    dir_lo,
+    dir_hi,
+    ent_pos,
+    ent_vals,
+    row_at,
+    list_start,
+    acc,
 ):
     """The nearest row (largest dot; ties: the lowest row) of patch ``p`` among the rows of the lists
-    ``probe[:m_probe]``, accumulated over the patch's bins; row 0, dot 0 when none shares a bin."""
-    m = 0
+    ``probe[:m_probe]``; row 0, dot 0 when none shares a bin. The dots accumulate over the patch's
+    bins into ``acc`` by position (a probed list's rows are one run of positions: no record of the
+    rows touched, no test per entry), which the scan for the largest leaves zeroed."""
     for j in range(a_indptr[p], a_indptr[p + 1]):
         b = a_indices[j]
         v = np.float64(a_values[j])
@@ -190,26 +219,47 @@ def _search_lists(
             x = lower_bound(dir_list, d0, d1, lst)  # the list in bin b's directory
             if x < d1 and dir_list[x] == lst:
                 for k in range(dir_lo[x], dir_hi[x]):
-                    r = ent_rows[k]
-                    if acc[r] == 0.0:
-                        touched[m] = r
-                        m += 1
-                    acc[r] += v * ent_vals[k]
-    return best_touched(acc, touched, m)
+                    acc[ent_pos[k]] += v * ent_vals[k]
+    bi = 0
+    bd = 0.0
+    for t in range(m_probe):
+        lst = probe[t]
+        for q in range(list_start[lst], list_start[lst + 1]):
+            d = acc[q]
+            if d > bd or (d == bd and d > 0.0 and row_at[q] < bi):
+                bd = d
+                bi = row_at[q]
+            acc[q] = 0.0
+    return bi, bd
 
 
 @njit(**NJIT_FLAGS)
 def probe_nearest(
-    a_indptr, a_indices, a_values, cent_t, n_probe, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, n_b, lo, hi
+    a_indptr,
+    a_indices,
+    a_values,
+    cent_t,
+    n_probe,
+    bptr,
+    dir_list,
+    dir_lo,
+    dir_hi,
+    ent_pos,
+    ent_vals,
+    row_at,
+    list_start,
+    n_b,
+    lo,
+    hi,
 ):
     """Nearest memory row (largest dot) of patches ``[lo, hi)`` of A among the rows of the
     ``n_probe`` lists whose centroids (columns of ``cent_t``, ``(n_features, n_lists)``) lie nearest
-    each patch — an inverted-file search: exact within the lists it probes. Ties go to the lowest
-    row; a patch sharing no bin with any probed row gets row 0, dot 0. Returns (rows int64, dots)."""
+    each patch — an inverted-file search: exact within the lists it probes. The memory comes as its
+    :func:`list_postings` (``n_b`` rows). Ties go to the lowest row; a patch sharing no bin with any
+    probed row gets row 0, dot 0. Returns (rows int64, dots)."""
     best_i = np.zeros(hi - lo, np.int64)
     best_d = np.zeros(hi - lo, np.float64)
     acc = np.zeros(n_b, np.float64)
-    touched = np.empty(n_b, np.int32)
     cdots = np.empty(cent_t.shape[1], np.float64)
     probe = np.empty(n_probe, np.int32)
     pdot = np.empty(n_probe, np.float64)
@@ -226,10 +276,11 @@ def probe_nearest(
             dir_list,
             dir_lo,
             dir_hi,
-            ent_rows,
+            ent_pos,
             ent_vals,
+            row_at,
+            list_start,
             acc,
-            touched,
         )
     return best_i, best_d
 
@@ -250,14 +301,28 @@ def probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi):
 
 @njit(**NJIT_FLAGS)
 def probe_chosen(
-    a_indptr, a_indices, a_values, chosen, count, bptr, dir_list, dir_lo, dir_hi, ent_rows, ent_vals, n_b, lo, hi
+    a_indptr,
+    a_indices,
+    a_values,
+    chosen,
+    count,
+    bptr,
+    dir_list,
+    dir_lo,
+    dir_hi,
+    ent_pos,
+    ent_vals,
+    row_at,
+    list_start,
+    n_b,
+    lo,
+    hi,
 ):
     """:func:`probe_nearest` of patches ``[lo, hi)`` with their lists already chosen (``chosen``,
     ``count``: :func:`probe_lists` of the same ``[lo, hi)``)."""
     best_i = np.zeros(hi - lo, np.int64)
     best_d = np.zeros(hi - lo, np.float64)
     acc = np.zeros(n_b, np.float64)
-    touched = np.empty(n_b, np.int32)
     for p in range(lo, hi):
         best_i[p - lo], best_d[p - lo] = _search_lists(
             a_indptr,
@@ -270,10 +335,11 @@ def probe_chosen(
             dir_list,
             dir_lo,
             dir_hi,
-            ent_rows,
+            ent_pos,
             ent_vals,
+            row_at,
+            list_start,
             acc,
-            touched,
         )
     return best_i, best_d
 
