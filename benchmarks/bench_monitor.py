@@ -7,10 +7,11 @@ frames; frames/s; the exact nearest-patch search beside the plain accumulation i
 rows); what learning a novel region's frames into the frame memory costs (``FrameMemory.remember``,
 beside remembering them frame by frame); memory of the monitor (its arrays) and peak RSS.
 
-Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of real footage (exact
-and with an index): its build time and ms per matched frame, and the exact search beside the plain one.
+Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of real footage scaled to
+``--real-width`` (480: Gardens Point at 480x270), exact and with an index: its build time, ms per matched
+frame and matches within 3 frames, and the exact search beside the plain one.
 
-Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200] [--real DIR]``
+Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200] [--real DIR [--real-only]]``
 (720x480: the thesis's frames; fitting the memories then takes several minutes).
 """
 
@@ -153,19 +154,24 @@ def _learning(monitor, W: int, H: int, n_frames: int) -> None:
     )
 
 
-def _real(path: str, n: int, query: str | None) -> None:
-    """A FrameMemory of the first ``n`` frames of real footage, exact and with an index: the time to
-    build it and to match the frames of ``query`` (another traversal; default the same footage)."""
+def _real(path: str, n: int, query: str | None, width: int) -> None:
+    """A FrameMemory of the first ``n`` frames of real footage scaled to ``width`` (0: as they are),
+    exact and with an index: the time to build it and to match every other frame of ``query``
+    (another traversal; default the same footage), and how often the match lies within 3 frames
+    of the query's own number (the footage's frames are numbered place by place, as Gardens Point's)."""
     import hdloc
+    from hdloc.evaluation.realism import resize_to_width
     from sim_worlds import read_tour
 
+    scale = (lambda f: resize_to_width(f, width)) if width else (lambda f: f)  # noqa: E731
     tour = read_tour(path)
-    frames = [tour.frame(i) for i in range(min(n, len(tour)))]
+    frames = [scale(tour.frame(i)) for i in range(min(n, len(tour)))]
     other = read_tour(query) if query else tour
-    held = [other.frame(i) for i in range(0, len(other), 2)]
+    numbers = np.arange(0, len(other), 2)
+    held = [scale(other.frame(int(i))) for i in numbers]
     h, w = frames[0].shape[:2]
     print(f"\nreal footage {path}: {len(frames)} frames {w}x{h}; matched: {len(held)} frames of {query or path}")
-    print(f"  {'FrameMemory':<34} {'built s':>8} {'match ms/frame':>15} {'words':>7}  same nearest frame")
+    print(f"  {'FrameMemory':<34} {'built s':>8} {'match ms/frame':>15} {'words':>7}  same nearest frame  within 3")
     ref = exact = None
     for name, index in (("exact (baseline)", None), ("index, IndexConfig()", hdloc.memory.IndexConfig())):
         t = time.perf_counter()
@@ -178,7 +184,8 @@ def _real(path: str, n: int, query: str | None) -> None:
         t_match = (time.perf_counter() - t) / len(queries) * 1000
         ref = got if ref is None else ref
         same = np.mean(np.array(got) == np.array(ref))
-        print(f"  {name:<34} {t_build:>8.1f} {t_match:>15.1f} {len(fm.patches):>7}  {same:.3f}")
+        near = np.mean(np.abs(np.array(got) - numbers) <= 3)
+        print(f"  {name:<34} {t_build:>8.1f} {t_match:>15.1f} {len(fm.patches):>7}  {same:>18.3f}  {near:>8.3f}")
         exact = fm if index is None else exact
     _search(exact.patches, [exact.patches.features(f) for f in held[::5]], f"the frames of {query or path}")
 
@@ -191,6 +198,7 @@ def main() -> None:
     p.add_argument("--learn-frames", type=int, default=150, help="frames of a new building to learn (timed)")
     p.add_argument("--real", default=None, help="a tour or image folder of real footage: FrameMemory on its frames")
     p.add_argument("--real-frames", type=int, default=200)
+    p.add_argument("--real-width", type=int, default=480, help="scale the footage to this width (0: as it is)")
     p.add_argument("--real-query", default=None, help="another traversal of the same place to match (default: --real)")
     a = p.parse_args()
     import hdloc
@@ -223,7 +231,7 @@ def main() -> None:
     _stream(model, monitor, plain, frames, indexed)
     _learning(monitor, W, H, a.learn_frames)
     if a.real is not None:
-        _real(a.real, a.real_frames, a.real_query)
+        _real(a.real, a.real_frames, a.real_query, a.real_width)
     print(
         f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); "
         f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB"

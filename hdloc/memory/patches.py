@@ -206,13 +206,21 @@ class PatchMemory:
         self.median_, self.spread_ = median, spread
         if self.frame_of_.shape != (len(self),):
             raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of_.shape}")
-        self._post = row_index(self.indptr_, self.indices_, self.values_, self.n_features_)
+        self._post_index = None  # the exact search's RowIndex, made when first searched (_post)
         self._ivf = None
         if self.index is not None and len(self):
             if lists is not None:
                 self.lists_ = np.asarray(lists, np.int32)
             self._index_rows()
         return self
+
+    @property
+    def _post(self) -> RowIndex:
+        """The exact search's :class:`RowIndex` of the rows, made on first use (an indexed memory
+        searches its lists and needs it only for the local searches of :class:`FrameMemory`)."""
+        if self._post_index is None:
+            self._post_index = row_index(self.indptr_, self.indices_, self.values_, self.n_features_)
+        return self._post_index
 
     def _index_rows(self) -> None:
         """The list of every row without one (rows appended since) and the grouped postings; the
