@@ -200,7 +200,14 @@ def main() -> None:
     p.add_argument("--real-frames", type=int, default=200)
     p.add_argument("--real-width", type=int, default=480, help="scale the footage to this width (0: as it is)")
     p.add_argument("--real-query", default=None, help="another traversal of the same place to match (default: --real)")
+    p.add_argument("--real-only", action="store_true", help="only the FrameMemory on --real (no rendered world)")
     a = p.parse_args()
+    if a.real_only:
+        if a.real is None:
+            p.error("--real-only needs --real DIR")
+        _real(a.real, a.real_frames, a.real_query, a.real_width)
+        print(f"\npeak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+        return
     import hdloc
     from sim_worlds import TourGenerator, TourSpec
 
