@@ -484,6 +484,7 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
     np.testing.assert_array_equal(back.distances(test[0]), fast.distances(test[0]))
     added = fast.remember(test[0])  # rows appended get their lists
     assert fast.lists_.shape == (len(fast),) and added >= 0
+    assert fast.remember(test[0]) == 0  # searched through the memory's own filing: nothing new the second time
     with pytest.raises(ValueError, match="probe"):
         hdloc.memory.IndexConfig(probe=0)
 
