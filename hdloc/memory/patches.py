@@ -41,26 +41,34 @@ SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
 
 
-def _nearest(
-    f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, the
-    patches split over :data:`SEARCH_THREADS` threads by alternate grid rows (the floor's patches,
-    in the popular bins, cost more than the ceiling's: halves by position would leave one thread
-    waiting)."""
+def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
+    """``run(indptr, indices, values)`` (a search of those CSR patches: arrays with one entry per
+    patch) over all of ``f``'s patches, split over :data:`SEARCH_THREADS` threads by alternate grid
+    rows (the floor's patches, in the popular bins, cost more than the ceiling's: halves by position
+    would leave one thread waiting), the answers put back in the patches' order."""
     q, t = f.n_patches, SEARCH_THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
-        return nearest_rows(f.indptr, f.indices, f.values, index, floor, enough)
+        return run(f.indptr, f.indices, f.values)
     pool = threads.pool(t - 1)  # made anew when SEARCH_THREADS changed, or in a forked child
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
     sels = [grid[k::t].ravel() for k in range(t)]
-    part = lambda sel: nearest_rows(*csr_rows(f.indptr, f.indices, f.values, sel), index, floor, enough)  # noqa: E731
+    part = lambda sel: run(*csr_rows(f.indptr, f.indices, f.values, sel))  # noqa: E731
     others = [pool.submit(part, sel) for sel in sels[1:]]
-    idx, dot = np.empty(q, np.int64), np.empty(q, np.float64)
-    for sel, (i, d) in zip(sels, [part(sels[0])] + [x.result() for x in others]):
-        idx[sel], dot[sel] = i, d
-    return idx, dot
+    answers = [part(sels[0])] + [x.result() for x in others]
+    out = tuple(np.empty(q, a.dtype) for a in answers[0])
+    for sel, got in zip(sels, answers):
+        for o, a in zip(out, got):
+            o[sel] = a
+    return out
+
+
+def _nearest(
+    f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, over
+    :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
+    return _by_rows(f, lambda ip, ix, vv: nearest_rows(ip, ix, vv, index, floor, enough))
 
 
 class _Growing:
@@ -114,11 +122,12 @@ class _GrowingLists:
     def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
         """Per patch of ``f``: whether some row of the lists it probes has a dot of at least ``min_dot`` with it."""
 
-        def run(lo: int, hi: int) -> tuple[np.ndarray]:
-            chosen, count = probe_lists(f.indptr, f.indices, f.values, self.cent_t, self.n_probe, lo, hi)
-            hit = np.zeros(hi - lo, bool)
+        def run(ip: np.ndarray, ix: np.ndarray, vv: np.ndarray) -> tuple[np.ndarray]:
+            n_q = ip.shape[0] - 1
+            chosen, count = probe_lists(ip, ix, vv, self.cent_t, self.n_probe, 0, n_q)
+            hit = np.zeros(n_q, bool)
             for _, _, layout, n in self.parts:
-                hit |= probe_chosen(f.indptr, f.indices, f.values, chosen, count, *layout, n, lo, hi)[1] >= min_dot
+                hit |= probe_chosen(ip, ix, vv, chosen, count, *layout, n, 0, n_q)[1] >= min_dot
             return (hit,)
 
         if not self.parts:
@@ -126,20 +135,9 @@ class _GrowingLists:
         return _by_rows(f, run)[0]
 
 
-def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
-    """``run(lo, hi)`` (arrays over patches ``[lo, hi)`` of ``f``) over all of ``f``'s patches, split
-    into ranges of about equal work over :data:`SEARCH_THREADS` threads, the parts joined."""
-    parts = threads.split_by_work(f.indptr, SEARCH_THREADS if f.n_patches >= 2 * _MIN_ROWS else 1)
-    if len(parts) <= 1:
-        return run(0, f.n_patches)
-    others = [threads.pool(len(parts) - 1).submit(run, a, b) for a, b in parts[1:]]
-    out = [run(*parts[0])] + [x.result() for x in others]
-    return tuple(np.concatenate(z) for z in zip(*out))
-
-
 def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`probe_nearest` of every patch of ``f``, its rows split over :data:`SEARCH_THREADS` threads."""
-    return _by_rows(f, lambda lo, hi: probe_nearest(f.indptr, f.indices, f.values, *ivf, n_b, lo, hi))
+    """:func:`probe_nearest` of every patch of ``f``, over :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
+    return _by_rows(f, lambda ip, ix, vv: probe_nearest(ip, ix, vv, *ivf, n_b, 0, ip.shape[0] - 1))
 
 
 def _progress(it, on: bool, desc: str):
