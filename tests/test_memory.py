@@ -427,7 +427,7 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
     layout = list_postings(m.indptr, m.indices, m.values, lists, cent.shape[0], 40)
     cent_t = np.ascontiguousarray(cent.T)
     for probe in (1, 3, 12):
-        idx, dot = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, *layout, len(db), 0, len(q))
+        idx, dot = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, layout, len(db), 0, len(q))
         for p in range(len(q)):
             c = q[p] @ cent.T
             chosen = np.argsort(-c, kind="stable")[:probe]
@@ -441,8 +441,8 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
     for probe, (lo, hi) in ((1, (0, len(q))), (3, (7, 40)), (30, (0, len(q)))):
         chosen, count = probe_lists(f.indptr, f.indices, f.values, cent_t, probe, lo, hi)
         assert chosen.shape == (hi - lo, probe) and (count == min(probe, cent.shape[0])).all()
-        got = probe_chosen(f.indptr, f.indices, f.values, chosen, count, *layout, len(db), lo, hi)
-        want = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, *layout, len(db), lo, hi)
+        got = probe_chosen(f.indptr, f.indices, f.values, chosen, count, layout, len(db), lo, hi)
+        want = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, layout, len(db), lo, hi)
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
     # probing every list is the exact search
@@ -509,7 +509,7 @@ def test_growing_lists_reach_what_a_search_of_all_rows_reaches(rng):
         m = _features(rows, (len(rows), 1))
         all_lists = np.argmax(rows @ cent.T, axis=1).astype(np.int32)
         layout = list_postings(m.indptr, m.indices, m.values, all_lists, 9, 40)
-        dots = probe_nearest(q.indptr, q.indices, q.values, cent_t, 3, *layout, len(rows), 0, q.n_patches)[1]
+        dots = probe_nearest(q.indptr, q.indices, q.values, cent_t, 3, layout, len(rows), 0, q.n_patches)[1]
         for min_dot in (0.2, 0.5, 0.8):
             np.testing.assert_array_equal(grow.reaches(q, min_dot), dots >= min_dot)
     assert [p[3] for p in grow.parts] == sorted((p[3] for p in grow.parts), reverse=True)  # doubling segments

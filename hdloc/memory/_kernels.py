@@ -189,27 +189,13 @@ def _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, probe, pdot, 
 
 
 @njit(inline="always", **NJIT_FLAGS)
-def _search_lists(
-    a_indptr,
-    a_indices,
-    a_values,
-    p,
-    probe,
-    m_probe,
-    bptr,
-    dir_list,
-    dir_lo,
-    dir_hi,
-    ent_pos,
-    ent_vals,
-    row_at,
-    list_start,
-    acc,
-):
+def _search_lists(a_indptr, a_indices, a_values, p, probe, m_probe, layout, acc):
     """The nearest row (largest dot; ties: the lowest row) of patch ``p`` among the rows of the lists
     ``probe[:m_probe]``; row 0, dot 0 when none shares a bin. The dots accumulate over the patch's
     bins into ``acc`` by position (a probed list's rows are one run of positions: no record of the
-    rows touched, no test per entry), which the scan for the largest leaves zeroed."""
+    rows touched, no test per entry), which the scan for the largest leaves zeroed. ``layout``: the
+    memory's :func:`list_postings`."""
+    bptr, dir_list, dir_lo, dir_hi, ent_pos, ent_vals, row_at, list_start = layout
     for j in range(a_indptr[p], a_indptr[p + 1]):
         b = a_indices[j]
         v = np.float64(a_values[j])
@@ -234,55 +220,14 @@ def _search_lists(
 
 
 @njit(**NJIT_FLAGS)
-def probe_nearest(
-    a_indptr,
-    a_indices,
-    a_values,
-    cent_t,
-    n_probe,
-    bptr,
-    dir_list,
-    dir_lo,
-    dir_hi,
-    ent_pos,
-    ent_vals,
-    row_at,
-    list_start,
-    n_b,
-    lo,
-    hi,
-):
+def probe_nearest(a_indptr, a_indices, a_values, cent_t, n_probe, layout, n_b, lo, hi):
     """Nearest memory row (largest dot) of patches ``[lo, hi)`` of A among the rows of the
     ``n_probe`` lists whose centroids (columns of ``cent_t``, ``(n_features, n_lists)``) lie nearest
     each patch — an inverted-file search: exact within the lists it probes. The memory comes as its
-    :func:`list_postings` (``n_b`` rows). Ties go to the lowest row; a patch sharing no bin with any
+    :func:`list_postings` tuple, ``layout`` (``n_b`` rows). Ties go to the lowest row; a patch sharing no bin with any
     probed row gets row 0, dot 0. Returns (rows int64, dots)."""
-    best_i = np.zeros(hi - lo, np.int64)
-    best_d = np.zeros(hi - lo, np.float64)
-    acc = np.zeros(n_b, np.float64)
-    cdots = np.empty(cent_t.shape[1], np.float64)
-    probe = np.empty(n_probe, np.int32)
-    pdot = np.empty(n_probe, np.float64)
-    for p in range(lo, hi):
-        m_probe = _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, probe, pdot, n_probe)
-        best_i[p - lo], best_d[p - lo] = _search_lists(
-            a_indptr,
-            a_indices,
-            a_values,
-            p,
-            probe,
-            m_probe,
-            bptr,
-            dir_list,
-            dir_lo,
-            dir_hi,
-            ent_pos,
-            ent_vals,
-            row_at,
-            list_start,
-            acc,
-        )
-    return best_i, best_d
+    chosen, count = probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi)
+    return probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi)
 
 
 @njit(**NJIT_FLAGS)
@@ -300,24 +245,7 @@ def probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi):
 
 
 @njit(**NJIT_FLAGS)
-def probe_chosen(
-    a_indptr,
-    a_indices,
-    a_values,
-    chosen,
-    count,
-    bptr,
-    dir_list,
-    dir_lo,
-    dir_hi,
-    ent_pos,
-    ent_vals,
-    row_at,
-    list_start,
-    n_b,
-    lo,
-    hi,
-):
+def probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi):
     """:func:`probe_nearest` of patches ``[lo, hi)`` with their lists already chosen (``chosen``,
     ``count``: :func:`probe_lists` of the same ``[lo, hi)``)."""
     best_i = np.zeros(hi - lo, np.int64)
@@ -325,21 +253,7 @@ def probe_chosen(
     acc = np.zeros(n_b, np.float64)
     for p in range(lo, hi):
         best_i[p - lo], best_d[p - lo] = _search_lists(
-            a_indptr,
-            a_indices,
-            a_values,
-            p,
-            chosen[p - lo],
-            count[p - lo],
-            bptr,
-            dir_list,
-            dir_lo,
-            dir_hi,
-            ent_pos,
-            ent_vals,
-            row_at,
-            list_start,
-            acc,
+            a_indptr, a_indices, a_values, p, chosen[p - lo], count[p - lo], layout, acc
         )
     return best_i, best_d
 

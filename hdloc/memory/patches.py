@@ -127,7 +127,7 @@ class _GrowingLists:
             chosen, count = probe_lists(ip, ix, vv, self.cent_t, self.n_probe, 0, n_q)
             hit = np.zeros(n_q, bool)
             for _, _, layout, n in self.parts:
-                hit |= probe_chosen(ip, ix, vv, chosen, count, *layout, n, 0, n_q)[1] >= min_dot
+                hit |= probe_chosen(ip, ix, vv, chosen, count, layout, n, 0, n_q)[1] >= min_dot
             return (hit,)
 
         if not self.parts:
@@ -233,7 +233,7 @@ class PatchMemory:
         layout = list_postings(
             self.indptr_, self.indices_, self.values_, self.lists_, cent_t.shape[1], self.n_features_
         )
-        self._ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]), *layout)
+        self._ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]), layout)
 
     def _centroids_t(self) -> np.ndarray:
         """The centroids transposed, ``(n_features, lists)``, made once per set of centroids."""
@@ -386,7 +386,7 @@ class PatchMemory:
             [features],
             (self.indptr_, self.indices_, self.values_),
             first,
-            db_index=self._post if self._ivf is None else self._ivf[2:],
+            db_index=self._post if self._ivf is None else self._ivf[2],
         )
         self._set(ip, ix, vv, self.n_features_, np.concatenate([self.frame_of_, fo]), self.median_, self.spread_, lists)
         return len(self) - before
