@@ -367,7 +367,7 @@ def test_fit_frames_shares_the_patch_memorys_calibration_and_gives_the_same_memo
 @pytest.mark.parametrize("threads", [2, 3])
 def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
     from hdloc._core.sparse import nearest_neighbour
-    from hdloc.memory import patches as _memory
+    from hdloc.memory import _search as _memory
 
     _, frames = world_model
     mem = hdloc.PatchMemory().fit_frames(frames[:60:3])
@@ -402,7 +402,7 @@ def _nearest_rows(mem, f):
 
 
 def test_set_search_threads_is_checked_and_returns_the_previous_number():
-    from hdloc.memory import patches as _memory
+    from hdloc.memory import _search as _memory
     from hdloc.memory import set_search_threads
 
     prev = set_search_threads(3)
@@ -493,7 +493,7 @@ def test_growing_lists_reach_what_a_search_of_all_rows_reaches(rng):
     """Leader selection's growing segments (_GrowingLists) against one inverted file of every row
     added so far, built anew after each addition (the search the segments replace)."""
     from hdloc.memory._kernels import list_postings, probe_nearest
-    from hdloc.memory.patches import _GrowingLists
+    from hdloc.memory._search import _GrowingLists
 
     cent = _unit_rows(rng, 9, 40, 10)
     cent_t = np.ascontiguousarray(cent.T)

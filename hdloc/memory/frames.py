@@ -18,7 +18,8 @@ from .._core.units import chord_distance
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
 from ._kernels import dtw_alignment, kept_postings
-from .patches import IndexConfig, PatchMemory, _nearest, _progress
+from ._search import _nearest
+from .patches import IndexConfig, PatchMemory, _progress
 
 __all__ = ["FrameMatch", "FrameMemory", "FrameTracker", "bright_cells"]
 

@@ -1,0 +1,129 @@
+"""The nearest-patch searches of the memories (beyond the thesis): over threads, and over rows
+added a frame at a time during leader selection (exact, and through an inverted file)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .._core import threads
+from .._core.sparse import RowIndex, nearest_rows, row_index, stack_csr
+from ..features.extract import PatchFeatures, csr_rows
+from ._kernels import list_postings, probe_chosen, probe_lists, probe_nearest
+
+__all__ = ["set_search_threads"]
+
+#: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
+#: searched independently, so the result does not depend on it). 1: search in the calling thread.
+SEARCH_THREADS = min(2, os.cpu_count() or 1)
+_MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
+
+
+def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
+    """``run(indptr, indices, values)`` (a search of those CSR patches: arrays with one entry per
+    patch) over all of ``f``'s patches, split over :data:`SEARCH_THREADS` threads by alternate grid
+    rows (the floor's patches, in the popular bins, cost more than the ceiling's: halves by position
+    would leave one thread waiting), the answers put back in the patches' order."""
+    q, t = f.n_patches, SEARCH_THREADS
+    if t <= 1 or q < 2 * _MIN_ROWS:
+        return run(f.indptr, f.indices, f.values)
+    pool = threads.pool(t - 1)  # made anew when SEARCH_THREADS changed, or in a forked child
+    rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
+    grid = np.arange(q).reshape(rows, cols)
+    sels = [grid[k::t].ravel() for k in range(t)]
+    part = lambda sel: run(*csr_rows(f.indptr, f.indices, f.values, sel))  # noqa: E731
+    others = [pool.submit(part, sel) for sel in sels[1:]]
+    answers = [part(sels[0])] + [x.result() for x in others]
+    out = tuple(np.empty(q, a.dtype) for a in answers[0])
+    for sel, got in zip(sels, answers):
+        for o, a in zip(out, got):
+            o[sel] = a
+    return out
+
+
+def _nearest(
+    f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, over
+    :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
+    return _by_rows(f, lambda ip, ix, vv: nearest_rows(ip, ix, vv, index, floor, enough))
+
+
+class _Growing:
+    """Rows added a frame at a time and searchable all along, for leader selection: segments of
+    doubling size, each with its :class:`RowIndex` (two of a size are merged, as a binary counter
+    carries), so indexing costs ``O(n log n)`` over a build instead of a new index every frame."""
+
+    def __init__(self, n_features: int) -> None:
+        self.n_features = n_features
+        self.parts: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], RowIndex]] = []
+
+    def add(self, ip: np.ndarray, ix: np.ndarray, vv: np.ndarray) -> None:
+        if ip.shape[0] <= 1:
+            return
+        csr = (ip, ix, vv)
+        while self.parts and self.parts[-1][1].n_rows <= csr[0].shape[0] - 1:
+            csr = stack_csr([self.parts.pop()[0], csr])
+        self.parts.append((csr, row_index(*csr, self.n_features)))
+
+    def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
+        """Per patch of ``f``: whether some row has a dot of at least ``min_dot`` with it."""
+        hit = np.zeros(f.n_patches, bool)
+        for _, index in self.parts:
+            hit |= _nearest(f, index, min_dot, enough=True)[1] >= min_dot
+        return hit
+
+
+class _GrowingLists:
+    """:class:`_Growing` for an indexed memory: segments of doubling size, each filed under the
+    same centroids with its own grouped postings (:func:`list_postings`), so leader selection
+    files the rows it keeps once per doubling instead of all of them again every frame. A patch
+    probes the same lists in every segment, so it reaches a row of the probed lists exactly when
+    one segment's search of them does."""
+
+    def __init__(self, n_features: int, cent_t: np.ndarray, n_probe: int) -> None:
+        self.n_features, self.cent_t, self.n_probe = n_features, cent_t, min(int(n_probe), cent_t.shape[1])
+        self.parts: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray, tuple, int]] = []
+
+    def add(self, ip: np.ndarray, ix: np.ndarray, vv: np.ndarray, lists: np.ndarray, layout=None) -> None:
+        """Rows (CSR) filed under ``lists``; ``layout``: their :func:`list_postings`, when already made."""
+        if ip.shape[0] <= 1:
+            return
+        csr, lists = (ip, ix, vv), np.asarray(lists, np.int32)
+        while layout is None and self.parts and self.parts[-1][3] <= csr[0].shape[0] - 1:
+            last = self.parts.pop()
+            csr, lists = stack_csr([last[0], csr]), np.concatenate([last[1], lists])
+        if layout is None:
+            layout = list_postings(*csr, lists, self.cent_t.shape[1], self.n_features)
+        self.parts.append((csr, lists, layout, csr[0].shape[0] - 1))
+
+    def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
+        """Per patch of ``f``: whether some row of the lists it probes has a dot of at least ``min_dot`` with it."""
+
+        def run(ip: np.ndarray, ix: np.ndarray, vv: np.ndarray) -> tuple[np.ndarray]:
+            n_q = ip.shape[0] - 1
+            chosen, count = probe_lists(ip, ix, vv, self.cent_t, self.n_probe, 0, n_q)
+            hit = np.zeros(n_q, bool)
+            for _, _, layout, n in self.parts:
+                hit |= probe_chosen(ip, ix, vv, chosen, count, layout, n, 0, n_q)[1] >= min_dot
+            return (hit,)
+
+        if not self.parts:
+            return np.zeros(f.n_patches, bool)
+        return _by_rows(f, run)[0]
+
+
+def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`probe_nearest` of every patch of ``f``, over :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
+    return _by_rows(f, lambda ip, ix, vv: probe_nearest(ip, ix, vv, *ivf, n_b, 0, ip.shape[0] - 1))
+
+
+def set_search_threads(n: int) -> int:
+    """Threads of the exact nearest-patch search (default: 2, or 1 on a one-core machine);
+    returns the previous number. Results do not depend on it."""
+    global SEARCH_THREADS
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise ValueError(f"set_search_threads: n must be an int >= 1; got {n!r}")
+    prev, SEARCH_THREADS = SEARCH_THREADS, n
+    return prev
