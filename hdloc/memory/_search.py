@@ -83,7 +83,7 @@ class _GrowingLists:
     one segment's search of them does."""
 
     def __init__(self, n_features: int, cent_t: np.ndarray, n_probe: int) -> None:
-        self.n_features, self.cent_t, self.n_probe = n_features, cent_t, min(int(n_probe), cent_t.shape[1])
+        self.n_features, self.cent_t, self.n_probe = n_features, cent_t, int(n_probe)  # at most the lists
         self.parts: list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray, tuple, int]] = []
 
     def add(self, ip: np.ndarray, ix: np.ndarray, vv: np.ndarray, lists: np.ndarray, layout=None) -> None:

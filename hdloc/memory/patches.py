@@ -119,7 +119,11 @@ class PatchMemory:
         layout = list_postings(
             self.indptr_, self.indices_, self.values_, self.lists_, cent_t.shape[1], self.n_features_
         )
-        self._ivf = (cent_t, min(int(self.index.probe), cent_t.shape[1]), layout)
+        self._ivf = (cent_t, self._n_probe(), layout)
+
+    def _n_probe(self) -> int:
+        """Lists a query probes: the index's ``probe``, at most as many as there are lists."""
+        return min(int(self.index.probe), self._centroids_t().shape[1])
 
     def _centroids_t(self) -> np.ndarray:
         """The centroids transposed, ``(n_features, lists)``, made once per set of centroids."""
@@ -169,7 +173,7 @@ class PatchMemory:
             elif db is not None:
                 kept.add(*db)
         else:
-            kept = _GrowingLists(n_features, self._centroids_t(), self.index.probe)
+            kept = _GrowingLists(n_features, self._centroids_t(), self._n_probe())
             if db is not None:
                 kept.add(*db, self.lists_, db_index)
         pieces = [] if db is None else [db]
