@@ -11,7 +11,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
-from _common import median_ms
+from _common import median_ms, paired_ms
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
@@ -53,10 +53,6 @@ def main() -> None:
         means = dense[pick] + 0.02 * rng.random((k, dense.shape[1])).astype(np.float32)
         means = (means / np.linalg.norm(means, axis=1, keepdims=True)).astype(np.float32)
         clf = hdloc.NearestMeanClassifier(means)
-        t_nm = median_ms(lambda: clf.segment(feats), 200)
-        keep = hdloc.percepts.set_label_threads(1)
-        t_nm1 = median_ms(lambda: clf.segment(feats), 200)
-        hdloc.percepts.set_label_threads(keep)
         import scipy.sparse as sp
 
         csr = sp.csr_matrix((feats.values, feats.indices, feats.indptr), shape=(feats.n_patches, feats.n_features))
@@ -68,7 +64,15 @@ def main() -> None:
             dist = chord_distance(d[np.arange(d.shape[0]), lab], np.float32)
             return lab.reshape(feats.grid_shape), dist.reshape(feats.grid_shape)
 
-        t_sp = median_ms(scipy_segment, 200)
+        def one_thread():
+            keep = hdloc.percepts.set_label_threads(1)
+            try:
+                return clf.segment(feats)
+            finally:
+                hdloc.percepts.set_label_threads(keep)
+
+        # interleaved call by call: the kernel and scipy share the machine's slow spells
+        t_nm, t_nm1, t_sp = paired_ms([lambda: clf.segment(feats), one_thread, scipy_segment], 300)
         lab_sp, _ = scipy_segment()
         same = float((lab_sp == clf.segment(feats)[0]).mean())
         t_dense = median_ms(lambda: (dense @ means.T).argmax(1), 3)
