@@ -165,6 +165,47 @@ def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
         hdloc.FrameMemory(mem).fit([])
 
 
+def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
+    """The frame memory keeps its descriptors as CSR rows: L1 by the kernel equals the dense
+    formula, stacking and the columns used are those of the dense rows, and a file holding an
+    entry twice is refused."""
+    from hdloc.memory._kernels import l1_to_rows
+    from hdloc.memory.frames import _Rows
+
+    dense = rng.random((9, 30)).astype(np.float32) * (rng.random((9, 30)) < 0.3)
+    dense[4] = 0.0  # a frame with no entry at all
+    dense /= np.maximum(dense.sum(1, keepdims=True), 1e-9)
+    rows = _Rows.of(list(dense[:5]) + [d[: 10 + i] for i, d in enumerate(dense[5:])], 30)
+    np.testing.assert_array_equal(
+        rows.dense(), np.vstack([dense[:5], *[np.pad(d[: 10 + i], (0, 20 - i)) for i, d in enumerate(dense[5:])]])
+    )
+    x = rng.random(34).astype(np.float32)  # longer than the rows: words newer than every frame
+    x /= x.sum()
+    ref = np.maximum(2 - 2 * np.minimum(rows.dense(), x[:30]).astype(np.float64).sum(1), 0)
+    np.testing.assert_allclose(rows.l1(x), ref, atol=1e-6)
+    np.testing.assert_allclose(l1_to_rows(rows.indptr, rows.indices, rows.values, 2, 7, x), ref[2:7], atol=1e-6)
+    np.testing.assert_allclose(
+        rows.l1(x[:20]), np.maximum(2 - 2 * np.minimum(rows.dense()[:, :20], x[:20]).sum(1), 0), atol=1e-6
+    )
+    both = rows.stack(_Rows.of(dense[:2]))
+    np.testing.assert_array_equal(both.dense(), np.vstack([rows.dense(), dense[:2]]))
+    np.testing.assert_array_equal(rows.columns(1, 4), np.flatnonzero(rows.dense()[1:4].sum(0)))
+    # a FrameMemory's file: entries written once; a file holding one twice is refused
+    _, frames, mem = _place_tour(rng, 3)
+    fm = hdloc.FrameMemory(mem, exclude=2).fit(frames)
+    assert isinstance(fm.descriptors_, np.ndarray) and fm.descriptors_.shape == (30, len(mem) + 1)
+    np.testing.assert_allclose(fm.descriptors_.sum(1), 1.0, atol=1e-6)
+    path = fm.save(tmp_path / "fm.npz")
+    np.testing.assert_array_equal(hdloc.FrameMemory.load(path).descriptors_, fm.descriptors_)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    for k in ("d_rows", "d_cols", "d_vals"):
+        arrays[k] = np.concatenate([arrays[k], arrays[k][:1]])
+    np.savez(tmp_path / "twice.npz", **arrays)
+    with pytest.raises(hdloc.ModelFormatError, match="twice"):
+        hdloc.FrameMemory.load(tmp_path / "twice.npz")
+
+
 def test_frame_tracker_matches_a_stretch_of_frames(rng):
     _, frames, mem = _place_tour(rng, 4)
     fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)

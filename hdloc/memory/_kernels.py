@@ -280,3 +280,19 @@ def kept_postings(colptr, rows, vals, new_id):
                 m += 1
         out_ptr[b + 1] = m
     return out_ptr, out_rows, out_vals
+
+
+@njit(**NJIT_FLAGS)
+def l1_to_rows(indptr, indices, values, lo, hi, x):
+    """L1 distance from the dense histogram ``x`` to rows ``[lo, hi)`` of a CSR matrix, both
+    summing to 1: ``max(2 − 2 Σ min(row, x), 0)`` over each row's non-zeros (float64 sums; a
+    row's columns must lie below ``x.size``)."""
+    out = np.empty(hi - lo, np.float64)
+    for r in range(lo, hi):
+        s = 0.0
+        for j in range(indptr[r], indptr[r + 1]):
+            a = values[j]
+            b = x[indices[j]]
+            s += np.float64(a if a < b else b)
+        out[r - lo] = max(2.0 - 2.0 * s, 0.0)
+    return out

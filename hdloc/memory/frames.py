@@ -8,6 +8,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,7 +18,7 @@ from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
-from ._kernels import dtw_alignment, kept_postings
+from ._kernels import dtw_alignment, kept_postings, l1_to_rows
 from ._search import _nearest
 from .patches import IndexConfig, PatchMemory, _progress
 
@@ -25,6 +26,58 @@ __all__ = ["FrameMatch", "FrameMemory", "FrameTracker", "bright_cells"]
 
 _FRAME_FORMAT = "hdloc-frame-memory"
 _FRAME_VERSION = 1
+
+
+class _Rows(NamedTuple):
+    """Frame descriptors as CSR rows (a frame uses a few thousand of the memory's words: dense, the
+    descriptors of 615 frames at 720×480 took 126 MB): ``indptr`` (int64), ``indices`` (int32
+    columns, ascending within a row), ``values`` (float32, non-zero), ``width`` (columns)."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    values: np.ndarray
+    width: int
+
+    @classmethod
+    def of(cls, vectors, width: int | None = None) -> _Rows:
+        """The rows of dense vectors (a 2-D array or 1-D vectors of any lengths up to ``width``,
+        default the longest)."""
+        vectors = [np.asarray(v, np.float32).ravel() for v in vectors]
+        width = max((v.size for v in vectors), default=0) if width is None else int(width)
+        cols = [np.flatnonzero(v).astype(np.int32) for v in vectors]
+        indptr = np.zeros(len(vectors) + 1, np.int64)
+        indptr[1:] = np.cumsum([c.size for c in cols])
+        cat = lambda parts, dt: np.concatenate(parts).astype(dt, copy=False) if parts else np.zeros(0, dt)  # noqa: E731
+        return cls(indptr, cat(cols, np.int32), cat([v[c] for v, c in zip(vectors, cols)], np.float32), width)
+
+    def __len__(self) -> int:
+        return int(self.indptr.size - 1)
+
+    def stack(self, other: _Rows) -> _Rows:
+        """These rows, then ``other``'s (as wide as the wider)."""
+        indptr = np.concatenate([self.indptr, self.indptr[-1] + other.indptr[1:]])
+        return _Rows(
+            indptr,
+            np.concatenate([self.indices, other.indices]),
+            np.concatenate([self.values, other.values]),
+            max(self.width, other.width),
+        )
+
+    def dense(self) -> np.ndarray:
+        out = np.zeros((len(self), self.width), np.float32)
+        out[np.repeat(np.arange(len(self)), np.diff(self.indptr)), self.indices] = self.values
+        return out
+
+    def l1(self, x: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
+        """L1 distance from ``x`` to rows ``[lo, hi)``, both summing to 1: ``2 − 2 Σ min``."""
+        x = np.asarray(x, np.float32)
+        if x.size < self.width:  # words newer than x: it has none of them
+            x = np.pad(x, (0, self.width - x.size))
+        return l1_to_rows(self.indptr, self.indices, self.values, int(lo), len(self) if hi is None else int(hi), x)
+
+    def columns(self, lo: int, hi: int) -> np.ndarray:
+        """The columns used by rows ``[lo, hi)`` (ascending)."""
+        return np.unique(self.indices[self.indptr[lo] : self.indptr[hi]])
 
 
 @dataclass(frozen=True)
@@ -77,34 +130,39 @@ class FrameMemory:
         self.patches = patches
         self.config, self.radius, self.index = config, float(radius), index  # for fit_frames' patch memory
         self.exclude, self.calibrate, self.patch_multiplier = int(exclude), bool(calibrate), float(patch_multiplier)
-        self.descriptors_: np.ndarray | None = None
+        self._rows: _Rows | None = None  # the frames' descriptors (see descriptors_)
         self.bright_: np.ndarray | None = None  # (frames, rows, cols): where the lights were (fit_frames)
 
-    def _set(self, descriptors, labels, novel_distance: float, median=None, spread=None, bright=None) -> FrameMemory:
-        d = np.ascontiguousarray(descriptors, np.float32)
-        if d.ndim != 2 or d.shape[1] > len(self.patches) + 1:
-            raise ValueError(f"descriptors must be (frames, <= {len(self.patches) + 1}); got {d.shape}")
+    def _set(self, rows: _Rows, labels, novel_distance: float, median=None, spread=None, bright=None) -> FrameMemory:
+        if rows.width > len(self.patches) + 1:
+            raise ValueError(f"descriptors must have <= {len(self.patches) + 1} columns; got {rows.width}")
+        n = len(rows)
         labels = np.asarray(labels, np.int64).ravel()
-        if labels.shape != (d.shape[0],):
-            raise ValueError(f"labels must give one label per frame ({d.shape[0]}); got {labels.shape}")
+        if labels.shape != (n,):
+            raise ValueError(f"labels must give one label per frame ({n}); got {labels.shape}")
         bright = None if bright is None else np.asarray(bright, bool)
-        if bright is not None and (bright.ndim != 3 or bright.shape[0] != d.shape[0]):
-            raise ValueError(
-                f"bright must be (frames, rows, cols) with one grid per frame ({d.shape[0]}); got {bright.shape}"
-            )
-        self.descriptors_, self.labels_, self.bright_ = d, labels, bright
+        if bright is not None and (bright.ndim != 3 or bright.shape[0] != n):
+            raise ValueError(f"bright must be (frames, rows, cols) with one grid per frame ({n}); got {bright.shape}")
+        self._rows, self.labels_, self.bright_ = rows, labels, bright
         self.novel_distance_, self.median_, self.spread_ = float(novel_distance), median, spread
         return self
 
+    @property
+    def descriptors_(self) -> np.ndarray | None:
+        """The frames' word histograms, ``(frames, words + 1)`` float32 (column 0: the novel
+        patches; a frame's columns beyond the words it knew are 0) — a dense copy made on each
+        access: the memory keeps them sparse."""
+        return None if self._rows is None else self._rows.dense()
+
     def _check_fitted(self) -> None:
-        if self.descriptors_ is None:
+        if self._rows is None:
             raise NotFittedError("this FrameMemory is not fitted: call fit(features) or fit_frames(frames) first")
 
     def __len__(self) -> int:
-        return 0 if self.descriptors_ is None else int(self.descriptors_.shape[0])
+        return 0 if self._rows is None else len(self._rows)
 
     def __repr__(self) -> str:
-        if self.descriptors_ is None:
+        if self._rows is None:
             return "FrameMemory(not fitted)"
         cal = f", threshold {self.threshold():.3f}" if self.median_ is not None else ""
         return f"FrameMemory({len(self)} frames, {len(self.patches)} words{cal})"
@@ -142,7 +200,7 @@ class FrameMemory:
         novel = self.patches.threshold(self.patch_multiplier)
         median, spread = self._calibration(features, novel, progress, calibrated) if self.calibrate else (None, None)
         desc = [self._describe(self.patches, f, novel) for f in _progress(features, progress, "frame memory")]
-        return self._set(np.array(desc), labels, novel, median, spread)
+        return self._set(_Rows.of(desc, len(self.patches) + 1), labels, novel, median, spread)
 
     def _calibration(self, features: list[PatchFeatures], novel: float, progress: bool, calibrated=None):
         """The held-out scores' median and spread (see the class)."""
@@ -159,10 +217,10 @@ class FrameMemory:
             half.centroids_ = self.patches.centroids_  # with an index: filed as the whole memory is
             half.fit(evens, calibrate=False, progress=progress)
             odd = [None] * len(features[1::2])
-        ref = np.array([self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
+        ref = _Rows.of([self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
         scores = []
         for k, f in enumerate(_progress(features[1::2], progress, "frame memory, calibration")):
-            d = _l1_to_rows(ref, self._describe(half, f, novel, odd[k]))
+            d = ref.l1(self._describe(half, f, novel, odd[k]))
             far = np.abs(np.arange(0, len(features), 2) - (2 * k + 1)) > exclude
             if far.any():
                 scores.append(float(d[far].min()))
@@ -216,7 +274,7 @@ class FrameMemory:
         )
         if lo >= hi:
             raise ValueError(f"around={around} lies outside the memory's {len(self)} frames")
-        d = _l1_to_rows(self.descriptors_[lo:hi], x)
+        d = self._rows.l1(x, lo, hi)
         i = int(np.argmin(d))
         return FrameMatch(float(d[i]), lo + i, int(self.labels_[lo + i]))
 
@@ -234,8 +292,7 @@ class FrameMemory:
             raise HdlocError("align() got an empty tour")
         if not 1 <= n <= len(self):
             raise ValueError(f"frames must lie in [1, {len(self)}]; got {frames}")
-        rows = self.descriptors_[:n]
-        dist = np.array([_l1_to_rows(rows, self.describe(f)) for f in features], np.float64)
+        dist = np.array([self._rows.l1(self.describe(f), 0, n) for f in features], np.float64)
         path = dtw_alignment(dist)
         return path, dist[np.arange(len(features)), path]
 
@@ -277,7 +334,8 @@ class FrameMemory:
         if not 0 <= frame < len(self):
             raise ValueError(f"frame must lie in [0, {len(self)}); got {frame}")
         lo, hi = max(0, frame - span), min(len(self), frame + span + 1)
-        return np.flatnonzero(self.descriptors_[lo:hi, 1:].sum(0) > 0)
+        cols = self._rows.columns(lo, hi)
+        return (cols[cols > 0] - 1).astype(np.int64)
 
     def threshold(self, multiplier: float = 2.0) -> float:
         """``median + multiplier · std`` of the held-out calibration scores (see the class)."""
@@ -311,14 +369,8 @@ class FrameMemory:
             if add.shape != (len(features), *self.bright_.shape[1:]):
                 raise ValueError(f"bright must hold one {self.bright_.shape[1:]} grid per frame; got shape {add.shape}")
         nearest = self.patches.remember_frames(features) if patches else [None] * len(features)
-        new = np.array([self.describe(f, nn) for f, nn in zip(features, nearest)], np.float32).reshape(
-            len(features), -1
-        )
-        width = max(self.descriptors_.shape[1], new.shape[1] if len(features) else 0)
-        pad = lambda a: np.pad(a, ((0, 0), (0, width - a.shape[1])))  # noqa: E731 — words added since
-        self.descriptors_ = np.ascontiguousarray(
-            np.vstack([pad(self.descriptors_), pad(new)]) if len(features) else self.descriptors_
-        )
+        new = _Rows.of([self.describe(f, nn) for f, nn in zip(features, nearest)], len(self.patches) + 1)
+        self._rows = self._rows.stack(new) if len(features) else self._rows
         self.labels_ = np.concatenate([self.labels_, lab])
         if self.bright_ is not None:
             self.bright_ = np.concatenate([self.bright_, add])
@@ -336,17 +388,17 @@ class FrameMemory:
             "spread": self.spread_,
             "patches": patch_meta,
         }
-        rows, cols = np.nonzero(self.descriptors_)
+        d = self._rows
         extra = {} if self.bright_ is None else {"bright": self.bright_}
         return save_npz_atomic(
             Path(path),
             dict(
                 **extra,
                 **patch_arrays,
-                d_rows=rows.astype(np.int64),
-                d_cols=cols.astype(np.int64),
-                d_vals=self.descriptors_[rows, cols],
-                d_shape=np.array(self.descriptors_.shape, np.int64),
+                d_rows=np.repeat(np.arange(len(d), dtype=np.int64), np.diff(d.indptr)),
+                d_cols=d.indices.astype(np.int64),
+                d_vals=d.values,
+                d_shape=np.array((len(d), d.width), np.int64),
                 labels=self.labels_,
                 meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
             ),
@@ -378,11 +430,23 @@ class FrameMemory:
             or min(a["d_rows"].min(), a["d_cols"].min()) < 0
         ):
             raise ModelFormatError(f"{path}: descriptor entries outside their shape {shape}")
-        d = np.zeros(shape, np.float32)
-        d[a["d_rows"], a["d_cols"]] = a["d_vals"]
+        r, c, v = (np.asarray(a[k]).ravel() for k in ("d_rows", "d_cols", "d_vals"))
+        order = np.lexsort((c, r))
+        r, c, v = r[order].astype(np.int64), c[order].astype(np.int32), v[order].astype(np.float32)
+        if r.size > 1 and np.any((r[1:] == r[:-1]) & (c[1:] == c[:-1])):
+            raise ModelFormatError(f"{path}: the frame descriptors hold an entry twice")
+        keep = v != 0
+        r, c, v = r[keep], c[keep], v[keep]
+        indptr = np.zeros(shape[0] + 1, np.int64)
+        indptr[1:] = np.cumsum(np.bincount(r, minlength=shape[0]))
         try:
             return cls(patches)._set(
-                d, a["labels"], meta["novel_distance"], meta["median"], meta["spread"], a.get("bright")
+                _Rows(indptr, c, v, shape[1]),
+                a["labels"],
+                meta["novel_distance"],
+                meta["median"],
+                meta["spread"],
+                a.get("bright"),
             )
         except ValueError as exc:
             raise ModelFormatError(f"{path}: {exc}") from exc
@@ -412,7 +476,7 @@ class FrameTracker:
     def step(self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None) -> FrameMatch:
         """The next frame (``nearest`` as in :meth:`FrameMemory.describe`)."""
         n = len(self.memory)
-        d = _l1_to_rows(self.memory.descriptors_, self.memory.describe(features, nearest))
+        d = self.memory._rows.l1(self.memory.describe(features, nearest))
         self._recent = [
             np.pad(r, (0, n - r.size), constant_values=np.inf) if r.size < n else r for r in self._recent
         ]  # frames remembered since
@@ -456,9 +520,3 @@ def _rows_index(index: RowIndex, rows: np.ndarray) -> RowIndex:
     _, vr, vvals = kept_postings(index.colptr, index.v_rows, index.v_vals, new_id)
     top = float(row_norms2(ip, vv).max()) if rows.size else 1.0
     return RowIndex(colptr, r, v, vr, vvals, ip, ix, vv, top, int(rows.size))
-
-
-def _l1_to_rows(rows: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """L1 distance from ``x`` to every row, both summing to 1: ``2 − 2 Σ min`` over ``x``'s bins."""
-    nz = np.flatnonzero(x[: rows.shape[1]])  # bins of words newer than every row share nothing
-    return np.maximum(2.0 - 2.0 * np.minimum(rows[:, nz], x[nz]).sum(1), 0.0)
