@@ -260,16 +260,31 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     # and colour novelty cannot see an object coloured like the building: the README's known limits)
     with_obj = TourGenerator(TourSpec(objects=(ObjectPlacement("cone", 12, 0.3),), **spec))
     tracker = hdloc.FrameTracker(places)
-    for i in range(26, 38):
+    # the lighting test searched on every frame: step_frame consults it only on frames with an
+    # object, with the same answers
+    eager = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0, confirm_frames=2), memory=mem, lighting=lighting)
+    skipped = 0
+    for i in range(18, 38):
         frame, _, masks = with_obj.render(i)
         near = tracker.step(mem.features(frame)).frame
-        assert abs(near - i) <= 12  # the same drive: the tracker follows it
+        assert i < 26 or abs(near - i) <= 12  # the same drive: the tracker follows it, once it has a stretch
         found = det.step_frame(frame, near=near)
+        d = mem.distances_frame(frame)
+        want = eager.step(d, known=eager.known_cells(frame, near))
+        assert [(o.track_id, o.confirmed, o.cells.tolist()) for o in found] == [
+            (o.track_id, o.confirmed, o.cells.tolist()) for o in want
+        ]
+        assert [o.track_id for o in det.lighting_changes] == [o.track_id for o in eager.lighting_changes]
+        skipped += not det.detect(d)
+    assert skipped >= 3  # frames without an object: their lighting search skipped
     og = masks["object_grid"]
     assert det.confirmed and any(np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5 for o in found)
     # the unchanged frame's cells are mostly known here, brightness aside
     unchanged = TourGenerator(TourSpec(**spec)).render(36, False)[0]
     assert det.known_cells(unchanged, near).mean() >= 0.8
+    coarse = hdloc.FrameMemory(config=hdloc.FeatureConfig(val_bins=1, hop=15), calibrate=False).fit_frames(frames[:30])
+    with pytest.raises(hdloc.HdlocError, match="patch grid"):  # checked when the detector is made
+        NovelObjectDetector(model, memory=mem, lighting=coarse)
     plain = [model.features(f) for f in frames[:20]]
     with pytest.raises(hdloc.HdlocError, match="fit_frames"):  # a memory on the model's features cannot read frames
         NovelObjectDetector(

@@ -146,6 +146,14 @@ class NovelObjectDetector:
             raise HdlocError(
                 "the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames"
             )
+        if lighting is not None:  # checked here too: step_frame consults it only on frames with an object
+            have = lighting.patches.config.grid_shape(*model.frame_shape_)
+            want = model.config.features.grid_shape(*model.frame_shape_)
+            if have != want:
+                raise HdlocError(
+                    f"the lighting memory's patch grid {have} differs from the model's {want}: build it with the "
+                    "model's patch and hop"
+                )
         self.lighting = lighting
         if memory is not None:
             self.threshold = memory.threshold(self.config.multiplier)
@@ -231,10 +239,14 @@ class NovelObjectDetector:
     ) -> list[NovelObject]:
         """:meth:`step` on an RGB frame: :meth:`score_frame` (or ``distances``, the grid when
         already computed — e.g. by the ``memory.nearest`` that also fed a FrameTracker), then
-        :meth:`known_cells` (about ``near``) when the detector has a lighting memory.
-        ``features`` (the model's) give the objects' mean vectors."""
-        known = self.known_cells(frame, near) if self.lighting is not None else None
-        return self.step(self.score_frame(frame, recognition) if distances is None else distances, features, known)
+        :meth:`known_cells` (about ``near``) when the detector has a lighting memory and the frame
+        has an object to judge — the test weighs only the cells of the objects found, so a frame
+        without one skips its search (most of a frame's cost on an unchanged drive) and gets the
+        same answer. ``features`` (the model's) give the objects' mean vectors."""
+        distances = self.score_frame(frame, recognition) if distances is None else distances
+        objs = self.detect(distances, features)
+        known = self.known_cells(frame, near) if self.lighting is not None and objs else None
+        return self._track(objs, distances, known)
 
     def reset(self) -> None:
         self._tracks: dict[int, dict] = {}
@@ -261,10 +273,13 @@ class NovelObjectDetector:
         in ``confirm_frames`` consecutive frames (newly confirmed ones are added to ``self.confirmed``).
         With ``steady_frames`` set, steady tracks (see :class:`NoveltyConfig`) are left out; with
         ``known`` (a bool grid, :meth:`known_cells`), so are changes of light (``self.lighting_changes``)."""
-        objs = self.detect(distances, features)
-        cfg = self.config
         if known is not None and np.shape(known) != np.shape(distances):
             raise ValueError(f"known must have the grid's shape {np.shape(distances)}; got {np.shape(known)}")
+        return self._track(self.detect(distances, features), distances, known)
+
+    def _track(self, objs: list[NovelObject], distances: np.ndarray, known: np.ndarray | None) -> list[NovelObject]:
+        """:meth:`step` of the objects ``detect`` found in ``distances`` (``known`` weighs only their cells)."""
+        cfg = self.config
         self.lighting_changes = []
         rows = distances.shape[0]
         new_tracks = {}
