@@ -170,7 +170,7 @@ def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
     formula, stacking and the columns used are those of the dense rows, and a file holding an
     entry twice is refused."""
     from hdloc.memory._kernels import l1_to_rows
-    from hdloc.memory.frames import _Rows
+    from hdloc.memory._rows import _Rows
 
     dense = rng.random((9, 30)).astype(np.float32) * (rng.random((9, 30)) < 0.3)
     dense[4] = 0.0  # a frame with no entry at all

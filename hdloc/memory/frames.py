@@ -8,7 +8,6 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -18,7 +17,8 @@ from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
-from ._kernels import dtw_alignment, kept_postings, l1_to_rows
+from ._kernels import dtw_alignment, kept_postings
+from ._rows import _Rows
 from ._search import _nearest
 from .patches import IndexConfig, PatchMemory, _progress
 
@@ -26,58 +26,6 @@ __all__ = ["FrameMatch", "FrameMemory", "FrameTracker", "bright_cells"]
 
 _FRAME_FORMAT = "hdloc-frame-memory"
 _FRAME_VERSION = 1
-
-
-class _Rows(NamedTuple):
-    """Frame descriptors as CSR rows (a frame uses a few thousand of the memory's words: dense, the
-    descriptors of 615 frames at 720×480 took 126 MB): ``indptr`` (int64), ``indices`` (int32
-    columns, ascending within a row), ``values`` (float32, non-zero), ``width`` (columns)."""
-
-    indptr: np.ndarray
-    indices: np.ndarray
-    values: np.ndarray
-    width: int
-
-    @classmethod
-    def of(cls, vectors, width: int | None = None) -> _Rows:
-        """The rows of dense vectors (a 2-D array or 1-D vectors of any lengths up to ``width``,
-        default the longest)."""
-        vectors = [np.asarray(v, np.float32).ravel() for v in vectors]
-        width = max((v.size for v in vectors), default=0) if width is None else int(width)
-        cols = [np.flatnonzero(v).astype(np.int32) for v in vectors]
-        indptr = np.zeros(len(vectors) + 1, np.int64)
-        indptr[1:] = np.cumsum([c.size for c in cols])
-        cat = lambda parts, dt: np.concatenate(parts).astype(dt, copy=False) if parts else np.zeros(0, dt)  # noqa: E731
-        return cls(indptr, cat(cols, np.int32), cat([v[c] for v, c in zip(vectors, cols)], np.float32), width)
-
-    def __len__(self) -> int:
-        return int(self.indptr.size - 1)
-
-    def stack(self, other: _Rows) -> _Rows:
-        """These rows, then ``other``'s (as wide as the wider)."""
-        indptr = np.concatenate([self.indptr, self.indptr[-1] + other.indptr[1:]])
-        return _Rows(
-            indptr,
-            np.concatenate([self.indices, other.indices]),
-            np.concatenate([self.values, other.values]),
-            max(self.width, other.width),
-        )
-
-    def dense(self) -> np.ndarray:
-        out = np.zeros((len(self), self.width), np.float32)
-        out[np.repeat(np.arange(len(self)), np.diff(self.indptr)), self.indices] = self.values
-        return out
-
-    def l1(self, x: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
-        """L1 distance from ``x`` to rows ``[lo, hi)``, both summing to 1: ``2 − 2 Σ min``."""
-        x = np.asarray(x, np.float32)
-        if x.size < self.width:  # words newer than x: it has none of them
-            x = np.pad(x, (0, self.width - x.size))
-        return l1_to_rows(self.indptr, self.indices, self.values, int(lo), len(self) if hi is None else int(hi), x)
-
-    def columns(self, lo: int, hi: int) -> np.ndarray:
-        """The columns used by rows ``[lo, hi)`` (ascending)."""
-        return np.unique(self.indices[self.indptr[lo] : self.indptr[hi]])
 
 
 @dataclass(frozen=True)
@@ -199,7 +147,7 @@ class FrameMemory:
             raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
         novel = self.patches.threshold(self.patch_multiplier)
         median, spread = self._calibration(features, novel, progress, calibrated) if self.calibrate else (None, None)
-        desc = [self._describe(self.patches, f, novel) for f in _progress(features, progress, "frame memory")]
+        desc = (self._describe(self.patches, f, novel) for f in _progress(features, progress, "frame memory"))
         return self._set(_Rows.of(desc, len(self.patches) + 1), labels, novel, median, spread)
 
     def _calibration(self, features: list[PatchFeatures], novel: float, progress: bool, calibrated=None):
@@ -217,7 +165,7 @@ class FrameMemory:
             half.centroids_ = self.patches.centroids_  # with an index: filed as the whole memory is
             half.fit(evens, calibrate=False, progress=progress)
             odd = [None] * len(features[1::2])
-        ref = _Rows.of([self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half")])
+        ref = _Rows.of(self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half"))
         scores = []
         for k, f in enumerate(_progress(features[1::2], progress, "frame memory, calibration")):
             d = ref.l1(self._describe(half, f, novel, odd[k]))
@@ -369,7 +317,7 @@ class FrameMemory:
             if add.shape != (len(features), *self.bright_.shape[1:]):
                 raise ValueError(f"bright must hold one {self.bright_.shape[1:]} grid per frame; got shape {add.shape}")
         nearest = self.patches.remember_frames(features) if patches else [None] * len(features)
-        new = _Rows.of([self.describe(f, nn) for f, nn in zip(features, nearest)], len(self.patches) + 1)
+        new = _Rows.of((self.describe(f, nn) for f, nn in zip(features, nearest)), len(self.patches) + 1)
         self._rows = self._rows.stack(new) if len(features) else self._rows
         self.labels_ = np.concatenate([self.labels_, lab])
         if self.bright_ is not None:

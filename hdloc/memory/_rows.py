@@ -1,0 +1,65 @@
+"""A frame memory's descriptors kept sparse: one CSR row of word weights per remembered frame."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._kernels import l1_to_rows
+
+
+class _Rows(NamedTuple):
+    """Frame descriptors as CSR rows (a frame uses a few thousand of the memory's words: dense, the
+    descriptors of 615 frames at 720×480 took 126 MB): ``indptr`` (int64), ``indices`` (int32
+    columns, ascending within a row), ``values`` (float32, non-zero), ``width`` (columns)."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    values: np.ndarray
+    width: int
+
+    @classmethod
+    def of(cls, vectors, width: int | None = None) -> _Rows:
+        """The rows of dense vectors (a 2-D array, or an iterable of 1-D vectors of any lengths up
+        to ``width``, default the longest), each made sparse as it comes."""
+        cols, vals, longest = [], [], 0
+        for v in vectors:
+            v = np.asarray(v, np.float32).ravel()
+            c = np.flatnonzero(v)
+            cols.append(c.astype(np.int32))
+            vals.append(v[c])
+            longest = max(longest, v.size)
+        indptr = np.zeros(len(cols) + 1, np.int64)
+        indptr[1:] = np.cumsum([c.size for c in cols])
+        cat = lambda parts, dt: np.concatenate(parts).astype(dt, copy=False) if parts else np.zeros(0, dt)  # noqa: E731
+        return cls(indptr, cat(cols, np.int32), cat(vals, np.float32), longest if width is None else int(width))
+
+    def __len__(self) -> int:
+        return int(self.indptr.size - 1)
+
+    def stack(self, other: _Rows) -> _Rows:
+        """These rows, then ``other``'s (as wide as the wider)."""
+        indptr = np.concatenate([self.indptr, self.indptr[-1] + other.indptr[1:]])
+        return _Rows(
+            indptr,
+            np.concatenate([self.indices, other.indices]),
+            np.concatenate([self.values, other.values]),
+            max(self.width, other.width),
+        )
+
+    def dense(self) -> np.ndarray:
+        out = np.zeros((len(self), self.width), np.float32)
+        out[np.repeat(np.arange(len(self)), np.diff(self.indptr)), self.indices] = self.values
+        return out
+
+    def l1(self, x: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
+        """L1 distance from ``x`` to rows ``[lo, hi)``, both summing to 1: ``2 − 2 Σ min``."""
+        x = np.asarray(x, np.float32)
+        if x.size < self.width:  # words newer than x: it has none of them
+            x = np.pad(x, (0, self.width - x.size))
+        return l1_to_rows(self.indptr, self.indices, self.values, int(lo), len(self) if hi is None else int(hi), x)
+
+    def columns(self, lo: int, hi: int) -> np.ndarray:
+        """The columns used by rows ``[lo, hi)`` (ascending)."""
+        return np.unique(self.indices[self.indptr[lo] : self.indptr[hi]])
