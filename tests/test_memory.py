@@ -555,3 +555,24 @@ def test_growing_lists_reach_what_a_search_of_all_rows_reaches(rng):
             np.testing.assert_array_equal(grow.reaches(q, min_dot), dots >= min_dot)
     assert [p[3] for p in grow.parts] == sorted((p[3] for p in grow.parts), reverse=True)  # doubling segments
     assert sum(p[3] for p in grow.parts) == len(rows)
+
+
+def test_growing_segments_reach_what_a_search_of_all_rows_reaches(rng):
+    """The exact memory's growing segments (_Growing): a patch reached by a larger segment skips the
+    smaller ones, and reaching is still "some row added so far has a dot of at least min_dot"."""
+    from hdloc.memory._search import _Growing
+
+    grow = _Growing(40)
+    rows = np.zeros((0, 40), np.float32)
+    q = _features(_unit_rows(rng, 150, 40, 3), (10, 15))  # enough patches to split over threads
+    most = 0
+    for n in (5, 1, 0, 9, 3, 17, 2, 40, 9, 4):
+        new = _unit_rows(rng, n, 40, 4) if n else np.zeros((0, 40), np.float32)
+        nf = _features(new, (n, 1))
+        grow.add(nf.indptr, nf.indices, nf.values)
+        rows = np.vstack([rows, new])
+        dots = (q.to_dense().astype(np.float64) @ rows.T.astype(np.float64)).max(1) if len(rows) else np.zeros(150)
+        for min_dot in (0.2, 0.5, 0.8):
+            np.testing.assert_array_equal(grow.reaches(q, min_dot), dots >= min_dot - 1e-9)
+        most = max(most, len(grow.parts))
+    assert most >= 3  # searched over several segments

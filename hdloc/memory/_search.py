@@ -70,8 +70,14 @@ class _Growing:
     def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
         """Per patch of ``f``: whether some row has a dot of at least ``min_dot`` with it."""
         hit = np.zeros(f.n_patches, bool)
-        for _, index in self.parts:
-            hit |= _nearest(f, index, min_dot, enough=True)[1] >= min_dot
+        todo, sub = np.arange(f.n_patches), f
+        for _, index in self.parts:  # largest first: a patch it reaches skips the smaller ones
+            got = _nearest(sub, index, min_dot, enough=True)[1] >= min_dot
+            hit[todo[got]] = True
+            todo = todo[~got]
+            if todo.size == 0:
+                break
+            sub = f.subset(todo)
         return hit
 
 
@@ -105,8 +111,14 @@ class _GrowingLists:
             n_q = ip.shape[0] - 1
             chosen, count = probe_lists(ip, ix, vv, self.cent_t, self.n_probe, 0, n_q)
             hit = np.zeros(n_q, bool)
-            for _, _, layout, n in self.parts:
-                hit |= probe_chosen(ip, ix, vv, chosen, count, layout, n, 0, n_q)[1] >= min_dot
+            todo, sub = np.arange(n_q), (ip, ix, vv)
+            for _, _, layout, n in self.parts:  # largest first: a patch it reaches skips the smaller ones
+                got = probe_chosen(*sub, chosen[todo], count[todo], layout, n, 0, todo.size)[1] >= min_dot
+                hit[todo[got]] = True
+                todo = todo[~got]
+                if todo.size == 0:
+                    break
+                sub = csr_rows(ip, ix, vv, todo)
             return (hit,)
 
         if not self.parts:
