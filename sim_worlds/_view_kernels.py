@@ -61,3 +61,33 @@ def any_seen(seen, rects, which, out):  # pragma: no cover - compiled
             if hit:
                 break
         out[g] = hit
+
+
+@numba.njit(cache=True, nogil=True)
+def lines_of_sight(free, ox, oy, cell, px, py, qs, out):  # pragma: no cover - compiled
+    """``out[k]``: whether the segment from ``(px, py)`` to ``qs[k]`` stays in free space, its ends
+    excluded by 0.3 m (a segment shorter than 0.6 m always does): sampled at ``n`` evenly spaced
+    points, ``n`` set by the longest segment (one every half cell, at least 2), a point off the grid
+    counting as solid."""
+    nq = qs.shape[0]
+    d = np.empty(nq)
+    dmax = 0.0
+    for k in range(nq):
+        d[k] = np.hypot(qs[k, 0] - px, qs[k, 1] - py)
+        dmax = max(dmax, d[k])
+    n = max(int(np.ceil(dmax / (cell / 2))), 2)
+    step = 1.0 / (n - 1)
+    ny, nx = free.shape
+    for k in range(nq):
+        margin = 0.3 / max(d[k], 1e-6)
+        ok = True
+        if margin < 0.5:
+            for s in range(n):
+                u = 1.0 if s == n - 1 else s * step  # np.linspace(0, 1, n)
+                t = margin + (1 - 2 * margin) * u
+                i = int(np.floor((py + (qs[k, 1] - py) * t - oy) / cell))
+                j = int(np.floor((px + (qs[k, 0] - px) * t - ox) / cell))
+                if not (0 <= i < ny and 0 <= j < nx) or not free[i, j]:
+                    ok = False
+                    break
+        out[k] = ok

@@ -134,12 +134,12 @@ class Layout:
         The same rule as the grid, evaluated at the point: among the hallways whose band holds
         it, the one nearest its centre line (ties: plan order); else the nearest segment of the
         hallway caps; else a room."""
-        X, Y = np.array([[x]]), np.array([[y]])
+        x, y = float(x), float(y)  # scalars: _band's arithmetic without arrays (called every step)
         best, k_best = np.inf, -1
         for k, h in enumerate(self.plan.hallways):
-            band, perp = _band(X, Y, h)
-            if band[0, 0] and perp[0, 0] < best:
-                best, k_best = float(perp[0, 0]), k
+            band, perp = _band(x, y, h)
+            if band and perp < best:
+                best, k_best = float(perp), k
         if k_best >= 0:
             return k_best
         i, j = self.cell_of(x, y)
@@ -153,22 +153,14 @@ class Layout:
 
     def lines_of_sight(self, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
         """Vectorised :meth:`line_of_sight` from ``p`` to each row of ``qs`` (N, 2)."""
-        qs = np.asarray(qs, float).reshape(-1, 2)
-        if qs.shape[0] == 0:
-            return np.zeros(0, bool)
-        d = np.hypot(qs[:, 0] - p[0], qs[:, 1] - p[1])
-        n = max(int(np.ceil(d.max() / (CELL / 2))), 2)
-        margin = 0.3 / np.maximum(d, 1e-6)
-        u = np.linspace(0.0, 1.0, n)[None, :]
-        t = margin[:, None] + (1 - 2 * margin[:, None]) * u  # (N, n)
-        xs = p[0] + (qs[:, 0:1] - p[0]) * t
-        ys = p[1] + (qs[:, 1:2] - p[1]) * t
-        i = np.floor((ys - self.origin[1]) / CELL).astype(np.int64)
-        j = np.floor((xs - self.origin[0]) / CELL).astype(np.int64)
-        inside = (i >= 0) & (i < self.free.shape[0]) & (j >= 0) & (j < self.free.shape[1])
-        ok = np.zeros(i.shape, bool)
-        ok[inside] = self.free[i[inside], j[inside]]
-        return ok.all(axis=1) | (margin >= 0.5)
+        from ._view_kernels import lines_of_sight  # numba only where it is used
+
+        qs = np.ascontiguousarray(np.asarray(qs, float).reshape(-1, 2))
+        out = np.zeros(qs.shape[0], bool)
+        if qs.shape[0]:
+            ox, oy = float(self.origin[0]), float(self.origin[1])
+            lines_of_sight(self.free, ox, oy, CELL, float(p[0]), float(p[1]), qs, out)
+        return out
 
     # ------------------------------------------------------------------ walls
     def wall_pieces(self) -> list[WallPiece]:

@@ -251,3 +251,22 @@ def camera_develop(frame: np.ndarray, gains: np.ndarray, noise: np.ndarray | Non
         s = sigma * np.sqrt(level + 1 / 9)
         x += noise.reshape(frame.shape) * s.astype(np.float32)
     return np.clip(np.round(x), 0, 255).astype(np.uint8)
+
+
+def lines_of_sight(free, origin, cell, p, qs):
+    """sim_worlds' line-of-sight test from ``p`` to each row of ``qs``, vectorised over every
+    sample point at once (the implementation before the kernel)."""
+    qs = np.asarray(qs, float).reshape(-1, 2)
+    d = np.hypot(qs[:, 0] - p[0], qs[:, 1] - p[1])
+    n = max(int(np.ceil(d.max() / (cell / 2))), 2)
+    margin = 0.3 / np.maximum(d, 1e-6)
+    u = np.linspace(0.0, 1.0, n)[None, :]
+    t = margin[:, None] + (1 - 2 * margin[:, None]) * u
+    xs = p[0] + (qs[:, 0:1] - p[0]) * t
+    ys = p[1] + (qs[:, 1:2] - p[1]) * t
+    i = np.floor((ys - origin[1]) / cell).astype(np.int64)
+    j = np.floor((xs - origin[0]) / cell).astype(np.int64)
+    inside = (i >= 0) & (i < free.shape[0]) & (j >= 0) & (j < free.shape[1])
+    ok = np.zeros(i.shape, bool)
+    ok[inside] = free[i[inside], j[inside]]
+    return ok.all(axis=1) | (margin >= 0.5)

@@ -740,6 +740,41 @@ def test_wear_darkens_marks_and_still_tiles():
     assert add_wear(img, np.random.default_rng(0), scuffs=0, stains=0).tolist() == img.tolist()
 
 
+def test_lines_of_sight_and_owners_match_numpy_references():
+    """The line-of-sight kernel (every frame, for the lights) against the vectorised numpy test it
+    replaced, and owner_at (scalar arithmetic) against the hallway bands evaluated on arrays."""
+    import naive
+
+    from sim_worlds.layout import _band
+
+    lay = sim_worlds.build_world(sim_worlds.world_floor("thesis_floor3")).layout
+    rng = np.random.default_rng(5)
+    lo = np.array(lay.origin) - 2.0
+    hi = lo + np.array(lay.free.shape[::-1]) * 0.25 + 4.0  # points off the grid too
+    blocked = seen = 0
+    for _ in range(40):
+        p = rng.uniform(lo, hi)
+        qs = np.vstack([rng.uniform(lo, hi, (20, 2)), p + rng.normal(0, 0.2, (5, 2))])  # and short segments
+        got = lay.lines_of_sight(tuple(p), qs)
+        np.testing.assert_array_equal(got, naive.lines_of_sight(lay.free, lay.origin, 0.25, p, qs))
+        blocked, seen = blocked + (~got).sum(), seen + got.sum()
+        assert lay.line_of_sight(tuple(p), tuple(qs[0])) == got[0]
+    assert blocked > 50 and seen > 50  # both answers are exercised
+    assert lay.lines_of_sight((0.0, 0.0), np.zeros((0, 2))).shape == (0,)
+    in_halls = 0
+    for x, y in rng.uniform(lo, hi, (1000, 2)):
+        best, want = np.inf, -1
+        for k, h in enumerate(lay.plan.hallways):
+            band, perp = _band(np.array([[x]]), np.array([[y]]), h)
+            if band[0, 0] and perp[0, 0] < best:
+                best, want = float(perp[0, 0]), k
+        if want < 0:
+            continue
+        assert lay.owner_at(x, y) == want
+        in_halls += 1
+    assert in_halls >= 30
+
+
 def test_sight_kernels_match_numpy_references():
     import naive
 
