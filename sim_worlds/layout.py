@@ -261,8 +261,8 @@ def _band(X, Y, h: Hallway):
     hw = h.width / 2
     x0, x1 = sorted((h.a[0], h.b[0]))
     y0, y1 = sorted((h.a[1], h.b[1]))
-    if y0 == y1:  # east-west
-        perp = np.abs(Y - y0)
+    if y0 == y1:  # east-west; abs(): numpy's on arrays, Python's (faster) on the scalars of owner_at
+        perp = abs(Y - y0)
         return (x0 <= X) & (x1 >= X) & (perp <= hw), perp
-    perp = np.abs(X - x0)
+    perp = abs(X - x0)
     return (y0 <= Y) & (y1 >= Y) & (perp <= hw), perp

@@ -85,6 +85,7 @@ class World:
         self.lights = builder.lights
         self.light_pos = np.array([li.pos for li in self.lights], float).reshape(-1, 3)
         self.light_kind = np.array([li.kind for li in self.lights])
+        self._is_window = self.light_kind == "window"
         self.light_base = np.array([li.base for li in self.lights], float).reshape(-1, 3)
         self.panels = [Panel(k, c, o, m.material(mat).id) for k, c, o, mat in builder.panels]
         self._set_up_culling(builder)
@@ -184,7 +185,8 @@ class World:
         pitch = np.deg2rad(cam.pitch)
         fwd = np.array([np.cos(yaw) * np.cos(pitch), np.sin(yaw) * np.cos(pitch), np.sin(pitch)])
         right = np.array([np.sin(yaw), -np.cos(yaw), 0.0])
-        up = np.cross(right, fwd)
+        (rx, ry, rz), (fx, fy, fz) = right, fwd
+        up = np.array([ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx])  # right × fwd (np.cross is slower)
         # MuJoCo cameras look along -z with +y up: axes x = right, y = up, z = -forward
         m.cam_pos[self.cam_id] = (x, y, cam.height + z)
         m.cam_quat[self.cam_id] = _quat_from_axes(right, up, -fwd)
@@ -320,7 +322,7 @@ class World:
         dist = np.hypot(d[:, 0], d[:, 1])
         ahead = d @ np.array([np.cos(yaw), np.sin(yaw)])
         score = dist - 0.5 * np.clip(ahead, 0, None) + np.where(ahead < -2.0, 6.0, 0.0)
-        score = np.where(self.light_kind == "window", score - 12.0, score)  # distant light stays on
+        score = np.where(self._is_window, score - 12.0, score)  # distant light stays on
         near = dist < 25
         vis = np.zeros(len(self.lights), bool)
         vis[near] = self.layout.lines_of_sight((x, y), self.light_pos[near, :2])
