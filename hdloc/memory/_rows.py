@@ -35,8 +35,26 @@ class _Rows(NamedTuple):
         cat = lambda parts, dt: np.concatenate(parts).astype(dt, copy=False) if parts else np.zeros(0, dt)  # noqa: E731
         return cls(indptr, cat(cols, np.int32), cat(vals, np.float32), longest if width is None else int(width))
 
+    @classmethod
+    def from_entries(cls, rows, cols, vals, shape: tuple[int, int]) -> _Rows:
+        """The rows of ``(row, column, value)`` entries in any order, zeros dropped; an entry
+        given twice is a ValueError (a file written by ``FrameMemory.save`` holds each once)."""
+        r, c, v = (np.asarray(a).ravel() for a in (rows, cols, vals))
+        order = np.lexsort((c, r))
+        r, c, v = r[order].astype(np.int64), c[order].astype(np.int32), v[order].astype(np.float32)
+        if r.size > 1 and np.any((r[1:] == r[:-1]) & (c[1:] == c[:-1])):
+            raise ValueError("the frame descriptors hold an entry twice")
+        keep = v != 0
+        indptr = np.zeros(int(shape[0]) + 1, np.int64)
+        indptr[1:] = np.cumsum(np.bincount(r[keep], minlength=int(shape[0])))
+        return cls(indptr, c[keep], v[keep], int(shape[1]))
+
     def __len__(self) -> int:
         return int(self.indptr.size - 1)
+
+    def entry_rows(self) -> np.ndarray:
+        """The row of each entry (int64)."""
+        return np.repeat(np.arange(len(self), dtype=np.int64), np.diff(self.indptr))
 
     def stack(self, other: _Rows) -> _Rows:
         """These rows, then ``other``'s (as wide as the wider)."""
@@ -50,7 +68,7 @@ class _Rows(NamedTuple):
 
     def dense(self) -> np.ndarray:
         out = np.zeros((len(self), self.width), np.float32)
-        out[np.repeat(np.arange(len(self)), np.diff(self.indptr)), self.indices] = self.values
+        out[self.entry_rows(), self.indices] = self.values
         return out
 
     def l1(self, x: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:

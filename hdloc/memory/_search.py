@@ -50,6 +50,21 @@ def _nearest(
     return _by_rows(f, lambda ip, ix, vv: nearest_rows(ip, ix, vv, index, floor, enough))
 
 
+def _reached(n: int, searches) -> np.ndarray:
+    """Per patch of ``n``: whether one of ``searches`` reaches it. Each search, given the patches
+    not reached yet (ascending), says which of them it reaches; leader selection's segments come
+    largest first, so the patches the largest reaches skip the smaller ones."""
+    hit = np.zeros(n, bool)
+    todo = np.arange(n)
+    for search in searches:
+        if todo.size == 0:
+            break
+        got = search(todo)
+        hit[todo[got]] = True
+        todo = todo[~got]
+    return hit
+
+
 class _Growing:
     """Rows added a frame at a time and searchable all along, for leader selection: segments of
     doubling size, each with its :class:`RowIndex` (two of a size are merged, as a binary counter
@@ -69,16 +84,15 @@ class _Growing:
 
     def reaches(self, f: PatchFeatures, min_dot: float) -> np.ndarray:
         """Per patch of ``f``: whether some row has a dot of at least ``min_dot`` with it."""
-        hit = np.zeros(f.n_patches, bool)
-        todo, sub = np.arange(f.n_patches), f
-        for _, index in self.parts:  # largest first: a patch it reaches skips the smaller ones
-            got = _nearest(sub, index, min_dot, enough=True)[1] >= min_dot
-            hit[todo[got]] = True
-            todo = todo[~got]
-            if todo.size == 0:
-                break
-            sub = f.subset(todo)
-        return hit
+
+        def part(index):
+            def search(todo):
+                sub = f if todo.size == f.n_patches else f.subset(todo)
+                return _nearest(sub, index, min_dot, enough=True)[1] >= min_dot
+
+            return search
+
+        return _reached(f.n_patches, (part(index) for _, index in self.parts))
 
 
 class _GrowingLists:
@@ -110,16 +124,15 @@ class _GrowingLists:
         def run(ip: np.ndarray, ix: np.ndarray, vv: np.ndarray) -> tuple[np.ndarray]:
             n_q = ip.shape[0] - 1
             chosen, count = probe_lists(ip, ix, vv, self.cent_t, self.n_probe, 0, n_q)
-            hit = np.zeros(n_q, bool)
-            todo, sub = np.arange(n_q), (ip, ix, vv)
-            for _, _, layout, n in self.parts:  # largest first: a patch it reaches skips the smaller ones
-                got = probe_chosen(*sub, chosen[todo], count[todo], layout, n, 0, todo.size)[1] >= min_dot
-                hit[todo[got]] = True
-                todo = todo[~got]
-                if todo.size == 0:
-                    break
-                sub = csr_rows(ip, ix, vv, todo)
-            return (hit,)
+
+            def part(layout, n):
+                def search(todo):
+                    sub = (ip, ix, vv) if todo.size == n_q else csr_rows(ip, ix, vv, todo)
+                    return probe_chosen(*sub, chosen[todo], count[todo], layout, n, 0, todo.size)[1] >= min_dot
+
+                return search
+
+            return (_reached(n_q, (part(layout, n) for _, _, layout, n in self.parts)),)
 
         if not self.parts:
             return np.zeros(f.n_patches, bool)

@@ -343,7 +343,7 @@ class FrameMemory:
             dict(
                 **extra,
                 **patch_arrays,
-                d_rows=np.repeat(np.arange(len(d), dtype=np.int64), np.diff(d.indptr)),
+                d_rows=d.entry_rows(),
                 d_cols=d.indices.astype(np.int64),
                 d_vals=d.values,
                 d_shape=np.array((len(d), d.width), np.int64),
@@ -378,18 +378,9 @@ class FrameMemory:
             or min(a["d_rows"].min(), a["d_cols"].min()) < 0
         ):
             raise ModelFormatError(f"{path}: descriptor entries outside their shape {shape}")
-        r, c, v = (np.asarray(a[k]).ravel() for k in ("d_rows", "d_cols", "d_vals"))
-        order = np.lexsort((c, r))
-        r, c, v = r[order].astype(np.int64), c[order].astype(np.int32), v[order].astype(np.float32)
-        if r.size > 1 and np.any((r[1:] == r[:-1]) & (c[1:] == c[:-1])):
-            raise ModelFormatError(f"{path}: the frame descriptors hold an entry twice")
-        keep = v != 0
-        r, c, v = r[keep], c[keep], v[keep]
-        indptr = np.zeros(shape[0] + 1, np.int64)
-        indptr[1:] = np.cumsum(np.bincount(r, minlength=shape[0]))
         try:
             return cls(patches)._set(
-                _Rows(indptr, c, v, shape[1]),
+                _Rows.from_entries(a["d_rows"], a["d_cols"], a["d_vals"], shape),
                 a["labels"],
                 meta["novel_distance"],
                 meta["median"],

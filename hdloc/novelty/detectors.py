@@ -84,6 +84,16 @@ class NovelObject:
         return int(self.cells.shape[0])
 
 
+def _check_lighting_grid(have: tuple[int, int], model) -> None:
+    """The lighting memory's patch grid ``have`` must be the model's (its patch and hop)."""
+    want = model.config.features.grid_shape(*model.frame_shape_)
+    if tuple(have) != tuple(want):
+        raise HdlocError(
+            f"the lighting memory's patch grid {have} differs from the model's {want}: build it with the "
+            "model's patch and hop"
+        )
+
+
 def novel_cell_mask(distances: np.ndarray, threshold: float, erode_iterations: int = 2) -> np.ndarray:
     """``D_p > T``, with the bottom half of the grid eroded (3×3, 8-connected) ``erode_iterations`` times."""
     mask = (np.asarray(distances) > threshold).astype(np.uint8)
@@ -147,13 +157,7 @@ class NovelObjectDetector:
                 "the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames"
             )
         if lighting is not None:  # checked here too: step_frame consults it only on frames with an object
-            have = lighting.patches.config.grid_shape(*model.frame_shape_)
-            want = model.config.features.grid_shape(*model.frame_shape_)
-            if have != want:
-                raise HdlocError(
-                    f"the lighting memory's patch grid {have} differs from the model's {want}: build it with the "
-                    "model's patch and hop"
-                )
+            _check_lighting_grid(lighting.patches.config.grid_shape(*model.frame_shape_), model)
         self.lighting = lighting
         if memory is not None:
             self.threshold = memory.threshold(self.config.multiplier)
@@ -211,12 +215,7 @@ class NovelObjectDetector:
         if self.lighting is None:
             raise HdlocError("this detector has no lighting memory (NovelObjectDetector(..., lighting=FrameMemory))")
         f = self.lighting.patches.features(frame)
-        want = self.model.config.features.grid_shape(*self.model.frame_shape_)
-        if f.grid_shape != want:
-            raise HdlocError(
-                f"the lighting memory's patch grid {f.grid_shape} differs from the model's {want}: build it with the "
-                "model's patch and hop"
-            )
+        _check_lighting_grid(f.grid_shape, self.model)
         if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
             near = self.lighting.match(f).frame
         known = self.lighting.local_known(f, int(near), self.config.lighting_span)  # within novel_distance_
