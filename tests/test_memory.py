@@ -462,12 +462,14 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
 
     db = _unit_rows(rng, 300, 40, 4)
     cent = _unit_rows(rng, 12, 40, 10)
+    cent = np.vstack([cent, cent[3]])  # list 12: a twin of list 3 that no row is filed under (probed, empty)
     lists = np.argmax(db @ cent.T, axis=1).astype(np.int32)
+    assert not (lists == 12).any()
     q = np.vstack([_unit_rows(rng, 60, 40, 3), db[:5]])  # some patches equal to remembered rows
     f, m = _features(q, (q.shape[0], 1)), _features(db, (db.shape[0], 1))
     layout = list_postings(m.indptr, m.indices, m.values, lists, cent.shape[0], 40)
     cent_t = np.ascontiguousarray(cent.T)
-    for probe in (1, 3, 12):
+    for probe in (1, 3, 13):
         idx, dot = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, layout, len(db), 0, len(q))
         for p in range(len(q)):
             c = q[p] @ cent.T

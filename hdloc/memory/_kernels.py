@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import gather_dots, lower_bound, ordered_postings
+from .._core.sparse import gather_dots, lower_bound
 
 
 @njit(**NJIT_FLAGS)
@@ -119,49 +119,65 @@ def dtw_alignment(dist):
 
 @njit(**NJIT_FLAGS)
 def list_postings(indptr, indices, values, lists, n_lists, n_features):
-    """The postings of a CSR memory grouped by list, for :func:`probe_nearest`: the rows numbered
-    list by list (rows ascending within a list: their *position*), each bin's entries ordered by
-    position, and per bin a directory of the lists present in it.
+    """The postings of a CSR memory list by list, for :func:`probe_nearest`: the rows numbered list
+    by list (rows ascending within a list: their *position*), and each list's entries by bin (bins
+    ascending), each bin's by position — so a list's postings are one block of memory, which the
+    patches probing it walk one after another.
 
-    Returns ``bptr`` (n_features + 1: bin b's directory entries ``[bptr[b], bptr[b+1])``),
-    ``dir_list``, ``dir_lo``, ``dir_hi`` (each entry: a list and its range of entries), the entries
-    ``ent_pos`` (int32 positions) and ``ent_vals`` (float32), the row at each position ``row_at``
-    (int64) and the positions of each list ``[list_start[l], list_start[l+1])``."""
+    Returns ``lptr`` (n_lists + 1: list l's bins are directory entries ``[lptr[l], lptr[l+1])``),
+    the directory's bins ``dir_bin`` (int32) and ``run`` (one more: directory entry x's entries are
+    ``[run[x], run[x+1])``), the entries ``ent_pos`` (int32 positions) and ``ent_vals`` (float32),
+    the row at each position ``row_at`` (int64) and the positions of each list
+    ``[list_start[l], list_start[l+1])``."""
     order = np.argsort(lists, kind="mergesort")  # rows by list, rows ascending within a list
-    colptr, ent_rows, ent_vals = ordered_postings(indptr, indices, values, n_features, order)
     n_rows = order.shape[0]
-    pos = np.empty(n_rows, np.int32)
-    for t in range(n_rows):
-        pos[order[t]] = t
     list_start = np.zeros(n_lists + 1, np.int64)
     for r in range(n_rows):
         list_start[lists[r] + 1] += 1
     for c in range(n_lists):
         list_start[c + 1] += list_start[c]
-    nnz = ent_rows.shape[0]
+    nnz = indptr[n_rows]
     ent_pos = np.empty(nnz, np.int32)
-    ent_list = np.empty(nnz, np.int32)
-    for k in range(nnz):
-        ent_pos[k] = pos[ent_rows[k]]
-        ent_list[k] = lists[ent_rows[k]]
-    bptr = np.zeros(n_features + 1, np.int64)
-    dir_list = np.empty(nnz, np.int32)
-    dir_lo = np.empty(nnz, np.int64)
-    dir_hi = np.empty(nnz, np.int64)
-    m = 0
-    for b in range(n_features):
-        k = colptr[b]
-        while k < colptr[b + 1]:
-            lst = ent_list[k]
-            dir_list[m] = lst
-            dir_lo[m] = k
-            while k < colptr[b + 1] and ent_list[k] == lst:
-                k += 1
-            dir_hi[m] = k
-            m += 1
-        bptr[b + 1] = m
+    ent_vals = np.empty(nnz, np.float32)
+    dir_bin = np.empty(nnz, np.int32)
+    run = np.empty(nnz + 1, np.int64)
+    lptr = np.zeros(n_lists + 1, np.int64)
+    cnt = np.zeros(n_features, np.int64)  # per bin: the list's entries in it, then where the next goes
+    used = np.empty(n_features, np.int32)
+    m = 0  # directory entries so far
+    e = 0  # entries so far
+    for c in range(n_lists):
+        n_used = 0
+        for t in range(list_start[c], list_start[c + 1]):
+            q = order[t]
+            for j in range(indptr[q], indptr[q + 1]):
+                b = indices[j]
+                if cnt[b] == 0:
+                    used[n_used] = b
+                    n_used += 1
+                cnt[b] += 1
+        bins = np.sort(used[:n_used])
+        for u in range(n_used):
+            b = bins[u]
+            dir_bin[m + u] = b
+            run[m + u] = e
+            k = cnt[b]
+            cnt[b] = e  # from here on: where bin b's next entry goes
+            e += k
+        for t in range(list_start[c], list_start[c + 1]):
+            q = order[t]
+            for j in range(indptr[q], indptr[q + 1]):
+                k = cnt[indices[j]]
+                ent_pos[k] = t
+                ent_vals[k] = values[j]
+                cnt[indices[j]] = k + 1
+        for u in range(n_used):
+            cnt[bins[u]] = 0
+        m += n_used
+        lptr[c + 1] = m
+    run[m] = e
     row_at = order.astype(np.int64)
-    return bptr, dir_list[:m].copy(), dir_lo[:m].copy(), dir_hi[:m].copy(), ent_pos, ent_vals, row_at, list_start
+    return lptr, dir_bin[:m].copy(), run[: m + 1].copy(), ent_pos, ent_vals, row_at, list_start
 
 
 @njit(inline="always", **NJIT_FLAGS)
@@ -189,33 +205,30 @@ def _choose_lists(a_indptr, a_indices, a_values, cent_t, p, cdots, probe, pdot, 
 
 
 @njit(inline="always", **NJIT_FLAGS)
-def _search_lists(a_indptr, a_indices, a_values, p, probe, m_probe, layout, acc):
-    """The nearest row (largest dot; ties: the lowest row) of patch ``p`` among the rows of the lists
-    ``probe[:m_probe]``; row 0, dot 0 when none shares a bin. The dots accumulate over the patch's
-    bins into ``acc`` by position (a probed list's rows are one run of positions: no record of the
-    rows touched, no test per entry), which the scan for the largest leaves zeroed. ``layout``: the
-    memory's :func:`list_postings`."""
-    bptr, dir_list, dir_lo, dir_hi, ent_pos, ent_vals, row_at, list_start = layout
+def _search_list(a_indptr, a_indices, a_values, p, lst, layout, acc, bi, bd):
+    """Patch ``p``'s nearest row (largest dot; ties: the lowest row) among the rows of list ``lst``
+    and the best so far, row ``bi`` at dot ``bd`` (row 0, dot 0: none yet). The dots accumulate over
+    the patch's bins (ascending, as a merge of two rows adds them) into ``acc`` by position (the
+    list's rows are one run of positions: no record of the rows touched), which the scan for the
+    largest leaves zeroed. ``layout``: the memory's :func:`list_postings`."""
+    lptr, dir_bin, run, ent_pos, ent_vals, row_at, list_start = layout
+    x, x1 = lptr[lst], lptr[lst + 1]
     for j in range(a_indptr[p], a_indptr[p + 1]):
         b = a_indices[j]
-        v = np.float64(a_values[j])
-        d0, d1 = bptr[b], bptr[b + 1]
-        for t in range(m_probe):
-            lst = probe[t]
-            x = lower_bound(dir_list, d0, d1, lst)  # the list in bin b's directory
-            if x < d1 and dir_list[x] == lst:
-                for k in range(dir_lo[x], dir_hi[x]):
-                    acc[ent_pos[k]] += v * ent_vals[k]
-    bi = 0
-    bd = 0.0
-    for t in range(m_probe):
-        lst = probe[t]
-        for q in range(list_start[lst], list_start[lst + 1]):
-            d = acc[q]
-            if d > bd or (d == bd and d > 0.0 and row_at[q] < bi):
-                bd = d
-                bi = row_at[q]
-            acc[q] = 0.0
+        x = lower_bound(dir_bin, x, x1, b)  # the patch's bins ascend: search on from the last
+        if x == x1:
+            break
+        if dir_bin[x] == b:
+            v = np.float64(a_values[j])
+            for k in range(run[x], run[x + 1]):
+                acc[ent_pos[k]] += v * ent_vals[k]
+            x += 1
+    for q in range(list_start[lst], list_start[lst + 1]):
+        d = acc[q]
+        if d > bd or (d == bd and d > 0.0 and row_at[q] < bi):
+            bd = d
+            bi = row_at[q]
+        acc[q] = 0.0
     return bi, bd
 
 
@@ -247,14 +260,32 @@ def probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi):
 @njit(**NJIT_FLAGS)
 def probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi):
     """:func:`probe_nearest` of patches ``[lo, hi)`` with their lists already chosen (``chosen``,
-    ``count``: :func:`probe_lists` of the same ``[lo, hi)``)."""
+    ``count``: :func:`probe_lists` of the same ``[lo, hi)``). The (patch, list) pairs are searched
+    list by list, so each list's postings are fetched once for all the patches probing it; a patch's
+    answer does not depend on the order (each list's dots are whole, and ties go to the lowest row)."""
+    n_lists = layout[0].shape[0] - 1
+    start = np.zeros(n_lists + 1, np.int64)  # the pairs, counting-sorted by list
+    for p in range(hi - lo):
+        for t in range(count[p]):
+            start[chosen[p, t] + 1] += 1
+    for c in range(n_lists):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    pair = np.empty(start[n_lists], np.int64)
+    for p in range(hi - lo):
+        for t in range(count[p]):
+            c = chosen[p, t]
+            pair[fill[c]] = p
+            fill[c] += 1
     best_i = np.zeros(hi - lo, np.int64)
     best_d = np.zeros(hi - lo, np.float64)
     acc = np.zeros(n_b, np.float64)
-    for p in range(lo, hi):
-        best_i[p - lo], best_d[p - lo] = _search_lists(
-            a_indptr, a_indices, a_values, p, chosen[p - lo], count[p - lo], layout, acc
-        )
+    for c in range(n_lists):
+        for s in range(start[c], start[c + 1]):
+            p = pair[s]
+            best_i[p], best_d[p] = _search_list(
+                a_indptr, a_indices, a_values, lo + p, c, layout, acc, best_i[p], best_d[p]
+            )
     return best_i, best_d
 
 
