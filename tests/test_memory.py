@@ -484,6 +484,9 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
     for probe, (lo, hi) in ((1, (0, len(q))), (3, (7, 40)), (30, (0, len(q)))):
         chosen, count = probe_lists(f.indptr, f.indices, f.values, cent_t, probe, lo, hi)
         assert chosen.shape == (hi - lo, probe) and (count == min(probe, cent.shape[0])).all()
+        dense = q[lo:hi].astype(np.float64) @ cent.T.astype(np.float64)  # largest first; ties (the twin, 0): lower list
+        want_lists = np.argsort(-dense, axis=1, kind="stable")[:, :probe]
+        np.testing.assert_array_equal(chosen[:, : want_lists.shape[1]], want_lists)
         got = probe_chosen(f.indptr, f.indices, f.values, chosen, count, layout, len(db), lo, hi)
         want = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, layout, len(db), lo, hi)
         np.testing.assert_array_equal(got[0], want[0])
