@@ -8,8 +8,8 @@ rows); what learning a novel region's frames into the frame memory costs (``Fram
 beside remembering them frame by frame); memory of the monitor (its arrays) and peak RSS.
 
 Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of real footage scaled to
-``--real-width`` (480: Gardens Point at 480x270), exact and with an index: its build time, ms per matched
-frame and matches within 3 frames, and the exact search beside the plain one.
+``--real-width`` (480: Gardens Point at 480x270), exact and with an index (and with coarser words, radius
+1.0): its build time, ms per matched frame and matches within 3 frames, and the exact search beside the plain one.
 
 Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200] [--real DIR [--real-only]]``
 (720x480: the thesis's frames; fitting the memories then takes several minutes).
@@ -156,7 +156,8 @@ def _learning(monitor, W: int, H: int, n_frames: int) -> None:
 
 def _real(path: str, n: int, query: str | None, width: int) -> None:
     """A FrameMemory of the first ``n`` frames of real footage scaled to ``width`` (0: as they are),
-    exact and with an index: the time to build it and to match every other frame of ``query``
+    exact and with an index (with the default radius of 0.5 and with coarser words, radius 1.0): the
+    time to build it and to match every other frame of ``query``
     (another traversal; default the same footage), and how often the match lies within 3 frames
     of the query's own number (the footage's frames are numbered place by place, as Gardens Point's)."""
     import hdloc
@@ -173,9 +174,14 @@ def _real(path: str, n: int, query: str | None, width: int) -> None:
     print(f"\nreal footage {path}: {len(frames)} frames {w}x{h}; matched: {len(held)} frames of {query or path}")
     print(f"  {'FrameMemory':<34} {'built s':>8} {'match ms/frame':>15} {'words':>7}  same nearest frame  within 3")
     ref = exact = None
-    for name, index in (("exact (baseline)", None), ("index, IndexConfig()", hdloc.memory.IndexConfig())):
+    rows = (
+        ("exact (baseline)", None, 0.5),
+        ("index, IndexConfig()", hdloc.memory.IndexConfig(), 0.5),
+        ("index, coarser words: radius=1.0", hdloc.memory.IndexConfig(), 1.0),
+    )
+    for name, index, radius in rows:
         t = time.perf_counter()
-        fm = hdloc.FrameMemory(index=index).fit_frames(frames)
+        fm = hdloc.FrameMemory(radius=radius, index=index).fit_frames(frames)
         t_build = time.perf_counter() - t
         queries = [fm.patches.features(f) for f in held]
         fm.match(queries[0])

@@ -487,10 +487,17 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
         dense = q[lo:hi].astype(np.float64) @ cent.T.astype(np.float64)  # largest first; ties (the twin, 0): lower list
         want_lists = np.argsort(-dense, axis=1, kind="stable")[:, :probe]
         np.testing.assert_array_equal(chosen[:, : want_lists.shape[1]], want_lists)
-        got = probe_chosen(f.indptr, f.indices, f.values, chosen, count, layout, len(db), lo, hi)
+        got = probe_chosen(f.indptr, f.indices, f.values, chosen, count, layout, len(db), lo, hi, np.inf)
         want = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, layout, len(db), lo, hi)
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
+        for enough in (0.3, 0.6):  # stopping at a row that reaches it: the same patches reach it
+            some = probe_chosen(f.indptr, f.indices, f.values, chosen, count, layout, len(db), lo, hi, enough)
+            np.testing.assert_array_equal(some[1] >= enough, want[1] >= enough)
+            below = want[1] < enough
+            np.testing.assert_array_equal(some[0][below], want[0][below])
+            rows = some[0][~below]
+            np.testing.assert_allclose(np.sum(db[rows] * q[lo:hi][~below], axis=1), some[1][~below], atol=1e-6)
     # probing every list is the exact search
     from hdloc._core.sparse import nearest_neighbour, postings
 

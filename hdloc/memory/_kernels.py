@@ -240,7 +240,7 @@ def probe_nearest(a_indptr, a_indices, a_values, cent_t, n_probe, layout, n_b, l
     :func:`list_postings` tuple, ``layout`` (``n_b`` rows). Ties go to the lowest row; a patch sharing no bin with any
     probed row gets row 0, dot 0. Returns (rows int64, dots)."""
     chosen, count = probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi)
-    return probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi)
+    return probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi, np.inf)
 
 
 @njit(**NJIT_FLAGS)
@@ -258,11 +258,13 @@ def probe_lists(a_indptr, a_indices, a_values, cent_t, n_probe, lo, hi):
 
 
 @njit(**NJIT_FLAGS)
-def probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi):
+def probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, hi, enough):
     """:func:`probe_nearest` of patches ``[lo, hi)`` with their lists already chosen (``chosen``,
     ``count``: :func:`probe_lists` of the same ``[lo, hi)``). The (patch, list) pairs are searched
     list by list, so each list's postings are fetched once for all the patches probing it; a patch's
-    answer does not depend on the order (each list's dots are whole, and ties go to the lowest row)."""
+    answer does not depend on the order (each list's dots are whole, and ties go to the lowest row).
+    A patch whose best dot so far reaches ``enough`` searches no more lists (it gets some row at a
+    dot of at least ``enough``, what leader selection asks; ``np.inf``: the nearest row)."""
     n_lists = layout[0].shape[0] - 1
     start = np.zeros(n_lists + 1, np.int64)  # the pairs, counting-sorted by list
     for p in range(hi - lo):
@@ -283,6 +285,8 @@ def probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, 
     for c in range(n_lists):
         for s in range(start[c], start[c + 1]):
             p = pair[s]
+            if best_d[p] >= enough:
+                continue
             best_i[p], best_d[p] = _search_list(
                 a_indptr, a_indices, a_values, lo + p, c, layout, acc, best_i[p], best_d[p]
             )

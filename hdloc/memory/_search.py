@@ -128,7 +128,7 @@ class _GrowingLists:
             def part(layout, n):
                 def search(todo):
                     sub = (ip, ix, vv) if todo.size == n_q else csr_rows(ip, ix, vv, todo)
-                    return probe_chosen(*sub, chosen[todo], count[todo], layout, n, 0, todo.size)[1] >= min_dot
+                    return probe_chosen(*sub, chosen[todo], count[todo], layout, n, 0, todo.size, min_dot)[1] >= min_dot
 
                 return search
 
