@@ -111,15 +111,18 @@ def _stream(model, monitor, plain, frames, indexed=None) -> None:
     }
     if indexed is not None:
         rows["  with an index (IndexConfig())"] = indexed.step
-    ms = {}
-    for name, fn in rows.items():
+    for fn in rows.values():
         fn(frames[0])  # warm-up (numba, caches)
-        t = time.perf_counter()
-        for f in frames:
-            fn(f)
-        ms[name] = (time.perf_counter() - t) / len(frames) * 1000
+    spent = dict.fromkeys(rows, 0.0)
+    for b in range(0, len(frames), 10):  # blocks of 10 frames through every row in turn: the machine's
+        for name, fn in rows.items():  # slow spells fall on all alike (each row sees its frames in order)
+            t = time.perf_counter()
+            for f in frames[b : b + 10]:
+                fn(f)
+            spent[name] += time.perf_counter() - t
+    ms = {name: v / len(frames) * 1000 for name, v in spent.items()}
     base = ms["model.recognize (baseline)"]
-    print(f"\n{len(frames)} frames of a cloudy loop, one after another")
+    print(f"\n{len(frames)} frames of a cloudy loop, one after another, in blocks of 10 through every row in turn")
     print(f"  {'':<30} {'ms/frame':>9} {'frames/s':>9} {'x recognize':>12}")
     for name, v in ms.items():
         print(f"  {name:<30} {v:>9.1f} {1000 / v:>9.1f} {v / base:>12.1f}")
