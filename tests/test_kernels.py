@@ -62,6 +62,7 @@ REFERENCES = {
     ),
     "hdloc.memory._kernels._choose_lists": "via hdloc.memory._kernels.probe_lists",
     "hdloc.memory._kernels._search_list": "via hdloc.memory._kernels.probe_chosen",
+    "hdloc.memory._kernels._buckets": "via hdloc.memory._kernels.list_postings",
     "hdloc.memory._kernels.l1_to_rows": "test_memory::test_frame_descriptors_kept_sparse_give_the_dense_distances",
     "hdloc.memory._kernels.kept_postings": "test_memory::test_the_index_of_some_rows_is_the_index_made_anew",
     "hdloc.memory._kernels.dtw_alignment": "test_splits::test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search",  # noqa: E501

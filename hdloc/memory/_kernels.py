@@ -117,6 +117,23 @@ def dtw_alignment(dist):
     return out
 
 
+@njit(inline="always", **NJIT_FLAGS)
+def _buckets(keys, n_keys):
+    """A stable counting sort of ``keys`` (ints in ``[0, n_keys)``): ``start`` (n_keys + 1) and
+    ``order``, key k's items (ascending) being ``order[start[k]:start[k+1]]``."""
+    start = np.zeros(n_keys + 1, np.int64)
+    for i in range(keys.shape[0]):
+        start[keys[i] + 1] += 1
+    for k in range(n_keys):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(keys.shape[0], np.int64)
+    for i in range(keys.shape[0]):
+        order[fill[keys[i]]] = i
+        fill[keys[i]] += 1
+    return start, order
+
+
 @njit(**NJIT_FLAGS)
 def list_postings(indptr, indices, values, lists, n_lists, n_features):
     """The postings of a CSR memory list by list, for :func:`probe_nearest`: the rows numbered list
@@ -129,13 +146,8 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features):
     ``[run[x], run[x+1])``), the entries ``ent_pos`` (int32 positions) and ``ent_vals`` (float32),
     the row at each position ``row_at`` (int64) and the positions of each list
     ``[list_start[l], list_start[l+1])``."""
-    order = np.argsort(lists, kind="mergesort")  # rows by list, rows ascending within a list
+    list_start, order = _buckets(lists, n_lists)  # rows by list, rows ascending within a list
     n_rows = order.shape[0]
-    list_start = np.zeros(n_lists + 1, np.int64)
-    for r in range(n_rows):
-        list_start[lists[r] + 1] += 1
-    for c in range(n_lists):
-        list_start[c + 1] += list_start[c]
     nnz = indptr[n_rows]
     ent_pos = np.empty(nnz, np.int32)
     ent_vals = np.empty(nnz, np.float32)
@@ -265,26 +277,24 @@ def probe_chosen(a_indptr, a_indices, a_values, chosen, count, layout, n_b, lo, 
     answer does not depend on the order (each list's dots are whole, and ties go to the lowest row).
     A patch whose best dot so far reaches ``enough`` searches no more lists (it gets some row at a
     dot of at least ``enough``, what leader selection asks; ``np.inf``: the nearest row)."""
-    n_lists = layout[0].shape[0] - 1
-    start = np.zeros(n_lists + 1, np.int64)  # the pairs, counting-sorted by list
+    n_pairs = 0
+    for p in range(hi - lo):
+        n_pairs += count[p]
+    pair_list = np.empty(n_pairs, np.int32)
+    pair_patch = np.empty(n_pairs, np.int64)
+    k = 0
     for p in range(hi - lo):
         for t in range(count[p]):
-            start[chosen[p, t] + 1] += 1
-    for c in range(n_lists):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    pair = np.empty(start[n_lists], np.int64)
-    for p in range(hi - lo):
-        for t in range(count[p]):
-            c = chosen[p, t]
-            pair[fill[c]] = p
-            fill[c] += 1
+            pair_list[k] = chosen[p, t]
+            pair_patch[k] = p
+            k += 1
+    start, order = _buckets(pair_list, layout[0].shape[0] - 1)  # the pairs by list
     best_i = np.zeros(hi - lo, np.int64)
     best_d = np.zeros(hi - lo, np.float64)
     acc = np.zeros(n_b, np.float64)
-    for c in range(n_lists):
+    for c in range(start.shape[0] - 1):
         for s in range(start[c], start[c + 1]):
-            p = pair[s]
+            p = pair_patch[order[s]]
             if best_d[p] >= enough:
                 continue
             best_i[p], best_d[p] = _search_list(
