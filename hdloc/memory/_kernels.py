@@ -1,6 +1,8 @@
-"""Numba kernels of the memories: greedy leader selection of remembered patches, DTW alignment.
+"""Numba kernels of the memories: greedy leader selection of remembered patches, the inverted-file
+search (lists filed by :func:`list_postings`, chosen by :func:`probe_lists`, searched list by list by
+:func:`probe_chosen`), the frame memory's L1 distances and DTW alignment.
 
-Each kernel takes only arrays and scalars; its validating wrapper is beside it in the stage. Sparse
+Each kernel takes only arrays, tuples of arrays and scalars; its validating wrapper is beside it in the stage. Sparse
 frames are CSR: ``indptr`` (int64, Q+1), ``indices`` (int32, sorted within a row), ``values``
 (float32, each row of unit L2 length). Plain numpy references live in ``tests/naive.py``.
 """
