@@ -63,6 +63,8 @@ REFERENCES = {
     "hdloc.memory._kernels._choose_lists": "via hdloc.memory._kernels.probe_lists",
     "hdloc.memory._kernels._search_list": "via hdloc.memory._kernels.probe_chosen",
     "hdloc.memory._kernels._buckets": "via hdloc.memory._kernels.list_postings",
+    "hdloc.memory._kernels._count_bins": "via hdloc.memory._kernels.list_postings",
+    "hdloc.memory._kernels._popcount": "test_kernels::test_popcount_counts_the_set_bits",
     "hdloc.memory._kernels.l1_to_rows": "test_memory::test_frame_descriptors_kept_sparse_give_the_dense_distances",
     "hdloc.memory._kernels.kept_postings": "test_memory::test_the_index_of_some_rows_is_the_index_made_anew",
     "hdloc.memory._kernels.dtw_alignment": "test_splits::test_dtw_alignment_is_a_minimum_cost_path_by_exhaustive_search",  # noqa: E501
@@ -290,6 +292,21 @@ def test_patch_features(rng):
     want = naive.patch_features_dense(frame)
     np.testing.assert_allclose(f.to_dense(), want, atol=1e-6)
     assert bin_codes.signatures and patch_histograms.signatures  # both compiled by the call above
+
+
+def test_popcount_counts_the_set_bits(rng):
+    from numba import njit
+
+    from hdloc.memory._kernels import _popcount
+
+    count = njit(lambda xs: [_popcount(x) for x in xs])
+    xs = np.concatenate(
+        [
+            rng.integers(0, 2**63, 200, dtype=np.uint64) * np.uint64(2) + np.uint64(1),
+            np.array([0, 1, 2**63, 2**64 - 1], np.uint64),
+        ]
+    )
+    assert count(xs) == [bin(int(x)).count("1") for x in xs]
 
 
 def test_label_sums(feats, rng):

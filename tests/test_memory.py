@@ -498,12 +498,58 @@ def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng
             np.testing.assert_array_equal(some[0][below], want[0][below])
             rows = some[0][~below]
             np.testing.assert_allclose(np.sum(db[rows] * q[lo:hi][~below], axis=1), some[1][~below], atol=1e-6)
+    # dense columns for a list's common bins (every bin, none, the default) change no answer, bit for bit
+    for share in (0.0, 2.0):
+        other = list_postings(m.indptr, m.indices, m.values, lists, cent.shape[0], 40, share)
+        assert (other[7] >= 0).all() if share == 0.0 else (other[7] < 0).all()
+        for probe in (1, 3):
+            got = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, other, len(db), 0, len(q))
+            want = probe_nearest(f.indptr, f.indices, f.values, cent_t, probe, layout, len(db), 0, len(q))
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+    assert (layout[7] >= 0).any() and (layout[7] < 0).any()  # the default mixes both
     # probing every list is the exact search
     from hdloc._core.sparse import nearest_neighbour, postings
 
     exact = nearest_neighbour(f.indptr, f.indices, f.values, *postings(m.indptr, m.indices, m.values, 40), len(db))
     np.testing.assert_array_equal(idx, exact[0])
     np.testing.assert_array_equal(dot, exact[1])
+
+
+def test_list_bitmaps_and_dense_columns_over_many_words_match_numpy(rng):
+    """Bins over several 64-bin words, dense columns for every bin, none, or the default share:
+    probe_nearest is the numpy search of the probed lists, the same bit for bit in every layout."""
+    from hdloc.memory._kernels import list_postings, probe_nearest
+
+    d = 300
+    db = np.vstack([_unit_rows(rng, 150, d, 6), _unit_rows(rng, 100, 70, 8) @ np.eye(70, d, 200, np.float32)])
+    cent = _unit_rows(rng, 7, d, 60)
+    lists = np.argmax(db @ cent.T, axis=1).astype(np.int32)
+    q = np.vstack([_unit_rows(rng, 50, d, 5), db[::25]])
+    f, m = _features(q, (q.shape[0], 1)), _features(db, (db.shape[0], 1))
+    cent_t = np.ascontiguousarray(cent.T)
+    answers = []
+    for share in (0.0, 0.25, 2.0):
+        layout = list_postings(m.indptr, m.indices, m.values, lists, cent.shape[0], d, share)
+        lptr, dir_bin, dense_at, bits, rank = layout[0], layout[1], layout[7], layout[9], layout[10]
+        assert bits.shape == (7, 5) and (
+            (dense_at >= 0).all() if share == 0.0 else (dense_at >= 0).any() != (share > 1)
+        )
+        for c in range(7):  # each list's bitmap holds its bins; the ranks count its bins below each word
+            bins = dir_bin[lptr[c] : lptr[c + 1]]
+            flags = np.unpackbits(bits[c].view(np.uint8), bitorder="little")[:d].astype(bool)
+            np.testing.assert_array_equal(np.flatnonzero(flags), bins)
+            np.testing.assert_array_equal(rank[c], np.searchsorted(bins, 64 * np.arange(bits.shape[1])))
+        idx, dot = probe_nearest(f.indptr, f.indices, f.values, cent_t, 2, layout, len(db), 0, len(q))
+        for p in range(len(q)):
+            rows = np.flatnonzero(np.isin(lists, np.argsort(-(q[p] @ cent.T), kind="stable")[:2]))
+            dd = db[rows] @ q[p]
+            assert idx[p] == (rows[np.argmax(dd)] if dd.size and dd.max() > 0 else 0)
+            assert dot[p] == pytest.approx(max(dd.max(initial=0.0), 0.0), abs=1e-6)
+        answers.append((idx, dot))
+    for idx, dot in answers[1:]:
+        np.testing.assert_array_equal(idx, answers[0][0])
+        np.testing.assert_array_equal(dot, answers[0][1])
 
 
 def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_model, tmp_path):

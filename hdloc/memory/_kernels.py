@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import gather_dots, lower_bound
+from .._core.sparse import gather_dots
 
 
 @njit(**NJIT_FLAGS)
@@ -136,62 +136,119 @@ def _buckets(keys, n_keys):
     return start, order
 
 
+DENSE_SHARE = 0.25
+"""A list's bin is kept as a dense column (one value per row of the list, zero where a row lacks
+it) when at least this share of the list's rows have it: the walk then adds a contiguous column
+(vectorised) instead of scattering its entries. The answers do not depend on it (adding a zero
+changes no sum); ``benchmarks/bench_monitor.py`` measures the search it serves."""
+
+
 @njit(**NJIT_FLAGS)
-def list_postings(indptr, indices, values, lists, n_lists, n_features):
+def list_postings(indptr, indices, values, lists, n_lists, n_features, dense_share=DENSE_SHARE):
     """The postings of a CSR memory list by list, for :func:`probe_nearest`: the rows numbered list
     by list (rows ascending within a list: their *position*), and each list's entries by bin (bins
-    ascending), each bin's by position — so a list's postings are one block of memory, which the
-    patches probing it walk one after another.
+    ascending) — so a list's postings are one block of memory, which the patches probing it walk
+    one after another. A bin that at least ``dense_share`` of the list's rows have is a dense
+    column of the list's rows; the others keep their entries by position.
 
     Returns ``lptr`` (n_lists + 1: list l's bins are directory entries ``[lptr[l], lptr[l+1])``),
     the directory's bins ``dir_bin`` (int32) and ``run`` (one more: directory entry x's entries are
-    ``[run[x], run[x+1])``), the entries ``ent_pos`` (int32 positions) and ``ent_vals`` (float32),
-    the row at each position ``row_at`` (int64) and the positions of each list
-    ``[list_start[l], list_start[l+1])``."""
+    ``[run[x], run[x+1])``, none for a dense bin), the entries ``ent_pos`` (int32 positions) and
+    ``ent_vals`` (float32), the row at each position ``row_at`` (int64), the positions of each list
+    ``[list_start[l], list_start[l+1])``, per directory entry the start of its dense column in
+    ``dense_vals`` (float32), ``dense_at`` (int64; -1: entries), and each list's bins as a bitmap,
+    ``bits`` (n_lists, words of 64 bins; uint64), with the list's bins below each word, ``rank``
+    (int32): bin b of list l is directory entry ``lptr[l] + rank[l, b // 64]`` plus the bits of its
+    word below b — found in a few steps, not a binary search."""
     list_start, order = _buckets(lists, n_lists)  # rows by list, rows ascending within a list
-    n_rows = order.shape[0]
-    nnz = indptr[n_rows]
-    ent_pos = np.empty(nnz, np.int32)
-    ent_vals = np.empty(nnz, np.float32)
-    dir_bin = np.empty(nnz, np.int32)
-    run = np.empty(nnz + 1, np.int64)
-    lptr = np.zeros(n_lists + 1, np.int64)
     cnt = np.zeros(n_features, np.int64)  # per bin: the list's entries in it, then where the next goes
     used = np.empty(n_features, np.int32)
-    m = 0  # directory entries so far
-    e = 0  # entries so far
+    n_dir = n_ent = n_dense = 0  # sizes: a first pass over the lists
     for c in range(n_lists):
-        n_used = 0
-        for t in range(list_start[c], list_start[c + 1]):
-            q = order[t]
-            for j in range(indptr[q], indptr[q + 1]):
-                b = indices[j]
-                if cnt[b] == 0:
-                    used[n_used] = b
-                    n_used += 1
-                cnt[b] += 1
+        n_used, n_rows_c = _count_bins(indptr, indices, order, list_start[c], list_start[c + 1], cnt, used)
+        for u in range(n_used):
+            k = cnt[used[u]]
+            if k >= dense_share * n_rows_c:
+                n_dense += n_rows_c
+            else:
+                n_ent += k
+            cnt[used[u]] = 0
+        n_dir += n_used
+    ent_pos = np.empty(n_ent, np.int32)
+    ent_vals = np.empty(n_ent, np.float32)
+    dense_vals = np.zeros(n_dense, np.float32)
+    dir_bin = np.empty(n_dir, np.int32)
+    dense_at = np.empty(n_dir, np.int64)
+    run = np.empty(n_dir + 1, np.int64)
+    lptr = np.zeros(n_lists + 1, np.int64)
+    n_words = (n_features + 63) // 64
+    bits = np.zeros((n_lists, n_words), np.uint64)
+    rank = np.zeros((n_lists, n_words), np.int32)
+    m = e = o = 0  # directory entries, entries and dense values so far
+    for c in range(n_lists):
+        s0, s1 = list_start[c], list_start[c + 1]
+        n_used, n_rows_c = _count_bins(indptr, indices, order, s0, s1, cnt, used)
         bins = np.sort(used[:n_used])
         for u in range(n_used):
             b = bins[u]
             dir_bin[m + u] = b
             run[m + u] = e
+            bits[c, b >> 6] |= np.uint64(1) << np.uint64(b & 63)
             k = cnt[b]
-            cnt[b] = e  # from here on: where bin b's next entry goes
-            e += k
-        for t in range(list_start[c], list_start[c + 1]):
+            if k >= dense_share * n_rows_c:
+                dense_at[m + u] = o
+                cnt[b] = -1 - o  # from here on: < 0, the dense column's start (-1 - cnt)
+                o += n_rows_c
+            else:
+                dense_at[m + u] = -1
+                cnt[b] = e  # from here on: where bin b's next entry goes
+                e += k
+        for t in range(s0, s1):
             q = order[t]
             for j in range(indptr[q], indptr[q + 1]):
                 k = cnt[indices[j]]
-                ent_pos[k] = t
-                ent_vals[k] = values[j]
-                cnt[indices[j]] = k + 1
+                if k < 0:
+                    dense_vals[-1 - k + t - s0] = values[j]
+                else:
+                    ent_pos[k] = t
+                    ent_vals[k] = values[j]
+                    cnt[indices[j]] = k + 1
         for u in range(n_used):
             cnt[bins[u]] = 0
+        below = 0
+        for w in range(n_words):
+            rank[c, w] = below
+            below += _popcount(bits[c, w])
         m += n_used
         lptr[c + 1] = m
     run[m] = e
     row_at = order.astype(np.int64)
-    return lptr, dir_bin[:m].copy(), run[: m + 1].copy(), ent_pos, ent_vals, row_at, list_start
+    return lptr, dir_bin, run, ent_pos, ent_vals, row_at, list_start, dense_at, dense_vals, bits, rank
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _popcount(x):
+    """The set bits of the uint64 ``x`` (the bitwise sums of Hacker's Delight, 5-2)."""
+    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return np.int64((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _count_bins(indptr, indices, order, s0, s1, cnt, used):
+    """Entries per bin (``cnt``, zero on entry) of the rows ``order[s0:s1]``; the bins met go into
+    ``used``. Returns (bins met, rows)."""
+    n_used = 0
+    for t in range(s0, s1):
+        q = order[t]
+        for j in range(indptr[q], indptr[q + 1]):
+            b = indices[j]
+            if cnt[b] == 0:
+                used[n_used] = b
+                n_used += 1
+            cnt[b] += 1
+    return n_used, s1 - s0
 
 
 @njit(inline="always", **NJIT_FLAGS)
@@ -225,18 +282,24 @@ def _search_list(a_indptr, a_indices, a_values, p, lst, layout, acc, bi, bd):
     the patch's bins (ascending, as a merge of two rows adds them) into ``acc`` by position (the
     list's rows are one run of positions: no record of the rows touched), which the scan for the
     largest leaves zeroed. ``layout``: the memory's :func:`list_postings`."""
-    lptr, dir_bin, run, ent_pos, ent_vals, row_at, list_start = layout
-    x, x1 = lptr[lst], lptr[lst + 1]
+    lptr, dir_bin, run, ent_pos, ent_vals, row_at, list_start, dense_at, dense_vals, bits, rank = layout
+    s0, n_rows = list_start[lst], list_start[lst + 1] - list_start[lst]
+    row_acc = acc[s0 : s0 + n_rows]
     for j in range(a_indptr[p], a_indptr[p + 1]):
         b = a_indices[j]
-        x = lower_bound(dir_bin, x, x1, b)  # the patch's bins ascend: search on from the last
-        if x == x1:
-            break
-        if dir_bin[x] == b:
+        word = bits[lst, b >> 6]
+        shift = np.uint64(b & 63)
+        if (word >> shift) & np.uint64(1):  # the list has bin b: directory entry x
+            x = lptr[lst] + rank[lst, b >> 6] + _popcount(word & ((np.uint64(1) << shift) - np.uint64(1)))
             v = np.float64(a_values[j])
-            for k in range(run[x], run[x + 1]):
-                acc[ent_pos[k]] += v * ent_vals[k]
-            x += 1
+            o = dense_at[x]
+            if o >= 0:  # a dense column: every row of the list, zero where it lacks the bin
+                col = dense_vals[o : o + n_rows]
+                for r in range(n_rows):
+                    row_acc[r] += v * col[r]
+            else:
+                for k in range(run[x], run[x + 1]):
+                    acc[ent_pos[k]] += v * ent_vals[k]
     for q in range(list_start[lst], list_start[lst + 1]):
         d = acc[q]
         if d > bd or (d == bd and d > 0.0 and row_at[q] < bi):
