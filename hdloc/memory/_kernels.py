@@ -21,37 +21,41 @@ def greedy_leaders(indptr, indices, values, cand, min_dot):
     """Leader selection inside one frame: walk the candidate rows in order and keep a row
     unless its dot with a row already kept is at least ``min_dot``; returns a bool per candidate.
 
-    The kept rows' non-zeros are filed by bin as they are kept, so a candidate's dots with all of
-    them accumulate over its own bins only (ascending, as a merge of two rows adds them: the same
-    float64 sums) instead of a merge with every kept row."""
+    The kept rows' non-zeros are filed by bin as they are kept (each bin has room for every
+    candidate's entries in it, so a bin's kept entries are one run of memory), so a candidate's
+    dots with all of them accumulate over its own bins only (ascending, as a merge of two rows adds
+    them: the same float64 sums) instead of a merge with every kept row."""
     n = cand.shape[0]
     keep = np.zeros(n, np.bool_)
     if n == 0:
         return keep
-    n_entries = 0
     n_bins = 0
     for t in range(n):
         p = cand[t]
-        n_entries += indptr[p + 1] - indptr[p]
         if indptr[p + 1] > indptr[p]:
             n_bins = max(n_bins, indices[indptr[p + 1] - 1] + 1)
-    head = np.full(n_bins, -1, np.int64)  # per bin: the last entry filed (a linked list)
-    nxt = np.empty(n_entries, np.int64)
-    slot = np.empty(n_entries, np.int64)  # the kept row's number
-    val = np.empty(n_entries, np.float32)
+    start = np.zeros(n_bins + 1, np.int64)  # per bin: room for every candidate's entry in it
+    for t in range(n):
+        p = cand[t]
+        for k in range(indptr[p], indptr[p + 1]):
+            start[indices[k] + 1] += 1
+    for b in range(n_bins):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()  # per bin: where the next kept entry goes
+    slot = np.empty(start[n_bins], np.int64)  # the kept row's number
+    val = np.empty(start[n_bins], np.float32)
     acc = np.zeros(n, np.float64)
     seen = np.full(n, -1, np.int64)
     touched = np.empty(n, np.int64)
     m = 0  # rows kept
-    e_used = 0
     for t in range(n):
         p = cand[t]
         lo, hi = indptr[p], indptr[p + 1]
         n_t = 0
         for k in range(lo, hi):
             v = np.float64(values[k])
-            e = head[indices[k]]
-            while e != -1:
+            b = indices[k]
+            for e in range(start[b], fill[b]):
                 s = slot[e]
                 if seen[s] != t:
                     seen[s] = t
@@ -59,7 +63,6 @@ def greedy_leaders(indptr, indices, values, cand, min_dot):
                     touched[n_t] = s
                     n_t += 1
                 acc[s] += v * val[e]
-                e = nxt[e]
         ok = not (m > 0 and min_dot <= 0.0)  # a kept row with no common bin has dot 0
         for i in range(n_t):
             if acc[touched[i]] >= min_dot:
@@ -69,11 +72,9 @@ def greedy_leaders(indptr, indices, values, cand, min_dot):
             keep[t] = True
             for k in range(lo, hi):
                 b = indices[k]
-                nxt[e_used] = head[b]
-                slot[e_used] = m
-                val[e_used] = values[k]
-                head[b] = e_used
-                e_used += 1
+                slot[fill[b]] = m
+                val[fill[b]] = values[k]
+                fill[b] += 1
             m += 1
     return keep
 
