@@ -5,7 +5,7 @@ hue-saturation memories), then streams a cloudy loop: ms/frame of ``monitor.step
 without the lighting test) against ``model.recognize`` and ``FrameMemory.match`` on the same
 frames; frames/s; the exact nearest-patch search beside the plain accumulation it replaced (same
 rows); what learning a novel region's frames into the frame memory costs (``FrameMemory.remember``,
-beside remembering them frame by frame); memory of the monitor (its arrays) and peak RSS.
+beside remembering them frame by frame); the memory of the monitor, exact and indexed (their arrays), and peak RSS.
 
 Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of real footage scaled to
 ``--real-width`` (480: Gardens Point at 480x270), exact and with an index (and with coarser words, radius
@@ -248,8 +248,10 @@ def main() -> None:
     _learning(monitor, W, H, a.learn_frames)
     if a.real is not None:
         _real(a.real, a.real_frames, a.real_query, a.real_width)
+    exact_mib, indexed_mib, model_mib = (_nbytes(x) / 2**20 for x in (monitor, indexed, monitor.model))
     print(
-        f"\nmonitor arrays: {_nbytes(monitor) / 2**20:.0f} MiB (model {_nbytes(monitor.model) / 2**20:.0f} MiB); "
+        f"\nmonitor arrays: {exact_mib:.0f} MiB exact, {indexed_mib:.0f} MiB with the index "
+        f"(model {model_mib:.0f} MiB); "
         f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB"
     )
 

@@ -64,6 +64,8 @@ REFERENCES = {
     "hdloc.memory._kernels._search_list": "via hdloc.memory._kernels.probe_chosen",
     "hdloc.memory._kernels._buckets": "via hdloc.memory._kernels.list_postings",
     "hdloc.memory._kernels._count_bins": "via hdloc.memory._kernels.list_postings",
+    "hdloc.memory._kernels._sizes": "via hdloc.memory._kernels.list_postings",
+    "hdloc.memory._kernels._fill_list": "via hdloc.memory._kernels.list_postings",
     "hdloc.memory._kernels._popcount": "test_kernels::test_popcount_counts_the_set_bits",
     "hdloc.memory._kernels.l1_to_rows": "test_memory::test_frame_descriptors_kept_sparse_give_the_dense_distances",
     "hdloc.memory._kernels.kept_postings": "test_memory::test_the_index_of_some_rows_is_the_index_made_anew",

@@ -164,17 +164,7 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features, dense_sha
     list_start, order = _buckets(lists, n_lists)  # rows by list, rows ascending within a list
     cnt = np.zeros(n_features, np.int64)  # per bin: the list's entries in it, then where the next goes
     used = np.empty(n_features, np.int32)
-    n_dir = n_ent = n_dense = 0  # sizes: a first pass over the lists
-    for c in range(n_lists):
-        n_used, n_rows_c = _count_bins(indptr, indices, order, list_start[c], list_start[c + 1], cnt, used)
-        for u in range(n_used):
-            k = cnt[used[u]]
-            if k >= dense_share * n_rows_c:
-                n_dense += n_rows_c
-            else:
-                n_ent += k
-            cnt[used[u]] = 0
-        n_dir += n_used
+    n_dir, n_ent, n_dense = _sizes(indptr, indices, order, list_start, dense_share, cnt, used)
     ent_pos = np.empty(n_ent, np.int32)
     ent_vals = np.empty(n_ent, np.float32)
     dense_vals = np.zeros(n_dense, np.float32)
@@ -184,7 +174,6 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features, dense_sha
     lptr = np.zeros(n_lists + 1, np.int64)
     n_words = (n_features + 63) // 64
     bits = np.zeros((n_lists, n_words), np.uint64)
-    rank = np.zeros((n_lists, n_words), np.int32)
     m = e = o = 0  # directory entries, entries and dense values so far
     for c in range(n_lists):
         s0, s1 = list_start[c], list_start[c + 1]
@@ -204,27 +193,17 @@ def list_postings(indptr, indices, values, lists, n_lists, n_features, dense_sha
                 dense_at[m + u] = -1
                 cnt[b] = e  # from here on: where bin b's next entry goes
                 e += k
-        for t in range(s0, s1):
-            q = order[t]
-            for j in range(indptr[q], indptr[q + 1]):
-                k = cnt[indices[j]]
-                if k < 0:
-                    dense_vals[-1 - k + t - s0] = values[j]
-                else:
-                    ent_pos[k] = t
-                    ent_vals[k] = values[j]
-                    cnt[indices[j]] = k + 1
+        _fill_list(indptr, indices, values, order, s0, s1, cnt, ent_pos, ent_vals, dense_vals)
         for u in range(n_used):
             cnt[bins[u]] = 0
-        below = 0
-        for w in range(n_words):
-            rank[c, w] = below
-            below += _popcount(bits[c, w])
         m += n_used
         lptr[c + 1] = m
     run[m] = e
-    row_at = order.astype(np.int64)
-    return lptr, dir_bin, run, ent_pos, ent_vals, row_at, list_start, dense_at, dense_vals, bits, rank
+    rank = np.zeros((n_lists, n_words), np.int32)
+    for c in range(n_lists):
+        for w in range(1, n_words):
+            rank[c, w] = rank[c, w - 1] + _popcount(bits[c, w - 1])
+    return lptr, dir_bin, run, ent_pos, ent_vals, order.astype(np.int64), list_start, dense_at, dense_vals, bits, rank
 
 
 @njit(inline="always", **NJIT_FLAGS)
@@ -234,6 +213,40 @@ def _popcount(x):
     x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
     x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
     return np.int64((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _sizes(indptr, indices, order, list_start, dense_share, cnt, used):
+    """:func:`list_postings`' directory entries, entries and dense values, from a first pass over
+    the lists (``cnt``: zero on entry and on return)."""
+    n_dir = n_ent = n_dense = 0
+    for c in range(list_start.shape[0] - 1):
+        n_used, n_rows_c = _count_bins(indptr, indices, order, list_start[c], list_start[c + 1], cnt, used)
+        for u in range(n_used):
+            k = cnt[used[u]]
+            if k >= dense_share * n_rows_c:
+                n_dense += n_rows_c
+            else:
+                n_ent += k
+            cnt[used[u]] = 0
+        n_dir += n_used
+    return n_dir, n_ent, n_dense
+
+
+@njit(inline="always", **NJIT_FLAGS)
+def _fill_list(indptr, indices, values, order, s0, s1, cnt, ent_pos, ent_vals, dense_vals):
+    """File the entries of the rows at positions ``[s0, s1)`` (rows ``order[s0:s1]``): per bin,
+    ``cnt`` holds where its next entry goes, or ``-1 - start`` of its dense column."""
+    for t in range(s0, s1):
+        q = order[t]
+        for j in range(indptr[q], indptr[q + 1]):
+            k = cnt[indices[j]]
+            if k < 0:
+                dense_vals[-1 - k + t - s0] = values[j]
+            else:
+                ent_pos[k] = t
+                ent_vals[k] = values[j]
+                cnt[indices[j]] = k + 1
 
 
 @njit(inline="always", **NJIT_FLAGS)
