@@ -28,6 +28,8 @@ import numpy as np
 def _nbytes(obj, seen=None) -> int:
     """Bytes of the numpy arrays reachable from ``obj``'s attributes (no double counting)."""
     seen = set() if seen is None else seen
+    while isinstance(obj, np.ndarray) and isinstance(obj.base, np.ndarray):
+        obj = obj.base  # a view: the array whose memory it shares, counted once
     if id(obj) in seen:
         return 0
     seen.add(id(obj))
