@@ -18,7 +18,8 @@ of light). Regions: (a) on ``min A_j`` (the thesis; 25 in a row or 25 of the las
 the nearest remembered frame (``FrameMemory``). Both parts also run ``NoveltyMonitor`` — all of it
 at once with its defaults, learning as it goes — as a user of the library would.
 
-Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions] [--lean]``.
+Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions] [--lean]
+[--index]`` (``--index``: the objects' NoveltyMonitor searches an inverted file, ``IndexConfig()``).
 """
 
 from __future__ import annotations
@@ -49,6 +50,12 @@ def main() -> None:
     )
     p.add_argument("--only", choices=("all", "objects", "regions"), default="all")
     p.add_argument(
+        "--index",
+        action="store_true",
+        help="objects: the NoveltyMonitor with an inverted-file index (MonitorConfig(index=IndexConfig())), "
+        "not the exact search",
+    )
+    p.add_argument(
         "--lean",
         action="store_true",
         help="objects: only the thesis's D_p and the NoveltyMonitor (the variants between them cost most at 720x480)",
@@ -69,7 +76,7 @@ def main() -> None:
     )
     if a.only in ("all", "objects"):
         objects(a, model, train, W, H)
-        second_object_tour(model, train, W, H)
+        second_object_tour(model, train, W, H, _monitor_config(a))
     if a.only in ("all", "regions"):
         regions(model, train, W, H)
 
@@ -130,8 +137,8 @@ def _object_detectors(a, model, train):
     # everything at once, as a user gets it: NoveltyMonitor's defaults, learning confirmed objects
     # (its own memories, calibrated, and a copy of the model: it teaches them); its own search, charged to it
     t = time.perf_counter()
-    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
-    print(f"{monitor} built in {time.perf_counter() - t:.1f} s")
+    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), _monitor_config(a)).fit(train)
+    print(f"{monitor} built in {time.perf_counter() - t:.1f} s{' (with an index)' if a.index else ''}")
     detectors["NoveltyMonitor"] = monitor.objects
     return detectors, folded, places, monitor
 
@@ -335,7 +342,14 @@ def _track_scores(
     )
 
 
-def second_object_tour(model, train, W: int, H: int) -> None:
+def _monitor_config(a):
+    """The NoveltyMonitor's settings: its defaults, with an inverted-file index under ``--index``."""
+    import hdloc
+
+    return hdloc.MonitorConfig(index=hdloc.memory.IndexConfig()) if a.index else hdloc.MonitorConfig()
+
+
+def second_object_tour(model, train, W: int, H: int, config=None) -> None:
     """The monitor's object settings were chosen on the tour above; here they are checked on
     another — an overcast day, every object moved — against the thesis's floor erosion (twice) and
     the lighting test at half, both learning as they go; then the same loop without objects."""
@@ -355,7 +369,7 @@ def second_object_tour(model, train, W: int, H: int) -> None:
     tour = [gen.render(i) for i in range(len(gen))]
     clean = TourGenerator(TourSpec(width=W, height=H, seed=6, day="overcast", masks=False))
     unchanged = [clean.render(i, False)[0] for i in range(len(clean))]
-    base = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
+    base = hdloc.NoveltyMonitor(copy.deepcopy(model), config).fit(train)
     print(
         "\nnovel objects on a second tour (overcast, seed 6, every object moved), per confirmed track as above; "
         "NoveltyMonitor learning as it goes"
