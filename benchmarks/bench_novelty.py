@@ -343,10 +343,10 @@ def _track_scores(
 
 
 def _monitor_config(a):
-    """The NoveltyMonitor's settings: its defaults, with an inverted-file index under ``--index``."""
+    """The NoveltyMonitor's settings: its defaults (None), with an inverted-file index under ``--index``."""
     import hdloc
 
-    return hdloc.MonitorConfig(index=hdloc.memory.IndexConfig()) if a.index else hdloc.MonitorConfig()
+    return hdloc.MonitorConfig(index=hdloc.memory.IndexConfig()) if a.index else None
 
 
 def second_object_tour(model, train, W: int, H: int, config=None) -> None:
