@@ -186,10 +186,11 @@ def _regions_totals(totals: dict, ms: dict) -> None:
     )
 
 
-def regions(model, train, W: int, H: int) -> None:
+def regions(model, train, W: int, H: int, index=None) -> None:
     """Novel regions: three detectors on three tours, judged per untrained stretch; then each
     detector's events are learned (``add_regions``, and ``FrameMemory.remember`` with the new
-    regions as labels) and a further tour (seed 5) is recognised."""
+    regions as labels) and a further tour (seed 5) is recognised. ``index``: the patch memory
+    (and so the frame memory and the NoveltyMonitor over it) searches this inverted file."""
     import hdloc
     import hdloc.evaluation.metrics as ev
     from sim_worlds import TourSpec
@@ -202,9 +203,12 @@ def regions(model, train, W: int, H: int) -> None:
         st.label for h in world_floor("thesis_floor3").hallways if h.name in TRAINED for st in h.stretches
     }
     t = time.perf_counter()
-    patches = hdloc.PatchMemory().fit_frames(train)
+    patches = hdloc.PatchMemory(index=index).fit_frames(train)
     fm = hdloc.FrameMemory(patches).fit([patches.features(f) for f in train], model.frame_region_)
-    print(f"\n{fm} built in {time.perf_counter() - t:.1f} s (patch memory, folded hues, and held-out calibration)")
+    print(
+        f"\n{fm} built in {time.perf_counter() - t:.1f} s (patch memory, folded hues, and held-out calibration)"
+        + ("" if index is None else f"; with an index, {index}")
+    )
     variants = {
         "min A_j, 25 in a row": lambda: hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0),
         "min A_j, 25 of 36": lambda: hdloc.NovelRegionDetector.for_model(model),

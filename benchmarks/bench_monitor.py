@@ -182,6 +182,7 @@ def _real(path: str, n: int, query: str | None, width: int) -> None:
     rows = (
         ("exact (baseline)", None, 0.5),
         ("index, IndexConfig()", hdloc.memory.IndexConfig(), 0.5),
+        ("index, probe=2", hdloc.memory.IndexConfig(probe=2), 0.5),
         ("index, coarser words: radius=1.0", hdloc.memory.IndexConfig(), 1.0),
     )
     for name, index, radius in rows:

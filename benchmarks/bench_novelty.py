@@ -19,7 +19,8 @@ the nearest remembered frame (``FrameMemory``). Both parts also run ``NoveltyMon
 at once with its defaults, learning as it goes — as a user of the library would.
 
 Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions] [--lean]
-[--index]`` (``--index``: the objects' NoveltyMonitor searches an inverted file, ``IndexConfig()``).
+[--index]`` (``--index``: the NoveltyMonitor searches an inverted file, ``IndexConfig()``, and so, for
+regions, do the patch and frame memories the detectors share).
 """
 
 from __future__ import annotations
@@ -52,8 +53,8 @@ def main() -> None:
     p.add_argument(
         "--index",
         action="store_true",
-        help="objects: the NoveltyMonitor with an inverted-file index (MonitorConfig(index=IndexConfig())), "
-        "not the exact search",
+        help="the NoveltyMonitor with an inverted-file index (MonitorConfig(index=IndexConfig())), not the "
+        "exact search; regions: the patch and frame memories too",
     )
     p.add_argument(
         "--lean",
@@ -78,7 +79,7 @@ def main() -> None:
         objects(a, model, train, W, H)
         second_object_tour(model, train, W, H, _monitor_config(a))
     if a.only in ("all", "regions"):
-        regions(model, train, W, H)
+        regions(model, train, W, H, _monitor_config(a).index if a.index else None)
 
 
 _PLACED = (
