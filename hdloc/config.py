@@ -12,6 +12,11 @@ from ._core.validation import check_fraction, check_positive_int, describe
 __all__ = ["FeatureConfig", "PerceptConfig", "RegionConfig", "RecognitionConfig", "LocationConfig", "PlaceConfig"]
 
 
+WHITE_BALANCE = (None, "grey_world", "shades_of_grey")
+EXPOSURES = (None, "mean", "equalize")
+MERGE_RULES = ("neighbours", "components")
+
+
 def _from_dict(cls: type, data: dict[str, Any]) -> Any:
     names = {f.name for f in fields(cls)}
     unknown = set(data) - names
@@ -43,6 +48,16 @@ class FeatureConfig:
         When set, pixels whose saturation is below this value share the hue bin 0 whatever their
         hue, so white and grey surfaces stop scattering over 100 hue bins (the thesis's proposed
         fix for false novelty on white walls). ``None`` (default) keeps the thesis's binning.
+    white_balance : None, "grey_world" or "shades_of_grey"
+        Colour constancy before binning (beyond the thesis, whose one camera needed none): scale
+        R, G, B so that their means (grey world) or 6-norms are equal. ``None`` (default): the
+        frame's own colours. ``LocationConfig.for_tour`` turns it on for the thesis's method.
+    exposure : None, "mean" or "equalize"
+        After white balance, ``"mean"`` scales the frame so that its mean value is 0.5;
+        ``"equalize"`` equalises the value channel's histogram. ``None`` (default): as recorded.
+    blur : float, pixels
+        σ of a Gaussian blur before binning, so sensor noise and JPEG blocks stop scattering a
+        uniform surface over many bins (0, the default: none).
 
     Notes
     -----
@@ -60,9 +75,18 @@ class FeatureConfig:
     texture: bool = False
     texture_weight: float = 1.0
     achromatic_saturation: float | None = None
+    white_balance: str | None = None
+    exposure: str | None = None
+    blur: float = 0.0
 
     def __post_init__(self) -> None:
         owner = "FeatureConfig"
+        if self.white_balance not in WHITE_BALANCE:
+            raise ValueError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
+        if self.exposure not in EXPOSURES:
+            raise ValueError(f"{owner}.exposure must be one of {EXPOSURES}; got {self.exposure!r}")
+        if isinstance(self.blur, bool) or not isinstance(self.blur, (int, float)) or not 0 <= self.blur <= 20:
+            raise ValueError(f"{owner}.blur must be a number of pixels in [0, 20]; got {describe(self.blur)}")
         check_positive_int(self.patch_size, "patch_size", owner)
         check_positive_int(self.hop, "hop", owner)
         for name in ("hue_bins", "sat_bins", "val_bins"):
@@ -109,6 +133,11 @@ class PerceptConfig:
         same frame is within ``mean(nearest distances) / thin_divisor``.
     thin_divisor : float
         The thesis's 20.
+    thin_share : float or None
+        When set, the divisor is not ``thin_divisor`` but the one that keeps this share of the
+        tour's patches under the same rule (the thesis's 20 "repeatedly resulted in roughly a
+        third of the feature vectors from each image being kept": the number was for that
+        outcome). One divisor for the whole tour, so frames with more near twins keep more.
     thin_keep : float or None
         Beyond the thesis: keep this share of each frame's vectors, those with the nearest twins,
         instead of the divisor's rule (the thesis's frames kept about a third; the divisor keeps far
@@ -121,17 +150,23 @@ class PerceptConfig:
         Clusters with fewer members are pruned (the thesis's 1,000 for a 600k–900k database); a
         float in (0, 1) is a fraction of the database, for small runs.
     merge_distance : float
-        Unit means closer than this are merged (the thesis's 1.0), by connected components,
-        count-weighted, re-normalised.
+        Unit means closer than this are merged (the thesis's 1.0), count-weighted, re-normalised.
+    merge : {"neighbours", "components"}
+        How (``hdloc.percepts.prune_and_merge``): ``"neighbours"``, the thesis's text — a mean is
+        averaged with the means within the distance *of it* (largest cluster first; a ball, never a
+        chain); ``"components"``, the connected components of "closer than the distance" (chains of
+        close means become one percept).
     """
 
     thin: bool = True
     thin_divisor: float = 20.0
     thin_keep: float | None = None
+    thin_share: float | None = None
     k: int = 40
     max_iter: int = 100
     min_cluster_size: int | float = 1000
     merge_distance: float = 1.0
+    merge: str = "components"
 
     def __post_init__(self) -> None:
         owner = "PerceptConfig"
@@ -141,6 +176,10 @@ class PerceptConfig:
             raise ValueError(f"{owner}.thin_divisor must be > 0; got {self.thin_divisor}")
         if self.thin_keep is not None and not (isinstance(self.thin_keep, (int, float)) and 0 < self.thin_keep <= 1):
             raise ValueError(f"{owner}.thin_keep must be None or a share in (0, 1]; got {self.thin_keep!r}")
+        if self.thin_share is not None and not (isinstance(self.thin_share, (int, float)) and 0 < self.thin_share <= 1):
+            raise ValueError(f"{owner}.thin_share must be None or a share in (0, 1]; got {self.thin_share!r}")
+        if self.merge not in MERGE_RULES:
+            raise ValueError(f"{owner}.merge must be one of {MERGE_RULES}; got {self.merge!r}")
         m = self.min_cluster_size
         if isinstance(m, bool) or not isinstance(m, (int, float)) or m < 0 or (isinstance(m, float) and m >= 1):
             raise ValueError(f"{owner}.min_cluster_size must be an int >= 0 or a fraction in (0, 1); got {m!r}")
@@ -293,7 +332,6 @@ class LocationConfig:
         )
 
 
-WHITE_BALANCE = (None, "grey_world", "shades_of_grey")
 SEQUENCE_FILTERS = ("hmm", "none")
 
 

@@ -148,3 +148,20 @@ def test_novel_region_scores_coverage_latency_and_false_events():
     assert ev.novel_region_scores(open_event, stretches, novel, 100)["stretches"][1]["covered"] == 1.0
     with pytest.raises(ValueError, match="one entry per frame"):
         ev.novel_region_scores(events, stretches, novel[:50], 100)
+
+
+def test_thesis_protocol_scores_against_the_nearest_training_pose():
+    """Table 4-3's scoring: a test frame's truth is the discovered region of the nearest training pose."""
+    from hdloc.evaluation.metrics import regions_by_pose, thesis_protocol
+
+    train_xy = [(0, 0), (1, 0), (2, 0), (3, 0), (4, 0)]
+    train_regions = [0, 0, 1, 1, 2]
+    test_xy = [(0.2, 0.3), (1.6, -0.1), (3.4, 0.0), (9.0, 0.0), (2.5, 0.0)]  # the last: a tie, the earlier pose
+    truth = regions_by_pose(train_xy, train_regions, test_xy)
+    assert truth.tolist() == [0, 1, 1, 2, 1]
+    t = thesis_protocol([0, 1, 2, 2, 0], train_xy, train_regions, test_xy)
+    assert t["overall"] == pytest.approx(3 / 5)
+    assert t["per_label"][1] == {"frames": 3, "correct": 1, "accuracy": pytest.approx(1 / 3)}
+    assert t["chance"] == pytest.approx(3 / 5)  # always answering area 1
+    with pytest.raises(ValueError, match="one region per training pose"):
+        regions_by_pose(train_xy, [0, 1], test_xy)

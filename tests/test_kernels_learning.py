@@ -184,3 +184,40 @@ def test_mixture_costs_match_reference(feats, rng):
     cost_x = mixture_costs(dots, j, k, logf, keep, 1.0)
     np.testing.assert_allclose(cost_x, naive.mixture_cost(dense[keep == 1], local, counts, 1.0), rtol=1e-5)
     assert area.shape == cost_x.shape == (j,)
+
+
+def test_merge_rules_ball_against_chain():
+    """Three means in a chain: a~b and b~c closer than 1, a and c farther apart. The thesis's rule
+    (a mean averaged with the means within the distance of it, largest first) makes a ball around the
+    largest, b, which takes both; started from a, a ball takes a and b and leaves c. Connected
+    components chain all three whichever comes first."""
+    t = np.deg2rad([0.0, 40.0, 80.0])  # chord of 40 degrees: 0.68; of 80: 1.29
+    means = np.stack([np.cos(t), np.sin(t), np.zeros(3), np.zeros(3)], axis=1)
+    far = np.array([[0.0, 0.0, 1.0, 0.0]])
+    means = np.vstack([means, far])
+    m, c = prune_and_merge(means, np.array([10, 30, 20, 5]), 1, 1.0, rule="neighbours")
+    assert c.tolist() == [60, 5]  # b is largest: its ball holds a and c
+    m, c = prune_and_merge(means, np.array([30, 10, 20, 5]), 1, 1.0, rule="neighbours")
+    assert c.tolist() == [40, 20, 5]  # a is largest: its ball holds b, not c (1.29 away)
+    expect = 30 * means[0] + 10 * means[1]
+    np.testing.assert_allclose(m[0], expect / np.linalg.norm(expect), atol=1e-6)
+    m, c = prune_and_merge(means, np.array([30, 10, 20, 5]), 1, 1.0, rule="components")
+    assert c.tolist() == [60, 5]  # the chain a-b-c is one component
+    with pytest.raises(ValueError, match="rule must be one of"):
+        prune_and_merge(means, np.array([30, 10, 20, 5]), 1, 1.0, rule="chains")
+
+
+def test_thinning_divisor_keeps_the_share():
+    """The calibrated divisor keeps the asked share of the tour under the thesis's rule, and is the
+    thesis's rule itself: a frame keeps the patches within its mean nearest distance / divisor."""
+    from hdloc.percepts.learning import thinning_divisor
+
+    rng = np.random.default_rng(3)
+    nearest = [rng.uniform(0.0, 1.0, 300) for _ in range(5)] + [np.full(300, 0.5)]  # the last: pure noise
+    d = thinning_divisor(nearest, 1 / 3)
+    kept = sum(int((n <= n.mean() / d).sum()) for n in nearest)
+    assert abs(kept / 1800 - 1 / 3) < 0.01
+    # a frame whose patches are all alike keeps all or none, never a share of its own
+    assert (nearest[-1] <= nearest[-1].mean() / d).all() or not (nearest[-1] <= nearest[-1].mean() / d).any()
+    # the share moves the divisor the right way
+    assert thinning_divisor(nearest, 0.1) > d > thinning_divisor(nearest, 0.6)

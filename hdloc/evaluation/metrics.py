@@ -16,6 +16,8 @@ __all__ = [
     "confusion_matrix",
     "border_scores",
     "region_purity",
+    "regions_by_pose",
+    "thesis_protocol",
     "true_transitions",
     "novel_stretches",
     "novel_region_scores",
@@ -102,6 +104,35 @@ def region_purity(frame_region: Sequence[int], labels: Sequence[Hashable]) -> di
         per[int(r)] = {"label": mapping[r], "frames": len(labs), "purity": Counter(labs)[mapping[r]] / len(labs)}
     total = sum(p["frames"] for p in per.values())
     return {"per_region": per, "mean": sum(p["purity"] * p["frames"] for p in per.values()) / total}
+
+
+def regions_by_pose(train_xy, train_regions: Sequence[int], test_xy) -> np.ndarray:
+    """The truth of the thesis's scoring (Costello (2011), Table 4-3, "autonomously predetermined
+    areas"): each test frame's area is the discovered region of the training frame taken nearest to
+    it (Euclidean distance of the ``(x, y)`` poses; ties: the earlier training frame)."""
+    a = np.asarray(train_xy, np.float64).reshape(-1, 2)
+    b = np.asarray(test_xy, np.float64).reshape(-1, 2)
+    regions = np.asarray(train_regions)
+    if regions.shape != (a.shape[0],):
+        raise ValueError(f"train_regions must have one region per training pose ({a.shape[0]}); got {regions.shape}")
+    if a.shape[0] == 0:
+        raise ValueError("regions_by_pose needs at least one training pose")
+    near = np.empty(b.shape[0], np.int64)
+    for s in range(0, b.shape[0], 1024):  # blocks: memory stays small for long tours
+        d = ((b[s : s + 1024, None, :] - a[None, :, :]) ** 2).sum(-1)
+        near[s : s + 1024] = d.argmin(1)
+    return regions[near]
+
+
+def thesis_protocol(predicted: Sequence[int], train_xy, train_regions: Sequence[int], test_xy) -> dict:
+    """Table 4-3 as the thesis scored it: the recognised region of each test frame against the
+    discovered region of the nearest training pose (:func:`regions_by_pose`), per area and overall
+    (:func:`accuracy_table`; areas are ints), plus ``chance`` — the accuracy of always answering the
+    most frequent area."""
+    truth = [int(v) for v in regions_by_pose(train_xy, train_regions, test_xy)]
+    table = accuracy_table([int(p) for p in predicted], truth)
+    table["chance"] = max(Counter(truth).values()) / len(truth) if truth else float("nan")
+    return table
 
 
 def novel_stretches(labels: Sequence[Hashable], novel, min_frames: int = 1) -> list[tuple[Hashable, int, int]]:

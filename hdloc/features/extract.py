@@ -11,6 +11,7 @@ import numpy as np
 from .._core.validation import check_frame, describe
 from ..config import FeatureConfig
 from ._kernels import bin_codes, patch_histograms
+from .colour import equalize_value, prepare_rgb
 
 __all__ = ["PatchFeatures", "FeatureExtractor", "extract_features"]
 
@@ -135,7 +136,11 @@ class FeatureExtractor:
         """Per-pixel colour-bin code ``(H, W)`` int32 (the quantised HSV image)."""
         p = self.config.patch_size
         check_frame(frame, "frame", (p, p))
-        hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)
+        cfg = self.config
+        img = prepare_rgb(frame, cfg.white_balance, cfg.exposure, cfg.blur)
+        hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV_FULL)
+        if cfg.exposure == "equalize":
+            equalize_value(hsv)
         lut_h, lut_s, lut_v, achro = _luts(self.config)
         return bin_codes(hsv, lut_h, lut_s, lut_v, achro)
 

@@ -12,11 +12,19 @@ import numpy as np
 from .._core.errors import HdlocError
 from .._core.sparse import postings
 from .._core.units import chord_distance
-from ..config import PerceptConfig
+from ..config import MERGE_RULES, PerceptConfig
 from ..features.extract import PatchFeatures
 from ._kernels import kmeans_assign, kmeans_sums, nearest_other_dot
 
-__all__ = ["thin_frame", "stack_features", "kmeans_sparse", "prune_and_merge", "learn_percepts", "Percepts"]
+__all__ = [
+    "thin_frame",
+    "thinning_divisor",
+    "stack_features",
+    "kmeans_sparse",
+    "prune_and_merge",
+    "learn_percepts",
+    "Percepts",
+]
 
 _CHUNKS = 4  # fixed work split: results do not depend on the number of threads
 
@@ -45,6 +53,23 @@ def thin_frame(
         return np.sort(np.argsort(nearest, kind="stable")[:n_keep]), nearest
     threshold = nearest.mean() / divisor
     return np.flatnonzero(nearest <= threshold), nearest
+
+
+def thinning_divisor(nearest: Sequence[np.ndarray], share: float) -> float:
+    """The one divisor of the tour for which §III.C's rule (keep the patches whose nearest other patch
+    is within ``mean(nearest distances of the frame) / divisor``) keeps ``share`` of all patches: the
+    thesis's 20 "repeatedly resulted in roughly a third ... being kept" on its frames; this finds the
+    divisor that does so on the frames at hand."""
+    ratio = np.concatenate([n / n.mean() if n.size and n.mean() > 0 else np.zeros(n.size) for n in nearest])
+    if ratio.size == 0:
+        return 20.0
+    cut = float(np.quantile(ratio, share, method="inverted_cdf"))
+    return 1.0 / cut if cut > 0 else np.inf
+
+
+def _calibrated_thinning(nearest: Sequence[np.ndarray], share: float) -> list[np.ndarray]:
+    divisor = thinning_divisor(nearest, share)
+    return [np.flatnonzero(n <= (n.mean() / divisor if np.isfinite(divisor) else 0.0)) for n in nearest]
 
 
 def stack_features(
@@ -133,10 +158,24 @@ def kmeans_sparse(
 
 
 def prune_and_merge(
-    means: np.ndarray, counts: np.ndarray, min_members: int, merge_distance: float = 1.0
+    means: np.ndarray,
+    counts: np.ndarray,
+    min_members: int,
+    merge_distance: float = 1.0,
+    rule: str = "neighbours",
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Prune clusters with fewer than ``min_members`` (§III.F), normalise, and merge the connected
-    components of "distance < merge_distance" by count-weighted averaging, re-normalised."""
+    """Prune clusters with fewer than ``min_members`` and merge close means (§III.F).
+
+    The remaining means are normalised. A mean with no other mean closer than ``merge_distance``
+    (one orthogonal to all others among them) is kept as it is. ``rule="neighbours"`` (the thesis's
+    text: a mean "is merged by averaging with the mean vectors within that distance"): the means are
+    taken largest cluster first, and each one not merged yet is averaged with the means not merged yet
+    that lie within the distance *of it* — a ball, never a chain. ``rule="components"``: the connected
+    components of "distance < merge_distance" are merged, so a chain of close means becomes one
+    percept however far apart its ends are. Averages are count-weighted and re-normalised; percepts
+    come largest first."""
+    if rule not in MERGE_RULES:
+        raise ValueError(f"prune_and_merge: rule must be one of {MERGE_RULES}; got {rule!r}")
     keep = counts >= max(min_members, 1)
     if not keep.any():
         raise HdlocError(
@@ -146,12 +185,39 @@ def prune_and_merge(
     m = means[keep]
     c = counts[keep].astype(np.float64)
     m = m / np.linalg.norm(m, axis=1, keepdims=True)
-    d = chord_distance(m @ m.T)
-    adj = d < merge_distance
-    n = m.shape[0]
+    adj = chord_distance(m @ m.T) < merge_distance
+    group = _balls(adj, c) if rule == "neighbours" else _components(adj)
+    nc = int(group.max()) + 1
+    out = np.zeros((nc, m.shape[1]))
+    out_c = np.zeros(nc, np.int64)
+    for g in range(nc):
+        sel = group == g
+        out[g] = (m[sel] * c[sel, None]).sum(0)
+        out_c[g] = int(c[sel].sum())
+    out /= np.linalg.norm(out, axis=1, keepdims=True)
+    order = np.argsort(-out_c, kind="stable")  # largest percept first
+    return out[order].astype(np.float32), out_c[order]
+
+
+def _balls(adj: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Each mean's group: largest first, a mean not yet grouped takes the ungrouped means adjacent to it."""
+    n = adj.shape[0]
+    group = -np.ones(n, np.int64)
+    g = 0
+    for s in np.argsort(-counts, kind="stable"):
+        if group[s] >= 0:
+            continue
+        group[(adj[s] | (np.arange(n) == s)) & (group < 0)] = g
+        g += 1
+    return group
+
+
+def _components(adj: np.ndarray) -> np.ndarray:
+    """Connected components of ``adj`` by flood fill, in index order (deterministic)."""
+    n = adj.shape[0]
     comp = -np.ones(n, np.int64)
     nc = 0
-    for s in range(n):  # connected components by flood fill, in index order (deterministic)
+    for s in range(n):
         if comp[s] >= 0:
             continue
         stack = [s]
@@ -162,15 +228,7 @@ def prune_and_merge(
                 comp[v] = nc
                 stack.append(v)
         nc += 1
-    out = np.zeros((nc, m.shape[1]))
-    out_c = np.zeros(nc, np.int64)
-    for g in range(nc):
-        sel = comp == g
-        out[g] = (m[sel] * c[sel, None]).sum(0)
-        out_c[g] = int(c[sel].sum())
-    out /= np.linalg.norm(out, axis=1, keepdims=True)
-    order = np.argsort(-out_c, kind="stable")  # largest percept first
-    return out[order].astype(np.float32), out_c[order]
+    return comp
 
 
 @dataclass(frozen=True)
@@ -198,15 +256,18 @@ def learn_percepts(
     n_vectors = sum(f.n_patches for f in features)
     if config.thin:
         with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-            kept = list(
+            thinned = list(
                 tqdm(
-                    pool.map(lambda f: thin_frame(f, config.thin_divisor, config.thin_keep)[0], features),
+                    pool.map(lambda f: thin_frame(f, config.thin_divisor, config.thin_keep), features),
                     total=len(features),
                     desc="thinning",
                     unit="frame",
                     disable=not progress,
                 )
             )
+        kept = [k for k, _ in thinned]
+        if config.thin_share is not None and config.thin_keep is None:
+            kept = _calibrated_thinning([n for _, n in thinned], config.thin_share)
         indptr, indices, values = stack_features(features, kept)
     else:
         indptr, indices, values = stack_features(features)
@@ -231,5 +292,5 @@ def learn_percepts(
         lambda it, ch: (bar.update(1), bar.set_postfix(changed=ch)),
     )
     bar.close()
-    m, c = prune_and_merge(means, counts, config.min_members(n_db), config.merge_distance)
+    m, c = prune_and_merge(means, counts, config.min_members(n_db), config.merge_distance, config.merge)
     return Percepts(m, c, n_db, n_vectors, n_iter)

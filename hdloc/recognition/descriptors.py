@@ -11,6 +11,7 @@ import numpy as np
 
 from .._core.validation import check_frame
 from ..config import PlaceConfig
+from ..features.colour import equalize_value, prepare_rgb
 from ._kernels import sparse_cell_histograms
 
 
@@ -21,17 +22,10 @@ def prepare_hsv(frame: np.ndarray, config: PlaceConfig) -> np.ndarray:
     if config.width is not None and img.shape[1] > config.width:
         h = max(1, round(img.shape[0] * config.width / img.shape[1]))
         img = cv2.resize(img, (config.width, h), interpolation=cv2.INTER_AREA)
-    if config.white_balance is not None:
-        if config.white_balance == "grey_world":
-            norm = np.array(cv2.mean(img)[:3])
-        else:  # shades of grey: the channels' 6-norms
-            norm = (img.reshape(-1, 3).astype(np.float32) ** 6).mean(0) ** (1 / 6)
-        gain = norm.mean() / np.maximum(norm, 1.0)
-        lut = np.clip(np.round(np.arange(256)[:, None] * gain[None, :]), 0, 255).astype(np.uint8)
-        img = cv2.LUT(np.ascontiguousarray(img), lut.reshape(256, 1, 3))
+    img = prepare_rgb(img, config.white_balance)
     hsv = cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2HSV_FULL)
     if config.equalize_value:
-        hsv[..., 2] = cv2.equalizeHist(np.ascontiguousarray(hsv[..., 2]))
+        equalize_value(hsv)
     return hsv
 
 
