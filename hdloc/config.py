@@ -156,6 +156,11 @@ class PerceptConfig:
         averaged with the means within the distance *of it* (largest cluster first; a ball, never a
         chain); ``"components"``, the connected components of "closer than the distance" (chains of
         close means become one percept).
+    merge_percepts : (low, high) or None
+        When set, the merge distance is not ``merge_distance`` but the distance nearest to it that
+        leaves between ``low`` and ``high`` percepts (the thesis's 1.0 "was experimentally found to
+        provide 16-19 percepts ... roughly the same as the human user found":
+        ``hdloc.percepts.calibrated_merge_distance``). ``merge_distance`` itself when it does.
     """
 
     thin: bool = True
@@ -167,6 +172,7 @@ class PerceptConfig:
     min_cluster_size: int | float = 1000
     merge_distance: float = 1.0
     merge: str = "components"
+    merge_percepts: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         owner = "PerceptConfig"
@@ -178,6 +184,18 @@ class PerceptConfig:
             raise ValueError(f"{owner}.thin_keep must be None or a share in (0, 1]; got {self.thin_keep!r}")
         if self.thin_share is not None and not (isinstance(self.thin_share, (int, float)) and 0 < self.thin_share <= 1):
             raise ValueError(f"{owner}.thin_share must be None or a share in (0, 1]; got {self.thin_share!r}")
+        if self.merge_percepts is not None:
+            mp = self.merge_percepts
+            if not (
+                isinstance(mp, (tuple, list))
+                and len(mp) == 2
+                and all(isinstance(v, int) and not isinstance(v, bool) for v in mp)
+                and 1 <= mp[0] <= mp[1]
+            ):
+                raise ValueError(
+                    f"{owner}.merge_percepts must be None or (low, high) ints, 1 <= low <= high; got {mp!r}"
+                )
+            object.__setattr__(self, "merge_percepts", tuple(mp))
         if self.merge not in MERGE_RULES:
             raise ValueError(f"{owner}.merge must be one of {MERGE_RULES}; got {self.merge!r}")
         m = self.min_cluster_size
@@ -243,7 +261,16 @@ class RegionConfig:
 
 
 REGION_SCORES = ("area", "likelihood")
-PERCEPT_SETTINGS = ("thesis", "scaled")
+PERCEPT_SETTINGS = ("thesis", "literal", "components", "scaled")
+#: the thesis's 1,000-member pruning as a share of its thinned database (600,000-900,000 vectors)
+THESIS_PRUNE_SHARE = 1 / 750
+#: the percepts the thesis's merge distance "was experimentally found to provide"
+THESIS_PERCEPTS = (16, 19)
+#: the share of each frame's patch vectors the thesis's thinning kept ("roughly a third")
+THESIS_THIN_SHARE = 1 / 3
+#: the colour constancy of the thesis's method (``percepts="thesis"``): grey-world white balance
+#: and a Gaussian blur of 1 pixel before binning (``docs/thesis_method.md`` measures each part)
+THESIS_FRONT_END = {"white_balance": "grey_world", "blur": 1.0}
 
 
 @dataclass(frozen=True)
@@ -289,16 +316,29 @@ class LocationConfig:
     @classmethod
     def for_tour(cls, n_frames: int, width: int, height: int, percepts: str = "thesis") -> LocationConfig:
         """Settings for a training tour of ``n_frames`` frames of ``width`` × ``height`` (what
-        ``hdloc train`` uses).
+        ``hdloc train`` and the main job use). Every setting thins only frames of at least 300
+        patches (thinning keeps patches with a near twin in their frame) and uses fewer clusters
+        for a tiny database.
 
-        ``percepts="thesis"``: the thesis's thinning, and its 1,000-member pruning scaled down for a
-        database smaller than the thesis's (~1.5 M patches before thinning); thinning only on frames
-        of at least 300 patches (it keeps patches with a near-twin in their frame), and fewer
-        clusters for a tiny database. ``percepts="scaled"`` (beyond the thesis): thinning keeps the
-        third of each frame that the thesis's frames kept (``thin_keep``), and pruning removes
-        clusters smaller than the thesis's share of the *thinned* database (1,000 of ~750,000), so a
-        smaller or shorter tour keeps the percepts of the building's materials (measured by
-        ``benchmarks/bench_percepts.py``)."""
+        ``percepts="thesis"`` (default): the thesis's rules with their calibrated constants set to
+        the outcomes the thesis states for them, on the frames at hand — the thinning divisor that
+        keeps a third of the tour's patch vectors (its 20 "repeatedly resulted in roughly a third
+        ... being kept"), pruning at the thesis's share of the thinned database (1,000 of about
+        750,000), means merged by averaging with the means within a distance of them, 1.0 unless
+        another distance is needed for the 16-19 percepts it "was experimentally found to provide" — after
+        colour constancy (grey-world white balance, a 1-pixel blur: ``FeatureConfig``), which a
+        real camera needs and the thesis's one camera did not; and eq. 4.5's sum over all M
+        percepts read with an absent percept contributing the frame's mean over the present ones
+        (``RecognitionConfig(normalize_by_present=True)``: the same answer as the mean over the
+        percepts present), so a region is not favoured for splitting the frame into more labels.
+
+        ``percepts="literal"``: the thesis's constants as printed, on the frames as recorded —
+        divisor 20, the 1,000-member pruning scaled by the tour's patches *before* thinning
+        (about 2 M in the thesis's tour), the same merge rule, no colour constancy.
+        ``percepts="components"``: as literal, but merging the connected components of "closer
+        than 1.0" (an earlier reading of the merge). ``percepts="scaled"``: as components, but
+        thinning keeps the third of each frame with the nearest twins and pruning is at the
+        thesis's share of the thinned database."""
         if min(n_frames, width, height) < 1:
             raise ValueError(f"n_frames, width and height must be >= 1; got {n_frames}, {width}, {height}")
         if percepts not in PERCEPT_SETTINGS:
@@ -310,9 +350,24 @@ class LocationConfig:
         min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
         thin = per_frame >= 300
         k = 40 if thin or n_patches >= 4000 else max(2, n_patches // 100)
+        if percepts == "thesis":
+            share = THESIS_PRUNE_SHARE if thin else max(20, int(1000 * n_patches / 2_002_200))
+            return cls(
+                features=FeatureConfig(**THESIS_FRONT_END),
+                recognition=RecognitionConfig(normalize_by_present=True),
+                percepts=PerceptConfig(
+                    thin=thin,
+                    thin_share=THESIS_THIN_SHARE,
+                    k=k,
+                    min_cluster_size=share,
+                    merge="neighbours",
+                    merge_percepts=THESIS_PERCEPTS,
+                ),
+            )
         if percepts == "scaled":
-            return cls(percepts=PerceptConfig(thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=1 / 750))
-        return cls(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size))
+            return cls(percepts=PerceptConfig(thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=THESIS_PRUNE_SHARE))
+        merge = "neighbours" if percepts == "literal" else "components"
+        return cls(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size, merge=merge))
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

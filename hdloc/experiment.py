@@ -160,6 +160,7 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     true_s = ev.true_transitions(train0.column("stretch"))
     timings["total_s"] = time.perf_counter() - t_start
     metrics = _metrics(config, model, mapping, columns, train0, train_paths, test, true_h, true_s, timings)
+    metrics["thesis_protocol"] = _thesis_protocol(columns, model, train0, test_truth)
     metrics["best"] = best_columns(metrics)
     if config.real is not None:
         metrics["realism"] = _realism(root, test, config.real, width)
@@ -246,6 +247,26 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
         "as), 'hdloc places, discovered regions' by no labels at all.",
     }
     return metrics
+
+
+def _thesis_protocol(columns: dict, model, train0, test_truth) -> dict:
+    """The thesis's method scored as the thesis scored it (Table 4-3): after 1, 3 and 4 tours, the
+    recognised region of each test frame against the discovered region of the first training tour's
+    nearest pose (:func:`hdloc.evaluation.metrics.thesis_protocol`), per area and overall."""
+    train_xy = np.stack([train0.column("x"), train0.column("y")], 1)
+    test_xy = np.array([[t["x"], t["y"]] for t in test_truth])
+    out = {}
+    for n in (1, 3, 4):
+        col = columns[f"hdloc, {n} tour{'s' if n > 1 else ''}"]
+        pred = [r.region for _, r, _ in col["results"]]
+        t = ev.thesis_protocol(pred, train_xy, model.frame_region_, test_xy)
+        out[str(n)] = {
+            "overall": t["overall"],
+            "macro": t["macro"],
+            "chance": t["chance"],
+            "per_area": {str(a): v for a, v in t["per_label"].items()},
+        }
+    return out
 
 
 def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -> dict:

@@ -35,7 +35,7 @@ def test_thinning_by_share_keeps_the_nearest_twins(feats):
 
 
 def test_scaled_percept_settings_prune_by_the_thinned_database():
-    thesis = hdloc.LocationConfig.for_tour(600, 360, 240).percepts
+    thesis = hdloc.LocationConfig.for_tour(600, 360, 240, percepts="literal").percepts
     scaled = hdloc.LocationConfig.for_tour(600, 360, 240, percepts="scaled").percepts
     assert thesis.thin_keep is None and scaled.thin_keep == pytest.approx(1 / 3)
     assert scaled.min_members(150_000) == 200  # the thesis's 1,000 of 750,000

@@ -193,15 +193,33 @@ def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
 
 
 def test_config_for_a_tour_scales_the_seeds_pruning():
-    seed = LocationConfig.for_tour(615, 720, 480)  # the thesis's tour: ~2 M patches, its own settings
+    seed = LocationConfig.for_tour(615, 720, 480, percepts="literal")  # the thesis's tour: ~2 M patches
     assert seed.percepts.min_cluster_size == 1000 and seed.percepts.thin and seed.percepts.k == 40
-    small = LocationConfig.for_tour(615, 360, 240)  # a quarter of the patches: a quarter of the members
+    assert seed.percepts.thin_share is None and seed.percepts.thin_divisor == 20 and seed.percepts.merge == "neighbours"
+    assert seed.features == LocationConfig().features  # the literal setting: no colour constancy
+    small = LocationConfig.for_tour(615, 360, 240, percepts="literal")  # a quarter of the patches: of the members
     assert small.percepts.min_cluster_size == int(1000 * 615 * 23 * 35 / 2_002_200) and small.percepts.thin
-    tiny = LocationConfig.for_tour(30, 96, 64)  # 5 x 9 patches a frame: no thinning, few clusters
+    tiny = LocationConfig.for_tour(30, 96, 64, percepts="literal")  # 5 x 9 patches a frame: no thinning
     assert not tiny.percepts.thin and tiny.percepts.k == 30 * 45 // 100 and tiny.percepts.min_cluster_size == 20
-    assert tiny.regions == LocationConfig().regions and tiny.features == LocationConfig().features
+    assert tiny.regions == LocationConfig().regions
+    assert LocationConfig.for_tour(615, 360, 240, percepts="components").percepts.merge == "components"
     with pytest.raises(ValueError, match=">= 1"):
         LocationConfig.for_tour(0, 360, 240)
+
+
+def test_config_for_a_tour_sets_the_thesis_outcomes():
+    """The default: the thesis's rules with their constants set to the outcomes it states (a third kept,
+    16-19 percepts, pruning at its share of the thinned database), after colour constancy."""
+    from hdloc.config import THESIS_FRONT_END
+
+    c = LocationConfig.for_tour(615, 360, 240)
+    assert c.percepts.thin_share == pytest.approx(1 / 3) and c.percepts.merge_percepts == (16, 19)
+    assert c.percepts.min_members(150_000) == 200 and c.percepts.merge == "neighbours"
+    assert c.features.white_balance == THESIS_FRONT_END["white_balance"] and c.features.blur == THESIS_FRONT_END["blur"]
+    tiny = LocationConfig.for_tour(30, 96, 64)
+    assert not tiny.percepts.thin and tiny.percepts.min_cluster_size == 20  # no thinning: an absolute pruning
+    with pytest.raises(ValueError, match="merge_percepts"):
+        hdloc.PerceptConfig(merge_percepts=(19, 16))
 
 
 def test_likelihood_score_is_the_least_mixture_cost(model, tour):

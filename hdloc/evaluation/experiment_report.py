@@ -87,12 +87,41 @@ def print_experiment(m: dict) -> None:
     print(f"\n{'method':<48} {'overall':>8} {'macro':>8} {'ms/frame':>9}")
     for c, v in m["columns"].items():
         print(f"{c:<48} {100 * v['overall']:>7.1f}% {100 * v['macro']:>7.1f}% {v['ms_per_frame']:>9.2f}")
+    if "thesis_protocol" in m:
+        print("\n" + protocol_text(m))
     b = m["borders"]["hallway"]
     print(
         f"\nborders vs hallway changes (±{m['border_tolerance_frames']} frames): precision {b['precision']:.2f}, "
         f"recall {b['recall']:.2f} ({b['matched']}/{b['true']}); detected {b['detected']}"
     )
     print(verdict(m).replace("**", ""))
+
+
+def protocol_table(m: dict) -> tuple[list[str], list[tuple[str, list[float]]]]:
+    """The thesis's scoring (``metrics["thesis_protocol"]``): per discovered area, then overall, macro
+    and chance, after 1 / 3 / 4 tours, in %."""
+    tp = m["thesis_protocol"]
+    names = [f"{n} tour{'s' if n != '1' else ''}" for n in tp]
+    areas = sorted({a for v in tp.values() for a in v["per_area"]}, key=int)
+    rows = []
+    for a in areas:
+        frames = tp["1"]["per_area"].get(a, {}).get("frames", 0)
+        vals = [100 * v["per_area"].get(a, {"accuracy": 0.0})["accuracy"] for v in tp.values()]
+        rows.append((f"area {a} ({frames} frames)", vals))
+    for key in ("overall", "macro", "chance"):
+        rows.append((key, [100 * v[key] for v in tp.values()]))
+    return names, rows
+
+
+def protocol_text(m: dict) -> str:
+    names, rows = protocol_table(m)
+    head = (
+        "The thesis's method scored as the thesis scored it (Table 4-3: the truth of a test frame is the "
+        "discovered area of the nearest training pose; the thesis: 48.6 / 81.6 / 83.3 %)"
+    )
+    lines = [head, f"{'':<24}" + "".join(f"{n:>10}" for n in names)]
+    lines += [f"{lab:<24}" + "".join(f"{v:>9.1f}%" for v in vals) for lab, vals in rows]
+    return "\n".join(lines)
 
 
 def experiment_report(
@@ -121,7 +150,8 @@ def experiment_report(
         pics += ["change_curve.png", "confusion.png"]
     except Exception as exc:  # noqa: BLE001 - pictures are optional; say why they are missing
         print(f"note: plots skipped ({exc})")
-    pics += _map_and_samples(root, columns, model, test, world)
+    mapping = {int(k): v for k, v in m.get("model", {}).get("mapping", {}).items()}
+    pics += _map_and_samples(root, columns, model, test, world, mapping)
     _markdown(root, m, by, world, pics)
 
 
@@ -142,7 +172,7 @@ def _realism_section(r: dict) -> str:
     )
 
 
-def _map_and_samples(root: Path, columns: dict, model, test, world: str) -> list[str]:
+def _map_and_samples(root: Path, columns: dict, model, test, world: str, mapping: dict | None = None) -> list[str]:
     """The floor plan coloured by the recognised region of every test frame (Fig. 5-8), and sample
     frames beside their segmentations (Fig. 4-9)."""
     from .._core.tours import sim_worlds as _sim
@@ -163,7 +193,18 @@ def _map_and_samples(root: Path, columns: dict, model, test, world: str) -> list
     img = draw_map(world_floor(world), route=None, points=(xy, palette[regs]))
     ok = np.array([p == t for p, t in zip(res["predicted"], res["truth"])])
     img2 = draw_map(world_floor(world), route=None, points=(xy, np.where(ok[:, None], [40, 200, 40], [220, 40, 40])))
-    cv2.imwrite(str(root / "map_regions.png"), cv2.cvtColor(np.vstack([img, img2]), cv2.COLOR_RGB2BGR))
+    w = img.shape[1]
+    mapping = mapping or {}
+    legend = [(palette[j], f"region {j}" + (f": {mapping[j]}" if j in mapping else "")) for j in range(model.n_regions)]
+    panels = [
+        rp.text_band("held-out tour: the region the thesis's method (4 tours) recognised at each frame's pose", w),
+        img,
+        rp.legend_band(legend, w, cell=150),
+        rp.text_band("the same frames: right (green) or wrong (red) hallway", w),
+        img2,
+        rp.legend_band([((40, 200, 40), "right hallway"), ((220, 40, 40), "wrong hallway")], w, cell=150),
+    ]
+    cv2.imwrite(str(root / "map_regions.png"), cv2.cvtColor(np.vstack(panels), cv2.COLOR_RGB2BGR))
     pics = ["map_regions.png"]
     # sample frames beside their segmentations (Fig. 4-9)
     idx = np.linspace(0, len(test) - 1, 4).astype(int)
@@ -205,6 +246,11 @@ def _markdown(root: Path, m: dict, by: str, world: str, pics: list[str]) -> None
             verdict(m) + "\n\n" + t1 + "\nColumns named `hdloc, N tours` are the thesis's exact method; `hdloc places` "
             "recognises by remembered frames (docs/recognition.md).",
         ),
+        *(
+            [("The thesis's scoring: discovered areas located by pose (Table 4-3)", _protocol_markdown(m))]
+            if "thesis_protocol" in m
+            else []
+        ),
         (
             "Methods side by side",
             t2
@@ -222,6 +268,17 @@ def _markdown(root: Path, m: dict, by: str, world: str, pics: list[str]) -> None
         ("Timings", "\n".join(f"- {k}: {v:.1f}" for k, v in m["timings"].items())),
     ]
     rp.write_markdown(root / "report.md", sections)
+
+
+def _protocol_markdown(m: dict) -> str:
+    names, rows = protocol_table(m)
+    t = "| area | " + " | ".join(names) + " |\n|---|" + "---:|" * len(names) + "\n"
+    t += "".join(f"| {lab} | " + " | ".join(f"{v:.1f}%" for v in vals) + " |\n" for lab, vals in rows)
+    return (
+        "The truth of a test frame is the discovered area (region) of the first training tour's frame nearest "
+        "to it, as the thesis scored its Table 4-3 (48.6 / 81.6 / 83.3 % after 1 / 3 / 4 tours); chance is "
+        "always answering the most frequent area.\n\n" + t
+    )
 
 
 def colorsys_hsv(h: float) -> tuple[float, float, float]:

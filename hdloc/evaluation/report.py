@@ -108,7 +108,9 @@ def save_segmentation_samples(
     colours: np.ndarray,
     captions: Sequence[str],
 ) -> None:
-    """Frames beside their percept segmentations (the thesis's Fig. 4-9)."""
+    """Frames beside their percept segmentations (the thesis's Fig. 4-9), under a title, with a legend:
+    a swatch per percept in its colour (the average colour of its bins), numbered, with the share of
+    the shown patches it labels."""
     import cv2
 
     rows = []
@@ -118,7 +120,40 @@ def save_segmentation_samples(
         row = np.hstack([f, seg])
         cv2.putText(row, cap, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
         rows.append(row)
-    cv2.imwrite(str(path), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))
+    width = rows[0].shape[1] if rows else 640
+    title = "frames (left) and their percept segmentations (right): each patch in its percept's colour"
+    labels = np.concatenate([np.asarray(g).ravel() for g in label_grids]) if label_grids else np.zeros(0, int)
+    share = np.bincount(labels, minlength=len(colours)) / max(labels.size, 1)
+    legend = [(colours[i], f"{i}: {100 * share[i]:.0f}%") for i in range(len(colours))]
+    img = np.vstack([text_band(title, width), *rows, legend_band(legend, width)])
+    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+
+
+def text_band(text: str, width: int, height: int = 26) -> np.ndarray:
+    """A dark band of ``width`` pixels with ``text`` in white (a picture's title)."""
+    import cv2
+
+    band = np.full((height, width, 3), 30, np.uint8)
+    scale = min(0.5, 0.5 * width / max(8.5 * len(text), 1))
+    cv2.putText(band, text, (6, height - 9), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
+    return band
+
+
+def legend_band(items, width: int, cell: int = 92, height: int = 22) -> np.ndarray:
+    """Rows of colour swatches, each followed by its label: ``items`` are ``(rgb, text)``."""
+    import cv2
+
+    per_row = max(1, width // cell)
+    n_rows = max(1, -(-len(items) // per_row))
+    band = np.full((n_rows * height + 4, width, 3), 30, np.uint8)
+    for k, (rgb, text) in enumerate(items):
+        r, c = divmod(k, per_row)
+        y, x = 2 + r * height, c * cell + 6
+        band[y + 3 : y + height - 3, x : x + 16] = np.asarray(rgb, np.uint8)
+        cv2.putText(
+            band, text, (x + 20, y + height - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA
+        )
+    return band
 
 
 def plot_novelty_timeline(

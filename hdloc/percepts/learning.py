@@ -231,6 +231,43 @@ def _components(adj: np.ndarray) -> np.ndarray:
     return comp
 
 
+#: the merge distances a calibrated merge may choose between (unit vectors: 0 to sqrt(2))
+MERGE_DISTANCES = tuple(round(0.5 + 0.025 * i, 3) for i in range(37))
+
+
+def calibrated_merge_distance(
+    means: np.ndarray,
+    counts: np.ndarray,
+    min_members: int,
+    target: tuple[int, int],
+    start: float = 1.0,
+    rule: str = "neighbours",
+) -> float:
+    """The merge distance nearest to ``start`` (the thesis's 1.0) whose merge leaves a number of
+    percepts within ``target`` (the thesis's distance "was experimentally found to provide 16-19
+    percepts for the global area which is roughly the same as the human user found": the number was
+    for that outcome). ``start`` itself when it already does; otherwise the nearest distance of
+    :data:`MERGE_DISTANCES` that does, larger distances first when there are too many percepts and
+    smaller when too few; when none does, the one whose count comes nearest to the range."""
+    lo, hi = target
+
+    def miss(d: float) -> int:
+        n = prune_and_merge(means, counts, min_members, d, rule)[0].shape[0]
+        return lo - n if n < lo else (n - hi if n > hi else 0)
+
+    if miss(start) == 0:
+        return float(start)
+    order = sorted(MERGE_DISTANCES, key=lambda d: (abs(d - start), d))
+    best, best_miss = float(start), miss(start)
+    for d in order:
+        m = miss(d)
+        if m == 0:
+            return float(d)
+        if m < best_miss:
+            best, best_miss = float(d), m
+    return best
+
+
 @dataclass(frozen=True)
 class Percepts:
     """The global percepts and how they were found."""
@@ -240,6 +277,7 @@ class Percepts:
     n_database: int  # vectors after thinning
     n_vectors: int  # vectors before thinning
     kmeans_iterations: int
+    merge_distance: float = 1.0  # the distance the means were merged at
 
 
 def learn_percepts(
@@ -292,5 +330,10 @@ def learn_percepts(
         lambda it, ch: (bar.update(1), bar.set_postfix(changed=ch)),
     )
     bar.close()
-    m, c = prune_and_merge(means, counts, config.min_members(n_db), config.merge_distance, config.merge)
-    return Percepts(m, c, n_db, n_vectors, n_iter)
+    distance = config.merge_distance
+    if config.merge_percepts is not None:
+        distance = calibrated_merge_distance(
+            means, counts, config.min_members(n_db), config.merge_percepts, distance, config.merge
+        )
+    m, c = prune_and_merge(means, counts, config.min_members(n_db), distance, config.merge)
+    return Percepts(m, c, n_db, n_vectors, n_iter, distance)

@@ -15,6 +15,8 @@ class ModelInfo:
 
     seed, segmenter, n_frames, n_vectors, n_database, kmeans_iterations : training (the first
         tour's frames, its patch vectors before and after thinning, K-means iterations).
+    merge_distance : the distance its K-means means were merged at (``PerceptConfig.merge_percepts``
+        may choose another than ``merge_distance``); ``None`` for models saved before it was kept.
     n_tours : tours the model has seen (1 + updates).
     novelty_threshold, novelty_median, novelty_spread, region_threshold : eq. 5.6 calibration
         (``LocationModel.calibrate``); ``None`` before it.
@@ -31,6 +33,7 @@ class ModelInfo:
     n_vectors: int = 0
     n_database: int = 0
     kmeans_iterations: int = 0
+    merge_distance: float | None = None
     n_tours: int = 1
     novelty_threshold: float | None = None
     novelty_median: float | None = None
@@ -66,7 +69,7 @@ class ModelInfo:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ValueError(f"info field {name!r} must be an int >= 0; got {v!r}")
-        for name in ("novelty_threshold", "novelty_median", "novelty_spread", "region_threshold"):
+        for name in ("novelty_threshold", "novelty_median", "novelty_spread", "region_threshold", "merge_distance"):
             v = getattr(self, name)
             if v is not None and not number(v):
                 raise ValueError(f"info field {name!r} must be a number or null; got {v!r}")

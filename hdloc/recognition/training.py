@@ -143,6 +143,7 @@ def fit_location_model(
         n_vectors=int(percepts.n_vectors),
         n_database=int(percepts.n_database),
         kmeans_iterations=int(percepts.kmeans_iterations),
+        merge_distance=float(percepts.merge_distance) if segmenter is None else None,
     )
     model._set(
         percepts.means,

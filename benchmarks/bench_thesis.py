@@ -1,0 +1,223 @@
+"""The thesis's own system on the world built to be its building, one cause at a time.
+
+    python benchmarks/bench_thesis.py [--size 360x240] [--world thesis_floor3] [--frames N]
+        [--cameras ideal wb exposure noise jpeg robot] [--settings literal components thesis]
+        [--real] [--json out.json]
+
+The main job's four training days and its held-out day (``hdloc.experiment``) are rendered once through
+the ideal camera (kept in ``--cache``); each camera effect of the robot camera is then applied alone
+(``wb``: white-balance drift ±6 %, ``exposure``: auto exposure, ``noise``: sensor noise of 3 levels,
+``jpeg``: quality 80) and all together (``robot``), exactly as a tour applies them. For each camera and
+each setting of ``hdloc.LocationConfig.for_tour(..., percepts=...)`` the model is trained on the first
+tour and updated with the other three (Costello (2011), Table 4-3), and the row gives:
+
+- ``P``: percepts; ``kept``: the share of patch vectors thinning kept (the thesis: about a third);
+- ``pure``: the share of patches whose percept's majority material is their own; ``own``: of the
+  materials behind at least 2 % of the patches, those that are the majority of a percept of purity
+  ≥ 75 % (the renderer's material of every patch of every third frame, ``sim_worlds.truth.material_grid``);
+- ``J``: regions; ``hall``: hallway changes with a border within ±10 frames; ``prec``: the share of
+  borders within ±10 frames of a hallway or stretch change (the thesis's borders: turns and the end of
+  a skylit stretch);
+- ``thesis 1/3/4``: the thesis's scoring after 1, 3 and 4 tours — a test frame is right when its
+  recognised region is the discovered region of the nearest training pose
+  (``hdloc.evaluation.metrics.thesis_protocol``); ``chance``: always the most frequent area;
+- ``hallway 1/3/4``: regions mapped to hallways by majority on the first tour, scored on true hallways;
+- ``worst``: the worst area under the thesis's scoring after 4 tours; ``train s``: training time.
+
+``--real`` adds Gardens Point day_left → day_right (the repository's ``shared/realdata``): trained on
+day_left, a day_right frame is right when its region is that of the day_left frame with its index.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import hdloc  # noqa: E402
+from hdloc.evaluation import metrics as ev  # noqa: E402
+from hdloc.experiment import TEST_DAY, TRAIN_DAYS  # noqa: E402
+
+SETTINGS = ("literal", "components", "thesis")
+CAMERAS = ("ideal", "wb", "exposure", "noise", "jpeg", "robot")
+TOLERANCE = 10  # frames, as in the main job
+
+
+def camera_models() -> dict:
+    from sim_worlds.camera import CAMERAS as NAMED
+    from sim_worlds.camera import CameraModel
+
+    robot = NAMED["robot"]
+    return {
+        "ideal": NAMED["ideal"],
+        "wb": CameraModel(white_balance=robot.white_balance),
+        "exposure": CameraModel(exposure=True),
+        "noise": CameraModel(noise=robot.noise),
+        "jpeg": CameraModel(jpeg=robot.jpeg),
+        "robot": robot,
+    }
+
+
+def through(camera, tour) -> list[np.ndarray]:
+    from sim_worlds.camera import Camera
+
+    c = Camera(camera, tour.seed)
+    return [c.apply(f, i) for i, f in enumerate(tour.frames)]
+
+
+def material_scores(model, frames, grids) -> tuple[float, int, int]:
+    """(purity, materials with a percept of their own, materials behind >= 2 % of the patches)."""
+    clf = hdloc.NearestMeanClassifier(model.percepts_)
+    ext = hdloc.FeatureExtractor(model.config.features)
+    labs = np.concatenate([clf.dots(ext.extract(f))[0] for f in frames])
+    mats = np.concatenate([g.ravel() for g in grids])
+    ok = mats >= 0
+    labs, mats = labs[ok], mats[ok]
+    table = np.zeros((model.n_percepts, mats.max() + 1), np.int64)
+    np.add.at(table, (labs, mats), 1)
+    pure = table.max(axis=1).sum() / max(labs.size, 1)
+    share = table.sum(axis=0) / max(labs.size, 1)
+    common = set(np.flatnonzero(share >= 0.02).tolist())
+    size = table.sum(axis=1)
+    own = {int(table[k].argmax()) for k in range(table.shape[0]) if size[k] and table[k].max() >= 0.75 * size[k]}
+    return float(pure), len(common & own), len(common)
+
+
+def run_row(setting: str, frames: list, tours: list, size) -> dict:
+    train0, test = tours[0], tours[-1]
+    cfg = hdloc.LocationConfig.for_tour(len(frames[0]), *size, percepts=setting)
+    t = time.perf_counter()
+    model = hdloc.train_location_model(frames[0], cfg, seed=0)
+    train_s = time.perf_counter() - t
+    every = 3
+    pure, own, common = material_scores(model, frames[0][::every], list(train0.materials)[: len(frames[0][::every])])
+    true_h = ev.true_transitions(train0.hallway)
+    true_s = ev.true_transitions(train0.stretch)
+    hall = ev.border_scores(model.borders_, true_h, TOLERANCE)
+    anyb = ev.border_scores(model.borders_, true_s, TOLERANCE)  # stretch changes include the hallway changes
+    train_xy = np.stack([train0.x, train0.y], 1)
+    test_xy = np.stack([test.x, test.y], 1)
+    mapping = ev.map_regions(model.frame_region_, train0.hallway)
+    regions0 = model.frame_region_.copy()
+
+    def score():
+        pred = [model.recognize(f).region for f in frames[-1]]
+        proto = ev.thesis_protocol(pred, train_xy, regions0, test_xy)
+        hallway = ev.accuracy_table([mapping[p] for p in pred], list(test.hallway))
+        return proto, hallway
+
+    out = {"setting": setting, "percepts": model.n_percepts, "kept": model.info_.n_database / model.info_.n_vectors}
+    out |= {"purity": pure, "own": own, "materials": common, "regions": model.n_regions}
+    out |= {"hallway_borders": hall["matched"], "hallway_changes": hall["true"], "border_precision": anyb["precision"]}
+    out["train_s"] = train_s
+    scores = {1: score()}
+    for k in (1, 2):
+        model.update(frames[k])
+    scores[3] = score()
+    model.update(frames[3])
+    scores[4] = score()
+    out["thesis"] = {n: s[0]["overall"] for n, s in scores.items()}
+    out["hallway"] = {n: s[1]["overall"] for n, s in scores.items()}
+    out["chance"] = scores[1][0]["chance"]
+    out["worst_area"] = min(v["accuracy"] for v in scores[4][0]["per_label"].values())
+    out["per_area"] = {n: {str(a): v["accuracy"] for a, v in s[0]["per_label"].items()} for n, s in scores.items()}
+    return out
+
+
+HEADER = (
+    f"{'camera':<9} {'setting':<11} {'P':>3} {'kept':>6} {'pure':>5} {'own':>5} {'J':>3} {'hall':>5} {'prec':>5} "
+    f"{'thesis 1/3/4':>17} {'chance':>6} {'hallway 1/3/4':>17} {'worst':>5} {'train s':>7}"
+)
+
+
+def fmt(camera: str, r: dict) -> str:
+    pct = lambda d: "/".join(f"{100 * d[k]:.1f}" for k in (1, 3, 4))  # noqa: E731
+    return (
+        f"{camera:<9} {r['setting']:<11} {r['percepts']:>3} {100 * r['kept']:>5.1f}% {100 * r['purity']:>4.0f}% "
+        f"{r['own']:>2}/{r['materials']:<2} {r['regions']:>3} {r['hallway_borders']:>2}/{r['hallway_changes']:<2} "
+        f"{r['border_precision']:>5.2f} {pct(r['thesis']):>17} {100 * r['chance']:>5.1f}% {pct(r['hallway']):>17} "
+        f"{100 * r['worst_area']:>4.0f}% {r['train_s']:>7.1f}"
+    )
+
+
+def gardens_point(settings, width: int = 480) -> list[dict]:
+    """Region accuracy day_left -> day_right: the truth of query frame i is the region of reference frame i."""
+    import cv2
+
+    root = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "gardens_point"
+    if not root.exists():
+        print(f"\nGardens Point: {root} not found, skipped")
+        return []
+
+    def load(name):
+        out = []
+        for f in sorted(glob.glob(str(root / name / "*.jpg"))):
+            img = cv2.cvtColor(cv2.imread(f), cv2.COLOR_BGR2RGB)
+            h = round(img.shape[0] * width / img.shape[1])
+            out.append(cv2.resize(img, (width, h), interpolation=cv2.INTER_AREA))
+        return out
+
+    ref, query = load("day_left"), load("day_right")
+    n = min(len(ref), len(query))
+    h = ref[0].shape[0]
+    print(f"\nGardens Point day_left -> day_right ({n} frames, {width}x{h}): region accuracy")
+    print(f"  {'setting':<11} {'P':>3} {'J':>3} {'accuracy':>8} {'constant':>8}")
+    rows = []
+    for s in settings:
+        cfg = hdloc.LocationConfig.for_tour(n, width, h, percepts=s)
+        model = hdloc.train_location_model(ref[:n], cfg, seed=0)
+        pred = np.array([model.recognize(f).region for f in query[:n]])
+        truth = model.frame_region_[:n]
+        acc = float(np.mean(pred == truth))
+        const = float(np.bincount(truth).max() / n)
+        rows.append({"setting": s, "percepts": model.n_percepts, "regions": model.n_regions, "accuracy": acc})
+        rows[-1]["constant"] = const
+        print(f"  {s:<11} {model.n_percepts:>3} {model.n_regions:>3} {acc:>8.3f} {const:>8.3f}")
+    return rows
+
+
+def main() -> None:
+    from _thesis_tours import load_tours
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--size", default="360x240")
+    p.add_argument("--world", default="thesis_floor3")
+    p.add_argument("--frames", type=int, default=None, help="frames per tour (default: the whole loop)")
+    p.add_argument("--cameras", nargs="+", default=list(CAMERAS), choices=CAMERAS)
+    p.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=hdloc.config.PERCEPT_SETTINGS)
+    p.add_argument("--cache", default="runs/bench_thesis_tours", help="where the rendered tours are kept")
+    p.add_argument("--real", action="store_true", help="add Gardens Point day_left -> day_right")
+    p.add_argument("--json", default=None, help="also write every figure to this file")
+    a = p.parse_args()
+    size = tuple(int(v) for v in a.size.split("x"))
+    print(f"{a.world} {size[0]}x{size[1]}: rendering or reading the tours ...", flush=True)
+    tours = load_tours(a.world, size, TRAIN_DAYS + (TEST_DAY,), Path(a.cache), a.frames)
+    print(f"tours: {', '.join(f'{t.name} ({len(t.frames)})' for t in tours)}; test {tours[-1].name}\n")
+    models = camera_models()
+    print(HEADER, flush=True)
+    rows = []
+    for cam in a.cameras:
+        frames = [through(models[cam], t) for t in tours]
+        for s in a.settings:
+            try:
+                r = run_row(s, frames, tours, size)
+            except hdloc.HdlocError as e:
+                print(f"{cam:<9} {s:<11} fails: {e}", flush=True)
+                rows.append({"camera": cam, "setting": s, "error": str(e)})
+                continue
+            rows.append({"camera": cam} | r)
+            print(fmt(cam, r), flush=True)
+    real = gardens_point(a.settings) if a.real else []
+    if a.json:
+        Path(a.json).write_text(json.dumps({"size": size, "world": a.world, "rows": rows, "gardens_point": real}))
+
+
+if __name__ == "__main__":
+    main()
