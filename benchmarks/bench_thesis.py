@@ -2,7 +2,7 @@
 
     python benchmarks/bench_thesis.py [--size 360x240] [--world thesis_floor3] [--frames N]
         [--cameras ideal wb exposure noise jpeg robot] [--settings literal components thesis]
-        [--real] [--json out.json]
+        [--ablations] [--real] [--json out.json]
 
 The main job's four training days and its held-out day (``hdloc.experiment``) are rendered once through
 the ideal camera (kept in ``--cache``); each camera effect of the robot camera is then applied alone
@@ -24,6 +24,10 @@ tour and updated with the other three (Costello (2011), Table 4-3), and the row 
 - ``hallway 1/3/4``: regions mapped to hallways by majority on the first tour, scored on true hallways;
 - ``worst``: the worst area under the thesis's scoring after 4 tours; ``train s``: training time.
 
+``--ablations`` adds rows of the default with one of its readings changed back (colour constancy off,
+the blur off, the printed divisor 20, the printed merge distance 1.0, connected-components merging,
+eq. 4.5 as a plain sum over the percepts present, borders 5 frames before the curve's peaks).
+
 ``--real`` adds Gardens Point day_left → day_right (the repository's ``shared/realdata``): trained on
 day_left, a day_right frame is right when its region is that of the day_left frame with its index.
 """
@@ -31,6 +35,7 @@ day_left, a day_right frame is right when its region is that of the day_left fra
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import glob
 import json
 import sys
@@ -48,6 +53,22 @@ from hdloc.experiment import TEST_DAY, TRAIN_DAYS  # noqa: E402
 SETTINGS = ("literal", "components", "thesis")
 CAMERAS = ("ideal", "wb", "exposure", "noise", "jpeg", "robot")
 TOLERANCE = 10  # frames, as in the main job
+
+
+def _without(part: str, **changes):
+    return lambda c: dataclasses.replace(c, **{part: dataclasses.replace(getattr(c, part), **changes)})
+
+
+#: one reading of the default (``percepts="thesis"``) changed at a time, through the public config fields
+ABLATIONS = {
+    "no constancy": _without("features", white_balance=None, blur=0.0),
+    "no blur": _without("features", blur=0.0),
+    "divisor 20": _without("percepts", thin_share=None),
+    "distance 1": _without("percepts", merge_percepts=None),
+    "components": _without("percepts", merge="components"),
+    "sum of A": _without("recognition", normalize_by_present=False),
+    "shift -5": _without("regions", border_shift=-5),
+}
 
 
 def camera_models() -> dict:
@@ -92,7 +113,10 @@ def material_scores(model, frames, grids) -> tuple[float, int, int]:
 
 def run_row(setting: str, frames: list, tours: list, size) -> dict:
     train0, test = tours[0], tours[-1]
-    cfg = hdloc.LocationConfig.for_tour(len(frames[0]), *size, percepts=setting)
+    if setting in ABLATIONS:  # the default with one reading changed
+        cfg = ABLATIONS[setting](hdloc.LocationConfig.for_tour(len(frames[0]), *size))
+    else:
+        cfg = hdloc.LocationConfig.for_tour(len(frames[0]), *size, percepts=setting)
     t = time.perf_counter()
     model = hdloc.train_location_model(frames[0], cfg, seed=0)
     train_s = time.perf_counter() - t
@@ -132,7 +156,7 @@ def run_row(setting: str, frames: list, tours: list, size) -> dict:
 
 
 HEADER = (
-    f"{'camera':<9} {'setting':<11} {'P':>3} {'kept':>6} {'pure':>5} {'own':>5} {'J':>3} {'hall':>5} {'prec':>5} "
+    f"{'camera':<9} {'setting':<13} {'P':>3} {'kept':>6} {'pure':>5} {'own':>5} {'J':>3} {'hall':>5} {'prec':>5} "
     f"{'thesis 1/3/4':>17} {'chance':>6} {'hallway 1/3/4':>17} {'worst':>5} {'train s':>7}"
 )
 
@@ -140,7 +164,7 @@ HEADER = (
 def fmt(camera: str, r: dict) -> str:
     pct = lambda d: "/".join(f"{100 * d[k]:.1f}" for k in (1, 3, 4))  # noqa: E731
     return (
-        f"{camera:<9} {r['setting']:<11} {r['percepts']:>3} {100 * r['kept']:>5.1f}% {100 * r['purity']:>4.0f}% "
+        f"{camera:<9} {r['setting']:<13} {r['percepts']:>3} {100 * r['kept']:>5.1f}% {100 * r['purity']:>4.0f}% "
         f"{r['own']:>2}/{r['materials']:<2} {r['regions']:>3} {r['hallway_borders']:>2}/{r['hallway_changes']:<2} "
         f"{r['border_precision']:>5.2f} {pct(r['thesis']):>17} {100 * r['chance']:>5.1f}% {pct(r['hallway']):>17} "
         f"{100 * r['worst_area']:>4.0f}% {r['train_s']:>7.1f}"
@@ -192,6 +216,11 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=None, help="frames per tour (default: the whole loop)")
     p.add_argument("--cameras", nargs="+", default=list(CAMERAS), choices=CAMERAS)
     p.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=hdloc.config.PERCEPT_SETTINGS)
+    p.add_argument(
+        "--ablations",
+        action="store_true",
+        help="rows of the default with one reading changed at a time: " + ", ".join(ABLATIONS),
+    )
     p.add_argument("--cache", default="runs/bench_thesis_tours", help="where the rendered tours are kept")
     p.add_argument("--real", action="store_true", help="add Gardens Point day_left -> day_right")
     p.add_argument("--json", default=None, help="also write every figure to this file")
@@ -205,11 +234,11 @@ def main() -> None:
     rows = []
     for cam in a.cameras:
         frames = [through(models[cam], t) for t in tours]
-        for s in a.settings:
+        for s in list(a.settings) + (list(ABLATIONS) if a.ablations else []):
             try:
                 r = run_row(s, frames, tours, size)
             except hdloc.HdlocError as e:
-                print(f"{cam:<9} {s:<11} fails: {e}", flush=True)
+                print(f"{cam:<9} {s:<13} fails: {e}", flush=True)
                 rows.append({"camera": cam, "setting": s, "error": str(e)})
                 continue
             rows.append({"camera": cam} | r)

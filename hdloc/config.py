@@ -330,7 +330,9 @@ class LocationConfig:
         real camera needs and the thesis's one camera did not; and eq. 4.5's sum over all M
         percepts read with an absent percept contributing the frame's mean over the present ones
         (``RecognitionConfig(normalize_by_present=True)``: the same answer as the mean over the
-        percepts present), so a region is not favoured for splitting the frame into more labels.
+        percepts present), so a region is not favoured for splitting the frame into more labels; and
+        a border at the peak of the perceptual-change curve itself ("that peak image is the
+        cutoff": ``RegionConfig(border_shift=0)``).
 
         ``percepts="literal"``: the thesis's constants as printed, on the frames as recorded —
         divisor 20, the 1,000-member pruning scaled by the tour's patches *before* thinning
@@ -354,6 +356,7 @@ class LocationConfig:
             share = THESIS_PRUNE_SHARE if thin else max(20, int(1000 * n_patches / 2_002_200))
             return cls(
                 features=FeatureConfig(**THESIS_FRONT_END),
+                regions=RegionConfig(border_shift=0),
                 recognition=RecognitionConfig(normalize_by_present=True),
                 percepts=PerceptConfig(
                     thin=thin,

@@ -117,6 +117,13 @@ def test_experiment_small(tmp_path, capsys):
     assert "The best hdloc recogniser" in text and "thesis's method" in (out / "report.md").read_text()
     for name in ("report.md", "map_regions.png", "segmentations.png"):
         assert (out / name).exists()
+    # the thesis's scoring: discovered areas located by pose, after 1 / 3 / 4 tours, beside chance
+    tp = m["thesis_protocol"]
+    assert set(tp) == {"1", "3", "4"} and "scored as the thesis scored it" in text
+    for v in tp.values():
+        assert 0 <= v["overall"] <= 1 and 0 < v["chance"] <= 1
+        assert sum(a["frames"] for a in v["per_area"].values()) == m["n_frames"]["test"]
+    assert "The thesis's scoring" in (out / "report.md").read_text()
     # beside the footage: noise has far more bins and edges than a rendered corridor
     r = m["realism"]
     assert r["n_frames"] == [30, 5] and r["width"] == 96 and r["footage"] == str(real)
