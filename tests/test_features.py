@@ -121,3 +121,41 @@ def test_config_round_trip():
         FeatureConfig.from_dict({"patch": 3})
     with pytest.raises(TypeError, match="FeatureConfig"):
         hdloc.FeatureExtractor(config={"patch_size": 3})
+
+
+def test_colour_constancy_undoes_a_cast_and_gathers_noise():
+    """Grey-world white balance gives a frame with a colour cast the bins of the frame without it; a blur
+    gathers a noisy flat surface into fewer bins; exposure 'mean' brings the mean value to its target."""
+    from hdloc.features.colour import EXPOSURE_TARGET, prepare_rgb, white_balance_gains
+
+    rng = np.random.default_rng(5)
+    frame = np.zeros((60, 90, 3), np.uint8)
+    frame[:, :30] = (200, 60, 40)
+    frame[:, 30:60] = (40, 90, 200)
+    frame[:, 60:] = (100, 190, 100)  # the channels' means are equal: a grey world
+    cast = np.clip(np.round(frame * np.array([1.0, 1.0, 1.15])), 0, 255).astype(np.uint8)  # 15 % too blue
+    gains = white_balance_gains(cast, "grey_world")
+    assert gains[2] < 1.0 < gains[0] and abs(gains.mean() - 1.0) < 0.02
+    plain = hdloc.FeatureConfig()
+    balanced = hdloc.FeatureConfig(white_balance="grey_world")
+    ref = hdloc.extract_features(frame, plain)
+
+    def same_bins(f):  # patches whose hue and saturation bins are those of the frame without the cast
+        hs = lambda x, q: np.unique(x.patch(q)[0] // 10)  # noqa: E731 - the value bin dropped
+        return np.mean([np.array_equal(hs(f, q), hs(ref, q)) for q in range(ref.n_patches)])
+
+    # the balance keeps the channels' mean level, so only the value may move: hue and saturation return
+    assert same_bins(hdloc.extract_features(cast, balanced)) == 1.0
+    assert same_bins(hdloc.extract_features(cast, plain)) < 0.7  # without it, the cast moves them
+    noisy = np.clip(frame.astype(np.float32) + rng.normal(0, 6, frame.shape), 0, 255).astype(np.uint8)
+    sharp = hdloc.extract_features(noisy, plain)
+    blurred = hdloc.extract_features(noisy, hdloc.FeatureConfig(blur=1.0))
+    assert blurred.nnz < 0.8 * sharp.nnz
+    dark = (frame * 0.4).astype(np.uint8)
+    lit = prepare_rgb(dark, None, "mean")
+    assert abs(lit.max(axis=2).mean() / 255.0 - EXPOSURE_TARGET) < 0.02
+    np.testing.assert_array_equal(prepare_rgb(frame), frame)  # every step off: the frame as it is
+    with pytest.raises(ValueError, match="white_balance"):
+        hdloc.FeatureConfig(white_balance="auto")
+    with pytest.raises(ValueError, match="blur"):
+        hdloc.FeatureConfig(blur=-1)
