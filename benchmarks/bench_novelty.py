@@ -68,8 +68,8 @@ def main() -> None:
     W, H = a.width, a.height
     g = TourGenerator(TourSpec(width=W, height=H, seed=1))
     train = [g.render(i, False)[0] for i in range(len(g))]
-    feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    cfg = replace(hdloc.LocationConfig.for_tour(len(train), W, H), features=feat)  # as `hdloc train`
+    cfg = hdloc.LocationConfig.for_tour(len(train), W, H)  # as `hdloc train`, the hues folded when asked
+    cfg = replace(cfg, features=replace(cfg.features, achromatic_saturation=a.achromatic or None))
     model = hdloc.train_location_model(train, cfg)
     print(
         f"model: {model}; novelty threshold {model.novelty_threshold_:.3f}, region threshold "

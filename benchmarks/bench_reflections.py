@@ -108,8 +108,10 @@ def main() -> None:
     W, H = a.width, a.height
     g = TourGenerator(TourSpec(world=a.world, width=W, height=H))
     train = [g.render(i, False)[0] for i in range(len(g))]
-    feat = hdloc.FeatureConfig(achromatic_saturation=a.achromatic or None)
-    cfg = dataclasses.replace(hdloc.LocationConfig.for_tour(len(train), W, H), features=feat)  # as `hdloc train`
+    cfg = hdloc.LocationConfig.for_tour(len(train), W, H)  # as `hdloc train`, the hues folded as asked
+    cfg = dataclasses.replace(
+        cfg, features=dataclasses.replace(cfg.features, achromatic_saturation=a.achromatic or None)
+    )
     model = hdloc.train_location_model(train, cfg)
     fpm = 20 / FEET
     print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")

@@ -65,7 +65,7 @@ ABLATIONS = {
     "no blur": _without("features", blur=0.0),
     "divisor 20": _without("percepts", thin_share=None),
     "distance 1": _without("percepts", merge_percepts=None),
-    "components": _without("percepts", merge="components"),
+    "merge components": _without("percepts", merge="components"),
     "sum of A": _without("recognition", normalize_by_present=False),
     "shift -5": _without("regions", border_shift=-5),
 }
@@ -156,7 +156,7 @@ def run_row(setting: str, frames: list, tours: list, size) -> dict:
 
 
 HEADER = (
-    f"{'camera':<9} {'setting':<13} {'P':>3} {'kept':>6} {'pure':>5} {'own':>5} {'J':>3} {'hall':>5} {'prec':>5} "
+    f"{'camera':<9} {'setting':<16} {'P':>3} {'kept':>6} {'pure':>5} {'own':>5} {'J':>3} {'hall':>5} {'prec':>5} "
     f"{'thesis 1/3/4':>17} {'chance':>6} {'hallway 1/3/4':>17} {'worst':>5} {'train s':>7}"
 )
 
@@ -164,7 +164,7 @@ HEADER = (
 def fmt(camera: str, r: dict) -> str:
     pct = lambda d: "/".join(f"{100 * d[k]:.1f}" for k in (1, 3, 4))  # noqa: E731
     return (
-        f"{camera:<9} {r['setting']:<13} {r['percepts']:>3} {100 * r['kept']:>5.1f}% {100 * r['purity']:>4.0f}% "
+        f"{camera:<9} {r['setting']:<16} {r['percepts']:>3} {100 * r['kept']:>5.1f}% {100 * r['purity']:>4.0f}% "
         f"{r['own']:>2}/{r['materials']:<2} {r['regions']:>3} {r['hallway_borders']:>2}/{r['hallway_changes']:<2} "
         f"{r['border_precision']:>5.2f} {pct(r['thesis']):>17} {100 * r['chance']:>5.1f}% {pct(r['hallway']):>17} "
         f"{100 * r['worst_area']:>4.0f}% {r['train_s']:>7.1f}"
@@ -238,7 +238,7 @@ def main() -> None:
             try:
                 r = run_row(s, frames, tours, size)
             except hdloc.HdlocError as e:
-                print(f"{cam:<9} {s:<13} fails: {e}", flush=True)
+                print(f"{cam:<9} {s:<16} fails: {e}", flush=True)
                 rows.append({"camera": cam, "setting": s, "error": str(e)})
                 continue
             rows.append({"camera": cam} | r)

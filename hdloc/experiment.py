@@ -347,10 +347,11 @@ def _hdloc_columns(train0, train_paths, test_feats, test_truth, cfg, config, ext
     timings["train_s"] = time.perf_counter() - t
     mapping = region_mapping(model, train0, by)
     model.save(root / "model_1tour.npz")
-    # the variants the thesis lacks (copies of the model, configured so): A_j divided by the number of
-    # percepts present, and the frequency-weighted likelihood score
+    # other readings of eq. 4.5 (copies of the model, configured so): A_j summed over the percepts
+    # present (the literal sum; the default gives an absent percept the mean of the present ones), and
+    # the frequency-weighted likelihood score beyond the thesis
     variants = {
-        "hdloc normalised A_j": dataclasses.replace(cfg, recognition=RecognitionConfig(normalize_by_present=True)),
+        "hdloc sum of A_j": dataclasses.replace(cfg, recognition=RecognitionConfig(normalize_by_present=False)),
         "hdloc likelihood score": dataclasses.replace(cfg, recognition=RecognitionConfig(score="likelihood")),
     }
 
