@@ -162,7 +162,7 @@ HEADER = (
 
 
 def fmt(camera: str, r: dict) -> str:
-    pct = lambda d: "/".join(f"{100 * d[k]:.1f}" for k in (1, 3, 4))  # noqa: E731
+    pct = lambda d: "/".join(f"{100 * d.get(k, d.get(str(k))):.1f}" for k in (1, 3, 4))  # noqa: E731 (JSON: str keys)
     return (
         f"{camera:<9} {r['setting']:<16} {r['percepts']:>3} {100 * r['kept']:>5.1f}% {100 * r['purity']:>4.0f}% "
         f"{r['own']:>2}/{r['materials']:<2} {r['regions']:>3} {r['hallway_borders']:>2}/{r['hallway_changes']:<2} "

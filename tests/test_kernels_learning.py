@@ -221,3 +221,40 @@ def test_thinning_divisor_keeps_the_share():
     assert (nearest[-1] <= nearest[-1].mean() / d).all() or not (nearest[-1] <= nearest[-1].mean() / d).any()
     # the share moves the divisor the right way
     assert thinning_divisor(nearest, 0.1) > d > thinning_divisor(nearest, 0.6)
+
+
+def test_calibrated_merge_distance_reaches_the_count():
+    """The merge distance nearest the thesis's 1.0 that leaves a number of percepts in the range the
+    thesis states; 1.0 itself when it already does."""
+    from hdloc.percepts.learning import MERGE_DISTANCES, calibrated_merge_distance
+
+    # four triples in orthogonal planes; within a triple, unit vectors at 0, 35 and 70 degrees (chords
+    # 0.60 between neighbours, 1.15 between the ends)
+    means = []
+    for b in range(4):
+        for deg in (0.0, 35.0, 70.0):
+            v = np.zeros(8)
+            v[2 * b], v[2 * b + 1] = np.cos(np.deg2rad(deg)), np.sin(np.deg2rad(deg))
+            means.append(v)
+    means = np.array(means)
+    counts = np.array([30, 20, 10] * 4)
+
+    def n_at(d):
+        return prune_and_merge(means, counts, 1, d, "neighbours")[0].shape[0]
+
+    assert (n_at(0.5), n_at(1.0), n_at(1.2)) == (12, 8, 4)  # the ball of the 0-degree mean: 35, then 70 too
+    assert calibrated_merge_distance(means, counts, 1, (6, 9), 1.0) == 1.0  # 1.0 already gives 8
+    d = calibrated_merge_distance(means, counts, 1, (4, 5), 1.0)
+    assert d > 1.0 and n_at(d) == 4
+    assert d == min((x for x in MERGE_DISTANCES if n_at(x) == 4), key=lambda x: (abs(x - 1.0), x))
+    d = calibrated_merge_distance(means, counts, 1, (10, 12), 1.0)
+    assert d < 1.0 and n_at(d) == 12
+    # a count no distance reaches: the distance whose count comes nearest
+    assert n_at(calibrated_merge_distance(means, counts, 1, (20, 30), 1.0)) == 12
+    # learn_percepts merges at the distance it chose and records it
+    frame = np.zeros((40, 60, 3), np.uint8)
+    frame[:, :20], frame[:, 20:40], frame[:, 40:] = (200, 40, 40), (40, 200, 40), (40, 40, 200)
+    feats = [hdloc.extract_features(np.roll(frame, s, axis=1)) for s in range(0, 30, 3)]
+    cfg = hdloc.PerceptConfig(thin=False, k=6, min_cluster_size=1, merge="neighbours", merge_percepts=(2, 3))
+    p = hdloc.learn_percepts(feats, cfg, np.random.default_rng(0))
+    assert 2 <= p.means.shape[0] <= 3 and p.merge_distance in MERGE_DISTANCES + (1.0,)
