@@ -152,7 +152,7 @@ class PerceptConfig:
     merge_distance : float
         Unit means closer than this are merged (the thesis's 1.0), count-weighted, re-normalised.
     merge : {"neighbours", "components"}
-        How (``hdloc.percepts.prune_and_merge``): ``"neighbours"``, the thesis's text — a mean is
+        How (``hdloc.percepts.prune_and_merge``): ``"neighbours"`` (default), the thesis's text — a mean is
         averaged with the means within the distance *of it* (largest cluster first; a ball, never a
         chain); ``"components"``, the connected components of "closer than the distance" (chains of
         close means become one percept).
@@ -171,7 +171,7 @@ class PerceptConfig:
     max_iter: int = 100
     min_cluster_size: int | float = 1000
     merge_distance: float = 1.0
-    merge: str = "components"
+    merge: str = "neighbours"
     merge_percepts: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
@@ -368,7 +368,11 @@ class LocationConfig:
                 ),
             )
         if percepts == "scaled":
-            return cls(percepts=PerceptConfig(thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=THESIS_PRUNE_SHARE))
+            return cls(
+                percepts=PerceptConfig(
+                    thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=THESIS_PRUNE_SHARE, merge="components"
+                )
+            )
         merge = "neighbours" if percepts == "literal" else "components"
         return cls(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size, merge=merge))
 

@@ -225,6 +225,8 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
             "regions": model.n_regions,
             "borders": model.borders_.tolist(),
             "mapping": {str(k): v for k, v in mapping.items()},
+            "thinning_kept": model.info_.n_database / max(model.info_.n_vectors, 1),
+            "merge_distance": model.info_.merge_distance,
         },
         "columns": {
             k: {

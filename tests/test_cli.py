@@ -120,6 +120,7 @@ def test_experiment_small(tmp_path, capsys):
     # the thesis's scoring: discovered areas located by pose, after 1 / 3 / 4 tours, beside chance
     tp = m["thesis_protocol"]
     assert set(tp) == {"1", "3", "4"} and "scored as the thesis scored it" in text
+    assert 0 < m["model"]["thinning_kept"] <= 1 and "thinning kept" in text
     for v in tp.values():
         assert 0 <= v["overall"] <= 1 and 0 < v["chance"] <= 1
         assert sum(a["frames"] for a in v["per_area"].values()) == m["n_frames"]["test"]

@@ -88,6 +88,15 @@ def print_experiment(m: dict) -> None:
     for c, v in m["columns"].items():
         print(f"{c:<48} {100 * v['overall']:>7.1f}% {100 * v['macro']:>7.1f}% {v['ms_per_frame']:>9.2f}")
     if "thesis_protocol" in m:
+        mo = m["model"]
+        if "thinning_kept" in mo:
+            md = mo.get("merge_distance")
+            print(
+                f"\nthe thesis's model: {mo['percepts']} percepts (the thesis: 16-19), thinning kept "
+                f"{100 * mo['thinning_kept']:.1f}% of the patch vectors (the thesis: about a third)"
+                + (f", means merged within {md:g}" if md is not None else "")
+                + f", {mo['regions']} regions"
+            )
         print("\n" + protocol_text(m))
     b = m["borders"]["hallway"]
     print(
