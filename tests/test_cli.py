@@ -70,6 +70,13 @@ def test_oracle_training(tours, tmp_path):
 
     m = hdloc.load_model(model)
     assert m.info_.region_names == ["H1", "H2"] and m.n_regions == 2
+    # the setting: the thesis's method by default (colour constancy, eq. 4.5's mean), the printed constants on request
+    assert m.config.features.white_balance == "grey_world" and m.config.recognition.normalize_by_present
+    literal = tmp_path / "lit.npz"
+    assert main(["train", str(tours / "a"), "--out", str(literal), "--percepts", "literal"]) == 0
+    lit = hdloc.load_model(literal)
+    assert lit.config.features.white_balance is None and not lit.config.recognition.normalize_by_present
+    assert lit.config.percepts.merge == "neighbours" and lit.config.percepts.merge_percepts is None
 
 
 def test_bad_inputs(tours, tmp_path, capsys):

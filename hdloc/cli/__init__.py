@@ -77,6 +77,8 @@ def _add_experiment(sub) -> None:
 
 
 def _add_train(sub) -> None:
+    from ..config import PERCEPT_SETTINGS
+
     c = sub.add_parser("train", help="train on the first tour, update with the others")
     c.add_argument("tours", nargs="+")
     c.add_argument("--out", required=True)
@@ -88,6 +90,13 @@ def _add_train(sub) -> None:
         "--split",
         action="store_true",
         help="each further tour (of the same route) first splits the regions it shows should be two",
+    )
+    c.add_argument(
+        "--percepts",
+        choices=PERCEPT_SETTINGS,
+        default="thesis",
+        help="the thesis's method with its constants set to the outcomes it states (thesis, the default), as "
+        "printed (literal), or the earlier settings (components, scaled): docs/thesis_method.md",
     )
 
 

@@ -12,10 +12,18 @@ from ._common import _check_size, _size, check_new_file, open_tour
 
 
 def cmd_train(
-    tours: Sequence[str], out: str, force: bool, oracle: bool, seed: int, by: str = "hallway", split: bool = False
+    tours: Sequence[str],
+    out: str,
+    force: bool,
+    oracle: bool,
+    seed: int,
+    by: str = "hallway",
+    split: bool = False,
+    percepts: str = "thesis",
 ) -> dict:
     """Train on the first tour, update with the others; with ``split``, each further tour first
-    cuts the regions it shows should be two (:meth:`~hdloc.NoveltyMonitor.split_regions`)."""
+    cuts the regions it shows should be two (:meth:`~hdloc.NoveltyMonitor.split_regions`);
+    ``percepts`` is the setting of :meth:`~hdloc.LocationConfig.for_tour`."""
     out_p = Path(out)
     check_new_file(out_p, force)
     if split and oracle:
@@ -25,7 +33,7 @@ def cmd_train(
         )
     first = open_tour(tours[0], need_truth=oracle)
     w, h = _size(first)
-    cfg = LocationConfig.for_tour(len(first), w, h)
+    cfg = LocationConfig.for_tour(len(first), w, h, percepts=percepts)
     regions, names = None, None
     if oracle:
         labels = first.column(by)
@@ -72,7 +80,7 @@ def cmd_train(
 
 def run(a) -> None:
     """``hdloc train`` with parsed arguments."""
-    info = cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split)
+    info = cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split, percepts=a.percepts)
     for sp in info["splits"]:
         print(
             f"{sp['tour']} split region {sp['region']} at training frame(s) {sp['training_borders']}: now "
