@@ -80,21 +80,37 @@ def train_location_model(
     return LocationModel(config).fit(frames, seed, threads, progress, regions, segmenter)
 
 
-def _tour_features(frames, config: LocationConfig, progress: bool) -> tuple[list[PatchFeatures], tuple]:
-    """The patch features of one tour's frames, checked: one size, enough frames for eq. 4.4."""
+def _tour_features(
+    frames, config: LocationConfig, progress: bool, threads: int = 1
+) -> tuple[list[PatchFeatures], tuple]:
+    """The patch features of one tour's frames, checked: one size, enough frames for eq. 4.4. With
+    ``threads`` > 1, frames are extracted in batches over that many threads (OpenCV and the numba
+    kernels release the GIL); each frame's features do not depend on it."""
+    from concurrent.futures import ThreadPoolExecutor
+
     extractor = FeatureExtractor(config.features)
     feats: list[PatchFeatures] = []
     shape = None
-    for i, f in enumerate(_progress(frames, progress, "features")):
-        check_frame(f, f"frames[{i}]", (config.features.patch_size,) * 2)
-        if shape is None:
-            shape = f.shape
-        elif f.shape != shape:
-            raise IncompatibleFramesError(
-                f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's frames "
-                "must share one size"
-            )
-        feats.append(extractor.extract(f))
+    batch: list[np.ndarray] = []
+    with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+
+        def flush() -> None:
+            feats.extend(pool.map(extractor.extract, batch) if threads > 1 else map(extractor.extract, batch))
+            batch.clear()
+
+        for i, f in enumerate(_progress(frames, progress, "features")):
+            check_frame(f, f"frames[{i}]", (config.features.patch_size,) * 2)
+            if shape is None:
+                shape = f.shape
+            elif f.shape != shape:
+                raise IncompatibleFramesError(
+                    f"frames[{i}] is {f.shape[1]}x{f.shape[0]} but frames[0] is {shape[1]}x{shape[0]}; a tour's "
+                    "frames must share one size"
+                )
+            batch.append(f)
+            if len(batch) >= 16 * max(1, threads):
+                flush()
+        flush()
     need = max(config.regions.lags) + 1
     if not feats:
         raise HdlocError("cannot train on an empty tour (no frames)")
@@ -122,7 +138,7 @@ def fit_location_model(
 ) -> LocationModel:
     """:meth:`LocationModel.fit`: percepts, regions, local models and novelty thresholds from one tour."""
     config = model.config
-    feats, shape = _tour_features(frames, config, progress)
+    feats, shape = _tour_features(frames, config, progress, threads)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
     labeler = None
     if segmenter is None:

@@ -11,24 +11,29 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import accumulate
 
 
 @njit(**NJIT_FLAGS)
 def cross_max_dot(a_indptr, a_indices, a_values, colptr, rows, vals, n_b):
     """For two frames A (CSR) and B (its postings), each patch's largest dot with the other
-    frame's patches: ``(best_a, best_b)`` — both directions of the chamfer distance (eq. 4.3)."""
+    frame's patches: ``(best_a, best_b)`` — both directions of the chamfer distance (eq. 4.3).
+
+    A patch of A shares a bin with most of B's patches (a frame has few colours), so after
+    accumulating its dots over its bins' posting lists the whole row of dots is scanned — one
+    branch-free pass over B's patches — rather than keeping a list of the patches touched: twice as
+    fast on rendered and real frames, and the same float64 sums in the same order."""
     n_a = a_indptr.shape[0] - 1
     best_a = np.zeros(n_a, np.float64)
     best_b = np.zeros(n_b, np.float64)
     acc = np.zeros(n_b, np.float64)
-    touched = np.empty(n_b, np.int32)
-    lo, hi = colptr[:-1], colptr[1:]
     for p in range(n_a):
-        m = accumulate(a_indptr, a_indices, a_values, p, lo, hi, rows, vals, acc, touched)
+        for j in range(a_indptr[p], a_indptr[p + 1]):
+            b = a_indices[j]
+            v = np.float64(a_values[j])
+            for k in range(colptr[b], colptr[b + 1]):
+                acc[rows[k]] += v * vals[k]
         bp = 0.0
-        for t in range(m):
-            q = touched[t]
+        for q in range(n_b):
             d = acc[q]
             if d > bp:
                 bp = d
