@@ -1,7 +1,8 @@
 """Training (thinning → K-means → merge), region discovery and recognition on a tour of the
 default world, beside straightforward numpy/scipy versions run on a subset in the same run.
 
-Run: ``python benchmarks/bench_training.py [--width 720 --height 480 --frames N]``.
+Run: ``python benchmarks/bench_training.py [--width 720 --height 480 --frames N] [--camera robot]``
+(the camera of the tour: the main job's ``robot`` by default).
 """
 
 from __future__ import annotations
@@ -99,17 +100,19 @@ def main() -> None:
     p.add_argument("--width", type=int, default=720)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--frames", type=int, default=None)
+    p.add_argument("--camera", default="robot", help="the tour's camera model (sim_worlds.camera.CAMERAS)")
     a = p.parse_args()
     import hdloc
     from hdloc.regions.change import discover_regions
     from sim_worlds import TourGenerator, TourSpec
 
     t = time.perf_counter()
-    g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames))
+    g = TourGenerator(TourSpec(width=a.width, height=a.height, frames=a.frames, camera=a.camera))
     frames = [g.render(i, with_truth=False)[0] for i in range(len(g))]
-    print(f"rendered {len(frames)} frames {a.width}x{a.height} in {time.perf_counter() - t:.1f} s")
-    feats = [hdloc.extract_features(f) for f in frames]
+    print(f"rendered {len(frames)} frames {a.width}x{a.height} ({a.camera} camera) in {time.perf_counter() - t:.1f} s")
     cfg = hdloc.LocationConfig.for_tour(len(frames), a.width, a.height)  # what `hdloc train` uses
+    extractor = hdloc.FeatureExtractor(cfg.features)
+    feats = [extractor.extract(f) for f in frames]
     _percepts_and_baselines(frames, feats, cfg)
     t = time.perf_counter()
     reg = discover_regions(feats, cfg.regions, threads=2)

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from .._core.numba_config import NJIT_FLAGS
-from .._core.sparse import accumulate, gather_dots
+from .._core.sparse import gather_dots
 
 
 @njit(**NJIT_FLAGS)
@@ -54,20 +54,23 @@ def label_sums(indptr, indices, values, labels, n_labels, n_features):
 @njit(**NJIT_FLAGS)
 def nearest_other_dot(indptr, indices, values, colptr, rows, vals):
     """Per patch, the largest dot product with any *other* patch of the same frame (thinning,
-    Costello (2011), Ch. IV §III.C–F.1). Each pair is visited once: ``p`` accumulates only over ``q > p``."""
+    Costello (2011), Ch. IV §III.C–F.1). Each pair is visited once: ``p`` accumulates only over ``q > p``,
+    then scans that whole run of dots (most patches share a bin with ``p``: a branch-free scan beats a
+    list of the patches touched; the same float64 sums)."""
     n = indptr.shape[0] - 1
     best = np.zeros(n, np.float64)
     acc = np.zeros(n, np.float64)
-    touched = np.empty(n, np.int32)
     lo = colptr[:-1].copy()  # entries before lo[b] belong to patches already done
     hi = colptr[1:]
     for p in range(n):
         for j in range(indptr[p], indptr[p + 1]):
-            lo[indices[j]] += 1  # skip p itself: it is the first entry left in each of its lists
-        m = accumulate(indptr, indices, values, p, lo, hi, rows, vals, acc, touched)
+            b = indices[j]
+            lo[b] += 1  # skip p itself: it is the first entry left in each of its lists
+            v = np.float64(values[j])
+            for k in range(lo[b], hi[b]):
+                acc[rows[k]] += v * vals[k]
         bp = best[p]
-        for t in range(m):
-            q = touched[t]
+        for q in range(p + 1, n):
             d = acc[q]
             if d > bp:
                 bp = d

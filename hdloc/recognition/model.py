@@ -240,23 +240,25 @@ class LocationModel:
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
     # ------------------------------------------------------------------ novelty thresholds
-    def calibrate(self, features: Sequence[PatchFeatures], multiplier: float = 1.0) -> LocationModel:
+    def calibrate(self, features: Sequence[PatchFeatures], multiplier: float = 1.0, threads: int = 1) -> LocationModel:
         """Novelty thresholds from frames without novel objects (eq. 5.6).
 
         Patch level: per frame the median of its patch distances ``D_p``; per frame the standard
         deviation of ``D_p`` about the median of those medians; ``T = median(medians) +
         multiplier · median(stds)``. Region level: ``min_j A_j`` over the frames,
         ``median + 2 · std`` (the rule the thesis later used). Stored in ``novelty_threshold_``
-        and ``region_threshold_``.
+        and ``region_threshold_``. ``threads``: frames recognised at once (the kernels release the
+        GIL); the thresholds do not depend on it.
         """
         self._check_fitted()
         if len(features) < 5:
             raise HdlocError(f"calibration needs at least 5 frames; got {len(features)}")
-        dists, best = [], []
-        for f in features:
-            r = self.recognize_features(f)
-            dists.append(r.patch_distances.ravel())
-            best.append(float(r.distances.min()))
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+            recs = list(pool.map(self.recognize_features, features))
+        dists = [r.patch_distances.ravel() for r in recs]
+        best = [float(r.distances.min()) for r in recs]
         mm, spread = eq56_terms(dists)
         self.novelty_threshold_ = mm + multiplier * spread
         b = np.array(best)

@@ -175,5 +175,5 @@ def fit_location_model(
     )
     model.frame_region_ = regions.frame_region
     model.places_ = None  # a place memory of an earlier fit would be of other frames
-    model.calibrate(feats)
+    model.calibrate(feats, threads=threads)
     return model
