@@ -155,6 +155,17 @@ def test_colour_constancy_undoes_a_cast_and_gathers_noise():
     lit = prepare_rgb(dark, None, "mean")
     assert abs(lit.max(axis=2).mean() / 255.0 - EXPOSURE_TARGET) < 0.02
     np.testing.assert_array_equal(prepare_rgb(frame), frame)  # every step off: the frame as it is
+    # value equalisation: a dark and a bright copy of a frame with a spread of levels share their value bins
+    ramp = np.tile(np.linspace(40, 200, 90).astype(np.uint8)[None, :, None], (60, 1, 3))
+    ramp[..., 0] = np.minimum(ramp[..., 0].astype(int) + 30, 255)
+    eq = hdloc.FeatureConfig(exposure="equalize")
+    dim = (ramp * 0.5).astype(np.uint8)
+
+    def value_gap(config):  # mean L1 distance of the patches' value-bin profiles, bright copy against dim
+        a, b = (hdloc.extract_features(x, config).to_dense().reshape(-1, 100, 10, 10).sum((1, 2)) for x in (ramp, dim))
+        return np.abs(a - b).sum(1).mean()
+
+    assert value_gap(eq) < 0.2 < 1.0 < value_gap(hdloc.FeatureConfig())
     with pytest.raises(ValueError, match="white_balance"):
         hdloc.FeatureConfig(white_balance="auto")
     with pytest.raises(ValueError, match="blur"):
