@@ -49,6 +49,11 @@ def test_same_seed_same_model(tour, model):
     again = train_location_model(tour[0], CFG, seed=0)
     np.testing.assert_array_equal(again.percepts_, model.percepts_)
     np.testing.assert_array_equal(again.borders_, model.borders_)
+    # one thread or two (features, thinning, K-means, the change curve, calibration): the same model
+    serial = train_location_model(tour[0], CFG, seed=0, threads=1)
+    for name in ("percepts_", "local_means_", "borders_", "curve_"):
+        np.testing.assert_array_equal(getattr(serial, name), getattr(model, name))
+    assert serial.novelty_threshold_ == model.novelty_threshold_
 
 
 def test_recognition_of_training_frames(model, tour):
