@@ -1,10 +1,27 @@
-"""Shared timing helper of the benchmark scripts."""
+"""Shared helpers of the benchmark scripts: timing, and the Gardens Point footage."""
 
 from __future__ import annotations
 
+import glob
 import time
+from pathlib import Path
 
 import numpy as np
+
+#: the real traversals beside the repository (``shared/realdata/gardens_point``)
+GARDENS_POINT = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "gardens_point"
+
+
+def load_gardens_point(name: str, width: int) -> list[np.ndarray]:
+    """The RGB frames of one Gardens Point traversal (``day_left``, ...), resized to ``width``."""
+    import cv2
+
+    out = []
+    for f in sorted(glob.glob(str(GARDENS_POINT / name / "*.jpg"))):
+        img = cv2.cvtColor(cv2.imread(f), cv2.COLOR_BGR2RGB)
+        h = round(img.shape[0] * width / img.shape[1])
+        out.append(cv2.resize(img, (width, h), interpolation=cv2.INTER_AREA))
+    return out
 
 
 def median_ms(fn, reps: int) -> float:

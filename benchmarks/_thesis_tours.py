@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from bench_percepts import material_names
 
 #: every ``MATERIAL_EVERY``-th frame of the first training tour carries its material grid
 MATERIAL_EVERY = 3
@@ -41,12 +42,7 @@ def _render(world: str, day: str, seed: int, size, frames: int | None, materials
         rows.append(truth)
         if materials and i % MATERIAL_EVERY == 0:
             grids.append(material_grid(g.world, g.renderer.segmentation()))
-    names = None
-    if materials:
-        import mujoco
-
-        m = g.world.model
-        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_MATERIAL, i) or f"material {i}" for i in range(m.nmat)]
+    names = material_names(world) if materials else None
     return np.stack(out), rows, (np.stack(grids).astype(np.int32) if grids else None), names
 
 

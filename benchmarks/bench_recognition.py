@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import glob
 import os
 import time
 from pathlib import Path
@@ -103,21 +102,13 @@ def world_pairs(tours: dict, size, with_thesis: bool) -> dict:
 
 def gardens_point(width: int = 480) -> None:
     """(c): recall@1 within ±3 frames, the reference's frame i being the query's frame i."""
-    root = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "gardens_point"
-    if not root.exists():
-        print(f"\n(c) Gardens Point: {root} not found, skipped")
+    from _common import GARDENS_POINT, load_gardens_point
+
+    if not GARDENS_POINT.exists():
+        print(f"\n(c) Gardens Point: {GARDENS_POINT} not found, skipped")
         return
 
-    def load(name):
-        fs = sorted(glob.glob(str(root / name / "*.jpg")))
-        out = []
-        for f in fs:
-            img = cv2.cvtColor(cv2.imread(f), cv2.COLOR_BGR2RGB)
-            h = round(img.shape[0] * width / img.shape[1])
-            out.append(cv2.resize(img, (width, h), interpolation=cv2.INTER_AREA))
-        return out
-
-    seqs = {n: load(n) for n in ("day_left", "day_right", "night_right")}
+    seqs = {n: load_gardens_point(n, width) for n in ("day_left", "day_right", "night_right")}
     for ref, query in (("day_left", "day_right"), ("day_right", "night_right")):
         n = min(len(seqs[ref]), len(seqs[query]))
         print(f"\n(c) Gardens Point {ref} -> {query} ({n} frames, {width} px wide): recall@1 (±3)   ms/frame")

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import glob
 import json
 import sys
 import time
@@ -173,22 +172,13 @@ def fmt(camera: str, r: dict) -> str:
 
 def gardens_point(settings, width: int = 480) -> list[dict]:
     """Region accuracy day_left -> day_right: the truth of query frame i is the region of reference frame i."""
-    import cv2
+    from _common import GARDENS_POINT, load_gardens_point
 
-    root = Path(__file__).resolve().parents[2] / "shared" / "realdata" / "gardens_point"
-    if not root.exists():
-        print(f"\nGardens Point: {root} not found, skipped")
+    if not GARDENS_POINT.exists():
+        print(f"\nGardens Point: {GARDENS_POINT} not found, skipped")
         return []
 
-    def load(name):
-        out = []
-        for f in sorted(glob.glob(str(root / name / "*.jpg"))):
-            img = cv2.cvtColor(cv2.imread(f), cv2.COLOR_BGR2RGB)
-            h = round(img.shape[0] * width / img.shape[1])
-            out.append(cv2.resize(img, (width, h), interpolation=cv2.INTER_AREA))
-        return out
-
-    ref, query = load("day_left"), load("day_right")
+    ref, query = load_gardens_point("day_left", width), load_gardens_point("day_right", width)
     n = min(len(ref), len(query))
     h = ref[0].shape[0]
     print(f"\nGardens Point day_left -> day_right ({n} frames, {width}x{h}): region accuracy")

@@ -42,16 +42,8 @@ def cmd_train(
     model = train_location_model(first.frames(), cfg, seed=seed, progress=True, regions=regions)
     if not split:  # recognition by remembered frames, saved with the model (further tours join it in update)
         model.fit_places(first.frames(), progress=True)
-    monitor, splits = None, []
-    if split and len(tours) > 1:
-        from ..novelty.monitor import MonitorConfig, NoveltyMonitor
-
-        print(
-            f"remembering the {len(first)} frames of {tours[0]} to line the further tours up with them ...", flush=True
-        )
-        monitor = NoveltyMonitor(model, MonitorConfig(lighting=False)).fit(
-            first.frames(), progress=True
-        )  # shares the model
+    monitor = _split_monitor(model, first, tours[0]) if split and len(tours) > 1 else None
+    splits = []
     for t in tours[1:]:
         tour = open_tour(t, need_truth=oracle)
         lab = [names.index(x) if x in names else -1 for x in tour.column(by)] if oracle else None
@@ -76,6 +68,14 @@ def cmd_train(
         model.fit_places(first.frames(), progress=True)
     model.save(out_p)
     return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts, "splits": splits}
+
+
+def _split_monitor(model, first, name: str):
+    """A monitor of the first tour's frames (sharing ``model``) that lines further tours up with it."""
+    from ..novelty.monitor import MonitorConfig, NoveltyMonitor
+
+    print(f"remembering the {len(first)} frames of {name} to line the further tours up with them ...", flush=True)
+    return NoveltyMonitor(model, MonitorConfig(lighting=False)).fit(first.frames(), progress=True)
 
 
 def run(a) -> None:

@@ -9,6 +9,8 @@ from collections.abc import Hashable, Sequence
 
 import numpy as np
 
+from .._core.errors import InputError
+
 __all__ = [
     "map_regions",
     "region_mapping",
@@ -114,9 +116,9 @@ def regions_by_pose(train_xy, train_regions: Sequence[int], test_xy) -> np.ndarr
     b = np.asarray(test_xy, np.float64).reshape(-1, 2)
     regions = np.asarray(train_regions)
     if regions.shape != (a.shape[0],):
-        raise ValueError(f"train_regions must have one region per training pose ({a.shape[0]}); got {regions.shape}")
+        raise InputError(f"train_regions must have one region per training pose ({a.shape[0]}); got {regions.shape}")
     if a.shape[0] == 0:
-        raise ValueError("regions_by_pose needs at least one training pose")
+        raise InputError("regions_by_pose needs at least one training pose")
     near = np.empty(b.shape[0], np.int64)
     for s in range(0, b.shape[0], 1024):  # blocks: memory stays small for long tours
         d = ((b[s : s + 1024, None, :] - a[None, :, :]) ** 2).sum(-1)

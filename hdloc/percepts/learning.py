@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._core.errors import HdlocError
+from .._core.errors import HdlocError, InputError
 from .._core.sparse import postings
 from .._core.units import chord_distance
 from ..config import MERGE_RULES, PerceptConfig
@@ -175,7 +175,7 @@ def prune_and_merge(
     percept however far apart its ends are. Averages are count-weighted and re-normalised; percepts
     come largest first."""
     if rule not in MERGE_RULES:
-        raise ValueError(f"prune_and_merge: rule must be one of {MERGE_RULES}; got {rule!r}")
+        raise InputError(f"prune_and_merge: rule must be one of {MERGE_RULES}; got {rule!r}")
     keep = counts >= max(min_members, 1)
     if not keep.any():
         raise HdlocError(

@@ -92,12 +92,8 @@ def _tour_features(
     feats: list[PatchFeatures] = []
     shape = None
     batch: list[np.ndarray] = []
+    batch_size = 16 * max(1, threads)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-
-        def flush() -> None:
-            feats.extend(pool.map(extractor.extract, batch) if threads > 1 else map(extractor.extract, batch))
-            batch.clear()
-
         for i, f in enumerate(_progress(frames, progress, "features")):
             check_frame(f, f"frames[{i}]", (config.features.patch_size,) * 2)
             if shape is None:
@@ -108,9 +104,10 @@ def _tour_features(
                     "frames must share one size"
                 )
             batch.append(f)
-            if len(batch) >= 16 * max(1, threads):
-                flush()
-        flush()
+            if len(batch) == batch_size:
+                feats.extend(pool.map(extractor.extract, batch))
+                batch = []
+        feats.extend(pool.map(extractor.extract, batch))
     need = max(config.regions.lags) + 1
     if not feats:
         raise HdlocError("cannot train on an empty tour (no frames)")

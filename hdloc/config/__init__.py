@@ -1,28 +1,18 @@
-"""Configuration dataclasses: every tunable number of SPEC.md with its seed default and unit."""
+"""Configuration dataclasses: every tunable number with its default (the thesis's, where it has one) and unit."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
-from ._core.validation import check_fraction, check_positive_int, describe
+from .._core.errors import InputError
+from .._core.validation import check_fraction, check_positive_int, describe
+from ._common import EXPOSURES, MERGE_RULES, WHITE_BALANCE, _from_dict
+from .places import PlaceConfig
 
 __all__ = ["FeatureConfig", "PerceptConfig", "RegionConfig", "RecognitionConfig", "LocationConfig", "PlaceConfig"]
-
-
-WHITE_BALANCE = (None, "grey_world", "shades_of_grey")
-EXPOSURES = (None, "mean", "equalize")
-MERGE_RULES = ("neighbours", "components")
-
-
-def _from_dict(cls: type, data: dict[str, Any]) -> Any:
-    names = {f.name for f in fields(cls)}
-    unknown = set(data) - names
-    if unknown:
-        raise ValueError(f"{cls.__name__} got unknown keys {sorted(unknown)}; expected some of {sorted(names)}")
-    return cls(**data)
 
 
 @dataclass(frozen=True)
@@ -82,11 +72,11 @@ class FeatureConfig:
     def __post_init__(self) -> None:
         owner = "FeatureConfig"
         if self.white_balance not in WHITE_BALANCE:
-            raise ValueError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
+            raise InputError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
         if self.exposure not in EXPOSURES:
-            raise ValueError(f"{owner}.exposure must be one of {EXPOSURES}; got {self.exposure!r}")
+            raise InputError(f"{owner}.exposure must be one of {EXPOSURES}; got {self.exposure!r}")
         if isinstance(self.blur, bool) or not isinstance(self.blur, (int, float)) or not 0 <= self.blur <= 20:
-            raise ValueError(f"{owner}.blur must be a number of pixels in [0, 20]; got {describe(self.blur)}")
+            raise InputError(f"{owner}.blur must be a number of pixels in [0, 20]; got {describe(self.blur)}")
         check_positive_int(self.patch_size, "patch_size", owner)
         check_positive_int(self.hop, "hop", owner)
         for name in ("hue_bins", "sat_bins", "val_bins"):
@@ -183,7 +173,7 @@ class PerceptConfig:
         if self.thin_keep is not None and not (isinstance(self.thin_keep, (int, float)) and 0 < self.thin_keep <= 1):
             raise ValueError(f"{owner}.thin_keep must be None or a share in (0, 1]; got {self.thin_keep!r}")
         if self.thin_share is not None and not (isinstance(self.thin_share, (int, float)) and 0 < self.thin_share <= 1):
-            raise ValueError(f"{owner}.thin_share must be None or a share in (0, 1]; got {self.thin_share!r}")
+            raise InputError(f"{owner}.thin_share must be None or a share in (0, 1]; got {self.thin_share!r}")
         if self.merge_percepts is not None:
             mp = self.merge_percepts
             if not (
@@ -192,12 +182,12 @@ class PerceptConfig:
                 and all(isinstance(v, int) and not isinstance(v, bool) for v in mp)
                 and 1 <= mp[0] <= mp[1]
             ):
-                raise ValueError(
+                raise InputError(
                     f"{owner}.merge_percepts must be None or (low, high) ints, 1 <= low <= high; got {mp!r}"
                 )
             object.__setattr__(self, "merge_percepts", tuple(mp))
         if self.merge not in MERGE_RULES:
-            raise ValueError(f"{owner}.merge must be one of {MERGE_RULES}; got {self.merge!r}")
+            raise InputError(f"{owner}.merge must be one of {MERGE_RULES}; got {self.merge!r}")
         m = self.min_cluster_size
         if isinstance(m, bool) or not isinstance(m, (int, float)) or m < 0 or (isinstance(m, float) and m >= 1):
             raise ValueError(f"{owner}.min_cluster_size must be an int >= 0 or a fraction in (0, 1); got {m!r}")
@@ -304,6 +294,30 @@ class RecognitionConfig:
             raise ValueError(f"RecognitionConfig.temperature must be a finite number > 0; got {self.temperature!r}")
 
 
+def _setting(percepts: str, thin: bool, k: int, min_size: int, n_patches: int) -> dict[str, Any]:
+    """The parts of a :class:`LocationConfig` that ``for_tour``'s ``percepts`` setting sets."""
+    if percepts == "thesis":
+        share = THESIS_PRUNE_SHARE if thin else max(20, int(1000 * n_patches / 2_002_200))
+        return {
+            "features": FeatureConfig(**THESIS_FRONT_END),
+            "regions": RegionConfig(border_shift=0),
+            "recognition": RecognitionConfig(normalize_by_present=True),
+            "percepts": PerceptConfig(
+                thin=thin,
+                thin_share=THESIS_THIN_SHARE,
+                k=k,
+                min_cluster_size=share,
+                merge="neighbours",
+                merge_percepts=THESIS_PERCEPTS,
+            ),
+        }
+    if percepts == "scaled":
+        keep = PerceptConfig(thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=THESIS_PRUNE_SHARE, merge="components")
+        return {"percepts": keep}
+    merge = "neighbours" if percepts == "literal" else "components"
+    return {"percepts": PerceptConfig(thin=thin, k=k, min_cluster_size=min_size, merge=merge)}
+
+
 @dataclass(frozen=True)
 class LocationConfig:
     """All of a location model's settings."""
@@ -352,29 +366,7 @@ class LocationConfig:
         min_size = 1000 if n_patches >= 1_500_000 else max(20, int(1000 * n_patches / 2_002_200))
         thin = per_frame >= 300
         k = 40 if thin or n_patches >= 4000 else max(2, n_patches // 100)
-        if percepts == "thesis":
-            share = THESIS_PRUNE_SHARE if thin else max(20, int(1000 * n_patches / 2_002_200))
-            return cls(
-                features=FeatureConfig(**THESIS_FRONT_END),
-                regions=RegionConfig(border_shift=0),
-                recognition=RecognitionConfig(normalize_by_present=True),
-                percepts=PerceptConfig(
-                    thin=thin,
-                    thin_share=THESIS_THIN_SHARE,
-                    k=k,
-                    min_cluster_size=share,
-                    merge="neighbours",
-                    merge_percepts=THESIS_PERCEPTS,
-                ),
-            )
-        if percepts == "scaled":
-            return cls(
-                percepts=PerceptConfig(
-                    thin=thin, thin_keep=1 / 3, k=k, min_cluster_size=THESIS_PRUNE_SHARE, merge="components"
-                )
-            )
-        merge = "neighbours" if percepts == "literal" else "components"
-        return cls(percepts=PerceptConfig(thin=thin, k=k, min_cluster_size=min_size, merge=merge))
+        return cls(**_setting(percepts, thin, k, min_size, n_patches))
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -392,139 +384,3 @@ class LocationConfig:
             _from_dict(RegionConfig, r),
             _from_dict(RecognitionConfig, data.get("recognition", {})),
         )
-
-
-SEQUENCE_FILTERS = ("hmm", "none")
-
-
-@dataclass(frozen=True)
-class PlaceConfig:
-    """Recognising places by remembered frames in the thesis's 10,000-bin HSV space (beyond the
-    thesis; ``docs/recognition.md``): a frame becomes one colour histogram per image cell, a new
-    frame is compared with every remembered frame, and a causal filter over the remembered tours
-    follows the robot along them.
-
-    Parameters
-    ----------
-    cells : (rows, cols)
-        Image cells, each with its own histogram (3 x 4).
-    hue_bins, sat_bins, val_bins : int
-        The colour bins (the thesis's 100 x 10 x 10).
-    width : int or None, pixels
-        Frames wider than this are resized to it first (area averaging) so the cost and the
-        histograms' noise do not depend on the camera (360). ``None`` keeps every pixel.
-    white_balance : None, "grey_world" or "shades_of_grey"
-        Per-frame colour constancy before binning: scale R, G, B so that their means (grey world)
-        or their 6-norms (shades of grey) are equal ("grey_world").
-    equalize_value : bool
-        Equalise the value channel's histogram before binning, so auto exposure, dusk and
-        sunlight shift no bins (on).
-    soft : bool
-        Soft binning: each pixel shares its weight between the two nearest bins of each channel
-        (8 bins), so JPEG and noise moving a colour across a bin edge change little (off).
-    power : float
-        Cell histograms are raised to this power before L2 normalisation (0.5: the Hellinger
-        kernel, so large uniform walls do not drown the rest).
-    achromatic : "auto", bool
-        Grey footage carries no hue or saturation: ``True`` bins value only; ``"auto"`` does so
-        (with a warning) when the remembered or the new frames are grey (mean saturation
-        below ``grey_saturation``).
-    grey_saturation : float
-        Mean saturation under which a frame counts as grey.
-    sequence : "hmm" or "none"
-        The causal filter over remembered frames (an HMM forward pass whose transitions follow
-        the order in which each tour was driven), or single frames.
-    sharpness : float
-        Emission ``exp(sharpness * z)`` with ``z`` the frame's similarity to a remembered frame
-        in standard deviations above its mean over all remembered frames (0.35: gentle, so the
-        sequence decides over many frames rather than one frame over the sequence).
-    steps : tuple of float
-        Per frame, the probabilities that the robot advances 0, 1, 2, ... remembered frames along
-        a tour (summing to 1; ``stay`` is the first, ``max_step`` the last index). The default,
-        (0.15, 0.7, 0.15), expects the robot at about the remembered tour's speed (one frame per
-        frame on average, 0 to 2 at a time); set it for a robot that drives faster or slower.
-    jump : float
-        Probability per frame of a jump to any remembered frame (relocalisation; 1e-8: a lost
-        filter re-finds the route within some tens of frames of a clear match).
-    """
-
-    cells: tuple[int, int] = (3, 4)
-    hue_bins: int = 100
-    sat_bins: int = 10
-    val_bins: int = 10
-    width: int | None = 360
-    white_balance: str | None = "grey_world"
-    equalize_value: bool = True
-    soft: bool = False
-    power: float = 0.5
-    achromatic: Any = "auto"
-    grey_saturation: float = 0.02
-    sequence: str = "hmm"
-    sharpness: float = 0.35
-    steps: tuple[float, ...] = (0.15, 0.7, 0.15)
-    jump: float = 1e-8
-
-    def __post_init__(self) -> None:
-        owner = "PlaceConfig"
-        if not (isinstance(self.cells, (tuple, list)) and len(self.cells) == 2):
-            raise ValueError(f"{owner}.cells must be (rows, cols); got {self.cells!r}")
-        object.__setattr__(self, "cells", tuple(check_positive_int(c, "cells", owner) for c in self.cells))
-        for name in ("hue_bins", "sat_bins", "val_bins"):
-            if check_positive_int(getattr(self, name), name, owner) > 256:
-                raise ValueError(f"{owner}.{name} must be <= 256; got {getattr(self, name)}")
-        if self.width is not None:
-            check_positive_int(self.width, "width", owner, minimum=16)
-        if self.white_balance not in WHITE_BALANCE:
-            raise ValueError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
-        for name in ("equalize_value", "soft"):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{owner}.{name} must be a bool; got {describe(getattr(self, name))}")
-        if self.achromatic not in ("auto", True, False):
-            raise ValueError(f"{owner}.achromatic must be 'auto', True or False; got {self.achromatic!r}")
-        if self.sequence not in SEQUENCE_FILTERS:
-            raise ValueError(f"{owner}.sequence must be one of {SEQUENCE_FILTERS}; got {self.sequence!r}")
-        for name in ("power", "sharpness"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{owner}.{name} must be a number > 0; got {describe(v)}")
-        steps = tuple(float(x) for x in self.steps) if isinstance(self.steps, (tuple, list)) else ()
-        if len(steps) < 2 or min(steps) < 0 or not np.isfinite(steps).all() or abs(sum(steps) - 1) > 1e-6:
-            raise ValueError(
-                f"{owner}.steps must be >= 2 probabilities (advance 0, 1, ... frames) summing to 1; got {self.steps!r}"
-            )
-        object.__setattr__(self, "steps", steps)
-        check_fraction(self.jump, "jump", owner)
-        check_fraction(self.grey_saturation, "grey_saturation", owner)
-
-    @property
-    def n_bins(self) -> int:
-        return self.hue_bins * self.sat_bins * self.val_bins
-
-    @property
-    def stay(self) -> float:
-        """Probability of staying on the same remembered frame."""
-        return self.steps[0]
-
-    @property
-    def max_step(self) -> int:
-        """The most remembered frames the robot may advance in one frame."""
-        return len(self.steps) - 1
-
-    @property
-    def n_features(self) -> int:
-        """Length of a frame's descriptor: one histogram per cell."""
-        return self.cells[0] * self.cells[1] * self.n_bins
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["cells"] = list(self.cells)
-        d["steps"] = list(self.steps)
-        return d
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> PlaceConfig:
-        data = dict(data)
-        for k in ("cells", "steps"):
-            if k in data:
-                data[k] = tuple(data[k])
-        return _from_dict(cls, data)
