@@ -259,7 +259,9 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     sunlit stretch gives a sunny drive: ``--split`` cuts that region, names the piece by its hallway
     and the saved model keeps it; training on both tours with ``--split`` makes the same cut. On the
     plain world (``--no-details``), as ``tests/test_splits.py``: with the fittings, training on both
-    tours cuts twice."""
+    tours cuts twice. The setting is ``--percepts components``: under the thesis's setting the front
+    end's grey world takes the sunlight's colour away, the sunny tour's curve has no border the cloudy
+    one lacks, and there is nothing to split (``benchmarks/bench_split.py``)."""
     import hdloc
 
     size = ["--frames", "200", "--width", "240", "--height", "160", "--route", "partial", "--no-progress"]
@@ -267,7 +269,7 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     cloudy, sunny, m = tmp_path / "cloudy", tmp_path / "sunny", tmp_path / "m.npz"
     assert _cli("tour", *size, "--day", "cloudy", "--seed", "0", "--out", cloudy) == 0
     assert _cli("tour", *size, "--day", "sunny", "--seed", "1", "--out", sunny) == 0
-    assert _cli("train", cloudy, "--out", m) == 0
+    assert _cli("train", cloudy, "--percepts", "components", "--out", m) == 0
     before = hdloc.load_model(m)
     rep, taught = tmp_path / "rep", tmp_path / "taught.npz"
     assert _cli("novelty", "--model", m, sunny, "--split", "--report", rep, "--save-model", taught) == 0
@@ -281,7 +283,7 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     tr = after.training_regions(200)
     assert tr[sp["training_borders"][0]] == sp["regions"][1] and tr[lo] == sp["region"]
     assert after.info_.learned_hallways[str(sp["regions"][1])] == "H2"
-    assert _cli("train", cloudy, sunny, "--split", "--out", tmp_path / "m2.npz") == 0
+    assert _cli("train", cloudy, sunny, "--split", "--percepts", "components", "--out", tmp_path / "m2.npz") == 0
     assert "split region" in capsys.readouterr().out
     both = hdloc.load_model(tmp_path / "m2.npz")
     assert both.n_regions == before.n_regions + 1 and both.info_.n_tours == 2
