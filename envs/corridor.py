@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sim_worlds import FrameRenderer, TourGenerator, TourSpec, get_world
+from sim_worlds.errors import SpecError
 from sim_worlds.objects import ObjectPlacement
 from sim_worlds.route import FEET
 from sim_worlds.truth import truth_row
@@ -52,7 +53,7 @@ class _Base(gym.Env):
         details: bool = True,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
+            raise SpecError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
         self.render_mode = render_mode
         # validates world, day, size and objects now, without building anything
         from sim_worlds import world_building, world_floor
@@ -163,7 +164,7 @@ class CorridorTourEnv(_Base):
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
         routes = self._building.routes if self._building is not None else self._plan.routes
         if route not in routes:
-            raise ValueError(f"unknown route {route!r} on {world!r}; choose one of {sorted(routes)}")
+            raise SpecError(f"unknown route {route!r} on {world!r}; choose one of {sorted(routes)}")
         self._kw = dict(
             world=world,
             day=day,
@@ -178,11 +179,11 @@ class CorridorTourEnv(_Base):
         if max_frames is not None and (
             isinstance(max_frames, bool) or not isinstance(max_frames, (int, np.integer)) or max_frames < 1
         ):
-            raise ValueError(f"CorridorTourEnv: max_frames must be None or an int >= 1; got {max_frames!r}")
+            raise SpecError(f"CorridorTourEnv: max_frames must be None or an int >= 1; got {max_frames!r}")
         if isinstance(frames_per_metre, bool) or not isinstance(frames_per_metre, (int, float)):
-            raise ValueError(f"CorridorTourEnv: frames_per_metre must be a number; got {frames_per_metre!r}")
+            raise SpecError(f"CorridorTourEnv: frames_per_metre must be a number; got {frames_per_metre!r}")
         if not (np.isfinite(frames_per_metre) and 0 < frames_per_metre <= 100):
-            raise ValueError(f"CorridorTourEnv: frames_per_metre must be in (0, 100]; got {frames_per_metre!r}")
+            raise SpecError(f"CorridorTourEnv: frames_per_metre must be in (0, 100]; got {frames_per_metre!r}")
         self.max_frames = max_frames
         self.action_space = spaces.Discrete(1)
         self._gen: TourGenerator | None = None
@@ -220,7 +221,7 @@ class CorridorTourEnv(_Base):
         if self._gen is None:
             raise RuntimeError("call reset() before step()")
         if not self.action_space.contains(action):
-            raise ValueError(f"action must be in {self.action_space}; got {action!r}")
+            raise SpecError(f"action must be in {self.action_space}; got {action!r}")
         n = len(self._gen)
         if self._i >= n - 1:
             raise RuntimeError("the tour is over (terminated); call reset()")
@@ -289,7 +290,7 @@ class CorridorNavEnv(_Base):
         self.floors = [p.level for p in self._plans]
         self._lifts = self._building is not None and bool(self._building.lifts)
         if goal is not None and goal not in self.hallways:
-            raise ValueError(f"unknown goal hallway {goal!r}; choose one of {self.hallways}")
+            raise SpecError(f"unknown goal hallway {goal!r}; choose one of {self.hallways}")
         self.goal_fixed = goal
         self._goal_choices = loop or self.hallways
         self.continuous = bool(continuous)
@@ -302,9 +303,9 @@ class CorridorNavEnv(_Base):
             self.observation_space = spaces.Dict({"frame": base, "goal": spaces.Discrete(len(self.hallways))})
         for name, v in (("step_m", step_m), ("turn_deg", turn_deg)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"CorridorNavEnv: {name} must be a finite number > 0; got {v!r}")
+                raise SpecError(f"CorridorNavEnv: {name} must be a finite number > 0; got {v!r}")
         if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise ValueError(f"CorridorNavEnv: max_steps must be an int >= 1; got {max_steps!r}")
+            raise SpecError(f"CorridorNavEnv: max_steps must be an int >= 1; got {max_steps!r}")
         self.step_m, self.turn = float(step_m), np.deg2rad(turn_deg)
         self.max_steps = int(max_steps)
         self._worlds: dict = {}  # level (None: a one-floor world) -> (world, renderer)
@@ -392,7 +393,7 @@ class CorridorNavEnv(_Base):
             if here != g:
                 break
         if g not in self.hallways:
-            raise ValueError(f"unknown goal hallway {g!r}; choose one of {self.hallways}")
+            raise SpecError(f"unknown goal hallway {g!r}; choose one of {self.hallways}")
         self._goal = self.hallways.index(g)
         self._pose = (float(x), float(y), (yaw + np.pi) % (2 * np.pi) - np.pi)
         self._steps = 0
@@ -403,7 +404,7 @@ class CorridorNavEnv(_Base):
         if self._pose is None:
             raise RuntimeError("call reset() before step()")
         if not self.action_space.contains(np.asarray(action, np.float32) if self.continuous else action):
-            raise ValueError(f"action must be in {self.action_space}; got {action!r}")
+            raise SpecError(f"action must be in {self.action_space}; got {action!r}")
         x, y, yaw = self._pose
         if self.continuous:
             fwd, turn = float(action[0]), float(action[1])

@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hdloc.errors import InputError
 from sim_worlds.route import FEET
 from sim_worlds.truth import truth_row
 
@@ -26,7 +27,7 @@ def _frame_space(space: gym.Space) -> tuple[spaces.Box, str | None]:
         return space, None
     if isinstance(space, spaces.Dict) and "frame" in space.spaces and is_rgb(space.spaces["frame"]):
         return space.spaces["frame"], "frame"
-    raise ValueError(
+    raise InputError(
         "the wrapped environment's observations must be RGB frames (Box (H, W, 3) uint8, or a Dict with such a "
         f"'frame'); got {space}"
     )
@@ -35,13 +36,13 @@ def _frame_space(space: gym.Space) -> tuple[spaces.Box, str | None]:
 def _check_monitor(novelty, model, h: int, w: int) -> None:
     """A NoveltyMonitor fit for this environment: frames of its size, and its own model when it learns."""
     if tuple(novelty.model.frame_shape_) != (h, w):
-        raise ValueError(
+        raise InputError(
             "the novelty monitor's model was trained on "
             f"{novelty.model.frame_shape_[1]}x{novelty.model.frame_shape_[0]} frames but the environment "
             f"renders {w}x{h}"
         )
     if novelty.model is model and novelty.learn:
-        raise ValueError(
+        raise InputError(
             "the novelty monitor learns (it adds regions and percepts to its model): give it its own copy of "
             "the model (copy.deepcopy), or learn=False"
         )

@@ -14,15 +14,16 @@ from __future__ import annotations
 
 import importlib
 
-from ._core.errors import (
+from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
+from .errors import (
     HdlocError,
     IncompatibleFramesError,
     InputError,
+    InputTypeError,
     MissingDependencyError,
     ModelFormatError,
     NotFittedError,
 )
-from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
 from .features import PatchFeatures, extract_features
 from .novelty import MonitorConfig, NoveltyConfig, NoveltyMonitor, NoveltyStep
 from .recognition import (
@@ -67,6 +68,7 @@ __all__ = [
     "NotFittedError",
     "MissingDependencyError",
     "InputError",
+    "InputTypeError",
 ]
 
 # Names whose home is a subpackage, still reachable here for existing code (``hdloc.FrameMemory``

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._core.errors import HdlocError
+from ._core.errors import InputError
 from ._core.outputs import METRICS_VERSION, OutputDir
 from ._core.outputs import write_json as _write_json
 from ._core.tours import open_tour
@@ -122,7 +122,7 @@ def run_experiment(
         )
     if config.real is not None:  # before hours of work: the footage must be there and readable
         if not Path(config.real).exists():
-            raise HdlocError(f"--real {config.real}: no such folder or video of real footage")
+            raise InputError(f"--real {config.real}: no such folder or video of real footage")
         open_tour(config.real)
     out_dir = OutputDir(config.out, config.force)
     root = out_dir.prepare()  # after the specs are checked: a bad world loses nothing

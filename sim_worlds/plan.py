@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import SpecError
+
 __all__ = [
     "WallStyle",
     "TileStyle",
@@ -186,7 +188,7 @@ def door_side(rect: tuple[float, float, float, float], door: tuple[float, float]
             return n
     if abs(dx - x1) < 1e-6:
         return (1.0, 0.0)
-    raise ValueError(f"the door {door} is not on a side of {rect}")
+    raise SpecError(f"the door {door} is not on a side of {rect}")
 
 
 @dataclass(frozen=True)

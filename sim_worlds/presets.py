@@ -222,7 +222,7 @@ def procedural_building(seed: int, n_floors: int = 2, palette: str = "random") -
     """A valid building of ``n_floors`` rectangular loops, each of 4–6 hallways, from ``seed``,
     painted from ``palette`` (:data:`PALETTES`; the layout does not depend on it)."""
     if n_floors < 1:
-        raise ValueError(f"procedural_building: n_floors must be >= 1; got {n_floors}")
+        raise SpecError(f"procedural_building: n_floors must be >= 1; got {n_floors}")
     if palette not in PALETTES:
         raise SpecError(f"procedural_building: palette must be one of {PALETTES}; got {palette!r}")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))

@@ -13,6 +13,8 @@ import os
 
 import numpy as np
 
+from .errors import SpecError
+
 log = logging.getLogger(__name__)
 
 ALLOWED = ("egl", "osmesa", "glfw")
@@ -160,7 +162,7 @@ class SampledRenderer:
 
     def __init__(self, frames: FrameRenderer, sample: int) -> None:
         if sample < 1 or frames.width % sample or frames.height % sample:
-            raise ValueError(f"sample must divide the frame size {frames.width}x{frames.height}; got {sample}")
+            raise SpecError(f"sample must divide the frame size {frames.width}x{frames.height}; got {sample}")
         self.frames, self.sample = frames, int(sample)
         self.width, self.height = frames.width // sample, frames.height // sample
 

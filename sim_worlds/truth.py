@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from ._grid import GEOM_KINDS, GRID_HOP, GRID_PATCH
+from .errors import SpecError
 
 if TYPE_CHECKING:  # reading and writing truth rows does not need mujoco
     from .world import World
@@ -352,7 +353,7 @@ def lookalike_of(
         if b is None:
             return [world_floor(world)] * n
         if floors is None:
-            raise ValueError(f"{world!r} is a building of several floors: give each frame's floor")
+            raise SpecError(f"{world!r} is a building of several floors: give each frame's floor")
         storeys = {fp.level: fp for fp in b.storeys()}
         return [storeys[int(f)] for f in floors]
 

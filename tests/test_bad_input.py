@@ -528,3 +528,30 @@ def test_force_after_a_killed_run_clears_only_what_that_run_wrote(tmp_path):
     with pytest.raises(HdlocError, match="did not write"):
         OutputDir(out, force=True).prepare()
     assert (out / "yours.txt").read_text() == "keep"
+
+
+def test_the_library_raises_its_own_input_errors():
+    """The one error rule: bad input raises ``InputError`` (a ``ValueError``) or ``InputTypeError`` (a
+    ``TypeError``), never a bare one, and never the base class itself; sim_worlds raises its own
+    ``SpecError``. A new ``raise ValueError(`` anywhere in the packages fails here."""
+    root = Path(__file__).resolve().parents[1]
+    bare = re.compile(r"raise (ValueError|TypeError|HdlocError|SimWorldsError)\(")
+    found = []
+    for pkg in ("hdloc", "sim_worlds", "envs"):
+        for p in sorted((root / pkg).rglob("*.py")):
+            for k, line in enumerate(p.read_text().splitlines(), 1):
+                if bare.search(line) and not line.lstrip().startswith("#"):
+                    found.append(f"{p.relative_to(root)}:{k}: {line.strip()}")
+    allowed = {"sim_worlds/__main__.py"}  # a ValueError caught on the next line and re-raised as SpecError
+    assert [f for f in found if f.split(":")[0] not in allowed] == []
+
+
+def test_the_public_errors_module_names_the_rule():
+    import hdloc
+    import hdloc.errors as errors
+
+    assert issubclass(errors.InputError, ValueError) and issubclass(errors.InputTypeError, TypeError)
+    assert issubclass(errors.InputTypeError, errors.InputError) and issubclass(errors.InputError, errors.HdlocError)
+    assert errors.NotFittedError is hdloc.NotFittedError
+    with pytest.raises(errors.NotFittedError, match="this LocationModel is not trained yet"):
+        hdloc.LocationModel().recognize(np.zeros((64, 64, 3), np.uint8))

@@ -226,3 +226,19 @@ def test_a_loaded_monitor_can_be_told_not_to_learn(world_model, tmp_path):
     assert hdloc.NoveltyMonitor.load(path).learn
     quiet = hdloc.NoveltyMonitor.load(path, learn=False)
     assert not quiet.learn and quiet.config.lighting is False and quiet.lighting is None
+
+
+def test_one_bad_frame_one_error_whichever_call(monitor):
+    """A float frame is an ``InputTypeError`` and a frame of another size an
+    ``IncompatibleFramesError`` from the model, the monitor's step and its split check alike."""
+    from hdloc.errors import IncompatibleFramesError, InputTypeError
+
+    model = monitor.model
+    h, w = model.frame_shape_
+    floats = np.zeros((h, w, 3), np.float32)
+    small = np.zeros((h // 2, w // 2, 3), np.uint8)
+    for call in (model.recognize, monitor.step, lambda f: monitor.find_splits([f])):
+        with pytest.raises(InputTypeError, match="dtype uint8"):
+            call(floats)
+        with pytest.raises(IncompatibleFramesError, match=f"{w // 2}x{h // 2}"):
+            call(small)

@@ -109,7 +109,9 @@ def test_split_checks_its_input(cloudy_and_sunny):
     mon, tours = cloudy_and_sunny
     with pytest.raises(hdloc.HdlocError, match="empty"):
         mon.find_splits([])
-    with pytest.raises(hdloc.HdlocError, match="uint8 RGB"):
+    with pytest.raises(hdloc.errors.IncompatibleFramesError, match=r"frames\[0\]: 100x160"):
+        mon.find_splits([np.ascontiguousarray(tours["sunny"][0][:, :100])])
+    with pytest.raises(hdloc.errors.InputError, match="C-contiguous"):
         mon.find_splits([tours["sunny"][0][:, :100]])
     with pytest.raises(hdloc.HdlocError, match="more than"):
         mon.find_splits(tours["sunny"][:50])

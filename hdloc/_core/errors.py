@@ -1,6 +1,15 @@
-"""The errors hdloc raises, in one shallow module (after ``gymnasium/error.py``)."""
+"""The error types, for the library's own modules: defined in the public :mod:`hdloc.errors`, a
+leaf module that imports nothing of hdloc."""
 
-from __future__ import annotations
+from ..errors import (
+    HdlocError,
+    IncompatibleFramesError,
+    InputError,
+    InputTypeError,
+    MissingDependencyError,
+    ModelFormatError,
+    NotFittedError,
+)
 
 __all__ = [
     "HdlocError",
@@ -11,38 +20,3 @@ __all__ = [
     "InputError",
     "InputTypeError",
 ]
-
-
-class HdlocError(Exception):
-    """Base class of every error hdloc raises on purpose."""
-
-
-class NotFittedError(HdlocError, ValueError):
-    """An estimator was used before ``fit`` (or training) gave it its fitted attributes."""
-
-
-class MissingDependencyError(HdlocError, ImportError):
-    """An optional package is needed; the message carries the command that installs it."""
-
-    def __init__(self, package: str, purpose: str, extra: str | None = None) -> None:
-        cmd = f'pip install "hdloc[{extra}]"' if extra else f"pip install {package}"
-        super().__init__(f"{purpose} needs the optional package {package!r}; install it with: {cmd}")
-        self.package = package
-        self.install_command = cmd
-
-
-class ModelFormatError(HdlocError, ValueError):
-    """A saved model file is corrupt, truncated, or of another format version."""
-
-
-class IncompatibleFramesError(HdlocError, ValueError):
-    """Frames do not match what a model was trained on (size, bin layout)."""
-
-
-class InputError(HdlocError, ValueError):
-    """An argument or an input (a frame, an array, a setting) that hdloc cannot use; the message
-    names it and says what it must be."""
-
-
-class InputTypeError(InputError, TypeError):
-    """An argument or an input of the wrong type."""

@@ -4,13 +4,12 @@ interrupt loses nothing (temporary name, then rename), and reading them with cle
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_open
 from .errors import ModelFormatError
 
 __all__ = ["save_npz_atomic", "load_npz"]
@@ -20,16 +19,8 @@ def save_npz_atomic(path, arrays: dict):
     """Write ``arrays`` as one ``.npz`` (no pickle) to a temporary name beside ``path`` and rename
     it, so an interrupted write leaves any earlier file intact. Returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "wb") as f:
+        np.savez(f, **arrays)
     return path
 
 

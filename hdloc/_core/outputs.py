@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import HdlocError
+from .atomic import write_text_atomic
+from .errors import InputError, InputTypeError
 
 __all__ = ["METRICS_VERSION", "MANIFEST", "OutputDir", "check_new_file", "write_json"]
 
@@ -36,11 +37,11 @@ class OutputDir:
     def _to_remove(self) -> list[Path]:
         p = self.path
         if p.exists() and not p.is_dir():
-            raise HdlocError(f"{p} is a file, not a directory; choose a directory for the output")
+            raise InputError(f"{p} is a file, not a directory; choose a directory for the output")
         if not p.exists() or not any(p.iterdir()):
             return []
         if not self.force:
-            raise HdlocError(
+            raise InputError(
                 f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another "
                 "directory"
             )
@@ -51,7 +52,7 @@ class OutputDir:
         foreign = sorted(present - written)
         if foreign:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
-            raise HdlocError(
+            raise InputError(
                 f"{p} holds files hdloc did not write ({foreign[0]}{more}); --force clears only hdloc's own outputs: "
                 "choose another directory"
             )
@@ -95,7 +96,7 @@ def _read_manifest(p: Path) -> tuple[set[str], float | None]:
         if started is not None and not isinstance(started, (int, float)):
             raise TypeError
     except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
-        raise HdlocError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
+        raise InputError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
     return {f for f in files if isinstance(f, str)}, started
 
 
@@ -105,15 +106,13 @@ def check_new_file(path: str | os.PathLike | None, force: bool) -> None:
         return
     p = Path(path)
     if p.is_dir():
-        raise HdlocError(f"{p} is a directory; name a file")
+        raise InputError(f"{p} is a directory; name a file")
     if p.exists() and not force:
-        raise HdlocError(f"{p} exists; pass --force to overwrite it")
+        raise InputError(f"{p} exists; pass --force to overwrite it")
 
 
 def write_json(path: Path, data) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=_json_default))
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(data, indent=1, default=_json_default))
 
 
 def _json_default(o):
@@ -123,4 +122,4 @@ def _json_default(o):
         return float(o)
     if isinstance(o, np.ndarray):
         return o.tolist()
-    raise TypeError(type(o).__name__)
+    raise InputTypeError(type(o).__name__)

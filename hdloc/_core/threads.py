@@ -13,6 +13,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["THREADS", "pool", "set_threads", "split_by_work"]
 
 #: threads a kernel call may use (default: 2, or 1 on a one-core machine); results do not depend on it
@@ -24,7 +26,7 @@ def set_threads(n: int) -> int:
     """Set :data:`THREADS`; returns the previous number."""
     global THREADS
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"threads must be an int >= 1; got {n!r}")
+        raise InputError(f"threads must be an int >= 1; got {n!r}")
     prev, THREADS = THREADS, n
     return prev
 

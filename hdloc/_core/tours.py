@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import HdlocError
+from .errors import InputError
 from .validation import check_frame_size
 
 __all__ = ["sim_worlds", "open_tour", "check_size", "frame_size", "lookalike_column", "hard_objects"]
@@ -15,19 +15,19 @@ def sim_worlds():
     try:
         import sim_worlds as module
     except ImportError as exc:  # pragma: no cover - ships with hdloc
-        raise HdlocError(f"this command needs the sim_worlds package (it ships with hdloc): {exc}") from exc
+        raise InputError(f"this command needs the sim_worlds package (it ships with hdloc): {exc}") from exc
     return module
 
 
 def open_tour(path: str | Path, need_truth: bool = False):
     tour = sim_worlds().read_tour(path)
     if need_truth and not tour.has_truth:
-        raise HdlocError(
+        raise InputError(
             f"{path} has no ground truth (a plain image folder or video); evaluate needs a tour written by `hdloc "
             "tour` or `python -m sim_worlds tour`"
         )
     if len(tour) == 0:
-        raise HdlocError(f"{path} holds no frames")
+        raise InputError(f"{path} holds no frames")
     return tour
 
 

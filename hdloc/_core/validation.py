@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import IncompatibleFramesError, InputError, InputTypeError
+from .errors import IncompatibleFramesError, InputError, InputTypeError, NotFittedError
 
 
 def describe(x: Any) -> str:
@@ -92,3 +92,11 @@ def check_frame_size(shape, expected, what: str = "frame", against: str = "the m
         raise IncompatibleFramesError(
             f"{what}: {w}x{h}, but {against} {ew}x{eh} frames; resize the frames or train on frames of this size"
         )
+
+
+def check_is_fitted(estimator: Any) -> None:
+    """Raise :class:`NotFittedError` when ``estimator`` has not been fitted: its class names the
+    attribute that stays ``None`` until then (``_fitted_attribute``) and what to do
+    (``_not_fitted_hint``), after scikit-learn's ``check_is_fitted``."""
+    if getattr(estimator, estimator._fitted_attribute, None) is None:
+        raise NotFittedError(f"this {type(estimator).__name__} {estimator._not_fitted_hint}")

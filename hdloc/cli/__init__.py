@@ -18,6 +18,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._core.errors import InputError
+
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """Warnings on the command line as one ``warning: ...`` line each (not file:line and source)."""
@@ -48,7 +50,7 @@ def _add_experiment(sub) -> None:
     c = sub.add_parser("experiment", help="the main job: Table 4-3 on the default world, with baselines and a report")
     c.add_argument("--out", default="runs/experiment")
     c.add_argument("--force", action="store_true", help="overwrite --out")
-    c.add_argument("--quick", action="store_true", help="360x240 frames (about 8 minutes on two cores)")
+    c.add_argument("--quick", action="store_true", help="360x240 frames (a few minutes on two cores)")
     c.add_argument("--world", default="thesis_floor3")
     c.add_argument("--width", type=int, default=720)
     c.add_argument("--height", type=int, default=480)
@@ -217,15 +219,14 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 def _check_values(a) -> None:
     """Values argparse accepts but no command can use, refused before any work."""
-    from .._core.errors import HdlocError
 
     if getattr(a, "workers", 1) < 1:
-        raise HdlocError(f"--workers must be >= 1; got {a.workers}")
+        raise InputError(f"--workers must be >= 1; got {a.workers}")
     if getattr(a, "tolerance", 0) < 0:
-        raise HdlocError(f"--tolerance must be >= 0; got {a.tolerance}")
+        raise InputError(f"--tolerance must be >= 0; got {a.tolerance}")
     if getattr(a, "seed", 0) < 0:
-        raise HdlocError(f"--seed must be >= 0 (a random seed); got {a.seed}")
+        raise InputError(f"--seed must be >= 0 (a random seed); got {a.seed}")
     for name in ("frames", "width", "height"):
         v = getattr(a, name, None)
         if v is not None and v < 1:
-            raise HdlocError(f"--{name} must be >= 1; got {v}")
+            raise InputError(f"--{name} must be >= 1; got {v}")

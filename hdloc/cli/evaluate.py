@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .._core.errors import HdlocError
+from .._core.errors import InputError
 from ..evaluation import metrics as ev
 from ..evaluation.scoring import _scored
 from ..recognition.model import load_model
@@ -26,7 +26,7 @@ def cmd_evaluate(
     model = load_model(model_path)
     trained = train_tour or (model.info_.trained_on or [None])[0]
     if trained is None:
-        raise HdlocError(
+        raise InputError(
             "the model does not say which tour it was trained on; pass --train-tour to map its regions to hallways"
         )
     mapping = region_mapping(model, open_tour(trained, need_truth=True), by)
@@ -73,16 +73,16 @@ def _labels_csv(tour) -> list | None:
     with open(p, newline="") as f:
         rows = list(csv.DictReader(f))
     if not rows or not {"frame", "label"} <= set(rows[0]):
-        raise HdlocError(f"{p} must have the columns frame,label")
+        raise InputError(f"{p} must have the columns frame,label")
     for k, r in enumerate(rows, 2):
         key = r["frame"].strip()
         i = int(key) if key.isdigit() else (names.index(key) if key in names else None)
         if i is None or not 0 <= i < len(out):
-            raise HdlocError(f"{p} line {k}: no frame {key!r} in {tour.path}")
+            raise InputError(f"{p} line {k}: no frame {key!r} in {tour.path}")
         out[i] = r["label"]
     missing = [i for i, v in enumerate(out) if v is None]
     if missing:
-        raise HdlocError(f"{p} gives no label for {len(missing)} frame(s), the first {missing[0]}")
+        raise InputError(f"{p} gives no label for {len(missing)} frame(s), the first {missing[0]}")
     return out
 
 
@@ -94,7 +94,7 @@ def cmd_correspondence(
     from ..evaluation.correspondence import Correspondence, best_method, run_methods
 
     if tolerance < 0:
-        raise HdlocError(f"--tolerance must be >= 0; got {tolerance}")
+        raise InputError(f"--tolerance must be >= 0; got {tolerance}")
     rep = OutputDir(report, force) if report else None
     if rep is not None:
         rep.check()
@@ -111,7 +111,7 @@ def cmd_correspondence(
             _check_size(tour, q, model)
         q_labels = _labels_csv(tour)
         if (ref_labels is None) != (q_labels is None):
-            raise HdlocError(f"labels.csv is beside only one of {reference} and {q}: give it for both or neither")
+            raise InputError(f"labels.csv is beside only one of {reference} and {q}: give it for both or neither")
         truth = Correspondence(len(ref_frames), tolerance, ref_labels, q_labels)
         res = run_methods(ref_frames, list(tour.frames()), truth, model)
         best = best_method(res)

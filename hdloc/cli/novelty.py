@@ -6,7 +6,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .._core.errors import HdlocError
+from .._core.atomic import write_text_atomic
+from .._core.errors import InputError
 from .._core.tours import hard_objects, lookalike_column
 from ..evaluation import metrics as ev
 from ..evaluation.novelty import novelty_truth
@@ -43,14 +44,14 @@ def cmd_novelty(
     (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route)."""
     check_new_file(save_model, force)
     if save_monitor is not None and Path(save_monitor).exists() and not force:
-        raise HdlocError(f"{save_monitor} exists; pass --force to overwrite it")
+        raise InputError(f"{save_monitor} exists; pass --force to overwrite it")
     rep = OutputDir(report, force) if report else None
     if rep is not None:
         rep.check()
     if (model_path is None) == (monitor_path is None):
-        raise HdlocError("give either --model (the monitor is built from its training tour) or --monitor (a saved one)")
+        raise InputError("give either --model (the monitor is built from its training tour) or --monitor (a saved one)")
     if split and not learn:
-        raise HdlocError("--split changes the model; --no-learn promises not to: drop one of them")
+        raise InputError("--split changes the model; --no-learn promises not to: drop one of them")
     monitor, model, trained, train = _open_monitor(model_path, monitor_path, train_tour, learn, lighting)
     opened = [
         (name, _check_size(open_tour(name), name, model)) for name in tours
@@ -123,7 +124,7 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
         model = load_model(model_path)
     trained = train_tour or (model.info_.trained_on or [None])[0]
     if trained is None and monitor_path is None:
-        raise HdlocError(
+        raise InputError(
             "the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that "
             "tour's frames)"
         )
@@ -360,9 +361,7 @@ def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: li
     lines += [f"![{p}]({p})" for p in pics]
     md = rep / "report.md"
     prev = md.read_text() if md.exists() else "# Novelty\n"
-    tmp = md.with_suffix(".tmp")
-    tmp.write_text(prev + f"\n## {name}\n\n" + "\n\n".join(lines) + "\n")
-    tmp.replace(md)
+    write_text_atomic(md, prev + f"\n## {name}\n\n" + "\n\n".join(lines) + "\n")
 
 
 def run(a) -> None:

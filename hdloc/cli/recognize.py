@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._core.atomic import atomic_open, write_text_atomic
 from ..recognition.model import load_model
 from ._common import check_new_file, open_tour
 
@@ -57,17 +58,15 @@ def cmd_recognize(model_path: str, source: str, out: str | None, force: bool = F
             print(row["frame"], row["region"], f"{row['best_distance']:.4f}", f"{row['novel_fraction']:.3f}")
         return None
     p = Path(out)
-    tmp = p.with_name(p.name + ".tmp")
     if p.suffix == ".json":
-        tmp.write_text(
-            json.dumps({"model": model_path, "source": source, "ms_per_frame": ms, "frames": rows}, indent=1)
+        write_text_atomic(
+            p, json.dumps({"model": model_path, "source": source, "ms_per_frame": ms, "frames": rows}, indent=1)
         )
     else:
-        with open(tmp, "w", newline="") as f:
+        with atomic_open(p, "w", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=list(rows[0]))
             wr.writeheader()
             wr.writerows(rows)
-    tmp.replace(p)
     return p
 
 

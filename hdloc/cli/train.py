@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .._core.errors import HdlocError
+from .._core.errors import InputError
 from ..config import LocationConfig
 from ..recognition.training import train_location_model
 from ._common import _check_size, _size, check_new_file, open_tour
@@ -27,7 +27,7 @@ def cmd_train(
     out_p = Path(out)
     check_new_file(out_p, force)
     if split and oracle:
-        raise HdlocError(
+        raise InputError(
             "--split cuts discovered regions; the oracle's regions are the true ones: drop one of --split, "
             "--oracle-regions"
         )
@@ -48,7 +48,7 @@ def cmd_train(
         tour = open_tour(t, need_truth=oracle)
         lab = [names.index(x) if x in names else -1 for x in tour.column(by)] if oracle else None
         if lab is not None and min(lab) < 0:
-            raise HdlocError(f"{t} visits {by}s the first tour does not; oracle regions need the same {by}s")
+            raise InputError(f"{t} visits {by}s the first tour does not; oracle regions need the same {by}s")
         if monitor is not None:
             _check_size(tour, t, model)
             for c in monitor.split_regions(tour.frames(), progress=True):

@@ -21,6 +21,8 @@ from collections import deque
 import cv2
 import numpy as np
 
+from .._core.errors import InputError
+
 __all__ = ["GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
 
 
@@ -29,7 +31,7 @@ class GlobalHistogram:
 
     def __init__(self, mode: str = "mean", bins=(16, 4, 4)) -> None:
         if mode not in ("mean", "frame"):
-            raise ValueError(f"GlobalHistogram.mode must be 'mean' or 'frame'; got {mode!r}")
+            raise InputError(f"GlobalHistogram.mode must be 'mean' or 'frame'; got {mode!r}")
         self.mode, self.bins = mode, bins
         if mode == "frame":
             self.name = "global HSV histogram, nearest frame"

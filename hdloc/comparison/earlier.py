@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._core.errors import InputError
 from .._core.sparse import nearest_rows, postings, row_index
 from .._core.units import chord_distance
 from ..features.extract import PatchFeatures, csr_rows
@@ -33,7 +34,7 @@ class LabelledVectors:
         self.labels = np.asarray(labels, np.int64)
         self.n_features = int(n_features)
         if self.labels.shape != (indptr.shape[0] - 1,):
-            raise ValueError(
+            raise InputError(
                 f"labels must give one label per vector ({indptr.shape[0] - 1}); got shape {self.labels.shape}"
             )
 
@@ -109,7 +110,7 @@ class SearchTree:
         self.min_leaf, self.max_depth, self.mle = int(min_leaf), int(max_depth), bool(mle)
         self.kmeans_iters, self.checks = int(kmeans_iters), int(checks)
         if self.min_leaf < 1 or self.max_depth < 0 or self.kmeans_iters < 0:
-            raise ValueError(
+            raise InputError(
                 f"min_leaf must be >= 1, max_depth and kmeans_iters >= 0; got {min_leaf}, {max_depth}, {kmeans_iters}"
             )
         self.rng = np.random.default_rng(seed)
@@ -199,7 +200,7 @@ class SearchTree:
     def insert(self, data: LabelledVectors) -> SearchTree:
         """Add training vectors: each goes down to its leaf; grown impure leaves are split."""
         if data.n_features != self.data.n_features:
-            raise ValueError(f"the new vectors have {data.n_features} bins, the tree's {self.data.n_features}")
+            raise InputError(f"the new vectors have {data.n_features} bins, the tree's {self.data.n_features}")
         old = len(self.data)
         d = self.data
         ip = np.concatenate([d.indptr, data.indptr[1:] + d.indptr[-1]])

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .._core.errors import InputError
+from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
 from ._common import EXPOSURES, MERGE_RULES, WHITE_BALANCE, _from_dict
 from .places import PlaceConfig
@@ -82,11 +82,11 @@ class FeatureConfig:
         for name in ("hue_bins", "sat_bins", "val_bins"):
             n = check_positive_int(getattr(self, name), name, owner)
             if n > 256:
-                raise ValueError(f"{owner}.{name} must be <= 256 (a uint8 channel has 256 levels); got {n}")
+                raise InputError(f"{owner}.{name} must be <= 256 (a uint8 channel has 256 levels); got {n}")
         if not isinstance(self.texture, bool):
-            raise TypeError(f"{owner}.texture must be a bool; got {describe(self.texture)}")
+            raise InputTypeError(f"{owner}.texture must be a bool; got {describe(self.texture)}")
         if not isinstance(self.texture_weight, (int, float)) or not self.texture_weight > 0:
-            raise ValueError(f"{owner}.texture_weight must be a number > 0; got {describe(self.texture_weight)}")
+            raise InputError(f"{owner}.texture_weight must be a number > 0; got {describe(self.texture_weight)}")
         if self.achromatic_saturation is not None:
             check_fraction(self.achromatic_saturation, "achromatic_saturation", owner, open_low=True)
 
@@ -169,9 +169,9 @@ class PerceptConfig:
         check_positive_int(self.k, "k", owner)
         check_positive_int(self.max_iter, "max_iter", owner)
         if not self.thin_divisor > 0:
-            raise ValueError(f"{owner}.thin_divisor must be > 0; got {self.thin_divisor}")
+            raise InputError(f"{owner}.thin_divisor must be > 0; got {self.thin_divisor}")
         if self.thin_keep is not None and not (isinstance(self.thin_keep, (int, float)) and 0 < self.thin_keep <= 1):
-            raise ValueError(f"{owner}.thin_keep must be None or a share in (0, 1]; got {self.thin_keep!r}")
+            raise InputError(f"{owner}.thin_keep must be None or a share in (0, 1]; got {self.thin_keep!r}")
         if self.thin_share is not None and not (isinstance(self.thin_share, (int, float)) and 0 < self.thin_share <= 1):
             raise InputError(f"{owner}.thin_share must be None or a share in (0, 1]; got {self.thin_share!r}")
         if self.merge_percepts is not None:
@@ -190,9 +190,9 @@ class PerceptConfig:
             raise InputError(f"{owner}.merge must be one of {MERGE_RULES}; got {self.merge!r}")
         m = self.min_cluster_size
         if isinstance(m, bool) or not isinstance(m, (int, float)) or m < 0 or (isinstance(m, float) and m >= 1):
-            raise ValueError(f"{owner}.min_cluster_size must be an int >= 0 or a fraction in (0, 1); got {m!r}")
+            raise InputError(f"{owner}.min_cluster_size must be an int >= 0 or a fraction in (0, 1); got {m!r}")
         if not 0 <= self.merge_distance <= 2:
-            raise ValueError(f"{owner}.merge_distance must be in [0, 2] (unit vectors); got {self.merge_distance}")
+            raise InputError(f"{owner}.merge_distance must be in [0, 2] (unit vectors); got {self.merge_distance}")
 
     def min_members(self, n_vectors: int) -> int:
         m = self.min_cluster_size
@@ -235,13 +235,13 @@ class RegionConfig:
     def __post_init__(self) -> None:
         owner = "RegionConfig"
         if not self.lags or any((not isinstance(v, int)) or v < 1 for v in self.lags):
-            raise ValueError(f"{owner}.lags must be positive ints; got {self.lags!r}")
+            raise InputError(f"{owner}.lags must be positive ints; got {self.lags!r}")
         check_positive_int(self.smooth, "smooth", owner)
         check_positive_int(self.min_region_frames, "min_region_frames", owner)
         if self.method not in ("prominence", "seed"):
-            raise ValueError(f"{owner}.method must be 'prominence' or 'seed'; got {self.method!r}")
+            raise InputError(f"{owner}.method must be 'prominence' or 'seed'; got {self.method!r}")
         if not self.prominence > 0:
-            raise ValueError(f"{owner}.prominence must be > 0; got {self.prominence}")
+            raise InputError(f"{owner}.prominence must be > 0; got {self.prominence}")
 
     @property
     def min_length(self) -> int:
@@ -287,11 +287,11 @@ class RecognitionConfig:
 
     def __post_init__(self) -> None:
         if not isinstance(self.smoothing, int) or self.smoothing < 0:
-            raise ValueError(f"RecognitionConfig.smoothing must be an int >= 0; got {self.smoothing!r}")
+            raise InputError(f"RecognitionConfig.smoothing must be an int >= 0; got {self.smoothing!r}")
         if self.score not in REGION_SCORES:
-            raise ValueError(f"RecognitionConfig.score must be one of {REGION_SCORES}; got {self.score!r}")
+            raise InputError(f"RecognitionConfig.score must be one of {REGION_SCORES}; got {self.score!r}")
         if not (isinstance(self.temperature, (int, float)) and self.temperature > 0 and np.isfinite(self.temperature)):
-            raise ValueError(f"RecognitionConfig.temperature must be a finite number > 0; got {self.temperature!r}")
+            raise InputError(f"RecognitionConfig.temperature must be a finite number > 0; got {self.temperature!r}")
 
 
 def _setting(percepts: str, thin: bool, k: int, min_size: int, n_patches: int) -> dict[str, Any]:
@@ -356,9 +356,9 @@ class LocationConfig:
         thinning keeps the third of each frame with the nearest twins and pruning is at the
         thesis's share of the thinned database."""
         if min(n_frames, width, height) < 1:
-            raise ValueError(f"n_frames, width and height must be >= 1; got {n_frames}, {width}, {height}")
+            raise InputError(f"n_frames, width and height must be >= 1; got {n_frames}, {width}, {height}")
         if percepts not in PERCEPT_SETTINGS:
-            raise ValueError(f"percepts must be one of {PERCEPT_SETTINGS}; got {percepts!r}")
+            raise InputError(f"percepts must be one of {PERCEPT_SETTINGS}; got {percepts!r}")
         f = FeatureConfig()
         rows, cols = f.grid_shape(height, width)
         per_frame = max(rows, 0) * max(cols, 0)

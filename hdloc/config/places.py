@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
 from ._common import WHITE_BALANCE, _from_dict
 
@@ -85,29 +86,29 @@ class PlaceConfig:
     def __post_init__(self) -> None:
         owner = "PlaceConfig"
         if not (isinstance(self.cells, (tuple, list)) and len(self.cells) == 2):
-            raise ValueError(f"{owner}.cells must be (rows, cols); got {self.cells!r}")
+            raise InputError(f"{owner}.cells must be (rows, cols); got {self.cells!r}")
         object.__setattr__(self, "cells", tuple(check_positive_int(c, "cells", owner) for c in self.cells))
         for name in ("hue_bins", "sat_bins", "val_bins"):
             if check_positive_int(getattr(self, name), name, owner) > 256:
-                raise ValueError(f"{owner}.{name} must be <= 256; got {getattr(self, name)}")
+                raise InputError(f"{owner}.{name} must be <= 256; got {getattr(self, name)}")
         if self.width is not None:
             check_positive_int(self.width, "width", owner, minimum=16)
         if self.white_balance not in WHITE_BALANCE:
-            raise ValueError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
+            raise InputError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
         for name in ("equalize_value", "soft"):
             if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"{owner}.{name} must be a bool; got {describe(getattr(self, name))}")
+                raise InputTypeError(f"{owner}.{name} must be a bool; got {describe(getattr(self, name))}")
         if self.achromatic not in ("auto", True, False):
-            raise ValueError(f"{owner}.achromatic must be 'auto', True or False; got {self.achromatic!r}")
+            raise InputError(f"{owner}.achromatic must be 'auto', True or False; got {self.achromatic!r}")
         if self.sequence not in SEQUENCE_FILTERS:
-            raise ValueError(f"{owner}.sequence must be one of {SEQUENCE_FILTERS}; got {self.sequence!r}")
+            raise InputError(f"{owner}.sequence must be one of {SEQUENCE_FILTERS}; got {self.sequence!r}")
         for name in ("power", "sharpness"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{owner}.{name} must be a number > 0; got {describe(v)}")
+                raise InputError(f"{owner}.{name} must be a number > 0; got {describe(v)}")
         steps = tuple(float(x) for x in self.steps) if isinstance(self.steps, (tuple, list)) else ()
         if len(steps) < 2 or min(steps) < 0 or not np.isfinite(steps).all() or abs(sum(steps) - 1) > 1e-6:
-            raise ValueError(
+            raise InputError(
                 f"{owner}.steps must be >= 2 probabilities (advance 0, 1, ... frames) summing to 1; got {self.steps!r}"
             )
         object.__setattr__(self, "steps", steps)

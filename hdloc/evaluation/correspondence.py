@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._core.errors import InputError
+
 
 @dataclass(frozen=True)
 class Correspondence:
@@ -29,9 +31,9 @@ class Correspondence:
 
     def __post_init__(self) -> None:
         if (self.ref_labels is None) != (self.query_labels is None):
-            raise ValueError("Correspondence: give labels for both traversals or for neither")
+            raise InputError("Correspondence: give labels for both traversals or for neither")
         if not isinstance(self.tolerance, int) or self.tolerance < 0:
-            raise ValueError(f"Correspondence.tolerance must be an int >= 0; got {self.tolerance!r}")
+            raise InputError(f"Correspondence.tolerance must be an int >= 0; got {self.tolerance!r}")
 
     def right(self, i: int, j: int) -> bool:
         if self.ref_labels is not None:

@@ -29,7 +29,7 @@ __all__ = [
 def map_regions(frame_region: Sequence[int], labels: Sequence[Hashable]) -> dict[int, Hashable]:
     """Each region's majority ground-truth label over the frames assigned to it (ties: first seen)."""
     if len(frame_region) != len(labels):
-        raise ValueError(
+        raise InputError(
             f"frame_region and labels must have the same length; got {len(frame_region)} and {len(labels)}"
         )
     by: dict[int, Counter] = {}
@@ -41,9 +41,9 @@ def map_regions(frame_region: Sequence[int], labels: Sequence[Hashable]) -> dict
 def accuracy_table(predicted: Sequence[Hashable], truth: Sequence[Hashable]) -> dict:
     """Per-label ``{label: {"frames", "correct", "accuracy"}}`` plus ``overall`` and ``macro``."""
     if len(predicted) != len(truth):
-        raise ValueError(f"predicted and truth must have the same length; got {len(predicted)} and {len(truth)}")
+        raise InputError(f"predicted and truth must have the same length; got {len(predicted)} and {len(truth)}")
     if not truth:
-        raise ValueError("cannot score an empty tour")
+        raise InputError("cannot score an empty tour")
     per: dict = {}
     for p, t in zip(predicted, truth):
         e = per.setdefault(t, {"frames": 0, "correct": 0})
@@ -164,7 +164,7 @@ def novel_region_scores(
     event is false when most of the frames it covers are not novel (``novel_mask``)."""
     novel_mask = np.asarray(novel_mask, bool)
     if novel_mask.shape != (n_frames,):
-        raise ValueError(f"novel_mask must have one entry per frame ({n_frames}); got {novel_mask.shape}")
+        raise InputError(f"novel_mask must have one entry per frame ({n_frames}); got {novel_mask.shape}")
     covered = np.zeros(n_frames, bool)
     false = 0
     for e in events:

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._core.errors import InputError
 from . import metrics as ev
 
 #: an untrained stretch shorter than this is not judged (too short for the thesis's region criteria)
@@ -42,7 +43,7 @@ def novelty_truth(
     novel = _untrained(tour, train, len(rows), untrained_m)
     like = [None] * len(rows) if lookalike is None else list(lookalike)
     if len(like) != len(rows):
-        raise ValueError(f"lookalike must have one entry per frame ({len(rows)}); got {len(like)}")
+        raise InputError(f"lookalike must have one entry per frame ({len(rows)}); got {len(like)}")
     labels = [
         (h, "lookalike" if c is not None else "distinguishable") if n else None for h, n, c in zip(halls, novel, like)
     ]

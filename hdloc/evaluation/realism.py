@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .._core.errors import InputError
 from ..config import FeatureConfig
 from ..features import FeatureExtractor
 
@@ -80,7 +81,7 @@ def frame_statistics(frames: Iterable[np.ndarray], config: FeatureConfig | None 
             hists[c] += np.bincount((hsv[..., c].ravel().astype(np.int64) * HSV_BINS) // top, minlength=HSV_BINS)
         n += 1
     if n == 0:
-        raise ValueError("frame_statistics: no frames")
+        raise InputError("frame_statistics: no frames")
     hists /= hists.sum(1, keepdims=True)
     return FrameStatistics(n, nz / n, distinct / n, edges / n, hists[0], hists[1], hists[2])
 
@@ -139,6 +140,6 @@ def frame_sheet(rows: Iterable[Iterable[np.ndarray]], tile_width: int, tile_heig
         strips.append(tiles)
     n = max((len(t) for t in strips), default=0)
     if n == 0:
-        raise ValueError("frame_sheet: no frames")
+        raise InputError("frame_sheet: no frames")
     blank = np.zeros((tile_height, tile_width, 3), np.uint8)
     return np.vstack([np.hstack(t + [blank] * (n - len(t))) for t in strips])

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._core.atomic import write_text_atomic
 from .._core.errors import MissingDependencyError
 
 __all__ = [
@@ -218,6 +219,4 @@ def save_object_sheet(
 
 def write_markdown(path: Path, sections: list[tuple[str, str]]) -> None:
     text = "\n\n".join(f"## {title}\n\n{body}" if title else body for title, body in sections)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(text + "\n")
-    tmp.replace(path)
+    write_text_atomic(path, text + "\n")

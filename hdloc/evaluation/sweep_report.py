@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._core.atomic import write_text_atomic
 from .._core.outputs import write_json
 
 __all__ = ["write_results", "summarise"]
@@ -47,9 +48,7 @@ def _write_csv(path: Path, rows: list[dict], methods) -> None:
 
 
 def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    write_text_atomic(path, text)
 
 
 def _stats(values) -> dict:

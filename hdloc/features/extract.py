@@ -8,6 +8,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from .._core.errors import InputTypeError
 from .._core.validation import check_frame, describe
 from ..config import FeatureConfig
 from ._kernels import bin_codes, patch_histograms
@@ -129,7 +130,7 @@ class FeatureExtractor:
         if config is None:
             config = FeatureConfig()
         if not isinstance(config, FeatureConfig):
-            raise TypeError(f"config must be a FeatureConfig or None; got {describe(config)}")
+            raise InputTypeError(f"config must be a FeatureConfig or None; got {describe(config)}")
         self.config = config
 
     def bin_image(self, frame: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._core.errors import InputError
 from ..features.extract import PatchFeatures
 from ..percepts._kernels import nearest_mean
 from ..percepts.learning import stack_features
@@ -34,7 +35,7 @@ class IndexConfig:
         for name in ("lists", "probe", "sample", "iterations"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (0 if name == "lists" else 1):
-                raise ValueError(f"IndexConfig.{name} must be an int >= {0 if name == 'lists' else 1}; got {v!r}")
+                raise InputError(f"IndexConfig.{name} must be an int >= {0 if name == 'lists' else 1}; got {v!r}")
 
     def n_lists(self, patches: int, remembered: bool = False) -> int:
         """Lists for centroids learned from ``patches`` frame patches (``remembered``: memory rows,

@@ -6,6 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._core.errors import InputError
 from ._kernels import l1_to_rows
 
 
@@ -43,7 +44,7 @@ class _Rows(NamedTuple):
         order = np.lexsort((c, r))
         r, c, v = r[order].astype(np.int64), c[order].astype(np.int32), v[order].astype(np.float32)
         if r.size > 1 and np.any((r[1:] == r[:-1]) & (c[1:] == c[:-1])):
-            raise ValueError("the frame descriptors hold an entry twice")
+            raise InputError("the frame descriptors hold an entry twice")
         keep = v != 0
         indptr = np.zeros(int(shape[0]) + 1, np.int64)
         indptr[1:] = np.cumsum(np.bincount(r[keep], minlength=int(shape[0])))

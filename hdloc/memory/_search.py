@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from .._core import threads
+from .._core.errors import InputError
 from .._core.sparse import RowIndex, nearest_rows, row_index, stack_csr
 from ..features.extract import PatchFeatures, csr_rows
 from ._kernels import list_postings, probe_chosen, probe_lists, probe_nearest
@@ -149,6 +150,6 @@ def set_search_threads(n: int) -> int:
     returns the previous number. Results do not depend on it."""
     global SEARCH_THREADS
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"set_search_threads: n must be an int >= 1; got {n!r}")
+        raise InputError(f"set_search_threads: n must be an int >= 1; got {n!r}")
     prev, SEARCH_THREADS = SEARCH_THREADS, n
     return prev

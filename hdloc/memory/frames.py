@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import HdlocError, ModelFormatError, NotFittedError
+from .._core.errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
+from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
 from ._kernels import dtw_alignment, kept_postings
@@ -60,6 +61,9 @@ class FrameMemory:
     ``patches.threshold(patch_multiplier)`` from every word count as novel. Fitted attributes end in ``_``.
     """
 
+    _fitted_attribute = "_rows"  # None until fit: check_is_fitted reads it
+    _not_fitted_hint = "is not fitted: call fit(features) or fit_frames(frames) first"
+
     def __init__(
         self,
         patches: PatchMemory | None = None,
@@ -72,9 +76,9 @@ class FrameMemory:
         index: IndexConfig | None = None,
     ) -> None:
         if patches is not None and not isinstance(patches, PatchMemory):
-            raise TypeError(f"patches must be a PatchMemory or None; got {type(patches).__name__}")
+            raise InputTypeError(f"patches must be a PatchMemory or None; got {type(patches).__name__}")
         if exclude < 0:
-            raise ValueError(f"exclude must be >= 0; got {exclude}")
+            raise InputError(f"exclude must be >= 0; got {exclude}")
         self.patches = patches
         self.config, self.radius, self.index = config, float(radius), index  # for fit_frames' patch memory
         self.exclude, self.calibrate, self.patch_multiplier = int(exclude), bool(calibrate), float(patch_multiplier)
@@ -83,14 +87,14 @@ class FrameMemory:
 
     def _set(self, rows: _Rows, labels, novel_distance: float, median=None, spread=None, bright=None) -> FrameMemory:
         if rows.width > len(self.patches) + 1:
-            raise ValueError(f"descriptors must have <= {len(self.patches) + 1} columns; got {rows.width}")
+            raise InputError(f"descriptors must have <= {len(self.patches) + 1} columns; got {rows.width}")
         n = len(rows)
         labels = np.asarray(labels, np.int64).ravel()
         if labels.shape != (n,):
-            raise ValueError(f"labels must give one label per frame ({n}); got {labels.shape}")
+            raise InputError(f"labels must give one label per frame ({n}); got {labels.shape}")
         bright = None if bright is None else np.asarray(bright, bool)
         if bright is not None and (bright.ndim != 3 or bright.shape[0] != n):
-            raise ValueError(f"bright must be (frames, rows, cols) with one grid per frame ({n}); got {bright.shape}")
+            raise InputError(f"bright must be (frames, rows, cols) with one grid per frame ({n}); got {bright.shape}")
         self._rows, self.labels_, self.bright_ = rows, labels, bright
         self.novel_distance_, self.median_, self.spread_ = float(novel_distance), median, spread
         return self
@@ -101,10 +105,6 @@ class FrameMemory:
         patches; a frame's columns beyond the words it knew are 0) — a dense copy made on each
         access: the memory keeps them sparse."""
         return None if self._rows is None else self._rows.dense()
-
-    def _check_fitted(self) -> None:
-        if self._rows is None:
-            raise NotFittedError("this FrameMemory is not fitted: call fit(features) or fit_frames(frames) first")
 
     def __len__(self) -> int:
         return 0 if self._rows is None else len(self._rows)
@@ -141,10 +141,10 @@ class FrameMemory:
             raise NotFittedError("FrameMemory.fit needs a fitted PatchMemory (FrameMemory(patches)); or use fit_frames")
         features = list(features)
         if not features:
-            raise HdlocError("FrameMemory.fit needs at least one frame")
+            raise InputError("FrameMemory.fit needs at least one frame")
         labels = np.full(len(features), -1, np.int64) if labels is None else np.asarray(labels, np.int64).ravel()
         if labels.shape != (len(features),):
-            raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
+            raise InputError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
         novel = self.patches.threshold(self.patch_multiplier)
         median, spread = self._calibration(features, novel, progress, calibrated) if self.calibrate else (None, None)
         desc = (self._describe(self.patches, f, novel) for f in _progress(features, progress, "frame memory"))
@@ -154,7 +154,7 @@ class FrameMemory:
         """The held-out scores' median and spread (see the class)."""
         exclude = self.exclude
         if len(features) < 2 * exclude + 10:
-            raise HdlocError(
+            raise InputError(
                 f"calibrating a FrameMemory needs at least {2 * exclude + 10} frames (2 · exclude + 10); got "
                 f"{len(features)}"
             )
@@ -211,7 +211,7 @@ class FrameMemory:
         """The remembered frame nearest to a frame's features (as the patch memory reads them);
         with ``around``, among the remembered frames within ``window`` of it only; ``nearest`` as
         in :meth:`describe`."""
-        self._check_fitted()
+        check_is_fitted(self)
         return self._match(self.describe(features, nearest), around, window)
 
     def _match(self, x: np.ndarray, around: int | None = None, window: int = 10) -> FrameMatch:
@@ -221,7 +221,7 @@ class FrameMemory:
             else (max(0, int(around) - window), min(len(self), int(around) + window + 1))
         )
         if lo >= hi:
-            raise ValueError(f"around={around} lies outside the memory's {len(self)} frames")
+            raise InputError(f"around={around} lies outside the memory's {len(self)} frames")
         d = self._rows.l1(x, lo, hi)
         i = int(np.argmin(d))
         return FrameMatch(float(d[i]), lo + i, int(self.labels_[lo + i]))
@@ -237,9 +237,9 @@ class FrameMemory:
         features = list(features)
         n = len(self) if frames is None else int(frames)
         if not features:
-            raise HdlocError("align() got an empty tour")
+            raise InputError("align() got an empty tour")
         if not 1 <= n <= len(self):
-            raise ValueError(f"frames must lie in [1, {len(self)}]; got {frames}")
+            raise InputError(f"frames must lie in [1, {len(self)}]; got {frames}")
         dist = np.array([self._rows.l1(self.describe(f), 0, n) for f in features], np.float64)
         path = dtw_alignment(dist)
         return path, dist[np.arange(len(features)), path]
@@ -268,7 +268,7 @@ class FrameMemory:
         first such word (bool grid)."""
         within = self.novel_distance_ if within is None else float(within)
         if not within >= 0:
-            raise ValueError(f"within must be a distance >= 0 or None; got {within!r}")
+            raise InputError(f"within must be a distance >= 0 or None; got {within!r}")
         words = self._local_words(frame, span)
         if words.size == 0:
             return np.zeros(features.grid_shape, bool)
@@ -278,18 +278,18 @@ class FrameMemory:
 
     def _local_words(self, frame: int, span: int) -> np.ndarray:
         """The words (patch-memory rows, ascending) of the remembered frames within ``span`` of ``frame``."""
-        self._check_fitted()
+        check_is_fitted(self)
         if not 0 <= frame < len(self):
-            raise ValueError(f"frame must lie in [0, {len(self)}); got {frame}")
+            raise InputError(f"frame must lie in [0, {len(self)}); got {frame}")
         lo, hi = max(0, frame - span), min(len(self), frame + span + 1)
         cols = self._rows.columns(lo, hi)
         return (cols[cols > 0] - 1).astype(np.int64)
 
     def threshold(self, multiplier: float = 2.0) -> float:
         """``median + multiplier · std`` of the held-out calibration scores (see the class)."""
-        self._check_fitted()
+        check_is_fitted(self)
         if self.median_ is None or self.spread_ is None:
-            raise HdlocError("this FrameMemory is not calibrated: fit it with FrameMemory(..., calibrate=True)")
+            raise InputError("this FrameMemory is not calibrated: fit it with FrameMemory(..., calibrate=True)")
         return float(self.median_ + multiplier * self.spread_)
 
     def remember(
@@ -309,13 +309,13 @@ class FrameMemory:
             else np.asarray(labels, np.int64).ravel()
         )
         if lab.shape != (len(features),):
-            raise ValueError(f"labels must give one label per frame ({len(features)}); got shape {lab.shape}")
+            raise InputError(f"labels must give one label per frame ({len(features)}); got shape {lab.shape}")
         if self.bright_ is not None:  # checked before anything changes
             add = (
                 np.zeros((len(features), *self.bright_.shape[1:]), bool) if bright is None else np.asarray(bright, bool)
             )
             if add.shape != (len(features), *self.bright_.shape[1:]):
-                raise ValueError(f"bright must hold one {self.bright_.shape[1:]} grid per frame; got shape {add.shape}")
+                raise InputError(f"bright must hold one {self.bright_.shape[1:]} grid per frame; got shape {add.shape}")
         nearest = self.patches.remember_frames(features) if patches else [None] * len(features)
         new = _Rows.of((self.describe(f, nn) for f, nn in zip(features, nearest)), len(self.patches) + 1)
         self._rows = self._rows.stack(new) if len(features) else self._rows
@@ -403,7 +403,7 @@ class FrameTracker:
 
     def __init__(self, memory: FrameMemory, length: int = 10) -> None:
         if length < 1:
-            raise ValueError(f"length must be >= 1; got {length}")
+            raise InputError(f"length must be >= 1; got {length}")
         self.memory, self.length = memory, int(length)
         self.reset()
 
@@ -433,7 +433,7 @@ class FrameTracker:
         """The last frame's own nearest remembered frame — :meth:`FrameMemory.match` of it,
         from the distances the step computed."""
         if self.last is None:
-            raise HdlocError("FrameTracker.nearest() before any step()")
+            raise InputError("FrameTracker.nearest() before any step()")
         j = int(np.argmin(self.distances))
         return FrameMatch(float(self.distances[j]), j, int(self.memory.labels_[j]))
 

@@ -22,12 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import HdlocError, ModelFormatError, NotFittedError
+from .._core.errors import InputError, InputTypeError, ModelFormatError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress
 from .._core.sparse import RowIndex, row_index, stack_csr
 from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
+from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.learning import stack_features
@@ -61,18 +62,21 @@ class PatchMemory:
     the memory had not seen (see :meth:`fit`). Fitted attributes end in ``_``.
     """
 
+    _fitted_attribute = "indptr_"  # None until fit: check_is_fitted reads it
+    _not_fitted_hint = "is not fitted: call fit(features) or fit_frames(frames) first"
+
     def __init__(
         self, radius: float = 0.5, config: FeatureConfig | None = None, index: IndexConfig | None = None
     ) -> None:
         if index is not None and not isinstance(index, IndexConfig):
-            raise TypeError(f"index must be an IndexConfig or None; got {type(index).__name__}")
+            raise InputTypeError(f"index must be an IndexConfig or None; got {type(index).__name__}")
         self.index = index  # None: the exact search
         self.centroids_: np.ndarray | None = None  # the index's (lists, n_features), when it has one
         self.lists_: np.ndarray | None = None
         if not 0 < radius < 2:
-            raise ValueError(f"radius must be in (0, 2) (unit vectors); got {radius}")
+            raise InputError(f"radius must be in (0, 2) (unit vectors); got {radius}")
         if config is not None and not isinstance(config, FeatureConfig):
-            raise TypeError(f"config must be a FeatureConfig or None; got {type(config).__name__}")
+            raise InputTypeError(f"config must be a FeatureConfig or None; got {type(config).__name__}")
         self.radius = float(radius)
         self.config = config  # its own features (fit_frames), or None: the caller's (fit)
         self._extractor = FeatureExtractor(config) if config is not None else None
@@ -89,7 +93,7 @@ class PatchMemory:
         self.frame_of_ = np.asarray(frame_of, np.int64)
         self.median_, self.spread_ = median, spread
         if self.frame_of_.shape != (len(self),):
-            raise ValueError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of_.shape}")
+            raise InputError(f"frame_of must give one frame per vector ({len(self)}); got {self.frame_of_.shape}")
         self._post_index = None  # the exact search's RowIndex, made when first searched (_post)
         self._ivf = None
         if self.index is not None and len(self):
@@ -134,10 +138,6 @@ class PatchMemory:
 
     def _as_features(self) -> PatchFeatures:
         return PatchFeatures(self.indptr_, self.indices_, self.values_, (len(self), 1), (0, 0), self.n_features_)
-
-    def _check_fitted(self) -> None:
-        if self.indptr_ is None:
-            raise NotFittedError("this PatchMemory is not fitted: call fit(features) or fit_frames(frames) first")
 
     def __len__(self) -> int:
         return 0 if self.indptr_ is None else int(self.indptr_.shape[0] - 1)
@@ -208,16 +208,16 @@ class PatchMemory:
         calibrates on the same split (:class:`~hdloc.memory.FrameMemory`)."""
         features = list(features)
         if not features:
-            raise HdlocError("PatchMemory.fit needs at least one frame")
+            raise InputError("PatchMemory.fit needs at least one frame")
         nf = {f.n_features for f in features}
         if len(nf) != 1:
-            raise HdlocError(f"frames of different feature layouts: {sorted(nf)} bins")
+            raise InputError(f"frames of different feature layouts: {sorted(nf)} bins")
         if self.index is not None and self.centroids_ is None:  # the index's centroids, from the frames to remember
             self.centroids_ = _learn_centroids(features, self.index)
         median = spread = half = odd = None
         if calibrate:
             if len(features) < 10:
-                raise HdlocError(
+                raise InputError(
                     "calibrating a PatchMemory needs at least 10 frames (half remembered, half scored); got "
                     f"{len(features)}"
                 )
@@ -247,7 +247,7 @@ class PatchMemory:
     def features(self, frame: np.ndarray) -> PatchFeatures:
         """A frame's features as this memory reads them (its own config, see :meth:`fit_frames`)."""
         if self._extractor is None:
-            raise HdlocError(
+            raise InputError(
                 "this PatchMemory reads the caller's features (built with fit, no config); pass features to "
                 "distances(), or build it with fit_frames"
             )
@@ -258,9 +258,9 @@ class PatchMemory:
         return self.distances(self.features(frame))
 
     def _check_layout(self, features: PatchFeatures) -> None:
-        self._check_fitted()
+        check_is_fitted(self)
         if features.n_features != self.n_features_:
-            raise HdlocError(f"the frame has {features.n_features} bins per patch, the memory {self.n_features_}")
+            raise InputError(f"the frame has {features.n_features} bins per patch, the memory {self.n_features_}")
 
     def remember(self, features: PatchFeatures, cells: np.ndarray | None = None) -> int:
         """Add a frame's patches (only ``cells``, an (n, 2) array of grid cells, when given —
@@ -349,7 +349,7 @@ class PatchMemory:
         it; a farther one, some remembered patch farther than ``within`` (with an index: ignored)."""
         self._check_layout(features)
         if within is not None and not within >= 0:
-            raise ValueError(f"within must be a distance >= 0 or None; got {within!r}")
+            raise InputError(f"within must be a distance >= 0 or None; got {within!r}")
         if self._ivf is not None:
             idx, dot = _probe(features, self._ivf, len(self))
         else:  # dot >= floor <=> distance <= within, less a margin for the float32 distance's rounding
@@ -359,9 +359,9 @@ class PatchMemory:
 
     def threshold(self, multiplier: float = 3.0) -> float:
         """Eq. 5.6 on the held-out grids: ``median_ + multiplier · spread_``."""
-        self._check_fitted()
+        check_is_fitted(self)
         if self.median_ is None or self.spread_ is None:
-            raise HdlocError("this PatchMemory is not calibrated: fit it with calibrate=True")
+            raise InputError("this PatchMemory is not calibrated: fit it with calibrate=True")
         return float(self.median_ + multiplier * self.spread_)
 
     # ------------------------------------------------------------------ persistence
@@ -375,7 +375,7 @@ class PatchMemory:
 
     def _state(self) -> tuple[dict, dict]:
         """Its arrays and header fields, as :meth:`save` writes them (and FrameMemory, inside its file)."""
-        self._check_fitted()
+        check_is_fitted(self)
         arrays = dict(indptr=self.indptr_, indices=self.indices_, values=self.values_, frame_of=self.frame_of_)
         if self.centroids_ is not None:
             arrays.update(centroids=self.centroids_, lists=self.lists_)
@@ -401,7 +401,7 @@ class PatchMemory:
             mem = cls(meta["radius"], config, IndexConfig(**meta["index"]) if meta.get("index") else None)
             if mem.index is not None and a.get("centroids") is not None:
                 if a["centroids"].ndim != 2 or a["centroids"].shape[1] != meta["n_features"]:
-                    raise ValueError(f"centroids of shape {a['centroids'].shape} do not fit {meta['n_features']} bins")
+                    raise InputError(f"centroids of shape {a['centroids'].shape} do not fit {meta['n_features']} bins")
                 mem.centroids_ = np.ascontiguousarray(a["centroids"], np.float32)
                 mem.lists_ = np.asarray(a["lists"], np.int32)
             return mem._set(

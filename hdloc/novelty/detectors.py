@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .._core.errors import HdlocError, NotFittedError
+from .._core.errors import InputError, NotFittedError
 from .._core.units import THESIS_GRID, THESIS_PATCHES, scale_to_grid
 
 __all__ = [
@@ -59,13 +59,13 @@ class NoveltyConfig:
 
     def __post_init__(self) -> None:
         if self.mode not in ("all", "largest"):
-            raise ValueError(f"NoveltyConfig.mode must be 'all' or 'largest'; got {self.mode!r}")
+            raise InputError(f"NoveltyConfig.mode must be 'all' or 'largest'; got {self.mode!r}")
         if self.min_cells < 1 or self.confirm_frames < 1:
-            raise ValueError("NoveltyConfig.min_cells and confirm_frames must be >= 1")
+            raise InputError("NoveltyConfig.min_cells and confirm_frames must be >= 1")
         if self.steady_frames < 0 or self.steady_frames == 1 or self.steady_cells < 0:
-            raise ValueError("NoveltyConfig.steady_frames must be 0 (off) or >= 2, steady_cells >= 0")
+            raise InputError("NoveltyConfig.steady_frames must be 0 (off) or >= 2, steady_cells >= 0")
         if not 0 < self.lighting_fraction <= 1 or self.lighting_span < 0:
-            raise ValueError("NoveltyConfig.lighting_fraction must be in (0, 1] and lighting_span >= 0")
+            raise InputError("NoveltyConfig.lighting_fraction must be in (0, 1] and lighting_span >= 0")
 
 
 @dataclass
@@ -88,7 +88,7 @@ def _check_lighting_grid(have: tuple[int, int], model) -> None:
     """The lighting memory's patch grid ``have`` must be the model's (its patch and hop)."""
     want = model.config.features.grid_shape(*model.frame_shape_)
     if tuple(have) != tuple(want):
-        raise HdlocError(
+        raise InputError(
             f"the lighting memory's patch grid {have} differs from the model's {want}: build it with the "
             "model's patch and hop"
         )
@@ -153,7 +153,7 @@ class NovelObjectDetector:
         self.config = config or NoveltyConfig()
         self.memory = memory
         if lighting is not None and getattr(lighting.patches, "config", None) is None:
-            raise HdlocError(
+            raise InputError(
                 "the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames"
             )
         if lighting is not None:  # checked here too: step_frame consults it only on frames with an object
@@ -183,7 +183,7 @@ class NovelObjectDetector:
             grid = self.memory.distances_frame(frame)
             want = self.model.config.features.grid_shape(*self.model.frame_shape_)
             if grid.shape != want:
-                raise HdlocError(
+                raise InputError(
                     f"the memory's patch grid {grid.shape} differs from the model's {want}: build it with the "
                     "model's patch and hop"
                 )
@@ -195,7 +195,7 @@ class NovelObjectDetector:
         recogniser's ``D_p`` (from ``recognition`` when given, to save recomputing it)."""
         if self.memory is not None:
             if getattr(self.memory, "config", None) is not None:
-                raise HdlocError(
+                raise InputError(
                     "this memory reads frames with its own features (PatchMemory.fit_frames): use score_frame(frame)"
                 )
             return self.memory.distances(features)
@@ -213,7 +213,7 @@ class NovelObjectDetector:
         alone place the robot poorly. By default (and when ``near`` is not one of the lighting
         memory's frames — one remembered later by the other memory) its own nearest frame."""
         if self.lighting is None:
-            raise HdlocError("this detector has no lighting memory (NovelObjectDetector(..., lighting=FrameMemory))")
+            raise InputError("this detector has no lighting memory (NovelObjectDetector(..., lighting=FrameMemory))")
         f = self.lighting.patches.features(frame)
         _check_lighting_grid(f.grid_shape, self.model)
         if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
@@ -273,7 +273,7 @@ class NovelObjectDetector:
         With ``steady_frames`` set, steady tracks (see :class:`NoveltyConfig`) are left out; with
         ``known`` (a bool grid, :meth:`known_cells`), so are changes of light (``self.lighting_changes``)."""
         if known is not None and np.shape(known) != np.shape(distances):
-            raise ValueError(f"known must have the grid's shape {np.shape(distances)}; got {np.shape(known)}")
+            raise InputError(f"known must have the grid's shape {np.shape(distances)}; got {np.shape(known)}")
         return self._track(self.detect(distances, features), distances, known)
 
     def _track(self, objs: list[NovelObject], distances: np.ndarray, known: np.ndarray | None) -> list[NovelObject]:
@@ -355,7 +355,7 @@ class MovedObjectDetector:
 
     def __init__(self, n_labels: int, n_reference: int = 10, min_cells: int = 7) -> None:
         if n_labels < 1 or n_reference < 1 or min_cells < 1:
-            raise ValueError(
+            raise InputError(
                 f"n_labels, n_reference and min_cells must be >= 1; got {n_labels}, {n_reference}, {min_cells}"
             )
         self.n_labels, self.n_reference, self.min_cells = int(n_labels), int(n_reference), int(min_cells)
@@ -376,7 +376,7 @@ class MovedObjectDetector:
     def step_frame(self, frame: np.ndarray) -> list[np.ndarray]:
         """:meth:`step` on an RGB frame's global-percept labels (a detector from :meth:`for_model`)."""
         if self.model is None:
-            raise HdlocError("step_frame needs a detector built with MovedObjectDetector.for_model(model)")
+            raise InputError("step_frame needs a detector built with MovedObjectDetector.for_model(model)")
         f = self.model.features(frame)
         return self.step(self.model._global.dots(f)[0].reshape(f.grid_shape))
 
@@ -391,11 +391,11 @@ class MovedObjectDetector:
     def step(self, labels: np.ndarray) -> list[np.ndarray]:
         labels = np.asarray(labels)
         if labels.min() < 0 or labels.max() >= self.n_labels:
-            raise ValueError(f"labels must lie in [0, {self.n_labels}); got [{labels.min()}, {labels.max()}]")
+            raise InputError(f"labels must lie in [0, {self.n_labels}); got [{labels.min()}, {labels.max()}]")
         if self.table is None:
             self.table = np.zeros((*labels.shape, self.n_labels), bool)
         elif self.table.shape[:2] != labels.shape:
-            raise ValueError(f"label grid {labels.shape} differs from the reference {self.table.shape[:2]}")
+            raise InputError(f"label grid {labels.shape} differs from the reference {self.table.shape[:2]}")
         rr, cc = np.indices(labels.shape)
         if not self.ready:
             self.table[rr, cc, labels] = True

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import HdlocError, ModelFormatError, NotFittedError
+from .._core.errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from .._core.progress import progress as show_progress
-from .._core.validation import check_frame_size
+from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import FeatureConfig
 from ..memory.frames import FrameMatch, FrameMemory, FrameTracker, bright_cells
 from ..memory.patches import IndexConfig, PatchMemory
@@ -78,15 +78,15 @@ class MonitorConfig:
 
     def __post_init__(self) -> None:
         if not isinstance(self.objects, NoveltyConfig):
-            raise TypeError(f"MonitorConfig.objects must be a NoveltyConfig; got {type(self.objects).__name__}")
+            raise InputTypeError(f"MonitorConfig.objects must be a NoveltyConfig; got {type(self.objects).__name__}")
         if self.max_buffer < 1:
-            raise ValueError(f"MonitorConfig.max_buffer must be >= 1; got {self.max_buffer}")
+            raise InputError(f"MonitorConfig.max_buffer must be >= 1; got {self.max_buffer}")
         if self.track_length < 1 or self.min_frames < 1:
-            raise ValueError("MonitorConfig.track_length and min_frames must be >= 1")
+            raise InputError("MonitorConfig.track_length and min_frames must be >= 1")
         if self.index is not None and not isinstance(self.index, IndexConfig):
-            raise TypeError(f"MonitorConfig.index must be an IndexConfig or None; got {type(self.index).__name__}")
+            raise InputTypeError(f"MonitorConfig.index must be an IndexConfig or None; got {type(self.index).__name__}")
         if not 0 < self.min_fraction <= 1 or not 0 < self.radius < 2:
-            raise ValueError("MonitorConfig.min_fraction must lie in (0, 1] and radius in (0, 2)")
+            raise InputError("MonitorConfig.min_fraction must lie in (0, 1] and radius in (0, 2)")
 
     def to_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -159,6 +159,9 @@ class NoveltyMonitor:
     Build it with :meth:`fit` from the model's training frames.
     """
 
+    _fitted_attribute = "memory"  # None until fit: check_is_fitted reads it
+    _not_fitted_hint = "has no memories: call fit(training frames) first"
+
     DEFAULT_CONFIG = MONITOR_CONFIG
 
     def __init__(
@@ -173,11 +176,11 @@ class NoveltyMonitor:
         if getattr(model, "frame_shape_", None) is None or getattr(model, "percepts_", None) is None:
             raise NotFittedError("NoveltyMonitor needs a trained LocationModel")
         if config is not None and not isinstance(config, MonitorConfig):
-            raise TypeError(f"config must be a MonitorConfig; got {type(config).__name__}")
+            raise InputTypeError(f"config must be a MonitorConfig; got {type(config).__name__}")
         self.model, self.config = model, config or MonitorConfig()
         self.memory = self.places = self.lighting = None
         if (memory is None) != (places is None):
-            raise HdlocError("give both memory and places (or neither, and call fit)")
+            raise InputError("give both memory and places (or neither, and call fit)")
         if memory is not None:
             self._assemble(memory, places, lighting)
 
@@ -193,19 +196,19 @@ class NoveltyMonitor:
         """Check the memories against the model and each other, and wire the detectors to them."""
         model, cfg = self.model, self.config
         if getattr(memory, "config", None) is None:
-            raise HdlocError(
+            raise InputError(
                 "the patch memory must read frames with its own features: build it with PatchMemory.fit_frames"
             )
         if places.patches is not memory:
-            raise HdlocError("places must be a FrameMemory over the same patch memory (FrameMemory(memory).fit(...))")
+            raise InputError("places must be a FrameMemory over the same patch memory (FrameMemory(memory).fit(...))")
         want = model.config.features.grid_shape(*model.frame_shape_)
         if memory.config.grid_shape(*model.frame_shape_) != want:
-            raise HdlocError(
+            raise InputError(
                 f"the memory's patch grid {memory.config.grid_shape(*model.frame_shape_)} differs from the model's "
                 f"{want}: build it with the model's patch and hop"
             )
         if lighting is not None and len(lighting) != len(places):
-            raise HdlocError(
+            raise InputError(
                 f"lighting and places must remember the same frames in the same order; got {len(lighting)} and "
                 f"{len(places)} frames"
             )
@@ -225,7 +228,7 @@ class NoveltyMonitor:
         lighting test (``progress``: bars over each step — minutes at 720×480)."""
         frames = list(frames)
         if not frames:
-            raise HdlocError("NoveltyMonitor.fit needs the model's training frames; got none")
+            raise InputError("NoveltyMonitor.fit needs the model's training frames; got none")
         check_frame_size(frames[0].shape, self.model.frame_shape_, "frames[0]")
         labels = self.model.training_regions(len(frames))
         radius, index = self.config.radius, self.config.index
@@ -240,10 +243,6 @@ class NoveltyMonitor:
         )
         self._assemble(memory, places, light)
         return self
-
-    def _check_fitted(self) -> None:
-        if self.memory is None:
-            raise NotFittedError("this NoveltyMonitor has no memories: call fit(training frames) first")
 
     def reset(self) -> None:
         """Start a new tour: the detectors' and tracker's state is cleared; what was learned stays."""
@@ -271,11 +270,8 @@ class NoveltyMonitor:
 
     def step(self, frame: np.ndarray) -> NoveltyStep:
         """One RGB frame of the tour, in order."""
-        self._check_fitted()
-        frame = np.asarray(frame)
-        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
-            raise ValueError(f"frame must be an (H, W, 3) uint8 RGB image; got {frame.dtype} {frame.shape}")
-        check_frame_size(frame.shape, self.model.frame_shape_)
+        check_is_fitted(self)
+        check_frame_size(check_frame(frame).shape, self.model.frame_shape_)
         i = self.n
         self.n += 1
         feats = self.memory.features(frame)
@@ -331,21 +327,11 @@ class NoveltyMonitor:
         that region lacks. Nothing is changed; :meth:`split_regions` applies them."""
         mf, pf = [], []
         for k, f in enumerate(show_progress(frames, progress, "split check")):
-            f = np.asarray(f)
-            if (
-                f.ndim != 3
-                or f.shape[2] != 3
-                or f.dtype != np.uint8
-                or tuple(f.shape[:2]) != tuple(self.model.frame_shape_)
-            ):
-                raise HdlocError(
-                    f"frames[{k}] must be a {self.model.frame_shape_[1]}x{self.model.frame_shape_[0]} uint8 RGB frame; "
-                    f"got {f.dtype} {f.shape}"
-                )
+            check_frame_size(check_frame(f, f"frames[{k}]").shape, self.model.frame_shape_, f"frames[{k}]")
             mf.append(self.model.features(f))
             pf.append(self.memory.features(f))
         if not mf:
-            raise HdlocError("find_splits() got an empty tour")
+            raise InputError("find_splits() got an empty tour")
         return find_split_candidates(self.model, self.places, mf, pf, margin)
 
     def split_regions(self, frames, margin: int | None = None, progress: bool = False) -> list[SplitCandidate]:
@@ -363,9 +349,9 @@ class NoveltyMonitor:
         model's record of its training tour (``training_regions``). Returns the pieces' regions."""
         c = candidate
         if c.regions:
-            raise HdlocError(f"this split of region {c.region} was applied already (regions {c.regions})")
+            raise InputError(f"this split of region {c.region} was applied already (regions {c.regions})")
         if not c.features:
-            raise HdlocError("the candidate carries no frames to build its pieces from: get it from find_splits()")
+            raise InputError("the candidate carries no frames to build its pieces from: get it from find_splits()")
         c.regions = self.model._split_features(c.region, c.features, [b - c.start for b in c.borders])
         edges = [c.training_start, *c.training_borders, c.training_end]
         for k in range(1, len(c.regions)):

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._core.errors import HdlocError, NotFittedError
+from .._core.errors import InputError, InputTypeError, NotFittedError
 
 __all__ = ["NovelRegionDetector", "NovelRegionEvent"]
 
@@ -66,9 +66,9 @@ class NovelRegionDetector:
         self, threshold: float, min_frames: int = 25, max_dominance: float = 0.7, min_fraction: float = 0.7
     ) -> None:
         if not np.isfinite(threshold):
-            raise HdlocError("NovelRegionDetector needs a finite threshold")
+            raise InputError("NovelRegionDetector needs a finite threshold")
         if not 0 < min_fraction <= 1 or min_frames < 1:
-            raise ValueError(f"min_fraction must be in (0, 1] and min_frames >= 1; got {min_fraction}, {min_frames}")
+            raise InputError(f"min_fraction must be in (0, 1] and min_frames >= 1; got {min_fraction}, {min_frames}")
         self.threshold, self.min_frames, self.max_dominance = float(threshold), int(min_frames), float(max_dominance)
         self.min_fraction = float(min_fraction)
         self.window = int(np.ceil(self.min_frames / self.min_fraction - 1e-9))
@@ -132,9 +132,9 @@ class NovelRegionDetector:
         elif hasattr(recognition, "distance") and hasattr(recognition, "label"):
             value, region = (float(recognition.distance) if score is None else float(score)), int(recognition.label)
         else:
-            raise TypeError(f"step() takes a Recognition or a FrameMatch; got {type(recognition).__name__}")
+            raise InputTypeError(f"step() takes a Recognition or a FrameMatch; got {type(recognition).__name__}")
         if not np.isfinite(value):
-            raise ValueError(f"the frame's novelty score is not finite: {value}")
+            raise InputError(f"the frame's novelty score is not finite: {value}")
         self.n += 1
         over = value > self.threshold
         self._recent.append((i, over, region))

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._core.errors import HdlocError, InputError
+from .._core.errors import InputError
 from .._core.sparse import postings
 from .._core.units import chord_distance
 from ..config import MERGE_RULES, PerceptConfig
@@ -115,7 +115,7 @@ def kmeans_sparse(
     """
     n = indptr.shape[0] - 1
     if k > n:
-        raise ValueError(
+        raise InputError(
             f"K-means needs at least k={k} vectors; the database has {n}. Lower PerceptConfig.k or train on more "
             "frames."
         )
@@ -178,7 +178,7 @@ def prune_and_merge(
         raise InputError(f"prune_and_merge: rule must be one of {MERGE_RULES}; got {rule!r}")
     keep = counts >= max(min_members, 1)
     if not keep.any():
-        raise HdlocError(
+        raise InputError(
             f"every cluster has fewer than {min_members} members (largest: {int(counts.max()) if counts.size else 0}); "
             "lower PerceptConfig.min_cluster_size (a fraction such as 0.01 suits small runs)"
         )
@@ -311,7 +311,7 @@ def learn_percepts(
         indptr, indices, values = stack_features(features)
     n_db = indptr.shape[0] - 1
     if config.thin and config.thin_keep is None and n_db < config.k <= n_vectors:
-        raise ValueError(
+        raise InputError(
             f"thinning kept {n_db} of {n_vectors} vectors, fewer than k={config.k}: the rule keeps only patches "
             f"with a near twin in their frame (within the mean nearest distance / {config.thin_divisor:g}), which "
             "textured or small frames rarely have; keep a share of each frame instead, e.g. "

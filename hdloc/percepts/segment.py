@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._core import threads
+from .._core.errors import InputError, InputTypeError
 from .._core.units import chord_distance
 from .._core.validation import check_means, describe
 from ..features.extract import PatchFeatures
@@ -16,7 +17,7 @@ __all__ = ["NearestMeanClassifier", "segment_nearest_mean", "image_percept_means
 
 def _check_features(features: object, name: str = "features") -> PatchFeatures:
     if not isinstance(features, PatchFeatures):
-        raise TypeError(f"{name} must be a PatchFeatures (from hdloc.extract_features); got {describe(features)}")
+        raise InputTypeError(f"{name} must be a PatchFeatures (from hdloc.extract_features); got {describe(features)}")
     return features
 
 
@@ -43,7 +44,7 @@ class NearestMeanClassifier:
 
     def __init__(self, means: np.ndarray) -> None:
         if not isinstance(means, np.ndarray) or means.ndim != 2:
-            raise TypeError(f"means must be a 2-D numpy array (K, n_features); got {describe(means)}")
+            raise InputTypeError(f"means must be a 2-D numpy array (K, n_features); got {describe(means)}")
         self.means = check_means(means, means.shape[1])
         self.means.flags.writeable = False
         self.means_t = np.ascontiguousarray(self.means.T)
@@ -57,7 +58,7 @@ class NearestMeanClassifier:
         """Flat ``(labels int32, best dot float64)`` over the Q patches."""
         features = _check_features(features)
         if features.n_features != self.n_features:
-            raise ValueError(
+            raise InputError(
                 f"features have {features.n_features} dimensions but the means have {self.n_features}; "
                 "they come from different feature configurations"
             )
@@ -129,12 +130,12 @@ def image_percept_means(
     features = _check_features(features)
     labels = np.asarray(labels)
     if labels.size != features.n_patches:
-        raise ValueError(f"labels must have one entry per patch ({features.n_patches}); got shape {labels.shape}")
+        raise InputError(f"labels must have one entry per patch ({features.n_patches}); got shape {labels.shape}")
     if not np.issubdtype(labels.dtype, np.integer):
-        raise TypeError(f"labels must be integers; got dtype {labels.dtype}")
+        raise InputTypeError(f"labels must be integers; got dtype {labels.dtype}")
     flat = np.ascontiguousarray(labels.ravel(), dtype=np.int32)
     if flat.size and (flat.min() < 0 or flat.max() >= n_labels):
-        raise ValueError(f"labels must lie in [0, {n_labels}); got range [{flat.min()}, {flat.max()}]")
+        raise InputError(f"labels must lie in [0, {n_labels}); got range [{flat.min()}, {flat.max()}]")
     sums, counts = label_sums(
         features.indptr, features.indices, features.values, flat, int(n_labels), features.n_features
     )

@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from .._core.errors import InputError
+
 __all__ = ["ModelInfo"]
 
 
@@ -54,7 +56,7 @@ class ModelInfo:
     def from_dict(cls, data: dict[str, Any]) -> ModelInfo:
         """From a saved header's ``info``; raises ``ValueError`` naming a field of the wrong type."""
         if not isinstance(data, dict):
-            raise ValueError(f"info must be a JSON object; got {type(data).__name__}")
+            raise InputError(f"info must be a JSON object; got {type(data).__name__}")
         known = {f.name for f in fields(cls)} - {"extra"}
         out = cls(**{k: v for k, v in data.items() if k in known})
         out.extra = {k: v for k, v in data.items() if k not in known}
@@ -68,20 +70,20 @@ class ModelInfo:
         for name in ("seed", "n_frames", "n_vectors", "n_database", "kmeans_iterations", "n_tours"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise ValueError(f"info field {name!r} must be an int >= 0; got {v!r}")
+                raise InputError(f"info field {name!r} must be an int >= 0; got {v!r}")
         for name in ("novelty_threshold", "novelty_median", "novelty_spread", "region_threshold", "merge_distance"):
             v = getattr(self, name)
             if v is not None and not number(v):
-                raise ValueError(f"info field {name!r} must be a number or null; got {v!r}")
+                raise InputError(f"info field {name!r} must be a number or null; got {v!r}")
         if not isinstance(self.training_splits, list) or not all(
             isinstance(s, list) and len(s) == 3 and all(isinstance(x, int) for x in s) for s in self.training_splits
         ):
-            raise ValueError(
+            raise InputError(
                 f"info field 'training_splits' must be a list of [start, end, region]; got {self.training_splits!r}"
             )
         if not isinstance(self.trained_on, list) or not all(isinstance(t, str) for t in self.trained_on):
-            raise ValueError(f"info field 'trained_on' must be a list of paths; got {self.trained_on!r}")
+            raise InputError(f"info field 'trained_on' must be a list of paths; got {self.trained_on!r}")
         if self.region_names is not None and not isinstance(self.region_names, list):
-            raise ValueError(f"info field 'region_names' must be a list or null; got {self.region_names!r}")
+            raise InputError(f"info field 'region_names' must be a list or null; got {self.region_names!r}")
         if not isinstance(self.learned_hallways, dict):
-            raise ValueError(f"info field 'learned_hallways' must be an object; got {self.learned_hallways!r}")
+            raise InputError(f"info field 'learned_hallways' must be an object; got {self.learned_hallways!r}")

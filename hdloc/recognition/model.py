@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._core.errors import HdlocError, IncompatibleFramesError, InputTypeError, NotFittedError
+from .._core.errors import IncompatibleFramesError, InputError, InputTypeError
 from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.units import chord_distance, eq56_terms
-from .._core.validation import check_frame, check_frame_size, describe
+from .._core.validation import check_frame, check_frame_size, check_is_fitted, describe
 from ..config import LocationConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.segment import NearestMeanClassifier
@@ -77,6 +77,9 @@ class LocationModel:
     frame_region_ : the region of each frame of the first training tour.
     """
 
+    _fitted_attribute = "percepts_"  # None until fit: check_is_fitted reads it
+    _not_fitted_hint = "is not trained yet; use hdloc.train_location_model(frames) or hdloc.load_model(path)"
+
     def __init__(self, config: LocationConfig | None = None) -> None:
         if config is not None and not isinstance(config, LocationConfig):
             raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
@@ -102,12 +105,6 @@ class LocationModel:
         return fit_location_model(self, frames, seed, threads, progress, regions, segmenter)
 
     # ------------------------------------------------------------------ state
-    def _check_fitted(self) -> None:
-        if self.percepts_ is None:
-            raise NotFittedError(
-                "this LocationModel is not trained yet; use hdloc.train_location_model(frames) or "
-                "hdloc.load_model(path)"
-            )
 
     def _set(
         self, percepts, percept_counts, local_means, local_counts, borders, curve, smoothed, tours, frame_shape, info
@@ -137,12 +134,12 @@ class LocationModel:
 
     @property
     def n_regions(self) -> int:
-        self._check_fitted()
+        check_is_fitted(self)
         return int(self.local_means_.shape[0])
 
     @property
     def n_percepts(self) -> int:
-        self._check_fitted()
+        check_is_fitted(self)
         return int(self.percepts_.shape[0])
 
     @property
@@ -157,7 +154,7 @@ class LocationModel:
         (``Recognition.place``). Returns ``self``."""
         from .places import PlaceRecognizer
 
-        self._check_fitted()
+        check_is_fitted(self)
         frames = list(frames) if not isinstance(frames, list) else frames
         self.places_ = PlaceRecognizer(config).fit(frames, list(self.training_regions(len(frames))), progress)
         return self
@@ -165,9 +162,9 @@ class LocationModel:
     def with_config(self, config: LocationConfig) -> LocationModel:
         """This fitted model under another recognition setting, e.g. ``normalize_by_present``: a
         copy sharing the fitted arrays (this model is unchanged). The features must be the same."""
-        self._check_fitted()
+        check_is_fitted(self)
         if config.features != self.config.features:
-            raise ValueError(
+            raise InputError(
                 "LocationModel.with_config: the features of a fitted model cannot change (its percepts live in their "
                 "space); train a new model"
             )
@@ -178,7 +175,7 @@ class LocationModel:
     # ------------------------------------------------------------------ features
     def features(self, frame: np.ndarray) -> PatchFeatures:
         """Patch features of a frame, checked against the training frame size."""
-        self._check_fitted()
+        check_is_fitted(self)
         check_frame(frame, "frame", (self.config.features.patch_size,) * 2)
         check_frame_size(frame.shape, self.frame_shape_)
         return self._extractor.extract(frame)
@@ -186,7 +183,7 @@ class LocationModel:
     # ------------------------------------------------------------------ recognition
     def recognize_features(self, features: PatchFeatures, exclude: np.ndarray | None = None) -> Recognition:
         """Recognition from patch features; ``exclude`` (bool grid) leaves patches out of ``A_j``."""
-        self._check_fitted()
+        check_is_fitted(self)
         if features.n_features != self.percepts_.shape[1]:
             raise IncompatibleFramesError(
                 f"features have {features.n_features} dimensions; the model's percepts have "
@@ -201,7 +198,7 @@ class LocationModel:
         dots = np.empty((n, j * k) if likelihood else (0, 0), np.float64)
         include = np.ones(n, np.uint8) if exclude is None else (~np.asarray(exclude, bool).ravel()).astype(np.uint8)
         if include.shape != (n,):
-            raise ValueError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
+            raise InputError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
         area = area_distances(
             features.indptr,
             features.indices,
@@ -236,7 +233,7 @@ class LocationModel:
         :class:`~hdloc.ReflectionDetector` may be passed instead of ``True``."""
         from .streaming import StreamingRecognizer
 
-        self._check_fitted()
+        check_is_fitted(self)
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
     # ------------------------------------------------------------------ novelty thresholds
@@ -250,9 +247,9 @@ class LocationModel:
         and ``region_threshold_``. ``threads``: frames recognised at once (the kernels release the
         GIL); the thresholds do not depend on it.
         """
-        self._check_fitted()
+        check_is_fitted(self)
         if len(features) < 5:
-            raise HdlocError(f"calibration needs at least 5 frames; got {len(features)}")
+            raise InputError(f"calibration needs at least 5 frames; got {len(features)}")
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
@@ -283,9 +280,9 @@ class LocationModel:
     def record_training_split(self, start: int, end: int, region: int) -> None:
         """The first training tour's frames ``[start, end)`` now belong to ``region`` (a piece
         of a split region): :meth:`training_regions` says so from now on, saved models included."""
-        self._check_fitted()
+        check_is_fitted(self)
         if not 0 <= start < end or not 0 <= region < self.n_regions:
-            raise ValueError(
+            raise InputError(
                 f"need 0 <= start < end and a region in [0, {self.n_regions}); got {start}, {end}, {region}"
             )
         self.info_.training_splits.append([int(start), int(end), int(region)])
@@ -299,10 +296,10 @@ class LocationModel:
         """Learn a new percept (a confirmed novel object's mean vector): it joins the global
         percepts and the local model of every region (or of ``regions``; the others get the
         vector too, with a count of 0, as an unseen percept keeps its global mean). Returns its label."""
-        self._check_fitted()
+        check_is_fitted(self)
         v = np.asarray(vector, np.float64).ravel()
         if v.shape[0] != self.percepts_.shape[1] or not np.isfinite(v).all() or np.linalg.norm(v) == 0:
-            raise ValueError(
+            raise InputError(
                 f"vector must be a finite non-zero vector of length {self.percepts_.shape[1]}; got shape "
                 f"{np.shape(vector)}"
             )
@@ -337,8 +334,8 @@ class LocationModel:
         current ones, every tour weighing the same. Returns ``self``.
         """
         if assign not in ("sequence", "vote"):
-            raise ValueError(f"assign must be 'sequence' or 'vote'; got {assign!r}")
-        self._check_fitted()
+            raise InputError(f"assign must be 'sequence' or 'vote'; got {assign!r}")
+        check_is_fitted(self)
         places = getattr(self, "places_", None)
         feats, descs = [], []
         for f in _progress(frames, progress, "features"):
@@ -346,15 +343,15 @@ class LocationModel:
             if places is not None:
                 descs.append(places.describe(f))
         if not feats:
-            raise HdlocError("update() got an empty tour")
+            raise InputError("update() got an empty tour")
         if places is not None:  # the place memory adds the tour (its own decoding labels it, unless labels are given)
             places.update_descriptors(descs, labels)
         if labels is not None:
             assign = np.asarray(labels, np.int64)
             if assign.shape != (len(feats),):
-                raise ValueError(f"labels must have one region per frame ({len(feats)}); got shape {assign.shape}")
+                raise InputError(f"labels must have one region per frame ({len(feats)}); got shape {assign.shape}")
             if assign.min() < 0 or assign.max() >= self.n_regions:
-                raise ValueError(
+                raise InputError(
                     f"labels must lie in [0, {self.n_regions}); got range [{assign.min()}, {assign.max()}]"
                 )
         else:
@@ -385,10 +382,10 @@ class LocationModel:
         objects included — and add them. Returns the new regions' indices; with
         ``return_assignment`` also the new region of every frame (to label them in a
         :class:`~hdloc.FrameMemory`)."""
-        self._check_fitted()
+        check_is_fitted(self)
         feats = [self.features(f) for f in _progress(frames, progress, "features")]
         if not feats:
-            raise HdlocError("add_regions() got no frames")
+            raise InputError("add_regions() got no frames")
         if len(feats) > max(self.config.regions.lags) + 2 * self.config.regions.min_length:
             frame_region = discover_regions(feats, self.config.regions).frame_region
         else:
@@ -412,9 +409,9 @@ class LocationModel:
         (indices into ``frames`` where a new piece starts, e.g. a :class:`~hdloc.SplitCandidate`'s
         borders), else where their own perceptual-change curve finds borders: the first piece
         replaces it, the others are added. Returns the indices now covering it, in frame order."""
-        self._check_fitted()
+        check_is_fitted(self)
         if not 0 <= region < self.n_regions:
-            raise ValueError(f"region must lie in [0, {self.n_regions}); got {region}")
+            raise InputError(f"region must lie in [0, {self.n_regions}); got {region}")
         if cuts is None:
             before = self.n_regions
             added = self.add_regions(frames)
@@ -427,12 +424,12 @@ class LocationModel:
 
     def _split_features(self, region: int, feats: Sequence[PatchFeatures], cuts: Sequence[int]) -> list[int]:
         """:meth:`split_region` at ``cuts`` of frames given as this model's features."""
-        self._check_fitted()
+        check_is_fitted(self)
         if not 0 <= region < self.n_regions:
-            raise ValueError(f"region must lie in [0, {self.n_regions}); got {region}")
+            raise InputError(f"region must lie in [0, {self.n_regions}); got {region}")
         c = np.asarray(cuts, np.int64).ravel()
         if c.size == 0 or np.any(c <= 0) or np.any(c >= len(feats)) or np.any(np.diff(c) <= 0):
-            raise ValueError(f"cuts must be increasing frame indices inside (0, {len(feats)}); got {list(c)}")
+            raise InputError(f"cuts must be increasing frame indices inside (0, {len(feats)}); got {list(c)}")
         added = self._add_pieces(feats, np.searchsorted(c, np.arange(len(feats)), side="right"))
         return self._replace_by_first(region, added)
 
@@ -457,7 +454,7 @@ class LocationModel:
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as one ``.npz`` (no pickle) holding its arrays and a JSON header.
         The file is written to a temporary name and renamed, so an interrupt loses nothing."""
-        self._check_fitted()
+        check_is_fitted(self)
         path = Path(path)
         meta = {
             "format": "hdloc-location-model",

@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import HdlocError, NotFittedError
+from .._core.errors import InputError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.sparse import postings
-from .._core.validation import check_frame, check_frame_size
+from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
@@ -142,6 +142,9 @@ class PlaceRecognizer:
     from), ``tour_frame_`` (N,), ``n_tours_``, ``frame_shape_``.
     """
 
+    _fitted_attribute = "labels_"  # None until fit: check_is_fitted reads it
+    _not_fitted_hint = "has no remembered frames yet; call fit(frames) first"
+
     def __init__(self, config: PlaceConfig | None = None) -> None:
         self.config = config or PlaceConfig()
         self._cells: dict = {}
@@ -149,9 +152,6 @@ class PlaceRecognizer:
         self._warned = False
 
     # ------------------------------------------------------------------ fitting
-    def _check_fitted(self) -> None:
-        if self.labels_ is None:
-            raise NotFittedError("this PlaceRecognizer has no remembered frames yet; call fit(frames) first")
 
     def describe(self, frame: np.ndarray) -> PlaceDescriptor:
         """The frame's descriptor, checked against the remembered frames' size."""
@@ -172,14 +172,14 @@ class PlaceRecognizer:
     def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
         """Remember a further tour. Without ``labels`` each frame takes the label it is recognised
         as (by the filter over the tour). Returns ``self``."""
-        self._check_fitted()
+        check_is_fitted(self)
         self._add(frames, labels, progress, first=False)
         return self
 
     @property
     def descriptors_(self) -> tuple[PlaceDescriptor, ...]:
         """The remembered frames' descriptors, tour after tour."""
-        self._check_fitted()
+        check_is_fitted(self)
         return tuple(self._descs)
 
     def fit_descriptors(
@@ -195,7 +195,7 @@ class PlaceRecognizer:
 
     def update_descriptors(self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None):
         """:meth:`update` with the tour's descriptors (from :meth:`describe`). Returns ``self``."""
-        self._check_fitted()
+        check_is_fitted(self)
         self._add_descs(list(descs), labels, first=False)
         return self
 
@@ -209,13 +209,13 @@ class PlaceRecognizer:
 
     def _add_descs(self, descs: list, labels, first: bool) -> None:
         if not descs:
-            raise HdlocError("PlaceRecognizer: the tour has no frames")
+            raise InputError("PlaceRecognizer: the tour has no frames")
         if labels is None:
             lab = np.zeros(len(descs), np.int64) if first else self.labels_[self.decode_descriptors(descs)]
         else:
             lab = np.asarray(labels, np.int64)
             if lab.shape != (len(descs),):
-                raise ValueError(f"labels must have one int per frame ({len(descs)}); got shape {lab.shape}")
+                raise InputError(f"labels must have one int per frame ({len(descs)}); got shape {lab.shape}")
         n_prev = 0 if first else len(self.labels_)
         tour = 0 if first else int(self.n_tours_)
         self._descs.extend(descs)
@@ -263,7 +263,7 @@ class PlaceRecognizer:
 
     def similarities(self, desc: PlaceDescriptor) -> np.ndarray:
         """Cosine similarity (mean over cells) of a descriptor to every remembered frame."""
-        self._check_fitted()
+        check_is_fitted(self)
         if self._grey_mode(desc):
             return self._grey @ desc.grey
         return row_dots(desc.indices, desc.values, *self._post, len(self.labels_))
@@ -274,7 +274,7 @@ class PlaceRecognizer:
 
     def step(self, frame: np.ndarray) -> PlaceMatch:
         """The answer for the next frame of a stream."""
-        self._check_fitted()
+        check_is_fitted(self)
         return self._step_desc(self.describe(frame))
 
     def _step_desc(self, desc: PlaceDescriptor) -> PlaceMatch:
@@ -335,19 +335,19 @@ class PlaceRecognizer:
     def decode(self, frames: Iterable[np.ndarray], progress: bool = False) -> np.ndarray:
         """Offline answers for a whole sequence (each frame sees the sequence before and after it):
         the remembered frame of every frame; their labels are ``labels_[decode(frames)]``."""
-        self._check_fitted()
+        check_is_fitted(self)
         return self.decode_descriptors([self.describe(f) for f in _progress(frames, progress, "decode places")])
 
     def match(self, frames: Iterable[np.ndarray], progress: bool = False) -> list[PlaceMatch]:
         """Answers for a whole sequence (causal: each frame sees only the frames before it), as a
         fresh stream; the recogniser's own stream is left where it was."""
-        self._check_fitted()
+        check_is_fitted(self)
         return self.match_descriptors([self.describe(f) for f in _progress(frames, progress, "match places")])
 
     # ------------------------------------------------------------------ persistence
     def to_arrays(self, prefix: str = "") -> dict:
         """The remembered frames as plain arrays (and a JSON header, ``meta_json``), keys prefixed."""
-        self._check_fitted()
+        check_is_fitted(self)
         d = self._descs
         meta = {
             "format": "hdloc-places",
@@ -396,14 +396,14 @@ def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecogn
     a = {k: arrays[prefix + k] for k in ARRAYS}
     try:
         if meta.get("format") != "hdloc-places" or meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"place memory format {meta.get('format')!r} version {meta.get('format_version')!r}")
+            raise InputError(f"place memory format {meta.get('format')!r} version {meta.get('format_version')!r}")
         rec = PlaceRecognizer(PlaceConfig.from_dict(meta["config"]))
         ip, ix, vv = a["indptr"], a["indices"], a["values"]
         n = len(a["labels"])
         if ip.shape != (n + 1,) or ip[-1] != ix.size or ix.size != vv.size or a["grey"].shape[0] != n:
-            raise ValueError("the arrays disagree on the number of frames")
+            raise InputError("the arrays disagree on the number of frames")
         if ix.size and (ix.min() < 0 or ix.max() >= rec.config.n_features):
-            raise ValueError("descriptor indices out of range")
+            raise InputError("descriptor indices out of range")
         rec._descs = [
             PlaceDescriptor(ix[ip[k] : ip[k + 1]], vv[ip[k] : ip[k + 1]], a["grey"][k], float(a["saturation"][k]))
             for k in range(n)

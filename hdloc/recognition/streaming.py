@@ -8,6 +8,7 @@ from collections import Counter, deque
 
 import numpy as np
 
+from .._core.errors import InputTypeError
 from .model import LocationModel, Recognition
 
 __all__ = ["StreamingRecognizer"]
@@ -35,7 +36,9 @@ class StreamingRecognizer:
             elif reflections is True:
                 self.reflections = ReflectionDetector.for_model(model, frames_per_metre)
             else:
-                raise TypeError(f"reflections must be a bool or a ReflectionDetector; got {type(reflections).__name__}")
+                raise InputTypeError(
+                    f"reflections must be a bool or a ReflectionDetector; got {type(reflections).__name__}"
+                )
 
     def reset(self) -> None:
         self._recent.clear()

@@ -7,7 +7,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from .._core.errors import HdlocError, IncompatibleFramesError
+from .._core.errors import IncompatibleFramesError, InputError, InputTypeError
 from .._core.progress import progress as _progress
 from .._core.validation import check_frame, describe
 from ..config import LocationConfig
@@ -27,7 +27,7 @@ def _segmenter_percepts(segmenter):
     """Unit percept means and a labeler for a segmenter of Costello (2011), Ch. III and VI (labels mapped to 0..M-1)."""
     data = getattr(segmenter, "data", None)
     if data is None or not hasattr(data, "labels"):
-        raise TypeError(
+        raise InputTypeError(
             "segmenter must be an hdloc earlier-method classifier (ExactNearestNeighbour, SearchTree) built on "
             "LabelledVectors"
         )
@@ -76,7 +76,7 @@ def train_location_model(
         means of its labelled vectors). Recognition then runs on those local models as usual.
     """
     if config is not None and not isinstance(config, LocationConfig):
-        raise TypeError(f"config must be a LocationConfig or None; got {describe(config)}")
+        raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
     return LocationModel(config).fit(frames, seed, threads, progress, regions, segmenter)
 
 
@@ -110,9 +110,9 @@ def _tour_features(
         feats.extend(pool.map(extractor.extract, batch))
     need = max(config.regions.lags) + 1
     if not feats:
-        raise HdlocError("cannot train on an empty tour (no frames)")
+        raise InputError("cannot train on an empty tour (no frames)")
     if len(feats) < need:
-        raise HdlocError(
+        raise InputError(
             f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got "
             f"{len(feats)}"
         )
@@ -122,9 +122,9 @@ def _tour_features(
 def _given_regions(regions, n: int) -> Regions:
     given = np.asarray(regions, np.int64)
     if given.shape != (n,):
-        raise ValueError(f"regions must give one region per frame ({n}); got shape {given.shape}")
+        raise InputError(f"regions must give one region per frame ({n}); got shape {given.shape}")
     if given.min() < 0 or set(np.unique(given).tolist()) != set(range(int(given.max()) + 1)):
-        raise ValueError("regions must use every label 0..J-1 at least once")
+        raise InputError("regions must use every label 0..J-1 at least once")
     starts = np.flatnonzero(np.diff(given) != 0) + 1
     nan = np.full(n, np.nan)
     return Regions(starts, given.astype(np.int32), nan, nan)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from .._core.errors import InputError
 from .._core.units import FEET, THESIS_GRID, scale_to_grid
 
 __all__ = [
@@ -149,7 +150,7 @@ class BlobTracker:
 
     def __init__(self, max_jump: float = 3.0, overlap: float = 0.2, max_gap: int = 0) -> None:
         if max_gap < 0:
-            raise ValueError(f"max_gap must be >= 0; got {max_gap}")
+            raise InputError(f"max_gap must be >= 0; got {max_gap}")
         self.max_jump, self.overlap, self.max_gap = float(max_jump), float(overlap), int(max_gap)
         self.reset()
 
@@ -263,7 +264,7 @@ class ReflectionDetector:
         max_gap: int = 0,
     ) -> None:
         if frames_per_metre <= 0:
-            raise ValueError(f"frames_per_metre must be positive; got {frames_per_metre}")
+            raise InputError(f"frames_per_metre must be positive; got {frames_per_metre}")
         rows, cols = grid_shape
         self.light_labels = None if light_labels is None else np.unique(np.asarray(light_labels, np.int64))
         self.n_labels, self.grid_shape = int(n_labels), (int(rows), int(cols))
@@ -309,7 +310,7 @@ class ReflectionDetector:
     def step(self, labels: np.ndarray) -> dict[int, Blob]:
         """Advance one frame; returns ``{track_id: blob}`` of the blobs currently judged reflections."""
         if labels.shape != self.grid_shape:
-            raise ValueError(f"label grid {labels.shape} differs from the detector's {self.grid_shape}")
+            raise InputError(f"label grid {labels.shape} differs from the detector's {self.grid_shape}")
         blobs = extract_blobs(labels, self.n_labels, self.filter_size, self.p1, self.p2, self.window, self.light_labels)
         cur = self.tracker.step(blobs)
         out = {}

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._core.errors import HdlocError
+from .._core.errors import InputError
 from ..features.extract import PatchFeatures
 from .change import discover_regions
 
@@ -69,18 +69,18 @@ def find_split_candidates(
     the tour's pace around the border) its borders are a novel place's, not cuts."""
     n_train = int(model.info_.n_frames)
     if not 0 < n_train <= len(places):
-        raise HdlocError(
+        raise InputError(
             f"the place memory holds {len(places)} frames; the model was trained on {n_train}: build it from the "
             "training tour"
         )
     if len(model_features) != len(memory_features):
-        raise ValueError(
+        raise InputError(
             f"one model and one memory reading per frame; got {len(model_features)} and {len(memory_features)}"
         )
     cfg = model.config.regions
     need = max(cfg.lags) + 2 * cfg.min_length
     if len(model_features) <= need:
-        raise HdlocError(f"finding borders needs a tour of more than {need} frames; got {len(model_features)}")
+        raise InputError(f"finding borders needs a tour of more than {need} frames; got {len(model_features)}")
     margin = cfg.min_length if margin is None else int(margin)
     borders = discover_regions(model_features, cfg).borders
     path, _ = places.align(memory_features, n_train)

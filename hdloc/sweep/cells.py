@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .._core.errors import HdlocError
+from .._core.errors import InputError
 from .._core.tours import sim_worlds as _sim
 
 __all__ = [
@@ -92,21 +92,21 @@ class SweepConfig:
         for name in ("worlds", "train_days", "test_days", "methods"):
             v = getattr(self, name)
             if isinstance(v, str) or not v:
-                raise HdlocError(f"SweepConfig.{name} must be a non-empty tuple of names; got {v!r}")
+                raise InputError(f"SweepConfig.{name} must be a non-empty tuple of names; got {v!r}")
             object.__setattr__(self, name, tuple(v))
         unknown = [m for m in self.methods if m not in METHODS]
         if unknown:
-            raise HdlocError(f"unknown method {unknown[0]!r}; choose from {', '.join(METHODS)}")
+            raise InputError(f"unknown method {unknown[0]!r}; choose from {', '.join(METHODS)}")
         if not isinstance(self.seeds, int) or self.seeds < 1:
-            raise HdlocError(f"SweepConfig.seeds must be an int >= 1 (how many); got {self.seeds!r}")
+            raise InputError(f"SweepConfig.seeds must be an int >= 1 (how many); got {self.seeds!r}")
         for name in ("cpus", "cell_cpus"):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or v < 1):
-                raise HdlocError(f"SweepConfig.{name} must be an int >= 1; got {v!r}")
+                raise InputError(f"SweepConfig.{name} must be an int >= 1; got {v!r}")
         if self.cell_memory_gb is not None and not self.cell_memory_gb > 0:
-            raise HdlocError(f"SweepConfig.cell_memory_gb must be > 0; got {self.cell_memory_gb!r}")
+            raise InputError(f"SweepConfig.cell_memory_gb must be > 0; got {self.cell_memory_gb!r}")
         if self.by not in ("hallway", "stretch"):
-            raise HdlocError(f"SweepConfig.by must be 'hallway' or 'stretch'; got {self.by!r}")
+            raise InputError(f"SweepConfig.by must be 'hallway' or 'stretch'; got {self.by!r}")
 
     def cells(self) -> list[Cell]:
         return [
@@ -154,12 +154,12 @@ def parse_worlds(text: str) -> tuple[str, ...]:
         if m:
             a, b = int(m.group(2)), int(m.group(3))
             if b < a:
-                raise HdlocError(f"--worlds: the range {part!r} is empty (write the smaller number first)")
+                raise InputError(f"--worlds: the range {part!r} is empty (write the smaller number first)")
             names += [f"{m.group(1)}{k}{m.group(4)}" for k in range(a, b + 1)]
         else:
             names.append(part)
     if not names:
-        raise HdlocError("--worlds names no world")
+        raise InputError("--worlds names no world")
     return tuple(dict.fromkeys(names))
 
 
@@ -169,9 +169,9 @@ def parse_days(text: str) -> tuple[str, ...]:
     names = days if text.strip() == "all" else [d.strip() for d in text.split(",") if d.strip()]
     for d in names:
         if d not in days:
-            raise HdlocError(f"unknown day {d!r}; choose from {', '.join(days)} or 'all'")
+            raise InputError(f"unknown day {d!r}; choose from {', '.join(days)} or 'all'")
     if not names:
-        raise HdlocError("no day named")
+        raise InputError("no day named")
     return tuple(dict.fromkeys(names))
 
 

@@ -12,7 +12,7 @@ import time
 import uuid
 from pathlib import Path
 
-from .._core.errors import HdlocError, MissingDependencyError
+from .._core.errors import InputError, MissingDependencyError
 from .._core.outputs import MANIFEST, OutputDir, write_json
 from .._core.tours import sim_worlds as _sim
 from .cells import Cell, SweepConfig, _timed_tour, cell_file, run_cell, tour_path, tour_specs
@@ -74,7 +74,7 @@ def _check_tours(config: SweepConfig, cells: list[Cell]) -> None:
             seen.add(spec.world)
             n = spec.route_frames()
             if config.frames is not None and config.frames > n:
-                raise HdlocError(
+                raise InputError(
                     f"--frames {config.frames}: the route of {spec.world} has only {n} frames; ask for at most {n}"
                 )
 
@@ -90,9 +90,9 @@ def _check_out(config: SweepConfig) -> bool:
         except ValueError:
             data = None
         if not isinstance(data, dict) or data.get("format") != SWEEP_FORMAT:
-            raise HdlocError(f"{marker} is not an hdloc sweep file; choose another --out")
+            raise InputError(f"{marker} is not an hdloc sweep file; choose another --out")
         if data.get("format_version") != SWEEP_VERSION:
-            raise HdlocError(f"{out} holds a sweep of format version {data.get('format_version')}; use another --out")
+            raise InputError(f"{out} holds a sweep of format version {data.get('format_version')}; use another --out")
         return True
     OutputDir(out, config.force).check()
     return False
@@ -186,7 +186,7 @@ def _start_ray(ray, config: SweepConfig) -> bool:
         ray.init(**kw, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
     except (ConnectionError, ValueError, RuntimeError) as exc:
         where = f"join the Ray cluster at {config.address}" if config.address else "start Ray on this machine"
-        raise HdlocError(f"could not {where}: {_one_line(exc)}") from None
+        raise InputError(f"could not {where}: {_one_line(exc)}") from None
     try:
         _check_resources(ray, config)
     except BaseException:
@@ -243,7 +243,7 @@ def _check_reachable(address: str) -> None:
     try:
         socket.create_connection((m.group(1), int(m.group(2))), timeout=5).close()
     except OSError as exc:
-        raise HdlocError(
+        raise InputError(
             f"nothing answers at {address} ({exc.strerror or exc}); is a Ray head running there (`ray start --head`)?"
         ) from None
 
@@ -254,9 +254,9 @@ def _check_resources(ray, config: SweepConfig) -> None:
     cpus = max((n.get("CPU", 0) for n in nodes), default=0)
     memory = max((n.get("memory", 0) for n in nodes), default=0)
     if cpus < config.cell_cpus:
-        raise HdlocError(f"each cell asks for {config.cell_cpus} CPUs but no Ray node has more than {cpus:g}")
+        raise InputError(f"each cell asks for {config.cell_cpus} CPUs but no Ray node has more than {cpus:g}")
     if memory < config.memory_bytes():
-        raise HdlocError(
+        raise InputError(
             f"each cell declares {config.memory_bytes() / 2**30:.1f} GiB but no Ray node offers more than "
             f"{memory / 2**30:.1f} GiB; pass --cell-memory-gb, fewer --frames or a smaller size"
         )
