@@ -12,8 +12,8 @@ import numpy as np
 
 def _kinds(spec, stretches_of_frames, trained_labels) -> list:
     """Per frame: the trained stretch its stretch copies by the plan's materials (a look-alike), or
-    None (distinguishable) — ``sim_worlds.truth.lookalike_of``, as ``hdloc novelty`` judges."""
-    from sim_worlds.truth import lookalike_of
+    None (distinguishable) — ``sim_worlds.plan.lookalikes.lookalike_of``, as ``hdloc novelty`` judges."""
+    from sim_worlds.plan.lookalikes import lookalike_of
 
     return lookalike_of(spec.world, stretches_of_frames, "thesis_floor3", trained_labels)
 

@@ -1,7 +1,7 @@
 """The tours of ``bench_thesis.py``: the main job's four training days and its held-out day, rendered
 once through the ideal camera and kept as ``.npz`` files (frames, poses, hallways, stretches, and the
 renderer's material of every patch of every third frame of the first training tour). A camera model is
-applied afterwards, exactly as a tour applies it (``sim_worlds.camera.Camera(model, seed).apply``), so
+applied afterwards, exactly as a tour applies it (``sim_worlds.render.camera.Camera(model, seed).apply``), so
 every camera effect is measured on the same rendered pictures."""
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ class CachedTour:
 
 def _render(world: str, day: str, seed: int, size, frames: int | None, materials: bool):
     from sim_worlds import TourGenerator, TourSpec
-    from sim_worlds.truth import material_grid
+    from sim_worlds.tours.masks import material_grid
 
     g = TourGenerator(TourSpec(world=world, day=day, seed=seed, width=size[0], height=size[1], frames=frames))
     out, grids, rows = [], [], []

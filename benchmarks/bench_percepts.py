@@ -4,7 +4,7 @@ pruning and under settings scaled to the tour, on rendered tours with their mate
     python benchmarks/bench_percepts.py [--size 360x240] [--every 3] [--worlds thesis_floor3 procedural-11]
 
 Every ``--every``-th frame of a tour is rendered with its segmentation; each patch gets the
-majority material of its pixels (``sim_worlds.truth.material_grid``) and its nearest percept.
+majority material of its pixels (``sim_worlds.tours.masks.material_grid``) and its nearest percept.
 Printed per setting: percepts kept, the share of vectors thinning kept, *purity* (the share of
 patches whose percept's majority material is their own), *coverage* (of the materials behind at
 least 1 % of the patches, the share that is the majority material of some percept) and the
@@ -38,7 +38,7 @@ def material_names(world: str) -> list[str]:
 
 def render(world: str, size, every: int):
     from sim_worlds import TourGenerator, TourSpec
-    from sim_worlds.truth import material_grid
+    from sim_worlds.tours.masks import material_grid
 
     g = TourGenerator(TourSpec(world=world, width=size[0], height=size[1], masks=False))
     frames, grids = [], []

@@ -113,7 +113,7 @@ def main() -> None:
             f"{(grid - same) / grid:>10.0%}"
         )
     print("(same, ms: the frames the truth was timed on, without it, interleaved with it; the shares are of those)")
-    from sim_worlds.camera import Camera, get_camera
+    from sim_worlds.render.camera import Camera, get_camera
 
     cam = Camera(get_camera("robot"), seed=0)
     k = iter(range(10**6))

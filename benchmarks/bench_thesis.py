@@ -14,7 +14,7 @@ tour and updated with the other three (Costello (2011), Table 4-3), and the row 
 - ``P``: percepts; ``kept``: the share of patch vectors thinning kept (the thesis: about a third);
 - ``pure``: the share of patches whose percept's majority material is their own; ``own``: of the
   materials behind at least 2 % of the patches, those that are the majority of a percept of purity
-  ≥ 75 % (the renderer's material of every patch of every third frame, ``sim_worlds.truth.material_grid``);
+  ≥ 75 % (the renderer's material of every patch of every third frame, ``sim_worlds.tours.masks.material_grid``);
 - ``J``: regions; ``hall``: hallway changes with a border within ±10 frames; ``prec``: the share of
   borders within ±10 frames of a hallway or stretch change (the thesis's borders: turns and the end of
   a skylit stretch);
@@ -71,8 +71,8 @@ ABLATIONS = {
 
 
 def camera_models() -> dict:
-    from sim_worlds.camera import CAMERAS as NAMED
-    from sim_worlds.camera import CameraModel
+    from sim_worlds.render.camera import CAMERAS as NAMED
+    from sim_worlds.render.camera import CameraModel
 
     robot = NAMED["robot"]
     return {
@@ -86,7 +86,7 @@ def camera_models() -> dict:
 
 
 def through(camera, tour) -> list[np.ndarray]:
-    from sim_worlds.camera import Camera
+    from sim_worlds.render.camera import Camera
 
     c = Camera(camera, tour.seed)
     return [c.apply(f, i) for i, f in enumerate(tour.frames)]

@@ -100,7 +100,7 @@ def main() -> None:
     p.add_argument("--width", type=int, default=720)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--frames", type=int, default=None)
-    p.add_argument("--camera", default="robot", help="the tour's camera model (sim_worlds.camera.CAMERAS)")
+    p.add_argument("--camera", default="robot", help="the tour's camera model (sim_worlds.render.camera.CAMERAS)")
     a = p.parse_args()
     import hdloc
     from hdloc.regions.change import discover_regions

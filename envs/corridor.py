@@ -15,10 +15,10 @@ import numpy as np
 from gymnasium import spaces
 
 from sim_worlds import FrameRenderer, TourGenerator, TourSpec, get_world
+from sim_worlds.drive.route import FEET
 from sim_worlds.errors import SpecError
-from sim_worlds.objects import ObjectPlacement
-from sim_worlds.route import FEET
-from sim_worlds.truth import truth_row
+from sim_worlds.plan.objects import ObjectPlacement
+from sim_worlds.tours.truth import truth_row
 
 __all__ = ["CorridorTourEnv", "CorridorNavEnv"]
 
@@ -141,7 +141,7 @@ class CorridorTourEnv(_Base):
     max_frames : cut tours to this many frames
     masks : put masks in ``info`` (costs one segmentation render per step)
     truth_in_obs : observation is a ``Dict`` with the hallway index and pose beside the frame
-    details : the building with its fittings (doors, boards, signs, vents: ``sim_worlds.details``; the
+    details : the building with its fittings (doors, boards, signs, vents: ``sim_worlds.plan.fittings``; the
         default); False: the plain world of painted walls and tiles
     """
 
@@ -341,7 +341,7 @@ class CorridorNavEnv(_Base):
         hallway, stretch, place = w.layout.place(x, y)
         visible, masks = [], None
         if self.masks:
-            from sim_worlds.truth import frame_masks
+            from sim_worlds.tours.masks import frame_masks
 
             visible, masks = frame_masks(w, self._renderer, x, y, yaw)
         truth = truth_row(
@@ -379,7 +379,7 @@ class CorridorNavEnv(_Base):
             self._level = self.floors[int(rng.integers(0, len(self.floors)))]
             w = self._ensure()
         # start on the loop's centre line, facing along it, in a hallway other than the goal
-        from sim_worlds.route import route_points
+        from sim_worlds.drive.route import route_points
 
         pts = route_points(w.plan, "loop")
         for _ in range(100):
@@ -443,7 +443,7 @@ class CorridorNavEnv(_Base):
 
 def _bounds(plans) -> tuple[tuple[float, float], tuple[float, float]]:
     """The lowest and highest (x, y) over the layouts of ``plans`` (every floor of a building)."""
-    from sim_worlds.layout import CELL, Layout
+    from sim_worlds.plan.layout import CELL, Layout
 
     lays = [Layout(p) for p in plans]
     lo = (min(la.origin[0] for la in lays), min(la.origin[1] for la in lays))
@@ -455,8 +455,8 @@ def _bounds(plans) -> tuple[tuple[float, float], tuple[float, float]]:
 
 
 def _route_hallways(plan) -> set[str]:
-    from sim_worlds.layout import Layout
-    from sim_worlds.route import route_points
+    from sim_worlds.drive.route import route_points
+    from sim_worlds.plan.layout import Layout
 
     lay = Layout(plan)
     pts = route_points(plan, "loop") if "loop" in plan.routes else np.zeros((0, 2))

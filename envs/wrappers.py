@@ -11,8 +11,8 @@ import numpy as np
 from gymnasium import spaces
 
 from hdloc.errors import InputError
-from sim_worlds.route import FEET
-from sim_worlds.truth import truth_row
+from sim_worlds.drive.route import FEET
+from sim_worlds.tours.truth import truth_row
 
 __all__ = ["LocationObservation", "RecordTour"]
 
@@ -223,7 +223,7 @@ class RecordTour(gym.Wrapper):
         self._writer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        from sim_worlds.tour import GRID_HOP, GRID_PATCH, TourWriter
+        from sim_worlds.tours.generator import GRID_HOP, GRID_PATCH, TourWriter
 
         self._finish()
         obs, info = self.env.reset(seed=seed, options=options)

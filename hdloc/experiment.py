@@ -22,7 +22,7 @@ from ._core.tours import open_tour
 from ._core.tours import sim_worlds as _sim
 from .config import LocationConfig, PlaceConfig, RecognitionConfig
 from .evaluation import metrics as ev
-from .evaluation.experiment_report import _collapse, best_columns, experiment_report, print_experiment
+from .evaluation.experiment_report import best_columns, collapse, experiment_report, print_experiment
 from .evaluation.metrics import region_mapping
 from .evaluation.scoring import score_features
 from .recognition.places import PlaceRecognizer
@@ -59,7 +59,7 @@ class ExperimentConfig:
     whole loop); ``by`` the label recognition is scored against; ``workers`` render the tours;
     ``camera`` the camera model of every tour (``"robot"``: auto white balance and exposure,
     noise, JPEG; ``"ideal"``: the rendered picture); ``details`` renders the building with its
-    fittings (doors, boards, signs, finer textures: ``sim_worlds.details``; the default), False the
+    fittings (doors, boards, signs, finer textures: ``sim_worlds.plan.fittings``; the default), False the
     plain world; ``real`` a folder of images or a video of real footage: the report compares the
     held-out tour's frames with it (:func:`hdloc.evaluation.realism.compare_footage`) and shows them
     side by side."""
@@ -203,8 +203,8 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
     by = config.by
     tol = 10
     borders = {
-        "hallway": ev.border_scores(model.borders_, _collapse(true_h, 5), tol),
-        "stretch": ev.border_scores(model.borders_, _collapse(true_s, 5), tol),
+        "hallway": ev.border_scores(model.borders_, collapse(true_h, 5), tol),
+        "stretch": ev.border_scores(model.borders_, collapse(true_s, 5), tol),
     }
     purity = ev.region_purity(
         list(model.frame_region_), train0.column(by)

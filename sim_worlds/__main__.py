@@ -8,7 +8,7 @@ import sys
 
 def _objects(specs: list[str]):
     from .errors import SpecError
-    from .objects import ObjectPlacement
+    from .plan.objects import ObjectPlacement
 
     out = []
     for s in specs or []:
@@ -25,7 +25,7 @@ def _objects(specs: list[str]):
 def user_errors() -> tuple[type[BaseException], ...]:
     """The exceptions a command line reports as one line with exit code 2: bad input, not bugs."""
     from .errors import SimWorldsError
-    from .render import RenderBackendError
+    from .render.backend import RenderBackendError
 
     errors = [SimWorldsError, RenderBackendError, FileExistsError, FileNotFoundError, NotADirectoryError]
     errors += [IsADirectoryError, PermissionError]
@@ -36,8 +36,8 @@ def user_errors() -> tuple[type[BaseException], ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .days import list_days
-    from .presets import list_worlds
+    from .plan.days import list_days
+    from .plan.presets import list_worlds
 
     p = argparse.ArgumentParser(prog="python -m sim_worlds", description=__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -79,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _tour(a: argparse.Namespace) -> None:
-    from .tour import TourSpec, write_tour
+    from .tours.generator import TourSpec, write_tour
 
     kw = {} if a.frames_per_metre is None else {"frames_per_metre": a.frames_per_metre}
     spec = TourSpec(
@@ -104,8 +104,8 @@ def _tour(a: argparse.Namespace) -> None:
 def _map(a: argparse.Namespace) -> None:
     import cv2
 
-    from .mapview import draw_building_map, draw_map
-    from .presets import world_building, world_floor
+    from .drive.mapview import draw_building_map, draw_map
+    from .plan.presets import world_building, world_floor
 
     building = world_building(a.world)
     if building is not None:  # every floor, a panel each; "loop" is only the one-floor worlds' default
@@ -125,9 +125,9 @@ def _map(a: argparse.Namespace) -> None:
 
 
 def _list(a: argparse.Namespace) -> None:
-    from .days import list_days
-    from .objects import OBJECT_KINDS
-    from .presets import list_worlds, world_building, world_floor
+    from .plan.days import list_days
+    from .plan.objects import OBJECT_KINDS
+    from .plan.presets import list_worlds, world_building, world_floor
 
     for w in list_worlds():
         if "<" in w:

@@ -242,7 +242,7 @@ def sight(free, ox, oy, cell, x, y, yaw, half, step_angle, max_dist):
 
 def camera_develop(frame: np.ndarray, gains: np.ndarray, noise: np.ndarray | None, sigma: float) -> np.ndarray:
     """The robot camera's gains, noise and rounding as numpy array expressions (float32):
-    ``sim_worlds._camera_kernels.develop``'s reference."""
+    ``sim_worlds.render.camera_kernels.develop``'s reference."""
     x = frame.astype(np.float32)
     x *= gains[0]
     x *= gains[1]

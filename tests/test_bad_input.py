@@ -462,12 +462,12 @@ def test_image_folders_are_read_in_numeric_order(tmp_path):
 
 
 def test_ctrl_c_is_one_line_with_the_resume_hint(tmp_path, capsys, monkeypatch):
-    import sim_worlds.tour
+    import sim_worlds.tours.generator
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sim_worlds.tour, "write_tour", interrupted)
+    monkeypatch.setattr(sim_worlds.tours.generator, "write_tour", interrupted)
     assert main(["tour", *TOUR, "--out", str(tmp_path / "t")]) == 130
     err = capsys.readouterr().err
     assert "Traceback" not in err and f"--resume --out {tmp_path / 't'}" in err and err.count("\n") == 1

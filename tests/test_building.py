@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from sim_worlds import SpecError, TourGenerator, TourSpec, read_tour, write_tour
-from sim_worlds.building import DOOR_FRAMES, RIDE_FRAMES, drive_building
-from sim_worlds.presets import world_building
-from sim_worlds.render import FrameRenderer
-from sim_worlds.world import build_world
+from sim_worlds.build.world import build_world
+from sim_worlds.drive.building import DOOR_FRAMES, RIDE_FRAMES, drive_building
+from sim_worlds.plan.presets import world_building
+from sim_worlds.render.renderer import FrameRenderer
 
 SMALL = dict(width=96, height=64)
 

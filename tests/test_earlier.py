@@ -107,7 +107,7 @@ def test_supervised_training_from_material_labels():
     """The thesis's first system was trained on hand labels; here the world's materials label the
     patches, a search tree learns them, and labels a frame of another tour."""
     from sim_worlds import TourGenerator, TourSpec
-    from sim_worlds.truth import material_grid
+    from sim_worlds.tours.masks import material_grid
 
     def labelled(seed, idx):
         g = TourGenerator(TourSpec(seed=seed, frames=max(idx) + 1, width=160, height=120))
@@ -130,7 +130,7 @@ def test_supervised_training_from_material_labels():
 
 def test_location_model_on_an_earlier_segmenter():
     from sim_worlds import TourGenerator, TourSpec
-    from sim_worlds.truth import material_grid
+    from sim_worlds.tours.masks import material_grid
 
     g = TourGenerator(TourSpec(route="partial", frames=60, width=128, height=96))
     frames, grids = [], []

@@ -40,7 +40,7 @@ def test_check_env(env_id, kw):
     env = gym.make(env_id, **SMALL, **kw)
     check_env(env.unwrapped, skip_render_check=False)
     if kw.get("details"):  # the fittings are in the world it renders, and in the truth it gives
-        from sim_worlds.world import GEOM_KINDS
+        from sim_worlds.build.world import GEOM_KINDS
 
         env.reset(seed=0)
         u = env.unwrapped

@@ -170,12 +170,12 @@ def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
     formula, stacking and the columns used are those of the dense rows, and a file holding an
     entry twice is refused."""
     from hdloc.memory._kernels import l1_to_rows
-    from hdloc.memory._rows import _Rows
+    from hdloc.memory._rows import Rows
 
     dense = rng.random((9, 30)).astype(np.float32) * (rng.random((9, 30)) < 0.3)
     dense[4] = 0.0  # a frame with no entry at all
     dense /= np.maximum(dense.sum(1, keepdims=True), 1e-9)
-    rows = _Rows.of(list(dense[:5]) + [d[: 10 + i] for i, d in enumerate(dense[5:])], 30)
+    rows = Rows.of(list(dense[:5]) + [d[: 10 + i] for i, d in enumerate(dense[5:])], 30)
     np.testing.assert_array_equal(
         rows.dense(), np.vstack([dense[:5], *[np.pad(d[: 10 + i], (0, 20 - i)) for i, d in enumerate(dense[5:])]])
     )
@@ -187,7 +187,7 @@ def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
     np.testing.assert_allclose(
         rows.l1(x[:20]), np.maximum(2 - 2 * np.minimum(rows.dense()[:, :20], x[:20]).sum(1), 0), atol=1e-6
     )
-    both = rows.stack(_Rows.of(dense[:2]))
+    both = rows.stack(Rows.of(dense[:2]))
     np.testing.assert_array_equal(both.dense(), np.vstack([rows.dense(), dense[:2]]))
     np.testing.assert_array_equal(rows.columns(1, 4), np.flatnonzero(rows.dense()[1:4].sum(0)))
     # a FrameMemory's file: entries written once; a file holding one twice is refused
@@ -589,14 +589,14 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
 
 
 def test_growing_lists_reach_what_a_search_of_all_rows_reaches(rng):
-    """Leader selection's growing segments (_GrowingLists) against one inverted file of every row
+    """Leader selection's growing segments (GrowingLists) against one inverted file of every row
     added so far, built anew after each addition (the search the segments replace)."""
     from hdloc.memory._kernels import list_postings, probe_nearest
-    from hdloc.memory._search import _GrowingLists
+    from hdloc.memory._search import GrowingLists
 
     cent = _unit_rows(rng, 9, 40, 10)
     cent_t = np.ascontiguousarray(cent.T)
-    grow = _GrowingLists(40, cent_t, 3)
+    grow = GrowingLists(40, cent_t, 3)
     rows = np.zeros((0, 40), np.float32)
     q = _features(_unit_rows(rng, 150, 40, 3), (150, 1))  # enough patches to split over threads
     for n in (5, 1, 0, 9, 3, 17, 2, 40):
@@ -616,11 +616,11 @@ def test_growing_lists_reach_what_a_search_of_all_rows_reaches(rng):
 
 
 def test_growing_segments_reach_what_a_search_of_all_rows_reaches(rng):
-    """The exact memory's growing segments (_Growing): a patch reached by a larger segment skips the
+    """The exact memory's growing segments (Growing): a patch reached by a larger segment skips the
     smaller ones, and reaching is still "some row added so far has a dot of at least min_dot"."""
-    from hdloc.memory._search import _Growing
+    from hdloc.memory._search import Growing
 
-    grow = _Growing(40)
+    grow = Growing(40)
     rows = np.zeros((0, 40), np.float32)
     q = _features(_unit_rows(rng, 150, 40, 3), (10, 15))  # enough patches to split over threads
     most = 0

@@ -105,7 +105,7 @@ def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(plain_world_mo
     a robot standing still); the table of labels comes from 10 frames of the unchanged scene. On the
     plain world the thesis describes: with the fittings the found bin is 62 % bin (8 of 13 cells)."""
     from sim_worlds import ObjectPlacement
-    from sim_worlds.truth import frame_masks
+    from sim_worlds.tours.masks import frame_masks
 
     model, _ = plain_world_model
     plain = dict(masks=False, details=False)

@@ -193,7 +193,7 @@ def test_a_failed_frame_write_stops_the_tour_where_it_can_resume(tmp_path, monke
     """Frames are encoded and written in a background thread: a write that fails there (a full
     disk) raises from write_tour, leaves the frames before it recorded without a gap, and a resume
     then gives the same tour as one written in one go."""
-    import sim_worlds.tourfiles as tf
+    import sim_worlds.tours.files as tf
 
     spec = TourSpec(frames=6, **SMALL)
     full = write_tour(spec, tmp_path / "ref", progress=False)
@@ -222,7 +222,7 @@ def test_a_failed_frame_write_stops_the_tour_where_it_can_resume(tmp_path, monke
 def test_the_writer_copies_what_it_is_given(tmp_path):
     """add() returns before the frame is written: the caller may overwrite its array at once."""
     from sim_worlds import TourWriter
-    from sim_worlds.truth import truth_row
+    from sim_worlds.tours.truth import truth_row
 
     rng = np.random.default_rng(0)
     shown = [rng.integers(0, 256, (40, 60, 3), dtype=np.uint8) for _ in range(3)]
@@ -239,7 +239,7 @@ def test_the_writer_copies_what_it_is_given(tmp_path):
 
 def _write_noise_tour(out, seed: int) -> None:
     from sim_worlds import TourWriter
-    from sim_worlds.truth import truth_row
+    from sim_worlds.tours.truth import truth_row
 
     rng = np.random.default_rng(seed)
     w = TourWriter(out, {"test": seed}, (3, 5))
@@ -349,7 +349,7 @@ def test_no_mujoco_warnings_while_driving():
         g.render(i)
     assert int(g.world.data.warning.number.sum()) == 0
     kinds = g.world.geom_kind
-    from sim_worlds.world import GEOM_KINDS
+    from sim_worlds.build.world import GEOM_KINDS
 
     assert (kinds == GEOM_KINDS.index("fixture")).sum() >= 3  # the recycling bins of floor 2
 
@@ -384,9 +384,9 @@ def test_golden_frames(world, frame, details, tmp_path):
 
     g = TourGenerator(TourSpec(world=world, frames=frame + 1, width=96, height=64, details=details))
     if details:
-        assert (g.world.geom_kind == sim_worlds.world.GEOM_KINDS.index("detail")).sum() > 100
+        assert (g.world.geom_kind == sim_worlds.build.world.GEOM_KINDS.index("detail")).sum() > 100
     else:
-        assert not (g.world.geom_kind == sim_worlds.world.GEOM_KINDS.index("detail")).any()
+        assert not (g.world.geom_kind == sim_worlds.build.world.GEOM_KINDS.index("detail")).any()
     got = g.render(frame, False)[0]
     path = GOLDEN / f"{world}_{frame}{'_details' if details else ''}.png"
     if not path.exists():  # pragma: no cover - regenerate with HDLOC_WRITE_GOLDEN=1
@@ -418,7 +418,7 @@ def _naive_majority(labels, patch=15, hop=10):
 
 def test_segmentation_kernels_match_numpy():
     """The id-colour decode and the object-id image: the numpy expressions they replaced."""
-    from sim_worlds._truth_kernels import decode_ids, object_ids
+    from sim_worlds.render.segmentation_kernels import decode_ids, object_ids
 
     rng = np.random.default_rng(0)
     rgb = rng.integers(0, 256, (30, 40, 3), dtype=np.uint8)
@@ -436,7 +436,7 @@ def test_segmentation_kernels_match_numpy():
 
 
 def test_label_grid_is_the_patch_majority():
-    from sim_worlds.truth import label_grid
+    from sim_worlds.tours.masks import label_grid
 
     rng = np.random.default_rng(0)
     for shape, k in (((64, 96), 3), ((75, 50), 9), ((15, 15), 2), ((14, 40), 2)):
@@ -454,8 +454,8 @@ def test_label_grid_is_the_patch_majority():
 def test_fixture_truth_on_rendered_frames(tmp_path):
     """Every patch's fixture class is the majority class of its pixels in the segmentation, doors
     and frames are seen along a corridor, and a written tour carries the grid and the class names."""
-    from sim_worlds.details import FIXTURE_CLASSES
-    from sim_worlds.truth import fixture_grid, material_grid
+    from sim_worlds.plan.fittings import FIXTURE_CLASSES
+    from sim_worlds.tours.masks import fixture_grid, material_grid
 
     g = TourGenerator(TourSpec(world="thesis_floor3", frames=60, width=160, height=120, details=True))
     seen = set()
@@ -493,7 +493,7 @@ def test_fittings_are_seeded_and_stay_off_the_routes():
 
     plan = replace(world_floor("thesis_floor3"), details=True)
     a, b, c = build_world(plan, 0), build_world(plan, 0), build_world(plan, 1)
-    kind = sim_worlds.world.GEOM_KINDS.index("detail")
+    kind = sim_worlds.build.world.GEOM_KINDS.index("detail")
     assert np.array_equal(a.model.geom_pos, b.model.geom_pos)
     pa, pc = (w.model.geom_pos[w.geom_kind == kind] for w in (a, c))
     assert pa.shape != pc.shape or not np.allclose(pa, pc)  # another building seed, other fittings
@@ -525,7 +525,7 @@ def test_the_robot_camera_changes_frames_reproducibly_and_per_frame():
     """The camera model: a function of the tour's seed and the frame index only (a resumed tour
     gives the same bytes), visibly different from the rendered picture, and its auto exposure
     pulls a dark frame towards the target level."""
-    from sim_worlds.camera import CAMERAS, Camera, CameraModel, get_camera
+    from sim_worlds.render.camera import CAMERAS, Camera, CameraModel, get_camera
 
     rng = np.random.default_rng(0)
     frame = (rng.random((48, 64, 3)) * 120).astype(np.uint8)  # a dark frame
@@ -549,7 +549,7 @@ def test_the_camera_kernel_matches_numpy_byte_for_byte():
     bright and clipped levels, gains above and below 1, with and without noise."""
     from naive import camera_develop
 
-    from sim_worlds._camera_kernels import develop
+    from sim_worlds.render.camera_kernels import develop
 
     rng = np.random.default_rng(3)
     frame = rng.integers(0, 256, (37, 53, 3), dtype=np.uint8)
@@ -582,7 +582,7 @@ def test_lookalikes_by_the_plans_materials_on_a_small_plan():
     from dataclasses import replace
 
     from sim_worlds import FloorPlan, Hallway, Stretch, TileStyle, WallStyle
-    from sim_worlds.truth import lookalike_of, stretch_lookalikes
+    from sim_worlds.plan.lookalikes import lookalike_of, stretch_lookalikes
 
     blue = WallStyle("blue", (0.2, 0.4, 0.7))
     panels = WallStyle("blue_panels", (0.2, 0.4, 0.7), "panels", (0.1, 0.2, 0.4))  # another pattern, same paint
@@ -623,7 +623,7 @@ def test_lookalikes_by_the_plans_materials_on_a_small_plan():
 def test_posters_bold_and_pale():
     import cv2
 
-    from sim_worlds.textures import poster_texture
+    from sim_worlds.build.textures import poster_texture
 
     for seed in range(3):
         bold = cv2.cvtColor(poster_texture(np.random.default_rng(seed)), cv2.COLOR_RGB2HSV)
@@ -653,7 +653,7 @@ def test_a_poster_on_a_door_hangs_in_front_of_it():
     from dataclasses import replace
 
     from sim_worlds import build_world, world_floor
-    from sim_worlds.details import FIXTURE_CLASSES
+    from sim_worlds.plan.fittings import FIXTURE_CLASSES
 
     plan = replace(world_floor("thesis_floor3"), details=True)
     w = build_world(plan)
@@ -720,7 +720,7 @@ def test_reading_a_tour_needs_neither_mujoco_nor_numba(tmp_path):
 def test_wear_darkens_marks_and_still_tiles():
     """Scuffs and stains only darken, mark a few per cent of texels, repeat with the seed, and a
     mark that crosses an edge continues on the far side (the texture still tiles)."""
-    from sim_worlds.textures import add_wear
+    from sim_worlds.build.textures import add_wear
 
     img = np.full((64, 64, 3), 200, np.uint8)
     out = add_wear(img, np.random.default_rng(3), scuffs=8, stains=2)
@@ -745,7 +745,7 @@ def test_lines_of_sight_and_owners_match_numpy_references():
     replaced, and owner_at (scalar arithmetic) against the hallway bands evaluated on arrays."""
     import naive
 
-    from sim_worlds.layout import _band
+    from sim_worlds.plan.layout import _band
 
     lay = sim_worlds.build_world(sim_worlds.world_floor("thesis_floor3")).layout
     rng = np.random.default_rng(5)
@@ -778,7 +778,7 @@ def test_lines_of_sight_and_owners_match_numpy_references():
 def test_sight_kernels_match_numpy_references():
     import naive
 
-    from sim_worlds._view_kernels import any_seen, sight
+    from sim_worlds.plan.sight import any_seen, sight
 
     lay = sim_worlds.build_world(sim_worlds.world_floor("thesis_floor3")).layout
     rng = np.random.default_rng(3)
@@ -827,7 +827,7 @@ def test_segmentation_is_mujocos_segmentation_rendering():
 
 
 def test_plane_step_keeps_cells_and_texture():
-    from sim_worlds._planes import plane_step
+    from sim_worlds.build.planes import plane_step
 
     assert plane_step(2.4) == pytest.approx(12.0) and plane_step(1.2) == pytest.approx(6.0)
     assert plane_step(4.0) == 4.0 and plane_step(0.5) == 1.0

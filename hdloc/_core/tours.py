@@ -47,13 +47,13 @@ def frame_size(tour) -> tuple[int, int]:
 
 def lookalike_column(tour, train) -> list | None:
     """Per frame of ``tour``: the stretch of the ``train`` tour it copies by the world's materials
-    (``sim_worlds.truth.lookalike_of``), or ``None``; ``None`` for the whole column when either tour
+    (``sim_worlds.plan.lookalikes.lookalike_of``), or ``None``; ``None`` for the whole column when either tour
     is not from a known world (a camera's footage)."""
     worlds = tour.meta.get("world"), train.meta.get("world")
     if not all(worlds) or not tour.has_truth or not train.has_truth:
         return None
     from sim_worlds.errors import SpecError
-    from sim_worlds.truth import lookalike_of
+    from sim_worlds.plan.lookalikes import lookalike_of
 
     def floors(t):  # a building's tour: each frame's floor decides its plan
         return t.column("floor") if t.meta.get("building") else None
@@ -68,11 +68,11 @@ def lookalike_column(tour, train) -> list | None:
 
 def hard_objects(tour) -> dict:
     """The objects placed in a simulated ``tour`` that a colour feature is not expected to see
-    (``sim_worlds.objects.HARD_FOR_COLOUR``), id → kind; none for a camera's footage."""
+    (``sim_worlds.plan.objects.HARD_FOR_COLOUR``), id → kind; none for a camera's footage."""
     placed = tour.meta.get("objects") or []
     if not placed:
         return {}
-    from sim_worlds.objects import HARD_FOR_COLOUR
+    from sim_worlds.plan.objects import HARD_FOR_COLOUR
 
     out = {}
     for k, o in enumerate(placed):

@@ -3,11 +3,8 @@
 
 from __future__ import annotations
 
-from .._core.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_new_file
-from .._core.outputs import write_json as _write_json
-from .._core.tours import check_size as _check_size
-from .._core.tours import frame_size as _size
-from .._core.tours import open_tour
+from .._core.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_new_file, write_json
+from .._core.tours import check_size, frame_size, open_tour
 from .._core.tours import sim_worlds as _sim
 from ..evaluation.metrics import region_mapping
 
@@ -18,15 +15,15 @@ __all__ = [
     "check_new_file",
     "open_tour",
     "region_mapping",
-    "_write_json",
-    "_check_size",
-    "_size",
+    "write_json",
+    "check_size",
+    "frame_size",
     "_sim",
-    "_print_table",
+    "print_table",
 ]
 
 
-def _print_table(title: str, table: dict, by: str) -> None:
+def print_table(title: str, table: dict, by: str) -> None:
     print(f"\n{title}")
     print(f"{by:<16} {'frames':>7} {'% correct':>10}")
     for name, e in table["per_label"].items():

@@ -7,15 +7,15 @@ from pathlib import Path
 
 from .._core.errors import InputError
 from ..evaluation import metrics as ev
-from ..evaluation.scoring import _scored
+from ..evaluation.scoring import scored
 from ..recognition.model import load_model
-from ._common import METRICS_VERSION, OutputDir, _check_size, _print_table, _write_json, open_tour, region_mapping
+from ._common import METRICS_VERSION, OutputDir, check_size, open_tour, print_table, region_mapping, write_json
 from .recognize import recognize_tour
 
 
 def score(model, tour, mapping: dict, by: str) -> dict:
     results, ms = recognize_tour(model, tour)
-    return _scored([t for t, _, _ in results], [r for _, r, _ in results], results, mapping, by, ms)
+    return scored([t for t, _, _ in results], [r for _, r, _ in results], results, mapping, by, ms)
 
 
 def cmd_evaluate(
@@ -32,19 +32,19 @@ def cmd_evaluate(
     mapping = region_mapping(model, open_tour(trained, need_truth=True), by)
     out = {}
     for t in tours:
-        tour = _check_size(open_tour(t, need_truth=True), t, model)
+        tour = check_size(open_tour(t, need_truth=True), t, model)
         s = score(model, tour, mapping, by)
         out[str(t)] = {k: v for k, v in s.items() if k not in ("predicted", "truth", "results")}
-        _print_table(f"{t}: the thesis's A_j", s["table"], by)
+        print_table(f"{t}: the thesis's A_j", s["table"], by)
         recs = [r for _, r, _ in s["results"]]
         if recs and recs[0].place is not None:  # the model remembers its training frames (hdloc train)
             table = ev.accuracy_table([mapping.get(r.place.label, "?") for r in recs], s["truth"])
             out[str(t)]["places"] = {"table": table}
-            _print_table(f"{t}: hdloc places (remembered frames, the same regions)", table, by)
+            print_table(f"{t}: hdloc places (remembered frames, the same regions)", table, by)
     if report:
         rep = OutputDir(report, force)
         try:
-            _write_json(
+            write_json(
                 rep.prepare() / "metrics.json",
                 {
                     "format": "hdloc-metrics",
@@ -101,14 +101,14 @@ def cmd_correspondence(
     model = load_model(model_path) if model_path else None
     ref = open_tour(reference)
     if model is not None:
-        _check_size(ref, reference, model)
+        check_size(ref, reference, model)
     ref_frames = list(ref.frames())
     ref_labels = _labels_csv(ref)
     out: dict = {}
     for q in queries:
         tour = open_tour(q)
         if model is not None:
-            _check_size(tour, q, model)
+            check_size(tour, q, model)
         q_labels = _labels_csv(tour)
         if (ref_labels is None) != (q_labels is None):
             raise InputError(f"labels.csv is beside only one of {reference} and {q}: give it for both or neither")
@@ -120,7 +120,7 @@ def cmd_correspondence(
     if rep is not None:
         root = rep.prepare()
         try:
-            _write_json(
+            write_json(
                 root / "metrics.json",
                 {
                     "format": "hdloc-correspondence",

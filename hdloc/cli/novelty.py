@@ -15,12 +15,12 @@ from ..recognition.model import load_model
 from ._common import (
     METRICS_VERSION,
     OutputDir,
-    _check_size,
-    _print_table,
-    _write_json,
     check_new_file,
+    check_size,
     open_tour,
+    print_table,
     region_mapping,
+    write_json,
 )
 
 
@@ -54,7 +54,7 @@ def cmd_novelty(
         raise InputError("--split changes the model; --no-learn promises not to: drop one of them")
     monitor, model, trained, train = _open_monitor(model_path, monitor_path, train_tour, learn, lighting)
     opened = [
-        (name, _check_size(open_tour(name), name, model)) for name in tours
+        (name, check_size(open_tour(name), name, model)) for name in tours
     ]  # every input checked before anything is written
     # the regions the model had, by the training tour's hallways;
     # learned ones by the hallway most of their frames came from
@@ -69,7 +69,7 @@ def cmd_novelty(
             _print_novelty(name, res)
             if root is not None:
                 _novelty_report(root, Path(name).name, tour, rows, res, shots, monitor)
-                _write_json(root / f"{Path(name).name}.frames.json", rows)
+                write_json(root / f"{Path(name).name}.frames.json", rows)
         _save_learned(monitor, save_model, save_monitor)
         if root is not None:
             summary = {"model": model_path, "monitor": monitor_path, "learn": learn, "lighting": lighting}
@@ -95,7 +95,7 @@ def _save_learned(monitor, save_model: str | None, save_monitor: str | None) -> 
 
 def _write_summary(root: Path, summary: dict, trained, out: dict) -> None:
     """``novelty.json``: the run's settings and every tour's figures."""
-    _write_json(
+    write_json(
         root / "novelty.json",
         {
             "format": "hdloc-novelty",
@@ -128,7 +128,7 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
             "the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that "
             "tour's frames)"
         )
-    train = _check_size(open_tour(trained), trained, model) if trained is not None else None
+    train = check_size(open_tour(trained), trained, model) if trained is not None else None
     if monitor is None:
         t = time.perf_counter()
         print(f"remembering {len(train)} frames of {trained} ...", flush=True)
@@ -244,7 +244,7 @@ def _split_regions(monitor, tour, train, names: dict) -> list[dict]:
 
 def _print_novelty(name: str, res: dict) -> None:
     if "recognition" in res:
-        _print_table(
+        print_table(
             f"{name}: recognised by the nearest remembered frames (a learned region counts as the hallway it was "
             "learned from)",
             res["recognition"],

@@ -8,7 +8,7 @@ from pathlib import Path
 from .._core.errors import InputError
 from ..config import LocationConfig
 from ..recognition.training import train_location_model
-from ._common import _check_size, _size, check_new_file, open_tour
+from ._common import check_new_file, check_size, frame_size, open_tour
 
 
 def cmd_train(
@@ -32,7 +32,7 @@ def cmd_train(
             "--oracle-regions"
         )
     first = open_tour(tours[0], need_truth=oracle)
-    w, h = _size(first)
+    w, h = frame_size(first)
     cfg = LocationConfig.for_tour(len(first), w, h, percepts=percepts)
     regions, names = None, None
     if oracle:
@@ -50,7 +50,7 @@ def cmd_train(
         if lab is not None and min(lab) < 0:
             raise InputError(f"{t} visits {by}s the first tour does not; oracle regions need the same {by}s")
         if monitor is not None:
-            _check_size(tour, t, model)
+            check_size(tour, t, model)
             for c in monitor.split_regions(tour.frames(), progress=True):
                 splits.append(
                     {

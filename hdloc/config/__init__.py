@@ -9,7 +9,7 @@ import numpy as np
 
 from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
-from ._common import EXPOSURES, MERGE_RULES, WHITE_BALANCE, _from_dict
+from ._common import EXPOSURES, MERGE_RULES, WHITE_BALANCE, from_dict
 from .places import PlaceConfig
 
 __all__ = ["FeatureConfig", "PerceptConfig", "RegionConfig", "RecognitionConfig", "LocationConfig", "PlaceConfig"]
@@ -109,7 +109,7 @@ class FeatureConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FeatureConfig:
-        return _from_dict(cls, data)
+        return from_dict(cls, data)
 
 
 @dataclass(frozen=True)
@@ -380,7 +380,7 @@ class LocationConfig:
             r["lags"] = tuple(r["lags"])
         return cls(
             FeatureConfig.from_dict(data.get("features", {})),
-            _from_dict(PerceptConfig, data.get("percepts", {})),
-            _from_dict(RegionConfig, r),
-            _from_dict(RecognitionConfig, data.get("recognition", {})),
+            from_dict(PerceptConfig, data.get("percepts", {})),
+            from_dict(RegionConfig, r),
+            from_dict(RecognitionConfig, data.get("recognition", {})),
         )

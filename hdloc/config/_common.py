@@ -12,7 +12,7 @@ EXPOSURES = (None, "mean", "equalize")
 MERGE_RULES = ("neighbours", "components")
 
 
-def _from_dict(cls: type, data: dict[str, Any]) -> Any:
+def from_dict(cls: type, data: dict[str, Any]) -> Any:
     names = {f.name for f in fields(cls)}
     unknown = set(data) - names
     if unknown:

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
-from ._common import WHITE_BALANCE, _from_dict
+from ._common import WHITE_BALANCE, from_dict
 
 __all__ = ["PlaceConfig", "SEQUENCE_FILTERS"]
 
@@ -146,4 +146,4 @@ class PlaceConfig:
         for k in ("cells", "steps"):
             if k in data:
                 data[k] = tuple(data[k])
-        return _from_dict(cls, data)
+        return from_dict(cls, data)

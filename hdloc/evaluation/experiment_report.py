@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _collapse(ts: list[int], gap: int) -> list[int]:
+def collapse(ts: list[int], gap: int) -> list[int]:
     """Merge transitions closer than ``gap`` frames (a label flickering at a corner) into the first."""
     out: list[int] = []
     for t in ts:
@@ -145,8 +145,8 @@ def experiment_report(
             model.curve_,
             model.smoothed_curve_,
             model.borders_,
-            _collapse(true_h, 5),
-            [t for t in _collapse(true_s, 5) if t not in true_h],
+            collapse(true_h, 5),
+            [t for t in collapse(true_s, 5) if t not in true_h],
         )
         best = max((c for c in columns if c.startswith("hdloc")), key=lambda c: columns[c]["table"]["overall"])
         cm = np.array(columns[best]["confusion"])
@@ -190,8 +190,8 @@ def _map_and_samples(root: Path, columns: dict, model, test, world: str, mapping
     _sim()  # a clear error when sim_worlds is missing
     import cv2
 
-    from sim_worlds.mapview import draw_map
-    from sim_worlds.presets import world_floor
+    from sim_worlds.drive.mapview import draw_map
+    from sim_worlds.plan.presets import world_floor
 
     res = columns["hdloc, 4 tours"]
     xy = np.array([[t["x"], t["y"]] for t, _, _ in res["results"]])

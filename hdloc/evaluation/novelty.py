@@ -31,7 +31,7 @@ def novelty_truth(
     object (at least 30% of its cells): ``benchmarks/bench_novelty.py``'s "at confirmation".
 
     ``lookalike`` (per frame: the trained stretch the frame's stretch copies, or ``None``; from the
-    world's materials, ``sim_worlds.truth.lookalike_of``) splits the untrained stretches into
+    world's materials, ``sim_worlds.plan.lookalikes.lookalike_of``) splits the untrained stretches into
     *distinguishable* ones (a target: every one declared) and *look-alikes* (perceptual aliasing:
     reported, no target). Without it every untrained stretch counts as distinguishable.
 

@@ -11,7 +11,7 @@ from . import metrics as ev
 __all__ = ["score_features"]
 
 
-def _scored(truths, recs, results, mapping, by, ms) -> dict:
+def scored(truths, recs, results, mapping, by, ms) -> dict:
     truth = [t[by] for t in truths]
     pred = [mapping.get(r.region, "?") for r in recs]
     table = ev.accuracy_table(pred, truth)
@@ -38,7 +38,7 @@ def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: flo
         regions = _causal_majority([r.region for r in recs], smoothing)
         recs = [Recognition(g, r.distances, r.labels, r.patch_distances, r.n_present) for g, r in zip(regions, recs)]
     results = [(tr, r, float("nan")) for tr, r in zip(truths, recs)]
-    return _scored(truths, recs, results, mapping, by, ms)
+    return scored(truths, recs, results, mapping, by, ms)
 
 
 def _causal_majority(seq, window: int) -> list[int]:

@@ -45,7 +45,7 @@ class IndexConfig:
         return int(np.clip(round(2 * np.sqrt(patches) if remembered else np.sqrt(patches) / 2), 16, 1024))
 
 
-def _assign(indptr, indices, values, cent_t, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+def assign_lists(indptr, indices, values, cent_t, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
     """The nearest centroid (column of ``cent_t``) of rows ``[lo, hi)``."""
     labels = np.zeros(indptr.shape[0] - 1, np.int32)
     best = np.zeros(indptr.shape[0] - 1, np.float64)
@@ -54,7 +54,7 @@ def _assign(indptr, indices, values, cent_t, lo: int, hi: int) -> tuple[np.ndarr
     return labels[lo:hi], best[lo:hi]
 
 
-def _learn_centroids(features: Sequence[PatchFeatures], index, remembered: bool = False) -> np.ndarray:
+def learn_centroids(features: Sequence[PatchFeatures], index, remembered: bool = False) -> np.ndarray:
     """Spherical k-means centroids (unit rows, float32) of up to ``index.sample`` patches drawn
     from ``features`` (seeded: the same frames give the same index)."""
     from ..percepts.learning import kmeans_sparse

@@ -10,7 +10,7 @@ from .._core.errors import InputError
 from ._kernels import l1_to_rows
 
 
-class _Rows(NamedTuple):
+class Rows(NamedTuple):
     """Frame descriptors as CSR rows (a frame uses a few thousand of the memory's words: dense, the
     descriptors of 615 frames at 720×480 took 126 MB): ``indptr`` (int64), ``indices`` (int32
     columns, ascending within a row), ``values`` (float32, non-zero), ``width`` (columns)."""
@@ -21,7 +21,7 @@ class _Rows(NamedTuple):
     width: int
 
     @classmethod
-    def of(cls, vectors, width: int | None = None) -> _Rows:
+    def of(cls, vectors, width: int | None = None) -> Rows:
         """The rows of dense vectors (a 2-D array, or an iterable of 1-D vectors of any lengths up
         to ``width``, default the longest), each made sparse as it comes."""
         cols, vals, longest = [], [], 0
@@ -37,7 +37,7 @@ class _Rows(NamedTuple):
         return cls(indptr, cat(cols, np.int32), cat(vals, np.float32), longest if width is None else int(width))
 
     @classmethod
-    def from_entries(cls, rows, cols, vals, shape: tuple[int, int]) -> _Rows:
+    def from_entries(cls, rows, cols, vals, shape: tuple[int, int]) -> Rows:
         """The rows of ``(row, column, value)`` entries in any order, zeros dropped; an entry
         given twice is a ValueError (a file written by ``FrameMemory.save`` holds each once)."""
         r, c, v = (np.asarray(a).ravel() for a in (rows, cols, vals))
@@ -57,10 +57,10 @@ class _Rows(NamedTuple):
         """The row of each entry (int64)."""
         return np.repeat(np.arange(len(self), dtype=np.int64), np.diff(self.indptr))
 
-    def stack(self, other: _Rows) -> _Rows:
+    def stack(self, other: Rows) -> Rows:
         """These rows, then ``other``'s (as wide as the wider)."""
         indptr = np.concatenate([self.indptr, self.indptr[-1] + other.indptr[1:]])
-        return _Rows(
+        return Rows(
             indptr,
             np.concatenate([self.indices, other.indices]),
             np.concatenate([self.values, other.values]),

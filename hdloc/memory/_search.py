@@ -43,7 +43,7 @@ def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
     return out
 
 
-def _nearest(
+def search_nearest(
     f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, over
@@ -66,7 +66,7 @@ def _reached(n: int, searches) -> np.ndarray:
     return hit
 
 
-class _Growing:
+class Growing:
     """Rows added a frame at a time and searchable all along, for leader selection: segments of
     doubling size, each with its :class:`RowIndex` (two of a size are merged, as a binary counter
     carries), so indexing costs ``O(n log n)`` over a build instead of a new index every frame."""
@@ -89,15 +89,15 @@ class _Growing:
         def part(index):
             def search(todo):
                 sub = f if todo.size == f.n_patches else f.subset(todo)
-                return _nearest(sub, index, min_dot, enough=True)[1] >= min_dot
+                return search_nearest(sub, index, min_dot, enough=True)[1] >= min_dot
 
             return search
 
         return _reached(f.n_patches, (part(index) for _, index in self.parts))
 
 
-class _GrowingLists:
-    """:class:`_Growing` for an indexed memory: segments of doubling size, each filed under the
+class GrowingLists:
+    """:class:`Growing` for an indexed memory: segments of doubling size, each filed under the
     same centroids with its own grouped postings (:func:`list_postings`), so leader selection
     files the rows it keeps once per doubling instead of all of them again every frame. A patch
     probes the same lists in every segment, so it reaches a row of the probed lists exactly when
@@ -140,7 +140,7 @@ class _GrowingLists:
         return _by_rows(f, run)[0]
 
 
-def _probe(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
+def search_index(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
     """:func:`probe_nearest` of every patch of ``f``, over :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
     return _by_rows(f, lambda ip, ix, vv: probe_nearest(ip, ix, vv, *ivf, n_b, 0, ip.shape[0] - 1))
 

@@ -13,15 +13,16 @@ import numpy as np
 
 from .._core.errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
+from .._core.progress import progress as show_progress
 from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
 from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
 from ._kernels import dtw_alignment, kept_postings
-from ._rows import _Rows
-from ._search import _nearest
-from .patches import IndexConfig, PatchMemory, _progress
+from ._rows import Rows
+from ._search import search_nearest
+from .patches import IndexConfig, PatchMemory
 
 __all__ = ["FrameMatch", "FrameMemory", "FrameTracker", "bright_cells"]
 
@@ -82,10 +83,10 @@ class FrameMemory:
         self.patches = patches
         self.config, self.radius, self.index = config, float(radius), index  # for fit_frames' patch memory
         self.exclude, self.calibrate, self.patch_multiplier = int(exclude), bool(calibrate), float(patch_multiplier)
-        self._rows: _Rows | None = None  # the frames' descriptors (see descriptors_)
+        self._rows: Rows | None = None  # the frames' descriptors (see descriptors_)
         self.bright_: np.ndarray | None = None  # (frames, rows, cols): where the lights were (fit_frames)
 
-    def _set(self, rows: _Rows, labels, novel_distance: float, median=None, spread=None, bright=None) -> FrameMemory:
+    def _set(self, rows: Rows, labels, novel_distance: float, median=None, spread=None, bright=None) -> FrameMemory:
         if rows.width > len(self.patches) + 1:
             raise InputError(f"descriptors must have <= {len(self.patches) + 1} columns; got {rows.width}")
         n = len(rows)
@@ -147,8 +148,11 @@ class FrameMemory:
             raise InputError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
         novel = self.patches.threshold(self.patch_multiplier)
         median, spread = self._calibration(features, novel, progress, calibrated) if self.calibrate else (None, None)
-        desc = (self._describe(self.patches, f, novel) for f in _progress(features, progress, "frame memory"))
-        return self._set(_Rows.of(desc, len(self.patches) + 1), labels, novel, median, spread)
+        desc = (
+            self._describe(self.patches, f, novel)
+            for f in show_progress(features, progress, "frame memory", leave=False)
+        )
+        return self._set(Rows.of(desc, len(self.patches) + 1), labels, novel, median, spread)
 
     def _calibration(self, features: list[PatchFeatures], novel: float, progress: bool, calibrated=None):
         """The held-out scores' median and spread (see the class)."""
@@ -165,9 +169,11 @@ class FrameMemory:
             half.centroids_ = self.patches.centroids_  # with an index: filed as the whole memory is
             half.fit(evens, calibrate=False, progress=progress)
             odd = [None] * len(features[1::2])
-        ref = _Rows.of(self._describe(half, f, novel) for f in _progress(evens, progress, "frame memory, half"))
+        ref = Rows.of(
+            self._describe(half, f, novel) for f in show_progress(evens, progress, "frame memory, half", leave=False)
+        )
         scores = []
-        for k, f in enumerate(_progress(features[1::2], progress, "frame memory, calibration")):
+        for k, f in enumerate(show_progress(features[1::2], progress, "frame memory, calibration", leave=False)):
             d = ref.l1(self._describe(half, f, novel, odd[k]))
             far = np.abs(np.arange(0, len(features), 2) - (2 * k + 1)) > exclude
             if far.any():
@@ -255,7 +261,7 @@ class FrameMemory:
         words = self._local_words(frame, span)
         if words.size == 0:
             return np.full(features.grid_shape, np.sqrt(2.0), np.float32)
-        dot = _nearest(features, _rows_index(self.patches._post, words))[1]
+        dot = search_nearest(features, _rows_index(self.patches._post, words))[1]
         return chord_distance(dot, np.float32).reshape(features.grid_shape)
 
     def local_known(
@@ -273,7 +279,7 @@ class FrameMemory:
         if words.size == 0:
             return np.zeros(features.grid_shape, bool)
         floor = max(0.0, 1.0 - within**2 / 2.0 - 1e-6)
-        dot = _nearest(features, _rows_index(self.patches._post, words), floor, enough=True)[1]
+        dot = search_nearest(features, _rows_index(self.patches._post, words), floor, enough=True)[1]
         return (dot >= floor).reshape(features.grid_shape)
 
     def _local_words(self, frame: int, span: int) -> np.ndarray:
@@ -317,7 +323,7 @@ class FrameMemory:
             if add.shape != (len(features), *self.bright_.shape[1:]):
                 raise InputError(f"bright must hold one {self.bright_.shape[1:]} grid per frame; got shape {add.shape}")
         nearest = self.patches.remember_frames(features) if patches else [None] * len(features)
-        new = _Rows.of((self.describe(f, nn) for f, nn in zip(features, nearest)), len(self.patches) + 1)
+        new = Rows.of((self.describe(f, nn) for f, nn in zip(features, nearest)), len(self.patches) + 1)
         self._rows = self._rows.stack(new) if len(features) else self._rows
         self.labels_ = np.concatenate([self.labels_, lab])
         if self.bright_ is not None:
@@ -380,7 +386,7 @@ class FrameMemory:
             raise ModelFormatError(f"{path}: descriptor entries outside their shape {shape}")
         try:
             return cls(patches)._set(
-                _Rows.from_entries(a["d_rows"], a["d_cols"], a["d_vals"], shape),
+                Rows.from_entries(a["d_rows"], a["d_cols"], a["d_vals"], shape),
                 a["labels"],
                 meta["novel_distance"],
                 meta["median"],

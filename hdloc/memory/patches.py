@@ -32,9 +32,9 @@ from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.learning import stack_features
-from ._index import IndexConfig, _assign, _learn_centroids
+from ._index import IndexConfig, assign_lists, learn_centroids
 from ._kernels import greedy_leaders, list_postings
-from ._search import _Growing, _GrowingLists, _nearest, _probe, set_search_threads
+from ._search import Growing, GrowingLists, search_index, search_nearest, set_search_threads
 
 
 def _progress(it, on: bool, desc: str):
@@ -115,10 +115,10 @@ class PatchMemory:
         centroids are learned once, from the first rows, when ``fit`` did not learn them."""
         n = len(self)
         if self.centroids_ is None:
-            self.centroids_ = _learn_centroids([self._as_features()], self.index, remembered=True)
+            self.centroids_ = learn_centroids([self._as_features()], self.index, remembered=True)
         cent_t = self._centroids_t()
         old = self.lists_.shape[0] if self.lists_ is not None and self.lists_.shape[0] <= n else 0
-        lab, _ = _assign(self.indptr_, self.indices_, self.values_, cent_t, old, n)
+        lab, _ = assign_lists(self.indptr_, self.indices_, self.values_, cent_t, old, n)
         self.lists_ = np.concatenate([self.lists_[:old] if old else np.zeros(0, np.int32), lab]).astype(np.int32)
         layout = list_postings(
             self.indptr_, self.indices_, self.values_, self.lists_, cent_t.shape[1], self.n_features_
@@ -167,13 +167,13 @@ class PatchMemory:
         min_dot = 1.0 - self.radius * self.radius / 2.0  # |a - b| < r  <=>  a·b > 1 - r²/2 for unit vectors
         n_features = features[0].n_features if features else self.n_features_
         if self.index is None:
-            kept = _Growing(n_features)
+            kept = Growing(n_features)
             if db_index is not None:
                 kept.parts.append((db, db_index))
             elif db is not None:
                 kept.add(*db)
         else:
-            kept = _GrowingLists(n_features, self._centroids_t(), self._n_probe())
+            kept = GrowingLists(n_features, self._centroids_t(), self._n_probe())
             if db is not None:
                 kept.add(*db, self.lists_, db_index)
         pieces = [] if db is None else [db]
@@ -187,7 +187,7 @@ class PatchMemory:
             if self.index is None:
                 kept.add(ip, ix, vv)
             else:
-                lists.append(_assign(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
+                lists.append(assign_lists(ip, ix, vv, self._centroids_t(), 0, keep.size)[0])
                 kept.add(ip, ix, vv, lists[-1])
             pieces.append((ip, ix, vv))
             frame_of.append(np.full(keep.size, k, np.int64))
@@ -213,7 +213,7 @@ class PatchMemory:
         if len(nf) != 1:
             raise InputError(f"frames of different feature layouts: {sorted(nf)} bins")
         if self.index is not None and self.centroids_ is None:  # the index's centroids, from the frames to remember
-            self.centroids_ = _learn_centroids(features, self.index)
+            self.centroids_ = learn_centroids(features, self.index)
         median = spread = half = odd = None
         if calibrate:
             if len(features) < 10:
@@ -293,7 +293,7 @@ class PatchMemory:
         if not features:
             return []
         n_old, post, ivf = len(self), self._post, self._ivf
-        search = (lambda f: _nearest(f, post)) if ivf is None else (lambda f: _probe(f, ivf, n_old))
+        search = (lambda f: search_nearest(f, post)) if ivf is None else (lambda f: search_index(f, ivf, n_old))
         first = int(self.frame_of_.max()) + 1 if self.frame_of_.size else 0
         new, frame_of, olds = self._leaders_against(features, search, first)
         n_new = new[0].size - 1
@@ -311,7 +311,7 @@ class PatchMemory:
         out = []
         for f, (oi, od) in zip(features, olds):
             if n_new:  # the grown memory's nearest row: the old one unless a new row is strictly nearer (ties: lowest)
-                ni, nd = _nearest(f, new_post)
+                ni, nd = search_nearest(f, new_post)
                 nearer = nd > od
                 oi, od = np.where(nearer, ni + n_old, oi), np.where(nearer, nd, od)
             out.append((oi.astype(np.int64).reshape(f.grid_shape), chord(od, np.float32).reshape(f.grid_shape)))
@@ -321,7 +321,7 @@ class PatchMemory:
         """Leader selection of ``features`` against the memory as it was (``search``) and the rows
         the batch adds as it goes: the batch's new CSR rows, their frames, and each frame's search of the old memory."""
         min_dot = 1.0 - self.radius * self.radius / 2.0
-        batch = _Growing(self.n_features_)  # the rows earlier frames of the batch added
+        batch = Growing(self.n_features_)  # the rows earlier frames of the batch added
         pieces, olds, frame_of = [], [], []
         for k, f in enumerate(features):
             oi, od = search(f)
@@ -351,10 +351,10 @@ class PatchMemory:
         if within is not None and not within >= 0:
             raise InputError(f"within must be a distance >= 0 or None; got {within!r}")
         if self._ivf is not None:
-            idx, dot = _probe(features, self._ivf, len(self))
+            idx, dot = search_index(features, self._ivf, len(self))
         else:  # dot >= floor <=> distance <= within, less a margin for the float32 distance's rounding
             floor = 0.0 if within is None else max(0.0, 1.0 - float(within) ** 2 / 2.0 - 1e-6)
-            idx, dot = _nearest(features, self._post, floor)
+            idx, dot = search_nearest(features, self._post, floor)
         return idx.reshape(features.grid_shape), chord(dot, np.float32).reshape(features.grid_shape)
 
     def threshold(self, multiplier: float = 3.0) -> float:

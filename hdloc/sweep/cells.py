@@ -203,7 +203,7 @@ def tour_path(spec, tours_dir: str | os.PathLike) -> Path:
     return Path(tours_dir) / _digest(spec.to_json())[:16]
 
 
-def _timed_tour(spec, tours_dir) -> tuple[Path, float]:
+def timed_tour(spec, tours_dir) -> tuple[Path, float]:
     """The cached tour and how long it took to render now (0 when it was in the cache)."""
     t = time.perf_counter()
     cached = tour_path(spec, tours_dir).is_dir()
@@ -243,7 +243,7 @@ def run_cell(config: SweepConfig, cell: Cell, render_s: float = 0.0) -> dict:
     t0 = time.perf_counter()
     paths = []
     for spec in tour_specs(config, cell):
-        path, seconds = _timed_tour(spec, config.tours_dir)
+        path, seconds = timed_tour(spec, config.tours_dir)
         paths.append(path)
         render_s += seconds
     train, test = open_tour(paths[0], need_truth=True), open_tour(paths[1], need_truth=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 from .._core.errors import InputError, MissingDependencyError
 from .._core.outputs import MANIFEST, OutputDir, write_json
 from .._core.tours import sim_worlds as _sim
-from .cells import Cell, SweepConfig, _timed_tour, cell_file, run_cell, tour_path, tour_specs
+from .cells import Cell, SweepConfig, cell_file, run_cell, timed_tour, tour_path, tour_specs
 
 __all__ = ["run_sweep"]
 
@@ -166,7 +166,7 @@ def _tour_task(config_dict: dict, cell_dict: dict, k: int) -> dict:
     """Tour ``k`` (0: training, 1: test) of a cell, into the cache; its path and render time."""
     config = SweepConfig(**config_dict)
     _worker_setup(config.cell_cpus)
-    path, seconds = _timed_tour(tour_specs(config, Cell(**cell_dict))[k], config.tours_dir)
+    path, seconds = timed_tour(tour_specs(config, Cell(**cell_dict))[k], config.tours_dir)
     _sim().clear_world_cache()  # the worker renders other buildings next
     return {"path": str(path), "render_s": seconds}
 

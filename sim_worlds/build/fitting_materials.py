@@ -1,11 +1,11 @@
-"""The fittings' materials (:mod:`.details` places the fittings; :mod:`._builder` adds their
+"""The fittings' materials (:mod:`sim_worlds.plan.fittings` places the fittings; :mod:`.builder` adds their
 geoms) and where a poster on a fitted wall must hang."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .details import Part
+from ..plan.fittings import Part
 from .textures import (
     board_texture,
     cabinet_texture,
@@ -18,7 +18,7 @@ from .textures import (
 
 
 def add_materials(b, info: dict) -> None:
-    """Every material the fittings of ``info`` (:func:`.details.plan_details`) use, on the builder ``b``."""
+    """Every material the fittings of ``info`` (:func:`sim_worlds.plan.fittings.plan_details`) use, on the builder ``b``."""
     rng = b.details_rng
     flat = {
         "door_frame": ((0.45, 0.46, 0.48, 1), 0.4),

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SpecError
-from .plan import FloorPlan
+from ..errors import SpecError
+from ..plan.floorplan import FloorPlan
 
 __all__ = ["DriveConfig", "Poses", "drive", "FEET"]
 
@@ -51,7 +51,7 @@ class Poses:
     turning: np.ndarray
     route_x: np.ndarray
     route_y: np.ndarray
-    level: np.ndarray | None = None  # the floor of each frame, on a building's route (sim_worlds.building)
+    level: np.ndarray | None = None  # the floor of each frame, on a building's route (sim_worlds.drive.building)
     lift: np.ndarray | None = None  # how far the lift doors are open (0 shut, 1 open), on a building's route
     stairs: np.ndarray | None = None  # how far this floor's stairwell doors are open, on a building's route
     z: np.ndarray | None = None  # metres the camera is above its storey's floor (on a stairwell's flight)

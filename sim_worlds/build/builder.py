@@ -7,16 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._fittings import add_materials, proud
-from ._lift import build_lift
-from ._planes import WholePlane, add_copies
-from ._stairs import build_stairs, shaft_base
-from .details import FIXTURE_CLASSES, Part, plan_details
-from .errors import SpecError
-from .layout import CELL, Layout
-from .objects import OBJECT_KINDS, POSTERS, ObjectPlacement
-from .plan import CONCRETE, STEEL, FloorPlan, WallStyle
-from .render import check_gl_variable
+from .fitting_materials import add_materials, proud
+from .geometry import quat_from_axes, wall_quat
+from .lift import build_lift
+from .planes import WholePlane, add_copies
+from .stairs import build_stairs, shaft_base
+from ..plan.fittings import FIXTURE_CLASSES, Part, plan_details
+from ..errors import SpecError
+from ..plan.layout import CELL, Layout
+from ..plan.objects import OBJECT_KINDS, POSTERS, ObjectPlacement
+from ..plan.floorplan import CONCRETE, STEEL, FloorPlan, WallStyle
+from ..render.backend import check_gl_variable
 from .textures import (
     add_grain,
     add_wear,
@@ -58,19 +59,9 @@ WEAR = {"wall": (24, 4), "floor": (40, 8), "ceiling": (0, 3)}
 hands, floors by heels and spills, ceilings only by water stains."""
 
 
-def _quat_from_axes(x, y, z) -> np.ndarray:
-    mat = np.column_stack([x, y, z]).astype(np.float64).ravel()
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, mat)
-    return q
 
 
-def _wall_quat(normal) -> np.ndarray:
-    nx, ny = normal
-    return _quat_from_axes((-ny, nx, 0.0), (0.0, 0.0, 1.0), (nx, ny, 0.0))
-
-
-class _Builder:
+class Builder:
     def __init__(
         self, plan: FloorPlan, rng: np.random.Generator, quality: str, details_ss: np.random.SeedSequence | None = None
     ) -> None:
@@ -236,7 +227,7 @@ class _Builder:
             mujoco.mjtGeom.mjGEOM_PLANE,
             (length / 2, (z1 - z0) / 2, 0.5),
             (mx, my, (z0 + z1) / 2),
-            _wall_quat(piece.normal),
+            wall_quat(piece.normal),
             material,
             fixture=fixture,
         )
@@ -389,7 +380,7 @@ class _Builder:
         wall = end + out * (h.width / 2)
         face = wall - out * 0.015
         n_in = -out
-        q = _quat_from_axes((-n_in[1], n_in[0], 0.0), (0, 0, 1), (n_in[0], n_in[1], 0.0))
+        q = quat_from_axes((-n_in[1], n_in[0], 0.0), (0, 0, 1), (n_in[0], n_in[1], 0.0))
         self.geom("window", h.name, mujoco.mjtGeom.mjGEOM_BOX, (0.8, 0.65, 0.01), (face[0], face[1], 1.55), q, win_mat)
         t = np.array([-n_in[1], n_in[0], 0.0])
         c = np.array([face[0], face[1], 1.55])
@@ -414,7 +405,7 @@ class _Builder:
         )
 
     def rooms(self, layout: Layout, lamp_mat: str) -> None:
-        """A lamp in the middle of each room; a lift's car and doors (:mod:`._lift`) for an elevator."""
+        """A lamp in the middle of each room; a lift's car and doors (:mod:`.lift`) for an elevator."""
         plan, H = self.plan, self.plan.ceiling_height
         for r in plan.rooms:
             if r.kind == "elevator":
@@ -441,11 +432,11 @@ class _Builder:
                 self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
 
     def details(self, layout: Layout) -> None:
-        """The plan's fittings (:func:`.details.plan_details`): their materials, one box geom per part."""
+        """The plan's fittings (:func:`sim_worlds.plan.fittings.plan_details`): their materials, one box geom per part."""
         parts, info = plan_details(layout, self.details_rng)
         add_materials(self, info)
         for k, p in enumerate(parts):
-            quat = _wall_quat(p.normal) if p.normal is not None else None
+            quat = wall_quat(p.normal) if p.normal is not None else None
             box = mujoco.mjtGeom.mjGEOM_BOX
             self.geom("detail", f"detail{k}", box, p.half, p.pos, quat, self.materials[p.material], fixture=p.fixture)
         self.detail_parts = parts
@@ -480,7 +471,7 @@ class _Builder:
                     mujoco.mjtGeom.mjGEOM_BOX,
                     (0.40, 0.50, 0.01),
                     (c[0], c[1], 1.5),
-                    _wall_quat(w.normal),
+                    wall_quat(w.normal),
                     mat,
                     obj=oid,
                 )

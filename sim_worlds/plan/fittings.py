@@ -39,8 +39,8 @@ FIXTURE_CLASSES = (
     "fountain",
     "sign",
     "vent",
-    "lift",  # a lift's doors, car and call button (sim_worlds._lift)
-    "stairs",  # a stairwell's steps, landings, rail and doors (sim_worlds._stairs)
+    "lift",  # a lift's doors, car and call button (sim_worlds.build.lift)
+    "stairs",  # a stairwell's steps, landings, rail and doors (sim_worlds.build.stairs)
 )
 
 MIN_PIECE = 3.0  # metres: shorter wall pieces (end walls, the sides of openings) get no fittings
@@ -54,7 +54,7 @@ class Part:
     ``normal`` (x, y) is the wall it stands against: the box's axes are then (along the wall, up,
     out of the wall) and ``half`` its half-sizes on them; ``None``: a box on the world's axes
     (ceiling parts). ``material`` names a texture or flat material the builder knows (see
-    :func:`sim_worlds._builder._Builder.details`).
+    :func:`sim_worlds.build.builder.Builder.details`).
     """
 
     fixture: str

@@ -1,4 +1,4 @@
-"""The numba kernel of the truth's patch grids (:func:`sim_worlds.truth.label_grid` and the grids
+"""The numba kernel of the truth's patch grids (:func:`sim_worlds.tours.masks.label_grid` and the grids
 built on it), apart so that reading a tour does not import numba."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
-def _patch_majority(seg, lut, bg, g, k, step, rows, cols):  # pragma: no cover - compiled
+def patch_majority(seg, lut, bg, g, k, step, rows, cols):  # pragma: no cover - compiled
     """Majority of the labels ``lut[seg]`` (``bg`` where ``seg < 0``; labels < 0 never win) per
     patch, ties to the lowest label: each block of g×g pixels lists its labels with their counts,
     then each patch of k×k blocks every ``step`` blocks adds up the lists of its blocks. The work

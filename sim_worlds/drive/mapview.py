@@ -6,8 +6,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .layout import CELL, Layout
-from .plan import Building, FloorPlan
+from ..plan.floorplan import Building, FloorPlan
+from ..plan.layout import CELL, Layout
 from .route import route_points
 
 
@@ -134,6 +134,6 @@ def _overlay_path(img: np.ndarray, plan: FloorPlan, pts: np.ndarray, px_per_m: f
 
 
 def _along(plan, k, x, y):
-    from .layout import along
+    from ..plan.layout import along
 
     return along(plan.hallways[k], x, y)

@@ -12,15 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._builder import CameraSpec, _Builder, _quat_from_axes
-from ._grid import GEOM_KINDS
-from ._planes import cover
-from .days import Day, get_day
-from .errors import SpecError
-from .layout import CELL, Layout
-from .objects import ObjectPlacement
-from .plan import FloorPlan
-from .render import check_gl_variable
+from .builder import Builder, CameraSpec
+from .geometry import quat_from_axes
+from ..plan.grid import GEOM_KINDS
+from .planes import cover
+from ..plan.days import Day, get_day
+from ..errors import SpecError
+from ..plan.layout import CELL, Layout
+from ..plan.objects import ObjectPlacement
+from ..plan.floorplan import FloorPlan
+from ..render.backend import check_gl_variable
 
 check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
 import mujoco  # noqa: E402
@@ -59,7 +60,7 @@ class World:
         self,
         plan: FloorPlan,
         layout: Layout,
-        builder: _Builder,
+        builder: Builder,
         seed: int,
         objects: tuple[ObjectPlacement, ...],
         camera: CameraSpec,
@@ -102,7 +103,7 @@ class World:
         self.day: Day | None = None
         self.set_day("sunny")
 
-    def _set_up_culling(self, builder: _Builder) -> None:
+    def _set_up_culling(self, builder: Builder) -> None:
         """What :meth:`cull` needs: each geom's bounding circle (planes have no finite rbound in
         MuJoCo) and footprint on the layout grid, the floor's and ceiling's copies, the shafts."""
         m = self.model
@@ -122,7 +123,7 @@ class World:
         self._geom_r = rad + 0.05
         self.culling = True
 
-    def _enclose(self, builder: _Builder, plan: FloorPlan) -> None:
+    def _enclose(self, builder: Builder, plan: FloorPlan) -> None:
         """Lifts and stairwells: their doors slide (:meth:`set_lift`, :meth:`set_stairs`); in a
         car or a stairwell whose door is shut nothing outside it can be seen, so only it is drawn
         and only its lights lit (:meth:`set_camera`)."""
@@ -189,7 +190,7 @@ class World:
         up = np.array([ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx])  # right × fwd (np.cross is slower)
         # MuJoCo cameras look along -z with +y up: axes x = right, y = up, z = -forward
         m.cam_pos[self.cam_id] = (x, y, cam.height + z)
-        m.cam_quat[self.cam_id] = _quat_from_axes(right, up, -fwd)
+        m.cam_quat[self.cam_id] = quat_from_axes(right, up, -fwd)
         self.update_lights(x, y, yaw)
         self.cull(x, y, yaw)
         for kind, rect, geoms, lights in self._enclosures:  # shut in a car or a stairwell: only it
@@ -235,11 +236,11 @@ class World:
         - Out of view: a geom whose bounding circle lies wholly behind the camera or outside
           its horizontal field of view.
         - Behind walls: rays over the field of view, marched across the floor plan
-          (:func:`._view_kernels.sight`), mark every cell they reach; a geom none of whose
+          (:func:`sim_worlds.plan.sight.sight`), mark every cell they reach; a geom none of whose
           footprint's cells (one cell round) is marked is hidden. Walls reach floor to ceiling,
           so nothing shows over them.
         - The floor and the ceiling are drawn by the smallest of their copies that covers all
-          the rays reach (:func:`._planes.cover`), or whole when none does.
+          the rays reach (:func:`.planes.cover`), or whole when none does.
 
         Both culls hold for the floor's mirror image too: a reflected ray keeps its direction
         across the plan, so it meets the same walls."""
@@ -269,7 +270,7 @@ class World:
             hidden |= np.hypot(d[:, 0], d[:, 1]) - self._geom_r > self.draw_distance
         hidden[self._plane_geoms] = True
         if box is not None:
-            from ._view_kernels import any_seen
+            from ..plan.sight import any_seen
 
             which = np.flatnonzero(~hidden)
             any_seen(self._seen, self._footprints, which, self._in_sight)
@@ -281,7 +282,7 @@ class World:
         """Mark in ``_seen`` the cells rays from the camera reach; return the bounding box of what
         they reach, padded by 1 m and the rays' spread, or None when the camera is not in free
         space (then nothing is hidden behind walls, and the planes are drawn whole)."""
-        from ._view_kernels import sight  # numba only once a frame is drawn
+        from ..plan.sight import sight  # numba only once a frame is drawn
 
         lay = self.layout
         box = sight(lay.free, lay.origin[0], lay.origin[1], CELL, x, y, yaw, half, SIGHT_STEP, 120.0, self._seen)
@@ -291,7 +292,7 @@ class World:
         pad = 1.0 + reach * SIGHT_STEP
         return box + np.array([-pad, -pad, pad, pad])
 
-    def _footprint_cells(self, builder: _Builder) -> np.ndarray:
+    def _footprint_cells(self, builder: Builder) -> np.ndarray:
         """Each geom's footprint on the layout grid, one cell round: ``(n, 4)`` inclusive rows
         and columns. Boxes and planes by their oriented extent, other shapes by their bounding
         sphere; a sliding door's covers it shut and open."""
@@ -354,6 +355,6 @@ def build_world(
             raise SpecError(f"objects must be ObjectPlacement; got {type(ob).__name__}")
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x7E47]))
     layout = Layout(plan)
-    b = _Builder(plan, rng, quality, np.random.SeedSequence([int(seed), 0xDE7A11]))
+    b = Builder(plan, rng, quality, np.random.SeedSequence([int(seed), 0xDE7A11]))
     b.build(layout, list(objects))
     return World(plan, layout, b, int(seed), objects, camera or CameraSpec())

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plan import FloorPlan, Hallway, WallStyle
+from .floorplan import FloorPlan, Hallway, WallStyle
 
 CELL = 0.25  # metres per occupancy cell
 MAX_WALL = 8.0  # longest wall piece, metres (wall planes are tessellated every 0.5 m regardless)
@@ -153,7 +153,7 @@ class Layout:
 
     def lines_of_sight(self, p: tuple[float, float], qs: np.ndarray) -> np.ndarray:
         """Vectorised :meth:`line_of_sight` from ``p`` to each row of ``qs`` (N, 2)."""
-        from ._view_kernels import lines_of_sight  # numba only where it is used
+        from .sight import lines_of_sight  # numba only where it is used
 
         qs = np.ascontiguousarray(np.asarray(qs, float).reshape(-1, 2))
         out = np.zeros(qs.shape[0], bool)

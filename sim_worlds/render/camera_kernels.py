@@ -1,4 +1,4 @@
-"""The numba kernel behind :meth:`sim_worlds.camera.Camera.apply`: a frame's gains, noise, rounding
+"""The numba kernel behind :meth:`sim_worlds.render.camera.Camera.apply`: a frame's gains, noise, rounding
 and clipping in one pass over its pixels, with numpy's float32 arithmetic step for step (the same
 bytes as the array expressions it replaced, at a fraction of their memory traffic)."""
 

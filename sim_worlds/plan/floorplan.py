@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SpecError
+from ..errors import SpecError
 
 __all__ = [
     "WallStyle",
@@ -205,7 +205,7 @@ class FloorPlan:
     routes: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     outdoor: tuple[str, ...] = ()  # stretches with no ceiling (open, outdoor-like)
     fixtures: tuple[tuple[str, float, float], ...] = ()  # permanent furniture: (object kind, x, y)
-    details: bool = False  # doors, signs, boards, cabinets, vents and finer textures (sim_worlds.details)
+    details: bool = False  # doors, signs, boards, cabinets, vents and finer textures (sim_worlds.plan.fittings)
     stairs: tuple[Stair, ...] = ()  # stairwells reaching this floor (a building's storeys: Building.storeys)
     storey_height: float = 4.0  # metres from this floor to the next (for its stairwells)
 

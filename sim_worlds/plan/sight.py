@@ -1,4 +1,4 @@
-"""The numba kernels behind :meth:`sim_worlds.world.World.cull`: what the camera can see across
+"""The numba kernels behind :meth:`sim_worlds.build.world.World.cull`: what the camera can see across
 the floor plan, and which geoms stand where it can."""
 
 from __future__ import annotations

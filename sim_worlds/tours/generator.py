@@ -17,19 +17,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._grid import GRID_HOP, GRID_PATCH
-from .camera import Camera, get_camera
-from .days import get_day
-from .errors import SpecError, TourFormatError
-from .objects import ObjectPlacement
-from .presets import world_building, world_floor
-from .render import FrameRenderer
-from .route import DriveConfig, Poses, drive
-from .tourfiles import FORMAT_VERSION, Tour, TourWriter, TruncatedVideoWarning, read_tour
+from ..drive.route import DriveConfig, Poses, drive
+from ..errors import SpecError, TourFormatError
+from ..plan.days import get_day
+from ..plan.grid import GRID_HOP, GRID_PATCH
+from ..plan.objects import ObjectPlacement
+from ..plan.presets import world_building, world_floor
+from ..render.camera import Camera, get_camera
+from ..render.renderer import FrameRenderer
+from .files import FORMAT_VERSION, Tour, TourWriter, TruncatedVideoWarning, read_tour
 from .truth import TRUTH_COLUMNS, truth_row
 
 if TYPE_CHECKING:  # mujoco is imported only when a world is built: reading tours does not need it
-    from .world import World
+    from ..build.world import World
 
 
 __all__ = [
@@ -50,7 +50,7 @@ _WORLD_CACHE: dict = {}
 
 #: how a tour's masks are made: ``pixels`` from a segmentation of every pixel (and pixel masks for
 #: frames that show an object or a mirrored light); ``grid`` from one at the patch grid's
-#: resolution (``sim_worlds.truth.grid_frame_masks``: a fifth of the frame's size, drawn in a corner
+#: resolution (``sim_worlds.tours.masks.grid_frame_masks``: a fifth of the frame's size, drawn in a corner
 #: of the frame renderer's own buffer; about a third of the pixels' cost), when the frame's width
 #: and height are multiples of its pitch (otherwise pixels)
 TRUTH_RESOLUTIONS = ("pixels", "grid")
@@ -72,8 +72,8 @@ class TourSpec:
     frames_per_metre: float = DriveConfig().frames_per_metre
     objects: tuple[ObjectPlacement, ...] = ()
     masks: bool = True  # object and mirror masks (one segmentation render per frame)
-    camera: str = "ideal"  # the camera model (sim_worlds.camera.CAMERAS): "ideal" or "robot"
-    details: bool = True  # the building's fittings (sim_worlds.details): doors, boards, signs; False: the plain world
+    camera: str = "ideal"  # the camera model (sim_worlds.render.camera.CAMERAS): "ideal" or "robot"
+    details: bool = True  # the fittings (sim_worlds.plan.fittings): doors, boards, signs; False: the plain world
     truth: str = "pixels"  # "grid": masks from a segmentation at the patch grid's resolution (no pixel masks)
 
     def __post_init__(self) -> None:
@@ -112,7 +112,7 @@ class TourSpec:
         if not isinstance(self.details, bool):
             raise SpecError(f"TourSpec.details must be True or False; got {self.details!r}")
         get_day(self.day)
-        from .world import QUALITIES
+        from ..build.world import QUALITIES
 
         if self.quality not in QUALITIES:
             raise SpecError(f"TourSpec.quality must be one of {QUALITIES}; got {self.quality!r}")
@@ -167,7 +167,7 @@ def _drive(spec: TourSpec, drive_ss: np.random.SeedSequence) -> Poses:
     cfg = DriveConfig(frames_per_metre=spec.frames_per_metre)
     building = world_building(spec.world)
     if building is not None:
-        from .building import drive_building
+        from ..drive.building import drive_building
 
         return drive_building(building, spec.route, rng, cfg)
     return drive(world_floor(spec.world), spec.route, rng, cfg)
@@ -182,13 +182,13 @@ def get_world(
     level: int | None = None,
 ) -> World:
     """Build each storey once per (world, seed, objects, quality, details, level) in a process;
-    ``details``: with the building's fittings (:mod:`sim_worlds.details`); ``level``: the floor
+    ``details``: with the building's fittings (:mod:`sim_worlds.plan.fittings`); ``level``: the floor
     of a building of several floors (as the building compiles it, with its lifts)."""
     key = (name, world_seed, tuple(objects), quality, bool(details), level)
     if key not in _WORLD_CACHE:
         from dataclasses import replace
 
-        from .world import build_world
+        from ..build.world import build_world
 
         if level is None:
             plan = world_floor(name)
@@ -224,7 +224,7 @@ class TourGenerator:
         poses = _drive(spec, drive_ss)
         self.poses: Poses = poses.take(spec.frames) if spec.frames else poses
         self.building = world_building(spec.world)
-        # a building: one world per storey, each frame drawn in its floor's (sim_worlds.building)
+        # a building: one world per storey, each frame drawn in its floor's (sim_worlds.drive.building)
         levels = [None] if self.building is None else [fp.level for fp in self.building.floors]
         self.storeys = {
             lv: get_world(spec.world, spec.world_seed, spec.objects, spec.quality, spec.details, lv) for lv in levels
@@ -232,7 +232,7 @@ class TourGenerator:
         first = None if self.poses.level is None else int(self.poses.level[0])
         self.world = self.storeys[first]
         self._first = first
-        from .truth import GRID_SAMPLE
+        from .masks import GRID_SAMPLE
 
         g = GRID_SAMPLE
         self._grid = spec.truth == "grid" and spec.width % g == 0 and spec.height % g == 0
@@ -243,7 +243,7 @@ class TourGenerator:
     def _renderers_of(self, level):
         """The frame renderer and the grid truth's renderer (or None) of a storey, made once."""
         if level not in self._renderers:
-            from .truth import GRID_SAMPLE
+            from .masks import GRID_SAMPLE
 
             w, s = self.storeys[level], self.spec
             frames = FrameRenderer(w, s.width, s.height)
@@ -271,7 +271,7 @@ class TourGenerator:
         hallway, stretch, place = w.layout.place(rx, ry)
         visible, masks = [], {}
         if with_truth:
-            from .truth import frame_masks, grid_frame_masks
+            from .masks import frame_masks, grid_frame_masks
 
             if truth_renderer is not None:
                 visible, masks = grid_frame_masks(w, truth_renderer, x, y, yaw)
@@ -327,7 +327,7 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
             f"{spec.frames_per_metre:.3g} frames per metre; ask for at most {n}, or omit it for the whole route"
         )
     try:
-        from .render import ensure_backend
+        from ..render.backend import ensure_backend
 
         ensure_backend()  # no directory for a tour that cannot be rendered here
         writer = TourWriter(out, spec.to_json(), _grid(spec), resume)

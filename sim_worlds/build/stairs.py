@@ -1,4 +1,4 @@
-"""A stairwell in a storey's model (:class:`.plan.Stair`, a room of kind ``stairs``): the shaft's
+"""A stairwell in a storey's model (:class:`sim_worlds.plan.Stair`, a room of kind ``stairs``): the shaft's
 walls from the lower floor up to the upper floor's ceiling, the landings and the steps between,
 a handrail, a lamp over each landing, and two doors — this floor's, a leaf that slides open
 (:meth:`.world.World.set_stairs`), and the other floor's, shut (the robot passes it in the other
@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._lift import LEAF_HEIGHT, _gap
-from .layout import Layout
-from .plan import Room, Stair, door_side
+from .lift import LEAF_HEIGHT, door_gap
+from ..plan.layout import Layout
+from ..plan.floorplan import Room, Stair, door_side
+from .geometry import quat_from_axes, wall_quat
 
 RISER = 0.18  # m, a step's rise (the flight's step count is the storey height over it)
 
@@ -23,7 +24,7 @@ def shaft_base(plan, stair: Stair) -> float:
 
 
 def build_stairs(b, layout: Layout, room: Room, lamp_mat: str) -> None:
-    """Add the stairwell whose shaft is ``room`` to the builder ``b`` (a :class:`._builder._Builder`)."""
+    """Add the stairwell whose shaft is ``room`` to the builder ``b`` (a :class:`.builder.Builder`)."""
     import mujoco
 
     plan = b.plan
@@ -46,7 +47,6 @@ def build_stairs(b, layout: Layout, room: Room, lamp_mat: str) -> None:
 
 def _flight(b, part, stair: Stair, z0: float) -> None:
     """The shaft's floor and ceiling slabs, the solid steps, the upper landing and the handrail."""
-    from ._builder import _quat_from_axes
 
     S, H = b.plan.storey_height, b.plan.ceiling_height
     lo, u, length = stair.axis
@@ -55,7 +55,7 @@ def _flight(b, part, stair: Stair, z0: float) -> None:
     c = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     half = np.array([(x1 - x0) / 2, (y1 - y0) / 2])
     width = float(abs(half @ side)) * 2
-    q = _quat_from_axes((u[0], u[1], 0.0), (side[0], side[1], 0.0), (0.0, 0.0, 1.0))
+    q = quat_from_axes((u[0], u[1], 0.0), (side[0], side[1], 0.0), (0.0, 0.0, 1.0))
     step_mat = b.flat_material("stair_step", (0.42, 0.42, 0.44, 1), specular=0.05)
     part((half[0], half[1], 0.03), (c[0], c[1], z0 - 0.03))  # the lower landing's floor
     part((half[0], half[1], 0.03), (c[0], c[1], z0 + S + H + 0.03))  # the shaft's ceiling
@@ -78,13 +78,12 @@ def _flight(b, part, stair: Stair, z0: float) -> None:
     yax = np.array([side[0], side[1], 0.0])
     rail = b.flat_material("stair_rail", (0.25, 0.27, 0.30, 1), specular=0.4, shininess=0.5)
     part((float(np.hypot(run, S)) / 2, 0.025, 0.025), (mid[0], mid[1], z0 + S / 2 + 0.9),
-         _quat_from_axes(d, yax, np.cross(d, yax)), rail)  # fmt: skip
+         quat_from_axes(d, yax, np.cross(d, yax)), rail)  # fmt: skip
 
 
 def _doors(b, part, layout: Layout, room: Room, stair: Stair, z0: float) -> None:
     """This floor's door, a leaf that slides into the wall, under a lintel up to the shaft's top;
     the other floor's door, shut, proud of the shaft's wall at that floor's height."""
-    from ._builder import _wall_quat
 
     S, H = b.plan.storey_height, b.plan.ceiling_height
     top = z0 + S + H
@@ -92,10 +91,10 @@ def _doors(b, part, layout: Layout, room: Room, stair: Stair, z0: float) -> None
     door_mat = b.flat_material("stair_door", (0.55, 0.18, 0.12, 1), specular=0.2)
     out = np.array(door_side(stair.rect, room.door), float)
     t = np.array([-out[1], out[0]])
-    thick, a, bb = _gap(layout, room, out, t)
+    thick, a, bb = door_gap(layout, room, out, t)
     gap = bb - a
     centre = np.array(room.door, float) + out * (thick / 2) + t * ((a + bb) / 2)
-    q_out = _wall_quat(tuple(out))
+    q_out = wall_quat(tuple(out))
     part((gap / 2, (top - LEAF_HEIGHT) / 2, thick / 2), (centre[0], centre[1], (top + LEAF_HEIGHT) / 2), q_out)
     b.stair_doors.append((b.n, np.array([centre[0], centre[1], LEAF_HEIGHT / 2]), np.array([*(t * gap), 0.0])))
     part((gap / 2 + 0.01, LEAF_HEIGHT / 2, 0.02), (centre[0], centre[1], LEAF_HEIGHT / 2), q_out, door_mat)
@@ -106,6 +105,6 @@ def _doors(b, part, layout: Layout, room: Room, stair: Stair, z0: float) -> None
     part(
         (stair.door_width / 2, LEAF_HEIGHT / 2, 0.02),
         (leaf[0], leaf[1], zo + LEAF_HEIGHT / 2),
-        _wall_quat(tuple(-o_out)),
+        wall_quat(tuple(-o_out)),
         door_mat,
     )

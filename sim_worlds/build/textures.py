@@ -7,7 +7,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .plan import TileStyle, WallStyle
+from ..plan.floorplan import TileStyle, WallStyle
 
 SIZE = 256
 
@@ -133,7 +133,7 @@ def poster_texture(rng: np.random.Generator, bold: bool = True) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------ fittings
-# The textures of sim_worlds.details: what a door, a board or a sign looks like at the scale of a
+# The textures of sim_worlds.plan.fittings: what a door, a board or a sign looks like at the scale of a
 # 15-pixel patch. Each returns a (h, w, 3) uint8 image mapped once onto a box's face.
 
 WOODS = ((0.55, 0.36, 0.20), (0.70, 0.52, 0.32), (0.42, 0.28, 0.18), (0.78, 0.66, 0.48))

@@ -6,8 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from .errors import SpecError
-from .plan import Building, FloorPlan, Hallway, Lift, Room, Stair, Stretch, TileStyle, WallStyle
+from ..errors import SpecError
+from .floorplan import Building, FloorPlan, Hallway, Lift, Room, Stair, Stretch, TileStyle, WallStyle
 
 __all__ = [
     "thesis_building",

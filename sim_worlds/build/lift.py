@@ -1,21 +1,22 @@
-"""A lift in a storey's model (:class:`.plan.Lift`, a room of kind ``elevator``): the car's floor,
+"""A lift in a storey's model (:class:`sim_worlds.plan.Lift`, a room of kind ``elevator``): the car's floor,
 ceiling, lamp, handrail and panel; two sliding door leaves in the wall's gap with their lintel and
 jambs; the call button and the floor number beside and over the doors on the hallway side.
-:meth:`.world.World.set_lift` slides the leaves per frame."""
+:meth:`sim_worlds.build.world.World.set_lift` slides the leaves per frame."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .layout import CELL, Layout
-from .plan import Room, door_side
+from ..plan.layout import CELL, Layout
+from ..plan.floorplan import Room, door_side
 from .textures import plate_texture
+from .geometry import quat_from_axes, wall_quat
 
 LEAF_HEIGHT = 2.1  # m
 CAR_CEILING = 2.4  # m, the car's own ceiling under the storey's
 
 
-def _gap(layout: Layout, room: Room, out: np.ndarray, t: np.ndarray) -> tuple[float, float, float]:
+def door_gap(layout: Layout, room: Room, out: np.ndarray, t: np.ndarray) -> tuple[float, float, float]:
     """The wall's thickness at the door, and the gap's extent along the wall (from, to, metres
     from the door along ``t``), read from the layout's cells (they decide where the opening is)."""
     door = np.array(room.door, float)
@@ -38,10 +39,9 @@ def _gap(layout: Layout, room: Room, out: np.ndarray, t: np.ndarray) -> tuple[fl
 
 
 def build_lift(b, layout: Layout, room: Room, lamp_mat: str, level: int) -> None:
-    """Add the lift whose car is ``room`` to the builder ``b`` (a :class:`._builder._Builder`)."""
+    """Add the lift whose car is ``room`` to the builder ``b`` (a :class:`.builder.Builder`)."""
     import mujoco
 
-    from ._builder import _wall_quat
 
     box = mujoco.mjtGeom.mjGEOM_BOX
     out = np.array(door_side(room.rect, room.door), float)
@@ -66,16 +66,16 @@ def build_lift(b, layout: Layout, room: Room, lamp_mat: str, level: int) -> None
     b.geom("lamp", name, box, (lamp[0], lamp[1], 0.01), (c[0], c[1], CAR_CEILING - 0.01), material=lamp_mat)
     b.light("lamp", (c[0], c[1], CAR_CEILING - 0.05), (0, 0, -1), (0.6, 0.6, 0.58), 85.0, 1.0, (1.0, 0.0, 0.1))
     rail = c - out * (depth - 0.05)
-    q_in = _wall_quat(tuple(-out))
-    part((width - 0.2, 0.02, 0.025), (rail[0], rail[1], 0.92), _wall_quat(tuple(out)))
+    q_in = wall_quat(tuple(-out))
+    part((width - 0.2, 0.02, 0.025), (rail[0], rail[1], 0.92), wall_quat(tuple(out)))
     door = np.array(room.door, float)
-    thick, lo, hi = _gap(layout, room, out, t)
+    thick, lo, hi = door_gap(layout, room, out, t)
     gap = hi - lo
     centre = door + out * (thick / 2) + t * ((lo + hi) / 2)
     pan = door - out * 0.012 + t * (hi + 0.25)
     part((0.08, 0.2, 0.01), (pan[0], pan[1], 1.2), q_in, b.flat_material("lift_panel", (0.2, 0.2, 0.22, 1)))
     # the lintel over the gap and the jambs on the hallway side
-    q_out = _wall_quat(tuple(out))
+    q_out = wall_quat(tuple(out))
     part((gap / 2, (H - LEAF_HEIGHT) / 2, thick / 2), (centre[0], centre[1], (H + LEAF_HEIGHT) / 2), q_out)
     face = door + out * (thick + 0.01)
     for side in (lo - 0.04, hi + 0.04):

@@ -2,7 +2,7 @@
 (:class:`TourWriter`), and reading it — or an image folder, or a video — back (:func:`read_tour`).
 
 A tour directory holds ``frames/NNNNNN.png`` (lossless RGB), ``truth.csv`` (one row per
-frame, :data:`~sim_worlds.truth.TRUTH_COLUMNS`), ``masks.npz`` (patch-grid masks of every frame),
+frame, :data:`~sim_worlds.tours.truth.TRUTH_COLUMNS`), ``masks.npz`` (patch-grid masks of every frame),
 ``pixel_masks/NNNNNN.npz`` (pixel masks, for frames that show an object or a mirrored light)
 and ``meta.json`` (written last: its presence marks a complete tour). Reading does not import mujoco.
 """
@@ -24,9 +24,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ._grid import GRID_HOP, GRID_PATCH
-from .details import FIXTURE_CLASSES
-from .errors import SpecError, TourFormatError
+from ..errors import SpecError, TourFormatError
+from ..plan.fittings import FIXTURE_CLASSES
+from ..plan.grid import GRID_HOP, GRID_PATCH
 from .truth import TRUTH_COLUMNS, TRUTH_DEFAULTS
 
 __all__ = ["FORMAT_VERSION", "Tour", "TourWriter", "TruncatedVideoWarning", "read_tour"]

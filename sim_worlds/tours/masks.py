@@ -1,5 +1,6 @@
-"""Exact ground truth per frame: place, pose, visible novel objects with pixel and patch-grid
-masks, and where distant light sources (windows, skylights) are mirrored in the floor.
+"""Exact ground truth per frame beyond its row: visible novel objects with pixel and patch-grid
+masks, the fixture and material of every patch, and where distant light sources (windows,
+skylights) are mirrored in the floor.
 
 Segmentation rendering does not draw reflections, so the mirror mask is derived
 geometrically: each window or skylight panel is mirrored in the floor plane, projected into
@@ -13,18 +14,12 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from ._grid import GEOM_KINDS, GRID_HOP, GRID_PATCH
-from .errors import SpecError
+from ..plan.grid import GEOM_KINDS, GRID_HOP, GRID_PATCH
 
-if TYPE_CHECKING:  # reading and writing truth rows does not need mujoco
-    from .world import World
+if TYPE_CHECKING:
+    from ..build.world import World
 
 __all__ = [
-    "TRUTH_COLUMNS",
-    "TRUTH_DEFAULTS",
-    "PLACE_KINDS",
-    "truth_row",
-    "camera_intrinsics",
     "reflection_mask",
     "object_id_image",
     "grid_mask",
@@ -35,91 +30,9 @@ __all__ = [
     "label_grid",
     "material_grid",
     "fixture_grid",
-    "LOOKALIKE_RGB",
-    "stretch_lookalikes",
-    "lookalike_of",
     "GRID_PATCH",
     "GRID_HOP",
 ]
-
-
-#: the columns of ``truth.csv``, one row per frame (:func:`truth_row`)
-TRUTH_COLUMNS = (
-    "frame",
-    "world",
-    "floor",
-    "hallway",
-    "stretch",
-    "x",
-    "y",
-    "yaw",
-    "distance",
-    "turning",
-    "day",
-    "objects",
-    "reflection_cells",
-    "place",
-)
-
-#: columns a tour written before them may lack, and the value they then read as
-TRUTH_DEFAULTS = {"place": "hallway"}
-
-#: what ``place`` says of a frame: in a hallway, a room, a lift's car, a stairwell, or in no free space
-PLACE_KINDS = ("hallway", "room", "elevator", "stairs", "")
-
-
-def truth_row(
-    *,
-    world: str,
-    floor: int,
-    hallway: str,
-    stretch: str,
-    x: float,
-    y: float,
-    yaw: float,
-    day: str,
-    frame: int | None = None,
-    distance: float | None = None,
-    turning: int | None = None,
-    objects=(),
-    masks: dict | None = None,
-    place: str = "hallway",
-) -> dict:
-    """The ground truth of one frame, as every producer writes it (the tour generator, the
-    environments' ``info``, ``RecordTour``): the :data:`TRUTH_COLUMNS` with their types, where
-    ``frame``, ``distance`` (metres driven) and ``turning`` are left out when None (an agent's
-    step has no frame number nor a scripted drive), and, from ``masks`` (:func:`frame_masks`), how
-    many patch cells show a mirrored distant light; ``place`` is a :data:`PLACE_KINDS`."""
-    row = {
-        "frame": None if frame is None else int(frame),
-        "world": str(world),
-        "floor": int(floor),
-        "hallway": str(hallway),
-        "stretch": str(stretch),
-        "x": float(x),
-        "y": float(y),
-        "yaw": float(yaw),
-        "distance": None if distance is None else float(distance),
-        "turning": None if turning is None else int(turning),
-        "day": str(day),
-        "objects": [int(o) for o in objects],
-        "reflection_cells": int(masks["reflection_grid"].sum()) if masks else 0,
-        "place": str(place),
-    }
-    return {k: v for k, v in row.items() if v is not None}
-
-
-def camera_intrinsics(world: World, width: int, height: int) -> dict:
-    fy = (height / 2) / np.tan(np.deg2rad(world.camera.fovy) / 2)
-    return {
-        "fx": float(fy),
-        "fy": float(fy),
-        "cx": width / 2,
-        "cy": height / 2,
-        "fovy": world.camera.fovy,
-        "height_m": world.camera.height,
-        "pitch_deg": world.camera.pitch,
-    }
 
 
 def _camera_axes(world: World, yaw: float):
@@ -177,7 +90,7 @@ def object_id_image(world: World, seg: np.ndarray) -> np.ndarray:
 
 def _object_ids(world: World, seg: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """:func:`object_id_image` and the ids it shows, ascending, in one pass (numba)."""
-    from ._truth_kernels import object_ids
+    from ..render.segmentation_kernels import object_ids
 
     geom_object = np.ascontiguousarray(world.geom_object, dtype=np.int64)
     ids, seen = object_ids(np.ascontiguousarray(seg, dtype=np.int32), geom_object)
@@ -264,9 +177,9 @@ def _grid_of(seg: np.ndarray, lut: np.ndarray, bg: int, patch: int, hop: int) ->
     g = int(np.gcd(patch, hop))
     seg = np.ascontiguousarray(seg, dtype=np.int32)
     lut = np.ascontiguousarray(lut, dtype=np.int64)
-    from ._truth_kernels import _patch_majority  # numba only where a grid is computed, not to read a tour
+    from ..render.segmentation_kernels import patch_majority  # numba only where a grid is computed, not to read a tour
 
-    return _patch_majority(seg, lut, int(bg), g, patch // g, hop // g, rows, cols)
+    return patch_majority(seg, lut, int(bg), g, patch // g, hop // g, rows, cols)
 
 
 def label_grid(labels: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
@@ -285,86 +198,6 @@ def material_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: i
 
 
 def fixture_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
-    """Patch-grid fixture class (indexes :data:`sim_worlds.details.FIXTURE_CLASSES`; the majority
+    """Patch-grid fixture class (indexes :data:`sim_worlds.plan.fittings.FIXTURE_CLASSES`; the majority
     class of each patch's pixels, 0 = none, also where nothing is drawn), int8."""
     return np.maximum(_grid_of(seg, world.geom_fixture, 0, patch, hop), 0).astype(np.int8)
-
-
-# ---------------------------------------------------------------------------------------- look-alikes
-
-LOOKALIKE_RGB = 0.05
-"""Two colours of a plan are the same paint when no channel differs by more than this."""
-
-
-def _same(a, b) -> bool:
-    return all(abs(float(x) - float(y)) <= LOOKALIKE_RGB for x, y in zip(a, b))
-
-
-def _looks(plan, label: str) -> tuple:
-    """What a colour feature sees of a stretch: its wall's base colour, the floor's tile and stripe
-    colours, the ceiling's colour (or none, for a stretch open to the sky)."""
-    for h in plan.hallways:
-        for st in h.stretches:
-            if st.label == label:
-                ceiling = None if label in plan.outdoor else plan.ceiling_rgb
-                return st.wall.base, plan.tiles.base, plan.tiles.stripe, ceiling
-    raise KeyError(f"{plan.name!r} has no stretch {label!r}")
-
-
-def stretch_lookalikes(plan, trained: dict) -> dict:
-    """Each stretch label of ``plan`` → the trained stretch it copies, or ``None``.
-
-    ``trained`` maps trained floor plans' names to ``(plan, labels)``: the stretches a training tour
-    drove. A stretch copies a trained one when its wall paint, the floor's tiles and the ceiling are
-    the same colours (``LOOKALIKE_RGB``): wall patterns and accents (panels, seams, stripes), lamps
-    and skylights are not compared, so X2's blue panels copy H1's blue paint. A trained stretch
-    copies itself. The rule reads the plans' materials, never a rendered picture or a score."""
-    out = {}
-    for h in plan.hallways:
-        for st in h.stretches:
-            if st.label in out:
-                continue
-            mine = _looks(plan, st.label)
-            match = None
-            for other, labels in trained.values():
-                if other.name == plan.name and st.label in labels:
-                    match = st.label
-                    break
-                for lab in sorted(labels):
-                    theirs = _looks(other, lab)
-                    if (mine[3] is None) == (theirs[3] is None) and all(
-                        _same(a, b) for a, b in zip(mine, theirs) if a is not None
-                    ):
-                        match = match or lab
-            out[st.label] = match
-    return out
-
-
-def lookalike_of(
-    tour_world: str, tour_stretches, train_world: str, train_stretches, tour_floors=None, train_floors=None
-) -> list:
-    """Per frame of a tour: the trained stretch (of the training tour, on ``train_world``) its
-    stretch copies (:func:`stretch_lookalikes`), or ``None`` when its stretch looks like none.
-    On a building of several floors, ``tour_floors`` (``train_floors``) give each frame's floor."""
-    from .presets import world_building, world_floor
-
-    def plans(world, floors, n):
-        b = world_building(world)
-        if b is None:
-            return [world_floor(world)] * n
-        if floors is None:
-            raise SpecError(f"{world!r} is a building of several floors: give each frame's floor")
-        storeys = {fp.level: fp for fp in b.storeys()}
-        return [storeys[int(f)] for f in floors]
-
-    tour_stretches, train_stretches = list(tour_stretches), list(train_stretches)
-    trained: dict = {}
-    for plan, label in zip(plans(train_world, train_floors, len(train_stretches)), train_stretches):
-        trained.setdefault(plan.name, (plan, set()))[1].add(label)
-    tables: dict = {}
-    out = []
-    for plan, label in zip(plans(tour_world, tour_floors, len(tour_stretches)), tour_stretches):
-        if plan.name not in tables:
-            tables[plan.name] = stretch_lookalikes(plan, trained)
-        out.append(tables[plan.name].get(label))
-    return out

@@ -1,11 +1,11 @@
 """Buildings of several floors as one world: a route that changes floor rides a lift or climbs a
 stairwell.
 
-A building's storeys are compiled one model each (:meth:`.plan.Building.storeys`: MuJoCo draws
+A building's storeys are compiled one model each (:meth:`sim_worlds.plan.Building.storeys`: MuJoCo draws
 only the first reflective geom of a model as a mirror, so each storey keeps its own mirroring
 floor), stacked :attr:`.plan.Building.storey_height` apart. A frame is rendered in the model of
 the floor the camera is on, so nothing of another floor is ever drawn; inside a lift's car with
-its doors shut only the car is (:meth:`.world.World.set_lift`). A stairwell is in both its floors'
+its doors shut only the car is (:meth:`sim_worlds.build.world.World.set_lift`). A stairwell is in both its floors'
 models (at their heights), so the camera climbing it changes model half way up without a seam.
 
 :func:`drive_building` turns a route of legs ``(level, points)`` into per-frame poses with the
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SpecError
-from .plan import Building, Lift, Stair, door_side
+from ..errors import SpecError
+from ..plan.floorplan import Building, Lift, Stair, door_side
 from .route import POSE_FIELDS, DriveConfig, Poses, drive
 
 __all__ = ["drive_building", "DOOR_FRAMES", "DWELL_FRAMES", "RIDE_FRAMES"]

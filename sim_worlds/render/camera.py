@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .errors import SpecError
+from ..errors import SpecError
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ class Camera:
         m = self.model
         if m.ideal:
             return frame
-        from ._camera_kernels import develop
+        from .camera_kernels import develop
 
         frame = np.ascontiguousarray(frame, np.uint8)
         gains = np.ones((2, 3), np.float32)  # white balance, then exposure

@@ -1,0 +1,88 @@
+"""The packages' layout: sim_worlds in five rooms with no import loop and no private name crossing a
+module, and the old flat module names failing with the new one."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ROOMS = ("plan", "build", "render", "drive", "tours")
+
+
+def _imports(pkg: str):
+    """(module, imported module, names, at module level) for every ``from ... import`` in ``pkg``."""
+    for p in sorted((ROOT / pkg).rglob("*.py")):
+        mod = ".".join(p.relative_to(ROOT).with_suffix("").parts)
+        package = mod if p.name == "__init__.py" else mod.rpartition(".")[0]
+        if p.name == "__init__.py":
+            mod = mod.removesuffix(".__init__")
+            package = mod
+        tree = ast.parse(p.read_text())
+        top = {id(n) for n in tree.body}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+                if node.level:
+                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module or ""
+                yield mod, target, [a.name for a in node.names], id(node) in top
+
+
+def _room(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 2 and parts[1] in ROOMS else None
+
+
+def test_sim_worlds_has_its_rooms():
+    assert all((ROOT / "sim_worlds" / r / "__init__.py").is_file() for r in ROOMS)
+    flat = {p.stem for p in (ROOT / "sim_worlds").glob("*.py")}
+    assert flat == {"__init__", "__main__", "errors"}
+
+
+@pytest.mark.parametrize("pkg", ["sim_worlds", "hdloc", "envs"])
+def test_no_private_name_crosses_a_module(pkg):
+    crossing = [
+        f"{mod} imports {n} from {target}"
+        for mod, target, names, _ in _imports(pkg)
+        for n in names
+        if n.startswith("_") and target.startswith(pkg)
+    ]
+    assert crossing == []
+
+
+def test_the_rooms_import_without_a_loop():
+    """Room A uses room B when a module of A imports one of B (at any depth of a function): the graph
+    has no cycle, so each room can be read knowing only the rooms below it."""
+    uses: dict[str, set[str]] = {r: set() for r in ROOMS}
+    for mod, target, _, _ in _imports("sim_worlds"):
+        a, b = _room(mod), _room(target)
+        if a and b and a != b:
+            uses[a].add(b)
+    seen, done = set(), []
+
+    def visit(r, path):
+        assert r not in path, f"an import loop between rooms: {' -> '.join([*path, r])}"
+        if r in seen:
+            return
+        seen.add(r)
+        for b in sorted(uses[r]):
+            visit(b, [*path, r])
+        done.append(r)
+
+    for r in ROOMS:
+        visit(r, [])
+    assert uses["plan"] == set()  # the plans are numpy only: they use no other room
+
+
+@pytest.mark.parametrize("old", ["tour", "truth", "world", "tourfiles", "camera"])
+def test_an_old_module_name_says_where_it_went(old):
+    import sim_worlds
+
+    with pytest.raises(ModuleNotFoundError) as caught:
+        importlib.import_module(f"sim_worlds.{old}")
+    assert str(caught.value) == f"sim_worlds.{old} moved to sim_worlds.{sim_worlds.MOVED[old]}"
