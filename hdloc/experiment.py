@@ -25,8 +25,8 @@ from .evaluation import metrics as ev
 from .evaluation.experiment_report import best_columns, collapse, experiment_report, print_experiment
 from .evaluation.metrics import region_mapping
 from .evaluation.scoring import score_features
+from .recognition.model import train_location_model
 from .recognition.places import PlaceRecognizer
-from .recognition.training import train_location_model
 
 TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)

@@ -14,7 +14,8 @@ ROOMS = ("plan", "build", "render", "drive", "tours")
 
 
 def _imports(pkg: str):
-    """(module, imported module, names, at module level) for every ``from ... import`` in ``pkg``."""
+    """(module, imported module, names, at module level) for every ``from ... import`` in ``pkg`` that
+    runs (not those for annotations only)."""
     for p in sorted((ROOT / pkg).rglob("*.py")):
         mod = ".".join(p.relative_to(ROOT).with_suffix("").parts)
         package = mod if p.name == "__init__.py" else mod.rpartition(".")[0]
@@ -23,8 +24,14 @@ def _imports(pkg: str):
             package = mod
         tree = ast.parse(p.read_text())
         top = {id(n) for n in tree.body}
+        typing_only = {  # imports under `if TYPE_CHECKING:` are for annotations and never run
+            id(n)
+            for block in ast.walk(tree)
+            if isinstance(block, ast.If) and getattr(block.test, "id", None) == "TYPE_CHECKING"
+            for n in ast.walk(block)
+        }
         for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            if isinstance(node, ast.ImportFrom) and node.module != "__future__" and id(node) not in typing_only:
                 if node.level:
                     base = package.split(".")[: len(package.split(".")) - node.level + 1]
                     target = ".".join(base + ([node.module] if node.module else []))
@@ -86,3 +93,35 @@ def test_an_old_module_name_says_where_it_went(old):
     with pytest.raises(ModuleNotFoundError) as caught:
         importlib.import_module(f"sim_worlds.{old}")
     assert str(caught.value) == f"sim_worlds.{old} moved to sim_worlds.{sim_worlds.MOVED[old]}"
+
+
+def test_hdloc_modules_import_without_a_loop():
+    """No module of hdloc imports, at any depth, one that imports it back (the model, its training,
+    its file format and the streaming recogniser among them)."""
+    graph: dict[str, set[str]] = {}
+    for mod, target, names, _ in _imports("hdloc"):
+        graph.setdefault(mod, set())
+        for t in [target, *(f"{target}.{n}" for n in names)]:
+            where = ROOT / t.replace(".", "/")
+            if (
+                t.startswith("hdloc")
+                and t != mod
+                and (where.with_suffix(".py").is_file() or (where / "__init__.py").is_file())
+            ):
+                graph[mod].add(t)
+    loops = []
+    state: dict[str, int] = {}
+
+    def visit(m, path):
+        state[m] = 1
+        for t in sorted(graph.get(m, ())):
+            if state.get(t) == 1:
+                loops.append(" -> ".join([*path[path.index(t) :], t]) if t in path else f"{m} -> {t}")
+            elif t not in state:
+                visit(t, [*path, t])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert loops == []

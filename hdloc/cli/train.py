@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .._core.errors import InputError
 from ..config import LocationConfig
-from ..recognition.training import train_location_model
+from ..recognition.model import train_location_model
 from ._common import check_new_file, check_size, frame_size, open_tour
 
 

@@ -33,7 +33,7 @@ def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: flo
     recs = [model.recognize_features(f) for f in feats]
     ms = (time.perf_counter() - t) / max(len(feats), 1) * 1000 + extract_ms
     if smoothing > 1:
-        from ..recognition.model import Recognition
+        from ..recognition.results import Recognition
 
         regions = _causal_majority([r.region for r in recs], smoothing)
         recs = [Recognition(g, r.distances, r.labels, r.patch_distances, r.n_present) for g, r in zip(regions, recs)]

@@ -2,14 +2,16 @@
 eq. 4.5) and the place recogniser by remembered frames."""
 
 from .info import ModelInfo
-from .model import LocationModel, Recognition, load_model
+from .model import LocationModel, load_model, train_location_model
 from .places import GreyFootageWarning, PlaceDescriptor, PlaceMatch, PlaceRecognizer, describe_place, load_places
+from .results import Recognition
+from .state import ModelState
 from .streaming import StreamingRecognizer
-from .training import train_location_model
 
 __all__ = [
     "LocationModel",
     "ModelInfo",
+    "ModelState",
     "Recognition",
     "load_model",
     "train_location_model",

@@ -8,9 +8,7 @@ import copy
 import json
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,39 +24,14 @@ from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
 from .info import ModelInfo
 from .local_models import local_means
-from .model_io import load_model
+from .model_io import read_model
+from .results import Recognition
 from .sequences import left_to_right_path, majority_filter
+from .state import FORMAT_VERSION, ModelState
+from .streaming import StreamingRecognizer
+from .training import learn_state
 
-if TYPE_CHECKING:
-    from .streaming import StreamingRecognizer
-
-__all__ = ["LocationModel", "Recognition", "load_model", "FORMAT_VERSION"]
-
-FORMAT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class Recognition:
-    """What ``recognize`` says of one frame.
-
-    region : the recognised region, ``argmin_j A_j``.
-    distances : ``A_j`` for every region (eq. 4.5).
-    labels : percept label grid of the frame segmented with the recognised region's local means.
-    patch_distances : ``D_p`` grid for the same segmentation (novelty works on it).
-    n_present : percepts present in that segmentation.
-    reflection_cells : grid of cells judged reflections of distant lights (streaming with
-        reflections on), left out of ``distances``; None otherwise.
-    place : the place recogniser's answer (:class:`~hdloc.PlaceMatch`; its ``label`` is a region)
-        when the model has one (``fit_places``) and the frame came through :meth:`stream`.
-    """
-
-    region: int
-    distances: np.ndarray
-    labels: np.ndarray
-    patch_distances: np.ndarray
-    n_present: int
-    reflection_cells: np.ndarray | None = None
-    place: object | None = None
+__all__ = ["LocationModel", "Recognition", "load_model", "train_location_model", "FORMAT_VERSION"]
 
 
 class LocationModel:
@@ -100,27 +73,30 @@ class LocationModel:
         """Learn percepts, regions and local models from the frames of one tour, in order, and
         calibrate the novelty thresholds; :meth:`update` adds further tours. Returns ``self``. The
         arguments are those of :func:`~hdloc.train_location_model`."""
-        from .training import fit_location_model
-
-        return fit_location_model(self, frames, seed, threads, progress, regions, segmenter)
+        state, feats = learn_state(self.config, frames, seed, threads, progress, regions, segmenter)
+        self._adopt(state)
+        self.places_ = None  # a place memory of an earlier fit would be of other frames
+        self.calibrate(feats, threads=threads)
+        return self
 
     # ------------------------------------------------------------------ state
 
-    def _set(
-        self, percepts, percept_counts, local_means, local_counts, borders, curve, smoothed, tours, frame_shape, info
-    ) -> None:
-        self.percepts_ = np.ascontiguousarray(percepts, np.float32)
-        self.percept_counts_ = np.asarray(percept_counts, np.int64)
-        self.local_means_ = np.ascontiguousarray(local_means, np.float32)
-        self.local_counts_ = np.asarray(local_counts, np.int64)
-        self.borders_ = np.asarray(borders, np.int64)
-        self.curve_ = np.asarray(curve, np.float64)
-        self.smoothed_curve_ = np.asarray(smoothed, np.float64)
-        self.tours_ = np.asarray(tours, np.int64)
-        self.frame_shape_ = tuple(int(v) for v in frame_shape)
-        self.info_ = info if isinstance(info, ModelInfo) else ModelInfo.from_dict(dict(info))
+    def _adopt(self, state: ModelState) -> None:
+        """Take the fitted arrays of ``state`` (from training or a saved file)."""
+        self.percepts_ = np.ascontiguousarray(state.percepts, np.float32)
+        self.percept_counts_ = np.asarray(state.percept_counts, np.int64)
+        self.local_means_ = np.ascontiguousarray(state.local_means, np.float32)
+        self.local_counts_ = np.asarray(state.local_counts, np.int64)
+        self.borders_ = np.asarray(state.borders, np.int64)
+        self.curve_ = np.asarray(state.curve, np.float64)
+        self.smoothed_curve_ = np.asarray(state.smoothed_curve, np.float64)
+        self.tours_ = np.asarray(state.tours, np.int64)
+        self.frame_shape_ = tuple(int(v) for v in state.frame_shape)
+        self.info_ = state.info if isinstance(state.info, ModelInfo) else ModelInfo.from_dict(dict(state.info))
         self.novelty_threshold_ = self.info_.novelty_threshold
         self.region_threshold_ = self.info_.region_threshold
+        if state.frame_region is not None:
+            self.frame_region_ = np.asarray(state.frame_region, np.int64)
         self._refresh()
 
     def _refresh(self) -> None:
@@ -231,8 +207,6 @@ class LocationModel:
         ``reflections=True`` it tracks reflections of distant lights
         (``ReflectionDetector.for_model``) and leaves them out of ``A_j``; a configured
         :class:`~hdloc.ReflectionDetector` may be passed instead of ``True``."""
-        from .streaming import StreamingRecognizer
-
         check_is_fitted(self)
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
@@ -451,6 +425,16 @@ class LocationModel:
         self._refresh()
 
     # ------------------------------------------------------------------ persistence
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> LocationModel:
+        """A model written by :meth:`save`; every member and header field is checked, and a bad file
+        raises :class:`~hdloc.ModelFormatError` naming the file and the field."""
+        config, state, places = read_model(path)
+        model = cls(config)
+        model._adopt(state)
+        model.places_ = places
+        return model
+
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as one ``.npz`` (no pickle) holding its arrays and a JSON header.
         The file is written to a temporary name and renamed, so an interrupt loses nothing."""
@@ -487,3 +471,42 @@ class LocationModel:
             return "LocationModel(untrained)"
         h, w = self.frame_shape_
         return f"LocationModel({self.n_percepts} percepts, {self.n_regions} regions, frames {w}x{h})"
+
+
+def train_location_model(
+    frames: Iterable[np.ndarray],
+    config: LocationConfig | None = None,
+    seed: int = 0,
+    threads: int = 2,
+    progress: bool = False,
+    regions: Sequence[int] | None = None,
+    segmenter=None,
+) -> LocationModel:
+    """Learn percepts, regions and local models from the frames of one tour, in order.
+
+    Parameters
+    ----------
+    frames : iterable of ndarray (H, W, 3) uint8
+        One tour, all frames the same size, at least ``max(lags) + 1`` of them.
+    config : LocationConfig, optional
+    seed : int
+        Seeds K-means; the same frames and seed give the same model.
+    threads : int
+        Worker threads for the numba kernels (they release the GIL); results do not depend on it.
+    regions : sequence of int, optional
+        The region of every frame (0..J-1), given instead of discovered — e.g. the true
+        hallways, to separate discovery errors from recognition errors ("oracle regions").
+    segmenter : ExactNearestNeighbour or SearchTree, optional
+        One of the thesis's earlier methods, trained on labelled vectors, replacing learned percepts:
+        its labels segment the training frames into the local models (the global percepts are the
+        means of its labelled vectors). Recognition then runs on those local models as usual.
+    """
+    if config is not None and not isinstance(config, LocationConfig):
+        raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
+    return LocationModel(config).fit(frames, seed, threads, progress, regions, segmenter)
+
+
+def load_model(path: str | os.PathLike) -> LocationModel:
+    """Load a model written by :meth:`LocationModel.save` (:meth:`LocationModel.load`); says clearly
+    what is wrong with a bad file."""
+    return LocationModel.load(path)

@@ -13,8 +13,9 @@ from .._core.errors import ModelFormatError
 from .._core.npz import load_npz
 from ..config import LocationConfig
 from .info import ModelInfo
+from .state import FORMAT_VERSION, ModelState
 
-__all__ = ["load_model"]
+__all__ = ["read_model"]
 
 ARRAYS = (
     "percepts",
@@ -98,9 +99,9 @@ def _check_arrays(path, a: dict, j: int, m: int, d: int) -> None:
         )
 
 
-def load_model(path: str | os.PathLike):
-    """Load a model written by :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
-    from .model import FORMAT_VERSION, LocationModel
+def read_model(path: str | os.PathLike) -> tuple[LocationConfig, ModelState, object]:
+    """The config, the state and the place memory (or ``None``) of a model file written by
+    :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
     from .places import ARRAYS as PLACE_ARRAYS
     from .places import from_arrays
 
@@ -114,8 +115,26 @@ def load_model(path: str | os.PathLike):
         info = ModelInfo.from_dict(meta.get("info", {}))
     except (TypeError, ValueError) as exc:
         raise ModelFormatError(f"{path}: header field 'info': {exc}") from None
-    model = LocationModel(config)
-    model._set(
+    frame_region = None
+    if "frame_region" in a:
+        fr = a["frame_region"]
+        if fr.ndim != 1 or fr.dtype.kind not in "iu" or (fr.size and (fr.min() < 0 or fr.max() >= j)):
+            raise ModelFormatError(f"{path}: array 'frame_region' must hold a region in 0..{j - 1} per training frame")
+        frame_region = fr.astype(np.int64)
+    present = [k for k in optional if k in a]
+    if present and len(present) != len(optional):
+        missing = sorted(set(optional) - set(present))
+        raise ModelFormatError(f"{path}: the place memory is incomplete: it lacks {missing}")
+    places = None
+    if present:
+        try:
+            pmeta = json.loads(a["places_meta_json"].tobytes().decode())
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise ModelFormatError(f"{path}: the place memory's header is corrupt: {exc}") from exc
+        if not isinstance(pmeta, dict):
+            raise ModelFormatError(f"{path}: the place memory's header must be a JSON object")
+        places = from_arrays(a, pmeta, path, "places_")
+    state = ModelState(
         a["percepts"],
         a["percept_counts"],
         a["local_means"],
@@ -126,22 +145,6 @@ def load_model(path: str | os.PathLike):
         a["tours"],
         frame_shape,
         info,
+        frame_region,
     )
-    if "frame_region" in a:
-        fr = a["frame_region"]
-        if fr.ndim != 1 or fr.dtype.kind not in "iu" or (fr.size and (fr.min() < 0 or fr.max() >= j)):
-            raise ModelFormatError(f"{path}: array 'frame_region' must hold a region in 0..{j - 1} per training frame")
-        model.frame_region_ = fr.astype(np.int64)
-    present = [k for k in optional if k in a]
-    if present and len(present) != len(optional):
-        missing = sorted(set(optional) - set(present))
-        raise ModelFormatError(f"{path}: the place memory is incomplete: it lacks {missing}")
-    if present:
-        try:
-            pmeta = json.loads(a["places_meta_json"].tobytes().decode())
-        except (UnicodeDecodeError, ValueError) as exc:
-            raise ModelFormatError(f"{path}: the place memory's header is corrupt: {exc}") from exc
-        if not isinstance(pmeta, dict):
-            raise ModelFormatError(f"{path}: the place memory's header must be a JSON object")
-        model.places_ = from_arrays(a, pmeta, path, "places_")
-    return model
+    return config, state, places

@@ -5,11 +5,15 @@ from __future__ import annotations
 
 import dataclasses
 from collections import Counter, deque
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .._core.errors import InputTypeError
-from .model import LocationModel, Recognition
+from .results import Recognition
+
+if TYPE_CHECKING:
+    from .model import LocationModel
 
 __all__ = ["StreamingRecognizer"]
 

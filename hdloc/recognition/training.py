@@ -3,13 +3,11 @@ regions, local models; or with given regions, or another segmentation method's p
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-
 import numpy as np
 
 from .._core.errors import IncompatibleFramesError, InputError, InputTypeError
 from .._core.progress import progress as _progress
-from .._core.validation import check_frame, describe
+from .._core.validation import check_frame
 from ..config import LocationConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts._kernels import label_sums
@@ -18,9 +16,9 @@ from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import Regions, discover_regions
 from .info import ModelInfo
 from .local_models import local_means
-from .model import LocationModel
+from .state import ModelState
 
-__all__ = ["train_location_model", "fit_location_model"]
+__all__ = ["learn_state"]
 
 
 def _segmenter_percepts(segmenter):
@@ -45,39 +43,6 @@ def _segmenter_percepts(segmenter):
         return np.ascontiguousarray(table[raw], np.int32)
 
     return means, counts, labeler
-
-
-def train_location_model(
-    frames: Iterable[np.ndarray],
-    config: LocationConfig | None = None,
-    seed: int = 0,
-    threads: int = 2,
-    progress: bool = False,
-    regions: Sequence[int] | None = None,
-    segmenter=None,
-) -> LocationModel:
-    """Learn percepts, regions and local models from the frames of one tour, in order.
-
-    Parameters
-    ----------
-    frames : iterable of ndarray (H, W, 3) uint8
-        One tour, all frames the same size, at least ``max(lags) + 1`` of them.
-    config : LocationConfig, optional
-    seed : int
-        Seeds K-means; the same frames and seed give the same model.
-    threads : int
-        Worker threads for the numba kernels (they release the GIL); results do not depend on it.
-    regions : sequence of int, optional
-        The region of every frame (0..J-1), given instead of discovered — e.g. the true
-        hallways, to separate discovery errors from recognition errors ("oracle regions").
-    segmenter : ExactNearestNeighbour or SearchTree, optional
-        One of the thesis's earlier methods, trained on labelled vectors, replacing learned percepts:
-        its labels segment the training frames into the local models (the global percepts are the
-        means of its labelled vectors). Recognition then runs on those local models as usual.
-    """
-    if config is not None and not isinstance(config, LocationConfig):
-        raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
-    return LocationModel(config).fit(frames, seed, threads, progress, regions, segmenter)
 
 
 def _tour_features(
@@ -130,11 +95,11 @@ def _given_regions(regions, n: int) -> Regions:
     return Regions(starts, given.astype(np.int32), nan, nan)
 
 
-def fit_location_model(
-    model: LocationModel, frames, seed: int, threads: int, progress: bool, regions, segmenter
-) -> LocationModel:
-    """:meth:`LocationModel.fit`: percepts, regions, local models and novelty thresholds from one tour."""
-    config = model.config
+def learn_state(
+    config: LocationConfig, frames, seed: int, threads: int, progress: bool, regions, segmenter
+) -> tuple[ModelState, list[PatchFeatures]]:
+    """Percepts, regions and local models from one tour (what :meth:`LocationModel.fit` adopts),
+    and the tour's features (for the novelty thresholds' calibration)."""
     feats, shape = _tour_features(frames, config, progress, threads)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
     labeler = None
@@ -158,7 +123,7 @@ def fit_location_model(
         kmeans_iterations=int(percepts.kmeans_iterations),
         merge_distance=float(percepts.merge_distance) if segmenter is None else None,
     )
-    model._set(
+    state = ModelState(
         percepts.means,
         percepts.counts,
         local,
@@ -169,8 +134,6 @@ def fit_location_model(
         np.ones(regions.n_regions, np.int64),
         shape[:2],
         info,
+        regions.frame_region,
     )
-    model.frame_region_ = regions.frame_region
-    model.places_ = None  # a place memory of an earlier fit would be of other frames
-    model.calibrate(feats, threads=threads)
-    return model
+    return state, feats

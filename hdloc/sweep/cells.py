@@ -287,7 +287,7 @@ def _places(train, test, config, cell):
 def _thesis(train, test, config, cell):
     from ..config import LocationConfig
     from ..evaluation.metrics import region_mapping
-    from ..recognition.training import train_location_model
+    from ..recognition.model import train_location_model
 
     cfg = LocationConfig.for_tour(len(train), config.width, config.height)
     t = time.perf_counter()
