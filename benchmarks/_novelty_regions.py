@@ -203,16 +203,16 @@ def regions(model, train, W: int, H: int, index=None) -> None:
         st.label for h in world_floor("thesis_floor3").hallways if h.name in TRAINED for st in h.stretches
     }
     t = time.perf_counter()
-    patches = hdloc.PatchMemory(index=index).fit_frames(train)
-    fm = hdloc.FrameMemory(patches).fit([patches.features(f) for f in train], model.frame_region_)
+    patches = hdloc.memory.PatchMemory(index=index).fit_frames(train)
+    fm = hdloc.memory.FrameMemory(patches).fit([patches.features(f) for f in train], model.frame_region_)
     print(
         f"\n{fm} built in {time.perf_counter() - t:.1f} s (patch memory, folded hues, and held-out calibration)"
         + ("" if index is None else f"; with an index, {index}")
     )
     variants = {
-        "min A_j, 25 in a row": lambda: hdloc.NovelRegionDetector.for_model(model, min_fraction=1.0),
-        "min A_j, 25 of 36": lambda: hdloc.NovelRegionDetector.for_model(model),
-        "nearest frame, 25 of 36": lambda: hdloc.NovelRegionDetector.for_frame_memory(fm),
+        "min A_j, 25 in a row": lambda: hdloc.novelty.NovelRegionDetector.for_model(model, min_fraction=1.0),
+        "min A_j, 25 of 36": lambda: hdloc.novelty.NovelRegionDetector.for_model(model),
+        "nearest frame, 25 of 36": lambda: hdloc.novelty.NovelRegionDetector.for_frame_memory(fm),
         "NoveltyMonitor": None,  # nearest frame, learning on the way; recognises by its FrameTracker
     }
     _regions_header(variants)

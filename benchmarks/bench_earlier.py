@@ -38,14 +38,14 @@ def _database(a):
     )
     # the K-means system: thinning -> K-means -> prune/merge
     t = time.perf_counter()
-    perc = hdloc.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
+    perc = hdloc.percepts.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
     t_km = time.perf_counter() - t
-    nm = hdloc.NearestMeanClassifier(perc.means)
+    nm = hdloc.percepts.NearestMeanClassifier(perc.means)
     # the labelled database: the thinned vectors, labelled by their nearest percept
-    kept = [hdloc.thin_frame(f)[0] for f in feats]
+    kept = [hdloc.percepts.thin_frame(f)[0] for f in feats]
     ip, ix, vv = stack_features(feats, kept)
     db = hdloc.PatchFeatures(ip, ix, vv, (ip.size - 1, 1), (0, 0), feats[0].n_features)
-    data = hdloc.LabelledVectors(ip, ix, vv, nm.dots(db)[0].astype(np.int64), db.n_features)
+    data = hdloc.comparison.LabelledVectors(ip, ix, vv, nm.dots(db)[0].astype(np.int64), db.n_features)
     print(
         f"{len(feats)} frames {a.width}x{a.height}; database {len(data)} thinned vectors, {perc.means.shape[0]} "
         "percepts"
@@ -59,18 +59,20 @@ def _training_table(a, feats, test, data, t_km):
 
     sub = data.subset(np.random.default_rng(0).choice(len(data), size=min(a.mst_vectors, len(data)), replace=False))
     t = time.perf_counter()
-    hdloc.hunter_thinning(feats[:10])
+    hdloc.comparison.hunter_thinning(feats[:10])
     t_hunter = (time.perf_counter() - t) * len(feats) / 10
     t = time.perf_counter()
-    clusters, cuts, _ = hdloc.mst_clusters(sub)
+    clusters, cuts, _ = hdloc.comparison.mst_clusters(sub)
     t_mst_sub = time.perf_counter() - t
     t_mst = t_mst_sub * (len(data) / len(sub)) ** 2  # extrapolated as O(N^2)
     t = time.perf_counter()
     trees = {
-        "checks": hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf, checks=a.checks)
+        "checks": hdloc.comparison.SearchTree.validated(
+            data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf, checks=a.checks
+        )
     }
     t_tree = time.perf_counter() - t
-    trees["thesis"] = hdloc.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf)
+    trees["thesis"] = hdloc.comparison.SearchTree.validated(data, test, agreement=0.98, tries=20, min_leaf=a.min_leaf)
     print("\nTable 6-1 (ours): training phase")
     print(f"  K-means system (thinning, K-means, merge): {t_km:.1f} s")
     print(
@@ -95,14 +97,16 @@ def _query_table(a, test, nm, data, trees) -> None:
     import hdloc
 
     (tree, agreement, tries), (thesis_tree, thesis_agreement, thesis_tries) = trees["checks"], trees["thesis"]
-    exact = hdloc.ExactNearestNeighbour(data)
+    exact = hdloc.comparison.ExactNearestNeighbour(data)
     rows = np.random.default_rng(1).choice(test.n_patches, size=min(300, test.n_patches), replace=False)
     part = test.subset(np.sort(rows))
     t = time.perf_counter()
     ex_idx, _ = exact.nearest(part)
     t_ex = (time.perf_counter() - t) * test.n_patches / part.n_patches
     ex_lab = data.labels[ex_idx]
-    mle = hdloc.SearchTree(data, min_leaf=a.min_leaf, seed=thesis_tries - 1, mle=True)  # the thesis's, by majority
+    mle = hdloc.comparison.SearchTree(
+        data, min_leaf=a.min_leaf, seed=thesis_tries - 1, mle=True
+    )  # the thesis's, by majority
     t_tree_q, tree_lab = _timed(lambda: tree.classify(part))
     t_thesis_q, thesis_lab = _timed(lambda: thesis_tree.classify(part))
     t_mle_q, mle_lab = _timed(lambda: mle.classify(part))

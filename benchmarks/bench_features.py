@@ -52,7 +52,7 @@ def main() -> None:
         pick = rng.choice(feats.n_patches, k, replace=False)
         means = dense[pick] + 0.02 * rng.random((k, dense.shape[1])).astype(np.float32)
         means = (means / np.linalg.norm(means, axis=1, keepdims=True)).astype(np.float32)
-        clf = hdloc.NearestMeanClassifier(means)
+        clf = hdloc.percepts.NearestMeanClassifier(means)
         import scipy.sparse as sp
 
         csr = sp.csr_matrix((feats.values, feats.indices, feats.indptr), shape=(feats.n_patches, feats.n_features))
@@ -65,11 +65,11 @@ def main() -> None:
             return lab.reshape(feats.grid_shape), dist.reshape(feats.grid_shape)
 
         def one_thread():
-            keep = hdloc.percepts.set_label_threads(1)
+            keep = hdloc.set_threads(1)
             try:
                 return clf.segment(feats)
             finally:
-                hdloc.percepts.set_label_threads(keep)
+                hdloc.set_threads(keep)
 
         # interleaved call by call: the kernel and scipy share the machine's slow spells
         t_nm, t_nm1, t_sp = paired_ms([lambda: clf.segment(feats), one_thread, scipy_segment], 300)

@@ -50,7 +50,7 @@ def _recall(exact, fast, frames) -> str:
     import hdloc
 
     mem = fast.memory
-    same_rows = hdloc.PatchMemory(mem.radius, mem.config)._set(
+    same_rows = hdloc.memory.PatchMemory(mem.radius, mem.config)._set(
         mem.indptr_, mem.indices_, mem.values_, mem.n_features_, mem.frame_of_
     )
     got = [mem.nearest(mem.features(f)) for f in frames]
@@ -69,11 +69,11 @@ def _recall(exact, fast, frames) -> str:
 def _search(mem, features, label: str) -> None:
     """The exact nearest-patch search (``PatchMemory.nearest``, one thread) beside the plain
     accumulation over every posting list it replaced (``nearest_neighbour``), same rows, same frames."""
+    from hdloc import set_threads
     from hdloc._core.sparse import nearest_neighbour
-    from hdloc.memory import set_search_threads
 
     plain = lambda f: nearest_neighbour(f.indptr, f.indices, f.values, *mem._post[:3], len(mem))  # noqa: E731
-    keep = set_search_threads(1)
+    keep = set_threads(1)
     try:
         ms, out = {}, {}
         for name, fn in (("plain accumulation (baseline)", plain), ("PatchMemory.nearest", mem.nearest)):
@@ -82,7 +82,7 @@ def _search(mem, features, label: str) -> None:
             out[name] = [fn(f) for f in features]
             ms[name] = (time.perf_counter() - t) / len(features) * 1000
     finally:
-        set_search_threads(keep)
+        set_threads(keep)
     base, (b, n) = next(iter(ms)), out.values()
     same = all(np.array_equal(x[0], y[0].ravel()) for x, y in zip(b, n))
     print(f"\nthe exact nearest-patch search, {label}: {len(mem)} rows, {len(features)} frames, one thread")
@@ -93,16 +93,16 @@ def _search(mem, features, label: str) -> None:
 
 def _stream(model, monitor, plain, frames, indexed=None) -> None:
     """Each stage's ms/frame on one loop, beside ``model.recognize``."""
-    from hdloc.memory import set_search_threads
+    from hdloc import set_threads
 
     single = copy.deepcopy(monitor)
 
     def one_thread(f):  # the nearest-patch search in the calling thread only
-        keep = set_search_threads(1)
+        keep = set_threads(1)
         try:
             single.step(f)
         finally:
-            set_search_threads(keep)
+            set_threads(keep)
 
     rows = {
         "model.recognize (baseline)": lambda f: model.recognize(f),
@@ -187,7 +187,7 @@ def _real(path: str, n: int, query: str | None, width: int) -> None:
     )
     for name, index, radius in rows:
         t = time.perf_counter()
-        fm = hdloc.FrameMemory(radius=radius, index=index).fit_frames(frames)
+        fm = hdloc.memory.FrameMemory(radius=radius, index=index).fit_frames(frames)
         t_build = time.perf_counter() - t
         queries = [fm.patches.features(f) for f in held]
         fm.match(queries[0])

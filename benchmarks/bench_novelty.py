@@ -103,14 +103,16 @@ def _object_detectors(a, model, train):
     from sim_worlds import TourSpec
 
     t = time.perf_counter()
-    memory = None if a.lean else hdloc.PatchMemory(a.radius).fit([model.features(f) for f in train])
+    memory = None if a.lean else hdloc.memory.PatchMemory(a.radius).fit([model.features(f) for f in train])
     print(f"{memory} built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    folded = hdloc.PatchMemory(a.radius).fit_frames(train)  # its own features: folded hues
+    folded = hdloc.memory.PatchMemory(a.radius).fit_frames(train)  # its own features: folded hues
     print(f"{folded} (own features, achromatic_saturation 0.15) built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    places = hdloc.FrameMemory(folded, calibrate=False).fit([folded.features(f) for f in train])  # where the robot is
-    lighting = hdloc.FrameMemory(
+    places = hdloc.memory.FrameMemory(folded, calibrate=False).fit(
+        [folded.features(f) for f in train]
+    )  # where the robot is
+    lighting = hdloc.memory.FrameMemory(
         config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False
     ).fit_frames(train)
     print(f"{places} and a hue-saturation {lighting} built in {time.perf_counter() - t:.1f} s")
@@ -118,18 +120,22 @@ def _object_detectors(a, model, train):
     m = a.memory_multiplier
     cfg = hdloc.NoveltyConfig
     detectors = {
-        "D_p (thesis)": hdloc.NovelObjectDetector(model, cfg(multiplier=a.multiplier)),
-        "patch memory": hdloc.NovelObjectDetector(model, cfg(multiplier=m), memory=memory),
-        "memory, folded": hdloc.NovelObjectDetector(model, cfg(multiplier=m), memory=folded),
+        "D_p (thesis)": hdloc.novelty.NovelObjectDetector(model, cfg(multiplier=a.multiplier)),
+        "patch memory": hdloc.novelty.NovelObjectDetector(model, cfg(multiplier=m), memory=memory),
+        "memory, folded": hdloc.novelty.NovelObjectDetector(model, cfg(multiplier=m), memory=folded),
         # steady over 2 m of travel: distant lights and hallway ends are not reported
-        "folded, steady": hdloc.NovelObjectDetector(model, cfg(multiplier=m, steady_frames=steady), memory=folded),
+        "folded, steady": hdloc.novelty.NovelObjectDetector(
+            model, cfg(multiplier=m, steady_frames=steady), memory=folded
+        ),
         # the floor eroded once, not twice: small objects on the floor survive it
-        "folded, erode 1": hdloc.NovelObjectDetector(model, cfg(multiplier=m, erode_iterations=1), memory=folded),
+        "folded, erode 1": hdloc.novelty.NovelObjectDetector(
+            model, cfg(multiplier=m, erode_iterations=1), memory=folded
+        ),
         # changes of light on known things (FrameTracker over `places` says where the robot is)
-        "erode 1, light": hdloc.NovelObjectDetector(
+        "erode 1, light": hdloc.novelty.NovelObjectDetector(
             model, cfg(multiplier=m, erode_iterations=1), memory=folded, lighting=lighting
         ),
-        "erode 1, light 0.3": hdloc.NovelObjectDetector(
+        "erode 1, light 0.3": hdloc.novelty.NovelObjectDetector(
             model, cfg(multiplier=m, erode_iterations=1, lighting_fraction=0.3), memory=folded, lighting=lighting
         ),
     }
@@ -152,7 +158,7 @@ class _ObjectRun:
         import hdloc
 
         self.model, self.detectors, self.folded, self.monitor = model, detectors, folded, monitor
-        self.places, self.tracker = places, hdloc.FrameTracker(places)
+        self.places, self.tracker = places, hdloc.memory.FrameTracker(places)
 
     def frame(self, frame):
         """(per detector: its objects and seconds, the search, the tracker's frame)."""

@@ -49,7 +49,7 @@ def render(world: str, size, every: int):
 
 
 def purity(percepts: np.ndarray, feats, grids, names=None) -> tuple[float, float]:
-    clf = hdloc.NearestMeanClassifier(percepts)
+    clf = hdloc.percepts.NearestMeanClassifier(percepts)
     labs = np.concatenate([clf.dots(f)[0] for f in feats])
     mats = np.concatenate([g.ravel() for g in grids])
     ok = mats >= 0
@@ -96,7 +96,7 @@ def main() -> None:
         for setting in SETTINGS:
             cfg = hdloc.LocationConfig.for_tour(len(frames), *size, percepts=setting)
             t = time.perf_counter()
-            perc = hdloc.learn_percepts(feats, cfg.percepts, np.random.default_rng(0))
+            perc = hdloc.percepts.learn_percepts(feats, cfg.percepts, np.random.default_rng(0))
             dt = time.perf_counter() - t
             pure, cover = purity(perc.means, feats, grids, names if a.explain else None)
             print(

@@ -46,14 +46,14 @@ def _route_row(model, world: str, route: str, W: int, H: int, fpm: float):
         grids.append(model.recognize(frame).labels)
         truth.append(masks["reflection_grid"])
     t_rec = (time.perf_counter() - t) / len(gen) * 1000
-    thesis_det = hdloc.ReflectionDetector(model.n_percepts, grid, fpm)
-    ours = hdloc.ReflectionDetector.for_model(model, fpm)
+    thesis_det = hdloc.reflections.ReflectionDetector(model.n_percepts, grid, fpm)
+    ours = hdloc.reflections.ReflectionDetector.for_model(model, fpm)
     thesis_res, our_res = judge(thesis_det, grids, truth), judge(ours, grids, truth)
-    pc = hdloc.PerceptClassifier(model.n_percepts, grid, long_frames=int(3 * fpm))
+    pc = hdloc.reflections.PerceptClassifier(model.n_percepts, grid, long_frames=int(3 * fpm))
     for lab in grids:
         pc.step(lab)
     classes = pc.classify_all(min_length=int(fpm * FEET))  # tracks seen over at least 1 ft
-    counts = {c: list(classes.values()).count(c) for c in hdloc.PERCEPT_CLASSES}
+    counts = {c: list(classes.values()).count(c) for c in hdloc.reflections.PERCEPT_CLASSES}
     details = {
         tid: (ours.reflections[tid].label, ours.reflections[tid].span, ours.reflections[tid].drift)
         for tid in our_res[0]
@@ -114,7 +114,7 @@ def main() -> None:
     )
     model = hdloc.train_location_model(train, cfg)
     fpm = 20 / FEET
-    print(f"model: {model}; world {a.world}; light-like percepts {hdloc.bright_percepts(model).tolist()}")
+    print(f"model: {model}; world {a.world}; light-like percepts {hdloc.reflections.bright_percepts(model).tolist()}")
     _print_tables([_route_row(model, a.world, route, W, H, fpm) for route in ("window", "window_both")])
 
 

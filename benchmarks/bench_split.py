@@ -59,7 +59,7 @@ def _recognised(monitor, frames) -> tuple[np.ndarray, np.ndarray]:
     import hdloc
 
     aj = np.array([monitor.model.recognize(f).region for f in frames])
-    t = hdloc.FrameTracker(monitor.places)
+    t = hdloc.memory.FrameTracker(monitor.places)
     return aj, np.array([t.step(monitor.memory.features(f)).label for f in frames])
 
 

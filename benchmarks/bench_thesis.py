@@ -94,8 +94,8 @@ def through(camera, tour) -> list[np.ndarray]:
 
 def material_scores(model, frames, grids) -> tuple[float, int, int]:
     """(purity, materials with a percept of their own, materials behind >= 2 % of the patches)."""
-    clf = hdloc.NearestMeanClassifier(model.percepts_)
-    ext = hdloc.FeatureExtractor(model.config.features)
+    clf = hdloc.percepts.NearestMeanClassifier(model.percepts_)
+    ext = hdloc.features.FeatureExtractor(model.config.features)
     labs = np.concatenate([clf.dots(ext.extract(f))[0] for f in frames])
     mats = np.concatenate([g.ravel() for g in grids])
     ok = mats >= 0

@@ -23,7 +23,7 @@ def _percepts_and_baselines(frames, feats, cfg) -> None:
 
     thin_frame(feats[0])  # JIT warm-up
     t = time.perf_counter()
-    perc = hdloc.learn_percepts(feats, cfg.percepts, np.random.default_rng(0), threads=2)
+    perc = hdloc.percepts.learn_percepts(feats, cfg.percepts, np.random.default_rng(0), threads=2)
     t_train = time.perf_counter() - t
     print(
         f"percepts: {perc.means.shape[0]} from {perc.n_database} of {perc.n_vectors} vectors, "
@@ -111,7 +111,7 @@ def main() -> None:
     frames = [g.render(i, with_truth=False)[0] for i in range(len(g))]
     print(f"rendered {len(frames)} frames {a.width}x{a.height} ({a.camera} camera) in {time.perf_counter() - t:.1f} s")
     cfg = hdloc.LocationConfig.for_tour(len(frames), a.width, a.height)  # what `hdloc train` uses
-    extractor = hdloc.FeatureExtractor(cfg.features)
+    extractor = hdloc.features.FeatureExtractor(cfg.features)
     feats = [extractor.extract(f) for f in frames]
     _percepts_and_baselines(frames, feats, cfg)
     t = time.perf_counter()

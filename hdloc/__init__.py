@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 
+from ._core.threads import set_threads
 from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
 from .errors import (
     HdlocError,
@@ -69,11 +70,12 @@ __all__ = [
     "MissingDependencyError",
     "InputError",
     "InputTypeError",
+    "set_threads",
 ]
 
-# Names whose home is a subpackage, still reachable here for existing code (``hdloc.FrameMemory``
-# is ``hdloc.memory.FrameMemory``); new code imports them from the subpackage.
-_ELSEWHERE = {
+# Names that earlier releases also offered here and whose home is a subpackage: ``hdloc.FrameMemory``
+# fails with a message naming ``hdloc.memory.FrameMemory`` (for one release).
+_MOVED = {
     "Blob": "reflections",
     "BlobTracker": "reflections",
     "ExactNearestNeighbour": "comparison",
@@ -121,7 +123,7 @@ _SUBPACKAGES = ("features", "percepts", "regions", "recognition", "memory", "nov
 def __getattr__(name: str):
     if name in _SUBPACKAGES or name == "evaluation":
         return importlib.import_module(f".{name}", __name__)
-    home = _ELSEWHERE.get(name)
-    if home is None:
-        raise AttributeError(f"module 'hdloc' has no attribute {name!r}")
-    return getattr(importlib.import_module(f".{home}", __name__), name)
+    home = _MOVED.get(name)
+    if home is not None:
+        raise AttributeError(f"hdloc.{name} is hdloc.{home}.{name}: import it from there")
+    raise AttributeError(f"module 'hdloc' has no attribute {name!r}")

@@ -4,6 +4,8 @@ import importlib
 import re
 from pathlib import Path
 
+import pytest
+
 import hdloc
 
 SUBPACKAGES = (
@@ -34,10 +36,12 @@ def test_each_stage_is_public_in_its_subpackage():
         assert mod.__doc__ and mod.__all__, sub
         for name in mod.__all__:
             assert getattr(mod, name) is not None, f"hdloc.{sub}.{name}"
-    # older top-level names still resolve, to the object of their subpackage
-    for name, home in hdloc._ELSEWHERE.items():
+    # the top-level names of earlier releases fail, naming their subpackage, which has them
+    for name, home in hdloc._MOVED.items():
         mod = importlib.import_module(f"hdloc.{home}")
-        assert name in mod.__all__ and getattr(hdloc, name) is getattr(mod, name), name
+        assert name in mod.__all__, name
+        with pytest.raises(AttributeError, match=rf"hdloc\.{name} is hdloc\.{home}\.{name}"):
+            getattr(hdloc, name)
 
 
 def test_the_readme_touches_no_private_name():

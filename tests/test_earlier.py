@@ -5,7 +5,14 @@ import pytest
 from conftest import blocky_frame
 
 import hdloc
-from hdloc import ExactNearestNeighbour, LabelledVectors, SearchTree, auto_cuts, hunter_thinning, mst_clusters
+from hdloc.comparison import (
+    ExactNearestNeighbour,
+    LabelledVectors,
+    SearchTree,
+    auto_cuts,
+    hunter_thinning,
+    mst_clusters,
+)
 
 
 def _lv(vectors, labels):
@@ -200,10 +207,10 @@ def test_tree_reaches_the_validation_agreement_on_a_rendered_frame():
 
     g = TourGenerator(TourSpec(frames=40, width=240, height=160, details=False))
     feats = [hdloc.extract_features(g.render(i, False)[0]) for i in range(len(g))]
-    perc = hdloc.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
-    ip, ix, vv = stack_features(feats, [hdloc.thin_frame(f)[0] for f in feats])
+    perc = hdloc.percepts.learn_percepts(feats, hdloc.PerceptConfig(min_cluster_size=0.002), np.random.default_rng(0))
+    ip, ix, vv = stack_features(feats, [hdloc.percepts.thin_frame(f)[0] for f in feats])
     db = hdloc.PatchFeatures(ip, ix, vv, (ip.size - 1, 1), (0, 0), feats[0].n_features)
-    data = LabelledVectors(ip, ix, vv, hdloc.NearestMeanClassifier(perc.means).dots(db)[0], db.n_features)
+    data = LabelledVectors(ip, ix, vv, hdloc.percepts.NearestMeanClassifier(perc.means).dots(db)[0], db.n_features)
     test = hdloc.extract_features(
         TourGenerator(TourSpec(frames=40, width=240, height=160, day="cloudy", seed=5, details=False)).render(
             17, False

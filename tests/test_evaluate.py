@@ -104,8 +104,8 @@ class _Tour:
 def test_novelty_judge_splits_distinguishable_from_lookalike_stretches():
     from types import SimpleNamespace
 
-    from hdloc import NovelRegionEvent
     from hdloc.evaluation.novelty import novelty_truth
+    from hdloc.novelty import NovelRegionEvent
 
     # another world than the training tour's: every frame is untrained; 1 frame per metre, so >= 25 frames is judged
     halls = ["Q1"] * 40 + ["Q2"] * 40 + ["Q3"] * 10 + ["Q4"] * 30
@@ -128,7 +128,7 @@ def test_novelty_judge_splits_distinguishable_from_lookalike_stretches():
 
 
 def test_novel_region_scores_coverage_latency_and_false_events():
-    from hdloc import NovelRegionEvent
+    from hdloc.novelty import NovelRegionEvent
 
     novel = np.zeros(100, bool)
     novel[20:60] = True

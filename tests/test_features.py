@@ -120,7 +120,7 @@ def test_config_round_trip():
     with pytest.raises(ValueError, match="unknown keys"):
         FeatureConfig.from_dict({"patch": 3})
     with pytest.raises(TypeError, match="FeatureConfig"):
-        hdloc.FeatureExtractor(config={"patch_size": 3})
+        hdloc.features.FeatureExtractor(config={"patch_size": 3})
 
 
 def test_colour_constancy_undoes_a_cast_and_gathers_noise():

@@ -73,9 +73,9 @@ def test_thinning_that_keeps_too_few_vectors_says_what_to_change(rng):
 def test_chamfer_matches_brute_force(rng):
     a = hdloc.extract_features(blocky_frame(rng, 45, 65))
     b = hdloc.extract_features(blocky_frame(rng, 45, 65))
-    assert hdloc.chamfer_distance(a, b) == pytest.approx(naive.chamfer(a.to_dense(), b.to_dense()), rel=1e-6)
-    assert hdloc.chamfer_distance(a, a) < 1e-3 * 2 * a.n_patches  # float32 rounding only
-    assert hdloc.chamfer_distance(a, b) == pytest.approx(hdloc.chamfer_distance(b, a), rel=1e-9)
+    assert hdloc.regions.chamfer_distance(a, b) == pytest.approx(naive.chamfer(a.to_dense(), b.to_dense()), rel=1e-6)
+    assert hdloc.regions.chamfer_distance(a, a) < 1e-3 * 2 * a.n_patches  # float32 rounding only
+    assert hdloc.regions.chamfer_distance(a, b) == pytest.approx(hdloc.regions.chamfer_distance(b, a), rel=1e-9)
 
 
 def test_kmeans_one_step_matches_reference(feats, rng):
@@ -256,5 +256,5 @@ def test_calibrated_merge_distance_reaches_the_count():
     frame[:, :20], frame[:, 20:40], frame[:, 40:] = (200, 40, 40), (40, 200, 40), (40, 40, 200)
     feats = [hdloc.extract_features(np.roll(frame, s, axis=1)) for s in range(0, 30, 3)]
     cfg = hdloc.PerceptConfig(thin=False, k=6, min_cluster_size=1, merge="neighbours", merge_percepts=(2, 3))
-    p = hdloc.learn_percepts(feats, cfg, np.random.default_rng(0))
+    p = hdloc.percepts.learn_percepts(feats, cfg, np.random.default_rng(0))
     assert 2 <= p.means.shape[0] <= 3 and p.merge_distance in MERGE_DISTANCES + (1.0,)

@@ -5,7 +5,8 @@ import pytest
 from conftest import WORLD_H, WORLD_W
 
 import hdloc
-from hdloc import NovelObjectDetector, NoveltyConfig
+from hdloc import NoveltyConfig
+from hdloc.novelty import NovelObjectDetector
 
 W, H = WORLD_W, WORLD_H
 
@@ -46,7 +47,7 @@ def test_greedy_leaders_matches_a_plain_loop(rng):
 
 def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     frames = [_features(np.vstack([_unit_rows(rng, 6, 40, 3) for _ in range(2)]), (3, 4)) for _ in range(12)]
-    mem = hdloc.PatchMemory(0.6).fit(frames)
+    mem = hdloc.memory.PatchMemory(0.6).fit(frames)
     dense_all = np.vstack([f.to_dense() for f in frames]).astype(np.float64)
     dense_mem = (
         hdloc.PatchFeatures(mem.indptr_, mem.indices_, mem.values_, (len(mem), 1), (0, 0), 40)
@@ -65,42 +66,43 @@ def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     assert mem.threshold(2.0) == pytest.approx(mem.median_ + 2.0 * mem.spread_)
     # persistence: a round trip, and clear errors for bad files and inputs
     path = mem.save(tmp_path / "mem.npz")
-    back = hdloc.PatchMemory.load(path)
+    back = hdloc.memory.PatchMemory.load(path)
     np.testing.assert_allclose(back.distances(q), mem.distances(q))
     assert back.threshold() == mem.threshold()
     bad = tmp_path / "bad.npz"
     bad.write_bytes(path.read_bytes()[:100])
     with pytest.raises(hdloc.ModelFormatError, match="truncated or corrupt"):
-        hdloc.PatchMemory.load(bad)
+        hdloc.memory.PatchMemory.load(bad)
     np.savez(tmp_path / "other.npz", x=np.zeros(3))
     with pytest.raises(hdloc.ModelFormatError, match="not an hdloc patch memory"):
-        hdloc.PatchMemory.load(tmp_path / "other.npz")
+        hdloc.memory.PatchMemory.load(tmp_path / "other.npz")
     with pytest.raises(hdloc.HdlocError, match="at least 10 frames"):
-        hdloc.PatchMemory().fit(frames[:4])
+        hdloc.memory.PatchMemory().fit(frames[:4])
     with pytest.raises(hdloc.HdlocError, match="bins"):
         mem.distances(_features(_unit_rows(rng, 12, 30, 3), (3, 4)))
     with pytest.raises(hdloc.HdlocError, match="not calibrated"):
-        hdloc.PatchMemory().fit(frames[:4], calibrate=False).threshold()
+        hdloc.memory.PatchMemory().fit(frames[:4], calibrate=False).threshold()
 
 
 def test_memory_with_its_own_features(world_model, tmp_path):
     model, frames = world_model
-    mem = hdloc.PatchMemory().fit_frames(frames[:40])
+    mem = hdloc.memory.PatchMemory().fit_frames(frames[:40])
     assert mem.config.achromatic_saturation == 0.15
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
     grid = det.score_frame(frames[41])
-    ref = mem.distances(hdloc.FeatureExtractor(mem.config)(frames[41]))
+    ref = mem.distances(hdloc.features.FeatureExtractor(mem.config)(frames[41]))
     np.testing.assert_array_equal(grid, ref)
     assert not np.array_equal(
-        grid, hdloc.PatchMemory().fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41]))
+        grid,
+        hdloc.memory.PatchMemory().fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41])),
     )
     with pytest.raises(hdloc.HdlocError, match="score_frame"):
         det.scores(model.features(frames[41]))
-    back = hdloc.PatchMemory.load(mem.save(tmp_path / "m.npz"))
+    back = hdloc.memory.PatchMemory.load(mem.save(tmp_path / "m.npz"))
     assert back.config == mem.config
     np.testing.assert_array_equal(back.distances_frame(frames[41]), grid)
     with pytest.raises(hdloc.HdlocError, match="fit_frames"):
-        hdloc.PatchMemory().fit([model.features(f) for f in frames[:10]]).features(frames[0])
+        hdloc.memory.PatchMemory().fit([model.features(f) for f in frames[:10]]).features(frames[0])
     # the thesis's path through score_frame: the model's D_p
     plain = NovelObjectDetector(model)
     np.testing.assert_array_equal(plain.score_frame(frames[41]), model.recognize(frames[41]).patch_distances)
@@ -116,14 +118,14 @@ def _place_tour(rng, n_places):
     of 40: bins 30.. unused), with a patch memory (radius 0.3) of them."""
     places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(n_places)]
     frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(10 * n_places)]
-    return places, frames, hdloc.PatchMemory(0.3).fit(frames)
+    return places, frames, hdloc.memory.PatchMemory(0.3).fit(frames)
 
 
 def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
     # 30 frames of 12 patches over 40 bins, each frame drawing its patches from one of 3 "places"
     places, frames, mem = _place_tour(rng, 3)
     labels = np.repeat([0, 1, 2], 10)
-    fm = hdloc.FrameMemory(mem, exclude=2).fit(frames, labels)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2).fit(frames, labels)
     assert len(fm) == 30 and fm.threshold(2.0) == pytest.approx(fm.median_ + 2.0 * fm.spread_)
     # descriptors: histograms of nearest remembered patches, column 0 the novel ones, summing to 1
     idx, dist = mem.nearest(frames[4])
@@ -148,21 +150,21 @@ def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
     again = fm.match(_features(alien, (3, 4)))
     assert again.distance == pytest.approx(0.0, abs=1e-6) and again.label == 7
     # persistence
-    back = hdloc.FrameMemory.load(fm.save(tmp_path / "fm.npz"))
+    back = hdloc.memory.FrameMemory.load(fm.save(tmp_path / "fm.npz"))
     assert back.match(q) == fm.match(q) and back.threshold() == fm.threshold() and len(back) == 31
     bad = tmp_path / "bad.npz"
     bad.write_bytes((tmp_path / "fm.npz").read_bytes()[:200])
     with pytest.raises(hdloc.ModelFormatError):
-        hdloc.FrameMemory.load(bad)
+        hdloc.memory.FrameMemory.load(bad)
     with pytest.raises(hdloc.ModelFormatError, match="not an hdloc frame memory"):
-        hdloc.FrameMemory.load(mem.save(tmp_path / "patches.npz"))
+        hdloc.memory.FrameMemory.load(mem.save(tmp_path / "patches.npz"))
     # bad input
     with pytest.raises(ValueError, match="one label per frame"):
-        hdloc.FrameMemory(mem).fit(frames, labels[:5])
+        hdloc.memory.FrameMemory(mem).fit(frames, labels[:5])
     with pytest.raises(hdloc.HdlocError, match="at least"):
-        hdloc.FrameMemory(mem, exclude=2).fit(frames[:8])
+        hdloc.memory.FrameMemory(mem, exclude=2).fit(frames[:8])
     with pytest.raises(hdloc.HdlocError, match="at least one frame"):
-        hdloc.FrameMemory(mem).fit([])
+        hdloc.memory.FrameMemory(mem).fit([])
 
 
 def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
@@ -192,23 +194,23 @@ def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
     np.testing.assert_array_equal(rows.columns(1, 4), np.flatnonzero(rows.dense()[1:4].sum(0)))
     # a FrameMemory's file: entries written once; a file holding one twice is refused
     _, frames, mem = _place_tour(rng, 3)
-    fm = hdloc.FrameMemory(mem, exclude=2).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2).fit(frames)
     assert isinstance(fm.descriptors_, np.ndarray) and fm.descriptors_.shape == (30, len(mem) + 1)
     np.testing.assert_allclose(fm.descriptors_.sum(1), 1.0, atol=1e-6)
     path = fm.save(tmp_path / "fm.npz")
-    np.testing.assert_array_equal(hdloc.FrameMemory.load(path).descriptors_, fm.descriptors_)
+    np.testing.assert_array_equal(hdloc.memory.FrameMemory.load(path).descriptors_, fm.descriptors_)
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
     for k in ("d_rows", "d_cols", "d_vals"):
         arrays[k] = np.concatenate([arrays[k], arrays[k][:1]])
     np.savez(tmp_path / "twice.npz", **arrays)
     with pytest.raises(hdloc.ModelFormatError, match="twice"):
-        hdloc.FrameMemory.load(tmp_path / "twice.npz")
+        hdloc.memory.FrameMemory.load(tmp_path / "twice.npz")
 
 
 def test_frame_tracker_matches_a_stretch_of_frames(rng):
     _, frames, mem = _place_tour(rng, 4)
-    fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
     # restricted matching is the plain search over the window
     q = frames[25]
     full = np.array([np.abs(fm.describe(f) - fm.describe(q)).sum() for f in frames])
@@ -219,7 +221,7 @@ def test_frame_tracker_matches_a_stretch_of_frames(rng):
     # the tracker against a plain reference: argmin_j sum_k d(t-k, j-k)
     tour = [frames[i] for i in range(12, 20)]
     d = np.array([[np.abs(fm.describe(f) - fm.describe(g)).sum() for g in frames] for f in tour])
-    tr = hdloc.FrameTracker(fm, length=4)
+    tr = hdloc.memory.FrameTracker(fm, length=4)
     for t, f in enumerate(tour):
         got = tr.step(f)
         ref = np.full(40, np.inf)
@@ -239,12 +241,12 @@ def test_frame_tracker_matches_a_stretch_of_frames(rng):
         tr.nearest()
     assert tr.last is None and tr.step(frames[33]).frame == 33
     with pytest.raises(ValueError):
-        hdloc.FrameTracker(fm, length=0)
+        hdloc.memory.FrameTracker(fm, length=0)
 
 
 def test_local_distances_use_only_the_words_of_nearby_frames(rng):
     places, frames, mem = _place_tour(rng, 3)
-    fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
     dense_mem = (
         hdloc.PatchFeatures(mem.indptr_, mem.indices_, mem.values_, (len(mem), 1), (0, 0), 40)
         .to_dense()
@@ -299,7 +301,7 @@ def test_bright_cells_match_a_plain_loop(rng):
     cfg = hdloc.FeatureConfig(patch_size=5, hop=3)
     frame = (rng.random((20, 26, 3)) * 255).astype(np.uint8)
     frame[2:12, 4:15] = 255
-    got = hdloc.bright_cells(frame, cfg)
+    got = hdloc.memory.bright_cells(frame, cfg)
     import cv2
 
     v = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV_FULL)[..., 2] >= 0.95 * 255
@@ -311,12 +313,12 @@ def test_bright_cells_match_a_plain_loop(rng):
 
 def test_a_computed_nearest_search_stands_in_for_the_features(rng):
     _, frames, mem = _place_tour(rng, 3)
-    fm = hdloc.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
     q = frames[17]
     nn = mem.nearest(q)
     np.testing.assert_array_equal(fm.describe(None, nn), fm.describe(q))
     assert fm.match(None, nearest=nn) == fm.match(q)
-    a, b = hdloc.FrameTracker(fm), hdloc.FrameTracker(fm)
+    a, b = hdloc.memory.FrameTracker(fm), hdloc.memory.FrameTracker(fm)
     assert [a.step(f) for f in frames[10:15]] == [b.step(None, mem.nearest(f)) for f in frames[10:15]]
 
 
@@ -333,11 +335,11 @@ def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
     _, frames, _ = _place_tour(rng, 3)
     extra = _place_tour(rng, 2)[1]  # other "places": most of their patches are new rows
     model, world = world_model
-    wm = hdloc.PatchMemory().fit_frames(world[:40:2])
+    wm = hdloc.memory.PatchMemory().fit_frames(world[:40:2])
     cases = [
-        (hdloc.FrameMemory(_place_tour(rng, 3)[2], calibrate=False).fit(frames), extra),
+        (hdloc.memory.FrameMemory(_place_tour(rng, 3)[2], calibrate=False).fit(frames), extra),
         (
-            hdloc.FrameMemory(wm, calibrate=False).fit([wm.features(f) for f in world[:40:2]]),
+            hdloc.memory.FrameMemory(wm, calibrate=False).fit([wm.features(f) for f in world[:40:2]]),
             [wm.features(f) for f in world[41:120:3]],
         ),
     ]
@@ -372,7 +374,7 @@ def test_a_search_within_a_distance_is_exact_up_to_it_and_keeps_the_word_histogr
     beyond t to the others; a frame memory describes frames with it (its novel-patch threshold),
     and the histograms are those of the exact search."""
     _, frames = world_model
-    fm = hdloc.FrameMemory(calibrate=False).fit_frames(frames[:60:2])
+    fm = hdloc.memory.FrameMemory(calibrate=False).fit_frames(frames[:60:2])
     mem, t = fm.patches, fm.novel_distance_
     far_seen = 0
     for x in frames[61:120:15]:
@@ -395,9 +397,9 @@ def test_fit_frames_shares_the_patch_memorys_calibration_and_gives_the_same_memo
     and its odd frames' nearest patches, built once: the same words, threshold, calibration and
     histograms as a frame memory fitted on an already fitted patch memory (which builds its own)."""
     _, frames = world_model
-    shared = hdloc.FrameMemory().fit_frames(frames[:64])
-    patches = hdloc.PatchMemory().fit_frames(frames[:64])
-    own = hdloc.FrameMemory(patches).fit([patches.features(f) for f in frames[:64]])
+    shared = hdloc.memory.FrameMemory().fit_frames(frames[:64])
+    patches = hdloc.memory.PatchMemory().fit_frames(frames[:64])
+    own = hdloc.memory.FrameMemory(patches).fit([patches.features(f) for f in frames[:64]])
     np.testing.assert_array_equal(shared.patches.indices_, own.patches.indices_)
     assert (shared.patches.median_, shared.patches.spread_) == (own.patches.median_, own.patches.spread_)
     assert (shared.median_, shared.spread_, shared.novel_distance_) == (own.median_, own.spread_, own.novel_distance_)
@@ -407,19 +409,20 @@ def test_fit_frames_shares_the_patch_memorys_calibration_and_gives_the_same_memo
 
 @pytest.mark.parametrize("threads", [2, 3])
 def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, monkeypatch, threads):
+    from hdloc._core import threads as _threads
     from hdloc._core.sparse import nearest_neighbour
     from hdloc.memory import _search as _memory
 
     _, frames = world_model
-    mem = hdloc.PatchMemory().fit_frames(frames[:60:3])
+    mem = hdloc.memory.PatchMemory().fit_frames(frames[:60:3])
     f = mem.features(frames[100])
     assert f.n_patches >= 2 * _memory._MIN_ROWS  # it is split
     want = nearest_neighbour(f.indptr, f.indices, f.values, *mem._post[:3], len(mem))  # the plain search
-    monkeypatch.setattr(_memory, "SEARCH_THREADS", threads)
+    monkeypatch.setattr(_threads, "THREADS", threads)
     idx, dist = mem.nearest(f)
     np.testing.assert_array_equal(idx.ravel(), want[0])
     np.testing.assert_array_equal(dist.ravel(), np.sqrt(np.maximum(2.0 - 2.0 * want[1], 0.0)).astype(np.float32))
-    monkeypatch.setattr(_memory, "SEARCH_THREADS", 1)
+    monkeypatch.setattr(_threads, "THREADS", 1)
     np.testing.assert_array_equal(mem.nearest(f)[0], idx)
 
 
@@ -429,7 +432,7 @@ def test_the_threaded_search_survives_a_fork(world_model):
     import multiprocessing as mp
 
     _, frames = world_model
-    mem = hdloc.PatchMemory().fit_frames(frames[:40:4])
+    mem = hdloc.memory.PatchMemory().fit_frames(frames[:40:4])
     f = mem.features(frames[50])
     want = mem.nearest(f)[0]  # the parent's pool exists now
     ctx = mp.get_context("fork")
@@ -442,17 +445,20 @@ def _nearest_rows(mem, f):
     return mem.nearest(f)[0]
 
 
-def test_set_search_threads_is_checked_and_returns_the_previous_number():
-    from hdloc.memory import _search as _memory
-    from hdloc.memory import set_search_threads
+def test_set_threads_is_checked_and_returns_the_previous_number():
+    from hdloc._core import threads as _threads
 
-    prev = set_search_threads(3)
+    prev = hdloc.set_threads(3)
     try:
-        assert _memory.SEARCH_THREADS == 3 and set_search_threads(1) == 3
+        assert _threads.THREADS == 3 and hdloc.set_threads(1) == 3
         with pytest.raises(ValueError, match="int >= 1"):
-            set_search_threads(0)
+            hdloc.set_threads(0)
     finally:
-        set_search_threads(prev)
+        hdloc.set_threads(prev)
+    for old in ("memory.set_search_threads", "percepts.set_label_threads"):
+        sub, name = old.split(".")
+        with pytest.raises(AttributeError, match="hdloc.set_threads"):
+            getattr(getattr(hdloc, sub), name)
 
 
 def test_the_inverted_file_search_matches_a_plain_search_of_the_probed_lists(rng):
@@ -554,30 +560,30 @@ def test_list_bitmaps_and_dense_columns_over_many_words_match_numpy(rng):
 
 def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_model, tmp_path):
     model, frames = world_model
-    exact = hdloc.PatchMemory().fit_frames(frames[:60])
+    exact = hdloc.memory.PatchMemory().fit_frames(frames[:60])
     index = hdloc.memory.IndexConfig(probe=4)
-    fast = hdloc.PatchMemory(index=index).fit_frames(frames[:60])
+    fast = hdloc.memory.PatchMemory(index=index).fit_frames(frames[:60])
     assert fast.centroids_ is not None and fast.lists_.shape == (len(fast),)
     # every row is in the list of its nearest centroid
     f = fast._as_features()
-    np.testing.assert_array_equal(fast.lists_, hdloc.NearestMeanClassifier(fast.centroids_).dots(f)[0])
+    np.testing.assert_array_equal(fast.lists_, hdloc.percepts.NearestMeanClassifier(fast.centroids_).dots(f)[0])
     test = [fast.features(x) for x in frames[60:80]]
     # leader selection by the index keeps a few more patches (a patch whose near leader it misses)
     assert len(exact) <= len(fast) <= 1.25 * len(exact)
     # against the exact search of the same rows: never nearer, and the same row for most patches
-    same_rows = hdloc.PatchMemory(fast.radius, fast.config)._set(
+    same_rows = hdloc.memory.PatchMemory(fast.radius, fast.config)._set(
         fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_
     )
     got = [fast.nearest(t) for t in test]
     ref = [same_rows.nearest(t) for t in test]
     assert all(np.all(g[1] >= r[1] - 1e-6) for g, r in zip(got, ref))
     assert np.mean(np.concatenate([(g[0] == r[0]).ravel() for g, r in zip(got, ref)])) >= 0.9
-    full = hdloc.PatchMemory(index=hdloc.memory.IndexConfig(probe=10_000)).fit_frames(frames[:60])
+    full = hdloc.memory.PatchMemory(index=hdloc.memory.IndexConfig(probe=10_000)).fit_frames(frames[:60])
     np.testing.assert_array_equal(  # probing every list: the exact memory and search
         np.concatenate([full.distances(t).ravel() for t in test]),
         np.concatenate([exact.distances(t).ravel() for t in test]),
     )
-    back = hdloc.PatchMemory.load(fast.save(tmp_path / "ix.npz"))
+    back = hdloc.memory.PatchMemory.load(fast.save(tmp_path / "ix.npz"))
     assert back.index == index
     np.testing.assert_array_equal(back.lists_, fast.lists_)
     np.testing.assert_array_equal(back.distances(test[0]), fast.distances(test[0]))

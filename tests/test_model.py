@@ -170,9 +170,9 @@ def test_streaming_smoothing(model, tour):
 def test_seed_border_rule_option():
     y = np.concatenate([np.arange(30), np.arange(29)[::-1], np.zeros(40)]).astype(float)
     cfg = hdloc.RegionConfig(method="seed", border_shift=0)
-    assert hdloc.find_borders(y, cfg).tolist() == [29]
+    assert hdloc.regions.find_borders(y, cfg).tolist() == [29]
     cfg2 = hdloc.RegionConfig(border_shift=0)
-    assert hdloc.find_borders(y, cfg2).tolist() == [29]
+    assert hdloc.regions.find_borders(y, cfg2).tolist() == [29]
 
 
 def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
@@ -180,7 +180,9 @@ def test_streaming_leaves_reflections_out_of_area_distances(model, tour):
     # the thesis's plain rule over every percept: the floor ahead looks static at this speed and
     # is tracked as one (a light-only detector, the default, finds nothing on this tour)
     grid = model.config.features.grid_shape(*model.frame_shape_)
-    s = model.stream(reflections=hdloc.ReflectionDetector(model.n_percepts, grid, 1.0))  # 20 ft = 6 frames here
+    s = model.stream(
+        reflections=hdloc.reflections.ReflectionDetector(model.n_percepts, grid, 1.0)
+    )  # 20 ft = 6 frames here
     any_reflection = False
     for f in frames[:60]:
         r = s.step(f)

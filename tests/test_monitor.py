@@ -105,14 +105,14 @@ def test_monitor_rejects_bad_input(world_model):
         hdloc.NoveltyMonitor(model).fit(frames[:8])
     with pytest.raises(hdloc.HdlocError, match="trained on"):
         hdloc.NoveltyMonitor(model).fit([f[::2, ::2] for f in frames[:40]])
-    other = hdloc.PatchMemory().fit_frames(frames[:40])
+    other = hdloc.memory.PatchMemory().fit_frames(frames[:40])
     with pytest.raises(hdloc.HdlocError, match="same patch memory"):
         hdloc.NoveltyMonitor(model, memory=other, places=mon.places)
     with pytest.raises(hdloc.HdlocError, match="own features"):
         plain = [model.features(f) for f in frames[:20]]
-        pm = hdloc.PatchMemory().fit(plain)
-        hdloc.NoveltyMonitor(model, memory=pm, places=hdloc.FrameMemory(pm, calibrate=False).fit(plain))
-    light = hdloc.FrameMemory(calibrate=False).fit_frames(frames[:20])
+        pm = hdloc.memory.PatchMemory().fit(plain)
+        hdloc.NoveltyMonitor(model, memory=pm, places=hdloc.memory.FrameMemory(pm, calibrate=False).fit(plain))
+    light = hdloc.memory.FrameMemory(calibrate=False).fit_frames(frames[:20])
     with pytest.raises(hdloc.HdlocError, match="same frames"):
         hdloc.NoveltyMonitor(model, memory=mon.memory, places=mon.places, lighting=light)
 
@@ -205,17 +205,17 @@ def test_an_unfitted_monitor_and_memories_say_what_to_call(world_model, tmp_path
         mon.step(frames[0])
     with pytest.raises(TypeError, match="MonitorConfig"):
         hdloc.NoveltyMonitor(model, hdloc.NoveltyConfig())
-    mem = hdloc.PatchMemory()
+    mem = hdloc.memory.PatchMemory()
     assert len(mem) == 0 and "not fitted" in repr(mem)
     with pytest.raises(hdloc.NotFittedError, match="fit"):
         mem.distances(model.features(frames[0]))
     with pytest.raises(hdloc.NotFittedError, match="fitted PatchMemory"):
-        hdloc.FrameMemory(mem).fit([model.features(frames[0])])
+        hdloc.memory.FrameMemory(mem).fit([model.features(frames[0])])
     with pytest.raises(hdloc.NotFittedError, match="fit"):
-        hdloc.FrameMemory().match(None)
+        hdloc.memory.FrameMemory().match(None)
     with pytest.raises(ValueError, match="radius"):
-        hdloc.PatchMemory(radius=3.0)
-    fitted = hdloc.PatchMemory(0.5).fit_frames(frames[:20], calibrate=False)
+        hdloc.memory.PatchMemory(radius=3.0)
+    fitted = hdloc.memory.PatchMemory(0.5).fit_frames(frames[:20], calibrate=False)
     assert fitted.config == hdloc.memory.FOLDED_FEATURES and fitted.radius == 0.5 and len(fitted) > 0
 
 

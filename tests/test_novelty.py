@@ -5,7 +5,8 @@ import pytest
 from conftest import WORLD_H, WORLD_W
 
 import hdloc
-from hdloc import MovedObjectDetector, NovelObjectDetector, NoveltyConfig
+from hdloc import NoveltyConfig
+from hdloc.novelty import MovedObjectDetector, NovelObjectDetector
 from hdloc.novelty.detectors import components, novel_cell_mask
 from sim_worlds import TourGenerator, TourSpec
 
@@ -171,7 +172,7 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
     from sim_worlds import ObjectPlacement
 
     model, frames = plain_world_model
-    mem = hdloc.PatchMemory().fit([model.features(f) for f in frames])
+    mem = hdloc.memory.PatchMemory().fit([model.features(f) for f in frames])
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
     # another drive of the same hallway
     spec = dict(route="partial", frames=40, width=W, height=H, seed=4, details=False)
@@ -244,14 +245,14 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     from sim_worlds import ObjectPlacement
 
     model, frames = world_model
-    mem = hdloc.PatchMemory().fit_frames(frames)
-    places = hdloc.FrameMemory(mem, calibrate=False).fit([mem.features(f) for f in frames])
-    lighting = hdloc.FrameMemory(
+    mem = hdloc.memory.PatchMemory().fit_frames(frames)
+    places = hdloc.memory.FrameMemory(mem, calibrate=False).fit([mem.features(f) for f in frames])
+    lighting = hdloc.memory.FrameMemory(
         config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False
     ).fit_frames(frames)
     assert lighting.bright_.shape == (len(frames), *model.recognize(frames[0]).patch_distances.shape)
     assert lighting.bright_.any()  # the lamps
-    back = hdloc.FrameMemory.load(lighting.save(tmp_path / "lighting.npz"))
+    back = hdloc.memory.FrameMemory.load(lighting.save(tmp_path / "lighting.npz"))
     np.testing.assert_array_equal(back.bright_, lighting.bright_)
     assert back.patches.config == lighting.patches.config
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0, confirm_frames=2), memory=mem, lighting=lighting)
@@ -259,7 +260,7 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     # an orange cone: a colour the hallway lacks (a red chair is the colour of the fittings' doors,
     # and colour novelty cannot see an object coloured like the building: the README's known limits)
     with_obj = TourGenerator(TourSpec(objects=(ObjectPlacement("cone", 12, 0.3),), **spec))
-    tracker = hdloc.FrameTracker(places)
+    tracker = hdloc.memory.FrameTracker(places)
     # the lighting test searched on every frame: step_frame consults it only on frames with an
     # object, with the same answers
     eager = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0, confirm_frames=2), memory=mem, lighting=lighting)
@@ -282,22 +283,26 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     # the unchanged frame's cells are mostly known here, brightness aside
     unchanged = TourGenerator(TourSpec(**spec)).render(36, False)[0]
     assert det.known_cells(unchanged, near).mean() >= 0.8
-    coarse = hdloc.FrameMemory(config=hdloc.FeatureConfig(val_bins=1, hop=15), calibrate=False).fit_frames(frames[:30])
+    coarse = hdloc.memory.FrameMemory(config=hdloc.FeatureConfig(val_bins=1, hop=15), calibrate=False).fit_frames(
+        frames[:30]
+    )
     with pytest.raises(hdloc.HdlocError, match="patch grid"):  # checked when the detector is made
         NovelObjectDetector(model, memory=mem, lighting=coarse)
     plain = [model.features(f) for f in frames[:20]]
     with pytest.raises(hdloc.HdlocError, match="fit_frames"):  # a memory on the model's features cannot read frames
         NovelObjectDetector(
-            model, memory=mem, lighting=hdloc.FrameMemory(hdloc.PatchMemory().fit(plain), calibrate=False).fit(plain)
+            model,
+            memory=mem,
+            lighting=hdloc.memory.FrameMemory(hdloc.memory.PatchMemory().fit(plain), calibrate=False).fit(plain),
         )
 
 
 def test_known_cells_falls_back_when_near_is_not_a_lighting_frame(world_model):
     model, frames = world_model
-    lighting = hdloc.FrameMemory(
+    lighting = hdloc.memory.FrameMemory(
         config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False
     ).fit_frames(frames[:40])
-    det = NovelObjectDetector(model, memory=hdloc.PatchMemory().fit_frames(frames[:40]), lighting=lighting)
+    det = NovelObjectDetector(model, memory=hdloc.memory.PatchMemory().fit_frames(frames[:40]), lighting=lighting)
     own = det.known_cells(frames[20])
     np.testing.assert_array_equal(det.known_cells(frames[20], near=500), own)  # 500: a frame only `places` has
     assert own.mean() > 0.9  # a training frame: its colours are known where it is

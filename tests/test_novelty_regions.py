@@ -5,7 +5,7 @@ import pytest
 from conftest import WORLD_H, WORLD_W
 
 import hdloc
-from hdloc import NovelRegionDetector
+from hdloc.novelty import NovelRegionDetector
 from sim_worlds import TourGenerator, TourSpec
 
 W, H = WORLD_W, WORLD_H
@@ -88,8 +88,8 @@ def test_frame_memory_tells_a_new_hallway_from_the_trained_one(world_model):
     H2); on a further drive of the loop H1 stays under the threshold and H3 (orange walls, a
     window) goes over it, and the streaming detector declares a novel region there."""
     model, frames = world_model
-    mem = hdloc.PatchMemory().fit_frames(frames)
-    fm = hdloc.FrameMemory(mem).fit([mem.features(f) for f in frames], model.frame_region_)
+    mem = hdloc.memory.PatchMemory().fit_frames(frames)
+    fm = hdloc.memory.FrameMemory(mem).fit([mem.features(f) for f in frames], model.frame_region_)
     g = TourGenerator(TourSpec(route="loop", frames=300, width=W, height=H, seed=7))
     det = NovelRegionDetector.for_frame_memory(fm, min_frames=5)
     assert det.threshold == fm.threshold() and det.max_dominance == 1.0
@@ -112,10 +112,10 @@ def test_frame_memory_tells_a_new_hallway_from_the_trained_one(world_model):
 
 def test_novel_region_detector_reads_frame_matches_and_can_drop_criterion_c():
     det = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=1.0, min_fraction=1.0)
-    out = [det.step(hdloc.FrameMatch(1.5, 0, 3)) for _ in range(6)]  # one label throughout: (c) off
+    out = [det.step(hdloc.memory.FrameMatch(1.5, 0, 3)) for _ in range(6)]  # one label throughout: (c) off
     assert out[4] == "start"
     seeded = NovelRegionDetector(threshold=1.0, min_frames=5, max_dominance=0.7, min_fraction=1.0)
-    assert [seeded.step(hdloc.FrameMatch(1.5, 0, -1)) for _ in range(6)][
+    assert [seeded.step(hdloc.memory.FrameMatch(1.5, 0, -1)) for _ in range(6)][
         4
     ] == "split" and seeded.events == []  # (c) on: one label
     # score= replaces min A_j
@@ -124,7 +124,7 @@ def test_novel_region_detector_reads_frame_matches_and_can_drop_criterion_c():
     with pytest.raises(TypeError, match="Recognition or a FrameMatch"):
         det.step(0.5)
     with pytest.raises(ValueError, match="not finite"):
-        det.step(hdloc.FrameMatch(float("nan"), 0, 0))
+        det.step(hdloc.memory.FrameMatch(float("nan"), 0, 0))
 
 
 def test_add_regions_returns_the_frames_assignment(world_model):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hdloc import BlobTracker, PerceptClassifier, ReflectionDetector, extract_blobs
+from hdloc.reflections import BlobTracker, PerceptClassifier, ReflectionDetector, extract_blobs
 
 R, C = 47, 71
 
@@ -130,7 +130,8 @@ def test_light_labels_limit_the_search():
 def test_bright_percepts_pick_light_like_means():
     from types import SimpleNamespace
 
-    from hdloc import FeatureConfig, bright_percepts
+    from hdloc import FeatureConfig
+    from hdloc.reflections import bright_percepts
 
     cfg = FeatureConfig()
     means = np.zeros((3, cfg.n_bins), np.float32)
@@ -161,7 +162,7 @@ def test_window_reflection_found_on_a_rendered_tour():
     model = hdloc.train_location_model([g.render(i, False)[0] for i in range(len(g))], cfg)
     fpm = 4 / FEET
     gen = TourGenerator(TourSpec(world=world, route="window", width=W, height=H, frames_per_metre=fpm))
-    det = hdloc.ReflectionDetector.for_model(model, fpm)
+    det = hdloc.reflections.ReflectionDetector.for_model(model, fpm)
     on_mirror: dict[int, list[float]] = {}
     for i in range(len(gen)):
         frame, _, masks = gen.render(i)

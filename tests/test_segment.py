@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 from conftest import blocky_frame
 
-from hdloc import NearestMeanClassifier, extract_features, image_percept_means, segment_nearest_mean
+from hdloc import extract_features
+from hdloc.percepts import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
 
 def random_means(rng, k, d=10_000, support=None):

@@ -23,7 +23,9 @@ _pool: tuple[int, int, ThreadPoolExecutor] | None = None  # (workers, process id
 
 
 def set_threads(n: int) -> int:
-    """Set :data:`THREADS`; returns the previous number."""
+    """The worker threads every kernel that releases the GIL may use (the nearest-mean labelling,
+    the nearest-patch search; default 2, or 1 on a one-core machine); returns the previous number.
+    Results do not depend on it. Public as ``hdloc.set_threads``."""
     global THREADS
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise InputError(f"threads must be an int >= 1; got {n!r}")

@@ -3,7 +3,7 @@
 tree, minimum-spanning-tree clustering with the automatic number of cuts, Hunter's thinning.
 
 Every classifier has ``segment(features) -> (labels, distances)`` like
-:class:`~hdloc.NearestMeanClassifier`, so it can stand wherever nearest mean does.
+:class:`~hdloc.percepts.NearestMeanClassifier`, so it can stand wherever nearest mean does.
 """
 
 from __future__ import annotations

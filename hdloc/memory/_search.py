@@ -3,33 +3,27 @@ added a frame at a time during leader selection (exact, and through an inverted 
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from .._core import threads
-from .._core.errors import InputError
 from .._core.sparse import RowIndex, nearest_rows, row_index, stack_csr
 from ..features.extract import PatchFeatures, csr_rows
 from ._kernels import list_postings, probe_chosen, probe_lists, probe_nearest
 
-__all__ = ["set_search_threads"]
+__all__ = ["search_nearest", "search_index"]
 
-#: worker threads of the nearest-patch search (the numba kernel releases the GIL; patches are
-#: searched independently, so the result does not depend on it). 1: search in the calling thread.
-SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
 
 
 def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
     """``run(indptr, indices, values)`` (a search of those CSR patches: arrays with one entry per
-    patch) over all of ``f``'s patches, split over :data:`SEARCH_THREADS` threads by alternate grid
+    patch) over all of ``f``'s patches, split over ``hdloc.set_threads`` threads by alternate grid
     rows (the floor's patches, in the popular bins, cost more than the ceiling's: halves by position
     would leave one thread waiting), the answers put back in the patches' order."""
-    q, t = f.n_patches, SEARCH_THREADS
+    q, t = f.n_patches, threads.THREADS
     if t <= 1 or q < 2 * _MIN_ROWS:
         return run(f.indptr, f.indices, f.values)
-    pool = threads.pool(t - 1)  # made anew when SEARCH_THREADS changed, or in a forked child
+    pool = threads.pool(t - 1)  # made anew when hdloc.set_threads changed it, or in a forked child
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
     grid = np.arange(q).reshape(rows, cols)
     sels = [grid[k::t].ravel() for k in range(t)]
@@ -47,7 +41,7 @@ def search_nearest(
     f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, over
-    :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
+    ``hdloc.set_threads`` threads (:func:`_by_rows`)."""
     return _by_rows(f, lambda ip, ix, vv: nearest_rows(ip, ix, vv, index, floor, enough))
 
 
@@ -141,15 +135,5 @@ class GrowingLists:
 
 
 def search_index(f: PatchFeatures, ivf, n_b: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`probe_nearest` of every patch of ``f``, over :data:`SEARCH_THREADS` threads (:func:`_by_rows`)."""
+    """:func:`probe_nearest` of every patch of ``f``, over ``hdloc.set_threads`` threads (:func:`_by_rows`)."""
     return _by_rows(f, lambda ip, ix, vv: probe_nearest(ip, ix, vv, *ivf, n_b, 0, ip.shape[0] - 1))
-
-
-def set_search_threads(n: int) -> int:
-    """Threads of the exact nearest-patch search (default: 2, or 1 on a one-core machine);
-    returns the previous number. Results do not depend on it."""
-    global SEARCH_THREADS
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise InputError(f"set_search_threads: n must be an int >= 1; got {n!r}")
-    prev, SEARCH_THREADS = SEARCH_THREADS, n
-    return prev

@@ -34,14 +34,14 @@ from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.learning import stack_features
 from ._index import IndexConfig, assign_lists, learn_centroids
 from ._kernels import greedy_leaders, list_postings
-from ._search import Growing, GrowingLists, search_index, search_nearest, set_search_threads
+from ._search import Growing, GrowingLists, search_index, search_nearest
 
 
 def _progress(it, on: bool, desc: str):
     return progress(it, on, desc, leave=False)  # the memories are steps of a longer build
 
 
-__all__ = ["FOLDED_FEATURES", "IndexConfig", "PatchMemory", "set_search_threads"]
+__all__ = ["FOLDED_FEATURES", "IndexConfig", "PatchMemory"]
 
 _FORMAT = "hdloc-patch-memory"
 _VERSION = 1

@@ -208,7 +208,7 @@ class NovelObjectDetector:
         (the remembered frames within ``lighting_span`` of ``near``), or, in the top half of the
         grid, where a light was in the frames next to it (``FrameMemory.bright_``, a cell's
         margin; a window or a skylight under another sky is the same window): bool grid. ``near`` is the
-        nearest training frame — best from a :class:`~hdloc.FrameMemory` of full colour built on
+        nearest training frame — best from a :class:`~hdloc.memory.FrameMemory` of full colour built on
         the same frames in the same order (``places.match(...).frame``): hue and saturation
         alone place the robot poorly. By default (and when ``near`` is not one of the lighting
         memory's frames — one remembered later by the other memory) its own nearest frame."""

@@ -1,8 +1,9 @@
 """One object that notices, frame by frame, what is new to a trained robot — novel objects,
 novel regions — and learns it (the thesis's Chapter V and its future work, wired together).
 
-The parts are public and usable alone (:class:`~hdloc.PatchMemory`, :class:`~hdloc.FrameMemory`,
-:class:`~hdloc.FrameTracker`, :class:`~hdloc.NovelObjectDetector`, :class:`~hdloc.NovelRegionDetector`);
+The parts are public and usable alone (:class:`~hdloc.memory.PatchMemory`,
+:class:`~hdloc.memory.FrameMemory`, :class:`~hdloc.memory.FrameTracker`,
+:class:`~hdloc.novelty.NovelObjectDetector`, :class:`~hdloc.novelty.NovelRegionDetector`);
 :class:`NoveltyMonitor` runs them in the order and with the sharing that
 ``benchmarks/bench_novelty.py`` measured best: the nearest-remembered-patch search runs once a
 frame and feeds the object score, the tracker and the region score.
@@ -52,11 +53,11 @@ class MonitorConfig:
 
     objects : the novel-object settings (:class:`~hdloc.NoveltyConfig`; default :data:`MONITOR_CONFIG`).
     region_multiplier, min_frames, min_fraction : the novel-region detector on the nearest-frame
-        distance (:meth:`~hdloc.NovelRegionDetector.for_frame_memory`): threshold
+        distance (:meth:`~hdloc.novelty.NovelRegionDetector.for_frame_memory`): threshold
         ``median + region_multiplier · std`` of the frame memory's held-out scores, the thesis's 25
         frames, of which ``min_fraction`` of a window must be over it.
     learn : learn what is found (objects into the memory and the model, regions into the model).
-    track_length : frames the :class:`~hdloc.FrameTracker` matches as one stretch.
+    track_length : frames the :class:`~hdloc.memory.FrameTracker` matches as one stretch.
     max_buffer : RGB frames of an open novel region kept before it is learned in pieces.
     lighting : build the hue-saturation memory of the lighting test in :meth:`NoveltyMonitor.fit`.
     radius : the patch memories' leader radius.
@@ -128,13 +129,13 @@ class NoveltyMonitor:
     Each :meth:`step`:
 
     1. features of the frame as ``memory`` reads them, and one nearest-remembered-patch search;
-    2. where the robot is — :class:`~hdloc.FrameTracker` over ``places`` (SeqSLAM-like) — and the
+    2. where the robot is — :class:`~hdloc.memory.FrameTracker` over ``places`` (SeqSLAM-like) — and the
        frame's own nearest remembered frame;
-    3. novel objects — :class:`~hdloc.NovelObjectDetector` on the search's distance grid, with the
+    3. novel objects — :class:`~hdloc.novelty.NovelObjectDetector` on the search's distance grid, with the
        lighting test when a ``lighting`` memory is given (a blob whose colour, brightness aside,
        was seen where the robot is, is a change of light);
-    4. novel regions — :class:`~hdloc.NovelRegionDetector` on the nearest-frame distance
-       (criteria (a), (b); (c) off, see :meth:`~hdloc.NovelRegionDetector.for_frame_memory`).
+    4. novel regions — :class:`~hdloc.novelty.NovelRegionDetector` on the nearest-frame distance
+       (criteria (a), (b); (c) off, see :meth:`~hdloc.novelty.NovelRegionDetector.for_frame_memory`).
 
     With ``learn`` (default), a newly confirmed object's patches join ``memory`` and its mean
     vector becomes a percept of the model, in the local model of the region the robot is in —

@@ -57,8 +57,8 @@ class NovelRegionDetector:
     over the window.
 
     Beyond the thesis, (a) may compare another per-frame score: :meth:`for_frame_memory` takes the
-    threshold of a :class:`~hdloc.FrameMemory`, and :meth:`step` then takes its
-    :class:`~hdloc.FrameMatch` (the distance for (a), the nearest frame's label for (c)), or a
+    threshold of a :class:`~hdloc.memory.FrameMemory`, and :meth:`step` then takes its
+    :class:`~hdloc.memory.FrameMatch` (the distance for (a), the nearest frame's label for (c)), or a
     :class:`~hdloc.Recognition` with ``score=`` the frame's distance.
     """
 
@@ -101,8 +101,8 @@ class NovelRegionDetector:
         min_metres: float | None = None,
         min_fraction: float = 0.7,
     ) -> NovelRegionDetector:
-        """Criterion (a) on a :class:`~hdloc.FrameMemory`'s nearest-frame distance, over
-        ``memory.threshold(multiplier)``; pass its :class:`~hdloc.FrameMatch` to :meth:`step`.
+        """Criterion (a) on a :class:`~hdloc.memory.FrameMemory`'s nearest-frame distance, over
+        ``memory.threshold(multiplier)``; pass its :class:`~hdloc.memory.FrameMatch` to :meth:`step`.
 
         Criterion (c) is off by default here (``max_dominance=1``): asked about a place it has
         never seen, a recogniser answers one region consistently (the first 50–90 frames of the
@@ -122,7 +122,7 @@ class NovelRegionDetector:
 
     def step(self, recognition, score: float | None = None) -> str | None:
         """One frame: a :class:`~hdloc.Recognition` (``min A_j``, or ``score`` when given, for (a);
-        its region for (c)) or a :class:`~hdloc.FrameMatch` (its distance; its label)."""
+        its region for (c)) or a :class:`~hdloc.memory.FrameMatch` (its distance; its label)."""
         i = self.n
         if hasattr(recognition, "distances"):
             value, region = (

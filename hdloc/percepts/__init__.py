@@ -11,7 +11,7 @@ from .learning import (
     thin_frame,
     thinning_divisor,
 )
-from .segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean, set_label_threads
+from .segment import NearestMeanClassifier, image_percept_means, segment_nearest_mean
 
 __all__ = [
     "Percepts",
@@ -25,5 +25,10 @@ __all__ = [
     "NearestMeanClassifier",
     "image_percept_means",
     "segment_nearest_mean",
-    "set_label_threads",
 ]
+
+
+def __getattr__(name: str):
+    if name == "set_label_threads":  # an earlier release's setter (for one release)
+        raise AttributeError("hdloc.percepts.set_label_threads is hdloc.set_threads: one setting for every kernel")
+    raise AttributeError(f"module 'hdloc.percepts' has no attribute {name!r}")

@@ -24,12 +24,6 @@ def _check_features(features: object, name: str = "features") -> PatchFeatures:
 _MIN_WORK = 200_000  # non-zeros × means below which a second thread costs more than it saves
 
 
-def set_label_threads(n: int) -> int:
-    """Threads of the nearest-mean labelling (:class:`NearestMeanClassifier`; default 2, or 1 on a
-    one-core machine); returns the previous number. The labels do not depend on it."""
-    return threads.set_threads(n)
-
-
 class NearestMeanClassifier:
     """Labels patches by their nearest unit-length mean, with the means kept transposed.
 

@@ -206,7 +206,7 @@ class LocationModel:
         """A streaming recogniser (one frame at a time, with temporal state); with
         ``reflections=True`` it tracks reflections of distant lights
         (``ReflectionDetector.for_model``) and leaves them out of ``A_j``; a configured
-        :class:`~hdloc.ReflectionDetector` may be passed instead of ``True``."""
+        :class:`~hdloc.reflections.ReflectionDetector` may be passed instead of ``True``."""
         check_is_fitted(self)
         return StreamingRecognizer(self, reflections, frames_per_metre)
 
@@ -355,7 +355,7 @@ class LocationModel:
         for its look-back), build their local models — with every percept learned so far, novel
         objects included — and add them. Returns the new regions' indices; with
         ``return_assignment`` also the new region of every frame (to label them in a
-        :class:`~hdloc.FrameMemory`)."""
+        :class:`~hdloc.memory.FrameMemory`)."""
         check_is_fitted(self)
         feats = [self.features(f) for f in _progress(frames, progress, "features")]
         if not feats:
@@ -380,7 +380,7 @@ class LocationModel:
 
     def split_region(self, region: int, frames: Iterable[np.ndarray], cuts: Sequence[int] | None = None) -> list[int]:
         """Split ``region`` when its frames (in order) cut into several regions — at ``cuts``
-        (indices into ``frames`` where a new piece starts, e.g. a :class:`~hdloc.SplitCandidate`'s
+        (indices into ``frames`` where a new piece starts, e.g. a :class:`~hdloc.regions.SplitCandidate`'s
         borders), else where their own perceptual-change curve finds borders: the first piece
         replaces it, the others are added. Returns the indices now covering it, in frame order."""
         check_is_fitted(self)

@@ -61,7 +61,7 @@ def find_split_candidates(
 ) -> list[SplitCandidate]:
     """The trained regions a further tour of the training route says should be split.
 
-    ``places``: a :class:`~hdloc.FrameMemory` whose first ``model.info_.n_frames`` frames are
+    ``places``: a :class:`~hdloc.memory.FrameMemory` whose first ``model.info_.n_frames`` frames are
     the model's training tour, in order; ``model_features`` / ``memory_features``: the tour's
     frames as the model and as ``places.patches`` read them; ``margin`` (default the model's
     ``min_length``): how far inside the region, in training frames, a border must land. Where
