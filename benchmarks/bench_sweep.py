@@ -15,7 +15,7 @@ from pathlib import Path
 
 
 def main() -> None:
-    from hdloc.sweep import SweepConfig, run_cell, run_sweep
+    from hdloc.studies.sweep import SweepConfig, run_cell, run_sweep
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--buildings", type=int, default=4)

@@ -4,7 +4,7 @@
         [--cameras ideal wb exposure noise jpeg robot] [--settings literal components thesis]
         [--ablations] [--real] [--json out.json]
 
-The main job's four training days and its held-out day (``hdloc.experiment``) are rendered once through
+The main job's four training days and its held-out day (``hdloc.studies.experiment``) are rendered once through
 the ideal camera (kept in ``--cache``); each camera effect of the robot camera is then applied alone
 (``wb``: white-balance drift ±6 %, ``exposure``: auto exposure, ``noise``: sensor noise of 3 levels,
 ``jpeg``: quality 80) and all together (``robot``), exactly as a tour applies them. For each camera and
@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import hdloc  # noqa: E402
 from hdloc.evaluation import metrics as ev  # noqa: E402
-from hdloc.experiment import TEST_DAY, TRAIN_DAYS  # noqa: E402
+from hdloc.studies.experiment import TEST_DAY, TRAIN_DAYS  # noqa: E402
 
 SETTINGS = ("literal", "components", "thesis")
 CAMERAS = ("ideal", "wb", "exposure", "noise", "jpeg", "robot")

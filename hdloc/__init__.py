@@ -13,6 +13,8 @@ is public in its subpackage, in the order data flows: ``hdloc.features``, ``perc
 from __future__ import annotations
 
 import importlib
+import importlib.abc
+import sys
 
 from ._core.threads import set_threads
 from .config import FeatureConfig, LocationConfig, PerceptConfig, PlaceConfig, RecognitionConfig, RegionConfig
@@ -117,12 +119,36 @@ _MOVED = {
 }
 
 
+#: modules of earlier releases that moved into the studies room; importing one fails naming its new
+#: home (for one release)
+MOVED_MODULES = {
+    "hdloc.experiment": "hdloc.studies.experiment",
+    "hdloc.sweep": "hdloc.studies.sweep",
+    "hdloc.evaluation.report": "hdloc.studies.reports.plots",
+    "hdloc.evaluation.experiment_report": "hdloc.studies.reports.experiment",
+    "hdloc.evaluation.sweep_report": "hdloc.studies.reports.sweep",
+}
+
+
+class _MovedModules(importlib.abc.MetaPathFinder):
+    def find_spec(self, fullname, path=None, target=None):
+        for old, new in MOVED_MODULES.items():
+            if fullname == old or fullname.startswith(old + "."):
+                raise ModuleNotFoundError(f"{fullname} moved to {new}{fullname[len(old) :]}", name=fullname)
+        return None
+
+
+if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
+    sys.meta_path.insert(0, _MovedModules())
+
 _SUBPACKAGES = ("features", "percepts", "regions", "recognition", "memory", "novelty", "reflections", "comparison")
 
 
 def __getattr__(name: str):
     if name in _SUBPACKAGES or name == "evaluation":
         return importlib.import_module(f".{name}", __name__)
+    if f"hdloc.{name}" in MOVED_MODULES:
+        raise AttributeError(f"hdloc.{name} moved to {MOVED_MODULES[f'hdloc.{name}']}")
     home = _MOVED.get(name)
     if home is not None:
         raise AttributeError(f"hdloc.{name} is hdloc.{home}.{name}: import it from there")

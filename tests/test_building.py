@@ -269,8 +269,8 @@ def test_environments_on_a_building_pass_check_env_and_change_floor():
 def test_the_thesis_case_in_one_tour_is_judged_by_floor(tmp_path):
     """Trained on floor 3, toured down to floor 2: floor 2's frames are untrained (and its blue
     F2H1 copies floor 3's H1), floor 3's frames near the training drive are not."""
-    from hdloc._core.tours import lookalike_column
     from hdloc.evaluation.novelty import _untrained, frame_worlds
+    from hdloc.studies.tours import lookalike_column
 
     tiny = dict(width=48, height=32, masks=False)
     train = read_tour(write_tour(TourSpec(world="thesis_floor3", route="partial", frames=60, **tiny), tmp_path / "a",

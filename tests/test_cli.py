@@ -369,7 +369,7 @@ def test_experiment_details_reach_every_tour(tmp_path):
     """``hdloc experiment`` renders every tour with the building's fittings (``--details``, the
     default), and every tour without them with ``--no-details``."""
     from hdloc.cli import build_parser
-    from hdloc.experiment import ExperimentConfig, run_experiment
+    from hdloc.studies.experiment import ExperimentConfig, run_experiment
 
     a = build_parser().parse_args(["experiment", "--details", "--out", str(tmp_path / "e")])
     assert a.details is True and build_parser().parse_args(["experiment"]).details is True

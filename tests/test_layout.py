@@ -125,3 +125,33 @@ def test_hdloc_modules_import_without_a_loop():
         if m not in state:
             visit(m, [m])
     assert loops == []
+
+
+def test_the_library_never_reaches_the_simulator():
+    """Only the studies room and the command line may import sim_worlds, envs or the studies: the
+    library below works on any RGB frames."""
+    above = ("hdloc.studies", "hdloc.cli", "hdloc.__main__")
+    reach = []
+    for p in sorted((ROOT / "hdloc").rglob("*.py")):
+        mod = ".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        if mod.startswith(above):
+            continue
+        for node in ast.walk(ast.parse(p.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module or ""]
+            reach += [f"{mod} imports {n}" for n in names if n.split(".")[0] in ("sim_worlds", "envs")]
+    for mod, target, _, _ in _imports("hdloc"):
+        if not mod.startswith(above) and target.startswith(above):
+            reach.append(f"{mod} imports {target}")
+    assert reach == []
+
+
+@pytest.mark.parametrize("old", ["hdloc.experiment", "hdloc.sweep", "hdloc.sweep.cells", "hdloc.evaluation.report"])
+def test_a_moved_hdloc_module_says_where_it_went(old):
+    import hdloc
+
+    with pytest.raises(ModuleNotFoundError) as caught:
+        importlib.import_module(old)
+    head = next(o for o in hdloc.MOVED_MODULES if old == o or old.startswith(o + "."))
+    assert str(caught.value) == f"{head} moved to {hdloc.MOVED_MODULES[head]}"  # the parent is imported first

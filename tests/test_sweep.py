@@ -15,8 +15,8 @@ import pytest
 
 from hdloc._core.errors import HdlocError
 from hdloc.cli import main
-from hdloc.evaluation.sweep_report import summarise, write_results
-from hdloc.sweep import Cell, SweepConfig, cell_file, parse_days, parse_worlds, run_cell, run_sweep, tour_specs
+from hdloc.studies.reports.sweep import summarise, write_results
+from hdloc.studies.sweep import Cell, SweepConfig, cell_file, parse_days, parse_worlds, run_cell, run_sweep, tour_specs
 
 TIMINGS = {"run_id", "node", "pid", "worker_peak_kb", "render_s", "cell_s"}
 
@@ -57,7 +57,7 @@ def test_tour_specs_are_shared_and_keyed():
     assert a[0].seed != a[1].seed  # a cell's two tours never share their wobble
     same_day = tour_specs(c, Cell("procedural-1", "cloudy", "cloudy", 0))
     assert same_day[0].day == same_day[1].day and same_day[0].seed != same_day[1].seed
-    from hdloc.sweep import tour_path
+    from hdloc.studies.sweep import tour_path
 
     assert tour_path(a[0], "t") == tour_path(tour_specs(c, Cell("procedural-1", "sunny", "cloudy", 0))[0], "t")
     assert tour_path(a[0], "t") != tour_path(a[1], "t")
@@ -157,7 +157,7 @@ def test_sweep_on_local_ray(tmp_path):
 def test_a_failing_cell_is_retried_once_then_recorded(tmp_path):
     """A cell whose cached test tour is broken fails, runs once more, is recorded with its error; the other runs."""
     pytest.importorskip("ray")
-    from hdloc.sweep import tour_path
+    from hdloc.studies.sweep import tour_path
 
     c = SweepConfig(
         worlds=("procedural-2",),

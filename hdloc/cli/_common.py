@@ -1,12 +1,12 @@
-"""What the commands share, re-exported from where it lives (``hdloc._core.outputs``,
-``hdloc._core.tours``, ``hdloc.evaluation.metrics``), and the per-hallway table they print."""
+"""What the commands share, re-exported from where it lives (``hdloc.studies.outputs``,
+``hdloc.studies.tours``, ``hdloc.evaluation.metrics``), and the per-hallway table they print."""
 
 from __future__ import annotations
 
-from .._core.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_new_file, write_json
-from .._core.tours import check_size, frame_size, open_tour
-from .._core.tours import sim_worlds as _sim
 from ..evaluation.metrics import region_mapping
+from ..studies.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_new_file, write_json
+from ..studies.tours import check_size, frame_size, open_tour
+from ..studies.tours import sim_worlds as _sim
 
 __all__ = [
     "METRICS_VERSION",

@@ -1,8 +1,8 @@
-"""``hdloc experiment``: the main job (:func:`hdloc.experiment.run_experiment`)."""
+"""``hdloc experiment``: the main job (:func:`hdloc.studies.experiment.run_experiment`)."""
 
 from __future__ import annotations
 
-from ..experiment import ExperimentConfig, run_experiment
+from ..studies.experiment import ExperimentConfig, run_experiment
 
 
 def cmd_experiment(

@@ -8,10 +8,10 @@ from pathlib import Path
 
 from .._core.atomic import write_text_atomic
 from .._core.errors import InputError
-from .._core.tours import hard_objects, lookalike_column
 from ..evaluation import metrics as ev
 from ..evaluation.novelty import novelty_truth
 from ..recognition.model import load_model
+from ..studies.tours import hard_objects, lookalike_column
 from ._common import (
     METRICS_VERSION,
     OutputDir,
@@ -318,7 +318,7 @@ def _stretch_lines(tr: dict, markdown: bool = False) -> list[str]:
 
 
 def _novelty_report(rep: Path, name: str, tour, rows: list, res: dict, shots: list, monitor) -> None:
-    from ..evaluation import report as rp
+    from ..studies.reports import plots as rp
 
     pics = []
     try:

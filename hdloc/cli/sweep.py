@@ -1,10 +1,10 @@
-"""``hdloc sweep``: many experiments as Ray tasks (:func:`hdloc.sweep.run_sweep`)."""
+"""``hdloc sweep``: many experiments as Ray tasks (:func:`hdloc.studies.sweep.run_sweep`)."""
 
 from __future__ import annotations
 
 import sys
 
-from ..sweep import SweepConfig, parse_days, parse_worlds, run_sweep
+from ..studies.sweep import SweepConfig, parse_days, parse_worlds, run_sweep
 
 
 def config_from_args(a) -> SweepConfig:

@@ -1,6 +1,6 @@
-"""Scoring: accuracy per hallway, region and border scores, novelty judging, correspondence between two
-traversals (recall@K, PR AUC); the report's tables and pictures live in ``report`` and
-``experiment_report`` (matplotlib, imported only there)."""
+"""Scoring, metrics only: accuracy per hallway, region and border scores, novelty judging,
+correspondence between two traversals (recall@K, PR AUC). The reports' tables and pictures are in
+:mod:`hdloc.studies.reports`."""
 
 from .metrics import (
     accuracy_table,

@@ -15,18 +15,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ._core.errors import InputError
-from ._core.outputs import METRICS_VERSION, OutputDir
-from ._core.outputs import write_json as _write_json
-from ._core.tours import open_tour
-from ._core.tours import sim_worlds as _sim
-from .config import LocationConfig, PlaceConfig, RecognitionConfig
-from .evaluation import metrics as ev
-from .evaluation.experiment_report import best_columns, collapse, experiment_report, print_experiment
-from .evaluation.metrics import region_mapping
-from .evaluation.scoring import score_features
-from .recognition.model import train_location_model
-from .recognition.places import PlaceRecognizer
+from .._core.errors import InputError
+from ..config import LocationConfig, PlaceConfig, RecognitionConfig
+from ..evaluation import metrics as ev
+from ..evaluation.metrics import region_mapping
+from ..evaluation.scoring import score_features
+from ..recognition.model import train_location_model
+from ..recognition.places import PlaceRecognizer
+from .outputs import METRICS_VERSION, OutputDir
+from .outputs import write_json as _write_json
+from .reports.experiment import best_columns, collapse, experiment_report, print_experiment
+from .tours import open_tour
+from .tours import sim_worlds as _sim
 
 TRAIN_DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("sunny", 4))
 TEST_DAY = ("cloudy", 9)
@@ -180,7 +180,7 @@ def _realism(root: Path, test, real_path: str, width: int) -> dict:
     histogram distances (``metrics["realism"]``), and ``realism_sheet.png`` (footage on top)."""
     import cv2
 
-    from .evaluation.realism import compare_footage, frame_sheet, resize_to_width
+    from ..evaluation.realism import compare_footage, frame_sheet, resize_to_width
 
     real = open_tour(real_path)
 
@@ -319,14 +319,14 @@ def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -
 
 
 def _baselines() -> list:
-    from .comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+    from ..comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
 
     return [GlobalHistogram("mean"), GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()]
 
 
 def _test_pass(test, cfg: LocationConfig, base: list):
     """One pass over the test tour: hdloc features and every baseline's descriptors."""
-    from .features.extract import FeatureExtractor
+    from ..features.extract import FeatureExtractor
 
     ext = FeatureExtractor(cfg.features)
     test_feats, test_truth, test_desc, t_ext = [], [], [[] for _ in base], 0.0

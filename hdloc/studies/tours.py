@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import InputError
-from .validation import check_frame_size
+from .._core.errors import InputError
+from .._core.validation import check_frame_size
 
 __all__ = ["sim_worlds", "open_tour", "check_size", "frame_size", "lookalike_column", "hard_objects"]
 

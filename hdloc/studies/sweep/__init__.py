@@ -2,11 +2,11 @@
 
 A cell renders its two tours (or finds them in the tour cache, keyed by the hash of their
 ``TourSpec``), trains each method on the training tour, scores it on the test tour and returns one
-row of metrics (:mod:`hdloc.sweep.cells`). :func:`run_sweep` runs the cells on a local Ray instance
+row of metrics (:mod:`hdloc.studies.sweep.cells`). :func:`run_sweep` runs the cells on a local Ray instance
 (or joins a cluster with ``address``), writes each finished row at once (a temporary file, then
 renamed), so a sweep that is interrupted and started again runs only the cells it had not
 finished, and writes ``results.csv``, ``summary.json`` and a report with pictures
-(:mod:`hdloc.sweep.runner`). Ray is an optional extra: ``pip install -e ".[scale]"``.
+(:mod:`hdloc.studies.sweep.runner`). Ray is an optional extra: ``pip install -e ".[scale]"``.
 """
 
 from .cells import (

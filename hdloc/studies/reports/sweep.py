@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.atomic import write_text_atomic
-from .._core.outputs import write_json
+from ..._core.atomic import write_text_atomic
+from ..outputs import write_json
 
 __all__ = ["write_results", "summarise"]
 

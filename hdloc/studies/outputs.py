@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_text_atomic
-from .errors import InputError, InputTypeError
+from .._core.atomic import write_text_atomic
+from .._core.errors import InputError, InputTypeError
 
 __all__ = ["METRICS_VERSION", "MANIFEST", "OutputDir", "check_new_file", "write_json"]
 

@@ -12,9 +12,9 @@ import time
 import uuid
 from pathlib import Path
 
-from .._core.errors import InputError, MissingDependencyError
-from .._core.outputs import MANIFEST, OutputDir, write_json
-from .._core.tours import sim_worlds as _sim
+from ..._core.errors import InputError, MissingDependencyError
+from ..outputs import MANIFEST, OutputDir, write_json
+from ..tours import sim_worlds as _sim
 from .cells import Cell, SweepConfig, cell_file, run_cell, timed_tour, tour_path, tour_specs
 
 __all__ = ["run_sweep"]
@@ -46,7 +46,7 @@ def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
         finally:
             wall = time.perf_counter() - t0
             done = [rows[c] for c in cells if rows[c] is not None]
-            from ..evaluation.sweep_report import write_results
+            from ..reports.sweep import write_results
 
             write_results(out, config, done, len(cells), {"wall_s": wall, "cells_run": len(todo)})
             _record(out)
@@ -144,7 +144,7 @@ def _cell_task(config_dict: dict, cell_dict: dict, *tours: dict) -> dict:
     ``tours`` are what its two tour tasks returned (Ray runs the cell after them): their render times."""
     import ray
 
-    from .._core.threads import set_threads
+    from ..._core.threads import set_threads
 
     config, cell = SweepConfig(**config_dict), Cell(**cell_dict)
     cpus = max(1, int(ray.get_runtime_context().get_assigned_resources().get("CPU", 1)))

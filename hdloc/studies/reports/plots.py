@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.atomic import write_text_atomic
-from .._core.errors import MissingDependencyError
+from ..._core.atomic import write_text_atomic
+from ..._core.errors import MissingDependencyError
 
 __all__ = [
     "percept_colours",

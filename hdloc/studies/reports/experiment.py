@@ -136,7 +136,7 @@ def protocol_text(m: dict) -> str:
 def experiment_report(
     root: Path, m: dict, columns: dict, model, train0, test, true_h, true_s, world: str, by: str
 ) -> None:
-    from . import report as rp
+    from . import plots as rp
 
     pics = []
     try:
@@ -166,7 +166,7 @@ def experiment_report(
 
 def _realism_section(r: dict) -> str:
     """The report's comparison of the held-out tour with real footage (``metrics["realism"]``)."""
-    from .realism import STATISTICS
+    from ...evaluation.realism import STATISTICS
 
     rows = "".join(
         f"| {name} | {r['frames'][k]} | {r['real'][k]} | {r['ratio'][k]} |\n" for k, name in STATISTICS.items()
@@ -184,8 +184,8 @@ def _realism_section(r: dict) -> str:
 def _map_and_samples(root: Path, columns: dict, model, test, world: str, mapping: dict | None = None) -> list[str]:
     """The floor plan coloured by the recognised region of every test frame (Fig. 5-8), and sample
     frames beside their segmentations (Fig. 4-9)."""
-    from .._core.tours import sim_worlds as _sim
-    from . import report as rp
+    from ..tours import sim_worlds as _sim
+    from . import plots as rp
 
     _sim()  # a clear error when sim_worlds is missing
     import cv2
@@ -228,7 +228,7 @@ def _map_and_samples(root: Path, columns: dict, model, test, world: str, mapping
 
 def _markdown(root: Path, m: dict, by: str, world: str, pics: list[str]) -> None:
     """``report.md``: Table 4-3, every method side by side, borders, pictures, timings."""
-    from . import report as rp
+    from . import plots as rp
 
     names, rows = table_4_3(m)
     t1 = "| " + by + " | " + " | ".join(names) + " |\n|---|" + "---:|" * len(names) + "\n"

@@ -15,8 +15,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .._core.errors import InputError
-from .._core.tours import sim_worlds as _sim
+from ..._core.errors import InputError
+from ..tours import sim_worlds as _sim
 
 __all__ = [
     "METHODS",
@@ -238,7 +238,7 @@ def run_cell(config: SweepConfig, cell: Cell, render_s: float = 0.0) -> dict:
     the training tour and scored on the test tour. Returns the cell's row (see ``results.csv``);
     its ``render_s`` is the time its tours took to render here, plus ``render_s`` (the time they
     took elsewhere: in a sweep, the tour tasks)."""
-    from .._core.tours import open_tour
+    from ..tours import open_tour
 
     t0 = time.perf_counter()
     paths = []
@@ -266,14 +266,14 @@ def run_cell(config: SweepConfig, cell: Cell, render_s: float = 0.0) -> dict:
 
 
 def _accuracy(pred, truth) -> dict:
-    from ..evaluation.metrics import accuracy_table
+    from ...evaluation.metrics import accuracy_table
 
     return accuracy_table(pred, truth)
 
 
 def _places(train, test, config, cell):
-    from ..config import PlaceConfig
-    from ..recognition.places import PlaceRecognizer
+    from ...config import PlaceConfig
+    from ...recognition.places import PlaceRecognizer
 
     names = sorted(set(train.column(config.by)))
     t = time.perf_counter()
@@ -285,9 +285,9 @@ def _places(train, test, config, cell):
 
 
 def _thesis(train, test, config, cell):
-    from ..config import LocationConfig
-    from ..evaluation.metrics import region_mapping
-    from ..recognition.model import train_location_model
+    from ...config import LocationConfig
+    from ...evaluation.metrics import region_mapping
+    from ...recognition.model import train_location_model
 
     cfg = LocationConfig.for_tour(len(train), config.width, config.height)
     t = time.perf_counter()
@@ -313,19 +313,19 @@ def _baseline(make):
 
 
 def _seqslam():
-    from ..comparison.baselines import SeqSLAM
+    from ...comparison.baselines import SeqSLAM
 
     return SeqSLAM()
 
 
 def _orb():
-    from ..comparison.baselines import OrbBagOfWords
+    from ...comparison.baselines import OrbBagOfWords
 
     return OrbBagOfWords()
 
 
 def _histogram():
-    from ..comparison.baselines import GlobalHistogram
+    from ...comparison.baselines import GlobalHistogram
 
     return GlobalHistogram("frame")
 
