@@ -10,9 +10,22 @@ import numpy as np
 from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
 from ._common import EXPOSURES, MERGE_RULES, WHITE_BALANCE, from_dict
+from .memory import IndexConfig
+from .novelty import MONITOR_CONFIG, MonitorConfig, NoveltyConfig
 from .places import PlaceConfig
 
-__all__ = ["FeatureConfig", "PerceptConfig", "RegionConfig", "RecognitionConfig", "LocationConfig", "PlaceConfig"]
+__all__ = [
+    "FeatureConfig",
+    "PerceptConfig",
+    "RegionConfig",
+    "RecognitionConfig",
+    "LocationConfig",
+    "PlaceConfig",
+    "NoveltyConfig",
+    "MonitorConfig",
+    "MONITOR_CONFIG",
+    "IndexConfig",
+]
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,10 @@ from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
 from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
+from ..config.memory import IndexConfig
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.learning import stack_features
-from ._index import IndexConfig, assign_lists, learn_centroids
+from ._index import assign_lists, learn_centroids
 from ._kernels import greedy_leaders, list_postings
 from ._search import Growing, GrowingLists, search_index, search_nearest
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from .._core.errors import InputError, NotFittedError
 from .._core.units import THESIS_GRID, THESIS_PATCHES, scale_to_grid
+from ..config.novelty import NoveltyConfig
 
 __all__ = [
     "NoveltyConfig",
@@ -20,52 +21,6 @@ __all__ = [
     "NovelObjectDetector",
     "MovedObjectDetector",
 ]
-
-
-@dataclass(frozen=True)
-class NoveltyConfig:
-    """Novel-object detection (Costello (2011), Ch. V §II.D and §IV.A).
-
-    multiplier : scales the eq. 5.6 spread term (``T = median + multiplier · median(std)``).
-    min_cells : smallest component, in cells of the thesis's 47×71 grid (50); scaled by grid area
-        for other grids. ``mode="largest"`` keeps only the largest component (Wang's variant).
-    erode_iterations : 3×3 erosions of the bottom half of the grid (the floor) before components.
-    confirm_frames : a tracked blob is confirmed after this many consecutive frames.
-    max_jump : cells a tracked blob's centroid may move between frames.
-    steady_frames : beyond the thesis, 0 = off. A track whose centroid stayed within ``steady_cells``
-        (cells of the 47×71 grid, scaled) and whose size varied less than 1.5× over its last
-        ``steady_frames`` frames is *steady* — a distant light or the far end of a hallway, which
-        the robot's motion does not move; a real object near enough to cover ``min_cells`` moves
-        and grows as the robot drives. Steady blobs are tracked but neither returned by ``step``
-        nor confirmed (measured: ``benchmarks/bench_novelty.py``).
-    lighting_fraction, lighting_span : with a ``lighting`` memory (see
-        :class:`NovelObjectDetector`), a blob at least ``lighting_fraction`` of whose cells match,
-        in hue and saturation, a patch the robot saw within ``lighting_span`` remembered frames of
-        where it is, is a change of light on something known (the thesis's sunlit blue wall); a
-        track that was one in at least half of its frames is neither reported nor confirmed, so
-        never learned, and no track is confirmed on a detection that is one.
-    """
-
-    multiplier: float = 1.0
-    min_cells: int = 50
-    mode: str = "all"
-    erode_iterations: int = 2
-    confirm_frames: int = 5
-    max_jump: float = 8.0
-    steady_frames: int = 0
-    steady_cells: float = 3.0
-    lighting_fraction: float = 0.5
-    lighting_span: int = 20
-
-    def __post_init__(self) -> None:
-        if self.mode not in ("all", "largest"):
-            raise InputError(f"NoveltyConfig.mode must be 'all' or 'largest'; got {self.mode!r}")
-        if self.min_cells < 1 or self.confirm_frames < 1:
-            raise InputError("NoveltyConfig.min_cells and confirm_frames must be >= 1")
-        if self.steady_frames < 0 or self.steady_frames == 1 or self.steady_cells < 0:
-            raise InputError("NoveltyConfig.steady_frames must be 0 (off) or >= 2, steady_cells >= 0")
-        if not 0 < self.lighting_fraction <= 1 or self.lighting_span < 0:
-            raise InputError("NoveltyConfig.lighting_fraction must be in (0, 1] and lighting_span >= 0")
 
 
 @dataclass

@@ -16,7 +16,7 @@ import os
 import shutil
 import tempfile
 from collections import deque
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +25,11 @@ from .._core.errors import InputError, InputTypeError, ModelFormatError, NotFitt
 from .._core.progress import progress as show_progress
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import FeatureConfig
+from ..config.novelty import MONITOR_CONFIG, MonitorConfig
 from ..memory.frames import FrameMatch, FrameMemory, FrameTracker, bright_cells
-from ..memory.patches import IndexConfig, PatchMemory
+from ..memory.patches import PatchMemory
 from ..regions.splits import SplitCandidate, find_split_candidates
-from .detectors import NovelObject, NovelObjectDetector, NoveltyConfig, cells_mean
+from .detectors import NovelObject, NovelObjectDetector, cells_mean
 from .regions import NovelRegionDetector, NovelRegionEvent
 
 __all__ = ["MONITOR_CONFIG", "MonitorConfig", "NoveltyMonitor", "NoveltyStep"]
@@ -36,71 +37,6 @@ __all__ = ["MONITOR_CONFIG", "MonitorConfig", "NoveltyMonitor", "NoveltyStep"]
 #: the lighting memory's features: hue and saturation only, low saturation folded onto one hue
 LIGHTING_FEATURES = FeatureConfig(val_bins=1, achromatic_saturation=0.15)
 _FORMAT, _VERSION = "hdloc-novelty-monitor", 2  # 2: the settings as one MonitorConfig
-
-#: the monitor's object settings: eq. 5.6 at 3 spreads of the patch memory's held-out distances;
-#: beyond the thesis, the floor eroded once (not twice: small objects on the floor survive) and a
-#: blob judged a change of light when 30% of its cells are (not half). Chosen on
-#: ``benchmarks/bench_novelty.py``'s object tour and checked on a second (overcast day, every object
-#: moved), learning as it goes: per confirmed track precision 0.75 → 1.00, recall 0.83 → 1.00 at
-#: 360x240 against the thesis's erosion and half (both miss the pale poster, a few colour blocks on
-#: white on a white wall: the known hard case for colour features).
-MONITOR_CONFIG = NoveltyConfig(multiplier=3.0, erode_iterations=1, lighting_fraction=0.3)
-
-
-@dataclass(frozen=True)
-class MonitorConfig:
-    """The settings of a :class:`NoveltyMonitor`.
-
-    objects : the novel-object settings (:class:`~hdloc.NoveltyConfig`; default :data:`MONITOR_CONFIG`).
-    region_multiplier, min_frames, min_fraction : the novel-region detector on the nearest-frame
-        distance (:meth:`~hdloc.novelty.NovelRegionDetector.for_frame_memory`): threshold
-        ``median + region_multiplier · std`` of the frame memory's held-out scores, the thesis's 25
-        frames, of which ``min_fraction`` of a window must be over it.
-    learn : learn what is found (objects into the memory and the model, regions into the model).
-    track_length : frames the :class:`~hdloc.memory.FrameTracker` matches as one stretch.
-    max_buffer : RGB frames of an open novel region kept before it is learned in pieces.
-    lighting : build the hue-saturation memory of the lighting test in :meth:`NoveltyMonitor.fit`.
-    radius : the patch memories' leader radius.
-    index : the nearest-patch search of the memories: None, exact (the default), or an
-        :class:`~hdloc.memory.IndexConfig` inverted file — several times faster, approximate
-        (``benchmarks/bench_monitor.py`` gives both, and how often the index finds the exact nearest patch).
-    """
-
-    objects: NoveltyConfig = MONITOR_CONFIG
-    region_multiplier: float = 2.0
-    min_frames: int = 25
-    min_fraction: float = 0.7
-    learn: bool = True
-    track_length: int = 10
-    max_buffer: int = 500
-    lighting: bool = True
-    radius: float = 0.5
-    index: IndexConfig | None = None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.objects, NoveltyConfig):
-            raise InputTypeError(f"MonitorConfig.objects must be a NoveltyConfig; got {type(self.objects).__name__}")
-        if self.max_buffer < 1:
-            raise InputError(f"MonitorConfig.max_buffer must be >= 1; got {self.max_buffer}")
-        if self.track_length < 1 or self.min_frames < 1:
-            raise InputError("MonitorConfig.track_length and min_frames must be >= 1")
-        if self.index is not None and not isinstance(self.index, IndexConfig):
-            raise InputTypeError(f"MonitorConfig.index must be an IndexConfig or None; got {type(self.index).__name__}")
-        if not 0 < self.min_fraction <= 1 or not 0 < self.radius < 2:
-            raise InputError("MonitorConfig.min_fraction must lie in (0, 1] and radius in (0, 2)")
-
-    def to_dict(self) -> dict:
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["objects"] = asdict(self.objects)
-        out["index"] = None if self.index is None else asdict(self.index)
-        return out
-
-    @classmethod
-    def from_dict(cls, d: dict) -> MonitorConfig:
-        d = dict(d)
-        index = d.pop("index", None)
-        index = None if index is None else IndexConfig(**index)
-        return cls(objects=NoveltyConfig(**d.pop("objects")), index=index, **d)
 
 
 @dataclass
