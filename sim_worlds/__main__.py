@@ -74,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--world", default="thesis_floor3")
     m.add_argument("--route", default="loop")
     m.add_argument("--out", default="map.png")
+    m.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     sub.add_parser("list", help="list worlds, days, routes and object kinds")
     return p
 
@@ -102,7 +103,19 @@ def _tour(a: argparse.Namespace) -> None:
 
 
 def _map(a: argparse.Namespace) -> None:
+    import os
+    import tempfile
+    from pathlib import Path
+
     import cv2
+
+    from .errors import SpecError
+
+    out = Path(a.out)
+    if out.is_dir():
+        raise SpecError(f"--out {out} is a directory; name a .png file")
+    if out.exists() and not a.force:
+        raise SpecError(f"{out} exists; pass --force to overwrite it")
 
     from .drive.mapview import draw_building_map, draw_map
     from .plan.presets import world_building, world_floor
@@ -117,11 +130,21 @@ def _map(a: argparse.Namespace) -> None:
         img = draw_building_map(building, route)
     else:
         img = draw_map(world_floor(a.world), a.route)
-    if not cv2.imwrite(a.out, cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
-        from .errors import SpecError
-
-        raise SpecError(f"cannot write {a.out} (a .png path in an existing directory?)")
-    print(f"wrote {a.out}")
+    ok, buf = cv2.imencode(out.suffix or ".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    if not ok or not out.parent.is_dir():
+        raise SpecError(f"cannot write {out} (a .png path in an existing directory?)")
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".partial")
+    try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would hide the map from the user's group
+        with os.fdopen(fd, "wb") as f:
+            f.write(buf.tobytes())
+        os.replace(tmp, out)  # an interrupted write leaves the earlier file intact
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    print(f"wrote {out}")
 
 
 def _list(a: argparse.Namespace) -> None:

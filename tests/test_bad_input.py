@@ -508,26 +508,92 @@ def test_a_bad_mujoco_gl_breaks_only_rendering(base, tmp_path):
     assert r.stderr.strip().count("\n") == 0 and not (tmp_path / "t").exists()
 
 
-def test_force_after_a_killed_run_clears_only_what_that_run_wrote(tmp_path):
-    import os
+_KILLED_RUN = """
+import os, signal, sys
+from hdloc.studies.outputs import OutputDir, write_json
+from hdloc.studies.reports.plots import write_image
+import numpy as np
+root = OutputDir(sys.argv[1], force=False).prepare()
+write_json(root / "metrics.json", {"a": 1})
+write_image(root / "pictures" / "map.png", np.zeros((8, 8, 3), np.uint8))
+os.kill(os.getpid(), signal.SIGKILL)  # killed mid-run: close() never runs
+"""
 
-    from hdloc._core.errors import HdlocError
-    from hdloc.cli._common import OutputDir
+
+def test_force_after_a_killed_run_clears_only_what_that_run_wrote(tmp_path):
+    """The reliability issue's first data loss: a run killed by SIGKILL, then the user adds files to
+    its output folder, then ``--force``. Ownership is the journal's record, never file times: the
+    user's files are refused and kept; once they are moved away, ``--force`` clears the killed run's."""
+    from hdloc.errors import HdlocError
+    from hdloc.studies.outputs import OutputDir
 
     out = tmp_path / "rep"
-    root = OutputDir(out, force=False).prepare()
-    (root / "metrics.json").write_text("{}")  # written, then the run is killed: close() never runs
-    with pytest.raises(HdlocError, match="exists and is not empty"):
-        OutputDir(out, force=False).check()
-    assert OutputDir(out, force=True).prepare() == out  # the killed run's file is hdloc's
-    assert not (out / "metrics.json").exists()
-    # a file older than the killed run is not hdloc's: refused, and kept
-    (out / "metrics.json").write_text("{}")
-    (out / "yours.txt").write_text("keep")
-    os.utime(out / "yours.txt", (1e9, 1e9))
-    with pytest.raises(HdlocError, match="did not write"):
+    proc = subprocess.run([sys.executable, "-c", _KILLED_RUN, str(out)], capture_output=True, text=True)
+    assert proc.returncode == -9, proc.stderr
+    listed = json.loads((out / ".hdloc-outputs.json").read_text())["files"]
+    assert listed == ["metrics.json", "pictures/map.png"]  # complete up to the kill
+    (out / "my_notes.txt").write_text("keep")
+    (out / "photos").mkdir()
+    (out / "photos" / "a.jpg").write_bytes(b"keep")
+    with pytest.raises(HdlocError, match="did not write \\(my_notes.txt and 1 more\\)"):
         OutputDir(out, force=True).prepare()
-    assert (out / "yours.txt").read_text() == "keep"
+    assert (out / "my_notes.txt").read_text() == "keep" and (out / "photos" / "a.jpg").read_bytes() == b"keep"
+    assert (out / "metrics.json").exists()  # nothing was removed on the refusal
+    (out / "my_notes.txt").unlink()
+    (out / "photos" / "a.jpg").unlink()
+    assert OutputDir(out, force=True).prepare() == out
+    assert not (out / "metrics.json").exists() and not (out / "pictures").exists()
+
+
+def test_a_file_written_during_a_run_by_someone_else_is_not_hdlocs(tmp_path):
+    from hdloc.errors import HdlocError
+    from hdloc.studies.outputs import OutputDir, write_json
+
+    out = OutputDir(tmp_path / "rep", force=False)
+    root = out.prepare()
+    write_json(root / "metrics.json", {})
+    (root / "notes.md").write_text("mine")  # the user's, while the run was going
+    out.close()
+    assert json.loads((root / ".hdloc-outputs.json").read_text())["files"] == ["metrics.json"]
+    with pytest.raises(HdlocError, match="notes.md"):
+        OutputDir(root, force=True).prepare()
+    assert (root / "notes.md").read_text() == "mine"
+
+
+def test_sweep_force_keeps_files_that_merely_share_a_name(tmp_path):
+    """The second data loss: a resumed sweep's ``--force`` took ``results.csv.bak`` and
+    ``figures/old_copy/`` for its own because of their names."""
+    from hdloc.errors import HdlocError
+    from hdloc.studies.outputs import OutputDir, write_json
+
+    out = OutputDir(tmp_path / "sweep", force=False)
+    root = out.prepare()
+    write_json(root / "results.csv", {})
+    out.record_folder(root / "tours" / "abc")
+    (root / "tours" / "abc").mkdir(parents=True)
+    (root / "tours" / "abc" / "0.png").write_bytes(b"x")  # written by a Ray worker, not the journal
+    out.close()
+    (root / "results.csv.bak").write_text("mine")
+    (root / "figures" / "old_copy").mkdir(parents=True)
+    (root / "figures" / "old_copy" / "a.png").write_bytes(b"mine")
+    with pytest.raises(HdlocError, match="did not write"):
+        OutputDir(root, force=True).prepare()
+    assert (root / "results.csv.bak").read_text() == "mine" and (root / "figures" / "old_copy" / "a.png").exists()
+    (root / "results.csv.bak").unlink()
+    shutil.rmtree(root / "figures")
+    OutputDir(root, force=True).prepare()
+    assert not (root / "results.csv").exists() and not (root / "tours").exists()
+
+
+def test_map_never_overwrites_without_force(tmp_path, capsys):
+    from sim_worlds.__main__ import main as sim_main
+
+    keep = tmp_path / "keep.png"
+    keep.write_bytes(b"mine")
+    assert sim_main(["map", "--out", str(keep)]) == 2
+    assert "exists; pass --force" in capsys.readouterr().err and keep.read_bytes() == b"mine"
+    assert sim_main(["map", "--out", str(keep), "--force"]) == 0
+    assert cv2.imread(str(keep)) is not None and not list(tmp_path.glob(".*partial"))
 
 
 def test_the_library_raises_its_own_input_errors():
@@ -555,3 +621,19 @@ def test_the_public_errors_module_names_the_rule():
     assert errors.NotFittedError is hdloc.NotFittedError
     with pytest.raises(errors.NotFittedError, match="this LocationModel is not trained yet"):
         hdloc.LocationModel().recognize(np.zeros((64, 64, 3), np.uint8))
+
+
+def test_a_tour_folder_whose_name_is_not_utf8_trains(base, tmp_path):
+    """OpenCV's own image reading crashed (SIGSEGV) on such a path: the bytes are read in Python."""
+    import os
+
+    bad = os.fsencode(str(tmp_path)) + b"/tour\xff"
+    shutil.copytree(os.fsencode(str(base / "tour")), bad)
+    out = tmp_path / "m.npz"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hdloc", "train", os.fsdecode(bad), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr[-500:]
+    assert out.is_file() and "wrote" in proc.stdout

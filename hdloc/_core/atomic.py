@@ -16,7 +16,7 @@ from typing import IO
 
 from .errors import InputError
 
-__all__ = ["atomic_open", "write_text_atomic"]
+__all__ = ["atomic_open", "write_text_atomic", "write_bytes_atomic", "watch_writes", "unwatch_writes"]
 
 
 def _file_mode() -> int:
@@ -28,6 +28,22 @@ def _file_mode() -> int:
 _MODE = _file_mode()
 
 
+#: callables told of every path the atomic writer is about to create (an output directory's journal)
+_WATCHERS: list = []
+
+
+def watch_writes(watcher) -> None:
+    """From now on, ``watcher(path)`` is called before the atomic writer creates ``path``
+    (:class:`hdloc.studies.outputs.OutputDir` records what it is about to write, so that a run
+    killed at any moment has listed every file it wrote); :func:`unwatch_writes` ends it."""
+    _WATCHERS.append(watcher)
+
+
+def unwatch_writes(watcher) -> None:
+    if watcher in _WATCHERS:
+        _WATCHERS.remove(watcher)
+
+
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[IO]:
     """``open(path, mode)`` that renames into place on success and removes its temporary file on any
@@ -35,6 +51,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[
     if mode not in ("w", "wb"):
         raise InputError(f"atomic_open writes whole files: mode must be 'w' or 'wb'; got {mode!r}")
     path = Path(path)
+    for watcher in list(_WATCHERS):
+        watcher(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
     try:
@@ -52,4 +70,11 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically; returns the path."""
     with atomic_open(path, "w", encoding="utf-8") as f:
         f.write(text)
+    return Path(path)
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; returns the path."""
+    with atomic_open(path, "wb") as f:
+        f.write(data)
     return Path(path)

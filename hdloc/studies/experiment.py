@@ -178,7 +178,6 @@ REALISM_FRAMES = 30
 def _realism(root: Path, test, real_path: str, width: int) -> dict:
     """The held-out tour beside real footage: the statistics hdloc is built on and their
     histogram distances (``metrics["realism"]``), and ``realism_sheet.png`` (footage on top)."""
-    import cv2
 
     from ..evaluation.realism import compare_footage, frame_sheet, resize_to_width
 
@@ -193,7 +192,9 @@ def _realism(root: Path, test, real_path: str, width: int) -> dict:
     out |= compare_footage(sim_frames, real_frames)
     rows = [[f[i] for i in (0, len(f) // 3, 2 * len(f) // 3)] for f in (real_frames, sim_frames)]
     sheet = frame_sheet(rows, width // 2, sim_frames[0].shape[0] // 2)
-    cv2.imwrite(str(root / "realism_sheet.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    from .reports.plots import write_image
+
+    write_image(root / "realism_sheet.png", sheet)
     return out
 
 

@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from pathlib import Path
 
 import numpy as np
 
-from .._core.atomic import write_text_atomic
+from .._core.atomic import unwatch_writes, watch_writes, write_text_atomic
 from .._core.errors import InputError, InputTypeError
 
 __all__ = ["METRICS_VERSION", "MANIFEST", "OutputDir", "check_new_file", "write_json"]
@@ -21,14 +20,20 @@ MANIFEST = ".hdloc-outputs.json"
 
 
 class OutputDir:
-    """A directory a command writes into. ``--force`` clears only what an earlier hdloc command
-    wrote there (listed in its manifest, ``.hdloc-outputs.json``); a directory holding anything
-    else is refused, naming what is in the way. Call :meth:`prepare` after the inputs are
-    checked and :meth:`close` (also on failure) to record what was written."""
+    """A directory a command writes into, with a journal of what hdloc wrote there.
+
+    Its manifest (``.hdloc-outputs.json``) lists every file hdloc's atomic writer creates in it,
+    recorded *before* the file is created, so a run killed at any moment has listed everything it
+    wrote. ``--force`` removes only listed files; a directory holding anything else (a file the user
+    added, even after a killed run) is refused, naming what is in the way. Ownership is decided by
+    that record alone, never by file times. Call :meth:`prepare` after the inputs are checked and
+    :meth:`close` (also on failure); between them every atomic write below the directory is
+    journaled (``resume=True`` keeps an earlier run's files and list)."""
 
     def __init__(self, path: str | os.PathLike, force: bool):
         self.path = Path(path)
         self.force = force
+        self._files: set[str] = set()
 
     def check(self) -> None:
         """Refuse now, before any work, what :meth:`prepare` would refuse."""
@@ -45,11 +50,10 @@ class OutputDir:
                 f"{p} exists and is not empty; pass --force to overwrite what hdloc wrote there, or choose another "
                 "directory"
             )
-        written, started = _read_manifest(p)
+        written = _read_manifest(p)
+        dirs = tuple(w for w in written if w.endswith("/"))  # folders hdloc made whole (a tour rendered there)
         present = {q.relative_to(p).as_posix() for q in p.rglob("*") if q.is_file() or q.is_symlink()} - {MANIFEST}
-        if started is not None:  # a run that was killed before it could list its files: what it wrote is newer
-            written |= {q for q in present if (p / q).lstat().st_mtime >= started}
-        foreign = sorted(present - written)
+        foreign = sorted(q for q in present - written if not q.startswith(dirs))
         if foreign:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
             raise InputError(
@@ -58,46 +62,77 @@ class OutputDir:
             )
         return [p / q for q in sorted(present)]
 
-    def prepare(self) -> Path:
-        for q in self._to_remove():
-            q.unlink()
-        for d in (
-            sorted((d for d in self.path.rglob("*") if d.is_dir()), key=lambda d: -len(d.parts))
-            if self.path.exists()
-            else []
-        ):
-            if not any(d.iterdir()):
-                d.rmdir()
-        (self.path / MANIFEST).unlink(missing_ok=True)
+    def prepare(self, resume: bool = False) -> Path:
+        """Empty the directory of hdloc's earlier outputs (or, with ``resume``, keep them and their
+        list) and start the journal."""
+        if resume:
+            self._files = _read_manifest(self.path) if self.path.is_dir() else set()
+        else:
+            for q in self._to_remove():
+                q.unlink()
+            for d in (
+                sorted((d for d in self.path.rglob("*") if d.is_dir()), key=lambda d: -len(d.parts))
+                if self.path.exists()
+                else []
+            ):
+                if not any(d.iterdir()):
+                    d.rmdir()
+            self._files = set()
         self.path.mkdir(parents=True, exist_ok=True)
-        # "running": a run killed before close() is recognised, and what it wrote after this moment
-        # counts as hdloc's (a file older than it does not)
-        write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": [], "running_since": time.time() - 1})
+        self._write_manifest()
+        watch_writes(self._record)
         return self.path
 
+    def record(self, path: str | os.PathLike) -> None:
+        """List the file ``path`` (below the directory) as hdloc's before hdloc writes it by other
+        means than the atomic writer (a log appended line by line)."""
+        self._record(Path(path))
+
+    def record_folder(self, path: str | os.PathLike) -> None:
+        """List the folder ``path`` (below the directory) as hdloc's whole, before hdloc makes it: a
+        tour rendered there by another process, whose every file is hdloc's."""
+        self._record(Path(path), folder=True)
+
+    def _record(self, path: Path, folder: bool = False) -> None:
+        try:
+            rel = Path(os.path.abspath(path)).relative_to(os.path.abspath(self.path)).as_posix()
+        except ValueError:
+            return  # not below this directory
+        rel += "/" if folder else ""
+        if rel == MANIFEST or rel in self._files:
+            return
+        self._files.add(rel)
+        self._write_manifest()
+
+    def _write_manifest(self) -> None:
+        data = {"format": "hdloc-outputs", "files": sorted(self._files)}
+        text = json.dumps(data, indent=1)
+        tmp = self.path / f".{MANIFEST}.{os.getpid()}.partial"
+        tmp.write_text(text)  # not through the atomic writer: the journal must not journal itself
+        os.replace(tmp, self.path / MANIFEST)
+
     def close(self) -> None:
-        """Record every file now in the directory as hdloc's (at :meth:`prepare` it was empty, or
-        held only hdloc's)."""
-        files = sorted(
-            q.relative_to(self.path).as_posix() for q in self.path.rglob("*") if q.is_file() and q.name != MANIFEST
-        )
-        write_json(self.path / MANIFEST, {"format": "hdloc-outputs", "files": files})
+        """Stop journaling; the list keeps what was written (a file it lists that is gone is dropped)."""
+        unwatch_writes(self._record)
+        self._files = {f for f in self._files if (self.path / f).exists() or f.endswith("/")}
+        if self.path.is_dir():
+            self._write_manifest()
 
 
-def _read_manifest(p: Path) -> tuple[set[str], float | None]:
-    """The files an earlier hdloc command listed, and when a run that never finished began (or None)."""
+def _read_manifest(p: Path) -> set[str]:
+    """The files an earlier hdloc command listed in ``p``'s manifest (none without one). A path that
+    leaves the directory is never listed."""
     m = p / MANIFEST
     if not m.exists():
-        return set(), None
+        return set()
     try:
         data = json.loads(m.read_text())
         files = data["files"]
-        started = data.get("running_since")
-        if started is not None and not isinstance(started, (int, float)):
+        if not isinstance(files, list):
             raise TypeError
     except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
         raise InputError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
-    return {f for f in files if isinstance(f, str)}, started
+    return {f for f in files if isinstance(f, str) and not f.startswith("/") and ".." not in Path(f).parts}
 
 
 def check_new_file(path: str | os.PathLike | None, force: bool) -> None:

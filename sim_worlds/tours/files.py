@@ -297,7 +297,11 @@ class Tour:
     def frame(self, i: int) -> np.ndarray:
         if self._files is None:
             raise IndexError("random access is not available for video files; iterate instead")
-        img = cv2.imread(str(self._files[i]), cv2.IMREAD_COLOR)
+        try:  # read the bytes here: cv2.imread crashes on a path that is not valid UTF-8
+            data = np.fromfile(self._files[i], np.uint8)
+        except OSError as exc:
+            raise TourFormatError(f"cannot read image {self._files[i]}: {exc.strerror or exc}") from None
+        img = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
         if img is None:
             raise TourFormatError(f"cannot read image {self._files[i]} (not an image, or damaged)")
         return np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
@@ -310,7 +314,7 @@ class Tour:
 
     def __iter__(self) -> Iterator[tuple[np.ndarray, dict]]:
         if self._video is not None:
-            cap = cv2.VideoCapture(str(self._video))
+            cap = cv2.VideoCapture(_opencv_path(self._video))
             i = 0
             try:
                 while True:
@@ -445,7 +449,7 @@ def read_tour(directory: str | os.PathLike) -> Tour:
             raise TourFormatError(
                 f"{path} is neither a tour directory, an image folder nor a video ({', '.join(_VIDEO_EXT)})"
             )
-        cap = cv2.VideoCapture(str(path))
+        cap = cv2.VideoCapture(_opencv_path(path))
         if not cap.isOpened():
             raise TourFormatError(f"OpenCV cannot open the video {path}")
         n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
@@ -482,3 +486,16 @@ def read_tour(directory: str | os.PathLike) -> Tour:
     if not files:
         raise TourFormatError(f"{path} has no meta.json and no images ({', '.join(_IMAGE_EXT)})")
     return Tour(path, {"source": "images", "n_frames": len(files)}, None, files, None)
+
+
+def _opencv_path(path: Path) -> str:
+    """``path`` for OpenCV's own file reading (a video), which crashes on a name that is not valid
+    UTF-8: such a path is refused with a clear error instead."""
+    text = str(path)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise TourFormatError(
+            f"{os.fsencode(text)!r}: OpenCV cannot open a video whose path is not valid UTF-8; rename it"
+        ) from None
+    return text

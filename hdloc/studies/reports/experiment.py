@@ -188,7 +188,6 @@ def _map_and_samples(root: Path, columns: dict, model, test, world: str, mapping
     from . import plots as rp
 
     _sim()  # a clear error when sim_worlds is missing
-    import cv2
 
     from sim_worlds.drive.mapview import draw_map
     from sim_worlds.plan.presets import world_floor
@@ -213,7 +212,7 @@ def _map_and_samples(root: Path, columns: dict, model, test, world: str, mapping
         img2,
         rp.legend_band([((40, 200, 40), "right hallway"), ((220, 40, 40), "wrong hallway")], w, cell=150),
     ]
-    cv2.imwrite(str(root / "map_regions.png"), cv2.cvtColor(np.vstack(panels), cv2.COLOR_RGB2BGR))
+    rp.write_image(root / "map_regions.png", np.vstack(panels))
     pics = ["map_regions.png"]
     # sample frames beside their segmentations (Fig. 4-9)
     idx = np.linspace(0, len(test) - 1, 4).astype(int)

@@ -8,11 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..._core.atomic import write_text_atomic
-from ..._core.errors import MissingDependencyError
+from ..._core.atomic import atomic_open, write_bytes_atomic, write_text_atomic
+from ..._core.errors import InputError, MissingDependencyError
 
 __all__ = [
     "percept_colours",
+    "save_figure",
+    "write_image",
     "plot_change_curve",
     "plot_confusion",
     "plot_novelty_timeline",
@@ -20,6 +22,22 @@ __all__ = [
     "save_segmentation_samples",
     "write_markdown",
 ]
+
+
+def save_figure(fig, path: Path) -> None:
+    """A matplotlib figure as a PNG (or the suffix's format), written atomically."""
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format=Path(path).suffix.lstrip(".") or "png")
+
+
+def write_image(path: Path, rgb: np.ndarray) -> None:
+    """An RGB image as the suffix's format (PNG, JPEG), written atomically."""
+    import cv2
+
+    ok, buf = cv2.imencode(Path(path).suffix or ".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise InputError(f"cannot encode an image as {Path(path).suffix!r}: name a .png or .jpg file")
+    write_bytes_atomic(path, buf.tobytes())
 
 
 def _plt():
@@ -71,7 +89,7 @@ def plot_change_curve(
     ax.set_ylabel("chamfer distance")
     ax.legend(loc="upper right", fontsize=7, ncol=5)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -98,7 +116,7 @@ def plot_confusion(path: Path, matrix: np.ndarray, classes: Sequence[str], title
     ax.set_ylabel("true")
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -127,7 +145,7 @@ def save_segmentation_samples(
     share = np.bincount(labels, minlength=len(colours)) / max(labels.size, 1)
     legend = [(colours[i], f"{i}: {100 * share[i]:.0f}%") for i in range(len(colours))]
     img = np.vstack([text_band(title, width), *rows, legend_band(legend, width)])
-    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    write_image(path, img)
 
 
 def text_band(text: str, width: int, height: int = 26) -> np.ndarray:
@@ -189,7 +207,7 @@ def plot_novelty_timeline(
     ax.set_ylabel("L1 distance")
     ax.legend(loc="upper right", fontsize=7, ncol=3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -214,7 +232,7 @@ def save_object_sheet(
     while len(tiles) % per_row:
         tiles.append(np.zeros_like(tiles[0]))
     sheet = np.vstack([np.hstack(tiles[i : i + per_row]) for i in range(0, len(tiles), per_row)])
-    cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    write_image(path, sheet)
 
 
 def write_markdown(path: Path, sections: list[tuple[str, str]]) -> None:

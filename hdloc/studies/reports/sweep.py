@@ -13,6 +13,7 @@ import numpy as np
 
 from ..._core.atomic import write_text_atomic
 from ..outputs import write_json
+from .plots import save_figure
 
 __all__ = ["write_results", "summarise"]
 
@@ -133,10 +134,8 @@ def _figures(out: Path, config, rows: list[dict], summary: dict) -> list[str]:
     names = []
     for name, draw in (("accuracy_by_building.png", _plot_buildings), ("day_by_day.png", _plot_days)):
         fig = draw(plt, config, summary)
-        tmp = out / "figures" / f".{name}"
-        fig.savefig(tmp, format="png")
+        save_figure(fig, out / "figures" / name)
         plt.close(fig)
-        tmp.replace(out / "figures" / name)
         names.append(f"figures/{name}")
     return names
 

@@ -13,7 +13,7 @@ import uuid
 from pathlib import Path
 
 from ..._core.errors import InputError, MissingDependencyError
-from ..outputs import MANIFEST, OutputDir, write_json
+from ..outputs import OutputDir, write_json
 from ..tours import sim_worlds as _sim
 from .cells import Cell, SweepConfig, cell_file, run_cell, timed_tour, tour_path, tour_specs
 
@@ -22,7 +22,6 @@ __all__ = ["run_sweep"]
 SWEEP_FORMAT = "hdloc-sweep"
 SWEEP_VERSION = 1
 #: what a sweep writes in its directory (its --force clears these, and nothing else)
-OWN_FILES = ("sweep.json", "results.csv", "summary.json", "report.md", "attempts.log", "cells/", "figures/", "tours/")
 
 
 def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
@@ -39,7 +38,8 @@ def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
     started = _start_ray(ray, config) if todo else False
     t0 = time.perf_counter()
     try:
-        out = _prepare(config, resume)
+        out_dir = _prepare(config, resume, cells)
+        out = out_dir.path
         try:
             if todo:
                 _run_cells(ray, config, todo, rows, progress)
@@ -49,7 +49,7 @@ def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
             from ..reports.sweep import write_results
 
             write_results(out, config, done, len(cells), {"wall_s": wall, "cells_run": len(todo)})
-            _record(out)
+            out_dir.close()
     finally:
         if started:
             ray.shutdown()
@@ -98,16 +98,25 @@ def _check_out(config: SweepConfig) -> bool:
     return False
 
 
-def _prepare(config: SweepConfig, resume: bool) -> Path:
-    """The output directory, made (or, with ``force``, cleared of hdloc's files) unless resumed."""
+def _prepare(config: SweepConfig, resume: bool, cells: list[Cell]) -> OutputDir:
+    """The output directory, made (or, with ``force``, cleared of hdloc's files) unless resumed, its
+    journal started: every file the sweep writes there is listed before it is written, the tour
+    folders (rendered by Ray workers) and the attempts log ahead of the work."""
     out = Path(config.out)
+    out_dir = OutputDir(out, config.force)
+    out_dir.prepare(resume=resume)
     if not resume:
-        OutputDir(out, config.force).prepare()
         write_json(
             out / "sweep.json", {"format": SWEEP_FORMAT, "format_version": SWEEP_VERSION, "created": time.time()}
         )
+    out_dir.record(out / "attempts.log")
+    for c in cells:
+        for spec in tour_specs(config, c):
+            p = tour_path(spec, config.tours_dir)
+            out_dir.record_folder(p)
+            out_dir.record_folder(p.with_name(p.name + ".partial"))
     (out / "cells").mkdir(exist_ok=True)
-    return out
+    return out_dir
 
 
 def _finished(config: SweepConfig, cell: Cell) -> dict | None:
@@ -120,16 +129,6 @@ def _finished(config: SweepConfig, cell: Cell) -> dict | None:
     except ValueError:
         return None  # cannot happen through write_json's rename; a hand-edited file runs again
     return row if isinstance(row, dict) and row.get("status") == "ok" else None
-
-
-def _record(out: Path) -> None:
-    """List what the sweep wrote in the directory's manifest (so --force may clear it, and only it)."""
-    files = sorted(
-        q.relative_to(out).as_posix()
-        for q in out.rglob("*")
-        if q.is_file() and any(q.relative_to(out).as_posix().startswith(o) for o in OWN_FILES)
-    )
-    write_json(out / MANIFEST, {"format": "hdloc-outputs", "files": files})
 
 
 def _worker_setup(cpus: int) -> None:
