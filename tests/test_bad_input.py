@@ -637,3 +637,19 @@ def test_a_tour_folder_whose_name_is_not_utf8_trains(base, tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-500:]
     assert out.is_file() and "wrote" in proc.stdout
+
+
+def test_a_model_finds_its_training_tour_from_another_directory(base, tmp_path, monkeypatch, capsys):
+    """#41: the model stored its training tour relative to where it was trained."""
+    work = tmp_path / "work"
+    shutil.copytree(base / "tour", work / "tourA")
+    monkeypatch.chdir(work)
+    assert main(["train", "tourA", "--out", "m.npz"]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert main(["evaluate", "--model", "work/m.npz", "work/tourA"]) == 0
+    (work / "tourA").rename(work / "moved")
+    capsys.readouterr()
+    assert main(["evaluate", "--model", "work/m.npz", "work/moved"]) == 2
+    err = capsys.readouterr().err
+    assert "which is not there" in err and "--train-tour" in err and len(err.strip().splitlines()) == 1
+    assert main(["evaluate", "--model", "work/m.npz", "work/moved", "--train-tour", "work/moved"]) == 0

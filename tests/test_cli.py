@@ -387,3 +387,58 @@ def test_experiment_details_reach_every_tour(tmp_path):
             )
         assert len(seen) == 5 and all(s.details is details for s in seen)
     assert ExperimentConfig().details is True
+
+
+def test_correspondence_says_when_a_score_means_little(tmp_path, capsys):
+    """#41's silent wrong results: a one-image reference or a tolerance as long as the reference
+    gave recall@1 1.000 without a word; labels.csv files a spreadsheet writes, or gets wrong."""
+    import pathlib
+    import shutil
+
+    gp = pathlib.Path(__file__).parent / "data" / "gardens_point"
+    ref, query, one = tmp_path / "ref", tmp_path / "query", tmp_path / "one"
+    shutil.copytree(gp / "day_left", ref)
+    shutil.copytree(gp / "day_right", query)
+    one.mkdir()
+    first = sorted(ref.glob("*.jpg"))[0]
+    shutil.copy(first, one / first.name)
+    model = tmp_path / "m.npz"
+    assert main(["train", str(ref), "--out", str(model)]) == 0
+    capsys.readouterr()
+    rep = tmp_path / "rep"
+    assert main(["evaluate", "--model", str(model), str(query), "--reference", str(one), "--report", str(rep)]) == 0
+    err = capsys.readouterr().err
+    assert "the reference has 1 frames" in err and "constant answer" in err
+    warnings = json.loads((rep / "metrics.json").read_text())["queries"][str(query)]["warnings"]
+    assert len(warnings) >= 2
+    assert main(["evaluate", "--model", str(model), str(query), "--reference", str(ref), "--tolerance", "100000"]) == 0
+    assert "--tolerance 100000 makes" in capsys.readouterr().err
+    assert main(["evaluate", "--model", str(model), str(query), "--reference", str(ref)]) == 0
+    assert "warning" not in capsys.readouterr().err  # a fair pair: nothing to say
+
+    def labels(d, rows, encoding="utf-8", bom=False):
+        text = "frame,label\n" + "".join(f"{f},{lab}\n" for f, lab in rows)
+        (d / "labels.csv").write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode(encoding))
+
+    names = {d: sorted(p.name for p in d.glob("*.jpg")) for d in (ref, query)}
+    for d in (ref, query):
+        labels(d, [(n, "a" if k < 20 else "b") for k, n in enumerate(names[d])], bom=True)
+    assert (
+        main(["evaluate", "--model", str(model), str(query), "--reference", str(ref)]) == 0
+    )  # a byte-order mark is fine
+    assert "by labels.csv" in capsys.readouterr().out
+    bad = {
+        "not UTF-8": [(n, "café") for n in names[query]],
+        "given twice": [(names[query][0], "a")] + [(n, "a") for n in names[query]],
+        "blank label": [(n, "" if k == 3 else "a") for k, n in enumerate(names[query])],
+        "no frame '²'": [("²", "a")] + [(n, "a") for n in names[query]],
+    }
+    for words, rows in bad.items():
+        labels(query, rows, encoding="latin-1" if words == "not UTF-8" else "utf-8")
+        assert main(["evaluate", "--model", str(model), str(query), "--reference", str(ref)]) == 2, words
+        err = capsys.readouterr().err
+        assert words in err and len(err.strip().splitlines()) == 1, err
+    labels(query, [(n, "c") for n in names[query]])
+    assert main(["evaluate", "--model", str(model), str(query), "--reference", str(ref), "--tolerance", "2"]) == 0
+    err = capsys.readouterr().err
+    assert "occur nowhere in the reference" in err and "--tolerance is not used" in err

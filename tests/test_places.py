@@ -187,7 +187,7 @@ def test_bad_settings_and_frames_are_refused(rng):
     rec = P.PlaceRecognizer().fit(_blocks(rng, 3))
     with pytest.raises(hdloc.IncompatibleFramesError, match="remembers 128x96"):
         rec.step(np.zeros((50, 60, 3), np.uint8))
-    with pytest.raises(ValueError, match="one int per frame"):
+    with pytest.raises(ValueError, match="one label per frame"):
         P.PlaceRecognizer().fit(_blocks(rng, 3), [0, 1])
     assert dataclasses.replace(PlaceConfig(), cells=[2, 2]).cells == (2, 2)
 
@@ -231,3 +231,20 @@ def test_fitting_from_descriptors_equals_fitting_from_frames(rng):
     a.update(second)
     b.update_descriptors([b.describe(f) for f in second])
     assert list(a.labels_) == list(b.labels_)
+
+
+def test_any_hashable_labels_come_back_and_survive_saving(tmp_path):
+    """The README's example: hallway names as labels (#41); a standalone recogniser saves and loads."""
+    rng = np.random.default_rng(3)
+    frames = [rng.integers(0, 256, (64, 96, 3), dtype=np.uint8) for _ in range(12)]
+    names = ["H1"] * 6 + ["H2"] * 6
+    rec = hdloc.PlaceRecognizer().fit(frames, names)
+    assert rec.classes_ == ["H1", "H2"] and rec.labels_.tolist() == [0] * 6 + [1] * 6
+    assert [m.label for m in rec.match(frames)] == names
+    rec.save(tmp_path / "p.npz")
+    back = hdloc.PlaceRecognizer.load(tmp_path / "p.npz")
+    assert back.classes_ == ["H1", "H2"] and [m.label for m in back.match(frames)] == names
+    ints = hdloc.PlaceRecognizer().fit(frames, list(range(12)))
+    assert ints.classes_ is None and type(ints.match(frames[:1])[0].label) is int
+    with pytest.raises(hdloc.errors.InputError, match="one label per frame"):
+        hdloc.PlaceRecognizer().fit(frames, names[:5])

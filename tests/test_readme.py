@@ -43,7 +43,7 @@ def test_the_python_blocks_run(tmp_path, monkeypatch):
         exec(compile(block, f"README.md python block {k}", "exec"), namespace)
     assert namespace["model"].n_regions >= 1 and Path("model.npz").is_file()
     assert namespace["r"].region in range(namespace["model"].n_regions)
-    assert namespace["m"].label in set(namespace["labels"].tolist())
+    assert namespace["m"].label in set(namespace["train"].column("hallway"))  # a hallway's name
     assert namespace["nav"].observation_space.contains(namespace["nav"].reset(seed=0)[0])
     if later:
         pytest.importorskip("stable_baselines3")

@@ -115,7 +115,10 @@ def _add_evaluate(sub) -> None:
         help="a reference traversal (tour, image folder or video): match every frame of the TOURs to its frames",
     )
     c.add_argument(
-        "--tolerance", type=int, default=3, help="with --reference: query frame i is right on reference frames i±K"
+        "--tolerance",
+        type=int,
+        default=None,
+        help="with --reference: query frame i is right on reference frames i±K (default 3)",
     )
 
 
@@ -222,7 +225,7 @@ def _check_values(a) -> None:
 
     if getattr(a, "workers", 1) < 1:
         raise InputError(f"--workers must be >= 1; got {a.workers}")
-    if getattr(a, "tolerance", 0) < 0:
+    if (getattr(a, "tolerance", 0) or 0) < 0:
         raise InputError(f"--tolerance must be >= 0; got {a.tolerance}")
     if getattr(a, "seed", 0) < 0:
         raise InputError(f"--seed must be >= 0 (a random seed); got {a.seed}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -9,6 +10,7 @@ from .._core.errors import InputError
 from ..evaluation import metrics as ev
 from ..evaluation.scoring import scored
 from ..recognition.model import load_model
+from ..studies.tours import training_tour
 from ._common import METRICS_VERSION, OutputDir, check_size, open_tour, print_table, region_mapping, write_json
 from .recognize import recognize_tour
 
@@ -24,11 +26,7 @@ def cmd_evaluate(
     if report:
         OutputDir(report, force).check()  # refused before any work, not after it
     model = load_model(model_path)
-    trained = train_tour or (model.info_.trained_on or [None])[0]
-    if trained is None:
-        raise InputError(
-            "the model does not say which tour it was trained on; pass --train-tour to map its regions to hallways"
-        )
+    trained = training_tour(model, train_tour, "to map its regions to hallways")
     mapping = region_mapping(model, open_tour(trained, need_truth=True), by)
     out = {}
     for t in tours:
@@ -62,24 +60,37 @@ def cmd_evaluate(
 
 def _labels_csv(tour) -> list | None:
     """``labels.csv`` (``frame,label``) beside a folder's frames: the label of every frame, the
-    frame named by its index or its file name; ``None`` when there is none."""
+    frame named by its index or its file name; ``None`` when there is none. UTF-8 (a spreadsheet's
+    byte-order mark is fine); a frame given twice, a blank label, a frame not in the folder or a
+    frame without a label is refused, naming the line."""
     import csv
+    import io
 
     p = Path(tour.path) / "labels.csv" if Path(tour.path).is_dir() else None
     if p is None or not p.exists():
         return None
+    try:
+        text = p.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p} is not UTF-8 text (byte {exc.start}); save it as UTF-8 (CSV UTF-8)") from None
     names = [f.name for f in tour._files] if tour._files is not None else []
     out: list = [None] * len(tour)
-    with open(p, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows or not {"frame", "label"} <= set(rows[0]):
+    where: dict[int, int] = {}
+    rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    if not rows or not {"frame", "label"} <= {(k or "").strip() for k in rows[0]}:
         raise InputError(f"{p} must have the columns frame,label")
     for k, r in enumerate(rows, 2):
-        key = r["frame"].strip()
-        i = int(key) if key.isdigit() else (names.index(key) if key in names else None)
+        r = {(c or "").strip(): v for c, v in r.items()}
+        key, label = (r.get("frame") or "").strip(), (r.get("label") or "").strip()
+        i = int(key) if key.isascii() and key.isdigit() else (names.index(key) if key in names else None)
         if i is None or not 0 <= i < len(out):
             raise InputError(f"{p} line {k}: no frame {key!r} in {tour.path}")
-        out[i] = r["label"]
+        if not label:
+            raise InputError(f"{p} line {k}: frame {key!r} has a blank label")
+        if i in where:
+            raise InputError(f"{p} line {k}: frame {key!r} is given twice (also on line {where[i]})")
+        where[i] = k
+        out[i] = label
     missing = [i for i, v in enumerate(out) if v is None]
     if missing:
         raise InputError(f"{p} gives no label for {len(missing)} frame(s), the first {missing[0]}")
@@ -87,12 +98,19 @@ def _labels_csv(tour) -> list | None:
 
 
 def cmd_correspondence(
-    model_path: str | None, queries: Sequence[str], reference: str, tolerance: int, report: str | None, force: bool
+    model_path: str | None,
+    queries: Sequence[str],
+    reference: str,
+    tolerance: int | None,
+    report: str | None,
+    force: bool,
 ) -> dict:
     """``hdloc evaluate --reference REF QUERY...``: every method matches each query traversal's
     frames to the reference's (:mod:`hdloc.evaluation.correspondence`)."""
     from ..evaluation.correspondence import Correspondence, best_method, run_methods
 
+    tolerance_given = tolerance is not None
+    tolerance = 3 if tolerance is None else tolerance
     if tolerance < 0:
         raise InputError(f"--tolerance must be >= 0; got {tolerance}")
     rep = OutputDir(report, force) if report else None
@@ -115,8 +133,13 @@ def cmd_correspondence(
         truth = Correspondence(len(ref_frames), tolerance, ref_labels, q_labels)
         res = run_methods(ref_frames, list(tour.frames()), truth, model)
         best = best_method(res)
-        out[str(q)] = {"methods": res, "best": best}
+        caveats = truth.caveats(len(tour), res[best]["recall_at_1"])
+        if ref_labels is not None and tolerance_given:
+            caveats.insert(0, "--tolerance is not used: labels.csv says which frames are right")
+        out[str(q)] = {"methods": res, "best": best, "warnings": caveats}
         _print_correspondence(q, reference, res, best, tolerance if ref_labels is None else None)
+        for c in caveats:
+            print(f"warning: {c}", file=sys.stderr)
     if rep is not None:
         root = rep.prepare()
         try:

@@ -11,7 +11,7 @@ from .._core.errors import InputError
 from ..evaluation import metrics as ev
 from ..evaluation.novelty import novelty_truth
 from ..recognition.model import load_model
-from ..studies.tours import hard_objects, lookalike_column
+from ..studies.tours import hard_objects, lookalike_column, training_tour
 from ._common import (
     METRICS_VERSION,
     OutputDir,
@@ -122,12 +122,15 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
         print(f"loaded {monitor}")
     else:
         model = load_model(model_path)
-    trained = train_tour or (model.info_.trained_on or [None])[0]
-    if trained is None and monitor_path is None:
-        raise InputError(
-            "the model does not say which tour it was trained on; pass --train-tour (the monitor remembers that "
-            "tour's frames)"
-        )
+    if monitor_path is None or train_tour is not None or model.info_.trained_on:
+        try:
+            trained = training_tour(model, train_tour, "(the monitor remembers that tour's frames)")
+        except InputError:
+            if monitor_path is None:
+                raise
+            trained = None  # a saved monitor remembers the frames already
+    else:
+        trained = None
     train = check_size(open_tour(trained), trained, model) if trained is not None else None
     if monitor is None:
         t = time.perf_counter()

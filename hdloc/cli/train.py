@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -61,7 +62,7 @@ def cmd_train(
                     }
                 )
         model.update(tour.frames(), labels=lab, progress=True)
-    model.info_.trained_on = [str(t) for t in tours]
+    model.info_.trained_on = [os.path.abspath(t) for t in tours]  # found again from any directory
     if names:
         model.info_.region_names = list(names)
     if split:  # the splits renumber regions: the place memory is labelled by the final ones

@@ -40,6 +40,48 @@ class Correspondence:
             return self.query_labels[i] == self.ref_labels[j]
         return abs(min(i, self.n_reference - 1) - j) <= self.tolerance
 
+    def constant_score(self, n_query: int) -> float:
+        """The recall@1 of the best constant answer (the same reference frame for every query frame):
+        a method scoring no better than this has learned nothing about where it is."""
+        if n_query == 0 or self.n_reference == 0:
+            return 0.0
+        if self.ref_labels is not None:
+            q = list(self.query_labels)
+            return max(q.count(v) for v in set(self.ref_labels)) / n_query
+        t = np.minimum(np.arange(n_query), self.n_reference - 1)
+        lo = np.clip(t - self.tolerance, 0, self.n_reference - 1)
+        hi = np.clip(t + self.tolerance, 0, self.n_reference - 1)
+        cover = np.zeros(self.n_reference + 1, np.int64)  # frames k right for query i: lo_i..hi_i
+        np.add.at(cover, lo, 1)
+        np.add.at(cover, hi + 1, -1)
+        return float(np.cumsum(cover)[:-1].max() / n_query)
+
+    def caveats(self, n_query: int, best_recall: float | None = None) -> list[str]:
+        """Why a score on these traversals may mean little, one sentence each (none when it means
+        what it says): a reference shorter than the query, a tolerance that covers most of the
+        reference, labels that do not overlap, a constant answer scoring as well as the best method."""
+        out = []
+        if self.ref_labels is None:
+            if self.n_reference < n_query:
+                out.append(
+                    f"the reference has {self.n_reference} frames and the query {n_query}: query frames past the "
+                    "reference's end all count its last frame as right"
+                )
+            if 2 * self.tolerance + 1 >= self.n_reference / 2:
+                out.append(
+                    f"--tolerance {self.tolerance} makes {min(2 * self.tolerance + 1, self.n_reference)} of the "
+                    f"reference's {self.n_reference} frames right for each query frame"
+                )
+        else:
+            ref = set(self.ref_labels)
+            unknown = sum(v not in ref for v in self.query_labels)
+            if unknown:
+                out.append(f"{unknown} of {n_query} query labels occur nowhere in the reference: they cannot be right")
+        chance = self.constant_score(n_query)
+        if best_recall is not None and best_recall <= chance + 1e-9:
+            out.append(f"one constant answer would score recall@1 {chance:.3f}, as well as the best method")
+        return out
+
     def true_frame(self, i: int) -> int | None:
         """The reference frame query ``i`` corresponds to (the first of its label)."""
         if self.ref_labels is None:

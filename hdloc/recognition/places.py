@@ -16,13 +16,13 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import InputError
+from .._core.errors import InputError, InputTypeError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.sparse import postings
@@ -121,7 +121,7 @@ class PlaceMatch:
     frame: int
     tour: int
     tour_frame: int
-    label: int
+    label: Hashable
     confidence: float
     frame_confidence: float
     similarity: float
@@ -131,15 +131,16 @@ class PlaceMatch:
 class PlaceRecognizer:
     """Recognise places by remembered frames (see the module's docstring).
 
-    ``fit(frames, labels)`` remembers a tour (labels: any int per frame, e.g. the regions of a
-    :class:`~hdloc.LocationModel`, or hallway numbers; default 0); ``update(frames, labels=None)``
+    ``fit(frames, labels)`` remembers a tour (labels: any hashable per frame — the regions of a
+    :class:`~hdloc.LocationModel`, hallway names; default 0); ``update(frames, labels=None)``
     adds another — unlabelled, each frame takes the label of the place it is recognised as, so a
     further tour only adds what it saw and never averages anything away. ``step(frame)`` answers
     one frame of a stream (the filter remembers the stream; ``reset()`` starts a new one);
     ``match(frames)`` a whole sequence.
 
-    Fitted attributes: ``labels_`` (N,), ``tour_`` (N,) (which tour each remembered frame came
-    from), ``tour_frame_`` (N,), ``n_tours_``, ``frame_shape_``.
+    Fitted attributes: ``labels_`` (N,) int codes, ``classes_`` (the labels the codes stand for, or
+    None when they were ints), ``tour_`` (N,) (which tour each remembered frame came from),
+    ``tour_frame_`` (N,), ``n_tours_``, ``frame_shape_``.
     """
 
     _fitted_attribute = "labels_"  # None until fit: check_is_fitted reads it
@@ -149,6 +150,7 @@ class PlaceRecognizer:
         self.config = config or PlaceConfig()
         self._cells: dict = {}
         self.labels_: np.ndarray | None = None
+        self.classes_: list | None = None  # the labels given, when they were not ints
         self._warned = False
 
     # ------------------------------------------------------------------ fitting
@@ -210,12 +212,12 @@ class PlaceRecognizer:
     def _add_descs(self, descs: list, labels, first: bool) -> None:
         if not descs:
             raise InputError("PlaceRecognizer: the tour has no frames")
+        if first:
+            self.classes_ = None
         if labels is None:
             lab = np.zeros(len(descs), np.int64) if first else self.labels_[self.decode_descriptors(descs)]
         else:
-            lab = np.asarray(labels, np.int64)
-            if lab.shape != (len(descs),):
-                raise InputError(f"labels must have one int per frame ({len(descs)}); got shape {lab.shape}")
+            lab = self._codes(labels, len(descs), first)
         n_prev = 0 if first else len(self.labels_)
         tour = 0 if first else int(self.n_tours_)
         self._descs.extend(descs)
@@ -277,6 +279,30 @@ class PlaceRecognizer:
         check_is_fitted(self)
         return self._step_desc(self.describe(frame))
 
+    def _codes(self, labels, n: int, first: bool) -> np.ndarray:
+        """Labels as int codes: ints as given; any other hashable labels (strings, ...) numbered in
+        order of first appearance and kept in ``classes_``, which answers carry back."""
+        labels = list(labels)
+        if len(labels) != n:
+            raise InputError(f"labels must give one label per frame ({n}); got {len(labels)}")
+        ints = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in labels)
+        if ints and (first or self.classes_ is None):
+            return np.asarray(labels, np.int64)
+        if not first and self.classes_ is None:
+            raise InputError("labels must be ints like the first tour's (it was fitted with int labels)")
+        try:
+            known = {c: k for k, c in enumerate(self.classes_ or [])}
+            for v in labels:
+                if v not in known:
+                    known[v] = len(known)
+        except TypeError:
+            raise InputTypeError("labels must be hashable (ints, strings, ...)") from None
+        self.classes_ = list(known)
+        return np.array([known[v] for v in labels], np.int64)
+
+    def _label(self, code: int) -> Hashable:
+        return int(code) if self.classes_ is None else self.classes_[int(code)]
+
     def _step_desc(self, desc: PlaceDescriptor) -> PlaceMatch:
         sim = self.similarities(desc)
         cfg = self.config
@@ -307,7 +333,7 @@ class PlaceRecognizer:
             j,
             int(self.tour_[j]),
             int(self.tour_frame_[j]),
-            label,
+            self._label(label),
             conf_of(j),
             frame_conf,
             float(sim[j]),
@@ -355,6 +381,7 @@ class PlaceRecognizer:
             "config": self.config.to_dict(),
             "frame_shape": list(self.frame_shape_),
             "n_tours": int(self.n_tours_),
+            "classes": self.classes_,
         }
         arrays = dict(
             indptr=np.r_[0, np.cumsum([x.indices.size for x in d])].astype(np.int64),
@@ -370,8 +397,16 @@ class PlaceRecognizer:
         return {prefix + k: v for k, v in arrays.items()}
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the remembered frames as one ``.npz`` (no pickle) with a JSON header."""
+        """Write the remembered frames as one ``.npz`` (no pickle) with a JSON header; labels other
+        than ints must be strings (or numbers) to be saved."""
+        if self.classes_ is not None and not all(isinstance(c, (str, int, float)) for c in self.classes_):
+            raise InputTypeError("PlaceRecognizer.save keeps int, float or string labels; these are not")
         return save_npz_atomic(path, self.to_arrays())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> PlaceRecognizer:
+        """A recogniser written by :meth:`save` (checked; a bad file raises ``ModelFormatError``)."""
+        return load_places(path)
 
     def __repr__(self) -> str:
         if self.labels_ is None:
@@ -412,6 +447,10 @@ def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecogn
         rec.tour_ = a["tour"].astype(np.int64)
         rec.tour_frame_ = a["tour_frame"].astype(np.int64)
         rec.n_tours_ = int(meta["n_tours"])
+        classes = meta.get("classes")
+        if classes is not None and (not isinstance(classes, list) or len(classes) <= int(a["labels"].max(initial=-1))):
+            raise InputError("the header's classes do not cover the labels")
+        rec.classes_ = classes
         rec.frame_shape_ = tuple(int(v) for v in meta["frame_shape"])
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFormatError(f"{path} is not a valid place memory: {exc}") from exc

@@ -31,6 +31,22 @@ def open_tour(path: str | Path, need_truth: bool = False):
     return tour
 
 
+def training_tour(model, given, purpose: str) -> str:
+    """The tour ``model`` was trained on: ``given`` (``--train-tour``) or the one it recorded; a
+    recorded tour that is not there any more is refused with the hint to pass ``--train-tour``."""
+    if given is not None:
+        return given
+    trained = (model.info_.trained_on or [None])[0]
+    if trained is None:
+        raise InputError(f"the model does not say which tour it was trained on; pass --train-tour {purpose}")
+    if not Path(trained).exists():
+        raise InputError(
+            f"the model was trained on {trained}, which is not there (moved, or trained on another machine?); "
+            f"pass --train-tour with that tour {purpose}"
+        )
+    return trained
+
+
 def check_size(tour, name, model):
     """``tour``, when its frames are the size the model was trained on; else a clear error."""
     w, h = frame_size(tour)
