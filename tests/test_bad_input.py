@@ -405,7 +405,32 @@ CASES = {
         2,
         "is a file",
     ),
+    "novelty --report is --save-monitor": (
+        lambda sb: [
+            "novelty",
+            "--model",
+            f"{sb}/{M}",
+            f"{sb}/tour",
+            "--report",
+            f"{sb}/o",
+            "--save-monitor",
+            f"{sb}/o",
+        ],
+        2,
+        "name the same place",
+    ),
+    "novelty --save-monitor onto the user's folder": (
+        lambda sb: ["novelty", "--model", f"{sb}/{M}", f"{sb}/tour", "--save-monitor", _user_folder(sb), "--force"],
+        2,
+        "is not a saved monitor",
+    ),
 }
+
+
+def _user_folder(sb: Path) -> str:
+    (sb / "mine").mkdir()
+    (sb / "mine" / "notes.txt").write_text("keep")
+    return str(sb / "mine")
 
 
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))

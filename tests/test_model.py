@@ -1,5 +1,7 @@
 """The location model on a small rendered tour: training, recognition, update, persistence."""
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -258,3 +260,23 @@ def test_fit_is_the_estimator_form_of_training(tour, model):
     np.testing.assert_array_equal(again.borders_, model.borders_)
     with pytest.raises(TypeError, match="LocationConfig"):
         hdloc.LocationModel("thesis")
+
+
+def test_grey_footage_trains_with_a_warning(rng):
+    """#41: grey frames gave a 1-percept, 1-region model without a word."""
+    import warnings
+
+    grey = [np.repeat(rng.integers(0, 256, (96, 128, 1), dtype=np.uint8), 3, axis=2) for _ in range(40)]
+    cfg = hdloc.LocationConfig(percepts=hdloc.PerceptConfig(thin=False, k=8, min_cluster_size=0.01))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = hdloc.train_location_model(grey, cfg)
+    assert model.n_percepts < 3
+    assert any(issubclass(w.category, hdloc.GreyFootageWarning) and "no colour" in str(w.message) for w in caught)
+
+
+def test_fit_places_refuses_frames_of_another_size(world_model):
+    model, frames = world_model
+    m = copy.deepcopy(model)
+    with pytest.raises(hdloc.IncompatibleFramesError, match="frames\\[0\\]"):
+        m.fit_places([f[: f.shape[0] // 2] for f in frames[:10]])

@@ -227,3 +227,15 @@ def test_sweep_interrupted_and_resumed(tmp_path):
         row = rows[cell_file(config, cell).name]
         assert _results(run_cell(solo, cell)) == _results(row), cell
     assert sum(r["labels"] > 1 for r in rows.values()) >= 4  # the tours cross hallways: accuracy means something
+
+
+def test_checking_many_worlds_shows_its_progress(capsys):
+    """#41: ``--worlds procedural-1..100000`` printed nothing while every world was checked."""
+    from hdloc.studies.sweep.cells import SweepConfig, parse_worlds
+    from hdloc.studies.sweep.runner import _check_tours
+
+    config = SweepConfig(worlds=parse_worlds("procedural-1..25"), train_days=("sunny",), test_days=("cloudy",))
+    _check_tours(config, config.cells(), progress=True)
+    assert "checking the worlds" in capsys.readouterr().err
+    _check_tours(config, config.cells()[:3], progress=True)  # a few: no bar
+    assert "checking the worlds" not in capsys.readouterr().err

@@ -43,8 +43,17 @@ def cmd_novelty(
     after each tour the trained regions it shows should be two are split
     (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route)."""
     check_new_file(save_model, force)
-    if save_monitor is not None and Path(save_monitor).exists() and not force:
-        raise InputError(f"{save_monitor} exists; pass --force to overwrite it")
+    outputs = {"--report": report, "--save-model": save_model, "--save-monitor": save_monitor}
+    given = [(flag, Path(p).resolve()) for flag, p in outputs.items() if p is not None]
+    for i, (fa, pa) in enumerate(given):  # every output against every other, before any work
+        for fb, pb in given[i + 1 :]:
+            if pa == pb or pa in pb.parents or pb in pa.parents:
+                raise InputError(f"{fa} and {fb} name the same place ({pa} and {pb}): give each its own")
+    if save_monitor is not None and Path(save_monitor).exists():
+        if not force:
+            raise InputError(f"{save_monitor} exists; pass --force to overwrite it")
+        if not (Path(save_monitor) / "monitor.json").is_file():
+            raise InputError(f"{save_monitor} exists and is not a saved monitor; --force replaces only a saved monitor")
     rep = OutputDir(report, force) if report else None
     if rep is not None:
         rep.check()

@@ -75,6 +75,17 @@ class LocationModel:
         arguments are those of :func:`~hdloc.train_location_model`."""
         state, feats = learn_state(self.config, frames, seed, threads, progress, regions, segmenter)
         self._adopt(state)
+        if self.n_percepts < 3:
+            import warnings
+
+            from .places import GreyFootageWarning
+
+            warnings.warn(
+                f"the model learned {self.n_percepts} percept(s) and {self.n_regions} region(s): the frames show "
+                "almost no colour (grey footage?), and the thesis's method tells places apart by colour",
+                GreyFootageWarning,
+                stacklevel=3,
+            )
         self.places_ = None  # a place memory of an earlier fit would be of other frames
         self.calibrate(feats, threads=threads)
         return self
@@ -132,6 +143,8 @@ class LocationModel:
 
         check_is_fitted(self)
         frames = list(frames) if not isinstance(frames, list) else frames
+        for k, f in enumerate(frames):  # the place memory answers for this model's frames only
+            check_frame_size(check_frame(f, f"frames[{k}]").shape, self.frame_shape_, f"frames[{k}]")
         self.places_ = PlaceRecognizer(config).fit(frames, list(self.training_regions(len(frames))), progress)
         return self
 

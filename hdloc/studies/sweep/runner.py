@@ -31,7 +31,7 @@ def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
     ``status`` ``"failed"`` and its ``error``."""
     ray = _import_ray()
     cells = config.cells()
-    _check_tours(config, cells)
+    _check_tours(config, cells, progress)
     resume = _check_out(config)  # nothing is written before Ray is up: a bad address leaves no trace
     rows = {c: _finished(config, c) if resume else None for c in cells}
     todo = [c for c in cells if rows[c] is None]
@@ -64,10 +64,14 @@ def _import_ray():
     return ray
 
 
-def _check_tours(config: SweepConfig, cells: list[Cell]) -> None:
-    """Every cell's tours can be made (names, days, sizes, frames), before any work."""
+def _check_tours(config: SweepConfig, cells: list[Cell], progress: bool = False) -> None:
+    """Every cell's tours can be made (names, days, sizes, frames), before any work; with a bar
+    when there are many worlds to check (each builds its plan)."""
+    from tqdm.auto import tqdm
+
     seen: set = set()
-    for c in cells:
+    many = len({c.world for c in cells}) > 20
+    for c in tqdm(cells, desc="checking the worlds", unit="cell", disable=not (progress and many), leave=False):
         for spec in tour_specs(config, c):  # TourSpec checks the world, the day, the size and the camera
             if spec.world in seen:
                 continue
