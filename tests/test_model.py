@@ -272,7 +272,7 @@ def test_grey_footage_trains_with_a_warning(rng):
         warnings.simplefilter("always")
         model = hdloc.train_location_model(grey, cfg)
     assert model.n_percepts < 3
-    assert any(issubclass(w.category, hdloc.GreyFootageWarning) and "no colour" in str(w.message) for w in caught)
+    assert any(issubclass(w.category, hdloc.GreyFootageWarning) and "too few to tell" in str(w.message) for w in caught)
 
 
 def test_fit_places_refuses_frames_of_another_size(world_model):

@@ -81,8 +81,8 @@ class LocationModel:
             from .places import GreyFootageWarning
 
             warnings.warn(
-                f"the model learned {self.n_percepts} percept(s) and {self.n_regions} region(s): the frames show "
-                "almost no colour (grey footage?), and the thesis's method tells places apart by colour",
+                f"the model learned only {self.n_percepts} percept(s) and {self.n_regions} region(s), too few to tell "
+                "places apart: are the frames grey or nearly uniform? The thesis's method tells places apart by colour",
                 GreyFootageWarning,
                 stacklevel=3,
             )
