@@ -7,17 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SpecError
+from ..plan.fittings import FIXTURE_CLASSES, Part, plan_details
+from ..plan.floorplan import CONCRETE, STEEL, FloorPlan, WallStyle
+from ..plan.layout import CELL, Layout
+from ..plan.objects import OBJECT_KINDS, POSTERS, ObjectPlacement
+from ..render.backend import check_gl_variable
 from .fitting_materials import add_materials, proud
 from .geometry import quat_from_axes, wall_quat
 from .lift import build_lift
 from .planes import WholePlane, add_copies
 from .stairs import build_stairs, shaft_base
-from ..plan.fittings import FIXTURE_CLASSES, Part, plan_details
-from ..errors import SpecError
-from ..plan.layout import CELL, Layout
-from ..plan.objects import OBJECT_KINDS, POSTERS, ObjectPlacement
-from ..plan.floorplan import CONCRETE, STEEL, FloorPlan, WallStyle
-from ..render.backend import check_gl_variable
 from .textures import (
     add_grain,
     add_wear,
@@ -57,8 +57,6 @@ class LightSource:
 WEAR = {"wall": (24, 4), "floor": (40, 8), "ceiling": (0, 3)}
 """Scuffs and stains per texture repeat with the fittings: walls are marked by shoes, carts and
 hands, floors by heels and spills, ceilings only by water stains."""
-
-
 
 
 class Builder:
@@ -432,7 +430,8 @@ class Builder:
                 self.geom("fixture", f"fixture{k}", t, size, (fx + off[0], fy + off[1], off[2]), rgba=rgba)
 
     def details(self, layout: Layout) -> None:
-        """The plan's fittings (:func:`sim_worlds.plan.fittings.plan_details`): their materials, one box geom per part."""
+        """The plan's fittings (:func:`sim_worlds.plan.fittings.plan_details`): their materials, one box
+        geom per part."""
         parts, info = plan_details(layout, self.details_rng)
         add_materials(self, info)
         for k, p in enumerate(parts):

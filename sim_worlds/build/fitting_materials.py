@@ -18,7 +18,8 @@ from .textures import (
 
 
 def add_materials(b, info: dict) -> None:
-    """Every material the fittings of ``info`` (:func:`sim_worlds.plan.fittings.plan_details`) use, on the builder ``b``."""
+    """Every material the fittings of ``info`` (:func:`sim_worlds.plan.fittings.plan_details`) use, on
+    the builder ``b``."""
     rng = b.details_rng
     flat = {
         "door_frame": ((0.45, 0.46, 0.48, 1), 0.4),

@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..plan.layout import CELL, Layout
 from ..plan.floorplan import Room, door_side
+from ..plan.layout import CELL, Layout
+from .geometry import wall_quat
 from .textures import plate_texture
-from .geometry import quat_from_axes, wall_quat
 
 LEAF_HEIGHT = 2.1  # m
 CAR_CEILING = 2.4  # m, the car's own ceiling under the storey's
@@ -41,7 +41,6 @@ def door_gap(layout: Layout, room: Room, out: np.ndarray, t: np.ndarray) -> tupl
 def build_lift(b, layout: Layout, room: Room, lamp_mat: str, level: int) -> None:
     """Add the lift whose car is ``room`` to the builder ``b`` (a :class:`.builder.Builder`)."""
     import mujoco
-
 
     box = mujoco.mjtGeom.mjGEOM_BOX
     out = np.array(door_side(room.rect, room.door), float)

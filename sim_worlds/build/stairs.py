@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lift import LEAF_HEIGHT, door_gap
-from ..plan.layout import Layout
 from ..plan.floorplan import Room, Stair, door_side
+from ..plan.layout import Layout
 from .geometry import quat_from_axes, wall_quat
+from .lift import LEAF_HEIGHT, door_gap
 
 RISER = 0.18  # m, a step's rise (the flight's step count is the storey height over it)
 

@@ -12,16 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .builder import Builder, CameraSpec
-from .geometry import quat_from_axes
-from ..plan.grid import GEOM_KINDS
-from .planes import cover
-from ..plan.days import Day, get_day
 from ..errors import SpecError
+from ..plan.days import Day, get_day
+from ..plan.floorplan import FloorPlan
+from ..plan.grid import GEOM_KINDS
 from ..plan.layout import CELL, Layout
 from ..plan.objects import ObjectPlacement
-from ..plan.floorplan import FloorPlan
 from ..render.backend import check_gl_variable
+from .builder import Builder, CameraSpec
+from .geometry import quat_from_axes
+from .planes import cover
 
 check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
 import mujoco  # noqa: E402
