@@ -13,8 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from hdloc._core.errors import HdlocError
 from hdloc.cli import main
+from hdloc.errors import HdlocError
 from hdloc.studies.reports.sweep import summarise, write_results
 from hdloc.studies.sweep import Cell, SweepConfig, cell_file, parse_days, parse_worlds, run_cell, run_sweep, tour_specs
 

@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["atomic_open", "write_text_atomic", "write_bytes_atomic", "watch_writes", "unwatch_writes"]
 

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ModelFormatError
 from .atomic import atomic_open
-from .errors import ModelFormatError
 
 __all__ = ["save_npz_atomic", "load_npz"]
 

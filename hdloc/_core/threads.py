@@ -13,7 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["THREADS", "pool", "set_threads", "split_by_work"]
 

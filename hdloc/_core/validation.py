@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import IncompatibleFramesError, InputError, InputTypeError, NotFittedError
+from ..errors import IncompatibleFramesError, InputError, InputTypeError, NotFittedError
 
 
 def describe(x: Any) -> str:

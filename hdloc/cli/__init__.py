@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .._core.errors import InputError
+from ..errors import InputError
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -209,7 +209,7 @@ def _run(argv: list[str]) -> int:
 def _user_errors() -> tuple[type[BaseException], ...]:
     """Bad input (reported as one line, exit code 2), as opposed to bugs (a traceback): hdloc's own
     errors, sim_worlds' input errors when it is loaded, and files that are missing or in the way."""
-    from .._core.errors import HdlocError
+    from ..errors import HdlocError
 
     errors: tuple = (HdlocError, FileExistsError, FileNotFoundError, NotADirectoryError, IsADirectoryError)
     errors += (PermissionError,)

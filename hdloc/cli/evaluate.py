@@ -6,7 +6,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .._core.errors import InputError
+from ..errors import InputError
 from ..evaluation import metrics as ev
 from ..evaluation.scoring import scored
 from ..recognition.model import load_model

@@ -6,8 +6,8 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from .._core.errors import InputError
 from ..config import LocationConfig
+from ..errors import InputError
 from ..recognition.model import train_location_model
 from ._common import check_new_file, check_size, frame_size, open_tour
 

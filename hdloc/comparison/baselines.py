@@ -21,7 +21,7 @@ from collections import deque
 import cv2
 import numpy as np
 
-from .._core.errors import InputError
+from ..errors import InputError
 
 __all__ = ["GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
 

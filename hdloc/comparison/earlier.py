@@ -13,9 +13,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._core.errors import InputError
 from .._core.sparse import nearest_rows, postings, row_index
 from .._core.units import chord_distance
+from ..errors import InputError
 from ..features.extract import PatchFeatures, csr_rows
 from ..percepts._kernels import nearest_other_dot
 from ..percepts.learning import stack_features

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
+from ..errors import InputError, InputTypeError
 from ._common import EXPOSURES, MERGE_RULES, WHITE_BALANCE, from_dict
 from .memory import IndexConfig
 from .novelty import MONITOR_CONFIG, MonitorConfig, NoveltyConfig

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from .._core.errors import InputError
+from ..errors import InputError
 
 WHITE_BALANCE = (None, "grey_world", "shades_of_grey")
 EXPOSURES = (None, "mean", "equalize")

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError
 from .._core.validation import check_fraction, check_positive_int, describe
+from ..errors import InputError, InputTypeError
 from ._common import WHITE_BALANCE, from_dict
 
 __all__ = ["PlaceConfig", "SEQUENCE_FILTERS"]

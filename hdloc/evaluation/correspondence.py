@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._core.errors import InputError
+from ..errors import InputError
 
 
 @dataclass(frozen=True)

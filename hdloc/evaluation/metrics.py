@@ -9,7 +9,7 @@ from collections.abc import Hashable, Sequence
 
 import numpy as np
 
-from .._core.errors import InputError
+from ..errors import InputError
 
 __all__ = [
     "map_regions",

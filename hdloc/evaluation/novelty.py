@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._core.errors import InputError
+from ..errors import InputError
 from . import metrics as ev
 
 #: an untrained stretch shorter than this is not judged (too short for the thesis's region criteria)

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .._core.errors import InputError
 from ..config import FeatureConfig
+from ..errors import InputError
 from ..features import FeatureExtractor
 
 __all__ = [

@@ -8,9 +8,9 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from .._core.errors import InputTypeError
 from .._core.validation import check_frame, describe
 from ..config import FeatureConfig
+from ..errors import InputTypeError
 from ._kernels import bin_codes, patch_histograms
 from .colour import equalize_value, prepare_rgb
 

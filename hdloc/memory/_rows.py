@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._core.errors import InputError
+from ..errors import InputError
 from ._kernels import l1_to_rows
 
 

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as show_progress
 from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
 from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
+from ..errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
 from ._kernels import dtw_alignment, kept_postings
 from ._rows import Rows

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError, ModelFormatError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress
 from .._core.sparse import RowIndex, row_index, stack_csr
@@ -31,6 +30,7 @@ from .._core.units import eq56_terms as _eq56
 from .._core.validation import check_is_fitted
 from ..config import FeatureConfig
 from ..config.memory import IndexConfig
+from ..errors import InputError, InputTypeError, ModelFormatError
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.learning import stack_features
 from ._index import assign_lists, learn_centroids

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .._core.errors import InputError, NotFittedError
 from .._core.units import THESIS_GRID, THESIS_PATCHES, scale_to_grid
 from ..config.novelty import NoveltyConfig
+from ..errors import InputError, NotFittedError
 
 __all__ = [
     "NoveltyConfig",

@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from .._core.progress import progress as show_progress
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import FeatureConfig
 from ..config.novelty import MONITOR_CONFIG, MonitorConfig
+from ..errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from ..memory.frames import FrameMatch, FrameMemory, FrameTracker, bright_cells
 from ..memory.patches import PatchMemory
 from ..regions.splits import SplitCandidate, find_split_candidates

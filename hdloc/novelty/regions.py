@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError, NotFittedError
+from ..errors import InputError, InputTypeError, NotFittedError
 
 __all__ = ["NovelRegionDetector", "NovelRegionEvent"]
 

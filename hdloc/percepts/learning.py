@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._core.errors import InputError
 from .._core.sparse import postings
 from .._core.units import chord_distance
 from ..config import MERGE_RULES, PerceptConfig
+from ..errors import InputError
 from ..features.extract import PatchFeatures
 from ._kernels import kmeans_assign, kmeans_sums, nearest_other_dot
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from .._core import threads
-from .._core.errors import InputError, InputTypeError
 from .._core.units import chord_distance
 from .._core.validation import check_means, describe
+from ..errors import InputError, InputTypeError
 from ..features.extract import PatchFeatures
 from ._kernels import label_sums, nearest_mean
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from .._core.errors import InputError
+from ..errors import InputError
 
 __all__ = ["ModelInfo"]
 

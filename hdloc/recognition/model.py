@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import IncompatibleFramesError, InputError, InputTypeError
 from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.units import chord_distance, eq56_terms
 from .._core.validation import check_frame, check_frame_size, check_is_fitted, describe
 from ..config import LocationConfig
+from ..errors import IncompatibleFramesError, InputError, InputTypeError
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import discover_regions

@@ -9,9 +9,9 @@ import os
 
 import numpy as np
 
-from .._core.errors import ModelFormatError
 from .._core.npz import load_npz
 from ..config import LocationConfig
+from ..errors import ModelFormatError
 from .info import ModelInfo
 from .state import FORMAT_VERSION, ModelState
 

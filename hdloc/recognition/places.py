@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import InputError, InputTypeError
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.sparse import postings
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
+from ..errors import InputError, InputTypeError
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
 
@@ -426,7 +426,7 @@ def load_places(path: str | os.PathLike) -> PlaceRecognizer:
 def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecognizer:
     """A :class:`PlaceRecognizer` from :meth:`PlaceRecognizer.to_arrays` (checked; ``path`` names
     the file in errors)."""
-    from .._core.errors import ModelFormatError
+    from ..errors import ModelFormatError
 
     a = {k: arrays[prefix + k] for k in ARRAYS}
     try:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._core.errors import InputTypeError
+from ..errors import InputTypeError
 from .results import Recognition
 
 if TYPE_CHECKING:

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._core.errors import IncompatibleFramesError, InputError, InputTypeError
 from .._core.progress import progress as _progress
 from .._core.validation import check_frame
 from ..config import LocationConfig
+from ..errors import IncompatibleFramesError, InputError, InputTypeError
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts._kernels import label_sums
 from ..percepts.learning import learn_percepts

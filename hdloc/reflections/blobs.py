@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .._core.errors import InputError
 from .._core.units import FEET, THESIS_GRID, scale_to_grid
+from ..errors import InputError
 
 __all__ = [
     "Blob",

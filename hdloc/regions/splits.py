@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._core.errors import InputError
+from ..errors import InputError
 from ..features.extract import PatchFeatures
 from .change import discover_regions
 

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._core.errors import InputError
 from ..config import LocationConfig, PlaceConfig, RecognitionConfig
+from ..errors import InputError
 from ..evaluation import metrics as ev
 from ..evaluation.metrics import region_mapping
 from ..evaluation.scoring import score_features

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .._core.atomic import unwatch_writes, watch_writes, write_text_atomic
-from .._core.errors import InputError, InputTypeError
+from ..errors import InputError, InputTypeError
 
 __all__ = ["METRICS_VERSION", "MANIFEST", "OutputDir", "check_new_file", "write_json"]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .._core.errors import InputError
 from .._core.validation import check_frame_size
+from ..errors import InputError
 
 __all__ = ["sim_worlds", "open_tour", "check_size", "frame_size", "lookalike_column", "hard_objects"]
 

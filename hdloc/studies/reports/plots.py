@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..._core.atomic import atomic_open, write_bytes_atomic, write_text_atomic
-from ..._core.errors import InputError, MissingDependencyError
+from ...errors import InputError, MissingDependencyError
 
 __all__ = [
     "percept_colours",

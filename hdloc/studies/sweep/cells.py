@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..._core.errors import InputError
+from ...errors import InputError
 from ..tours import sim_worlds as _sim
 
 __all__ = [

@@ -12,7 +12,7 @@ import time
 import uuid
 from pathlib import Path
 
-from ..._core.errors import InputError, MissingDependencyError
+from ...errors import InputError, MissingDependencyError
 from ..outputs import OutputDir, write_json
 from ..tours import sim_worlds as _sim
 from .cells import Cell, SweepConfig, cell_file, run_cell, timed_tour, tour_path, tour_specs
