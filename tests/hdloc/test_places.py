@@ -192,7 +192,7 @@ def test_bad_settings_and_frames_are_refused(rng):
     assert dataclasses.replace(PlaceConfig(), cells=[2, 2]).cells == (2, 2)
 
 
-GP = __import__("pathlib").Path(__file__).parent / "data" / "gardens_point"
+GP = __import__("pathlib").Path(__file__).parents[1] / "data" / "gardens_point"
 
 
 def test_real_footage_pair_is_matched_frame_for_frame():

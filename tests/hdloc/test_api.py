@@ -45,7 +45,7 @@ def test_each_stage_is_public_in_its_subpackage():
 
 
 def test_the_readme_touches_no_private_name():
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     code = "\n".join(re.findall(r"```python\n(.*?)```", text, re.S))
     assert code
     assert not re.findall(r"\bhdloc(?:\.\w+)*\._\w+", code)
@@ -58,7 +58,7 @@ def test_the_package_list_ships_every_subpackage():
     import fnmatch
     import tomllib
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     include = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
     folders = {
         ".".join(p.parent.relative_to(root).parts)
