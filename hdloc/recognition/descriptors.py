@@ -86,10 +86,13 @@ class PlaceDescriptor:
     saturation: float
 
 
-def describe_place(frame: np.ndarray, config: PlaceConfig | None = None, _cache: dict | None = None) -> PlaceDescriptor:
-    """The :class:`PlaceDescriptor` of an RGB uint8 frame."""
+def describe_place(
+    frame: np.ndarray, config: PlaceConfig | None = None, _cache: dict | None = None, checked: bool = False
+) -> PlaceDescriptor:
+    """The :class:`PlaceDescriptor` of an RGB uint8 frame (``checked``: the caller has checked it)."""
     config = config or PlaceConfig()
-    frame = check_frame(frame)
+    if not checked:
+        frame = check_frame(frame)
     hsv = prepare_hsv(frame, config)
     cache = {} if _cache is None else _cache
     key = (hsv.shape[:2], threading.get_ident())  # the buffers are per thread

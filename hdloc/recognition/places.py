@@ -161,7 +161,7 @@ class PlaceRecognizer:
         shape = getattr(self, "frame_shape_", None)
         if shape is not None:
             check_frame_size(frame.shape, shape, against="the PlaceRecognizer remembers")
-        return describe_place(frame, self.config, self._cells)
+        return describe_place(frame, self.config, self._cells, checked=True)
 
     def fit(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
         """Remember one tour (forgetting any earlier). Returns ``self``."""
@@ -204,9 +204,10 @@ class PlaceRecognizer:
     def _add(self, frames, labels, progress: bool, first: bool) -> None:
         descs = []
         for f in _progress(frames, progress, "remember places"):
+            d = self.describe(f)  # checks the frame, and its size against the first frame's
             if self.frame_shape_ is None:
-                self.frame_shape_ = tuple(check_frame(f).shape[:2])
-            descs.append(self.describe(f))
+                self.frame_shape_ = tuple(f.shape[:2])
+            descs.append(d)
         self._add_descs(descs, labels, first)
 
     def _add_descs(self, descs: list, labels, first: bool) -> None:

@@ -248,3 +248,23 @@ def test_any_hashable_labels_come_back_and_survive_saving(tmp_path):
     assert ints.classes_ is None and type(ints.match(frames[:1])[0].label) is int
     with pytest.raises(hdloc.errors.InputError, match="one label per frame"):
         hdloc.PlaceRecognizer().fit(frames, names[:5])
+
+
+def test_a_frame_is_checked_once_on_its_way_in(monkeypatch):
+    """#39: ``fit`` checked each frame three times (fit, describe, describe_place)."""
+    from hdloc.recognition import descriptors as D
+
+    calls = []
+    real = P.check_frame
+
+    def counting(frame, *args, **kwargs):
+        calls.append(1)
+        return real(frame, *args, **kwargs)
+
+    monkeypatch.setattr(P, "check_frame", counting)
+    monkeypatch.setattr(D, "check_frame", counting)
+    frames = [np.full((64, 96, 3), v, np.uint8) for v in (10, 120, 240)]
+    rec = P.PlaceRecognizer().fit(frames)
+    assert len(calls) == 3
+    with pytest.raises(hdloc.IncompatibleFramesError):
+        rec.update([frames[0], np.zeros((32, 48, 3), np.uint8)])
