@@ -258,7 +258,7 @@ def test_novelty_splits_the_region_a_sunny_tour_cuts(tmp_path, capsys):
     """Trained on a cloudy drive of H1 and the first half of H2, whose curve hides the border the
     sunlit stretch gives a sunny drive: ``--split`` cuts that region, names the piece by its hallway
     and the saved model keeps it; training on both tours with ``--split`` makes the same cut. On the
-    plain world (``--no-details``), as ``tests/hdloc/test_splits.py``: with the fittings, training on both
+    plain world (``--no-details``), as ``tests/library/test_splits.py``: with the fittings, training on both
     tours cuts twice. The setting is ``--percepts components``: under the thesis's setting the front
     end's grey world takes the sunlight's colour away, the sunny tour's curve has no border the cloudy
     one lacks, and there is nothing to split (``benchmarks/bench_split.py``)."""

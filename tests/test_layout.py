@@ -155,3 +155,10 @@ def test_a_moved_hdloc_module_says_where_it_went(old):
         importlib.import_module(old)
     head = next(o for o in hdloc.MOVED_MODULES if old == o or old.startswith(o + "."))
     assert str(caught.value) == f"{head} moved to {hdloc.MOVED_MODULES[head]}"  # the parent is imported first
+
+
+def test_no_test_folder_shadows_a_package():
+    """A folder ``tests/sim_worlds/`` is a namespace package that ``conftest.py``'s path entry puts
+    before the installed one: ``import sim_worlds`` then found the tests (a clean clone's CI failed)."""
+    folders = {p.name for p in (ROOT / "tests").iterdir() if p.is_dir()}
+    assert folders.isdisjoint({"hdloc", "sim_worlds", "envs", "benchmarks"})

@@ -168,7 +168,7 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
     """On the plain world the thesis describes. With the fittings, the patch memory alone finds a
     6-cell false object on frame 30 of this drive, with or without the chair (a fitting seen at
     another angle), and a chair coloured like the doors' wood is not novel in colour; the monitor's
-    tests run on the fittings (tests/hdloc/test_monitor.py)."""
+    tests run on the fittings (tests/library/test_monitor.py)."""
     from sim_worlds import ObjectPlacement
 
     model, frames = plain_world_model
