@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -167,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
     try:
         {"tour": _tour, "map": _map, "list": _list}[a.cmd](a)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
     except KeyboardInterrupt:
         if a.cmd == "tour":
             print(f"interrupted; continue the tour with the same options and --resume --out {a.out}", file=sys.stderr)
@@ -176,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
     except user_errors() as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `... list | head`: the reader has gone, which is no error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 0
     return 0
 
 

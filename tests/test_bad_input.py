@@ -5,6 +5,7 @@ words, no traceback, and that nothing outside what the command writes changed.""
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -678,3 +679,13 @@ def test_a_model_finds_its_training_tour_from_another_directory(base, tmp_path, 
     err = capsys.readouterr().err
     assert "which is not there" in err and "--train-tour" in err and len(err.strip().splitlines()) == 1
     assert main(["evaluate", "--model", "work/m.npz", "work/moved", "--train-tour", "work/moved"]) == 0
+
+
+def test_a_closed_pipe_is_not_an_error(tmp_path):
+    """``python -m sim_worlds list | head -1``: a BrokenPipeError traceback before. The reader closes
+    its end before the command writes, so the write always meets a closed pipe."""
+    r, w = os.pipe()
+    os.close(r)
+    proc = subprocess.run([sys.executable, "-m", "sim_worlds", "list"], stdout=w, stderr=subprocess.PIPE, text=True)
+    os.close(w)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr

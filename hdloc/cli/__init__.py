@@ -197,12 +197,18 @@ def _run(argv: list[str]) -> int:
         import importlib
 
         importlib.import_module(f".{a.cmd}", __name__).run(a)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
     except KeyboardInterrupt:
         print("interrupted; run the command again (with --force to replace what it had written)", file=sys.stderr)
         return 130
     except _user_errors() as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `hdloc recognize ... | head`: the reader has gone, which is no error of ours
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 0
     return 0
 
 
