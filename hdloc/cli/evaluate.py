@@ -10,7 +10,7 @@ from ..errors import InputError
 from ..evaluation import metrics as ev
 from ..evaluation.scoring import scored
 from ..recognition.model import load_model
-from ..studies.tours import training_tour
+from ..studies.tours import read_labels_csv, training_tour
 from ._common import METRICS_VERSION, OutputDir, check_size, open_tour, print_table, region_mapping, write_json
 from .recognize import recognize_tour
 
@@ -59,42 +59,12 @@ def cmd_evaluate(
 
 
 def _labels_csv(tour) -> list | None:
-    """``labels.csv`` (``frame,label``) beside a folder's frames: the label of every frame, the
-    frame named by its index or its file name; ``None`` when there is none. UTF-8 (a spreadsheet's
-    byte-order mark is fine); a frame given twice, a blank label, a frame not in the folder or a
-    frame without a label is refused, naming the line."""
-    import csv
-    import io
-
+    """``labels.csv`` beside a folder's frames (:func:`~hdloc.studies.tours.read_labels_csv`), or ``None``."""
     p = Path(tour.path) / "labels.csv" if Path(tour.path).is_dir() else None
     if p is None or not p.exists():
         return None
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{p} is not UTF-8 text (byte {exc.start}); save it as UTF-8 (CSV UTF-8)") from None
     names = [f.name for f in tour._files] if tour._files is not None else []
-    out: list = [None] * len(tour)
-    where: dict[int, int] = {}
-    rows = list(csv.DictReader(io.StringIO(text, newline="")))
-    if not rows or not {"frame", "label"} <= {(k or "").strip() for k in rows[0]}:
-        raise InputError(f"{p} must have the columns frame,label")
-    for k, r in enumerate(rows, 2):
-        r = {(c or "").strip(): v for c, v in r.items()}
-        key, label = (r.get("frame") or "").strip(), (r.get("label") or "").strip()
-        i = int(key) if key.isascii() and key.isdigit() else (names.index(key) if key in names else None)
-        if i is None or not 0 <= i < len(out):
-            raise InputError(f"{p} line {k}: no frame {key!r} in {tour.path}")
-        if not label:
-            raise InputError(f"{p} line {k}: frame {key!r} has a blank label")
-        if i in where:
-            raise InputError(f"{p} line {k}: frame {key!r} is given twice (also on line {where[i]})")
-        where[i] = k
-        out[i] = label
-    missing = [i for i, v in enumerate(out) if v is None]
-    if missing:
-        raise InputError(f"{p} gives no label for {len(missing)} frame(s), the first {missing[0]}")
-    return out
+    return read_labels_csv(p, names, len(tour), tour.path)
 
 
 def cmd_correspondence(

@@ -95,3 +95,45 @@ def hard_objects(tour) -> dict:
         if isinstance(o, dict) and o.get("kind") in HARD_FOR_COLOUR:
             out[int(o["object_id"]) if o.get("object_id") is not None else k] = o["kind"]
     return out
+
+
+def read_labels_csv(path: str | Path, names: list[str], n: int, folder="the folder") -> list[str]:
+    """The label of each of ``n`` frames from a ``frame,label`` CSV, a frame named by its index or by
+    its file name (``names``). UTF-8, a spreadsheet's byte-order mark allowed; labels and names are
+    stripped. A file that is not UTF-8, lacks the columns, names a frame twice or one not there, gives a
+    blank label or leaves a frame without one raises :class:`InputError` naming the line."""
+    import csv
+    import io
+
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p} is not UTF-8 text (byte {exc.start}); save it as UTF-8 (CSV UTF-8)") from None
+    if "\x00" in text:
+        raise InputError(f"{p} holds NUL bytes: it is not a CSV text file")
+    index = {name: i for i, name in enumerate(names)}
+    out: list = [None] * n
+    where: dict[int, int] = {}
+    try:
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise InputError(f"{p} is not a readable CSV file: {exc}") from None
+    if not rows or not {"frame", "label"} <= {(k or "").strip() for k in rows[0]}:
+        raise InputError(f"{p} must have the columns frame,label")
+    for k, r in enumerate(rows, 2):
+        r = {(c or "").strip(): v for c, v in r.items() if isinstance(c, str)}
+        key, label = (r.get("frame") or "").strip(), (r.get("label") or "").strip()
+        i = int(key) if key.isascii() and key.isdigit() else index.get(key)
+        if i is None or not 0 <= i < n:
+            raise InputError(f"{p} line {k}: no frame {key!r} in {folder}")
+        if not label:
+            raise InputError(f"{p} line {k}: frame {key!r} has a blank label")
+        if i in where:
+            raise InputError(f"{p} line {k}: frame {key!r} is given twice (also on line {where[i]})")
+        where[i] = k
+        out[i] = label
+    missing = [i for i, v in enumerate(out) if v is None]
+    if missing:
+        raise InputError(f"{p} gives no label for {len(missing)} frame(s), the first {missing[0]}")
+    return out
