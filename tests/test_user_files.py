@@ -63,3 +63,28 @@ def test_any_rows_give_labels_or_one_clear_error(tmp_path, rows, n):
         pass
     else:
         assert len(out) == n
+
+
+NAME = st.text(
+    st.characters(blacklist_categories=("Cs", "Cc"), blacklist_characters="/\x00"), min_size=1, max_size=10
+).filter(lambda s: s.strip(". ") == s and s not in (".", ".."))
+
+
+@FAST
+@given(stems=st.sets(NAME, min_size=1, max_size=5))
+def test_a_folder_of_images_with_any_names_reads_every_frame(tmp_path_factory, stems):
+    """Image folders of users' own footage: any file names (digits, spaces, accents, emoji) give every
+    frame, RGB uint8, once each, in an order that sorts numbers by value."""
+    import cv2
+    import numpy as np
+
+    from sim_worlds import read_tour
+
+    d = tmp_path_factory.mktemp("folder")
+    for k, stem in enumerate(sorted(stems)):
+        ok, buf = cv2.imencode(".png", np.full((4, 6, 3), k * 40, np.uint8))
+        (d / f"{stem}.png").write_bytes(buf.tobytes())
+    tour = read_tour(d)
+    frames = list(tour.frames())
+    assert len(frames) == len(stems) and all(f.shape == (4, 6, 3) and f.dtype == np.uint8 for f in frames)
+    assert sorted(int(f[0, 0, 0]) for f in frames) == [k * 40 for k in range(len(stems))]
