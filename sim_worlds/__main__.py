@@ -104,13 +104,12 @@ def _tour(a: argparse.Namespace) -> None:
 
 
 def _map(a: argparse.Namespace) -> None:
-    import os
-    import tempfile
     from pathlib import Path
 
     import cv2
 
     from .errors import SpecError
+    from .tours.atomic import write_bytes_atomic
 
     out = Path(a.out)
     if out.is_dir():
@@ -125,8 +124,6 @@ def _map(a: argparse.Namespace) -> None:
     if building is not None:  # every floor, a panel each; "loop" is only the one-floor worlds' default
         route = None if a.route == "loop" and "loop" not in building.routes else a.route
         if route is not None and route not in building.routes:
-            from .errors import SpecError
-
             raise SpecError(f"unknown route {a.route!r} on {a.world!r}; choose one of {sorted(building.routes)}")
         img = draw_building_map(building, route)
     else:
@@ -134,17 +131,7 @@ def _map(a: argparse.Namespace) -> None:
     ok, buf = cv2.imencode(out.suffix or ".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     if not ok or not out.parent.is_dir():
         raise SpecError(f"cannot write {out} (a .png path in an existing directory?)")
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".partial")
-    try:
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would hide the map from the user's group
-        with os.fdopen(fd, "wb") as f:
-            f.write(buf.tobytes())
-        os.replace(tmp, out)  # an interrupted write leaves the earlier file intact
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_bytes_atomic(out, buf.tobytes())  # an interrupted write leaves the earlier file intact
     print(f"wrote {out}")
 
 

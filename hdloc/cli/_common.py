@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from ..evaluation.metrics import region_mapping
-from ..studies.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_new_file, write_json
+from ..studies.outputs import MANIFEST, METRICS_VERSION, OutputDir, check_distinct_outputs, check_new_file, write_json
 from ..studies.tours import check_size, frame_size, open_tour
 from ..studies.tours import sim_worlds as _sim
 
@@ -12,6 +12,7 @@ __all__ = [
     "METRICS_VERSION",
     "MANIFEST",
     "OutputDir",
+    "check_distinct_outputs",
     "check_new_file",
     "open_tour",
     "region_mapping",

@@ -76,13 +76,8 @@ def cmd_correspondence(
     force: bool,
 ) -> dict:
     """``hdloc evaluate --reference REF QUERY...``: every method matches each query traversal's
-    frames to the reference's (:mod:`hdloc.evaluation.correspondence`)."""
-    from ..evaluation.correspondence import Correspondence, best_method, run_methods
-
-    tolerance_given = tolerance is not None
-    tolerance = 3 if tolerance is None else tolerance
-    if tolerance < 0:
-        raise InputError(f"--tolerance must be >= 0; got {tolerance}")
+    frames to the reference's (:mod:`hdloc.evaluation.correspondence`); ``tolerance`` None is the
+    default 3 (and, with labels, no warning that it goes unused)."""
     rep = OutputDir(report, force) if report else None
     if rep is not None:
         rep.check()
@@ -90,45 +85,41 @@ def cmd_correspondence(
     ref = open_tour(reference)
     if model is not None:
         check_size(ref, reference, model)
-    ref_frames = list(ref.frames())
-    ref_labels = _labels_csv(ref)
-    out: dict = {}
-    for q in queries:
-        tour = open_tour(q)
-        if model is not None:
-            check_size(tour, q, model)
-        q_labels = _labels_csv(tour)
-        if (ref_labels is None) != (q_labels is None):
-            raise InputError(f"labels.csv is beside only one of {reference} and {q}: give it for both or neither")
-        truth = Correspondence(len(ref_frames), tolerance, ref_labels, q_labels)
-        res = run_methods(ref_frames, list(tour.frames()), truth, model)
-        best = best_method(res)
-        caveats = truth.caveats(len(tour), res[best]["recall_at_1"])
-        if ref_labels is not None and tolerance_given:
-            caveats.insert(0, "--tolerance is not used: labels.csv says which frames are right")
-        out[str(q)] = {"methods": res, "best": best, "warnings": caveats}
-        _print_correspondence(q, reference, res, best, tolerance if ref_labels is None else None)
-        for c in caveats:
-            print(f"warning: {c}", file=sys.stderr)
+    ref_frames, ref_labels = list(ref.frames()), _labels_csv(ref)
+    out = {str(q): _correspondence(model, q, reference, ref_frames, ref_labels, tolerance) for q in queries}
     if rep is not None:
         root = rep.prepare()
         try:
-            write_json(
-                root / "metrics.json",
-                {
-                    "format": "hdloc-correspondence",
-                    "format_version": METRICS_VERSION,
-                    "model": model_path,
-                    "reference": str(reference),
-                    "tolerance": tolerance,
-                    "labels": ref_labels is not None,
-                    "queries": out,
-                    "best": out[str(queries[0])]["best"],
-                },
-            )
+            meta = {"format": "hdloc-correspondence", "format_version": METRICS_VERSION, "model": model_path}
+            meta |= {"reference": str(reference), "tolerance": 3 if tolerance is None else tolerance}
+            meta |= {"labels": ref_labels is not None, "queries": out, "best": out[str(queries[0])]["best"]}
+            write_json(root / "metrics.json", meta)
         finally:
             rep.close()
     return out
+
+
+def _correspondence(model, q, reference, ref_frames, ref_labels, tolerance: int | None) -> dict:
+    """One query traversal against the reference: every method's figures, the best, and the caveats
+    (printed, and kept for ``metrics.json``)."""
+    from ..evaluation.correspondence import Correspondence, best_method, run_methods
+
+    tour = open_tour(q)
+    if model is not None:
+        check_size(tour, q, model)
+    q_labels = _labels_csv(tour)
+    if (ref_labels is None) != (q_labels is None):
+        raise InputError(f"labels.csv is beside only one of {reference} and {q}: give it for both or neither")
+    truth = Correspondence(len(ref_frames), 3 if tolerance is None else tolerance, ref_labels, q_labels)
+    res = run_methods(ref_frames, list(tour.frames()), truth, model)
+    best = best_method(res)
+    caveats = truth.caveats(len(tour), res[best]["recall_at_1"])
+    if ref_labels is not None and tolerance is not None:
+        caveats.insert(0, "--tolerance is not used: labels.csv says which frames are right")
+    _print_correspondence(q, reference, res, best, truth.tolerance if ref_labels is None else None)
+    for c in caveats:
+        print(f"warning: {c}", file=sys.stderr)
+    return {"methods": res, "best": best, "warnings": caveats}
 
 
 def _print_correspondence(q, reference, res: dict, best: str, tolerance) -> None:

@@ -15,6 +15,7 @@ from ..studies.tours import hard_objects, lookalike_column, training_tour
 from ._common import (
     METRICS_VERSION,
     OutputDir,
+    check_distinct_outputs,
     check_new_file,
     check_size,
     open_tour,
@@ -43,17 +44,8 @@ def cmd_novelty(
     after each tour the trained regions it shows should be two are split
     (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route)."""
     check_new_file(save_model, force)
-    outputs = {"--report": report, "--save-model": save_model, "--save-monitor": save_monitor}
-    given = [(flag, Path(p).resolve()) for flag, p in outputs.items() if p is not None]
-    for i, (fa, pa) in enumerate(given):  # every output against every other, before any work
-        for fb, pb in given[i + 1 :]:
-            if pa == pb or pa in pb.parents or pb in pa.parents:
-                raise InputError(f"{fa} and {fb} name the same place ({pa} and {pb}): give each its own")
-    if save_monitor is not None and Path(save_monitor).exists():
-        if not force:
-            raise InputError(f"{save_monitor} exists; pass --force to overwrite it")
-        if not (Path(save_monitor) / "monitor.json").is_file():
-            raise InputError(f"{save_monitor} exists and is not a saved monitor; --force replaces only a saved monitor")
+    check_distinct_outputs({"--report": report, "--save-model": save_model, "--save-monitor": save_monitor})
+    _check_save_monitor(save_monitor, force)
     rep = OutputDir(report, force) if report else None
     if rep is not None:
         rep.check()
@@ -87,6 +79,16 @@ def cmd_novelty(
         if rep is not None:
             rep.close()
     return out
+
+
+def _check_save_monitor(save_monitor: str | None, force: bool) -> None:
+    """``--save-monitor``: a new folder, or (with ``--force``) a saved monitor to replace; never a user's folder."""
+    if save_monitor is None or not Path(save_monitor).exists():
+        return
+    if not force:
+        raise InputError(f"{save_monitor} exists; pass --force to overwrite it")
+    if not (Path(save_monitor) / "monitor.json").is_file():
+        raise InputError(f"{save_monitor} exists and is not a saved monitor; --force replaces only a saved monitor")
 
 
 def _save_learned(monitor, save_model: str | None, save_monitor: str | None) -> None:

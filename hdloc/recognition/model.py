@@ -5,14 +5,12 @@ the region a frame comes from (eq. 4.5), incremental update, and saving. Trainin
 from __future__ import annotations
 
 import copy
-import json
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .._core.npz import save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.units import chord_distance, eq56_terms
 from .._core.validation import check_frame, check_frame_size, check_is_fitted, describe
@@ -24,7 +22,7 @@ from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
 from .info import ModelInfo
 from .local_models import local_means
-from .model_io import read_model
+from .model_io import read_model, write_model
 from .results import Recognition
 from .sequences import left_to_right_path, majority_filter
 from .state import FORMAT_VERSION, ModelState
@@ -143,8 +141,8 @@ class LocationModel:
 
         check_is_fitted(self)
         frames = list(frames) if not isinstance(frames, list) else frames
-        for k, f in enumerate(frames):  # the place memory answers for this model's frames only
-            check_frame_size(check_frame(f, f"frames[{k}]").shape, self.frame_shape_, f"frames[{k}]")
+        if frames:  # the place memory answers for this model's frames; it holds the others to frames[0]'s size
+            check_frame_size(check_frame(frames[0], "frames[0]").shape, self.frame_shape_, "frames[0]")
         self.places_ = PlaceRecognizer(config).fit(frames, list(self.training_regions(len(frames))), progress)
         return self
 
@@ -449,35 +447,10 @@ class LocationModel:
         return model
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the model as one ``.npz`` (no pickle) holding its arrays and a JSON header.
-        The file is written to a temporary name and renamed, so an interrupt loses nothing."""
+        """Write the model as one ``.npz`` (no pickle) holding its arrays and a JSON header
+        (:func:`~hdloc.recognition.model_io.write_model`); an interrupt loses nothing."""
         check_is_fitted(self)
-        path = Path(path)
-        meta = {
-            "format": "hdloc-location-model",
-            "format_version": FORMAT_VERSION,
-            "config": self.config.to_dict(),
-            "frame_shape": list(self.frame_shape_),
-            "info": self.info_.to_dict(),
-            "n_regions": self.n_regions,
-            "n_percepts": self.n_percepts,
-        }
-        arrays = dict(
-            percepts=self.percepts_,
-            percept_counts=self.percept_counts_,
-            local_means=self.local_means_,
-            local_counts=self.local_counts_,
-            borders=self.borders_,
-            curve=self.curve_,
-            smoothed_curve=self.smoothed_curve_,
-            tours=self.tours_,
-            meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
-        )
-        if getattr(self, "frame_region_", None) is not None:
-            arrays["frame_region"] = np.asarray(self.frame_region_, np.int64)
-        if getattr(self, "places_", None) is not None:
-            arrays.update(self.places_.to_arrays("places_"))
-        return save_npz_atomic(path, arrays)
+        return write_model(self, path)
 
     def __repr__(self) -> str:
         if self.percepts_ is None:

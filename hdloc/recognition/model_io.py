@@ -1,21 +1,22 @@
-"""Reading a saved :class:`~hdloc.LocationModel`: every member and header field is checked (shape,
-dtype, range, required keys) and a bad file raises :class:`~hdloc.ModelFormatError` naming the
-file and the field. Writing is :meth:`LocationModel.save` (no pickle; temporary file, then rename)."""
+"""The saved :class:`~hdloc.LocationModel`'s format: writing it (no pickle; a temporary file, then
+rename) and reading it, where every member and header field is checked (shape, dtype, range,
+required keys) and a bad file raises :class:`~hdloc.ModelFormatError` naming the file and the field."""
 
 from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 
-from .._core.npz import load_npz
+from .._core.npz import load_npz, save_npz_atomic
 from ..config import LocationConfig
 from ..errors import ModelFormatError
 from .info import ModelInfo
 from .state import FORMAT_VERSION, ModelState
 
-__all__ = ["read_model"]
+__all__ = ["read_model", "write_model"]
 
 ARRAYS = (
     "percepts",
@@ -97,6 +98,35 @@ def _check_arrays(path, a: dict, j: int, m: int, d: int) -> None:
             f"{path}: array 'borders' must rise strictly within the training tour's frames 1..{max(n - 1, 1)}; "
             f"got {borders.tolist()[:8]}"
         )
+
+
+def write_model(model, path: str | os.PathLike) -> Path:
+    """Write a fitted model's arrays, its place memory when it has one, and a JSON header."""
+    meta = {
+        "format": "hdloc-location-model",
+        "format_version": FORMAT_VERSION,
+        "config": model.config.to_dict(),
+        "frame_shape": list(model.frame_shape_),
+        "info": model.info_.to_dict(),
+        "n_regions": model.n_regions,
+        "n_percepts": model.n_percepts,
+    }
+    arrays = dict(
+        percepts=model.percepts_,
+        percept_counts=model.percept_counts_,
+        local_means=model.local_means_,
+        local_counts=model.local_counts_,
+        borders=model.borders_,
+        curve=model.curve_,
+        smoothed_curve=model.smoothed_curve_,
+        tours=model.tours_,
+        meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
+    )
+    if getattr(model, "frame_region_", None) is not None:
+        arrays["frame_region"] = np.asarray(model.frame_region_, np.int64)
+    if getattr(model, "places_", None) is not None:
+        arrays.update(model.places_.to_arrays("places_"))
+    return save_npz_atomic(Path(path), arrays)
 
 
 def read_model(path: str | os.PathLike) -> tuple[LocationConfig, ModelState, object]:

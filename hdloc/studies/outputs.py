@@ -13,7 +13,7 @@ import numpy as np
 from .._core.atomic import unwatch_writes, watch_writes, write_text_atomic
 from ..errors import InputError, InputTypeError
 
-__all__ = ["METRICS_VERSION", "MANIFEST", "OutputDir", "check_new_file", "write_json"]
+__all__ = ["METRICS_VERSION", "MANIFEST", "OutputDir", "check_distinct_outputs", "check_new_file", "write_json"]
 
 METRICS_VERSION = 1
 MANIFEST = ".hdloc-outputs.json"
@@ -133,6 +133,16 @@ def _read_manifest(p: Path) -> set[str]:
     except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError):
         raise InputError(f"{m} is not an hdloc output list; remove it, or choose another directory") from None
     return {f for f in files if isinstance(f, str) and not f.startswith("/") and ".." not in Path(f).parts}
+
+
+def check_distinct_outputs(outputs: dict) -> None:
+    """Refuse, before any work, two outputs (flag → path, or None) that are the same place or one inside
+    the other: the second would overwrite or clear the first."""
+    given = [(flag, Path(p).resolve()) for flag, p in outputs.items() if p is not None]
+    for i, (fa, pa) in enumerate(given):
+        for fb, pb in given[i + 1 :]:
+            if pa == pb or pa in pb.parents or pb in pa.parents:
+                raise InputError(f"{fa} and {fb} name the same place ({pa} and {pb}): give each its own")
 
 
 def check_new_file(path: str | os.PathLike | None, force: bool) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import SpecError, TourFormatError
 from ..plan.fittings import FIXTURE_CLASSES
 from ..plan.grid import GRID_HOP, GRID_PATCH
+from .atomic import write_bytes_atomic
 from .truth import TRUTH_COLUMNS, TRUTH_DEFAULTS
 
 __all__ = ["FORMAT_VERSION", "Tour", "TourWriter", "TruncatedVideoWarning", "read_tour"]
@@ -37,18 +38,6 @@ _VIDEO_EXT = (".mp4", ".avi", ".mov", ".mkv", ".dv", ".m4v", ".webm")
 
 
 # ---------------------------------------------------------------------------- writing
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 #: zlib level 1 with its run-length strategy and libpng's three fast row filters: lossless like
 #: every PNG, 1.4-1.5x faster to encode than level 1's defaults and 3-20 % smaller on rendered
 #: 720x480 frames, plain, through the robot camera and with the fittings (benchmarks/bench_render.py)
@@ -132,7 +121,7 @@ class TourWriter:
                 )
         (out / "frames").mkdir(parents=True, exist_ok=True)
         (out / "pixel_masks").mkdir(exist_ok=True)
-        _atomic_write_bytes(out / "spec.json", json.dumps(spec_json, indent=1).encode())
+        write_bytes_atomic(out / "spec.json", json.dumps(spec_json, indent=1).encode())
         self.out, self.grid_shape = out, tuple(grid_shape)
         self.rows: list[dict] = []
         prog = out / "progress.jsonl"
@@ -192,9 +181,9 @@ class TourWriter:
         if self._failed:
             return
         try:
-            _atomic_write_bytes(self.out / "frames" / f"{i:06d}.png", _png(frame))
+            write_bytes_atomic(self.out / "frames" / f"{i:06d}.png", _png(frame))
             if pixel_masks is not None:
-                _atomic_write_bytes(self.out / "pixel_masks" / f"{i:06d}.npz", _npz_bytes(**pixel_masks))
+                write_bytes_atomic(self.out / "pixel_masks" / f"{i:06d}.npz", _npz_bytes(**pixel_masks))
             self._prog.write(row + "\n")
             self._prog.flush()
         except BaseException:
@@ -245,7 +234,7 @@ class TourWriter:
             wr.writeheader()
             wr.writerows(rows)
         os.replace(f.name, self.out / "truth.csv")
-        _atomic_write_bytes(
+        write_bytes_atomic(
             self.out / "masks.npz",
             _npz_bytes(object_grid=og_all, reflection_grid=rg_all, fixture_grid=fg_all, material_grid=mg_all),
         )
@@ -257,7 +246,7 @@ class TourWriter:
             "grid": {"patch": GRID_PATCH, "hop": GRID_HOP, "shape": list(self.grid_shape)},
             "fixture_classes": list(FIXTURE_CLASSES),
         }
-        _atomic_write_bytes(self.out / "meta.json", json.dumps(meta, indent=1).encode())
+        write_bytes_atomic(self.out / "meta.json", json.dumps(meta, indent=1).encode())
         (self.out / "progress.jsonl").unlink(missing_ok=True)
         return self.out
 
