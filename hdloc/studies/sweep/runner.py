@@ -42,7 +42,7 @@ def run_sweep(config: SweepConfig, progress: bool = True) -> list[dict]:
         out = out_dir.path
         try:
             if todo:
-                _run_cells(ray, config, todo, rows, progress)
+                _run_cells(ray, config, todo, rows, progress, cancel=not started)
         finally:
             wall = time.perf_counter() - t0
             done = [rows[c] for c in cells if rows[c] is not None]
@@ -198,9 +198,11 @@ def _start_ray(ray, config: SweepConfig) -> bool:
     return True
 
 
-def _run_cells(ray, config: SweepConfig, todo: list[Cell], rows: dict, progress: bool) -> None:
+def _run_cells(ray, config: SweepConfig, todo: list[Cell], rows: dict, progress: bool, cancel: bool = True) -> None:
     """The cells ``todo`` as Ray tasks after the tasks rendering their tours; each row written as it
-    arrives (into ``rows`` too); on an interrupt the cells still running are cancelled."""
+    arrives (into ``rows`` too); on an interrupt the cells still running are cancelled on a cluster we
+    joined (``cancel``). On Ray we started, ``ray.shutdown`` ends them: force-cancelling there raced the
+    replies of tasks finishing at that moment and aborted Ray's core worker (a Ctrl-C ending in rc 1)."""
     from tqdm.auto import tqdm
 
     opts = {"num_cpus": config.cell_cpus, "memory": config.memory_bytes(), "max_retries": 1, "retry_exceptions": True}
@@ -231,7 +233,7 @@ def _run_cells(ray, config: SweepConfig, todo: list[Cell], rows: dict, progress:
             bar.update(1)
         bar.close()
     finally:
-        for ref in pending:
+        for ref in pending if cancel else ():
             ray.cancel(ref, force=True)
 
 
