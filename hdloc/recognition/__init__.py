@@ -3,7 +3,15 @@ eq. 4.5) and the place recogniser by remembered frames."""
 
 from .info import ModelInfo
 from .model import LocationModel, load_model, train_location_model
-from .places import GreyFootageWarning, PlaceDescriptor, PlaceMatch, PlaceRecognizer, describe_place, load_places
+from .places import (
+    GreyFootageWarning,
+    PlaceDescriptor,
+    PlaceMatch,
+    PlaceRecognizer,
+    PlaceStream,
+    describe_place,
+    load_places,
+)
 from .results import Recognition
 from .state import ModelState
 from .streaming import StreamingRecognizer
@@ -17,6 +25,7 @@ __all__ = [
     "train_location_model",
     "StreamingRecognizer",
     "PlaceRecognizer",
+    "PlaceStream",
     "PlaceMatch",
     "PlaceDescriptor",
     "describe_place",

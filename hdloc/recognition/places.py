@@ -34,6 +34,7 @@ from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, nor
 FORMAT_VERSION = 1
 __all__ = [
     "PlaceRecognizer",
+    "PlaceStream",
     "PlaceMatch",
     "PlaceDescriptor",
     "GreyFootageWarning",
@@ -272,13 +273,22 @@ class PlaceRecognizer:
         return row_dots(desc.indices, desc.values, *self._post, len(self.labels_))
 
     def reset(self) -> None:
-        """Start a new stream: the filter forgets where the robot was."""
+        """Start a new stream: the filter forgets where the robot was.
+
+        ``reset``/``step`` drive this recognizer's one default stream; for several streams over
+        one fitted recognizer (vectorised environments), give each its own :meth:`stream`.
+        """
         self._alpha = None
 
     def step(self, frame: np.ndarray) -> PlaceMatch:
-        """The answer for the next frame of a stream."""
+        """The answer for the next frame of the default stream."""
         check_is_fitted(self)
         return self._step_desc(self.describe(frame))
+
+    def stream(self) -> PlaceStream:
+        """A new stream with its own filter: it reads this recognizer and never changes it."""
+        check_is_fitted(self)
+        return PlaceStream(self)
 
     def _codes(self, labels, n: int, first: bool) -> np.ndarray:
         """Labels as int codes: ints as given; any other hashable labels (strings, ...) numbered in
@@ -305,6 +315,11 @@ class PlaceRecognizer:
         return int(code) if self.classes_ is None else self.classes_[int(code)]
 
     def _step_desc(self, desc: PlaceDescriptor) -> PlaceMatch:
+        match, self._alpha = self._filter(desc, self._alpha)
+        return match
+
+    def _filter(self, desc: PlaceDescriptor, alpha: np.ndarray | None) -> tuple[PlaceMatch, np.ndarray | None]:
+        """The answer for ``desc`` after the belief ``alpha`` (None: a new stream), and the new belief."""
         sim = self.similarities(desc)
         cfg = self.config
         if cfg.sequence == "none":
@@ -314,10 +329,10 @@ class PlaceRecognizer:
             label = int(self.labels_[int(np.argmax(sim))])
         else:
             n = sim.size
-            prior = np.full(n, 1.0 / n) if self._alpha is None else transition_step(self._alpha, self._chain_start, cfg)
+            prior = np.full(n, 1.0 / n) if alpha is None else transition_step(alpha, self._chain_start, cfg)
             a = prior * emission(sim, cfg.sharpness)
             a /= a.sum()
-            self._alpha = a
+            alpha = a
             post = a
             # the label of the most probable frame (a label's summed mass favours large regions while
             # the posterior is still spread); its confidence is the posterior mass of that label
@@ -330,7 +345,7 @@ class PlaceRecognizer:
         else:
             w = slice(max(int(self._chain_start[j]), j - cfg.max_step), j + cfg.max_step + 1)
             frame_conf = float(post[w][self.tour_[w] == self.tour_[j]].sum())
-        return PlaceMatch(
+        match = PlaceMatch(
             j,
             int(self.tour_[j]),
             int(self.tour_frame_[j]),
@@ -340,14 +355,15 @@ class PlaceRecognizer:
             float(sim[j]),
             tuple(int(t) for t in top),
         )
+        return match, alpha
 
     def match_descriptors(self, descs) -> list[PlaceMatch]:
-        keep = self._alpha
-        self.reset()
-        try:
-            return [self._step_desc(d) for d in descs]
-        finally:
-            self._alpha = keep
+        """The answers of a new stream over ``descs`` (the default stream is left as it was)."""
+        out, alpha = [], None
+        for d in descs:
+            m, alpha = self._filter(d, alpha)
+            out.append(m)
+        return out
 
     def decode_descriptors(self, descs: Sequence[PlaceDescriptor]) -> np.ndarray:
         """The remembered frame of every descriptor of a sequence by :func:`viterbi_path` (offline)."""
@@ -458,3 +474,24 @@ def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecogn
     rec._index(0)
     rec.reset()
     return rec
+
+
+class PlaceStream:
+    """One stream over a fitted :class:`PlaceRecognizer`: its own sequence filter, the recognizer read only.
+
+    Made by :meth:`PlaceRecognizer.stream`; two streams over one recognizer (two environments
+    sharing a model) never see each other's frames.
+    """
+
+    def __init__(self, places: PlaceRecognizer) -> None:
+        self.places = places
+        self._alpha: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Start again: the filter forgets where the robot was."""
+        self._alpha = None
+
+    def step(self, frame: np.ndarray) -> PlaceMatch:
+        """The answer for the next frame of this stream."""
+        match, self._alpha = self.places._filter(self.places.describe(frame), self._alpha)
+        return match

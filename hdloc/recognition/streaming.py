@@ -23,7 +23,8 @@ class StreamingRecognizer:
 
     ``step(frame)`` returns the frame's :class:`Recognition`, with ``region`` replaced by the
     majority of the last ``RecognitionConfig.smoothing`` frames when smoothing is on.
-    ``reset()`` forgets the past.
+    ``reset()`` forgets the past. The fitted model is read only: each recognizer keeps its own
+    state (its place filter among it), so several streams may share one model.
     """
 
     def __init__(self, model: LocationModel, reflections=False, frames_per_metre: float = 1 / 0.3048) -> None:
@@ -31,6 +32,7 @@ class StreamingRecognizer:
         self.window = model.config.recognition.smoothing
         self._recent: deque[int] = deque(maxlen=max(self.window, 1))
         self.n_frames = 0
+        self._places = None
         self.reflections = None
         if reflections is not False and reflections is not None:
             from ..reflections.blobs import ReflectionDetector
@@ -49,8 +51,7 @@ class StreamingRecognizer:
         self.n_frames = 0
         if self.reflections is not None:
             self.reflections.reset()
-        if self.model.places_ is not None:
-            self.model.places_.reset()
+        self._places = None  # this stream's own place filter, made from the model's place memory on first use
 
     def step(self, frame: np.ndarray) -> Recognition:
         feats = self.model.features(frame)
@@ -72,6 +73,9 @@ class StreamingRecognizer:
                 res = Recognition(
                     region, res.distances, res.labels, res.patch_distances, res.n_present, res.reflection_cells
                 )
-        if self.model.places_ is not None:
-            res = dataclasses.replace(res, place=self.model.places_.step(frame))
+        places = self.model.places_
+        if places is not None:
+            if self._places is None or self._places.places is not places:
+                self._places = places.stream()
+            res = dataclasses.replace(res, place=self._places.step(frame))
         return res

@@ -239,6 +239,36 @@ def test_location_observation_with_the_place_memory(small_model):
     check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model), skip_render_check=True)
 
 
+def test_two_streams_on_one_model_keep_their_own_place_filter(small_model):
+    """A SyncVectorEnv of two wrapped environments sharing one model: each environment gets exactly
+    the answers it gets run alone (each stream owns its filter; the model is read only)."""
+    import copy
+
+    model, frames = small_model
+    model = copy.deepcopy(model).fit_places(frames)
+    tours = [frames[:24], frames[36:12:-1]]  # one forwards, one backwards over other frames
+
+    def alone(tour):
+        env = LocationObservation(ReplayEnv(tour), model)
+        obs, _ = env.reset(seed=0)
+        out = [obs]
+        for _ in range(len(tour) - 2):
+            out.append(env.step(0)[0])
+        return out
+
+    solo = [alone(t) for t in tours]
+    vec = gym.vector.SyncVectorEnv([lambda t=t: LocationObservation(ReplayEnv(t), model) for t in tours])
+    obs, _ = vec.reset(seed=0)
+    both = [obs]
+    for _ in range(len(tours[0]) - 2):
+        both.append(vec.step(np.zeros(2, np.int64))[0])
+    for k in range(2):
+        for key in ("place_region", "place_confidence", "region"):
+            got = np.array([o[key][k] for o in both])
+            np.testing.assert_array_equal(got, np.array([o[key] for o in solo[k]]).reshape(got.shape), err_msg=key)
+    assert model.places_._alpha is None  # the shared model's own filter was never stepped
+
+
 def test_location_observation_rejects_non_frames(small_model):
     model, frames = small_model
     stub = ReplayEnv(frames[:3], obs_space=gym.spaces.Box(-1, 1, (4,), np.float32))

@@ -139,6 +139,26 @@ def test_the_filter_refinds_the_route_after_a_jump(rng):
     assert late.size == 0 or late.max() < 20 + 15  # found again within 15 frames of the jump
 
 
+def test_streams_interleaved_answer_as_each_alone(rng):
+    """Two streams over one recogniser, stepped in turn, each answer as it does alone; the default
+    stream (reset/step) and match() are untouched by them."""
+    route = _blocks(rng, 30)
+    hmm = P.PlaceRecognizer().fit(route)
+    qa, qb = _noisy(rng, route[:20], 20.0), _noisy(rng, route[25:5:-1], 20.0)
+    alone = [[m.frame for m in hmm.match(q)] for q in (qa, qb)]
+    hmm.reset()
+    first = hmm.step(qa[0]).frame
+    a, b = hmm.stream(), hmm.stream()
+    got = [[], []]
+    for fa, fb in zip(qa, qb):
+        got[0].append(a.step(fa).frame)
+        got[1].append(b.step(fb).frame)
+    assert got == alone and alone[0] != alone[1]
+    a.reset()
+    assert a.step(qb[0]).frame == alone[1][0]
+    assert hmm.step(qa[1]).frame == alone[0][1] and first == alone[0][0]  # the default stream went on alone
+
+
 def test_update_adds_a_tour_and_labels_it_by_recognition(rng):
     route = _blocks(rng, 30)
     labels = np.arange(30) // 10
