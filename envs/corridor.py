@@ -8,6 +8,7 @@ only ``self.np_random`` after ``super().reset(seed=seed)``.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -108,6 +109,12 @@ class _Base(gym.Env):
             "pose": np.array([truth["x"], truth["y"], truth["yaw"]], np.float32),
         }
 
+    @property
+    def tour_spec(self) -> TourSpec:
+        """The scripted tour of this environment's world, day, objects, frame size and quality (the whole
+        route; what :func:`envs.fit_location_model` trains on)."""
+        return dataclasses.replace(self._spec, frames=None, masks=False)
+
     def render(self):
         return None if self._frame is None else self._frame.copy()
 
@@ -189,6 +196,11 @@ class CorridorTourEnv(_Base):
         self._gen: TourGenerator | None = None
         self._i = 0
         self._tour_seed: int | None = None
+
+    @property
+    def tour_spec(self) -> TourSpec:
+        """The scripted tour this environment drives (its route, frame rate, size and quality; the whole route)."""
+        return TourSpec(frames=None, masks=False, **self._kw)
 
     def _generator(self, tour_seed: int) -> TourGenerator:
         spec = TourSpec(seed=tour_seed, frames=self.max_frames, **self._kw)

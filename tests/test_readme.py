@@ -14,7 +14,6 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 SMALLER = [
     ('width=360, height=240), "tours/', 'width=160, height=120, frames=120, route="partial"), "tours/'),
     ("len(train), 360, 240)", "len(train), 160, 120)"),
-    ("width=64, height=64", "width=160, height=120"),
     ("width=64, height=48", "width=160, height=120"),
     ("total_timesteps=20_000", "total_timesteps=128"),
     ("n_steps=256", "n_steps=64"),
@@ -32,6 +31,7 @@ def test_the_readme_has_its_blocks():
 @pytest.mark.slow  # renders two tours and trains the thesis's model, the place memory and the monitor
 def test_the_python_blocks_run(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("HDLOC_CACHE", str(tmp_path / "cache"))  # fit_location_model's cache
     namespace: dict = {}
     later = []  # the Stable-Baselines3 block runs last, and only where the rl extra is installed
     for k, block in enumerate(_blocks("python")):
@@ -45,6 +45,7 @@ def test_the_python_blocks_run(tmp_path, monkeypatch):
     assert namespace["r"].region in range(namespace["model"].n_regions)
     assert namespace["m"].label in set(namespace["train"].column("hallway"))  # a hallway's name
     assert namespace["nav"].observation_space.contains(namespace["nav"].reset(seed=0)[0])
+    assert list((tmp_path / "cache" / "models").glob("*.npz"))  # fit_location_model kept its model
     if later:
         pytest.importorskip("stable_baselines3")
         for k, block in later:

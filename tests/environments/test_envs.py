@@ -337,3 +337,31 @@ def test_location_observation_with_a_novelty_monitor(small_model):
         LocationObservation(
             ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, memory=mon.memory, places=mon.places)
         )
+
+
+def test_fit_location_model_trains_once_then_loads(tmp_path):
+    """A model for an environment in one call: the scripted tour at the env's size, with the place
+    memory; the second call loads it from the cache; another seed is another model."""
+    import hdloc
+
+    env = CorridorTourEnv(**SMALL, quality="rl")
+    model = envs.fit_location_model(env, cache=tmp_path)
+    assert model.places_ is not None
+    assert model.places_.frame_shape_[:2] == (48, 64) and len(model.places_.labels_) == len(model.frame_region_)
+    assert len(model.frame_region_) > 500  # the whole scripted loop
+    files = list(tmp_path.glob("*.npz"))
+    assert len(files) == 1
+    again = envs.fit_location_model(gym.wrappers.TimeLimit(env, 10), cache=tmp_path)  # a wrapped env: the same spec
+    np.testing.assert_array_equal(again.local_means_, model.local_means_)
+    assert list(tmp_path.glob("*.npz")) == files
+    wrapped = LocationObservation(env, again)
+    obs, _ = wrapped.reset(seed=0)
+    assert wrapped.observation_space.contains(obs) and "place_region" in obs
+    other = envs.fit_location_model(CorridorTourEnv(**SMALL, quality="rl", day="cloudy"), cache=tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 2 and other.info_ is not None
+    with pytest.raises(hdloc.InputTypeError, match="environment id or a Gymnasium"):
+        envs.fit_location_model(42)
+    with pytest.raises(hdloc.InputError, match="hdloc corridor environment"):
+        envs.fit_location_model(ReplayEnv([np.zeros((48, 64, 3), np.uint8)] * 3))
+    with pytest.raises(hdloc.InputError, match="tours must be an int >= 1"):
+        envs.fit_location_model(env, tours=0)

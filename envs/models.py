@@ -1,0 +1,100 @@
+"""A location model for an environment in one call: the scripted tour rendered at the environment's
+frame size and quality, the thesis's model and the place memory trained on it, cached by spec."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import gymnasium as gym
+
+import hdloc
+from hdloc.errors import InputError, InputTypeError
+from sim_worlds import TourGenerator, TourSpec
+
+__all__ = ["fit_location_model", "model_cache_dir"]
+
+#: bump when what is trained for a spec changes, so cached models of the old recipe are not reused
+RECIPE = 1
+
+
+def model_cache_dir() -> Path:
+    """Where :func:`fit_location_model` keeps its models: ``$HDLOC_CACHE/models``, else
+    ``$XDG_CACHE_HOME/hdloc/models``, else ``~/.cache/hdloc/models``."""
+    root = os.environ.get("HDLOC_CACHE")
+    if root:
+        return Path(root) / "models"
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "hdloc" / "models"
+
+
+def _tour_spec(env) -> TourSpec:
+    if isinstance(env, str):
+        env = gym.make(env)
+    if not isinstance(env, gym.Env):
+        raise InputTypeError(f"env must be an environment id or a Gymnasium environment; got {type(env).__name__}")
+    spec = getattr(env.unwrapped, "tour_spec", None)
+    if not isinstance(spec, TourSpec):
+        raise InputError(f"fit_location_model needs an hdloc corridor environment; got {type(env.unwrapped).__name__}")
+    return spec
+
+
+def fit_location_model(
+    env,
+    tours: int = 1,
+    seed: int = 0,
+    cache: bool | str | os.PathLike = True,
+    progress: bool = False,
+) -> hdloc.LocationModel:
+    """The thesis's model (and the place memory) for ``env``, ready for :class:`envs.LocationObservation`.
+
+    ``env``: an environment (wrapped or not) or its id (``"hdloc/CorridorNav-v0"``). The environment's
+    scripted tour — its world, day, objects, frame size and quality — is rendered with tour seeds
+    ``seed, seed + 1, ...``; the model is trained on the first (``LocationConfig.for_tour``'s
+    default, model seed ``seed``) with the place memory, and updated with the others (Costello
+    (2011), Table 4-3). ``cache``: True keeps the model in :func:`model_cache_dir` under a hash of
+    everything that decides it (so the second call loads it); a path keeps it there; False trains
+    every time.
+    """
+    for name, v in (("tours", tours), ("seed", seed)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "tours" else 0):
+            raise InputError(f"fit_location_model: {name} must be an int >= {1 if name == 'tours' else 0}; got {v!r}")
+    spec = _tour_spec(env)
+    key = {"recipe": RECIPE, "tour": spec.to_json(), "tours": tours, "seed": seed}
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    path = None
+    if cache is not False:
+        folder = model_cache_dir() if cache is True else Path(cache)
+        path = folder / f"{spec.world}_{spec.width}x{spec.height}_{digest}.npz"
+        if path.exists():
+            return hdloc.load_model(path)
+    model = _train(spec, tours, seed, progress)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        model.save(path)
+    return model
+
+
+def _frames(spec: TourSpec, progress: bool) -> list:
+    gen = TourGenerator(spec)
+    try:
+        steps = range(len(gen))
+        if progress:
+            from tqdm.auto import tqdm
+
+            steps = tqdm(steps, desc=f"rendering tour {spec.seed}", unit="frame")
+        return [gen.render(i, False)[0] for i in steps]
+    finally:
+        gen.close()
+
+
+def _train(spec: TourSpec, tours: int, seed: int, progress: bool) -> hdloc.LocationModel:
+    first = _frames(dataclasses.replace(spec, seed=seed), progress)
+    cfg = hdloc.LocationConfig.for_tour(len(first), spec.width, spec.height)
+    model = hdloc.train_location_model(first, cfg, seed=seed, progress=progress)
+    model.fit_places(first)
+    for k in range(1, tours):
+        model.update(_frames(dataclasses.replace(spec, seed=seed + k), progress), progress=progress)
+    return model
