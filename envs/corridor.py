@@ -21,6 +21,11 @@ from sim_worlds.errors import SpecError
 from sim_worlds.plan.objects import ObjectPlacement
 from sim_worlds.tours.truth import truth_row
 
+from . import navigation as nav
+
+#: CorridorNavEnv's rewards: +1 at the goal and -0.01 a step; "progress" adds the metres gained towards it
+NAV_REWARDS = ("sparse", "progress")
+
 __all__ = ["CorridorTourEnv", "CorridorNavEnv"]
 
 
@@ -277,6 +282,14 @@ class CorridorNavEnv(_Base):
     doors stand open. Goals are hallways on any floor (their names are unique in a building);
     an episode starts on a random floor, and ``info["floor"]`` says which one it is on.
     Stairwells stay shut to the agent (their doors closed, their shafts not entered).
+
+    The task, for agents that cannot learn from the sparse reward alone: ``reward="progress"`` adds
+    0.1 per metre gained towards the goal hallway through free space (lost: the same, negative; a
+    potential, so it sums to the start's distance and never changes the best policy);
+    ``goal_within=M`` starts each episode at most ``M`` metres from the goal (a curriculum: raise it);
+    ``ahead=True`` observes the free distance straight ahead, up to 5 m (``obs["ahead"]``).
+    ``info["goal_distance"]`` is that distance to the goal (to a lift's car when the goal is on
+    another floor).
     """
 
     def __init__(
@@ -296,8 +309,12 @@ class CorridorNavEnv(_Base):
         truth_in_obs: bool = False,
         render_mode: str | None = None,
         details: bool = True,
+        reward: str = "sparse",
+        goal_within: float | None = None,
+        ahead: bool = False,
     ) -> None:
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
+        self._task(reward, goal_within, ahead)
         loop = [h.name for p in self._plans for h in p.hallways if h.name in _route_hallways(p)]
         self.floors = [p.level for p in self._plans]
         self._lifts = self._building is not None and bool(self._building.lifts)
@@ -313,6 +330,9 @@ class CorridorNavEnv(_Base):
             self.observation_space = spaces.Dict({**base.spaces, "goal": spaces.Discrete(len(self.hallways))})
         else:
             self.observation_space = spaces.Dict({"frame": base, "goal": spaces.Discrete(len(self.hallways))})
+        if self.ahead:
+            ahead_space = spaces.Box(0.0, nav.AHEAD_M, (1,), np.float32)
+            self.observation_space = spaces.Dict({**self.observation_space.spaces, "ahead": ahead_space})
         for name, v in (("step_m", step_m), ("turn_deg", turn_deg)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
                 raise SpecError(f"CorridorNavEnv: {name} must be a finite number > 0; got {v!r}")
@@ -325,6 +345,63 @@ class CorridorNavEnv(_Base):
         self._pose = None
         self._goal = 0
         self._steps = 0
+
+    def _task(self, reward: str, goal_within: float | None, ahead: bool) -> None:
+        """The reward, the reach of the goals and the wall-ahead cue, checked."""
+        if reward not in NAV_REWARDS:
+            raise SpecError(f"CorridorNavEnv: reward must be one of {NAV_REWARDS}; got {reward!r}")
+        if goal_within is not None and (
+            isinstance(goal_within, bool)
+            or not isinstance(goal_within, (int, float))
+            or not np.isfinite(goal_within)
+            or goal_within <= 0
+        ):
+            raise SpecError(f"CorridorNavEnv: goal_within must be None or a finite number > 0; got {goal_within!r}")
+        if not isinstance(ahead, bool):
+            raise SpecError(f"CorridorNavEnv: ahead must be True or False; got {ahead!r}")
+        self.reward_kind, self.goal_within, self.ahead = reward, goal_within, ahead
+        self._fields: dict = {}  # (level, goal) -> metres to the goal through free space
+
+    def goal_distance(self) -> float:
+        """Metres from the robot to the goal hallway through free space on this floor (to a lift's car
+        when the goal is on another floor); ``inf`` when it cannot be reached."""
+        return self._distance(*self._pose[:2], self.hallways[self._goal])
+
+    def _distance(self, x: float, y: float, goal: str) -> float:
+        lay = self._ensure().layout
+        key = (self._level, goal)
+        if key not in self._fields:
+            self._fields[key] = nav.distance_field(lay, nav.target_cells(lay, goal))
+        return nav.distance_at(lay, self._fields[key], x, y)
+
+    def _start(self, w, rng, goal: str | None) -> tuple[float, float, float, str]:
+        """A start pose on the loop's centre line, facing along it, outside the goal hallway (and with
+        ``goal_within``: at most that far from it through free space, else the nearest of 200 tried)."""
+        from sim_worlds.drive.route import route_points
+
+        pts = route_points(w.plan, "loop")
+        best = None
+        for k in range(100 if self.goal_within is None else 200):
+            seg = int(rng.integers(0, len(pts) - 1))
+            a, b = pts[seg], pts[seg + 1]
+            t = float(rng.uniform(0.1, 0.9))
+            x, y = a + (b - a) * t
+            yaw = float(np.arctan2(*(b - a)[::-1]) + (np.pi if rng.random() < 0.5 else 0.0))
+            here = w.layout.place_at(float(x), float(y))[0]
+            if self.goal_within is None or k == 0:
+                g = goal if goal is not None else self._goal_choices[int(rng.integers(0, len(self._goal_choices)))]
+            if self.goal_within is None:
+                if here != g:
+                    break
+                continue
+            d = self._distance(float(x), float(y), g) if here != g else np.inf
+            if best is None or d < best[0]:
+                best = (d, float(x), float(y), yaw)
+            if d <= self.goal_within:
+                break
+        if best is not None:
+            _, x, y, yaw = best
+        return float(x), float(y), yaw, g
 
     def _ensure(self):
         """The world (and its renderer) of the floor the robot is on, built once."""
@@ -380,6 +457,10 @@ class CorridorNavEnv(_Base):
         if not isinstance(obs, dict):
             obs = {"frame": obs}
         obs["goal"] = self._goal
+        if self.ahead:
+            x, y, yaw = self._pose
+            obs["ahead"] = np.array([nav.free_ahead(self._ensure().layout, x, y, yaw, nav.AHEAD_M)], np.float32)
+        truth["goal_distance"] = self.goal_distance()
         return obs
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -391,19 +472,7 @@ class CorridorNavEnv(_Base):
             self._level = self.floors[int(rng.integers(0, len(self.floors)))]
             w = self._ensure()
         # start on the loop's centre line, facing along it, in a hallway other than the goal
-        from sim_worlds.drive.route import route_points
-
-        pts = route_points(w.plan, "loop")
-        for _ in range(100):
-            seg = int(rng.integers(0, len(pts) - 1))
-            a, b = pts[seg], pts[seg + 1]
-            t = float(rng.uniform(0.1, 0.9))
-            x, y = a + (b - a) * t
-            yaw = float(np.arctan2(*(b - a)[::-1]) + (np.pi if rng.random() < 0.5 else 0.0))
-            here = w.layout.place_at(float(x), float(y))[0]
-            g = goal if goal is not None else self._goal_choices[int(rng.integers(0, len(self._goal_choices)))]
-            if here != g:
-                break
+        x, y, yaw, g = self._start(w, rng, goal)
         if g not in self.hallways:
             raise SpecError(f"unknown goal hallway {g!r}; choose one of {self.hallways}")
         self._goal = self.hallways.index(g)
@@ -418,6 +487,7 @@ class CorridorNavEnv(_Base):
         if not self.action_space.contains(np.asarray(action, np.float32) if self.continuous else action):
             raise SpecError(f"action must be in {self.action_space}; got {action!r}")
         x, y, yaw = self._pose
+        level, before = self._level, self.goal_distance()
         if self.continuous:
             fwd, turn = float(action[0]), float(action[1])
             yaw += turn * self.turn
@@ -440,6 +510,9 @@ class CorridorNavEnv(_Base):
         frame, truth = self._render()
         reached = truth["hallway"] == self.hallways[self._goal]
         reward = (1.0 if reached else 0.0) - 0.01
+        after = self.goal_distance()
+        if self.reward_kind == "progress" and self._level == level and np.isfinite(before) and np.isfinite(after):
+            reward += nav.PROGRESS_PER_M * (before - after)  # shaping by a potential: it sums to the start's distance
         truncated = (not reached) and self._steps >= self.max_steps
         return self._obs_nav(frame, truth), reward, reached, truncated, truth
 

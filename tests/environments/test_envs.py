@@ -365,3 +365,66 @@ def test_fit_location_model_trains_once_then_loads(tmp_path):
         envs.fit_location_model(ReplayEnv([np.zeros((48, 64, 3), np.uint8)] * 3))
     with pytest.raises(hdloc.InputError, match="tours must be an int >= 1"):
         envs.fit_location_model(env, tours=0)
+
+
+def _relaxed_distances(free, targets, cell):
+    """Plain numpy reference: relax every cell against its 8 neighbours until nothing changes."""
+    d = np.where(targets & free, 0.0, np.inf)
+    pad = lambda a: np.pad(a, 1, constant_values=np.inf)  # noqa: E731
+    while True:
+        p = pad(d)
+        h, w = d.shape
+        best = d.copy()
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if di or dj:
+                    best = np.minimum(best, p[1 + di : 1 + di + h, 1 + dj : 1 + dj + w] + cell * np.hypot(di, dj))
+        best[~free] = np.inf
+        if np.array_equal(best, d):
+            return d
+        d = best
+
+
+def test_distance_field_matches_the_numpy_reference():
+    from envs import navigation as nav
+    from sim_worlds import world_floor
+    from sim_worlds.plan.layout import CELL, Layout
+
+    lay = Layout(world_floor("thesis_floor3"))
+    targets = nav.target_cells(lay, "H4")
+    assert targets.any()
+    got = nav.distance_field(lay, targets)
+    want = _relaxed_distances(lay.free, targets, CELL)
+    np.testing.assert_allclose(got, want)
+    assert np.isfinite(got[lay.free]).mean() > 0.95 and np.isinf(got[~lay.free]).all()
+
+
+def test_progress_reward_sums_to_the_distance_gained_and_goals_come_near():
+    """reward="progress" is a potential: over an episode its extra reward is 0.1 × (start − end
+    distance); goal_within starts every episode within reach; the wall-ahead cue sees walls."""
+    env = CorridorNavEnv(**SMALL, quality="rl", reward="progress", goal_within=6.0, ahead=True, max_steps=30)
+    sparse = CorridorNavEnv(**SMALL, quality="rl", max_steps=30)
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        assert 0 < info["goal_distance"] <= 6.0 and env.observation_space.contains(obs)
+        start, extra = info["goal_distance"], 0.0
+        for k in range(30):
+            obs, r, term, trunc, info = env.step(k % 3 if seed == 2 else 0)
+            extra += r - ((1.0 if term else 0.0) - 0.01)
+            if term or trunc:
+                break
+        assert extra == pytest.approx(0.1 * (start - info["goal_distance"]), abs=1e-9)
+    obs, _ = sparse.reset(seed=0)
+    assert "ahead" not in obs and sparse.step(0)[1] in (-0.01, 0.99)  # the default stays sparse
+    obs, _ = env.reset(seed=0)
+    for _ in range(6):  # six turns of 15°: facing a side wall of the narrow corridor
+        obs, *_ = env.step(1)
+    assert 0.0 <= float(obs["ahead"][0]) < 5.0
+    check_env(env, skip_render_check=True)
+    for bad, match in (
+        (dict(reward="dense"), "reward must be one of"),
+        (dict(goal_within=0), "goal_within must be None or a finite number > 0"),
+        (dict(ahead="yes"), "ahead must be True or False"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            CorridorNavEnv(**SMALL, **bad)
