@@ -2,7 +2,7 @@
 
     python benchmarks/bench_thesis.py [--size 360x240] [--world thesis_floor3] [--frames N]
         [--cameras ideal wb exposure noise jpeg robot] [--settings literal components thesis]
-        [--ablations] [--real] [--json out.json]
+        [--ablations] [--orders] [--errors] [--real] [--json out.json]
 
 The main job's four training days and its held-out day (``hdloc.studies.experiment``) are rendered once through
 the ideal camera (kept in ``--cache``); each camera effect of the robot camera is then applied alone
@@ -26,7 +26,13 @@ tour and updated with the other three (Costello (2011), Table 4-3), and the row 
 
 ``--ablations`` adds rows of the default with one of its readings changed back (colour constancy off,
 the blur off, the printed divisor 20, the printed merge distance 1.0, connected-components merging,
-eq. 4.5 as a plain sum over the percepts present, borders 5 frames before the curve's peaks).
+eq. 4.5 as a plain sum over the percepts present, borders 5 frames before the curve's peaks, a later
+tour's local means averaged half and half with the current ones).
+
+``--errors`` prints under each row where its one-tour errors lie: within 10 frames of a border, or
+20 or more from any.
+
+``--orders`` adds the default trained on each training day in turn, updated with the others in order.
 
 ``--real`` adds Gardens Point day_left → day_right (the repository's ``shared/realdata``): trained on
 day_left, a day_right frame is right when its region is that of the day_left frame with its index.
@@ -67,6 +73,7 @@ ABLATIONS = {
     "merge components": _without("percepts", merge="components"),
     "sum of A": _without("recognition", normalize_by_present=False),
     "shift -5": _without("regions", border_shift=-5),
+    "update halves": _without("recognition", update_average="halves"),
 }
 
 
@@ -120,7 +127,12 @@ def run_row(setting: str, frames: list, tours: list, size) -> dict:
     model = hdloc.train_location_model(frames[0], cfg, seed=0)
     train_s = time.perf_counter() - t
     every = 3
-    pure, own, common = material_scores(model, frames[0][::every], list(train0.materials)[: len(frames[0][::every])])
+    if train0.materials is not None and len(train0.materials):  # rendered with the first tour only
+        pure, own, common = material_scores(
+            model, frames[0][::every], list(train0.materials)[: len(frames[0][::every])]
+        )
+    else:
+        pure, own, common = float("nan"), 0, 0
     true_h = ev.true_transitions(train0.hallway)
     true_s = ev.true_transitions(train0.stretch)
     hall = ev.border_scores(model.borders_, true_h, TOLERANCE)
@@ -129,9 +141,16 @@ def run_row(setting: str, frames: list, tours: list, size) -> dict:
     test_xy = np.stack([test.x, test.y], 1)
     mapping = ev.map_regions(model.frame_region_, train0.hallway)
     regions0 = model.frame_region_.copy()
+    nearest = np.argmin(
+        ((test_xy[:, None] - train_xy[None]) ** 2).sum(-1), axis=1
+    )  # the training pose of each test frame
+    to_border = np.min(np.abs(nearest[:, None] - np.asarray(model.borders_)[None]), axis=1, initial=10**9)
+
+    first_pred = []
 
     def score():
         pred = [model.recognize(f).region for f in frames[-1]]
+        first_pred[:] = first_pred or pred
         proto = ev.thesis_protocol(pred, train_xy, regions0, test_xy)
         hallway = ev.accuracy_table([mapping[p] for p in pred], list(test.hallway))
         return proto, hallway
@@ -151,6 +170,12 @@ def run_row(setting: str, frames: list, tours: list, size) -> dict:
     out["chance"] = scores[1][0]["chance"]
     out["worst_area"] = min(v["accuracy"] for v in scores[4][0]["per_label"].values())
     out["per_area"] = {n: {str(a): v["accuracy"] for a, v in s[0]["per_label"].items()} for n, s in scores.items()}
+    wrong = np.array([model_pred != t for model_pred, t in zip(first_pred, regions0[nearest])])
+    out["near_borders"] = {
+        "errors_within_10": float(wrong[to_border < 10].sum() / max(wrong.sum(), 1)),
+        "frames_within_10": float(np.mean(to_border < 10)),
+        "accuracy_beyond_20": float(1 - wrong[to_border >= 20].mean()) if (to_border >= 20).any() else float("nan"),
+    }
     return out
 
 
@@ -197,6 +222,23 @@ def gardens_point(settings, width: int = 480) -> list[dict]:
     return rows
 
 
+def first_tours(tours: list, models: dict, cameras, size) -> list[dict]:
+    """The default setting trained on each training day in turn and updated with the others in their
+    order: does the update's curve depend on how like the test day the first tour is?"""
+    print(f"\nthe first tour ({', '.join(t.name for t in tours[:-1])}; test {tours[-1].name}):", flush=True)
+    print(HEADER.replace("setting         ", "first tour      "), flush=True)
+    rows = []
+    for cam in cameras:
+        frames = [through(models[cam], t) for t in tours]
+        for first in range(len(tours) - 1):
+            order = [first] + [k for k in range(len(tours) - 1) if k != first] + [len(tours) - 1]
+            r = run_row("thesis", [frames[k] for k in order], [tours[k] for k in order], size)
+            r["setting"] = tours[first].name
+            rows.append({"camera": cam, "first_tour": tours[first].name} | r)
+            print(fmt(cam, r), flush=True)
+    return rows
+
+
 def main() -> None:
     from _thesis_tours import load_tours
 
@@ -213,6 +255,16 @@ def main() -> None:
     )
     p.add_argument("--cache", default="runs/bench_thesis_tours", help="where the rendered tours are kept")
     p.add_argument("--real", action="store_true", help="add Gardens Point day_left -> day_right")
+    p.add_argument(
+        "--orders",
+        action="store_true",
+        help="the default setting with each training day as the first tour (the others follow in order)",
+    )
+    p.add_argument(
+        "--errors",
+        action="store_true",
+        help="under each row, where the one-tour errors lie: near a border (within 10 frames) or far (20 or more)",
+    )
     p.add_argument("--json", default=None, help="also write every figure to this file")
     a = p.parse_args()
     size = tuple(int(v) for v in a.size.split("x"))
@@ -233,6 +285,16 @@ def main() -> None:
                 continue
             rows.append({"camera": cam} | r)
             print(fmt(cam, r), flush=True)
+            if a.errors:
+                nb = r["near_borders"]
+                print(
+                    f"{'':<26} one tour: {100 * nb['errors_within_10']:.0f} % of the errors on the "
+                    f"{100 * nb['frames_within_10']:.0f} % of frames within 10 of a border; "
+                    f"{100 * nb['accuracy_beyond_20']:.1f} % right 20 or more from any",
+                    flush=True,
+                )
+    if a.orders:
+        rows += first_tours(tours, models, a.cameras, size)
     real = gardens_point(a.settings) if a.real else []
     if a.json:
         Path(a.json).write_text(json.dumps({"size": size, "world": a.world, "rows": rows, "gardens_point": real}))

@@ -264,6 +264,8 @@ class RegionConfig:
 
 
 REGION_SCORES = ("area", "likelihood")
+#: how ``LocationModel.update`` averages a tour's local means with the current ones
+UPDATE_AVERAGES = ("tours", "halves")
 PERCEPT_SETTINGS = ("thesis", "literal", "components", "scaled")
 #: the thesis's 1,000-member pruning as a share of its thinned database (600,000-900,000 vectors)
 THESIS_PRUNE_SHARE = 1 / 750
@@ -291,18 +293,26 @@ class RecognitionConfig:
     temperature : the likelihood's distance scale in units of the frame's own mean distance to its
         nearest local mean (larger: frequencies weigh more); 0.5 was best of 0.1–4 on the default
         world's twelve ordered pairs of days (``docs/recognition.md``).
+    update_average : how a later tour's local means join the current ones (Costello (2011), Ch. IV
+        §III.J: "average the new set ... with the current set"). ``"tours"``: every tour weighs the
+        same; ``"halves"``: the new set and the current one half each (the latest tour weighs most).
     """
 
     normalize_by_present: bool = False
     smoothing: int = 0
     score: str = "area"
     temperature: float = 0.5
+    update_average: str = "tours"
 
     def __post_init__(self) -> None:
         if not isinstance(self.smoothing, int) or self.smoothing < 0:
             raise InputError(f"RecognitionConfig.smoothing must be an int >= 0; got {self.smoothing!r}")
         if self.score not in REGION_SCORES:
             raise InputError(f"RecognitionConfig.score must be one of {REGION_SCORES}; got {self.score!r}")
+        if self.update_average not in UPDATE_AVERAGES:
+            raise InputError(
+                f"RecognitionConfig.update_average must be one of {UPDATE_AVERAGES}; got {self.update_average!r}"
+            )
         if not (isinstance(self.temperature, (int, float)) and self.temperature > 0 and np.isfinite(self.temperature)):
             raise InputError(f"RecognitionConfig.temperature must be a finite number > 0; got {self.temperature!r}")
 

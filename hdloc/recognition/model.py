@@ -316,7 +316,7 @@ class LocationModel:
         cheapest left-to-right path through ``A_j`` (Viterbi, one region after another) cuts
         the tour; ``assign="vote"`` for any route — each frame's recognised region, then a
         majority vote over 9 frames. Each region's new local means are averaged with the
-        current ones, every tour weighing the same. Returns ``self``.
+        current ones, every tour weighing the same (``RecognitionConfig.update_average``). Returns ``self``.
         """
         if assign not in ("sequence", "vote"):
             raise InputError(f"assign must be 'sequence' or 'vote'; got {assign!r}")
@@ -348,6 +348,8 @@ class LocationModel:
         new_means, new_counts = local_means(feats, assign, self.n_regions, self._global)
         seen = np.bincount(assign, minlength=self.n_regions) > 0
         t = self.tours_[:, None, None].astype(np.float64)
+        if self.config.recognition.update_average == "halves":  # the new set and the current one, half each
+            t = np.minimum(t, 1.0)
         cur = self.local_means_.astype(np.float64)
         has = (new_counts > 0)[..., None] & seen[:, None, None]
         avg = np.where(has, (cur * t + new_means) / (t + 1), cur)

@@ -97,6 +97,48 @@ def test_update_averages_local_means(model, tour):
         copy.deepcopy(model).update(frames, labels=[0, 1])
 
 
+def _reference_update(means, tours, frames, labels, model, halves):
+    """Plain numpy: the tour's normalised local means averaged with the current ones (weights: the
+    tours seen so far, or one half each), percepts the tour did not show left as they were."""
+    from hdloc.percepts import NearestMeanClassifier
+
+    clf = NearestMeanClassifier(model.percepts_)
+    k, d = model.percepts_.shape
+    sums, counts = np.zeros((model.n_regions, k, d)), np.zeros((model.n_regions, k))
+    for f, r in zip(frames, labels):
+        feats = model.features(f)
+        lab = clf.dots(feats)[0]
+        dense = np.zeros((len(lab), d))
+        for p in range(len(lab)):
+            cols = slice(feats.indptr[p], feats.indptr[p + 1])
+            dense[p, feats.indices[cols]] = feats.values[cols]
+        np.add.at(sums[r], lab, dense)
+        np.add.at(counts[r], lab, 1)
+    new = sums / np.maximum(np.linalg.norm(sums, axis=2, keepdims=True), 1e-30)
+    t = np.minimum(tours, 1) if halves else tours
+    avg = np.where((counts > 0)[..., None], (means * t[:, None, None] + new) / (t[:, None, None] + 1), means)
+    return avg / np.linalg.norm(avg, axis=2, keepdims=True)
+
+
+@pytest.mark.parametrize("average", ["tours", "halves"])
+def test_update_average_matches_the_reference(model, average):
+    """Two later tours with given regions: every tour weighs the same, or the new set and the current
+    one half each (the two readings of the thesis's "average the new set with the current set")."""
+    import dataclasses
+
+    m = copy.deepcopy(model)
+    m.config = dataclasses.replace(m.config, recognition=hdloc.RecognitionConfig(update_average=average))
+    want = m.local_means_.astype(np.float64)
+    for day, seed in (("cloudy", 3), ("evening", 5)):
+        frames, _ = _frames(day=day, seed=seed, n=40)
+        labels = np.arange(len(frames)) * m.n_regions // len(frames)
+        want = _reference_update(want, m.tours_.astype(np.float64), frames, labels, m, average == "halves")
+        m.update(frames, labels=labels)
+        np.testing.assert_allclose(m.local_means_, want, atol=2e-5)
+    with pytest.raises(ValueError, match="update_average must be one of"):
+        hdloc.RecognitionConfig(update_average="latest")
+
+
 def test_save_load_round_trip(model, tour, tmp_path):
     p = model.save(tmp_path / "m.npz")
     m2 = load_model(p)
