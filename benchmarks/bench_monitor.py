@@ -53,16 +53,19 @@ def _recall(exact, fast, frames) -> str:
     same_rows = hdloc.memory.PatchMemory(mem.radius, mem.config)._set(
         mem.indptr_, mem.indices_, mem.values_, mem.n_features_, mem.frame_of_
     )
-    got = [mem.nearest(mem.features(f)) for f in frames]
+    thr = mem.threshold(fast.config.objects.multiplier)
+    plain = [mem.nearest(mem.features(f)) for f in frames]
+    got = [mem.nearest(mem.features(f), exact_above=thr) for f in frames]  # as the monitor searches
     ref = [same_rows.nearest(mem.features(f)) for f in frames]
     same = np.mean(np.concatenate([(g[0] == r[0]).ravel() for g, r in zip(got, ref)]))
     excess = np.concatenate([(g[1] - r[1]).ravel() for g, r in zip(got, ref)])
-    thr = mem.threshold(fast.config.objects.multiplier)
-    flips = np.mean(np.concatenate([((g[1] > thr) != (r[1] > thr)).ravel() for g, r in zip(got, ref)]))
+    side = lambda a: np.mean(np.concatenate([((g[1] > thr) != (r[1] > thr)).ravel() for g, r in zip(a, ref)]))  # noqa: E731
+    rechecked = np.mean(np.concatenate([(p[1] > thr).ravel() for p in plain]))
     return (
         f"index: {len(mem)} rows ({len(exact.memory)} exact), the exact nearest row for {same:.3f} of the patches; "
         f"distance excess mean {excess.mean():.4f}, 99th percentile {np.quantile(excess, 0.99):.3f}; "
-        f"{flips:.4f} of the cells on the other side of the novelty threshold"
+        f"{side(got):.4f} of the cells on the other side of the novelty threshold ({side(plain):.4f} without the "
+        f"exact search beyond it, which searched {rechecked:.3f} of the patches exactly)"
     )
 
 

@@ -341,18 +341,34 @@ class PatchMemory:
         """The grid of each patch's distance to its nearest remembered patch (float32)."""
         return self.nearest(features)[1]
 
-    def nearest(self, features: PatchFeatures, within: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def nearest(
+        self, features: PatchFeatures, within: float | None = None, exact_above: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Grids of each patch's nearest remembered patch (its row, int64) and the distance to it
         (float32); a patch sharing no bin with any remembered one gets row 0 at distance √2.
 
         ``within`` (a distance): only what a threshold at that distance needs, faster — a patch at
         most ``within`` from its nearest remembered patch gets that patch and distance, as without
-        it; a farther one, some remembered patch farther than ``within`` (with an index: ignored)."""
+        it; a farther one, some remembered patch farther than ``within`` (with an index: ignored).
+
+        ``exact_above`` (with an index; a distance): every patch the index puts farther than it is
+        searched exactly. The index's distance is never below the exact one, so a patch it puts
+        within the distance is within it, and one it puts beyond gets its exact nearest: which side
+        of a threshold at ``exact_above`` a patch lies is the exact search's answer."""
         self._check_layout(features)
         if within is not None and not within >= 0:
             raise InputError(f"within must be a distance >= 0 or None; got {within!r}")
+        if exact_above is not None and not exact_above >= 0:
+            raise InputError(f"exact_above must be a distance >= 0 or None; got {exact_above!r}")
         if self._ivf is not None:
             idx, dot = search_index(features, self._ivf, len(self))
+            if exact_above is not None:
+                # dot < floor <=> distance > exact_above (less a margin for the float32 distance's rounding)
+                far = np.flatnonzero(dot < 1.0 - float(exact_above) ** 2 / 2.0 + 1e-6)
+                if far.size:
+                    idx_far, dot_far = search_nearest(features.subset(far), self._post)
+                    better = dot_far > dot[far]
+                    idx[far[better]], dot[far[better]] = idx_far[better], dot_far[better]
         else:  # dot >= floor <=> distance <= within, less a margin for the float32 distance's rounding
             floor = 0.0 if within is None else max(0.0, 1.0 - float(within) ** 2 / 2.0 - 1e-6)
             idx, dot = search_nearest(features, self._post, floor)

@@ -212,7 +212,9 @@ class NoveltyMonitor:
         i = self.n
         self.n += 1
         feats = self.memory.features(frame)
-        nn = self.memory.nearest(feats)  # the one search: object score, tracker, region score
+        # the one search: object score, tracker, region score; with an index, exact for every patch
+        # the index puts beyond the object threshold, so each cell is on the exact search's side of it
+        nn = self.memory.nearest(feats, exact_above=self.objects.threshold if self.memory.index is not None else None)
         place = self.tracker.step(None, nn)
         match = self.tracker.nearest()  # places.match of this frame, from the step's distances
         before = len(self.objects.confirmed)
