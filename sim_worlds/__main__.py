@@ -63,6 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--camera", default="ideal", help="camera model: ideal (the rendered picture) or robot (AWB, AE, noise, JPEG)"
     )
     t.add_argument(
+        "--lane", type=float, default=0.0, metavar="M", help="drive M metres left of the centre line (negative: right)"
+    )
+    t.add_argument("--reverse", action="store_true", help="drive the route the other way round")
+    t.add_argument(
         "--details",
         action=argparse.BooleanOptionalAction,
         default=True,
@@ -97,6 +101,8 @@ def _tour(a: argparse.Namespace) -> None:
         objects=_objects(a.object),
         camera=a.camera,
         details=a.details,
+        lane=a.lane,
+        reverse=a.reverse,
         **kw,
     )
     out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)

@@ -143,7 +143,7 @@ def _climb(tr: _Track, stair: Stair, lobby, nxt_lobby, heading, level, nxt, S, s
 
 
 def drive_building(
-    building: Building, route: str, rng: np.random.Generator, config: DriveConfig | None = None
+    building: Building, route: str, rng: np.random.Generator, config: DriveConfig | None = None, lane: float = 0.0
 ) -> Poses:
     """Poses along the building route ``route`` (legs on floors joined by lift rides and flights of
     stairs), with the floor, the camera's height over it and the doors' opening of every frame."""
@@ -165,7 +165,7 @@ def drive_building(
             if np.hypot(*first) > 1e-9:
                 tr.turn(pts[0][0], pts[0][1], heading, float(np.arctan2(first[1], first[0])), rate, level,
                         **{came_by: 1.0})  # fmt: skip
-        p = drive(building.floor(level), tuple(map(tuple, pts)), rng, cfg)
+        p = drive(building.floor(level), tuple(map(tuple, pts)), rng, cfg, lane=lane)
         shutting = np.clip(1.0 - np.arange(len(p)) / DOOR_FRAMES, 0.0, 1.0)  # the doors behind the robot
         for i in range(len(p)):
             doors = {came_by: float(shutting[i])} if came_by else {}

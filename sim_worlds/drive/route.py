@@ -95,16 +95,28 @@ def route_points(plan: FloorPlan, route: str | tuple) -> np.ndarray:
     return arr
 
 
+#: the robot keeps at least this far from a hallway's walls (metres): a lane and the wobble end there
+WALL_CLEARANCE = 0.6
+
+
 def drive(
     plan: FloorPlan,
     route: str | tuple,
     rng: np.random.Generator,
     config: DriveConfig | None = None,
     half_width: float = 1.25,
+    lane: float = 0.0,
+    reverse: bool = False,
 ) -> Poses:
-    """Poses along ``route`` at a steady speed, turning in place at each corner."""
+    """Poses along ``route`` at a steady speed, turning in place at each corner; ``reverse``: the
+    route the other way round; ``lane``: metres left of its centre line (negative: right), as a
+    robot keeping to one side — at a corner it swings round the centre line's corner at that
+    distance. The truth's nominal position (``route_x, route_y``) stays on the centre line, so a
+    tour in a lane has the centre line's frames, hallways and stretches, frame for frame."""
     cfg = config or DriveConfig()
     pts = route_points(plan, route)
+    if reverse:
+        pts = pts[::-1]
     step = 1.0 / cfg.frames_per_metre
     rate = np.deg2rad(cfg.turn_rate) * min(1.0, 3.28 / cfg.frames_per_metre)
     xs, ys, yaws, dists, turns = [], [], [], [], []
@@ -140,8 +152,10 @@ def drive(
     x, y, yaw = np.array(xs), np.array(ys), np.array(yaws)
     turning = np.array(turns, bool)
     # wobble: sideways offset and heading noise, none while turning in place
-    lat = np.clip(_ar1(rng, n, cfg.lateral_wobble, 0.97), -(half_width - 0.6), half_width - 0.6)
+    room = half_width - WALL_CLEARANCE  # the wobble keeps the robot off the walls, lane and all
+    lat = np.clip(_ar1(rng, n, cfg.lateral_wobble, 0.97), -room - lane, room - lane)
     lat[turning] = 0.0
+    lat += lane
     rx, ry = x.copy(), y.copy()
     x = x - np.sin(yaw) * lat
     y = y + np.cos(yaw) * lat

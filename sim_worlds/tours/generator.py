@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..drive.route import DriveConfig, Poses, drive
+from ..drive.route import WALL_CLEARANCE, DriveConfig, Poses, drive
 from ..errors import SpecError, TourFormatError
 from ..plan.days import get_day
 from ..plan.grid import GRID_HOP, GRID_PATCH
@@ -75,6 +75,8 @@ class TourSpec:
     camera: str = "ideal"  # the camera model (sim_worlds.render.camera.CAMERAS): "ideal" or "robot"
     details: bool = True  # the fittings (sim_worlds.plan.fittings): doors, boards, signs; False: the plain world
     truth: str = "pixels"  # "grid": masks from a segmentation at the patch grid's resolution (no pixel masks)
+    lane: float = 0.0  # metres left of the route's centre line (negative: right), as a robot keeping to a side
+    reverse: bool = False  # the route driven the other way round
 
     def __post_init__(self) -> None:
         building = world_building(self.world)
@@ -106,6 +108,7 @@ class TourSpec:
                 raise SpecError(f"TourSpec.objects must hold ObjectPlacement values; got {o!r}")
             if not all(np.isfinite(v) for v in (o.x, o.y, o.yaw)):
                 raise SpecError(f"TourSpec.objects: {o.kind} at ({o.x}, {o.y}) must have finite coordinates")
+        self._check_drive(plan, building)
         get_camera(self.camera)
         if self.truth not in TRUTH_RESOLUTIONS:
             raise SpecError(f"TourSpec.truth must be one of {TRUTH_RESOLUTIONS}; got {self.truth!r}")
@@ -122,6 +125,26 @@ class TourSpec:
             v = getattr(self, name)
             if not isinstance(v, int) or not 16 <= v <= 4096:
                 raise SpecError(f"TourSpec.{name} must be an int in [16, 4096]; got {v!r}")
+
+    def _check_drive(self, plan, building) -> None:
+        """The lane within every hallway's room to drive (the walls' clearance kept) and ``reverse`` a bool."""
+        if not isinstance(self.reverse, bool):
+            raise SpecError(f"TourSpec.reverse must be True or False; got {self.reverse!r}")
+        if building is not None and self.reverse:
+            raise SpecError(
+                f"TourSpec.reverse: the routes of the building {self.world!r} ride lifts one way; "
+                "reverse drives one floor's routes"
+            )
+        lane = self.lane
+        if isinstance(lane, bool) or not isinstance(lane, (int, float)) or not np.isfinite(lane):
+            raise SpecError(f"TourSpec.lane must be a number of metres; got {lane!r}")
+        plans = list(building.floors) if building is not None else [plan]
+        room = min(h.width / 2 for p in plans for h in p.hallways) - WALL_CLEARANCE
+        if abs(lane) > room + 1e-9:
+            raise SpecError(
+                f"TourSpec.lane: {lane} m would take the robot within {WALL_CLEARANCE} m of a wall on {self.world!r}; "
+                f"choose a lane in [-{room:.2f}, {room:.2f}]"
+            )
 
     def route_frames(self) -> int:
         """Frames of the whole route at this spec's speed, computed from the plan (no world is
@@ -151,6 +174,10 @@ class TourSpec:
             d["details"] = True
         if self.truth != "pixels":
             d["truth"] = self.truth
+        if self.lane:  # the conditions of a tour, when it has them
+            d["lane"] = float(self.lane)
+        if self.reverse:
+            d["reverse"] = True
         d["objects"] = [
             {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
         ]
@@ -169,8 +196,8 @@ def _drive(spec: TourSpec, drive_ss: np.random.SeedSequence) -> Poses:
     if building is not None:
         from ..drive.building import drive_building
 
-        return drive_building(building, spec.route, rng, cfg)
-    return drive(world_floor(spec.world), spec.route, rng, cfg)
+        return drive_building(building, spec.route, rng, cfg, lane=float(spec.lane))
+    return drive(world_floor(spec.world), spec.route, rng, cfg, lane=float(spec.lane), reverse=spec.reverse)
 
 
 def get_world(

@@ -370,3 +370,57 @@ def test_reading_a_tour_needs_neither_mujoco_nor_numba(tmp_path):
     )
     got = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True, check=True)
     assert got.stdout.strip() == "[]"
+
+
+def _runs(labels) -> list:
+    """The labels in the order their runs come (each run once)."""
+    return [v for k, v in enumerate(labels) if k == 0 or labels[k - 1] != v]
+
+
+def test_a_lane_and_the_reverse_drive_keep_the_truth():
+    """--lane keeps to one side, clear of the walls, the hallways in the same order; --reverse drives
+    the hallways in the opposite order; both are in the spec's JSON (meta.json)."""
+    from sim_worlds.drive.route import WALL_CLEARANCE
+    from sim_worlds.plan.layout import Layout
+    from sim_worlds.tours.generator import _drive, _streams
+
+    base = TourSpec(**SMALL)
+    plan = sim_worlds.world_floor(base.world)
+    lay = Layout(plan)
+
+    def hallways(spec):
+        p = _drive(spec, _streams(spec)[0])
+        return p, [lay.place_at(float(x), float(y))[0] for x, y in zip(p.route_x, p.route_y)]
+
+    p0, h0 = hallways(base)
+    for lane in (0.6, -0.6):
+        spec = TourSpec(**SMALL, lane=lane)
+        p, h = hallways(spec)
+        assert h == h0
+        assert all(lay.is_free(float(x), float(y), radius=WALL_CLEARANCE - 0.05) for x, y in zip(p.x, p.y))
+        np.testing.assert_array_equal(p.route_x, p0.route_x)  # the truth's nominal position: the centre line's
+        lateral = -np.sin(p0.yaw) * (p.x - p0.x) + np.cos(p0.yaw) * (p.y - p0.y)  # the same wobble, one lane over
+        assert np.median(lateral[~p.turning]) == pytest.approx(lane, abs=0.05)
+        assert spec.to_json()["lane"] == lane
+    _, hr = hallways(TourSpec(**SMALL, reverse=True))
+    start = h0[0]  # the loop starts and ends in its corner hallway; between, the others come the other way round
+    assert [v for v in _runs(hr) if v != start] == [v for v in _runs(h0) if v != start][::-1]
+    assert TourSpec(reverse=True).to_json()["reverse"] is True
+    assert "lane" not in base.to_json() and "reverse" not in base.to_json()  # tours without them keep their spec
+    with pytest.raises(sim_worlds.SpecError, match="within 0.6 m of a wall"):
+        TourSpec(lane=0.9)
+    with pytest.raises(sim_worlds.SpecError, match="must be True or False"):
+        TourSpec(reverse="yes")
+
+
+def test_tour_command_drives_a_lane_the_other_way(tmp_path):
+    out = tmp_path / "lane"
+    args = ["tour", "--width", "96", "--height", "64", "--frames", "3", "--lane", "-0.5", "--reverse"]
+    assert sim_main([*args, "--out", str(out), "--no-progress"]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["lane"] == -0.5 and meta["reverse"] is True
+    t = read_tour(out)
+    frames = list(t.frames())
+    assert len(frames) == 3 and all(f.std() > 5 for f in frames)  # a corridor, not a wall at the lens
+    assert sim_main(["tour", "--lane", "2", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    assert not (tmp_path / "bad").exists()
