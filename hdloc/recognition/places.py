@@ -252,13 +252,17 @@ class PlaceRecognizer:
         a = self.config.achromatic
         if a != "auto":
             return bool(a)
-        grey = (
-            desc.saturation < self.config.grey_saturation or float(np.median(self._sat)) < self.config.grey_saturation
-        )
+        footage = float(np.median(self._sat)) < self.config.grey_saturation
+        grey = footage or desc.saturation < self.config.grey_saturation
         if grey and not self._warned:
+            what = (
+                "grey footage (no hue or saturation)"
+                if footage
+                else "a frame without hue or saturation (grey footage, night, or a plain wall filling the view)"
+            )
             warnings.warn(
-                "grey footage (no hue or saturation): places are matched on value only, which tells "
-                "far fewer places apart; expect much lower accuracy",
+                f"{what}: places are matched on value only, which tells far fewer places apart; "
+                "expect much lower accuracy",
                 GreyFootageWarning,
                 stacklevel=3,
             )

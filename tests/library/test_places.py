@@ -187,12 +187,14 @@ def test_save_load_round_trip(tmp_path, rng):
 def test_grey_footage_warns_and_still_matches(rng):
     route = [cv2.cvtColor(cv2.cvtColor(f, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB) for f in _blocks(rng, 20)]
     rec = P.PlaceRecognizer().fit(route)
-    with pytest.warns(P.GreyFootageWarning):
+    with pytest.warns(P.GreyFootageWarning, match="^grey footage"):
         got = [m.frame for m in rec.match(_noisy(rng, route, 5.0))]
     assert np.mean(np.abs(np.array(got[2:]) - np.arange(2, 20)) <= 1) >= 0.8
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         P.PlaceRecognizer().fit(_blocks(rng, 3)).match(_blocks(rng, 2))  # colour: no warning
+    with pytest.warns(P.GreyFootageWarning, match="a frame without hue or saturation"):  # a white wall, say
+        P.PlaceRecognizer().fit(_blocks(rng, 3)).match([np.full((96, 128, 3), 200, np.uint8)])
 
 
 def test_bad_settings_and_frames_are_refused(rng):
