@@ -60,7 +60,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--frames-per-metre", type=float, default=None, help="default 3.28 (1 frame per foot)")
     t.add_argument("--object", action="append", metavar="KIND:X:Y", help="place a novel object (repeatable)")
     t.add_argument(
-        "--camera", default="ideal", help="camera model: ideal (the rendered picture) or robot (AWB, AE, noise, JPEG)"
+        "--camera",
+        default="ideal",
+        help="camera model: ideal (the rendered picture), robot (AWB, AE, noise, JPEG), night (grey, high gain, blur)",
     )
     t.add_argument(
         "--lane", type=float, default=0.0, metavar="M", help="drive M metres left of the centre line (negative: right)"

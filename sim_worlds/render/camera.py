@@ -31,6 +31,12 @@ class CameraModel:
         the square root of the level (shot noise) over a read-noise floor of a third of it.
     jpeg : int or None
         JPEG quality the frame is stored at (4:2:0 chroma, OpenCV's encoder); ``None``: none.
+    grey : bool
+        A monochrome picture (luminance in all three channels), as many robot cameras switch to at
+        night; after the noise, so the noise is the luminance's.
+    blur : float
+        Motion blur of a long exposure: a horizontal box of ``blur`` pixels at 720 pixels' width
+        (scaled with the frame's width), before the gains and the noise.
     """
 
     white_balance: float = 0.0
@@ -39,9 +45,13 @@ class CameraModel:
     exposure_strength: float = 0.7
     noise: float = 0.0
     jpeg: int | None = None
+    grey: bool = False
+    blur: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("white_balance", "noise"):
+        if not isinstance(self.grey, bool):
+            raise SpecError(f"CameraModel.grey must be True or False; got {self.grey!r}")
+        for name in ("white_balance", "noise", "blur"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not 0 <= v < 1e3:
                 raise SpecError(f"CameraModel.{name} must be a number >= 0; got {v!r}")
@@ -50,12 +60,22 @@ class CameraModel:
 
     @property
     def ideal(self) -> bool:
-        return self.white_balance == 0 and not self.exposure and self.noise == 0 and self.jpeg is None
+        return (
+            self.white_balance == 0
+            and not self.exposure
+            and self.noise == 0
+            and self.jpeg is None
+            and not self.grey
+            and self.blur == 0
+        )
 
 
 CAMERAS = {
     "ideal": CameraModel(),
     "robot": CameraModel(white_balance=0.06, exposure=True, noise=3.0, jpeg=80),
+    # a robot camera at night: monochrome, auto exposure at high gain (the noise of five times the robot camera.s),
+    # a long exposure's motion blur
+    "night": CameraModel(exposure=True, exposure_strength=0.9, noise=16.0, jpeg=80, grey=True, blur=6.0),
 }
 
 
@@ -90,6 +110,10 @@ class Camera:
         from .camera_kernels import develop
 
         frame = np.ascontiguousarray(frame, np.uint8)
+        if m.blur > 0:
+            n = max(1, round(m.blur * frame.shape[1] / 720))
+            if n > 1:
+                frame = cv2.blur(frame, (n, 1), borderType=cv2.BORDER_REPLICATE)
         gains = np.ones((2, 3), np.float32)  # white balance, then exposure
         if m.white_balance > 0:
             gains[0] = self.gains(i).astype(np.float32)
@@ -103,6 +127,8 @@ class Camera:
             noise = rng.standard_normal(frame.shape, dtype=np.float32).ravel()
         out = np.empty(frame.shape, np.uint8)
         develop(frame, gains, noise, np.float32(m.noise), out)
+        if m.grey:
+            out = np.ascontiguousarray(np.repeat(cv2.cvtColor(out, cv2.COLOR_RGB2GRAY)[..., None], 3, axis=2))
         if m.jpeg is not None:
             ok, buf = cv2.imencode(".jpg", cv2.cvtColor(out, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, m.jpeg])
             out = np.ascontiguousarray(cv2.cvtColor(cv2.imdecode(buf, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB))

@@ -107,6 +107,26 @@ def test_the_robot_camera_changes_frames_reproducibly_and_per_frame():
         CameraModel(jpeg=101)
 
 
+def test_the_night_camera_is_grey_noisy_and_blurred():
+    """The night preset: one channel's worth of picture, more noise than the robot camera, and a
+    horizontal smear (a bright column spreads sideways, not up and down)."""
+    from sim_worlds.render.camera import Camera, CameraModel, get_camera
+
+    frame = np.full((48, 720, 3), 40, np.uint8)
+    frame[:, 360] = (250, 120, 30)  # one bright, coloured column
+    night = Camera(get_camera("night"), seed=2).apply(frame, 4)
+    assert np.array_equal(night[..., 0], night[..., 1]) and np.array_equal(night[..., 1], night[..., 2])
+    plain = Camera(CameraModel(grey=True), 2).apply(frame, 4)
+    assert plain[0, 360, 0] == round(0.299 * 250 + 0.587 * 120 + 0.114 * 30)  # luminance
+    smear = Camera(CameraModel(blur=6.0), 2).apply(frame, 4).astype(int)
+    assert smear[:, 358:364, 0].min() > 40 and smear[:, 350, 0].max() == smear[:, 370, 0].max() == 40  # 6 pixels wide
+    flat = np.full((48, 64, 3), 90, np.uint8)
+    spread = lambda cam: Camera(get_camera(cam), 1).apply(flat, 0).astype(float).std()  # noqa: E731
+    assert spread("night") > 1.5 * spread("robot")
+    with pytest.raises(ValueError, match="grey must be True or False"):
+        CameraModel(grey=1)
+
+
 def test_the_camera_kernel_matches_numpy_byte_for_byte():
     """``develop`` (one pass of numba) gives the bytes of numpy's float32 array expressions: dark,
     bright and clipped levels, gains above and below 1, with and without noise."""
