@@ -73,7 +73,7 @@ class CameraModel:
 CAMERAS = {
     "ideal": CameraModel(),
     "robot": CameraModel(white_balance=0.06, exposure=True, noise=3.0, jpeg=80),
-    # a robot camera at night: monochrome, auto exposure at high gain (the noise of five times the robot camera.s),
+    # a robot camera at night: monochrome, auto exposure at high gain (about five times the robot camera's noise),
     # a long exposure's motion blur
     "night": CameraModel(exposure=True, exposure_strength=0.9, noise=16.0, jpeg=80, grey=True, blur=6.0),
 }
