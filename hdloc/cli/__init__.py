@@ -168,7 +168,9 @@ def _add_sweep(sub) -> None:
     )
     c.add_argument("--worlds", default="thesis_floor3", help="comma-separated; ranges like procedural-1..20")
     c.add_argument("--train-days", default="sunny", help="comma-separated day names, or 'all'")
-    c.add_argument("--test-days", default="cloudy", help="comma-separated day names, or 'all'")
+    c.add_argument(
+        "--test-days", default="cloudy", help="comma-separated day names, or 'all' (the daylight days; night by name)"
+    )
     c.add_argument("--seeds", type=int, default=1, help="random seeds per cell: 0 .. N-1 (tour wobble, model)")
     c.add_argument("--frames", type=int, default=200, help="frames per tour (default 200)")
     c.add_argument("--width", type=int, default=360)

@@ -173,11 +173,39 @@ class World:
             ("lamp", day.lamp, day.lamp_tint),
         ):
             mid = self._mat[key]
-            m.mat_emission[mid] = float(np.clip(0.35 + 0.65 * scale, 0.0, 1.0))
+            dark = min(1.0, scale / 0.05)  # below 5 % of the design light the glass fades to black (night)
+            m.mat_emission[mid] = float(np.clip(0.35 * dark + 0.65 * scale, 0.0, 1.0))
             base = np.array((0.85, 0.92, 1.0) if key != "lamp" else (1.0, 1.0, 0.97))
-            m.mat_rgba[mid, :3] = np.clip(base * np.array(tint) * (0.55 + 0.45 * min(scale, 1.0)), 0, 1)
+            m.mat_rgba[mid, :3] = np.clip(base * np.array(tint) * (0.55 * dark + 0.45 * min(scale, 1.0)), 0, 1)
         m.vis.headlight.ambient[:] = 0.22 * day.ambient
+        if getattr(self, "_lamp_panels", None) is not None:  # every lamp on again (set_lamps switches them off)
+            m.geom_matid[self._lamp_panels[0]] = self._lamp_panels[1]
         self.day = day
+
+    @property
+    def n_lamps(self) -> int:
+        """The ceiling lamps (lights of kind ``lamp``), in the order :meth:`set_lamps` takes them."""
+        return int(np.count_nonzero(self.light_kind == "lamp"))
+
+    def set_lamps(self, on: np.ndarray) -> None:
+        """Switch lamps on or off (``on``: one bool per lamp, in :attr:`n_lamps` order): an off lamp
+        casts no light and its panel is an unlit diffuser. Applies on top of :meth:`set_day`."""
+        on = np.asarray(on, bool)
+        if on.shape != (self.n_lamps,):
+            raise SpecError(f"set_lamps needs one bool per lamp ({self.n_lamps}); got shape {on.shape}")
+        m, lamps = self.model, np.flatnonzero(self.light_kind == "lamp")
+        if getattr(self, "_lamp_panels", None) is None:  # each lamp's panel: the lamp geom nearest it
+            mid = self._mat["lamp"]
+            geoms = np.flatnonzero(m.geom_matid == mid)
+            d = np.linalg.norm(self.light_pos[lamps, None, :2] - m.geom_pos[None, geoms, :2], axis=2)
+            self._lamp_panels = (geoms[np.argmin(d, axis=1)] if geoms.size else np.zeros(0, int), mid)
+        panels, mid = self._lamp_panels
+        day = self.day
+        for k, i in enumerate(lamps):
+            m.light_diffuse[i] = self.light_base[i] * day.lamp * np.array(day.lamp_tint) * float(on[k])
+        if panels.size:
+            m.geom_matid[panels] = np.where(on, mid, -1)
+            m.geom_rgba[panels[~on]] = (0.72, 0.72, 0.7, 1.0)
 
     def set_camera(self, x: float, y: float, yaw: float, z: float = 0.0) -> None:
         """Place the robot camera at ``(x, y)`` looking along ``yaw`` (radians, 0 = +x), ``z``

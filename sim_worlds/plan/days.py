@@ -1,5 +1,6 @@
 """Named lighting conditions: how strong the sun through skylights and windows is, how bright
-the lamps are, and small colour casts. A tour adds seeded per-tour jitter."""
+the lamps are (and at night, which are off or flicker), and small colour casts. A tour adds seeded
+per-tour jitter."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from ..errors import SpecError
 
-__all__ = ["Day", "DAYS", "list_days", "get_day"]
+__all__ = ["Day", "DAYS", "DAYLIGHT", "list_days", "get_day"]
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,8 @@ class Day:
     ambient: float  # fill light everywhere
     sky_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
     lamp_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    lamps_off: float = 0.0  # the share of lamps switched off (a tour draws which, seeded)
+    flicker: float = 0.0  # the share of lamps that flicker: each off in a third of the frames (seeded per frame)
 
     def jittered(self, rng: np.random.Generator, amount: float = 0.05) -> Day:
         """The same day with small seeded variation of every strength and tint."""
@@ -46,12 +49,20 @@ DAYS: dict[str, Day] = {
     "evening": Day(
         "evening", sky=0.08, window=0.15, lamp=0.9, ambient=0.8, sky_tint=(1.0, 0.75, 0.55), lamp_tint=(1.0, 0.95, 0.85)
     ),
+    # no daylight: the hallway lamps only, some of them off and some flickering
+    "night": Day(
+        "night", sky=0.0, window=0.0, lamp=0.85, ambient=0.35, lamp_tint=(1.0, 0.93, 0.8), lamps_off=0.2, flicker=0.1
+    ),
 }
 
 
-def list_days() -> list[str]:
-    """Names accepted by ``--day``."""
-    return list(DAYS)
+#: the days with daylight, for the studies that compare days (night is a condition of its own)
+DAYLIGHT = ("sunny", "cloudy", "overcast", "evening")
+
+
+def list_days(daylight: bool = False) -> list[str]:
+    """Names accepted by ``--day`` (``daylight``: only the days with daylight)."""
+    return [d for d in DAYS if not daylight or d in DAYLIGHT]
 
 
 def get_day(name: str | Day) -> Day:

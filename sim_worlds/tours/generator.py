@@ -184,6 +184,23 @@ class TourSpec:
         return d
 
 
+def lamps_on(day, n_lamps: int, seed: int, level: int | None, i: int) -> np.ndarray:
+    """Which of a storey's lamps are on in frame ``i`` of a tour (seed ``seed``): ``day.lamps_off``
+    of them off all tour, ``day.flicker`` of the others off in a third of the frames — a function
+    of the seed, the storey and the frame index alone, so a resumed tour has the same lamps."""
+    storey = 0 if level is None else int(level) + 1000  # levels may be negative (a basement)
+    rng = np.random.default_rng([int(seed), 0x1A4B, storey])
+    order = rng.permutation(n_lamps)
+    n_off, n_flicker = round(day.lamps_off * n_lamps), round(day.flicker * n_lamps)
+    on = np.ones(n_lamps, bool)
+    on[order[:n_off]] = False
+    flickering = order[n_off : n_off + n_flicker]
+    if flickering.size:
+        frame = np.random.default_rng([int(seed), 0xF11C, storey, int(i)])
+        on[flickering] = frame.random(flickering.size) >= 1 / 3
+    return on
+
+
 def _streams(spec: TourSpec) -> list[np.random.SeedSequence]:
     """The tour's two random streams: the drive's wobble, the day's jitter."""
     return np.random.SeedSequence([int(spec.seed), 0xD21E]).spawn(2)
@@ -289,6 +306,8 @@ class TourGenerator:
         x, y, yaw = float(p.x[i]), float(p.y[i]), float(p.yaw[i])
         if w.day is not self.day:
             w.set_day(self.day)
+        if self.day.lamps_off or self.day.flicker:
+            w.set_lamps(lamps_on(self.day, w.n_lamps, self.spec.seed, level, i))
         if p.lift is not None:
             w.set_lift(float(p.lift[i]))
             w.set_stairs(float(p.stairs[i]))

@@ -206,3 +206,30 @@ def test_no_mujoco_warnings_while_driving():
     from sim_worlds.build.world import GEOM_KINDS
 
     assert (kinds == GEOM_KINDS.index("fixture")).sum() >= 3  # the recycling bins of floor 2
+
+
+def test_night_has_no_daylight_and_lamps_off_or_flickering():
+    """The night: the same pose darker than by day, a lamp switched off darker still (real frames);
+    which lamps are off is seeded and fixed for a tour, the flickering ones change from frame to frame."""
+    from sim_worlds import TourGenerator, TourSpec, get_day
+    from sim_worlds.tours.generator import lamps_on
+
+    night = get_day("night")
+    a, b = lamps_on(night, 50, 3, None, 0), lamps_on(night, 50, 3, None, 1)
+    assert np.array_equal(a, lamps_on(night, 50, 3, None, 0)) and not np.array_equal(a, lamps_on(night, 50, 4, None, 0))
+    always = ~np.array([lamps_on(night, 50, 3, None, i) for i in range(60)]).any(0)
+    assert always.sum() == round(0.2 * 50)  # a fifth off all tour
+    assert not np.array_equal(a, b) and (a != b).sum() <= round(0.1 * 50)  # only the flickering ones change
+    spec = dict(width=96, height=64, frames=3, masks=False)
+    day = TourGenerator(TourSpec(day="sunny", **spec))
+    dark = TourGenerator(TourSpec(day="night", **spec))
+    f_day, f_night = day.render(0, False)[0], dark.render(0, False)[0]
+    assert f_night.mean() < 0.75 * f_day.mean()
+    w = dark.storeys[None]
+    w.set_lamps(np.zeros(w.n_lamps, bool))
+    f_off = dark._renderers_of(None)[0].rgb()
+    assert f_off.mean() < f_night.mean()
+    with pytest.raises(ValueError, match="one bool per lamp"):
+        w.set_lamps(np.ones(3, bool))
+    day.close()
+    dark.close()

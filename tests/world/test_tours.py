@@ -218,7 +218,8 @@ def test_cli_tour_and_map(tmp_path, capsys):
     img = cv2.imread(str(tmp_path / "map.png"))
     assert img is not None and img.shape[0] > 100
     assert sim_main(["tour", "--world", "nowhere", "--out", str(tmp_path / "x")]) == 2
-    assert sorted(sim_worlds.list_days()) == ["cloudy", "evening", "overcast", "sunny"]
+    assert sorted(sim_worlds.list_days()) == ["cloudy", "evening", "night", "overcast", "sunny"]
+    assert "night" not in sim_worlds.list_days(daylight=True)
     assert "thesis_floor3" in sim_worlds.list_worlds()
     # the names tours written before the rename carry are read as the new ones
     assert sim_worlds.world_floor("seed_floor3") == sim_worlds.world_floor("thesis_floor3")

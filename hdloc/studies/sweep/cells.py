@@ -164,9 +164,12 @@ def parse_worlds(text: str) -> tuple[str, ...]:
 
 
 def parse_days(text: str) -> tuple[str, ...]:
-    """``"sunny,cloudy"`` or ``"all"`` → day names."""
+    """``"sunny,cloudy"`` or ``"all"`` (the days with daylight; ``night`` by name) → day names."""
     days = _sim().list_days()
-    names = days if text.strip() == "all" else [d.strip() for d in text.split(",") if d.strip()]
+    if text.strip() == "all":
+        names = _sim().list_days(daylight=True)
+    else:
+        names = [d.strip() for d in text.split(",") if d.strip()]
     for d in names:
         if d not in days:
             raise InputError(f"unknown day {d!r}; choose from {', '.join(days)} or 'all'")
