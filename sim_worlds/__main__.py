@@ -68,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--lane", type=float, default=0.0, metavar="M", help="drive M metres left of the centre line (negative: right)"
     )
     t.add_argument("--reverse", action="store_true", help="drive the route the other way round")
+    t.add_argument("--rig", default="default", help="another robot's camera: default, low (lower, wider) or tall")
     t.add_argument(
         "--details",
         action=argparse.BooleanOptionalAction,
@@ -105,6 +106,7 @@ def _tour(a: argparse.Namespace) -> None:
         details=a.details,
         lane=a.lane,
         reverse=a.reverse,
+        rig=a.rig,
         **kw,
     )
     out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)

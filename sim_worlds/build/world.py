@@ -19,7 +19,7 @@ from ..plan.grid import GEOM_KINDS
 from ..plan.layout import CELL, Layout
 from ..plan.objects import ObjectPlacement
 from ..render.backend import check_gl_variable
-from .builder import Builder, CameraSpec
+from .builder import RIGS, Builder, CameraSpec, get_rig
 from .geometry import quat_from_axes
 from .planes import cover
 
@@ -28,7 +28,7 @@ import mujoco  # noqa: E402
 
 log = logging.getLogger(__name__)
 
-__all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec"]
+__all__ = ["World", "build_world", "GEOM_KINDS", "CameraSpec", "RIGS", "get_rig"]
 
 #: ``fast``: exact picture, no MSAA, no shadows (the default); ``quality``: MSAA 4 and a
 #: 2048 shadow map; ``rl``: for agents at small sizes — no floor mirror, nothing drawn beyond
@@ -206,6 +206,12 @@ class World:
         if panels.size:
             m.geom_matid[panels] = np.where(on, mid, -1)
             m.geom_rgba[panels[~on]] = (0.72, 0.72, 0.7, 1.0)
+
+    def set_rig(self, camera: CameraSpec) -> None:
+        """Mount another robot's camera (height, pitch, field of view); takes effect at the next
+        :meth:`set_camera`."""
+        self.camera = camera
+        self.model.cam_fovy[self.cam_id] = camera.fovy
 
     def set_camera(self, x: float, y: float, yaw: float, z: float = 0.0) -> None:
         """Place the robot camera at ``(x, y)`` looking along ``yaw`` (radians, 0 = +x), ``z``

@@ -77,6 +77,7 @@ class TourSpec:
     truth: str = "pixels"  # "grid": masks from a segmentation at the patch grid's resolution (no pixel masks)
     lane: float = 0.0  # metres left of the route's centre line (negative: right), as a robot keeping to a side
     reverse: bool = False  # the route driven the other way round
+    rig: str = "default"  # the robot's camera: height, pitch, field of view (sim_worlds.build.world.RIGS)
 
     def __post_init__(self) -> None:
         building = world_building(self.world)
@@ -109,6 +110,9 @@ class TourSpec:
             if not all(np.isfinite(v) for v in (o.x, o.y, o.yaw)):
                 raise SpecError(f"TourSpec.objects: {o.kind} at ({o.x}, {o.y}) must have finite coordinates")
         self._check_drive(plan, building)
+        from ..build.world import get_rig
+
+        get_rig(self.rig)
         get_camera(self.camera)
         if self.truth not in TRUTH_RESOLUTIONS:
             raise SpecError(f"TourSpec.truth must be one of {TRUTH_RESOLUTIONS}; got {self.truth!r}")
@@ -178,6 +182,8 @@ class TourSpec:
             d["lane"] = float(self.lane)
         if self.reverse:
             d["reverse"] = True
+        if self.rig != "default":
+            d["rig"] = self.rig
         d["objects"] = [
             {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
         ]
@@ -273,6 +279,11 @@ class TourGenerator:
         self.storeys = {
             lv: get_world(spec.world, spec.world_seed, spec.objects, spec.quality, spec.details, lv) for lv in levels
         }
+        from ..build.world import get_rig
+
+        self.rig = get_rig(spec.rig)
+        for w in self.storeys.values():
+            w.set_rig(self.rig)
         first = None if self.poses.level is None else int(self.poses.level[0])
         self.world = self.storeys[first]
         self._first = first
@@ -306,6 +317,8 @@ class TourGenerator:
         x, y, yaw = float(p.x[i]), float(p.y[i]), float(p.yaw[i])
         if w.day is not self.day:
             w.set_day(self.day)
+        if w.camera is not self.rig:  # storeys are shared between tours: this tour's camera
+            w.set_rig(self.rig)
         if self.day.lamps_off or self.day.flicker:
             w.set_lamps(lamps_on(self.day, w.n_lamps, self.spec.seed, level, i))
         if p.lift is not None:

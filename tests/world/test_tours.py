@@ -425,3 +425,22 @@ def test_tour_command_drives_a_lane_the_other_way(tmp_path):
     assert len(frames) == 3 and all(f.std() > 5 for f in frames)  # a corridor, not a wall at the lens
     assert sim_main(["tour", "--lane", "2", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_another_robots_camera_and_the_default_after_it(tmp_path):
+    """--rig: the low and the tall robot's cameras see other pictures and say so in meta.json; a tour
+    of the default camera after them (the same cached world) is the default's, byte for byte."""
+    from sim_worlds.build.world import RIGS
+
+    spec = dict(**SMALL, frames=2, masks=False)
+    before = TourGenerator(TourSpec(**spec)).render(1, False)[0]
+    for rig in ("low", "tall"):
+        out = write_tour(TourSpec(**spec, rig=rig), tmp_path / rig, progress=False)
+        meta = json.loads((out / "meta.json").read_text())
+        assert meta["rig"] == rig and meta["camera"]["height_m"] == RIGS[rig].height
+        assert meta["camera"]["fovy"] == RIGS[rig].fovy
+        first = next(iter(read_tour(out).frames()))
+        assert not np.array_equal(first, TourGenerator(TourSpec(**spec)).render(0, False)[0])
+    assert np.array_equal(TourGenerator(TourSpec(**spec)).render(1, False)[0], before)
+    with pytest.raises(sim_worlds.SpecError, match="unknown rig"):
+        TourSpec(rig="drone")
