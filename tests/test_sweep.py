@@ -68,6 +68,26 @@ def test_tour_specs_are_shared_and_keyed():
     )
 
 
+def test_conditions_change_the_test_tour_only():
+    """--conditions: each is a cell of its own (the plain cell keeps its old name), changing the test
+    tour's spec and never the training tour's; '+' composes them, clashes and unknown names are refused."""
+    from hdloc.studies.sweep import parse_conditions
+
+    assert parse_conditions("plain, night,lane+reverse") == ("plain", "night", "lane+reverse")
+    c = SweepConfig(worlds=("procedural-1",), frames=30, conditions=("plain", "night+reverse", "rig-low"))
+    cells = c.cells()
+    assert [x.condition for x in cells] == ["plain", "night+reverse", "rig-low"]
+    assert cells[0].name == "procedural-1__sunny__cloudy__s0" and cells[1].name.endswith("__night+reverse")
+    plain, night, low = (tour_specs(c, x) for x in cells)
+    assert plain[0] == night[0] == low[0]  # one training tour for every condition
+    assert (night[1].day, night[1].camera, night[1].reverse) == ("night", "night", True)
+    assert low[1].rig == "low" and low[1].day == "cloudy" and plain[1].rig == "default"
+    assert cell_file(c, cells[0]) != cell_file(c, cells[1])
+    for bad, match in (("fog", "unknown condition 'fog'"), ("lane+lane-right", "sets lane twice"), ("", "no condition")):
+        with pytest.raises(HdlocError, match=match):
+            parse_conditions(bad)
+
+
 def _row(world, a, b, seed, acc, status="ok"):
     r = {"world": world, "train_day": a, "test_day": b, "seed": seed, "status": status, "error": ""}
     if status == "ok":

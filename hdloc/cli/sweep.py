@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from ..studies.sweep import SweepConfig, parse_days, parse_worlds, run_sweep
+from ..studies.sweep import SweepConfig, parse_conditions, parse_days, parse_worlds, run_sweep
 
 
 def config_from_args(a) -> SweepConfig:
@@ -25,6 +25,7 @@ def config_from_args(a) -> SweepConfig:
         cpus=a.cpus,
         cell_memory_gb=a.cell_memory_gb,
         force=a.force,
+        conditions=parse_conditions(a.conditions),
     )
 
 

@@ -17,7 +17,18 @@ from .plots import save_figure
 
 __all__ = ["write_results", "summarise"]
 
-_FIRST = ("world", "train_day", "test_day", "seed", "status", "error", "train_frames", "test_frames", "labels")
+_FIRST = (
+    "world",
+    "train_day",
+    "test_day",
+    "seed",
+    "condition",
+    "status",
+    "error",
+    "train_frames",
+    "test_frames",
+    "labels",
+)
 _LAST = ("render_s", "cell_s", "run_id", "node", "pid", "worker_peak_kb")
 
 
@@ -80,7 +91,9 @@ def summarise(config, rows: list[dict], n_cells: int, run: dict) -> dict:
             a: {b: float(np.mean(v)) for b in config.test_days if (v := _vals(ok, key, train_day=a, test_day=b))}
             for a in config.train_days
         }
+        conditions = _per_condition(ok, key, config.conditions)
         methods[m] = {
+            "per_condition": conditions,
             "cells": _stats([r[key] for r in ok]),
             "per_building": per_building,
             "buildings": _stats(list(per_building.values())),
@@ -103,6 +116,19 @@ def summarise(config, rows: list[dict], n_cells: int, run: dict) -> dict:
     }
 
 
+def _per_condition(ok: list[dict], key: str, conditions) -> dict:
+    """Per condition: the mean of ``key`` over its cells, and its worst building's mean."""
+    out = {}
+    for c in conditions:
+        cells = [r for r in ok if r.get("condition", "plain") == c]
+        if cells:
+            by_world = [
+                np.mean([r[key] for r in cells if r["world"] == w]) for w in sorted({r["world"] for r in cells})
+            ]
+            out[c] = {"mean": float(np.mean([r[key] for r in cells])), "worst_building": float(min(by_world))}
+    return out
+
+
 def _any(rows, **kw) -> bool:
     return any(all(r[k] == v for k, v in kw.items()) for r in rows)
 
@@ -112,7 +138,8 @@ def _vals(rows, key, **kw) -> list[float]:
 
 
 def _cell_name(r: dict) -> str:
-    return f"{r['world']} {r['train_day']}→{r['test_day']} seed {r['seed']}"
+    c = r.get("condition", "plain")
+    return f"{r['world']} {r['train_day']}→{r['test_day']} seed {r['seed']}" + ("" if c == "plain" else f" ({c})")
 
 
 # ---------------------------------------------------------------------------------------- pictures
@@ -201,6 +228,12 @@ def _markdown(config, rows: list[dict], summary: dict, figures: list[str]) -> st
             f"| {m} | {100 * s['mean']:.1f} % | {100 * s['std']:.1f} | {100 * b['median']:.1f} % | "
             f"{100 * b['min']:.1f} % | {100 * b['max']:.1f} % | {ms:.1f} |"
         )
+    if len(config.conditions) > 1:
+        lines += ["", "| method | " + " | ".join(config.conditions) + " |", "|---|" + "---:|" * len(config.conditions)]
+        for m in config.methods:
+            per = c["methods"][m]["per_condition"]
+            cols = [f"{100 * per[k]['mean']:.1f} %" if k in per else "–" for k in config.conditions]
+            lines.append(f"| {m} | " + " | ".join(cols) + " |")
     lines += [""] + [f"![{Path(f).stem}]({f})" for f in figures]
     if not figures and ok:
         lines.append('No pictures: they need matplotlib (`pip install -e ".[report]"`).')

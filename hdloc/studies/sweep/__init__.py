@@ -22,9 +22,12 @@ from .cells import (
     tour_path,
     tour_specs,
 )
+from .conditions import CONDITIONS, parse_conditions
 from .runner import run_sweep
 
 __all__ = [
+    "CONDITIONS",
+    "parse_conditions",
     "DEFAULT_METHODS",
     "METHODS",
     "Cell",

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ...errors import InputError
 from ..tours import sim_worlds as _sim
+from .conditions import condition_changes
 
 __all__ = [
     "METHODS",
@@ -45,17 +46,19 @@ DEFAULT_METHODS = ("places", "thesis", "seqslam")
 
 @dataclass(frozen=True)
 class Cell:
-    """One experiment of the grid: train on ``train_day``'s tour of ``world``, test on ``test_day``'s.
-    ``seed`` picks the two tours' wobble and the model's random seed."""
+    """One experiment of the grid: train on ``train_day``'s tour of ``world``, test on ``test_day``'s
+    under ``condition``. ``seed`` picks the two tours' wobble and the model's random seed."""
 
     world: str
     train_day: str
     test_day: str
     seed: int
+    condition: str = "plain"  # what changes in the test tour (:data:`~hdloc.studies.sweep.conditions.CONDITIONS`)
 
     @property
     def name(self) -> str:
-        return f"{self.world}__{self.train_day}__{self.test_day}__s{self.seed}"
+        base = f"{self.world}__{self.train_day}__{self.test_day}__s{self.seed}"
+        return base if self.condition == "plain" else f"{base}__{self.condition}"
 
 
 @dataclass(frozen=True)
@@ -87,9 +90,10 @@ class SweepConfig:
     cell_cpus: int = 1
     cell_memory_gb: float | None = None
     force: bool = False
+    conditions: tuple[str, ...] = ("plain",)
 
     def __post_init__(self) -> None:
-        for name in ("worlds", "train_days", "test_days", "methods"):
+        for name in ("worlds", "train_days", "test_days", "methods", "conditions"):
             v = getattr(self, name)
             if isinstance(v, str) or not v:
                 raise InputError(f"SweepConfig.{name} must be a non-empty tuple of names; got {v!r}")
@@ -107,14 +111,17 @@ class SweepConfig:
             raise InputError(f"SweepConfig.cell_memory_gb must be > 0; got {self.cell_memory_gb!r}")
         if self.by not in ("hallway", "stretch"):
             raise InputError(f"SweepConfig.by must be 'hallway' or 'stretch'; got {self.by!r}")
+        for c in self.conditions:
+            condition_changes(c)
 
     def cells(self) -> list[Cell]:
         return [
-            Cell(w, a, b, s)
+            Cell(w, a, b, s, c)
             for w in self.worlds
             for a in self.train_days
             for b in self.test_days
             for s in range(self.seeds)
+            for c in self.conditions
         ]
 
     @property
@@ -186,19 +193,20 @@ def tour_specs(config: SweepConfig, cell: Cell):
     every cell that needs it, and a cell's two tours never share their wobble."""
     sim = _sim()
 
-    def spec(day, seed):
+    def spec(day, seed, changes=None):
+        kw = dict(day=day, camera=config.camera) | (changes or {})
         return sim.TourSpec(
             world=cell.world,
-            day=day,
             seed=seed,
             width=config.width,
             height=config.height,
             frames=config.frames,
             masks=False,
-            camera=config.camera,
+            **kw,
         )
 
-    return spec(cell.train_day, 2 * cell.seed + 1), spec(cell.test_day, 2 * cell.seed + 2)
+    test = spec(cell.test_day, 2 * cell.seed + 2, condition_changes(cell.condition))
+    return spec(cell.train_day, 2 * cell.seed + 1), test
 
 
 def tour_path(spec, tours_dir: str | os.PathLike) -> Path:
