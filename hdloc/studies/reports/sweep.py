@@ -44,7 +44,7 @@ def write_results(out: Path, config, rows: list[dict], n_cells: int, run: dict) 
 
 
 def _columns(rows: list[dict], methods) -> list[str]:
-    per = [f"{m}_{k}" for m in methods for k in ("accuracy", "macro", "ms_per_frame", "fit_s", "s")]
+    per = [f"{m}_{k}" for m in methods for k in ("accuracy", "macro", "worst", "ms_per_frame", "fit_s", "s")]
     known = list(_FIRST) + per + list(_LAST)
     extra = sorted({k for r in rows for k in r} - set(known))
     return known + extra

@@ -268,6 +268,7 @@ def run_cell(config: SweepConfig, cell: Cell, render_s: float = 0.0) -> dict:
         row |= {
             f"{m}_accuracy": table["overall"],
             f"{m}_macro": table["macro"],
+            f"{m}_worst": min(v["accuracy"] for v in table["per_label"].values()),  # the worst label (hallway)
             f"{m}_ms_per_frame": ms,
             f"{m}_fit_s": fit_s,
             f"{m}_s": time.perf_counter() - t,

@@ -1,0 +1,177 @@
+"""A ladder of conditions that break recognisers: trained on the plain sunny centre-lane tour, tested on
+each condition alone and on a few combinations, every method.
+
+    python benchmarks/bench_conditions.py [--world thesis_floor3] [--frames N] [--width 360 --height 240]
+        [--conditions plain lamps night lane lane-right reverse rig-low rig-tall night+lane-right reverse+rig-low]
+        [--methods places thesis seqslam orb histogram] [--out runs/bench_conditions]
+
+Each condition is one cell of ``hdloc sweep --conditions`` (``hdloc.studies.sweep.run_cell``, run here
+in one process): the training tour is the sunny day (seed 1) through the robot camera; the test tour
+the sunny day (seed 2) under the condition (``hdloc.studies.sweep.CONDITIONS``: ``night`` — no daylight,
+lamps off or flickering, the grey high-gain ``night`` camera; ``lamps`` — the same light through the
+robot camera; ``lane``/``lane-right`` — 0.6 m off the centre line; ``reverse`` — the route the other
+way round; ``rig-low``/``rig-tall`` — another robot's camera). Printed per method and condition: the
+accuracy per hallway overall, the worst hallway's, and ms per test frame. Written to ``--out``: one JSON
+row per condition as it finishes (a second call skips those), ``conditions.csv``, ``conditions.png``
+(methods × conditions) and ``samples.png`` (one frame of each condition at the same place).
+``--frames N`` cuts both tours after N frames: the reversed tour then drives other hallways than the
+training tour, so ``reverse`` is meaningful only on whole routes (the default).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+LADDER = (
+    "plain",
+    "lamps",
+    "night",
+    "lane",
+    "lane-right",
+    "reverse",
+    "rig-low",
+    "rig-tall",
+    "night+lane-right",
+    "reverse+rig-low",
+)
+METHODS = ("places", "thesis", "seqslam", "orb", "histogram")
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def run(a) -> list[dict]:
+    """Every condition's row (run now, or read from an earlier call's file)."""
+    from hdloc.studies.sweep import Cell, SweepConfig, run_cell
+
+    config = SweepConfig(
+        worlds=(a.world,),
+        train_days=("sunny",),
+        test_days=("sunny",),
+        frames=a.frames,
+        width=a.width,
+        height=a.height,
+        methods=tuple(a.methods),
+        camera="robot",
+        out=str(a.out),
+        conditions=tuple(a.conditions),
+    )
+    rows = []
+    for cond in a.conditions:
+        done = Path(a.out) / "rows" / f"{cond}__{config.settings_key}.json"
+        if done.exists():
+            rows.append(json.loads(done.read_text()))
+            print(f"  {cond}: done before, read", flush=True)
+        else:
+            print(f"  {cond}: rendering its test tour (cached) and running {len(a.methods)} methods ...", flush=True)
+            row = run_cell(config, Cell(a.world, "sunny", "sunny", 0, cond))
+            done.parent.mkdir(parents=True, exist_ok=True)
+            _write(done, json.dumps(row))
+            rows.append(row)
+        print(_line(rows[-1], a.methods), flush=True)
+    return rows
+
+
+def _line(r: dict, methods) -> str:
+    cells = [
+        f"{100 * r[f'{m}_accuracy']:5.1f} {100 * r[f'{m}_worst']:5.1f} {r[f'{m}_ms_per_frame']:6.1f}" for m in methods
+    ]
+    return f"{r['condition']:<18} " + "  ".join(cells)
+
+
+def header(methods) -> str:
+    top = f"{'':<18} " + "  ".join(f"{m:^18}" for m in methods)
+    return top + "\n" + f"{'condition':<18} " + "  ".join(f"{'all':>5} {'worst':>5} {'ms':>6}" for _ in methods)
+
+
+def write_csv(rows: list[dict], methods, out: Path) -> None:
+    keys = ["condition"] + [f"{m}_{k}" for m in methods for k in ("accuracy", "worst", "ms_per_frame")]
+    import io
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, keys, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    _write(out / "conditions.csv", buf.getvalue())
+
+
+def pictures(rows: list[dict], a, out: Path) -> None:
+    """``conditions.png``: accuracy per method and condition; ``samples.png``: the same place under each."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib is not installed: no pictures (pip install -e '.[scale]')")
+        return
+    from hdloc.studies.sweep import Cell, SweepConfig, cached_tour, tour_specs
+    from hdloc.studies.tours import open_tour
+
+    grid = np.array([[100 * r[f"{m}_accuracy"] for r in rows] for m in a.methods])
+    fig, ax = plt.subplots(figsize=(1.1 * len(rows) + 2, 0.5 * len(a.methods) + 1.6))
+    im = ax.imshow(grid, cmap="viridis", vmin=0, vmax=100, aspect="auto")
+    for (i, j), v in np.ndenumerate(grid):
+        ax.text(j, i, f"{v:.0f}", ha="center", va="center", color="white" if v < 60 else "black", fontsize=8)
+    ax.set_xticks(range(len(rows)), [r["condition"] for r in rows], rotation=35, ha="right", fontsize=8)
+    ax.set_yticks(range(len(a.methods)), a.methods, fontsize=8)
+    ax.set_title(f"accuracy per hallway (%), trained on the plain sunny tour of {a.world}", fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.03)
+    fig.tight_layout()
+    fig.savefig(out / "conditions.png", dpi=110)
+    plt.close(fig)
+    config = SweepConfig(worlds=(a.world,), test_days=("sunny",), frames=a.frames, width=a.width, height=a.height)
+    samples = []
+    for r in rows:
+        spec = tour_specs(config, Cell(a.world, "sunny", "sunny", 0, r["condition"]))[1]
+        tour = open_tour(cached_tour(spec, Path(a.out) / "tours"))
+        k = len(tour) // 3 if not spec.reverse else len(tour) - 1 - len(tour) // 3  # about the same place
+        samples.append((r["condition"], tour.frame(k)))
+    fig, axes = plt.subplots(1, len(samples), figsize=(2.2 * len(samples), 1.9))
+    for ax, (name, f) in zip(np.atleast_1d(axes), samples):
+        ax.imshow(f)
+        ax.set_title(name, fontsize=8)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(out / "samples.png", dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--world", default="thesis_floor3")
+    p.add_argument("--frames", type=int, default=None, help="frames per tour (default: the whole route)")
+    p.add_argument("--width", type=int, default=360)
+    p.add_argument("--height", type=int, default=240)
+    p.add_argument("--conditions", nargs="+", default=list(LADDER))
+    p.add_argument("--methods", nargs="+", default=list(METHODS))
+    p.add_argument("--out", type=Path, default=Path("runs/bench_conditions"))
+    a = p.parse_args()
+    from hdloc.errors import HdlocError
+    from hdloc.studies.sweep import parse_conditions
+
+    try:
+        parse_conditions(",".join(a.conditions))
+    except HdlocError as e:
+        sys.exit(f"error: {e}")
+    a.out.mkdir(parents=True, exist_ok=True)
+    print(f"{a.world} {a.width}x{a.height}: trained on the plain sunny tour, tested under each condition\n")
+    print(header(a.methods), flush=True)
+    rows = run(a)
+    write_csv(rows, a.methods, a.out)
+    pictures(rows, a, a.out)
+    print(f"\nwrote {a.out}/conditions.csv, conditions.png, samples.png")
+
+
+if __name__ == "__main__":
+    main()
