@@ -150,9 +150,39 @@ def run(variant: str, seed: int, a, model) -> list[dict]:
     if variant == "random":
         other.action_space.seed(seed)
     record(None if variant == "random" else agent, a.steps, a.other_day, other)
+    if a.gif and variant == a.gif_variant and seed == a.seeds[0]:
+        drive_gif(agent, test, Path(a.out) / "agent.gif", EVAL_SEED + 1000 * seed)
     for e in (env, test, other):
         e.close()
     return rows
+
+
+def drive_gif(agent, env, path: Path, seed: int, episodes: int = 3, max_frames: int = 150) -> None:
+    """A GIF of the trained agent on held-out starts (at most ``max_frames``): each frame at three times
+    its size, with the goal, the recognised place and its confidence (the wrapper's cues, when the
+    variant has them) drawn on it."""
+    import cv2
+    from PIL import Image
+
+    base = env.unwrapped
+    pictures = []
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed + e)
+        done = False
+        while not done and len(pictures) < max_frames:
+            big = cv2.resize(base.render(), None, fx=3, fy=3, interpolation=cv2.INTER_NEAREST)
+            text = [f"goal {info['goal']}  now {info['hallway']}  {info['goal_distance']:.1f} m"]
+            if "place_region" in obs:
+                text.append(f"place {int(obs['place_region'])}  confidence {float(obs['place_confidence'][0]):.2f}")
+            for k, t in enumerate(text):
+                cv2.putText(big, t, (4, 12 + 13 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (255, 255, 0), 1, cv2.LINE_AA)
+            pictures.append(Image.fromarray(big).quantize(64))
+            obs, _, term, trunc, info = env.step(agent.predict(obs, deterministic=True)[0])
+            done = term or trunc
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.gif")
+    pictures[0].save(tmp, save_all=True, append_images=pictures[1:], duration=120, loop=0, optimize=True)
+    os.replace(tmp, path)
+    print(f"  wrote {path} ({len(pictures)} frames)", flush=True)
 
 
 def wrapper_cost(model, n: int = 10_000) -> dict:
@@ -287,6 +317,8 @@ def main() -> None:
     p.add_argument("--other-day", default="evening")
     p.add_argument("--out", default="runs/bench_rl")
     p.add_argument("--no-cost", action="store_true", help="skip the wrapper's steps/s and memory")
+    p.add_argument("--gif", action="store_true", help="write agent.gif: the first seed's --gif-variant agent driving")
+    p.add_argument("--gif-variant", default="both", choices=VARIANTS[:-1])
     p.add_argument(
         "--goal-within", type=float, default=GOAL_WITHIN[0], help="start at most this many metres from the goal"
     )
