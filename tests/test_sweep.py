@@ -83,7 +83,8 @@ def test_conditions_change_the_test_tour_only():
     assert (night[1].day, night[1].camera, night[1].reverse) == ("night", "night", True)
     assert low[1].rig == "low" and low[1].day == "cloudy" and plain[1].rig == "default"
     assert cell_file(c, cells[0]) != cell_file(c, cells[1])
-    for bad, match in (("fog", "unknown condition 'fog'"), ("lane+lane-right", "sets lane twice"), ("", "no condition")):
+    refused = (("fog", "unknown condition 'fog'"), ("lane+lane-right", "sets lane twice"), ("", "no condition"))
+    for bad, match in refused:
         with pytest.raises(HdlocError, match=match):
             parse_conditions(bad)
 

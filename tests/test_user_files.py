@@ -88,3 +88,51 @@ def test_a_folder_of_images_with_any_names_reads_every_frame(tmp_path_factory, s
     frames = list(tour.frames())
     assert len(frames) == len(stems) and all(f.shape == (4, 6, 3) and f.dtype == np.uint8 for f in frames)
     assert sorted(int(f[0, 0, 0]) for f in frames) == [k * 40 for k in range(len(stems))]
+
+
+# ------------------------------------------------------------------ frames of any shape and type
+from hypothesis.extra import numpy as hnp  # noqa: E402
+
+import hdloc  # noqa: E402
+from hdloc.errors import HdlocError  # noqa: E402
+
+DTYPES = st.sampled_from(["uint8", "uint16", "float32", "float64", "int64", "bool"])
+ANY_ARRAY = DTYPES.flatmap(lambda dt: hnp.arrays(dt, hnp.array_shapes(min_dims=0, max_dims=4, max_side=40)))
+
+
+@pytest.fixture(scope="module")
+def places():
+    rng = __import__("numpy").random.default_rng(0)
+    frames = [rng.integers(0, 256, (32, 40, 3), dtype="uint8") for _ in range(6)]
+    return hdloc.PlaceRecognizer().fit(frames, [0, 0, 0, 1, 1, 1])
+
+
+@FAST
+@given(x=ANY_ARRAY)
+def test_any_array_as_a_frame_gets_an_answer_or_one_clear_error(places, x):
+    """A user's array of any dtype and shape: the place recogniser answers it (an RGB uint8 frame of the
+    remembered size) or refuses it with one of hdloc's errors, never another exception."""
+    ok = x.dtype == "uint8" and x.shape == (32, 40, 3)
+    try:
+        m = places.match([x])[0]
+    except HdlocError as e:
+        assert not ok, f"a valid frame was refused: {e}"
+        assert str(e) and "\n" not in str(e)
+    else:
+        assert ok and m.label in (0, 1)
+
+
+@FAST
+@given(frame=hnp.arrays("uint8", st.tuples(st.integers(15, 48), st.integers(15, 64), st.just(3))))
+def test_the_patch_histograms_of_any_frame_are_unit_rows(frame):
+    """Any RGB frame at least one patch big: every patch histogram is non-negative, of unit length, with
+    its bins inside the 10,000 and sorted (the CSR rows the kernels assume)."""
+    import numpy as np
+
+    f = hdloc.features.FeatureExtractor(hdloc.FeatureConfig()).extract(np.ascontiguousarray(frame))
+    assert f.n_patches == f.grid_shape[0] * f.grid_shape[1] >= 1
+    for p in range(f.n_patches):
+        cols = f.indices[f.indptr[p] : f.indptr[p + 1]]
+        vals = f.values[f.indptr[p] : f.indptr[p + 1]]
+        assert cols.size and np.all(np.diff(cols) > 0) and cols.min() >= 0 and cols.max() < f.n_features
+        assert np.all(vals >= 0) and abs(float(np.sqrt((vals.astype(np.float64) ** 2).sum())) - 1) < 1e-5
