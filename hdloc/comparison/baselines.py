@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
+from ..features.thumbnails import patch_normalised_thumbnail
 
 __all__ = ["GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
 
@@ -142,16 +143,7 @@ class SeqSLAM:
         self._recent: deque = deque(maxlen=length)
 
     def _thumb(self, frame):
-        g = cv2.resize(cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY), self.size, interpolation=cv2.INTER_AREA).astype(
-            np.float32
-        )
-        p = self.patch
-        out = np.empty_like(g)
-        for y in range(0, g.shape[0], p):
-            for x in range(0, g.shape[1], p):
-                b = g[y : y + p, x : x + p]
-                out[y : y + p, x : x + p] = (b - b.mean()) / (b.std() + 1e-3)
-        return out.ravel()
+        return patch_normalised_thumbnail(frame, self.size, self.patch)
 
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._thumb(frame)

@@ -45,9 +45,10 @@ class PlaceConfig:
         Cell histograms are raised to this power before L2 normalisation (0.5: the Hellinger
         kernel, so large uniform walls do not drown the rest).
     achromatic : "auto", bool
-        Grey footage carries no hue or saturation: ``True`` bins value only; ``"auto"`` does so
-        (with a warning) when the remembered or the new frames are grey (mean saturation
-        below ``grey_saturation``).
+        Grey footage (night cameras) carries no hue or saturation: ``True`` matches frames by their
+        patch-normalised grey thumbnails instead (SeqSLAM's picture of a frame: brightness and
+        contrast drop out); ``"auto"`` does so (with a warning) when the remembered or the new
+        frames are grey (mean saturation below ``grey_saturation``).
     grey_saturation : float
         Mean saturation under which a frame counts as grey.
     sequence : "hmm" or "none"

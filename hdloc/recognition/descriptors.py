@@ -12,6 +12,7 @@ import numpy as np
 from .._core.validation import check_frame
 from ..config import PlaceConfig
 from ..features.colour import equalize_value, prepare_rgb
+from ..features.thumbnails import patch_normalised_thumbnail
 from ._kernels import sparse_cell_histograms
 
 
@@ -76,9 +77,10 @@ def normalise_cells(hist: np.ndarray, power: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PlaceDescriptor:
-    """One frame: the sparse colour descriptor (``indices``, ``values``), the value-only
-    descriptor for grey footage (``grey``, dense: cells x value bins) and the frame's mean
-    saturation (how much colour it has)."""
+    """One frame: the sparse colour descriptor (``indices``, ``values``), the descriptor for grey
+    frames (``grey``: the unit-length patch-normalised thumbnail of its luminance,
+    :func:`~hdloc.features.thumbnails.patch_normalised_thumbnail`) and the frame's mean saturation
+    (how much colour it has)."""
 
     indices: np.ndarray
     values: np.ndarray
@@ -110,4 +112,6 @@ def describe_place(
         float(config.power), work, touched,
     )  # fmt: skip
     saturation = float(cv2.mean(hsv[..., 1])[0]) / 255.0
-    return PlaceDescriptor(idx, val, normalise_cells(grey, config.power).ravel(), saturation)
+    thumb = patch_normalised_thumbnail(frame)  # for grey frames: the layout of edges, whatever the light
+    thumb /= max(float(np.linalg.norm(thumb)), 1e-12)
+    return PlaceDescriptor(idx, val, thumb, saturation)

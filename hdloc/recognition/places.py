@@ -31,7 +31,7 @@ from ..errors import InputError, InputTypeError
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: grey frames described by patch-normalised thumbnails (1: value histograms)
 __all__ = [
     "PlaceRecognizer",
     "PlaceStream",
@@ -51,7 +51,7 @@ __all__ = [
 
 
 class GreyFootageWarning(UserWarning):
-    """Frames without colour (hue and saturation carry nothing): matching falls back to value only."""
+    """Frames without colour (hue and saturation carry nothing): matching falls back to their grey layout."""
 
 
 # ---------------------------------------------------------------------------- the filter
@@ -261,8 +261,8 @@ class PlaceRecognizer:
                 else "a frame without hue or saturation (grey footage, night, or a plain wall filling the view)"
             )
             warnings.warn(
-                f"{what}: places are matched on value only, which tells far fewer places apart; "
-                "expect much lower accuracy",
+                f"{what}: places are matched on their grey layout only (patch-normalised thumbnails), "
+                "which tells fewer places apart than colour; expect lower accuracy",
                 GreyFootageWarning,
                 stacklevel=3,
             )
@@ -452,7 +452,10 @@ def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecogn
     a = {k: arrays[prefix + k] for k in ARRAYS}
     try:
         if meta.get("format") != "hdloc-places" or meta.get("format_version") != FORMAT_VERSION:
-            raise InputError(f"place memory format {meta.get('format')!r} version {meta.get('format_version')!r}")
+            raise InputError(
+                f"place memory format {meta.get('format')!r} version {meta.get('format_version')!r}; this hdloc reads "
+                f"version {FORMAT_VERSION}: fit the place memory again"
+            )
         rec = PlaceRecognizer(PlaceConfig.from_dict(meta["config"]))
         ip, ix, vv = a["indptr"], a["indices"], a["values"]
         n = len(a["labels"])

@@ -197,6 +197,28 @@ def test_grey_footage_warns_and_still_matches(rng):
         P.PlaceRecognizer().fit(_blocks(rng, 3)).match([np.full((96, 128, 3), 200, np.uint8)])
 
 
+def test_night_frames_are_matched_by_their_grey_layout(rng):
+    """A night camera: grey frames, darker, lit in pools (a smooth gain from 0.25 to 1 across the
+    frame), noisy. The remembered colour frames' grey thumbnails still find them, frame for frame."""
+    from hdloc.features.thumbnails import patch_normalised_thumbnail
+
+    route = _blocks(rng, 30)
+    rec = P.PlaceRecognizer().fit(route)
+    yy, xx = np.mgrid[0:96, 0:128]
+    pool = 0.25 + 0.75 * np.exp(-((xx - 40.0) ** 2 + (yy - 30.0) ** 2) / 3000.0)
+    night = []
+    for f in route:
+        g = cv2.cvtColor(f, cv2.COLOR_RGB2GRAY).astype(float) * 0.6 * pool + rng.normal(0, 4, pool.shape)
+        night.append(cv2.cvtColor(np.clip(g, 0, 255).astype(np.uint8), cv2.COLOR_GRAY2RGB))
+    with pytest.warns(P.GreyFootageWarning, match="a frame without hue or saturation"):
+        got = np.array([m.frame for m in rec.match(night)])
+    assert np.mean(np.abs(got[2:] - np.arange(2, 30)) <= 1) >= 0.9
+    unit = lambda f: (lambda v: v / np.linalg.norm(v))(patch_normalised_thumbnail(f))  # noqa: E731
+    same = [float(unit(a) @ unit(b)) for a, b in zip(route, night)]
+    other = [float(unit(a) @ unit(b)) for a, b in zip(route, night[1:] + night[:1])]
+    assert min(same) > max(other)
+
+
 def test_bad_settings_and_frames_are_refused(rng):
     with pytest.raises(ValueError, match="PlaceConfig.sequence"):
         PlaceConfig(sequence="kalman")
