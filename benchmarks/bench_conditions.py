@@ -131,12 +131,14 @@ def pictures(rows: list[dict], a, out: Path) -> None:
     fig.savefig(out / "conditions.png", dpi=110)
     plt.close(fig)
     config = SweepConfig(worlds=(a.world,), test_days=("sunny",), frames=a.frames, width=a.width, height=a.height)
-    samples = []
+    samples, place = [], None
     for r in rows:
         spec = tour_specs(config, Cell(a.world, "sunny", "sunny", 0, r["condition"]))[1]
         tour = open_tour(cached_tour(spec, Path(a.out) / "tours"))
-        k = len(tour) // 3 if not spec.reverse else len(tour) - 1 - len(tour) // 3  # about the same place
-        samples.append((r["condition"], tour.frame(k)))
+        xy = np.stack([np.asarray(tour.column("x"), float), np.asarray(tour.column("y"), float)], 1)
+        if place is None:  # a third of the way round the first condition's tour; the others where they pass it
+            place = xy[len(tour) // 3]
+        samples.append((r["condition"], tour.frame(int(np.argmin(((xy - place) ** 2).sum(1))))))
     fig, axes = plt.subplots(1, len(samples), figsize=(2.2 * len(samples), 1.9))
     for ax, (name, f) in zip(np.atleast_1d(axes), samples):
         ax.imshow(f)

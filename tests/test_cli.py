@@ -442,3 +442,19 @@ def test_correspondence_says_when_a_score_means_little(tmp_path, capsys):
     assert main(["evaluate", "--model", str(model), str(query), "--reference", str(ref), "--tolerance", "2"]) == 0
     err = capsys.readouterr().err
     assert "occur nowhere in the reference" in err and "--tolerance is not used" in err
+
+
+def test_experiment_condition_changes_the_held_out_tour_only(tmp_path, capsys):
+    """--condition: the held-out tour under it (its folder named for it), the training tours as they
+    were; an unknown condition is a one-line error before anything is written."""
+    from hdloc.studies.experiment import ExperimentConfig, tour_jobs
+
+    plain = tour_jobs(ExperimentConfig(quick=True))
+    night = tour_jobs(ExperimentConfig(quick=True, condition="night+reverse"))
+    assert [s for s, _ in plain[:4]] == [s for s, _ in night[:4]]
+    spec, folder = night[4]
+    assert (spec.day, spec.camera, spec.reverse, spec.seed) == ("night", "night", True, plain[4][0].seed)
+    assert folder.name == "test_cloudy_night+reverse" and plain[4][1].name == "test_cloudy"
+    out = tmp_path / "exp"
+    assert main(["experiment", "--quick", "--condition", "fog", "--out", str(out)]) == 2
+    assert "unknown condition 'fog'" in capsys.readouterr().err and not out.exists()

@@ -72,6 +72,12 @@ def _add_experiment(sub) -> None:
         help="the building with its fittings: doors, boards, signs, vents (the default); --no-details: the plain world",
     )
     c.add_argument(
+        "--condition",
+        default="plain",
+        help="the held-out tour under a condition of hdloc sweep --conditions (night, lane, reverse, rig-low, ...; "
+        "'+' joins them)",
+    )
+    c.add_argument(
         "--real",
         metavar="DIR",
         help="a folder of images or a video of real footage: the report sets the test tour's frames beside it",

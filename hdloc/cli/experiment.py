@@ -20,6 +20,7 @@ def cmd_experiment(
     camera: str = "robot",
     details: bool = True,
     real: str | None = None,
+    condition: str = "plain",
 ) -> dict:
     cfg = ExperimentConfig(
         out=out,
@@ -36,6 +37,7 @@ def cmd_experiment(
         camera=camera,
         details=details,
         real=real,
+        condition=condition,
     )
     return run_experiment(cfg).metrics
 
@@ -57,4 +59,5 @@ def run(a) -> None:
         camera=a.camera,
         details=a.details,
         real=a.real,
+        condition=a.condition,
     )

@@ -25,6 +25,7 @@ from ..recognition.places import PlaceRecognizer
 from .outputs import METRICS_VERSION, OutputDir
 from .outputs import write_json as _write_json
 from .reports.experiment import best_columns, collapse, experiment_report, print_experiment
+from .sweep.conditions import condition_changes
 from .tours import open_tour
 from .tours import sim_worlds as _sim
 
@@ -78,6 +79,7 @@ class ExperimentConfig:
     camera: str = "robot"
     details: bool = True
     real: str | None = None
+    condition: str = "plain"
 
     @property
     def size(self) -> tuple[int, int]:
@@ -94,32 +96,37 @@ class ExperimentResult:
     root: Path
 
 
+def tour_jobs(config: ExperimentConfig) -> list[tuple]:
+    """The main job's tours: ``(TourSpec, folder)`` for the four training days and the held-out day,
+    the held-out one under ``config.condition``."""
+    sim = _sim()
+    width, height = config.size
+    changes = condition_changes(config.condition)  # the held-out tour's only
+    jobs = []
+    for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
+        test = k == len(TRAIN_DAYS)
+        name = f"{'test' if test else f'train{k + 1}'}_{day}" + (f"_{config.condition}" if test and changes else "")
+        kw = dict(day=day, camera=config.camera) | (changes if test else {})
+        spec = sim.TourSpec(
+            world=config.world,
+            seed=s,
+            width=width,
+            height=height,
+            frames=config.frames,
+            masks=False,
+            details=config.details,
+            **kw,
+        )
+        jobs.append((spec, Path(config.out) / "tours" / name))
+    return jobs
+
+
 def run_experiment(
     config: ExperimentConfig, render: Callable[[list, int], list[Path]] | None = None
 ) -> ExperimentResult:
     """Table 4-3 on ``config.world``: render the tours (``render(jobs, workers)``, default
     :func:`render_tours`), train, update, score every column, write the report."""
-    sim = _sim()
-    width, height = config.size
-    jobs = []
-    for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
-        name = f"{'test' if k == len(TRAIN_DAYS) else f'train{k + 1}'}_{day}"
-        jobs.append(
-            (
-                sim.TourSpec(
-                    world=config.world,
-                    day=day,
-                    seed=s,
-                    width=width,
-                    height=height,
-                    frames=config.frames,
-                    masks=False,
-                    camera=config.camera,
-                    details=config.details,
-                ),
-                Path(config.out) / "tours" / name,
-            )
-        )
+    jobs = tour_jobs(config)
     if config.real is not None:  # before hours of work: the footage must be there and readable
         if not Path(config.real).exists():
             raise InputError(f"--real {config.real}: no such folder or video of real footage")
@@ -220,6 +227,7 @@ def _metrics(config, model, mapping, columns, train0, train_paths, test, true_h,
         "details": config.details,
         "train_tours": [f"{d} (seed {s})" for d, s in TRAIN_DAYS],
         "test_tour": f"{TEST_DAY[0]} (seed {TEST_DAY[1]})",
+        "test_condition": config.condition,
         "n_frames": {"train": [len(open_tour(p)) for p in train_paths], "test": len(test)},
         "model": {
             "percepts": model.n_percepts,
