@@ -136,9 +136,12 @@ def pictures(rows: list[dict], a, out: Path) -> None:
         spec = tour_specs(config, Cell(a.world, "sunny", "sunny", 0, r["condition"]))[1]
         tour = open_tour(cached_tour(spec, Path(a.out) / "tours"))
         xy = np.stack([np.asarray(tour.column("x"), float), np.asarray(tour.column("y"), float)], 1)
-        if place is None:  # a third of the way round the first condition's tour; the others where they pass it
-            place = xy[len(tour) // 3]
-        samples.append((r["condition"], tour.frame(int(np.argmin(((xy - place) ** 2).sum(1))))))
+        turning = np.flatnonzero(np.asarray(tour.column("turning"), int))
+        far = np.min(np.abs(np.arange(len(tour))[:, None] - turning[None]), 1, initial=10**6)  # frames from a corner
+        d = np.where(far >= 5, 0.0, np.inf)  # driving along a hallway, not at a corner
+        if place is None:  # a third of the way round the first condition's tour, mid-hallway; the others there
+            place = xy[int(np.argmin(np.abs(np.arange(len(tour)) - len(tour) // 3) + np.where(far >= 15, 0.0, np.inf)))]
+        samples.append((r["condition"], tour.frame(int(np.argmin(((xy - place) ** 2).sum(1) + d)))))
     fig, axes = plt.subplots(1, len(samples), figsize=(2.2 * len(samples), 1.9))
     for ax, (name, f) in zip(np.atleast_1d(axes), samples):
         ax.imshow(f)
