@@ -422,6 +422,10 @@ class CorridorNavEnv(_Base):
         w = self._ensure()
         if w.day is not self._day:
             w.set_day(self._day)
+        if self._day.lamps_off or self._day.flicker:
+            from sim_worlds.tours.generator import lamps_on
+
+            w.set_lamps(lamps_on(self._day, w.n_lamps, self._lamp_seed, self._level, self._steps))
         x, y, yaw = self._pose
         if w.lift_doors:
             w.set_lift(1.0)
@@ -478,6 +482,8 @@ class CorridorNavEnv(_Base):
         self._goal = self.hallways.index(g)
         self._pose = (float(x), float(y), (yaw + np.pi) % (2 * np.pi) - np.pi)
         self._steps = 0
+        if self._day.lamps_off or self._day.flicker:  # at night: which lamps are off, drawn for this episode
+            self._lamp_seed = int(rng.integers(0, 2**31 - 1))
         frame, truth = self._render()
         return self._obs_nav(frame, truth), truth
 

@@ -428,3 +428,19 @@ def test_progress_reward_sums_to_the_distance_gained_and_goals_come_near():
     ):
         with pytest.raises(ValueError, match=match):
             CorridorNavEnv(**SMALL, **bad)
+
+
+def test_nav_at_night_switches_lamps_off_per_episode():
+    """day="night" in CorridorNav: a fifth of the lamps off (and some flickering), drawn per episode
+    from its seed; the same seed, the same lamps."""
+    env = CorridorNavEnv(**SMALL, quality="rl", day="night")
+
+    def off(seed):
+        env.reset(seed=seed)
+        w = env._ensure()
+        lamps = np.flatnonzero(w.light_kind == "lamp")
+        return w.model.light_diffuse[lamps].sum(1) == 0
+
+    a, b = off(0), off(1)
+    assert round(0.2 * a.size) <= a.sum() <= round(0.3 * a.size) + 1
+    assert np.array_equal(off(0), a) and not np.array_equal(a, b)
