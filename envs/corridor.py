@@ -23,8 +23,7 @@ from sim_worlds.tours.truth import truth_row
 
 from . import navigation as nav
 
-#: CorridorNavEnv's rewards: +1 at the goal and -0.01 a step; "progress" adds the metres gained towards it
-NAV_REWARDS = ("sparse", "progress")
+NAV_REWARDS = nav.NAV_REWARDS
 
 __all__ = ["CorridorTourEnv", "CorridorNavEnv"]
 
@@ -85,7 +84,7 @@ class _Base(gym.Env):
         names = [n for p in self._plans for n in [h.name for h in p.hallways] + [r.name for r in p.rooms]]
         self.hallways = list(dict.fromkeys(names))  # a lift's car is one name on every floor
         frame_space = spaces.Box(0, 255, (height, width, 3), np.uint8)
-        lo, hi = _bounds(self._plans)
+        lo, hi = nav.floor_bounds(self._plans)
         if self.truth_in_obs:
             self.observation_space = spaces.Dict(
                 {
@@ -315,7 +314,7 @@ class CorridorNavEnv(_Base):
     ) -> None:
         super().__init__(world, day, width, height, quality, objects, masks, truth_in_obs, render_mode, details)
         self._task(reward, goal_within, ahead)
-        loop = [h.name for p in self._plans for h in p.hallways if h.name in _route_hallways(p)]
+        loop = [h.name for p in self._plans for h in p.hallways if h.name in nav.route_hallways(p)]
         self.floors = [p.level for p in self._plans]
         self._lifts = self._building is not None and bool(self._building.lifts)
         if goal is not None and goal not in self.hallways:
@@ -347,19 +346,8 @@ class CorridorNavEnv(_Base):
         self._steps = 0
 
     def _task(self, reward: str, goal_within: float | None, ahead: bool) -> None:
-        """The reward, the reach of the goals and the wall-ahead cue, checked."""
-        if reward not in NAV_REWARDS:
-            raise SpecError(f"CorridorNavEnv: reward must be one of {NAV_REWARDS}; got {reward!r}")
-        if goal_within is not None and (
-            isinstance(goal_within, bool)
-            or not isinstance(goal_within, (int, float))
-            or not np.isfinite(goal_within)
-            or goal_within <= 0
-        ):
-            raise SpecError(f"CorridorNavEnv: goal_within must be None or a finite number > 0; got {goal_within!r}")
-        if not isinstance(ahead, bool):
-            raise SpecError(f"CorridorNavEnv: ahead must be True or False; got {ahead!r}")
-        self.reward_kind, self.goal_within, self.ahead = reward, goal_within, ahead
+        """The reward, the reach of the goals and the wall-ahead cue (checked by :func:`navigation.check_task`)."""
+        self.reward_kind, self.goal_within, self.ahead = nav.check_task(reward, goal_within, ahead)
         self._fields: dict = {}  # (level, goal) -> metres to the goal through free space
 
     def goal_distance(self) -> float:
@@ -375,33 +363,13 @@ class CorridorNavEnv(_Base):
         return nav.distance_at(lay, self._fields[key], x, y)
 
     def _start(self, w, rng, goal: str | None) -> tuple[float, float, float, str]:
-        """A start pose on the loop's centre line, facing along it, outside the goal hallway (and with
-        ``goal_within``: at most that far from it through free space, else the nearest of 200 tried)."""
-        from sim_worlds.drive.route import route_points
-
-        pts = route_points(w.plan, "loop")
-        best = None
-        for k in range(100 if self.goal_within is None else 200):
-            seg = int(rng.integers(0, len(pts) - 1))
-            a, b = pts[seg], pts[seg + 1]
-            t = float(rng.uniform(0.1, 0.9))
-            x, y = a + (b - a) * t
-            yaw = float(np.arctan2(*(b - a)[::-1]) + (np.pi if rng.random() < 0.5 else 0.0))
-            here = w.layout.place_at(float(x), float(y))[0]
-            if self.goal_within is None or k == 0:
-                g = goal if goal is not None else self._goal_choices[int(rng.integers(0, len(self._goal_choices)))]
-            if self.goal_within is None:
-                if here != g:
-                    break
-                continue
-            d = self._distance(float(x), float(y), g) if here != g else np.inf
-            if best is None or d < best[0]:
-                best = (d, float(x), float(y), yaw)
-            if d <= self.goal_within:
-                break
-        if best is not None:
-            _, x, y, yaw = best
-        return float(x), float(y), yaw, g
+        """A start pose (:func:`navigation.start_pose`), the goal drawn from the loop's hallways unless given."""
+        pick = (
+            (lambda: goal)
+            if goal is not None
+            else (lambda: self._goal_choices[int(rng.integers(0, len(self._goal_choices)))])
+        )
+        return nav.start_pose(w.plan, w.layout, rng, pick, self._distance, self.goal_within)
 
     def _ensure(self):
         """The world (and its renderer) of the floor the robot is on, built once."""
@@ -530,31 +498,3 @@ class CorridorNavEnv(_Base):
         d = self.__dict__.copy()
         d["_worlds"] = {}
         return d
-
-
-def _bounds(plans) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The lowest and highest (x, y) over the layouts of ``plans`` (every floor of a building)."""
-    from sim_worlds.plan.layout import CELL, Layout
-
-    lays = [Layout(p) for p in plans]
-    lo = (min(la.origin[0] for la in lays), min(la.origin[1] for la in lays))
-    hi = (
-        max(la.origin[0] + la.owner.shape[1] * CELL for la in lays),
-        max(la.origin[1] + la.owner.shape[0] * CELL for la in lays),
-    )
-    return lo, hi
-
-
-def _route_hallways(plan) -> set[str]:
-    from sim_worlds.drive.route import route_points
-    from sim_worlds.plan.layout import Layout
-
-    lay = Layout(plan)
-    pts = route_points(plan, "loop") if "loop" in plan.routes else np.zeros((0, 2))
-    names = set()
-    for a, b in zip(pts[:-1], pts[1:]):
-        for t in np.linspace(0, 1, 20):
-            p = a + (b - a) * t
-            names.add(lay.place_at(float(p[0]), float(p[1]))[0])
-    names.discard("")
-    return names

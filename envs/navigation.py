@@ -7,9 +7,26 @@ import heapq
 
 import numpy as np
 
+from sim_worlds.drive.route import route_points
+from sim_worlds.errors import SpecError
 from sim_worlds.plan.layout import CELL, Layout
 
-__all__ = ["distance_field", "distance_at", "target_cells", "free_ahead", "AHEAD_M", "PROGRESS_PER_M"]
+__all__ = [
+    "distance_field",
+    "distance_at",
+    "target_cells",
+    "free_ahead",
+    "check_task",
+    "start_pose",
+    "floor_bounds",
+    "route_hallways",
+    "AHEAD_M",
+    "PROGRESS_PER_M",
+    "NAV_REWARDS",
+]
+
+#: CorridorNavEnv's rewards: +1 at the goal and -0.01 a step; "progress" adds the metres gained towards it
+NAV_REWARDS = ("sparse", "progress")
 
 #: the wall-ahead cue sees this far (metres)
 AHEAD_M = 5.0
@@ -70,3 +87,72 @@ def free_ahead(layout: Layout, x: float, y: float, yaw: float, max_m: float) -> 
         if not layout.is_free(x + np.cos(yaw) * d, y + np.sin(yaw) * d):
             return d - step
     return float(max_m)
+
+
+def check_task(reward: str, goal_within: float | None, ahead: bool) -> tuple[str, float | None, bool]:
+    """CorridorNavEnv's task settings, checked: the reward, the reach of the goals, the wall-ahead cue."""
+    if reward not in NAV_REWARDS:
+        raise SpecError(f"CorridorNavEnv: reward must be one of {NAV_REWARDS}; got {reward!r}")
+    if goal_within is not None and (
+        isinstance(goal_within, bool)
+        or not isinstance(goal_within, (int, float))
+        or not np.isfinite(goal_within)
+        or goal_within <= 0
+    ):
+        raise SpecError(f"CorridorNavEnv: goal_within must be None or a finite number > 0; got {goal_within!r}")
+    if not isinstance(ahead, bool):
+        raise SpecError(f"CorridorNavEnv: ahead must be True or False; got {ahead!r}")
+    return reward, goal_within, ahead
+
+
+def start_pose(plan, layout: Layout, rng, pick_goal, distance, goal_within: float | None):
+    """``(x, y, yaw, goal)``: a start on the loop's centre line, facing along it, outside the goal hallway
+    (``pick_goal()`` draws it); with ``goal_within``, at most that far from it (``distance(x, y, goal)``),
+    else the nearest of 200 tried. Without it, the draws are those CorridorNavEnv always made."""
+    pts = route_points(plan, "loop")
+    best = None
+    for k in range(100 if goal_within is None else 200):
+        seg = int(rng.integers(0, len(pts) - 1))
+        a, b = pts[seg], pts[seg + 1]
+        t = float(rng.uniform(0.1, 0.9))
+        x, y = a + (b - a) * t
+        yaw = float(np.arctan2(*(b - a)[::-1]) + (np.pi if rng.random() < 0.5 else 0.0))
+        here = layout.place_at(float(x), float(y))[0]
+        if goal_within is None or k == 0:
+            g = pick_goal()
+        if goal_within is None:
+            if here != g:
+                break
+            continue
+        d = distance(float(x), float(y), g) if here != g else np.inf
+        if best is None or d < best[0]:
+            best = (d, float(x), float(y), yaw)
+        if d <= goal_within:
+            break
+    if best is not None:
+        _, x, y, yaw = best
+    return float(x), float(y), yaw, g
+
+
+def floor_bounds(plans) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The lowest and highest (x, y) over the layouts of ``plans`` (every floor of a building)."""
+    lays = [Layout(p) for p in plans]
+    lo = (min(la.origin[0] for la in lays), min(la.origin[1] for la in lays))
+    hi = (
+        max(la.origin[0] + la.owner.shape[1] * CELL for la in lays),
+        max(la.origin[1] + la.owner.shape[0] * CELL for la in lays),
+    )
+    return lo, hi
+
+
+def route_hallways(plan) -> set[str]:
+    """The hallways the loop route of ``plan`` crosses."""
+    lay = Layout(plan)
+    pts = route_points(plan, "loop") if "loop" in plan.routes else np.zeros((0, 2))
+    names = set()
+    for a, b in zip(pts[:-1], pts[1:]):
+        for t in np.linspace(0, 1, 20):
+            p = a + (b - a) * t
+            names.add(lay.place_at(float(p[0]), float(p[1]))[0])
+    names.discard("")
+    return names

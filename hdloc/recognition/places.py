@@ -30,6 +30,7 @@ from ..config import PlaceConfig
 from ..errors import InputError, InputTypeError
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
+from .labels import encode_labels
 
 FORMAT_VERSION = 2  # 2: grey frames described by patch-normalised thumbnails (1: value histograms)
 __all__ = [
@@ -219,7 +220,7 @@ class PlaceRecognizer:
         if labels is None:
             lab = np.zeros(len(descs), np.int64) if first else self.labels_[self.decode_descriptors(descs)]
         else:
-            lab = self._codes(labels, len(descs), first)
+            lab, self.classes_ = encode_labels(labels, len(descs), self.classes_, first)
         n_prev = 0 if first else len(self.labels_)
         tour = 0 if first else int(self.n_tours_)
         self._descs.extend(descs)
@@ -293,27 +294,6 @@ class PlaceRecognizer:
         """A new stream with its own filter: it reads this recognizer and never changes it."""
         check_is_fitted(self)
         return PlaceStream(self)
-
-    def _codes(self, labels, n: int, first: bool) -> np.ndarray:
-        """Labels as int codes: ints as given; any other hashable labels (strings, ...) numbered in
-        order of first appearance and kept in ``classes_``, which answers carry back."""
-        labels = list(labels)
-        if len(labels) != n:
-            raise InputError(f"labels must give one label per frame ({n}); got {len(labels)}")
-        ints = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in labels)
-        if ints and (first or self.classes_ is None):
-            return np.asarray(labels, np.int64)
-        if not first and self.classes_ is None:
-            raise InputError("labels must be ints like the first tour's (it was fitted with int labels)")
-        try:
-            known = {c: k for k, c in enumerate(self.classes_ or [])}
-            for v in labels:
-                if v not in known:
-                    known[v] = len(known)
-        except TypeError:
-            raise InputTypeError("labels must be hashable (ints, strings, ...)") from None
-        self.classes_ = list(known)
-        return np.array([known[v] for v in labels], np.int64)
 
     def _label(self, code: int) -> Hashable:
         return int(code) if self.classes_ is None else self.classes_[int(code)]

@@ -25,7 +25,7 @@ from ..recognition.places import PlaceRecognizer
 from .outputs import METRICS_VERSION, OutputDir
 from .outputs import write_json as _write_json
 from .reports.experiment import best_columns, collapse, experiment_report, print_experiment
-from .sweep.conditions import condition_changes
+from .sweep.conditions import condition_changes, with_condition
 from .tours import open_tour
 from .tours import sim_worlds as _sim
 
@@ -101,22 +101,24 @@ def tour_jobs(config: ExperimentConfig) -> list[tuple]:
     the held-out one under ``config.condition``."""
     sim = _sim()
     width, height = config.size
-    changes = condition_changes(config.condition)  # the held-out tour's only
+    condition_changes(config.condition)  # checked before any tour is made
     jobs = []
     for k, (day, s) in enumerate(TRAIN_DAYS + (TEST_DAY,)):
         test = k == len(TRAIN_DAYS)
-        name = f"{'test' if test else f'train{k + 1}'}_{day}" + (f"_{config.condition}" if test and changes else "")
-        kw = dict(day=day, camera=config.camera) | (changes if test else {})
         spec = sim.TourSpec(
             world=config.world,
+            day=day,
             seed=s,
             width=width,
             height=height,
             frames=config.frames,
             masks=False,
+            camera=config.camera,
             details=config.details,
-            **kw,
         )
+        name = f"{'test' if test else f'train{k + 1}'}_{day}"
+        if test and config.condition != "plain":  # the held-out tour only
+            spec, name = with_condition(spec, config.condition), f"{name}_{config.condition}"
         jobs.append((spec, Path(config.out) / "tours" / name))
     return jobs
 

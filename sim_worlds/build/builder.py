@@ -47,24 +47,6 @@ class CameraSpec:
     fovy: float = 42.0
 
 
-#: other robots' cameras (``TourSpec.rig``): ``low`` a small robot's, lower and wider; ``tall`` a
-#: service robot's at about eye level, looking further down
-RIGS = {
-    "default": CameraSpec(),
-    "low": CameraSpec(height=0.4, pitch=-2.0, fovy=55.0),
-    "tall": CameraSpec(height=1.3, pitch=-12.0, fovy=42.0),
-}
-
-
-def get_rig(name: str) -> CameraSpec:
-    """The camera of the rig ``name`` (:data:`RIGS`)."""
-    if name not in RIGS:
-        from ..errors import SpecError
-
-        raise SpecError(f"unknown rig {name!r}; choose one of {sorted(RIGS)}")
-    return RIGS[name]
-
-
 @dataclass(frozen=True)
 class LightSource:
     kind: str  # lamp, skylight, window

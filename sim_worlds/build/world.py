@@ -19,9 +19,10 @@ from ..plan.grid import GEOM_KINDS
 from ..plan.layout import CELL, Layout
 from ..plan.objects import ObjectPlacement
 from ..render.backend import check_gl_variable
-from .builder import RIGS, Builder, CameraSpec, get_rig
+from .builder import Builder, CameraSpec
 from .geometry import quat_from_axes
 from .planes import cover
+from .rigs import RIGS, get_rig
 
 check_gl_variable()  # a clear error, before mujoco's own on a bad MUJOCO_GL
 import mujoco  # noqa: E402

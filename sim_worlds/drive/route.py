@@ -148,11 +148,14 @@ def drive(
             turns.append(False)
             s += step * (1.0 + rng.uniform(-cfg.speed_jitter, cfg.speed_jitter))
         dist += length
-    n = len(xs)
-    x, y, yaw = np.array(xs), np.array(ys), np.array(yaws)
-    turning = np.array(turns, bool)
-    # wobble: sideways offset and heading noise, none while turning in place
-    room = half_width - WALL_CLEARANCE  # the wobble keeps the robot off the walls, lane and all
+    return _wobbled(np.array(xs), np.array(ys), np.array(yaws), np.array(dists), np.array(turns, bool),
+                    rng, cfg, half_width - WALL_CLEARANCE, lane)  # fmt: skip
+
+
+def _wobbled(x, y, yaw, dists, turning, rng, cfg: DriveConfig, room: float, lane: float) -> Poses:
+    """The centre line's poses with the drive's wobble — a sideways offset kept ``room`` from the walls
+    and heading noise, none while turning in place — in ``lane`` (the truth stays on the centre line)."""
+    n = len(x)
     lat = np.clip(_ar1(rng, n, cfg.lateral_wobble, 0.97), -room - lane, room - lane)
     lat[turning] = 0.0
     lat += lane
@@ -160,4 +163,4 @@ def drive(
     x = x - np.sin(yaw) * lat
     y = y + np.cos(yaw) * lat
     yaw = yaw + np.deg2rad(_ar1(rng, n, cfg.heading_wobble, 0.9)) * ~turning
-    return Poses(x, y, (yaw + np.pi) % (2 * np.pi) - np.pi, np.array(dists), turning, rx, ry)
+    return Poses(x, y, (yaw + np.pi) % (2 * np.pi) - np.pi, dists, turning, rx, ry)

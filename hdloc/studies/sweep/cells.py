@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ...errors import InputError
 from ..tours import sim_worlds as _sim
-from .conditions import condition_changes
+from .conditions import condition_changes, with_condition
 
 __all__ = [
     "METHODS",
@@ -193,20 +193,21 @@ def tour_specs(config: SweepConfig, cell: Cell):
     every cell that needs it, and a cell's two tours never share their wobble."""
     sim = _sim()
 
-    def spec(day, seed, changes=None):
-        kw = dict(day=day, camera=config.camera) | (changes or {})
+    def spec(day, seed):
         return sim.TourSpec(
             world=cell.world,
+            day=day,
             seed=seed,
             width=config.width,
             height=config.height,
             frames=config.frames,
             masks=False,
-            **kw,
+            camera=config.camera,
         )
 
-    test = spec(cell.test_day, 2 * cell.seed + 2, condition_changes(cell.condition))
-    return spec(cell.train_day, 2 * cell.seed + 1), test
+    return spec(cell.train_day, 2 * cell.seed + 1), with_condition(
+        spec(cell.test_day, 2 * cell.seed + 2), cell.condition
+    )
 
 
 def tour_path(spec, tours_dir: str | os.PathLike) -> Path:

@@ -3,9 +3,11 @@ direction, another robot's camera — one name, or several joined by ``+`` (``ni
 
 from __future__ import annotations
 
+import dataclasses
+
 from ...errors import InputError
 
-__all__ = ["CONDITIONS", "parse_conditions", "condition_changes"]
+__all__ = ["CONDITIONS", "parse_conditions", "condition_changes", "with_condition"]
 
 #: condition name -> what it changes in the test tour's ``TourSpec`` (and what it is)
 CONDITIONS: dict[str, tuple[dict, str]] = {
@@ -41,3 +43,9 @@ def parse_conditions(text: str) -> tuple[str, ...]:
     for n in names:
         condition_changes(n)
     return tuple(dict.fromkeys(names))
+
+
+def with_condition(spec, name: str):
+    """The ``TourSpec`` ``spec`` under condition ``name`` (``plain``: ``spec`` itself)."""
+    changes = condition_changes(name)
+    return dataclasses.replace(spec, **changes) if changes else spec
