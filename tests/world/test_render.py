@@ -229,6 +229,12 @@ def test_night_has_no_daylight_and_lamps_off_or_flickering():
     w.set_lamps(np.zeros(w.n_lamps, bool))
     f_off = dark._renderers_of(None)[0].rgb()
     assert f_off.mean() < f_night.mean()
+    w.set_lamps(np.ones(w.n_lamps, bool))  # a lamp back on is the lamp it was
+    w.set_day(w.day)
+    lit = dark._renderers_of(None)[0].rgb()
+    w.set_lamps(np.zeros(w.n_lamps, bool))
+    w.set_lamps(np.ones(w.n_lamps, bool))
+    assert np.array_equal(dark._renderers_of(None)[0].rgb(), lit)
     with pytest.raises(ValueError, match="one bool per lamp"):
         w.set_lamps(np.ones(3, bool))
     day.close()
