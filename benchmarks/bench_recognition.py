@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 import hdloc
+from hdloc.comparison.baselines import SeqSLAM
 from hdloc.config import PlaceConfig
 from hdloc.evaluation import metrics as ev
 from hdloc.recognition.places import PlaceRecognizer
@@ -122,6 +123,11 @@ def gardens_point(width: int = 480) -> None:
                 got = np.array([m.frame for m in rec.match(seqs[query][:n])])
             ms = (time.perf_counter() - t) / n * 1000
             print(f"  {name:<22} {np.mean(np.abs(got - np.arange(n)) <= 3):>8.3f} {ms:>16.2f}")
+        seq = SeqSLAM().fit(seqs[ref][:n], list(range(n)))  # the best baseline, on the same frames
+        t = time.perf_counter()
+        got = np.array([seq.predict(f) for f in seqs[query][:n]])
+        ms = (time.perf_counter() - t) / n * 1000
+        print(f"  {'SeqSLAM-style':<22} {np.mean(np.abs(got - np.arange(n)) <= 3):>8.3f} {ms:>16.2f}")
 
 
 def jpeg_copy(frame: np.ndarray, quality: int) -> np.ndarray:
