@@ -69,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument("--reverse", action="store_true", help="drive the route the other way round")
     t.add_argument("--rig", default="default", help="another robot's camera: default, low (lower, wider) or tall")
+    t.add_argument("--people", type=int, default=0, metavar="N", help="N people walking the hallways")
+    t.add_argument("--clutter", action="store_true", help="carts, chairs, boxes and bins, placed anew by --seed")
     t.add_argument(
         "--details",
         action=argparse.BooleanOptionalAction,
@@ -107,6 +109,8 @@ def _tour(a: argparse.Namespace) -> None:
         lane=a.lane,
         reverse=a.reverse,
         rig=a.rig,
+        people=a.people,
+        clutter=a.clutter,
         **kw,
     )
     out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)

@@ -181,7 +181,7 @@ def _add_sweep(sub) -> None:
         "--conditions",
         default="plain",
         help="what changes in each test tour, comma-separated: plain, night, lamps, lane, lane-right, reverse, "
-        "rig-low, rig-tall, or several joined by '+' (night+reverse)",
+        "rig-low, rig-tall, people, clutter, or several joined by '+' (night+reverse)",
     )
     c.add_argument("--seeds", type=int, default=1, help="random seeds per cell: 0 .. N-1 (tour wobble, model)")
     c.add_argument("--frames", type=int, default=200, help="frames per tour (default 200)")

@@ -21,6 +21,7 @@ from ..plan.objects import ObjectPlacement
 from ..render.backend import check_gl_variable
 from .builder import Builder, CameraSpec
 from .geometry import quat_from_axes
+from .people import add_people
 from .planes import cover
 from .rigs import RIGS, get_rig
 
@@ -101,6 +102,15 @@ class World:
         m.cam_fovy[self.cam_id] = camera.fovy
         self._mat = {k: m.material(v).id for k, v in builder.materials.items()}
         self._enclose(builder, plan)
+        owners = np.array(self.geom_owner, object)
+        kinds = np.array(builder.geom_kind, object)
+        n_people = len({o for o, k in zip(owners, kinds) if k == "person"})
+        parts = [np.flatnonzero((owners == f"person{k}") & (kinds == "person")) for k in range(n_people)]
+        self.person_geoms = np.array(parts, np.int64).reshape(n_people, -1 if n_people else 0)
+        self._person_z = m.geom_pos[self.person_geoms, 2].copy()
+        self._people_hidden = np.zeros(m.ngeom, bool)
+        self._people_hidden[self.person_geoms.ravel()] = True  # until a tour places them
+        self.people_owner: object = None  # whose people these are now (storeys are shared between tours)
         self.day: Day | None = None
         self.set_day("sunny")
 
@@ -208,6 +218,29 @@ class World:
             m.geom_matid[panels] = np.where(on, mid, -1)
             m.geom_rgba[panels[~on]] = (0.72, 0.72, 0.7, 1.0)
 
+    def set_people(self, xy: np.ndarray, shown: np.ndarray, rgba: np.ndarray | None = None) -> None:
+        """Stand this world's people at ``xy`` (``(n, 2)`` metres; ``shown``: which are drawn), dressed
+        in ``rgba`` (``(n, parts, 4)``) when given; takes effect at the next :meth:`set_camera`."""
+        n = len(self.person_geoms)
+        xy, shown = np.asarray(xy, float).reshape(-1, 2), np.asarray(shown, bool).ravel()
+        if len(xy) != n or len(shown) != n:
+            raise SpecError(f"this world has {n} people; got {len(xy)} positions and {len(shown)} flags")
+        m, g = self.model, self.person_geoms
+        if rgba is not None:
+            m.geom_rgba[g] = np.asarray(rgba, float).reshape(n, -1, 4)
+        m.geom_pos[g, 0] = xy[:, None, 0]
+        m.geom_pos[g, 1] = xy[:, None, 1]
+        m.geom_pos[g, 2] = self._person_z
+        self._geom_xy[g] = xy[:, None, :]
+        lay = self.layout
+        ny, nx = lay.free.shape
+        j = np.clip(np.floor((xy[:, 0] - lay.origin[0]) / CELL).astype(np.int64), 0, nx - 1)[:, None]
+        i = np.clip(np.floor((xy[:, 1] - lay.origin[1]) / CELL).astype(np.int64), 0, ny - 1)[:, None]
+        self._footprints[g] = np.stack(
+            [np.maximum(i - 2, 0), np.minimum(i + 2, ny - 1), np.maximum(j - 2, 0), np.minimum(j + 2, nx - 1)], -1
+        )
+        self._people_hidden[g] = ~shown[:, None]
+
     def set_rig(self, camera: CameraSpec) -> None:
         """Mount another robot's camera (height, pitch, field of view); takes effect at the next
         :meth:`set_camera`."""
@@ -290,6 +323,7 @@ class World:
             m.geom_group[:] = 0
             m.geom_group[self._plane_geoms] = 5
             m.geom_group[self._shown_planes] = 0
+            m.geom_group[self._people_hidden] = 5
             return
         d = self._geom_xy - (x, y)
         f = np.array([np.cos(yaw), np.sin(yaw)])
@@ -311,6 +345,7 @@ class World:
             any_seen(self._seen, self._footprints, which, self._in_sight)
             hidden[which] = ~self._in_sight[which]
         hidden[self._shown_planes] = False
+        hidden |= self._people_hidden
         m.geom_group[:] = np.where(hidden, 5, 0)
 
     def _sight(self, x: float, y: float, yaw: float, half: float) -> np.ndarray | None:
@@ -380,8 +415,10 @@ def build_world(
     objects: tuple[ObjectPlacement, ...] | list[ObjectPlacement] = (),
     quality: str = "fast",
     camera: CameraSpec | None = None,
+    people: int = 0,
 ) -> World:
-    """Compile ``plan`` (with novel ``objects``) to a :class:`World`; textures come from ``seed``."""
+    """Compile ``plan`` (with novel ``objects`` and ``people`` walkers' geoms) to a :class:`World`;
+    textures come from ``seed``."""
     if quality not in QUALITIES:
         raise SpecError(f"quality must be one of {QUALITIES}; got {quality!r}")
     objects = tuple(objects)
@@ -392,4 +429,5 @@ def build_world(
     layout = Layout(plan)
     b = Builder(plan, rng, quality, np.random.SeedSequence([int(seed), 0xDE7A11]))
     b.build(layout, list(objects))
+    add_people(b, people)
     return World(plan, layout, b, int(seed), objects, camera or CameraSpec())

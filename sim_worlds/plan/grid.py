@@ -16,4 +16,5 @@ GEOM_KINDS = (
     "detail",
     "lift",
     "stairs",
+    "person",
 )

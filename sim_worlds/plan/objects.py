@@ -37,6 +37,18 @@ OBJECT_KINDS: dict[
         ("box", (0.03, 0.03, 0.36), (0.55, -0.30, 0.36), (0.3, 0.3, 0.3, 1)),
         ("box", (0.03, 0.03, 0.36), (-0.55, -0.30, 0.36), (0.3, 0.3, 0.3, 1)),
     ],
+    # clutter (sim_worlds.plan.people): things that stand about and move between tours; at most 0.3 m deep
+    "cart": [  # a trolley: a basket on a frame, a handle, wheels
+        ("box", (0.42, 0.25, 0.18), (0, 0, 0.62), (0.25, 0.35, 0.55, 1)),
+        ("box", (0.40, 0.23, 0.02), (0, 0, 0.18), (0.45, 0.45, 0.48, 1)),
+        ("cylinder", (0.015, 0.22, 0), (-0.44, 0, 0.80), (0.1, 0.1, 0.1, 1)),
+        ("cylinder", (0.05, 0.03, 0), (0.35, 0.18, 0.05), (0.05, 0.05, 0.05, 1)),
+        ("cylinder", (0.05, 0.03, 0), (-0.35, -0.18, 0.05), (0.05, 0.05, 0.05, 1)),
+    ],
+    "box": [  # a cardboard box, taped
+        ("box", (0.30, 0.24, 0.22), (0, 0, 0.22), (0.62, 0.45, 0.26, 1)),
+        ("box", (0.30, 0.04, 0.005), (0, 0, 0.445), (0.80, 0.72, 0.50, 1)),
+    ],
     # a poster is flat against the nearest wall: its box is 0.8 x 1.0 m, 1.5 m above the floor; "poster"
     # is bold, saturated blocks covering most of it, "pale_poster" a few small blocks on white (a
     # known hard case for colour features: most of its cells are the white of a white wall)

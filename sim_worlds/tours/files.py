@@ -159,12 +159,16 @@ class TourWriter:
         masks = masks or {}
         ids = masks.get("object_pixels")
         refl = masks.get("reflection_pixels")
+        people = masks.get("person_pixels")
         pixel_masks = None
-        if (ids is not None and (ids >= 0).any()) or (refl is not None and refl.any()):
+        shown = [m is not None and m.any() for m in (refl, people)]
+        if (ids is not None and (ids >= 0).any()) or any(shown):
             h, w = frame.shape[:2]
             ids = ids.copy() if ids is not None else np.full((h, w), -1, np.int16)
             refl = np.packbits(refl) if refl is not None else np.packbits(np.zeros((h, w), bool))
             pixel_masks = {"object_pixels": ids, "reflection_pixels": refl, "shape": np.array(frame.shape[:2])}
+            if shown[1]:
+                pixel_masks["person_pixels"] = np.packbits(people)
         og = masks.get("object_grid")
         rg = masks.get("reflection_grid")
         truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
@@ -173,6 +177,8 @@ class TourWriter:
         truth["_fixture_grid"] = _sparse_grid(np.where(fg > 0, fg, -1)) if fg is not None else ([], [])
         mg = masks.get("material_grid")
         truth["_material_grid"] = mg.ravel().tolist() if mg is not None else None
+        pg = masks.get("person_grid")
+        truth["_person_grid"] = np.flatnonzero(pg).tolist() if pg is not None else []
         self._pending.append(_encoder().submit(self._write, i, np.array(frame), pixel_masks, json.dumps(truth)))
         self.rows.append(truth)
 
@@ -217,12 +223,14 @@ class TourWriter:
         rg_all = np.zeros((n, *self.grid_shape), bool)
         fg_all = np.zeros((n, *self.grid_shape), np.int8)
         mg_all = np.full((n, *self.grid_shape), -1, np.int16)
+        pg_all = np.zeros((n, *self.grid_shape), bool)
         rows = []
         for r in self.rows:
             r = dict(r, objects=" ".join(str(o) for o in r.get("objects") or []))  # the CSV's form
             cells, ids = r.pop("_object_grid")
             og_all[r["frame"]].flat[cells] = ids
             rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
+            pg_all[r["frame"]].flat[r.pop("_person_grid", [])] = True  # absent from tours interrupted before it
             cells, classes = r.pop("_fixture_grid", ([], []))  # absent from tours interrupted before it existed
             fg_all[r["frame"]].flat[cells] = classes
             mg = r.pop("_material_grid", None)
@@ -236,7 +244,13 @@ class TourWriter:
         os.replace(f.name, self.out / "truth.csv")
         write_bytes_atomic(
             self.out / "masks.npz",
-            _npz_bytes(object_grid=og_all, reflection_grid=rg_all, fixture_grid=fg_all, material_grid=mg_all),
+            _npz_bytes(
+                object_grid=og_all,
+                reflection_grid=rg_all,
+                fixture_grid=fg_all,
+                material_grid=mg_all,
+                person_grid=pg_all,
+            ),
         )
         meta = {
             "format": "hdloc-tour",
@@ -337,7 +351,8 @@ class Tour:
         """Patch-grid masks of every frame: ``object_grid`` (N, R, C) int16, ``reflection_grid`` bool,
         ``fixture_grid`` int8 (what fitting each patch shows: indexes ``meta["fixture_classes"]``),
         ``material_grid`` int16 (the majority material: indexes ``meta["materials"]``, −1 where
-        nothing is drawn). The last two are absent from tours written before they existed."""
+        nothing is drawn), ``person_grid`` bool (a person is most of the patch). The last three are
+        absent from tours written before they existed."""
         if self._masks is None:
             p = self.path / "masks.npz"
             if not p.exists():
@@ -347,14 +362,22 @@ class Tour:
         return self._masks
 
     def pixel_masks(self, i: int) -> dict[str, np.ndarray]:
-        """Pixel masks of frame ``i``: ``object_pixels`` (H, W) int16 ids, ``reflection_pixels`` bool."""
+        """Pixel masks of frame ``i``: ``object_pixels`` (H, W) int16 ids, ``reflection_pixels`` and
+        ``person_pixels`` bool."""
         h, w = self.meta["height"], self.meta["width"]
         p = self.path / "pixel_masks" / f"{i:06d}.npz"
-        if not p.exists():
-            return {"object_pixels": np.full((h, w), -1, np.int16), "reflection_pixels": np.zeros((h, w), bool)}
-        with np.load(p, allow_pickle=False) as z:
-            refl = np.unpackbits(z["reflection_pixels"])[: h * w].reshape(h, w).astype(bool)
-            return {"object_pixels": z["object_pixels"], "reflection_pixels": refl}
+        out = {
+            "object_pixels": np.full((h, w), -1, np.int16),
+            "reflection_pixels": np.zeros((h, w), bool),
+            "person_pixels": np.zeros((h, w), bool),
+        }
+        if p.exists():
+            with np.load(p, allow_pickle=False) as z:
+                out["object_pixels"] = z["object_pixels"]
+                for k in ("reflection_pixels", "person_pixels"):
+                    if k in z.files:
+                        out[k] = np.unpackbits(z[k])[: h * w].reshape(h, w).astype(bool)
+        return out
 
 
 class TruncatedVideoWarning(UserWarning):

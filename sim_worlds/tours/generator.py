@@ -22,6 +22,7 @@ from ..errors import SpecError, TourFormatError
 from ..plan.days import get_day
 from ..plan.grid import GRID_HOP, GRID_PATCH
 from ..plan.objects import ObjectPlacement
+from ..plan.people import CLUTTER_ID0, MAX_PEOPLE, ROBOT_SPEED, clutter_placements, walker_positions, walkers
 from ..plan.presets import world_building, world_floor
 from ..render.camera import Camera, get_camera
 from ..render.renderer import FrameRenderer
@@ -78,6 +79,8 @@ class TourSpec:
     lane: float = 0.0  # metres left of the route's centre line (negative: right), as a robot keeping to a side
     reverse: bool = False  # the route driven the other way round
     rig: str = "default"  # the robot's camera: height, pitch, field of view (sim_worlds.build.world.RIGS)
+    people: int = 0  # people walking the hallways (sim_worlds.plan.people), in the masks as their own class
+    clutter: bool = False  # carts, chairs, boxes and bins against the walls, placed anew by each tour's seed
 
     def __post_init__(self) -> None:
         building = world_building(self.world)
@@ -110,6 +113,7 @@ class TourSpec:
             if not all(np.isfinite(v) for v in (o.x, o.y, o.yaw)):
                 raise SpecError(f"TourSpec.objects: {o.kind} at ({o.x}, {o.y}) must have finite coordinates")
         self._check_drive(plan, building)
+        self._check_crowd(building)
         from ..build.world import get_rig
 
         get_rig(self.rig)
@@ -150,6 +154,30 @@ class TourSpec:
                 f"choose a lane in [-{room:.2f}, {room:.2f}]"
             )
 
+    def _check_crowd(self, building) -> None:
+        """``people`` a count within :data:`MAX_PEOPLE`, ``clutter`` a bool, both on one floor's world."""
+        n = self.people
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= MAX_PEOPLE:
+            raise SpecError(f"TourSpec.people must be an int in [0, {MAX_PEOPLE}]; got {n!r}")
+        if not isinstance(self.clutter, bool):
+            raise SpecError(f"TourSpec.clutter must be True or False; got {self.clutter!r}")
+        if (n or self.clutter) and building is not None:
+            raise SpecError(
+                f"TourSpec.people and clutter walk and stand on one floor's world (e.g. 'thesis_floor3'), not yet "
+                f"on the building {self.world!r}"
+            )
+        if self.clutter and any((o.object_id or 0) >= CLUTTER_ID0 for o in self.objects):
+            raise SpecError(f"TourSpec.objects: with clutter, object ids from {CLUTTER_ID0} are the clutter's")
+
+    def clutter_objects(self) -> tuple[ObjectPlacement, ...]:
+        """The things this tour's ``clutter`` stands about (none without it), from its seed."""
+        if not self.clutter:
+            return ()
+        from ..plan.layout import Layout
+
+        lay = Layout(world_floor(self.world))
+        return clutter_placements(lay.plan, self.seed, lay.is_free)
+
     def route_frames(self) -> int:
         """Frames of the whole route at this spec's speed, computed from the plan (no world is
         built): the most ``frames`` may ask for."""
@@ -184,9 +212,11 @@ class TourSpec:
             d["reverse"] = True
         if self.rig != "default":
             d["rig"] = self.rig
-        d["objects"] = [
-            {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id} for o in self.objects
-        ]
+        if self.people:
+            d["people"] = int(self.people)
+        if self.clutter:
+            d["clutter"] = True
+        d["objects"] = [_placement_json(o) for o in self.objects]
         return d
 
 
@@ -230,11 +260,13 @@ def get_world(
     quality: str = "fast",
     details: bool = False,
     level: int | None = None,
+    people: int = 0,
 ) -> World:
-    """Build each storey once per (world, seed, objects, quality, details, level) in a process;
+    """Build each storey once per (world, seed, objects, quality, details, level, people) in a process;
     ``details``: with the building's fittings (:mod:`sim_worlds.plan.fittings`); ``level``: the floor
-    of a building of several floors (as the building compiles it, with its lifts)."""
-    key = (name, world_seed, tuple(objects), quality, bool(details), level)
+    of a building of several floors (as the building compiles it, with its lifts); ``people``: the
+    walkers it has geoms for."""
+    key = (name, world_seed, tuple(objects), quality, bool(details), level, int(people))
     if key not in _WORLD_CACHE:
         from dataclasses import replace
 
@@ -252,7 +284,7 @@ def get_world(
             plan = storeys[level]
         if details != plan.details:
             plan = replace(plan, details=bool(details))
-        _WORLD_CACHE[key] = build_world(plan, world_seed, objects, quality)
+        _WORLD_CACHE[key] = build_world(plan, world_seed, objects, quality, people=int(people))
     return _WORLD_CACHE[key]
 
 
@@ -276,8 +308,11 @@ class TourGenerator:
         self.building = world_building(spec.world)
         # a building: one world per storey, each frame drawn in its floor's (sim_worlds.drive.building)
         levels = [None] if self.building is None else [fp.level for fp in self.building.floors]
+        self.clutter = spec.clutter_objects()
+        objects = spec.objects + self.clutter
         self.storeys = {
-            lv: get_world(spec.world, spec.world_seed, spec.objects, spec.quality, spec.details, lv) for lv in levels
+            lv: get_world(spec.world, spec.world_seed, objects, spec.quality, spec.details, lv, spec.people)
+            for lv in levels
         }
         from ..build.world import get_rig
 
@@ -294,6 +329,16 @@ class TourGenerator:
         self._renderers: dict = {}
         self.renderer, self.truth_renderer = self._renderers_of(first)
         self.camera = Camera(get_camera(spec.camera), spec.seed)
+        self.walkers = walkers(self.world.plan, spec.people, spec.seed)
+        self._seconds_per_frame = 1.0 / (spec.frames_per_metre * ROBOT_SPEED)
+
+    def _place_people(self, w, i: int, x: float, y: float) -> None:
+        """This tour's walkers where they are at frame ``i`` (the camera at ``(x, y)``), dressed as
+        this tour dresses them."""
+        xy, shown = walker_positions(w.plan, self.walkers, i * self._seconds_per_frame, (x, y))
+        rgba = None if w.people_owner is self else np.stack([p.rgba for p in self.walkers])
+        w.set_people(xy, shown, rgba)
+        w.people_owner = self
 
     def _renderers_of(self, level):
         """The frame renderer and the grid truth's renderer (or None) of a storey, made once."""
@@ -321,6 +366,8 @@ class TourGenerator:
             w.set_rig(self.rig)
         if self.day.lamps_off or self.day.flicker:
             w.set_lamps(lamps_on(self.day, w.n_lamps, self.spec.seed, level, i))
+        if self.walkers:
+            self._place_people(w, i, x, y)
         if p.lift is not None:
             w.set_lift(float(p.lift[i]))
             w.set_stairs(float(p.stairs[i]))
@@ -417,6 +464,8 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "hallways": [h.name for h in gen.world.plan.hallways],
         "materials": _materials(gen.world),
     }
+    if gen.clutter:  # where this tour's clutter stood (ids as in the object masks)
+        meta["clutter_objects"] = [_placement_json(o) for o in gen.clutter]
     if gen.building is not None:  # a building: every floor's hallways, and each floor's materials
         worlds = gen.storeys.values()
         meta["building"] = gen.building.name
@@ -426,6 +475,10 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         meta["hallways"] = list(dict.fromkeys(h.name for w in worlds for h in w.plan.hallways))
         meta["materials_by_floor"] = {str(w.plan.level): _materials(w) for w in worlds}
     return writer.close(meta)
+
+
+def _placement_json(o: ObjectPlacement) -> dict:
+    return {"kind": o.kind, "x": o.x, "y": o.y, "yaw": o.yaw, "object_id": o.object_id}
 
 
 def _materials(world) -> list[str]:

@@ -30,6 +30,8 @@ __all__ = [
     "label_grid",
     "material_grid",
     "fixture_grid",
+    "person_grid",
+    "person_pixels",
     "GRID_PATCH",
     "GRID_HOP",
 ]
@@ -128,6 +130,24 @@ def object_grid(ids: np.ndarray, object_ids: list[int], patch: int = GRID_PATCH,
 
 
 FLOOR_KIND = GEOM_KINDS.index("floor")
+PERSON_KIND = GEOM_KINDS.index("person")
+
+
+def person_pixels(world: World, seg: np.ndarray) -> np.ndarray:
+    """Boolean ``(H, W)``: where a person (:mod:`sim_worlds.plan.people`) is drawn."""
+    person = world.geom_kind == PERSON_KIND
+    if not person.any():
+        return np.zeros(seg.shape, bool)
+    return person[np.clip(seg, 0, None)] & (seg >= 0)
+
+
+def person_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
+    """Patch-grid mask of the people: a cell is True when a person is most of its patch."""
+    person = world.geom_kind == PERSON_KIND
+    h, w = seg.shape
+    if not person.any():
+        return np.zeros((max((h - patch) // hop + 1, 0), max((w - patch) // hop + 1, 0)), bool)
+    return _grid_of(seg, person.astype(np.int64), 0, patch, hop) > 0
 
 
 def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, sample: int):
@@ -141,6 +161,7 @@ def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, s
         "reflection_grid": grid_mask(refl, k, step),
         "fixture_grid": fixture_grid(world, seg, k, step),
         "material_grid": material_grid(world, seg, k, step),
+        "person_grid": person_grid(world, seg, k, step),
     }
     return visible, ids, refl, grids
 
@@ -148,9 +169,15 @@ def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, s
 def frame_masks(world: World, renderer, x: float, y: float, yaw: float) -> tuple[list[int], dict]:
     """One segmentation render → the visible novel objects and every mask of the frame:
     ``object_pixels``, ``reflection_pixels``, ``object_grid``, ``reflection_grid``, ``fixture_grid``,
-    ``material_grid``."""
-    visible, ids, refl, grids = _grid_masks(world, renderer.segmentation(), x, y, yaw, 1)
-    return visible, {"object_pixels": ids, "reflection_pixels": refl, **grids}
+    ``material_grid``, ``person_pixels``, ``person_grid``."""
+    seg = renderer.segmentation()
+    visible, ids, refl, grids = _grid_masks(world, seg, x, y, yaw, 1)
+    return visible, {
+        "object_pixels": ids,
+        "reflection_pixels": refl,
+        "person_pixels": person_pixels(world, seg),
+        **grids,
+    }
 
 
 GRID_SAMPLE = int(np.gcd(GRID_PATCH, GRID_HOP))

@@ -1,5 +1,5 @@
 """Conditions that break recognisers, as changes to a cell's test tour: night, another lane, the other
-direction, another robot's camera — one name, or several joined by ``+`` (``night+reverse``)."""
+direction, another robot's camera, people, moved things — one name, or several joined by ``+`` (``night+reverse``)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,8 @@ CONDITIONS: dict[str, tuple[dict, str]] = {
     "reverse": ({"reverse": True}, "the route driven the other way round"),
     "rig-low": ({"rig": "low"}, "a small robot's camera: 0.4 m high, level, 55° field of view"),
     "rig-tall": ({"rig": "tall"}, "a service robot's camera: 1.3 m high, 12° down"),
+    "people": ({"people": 12}, "12 people walking the hallways"),
+    "clutter": ({"clutter": True}, "carts, chairs, boxes and bins against the walls, placed anew"),
 }
 
 

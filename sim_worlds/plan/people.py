@@ -1,0 +1,156 @@
+"""People walking the hallways and things moved between tours: where they are, as functions of a
+tour's seed and its frame index alone (so a resumed tour shows them where a whole one would).
+
+A walker keeps to a lane of one hallway and walks it end to end and back at its own pace; one who
+would come within :data:`MIN_GAP` of the robot's camera steps aside towards the nearer wall, and
+one who still cannot keep clear is not drawn in that frame. Clothes are drawn from many colours.
+Clutter — carts, chairs, boxes, bins — stands against the hallways' walls, placed anew by each tour's
+seed: the same building, its movable things elsewhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .floorplan import FloorPlan
+from .objects import ObjectPlacement
+
+__all__ = [
+    "Walker",
+    "walkers",
+    "walker_positions",
+    "PERSON_PARTS",
+    "MAX_PEOPLE",
+    "ROBOT_SPEED",
+    "clutter_placements",
+    "CLUTTER_KINDS",
+    "CLUTTER_ID0",
+    "CLUTTER_PER_100M",
+]
+
+MAX_PEOPLE = 50
+ROBOT_SPEED = 0.5  # m/s: a frame lasts 1 / (frames_per_metre * ROBOT_SPEED) seconds
+MIN_GAP = 0.9  # metres a walker keeps from the camera when the hallway lets it
+WALL_GAP = 0.35  # metres from a walker's centre to the wall, at the closest
+CLUTTER_KINDS = ("cart", "chair", "box", "bin")
+CLUTTER_ID0 = 1000  # clutter's object ids start here (novel objects a user places keep theirs)
+CLUTTER_PER_100M = 6.0  # things per 100 m of hallway
+
+#: a person's parts: (geom, half-sizes, height of its centre, which colour) — legs, body, head
+PERSON_PARTS = (
+    ("capsule", (0.13, 0.30), 0.45, "trousers"),
+    ("capsule", (0.19, 0.25), 1.12, "shirt"),
+    ("sphere", (0.11,), 1.62, "skin"),
+)
+
+_SKIN = np.array([[0.95, 0.80, 0.67], [0.87, 0.66, 0.50], [0.63, 0.45, 0.32], [0.42, 0.28, 0.19], [0.30, 0.20, 0.14]])
+_TROUSERS = np.array(
+    [[0.12, 0.16, 0.32], [0.08, 0.08, 0.09], [0.35, 0.30, 0.24], [0.22, 0.25, 0.30], [0.55, 0.50, 0.42]]
+)
+
+
+@dataclass(frozen=True)
+class Walker:
+    """One person: walks hallway ``hallway`` (an index of the plan's) ``offset`` metres left of its
+    centre line, at ``speed`` m/s, starting ``start`` metres from its end ``a`` heading to ``b``
+    (``forward``) or back; ``rgba``: trousers, shirt, skin."""
+
+    hallway: int
+    offset: float
+    speed: float
+    start: float
+    forward: bool
+    rgba: np.ndarray  # (3, 4)
+
+
+def _shirt(rng: np.random.Generator) -> np.ndarray:
+    """A shirt of any hue, often bright, sometimes white, grey or black."""
+    import colorsys
+
+    if rng.random() < 0.25:
+        v = rng.choice([0.92, 0.55, 0.12])
+        return np.array([v, v, v])
+    return np.array(colorsys.hsv_to_rgb(rng.random(), rng.uniform(0.45, 0.95), rng.uniform(0.45, 0.95)))
+
+
+def walkers(plan: FloorPlan, n: int, seed: int) -> list[Walker]:
+    """``n`` walkers on ``plan``'s hallways (each hallway as likely as its length), from ``seed``."""
+    rng = np.random.default_rng([int(seed), 0x9E09])
+    lengths = np.array([h.length for h in plan.hallways], float)
+    out = []
+    for _ in range(int(n)):
+        k = int(rng.choice(len(lengths), p=lengths / lengths.sum()))
+        room = max(plan.hallways[k].width / 2 - WALL_GAP, 0.0)
+        rgba = np.ones((3, 4))
+        rgba[0, :3] = _TROUSERS[rng.integers(len(_TROUSERS))]
+        rgba[1, :3] = _shirt(rng)
+        rgba[2, :3] = _SKIN[rng.integers(len(_SKIN))]
+        out.append(
+            Walker(
+                hallway=k,
+                offset=float(rng.uniform(-room, room)),
+                speed=float(rng.uniform(0.8, 1.5)),
+                start=float(rng.uniform(0, lengths[k])),
+                forward=bool(rng.random() < 0.5),
+                rgba=rgba,
+            )
+        )
+    return out
+
+
+def walker_positions(
+    plan: FloorPlan, people: list[Walker], t: float, camera: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each walker is ``t`` seconds into the tour, with the robot's camera at ``camera``:
+    ``(n, 2)`` metres and whether each is drawn (one the camera would be inside of is not)."""
+    xy = np.zeros((len(people), 2))
+    shown = np.ones(len(people), bool)
+    cx, cy = camera
+    for i, w in enumerate(people):
+        h = plan.hallways[w.hallway]
+        a, b = np.asarray(h.a, float), np.asarray(h.b, float)
+        length = max(float(np.hypot(*(b - a))), 1e-9)
+        u = (b - a) / length
+        left = np.array([-u[1], u[0]])
+        lo, hi = min(0.5, length / 2), max(length - 0.5, length / 2)
+        span = hi - lo
+        s = (w.start - lo + (1 if w.forward else -1) * w.speed * t) % (2 * span) if span > 0 else 0.0
+        s = lo + (s if s <= span else 2 * span - s)  # end to end and back
+        room = max(h.width / 2 - WALL_GAP, 0.0)
+        p = a + u * s
+        off = w.offset
+        cam_along = float((np.array([cx, cy]) - a) @ u)
+        cam_side = float((np.array([cx, cy]) - a) @ left)
+        gap = np.hypot(s - cam_along, off - cam_side)
+        if gap < MIN_GAP:  # step aside, towards the wall farther from the camera's side of the walker
+            need = np.sqrt(max(MIN_GAP**2 - (s - cam_along) ** 2, 0.0))
+            side = 1.0 if off >= cam_side else -1.0
+            off = float(np.clip(cam_side + side * need, -room, room))
+            shown[i] = np.hypot(s - cam_along, off - cam_side) >= 0.45
+        xy[i] = p + left * off
+    return xy, shown
+
+
+def clutter_placements(plan: FloorPlan, seed: int, is_free) -> tuple[ObjectPlacement, ...]:
+    """Things that stand about and move between tours, placed anew from ``seed``: about
+    :data:`CLUTTER_PER_100M` per 100 m of hallway, each against a wall (either side), away from the
+    hallways' ends; ``is_free(x, y, radius)`` says where there is room. Ids from :data:`CLUTTER_ID0`."""
+    rng = np.random.default_rng([int(seed), 0xC1A7])
+    out: list[ObjectPlacement] = []
+    for h in plan.hallways:
+        a, b = np.asarray(h.a, float), np.asarray(h.b, float)
+        length = float(np.hypot(*(b - a)))
+        if length < 6.0:
+            continue
+        u = (b - a) / length
+        left = np.array([-u[1], u[0]])
+        for _ in range(int(rng.poisson(CLUTTER_PER_100M * length / 100.0))):
+            kind = CLUTTER_KINDS[int(rng.integers(len(CLUTTER_KINDS)))]
+            side = 1.0 if rng.random() < 0.5 else -1.0
+            p = a + u * rng.uniform(3.0, length - 3.0) + left * side * (h.width / 2 - 0.31)
+            yaw = float(np.arctan2(u[1], u[0]) + rng.uniform(-0.1, 0.1) + (np.pi if rng.random() < 0.5 else 0.0))
+            if is_free(float(p[0]), float(p[1]), 0.3):
+                out.append(ObjectPlacement(kind, float(p[0]), float(p[1]), yaw, object_id=CLUTTER_ID0 + len(out)))
+    return tuple(out)
