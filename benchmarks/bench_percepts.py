@@ -27,12 +27,14 @@ from hdloc.percepts.learning import thin_frame
 SETTINGS = ("thesis", "scaled")
 
 
-def material_names(world: str) -> list[str]:
+def material_names(world: str, details: bool = True) -> list[str]:
+    """The names of the materials ``material_grid`` indexes, of the world a tour renders (with its
+    fittings, as ``TourSpec`` draws it by default)."""
     import mujoco
 
     from sim_worlds import get_world
 
-    m = get_world(world).model
+    m = get_world(world, details=details).model
     return [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_MATERIAL, i) or f"material {i}" for i in range(m.nmat)]
 
 

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_thesis.py [--size 360x240] [--world thesis_floor3] [--frames N]
         [--cameras ideal wb exposure noise jpeg robot] [--settings literal components thesis]
-        [--ablations] [--orders] [--errors] [--real] [--json out.json]
+        [--ablations] [--orders] [--errors] [--materials] [--real] [--json out.json]
 
 The main job's four training days and its held-out day (``hdloc.studies.experiment``) are rendered once through
 the ideal camera (kept in ``--cache``); each camera effect of the robot camera is then applied alone
@@ -32,10 +32,16 @@ tour's local means averaged half and half with the current ones).
 ``--errors`` prints under each row where its one-tour errors lie: within 10 frames of a border, or
 20 or more from any.
 
+``--materials`` prints under each row the materials' own means taken as the percepts (supervised by the
+renderer's material grid): the purity and ``own`` any colour percepts could reach, and where each material
+without a percept of its own goes.
+
 ``--orders`` adds the default trained on each training day in turn, updated with the others in order.
 
 ``--real`` adds Gardens Point day_left → day_right (the repository's ``shared/realdata``): trained on
-day_left, a day_right frame is right when its region is that of the day_left frame with its index.
+day_left, a day_right frame is right when its region is that of the day_left frame with its index;
+with where its errors lie, as ``--errors`` prints them, and (``day_left``) the accuracy on the training
+frames themselves, whose truth is their own region.
 """
 
 from __future__ import annotations
@@ -117,7 +123,53 @@ def material_scores(model, frames, grids) -> tuple[float, int, int]:
     return float(pure), len(common & own), len(common)
 
 
-def run_row(setting: str, frames: list, tours: list, size) -> dict:
+def material_oracle(model, frames, grids, names=None) -> dict:
+    """Percepts that are the materials themselves: each material's normalised mean patch (supervised by
+    the renderer's material grid, through the model's own features), every patch labelled by the nearest.
+    The same purity and ``own`` as :func:`material_scores`: what any colour percepts could reach at best,
+    and, per material behind >= 2 % of the patches that fails, the material most of its patches go to."""
+    import scipy.sparse as sp
+
+    ext = hdloc.features.FeatureExtractor(model.config.features)
+    feats = [ext.extract(f) for f in frames]
+    x = sp.vstack([sp.csr_matrix((f.values, f.indices, f.indptr), shape=(f.n_patches, f.n_features)) for f in feats])
+    mats = np.concatenate([g.ravel() for g in grids])
+    ok = mats >= 0
+    x, mats = x.tocsr()[ok], mats[ok]
+    kinds, inv = np.unique(mats, return_inverse=True)
+    onehot = sp.csr_matrix((np.ones(inv.size), (inv, np.arange(inv.size))), shape=(kinds.size, inv.size))
+    means = np.asarray((onehot @ x).todense())
+    means /= np.linalg.norm(means, axis=1, keepdims=True)
+    labels = np.asarray(x @ means.T).argmax(axis=1)
+    table = np.zeros((kinds.size, kinds.size), np.int64)  # percept (a material's mean) x material
+    np.add.at(table, (labels, inv), 1)
+    share = table.sum(axis=0) / inv.size
+    size = table.sum(axis=1)
+    own = {k for k in range(kinds.size) if size[k] and table[k].argmax() == k and table[k, k] >= 0.75 * size[k]}
+    common = set(np.flatnonzero(share >= 0.02).tolist())
+
+    def name(k):
+        m = int(kinds[k])
+        return names[m] if names and m < len(names) else str(m)
+
+    def why(k):  # where a material without a percept of its own goes, or who shares its own mean
+        if table[:, k].argmax() != k:
+            return f"goes to {name(int(table[:, k].argmax()))}"
+        other = table[k].copy()
+        other[k] = -1
+        return f"{100 * table[k, k] / size[k]:.0f}% pure, shared with {name(int(other.argmax()))}"
+
+    lost = {name(k): why(k) for k in sorted(common - own)}
+    return {
+        "purity": float(table.max(axis=1).sum() / inv.size),
+        "own": len(common & own),
+        "materials": len(common),
+        "lost": lost,
+        "purity_by_material": {name(k): float(table[k, k] / max(size[k], 1)) for k in common},
+    }
+
+
+def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False) -> dict:
     train0, test = tours[0], tours[-1]
     if setting in ABLATIONS:  # the default with one reading changed
         cfg = ABLATIONS[setting](hdloc.LocationConfig.for_tour(len(frames[0]), *size))
@@ -159,6 +211,11 @@ def run_row(setting: str, frames: list, tours: list, size) -> dict:
     out |= {"purity": pure, "own": own, "materials": common, "regions": model.n_regions}
     out |= {"hallway_borders": hall["matched"], "hallway_changes": hall["true"], "border_precision": anyb["precision"]}
     out["train_s"] = train_s
+    if oracle and train0.materials is not None and len(train0.materials):
+        n = len(frames[0][::every])
+        out["material_oracle"] = material_oracle(
+            model, frames[0][::every], list(train0.materials)[:n], train0.material_names
+        )
     scores = {1: score()}
     for k in (1, 2):
         model.update(frames[k])
@@ -207,7 +264,7 @@ def gardens_point(settings, width: int = 480) -> list[dict]:
     n = min(len(ref), len(query))
     h = ref[0].shape[0]
     print(f"\nGardens Point day_left -> day_right ({n} frames, {width}x{h}): region accuracy")
-    print(f"  {'setting':<11} {'P':>3} {'J':>3} {'accuracy':>8} {'constant':>8}")
+    print(f"  {'setting':<11} {'P':>3} {'J':>3} {'accuracy':>8} {'constant':>8} {'day_left':>8}")
     rows = []
     for s in settings:
         cfg = hdloc.LocationConfig.for_tour(n, width, h, percepts=s)
@@ -216,9 +273,21 @@ def gardens_point(settings, width: int = 480) -> list[dict]:
         truth = model.frame_region_[:n]
         acc = float(np.mean(pred == truth))
         const = float(np.bincount(truth).max() / n)
+        wrong = pred != truth
+        to_border = np.min(np.abs(np.arange(n)[:, None] - np.asarray(model.borders_)[None]), axis=1, initial=10**9)
+        near = {
+            "errors_within_10": float(wrong[to_border < 10].sum() / max(wrong.sum(), 1)),
+            "frames_within_10": float(np.mean(to_border < 10)),
+            "accuracy_beyond_20": float(1 - wrong[to_border >= 20].mean()) if (to_border >= 20).any() else float("nan"),
+        }
+        own = float(np.mean([model.recognize(f).region == r for f, r in zip(ref[:n], truth)]))
         rows.append({"setting": s, "percepts": model.n_percepts, "regions": model.n_regions, "accuracy": acc})
-        rows[-1]["constant"] = const
-        print(f"  {s:<11} {model.n_percepts:>3} {model.n_regions:>3} {acc:>8.3f} {const:>8.3f}")
+        rows[-1] |= {"constant": const, "near_borders": near, "training_frames": own}
+        print(
+            f"  {s:<11} {model.n_percepts:>3} {model.n_regions:>3} {acc:>8.3f} {const:>8.3f} {own:>8.3f}   "
+            f"{100 * near['errors_within_10']:.0f} % of the errors on the {100 * near['frames_within_10']:.0f} % of "
+            f"frames within 10 of a border; {100 * near['accuracy_beyond_20']:.1f} % right 20 or more from any"
+        )
     return rows
 
 
@@ -265,6 +334,11 @@ def main() -> None:
         action="store_true",
         help="under each row, where the one-tour errors lie: near a border (within 10 frames) or far (20 or more)",
     )
+    p.add_argument(
+        "--materials",
+        action="store_true",
+        help="under each row, the materials' own means as percepts: the purity any colour percepts could reach",
+    )
     p.add_argument("--json", default=None, help="also write every figure to this file")
     a = p.parse_args()
     size = tuple(int(v) for v in a.size.split("x"))
@@ -278,13 +352,21 @@ def main() -> None:
         frames = [through(models[cam], t) for t in tours]
         for s in list(a.settings) + (list(ABLATIONS) if a.ablations else []):
             try:
-                r = run_row(s, frames, tours, size)
+                r = run_row(s, frames, tours, size, oracle=a.materials)
             except hdloc.HdlocError as e:
                 print(f"{cam:<9} {s:<16} fails: {e}", flush=True)
                 rows.append({"camera": cam, "setting": s, "error": str(e)})
                 continue
             rows.append({"camera": cam} | r)
             print(fmt(cam, r), flush=True)
+            if "material_oracle" in r:
+                mo = r["material_oracle"]
+                lost = "; ".join(f"{k.removeprefix('mat_')} {v}" for k, v in mo["lost"].items())
+                print(
+                    f"{'':<26} the materials' own means as percepts: {100 * mo['purity']:.0f}% pure, "
+                    f"{mo['own']}/{mo['materials']} own; lost: {lost or 'none'}",
+                    flush=True,
+                )
             if a.errors:
                 nb = r["near_borders"]
                 print(

@@ -1,5 +1,5 @@
 """The bad-input table: one row per careless or hostile input of the reliability issue. Each row
-runs a command in-process and asserts its exit code, one line on stderr holding the expected
+runs a command in-process (a sample of them also through ``python -m hdloc`` in a subprocess) and asserts its exit code, one line on stderr holding the expected
 words, no traceback, and that nothing outside what the command writes changed."""
 
 from __future__ import annotations
@@ -449,6 +449,38 @@ def test_bad_input(case, base, tmp_path, capsys):
     assert got == rc, err
     assert "Traceback" not in err
     assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert words in lines[0], lines[0]
+    assert _snapshot(tmp_path) == before, "the command changed files it did not write"
+
+
+#: rows run again through the installed command in a subprocess: one or more per command, the issue's own
+#: cases among them (the real exit status, the real stderr, no state carried over from other tests)
+THROUGH_THE_COMMAND = (
+    "tour unknown world",
+    "train negative seed",
+    "model random bytes",
+    "meta.json not UTF-8",
+    "interrupted tour",
+    "evaluate negative tolerance",
+    "experiment --workers 0",
+    "recognize --out exists",
+    "novelty --report is --save-monitor",
+    "novelty --save-monitor onto the user's folder",
+)
+
+
+@pytest.mark.parametrize("case", THROUGH_THE_COMMAND, ids=THROUGH_THE_COMMAND)
+def test_bad_input_through_the_command(case, base, tmp_path):
+    sb = tmp_path / "sb"
+    shutil.copytree(base, sb)
+    build, rc, words = CASES[case]
+    argv = build(sb)
+    before = _snapshot(tmp_path)
+    proc = subprocess.run([sys.executable, "-m", "hdloc", *argv], capture_output=True, text=True, timeout=300)
+    lines = [line for line in proc.stderr.splitlines() if line.strip() and not re.search(r"\[\d\d:\d\d", line)]
+    assert proc.returncode == rc, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert words in lines[0], lines[0]
     assert _snapshot(tmp_path) == before, "the command changed files it did not write"
 
