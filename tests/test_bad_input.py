@@ -1,6 +1,7 @@
 """The bad-input table: one row per careless or hostile input of the reliability issue. Each row
-runs a command in-process (a sample of them also through ``python -m hdloc`` in a subprocess) and asserts its exit code, one line on stderr holding the expected
-words, no traceback, and that nothing outside what the command writes changed."""
+runs a command in-process (a sample of them also through ``python -m hdloc`` in a subprocess) and
+asserts its exit code, one line on stderr holding the expected words, no traceback, and that nothing
+outside what the command writes changed."""
 
 from __future__ import annotations
 
