@@ -3,7 +3,7 @@ each condition alone and on a few combinations, every method.
 
     python benchmarks/bench_conditions.py [--world thesis_floor3] [--frames N] [--width 360 --height 240]
         [--conditions plain lamps night lane lane-right reverse rig-low rig-tall night+lane-right reverse+rig-low
-                      people clutter people+clutter]
+                      people clutter people+clutter crowd]
         [--methods places thesis seqslam orb histogram] [--out runs/bench_conditions]
 
 Each condition is one cell of ``hdloc sweep --conditions`` (``hdloc.studies.sweep.run_cell``, run here
@@ -12,11 +12,11 @@ the sunny day (seed 2) under the condition (``hdloc.studies.sweep.CONDITIONS``: 
 lamps off or flickering, the grey high-gain ``night`` camera; ``lamps`` — the same light through the
 robot camera; ``lane``/``lane-right`` — 0.6 m off the centre line; ``reverse`` — the route the other
 way round; ``rig-low``/``rig-tall`` — another robot's camera; ``people`` — 12 people walking the
-hallways; ``clutter`` — carts, chairs, boxes and bins against the walls, placed anew by the test tour's
-seed). Printed per method and condition: the
-accuracy per hallway overall, the worst hallway's, and ms per test frame. Written to ``--out``: one JSON
-row per condition as it finishes (a second call skips those), ``conditions.csv``, ``conditions.png``
-(methods × conditions) and ``samples.png`` (one frame of each condition at the same place).
+hallways, ``crowd`` 40; ``clutter`` — carts, chairs, boxes and bins against the walls, placed anew by
+the test tour's seed). Printed per method and condition: the accuracy per hallway overall, the worst
+hallway's, and ms per test frame. Written to ``--out``: one JSON row per condition as it finishes (a
+second call skips those), ``conditions.csv``, ``conditions.png`` (methods × conditions) and
+``samples.png`` (one frame of each condition at the same place).
 ``--frames N`` cuts both tours after N frames: the reversed tour then drives other hallways than the
 training tour, so ``reverse`` is meaningful only on whole routes (the default).
 """
@@ -46,6 +46,7 @@ LADDER = (
     "people",
     "clutter",
     "people+clutter",
+    "crowd",
 )
 METHODS = ("places", "thesis", "seqslam", "orb", "histogram")
 

@@ -233,10 +233,12 @@ def main() -> None:
     model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), W, H))  # as `hdloc train`
     t_train = time.perf_counter() - t
     t = time.perf_counter()
-    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
+    monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(index=None)).fit(train)  # exact
     t_fit = time.perf_counter() - t
     mem, pl = copy.deepcopy((monitor.memory, monitor.places))
-    plain = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False), memory=mem, places=pl)
+    plain = hdloc.NoveltyMonitor(
+        copy.deepcopy(model), hdloc.MonitorConfig(lighting=False, index=None), memory=mem, places=pl
+    )
     print(
         f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s "
         f"({t_fit / t_train:.1f}x the training)"

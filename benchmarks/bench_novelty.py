@@ -19,8 +19,9 @@ the nearest remembered frame (``FrameMemory``). Both parts also run ``NoveltyMon
 at once with its defaults, learning as it goes — as a user of the library would.
 
 Run: ``python benchmarks/bench_novelty.py [--width 360 --height 240] [--only objects|regions] [--lean]
-[--index]`` (``--index``: the NoveltyMonitor searches an inverted file, ``IndexConfig()``, and so, for
-regions, do the patch and frame memories the detectors share).
+[--exact]`` (the NoveltyMonitor searches its memories by its default, an inverted file exact where it
+decides, and so, for regions, do the patch and frame memories the detectors share, ``IndexConfig()``;
+``--exact``: all of them exactly everywhere).
 """
 
 from __future__ import annotations
@@ -51,10 +52,10 @@ def main() -> None:
     )
     p.add_argument("--only", choices=("all", "objects", "regions"), default="all")
     p.add_argument(
-        "--index",
+        "--exact",
         action="store_true",
-        help="the NoveltyMonitor with an inverted-file index (MonitorConfig(index=IndexConfig())), not the "
-        "exact search; regions: the patch and frame memories too",
+        help="the NoveltyMonitor's memories searched exactly everywhere (MonitorConfig(index=None)), not by its "
+        "default inverted file; regions: the patch and frame memories too",
     )
     p.add_argument(
         "--lean",
@@ -79,7 +80,7 @@ def main() -> None:
         objects(a, model, train, W, H)
         second_object_tour(model, train, W, H, _monitor_config(a))
     if a.only in ("all", "regions"):
-        regions(model, train, W, H, _monitor_config(a).index if a.index else None)
+        regions(model, train, W, H, _monitor_config(a).index)
 
 
 _PLACED = (
@@ -145,7 +146,7 @@ def _object_detectors(a, model, train):
     # (its own memories, calibrated, and a copy of the model: it teaches them); its own search, charged to it
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), _monitor_config(a)).fit(train)
-    print(f"{monitor} built in {time.perf_counter() - t:.1f} s{' (with an index)' if a.index else ''}")
+    print(f"{monitor} built in {time.perf_counter() - t:.1f} s{' (exact search)' if a.exact else ' (with an index)'}")
     detectors["NoveltyMonitor"] = monitor.objects
     return detectors, folded, places, monitor
 
@@ -350,10 +351,10 @@ def _track_scores(
 
 
 def _monitor_config(a):
-    """The NoveltyMonitor's settings: its defaults (None), with an inverted-file index under ``--index``."""
+    """The NoveltyMonitor's settings: its defaults, or the exact search everywhere under ``--exact``."""
     import hdloc
 
-    return hdloc.MonitorConfig(index=hdloc.memory.IndexConfig()) if a.index else None
+    return hdloc.MonitorConfig(index=None) if a.exact else hdloc.MonitorConfig()
 
 
 def second_object_tour(model, train, W: int, H: int, config=None) -> None:

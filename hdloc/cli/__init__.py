@@ -152,6 +152,11 @@ def _add_novelty(sub) -> None:
     c.add_argument(
         "--no-lighting", action="store_true", help="no lighting test (changes of light may be reported as objects)"
     )
+    c.add_argument(
+        "--exact",
+        action="store_true",
+        help="search the memories exactly everywhere (slower; by default an inverted file, exact where it decides)",
+    )
     c.add_argument("--save-model", help="write the model, with what it learned, to this file")
     c.add_argument(
         "--save-monitor", help="write the monitor (model and memories, with what it learned) to this directory"
@@ -181,7 +186,7 @@ def _add_sweep(sub) -> None:
         "--conditions",
         default="plain",
         help="what changes in each test tour, comma-separated: plain, night, lamps, lane, lane-right, reverse, "
-        "rig-low, rig-tall, people, clutter, or several joined by '+' (night+reverse)",
+        "rig-low, rig-tall, people, crowd, clutter, or several joined by '+' (night+reverse)",
     )
     c.add_argument("--seeds", type=int, default=1, help="random seeds per cell: 0 .. N-1 (tour wobble, model)")
     c.add_argument("--frames", type=int, default=200, help="frames per tour (default 200)")

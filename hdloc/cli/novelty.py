@@ -37,12 +37,14 @@ def cmd_novelty(
     monitor_path: str | None = None,
     save_monitor: str | None = None,
     split: bool = False,
+    exact: bool = False,
 ) -> dict:
     """Novel objects and novel regions on each tour in turn, learned as they are found
     (:class:`~hdloc.NoveltyMonitor`, built from the model's training tour or loaded from
     ``monitor_path``); judged against ground truth when the tours carry it. With ``split``,
     after each tour the trained regions it shows should be two are split
-    (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route)."""
+    (:meth:`~hdloc.NoveltyMonitor.split_regions`; tours driving the training route). ``exact``: a
+    monitor built here searches its memories exactly everywhere (``MonitorConfig(index=None)``)."""
     check_new_file(save_model, force)
     check_distinct_outputs({"--report": report, "--save-model": save_model, "--save-monitor": save_monitor})
     _check_save_monitor(save_monitor, force)
@@ -53,7 +55,7 @@ def cmd_novelty(
         raise InputError("give either --model (the monitor is built from its training tour) or --monitor (a saved one)")
     if split and not learn:
         raise InputError("--split changes the model; --no-learn promises not to: drop one of them")
-    monitor, model, trained, train = _open_monitor(model_path, monitor_path, train_tour, learn, lighting)
+    monitor, model, trained, train = _open_monitor(model_path, monitor_path, train_tour, learn, lighting, exact)
     opened = [
         (name, check_size(open_tour(name), name, model)) for name in tours
     ]  # every input checked before anything is written
@@ -122,7 +124,7 @@ def _write_summary(root: Path, summary: dict, trained, out: dict) -> None:
     print(f"\nreport: {root / 'report.md'}")
 
 
-def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: bool):
+def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: bool, exact: bool = False):
     """The monitor (loaded, or built from the model's training tour), its model, and that tour."""
     from ..novelty.monitor import MonitorConfig, NoveltyMonitor
 
@@ -146,7 +148,8 @@ def _open_monitor(model_path, monitor_path, train_tour, learn: bool, lighting: b
     if monitor is None:
         t = time.perf_counter()
         print(f"remembering {len(train)} frames of {trained} ...", flush=True)
-        monitor = NoveltyMonitor(model, MonitorConfig(learn=learn, lighting=lighting)).fit(
+        search = {"index": None} if exact else {}
+        monitor = NoveltyMonitor(model, MonitorConfig(learn=learn, lighting=lighting, **search)).fit(
             train.frames(), progress=True
         )
         print(f"{monitor} in {time.perf_counter() - t:.0f} s")
@@ -392,4 +395,5 @@ def run(a) -> None:
         monitor_path=a.monitor,
         save_monitor=a.save_monitor,
         split=a.split,
+        exact=a.exact,
     )

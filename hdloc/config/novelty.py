@@ -81,9 +81,10 @@ class MonitorConfig:
     max_buffer : RGB frames of an open novel region kept before it is learned in pieces.
     lighting : build the hue-saturation memory of the lighting test in :meth:`NoveltyMonitor.fit`.
     radius : the patch memories' leader radius.
-    index : the nearest-patch search of the memories: None, exact (the default), or an
-        :class:`~hdloc.memory.IndexConfig` inverted file — several times faster, approximate
-        (``benchmarks/bench_monitor.py`` gives both, and how often the index finds the exact nearest patch).
+    index : the nearest-patch search of the memories: an :class:`~hdloc.memory.IndexConfig` inverted
+        file (the default), searched exactly for every patch the index puts beyond the object threshold,
+        so every cell lies on the exact search's side of it; or None, the exact search everywhere
+        (several times slower; ``benchmarks/bench_monitor.py`` gives both).
     """
 
     objects: NoveltyConfig = MONITOR_CONFIG
@@ -95,7 +96,7 @@ class MonitorConfig:
     max_buffer: int = 500
     lighting: bool = True
     radius: float = 0.5
-    index: IndexConfig | None = None
+    index: IndexConfig | None = IndexConfig()
 
     def __post_init__(self) -> None:
         if not isinstance(self.objects, NoveltyConfig):

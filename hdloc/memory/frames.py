@@ -367,7 +367,7 @@ class FrameMemory:
             "frame memory",
             _FRAME_FORMAT,
             _FRAME_VERSION,
-            optional=("bright",),
+            optional=("bright", "centroids", "lists"),  # the patch memory's index, when it has one
         )
         patches = PatchMemory._from_state(a, meta["patches"], path)
         shape = tuple(int(v) for v in a["d_shape"])

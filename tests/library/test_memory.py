@@ -587,6 +587,11 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
     assert back.index == index
     np.testing.assert_array_equal(back.lists_, fast.lists_)
     np.testing.assert_array_equal(back.distances(test[0]), fast.distances(test[0]))
+    places = hdloc.memory.FrameMemory(patches=fast, calibrate=False).fit([fast.features(x) for x in frames[:60]])
+    again = hdloc.memory.FrameMemory.load(places.save(tmp_path / "frames.npz"))  # its patch memory's index too
+    np.testing.assert_array_equal(again.patches.centroids_, fast.centroids_)
+    np.testing.assert_array_equal(again.patches.lists_, fast.lists_)
+    assert again.match(test[3]) == places.match(test[3])
     added = fast.remember(test[0])  # rows appended get their lists
     assert fast.lists_.shape == (len(fast),) and added >= 0
     assert fast.remember(test[0]) == 0  # searched through the memory's own filing: nothing new the second time

@@ -139,7 +139,7 @@ def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
     mon = hdloc.NoveltyMonitor(copy.deepcopy(model), cfg).fit(frames)
     g = TourGenerator(TourSpec(route="partial", frames=240, width=WORLD_W, height=WORLD_H, seed=7))
     tour = [g.render(i, False)[0] for i in range(120, 240)]
-    for f in tour[:80]:
+    for f in tour:
         mon.step(f)
     mon.finish()
     assert mon.learned_regions  # something to keep

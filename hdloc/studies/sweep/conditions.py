@@ -20,6 +20,7 @@ CONDITIONS: dict[str, tuple[dict, str]] = {
     "rig-low": ({"rig": "low"}, "a small robot's camera: 0.4 m high, level, 55° field of view"),
     "rig-tall": ({"rig": "tall"}, "a service robot's camera: 1.3 m high, 12° down"),
     "people": ({"people": 12}, "12 people walking the hallways"),
+    "crowd": ({"people": 40}, "40 people walking the hallways"),
     "clutter": ({"clutter": True}, "carts, chairs, boxes and bins against the walls, placed anew"),
 }
 
