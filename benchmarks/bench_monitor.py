@@ -109,13 +109,13 @@ def _stream(model, monitor, plain, frames, indexed=None) -> None:
 
     rows = {
         "model.recognize (baseline)": lambda f: model.recognize(f),
-        "FrameMemory.match": lambda f: monitor.places.match_frame(f),
-        "NoveltyMonitor.step": monitor.step,
+        "FrameMemory.match (exact)": lambda f: monitor.places.match_frame(f),
+        "NoveltyMonitor.step, exact search": monitor.step,
         "  without the lighting test": plain.step,
         "  search in 1 thread, not the default": one_thread,
     }
     if indexed is not None:
-        rows["  with an index (IndexConfig())"] = indexed.step
+        rows["NoveltyMonitor.step, its default (an index)"] = indexed.step
     for fn in rows.values():
         fn(frames[0])  # warm-up (numba, caches)
     spent = dict.fromkeys(rows, 0.0)
