@@ -16,7 +16,8 @@ hallways, ``crowd`` 40; ``clutter`` — carts, chairs, boxes and bins against th
 the test tour's seed). Printed per method and condition: the accuracy per hallway overall, the worst
 hallway's, and ms per test frame. Written to ``--out``: one JSON row per condition as it finishes (a
 second call skips those), ``conditions.csv``, ``conditions.png`` (methods × conditions) and
-``samples.png`` (one frame of each condition at the same place).
+``samples.png`` (one frame of each condition at the same place). ``--render-cost``: only what rendering
+each condition's test tour costs beside the plain tour's.
 ``--frames N`` cuts both tours after N frames: the reversed tour then drives other hallways than the
 training tour, so ``reverse`` is meaningful only on whole routes (the default).
 """
@@ -159,6 +160,39 @@ def pictures(rows: list[dict], a, out: Path) -> None:
     plt.close(fig)
 
 
+def render_cost(a) -> None:
+    """ms a frame of rendering each condition's test tour (frame and ground truth, as a tour is written),
+    beside the plain tour's, in interleaved blocks of 10 frames over the same frame numbers."""
+    import dataclasses
+    import time
+
+    from hdloc.studies.sweep import Cell, SweepConfig, tour_specs
+    from sim_worlds import TourGenerator
+
+    config = SweepConfig(worlds=(a.world,), test_days=("sunny",), frames=a.frames, width=a.width, height=a.height)
+    conds = ["plain"] + [c for c in a.conditions if c != "plain"]
+    gens = {}
+    for c in conds:
+        spec = tour_specs(config, Cell(a.world, "sunny", "sunny", 0, c))[1]
+        gens[c] = TourGenerator(dataclasses.replace(spec, masks=True))
+    n = min(len(g) for g in gens.values())
+    frames = list(range(0, n, max(1, n // 100)))[:100]
+    spent = dict.fromkeys(conds, 0.0)
+    for g in gens.values():
+        g.render(frames[0])  # warm-up
+    for b in range(0, len(frames), 10):
+        for c, g in gens.items():
+            t = time.perf_counter()
+            for i in frames[b : b + 10]:
+                g.render(i)
+            spent[c] += time.perf_counter() - t
+    base = spent["plain"] / len(frames) * 1000
+    print(f"rendering, frame and truth, {a.width}x{a.height}, {len(frames)} frames of each tour:")
+    for c in conds:
+        ms = spent[c] / len(frames) * 1000
+        print(f"  {c:<18} {ms:6.1f} ms/frame  {ms / base:5.2f}x plain")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--world", default="thesis_floor3")
@@ -168,6 +202,9 @@ def main() -> None:
     p.add_argument("--conditions", nargs="+", default=list(LADDER))
     p.add_argument("--methods", nargs="+", default=list(METHODS))
     p.add_argument("--out", type=Path, default=Path("runs/bench_conditions"))
+    p.add_argument(
+        "--render-cost", action="store_true", help="only the cost of rendering each condition beside the plain tour"
+    )
     a = p.parse_args()
     from hdloc.errors import HdlocError
     from hdloc.studies.sweep import parse_conditions
@@ -176,6 +213,9 @@ def main() -> None:
         parse_conditions(",".join(a.conditions))
     except HdlocError as e:
         sys.exit(f"error: {e}")
+    if a.render_cost:
+        render_cost(a)
+        return
     a.out.mkdir(parents=True, exist_ok=True)
     print(f"{a.world} {a.width}x{a.height}: trained on the plain sunny tour, tested under each condition\n")
     print(header(a.methods), flush=True)

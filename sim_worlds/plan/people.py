@@ -105,32 +105,33 @@ def walker_positions(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Where each walker is ``t`` seconds into the tour, with the robot's camera at ``camera``:
     ``(n, 2)`` metres and whether each is drawn (one the camera would be inside of is not)."""
-    xy = np.zeros((len(people), 2))
-    shown = np.ones(len(people), bool)
-    cx, cy = camera
-    for i, w in enumerate(people):
-        h = plan.hallways[w.hallway]
-        a, b = np.asarray(h.a, float), np.asarray(h.b, float)
-        length = max(float(np.hypot(*(b - a))), 1e-9)
-        u = (b - a) / length
-        left = np.array([-u[1], u[0]])
-        lo, hi = min(0.5, length / 2), max(length - 0.5, length / 2)
-        span = hi - lo
-        s = (w.start - lo + (1 if w.forward else -1) * w.speed * t) % (2 * span) if span > 0 else 0.0
-        s = lo + (s if s <= span else 2 * span - s)  # end to end and back
-        room = max(h.width / 2 - WALL_GAP, 0.0)
-        p = a + u * s
-        off = w.offset
-        cam_along = float((np.array([cx, cy]) - a) @ u)
-        cam_side = float((np.array([cx, cy]) - a) @ left)
-        gap = np.hypot(s - cam_along, off - cam_side)
-        if gap < MIN_GAP:  # step aside, towards the wall farther from the camera's side of the walker
-            need = np.sqrt(max(MIN_GAP**2 - (s - cam_along) ** 2, 0.0))
-            side = 1.0 if off >= cam_side else -1.0
-            off = float(np.clip(cam_side + side * need, -room, room))
-            shown[i] = np.hypot(s - cam_along, off - cam_side) >= 0.45
-        xy[i] = p + left * off
-    return xy, shown
+    if not people:
+        return np.zeros((0, 2)), np.zeros(0, bool)
+    halls = plan.hallways
+    a = np.array([halls[w.hallway].a for w in people], float)
+    b = np.array([halls[w.hallway].b for w in people], float)
+    width = np.array([halls[w.hallway].width for w in people], float)
+    length = np.maximum(np.hypot(*(b - a).T), 1e-9)
+    u = (b - a) / length[:, None]
+    left = np.stack([-u[:, 1], u[:, 0]], 1)
+    lo, hi = np.minimum(0.5, length / 2), np.maximum(length - 0.5, length / 2)
+    span = hi - lo
+    sign = np.array([1.0 if w.forward else -1.0 for w in people])
+    start = np.array([w.start for w in people])
+    speed = np.array([w.speed for w in people])
+    s = np.mod(start - lo + sign * speed * t, np.maximum(2 * span, 1e-9))
+    s = lo + np.where(s <= span, s, 2 * span - s)  # end to end and back
+    room = np.maximum(width / 2 - WALL_GAP, 0.0)
+    off = np.array([w.offset for w in people])
+    rel = np.asarray(camera, float) - a
+    cam_along, cam_side = (rel * u).sum(1), (rel * left).sum(1)
+    close = np.hypot(s - cam_along, off - cam_side) < MIN_GAP
+    # step aside, towards the wall farther from the camera's side of the walker
+    need = np.sqrt(np.maximum(MIN_GAP**2 - (s - cam_along) ** 2, 0.0))
+    side = np.where(off >= cam_side, 1.0, -1.0)
+    off = np.where(close, np.clip(cam_side + side * need, -room, room), off)
+    shown = ~close | (np.hypot(s - cam_along, off - cam_side) >= 0.45)
+    return a + u * s[:, None] + left * off[:, None], shown
 
 
 def clutter_placements(plan: FloorPlan, seed: int, is_free) -> tuple[ObjectPlacement, ...]:
