@@ -169,6 +169,17 @@ def material_oracle(model, frames, grids, names=None) -> dict:
     }
 
 
+def _materials(model, frames, train0, oracle: bool):
+    """:func:`material_scores` of the first tour's frames that carry a material grid (every third),
+    and with ``oracle`` :func:`material_oracle` too (else None)."""
+    if train0.materials is None or not len(train0.materials):  # rendered with the first tour only
+        return float("nan"), 0, 0, None
+    some = frames[::3]
+    grids = list(train0.materials)[: len(some)]
+    pure, own, common = material_scores(model, some, grids)
+    return pure, own, common, (material_oracle(model, some, grids, train0.material_names) if oracle else None)
+
+
 def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False) -> dict:
     train0, test = tours[0], tours[-1]
     if setting in ABLATIONS:  # the default with one reading changed
@@ -178,13 +189,7 @@ def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False)
     t = time.perf_counter()
     model = hdloc.train_location_model(frames[0], cfg, seed=0)
     train_s = time.perf_counter() - t
-    every = 3
-    if train0.materials is not None and len(train0.materials):  # rendered with the first tour only
-        pure, own, common = material_scores(
-            model, frames[0][::every], list(train0.materials)[: len(frames[0][::every])]
-        )
-    else:
-        pure, own, common = float("nan"), 0, 0
+    pure, own, common, by_oracle = _materials(model, frames[0], train0, oracle)
     true_h = ev.true_transitions(train0.hallway)
     true_s = ev.true_transitions(train0.stretch)
     hall = ev.border_scores(model.borders_, true_h, TOLERANCE)
@@ -211,11 +216,8 @@ def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False)
     out |= {"purity": pure, "own": own, "materials": common, "regions": model.n_regions}
     out |= {"hallway_borders": hall["matched"], "hallway_changes": hall["true"], "border_precision": anyb["precision"]}
     out["train_s"] = train_s
-    if oracle and train0.materials is not None and len(train0.materials):
-        n = len(frames[0][::every])
-        out["material_oracle"] = material_oracle(
-            model, frames[0][::every], list(train0.materials)[:n], train0.material_names
-        )
+    if by_oracle is not None:
+        out["material_oracle"] = by_oracle
     scores = {1: score()}
     for k in (1, 2):
         model.update(frames[k])
@@ -228,11 +230,7 @@ def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False)
     out["worst_area"] = min(v["accuracy"] for v in scores[4][0]["per_label"].values())
     out["per_area"] = {n: {str(a): v["accuracy"] for a, v in s[0]["per_label"].items()} for n, s in scores.items()}
     wrong = np.array([model_pred != t for model_pred, t in zip(first_pred, regions0[nearest])])
-    out["near_borders"] = {
-        "errors_within_10": float(wrong[to_border < 10].sum() / max(wrong.sum(), 1)),
-        "frames_within_10": float(np.mean(to_border < 10)),
-        "accuracy_beyond_20": float(1 - wrong[to_border >= 20].mean()) if (to_border >= 20).any() else float("nan"),
-    }
+    out["near_borders"] = near_borders(wrong, to_border)
     return out
 
 
@@ -250,6 +248,37 @@ def fmt(camera: str, r: dict) -> str:
         f"{r['border_precision']:>5.2f} {pct(r['thesis']):>17} {100 * r['chance']:>5.1f}% {pct(r['hallway']):>17} "
         f"{100 * r['worst_area']:>4.0f}% {r['train_s']:>7.1f}"
     )
+
+
+def print_under(r: dict, errors: bool) -> None:
+    """The lines under a row: the materials' own means as percepts (``--materials``) and where its
+    one-tour errors lie (``--errors``)."""
+    if "material_oracle" in r:
+        mo = r["material_oracle"]
+        lost = "; ".join(f"{k.removeprefix('mat_')} {v}" for k, v in mo["lost"].items())
+        print(
+            f"{'':<26} the materials' own means as percepts: {100 * mo['purity']:.0f}% pure, "
+            f"{mo['own']}/{mo['materials']} own; lost: {lost or 'none'}",
+            flush=True,
+        )
+    if errors:
+        nb = r["near_borders"]
+        print(
+            f"{'':<26} one tour: {100 * nb['errors_within_10']:.0f} % of the errors on the "
+            f"{100 * nb['frames_within_10']:.0f} % of frames within 10 of a border; "
+            f"{100 * nb['accuracy_beyond_20']:.1f} % right 20 or more from any",
+            flush=True,
+        )
+
+
+def near_borders(wrong: np.ndarray, to_border: np.ndarray) -> dict:
+    """Where errors lie: the share of them within 10 frames of a border, the share of frames there, and
+    the accuracy 20 or more frames from any border."""
+    return {
+        "errors_within_10": float(wrong[to_border < 10].sum() / max(wrong.sum(), 1)),
+        "frames_within_10": float(np.mean(to_border < 10)),
+        "accuracy_beyond_20": float(1 - wrong[to_border >= 20].mean()) if (to_border >= 20).any() else float("nan"),
+    }
 
 
 def gardens_point(settings, width: int = 480) -> list[dict]:
@@ -275,11 +304,7 @@ def gardens_point(settings, width: int = 480) -> list[dict]:
         const = float(np.bincount(truth).max() / n)
         wrong = pred != truth
         to_border = np.min(np.abs(np.arange(n)[:, None] - np.asarray(model.borders_)[None]), axis=1, initial=10**9)
-        near = {
-            "errors_within_10": float(wrong[to_border < 10].sum() / max(wrong.sum(), 1)),
-            "frames_within_10": float(np.mean(to_border < 10)),
-            "accuracy_beyond_20": float(1 - wrong[to_border >= 20].mean()) if (to_border >= 20).any() else float("nan"),
-        }
+        near = near_borders(wrong, to_border)
         own = float(np.mean([model.recognize(f).region == r for f, r in zip(ref[:n], truth)]))
         rows.append({"setting": s, "percepts": model.n_percepts, "regions": model.n_regions, "accuracy": acc})
         rows[-1] |= {"constant": const, "near_borders": near, "training_frames": own}
@@ -359,22 +384,7 @@ def main() -> None:
                 continue
             rows.append({"camera": cam} | r)
             print(fmt(cam, r), flush=True)
-            if "material_oracle" in r:
-                mo = r["material_oracle"]
-                lost = "; ".join(f"{k.removeprefix('mat_')} {v}" for k, v in mo["lost"].items())
-                print(
-                    f"{'':<26} the materials' own means as percepts: {100 * mo['purity']:.0f}% pure, "
-                    f"{mo['own']}/{mo['materials']} own; lost: {lost or 'none'}",
-                    flush=True,
-                )
-            if a.errors:
-                nb = r["near_borders"]
-                print(
-                    f"{'':<26} one tour: {100 * nb['errors_within_10']:.0f} % of the errors on the "
-                    f"{100 * nb['frames_within_10']:.0f} % of frames within 10 of a border; "
-                    f"{100 * nb['accuracy_beyond_20']:.1f} % right 20 or more from any",
-                    flush=True,
-                )
+            print_under(r, a.errors)
     if a.orders:
         rows += first_tours(tours, models, a.cameras, size)
     real = gardens_point(a.settings) if a.real else []

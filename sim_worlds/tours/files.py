@@ -28,6 +28,7 @@ from ..errors import SpecError, TourFormatError
 from ..plan.fittings import FIXTURE_CLASSES
 from ..plan.grid import GRID_HOP, GRID_PATCH
 from .atomic import write_bytes_atomic
+from .grids import decode_grids, encode_grids
 from .truth import TRUTH_COLUMNS, TRUTH_DEFAULTS
 
 __all__ = ["FORMAT_VERSION", "Tour", "TourWriter", "TruncatedVideoWarning", "read_tour"]
@@ -169,16 +170,7 @@ class TourWriter:
             pixel_masks = {"object_pixels": ids, "reflection_pixels": refl, "shape": np.array(frame.shape[:2])}
             if shown[1]:
                 pixel_masks["person_pixels"] = np.packbits(people)
-        og = masks.get("object_grid")
-        rg = masks.get("reflection_grid")
-        truth["_object_grid"] = _sparse_grid(og) if og is not None else ([], [])
-        truth["_reflection_grid"] = np.flatnonzero(rg).tolist() if rg is not None else []
-        fg = masks.get("fixture_grid")
-        truth["_fixture_grid"] = _sparse_grid(np.where(fg > 0, fg, -1)) if fg is not None else ([], [])
-        mg = masks.get("material_grid")
-        truth["_material_grid"] = mg.ravel().tolist() if mg is not None else None
-        pg = masks.get("person_grid")
-        truth["_person_grid"] = np.flatnonzero(pg).tolist() if pg is not None else []
+        truth.update(encode_grids(masks))
         self._pending.append(_encoder().submit(self._write, i, np.array(frame), pixel_masks, json.dumps(truth)))
         self.rows.append(truth)
 
@@ -219,39 +211,14 @@ class TourWriter:
         finally:
             self._prog.close()
         n = len(self.rows)
-        og_all = np.full((n, *self.grid_shape), -1, np.int16)
-        rg_all = np.zeros((n, *self.grid_shape), bool)
-        fg_all = np.zeros((n, *self.grid_shape), np.int8)
-        mg_all = np.full((n, *self.grid_shape), -1, np.int16)
-        pg_all = np.zeros((n, *self.grid_shape), bool)
-        rows = []
-        for r in self.rows:
-            r = dict(r, objects=" ".join(str(o) for o in r.get("objects") or []))  # the CSV's form
-            cells, ids = r.pop("_object_grid")
-            og_all[r["frame"]].flat[cells] = ids
-            rg_all[r["frame"]].flat[r.pop("_reflection_grid")] = True
-            pg_all[r["frame"]].flat[r.pop("_person_grid", [])] = True  # absent from tours interrupted before it
-            cells, classes = r.pop("_fixture_grid", ([], []))  # absent from tours interrupted before it existed
-            fg_all[r["frame"]].flat[cells] = classes
-            mg = r.pop("_material_grid", None)
-            if mg is not None:
-                mg_all[r["frame"]].flat[:] = mg
-            rows.append(r)
+        rows = [dict(r, objects=" ".join(str(o) for o in r.get("objects") or [])) for r in self.rows]  # CSV's form
+        grids = decode_grids(rows, self.grid_shape)
         with tempfile.NamedTemporaryFile("w", dir=self.out, delete=False, suffix=".csv", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=TRUTH_COLUMNS, extrasaction="ignore")
             wr.writeheader()
             wr.writerows(rows)
         os.replace(f.name, self.out / "truth.csv")
-        write_bytes_atomic(
-            self.out / "masks.npz",
-            _npz_bytes(
-                object_grid=og_all,
-                reflection_grid=rg_all,
-                fixture_grid=fg_all,
-                material_grid=mg_all,
-                person_grid=pg_all,
-            ),
-        )
+        write_bytes_atomic(self.out / "masks.npz", _npz_bytes(**grids))
         meta = {
             "format": "hdloc-tour",
             "format_version": FORMAT_VERSION,
@@ -263,11 +230,6 @@ class TourWriter:
         write_bytes_atomic(self.out / "meta.json", json.dumps(meta, indent=1).encode())
         (self.out / "progress.jsonl").unlink(missing_ok=True)
         return self.out
-
-
-def _sparse_grid(g: np.ndarray) -> tuple[list[int], list[int]]:
-    cells = np.flatnonzero(g >= 0)
-    return cells.tolist(), g.flat[cells].tolist()
 
 
 def _npz_bytes(**arrays) -> bytes:
