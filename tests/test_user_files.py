@@ -9,7 +9,7 @@ import io
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from hdloc.errors import InputError  # noqa: E402
@@ -72,6 +72,7 @@ NAME = st.text(
 
 @FAST
 @given(stems=st.sets(NAME, min_size=1, max_size=5))
+@example(stems={"¹0", "2", "10", "a٣"})  # found by hypothesis in CI: "¹" is a digit to str.isdigit, not to int()
 def test_a_folder_of_images_with_any_names_reads_every_frame(tmp_path_factory, stems):
     """Image folders of users' own footage: any file names (digits, spaces, accents, emoji) give every
     frame, RGB uint8, once each, in an order that sorts numbers by value."""

@@ -409,7 +409,8 @@ def _read_truth(path: Path, n: int) -> list[dict]:
 
 def _natural_key(p: Path) -> list:
     """Sort key reading runs of digits as numbers: 1.png, 2.png, 10.png in that order."""
-    return [(0, int(t), t) if t.isdigit() else (1, 0, t.lower()) for t in re.split(r"(\d+)", p.name)]
+    parts = re.split(r"([0-9]+)", p.name)  # ASCII digits only: "¹" or "٣" are text, not numbers
+    return [(0, int(t), t) if k % 2 else (1, 0, t.lower()) for k, t in enumerate(parts)]
 
 
 def read_tour(directory: str | os.PathLike) -> Tour:
