@@ -236,6 +236,21 @@ def test_novelty_without_learning_learns_nothing(novelty_run, tmp_path, capsys):
     assert "either --model" in capsys.readouterr().err
 
 
+def test_novelty_searches_by_an_index_unless_exact(novelty_run, tmp_path):
+    """The monitor's default search is the inverted file; ``--exact`` builds one that searches exactly,
+    and it finds the same novel region on the small tour."""
+    import hdloc
+
+    root = novelty_run["root"]
+    assert hdloc.NoveltyMonitor.load(novelty_run["saved"]).config.index == hdloc.memory.IndexConfig()
+    rep, saved = tmp_path / "rep", tmp_path / "exact"
+    args = ("--no-learn", "--exact", "--report", rep, "--save-monitor", saved)
+    assert _cli("novelty", "--model", root / "m.npz", root / "test", *args) == 0
+    assert hdloc.NoveltyMonitor.load(saved).config.index is None
+    res = json.loads((rep / "novelty.json").read_text())["tours"][str(root / "test")]
+    assert res["truth"]["declared"] == 1
+
+
 def test_a_saved_monitor_knows_what_it_learned(novelty_run, tmp_path, capsys):
     """The saved monitor knows H3 now: the same tour again declares no novel region over it."""
     root, rep = novelty_run["root"], tmp_path / "rep"
