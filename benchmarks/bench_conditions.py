@@ -162,35 +162,32 @@ def pictures(rows: list[dict], a, out: Path) -> None:
 
 def render_cost(a) -> None:
     """ms a frame of rendering each condition's test tour (frame and ground truth, as a tour is written),
-    beside the plain tour's, in interleaved blocks of 10 frames over the same frame numbers."""
+    beside the plain tour's: the tours take turns frame by frame over the same frame numbers
+    (``_common.paired_ms``, medians)."""
     import dataclasses
-    import time
+
+    from _common import paired_ms
 
     from hdloc.studies.sweep import Cell, SweepConfig, tour_specs
     from sim_worlds import TourGenerator
 
     config = SweepConfig(worlds=(a.world,), test_days=("sunny",), frames=a.frames, width=a.width, height=a.height)
     conds = ["plain"] + [c for c in a.conditions if c != "plain"]
-    gens = {}
-    for c in conds:
-        spec = tour_specs(config, Cell(a.world, "sunny", "sunny", 0, c))[1]
-        gens[c] = TourGenerator(dataclasses.replace(spec, masks=True))
-    n = min(len(g) for g in gens.values())
+    gens = [
+        TourGenerator(dataclasses.replace(tour_specs(config, Cell(a.world, "sunny", "sunny", 0, c))[1], masks=True))
+        for c in conds
+    ]
+    n = min(len(g) for g in gens)
     frames = list(range(0, n, max(1, n // 100)))[:100]
-    spent = dict.fromkeys(conds, 0.0)
-    for g in gens.values():
-        g.render(frames[0])  # warm-up
-    for b in range(0, len(frames), 10):
-        for c, g in gens.items():
-            t = time.perf_counter()
-            for i in frames[b : b + 10]:
-                g.render(i)
-            spent[c] += time.perf_counter() - t
-    base = spent["plain"] / len(frames) * 1000
-    print(f"rendering, frame and truth, {a.width}x{a.height}, {len(frames)} frames of each tour:")
-    for c in conds:
-        ms = spent[c] / len(frames) * 1000
-        print(f"  {c:<18} {ms:6.1f} ms/frame  {ms / base:5.2f}x plain")
+
+    def renders(g):  # each call the next of ``frames`` (the warm-up call renders the first)
+        order = iter([frames[0]] + frames)
+        return lambda: g.render(next(order))
+
+    ms = paired_ms([renders(g) for g in gens], len(frames))
+    print(f"rendering, frame and truth, {a.width}x{a.height}, {len(frames)} frames of each tour (median):")
+    for c, m in zip(conds, ms):
+        print(f"  {c:<18} {m:6.1f} ms/frame  {m / ms[0]:5.2f}x plain")
 
 
 def main() -> None:

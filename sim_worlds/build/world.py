@@ -18,6 +18,7 @@ from ..plan.floorplan import FloorPlan
 from ..plan.grid import GEOM_KINDS
 from ..plan.layout import CELL, Layout
 from ..plan.objects import ObjectPlacement
+from ..plan.people import PERSON_PARTS
 from ..render.backend import check_gl_variable
 from .builder import Builder, CameraSpec
 from .geometry import quat_from_axes
@@ -102,11 +103,9 @@ class World:
         m.cam_fovy[self.cam_id] = camera.fovy
         self._mat = {k: m.material(v).id for k, v in builder.materials.items()}
         self._enclose(builder, plan)
-        owners = np.array(self.geom_owner, object)
-        kinds = np.array(builder.geom_kind, object)
-        n_people = len({o for o, k in zip(owners, kinds) if k == "person"})
-        parts = [np.flatnonzero((owners == f"person{k}") & (kinds == "person")) for k in range(n_people)]
-        self.person_geoms = np.array(parts, np.int64).reshape(n_people, -1 if n_people else 0)
+        person = self.geom_kind == GEOM_KINDS.index("person")  # add_people adds each person's parts in a row
+        self.person_geoms = np.flatnonzero(person).astype(np.int64).reshape(-1, len(PERSON_PARTS))
+        self.geom_person = person.astype(np.int64)  # the masks' label table: 1 where a geom is a person
         self._person_z = m.geom_pos[self.person_geoms, 2].copy()
         self._people_hidden = np.zeros(m.ngeom, bool)
         self._people_hidden[self.person_geoms.ravel()] = True  # until a tour places them

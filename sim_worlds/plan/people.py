@@ -19,6 +19,7 @@ from .objects import ObjectPlacement
 
 __all__ = [
     "Walker",
+    "Crowd",
     "walkers",
     "walker_positions",
     "PERSON_PARTS",
@@ -100,38 +101,73 @@ def walkers(plan: FloorPlan, n: int, seed: int) -> list[Walker]:
     return out
 
 
+@dataclass(frozen=True)
+class Crowd:
+    """Walkers as arrays, made once (:meth:`of`) and placed each frame (:meth:`at`): their hallway's end
+    ``a``, direction ``u`` and left ``left``, the stretch ``lo`` .. ``lo + span`` they walk, the ``room``
+    either side of the centre line, their lane ``offset``, ``speed``, ``start`` and ``sign`` (1 towards
+    ``b``), and their clothes ``rgba`` (n, parts, 4)."""
+
+    a: np.ndarray
+    u: np.ndarray
+    left: np.ndarray
+    lo: np.ndarray
+    span: np.ndarray
+    room: np.ndarray
+    offset: np.ndarray
+    speed: np.ndarray
+    start: np.ndarray
+    sign: np.ndarray
+    rgba: np.ndarray
+
+    @classmethod
+    def of(cls, plan: FloorPlan, people: list[Walker]) -> Crowd:
+        halls = [plan.hallways[w.hallway] for w in people]
+        a = np.array([h.a for h in halls], float).reshape(-1, 2)
+        b = np.array([h.b for h in halls], float).reshape(-1, 2)
+        length = np.maximum(np.hypot(*(b - a).T), 1e-9)
+        u = (b - a) / length[:, None]
+        lo = np.minimum(0.5, length / 2)
+        return cls(
+            a=a,
+            u=u,
+            left=np.stack([-u[:, 1], u[:, 0]], 1),
+            lo=lo,
+            span=np.maximum(length - 0.5, length / 2) - lo,
+            room=np.maximum(np.array([h.width for h in halls], float) / 2 - WALL_GAP, 0.0),
+            offset=np.array([w.offset for w in people], float),
+            speed=np.array([w.speed for w in people], float),
+            start=np.array([w.start for w in people], float),
+            sign=np.array([1.0 if w.forward else -1.0 for w in people]),
+            rgba=np.array([w.rgba for w in people], float).reshape(-1, len(PERSON_PARTS), 4),
+        )
+
+    def __len__(self) -> int:
+        return len(self.a)
+
+    def at(self, t: float, camera: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """Where each walker is ``t`` seconds into the tour, with the robot's camera at ``camera``:
+        ``(n, 2)`` metres and whether each is drawn (one the camera would be inside of is not)."""
+        span = self.span
+        s = np.mod(self.start - self.lo + self.sign * self.speed * t, np.maximum(2 * span, 1e-9))
+        s = self.lo + np.where(s <= span, s, 2 * span - s)  # end to end and back
+        rel = np.asarray(camera, float) - self.a
+        cam_along, cam_side = (rel * self.u).sum(1), (rel * self.left).sum(1)
+        off = self.offset
+        close = np.hypot(s - cam_along, off - cam_side) < MIN_GAP
+        # step aside, towards the wall farther from the camera's side of the walker
+        need = np.sqrt(np.maximum(MIN_GAP**2 - (s - cam_along) ** 2, 0.0))
+        side = np.where(off >= cam_side, 1.0, -1.0)
+        off = np.where(close, np.clip(cam_side + side * need, -self.room, self.room), off)
+        shown = ~close | (np.hypot(s - cam_along, off - cam_side) >= 0.45)
+        return self.a + self.u * s[:, None] + self.left * off[:, None], shown
+
+
 def walker_positions(
     plan: FloorPlan, people: list[Walker], t: float, camera: tuple[float, float]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Where each walker is ``t`` seconds into the tour, with the robot's camera at ``camera``:
-    ``(n, 2)`` metres and whether each is drawn (one the camera would be inside of is not)."""
-    if not people:
-        return np.zeros((0, 2)), np.zeros(0, bool)
-    halls = plan.hallways
-    a = np.array([halls[w.hallway].a for w in people], float)
-    b = np.array([halls[w.hallway].b for w in people], float)
-    width = np.array([halls[w.hallway].width for w in people], float)
-    length = np.maximum(np.hypot(*(b - a).T), 1e-9)
-    u = (b - a) / length[:, None]
-    left = np.stack([-u[:, 1], u[:, 0]], 1)
-    lo, hi = np.minimum(0.5, length / 2), np.maximum(length - 0.5, length / 2)
-    span = hi - lo
-    sign = np.array([1.0 if w.forward else -1.0 for w in people])
-    start = np.array([w.start for w in people])
-    speed = np.array([w.speed for w in people])
-    s = np.mod(start - lo + sign * speed * t, np.maximum(2 * span, 1e-9))
-    s = lo + np.where(s <= span, s, 2 * span - s)  # end to end and back
-    room = np.maximum(width / 2 - WALL_GAP, 0.0)
-    off = np.array([w.offset for w in people])
-    rel = np.asarray(camera, float) - a
-    cam_along, cam_side = (rel * u).sum(1), (rel * left).sum(1)
-    close = np.hypot(s - cam_along, off - cam_side) < MIN_GAP
-    # step aside, towards the wall farther from the camera's side of the walker
-    need = np.sqrt(np.maximum(MIN_GAP**2 - (s - cam_along) ** 2, 0.0))
-    side = np.where(off >= cam_side, 1.0, -1.0)
-    off = np.where(close, np.clip(cam_side + side * need, -room, room), off)
-    shown = ~close | (np.hypot(s - cam_along, off - cam_side) >= 0.45)
-    return a + u * s[:, None] + left * off[:, None], shown
+    """:meth:`Crowd.at` of ``people`` on ``plan`` (a tour keeps its :class:`Crowd` and places it each frame)."""
+    return Crowd.of(plan, people).at(t, camera)
 
 
 def clutter_placements(plan: FloorPlan, seed: int, is_free) -> tuple[ObjectPlacement, ...]:

@@ -22,7 +22,7 @@ from ..errors import SpecError, TourFormatError
 from ..plan.days import get_day
 from ..plan.grid import GRID_HOP, GRID_PATCH
 from ..plan.objects import ObjectPlacement
-from ..plan.people import CLUTTER_ID0, MAX_PEOPLE, ROBOT_SPEED, clutter_placements, walker_positions, walkers
+from ..plan.people import CLUTTER_ID0, MAX_PEOPLE, ROBOT_SPEED, Crowd, clutter_placements, walkers
 from ..plan.presets import world_building, world_floor
 from ..render.camera import Camera, get_camera
 from ..render.renderer import FrameRenderer
@@ -329,15 +329,14 @@ class TourGenerator:
         self._renderers: dict = {}
         self.renderer, self.truth_renderer = self._renderers_of(first)
         self.camera = Camera(get_camera(spec.camera), spec.seed)
-        self.walkers = walkers(self.world.plan, spec.people, spec.seed)
+        self.crowd = Crowd.of(self.world.plan, walkers(self.world.plan, spec.people, spec.seed))
         self._seconds_per_frame = 1.0 / (spec.frames_per_metre * ROBOT_SPEED)
 
     def _place_people(self, w, i: int, x: float, y: float) -> None:
         """This tour's walkers where they are at frame ``i`` (the camera at ``(x, y)``), dressed as
         this tour dresses them."""
-        xy, shown = walker_positions(w.plan, self.walkers, i * self._seconds_per_frame, (x, y))
-        rgba = None if w.people_owner is self else np.stack([p.rgba for p in self.walkers])
-        w.set_people(xy, shown, rgba)
+        xy, shown = self.crowd.at(i * self._seconds_per_frame, (x, y))
+        w.set_people(xy, shown, None if w.people_owner is self else self.crowd.rgba)
         w.people_owner = self
 
     def _renderers_of(self, level):
@@ -366,7 +365,7 @@ class TourGenerator:
             w.set_rig(self.rig)
         if self.day.lamps_off or self.day.flicker:
             w.set_lamps(lamps_on(self.day, w.n_lamps, self.spec.seed, level, i))
-        if self.walkers:
+        if len(self.crowd):
             self._place_people(w, i, x, y)
         if p.lift is not None:
             w.set_lift(float(p.lift[i]))

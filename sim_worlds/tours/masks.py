@@ -130,24 +130,21 @@ def object_grid(ids: np.ndarray, object_ids: list[int], patch: int = GRID_PATCH,
 
 
 FLOOR_KIND = GEOM_KINDS.index("floor")
-PERSON_KIND = GEOM_KINDS.index("person")
 
 
 def person_pixels(world: World, seg: np.ndarray) -> np.ndarray:
     """Boolean ``(H, W)``: where a person (:mod:`sim_worlds.plan.people`) is drawn."""
-    person = world.geom_kind == PERSON_KIND
-    if not person.any():
+    if not world.person_geoms.size:
         return np.zeros(seg.shape, bool)
-    return person[np.clip(seg, 0, None)] & (seg >= 0)
+    return (world.geom_person[np.clip(seg, 0, None)] > 0) & (seg >= 0)
 
 
 def person_grid(world: World, seg: np.ndarray, patch: int = GRID_PATCH, hop: int = GRID_HOP) -> np.ndarray:
     """Patch-grid mask of the people: a cell is True when a person is most of its patch."""
-    person = world.geom_kind == PERSON_KIND
     h, w = seg.shape
-    if not person.any():
+    if not world.person_geoms.size:
         return np.zeros((max((h - patch) // hop + 1, 0), max((w - patch) // hop + 1, 0)), bool)
-    return _grid_of(seg, person.astype(np.int64), 0, patch, hop) > 0
+    return _grid_of(seg, world.geom_person, 0, patch, hop) > 0
 
 
 def _grid_masks(world: World, seg: np.ndarray, x: float, y: float, yaw: float, sample: int):
