@@ -105,79 +105,85 @@ def through(camera, tour) -> list[np.ndarray]:
     return [c.apply(f, i) for i, f in enumerate(tour.frames)]
 
 
-def material_scores(model, frames, grids) -> tuple[float, int, int]:
-    """(purity, materials with a percept of their own, materials behind >= 2 % of the patches)."""
-    clf = hdloc.percepts.NearestMeanClassifier(model.percepts_)
-    ext = hdloc.features.FeatureExtractor(model.config.features)
-    labs = np.concatenate([clf.dots(ext.extract(f))[0] for f in frames])
+def _labels(means, features, grids) -> tuple[np.ndarray, np.ndarray]:
+    """Every patch with a material, labelled by its nearest of ``means`` (as the thesis labels patches),
+    and its material."""
+    clf = hdloc.percepts.NearestMeanClassifier(np.ascontiguousarray(means, np.float32))
+    labs = np.concatenate([clf.dots(f)[0] for f in features])
     mats = np.concatenate([g.ravel() for g in grids])
     ok = mats >= 0
-    labs, mats = labs[ok], mats[ok]
-    table = np.zeros((model.n_percepts, mats.max() + 1), np.int64)
+    return labs[ok], mats[ok]
+
+
+def _purity(labs, mats, n_labels: int) -> tuple[np.ndarray, float, set, set]:
+    """(percept × material table, purity, materials that are the majority of a percept of purity ≥ 75 %,
+    materials behind ≥ 2 % of the patches)."""
+    table = np.zeros((n_labels, mats.max() + 1), np.int64)
     np.add.at(table, (labs, mats), 1)
-    pure = table.max(axis=1).sum() / max(labs.size, 1)
-    share = table.sum(axis=0) / max(labs.size, 1)
-    common = set(np.flatnonzero(share >= 0.02).tolist())
+    n = max(labs.size, 1)
     size = table.sum(axis=1)
-    own = {int(table[k].argmax()) for k in range(table.shape[0]) if size[k] and table[k].max() >= 0.75 * size[k]}
-    return float(pure), len(common & own), len(common)
+    own = {int(table[k].argmax()) for k in range(n_labels) if size[k] and table[k].max() >= 0.75 * size[k]}
+    return table, float(table.max(axis=1).sum() / n), own, set(np.flatnonzero(table.sum(axis=0) / n >= 0.02).tolist())
 
 
-def material_oracle(model, frames, grids, names=None) -> dict:
+def material_scores(model, features, grids) -> tuple[float, int, int]:
+    """(purity, materials with a percept of their own, materials behind >= 2 % of the patches)."""
+    _, pure, own, common = _purity(*_labels(model.percepts_, features, grids), model.n_percepts)
+    return pure, len(common & own), len(common)
+
+
+def material_oracle(features, grids, names=None) -> dict:
     """Percepts that are the materials themselves: each material's normalised mean patch (supervised by
-    the renderer's material grid, through the model's own features), every patch labelled by the nearest.
-    The same purity and ``own`` as :func:`material_scores`: what any colour percepts could reach at best,
-    and, per material behind >= 2 % of the patches that fails, the material most of its patches go to."""
+    the renderer's material grid), every patch labelled by the nearest. The same purity and ``own`` as
+    :func:`material_scores`: what any colour percepts of these features could reach at best, and, per
+    material behind >= 2 % of the patches without one, where its patches go or who shares its mean."""
     import scipy.sparse as sp
 
-    ext = hdloc.features.FeatureExtractor(model.config.features)
-    feats = [ext.extract(f) for f in frames]
-    x = sp.vstack([sp.csr_matrix((f.values, f.indices, f.indptr), shape=(f.n_patches, f.n_features)) for f in feats])
+    from hdloc.percepts.learning import stack_features
+
+    ip, ix, vv = stack_features(features)
     mats = np.concatenate([g.ravel() for g in grids])
-    ok = mats >= 0
-    x, mats = x.tocsr()[ok], mats[ok]
-    kinds, inv = np.unique(mats, return_inverse=True)
-    onehot = sp.csr_matrix((np.ones(inv.size), (inv, np.arange(inv.size))), shape=(kinds.size, inv.size))
-    means = np.asarray((onehot @ x).todense())
+    kinds = np.unique(mats[mats >= 0])
+    k_of = np.full(mats.max() + 1, -1, np.int64)
+    k_of[kinds] = np.arange(kinds.size)
+    ok = np.flatnonzero(mats >= 0)
+    onehot = sp.csr_matrix((np.ones(ok.size), (k_of[mats[ok]], ok)), shape=(kinds.size, mats.size))
+    means = np.asarray((onehot @ sp.csr_matrix((vv, ix, ip), shape=(mats.size, features[0].n_features))).todense())
     means /= np.linalg.norm(means, axis=1, keepdims=True)
-    labels = np.asarray(x @ means.T).argmax(axis=1)
-    table = np.zeros((kinds.size, kinds.size), np.int64)  # percept (a material's mean) x material
-    np.add.at(table, (labels, inv), 1)
-    share = table.sum(axis=0) / inv.size
+    labs, m = _labels(means, features, grids)
+    table, pure, own, common = _purity(labs, m, kinds.size)  # rows: the materials' means, by kinds' order
     size = table.sum(axis=1)
-    own = {k for k in range(kinds.size) if size[k] and table[k].argmax() == k and table[k, k] >= 0.75 * size[k]}
-    common = set(np.flatnonzero(share >= 0.02).tolist())
 
-    def name(k):
-        m = int(kinds[k])
-        return names[m] if names and m < len(names) else str(m)
+    def name(mat):
+        return names[mat] if names and mat < len(names) else str(mat)
 
-    def why(k):  # where a material without a percept of its own goes, or who shares its own mean
-        if table[:, k].argmax() != k:
-            return f"goes to {name(int(table[:, k].argmax()))}"
+    def why(mat):  # where a material without a percept of its own goes, or who shares its own mean
+        k = int(k_of[mat])
+        if table[:, mat].argmax() != k:
+            return f"goes to {name(int(kinds[table[:, mat].argmax()]))}"
         other = table[k].copy()
-        other[k] = -1
-        return f"{100 * table[k, k] / size[k]:.0f}% pure, shared with {name(int(other.argmax()))}"
+        other[mat] = -1
+        return f"{100 * table[k, mat] / size[k]:.0f}% pure, shared with {name(int(other.argmax()))}"
 
-    lost = {name(k): why(k) for k in sorted(common - own)}
     return {
-        "purity": float(table.max(axis=1).sum() / inv.size),
+        "purity": pure,
         "own": len(common & own),
         "materials": len(common),
-        "lost": lost,
-        "purity_by_material": {name(k): float(table[k, k] / max(size[k], 1)) for k in common},
+        "lost": {name(mat): why(mat) for mat in sorted(common - own)},
+        "purity_by_material": {name(mat): float(table[k_of[mat], mat] / max(size[k_of[mat]], 1)) for mat in common},
     }
 
 
 def _materials(model, frames, train0, oracle: bool):
     """:func:`material_scores` of the first tour's frames that carry a material grid (every third),
-    and with ``oracle`` :func:`material_oracle` too (else None)."""
+    and with ``oracle`` :func:`material_oracle` too (else None); the frames' features extracted once."""
     if train0.materials is None or not len(train0.materials):  # rendered with the first tour only
         return float("nan"), 0, 0, None
-    some = frames[::3]
-    grids = list(train0.materials)[: len(some)]
-    pure, own, common = material_scores(model, some, grids)
-    return pure, own, common, (material_oracle(model, some, grids, train0.material_names) if oracle else None)
+    ext = hdloc.features.FeatureExtractor(model.config.features)
+    features = [ext.extract(f) for f in frames[::3]]
+    grids = list(train0.materials)[: len(features)]
+    pure, own, common = material_scores(model, features, grids)
+    return pure, own, common, (material_oracle(features, grids, train0.material_names) if oracle else None)
 
 
 def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False) -> dict:
