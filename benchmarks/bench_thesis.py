@@ -207,7 +207,6 @@ def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False)
     nearest = np.argmin(
         ((test_xy[:, None] - train_xy[None]) ** 2).sum(-1), axis=1
     )  # the training pose of each test frame
-    to_border = np.min(np.abs(nearest[:, None] - np.asarray(model.borders_)[None]), axis=1, initial=10**9)
 
     first_pred = []
 
@@ -236,7 +235,7 @@ def run_row(setting: str, frames: list, tours: list, size, oracle: bool = False)
     out["worst_area"] = min(v["accuracy"] for v in scores[4][0]["per_label"].values())
     out["per_area"] = {n: {str(a): v["accuracy"] for a, v in s[0]["per_label"].items()} for n, s in scores.items()}
     wrong = np.array([model_pred != t for model_pred, t in zip(first_pred, regions0[nearest])])
-    out["near_borders"] = near_borders(wrong, to_border)
+    out["near_borders"] = near_borders(wrong, nearest, model.borders_)
     return out
 
 
@@ -277,9 +276,10 @@ def print_under(r: dict, errors: bool) -> None:
         )
 
 
-def near_borders(wrong: np.ndarray, to_border: np.ndarray) -> dict:
-    """Where errors lie: the share of them within 10 frames of a border, the share of frames there, and
-    the accuracy 20 or more frames from any border."""
+def near_borders(wrong: np.ndarray, at: np.ndarray, borders) -> dict:
+    """Where errors lie (``wrong`` per test frame, ``at`` its training frame): the share of them within 10
+    frames of a border, the share of frames there, and the accuracy 20 or more frames from any border."""
+    to_border = np.min(np.abs(np.asarray(at)[:, None] - np.asarray(borders)[None]), axis=1, initial=10**9)
     return {
         "errors_within_10": float(wrong[to_border < 10].sum() / max(wrong.sum(), 1)),
         "frames_within_10": float(np.mean(to_border < 10)),
@@ -309,8 +309,7 @@ def gardens_point(settings, width: int = 480) -> list[dict]:
         acc = float(np.mean(pred == truth))
         const = float(np.bincount(truth).max() / n)
         wrong = pred != truth
-        to_border = np.min(np.abs(np.arange(n)[:, None] - np.asarray(model.borders_)[None]), axis=1, initial=10**9)
-        near = near_borders(wrong, to_border)
+        near = near_borders(wrong, np.arange(n), model.borders_)
         own = float(np.mean([model.recognize(f).region == r for f, r in zip(ref[:n], truth)]))
         rows.append({"setting": s, "percepts": model.n_percepts, "regions": model.n_regions, "accuracy": acc})
         rows[-1] |= {"constant": const, "near_borders": near, "training_frames": own}
