@@ -231,13 +231,7 @@ class World:
         m.geom_pos[g, 1] = xy[:, None, 1]
         m.geom_pos[g, 2] = self._person_z
         self._geom_xy[g] = xy[:, None, :]
-        lay = self.layout
-        ny, nx = lay.free.shape
-        j = np.clip(np.floor((xy[:, 0] - lay.origin[0]) / CELL).astype(np.int64), 0, nx - 1)[:, None]
-        i = np.clip(np.floor((xy[:, 1] - lay.origin[1]) / CELL).astype(np.int64), 0, ny - 1)[:, None]
-        self._footprints[g] = np.stack(
-            [np.maximum(i - 2, 0), np.minimum(i + 2, ny - 1), np.maximum(j - 2, 0), np.minimum(j + 2, nx - 1)], -1
-        )
+        self._footprints[g] = self._cell_rects(xy, xy, 2)[:, None, :]  # every part of a person: its cells
         self._people_hidden[g] = ~shown[:, None]
 
     def set_rig(self, camera: CameraSpec) -> None:
@@ -365,7 +359,7 @@ class World:
         """Each geom's footprint on the layout grid, one cell round: ``(n, 4)`` inclusive rows
         and columns. Boxes and planes by their oriented extent, other shapes by their bounding
         sphere; a sliding door's covers it shut and open."""
-        m, d, lay = self.model, self.data, self.layout
+        m, d = self.model, self.data
         mujoco.mj_kinematics(m, d)
         R = np.abs(d.geom_xmat.reshape(-1, 3, 3))
         size = m.geom_size.copy()
@@ -377,11 +371,17 @@ class World:
         for g, _closed, slide in builder.lift_doors + builder.stair_doors:
             lo[g] = np.minimum(lo[g], lo[g] + slide[:2])
             hi[g] = np.maximum(hi[g], hi[g] + slide[:2])
+        return self._cell_rects(lo, hi, 1)
+
+    def _cell_rects(self, lo: np.ndarray, hi: np.ndarray, pad: int) -> np.ndarray:
+        """The layout cells from ``lo`` to ``hi`` (``(n, 2)`` metres), ``pad`` cells round: ``(n, 4)``
+        inclusive rows and columns, clipped to the grid."""
+        lay = self.layout
         ny, nx = lay.free.shape
-        j0 = np.clip(np.floor((lo[:, 0] - lay.origin[0]) / CELL).astype(np.int64) - 1, 0, nx - 1)
-        j1 = np.clip(np.floor((hi[:, 0] - lay.origin[0]) / CELL).astype(np.int64) + 1, 0, nx - 1)
-        i0 = np.clip(np.floor((lo[:, 1] - lay.origin[1]) / CELL).astype(np.int64) - 1, 0, ny - 1)
-        i1 = np.clip(np.floor((hi[:, 1] - lay.origin[1]) / CELL).astype(np.int64) + 1, 0, ny - 1)
+        j0 = np.clip(np.floor((lo[:, 0] - lay.origin[0]) / CELL).astype(np.int64) - pad, 0, nx - 1)
+        j1 = np.clip(np.floor((hi[:, 0] - lay.origin[0]) / CELL).astype(np.int64) + pad, 0, nx - 1)
+        i0 = np.clip(np.floor((lo[:, 1] - lay.origin[1]) / CELL).astype(np.int64) - pad, 0, ny - 1)
+        i1 = np.clip(np.floor((hi[:, 1] - lay.origin[1]) / CELL).astype(np.int64) + pad, 0, ny - 1)
         return np.ascontiguousarray(np.stack([i0, i1, j0, j1], 1))
 
     def update_lights(self, x: float, y: float, yaw: float) -> None:
