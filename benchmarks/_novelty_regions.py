@@ -34,7 +34,7 @@ def _monitor_passes(model, patches, fm, frames, halls, later):
     import hdloc
 
     mem, places = copy.deepcopy((patches, fm))
-    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False), memory=mem, places=places)
+    mon = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False), patches=mem, frames=places)
     for f in frames:
         mon.step(f)
     mon.finish()
@@ -87,7 +87,7 @@ def _detect_and_learn(vname, make, model, fm, tour: dict):
         mem.remember([tour["feats"][i] for i in idx], asg)
         source.update(_sources(list(zip(idx, asg)), halls))
     by_a = [learned.recognize(f).region for f, _, _ in later]
-    by_f = [mem.match(x).label for x in tour["later_feats"]]
+    by_f = [mem.match_features(x).label for x in tour["later_feats"]]
     return det.events, det.splits, source, by_a, by_f
 
 
@@ -107,7 +107,7 @@ def _render_region_tour(spec, model, fm, ms: dict) -> dict:
     ms["recognize (A_j)"][0] += time.perf_counter() - t
     t = time.perf_counter()
     feats = [fm.patches.features(f) for f in frames]
-    matches = [fm.match(f) for f in feats]
+    matches = [fm.match_features(f) for f in feats]
     ms["FrameMemory.match"][0] += time.perf_counter() - t
     for k in ms:
         ms[k][1] += len(frames)
@@ -203,8 +203,8 @@ def regions(model, train, W: int, H: int, index=None) -> None:
         st.label for h in world_floor("thesis_floor3").hallways if h.name in TRAINED for st in h.stretches
     }
     t = time.perf_counter()
-    patches = hdloc.memory.PatchMemory(index=index).fit_frames(train)
-    fm = hdloc.memory.FrameMemory(patches).fit([patches.features(f) for f in train], model.frame_region_)
+    patches = hdloc.memory.PatchMemory(index=index).fit(train)
+    fm = hdloc.memory.FrameMemory(patches).fit_features([patches.features(f) for f in train], model.frame_region_)
     print(
         f"\n{fm} built in {time.perf_counter() - t:.1f} s (patch memory, folded hues, and held-out calibration)"
         + ("" if index is None else f"; with an index, {index}")

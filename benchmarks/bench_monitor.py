@@ -109,7 +109,7 @@ def _stream(model, monitor, plain, frames, indexed=None) -> None:
 
     rows = {
         "model.recognize (baseline)": lambda f: model.recognize(f),
-        "FrameMemory.match (exact)": lambda f: monitor.places.match_frame(f),
+        "FrameMemory.match (exact)": lambda f: monitor.frames_.match(f),
         "NoveltyMonitor.step, exact search": monitor.step,
         "  without the lighting test": plain.step,
         "  search in 1 thread, not the default": one_thread,
@@ -139,8 +139,8 @@ def _learning(monitor, W: int, H: int, n_frames: int) -> None:
 
     # learning a novel region: its frames join the frame memory (and their new patches the patch memory)
     other = TourGenerator(TourSpec(world="other_building", width=W, height=H, seed=4, masks=False))
-    novel = [monitor.places.patches.features(other.render(i, False)[0]) for i in range(min(n_frames, len(other)))]
-    one, batch = copy.deepcopy(monitor.places), copy.deepcopy(monitor.places)
+    novel = [monitor.frames_.patches.features(other.render(i, False)[0]) for i in range(min(n_frames, len(other)))]
+    one, batch = copy.deepcopy(monitor.frames_), copy.deepcopy(monitor.frames_)
     t = time.perf_counter()
     for f in novel:  # the former way: patch memory frame by frame (its postings rebuilt twice a frame), then describe
         one.patches.remember(f)
@@ -154,7 +154,7 @@ def _learning(monitor, W: int, H: int, n_frames: int) -> None:
     )
     print(
         f"\nlearning {len(novel)} frames of a new building into the frame memory "
-        f"({len(batch.patches) - len(monitor.places.patches)} new words; identical results: {same})"
+        f"({len(batch.patches) - len(monitor.frames_.patches)} new words; identical results: {same})"
     )
     print(f"  {'frame by frame (baseline)':<30} {1000 * t_one / len(novel):>9.1f} ms/frame")
     print(
@@ -190,12 +190,12 @@ def _real(path: str, n: int, query: str | None, width: int) -> None:
     )
     for name, index, radius in rows:
         t = time.perf_counter()
-        fm = hdloc.memory.FrameMemory(radius=radius, index=index).fit_frames(frames)
+        fm = hdloc.memory.FrameMemory(radius=radius, index=index).fit(frames)
         t_build = time.perf_counter() - t
         queries = [fm.patches.features(f) for f in held]
-        fm.match(queries[0])
+        fm.match_features(queries[0])
         t = time.perf_counter()
-        got = [fm.match(q).frame for q in queries]
+        got = [fm.match_features(q).frame for q in queries]
         t_match = (time.perf_counter() - t) / len(queries) * 1000
         ref = got if ref is None else ref
         same = np.mean(np.array(got) == np.array(ref))
@@ -235,9 +235,9 @@ def main() -> None:
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(index=None)).fit(train)  # exact
     t_fit = time.perf_counter() - t
-    mem, pl = copy.deepcopy((monitor.memory, monitor.places))
+    mem, pl = copy.deepcopy((monitor.patches_, monitor.frames_))
     plain = hdloc.NoveltyMonitor(
-        copy.deepcopy(model), hdloc.MonitorConfig(lighting=False, index=None), memory=mem, places=pl
+        copy.deepcopy(model), hdloc.MonitorConfig(lighting=False, index=None), patches=mem, frames=pl
     )
     print(
         f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s "
@@ -251,7 +251,7 @@ def main() -> None:
     )
     print(f"with an index (IndexConfig()): {indexed} built in {time.perf_counter() - t:.1f} s ({t_fit:.1f} s exact)")
     print("  " + _recall(monitor, indexed, frames[::10]))
-    _search(monitor.memory, [monitor.memory.features(f) for f in frames[::5]], "the cloudy loop")
+    _search(monitor.patches_, [monitor.patches_.features(f) for f in frames[::5]], "the cloudy loop")
     _stream(model, monitor, plain, frames, indexed)
     _learning(monitor, W, H, a.learn_frames)
     if a.real is not None:

@@ -104,18 +104,18 @@ def _object_detectors(a, model, train):
     from sim_worlds import TourSpec
 
     t = time.perf_counter()
-    memory = None if a.lean else hdloc.memory.PatchMemory(a.radius).fit([model.features(f) for f in train])
+    memory = None if a.lean else hdloc.memory.PatchMemory(a.radius).fit_features([model.features(f) for f in train])
     print(f"{memory} built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    folded = hdloc.memory.PatchMemory(a.radius).fit_frames(train)  # its own features: folded hues
+    folded = hdloc.memory.PatchMemory(a.radius).fit(train)  # its own features: folded hues
     print(f"{folded} (own features, achromatic_saturation 0.15) built in {time.perf_counter() - t:.1f} s")
     t = time.perf_counter()
-    places = hdloc.memory.FrameMemory(folded, calibrate=False).fit(
+    places = hdloc.memory.FrameMemory(folded, calibrate=False).fit_features(
         [folded.features(f) for f in train]
     )  # where the robot is
     lighting = hdloc.memory.FrameMemory(
         config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), radius=a.radius, calibrate=False
-    ).fit_frames(train)
+    ).fit(train)
     print(f"{places} and a hue-saturation {lighting} built in {time.perf_counter() - t:.1f} s")
     steady = max(2, round(2.0 * TourSpec().frames_per_metre))
     m = a.memory_multiplier
@@ -147,7 +147,7 @@ def _object_detectors(a, model, train):
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), _monitor_config(a)).fit(train)
     print(f"{monitor} built in {time.perf_counter() - t:.1f} s{' (exact search)' if a.exact else ' (with an index)'}")
-    detectors["NoveltyMonitor"] = monitor.objects
+    detectors["NoveltyMonitor"] = monitor.objects_
     return detectors, folded, places, monitor
 
 
@@ -168,16 +168,16 @@ class _ObjectRun:
         t = time.perf_counter()
         nn = self.folded.nearest(self.folded.features(frame))
         t_nn = time.perf_counter() - t
-        near = self.tracker.step(None, nn).frame
+        near = self.tracker.step_features(None, nn).frame
         out = {}
         for name, det in self.detectors.items():
             t = time.perf_counter()
-            if det is self.monitor.objects:
+            if det is self.monitor.objects_:
                 found = self.monitor.step(frame).objects
             elif det.lighting is not None:
-                found = det.step_frame(frame, rec, near=near, distances=nn[1])
+                found = det.step(frame, rec, near=near, distances=nn[1])
             else:  # detect, track, confirm
-                found = det.step(nn[1] if det.memory is self.folded else det.scores(feats, rec))
+                found = det.step_distances(nn[1] if det.memory is self.folded else det.scores_features(feats, rec))
             out[name] = (found, time.perf_counter() - t + (t_nn if det.memory is self.folded else 0.0))
         return out, nn, near
 
@@ -236,7 +236,10 @@ def _score_unchanged_tour(run: _ObjectRun, clean, train_poses) -> dict:
     for i in range(len(clean)):
         frame = clean.render(i, False)[0]
         found_by, nn, near = run.frame(frame)
-        for how, j in (("FrameMemory.match", run.places.match(None, nearest=nn).frame), ("FrameTracker", near)):
+        for how, j in (
+            ("FrameMemory.match", run.places.match_features(None, nearest=nn).frame),
+            ("FrameTracker", near),
+        ):
             turned = abs(np.angle(np.exp(1j * (train_poses.yaw[j] - poses.yaw[i])))) > np.pi / 4
             sc["located"][how].append(
                 np.inf if turned else float(np.hypot(train_poses.x[j] - poses.x[i], train_poses.y[j] - poses.y[i]))
@@ -394,16 +397,16 @@ def second_object_tour(model, train, W: int, H: int, config=None) -> None:
         mon = hdloc.NoveltyMonitor(
             b.model,
             replace(b.config, objects=cfg),
-            memory=b.memory,
-            places=b.places,
-            lighting=b.lighting,
+            patches=b.patches_,
+            frames=b.frames_,
+            lighting=b.lighting_,
         )
         tracks: dict = {}
         first: dict = {}
         confirmed, eligible = set(), set()
         for frame, _, masks in tour:
             og = masks["object_grid"]
-            eligible.update(int(o) for o in np.unique(og) if o >= 0 and (og == o).sum() >= mon.objects.min_cells)
+            eligible.update(int(o) for o in np.unique(og) if o >= 0 and (og == o).sum() >= mon.objects_.min_cells)
             for o in mon.step(frame).objects:
                 ids = og[o.cells[:, 0], o.cells[:, 1]]
                 ids = ids[ids >= 0]

@@ -59,8 +59,8 @@ def _recognised(monitor, frames) -> tuple[np.ndarray, np.ndarray]:
     import hdloc
 
     aj = np.array([monitor.model.recognize(f).region for f in frames])
-    t = hdloc.memory.FrameTracker(monitor.places)
-    return aj, np.array([t.step(monitor.memory.features(f)).label for f in frames])
+    t = hdloc.memory.FrameTracker(monitor.frames_)
+    return aj, np.array([t.step_features(monitor.patches_.features(f)).label for f in frames])
 
 
 def _candidates(monitors, tours) -> dict:

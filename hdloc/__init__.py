@@ -37,7 +37,6 @@ from .recognition import (
     Recognition,
     StreamingRecognizer,
     load_model,
-    load_places,
     train_location_model,
 )
 
@@ -51,7 +50,6 @@ __all__ = [
     "StreamingRecognizer",
     "PlaceRecognizer",
     "PlaceMatch",
-    "load_places",
     "GreyFootageWarning",
     "NoveltyMonitor",
     "NoveltyStep",
@@ -119,6 +117,9 @@ _MOVED = {
 }
 
 
+# functions of earlier releases that are now a method (for one release)
+_RENAMED = {"load_places": "PlaceRecognizer.load"}
+
 #: modules of earlier releases that moved into the studies room; importing one fails naming its new
 #: home (for one release)
 MOVED_MODULES = {
@@ -149,6 +150,8 @@ def __getattr__(name: str):
         return importlib.import_module(f".{name}", __name__)
     if f"hdloc.{name}" in MOVED_MODULES:
         raise AttributeError(f"hdloc.{name} moved to {MOVED_MODULES[f'hdloc.{name}']}")
+    if name in _RENAMED:
+        raise AttributeError(f"hdloc.{name} is now hdloc.{_RENAMED[name]}", name=name)
     home = _MOVED.get(name)
     if home is not None:
         raise AttributeError(f"hdloc.{name} is hdloc.{home}.{name}: import it from there")

@@ -169,7 +169,7 @@ def _stream_tour(monitor, name, tour):
                 "frame": s.index,
                 "region": s.region,
                 "distance": s.match.distance,
-                "over": s.match.distance > monitor.regions.threshold,
+                "over": s.match.distance > monitor.regions_.threshold,
                 "event": s.region_event,
                 "objects": [
                     {"track": o.track_id, "bbox": list(o.bbox), "cells": o.n_cells, "confirmed": o.confirmed}
@@ -200,8 +200,8 @@ def _novelty_tour(monitor, model, name, tour, train, names: dict, split: bool):
     res = {
         "frames": len(tour),
         "ms_per_frame": ms,
-        "region_threshold": monitor.regions.threshold,
-        "object_threshold": monitor.objects.threshold,
+        "region_threshold": monitor.regions_.threshold,
+        "object_threshold": monitor.objects_.threshold,
         "events": [
             {"start": e.start, "declared": e.declared, "end": e.end, "kind": e.kind}
             for e in monitor.events + monitor.splits

@@ -10,8 +10,8 @@
   frames, and the best straight-line sequence of ``length`` frames ending at the query over a
   range of velocities (Milford and Wyeth 2012); streams: ``predict`` keeps the recent queries.
 
-Each also splits into ``describe(frame)`` and ``fit_described`` / ``predict_described``, so one
-pass over the frames serves every baseline.
+Each also splits into ``describe(frame)`` and ``fit_features`` / ``predict_features`` (on what
+``describe`` gives), so one pass over the frames serves every baseline.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from collections import deque
 import cv2
 import numpy as np
 
+from .._core.renamed import Renamed
 from ..errors import InputError
 from ..features.thumbnails import patch_normalised_thumbnail
 
@@ -28,6 +29,11 @@ __all__ = ["GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
 
 
 class GlobalHistogram:
+    fit_described, predict_described, scores_described = (
+        Renamed("fit_features"),
+        Renamed("predict_features"),
+        Renamed("scores_features"),
+    )
     name = "global HSV histogram"
 
     def __init__(self, mode: str = "mean", bins=(16, 4, 4)) -> None:
@@ -48,9 +54,9 @@ class GlobalHistogram:
         return self._hist(frame)
 
     def fit(self, frames, labels) -> GlobalHistogram:
-        return self.fit_described([self.describe(f) for f in frames], labels)
+        return self.fit_features([self.describe(f) for f in frames], labels)
 
-    def fit_described(self, descriptors, labels) -> GlobalHistogram:
+    def fit_features(self, descriptors, labels) -> GlobalHistogram:
         H = np.array(descriptors)
         labels = list(labels)
         if self.mode == "mean":
@@ -62,17 +68,26 @@ class GlobalHistogram:
         return self
 
     def predict(self, frame: np.ndarray):
-        return self.predict_described(self.describe(frame))
+        return self.predict_features(self.describe(frame))
 
-    def scores_described(self, h: np.ndarray) -> np.ndarray:
+    def scores(self, frame: np.ndarray) -> np.ndarray:
+        """:meth:`scores_features` of an RGB frame."""
+        return self.scores_features(self.describe(frame))
+
+    def scores_features(self, h: np.ndarray) -> np.ndarray:
         """Similarity to every reference (a class mean, or a frame): the Bhattacharyya coefficient."""
         return np.sqrt(h[None] * self.refs_).sum(1)
 
-    def predict_described(self, h: np.ndarray):
-        return self.classes_[int(np.argmax(self.scores_described(h)))]
+    def predict_features(self, h: np.ndarray):
+        return self.classes_[int(np.argmax(self.scores_features(h)))]
 
 
 class OrbBagOfWords:
+    fit_described, predict_described, scores_described = (
+        Renamed("fit_features"),
+        Renamed("predict_features"),
+        Renamed("scores_features"),
+    )
     name = "ORB bag of words (tf-idf)"
 
     def __init__(self, n_features: int = 500, vocabulary: int = 256, seed: int = 0) -> None:
@@ -101,9 +116,9 @@ class OrbBagOfWords:
         return self._desc(frame)
 
     def fit(self, frames, labels) -> OrbBagOfWords:
-        return self.fit_described([self.describe(f) for f in frames], labels)
+        return self.fit_features([self.describe(f) for f in frames], labels)
 
-    def fit_described(self, descs, labels) -> OrbBagOfWords:
+    def fit_features(self, descs, labels) -> OrbBagOfWords:
         descs = list(descs)
         allb = np.unpackbits(
             np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)]), axis=1
@@ -125,17 +140,26 @@ class OrbBagOfWords:
         return self
 
     def predict(self, frame):
-        return self.predict_described(self.describe(frame))
+        return self.predict_features(self.describe(frame))
 
-    def scores_described(self, d) -> np.ndarray:
+    def scores(self, frame: np.ndarray) -> np.ndarray:
+        """:meth:`scores_features` of an RGB frame."""
+        return self.scores_features(self.describe(frame))
+
+    def scores_features(self, d) -> np.ndarray:
         """Cosine similarity of the tf-idf word vectors to every reference frame."""
         return self.refs_ @ self._tfidf(self._words(d))
 
-    def predict_described(self, d):
-        return self.labels_[int(np.argmax(self.scores_described(d)))]
+    def predict_features(self, d):
+        return self.labels_[int(np.argmax(self.scores_features(d)))]
 
 
 class SeqSLAM:
+    fit_described, predict_described, scores_described = (
+        Renamed("fit_features"),
+        Renamed("predict_features"),
+        Renamed("scores_features"),
+    )
     name = "SeqSLAM-style sequences"
 
     def __init__(self, size=(32, 24), patch: int = 8, length: int = 10, velocities=(0.8, 1.0, 1.25)) -> None:
@@ -149,9 +173,9 @@ class SeqSLAM:
         return self._thumb(frame)
 
     def fit(self, frames, labels) -> SeqSLAM:
-        return self.fit_described([self.describe(f) for f in frames], labels)
+        return self.fit_features([self.describe(f) for f in frames], labels)
 
-    def fit_described(self, thumbs, labels) -> SeqSLAM:
+    def fit_features(self, thumbs, labels) -> SeqSLAM:
         self.refs_ = np.array(list(thumbs))
         self.labels_ = list(labels)
         self._recent.clear()
@@ -161,9 +185,13 @@ class SeqSLAM:
         self._recent.clear()
 
     def predict(self, frame):
-        return self.predict_described(self.describe(frame))
+        return self.predict_features(self.describe(frame))
 
-    def scores_described(self, thumb) -> np.ndarray:
+    def scores(self, frame: np.ndarray) -> np.ndarray:
+        """:meth:`scores_features` of an RGB frame."""
+        return self.scores_features(self.describe(frame))
+
+    def scores_features(self, thumb) -> np.ndarray:
         """Minus the best sequence difference ending at every reference frame (higher is better);
         the frame joins the sequence of recent frames (call in stream order)."""
         d = np.abs(self.refs_ - thumb[None]).mean(1)
@@ -183,5 +211,5 @@ class SeqSLAM:
             best = D[-1]
         return -best
 
-    def predict_described(self, thumb):
-        return self.labels_[int(np.argmax(self.scores_described(thumb)))]
+    def predict_features(self, thumb):
+        return self.labels_[int(np.argmax(self.scores_features(thumb)))]

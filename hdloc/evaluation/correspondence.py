@@ -173,11 +173,11 @@ def run_methods(reference: list, queries: list, truth: Correspondence, model=Non
             "ms_per_frame": cost
         }
     for b in (GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()):
-        b.fit_described([b.describe(f) for f in reference], list(range(len(reference))))
+        b.fit_features([b.describe(f) for f in reference], list(range(len(reference))))
         t = time.perf_counter()
         top, conf = [], []
         for f in _progress(queries, progress, b.name):
-            sc = b.scores_described(b.describe(f))
+            sc = b.scores_features(b.describe(f))
             order = np.argsort(-sc)[:5]
             top.append(order)
             conf.append(float(sc[order[0]]))

@@ -82,7 +82,7 @@ def _object_truth(tour, dets: list, monitor, novel: np.ndarray, hard_objects: di
             ids = og[i][cells[:, 0], cells[:, 1]]
             ids = ids[ids >= 0]
             judged[track] = (int(np.bincount(ids).argmax()) if ids.size >= 0.3 * len(cells) else -1, bool(novel[i]))
-    big = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects.min_cells}
+    big = {int(v) for f in og for v in np.unique(f) if v >= 0 and (f == v).sum() >= monitor.objects_.min_cells}
     hard = {int(k): str(v) for k, v in (hard_objects or {}).items()}
     eligible = big - set(hard)
     majority = {t: o for t, (o, _) in judged.items()}

@@ -13,9 +13,11 @@ import numpy as np
 
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as show_progress
+from .._core.renamed import Renamed
 from .._core.sparse import RowIndex, row_norms2
 from .._core.units import chord_distance
 from .._core.validation import check_is_fitted
+from .._core.validation import describe as describe_value
 from ..config import FeatureConfig
 from ..errors import InputError, InputTypeError, ModelFormatError, NotFittedError
 from ..features.extract import PatchFeatures, csr_rows, patch_sums
@@ -53,8 +55,9 @@ class FrameMemory:
     Labels (one int per frame, e.g. its region) let :meth:`match` say which region the nearest
     frame belongs to; :meth:`remember` adds frames (a learned novel region's) with theirs.
 
-    ``FrameMemory(patches).fit(features, labels)`` remembers frames read by a fitted patch memory;
-    ``FrameMemory(config=..., radius=...).fit_frames(frames, labels)`` builds the patch memory too.
+    ``FrameMemory(config=..., radius=...).fit(frames, labels)`` remembers RGB frames, building the
+    patch memory too; ``FrameMemory(patches).fit_features(features, labels)`` remembers frames read
+    by a fitted patch memory. ``match(frame)`` (``match_features(features)``) finds the nearest.
     Calibration (eq. 5.6 in the thesis's later form, ``median + 2·std``) scores the odd training
     frames against a memory of the even ones built on patches of the even ones only, leaving out
     the frames within ``exclude`` of each — a later tour never passes that close to a training
@@ -63,7 +66,7 @@ class FrameMemory:
     """
 
     _fitted_attribute = "_rows"  # None until fit: check_is_fitted reads it
-    _not_fitted_hint = "is not fitted: call fit(features) or fit_frames(frames) first"
+    _not_fitted_hint = "is not fitted: call fit(frames) or fit_features(features) first"
 
     def __init__(
         self,
@@ -81,10 +84,10 @@ class FrameMemory:
         if exclude < 0:
             raise InputError(f"exclude must be >= 0; got {exclude}")
         self.patches = patches
-        self.config, self.radius, self.index = config, float(radius), index  # for fit_frames' patch memory
+        self.config, self.radius, self.index = config, float(radius), index  # for fit(frames)'s patch memory
         self.exclude, self.calibrate, self.patch_multiplier = int(exclude), bool(calibrate), float(patch_multiplier)
         self._rows: Rows | None = None  # the frames' descriptors (see descriptors_)
-        self.bright_: np.ndarray | None = None  # (frames, rows, cols): where the lights were (fit_frames)
+        self.bright_: np.ndarray | None = None  # (frames, rows, cols): where the lights were (fit)
 
     def _set(self, rows: Rows, labels, novel_distance: float, median=None, spread=None, bright=None) -> FrameMemory:
         if rows.width > len(self.patches) + 1:
@@ -127,7 +130,9 @@ class FrameMemory:
         h[0] = novel.sum()  # column 0: the novel patches; words are columns 1.. (the memory may grow)
         return h / max(float(h.sum()), 1.0)
 
-    def fit(
+    fit_frames, match_frame = Renamed("fit", " (it takes RGB frames)"), Renamed("match", " (of an RGB frame)")
+
+    def fit_features(
         self, features: Sequence[PatchFeatures], labels: Sequence[int] | None = None, progress: bool = False
     ) -> FrameMemory:
         """Remember ``features`` (the training frames, in tour order, as ``patches`` reads them —
@@ -135,14 +140,20 @@ class FrameMemory:
         return self._fit(features, labels, progress)
 
     def _fit(self, features, labels, progress: bool, calibrated=None) -> FrameMemory:
-        """:meth:`fit`; ``calibrated``: ``(memory of the even frames, the odd frames' nearest
+        """:meth:`fit_features`; ``calibrated``: ``(memory of the even frames, the odd frames' nearest
         patches)`` from the patch memory's own calibration on these frames (:meth:`PatchMemory._fit`),
         which this calibration needs too."""
         if self.patches is None or len(self.patches) == 0:
-            raise NotFittedError("FrameMemory.fit needs a fitted PatchMemory (FrameMemory(patches)); or use fit_frames")
+            raise NotFittedError(
+                "FrameMemory.fit_features needs a fitted PatchMemory (FrameMemory(patches)); or use fit(frames)"
+            )
         features = list(features)
         if not features:
             raise InputError("FrameMemory.fit needs at least one frame")
+        if not isinstance(features[0], PatchFeatures):
+            raise InputTypeError(
+                f"FrameMemory.fit_features takes PatchFeatures (frames go to fit); got {describe_value(features[0])}"
+            )
         labels = np.full(len(features), -1, np.int64) if labels is None else np.asarray(labels, np.int64).ravel()
         if labels.shape != (len(features),):
             raise InputError(f"labels must give one label per frame ({len(features)}); got shape {labels.shape}")
@@ -167,7 +178,7 @@ class FrameMemory:
         if half is None:
             half = PatchMemory(self.patches.radius, index=self.patches.index)
             half.centroids_ = self.patches.centroids_  # with an index: filed as the whole memory is
-            half.fit(evens, calibrate=False, progress=progress)
+            half.fit_features(evens, calibrate=False, progress=progress)
             odd = [None] * len(features[1::2])
         ref = Rows.of(
             self._describe(half, f, novel) for f in show_progress(evens, progress, "frame memory, half", leave=False)
@@ -181,18 +192,20 @@ class FrameMemory:
         scores = np.array(scores)
         return float(np.median(scores)), float(scores.std())
 
-    def fit_frames(
+    def fit(
         self, frames, labels: Sequence[int] | None = None, progress: bool = False, bright: bool = True
     ) -> FrameMemory:
-        """:meth:`fit` on RGB frames: the patch memory (when not given, ``PatchMemory(radius, config)``)
-        is fitted on them with its own features (:meth:`PatchMemory.fit_frames`) first, and its
+        """:meth:`fit_features` on RGB frames: the patch memory (when not given, ``PatchMemory(radius, config)``)
+        is fitted on them with its own features (:meth:`PatchMemory.fit`) first, and its
         calibration's memory of the even frames serves this one's too; with ``bright``, also keeps
         each frame's :func:`bright_cells` (``bright_``, for the lighting test). Returns self."""
         frames = list(frames)
+        if frames and isinstance(frames[0], PatchFeatures):
+            raise InputTypeError("FrameMemory.fit takes RGB frames; features go to fit_features")
         if self.patches is None:
             self.patches = PatchMemory(self.radius, self.config, self.index)
         calibrated = None
-        if len(self.patches) == 0:  # as PatchMemory.fit_frames, keeping its calibration for this one's
+        if len(self.patches) == 0:  # as PatchMemory.fit, keeping its calibration for this one's
             feats = self.patches._frame_features(frames, progress)
             calibrated = self.patches._fit(feats, True, progress)[1:]  # with an index, filed by its centroids
         else:
@@ -211,7 +224,7 @@ class FrameMemory:
         novelty score too), so the search — most of the cost — runs once per frame."""
         return self._describe(self.patches, features, self.novel_distance_, nearest)
 
-    def match(
+    def match_features(
         self, features: PatchFeatures | None, around: int | None = None, window: int = 10, nearest=None
     ) -> FrameMatch:
         """The remembered frame nearest to a frame's features (as the patch memory reads them);
@@ -250,9 +263,10 @@ class FrameMemory:
         path = dtw_alignment(dist)
         return path, dist[np.arange(len(features)), path]
 
-    def match_frame(self, frame: np.ndarray) -> FrameMatch:
-        """:meth:`match` of an RGB frame, through the patch memory's own features."""
-        return self.match(self.patches.features(frame))
+    def match(self, frame: np.ndarray, around: int | None = None, window: int = 10) -> FrameMatch:
+        """:meth:`match_features` of an RGB frame, through the patch memory's own features."""
+        check_is_fitted(self)
+        return self.match_features(self.patches.features(frame), around, window)
 
     def local_distances(self, features: PatchFeatures, frame: int, span: int = 20) -> np.ndarray:
         """Each patch's distance to the nearest word used by the remembered frames within
@@ -418,8 +432,14 @@ class FrameTracker:
         self.last: FrameMatch | None = None
         self.distances: np.ndarray | None = None
 
-    def step(self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None) -> FrameMatch:
-        """The next frame (``nearest`` as in :meth:`FrameMemory.describe`)."""
+    def step(self, frame: np.ndarray) -> FrameMatch:
+        """The next RGB frame, read by the memory's patch memory."""
+        return self.step_features(self.memory.patches.features(frame))
+
+    def step_features(
+        self, features: PatchFeatures | None, nearest: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> FrameMatch:
+        """The next frame's features (``nearest`` as in :meth:`FrameMemory.describe`)."""
         n = len(self.memory)
         d = self.memory._rows.l1(self.memory.describe(features, nearest))
         self._recent = [

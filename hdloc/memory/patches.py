@@ -24,10 +24,12 @@ import numpy as np
 
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress
+from .._core.renamed import Renamed
 from .._core.sparse import RowIndex, row_index, stack_csr
 from .._core.units import chord_distance as chord
 from .._core.units import eq56_terms as _eq56
 from .._core.validation import check_is_fitted
+from .._core.validation import describe as describe_value
 from ..config import FeatureConfig
 from ..config.memory import IndexConfig
 from ..errors import InputError, InputTypeError, ModelFormatError
@@ -48,7 +50,7 @@ _FORMAT = "hdloc-patch-memory"
 _VERSION = 1
 
 
-#: the features a memory built by :meth:`PatchMemory.fit_frames` reads frames with, unless given:
+#: the features a memory built by :meth:`PatchMemory.fit` reads frames with, unless given:
 #: low-saturation pixels folded onto one hue
 FOLDED_FEATURES = FeatureConfig(achromatic_saturation=0.15)
 
@@ -56,15 +58,16 @@ FOLDED_FEATURES = FeatureConfig(achromatic_saturation=0.15)
 class PatchMemory:
     """The training patches, thinned to one per ``radius`` ball, with a nearest-neighbour score.
 
-    ``PatchMemory(radius, config).fit(features)`` remembers frames given as features;
-    ``fit_frames(frames)`` extracts them with the memory's own ``config`` (default
-    :data:`FOLDED_FEATURES`). ``distances(features)`` gives a frame's grid of distances to the
-    nearest remembered patch; ``threshold(multiplier)`` the eq. 5.6 threshold calibrated on frames
-    the memory had not seen (see :meth:`fit`). Fitted attributes end in ``_``.
+    ``PatchMemory(radius, config).fit(frames)`` remembers RGB frames read with the memory's own
+    ``config`` (default :data:`FOLDED_FEATURES`); ``fit_features(features)`` remembers frames given
+    as features. ``distances(frame)`` (``distances_features(features)``) gives a frame's grid of
+    distances to the nearest remembered patch; ``threshold(multiplier)`` the eq. 5.6 threshold
+    calibrated on frames the memory had not seen (see :meth:`fit_features`). Fitted attributes end
+    in ``_``.
     """
 
     _fitted_attribute = "indptr_"  # None until fit: check_is_fitted reads it
-    _not_fitted_hint = "is not fitted: call fit(features) or fit_frames(frames) first"
+    _not_fitted_hint = "is not fitted: call fit(frames) or fit_features(features) first"
 
     def __init__(
         self, radius: float = 0.5, config: FeatureConfig | None = None, index: IndexConfig | None = None
@@ -79,7 +82,7 @@ class PatchMemory:
         if config is not None and not isinstance(config, FeatureConfig):
             raise InputTypeError(f"config must be a FeatureConfig or None; got {type(config).__name__}")
         self.radius = float(radius)
-        self.config = config  # its own features (fit_frames), or None: the caller's (fit)
+        self.config = config  # its own features (fit), or None: the caller's (fit_features)
         self._extractor = FeatureExtractor(config) if config is not None else None
         self.indptr_: np.ndarray | None = None
 
@@ -194,7 +197,11 @@ class PatchMemory:
             frame_of.append(np.full(keep.size, k, np.int64))
         return (*stack_csr(pieces), np.concatenate(frame_of), np.concatenate(lists).astype(np.int32))
 
-    def fit(self, features: Sequence[PatchFeatures], calibrate: bool = True, progress: bool = False) -> PatchMemory:
+    fit_frames, distances_frame = Renamed("fit", " (it takes RGB frames)"), Renamed("distances", " (of an RGB frame)")
+
+    def fit_features(
+        self, features: Sequence[PatchFeatures], calibrate: bool = True, progress: bool = False
+    ) -> PatchMemory:
         """Remember the patches of ``features`` (frames without novel objects, in tour order); returns self.
 
         With ``calibrate`` (at least 10 frames), a memory of the even frames scores the odd ones
@@ -204,12 +211,16 @@ class PatchMemory:
         return self._fit(features, calibrate, progress)[0]
 
     def _fit(self, features, calibrate: bool, progress: bool):
-        """:meth:`fit`, and its calibration's memory of the even frames with the odd frames'
+        """:meth:`fit_features`, and its calibration's memory of the even frames with the odd frames'
         :meth:`nearest` grids against it (``None, None`` without calibration), for a caller that
         calibrates on the same split (:class:`~hdloc.memory.FrameMemory`)."""
         features = list(features)
         if not features:
             raise InputError("PatchMemory.fit needs at least one frame")
+        if not isinstance(features[0], PatchFeatures):
+            raise InputTypeError(
+                f"PatchMemory.fit_features takes PatchFeatures (frames go to fit); got {describe_value(features[0])}"
+            )
         nf = {f.n_features for f in features}
         if len(nf) != 1:
             raise InputError(f"frames of different feature layouts: {sorted(nf)} bins")
@@ -231,32 +242,37 @@ class PatchMemory:
         ip, ix, vv, fo, lists = self._select(features, progress="patch memory" if progress else None)
         return self._set(ip, ix, vv, features[0].n_features, fo, median, spread, lists=lists), half, odd
 
-    def fit_frames(self, frames, calibrate: bool = True, progress: bool = False) -> PatchMemory:
-        """:meth:`fit` on RGB frames with the memory's own features (``config``; default
+    def fit(self, frames, calibrate: bool = True, progress: bool = False) -> PatchMemory:
+        """:meth:`fit_features` on RGB frames with the memory's own features (``config``; default
         :data:`FOLDED_FEATURES`, low-saturation pixels on one hue); returns self. Own features let the
         memory fold while the location model keeps the thesis's binning: folding halves the memory's
         false alarms from lighting (grey walls whose hue jitters at low saturation) but costs the
-        model percepts (``benchmarks/bench_novelty.py --achromatic``). Score with :meth:`distances_frame`."""
-        return self.fit(self._frame_features(frames, progress), calibrate, progress)
+        model percepts (``benchmarks/bench_novelty.py --achromatic``). Score with :meth:`distances`."""
+        return self.fit_features(self._frame_features(frames, progress), calibrate, progress)
 
     def _frame_features(self, frames, progress: bool) -> list[PatchFeatures]:
         """RGB frames read with the memory's own features (``config``, default :data:`FOLDED_FEATURES`)."""
+        frames = list(frames)
+        if frames and isinstance(frames[0], PatchFeatures):
+            raise InputTypeError("PatchMemory.fit takes RGB frames; features go to fit_features")
         if self.config is None:
             self.config, self._extractor = FOLDED_FEATURES, FeatureExtractor(FOLDED_FEATURES)
         return [self._extractor(f) for f in _progress(frames, progress, "features")]
 
     def features(self, frame: np.ndarray) -> PatchFeatures:
-        """A frame's features as this memory reads them (its own config, see :meth:`fit_frames`)."""
+        """A frame's features as this memory reads them (its own config, see :meth:`fit`)."""
+        if isinstance(frame, PatchFeatures):
+            raise InputTypeError("PatchMemory takes an RGB frame here; features go to the *_features methods")
         if self._extractor is None:
             raise InputError(
-                "this PatchMemory reads the caller's features (built with fit, no config); pass features to "
-                "distances(), or build it with fit_frames"
+                "this PatchMemory reads the caller's features (built with fit_features, no config); pass features "
+                "to distances_features(), or build it with fit(frames)"
             )
         return self._extractor(frame)
 
-    def distances_frame(self, frame: np.ndarray) -> np.ndarray:
-        """:meth:`distances` of an RGB frame, extracted with the memory's own features."""
-        return self.distances(self.features(frame))
+    def distances(self, frame: np.ndarray) -> np.ndarray:
+        """:meth:`distances_features` of an RGB frame, extracted with the memory's own features."""
+        return self.distances_features(self.features(frame))
 
     def _check_layout(self, features: PatchFeatures) -> None:
         check_is_fitted(self)
@@ -337,7 +353,7 @@ class PatchMemory:
         return new, frame_of, olds
 
     # ------------------------------------------------------------------ scoring
-    def distances(self, features: PatchFeatures) -> np.ndarray:
+    def distances_features(self, features: PatchFeatures) -> np.ndarray:
         """The grid of each patch's distance to its nearest remembered patch (float32)."""
         return self.nearest(features)[1]
 

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .._core.renamed import Renamed
 from .._core.units import THESIS_GRID, THESIS_PATCHES, scale_to_grid
 from ..config.novelty import NoveltyConfig
-from ..errors import InputError, NotFittedError
+from ..errors import InputError, InputTypeError, NotFittedError
 
 __all__ = [
     "NoveltyConfig",
@@ -93,15 +94,17 @@ class NovelObjectDetector:
     memory : PatchMemory, optional
         Score patches by their distance to the nearest remembered training patch instead of the
         thesis's ``D_p`` (distance to the nearest percept mean); the threshold is then the
-        memory's eq. 5.6 calibration, with the same multiplier. Use :meth:`scores` to get the
-        grid to pass to :meth:`detect` / :meth:`step` either way.
+        memory's eq. 5.6 calibration, with the same multiplier. Use :meth:`scores` (RGB frames) or
+        :meth:`scores_features` to get the grid to pass to :meth:`detect` / :meth:`step_distances`.
     lighting : FrameMemory, optional
         Beyond the thesis: the training frames in hue and saturation only, e.g.
-        ``FrameMemory.fit_frames(frames, FeatureConfig(val_bins=1, achromatic_saturation=0.15))``.
+        ``FrameMemory(config=FeatureConfig(val_bins=1, achromatic_saturation=0.15)).fit(frames)``.
         :meth:`known_cells` marks the cells whose colour, brightness aside, was seen near the
-        nearest remembered frame; :meth:`step` leaves out blobs made mostly of them (see
-        :class:`NoveltyConfig`). :meth:`step_frame` does all of it from an RGB frame.
+        nearest remembered frame; :meth:`step_distances` leaves out blobs made mostly of them (see
+        :class:`NoveltyConfig`). :meth:`step` does all of it from an RGB frame.
     """
+
+    score_frame, step_frame = Renamed("scores", " (of an RGB frame)"), Renamed("step", " (it takes RGB frames)")
 
     def __init__(self, model, config: NoveltyConfig | None = None, memory=None, lighting=None) -> None:
         self.model = model
@@ -109,9 +112,9 @@ class NovelObjectDetector:
         self.memory = memory
         if lighting is not None and getattr(lighting.patches, "config", None) is None:
             raise InputError(
-                "the lighting memory must read frames with its own features: build it with FrameMemory.fit_frames"
+                "the lighting memory must read frames with its own features: build it with FrameMemory.fit(frames)"
             )
-        if lighting is not None:  # checked here too: step_frame consults it only on frames with an object
+        if lighting is not None:  # checked here too: step consults it only on frames with an object
             _check_lighting_grid(lighting.patches.config.grid_shape(*model.frame_shape_), model)
         self.lighting = lighting
         if memory is not None:
@@ -131,11 +134,11 @@ class NovelObjectDetector:
         self.min_cells = max(3, scale_to_grid(self.config.min_cells, rows * cols, THESIS_PATCHES))
         self.reset()
 
-    def score_frame(self, frame: np.ndarray, recognition=None) -> np.ndarray:
+    def scores(self, frame: np.ndarray, recognition=None) -> np.ndarray:
         """The novelty grid of an RGB frame: through the memory's own features when it has them
-        (``PatchMemory.fit_frames``), else through the model's (see :meth:`scores`)."""
+        (``PatchMemory.fit``), else through the model's (see :meth:`scores`)."""
         if self.memory is not None and getattr(self.memory, "config", None) is not None:
-            grid = self.memory.distances_frame(frame)
+            grid = self.memory.distances(frame)
             want = self.model.config.features.grid_shape(*self.model.frame_shape_)
             if grid.shape != want:
                 raise InputError(
@@ -143,17 +146,15 @@ class NovelObjectDetector:
                     "model's patch and hop"
                 )
             return grid
-        return self.scores(self.model.features(frame), recognition)
+        return self.scores_features(self.model.features(frame), recognition)
 
-    def scores(self, features, recognition=None) -> np.ndarray:
+    def scores_features(self, features, recognition=None) -> np.ndarray:
         """The novelty grid of a frame's features: the memory's nearest-patch distances, or the
         recogniser's ``D_p`` (from ``recognition`` when given, to save recomputing it)."""
         if self.memory is not None:
             if getattr(self.memory, "config", None) is not None:
-                raise InputError(
-                    "this memory reads frames with its own features (PatchMemory.fit_frames): use score_frame(frame)"
-                )
-            return self.memory.distances(features)
+                raise InputError("this memory reads frames with its own features (PatchMemory.fit): use scores(frame)")
+            return self.memory.distances_features(features)
         if recognition is not None:
             return recognition.patch_distances
         return self.model.recognize_features(features).patch_distances
@@ -172,7 +173,7 @@ class NovelObjectDetector:
         f = self.lighting.patches.features(frame)
         _check_lighting_grid(f.grid_shape, self.model)
         if near is None or not 0 <= int(near) < len(self.lighting):  # e.g. a frame remembered since, by `places` only
-            near = self.lighting.match(f).frame
+            near = self.lighting.match_features(f).frame
         known = self.lighting.local_known(f, int(near), self.config.lighting_span)  # within novel_distance_
         if self.lighting.bright_ is not None:  # where a lamp, skylight or window was: another sky
             lo, hi = max(0, int(near) - 2), min(len(self.lighting), int(near) + 3)
@@ -183,7 +184,7 @@ class NovelObjectDetector:
             known |= cv2.dilate(lit, np.ones((3, 3), np.uint8)).astype(bool)
         return known
 
-    def step_frame(
+    def step(
         self,
         frame: np.ndarray,
         recognition=None,
@@ -191,13 +192,15 @@ class NovelObjectDetector:
         near: int | None = None,
         distances: np.ndarray | None = None,
     ) -> list[NovelObject]:
-        """:meth:`step` on an RGB frame: :meth:`score_frame` (or ``distances``, the grid when
+        """:meth:`step_distances` on an RGB frame: :meth:`scores` (or ``distances``, the grid when
         already computed — e.g. by the ``memory.nearest`` that also fed a FrameTracker), then
         :meth:`known_cells` (about ``near``) when the detector has a lighting memory and the frame
         has an object to judge — the test weighs only the cells of the objects found, so a frame
         without one skips its search (most of a frame's cost on an unchanged drive) and gets the
         same answer. ``features`` (the model's) give the objects' mean vectors."""
-        distances = self.score_frame(frame, recognition) if distances is None else distances
+        if np.ndim(frame) == 2:
+            raise InputTypeError("NovelObjectDetector.step takes an RGB frame; a distance grid goes to step_distances")
+        distances = self.scores(frame, recognition) if distances is None else distances
         objs = self.detect(distances, features)
         known = self.known_cells(frame, near) if self.lighting is not None and objs else None
         return self._track(objs, distances, known)
@@ -222,7 +225,9 @@ class NovelObjectDetector:
             out.append(NovelObject(cells, (int(r0), int(c0), int(r1), int(c1)), tuple(cells.mean(0).tolist()), mean))
         return out
 
-    def step(self, distances: np.ndarray, features=None, known: np.ndarray | None = None) -> list[NovelObject]:
+    def step_distances(
+        self, distances: np.ndarray, features=None, known: np.ndarray | None = None
+    ) -> list[NovelObject]:
         """Detect and track: each object gets a ``track_id``; ``confirmed`` once it has been seen
         in ``confirm_frames`` consecutive frames (newly confirmed ones are added to ``self.confirmed``).
         With ``steady_frames`` set, steady tracks (see :class:`NoveltyConfig`) are left out; with
@@ -232,7 +237,7 @@ class NovelObjectDetector:
         return self._track(self.detect(distances, features), distances, known)
 
     def _track(self, objs: list[NovelObject], distances: np.ndarray, known: np.ndarray | None) -> list[NovelObject]:
-        """:meth:`step` of the objects ``detect`` found in ``distances`` (``known`` weighs only their cells)."""
+        """:meth:`step_distances` of the objects ``detect`` found in ``distances`` (``known``: their cells only)."""
         cfg = self.config
         self.lighting_changes = []
         rows = distances.shape[0]
@@ -308,6 +313,8 @@ class MovedObjectDetector:
     over the first ``n_reference`` frames; later, ≥ ``min_cells`` 8-connected cells whose label
     the table never saw there are a moved object."""
 
+    step_frame = Renamed("step", " (it takes RGB frames)")
+
     def __init__(self, n_labels: int, n_reference: int = 10, min_cells: int = 7) -> None:
         if n_labels < 1 or n_reference < 1 or min_cells < 1:
             raise InputError(
@@ -319,7 +326,7 @@ class MovedObjectDetector:
 
     @classmethod
     def for_model(cls, model, n_reference: int = 10, min_cells: int = 7) -> MovedObjectDetector:
-        """Labels by the model's global percepts (eq. 4.1/4.2), so :meth:`step_frame` takes RGB
+        """Labels by the model's global percepts (eq. 4.1/4.2), so :meth:`step` takes RGB
         frames: the same percept everywhere in the frame, unlike a recognised region's local
         means, which change with the region recognised."""
         if getattr(model, "percepts_", None) is None:
@@ -328,12 +335,14 @@ class MovedObjectDetector:
         det.model = model
         return det
 
-    def step_frame(self, frame: np.ndarray) -> list[np.ndarray]:
-        """:meth:`step` on an RGB frame's global-percept labels (a detector from :meth:`for_model`)."""
+    def step(self, frame: np.ndarray) -> list[np.ndarray]:
+        """:meth:`step_labels` on an RGB frame's global-percept labels (a detector from :meth:`for_model`)."""
+        if np.ndim(frame) == 2:
+            raise InputTypeError("MovedObjectDetector.step takes an RGB frame; a label grid goes to step_labels")
         if self.model is None:
-            raise InputError("step_frame needs a detector built with MovedObjectDetector.for_model(model)")
+            raise InputError("step needs a detector built with MovedObjectDetector.for_model(model)")
         f = self.model.features(frame)
-        return self.step(self.model._global.dots(f)[0].reshape(f.grid_shape))
+        return self.step_labels(self.model._global.dots(f)[0].reshape(f.grid_shape))
 
     def reset(self) -> None:
         self.table: np.ndarray | None = None
@@ -343,7 +352,7 @@ class MovedObjectDetector:
     def ready(self) -> bool:
         return self.seen >= self.n_reference
 
-    def step(self, labels: np.ndarray) -> list[np.ndarray]:
+    def step_labels(self, labels: np.ndarray) -> list[np.ndarray]:
         labels = np.asarray(labels)
         if labels.min() < 0 or labels.max() >= self.n_labels:
             raise InputError(f"labels must lie in [0, {self.n_labels}); got [{labels.min()}, {labels.max()}]")

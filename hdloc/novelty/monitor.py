@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .._core.progress import progress as show_progress
+from .._core.renamed import Renamed
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import FeatureConfig
 from ..config.novelty import MONITOR_CONFIG, MonitorConfig
@@ -64,16 +65,16 @@ class NoveltyMonitor:
 
     Each :meth:`step`:
 
-    1. features of the frame as ``memory`` reads them, and one nearest-remembered-patch search;
-    2. where the robot is — :class:`~hdloc.memory.FrameTracker` over ``places`` (SeqSLAM-like) — and the
+    1. features of the frame as ``patches_`` reads them, and one nearest-remembered-patch search;
+    2. where the robot is — :class:`~hdloc.memory.FrameTracker` over ``frames_`` (SeqSLAM-like) — and the
        frame's own nearest remembered frame;
     3. novel objects — :class:`~hdloc.novelty.NovelObjectDetector` on the search's distance grid, with the
-       lighting test when a ``lighting`` memory is given (a blob whose colour, brightness aside,
+       lighting test when a ``lighting_`` memory is given (a blob whose colour, brightness aside,
        was seen where the robot is, is a change of light);
     4. novel regions — :class:`~hdloc.novelty.NovelRegionDetector` on the nearest-frame distance
        (criteria (a), (b); (c) off, see :meth:`~hdloc.novelty.NovelRegionDetector.for_frame_memory`).
 
-    With ``learn`` (default), a newly confirmed object's patches join ``memory`` and its mean
+    With ``learn`` (default), a newly confirmed object's patches join ``patches_`` and its mean
     vector becomes a percept of the model, in the local model of the region the robot is in —
     when the robot is in a known place (the frame under the novel-region threshold, no novel
     region open: the thesis's "a region it recognises that simply has a novel object present");
@@ -82,7 +83,7 @@ class NoveltyMonitor:
 
     When a novel region ends (or at :meth:`finish`), its frames — from its first over-threshold
     frame to its end — are cut into regions and added to the model (``LocationModel.add_regions``)
-    and remembered in ``places`` (and ``lighting``) under those regions, so the next pass
+    and remembered in ``frames_`` (and ``lighting_``) under those regions, so the next pass
     recognises them. A split candidate (a trained region whose frames stopped fitting) is learned
     the same way, as new regions. The RGB frames of an open region (and of the detector's window
     before it) are kept until it ends, at most ``max_buffer`` of them (or the window, when
@@ -96,30 +97,42 @@ class NoveltyMonitor:
     Build it with :meth:`fit` from the model's training frames.
     """
 
-    _fitted_attribute = "memory"  # None until fit: check_is_fitted reads it
+    _fitted_attribute = "patches_"  # None until fit: check_is_fitted reads it
     _not_fitted_hint = "has no memories: call fit(training frames) first"
 
     DEFAULT_CONFIG = MONITOR_CONFIG
+
+    memory, places, lighting = Renamed("patches_"), Renamed("frames_"), Renamed("lighting_")
+    objects, tracker, regions = Renamed("objects_"), Renamed("tracker_"), Renamed("regions_")
 
     def __init__(
         self,
         model,
         config: MonitorConfig | None = None,
         *,
-        memory: PatchMemory | None = None,
-        places: FrameMemory | None = None,
+        patches: PatchMemory | None = None,
+        frames: FrameMemory | None = None,
         lighting: FrameMemory | None = None,
+        **renamed,
     ) -> None:
+        if renamed:
+            old = {"memory": "patches", "places": "frames"}
+            raise InputTypeError(
+                "; ".join(
+                    f"NoveltyMonitor({k}=) is now NoveltyMonitor({old[k]}=)" if k in old else f"unknown argument {k!r}"
+                    for k in renamed
+                )
+            )
         if getattr(model, "frame_shape_", None) is None or getattr(model, "percepts_", None) is None:
             raise NotFittedError("NoveltyMonitor needs a trained LocationModel")
         if config is not None and not isinstance(config, MonitorConfig):
             raise InputTypeError(f"config must be a MonitorConfig; got {type(config).__name__}")
         self.model, self.config = model, config or MonitorConfig()
-        self.memory = self.places = self.lighting = None
-        if (memory is None) != (places is None):
-            raise InputError("give both memory and places (or neither, and call fit)")
-        if memory is not None:
-            self._assemble(memory, places, lighting)
+        self.patches_ = self.frames_ = self.lighting_ = None
+        if (patches is None) != (frames is None):
+            raise InputError("give both patches and frames (or neither, and call fit)")
+        if patches is not None:
+            self._assemble(patches, frames, lighting)
 
     @property
     def learn(self) -> bool:
@@ -134,10 +147,12 @@ class NoveltyMonitor:
         model, cfg = self.model, self.config
         if getattr(memory, "config", None) is None:
             raise InputError(
-                "the patch memory must read frames with its own features: build it with PatchMemory.fit_frames"
+                "the patch memory must read frames with its own features: build it with PatchMemory.fit(frames)"
             )
         if places.patches is not memory:
-            raise InputError("places must be a FrameMemory over the same patch memory (FrameMemory(memory).fit(...))")
+            raise InputError(
+                "frames must be a FrameMemory over the same patch memory (FrameMemory(patches).fit_features(...))"
+            )
         want = model.config.features.grid_shape(*model.frame_shape_)
         if memory.config.grid_shape(*model.frame_shape_) != want:
             raise InputError(
@@ -146,20 +161,20 @@ class NoveltyMonitor:
             )
         if lighting is not None and len(lighting) != len(places):
             raise InputError(
-                f"lighting and places must remember the same frames in the same order; got {len(lighting)} and "
+                f"lighting and frames must remember the same frames in the same order; got {len(lighting)} and "
                 f"{len(places)} frames"
             )
-        self.memory, self.places, self.lighting = memory, places, lighting
-        self.objects = NovelObjectDetector(model, cfg.objects, memory=memory, lighting=lighting)
-        self.tracker = FrameTracker(places, cfg.track_length)
-        self.regions = NovelRegionDetector.for_frame_memory(
+        self.patches_, self.frames_, self.lighting_ = memory, places, lighting
+        self.objects_ = NovelObjectDetector(model, cfg.objects, memory=memory, lighting=lighting)
+        self.tracker_ = FrameTracker(places, cfg.track_length)
+        self.regions_ = NovelRegionDetector.for_frame_memory(
             places, cfg.region_multiplier, cfg.min_frames, min_fraction=cfg.min_fraction
         )
         self.reset()
 
     def fit(self, frames, progress: bool = False) -> NoveltyMonitor:
         """Build the memories from the frames the model was trained on, in tour order (without novel
-        objects), and return self: a :meth:`PatchMemory.fit_frames` memory (folded hues, eq. 5.6 on
+        objects), and return self: a :meth:`PatchMemory.fit` memory (folded hues, eq. 5.6 on
         held-out frames), a :class:`FrameMemory` of the frames labelled with the model's regions
         (calibrated the same way), and with ``config.lighting`` a hue-saturation FrameMemory for the
         lighting test (``progress``: bars over each step — minutes at 720×480)."""
@@ -169,10 +184,10 @@ class NoveltyMonitor:
         check_frame_size(frames[0].shape, self.model.frame_shape_, "frames[0]")
         labels = self.model.training_regions(len(frames))
         radius, index = self.config.radius, self.config.index
-        places = FrameMemory(radius=radius, index=index).fit_frames(frames, labels, progress, bright=False)
-        memory = places.patches  # a PatchMemory(radius, index=index).fit_frames(frames) memory
+        places = FrameMemory(radius=radius, index=index).fit(frames, labels, progress, bright=False)
+        memory = places.patches  # a PatchMemory(radius, index=index).fit(frames) memory
         light = (
-            FrameMemory(config=LIGHTING_FEATURES, radius=radius, calibrate=False, index=index).fit_frames(
+            FrameMemory(config=LIGHTING_FEATURES, radius=radius, calibrate=False, index=index).fit(
                 frames, labels, progress
             )
             if self.config.lighting
@@ -184,11 +199,11 @@ class NoveltyMonitor:
     def reset(self) -> None:
         """Start a new tour: the detectors' and tracker's state is cleared; what was learned stays."""
         self.n = 0
-        self.objects.reset()
-        self.tracker.reset()
-        self.regions.reset()
+        self.objects_.reset()
+        self.tracker_.reset()
+        self.regions_.reset()
         self._pre: deque = deque(
-            maxlen=self.regions.window
+            maxlen=self.regions_.window
         )  # (index, frame, memory features) of the last frames, no event open
         self._open: list = []  # the same of the open event, from its start
         self.learned_objects: list[NovelObject] = []
@@ -199,11 +214,11 @@ class NoveltyMonitor:
     @property
     def events(self) -> list[NovelRegionEvent]:
         """The novel regions found since the last reset (``splits``: the split candidates)."""
-        return self.regions.events
+        return self.regions_.events
 
     @property
     def splits(self) -> list[NovelRegionEvent]:
-        return self.regions.splits
+        return self.regions_.splits
 
     def step(self, frame: np.ndarray) -> NoveltyStep:
         """One RGB frame of the tour, in order."""
@@ -211,25 +226,27 @@ class NoveltyMonitor:
         check_frame_size(check_frame(frame).shape, self.model.frame_shape_)
         i = self.n
         self.n += 1
-        feats = self.memory.features(frame)
+        feats = self.patches_.features(frame)
         # the one search: object score, tracker, region score; with an index, exact for every patch
         # the index puts beyond the object threshold, so each cell is on the exact search's side of it
-        nn = self.memory.nearest(feats, exact_above=self.objects.threshold if self.memory.index is not None else None)
-        place = self.tracker.step(None, nn)
-        match = self.tracker.nearest()  # places.match of this frame, from the step's distances
-        before = len(self.objects.confirmed)
-        objs = self.objects.step_frame(frame, near=place.frame, distances=nn[1])
-        event = self.regions.step(match)
-        out = NoveltyStep(i, objs, place, match, event, self.regions.active is not None)
+        nn = self.patches_.nearest(
+            feats, exact_above=self.objects_.threshold if self.patches_.index is not None else None
+        )
+        place = self.tracker_.step_features(None, nn)
+        match = self.tracker_.nearest()  # frames_.match of this frame, from the step's distances
+        before = len(self.objects_.confirmed)
+        objs = self.objects_.step(frame, near=place.frame, distances=nn[1])
+        event = self.regions_.step(match)
+        out = NoveltyStep(i, objs, place, match, event, self.regions_.active is not None)
         if self.learn:
-            known_place = self.regions.active is None and match.distance <= self.regions.threshold
-            for o in self.objects.confirmed[before:]:
+            known_place = self.regions_.active is None and match.distance <= self.regions_.threshold
+            for o in self.objects_.confirmed[before:]:
                 if known_place:
                     self._learn_object(o, frame, feats, place)
                     out.learned_objects.append(o)
                 else:  # in a place that may be new, its walls are "objects": the region learns them
                     self.deferred_objects.append(o)
-            active = self.regions.active
+            active = self.regions_.active
             if event == "end":  # its frames run to the one before this
                 out.learned_regions = self._learn_region(self._open)
                 self._open = []
@@ -239,7 +256,7 @@ class NoveltyMonitor:
             elif event in ("start", "split"):  # it began at its first over-threshold frame, in the window
                 self._open = [b for b in self._pre if b[0] >= active.start]
                 self._pre.clear()
-            (self._open if self.regions.active is not None else self._pre).append((i, frame, feats))
+            (self._open if self.regions_.active is not None else self._pre).append((i, frame, feats))
             if len(self._open) >= self.max_buffer:  # a long new place: learn it in pieces, memory bounded
                 out.learned_regions = out.learned_regions + self._learn_region(self._open)
                 self._open = []
@@ -248,9 +265,9 @@ class NoveltyMonitor:
     def finish(self) -> list[int]:
         """The tour ended: learn a novel region still open (its frames so far). Returns the
         regions added."""
-        if self.regions.active is not None:
-            self.regions.active.end = self.n
-            self.regions.active = None
+        if self.regions_.active is not None:
+            self.regions_.active.end = self.n
+            self.regions_.active = None
         new, self._open = (self._learn_region(self._open) if self.learn else []), []
         return new
 
@@ -268,10 +285,10 @@ class NoveltyMonitor:
         for k, f in enumerate(show_progress(frames, progress, "split check")):
             check_frame_size(check_frame(f, f"frames[{k}]").shape, self.model.frame_shape_, f"frames[{k}]")
             mf.append(self.model.features(f))
-            pf.append(self.memory.features(f))
+            pf.append(self.patches_.features(f))
         if not mf:
             raise InputError("find_splits() got an empty tour")
-        return find_split_candidates(self.model, self.places, mf, pf, margin)
+        return find_split_candidates(self.model, self.frames_, mf, pf, margin)
 
     def split_regions(self, frames, margin: int | None = None, progress: bool = False) -> list[SplitCandidate]:
         """:meth:`find_splits`, then :meth:`apply_split` of each. Returns the candidates, each
@@ -295,9 +312,9 @@ class NoveltyMonitor:
         edges = [c.training_start, *c.training_borders, c.training_end]
         for k in range(1, len(c.regions)):
             t0, t1, r = edges[k], edges[k + 1], c.regions[k]
-            self.places.labels_[t0:t1] = r
-            if self.lighting is not None:
-                self.lighting.labels_[t0:t1] = r
+            self.frames_.labels_[t0:t1] = r
+            if self.lighting_ is not None:
+                self.lighting_.labels_[t0:t1] = r
             self.model.record_training_split(t0, t1, r)
         c.features = []  # applied: the frames' features are no longer needed
         return c.regions
@@ -306,7 +323,7 @@ class NoveltyMonitor:
     def _learn_object(self, obj: NovelObject, frame: np.ndarray, feats, place: FrameMatch) -> None:
         """A confirmed object: its patches join the memory (no longer novel) and its mean vector
         (in the model's features) becomes a percept of the region the robot is in."""
-        self.memory.remember(feats, obj.cells)
+        self.patches_.remember(feats, obj.cells)
         obj.mean_vector = cells_mean(self.model.features(frame), obj.cells)
         if obj.mean_vector is not None:
             region = int(place.label)
@@ -319,12 +336,12 @@ class NoveltyMonitor:
             return []
         frames = [f for _, f, _ in todo]
         new, assignment = self.model.add_regions(frames, return_assignment=True)
-        self.places.remember([x for _, _, x in todo], assignment)  # the features the steps extracted
-        if self.lighting is not None:
+        self.frames_.remember([x for _, _, x in todo], assignment)  # the features the steps extracted
+        if self.lighting_ is not None:
             lit = np.array(
-                [bright_cells(f, self.lighting.patches.config) for f in frames]
+                [bright_cells(f, self.lighting_.patches.config) for f in frames]
             )  # its lights, for the lighting test
-            self.lighting.remember([self.lighting.patches.features(f) for f in frames], assignment, bright=lit)
+            self.lighting_.remember([self.lighting_.patches.features(f) for f in frames], assignment, bright=lit)
         self.learned_regions.extend(new)
         self.learned_frames.extend(zip((k for k, _, _ in todo), (int(a) for a in assignment)))
         return new
@@ -342,14 +359,14 @@ class NoveltyMonitor:
         tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=".tmp-monitor-"))
         try:
             self.model.save(tmp / "model.npz")
-            self.places.save(tmp / "places.npz")
-            if self.lighting is not None:
-                self.lighting.save(tmp / "lighting.npz")
+            self.frames_.save(tmp / "places.npz")
+            if self.lighting_ is not None:
+                self.lighting_.save(tmp / "lighting.npz")
             meta = {
                 "format": _FORMAT,
                 "format_version": _VERSION,
                 "config": self.config.to_dict(),
-                "has_lighting": self.lighting is not None,
+                "has_lighting": self.lighting_ is not None,
             }
             (tmp / "monitor.json").write_text(json.dumps(meta, indent=1))
             old = None
@@ -395,10 +412,10 @@ class NoveltyMonitor:
         model = load_model(path / "model.npz")
         places = FrameMemory.load(path / "places.npz")
         lighting = FrameMemory.load(path / "lighting.npz") if meta.get("has_lighting") else None
-        return cls(model, config, memory=places.patches, places=places, lighting=lighting)
+        return cls(model, config, patches=places.patches, frames=places, lighting=lighting)
 
     def __repr__(self) -> str:
-        if self.memory is None:
+        if self.patches_ is None:
             return f"NoveltyMonitor({self.model!r}, not fitted)"
-        lighting = "on" if self.lighting is not None else "off"
-        return f"NoveltyMonitor({self.model!r}, {self.places!r}, lighting={lighting}, learn={self.learn})"
+        lighting = "on" if self.lighting_ is not None else "off"
+        return f"NoveltyMonitor({self.model!r}, {self.frames_!r}, lighting={lighting}, learn={self.learn})"

@@ -10,7 +10,6 @@ from .places import (
     PlaceRecognizer,
     PlaceStream,
     describe_place,
-    load_places,
 )
 from .results import Recognition
 from .state import ModelState
@@ -29,6 +28,15 @@ __all__ = [
     "PlaceMatch",
     "PlaceDescriptor",
     "describe_place",
-    "load_places",
     "GreyFootageWarning",
 ]
+
+
+#: functions of earlier releases that are now a method: using one fails naming it (for one release)
+RENAMED = {"load_places": "PlaceRecognizer.load"}
+
+
+def __getattr__(name: str):
+    if name in RENAMED:
+        raise AttributeError(f"{__name__}.{name} is now {__name__}.{RENAMED[name]}", name=name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

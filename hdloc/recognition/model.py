@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._core import threads as _threads
 from .._core.progress import progress as _progress
 from .._core.units import chord_distance, eq56_terms
 from .._core.validation import check_frame, check_frame_size, check_is_fitted, describe
@@ -51,10 +52,13 @@ class LocationModel:
     _fitted_attribute = "percepts_"  # None until fit: check_is_fitted reads it
     _not_fitted_hint = "is not trained yet; use hdloc.train_location_model(frames) or hdloc.load_model(path)"
 
-    def __init__(self, config: LocationConfig | None = None) -> None:
+    def __init__(self, config: LocationConfig | None = None, *, seed: int = 0, threads: int | None = None) -> None:
         if config is not None and not isinstance(config, LocationConfig):
             raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
+        if threads is not None and (not isinstance(threads, int) or isinstance(threads, bool) or threads < 1):
+            raise InputError(f"threads must be an int >= 1 or None; got {threads!r}")
         self.config = config or LocationConfig()
+        self.seed, self.threads = int(seed), threads  # threads None: hdloc.set_threads' number
         self._extractor = FeatureExtractor(self.config.features)
         self.percepts_: np.ndarray | None = None
         self.places_ = None  # a PlaceRecognizer over the training frames: fit_places
@@ -62,16 +66,24 @@ class LocationModel:
     def fit(
         self,
         frames: Iterable[np.ndarray],
-        seed: int = 0,
-        threads: int = 2,
+        *renamed,
         progress: bool = False,
         regions: Sequence[int] | None = None,
         segmenter=None,
+        **renamed_kw,
     ) -> LocationModel:
         """Learn percepts, regions and local models from the frames of one tour, in order, and
         calibrate the novelty thresholds; :meth:`update` adds further tours. Returns ``self``. The
-        arguments are those of :func:`~hdloc.train_location_model`."""
-        state, feats = learn_state(self.config, frames, seed, threads, progress, regions, segmenter)
+        arguments are those of :func:`~hdloc.train_location_model`; the seed and the threads are
+        the model's own (``LocationModel(config, seed=, threads=)``)."""
+        if renamed or renamed_kw:
+            given = ", ".join([*map(repr, renamed[:2]), *renamed_kw])
+            raise InputTypeError(
+                f"LocationModel.fit takes frames and progress=, regions=, segmenter=; got also {given}: the seed and "
+                "threads are now LocationModel(config, seed=..., threads=...)"
+            )
+        threads = _threads.THREADS if self.threads is None else self.threads
+        state, feats = learn_state(self.config, frames, self.seed, threads, progress, regions, segmenter)
         self._adopt(state)
         if self.n_percepts < 3:
             import warnings
@@ -330,7 +342,7 @@ class LocationModel:
         if not feats:
             raise InputError("update() got an empty tour")
         if places is not None:  # the place memory adds the tour (its own decoding labels it, unless labels are given)
-            places.update_descriptors(descs, labels)
+            places.update_features(descs, labels)
         if labels is not None:
             assign = np.asarray(labels, np.int64)
             if assign.shape != (len(feats),):
@@ -465,7 +477,7 @@ def train_location_model(
     frames: Iterable[np.ndarray],
     config: LocationConfig | None = None,
     seed: int = 0,
-    threads: int = 2,
+    threads: int | None = None,
     progress: bool = False,
     regions: Sequence[int] | None = None,
     segmenter=None,
@@ -479,8 +491,9 @@ def train_location_model(
     config : LocationConfig, optional
     seed : int
         Seeds K-means; the same frames and seed give the same model.
-    threads : int
-        Worker threads for the numba kernels (they release the GIL); results do not depend on it.
+    threads : int, optional
+        Worker threads for training (the kernels release the GIL; default: ``hdloc.set_threads``'
+        number); results do not depend on it.
     regions : sequence of int, optional
         The region of every frame (0..J-1), given instead of discovered — e.g. the true
         hallways, to separate discovery errors from recognition errors ("oracle regions").
@@ -491,7 +504,9 @@ def train_location_model(
     """
     if config is not None and not isinstance(config, LocationConfig):
         raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
-    return LocationModel(config).fit(frames, seed, threads, progress, regions, segmenter)
+    return LocationModel(config, seed=seed, threads=threads).fit(
+        frames, progress=progress, regions=regions, segmenter=segmenter
+    )
 
 
 def load_model(path: str | os.PathLike) -> LocationModel:

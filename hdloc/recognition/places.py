@@ -24,6 +24,7 @@ import numpy as np
 
 from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as _progress
+from .._core.renamed import Renamed
 from .._core.sparse import postings
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
@@ -40,7 +41,6 @@ __all__ = [
     "PlaceDescriptor",
     "GreyFootageWarning",
     "describe_place",
-    "load_places",
     "prepare_hsv",
     "cell_map",
     "bin_lut",
@@ -148,6 +148,13 @@ class PlaceRecognizer:
     _fitted_attribute = "labels_"  # None until fit: check_is_fitted reads it
     _not_fitted_hint = "has no remembered frames yet; call fit(frames) first"
 
+    fit_descriptors, update_descriptors, match_descriptors, decode_descriptors = (
+        Renamed("fit_features"),
+        Renamed("update_features"),
+        Renamed("match_features"),
+        Renamed("decode_features"),
+    )
+
     def __init__(self, config: PlaceConfig | None = None) -> None:
         self.config = config or PlaceConfig()
         self._cells: dict = {}
@@ -186,7 +193,7 @@ class PlaceRecognizer:
         check_is_fitted(self)
         return tuple(self._descs)
 
-    def fit_descriptors(
+    def fit_features(
         self, descs: Sequence[PlaceDescriptor], frame_shape: tuple[int, int], labels: Sequence[int] | None = None
     ):
         """:meth:`fit` with a tour's descriptors (from :meth:`describe` of a recogniser with the same
@@ -197,7 +204,7 @@ class PlaceRecognizer:
         self._add_descs(list(descs), labels, first=True)
         return self
 
-    def update_descriptors(self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None):
+    def update_features(self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None):
         """:meth:`update` with the tour's descriptors (from :meth:`describe`). Returns ``self``."""
         check_is_fitted(self)
         self._add_descs(list(descs), labels, first=False)
@@ -218,7 +225,7 @@ class PlaceRecognizer:
         if first:
             self.classes_ = None
         if labels is None:
-            lab = np.zeros(len(descs), np.int64) if first else self.labels_[self.decode_descriptors(descs)]
+            lab = np.zeros(len(descs), np.int64) if first else self.labels_[self.decode_features(descs)]
         else:
             lab, self.classes_ = encode_labels(labels, len(descs), self.classes_, first)
         n_prev = 0 if first else len(self.labels_)
@@ -341,7 +348,7 @@ class PlaceRecognizer:
         )
         return match, alpha
 
-    def match_descriptors(self, descs) -> list[PlaceMatch]:
+    def match_features(self, descs) -> list[PlaceMatch]:
         """The answers of a new stream over ``descs`` (the default stream is left as it was)."""
         out, alpha = [], None
         for d in descs:
@@ -349,7 +356,7 @@ class PlaceRecognizer:
             out.append(m)
         return out
 
-    def decode_descriptors(self, descs: Sequence[PlaceDescriptor]) -> np.ndarray:
+    def decode_features(self, descs: Sequence[PlaceDescriptor]) -> np.ndarray:
         """The remembered frame of every descriptor of a sequence by :func:`viterbi_path` (offline)."""
         logs = []
         for d in descs:
@@ -363,13 +370,13 @@ class PlaceRecognizer:
         """Offline answers for a whole sequence (each frame sees the sequence before and after it):
         the remembered frame of every frame; their labels are ``labels_[decode(frames)]``."""
         check_is_fitted(self)
-        return self.decode_descriptors([self.describe(f) for f in _progress(frames, progress, "decode places")])
+        return self.decode_features([self.describe(f) for f in _progress(frames, progress, "decode places")])
 
     def match(self, frames: Iterable[np.ndarray], progress: bool = False) -> list[PlaceMatch]:
         """Answers for a whole sequence (causal: each frame sees only the frames before it), as a
         fresh stream; the recogniser's own stream is left where it was."""
         check_is_fitted(self)
-        return self.match_descriptors([self.describe(f) for f in _progress(frames, progress, "match places")])
+        return self.match_features([self.describe(f) for f in _progress(frames, progress, "match places")])
 
     # ------------------------------------------------------------------ persistence
     def to_arrays(self, prefix: str = "") -> dict:
@@ -407,7 +414,8 @@ class PlaceRecognizer:
     @classmethod
     def load(cls, path: str | os.PathLike) -> PlaceRecognizer:
         """A recogniser written by :meth:`save` (checked; a bad file raises ``ModelFormatError``)."""
-        return load_places(path)
+        arrays, meta = load_npz(path, ARRAYS, "place memory", "hdloc-places", FORMAT_VERSION)
+        return from_arrays(arrays, meta, path)
 
     def __repr__(self) -> str:
         if self.labels_ is None:
@@ -416,12 +424,6 @@ class PlaceRecognizer:
 
 
 ARRAYS = ("indptr", "indices", "values", "grey", "saturation", "labels", "tour", "tour_frame", "meta_json")
-
-
-def load_places(path: str | os.PathLike) -> PlaceRecognizer:
-    """Read a :class:`PlaceRecognizer` written by :meth:`PlaceRecognizer.save`."""
-    arrays, meta = load_npz(path, ARRAYS, "place memory", "hdloc-places", FORMAT_VERSION)
-    return from_arrays(arrays, meta, path)
 
 
 def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecognizer:

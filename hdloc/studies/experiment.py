@@ -296,12 +296,12 @@ def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -
     describe_ms = (time.perf_counter() - t) / len(test) * 1000
     train_descs = labelled.descriptors_  # the variants differ after describing: describe each tour once
     shape = labelled.frame_shape_
-    regions = PlaceRecognizer(PlaceConfig()).fit_descriptors(train_descs, shape, list(model.frame_region_))
-    single = PlaceRecognizer(PlaceConfig(sequence="none")).fit_descriptors(train_descs, shape, hallways)
+    regions = PlaceRecognizer(PlaceConfig()).fit_features(train_descs, shape, list(model.frame_region_))
+    single = PlaceRecognizer(PlaceConfig(sequence="none")).fit_features(train_descs, shape, hallways)
 
     def scored(r, label_of) -> dict:
         t0 = time.perf_counter()
-        matches = r.match_descriptors(test_descs)
+        matches = r.match_features(test_descs)
         ms = (time.perf_counter() - t0) / len(test) * 1000 + describe_ms
         pred = [label_of(m.label) for m in matches]
         cm, classes = ev.confusion_matrix(pred, truth)
@@ -321,8 +321,8 @@ def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -
     region_cols = {"hdloc places, discovered regions, 1 tour": scored(regions, by_region)}
     for k, p in enumerate(train_paths[1:], 2):
         descs = [labelled.describe(f) for f in open_tour(p).frames()]
-        labelled.update_descriptors(descs)
-        regions.update_descriptors(descs)
+        labelled.update_features(descs)
+        regions.update_features(descs)
         if k in (3, 4):
             cols[f"hdloc places, {k} tours"] = scored(labelled, by_name)
             region_cols[f"hdloc places, discovered regions, {k} tours"] = scored(regions, by_region)
@@ -426,10 +426,10 @@ def _baseline_columns(base, train_paths, test, test_desc, test_truth, by, timing
     truth = [tr[by] for tr in test_truth]
     for k, b in enumerate(base):
         t = time.perf_counter()
-        b.fit_described(train_desc[k], train_labels)
+        b.fit_features(train_desc[k], train_labels)
         fit_s = time.perf_counter() - t
         t = time.perf_counter()
-        pred = [b.predict_described(d) for d in test_desc[k]]
+        pred = [b.predict_features(d) for d in test_desc[k]]
         ms = (time.perf_counter() - t) / len(test) * 1000
         cm, classes = ev.confusion_matrix(pred, truth)
         columns[b.name] = {

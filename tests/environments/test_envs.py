@@ -329,13 +329,13 @@ def test_location_observation_with_a_novelty_monitor(small_model):
     over = [obs]
     for _ in range(30):
         over.append(env2.step(0)[0])
-    assert min(o["place_distance"][0] for o in over) > mon.regions.threshold
+    assert min(o["place_distance"][0] for o in over) > mon.regions_.threshold
     assert over[-1]["novel_region"][0] == 1.0 and over[0]["novel_region"][0] == 0.0  # declared after (b)'s frames
     assert over[-1]["novel_objects"][0] > 0.0
     check_env(LocationObservation(CorridorTourEnv(**SMALL, max_frames=20), model, novelty=mon), skip_render_check=True)
     with pytest.raises(ValueError, match="own copy"):
         LocationObservation(
-            ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, memory=mon.memory, places=mon.places)
+            ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, patches=mon.patches_, frames=mon.frames_)
         )
 
 

@@ -47,7 +47,7 @@ def test_greedy_leaders_matches_a_plain_loop(rng):
 
 def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     frames = [_features(np.vstack([_unit_rows(rng, 6, 40, 3) for _ in range(2)]), (3, 4)) for _ in range(12)]
-    mem = hdloc.memory.PatchMemory(0.6).fit(frames)
+    mem = hdloc.memory.PatchMemory(0.6).fit_features(frames)
     dense_all = np.vstack([f.to_dense() for f in frames]).astype(np.float64)
     dense_mem = (
         hdloc.PatchFeatures(mem.indptr_, mem.indices_, mem.values_, (len(mem), 1), (0, 0), 40)
@@ -62,12 +62,12 @@ def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     # scores are the exact nearest-remembered distances
     q = _features(_unit_rows(rng, 12, 40, 3), (3, 4))
     ref = np.sqrt(np.maximum(2 - 2 * (q.to_dense().astype(np.float64) @ dense_mem.T).max(1), 0)).reshape(3, 4)
-    np.testing.assert_allclose(mem.distances(q), ref, atol=1e-5)
+    np.testing.assert_allclose(mem.distances_features(q), ref, atol=1e-5)
     assert mem.threshold(2.0) == pytest.approx(mem.median_ + 2.0 * mem.spread_)
     # persistence: a round trip, and clear errors for bad files and inputs
     path = mem.save(tmp_path / "mem.npz")
     back = hdloc.memory.PatchMemory.load(path)
-    np.testing.assert_allclose(back.distances(q), mem.distances(q))
+    np.testing.assert_allclose(back.distances_features(q), mem.distances_features(q))
     assert back.threshold() == mem.threshold()
     bad = tmp_path / "bad.npz"
     bad.write_bytes(path.read_bytes()[:100])
@@ -77,35 +77,37 @@ def test_patch_memory_covers_its_frames_and_scores_exactly(rng, tmp_path):
     with pytest.raises(hdloc.ModelFormatError, match="not an hdloc patch memory"):
         hdloc.memory.PatchMemory.load(tmp_path / "other.npz")
     with pytest.raises(hdloc.HdlocError, match="at least 10 frames"):
-        hdloc.memory.PatchMemory().fit(frames[:4])
+        hdloc.memory.PatchMemory().fit_features(frames[:4])
     with pytest.raises(hdloc.HdlocError, match="bins"):
-        mem.distances(_features(_unit_rows(rng, 12, 30, 3), (3, 4)))
+        mem.distances_features(_features(_unit_rows(rng, 12, 30, 3), (3, 4)))
     with pytest.raises(hdloc.HdlocError, match="not calibrated"):
-        hdloc.memory.PatchMemory().fit(frames[:4], calibrate=False).threshold()
+        hdloc.memory.PatchMemory().fit_features(frames[:4], calibrate=False).threshold()
 
 
 def test_memory_with_its_own_features(world_model, tmp_path):
     model, frames = world_model
-    mem = hdloc.memory.PatchMemory().fit_frames(frames[:40])
+    mem = hdloc.memory.PatchMemory().fit(frames[:40])
     assert mem.config.achromatic_saturation == 0.15
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
-    grid = det.score_frame(frames[41])
-    ref = mem.distances(hdloc.features.FeatureExtractor(mem.config)(frames[41]))
+    grid = det.scores(frames[41])
+    ref = mem.distances_features(hdloc.features.FeatureExtractor(mem.config)(frames[41]))
     np.testing.assert_array_equal(grid, ref)
     assert not np.array_equal(
         grid,
-        hdloc.memory.PatchMemory().fit([model.features(f) for f in frames[:40]]).distances(model.features(frames[41])),
+        hdloc.memory.PatchMemory()
+        .fit_features([model.features(f) for f in frames[:40]])
+        .distances_features(model.features(frames[41])),
     )
-    with pytest.raises(hdloc.HdlocError, match="score_frame"):
-        det.scores(model.features(frames[41]))
+    with pytest.raises(hdloc.HdlocError, match=r"scores\(frame\)"):
+        det.scores_features(model.features(frames[41]))
     back = hdloc.memory.PatchMemory.load(mem.save(tmp_path / "m.npz"))
     assert back.config == mem.config
-    np.testing.assert_array_equal(back.distances_frame(frames[41]), grid)
-    with pytest.raises(hdloc.HdlocError, match="fit_frames"):
-        hdloc.memory.PatchMemory().fit([model.features(f) for f in frames[:10]]).features(frames[0])
-    # the thesis's path through score_frame: the model's D_p
+    np.testing.assert_array_equal(back.distances(frames[41]), grid)
+    with pytest.raises(hdloc.HdlocError, match=r"fit\(frames\)"):
+        hdloc.memory.PatchMemory().fit_features([model.features(f) for f in frames[:10]]).features(frames[0])
+    # the thesis's path through scores(frame): the model's D_p
     plain = NovelObjectDetector(model)
-    np.testing.assert_array_equal(plain.score_frame(frames[41]), model.recognize(frames[41]).patch_distances)
+    np.testing.assert_array_equal(plain.scores(frames[41]), model.recognize(frames[41]).patch_distances)
 
 
 # ---------------------------------------------------------------- the frame memory (beyond the thesis)
@@ -118,14 +120,14 @@ def _place_tour(rng, n_places):
     of 40: bins 30.. unused), with a patch memory (radius 0.3) of them."""
     places = [np.pad(_unit_rows(rng, 8, 30, 3), ((0, 0), (0, 10))) for _ in range(n_places)]
     frames = [_features(places[k // 10][rng.integers(0, 8, 12)], (3, 4)) for k in range(10 * n_places)]
-    return places, frames, hdloc.memory.PatchMemory(0.3).fit(frames)
+    return places, frames, hdloc.memory.PatchMemory(0.3).fit_features(frames)
 
 
 def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
     # 30 frames of 12 patches over 40 bins, each frame drawing its patches from one of 3 "places"
     places, frames, mem = _place_tour(rng, 3)
     labels = np.repeat([0, 1, 2], 10)
-    fm = hdloc.memory.FrameMemory(mem, exclude=2).fit(frames, labels)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2).fit_features(frames, labels)
     assert len(fm) == 30 and fm.threshold(2.0) == pytest.approx(fm.median_ + 2.0 * fm.spread_)
     # descriptors: histograms of nearest remembered patches, column 0 the novel ones, summing to 1
     idx, dist = mem.nearest(frames[4])
@@ -136,22 +138,22 @@ def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
     # a query is matched to the nearest remembered frame by plain L1
     train = np.array([fm.describe(f) for f in frames])
     q = _features(places[1][rng.integers(0, 8, 12)], (3, 4))
-    m = fm.match(q)
+    m = fm.match_features(q)
     ref = _l1_reference(train, fm.describe(q))
     assert m.distance == pytest.approx(ref.min(), abs=1e-5) and ref[m.frame] == pytest.approx(ref.min(), abs=1e-5)
     assert m.label == 1
     # a frame of bins no training patch uses is wholly novel: distance 2, over the threshold
     alien = np.zeros((12, 40), np.float32)
     alien[:, 35] = 1.0
-    far = fm.match(_features(alien, (3, 4)))
+    far = fm.match_features(_features(alien, (3, 4)))
     assert far.distance == pytest.approx(2.0) and far.distance > fm.threshold()
     # remembering it (label 7) makes it a known view of label 7
     assert fm.remember([_features(alien, (3, 4))], 7) == 31
-    again = fm.match(_features(alien, (3, 4)))
+    again = fm.match_features(_features(alien, (3, 4)))
     assert again.distance == pytest.approx(0.0, abs=1e-6) and again.label == 7
     # persistence
     back = hdloc.memory.FrameMemory.load(fm.save(tmp_path / "fm.npz"))
-    assert back.match(q) == fm.match(q) and back.threshold() == fm.threshold() and len(back) == 31
+    assert back.match_features(q) == fm.match_features(q) and back.threshold() == fm.threshold() and len(back) == 31
     bad = tmp_path / "bad.npz"
     bad.write_bytes((tmp_path / "fm.npz").read_bytes()[:200])
     with pytest.raises(hdloc.ModelFormatError):
@@ -160,11 +162,11 @@ def test_frame_memory_matches_a_plain_l1_search(rng, tmp_path):
         hdloc.memory.FrameMemory.load(mem.save(tmp_path / "patches.npz"))
     # bad input
     with pytest.raises(ValueError, match="one label per frame"):
-        hdloc.memory.FrameMemory(mem).fit(frames, labels[:5])
+        hdloc.memory.FrameMemory(mem).fit_features(frames, labels[:5])
     with pytest.raises(hdloc.HdlocError, match="at least"):
-        hdloc.memory.FrameMemory(mem, exclude=2).fit(frames[:8])
+        hdloc.memory.FrameMemory(mem, exclude=2).fit_features(frames[:8])
     with pytest.raises(hdloc.HdlocError, match="at least one frame"):
-        hdloc.memory.FrameMemory(mem).fit([])
+        hdloc.memory.FrameMemory(mem).fit_features([])
 
 
 def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
@@ -194,7 +196,7 @@ def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
     np.testing.assert_array_equal(rows.columns(1, 4), np.flatnonzero(rows.dense()[1:4].sum(0)))
     # a FrameMemory's file: entries written once; a file holding one twice is refused
     _, frames, mem = _place_tour(rng, 3)
-    fm = hdloc.memory.FrameMemory(mem, exclude=2).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2).fit_features(frames)
     assert isinstance(fm.descriptors_, np.ndarray) and fm.descriptors_.shape == (30, len(mem) + 1)
     np.testing.assert_allclose(fm.descriptors_.sum(1), 1.0, atol=1e-6)
     path = fm.save(tmp_path / "fm.npz")
@@ -210,20 +212,20 @@ def test_frame_descriptors_kept_sparse_give_the_dense_distances(rng, tmp_path):
 
 def test_frame_tracker_matches_a_stretch_of_frames(rng):
     _, frames, mem = _place_tour(rng, 4)
-    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit_features(frames)
     # restricted matching is the plain search over the window
     q = frames[25]
     full = np.array([np.abs(fm.describe(f) - fm.describe(q)).sum() for f in frames])
-    m = fm.match(q, around=5, window=3)
+    m = fm.match_features(q, around=5, window=3)
     assert 2 <= m.frame <= 8 and m.distance == pytest.approx(full[2:9].min(), abs=1e-5)
     with pytest.raises(ValueError, match="outside"):
-        fm.match(q, around=100, window=3)
+        fm.match_features(q, around=100, window=3)
     # the tracker against a plain reference: argmin_j sum_k d(t-k, j-k)
     tour = [frames[i] for i in range(12, 20)]
     d = np.array([[np.abs(fm.describe(f) - fm.describe(g)).sum() for g in frames] for f in tour])
     tr = hdloc.memory.FrameTracker(fm, length=4)
     for t, f in enumerate(tour):
-        got = tr.step(f)
+        got = tr.step_features(f)
         ref = np.full(40, np.inf)
         for j in range(40):
             ks = range(min(4, t + 1))
@@ -231,22 +233,22 @@ def test_frame_tracker_matches_a_stretch_of_frames(rng):
                 ref[j] = sum(d[t - k, j - k] for k in ks)
         assert got.frame == int(np.argmin(ref)) and got.distance == pytest.approx(d[t, got.frame], abs=1e-5)
         own = tr.nearest()  # the frame's own nearest, from the same distances: FrameMemory.match
-        assert own == fm.match(f) and own.distance == pytest.approx(d[t].min(), abs=1e-5)
+        assert own == fm.match_features(f) and own.distance == pytest.approx(d[t].min(), abs=1e-5)
     assert tr.last.frame == 19  # driven in step with the memory: it lands on the same frame
     # a frame remembered since the tracker started: the old distances are padded
     fm.remember([frames[0]], 9)
-    assert tr.step(frames[20]).frame <= 40
+    assert tr.step_features(frames[20]).frame <= 40
     tr.reset()
     with pytest.raises(hdloc.HdlocError, match="before any step"):
         tr.nearest()
-    assert tr.last is None and tr.step(frames[33]).frame == 33
+    assert tr.last is None and tr.step_features(frames[33]).frame == 33
     with pytest.raises(ValueError):
         hdloc.memory.FrameTracker(fm, length=0)
 
 
 def test_local_distances_use_only_the_words_of_nearby_frames(rng):
     places, frames, mem = _place_tour(rng, 3)
-    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit_features(frames)
     dense_mem = (
         hdloc.PatchFeatures(mem.indptr_, mem.indices_, mem.values_, (len(mem), 1), (0, 0), 40)
         .to_dense()
@@ -313,13 +315,13 @@ def test_bright_cells_match_a_plain_loop(rng):
 
 def test_a_computed_nearest_search_stands_in_for_the_features(rng):
     _, frames, mem = _place_tour(rng, 3)
-    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit(frames)
+    fm = hdloc.memory.FrameMemory(mem, exclude=2, calibrate=False).fit_features(frames)
     q = frames[17]
     nn = mem.nearest(q)
     np.testing.assert_array_equal(fm.describe(None, nn), fm.describe(q))
-    assert fm.match(None, nearest=nn) == fm.match(q)
+    assert fm.match_features(None, nearest=nn) == fm.match_features(q)
     a, b = hdloc.memory.FrameTracker(fm), hdloc.memory.FrameTracker(fm)
-    assert [a.step(f) for f in frames[10:15]] == [b.step(None, mem.nearest(f)) for f in frames[10:15]]
+    assert [a.step_features(f) for f in frames[10:15]] == [b.step_features(None, mem.nearest(f)) for f in frames[10:15]]
 
 
 def _remember_one_by_one(fm, features, labels):
@@ -335,11 +337,11 @@ def test_remembering_frames_at_once_equals_one_by_one(rng, world_model):
     _, frames, _ = _place_tour(rng, 3)
     extra = _place_tour(rng, 2)[1]  # other "places": most of their patches are new rows
     model, world = world_model
-    wm = hdloc.memory.PatchMemory().fit_frames(world[:40:2])
+    wm = hdloc.memory.PatchMemory().fit(world[:40:2])
     cases = [
-        (hdloc.memory.FrameMemory(_place_tour(rng, 3)[2], calibrate=False).fit(frames), extra),
+        (hdloc.memory.FrameMemory(_place_tour(rng, 3)[2], calibrate=False).fit_features(frames), extra),
         (
-            hdloc.memory.FrameMemory(wm, calibrate=False).fit([wm.features(f) for f in world[:40:2]]),
+            hdloc.memory.FrameMemory(wm, calibrate=False).fit_features([wm.features(f) for f in world[:40:2]]),
             [wm.features(f) for f in world[41:120:3]],
         ),
     ]
@@ -374,7 +376,7 @@ def test_a_search_within_a_distance_is_exact_up_to_it_and_keeps_the_word_histogr
     beyond t to the others; a frame memory describes frames with it (its novel-patch threshold),
     and the histograms are those of the exact search."""
     _, frames = world_model
-    fm = hdloc.memory.FrameMemory(calibrate=False).fit_frames(frames[:60:2])
+    fm = hdloc.memory.FrameMemory(calibrate=False).fit(frames[:60:2])
     mem, t = fm.patches, fm.novel_distance_
     far_seen = 0
     for x in frames[61:120:15]:
@@ -392,14 +394,14 @@ def test_a_search_within_a_distance_is_exact_up_to_it_and_keeps_the_word_histogr
         mem.nearest(f, within=-0.1)
 
 
-def test_fit_frames_shares_the_patch_memorys_calibration_and_gives_the_same_memory(world_model):
-    """``FrameMemory.fit_frames`` calibrates on the patch memory's own memory of the even frames
+def test_fit_on_frames_shares_the_patch_memorys_calibration_and_gives_the_same_memory(world_model):
+    """``FrameMemory.fit`` calibrates on the patch memory's own memory of the even frames
     and its odd frames' nearest patches, built once: the same words, threshold, calibration and
     histograms as a frame memory fitted on an already fitted patch memory (which builds its own)."""
     _, frames = world_model
-    shared = hdloc.memory.FrameMemory().fit_frames(frames[:64])
-    patches = hdloc.memory.PatchMemory().fit_frames(frames[:64])
-    own = hdloc.memory.FrameMemory(patches).fit([patches.features(f) for f in frames[:64]])
+    shared = hdloc.memory.FrameMemory().fit(frames[:64])
+    patches = hdloc.memory.PatchMemory().fit(frames[:64])
+    own = hdloc.memory.FrameMemory(patches).fit_features([patches.features(f) for f in frames[:64]])
     np.testing.assert_array_equal(shared.patches.indices_, own.patches.indices_)
     assert (shared.patches.median_, shared.patches.spread_) == (own.patches.median_, own.patches.spread_)
     assert (shared.median_, shared.spread_, shared.novel_distance_) == (own.median_, own.spread_, own.novel_distance_)
@@ -414,7 +416,7 @@ def test_the_nearest_patch_search_gives_the_same_answer_in_threads(world_model, 
     from hdloc.memory import _search as _memory
 
     _, frames = world_model
-    mem = hdloc.memory.PatchMemory().fit_frames(frames[:60:3])
+    mem = hdloc.memory.PatchMemory().fit(frames[:60:3])
     f = mem.features(frames[100])
     assert f.n_patches >= 2 * _memory._MIN_ROWS  # it is split
     want = nearest_neighbour(f.indptr, f.indices, f.values, *mem._post[:3], len(mem))  # the plain search
@@ -432,7 +434,7 @@ def test_the_threaded_search_survives_a_fork(world_model):
     import multiprocessing as mp
 
     _, frames = world_model
-    mem = hdloc.memory.PatchMemory().fit_frames(frames[:40:4])
+    mem = hdloc.memory.PatchMemory().fit(frames[:40:4])
     f = mem.features(frames[50])
     want = mem.nearest(f)[0]  # the parent's pool exists now
     ctx = mp.get_context("fork")
@@ -560,9 +562,9 @@ def test_list_bitmaps_and_dense_columns_over_many_words_match_numpy(rng):
 
 def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_model, tmp_path):
     model, frames = world_model
-    exact = hdloc.memory.PatchMemory().fit_frames(frames[:60])
+    exact = hdloc.memory.PatchMemory().fit(frames[:60])
     index = hdloc.memory.IndexConfig(probe=4)
-    fast = hdloc.memory.PatchMemory(index=index).fit_frames(frames[:60])
+    fast = hdloc.memory.PatchMemory(index=index).fit(frames[:60])
     assert fast.centroids_ is not None and fast.lists_.shape == (len(fast),)
     # every row is in the list of its nearest centroid
     f = fast._as_features()
@@ -578,20 +580,22 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
     ref = [same_rows.nearest(t) for t in test]
     assert all(np.all(g[1] >= r[1] - 1e-6) for g, r in zip(got, ref))
     assert np.mean(np.concatenate([(g[0] == r[0]).ravel() for g, r in zip(got, ref)])) >= 0.9
-    full = hdloc.memory.PatchMemory(index=hdloc.memory.IndexConfig(probe=10_000)).fit_frames(frames[:60])
+    full = hdloc.memory.PatchMemory(index=hdloc.memory.IndexConfig(probe=10_000)).fit(frames[:60])
     np.testing.assert_array_equal(  # probing every list: the exact memory and search
-        np.concatenate([full.distances(t).ravel() for t in test]),
-        np.concatenate([exact.distances(t).ravel() for t in test]),
+        np.concatenate([full.distances_features(t).ravel() for t in test]),
+        np.concatenate([exact.distances_features(t).ravel() for t in test]),
     )
     back = hdloc.memory.PatchMemory.load(fast.save(tmp_path / "ix.npz"))
     assert back.index == index
     np.testing.assert_array_equal(back.lists_, fast.lists_)
-    np.testing.assert_array_equal(back.distances(test[0]), fast.distances(test[0]))
-    places = hdloc.memory.FrameMemory(patches=fast, calibrate=False).fit([fast.features(x) for x in frames[:60]])
+    np.testing.assert_array_equal(back.distances_features(test[0]), fast.distances_features(test[0]))
+    places = hdloc.memory.FrameMemory(patches=fast, calibrate=False).fit_features(
+        [fast.features(x) for x in frames[:60]]
+    )
     again = hdloc.memory.FrameMemory.load(places.save(tmp_path / "frames.npz"))  # its patch memory's index too
     np.testing.assert_array_equal(again.patches.centroids_, fast.centroids_)
     np.testing.assert_array_equal(again.patches.lists_, fast.lists_)
-    assert again.match(test[3]) == places.match(test[3])
+    assert again.match_features(test[3]) == places.match_features(test[3])
     added = fast.remember(test[0])  # rows appended get their lists
     assert fast.lists_.shape == (len(fast),) and added >= 0
     assert fast.remember(test[0]) == 0  # searched through the memory's own filing: nothing new the second time
@@ -603,7 +607,7 @@ def test_an_indexed_search_is_exact_beyond_a_distance(world_model):
     """exact_above: every patch the index puts beyond the distance gets the exact search's nearest,
     so each patch lies on the exact search's side of a threshold there; at 0 every patch is exact."""
     model, frames = world_model
-    fast = hdloc.memory.PatchMemory(index=hdloc.memory.IndexConfig(probe=2)).fit_frames(frames[:60])
+    fast = hdloc.memory.PatchMemory(index=hdloc.memory.IndexConfig(probe=2)).fit(frames[:60])
     same_rows = hdloc.memory.PatchMemory(fast.radius, fast.config)._set(
         fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_
     )

@@ -296,7 +296,7 @@ def test_likelihood_score_is_the_least_mixture_cost(model, tour):
 
 
 def test_fit_is_the_estimator_form_of_training(tour, model):
-    again = hdloc.LocationModel(CFG).fit(tour[0], seed=0)
+    again = hdloc.LocationModel(CFG, seed=0).fit(tour[0])
     assert isinstance(again, hdloc.LocationModel)
     np.testing.assert_array_equal(again.percepts_, model.percepts_)
     np.testing.assert_array_equal(again.borders_, model.borders_)

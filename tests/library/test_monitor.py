@@ -41,18 +41,18 @@ def test_an_untrained_hallway_is_declared_learned_and_then_recognised(monitor):
     assert steps[h3[-1]].in_novel_region
     learned = [r for s in steps for r in s.learned_regions] + monitor.finish()
     assert learned and set(learned).isdisjoint(trained) and monitor.model.n_regions == len(trained) + len(learned)
-    assert len(monitor.places) == 120 + len(monitor.learned_frames) and len(monitor.lighting) == len(monitor.places)
+    assert len(monitor.frames_) == 120 + len(monitor.learned_frames) and len(monitor.lighting_) == len(monitor.frames_)
     idx = [k for k, _ in monitor.learned_frames]
     assert idx == sorted(set(idx)) and {r for _, r in monitor.learned_frames} == set(learned)
     assert np.isin(h3, idx).mean() >= 0.9  # H3's frames were learned
-    assert monitor.lighting.bright_[120:].any()  # with their lamps, for the lighting test there
+    assert monitor.lighting_.bright_[120:].any()  # with their lamps, for the lighting test there
     blank, n = (
-        monitor.lighting.patches.features(np.zeros((WORLD_H, WORLD_W, 3), np.uint8)),
-        len(monitor.lighting.patches),
+        monitor.lighting_.patches.features(np.zeros((WORLD_H, WORLD_W, 3), np.uint8)),
+        len(monitor.lighting_.patches),
     )
     with pytest.raises(ValueError, match="one .* grid per frame"):
-        monitor.lighting.remember([blank], 0, bright=np.zeros((2, 1, 1), bool))
-    assert len(monitor.lighting) == len(monitor.places) and len(monitor.lighting.patches) == n  # nothing changed
+        monitor.lighting_.remember([blank], 0, bright=np.zeros((2, 1, 1), bool))
+    assert len(monitor.lighting_) == len(monitor.frames_) and len(monitor.lighting_.patches) == n  # nothing changed
     # the next pass: H3 is known now, and recognised as the regions learned from it
     halls, steps = _drive(monitor, seed=8)
     region = np.array([s.region for s in steps])
@@ -65,7 +65,7 @@ def test_a_placed_object_is_confirmed_where_the_truth_says_learned_and_not_found
     spec = dict(route="partial", frames=40, width=WORLD_W, height=WORLD_H, seed=4)
     # an orange cone, a colour the hallway lacks (a red chair is the colour of the fittings' doors)
     g = TourGenerator(TourSpec(objects=(ObjectPlacement("cone", 12, 0.3),), **spec))
-    n_percepts, n_words = monitor.model.n_percepts, len(monitor.memory)
+    n_percepts, n_words = monitor.model.n_percepts, len(monitor.patches_)
     learned = []
     for i in range(len(g)):
         frame, _, masks = g.render(i)
@@ -75,11 +75,11 @@ def test_a_placed_object_is_confirmed_where_the_truth_says_learned_and_not_found
     assert len(learned) == 1  # the cone, once
     i, obj, og, frame = learned[0]
     assert obj.confirmed and np.mean(og[obj.cells[:, 0], obj.cells[:, 1]] >= 0) >= 0.8  # on the cone
-    assert monitor.model.n_percepts == n_percepts + 1 and len(monitor.memory) > n_words
+    assert monitor.model.n_percepts == n_percepts + 1 and len(monitor.patches_) > n_words
     np.testing.assert_allclose(monitor.model.percepts_[-1], obj.mean_vector, atol=1e-6)
     # learned: the cone's cells are no longer novel in the frame it was confirmed in
-    grid = monitor.memory.distances_frame(frame)
-    assert not [o for o in monitor.objects.detect(grid) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
+    grid = monitor.patches_.distances(frame)
+    assert not [o for o in monitor.objects_.detect(grid) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
 
 
 def test_nothing_is_found_on_the_unchanged_drive(world_model):
@@ -94,7 +94,7 @@ def test_nothing_is_found_on_the_unchanged_drive(world_model):
 def test_monitor_rejects_bad_input(world_model):
     model, frames = world_model
     mon = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(lighting=False)).fit(frames[:40])
-    assert mon.lighting is None and mon.objects.lighting is None
+    assert mon.lighting_ is None and mon.objects_.lighting is None
     with pytest.raises(ValueError, match="uint8"):
         mon.step(frames[0].astype(np.float32))
     with pytest.raises(hdloc.HdlocError, match="trained on"):
@@ -105,16 +105,18 @@ def test_monitor_rejects_bad_input(world_model):
         hdloc.NoveltyMonitor(model).fit(frames[:8])
     with pytest.raises(hdloc.HdlocError, match="trained on"):
         hdloc.NoveltyMonitor(model).fit([f[::2, ::2] for f in frames[:40]])
-    other = hdloc.memory.PatchMemory().fit_frames(frames[:40])
+    other = hdloc.memory.PatchMemory().fit(frames[:40])
     with pytest.raises(hdloc.HdlocError, match="same patch memory"):
-        hdloc.NoveltyMonitor(model, memory=other, places=mon.places)
+        hdloc.NoveltyMonitor(model, patches=other, frames=mon.frames_)
     with pytest.raises(hdloc.HdlocError, match="own features"):
         plain = [model.features(f) for f in frames[:20]]
-        pm = hdloc.memory.PatchMemory().fit(plain)
-        hdloc.NoveltyMonitor(model, memory=pm, places=hdloc.memory.FrameMemory(pm, calibrate=False).fit(plain))
-    light = hdloc.memory.FrameMemory(calibrate=False).fit_frames(frames[:20])
+        pm = hdloc.memory.PatchMemory().fit_features(plain)
+        hdloc.NoveltyMonitor(
+            model, patches=pm, frames=hdloc.memory.FrameMemory(pm, calibrate=False).fit_features(plain)
+        )
+    light = hdloc.memory.FrameMemory(calibrate=False).fit(frames[:20])
     with pytest.raises(hdloc.HdlocError, match="same frames"):
-        hdloc.NoveltyMonitor(model, memory=mon.memory, places=mon.places, lighting=light)
+        hdloc.NoveltyMonitor(model, patches=mon.patches_, frames=mon.frames_, lighting=light)
 
 
 def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(world_model):
@@ -128,7 +130,7 @@ def test_a_long_new_place_is_learned_in_pieces_of_at_most_max_buffer_frames(worl
         sizes.append(len(mon.learned_frames) - before)
         assert len(mon._open) < 20
     # learned as it went, in bounded pieces (the first holds the detector's window before the start)
-    assert max(sizes) <= max(20, mon.regions.window + 1) and sum(s > 0 for s in sizes) >= 3
+    assert max(sizes) <= max(20, mon.regions_.window + 1) and sum(s > 0 for s in sizes) >= 3
     with pytest.raises(ValueError, match="max_buffer"):
         hdloc.MonitorConfig(max_buffer=0)
 
@@ -147,14 +149,14 @@ def test_a_saved_monitor_loads_with_what_it_learned(world_model, tmp_path):
     back = hdloc.NoveltyMonitor.load(path)
     assert (
         back.model.n_regions == mon.model.n_regions
-        and len(back.places) == len(mon.places)
-        and len(back.memory) == len(mon.memory)
+        and len(back.frames_) == len(mon.frames_)
+        and len(back.patches_) == len(mon.patches_)
     )
     assert (
         back.config == mon.config == cfg
-        and back.objects.config == cfg.objects
+        and back.objects_.config == cfg.objects
         and back.max_buffer == 40
-        and back.objects.threshold == mon.objects.threshold
+        and back.objects_.threshold == mon.objects_.threshold
     )
     mon.reset()
     for f in tour[80:]:
@@ -208,14 +210,14 @@ def test_an_unfitted_monitor_and_memories_say_what_to_call(world_model, tmp_path
     mem = hdloc.memory.PatchMemory()
     assert len(mem) == 0 and "not fitted" in repr(mem)
     with pytest.raises(hdloc.NotFittedError, match="fit"):
-        mem.distances(model.features(frames[0]))
+        mem.distances_features(model.features(frames[0]))
     with pytest.raises(hdloc.NotFittedError, match="fitted PatchMemory"):
-        hdloc.memory.FrameMemory(mem).fit([model.features(frames[0])])
+        hdloc.memory.FrameMemory(mem).fit_features([model.features(frames[0])])
     with pytest.raises(hdloc.NotFittedError, match="fit"):
-        hdloc.memory.FrameMemory().match(None)
+        hdloc.memory.FrameMemory().match_features(None)
     with pytest.raises(ValueError, match="radius"):
         hdloc.memory.PatchMemory(radius=3.0)
-    fitted = hdloc.memory.PatchMemory(0.5).fit_frames(frames[:20], calibrate=False)
+    fitted = hdloc.memory.PatchMemory(0.5).fit(frames[:20], calibrate=False)
     assert fitted.config == hdloc.memory.FOLDED_FEATURES and fitted.radius == 0.5 and len(fitted) > 0
 
 
@@ -225,7 +227,7 @@ def test_a_loaded_monitor_can_be_told_not_to_learn(world_model, tmp_path):
     path = mon.save(tmp_path / "mon")
     assert hdloc.NoveltyMonitor.load(path).learn
     quiet = hdloc.NoveltyMonitor.load(path, learn=False)
-    assert not quiet.learn and quiet.config.lighting is False and quiet.lighting is None
+    assert not quiet.learn and quiet.config.lighting is False and quiet.lighting_ is None
 
 
 def test_one_bad_frame_one_error_whichever_call(monitor):

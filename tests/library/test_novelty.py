@@ -61,7 +61,7 @@ def test_tracking_confirms_persistent_blobs_only():
     flash[3:12, 40:50] = 1.0
     seq = [blob, blob, flash, blob, blob, blob]
     for d in seq:
-        det.step(d)
+        det.step_distances(d)
     assert len(det.confirmed) == 1 and det.confirmed[0].centroid[1] == pytest.approx(14.5)
     det.reset()
     assert det.confirmed == []
@@ -88,14 +88,14 @@ def test_learning_a_percept_removes_its_novelty(world_model):
 def test_moved_objects_lookup_table():
     det = MovedObjectDetector(n_labels=3, n_reference=2, min_cells=7)
     base = np.zeros((10, 10), int)
-    assert det.step(base) == [] and det.step(base) == []
+    assert det.step_labels(base) == [] and det.step_labels(base) == []
     moved = base.copy()
     moved[2:5, 2:5] = 2  # 9 cells with a label never seen there
-    comps = det.step(moved)
+    comps = det.step_labels(moved)
     assert len(comps) == 1 and len(comps[0]) == 9
     small = base.copy()
     small[0, 0:3] = 1
-    assert det.step(small) == []
+    assert det.step_labels(small) == []
     det.reset()
     assert not det.ready
 
@@ -139,11 +139,11 @@ def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(plain_world_mo
 
     det = MovedObjectDetector.for_model(model)
     for f, _ in shots(base, 10, 1):
-        assert det.step_frame(f) == []  # learning the table
+        assert det.step(f) == []  # learning the table
     assert det.ready
-    assert all(det.step_frame(f) == [] for f, _ in shots(base, 3, 2))  # unchanged: nothing
+    assert all(det.step(f) == [] for f, _ in shots(base, 3, 2))  # unchanged: nothing
     for f, obj in shots(at["left"], 3, 3):  # a bin put down: found where the truth says
-        (comp,) = det.step_frame(f)
+        (comp,) = det.step(f)
         assert obj[comp[:, 0], comp[:, 1]].mean() > 0.8  # on the bin (not all of it: the table saw blue walls there)
         rows, cols = np.nonzero(obj)
         assert rows.min() <= comp[:, 0].mean() <= rows.max() and cols.min() <= comp[:, 1].mean() <= cols.max()
@@ -152,14 +152,14 @@ def test_a_moved_bin_is_found_by_a_stationary_camera_in_the_world(plain_world_mo
     # what the table saw there: 8 cells in one of these frames, under the 7-cell minimum in the others)
     det = MovedObjectDetector.for_model(model)
     for f, was in shots(at["left"], 10, 4):  # noqa: B007 - the last frame's mask is used below
-        det.step_frame(f)
+        det.step(f)
     for f, now in shots(at["right"], 3, 5):
-        comps = det.step_frame(f)
+        comps = det.step(f)
         assert any(was[c[:, 0], c[:, 1]].mean() > 0.8 for c in comps)
         cells = np.concatenate(comps)
         assert (now | was)[cells[:, 0], cells[:, 1]].mean() > 0.8
     with pytest.raises(hdloc.HdlocError, match="for_model"):
-        MovedObjectDetector(3).step_frame(f)
+        MovedObjectDetector(3).step(f)
     with pytest.raises(ValueError, match=">= 1"):
         MovedObjectDetector(0)
 
@@ -172,7 +172,7 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
     from sim_worlds import ObjectPlacement
 
     model, frames = plain_world_model
-    mem = hdloc.memory.PatchMemory().fit([model.features(f) for f in frames])
+    mem = hdloc.memory.PatchMemory().fit_features([model.features(f) for f in frames])
     det = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0), memory=mem)
     # another drive of the same hallway
     spec = dict(route="partial", frames=40, width=W, height=H, seed=4, details=False)
@@ -184,34 +184,34 @@ def test_placed_object_found_where_the_truth_says_and_nothing_on_the_unchanged_f
         og = masks["object_grid"]
         assert (og >= 0).sum() >= det.min_cells  # the chair is in view
         f = model.features(frame)
-        objs = det.detect(det.scores(f), f)
+        objs = det.detect(det.scores_features(f), f)
         assert objs, f"frame {i}: the chair was not found"
         seen += 1
         assert np.mean(og[objs[0].cells[:, 0], objs[0].cells[:, 1]] >= 0) >= 0.5  # on the chair's cells
-        assert det.detect(det.scores(model.features(unchanged.render(i, False)[0]))) == []
+        assert det.detect(det.scores_features(model.features(unchanged.render(i, False)[0]))) == []
     assert seen == 3
     # learned (the thesis's future work): remembering the confirmed object's patches ends its novelty
     n = len(mem)
     assert mem.remember(f, objs[0].cells) > 0 and len(mem) > n
     assert mem.threshold(3.0) == det.threshold
-    assert not [o for o in det.detect(det.scores(f)) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
+    assert not [o for o in det.detect(det.scores_features(f)) if np.mean(og[o.cells[:, 0], o.cells[:, 1]] >= 0) >= 0.5]
 
 
 def test_steady_blobs_are_tracked_but_not_reported():
     det = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=3, min_cells=50, steady_frames=4))
     still = np.zeros((47, 71))
     still[3:12, 10:20] = 1.0  # a distant light: the same cells every frame
-    reported = [len(det.step(still)) for _ in range(10)]
+    reported = [len(det.step_distances(still)) for _ in range(10)]
     assert reported == [1, 1, 1] + [0] * 7 and det.confirmed == []
     det.reset()
     moving = []
     for k in range(10):  # an approached object: moves 2 cells and grows every frame
         d = np.zeros((47, 71))
         d[3 + 2 * k : 12 + 3 * k, 30 : 40 + k] = 1.0
-        moving.append(len(det.step(d)))
+        moving.append(len(det.step_distances(d)))
     assert moving == [1] * 10 and len(det.confirmed) == 1
     plain = NovelObjectDetector(_FakeModel(), NoveltyConfig(confirm_frames=3, min_cells=50))
-    assert [len(plain.step(still)) for _ in range(10)] == [1] * 10 and len(plain.confirmed) == 1
+    assert [len(plain.step_distances(still)) for _ in range(10)] == [1] * 10 and len(plain.confirmed) == 1
     with pytest.raises(ValueError):
         NoveltyConfig(steady_frames=1)
 
@@ -222,19 +222,19 @@ def test_lighting_changes_are_tracked_not_reported():
     d[3:12, 10:20] = 1.0
     known = np.zeros((47, 71), bool)
     known[3:12, 10:20] = True  # its colour, brightness aside, was seen there
-    assert det.step(d, known=known) == [] and len(det.lighting_changes) == 1
-    assert det.step(d, known=known) == [] and det.confirmed == []
+    assert det.step_distances(d, known=known) == [] and len(det.lighting_changes) == 1
+    assert det.step_distances(d, known=known) == [] and det.confirmed == []
     # the same blob not known: reported, then confirmed
     det.reset()
-    assert len(det.step(d, known=np.zeros_like(known))) == 1
-    assert det.step(d, known=np.zeros_like(known))[0].confirmed
+    assert len(det.step_distances(d, known=np.zeros_like(known))) == 1
+    assert det.step_distances(d, known=np.zeros_like(known))[0].confirmed
     # a track lit in most of its frames stays a change of light when one frame is not
     det.reset()
-    det.step(d, known=known)
-    det.step(d, known=known)
-    assert det.step(d, known=np.zeros_like(known)) == []
+    det.step_distances(d, known=known)
+    det.step_distances(d, known=known)
+    assert det.step_distances(d, known=np.zeros_like(known)) == []
     with pytest.raises(ValueError, match="shape"):
-        det.step(d, known=known[:10])
+        det.step_distances(d, known=known[:10])
     with pytest.raises(hdloc.HdlocError, match="no lighting memory"):
         det.known_cells(np.zeros((480, 720, 3), np.uint8))
 
@@ -245,11 +245,11 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     from sim_worlds import ObjectPlacement
 
     model, frames = world_model
-    mem = hdloc.memory.PatchMemory().fit_frames(frames)
-    places = hdloc.memory.FrameMemory(mem, calibrate=False).fit([mem.features(f) for f in frames])
+    mem = hdloc.memory.PatchMemory().fit(frames)
+    places = hdloc.memory.FrameMemory(mem, calibrate=False).fit_features([mem.features(f) for f in frames])
     lighting = hdloc.memory.FrameMemory(
         config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False
-    ).fit_frames(frames)
+    ).fit(frames)
     assert lighting.bright_.shape == (len(frames), *model.recognize(frames[0]).patch_distances.shape)
     assert lighting.bright_.any()  # the lamps
     back = hdloc.memory.FrameMemory.load(lighting.save(tmp_path / "lighting.npz"))
@@ -261,17 +261,17 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     # and colour novelty cannot see an object coloured like the building: the README's known limits)
     with_obj = TourGenerator(TourSpec(objects=(ObjectPlacement("cone", 12, 0.3),), **spec))
     tracker = hdloc.memory.FrameTracker(places)
-    # the lighting test searched on every frame: step_frame consults it only on frames with an
+    # the lighting test searched on every frame: step consults it only on frames with an
     # object, with the same answers
     eager = NovelObjectDetector(model, NoveltyConfig(multiplier=3.0, confirm_frames=2), memory=mem, lighting=lighting)
     skipped = 0
     for i in range(18, 38):
         frame, _, masks = with_obj.render(i)
-        near = tracker.step(mem.features(frame)).frame
+        near = tracker.step_features(mem.features(frame)).frame
         assert i < 26 or abs(near - i) <= 12  # the same drive: the tracker follows it, once it has a stretch
-        found = det.step_frame(frame, near=near)
-        d = mem.distances_frame(frame)
-        want = eager.step(d, known=eager.known_cells(frame, near))
+        found = det.step(frame, near=near)
+        d = mem.distances(frame)
+        want = eager.step_distances(d, known=eager.known_cells(frame, near))
         assert [(o.track_id, o.confirmed, o.cells.tolist()) for o in found] == [
             (o.track_id, o.confirmed, o.cells.tolist()) for o in want
         ]
@@ -283,17 +283,17 @@ def test_lighting_memory_keeps_a_placed_object_on_rendered_frames(world_model, t
     # the unchanged frame's cells are mostly known here, brightness aside
     unchanged = TourGenerator(TourSpec(**spec)).render(36, False)[0]
     assert det.known_cells(unchanged, near).mean() >= 0.8
-    coarse = hdloc.memory.FrameMemory(config=hdloc.FeatureConfig(val_bins=1, hop=15), calibrate=False).fit_frames(
-        frames[:30]
-    )
+    coarse = hdloc.memory.FrameMemory(config=hdloc.FeatureConfig(val_bins=1, hop=15), calibrate=False).fit(frames[:30])
     with pytest.raises(hdloc.HdlocError, match="patch grid"):  # checked when the detector is made
         NovelObjectDetector(model, memory=mem, lighting=coarse)
     plain = [model.features(f) for f in frames[:20]]
-    with pytest.raises(hdloc.HdlocError, match="fit_frames"):  # a memory on the model's features cannot read frames
+    with pytest.raises(hdloc.HdlocError, match=r"fit\(frames\)"):  # a memory on the model's features cannot read frames
         NovelObjectDetector(
             model,
             memory=mem,
-            lighting=hdloc.memory.FrameMemory(hdloc.memory.PatchMemory().fit(plain), calibrate=False).fit(plain),
+            lighting=hdloc.memory.FrameMemory(
+                hdloc.memory.PatchMemory().fit_features(plain), calibrate=False
+            ).fit_features(plain),
         )
 
 
@@ -301,8 +301,8 @@ def test_known_cells_falls_back_when_near_is_not_a_lighting_frame(world_model):
     model, frames = world_model
     lighting = hdloc.memory.FrameMemory(
         config=hdloc.FeatureConfig(val_bins=1, achromatic_saturation=0.15), calibrate=False
-    ).fit_frames(frames[:40])
-    det = NovelObjectDetector(model, memory=hdloc.memory.PatchMemory().fit_frames(frames[:40]), lighting=lighting)
+    ).fit(frames[:40])
+    det = NovelObjectDetector(model, memory=hdloc.memory.PatchMemory().fit(frames[:40]), lighting=lighting)
     own = det.known_cells(frames[20])
     np.testing.assert_array_equal(det.known_cells(frames[20], near=500), own)  # 500: a frame only `places` has
     assert own.mean() > 0.9  # a training frame: its colours are known where it is

@@ -88,15 +88,15 @@ def test_frame_memory_tells_a_new_hallway_from_the_trained_one(world_model):
     H2); on a further drive of the loop H1 stays under the threshold and H3 (orange walls, a
     window) goes over it, and the streaming detector declares a novel region there."""
     model, frames = world_model
-    mem = hdloc.memory.PatchMemory().fit_frames(frames)
-    fm = hdloc.memory.FrameMemory(mem).fit([mem.features(f) for f in frames], model.frame_region_)
+    mem = hdloc.memory.PatchMemory().fit(frames)
+    fm = hdloc.memory.FrameMemory(mem).fit_features([mem.features(f) for f in frames], model.frame_region_)
     g = TourGenerator(TourSpec(route="loop", frames=300, width=W, height=H, seed=7))
     det = NovelRegionDetector.for_frame_memory(fm, min_frames=5)
     assert det.threshold == fm.threshold() and det.max_dominance == 1.0
     scores, halls = [], []
     for i in range(0, 300, 3):
         f, t, _ = g.render(i, False)
-        m = fm.match_frame(f)
+        m = fm.match(f)
         scores.append(m.distance)
         halls.append(t["hallway"])
         det.step(m)  # FrameMatch: its distance for (a), its label for (c)

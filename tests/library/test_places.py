@@ -175,13 +175,13 @@ def test_save_load_round_trip(tmp_path, rng):
     rec = P.PlaceRecognizer(PlaceConfig(soft=True)).fit(route, np.arange(12) % 3)
     rec.update(_noisy(rng, route, 10.0))
     path = rec.save(tmp_path / "places.npz")
-    back = P.load_places(path)
+    back = P.PlaceRecognizer.load(path)
     assert back.config == rec.config and back.n_tours_ == 2
     q = _noisy(rng, route, 20.0)
     assert [m.frame for m in back.match(q)] == [m.frame for m in rec.match(q)]
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(hdloc.ModelFormatError):
-        P.load_places(tmp_path / "bad.npz")
+        P.PlaceRecognizer.load(tmp_path / "bad.npz")
 
 
 def test_grey_footage_warns_and_still_matches(rng):
@@ -268,12 +268,12 @@ def test_the_model_keeps_its_place_memory(world_model, tmp_path):
 def test_fitting_from_descriptors_equals_fitting_from_frames(rng):
     route = _blocks(rng, 15)
     a = P.PlaceRecognizer().fit(route, np.arange(15) // 5)
-    b = P.PlaceRecognizer().fit_descriptors(a.descriptors_, a.frame_shape_, np.arange(15) // 5)
+    b = P.PlaceRecognizer().fit_features(a.descriptors_, a.frame_shape_, np.arange(15) // 5)
     q = _noisy(rng, route, 20.0)
     assert [m.frame for m in a.match(q)] == [m.frame for m in b.match(q)]
     second = _noisy(rng, route, 10.0)
     a.update(second)
-    b.update_descriptors([b.describe(f) for f in second])
+    b.update_features([b.describe(f) for f in second])
     assert list(a.labels_) == list(b.labels_)
 
 

@@ -61,15 +61,15 @@ def cloudy_and_sunny():
 
 def test_frame_memory_aligns_another_day_of_the_route(cloudy_and_sunny):
     mon, tours = cloudy_and_sunny
-    feats = [mon.memory.features(f) for f in tours["sunny"]]
-    path, dist = mon.places.align(feats)
+    feats = [mon.patches_.features(f) for f in tours["sunny"]]
+    path, dist = mon.frames_.align(feats)
     assert path.shape == dist.shape == (200,)
     assert np.all(np.diff(path) >= 0)
     assert np.abs(path - np.arange(200)).max() <= 3  # same route, same pace: frame i is frame i
     with pytest.raises(hdloc.HdlocError, match="empty"):
-        mon.places.align([])
+        mon.frames_.align([])
     with pytest.raises(ValueError, match="frames must lie"):
-        mon.places.align(feats, frames=0)
+        mon.frames_.align(feats, frames=0)
 
 
 def test_a_region_the_cloudy_tour_merged_is_split_where_the_sunny_tour_has_a_border(cloudy_and_sunny, tmp_path):
@@ -91,7 +91,7 @@ def test_a_region_the_cloudy_tour_merged_is_split_where_the_sunny_tour_has_a_bor
     t = c.training_borders[0]
     tr = mon.model.training_regions(200)
     assert tr[t - 1] == c.region and np.all(tr[t:hi] == regions[1])
-    assert np.array_equal(mon.places.labels_[:200], tr)
+    assert np.array_equal(mon.frames_.labels_[:200], tr)
     # the sunny tour's frames of each piece are recognised as that piece by the split model's A_j
     rec = np.array([mon.model.recognize(f).region for f in tours["sunny"][c.start : c.end]])
     b = c.borders[0] - c.start
@@ -101,7 +101,7 @@ def test_a_region_the_cloudy_tour_merged_is_split_where_the_sunny_tour_has_a_bor
     # a saved monitor keeps the split (the model's record of its training tour, the labels)
     loaded = hdloc.NoveltyMonitor.load(mon.save(tmp_path / "mon"))
     assert np.array_equal(loaded.model.training_regions(200), tr)
-    assert np.array_equal(loaded.places.labels_, mon.places.labels_)
+    assert np.array_equal(loaded.frames_.labels_, mon.frames_.labels_)
     assert loaded.find_splits(tours["sunny"]) == []  # the cut is there now
 
 

@@ -316,10 +316,10 @@ def _baseline(make):
     def runner(train, test, config, cell):
         b = make()
         t = time.perf_counter()
-        b.fit_described([b.describe(f) for f in train.frames()], train.column(config.by))
+        b.fit_features([b.describe(f) for f in train.frames()], train.column(config.by))
         fit_s = time.perf_counter() - t
         t = time.perf_counter()
-        pred = [b.predict_described(b.describe(f)) for f in test.frames()]
+        pred = [b.predict_features(b.describe(f)) for f in test.frames()]
         return pred, fit_s, (time.perf_counter() - t) / len(test) * 1000
 
     return runner

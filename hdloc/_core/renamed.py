@@ -1,0 +1,28 @@
+"""Old spellings of renamed methods and attributes, kept for one release: using one fails with a
+message naming the new one (``PatchMemory.fit_frames`` → ``PatchMemory.fit``), instead of a bare
+``AttributeError`` that leaves the user to guess."""
+
+from __future__ import annotations
+
+__all__ = ["Renamed"]
+
+
+class Renamed:
+    """A class attribute standing for a name that is gone: reading or setting it raises
+    ``AttributeError`` naming ``new`` (``"fit"``, or a sentence for a change of meaning), and
+    ``hasattr`` answers False."""
+
+    def __init__(self, new: str, why: str = "") -> None:
+        self.new, self.why = new, why
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.owner, self.old = owner.__name__, name
+
+    def _fail(self):
+        raise AttributeError(f"{self.owner}.{self.old} is now {self.owner}.{self.new}{self.why}", name=self.old)
+
+    def __get__(self, obj, objtype=None):
+        self._fail()
+
+    def __set__(self, obj, value) -> None:
+        self._fail()
