@@ -4,12 +4,91 @@ seamlessly; ``metres`` says how many metres one repeat spans."""
 
 from __future__ import annotations
 
+import functools
+import hashlib
+from collections import OrderedDict
+
 import cv2
 import numpy as np
 
 from ..plan.floorplan import TileStyle, WallStyle
 
 SIZE = 256
+
+#: bytes of textures a process keeps for reuse (:func:`remembered`)
+CACHE_BYTES = 256 * 2**20
+_CACHE: OrderedDict = OrderedDict()  # key -> (result, the generator's state after it)
+
+
+def _key_part(a):
+    if isinstance(a, np.random.Generator):
+        return ("rng", repr(a.bit_generator.state))
+    if isinstance(a, (list, tuple)):
+        return (type(a).__name__, tuple(map(_key_part, a)))
+    if isinstance(a, np.ndarray):
+        return (
+            "array",
+            a.shape,
+            a.dtype.str,
+            hashlib.blake2b(np.ascontiguousarray(a).tobytes(), digest_size=16).digest(),
+        )
+    return a
+
+
+def _copy(result):
+    if isinstance(result, np.ndarray):
+        return result.copy()
+    if isinstance(result, tuple):
+        return tuple(_copy(r) for r in result)
+    return result
+
+
+def _size(result) -> int:
+    if isinstance(result, np.ndarray):
+        return result.nbytes
+    return sum(_size(r) for r in result) if isinstance(result, tuple) else 0
+
+
+def remembered(fn):
+    """A texture function made once per process for the same arguments and the same state of its
+    random generator: a later call gets a copy of the texture and leaves the generator where the
+    first call left it, so a world built again (another set of objects, the same walls) is the
+    same, byte for byte, without drawing its textures again (most of a world's build). At most
+    :data:`CACHE_BYTES` are kept, the least recently used given up first."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        rngs = [a for a in (*args, *kwargs.values()) if isinstance(a, np.random.Generator)]
+        key = (
+            fn.__qualname__,
+            tuple(map(_key_part, args)),
+            tuple((k, _key_part(v)) for k, v in sorted(kwargs.items())),
+        )
+        try:
+            hit = _CACHE.get(key)
+        except TypeError:  # an argument that cannot be a key: made afresh
+            return fn(*args, **kwargs)
+        if hit is not None:
+            _CACHE.move_to_end(key)
+            result, states = hit
+            for r, st in zip(rngs, states):
+                r.bit_generator.state = st
+            return _copy(result)
+        result = fn(*args, **kwargs)
+        _CACHE[key] = (_copy(result), [r.bit_generator.state for r in rngs])
+        total = sum(_size(v[0]) for v in _CACHE.values())
+        while total > CACHE_BYTES and len(_CACHE) > 1:
+            total -= _size(_CACHE.popitem(last=False)[1][0])
+        return result
+
+    return wrapper
+
+
+def forget_textures() -> int:
+    """Forget the textures :func:`remembered` kept; returns how many there were."""
+    n = len(_CACHE)
+    _CACHE.clear()
+    return n
 
 
 def _smooth_noise(rng: np.random.Generator, size: int, scale: int, amp: float) -> np.ndarray:
@@ -35,6 +114,7 @@ def _finish(img: np.ndarray, rng: np.random.Generator, fine: float = 0.02, scuff
     return np.clip(img * 255.0, 0, 255).astype(np.uint8)
 
 
+@remembered
 def wall_texture(style: WallStyle, rng: np.random.Generator) -> tuple[np.ndarray, float]:
     """Texture of a wall style and the metres one repeat spans."""
     base = np.array(style.base, np.float32)
@@ -62,6 +142,7 @@ def wall_texture(style: WallStyle, rng: np.random.Generator) -> tuple[np.ndarray
     return _finish(img, rng, scuffs=3 if style.pattern in ("paint", "stripe") else 0), metres
 
 
+@remembered
 def tile_texture(style: TileStyle, rng: np.random.Generator, variation: float = 0.03) -> tuple[np.ndarray, float]:
     """Floor tiles with grout and a dark stripe row every ``stripe_every`` tiles; each tile's
     brightness varies by ``variation`` (a fraction)."""
@@ -82,6 +163,7 @@ def tile_texture(style: TileStyle, rng: np.random.Generator, variation: float = 
     return _finish(img, rng, fine=0.015, scuffs=4), metres
 
 
+@remembered
 def ceiling_texture(rgb, rng: np.random.Generator, fissured: bool = False) -> tuple[np.ndarray, float]:
     """Acoustic ceiling tiles (0.6 m) with a metal grid; ``fissured``: the tiles' pits and
     fissures, and a T-bar grid 24 mm wide, as real suspended ceilings have."""
@@ -105,6 +187,7 @@ def ceiling_texture(rgb, rng: np.random.Generator, fissured: bool = False) -> tu
     return _finish(img, rng, fine=0.01), 1.2
 
 
+@remembered
 def poster_texture(rng: np.random.Generator, bold: bool = True) -> np.ndarray:
     """A poster. ``bold``: saturated colour blocks covering most of it (a grid of 2-3 × 2-4 blocks of
     evenly spread hues, on a thin white margin) — what a colour feature sees at once; otherwise the
@@ -147,6 +230,7 @@ def _grain(rng: np.random.Generator, h: int, w: int, along: int, amp: float) -> 
     return n / (n.std() + 1e-6) * amp
 
 
+@remembered
 def wood_texture(rng: np.random.Generator, tone: int, h: int = 512, w: int = 224, panel: bool = False) -> np.ndarray:
     """A wooden door leaf (or a bench's slats): grain, a varnish sheen, and for a door a kick plate
     at its foot and, with ``panel``, a narrow dark glass vision panel."""
@@ -162,6 +246,7 @@ def wood_texture(rng: np.random.Generator, tone: int, h: int = 512, w: int = 224
     return _finish(img, rng, fine=0.02, scuffs=2)
 
 
+@remembered
 def plate_texture(number: int) -> np.ndarray:
     """A room-number plate: white digits on a dark grey plate."""
     img = np.full((48, 64, 3), 60, np.uint8)
@@ -169,6 +254,7 @@ def plate_texture(number: int) -> np.ndarray:
     return img
 
 
+@remembered
 def sign_texture() -> np.ndarray:
     """An exit sign: white letters on green."""
     img = np.zeros((64, 160, 3), np.uint8)
@@ -177,6 +263,7 @@ def sign_texture() -> np.ndarray:
     return img
 
 
+@remembered
 def board_texture(rng: np.random.Generator) -> np.ndarray:
     """A cork bulletin board with 4-9 papers pinned to it, each with lines of 'text'."""
     h, w = 256, 352
@@ -198,6 +285,7 @@ def board_texture(rng: np.random.Generator) -> np.ndarray:
     return _finish(img, rng, fine=0.015)
 
 
+@remembered
 def cabinet_texture(rng: np.random.Generator) -> np.ndarray:
     """A fire-extinguisher cabinet's front: a white frame, dark glass, the red extinguisher behind it."""
     h, w = 192, 112
@@ -209,6 +297,7 @@ def cabinet_texture(rng: np.random.Generator) -> np.ndarray:
     return _finish(img, rng, fine=0.015)
 
 
+@remembered
 def locker_texture(rng: np.random.Generator, colour: int) -> np.ndarray:
     """A locker door: painted steel with louvres at its top and foot and a handle."""
     base = np.array(((0.30, 0.42, 0.62), (0.55, 0.57, 0.58), (0.62, 0.25, 0.18))[colour % 3], np.float32)
@@ -222,6 +311,7 @@ def locker_texture(rng: np.random.Generator, colour: int) -> np.ndarray:
     return _finish(img, rng, fine=0.02, scuffs=1)
 
 
+@remembered
 def vent_texture() -> np.ndarray:
     """A square ceiling diffuser: concentric slots."""
     img = np.full((96, 96, 3), 205, np.uint8)
@@ -230,6 +320,7 @@ def vent_texture() -> np.ndarray:
     return img
 
 
+@remembered
 def troffer_texture() -> np.ndarray:
     """A fluorescent troffer seen from below: a bright diffuser in a grey frame, crossed by
     louvres (the lamp's colour and brightness come from its material and the day)."""
@@ -241,6 +332,7 @@ def troffer_texture() -> np.ndarray:
     return img
 
 
+@remembered
 def add_grain(
     img: np.ndarray, rng: np.random.Generator, amp: float = 0.08, chroma: float = 0.03, flecks: float = 0.04
 ) -> np.ndarray:
@@ -271,6 +363,7 @@ def _fold(a: np.ndarray, pad: int) -> np.ndarray:
     return out
 
 
+@remembered
 def add_wear(img: np.ndarray, rng: np.random.Generator, scuffs: int = 40, stains: int = 6) -> np.ndarray:
     """Scuffs and stains: ``scuffs`` short dark strokes near the horizontal (shoe, cart and chair
     marks, 4-40 texels long, 1-2 wide) and ``stains`` soft blotches tinted brown or grey (spills,

@@ -289,10 +289,14 @@ def get_world(
 
 
 def clear_world_cache() -> int:
-    """Forget the storeys :func:`get_world` built (a long-lived process rendering many buildings,
-    such as a sweep's worker, would otherwise keep every one); returns how many there were."""
+    """Forget the storeys :func:`get_world` built and the textures they were drawn with (a long-lived
+    process rendering many buildings, such as a sweep's worker, would otherwise keep every one);
+    returns how many storeys there were."""
+    from ..build.textures import forget_textures
+
     n = len(_WORLD_CACHE)
     _WORLD_CACHE.clear()
+    forget_textures()
     return n
 
 

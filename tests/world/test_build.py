@@ -152,6 +152,31 @@ def test_world_cache_can_be_cleared():
     assert get_world("procedural-3") is not w
 
 
+def test_a_texture_made_again_is_a_copy_and_leaves_the_generator_as_making_it_would(monkeypatch):
+    """Textures are kept per process (a world built again draws none): a later call with the same
+    arguments and generator state gets the first call's texture, and its generator ends where the
+    first call's did, so everything drawn after it is the same too."""
+    from sim_worlds.build import textures as T
+    from sim_worlds.plan.presets import BLUE
+
+    T.forget_textures()
+    first_rng, again_rng = np.random.default_rng(5), np.random.default_rng(5)
+    first, metres = T.wall_texture(BLUE, first_rng)
+    ref = T.wall_texture.__wrapped__(BLUE, np.random.default_rng(5))[0]  # drawn afresh
+    first[:] = 0  # the caller's copy: the kept texture is not touched
+    again, again_metres = T.wall_texture(BLUE, again_rng)
+    assert np.array_equal(again, ref) and again_metres == metres
+    assert first_rng.random() == again_rng.random()  # the generators stand at the same state
+    other = T.wall_texture(BLUE, np.random.default_rng(6))[0]  # another state: another texture
+    assert not np.array_equal(other, ref)
+    worn = T.add_wear(again, np.random.default_rng(1))
+    assert np.array_equal(worn, T.add_wear.__wrapped__(again, np.random.default_rng(1)))
+    monkeypatch.setattr(T, "CACHE_BYTES", 2 * ref.nbytes)  # bounded: the least recently used go
+    for seed in range(5):
+        T.wall_texture(BLUE, np.random.default_rng(100 + seed))
+    assert len(T._CACHE) == 2 and T.forget_textures() == 2
+
+
 @pytest.mark.parametrize("world", ["thesis_floor3", "thesis_floor2", "other_building"])
 def test_floor_mirrors_on_every_storey(world):
     """The floor is a mirror on every storey: turning its reflectance off changes floor pixels."""
