@@ -49,7 +49,7 @@ def _recall(exact, fast, frames) -> str:
     rows finds, and how far off it is when it does not."""
     import hdloc
 
-    mem = fast.memory
+    mem = fast.patches_
     same_rows = hdloc.memory.PatchMemory(mem.radius, mem.config)._set(
         mem.indptr_, mem.indices_, mem.values_, mem.n_features_, mem.frame_of_
     )
@@ -62,7 +62,7 @@ def _recall(exact, fast, frames) -> str:
     side = lambda a: np.mean(np.concatenate([((g[1] > thr) != (r[1] > thr)).ravel() for g, r in zip(a, ref)]))  # noqa: E731
     rechecked = np.mean(np.concatenate([(p[1] > thr).ravel() for p in plain]))
     return (
-        f"index: {len(mem)} rows ({len(exact.memory)} exact), the exact nearest row for {same:.3f} of the patches; "
+        f"index: {len(mem)} rows ({len(exact.patches_)} exact), the exact nearest row for {same:.3f} of the patches; "
         f"distance excess mean {excess.mean():.4f}, 99th percentile {np.quantile(excess, 0.99):.3f}; "
         f"{side(got):.4f} of the cells on the other side of the novelty threshold ({side(plain):.4f} without the "
         f"exact search beyond it, which searched {rechecked:.3f} of the patches exactly)"

@@ -3,11 +3,15 @@
 import contextlib
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hdloc.cli import main
+
+#: the Gardens Point traversals kept for tests (tests/data/gardens_point)
+GARDENS = Path(__file__).parent / "data" / "gardens_point"
 
 
 @pytest.fixture(scope="module")
@@ -342,18 +346,32 @@ def test_force_never_deletes_what_hdloc_did_not_write(tours, tmp_path, capsys):
     assert (rep / "mine.txt").read_text() == "keep me" and (rep / "metrics.json").exists()
 
 
-def test_correspondence_evaluation_on_a_real_pair(tmp_path, capsys):
-    """``hdloc train REF`` on a folder of images, then ``hdloc evaluate --reference``: every method
-    on the same frames, figures in metrics.json, the best named; then with labels.csv."""
-    import pathlib
+@pytest.fixture(scope="module")
+def gardens_model(tmp_path_factory):
+    """``hdloc train`` on a folder of Gardens Point images (day_left), trained once for the module."""
+    root = tmp_path_factory.mktemp("gardens")
+    assert main(["train", str(GARDENS / "day_left"), "--out", str(root / "m.npz")]) == 0
+    return root / "m.npz"
+
+
+def _gardens_pair(tmp_path, frames: int | None = None):
+    """Copies of day_left (the reference) and day_right (the query) — their first ``frames`` images
+    when given — for a test to write into."""
     import shutil
 
-    gp = pathlib.Path(__file__).parent / "data" / "gardens_point"
-    ref, query = tmp_path / "ref", tmp_path / "query"
-    shutil.copytree(gp / "day_left", ref)
-    shutil.copytree(gp / "day_right", query)
-    model = tmp_path / "m.npz"
-    assert main(["train", str(ref), "--out", str(model)]) == 0
+    pair = tmp_path / "ref", tmp_path / "query"
+    for name, folder in zip(("day_left", "day_right"), pair):
+        folder.mkdir()
+        for p in sorted((GARDENS / name).glob("*.jpg"))[:frames]:
+            shutil.copy(p, folder / p.name)
+    return pair
+
+
+def test_correspondence_evaluation_on_a_real_pair(tmp_path, capsys, gardens_model):
+    """``hdloc train REF`` on a folder of images, then ``hdloc evaluate --reference``: every method
+    on the same frames, figures in metrics.json, the best named; then with labels.csv."""
+    ref, query = _gardens_pair(tmp_path)
+    model = gardens_model
     rep = tmp_path / "rep"
     args = ["evaluate", "--model", str(model), str(query), "--reference", str(ref), "--tolerance", "3"]
     assert main(args + ["--report", str(rep)]) == 0
@@ -404,21 +422,16 @@ def test_experiment_details_reach_every_tour(tmp_path):
     assert ExperimentConfig().details is True
 
 
-def test_correspondence_says_when_a_score_means_little(tmp_path, capsys):
+def test_correspondence_says_when_a_score_means_little(tmp_path, capsys, gardens_model):
     """#41's silent wrong results: a one-image reference or a tolerance as long as the reference
     gave recall@1 1.000 without a word; labels.csv files a spreadsheet writes, or gets wrong."""
-    import pathlib
     import shutil
 
-    gp = pathlib.Path(__file__).parent / "data" / "gardens_point"
-    ref, query, one = tmp_path / "ref", tmp_path / "query", tmp_path / "one"
-    shutil.copytree(gp / "day_left", ref)
-    shutil.copytree(gp / "day_right", query)
+    (ref, query), one = _gardens_pair(tmp_path, frames=20), tmp_path / "one"  # 20 frames say it all
     one.mkdir()
     first = sorted(ref.glob("*.jpg"))[0]
     shutil.copy(first, one / first.name)
-    model = tmp_path / "m.npz"
-    assert main(["train", str(ref), "--out", str(model)]) == 0
+    model = gardens_model
     capsys.readouterr()
     rep = tmp_path / "rep"
     assert main(["evaluate", "--model", str(model), str(query), "--reference", str(one), "--report", str(rep)]) == 0
@@ -437,7 +450,7 @@ def test_correspondence_says_when_a_score_means_little(tmp_path, capsys):
 
     names = {d: sorted(p.name for p in d.glob("*.jpg")) for d in (ref, query)}
     for d in (ref, query):
-        labels(d, [(n, "a" if k < 20 else "b") for k, n in enumerate(names[d])], bom=True)
+        labels(d, [(n, "a" if k < 10 else "b") for k, n in enumerate(names[d])], bom=True)
     assert (
         main(["evaluate", "--model", str(model), str(query), "--reference", str(ref)]) == 0
     )  # a byte-order mark is fine

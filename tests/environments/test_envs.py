@@ -115,6 +115,7 @@ def test_pickle_round_trip():
     np.testing.assert_array_equal(nav.step(0)[0]["frame"], nav2.step(0)[0]["frame"])
 
 
+@pytest.mark.slow  # two spawned processes, each importing and building the world: the sync case runs by default
 def test_async_vector_env_two_steps():
     venv = gym.make_vec(
         "hdloc/CorridorTour-v0",
