@@ -200,6 +200,17 @@ CASES = {
     "train missing tour": (lambda sb: ["train", f"{sb}/nope", "--out", f"{sb}/m2.npz"], 2, "no tour"),
     "train --out is a directory": (lambda sb: ["train", f"{sb}/tour", "--out", str(sb)], 2, "is a directory"),
     "train --out exists": (lambda sb: ["train", f"{sb}/tour", "--out", f"{sb}/{M}"], 2, "exists"),
+    # refused before the training, naming the user's path (the temporary file's name was in the message)
+    "train --out under a file": (
+        lambda sb: ["train", f"{sb}/tour", "--out", f"{sb}/{M}/m2.npz"],
+        2,
+        "is a file, not a folder",
+    ),
+    "evaluate --report where no file can be made": (  # /proc takes no new files, even from root
+        lambda sb: ["evaluate", "--model", f"{sb}/{M}", f"{sb}/tour", "--report", "/proc/hdloc-report"],
+        2,
+        "cannot write /proc/hdloc-report",
+    ),
     "train negative seed": (
         lambda sb: ["train", f"{sb}/tour", "--out", f"{sb}/m2.npz", "--seed", "-1"],
         2,
@@ -465,6 +476,8 @@ THROUGH_THE_COMMAND = (
     "evaluate negative tolerance",
     "experiment --workers 0",
     "recognize --out exists",
+    "train --out under a file",
+    "evaluate --report where no file can be made",
     "novelty --report is --save-monitor",
     "novelty --save-monitor onto the user's folder",
 )

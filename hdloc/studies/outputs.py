@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +37,10 @@ class OutputDir:
         self._files: set[str] = set()
 
     def check(self) -> None:
-        """Refuse now, before any work, what :meth:`prepare` would refuse."""
+        """Refuse now, before any work, what :meth:`prepare` would refuse, and a folder that cannot
+        be made or written."""
         self._to_remove()
+        check_writable_folder(self.path, self.path)
 
     def _to_remove(self) -> list[Path]:
         p = self.path
@@ -154,6 +157,23 @@ def check_new_file(path: str | os.PathLike | None, force: bool) -> None:
         raise InputError(f"{p} is a directory; name a file")
     if p.exists() and not force:
         raise InputError(f"{p} exists; pass --force to overwrite it")
+    check_writable_folder(p.parent, p)
+
+
+def check_writable_folder(folder: Path, path: Path) -> None:
+    """Refuse, before any work, an output whose folder cannot be made or written: its nearest existing
+    ancestor is a file, or a folder that refuses a new file (tried with a file of our own, removed)."""
+    have = Path(folder).absolute()
+    while not have.exists() and have != have.parent:
+        have = have.parent
+    if not have.is_dir():
+        raise InputError(f"cannot write {path}: {have} is a file, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=have, prefix=".hdloc-probe-")
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {have} refuses new files ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def write_json(path: Path, data) -> None:
