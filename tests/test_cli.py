@@ -112,7 +112,8 @@ def test_experiment_small(tmp_path, capsys):
     rng = np.random.default_rng(0)
     for i in range(5):  # "footage" of another size: scaled to the tour's width, its aspect kept
         cv2.imwrite(str(real / f"{i}.png"), rng.integers(0, 256, (90, 160, 3), dtype=np.uint8))
-    args = ["experiment", "--frames", "60", "--width", "96", "--height", "64", "--out", str(out)]
+    # in this process (a spawned pool imports everything again; tests/test_slow.py runs the pool)
+    args = ["experiment", "--frames", "60", "--width", "96", "--height", "64", "--workers", "1", "--out", str(out)]
     assert main([*args, "--real", str(real)]) == 0
     text = capsys.readouterr().out
     assert "Table 4-3" in text and "SeqSLAM" in text

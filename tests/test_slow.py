@@ -57,3 +57,18 @@ def test_sb3_agent_on_wrapped_nav():
     obs, _ = env.reset(seed=1)
     action, _ = agent.predict(obs, deterministic=True)
     assert env.action_space.contains(int(action))
+
+
+def test_the_main_job_renders_its_tours_in_spawned_processes(tmp_path):
+    """``render_tours`` with two workers (the main job's default; the default suite runs the job in one
+    process): spawned processes write the same tours as the calling process does."""
+    import numpy as np
+
+    from hdloc.studies.experiment import render_tours
+    from sim_worlds import read_tour
+
+    specs = [TourSpec(frames=4, width=64, height=48, seed=s, day=d) for s, d in ((1, "sunny"), (2, "cloudy"))]
+    pooled = render_tours([(s, tmp_path / f"p{k}") for k, s in enumerate(specs)], workers=2)
+    alone = render_tours([(s, tmp_path / f"a{k}") for k, s in enumerate(specs)], workers=1)
+    for p, a in zip(pooled, alone):
+        assert all(np.array_equal(x, y) for x, y in zip(read_tour(p).frames(), read_tour(a).frames()))
