@@ -12,8 +12,9 @@ The observation variants, each with the same policy family (Stable-Baselines3 PP
 ``MultiInputPolicy``) and budget:
 
 - ``pixels``: the frame and the goal;
-- ``cues``: the wrapper's compact cues (``envs.LocationObservation``: the place memory's region and
-  confidence, the thesis's ``A_j`` and region) and the goal, without pixels;
+- ``cues``: the wrapper's compact cues (``envs.LocationObservation``: the place memory's region,
+  confidence and the pose of the matched remembered frame, the thesis's ``A_j`` and region) and the
+  goal, without pixels;
 - ``both``: the frame, the cues and the goal;
 - ``truth``: the true pose and hallway and the goal (an upper bound);
 - ``random``: a uniformly random policy (no learning).
@@ -45,7 +46,7 @@ ENV_KW = dict(
     width=64, height=48, quality="rl", step_m=1.0, turn_deg=30.0, max_steps=200, reward="progress", ahead=True
 )
 GOAL_WITHIN = [20.0]  # metres through free space from start to goal (--goal-within)
-CUE_KEYS = ("place_region", "place_confidence", "distances", "region")
+CUE_KEYS = ("place_region", "place_confidence", "place_pose", "distances", "region")
 EVAL_SEED = 1_000_000  # held-out start poses: training episodes draw their resets from the env's own stream
 FIELDS = ["variant", "seed", "steps", "day", "success", "steps_to_goal", "episodes", "train_s"]
 
@@ -65,6 +66,9 @@ def _scaled(env):
             if "pose" in sp:
                 self._lo, self._hi = sp["pose"].low[:2], sp["pose"].high[:2]
                 sp["pose"] = spaces.Box(-1.0, 1.0, (4,), np.float32)
+            if "place_pose" in sp:  # the matched remembered frame's x, y over the remembered tour's extent
+                self._plo, self._phi = sp["place_pose"].low[:2], sp["place_pose"].high[:2]
+                sp["place_pose"] = spaces.Box(-1.0, 1.0, (4,), np.float32)
             if "ahead" in sp:
                 sp["ahead"] = spaces.Box(0.0, 1.0, (1,), np.float32)
             self.observation_space = spaces.Dict(sp)
@@ -75,6 +79,11 @@ def _scaled(env):
                 x, y, yaw = obs["pose"]
                 xy = np.clip(2 * (np.array([x, y]) - self._lo) / (self._hi - self._lo) - 1, -1, 1)
                 obs["pose"] = np.array([*xy, np.cos(yaw), np.sin(yaw)], np.float32)
+            if "place_pose" in obs:
+                x, y, c, s = obs["place_pose"]
+                span = np.maximum(self._phi - self._plo, 1e-6)
+                xy = np.clip(2 * (np.array([x, y]) - self._plo) / span - 1, -1, 1)
+                obs["place_pose"] = np.array([*xy, c, s], np.float32)
             if "ahead" in obs:
                 obs["ahead"] = (obs["ahead"] / navigation.AHEAD_M).astype(np.float32)
             return obs

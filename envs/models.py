@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 
 import hdloc
 from hdloc.errors import InputError, InputTypeError
@@ -18,7 +19,7 @@ from sim_worlds import TourGenerator, TourSpec
 __all__ = ["fit_location_model", "model_cache_dir"]
 
 #: bump when what is trained for a spec changes, so cached models of the old recipe are not reused
-RECIPE = 1
+RECIPE = 2  # 2: the place memory remembers the scripted tour's poses
 
 
 def model_cache_dir() -> Path:
@@ -77,7 +78,8 @@ def fit_location_model(
     return model
 
 
-def _frames(spec: TourSpec, progress: bool) -> list:
+def _frames(spec: TourSpec, progress: bool) -> tuple[list, np.ndarray]:
+    """The tour's frames and where each was taken: (x, y, yaw) rows."""
     gen = TourGenerator(spec)
     try:
         steps = range(len(gen))
@@ -85,16 +87,18 @@ def _frames(spec: TourSpec, progress: bool) -> list:
             from tqdm.auto import tqdm
 
             steps = tqdm(steps, desc=f"rendering tour {spec.seed}", unit="frame")
-        return [gen.render(i, False)[0] for i in steps]
+        frames = [gen.render(i, False)[0] for i in steps]
+        p = gen.poses
+        return frames, np.stack([p.x, p.y, p.yaw], 1)[: len(frames)]
     finally:
         gen.close()
 
 
 def _train(spec: TourSpec, tours: int, seed: int, progress: bool) -> hdloc.LocationModel:
-    first = _frames(dataclasses.replace(spec, seed=seed), progress)
+    first, poses = _frames(dataclasses.replace(spec, seed=seed), progress)
     cfg = hdloc.LocationConfig.for_tour(len(first), spec.width, spec.height)
     model = hdloc.train_location_model(first, cfg, seed=seed, progress=progress)
-    model.fit_places(first)
+    model.fit_places(first, poses=poses)  # the place memory knows where each frame was taken
     for k in range(1, tours):
-        model.update(_frames(dataclasses.replace(spec, seed=seed + k), progress), progress=progress)
+        model.update(_frames(dataclasses.replace(spec, seed=seed + k), progress)[0], progress=progress)
     return model

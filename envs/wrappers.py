@@ -62,6 +62,10 @@ class LocationObservation(gym.ObservationWrapper):
     - ``frame`` — the frame itself, when ``include_frame=True``;
     - ``reflections`` — fraction of cells judged reflections of distant lights, when
       ``reflections=True`` (those cells are then left out of ``distances`` and the region);
+    - with the model's place memory (``LocationModel.fit_places``): ``place_region`` (the region of
+      the matched remembered frame) and ``place_confidence``; when that memory remembers poses
+      (``envs.fit_location_model``'s does), ``place_pose`` — where the matched frame was taken:
+      x, y (metres) and the cosine and sine of its heading;
     - with ``novelty`` (an :class:`hdloc.NoveltyMonitor` for frames of this size): ``place_distance``
       (L1 to the nearest remembered frame, 0–2), ``novel_region`` (1 while the monitor has a novel
       region open) and ``novel_objects`` (the fraction of cells in novel objects it reports) — cues
@@ -98,6 +102,8 @@ class LocationObservation(gym.ObservationWrapper):
             _check_monitor(novelty, model, h, w)
         self._cells = float(np.prod(model.config.features.grid_shape(h, w)))
         self.places = getattr(model, "places_", None)  # recognition by remembered frames (LocationModel.fit_places)
+        poses = None if self.places is None else getattr(self.places, "poses_", None)
+        self._poses = None if poses is None or poses.shape[1] < 3 or np.isnan(poses).all() else poses
         self.observation_space = self._spaces(env, frame_space)
         self._stream = model.stream(reflections=self.reflections, frames_per_metre=frames_per_metre)
         # "novel region": the best A_j over the model's region threshold for novel_frames frames in a row
@@ -131,9 +137,23 @@ class LocationObservation(gym.ObservationWrapper):
         if self.places is not None:
             sp["place_region"] = spaces.Discrete(int(self.places.labels_.max()) + 1)
             sp["place_confidence"] = spaces.Box(0.0, 1.0, (1,), np.float32)
+            if self._poses is not None:  # where the matched remembered frame was taken: x, y, cos, sin of yaw
+                lo, hi = np.nanmin(self._poses[:, :2], 0), np.nanmax(self._poses[:, :2], 0)
+                sp["place_pose"] = spaces.Box(
+                    np.r_[lo, -1.0, -1.0].astype(np.float32), np.r_[hi, 1.0, 1.0].astype(np.float32), (4,), np.float32
+                )
         if isinstance(env.observation_space, spaces.Dict):
             sp.update({k: s for k, s in env.observation_space.spaces.items() if k != "frame"})
         return spaces.Dict(sp)
+
+    def _place_pose(self, frame: int) -> np.ndarray:
+        """The matched remembered frame's pose as x, y, cos and sin of its heading (a frame of a tour
+        remembered without poses: the space's centre, facing nowhere)."""
+        x, y, yaw = self._poses[frame, :3]
+        space = self.observation_space["place_pose"]
+        if not np.isfinite([x, y, yaw]).all():
+            return ((space.low + space.high) / 2).astype(np.float32) * np.array([1, 1, 0, 0], np.float32)
+        return np.clip(np.array([x, y, np.cos(yaw), np.sin(yaw)], np.float32), space.low, space.high)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._stream.reset()
@@ -166,6 +186,8 @@ class LocationObservation(gym.ObservationWrapper):
         if self.places is not None:
             out["place_region"] = int(res.place.label)
             out["place_confidence"] = np.array([min(max(res.place.confidence, 0.0), 1.0)], np.float32)
+            if self._poses is not None:
+                out["place_pose"] = self._place_pose(res.place.frame)
         if self.novelty is not None:
             s = self.novelty.step(frame)
             out["place_distance"] = np.array([min(max(s.match.distance, 0.0), 2.0)], np.float32)

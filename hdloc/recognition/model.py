@@ -144,18 +144,23 @@ class LocationModel:
         """First frame of every region in the first training tour (0, then the borders)."""
         return np.concatenate([[0], self.borders_])
 
-    def fit_places(self, frames: Iterable[np.ndarray], config=None, progress: bool = False) -> LocationModel:
+    def fit_places(
+        self, frames: Iterable[np.ndarray], config=None, progress: bool = False, poses: np.ndarray | None = None
+    ) -> LocationModel:
         """Remember the first training tour's frames (``frames``, the same tour) in a
         :class:`~hdloc.PlaceRecognizer` labelled by this model's regions: ``places_``. It is saved
         with the model, updated by :meth:`update`, and streamed by :meth:`stream` beside ``A_j``
-        (``Recognition.place``). Returns ``self``."""
+        (``Recognition.place``); ``poses``: where each frame was taken (``places_.poses_``). Returns
+        ``self``."""
         from .places import PlaceRecognizer
 
         check_is_fitted(self)
         frames = list(frames) if not isinstance(frames, list) else frames
         if frames:  # the place memory answers for this model's frames; it holds the others to frames[0]'s size
             check_frame_size(check_frame(frames[0], "frames[0]").shape, self.frame_shape_, "frames[0]")
-        self.places_ = PlaceRecognizer(config).fit(frames, list(self.training_regions(len(frames))), progress)
+        self.places_ = PlaceRecognizer(config).fit(
+            frames, list(self.training_regions(len(frames))), progress, poses=poses
+        )
         return self
 
     def with_config(self, config: LocationConfig) -> LocationModel:

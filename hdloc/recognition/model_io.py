@@ -133,12 +133,12 @@ def read_model(path: str | os.PathLike) -> tuple[LocationConfig, ModelState, obj
     """The config, the state and the place memory (or ``None``) of a model file written by
     :meth:`LocationModel.save`; says clearly what is wrong with a bad file."""
     from .places import ARRAYS as PLACE_ARRAYS
+    from .places import OPTIONAL as PLACE_OPTIONAL
     from .places import from_arrays
 
     optional = tuple("places_" + k for k in PLACE_ARRAYS)
-    a, meta = load_npz(
-        path, ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional + ("frame_region",)
-    )
+    extra = ("frame_region", *("places_" + k for k in PLACE_OPTIONAL))
+    a, meta = load_npz(path, ARRAYS, "model", "hdloc-location-model", FORMAT_VERSION, optional=optional + extra)
     config, frame_shape, j, m = _header(path, meta)
     _check_arrays(path, a, j, m, config.features.n_features)
     try:

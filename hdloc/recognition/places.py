@@ -142,7 +142,9 @@ class PlaceRecognizer:
 
     Fitted attributes: ``labels_`` (N,) int codes, ``classes_`` (the labels the codes stand for, or
     None when they were ints), ``tour_`` (N,) (which tour each remembered frame came from),
-    ``tour_frame_`` (N,), ``n_tours_``, ``frame_shape_``.
+    ``tour_frame_`` (N,), ``n_tours_``, ``frame_shape_``, and ``poses_`` (N, k) float: where each
+    remembered frame was taken when ``poses`` were given (e.g. x, y and heading; NaN for a tour given
+    without), else None — a match then says where the robot is, not only which place.
     """
 
     _fitted_attribute = "labels_"  # None until fit: check_is_fitted reads it
@@ -172,19 +174,32 @@ class PlaceRecognizer:
             check_frame_size(frame.shape, shape, against="the PlaceRecognizer remembers")
         return describe_place(frame, self.config, self._cells, checked=True)
 
-    def fit(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
-        """Remember one tour (forgetting any earlier). Returns ``self``."""
+    def fit(
+        self,
+        frames: Iterable[np.ndarray],
+        labels: Sequence[int] | None = None,
+        progress: bool = False,
+        poses: np.ndarray | None = None,
+    ):
+        """Remember one tour (forgetting any earlier); ``poses``: one row per frame (``poses_``).
+        Returns ``self``."""
         self.labels_ = None
         self.frame_shape_ = None
         self._descs: list[PlaceDescriptor] = []
-        self._add(frames, labels, progress, first=True)
+        self._add(frames, labels, progress, first=True, poses=poses)
         return self
 
-    def update(self, frames: Iterable[np.ndarray], labels: Sequence[int] | None = None, progress: bool = False):
+    def update(
+        self,
+        frames: Iterable[np.ndarray],
+        labels: Sequence[int] | None = None,
+        progress: bool = False,
+        poses: np.ndarray | None = None,
+    ):
         """Remember a further tour. Without ``labels`` each frame takes the label it is recognised
         as (by the filter over the tour). Returns ``self``."""
         check_is_fitted(self)
-        self._add(frames, labels, progress, first=False)
+        self._add(frames, labels, progress, first=False, poses=poses)
         return self
 
     @property
@@ -194,34 +209,41 @@ class PlaceRecognizer:
         return tuple(self._descs)
 
     def fit_features(
-        self, descs: Sequence[PlaceDescriptor], frame_shape: tuple[int, int], labels: Sequence[int] | None = None
+        self,
+        descs: Sequence[PlaceDescriptor],
+        frame_shape: tuple[int, int],
+        labels: Sequence[int] | None = None,
+        poses: np.ndarray | None = None,
     ):
         """:meth:`fit` with a tour's descriptors (from :meth:`describe` of a recogniser with the same
         config) and its frames' (height, width). Returns ``self``."""
         self.labels_ = None
         self._descs = []
         self.frame_shape_ = tuple(int(v) for v in frame_shape)
-        self._add_descs(list(descs), labels, first=True)
+        self._add_descs(list(descs), labels, first=True, poses=poses)
         return self
 
-    def update_features(self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None):
+    def update_features(
+        self, descs: Sequence[PlaceDescriptor], labels: Sequence[int] | None = None, poses: np.ndarray | None = None
+    ):
         """:meth:`update` with the tour's descriptors (from :meth:`describe`). Returns ``self``."""
         check_is_fitted(self)
-        self._add_descs(list(descs), labels, first=False)
+        self._add_descs(list(descs), labels, first=False, poses=poses)
         return self
 
-    def _add(self, frames, labels, progress: bool, first: bool) -> None:
+    def _add(self, frames, labels, progress: bool, first: bool, poses=None) -> None:
         descs = []
         for f in _progress(frames, progress, "remember places"):
             d = self.describe(f)  # checks the frame, and its size against the first frame's
             if self.frame_shape_ is None:
                 self.frame_shape_ = tuple(f.shape[:2])
             descs.append(d)
-        self._add_descs(descs, labels, first)
+        self._add_descs(descs, labels, first, poses)
 
-    def _add_descs(self, descs: list, labels, first: bool) -> None:
+    def _add_descs(self, descs: list, labels, first: bool, poses=None) -> None:
         if not descs:
             raise InputError("PlaceRecognizer: the tour has no frames")
+        poses = self._tour_poses(poses, len(descs), first)
         if first:
             self.classes_ = None
         if labels is None:
@@ -236,9 +258,29 @@ class PlaceRecognizer:
         self.tour_ = new_tour if first else np.concatenate([self.tour_, new_tour])
         tf = np.arange(len(descs), dtype=np.int64)
         self.tour_frame_ = tf if first else np.concatenate([self.tour_frame_, tf])
+        self.poses_ = poses if first or poses is None else np.concatenate([self.poses_, poses])
         self.n_tours_ = tour + 1
         self._index(n_prev)
         self.reset()
+
+    def _tour_poses(self, poses, n: int, first: bool) -> np.ndarray | None:
+        """A tour's poses as (n, k) float64 — NaN rows for a tour without, once the memory has poses;
+        the earlier tours' rows NaN when a later tour brings the first (checked before anything changes)."""
+        have = None if first else getattr(self, "poses_", None)
+        if poses is None:
+            return None if have is None else np.full((n, have.shape[1]), np.nan)
+        try:
+            poses = np.asarray(poses, np.float64)
+        except (TypeError, ValueError):
+            raise InputTypeError("poses must be numbers, one row per frame") from None
+        poses = poses.reshape(n, -1) if poses.ndim == 1 and poses.size == n else poses
+        if poses.ndim != 2 or poses.shape[0] != n or poses.shape[1] < 1:
+            raise InputError(f"poses must hold one row per frame ({n}); got shape {poses.shape}")
+        if have is not None and have.shape[1] != poses.shape[1]:
+            raise InputError(f"poses must have the remembered tours' {have.shape[1]} columns; got {poses.shape[1]}")
+        if not first and have is None:
+            self.poses_ = np.full((len(self.labels_), poses.shape[1]), np.nan)
+        return poses
 
     def _index(self, n_prev: int) -> None:
         """(Re)build the inverted index of the remembered descriptors."""
@@ -402,6 +444,8 @@ class PlaceRecognizer:
             tour_frame=self.tour_frame_,
             meta_json=np.frombuffer(json.dumps(meta).encode(), np.uint8),
         )
+        if getattr(self, "poses_", None) is not None:
+            arrays["poses"] = self.poses_
         return {prefix + k: v for k, v in arrays.items()}
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -414,7 +458,7 @@ class PlaceRecognizer:
     @classmethod
     def load(cls, path: str | os.PathLike) -> PlaceRecognizer:
         """A recogniser written by :meth:`save` (checked; a bad file raises ``ModelFormatError``)."""
-        arrays, meta = load_npz(path, ARRAYS, "place memory", "hdloc-places", FORMAT_VERSION)
+        arrays, meta = load_npz(path, ARRAYS, "place memory", "hdloc-places", FORMAT_VERSION, optional=OPTIONAL)
         return from_arrays(arrays, meta, path)
 
     def __repr__(self) -> str:
@@ -424,6 +468,7 @@ class PlaceRecognizer:
 
 
 ARRAYS = ("indptr", "indices", "values", "grey", "saturation", "labels", "tour", "tour_frame", "meta_json")
+OPTIONAL = ("poses",)  # arrays a place memory has only when it was given them
 
 
 def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecognizer:
@@ -452,6 +497,10 @@ def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecogn
         rec.labels_ = a["labels"].astype(np.int64)
         rec.tour_ = a["tour"].astype(np.int64)
         rec.tour_frame_ = a["tour_frame"].astype(np.int64)
+        poses = arrays.get(prefix + "poses")
+        if poses is not None and (poses.ndim != 2 or poses.shape[0] != n or poses.dtype.kind != "f"):
+            raise InputError(f"poses must be a float array of one row per frame ({n}); got {poses.shape}")
+        rec.poses_ = None if poses is None else poses.astype(np.float64)
         rec.n_tours_ = int(meta["n_tours"])
         classes = meta.get("classes")
         if classes is not None and (not isinstance(classes, list) or len(classes) <= int(a["labels"].max(initial=-1))):

@@ -358,6 +358,12 @@ def test_fit_location_model_trains_once_then_loads(tmp_path):
     wrapped = LocationObservation(env, again)
     obs, _ = wrapped.reset(seed=0)
     assert wrapped.observation_space.contains(obs) and "place_region" in obs
+    # the place memory knows the scripted tour's poses: the observation says where the matched frame was taken
+    poses = again.places_.poses_
+    assert poses.shape == (len(model.frame_region_), 3) and np.isfinite(poses).all()
+    x, y, c, s_ = obs["place_pose"]  # one remembered frame's x, y and heading
+    assert np.min(np.hypot(poses[:, 0] - x, poses[:, 1] - y) + np.abs(np.cos(poses[:, 2]) - c)) < 1e-4
+    assert c * c + s_ * s_ == pytest.approx(1.0, abs=1e-5)
     other = envs.fit_location_model(CorridorTourEnv(**SMALL, quality="rl", day="cloudy"), cache=tmp_path)
     assert len(list(tmp_path.glob("*.npz"))) == 2 and other.info_ is not None
     with pytest.raises(hdloc.InputTypeError, match="environment id or a Gymnasium"):

@@ -184,6 +184,27 @@ def test_save_load_round_trip(tmp_path, rng):
         P.PlaceRecognizer.load(tmp_path / "bad.npz")
 
 
+def test_poses_are_remembered_per_frame_saved_and_checked(tmp_path, rng):
+    """Where each remembered frame was taken (``poses_``): kept beside its frame, NaN for a tour
+    given without, through saving; a match's frame finds its pose."""
+    route = _blocks(rng, 12)
+    poses = np.c_[np.arange(12.0), np.zeros(12), np.linspace(0, np.pi, 12)]
+    rec = P.PlaceRecognizer().fit(route, poses=poses)
+    assert rec.poses_.shape == (12, 3) and np.array_equal(rec.poses_, poses)
+    m = rec.match(_noisy(rng, route, 10.0))
+    assert np.mean([np.array_equal(rec.poses_[x.frame], poses[k]) for k, x in enumerate(m)]) >= 0.9
+    rec.update(_noisy(rng, route, 10.0))  # a tour without poses: NaN rows, the first tour's kept
+    assert rec.poses_.shape == (24, 3) and np.isnan(rec.poses_[12:]).all() and np.array_equal(rec.poses_[:12], poses)
+    back = P.PlaceRecognizer.load(rec.save(tmp_path / "p.npz"))
+    np.testing.assert_array_equal(back.poses_, rec.poses_)
+    assert P.PlaceRecognizer.load(P.PlaceRecognizer().fit(route).save(tmp_path / "q.npz")).poses_ is None
+    with pytest.raises(hdloc.InputError, match="one row per frame"):
+        P.PlaceRecognizer().fit(route, poses=poses[:5])
+    with pytest.raises(hdloc.InputError, match="3 columns"):
+        rec.update(route, poses=poses[:, :2])
+    assert len(rec.labels_) == 24  # the refused tour changed nothing
+
+
 def test_grey_footage_warns_and_still_matches(rng):
     route = [cv2.cvtColor(cv2.cvtColor(f, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB) for f in _blocks(rng, 20)]
     rec = P.PlaceRecognizer().fit(route)
@@ -263,6 +284,9 @@ def test_the_model_keeps_its_place_memory(world_model, tmp_path):
     assert np.mean([r.place.label == g for r, g in zip(rs, back.training_regions(len(frames)))]) >= 0.9
     back.update(frames[::-1])  # a tour the other way round joins the memory, labelled by its own decoding
     assert back.places_.n_tours_ == 2 and len(back.places_.labels_) == 2 * len(frames)
+    poses = np.c_[np.arange(len(frames), dtype=float), np.ones(len(frames)), np.zeros(len(frames))]
+    posed = hdloc.load_model(m.fit_places(frames, poses=poses).save(tmp_path / "m3.npz"))  # saved with the model
+    np.testing.assert_array_equal(posed.places_.poses_, poses)
 
 
 def test_fitting_from_descriptors_equals_fitting_from_frames(rng):
