@@ -85,6 +85,7 @@ class Builder:
         self.panels: list[tuple[str, np.ndarray, str, str]] = []  # kind, corners, owner, material
         self.n = 0
         self.lift_doors: list[tuple[int, np.ndarray, np.ndarray]] = []  # geom, closed position, slide when open
+        self.doors: list[list[int]] = []  # the fittings' doors: [leaf geom, handle geom] (World.set_doors)
         self.stair_doors: list[tuple[int, np.ndarray, np.ndarray]] = []  # this floor's stairwell doors
         self.planes: dict[str, WholePlane] = {}  # the floor and the ceiling
         vis = self.spec.visual
@@ -434,9 +435,15 @@ class Builder:
         geom per part."""
         parts, info = plan_details(layout, self.details_rng)
         add_materials(self, info)
+        if any(p.fixture == "door" for p in parts):
+            self.flat_material("doorway", (0.07, 0.07, 0.08, 1.0), specular=0.0, shininess=0.0)  # an open door
         for k, p in enumerate(parts):
             quat = wall_quat(p.normal) if p.normal is not None else None
             box = mujoco.mjtGeom.mjGEOM_BOX
+            if p.fixture == "door" and p.material.startswith("door_"):  # a leaf; its handle follows it
+                self.doors.append([self.n, -1])
+            elif p.fixture == "door" and self.doors and self.doors[-1][1] < 0:
+                self.doors[-1][1] = self.n
             self.geom("detail", f"detail{k}", box, p.half, p.pos, quat, self.materials[p.material], fixture=p.fixture)
         self.detail_parts = parts
 

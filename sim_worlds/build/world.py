@@ -107,8 +107,11 @@ class World:
         self.person_geoms = np.flatnonzero(person).astype(np.int64).reshape(-1, len(PERSON_PARTS))
         self.geom_person = person.astype(np.int64)  # the masks' label table: 1 where a geom is a person
         self._person_z = m.geom_pos[self.person_geoms, 2].copy()
-        self._people_hidden = np.zeros(m.ngeom, bool)
-        self._people_hidden[self.person_geoms.ravel()] = True  # until a tour places them
+        self._off_stage = np.zeros(m.ngeom, bool)  # geoms this tour does not show: its people, open doors' handles
+        self._off_stage[self.person_geoms.ravel()] = True  # until a tour places them
+        self.doors = np.array(builder.doors, np.int64).reshape(-1, 2)  # (leaf, handle) geoms of the fittings' doors
+        self._door_mat = m.geom_matid[self.doors[:, 0]].copy()
+        self.doors_open = np.zeros(len(self.doors), bool)
         self.people_owner: object = None  # whose people these are now (storeys are shared between tours)
         self.day: Day | None = None
         self.set_day("sunny")
@@ -232,7 +235,25 @@ class World:
         m.geom_pos[g, 2] = self._person_z
         self._geom_xy[g] = xy[:, None, :]
         self._footprints[g] = self._cell_rects(xy, xy, 2)[:, None, :]  # every part of a person: its cells
-        self._people_hidden[g] = ~shown[:, None]
+        self._off_stage[g] = ~shown[:, None]
+
+    @property
+    def n_doors(self) -> int:
+        """The fittings' doors, in the order :meth:`set_doors` takes them."""
+        return len(self.doors)
+
+    def set_doors(self, open_: np.ndarray) -> None:
+        """Open or shut the fittings' doors (one bool per door, in :attr:`n_doors` order): an open
+        door shows the dark room beyond its frame instead of its leaf, and no handle (the leaf swung
+        into the room); takes effect at the next :meth:`set_camera`. ``doors_open`` is what was set
+        (storeys are shared between tours: each tour sets its own)."""
+        open_ = np.asarray(open_, bool)
+        if open_.shape != (self.n_doors,):
+            raise SpecError(f"set_doors needs one bool per door ({self.n_doors}); got shape {open_.shape}")
+        if self.n_doors:
+            self.model.geom_matid[self.doors[:, 0]] = np.where(open_, self._mat["doorway"], self._door_mat)
+            self._off_stage[self.doors[:, 1]] = open_
+        self.doors_open = open_
 
     def set_rig(self, camera: CameraSpec) -> None:
         """Mount another robot's camera (height, pitch, field of view); takes effect at the next
@@ -316,7 +337,7 @@ class World:
             m.geom_group[:] = 0
             m.geom_group[self._plane_geoms] = 5
             m.geom_group[self._shown_planes] = 0
-            m.geom_group[self._people_hidden] = 5
+            m.geom_group[self._off_stage] = 5
             return
         d = self._geom_xy - (x, y)
         f = np.array([np.cos(yaw), np.sin(yaw)])
@@ -338,7 +359,7 @@ class World:
             any_seen(self._seen, self._footprints, which, self._in_sight)
             hidden[which] = ~self._in_sight[which]
         hidden[self._shown_planes] = False
-        hidden |= self._people_hidden
+        hidden |= self._off_stage
         m.geom_group[:] = np.where(hidden, 5, 0)
 
     def _sight(self, x: float, y: float, yaw: float, half: float) -> np.ndarray | None:

@@ -29,6 +29,8 @@ __all__ = [
     "CLUTTER_KINDS",
     "CLUTTER_ID0",
     "CLUTTER_PER_100M",
+    "DOORS_OPEN",
+    "open_doors",
 ]
 
 MAX_PEOPLE = 50
@@ -38,6 +40,7 @@ WALL_GAP = 0.35  # metres from a walker's centre to the wall, at the closest
 CLUTTER_KINDS = ("cart", "chair", "box", "bin")
 CLUTTER_ID0 = 1000  # clutter's object ids start here (novel objects a user places keep theirs)
 CLUTTER_PER_100M = 6.0  # things per 100 m of hallway
+DOORS_OPEN = 0.3  # the share of the fittings' doors a tour with clutter finds open
 
 #: a person's parts: (geom, half-sizes, height of its centre, which colour) — legs, body, head
 PERSON_PARTS = (
@@ -191,3 +194,9 @@ def clutter_placements(plan: FloorPlan, seed: int, is_free) -> tuple[ObjectPlace
             if is_free(float(p[0]), float(p[1]), 0.3):
                 out.append(ObjectPlacement(kind, float(p[0]), float(p[1]), yaw, object_id=CLUTTER_ID0 + len(out)))
     return tuple(out)
+
+
+def open_doors(n_doors: int, seed: int) -> np.ndarray:
+    """Which of a floor's ``n_doors`` doors a tour with clutter finds open (about :data:`DOORS_OPEN`
+    of them), drawn anew from ``seed``: one bool per door."""
+    return np.random.default_rng([int(seed), 0xD002]).random(int(n_doors)) < DOORS_OPEN

@@ -22,7 +22,7 @@ from ..errors import SpecError, TourFormatError
 from ..plan.days import get_day
 from ..plan.grid import GRID_HOP, GRID_PATCH
 from ..plan.objects import ObjectPlacement
-from ..plan.people import CLUTTER_ID0, MAX_PEOPLE, ROBOT_SPEED, Crowd, clutter_placements, walkers
+from ..plan.people import CLUTTER_ID0, MAX_PEOPLE, ROBOT_SPEED, Crowd, clutter_placements, open_doors, walkers
 from ..plan.presets import world_building, world_floor
 from ..render.camera import Camera, get_camera
 from ..render.renderer import FrameRenderer
@@ -80,7 +80,7 @@ class TourSpec:
     reverse: bool = False  # the route driven the other way round
     rig: str = "default"  # the robot's camera: height, pitch, field of view (sim_worlds.build.world.RIGS)
     people: int = 0  # people walking the hallways (sim_worlds.plan.people), in the masks as their own class
-    clutter: bool = False  # carts, chairs, boxes and bins against the walls, placed anew by each tour's seed
+    clutter: bool = False  # carts, chairs, boxes and bins against the walls, open doors: anew each tour's seed
 
     def __post_init__(self) -> None:
         building = world_building(self.world)
@@ -323,6 +323,11 @@ class TourGenerator:
         self.rig = get_rig(spec.rig)
         for w in self.storeys.values():
             w.set_rig(self.rig)
+        # with clutter, doors stand open or shut anew each tour; else every door is shut
+        self.doors_open = {
+            lv: open_doors(w.n_doors, spec.seed) if spec.clutter else np.zeros(w.n_doors, bool)
+            for lv, w in self.storeys.items()
+        }
         first = None if self.poses.level is None else int(self.poses.level[0])
         self.world = self.storeys[first]
         self._first = first
@@ -371,6 +376,8 @@ class TourGenerator:
             w.set_lamps(lamps_on(self.day, w.n_lamps, self.spec.seed, level, i))
         if len(self.crowd):
             self._place_people(w, i, x, y)
+        if w.doors_open is not self.doors_open[level]:
+            w.set_doors(self.doors_open[level])
         if p.lift is not None:
             w.set_lift(float(p.lift[i]))
             w.set_stairs(float(p.stairs[i]))
@@ -467,8 +474,10 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "hallways": [h.name for h in gen.world.plan.hallways],
         "materials": _materials(gen.world),
     }
-    if gen.clutter:  # where this tour's clutter stood (ids as in the object masks)
+    if gen.clutter:  # where this tour's clutter stood (ids as in the object masks), and which doors were open
         meta["clutter_objects"] = [_placement_json(o) for o in gen.clutter]
+    if gen.spec.clutter:
+        meta["doors_open"] = [int(k) for k in np.flatnonzero(gen.doors_open[gen._first])]
     if gen.building is not None:  # a building: every floor's hallways, and each floor's materials
         worlds = gen.storeys.values()
         meta["building"] = gen.building.name

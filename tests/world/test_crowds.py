@@ -94,6 +94,7 @@ def test_tour_command_with_people_and_clutter(tmp_path):
     meta = json.loads((out / "meta.json").read_text())
     assert meta["people"] == 30 and meta["clutter"] is True
     assert meta["clutter_objects"] and all(c["object_id"] >= CLUTTER_ID0 for c in meta["clutter_objects"])
+    assert isinstance(meta["doors_open"], list) and all(isinstance(k, int) for k in meta["doors_open"])
     t = read_tour(out)
     grid = t.masks()["person_grid"]
     assert grid.shape[0] == 30 and grid.any()
@@ -103,6 +104,31 @@ def test_tour_command_with_people_and_clutter(tmp_path):
     assert clutter_seen and min(clutter_seen) >= CLUTTER_ID0  # visible clutter is in the object masks
     assert sim_main([*args[:-3], "--people", "-1", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
     assert not (tmp_path / "bad").exists()
+
+
+def test_clutter_opens_a_share_of_the_doors_anew_each_tour():
+    """With clutter about a third of the fittings' doors stand open (a dark doorway in the frame,
+    no handle), drawn from the tour's seed; without it every door is shut — also on a world whose
+    doors something opened before (storeys are shared by the tours of a process)."""
+    from sim_worlds.plan.people import open_doors
+
+    spec = dict(SMALL, frames=180, seed=3)
+    plain = TourGenerator(TourSpec(**spec))
+    cluttered = TourGenerator(TourSpec(**spec, clutter=True))
+    n, opened = cluttered.world.n_doors, cluttered.doors_open[None]
+    assert n > 20 and 0.15 < opened.mean() < 0.45
+    assert np.array_equal(opened, open_doors(n, 3)) and not np.array_equal(opened, open_doors(n, 4))
+    w, k = plain.world, 172  # a frame with doors on both sides
+    assert not plain.doors_open[None].any()
+    before = plain.render(k, False)[0]
+    w.set_doors(np.ones(w.n_doors, bool))  # as another tour of this world might leave it
+    assert np.array_equal(plain.render(k, False)[0], before)  # the plain tour shuts its doors again
+    plain.doors_open[None] = np.ones(w.n_doors, bool)  # as a tour with every door open
+    opened_frame = plain.render(k, False)[0]
+    changed = np.abs(opened_frame.astype(int) - before.astype(int)).sum(2) > 30
+    assert changed.mean() > 0.05 and opened_frame[changed].mean() < before[changed].mean()  # dark doorways
+    assert (w.model.geom_group[w.doors[:, 1]] == 5).all()  # no handle drawn
+    assert (cluttered.render(k, False)[0] != before).any()
 
 
 def test_people_and_clutter_are_checked():
