@@ -25,11 +25,10 @@ from .tours.generator import (
     TourSpec,
     TourWriter,
     TruncatedVideoWarning,
-    clear_world_cache,
-    get_world,
     read_tour,
     write_tour,
 )
+from .tours.worlds import clear_world_cache, get_world
 
 #: the flat modules of earlier releases and where their contents live now; importing an old name
 #: fails with a message naming the new one (for one release)

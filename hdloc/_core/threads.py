@@ -27,10 +27,15 @@ def set_threads(n: int) -> int:
     the nearest-patch search; default 2, or 1 on a one-core machine); returns the previous number.
     Results do not depend on it. Public as ``hdloc.set_threads``."""
     global THREADS
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise InputError(f"threads must be an int >= 1; got {n!r}")
+    check_count(n)
     prev, THREADS = THREADS, n
     return prev
+
+
+def check_count(n) -> None:
+    """A number of threads: an int >= 1."""
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise InputError(f"threads must be an int >= 1; got {n!r}")
 
 
 def pool(workers: int) -> ThreadPoolExecutor:

@@ -55,8 +55,8 @@ class LocationModel:
     def __init__(self, config: LocationConfig | None = None, *, seed: int = 0, threads: int | None = None) -> None:
         if config is not None and not isinstance(config, LocationConfig):
             raise InputTypeError(f"config must be a LocationConfig or None; got {describe(config)}")
-        if threads is not None and (not isinstance(threads, int) or isinstance(threads, bool) or threads < 1):
-            raise InputError(f"threads must be an int >= 1 or None; got {threads!r}")
+        if threads is not None:
+            _threads.check_count(threads)
         self.config = config or LocationConfig()
         self.seed, self.threads = int(seed), threads  # threads None: hdloc.set_threads' number
         self._extractor = FeatureExtractor(self.config.features)
@@ -85,17 +85,6 @@ class LocationModel:
         threads = _threads.THREADS if self.threads is None else self.threads
         state, feats = learn_state(self.config, frames, self.seed, threads, progress, regions, segmenter)
         self._adopt(state)
-        if self.n_percepts < 3:
-            import warnings
-
-            from .places import GreyFootageWarning
-
-            warnings.warn(
-                f"the model learned only {self.n_percepts} percept(s) and {self.n_regions} region(s), too few to tell "
-                "places apart: are the frames grey or nearly uniform? The thesis's method tells places apart by colour",
-                GreyFootageWarning,
-                stacklevel=3,
-            )
         self.places_ = None  # a place memory of an earlier fit would be of other frames
         self.calibrate(feats, threads=threads)
         return self

@@ -3,6 +3,8 @@ regions, local models; or with given regions, or another segmentation method's p
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .._core.progress import progress as _progress
@@ -136,4 +138,13 @@ def learn_state(
         info,
         regions.frame_region,
     )
+    if len(percepts.means) < 3:
+        from .places import GreyFootageWarning
+
+        warnings.warn(
+            f"the model learned only {len(percepts.means)} percept(s) and {regions.n_regions} region(s), too few to "
+            "tell places apart: are the frames grey or nearly uniform? The thesis's method tells places by colour",
+            GreyFootageWarning,
+            stacklevel=4,  # the caller of LocationModel.fit (or of train_location_model)
+        )
     return state, feats

@@ -28,9 +28,10 @@ from ..render.camera import Camera, get_camera
 from ..render.renderer import FrameRenderer
 from .files import FORMAT_VERSION, Tour, TourWriter, TruncatedVideoWarning, read_tour
 from .truth import TRUTH_COLUMNS, truth_row
+from .worlds import get_world
 
 if TYPE_CHECKING:  # mujoco is imported only when a world is built: reading tours does not need it
-    from ..build.world import World
+    pass
 
 
 __all__ = [
@@ -46,8 +47,6 @@ __all__ = [
     "TruncatedVideoWarning",
 ]
 
-
-_WORLD_CACHE: dict = {}
 
 #: how a tour's masks are made: ``pixels`` from a segmentation of every pixel (and pixel masks for
 #: frames that show an object or a mirrored light); ``grid`` from one at the patch grid's
@@ -251,53 +250,6 @@ def _drive(spec: TourSpec, drive_ss: np.random.SeedSequence) -> Poses:
 
         return drive_building(building, spec.route, rng, cfg, lane=float(spec.lane))
     return drive(world_floor(spec.world), spec.route, rng, cfg, lane=float(spec.lane), reverse=spec.reverse)
-
-
-def get_world(
-    name: str,
-    world_seed: int = 0,
-    objects: tuple = (),
-    quality: str = "fast",
-    details: bool = False,
-    level: int | None = None,
-    people: int = 0,
-) -> World:
-    """Build each storey once per (world, seed, objects, quality, details, level, people) in a process;
-    ``details``: with the building's fittings (:mod:`sim_worlds.plan.fittings`); ``level``: the floor
-    of a building of several floors (as the building compiles it, with its lifts); ``people``: the
-    walkers it has geoms for."""
-    key = (name, world_seed, tuple(objects), quality, bool(details), level, int(people))
-    if key not in _WORLD_CACHE:
-        from dataclasses import replace
-
-        from ..build.world import build_world
-
-        if level is None:
-            plan = world_floor(name)
-        else:
-            building = world_building(name)
-            if building is None:
-                raise SpecError(f"get_world: {name!r} is a world of one floor; it takes no level")
-            storeys = {fp.level: fp for fp in building.storeys()}
-            if level not in storeys:
-                raise SpecError(f"get_world: {name!r} has floors {sorted(storeys)}; got level {level!r}")
-            plan = storeys[level]
-        if details != plan.details:
-            plan = replace(plan, details=bool(details))
-        _WORLD_CACHE[key] = build_world(plan, world_seed, objects, quality, people=int(people))
-    return _WORLD_CACHE[key]
-
-
-def clear_world_cache() -> int:
-    """Forget the storeys :func:`get_world` built and the textures they were drawn with (a long-lived
-    process rendering many buildings, such as a sweep's worker, would otherwise keep every one);
-    returns how many storeys there were."""
-    from ..build.textures import forget_textures
-
-    n = len(_WORLD_CACHE)
-    _WORLD_CACHE.clear()
-    forget_textures()
-    return n
 
 
 class TourGenerator:
