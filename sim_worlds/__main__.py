@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from pathlib import Path
 
 
 def _objects(specs: list[str]):
@@ -113,13 +114,23 @@ def _tour(a: argparse.Namespace) -> None:
         clutter=a.clutter,
         **kw,
     )
+    _check_folder_can_be_made(Path(a.out))
     out = write_tour(spec, a.out, resume=a.resume, progress=not a.no_progress)
     print(f"wrote {out}")
 
 
-def _map(a: argparse.Namespace) -> None:
-    from pathlib import Path
+def _check_folder_can_be_made(out: Path) -> None:
+    """Refuse, before any rendering, an output folder whose nearest existing ancestor is a file."""
+    from .errors import SpecError
 
+    have = out.absolute()
+    while not have.exists() and have != have.parent:
+        have = have.parent
+    if have != out.absolute() and not have.is_dir():
+        raise SpecError(f"cannot write {out}: {have} is a file, not a folder")
+
+
+def _map(a: argparse.Namespace) -> None:
     import cv2
 
     from .errors import SpecError

@@ -138,6 +138,7 @@ CASES = {
     # the tour spec, checked before any directory is made
     "tour unknown route": (lambda sb: ["tour", *TOUR, "--route", "nope", "--out", f"{sb}/t"], 2, "unknown route"),
     "tour unknown world": (lambda sb: ["tour", *TOUR, "--world", "mars", "--out", f"{sb}/t"], 2, "unknown world"),
+    "tour --out under a file": (lambda sb: ["tour", *TOUR, "--out", f"{sb}/{M}/t"], 2, "is a file, not a folder"),
     "tour a building's missing route": (
         lambda sb: ["tour", *TOUR, "--world", "thesis_building", "--out", f"{sb}/t"],
         2,
