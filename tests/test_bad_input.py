@@ -665,6 +665,11 @@ def test_map_never_overwrites_without_force(tmp_path, capsys):
     keep.write_bytes(b"mine")
     assert sim_main(["map", "--out", str(keep)]) == 2
     assert "exists; pass --force" in capsys.readouterr().err and keep.read_bytes() == b"mine"
+    proc = subprocess.run(
+        [sys.executable, "-m", "sim_worlds", "map", "--out", str(keep)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0 and "exists; pass --force" in proc.stderr
+    assert keep.read_bytes() == b"mine"  # the command itself, in its own process, keeps the user's file
     assert sim_main(["map", "--out", str(keep), "--force"]) == 0
     assert cv2.imread(str(keep)) is not None and not list(tmp_path.glob(".*partial"))
 

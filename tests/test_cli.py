@@ -487,3 +487,31 @@ def test_experiment_condition_changes_the_held_out_tour_only(tmp_path, capsys):
     out = tmp_path / "exp"
     assert main(["experiment", "--quick", "--condition", "fog", "--out", str(out)]) == 2
     assert "unknown condition 'fog'" in capsys.readouterr().err and not out.exists()
+
+
+def test_evaluation_warnings_and_label_errors_through_the_command(tmp_path, gardens_model):
+    """#41's silent wrong results and labels.csv refusals, through ``python -m hdloc`` in a subprocess:
+    the real stderr and exit status (warnings with rc 0, a bad labels.csv one line with rc 2)."""
+    import shutil
+    import subprocess
+    import sys
+
+    (ref, query), one = _gardens_pair(tmp_path, frames=20), tmp_path / "one"
+    one.mkdir()
+    first = sorted(ref.glob("*.jpg"))[0]
+    shutil.copy(first, one / first.name)
+
+    def hdloc(*args):
+        cmd = [sys.executable, "-m", "hdloc", "evaluate", "--model", str(gardens_model), str(query), *map(str, args)]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+    short = hdloc("--reference", one)
+    assert short.returncode == 0 and "the reference has 1 frames" in short.stderr and "Traceback" not in short.stderr
+    wide = hdloc("--reference", ref, "--tolerance", "100000")
+    assert wide.returncode == 0 and "--tolerance 100000 makes" in wide.stderr
+    names = sorted(p.name for p in query.glob("*.jpg"))
+    for d in (ref, query):
+        (d / "labels.csv").write_bytes(b"frame,label\n" + "".join(f"{n},café\n" for n in names).encode("latin-1"))
+    bad = hdloc("--reference", ref)
+    lines = [x for x in bad.stderr.splitlines() if x.strip() and not x.startswith(("warning", "  "))]
+    assert bad.returncode == 2 and len(lines) == 1 and "not UTF-8" in lines[0], bad.stderr
