@@ -731,6 +731,12 @@ def test_a_model_finds_its_training_tour_from_another_directory(base, tmp_path, 
     err = capsys.readouterr().err
     assert "which is not there" in err and "--train-tour" in err and len(err.strip().splitlines()) == 1
     assert main(["evaluate", "--model", "work/m.npz", "work/moved", "--train-tour", "work/moved"]) == 0
+    # and the command itself, started in yet another directory
+    (tmp_path / "elsewhere").mkdir()
+    cmd = [sys.executable, "-m", "hdloc", "evaluate", "--model", "../work/m.npz", "../work/moved"]
+    proc = subprocess.run(cmd, cwd=tmp_path / "elsewhere", capture_output=True, text=True, timeout=300)
+    lines = [x for x in proc.stderr.splitlines() if x.strip() and not re.search(r"\[\d\d:\d\d", x)]
+    assert proc.returncode == 2 and len(lines) == 1 and "--train-tour" in lines[0], proc.stderr
 
 
 def test_a_closed_pipe_is_not_an_error(tmp_path):
