@@ -489,6 +489,7 @@ def test_experiment_condition_changes_the_held_out_tour_only(tmp_path, capsys):
     assert "unknown condition 'fog'" in capsys.readouterr().err and not out.exists()
 
 
+@pytest.mark.slow  # eight commands in their own processes; the same cases run in-process by default
 def test_evaluation_warnings_and_label_errors_through_the_command(tmp_path, gardens_model):
     """#41's silent wrong results and labels.csv refusals, through ``python -m hdloc`` in a subprocess:
     the real stderr and exit status (warnings with rc 0, a bad labels.csv one line with rc 2)."""
@@ -510,8 +511,27 @@ def test_evaluation_warnings_and_label_errors_through_the_command(tmp_path, gard
     wide = hdloc("--reference", ref, "--tolerance", "100000")
     assert wide.returncode == 0 and "--tolerance 100000 makes" in wide.stderr
     names = sorted(p.name for p in query.glob("*.jpg"))
-    for d in (ref, query):
-        (d / "labels.csv").write_bytes(b"frame,label\n" + "".join(f"{n},café\n" for n in names).encode("latin-1"))
-    bad = hdloc("--reference", ref)
-    lines = [x for x in bad.stderr.splitlines() if x.strip() and not x.startswith(("warning", "  "))]
-    assert bad.returncode == 2 and len(lines) == 1 and "not UTF-8" in lines[0], bad.stderr
+
+    def labels(d, rows, encoding="utf-8", bom=False):
+        text = "frame,label\n" + "".join(f"{f},{lab}\n" for f, lab in rows)
+        (d / "labels.csv").write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode(encoding))
+
+    for d in (ref, query):  # what a spreadsheet writes: a byte-order mark is fine
+        labels(d, [(n, "a" if k < 10 else "b") for k, n in enumerate(names)], bom=True)
+    ok = hdloc("--reference", ref)
+    assert ok.returncode == 0 and "by labels.csv" in ok.stdout, ok.stderr
+    bad = {
+        "not UTF-8": ([(n, "café") for n in names], "latin-1"),
+        "given twice": ([(names[0], "a")] + [(n, "a") for n in names], "utf-8"),
+        "blank label": ([(n, "" if k == 3 else "a") for k, n in enumerate(names)], "utf-8"),
+        "no frame '²'": ([("²", "a")] + [(n, "a") for n in names], "utf-8"),
+    }
+    for words, (rows, encoding) in bad.items():
+        labels(query, rows, encoding)
+        proc = hdloc("--reference", ref)
+        lines = [x for x in proc.stderr.splitlines() if x.strip()]
+        assert proc.returncode == 2 and len(lines) == 1 and words in lines[0], (words, proc.stderr)
+    labels(query, [(n, "c") for n in names])  # labels the reference lacks, and a tolerance they make moot
+    moot = hdloc("--reference", ref, "--tolerance", "2")
+    assert moot.returncode == 0 and "occur nowhere in the reference" in moot.stderr
+    assert "--tolerance is not used" in moot.stderr

@@ -155,6 +155,24 @@ def test_bad_input_loses_nothing(tmp_path, capsys, monkeypatch):
     assert "hdloc[scale]" in capsys.readouterr().err and not (tmp_path / "o").exists()
 
 
+def test_sweep_force_keeps_look_alike_files_through_the_command(tmp_path):
+    """#41's second data loss, through ``python -m hdloc sweep`` in a subprocess: ``--force`` on a sweep's
+    folder whose list names ``results.csv`` is refused, before any work, while ``results.csv.bak`` and
+    ``figures/old_copy/`` (the user's, named like hdloc's) are there; everything is kept."""
+    out = tmp_path / "sweep"
+    (out / "figures" / "old_copy").mkdir(parents=True)
+    (out / ".hdloc-outputs.json").write_text(json.dumps({"format": "hdloc-outputs", "files": ["results.csv"]}))
+    (out / "results.csv").write_text("hdloc's")
+    (out / "results.csv.bak").write_text("mine")
+    (out / "figures" / "old_copy" / "a.png").write_bytes(b"mine")
+    proc = subprocess.run(
+        [sys.executable, "-m", "hdloc", *_sweep_args(out, "--force")], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 2 and "did not write" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert (out / "results.csv.bak").read_text() == "mine" and (out / "figures" / "old_copy" / "a.png").exists()
+    assert (out / "results.csv").read_text() == "hdloc's"  # refused before anything was cleared
+
+
 @pytest.mark.slow  # about a minute: the default suite stays under ten
 def test_sweep_on_local_ray(tmp_path):
     """Two cells on Ray: rows equal to the same cells run here, one by one; a second run runs nothing."""
