@@ -4,7 +4,7 @@ message naming the new one (``PatchMemory.fit_frames`` → ``PatchMemory.fit``),
 
 from __future__ import annotations
 
-__all__ = ["Renamed"]
+__all__ = ["Renamed", "moved_to_constructor"]
 
 
 class Renamed:
@@ -26,3 +26,12 @@ class Renamed:
 
     def __set__(self, obj, value) -> None:
         self._fail()
+
+
+def moved_to_constructor(cls: str, args: tuple, kwargs: dict, signature: str) -> str:
+    """The message for ``fit`` given settings (``args``, ``kwargs``) that are now ``cls``'s constructor's:
+    ``cls(signature)``, each ``name=`` shown as ``name=...``."""
+    given = ", ".join([*map(repr, args[:2]), *kwargs])
+    return (
+        f"{cls}.fit takes frames and keywords; got also {given}: these are now {cls}({signature.replace('=', '=...')})"
+    )

@@ -36,3 +36,20 @@ def local_means(
     norms = np.linalg.norm(sums, axis=2, keepdims=True)
     local = np.where(norms > 0, sums / np.where(norms > 0, norms, 1.0), global_clf.means[None].astype(np.float64))
     return local.astype(np.float32), counts
+
+
+def averaged_means(
+    current: np.ndarray, tours: np.ndarray, new_means: np.ndarray, new_counts: np.ndarray, seen: np.ndarray, mode: str
+) -> np.ndarray:
+    """A further tour's local means averaged into the current ones (Costello (2011), Table 4-3's tours):
+    every tour weighing the same (``mode="tours"``), or the new set and the current one half each
+    (``"halves"``); a region the tour did not see, or a percept it did not see there, is kept. Unit rows,
+    float32."""
+    t = tours[:, None, None].astype(np.float64)
+    if mode == "halves":
+        t = np.minimum(t, 1.0)
+    cur = current.astype(np.float64)
+    has = (new_counts > 0)[..., None] & seen[:, None, None]
+    avg = np.where(has, (cur * t + new_means) / (t + 1), cur)
+    avg /= np.linalg.norm(avg, axis=2, keepdims=True)
+    return avg.astype(np.float32)

@@ -13,6 +13,7 @@ import numpy as np
 
 from .._core import threads as _threads
 from .._core.progress import progress as _progress
+from .._core.renamed import moved_to_constructor
 from .._core.units import chord_distance, eq56_terms
 from .._core.validation import check_frame, check_frame_size, check_is_fitted, describe
 from ..config import LocationConfig
@@ -22,7 +23,7 @@ from ..percepts.segment import NearestMeanClassifier
 from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
 from .info import ModelInfo
-from .local_models import local_means
+from .local_models import averaged_means, local_means
 from .model_io import read_model, write_model
 from .results import Recognition
 from .sequences import left_to_right_path, majority_filter
@@ -77,11 +78,7 @@ class LocationModel:
         arguments are those of :func:`~hdloc.train_location_model`; the seed and the threads are
         the model's own (``LocationModel(config, seed=, threads=)``)."""
         if renamed or renamed_kw:
-            given = ", ".join([*map(repr, renamed[:2]), *renamed_kw])
-            raise InputTypeError(
-                f"LocationModel.fit takes frames and progress=, regions=, segmenter=; got also {given}: the seed and "
-                "threads are now LocationModel(config, seed=..., threads=...)"
-            )
+            raise InputTypeError(moved_to_constructor("LocationModel", renamed, renamed_kw, "config, seed=, threads="))
         threads = _threads.THREADS if self.threads is None else self.threads
         state, feats = learn_state(self.config, frames, self.seed, threads, progress, regions, segmenter)
         self._adopt(state)
@@ -353,14 +350,8 @@ class LocationModel:
                 assign = majority_filter(np.array([r.region for r in rec]), 9, self.n_regions)
         new_means, new_counts = local_means(feats, assign, self.n_regions, self._global)
         seen = np.bincount(assign, minlength=self.n_regions) > 0
-        t = self.tours_[:, None, None].astype(np.float64)
-        if self.config.recognition.update_average == "halves":  # the new set and the current one, half each
-            t = np.minimum(t, 1.0)
-        cur = self.local_means_.astype(np.float64)
-        has = (new_counts > 0)[..., None] & seen[:, None, None]
-        avg = np.where(has, (cur * t + new_means) / (t + 1), cur)
-        avg /= np.linalg.norm(avg, axis=2, keepdims=True)
-        self.local_means_ = avg.astype(np.float32)
+        mode = self.config.recognition.update_average
+        self.local_means_ = averaged_means(self.local_means_, self.tours_, new_means, new_counts, seen, mode)
         self.local_counts_ = self.local_counts_ + new_counts
         self.tours_ = self.tours_ + seen
         self.info_.n_tours += 1
