@@ -29,6 +29,7 @@ from .errors import (
 )
 from .features import PatchFeatures, extract_features
 from .novelty import MonitorConfig, NoveltyConfig, NoveltyMonitor, NoveltyStep
+from .recognition import RENAMED as _RENAMED  # functions of earlier releases now a method (for one release)
 from .recognition import (
     GreyFootageWarning,
     LocationModel,
@@ -116,9 +117,6 @@ _MOVED = {
     "thin_frame": "percepts",
 }
 
-
-# functions of earlier releases that are now a method (for one release)
-_RENAMED = {"load_places": "PlaceRecognizer.load"}
 
 #: modules of earlier releases that moved into the studies room; importing one fails naming its new
 #: home (for one release)

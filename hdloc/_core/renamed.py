@@ -18,14 +18,15 @@ class Renamed:
     def __set_name__(self, owner: type, name: str) -> None:
         self.owner, self.old = owner.__name__, name
 
-    def _fail(self):
-        raise AttributeError(f"{self.owner}.{self.old} is now {self.owner}.{self.new}{self.why}", name=self.old)
+    def _fail(self, cls: type | None):
+        owner = self.owner if cls is None else cls.__name__  # a subclass's name when read through it
+        raise AttributeError(f"{owner}.{self.old} is now {owner}.{self.new}{self.why}", name=self.old)
 
     def __get__(self, obj, objtype=None):
-        self._fail()
+        self._fail(objtype if objtype is not None else type(obj))
 
     def __set__(self, obj, value) -> None:
-        self._fail()
+        self._fail(type(obj))
 
 
 def moved_to_constructor(cls: str, args: tuple, kwargs: dict, signature: str) -> str:

@@ -25,15 +25,33 @@ from .._core.renamed import Renamed
 from ..errors import InputError
 from ..features.thumbnails import patch_normalised_thumbnail
 
-__all__ = ["GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
+__all__ = ["FrameClassifier", "GlobalHistogram", "OrbBagOfWords", "SeqSLAM"]
 
 
-class GlobalHistogram:
+class FrameClassifier:
+    """What every baseline shares: the frame methods, each :meth:`describe` then its ``*_features``
+    twin (a subclass gives ``describe``, ``fit_features``, ``scores_features`` and ``predict_features``)."""
+
     fit_described, predict_described, scores_described = (
         Renamed("fit_features"),
         Renamed("predict_features"),
         Renamed("scores_features"),
     )
+
+    def fit(self, frames, labels):
+        """Remember ``frames`` with their ``labels``; returns self."""
+        return self.fit_features([self.describe(f) for f in frames], labels)
+
+    def scores(self, frame: np.ndarray) -> np.ndarray:
+        """:meth:`scores_features` of an RGB frame."""
+        return self.scores_features(self.describe(frame))
+
+    def predict(self, frame: np.ndarray):
+        """The label of an RGB frame."""
+        return self.predict_features(self.describe(frame))
+
+
+class GlobalHistogram(FrameClassifier):
     name = "global HSV histogram"
 
     def __init__(self, mode: str = "mean", bins=(16, 4, 4)) -> None:
@@ -53,9 +71,6 @@ class GlobalHistogram:
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._hist(frame)
 
-    def fit(self, frames, labels) -> GlobalHistogram:
-        return self.fit_features([self.describe(f) for f in frames], labels)
-
     def fit_features(self, descriptors, labels) -> GlobalHistogram:
         H = np.array(descriptors)
         labels = list(labels)
@@ -67,13 +82,6 @@ class GlobalHistogram:
             self.refs_ = H
         return self
 
-    def predict(self, frame: np.ndarray):
-        return self.predict_features(self.describe(frame))
-
-    def scores(self, frame: np.ndarray) -> np.ndarray:
-        """:meth:`scores_features` of an RGB frame."""
-        return self.scores_features(self.describe(frame))
-
     def scores_features(self, h: np.ndarray) -> np.ndarray:
         """Similarity to every reference (a class mean, or a frame): the Bhattacharyya coefficient."""
         return np.sqrt(h[None] * self.refs_).sum(1)
@@ -82,12 +90,7 @@ class GlobalHistogram:
         return self.classes_[int(np.argmax(self.scores_features(h)))]
 
 
-class OrbBagOfWords:
-    fit_described, predict_described, scores_described = (
-        Renamed("fit_features"),
-        Renamed("predict_features"),
-        Renamed("scores_features"),
-    )
+class OrbBagOfWords(FrameClassifier):
     name = "ORB bag of words (tf-idf)"
 
     def __init__(self, n_features: int = 500, vocabulary: int = 256, seed: int = 0) -> None:
@@ -115,9 +118,6 @@ class OrbBagOfWords:
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._desc(frame)
 
-    def fit(self, frames, labels) -> OrbBagOfWords:
-        return self.fit_features([self.describe(f) for f in frames], labels)
-
     def fit_features(self, descs, labels) -> OrbBagOfWords:
         descs = list(descs)
         allb = np.unpackbits(
@@ -139,13 +139,6 @@ class OrbBagOfWords:
         self.labels_ = list(labels)
         return self
 
-    def predict(self, frame):
-        return self.predict_features(self.describe(frame))
-
-    def scores(self, frame: np.ndarray) -> np.ndarray:
-        """:meth:`scores_features` of an RGB frame."""
-        return self.scores_features(self.describe(frame))
-
     def scores_features(self, d) -> np.ndarray:
         """Cosine similarity of the tf-idf word vectors to every reference frame."""
         return self.refs_ @ self._tfidf(self._words(d))
@@ -154,12 +147,7 @@ class OrbBagOfWords:
         return self.labels_[int(np.argmax(self.scores_features(d)))]
 
 
-class SeqSLAM:
-    fit_described, predict_described, scores_described = (
-        Renamed("fit_features"),
-        Renamed("predict_features"),
-        Renamed("scores_features"),
-    )
+class SeqSLAM(FrameClassifier):
     name = "SeqSLAM-style sequences"
 
     def __init__(self, size=(32, 24), patch: int = 8, length: int = 10, velocities=(0.8, 1.0, 1.25)) -> None:
@@ -172,9 +160,6 @@ class SeqSLAM:
     def describe(self, frame: np.ndarray) -> np.ndarray:
         return self._thumb(frame)
 
-    def fit(self, frames, labels) -> SeqSLAM:
-        return self.fit_features([self.describe(f) for f in frames], labels)
-
     def fit_features(self, thumbs, labels) -> SeqSLAM:
         self.refs_ = np.array(list(thumbs))
         self.labels_ = list(labels)
@@ -183,13 +168,6 @@ class SeqSLAM:
 
     def reset(self) -> None:
         self._recent.clear()
-
-    def predict(self, frame):
-        return self.predict_features(self.describe(frame))
-
-    def scores(self, frame: np.ndarray) -> np.ndarray:
-        """:meth:`scores_features` of an RGB frame."""
-        return self.scores_features(self.describe(frame))
 
     def scores_features(self, thumb) -> np.ndarray:
         """Minus the best sequence difference ending at every reference frame (higher is better);

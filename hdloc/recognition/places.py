@@ -202,14 +202,16 @@ class PlaceRecognizer:
         self.tour_ = new_tour if first else np.concatenate([self.tour_, new_tour])
         tf = np.arange(len(descs), dtype=np.int64)
         self.tour_frame_ = tf if first else np.concatenate([self.tour_frame_, tf])
+        if not first and poses is not None and getattr(self, "poses_", None) is None:  # the first tour with poses
+            self.poses_ = np.full((n_prev, poses.shape[1]), np.nan)
         self.poses_ = poses if first or poses is None else np.concatenate([self.poses_, poses])
         self.n_tours_ = tour + 1
         self._index(n_prev)
         self.reset()
 
     def _tour_poses(self, poses, n: int, first: bool) -> np.ndarray | None:
-        """A tour's poses as (n, k) float64 — NaN rows for a tour without, once the memory has poses;
-        the earlier tours' rows NaN when a later tour brings the first (checked before anything changes)."""
+        """A tour's poses as (n, k) float64, checked — NaN rows for a tour without, once the memory has
+        poses (the earlier tours' rows are NaN when a later tour brings the first: :meth:`_add_descs`)."""
         have = None if first else getattr(self, "poses_", None)
         if poses is None:
             return None if have is None else np.full((n, have.shape[1]), np.nan)
@@ -222,8 +224,6 @@ class PlaceRecognizer:
             raise InputError(f"poses must hold one row per frame ({n}); got shape {poses.shape}")
         if have is not None and have.shape[1] != poses.shape[1]:
             raise InputError(f"poses must have the remembered tours' {have.shape[1]} columns; got {poses.shape[1]}")
-        if not first and have is None:
-            self.poses_ = np.full((len(self.labels_), poses.shape[1]), np.nan)
         return poses
 
     def _index(self, n_prev: int) -> None:

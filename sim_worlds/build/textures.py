@@ -17,7 +17,8 @@ SIZE = 256
 
 #: bytes of textures a process keeps for reuse (:func:`remembered`)
 CACHE_BYTES = 256 * 2**20
-_CACHE: OrderedDict = OrderedDict()  # key -> (result, the generator's state after it)
+_CACHE: OrderedDict = OrderedDict()  # key -> (result, the generator's state after it, its bytes)
+_HELD = [0]  # bytes the cache holds
 
 
 def _key_part(a):
@@ -70,15 +71,16 @@ def remembered(fn):
             return fn(*args, **kwargs)
         if hit is not None:
             _CACHE.move_to_end(key)
-            result, states = hit
+            result, states, _ = hit
             for r, st in zip(rngs, states):
                 r.bit_generator.state = st
             return _copy(result)
         result = fn(*args, **kwargs)
-        _CACHE[key] = (_copy(result), [r.bit_generator.state for r in rngs])
-        total = sum(_size(v[0]) for v in _CACHE.values())
-        while total > CACHE_BYTES and len(_CACHE) > 1:
-            total -= _size(_CACHE.popitem(last=False)[1][0])
+        size = _size(result)
+        _CACHE[key] = (_copy(result), [r.bit_generator.state for r in rngs], size)
+        _HELD[0] += size
+        while _HELD[0] > CACHE_BYTES and len(_CACHE) > 1:
+            _HELD[0] -= _CACHE.popitem(last=False)[1][2]
         return result
 
     return wrapper
@@ -88,6 +90,7 @@ def forget_textures() -> int:
     """Forget the textures :func:`remembered` kept; returns how many there were."""
     n = len(_CACHE)
     _CACHE.clear()
+    _HELD[0] = 0
     return n
 
 
