@@ -25,6 +25,10 @@ run per variant × seed is written to ``runs.csv`` as it finishes (a second call
 runs); ``curves.png`` draws success against environment steps (mean and range over seeds) and
 ``summary.md`` tabulates the final figures. The wrapper's cost: wrapped and bare steps/s in one
 process, and the process's memory over 10,000 wrapped steps.
+
+``--cues`` trains no agent: it measures how often the wrapper's place cue is right while an
+explorer drives (``cue_accuracy``), for a place memory of the scripted tour alone and for
+``envs.fit_location_model``'s default (the route's views at 12 headings), on both days.
 """
 
 from __future__ import annotations
@@ -219,6 +223,76 @@ def wrapper_cost(model, n: int = 10_000) -> dict:
     return out
 
 
+def cue_accuracy(model, day: str, steps: int = 3000, seed: int = 0) -> dict:
+    """How often the wrapper's ``place_pose`` is right while an explorer drives: forward while the way
+    ahead is clear (three steps in four), else a turn; the same actions for every model. The share
+    of steps whose matched remembered frame lies within 3 m of the true position, and within 60° of
+    the true heading, overall and on the steps facing along the route (within 20° of the scripted
+    tour's direction at the nearest scripted frame, either way)."""
+    import envs
+
+    env = envs.LocationObservation(envs.CorridorNavEnv(day=day, truth_in_obs=True, **ENV_KW), model)
+    route = np.asarray(model.places_.poses_)[: int(np.sum(model.places_.tour_ == 0))]  # the scripted tour
+    rng, rows = np.random.default_rng(seed), []
+    obs, _ = env.reset(seed=EVAL_SEED + seed)
+    for k in range(steps):
+        action = 0 if obs["ahead"][0] > 1.2 and rng.random() < 0.75 else int(rng.integers(1, 3))
+        obs, _, term, trunc, _ = env.step(action)
+        (x, y, yaw), (px, py, c, s) = obs["pose"], obs["place_pose"]
+        near = route[np.argmin(np.hypot(route[:, 0] - x, route[:, 1] - y))]
+        rows.append((np.hypot(px - x, py - y), c * np.cos(yaw) + s * np.sin(yaw), abs(np.cos(yaw - near[2]))))
+        if term or trunc:
+            obs, _ = env.reset(seed=EVAL_SEED + seed + k + 1)
+    env.close()
+    err, head, along = np.array(rows).T
+    along = along > np.cos(np.deg2rad(20))
+    return {
+        "within_3m": float(np.mean(err < 3)),
+        "heading_60": float(np.mean(head > 0.5)),
+        "along_share": float(np.mean(along)),
+        "along_within_3m": float(np.mean(err[along] < 3)),
+        "median_m": float(np.median(err)),
+    }
+
+
+def _with_sequence(model, sequence: str):
+    """A copy of ``model`` whose place memory matches with ``PlaceConfig(sequence=...)``."""
+    import copy
+    import dataclasses
+
+    model = copy.deepcopy(model)
+    model.places_.config = dataclasses.replace(model.places_.config, sequence=sequence)
+    return model
+
+
+def cues(a) -> None:
+    """``--cues``: the place cue's accuracy for the scripted tour's memory alone (``headings=1``) and
+    for ``envs.fit_location_model``'s default, on the same explorer's steps, on both days."""
+    import gymnasium as gym
+
+    import envs
+
+    env = gym.make("hdloc/CorridorNav-v0", day=a.day, **ENV_KW)
+    one, twelve = envs.fit_location_model(env, headings=1), envs.fit_location_model(env)
+    models = {
+        "the scripted tour, filter (headings=1)": one,
+        "the scripted tour, single frames": _with_sequence(one, "none"),
+        "12 headings, filter": _with_sequence(twelve, "hmm"),
+        "12 headings, single frames (default)": twelve,
+    }
+    print(f"the wrapper's place cue while an explorer drives CorridorNav 64x48 ({a.cue_steps} steps a day):")
+    head = f"{'within 3 m':>10} {'heading':>8} {'along: within 3 m':>18} {'median':>7}"
+    print(f"  {'place memory':<38} {'day':<8} {head}")
+    for what, model in models.items():
+        for day in (a.day, a.other_day):
+            r = cue_accuracy(model, day, a.cue_steps)
+            print(
+                f"  {what:<38} {day:<8} {100 * r['within_3m']:>9.1f}% {100 * r['heading_60']:>7.1f}% "
+                f"{100 * r['along_within_3m']:>10.1f}% of {100 * r['along_share']:.0f}% {r['median_m']:>6.1f} m",
+                flush=True,
+            )
+
+
 def read_done(path: Path) -> tuple[list[dict], set]:
     if not path.exists():
         return [], set()
@@ -331,8 +405,13 @@ def main() -> None:
     p.add_argument(
         "--goal-within", type=float, default=GOAL_WITHIN[0], help="start at most this many metres from the goal"
     )
+    p.add_argument("--cues", action="store_true", help="only the place cue's accuracy under an explorer (no training)")
+    p.add_argument("--cue-steps", type=int, default=3000, help="explorer steps a day for --cues")
     a = p.parse_args()
     GOAL_WITHIN[0] = a.goal_within
+    if a.cues:
+        cues(a)
+        return
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:

@@ -19,7 +19,7 @@ from sim_worlds import TourGenerator, TourSpec
 __all__ = ["fit_location_model", "model_cache_dir"]
 
 #: bump when what is trained for a spec changes, so cached models of the old recipe are not reused
-RECIPE = 2  # 2: the place memory remembers the scripted tour's poses
+RECIPE = 3  # 2: the place memory remembers the scripted tour's poses; 3: and its views at other headings
 
 
 def model_cache_dir() -> Path:
@@ -31,7 +31,8 @@ def model_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "hdloc" / "models"
 
 
-def _tour_spec(env) -> TourSpec:
+def _tour_spec(env) -> tuple[TourSpec, bool]:
+    """The environment's scripted tour, and whether an agent steers it (it can turn)."""
     if isinstance(env, str):
         env = gym.make(env)
     if not isinstance(env, gym.Env):
@@ -39,7 +40,7 @@ def _tour_spec(env) -> TourSpec:
     spec = getattr(env.unwrapped, "tour_spec", None)
     if not isinstance(spec, TourSpec):
         raise InputError(f"fit_location_model needs an hdloc corridor environment; got {type(env.unwrapped).__name__}")
-    return spec
+    return spec, getattr(env.unwrapped, "turn", 0.0) > 0
 
 
 def fit_location_model(
@@ -48,6 +49,7 @@ def fit_location_model(
     seed: int = 0,
     cache: bool | str | os.PathLike = True,
     progress: bool = False,
+    headings: int | None = None,
 ) -> hdloc.LocationModel:
     """The thesis's model (and the place memory) for ``env``, ready for :class:`envs.LocationObservation`.
 
@@ -58,12 +60,24 @@ def fit_location_model(
     (2011), Table 4-3). ``cache``: True keeps the model in :func:`model_cache_dir` under a hash of
     everything that decides it (so the second call loads it); a path keeps it there; False trains
     every time.
+
+    ``headings``: the place memory also remembers the route's views at ``headings - 1`` other
+    headings, evenly spaced round the circle, one pose a metre (``TourSpec.heading``; each a tour
+    of its own, labelled by the region of the scripted frame it was taken beside). An agent that
+    turns faces ways the scripted tour never looked, and a memory of the scripted views alone
+    places it wrongly (``benchmarks/bench_rl.py --cues``). Default: 12 (every 30°) for an
+    environment the agent steers, 1 for a scripted tour. With more than one heading the place
+    memory matches single frames: its filter's transitions follow one tour, and a turn crosses
+    from one heading's tour to another's.
     """
     for name, v in (("tours", tours), ("seed", seed)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "tours" else 0):
             raise InputError(f"fit_location_model: {name} must be an int >= {1 if name == 'tours' else 0}; got {v!r}")
-    spec = _tour_spec(env)
-    key = {"recipe": RECIPE, "tour": spec.to_json(), "tours": tours, "seed": seed}
+    spec, steered = _tour_spec(env)
+    headings = (12 if steered else 1) if headings is None else headings
+    if isinstance(headings, bool) or not isinstance(headings, int) or not 1 <= headings <= 72:
+        raise InputError(f"fit_location_model: headings must be an int in [1, 72]; got {headings!r}")
+    key = {"recipe": RECIPE, "tour": spec.to_json(), "tours": tours, "seed": seed, "headings": headings}
     digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
     path = None
     if cache is not False:
@@ -71,34 +85,42 @@ def fit_location_model(
         path = folder / f"{spec.world}_{spec.width}x{spec.height}_{digest}.npz"
         if path.exists():
             return hdloc.load_model(path)
-    model = _train(spec, tours, seed, progress)
+    model = _train(spec, tours, seed, progress, headings)
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         model.save(path)
     return model
 
 
-def _frames(spec: TourSpec, progress: bool) -> tuple[list, np.ndarray]:
-    """The tour's frames and where each was taken: (x, y, yaw) rows."""
+def _frames(spec: TourSpec, progress: bool, stride: int = 1) -> tuple[list, np.ndarray]:
+    """The tour's frames (every ``stride``-th) and where each was taken: (x, y, yaw) rows."""
     gen = TourGenerator(spec)
     try:
-        steps = range(len(gen))
+        steps = range(0, len(gen), stride)
         if progress:
             from tqdm.auto import tqdm
 
-            steps = tqdm(steps, desc=f"rendering tour {spec.seed}", unit="frame")
+            what = f"tour {spec.seed}" + (f" at {spec.heading:g} degrees" if spec.heading else "")
+            steps = tqdm(steps, desc=f"rendering {what}", unit="frame")
         frames = [gen.render(i, False)[0] for i in steps]
         p = gen.poses
-        return frames, np.stack([p.x, p.y, p.yaw], 1)[: len(frames)]
+        return frames, np.stack([p.x, p.y, p.yaw], 1)[: len(gen) : stride]
     finally:
         gen.close()
 
 
-def _train(spec: TourSpec, tours: int, seed: int, progress: bool) -> hdloc.LocationModel:
+def _train(spec: TourSpec, tours: int, seed: int, progress: bool, headings: int = 1) -> hdloc.LocationModel:
     first, poses = _frames(dataclasses.replace(spec, seed=seed), progress)
     cfg = hdloc.LocationConfig.for_tour(len(first), spec.width, spec.height)
     model = hdloc.train_location_model(first, cfg, seed=seed, progress=progress)
-    model.fit_places(first, poses=poses)  # the place memory knows where each frame was taken
+    places = None if headings == 1 else hdloc.PlaceConfig(sequence="none")
+    model.fit_places(first, places, poses=poses)  # the place memory knows where each frame was taken
+    stride = max(1, round(spec.frames_per_metre))  # one pose a metre
+    regions = list(model.training_regions(len(first)))[::stride]
+    for k in range(1, headings):
+        turned = dataclasses.replace(spec, seed=seed, heading=(360.0 * k / headings + 180.0) % 360.0 - 180.0)
+        frames, turned_poses = _frames(turned, progress, stride)
+        model.places_.update(frames, regions[: len(frames)], poses=turned_poses)
     for k in range(1, tours):
         model.update(_frames(dataclasses.replace(spec, seed=seed + k), progress)[0], progress=progress)
     return model

@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--lane", type=float, default=0.0, metavar="M", help="drive M metres left of the centre line (negative: right)"
     )
     t.add_argument("--reverse", action="store_true", help="drive the route the other way round")
+    t.add_argument(
+        "--heading", type=float, default=0.0, metavar="DEG", help="the camera turned DEG degrees left of the way driven"
+    )
     t.add_argument("--rig", default="default", help="another robot's camera: default, low (lower, wider) or tall")
     t.add_argument("--people", type=int, default=0, metavar="N", help="N people walking the hallways")
     t.add_argument("--clutter", action="store_true", help="carts, chairs, boxes and bins, placed anew by --seed")
@@ -109,6 +112,7 @@ def _tour(a: argparse.Namespace) -> None:
         details=a.details,
         lane=a.lane,
         reverse=a.reverse,
+        heading=a.heading,
         rig=a.rig,
         people=a.people,
         clutter=a.clutter,

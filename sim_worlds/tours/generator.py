@@ -10,6 +10,7 @@ file and resumable: ``progress.jsonl`` records each finished frame.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,6 +81,7 @@ class TourSpec:
     rig: str = "default"  # the robot's camera: height, pitch, field of view (sim_worlds.build.world.RIGS)
     people: int = 0  # people walking the hallways (sim_worlds.plan.people), in the masks as their own class
     clutter: bool = False  # carts, chairs, boxes and bins against the walls, open doors: anew each tour's seed
+    heading: float = 0.0  # degrees the camera looks left of the driving direction (negative: right)
 
     def __post_init__(self) -> None:
         building = world_building(self.world)
@@ -142,6 +144,9 @@ class TourSpec:
                 f"TourSpec.reverse: the routes of the building {self.world!r} ride lifts one way; "
                 "reverse drives one floor's routes"
             )
+        h = self.heading
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not np.isfinite(h) or not -180 <= h <= 180:
+            raise SpecError(f"TourSpec.heading must be a number of degrees in [-180, 180]; got {h!r}")
         lane = self.lane
         if isinstance(lane, bool) or not isinstance(lane, (int, float)) or not np.isfinite(lane):
             raise SpecError(f"TourSpec.lane must be a number of metres; got {lane!r}")
@@ -215,6 +220,8 @@ class TourSpec:
             d["people"] = int(self.people)
         if self.clutter:
             d["clutter"] = True
+        if self.heading:
+            d["heading"] = float(self.heading)
         d["objects"] = [_placement_json(o) for o in self.objects]
         return d
 
@@ -248,8 +255,14 @@ def _drive(spec: TourSpec, drive_ss: np.random.SeedSequence) -> Poses:
     if building is not None:
         from ..drive.building import drive_building
 
-        return drive_building(building, spec.route, rng, cfg, lane=float(spec.lane))
-    return drive(world_floor(spec.world), spec.route, rng, cfg, lane=float(spec.lane), reverse=spec.reverse)
+        poses = drive_building(building, spec.route, rng, cfg, lane=float(spec.lane))
+    else:
+        poses = drive(world_floor(spec.world), spec.route, rng, cfg, lane=float(spec.lane), reverse=spec.reverse)
+    if not spec.heading:
+        return poses
+    turn = np.deg2rad(float(spec.heading))  # the same path and truth, the camera turned
+    yaw = (poses.yaw + turn + np.pi) % (2 * np.pi) - np.pi
+    return dataclasses.replace(poses, yaw=yaw)
 
 
 class TourGenerator:

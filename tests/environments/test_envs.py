@@ -1,5 +1,6 @@
 """The Gymnasium environments and wrappers."""
 
+import dataclasses
 import pickle
 
 import gymnasium as gym
@@ -372,6 +373,46 @@ def test_fit_location_model_trains_once_then_loads(tmp_path):
         envs.fit_location_model(ReplayEnv([np.zeros((48, 64, 3), np.uint8)] * 3))
     with pytest.raises(hdloc.InputError, match="tours must be an int >= 1"):
         envs.fit_location_model(env, tours=0)
+    with pytest.raises(hdloc.InputError, match="headings must be an int in"):
+        envs.fit_location_model(env, headings=0)
+
+
+def test_a_steered_environments_model_remembers_the_route_at_other_headings(tmp_path):
+    """An agent turns: the model of an environment it steers remembers the route's views at other
+    headings too (one pose a metre, each labelled by the scripted frame beside it) and matches single
+    frames; views taken facing those ways are placed where they were taken, which the scripted
+    tour's memory alone cannot do."""
+    from sim_worlds import TourGenerator
+
+    nav = CorridorNavEnv(**SMALL, quality="rl")
+    alone = envs.fit_location_model(nav, cache=tmp_path, headings=1)
+    model = envs.fit_location_model(nav, cache=tmp_path, headings=4)
+    assert len(list(tmp_path.glob("*.npz"))) == 2
+    places, n = model.places_, int(np.sum(model.places_.tour_ == 0))
+    assert places.n_tours_ == 4 and places.config.sequence == "none" and alone.places_.config.sequence == "hmm"
+    np.testing.assert_array_equal(places.poses_[:n], alone.places_.poses_)
+    stride = round(nav.tour_spec.frames_per_metre)
+    for k in (1, 2, 3):
+        turned = places.poses_[places.tour_ == k]
+        np.testing.assert_allclose(turned[:, :2], alone.places_.poses_[::stride, :2])
+        turn = turned[:, 2] - alone.places_.poses_[::stride, 2]
+        np.testing.assert_allclose(np.cos(turn), np.cos(k * np.pi / 2), atol=1e-6)
+        np.testing.assert_allclose(np.sin(turn), np.sin(k * np.pi / 2), atol=1e-6)
+        np.testing.assert_array_equal(places.labels_[places.tour_ == k], places.labels_[:n:stride])
+    # another tour's views, facing back along the route: placed within 3 m by the model, not by the scripted
+    # memory (facing a side wall, a view says less: 44 % against 8 % at these 64x48 frames)
+    gen = TourGenerator(dataclasses.replace(nav.tour_spec, seed=3, heading=180.0))
+    try:
+        idx = range(5, len(gen), 25)
+        views, where = [gen.render(i, False)[0] for i in idx], [(gen.poses.x[i], gen.poses.y[i]) for i in idx]
+    finally:
+        gen.close()
+
+    def placed(m):
+        hits = [m.places_.poses_[r.frame, :2] for r in m.places_.match(views)]
+        return np.mean([np.hypot(*(h - w)) < 3 for h, w in zip(hits, where)])
+
+    assert placed(model) >= 0.7 and placed(alone) <= placed(model) - 0.5
 
 
 def _relaxed_distances(free, targets, cell):

@@ -412,18 +412,32 @@ def test_a_lane_and_the_reverse_drive_keep_the_truth():
         TourSpec(lane=0.9)
     with pytest.raises(sim_worlds.SpecError, match="must be True or False"):
         TourSpec(reverse="yes")
+    # --heading: the same path and truth, the camera turned (an agent facing off the route)
+    for deg in (90.0, -150.0):
+        turned = TourSpec(**SMALL, heading=deg)
+        p, h = hallways(turned)
+        assert h == h0
+        np.testing.assert_array_equal(p.x, p0.x)
+        np.testing.assert_allclose(np.angle(np.exp(1j * (p.yaw - p0.yaw))), np.deg2rad(deg), atol=1e-9)
+        assert turned.to_json()["heading"] == deg
+    assert "heading" not in base.to_json()
+    for bad in (181, float("nan"), True, "90"):
+        with pytest.raises(sim_worlds.SpecError, match="heading must be a number of degrees"):
+            TourSpec(heading=bad)
 
 
 def test_tour_command_drives_a_lane_the_other_way(tmp_path):
     out = tmp_path / "lane"
     args = ["tour", "--width", "96", "--height", "64", "--frames", "3", "--lane", "-0.5", "--reverse"]
+    args += ["--heading", "30"]
     assert sim_main([*args, "--out", str(out), "--no-progress"]) == 0
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["lane"] == -0.5 and meta["reverse"] is True
+    assert meta["lane"] == -0.5 and meta["reverse"] is True and meta["heading"] == 30.0
     t = read_tour(out)
     frames = list(t.frames())
     assert len(frames) == 3 and all(f.std() > 5 for f in frames)  # a corridor, not a wall at the lens
     assert sim_main(["tour", "--lane", "2", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    assert sim_main(["tour", "--heading", "200", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
     assert not (tmp_path / "bad").exists()
 
 
