@@ -277,8 +277,9 @@ def cues(a) -> None:
     models = {
         "the scripted tour, filter (headings=1)": one,
         "the scripted tour, single frames": _with_sequence(one, "none"),
-        "12 headings, filter": _with_sequence(twelve, "hmm"),
-        "12 headings, single frames (default)": twelve,
+        "12 headings, single frames": _with_sequence(twelve, "none"),
+        "12 headings, tour filter": _with_sequence(twelve, "hmm"),
+        "12 headings, pose filter (default)": twelve,
     }
     print(f"the wrapper's place cue while an explorer drives CorridorNav 64x48 ({a.cue_steps} steps a day):")
     head = f"{'within 3 m':>10} {'heading':>8} {'along: within 3 m':>18} {'median':>7}"

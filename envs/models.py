@@ -19,7 +19,7 @@ from sim_worlds import TourGenerator, TourSpec
 __all__ = ["fit_location_model", "model_cache_dir"]
 
 #: bump when what is trained for a spec changes, so cached models of the old recipe are not reused
-RECIPE = 3  # 2: the place memory remembers the scripted tour's poses; 3: and its views at other headings
+RECIPE = 4  # 2: the place memory keeps the scripted tour's poses; 3: and its views at other headings; 4: pose filter
 
 
 def model_cache_dir() -> Path:
@@ -31,8 +31,8 @@ def model_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "hdloc" / "models"
 
 
-def _tour_spec(env) -> tuple[TourSpec, bool]:
-    """The environment's scripted tour, and whether an agent steers it (it can turn)."""
+def _tour_spec(env) -> tuple[TourSpec, tuple[float, float] | None]:
+    """The environment's scripted tour, and the agent's step (m) and turn (degrees) when it steers."""
     if isinstance(env, str):
         env = gym.make(env)
     if not isinstance(env, gym.Env):
@@ -40,7 +40,8 @@ def _tour_spec(env) -> tuple[TourSpec, bool]:
     spec = getattr(env.unwrapped, "tour_spec", None)
     if not isinstance(spec, TourSpec):
         raise InputError(f"fit_location_model needs an hdloc corridor environment; got {type(env.unwrapped).__name__}")
-    return spec, getattr(env.unwrapped, "turn", 0.0) > 0
+    turn = float(getattr(env.unwrapped, "turn", 0.0))
+    return spec, ((float(env.unwrapped.step_m), float(np.rad2deg(turn))) if turn > 0 else None)
 
 
 def fit_location_model(
@@ -67,17 +68,26 @@ def fit_location_model(
     turns faces ways the scripted tour never looked, and a memory of the scripted views alone
     places it wrongly (``benchmarks/bench_rl.py --cues``). Default: 12 (every 30°) for an
     environment the agent steers, 1 for a scripted tour. With more than one heading the place
-    memory matches single frames: its filter's transitions follow one tour, and a turn crosses
-    from one heading's tour to another's.
+    memory's filter follows the remembered poses (``PlaceConfig(sequence="poses")``: from a frame to
+    those within one and a half of the agent's step and turn, or of the views' spacing, whichever
+    is larger), since a turn crosses from one heading's tour to another's and the agent may drive
+    any way.
     """
     for name, v in (("tours", tours), ("seed", seed)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "tours" else 0):
             raise InputError(f"fit_location_model: {name} must be an int >= {1 if name == 'tours' else 0}; got {v!r}")
-    spec, steered = _tour_spec(env)
-    headings = (12 if steered else 1) if headings is None else headings
+    spec, moves = _tour_spec(env)
+    headings = (12 if moves else 1) if headings is None else headings
     if isinstance(headings, bool) or not isinstance(headings, int) or not 1 <= headings <= 72:
         raise InputError(f"fit_location_model: headings must be an int in [1, 72]; got {headings!r}")
+    places = None
+    if headings > 1:  # one step or turn of the agent, or of the remembered views if they lie farther apart
+        step, turn = moves or (0.0, 0.0)
+        spacing = _stride(spec) / spec.frames_per_metre
+        reach, turn = 1.5 * max(step, spacing), min(180.0, 1.5 * max(turn, 360.0 / headings))
+        places = hdloc.PlaceConfig(sequence="poses", reach=reach, turn=turn)
     key = {"recipe": RECIPE, "tour": spec.to_json(), "tours": tours, "seed": seed, "headings": headings}
+    key["places"] = None if places is None else places.to_dict()
     digest = hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
     path = None
     if cache is not False:
@@ -85,7 +95,7 @@ def fit_location_model(
         path = folder / f"{spec.world}_{spec.width}x{spec.height}_{digest}.npz"
         if path.exists():
             return hdloc.load_model(path)
-    model = _train(spec, tours, seed, progress, headings)
+    model = _train(spec, tours, seed, progress, headings, places)
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         model.save(path)
@@ -109,13 +119,17 @@ def _frames(spec: TourSpec, progress: bool, stride: int = 1) -> tuple[list, np.n
         gen.close()
 
 
-def _train(spec: TourSpec, tours: int, seed: int, progress: bool, headings: int = 1) -> hdloc.LocationModel:
+def _stride(spec: TourSpec) -> int:
+    """Frames of the scripted tour between two remembered views at another heading: about a metre."""
+    return max(1, round(spec.frames_per_metre))
+
+
+def _train(spec: TourSpec, tours: int, seed: int, progress: bool, headings: int, places) -> hdloc.LocationModel:
     first, poses = _frames(dataclasses.replace(spec, seed=seed), progress)
     cfg = hdloc.LocationConfig.for_tour(len(first), spec.width, spec.height)
     model = hdloc.train_location_model(first, cfg, seed=seed, progress=progress)
-    places = None if headings == 1 else hdloc.PlaceConfig(sequence="none")
     model.fit_places(first, places, poses=poses)  # the place memory knows where each frame was taken
-    stride = max(1, round(spec.frames_per_metre))  # one pose a metre
+    stride = _stride(spec)
     regions = list(model.training_regions(len(first)))[::stride]
     for k in range(1, headings):
         turned = dataclasses.replace(spec, seed=seed, heading=(360.0 * k / headings + 180.0) % 360.0 - 180.0)

@@ -214,6 +214,39 @@ def hmm_forward(sims: np.ndarray, chain_start: np.ndarray, steps, jump: float, s
     return np.array(out)
 
 
+def pose_transitions(poses, tour, reach, turn_deg, max_step) -> np.ndarray:
+    """``sequence="poses"``'s transitions by explicit matrix, T[i, j] = P(j | i), one pair at a time:
+    frames with a pose to those within ``reach`` metres and ``turn_deg`` degrees, the others to
+    their tour's frames within ``max_step``; uniform over each row's links."""
+    n = len(tour)
+    T = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            if np.all(np.isfinite(poses[i, :3])):
+                if not np.all(np.isfinite(poses[j, :3])):
+                    continue
+                dx, dy = poses[i, 0] - poses[j, 0], poses[i, 1] - poses[j, 1]
+                turned = abs(((poses[i, 2] - poses[j, 2]) + np.pi) % (2 * np.pi) - np.pi)
+                T[i, j] = float(np.hypot(dx, dy) <= reach and np.rad2deg(turned) <= turn_deg + 1e-7)
+            else:
+                T[i, j] = float(tour[i] == tour[j] and abs(i - j) <= max_step)
+    return T / T.sum(1, keepdims=True)
+
+
+def best_path(log_e: np.ndarray, log_t: np.ndarray) -> np.ndarray:
+    """The most probable path by trying every one (``log_e`` (T, n), ``log_t[i, j]`` the log transition)."""
+    import itertools
+
+    n = log_e.shape[1]
+    scores = {}
+    for path in itertools.product(range(n), repeat=log_e.shape[0]):
+        sc = np.log(1.0 / n) + log_e[0, path[0]]
+        for t in range(1, len(path)):
+            sc += log_t[path[t - 1], path[t]] + log_e[t, path[t]]
+        scores[path] = sc
+    return np.array(max(scores, key=scores.get))
+
+
 def sight(free, ox, oy, cell, x, y, yaw, half, step_angle, max_dist):
     """``(box, seen)``: the bounding box of the camera and of each ray's last free sample (every
     half cell), and every cell a ray enters (the first solid one included)."""

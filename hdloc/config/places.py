@@ -13,7 +13,7 @@ from ._common import WHITE_BALANCE, from_dict
 
 __all__ = ["PlaceConfig", "SEQUENCE_FILTERS"]
 
-SEQUENCE_FILTERS = ("hmm", "none")
+SEQUENCE_FILTERS = ("hmm", "poses", "none")
 
 
 @dataclass(frozen=True)
@@ -51,9 +51,14 @@ class PlaceConfig:
         frames are grey (mean saturation below ``grey_saturation``).
     grey_saturation : float
         Mean saturation under which a frame counts as grey.
-    sequence : "hmm" or "none"
-        The causal filter over remembered frames (an HMM forward pass whose transitions follow
-        the order in which each tour was driven), or single frames.
+    sequence : "hmm", "poses" or "none"
+        The causal filter over remembered frames: "hmm", an HMM forward pass whose transitions
+        follow the order in which each tour was driven (a robot driving a remembered route);
+        "poses", one whose transitions follow where the remembered frames were taken (``poses``
+        given to ``fit``/``update``): from a frame to any frame taken within ``reach`` metres and
+        ``turn`` degrees of it, each as likely (a robot that turns on the spot and drives any way:
+        Markov localisation over the remembered poses; a frame without a pose links to its own
+        tour's frames within ``max_step`` either way); or "none", single frames.
     sharpness : float
         Emission ``exp(sharpness * z)`` with ``z`` the frame's similarity to a remembered frame
         in standard deviations above its mean over all remembered frames (0.35: gentle, so the
@@ -66,6 +71,10 @@ class PlaceConfig:
     jump : float
         Probability per frame of a jump to any remembered frame (relocalisation; 1e-8: a lost
         filter re-finds the route within some tens of frames of a clear match).
+    reach, turn : float, metres and degrees
+        ``sequence="poses"``: how far and how much turned from a remembered frame's pose the
+        robot may be one frame later (1.5 m, 45°: a 1 m step or a 30° turn, with slack for the
+        drive's wobble).
     """
 
     cells: tuple[int, int] = (3, 4)
@@ -83,6 +92,8 @@ class PlaceConfig:
     sharpness: float = 0.35
     steps: tuple[float, ...] = (0.15, 0.7, 0.15)
     jump: float = 1e-8
+    reach: float = 1.5
+    turn: float = 45.0
 
     def __post_init__(self) -> None:
         owner = "PlaceConfig"
@@ -103,7 +114,7 @@ class PlaceConfig:
             raise InputError(f"{owner}.achromatic must be 'auto', True or False; got {self.achromatic!r}")
         if self.sequence not in SEQUENCE_FILTERS:
             raise InputError(f"{owner}.sequence must be one of {SEQUENCE_FILTERS}; got {self.sequence!r}")
-        for name in ("power", "sharpness"):
+        for name in ("power", "sharpness", "reach"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
                 raise InputError(f"{owner}.{name} must be a number > 0; got {describe(v)}")
@@ -113,6 +124,8 @@ class PlaceConfig:
                 f"{owner}.steps must be >= 2 probabilities (advance 0, 1, ... frames) summing to 1; got {self.steps!r}"
             )
         object.__setattr__(self, "steps", steps)
+        if not isinstance(self.turn, (int, float)) or not np.isfinite(self.turn) or not 0 <= self.turn <= 180:
+            raise InputError(f"{owner}.turn must be a number of degrees in [0, 180]; got {describe(self.turn)}")
         check_fraction(self.jump, "jump", owner)
         check_fraction(self.grey_saturation, "grey_saturation", owner)
 

@@ -1,5 +1,6 @@
-"""The place recogniser's filter: an HMM forward pass (and its Viterbi path) over the remembered
-frames, whose transitions follow the order in which each tour was driven (``docs/recognition.md``)."""
+"""The place recogniser's filters: HMM forward passes (and their Viterbi paths) over the remembered
+frames, whose transitions follow the order in which each tour was driven, or where each frame was
+taken (``docs/recognition.md``)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from ..config import PlaceConfig
 
-__all__ = ["transition_step", "emission", "viterbi_path"]
+__all__ = ["transition_step", "emission", "viterbi_path", "pose_links", "pose_step", "pose_viterbi_path"]
 
 
 def transition_step(a: np.ndarray, chain_start: np.ndarray, config: PlaceConfig) -> np.ndarray:
@@ -59,6 +60,78 @@ def viterbi_path(log_emissions: Sequence[np.ndarray], chain_start: np.ndarray, c
         better = jump > best
         best = np.where(better, jump, best)
         arg = np.where(better, j, arg)
+        back.append(arg)
+        delta = best + e
+    path = np.empty(len(log_emissions), np.int64)
+    path[-1] = int(np.argmax(delta))
+    for t in range(len(back) - 1, -1, -1):
+        path[t] = back[t][path[t + 1]]
+    return path
+
+
+def pose_links(poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig) -> tuple[np.ndarray, ...]:
+    """The transitions of ``sequence="poses"`` as CSR rows ``(indptr, indices, weights)``: from each
+    remembered frame to every frame taken within ``config.reach`` metres and ``config.turn`` degrees
+    of it (``poses``: (frames, k) rows of x, y and, when k >= 3, the heading in radians), each as
+    likely; a frame without a finite pose, to its own tour's frames within ``max_step`` either way.
+    Every frame links to itself."""
+    n = tour.size
+    known = np.zeros(n, bool) if poses is None else np.isfinite(poses[:, : min(3, poses.shape[1])]).all(1)
+    ids = np.flatnonzero(known)
+    p = None if poses is None else poses[ids]
+    rows, cols = [], []
+    for a in range(0, ids.size, 1024):  # in blocks: a block of frames against every frame at a time
+        b = p[a : a + 1024]
+        near = np.hypot(b[:, None, 0] - p[None, :, 0], b[:, None, 1] - p[None, :, 1]) <= config.reach
+        if p.shape[1] >= 3:
+            turned = np.abs(np.angle(np.exp(1j * (b[:, None, 2] - p[None, :, 2]))))
+            near &= turned <= np.deg2rad(config.turn) + 1e-9
+        r, c = np.nonzero(near)
+        rows.append(ids[a + r])
+        cols.append(ids[c])
+    lost = np.flatnonzero(~known)
+    for s in range(-config.max_step, config.max_step + 1):
+        j = lost + s
+        ok = (j >= 0) & (j < n)
+        ok[ok] &= tour[j[ok]] == tour[lost[ok]]
+        rows.append(lost[ok])
+        cols.append(j[ok])
+    rows, cols = np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order], cols[order]
+    counts = np.bincount(rows, minlength=n)
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    return indptr, cols, 1.0 / np.repeat(counts, counts)
+
+
+def pose_step(a: np.ndarray, links: tuple[np.ndarray, ...], jump: float) -> np.ndarray:
+    """The prediction of ``sequence="poses"``: from posterior ``a``, move along :func:`pose_links`
+    or jump anywhere (``jump``)."""
+    indptr, indices, weights = links
+    pred = np.bincount(indices, weights=np.repeat(a, np.diff(indptr)) * weights, minlength=a.size)
+    return (1.0 - jump) * pred + jump / a.size
+
+
+def pose_viterbi_path(log_emissions: Sequence[np.ndarray], links: tuple[np.ndarray, ...], jump: float) -> np.ndarray:
+    """:func:`viterbi_path` under the transitions of :func:`pose_step`. Returns (T,) frame indices."""
+    indptr, indices, weights = links
+    n = indptr.size - 1
+    src = np.repeat(np.arange(n), np.diff(indptr))
+    order = np.argsort(indices, kind="stable")  # the links grouped by the frame they lead to
+    to, src, log_w = indices[order], src[order], np.log((1.0 - jump) * weights[order])
+    starts = np.searchsorted(to, np.arange(n))  # every frame links to itself: no group is empty
+    log_jump = np.log(jump / n + 1e-300)
+    delta = np.log(np.full(n, 1.0 / n)) + log_emissions[0]
+    back = []
+    for e in log_emissions[1:]:
+        cand = delta[src] + log_w
+        best = np.maximum.reduceat(cand, starts)
+        first = np.flatnonzero(cand == best[to])
+        first = first[np.r_[True, to[first][1:] != to[first][:-1]]]  # the first best link into each frame
+        arg = src[first]
+        j = int(np.argmax(delta))
+        jumped = delta[j] + log_jump > best
+        best, arg = np.where(jumped, delta[j] + log_jump, best), np.where(jumped, j, arg)
         back.append(arg)
         delta = best + e
     path = np.empty(len(log_emissions), np.int64)

@@ -32,7 +32,7 @@ from ..errors import InputError, InputTypeError
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
 from .labels import encode_labels
-from .place_filter import emission, transition_step, viterbi_path
+from .place_filter import emission, pose_links, pose_step, pose_viterbi_path, transition_step, viterbi_path
 
 FORMAT_VERSION = 2  # 2: grey frames described by patch-normalised thumbnails (1: value histograms)
 __all__ = [
@@ -61,7 +61,8 @@ class PlaceMatch:
     """A frame's answer: ``frame`` the remembered frame (index over all remembered tours),
     ``tour`` and ``tour_frame`` where that is, ``label`` its label, ``confidence`` the posterior
     mass of that label, ``frame_confidence`` the posterior mass within ``max_step`` frames of
-    ``frame`` (both the similarity's z-score without a filter), ``similarity`` to ``frame``,
+    ``frame`` (``sequence="poses"``: within its reach; both the similarity's z-score without a
+    filter), ``similarity`` to ``frame``,
     ``top`` the five most probable remembered frames, best first."""
 
     frame: int
@@ -240,6 +241,15 @@ class PlaceRecognizer:
         starts = np.flatnonzero(np.r_[True, self.tour_[1:] != self.tour_[:-1]])
         for a, b in zip(starts, np.r_[starts[1:], len(d)]):
             self._chain_start[a:b] = a
+        self._links = None  # sequence="poses": made when first needed (_pose_links)
+
+    def _pose_links(self) -> tuple[np.ndarray, ...]:
+        """The transitions of ``sequence="poses"`` (:func:`pose_links`), for the current settings."""
+        cfg = self.config
+        key = (cfg.reach, cfg.turn, cfg.max_step)
+        if self._links is None or self._links[0] != key:
+            self._links = (key, pose_links(getattr(self, "poses_", None), self.tour_, cfg))
+        return self._links[1]
 
     # ------------------------------------------------------------------ matching
     def _grey_mode(self, desc: PlaceDescriptor) -> bool:
@@ -306,7 +316,12 @@ class PlaceRecognizer:
             label = int(self.labels_[int(np.argmax(sim))])
         else:
             n = sim.size
-            prior = np.full(n, 1.0 / n) if alpha is None else transition_step(alpha, self._chain_start, cfg)
+            if alpha is None:
+                prior = np.full(n, 1.0 / n)
+            elif cfg.sequence == "poses":
+                prior = pose_step(alpha, self._pose_links(), cfg.jump)
+            else:
+                prior = transition_step(alpha, self._chain_start, cfg)
             a = prior * emission(sim, cfg.sharpness)
             a /= a.sum()
             alpha = a
@@ -319,6 +334,9 @@ class PlaceRecognizer:
         j = int(top[0])
         if cfg.sequence == "none":
             frame_conf = conf_of(j)
+        elif cfg.sequence == "poses":  # the posterior mass where the robot may be from frame j
+            ip, ix, _ = self._pose_links()
+            frame_conf = float(post[ix[ip[j] : ip[j + 1]]].sum())
         else:
             w = slice(max(int(self._chain_start[j]), j - cfg.max_step), j + cfg.max_step + 1)
             frame_conf = float(post[w][self.tour_[w] == self.tour_[j]].sum())
@@ -350,6 +368,8 @@ class PlaceRecognizer:
             sd = sim.std()
             z = (sim - sim.mean()) / (sd if sd > 0 else 1.0)
             logs.append(self.config.sharpness * (z - z.max()))
+        if self.config.sequence == "poses":
+            return pose_viterbi_path(logs, self._pose_links(), self.config.jump)
         return viterbi_path(logs, self._chain_start, self.config)
 
     def decode(self, frames: Iterable[np.ndarray], progress: bool = False) -> np.ndarray:

@@ -99,6 +99,54 @@ def test_filter_matches_the_transition_matrix_reference(rng):
         np.testing.assert_allclose(a, want[t], rtol=1e-9, atol=1e-12)
 
 
+def _poses_with_holes(rng, n=23):
+    """Poses on a 6 m x 4 m floor at 12 headings, a few of them unknown (NaN), over three tours."""
+    poses = np.c_[rng.uniform(0, 6, n), rng.uniform(0, 4, n), np.deg2rad(30 * rng.integers(-6, 6, n))]
+    poses[[3, 4, 17]] = np.nan
+    return poses, np.repeat([0, 1, 2], [8, 9, 6])
+
+
+def test_pose_filter_matches_the_transition_matrix_reference(rng):
+    """sequence="poses": the links against a pair-by-pair reference, the forward pass against the
+    explicit matrix, the Viterbi path against every path."""
+    from hdloc.recognition import place_filter as F
+
+    cfg = PlaceConfig(sequence="poses", reach=2.0, turn=30.0, jump=1e-3)
+    poses, tour = _poses_with_holes(rng)
+    T = naive.pose_transitions(poses, tour, cfg.reach, cfg.turn, cfg.max_step)
+    ip, ix, w = F.pose_links(poses, tour, cfg)
+    dense = np.zeros_like(T)
+    np.add.at(dense, (np.repeat(np.arange(len(tour)), np.diff(ip)), ix), w)
+    np.testing.assert_allclose(dense, T, atol=1e-12)
+    assert (T > 0).sum() > 2 * len(tour)  # frames link to others, not only to themselves
+    a = rng.random(len(tour))
+    a /= a.sum()
+    np.testing.assert_allclose(F.pose_step(a, (ip, ix, w), cfg.jump), (1 - cfg.jump) * a @ T + cfg.jump / len(tour))
+    small = PlaceConfig(sequence="poses", reach=2.5, turn=60.0, jump=0.05)
+    poses, tour = poses[:5], tour[:5]
+    links = F.pose_links(poses, tour, small)
+    T = naive.pose_transitions(poses, tour, small.reach, small.turn, small.max_step)
+    log_t = np.maximum(np.log((1 - small.jump) * T + 1e-300), np.log(small.jump / 5))  # a step or a jump
+    log_e = np.log(rng.random((5, 5)))
+    np.testing.assert_array_equal(F.pose_viterbi_path(list(log_e), links, small.jump), naive.best_path(log_e, log_t))
+
+
+def test_the_pose_filter_follows_a_robot_driving_the_other_way(rng):
+    """A route remembered with its poses; driven backwards (with noise), the tour filter cannot
+    follow (its transitions go one way), the pose filter does, and so does its offline decoding."""
+    route = _blocks(rng, 40)
+    poses = np.c_[0.3 * np.arange(40), np.zeros(40), np.zeros(40)]
+    query = _noisy(rng, route[::-1], 30.0)
+    want = np.arange(40)[::-1]
+    hmm = P.PlaceRecognizer().fit(route, poses=poses)
+    by_pose = P.PlaceRecognizer(PlaceConfig(sequence="poses")).fit(route, poses=poses)
+    near = lambda got: np.mean(np.abs(np.asarray(got) - want) <= 1)  # noqa: E731
+    assert near([m.frame for m in by_pose.match(query)]) >= 0.95
+    assert near([m.frame for m in hmm.match(query)]) < near([m.frame for m in by_pose.match(query)])
+    assert near(by_pose.decode(query)) >= 0.95 and near(hmm.decode(query)) <= 0.5
+    assert all(0 < m.frame_confidence <= 1 for m in by_pose.match(query))
+
+
 def _blocks(rng, n):
     """n distinct synthetic 'places' (random colour blocks) and a drive through them."""
     return [rng.integers(0, 256, (6, 8, 3), dtype=np.uint8).repeat(16, 0).repeat(16, 1) for _ in range(n)]
