@@ -28,7 +28,8 @@ process, and the process's memory over 10,000 wrapped steps.
 
 ``--cues`` trains no agent: it measures how often the wrapper's place cue is right while an
 explorer drives (``cue_accuracy``), for a place memory of the scripted tour alone and for
-``envs.fit_location_model``'s default (the route's views at 12 headings), on both days.
+``envs.fit_location_model``'s default (the route's views at 12 headings, a filter over the
+remembered poses), on both days, and each wrapped environment's steps/s beside the bare one's.
 """
 
 from __future__ import annotations
@@ -292,6 +293,9 @@ def cues(a) -> None:
                 f"{100 * r['along_within_3m']:>10.1f}% of {100 * r['along_share']:.0f}% {r['median_m']:>6.1f} m",
                 flush=True,
             )
+    for what, model in (("the scripted tour's memory", one), ("the default memory", twelve)):
+        c = wrapper_cost(model, 3000)
+        print(f"  wrapped with {what}: {c['wrapped_steps_s']:.0f} steps/s (bare {c['bare_steps_s']:.0f} steps/s)")
 
 
 def read_done(path: Path) -> tuple[list[dict], set]:

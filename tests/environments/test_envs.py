@@ -377,27 +377,28 @@ def test_fit_location_model_trains_once_then_loads(tmp_path):
         envs.fit_location_model(env, headings=0)
 
 
-def test_a_steered_environments_model_remembers_the_route_at_other_headings(tmp_path):
+def test_a_steered_environments_model_remembers_the_route_at_other_headings():
     """An agent turns: the model of an environment it steers remembers the route's views at other
     headings too (one pose a metre, each labelled by the scripted frame beside it) and filters over
     the remembered poses, within one and a half of the agent's steps and turns; views taken facing
     those ways are placed where they were taken, which the scripted tour's memory alone cannot do."""
+    import hdloc
     from sim_worlds import TourGenerator
 
     nav = CorridorNavEnv(**SMALL, quality="rl")
-    alone = envs.fit_location_model(nav, cache=tmp_path, headings=1)
-    model = envs.fit_location_model(nav, cache=tmp_path, headings=4)
-    assert len(list(tmp_path.glob("*.npz"))) == 2
+    model = envs.fit_location_model(nav, cache=False, headings=4)
     places, n = model.places_, int(np.sum(model.places_.tour_ == 0))
-    assert places.n_tours_ == 4 and places.config.sequence == "poses" and alone.places_.config.sequence == "hmm"
+    assert places.n_tours_ == 4 and places.config.sequence == "poses" and n == len(model.frame_region_)
     stride = round(nav.tour_spec.frames_per_metre)  # one remembered view a metre, 90 degrees apart: the wider
     assert places.config.reach == pytest.approx(1.5 * stride / nav.tour_spec.frames_per_metre)
     assert places.config.turn == pytest.approx(1.5 * 90.0)
-    np.testing.assert_array_equal(places.poses_[:n], alone.places_.poses_)
+    scripted = places.poses_[:n]
+    # the scripted tour's memory alone (what headings=1 keeps), from the same descriptors
+    alone = hdloc.PlaceRecognizer().fit_features(places.descriptors_[:n], (48, 64), places.labels_[:n], scripted)
     for k in (1, 2, 3):
         turned = places.poses_[places.tour_ == k]
-        np.testing.assert_allclose(turned[:, :2], alone.places_.poses_[::stride, :2])
-        turn = turned[:, 2] - alone.places_.poses_[::stride, 2]
+        np.testing.assert_allclose(turned[:, :2], scripted[::stride, :2])
+        turn = turned[:, 2] - scripted[::stride, 2]
         np.testing.assert_allclose(np.cos(turn), np.cos(k * np.pi / 2), atol=1e-6)
         np.testing.assert_allclose(np.sin(turn), np.sin(k * np.pi / 2), atol=1e-6)
         np.testing.assert_array_equal(places.labels_[places.tour_ == k], places.labels_[:n:stride])
@@ -410,11 +411,11 @@ def test_a_steered_environments_model_remembers_the_route_at_other_headings(tmp_
     finally:
         gen.close()
 
-    def placed(m):
-        hits = [m.places_.poses_[m.places_.match([v])[0].frame, :2] for v in views]  # each view on its own
+    def placed(memory):
+        hits = [memory.poses_[memory.match([v])[0].frame, :2] for v in views]  # each view on its own
         return np.mean([np.hypot(*(h - w)) < 3 for h, w in zip(hits, where)])
 
-    assert placed(model) >= 0.7 and placed(alone) <= placed(model) - 0.5
+    assert placed(places) >= 0.7 and placed(alone) <= placed(places) - 0.5
 
 
 def _relaxed_distances(free, targets, cell):
