@@ -79,9 +79,10 @@ def _shirt(rng: np.random.Generator) -> np.ndarray:
     return np.array(colorsys.hsv_to_rgb(rng.random(), rng.uniform(0.45, 0.95), rng.uniform(0.45, 0.95)))
 
 
-def walkers(plan: FloorPlan, n: int, seed: int) -> list[Walker]:
-    """``n`` walkers on ``plan``'s hallways (each hallway as likely as its length), from ``seed``."""
-    rng = np.random.default_rng([int(seed), 0x9E09])
+def walkers(plan: FloorPlan, n: int, seed: int, storey: int | None = None) -> list[Walker]:
+    """``n`` walkers on ``plan``'s hallways (each hallway as likely as its length), from ``seed``;
+    ``storey``: the floor of a building they walk (each floor its own people)."""
+    rng = np.random.default_rng([int(seed), 0x9E09] if storey is None else [int(seed), 0x9E09, int(storey) + 1000])
     lengths = np.array([h.length for h in plan.hallways], float)
     out = []
     for _ in range(int(n)):

@@ -79,7 +79,7 @@ class TourSpec:
     lane: float = 0.0  # metres left of the route's centre line (negative: right), as a robot keeping to a side
     reverse: bool = False  # the route driven the other way round
     rig: str = "default"  # the robot's camera: height, pitch, field of view (sim_worlds.build.world.RIGS)
-    people: int = 0  # people walking the hallways (sim_worlds.plan.people), in the masks as their own class
+    people: int = 0  # people walking each floor's hallways (sim_worlds.plan.people), in the masks as their own class
     clutter: bool = False  # carts, chairs, boxes and bins against the walls, open doors: anew each tour's seed
     heading: float = 0.0  # degrees the camera looks left of the driving direction (negative: right)
 
@@ -159,16 +159,16 @@ class TourSpec:
             )
 
     def _check_crowd(self, building) -> None:
-        """``people`` a count within :data:`MAX_PEOPLE`, ``clutter`` a bool, both on one floor's world."""
+        """``people`` a count within :data:`MAX_PEOPLE`, ``clutter`` a bool on one floor's world."""
         n = self.people
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= MAX_PEOPLE:
             raise SpecError(f"TourSpec.people must be an int in [0, {MAX_PEOPLE}]; got {n!r}")
         if not isinstance(self.clutter, bool):
             raise SpecError(f"TourSpec.clutter must be True or False; got {self.clutter!r}")
-        if (n or self.clutter) and building is not None:
+        if self.clutter and building is not None:
             raise SpecError(
-                f"TourSpec.people and clutter walk and stand on one floor's world (e.g. 'thesis_floor3'), not yet "
-                f"on the building {self.world!r}"
+                f"TourSpec.clutter stands on one floor's world (e.g. 'thesis_floor3'), not yet on the building "
+                f"{self.world!r}"
             )
         if self.clutter and any((o.object_id or 0) >= CLUTTER_ID0 for o in self.objects):
             raise SpecError(f"TourSpec.objects: with clutter, object ids from {CLUTTER_ID0} are the clutter's")
@@ -303,14 +303,17 @@ class TourGenerator:
         self._renderers: dict = {}
         self.renderer, self.truth_renderer = self._renderers_of(first)
         self.camera = Camera(get_camera(spec.camera), spec.seed)
-        self.crowd = Crowd.of(self.world.plan, walkers(self.world.plan, spec.people, spec.seed))
+        self.crowds = {  # each storey's people (a building's floors each have their own)
+            lv: Crowd.of(w.plan, walkers(w.plan, spec.people, spec.seed, lv)) for lv, w in self.storeys.items()
+        }
+        self.crowd = self.crowds[first]
         self._seconds_per_frame = 1.0 / (spec.frames_per_metre * ROBOT_SPEED)
 
-    def _place_people(self, w, i: int, x: float, y: float) -> None:
-        """This tour's walkers where they are at frame ``i`` (the camera at ``(x, y)``), dressed as
-        this tour dresses them."""
-        xy, shown = self.crowd.at(i * self._seconds_per_frame, (x, y))
-        w.set_people(xy, shown, None if w.people_owner is self else self.crowd.rgba)
+    def _place_people(self, w, crowd: Crowd, i: int, x: float, y: float) -> None:
+        """This tour's walkers of storey ``w`` (its ``crowd``) where they are at frame ``i`` (the camera at
+        ``(x, y)``), dressed as this tour dresses them."""
+        xy, shown = crowd.at(i * self._seconds_per_frame, (x, y))
+        w.set_people(xy, shown, None if w.people_owner is self else crowd.rgba)
         w.people_owner = self
 
     def _renderers_of(self, level):
@@ -339,8 +342,8 @@ class TourGenerator:
             w.set_rig(self.rig)
         if self.day.lamps_off or self.day.flicker:
             w.set_lamps(lamps_on(self.day, w.n_lamps, self.spec.seed, level, i))
-        if len(self.crowd):
-            self._place_people(w, i, x, y)
+        if len(self.crowds[level]):
+            self._place_people(w, self.crowds[level], i, x, y)
         if w.doors_open is not self.doors_open[level]:
             w.set_doors(self.doors_open[level])
         if p.lift is not None:

@@ -131,6 +131,26 @@ def test_clutter_opens_a_share_of_the_doors_anew_each_tour():
     assert (cluttered.render(k, False)[0] != before).any()
 
 
+def test_each_floor_of_a_building_has_its_own_people():
+    """People on a building: every floor walks its own (drawn from the tour's seed and the floor), and
+    the frames on each floor show that floor's people, in the truth as their own class."""
+    spec = TourSpec(world="thesis_building", route="lift_up", people=8, **SMALL)
+    gen = TourGenerator(spec)
+    try:
+        assert set(gen.crowds) == set(gen.storeys) and len(gen.storeys) == 2
+        starts = [tuple(c.start) for c in gen.crowds.values()]
+        assert all(len(c) == 8 for c in gen.crowds.values()) and starts[0] != starts[1]
+        again = TourGenerator(spec)
+        assert [tuple(c.start) for c in again.crowds.values()] == starts  # the same seed: the same people
+        again.close()
+        level = np.asarray(gen.poses.level)
+        for lv in gen.storeys:
+            seen = [gen.render(int(i))[2]["person_pixels"].any() for i in np.flatnonzero(level == lv)[::6][:40]]
+            assert any(seen), f"no person seen on floor {lv}"
+    finally:
+        gen.close()
+
+
 def test_people_and_clutter_are_checked():
     with pytest.raises(sim_worlds.SpecError, match="people must be an int"):
         TourSpec(people=2.5)
@@ -138,8 +158,8 @@ def test_people_and_clutter_are_checked():
         TourSpec(people=1000)
     with pytest.raises(sim_worlds.SpecError, match="clutter must be True or False"):
         TourSpec(clutter=1)
-    with pytest.raises(sim_worlds.SpecError, match="one floor's world"):
-        TourSpec(world="thesis_building", route="lift_up", people=3)
+    with pytest.raises(sim_worlds.SpecError, match="clutter stands on one floor's world"):
+        TourSpec(world="thesis_building", route="lift_up", clutter=True)
     assert "people" not in TourSpec().to_json() and "clutter" not in TourSpec().to_json()
     from hdloc.studies.sweep.conditions import condition_changes
 
