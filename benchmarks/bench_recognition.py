@@ -39,6 +39,9 @@ VARIANTS = {
     "+ HMM filter": dataclasses.replace(PLAIN, sequence="hmm"),
     "all (default)": PlaceConfig(),
     "all + soft bins": PlaceConfig(soft=True),
+    "all, single frames": PlaceConfig(sequence="none"),
+    "all, grey thumbnails": PlaceConfig(grey="thumbnail"),
+    "thumbnails, single": PlaceConfig(grey="thumbnail", sequence="none"),
 }
 DAYS = (("sunny", 1), ("overcast", 2), ("evening", 3), ("cloudy", 9))
 
@@ -110,7 +113,7 @@ def gardens_point(width: int = 480) -> None:
         return
 
     seqs = {n: load_gardens_point(n, width) for n in ("day_left", "day_right", "night_right")}
-    for ref, query in (("day_left", "day_right"), ("day_right", "night_right")):
+    for ref, query in (("day_left", "day_right"), ("day_right", "night_right"), ("day_left", "night_right")):
         n = min(len(seqs[ref]), len(seqs[query]))
         print(f"\n(c) Gardens Point {ref} -> {query} ({n} frames, {width} px wide): recall@1 (±3)   ms/frame")
         for name, cfg in VARIANTS.items():

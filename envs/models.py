@@ -19,7 +19,7 @@ from sim_worlds import TourGenerator, TourSpec
 __all__ = ["fit_location_model", "model_cache_dir"]
 
 #: bump when what is trained for a spec changes, so cached models of the old recipe are not reused
-RECIPE = 4  # 2: the place memory keeps the scripted tour's poses; 3: and its views at other headings; 4: pose filter
+RECIPE = 5  # 2: scripted poses; 3: views at other headings; 4: the pose filter; 5: grey frames by gradients
 
 
 def model_cache_dir() -> Path:

@@ -214,6 +214,26 @@ def hmm_forward(sims: np.ndarray, chain_start: np.ndarray, steps, jump: float, s
     return np.array(out)
 
 
+def gradient_histograms(grey: np.ndarray, cells=(6, 8), bins=8) -> np.ndarray:
+    """Per-cell gradient orientation histograms of a float luminance image by explicit loops: 3x3
+    Sobel sums over a mirrored border, each pixel's unsigned orientation binned and weighted by its
+    magnitude, square-rooted and unit-length per cell, then over all."""
+    h, w = grey.shape
+    p = np.pad(grey.astype(np.float64), 1, mode="reflect")
+    kx = np.array([[-1, 0, 1], [-2, 0, 2], [-1, 0, 1]], float)
+    hist = np.zeros((cells[0] * cells[1], bins))
+    for y in range(h):
+        for x in range(w):
+            win = p[y : y + 3, x : x + 3]
+            gx, gy = float((win * kx).sum()), float((win * kx.T).sum())
+            a = np.arctan2(gy, gx) % np.pi
+            c = (y * cells[0] // h) * cells[1] + x * cells[1] // w
+            hist[c, min(int(a * bins / np.pi), bins - 1)] += np.hypot(gx, gy)
+    hist = np.sqrt(hist)
+    hist /= np.linalg.norm(hist, axis=1, keepdims=True) + 1e-6
+    return (hist / np.linalg.norm(hist)).ravel()
+
+
 def pose_transitions(poses, tour, reach, turn_deg, max_step) -> np.ndarray:
     """``sequence="poses"``'s transitions by explicit matrix, T[i, j] = P(j | i), one pair at a time:
     frames with a pose to those within ``reach`` metres and ``turn_deg`` degrees, the others to

@@ -14,6 +14,7 @@ from ._common import WHITE_BALANCE, from_dict
 __all__ = ["PlaceConfig", "SEQUENCE_FILTERS"]
 
 SEQUENCE_FILTERS = ("hmm", "poses", "none")
+GREY_DESCRIPTORS = ("gradients", "thumbnail")
 
 
 @dataclass(frozen=True)
@@ -46,9 +47,13 @@ class PlaceConfig:
         kernel, so large uniform walls do not drown the rest).
     achromatic : "auto", bool
         Grey footage (night cameras) carries no hue or saturation: ``True`` matches frames by their
-        patch-normalised grey thumbnails instead (SeqSLAM's picture of a frame: brightness and
-        contrast drop out); ``"auto"`` does so (with a warning) when the remembered or the new
-        frames are grey (mean saturation below ``grey_saturation``).
+        grey structure instead (``grey``); ``"auto"`` does so (with a warning) when the remembered
+        or the new frames are grey (mean saturation below ``grey_saturation``).
+    grey : "gradients" or "thumbnail"
+        The grey structure: per-cell histograms of gradient orientation (6 x 8 cells, 8 bins;
+        :func:`~hdloc.features.gradients.gradient_histograms`: an edge may move within its cell),
+        or SeqSLAM's patch-normalised thumbnail (32 x 24 pixels; brightness and contrast drop out,
+        but every edge must stay on its pixel).
     grey_saturation : float
         Mean saturation under which a frame counts as grey.
     sequence : "hmm", "poses" or "none"
@@ -88,6 +93,7 @@ class PlaceConfig:
     power: float = 0.5
     achromatic: Any = "auto"
     grey_saturation: float = 0.02
+    grey: str = "gradients"
     sequence: str = "hmm"
     sharpness: float = 0.35
     steps: tuple[float, ...] = (0.15, 0.7, 0.15)
@@ -112,6 +118,8 @@ class PlaceConfig:
                 raise InputTypeError(f"{owner}.{name} must be a bool; got {describe(getattr(self, name))}")
         if self.achromatic not in ("auto", True, False):
             raise InputError(f"{owner}.achromatic must be 'auto', True or False; got {self.achromatic!r}")
+        if self.grey not in GREY_DESCRIPTORS:
+            raise InputError(f"{owner}.grey must be one of {GREY_DESCRIPTORS}; got {self.grey!r}")
         if self.sequence not in SEQUENCE_FILTERS:
             raise InputError(f"{owner}.sequence must be one of {SEQUENCE_FILTERS}; got {self.sequence!r}")
         for name in ("power", "sharpness", "reach"):

@@ -12,6 +12,7 @@ import numpy as np
 from .._core.validation import check_frame
 from ..config import PlaceConfig
 from ..features.colour import equalize_value, prepare_rgb
+from ..features.gradients import gradient_histograms
 from ..features.thumbnails import patch_normalised_thumbnail
 from ._kernels import sparse_cell_histograms
 
@@ -77,9 +78,9 @@ def normalise_cells(hist: np.ndarray, power: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PlaceDescriptor:
-    """One frame: the sparse colour descriptor (``indices``, ``values``), the descriptor for grey
-    frames (``grey``: the unit-length patch-normalised thumbnail of its luminance,
-    :func:`~hdloc.features.thumbnails.patch_normalised_thumbnail`) and the frame's mean saturation
+    """One frame: the sparse colour descriptor (``indices``, ``values``), the unit-length descriptor for
+    grey frames (``grey``: ``PlaceConfig.grey``'s, by default the per-cell gradient orientations of
+    :func:`~hdloc.features.gradients.gradient_histograms`) and the frame's mean saturation
     (how much colour it has)."""
 
     indices: np.ndarray
@@ -112,6 +113,9 @@ def describe_place(
         float(config.power), work, touched,
     )  # fmt: skip
     saturation = float(cv2.mean(hsv[..., 1])[0]) / 255.0
-    thumb = patch_normalised_thumbnail(frame)  # for grey frames: the layout of edges, whatever the light
-    thumb /= max(float(np.linalg.norm(thumb)), 1e-12)
-    return PlaceDescriptor(idx, val, thumb, saturation)
+    if config.grey == "gradients":  # for grey frames: the layout of edges, whatever the light
+        grey = gradient_histograms(frame)
+    else:
+        grey = patch_normalised_thumbnail(frame)
+        grey /= max(float(np.linalg.norm(grey)), 1e-12)
+    return PlaceDescriptor(idx, val, grey, saturation)

@@ -34,7 +34,7 @@ from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, nor
 from .labels import encode_labels
 from .place_filter import emission, pose_links, pose_step, pose_viterbi_path, transition_step, viterbi_path
 
-FORMAT_VERSION = 2  # 2: grey frames described by patch-normalised thumbnails (1: value histograms)
+FORMAT_VERSION = 3  # 3: grey frames by gradient orientations (2: patch-normalised thumbnails; 1: value histograms)
 __all__ = [
     "PlaceRecognizer",
     "PlaceStream",
@@ -265,7 +265,7 @@ class PlaceRecognizer:
                 else "a frame without hue or saturation (grey footage, night, or a plain wall filling the view)"
             )
             warnings.warn(
-                f"{what}: places are matched on their grey layout only (patch-normalised thumbnails), "
+                f"{what}: places are matched on their grey structure only (PlaceConfig.grey: {self.config.grey}), "
                 "which tells fewer places apart than colour; expect lower accuracy",
                 GreyFootageWarning,
                 stacklevel=3,

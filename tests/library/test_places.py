@@ -62,6 +62,24 @@ def test_sparse_cells_and_row_dots_match_numpy(rng):
     np.testing.assert_allclose(dots, mats @ dense, atol=1e-6)
 
 
+def test_gradient_histograms_match_plain_loops(rng):
+    from hdloc.features.gradients import gradient_histograms
+
+    frame = rng.integers(0, 256, (30, 44, 3), dtype=np.uint8)
+    frame[5:20, 10:30] = 200  # a bright block: strong edges in a few orientations
+    grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY).astype(np.float64)
+    want = naive.gradient_histograms(grey, (3, 4), 6)
+    np.testing.assert_allclose(gradient_histograms(frame, (3, 4), 6), want, atol=2e-5)
+    wide = cv2.resize(frame, (300, 200), interpolation=cv2.INTER_NEAREST)
+    small = cv2.cvtColor(wide, cv2.COLOR_RGB2GRAY)
+    small = cv2.resize(small, (120, 80), interpolation=cv2.INTER_AREA).astype(np.float64)  # wider frames: 120 px first
+    np.testing.assert_allclose(gradient_histograms(wide), naive.gradient_histograms(small), atol=2e-5)
+    # brightness and contrast drop out; the descriptor is unit length
+    brighter = np.clip(frame.astype(float) * 0.5 + 40, 0, 255).astype(np.uint8)
+    assert float(gradient_histograms(brighter) @ gradient_histograms(frame)) > 0.97
+    assert np.linalg.norm(gradient_histograms(frame)) == pytest.approx(1.0, abs=1e-5)
+
+
 def test_grey_world_white_balance_matches_numpy(rng):
     frame = rng.integers(0, 256, (40, 60, 3), dtype=np.uint8)
     frame[..., 2] //= 3  # a yellow cast
