@@ -62,7 +62,12 @@ def viterbi_path(log_emissions: Sequence[np.ndarray], chain_start: np.ndarray, c
         arg = np.where(better, j, arg)
         back.append(arg)
         delta = best + e
-    path = np.empty(len(log_emissions), np.int64)
+    return _backtrack(delta, back)
+
+
+def _backtrack(delta: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
+    """The Viterbi path ending in the best last frame, read back through each step's best predecessor."""
+    path = np.empty(len(back) + 1, np.int64)
     path[-1] = int(np.argmax(delta))
     for t in range(len(back) - 1, -1, -1):
         path[t] = back[t][path[t + 1]]
@@ -134,8 +139,4 @@ def pose_viterbi_path(log_emissions: Sequence[np.ndarray], links: tuple[np.ndarr
         best, arg = np.where(jumped, delta[j] + log_jump, best), np.where(jumped, j, arg)
         back.append(arg)
         delta = best + e
-    path = np.empty(len(log_emissions), np.int64)
-    path[-1] = int(np.argmax(delta))
-    for t in range(len(back) - 1, -1, -1):
-        path[t] = back[t][path[t + 1]]
-    return path
+    return _backtrack(delta, back)
