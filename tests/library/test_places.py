@@ -313,6 +313,13 @@ def test_bad_settings_and_frames_are_refused(rng):
         PlaceConfig(steps=(0.5, 0.6))
     with pytest.raises(ValueError, match="PlaceConfig.white_balance"):
         PlaceConfig(white_balance="auto")
+    with pytest.raises(hdloc.InputError, match="PlaceConfig.grey must be one of"):
+        PlaceConfig(grey="value")
+    with pytest.raises(hdloc.InputError, match="PlaceConfig.reach must be a number > 0"):
+        PlaceConfig(sequence="poses", reach=0)
+    with pytest.raises(hdloc.InputError, match="PlaceConfig.turn must be a number of degrees"):
+        PlaceConfig(sequence="poses", turn=200)
+    assert PlaceConfig.from_dict(PlaceConfig(sequence="poses", reach=2.0).to_dict()).reach == 2.0
     with pytest.raises(hdloc.NotFittedError):
         P.PlaceRecognizer().step(_blocks(rng, 1)[0])
     rec = P.PlaceRecognizer().fit(_blocks(rng, 3))
