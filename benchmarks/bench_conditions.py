@@ -17,7 +17,9 @@ the test tour's seed). Printed per method and condition: the accuracy per hallwa
 hallway's, and ms per test frame. Written to ``--out``: one JSON row per condition as it finishes (a
 second call skips those), ``conditions.csv``, ``conditions.png`` (methods × conditions) and
 ``samples.png`` (one frame of each condition at the same place). ``--render-cost``: only what rendering
-each condition's test tour costs beside the plain tour's.
+each condition's test tour costs beside the plain tour's. ``--gardens``: also each method on Gardens
+Point's day_left -> day_right and day_right -> night_right at the same width, beside its ``lane`` and
+``night`` rungs (how hard the world is against real footage).
 ``--frames N`` cuts both tours after N frames: the reversed tour then drives other hallways than the
 training tour, so ``reverse`` is meaningful only on whole routes (the default).
 """
@@ -160,6 +162,45 @@ def pictures(rows: list[dict], a, out: Path) -> None:
     plt.close(fig)
 
 
+def real_pairs(a, rows: list[dict]) -> None:
+    """``--gardens``: how hard the world's rungs are beside real footage — the baselines and ``hdloc
+    places`` on Gardens Point's day_left -> day_right (the other side of the path) and day_right ->
+    night_right (night), resized to the ladder's width, recall@1 within ±3 frames, each beside the
+    method's accuracy on the world's ``lane`` and ``night`` rungs (``rows``: this run's ladder) and the gap."""
+    import warnings
+
+    from _common import GARDENS_POINT, load_gardens_point
+
+    from hdloc.comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
+    from hdloc.recognition.places import PlaceRecognizer
+
+    if not GARDENS_POINT.exists():
+        print(f"\nGardens Point: {GARDENS_POINT} not found, skipped")
+        return
+    makers = {"places": None, "seqslam": SeqSLAM, "orb": OrbBagOfWords, "histogram": lambda: GlobalHistogram("frame")}
+    seqs = {n: load_gardens_point(n, a.width) for n in ("day_left", "day_right", "night_right")}
+    world = {r["condition"]: r for r in rows}
+    pairs = (("lane", "day_left", "day_right"), ("night", "day_right", "night_right"))
+    print(f"\nthe world's rungs beside Gardens Point at {a.width} px wide (world: accuracy per hallway; footage:")
+    print("recall@1 within ±3 frames; gap = world - footage, in points):")
+    print(f"  {'method':<10} " + "  ".join(f"{f'{c} / {r} -> {q}':<34}" for c, r, q in pairs))
+    for m in [m for m in a.methods if m in makers]:
+        cells = []
+        for cond, ref, query in pairs:
+            n = min(len(seqs[ref]), len(seqs[query]))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # night footage is grey: the recogniser says so
+                if m == "places":
+                    got = np.array([x.frame for x in PlaceRecognizer().fit(seqs[ref][:n]).match(seqs[query][:n])])
+                else:
+                    b = makers[m]().fit(seqs[ref][:n], list(range(n)))
+                    got = np.array([b.predict(f) for f in seqs[query][:n]])
+            real = 100 * np.mean(np.abs(got - np.arange(n)) <= 3)
+            w = 100 * world[cond][f"{m}_accuracy"] if cond in world else float("nan")
+            cells.append(f"{w:5.1f} vs {real:5.1f} (gap {w - real:+6.1f})")
+        print(f"  {m:<10} " + "  ".join(f"{c:<34}" for c in cells), flush=True)
+
+
 def render_cost(a) -> None:
     """ms a frame of rendering each condition's test tour (frame and ground truth, as a tour is written),
     beside the plain tour's: the tours take turns frame by frame over the same frame numbers
@@ -202,6 +243,7 @@ def main() -> None:
     p.add_argument(
         "--render-cost", action="store_true", help="only the cost of rendering each condition beside the plain tour"
     )
+    p.add_argument("--gardens", action="store_true", help="also the methods on Gardens Point beside the lane and night")
     a = p.parse_args()
     from hdloc.errors import HdlocError
     from hdloc.studies.sweep import parse_conditions
@@ -220,6 +262,8 @@ def main() -> None:
     write_csv(rows, a.methods, a.out)
     pictures(rows, a, a.out)
     print(f"\nwrote {a.out}/conditions.csv, conditions.png, samples.png")
+    if a.gardens:
+        real_pairs(a, rows)
 
 
 if __name__ == "__main__":
