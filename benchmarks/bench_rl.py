@@ -29,7 +29,8 @@ process, and the process's memory over 10,000 wrapped steps.
 ``--cues`` trains no agent: it measures how often the wrapper's place cue is right while an
 explorer drives (``cue_accuracy``), for a place memory of the scripted tour alone and for
 ``envs.fit_location_model``'s default (the route's views at 12 headings, a filter over the
-remembered poses), on both days, and each wrapped environment's steps/s beside the bare one's.
+remembered poses; also told each action's motion, ``LocationObservation(odometry=True)``), on both
+days, and each wrapped environment's steps/s beside the bare one's.
 """
 
 from __future__ import annotations
@@ -224,7 +225,7 @@ def wrapper_cost(model, n: int = 10_000) -> dict:
     return out
 
 
-def cue_accuracy(model, day: str, steps: int = 3000, seed: int = 0) -> dict:
+def cue_accuracy(model, day: str, steps: int = 3000, seed: int = 0, odometry: bool = False) -> dict:
     """How often the wrapper's ``place_pose`` is right while an explorer drives: forward while the way
     ahead is clear (three steps in four), else a turn; the same actions for every model. The share
     of steps whose matched remembered frame lies within 3 m of the true position, and within 60° of
@@ -232,7 +233,7 @@ def cue_accuracy(model, day: str, steps: int = 3000, seed: int = 0) -> dict:
     tour's direction at the nearest scripted frame, either way)."""
     import envs
 
-    env = envs.LocationObservation(envs.CorridorNavEnv(day=day, truth_in_obs=True, **ENV_KW), model)
+    env = envs.LocationObservation(envs.CorridorNavEnv(day=day, truth_in_obs=True, **ENV_KW), model, odometry=odometry)
     route = np.asarray(model.places_.poses_)[: int(np.sum(model.places_.tour_ == 0))]  # the scripted tour
     rng, rows = np.random.default_rng(seed), []
     obs, _ = env.reset(seed=EVAL_SEED + seed)
@@ -281,13 +282,14 @@ def cues(a) -> None:
         "12 headings, single frames": _with_sequence(twelve, "none"),
         "12 headings, tour filter": _with_sequence(twelve, "hmm"),
         "12 headings, pose filter (default)": twelve,
+        "12 headings, pose filter, odometry": twelve,
     }
     print(f"the wrapper's place cue while an explorer drives CorridorNav 64x48 ({a.cue_steps} steps a day):")
     head = f"{'within 3 m':>10} {'heading':>8} {'along: within 3 m':>18} {'median':>7}"
     print(f"  {'place memory':<38} {'day':<8} {head}")
     for what, model in models.items():
         for day in (a.day, a.other_day):
-            r = cue_accuracy(model, day, a.cue_steps)
+            r = cue_accuracy(model, day, a.cue_steps, odometry=what.endswith("odometry"))
             print(
                 f"  {what:<38} {day:<8} {100 * r['within_3m']:>9.1f}% {100 * r['heading_60']:>7.1f}% "
                 f"{100 * r['along_within_3m']:>10.1f}% of {100 * r['along_share']:.0f}% {r['median_m']:>6.1f} m",

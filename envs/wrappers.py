@@ -73,7 +73,11 @@ class LocationObservation(gym.ObservationWrapper):
       open at the end of an episode is learned on ``reset``), so it needs its own copy of the model;
     - and the wrapped observation's other keys (a goal, say), unchanged.
 
-    Streaming state (the novel-region counter, temporal smoothing) is reset on ``reset``.
+    Streaming state (the novel-region counter, temporal smoothing) is reset on ``reset``. With
+    ``odometry`` the place filter is told each action's motion (a step forward, a turn; a ride in a
+    lift: nothing), as a robot's wheel odometry would: its ``PlaceConfig(sequence="poses")`` then
+    follows the agent far better (``benchmarks/bench_rl.py --cues``); it knows the action, not
+    whether a step was blocked.
     """
 
     def __init__(
@@ -85,6 +89,7 @@ class LocationObservation(gym.ObservationWrapper):
         reflections: bool = False,
         frames_per_metre: float = 1 / FEET,
         novelty=None,
+        odometry: bool = False,
     ) -> None:
         super().__init__(env)
         frame_space, self._key = _frame_space(env.observation_space)
@@ -98,6 +103,7 @@ class LocationObservation(gym.ObservationWrapper):
         self.novel_frames = int(novel_frames)
         self.reflections = bool(reflections)
         self.novelty = novelty
+        self.odometry, self._motion = bool(odometry), None
         if novelty is not None:
             _check_monitor(novelty, model, h, w)
         self._cells = float(np.prod(model.config.features.grid_shape(h, w)))
@@ -155,7 +161,23 @@ class LocationObservation(gym.ObservationWrapper):
             return ((space.low + space.high) / 2).astype(np.float32) * np.array([1, 1, 0, 0], np.float32)
         return np.clip(np.array([x, y, np.cos(yaw), np.sin(yaw)], np.float32), space.low, space.high)
 
+    def step(self, action):
+        self._motion = self._action_motion(action) if self.odometry else None
+        return super().step(action)
+
+    def _action_motion(self, action) -> tuple[float, float] | None:
+        """What ``action`` asks of a corridor environment: (forward metres, left turn in radians)."""
+        env = self.env.unwrapped
+        step, turn = getattr(env, "step_m", None), getattr(env, "turn", None)
+        if step is None or turn is None:
+            return None
+        if getattr(env, "continuous", False):
+            a = np.asarray(action, np.float64)
+            return None if a.size > 2 and a[2] > 0 else (max(float(a[0]), 0.0) * step, float(a[1]) * turn)
+        return {0: (step, 0.0), 1: (0.0, turn), 2: (0.0, -turn)}.get(int(action))  # 3, a lift ride: unknown
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._motion = None
         self._stream.reset()
         if self._regions is not None:
             self._regions.reset()
@@ -166,7 +188,7 @@ class LocationObservation(gym.ObservationWrapper):
 
     def observation(self, observation: Any) -> dict:
         frame = np.ascontiguousarray(observation if self._key is None else observation[self._key])
-        res = self._stream.step(frame)
+        res = self._stream.step(frame, self._motion)
         region, novel = res.region, 0.0
         if self._regions is not None:
             novel = float(np.mean(res.patch_distances > self.model.novelty_threshold_))

@@ -253,6 +253,26 @@ def pose_transitions(poses, tour, reach, turn_deg, max_step) -> np.ndarray:
     return T / T.sum(1, keepdims=True)
 
 
+def motion_transitions(poses, tour, reach, turn_deg, max_step, forward, turn) -> np.ndarray:
+    """``motion_links`` by explicit matrix: each frame with a pose moved ``forward`` metres along its
+    heading and turned ``turn`` radians, linked to the frames within ``reach`` and ``turn_deg`` of that;
+    a frame with no such frame (or without a pose) keeps its :func:`pose_transitions` row."""
+    still = pose_transitions(poses, tour, reach, turn_deg, max_step)
+    T = np.zeros_like(still)
+    for i in range(len(tour)):
+        if np.all(np.isfinite(poses[i, :3])):
+            x = poses[i, 0] + forward * np.cos(poses[i, 2])
+            y = poses[i, 1] + forward * np.sin(poses[i, 2])
+            for j in range(len(tour)):
+                if np.all(np.isfinite(poses[j, :3])):
+                    turned = abs(((poses[i, 2] + turn - poses[j, 2]) + np.pi) % (2 * np.pi) - np.pi)
+                    T[i, j] = float(
+                        np.hypot(x - poses[j, 0], y - poses[j, 1]) <= reach and np.rad2deg(turned) <= turn_deg + 1e-7
+                    )
+        T[i] = still[i] if T[i].sum() == 0 else T[i] / T[i].sum()
+    return T
+
+
 def best_path(log_e: np.ndarray, log_t: np.ndarray) -> np.ndarray:
     """The most probable path by trying every one (``log_e`` (T, n), ``log_t[i, j]`` the log transition)."""
     import itertools

@@ -10,7 +10,8 @@ import numpy as np
 
 from ..config import PlaceConfig
 
-__all__ = ["transition_step", "emission", "viterbi_path", "pose_links", "pose_step", "pose_viterbi_path"]
+__all__ = ["transition_step", "emission", "viterbi_path", "pose_links", "motion_links", "pose_step"]
+__all__ += ["pose_viterbi_path"]
 
 
 def transition_step(a: np.ndarray, chain_start: np.ndarray, config: PlaceConfig) -> np.ndarray:
@@ -107,6 +108,41 @@ def pose_links(poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig) 
     counts = np.bincount(rows, minlength=n)
     indptr = np.concatenate([[0], np.cumsum(counts)])
     return indptr, cols, 1.0 / np.repeat(counts, counts)
+
+
+def motion_links(
+    poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig, forward: float, turn: float
+) -> tuple[np.ndarray, ...]:
+    """:func:`pose_links` after a known motion (odometry: ``forward`` metres along the heading, then a
+    ``turn`` to the left in radians): from each remembered frame with a pose to every frame taken within
+    ``config.reach`` metres and ``config.turn`` degrees of where that motion takes it, each as likely. A
+    frame the motion takes where no frame was taken, or without a pose (or without a heading: ``poses``
+    of fewer than 3 columns), keeps :func:`pose_links`'s links."""
+    still = pose_links(poses, tour, config)
+    if poses is None or poses.shape[1] < 3:
+        return still
+    known = np.isfinite(poses[:, :3]).all(1)
+    ids = np.flatnonzero(known)
+    p = poses[ids, :3]
+    moved = np.c_[p[:, 0] + forward * np.cos(p[:, 2]), p[:, 1] + forward * np.sin(p[:, 2]), p[:, 2] + turn]
+    rows, cols = [], []
+    for a in range(0, ids.size, 1024):
+        b = moved[a : a + 1024]
+        near = np.hypot(b[:, None, 0] - p[None, :, 0], b[:, None, 1] - p[None, :, 1]) <= config.reach
+        near &= np.abs(np.angle(np.exp(1j * (b[:, None, 2] - p[None, :, 2])))) <= np.deg2rad(config.turn) + 1e-9
+        r, c = np.nonzero(near)
+        rows.append(ids[a + r])
+        cols.append(ids[c])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    ip, ix, _ = still
+    keep = np.setdiff1d(np.arange(tour.size), rows)  # nowhere to go: the links without the motion
+    counts = np.diff(ip)[keep]
+    rows = np.r_[rows, np.repeat(keep, counts)]
+    cols = np.r_[cols, ix[np.concatenate([np.arange(ip[k], ip[k + 1]) for k in keep]) if keep.size else []]]
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order].astype(np.int64), cols[order].astype(np.int64)
+    n_links = np.bincount(rows, minlength=tour.size)
+    return np.concatenate([[0], np.cumsum(n_links)]), cols, 1.0 / np.repeat(n_links, n_links)
 
 
 def pose_step(a: np.ndarray, links: tuple[np.ndarray, ...], jump: float) -> np.ndarray:

@@ -29,10 +29,12 @@ from .._core.sparse import postings
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
 from ..errors import InputError, InputTypeError
+from . import place_filter as pf
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
 from .labels import encode_labels
-from .place_filter import emission, pose_links, pose_step, pose_viterbi_path, transition_step, viterbi_path
+from .place_filter import emission, transition_step, viterbi_path  # noqa: F401 - re-exported
+from .place_stream import PlaceStream
 
 FORMAT_VERSION = 3  # 3: grey frames by gradient orientations (2: patch-normalised thumbnails; 1: value histograms)
 __all__ = [
@@ -242,13 +244,14 @@ class PlaceRecognizer:
         for a, b in zip(starts, np.r_[starts[1:], len(d)]):
             self._chain_start[a:b] = a
         self._links = None  # sequence="poses": made when first needed (_pose_links)
+        self._moved = {}  # and per motion (_motion_links)
 
     def _pose_links(self) -> tuple[np.ndarray, ...]:
         """The transitions of ``sequence="poses"`` (:func:`pose_links`), for the current settings."""
         cfg = self.config
         key = (cfg.reach, cfg.turn, cfg.max_step)
         if self._links is None or self._links[0] != key:
-            self._links = (key, pose_links(getattr(self, "poses_", None), self.tour_, cfg))
+            self._links = (key, pf.pose_links(getattr(self, "poses_", None), self.tour_, cfg))
         return self._links[1]
 
     # ------------------------------------------------------------------ matching
@@ -305,8 +308,22 @@ class PlaceRecognizer:
         match, self._alpha = self._filter(desc, self._alpha)
         return match
 
-    def _filter(self, desc: PlaceDescriptor, alpha: np.ndarray | None) -> tuple[PlaceMatch, np.ndarray | None]:
-        """The answer for ``desc`` after the belief ``alpha`` (None: a new stream), and the new belief."""
+    def _motion_links(self, motion: tuple[float, float]) -> tuple[np.ndarray, ...]:
+        """:func:`motion_links` for ``motion`` (forward metres, left turn in radians), kept per motion."""
+        cfg = self.config
+        key = (round(float(motion[0]), 4), round(float(motion[1]), 5), cfg.reach, cfg.turn, cfg.max_step)
+        cache = self.__dict__.setdefault("_moved", {})
+        if key not in cache:
+            if len(cache) >= 16:  # a continuous agent's motions: keep the latest few
+                cache.pop(next(iter(cache)))
+            cache[key] = pf.motion_links(getattr(self, "poses_", None), self.tour_, cfg, key[0], key[1])
+        return cache[key]
+
+    def _filter(
+        self, desc: PlaceDescriptor, alpha: np.ndarray | None, motion: tuple[float, float] | None = None
+    ) -> tuple[PlaceMatch, np.ndarray | None]:
+        """The answer for ``desc`` after the belief ``alpha`` (None: a new stream), and the new belief;
+        ``motion``: how the robot moved since the last frame (``sequence="poses"`` only)."""
         sim = self.similarities(desc)
         cfg = self.config
         if cfg.sequence == "none":
@@ -318,11 +335,14 @@ class PlaceRecognizer:
             n = sim.size
             if alpha is None:
                 prior = np.full(n, 1.0 / n)
+            elif cfg.sequence == "poses" and motion is not None:  # odometry: moved, or (a step blocked) not
+                moved = pf.pose_step(alpha, self._motion_links(motion), cfg.jump)
+                prior = (1.0 - cfg.stay) * moved + cfg.stay * pf.pose_step(alpha, self._pose_links(), cfg.jump)
             elif cfg.sequence == "poses":
-                prior = pose_step(alpha, self._pose_links(), cfg.jump)
+                prior = pf.pose_step(alpha, self._pose_links(), cfg.jump)
             else:
-                prior = transition_step(alpha, self._chain_start, cfg)
-            a = prior * emission(sim, cfg.sharpness)
+                prior = pf.transition_step(alpha, self._chain_start, cfg)
+            a = prior * pf.emission(sim, cfg.sharpness)
             a /= a.sum()
             alpha = a
             post = a
@@ -369,8 +389,8 @@ class PlaceRecognizer:
             z = (sim - sim.mean()) / (sd if sd > 0 else 1.0)
             logs.append(self.config.sharpness * (z - z.max()))
         if self.config.sequence == "poses":
-            return pose_viterbi_path(logs, self._pose_links(), self.config.jump)
-        return viterbi_path(logs, self._chain_start, self.config)
+            return pf.pose_viterbi_path(logs, self._pose_links(), self.config.jump)
+        return pf.viterbi_path(logs, self._chain_start, self.config)
 
     def decode(self, frames: Iterable[np.ndarray], progress: bool = False) -> np.ndarray:
         """Offline answers for a whole sequence (each frame sees the sequence before and after it):
@@ -476,24 +496,3 @@ def from_arrays(arrays: dict, meta: dict, path, prefix: str = "") -> PlaceRecogn
     rec._index(0)
     rec.reset()
     return rec
-
-
-class PlaceStream:
-    """One stream over a fitted :class:`PlaceRecognizer`: its own sequence filter, the recognizer read only.
-
-    Made by :meth:`PlaceRecognizer.stream`; two streams over one recognizer (two environments
-    sharing a model) never see each other's frames.
-    """
-
-    def __init__(self, places: PlaceRecognizer) -> None:
-        self.places = places
-        self._alpha: np.ndarray | None = None
-
-    def reset(self) -> None:
-        """Start again: the filter forgets where the robot was."""
-        self._alpha = None
-
-    def step(self, frame: np.ndarray) -> PlaceMatch:
-        """The answer for the next frame of this stream."""
-        match, self._alpha = self.places._filter(self.places.describe(frame), self._alpha)
-        return match

@@ -22,7 +22,9 @@ class StreamingRecognizer:
     """Takes one frame at a time (a camera or an environment) and keeps temporal state.
 
     ``step(frame)`` returns the frame's :class:`Recognition`, with ``region`` replaced by the
-    majority of the last ``RecognitionConfig.smoothing`` frames when smoothing is on.
+    majority of the last ``RecognitionConfig.smoothing`` frames when smoothing is on;
+    ``step(frame, motion)`` also tells the place memory's filter how the robot moved since the last
+    frame (odometry: forward metres, left turn in radians; see :meth:`PlaceStream.step`).
     ``reset()`` forgets the past. The fitted model is read only: each recognizer keeps its own
     state (its place filter among it), so several streams may share one model.
     """
@@ -53,7 +55,7 @@ class StreamingRecognizer:
             self.reflections.reset()
         self._places = None  # this stream's own place filter, made from the model's place memory on first use
 
-    def step(self, frame: np.ndarray) -> Recognition:
+    def step(self, frame: np.ndarray, motion: tuple[float, float] | None = None) -> Recognition:
         feats = self.model.features(frame)
         res = self.model.recognize_features(feats)
         if self.reflections is not None:
@@ -77,5 +79,5 @@ class StreamingRecognizer:
         if places is not None:
             if self._places is None or self._places.places is not places:
                 self._places = places.stream()
-            res = dataclasses.replace(res, place=self._places.step(frame))
+            res = dataclasses.replace(res, place=self._places.step(frame, motion))
         return res

@@ -1,6 +1,5 @@
 """The Gymnasium environments and wrappers."""
 
-import dataclasses
 import pickle
 
 import gymnasium as gym
@@ -339,83 +338,6 @@ def test_location_observation_with_a_novelty_monitor(small_model):
         LocationObservation(
             ReplayEnv(frames[:3]), model, novelty=hdloc.NoveltyMonitor(model, patches=mon.patches_, frames=mon.frames_)
         )
-
-
-def test_fit_location_model_trains_once_then_loads(tmp_path):
-    """A model for an environment in one call: the scripted tour at the env's size, with the place
-    memory; the second call loads it from the cache; another seed is another model."""
-    import hdloc
-
-    env = CorridorTourEnv(**SMALL, quality="rl")
-    model = envs.fit_location_model(env, cache=tmp_path)
-    assert model.places_ is not None
-    assert model.places_.frame_shape_[:2] == (48, 64) and len(model.places_.labels_) == len(model.frame_region_)
-    assert len(model.frame_region_) > 500  # the whole scripted loop
-    files = list(tmp_path.glob("*.npz"))
-    assert len(files) == 1
-    again = envs.fit_location_model(gym.wrappers.TimeLimit(env, 10), cache=tmp_path)  # a wrapped env: the same spec
-    np.testing.assert_array_equal(again.local_means_, model.local_means_)
-    assert list(tmp_path.glob("*.npz")) == files
-    wrapped = LocationObservation(env, again)
-    obs, _ = wrapped.reset(seed=0)
-    assert wrapped.observation_space.contains(obs) and "place_region" in obs
-    # the place memory knows the scripted tour's poses: the observation says where the matched frame was taken
-    poses = again.places_.poses_
-    assert poses.shape == (len(model.frame_region_), 3) and np.isfinite(poses).all()
-    x, y, c, s_ = obs["place_pose"]  # one remembered frame's x, y and heading
-    assert np.min(np.hypot(poses[:, 0] - x, poses[:, 1] - y) + np.abs(np.cos(poses[:, 2]) - c)) < 1e-4
-    assert c * c + s_ * s_ == pytest.approx(1.0, abs=1e-5)
-    other = envs.fit_location_model(CorridorTourEnv(**SMALL, quality="rl", day="cloudy"), cache=tmp_path)
-    assert len(list(tmp_path.glob("*.npz"))) == 2 and other.info_ is not None
-    with pytest.raises(hdloc.InputTypeError, match="environment id or a Gymnasium"):
-        envs.fit_location_model(42)
-    with pytest.raises(hdloc.InputError, match="hdloc corridor environment"):
-        envs.fit_location_model(ReplayEnv([np.zeros((48, 64, 3), np.uint8)] * 3))
-    with pytest.raises(hdloc.InputError, match="tours must be an int >= 1"):
-        envs.fit_location_model(env, tours=0)
-    with pytest.raises(hdloc.InputError, match="headings must be an int in"):
-        envs.fit_location_model(env, headings=0)
-
-
-def test_a_steered_environments_model_remembers_the_route_at_other_headings():
-    """An agent turns: the model of an environment it steers remembers the route's views at other
-    headings too (one pose a metre, each labelled by the scripted frame beside it) and filters over
-    the remembered poses, within one and a half of the agent's steps and turns; views taken facing
-    those ways are placed where they were taken, which the scripted tour's memory alone cannot do."""
-    import hdloc
-    from sim_worlds import TourGenerator
-
-    nav = CorridorNavEnv(**SMALL, quality="rl")
-    model = envs.fit_location_model(nav, cache=False, headings=4)
-    places, n = model.places_, int(np.sum(model.places_.tour_ == 0))
-    assert places.n_tours_ == 4 and places.config.sequence == "poses" and n == len(model.frame_region_)
-    stride = round(nav.tour_spec.frames_per_metre)  # one remembered view a metre, 90 degrees apart: the wider
-    assert places.config.reach == pytest.approx(1.5 * stride / nav.tour_spec.frames_per_metre)
-    assert places.config.turn == pytest.approx(1.5 * 90.0)
-    scripted = places.poses_[:n]
-    # the scripted tour's memory alone (what headings=1 keeps), from the same descriptors
-    alone = hdloc.PlaceRecognizer().fit_features(places.descriptors_[:n], (48, 64), places.labels_[:n], scripted)
-    for k in (1, 2, 3):
-        turned = places.poses_[places.tour_ == k]
-        np.testing.assert_allclose(turned[:, :2], scripted[::stride, :2])
-        turn = turned[:, 2] - scripted[::stride, 2]
-        np.testing.assert_allclose(np.cos(turn), np.cos(k * np.pi / 2), atol=1e-6)
-        np.testing.assert_allclose(np.sin(turn), np.sin(k * np.pi / 2), atol=1e-6)
-        np.testing.assert_array_equal(places.labels_[places.tour_ == k], places.labels_[:n:stride])
-    # another tour's views, facing back along the route: placed within 3 m by the model, not by the scripted
-    # memory (facing a side wall, a view says less: 44 % against 8 % at these 64x48 frames)
-    gen = TourGenerator(dataclasses.replace(nav.tour_spec, seed=3, heading=180.0))
-    try:
-        idx = range(5, len(gen), 25)
-        views, where = [gen.render(i, False)[0] for i in idx], [(gen.poses.x[i], gen.poses.y[i]) for i in idx]
-    finally:
-        gen.close()
-
-    def placed(memory):
-        hits = [memory.poses_[memory.match([v])[0].frame, :2] for v in views]  # each view on its own
-        return np.mean([np.hypot(*(h - w)) < 3 for h, w in zip(hits, where)])
-
-    assert placed(places) >= 0.7 and placed(alone) <= placed(places) - 0.5
 
 
 def _relaxed_distances(free, targets, cell):

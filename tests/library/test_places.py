@@ -149,6 +149,37 @@ def test_pose_filter_matches_the_transition_matrix_reference(rng):
     np.testing.assert_array_equal(F.pose_viterbi_path(list(log_e), links, small.jump), naive.best_path(log_e, log_t))
 
 
+def test_motion_links_match_the_explicit_reference(rng):
+    from hdloc.recognition import place_filter as F
+
+    cfg = PlaceConfig(sequence="poses", reach=2.0, turn=30.0)
+    poses, tour = _poses_with_holes(rng)
+    for forward, turn in ((1.0, 0.0), (0.0, np.pi / 6), (0.5, -np.pi / 6)):
+        T = naive.motion_transitions(poses, tour, cfg.reach, cfg.turn, cfg.max_step, forward, turn)
+        ip, ix, w = F.motion_links(poses, tour, cfg, forward, turn)
+        dense = np.zeros_like(T)
+        np.add.at(dense, (np.repeat(np.arange(len(tour)), np.diff(ip)), ix), w)
+        np.testing.assert_allclose(dense, T, atol=1e-12)
+
+
+def test_odometry_carries_the_pose_filter_through_views_that_say_nothing(rng):
+    """Driving a remembered route, a stretch of views that say nothing (noise): told each step's motion,
+    the pose filter keeps its place through it; without, it loses it."""
+    route = _blocks(rng, 40)
+    poses = np.c_[0.3 * np.arange(40), np.zeros(40), np.zeros(40)]
+    query = _noisy(rng, route, 30.0)
+    for k in range(12, 28):
+        query[k] = rng.integers(0, 256, route[0].shape, dtype=np.uint8)
+    memory = P.PlaceRecognizer(PlaceConfig(sequence="poses", reach=0.45)).fit(route, poses=poses)
+    near = {}
+    for motion in (None, (0.3, 0.0)):
+        stream = memory.stream()
+        got = np.array([stream.step(f, motion).frame for f in query])
+        near[motion] = (np.mean(np.abs(got[12:28] - np.arange(12, 28)) <= 1), np.mean(np.abs(got - np.arange(40)) <= 1))
+    assert near[(0.3, 0.0)][0] >= 0.3 and near[None][0] <= 0.1, near
+    assert near[(0.3, 0.0)][1] >= near[None][1] + 0.3, near
+
+
 def test_the_pose_filter_follows_a_robot_driving_the_other_way(rng):
     """A route remembered with its poses; driven backwards (with noise), the tour filter cannot
     follow (its transitions go one way), the pose filter does, and so does its offline decoding."""
