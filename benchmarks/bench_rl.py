@@ -15,6 +15,7 @@ The observation variants, each with the same policy family (Stable-Baselines3 PP
 - ``cues``: the wrapper's compact cues (``envs.LocationObservation``: the place memory's region,
   confidence and the pose of the matched remembered frame, the thesis's ``A_j`` and region) and the
   goal, without pixels;
+- ``odometry``: the cues, their place filter told each action's motion (``odometry=True``), and the goal;
 - ``both``: the frame, the cues and the goal;
 - ``truth``: the true pose and hallway and the goal (an upper bound);
 - ``random``: a uniformly random policy (no learning).
@@ -47,7 +48,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-VARIANTS = ("pixels", "cues", "both", "truth", "random")
+VARIANTS = ("pixels", "cues", "odometry", "both", "truth", "random")
 ENV_KW = dict(
     width=64, height=48, quality="rl", step_m=1.0, turn_deg=30.0, max_steps=200, reward="progress", ahead=True
 )
@@ -108,7 +109,7 @@ def make_env(variant: str, day: str, model=None):
         return _scaled(gym.wrappers.FilterObservation(base, ["hallway", "pose", "goal", "ahead"]))
     if variant in ("pixels", "random"):
         return _scaled(gym.wrappers.FilterObservation(base, ["frame", "goal", "ahead"]))
-    wrapped = envs.LocationObservation(base, model, include_frame=variant == "both")
+    wrapped = envs.LocationObservation(base, model, include_frame=variant == "both", odometry=variant == "odometry")
     keys = list(CUE_KEYS) + ["goal", "ahead"] + (["frame"] if variant == "both" else [])
     return _scaled(gym.wrappers.FilterObservation(wrapped, keys))
 
