@@ -1,7 +1,7 @@
 """Does the recogniser help an agent? PPO on CorridorNav with and without the wrapper's cues.
 
     pip install -e ".[rl,scale]"   # Stable-Baselines3 on the CPU build of torch; matplotlib
-    python benchmarks/bench_rl.py [--steps 50000] [--seeds 0 1 2] [--variants pixels cues both truth random]
+    python benchmarks/bench_rl.py [--steps 50000] [--seeds 0 1 2] [--variants pixels cues odometry both truth random]
         [--eval-every 10000] [--episodes 20] [--goal-within 20] [--day sunny] [--other-day evening]
         [--out runs/bench_rl]
 
