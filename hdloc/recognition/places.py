@@ -29,29 +29,23 @@ from .._core.sparse import postings
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
 from ..errors import InputError, InputTypeError
-from . import place_filter as pf
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
 from .labels import encode_labels
-from .place_filter import emission, transition_step, viterbi_path  # noqa: F401 - re-exported
+from .place_filter import (
+    emission,
+    motion_links,
+    pose_links,
+    pose_step,
+    pose_viterbi_path,
+    transition_step,
+    viterbi_path,
+)
 from .place_stream import PlaceStream
 
 FORMAT_VERSION = 3  # 3: grey frames by gradient orientations (2: patch-normalised thumbnails; 1: value histograms)
-__all__ = [
-    "PlaceRecognizer",
-    "PlaceStream",
-    "PlaceMatch",
-    "PlaceDescriptor",
-    "GreyFootageWarning",
-    "describe_place",
-    "prepare_hsv",
-    "cell_map",
-    "bin_lut",
-    "normalise_cells",
-    "transition_step",
-    "emission",
-    "viterbi_path",
-]
+__all__ = ["PlaceRecognizer", "PlaceStream", "PlaceMatch", "PlaceDescriptor", "GreyFootageWarning", "describe_place"]
+__all__ += ["prepare_hsv", "cell_map", "bin_lut", "normalise_cells", "transition_step", "emission", "viterbi_path"]
 
 
 class GreyFootageWarning(UserWarning):
@@ -251,7 +245,7 @@ class PlaceRecognizer:
         cfg = self.config
         key = (cfg.reach, cfg.turn, cfg.max_step)
         if self._links is None or self._links[0] != key:
-            self._links = (key, pf.pose_links(getattr(self, "poses_", None), self.tour_, cfg))
+            self._links = (key, pose_links(getattr(self, "poses_", None), self.tour_, cfg))
         return self._links[1]
 
     # ------------------------------------------------------------------ matching
@@ -316,7 +310,7 @@ class PlaceRecognizer:
         if key not in cache:
             if len(cache) >= 16:  # a continuous agent's motions: keep the latest few
                 cache.pop(next(iter(cache)))
-            cache[key] = pf.motion_links(getattr(self, "poses_", None), self.tour_, cfg, key[0], key[1])
+            cache[key] = motion_links(getattr(self, "poses_", None), self.tour_, cfg, key[0], key[1])
         return cache[key]
 
     def _filter(
@@ -336,13 +330,13 @@ class PlaceRecognizer:
             if alpha is None:
                 prior = np.full(n, 1.0 / n)
             elif cfg.sequence == "poses" and motion is not None:  # odometry: moved, or (a step blocked) not
-                moved = pf.pose_step(alpha, self._motion_links(motion), cfg.jump)
-                prior = (1.0 - cfg.stay) * moved + cfg.stay * pf.pose_step(alpha, self._pose_links(), cfg.jump)
+                moved = pose_step(alpha, self._motion_links(motion), cfg.jump)
+                prior = (1.0 - cfg.stay) * moved + cfg.stay * pose_step(alpha, self._pose_links(), cfg.jump)
             elif cfg.sequence == "poses":
-                prior = pf.pose_step(alpha, self._pose_links(), cfg.jump)
+                prior = pose_step(alpha, self._pose_links(), cfg.jump)
             else:
-                prior = pf.transition_step(alpha, self._chain_start, cfg)
-            a = prior * pf.emission(sim, cfg.sharpness)
+                prior = transition_step(alpha, self._chain_start, cfg)
+            a = prior * emission(sim, cfg.sharpness)
             a /= a.sum()
             alpha = a
             post = a
@@ -389,8 +383,8 @@ class PlaceRecognizer:
             z = (sim - sim.mean()) / (sd if sd > 0 else 1.0)
             logs.append(self.config.sharpness * (z - z.max()))
         if self.config.sequence == "poses":
-            return pf.pose_viterbi_path(logs, self._pose_links(), self.config.jump)
-        return pf.viterbi_path(logs, self._chain_start, self.config)
+            return pose_viterbi_path(logs, self._pose_links(), self.config.jump)
+        return viterbi_path(logs, self._chain_start, self.config)
 
     def decode(self, frames: Iterable[np.ndarray], progress: bool = False) -> np.ndarray:
         """Offline answers for a whole sequence (each frame sees the sequence before and after it):
