@@ -75,6 +75,31 @@ def _backtrack(delta: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
     return path
 
 
+def _near(frm: np.ndarray, to: np.ndarray, config: PlaceConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(i, j)``: pose ``to[j]`` within ``config.reach`` metres and (when the poses have
+    a heading) ``config.turn`` degrees of pose ``frm[i]``; in blocks of ``frm`` against all of ``to``."""
+    rows, cols = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+    for a in range(0, len(frm), 1024):
+        b = frm[a : a + 1024]
+        near = np.hypot(b[:, None, 0] - to[None, :, 0], b[:, None, 1] - to[None, :, 1]) <= config.reach
+        if to.shape[1] >= 3:
+            turned = np.abs(np.angle(np.exp(1j * (b[:, None, 2] - to[None, :, 2]))))
+            near &= turned <= np.deg2rad(config.turn) + 1e-9
+        r, c = np.nonzero(near)
+        rows.append(a + r)
+        cols.append(c)
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def _uniform_rows(rows: np.ndarray, cols: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+    """Link pairs as CSR rows ``(indptr, indices, weights)``, each row's links as likely."""
+    rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
+    order = np.lexsort((cols, rows))
+    rows, cols = rows[order], cols[order]
+    counts = np.bincount(rows, minlength=n)
+    return np.concatenate([[0], np.cumsum(counts)]), cols, 1.0 / np.repeat(counts, counts)
+
+
 def pose_links(poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig) -> tuple[np.ndarray, ...]:
     """The transitions of ``sequence="poses"`` as CSR rows ``(indptr, indices, weights)``: from each
     remembered frame to every frame taken within ``config.reach`` metres and ``config.turn`` degrees
@@ -84,17 +109,8 @@ def pose_links(poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig) 
     n = tour.size
     known = np.zeros(n, bool) if poses is None else np.isfinite(poses[:, : min(3, poses.shape[1])]).all(1)
     ids = np.flatnonzero(known)
-    p = None if poses is None else poses[ids]
-    rows, cols = [], []
-    for a in range(0, ids.size, 1024):  # in blocks: a block of frames against every frame at a time
-        b = p[a : a + 1024]
-        near = np.hypot(b[:, None, 0] - p[None, :, 0], b[:, None, 1] - p[None, :, 1]) <= config.reach
-        if p.shape[1] >= 3:
-            turned = np.abs(np.angle(np.exp(1j * (b[:, None, 2] - p[None, :, 2]))))
-            near &= turned <= np.deg2rad(config.turn) + 1e-9
-        r, c = np.nonzero(near)
-        rows.append(ids[a + r])
-        cols.append(ids[c])
+    r, c = _near(poses[ids], poses[ids], config) if ids.size else (np.zeros(0, np.int64),) * 2
+    rows, cols = [ids[r]], [ids[c]]
     lost = np.flatnonzero(~known)
     for s in range(-config.max_step, config.max_step + 1):
         j = lost + s
@@ -102,47 +118,34 @@ def pose_links(poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig) 
         ok[ok] &= tour[j[ok]] == tour[lost[ok]]
         rows.append(lost[ok])
         cols.append(j[ok])
-    rows, cols = np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64)
-    order = np.lexsort((cols, rows))
-    rows, cols = rows[order], cols[order]
-    counts = np.bincount(rows, minlength=n)
-    indptr = np.concatenate([[0], np.cumsum(counts)])
-    return indptr, cols, 1.0 / np.repeat(counts, counts)
+    return _uniform_rows(np.concatenate(rows), np.concatenate(cols), n)
 
 
 def motion_links(
-    poses: np.ndarray | None, tour: np.ndarray, config: PlaceConfig, forward: float, turn: float
+    poses: np.ndarray | None,
+    tour: np.ndarray,
+    config: PlaceConfig,
+    forward: float,
+    turn: float,
+    still: tuple[np.ndarray, ...] | None = None,
 ) -> tuple[np.ndarray, ...]:
     """:func:`pose_links` after a known motion (odometry: ``forward`` metres along the heading, then a
     ``turn`` to the left in radians): from each remembered frame with a pose to every frame taken within
     ``config.reach`` metres and ``config.turn`` degrees of where that motion takes it, each as likely. A
     frame the motion takes where no frame was taken, or without a pose (or without a heading: ``poses``
-    of fewer than 3 columns), keeps :func:`pose_links`'s links."""
-    still = pose_links(poses, tour, config)
+    of fewer than 3 columns), keeps :func:`pose_links`'s links (``still``, when already made)."""
+    still = pose_links(poses, tour, config) if still is None else still
     if poses is None or poses.shape[1] < 3:
         return still
-    known = np.isfinite(poses[:, :3]).all(1)
-    ids = np.flatnonzero(known)
+    ids = np.flatnonzero(np.isfinite(poses[:, :3]).all(1))
     p = poses[ids, :3]
     moved = np.c_[p[:, 0] + forward * np.cos(p[:, 2]), p[:, 1] + forward * np.sin(p[:, 2]), p[:, 2] + turn]
-    rows, cols = [], []
-    for a in range(0, ids.size, 1024):
-        b = moved[a : a + 1024]
-        near = np.hypot(b[:, None, 0] - p[None, :, 0], b[:, None, 1] - p[None, :, 1]) <= config.reach
-        near &= np.abs(np.angle(np.exp(1j * (b[:, None, 2] - p[None, :, 2])))) <= np.deg2rad(config.turn) + 1e-9
-        r, c = np.nonzero(near)
-        rows.append(ids[a + r])
-        cols.append(ids[c])
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    r, c = _near(moved, p, config)
+    rows, cols = ids[r], ids[c]
     ip, ix, _ = still
-    keep = np.setdiff1d(np.arange(tour.size), rows)  # nowhere to go: the links without the motion
-    counts = np.diff(ip)[keep]
-    rows = np.r_[rows, np.repeat(keep, counts)]
-    cols = np.r_[cols, ix[np.concatenate([np.arange(ip[k], ip[k + 1]) for k in keep]) if keep.size else []]]
-    order = np.lexsort((cols, rows))
-    rows, cols = rows[order].astype(np.int64), cols[order].astype(np.int64)
-    n_links = np.bincount(rows, minlength=tour.size)
-    return np.concatenate([[0], np.cumsum(n_links)]), cols, 1.0 / np.repeat(n_links, n_links)
+    owner = np.repeat(np.arange(tour.size), np.diff(ip))
+    keep = ~np.isin(owner, rows)  # frames with nowhere to go: their links without the motion
+    return _uniform_rows(np.r_[rows, owner[keep]], np.r_[cols, ix[keep]], tour.size)
 
 
 def pose_step(a: np.ndarray, links: tuple[np.ndarray, ...], jump: float) -> np.ndarray:

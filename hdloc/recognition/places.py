@@ -306,11 +306,12 @@ class PlaceRecognizer:
         """:func:`motion_links` for ``motion`` (forward metres, left turn in radians), kept per motion."""
         cfg = self.config
         key = (round(float(motion[0]), 4), round(float(motion[1]), 5), cfg.reach, cfg.turn, cfg.max_step)
-        cache = self.__dict__.setdefault("_moved", {})
+        cache = self._moved
         if key not in cache:
             if len(cache) >= 16:  # a continuous agent's motions: keep the latest few
                 cache.pop(next(iter(cache)))
-            cache[key] = motion_links(getattr(self, "poses_", None), self.tour_, cfg, key[0], key[1])
+            poses = getattr(self, "poses_", None)
+            cache[key] = motion_links(poses, self.tour_, cfg, key[0], key[1], self._pose_links())
         return cache[key]
 
     def _filter(
