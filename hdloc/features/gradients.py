@@ -3,10 +3,28 @@ frames without colour (night cameras), where the place recogniser cannot use hue
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
-__all__ = ["gradient_histograms"]
+__all__ = ["cell_map", "gradient_histograms"]
+
+
+def cell_map(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
+    """(H, W) int32: the cell of every pixel, cells of equal size row by row."""
+    h, w = shape
+    r = np.arange(h)[:, None] * cells[0] // h
+    c = np.arange(w)[None, :] * cells[1] // w
+    return np.ascontiguousarray(r * cells[1] + c, np.int32)
+
+
+@lru_cache(maxsize=16)
+def _cells(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
+    """:func:`cell_map`, made once per frame size (read only)."""
+    m = cell_map(shape, cells).astype(np.int64)
+    m.flags.writeable = False
+    return m
 
 
 def gradient_histograms(
@@ -26,8 +44,7 @@ def gradient_histograms(
     gx, gy = cv2.Sobel(g, cv2.CV_32F, 1, 0), cv2.Sobel(g, cv2.CV_32F, 0, 1)
     angle = np.mod(np.arctan2(gy, gx), np.pi)
     b = np.minimum((angle * (bins / np.pi)).astype(np.int64), bins - 1)
-    h, w = g.shape
-    cell = (np.arange(h)[:, None] * cells[0] // h) * cells[1] + np.arange(w)[None, :] * cells[1] // w
+    cell = _cells(g.shape, tuple(cells))
     hist = np.bincount((cell * bins + b).ravel(), np.hypot(gx, gy).ravel(), cells[0] * cells[1] * bins)
     hist = np.sqrt(hist.reshape(-1, bins)).astype(np.float32)
     hist /= np.linalg.norm(hist, axis=1, keepdims=True) + 1e-6

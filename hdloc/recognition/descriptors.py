@@ -12,7 +12,7 @@ import numpy as np
 from .._core.validation import check_frame
 from ..config import PlaceConfig
 from ..features.colour import equalize_value, prepare_rgb
-from ..features.gradients import gradient_histograms
+from ..features.gradients import cell_map, gradient_histograms
 from ..features.thumbnails import patch_normalised_thumbnail
 from ._kernels import sparse_cell_histograms
 
@@ -29,14 +29,6 @@ def prepare_hsv(frame: np.ndarray, config: PlaceConfig) -> np.ndarray:
     if config.equalize_value:
         equalize_value(hsv)
     return hsv
-
-
-def cell_map(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
-    """(H, W) int32: the cell of every pixel, cells of equal size row by row."""
-    h, w = shape
-    r = np.arange(h)[:, None] * cells[0] // h
-    c = np.arange(w)[None, :] * cells[1] // w
-    return np.ascontiguousarray(r * cells[1] + c, np.int32)
 
 
 def bin_lut(n: int, soft: bool, circular: bool) -> tuple[np.ndarray, np.ndarray]:

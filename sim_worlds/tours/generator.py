@@ -306,7 +306,6 @@ class TourGenerator:
         self.crowds = {  # each storey's people (a building's floors each have their own)
             lv: Crowd.of(w.plan, walkers(w.plan, spec.people, spec.seed, lv)) for lv, w in self.storeys.items()
         }
-        self.crowd = self.crowds[first]
         self._seconds_per_frame = 1.0 / (spec.frames_per_metre * ROBOT_SPEED)
 
     def _place_people(self, w, crowd: Crowd, i: int, x: float, y: float) -> None:
