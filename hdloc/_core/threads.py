@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["THREADS", "pool", "set_threads", "split_by_work"]
+__all__ = ["THREADS", "map_threads", "pool", "set_threads", "split_by_work"]
 
 #: threads a kernel call may use (default: 2, or 1 on a one-core machine); results do not depend on it
 THREADS = min(2, os.cpu_count() or 1)
@@ -45,6 +45,24 @@ def pool(workers: int) -> ThreadPoolExecutor:
     if _pool is None or _pool[:2] != (workers, os.getpid()):
         _pool = (workers, os.getpid(), ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hdloc"))
     return _pool[2]
+
+
+def map_threads(fn, items, threads: int | None = None) -> list:
+    """``[fn(x) for x in items]`` over ``threads`` threads (default ``THREADS``), in order: for
+    calls that spend their time in kernels releasing the GIL, each answer independent of the
+    others. The calling thread takes every ``threads``-th item, :func:`pool` the others (``fn``
+    must not wait on the pool itself)."""
+    items = list(items)
+    n = min(THREADS if threads is None else threads, len(items))
+    if n <= 1:
+        return [fn(x) for x in items]
+    run = lambda part: [fn(x) for x in part]  # noqa: E731
+    others = [pool(n - 1).submit(run, items[k::n]) for k in range(1, n)]
+    parts = [run(items[0::n])] + [f.result() for f in others]
+    out: list = [None] * len(items)
+    for k, part in enumerate(parts):
+        out[k::n] = part
+    return out
 
 
 def split_by_work(indptr: np.ndarray, parts: int) -> list[tuple[int, int]]:

@@ -16,6 +16,7 @@ Each also splits into ``describe(frame)`` and ``fit_features`` / ``predict_featu
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 
 import cv2
@@ -94,8 +95,22 @@ class OrbBagOfWords(FrameClassifier):
     name = "ORB bag of words (tf-idf)"
 
     def __init__(self, n_features: int = 500, vocabulary: int = 256, seed: int = 0) -> None:
-        self.orb = cv2.ORB_create(nfeatures=n_features)
-        self.k, self.seed = vocabulary, seed
+        self.n_features, self.k, self.seed = n_features, vocabulary, seed
+        self._local = threading.local()  # a detector per thread: describing may run on several
+
+    def __getstate__(self) -> dict:  # the detectors are made again where it is unpickled or copied
+        return {k: v for k, v in self.__dict__.items() if k != "_local"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._local = threading.local()
+
+    @property
+    def orb(self):
+        orb = getattr(self._local, "orb", None)
+        if orb is None:
+            orb = self._local.orb = cv2.ORB_create(nfeatures=self.n_features)
+        return orb
 
     def _desc(self, frame):
         grey = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
@@ -120,11 +135,10 @@ class OrbBagOfWords(FrameClassifier):
 
     def fit_features(self, descs, labels) -> OrbBagOfWords:
         descs = list(descs)
-        allb = np.unpackbits(
-            np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)]), axis=1
-        ).astype(np.float32)
+        packed = np.concatenate([d for d in descs if len(d)] or [np.zeros((1, 32), np.uint8)])
         rng = np.random.default_rng(self.seed)
-        sample = allb[rng.choice(len(allb), size=min(len(allb), 20000), replace=False)]
+        pick = rng.choice(len(packed), size=min(len(packed), 20000), replace=False)
+        sample = np.unpackbits(packed[pick], axis=1).astype(np.float32)  # only the sample's bits: 32x the bytes
         k = min(self.k, len(sample))
         crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-3)
         cv2.setRNGSeed(self.seed)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 
+from .._core.threads import map_threads
 from . import metrics as ev
 
 __all__ = ["score_features"]
@@ -28,10 +29,16 @@ def scored(truths, recs, results, mapping, by, ms) -> dict:
 
 
 def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: float, smoothing: int = 0) -> dict:
-    """Score a model on pre-extracted test features (ms/frame includes the extraction)."""
-    t = time.perf_counter()
-    recs = [model.recognize_features(f) for f in feats]
-    ms = (time.perf_counter() - t) / max(len(feats), 1) * 1000 + extract_ms
+    """Score a model on pre-extracted test features (ms/frame includes the extraction). The frames
+    are recognised over ``hdloc.set_threads`` threads; ms/frame is each frame's own time."""
+
+    def timed(f):
+        t = time.perf_counter()
+        return model.recognize_features(f), time.perf_counter() - t
+
+    answers = map_threads(timed, feats)
+    recs = [r for r, _ in answers]
+    ms = sum(s for _, s in answers) / max(len(feats), 1) * 1000 + extract_ms
     if smoothing > 1:
         from ..recognition.results import Recognition
 

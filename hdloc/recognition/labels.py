@@ -1,4 +1,4 @@
-"""Labels of remembered frames as int codes (the place recogniser's ``classes_``)."""
+"""Labels of remembered frames as int codes (the place recogniser's ``classes_``), and their poses checked."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import InputError, InputTypeError
 
-__all__ = ["encode_labels"]
+__all__ = ["encode_labels", "tour_poses"]
 
 
 def encode_labels(labels: Iterable, n: int, classes: list | None, first: bool) -> tuple[np.ndarray, list | None]:
@@ -31,3 +31,20 @@ def encode_labels(labels: Iterable, n: int, classes: list | None, first: bool) -
     except TypeError:
         raise InputTypeError("labels must be hashable (ints, strings, ...)") from None
     return np.array([known[v] for v in labels], np.int64), list(known)
+
+
+def tour_poses(poses, n: int, have: np.ndarray | None) -> np.ndarray | None:
+    """A tour's poses as (n, k) float64, checked against the memory's poses ``have`` (None: a first
+    tour, or a memory without poses) — NaN rows for a tour without, once the memory has poses."""
+    if poses is None:
+        return None if have is None else np.full((n, have.shape[1]), np.nan)
+    try:
+        poses = np.asarray(poses, np.float64)
+    except (TypeError, ValueError):
+        raise InputTypeError("poses must be numbers, one row per frame") from None
+    poses = poses.reshape(n, -1) if poses.ndim == 1 and poses.size == n else poses
+    if poses.ndim != 2 or poses.shape[0] != n or poses.shape[1] < 1:
+        raise InputError(f"poses must hold one row per frame ({n}); got shape {poses.shape}")
+    if have is not None and have.shape[1] != poses.shape[1]:
+        raise InputError(f"poses must have the remembered tours' {have.shape[1]} columns; got {poses.shape[1]}")
+    return poses

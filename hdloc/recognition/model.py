@@ -20,21 +20,21 @@ from ..config import LocationConfig
 from ..errors import IncompatibleFramesError, InputError, InputTypeError
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.segment import NearestMeanClassifier
-from ..regions.change import discover_regions
 from ._kernels import area_distances, mixture_costs
 from .info import ModelInfo
 from .local_models import averaged_means, local_means
 from .model_io import read_model, write_model
+from .region_edits import RegionEdits
 from .results import Recognition
 from .sequences import left_to_right_path, majority_filter
 from .state import FORMAT_VERSION, ModelState
 from .streaming import StreamingRecognizer
-from .training import learn_state
+from .training import check_tour_features, learn_state, learn_state_features
 
 __all__ = ["LocationModel", "Recognition", "load_model", "train_location_model", "FORMAT_VERSION"]
 
 
-class LocationModel:
+class LocationModel(RegionEdits):
     """A trained location model. Make one with :func:`train_location_model` or :func:`load_model`.
 
     Attributes
@@ -81,6 +81,24 @@ class LocationModel:
             raise InputTypeError(moved_to_constructor("LocationModel", renamed, renamed_kw, "config, seed=, threads="))
         threads = _threads.THREADS if self.threads is None else self.threads
         state, feats = learn_state(self.config, frames, self.seed, threads, progress, regions, segmenter)
+        return self._fitted(state, feats, threads)
+
+    def fit_features(
+        self,
+        features: Sequence[PatchFeatures],
+        progress: bool = False,
+        regions: Sequence[int] | None = None,
+        segmenter=None,
+    ) -> LocationModel:
+        """:meth:`fit` on a tour given as patch features (from :meth:`features`, or a
+        :class:`~hdloc.FeatureExtractor` of ``config.features``): the same model as ``fit`` of
+        those frames, without reading them again. Returns ``self``."""
+        threads = _threads.THREADS if self.threads is None else self.threads
+        feats, shape = check_tour_features(features, self.config)
+        state = learn_state_features(self.config, feats, shape, self.seed, threads, progress, regions, segmenter)
+        return self._fitted(state, feats, threads)
+
+    def _fitted(self, state: ModelState, feats: list[PatchFeatures], threads: int) -> LocationModel:
         self._adopt(state)
         self.places_ = None  # a place memory of an earlier fit would be of other frames
         self.calibrate(feats, threads=threads)
@@ -334,6 +352,29 @@ class LocationModel:
             raise InputError("update() got an empty tour")
         if places is not None:  # the place memory adds the tour (its own decoding labels it, unless labels are given)
             places.update_features(descs, labels)
+        return self._update(feats, labels, assign)
+
+    def update_features(
+        self, features: Sequence[PatchFeatures], labels: Sequence[int] | None = None, assign: str = "sequence"
+    ) -> LocationModel:
+        """:meth:`update` with a tour given as patch features (from :meth:`features`): the same
+        model as ``update`` of those frames. A model carrying a place memory (``places_``) needs the
+        frames: use :meth:`update`. Returns ``self``."""
+        if assign not in ("sequence", "vote"):
+            raise InputError(f"assign must be 'sequence' or 'vote'; got {assign!r}")
+        check_is_fitted(self)
+        if getattr(self, "places_", None) is not None:
+            raise InputError("this model carries a place memory, which remembers frames: update it with update(frames)")
+        feats = list(features)
+        if not feats:
+            raise InputError("update_features() got an empty tour")
+        for i, f in enumerate(feats):
+            if not isinstance(f, PatchFeatures):
+                raise InputTypeError(f"features[{i}] must be PatchFeatures (frames go to update); got {describe(f)}")
+            check_frame_size(tuple(f.frame_shape), self.frame_shape_, f"features[{i}]")
+        return self._update(feats, labels, assign)
+
+    def _update(self, feats: list[PatchFeatures], labels, assign: str) -> LocationModel:
         if labels is not None:
             assign = np.asarray(labels, np.int64)
             if assign.shape != (len(feats),):
@@ -343,7 +384,7 @@ class LocationModel:
                     f"labels must lie in [0, {self.n_regions}); got range [{assign.min()}, {assign.max()}]"
                 )
         else:
-            rec = [self.recognize_features(f) for f in feats]
+            rec = _threads.map_threads(self.recognize_features, feats, self.threads)
             if assign == "sequence":
                 assign = left_to_right_path(np.array([r.distances for r in rec]))
             else:
@@ -357,82 +398,6 @@ class LocationModel:
         self.info_.n_tours += 1
         self._refresh()
         return self
-
-    # ------------------------------------------------------------------ novel regions
-    def add_regions(self, frames: Iterable[np.ndarray], progress: bool = False, return_assignment: bool = False):
-        """Learn the frames of a novel region (Costello (2011), Ch. V §IV.B, the thesis's future work): cut them into
-        regions with the perceptual-change curve (a single region when there are too few frames
-        for its look-back), build their local models — with every percept learned so far, novel
-        objects included — and add them. Returns the new regions' indices; with
-        ``return_assignment`` also the new region of every frame (to label them in a
-        :class:`~hdloc.memory.FrameMemory`)."""
-        check_is_fitted(self)
-        feats = [self.features(f) for f in _progress(frames, progress, "features")]
-        if not feats:
-            raise InputError("add_regions() got no frames")
-        if len(feats) > max(self.config.regions.lags) + 2 * self.config.regions.min_length:
-            frame_region = discover_regions(feats, self.config.regions).frame_region
-        else:
-            frame_region = np.zeros(len(feats), np.int32)
-        new = self._add_pieces(feats, frame_region)
-        return (new, frame_region.astype(np.int64) + new[0]) if return_assignment else new
-
-    def _add_pieces(self, feats: Sequence[PatchFeatures], frame_region: np.ndarray) -> list[int]:
-        """Append one region per piece (``frame_region``: 0.. per frame) with its local model."""
-        n_new = int(frame_region.max()) + 1
-        local, counts = local_means(feats, frame_region, n_new, self._global)
-        first = self.n_regions
-        self.local_means_ = np.concatenate([self.local_means_, local], axis=0)
-        self.local_counts_ = np.concatenate([self.local_counts_, counts], axis=0)
-        self.tours_ = np.concatenate([self.tours_, np.ones(n_new, np.int64)])
-        self._refresh()
-        return list(range(first, first + n_new))
-
-    def split_region(self, region: int, frames: Iterable[np.ndarray], cuts: Sequence[int] | None = None) -> list[int]:
-        """Split ``region`` when its frames (in order) cut into several regions — at ``cuts``
-        (indices into ``frames`` where a new piece starts, e.g. a :class:`~hdloc.regions.SplitCandidate`'s
-        borders), else where their own perceptual-change curve finds borders: the first piece
-        replaces it, the others are added. Returns the indices now covering it, in frame order."""
-        check_is_fitted(self)
-        if not 0 <= region < self.n_regions:
-            raise InputError(f"region must lie in [0, {self.n_regions}); got {region}")
-        if cuts is None:
-            before = self.n_regions
-            added = self.add_regions(frames)
-            if len(added) == 1:  # nothing to split: undo
-                self._drop_regions(before)
-                return [region]
-        else:
-            return self._split_features(region, [self.features(f) for f in frames], cuts)
-        return self._replace_by_first(region, added)
-
-    def _split_features(self, region: int, feats: Sequence[PatchFeatures], cuts: Sequence[int]) -> list[int]:
-        """:meth:`split_region` at ``cuts`` of frames given as this model's features."""
-        check_is_fitted(self)
-        if not 0 <= region < self.n_regions:
-            raise InputError(f"region must lie in [0, {self.n_regions}); got {region}")
-        c = np.asarray(cuts, np.int64).ravel()
-        if c.size == 0 or np.any(c <= 0) or np.any(c >= len(feats)) or np.any(np.diff(c) <= 0):
-            raise InputError(f"cuts must be increasing frame indices inside (0, {len(feats)}); got {list(c)}")
-        added = self._add_pieces(feats, np.searchsorted(c, np.arange(len(feats)), side="right"))
-        return self._replace_by_first(region, added)
-
-    def _replace_by_first(self, region: int, added: list[int]) -> list[int]:
-        """The first added piece takes ``region``'s place; the others keep theirs (one lower)."""
-        self.local_means_[region] = self.local_means_[added[0]]
-        self.local_counts_[region] = self.local_counts_[added[0]]
-        keep = [i for i in range(self.n_regions) if i != added[0]]
-        self.local_means_ = np.ascontiguousarray(self.local_means_[keep])
-        self.local_counts_ = self.local_counts_[keep]
-        self.tours_ = self.tours_[keep]
-        self._refresh()
-        return [region] + [a - 1 for a in added[1:]]
-
-    def _drop_regions(self, n: int) -> None:
-        self.local_means_ = self.local_means_[:n]
-        self.local_counts_ = self.local_counts_[:n]
-        self.tours_ = self.tours_[:n]
-        self._refresh()
 
     # ------------------------------------------------------------------ persistence
     @classmethod

@@ -26,12 +26,13 @@ from .._core.npz import load_npz, save_npz_atomic
 from .._core.progress import progress as _progress
 from .._core.renamed import Renamed
 from .._core.sparse import postings
+from .._core.threads import map_threads
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
 from ..errors import InputError, InputTypeError
 from ._kernels import row_dots
 from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
-from .labels import encode_labels
+from .labels import encode_labels, tour_poses
 from .place_filter import (
     emission,
     motion_links,
@@ -42,6 +43,9 @@ from .place_filter import (
     viterbi_path,
 )
 from .place_stream import PlaceStream
+
+#: descriptors whose similarities are made at once (over threads) when matching a whole sequence
+_BLOCK = 256
 
 FORMAT_VERSION = 3  # 3: grey frames by gradient orientations (2: patch-normalised thumbnails; 1: value histograms)
 __all__ = ["PlaceRecognizer", "PlaceStream", "PlaceMatch", "PlaceDescriptor", "GreyFootageWarning", "describe_place"]
@@ -184,7 +188,7 @@ class PlaceRecognizer:
     def _add_descs(self, descs: list, labels, first: bool, poses=None) -> None:
         if not descs:
             raise InputError("PlaceRecognizer: the tour has no frames")
-        poses = self._tour_poses(poses, len(descs), first)
+        poses = tour_poses(poses, len(descs), None if first else getattr(self, "poses_", None))
         if first:
             self.classes_ = None
         if labels is None:
@@ -205,23 +209,6 @@ class PlaceRecognizer:
         self.n_tours_ = tour + 1
         self._index(n_prev)
         self.reset()
-
-    def _tour_poses(self, poses, n: int, first: bool) -> np.ndarray | None:
-        """A tour's poses as (n, k) float64, checked — NaN rows for a tour without, once the memory has
-        poses (the earlier tours' rows are NaN when a later tour brings the first: :meth:`_add_descs`)."""
-        have = None if first else getattr(self, "poses_", None)
-        if poses is None:
-            return None if have is None else np.full((n, have.shape[1]), np.nan)
-        try:
-            poses = np.asarray(poses, np.float64)
-        except (TypeError, ValueError):
-            raise InputTypeError("poses must be numbers, one row per frame") from None
-        poses = poses.reshape(n, -1) if poses.ndim == 1 and poses.size == n else poses
-        if poses.ndim != 2 or poses.shape[0] != n or poses.shape[1] < 1:
-            raise InputError(f"poses must hold one row per frame ({n}); got shape {poses.shape}")
-        if have is not None and have.shape[1] != poses.shape[1]:
-            raise InputError(f"poses must have the remembered tours' {have.shape[1]} columns; got {poses.shape[1]}")
-        return poses
 
     def _index(self, n_prev: int) -> None:
         """(Re)build the inverted index of the remembered descriptors."""
@@ -315,11 +302,16 @@ class PlaceRecognizer:
         return cache[key]
 
     def _filter(
-        self, desc: PlaceDescriptor, alpha: np.ndarray | None, motion: tuple[float, float] | None = None
+        self,
+        desc: PlaceDescriptor,
+        alpha: np.ndarray | None,
+        motion: tuple[float, float] | None = None,
+        sim: np.ndarray | None = None,
     ) -> tuple[PlaceMatch, np.ndarray | None]:
         """The answer for ``desc`` after the belief ``alpha`` (None: a new stream), and the new belief;
-        ``motion``: how the robot moved since the last frame (``sequence="poses"`` only)."""
-        sim = self.similarities(desc)
+        ``motion``: how the robot moved since the last frame (``sequence="poses"`` only); ``sim``:
+        :meth:`similarities` of ``desc``, when already made."""
+        sim = self.similarities(desc) if sim is None else sim
         cfg = self.config
         if cfg.sequence == "none":
             sd = sim.std()
@@ -345,7 +337,7 @@ class PlaceRecognizer:
             # the posterior is still spread); its confidence is the posterior mass of that label
             label = int(self.labels_[int(np.argmax(a))])
             conf_of = lambda j: float(a[self.labels_ == label].sum())  # noqa: E731
-        top = np.argsort(-post)[:5]
+        top = np.argsort(-post, kind="stable")[:5]  # ties: the first, the frame the label is of
         j = int(top[0])
         if cfg.sequence == "none":
             frame_conf = conf_of(j)
@@ -367,19 +359,34 @@ class PlaceRecognizer:
         )
         return match, alpha
 
+    def _similarity_rows(self, descs: Sequence[PlaceDescriptor]):
+        """:meth:`similarities` of each descriptor, in order, a block of them at a time over
+        ``hdloc.set_threads`` threads (each row as :meth:`similarities` gives it)."""
+        check_is_fitted(self)
+        n = len(self.labels_)
+        for a in range(0, len(descs), _BLOCK):
+            block = descs[a : a + _BLOCK]
+            grey = [self._grey_mode(d) for d in block]  # here: it may warn, once
+
+            def row(k: int) -> np.ndarray:
+                d = block[k]
+                return self._grey @ d.grey if grey[k] else row_dots(d.indices, d.values, *self._post, n)
+
+            yield from map_threads(row, range(len(block)))
+
     def match_features(self, descs) -> list[PlaceMatch]:
         """The answers of a new stream over ``descs`` (the default stream is left as it was)."""
+        descs = list(descs)
         out, alpha = [], None
-        for d in descs:
-            m, alpha = self._filter(d, alpha)
+        for d, sim in zip(descs, self._similarity_rows(descs)):
+            m, alpha = self._filter(d, alpha, sim=sim)
             out.append(m)
         return out
 
     def decode_features(self, descs: Sequence[PlaceDescriptor]) -> np.ndarray:
         """The remembered frame of every descriptor of a sequence by :func:`viterbi_path` (offline)."""
         logs = []
-        for d in descs:
-            sim = self.similarities(d)
+        for sim in self._similarity_rows(list(descs)):
             sd = sim.std()
             z = (sim - sim.mean()) / (sd if sd > 0 else 1.0)
             logs.append(self.config.sharpness * (z - z.max()))

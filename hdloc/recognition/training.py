@@ -20,7 +20,7 @@ from .info import ModelInfo
 from .local_models import local_means
 from .state import ModelState
 
-__all__ = ["learn_state"]
+__all__ = ["check_tour_features", "learn_state", "learn_state_features"]
 
 
 def _segmenter_percepts(segmenter):
@@ -75,15 +75,39 @@ def _tour_features(
                 feats.extend(pool.map(extractor.extract, batch))
                 batch = []
         feats.extend(pool.map(extractor.extract, batch))
-    need = max(config.regions.lags) + 1
-    if not feats:
-        raise InputError("cannot train on an empty tour (no frames)")
-    if len(feats) < need:
-        raise InputError(
-            f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got "
-            f"{len(feats)}"
-        )
+    _check_length(len(feats), config)
     return feats, shape
+
+
+def _check_length(n: int, config: LocationConfig) -> None:
+    need = max(config.regions.lags) + 1
+    if not n:
+        raise InputError("cannot train on an empty tour (no frames)")
+    if n < need:
+        raise InputError(
+            f"a tour needs at least {need} frames (the {max(config.regions.lags)}-frame look-back of eq. 4.4); got {n}"
+        )
+
+
+def check_tour_features(feats, config: LocationConfig) -> tuple[list[PatchFeatures], tuple]:
+    """A tour given as patch features (from a :class:`~hdloc.FeatureExtractor` of ``config.features``),
+    checked as :func:`_tour_features` checks frames; returns them as a list and the frames' (height, width)."""
+    feats = list(feats)
+    _check_length(len(feats), config)
+    n_features = config.features.n_features
+    for i, f in enumerate(feats):
+        if not isinstance(f, PatchFeatures):
+            raise InputTypeError(f"features[{i}] must be PatchFeatures (frames go to fit); got {type(f).__name__}")
+        if f.n_features != n_features:
+            raise IncompatibleFramesError(
+                f"features[{i}] has {f.n_features} bins per patch; the config's features have {n_features}"
+            )
+        if f.frame_shape != feats[0].frame_shape:
+            raise IncompatibleFramesError(
+                f"features[{i}] is of a {f.frame_shape[1]}x{f.frame_shape[0]} frame but features[0] of "
+                f"{feats[0].frame_shape[1]}x{feats[0].frame_shape[0]}; a tour's frames must share one size"
+            )
+    return feats, tuple(feats[0].frame_shape)
 
 
 def _given_regions(regions, n: int) -> Regions:
@@ -103,6 +127,15 @@ def learn_state(
     """Percepts, regions and local models from one tour (what :meth:`LocationModel.fit` adopts),
     and the tour's features (for the novelty thresholds' calibration)."""
     feats, shape = _tour_features(frames, config, progress, threads)
+    state = learn_state_features(config, feats, shape, seed, threads, progress, regions, segmenter, stacklevel=5)
+    return state, feats
+
+
+def learn_state_features(
+    config: LocationConfig, feats, shape, seed: int, threads: int, progress: bool, regions, segmenter, stacklevel=3
+) -> ModelState:
+    """:func:`learn_state` from the tour's features, checked (:func:`check_tour_features`), and its
+    frames' shape; ``stacklevel``: the frame a warning names (3: the caller of ``LocationModel.fit_features``)."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xC057]))
     labeler = None
     if segmenter is None:
@@ -145,6 +178,6 @@ def learn_state(
             f"the model learned only {len(percepts.means)} percept(s) and {regions.n_regions} region(s), too few to "
             "tell places apart: are the frames grey or nearly uniform? The thesis's method tells places by colour",
             GreyFootageWarning,
-            stacklevel=4,  # the caller of LocationModel.fit (or of train_location_model)
+            stacklevel=stacklevel,
         )
-    return state, feats
+    return state

@@ -7,7 +7,6 @@ imported lazily (hdloc never imports it at module level)."""
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,13 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import LocationConfig, PlaceConfig, RecognitionConfig
+from ..config import LocationConfig
 from ..errors import InputError
 from ..evaluation import metrics as ev
-from ..evaluation.metrics import region_mapping
-from ..evaluation.scoring import score_features
-from ..recognition.model import train_location_model
-from ..recognition.places import PlaceRecognizer
+from .columns import PlacesColumns, ThesisColumns, TourReader, baseline_columns, baselines
 from .outputs import METRICS_VERSION, OutputDir
 from .outputs import write_json as _write_json
 from .reports.experiment import best_columns, collapse, experiment_report, print_experiment
@@ -153,23 +149,43 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     train0 = open_tour(train_paths[0], need_truth=True)
     test = open_tour(test_path, need_truth=True)
     cfg = LocationConfig.for_tour(len(train0), width, height)
-    base = _baselines() if config.baselines else []
+    base = baselines() if config.baselines else []
+    read = TourReader(cfg, base)
     t = time.perf_counter()
-    test_feats, test_truth, test_desc, extract_ms = _test_pass(test, cfg, base)
-    timings["test_pass_s"] = time.perf_counter() - t
-    columns, model, mapping = _hdloc_columns(
-        train0, train_paths, test_feats, test_truth, cfg, config, extract_ms, timings, root
-    )
+    test_pass, passes = read(test, "test"), [read(train0, "train1")]
+    timings["read_s"] = time.perf_counter() - t
+    thesis = ThesisColumns(cfg, config.seed, by, test_pass, timings)
+    thesis.first(train0, passes[0])
+    model, mapping = thesis.model, thesis.mapping
+    model.save(root / "model_1tour.npz")
+    places = PlacesColumns(by, test_pass, model, mapping)
     t = time.perf_counter()
-    columns = _places_columns(train0, train_paths, test, test_truth, model, mapping, by) | columns
+    places.first(passes[0], model.frame_shape_)
     timings["places_s"] = time.perf_counter() - t
+    thesis.score(1)
+    passes[0].feats = []  # learned: from here on only the baselines need a training tour's pass
+    for k, path in enumerate(train_paths[1:], 2):
+        t = time.perf_counter()
+        passes.append(read(open_tour(path, need_truth=True), f"train{k}"))
+        timings["read_s"] += time.perf_counter() - t
+        thesis.add(passes[-1])
+        t = time.perf_counter()
+        places.add(passes[-1])
+        if k in (3, 4):
+            places.score(k)
+        timings["places_s"] += time.perf_counter() - t
+        if k in (3, 4):
+            thesis.score(k)
+        passes[-1].feats = []
+    model.save(root / "model_4tours.npz")
+    columns = places.finish() | thesis.finish()
     if base:
-        columns.update(_baseline_columns(base, train_paths, test, test_desc, test_truth, by, timings))
+        columns.update(baseline_columns(base, passes, test_pass, by, timings))
     true_h = ev.true_transitions(train0.column("hallway"))
     true_s = ev.true_transitions(train0.column("stretch"))
     timings["total_s"] = time.perf_counter() - t_start
     metrics = _metrics(config, model, mapping, columns, train0, train_paths, test, true_h, true_s, timings)
-    metrics["thesis_protocol"] = _thesis_protocol(columns, model, train0, test_truth)
+    metrics["thesis_protocol"] = _thesis_protocol(columns, model, train0, test_pass.truth)
     metrics["best"] = best_columns(metrics)
     if config.real is not None:
         metrics["realism"] = _realism(root, test, config.real, width)
@@ -280,173 +296,3 @@ def _thesis_protocol(columns: dict, model, train0, test_truth) -> dict:
             "per_area": {str(a): v for a, v in t["per_label"].items()},
         }
     return out
-
-
-def _places_columns(train0, train_paths, test, test_truth, model, mapping, by) -> dict:
-    """hdloc's place recogniser (remembered frames, cell histograms, HMM filter) after 1, 3 and 4
-    tours: labelled by the first tour's hallways (the further tours unlabelled: each frame takes
-    the label it is recognised as), and by the model's discovered regions (no labels at all);
-    the single-frame variant as an ablation."""
-    names = sorted(set(train0.column(by)))
-    truth = [tr[by] for tr in test_truth]
-    hallways = [names.index(x) for x in train0.column(by)]
-    labelled = PlaceRecognizer(PlaceConfig()).fit(train0.frames(), hallways)
-    t = time.perf_counter()
-    test_descs = [labelled.describe(f) for f, _ in test]  # the same descriptors for every variant
-    describe_ms = (time.perf_counter() - t) / len(test) * 1000
-    train_descs = labelled.descriptors_  # the variants differ after describing: describe each tour once
-    shape = labelled.frame_shape_
-    regions = PlaceRecognizer(PlaceConfig()).fit_features(train_descs, shape, list(model.frame_region_))
-    single = PlaceRecognizer(PlaceConfig(sequence="none")).fit_features(train_descs, shape, hallways)
-
-    def scored(r, label_of) -> dict:
-        t0 = time.perf_counter()
-        matches = r.match_features(test_descs)
-        ms = (time.perf_counter() - t0) / len(test) * 1000 + describe_ms
-        pred = [label_of(m.label) for m in matches]
-        cm, classes = ev.confusion_matrix(pred, truth)
-        return {
-            "table": ev.accuracy_table(pred, truth),
-            "confusion": cm.tolist(),
-            "classes": classes,
-            "ms_per_frame": ms,
-            "predicted": pred,
-            "truth": truth,
-        }
-
-    by_name = names.__getitem__
-    by_region = lambda g: mapping.get(g, "?")  # noqa: E731
-    cols = {"hdloc places, 1 tour": scored(labelled, by_name)}
-    cols["hdloc places, single frames, 1 tour"] = scored(single, by_name)
-    region_cols = {"hdloc places, discovered regions, 1 tour": scored(regions, by_region)}
-    for k, p in enumerate(train_paths[1:], 2):
-        descs = [labelled.describe(f) for f in open_tour(p).frames()]
-        labelled.update_features(descs)
-        regions.update_features(descs)
-        if k in (3, 4):
-            cols[f"hdloc places, {k} tours"] = scored(labelled, by_name)
-            region_cols[f"hdloc places, discovered regions, {k} tours"] = scored(regions, by_region)
-    return cols | region_cols
-
-
-def _baselines() -> list:
-    from ..comparison.baselines import GlobalHistogram, OrbBagOfWords, SeqSLAM
-
-    return [GlobalHistogram("mean"), GlobalHistogram("frame"), OrbBagOfWords(), SeqSLAM()]
-
-
-def _test_pass(test, cfg: LocationConfig, base: list):
-    """One pass over the test tour: hdloc features and every baseline's descriptors."""
-    from ..features.extract import FeatureExtractor
-
-    ext = FeatureExtractor(cfg.features)
-    test_feats, test_truth, test_desc, t_ext = [], [], [[] for _ in base], 0.0
-    for frame, tr in test:
-        t0 = time.perf_counter()
-        test_feats.append(ext.extract(frame))
-        t_ext += time.perf_counter() - t0
-        test_truth.append(tr)
-        for k, b in enumerate(base):
-            test_desc[k].append(b.describe(frame))
-    return test_feats, test_truth, test_desc, t_ext / len(test) * 1000
-
-
-def _hdloc_columns(train0, train_paths, test_feats, test_truth, cfg, config, extract_ms, timings, root):
-    """The thesis's method after 1, 3 and 4 tours, its normalised, likelihood and smoothed variants, and oracle
-    regions."""
-    by, seed = config.by, config.seed
-    t = time.perf_counter()
-    model = train_location_model(train0.frames(), cfg, seed=seed, progress=True)
-    timings["train_s"] = time.perf_counter() - t
-    mapping = region_mapping(model, train0, by)
-    model.save(root / "model_1tour.npz")
-    # other readings of eq. 4.5 (copies of the model, configured so): A_j summed over the percepts
-    # present (the literal sum; the default gives an absent percept the mean of the present ones), and
-    # the frequency-weighted likelihood score beyond the thesis
-    variants = {
-        "hdloc sum of A_j": dataclasses.replace(cfg, recognition=RecognitionConfig(normalize_by_present=False)),
-        "hdloc likelihood score": dataclasses.replace(cfg, recognition=RecognitionConfig(score="likelihood")),
-    }
-
-    def score(m):
-        return score_features(m, test_feats, test_truth, mapping, by, extract_ms)
-
-    def score_all(m, n):
-        tours = f"{n} tour{'s' if n > 1 else ''}"
-        out = {f"hdloc, {tours}": score(m)}
-        for name, c in variants.items():
-            out[f"{name}, {tours}"] = score(m.with_config(c))
-        return out
-
-    columns: dict = score_all(model, 1)
-    t = time.perf_counter()
-    for p in train_paths[1:3]:
-        model.update(open_tour(p).frames(), progress=True)
-    timings["update_2_tours_s"] = time.perf_counter() - t
-    columns |= score_all(model, 3)
-    model.update(open_tour(train_paths[3]).frames(), progress=True)
-    columns |= score_all(model, 4)
-    model.save(root / "model_4tours.npz")
-    columns = {k: columns[k] for k in sorted(columns, key=lambda c: (c.rsplit(", ", 1)[0] != "hdloc", c))}
-    columns["hdloc smoothed over 9 frames, 4 tours"] = score_features(
-        model, test_feats, test_truth, mapping, by, extract_ms, smoothing=9
-    )
-    # oracle regions: the true hallways as regions, to separate discovery from recognition
-    t = time.perf_counter()
-    labels0 = train0.column(by)
-    names = sorted(set(labels0))
-    oracle = train_location_model(
-        train0.frames(), cfg, seed=seed, progress=True, regions=[names.index(x) for x in labels0]
-    )
-    for p in train_paths[1:]:
-        tp = open_tour(p)
-        oracle.update(tp.frames(), labels=[names.index(x) if x in names else 0 for x in tp.column(by)], progress=True)
-    columns["hdloc, oracle regions, 4 tours"] = score_features(
-        oracle, test_feats, test_truth, dict(enumerate(names)), by, extract_ms
-    )
-    columns["hdloc likelihood score, oracle regions, 4 tours"] = score_features(
-        oracle.with_config(variants["hdloc likelihood score"]), test_feats, test_truth, dict(enumerate(names)), by,
-        extract_ms,
-    )  # fmt: skip
-    timings["oracle_s"] = time.perf_counter() - t
-    return columns, model, mapping
-
-
-def _baseline_columns(base, train_paths, test, test_desc, test_truth, by, timings) -> dict:
-    """The baselines on the same split (their training frames carry true labels: more supervision than hdloc)."""
-    columns: dict = {}
-    t = time.perf_counter()
-    train_labels, train_desc = [], [[] for _ in base]
-    for p in train_paths:
-        for frame, tr in open_tour(p):
-            train_labels.append(tr[by])
-            for k, b in enumerate(base):
-                train_desc[k].append(b.describe(frame))
-    timings["baselines_describe_s"] = time.perf_counter() - t
-    truth = [tr[by] for tr in test_truth]
-    for k, b in enumerate(base):
-        t = time.perf_counter()
-        b.fit_features(train_desc[k], train_labels)
-        fit_s = time.perf_counter() - t
-        t = time.perf_counter()
-        pred = [b.predict_features(d) for d in test_desc[k]]
-        ms = (time.perf_counter() - t) / len(test) * 1000
-        cm, classes = ev.confusion_matrix(pred, truth)
-        columns[b.name] = {
-            "table": ev.accuracy_table(pred, truth),
-            "ms_per_frame": ms,
-            "fit_s": fit_s,
-            "confusion": cm.tolist(),
-            "classes": classes,
-            "predicted": pred,
-            "truth": truth,
-        }
-    # describing a frame is part of each baseline's per-frame cost
-    for frame, _ in (test[i] for i in range(0, len(test), 10)):
-        for b in base:
-            t0 = time.perf_counter()
-            b.describe(frame)
-            columns[b.name].setdefault("_describe", []).append(time.perf_counter() - t0)
-    for b in base:
-        columns[b.name]["ms_per_frame"] += float(np.mean(columns[b.name].pop("_describe"))) * 1000
-    return columns

@@ -7,6 +7,8 @@ import pytest
 
 import hdloc
 from hdloc import LocationConfig, PerceptConfig, load_model, train_location_model
+from hdloc.errors import IncompatibleFramesError
+from hdloc.features import FeatureExtractor
 from sim_worlds import TourGenerator, TourSpec
 
 CFG = LocationConfig(percepts=PerceptConfig(k=12, min_cluster_size=0.01))
@@ -182,14 +184,14 @@ def test_bad_training_input(tour):
     with pytest.raises(hdloc.HdlocError, match="at least 26 frames"):
         train_location_model(frames[:10], CFG)
     mixed = frames[:30] + [np.zeros((64, 64, 3), np.uint8)]
-    with pytest.raises(hdloc.IncompatibleFramesError, match="share one size"):
+    with pytest.raises(IncompatibleFramesError, match="share one size"):
         train_location_model(mixed, CFG)
     with pytest.raises(ValueError, match="at least k=100000"):
         train_location_model(frames[:30], LocationConfig(percepts=PerceptConfig(k=100_000, min_cluster_size=0.01)))
 
 
 def test_recognising_a_frame_of_another_size(model):
-    with pytest.raises(hdloc.IncompatibleFramesError, match="trained on 128x96"):
+    with pytest.raises(IncompatibleFramesError, match="trained on 128x96"):
         model.recognize(np.zeros((64, 64, 3), np.uint8))
     with pytest.raises(hdloc.NotFittedError):
         hdloc.LocationModel().recognize(np.zeros((96, 128, 3), np.uint8))
@@ -304,6 +306,30 @@ def test_fit_is_the_estimator_form_of_training(tour, model):
         hdloc.LocationModel("thesis")
 
 
+def test_the_features_forms_give_the_models_of_the_frames_forms(tour, model):
+    """fit_features / update_features on a tour's features: the arrays fit / update of its frames give."""
+    ext = FeatureExtractor(CFG.features)
+    again = hdloc.LocationModel(CFG, seed=0).fit_features([ext.extract(f) for f in tour[0]])
+    for name in ("percepts_", "local_means_", "local_counts_", "borders_", "curve_", "frame_region_"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(model, name))
+    assert (again.novelty_threshold_, again.frame_shape_) == (model.novelty_threshold_, model.frame_shape_)
+    later, _ = _frames(day="cloudy", seed=3, n=60)
+    by_frames = copy.deepcopy(model).update(later)
+    by_features = again.update_features([ext.extract(f) for f in later])
+    np.testing.assert_array_equal(by_features.local_means_, by_frames.local_means_)
+    np.testing.assert_array_equal(by_features.tours_, by_frames.tours_)
+    with pytest.raises(TypeError, match="PatchFeatures"):
+        hdloc.LocationModel(CFG).fit_features(list(tour[0]))
+    with pytest.raises(ValueError, match="at least"):
+        hdloc.LocationModel(CFG).fit_features([ext.extract(tour[0][0])])
+    small = ext.extract(np.ascontiguousarray(tour[0][0][:64, :64]))
+    with pytest.raises(IncompatibleFramesError, match="64x64"):
+        copy.deepcopy(model).update_features([small])
+    placed = copy.deepcopy(model).fit_places(tour[0][:20])
+    with pytest.raises(ValueError, match="update\\(frames\\)"):
+        placed.update_features([ext.extract(f) for f in later])
+
+
 def test_grey_footage_trains_with_a_warning(rng):
     """#41: grey frames gave a 1-percept, 1-region model without a word."""
     import warnings
@@ -320,5 +346,5 @@ def test_grey_footage_trains_with_a_warning(rng):
 def test_fit_places_refuses_frames_of_another_size(world_model):
     model, frames = world_model
     m = copy.deepcopy(model)
-    with pytest.raises(hdloc.IncompatibleFramesError, match="frames\\[0\\]"):
+    with pytest.raises(IncompatibleFramesError, match="frames\\[0\\]"):
         m.fit_places([f[: f.shape[0] // 2] for f in frames[:10]])

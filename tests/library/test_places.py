@@ -440,3 +440,37 @@ def test_a_frame_is_checked_once_on_its_way_in(monkeypatch):
     assert len(calls) == 3
     with pytest.raises(hdloc.IncompatibleFramesError):
         rec.update([frames[0], np.zeros((32, 48, 3), np.uint8)])
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_a_whole_sequence_is_matched_as_frame_by_frame(rng, monkeypatch, threads):
+    """match_features / decode_features make a block of similarities at once, over threads: the
+    answers of the one-frame-at-a-time stream, grey frames among colour ones included."""
+    from hdloc._core import threads as _threads
+
+    route = _blocks(rng, 30)
+    query = _noisy(rng, route, 20.0)
+    for k in (3, 17):  # frames without colour: matched on their grey layout
+        query[k] = np.repeat(query[k].mean(axis=2, keepdims=True), 3, axis=2).astype(np.uint8)
+    hmm = P.PlaceRecognizer().fit(route, np.arange(30) // 10)
+    descs = [hmm.describe(f) for f in query]
+    with pytest.warns(P.GreyFootageWarning):
+        stepped = [hmm.step(f) for f in query]
+    monkeypatch.setattr(_threads, "THREADS", threads)
+    monkeypatch.setattr(P, "_BLOCK", 7)  # several blocks
+    assert hmm.match_features(descs) == stepped
+    logs = []
+    for d in descs:
+        sim = hmm.similarities(d)
+        z = (sim - sim.mean()) / sim.std()
+        logs.append(hmm.config.sharpness * (z - z.max()))
+    want = P.viterbi_path(logs, hmm._chain_start, hmm.config)
+    np.testing.assert_array_equal(hmm.decode_features(descs), want)
+
+
+def test_map_threads_keeps_the_order_of_its_items():
+    from hdloc._core.threads import map_threads
+
+    for n in (1, 2, 3, 8):
+        assert map_threads(lambda x: x * x, range(11), n) == [x * x for x in range(11)]
+    assert map_threads(str, [], 2) == [] and map_threads(str, [5], 2) == ["5"]
