@@ -212,7 +212,7 @@ class PlaceRecognizer:
 
     def _index(self, n_prev: int) -> None:
         """(Re)build the inverted index of the remembered descriptors."""
-        d = self._descs
+        d, self._post = self._descs, None  # the old index goes first: it is as large as the new one
         indptr = np.zeros(len(d) + 1, np.int64)
         indptr[1:] = np.cumsum([x.indices.size for x in d])
         indices = np.concatenate([x.indices for x in d]).astype(np.int32)

@@ -8,7 +8,7 @@ imported lazily (hdloc never imports it at module level)."""
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,15 +39,26 @@ def _write_one(job):
 def render_tours(jobs: list, workers: int = 2) -> list[Path]:
     """Write several tours, in ``workers`` processes (spawned: a forked process cannot render
     after its parent has), with a progress bar over the tours."""
+    return list(rendered_tours(jobs, workers))
+
+
+def rendered_tours(jobs: list, workers: int = 2) -> Iterator[Path]:
+    """:func:`render_tours`, each tour's folder given in the jobs' order as soon as it is written,
+    so a caller can learn the first tours while the last ones render."""
     from tqdm.auto import tqdm
 
     if workers <= 1:
-        return [_sim().write_tour(spec, out, progress=True) for spec, out in jobs]
+        for spec, out in jobs:
+            yield _sim().write_tour(spec, out, progress=True)
+        return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        return list(tqdm(pool.map(_write_one, jobs), total=len(jobs), desc="render tours", unit="tour"))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+    try:
+        yield from tqdm(pool.map(_write_one, jobs), total=len(jobs), desc="render tours", unit="tour")
+    finally:  # done, or the caller stopped early: tours not started are not rendered
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 @dataclass(frozen=True)
@@ -120,10 +131,10 @@ def tour_jobs(config: ExperimentConfig) -> list[tuple]:
 
 
 def run_experiment(
-    config: ExperimentConfig, render: Callable[[list, int], list[Path]] | None = None
+    config: ExperimentConfig, render: Callable[[list, int], Iterable[Path]] | None = None
 ) -> ExperimentResult:
-    """Table 4-3 on ``config.world``: render the tours (``render(jobs, workers)``, default
-    :func:`render_tours`), train, update, score every column, write the report."""
+    """Table 4-3 on ``config.world``: render the tours (``render(jobs, workers)``: their folders in
+    the jobs' order, default :func:`rendered_tours`), train, update, score every column, write the report."""
     jobs = tour_jobs(config)
     if config.real is not None:  # before hours of work: the footage must be there and readable
         if not Path(config.real).exists():
@@ -132,7 +143,7 @@ def run_experiment(
     out_dir = OutputDir(config.out, config.force)
     root = out_dir.prepare()  # after the specs are checked: a bad world loses nothing
     try:
-        return _run(config, jobs, root, render or render_tours)
+        return _run(config, jobs, root, render or rendered_tours)
     finally:
         out_dir.close()
 
@@ -142,10 +153,18 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     by = config.by
     t_start = time.perf_counter()
     timings: dict = {}
-    t = time.perf_counter()
-    tours = render(jobs, config.workers)
-    timings["render_tours_s"] = time.perf_counter() - t
-    train_paths, test_path = tours[:-1], tours[-1]
+    # the held-out tour first, then the training tours in order: each is read as soon as it is
+    # written, so the first ones are learned while the last renders (on a core the pool leaves free)
+    tours = iter(render([jobs[-1], *jobs[:-1]], config.workers))
+    timings["render_wait_s"] = 0.0
+
+    def next_tour() -> Path:
+        t = time.perf_counter()
+        path = next(tours)
+        timings["render_wait_s"] += time.perf_counter() - t
+        return path
+
+    test_path, train_paths = next_tour(), [next_tour()]
     train0 = open_tour(train_paths[0], need_truth=True)
     test = open_tour(test_path, need_truth=True)
     cfg = LocationConfig.for_tour(len(train0), width, height)
@@ -164,9 +183,10 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     timings["places_s"] = time.perf_counter() - t
     thesis.score(1)
     passes[0].feats = []  # learned: from here on only the baselines need a training tour's pass
-    for k, path in enumerate(train_paths[1:], 2):
+    for k in range(2, len(jobs)):
+        train_paths.append(next_tour())
         t = time.perf_counter()
-        passes.append(read(open_tour(path, need_truth=True), f"train{k}"))
+        passes.append(read(open_tour(train_paths[-1], need_truth=True), f"train{k}"))
         timings["read_s"] += time.perf_counter() - t
         thesis.add(passes[-1])
         t = time.perf_counter()
