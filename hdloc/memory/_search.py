@@ -15,13 +15,14 @@ __all__ = ["search_nearest", "search_index"]
 _MIN_ROWS = 64  # fewer patches a thread than this: not worth the hand-off
 
 
-def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
+def _by_rows(f: PatchFeatures, run, min_rows: int = _MIN_ROWS) -> tuple[np.ndarray, ...]:
     """``run(indptr, indices, values)`` (a search of those CSR patches: arrays with one entry per
     patch) over all of ``f``'s patches, split over ``hdloc.set_threads`` threads by alternate grid
     rows (the floor's patches, in the popular bins, cost more than the ceiling's: halves by position
-    would leave one thread waiting), the answers put back in the patches' order."""
+    would leave one thread waiting), the answers put back in the patches' order; ``min_rows``: the
+    fewest patches worth a thread."""
     q, t = f.n_patches, threads.THREADS
-    if t <= 1 or q < 2 * _MIN_ROWS:
+    if t <= 1 or q < 2 * min_rows:
         return run(f.indptr, f.indices, f.values)
     pool = threads.pool(t - 1)  # made anew when hdloc.set_threads changed it, or in a forked child
     rows, cols = f.grid_shape if int(np.prod(f.grid_shape)) == q else (q, 1)
@@ -38,11 +39,11 @@ def _by_rows(f: PatchFeatures, run) -> tuple[np.ndarray, ...]:
 
 
 def search_nearest(
-    f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False
+    f: PatchFeatures, index: RowIndex, floor: float = 0.0, enough: bool = False, min_rows: int = _MIN_ROWS
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`~hdloc._core.sparse.nearest_rows` of every patch of ``f`` against ``index``, over
-    ``hdloc.set_threads`` threads (:func:`_by_rows`)."""
-    return _by_rows(f, lambda ip, ix, vv: nearest_rows(ip, ix, vv, index, floor, enough))
+    ``hdloc.set_threads`` threads (:func:`_by_rows`; ``min_rows``: the fewest patches worth a thread)."""
+    return _by_rows(f, lambda ip, ix, vv: nearest_rows(ip, ix, vv, index, floor, enough), min_rows)
 
 
 def _reached(n: int, searches) -> np.ndarray:

@@ -47,6 +47,7 @@ def _progress(it, on: bool, desc: str):
 __all__ = ["FOLDED_FEATURES", "IndexConfig", "PatchMemory"]
 
 _FORMAT = "hdloc-patch-memory"
+_FAR_ROWS = 8  # patches an indexed memory searches exactly worth a thread of their own (each costs ~100 us)
 _VERSION = 1
 
 
@@ -368,9 +369,13 @@ class PatchMemory:
         it; a farther one, some remembered patch farther than ``within`` (with an index: ignored).
 
         ``exact_above`` (with an index; a distance): every patch the index puts farther than it is
-        searched exactly. The index's distance is never below the exact one, so a patch it puts
-        within the distance is within it, and one it puts beyond gets its exact nearest: which side
-        of a threshold at ``exact_above`` a patch lies is the exact search's answer."""
+        searched exactly up to that distance. The index's distance is never below the exact one, so
+        a patch it puts within the distance is within it, and one it puts beyond gets its exact
+        nearest when that lies within, else stays beyond (the index's answer, or some patch the
+        exact search met, whichever is nearer): which side of a threshold at ``exact_above`` a patch
+        lies is the exact search's answer, and so is the nearest patch of every patch within it
+        that the index put beyond. Proving that nothing lies within costs the exact search far less
+        than finding the nearest patch of a patch that has none near."""
         self._check_layout(features)
         if within is not None and not within >= 0:
             raise InputError(f"within must be a distance >= 0 or None; got {within!r}")
@@ -380,9 +385,12 @@ class PatchMemory:
             idx, dot = search_index(features, self._ivf, len(self))
             if exact_above is not None:
                 # dot < floor <=> distance > exact_above (less a margin for the float32 distance's rounding)
-                far = np.flatnonzero(dot < 1.0 - float(exact_above) ** 2 / 2.0 + 1e-6)
+                floor = 1.0 - float(exact_above) ** 2 / 2.0
+                far = np.flatnonzero(dot < floor + 1e-6)
                 if far.size:
-                    idx_far, dot_far = search_nearest(features.subset(far), self._post)
+                    # the patches an index puts far are the costly ones: a few are worth a thread
+                    sub = features.subset(far)
+                    idx_far, dot_far = search_nearest(sub, self._post, max(0.0, floor - 1e-6), min_rows=_FAR_ROWS)
                     better = dot_far > dot[far]
                     idx[far[better]], dot[far[better]] = idx_far[better], dot_far[better]
         else:  # dot >= floor <=> distance <= within, less a margin for the float32 distance's rounding

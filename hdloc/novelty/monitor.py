@@ -227,11 +227,11 @@ class NoveltyMonitor:
         i = self.n
         self.n += 1
         feats = self.patches_.features(frame)
-        # the one search: object score, tracker, region score; with an index, exact for every patch
-        # the index puts beyond the object threshold, so each cell is on the exact search's side of it
-        nn = self.patches_.nearest(
-            feats, exact_above=self.objects_.threshold if self.patches_.index is not None else None
-        )
+        # the one search: object score, tracker, region score; with an index, exact up to the object
+        # threshold and the frame memory's novel distance for every patch the index puts beyond them,
+        # so each cell is on the exact search's side of both (and a word the frame counts is its nearest)
+        exact = max(self.objects_.threshold, self.frames_.novel_distance_)
+        nn = self.patches_.nearest(feats, exact_above=exact if self.patches_.index is not None else None)
         place = self.tracker_.step_features(None, nn)
         match = self.tracker_.nearest()  # frames_.match of this frame, from the step's distances
         before = len(self.objects_.confirmed)

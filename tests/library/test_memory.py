@@ -604,25 +604,31 @@ def test_an_indexed_memory_finds_nearly_every_nearest_patch_and_saves(world_mode
 
 
 def test_an_indexed_search_is_exact_beyond_a_distance(world_model):
-    """exact_above: every patch the index puts beyond the distance gets the exact search's nearest,
-    so each patch lies on the exact search's side of a threshold there; at 0 every patch is exact."""
+    """exact_above: every patch the index puts beyond the distance is searched exactly up to it, so
+    each patch lies on the exact search's side of a threshold there, and one within it that the
+    index put beyond gets the exact search's nearest patch."""
     model, frames = world_model
     fast = hdloc.memory.PatchMemory(index=hdloc.memory.IndexConfig(probe=2)).fit(frames[:60])
     same_rows = hdloc.memory.PatchMemory(fast.radius, fast.config)._set(
         fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_
     )
     test = [fast.features(x) for x in frames[60:80]]
-    ref = np.concatenate([same_rows.nearest(t)[1].ravel() for t in test])
-    plain = np.concatenate([fast.nearest(t)[1].ravel() for t in test])
+    def both(mem, **kw):
+        out = [mem.nearest(t, **kw) for t in test]
+        return np.concatenate([i.ravel() for i, _ in out]), np.concatenate([d.ravel() for _, d in out])
+
+    ref_i, ref = both(same_rows)
+    _, plain = both(fast)
     thr = float(np.quantile(ref, 0.8))
-    got = np.concatenate([fast.nearest(t, exact_above=thr)[1].ravel() for t in test])
+    got_i, got = both(fast, exact_above=thr)
     assert np.mean(plain > ref + 1e-6) > 0.01  # the plain index does miss nearer patches here
     np.testing.assert_array_equal(got > thr, ref > thr)
-    far = got > thr
-    np.testing.assert_allclose(got[far], ref[far], atol=1e-6)  # beyond it: the exact distance itself
-    assert np.all(got >= ref - 1e-6)
-    allx = np.concatenate([fast.nearest(t, exact_above=0.0)[1].ravel() for t in test])
-    np.testing.assert_allclose(allx, ref, atol=1e-6)
+    found = (plain > thr) & (ref <= thr)  # within the distance, but put beyond it by the index
+    assert found.sum() > 0
+    np.testing.assert_array_equal(got_i[found], ref_i[found])  # the exact search's nearest patch
+    np.testing.assert_allclose(got[found], ref[found], atol=1e-6)
+    np.testing.assert_array_equal(got[plain <= thr], plain[plain <= thr])  # the index's answer where it was within
+    assert np.all(got >= ref - 1e-6) and np.all(got <= plain + 1e-6)
     with pytest.raises(ValueError, match="exact_above must be a distance"):
         fast.nearest(test[0], exact_above=-1.0)
 

@@ -33,6 +33,12 @@ def tour():
 
 
 @pytest.fixture(scope="module")
+def cloudy():
+    """A further tour of the route on another day, for the updates."""
+    return _frames(day="cloudy", seed=3)
+
+
+@pytest.fixture(scope="module")
 def model(tour):
     return train_location_model(tour[0], CFG, seed=0)
 
@@ -71,10 +77,10 @@ def test_recognition_of_training_frames(model, tour):
     assert acc > 0.7
 
 
-def test_another_day_is_recognised_better_than_chance(model):
+def test_another_day_is_recognised_better_than_chance(model, tour):
     frames, labels = _frames(day="cloudy", seed=5)
     # map regions to hallways by majority over the training tour
-    train_labels = _frames()[1]
+    train_labels = tour[1]
     maj = {}
     for j in range(model.n_regions):
         hs = [h for h, r in zip(train_labels, model.frame_region_) if r == j]
@@ -84,8 +90,8 @@ def test_another_day_is_recognised_better_than_chance(model):
     assert acc > 0.6
 
 
-def test_update_averages_local_means(model, tour):
-    frames, _ = _frames(day="cloudy", seed=3)
+def test_update_averages_local_means(model, cloudy):
+    frames, _ = cloudy
     before = model.local_means_.copy()
     import copy
 
@@ -306,14 +312,14 @@ def test_fit_is_the_estimator_form_of_training(tour, model):
         hdloc.LocationModel("thesis")
 
 
-def test_the_features_forms_give_the_models_of_the_frames_forms(tour, model):
+def test_the_features_forms_give_the_models_of_the_frames_forms(tour, model, cloudy):
     """fit_features / update_features on a tour's features: the arrays fit / update of its frames give."""
     ext = FeatureExtractor(CFG.features)
     again = hdloc.LocationModel(CFG, seed=0).fit_features([ext.extract(f) for f in tour[0]])
     for name in ("percepts_", "local_means_", "local_counts_", "borders_", "curve_", "frame_region_"):
         np.testing.assert_array_equal(getattr(again, name), getattr(model, name))
     assert (again.novelty_threshold_, again.frame_shape_) == (model.novelty_threshold_, model.frame_shape_)
-    later, _ = _frames(day="cloudy", seed=3, n=60)
+    later = cloudy[0][:60]
     by_frames = copy.deepcopy(model).update(later)
     by_features = again.update_features([ext.extract(f) for f in later])
     np.testing.assert_array_equal(by_features.local_means_, by_frames.local_means_)
