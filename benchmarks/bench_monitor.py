@@ -12,7 +12,8 @@ Also, with ``--real DIR [--real-query DIR2]``, a FrameMemory of 200 frames of re
 1.0): its build time, ms per matched frame and matches within 3 frames, and the exact search beside the plain one.
 
 Run: ``python benchmarks/bench_monitor.py [--width 360 --height 240] [--frames 200] [--real DIR [--real-only]]``
-(720x480: the thesis's frames; fitting the memories then takes several minutes).
+(720x480: the thesis's frames; fitting the exact memories then takes several minutes: ``--indexed-only``
+builds and streams the monitor's default alone, beside ``model.recognize``).
 """
 
 from __future__ import annotations
@@ -95,25 +96,26 @@ def _search(mem, features, label: str) -> None:
 
 
 def _stream(model, monitor, plain, frames, indexed=None) -> None:
-    """Each stage's ms/frame on one loop, beside ``model.recognize``."""
+    """Each stage's ms/frame on one loop, beside ``model.recognize`` (``monitor`` None: the indexed one only)."""
     from hdloc import set_threads
 
-    single = copy.deepcopy(monitor)
+    rows = {"model.recognize (baseline)": lambda f: model.recognize(f)}
+    if monitor is not None:
+        single = copy.deepcopy(monitor)
 
-    def one_thread(f):  # the nearest-patch search in the calling thread only
-        keep = set_threads(1)
-        try:
-            single.step(f)
-        finally:
-            set_threads(keep)
+        def one_thread(f):  # the nearest-patch search in the calling thread only
+            keep = set_threads(1)
+            try:
+                single.step(f)
+            finally:
+                set_threads(keep)
 
-    rows = {
-        "model.recognize (baseline)": lambda f: model.recognize(f),
-        "FrameMemory.match (exact)": lambda f: monitor.frames_.match(f),
-        "NoveltyMonitor.step, exact search": monitor.step,
-        "  without the lighting test": plain.step,
-        "  search in 1 thread, not the default": one_thread,
-    }
+        rows |= {
+            "FrameMemory.match (exact)": lambda f: monitor.frames_.match(f),
+            "NoveltyMonitor.step, exact search": monitor.step,
+            "  without the lighting test": plain.step,
+            "  search in 1 thread, not the default": one_thread,
+        }
     if indexed is not None:
         rows["NoveltyMonitor.step, its default (an index)"] = indexed.step
     for fn in rows.values():
@@ -216,6 +218,12 @@ def main() -> None:
     p.add_argument("--real-width", type=int, default=480, help="scale the footage to this width (0: as it is)")
     p.add_argument("--real-query", default=None, help="another traversal of the same place to match (default: --real)")
     p.add_argument("--real-only", action="store_true", help="only the FrameMemory on --real (no rendered world)")
+    p.add_argument(
+        "--indexed-only",
+        action="store_true",
+        help="only the monitor's default (an index) beside model.recognize: no exact monitor (at 720x480 it takes "
+        "minutes to build)",
+    )
     a = p.parse_args()
     if a.real_only:
         if a.real is None:
@@ -232,6 +240,17 @@ def main() -> None:
     t = time.perf_counter()
     model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), W, H))  # as `hdloc train`
     t_train = time.perf_counter() - t
+    test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
+    frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
+    if a.indexed_only:
+        t = time.perf_counter()
+        indexed = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
+        t_fit = time.perf_counter() - t
+        print(f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {indexed} built in "
+              f"{t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")  # fmt: skip
+        _stream(model, None, None, frames, indexed)
+        print(f"\npeak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+        return
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(index=None)).fit(train)  # exact
     t_fit = time.perf_counter() - t
@@ -243,8 +262,6 @@ def main() -> None:
         f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {monitor} built in {t_fit:.1f} s "
         f"({t_fit / t_train:.1f}x the training)"
     )
-    test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
-    frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
     t = time.perf_counter()
     indexed = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(index=hdloc.memory.IndexConfig())).fit(
         train
