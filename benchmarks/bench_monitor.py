@@ -207,6 +207,20 @@ def _real(path: str, n: int, query: str | None, width: int) -> None:
     _search(exact.patches, [exact.patches.features(f) for f in held[::5]], f"the frames of {query or path}")
 
 
+def _indexed_only(model, train, frames, t_train: float) -> None:
+    """The monitor's default alone: built, and streamed beside ``model.recognize``."""
+    import hdloc
+
+    t = time.perf_counter()
+    indexed = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
+    t_fit = time.perf_counter() - t
+    h, w = model.frame_shape_
+    print(f"{w}x{h}, {len(train)} training frames: model trained in {t_train:.1f} s; {indexed} built in "
+          f"{t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")  # fmt: skip
+    _stream(model, None, None, frames, indexed)
+    print(f"\npeak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--width", type=int, default=360)
@@ -218,12 +232,7 @@ def main() -> None:
     p.add_argument("--real-width", type=int, default=480, help="scale the footage to this width (0: as it is)")
     p.add_argument("--real-query", default=None, help="another traversal of the same place to match (default: --real)")
     p.add_argument("--real-only", action="store_true", help="only the FrameMemory on --real (no rendered world)")
-    p.add_argument(
-        "--indexed-only",
-        action="store_true",
-        help="only the monitor's default (an index) beside model.recognize: no exact monitor (at 720x480 it takes "
-        "minutes to build)",
-    )
+    p.add_argument("--indexed-only", action="store_true", help="only the monitor's default beside model.recognize")
     a = p.parse_args()
     if a.real_only:
         if a.real is None:
@@ -243,14 +252,7 @@ def main() -> None:
     test = TourGenerator(TourSpec(width=W, height=H, seed=3, day="cloudy", masks=False))
     frames = [test.render(i, False)[0] for i in range(min(a.frames, len(test)))]
     if a.indexed_only:
-        t = time.perf_counter()
-        indexed = hdloc.NoveltyMonitor(copy.deepcopy(model)).fit(train)
-        t_fit = time.perf_counter() - t
-        print(f"{W}x{H}, {len(train)} training frames: model trained in {t_train:.1f} s; {indexed} built in "
-              f"{t_fit:.1f} s ({t_fit / t_train:.1f}x the training)")  # fmt: skip
-        _stream(model, None, None, frames, indexed)
-        print(f"\npeak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
-        return
+        return _indexed_only(model, train, frames, t_train)
     t = time.perf_counter()
     monitor = hdloc.NoveltyMonitor(copy.deepcopy(model), hdloc.MonitorConfig(index=None)).fit(train)  # exact
     t_fit = time.perf_counter() - t

@@ -148,6 +148,15 @@ def run_experiment(
         out_dir.close()
 
 
+def _timed(timings: dict, key: str, fn, *args):
+    """``fn(*args)``, its time added to ``timings[key]``."""
+    t = time.perf_counter()
+    try:
+        return fn(*args)
+    finally:
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - t
+
+
 def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> ExperimentResult:
     width, height = config.size
     by = config.by
@@ -155,46 +164,32 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     timings: dict = {}
     # the held-out tour first, then the training tours in order: each is read as soon as it is
     # written, so the first ones are learned while the last renders (on a core the pool leaves free)
+    # the held-out tour first, then the training tours in order: each is read as soon as it is
+    # written, so the first ones are learned while the last renders (on a core the pool leaves free)
     tours = iter(render([jobs[-1], *jobs[:-1]], config.workers))
-    timings["render_wait_s"] = 0.0
-
-    def next_tour() -> Path:
-        t = time.perf_counter()
-        path = next(tours)
-        timings["render_wait_s"] += time.perf_counter() - t
-        return path
-
+    next_tour = lambda: _timed(timings, "render_wait_s", next, tours)  # noqa: E731
     test_path, train_paths = next_tour(), [next_tour()]
     train0 = open_tour(train_paths[0], need_truth=True)
     test = open_tour(test_path, need_truth=True)
     cfg = LocationConfig.for_tour(len(train0), width, height)
     base = baselines() if config.baselines else []
     read = TourReader(cfg, base)
-    t = time.perf_counter()
-    test_pass, passes = read(test, "test"), [read(train0, "train1")]
-    timings["read_s"] = time.perf_counter() - t
+    test_pass, passes = _timed(timings, "read_s", lambda: (read(test, "test"), [read(train0, "train1")]))
     thesis = ThesisColumns(cfg, config.seed, by, test_pass, timings)
     thesis.first(train0, passes[0])
     model, mapping = thesis.model, thesis.mapping
     model.save(root / "model_1tour.npz")
     places = PlacesColumns(by, test_pass, model, mapping)
-    t = time.perf_counter()
-    places.first(passes[0], model.frame_shape_)
-    timings["places_s"] = time.perf_counter() - t
+    _timed(timings, "places_s", places.first, passes[0], model.frame_shape_)
     thesis.score(1)
     passes[0].feats = []  # learned: from here on only the baselines need a training tour's pass
     for k in range(2, len(jobs)):
         train_paths.append(next_tour())
-        t = time.perf_counter()
-        passes.append(read(open_tour(train_paths[-1], need_truth=True), f"train{k}"))
-        timings["read_s"] += time.perf_counter() - t
+        passes.append(_timed(timings, "read_s", read, open_tour(train_paths[-1], need_truth=True), f"train{k}"))
         thesis.add(passes[-1])
-        t = time.perf_counter()
-        places.add(passes[-1])
+        _timed(timings, "places_s", places.add, passes[-1])
         if k in (3, 4):
-            places.score(k)
-        timings["places_s"] += time.perf_counter() - t
-        if k in (3, 4):
+            _timed(timings, "places_s", places.score, k)
             thesis.score(k)
         passes[-1].feats = []
     model.save(root / "model_4tours.npz")
