@@ -613,6 +613,7 @@ def test_an_indexed_search_is_exact_beyond_a_distance(world_model):
         fast.indptr_, fast.indices_, fast.values_, fast.n_features_, fast.frame_of_
     )
     test = [fast.features(x) for x in frames[60:80]]
+
     def both(mem, **kw):
         out = [mem.nearest(t, **kw) for t in test]
         return np.concatenate([i.ravel() for i, _ in out]), np.concatenate([d.ravel() for _, d in out])
