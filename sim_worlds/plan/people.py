@@ -174,11 +174,14 @@ def walker_positions(
     return Crowd.of(plan, people).at(t, camera)
 
 
-def clutter_placements(plan: FloorPlan, seed: int, is_free) -> tuple[ObjectPlacement, ...]:
+def clutter_placements(
+    plan: FloorPlan, seed: int, is_free, storey: int | None = None, first_id: int = CLUTTER_ID0
+) -> tuple[ObjectPlacement, ...]:
     """Things that stand about and move between tours, placed anew from ``seed``: about
     :data:`CLUTTER_PER_100M` per 100 m of hallway, each against a wall (either side), away from the
-    hallways' ends; ``is_free(x, y, radius)`` says where there is room. Ids from :data:`CLUTTER_ID0`."""
-    rng = np.random.default_rng([int(seed), 0xC1A7])
+    hallways' ends; ``is_free(x, y, radius)`` says where there is room. ``storey``: the floor of a
+    building they stand on (each floor its own things); ids from ``first_id``."""
+    rng = np.random.default_rng([int(seed), 0xC1A7] if storey is None else [int(seed), 0xC1A7, int(storey) + 1000])
     out: list[ObjectPlacement] = []
     for h in plan.hallways:
         a, b = np.asarray(h.a, float), np.asarray(h.b, float)
@@ -193,11 +196,12 @@ def clutter_placements(plan: FloorPlan, seed: int, is_free) -> tuple[ObjectPlace
             p = a + u * rng.uniform(3.0, length - 3.0) + left * side * (h.width / 2 - 0.31)
             yaw = float(np.arctan2(u[1], u[0]) + rng.uniform(-0.1, 0.1) + (np.pi if rng.random() < 0.5 else 0.0))
             if is_free(float(p[0]), float(p[1]), 0.3):
-                out.append(ObjectPlacement(kind, float(p[0]), float(p[1]), yaw, object_id=CLUTTER_ID0 + len(out)))
+                out.append(ObjectPlacement(kind, float(p[0]), float(p[1]), yaw, object_id=first_id + len(out)))
     return tuple(out)
 
 
-def open_doors(n_doors: int, seed: int) -> np.ndarray:
+def open_doors(n_doors: int, seed: int, storey: int | None = None) -> np.ndarray:
     """Which of a floor's ``n_doors`` doors a tour with clutter finds open (about :data:`DOORS_OPEN`
-    of them), drawn anew from ``seed``: one bool per door."""
-    return np.random.default_rng([int(seed), 0xD002]).random(int(n_doors)) < DOORS_OPEN
+    of them), drawn anew from ``seed`` (and ``storey``, a building's floor): one bool per door."""
+    key = [int(seed), 0xD002] if storey is None else [int(seed), 0xD002, int(storey) + 1000]
+    return np.random.default_rng(key).random(int(n_doors)) < DOORS_OPEN

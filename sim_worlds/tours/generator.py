@@ -159,28 +159,33 @@ class TourSpec:
             )
 
     def _check_crowd(self, building) -> None:
-        """``people`` a count within :data:`MAX_PEOPLE`, ``clutter`` a bool on one floor's world."""
+        """``people`` a count within :data:`MAX_PEOPLE`, ``clutter`` a bool."""
         n = self.people
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= MAX_PEOPLE:
             raise SpecError(f"TourSpec.people must be an int in [0, {MAX_PEOPLE}]; got {n!r}")
         if not isinstance(self.clutter, bool):
             raise SpecError(f"TourSpec.clutter must be True or False; got {self.clutter!r}")
-        if self.clutter and building is not None:
-            raise SpecError(
-                f"TourSpec.clutter stands on one floor's world (e.g. 'thesis_floor3'), not yet on the building "
-                f"{self.world!r}"
-            )
         if self.clutter and any((o.object_id or 0) >= CLUTTER_ID0 for o in self.objects):
             raise SpecError(f"TourSpec.objects: with clutter, object ids from {CLUTTER_ID0} are the clutter's")
 
     def clutter_objects(self) -> tuple[ObjectPlacement, ...]:
-        """The things this tour's ``clutter`` stands about (none without it), from its seed."""
-        if not self.clutter:
-            return ()
+        """The things this tour's ``clutter`` stands about (none without it), from its seed; on a
+        building, every floor's (:meth:`clutter_by_floor`)."""
+        return tuple(o for placed in self.clutter_by_floor().values() for o in placed)
+
+    def clutter_by_floor(self) -> dict:
+        """:meth:`clutter_objects` by the floor they stand on (the one key ``None`` on a world of one
+        floor; a building's levels, each floor its own things, their ids running on from the floor below)."""
         from ..plan.layout import Layout
 
-        lay = Layout(world_floor(self.world))
-        return clutter_placements(lay.plan, self.seed, lay.is_free)
+        building = world_building(self.world)
+        plans = {None: world_floor(self.world)} if building is None else {fp.level: fp for fp in building.storeys()}
+        out, first = {}, CLUTTER_ID0
+        for level, plan in plans.items():
+            lay = Layout(plan) if self.clutter else None
+            out[level] = () if lay is None else clutter_placements(lay.plan, self.seed, lay.is_free, level, first)
+            first += len(out[level])
+        return out
 
     def route_frames(self) -> int:
         """Frames of the whole route at this spec's speed, computed from the plan (no world is
@@ -277,12 +282,15 @@ class TourGenerator:
         self.building = world_building(spec.world)
         # a building: one world per storey, each frame drawn in its floor's (sim_worlds.drive.building)
         levels = [None] if self.building is None else [fp.level for fp in self.building.floors]
-        self.clutter = spec.clutter_objects()
-        objects = spec.objects + self.clutter
+        self.clutter_by_floor = spec.clutter_by_floor()
+        self.clutter = tuple(o for placed in self.clutter_by_floor.values() for o in placed)
         self.storeys = {
-            lv: get_world(spec.world, spec.world_seed, objects, spec.quality, spec.details, lv, spec.people)
+            lv: get_world(
+                spec.world, spec.world_seed, spec.objects + self.clutter_by_floor[lv], spec.quality, spec.details, lv,
+                spec.people,
+            )
             for lv in levels
-        }
+        }  # fmt: skip
         from ..build.world import get_rig
 
         self.rig = get_rig(spec.rig)
@@ -290,7 +298,7 @@ class TourGenerator:
             w.set_rig(self.rig)
         # with clutter, doors stand open or shut anew each tour; else every door is shut
         self.doors_open = {
-            lv: open_doors(w.n_doors, spec.seed) if spec.clutter else np.zeros(w.n_doors, bool)
+            lv: open_doors(w.n_doors, spec.seed, lv) if spec.clutter else np.zeros(w.n_doors, bool)
             for lv, w in self.storeys.items()
         }
         first = None if self.poses.level is None else int(self.poses.level[0])
@@ -442,9 +450,16 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "materials": _materials(gen.world),
     }
     if gen.clutter:  # where this tour's clutter stood (ids as in the object masks), and which doors were open
-        meta["clutter_objects"] = [_placement_json(o) for o in gen.clutter]
+        meta["clutter_objects"] = [
+            _placement_json(o) | ({} if level is None else {"floor": level})
+            for level, placed in gen.clutter_by_floor.items()
+            for o in placed
+        ]
     if gen.spec.clutter:
         meta["doors_open"] = [int(k) for k in np.flatnonzero(gen.doors_open[gen._first])]
+        if gen.building is not None:  # the first floor's, above; every floor's here
+            by_floor = {str(lv): [int(k) for k in np.flatnonzero(d)] for lv, d in gen.doors_open.items()}
+            meta["doors_open_by_floor"] = by_floor
     if gen.building is not None:  # a building: every floor's hallways, and each floor's materials
         worlds = gen.storeys.values()
         meta["building"] = gen.building.name

@@ -151,6 +151,41 @@ def test_each_floor_of_a_building_has_its_own_people():
         gen.close()
 
 
+def test_each_floor_of_a_building_has_its_own_clutter():
+    """Clutter on a building: every floor stands its own things (drawn from the tour's seed and the
+    floor, ids running on across floors) and opens its own doors; the frames on each floor show that
+    floor's clutter, in the object masks by those ids, and meta.json says which floor each stood on."""
+    spec = TourSpec(world="thesis_building", route="floor2_then_floor3", clutter=True, **SMALL)
+    gen = TourGenerator(spec)
+    try:
+        by_floor = gen.clutter_by_floor
+        assert set(by_floor) == set(gen.storeys) and all(by_floor.values())
+        ids = [o.object_id for placed in by_floor.values() for o in placed]
+        assert ids == list(range(CLUTTER_ID0, CLUTTER_ID0 + len(ids)))  # unique over the building
+        first, second = (tuple((o.x, o.y) for o in placed) for placed in by_floor.values())
+        assert first != second
+        again = TourGenerator(spec)
+        assert again.clutter_by_floor == by_floor  # the same seed: the same things
+        assert {lv: d.tolist() for lv, d in again.doors_open.items()} == {
+            lv: d.tolist() for lv, d in gen.doors_open.items()
+        }
+        again.close()
+        doors = list(gen.doors_open.values())
+        assert all(d.any() for d in doors) and doors[0].tolist() != doors[1][: doors[0].size].tolist()
+        level = np.asarray(gen.poses.level)
+        for lv, placed in by_floor.items():
+            mine = {o.object_id for o in placed}
+            seen = set()
+            for i in np.flatnonzero(level == lv)[::5]:
+                seen |= set(gen.render(int(i))[1]["objects"] or [])
+            assert seen & mine and not seen & (set(ids) - mine), f"floor {lv} shows another floor's clutter"
+    finally:
+        gen.close()
+    assert TourSpec(world="thesis_building", route="lift_up", clutter=True).clutter_objects() == tuple(
+        o for placed in by_floor.values() for o in placed
+    )
+
+
 def test_people_and_clutter_are_checked():
     with pytest.raises(sim_worlds.SpecError, match="people must be an int"):
         TourSpec(people=2.5)
@@ -158,8 +193,8 @@ def test_people_and_clutter_are_checked():
         TourSpec(people=1000)
     with pytest.raises(sim_worlds.SpecError, match="clutter must be True or False"):
         TourSpec(clutter=1)
-    with pytest.raises(sim_worlds.SpecError, match="clutter stands on one floor's world"):
-        TourSpec(world="thesis_building", route="lift_up", clutter=True)
+    with pytest.raises(sim_worlds.SpecError, match="object ids from 1000 are the clutter's"):
+        TourSpec(clutter=True, objects=(sim_worlds.ObjectPlacement("cone", 1.0, 1.0, object_id=1000),))
     assert "people" not in TourSpec().to_json() and "clutter" not in TourSpec().to_json()
     from hdloc.studies.sweep.conditions import condition_changes
 
