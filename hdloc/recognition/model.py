@@ -256,10 +256,7 @@ class LocationModel(RegionEdits):
         check_is_fitted(self)
         if len(features) < 5:
             raise InputError(f"calibration needs at least 5 frames; got {len(features)}")
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-            recs = list(pool.map(self.recognize_features, features))
+        recs = _threads.map_threads(self.recognize_features, features, max(1, threads))
         dists = [r.patch_distances.ravel() for r in recs]
         best = [float(r.distances.min()) for r in recs]
         mm, spread = eq56_terms(dists)

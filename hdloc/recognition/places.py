@@ -219,7 +219,7 @@ class PlaceRecognizer:
         values = np.concatenate([x.values for x in d]).astype(np.float32)
         self._post = postings(indptr, indices, values, self.config.n_features)
         self._grey = np.array([x.grey for x in d], np.float32)
-        self._sat = np.array([x.saturation for x in d])
+        self._sat_median = float(np.median([x.saturation for x in d]))  # the memory's colour, read every frame
         self._chain_start = np.zeros(len(d), np.int64)
         starts = np.flatnonzero(np.r_[True, self.tour_[1:] != self.tour_[:-1]])
         for a, b in zip(starts, np.r_[starts[1:], len(d)]):
@@ -240,7 +240,7 @@ class PlaceRecognizer:
         a = self.config.achromatic
         if a != "auto":
             return bool(a)
-        footage = float(np.median(self._sat)) < self.config.grey_saturation
+        footage = self._sat_median < self.config.grey_saturation
         grey = footage or desc.saturation < self.config.grey_saturation
         if grey and not self._warned:
             what = (

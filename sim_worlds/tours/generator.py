@@ -180,10 +180,12 @@ class TourSpec:
 
         building = world_building(self.world)
         plans = {None: world_floor(self.world)} if building is None else {fp.level: fp for fp in building.storeys()}
+        if not self.clutter:
+            return dict.fromkeys(plans, ())
         out, first = {}, CLUTTER_ID0
         for level, plan in plans.items():
-            lay = Layout(plan) if self.clutter else None
-            out[level] = () if lay is None else clutter_placements(lay.plan, self.seed, lay.is_free, level, first)
+            lay = Layout(plan)
+            out[level] = clutter_placements(lay.plan, self.seed, lay.is_free, level, first)
             first += len(out[level])
         return out
 
@@ -283,7 +285,6 @@ class TourGenerator:
         # a building: one world per storey, each frame drawn in its floor's (sim_worlds.drive.building)
         levels = [None] if self.building is None else [fp.level for fp in self.building.floors]
         self.clutter_by_floor = spec.clutter_by_floor()
-        self.clutter = tuple(o for placed in self.clutter_by_floor.values() for o in placed)
         self.storeys = {
             lv: get_world(
                 spec.world, spec.world_seed, spec.objects + self.clutter_by_floor[lv], spec.quality, spec.details, lv,
@@ -439,6 +440,13 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
     finally:
         bar.close()
         gen.close()
+    return writer.close(_tour_meta(gen))
+
+
+def _tour_meta(gen: TourGenerator) -> dict:
+    """``meta.json`` of a written tour: the spec, the floor and its camera, hallways and materials;
+    where clutter stood and which doors were open; a building's every floor."""
+    spec = gen.spec
     meta = {
         **spec.to_json(),
         "floor": gen.world.plan.level,
@@ -449,7 +457,7 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         "hallways": [h.name for h in gen.world.plan.hallways],
         "materials": _materials(gen.world),
     }
-    if gen.clutter:  # where this tour's clutter stood (ids as in the object masks), and which doors were open
+    if any(gen.clutter_by_floor.values()):  # where this tour's clutter stood (ids as in the object masks)
         meta["clutter_objects"] = [
             _placement_json(o) | ({} if level is None else {"floor": level})
             for level, placed in gen.clutter_by_floor.items()
@@ -468,7 +476,7 @@ def write_tour(spec: TourSpec, out: str | os.PathLike, resume: bool = False, pro
         meta["floor_worlds"] = dict(zip(map(str, meta["floors"]), gen.building.floor_worlds))
         meta["hallways"] = list(dict.fromkeys(h.name for w in worlds for h in w.plan.hallways))
         meta["materials_by_floor"] = {str(w.plan.level): _materials(w) for w in worlds}
-    return writer.close(meta)
+    return meta
 
 
 def _placement_json(o: ObjectPlacement) -> dict:
