@@ -67,6 +67,52 @@ def truth_costs(g, gg, frames, blocks: int = 3) -> tuple[float, float, float]:
     return med["none"], med["pixels"], med["grid"]
 
 
+def _print_rows(rows) -> None:
+    print(
+        f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'all drawn':>10} {'world/box':>10} {'all/box':>8} "
+        f"{'|diff|':>7} {'px > 8':>7} {'same, ms':>9} {'+truth ms':>10} {'+grid truth':>12} {'truth share':>11} "
+        f"{'grid share':>10}"
+    )
+    for name, base, plain, whole, diff, share, same, truth, grid in rows:
+        print(
+            f"{name:<18} {base:>10.2f} {plain:>9.2f} {whole:>10.2f} {plain / base:>9.1f}x {whole / base:>7.1f}x "
+            f"{diff:>7.3f} {share:>7.2%} {same:>9.2f} {truth:>10.2f} {grid:>12.2f} {(truth - same) / truth:>10.0%} "
+            f"{(grid - same) / grid:>10.0%}"
+        )
+    print("(same, ms: the frames the truth was timed on, without it, interleaved with it; the shares are of those)")
+
+
+def renderer_setup(n: int = 4, w: int = 240, h: int = 160) -> None:
+    """ms from a world to its first frame: a ``mujoco.Renderer`` of its own (its own GL context, as
+    every renderer had before the shared context) beside the library's ``FrameRenderer`` (the
+    thread's shared GL context), on the same posed worlds, taking turns."""
+    import mujoco
+
+    from sim_worlds import FrameRenderer, TourGenerator, TourSpec
+
+    own, shared = [], []
+    for seed in range(n):
+        g = TourGenerator(TourSpec(width=w, height=h, frames=20, seed=seed))
+        g.render(0, with_truth=False)  # poses the world (and, the first time, makes the shared context)
+        for kind in ("own", "shared") if seed % 2 else ("shared", "own"):
+            t = time.perf_counter()
+            if kind == "own":
+                r = mujoco.Renderer(g.world.model, h, w)
+                r.update_scene(g.world.data, camera=g.world.cam_id)
+                r.render()
+            else:
+                r = FrameRenderer(g.world, w, h)
+                r.rgb()
+            (own if kind == "own" else shared).append(time.perf_counter() - t)
+            r.close()
+        g.close()
+    a, b = 1000 * float(np.median(own)), 1000 * float(np.median(shared))
+    print(
+        f"a world's first {w}x{h} frame: {b:.0f} ms in the shared GL context (FrameRenderer), "
+        f"{a:.0f} ms with a mujoco.Renderer of its own ({a / b:.1f}x; medians of {n} worlds)"
+    )
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--tour-frames", type=int, default=600)
@@ -101,18 +147,7 @@ def main() -> None:
             g.close()
             gg.close()
         r.close()
-    print(
-        f"{'setting':<18} {'one-box ms':>10} {'world ms':>9} {'all drawn':>10} {'world/box':>10} {'all/box':>8} "
-        f"{'|diff|':>7} {'px > 8':>7} {'same, ms':>9} {'+truth ms':>10} {'+grid truth':>12} {'truth share':>11} "
-        f"{'grid share':>10}"
-    )
-    for name, base, plain, whole, diff, share, same, truth, grid in rows:
-        print(
-            f"{name:<18} {base:>10.2f} {plain:>9.2f} {whole:>10.2f} {plain / base:>9.1f}x {whole / base:>7.1f}x "
-            f"{diff:>7.3f} {share:>7.2%} {same:>9.2f} {truth:>10.2f} {grid:>12.2f} {(truth - same) / truth:>10.0%} "
-            f"{(grid - same) / grid:>10.0%}"
-        )
-    print("(same, ms: the frames the truth was timed on, without it, interleaved with it; the shares are of those)")
+    _print_rows(rows)
     from sim_worlds.render.camera import Camera, get_camera
 
     cam = Camera(get_camera("robot"), seed=0)
@@ -129,6 +164,7 @@ def main() -> None:
             f"tour of {a.tour_frames} frames 720x480 with {truth} truth written in {dt:.1f} s "
             f"({a.tour_frames / dt:.1f} frames/s; target >= 30 frames/s)"
         )
+    renderer_setup()
 
 
 if __name__ == "__main__":

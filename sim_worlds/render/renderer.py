@@ -6,14 +6,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SpecError
-from .backend import ensure_backend
+from .context import OffscreenScene
 
 
 class FrameRenderer:
     """RGB and segmentation frames of a :class:`~sim_worlds.build.world.World`'s robot camera.
 
-    The GL context is created on the first frame (not in ``__init__``), so objects holding a
-    renderer can be pickled or forked before rendering.
+    The render context is created on the first frame (not in ``__init__``), so objects holding a
+    renderer can be pickled or forked before rendering; it lives in the thread's shared GL context
+    (:mod:`sim_worlds.render.context`), so a further renderer costs little to make.
     """
 
     def __init__(self, world, width: int = 720, height: int = 480) -> None:
@@ -21,21 +22,18 @@ class FrameRenderer:
         self.width, self.height = int(width), int(height)
         self._r = None
 
-    def _renderer(self):
+    def _renderer(self) -> OffscreenScene:
         if self._r is None:
-            ensure_backend()
-            import mujoco
-
             m = self.world.model
             m.vis.global_.offwidth = max(m.vis.global_.offwidth, self.width)
             m.vis.global_.offheight = max(m.vis.global_.offheight, self.height)
-            self._r = mujoco.Renderer(m, self.height, self.width)
+            self._r = OffscreenScene(m, self.height, self.width)
         return self._r
 
     def rgb(self) -> np.ndarray:
         r = self._renderer()
         r.update_scene(self.world.data, camera=self.world.cam_id)
-        return r.render().copy()
+        return r.render()
 
     def segmentation(self, sample: int = 1) -> np.ndarray:
         """``(H, W)`` int32 geom id per pixel, −1 for background (reflections are not drawn);
@@ -54,7 +52,7 @@ class FrameRenderer:
         old = flags[mujoco.mjtRndFlag.mjRND_SEGMENT], flags[mujoco.mjtRndFlag.mjRND_IDCOLOR]
         flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = 1
         try:
-            rgb = r.render() if sample == 1 else _render_corner(r, self.width // sample, self.height // sample)
+            rgb = r.render(self.width // sample, self.height // sample)
         finally:
             flags[mujoco.mjtRndFlag.mjRND_SEGMENT], flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = old
         geom = int(mujoco.mjtObj.mjOBJ_GEOM)
@@ -97,17 +95,3 @@ class SampledRenderer:
 
     def close(self) -> None:
         pass
-
-
-def _render_corner(r, width: int, height: int) -> np.ndarray:
-    """RGB of ``r``'s scene drawn into the ``width × height`` viewport at the corner of its buffer:
-    the same projection and pixels as a renderer of that size (the aspect is the buffer's)."""
-    import mujoco
-
-    rect = mujoco.MjrRect(0, 0, width, height)
-    if r._gl_context:
-        r._gl_context.make_current()
-    mujoco.mjr_render(rect, r.scene, r._mjr_context)
-    out = np.empty((height, width, 3), np.uint8)
-    mujoco.mjr_readPixels(out, None, rect, r._mjr_context)
-    return np.flipud(out) if r._gl_context else out

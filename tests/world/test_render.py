@@ -146,21 +146,33 @@ def test_the_camera_kernel_matches_numpy_byte_for_byte():
             assert np.array_equal(out, camera_develop(frame, gains, noise, sigma))
 
 
-def test_segmentation_is_mujocos_segmentation_rendering():
-    g = TourGenerator(TourSpec(frames=60, objects=(ObjectPlacement("bin", 3.0, 0.0),), **SMALL))
-    r = g.renderer
-    for i in (0, 20, 40):
-        g.render(i, False)
-        mine = r.segmentation()
-        mj = r._renderer()
-        mj.enable_segmentation_rendering()
-        try:
-            mj.update_scene(g.world.data, camera=g.world.cam_id)
-            seg = mj.render()
-        finally:
-            mj.disable_segmentation_rendering()
-        want = np.where(seg[..., 1] == 5, seg[..., 0], -1)  # mjOBJ_GEOM
-        assert np.array_equal(mine, want) and len(np.unique(mine)) > 5
+def test_frames_and_segmentation_are_mujocos_own_renderers():
+    """The renderers share one GL context per thread; each draws what a ``mujoco.Renderer`` of its
+    own (its own context) draws — frames and segmentation — with two worlds drawn in turn."""
+    import mujoco
+
+    gens = [
+        TourGenerator(TourSpec(frames=60, objects=(ObjectPlacement("bin", 3.0, 0.0),), **SMALL)),
+        TourGenerator(TourSpec(world="other_building", frames=60, seed=3, width=80, height=48)),
+    ]
+    refs = [mujoco.Renderer(g.world.model, g.spec.height, g.spec.width) for g in gens]
+    try:
+        for i in (0, 20, 40):
+            for g, mj in zip(gens, refs):
+                g.render(i, False)
+                frame, mine = g.renderer.rgb(), g.renderer.segmentation()
+                mj.update_scene(g.world.data, camera=g.world.cam_id)
+                assert np.array_equal(frame, mj.render())
+                mj.enable_segmentation_rendering()
+                try:
+                    seg = mj.render()
+                finally:
+                    mj.disable_segmentation_rendering()
+                want = np.where(seg[..., 1] == 5, seg[..., 0], -1)  # mjOBJ_GEOM
+                assert np.array_equal(mine, want) and len(np.unique(mine)) > 5
+    finally:
+        for mj in refs:
+            mj.close()
 
 
 def test_sight_kernels_match_numpy_references():
