@@ -40,6 +40,8 @@ VARIANTS = {
     "all (default)": PlaceConfig(),
     "all + soft bins": PlaceConfig(soft=True),
     "all, single frames": PlaceConfig(sequence="none"),
+    "all + mirror": PlaceConfig(mirror=True),
+    "mirror, single frames": PlaceConfig(mirror=True, sequence="none"),
     "all, grey thumbnails": PlaceConfig(grey="thumbnail"),
     "thumbnails, single": PlaceConfig(grey="thumbnail", sequence="none"),
 }

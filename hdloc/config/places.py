@@ -56,6 +56,10 @@ class PlaceConfig:
         but every edge must stay on its pixel).
     grey_saturation : float
         Mean saturation under which a frame counts as grey.
+    mirror : bool
+        Also match each frame's mirror image (its cells' columns swapped; a cell's colour histogram
+        does not change): a robot driving a remembered hallway the other way sees its walls on the
+        other sides (off; colour frames only).
     sequence : "hmm", "poses" or "none"
         The causal filter over remembered frames: "hmm", an HMM forward pass whose transitions
         follow the order in which each tour was driven (a robot driving a remembered route);
@@ -94,6 +98,7 @@ class PlaceConfig:
     achromatic: Any = "auto"
     grey_saturation: float = 0.02
     grey: str = "gradients"
+    mirror: bool = False
     sequence: str = "hmm"
     sharpness: float = 0.35
     steps: tuple[float, ...] = (0.15, 0.7, 0.15)
@@ -113,7 +118,7 @@ class PlaceConfig:
             check_positive_int(self.width, "width", owner, minimum=16)
         if self.white_balance not in WHITE_BALANCE:
             raise InputError(f"{owner}.white_balance must be one of {WHITE_BALANCE}; got {self.white_balance!r}")
-        for name in ("equalize_value", "soft"):
+        for name in ("equalize_value", "soft", "mirror"):
             if not isinstance(getattr(self, name), bool):
                 raise InputTypeError(f"{owner}.{name} must be a bool; got {describe(getattr(self, name))}")
         if self.achromatic not in ("auto", True, False):

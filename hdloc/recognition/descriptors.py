@@ -111,3 +111,18 @@ def describe_place(
         grey = patch_normalised_thumbnail(frame)
         grey /= max(float(np.linalg.norm(grey)), 1e-12)
     return PlaceDescriptor(idx, val, grey, saturation)
+
+
+def mirrored_cells(cells: tuple[int, int]) -> np.ndarray:
+    """(rows * cols,) int64: the cell each cell becomes when the frame is mirrored left to right
+    (cells row by row, as :func:`cell_map` numbers them)."""
+    r, c = np.divmod(np.arange(cells[0] * cells[1]), cells[1])
+    return r * cells[1] + (cells[1] - 1 - c)
+
+
+def mirror_indices(indices: np.ndarray, mirror: np.ndarray, n_bins: int) -> np.ndarray:
+    """A sparse colour descriptor's indices (``cell * n_bins + bin``) for the mirrored frame: a cell's
+    histogram does not change when its pixels are mirrored, its place among the cells does (exact when
+    the frame's width divides into the cells' columns)."""
+    cell, b = np.divmod(indices.astype(np.int64), n_bins)
+    return (mirror[cell] * n_bins + b).astype(np.int32)

@@ -17,7 +17,6 @@ import json
 import os
 import warnings
 from collections.abc import Hashable, Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +30,16 @@ from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
 from ..errors import InputError, InputTypeError
 from ._kernels import row_dots
-from .descriptors import PlaceDescriptor, bin_lut, cell_map, describe_place, normalise_cells, prepare_hsv
+from .descriptors import (
+    PlaceDescriptor,
+    bin_lut,
+    cell_map,
+    describe_place,
+    mirror_indices,
+    mirrored_cells,
+    normalise_cells,
+    prepare_hsv,
+)
 from .labels import encode_labels, tour_poses
 from .place_filter import (
     emission,
@@ -43,6 +51,7 @@ from .place_filter import (
     viterbi_path,
 )
 from .place_stream import PlaceStream
+from .results import PlaceMatch
 
 #: descriptors whose similarities are made at once (over threads) when matching a whole sequence
 _BLOCK = 256
@@ -54,25 +63,6 @@ __all__ += ["prepare_hsv", "cell_map", "bin_lut", "normalise_cells", "transition
 
 class GreyFootageWarning(UserWarning):
     """Frames without colour (hue and saturation carry nothing): matching falls back to their grey layout."""
-
-
-@dataclass(frozen=True)
-class PlaceMatch:
-    """A frame's answer: ``frame`` the remembered frame (index over all remembered tours),
-    ``tour`` and ``tour_frame`` where that is, ``label`` its label, ``confidence`` the posterior
-    mass of that label, ``frame_confidence`` the posterior mass within ``max_step`` frames of
-    ``frame`` (``sequence="poses"``: within its reach; both the similarity's z-score without a
-    filter), ``similarity`` to ``frame``,
-    ``top`` the five most probable remembered frames, best first."""
-
-    frame: int
-    tour: int
-    tour_frame: int
-    label: Hashable
-    confidence: float
-    frame_confidence: float
-    similarity: float
-    top: tuple[int, ...]
 
 
 class PlaceRecognizer:
@@ -258,11 +248,18 @@ class PlaceRecognizer:
         return grey
 
     def similarities(self, desc: PlaceDescriptor) -> np.ndarray:
-        """Cosine similarity (mean over cells) of a descriptor to every remembered frame."""
+        """Cosine similarity (mean over cells) of a descriptor to every remembered frame (with
+        ``PlaceConfig.mirror``, of the descriptor or of its mirror image, whichever is nearer)."""
         check_is_fitted(self)
-        if self._grey_mode(desc):
-            return self._grey @ desc.grey
-        return row_dots(desc.indices, desc.values, *self._post, len(self.labels_))
+        return self._grey @ desc.grey if self._grey_mode(desc) else self._colour_similarities(desc)
+
+    def _colour_similarities(self, d: PlaceDescriptor) -> np.ndarray:
+        n, cfg = len(self.labels_), self.config
+        sim = row_dots(d.indices, d.values, *self._post, n)
+        if cfg.mirror:  # a hallway driven the other way shows its walls on the other sides
+            flipped = mirror_indices(d.indices, mirrored_cells(cfg.cells), cfg.n_bins)
+            np.maximum(sim, row_dots(flipped, d.values, *self._post, n), out=sim)
+        return sim
 
     def reset(self) -> None:
         """Start a new stream: the filter forgets where the robot was.
@@ -363,14 +360,12 @@ class PlaceRecognizer:
         """:meth:`similarities` of each descriptor, in order, a block of them at a time over
         ``hdloc.set_threads`` threads (each row as :meth:`similarities` gives it)."""
         check_is_fitted(self)
-        n = len(self.labels_)
         for a in range(0, len(descs), _BLOCK):
             block = descs[a : a + _BLOCK]
             grey = [self._grey_mode(d) for d in block]  # here: it may warn, once
 
             def row(k: int) -> np.ndarray:
-                d = block[k]
-                return self._grey @ d.grey if grey[k] else row_dots(d.indices, d.values, *self._post, n)
+                return self._grey @ block[k].grey if grey[k] else self._colour_similarities(block[k])
 
             yield from map_threads(row, range(len(block)))
 

@@ -1,13 +1,15 @@
 """What recognising one frame gives: the thesis's :class:`Recognition` (eq. 4.5's ``A_j`` and the
-recognised region), in a module of its own so that the model and the streaming recogniser share it."""
+recognised region) and the place recogniser's :class:`PlaceMatch`, in a module of their own so that
+the model, the place memory and the streaming recogniser share them."""
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Recognition"]
+__all__ = ["Recognition", "PlaceMatch"]
 
 
 @dataclass(frozen=True)
@@ -32,3 +34,22 @@ class Recognition:
     n_present: int
     reflection_cells: np.ndarray | None = None
     place: object | None = None
+
+
+@dataclass(frozen=True)
+class PlaceMatch:
+    """A frame's answer: ``frame`` the remembered frame (index over all remembered tours),
+    ``tour`` and ``tour_frame`` where that is, ``label`` its label, ``confidence`` the posterior
+    mass of that label, ``frame_confidence`` the posterior mass within ``max_step`` frames of
+    ``frame`` (``sequence="poses"``: within its reach; both the similarity's z-score without a
+    filter), ``similarity`` to ``frame``,
+    ``top`` the five most probable remembered frames, best first."""
+
+    frame: int
+    tour: int
+    tour_frame: int
+    label: Hashable
+    confidence: float
+    frame_confidence: float
+    similarity: float
+    top: tuple[int, ...]

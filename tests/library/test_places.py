@@ -225,6 +225,28 @@ def test_the_filter_follows_a_route_single_frames_cannot(rng):
     assert np.mean(np.abs(hmm.decode(query) - np.arange(40)) <= 1) >= 0.95
 
 
+def test_mirror_matches_each_frame_and_its_mirror_image(rng):
+    """``PlaceConfig.mirror``: the mirrored descriptor is the descriptor of the mirrored frame (its
+    cells' columns swapped), and a remembered place seen mirrored — its walls on the other sides —
+    is found as itself, as the unmirrored memory finds the frame seen straight."""
+    from hdloc.recognition.descriptors import mirror_indices, mirrored_cells
+
+    route = _blocks(rng, 12)
+    cfg = PlaceConfig(sequence="none")
+    for f in route[:4]:
+        d, dm = P.describe_place(f, cfg), P.describe_place(np.ascontiguousarray(f[:, ::-1]), cfg)
+        got = mirror_indices(d.indices, mirrored_cells(cfg.cells), cfg.n_bins)
+        order = np.argsort(got)
+        assert np.array_equal(got[order], dm.indices) and np.allclose(d.values[order], dm.values)
+    flipped = _noisy(rng, [np.ascontiguousarray(f[:, ::-1]) for f in route], 10.0)
+    plain = P.PlaceRecognizer(cfg).fit(route)
+    mirror = P.PlaceRecognizer(dataclasses.replace(cfg, mirror=True)).fit(route)
+    assert np.mean([m.frame == k for k, m in enumerate(plain.match(flipped))]) <= 0.5
+    assert [m.frame for m in mirror.match(flipped)] == list(range(12))
+    straight = _noisy(rng, route, 10.0)
+    assert [m.frame for m in mirror.match(straight)] == [m.frame for m in plain.match(straight)] == list(range(12))
+
+
 def test_the_filter_refinds_the_route_after_a_jump(rng):
     """Kidnapped: the query drives places 0-19, then is carried to place 30 and drives on."""
     route = _blocks(rng, 50)
