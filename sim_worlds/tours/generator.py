@@ -3,10 +3,8 @@ disk in the interchange format of the project.
 
 A tour directory holds ``frames/NNNNNN.png`` (lossless RGB), ``truth.csv`` (one row per
 frame, a ``hallway`` column among others), ``masks.npz`` (patch-grid masks of every frame),
-``pixel_masks/NNNNNN.npz`` (pixel masks, for frames that show an object or a mirrored light)
-and ``meta.json`` (written last: its presence marks a complete tour). Writing is atomic per
-file and resumable: ``progress.jsonl`` records each finished frame.
-"""
+``pixel_masks/NNNNNN.npz`` (pixel masks, for frames that show an object or a mirrored light) and
+``meta.json`` (written last: it marks a complete tour). Writing is atomic per file and resumable."""
 
 from __future__ import annotations
 
@@ -388,8 +386,8 @@ class TourGenerator:
         return frame, truth, masks
 
     def adopt_renderers(self, old: TourGenerator) -> None:
-        """Take over ``old``'s renderers (GL contexts are slow to make) when it renders the same
-        worlds at the same size; ``old`` must not render afterwards."""
+        """Take over ``old``'s renderers (its worlds' render contexts) when it renders the same worlds at
+        the same size; ``old`` must not render afterwards."""
         same = old.storeys == self.storeys and (old.spec.width, old.spec.height) == (self.spec.width, self.spec.height)
         if not same or old._grid != self._grid:
             return
