@@ -42,6 +42,8 @@ VARIANTS = {
     "all, single frames": PlaceConfig(sequence="none"),
     "all + mirror": PlaceConfig(mirror=True),
     "mirror, single frames": PlaceConfig(mirror=True, sequence="none"),
+    "all + shift 1": PlaceConfig(shift=1),
+    "shift 1, single frames": PlaceConfig(shift=1, sequence="none"),
     "all, grey thumbnails": PlaceConfig(grey="thumbnail"),
     "thumbnails, single": PlaceConfig(grey="thumbnail", sequence="none"),
 }
@@ -186,12 +188,15 @@ def speed(root: Path) -> None:
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
     step_ms = stream_ms(rec.step, test)
+    shifted = PlaceRecognizer(PlaceConfig(shift=1)).fit(train)  # the option for views from a lane over
+    shift_ms = stream_ms(shifted.step, test)
     t = time.perf_counter()
     model = hdloc.train_location_model(train, hdloc.LocationConfig.for_tour(len(train), 720, 480), seed=0)
     train_s = time.perf_counter() - t
     thesis_ms = stream_ms(model.stream().step, test)
     print(f"  {'':<34} {'ms/frame':>9} {'frames/s':>9}")
     print(f"  {'PlaceRecognizer.step':<34} {step_ms:>9.2f} {1000 / step_ms:>9.1f}")
+    print(f"  {'PlaceRecognizer(shift=1).step':<34} {shift_ms:>9.2f} {1000 / shift_ms:>9.1f}")
     print(f"  {'thesis model.stream().step':<34} {thesis_ms:>9.2f} {1000 / thesis_ms:>9.1f}   (baseline)")
     print(f"  remembering {len(train)} frames: {fit_s:.1f} s (peak {peak:.0f} MiB traced)")
     print(f"  the thesis's training on them: {train_s:.1f} s (baseline)")

@@ -8,7 +8,10 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-__all__ = ["cell_map", "gradient_histograms"]
+__all__ = ["cell_map", "gradient_histograms", "GRADIENT_CELLS"]
+
+#: the cells (rows, cols) of the place recogniser's grey descriptor
+GRADIENT_CELLS = (6, 8)
 
 
 def cell_map(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
@@ -28,7 +31,7 @@ def _cells(shape: tuple[int, int], cells: tuple[int, int]) -> np.ndarray:
 
 
 def gradient_histograms(
-    frame: np.ndarray, cells: tuple[int, int] = (6, 8), bins: int = 8, width: int = 120
+    frame: np.ndarray, cells: tuple[int, int] = GRADIENT_CELLS, bins: int = 8, width: int = 120
 ) -> np.ndarray:
     """Per image cell (``cells``: rows, cols), the histogram of the luminance's gradient orientations
     (``bins`` over 0..180°, unsigned: a dark-to-light edge and a light-to-dark one count alike),

@@ -1,5 +1,5 @@
 """A frame as a place descriptor: per-cell histograms in the thesis's 10,000-bin HSV space, after
-resizing, white balance and value equalisation (``docs/recognition.md``)."""
+resizing, white balance and value equalisation, and its similarity to remembered ones (``docs/recognition.md``)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import numpy as np
 from .._core.validation import check_frame
 from ..config import PlaceConfig
 from ..features.colour import equalize_value, prepare_rgb
-from ..features.gradients import cell_map, gradient_histograms
+from ..features.gradients import GRADIENT_CELLS, cell_map, gradient_histograms
 from ..features.thumbnails import patch_normalised_thumbnail
-from ._kernels import sparse_cell_histograms
+from ._kernels import row_dots, sparse_cell_histograms
 
 
 def prepare_hsv(frame: np.ndarray, config: PlaceConfig) -> np.ndarray:
@@ -126,3 +126,52 @@ def mirror_indices(indices: np.ndarray, mirror: np.ndarray, n_bins: int) -> np.n
     the frame's width divides into the cells' columns)."""
     cell, b = np.divmod(indices.astype(np.int64), n_bins)
     return (mirror[cell] * n_bins + b).astype(np.int32)
+
+
+def shift_columns(indices: np.ndarray, values: np.ndarray, cells: tuple[int, int], n_bins: int, s: int):
+    """A sparse colour descriptor as a view moved ``s`` cell columns to the right would hold it: cell
+    ``(r, c)`` becomes ``(r, c + s)``, the columns moved out of the frame are dropped. Returns
+    ``(indices, values)`` (unsorted)."""
+    cell, b = np.divmod(indices.astype(np.int64), n_bins)
+    r, c = np.divmod(cell, cells[1])
+    c = c + s
+    keep = (c >= 0) & (c < cells[1])
+    return ((r[keep] * cells[1] + c[keep]) * n_bins + b[keep]).astype(np.int32), values[keep]
+
+
+def shifted_similarities(memory: np.ndarray, query: np.ndarray, cells: tuple[int, int], shift: int) -> np.ndarray:
+    """Per remembered descriptor (rows of ``memory``, dense, cells row by row), its best similarity to
+    ``query`` with the query's cell columns moved by up to ``shift`` either way, each moved product
+    over the columns both share scaled by ``cols / shared columns`` (so a view moved by whole cells
+    scores as the unmoved view would)."""
+    n, (rows, cols) = memory.shape[0], cells
+    m, q = memory.reshape(n, rows, cols, -1), query.reshape(rows, cols, -1)
+    best = memory @ query
+    for s in range(1, shift + 1):
+        w = np.float32(cols / (cols - s))
+        np.maximum(best, w * np.einsum("nrcb,rcb->n", m[:, :, s:], q[:, : cols - s]), out=best)
+        np.maximum(best, w * np.einsum("nrcb,rcb->n", m[:, :, : cols - s], q[:, s:]), out=best)
+    return best
+
+
+def colour_similarities(d: PlaceDescriptor, post: tuple, n: int, config: PlaceConfig) -> np.ndarray:
+    """A colour descriptor's similarity to each of ``n`` remembered ones (their inverted index
+    ``post``): the best over the descriptor, its mirror image (``config.mirror``) and its views moved
+    by up to ``config.shift`` cell columns."""
+    sim = row_dots(d.indices, d.values, *post, n)
+    cells, nb = config.cells, config.n_bins
+    views = [d.indices] + ([mirror_indices(d.indices, mirrored_cells(cells), nb)] if config.mirror else [])
+    for k, idx in enumerate(views):  # the mirror image: a hallway driven the other way
+        for s in range(-config.shift, config.shift + 1):  # a view from a lane over: the scene moved sideways
+            if k or s:
+                i, v = shift_columns(idx, d.values, cells, nb, s) if s else (idx, d.values)
+                np.maximum(sim, row_dots(i, v, *post, n) * (cells[1] / (cells[1] - abs(s))), out=sim)
+    return sim
+
+
+def grey_similarities(memory: np.ndarray, d: PlaceDescriptor, config: PlaceConfig) -> np.ndarray:
+    """A grey descriptor's similarity to each remembered one (rows of ``memory``), over its views
+    moved by up to ``config.shift`` columns of the gradient cells (``grey="gradients"``)."""
+    if not config.shift or config.grey != "gradients":
+        return memory @ d.grey
+    return shifted_similarities(memory, d.grey, GRADIENT_CELLS, config.shift)

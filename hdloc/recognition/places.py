@@ -29,14 +29,13 @@ from .._core.threads import map_threads
 from .._core.validation import check_frame, check_frame_size, check_is_fitted
 from ..config import PlaceConfig
 from ..errors import InputError, InputTypeError
-from ._kernels import row_dots
 from .descriptors import (
     PlaceDescriptor,
     bin_lut,
     cell_map,
+    colour_similarities,
     describe_place,
-    mirror_indices,
-    mirrored_cells,
+    grey_similarities,
     normalise_cells,
     prepare_hsv,
 )
@@ -249,17 +248,15 @@ class PlaceRecognizer:
 
     def similarities(self, desc: PlaceDescriptor) -> np.ndarray:
         """Cosine similarity (mean over cells) of a descriptor to every remembered frame (with
-        ``PlaceConfig.mirror``, of the descriptor or of its mirror image, whichever is nearer)."""
+        ``PlaceConfig.mirror`` and ``shift``, the best over its mirror image and moved views)."""
         check_is_fitted(self)
-        return self._grey @ desc.grey if self._grey_mode(desc) else self._colour_similarities(desc)
+        return self._grey_similarities(desc) if self._grey_mode(desc) else self._colour_similarities(desc)
+
+    def _grey_similarities(self, d: PlaceDescriptor) -> np.ndarray:
+        return grey_similarities(self._grey, d, self.config)
 
     def _colour_similarities(self, d: PlaceDescriptor) -> np.ndarray:
-        n, cfg = len(self.labels_), self.config
-        sim = row_dots(d.indices, d.values, *self._post, n)
-        if cfg.mirror:  # a hallway driven the other way shows its walls on the other sides
-            flipped = mirror_indices(d.indices, mirrored_cells(cfg.cells), cfg.n_bins)
-            np.maximum(sim, row_dots(flipped, d.values, *self._post, n), out=sim)
-        return sim
+        return colour_similarities(d, self._post, len(self.labels_), self.config)
 
     def reset(self) -> None:
         """Start a new stream: the filter forgets where the robot was.
@@ -365,7 +362,7 @@ class PlaceRecognizer:
             grey = [self._grey_mode(d) for d in block]  # here: it may warn, once
 
             def row(k: int) -> np.ndarray:
-                return self._grey @ block[k].grey if grey[k] else self._colour_similarities(block[k])
+                return self._grey_similarities(block[k]) if grey[k] else self._colour_similarities(block[k])
 
             yield from map_threads(row, range(len(block)))
 

@@ -247,6 +247,36 @@ def test_mirror_matches_each_frame_and_its_mirror_image(rng):
     assert [m.frame for m in mirror.match(straight)] == [m.frame for m in plain.match(straight)] == list(range(12))
 
 
+def test_shift_finds_a_view_moved_sideways_by_whole_cells(rng):
+    """``PlaceConfig.shift``: a view moved one cell column sideways (a lane over) holds the moved
+    descriptor in the columns both views share, scores as the unmoved view (1 for the same picture),
+    and is found where the unmoved memory is not — in colour (by a colour column) and in grey (by a
+    column of the gradient cells)."""
+    from hdloc.recognition.descriptors import shift_columns
+
+    cfg = PlaceConfig(sequence="none", white_balance=None, equalize_value=False, width=None)
+    route = [rng.integers(0, 256, (4, 16, 3), dtype=np.uint8).repeat(24, 0).repeat(24, 1) for _ in range(10)]
+
+    def moved(by):  # each view moved right by ``by`` pixels, the frame's far edge coming in on the left
+        return [np.ascontiguousarray(np.concatenate([f[:, -by:], f[:, :-by]], 1)) for f in route]
+
+    d, dm = P.describe_place(route[0], cfg), P.describe_place(moved(96)[0], cfg)
+    i, v = shift_columns(d.indices, d.values, cfg.cells, cfg.n_bins, 1)
+    came_in = (dm.indices // cfg.n_bins) % cfg.cells[1] == 0  # the column the move brought in
+    order = np.argsort(i)
+    assert np.array_equal(i[order], dm.indices[~came_in]) and np.allclose(v[order], dm.values[~came_in])
+    for grey, by in ((False, 96), (True, 48)):  # a column of 4 colour cells, of 8 gradient cells
+        c = dataclasses.replace(cfg, achromatic=grey)
+        plain = P.PlaceRecognizer(c).fit(route)
+        shifted = P.PlaceRecognizer(dataclasses.replace(c, shift=1)).fit(route)
+        got = shifted.match(moved(by))
+        assert [m.frame for m in got] == list(range(10)), grey
+        assert np.mean([m.frame == k for k, m in enumerate(plain.match(moved(by)))]) < 1.0, grey
+        if not grey:
+            assert min(m.similarity for m in got) == pytest.approx(1.0, abs=1e-5)  # 3 of 4 columns, scaled to 4
+        assert [m.frame for m in shifted.match(route)] == list(range(10))  # the unmoved views as before
+
+
 def test_the_filter_refinds_the_route_after_a_jump(rng):
     """Kidnapped: the query drives places 0-19, then is carried to place 30 and drives on."""
     route = _blocks(rng, 50)
@@ -381,6 +411,10 @@ def test_bad_settings_and_frames_are_refused(rng):
     with pytest.raises(ValueError, match="one label per frame"):
         P.PlaceRecognizer().fit(_blocks(rng, 3), [0, 1])
     assert dataclasses.replace(PlaceConfig(), cells=[2, 2]).cells == (2, 2)
+    for bad in (-1, 4, 1.5, True):  # shift: whole columns, fewer than the 4 colour columns
+        with pytest.raises((hdloc.InputError, hdloc.InputTypeError), match="PlaceConfig.shift"):
+            PlaceConfig(shift=bad)
+    assert PlaceConfig.from_dict(PlaceConfig(shift=2, mirror=True).to_dict()).shift == 2
 
 
 GP = __import__("pathlib").Path(__file__).parents[1] / "data" / "gardens_point"
