@@ -160,3 +160,19 @@ def test_evaluation_warnings_and_label_errors_through_the_command(tmp_path, gard
     moot = hdloc("--reference", ref, "--tolerance", "2")
     assert moot.returncode == 0 and "occur nowhere in the reference" in moot.stderr
     assert "--tolerance is not used" in moot.stderr
+
+
+def test_train_sets_the_place_memory_for_footage_from_another_lane(tmp_path, capsys):
+    """``hdloc train --shift N --mirror``: the place memory saved with the model compares moved views
+    and mirror images; a shift the cells cannot hold is one line and exit status 2, and writes nothing."""
+    import hdloc
+
+    out = tmp_path / "m.npz"
+    assert main(["train", str(GARDENS / "day_left"), "--out", str(out), "--shift", "1", "--mirror"]) == 0
+    cfg = hdloc.load_model(out).places_.config
+    assert (cfg.shift, cfg.mirror) == (1, True)
+    bad = tmp_path / "bad.npz"
+    capsys.readouterr()
+    assert main(["train", str(GARDENS / "day_left"), "--out", str(bad), "--shift", "9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "PlaceConfig.shift" in err[0] and not bad.exists()

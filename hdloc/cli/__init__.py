@@ -106,6 +106,16 @@ def _add_train(sub) -> None:
         help="the thesis's method with its constants set to the outcomes it states (thesis, the default), as "
         "printed (literal), or the earlier settings (components, scaled): docs/thesis_method.md",
     )
+    c.add_argument(
+        "--shift",
+        type=int,
+        default=0,
+        help="the place memory also compares each frame with its views moved up to N cell columns sideways "
+        "(footage from another lane or side of the path; 2N+1 times the matching): docs/recognition.md",
+    )
+    c.add_argument(
+        "--mirror", action="store_true", help="the place memory also matches mirror images (driven the other way)"
+    )
 
 
 def _add_evaluate(sub) -> None:

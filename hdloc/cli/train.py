@@ -6,7 +6,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..config import LocationConfig
+from ..config import LocationConfig, PlaceConfig
 from ..errors import InputError
 from ..recognition.model import train_location_model
 from ._common import check_new_file, check_size, frame_size, open_tour
@@ -21,10 +21,12 @@ def cmd_train(
     by: str = "hallway",
     split: bool = False,
     percepts: str = "thesis",
+    places: PlaceConfig | None = None,
 ) -> dict:
     """Train on the first tour, update with the others; with ``split``, each further tour first
     cuts the regions it shows should be two (:meth:`~hdloc.NoveltyMonitor.split_regions`);
-    ``percepts`` is the setting of :meth:`~hdloc.LocationConfig.for_tour`."""
+    ``percepts`` is the setting of :meth:`~hdloc.LocationConfig.for_tour`; ``places`` the place
+    memory's settings (saved with the model)."""
     out_p = Path(out)
     check_new_file(out_p, force)
     if split and oracle:
@@ -42,7 +44,7 @@ def cmd_train(
         regions = [names.index(x) for x in labels]
     model = train_location_model(first.frames(), cfg, seed=seed, progress=True, regions=regions)
     if not split:  # recognition by remembered frames, saved with the model (further tours join it in update)
-        model.fit_places(first.frames(), progress=True)
+        model.fit_places(first.frames(), places, progress=True)
     monitor = _split_monitor(model, first, tours[0]) if split and len(tours) > 1 else None
     splits = []
     for t in tours[1:]:
@@ -66,7 +68,7 @@ def cmd_train(
     if names:
         model.info_.region_names = list(names)
     if split:  # the splits renumber regions: the place memory is labelled by the final ones
-        model.fit_places(first.frames(), progress=True)
+        model.fit_places(first.frames(), places, progress=True)
     model.save(out_p)
     return {"model": str(out_p), "regions": model.n_regions, "percepts": model.n_percepts, "splits": splits}
 
@@ -81,7 +83,10 @@ def _split_monitor(model, first, name: str):
 
 def run(a) -> None:
     """``hdloc train`` with parsed arguments."""
-    info = cmd_train(a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split, percepts=a.percepts)
+    places = PlaceConfig(shift=a.shift, mirror=a.mirror)
+    info = cmd_train(
+        a.tours, a.out, a.force, a.oracle_regions, a.seed, a.by, split=a.split, percepts=a.percepts, places=places
+    )
     for sp in info["splits"]:
         print(
             f"{sp['tour']} split region {sp['region']} at training frame(s) {sp['training_borders']}: now "
