@@ -32,5 +32,5 @@ class PlaceStream:
         frame, ``(forward metres, left turn in radians)`` — odometry, which ``sequence="poses"``
         follows (the remembered frames near where each would be after that motion; with probability
         ``stay``, a step that did not happen)."""
-        match, self._alpha = self.places._filter(self.places.describe(frame), self._alpha, motion)
+        match, self._alpha = self.places.filter_step(self.places.describe(frame), self._alpha, motion)
         return match

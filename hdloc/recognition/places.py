@@ -280,7 +280,7 @@ class PlaceRecognizer:
         return int(code) if self.classes_ is None else self.classes_[int(code)]
 
     def _step_desc(self, desc: PlaceDescriptor) -> PlaceMatch:
-        match, self._alpha = self._filter(desc, self._alpha)
+        match, self._alpha = self.filter_step(desc, self._alpha)
         return match
 
     def _motion_links(self, motion: tuple[float, float]) -> tuple[np.ndarray, ...]:
@@ -295,16 +295,17 @@ class PlaceRecognizer:
             cache[key] = motion_links(poses, self.tour_, cfg, key[0], key[1], self._pose_links())
         return cache[key]
 
-    def _filter(
+    def filter_step(
         self,
         desc: PlaceDescriptor,
         alpha: np.ndarray | None,
         motion: tuple[float, float] | None = None,
         sim: np.ndarray | None = None,
     ) -> tuple[PlaceMatch, np.ndarray | None]:
-        """The answer for ``desc`` after the belief ``alpha`` (None: a new stream), and the new belief;
-        ``motion``: how the robot moved since the last frame (``sequence="poses"`` only); ``sim``:
-        :meth:`similarities` of ``desc``, when already made."""
+        """One step of the sequence filter as a function of its belief, the recognizer unchanged (what
+        a :class:`PlaceStream` holds is ``alpha``): the answer for ``desc`` after the belief ``alpha``
+        (None: a new stream), and the new belief; ``motion``: how the robot moved since the last frame
+        (``sequence="poses"`` only); ``sim``: :meth:`similarities` of ``desc``, when already made."""
         sim = self.similarities(desc) if sim is None else sim
         cfg = self.config
         if cfg.sequence == "none":
@@ -371,7 +372,7 @@ class PlaceRecognizer:
         descs = list(descs)
         out, alpha = [], None
         for d, sim in zip(descs, self._similarity_rows(descs)):
-            m, alpha = self._filter(d, alpha, sim=sim)
+            m, alpha = self.filter_step(d, alpha, sim=sim)
             out.append(m)
         return out
 
