@@ -9,7 +9,7 @@ from collections import Counter
 from .._core.threads import map_threads
 from . import metrics as ev
 
-__all__ = ["score_features"]
+__all__ = ["score_features", "recognize_readings", "scored_recognitions"]
 
 
 def scored(truths, recs, results, mapping, by, ms) -> dict:
@@ -31,14 +31,27 @@ def scored(truths, recs, results, mapping, by, ms) -> dict:
 def score_features(model, feats, truths, mapping: dict, by: str, extract_ms: float, smoothing: int = 0) -> dict:
     """Score a model on pre-extracted test features (ms/frame includes the extraction). The frames
     are recognised over ``hdloc.set_threads`` threads; ms/frame is each frame's own time."""
+    recs, ms = recognize_readings(model, [model.config.recognition], feats)
+    return scored_recognitions(truths, recs[0], mapping, by, ms + extract_ms, smoothing)
+
+
+def recognize_readings(model, readings, feats) -> tuple[list[list], float]:
+    """Every frame of ``feats`` recognised under each of ``readings`` (``RecognitionConfig``s) at once
+    (:meth:`~hdloc.LocationModel.recognize_readings`, over ``hdloc.set_threads`` threads): per reading
+    the frames' answers, and the ms per frame of that one pass (each frame's own time)."""
 
     def timed(f):
         t = time.perf_counter()
-        return model.recognize_features(f), time.perf_counter() - t
+        return model.recognize_readings(f, readings), time.perf_counter() - t
 
     answers = map_threads(timed, feats)
-    recs = [r for r, _ in answers]
-    ms = sum(s for _, s in answers) / max(len(feats), 1) * 1000 + extract_ms
+    ms = sum(s for _, s in answers) / max(len(feats), 1) * 1000
+    return [[a[i] for a, _ in answers] for i in range(len(readings))], ms
+
+
+def scored_recognitions(truths, recs, mapping: dict, by: str, ms: float, smoothing: int = 0) -> dict:
+    """:func:`scored` of a model's answers ``recs``, first smoothed by a causal majority over
+    ``smoothing`` frames when ``smoothing > 1``."""
     if smoothing > 1:
         from ..recognition.results import Recognition
 

@@ -16,7 +16,7 @@ from .._core.progress import progress as _progress
 from .._core.renamed import moved_to_constructor
 from .._core.units import chord_distance, eq56_terms
 from .._core.validation import check_frame, check_frame_size, check_is_fitted, describe
-from ..config import LocationConfig
+from ..config import LocationConfig, RecognitionConfig
 from ..errors import IncompatibleFramesError, InputError, InputTypeError
 from ..features.extract import FeatureExtractor, PatchFeatures
 from ..percepts.segment import NearestMeanClassifier
@@ -191,6 +191,14 @@ class LocationModel(RegionEdits):
     # ------------------------------------------------------------------ recognition
     def recognize_features(self, features: PatchFeatures, exclude: np.ndarray | None = None) -> Recognition:
         """Recognition from patch features; ``exclude`` (bool grid) leaves patches out of ``A_j``."""
+        return self.recognize_readings(features, (self.config.recognition,), exclude)[0]
+
+    def recognize_readings(
+        self, features: PatchFeatures, readings: Sequence[RecognitionConfig], exclude: np.ndarray | None = None
+    ) -> list[Recognition]:
+        """:meth:`recognize_features` under each of ``readings`` (other settings of how eq. 4.5 scores a
+        region: ``normalize_by_present``, ``score``, ``temperature``) from one segmentation of the frame
+        by every region's local means: the answers of ``with_config`` models at the cost of one."""
         check_is_fitted(self)
         if features.n_features != self.percepts_.shape[1]:
             raise IncompatibleFramesError(
@@ -202,33 +210,27 @@ class LocationModel(RegionEdits):
         labels = np.empty((j, n), np.int32)
         best = np.empty((j, n), np.float64)
         present = np.zeros(j, np.int64)
-        likelihood = self.config.recognition.score == "likelihood"
+        likelihood = any(r.score == "likelihood" for r in readings)
         dots = np.empty((n, j * k) if likelihood else (0, 0), np.float64)
         include = np.ones(n, np.uint8) if exclude is None else (~np.asarray(exclude, bool).ravel()).astype(np.uint8)
         if include.shape != (n,):
             raise InputError(f"exclude must have one entry per patch ({n}); got {np.shape(exclude)}")
-        area = area_distances(
-            features.indptr,
-            features.indices,
-            features.values,
-            self._local_t,
-            j,
-            k,
-            labels,
-            best,
-            present,
-            self.config.recognition.normalize_by_present,
-            include,
-            dots,
-        )
-        if likelihood:
-            cost = mixture_costs(dots, j, k, self._log_freq, include, float(self.config.recognition.temperature))
-            r = int(np.argmin(cost))
-        else:
-            r = int(np.argmin(area))
-        grid = features.grid_shape
-        dist = chord_distance(best[r], np.float32)
-        return Recognition(r, area, labels[r].reshape(grid), dist.reshape(grid), int(present[r]))
+        # eq. 4.5 summed over the percepts present; divided by their number where a reading says so
+        total = area_distances(
+            features.indptr, features.indices, features.values, self._local_t, j, k, labels, best, present,
+            False, include, dots,
+        )  # fmt: skip
+        per_present = np.where(present > 0, total / np.maximum(present, 1), total)
+        out, grid = [], features.grid_shape
+        for reading in readings:
+            area = per_present if reading.normalize_by_present else total
+            if reading.score == "likelihood":
+                r = int(np.argmin(mixture_costs(dots, j, k, self._log_freq, include, float(reading.temperature))))
+            else:
+                r = int(np.argmin(area))
+            dist = chord_distance(best[r], np.float32)
+            out.append(Recognition(r, area, labels[r].reshape(grid), dist.reshape(grid), int(present[r])))
+        return out
 
     def recognize(self, frame: np.ndarray) -> Recognition:
         """The region an RGB ``uint8`` frame comes from, with every ``A_j`` (eq. 4.5)."""

@@ -14,7 +14,7 @@ from .._core.threads import map_threads
 from ..config import LocationConfig, PlaceConfig, RecognitionConfig
 from ..evaluation import metrics as ev
 from ..evaluation.metrics import region_mapping
-from ..evaluation.scoring import score_features
+from ..evaluation.scoring import recognize_readings, scored_recognitions
 from ..features.extract import FeatureExtractor
 from ..recognition.model import LocationModel
 from ..recognition.places import PlaceRecognizer
@@ -100,13 +100,15 @@ class ThesisColumns:
         }
         self.columns: dict = {}
 
-    def _score(self, model, mapping, smoothing: int = 0) -> dict:
+    def _recognize(self, model, readings) -> tuple[list[list], float]:
+        """The test tour recognised under each of ``readings`` in one pass, and its ms per frame."""
         t = time.perf_counter()
-        out = score_features(
-            model, self.test.feats, self.test.truth, mapping, self.by, self.test.ms["features"], smoothing
-        )
+        recs, ms = recognize_readings(model, readings, self.test.feats)
         self.timings["score_s"] = self.timings.get("score_s", 0.0) + time.perf_counter() - t
-        return out
+        return recs, ms + self.test.ms["features"]
+
+    def _table(self, recs, mapping, ms: float, smoothing: int = 0) -> dict:
+        return scored_recognitions(self.test.truth, recs, mapping, self.by, ms, smoothing)
 
     def first(self, tour0, first: TourPass) -> None:
         """Train on the first tour (the model, its region mapping, the oracle)."""
@@ -133,19 +135,24 @@ class ThesisColumns:
         self.timings["oracle_s"] += time.perf_counter() - t
 
     def score(self, n: int) -> None:
+        """The model after ``n`` tours under its reading of eq. 4.5 and the others, one pass for all."""
         tours = f"{n} tour{'s' if n > 1 else ''}"
-        self.columns[f"hdloc, {tours}"] = self._score(self.model, self.mapping)
-        for name, c in self.variants.items():
-            self.columns[f"{name}, {tours}"] = self._score(self.model.with_config(c), self.mapping)
+        names = ["hdloc", *self.variants]
+        readings = [self.model.config.recognition] + [c.recognition for c in self.variants.values()]
+        recs, ms = self._recognize(self.model, readings)
+        for name, r in zip(names, recs):
+            self.columns[f"{name}, {tours}"] = self._table(r, self.mapping, ms)
+        self._latest = recs[0], ms  # the fourth tour's are smoothed in finish
 
     def finish(self) -> dict:
         """Every column, after the fourth tour's: sorted, then smoothed and oracle."""
         cols = {k: self.columns[k] for k in sorted(self.columns, key=lambda c: (c.rsplit(", ", 1)[0] != "hdloc", c))}
-        cols["hdloc smoothed over 9 frames, 4 tours"] = self._score(self.model, self.mapping, smoothing=9)
+        cols["hdloc smoothed over 9 frames, 4 tours"] = self._table(self._latest[0], self.mapping, self._latest[1], 9)
         oracle_map = dict(enumerate(self.names))
-        cols["hdloc, oracle regions, 4 tours"] = self._score(self.oracle, oracle_map)
-        likelihood = self.oracle.with_config(self.variants["hdloc likelihood score"])
-        cols["hdloc likelihood score, oracle regions, 4 tours"] = self._score(likelihood, oracle_map)
+        likelihood = self.variants["hdloc likelihood score"].recognition
+        recs, ms = self._recognize(self.oracle, [self.oracle.config.recognition, likelihood])
+        cols["hdloc, oracle regions, 4 tours"] = self._table(recs[0], oracle_map, ms)
+        cols["hdloc likelihood score, oracle regions, 4 tours"] = self._table(recs[1], oracle_map, ms)
         return cols
 
 

@@ -303,6 +303,48 @@ def test_likelihood_score_is_the_least_mixture_cost(model, tour):
         hdloc.RecognitionConfig(score="likelihood", temperature=0)
 
 
+def test_readings_from_one_segmentation_answer_as_each_reading_alone(model, tour):
+    """``recognize_readings``: eq. 4.5's readings from one segmentation — the sum over the percepts
+    present, the mean over them, the likelihood score — each as the numpy references compute it, and
+    each what a model under that reading answers (``recognize_features``), patches left out or not."""
+    import dataclasses
+
+    import naive
+
+    readings = [
+        hdloc.RecognitionConfig(),
+        hdloc.RecognitionConfig(normalize_by_present=True),
+        hdloc.RecognitionConfig(score="likelihood", temperature=0.5),
+        hdloc.RecognitionConfig(score="likelihood", temperature=2.0, normalize_by_present=True),
+    ]
+    frames, _ = tour
+    means = model.local_means_
+    for i in (5, 70, 130):
+        feats = model.features(frames[i])
+        dense = feats.to_dense()
+        exclude = np.zeros(feats.grid_shape, bool)
+        exclude[:2] = True  # the top rows left out of A_j (as reflections are)
+        for ex in (None, exclude):
+            keep = slice(None) if ex is None else ~ex.ravel()
+            total = np.array([naive.area_distance(dense[keep], m) for m in means])
+            present = np.array([np.unique(naive.nearest_mean(dense[keep], m)[0]).size for m in means])
+            got = model.recognize_readings(feats, readings, ex)
+            np.testing.assert_allclose(got[0].distances, total, rtol=1e-5)
+            np.testing.assert_allclose(got[1].distances, total / present, rtol=1e-5)
+            assert got[0].region == int(np.argmin(total)) and got[1].region == int(np.argmin(total / present))
+            if ex is None:
+                for g, r in zip(got[2:], readings[2:]):
+                    cost = naive.mixture_cost(dense, means, model.local_counts_, r.temperature)
+                    assert g.region == int(np.argmin(cost))
+            for reading, g in zip(readings, got):
+                alone = model.with_config(dataclasses.replace(model.config, recognition=reading))
+                want = alone.recognize_features(feats, ex)
+                assert (g.region, g.n_present) == (want.region, want.n_present)
+                np.testing.assert_array_equal(g.distances, want.distances)
+                np.testing.assert_array_equal(g.labels, want.labels)
+                np.testing.assert_array_equal(g.patch_distances, want.patch_distances)
+
+
 def test_fit_is_the_estimator_form_of_training(tour, model):
     again = hdloc.LocationModel(CFG, seed=0).fit(tour[0])
     assert isinstance(again, hdloc.LocationModel)
