@@ -61,10 +61,13 @@ class PlaceConfig:
         does not change): a robot driving a remembered hallway the other way sees its walls on the
         other sides (off; colour frames only).
     shift : int
-        Also compare each frame with its cells moved up to ``shift`` columns either way (the best
-        similarity, each moved one scaled to the columns it shares): a view from a lane over, or
-        from the other side of a path, shows the scene moved sideways (0; colour cells and the
-        grey gradient cells, one column of each grid).
+        Also compare each colour frame with its cells moved up to ``shift`` columns either way (the
+        best similarity, each moved one scaled to the columns it shares): a view from a lane over, or
+        from the other side of a path, shows the scene moved sideways (0: off; each column of shift
+        adds two sparse matchings).
+    grey_shift : int
+        The same for grey frames, in columns of the gradient cells (1: cheap, the grey descriptor
+        is small and dense).
     sequence : "hmm", "poses" or "none"
         The causal filter over remembered frames: "hmm", an HMM forward pass whose transitions
         follow the order in which each tour was driven (a robot driving a remembered route);
@@ -105,6 +108,7 @@ class PlaceConfig:
     grey: str = "gradients"
     mirror: bool = False
     shift: int = 0
+    grey_shift: int = 1
     sequence: str = "hmm"
     sharpness: float = 0.35
     steps: tuple[float, ...] = (0.15, 0.7, 0.15)
@@ -131,11 +135,10 @@ class PlaceConfig:
             raise InputError(f"{owner}.achromatic must be 'auto', True or False; got {self.achromatic!r}")
         if self.grey not in GREY_DESCRIPTORS:
             raise InputError(f"{owner}.grey must be one of {GREY_DESCRIPTORS}; got {self.grey!r}")
-        if not isinstance(self.shift, (int, np.integer)) or isinstance(self.shift, bool) or self.shift < 0:
-            raise InputError(f"{owner}.shift must be an int >= 0 (cell columns); got {describe(self.shift)}")
-        if self.shift >= min(self.cells[1], 8):  # 8: the grey gradient cells' columns
-            cols = min(self.cells[1], 8)
-            raise InputError(f"{owner}.shift must be below the columns of both grids ({cols}); got {self.shift}")
+        for name, cols in (("shift", self.cells[1]), ("grey_shift", 8)):  # 8: the gradient cells' columns
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or not 0 <= v < cols:
+                raise InputError(f"{owner}.{name} must be an int in [0, {cols}) (cell columns); got {describe(v)}")
         if self.sequence not in SEQUENCE_FILTERS:
             raise InputError(f"{owner}.sequence must be one of {SEQUENCE_FILTERS}; got {self.sequence!r}")
         for name in ("power", "sharpness", "reach"):

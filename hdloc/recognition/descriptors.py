@@ -171,7 +171,7 @@ def colour_similarities(d: PlaceDescriptor, post: tuple, n: int, config: PlaceCo
 
 def grey_similarities(memory: np.ndarray, d: PlaceDescriptor, config: PlaceConfig) -> np.ndarray:
     """A grey descriptor's similarity to each remembered one (rows of ``memory``), over its views
-    moved by up to ``config.shift`` columns of the gradient cells (``grey="gradients"``)."""
-    if not config.shift or config.grey != "gradients":
+    moved by up to ``config.grey_shift`` columns of the gradient cells (``grey="gradients"``)."""
+    if not config.grey_shift or config.grey != "gradients":
         return memory @ d.grey
-    return shifted_similarities(memory, d.grey, GRADIENT_CELLS, config.shift)
+    return shifted_similarities(memory, d.grey, GRADIENT_CELLS, config.grey_shift)

@@ -248,7 +248,7 @@ def test_mirror_matches_each_frame_and_its_mirror_image(rng):
 
 
 def test_shift_finds_a_view_moved_sideways_by_whole_cells(rng):
-    """``PlaceConfig.shift``: a view moved one cell column sideways (a lane over) holds the moved
+    """``PlaceConfig.shift`` (``grey_shift``): a view moved one cell column sideways (a lane over) holds the moved
     descriptor in the columns both views share, scores as the unmoved view (1 for the same picture),
     and is found where the unmoved memory is not — in colour (by a colour column) and in grey (by a
     column of the gradient cells)."""
@@ -266,9 +266,9 @@ def test_shift_finds_a_view_moved_sideways_by_whole_cells(rng):
     order = np.argsort(i)
     assert np.array_equal(i[order], dm.indices[~came_in]) and np.allclose(v[order], dm.values[~came_in])
     for grey, by in ((False, 96), (True, 48)):  # a column of 4 colour cells, of 8 gradient cells
-        c = dataclasses.replace(cfg, achromatic=grey)
+        c = dataclasses.replace(cfg, achromatic=grey, shift=0, grey_shift=0)
         plain = P.PlaceRecognizer(c).fit(route)
-        shifted = P.PlaceRecognizer(dataclasses.replace(c, shift=1)).fit(route)
+        shifted = P.PlaceRecognizer(dataclasses.replace(c, **{"grey_shift" if grey else "shift": 1})).fit(route)
         got = shifted.match(moved(by))
         assert [m.frame for m in got] == list(range(10)), grey
         assert np.mean([m.frame == k for k, m in enumerate(plain.match(moved(by)))]) < 1.0, grey
@@ -414,6 +414,8 @@ def test_bad_settings_and_frames_are_refused(rng):
     for bad in (-1, 4, 1.5, True):  # shift: whole columns, fewer than the 4 colour columns
         with pytest.raises((hdloc.InputError, hdloc.InputTypeError), match="PlaceConfig.shift"):
             PlaceConfig(shift=bad)
+    with pytest.raises(hdloc.InputError, match="PlaceConfig.grey_shift"):
+        PlaceConfig(grey_shift=8)  # the gradient cells have 8 columns
     assert PlaceConfig.from_dict(PlaceConfig(shift=2, mirror=True).to_dict()).shift == 2
 
 
