@@ -4,7 +4,7 @@ each condition alone and on a few combinations, every method.
     python benchmarks/bench_conditions.py [--world thesis_floor3] [--frames N] [--width 360 --height 240]
         [--conditions plain lamps night lane lane-right reverse rig-low rig-tall night+lane-right reverse+rig-low
                       people clutter people+clutter crowd]
-        [--methods places thesis seqslam orb histogram] [--out runs/bench_conditions]
+        [--methods places thesis seqslam orb histogram] [--out runs/bench_conditions] [--tours DIR]
 
 Each condition is one cell of ``hdloc sweep --conditions`` (``hdloc.studies.sweep.run_cell``, run here
 in one process): the training tour is the sunny day (seed 1) through the robot camera; the test tour
@@ -16,7 +16,8 @@ hallways, ``crowd`` 40; ``clutter`` — carts, chairs, boxes and bins against th
 the test tour's seed). Printed per method and condition: the accuracy per hallway overall, the worst
 hallway's, and ms per test frame. Written to ``--out``: one JSON row per condition as it finishes (a
 second call skips those), ``conditions.csv``, ``conditions.png`` (methods × conditions) and
-``samples.png`` (one frame of each condition at the same place). ``--render-cost``: only what rendering
+``samples.png`` (one frame of each condition at the same place); ``--tours DIR``: the tour cache
+(default ``OUT/tours``), so another run's tours serve again. ``--render-cost``: only what rendering
 each condition's test tour costs beside the plain tour's. ``--gardens``: also each method on Gardens
 Point's day_left -> day_right and day_right -> night_right at the same width, beside its ``lane`` and
 ``night`` rungs (how hard the world is against real footage).
@@ -74,6 +75,7 @@ def run(a) -> list[dict]:
         methods=tuple(a.methods),
         camera="robot",
         out=str(a.out),
+        tours=None if a.tours is None else str(a.tours),
         conditions=tuple(a.conditions),
     )
     rows = []
@@ -144,7 +146,7 @@ def pictures(rows: list[dict], a, out: Path) -> None:
     samples, place = [], None
     for r in rows:
         spec = tour_specs(config, Cell(a.world, "sunny", "sunny", 0, r["condition"]))[1]
-        tour = open_tour(cached_tour(spec, Path(a.out) / "tours"))
+        tour = open_tour(cached_tour(spec, a.tours or Path(a.out) / "tours"))
         xy = np.stack([np.asarray(tour.column("x"), float), np.asarray(tour.column("y"), float)], 1)
         turning = np.flatnonzero(np.asarray(tour.column("turning"), int))
         far = np.min(np.abs(np.arange(len(tour))[:, None] - turning[None]), 1, initial=10**6)  # frames from a corner
@@ -240,6 +242,7 @@ def main() -> None:
     p.add_argument("--conditions", nargs="+", default=list(LADDER))
     p.add_argument("--methods", nargs="+", default=list(METHODS))
     p.add_argument("--out", type=Path, default=Path("runs/bench_conditions"))
+    p.add_argument("--tours", type=Path, default=None, help="the tour cache (default: OUT/tours), e.g. another run's")
     p.add_argument(
         "--render-cost", action="store_true", help="only the cost of rendering each condition beside the plain tour"
     )
