@@ -1,11 +1,11 @@
 """One OpenGL context per thread, shared by every renderer drawn in that thread.
 
-On Mesa's software GL, a new GL context costs about 0.4 s before its first world's frame (the first
-textures uploaded with mipmaps compile the driver's paths), while a further world's MuJoCo render
-context in a context that has drawn before costs 0.05–0.1 s. A tour generator or an environment
-made per test, per episode or per level therefore pays the first cost once per thread, not once per
-renderer. Each :class:`OffscreenScene` keeps its own MuJoCo render context (its textures, its
-offscreen buffer) and binds it before it draws; the pixels are those of ``mujoco.Renderer``.
+On Mesa's software GL, a new GL context pays for the driver's first textures (uploaded with mipmaps)
+before its first world's frame, several times what a further world's MuJoCo render context costs in a
+context that has drawn before (docs/performance.md). A tour generator or an environment made per test,
+per episode or per level therefore pays that once per thread, not once per renderer. Each
+:class:`OffscreenScene` keeps its own MuJoCo render context (its textures, its offscreen buffer) and
+binds it before it draws; the pixels are those of ``mujoco.Renderer``.
 
 A renderer draws in the thread that made it (as a ``mujoco.Renderer`` does); after a fork the
 child makes contexts of its own.
