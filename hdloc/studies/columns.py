@@ -4,7 +4,6 @@ recogniser and the baselines learn it, and the columns are scored after 1, 3 and
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -95,8 +94,8 @@ class ThesisColumns:
         # A_j summed over the percepts present (the literal sum; the default gives an absent percept the
         # mean of the present ones), and the frequency-weighted likelihood score beyond the thesis
         self.variants = {
-            "hdloc sum of A_j": dataclasses.replace(config, recognition=RecognitionConfig(normalize_by_present=False)),
-            "hdloc likelihood score": dataclasses.replace(config, recognition=RecognitionConfig(score="likelihood")),
+            "hdloc sum of A_j": RecognitionConfig(normalize_by_present=False),
+            "hdloc likelihood score": RecognitionConfig(score="likelihood"),
         }
         self.columns: dict = {}
 
@@ -138,7 +137,7 @@ class ThesisColumns:
         """The model after ``n`` tours under its reading of eq. 4.5 and the others, one pass for all."""
         tours = f"{n} tour{'s' if n > 1 else ''}"
         names = ["hdloc", *self.variants]
-        readings = [self.model.config.recognition] + [c.recognition for c in self.variants.values()]
+        readings = [self.model.config.recognition, *self.variants.values()]
         recs, ms = self._recognize(self.model, readings)
         for name, r in zip(names, recs):
             self.columns[f"{name}, {tours}"] = self._table(r, self.mapping, ms)
@@ -149,7 +148,7 @@ class ThesisColumns:
         cols = {k: self.columns[k] for k in sorted(self.columns, key=lambda c: (c.rsplit(", ", 1)[0] != "hdloc", c))}
         cols["hdloc smoothed over 9 frames, 4 tours"] = self._table(self._latest[0], self.mapping, self._latest[1], 9)
         oracle_map = dict(enumerate(self.names))
-        likelihood = self.variants["hdloc likelihood score"].recognition
+        likelihood = self.variants["hdloc likelihood score"]
         recs, ms = self._recognize(self.oracle, [self.oracle.config.recognition, likelihood])
         cols["hdloc, oracle regions, 4 tours"] = self._table(recs[0], oracle_map, ms)
         cols["hdloc likelihood score, oracle regions, 4 tours"] = self._table(recs[1], oracle_map, ms)

@@ -164,8 +164,6 @@ def _run(config: ExperimentConfig, jobs: list, root: Path, render) -> Experiment
     timings: dict = {}
     # the held-out tour first, then the training tours in order: each is read as soon as it is
     # written, so the first ones are learned while the last renders (on a core the pool leaves free)
-    # the held-out tour first, then the training tours in order: each is read as soon as it is
-    # written, so the first ones are learned while the last renders (on a core the pool leaves free)
     tours = iter(render([jobs[-1], *jobs[:-1]], config.workers))
     next_tour = lambda: _timed(timings, "render_wait_s", next, tours)  # noqa: E731
     test_path, train_paths = next_tour(), [next_tour()]

@@ -181,7 +181,7 @@ def clutter_placements(
     :data:`CLUTTER_PER_100M` per 100 m of hallway, each against a wall (either side), away from the
     hallways' ends; ``is_free(x, y, radius)`` says where there is room. ``storey``: the floor of a
     building they stand on (each floor its own things); ids from ``first_id``."""
-    rng = np.random.default_rng([int(seed), 0xC1A7] if storey is None else [int(seed), 0xC1A7, int(storey) + 1000])
+    rng = np.random.default_rng(_floor_key(seed, 0xC1A7, storey))
     out: list[ObjectPlacement] = []
     for h in plan.hallways:
         a, b = np.asarray(h.a, float), np.asarray(h.b, float)
@@ -203,5 +203,10 @@ def clutter_placements(
 def open_doors(n_doors: int, seed: int, storey: int | None = None) -> np.ndarray:
     """Which of a floor's ``n_doors`` doors a tour with clutter finds open (about :data:`DOORS_OPEN`
     of them), drawn anew from ``seed`` (and ``storey``, a building's floor): one bool per door."""
-    key = [int(seed), 0xD002] if storey is None else [int(seed), 0xD002, int(storey) + 1000]
-    return np.random.default_rng(key).random(int(n_doors)) < DOORS_OPEN
+    return np.random.default_rng(_floor_key(seed, 0xD002, storey)).random(int(n_doors)) < DOORS_OPEN
+
+
+def _floor_key(seed: int, tag: int, storey: int | None) -> list[int]:
+    """The random key of ``tag``'s draw for a tour's ``seed`` on a building's ``storey`` (None: a
+    world of one floor, its key as before floors had their own)."""
+    return [int(seed), tag] if storey is None else [int(seed), tag, int(storey) + 1000]
